@@ -1,0 +1,31 @@
+# Sea of Images: capture cart, host processing suite and hardware simulator.
+cmake_minimum_required(VERSION 3.25)
+project(SeaOfImages VERSION 0.1.0 LANGUAGES C CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+set(CMAKE_POSITION_INDEPENDENT_CODE ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE RelWithDebInfo CACHE STRING "Build type" FORCE)
+endif()
+
+list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
+include(SoiOptions)       # warnings-as-errors helper, ccache, sanitizer/fuzz switches
+include(SoiDependencies)  # required Debian libraries
+include(SoiHardware)      # optional hardware backends, detected, never required
+
+# Layers (DESIGN.md section 3): each may use only those above it in this list.
+add_subdirectory(common)
+add_subdirectory(proto)
+add_subdirectory(hw_sim)
+add_subdirectory(cart)
+add_subdirectory(host)
+
+if(SOI_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+include(SoiSummary)

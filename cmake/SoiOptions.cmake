@@ -1,0 +1,42 @@
+# Build switches and the project's compile settings.
+option(SOI_BUILD_TESTS "Build unit, stability, hil and fuzz tests" ON)
+option(SOI_BUILD_BENCHMARKS "Build Google Benchmark programs in tests/bench" ON)
+option(SOI_WERROR "Treat warnings on the project's own code as errors" ON)
+option(SOI_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+# libFuzzer needs clang; with another compiler the harnesses build as plain replay programs.
+set(SOI_FUZZ_ENGINE "auto" CACHE STRING "auto | libfuzzer | replay")
+
+find_program(SOI_CCACHE ccache)
+if(SOI_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  set(CMAKE_C_COMPILER_LAUNCHER ${SOI_CCACHE})
+  set(CMAKE_CXX_COMPILER_LAUNCHER ${SOI_CCACHE})
+endif()
+
+if(SOI_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+# soi_project_target(<target>): warnings (as errors) for code this project owns.
+# Third-party headers are included as SYSTEM so their warnings never fail our build.
+function(soi_project_target target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
+                                           -Wold-style-cast -Wcast-align -Wnull-dereference
+                                           -Wimplicit-fallthrough -Wformat=2)
+  if(SOI_WERROR)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()
+
+# soi_library(<name> SOURCES ... [INCLUDE dir] [PUBLIC_LIBS ...] [PRIVATE_LIBS ...])
+# Declares one component library soi_<name> (alias soi::<name>) of a module.
+function(soi_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;PUBLIC_LIBS;PRIVATE_LIBS;INCLUDE" ${ARGN})
+  add_library(soi_${name} ${ARG_SOURCES})
+  add_library(soi::${name} ALIAS soi_${name})
+  if(ARG_INCLUDE)
+    target_include_directories(soi_${name} PUBLIC ${ARG_INCLUDE})
+  endif()
+  target_link_libraries(soi_${name} PUBLIC ${ARG_PUBLIC_LIBS} PRIVATE ${ARG_PRIVATE_LIBS})
+  soi_project_target(soi_${name})
+endfunction()

@@ -1,0 +1,82 @@
+# Tests. Labels (ctest -L): unit, stability, hil, browser, fuzz-smoke.
+# Each area of the code base keeps its test declarations in tests/<area>.cmake, with sources in
+# unit/, stability/, bench/ and fuzz/.
+include(GoogleTest)
+
+# Engine for fuzz harnesses: libFuzzer under clang, otherwise a replay driver that runs the seed
+# corpus through the harness as a unit test (so GCC builds still exercise every harness).
+if(SOI_FUZZ_ENGINE STREQUAL "auto")
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    set(SOI_FUZZ_ENGINE_RESOLVED libfuzzer)
+  else()
+    set(SOI_FUZZ_ENGINE_RESOLVED replay)
+  endif()
+else()
+  set(SOI_FUZZ_ENGINE_RESOLVED ${SOI_FUZZ_ENGINE})
+endif()
+set(SOI_FUZZ_ENGINE_RESOLVED ${SOI_FUZZ_ENGINE_RESOLVED} PARENT_SCOPE)
+set(SOI_FUZZ_SECONDS 60 CACHE STRING "Seconds each libFuzzer harness runs in the fuzz-smoke tests")
+
+set(SOI_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
+get_filename_component(SOI_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
+set(SOI_SHARED_TESTDATA_DIR ${SOI_SHARED_DIR}/testdata CACHE PATH "Peer test data (read-only)")
+
+# Aggregate targets, so scripts can build one kind alone (the clang fuzz build builds `fuzzers`).
+add_custom_target(fuzzers)
+add_custom_target(benchmarks)
+
+# soi_gtest(<name> LABEL <label> SOURCES ... LIBS ... [TIMEOUT s])
+function(soi_gtest name)
+  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 300)
+  endif()
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE SOI_TEST_DATA_DIR="${SOI_TEST_DATA_DIR}"
+                                             SOI_SHARED_TESTDATA_DIR="${SOI_SHARED_TESTDATA_DIR}")
+  soi_project_target(${name})
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+    PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT})
+endfunction()
+
+# soi_benchmark(<name> SOURCES ... LIBS ...): a Google Benchmark program; scripts/bench runs them.
+function(soi_benchmark name)
+  if(NOT SOI_BUILD_BENCHMARKS)
+    return()
+  endif()
+  cmake_parse_arguments(ARG "" "" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
+  soi_project_target(${name})
+  add_dependencies(benchmarks ${name})
+endfunction()
+
+# soi_fuzzer(<name> SOURCES ... LIBS ... CORPUS <dir>): the harness defines
+# LLVMFuzzerTestOneInput. Under libFuzzer a fuzz-smoke test runs it for SOI_FUZZ_SECONDS from the
+# seed corpus; under replay a unit test runs every corpus file through it once.
+function(soi_fuzzer name)
+  cmake_parse_arguments(ARG "" "CORPUS" "SOURCES;LIBS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_LIBS})
+  soi_project_target(${name})
+  add_dependencies(fuzzers ${name})
+  if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer")
+    target_compile_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    target_link_options(${name} PRIVATE -fsanitize=fuzzer,address,undefined)
+    set(work ${CMAKE_CURRENT_BINARY_DIR}/fuzz-work/${name})
+    add_test(NAME ${name}
+      COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
+              ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run-fuzzer.sh $<TARGET_FILE:${name}> ${ARG_CORPUS}
+              ${work} ${SOI_FUZZ_SECONDS})
+    set_tests_properties(${name} PROPERTIES LABELS fuzz-smoke TIMEOUT 900)
+  else()
+    target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/replay_main.cpp)
+    add_test(NAME ${name} COMMAND ${name} ${ARG_CORPUS})
+    set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 300)
+  endif()
+endfunction()
+
+foreach(area core geometry image config camera navspace dataset scene cli)
+  include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)
+endforeach()
