@@ -1,4 +1,5 @@
 soi_library(common_core
-  SOURCES status.cpp
-  INCLUDE ${SOI_COMMON_INCLUDE})
+  SOURCES status.cpp clock.cpp log.cpp progress.cpp
+  INCLUDE ${SOI_COMMON_INCLUDE}
+  PUBLIC_LIBS spdlog::spdlog fmt::fmt Threads::Threads)
 add_library(soi::core ALIAS soi_common_core)
