@@ -14,6 +14,8 @@ find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
 find_package(Ceres 2.1 REQUIRED)
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
+# Modbus: the cart's drive client and the simulator's drive server both use libmodbus.
+pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
 
 # CLI11 on Debian 12 ships a header and a CMake config; fall back to the header alone.
 if(NOT TARGET CLI11::CLI11)

@@ -6,7 +6,6 @@ pkg_check_modules(LIBCAMERA QUIET IMPORTED_TARGET libcamera)
 pkg_check_modules(LIBGPIOD QUIET IMPORTED_TARGET libgpiod)
 pkg_check_modules(LIBUSB QUIET IMPORTED_TARGET libusb-1.0)
 pkg_check_modules(LIBSYSTEMD QUIET IMPORTED_TARGET libsystemd)
-pkg_check_modules(LIBMODBUS QUIET IMPORTED_TARGET libmodbus)
 check_include_file_cxx(linux/videodev2.h SOI_HAVE_V4L2_HEADER)
 
 # libgpiod: the cart is written against the 1.6 API (Debian 12); 2.x changed every call.

@@ -1,2 +1,11 @@
-# hw_sim: see DESIGN.md section 3 for what this layer holds and what it may depend on.
-# Components are added here as they are built; each is one soi_library with an explicit link list.
+# hw_sim: the hardware simulator. It depends on common and on the cart's HAL interfaces only,
+# never on cart internals (DESIGN.md section 3). Each component is one soi_library.
+set(SOI_HW_SIM_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
+# drive: simulated ZLAC8015D motor drive and its Modbus RTU (pty) / TCP server.
+soi_library(hw_sim_drive
+  SOURCES drive/zlac8015d.cpp drive/modbus_server.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::core Threads::Threads
+  PRIVATE_LIBS PkgConfig::LIBMODBUS)
+add_library(soi::sim_drive ALIAS soi_hw_sim_drive)

@@ -15,12 +15,12 @@ enum class StatusCode {
   kInvalidArgument,  // the caller passed something out of contract
   kParseError,       // outside input does not follow its format
   kNotFound,
-  kIoError,          // the operating system refused (errno in the message)
-  kOutOfSpace,       // ENOSPC / EFBIG / RLIMIT_FSIZE
-  kCorrupt,          // a checksum or structural check failed
-  kUnsupported,      // e.g. an unknown format version
+  kIoError,      // the operating system refused (errno in the message)
+  kOutOfSpace,   // ENOSPC / EFBIG / RLIMIT_FSIZE
+  kCorrupt,      // a checksum or structural check failed
+  kUnsupported,  // e.g. an unknown format version
   kTimeout,
-  kUnavailable,      // a device or peer is not there
+  kUnavailable,  // a device or peer is not there
   kFailedPrecondition,
   kInternal,
 };
@@ -48,18 +48,36 @@ class [[nodiscard]] Status {
   std::string message_;
 };
 
-inline Status InvalidArgument(std::string m) { return {StatusCode::kInvalidArgument, std::move(m)}; }
-inline Status ParseError(std::string m) { return {StatusCode::kParseError, std::move(m)}; }
-inline Status NotFound(std::string m) { return {StatusCode::kNotFound, std::move(m)}; }
-inline Status IoError(std::string m) { return {StatusCode::kIoError, std::move(m)}; }
-inline Status OutOfSpace(std::string m) { return {StatusCode::kOutOfSpace, std::move(m)}; }
-inline Status Corrupt(std::string m) { return {StatusCode::kCorrupt, std::move(m)}; }
-inline Status Unsupported(std::string m) { return {StatusCode::kUnsupported, std::move(m)}; }
-inline Status Unavailable(std::string m) { return {StatusCode::kUnavailable, std::move(m)}; }
+inline Status InvalidArgument(std::string m) {
+  return {StatusCode::kInvalidArgument, std::move(m)};
+}
+inline Status ParseError(std::string m) {
+  return {StatusCode::kParseError, std::move(m)};
+}
+inline Status NotFound(std::string m) {
+  return {StatusCode::kNotFound, std::move(m)};
+}
+inline Status IoError(std::string m) {
+  return {StatusCode::kIoError, std::move(m)};
+}
+inline Status OutOfSpace(std::string m) {
+  return {StatusCode::kOutOfSpace, std::move(m)};
+}
+inline Status Corrupt(std::string m) {
+  return {StatusCode::kCorrupt, std::move(m)};
+}
+inline Status Unsupported(std::string m) {
+  return {StatusCode::kUnsupported, std::move(m)};
+}
+inline Status Unavailable(std::string m) {
+  return {StatusCode::kUnavailable, std::move(m)};
+}
 inline Status FailedPrecondition(std::string m) {
   return {StatusCode::kFailedPrecondition, std::move(m)};
 }
-inline Status Internal(std::string m) { return {StatusCode::kInternal, std::move(m)}; }
+inline Status Internal(std::string m) {
+  return {StatusCode::kInternal, std::move(m)};
+}
 
 // Status for a failed system call: "<what>: <strerror(err)>", code kOutOfSpace for ENOSPC,
 // EFBIG and EDQUOT, kNotFound for ENOENT, kIoError otherwise.
@@ -69,7 +87,7 @@ Status ErrnoStatus(const std::string& what, int err);
 template <typename T>
 class [[nodiscard]] Result {
  public:
-  Result(T value) : v_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
+  Result(T value) : v_(std::move(value)) {}        // NOLINT(google-explicit-constructor)
   Result(Status status) : v_(std::move(status)) {  // NOLINT(google-explicit-constructor)
     assert(!std::get<Status>(v_).ok() && "a Result made from a Status must be an error");
   }
@@ -96,9 +114,9 @@ class [[nodiscard]] Result {
 }  // namespace soi
 
 // Returns early from a function returning Status or Result<T> when `expr` fails.
-#define SOI_RETURN_IF_ERROR(expr)          \
-  do {                                     \
-    ::soi::Status soi_status_ = (expr);    \
+#define SOI_RETURN_IF_ERROR(expr)              \
+  do {                                         \
+    ::soi::Status soi_status_ = (expr);        \
     if (!soi_status_.ok()) return soi_status_; \
   } while (false)
 
