@@ -103,7 +103,7 @@ struct ModbusDriveServer::RtuDrive {
   std::thread thread;
 };
 
-ModbusDriveServer::ModbusDriveServer(NowFn now) : now_(std::move(now)) {}
+ModbusDriveServer::ModbusDriveServer(const Clock& clock) : clock_(clock) {}
 
 ModbusDriveServer::~ModbusDriveServer() {
   Stop();
@@ -175,7 +175,7 @@ void ModbusDriveServer::HandleRequest(void* ctx_ptr, Zlac8015d& drive, const uin
     return static_cast<uint16_t>((q[hl + off] << 8) | q[hl + off + 1]);
   };
   const uint16_t address = u16(1);
-  const int64_t now = now_();
+  const int64_t now = clock_.NowNs();
   ModbusException e = ModbusException::kNone;
   uint16_t regs[125];
   switch (fc) {

@@ -19,9 +19,7 @@ namespace {
 using namespace zlac;
 
 int64_t SteadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
+  return SteadyClock::Instance().NowNs();
 }
 
 struct ModbusDeleter {
@@ -62,7 +60,7 @@ class WireTest : public ::testing::TestWithParam<std::string> {
   }
 
   Zlac8015d drive_;
-  ModbusDriveServer server_{SteadyNs};
+  ModbusDriveServer server_{SteadyClock::Instance()};
   ModbusPtr ctx_;
   std::string link_;
 };
@@ -116,7 +114,7 @@ INSTANTIATE_TEST_SUITE_P(Transports, WireTest, ::testing::Values("tcp", "rtu"));
 
 TEST(WireRtu, CrcErrorsAreDetectedByTheMaster) {
   Zlac8015d drive;
-  ModbusDriveServer server(SteadyNs);
+  ModbusDriveServer server(SteadyClock::Instance());
   ASSERT_TRUE(server.AddDrive(1, &drive).ok());
   const std::string link = TempPath("soi-drive-crc");
   ASSERT_TRUE(server.StartRtu({link, 115200, false}).ok());
@@ -137,7 +135,7 @@ TEST(WireRtu, CrcErrorsAreDetectedByTheMaster) {
 
 TEST(WireRtu, SecondDriveOnTheBusAnswersItsOwnId) {
   Zlac8015d front, rear;
-  ModbusDriveServer server(SteadyNs);
+  ModbusDriveServer server(SteadyClock::Instance());
   ASSERT_TRUE(server.AddDrive(1, &front).ok());
   ASSERT_TRUE(server.AddDrive(2, &rear).ok());
   const std::string link = TempPath("soi-drive-bus");

@@ -14,20 +14,17 @@
 
 #include <atomic>
 #include <cstdint>
-#include <functional>
 #include <map>
 #include <memory>
 #include <string>
 #include <thread>
 #include <vector>
 
+#include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
 #include "soi/hw_sim/zlac8015d.hpp"
 
 namespace soi::sim {
-
-// Simulator time in ns: every request is stamped with it (the drive's watchdog runs on it).
-using NowFn = std::function<int64_t()>;
 
 struct RtuOptions {
   std::string link_path;  // symlink created to the client's pty (replaced if it exists)
@@ -37,7 +34,9 @@ struct RtuOptions {
 
 class ModbusDriveServer {
  public:
-  explicit ModbusDriveServer(NowFn now);
+  // Every request is stamped with `clock`'s time (the drive's watchdog runs on it): the
+  // simulator's clock, which may be a lockstep ManualClock. It must outlive the server.
+  explicit ModbusDriveServer(const Clock& clock);
   ~ModbusDriveServer();
   ModbusDriveServer(const ModbusDriveServer&) = delete;
   ModbusDriveServer& operator=(const ModbusDriveServer&) = delete;
@@ -76,7 +75,7 @@ class ModbusDriveServer {
   bool MaybeCorrupt(std::vector<uint8_t>& frame);
   void Pace(size_t bytes) const;
 
-  NowFn now_;
+  const Clock& clock_;
   std::map<int, Zlac8015d*> drives_;
   std::map<int, std::atomic<bool>> answering_;
   std::atomic<bool> stop_{false};
