@@ -1,2 +1,11 @@
-# cart: see DESIGN.md section 3 for what this layer holds and what it may depend on.
-# Components are added here as they are built; each is one soi_library with an explicit link list.
+# cart: the daemon on the capture cart (DESIGN.md sections 5-7). It must not depend on host.
+# Each component is one soi_library with an explicit link list.
+set(SOI_CART_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/include)
+
+# hal: the device interfaces (MotorDrive, GpioLines, CameraSource, Gamepad) and their lifecycle.
+# The simulator implements them too, so this component depends on common only.
+soi_library(cart_hal
+  SOURCES hal/device.cpp
+  INCLUDE ${SOI_CART_INCLUDE}
+  PUBLIC_LIBS soi::core)
+add_library(soi::hal ALIAS soi_cart_hal)
