@@ -9,3 +9,10 @@ soi_library(hw_sim_drive
   PUBLIC_LIBS soi::core Threads::Threads
   PRIVATE_LIBS PkgConfig::LIBMODBUS)
 add_library(soi::sim_drive ALIAS soi_hw_sim_drive)
+
+# physics: differential-drive cart with slip, encoder noise and collisions; the true pose.
+soi_library(hw_sim_physics
+  SOURCES physics/cart_physics.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::geometry)
+add_library(soi::sim_physics ALIAS soi_hw_sim_physics)
