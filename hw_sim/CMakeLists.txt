@@ -16,3 +16,10 @@ soi_library(hw_sim_physics
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::geometry)
 add_library(soi::sim_physics ALIAS soi_hw_sim_physics)
+
+# devices: simulated GPIO lines and gamepad behind the cart's HAL interfaces.
+soi_library(hw_sim_devices
+  SOURCES devices/sim_devices.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::hal soi::core)
+add_library(soi::sim_devices ALIAS soi_hw_sim_devices)

@@ -1,0 +1,144 @@
+#include "soi/hw_sim/sim_devices.hpp"
+
+#include <algorithm>
+#include <chrono>
+
+namespace soi::sim {
+
+using cart::hal::GpioEvent;
+using cart::hal::InputLine;
+using cart::hal::OutputLine;
+
+namespace {
+size_t Index(InputLine l) {
+  return static_cast<size_t>(l);
+}
+size_t Index(OutputLine l) {
+  return static_cast<size_t>(l);
+}
+}  // namespace
+
+void SimGpioBank::SetInput(InputLine line, bool active) {
+  {
+    std::lock_guard lock(mu_);
+    if (inputs_[Index(line)] == active) return;
+    inputs_[Index(line)] = active;
+    const GpioEvent e{line, active, clock_.NowNs()};
+    for (auto& q : queues_) q.push_back(e);
+  }
+  cv_.notify_all();
+}
+
+bool SimGpioBank::input(InputLine line) const {
+  std::lock_guard lock(mu_);
+  return inputs_[Index(line)];
+}
+
+bool SimGpioBank::output(OutputLine line) const {
+  std::lock_guard lock(mu_);
+  return outputs_[Index(line)];
+}
+
+int SimGpioBank::output_rises(OutputLine line) const {
+  std::lock_guard lock(mu_);
+  return rises_[Index(line)];
+}
+
+void SimGpioBank::SetOutput(OutputLine line, bool on) {
+  std::lock_guard lock(mu_);
+  if (on && !outputs_[Index(line)]) ++rises_[Index(line)];
+  outputs_[Index(line)] = on;
+}
+
+int SimGpioBank::Subscribe() {
+  std::lock_guard lock(mu_);
+  queues_.emplace_back();
+  return static_cast<int>(queues_.size()) - 1;
+}
+
+std::vector<GpioEvent> SimGpioBank::TakeEvents(int subscriber, std::int64_t timeout_ns) {
+  std::unique_lock lock(mu_);
+  auto& q = queues_.at(static_cast<size_t>(subscriber));
+  if (q.empty() && timeout_ns > 0) {
+    cv_.wait_for(lock, std::chrono::nanoseconds(timeout_ns), [&] { return !q.empty(); });
+  }
+  std::vector<GpioEvent> out(q.begin(), q.end());
+  q.clear();
+  return out;
+}
+
+Status SimGpioLines::OnConfigure() {
+  if (!bank_) return Unavailable("sim:gpio: no simulator GPIO bank attached");
+  subscriber_ = bank_->Subscribe();
+  return Status::Ok();
+}
+
+Status SimGpioLines::OnDeactivate() {
+  // Safe state: every output off.
+  for (OutputLine l : {OutputLine::kStatusLed, OutputLine::kBeeper, OutputLine::kFiducialLights}) {
+    bank_->SetOutput(l, false);
+  }
+  return Status::Ok();
+}
+
+Result<bool> SimGpioLines::ReadInput(InputLine line) {
+  SOI_RETURN_IF_ERROR(RequireActive("ReadInput"));
+  return bank_->input(line);
+}
+
+Status SimGpioLines::WriteOutput(OutputLine line, bool on) {
+  SOI_RETURN_IF_ERROR(RequireActive("WriteOutput"));
+  bank_->SetOutput(line, on);
+  return Status::Ok();
+}
+
+Status SimGpioLines::WaitEvents(std::int64_t timeout_ns, std::vector<GpioEvent>* events) {
+  SOI_RETURN_IF_ERROR(RequireActive("WaitEvents"));
+  auto got = bank_->TakeEvents(subscriber_, timeout_ns);
+  events->insert(events->end(), got.begin(), got.end());
+  return Status::Ok();
+}
+
+void SimGamepadState::SetConnected(bool connected) {
+  std::lock_guard lock(mu_);
+  state_.connected = connected;
+  state_.stamp_ns = clock_.NowNs();
+}
+
+void SimGamepadState::SetAxes(const std::array<double, 4>& axes) {
+  std::lock_guard lock(mu_);
+  for (size_t i = 0; i < axes.size(); ++i) state_.axes[i] = std::clamp(axes[i], -1.0, 1.0);
+  state_.stamp_ns = clock_.NowNs();
+}
+
+void SimGamepadState::SetButtons(std::uint32_t buttons) {
+  std::lock_guard lock(mu_);
+  state_.buttons = buttons;
+  state_.stamp_ns = clock_.NowNs();
+}
+
+void SimGamepadState::SetDeadman(bool held) {
+  std::lock_guard lock(mu_);
+  state_.deadman = held;
+  state_.stamp_ns = clock_.NowNs();
+}
+
+cart::hal::GamepadState SimGamepadState::Snapshot() const {
+  std::lock_guard lock(mu_);
+  cart::hal::GamepadState s = state_;
+  if (!s.connected) {
+    // A disconnected pad reports neutral inputs: nothing it last said may keep the cart moving.
+    s.axes = {};
+    s.buttons = 0;
+    s.deadman = false;
+  }
+  return s;
+}
+
+Status SimGamepad::Poll(cart::hal::GamepadState* state) {
+  SOI_RETURN_IF_ERROR(RequireActive("Poll"));
+  *state = pad_->Snapshot();
+  return Status::Ok();
+}
+
+}  // namespace soi::sim
