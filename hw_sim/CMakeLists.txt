@@ -23,3 +23,10 @@ soi_library(hw_sim_devices
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::hal soi::core)
 add_library(soi::sim_devices ALIAS soi_hw_sim_devices)
+
+# faults: the fault-injection command language (`failure <component> <type> ...`).
+soi_library(hw_sim_faults
+  SOURCES faults/fault_command.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::core)
+add_library(soi::sim_faults ALIAS soi_hw_sim_faults)
