@@ -1,0 +1,522 @@
+#include "soi/common/navspace/sphere.hpp"
+
+#include <CGAL/Delaunay_triangulation_on_sphere_2.h>
+#include <CGAL/Delaunay_triangulation_on_sphere_traits_2.h>
+#include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
+#include <CGAL/Spatial_sort_traits_adapter_3.h>
+#include <CGAL/Triangulation_on_sphere_face_base_2.h>
+#include <CGAL/Triangulation_on_sphere_vertex_base_2.h>
+#include <CGAL/Triangulation_vertex_base_with_info_2.h>
+#include <CGAL/property_map.h>
+#include <CGAL/spatial_sort.h>
+
+#include <mutex>
+#include <numeric>
+#include <utility>
+
+#include "internal.hpp"
+
+namespace soi::nav {
+namespace {
+
+using K = CGAL::Exact_predicates_inexact_constructions_kernel;
+using Gt = CGAL::Delaunay_triangulation_on_sphere_traits_2<K>;
+using Vb =
+    CGAL::Triangulation_vertex_base_with_info_2<SampleId, Gt,
+                                                CGAL::Triangulation_on_sphere_vertex_base_2<Gt>>;
+using Fb = CGAL::Triangulation_on_sphere_face_base_2<Gt>;
+using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
+using DT = CGAL::Delaunay_triangulation_on_sphere_2<Gt, Tds>;
+using Point = K::Point_3;
+using VH = DT::Vertex_handle;
+using FH = DT::Face_handle;
+using geom::Vec3d;
+
+Point ToPoint(const Vec3d& v) {
+  return {v.x(), v.y(), v.z()};
+}
+Vec3d ToVec(const Point& p) {
+  return {p.x(), p.y(), p.z()};
+}
+const Point kCentre(0, 0, 0);
+
+// Sign of det(a, b, q): q's side of the great circle through a and b (exact).
+CGAL::Orientation Side(const Point& a, const Point& b, const Point& q) {
+  return CGAL::orientation(kCentre, a, b, q);
+}
+
+// Nearest point of the great-circle arc a -> b (the shorter one) to direction q, as gnomonic
+// weights (x = wa a + wb b up to scale) and the angle from q to it.
+struct ArcPoint {
+  double wa, wb, angle;
+};
+ArcPoint NearestOnArc(const Vec3d& q, const Vec3d& a, const Vec3d& b) {
+  const Vec3d qn = q.normalized();
+  auto angle_to = [&](const Vec3d& x) {
+    return std::acos(std::clamp(qn.dot(x.normalized()), -1.0, 1.0));
+  };
+  const Vec3d n = a.cross(b);
+  const double nn = n.squaredNorm();
+  ArcPoint at_a{1, 0, angle_to(a)}, at_b{0, 1, angle_to(b)};
+  const ArcPoint& end = at_a.angle <= at_b.angle ? at_a : at_b;
+  if (!(nn > 0.0)) return end;
+  const Vec3d x = qn - (qn.dot(n) / nn) * n;  // projection onto the arc's plane
+  if (!(x.squaredNorm() > 0.0) || a.cross(x).dot(n) < 0.0 || x.cross(b).dot(n) < 0.0) return end;
+  const double wa = x.cross(b).dot(n) / nn, wb = a.cross(x).dot(n) / nn;
+  const double s = wa + wb;
+  return {wa / s, wb / s, angle_to(x)};
+}
+
+}  // namespace
+
+struct SphereDelaunay::Impl {
+  DT dt;
+  detail::IdRegistry<VH> ids;
+  std::uint64_t epoch = 1;
+  // Boundary arcs, built on first use after a modification: between solid and ghost faces
+  // (samples that leave part of the sphere uncovered), or the circle's arcs when every sample
+  // lies on one circle (dimension 1).
+  mutable std::mutex boundary_mu;
+  mutable bool boundary_valid = false;
+  mutable std::vector<std::pair<VH, VH>> boundary;
+
+  void modified() {
+    ++epoch;
+    boundary_valid = false;
+  }
+
+  const std::vector<std::pair<VH, VH>>& Boundary() const {
+    std::lock_guard<std::mutex> lock(boundary_mu);
+    if (boundary_valid) return boundary;
+    boundary.clear();
+    if (dt.dimension() == 2) {
+      for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f) {
+        if (dt.is_ghost(f)) continue;
+        for (int i = 0; i < 3; ++i) {
+          if (dt.is_ghost(f->neighbor(i))) {
+            boundary.emplace_back(f->vertex(DT::ccw(i)), f->vertex(DT::cw(i)));
+          }
+        }
+      }
+    } else if (dt.number_of_vertices() >= 2) {
+      std::vector<VH> vs;
+      for (auto v = dt.vertices_begin(); v != dt.vertices_end(); ++v) vs.push_back(v);
+      if (vs.size() == 2) {
+        boundary.emplace_back(vs[0], vs[1]);
+      } else {
+        // All on one circle: order them by angle around its axis.
+        const Vec3d p0 = ToVec(vs[0]->point());
+        Vec3d axis = Vec3d::Zero();
+        for (std::size_t i = 2; i < vs.size() && !(axis.squaredNorm() > 0.0); ++i) {
+          axis = (ToVec(vs[1]->point()) - p0).cross(ToVec(vs[i]->point()) - p0);
+        }
+        axis.normalize();
+        Vec3d centre = Vec3d::Zero();
+        for (VH v : vs) centre += ToVec(v->point());
+        centre /= static_cast<double>(vs.size());
+        const Vec3d u = (p0 - centre).normalized(), w = axis.cross(u);
+        std::vector<std::pair<double, VH>> by_angle;
+        for (VH v : vs) {
+          const Vec3d d = ToVec(v->point()) - centre;
+          by_angle.emplace_back(std::atan2(d.dot(w), d.dot(u)), v);
+        }
+        std::sort(by_angle.begin(), by_angle.end(), [](const auto& x, const auto& y) {
+          return x.first != y.first ? x.first < y.first : x.second->info() < y.second->info();
+        });
+        for (std::size_t i = 0; i < by_angle.size(); ++i) {
+          boundary.emplace_back(by_angle[i].second, by_angle[(i + 1) % by_angle.size()].second);
+        }
+      }
+    }
+    boundary_valid = true;
+    return boundary;
+  }
+
+  FH SolidStart() const {
+    for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f) {
+      if (!dt.is_ghost(f)) return f;
+    }
+    return FH();
+  }
+
+  // Nearest point on the boundary arcs; exact tests decide whether q lies on an arc.
+  Location Clamp(const Point& q, bool degenerate) const {
+    Location loc;
+    loc.degenerate = degenerate;
+    const auto& arcs = Boundary();
+    const Vec3d qv = ToVec(q);
+    ArcPoint best{1, 0, std::numeric_limits<double>::infinity()};
+    std::size_t best_i = 0;
+    for (std::size_t i = 0; i < arcs.size(); ++i) {
+      const ArcPoint ap =
+          NearestOnArc(qv, ToVec(arcs[i].first->point()), ToVec(arcs[i].second->point()));
+      if (ap.angle < best.angle) {
+        best = ap;
+        best_i = i;
+      }
+    }
+    const VH a = arcs[best_i].first, b = arcs[best_i].second;
+    auto same_ray = [&](const Point& p) {
+      return CGAL::collinear(kCentre, p, q) && ToVec(p).dot(qv) > 0.0;
+    };
+    const bool at_a = same_ray(a->point()), at_b = same_ray(b->point());
+    const bool on_arc =
+        at_a || at_b ||
+        (degenerate && Side(a->point(), b->point(), q) == CGAL::COPLANAR && best.angle < 1e-9);
+    loc.ids[0] = a->info();
+    loc.ids[1] = b->info();
+    const double raw[2] = {at_a ? 1.0 : best.wa, at_b ? 1.0 : best.wb};
+    const bool zero[2] = {at_b || best.wa == 0.0, at_a || best.wb == 0.0};
+    detail::FinishWeights(loc, raw, zero, 2);
+    if (on_arc) {
+      loc.kind = at_a || at_b ? LocateKind::kOnVertex : LocateKind::kOnEdge;
+    } else {
+      loc.kind = LocateKind::kOutsideHull;
+      loc.clamped = true;
+      loc.clamp_distance = best.angle;
+    }
+    return loc;
+  }
+
+  Location Locate(const Point& q, FH start, std::uint64_t& rng, FH* last,
+                  std::uint64_t* steps) const {
+    Location loc;
+    const std::size_t nv = dt.number_of_vertices();
+    if (nv == 0) return loc;
+    if (nv == 1) {
+      const VH v = dt.vertices_begin();
+      loc.degenerate = true;
+      loc.size = 1;
+      loc.ids[0] = v->info();
+      loc.weights[0] = 1.0;
+      loc.kind = LocateKind::kOnVertex;
+      const bool same =
+          CGAL::collinear(kCentre, v->point(), q) && ToVec(v->point()).dot(ToVec(q)) > 0;
+      if (!same) {
+        loc.kind = LocateKind::kOutsideHull;
+        loc.clamped = true;
+        loc.clamp_distance = std::acos(
+            std::clamp(ToVec(v->point()).normalized().dot(ToVec(q).normalized()), -1.0, 1.0));
+      }
+      return loc;
+    }
+    if (dt.dimension() < 2) return Clamp(q, true);
+
+    FH f = start;
+    FH prev;
+    CGAL::Orientation o[3];
+    std::uint64_t walked = 0;
+    for (;;) {
+      if (dt.is_ghost(f)) {
+        // Walked across a boundary arc of the (spherically convex) covered region.
+        if (last) *last = prev;
+        if (steps) *steps += walked;
+        return Clamp(q, false);
+      }
+      ++walked;
+      const unsigned r = detail::NextRandom(rng) % 3u;
+      bool moved = false;
+      for (unsigned k = 0; k < 3; ++k) {
+        const int i = static_cast<int>((r + k) % 3u);
+        if (f->neighbor(i) == prev) {
+          o[i] = CGAL::POSITIVE;
+          continue;
+        }
+        o[i] = Side(f->vertex(DT::ccw(i))->point(), f->vertex(DT::cw(i))->point(), q);
+        if (o[i] == CGAL::NEGATIVE) {
+          prev = f;
+          f = f->neighbor(i);
+          moved = true;
+          break;
+        }
+      }
+      if (!moved) break;
+    }
+    if (last) *last = f;
+    if (steps) *steps += walked;
+    double raw[3];
+    bool zero[3];
+    int support = 0;
+    const Vec3d qv = ToVec(q);
+    for (int i = 0; i < 3; ++i) {
+      loc.ids[static_cast<std::size_t>(i)] = f->vertex(i)->info();
+      // det(edge opposite i, q): barycentric weight of vertex i of the gnomonic projection of q
+      // onto the triangle's plane, unnormalised.
+      const Vec3d a = ToVec(f->vertex(DT::ccw(i))->point());
+      const Vec3d b = ToVec(f->vertex(DT::cw(i))->point());
+      raw[i] = a.cross(b).dot(qv);
+      zero[i] = o[i] == CGAL::COPLANAR;
+      support += zero[i] ? 0 : 1;
+    }
+    detail::FinishWeights(loc, raw, zero, 3);
+    loc.kind = detail::KindFromSupport(support, 3);
+    return loc;
+  }
+
+  // All hull edges count here, ghost ones included: the whole hull is the spherical Delaunay
+  // graph that the nearest-sample search relies on.
+  void ForNeighbours(VH v, const std::function<void(VH)>& fn, bool solid_only) const {
+    if (dt.number_of_vertices() < 2) return;
+    if (dt.dimension() < 2) {
+      for (const auto& [a, b] : Boundary()) {
+        if (a == v && b != v) fn(b);
+        if (b == v && a != v) fn(a);
+      }
+      return;
+    }
+    auto fc = dt.incident_faces(v), done = fc;
+    do {
+      const int i = fc->index(v);
+      const FH n = fc->neighbor(DT::cw(i));  // across the edge (v, vertex ccw(i))
+      if (!solid_only || !dt.is_ghost(fc) || !dt.is_ghost(n)) fn(fc->vertex(DT::ccw(i)));
+    } while (++fc != done);
+  }
+
+  static Point Normalised(const Vec3d& d, const char* what, std::size_t index) {
+    detail::CheckFinite(d.data(), 3, what, index);
+    const double n = d.norm();
+    if (!(n > 0.0)) {
+      throw std::invalid_argument(std::string(what) + ": sample " + std::to_string(index) +
+                                  " has a zero direction");
+    }
+    return ToPoint(d / n);
+  }
+
+  VH InsertOne(SampleId id, const Point& p, FH hint, std::vector<DuplicateMerge>* merges) {
+    const std::size_t before = dt.number_of_vertices();
+    const VH v = dt.insert(p, hint);
+    if (v == VH()) throw std::invalid_argument("SphereDelaunay::insert: direction is not usable");
+    if (dt.number_of_vertices() == before) {
+      // Equal, or closer than CGAL's on-sphere resolution: merged into the existing vertex.
+      ids.addAlias(id, v->info());
+      if (merges) merges->push_back({id, v->info()});
+      return v;
+    }
+    v->info() = id;
+    ids.addOwner(id, v);
+    return v;
+  }
+};
+
+SphereDelaunay::SphereDelaunay() : impl_(std::make_unique<Impl>()) {}
+SphereDelaunay::~SphereDelaunay() = default;
+SphereDelaunay::SphereDelaunay(SphereDelaunay&&) noexcept = default;
+SphereDelaunay& SphereDelaunay::operator=(SphereDelaunay&&) noexcept = default;
+
+SampleId SphereDelaunay::insert(SampleId id, const Vec3d& position) {
+  const Point p = Impl::Normalised(position, "SphereDelaunay::insert", 0);
+  if (impl_->ids.has(id) || id == kNoSample) {
+    throw std::invalid_argument("SphereDelaunay::insert: sample id " + std::to_string(id) +
+                                " is already used (or reserved)");
+  }
+  impl_->modified();
+  return impl_->InsertOne(id, p, FH(), nullptr)->info();
+}
+
+std::vector<DuplicateMerge> SphereDelaunay::insert(std::span<const SphereSample> samples) {
+  std::unordered_set<SampleId> seen;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    (void)Impl::Normalised(samples[i].position, "SphereDelaunay::insert", i);
+    if (samples[i].id == kNoSample || impl_->ids.has(samples[i].id) ||
+        !seen.insert(samples[i].id).second) {
+      throw std::invalid_argument("SphereDelaunay::insert: sample " + std::to_string(i) +
+                                  " has id " + std::to_string(samples[i].id) +
+                                  ", already used (or reserved)");
+    }
+  }
+  impl_->modified();
+  std::vector<Point> pts;
+  pts.reserve(samples.size());
+  for (const auto& s : samples) pts.push_back(Impl::Normalised(s.position, "", 0));
+  // Exact duplicates inside the batch: the first in input order owns the position.
+  std::vector<std::size_t> order(samples.size());
+  std::iota(order.begin(), order.end(), std::size_t{0});
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
+    return CGAL::compare_xyz(pts[a], pts[b]) == CGAL::SMALLER;
+  });
+  std::vector<std::size_t> unique;
+  std::vector<DuplicateMerge> merges;
+  for (std::size_t k = 0; k < order.size();) {
+    std::size_t e = k + 1;
+    while (e < order.size() && pts[order[e]] == pts[order[k]]) ++e;
+    unique.push_back(order[k]);
+    for (std::size_t j = k + 1; j < e; ++j) merges.push_back({samples[order[j]].id, kNoSample});
+    k = e;
+  }
+  using Pmap = CGAL::Pointer_property_map<Point>::const_type;
+  using Traits = CGAL::Spatial_sort_traits_adapter_3<K, Pmap>;
+  CGAL::spatial_sort(unique.begin(), unique.end(),
+                     Traits(CGAL::make_property_map(std::as_const(pts))));
+  FH hint;
+  std::unordered_map<std::size_t, SampleId> owner_of_index;
+  for (std::size_t idx : unique) {
+    const VH v = impl_->InsertOne(samples[idx].id, pts[idx], hint, &merges);
+    hint = v->face();
+    owner_of_index[idx] = v->info();
+  }
+  std::size_t m = 0;
+  for (std::size_t k = 0; k < order.size();) {
+    std::size_t e = k + 1;
+    while (e < order.size() && pts[order[e]] == pts[order[k]]) ++e;
+    const SampleId owner = owner_of_index[order[k]];
+    for (std::size_t j = k + 1; j < e; ++j, ++m) {
+      merges[m].vertex = owner;
+      impl_->ids.addAlias(merges[m].alias, owner);
+    }
+    k = e;
+  }
+  std::sort(merges.begin(), merges.end(),
+            [](const DuplicateMerge& a, const DuplicateMerge& b) { return a.alias < b.alias; });
+  return merges;
+}
+
+void SphereDelaunay::remove(SampleId id) {
+  const VH v = impl_->ids.vertex(id, "SphereDelaunay::remove");
+  impl_->modified();
+  const SampleId heir = impl_->ids.drop(id);
+  if (heir == kNoSample) {
+    impl_->dt.remove(v);
+  } else {
+    v->info() = heir;
+  }
+}
+
+std::vector<SampleId> SphereDelaunay::collapse(SampleId u, SampleId v) {
+  const SampleId ou = impl_->ids.ownerOf(u, "SphereDelaunay::collapse (u)");
+  const SampleId ov = impl_->ids.ownerOf(v, "SphereDelaunay::collapse (v)");
+  const auto nb = neighbours(ou);
+  if (ou == ov || !std::binary_search(nb.begin(), nb.end(), ov)) {
+    throw std::invalid_argument("SphereDelaunay::collapse: samples " + std::to_string(u) + " and " +
+                                std::to_string(v) + " are not Delaunay neighbours");
+  }
+  std::vector<SampleId> removed{u};
+  if (u != ou) removed.push_back(ou);
+  if (const auto* al = impl_->ids.aliasesOf(ou)) {
+    for (SampleId a : *al) {
+      if (a != u) removed.push_back(a);
+    }
+  }
+  const VH vu = impl_->ids.vertex(ou, "SphereDelaunay::collapse");
+  impl_->modified();
+  for (SampleId id : removed) (void)impl_->ids.drop(id);
+  impl_->dt.remove(vu);
+  return removed;
+}
+
+std::size_t SphereDelaunay::sampleCount() const {
+  return impl_->ids.sampleCount();
+}
+std::size_t SphereDelaunay::vertexCount() const {
+  return impl_->dt.number_of_vertices();
+}
+bool SphereDelaunay::contains(SampleId id) const {
+  return impl_->ids.has(id);
+}
+Vec3d SphereDelaunay::position(SampleId id) const {
+  return ToVec(impl_->ids.vertex(id, "SphereDelaunay::position")->point());
+}
+SampleId SphereDelaunay::vertexOf(SampleId id) const {
+  return impl_->ids.ownerOf(id, "SphereDelaunay::vertexOf");
+}
+std::vector<DuplicateMerge> SphereDelaunay::duplicates() const {
+  return impl_->ids.merges();
+}
+int SphereDelaunay::dimension() const {
+  // CGAL counts -2 (empty), -1 (one vertex), 0 (two), 1 (one circle), 2.
+  const int d = impl_->dt.dimension();
+  return d <= -1 ? d + 1 : (d == 0 ? 1 : d);
+}
+
+std::vector<SampleId> SphereDelaunay::neighbours(SampleId id) const {
+  const VH v = impl_->ids.vertex(id, "SphereDelaunay::neighbours");
+  std::vector<SampleId> out;
+  impl_->ForNeighbours(
+      v, [&](VH n) { out.push_back(n->info()); }, true);
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+std::vector<Edge> SphereDelaunay::edges() const {
+  std::vector<Edge> out;
+  const auto& dt = impl_->dt;
+  if (dt.dimension() < 2) {
+    if (dt.number_of_vertices() >= 2) {
+      for (const auto& [a, b] : impl_->Boundary()) {
+        out.push_back({std::min(a->info(), b->info()), std::max(a->info(), b->info())});
+      }
+    }
+  } else {
+    for (auto e = dt.solid_edges_begin(); e != dt.solid_edges_end(); ++e) {
+      const SampleId a = e->first->vertex(DT::ccw(e->second))->info();
+      const SampleId b = e->first->vertex(DT::cw(e->second))->info();
+      out.push_back({std::min(a, b), std::max(a, b)});
+    }
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+std::vector<Triangle> SphereDelaunay::triangles() const {
+  std::vector<Triangle> out;
+  const auto& dt = impl_->dt;
+  if (dt.dimension() < 2) return out;
+  std::unordered_map<const void*, std::int64_t> index;
+  for (auto f = dt.solid_faces_begin(); f != dt.solid_faces_end(); ++f) {
+    index[&*f] = static_cast<std::int64_t>(out.size());
+    Triangle t;
+    for (int i = 0; i < 3; ++i) t.ids[static_cast<std::size_t>(i)] = f->vertex(i)->info();
+    out.push_back(t);
+  }
+  std::size_t k = 0;
+  for (auto f = dt.solid_faces_begin(); f != dt.solid_faces_end(); ++f, ++k) {
+    for (int i = 0; i < 3; ++i) {
+      const FH n = f->neighbor(i);
+      out[k].neighbours[static_cast<std::size_t>(i)] = dt.is_ghost(n) ? -1 : index.at(&*n);
+    }
+  }
+  return out;
+}
+
+Location SphereDelaunay::locate(const Vec3d& q) const {
+  std::uint64_t rng = 0x9E3779B97F4A7C15ull;
+  const FH start = impl_->dt.dimension() == 2 ? impl_->SolidStart() : FH();
+  return impl_->Locate(ToPoint(q), start, rng, nullptr, nullptr);
+}
+
+std::vector<SampleId> SphereDelaunay::nearest(const Vec3d& q, std::size_t k) const {
+  if (impl_->dt.number_of_vertices() == 0) return {};
+  const Location loc = locate(q);
+  const VH start = impl_->ids.vertex(loc.ids[0], "SphereDelaunay::nearest");
+  const Point pn = ToPoint(q.normalized());
+  return detail::NearestOnGraph(
+      start, k, [&](VH v) { return CGAL::squared_distance(v->point(), pn); },
+      [&](VH v, const auto& fn) { impl_->ForNeighbours(v, fn, false); },
+      [](VH v) { return v->info(); });
+}
+
+bool SphereDelaunay::isValid() const {
+  return impl_->dt.is_valid();
+}
+
+SphereLocator::SphereLocator(const SphereDelaunay& space) : space_(&space) {}
+
+Location SphereLocator::locate(const Vec3d& q) {
+  const auto& impl = *space_->impl_;
+  FH start;
+  if (impl.dt.dimension() == 2) {
+    if (hint_ != nullptr && epoch_ == impl.epoch) {
+      start = Tds::Face_range::s_iterator_to(
+          *const_cast<Tds::Face*>(static_cast<const Tds::Face*>(hint_)));
+    } else {
+      start = impl.SolidStart();
+    }
+  }
+  FH last;
+  Location loc = impl.Locate(ToPoint(q), start, rng_, &last, &steps_);
+  hint_ = last == FH() ? nullptr : &*last;
+  epoch_ = impl.epoch;
+  return loc;
+}
+
+}  // namespace soi::nav

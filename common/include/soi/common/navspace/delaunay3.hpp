@@ -1,9 +1,11 @@
-// Delaunay triangulation of the capture plane (sea of images: one sample per image viewpoint).
+// Delaunay tetrahedralisation of spacetime (spacetime tetrahedra: camera parameter(s) x time,
+// one sample per video frame).
 //
-// Built on CGAL's Delaunay_triangulation_2 with exact predicates (the CGAL types stay behind the
-// pimpl). Exact grids (every quadruple co-circular), collinear and duplicate input are normal
-// here: duplicates are merged (see DuplicateMerge), an all-collinear set is a degenerate space in
-// which queries interpolate along the segment chain.
+// Built on CGAL's Delaunay_triangulation_3 with exact predicates (the CGAL types stay behind the
+// pimpl). Synchronised cameras put frames on exact time planes (coplanar quintuples everywhere),
+// which is normal here. Duplicates are merged (see DuplicateMerge). A coplanar or collinear set
+// is a degenerate space: queries interpolate on its triangles or segments (nearest point, found
+// by a scan over them), flagged `degenerate`.
 //
 // Thread-safety: modifications (insert, remove, collapse) need exclusive access. Const member
 // functions may run concurrently with each other, and so may Locators, one per thread, while no
@@ -59,16 +61,16 @@ class Delaunay3 {
   SampleId vertexOf(SampleId id) const;            // id owning the vertex of `id`
   std::vector<DuplicateMerge> duplicates() const;  // every alias, sorted by alias id
 
-  // -1 empty, 0 one position, 1 all collinear, 2 otherwise.
+  // -1 empty, 0 one position, 1 all collinear, 2 all coplanar, 3 otherwise.
   int dimension() const;
-  bool degenerate() const { return dimension() < 2; }
+  bool degenerate() const { return dimension() < 3; }
 
   // Delaunay neighbours of a sample's vertex (the owning ids), sorted ascending.
   std::vector<SampleId> neighbours(SampleId id) const;
-  std::vector<Edge> edges() const;          // sorted
-  std::vector<Triangle> triangles() const;  // finite triangles (empty when degenerate)
+  std::vector<Edge> edges() const;              // sorted
+  std::vector<Tetrahedron> tetrahedra() const;  // finite tetrahedra (empty when degenerate)
 
-  // Locates `q`, walking from a fixed hull face (no hint); see Locator3 for coherent queries.
+  // Locates `q`, walking from a fixed hull cell (no hint); see Locator3 for coherent queries.
   Location locate(const geom::Vec3d& q) const;
   // The k samples nearest to q (vertex owners, nearest first, ties by id).
   std::vector<SampleId> nearest(const geom::Vec3d& q, std::size_t k) const;
@@ -83,7 +85,7 @@ class Delaunay3 {
   std::unique_ptr<Impl> impl_;
 };
 
-// Point location that walks from the triangle found by the previous query (viewer motion is
+// Point location that walks from the tetrahedron found by the previous query (viewer motion is
 // coherent, so most walks are a step or two). One per viewer; bound to one thread at a time.
 // The Delaunay3 must outlive the locator and stay at its address; a modification of it only
 // makes the next query start afresh.
@@ -91,12 +93,12 @@ class Locator3 {
  public:
   explicit Locator3(const Delaunay3& space);
   Location locate(const geom::Vec3d& q);
-  // Triangles visited by the walks so far (a measure of coherence).
+  // Tetrahedra visited by the walks so far (a measure of coherence).
   std::uint64_t stepsWalked() const { return steps_; }
 
  private:
   const Delaunay3* space_;
-  const void* hint_ = nullptr;  // the last face, valid while epoch_ matches the space's
+  const void* hint_ = nullptr;  // the last cell, valid while epoch_ matches the space's
   std::uint64_t epoch_ = 0;
   std::uint64_t rng_ = 0x9E3779B97F4A7C15ull;
   std::uint64_t steps_ = 0;

@@ -1,9 +1,18 @@
-// Delaunay triangulation of the capture plane (sea of images: one sample per image viewpoint).
+// Delaunay triangulation of view directions on the unit sphere (VDTM: one sample per camera
+// direction around an object).
 //
-// Built on CGAL's Delaunay_triangulation_2 with exact predicates (the CGAL types stay behind the
-// pimpl). Exact grids (every quadruple co-circular), collinear and duplicate input are normal
-// here: duplicates are merged (see DuplicateMerge), an all-collinear set is a degenerate space in
-// which queries interpolate along the segment chain.
+// Built on CGAL's Delaunay_triangulation_on_sphere_2 with exact predicates (the CGAL types stay
+// behind the pimpl). Directions of any non-zero length are accepted and stored normalised;
+// directions closer than CGAL's on-sphere resolution (about 1e-7 of the radius apart) merge like
+// duplicates (see DuplicateMerge). Cameras circling an object at one height put every sample on
+// one circle (co-circular everywhere): with nothing off that circle the space is degenerate
+// (dimension 1) and queries interpolate along its arcs. When the directions leave part of the
+// sphere uncovered (objects on a floor), queries there are clamped to the nearest boundary arc.
+//
+// Weights: a query direction q inside triangle (a, b, c) gets the barycentric coordinates of the
+// gnomonic projection of q onto the triangle's plane, i.e. w_a : w_b : w_c =
+// det(q, b, c) : det(a, q, c) : det(a, b, q), normalised. On an arc (a, b) the same formula with
+// the third weight 0. Clamp distances are angles in radians.
 //
 // Thread-safety: modifications (insert, remove, collapse) need exclusive access. Const member
 // functions may run concurrently with each other, and so may Locators, one per thread, while no
@@ -59,7 +68,7 @@ class SphereDelaunay {
   SampleId vertexOf(SampleId id) const;            // id owning the vertex of `id`
   std::vector<DuplicateMerge> duplicates() const;  // every alias, sorted by alias id
 
-  // -1 empty, 0 one position, 1 all collinear, 2 otherwise.
+  // -1 empty, 0 one direction, 1 two directions or all on one circle, 2 otherwise.
   int dimension() const;
   bool degenerate() const { return dimension() < 2; }
 
@@ -68,7 +77,7 @@ class SphereDelaunay {
   std::vector<Edge> edges() const;          // sorted
   std::vector<Triangle> triangles() const;  // finite triangles (empty when degenerate)
 
-  // Locates `q`, walking from a fixed hull face (no hint); see SphereLocator for coherent queries.
+  // Locates `q`, walking from a fixed triangle (no hint); see SphereLocator for coherent queries.
   Location locate(const geom::Vec3d& q) const;
   // The k samples nearest to q (vertex owners, nearest first, ties by id).
   std::vector<SampleId> nearest(const geom::Vec3d& q, std::size_t k) const;
