@@ -1,0 +1,123 @@
+#include "soi/common/scene/stages.hpp"
+
+#include <array>
+
+namespace soi::scene {
+namespace {
+
+constexpr std::array<std::string_view, static_cast<std::size_t>(Stage::kCount)> kNames = {
+    "capture",
+    "calibration",
+    "tracking",
+    "bundle adjustment",
+    "error model",
+    "fiducial planning",
+    "proxy registration",
+    "compression",
+    "prefetch",
+    "reconstruction",
+    "globalized features",
+    "VDGM/VDTM object close-ups",
+    "spacetime tetrahedra",
+};
+
+constexpr auto kAll = [] {
+  std::array<Stage, static_cast<std::size_t>(Stage::kCount)> all{};
+  for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Stage>(i);
+  return all;
+}();
+
+StageDecision Decide(Stage stage, const Capabilities& caps) {
+  auto run = [&](std::string why) { return StageDecision{stage, true, std::move(why)}; };
+  auto skip = [&](std::string why) { return StageDecision{stage, false, std::move(why)}; };
+  const bool tags = caps.fiducials != FiducialKind::kNone;
+  switch (stage) {
+    case Stage::kCapture: return run("every scene is captured");
+    case Stage::kCalibration: return run("every camera is calibrated");
+    case Stage::kTracking:
+      return tags ? run("the scene has fiducials to track") : skip("scene has no fiducials");
+    case Stage::kBundleAdjustment:
+      return tags ? run("fiducial observations constrain the poses")
+                  : skip("scene has no fiducials to adjust");
+    case Stage::kErrorModel:
+      return tags ? run("error bounds come from fiducial observations")
+                  : skip("scene has no fiducials to bound errors with");
+    case Stage::kFiducialPlanning:
+      return tags ? run("the scene uses fiducials") : skip("scene uses no fiducials");
+    case Stage::kProxyRegistration:
+      return caps.has_proxy ? run("the scene has a proxy") : skip("scene has no proxy");
+    case Stage::kCompression: return run("captured images are always compressed");
+    case Stage::kPrefetch: return run("walkthroughs stream from the compressed tree");
+    case Stage::kReconstruction: return run("novel views are always reconstructed");
+    case Stage::kGlobalizedFeatures:
+      return caps.dynamic
+                 ? skip("scene is dynamic; spacetime correspondences replace globalized features")
+                 : run("static scene");
+    case Stage::kObjectCloseUps:
+      return caps.close_up_objects ? run("the scene has close-up objects")
+                                   : skip("scene has no close-up objects");
+    case Stage::kSpacetimeTetrahedra:
+      return caps.dynamic ? run("scene is dynamic") : skip("scene is static");
+    case Stage::kCount: break;
+  }
+  return skip("unknown stage");
+}
+
+}  // namespace
+
+std::string_view StageName(Stage stage) {
+  const auto i = static_cast<std::size_t>(stage);
+  return i < kNames.size() ? kNames[i] : std::string_view("unknown stage");
+}
+
+std::optional<Stage> StageFromName(std::string_view name) {
+  for (std::size_t i = 0; i < kNames.size(); ++i) {
+    if (kNames[i] == name) return static_cast<Stage>(i);
+  }
+  return std::nullopt;
+}
+
+std::span<const Stage> AllStages() {
+  return kAll;
+}
+
+std::string StageDecision::ToString() const {
+  return std::string(StageName(stage)) + (run ? ": runs (" + reason + ")" : ": skipped, " + reason);
+}
+
+bool StagePlan::Runs(Stage stage) const {
+  for (const auto& d : decisions) {
+    if (d.stage == stage) return d.run;
+  }
+  return false;
+}
+
+std::vector<Stage> StagePlan::Running() const {
+  std::vector<Stage> out;
+  for (const auto& d : decisions) {
+    if (d.run) out.push_back(d.stage);
+  }
+  return out;
+}
+
+std::vector<StageDecision> StagePlan::Skipped() const {
+  std::vector<StageDecision> out;
+  for (const auto& d : decisions) {
+    if (!d.run) out.push_back(d);
+  }
+  return out;
+}
+
+std::string StagePlan::ToString() const {
+  std::string out;
+  for (const auto& d : decisions) out += d.ToString() + "\n";
+  return out;
+}
+
+StagePlan PlanStages(const Capabilities& caps, std::span<const Stage> stages) {
+  StagePlan plan;
+  for (Stage s : stages) plan.decisions.push_back(Decide(s, caps));
+  return plan;
+}
+
+}  // namespace soi::scene
