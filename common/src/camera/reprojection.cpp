@@ -1,5 +1,7 @@
 #include "soi/common/camera/reprojection.hpp"
 
+#include <Eigen/Geometry>
+#include <Eigen/LU>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -120,9 +122,11 @@ Eigen::Vector3d TargetView::Direction(double u, double v) const {
 
 bool MapPixel(const CameraModel& source, const TargetView& view, const Eigen::Vector2d& out_px,
               Eigen::Vector2d* source_px) {
+  // A point 1000 km out: exact for central models, and for the non-central one the direction
+  // as seen from any point of the mirror (parallax below 1e-8 rad).
   const Eigen::Vector3d dir = view.Direction(out_px.x(), out_px.y());
   Eigen::Vector2d px;
-  if (!source.Project(dir, &px)) return false;
+  if (!source.Project(dir * 1e6, &px)) return false;
   if (!(px.x() >= 0 && px.y() >= 0 && px.x() <= source.width() - 1 &&
         px.y() <= source.height() - 1)) {
     return false;

@@ -3,8 +3,9 @@
 //
 // Output views are defined in the source camera's frame (z up). A view maps each output pixel
 // to a ray direction; the source pixel is where the source model projects that direction. For
-// the non-central model this uses the direction alone, as if seen from the mirror focus: it
-// assumes the scene is far compared to the mirror size (millimetres of parallax).
+// the non-central model this uses the direction alone (the source projects a point 1000 km
+// along it): it assumes the scene is far compared to the mirror size, i.e. it ignores the
+// millimetres of parallax between the mirror points that see the same direction.
 // Value types; a TargetView is immutable and safe to share between threads.
 #pragma once
 
