@@ -67,8 +67,15 @@ TEST(ManualClock, LockstepWakesSleepersInDeadlineOrder) {
   for (std::size_t woken = 1; woken <= 3; ++woken) {
     const auto next = clock.AdvanceToNextDeadline();
     ASSERT_TRUE(next.has_value());
-    // Wait until the woken thread has left before jumping to the next deadline.
-    while (clock.sleepers() > 3 - woken) std::this_thread::yield();
+    // Wait until the woken thread has recorded itself before jumping to the next deadline.
+    for (;;) {
+      {
+        std::lock_guard lock(mu);
+        if (order.size() >= woken) break;
+      }
+      std::this_thread::yield();
+    }
+    EXPECT_EQ(clock.sleepers(), 3 - woken);
   }
   for (auto& t : threads) t.join();
   EXPECT_EQ(order, (std::vector<std::int64_t>{100, 200, 300}));
