@@ -102,6 +102,7 @@ Result<std::unique_ptr<DatasetReader>> DatasetReader::Open(const std::filesystem
 
   // Issues in index order: parse issues, missing frames in the middle, then the tail.
   r->issues_ = std::move(scan.issues);
+  r->entries_.reserve(scan.entries.size());
   for (IndexEntry& e : scan.entries) {
     if (!bytes_present(e)) {
       Issue is;
@@ -224,15 +225,16 @@ Result<RepairReport> RepairDataset(const std::filesystem::path& dir, const Progr
   SOI_ASSIGN_OR_RETURN(rep.before, CheckDataset(dir, progress));
   SOI_ASSIGN_OR_RETURN(auto reader, DatasetReader::Open(dir));
   const uint64_t cut = rep.before.torn_tail_offset;
+  for (const Issue& is : rep.before.issues) {
+    // Whole records dropped because their frames never became durable.
+    if (is.kind == IssueKind::kTornTail && is.field == "frame bytes") ++rep.records_trimmed;
+  }
 
   // What stays: good records before the cut.
   uint32_t last_segment = 0;
   std::map<uint32_t, uint64_t> seg_end;
   for (const IndexEntry& e : reader->entries()) {
-    if (e.index_offset >= cut) {
-      ++rep.records_trimmed;
-      continue;
-    }
+    if (e.index_offset >= cut) continue;
     last_segment = std::max(last_segment, e.record.segment_id);
     uint64_t& end = seg_end[e.record.segment_id];
     end = std::max(end, e.record.segment_offset + e.record.frame_length);
@@ -240,11 +242,12 @@ Result<RepairReport> RepairDataset(const std::filesystem::path& dir, const Progr
 
   const std::filesystem::path index_path = dir / kIndexFileName;
   SOI_ASSIGN_OR_RETURN(io::UniqueFd index, io::Open(index_path, O_WRONLY));
+  // Only what changed is synced: repair of a clean dataset writes nothing.
   if (cut < rep.before.index_size) {
     SOI_RETURN_IF_ERROR(io::Truncate(index.get(), cut, index_path));
     rep.index_bytes_trimmed = rep.before.index_size - cut;
+    SOI_RETURN_IF_ERROR(io::DataSync(index.get(), index_path));
   }
-  SOI_RETURN_IF_ERROR(io::DataSync(index.get(), index_path));
 
   // The last segment keeps only referenced bytes; later segments hold nothing committed.
   const std::filesystem::path seg_path = dir / SegmentFileName(last_segment);
@@ -255,8 +258,8 @@ Result<RepairReport> RepairDataset(const std::filesystem::path& dir, const Progr
     if (size > keep) {
       SOI_RETURN_IF_ERROR(io::Truncate(seg.get(), keep, seg_path));
       rep.segment_bytes_trimmed += size - keep;
+      SOI_RETURN_IF_ERROR(io::DataSync(seg.get(), seg_path));
     }
-    SOI_RETURN_IF_ERROR(io::DataSync(seg.get(), seg_path));
   }
   std::error_code ec;
   for (const auto& entry : std::filesystem::directory_iterator(dir, ec)) {
@@ -272,7 +275,7 @@ Result<RepairReport> RepairDataset(const std::filesystem::path& dir, const Progr
   }
   if (ec) return IoError("listing " + dir.string() + ": " + ec.message());
   std::sort(rep.segments_removed.begin(), rep.segments_removed.end());
-  SOI_RETURN_IF_ERROR(io::SyncDirectory(dir));
+  if (!rep.segments_removed.empty()) SOI_RETURN_IF_ERROR(io::SyncDirectory(dir));
   return rep;
 }
 

@@ -324,6 +324,10 @@ Result<FrameRecord> DecodePayload(std::span<const uint8_t> payload) {
                       std::to_string(expected) + " bytes, payload_length is " +
                       std::to_string(payload.size()));
   }
+  // Reserved bytes are zero in version 1, so a later version can give them a meaning.
+  if (Get<uint16_t>(p + kOffReserved16) != 0 || Get<uint32_t>(p + kOffReserved32) != 0) {
+    return ParseError("reserved (payload bytes 434-439) is not zero");
+  }
   if (r.segment_offset > UINT64_MAX - r.frame_length) {
     return ParseError("segment_offset " + std::to_string(r.segment_offset) +
                       " plus frame_length overflows");
@@ -332,6 +336,9 @@ Result<FrameRecord> DecodePayload(std::span<const uint8_t> payload) {
   for (size_t i = 0; i < count; ++i) {
     FiducialDetection& d = r.detections[i];
     const uint8_t* q = p + kFixedPayloadSize + i * kDetectionSize;
+    if (Get<uint16_t>(q + kDetReserved) != 0) {
+      return ParseError("detections[" + std::to_string(i) + "].reserved is not zero");
+    }
     d.family_id = Get<uint16_t>(q + kDetFamily);
     d.tag_id = Get<uint32_t>(q + kDetTagId);
     std::memcpy(d.corners.data(), q + kDetCorners, sizeof(d.corners));
@@ -358,6 +365,9 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
   SOI_RETURN_IF_ERROR(CheckIndexFileHeader(bytes));
   IndexScan scan;
   scan.index_size = bytes.size();
+  // An upper bound from the smallest record size, so entries never reallocate.
+  scan.entries.reserve((bytes.size() - kIndexFileHeaderSize) /
+                       (kRecordHeaderSize + kFixedPayloadSize + kRecordTrailerSize));
   const uint8_t* base = bytes.data();
   const size_t n = bytes.size();
   size_t pos = kIndexFileHeaderSize;
@@ -439,6 +449,11 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
           is.message += "; damaged byte " + std::to_string(pos + at) + " in field " + is.field;
         }
         scan.issues.push_back(std::move(is));
+      } else if (h.flags != 0) {
+        is.field = "header_flags";
+        is.message = "record " + std::to_string(record_number) + " at byte " + std::to_string(pos) +
+                     ": header_flags " + std::to_string(h.flags) + " set, version 1 defines none";
+        scan.issues.push_back(std::move(is));
       } else if (h.version != kRecordVersion) {
         is.field = "record_version";
         is.message = "record " + std::to_string(record_number) + " at byte " + std::to_string(pos) +
@@ -448,7 +463,9 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
       } else {
         auto rec_or = DecodePayload(rec.subspan(kRecordHeaderSize, h.payload_length));
         if (!rec_or.ok()) {
-          is.field = "detection_count";
+          // Decode messages start with the field they are about.
+          const std::string& m = rec_or.status().message();
+          is.field = m.substr(0, m.find(' '));
           is.message = "record " + std::to_string(record_number) + " at byte " +
                        std::to_string(pos) + ": " + rec_or.status().message();
           scan.issues.push_back(std::move(is));

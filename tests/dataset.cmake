@@ -1,0 +1,16 @@
+# The capture dataset format (common/src/dataset).
+soi_gtest(dataset_unit_tests LABEL unit
+  SOURCES unit/dataset_format_test.cpp unit/dataset_io_test.cpp
+  LIBS soi::dataset)
+soi_gtest(dataset_stability_tests LABEL stability
+  SOURCES stability/dataset_crash_test.cpp
+  LIBS soi::dataset
+  TIMEOUT 120)
+target_include_directories(dataset_stability_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit)
+soi_fuzzer(dataset_index_fuzzer
+  SOURCES fuzz/dataset_index_fuzzer.cpp
+  LIBS soi::dataset
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/dataset_index_fuzzer)
+soi_benchmark(dataset_bench
+  SOURCES bench/dataset_bench.cpp
+  LIBS soi::dataset)
