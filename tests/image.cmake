@@ -3,6 +3,9 @@ soi_gtest(image_unit_tests LABEL unit
   SOURCES unit/image_image_test.cpp unit/image_jpeg_test.cpp unit/image_png_test.cpp
           unit/image_metrics_test.cpp
   LIBS soi::image)
+# The unit tests check that every fuzz seed file is valid input.
+target_compile_definitions(image_unit_tests PRIVATE
+  SOI_IMAGE_CORPUS_DIR="${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus")
 soi_gtest(image_stability_tests LABEL stability
   SOURCES stability/image_metrics_stability_test.cpp
   LIBS soi::image)

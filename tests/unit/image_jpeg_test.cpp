@@ -277,3 +277,26 @@ TEST(JpegTest, DecodesRealPhotographsFromSharedTestData) {
 
 }  // namespace
 }  // namespace soi::image
+
+namespace soi::image {
+namespace {
+
+TEST(JpegTest, SeedCorpusFilesAllDecode) {
+  const std::filesystem::path corpus =
+      std::filesystem::path(SOI_IMAGE_CORPUS_DIR) / "image_jpeg_fuzzer";
+  auto decoder = JpegDecoder::Create();
+  ASSERT_TRUE(decoder.ok());
+  int count = 0;
+  for (const auto& e : std::filesystem::directory_iterator(corpus)) {
+    std::ifstream in(e.path(), std::ios::binary);
+    const std::vector<std::uint8_t> bytes((std::istreambuf_iterator<char>(in)),
+                                          std::istreambuf_iterator<char>());
+    auto img = decoder->Decode(bytes);
+    ASSERT_TRUE(img.ok()) << e.path() << ": " << img.status().ToString();
+    ++count;
+  }
+  EXPECT_GE(count, 5);
+}
+
+}  // namespace
+}  // namespace soi::image

@@ -260,3 +260,38 @@ TEST(PngTest, RejectsUnsupportedInputs) {
 
 }  // namespace
 }  // namespace soi::image
+
+namespace soi::image {
+namespace {
+
+// The fuzz seed corpora are valid files of every kind the readers normalise (interlaced,
+// palette with tRNS, 16-bit, alpha, progressive JPEG): each must decode.
+TEST(PngTest, SeedCorpusFilesAllDecode) {
+  const std::filesystem::path corpus =
+      std::filesystem::path(SOI_IMAGE_CORPUS_DIR) / "image_png_fuzzer";
+  int count = 0;
+  for (const auto& e : std::filesystem::directory_iterator(corpus)) {
+    auto img = ReadPng(e.path());
+    ASSERT_TRUE(img.ok()) << img.status().ToString();
+    if (e.path().filename() == "gray_alpha_adam7_9x9.png") {
+      EXPECT_EQ(img->format(), PixelFormat::kGray8);
+      EXPECT_EQ(img->width(), 9);
+      // Samples were i * 5 for i over (gray, alpha) pairs: gray of pixel (x, y) is
+      // (2 * (9 y + x)) * 5 mod 256.
+      for (int y = 0; y < 9; ++y) {
+        for (int x = 0; x < 9; ++x) EXPECT_EQ(img->row(y)[x], (2 * (9 * y + x) * 5) % 256);
+      }
+    }
+    if (e.path().filename() == "palette2_trns_4x4.png") {
+      EXPECT_EQ(img->format(), PixelFormat::kRgb8);
+      // First byte 0x1B = indices 0, 1, 2, 3: red, green, blue, grey.
+      const std::uint8_t expect[12] = {255, 0, 0, 0, 255, 0, 0, 0, 255, 128, 128, 128};
+      for (int i = 0; i < 12; ++i) EXPECT_EQ(img->row(0)[i], expect[i]) << i;
+    }
+    ++count;
+  }
+  EXPECT_GE(count, 5);
+}
+
+}  // namespace
+}  // namespace soi::image
