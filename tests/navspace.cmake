@@ -3,6 +3,7 @@
 # once and shared by the unit and stability suites.
 add_library(navspace_test_checks STATIC unit/navspace_exact_checks.cpp)
 target_link_libraries(navspace_test_checks PUBLIC soi::navspace PRIVATE CGAL::CGAL)
+target_include_directories(navspace_test_checks PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 soi_project_target(navspace_test_checks)
 set_source_files_properties(unit/navspace_exact_checks.cpp
   PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)

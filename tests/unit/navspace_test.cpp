@@ -241,3 +241,37 @@ TEST(SphereDelaunayTest, BasicsNearestAndLocate) {
 
 }  // namespace
 }  // namespace soi::nav
+
+namespace soi::nav {
+namespace {
+
+// The exact checkers must reject wrong answers, or the suites built on them prove nothing.
+TEST(NavspaceCheckers, RejectWrongLocations) {
+  Delaunay2 dt;
+  (void)dt.insert(RandomPlane(500, 12));
+  const testing::Checker2 check(dt);
+  const Vec2d q(5.0, 5.0);
+  const Location good = dt.locate(q);
+  ASSERT_EQ(check.check(q, good), "");
+  Location bad = good;
+  bad.ids[0] = (good.ids[0] + 1) % 500;  // another triangle's vertex
+  EXPECT_NE(check.check(q, bad), "");
+  bad = good;
+  std::swap(bad.weights[0], bad.weights[1]);
+  EXPECT_NE(check.check(q, bad), "");
+  bad = good;
+  bad.kind = LocateKind::kOnEdge;
+  EXPECT_NE(check.check(q, bad), "");
+  bad = good;
+  bad.weights[0] += 1e-9;
+  EXPECT_NE(check.check(q, bad), "");
+  const Vec2d out(-5.0, 5.0);
+  Location clamped = dt.locate(out);
+  ASSERT_EQ(check.check(out, clamped), "");
+  clamped.clamp_distance *= 1.01;
+  EXPECT_NE(check.check(out, clamped), "");
+  EXPECT_NE(check.check(out, good), "");  // an in-hull answer for an outside query
+}
+
+}  // namespace
+}  // namespace soi::nav
