@@ -259,6 +259,17 @@ TEST(CameraStability, ReflectionSolverReportsIterationsAndFailure) {
   ASSERT_TRUE(sol.ok);
   EXPECT_LE(sol.iterations, 10);
   EXPECT_NEAR(M::ReflectionResidual(sol.rho, R, Z, h, d), 0.0, 1e-17);
+  // Newton converges quadratically over the whole field, including above the focus plane
+  // (the non-central rim ray rises a few degrees): a handful of iterations, never bisection.
+  int worst_iterations = 0;
+  for (double elev = -89.9; elev < 3.5; elev += 0.05) {
+    const double e = elev * M_PI / 180;
+    const ReflectionSolution s =
+        M::SolveReflection(5 * std::cos(e), -5 * std::sin(e), h, d, h, ReflectionSolverOptions());
+    ASSERT_TRUE(s.ok) << elev;
+    worst_iterations = std::max(worst_iterations, s.iterations);
+  }
+  EXPECT_LE(worst_iterations, 6);
   // 11 degrees above the horizon: the root lies beyond the rim (the rim ray rises ~4 degrees).
   EXPECT_FALSE(M::SolveReflection(1e4, -2000, h, d, h, ReflectionSolverOptions()).ok);
 }

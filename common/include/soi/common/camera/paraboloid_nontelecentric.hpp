@@ -110,11 +110,16 @@ struct ParaboloidNonTelecentricModel {
       } else {
         hi = x;
       }
-      double xn = x - g / gp;
-      if (!(xn > lo && xn < hi)) xn = 0.5 * (lo + hi);
-      const bool small_step = std::abs(xn - x) <= opt.relative_tolerance * xn;
+      const double step = g / gp;
+      // Converged: test before the bracket, since the last step may land on a bracket end.
+      if (std::abs(step) <= opt.relative_tolerance * x) {
+        x -= step;
+        break;
+      }
+      double xn = x - step;
+      if (!(xn >= lo && xn <= hi)) xn = 0.5 * (lo + hi);  // Newton left the bracket: bisect
       x = xn;
-      if (small_step || hi - lo <= opt.relative_tolerance * hi) break;
+      if (hi - lo <= opt.relative_tolerance * hi) break;
     }
     eval(x, &gp);
     sol.rho = x;
