@@ -1,10 +1,12 @@
 #include "soi/common/image/metrics.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 namespace soi::image {
@@ -49,84 +51,117 @@ void SumSquaredDiff(ConstImageView a, ConstImageView b, ConstImageView mask, int
     const T* pa = a.row_as<T>(y);
     const T* pb = b.row_as<T>(y);
     const std::uint8_t* pm = mask.empty() ? nullptr : mask.row(y);
-    std::array<double, 3> row_sum{};
+    // Exact integer sums for 8-bit samples (a row of 2^16 RGB pixels stays far below 2^63).
+    using Acc = std::conditional_t<std::is_integral_v<T>, std::int64_t, double>;
+    std::array<Acc, 3> row_sum{};
     std::int64_t row_pixels = 0;
     for (int x = 0; x < a.width; ++x) {
       if (pm != nullptr && pm[x] == 0) continue;
       ++row_pixels;
       for (int c = 0; c < channels; ++c) {
-        const double d = static_cast<double>(pa[x * channels + c]) - pb[x * channels + c];
+        const Acc d =
+            static_cast<Acc>(pa[x * channels + c]) - static_cast<Acc>(pb[x * channels + c]);
         row_sum[c] += d * d;
       }
     }
-    for (int c = 0; c < channels; ++c) (*sums)[c] += row_sum[c];
+    for (int c = 0; c < channels; ++c) (*sums)[c] += static_cast<double>(row_sum[c]);
     *pixels += row_pixels;
   }
 }
 
-// One plane of float samples (luma or a single channel), shifted by -offset.
-cv::Mat PlaneOf(ConstImageView v, SsimChannels mode, int channel, double offset) {
-  const cv::Mat src = v.AsMat();
-  cv::Mat f;
-  const double scale = 1.0;
-  if (Channels(v.format) == 1) {
-    src.convertTo(f, CV_32F, scale, -offset);
-    return f;
-  }
-  if (mode == SsimChannels::kLuma) {
-    cv::Mat rgb;
-    src.convertTo(rgb, CV_32FC3);
+// Writes one row of the plane SSIM works on (luma or one channel), as float shifted by -offset.
+template <typename T>
+void PlaneRow(const T* src, int width, int channels, SsimChannels mode, int channel, float offset,
+              float* dst) {
+  if (channels == 1) {
+    for (int x = 0; x < width; ++x) dst[x] = static_cast<float>(src[x]) - offset;
+  } else if (mode == SsimChannels::kLuma) {
     // Rec. 601 luma without the rounding rgb2gray applies.
-    cv::transform(rgb, f, cv::Matx13f(0.299F, 0.587F, 0.114F));
-    f -= offset;
-    return f;
+    for (int x = 0; x < width; ++x) {
+      const T* p = src + 3 * x;
+      dst[x] = 0.299F * static_cast<float>(p[0]) + 0.587F * static_cast<float>(p[1]) +
+               0.114F * static_cast<float>(p[2]) - offset;
+    }
+  } else {
+    for (int x = 0; x < width; ++x) dst[x] = static_cast<float>(src[3 * x + channel]) - offset;
   }
-  cv::Mat ch;
-  cv::extractChannel(src, ch, channel);
-  ch.convertTo(f, CV_32F, scale, -offset);
-  return f;
 }
 
-// Mean SSIM of two planes over the centres where `valid` (CV_8U, or empty) is set.
-double MeanSsim(const cv::Mat& x, const cv::Mat& y, const cv::Mat& valid, const SsimOptions& o,
-                double peak, double offset, std::int64_t* windows) {
+void PlaneRowOf(ConstImageView v, int y, SsimChannels mode, int channel, float offset, float* dst) {
+  if (IsFloat(v.format)) {
+    PlaneRow(v.row_as<float>(y), v.width, Channels(v.format), mode, channel, offset, dst);
+  } else {
+    PlaneRow(v.row(y), v.width, Channels(v.format), mode, channel, offset, dst);
+  }
+}
+
+// Mean SSIM of one plane of a and b over the centres where `valid` (CV_8U, or empty) is set.
+// Works in horizontal strips so the seven float buffers stay small and in cache instead of
+// seven full-frame planes allocated (and page-faulted in) per call.
+double MeanSsim(ConstImageView a, ConstImageView b, SsimChannels mode, int channel,
+                const cv::Mat& valid, const SsimOptions& o, double peak, double offset,
+                std::int64_t* windows) {
+  const int r = o.window / 2;
+  const int width = a.width;
+  const int strip = 64;  // window centres per strip
+  const int rows_in = strip + 2 * r;
+  cv::Mat x(rows_in, width, CV_32F), y(rows_in, width, CV_32F);
+  cv::Mat xx(rows_in, width, CV_32F), yy(rows_in, width, CV_32F), xy(rows_in, width, CV_32F);
+  cv::Mat mu_x, mu_y, s_xx, s_yy, s_xy;
   const cv::Size k(o.window, o.window);
-  cv::Mat mu_x, mu_y, xx, yy, xy;
-  // OpenCV's separable Gaussian with these arguments is the paper's normalised 2-D window.
-  cv::GaussianBlur(x, mu_x, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
-  cv::GaussianBlur(y, mu_y, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
-  cv::GaussianBlur(x.mul(x), xx, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
-  cv::GaussianBlur(y.mul(y), yy, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
-  cv::GaussianBlur(x.mul(y), xy, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
   const double c1 = (o.k1 * peak) * (o.k1 * peak);
   const double c2 = (o.k2 * peak) * (o.k2 * peak);
-  const int r = o.window / 2;
+  const float off = static_cast<float>(offset);
   double sum = 0.0;
   std::int64_t count = 0;
-  // Only centres whose window lies inside the image, so the border rule never matters.
-  for (int row = r; row < x.rows - r; ++row) {
-    const float* mx = mu_x.ptr<float>(row);
-    const float* my = mu_y.ptr<float>(row);
-    const float* sxx = xx.ptr<float>(row);
-    const float* syy = yy.ptr<float>(row);
-    const float* sxy = xy.ptr<float>(row);
-    const std::uint8_t* m = valid.empty() ? nullptr : valid.ptr<std::uint8_t>(row);
-    double row_sum = 0.0;
-    for (int col = r; col < x.cols - r; ++col) {
-      if (m != nullptr && m[col] == 0) continue;
-      // Variances from the shifted samples; the means are shifted back for the luminance term.
-      const double ux = mx[col];
-      const double uy = my[col];
-      const double vx = sxx[col] - ux * ux;
-      const double vy = syy[col] - uy * uy;
-      const double cxy = sxy[col] - ux * uy;
-      const double tx = ux + offset;
-      const double ty = uy + offset;
-      row_sum +=
-          ((2.0 * tx * ty + c1) * (2.0 * cxy + c2)) / ((tx * tx + ty * ty + c1) * (vx + vy + c2));
-      ++count;
+  for (int c0 = r; c0 < a.height - r; c0 += strip) {
+    const int c1_row = std::min(c0 + strip, a.height - r);  // one past the last centre
+    const int in0 = c0 - r;
+    const int n_in = c1_row - c0 + 2 * r;
+    const cv::Range rows(0, n_in);
+    for (int i = 0; i < n_in; ++i) {
+      PlaneRowOf(a, in0 + i, mode, channel, off, x.ptr<float>(i));
+      PlaneRowOf(b, in0 + i, mode, channel, off, y.ptr<float>(i));
     }
-    sum += row_sum;
+    const cv::Mat xs = x.rowRange(rows), ys = y.rowRange(rows);
+    cv::Mat xxs = xx.rowRange(rows), yys = yy.rowRange(rows), xys = xy.rowRange(rows);
+    cv::multiply(xs, xs, xxs);
+    cv::multiply(ys, ys, yys);
+    cv::multiply(xs, ys, xys);
+    // OpenCV's separable Gaussian with these arguments is the paper's normalised 2-D window.
+    // Only centres whose window lies inside the strip are read, so the border rule never
+    // matters.
+    cv::GaussianBlur(xs, mu_x, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
+    cv::GaussianBlur(ys, mu_y, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
+    cv::GaussianBlur(xxs, s_xx, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
+    cv::GaussianBlur(yys, s_yy, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
+    cv::GaussianBlur(xys, s_xy, k, o.sigma, o.sigma, cv::BORDER_REFLECT);
+    for (int row = c0; row < c1_row; ++row) {
+      const int i = row - in0;
+      const float* mx = mu_x.ptr<float>(i);
+      const float* my = mu_y.ptr<float>(i);
+      const float* sxx = s_xx.ptr<float>(i);
+      const float* syy = s_yy.ptr<float>(i);
+      const float* sxy = s_xy.ptr<float>(i);
+      const std::uint8_t* m = valid.empty() ? nullptr : valid.ptr<std::uint8_t>(row);
+      double row_sum = 0.0;
+      for (int col = r; col < width - r; ++col) {
+        if (m != nullptr && m[col] == 0) continue;
+        // Variances from the shifted samples; the means are shifted back for the luminance
+        // term.
+        const double ux = mx[col];
+        const double uy = my[col];
+        const double vx = sxx[col] - ux * ux;
+        const double vy = syy[col] - uy * uy;
+        const double cxy = sxy[col] - ux * uy;
+        const double tx = ux + offset;
+        const double ty = uy + offset;
+        row_sum +=
+            ((2.0 * tx * ty + c1) * (2.0 * cxy + c2)) / ((tx * tx + ty * ty + c1) * (vx + vy + c2));
+        ++count;
+      }
+      sum += row_sum;
+    }
   }
   *windows = count;
   return count > 0 ? sum / static_cast<double>(count) : 0.0;
@@ -191,10 +226,9 @@ Result<SsimResult> ComputeSsim(ConstImageView a, ConstImageView b, const SsimOpt
   const bool per_channel = options.channels == SsimChannels::kPerChannel && Channels(a.format) == 3;
   result.channels = per_channel ? 3 : 1;
   double total = 0.0;
+  const SsimChannels mode = per_channel ? SsimChannels::kPerChannel : SsimChannels::kLuma;
   for (int c = 0; c < result.channels; ++c) {
-    const cv::Mat x = PlaneOf(a, options.channels, c, offset);
-    const cv::Mat y = PlaneOf(b, options.channels, c, offset);
-    result.channel_ssim[c] = MeanSsim(x, y, valid, options, peak, offset, &result.windows);
+    result.channel_ssim[c] = MeanSsim(a, b, mode, c, valid, options, peak, offset, &result.windows);
     total += result.channel_ssim[c];
   }
   if (result.windows == 0) {
