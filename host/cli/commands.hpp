@@ -1,0 +1,22 @@
+// Command groups of the `soi` executable. Each group adds its subcommands to the app; a command
+// that fails throws CLI::RuntimeError with one of the exit codes below after printing why.
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+namespace soi::cli {
+
+// Exit codes shared by every command (docs/dataset-format.md lists them for `soi dataset`).
+enum ExitCode : int {
+  kExitOk = 0,
+  kExitUsage = 2,        // bad command line
+  kExitCannotOpen = 3,   // missing path, unreadable or unsupported files, I/O errors
+  kExitTornTail = 4,     // `dataset check`: a torn tail was found and not trimmed
+  kExitCorrupt = 5,      // `dataset check`/`extract`: corrupt records or frames
+  kExitOutputError = 6,  // `dataset extract`: the output could not be written
+};
+
+// `soi dataset info|check|extract`.
+void RegisterDatasetCommands(CLI::App& app);
+
+}  // namespace soi::cli

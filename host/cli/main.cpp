@@ -1,0 +1,21 @@
+// soi: the host suite's command line. Command groups register themselves here; each runs from
+// its CLI11 callback and reports failure with an exit code (commands.hpp).
+#include <CLI/CLI.hpp>
+
+#include "commands.hpp"
+
+int main(int argc, char** argv) {
+  CLI::App app{"soi: Sea of Images host tools (capture datasets, calibration, rendering)"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "soi 0.1.0");
+  soi::cli::RegisterDatasetCommands(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::RuntimeError& e) {
+    return e.get_exit_code();  // the command has printed why
+  } catch (const CLI::ParseError& e) {
+    const int rc = app.exit(e);
+    return rc == 0 ? soi::cli::kExitOk : soi::cli::kExitUsage;
+  }
+  return soi::cli::kExitOk;
+}
