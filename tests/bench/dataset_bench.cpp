@@ -52,15 +52,15 @@ FrameRecord Record(uint64_t n) {
   return r;
 }
 
-void SetRates(benchmark::State& state, double baseline) {
+// `secs`: wall time of the timed loop, measured by the benchmark itself.
+void SetRates(benchmark::State& state, double baseline, double secs) {
   const double bytes = static_cast<double>(state.iterations()) * kBatch * kFrameBytes;
   state.SetBytesProcessed(static_cast<int64_t>(bytes));
   state.counters["frames_per_s"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * kBatch, benchmark::Counter::kIsRate);
   if (baseline > 0) {
-    // MB/s of this run over MB/s of the baseline; computed from the wall time of the loop.
-    state.counters["vs_plain_write"] = benchmark::Counter(
-        bytes / baseline, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+    // MB/s of this run over MB/s of the plain write() baseline.
+    state.counters["vs_plain_write"] = bytes / secs / baseline;
   }
 }
 
@@ -72,8 +72,9 @@ void PlainWrite(benchmark::State& state, bool sync_each) {
     state.SkipWithError("cannot open the baseline file");
     return;
   }
-  const auto start = std::chrono::steady_clock::now();
+  double secs = 0;
   for (auto _ : state) {
+    const auto t0 = std::chrono::steady_clock::now();
     for (const auto& f : Frames()) {
       if (::write(fd, f.data(), f.size()) != static_cast<ssize_t>(f.size())) {
         state.SkipWithError("write failed");
@@ -81,18 +82,17 @@ void PlainWrite(benchmark::State& state, bool sync_each) {
       }
       if (sync_each) ::fdatasync(fd);
     }
+    secs += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     state.PauseTiming();
     if (::ftruncate(fd, 0) != 0 || ::lseek(fd, 0, SEEK_SET) != 0) state.SkipWithError("reset");
     state.ResumeTiming();
   }
-  const double secs =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ::close(fd);
   std::filesystem::remove_all(dir);
   if (!sync_each) {
     g_plain_write_rate = static_cast<double>(state.iterations()) * kBatch * kFrameBytes / secs;
   }
-  SetRates(state, sync_each ? g_plain_write_rate : 0);
+  SetRates(state, sync_each ? g_plain_write_rate : 0, secs);
 }
 
 void BM_PlainWrite(benchmark::State& state) {
@@ -110,6 +110,7 @@ void Append(benchmark::State& state, uint32_t every_frames, int every_ms) {
   opt.durability.every_frames = every_frames;
   opt.durability.every_interval = std::chrono::milliseconds(every_ms);
   uint64_t n = 0;
+  double secs = 0;
   for (auto _ : state) {
     state.PauseTiming();
     std::filesystem::remove_all(dir);
@@ -119,16 +120,18 @@ void Append(benchmark::State& state, uint32_t every_frames, int every_ms) {
       break;
     }
     state.ResumeTiming();
+    const auto t0 = std::chrono::steady_clock::now();
     for (const auto& f : Frames()) {
       if (!(*w)->Append(Record(n++), f).ok()) state.SkipWithError("append failed");
     }
     if (!(*w)->Commit().ok()) state.SkipWithError("commit failed");
+    secs += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
     state.PauseTiming();
     w->reset();
     state.ResumeTiming();
   }
   std::filesystem::remove_all(dir);
-  SetRates(state, g_plain_write_rate);
+  SetRates(state, g_plain_write_rate, secs);
 }
 
 void BM_AppendCommitEveryFrame(benchmark::State& state) {
@@ -166,6 +169,7 @@ void BM_CrcPass(benchmark::State& state) {
 
 void BM_IndexScan(benchmark::State& state) {
   const auto bytes = IndexImage(20000);
+  const auto start = std::chrono::steady_clock::now();
   for (auto _ : state) {
     auto scan = ParseIndex(bytes);
     if (!scan.ok() || scan->entries.size() != 20000) state.SkipWithError("scan failed");
@@ -176,8 +180,9 @@ void BM_IndexScan(benchmark::State& state) {
   state.counters["records_per_s"] = benchmark::Counter(
       static_cast<double>(state.iterations()) * 20000, benchmark::Counter::kIsRate);
   if (g_crc_rate > 0) {
-    state.counters["vs_crc_pass"] = benchmark::Counter(
-        total / g_crc_rate, benchmark::Counter::kIsRate | benchmark::Counter::kInvert);
+    const double secs =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    state.counters["vs_crc_pass"] = total / secs / g_crc_rate;  // scan speed / bare CRC speed
   }
 }
 
