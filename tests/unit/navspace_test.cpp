@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <random>
 #include <set>
+#include <thread>
 
 #include "navspace_exact_checks.hpp"
 #include "soi/common/navspace/delaunay2.hpp"
@@ -271,6 +272,72 @@ TEST(NavspaceCheckers, RejectWrongLocations) {
   clamped.clamp_distance *= 1.01;
   EXPECT_NE(check.check(out, clamped), "");
   EXPECT_NE(check.check(out, good), "");  // an in-hull answer for an outside query
+}
+
+}  // namespace
+}  // namespace soi::nav
+
+namespace soi::nav {
+namespace {
+
+// Viewers query one space concurrently, each with its own locator, and get what one thread gets.
+TEST(NavspaceThreads, LocatorsPerThreadAgreeWithSequentialLocation) {
+  Delaunay2 dt;
+  (void)dt.insert(RandomPlane(5000, 13));
+  std::vector<Vec2d> queries;
+  std::mt19937_64 rng(14);
+  std::uniform_real_distribution<double> u(-1.0, 11.0);
+  for (int i = 0; i < 4000; ++i) queries.emplace_back(u(rng), u(rng));
+  std::vector<Location> expected;
+  for (const auto& q : queries) expected.push_back(dt.locate(q));
+  std::vector<std::vector<Location>> got(3);
+  std::vector<std::thread> threads;
+  for (std::size_t t = 0; t < got.size(); ++t) {
+    threads.emplace_back([&, t] {
+      Locator2 loc(dt);
+      for (const auto& q : queries) got[t].push_back(loc.locate(q));
+    });
+  }
+  for (auto& th : threads) th.join();
+  for (const auto& g : got) {
+    ASSERT_EQ(g.size(), expected.size());
+    for (std::size_t i = 0; i < g.size(); ++i) {
+      ASSERT_EQ(g[i].kind, expected[i].kind) << i;
+      for (int k = 0; k < g[i].size; ++k) {
+        const auto id = g[i].ids[static_cast<std::size_t>(k)];
+        EXPECT_NEAR(g[i].weights[static_cast<std::size_t>(k)], expected[i].weightOf(id), 1e-12);
+      }
+    }
+  }
+}
+
+TEST(NavspaceSequences, SphereAndSpacetimeInsertRemoveStayDelaunay) {
+  std::mt19937_64 rng(15);
+  std::normal_distribution<double> g;
+  SphereDelaunay sphere;
+  Delaunay3 st;
+  std::vector<SampleId> live;
+  SampleId next = 0;
+  for (int round = 0; round < 4; ++round) {
+    for (int i = 0; i < 120; ++i) {
+      // Half on a ring and on time planes: co-circular / coplanar subsets.
+      const double a = g(rng);
+      const Vec3d d = i % 2 ? Vec3d(g(rng), g(rng), g(rng)) : Vec3d(std::cos(a), std::sin(a), 0.2);
+      sphere.insert(next, d);
+      st.insert(next, Vec3d(std::round(4 * g(rng)), std::round(4 * g(rng)), i % 3));
+      live.push_back(next++);
+    }
+    std::shuffle(live.begin(), live.end(), rng);
+    for (int i = 0; i < 60; ++i) {
+      sphere.remove(live.back());
+      st.remove(live.back());
+      live.pop_back();
+    }
+    ASSERT_TRUE(sphere.isValid()) << round;
+    ASSERT_EQ(testing::CheckEmptyCaps(sphere), "") << round;
+    ASSERT_TRUE(st.isValid()) << round;
+    ASSERT_EQ(testing::CheckEmptySpheres(st), "") << round;
+  }
 }
 
 }  // namespace

@@ -81,7 +81,7 @@ struct Delaunay2::Impl {
     return f->neighbor(f->index(dt.infinite_vertex()));
   }
 
-  // Interpolation on segment [a, b] at parameter t; `on` says q lies on it exactly.
+  // Interpolation on segment [a, b] at parameter t; exact_a / exact_b: q is that endpoint.
   static void SegmentLocation(Location& loc, VH a, VH b, double t, bool exact_a, bool exact_b) {
     loc.ids[0] = a->info();
     loc.ids[1] = b->info();
