@@ -9,7 +9,7 @@
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (size > (64u << 10)) return 0;  // the size guard itself is tested in the unit tests
   const std::string_view text(reinterpret_cast<const char*>(data), size);
-  auto scene = soi::scene::ParseScene(text, "fuzz.yaml");
+  auto scene = soi::scene::ParseScene(text, "fuzz.yaml", /*allow_external_files=*/false);
   if (!scene.ok()) return 0;
   const soi::scene::FloorPlan plan(*scene);
   (void)plan.IsWalkable({1, 1});

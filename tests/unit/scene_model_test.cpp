@@ -286,3 +286,28 @@ TEST(SceneFloor, ExplicitWalkableRegionWithHole) {
 
 }  // namespace
 }  // namespace soi::scene
+
+namespace soi::scene {
+namespace {
+
+TEST(SceneLoad, MeshFromObjFileRelativeToScene) {
+  const auto s = LoadScene(kDir + "mesh_file.yaml");
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  const Object& step = s->objects[0];
+  EXPECT_EQ(step.vertices.size(), 5u);
+  ASSERT_EQ(step.faces.size(), 3u) << "the quad is fanned into two triangles";
+  EXPECT_EQ(step.faces[0], (std::array<int, 3>{3, 2, 1}));
+  EXPECT_EQ(step.faces[2], (std::array<int, 3>{0, 1, 4}));
+
+  const std::string text = ReadText(kDir + "mesh_file.yaml");
+  const auto untrusted = ParseScene(text, kDir + "mesh_file.yaml", false);
+  EXPECT_THAT(untrusted.status().message(),
+              HasSubstr("mesh_file.yaml:11:58: objects[0].file: mesh files are not read"));
+  std::string missing = text;
+  missing.replace(missing.find("step.obj"), 8, "none.obj");
+  EXPECT_THAT(ParseScene(missing, kDir + "mesh_file.yaml").status().message(),
+              HasSubstr("objects[0].file: " + kDir + "meshes/none.obj: no such mesh file"));
+}
+
+}  // namespace
+}  // namespace soi::scene

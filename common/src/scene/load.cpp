@@ -1,6 +1,7 @@
 // Scene file parser: YAML -> Scene, every field located (docs/scene-format.md).
 #include <fmt/format.h>
 
+#include <charconv>
 #include <cmath>
 #include <fstream>
 #include <sstream>
@@ -17,6 +18,8 @@ constexpr double kDeg = M_PI / 180.0;
 
 // Bounds on list sizes so that hostile files cannot make the loader allocate without limit.
 constexpr std::size_t kMaxItems = 100000;
+
+Status ReadObj(const std::filesystem::path& path, Object& o);
 
 Vec3d Vec3(const Node& parent, std::string_view key, const NumberSpec& spec) {
   const auto v = parent.Numbers(key, spec, 3);
@@ -175,11 +178,11 @@ Fiducial ReadFiducial(const Node& n) {
   return f;
 }
 
-Object ReadObject(const Node& n, std::size_t index) {
+Object ReadObject(const Node& n, std::size_t index, const std::filesystem::path* base_dir) {
   Object o;
   o.name = fmt::format("object{}", index);
   if (!n.ExpectMap({"name", "shape", "position", "yaw", "quaternion", "size", "radius", "height",
-                    "vertices", "faces", "material", "close_up", "obstacle"})) {
+                    "vertices", "faces", "file", "material", "close_up", "obstacle"})) {
     return o;
   }
   o.name = n.String("name", o.name);
@@ -197,18 +200,33 @@ Object ReadObject(const Node& n, std::size_t index) {
   switch (o.shape) {
     case Shape::kBox:
       o.size = Vec3(n, "size", NumberSpec::Positive("metres"));
-      forbid({"radius", "height", "vertices", "faces"});
+      forbid({"radius", "height", "vertices", "faces", "file"});
       break;
     case Shape::kCylinder:
       o.radius = n.Number("radius", NumberSpec::Positive("metres"));
       o.height = n.Number("height", NumberSpec::Positive("metres"));
-      forbid({"size", "vertices", "faces"});
+      forbid({"size", "vertices", "faces", "file"});
       break;
     case Shape::kSphere:
       o.radius = n.Number("radius", NumberSpec::Positive("metres"));
-      forbid({"size", "height", "vertices", "faces"});
+      forbid({"size", "height", "vertices", "faces", "file"});
       break;
     case Shape::kMesh: {
+      if (n.Has("file")) {
+        forbid({"size", "radius", "height", "vertices", "faces"});
+        const std::string rel = n.String("file");
+        if (!base_dir) {
+          n["file"].Error("mesh files are not read in this context (inline vertices and faces)");
+        } else if (!rel.empty()) {
+          const std::filesystem::path p = *base_dir / rel;
+          if (p.extension() != ".obj") {
+            n["file"].Error("expected a Wavefront .obj file, got '" + rel + "'");
+          } else if (const Status st = ReadObj(p, o); !st.ok()) {
+            n["file"].Error(st.message());
+          }
+        }
+        break;
+      }
       for (const Node& v :
            n.Required("vertices", "a sequence of [x, y, z]").Elements(3, kMaxItems)) {
         const auto xyz = v.AsNumbers(NumberSpec::Any("metres"), 3);
@@ -274,6 +292,58 @@ Lighting ReadLighting(const Node& n) {
   return l;
 }
 
+// Wavefront OBJ subset: "v x y z" and "f i j k ..." (1-based or negative indices, "i/t/n"
+// forms); polygons are fanned. Other records (vn, vt, o, g, usemtl, s) are ignored.
+Status ReadObj(const std::filesystem::path& path, Object& o) {
+  std::error_code ec;
+  if (!std::filesystem::is_regular_file(path, ec))
+    return NotFound(path.string() + ": no such mesh file");
+  if (std::filesystem::file_size(path, ec) > (64u << 20)) {
+    return InvalidArgument(path.string() + ": mesh file larger than 64 MiB");
+  }
+  std::ifstream in(path);
+  std::string line;
+  int line_no = 0;
+  while (std::getline(in, line)) {
+    ++line_no;
+    std::istringstream ls(line);
+    std::string tag;
+    if (!(ls >> tag) || tag[0] == '#') continue;
+    if (tag == "v") {
+      double x, y, z;
+      if (!(ls >> x >> y >> z)) {
+        return ParseError(fmt::format("{}:{}: expected 'v x y z'", path.string(), line_no));
+      }
+      o.vertices.emplace_back(x, y, z);
+    } else if (tag == "f") {
+      std::vector<int> idx;
+      std::string tok;
+      while (ls >> tok) {
+        int i = 0;
+        const auto [ptr, err] = std::from_chars(tok.data(), tok.data() + tok.size(), i);
+        const int n = static_cast<int>(o.vertices.size());
+        const int resolved = i < 0 ? n + i : i - 1;
+        if (err != std::errc() || (ptr != tok.data() + tok.size() && *ptr != '/') || i == 0 ||
+            resolved < 0 || resolved >= n) {
+          return ParseError(
+              fmt::format("{}:{}: face vertex '{}' is not an index of the {} "
+                          "vertices so far",
+                          path.string(), line_no, tok, n));
+        }
+        idx.push_back(resolved);
+      }
+      if (idx.size() < 3) {
+        return ParseError(
+            fmt::format("{}:{}: a face needs at least 3 vertices", path.string(), line_no));
+      }
+      for (std::size_t k = 1; k + 1 < idx.size(); ++k)
+        o.faces.push_back({idx[0], idx[k], idx[k + 1]});
+    }
+  }
+  if (o.faces.empty()) return ParseError(path.string() + ": no faces");
+  return Status::Ok();
+}
+
 void AppendBox(Proxy& p, const Vec3d& lo, const Vec3d& hi) {
   const int base = static_cast<int>(p.vertices.size());
   for (int i = 0; i < 8; ++i) {
@@ -289,7 +359,9 @@ void AppendBox(Proxy& p, const Vec3d& lo, const Vec3d& hi) {
 
 }  // namespace
 
-Result<Scene> ParseScene(std::string_view text, const std::string& name) {
+Result<Scene> ParseScene(std::string_view text, const std::string& name,
+                         bool allow_external_files) {
+  const std::filesystem::path base_dir = std::filesystem::path(name).parent_path();
   SOI_ASSIGN_OR_RETURN(config::Document doc, config::Document::LoadString(text, name));
   {
     auto version = doc.CheckFormatVersion({kSceneFormatVersion});
@@ -319,7 +391,7 @@ Result<Scene> ParseScene(std::string_view text, const std::string& name) {
   if (root.Has("objects")) {
     std::size_t i = 0;
     for (const Node& o : root["objects"].Elements(0, kMaxItems)) {
-      s.objects.push_back(ReadObject(o, i++));
+      s.objects.push_back(ReadObject(o, i++, allow_external_files ? &base_dir : nullptr));
     }
   }
   if (root.Has("lights")) s.lighting = ReadLighting(root["lights"]);

@@ -183,9 +183,11 @@ struct Scene {
 
 // Reads, parses and validates a scene file. Errors name file, line, column and field.
 Result<Scene> LoadScene(const std::filesystem::path& path);
-// The same from text in memory; `name` stands for the file name in messages and is the base
-// for relative paths.
-Result<Scene> ParseScene(std::string_view text, const std::string& name);
+// The same from text in memory; `name` stands for the file name in messages and its folder is
+// the base of relative mesh paths. With allow_external_files false (untrusted text, the
+// fuzzer) a mesh `file` is an error instead of a read.
+Result<Scene> ParseScene(std::string_view text, const std::string& name,
+                         bool allow_external_files = true);
 
 // Checks what the parser cannot check field by field: polygons simple, counter-clockwise and
 // non-degenerate, names and (family, id) pairs unique, fiducials on a wall or inside a room,
@@ -193,7 +195,8 @@ Result<Scene> ParseScene(std::string_view text, const std::string& name);
 // declared capabilities consistent with the content. kInvalidArgument listing every problem.
 Status ValidateScene(const Scene& scene);
 
-// Floor-plan queries on a scene (2-D, z ignored).
+// Floor-plan queries on a scene (2-D, z ignored). Keeps a pointer to the scene, which must
+// outlive it.
 class FloorPlan {
  public:
   explicit FloorPlan(const Scene& scene);
