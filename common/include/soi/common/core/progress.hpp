@@ -6,6 +6,9 @@
 //   for (...) { ...; progress.Add(); }
 //   progress.Finish();
 //
+// Rate and ETA use the average rate since the reporter started (steady, and exact under a fake
+// clock in tests).
+//
 // Thread-safe: Add and Set may be called from many threads at once; writes to the output are
 // serialised. The clock and the output must outlive the reporter.
 #pragma once
