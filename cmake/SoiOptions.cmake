@@ -12,6 +12,23 @@ if(SOI_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   set(CMAKE_CXX_COMPILER_LAUNCHER ${SOI_CCACHE})
 endif()
 
+# Resolve the fuzz engine here, before any library is declared: under libFuzzer every target of
+# the project is built with coverage instrumentation (fuzzer-no-link) and sanitizers, so the
+# fuzzers see inside the parsers they drive, not just the harness.
+if(SOI_FUZZ_ENGINE STREQUAL "auto")
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    set(SOI_FUZZ_ENGINE_RESOLVED libfuzzer)
+  else()
+    set(SOI_FUZZ_ENGINE_RESOLVED replay)
+  endif()
+else()
+  set(SOI_FUZZ_ENGINE_RESOLVED ${SOI_FUZZ_ENGINE})
+endif()
+if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer")
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 if(SOI_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

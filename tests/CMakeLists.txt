@@ -3,18 +3,9 @@
 # unit/, stability/, bench/ and fuzz/.
 include(GoogleTest)
 
-# Engine for fuzz harnesses: libFuzzer under clang, otherwise a replay driver that runs the seed
-# corpus through the harness as a unit test (so GCC builds still exercise every harness).
-if(SOI_FUZZ_ENGINE STREQUAL "auto")
-  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
-    set(SOI_FUZZ_ENGINE_RESOLVED libfuzzer)
-  else()
-    set(SOI_FUZZ_ENGINE_RESOLVED replay)
-  endif()
-else()
-  set(SOI_FUZZ_ENGINE_RESOLVED ${SOI_FUZZ_ENGINE})
-endif()
-set(SOI_FUZZ_ENGINE_RESOLVED ${SOI_FUZZ_ENGINE_RESOLVED} PARENT_SCOPE)
+# Engine for fuzz harnesses (resolved in cmake/SoiOptions.cmake): libFuzzer under clang,
+# otherwise a replay driver that runs the seed corpus through the harness as a unit test (so
+# GCC builds still exercise every harness).
 set(SOI_FUZZ_SECONDS 60 CACHE STRING "Seconds each libFuzzer harness runs in the fuzz-smoke tests")
 
 set(SOI_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
@@ -78,7 +69,7 @@ function(soi_fuzzer name)
 endfunction()
 
 # SOI_TEST_AREAS narrows the build to some areas (e.g. "camera;navspace") while working on them.
-set(SOI_ALL_TEST_AREAS core geometry image config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults)
+set(SOI_ALL_TEST_AREAS core geometry image config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults sim_render)
 set(SOI_TEST_AREAS "${SOI_ALL_TEST_AREAS}" CACHE STRING "Test areas to declare (tests/<area>.cmake)")
 foreach(area IN LISTS SOI_TEST_AREAS)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)

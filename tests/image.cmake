@@ -20,8 +20,3 @@ soi_fuzzer(image_png_fuzzer
   SOURCES fuzz/image_png_fuzzer.cpp
   LIBS soi::image
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/image_png_fuzzer)
-# Under libFuzzer, instrument the component itself too, so coverage feedback reaches the
-# wrapper code and ASan checks it (soi_fuzzer instruments only the harness).
-if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer")
-  target_compile_options(soi_common_image PRIVATE -fsanitize=fuzzer-no-link,address,undefined)
-endif()
