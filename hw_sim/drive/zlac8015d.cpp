@@ -18,50 +18,41 @@ Zlac8015d::Zlac8015d(DriveParams params) : params_(params) {
   bus_v_ = params_.battery_open_circuit_v;
 }
 
-bool Zlac8015d::Readable(uint16_t a) {
-  using namespace zlac;
-  switch (a) {
-    case kCommOfflineMs:
-    case kClearPosition:
-    case kOperatingMode:
-    case kControlWord:
-    case kAccelTimeLeft:
-    case kAccelTimeRight:
-    case kDecelTimeLeft:
-    case kDecelTimeRight:
-    case kTargetSpeedLeft:
-    case kTargetSpeedRight:
-    case kBusVoltage:
-    case kMotorTemperature:
-    case kFaultLeft:
-    case kFaultRight:
-    case kEncoderLeftHigh:
-    case kEncoderLeftLow:
-    case kEncoderRightHigh:
-    case kEncoderRightLow:
-    case kActualSpeedLeft:
-    case kActualSpeedRight:
-    case kCurrentLeft:
-    case kCurrentRight: return true;
-    default: return false;
+namespace {
+// The drive's register map: every address it answers, and whether it may be written.
+struct RegisterInfo {
+  uint16_t address;
+  bool writable;
+};
+constexpr RegisterInfo kRegisters[] = {
+    {zlac::kCommOfflineMs, true},     {zlac::kClearPosition, true},
+    {zlac::kOperatingMode, true},     {zlac::kControlWord, true},
+    {zlac::kAccelTimeLeft, true},     {zlac::kAccelTimeRight, true},
+    {zlac::kDecelTimeLeft, true},     {zlac::kDecelTimeRight, true},
+    {zlac::kTargetSpeedLeft, true},   {zlac::kTargetSpeedRight, true},
+    {zlac::kBusVoltage, false},       {zlac::kMotorTemperature, false},
+    {zlac::kFaultLeft, false},        {zlac::kFaultRight, false},
+    {zlac::kEncoderLeftHigh, false},  {zlac::kEncoderLeftLow, false},
+    {zlac::kEncoderRightHigh, false}, {zlac::kEncoderRightLow, false},
+    {zlac::kActualSpeedLeft, false},  {zlac::kActualSpeedRight, false},
+    {zlac::kCurrentLeft, false},      {zlac::kCurrentRight, false},
+};
+
+const RegisterInfo* FindRegister(uint16_t a) {
+  for (const RegisterInfo& r : kRegisters) {
+    if (r.address == a) return &r;
   }
+  return nullptr;
+}
+}  // namespace
+
+bool Zlac8015d::Readable(uint16_t a) {
+  return FindRegister(a) != nullptr;
 }
 
 bool Zlac8015d::Writable(uint16_t a) {
-  using namespace zlac;
-  switch (a) {
-    case kCommOfflineMs:
-    case kClearPosition:
-    case kOperatingMode:
-    case kControlWord:
-    case kAccelTimeLeft:
-    case kAccelTimeRight:
-    case kDecelTimeLeft:
-    case kDecelTimeRight:
-    case kTargetSpeedLeft:
-    case kTargetSpeedRight: return true;
-    default: return false;
-  }
+  const RegisterInfo* r = FindRegister(a);
+  return r && r->writable;
 }
 
 ModbusException Zlac8015d::ValidateWrite(uint16_t a, uint16_t v) const {
