@@ -30,3 +30,14 @@ soi_library(hw_sim_faults
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::core)
 add_library(soi::sim_faults ALIAS soi_hw_sim_faults)
+
+# render: the ray-traced camera (Embree 3) and AprilTag drawing from libapriltag's code tables.
+find_package(embree 3 REQUIRED)
+# GLOBAL: the tests link the detector too.
+pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET GLOBAL apriltag)
+soi_library(hw_sim_render
+  SOURCES render/renderer.cpp render/texture.cpp render/tag_pattern.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::camera soi::scene soi::image
+  PRIVATE_LIBS embree PkgConfig::APRILTAG Threads::Threads)
+add_library(soi::sim_render ALIAS soi_hw_sim_render)

@@ -1,0 +1,932 @@
+#include "soi/hw_sim/render/renderer.hpp"
+
+#include <embree3/rtcore.h>
+
+#include <algorithm>
+#include <array>
+#include <atomic>
+#include <cmath>
+#include <deque>
+#include <limits>
+#include <map>
+#include <string>
+#include <thread>
+
+#include "soi/hw_sim/render/tag_pattern.hpp"
+#include "soi/hw_sim/render/texture.hpp"
+
+namespace soi::sim {
+
+using geom::Vec2d;
+using geom::Vec3d;
+
+namespace {
+
+// Tags stand this far in front of their wall so that the wall never wins the depth test.
+constexpr double kTagStandoff = 1e-4;
+// Offset of secondary ray origins from a surface, metres.
+constexpr double kRayEpsilon = 1e-4;
+constexpr int kCylinderSegments = 128;
+constexpr int kSphereRings = 48;
+constexpr int kSphereSegments = 96;
+// Printed tag cells and their backs.
+constexpr double kTagWhite = 0.85;
+constexpr double kTagBlack = 0.03;
+constexpr double kTagBack = 0.7;
+
+enum class UvMode { kPlane, kObjectLocal, kCylinder, kSphere, kTag };
+
+// What the renderer knows about one Embree geometry (index = geomID).
+struct GeometryInfo {
+  SurfaceId id;
+  int material = -1;  // index into Scene::materials; -1 for tags
+  UvMode uv = UvMode::kPlane;
+  Vec3d origin = Vec3d::Zero(), axis_u = Vec3d::UnitX(), axis_v = Vec3d::UnitY();  // kPlane
+  geom::SE3d T_object_world;  // object-local and tag modes
+  bool smooth = false;        // cylinder / sphere: analytic normals
+  bool cull_back = false;     // walls: invisible from behind (shared walls are declared twice)
+  Vec3d front = Vec3d::Zero();
+  int tag = -1;  // index into the tag patterns
+  double tag_size = 0;
+  // Double-precision copies of the triangles, for exact hit distances.
+  std::vector<Vec3d> verts;
+  std::vector<std::array<unsigned, 3>> tris;
+};
+
+struct LightInfo {
+  Vec3d position;
+  Vec3d power;  // colour * intensity (* area for area lights)
+  bool area = false;
+  Vec3d normal = Vec3d::Zero();
+};
+
+void CullBackFilter(const RTCFilterFunctionNArguments* args) {
+  const auto* info = static_cast<const GeometryInfo*>(args->geometryUserPtr);
+  for (unsigned i = 0; i < args->N; ++i) {
+    if (args->valid[i] != -1) continue;
+    const double d = RTCRayN_dir_x(args->ray, args->N, i) * info->front.x() +
+                     RTCRayN_dir_y(args->ray, args->N, i) * info->front.y() +
+                     RTCRayN_dir_z(args->ray, args->N, i) * info->front.z();
+    if (d > 0) args->valid[i] = 0;
+  }
+}
+
+struct DeviceDeleter {
+  void operator()(RTCDeviceTy* d) const { rtcReleaseDevice(d); }
+};
+struct SceneDeleter {
+  void operator()(RTCSceneTy* s) const { rtcReleaseScene(s); }
+};
+
+// Counter-based random numbers: a value depends only on (seed, pixel, sample, stream).
+std::uint64_t SplitMix(std::uint64_t x) {
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+double Uniform(std::uint64_t seed, std::uint64_t pixel, std::uint64_t sample,
+               std::uint64_t stream) {
+  const std::uint64_t h =
+      SplitMix(SplitMix(SplitMix(seed ^ 0x6a09e667f3bcc909ULL) ^ pixel) ^ (sample << 8 | stream));
+  return static_cast<double>(h >> 11) * 0x1.0p-53;
+}
+double Gaussian(std::uint64_t seed, std::uint64_t pixel, std::uint64_t stream) {
+  const double u1 = 1.0 - Uniform(seed, pixel, 0xffffff, stream);  // (0, 1]
+  const double u2 = Uniform(seed, pixel, 0xfffffe, stream);
+  return std::sqrt(-2.0 * std::log(u1)) * std::cos(2 * M_PI * u2);
+}
+
+// Linear [0, 1] -> sRGB 8 bit, tabulated (a pow per channel would dominate the frame time).
+class SrgbTable {
+ public:
+  static constexpr int kSize = 1 << 14;
+  SrgbTable() {
+    for (int i = 0; i < kSize; ++i) {
+      const double c = (i + 0.5) / kSize;
+      const double s = c <= 0.0031308 ? 12.92 * c : 1.055 * std::pow(c, 1 / 2.4) - 0.055;
+      table_[static_cast<std::size_t>(i)] =
+          static_cast<std::uint8_t>(std::clamp(std::lround(s * 255.0), 0L, 255L));
+    }
+  }
+  std::uint8_t operator()(double linear) const {
+    if (!(linear > 0)) return 0;
+    if (linear >= 1) return 255;
+    return table_[static_cast<std::size_t>(linear * kSize)];
+  }
+
+ private:
+  std::array<std::uint8_t, kSize> table_{};
+};
+
+const SrgbTable& Srgb() {
+  static const SrgbTable table;
+  return table;
+}
+
+}  // namespace
+
+const char* SurfaceKindName(SurfaceKind kind) {
+  switch (kind) {
+    case SurfaceKind::kNone: return "none";
+    case SurfaceKind::kWall: return "wall";
+    case SurfaceKind::kFloor: return "floor";
+    case SurfaceKind::kCeiling: return "ceiling";
+    case SurfaceKind::kObject: return "object";
+    case SurfaceKind::kFiducial: return "fiducial";
+  }
+  return "?";
+}
+
+Status RenderOptions::Validate() const {
+  auto bad = [](const std::string& field, const std::string& expected, double v) {
+    return InvalidArgument("RenderOptions." + field + " = " + std::to_string(v) + ": expected " +
+                           expected);
+  };
+  if (samples_per_pixel < 1 || samples_per_pixel > 1024) {
+    return bad("samples_per_pixel", "1..1024", samples_per_pixel);
+  }
+  if (!(gain > 0) || !std::isfinite(gain)) return bad("gain", "a finite value > 0", gain);
+  if (!(shutter > 0) || !std::isfinite(shutter))
+    return bad("shutter", "a finite value > 0", shutter);
+  if (!(read_noise >= 0) || !std::isfinite(read_noise)) {
+    return bad("read_noise", "a finite value >= 0", read_noise);
+  }
+  if (!(shot_noise >= 0) || !std::isfinite(shot_noise)) {
+    return bad("shot_noise", "a finite value >= 0", shot_noise);
+  }
+  if (!(vignetting >= 0 && vignetting <= 10)) return bad("vignetting", "0..10", vignetting);
+  if (threads < 0 || threads > 256) return bad("threads", "0..256 (0 = all cores)", threads);
+  return Status::Ok();
+}
+
+struct SceneRenderer::Impl {
+  scene::Scene scene;
+  std::unique_ptr<RTCDeviceTy, DeviceDeleter> device;
+  std::unique_ptr<RTCSceneTy, SceneDeleter> rtc;
+  std::deque<GeometryInfo> geoms;  // deque: stable addresses for Embree's user pointers
+  std::vector<TagPattern> tags;
+  std::vector<LightInfo> lights;
+  Vec3d ambient = Vec3d::Zero();
+  std::size_t triangles = 0;
+  std::string error;  // the last Embree error, if any
+
+  void AddMesh(GeometryInfo info) {
+    RTCGeometry g = rtcNewGeometry(device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
+    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
+        g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), info.verts.size()));
+    auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
+        g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), info.tris.size()));
+    for (std::size_t i = 0; i < info.verts.size(); ++i) {
+      for (int k = 0; k < 3; ++k)
+        vb[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(info.verts[i][k]);
+    }
+    for (std::size_t i = 0; i < info.tris.size(); ++i) {
+      for (int k = 0; k < 3; ++k)
+        ib[3 * i + static_cast<std::size_t>(k)] = info.tris[i][static_cast<std::size_t>(k)];
+    }
+    triangles += info.tris.size();
+    geoms.push_back(std::move(info));
+    GeometryInfo& stored = geoms.back();
+    rtcSetGeometryUserData(g, &stored);
+    if (stored.cull_back) rtcSetGeometryIntersectFilterFunction(g, CullBackFilter);
+    rtcCommitGeometry(g);
+    const unsigned id = rtcAttachGeometry(rtc.get(), g);
+    rtcReleaseGeometry(g);
+    if (id != geoms.size() - 1) error = "Embree geometry ids are not sequential";
+  }
+
+  // Ray query with the exact (double precision) distance to the triangle that was hit.
+  bool Intersect(const Vec3d& o, const Vec3d& d, double tnear, double tfar, SurfaceHit* hit,
+                 const GeometryInfo** info_out) const;
+  void Finish(unsigned geom_id, unsigned prim_id, float tfar, const Vec3d& o, const Vec3d& d,
+              SurfaceHit* hit) const;
+  bool Occluded(const Vec3d& o, const Vec3d& d, double tfar) const;
+  // Up to 8 coherent rays at once (Embree packets): hits and, when `color` is set, shading.
+  void TracePacket(int count, const Vec3d* o, const Vec3d* d, const bool* valid,
+                   const RenderOptions& opt, SurfaceHit* hits, bool* hit_any, Vec3d* color) const;
+  Vec3d Albedo(const GeometryInfo& info, const SurfaceHit& hit, const Vec3d& dir) const;
+  Vec3d Shade(const Vec3d& dir, const SurfaceHit& hit, const GeometryInfo& info, bool allow_mirror,
+              const RenderOptions& opt) const;
+};
+
+bool SceneRenderer::Impl::Intersect(const Vec3d& o, const Vec3d& d, double tnear, double tfar,
+                                    SurfaceHit* hit, const GeometryInfo** info_out) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRayHit rh;
+  rh.ray.org_x = static_cast<float>(o.x());
+  rh.ray.org_y = static_cast<float>(o.y());
+  rh.ray.org_z = static_cast<float>(o.z());
+  rh.ray.dir_x = static_cast<float>(d.x());
+  rh.ray.dir_y = static_cast<float>(d.y());
+  rh.ray.dir_z = static_cast<float>(d.z());
+  rh.ray.tnear = static_cast<float>(tnear);
+  rh.ray.tfar = static_cast<float>(tfar);
+  rh.ray.time = 0;
+  rh.ray.mask = 0xffffffffu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  rtcIntersect1(rtc.get(), &ctx, &rh);
+  if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
+  Finish(rh.hit.geomID, rh.hit.primID, rh.ray.tfar, o, d, hit);
+  *info_out = &geoms[rh.hit.geomID];
+  return true;
+}
+
+void SceneRenderer::Impl::Finish(unsigned geom_id, unsigned prim_id, float tfar, const Vec3d& o,
+                                 const Vec3d& d, SurfaceHit* hit) const {
+  const GeometryInfo& info = geoms[geom_id];
+  const auto& tri = info.tris[prim_id];
+  const Vec3d& v0 = info.verts[tri[0]];
+  Vec3d n = (info.verts[tri[1]] - v0).cross(info.verts[tri[2]] - v0);
+  double t = tfar;
+  const double denom = n.dot(d);
+  // Float ray casting finds the triangle; the distance comes from the double-precision plane.
+  if (std::abs(denom) > 1e-12 * n.norm()) t = n.dot(v0 - o) / denom;
+  hit->id = info.id;
+  hit->distance = t;
+  hit->point = o + t * d;
+  n.normalize();
+  if (info.smooth) {
+    // Shading normal of the true round shape, not of the facet that was hit.
+    const Vec3d local = info.T_object_world * hit->point;
+    const Vec3d facet = info.T_object_world.rotate(n);
+    Vec3d nl = facet;
+    if (info.uv == UvMode::kSphere) {
+      nl = local;
+    } else if (std::abs(facet.z()) < 0.5) {
+      nl = Vec3d(local.x(), local.y(), 0);  // cylinder side; the caps keep the facet normal
+    }
+    n = info.T_object_world.inverse().rotate(nl.normalized());
+  }
+  if (n.dot(d) > 0) n = -n;
+  hit->normal = n;
+  // Surface coordinates for the texture.
+  switch (info.uv) {
+    case UvMode::kPlane: {
+      const Vec3d r = hit->point - info.origin;
+      hit->uv = Vec2d(r.dot(info.axis_u), r.dot(info.axis_v));
+      break;
+    }
+    case UvMode::kObjectLocal: {
+      // Project along the dominant axis of the object-frame normal.
+      const Vec3d p = info.T_object_world * hit->point;
+      const Vec3d ln = info.T_object_world.rotate(n).cwiseAbs();
+      if (ln.z() >= ln.x() && ln.z() >= ln.y()) {
+        hit->uv = Vec2d(p.x(), p.y());
+      } else if (ln.x() >= ln.y()) {
+        hit->uv = Vec2d(p.y(), p.z());
+      } else {
+        hit->uv = Vec2d(p.x(), p.z());
+      }
+      break;
+    }
+    case UvMode::kCylinder: {
+      const Vec3d p = info.T_object_world * hit->point;
+      const double r = std::hypot(p.x(), p.y());
+      const Vec3d ln = info.T_object_world.rotate(n);
+      hit->uv =
+          std::abs(ln.z()) > 0.5 ? Vec2d(p.x(), p.y()) : Vec2d(std::atan2(p.y(), p.x()) * r, p.z());
+      break;
+    }
+    case UvMode::kSphere: {
+      const Vec3d p = info.T_object_world * hit->point;
+      const double r = p.norm();
+      hit->uv =
+          Vec2d(std::atan2(p.y(), p.x()) * r, std::asin(std::clamp(p.z() / r, -1.0, 1.0)) * r);
+      break;
+    }
+    case UvMode::kTag: {
+      const Vec3d p = info.T_object_world * hit->point;
+      hit->uv = Vec2d(p.x(), p.y());
+      break;
+    }
+  }
+}
+
+bool SceneRenderer::Impl::Occluded(const Vec3d& o, const Vec3d& d, double tfar) const {
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  RTCRay ray;
+  ray.org_x = static_cast<float>(o.x());
+  ray.org_y = static_cast<float>(o.y());
+  ray.org_z = static_cast<float>(o.z());
+  ray.dir_x = static_cast<float>(d.x());
+  ray.dir_y = static_cast<float>(d.y());
+  ray.dir_z = static_cast<float>(d.z());
+  ray.tnear = 0;
+  ray.tfar = static_cast<float>(tfar);
+  ray.time = 0;
+  ray.mask = 0xffffffffu;
+  ray.id = 0;
+  ray.flags = 0;
+  rtcOccluded1(rtc.get(), &ctx, &ray);
+  return ray.tfar < 0;  // Embree sets tfar to -inf on a hit
+}
+
+Vec3d SceneRenderer::Impl::Albedo(const GeometryInfo& info, const SurfaceHit& hit,
+                                  const Vec3d& dir) const {
+  if (info.tag >= 0) {
+    // The printed face is the tag frame's +z side; the back is plain card.
+    const Vec3d facing = info.T_object_world.inverse().rotate(Vec3d::UnitZ());
+    if (facing.dot(dir) > 0) return Vec3d::Constant(kTagBack);
+    const bool white =
+        tags[static_cast<std::size_t>(info.tag)].WhiteAt(info.tag_size, hit.uv.x(), hit.uv.y());
+    return Vec3d::Constant(white ? kTagWhite : kTagBlack);
+  }
+  return MaterialAlbedo(scene.materials[static_cast<std::size_t>(info.material)], hit.uv.x(),
+                        hit.uv.y());
+}
+
+namespace {
+
+// Irradiance times cosine from one light at a hit, before visibility (E * n.l, Blinn-Phong's
+// highlight is E * strength * (n.h)^exponent). False when the light cannot reach the lit side.
+bool LightTerm(const LightInfo& l, const SurfaceHit& hit, Vec3d* to, double* dist, Vec3d* term) {
+  *to = l.position - hit.point;
+  const double dist2 = to->squaredNorm();
+  if (!(dist2 > 0)) return false;
+  *dist = std::sqrt(dist2);
+  *to /= *dist;
+  const double ndl = hit.normal.dot(*to);
+  if (ndl <= 0) return false;
+  double emit = 1.0;
+  if (l.area) {
+    emit = -l.normal.dot(*to);  // cosine at the emitter; it shines to its normal side only
+    if (emit <= 0) return false;
+  }
+  const Vec3d e = l.power * (emit / dist2);
+  *term = e * ndl;
+  return true;
+}
+
+double Highlight(const SurfaceHit& hit, const Vec3d& to, const Vec3d& dir,
+                 const scene::Material* m) {
+  if (m == nullptr || m->specular.strength <= 0) return 0.0;
+  const Vec3d h = (to - dir).normalized();
+  const double nh = std::max(0.0, hit.normal.dot(h));
+  return m->specular.strength * std::pow(nh, m->specular.exponent);
+}
+
+}  // namespace
+
+Vec3d SceneRenderer::Impl::Shade(const Vec3d& dir, const SurfaceHit& hit, const GeometryInfo& info,
+                                 bool allow_mirror, const RenderOptions& opt) const {
+  const Vec3d albedo = Albedo(info, hit, dir);
+  const scene::Material* m =
+      info.material >= 0 ? &scene.materials[static_cast<std::size_t>(info.material)] : nullptr;
+  const Vec3d p_off = hit.point + kRayEpsilon * hit.normal;
+  Vec3d c = albedo.cwiseProduct(ambient);
+  for (const LightInfo& l : lights) {
+    Vec3d to, term;
+    double dist = 0;
+    if (!LightTerm(l, hit, &to, &dist, &term)) continue;
+    if (opt.shadows && Occluded(p_off, to, dist - 2 * kRayEpsilon)) continue;
+    const double ndl = hit.normal.dot(to);
+    c += albedo.cwiseProduct(term) + term * (Highlight(hit, to, dir, m) / ndl);
+  }
+  if (allow_mirror && m != nullptr && m->mirror > 0) {
+    const Vec3d r = dir - 2 * dir.dot(hit.normal) * hit.normal;
+    SurfaceHit h2;
+    const GeometryInfo* i2 = nullptr;
+    Vec3d reflected = Vec3d::Zero();
+    if (Intersect(p_off, r, 0.0, INFINITY, &h2, &i2)) reflected = Shade(r, h2, *i2, false, opt);
+    c = (1 - m->mirror) * c + m->mirror * reflected;
+  }
+  return c;
+}
+
+void SceneRenderer::Impl::TracePacket(int count, const Vec3d* o, const Vec3d* d, const bool* valid,
+                                      const RenderOptions& opt, SurfaceHit* hits, bool* hit_any,
+                                      Vec3d* color) const {
+  alignas(32) int mask[8];
+  alignas(32) RTCRayHit8 rh;
+  bool any = false;
+  for (int i = 0; i < 8; ++i) {
+    const bool on = i < count && valid[i];
+    mask[i] = on ? -1 : 0;
+    any |= on;
+    const Vec3d& oi = on ? o[i] : Vec3d::Zero();
+    const Vec3d di = on ? d[i] : Vec3d::UnitZ();
+    rh.ray.org_x[i] = static_cast<float>(oi.x());
+    rh.ray.org_y[i] = static_cast<float>(oi.y());
+    rh.ray.org_z[i] = static_cast<float>(oi.z());
+    rh.ray.dir_x[i] = static_cast<float>(di.x());
+    rh.ray.dir_y[i] = static_cast<float>(di.y());
+    rh.ray.dir_z[i] = static_cast<float>(di.z());
+    rh.ray.tnear[i] = 0;
+    rh.ray.tfar[i] = INFINITY;
+    rh.ray.time[i] = 0;
+    rh.ray.mask[i] = 0xffffffffu;
+    rh.ray.id[i] = static_cast<unsigned>(i);
+    rh.ray.flags[i] = 0;
+    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
+  }
+  for (int i = 0; i < count; ++i) {
+    hit_any[i] = false;
+    if (color != nullptr) color[i] = Vec3d::Zero();
+  }
+  if (!any) return;
+  RTCIntersectContext ctx;
+  rtcInitIntersectContext(&ctx);
+  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect8(mask, rtc.get(), &ctx, &rh);
+  const GeometryInfo* info[8] = {};
+  for (int i = 0; i < count; ++i) {
+    if (mask[i] == 0 || rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) continue;
+    Finish(rh.hit.geomID[i], rh.hit.primID[i], rh.ray.tfar[i], o[i], d[i], &hits[i]);
+    info[i] = &geoms[rh.hit.geomID[i]];
+    hit_any[i] = true;
+  }
+  if (color == nullptr) return;
+  // Local shading; the shadow rays of each light go out as one packet.
+  Vec3d albedo[8];
+  const scene::Material* mat[8] = {};
+  for (int i = 0; i < count; ++i) {
+    if (!hit_any[i]) continue;
+    albedo[i] = Albedo(*info[i], hits[i], d[i]);
+    if (info[i]->material >= 0)
+      mat[i] = &scene.materials[static_cast<std::size_t>(info[i]->material)];
+    color[i] = albedo[i].cwiseProduct(ambient);
+  }
+  for (const LightInfo& l : lights) {
+    alignas(32) int smask[8];
+    alignas(32) RTCRay8 sr;
+    Vec3d to[8], term[8];
+    bool any_shadow = false;
+    for (int i = 0; i < 8; ++i) {
+      double dist = 0;
+      const bool on = i < count && hit_any[i] && LightTerm(l, hits[i], &to[i], &dist, &term[i]);
+      smask[i] = on ? -1 : 0;
+      any_shadow |= on;
+      const Vec3d p = on ? Vec3d(hits[i].point + kRayEpsilon * hits[i].normal) : Vec3d::Zero();
+      const Vec3d dir = on ? to[i] : Vec3d::UnitZ();
+      sr.org_x[i] = static_cast<float>(p.x());
+      sr.org_y[i] = static_cast<float>(p.y());
+      sr.org_z[i] = static_cast<float>(p.z());
+      sr.dir_x[i] = static_cast<float>(dir.x());
+      sr.dir_y[i] = static_cast<float>(dir.y());
+      sr.dir_z[i] = static_cast<float>(dir.z());
+      sr.tnear[i] = 0;
+      sr.tfar[i] = on ? static_cast<float>(dist - 2 * kRayEpsilon) : 0.0f;
+      sr.time[i] = 0;
+      sr.mask[i] = 0xffffffffu;
+      sr.id[i] = static_cast<unsigned>(i);
+      sr.flags[i] = 0;
+    }
+    if (!any_shadow) continue;
+    if (opt.shadows) {
+      RTCIntersectContext sctx;
+      rtcInitIntersectContext(&sctx);
+      rtcOccluded8(smask, rtc.get(), &sctx, &sr);
+    }
+    for (int i = 0; i < count; ++i) {
+      if (smask[i] == 0 || (opt.shadows && sr.tfar[i] < 0)) continue;
+      const double ndl = hits[i].normal.dot(to[i]);
+      color[i] += albedo[i].cwiseProduct(term[i]) +
+                  term[i] * (Highlight(hits[i], to[i], d[i], mat[i]) / ndl);
+    }
+  }
+  for (int i = 0; i < count; ++i) {
+    if (!hit_any[i] || !opt.mirror_bounce || mat[i] == nullptr || mat[i]->mirror <= 0) continue;
+    const Vec3d& n = hits[i].normal;
+    const Vec3d r = d[i] - 2 * d[i].dot(n) * n;
+    SurfaceHit h2;
+    const GeometryInfo* i2 = nullptr;
+    Vec3d reflected = Vec3d::Zero();
+    if (Intersect(hits[i].point + kRayEpsilon * n, r, 0.0, INFINITY, &h2, &i2)) {
+      reflected = Shade(r, h2, *i2, false, opt);
+    }
+    color[i] = (1 - mat[i]->mirror) * color[i] + mat[i]->mirror * reflected;
+  }
+}
+
+// ------------------------------------------------------------------ scene compilation
+
+namespace {
+
+struct Builder {
+  SceneRenderer::Impl& impl;
+  const scene::Scene& s;
+  std::map<std::string, int> material_index;
+
+  Result<int> Material(const std::string& name, const std::string& field) const {
+    const auto it = material_index.find(name);
+    if (it == material_index.end()) {
+      return InvalidArgument((s.file.empty() ? std::string("scene") : s.file) + ": " + field +
+                             ": unknown material '" + name + "'");
+    }
+    return it->second;
+  }
+
+  static void Quad(GeometryInfo& g, const Vec3d& a, const Vec3d& b, const Vec3d& c,
+                   const Vec3d& d) {
+    const auto base = static_cast<unsigned>(g.verts.size());
+    g.verts.insert(g.verts.end(), {a, b, c, d});
+    g.tris.push_back({base, base + 1, base + 2});
+    g.tris.push_back({base, base + 2, base + 3});
+  }
+
+  Status Walls() {
+    struct Opening {
+      Vec2d a, b;
+      double height;
+    };
+    std::vector<Opening> openings;
+    for (const auto& room : s.rooms) {
+      const std::size_t n = room.floor.size();
+      for (const auto& d : room.doorways) {
+        if (d.wall >= n) continue;
+        const Vec2d a = room.floor[d.wall], b = room.floor[(d.wall + 1) % n];
+        const double len = (b - a).norm();
+        if (len <= 0) continue;
+        const Vec2d u = (b - a) / len;
+        openings.push_back({a + u * d.offset, a + u * std::min(len, d.offset + d.width), d.height});
+      }
+    }
+    for (std::size_t r = 0; r < s.rooms.size(); ++r) {
+      const auto& room = s.rooms[r];
+      SOI_ASSIGN_OR_RETURN(
+          int mat, Material(room.wall_material, "rooms[" + std::to_string(r) + "].walls.material"));
+      const std::size_t n = room.floor.size();
+      const double H = room.wall_height;
+      for (std::size_t i = 0; i < n; ++i) {
+        const Vec2d a = room.floor[i], b = room.floor[(i + 1) % n];
+        const double len = (b - a).norm();
+        if (len <= scene::kFloorEps) continue;
+        const Vec2d u = (b - a) / len;
+        // Openings on this edge's line (any room's doorway opens every wall on its line).
+        struct Cut {
+          double s0, s1, h;
+        };
+        std::vector<Cut> cuts;
+        auto off_line = [&](const Vec2d& p) {
+          return std::abs((p - a).x() * u.y() - (p - a).y() * u.x()) > 1e-6;
+        };
+        for (const auto& o : openings) {
+          if (off_line(o.a) || off_line(o.b)) continue;
+          double s0 = (o.a - a).dot(u), s1 = (o.b - a).dot(u);
+          if (s0 > s1) std::swap(s0, s1);
+          s0 = std::max(s0, 0.0);
+          s1 = std::min(s1, len);
+          if (s1 > s0) cuts.push_back({s0, s1, std::min(o.height, H)});
+        }
+        std::sort(cuts.begin(), cuts.end(), [](const Cut& x, const Cut& y) { return x.s0 < y.s0; });
+        GeometryInfo g;
+        g.id = SurfaceId::Wall(static_cast<std::uint32_t>(r), static_cast<std::uint32_t>(i));
+        g.material = mat;
+        g.uv = UvMode::kPlane;
+        g.origin = Vec3d(a.x(), a.y(), 0);
+        g.axis_u = Vec3d(u.x(), u.y(), 0);
+        g.axis_v = Vec3d::UnitZ();
+        g.cull_back = true;
+        g.front = Vec3d(-u.y(), u.x(), 0);  // counter-clockwise floor: the room is on the left
+        auto at = [&](double sv, double z) {
+          return Vec3d(a.x() + u.x() * sv, a.y() + u.y() * sv, z);
+        };
+        auto rect = [&](double s0, double s1, double z0, double z1) {
+          if (s1 - s0 > 1e-9 && z1 - z0 > 1e-9)
+            Quad(g, at(s0, z0), at(s1, z0), at(s1, z1), at(s0, z1));
+        };
+        double done = 0;
+        for (const auto& c : cuts) {
+          if (c.s1 <= done) continue;
+          const double c0 = std::max(c.s0, done);
+          rect(done, c0, 0, H);
+          rect(c0, c.s1, c.h, H);  // the lintel above the opening
+          done = c.s1;
+        }
+        rect(done, len, 0, H);
+        if (!g.tris.empty()) impl.AddMesh(std::move(g));
+      }
+    }
+    return Status::Ok();
+  }
+
+  Status FloorsAndCeilings() {
+    for (std::size_t r = 0; r < s.rooms.size(); ++r) {
+      const auto& room = s.rooms[r];
+      const std::string path = "rooms[" + std::to_string(r) + "]";
+      SOI_ASSIGN_OR_RETURN(int floor_mat, Material(room.floor_material, path + ".floor_material"));
+      SOI_ASSIGN_OR_RETURN(int ceil_mat,
+                           Material(room.ceiling_material, path + ".ceiling_material"));
+      const auto tris = scene::TriangulatePolygon(room.floor);
+      if (tris.empty()) return InvalidArgument(path + ".floor: the polygon cannot be triangulated");
+      for (int pass = 0; pass < 2; ++pass) {
+        GeometryInfo g;
+        const bool ceiling = pass == 1;
+        g.id = {ceiling ? SurfaceKind::kCeiling : SurfaceKind::kFloor,
+                static_cast<std::uint32_t>(r)};
+        g.material = ceiling ? ceil_mat : floor_mat;
+        g.uv = UvMode::kPlane;
+        const double z = ceiling ? room.wall_height : 0.0;
+        for (const auto& p : room.floor) g.verts.emplace_back(p.x(), p.y(), z);
+        for (const auto& t : tris) {
+          const auto i0 = static_cast<unsigned>(t[0]), i1 = static_cast<unsigned>(t[1]),
+                     i2 = static_cast<unsigned>(t[2]);
+          g.tris.push_back(ceiling ? std::array<unsigned, 3>{i0, i2, i1}
+                                   : std::array<unsigned, 3>{i0, i1, i2});
+        }
+        impl.AddMesh(std::move(g));
+      }
+    }
+    return Status::Ok();
+  }
+
+  Status Objects() {
+    for (std::size_t k = 0; k < s.objects.size(); ++k) {
+      const scene::Object& o = s.objects[k];
+      SOI_ASSIGN_OR_RETURN(int mat,
+                           Material(o.material, "objects[" + std::to_string(k) + "].material"));
+      GeometryInfo g;
+      g.id = {SurfaceKind::kObject, static_cast<std::uint32_t>(k)};
+      g.material = mat;
+      g.T_object_world = o.pose.inverse();
+      std::vector<Vec3d> local;
+      switch (o.shape) {
+        case scene::Shape::kBox: {
+          g.uv = UvMode::kObjectLocal;
+          for (int i = 0; i < 8; ++i) {
+            local.emplace_back((i & 1 ? 0.5 : -0.5) * o.size.x(), (i & 2 ? 0.5 : -0.5) * o.size.y(),
+                               i & 4 ? o.size.z() : 0.0);
+          }
+          static constexpr unsigned kFaces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6},
+                                                     {0, 1, 4}, {1, 5, 4}, {2, 6, 3}, {3, 6, 7},
+                                                     {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+          for (const auto& f : kFaces) g.tris.push_back({f[0], f[1], f[2]});
+          break;
+        }
+        case scene::Shape::kCylinder: {
+          g.uv = UvMode::kCylinder;
+          g.smooth = true;
+          const int n = kCylinderSegments;
+          for (int i = 0; i < n; ++i) {
+            const double a = 2 * M_PI * i / n;
+            local.emplace_back(o.radius * std::cos(a), o.radius * std::sin(a), 0.0);
+            local.emplace_back(o.radius * std::cos(a), o.radius * std::sin(a), o.height);
+          }
+          const auto bottom = static_cast<unsigned>(local.size());
+          local.emplace_back(0, 0, 0);
+          local.emplace_back(0, 0, o.height);
+          for (int i = 0; i < n; ++i) {
+            const auto b0 = static_cast<unsigned>(2 * i),
+                       b1 = static_cast<unsigned>(2 * ((i + 1) % n));
+            g.tris.push_back({b0, b1, b1 + 1});
+            g.tris.push_back({b0, b1 + 1, b0 + 1});
+            g.tris.push_back({bottom, b1, b0});
+            g.tris.push_back({bottom + 1, b0 + 1, b1 + 1});
+          }
+          break;
+        }
+        case scene::Shape::kSphere: {
+          g.uv = UvMode::kSphere;
+          g.smooth = true;
+          const int rings = kSphereRings, segs = kSphereSegments;
+          for (int i = 0; i <= rings; ++i) {
+            const double lat = -M_PI / 2 + M_PI * i / rings;
+            for (int j = 0; j < segs; ++j) {
+              const double lon = 2 * M_PI * j / segs;
+              local.emplace_back(o.radius * std::cos(lat) * std::cos(lon),
+                                 o.radius * std::cos(lat) * std::sin(lon),
+                                 o.radius * std::sin(lat));
+            }
+          }
+          for (int i = 0; i < rings; ++i) {
+            for (int j = 0; j < segs; ++j) {
+              const auto a = static_cast<unsigned>(i * segs + j);
+              const auto b = static_cast<unsigned>(i * segs + (j + 1) % segs);
+              const auto c = a + static_cast<unsigned>(segs), d = b + static_cast<unsigned>(segs);
+              if (i > 0) g.tris.push_back({a, b, d});
+              if (i + 1 < rings) g.tris.push_back({a, d, c});
+            }
+          }
+          break;
+        }
+        case scene::Shape::kMesh: {
+          g.uv = UvMode::kObjectLocal;
+          local = o.vertices;
+          for (const auto& f : o.faces) {
+            for (int v : f) {
+              if (v < 0 || static_cast<std::size_t>(v) >= o.vertices.size()) {
+                return InvalidArgument("objects[" + std::to_string(k) + "].faces: vertex index " +
+                                       std::to_string(v) + " out of range");
+              }
+            }
+            g.tris.push_back({static_cast<unsigned>(f[0]), static_cast<unsigned>(f[1]),
+                              static_cast<unsigned>(f[2])});
+          }
+          break;
+        }
+      }
+      for (const auto& p : local) g.verts.push_back(o.pose * p);
+      impl.AddMesh(std::move(g));
+    }
+    return Status::Ok();
+  }
+
+  Status Fiducials() {
+    for (std::size_t k = 0; k < s.fiducials.size(); ++k) {
+      const scene::Fiducial& f = s.fiducials[k];
+      auto pattern = MakeTagPattern(f.family, f.id);
+      if (!pattern.ok())
+        return pattern.status().WithContext("fiducials[" + std::to_string(k) + "]");
+      GeometryInfo g;
+      g.id = {SurfaceKind::kFiducial, static_cast<std::uint32_t>(k)};
+      g.uv = UvMode::kTag;
+      g.tag = static_cast<int>(impl.tags.size());
+      g.tag_size = f.size;
+      g.T_object_world = f.pose.inverse();
+      const double h = 0.5 * pattern->PrintedEdge(f.size);
+      auto corner = [&](double x, double y) { return f.pose * Vec3d(x, y, kTagStandoff); };
+      Quad(g, corner(-h, -h), corner(h, -h), corner(h, h), corner(-h, h));
+      impl.tags.push_back(std::move(*pattern));
+      impl.AddMesh(std::move(g));
+    }
+    return Status::Ok();
+  }
+
+  void Lights() {
+    const auto& l = s.lighting;
+    impl.ambient = l.ambient_color * l.ambient_intensity;
+    for (const auto& src : l.lights) {
+      LightInfo li;
+      li.position = src.position;
+      li.power = src.color * src.intensity;
+      if (src.kind == scene::LightKind::kArea) {
+        li.area = true;
+        li.normal = src.normal.normalized();
+        li.power *= src.size.x() * src.size.y();
+      }
+      impl.lights.push_back(li);
+    }
+  }
+};
+
+void EmbreeError(void* user, RTCError code, const char* str) {
+  auto* impl = static_cast<SceneRenderer::Impl*>(user);
+  impl->error = "Embree error " + std::to_string(static_cast<int>(code)) + ": " + (str ? str : "");
+}
+
+}  // namespace
+
+SceneRenderer::SceneRenderer(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+SceneRenderer::~SceneRenderer() = default;
+
+Result<std::unique_ptr<SceneRenderer>> SceneRenderer::Create(const scene::Scene& scene) {
+  auto impl = std::make_unique<Impl>();
+  impl->scene = scene;
+  impl->device.reset(rtcNewDevice(nullptr));
+  if (!impl->device) return Internal("rtcNewDevice failed: Embree could not start");
+  rtcSetDeviceErrorFunction(impl->device.get(), EmbreeError, impl.get());
+  impl->rtc.reset(rtcNewScene(impl->device.get()));
+  rtcSetSceneBuildQuality(impl->rtc.get(), RTC_BUILD_QUALITY_HIGH);
+  Builder b{*impl, impl->scene, {}};
+  for (std::size_t i = 0; i < impl->scene.materials.size(); ++i) {
+    b.material_index.emplace(impl->scene.materials[i].name, static_cast<int>(i));
+  }
+  SOI_RETURN_IF_ERROR(b.Walls());
+  SOI_RETURN_IF_ERROR(b.FloorsAndCeilings());
+  SOI_RETURN_IF_ERROR(b.Objects());
+  SOI_RETURN_IF_ERROR(b.Fiducials());
+  b.Lights();
+  rtcCommitScene(impl->rtc.get());
+  if (!impl->error.empty()) return Internal(impl->error);
+  return std::unique_ptr<SceneRenderer>(new SceneRenderer(std::move(impl)));
+}
+
+const scene::Scene& SceneRenderer::scene() const {
+  return impl_->scene;
+}
+std::size_t SceneRenderer::TriangleCount() const {
+  return impl_->triangles;
+}
+
+bool SceneRenderer::Trace(const Vec3d& origin, const Vec3d& direction, SurfaceHit* hit) const {
+  const GeometryInfo* info = nullptr;
+  return impl_->Intersect(origin, direction.normalized(), 0.0, INFINITY, hit, &info);
+}
+
+Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d& T_world_camera,
+                             const RenderOptions& opt, RenderedFrame* frame) const {
+  SOI_RETURN_IF_ERROR(opt.Validate());
+  const int w = camera.width(), h = camera.height();
+  if (w <= 0 || h <= 0) return InvalidArgument("camera image size must be positive");
+  SOI_RETURN_IF_ERROR(frame->rgb.Reset(w, h, image::PixelFormat::kRgb8));
+  SOI_RETURN_IF_ERROR(frame->depth.Reset(w, h, image::PixelFormat::kGray32F));
+  frame->ids.assign(static_cast<std::size_t>(w) * static_cast<std::size_t>(h), 0);
+
+  const Impl& impl = *impl_;
+  const SrgbTable& srgb = Srgb();
+  const Eigen::Matrix3d R = T_world_camera.rotationMatrix();
+  const Vec3d t = T_world_camera.translation();
+  const int spp = opt.samples_per_pixel;
+  const int grid = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(spp))));
+  const double exposure = opt.gain * opt.shutter;
+  const double cx = 0.5 * (w - 1), cy = 0.5 * (h - 1);
+  const double inv_r2 = 1.0 / (0.25 * std::min(w, h) * std::min(w, h));
+
+  auto world_ray = [&](const Vec2d& px, Vec3d* o, Vec3d* d) {
+    camera::Ray ray;
+    if (!camera.Unproject(px, &ray)) return false;
+    *o = R * ray.origin + t;
+    *d = (R * ray.direction).normalized();
+    return true;
+  };
+
+  // Exposure, vignetting, sensor noise and encoding of one pixel's linear colour.
+  auto develop = [&](int x, int y, std::uint64_t pixel, Vec3d c, std::uint8_t* out) {
+    c *= exposure;
+    if (opt.vignetting > 0) {
+      const double r2 = ((x - cx) * (x - cx) + (y - cy) * (y - cy)) * inv_r2;
+      c *= std::max(0.0, 1.0 - opt.vignetting * r2);
+    }
+    for (int k = 0; k < 3; ++k) {
+      double v = std::clamp(c[k], 0.0, 1.0);
+      if (opt.read_noise > 0 || opt.shot_noise > 0) {
+        const double sigma = std::sqrt(opt.read_noise * opt.read_noise + opt.shot_noise * v);
+        v += sigma * Gaussian(opt.seed, pixel, static_cast<std::uint64_t>(16 + k));
+      }
+      out[k] = srgb(v);
+    }
+  };
+
+  // Rows in runs of 8 pixels: one Embree packet of primary rays per run (coherent rays).
+  auto render_row = [&](int y) {
+    std::uint8_t* rgb = frame->rgb.row(y);
+    float* depth = frame->depth.row_as<float>(y);
+    std::uint32_t* ids =
+        frame->ids.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
+    Vec3d o[8], d[8], c[8];
+    bool valid[8], any[8];
+    SurfaceHit hits[8];
+    for (int x0 = 0; x0 < w; x0 += 8) {
+      const int n = std::min(8, w - x0);
+      for (int i = 0; i < n; ++i) valid[i] = world_ray(Vec2d(x0 + i, y), &o[i], &d[i]);
+      const bool shade_centre = opt.shade && spp == 1;
+      impl.TracePacket(n, o, d, valid, opt, hits, any, shade_centre ? c : nullptr);
+      for (int i = 0; i < n; ++i) {
+        const int x = x0 + i;
+        depth[x] = any[i] ? static_cast<float>(hits[i].distance) : 0.0f;
+        ids[x] = any[i] ? hits[i].id.Packed() : 0u;
+        rgb[3 * x] = rgb[3 * x + 1] = rgb[3 * x + 2] = 0;
+      }
+      if (!opt.shade) continue;
+      for (int i = 0; i < n; ++i) {
+        const int x = x0 + i;
+        if (!valid[i]) continue;  // outside the camera's valid region: black
+        const auto pixel = static_cast<std::uint64_t>(y) * static_cast<std::uint64_t>(w) +
+                           static_cast<std::uint64_t>(x);
+        Vec3d sum = Vec3d::Zero();
+        if (spp == 1) {
+          sum = c[i];
+        } else {
+          // The pixel's samples, 8 per packet.
+          Vec3d so[8], sd[8], sc[8];
+          bool sv[8], sa[8];
+          SurfaceHit sh[8];
+          for (int s0 = 0; s0 < spp; s0 += 8) {
+            const int m = std::min(8, spp - s0);
+            for (int k = 0; k < m; ++k) {
+              const int s = s0 + k;
+              double jx = Uniform(opt.seed, pixel, static_cast<std::uint64_t>(s), 0);
+              double jy = Uniform(opt.seed, pixel, static_cast<std::uint64_t>(s), 1);
+              if (opt.stratified) {
+                jx = ((s % grid) + jx) / grid;
+                jy = ((s / grid) + jy) / grid;
+              }
+              sv[k] = world_ray(Vec2d(x + jx - 0.5, y + jy - 0.5), &so[k], &sd[k]);
+            }
+            impl.TracePacket(m, so, sd, sv, opt, sh, sa, sc);
+            for (int k = 0; k < m; ++k) sum += sc[k];
+          }
+          sum /= spp;
+        }
+        develop(x, y, pixel, sum, rgb + 3 * x);
+      }
+    }
+  };
+
+  int threads =
+      opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, h);
+  std::atomic<int> next{0};
+  constexpr int kRowsPerTask = 4;
+  auto worker = [&] {
+    for (;;) {
+      const int y0 = next.fetch_add(kRowsPerTask);
+      if (y0 >= h) return;
+      for (int y = y0; y < std::min(h, y0 + kRowsPerTask); ++y) render_row(y);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+  return Status::Ok();
+}
+
+}  // namespace soi::sim

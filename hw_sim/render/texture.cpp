@@ -1,0 +1,103 @@
+#include "soi/hw_sim/render/texture.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace soi::sim {
+namespace {
+
+// Avalanching 32-bit integer mix (xorshift-multiply rounds): every input bit flips about half
+// the output bits, so neighbouring lattice points look unrelated.
+std::uint32_t Mix(std::uint32_t h) {
+  h ^= h >> 16;
+  h *= 0x7feb352du;
+  h ^= h >> 15;
+  h *= 0x846ca68bu;
+  h ^= h >> 16;
+  return h;
+}
+
+double Quintic(double t) {
+  return t * t * t * (t * (t * 6 - 15) + 10);
+}
+
+double Frac(double x) {
+  return x - std::floor(x);
+}
+
+}  // namespace
+
+double LatticeValue(std::int64_t x, std::int64_t y, std::uint32_t seed) {
+  const std::uint32_t h = static_cast<std::uint32_t>(x) * 0x8da6b343u ^
+                          static_cast<std::uint32_t>(y) * 0xd8163841u ^ (seed + 1u) * 0xcb1ab31fu;
+  return Mix(h) * (1.0 / 4294967296.0);
+}
+
+double ValueNoise(double x, double y, std::uint32_t seed) {
+  const double fx = std::floor(x), fy = std::floor(y);
+  const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy);
+  const double tx = Quintic(x - fx), ty = Quintic(y - fy);
+  const double v00 = LatticeValue(ix, iy, seed), v10 = LatticeValue(ix + 1, iy, seed);
+  const double v01 = LatticeValue(ix, iy + 1, seed), v11 = LatticeValue(ix + 1, iy + 1, seed);
+  const double a = v00 + (v10 - v00) * tx;
+  const double b = v01 + (v11 - v01) * tx;
+  return a + (b - a) * ty;
+}
+
+double Fbm(double x, double y, std::uint32_t seed, int octaves, double lacunarity, double gain) {
+  double sum = 0, norm = 0, amp = 1, freq = 1;
+  for (int o = 0; o < octaves; ++o) {
+    // A different seed per octave, so octaves do not line up at the lattice origin.
+    sum += amp * ValueNoise(x * freq, y * freq, seed + 0x9e37u * static_cast<std::uint32_t>(o));
+    norm += amp;
+    amp *= gain;
+    freq *= lacunarity;
+  }
+  return norm > 0 ? sum / norm : 0.0;
+}
+
+double LayerMask(const scene::TextureLayer& l, double u, double v) {
+  const double s = l.scale;
+  switch (l.kind) {
+    case scene::TextureKind::kChecker: {
+      const auto i = static_cast<std::int64_t>(std::floor(u / s)) +
+                     static_cast<std::int64_t>(std::floor(v / s));
+      return (i & 1) != 0 ? 1.0 : 0.0;
+    }
+    case scene::TextureKind::kNoise: return ValueNoise(u / s, v / s, l.seed);
+    case scene::TextureKind::kFbm:
+      return Fbm(u / s, v / s, l.seed, l.octaves, l.lacunarity, l.gain);
+    case scene::TextureKind::kBricks: {
+      // Running bond: rows of height scale * aspect, every other row shifted by half a brick;
+      // the mask is 1 on the mortar joints (mortar is the layer's colour).
+      const double h = s * l.aspect;
+      const double row = std::floor(v / h);
+      const double shift = std::fmod(row, 2.0) != 0.0 ? 0.5 * s : 0.0;
+      const double bu = Frac((u + shift) / s) * s;
+      const double bv = (v / h - row) * h;
+      const double half = 0.5 * l.mortar;
+      const bool joint = bu < half || bu > s - half || bv < half || bv > h - half;
+      return joint ? 1.0 : 0.0;
+    }
+    case scene::TextureKind::kWoodStripes: {
+      // Stripes across u with period `scale`, their phase bent by low-frequency noise
+      // (aspect = ring irregularity); the mask peaks on the dark late-wood rings.
+      const double warp = l.aspect * Fbm(u / (4 * s), v / (16 * s), l.seed, 3, 2.0, 0.5);
+      const double phase = u / s + 4.0 * warp;
+      const double c = 0.5 + 0.5 * std::cos(2 * M_PI * phase);
+      return c * c * c;
+    }
+  }
+  return 0.0;
+}
+
+geom::Vec3d MaterialAlbedo(const scene::Material& m, double u, double v) {
+  geom::Vec3d c = m.diffuse;
+  for (const auto& l : m.texture) {
+    const double w = std::clamp(l.weight * LayerMask(l, u, v), 0.0, 1.0);
+    c += w * (l.color - c);
+  }
+  return c;
+}
+
+}  // namespace soi::sim
