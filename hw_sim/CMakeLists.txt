@@ -41,3 +41,10 @@ soi_library(hw_sim_render
   PUBLIC_LIBS soi::camera soi::scene soi::image
   PRIVATE_LIBS embree PkgConfig::APRILTAG Threads::Threads)
 add_library(soi::sim_render ALIAS soi_hw_sim_render)
+
+# world: the scene, the cart (drive, physics, GPIO, gamepad, battery), faults and the truth log.
+soi_library(hw_sim_world
+  SOURCES world/world.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::scene soi::sim_drive soi::sim_physics soi::sim_devices soi::sim_faults)
+add_library(soi::sim_world ALIAS soi_hw_sim_world)
