@@ -26,14 +26,14 @@ std::vector<Sample2> RandomPlane(std::size_t n, std::uint32_t seed) {
   return s;
 }
 
-TEST(Delaunay2Test, EmptySpaceLocatesNothing) {
+TEST(NavspaceDelaunay2, EmptySpaceLocatesNothing) {
   Delaunay2 dt;
   EXPECT_EQ(dt.dimension(), -1);
   EXPECT_EQ(dt.locate(Vec2d(1, 2)).kind, LocateKind::kEmpty);
   EXPECT_TRUE(dt.nearest(Vec2d(0, 0), 3).empty());
 }
 
-TEST(Delaunay2Test, SquareHasNeighboursEdgesAndTriangles) {
+TEST(NavspaceDelaunay2, SquareHasNeighboursEdgesAndTriangles) {
   Delaunay2 dt;
   EXPECT_EQ(dt.insert(10, Vec2d(0, 0)), 10u);
   dt.insert(11, Vec2d(1, 0));
@@ -59,7 +59,7 @@ TEST(Delaunay2Test, SquareHasNeighboursEdgesAndTriangles) {
   EXPECT_EQ(testing::CheckEmptyCircles(dt), "");
 }
 
-TEST(Delaunay2Test, RejectsBadInputNamingTheSample) {
+TEST(NavspaceDelaunay2, RejectsBadInputNamingTheSample) {
   Delaunay2 dt;
   dt.insert(1, Vec2d(0, 0));
   EXPECT_THROW(dt.insert(1, Vec2d(1, 1)), std::invalid_argument);
@@ -76,7 +76,7 @@ TEST(Delaunay2Test, RejectsBadInputNamingTheSample) {
   EXPECT_THROW((void)dt.position(99), std::invalid_argument);
 }
 
-TEST(Delaunay2Test, DuplicatesMergeIntoTheFirstAndSurviveRemoval) {
+TEST(NavspaceDelaunay2, DuplicatesMergeIntoTheFirstAndSurviveRemoval) {
   Delaunay2 dt;
   std::vector<Sample2> batch{
       {7, Vec2d(0, 0)}, {3, Vec2d(1, 0)}, {9, Vec2d(0, 0)}, {4, Vec2d(0, 1)}, {2, Vec2d(0, 0)}};
@@ -99,7 +99,7 @@ TEST(Delaunay2Test, DuplicatesMergeIntoTheFirstAndSurviveRemoval) {
   EXPECT_EQ(dt.dimension(), 1);
 }
 
-TEST(Delaunay2Test, CollapseRemovesUKeepsVAndNeedsAnEdge) {
+TEST(NavspaceDelaunay2, CollapseRemovesUKeepsVAndNeedsAnEdge) {
   Delaunay2 dt;
   (void)dt.insert(RandomPlane(200, 3));
   const auto nb = dt.neighbours(0);
@@ -116,7 +116,7 @@ TEST(Delaunay2Test, CollapseRemovesUKeepsVAndNeedsAnEdge) {
   EXPECT_EQ(testing::CheckEmptyCircles(dt), "");
 }
 
-TEST(Delaunay2Test, InsertRemoveSequencesStayDelaunay) {
+TEST(NavspaceDelaunay2, InsertRemoveSequencesStayDelaunay) {
   Delaunay2 dt;
   std::mt19937_64 rng(11);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -141,7 +141,7 @@ TEST(Delaunay2Test, InsertRemoveSequencesStayDelaunay) {
   }
 }
 
-TEST(Delaunay2Test, LocatorFollowsAPathAndAgreesWithUnhintedLocate) {
+TEST(NavspaceDelaunay2, LocatorFollowsAPathAndAgreesWithUnhintedLocate) {
   Delaunay2 dt;
   (void)dt.insert(RandomPlane(3000, 5));
   const testing::Checker2 check(dt);
@@ -162,7 +162,7 @@ TEST(Delaunay2Test, LocatorFollowsAPathAndAgreesWithUnhintedLocate) {
   EXPECT_LT(loc.stepsWalked(), 2001u * 4);
 }
 
-TEST(Delaunay2Test, NearestMatchesBruteForce) {
+TEST(NavspaceDelaunay2, NearestMatchesBruteForce) {
   Delaunay2 dt;
   const auto samples = RandomPlane(2000, 8);
   (void)dt.insert(samples);
@@ -179,7 +179,7 @@ TEST(Delaunay2Test, NearestMatchesBruteForce) {
   }
 }
 
-TEST(Delaunay3Test, BasicsNearestAndLocate) {
+TEST(NavspaceDelaunay3, BasicsNearestAndLocate) {
   Delaunay3 dt;
   std::mt19937_64 rng(21);
   std::uniform_real_distribution<double> u(0.0, 1.0);
@@ -207,7 +207,7 @@ TEST(Delaunay3Test, BasicsNearestAndLocate) {
   EXPECT_EQ(dt.tetrahedra().size() > 0, true);
 }
 
-TEST(SphereDelaunayTest, BasicsNearestAndLocate) {
+TEST(NavspaceSphere, BasicsNearestAndLocate) {
   SphereDelaunay dt;
   std::mt19937_64 rng(31);
   std::normal_distribution<double> g;
