@@ -203,11 +203,14 @@ struct SceneRenderer::Impl {
               SurfaceHit* hit) const;
   bool Occluded(const Vec3d& o, const Vec3d& d, double tfar) const;
   // Up to 8 coherent rays at once (Embree packets): hits and, when `color` is set, shading.
+  // spread: the angle one pixel (or sample) subtends along each ray, for texture filtering.
   void TracePacket(int count, const Vec3d* o, const Vec3d* d, const bool* valid,
-                   const RenderOptions& opt, SurfaceHit* hits, bool* hit_any, Vec3d* color) const;
-  Vec3d Albedo(const GeometryInfo& info, const SurfaceHit& hit, const Vec3d& dir) const;
+                   const double* spread, const RenderOptions& opt, SurfaceHit* hits, bool* hit_any,
+                   Vec3d* color) const;
+  Vec3d Albedo(const GeometryInfo& info, const SurfaceHit& hit, const Vec3d& dir,
+               double footprint) const;
   Vec3d Shade(const Vec3d& dir, const SurfaceHit& hit, const GeometryInfo& info, bool allow_mirror,
-              const RenderOptions& opt) const;
+              const RenderOptions& opt, double footprint) const;
 };
 
 bool SceneRenderer::Impl::Intersect(const Vec3d& o, const Vec3d& d, double tnear, double tfar,
@@ -327,8 +330,8 @@ bool SceneRenderer::Impl::Occluded(const Vec3d& o, const Vec3d& d, double tfar) 
   return ray.tfar < 0;  // Embree sets tfar to -inf on a hit
 }
 
-Vec3d SceneRenderer::Impl::Albedo(const GeometryInfo& info, const SurfaceHit& hit,
-                                  const Vec3d& dir) const {
+Vec3d SceneRenderer::Impl::Albedo(const GeometryInfo& info, const SurfaceHit& hit, const Vec3d& dir,
+                                  double footprint) const {
   if (info.tag >= 0) {
     // The printed face is the tag frame's +z side; the back is plain card.
     const Vec3d facing = info.T_object_world.inverse().rotate(Vec3d::UnitZ());
@@ -338,7 +341,7 @@ Vec3d SceneRenderer::Impl::Albedo(const GeometryInfo& info, const SurfaceHit& hi
     return Vec3d::Constant(white ? kTagWhite : kTagBlack);
   }
   return MaterialAlbedo(scene.materials[static_cast<std::size_t>(info.material)], hit.uv.x(),
-                        hit.uv.y());
+                        hit.uv.y(), footprint);
 }
 
 namespace {
@@ -374,8 +377,9 @@ double Highlight(const SurfaceHit& hit, const Vec3d& to, const Vec3d& dir,
 }  // namespace
 
 Vec3d SceneRenderer::Impl::Shade(const Vec3d& dir, const SurfaceHit& hit, const GeometryInfo& info,
-                                 bool allow_mirror, const RenderOptions& opt) const {
-  const Vec3d albedo = Albedo(info, hit, dir);
+                                 bool allow_mirror, const RenderOptions& opt,
+                                 double footprint) const {
+  const Vec3d albedo = Albedo(info, hit, dir, footprint);
   const scene::Material* m =
       info.material >= 0 ? &scene.materials[static_cast<std::size_t>(info.material)] : nullptr;
   const Vec3d p_off = hit.point + kRayEpsilon * hit.normal;
@@ -393,15 +397,27 @@ Vec3d SceneRenderer::Impl::Shade(const Vec3d& dir, const SurfaceHit& hit, const 
     SurfaceHit h2;
     const GeometryInfo* i2 = nullptr;
     Vec3d reflected = Vec3d::Zero();
-    if (Intersect(p_off, r, 0.0, INFINITY, &h2, &i2)) reflected = Shade(r, h2, *i2, false, opt);
+    if (Intersect(p_off, r, 0.0, INFINITY, &h2, &i2)) {
+      reflected = Shade(r, h2, *i2, false, opt, footprint * (1 + h2.distance / hit.distance));
+    }
     c = (1 - m->mirror) * c + m->mirror * reflected;
   }
   return c;
 }
 
+namespace {
+
+// The width of surface one pixel covers: distance times the pixel's angle, stretched on oblique
+// surfaces (capped, so grazing walls are not blurred to their mean).
+double Footprint(const SurfaceHit& hit, const Vec3d& dir, double spread) {
+  return hit.distance * spread / std::max(0.3, std::abs(hit.normal.dot(dir)));
+}
+
+}  // namespace
+
 void SceneRenderer::Impl::TracePacket(int count, const Vec3d* o, const Vec3d* d, const bool* valid,
-                                      const RenderOptions& opt, SurfaceHit* hits, bool* hit_any,
-                                      Vec3d* color) const {
+                                      const double* spread, const RenderOptions& opt,
+                                      SurfaceHit* hits, bool* hit_any, Vec3d* color) const {
   alignas(32) int mask[8];
   alignas(32) RTCRayHit8 rh;
   bool any = false;
@@ -448,7 +464,7 @@ void SceneRenderer::Impl::TracePacket(int count, const Vec3d* o, const Vec3d* d,
   const scene::Material* mat[8] = {};
   for (int i = 0; i < count; ++i) {
     if (!hit_any[i]) continue;
-    albedo[i] = Albedo(*info[i], hits[i], d[i]);
+    albedo[i] = Albedo(*info[i], hits[i], d[i], Footprint(hits[i], d[i], spread[i]));
     if (info[i]->material >= 0)
       mat[i] = &scene.materials[static_cast<std::size_t>(info[i]->material)];
     color[i] = albedo[i].cwiseProduct(ambient);
@@ -499,7 +515,7 @@ void SceneRenderer::Impl::TracePacket(int count, const Vec3d* o, const Vec3d* d,
     const GeometryInfo* i2 = nullptr;
     Vec3d reflected = Vec3d::Zero();
     if (Intersect(hits[i].point + kRayEpsilon * n, r, 0.0, INFINITY, &h2, &i2)) {
-      reflected = Shade(r, h2, *i2, false, opt);
+      reflected = Shade(r, h2, *i2, false, opt, spread[i] * (hits[i].distance + h2.distance));
     }
     color[i] = (1 - mat[i]->mirror) * color[i] + mat[i]->mirror * reflected;
   }
@@ -861,13 +877,19 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
     std::uint32_t* ids =
         frame->ids.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
     Vec3d o[8], d[8], c[8];
+    double spread[8];
     bool valid[8], any[8];
     SurfaceHit hits[8];
     for (int x0 = 0; x0 < w; x0 += 8) {
       const int n = std::min(8, w - x0);
       for (int i = 0; i < n; ++i) valid[i] = world_ray(Vec2d(x0 + i, y), &o[i], &d[i]);
+      // A pixel's angle from its neighbour in the run (0, no texture filtering, without one).
+      for (int i = 0; i < n; ++i) {
+        const int j = i + 1 < n ? i + 1 : i - 1;
+        spread[i] = j >= 0 && valid[i] && valid[j] ? (d[i] - d[j]).norm() : 0.0;
+      }
       const bool shade_centre = opt.shade && spp == 1;
-      impl.TracePacket(n, o, d, valid, opt, hits, any, shade_centre ? c : nullptr);
+      impl.TracePacket(n, o, d, valid, spread, opt, hits, any, shade_centre ? c : nullptr);
       for (int i = 0; i < n; ++i) {
         const int x = x0 + i;
         depth[x] = any[i] ? static_cast<float>(hits[i].distance) : 0.0f;
@@ -886,6 +908,8 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
         } else {
           // The pixel's samples, 8 per packet.
           Vec3d so[8], sd[8], sc[8];
+          double ss[8];
+          std::fill(ss, ss + 8, spread[i] / grid);
           bool sv[8], sa[8];
           SurfaceHit sh[8];
           for (int s0 = 0; s0 < spp; s0 += 8) {
@@ -900,7 +924,7 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
               }
               sv[k] = world_ray(Vec2d(x + jx - 0.5, y + jy - 0.5), &so[k], &sd[k]);
             }
-            impl.TracePacket(m, so, sd, sv, opt, sh, sa, sc);
+            impl.TracePacket(m, so, sd, sv, ss, opt, sh, sa, sc);
             for (int k = 0; k < m; ++k) sum += sc[k];
           }
           sum /= spp;

@@ -56,7 +56,28 @@ double Fbm(double x, double y, std::uint32_t seed, int octaves, double lacunarit
   return norm > 0 ? sum / norm : 0.0;
 }
 
-double LayerMask(const scene::TextureLayer& l, double u, double v) {
+double FilteredFbm(double x, double y, std::uint32_t seed, int octaves, double lacunarity,
+                   double gain, double footprint) {
+  double sum = 0, norm = 0, amp = 1, freq = 1;
+  for (int o = 0; o < octaves; ++o) {
+    const double cell = 1.0 / freq;
+    // Weight of the octave's own signal: 1 for cells >= 2 footprints, 0 below one footprint.
+    const double keep = footprint <= 0 ? 1.0 : std::clamp(cell / footprint - 1.0, 0.0, 1.0);
+    double value = 0.5;
+    if (keep > 0) {
+      const double n =
+          ValueNoise(x * freq, y * freq, seed + 0x9e37u * static_cast<std::uint32_t>(o));
+      value = 0.5 + keep * (n - 0.5);
+    }
+    sum += amp * value;
+    norm += amp;
+    amp *= gain;
+    freq *= lacunarity;
+  }
+  return norm > 0 ? sum / norm : 0.0;
+}
+
+double LayerMask(const scene::TextureLayer& l, double u, double v, double footprint) {
   const double s = l.scale;
   switch (l.kind) {
     case scene::TextureKind::kChecker: {
@@ -64,9 +85,10 @@ double LayerMask(const scene::TextureLayer& l, double u, double v) {
                      static_cast<std::int64_t>(std::floor(v / s));
       return (i & 1) != 0 ? 1.0 : 0.0;
     }
-    case scene::TextureKind::kNoise: return ValueNoise(u / s, v / s, l.seed);
+    case scene::TextureKind::kNoise:
+      return FilteredFbm(u / s, v / s, l.seed, 1, 2.0, 0.5, footprint / s);
     case scene::TextureKind::kFbm:
-      return Fbm(u / s, v / s, l.seed, l.octaves, l.lacunarity, l.gain);
+      return FilteredFbm(u / s, v / s, l.seed, l.octaves, l.lacunarity, l.gain, footprint / s);
     case scene::TextureKind::kBricks: {
       // Running bond: rows of height scale * aspect, every other row shifted by half a brick;
       // the mask is 1 on the mortar joints (mortar is the layer's colour).
@@ -91,10 +113,10 @@ double LayerMask(const scene::TextureLayer& l, double u, double v) {
   return 0.0;
 }
 
-geom::Vec3d MaterialAlbedo(const scene::Material& m, double u, double v) {
+geom::Vec3d MaterialAlbedo(const scene::Material& m, double u, double v, double footprint) {
   geom::Vec3d c = m.diffuse;
   for (const auto& l : m.texture) {
-    const double w = std::clamp(l.weight * LayerMask(l, u, v), 0.0, 1.0);
+    const double w = std::clamp(l.weight * LayerMask(l, u, v, footprint), 0.0, 1.0);
     c += w * (l.color - c);
   }
   return c;

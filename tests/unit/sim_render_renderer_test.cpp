@@ -188,3 +188,278 @@ TEST(SimRenderRenderer, FiducialAppearsWhereTheCameraModelSays) {
 
 }  // namespace
 }  // namespace soi::sim
+
+namespace soi::sim {
+namespace {
+
+// The plaque: a polished box on the south wall (front face at y = 0.02).
+scene::Scene PlaqueRoom() {
+  scene::Scene s = Room();
+  scene::Object plaque;
+  plaque.name = "plaque";
+  plaque.shape = scene::Shape::kBox;
+  plaque.pose = SE3d::Translation({2.0, 0.01, 0.5});
+  plaque.size = {1.6, 0.02, 1.0};
+  plaque.material = "brass";
+  plaque.obstacle = false;
+  s.objects = {plaque};
+  // A light below eye height, so its mirror image in the plaque is in the lower hemisphere.
+  s.lighting.lights[0].position = {2.0, 1.8, 1.0};
+  return s;
+}
+
+// World point a pixel sees, from the depth buffer.
+Vec3d SeenPoint(const camera::CameraModel& cam, const SE3d& pose, const RenderedFrame& f, int x,
+                int y) {
+  camera::Ray ray;
+  EXPECT_TRUE(cam.Unproject(Vec2d(x, y), &ray));
+  return pose * (ray.origin + f.DepthAt(x, y) * ray.direction);
+}
+
+TEST(SimRenderRenderer, HighlightMovesWithTheViewpointTextureDoesNot) {
+  const scene::Scene s = PlaqueRoom();
+  auto renderer = MakeRenderer(s);
+  ASSERT_NE(renderer, nullptr);
+  auto cam = Paraboloid(256, 100, 127.5);
+  const Vec3d light = s.lighting.lights[0].position;
+  const double plane_y = 0.02;
+  std::vector<Vec3d> peaks;
+  for (const double cx : {1.4, 2.6}) {
+    const SE3d pose = SE3d::Translation({cx, 1.2, 1.6});
+    RenderedFrame frame;
+    ASSERT_TRUE(renderer->Render(*cam, pose, {}, &frame).ok());
+    // The brightest plaque pixel.
+    int bx = -1, by = -1, best = -1;
+    for (int y = 0; y < 256; ++y) {
+      for (int x = 0; x < 256; ++x) {
+        if (frame.IdAt(x, y) != SurfaceId{SurfaceKind::kObject, 0}) continue;
+        const std::uint8_t* p = frame.rgb.row(y) + 3 * x;
+        const int v = p[0] + p[1] + p[2];
+        if (v > best) best = v, bx = x, by = y;
+      }
+    }
+    ASSERT_GE(bx, 0);
+    EXPECT_GT(best, 600);  // a real highlight on a dark plaque
+    const Vec3d peak = SeenPoint(*cam, pose, frame, bx, by);
+    // Mirror geometry: the highlight is where the line from the eye to the light's image behind
+    // the plaque plane crosses the plane.
+    const Vec3d eye = pose.translation();
+    const Vec3d image(light.x(), 2 * plane_y - light.y(), light.z());
+    const double u = (eye.y() - plane_y) / (eye.y() - image.y());
+    const Vec3d predicted = eye + u * (image - eye);
+    std::printf("camera x %.1f: highlight at (%.3f, %.3f, %.3f), mirror point (%.3f, %.3f, %.3f)\n",
+                cx, peak.x(), peak.y(), peak.z(), predicted.x(), predicted.y(), predicted.z());
+    // Within the pixel footprint on the plaque (~2 cm here) plus the Blinn-Phong lobe's drift.
+    EXPECT_LT((peak - predicted).norm(), 0.04);
+    peaks.push_back(peak);
+
+    // Diffuse texture stays put: the wall checker's colour at world points around the corner
+    // (0.75, 0, 1.0) projects where the camera model says, light and dark as the texture says.
+    const SE3d cam_from_world = pose.inverse();
+    for (const Vec2d& off :
+         {Vec2d(-0.06, -0.06), Vec2d(0.06, -0.06), Vec2d(-0.06, 0.06), Vec2d(0.06, 0.06)}) {
+      const Vec3d world(0.75 + off.x(), 0.0, 1.0 + off.y());
+      Vec2d px;
+      ASSERT_TRUE(cam->Project(cam_from_world * world, &px));
+      const int x = static_cast<int>(std::lround(px.x())),
+                y = static_cast<int>(std::lround(px.y()));
+      ASSERT_EQ(frame.IdAt(x, y), SurfaceId::Wall(0, 0));
+      const bool dark = (static_cast<int>(std::floor(world.x() / 0.25)) +
+                         static_cast<int>(std::floor(world.z() / 0.25))) %
+                            2 !=
+                        0;
+      const int v = frame.rgb.row(y)[3 * x];
+      if (dark) {
+        EXPECT_LT(v, 60) << "dark square at " << world.transpose();
+      } else {
+        EXPECT_GT(v, 120) << "light square at " << world.transpose();
+      }
+    }
+  }
+  // The camera moved 1.2 m; the mirror point moves by 1.2 * (light distance share).
+  EXPECT_GT((peaks[1] - peaks[0]).norm(), 0.4);
+}
+
+TEST(SimRenderRenderer, SameSeedSameFrameOnAnyThreadCount) {
+  const scene::Scene s = PlaqueRoom();
+  auto renderer = MakeRenderer(s);
+  ASSERT_NE(renderer, nullptr);
+  auto cam = Paraboloid(128, 50, 63.5);
+  const SE3d pose = SE3d::Translation({2.0, 1.4, 1.6});
+  RenderOptions opt;
+  opt.samples_per_pixel = 4;
+  opt.read_noise = 0.01;
+  opt.shot_noise = 0.002;
+  opt.vignetting = 0.3;
+  opt.seed = 7;
+  RenderedFrame a, b, c;
+  opt.threads = 1;
+  ASSERT_TRUE(renderer->Render(*cam, pose, opt, &a).ok());
+  opt.threads = 2;
+  ASSERT_TRUE(renderer->Render(*cam, pose, opt, &b).ok());
+  EXPECT_TRUE(image::SameContent(a.rgb, b.rgb));
+  EXPECT_TRUE(image::SameContent(a.depth, b.depth));
+  EXPECT_EQ(a.ids, b.ids);
+  opt.seed = 8;
+  ASSERT_TRUE(renderer->Render(*cam, pose, opt, &c).ok());
+  EXPECT_FALSE(image::SameContent(a.rgb, c.rgb));
+  EXPECT_EQ(a.ids, c.ids);  // ground truth does not depend on the seed
+  int changed = 0;
+  for (int y = 0; y < 128; ++y) {
+    for (int x = 0; x < 3 * 128; ++x) changed += a.rgb.row(y)[x] != c.rgb.row(y)[x] ? 1 : 0;
+  }
+  EXPECT_GT(changed, 128 * 128);  // the noise differs almost everywhere in the valid disc
+}
+
+// Nearest analytic hit of a ray in the test room: walls, floor, ceiling and an axis-aligned box.
+SurfaceId AnalyticHit(const Vec3d& o, const Vec3d& d, const Eigen::AlignedBox3d& box, double* t_out,
+                      double* margin) {
+  struct Cand {
+    double t;
+    SurfaceId id;
+  };
+  std::vector<Cand> c;
+  auto plane = [&](int axis, double v, SurfaceId id) {
+    if (std::abs(d[axis]) < 1e-12) return;
+    const double t = (v - o[axis]) / d[axis];
+    if (t > 0) c.push_back({t, id});
+  };
+  plane(1, 0, SurfaceId::Wall(0, 0));
+  plane(0, 4, SurfaceId::Wall(0, 1));
+  plane(1, 3, SurfaceId::Wall(0, 2));
+  plane(0, 0, SurfaceId::Wall(0, 3));
+  plane(2, 0, {SurfaceKind::kFloor, 0});
+  plane(2, 2.5, {SurfaceKind::kCeiling, 0});
+  // The room is convex: the exit point is the nearest plane hit.
+  std::sort(c.begin(), c.end(), [](const Cand& a, const Cand& b) { return a.t < b.t; });
+  Cand best = c[0];
+  *margin = c.size() > 1 ? c[1].t - c[0].t : 1.0;
+  // Slab test for the box.
+  double t0 = 0, t1 = INFINITY;
+  for (int k = 0; k < 3; ++k) {
+    const double a = (box.min()[k] - o[k]) / d[k], b = (box.max()[k] - o[k]) / d[k];
+    t0 = std::max(t0, std::min(a, b));
+    t1 = std::min(t1, std::max(a, b));
+  }
+  if (t0 <= t1 && t0 < best.t) {
+    *margin = std::min({*margin, best.t - t0, t1 - t0});
+    best = {t0, {SurfaceKind::kObject, 0}};
+  } else if (t0 <= t1 + 1e-3) {
+    *margin = std::min(*margin, std::abs(t1 - t0));  // grazes a box edge
+  }
+  *t_out = best.t;
+  return best.id;
+}
+
+TEST(SimRenderRenderer, DepthAndIdsMatchTheTrueGeometry) {
+  scene::Scene s = Room();
+  scene::Object box;
+  box.name = "box";
+  box.pose = SE3d::Translation({3.0, 2.0, 0});
+  box.size = {0.6, 0.4, 0.8};
+  box.material = "grey";
+  s.objects = {box};
+  auto renderer = MakeRenderer(s);
+  ASSERT_NE(renderer, nullptr);
+  // Odd size with the centre on a pixel: pixel (64, 64) looks straight down.
+  auto cam = Paraboloid(129, 60, 64);
+  const SE3d pose = SE3d::Translation({1.7, 1.3, 1.6});
+  RenderOptions opt;
+  opt.shade = false;
+  RenderedFrame f;
+  ASSERT_TRUE(renderer->Render(*cam, pose, opt, &f).ok());
+  EXPECT_EQ(f.IdAt(64, 64), (SurfaceId{SurfaceKind::kFloor, 0}));
+  EXPECT_NEAR(f.DepthAt(64, 64), 1.6, 1.6e-6);
+  const Eigen::AlignedBox3d truth_box(Vec3d(2.7, 1.8, 0), Vec3d(3.3, 2.2, 0.8));
+  int checked = 0, floor_checked = 0;
+  for (int y = 0; y < 129; ++y) {
+    for (int x = 0; x < 129; ++x) {
+      camera::Ray ray;
+      if (!cam->Unproject(Vec2d(x, y), &ray)) continue;
+      const Vec3d o = pose * ray.origin, d = pose.rotate(ray.direction).normalized();
+      double t = 0, margin = 0;
+      const SurfaceId want = AnalyticHit(o, d, truth_box, &t, &margin);
+      if (margin < 1e-3) continue;  // an edge between two surfaces: either is right
+      ASSERT_EQ(f.IdAt(x, y), want) << "pixel " << x << ", " << y;
+      EXPECT_NEAR(f.DepthAt(x, y), t, 1e-6 * t) << "pixel " << x << ", " << y;
+      ++checked;
+      if (want.kind == SurfaceKind::kFloor) ++floor_checked;
+    }
+  }
+  EXPECT_GT(checked, 10000);
+  EXPECT_GT(floor_checked, 2000);
+}
+
+TEST(SimRenderRenderer, OutsideTheValidRegionIsBlackWithNoIdAndNoNaN) {
+  const scene::Scene s = PlaqueRoom();
+  auto renderer = MakeRenderer(s);
+  ASSERT_NE(renderer, nullptr);
+  // A field of view narrower than the image: the disc leaves the corners and a ring outside.
+  auto cam = camera::CreateCameraModel(
+      {"paraboloid",
+       1,
+       128,
+       128,
+       {{"focal_radius", 50}, {"cx", 63.5}, {"cy", 63.5}, {"max_field_angle_deg", 80}}});
+  ASSERT_TRUE(cam.ok());
+  RenderOptions opt;
+  opt.samples_per_pixel = 4;
+  opt.read_noise = 0.02;
+  RenderedFrame f;
+  ASSERT_TRUE(renderer->Render(**cam, SE3d::Translation({2.0, 1.5, 1.6}), opt, &f).ok());
+  int outside = 0, inside = 0;
+  for (int y = 0; y < 128; ++y) {
+    for (int x = 0; x < 128; ++x) {
+      EXPECT_FALSE(std::isnan(f.DepthAt(x, y)));
+      const std::uint8_t* p = f.rgb.row(y) + 3 * x;
+      if (!(*cam)->IsValid(Vec2d(x, y))) {
+        ++outside;
+        EXPECT_EQ(p[0] + p[1] + p[2], 0) << x << ", " << y;
+        EXPECT_EQ(f.IdAt(x, y).kind, SurfaceKind::kNone);
+        EXPECT_EQ(f.DepthAt(x, y), 0.0f);
+      } else {
+        ++inside;
+        EXPECT_NE(f.IdAt(x, y).kind, SurfaceKind::kNone);  // a closed room: every ray hits
+        EXPECT_GT(f.DepthAt(x, y), 0.0f);
+      }
+    }
+  }
+  EXPECT_GT(outside, 3000);
+  EXPECT_GT(inside, 5000);
+}
+
+TEST(SimRenderRenderer, ExposureScalesAndOptionsAreChecked) {
+  const scene::Scene s = Room();
+  auto renderer = MakeRenderer(s);
+  ASSERT_NE(renderer, nullptr);
+  auto cam = Paraboloid(64, 25, 31.5);
+  const SE3d pose = SE3d::Translation({2.0, 1.5, 1.6});
+  RenderedFrame dim, bright;
+  RenderOptions opt;
+  opt.gain = 0.5;
+  ASSERT_TRUE(renderer->Render(*cam, pose, opt, &dim).ok());
+  opt.gain = 1.0;
+  opt.shutter = 2.0;
+  ASSERT_TRUE(renderer->Render(*cam, pose, opt, &bright).ok());
+  long sum_dim = 0, sum_bright = 0;
+  for (int y = 0; y < 64; ++y) {
+    for (int x = 0; x < 3 * 64; ++x) {
+      sum_dim += dim.rgb.row(y)[x];
+      sum_bright += bright.rgb.row(y)[x];
+    }
+  }
+  EXPECT_GT(sum_bright, sum_dim * 1.5);
+  opt.samples_per_pixel = 0;
+  const Status st = renderer->Render(*cam, pose, opt, &dim);
+  EXPECT_FALSE(st.ok());
+  EXPECT_NE(st.message().find("samples_per_pixel"), std::string::npos) << st.message();
+  scene::Scene bad = Room();
+  bad.rooms[0].wall_material = "marble";
+  auto r = SceneRenderer::Create(bad);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.status().message().find("rooms[0].walls.material"), std::string::npos)
+      << r.status().message();
+}
+
+}  // namespace
+}  // namespace soi::sim
