@@ -48,3 +48,27 @@ soi_library(hw_sim_world
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::scene soi::sim_drive soi::sim_physics soi::sim_devices soi::sim_faults)
 add_library(soi::sim_world ALIAS soi_hw_sim_world)
+
+# control: soi-sim's control socket (proto/soi/v1/sim.proto) served against the world.
+soi_library(hw_sim_control
+  SOURCES control/control_server.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::sim_world soi::sim_client soi::proto
+  PRIVATE_LIBS soi::sim_render soi::camera)
+add_library(soi::sim_control ALIAS soi_hw_sim_control)
+
+# client: the control socket's client library (the cart's sim backends and the tests).
+soi_library(hw_sim_client
+  SOURCES control/packet_socket.cpp control/sim_client.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::proto soi::core soi::camera soi::geometry soi::image)
+add_library(soi::sim_client ALIAS soi_hw_sim_client)
+
+# soi-sim: the simulator process.
+add_executable(soi-sim tools/soi_sim_main.cpp)
+target_link_libraries(soi-sim PRIVATE soi::sim_control soi::sim_render CLI11::CLI11)
+target_compile_definitions(soi-sim PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+soi_project_target(soi-sim)
+# GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string as inlined into CLI11's
+# option parsing (a false positive; host/cli does the same).
+target_compile_options(soi-sim PRIVATE -Wno-null-dereference)

@@ -2,7 +2,8 @@
 # Add a schema by listing it in SOI_PROTO_FILES; its C++ lands under the build tree as
 # soi/<package path>/<name>.pb.h.
 set(SOI_PROTO_FILES
-  soi/v1/geometry.proto)
+  soi/v1/geometry.proto
+  soi/v1/sim.proto)
 
 add_library(soi_proto ${SOI_PROTO_FILES})
 add_library(soi::proto ALIAS soi_proto)

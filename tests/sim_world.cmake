@@ -1,3 +1,14 @@
 soi_gtest(sim_world_unit_tests LABEL unit
   SOURCES unit/sim_world_test.cpp
   LIBS soi::sim_world)
+# soi-sim as a process: libmodbus over the pty and TCP, the control socket, faults, signals.
+soi_gtest(sim_world_process_tests LABEL hil
+  SOURCES hil/sim_world_process_test.cpp
+  LIBS soi::sim_client PkgConfig::LIBMODBUS)
+target_compile_definitions(sim_world_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>"
+                                                           SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+add_dependencies(sim_world_process_tests soi-sim)
+soi_fuzzer(sim_control_request_fuzzer
+  SOURCES fuzz/sim_control_request_fuzzer.cpp
+  LIBS soi::sim_control
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/sim_control_request_fuzzer)

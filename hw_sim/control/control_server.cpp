@@ -1,0 +1,396 @@
+#include "soi/hw_sim/control/control_server.hpp"
+
+#include <poll.h>
+#include <sys/eventfd.h>
+#include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <cstring>
+#include <map>
+
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/common/core/log.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
+#include "soi/v1/sim.pb.h"
+
+namespace soi::sim {
+
+namespace pb = ::soi::v1::sim;
+using cart::hal::InputLine;
+using cart::hal::OutputLine;
+
+namespace {
+
+void ToProto(const geom::SE3d& p, ::soi::v1::Pose3* out) {
+  out->set_qw(p.rotation().w());
+  out->set_qx(p.rotation().x());
+  out->set_qy(p.rotation().y());
+  out->set_qz(p.rotation().z());
+  out->set_tx(p.translation().x());
+  out->set_ty(p.translation().y());
+  out->set_tz(p.translation().z());
+}
+
+Result<geom::SE3d> FromProto(const ::soi::v1::Pose3& p, const char* field) {
+  const geom::SE3d::Quat q(p.qw(), p.qx(), p.qy(), p.qz());
+  const double n = q.norm();
+  if (!std::isfinite(n) || n < 1e-9)
+    return InvalidArgument(std::string(field) + ": quaternion is zero or not finite");
+  const geom::Vec3d t(p.tx(), p.ty(), p.tz());
+  if (!t.allFinite()) return InvalidArgument(std::string(field) + ": translation is not finite");
+  return geom::SE3d(q, t);
+}
+
+pb::ErrorCode ToProto(StatusCode c) {
+  switch (c) {
+    case StatusCode::kOk: return pb::ERROR_CODE_NONE;
+    case StatusCode::kInvalidArgument:
+    case StatusCode::kParseError: return pb::ERROR_CODE_INVALID_ARGUMENT;
+    case StatusCode::kNotFound: return pb::ERROR_CODE_NOT_FOUND;
+    case StatusCode::kFailedPrecondition: return pb::ERROR_CODE_FAILED_PRECONDITION;
+    case StatusCode::kUnsupported:
+    case StatusCode::kUnavailable: return pb::ERROR_CODE_UNSUPPORTED;
+    default: return pb::ERROR_CODE_INTERNAL;
+  }
+}
+
+ControlReply Serialize(const pb::ServerMessage& m) {
+  ControlReply r;
+  m.SerializeToString(&r.bytes);
+  return r;
+}
+
+ControlReply ErrorReply(std::uint64_t id, pb::ErrorCode code, const std::string& message) {
+  pb::ServerMessage m;
+  m.mutable_response()->set_id(id);
+  m.mutable_response()->mutable_error()->set_code(code);
+  m.mutable_response()->mutable_error()->set_message(message);
+  return Serialize(m);
+}
+
+}  // namespace
+
+ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::uint8_t> packet,
+                                       std::size_t full_size) {
+  if (full_size > kMaxRequestBytes || full_size > packet.size()) {
+    return ErrorReply(0, pb::ERROR_CODE_TOO_LARGE,
+                      "request of " + std::to_string(full_size) + " bytes: at most " +
+                          std::to_string(kMaxRequestBytes) + " accepted");
+  }
+  pb::ClientMessage req;
+  if (!req.ParseFromArray(packet.data(), static_cast<int>(packet.size()))) {
+    return ErrorReply(
+        0, pb::ERROR_CODE_MALFORMED,
+        "request of " + std::to_string(packet.size()) + " bytes is not a soi.v1.sim.ClientMessage");
+  }
+  const std::uint64_t id = req.id();
+  pb::ServerMessage out;
+  pb::Response* resp = out.mutable_response();
+  resp->set_id(id);
+  resp->mutable_error()->set_code(pb::ERROR_CODE_NONE);
+  auto fail = [&](pb::ErrorCode code, const std::string& msg) { return ErrorReply(id, code, msg); };
+  auto fail_status = [&](const Status& s) {
+    return ErrorReply(id, ToProto(s.code()), s.message());
+  };
+  UniqueFd attached;
+
+  switch (req.request_case()) {
+    case pb::ClientMessage::kHello: {
+      if (req.hello().protocol_version() != pb::PROTOCOL_VERSION_CURRENT) {
+        return fail(pb::ERROR_CODE_UNSUPPORTED,
+                    "hello: protocol version " + std::to_string(req.hello().protocol_version()) +
+                        ", this simulator speaks " + std::to_string(pb::PROTOCOL_VERSION_CURRENT));
+      }
+      pb::HelloReply* h = resp->mutable_hello();
+      h->set_protocol_version(pb::PROTOCOL_VERSION_CURRENT);
+      h->set_scene_name(world_.scene().name);
+      h->set_lockstep(world_.lockstep());
+      h->set_physics_tick_ns(world_.options().physics_tick_ns);
+      h->set_drive_slave_id(world_.options().drive_slave_id);
+      break;
+    }
+    case pb::ClientMessage::kGetTime: resp->mutable_time()->set_now_ns(world_.now_ns()); break;
+    case pb::ClientMessage::kStepTo:
+    case pb::ClientMessage::kStepBy: {
+      if (!world_.lockstep())
+        return fail(pb::ERROR_CODE_FAILED_PRECONDITION,
+                    "step: the simulator runs in real time (start it with --lockstep)");
+      const std::int64_t now = world_.now_ns();
+      const bool by = req.request_case() == pb::ClientMessage::kStepBy;
+      const std::int64_t arg = by ? req.step_by().dt_ns() : req.step_to().t_ns();
+      if (by && arg < 0) return fail(pb::ERROR_CODE_INVALID_ARGUMENT, "step_by: dt_ns < 0");
+      const std::int64_t jump = by ? arg : arg - now;
+      if (jump > kMaxStepNs) {
+        return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
+                    std::string(by ? "step_by.dt_ns" : "step_to.t_ns") + ": a jump of " +
+                        std::to_string(jump) + " ns, at most " + std::to_string(kMaxStepNs) +
+                        " per request");
+      }
+      const std::int64_t reached = world_.AdvanceTo(now + std::max<std::int64_t>(jump, 0));
+      resp->mutable_time()->set_now_ns(reached);
+      break;
+    }
+    case pb::ClientMessage::kGetTruthPose: {
+      Result<TruthSample> s = req.get_truth_pose().now()
+                                  ? Result<TruthSample>(world_.Truth())
+                                  : world_.TruthAt(req.get_truth_pose().t_ns());
+      if (!s.ok()) return fail_status(s.status());
+      pb::TruthPose* t = resp->mutable_truth_pose();
+      t->set_t_ns(s->t_ns);
+      t->mutable_cart()->set_x(s->cart.x);
+      t->mutable_cart()->set_y(s->cart.y);
+      t->mutable_cart()->set_theta(s->cart.theta);
+      ToProto(s->camera, t->mutable_camera());
+      t->set_left_rpm(s->left_rpm);
+      t->set_right_rpm(s->right_rpm);
+      t->set_left_wheel_rad(s->left_wheel_rad);
+      t->set_right_wheel_rad(s->right_wheel_rad);
+      break;
+    }
+    case pb::ClientMessage::kInjectFault: {
+      const Status s = world_.Inject(req.inject_fault().text());
+      if (!s.ok()) return fail_status(s);
+      break;
+    }
+    case pb::ClientMessage::kGetGpio: {
+      auto bank = world_.gpio();
+      pb::GpioState* g = resp->mutable_gpio();
+      for (InputLine l : {InputLine::kEstop, InputLine::kBumperFront, InputLine::kBumperRear})
+        g->add_inputs(bank->input(l));
+      for (OutputLine l :
+           {OutputLine::kStatusLed, OutputLine::kBeeper, OutputLine::kFiducialLights}) {
+        g->add_outputs(bank->output(l));
+        g->add_output_rises(bank->output_rises(l));
+      }
+      break;
+    }
+    case pb::ClientMessage::kSetGpioOutput: {
+      const int line = req.set_gpio_output().line();
+      if (line < 0 || line > 2)
+        return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
+                    "set_gpio_output.line: " + std::to_string(line) + ", expected 0..2");
+      world_.gpio()->SetOutput(static_cast<OutputLine>(line), req.set_gpio_output().on());
+      break;
+    }
+    case pb::ClientMessage::kSubscribeGpio:
+      if (conn.gpio_subscriber < 0) conn.gpio_subscriber = world_.gpio()->Subscribe();
+      break;
+    case pb::ClientMessage::kSetGamepad: {
+      const pb::SetGamepad& g = req.set_gamepad();
+      if (g.axes_size() != 0 && g.axes_size() != 4)
+        return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
+                    "set_gamepad.axes: " + std::to_string(g.axes_size()) + " values, expected 4");
+      std::array<double, 4> axes{};
+      for (int i = 0; i < g.axes_size(); ++i) {
+        if (!std::isfinite(g.axes(i)))
+          return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
+                      "set_gamepad.axes[" + std::to_string(i) + "] is not finite");
+        axes[static_cast<std::size_t>(i)] = g.axes(i);
+      }
+      auto pad = world_.gamepad();
+      pad->SetConnected(g.connected());
+      pad->SetAxes(axes);
+      pad->SetButtons(g.buttons());
+      pad->SetDeadman(g.deadman());
+      break;
+    }
+    case pb::ClientMessage::kGetGamepad: {
+      const cart::hal::GamepadState s = world_.gamepad()->Snapshot();
+      pb::GamepadState* g = resp->mutable_gamepad();
+      g->set_connected(s.connected);
+      g->set_stamp_ns(s.stamp_ns);
+      for (double a : s.axes) g->add_axes(a);
+      g->set_buttons(s.buttons);
+      g->set_deadman(s.deadman);
+      break;
+    }
+    case pb::ClientMessage::kGetDiskState:
+      resp->mutable_disk()->set_full(world_.disk().full);
+      break;
+    case pb::ClientMessage::kRegisterCart:
+      if (req.register_cart().pid() <= 0)
+        return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
+                    "register_cart.pid: " + std::to_string(req.register_cart().pid()) +
+                        ", expected a process id > 0");
+      world_.RegisterCartProcess(req.register_cart().pid());
+      break;
+    case pb::ClientMessage::kRenderAt: {
+      const pb::RenderAt& r = req.render_at();
+      if (renderer_ == nullptr)
+        return fail(pb::ERROR_CODE_UNSUPPORTED, "render_at: this simulator has no renderer");
+      if (r.width() <= 0 || r.height() <= 0 || r.width() > kMaxRenderSide ||
+          r.height() > kMaxRenderSide) {
+        return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
+                    "render_at: size " + std::to_string(r.width()) + " x " +
+                        std::to_string(r.height()) + ", expected 1.." +
+                        std::to_string(kMaxRenderSide) + " per side");
+      }
+      Result<geom::SE3d> pose = FromProto(r.camera_pose(), "render_at.camera_pose");
+      if (!pose.ok()) return fail_status(pose.status());
+      camera::CameraSpec spec;
+      spec.model = r.model();
+      spec.width = r.width();
+      spec.height = r.height();
+      spec.parameters = std::map<std::string, double>(r.parameters().begin(), r.parameters().end());
+      auto model = camera::CreateCameraModel(spec);
+      if (!model.ok()) return fail_status(model.status().WithContext("render_at"));
+      RenderOptions options;
+      options.seed = r.seed();
+      RenderedFrame frame;
+      const Status s = renderer_->Render(**model, *pose, options, &frame);
+      if (!s.ok()) return fail_status(s.WithContext("render_at"));
+      // Tightly packed rows for the client.
+      const std::size_t row = static_cast<std::size_t>(frame.rgb.width()) * 3;
+      std::vector<std::uint8_t> pixels(row * static_cast<std::size_t>(frame.rgb.height()));
+      for (int y = 0; y < frame.rgb.height(); ++y)
+        std::memcpy(pixels.data() + row * static_cast<std::size_t>(y), frame.rgb.row(y), row);
+      auto fd = MakeSharedBuffer("soi-sim-render", pixels.data(), pixels.size());
+      if (!fd.ok()) return fail_status(fd.status());
+      attached = std::move(fd).value();
+      resp->mutable_image()->set_width(frame.rgb.width());
+      resp->mutable_image()->set_height(frame.rgb.height());
+      resp->mutable_image()->set_bytes(pixels.size());
+      break;
+    }
+    case pb::ClientMessage::REQUEST_NOT_SET:
+      return fail(pb::ERROR_CODE_UNSUPPORTED,
+                  "request " + std::to_string(id) + " carries no (known) request");
+  }
+  ControlReply reply = Serialize(out);
+  reply.fd = std::move(attached);
+  return reply;
+}
+
+std::vector<std::string> ControlDispatcher::PendingEvents(Connection& conn) {
+  std::vector<std::string> out;
+  if (conn.gpio_subscriber < 0) return out;
+  for (const cart::hal::GpioEvent& e : world_.gpio()->TakeEvents(conn.gpio_subscriber, 0)) {
+    pb::ServerMessage m;
+    pb::GpioEvent* g = m.mutable_event()->mutable_gpio();
+    g->set_line(static_cast<pb::InputLine>(static_cast<int>(e.line)));
+    g->set_active(e.active);
+    g->set_stamp_ns(e.stamp_ns);
+    out.push_back(m.SerializeAsString());
+  }
+  return out;
+}
+
+// ---------------------------------------------------------------- server
+
+ControlServer::ControlServer(World& world, const SceneRenderer* renderer)
+    : dispatcher_(world, renderer) {}
+
+ControlServer::~ControlServer() {
+  Stop();
+}
+
+Status ControlServer::Start(const std::string& path) {
+  sockaddr_un addr{};
+  if (path.empty() || path.size() >= sizeof(addr.sun_path))
+    return InvalidArgument("control socket path '" + path + "': expected 1.." +
+                           std::to_string(sizeof(addr.sun_path) - 1) + " characters");
+  addr.sun_family = AF_UNIX;
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  const auto* sa = reinterpret_cast<const sockaddr*>(&addr);
+
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0) {
+    if (!S_ISSOCK(st.st_mode))
+      return FailedPrecondition("control socket path '" + path +
+                                "' exists and is not a socket; not replacing it");
+    // A live simulator answers connect(); a stale file from a crashed one does not.
+    UniqueFd probe(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
+    if (probe.valid() && ::connect(probe.get(), sa, sizeof(addr)) == 0)
+      return FailedPrecondition("control socket '" + path + "' is in use by another simulator");
+    ::unlink(path.c_str());
+  }
+  listen_.reset(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
+  if (!listen_.valid()) return ErrnoStatus("control socket", errno);
+  if (::bind(listen_.get(), sa, sizeof(addr)) != 0) {
+    const int err = errno;
+    listen_.reset();
+    return ErrnoStatus("binding control socket '" + path + "'", err);
+  }
+  if (::listen(listen_.get(), 16) != 0) {
+    const int err = errno;
+    listen_.reset();
+    ::unlink(path.c_str());
+    return ErrnoStatus("listening on control socket '" + path + "'", err);
+  }
+  wake_.reset(::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK));
+  if (!wake_.valid()) return ErrnoStatus("eventfd", errno);
+  path_ = path;
+  thread_ = std::thread([this] { Loop(); });
+  return Status::Ok();
+}
+
+void ControlServer::Stop() {
+  if (thread_.joinable()) {
+    const std::uint64_t one = 1;
+    [[maybe_unused]] const ssize_t n = ::write(wake_.get(), &one, sizeof(one));
+    thread_.join();
+  }
+  if (listen_.valid()) {
+    listen_.reset();
+    ::unlink(path_.c_str());
+  }
+  wake_.reset();
+}
+
+void ControlServer::Loop() {
+  auto log = GetLogger("sim.control");
+  struct Client {
+    UniqueFd fd;
+    ControlDispatcher::Connection conn;
+  };
+  std::vector<Client> clients;
+  // Events go out before each reply, and at least every poll interval.
+  constexpr int kPollMs = 5;
+  auto send_events = [&](Client& c) {
+    bool ok = true;
+    for (const std::string& e : dispatcher_.PendingEvents(c.conn))
+      ok = ok && SendPacket(c.fd.get(), e).ok();
+    return ok;
+  };
+  for (;;) {
+    std::vector<pollfd> fds;
+    fds.push_back({wake_.get(), POLLIN, 0});
+    fds.push_back({listen_.get(), POLLIN, 0});
+    for (const Client& c : clients) fds.push_back({c.fd.get(), POLLIN, 0});
+    const int n = ::poll(fds.data(), fds.size(), kPollMs);
+    if (n < 0 && errno != EINTR) {
+      log->error("control socket poll: {}", std::strerror(errno));
+      break;
+    }
+    if (fds[0].revents != 0) break;
+    if (fds[1].revents & POLLIN) {
+      UniqueFd c(::accept4(listen_.get(), nullptr, nullptr, SOCK_CLOEXEC));
+      if (c.valid()) clients.push_back({std::move(c), {}});
+    }
+    std::vector<bool> drop(clients.size(), false);
+    for (std::size_t i = 0; i < clients.size() && i + 2 < fds.size(); ++i) {
+      Client& c = clients[i];
+      const short re = fds[i + 2].revents;
+      if (re & POLLIN) {
+        Result<Packet> p = ReceivePacket(c.fd.get(), kMaxRequestBytes);
+        if (!p.ok() || p->closed) {
+          drop[i] = true;
+          continue;
+        }
+        ControlReply r = dispatcher_.Handle(c.conn, p->bytes, p->full_size);
+        if (!send_events(c) || !SendPacket(c.fd.get(), r.bytes, r.fd.get()).ok()) drop[i] = true;
+      } else if (re & (POLLHUP | POLLERR | POLLNVAL)) {
+        drop[i] = true;
+      } else if (!send_events(c)) {
+        drop[i] = true;
+      }
+    }
+    for (std::size_t i = clients.size(); i-- > 0;)
+      if (drop[i]) clients.erase(clients.begin() + static_cast<std::ptrdiff_t>(i));
+  }
+}
+
+}  // namespace soi::sim

@@ -1,0 +1,211 @@
+// soi-sim: the hardware simulator as a process (docs/simulator.md). It loads a scene, builds the
+// world (drive, physics, GPIO, gamepad, battery), puts the drive on Modbus RTU (a pty) and/or
+// TCP, serves the control socket, and runs the world in real time or in lockstep.
+//
+// Prints "soi-sim: ..." status lines on stdout (the bound TCP port, then "ready") so scripts and
+// tests know when it serves. SIGTERM / SIGINT: a clean shutdown (threads joined, the pty link
+// and the socket file removed, the truth log flushed), exit code 0.
+#include <signal.h>
+#include <unistd.h>
+
+#include <CLI/CLI.hpp>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+#include <memory>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "soi/common/core/log.hpp"
+#include "soi/hw_sim/control/control_server.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
+#include "soi/hw_sim/world/world.hpp"
+
+#ifndef SOI_SCENES_DIR
+#define SOI_SCENES_DIR "scenes"
+#endif
+
+namespace {
+
+using namespace soi;
+using namespace soi::sim;
+
+std::filesystem::path ResolveScene(const std::string& arg, const std::string& scenes_dir) {
+  const std::filesystem::path p(arg);
+  if (p.has_extension() || p.has_parent_path() || std::filesystem::exists(p)) return p;
+  return std::filesystem::path(scenes_dir) / (arg + ".yaml");
+}
+
+Result<geom::SE2d> ParseStart(const std::string& s) {
+  std::vector<double> v;
+  std::stringstream in(s);
+  for (std::string part; std::getline(in, part, ',');) {
+    try {
+      std::size_t used = 0;
+      v.push_back(std::stod(part, &used));
+      if (used != part.size()) throw std::invalid_argument(part);
+    } catch (const std::exception&) {
+      return InvalidArgument("--start '" + s + "': '" + part + "' is not a number");
+    }
+  }
+  if (v.size() != 3)
+    return InvalidArgument("--start '" + s + "': expected x,y,theta (metres, degrees)");
+  return geom::SE2d{v[0], v[1], v[2] * 3.14159265358979323846 / 180.0};
+}
+
+Result<std::pair<std::string, int>> ParseHostPort(const std::string& s) {
+  const auto colon = s.rfind(':');
+  if (colon == std::string::npos || colon == 0)
+    return InvalidArgument("--modbus-tcp '" + s + "': expected HOST:PORT");
+  try {
+    std::size_t used = 0;
+    const int port = std::stoi(s.substr(colon + 1), &used);
+    if (used != s.size() - colon - 1 || port < 0 || port > 65535) throw std::out_of_range(s);
+    return std::make_pair(s.substr(0, colon), port);
+  } catch (const std::exception&) {
+    return InvalidArgument("--modbus-tcp '" + s + "': port must be 0..65535");
+  }
+}
+
+int Fail(const std::string& message) {
+  std::cerr << "soi-sim: " << message << "\n";
+  return 2;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"soi-sim: the Sea of Images hardware simulator"};
+  std::string scene_arg, modbus_pty, modbus_tcp, control, start_arg, truth_log;
+  std::string scenes_dir = SOI_SCENES_DIR;
+  std::string log_level = "info";
+  std::vector<std::string> faults;
+  bool lockstep = false;
+  std::uint64_t seed = 1;
+  app.add_option("--scene", scene_arg, "built-in scene name (scenes/NAME.yaml) or a scene file")
+      ->required();
+  app.add_option("--scenes-dir", scenes_dir, "where built-in scene names are looked up");
+  app.add_option("--modbus-pty", modbus_pty, "symlink to create to the drive's RTU pty");
+  app.add_option("--modbus-tcp", modbus_tcp, "Modbus TCP address HOST:PORT (port 0: any free)");
+  app.add_option("--control", control, "control socket path (Unix SOCK_SEQPACKET)");
+  app.add_flag("--lockstep", lockstep, "time moves only on StepTo/StepBy from a control client");
+  app.add_option("--fault", faults, "a fault command, \"failure ...\" (repeatable)");
+  app.add_option("--start", start_arg, "start pose x,y,theta (metres, metres, degrees)");
+  app.add_option("--seed", seed, "random seed (slip, encoder noise, CRC errors, frame faults)");
+  app.add_option("--truth-log", truth_log, "write the true pose history (.csv, else JSON lines)");
+  app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
+  CLI11_PARSE(app, argc, argv);
+
+  LogConfig log_config;
+  log_config.level = log_level;
+  if (Status s = ConfigureLogging(log_config); !s.ok()) return Fail(s.message());
+  auto log = GetLogger("sim");
+
+  const std::filesystem::path scene_path = ResolveScene(scene_arg, scenes_dir);
+  if (!std::filesystem::exists(scene_path))
+    return Fail("scene '" + scene_arg + "': no file " + scene_path.string());
+  Result<scene::Scene> scene = scene::LoadScene(scene_path);
+  if (!scene.ok()) return Fail(scene.status().message());
+
+  WorldOptions options;
+  options.lockstep = lockstep;
+  options.seed = seed;
+  if (!start_arg.empty()) {
+    auto start = ParseStart(start_arg);
+    if (!start.ok()) return Fail(start.status().message());
+    options.start = *start;
+  }
+  std::vector<FaultCommand> fault_commands;
+  for (const std::string& f : faults) {
+    auto parsed = ParseFaultCommand(f);
+    if (!parsed.ok()) return Fail("--fault: " + parsed.status().message());
+    fault_commands.push_back(*parsed);
+  }
+
+  // Signals are taken by sigwait below; block them before any thread starts so none of the
+  // workers receives them.
+  sigset_t signals;
+  sigemptyset(&signals);
+  sigaddset(&signals, SIGTERM);
+  sigaddset(&signals, SIGINT);
+  pthread_sigmask(SIG_BLOCK, &signals, nullptr);
+
+  auto world_or = World::Create(*scene, options);
+  if (!world_or.ok()) return Fail(world_or.status().message());
+  std::unique_ptr<World> world = std::move(world_or).value();
+  world->SetPowerLossHandler([](const std::vector<int>& pids) {
+    for (int pid : pids) ::kill(pid, SIGKILL);
+    // Power loss: no flushing, no unlinking, no goodbye.
+    ::kill(::getpid(), SIGKILL);
+  });
+  if (!truth_log.empty()) {
+    if (Status s = world->OpenTruthLog(truth_log); !s.ok()) return Fail(s.message());
+  }
+  for (const FaultCommand& f : fault_commands) {
+    if (Status s = world->Inject(f); !s.ok()) return Fail("--fault: " + s.message());
+  }
+
+  if (!modbus_pty.empty()) {
+    RtuOptions rtu;
+    rtu.link_path = modbus_pty;
+    if (Status s = world->modbus().StartRtu(rtu); !s.ok())
+      return Fail("--modbus-pty " + modbus_pty + ": " + s.message());
+    std::cout << "soi-sim: modbus-pty " << modbus_pty << std::endl;
+  }
+  if (!modbus_tcp.empty()) {
+    auto hp = ParseHostPort(modbus_tcp);
+    if (!hp.ok()) return Fail(hp.status().message());
+    if (Status s = world->modbus().StartTcp(hp->first, hp->second); !s.ok())
+      return Fail("--modbus-tcp " + modbus_tcp + ": " + s.message());
+    std::cout << "soi-sim: modbus-tcp " << hp->first << ":" << world->modbus().tcp_port()
+              << std::endl;
+  }
+
+  std::unique_ptr<SceneRenderer> renderer;
+  std::unique_ptr<ControlServer> server;
+  if (!control.empty()) {
+    auto r = SceneRenderer::Create(world->scene());
+    if (r.ok())
+      renderer = std::move(r).value();
+    else
+      log->warn("no renderer for RenderAt: {}", r.status().message());
+    server = std::make_unique<ControlServer>(*world, renderer.get());
+    if (Status s = server->Start(control); !s.ok()) return Fail("--control: " + s.message());
+    std::cout << "soi-sim: control " << control << std::endl;
+  }
+
+  // Real time: the world follows the steady clock one physics tick at a time.
+  std::atomic<bool> stop{false};
+  std::thread loop;
+  if (!lockstep) {
+    loop = std::thread([&] {
+      Clock& clock = world->clock();
+      const std::int64_t tick = world->options().physics_tick_ns;
+      std::int64_t next = world->now_ns() + tick;
+      while (!stop.load()) {
+        clock.SleepUntil(next);
+        world->AdvanceTo(clock.NowNs());
+        next += tick;
+        // After a stall (a slow machine), catch up without a burst of sleeps.
+        if (next < clock.NowNs()) next = clock.NowNs() + tick;
+      }
+    });
+  }
+  log->info("scene '{}' ({}), {} obstacle segments, {}", world->scene().name, scene_path.string(),
+            world->obstacle_count(), lockstep ? "lockstep" : "real time");
+  std::cout << "soi-sim: ready" << std::endl;
+
+  int sig = 0;
+  sigwait(&signals, &sig);
+  log->info("signal {}: shutting down", sig);
+  stop = true;
+  if (loop.joinable()) loop.join();
+  if (server) server->Stop();
+  world->modbus().Stop();
+  world->CloseTruthLog();
+  return 0;
+}
