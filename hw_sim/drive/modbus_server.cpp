@@ -251,6 +251,12 @@ void ModbusDriveServer::RtuServeLoop(RtuDrive* d) {
     return;
   }
   modbus_set_indication_timeout(ctx, 0, 100'000);  // wake to check stop_
+  // A damaged frame can make libmodbus read fewer or more bytes than were sent; without a
+  // flush the rest would misalign every later frame. Protocol recovery flushes the line after
+  // any error, and a short byte timeout ends a truncated frame quickly, as the 3.5-character
+  // silence does on a real bus.
+  modbus_set_error_recovery(ctx, MODBUS_ERROR_RECOVERY_PROTOCOL);
+  modbus_set_byte_timeout(ctx, 0, 20'000);
   uint8_t query[MODBUS_RTU_MAX_ADU_LENGTH];
   while (!stop_) {
     const int rc = modbus_receive(ctx, query);

@@ -123,14 +123,23 @@ TEST(WireRtu, CrcErrorsAreDetectedByTheMaster) {
   modbus_set_slave(ctx.get(), 1);
   modbus_set_response_timeout(ctx.get(), 0, 200'000);
   ASSERT_EQ(modbus_connect(ctx.get()), 0);
-  uint16_t v[1];
+  uint16_t v[16];
   int failures = 0;
-  for (int i = 0; i < 5; ++i) failures += modbus_read_registers(ctx.get(), kBusVoltage, 1, v) < 0;
-  EXPECT_EQ(failures, 5);
-  EXPECT_GE(server.counters().corrupted_frames, 5u);
+  // Mixed requests, so damaged function codes and lengths of every kind reach the drive.
+  for (int i = 0; i < 12; ++i) {
+    const bool ok = (i % 2 == 0) ? modbus_read_registers(ctx.get(), kFaultLeft, 10, v) == 10
+                                 : modbus_write_register(ctx.get(), kAccelTimeLeft, 400) == 1;
+    failures += !ok;
+  }
+  EXPECT_EQ(failures, 12);
+  EXPECT_GE(server.counters().corrupted_frames, 12u);
+  // Once the line is clean again, every request is answered: no damaged frame left the bus
+  // misaligned.
   server.SetCrcErrorRate(0.0, 1);
   modbus_flush(ctx.get());
-  EXPECT_EQ(modbus_read_registers(ctx.get(), kBusVoltage, 1, v), 1);
+  for (int i = 0; i < 10; ++i) {
+    EXPECT_EQ(modbus_read_registers(ctx.get(), kBusVoltage, 1, v), 1) << "request " << i;
+  }
 }
 
 TEST(WireRtu, SecondDriveOnTheBusAnswersItsOwnId) {

@@ -250,6 +250,11 @@ TEST(SimProcess, CrcErrorsAndLatencyOnTheWire) {
   auto client = Client(sock);
   ASSERT_TRUE(client);
   ASSERT_TRUE(client->InjectFault("failure drive crc 0").ok());
+  // A clean line again: the pty answers (no damaged frame left the bus misaligned).
+  modbus_flush(m.get());
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(modbus_read_registers(m.get(), kBusVoltage, 1, v), 1) << modbus_strerror(errno);
+  }
   ASSERT_TRUE(client->InjectFault("failure drive latency 150").ok());
   ModbusPtr tcp = Connect(modbus_new_tcp("127.0.0.1", sim.tcp_port()));
   modbus_set_response_timeout(tcp.get(), 1, 0);
