@@ -327,6 +327,11 @@ Status ControlServer::Start(const std::string& path) {
   return Status::Ok();
 }
 
+void ControlDispatcher::Release(Connection& conn) {
+  if (conn.gpio_subscriber >= 0) world_.gpio()->Unsubscribe(conn.gpio_subscriber);
+  conn.gpio_subscriber = -1;
+}
+
 void ControlServer::Stop() {
   if (thread_.joinable()) {
     const std::uint64_t one = 1;
@@ -388,8 +393,12 @@ void ControlServer::Loop() {
         drop[i] = true;
       }
     }
-    for (std::size_t i = clients.size(); i-- > 0;)
-      if (drop[i]) clients.erase(clients.begin() + static_cast<std::ptrdiff_t>(i));
+    for (std::size_t i = clients.size(); i-- > 0;) {
+      if (!drop[i]) continue;
+      // Release what the connection held in the world, or its GPIO queue grows forever.
+      dispatcher_.Release(clients[i].conn);
+      clients.erase(clients.begin() + static_cast<std::ptrdiff_t>(i));
+    }
   }
 }
 

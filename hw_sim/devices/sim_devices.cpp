@@ -24,7 +24,9 @@ void SimGpioBank::SetInput(InputLine line, bool active) {
     if (inputs_[Index(line)] == active) return;
     inputs_[Index(line)] = active;
     const GpioEvent e{line, active, clock_.NowNs()};
-    for (auto& q : queues_) q.push_back(e);
+    for (auto& q : queues_) {
+      if (q) q->push_back(e);
+    }
   }
   cv_.notify_all();
 }
@@ -52,13 +54,24 @@ void SimGpioBank::SetOutput(OutputLine line, bool on) {
 
 int SimGpioBank::Subscribe() {
   std::lock_guard lock(mu_);
-  queues_.emplace_back();
+  queues_.emplace_back(std::deque<GpioEvent>());
   return static_cast<int>(queues_.size()) - 1;
+}
+
+void SimGpioBank::Unsubscribe(int subscriber) {
+  std::lock_guard lock(mu_);
+  if (subscriber >= 0 && static_cast<size_t>(subscriber) < queues_.size()) {
+    queues_[static_cast<size_t>(subscriber)].reset();
+  }
 }
 
 std::vector<GpioEvent> SimGpioBank::TakeEvents(int subscriber, std::int64_t timeout_ns) {
   std::unique_lock lock(mu_);
-  auto& q = queues_.at(static_cast<size_t>(subscriber));
+  if (subscriber < 0 || static_cast<size_t>(subscriber) >= queues_.size() ||
+      !queues_[static_cast<size_t>(subscriber)]) {
+    return {};
+  }
+  auto& q = *queues_[static_cast<size_t>(subscriber)];
   if (q.empty() && timeout_ns > 0) {
     cv_.wait_for(lock, std::chrono::nanoseconds(timeout_ns), [&] { return !q.empty(); });
   }

@@ -68,6 +68,17 @@ TEST(SimGpio, EachSubscriberGetsEveryEvent) {
   EXPECT_EQ(eb.size(), 1u);
 }
 
+TEST(SimGpio, UnsubscribedQueueStopsCollecting) {
+  ManualClock clock;
+  SimGpioBank bank(clock);
+  const int a = bank.Subscribe(), b = bank.Subscribe();
+  bank.Unsubscribe(a);
+  bank.SetInput(InputLine::kEstop, true);
+  EXPECT_TRUE(bank.TakeEvents(a, 0).empty());
+  EXPECT_EQ(bank.TakeEvents(b, 0).size(), 1u);
+  EXPECT_TRUE(bank.TakeEvents(99, 0).empty());  // an unknown id is not an error
+}
+
 TEST(SimGamepad, DisconnectedPadIsNeutral) {
   ManualClock clock;
   auto pad = std::make_shared<SimGamepadState>(clock);

@@ -14,6 +14,7 @@
 #include <deque>
 #include <memory>
 #include <mutex>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,8 @@ class SimGpioBank {
   // Takes the events queued since the last call for `subscriber` (each subscriber has its own
   // queue); waits up to `timeout_ns` of *real* time for one when none is queued.
   int Subscribe();
+  // Stops queueing for `subscriber` and frees its queue (a control client went away).
+  void Unsubscribe(int subscriber);
   std::vector<cart::hal::GpioEvent> TakeEvents(int subscriber, std::int64_t timeout_ns);
 
  private:
@@ -48,7 +51,8 @@ class SimGpioBank {
   std::array<bool, 3> inputs_{};
   std::array<bool, 3> outputs_{};
   std::array<int, 3> rises_{};
-  std::vector<std::deque<cart::hal::GpioEvent>> queues_;
+  // Queues by subscriber id; a released id keeps no queue (nullopt) and is not reused.
+  std::vector<std::optional<std::deque<cart::hal::GpioEvent>>> queues_;
 };
 
 // HAL backend "sim" for GpioLines.

@@ -51,6 +51,8 @@ class ControlDispatcher {
                       std::size_t full_size);
   // Serialized Event messages for input changes queued for `conn` since the last call.
   std::vector<std::string> PendingEvents(Connection& conn);
+  // Releases what `conn` holds in the world (its GPIO event queue) when its client goes away.
+  void Release(Connection& conn);
 
  private:
   World& world_;
