@@ -72,3 +72,20 @@ soi_project_target(soi-sim)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string as inlined into CLI11's
 # option parsing (a false positive; host/cli does the same).
 target_compile_options(soi-sim PRIVATE -Wno-null-dereference)
+
+# frames: the camera frame stream (frames from the true pose into a shared-memory ring). The ring
+# layout is shared with the client, so the client library carries its code.
+target_sources(soi_hw_sim_client PRIVATE frames/frame_ring.cpp)
+soi_library(hw_sim_frames
+  SOURCES frames/frame_stream.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::sim_world soi::sim_render soi::sim_client soi::camera)
+add_library(soi::sim_frames ALIAS soi_hw_sim_frames)
+target_link_libraries(soi_hw_sim_control PUBLIC soi::sim_frames)
+
+# camera: the cart's `sim` CameraSource backend over the control socket and the frame ring.
+soi_library(hw_sim_camera
+  SOURCES control/sim_camera_source.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::sim_client soi::hal)
+add_library(soi::sim_camera ALIAS soi_hw_sim_camera)

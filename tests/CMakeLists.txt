@@ -69,7 +69,7 @@ function(soi_fuzzer name)
 endfunction()
 
 # SOI_TEST_AREAS narrows the build to some areas (e.g. "camera;navspace") while working on them.
-set(SOI_ALL_TEST_AREAS core geometry image config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults sim_render sim_world)
+set(SOI_ALL_TEST_AREAS core geometry image config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults sim_render sim_world sim_frames)
 set(SOI_TEST_AREAS "${SOI_ALL_TEST_AREAS}" CACHE STRING "Test areas to declare (tests/<area>.cmake)")
 foreach(area IN LISTS SOI_TEST_AREAS)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)

@@ -1,5 +1,6 @@
 #include "soi/hw_sim/control/control_server.hpp"
 
+#include <fcntl.h>
 #include <poll.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
@@ -13,6 +14,7 @@
 
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/log.hpp"
+#include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 #include "soi/v1/sim.pb.h"
 
@@ -129,7 +131,9 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
                         std::to_string(jump) + " ns, at most " + std::to_string(kMaxStepNs) +
                         " per request");
       }
-      const std::int64_t reached = world_.AdvanceTo(now + std::max<std::int64_t>(jump, 0));
+      const std::int64_t target = now + std::max<std::int64_t>(jump, 0);
+      const std::int64_t reached =
+          frames_ != nullptr ? frames_->AdvanceWorldTo(target) : world_.AdvanceTo(target);
       resp->mutable_time()->set_now_ns(reached);
       break;
     }
@@ -255,6 +259,69 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       resp->mutable_image()->set_bytes(pixels.size());
       break;
     }
+    case pb::ClientMessage::kOpenCamera:
+    case pb::ClientMessage::kStartCamera:
+    case pb::ClientMessage::kStopCamera:
+    case pb::ClientMessage::kReleaseFrame:
+    case pb::ClientMessage::kGetCameraStats: {
+      if (frames_ == nullptr)
+        return fail(pb::ERROR_CODE_UNSUPPORTED, "camera: this simulator has no frame stream");
+      if (req.request_case() == pb::ClientMessage::kOpenCamera) {
+        if (!conn.camera && !frames_->Claim())
+          return fail(pb::ERROR_CODE_FAILED_PRECONDITION,
+                      "open_camera: another connection holds the camera");
+        conn.camera = true;
+        UniqueFd dup(::fcntl(frames_->ring_fd(), F_DUPFD_CLOEXEC, 0));
+        if (!dup.valid()) return fail(pb::ERROR_CODE_INTERNAL, "open_camera: dup failed");
+        attached = std::move(dup);
+        const FrameStreamOptions& o = frames_->options();
+        pb::CameraInfo* info = resp->mutable_camera_info();
+        info->set_width(o.width);
+        info->set_height(o.height);
+        info->set_rate_hz(o.rate_hz);
+        info->set_slot_count(o.slots);
+        info->set_ring_bytes(frames_->ring_bytes());
+        info->set_model(frames_->spec().model);
+        for (const auto& [k, v] : frames_->spec().parameters) (*info->mutable_parameters())[k] = v;
+        break;
+      }
+      if (!conn.camera)
+        return fail(pb::ERROR_CODE_FAILED_PRECONDITION,
+                    "camera: this connection has not opened the camera (open_camera)");
+      if (req.request_case() == pb::ClientMessage::kStartCamera) {
+        const pb::StartCamera& c = req.start_camera();
+        RingPixelFormat format = RingPixelFormat::kRgb24;
+        if (c.format() == pb::CAMERA_PIXEL_FORMAT_GRAY8) {
+          format = RingPixelFormat::kGray8;
+        } else if (c.format() != pb::CAMERA_PIXEL_FORMAT_RGB24 &&
+                   c.format() != pb::CAMERA_PIXEL_FORMAT_UNSPECIFIED) {
+          return fail(
+              pb::ERROR_CODE_INVALID_ARGUMENT,
+              "start_camera.format: " + std::to_string(c.format()) + ", expected RGB24 or GRAY8");
+        }
+        const Status s = frames_->Start(format, c.exposure_us() == 0 ? 10000.0 : c.exposure_us(),
+                                        c.gain() == 0 ? 1.0 : c.gain());
+        if (!s.ok()) return fail_status(s);
+      } else if (req.request_case() == pb::ClientMessage::kStopCamera) {
+        frames_->Stop();
+      } else if (req.request_case() == pb::ClientMessage::kReleaseFrame) {
+        const Status s =
+            frames_->Release(req.release_frame().slot(), req.release_frame().sequence());
+        if (!s.ok()) return fail_status(s);
+      } else {
+        const FrameStats st = frames_->stats();
+        pb::CameraStats* c = resp->mutable_camera_stats();
+        c->set_captured(st.captured);
+        c->set_delivered(st.delivered);
+        c->set_dropped_ring_full(st.dropped_ring_full);
+        c->set_dropped_fault(st.dropped_fault);
+        c->set_black(st.black);
+        c->set_stalled(st.stalled);
+        c->set_late(st.late);
+        c->set_released(st.released);
+      }
+      break;
+    }
     case pb::ClientMessage::REQUEST_NOT_SET:
       return fail(pb::ERROR_CODE_UNSUPPORTED,
                   "request " + std::to_string(id) + " carries no (known) request");
@@ -266,6 +333,25 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
 
 std::vector<std::string> ControlDispatcher::PendingEvents(Connection& conn) {
   std::vector<std::string> out;
+  if (conn.camera && frames_ != nullptr) {
+    for (const FrameNotice& f : frames_->TakeNotices()) {
+      pb::ServerMessage m;
+      pb::FrameReady* e = m.mutable_event()->mutable_frame_ready();
+      e->set_slot(f.slot);
+      e->set_sequence(f.sequence);
+      e->set_stamp_ns(f.stamp_ns);
+      e->set_width(f.width);
+      e->set_height(f.height);
+      e->set_format(f.format == RingPixelFormat::kGray8 ? pb::CAMERA_PIXEL_FORMAT_GRAY8
+                                                        : pb::CAMERA_PIXEL_FORMAT_RGB24);
+      e->set_exposure_us(f.exposure_us);
+      e->set_gain(f.gain);
+      e->set_black(f.black);
+      e->set_seed(f.seed);
+      ToProto(f.camera, e->mutable_camera_pose());
+      out.push_back(m.SerializeAsString());
+    }
+  }
   if (conn.gpio_subscriber < 0) return out;
   for (const cart::hal::GpioEvent& e : world_.gpio()->TakeEvents(conn.gpio_subscriber, 0)) {
     pb::ServerMessage m;
@@ -280,8 +366,8 @@ std::vector<std::string> ControlDispatcher::PendingEvents(Connection& conn) {
 
 // ---------------------------------------------------------------- server
 
-ControlServer::ControlServer(World& world, const SceneRenderer* renderer)
-    : dispatcher_(world, renderer) {}
+ControlServer::ControlServer(World& world, const SceneRenderer* renderer, FrameStream* frames)
+    : dispatcher_(world, renderer, frames) {}
 
 ControlServer::~ControlServer() {
   Stop();
@@ -330,6 +416,8 @@ Status ControlServer::Start(const std::string& path) {
 void ControlDispatcher::Release(Connection& conn) {
   if (conn.gpio_subscriber >= 0) world_.gpio()->Unsubscribe(conn.gpio_subscriber);
   conn.gpio_subscriber = -1;
+  if (conn.camera && frames_ != nullptr) frames_->Unclaim();
+  conn.camera = false;
 }
 
 void ControlServer::Stop() {

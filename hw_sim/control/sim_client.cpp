@@ -260,6 +260,49 @@ Result<image::Image> SimClient::RenderAt(const camera::CameraSpec& spec,
   return img;
 }
 
+Result<pb::CameraInfo> SimClient::OpenCamera(UniqueFd* ring) {
+  pb::ClientMessage m;
+  m.mutable_open_camera();
+  UniqueFd fd;
+  SOI_ASSIGN_OR_RETURN(pb::Response r, Call(m, &fd));
+  SOI_RETURN_IF_ERROR(FromError(r.error(), "open_camera"));
+  if (!fd.valid()) return Corrupt("open_camera reply: no frame ring attached");
+  if (ring != nullptr) *ring = std::move(fd);
+  return r.camera_info();
+}
+
+Status SimClient::StartCamera(pb::CameraPixelFormat format, double exposure_us, double gain) {
+  pb::ClientMessage m;
+  m.mutable_start_camera()->set_format(format);
+  m.mutable_start_camera()->set_exposure_us(exposure_us);
+  m.mutable_start_camera()->set_gain(gain);
+  SOI_ASSIGN_OR_RETURN(pb::Response r, Call(m));
+  return FromError(r.error(), "start_camera");
+}
+
+Status SimClient::StopCamera() {
+  pb::ClientMessage m;
+  m.mutable_stop_camera();
+  SOI_ASSIGN_OR_RETURN(pb::Response r, Call(m));
+  return FromError(r.error(), "stop_camera");
+}
+
+Status SimClient::ReleaseFrame(std::uint32_t slot, std::uint64_t sequence) {
+  pb::ClientMessage m;
+  m.mutable_release_frame()->set_slot(slot);
+  m.mutable_release_frame()->set_sequence(sequence);
+  SOI_ASSIGN_OR_RETURN(pb::Response r, Call(m));
+  return FromError(r.error(), "release_frame");
+}
+
+Result<pb::CameraStats> SimClient::GetCameraStats() {
+  pb::ClientMessage m;
+  m.mutable_get_camera_stats();
+  SOI_ASSIGN_OR_RETURN(pb::Response r, Call(m));
+  SOI_RETURN_IF_ERROR(FromError(r.error(), "get_camera_stats"));
+  return r.camera_stats();
+}
+
 Result<std::vector<pb::Event>> SimClient::TakeEvents(std::chrono::milliseconds timeout) {
   if (events_.empty()) {
     pb::ServerMessage m;

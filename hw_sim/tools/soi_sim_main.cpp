@@ -18,10 +18,12 @@
 #include <sstream>
 #include <string>
 #include <thread>
+#include <tuple>
 #include <vector>
 
 #include "soi/common/core/log.hpp"
 #include "soi/hw_sim/control/control_server.hpp"
+#include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 #include "soi/hw_sim/world/world.hpp"
 
@@ -71,6 +73,20 @@ Result<std::pair<std::string, int>> ParseHostPort(const std::string& s) {
   }
 }
 
+Result<std::pair<int, int>> ParseSize(const std::string& s) {
+  const auto x = s.find('x');
+  try {
+    if (x == std::string::npos) throw std::invalid_argument(s);
+    std::size_t a = 0, b = 0;
+    const int w = std::stoi(s.substr(0, x), &a);
+    const int h = std::stoi(s.substr(x + 1), &b);
+    if (a != x || b != s.size() - x - 1) throw std::invalid_argument(s);
+    return std::make_pair(w, h);
+  } catch (const std::exception&) {
+    return InvalidArgument("--camera-size '" + s + "': expected WxH (pixels)");
+  }
+}
+
 int Fail(const std::string& message) {
   std::cerr << "soi-sim: " << message << "\n";
   return 2;
@@ -86,6 +102,8 @@ int main(int argc, char** argv) {
   std::vector<std::string> faults;
   bool lockstep = false;
   std::uint64_t seed = 1;
+  std::string camera_size = "512x512";
+  FrameStreamOptions camera;
   app.add_option("--scene", scene_arg, "built-in scene name (scenes/NAME.yaml) or a scene file")
       ->required();
   app.add_option("--scenes-dir", scenes_dir, "where built-in scene names are looked up");
@@ -98,6 +116,9 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "random seed (slip, encoder noise, CRC errors, frame faults)");
   app.add_option("--truth-log", truth_log, "write the true pose history (.csv, else JSON lines)");
   app.add_option("--log-level", log_level, "trace, debug, info, warn, error");
+  app.add_option("--camera-rate", camera.rate_hz, "camera frame rate (Hz)");
+  app.add_option("--camera-size", camera_size, "camera image size WxH (pixels)");
+  app.add_option("--camera-slots", camera.slots, "frames in the shared-memory ring");
   CLI11_PARSE(app, argc, argv);
 
   LogConfig log_config;
@@ -119,6 +140,11 @@ int main(int argc, char** argv) {
     if (!start.ok()) return Fail(start.status().message());
     options.start = *start;
   }
+  if (auto size = ParseSize(camera_size); size.ok())
+    std::tie(camera.width, camera.height) = *size;
+  else
+    return Fail(size.status().message());
+  if (Status s = camera.Validate(); !s.ok()) return Fail("--camera: " + s.message());
   std::vector<FaultCommand> fault_commands;
   for (const std::string& f : faults) {
     auto parsed = ParseFaultCommand(f);
@@ -166,6 +192,7 @@ int main(int argc, char** argv) {
   }
 
   std::unique_ptr<SceneRenderer> renderer;
+  std::unique_ptr<FrameStream> frames;
   std::unique_ptr<ControlServer> server;
   if (!control.empty()) {
     auto r = SceneRenderer::Create(world->scene());
@@ -173,7 +200,15 @@ int main(int argc, char** argv) {
       renderer = std::move(r).value();
     else
       log->warn("no renderer for RenderAt: {}", r.status().message());
-    server = std::make_unique<ControlServer>(*world, renderer.get());
+    if (renderer) {
+      auto f = FrameStream::Create(*world, *renderer, camera);
+      if (!f.ok()) return Fail("--camera: " + f.status().message());
+      frames = std::move(f).value();
+      if (!lockstep) {
+        if (Status s = frames->StartRealTime(); !s.ok()) return Fail(s.message());
+      }
+    }
+    server = std::make_unique<ControlServer>(*world, renderer.get(), frames.get());
     if (Status s = server->Start(control); !s.ok()) return Fail("--control: " + s.message());
     std::cout << "soi-sim: control " << control << std::endl;
   }
@@ -205,6 +240,7 @@ int main(int argc, char** argv) {
   stop = true;
   if (loop.joinable()) loop.join();
   if (server) server->Stop();
+  frames.reset();  // joins the render thread
   world->modbus().Stop();
   world->CloseTruthLog();
   return 0;

@@ -62,6 +62,15 @@ class SimClient {
   Result<image::Image> RenderAt(const camera::CameraSpec& spec, const geom::SE3d& T_world_camera,
                                 std::uint64_t seed = 0);
 
+  // The camera frame stream (docs/simulator.md "Camera frame stream"). OpenCamera claims the
+  // camera for this connection and returns the ring's memfd in `ring`; FrameReady events then
+  // arrive (TakeEvents) while the stream runs.
+  Result<v1::sim::CameraInfo> OpenCamera(UniqueFd* ring);
+  Status StartCamera(v1::sim::CameraPixelFormat format, double exposure_us = 0, double gain = 0);
+  Status StopCamera();
+  Status ReleaseFrame(std::uint32_t slot, std::uint64_t sequence);
+  Result<v1::sim::CameraStats> GetCameraStats();
+
   // Events received so far, waiting up to `timeout` for one when none is queued.
   Result<std::vector<v1::sim::Event>> TakeEvents(std::chrono::milliseconds timeout);
 

@@ -22,6 +22,7 @@
 namespace soi::sim {
 
 class SceneRenderer;
+class FrameStream;
 
 // Largest image RenderAt makes (pixels per side).
 inline constexpr int kMaxRenderSide = 4096;
@@ -36,13 +37,14 @@ struct ControlReply {
 
 class ControlDispatcher {
  public:
-  // `renderer` may be null (RenderAt then answers ERROR_CODE_UNSUPPORTED). Both must outlive
-  // the dispatcher.
-  ControlDispatcher(World& world, const SceneRenderer* renderer)
-      : world_(world), renderer_(renderer) {}
+  // `renderer` may be null (RenderAt then answers ERROR_CODE_UNSUPPORTED), so may `frames`
+  // (the camera requests then answer ERROR_CODE_UNSUPPORTED). All must outlive the dispatcher.
+  ControlDispatcher(World& world, const SceneRenderer* renderer, FrameStream* frames = nullptr)
+      : world_(world), renderer_(renderer), frames_(frames) {}
 
   struct Connection {
     int gpio_subscriber = -1;  // SimGpioBank subscriber once subscribed
+    bool camera = false;       // owns the camera frame stream (OpenCamera)
   };
 
   // Answers one packet (`full_size` is its real length; a longer packet than `packet` was
@@ -57,11 +59,12 @@ class ControlDispatcher {
  private:
   World& world_;
   const SceneRenderer* renderer_;
+  FrameStream* frames_;
 };
 
 class ControlServer {
  public:
-  ControlServer(World& world, const SceneRenderer* renderer);
+  ControlServer(World& world, const SceneRenderer* renderer, FrameStream* frames = nullptr);
   ~ControlServer();
   ControlServer(const ControlServer&) = delete;
   ControlServer& operator=(const ControlServer&) = delete;

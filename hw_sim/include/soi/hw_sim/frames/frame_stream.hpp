@@ -1,0 +1,133 @@
+// soi-sim's camera frame stream (docs/simulator.md "Camera frame stream"): frames rendered from
+// the cart's true pose at each capture time into a FrameRing, one FrameNotice per frame for the
+// client that owns the camera.
+//
+// Capture times lie on a grid: t_k = round(k * 1e9 / rate_hz) rounded to the physics tick, so
+// each is a time the world reaches exactly. Each due frame asks World::NextFrameFate: stalled
+// frames get no sequence number (the camera produced nothing), dropped ones use theirs up (gaps),
+// black ones are all zero. A frame due when no slot is free is dropped and counted.
+//
+// Lockstep: AdvanceWorldTo runs the world to each due time and renders there, on the calling
+// thread (the control server's). Real time: StartRealTime starts a render thread that follows
+// the world's clock; frames it cannot render before the next one is due are skipped and counted
+// as late.
+//
+// Thread-safe: the owner calls (Claim .. TakeNotices) come from the control server thread; the
+// render thread, when there is one, shares the state under the stream's mutex.
+#pragma once
+
+#include <condition_variable>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <thread>
+#include <vector>
+
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/common/core/status.hpp"
+#include "soi/common/geometry/transform.hpp"
+#include "soi/hw_sim/frames/frame_ring.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
+#include "soi/hw_sim/world/world.hpp"
+
+namespace soi::sim {
+
+struct FrameStreamOptions {
+  int width = 512;
+  int height = 512;
+  double rate_hz = 15.0;
+  std::uint32_t slots = 4;
+  // Empty model: the default paraboloid (DefaultCameraSpec).
+  camera::CameraSpec spec;
+  // Renderer settings for every frame (gain and shutter come from StartCamera).
+  RenderOptions render;
+
+  Status Validate() const;
+};
+
+// An ideal paraboloid filling the image: focal radius half the smaller side, centred.
+camera::CameraSpec DefaultCameraSpec(int width, int height);
+
+struct FrameNotice {
+  std::uint32_t slot = 0;
+  std::uint64_t sequence = 0;
+  std::int64_t stamp_ns = 0;
+  int width = 0, height = 0;
+  RingPixelFormat format = RingPixelFormat::kRgb24;
+  double exposure_us = 0, gain = 0;
+  bool black = false;
+  std::uint64_t seed = 0;
+  geom::SE3d camera;  // T_world_camera it was rendered from
+};
+
+struct FrameStats {
+  std::uint64_t captured = 0, delivered = 0, dropped_ring_full = 0, dropped_fault = 0, black = 0,
+                stalled = 0, late = 0, released = 0;
+};
+
+class FrameStream {
+ public:
+  // `world` and `renderer` must outlive the stream.
+  static Result<std::unique_ptr<FrameStream>> Create(World& world, const SceneRenderer& renderer,
+                                                     FrameStreamOptions options);
+  ~FrameStream();  // stops and joins the render thread
+  FrameStream(const FrameStream&) = delete;
+  FrameStream& operator=(const FrameStream&) = delete;
+
+  // Real-time worlds: starts the render thread. Idempotent.
+  Status StartRealTime();
+
+  // One owner at a time: false when the camera is already claimed.
+  bool Claim();
+  // The owner went away: stops the stream and frees every slot.
+  void Unclaim();
+  Status Start(RingPixelFormat format, double exposure_us, double gain);
+  void Stop();
+  bool streaming() const;
+  // Gives slot `slot` back (it must be ready or lent and hold `sequence`).
+  Status Release(std::uint32_t slot, std::uint64_t sequence);
+  // Lockstep: advances the world to `t_ns`, rendering every frame due on the way. Returns the
+  // time reached.
+  std::int64_t AdvanceWorldTo(std::int64_t t_ns);
+  std::vector<FrameNotice> TakeNotices();
+  FrameStats stats() const;
+
+  const FrameStreamOptions& options() const { return options_; }
+  const camera::CameraSpec& spec() const { return options_.spec; }
+  int ring_fd() const { return ring_.fd(); }
+  std::size_t ring_bytes() const { return static_cast<std::size_t>(ring_.header().total_bytes); }
+  // Capture time of grid frame k.
+  std::int64_t FrameTimeNs(std::int64_t k) const;
+
+ private:
+  FrameStream(World& world, const SceneRenderer& renderer, FrameStreamOptions options,
+              std::unique_ptr<camera::CameraModel> model, FrameRingMapping ring);
+  // Renders (or drops) grid frame k at its time; the world must have reached it.
+  void Capture(std::int64_t k);
+  void RenderLoop();
+  // First grid index due strictly after `t_ns`.
+  std::int64_t NextIndexAfter(std::int64_t t_ns) const;
+
+  World& world_;
+  const SceneRenderer& renderer_;
+  FrameStreamOptions options_;
+  std::unique_ptr<camera::CameraModel> model_;
+  FrameRingMapping ring_;
+
+  mutable std::mutex mu_;
+  std::condition_variable cv_;
+  bool claimed_ = false;
+  bool streaming_ = false;
+  bool stop_thread_ = false;
+  std::uint64_t generation_ = 0;  // bumped by Start/Stop: a frame rendered across it is void
+  std::int64_t next_k_ = 1;
+  std::uint64_t next_sequence_ = 0;
+  RingPixelFormat format_ = RingPixelFormat::kRgb24;
+  double exposure_us_ = 10000, gain_ = 1;
+  std::vector<FrameNotice> notices_;
+  FrameStats stats_;
+  std::thread thread_;
+};
+
+}  // namespace soi::sim

@@ -1,0 +1,355 @@
+// soi-sim's camera frame stream as a process, read through the cart's `sim` camera backend
+// (SimCameraSource) in lockstep: frames due at exact simulator times with consecutive sequence
+// numbers, pixels equal to a RenderAt of the true pose at the stamp, a full ring drops and
+// counts, camera faults (stall, drop, black) and malformed ReleaseFrame requests.
+#include <gtest/gtest.h>
+#include <modbus/modbus.h>
+#include <poll.h>
+#include <signal.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cstring>
+#include <filesystem>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "soi/hw_sim/sim_camera_source.hpp"
+#include "soi/hw_sim/sim_client.hpp"
+
+namespace soi::sim {
+namespace {
+
+namespace pb = ::soi::v1::sim;
+using cart::hal::CameraFrame;
+using cart::hal::PixelFormat;
+constexpr std::int64_t kMs = 1'000'000;
+constexpr std::int64_t kPeriod = 50 * kMs;    // --camera-rate 20
+constexpr std::int64_t kWait = 10'000 * kMs;  // a frame that is due arrives well within this
+
+std::string TempPath(const std::string& stem) {
+  static int n = 0;
+  return (std::filesystem::temp_directory_path() /
+          (stem + "-" + std::to_string(getpid()) + "-" + std::to_string(++n)))
+      .string();
+}
+
+// soi-sim in lockstep on the office scene with a small camera; killed and reaped at the end.
+class Sim {
+ public:
+  explicit Sim(std::vector<std::string> extra = {}) : sock_(TempPath("soi-frames-ctl")) {
+    std::vector<std::string> args = {"--scene", "office",        "--lockstep", "--control",
+                                     sock_,     "--camera-size", "128x128",    "--camera-rate",
+                                     "20",      "--modbus-tcp",  "127.0.0.1:0"};
+    args.insert(args.end(), extra.begin(), extra.end());
+    int out[2];
+    if (pipe(out) != 0) return;
+    pid_ = fork();
+    if (pid_ == 0) {
+      dup2(out[1], STDOUT_FILENO);
+      close(out[0]);
+      close(out[1]);
+      static std::string exe = SOI_SIM_EXE;
+      std::vector<char*> argv{exe.data()};
+      for (std::string& a : args) argv.push_back(a.data());
+      argv.push_back(nullptr);
+      execv(exe.c_str(), argv.data());
+      _exit(127);
+    }
+    close(out[1]);
+    out_ = out[0];
+  }
+  ~Sim() {
+    if (pid_ > 0) {
+      kill(pid_, SIGKILL);
+      waitpid(pid_, nullptr, 0);
+    }
+    if (out_ >= 0) close(out_);
+    std::filesystem::remove(sock_);
+  }
+  Sim(const Sim&) = delete;
+  Sim& operator=(const Sim&) = delete;
+
+  // Reads status lines until "soi-sim: ready".
+  bool WaitReady() {
+    std::string buf;
+    for (;;) {
+      pollfd p{out_, POLLIN, 0};
+      if (poll(&p, 1, 20'000) <= 0) return false;
+      char c[256];
+      const ssize_t n = read(out_, c, sizeof(c));
+      if (n <= 0) return false;
+      buf.append(c, static_cast<std::size_t>(n));
+      for (std::size_t nl; (nl = buf.find('\n')) != std::string::npos;) {
+        const std::string line = buf.substr(0, nl);
+        buf.erase(0, nl + 1);
+        const std::string tcp = "soi-sim: modbus-tcp ";
+        if (line.rfind(tcp, 0) == 0) tcp_port_ = std::stoi(line.substr(line.rfind(':') + 1));
+        if (line == "soi-sim: ready") return true;
+      }
+    }
+  }
+  const std::string& sock() const { return sock_; }
+  int tcp_port() const { return tcp_port_; }
+
+ private:
+  std::string sock_;
+  pid_t pid_ = -1;
+  int out_ = -1;
+  int tcp_port_ = -1;
+};
+
+// A started simulator, a control client and an active camera.
+struct Rig {
+  explicit Rig(std::vector<std::string> extra = {}) : sim(std::move(extra)) {
+    if (!sim.WaitReady()) return;
+    auto c = SimClient::Connect(sim.sock(), "frames-test");
+    if (!c.ok()) return;
+    control = std::move(c).value();
+    camera = std::make_unique<SimCameraSource>(sim.sock());
+    ready = camera->Configure().ok() && camera->Activate().ok();
+  }
+  Sim sim;
+  std::unique_ptr<SimClient> control;
+  std::unique_ptr<SimCameraSource> camera;
+  bool ready = false;
+};
+
+camera::CameraSpec SpecOf(const pb::CameraInfo& info) {
+  camera::CameraSpec spec;
+  spec.model = info.model();
+  spec.width = info.width();
+  spec.height = info.height();
+  spec.parameters = {info.parameters().begin(), info.parameters().end()};
+  return spec;
+}
+
+geom::SE3d PoseOf(const soi::v1::Pose3& p) {
+  return geom::SE3d(geom::SE3d::Quat(p.qw(), p.qx(), p.qy(), p.qz()),
+                    geom::Vec3d(p.tx(), p.ty(), p.tz()));
+}
+
+TEST(SimFrames, LifecycleNameAndNegotiation) {
+  Sim sim;
+  ASSERT_TRUE(sim.WaitReady());
+  SimCameraSource cam(sim.sock());
+  EXPECT_EQ(cam.name(), "sim:camera@" + sim.sock());
+  CameraFrame f;
+  EXPECT_EQ(cam.Dequeue(0, &f).code(), StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(cam.Configure().ok());
+  cart::hal::FrameFormat wanted;
+  wanted.pixel_format = PixelFormat::kGray8;
+  auto got = cam.Negotiate(wanted);
+  ASSERT_TRUE(got.ok()) << got.status().ToString();
+  EXPECT_EQ(got->width, 128);
+  EXPECT_EQ(got->height, 128);
+  EXPECT_EQ(got->pixel_format, PixelFormat::kGray8);
+  EXPECT_DOUBLE_EQ(got->fps, 20.0);
+  // A second camera client is refused: one owner at a time.
+  SimCameraSource other(sim.sock());
+  EXPECT_FALSE(other.Configure().ok());
+  EXPECT_EQ(other.state(), cart::hal::DeviceState::kError);
+  ASSERT_TRUE(other.Cleanup().ok());
+  ASSERT_TRUE(cam.Activate().ok());
+  auto control = SimClient::Connect(sim.sock()).value();
+  ASSERT_TRUE(control->StepTo(kPeriod).ok());
+  ASSERT_TRUE(cam.Dequeue(kWait, &f).ok());
+  EXPECT_EQ(f.format.pixel_format, PixelFormat::kGray8);
+  EXPECT_EQ(f.data.size(), 128u * 128u);
+  EXPECT_TRUE(cam.Requeue(f.buffer_id).ok());
+  EXPECT_FALSE(cam.Requeue(f.buffer_id).ok());  // not lent any more
+  // Deactivated: no frames are rendered.
+  ASSERT_TRUE(cam.Deactivate().ok());
+  ASSERT_TRUE(control->StepTo(5 * kPeriod).ok());
+  EXPECT_EQ(cam.Stats()->captured(), 1u);
+  // Only the owner may ask.
+  EXPECT_EQ(control->GetCameraStats().status().code(), StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(cam.Cleanup().ok());
+  // The camera is free again once its owner has gone.
+  EXPECT_TRUE(other.Configure().ok());
+}
+
+// Spins the cart in place (both motors +rpm) over Modbus TCP so frames differ over time.
+void Spin(int port) {
+  modbus_t* m = modbus_new_tcp("127.0.0.1", port);
+  ASSERT_NE(m, nullptr);
+  modbus_set_slave(m, 1);
+  ASSERT_EQ(modbus_connect(m), 0) << modbus_strerror(errno);
+  EXPECT_EQ(modbus_write_register(m, 0x200D, 3), 1);  // velocity mode
+  const uint16_t ramps[4] = {0, 0, 0, 0};
+  EXPECT_EQ(modbus_write_registers(m, 0x2080, 4, ramps), 4);
+  EXPECT_EQ(modbus_write_register(m, 0x200E, 0x08), 1);  // enable
+  const uint16_t v[2] = {40, 40};
+  EXPECT_EQ(modbus_write_registers(m, 0x2088, 2, v), 2);
+  modbus_close(m);
+  modbus_free(m);
+}
+
+TEST(SimFrames, FramesAreDueAtExactStampsAndEqualRenderAtOfTheTruePose) {
+  Rig rig;
+  ASSERT_TRUE(rig.ready);
+  Spin(rig.sim.tcp_port());
+  const camera::CameraSpec spec = SpecOf(rig.camera->info());
+  std::vector<std::uint8_t> previous;
+  for (std::int64_t k = 1; k <= 6; ++k) {
+    ASSERT_EQ(rig.control->StepTo(k * kPeriod).value(), k * kPeriod);
+    CameraFrame f;
+    ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+    EXPECT_EQ(f.stamp_ns, k * kPeriod);
+    EXPECT_EQ(f.sequence, static_cast<std::uint64_t>(k - 1));
+    EXPECT_EQ(f.format.pixel_format, PixelFormat::kRgb24);
+    ASSERT_EQ(f.data.size(), 128u * 128u * 3u);
+    const pb::FrameReady& meta = rig.camera->last_frame();
+    EXPECT_EQ(meta.stamp_ns(), f.stamp_ns);
+    // The frame was rendered from the true pose at its stamp ...
+    auto truth = rig.control->TruthAt(f.stamp_ns);
+    ASSERT_TRUE(truth.ok());
+    const geom::SE3d pose = PoseOf(meta.camera_pose());
+    EXPECT_LT((pose.translation() - truth->camera.translation()).norm(), 1e-12);
+    EXPECT_LT(pose.rotation().angularDistance(truth->camera.rotation()), 1e-12);
+    // ... and is bit-identical to a RenderAt of it with the same seed.
+    if (k % 2 == 0) {
+      auto img = rig.control->RenderAt(spec, truth->camera, meta.seed());
+      ASSERT_TRUE(img.ok()) << img.status().ToString();
+      std::size_t differ = 0;
+      for (int y = 0; y < 128; ++y)
+        differ += std::memcmp(img->row(y), f.data.data() + y * 128 * 3, 128 * 3) != 0;
+      EXPECT_EQ(differ, 0u) << "frame " << f.sequence;
+    }
+    // The cart spins, so the view changes from frame to frame.
+    const std::vector<std::uint8_t> now(f.data.begin(), f.data.end());
+    if (!previous.empty()) {
+      EXPECT_NE(now, previous);
+    }
+    previous = now;
+    ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+  }
+  // Nothing else was produced.
+  auto stats = rig.camera->Stats();
+  ASSERT_TRUE(stats.ok());
+  EXPECT_EQ(stats->captured(), 6u);
+  EXPECT_EQ(stats->delivered(), 6u);
+  CameraFrame extra;
+  EXPECT_EQ(rig.camera->Dequeue(0, &extra).code(), StatusCode::kTimeout);
+}
+
+TEST(SimFrames, HoldingEverySlotDropsAndCountsFramesAndReturningThemResumes) {
+  Rig rig;
+  ASSERT_TRUE(rig.ready);
+  std::vector<CameraFrame> held;
+  for (std::int64_t k = 1; k <= 4; ++k) {
+    ASSERT_TRUE(rig.control->StepTo(k * kPeriod).ok());
+    CameraFrame f;
+    ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+    held.push_back(f);
+  }
+  ASSERT_TRUE(rig.control->StepTo(7 * kPeriod).ok());  // three more due, no free slot
+  auto stats = rig.camera->Stats();
+  ASSERT_TRUE(stats.ok());
+  EXPECT_EQ(stats->dropped_ring_full(), 3u);
+  EXPECT_EQ(stats->captured(), 7u);
+  EXPECT_EQ(stats->delivered(), 4u);
+  CameraFrame none;
+  EXPECT_EQ(rig.camera->Dequeue(0, &none).code(), StatusCode::kTimeout);
+  for (const CameraFrame& f : held) ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+  ASSERT_TRUE(rig.control->StepTo(8 * kPeriod).ok());
+  CameraFrame f;
+  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+  EXPECT_EQ(f.stamp_ns, 8 * kPeriod);
+  EXPECT_EQ(f.sequence, 7u);  // 4, 5 and 6 were dropped: the gap shows it
+}
+
+TEST(SimFrames, CameraStallDropAndBlackFaults) {
+  Rig rig;
+  ASSERT_TRUE(rig.ready);
+  CameraFrame f;
+  ASSERT_TRUE(rig.control->StepTo(kPeriod).ok());
+  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+  ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+
+  // Stall: nothing for one second of simulator time.
+  ASSERT_TRUE(rig.control->InjectFault("failure camera stall 1").ok());
+  for (std::int64_t k = 2; k <= 20; ++k) ASSERT_TRUE(rig.control->StepTo(k * kPeriod).ok());
+  ASSERT_TRUE(rig.camera->Stats().ok());  // every event sent so far has arrived
+  EXPECT_EQ(rig.camera->Dequeue(0, &f).code(), StatusCode::kTimeout);
+  EXPECT_EQ(rig.camera->Stats()->stalled(), 19u);
+  ASSERT_TRUE(rig.control->StepTo(21 * kPeriod).ok());  // 1.05 s: the stall is over
+  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+  EXPECT_EQ(f.stamp_ns, 21 * kPeriod);
+  EXPECT_EQ(f.sequence, 1u);  // stalled frames were never taken: no gap
+  ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+
+  // Drop 0.5: gaps in the sequence numbers, every one accounted for.
+  ASSERT_TRUE(rig.control->InjectFault("failure camera drop 0.5").ok());
+  std::vector<std::uint64_t> seqs;
+  for (std::int64_t k = 22; k <= 61; ++k) {
+    ASSERT_TRUE(rig.control->StepTo(k * kPeriod).ok());
+    ASSERT_TRUE(rig.camera->Stats().ok());
+    if (rig.camera->Dequeue(0, &f).ok()) {
+      seqs.push_back(f.sequence);
+      ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+    }
+  }
+  auto stats = rig.camera->Stats();
+  ASSERT_TRUE(stats.ok());
+  EXPECT_GT(stats->dropped_fault(), 8u);
+  EXPECT_LT(stats->dropped_fault(), 32u);
+  EXPECT_EQ(seqs.size() + stats->dropped_fault(), 40u);
+  ASSERT_FALSE(seqs.empty());
+  EXPECT_GT(seqs.back() - seqs.front() + 1, seqs.size());  // gaps
+
+  // Black 1: all-zero images.
+  ASSERT_TRUE(rig.control->InjectFault("failure camera ok").ok());
+  ASSERT_TRUE(rig.control->InjectFault("failure camera black 1").ok());
+  for (std::int64_t k = 62; k <= 63; ++k) {
+    ASSERT_TRUE(rig.control->StepTo(k * kPeriod).ok());
+    ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+    EXPECT_EQ(f.stamp_ns, k * kPeriod);
+    EXPECT_TRUE(std::all_of(f.data.begin(), f.data.end(), [](std::uint8_t b) { return b == 0; }));
+    EXPECT_TRUE(rig.camera->last_frame().black());
+    ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+  }
+  EXPECT_EQ(rig.camera->Stats()->black(), 2u);
+}
+
+TEST(SimFrames, MalformedReleaseFrameGetsAnErrorAndTheSimulatorGoesOn) {
+  Sim sim;
+  ASSERT_TRUE(sim.WaitReady());
+  auto owner = SimClient::Connect(sim.sock(), "owner").value();
+  auto other = SimClient::Connect(sim.sock(), "other").value();
+  // Not the owner: refused.
+  EXPECT_EQ(other->ReleaseFrame(0, 0).code(), StatusCode::kFailedPrecondition);
+  UniqueFd ring;
+  auto info = owner->OpenCamera(&ring);
+  ASSERT_TRUE(info.ok()) << info.status().ToString();
+  EXPECT_TRUE(ring.valid());
+  EXPECT_EQ(info->slot_count(), 4u);
+  EXPECT_EQ(other->OpenCamera(nullptr).status().code(), StatusCode::kFailedPrecondition);
+  ASSERT_TRUE(owner->StartCamera(pb::CAMERA_PIXEL_FORMAT_RGB24).ok());
+  EXPECT_EQ(owner->ReleaseFrame(99, 0).code(), StatusCode::kInvalidArgument);  // no such slot
+  EXPECT_EQ(owner->ReleaseFrame(0, 0).code(), StatusCode::kInvalidArgument);   // not lent
+  ASSERT_TRUE(owner->StepTo(kPeriod).ok());
+  auto events = owner->TakeEvents(std::chrono::milliseconds(0));
+  ASSERT_TRUE(events.ok());
+  ASSERT_EQ(events->size(), 1u);
+  const pb::FrameReady& f = (*events)[0].frame_ready();
+  EXPECT_EQ(f.stamp_ns(), kPeriod);
+  EXPECT_EQ(owner->ReleaseFrame(f.slot(), f.sequence() + 5).code(),
+            StatusCode::kInvalidArgument);  // another frame's sequence
+  EXPECT_TRUE(owner->ReleaseFrame(f.slot(), f.sequence()).ok());
+  EXPECT_EQ(owner->ReleaseFrame(f.slot(), f.sequence()).code(), StatusCode::kInvalidArgument);
+  // The simulator still serves and streams.
+  ASSERT_TRUE(owner->StepTo(2 * kPeriod).ok());
+  events = owner->TakeEvents(std::chrono::milliseconds(0));
+  ASSERT_TRUE(events.ok());
+  ASSERT_EQ(events->size(), 1u);
+  EXPECT_EQ((*events)[0].frame_ready().sequence(), 1u);
+  EXPECT_EQ(owner->GetCameraStats()->released(), 1u);
+  EXPECT_EQ(other->Now().value(), 2 * kPeriod);
+}
+
+}  // namespace
+}  // namespace soi::sim
