@@ -8,7 +8,9 @@
 #include <cmath>
 #include <deque>
 #include <limits>
+#include <list>
 #include <map>
+#include <mutex>
 #include <string>
 #include <thread>
 
@@ -48,6 +50,12 @@ struct GeometryInfo {
   Vec3d front = Vec3d::Zero();
   int tag = -1;  // index into the tag patterns
   double tag_size = 0;
+  // The room the surface belongs to (its walls are the candidate occluders of shadow rays from
+  // it); -1 when unknown.
+  int room = -1;
+  // Walls: the solid quads, (s0, s1, z0, z1) along axis_u and up from origin, and the length of
+  // the diagonal the quad is split along, from (s0, z0) to (s1, z1).
+  std::vector<std::array<double, 5>> rects;
   // Double-precision copies of the triangles, for exact hit distances.
   std::vector<Vec3d> verts;
   std::vector<std::array<unsigned, 3>> tris;
@@ -58,6 +66,14 @@ struct LightInfo {
   Vec3d power;  // colour * intensity (* area for area lights)
   bool area = false;
   Vec3d normal = Vec3d::Zero();
+  // Per room: the walls of that room the light is behind (by more than the proof margin), with
+  // the light's signed distance from the wall's plane (< 0). A shadow ray from inside the room
+  // to the light crosses their planes; where it crosses a solid quad, it is occluded for sure.
+  struct Blocker {
+    const GeometryInfo* wall;
+    double light_side;
+  };
+  std::vector<std::vector<Blocker>> blockers;
 };
 
 void CullBackFilter(const RTCFilterFunctionNArguments* args) {
@@ -124,6 +140,43 @@ const SrgbTable& Srgb() {
   return table;
 }
 
+// The camera-frame ray of every pixel centre of one camera (what CameraModel::Unproject gives),
+// computed once: the simulator renders thousands of frames through the same camera. Keyed by the
+// model name, image size and parameter values, which determine Unproject completely.
+struct RayTable {
+  std::string model;
+  int width = 0, height = 0;
+  std::vector<double> params;
+  bool central = true;
+  std::vector<Vec3d> dirs;     // width * height, row-major; unused where !valid
+  std::vector<Vec3d> origins;  // empty for central models (every origin is 0)
+  std::vector<std::uint8_t> valid;
+
+  bool Matches(const camera::CameraModel& c) const {
+    const auto p = c.Parameters();
+    return c.width() == width && c.height() == height && model == c.ModelName() &&
+           std::equal(p.begin(), p.end(), params.begin(), params.end());
+  }
+};
+
+// Runs body(y) for y in [0, rows) on `threads` threads (the caller's included), rows handed out
+// `chunk` at a time through an atomic counter.
+template <typename Body>
+void ParallelRows(int rows, int threads, int chunk, const Body& body) {
+  std::atomic<int> next{0};
+  auto worker = [&] {
+    for (;;) {
+      const int y0 = next.fetch_add(chunk);
+      if (y0 >= rows) return;
+      for (int y = y0; y < std::min(rows, y0 + chunk); ++y) body(y);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
+  worker();
+  for (auto& th : pool) th.join();
+}
+
 }  // namespace
 
 const char* SurfaceKindName(SurfaceKind kind) {
@@ -170,6 +223,23 @@ struct SceneRenderer::Impl {
   Vec3d ambient = Vec3d::Zero();
   std::size_t triangles = 0;
   std::string error;  // the last Embree error, if any
+  // Ray tables of the cameras rendered most recently, newest first (shared: a frame in flight
+  // keeps its table while another thread replaces the cache entry).
+  // At most this many pixels in all the cached tables together (24 bytes each, 48 for
+  // non-central models); a camera larger than this is unprojected pixel by pixel.
+  static constexpr std::size_t kRayTablePixels = std::size_t{8} << 20;
+  mutable std::mutex tables_mutex;
+  mutable std::list<std::shared_ptr<const RayTable>> tables;
+
+  // The table of `camera`, or null for one too large to tabulate.
+  std::shared_ptr<const RayTable> Rays(const camera::CameraModel& camera, int threads) const;
+
+  // Shadow rays that certainly hit a wall are not traced: the segment from a surface point to a
+  // light crosses a solid wall quad at least `proof_margin` from the quad's edges, its diagonal
+  // and the segment's ends, where Embree's float test cannot miss it. The result is the same as
+  // tracing; only the cost goes (most lights of a multi-room scene are in other rooms).
+  double proof_margin = 1e-3;
+  bool ProvenOccluded(const LightInfo& light, int room, const Vec3d& p) const;
 
   void AddMesh(GeometryInfo info) {
     RTCGeometry g = rtcNewGeometry(device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
@@ -310,6 +380,26 @@ void SceneRenderer::Impl::Finish(unsigned geom_id, unsigned prim_id, float tfar,
   }
 }
 
+bool SceneRenderer::Impl::ProvenOccluded(const LightInfo& light, int room, const Vec3d& p) const {
+  if (room < 0 || static_cast<std::size_t>(room) >= light.blockers.size()) return false;
+  const double m = proof_margin;
+  for (const LightInfo::Blocker& b : light.blockers[static_cast<std::size_t>(room)]) {
+    const GeometryInfo& w = *b.wall;
+    const Vec3d rp = p - w.origin;
+    const double side = rp.dot(w.front);
+    if (side <= m) continue;  // not clearly on the room's side of this wall
+    const double f = side / (side - b.light_side);
+    const Vec3d x = rp + f * (light.position - p);  // the crossing, relative to the wall origin
+    const double sx = x.dot(w.axis_u), z = x.z();
+    for (const auto& r : w.rects) {
+      if (!(sx > r[0] + m && sx < r[1] - m && z > r[2] + m && z < r[3] - m)) continue;
+      const double cross = (sx - r[0]) * (r[3] - r[2]) - (z - r[2]) * (r[1] - r[0]);
+      if (std::abs(cross) > m * r[4]) return true;
+    }
+  }
+  return false;
+}
+
 bool SceneRenderer::Impl::Occluded(const Vec3d& o, const Vec3d& d, double tfar) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
@@ -388,7 +478,9 @@ Vec3d SceneRenderer::Impl::Shade(const Vec3d& dir, const SurfaceHit& hit, const 
     Vec3d to, term;
     double dist = 0;
     if (!LightTerm(l, hit, &to, &dist, &term)) continue;
-    if (opt.shadows && Occluded(p_off, to, dist - 2 * kRayEpsilon)) continue;
+    if (opt.shadows &&
+        (ProvenOccluded(l, info.room, p_off) || Occluded(p_off, to, dist - 2 * kRayEpsilon)))
+      continue;
     const double ndl = hit.normal.dot(to);
     c += albedo.cwiseProduct(term) + term * (Highlight(hit, to, dir, m) / ndl);
   }
@@ -476,10 +568,11 @@ void SceneRenderer::Impl::TracePacket(int count, const Vec3d* o, const Vec3d* d,
     bool any_shadow = false;
     for (int i = 0; i < 8; ++i) {
       double dist = 0;
-      const bool on = i < count && hit_any[i] && LightTerm(l, hits[i], &to[i], &dist, &term[i]);
+      bool on = i < count && hit_any[i] && LightTerm(l, hits[i], &to[i], &dist, &term[i]);
+      const Vec3d p = on ? Vec3d(hits[i].point + kRayEpsilon * hits[i].normal) : Vec3d::Zero();
+      if (on && opt.shadows && ProvenOccluded(l, info[i]->room, p)) on = false;
       smask[i] = on ? -1 : 0;
       any_shadow |= on;
-      const Vec3d p = on ? Vec3d(hits[i].point + kRayEpsilon * hits[i].normal) : Vec3d::Zero();
       const Vec3d dir = on ? to[i] : Vec3d::UnitZ();
       sr.org_x[i] = static_cast<float>(p.x());
       sr.org_y[i] = static_cast<float>(p.y());
@@ -521,6 +614,56 @@ void SceneRenderer::Impl::TracePacket(int count, const Vec3d* o, const Vec3d* d,
   }
 }
 
+std::shared_ptr<const RayTable> SceneRenderer::Impl::Rays(const camera::CameraModel& camera,
+                                                          int threads) const {
+  {
+    std::lock_guard<std::mutex> lock(tables_mutex);
+    for (auto it = tables.begin(); it != tables.end(); ++it) {
+      if (!(*it)->Matches(camera)) continue;
+      tables.splice(tables.begin(), tables, it);
+      return tables.front();
+    }
+  }
+  const auto pixels =
+      static_cast<std::size_t>(camera.width()) * static_cast<std::size_t>(camera.height());
+  if (pixels > kRayTablePixels / 2) return nullptr;
+  // Built outside the lock; two threads asking for the same new camera both build it, and the
+  // tables are equal.
+  auto t = std::make_shared<RayTable>();
+  t->model = camera.ModelName();
+  t->width = camera.width();
+  t->height = camera.height();
+  const auto p = camera.Parameters();
+  t->params.assign(p.begin(), p.end());
+  t->central = camera.IsCentral();
+  const auto n = static_cast<std::size_t>(t->width) * static_cast<std::size_t>(t->height);
+  t->dirs.assign(n, Vec3d::Zero());
+  t->valid.assign(n, 0);
+  if (!t->central) t->origins.assign(n, Vec3d::Zero());
+  ParallelRows(t->height, std::clamp(threads, 1, t->height), 16, [&](int y) {
+    for (int x = 0; x < t->width; ++x) {
+      const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(t->width) +
+                            static_cast<std::size_t>(x);
+      camera::Ray ray;
+      if (!camera.Unproject(Vec2d(x, y), &ray)) continue;
+      t->valid[i] = 1;
+      t->dirs[i] = ray.direction;
+      if (!t->central) t->origins[i] = ray.origin;
+    }
+  });
+  std::lock_guard<std::mutex> lock(tables_mutex);
+  tables.push_front(t);
+  std::size_t total = 0;
+  for (auto it = tables.begin(); it != tables.end(); ++it) {
+    total += (*it)->dirs.size();
+    if (total > kRayTablePixels) {
+      tables.erase(it, tables.end());
+      break;
+    }
+  }
+  return t;
+}
+
 // ------------------------------------------------------------------ scene compilation
 
 namespace {
@@ -537,6 +680,24 @@ struct Builder {
                              ": unknown material '" + name + "'");
     }
     return it->second;
+  }
+
+  // The first room whose floor polygon (even-odd rule) and height range hold p; -1 for none.
+  int RoomAt(const Vec3d& p) const {
+    for (std::size_t r = 0; r < s.rooms.size(); ++r) {
+      const auto& poly = s.rooms[r].floor;
+      if (p.z() < 0 || p.z() > s.rooms[r].wall_height) continue;
+      bool inside = false;
+      for (std::size_t i = 0, j = poly.size() - 1; i < poly.size(); j = i++) {
+        const Vec2d& a = poly[i];
+        const Vec2d& b = poly[j];
+        if ((a.y() > p.y()) != (b.y() > p.y()) &&
+            p.x() < (b.x() - a.x()) * (p.y() - a.y()) / (b.y() - a.y()) + a.x())
+          inside = !inside;
+      }
+      if (inside) return static_cast<int>(r);
+    }
+    return -1;
   }
 
   static void Quad(GeometryInfo& g, const Vec3d& a, const Vec3d& b, const Vec3d& c,
@@ -594,6 +755,7 @@ struct Builder {
         std::sort(cuts.begin(), cuts.end(), [](const Cut& x, const Cut& y) { return x.s0 < y.s0; });
         GeometryInfo g;
         g.id = SurfaceId::Wall(static_cast<std::uint32_t>(r), static_cast<std::uint32_t>(i));
+        g.room = static_cast<int>(r);
         g.material = mat;
         g.uv = UvMode::kPlane;
         g.origin = Vec3d(a.x(), a.y(), 0);
@@ -605,8 +767,10 @@ struct Builder {
           return Vec3d(a.x() + u.x() * sv, a.y() + u.y() * sv, z);
         };
         auto rect = [&](double s0, double s1, double z0, double z1) {
-          if (s1 - s0 > 1e-9 && z1 - z0 > 1e-9)
+          if (s1 - s0 > 1e-9 && z1 - z0 > 1e-9) {
             Quad(g, at(s0, z0), at(s1, z0), at(s1, z1), at(s0, z1));
+            g.rects.push_back({s0, s1, z0, z1, std::hypot(s1 - s0, z1 - z0)});
+          }
         };
         double done = 0;
         for (const auto& c : cuts) {
@@ -638,6 +802,7 @@ struct Builder {
         g.id = {ceiling ? SurfaceKind::kCeiling : SurfaceKind::kFloor,
                 static_cast<std::uint32_t>(r)};
         g.material = ceiling ? ceil_mat : floor_mat;
+        g.room = static_cast<int>(r);
         g.uv = UvMode::kPlane;
         const double z = ceiling ? room.wall_height : 0.0;
         for (const auto& p : room.floor) g.verts.emplace_back(p.x(), p.y(), z);
@@ -660,6 +825,7 @@ struct Builder {
                            Material(o.material, "objects[" + std::to_string(k) + "].material"));
       GeometryInfo g;
       g.id = {SurfaceKind::kObject, static_cast<std::uint32_t>(k)};
+      g.room = RoomAt(o.pose.translation());
       g.material = mat;
       g.T_object_world = o.pose.inverse();
       std::vector<Vec3d> local;
@@ -752,6 +918,7 @@ struct Builder {
         return pattern.status().WithContext("fiducials[" + std::to_string(k) + "]");
       GeometryInfo g;
       g.id = {SurfaceKind::kFiducial, static_cast<std::uint32_t>(k)};
+      g.room = RoomAt(f.pose * Vec3d(0, 0, 0.01));  // just in front of its face
       g.uv = UvMode::kTag;
       g.tag = static_cast<int>(impl.tags.size());
       g.tag_size = f.size;
@@ -778,6 +945,25 @@ struct Builder {
         li.power *= src.size.x() * src.size.y();
       }
       impl.lights.push_back(li);
+    }
+    // Proof margin for skipped shadow rays: 1 mm, widened with the distance from the origin so
+    // that it stays far above float rounding of the geometry and the rays.
+    double extent = 0;
+    for (const auto& g : impl.geoms) {
+      for (const auto& v : g.verts) extent = std::max(extent, v.cwiseAbs().maxCoeff());
+    }
+    for (const auto& li : impl.lights) {
+      extent = std::max(extent, li.position.cwiseAbs().maxCoeff());
+    }
+    impl.proof_margin = 1e-3 + 1e-5 * extent;
+    for (auto& li : impl.lights) {
+      li.blockers.resize(s.rooms.size());
+      for (const auto& g : impl.geoms) {
+        if (g.id.kind != SurfaceKind::kWall || g.rects.empty() || g.room < 0) continue;
+        const double side = (li.position - g.origin).dot(g.front);
+        if (side < -impl.proof_margin)
+          li.blockers[static_cast<std::size_t>(g.room)].push_back({&g, side});
+      }
     }
   }
 };
@@ -845,11 +1031,27 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
   const double cx = 0.5 * (w - 1), cy = 0.5 * (h - 1);
   const double inv_r2 = 1.0 / (0.25 * std::min(w, h) * std::min(w, h));
 
+  int threads =
+      opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
+  threads = std::clamp(threads, 1, h);
+  const std::shared_ptr<const RayTable> table = impl.Rays(camera, threads);
+
   auto world_ray = [&](const Vec2d& px, Vec3d* o, Vec3d* d) {
     camera::Ray ray;
     if (!camera.Unproject(px, &ray)) return false;
     *o = R * ray.origin + t;
     *d = (R * ray.direction).normalized();
+    return true;
+  };
+  // The pixel centre's ray from the table: the same values Unproject gives.
+  const Vec3d zero = Vec3d::Zero();
+  auto centre_ray = [&](int x, int y, Vec3d* o, Vec3d* d) {
+    if (table == nullptr) return world_ray(Vec2d(x, y), o, d);
+    const std::size_t i =
+        static_cast<std::size_t>(y) * static_cast<std::size_t>(w) + static_cast<std::size_t>(x);
+    if (table->valid[i] == 0) return false;
+    *o = R * (table->central ? zero : table->origins[i]) + t;
+    *d = (R * table->dirs[i]).normalized();
     return true;
   };
 
@@ -882,7 +1084,7 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
     SurfaceHit hits[8];
     for (int x0 = 0; x0 < w; x0 += 8) {
       const int n = std::min(8, w - x0);
-      for (int i = 0; i < n; ++i) valid[i] = world_ray(Vec2d(x0 + i, y), &o[i], &d[i]);
+      for (int i = 0; i < n; ++i) valid[i] = centre_ray(x0 + i, y, &o[i], &d[i]);
       // A pixel's angle from its neighbour in the run (0, no texture filtering, without one).
       for (int i = 0; i < n; ++i) {
         const int j = i + 1 < n ? i + 1 : i - 1;
@@ -934,22 +1136,7 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
     }
   };
 
-  int threads =
-      opt.threads > 0 ? opt.threads : static_cast<int>(std::thread::hardware_concurrency());
-  threads = std::clamp(threads, 1, h);
-  std::atomic<int> next{0};
-  constexpr int kRowsPerTask = 4;
-  auto worker = [&] {
-    for (;;) {
-      const int y0 = next.fetch_add(kRowsPerTask);
-      if (y0 >= h) return;
-      for (int y = y0; y < std::min(h, y0 + kRowsPerTask); ++y) render_row(y);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int i = 1; i < threads; ++i) pool.emplace_back(worker);
-  worker();
-  for (auto& th : pool) th.join();
+  ParallelRows(h, threads, 4, render_row);
   return Status::Ok();
 }
 

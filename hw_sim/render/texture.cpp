@@ -25,30 +25,51 @@ double Frac(double x) {
   return x - std::floor(x);
 }
 
-}  // namespace
+// The lattice hash split into its three terms, so that value noise computes each term once for
+// the four corners of its cell (the sum is the same as LatticeValue's).
+constexpr std::uint32_t kHashX = 0x8da6b343u, kHashY = 0xd8163841u, kHashSeed = 0xcb1ab31fu;
 
-double LatticeValue(std::int64_t x, std::int64_t y, std::uint32_t seed) {
-  const std::uint32_t h = static_cast<std::uint32_t>(x) * 0x8da6b343u ^
-                          static_cast<std::uint32_t>(y) * 0xd8163841u ^ (seed + 1u) * 0xcb1ab31fu;
+inline double HashToUnit(std::uint32_t h) {
   return Mix(h) * (1.0 / 4294967296.0);
 }
 
-double ValueNoise(double x, double y, std::uint32_t seed) {
+// ValueNoise with the seed's hash term already computed.
+inline double ValueNoiseHashed(double x, double y, std::uint32_t seed_term) {
   const double fx = std::floor(x), fy = std::floor(y);
-  const auto ix = static_cast<std::int64_t>(fx), iy = static_cast<std::int64_t>(fy);
+  const auto ix = static_cast<std::uint32_t>(static_cast<std::int64_t>(fx));
+  const auto iy = static_cast<std::uint32_t>(static_cast<std::int64_t>(fy));
   const double tx = Quintic(x - fx), ty = Quintic(y - fy);
-  const double v00 = LatticeValue(ix, iy, seed), v10 = LatticeValue(ix + 1, iy, seed);
-  const double v01 = LatticeValue(ix, iy + 1, seed), v11 = LatticeValue(ix + 1, iy + 1, seed);
+  const std::uint32_t hx0 = ix * kHashX, hx1 = (ix + 1u) * kHashX;
+  const std::uint32_t hy0 = iy * kHashY ^ seed_term, hy1 = (iy + 1u) * kHashY ^ seed_term;
+  const double v00 = HashToUnit(hx0 ^ hy0), v10 = HashToUnit(hx1 ^ hy0);
+  const double v01 = HashToUnit(hx0 ^ hy1), v11 = HashToUnit(hx1 ^ hy1);
   const double a = v00 + (v10 - v00) * tx;
   const double b = v01 + (v11 - v01) * tx;
   return a + (b - a) * ty;
+}
+
+inline std::uint32_t SeedTerm(std::uint32_t seed) {
+  return (seed + 1u) * kHashSeed;
+}
+
+}  // namespace
+
+double LatticeValue(std::int64_t x, std::int64_t y, std::uint32_t seed) {
+  const std::uint32_t h = static_cast<std::uint32_t>(x) * kHashX ^
+                          static_cast<std::uint32_t>(y) * kHashY ^ SeedTerm(seed);
+  return HashToUnit(h);
+}
+
+double ValueNoise(double x, double y, std::uint32_t seed) {
+  return ValueNoiseHashed(x, y, SeedTerm(seed));
 }
 
 double Fbm(double x, double y, std::uint32_t seed, int octaves, double lacunarity, double gain) {
   double sum = 0, norm = 0, amp = 1, freq = 1;
   for (int o = 0; o < octaves; ++o) {
     // A different seed per octave, so octaves do not line up at the lattice origin.
-    sum += amp * ValueNoise(x * freq, y * freq, seed + 0x9e37u * static_cast<std::uint32_t>(o));
+    sum += amp * ValueNoiseHashed(x * freq, y * freq,
+                                  SeedTerm(seed + 0x9e37u * static_cast<std::uint32_t>(o)));
     norm += amp;
     amp *= gain;
     freq *= lacunarity;
@@ -65,8 +86,8 @@ double FilteredFbm(double x, double y, std::uint32_t seed, int octaves, double l
     const double keep = footprint <= 0 ? 1.0 : std::clamp(cell / footprint - 1.0, 0.0, 1.0);
     double value = 0.5;
     if (keep > 0) {
-      const double n =
-          ValueNoise(x * freq, y * freq, seed + 0x9e37u * static_cast<std::uint32_t>(o));
+      const double n = ValueNoiseHashed(x * freq, y * freq,
+                                        SeedTerm(seed + 0x9e37u * static_cast<std::uint32_t>(o)));
       value = 0.5 + keep * (n - 0.5);
     }
     sum += amp * value;
