@@ -40,10 +40,12 @@ std::string TempPath(const std::string& stem) {
 // soi-sim in lockstep on the office scene with a small camera; killed and reaped at the end.
 class Sim {
  public:
-  explicit Sim(std::vector<std::string> extra = {}) : sock_(TempPath("soi-frames-ctl")) {
-    std::vector<std::string> args = {"--scene", "office",        "--lockstep", "--control",
-                                     sock_,     "--camera-size", "128x128",    "--camera-rate",
-                                     "20",      "--modbus-tcp",  "127.0.0.1:0"};
+  explicit Sim(std::vector<std::string> extra = {}, bool lockstep = true)
+      : sock_(TempPath("soi-frames-ctl")) {
+    std::vector<std::string> args = {"--scene",       "office",     "--control",     sock_,
+                                     "--camera-size", "128x128",    "--camera-rate", "20",
+                                     "--modbus-tcp",  "127.0.0.1:0"};
+    if (lockstep) args.push_back("--lockstep");
     args.insert(args.end(), extra.begin(), extra.end());
     int out[2];
     if (pipe(out) != 0) return;
@@ -104,7 +106,8 @@ class Sim {
 
 // A started simulator, a control client and an active camera.
 struct Rig {
-  explicit Rig(std::vector<std::string> extra = {}) : sim(std::move(extra)) {
+  explicit Rig(std::vector<std::string> extra = {}, bool lockstep = true)
+      : sim(std::move(extra), lockstep) {
     if (!sim.WaitReady()) return;
     auto c = SimClient::Connect(sim.sock(), "frames-test");
     if (!c.ok()) return;
@@ -349,6 +352,35 @@ TEST(SimFrames, MalformedReleaseFrameGetsAnErrorAndTheSimulatorGoesOn) {
   EXPECT_EQ((*events)[0].frame_ready().sequence(), 1u);
   EXPECT_EQ(owner->GetCameraStats()->released(), 1u);
   EXPECT_EQ(other->Now().value(), 2 * kPeriod);
+}
+
+TEST(SimFrames, RealTimeFramesLieOnTheGridInOrderAndEveryMissIsCounted) {
+  Rig rig({"--camera-slots", "2"}, /*lockstep=*/false);
+  ASSERT_TRUE(rig.ready);
+  std::uint64_t last_sequence = 0;
+  std::int64_t last_stamp = -1;
+  for (int i = 0; i < 4; ++i) {
+    CameraFrame f;
+    ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+    EXPECT_EQ(f.stamp_ns % kPeriod, 0) << f.stamp_ns;
+    EXPECT_GT(f.stamp_ns, last_stamp);
+    if (i > 0) {
+      EXPECT_GT(f.sequence, last_sequence);
+    }
+    last_stamp = f.stamp_ns;
+    last_sequence = f.sequence;
+    ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+  }
+  auto stats = rig.camera->Stats();
+  ASSERT_TRUE(stats.ok());
+  // Every sequence number handed out is a delivered frame or a counted miss (one frame may be
+  // being rendered right now).
+  EXPECT_GE(stats->captured(), last_sequence + 1);
+  const std::uint64_t accounted =
+      stats->delivered() + stats->dropped_ring_full() + stats->dropped_fault() + stats->late();
+  EXPECT_GE(stats->captured(), accounted);
+  EXPECT_LE(stats->captured(), accounted + 1);
+  ASSERT_TRUE(rig.camera->Deactivate().ok());
 }
 
 }  // namespace
