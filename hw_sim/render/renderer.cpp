@@ -59,6 +59,12 @@ struct GeometryInfo {
   // Double-precision copies of the triangles, for exact hit distances.
   std::vector<Vec3d> verts;
   std::vector<std::array<unsigned, 3>> tris;
+  // Per triangle: (v1 - v0) x (v2 - v0), its norm and its direction (what Finish needs).
+  struct Plane {
+    Vec3d n, unit;
+    double norm;
+  };
+  std::vector<Plane> planes;
 };
 
 struct LightInfo {
@@ -70,8 +76,12 @@ struct LightInfo {
   // the light's signed distance from the wall's plane (< 0). A shadow ray from inside the room
   // to the light crosses their planes; where it crosses a solid quad, it is occluded for sure.
   struct Blocker {
-    const GeometryInfo* wall;
+    double ox, oy;  // the wall's origin (floor level)
+    double fx, fy;  // its unit normal towards its room (walls are vertical)
+    double ux, uy;  // its unit direction along the floor
     double light_side;
+    const std::array<double, 5>* rects;  // GeometryInfo::rects
+    std::size_t num_rects;
   };
   std::vector<std::vector<Blocker>> blockers;
 };
@@ -86,6 +96,38 @@ void CullBackFilter(const RTCFilterFunctionNArguments* args) {
     if (d > 0) args->valid[i] = 0;
   }
 }
+
+// Rays traced together, and the scratch space of their shading. Inputs: count, o, d, valid,
+// spread (the angle one pixel or sample subtends along the ray, for texture filtering). Outputs:
+// hit, hits, color.
+struct RayBatch {
+  int count = 0;
+  std::vector<Vec3d> o, d, color, albedo;
+  std::vector<double> spread;
+  std::vector<std::uint8_t> valid, hit;
+  std::vector<SurfaceHit> hits;
+  std::vector<const GeometryInfo*> info;
+  std::vector<const scene::Material*> mat;
+  // Shadow queries of one light: the ray's index, origin, direction, E n.l and length.
+  std::vector<int> q_ray;
+  std::vector<Vec3d> q_org, q_to, q_term;
+  std::vector<double> q_dist;
+
+  void Resize(int n) {
+    count = n;
+    const auto m = static_cast<std::size_t>(n);
+    if (o.size() >= m) return;
+    for (auto* v : {&o, &d, &color, &albedo, &q_org, &q_to, &q_term}) v->resize(m);
+    spread.resize(m);
+    q_dist.resize(m);
+    valid.resize(m);
+    hit.resize(m);
+    hits.resize(m);
+    info.resize(m);
+    mat.resize(m);
+    q_ray.resize(m);
+  }
+};
 
 struct DeviceDeleter {
   void operator()(RTCDeviceTy* d) const { rtcReleaseDevice(d); }
@@ -159,16 +201,18 @@ struct RayTable {
   }
 };
 
-// Runs body(y) for y in [0, rows) on `threads` threads (the caller's included), rows handed out
-// `chunk` at a time through an atomic counter.
-template <typename Body>
+// Runs body(y, state) for y in [0, rows) on `threads` threads (the caller's included), rows
+// handed out `chunk` at a time through an atomic counter; each thread has its own State (scratch
+// buffers, so that the inner loops never allocate).
+template <typename State, typename Body>
 void ParallelRows(int rows, int threads, int chunk, const Body& body) {
   std::atomic<int> next{0};
   auto worker = [&] {
+    State state{};
     for (;;) {
       const int y0 = next.fetch_add(chunk);
       if (y0 >= rows) return;
-      for (int y = y0; y < std::min(rows, y0 + chunk); ++y) body(y);
+      for (int y = y0; y < std::min(rows, y0 + chunk); ++y) body(y, state);
     }
   };
   std::vector<std::thread> pool;
@@ -256,6 +300,12 @@ struct SceneRenderer::Impl {
         ib[3 * i + static_cast<std::size_t>(k)] = info.tris[i][static_cast<std::size_t>(k)];
     }
     triangles += info.tris.size();
+    info.planes.reserve(info.tris.size());
+    for (const auto& tri : info.tris) {
+      const Vec3d& v0 = info.verts[tri[0]];
+      const Vec3d n = (info.verts[tri[1]] - v0).cross(info.verts[tri[2]] - v0);
+      info.planes.push_back({n, n.normalized(), n.norm()});
+    }
     geoms.push_back(std::move(info));
     GeometryInfo& stored = geoms.back();
     rtcSetGeometryUserData(g, &stored);
@@ -272,11 +322,10 @@ struct SceneRenderer::Impl {
   void Finish(unsigned geom_id, unsigned prim_id, float tfar, const Vec3d& o, const Vec3d& d,
               SurfaceHit* hit) const;
   bool Occluded(const Vec3d& o, const Vec3d& d, double tfar) const;
-  // Up to 8 coherent rays at once (Embree packets): hits and, when `color` is set, shading.
-  // spread: the angle one pixel (or sample) subtends along each ray, for texture filtering.
-  void TracePacket(int count, const Vec3d* o, const Vec3d* d, const bool* valid,
-                   const double* spread, const RenderOptions& opt, SurfaceHit* hits, bool* hit_any,
-                   Vec3d* color) const;
+  // Traces the rays of `batch` (any number): hits in Embree packets of 8 consecutive rays and,
+  // when `shade`, the colours, with the shadow rays of each light that still need tracing
+  // gathered into full packets (a packet costs about the same however few rays it carries).
+  void TraceBatch(RayBatch& batch, const RenderOptions& opt, bool shade) const;
   Vec3d Albedo(const GeometryInfo& info, const SurfaceHit& hit, const Vec3d& dir,
                double footprint) const;
   Vec3d Shade(const Vec3d& dir, const SurfaceHit& hit, const GeometryInfo& info, bool allow_mirror,
@@ -312,17 +361,16 @@ bool SceneRenderer::Impl::Intersect(const Vec3d& o, const Vec3d& d, double tnear
 void SceneRenderer::Impl::Finish(unsigned geom_id, unsigned prim_id, float tfar, const Vec3d& o,
                                  const Vec3d& d, SurfaceHit* hit) const {
   const GeometryInfo& info = geoms[geom_id];
-  const auto& tri = info.tris[prim_id];
-  const Vec3d& v0 = info.verts[tri[0]];
-  Vec3d n = (info.verts[tri[1]] - v0).cross(info.verts[tri[2]] - v0);
+  const Vec3d& v0 = info.verts[info.tris[prim_id][0]];
+  const GeometryInfo::Plane& plane = info.planes[prim_id];
   double t = tfar;
-  const double denom = n.dot(d);
+  const double denom = plane.n.dot(d);
   // Float ray casting finds the triangle; the distance comes from the double-precision plane.
-  if (std::abs(denom) > 1e-12 * n.norm()) t = n.dot(v0 - o) / denom;
+  if (std::abs(denom) > 1e-12 * plane.norm) t = plane.n.dot(v0 - o) / denom;
   hit->id = info.id;
   hit->distance = t;
   hit->point = o + t * d;
-  n.normalize();
+  Vec3d n = plane.unit;
   if (info.smooth) {
     // Shading normal of the true round shape, not of the facet that was hit.
     const Vec3d local = info.T_object_world * hit->point;
@@ -383,15 +431,17 @@ void SceneRenderer::Impl::Finish(unsigned geom_id, unsigned prim_id, float tfar,
 bool SceneRenderer::Impl::ProvenOccluded(const LightInfo& light, int room, const Vec3d& p) const {
   if (room < 0 || static_cast<std::size_t>(room) >= light.blockers.size()) return false;
   const double m = proof_margin;
+  const Vec3d to = light.position - p;
   for (const LightInfo::Blocker& b : light.blockers[static_cast<std::size_t>(room)]) {
-    const GeometryInfo& w = *b.wall;
-    const Vec3d rp = p - w.origin;
-    const double side = rp.dot(w.front);
+    const double rx = p.x() - b.ox, ry = p.y() - b.oy;
+    const double side = rx * b.fx + ry * b.fy;
     if (side <= m) continue;  // not clearly on the room's side of this wall
+    // Where the segment crosses the wall's plane, along the wall and up.
     const double f = side / (side - b.light_side);
-    const Vec3d x = rp + f * (light.position - p);  // the crossing, relative to the wall origin
-    const double sx = x.dot(w.axis_u), z = x.z();
-    for (const auto& r : w.rects) {
+    const double sx = rx * b.ux + ry * b.uy + f * (to.x() * b.ux + to.y() * b.uy);
+    const double z = p.z() + f * to.z();
+    for (std::size_t k = 0; k < b.num_rects; ++k) {
+      const auto& r = b.rects[k];
       if (!(sx > r[0] + m && sx < r[1] - m && z > r[2] + m && z < r[3] - m)) continue;
       const double cross = (sx - r[0]) * (r[3] - r[2]) - (z - r[2]) * (r[1] - r[0]);
       if (std::abs(cross) > m * r[4]) return true;
@@ -507,110 +557,142 @@ double Footprint(const SurfaceHit& hit, const Vec3d& dir, double spread) {
 
 }  // namespace
 
-void SceneRenderer::Impl::TracePacket(int count, const Vec3d* o, const Vec3d* d, const bool* valid,
-                                      const double* spread, const RenderOptions& opt,
-                                      SurfaceHit* hits, bool* hit_any, Vec3d* color) const {
-  alignas(32) int mask[8];
-  alignas(32) RTCRayHit8 rh;
-  bool any = false;
-  for (int i = 0; i < 8; ++i) {
-    const bool on = i < count && valid[i];
-    mask[i] = on ? -1 : 0;
-    any |= on;
-    const Vec3d& oi = on ? o[i] : Vec3d::Zero();
-    const Vec3d di = on ? d[i] : Vec3d::UnitZ();
-    rh.ray.org_x[i] = static_cast<float>(oi.x());
-    rh.ray.org_y[i] = static_cast<float>(oi.y());
-    rh.ray.org_z[i] = static_cast<float>(oi.z());
-    rh.ray.dir_x[i] = static_cast<float>(di.x());
-    rh.ray.dir_y[i] = static_cast<float>(di.y());
-    rh.ray.dir_z[i] = static_cast<float>(di.z());
-    rh.ray.tnear[i] = 0;
-    rh.ray.tfar[i] = INFINITY;
-    rh.ray.time[i] = 0;
-    rh.ray.mask[i] = 0xffffffffu;
-    rh.ray.id[i] = static_cast<unsigned>(i);
-    rh.ray.flags[i] = 0;
-    rh.hit.geomID[i] = RTC_INVALID_GEOMETRY_ID;
-    rh.hit.instID[0][i] = RTC_INVALID_GEOMETRY_ID;
-  }
-  for (int i = 0; i < count; ++i) {
-    hit_any[i] = false;
-    if (color != nullptr) color[i] = Vec3d::Zero();
-  }
-  if (!any) return;
-  RTCIntersectContext ctx;
-  rtcInitIntersectContext(&ctx);
-  ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
-  rtcIntersect8(mask, rtc.get(), &ctx, &rh);
-  const GeometryInfo* info[8] = {};
-  for (int i = 0; i < count; ++i) {
-    if (mask[i] == 0 || rh.hit.geomID[i] == RTC_INVALID_GEOMETRY_ID) continue;
-    Finish(rh.hit.geomID[i], rh.hit.primID[i], rh.ray.tfar[i], o[i], d[i], &hits[i]);
-    info[i] = &geoms[rh.hit.geomID[i]];
-    hit_any[i] = true;
-  }
-  if (color == nullptr) return;
-  // Local shading; the shadow rays of each light go out as one packet.
-  Vec3d albedo[8];
-  const scene::Material* mat[8] = {};
-  for (int i = 0; i < count; ++i) {
-    if (!hit_any[i]) continue;
-    albedo[i] = Albedo(*info[i], hits[i], d[i], Footprint(hits[i], d[i], spread[i]));
-    if (info[i]->material >= 0)
-      mat[i] = &scene.materials[static_cast<std::size_t>(info[i]->material)];
-    color[i] = albedo[i].cwiseProduct(ambient);
-  }
-  for (const LightInfo& l : lights) {
-    alignas(32) int smask[8];
-    alignas(32) RTCRay8 sr;
-    Vec3d to[8], term[8];
-    bool any_shadow = false;
-    for (int i = 0; i < 8; ++i) {
-      double dist = 0;
-      bool on = i < count && hit_any[i] && LightTerm(l, hits[i], &to[i], &dist, &term[i]);
-      const Vec3d p = on ? Vec3d(hits[i].point + kRayEpsilon * hits[i].normal) : Vec3d::Zero();
-      if (on && opt.shadows && ProvenOccluded(l, info[i]->room, p)) on = false;
-      smask[i] = on ? -1 : 0;
-      any_shadow |= on;
-      const Vec3d dir = on ? to[i] : Vec3d::UnitZ();
-      sr.org_x[i] = static_cast<float>(p.x());
-      sr.org_y[i] = static_cast<float>(p.y());
-      sr.org_z[i] = static_cast<float>(p.z());
-      sr.dir_x[i] = static_cast<float>(dir.x());
-      sr.dir_y[i] = static_cast<float>(dir.y());
-      sr.dir_z[i] = static_cast<float>(dir.z());
-      sr.tnear[i] = 0;
-      sr.tfar[i] = on ? static_cast<float>(dist - 2 * kRayEpsilon) : 0.0f;
-      sr.time[i] = 0;
-      sr.mask[i] = 0xffffffffu;
-      sr.id[i] = static_cast<unsigned>(i);
-      sr.flags[i] = 0;
+void SceneRenderer::Impl::TraceBatch(RayBatch& b, const RenderOptions& opt, bool shade) const {
+  const int count = b.count;
+  // Primary rays: packets of 8 consecutive rays.
+  for (int p0 = 0; p0 < count; p0 += 8) {
+    const int n = std::min(8, count - p0);
+    alignas(32) int mask[8];
+    alignas(32) RTCRayHit8 rh;
+    bool any = false;
+    for (int k = 0; k < 8; ++k) {
+      const int i = p0 + k;
+      const bool on = k < n && b.valid[static_cast<std::size_t>(i)] != 0;
+      mask[k] = on ? -1 : 0;
+      any |= on;
+      const Vec3d& oi = on ? b.o[static_cast<std::size_t>(i)] : Vec3d::Zero();
+      const Vec3d di = on ? b.d[static_cast<std::size_t>(i)] : Vec3d::UnitZ();
+      rh.ray.org_x[k] = static_cast<float>(oi.x());
+      rh.ray.org_y[k] = static_cast<float>(oi.y());
+      rh.ray.org_z[k] = static_cast<float>(oi.z());
+      rh.ray.dir_x[k] = static_cast<float>(di.x());
+      rh.ray.dir_y[k] = static_cast<float>(di.y());
+      rh.ray.dir_z[k] = static_cast<float>(di.z());
+      rh.ray.tnear[k] = 0;
+      rh.ray.tfar[k] = INFINITY;
+      rh.ray.time[k] = 0;
+      rh.ray.mask[k] = 0xffffffffu;
+      rh.ray.id[k] = static_cast<unsigned>(k);
+      rh.ray.flags[k] = 0;
+      rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+      rh.hit.instID[0][k] = RTC_INVALID_GEOMETRY_ID;
     }
-    if (!any_shadow) continue;
-    if (opt.shadows) {
+    for (int k = 0; k < n; ++k) {
+      const auto i = static_cast<std::size_t>(p0 + k);
+      b.hit[i] = 0;
+      if (shade) b.color[i] = Vec3d::Zero();
+    }
+    if (!any) continue;
+    RTCIntersectContext ctx;
+    rtcInitIntersectContext(&ctx);
+    ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+    rtcIntersect8(mask, rtc.get(), &ctx, &rh);
+    for (int k = 0; k < n; ++k) {
+      if (mask[k] == 0 || rh.hit.geomID[k] == RTC_INVALID_GEOMETRY_ID) continue;
+      const auto i = static_cast<std::size_t>(p0 + k);
+      Finish(rh.hit.geomID[k], rh.hit.primID[k], rh.ray.tfar[k], b.o[i], b.d[i], &b.hits[i]);
+      b.info[i] = &geoms[rh.hit.geomID[k]];
+      b.hit[i] = 1;
+    }
+  }
+  if (!shade) return;
+  // Local shading.
+  for (int r = 0; r < count; ++r) {
+    const auto i = static_cast<std::size_t>(r);
+    if (b.hit[i] == 0) continue;
+    const GeometryInfo& info = *b.info[i];
+    b.albedo[i] = Albedo(info, b.hits[i], b.d[i], Footprint(b.hits[i], b.d[i], b.spread[i]));
+    b.mat[i] =
+        info.material >= 0 ? &scene.materials[static_cast<std::size_t>(info.material)] : nullptr;
+    b.color[i] = b.albedo[i].cwiseProduct(ambient);
+  }
+  // Each light in turn (the order of the sums is that of the lights): the rays whose shadow ray
+  // is not settled without tracing go out in full packets.
+  for (const LightInfo& l : lights) {
+    auto add = [&](std::size_t i, const Vec3d& to, const Vec3d& term) {
+      const double ndl = b.hits[i].normal.dot(to);
+      b.color[i] += b.albedo[i].cwiseProduct(term) +
+                    term * (Highlight(b.hits[i], to, b.d[i], b.mat[i]) / ndl);
+    };
+    int queries = 0;
+    for (int r = 0; r < count; ++r) {
+      const auto i = static_cast<std::size_t>(r);
+      if (b.hit[i] == 0) continue;
+      Vec3d to, term;
+      double dist = 0;
+      if (!LightTerm(l, b.hits[i], &to, &dist, &term)) continue;
+      if (!opt.shadows) {
+        add(i, to, term);
+        continue;
+      }
+      const Vec3d p = b.hits[i].point + kRayEpsilon * b.hits[i].normal;
+      if (ProvenOccluded(l, b.info[i]->room, p)) continue;
+      const auto q = static_cast<std::size_t>(queries++);
+      b.q_ray[q] = r;
+      b.q_org[q] = p;
+      b.q_to[q] = to;
+      b.q_term[q] = term;
+      b.q_dist[q] = dist;
+    }
+    for (int q0 = 0; q0 < queries; q0 += 8) {
+      const int n = std::min(8, queries - q0);
+      alignas(32) int smask[8];
+      alignas(32) RTCRay8 sr;
+      for (int k = 0; k < 8; ++k) {
+        const bool on = k < n;
+        const auto q = static_cast<std::size_t>(q0 + (on ? k : 0));
+        smask[k] = on ? -1 : 0;
+        const Vec3d& p = b.q_org[q];
+        const Vec3d& dir = b.q_to[q];
+        sr.org_x[k] = static_cast<float>(p.x());
+        sr.org_y[k] = static_cast<float>(p.y());
+        sr.org_z[k] = static_cast<float>(p.z());
+        sr.dir_x[k] = static_cast<float>(dir.x());
+        sr.dir_y[k] = static_cast<float>(dir.y());
+        sr.dir_z[k] = static_cast<float>(dir.z());
+        sr.tnear[k] = 0;
+        sr.tfar[k] = on ? static_cast<float>(b.q_dist[q] - 2 * kRayEpsilon) : 0.0f;
+        sr.time[k] = 0;
+        sr.mask[k] = 0xffffffffu;
+        sr.id[k] = static_cast<unsigned>(k);
+        sr.flags[k] = 0;
+      }
       RTCIntersectContext sctx;
       rtcInitIntersectContext(&sctx);
       rtcOccluded8(smask, rtc.get(), &sctx, &sr);
-    }
-    for (int i = 0; i < count; ++i) {
-      if (smask[i] == 0 || (opt.shadows && sr.tfar[i] < 0)) continue;
-      const double ndl = hits[i].normal.dot(to[i]);
-      color[i] += albedo[i].cwiseProduct(term[i]) +
-                  term[i] * (Highlight(hits[i], to[i], d[i], mat[i]) / ndl);
+      for (int k = 0; k < n; ++k) {
+        if (sr.tfar[k] < 0) continue;  // Embree sets tfar to -inf on a hit
+        const auto q = static_cast<std::size_t>(q0 + k);
+        add(static_cast<std::size_t>(b.q_ray[q]), b.q_to[q], b.q_term[q]);
+      }
     }
   }
-  for (int i = 0; i < count; ++i) {
-    if (!hit_any[i] || !opt.mirror_bounce || mat[i] == nullptr || mat[i]->mirror <= 0) continue;
-    const Vec3d& n = hits[i].normal;
-    const Vec3d r = d[i] - 2 * d[i].dot(n) * n;
+  // One mirror bounce.
+  for (int r = 0; r < count; ++r) {
+    const auto i = static_cast<std::size_t>(r);
+    if (b.hit[i] == 0 || !opt.mirror_bounce || b.mat[i] == nullptr || b.mat[i]->mirror <= 0)
+      continue;
+    const Vec3d& n = b.hits[i].normal;
+    const Vec3d& d = b.d[i];
+    const Vec3d refl = d - 2 * d.dot(n) * n;
     SurfaceHit h2;
     const GeometryInfo* i2 = nullptr;
     Vec3d reflected = Vec3d::Zero();
-    if (Intersect(hits[i].point + kRayEpsilon * n, r, 0.0, INFINITY, &h2, &i2)) {
-      reflected = Shade(r, h2, *i2, false, opt, spread[i] * (hits[i].distance + h2.distance));
+    if (Intersect(b.hits[i].point + kRayEpsilon * n, refl, 0.0, INFINITY, &h2, &i2)) {
+      reflected =
+          Shade(refl, h2, *i2, false, opt, b.spread[i] * (b.hits[i].distance + h2.distance));
     }
-    color[i] = (1 - mat[i]->mirror) * color[i] + mat[i]->mirror * reflected;
+    b.color[i] = (1 - b.mat[i]->mirror) * b.color[i] + b.mat[i]->mirror * reflected;
   }
 }
 
@@ -640,7 +722,7 @@ std::shared_ptr<const RayTable> SceneRenderer::Impl::Rays(const camera::CameraMo
   t->dirs.assign(n, Vec3d::Zero());
   t->valid.assign(n, 0);
   if (!t->central) t->origins.assign(n, Vec3d::Zero());
-  ParallelRows(t->height, std::clamp(threads, 1, t->height), 16, [&](int y) {
+  ParallelRows<int>(t->height, std::clamp(threads, 1, t->height), 16, [&](int y, int&) {
     for (int x = 0; x < t->width; ++x) {
       const std::size_t i = static_cast<std::size_t>(y) * static_cast<std::size_t>(t->width) +
                             static_cast<std::size_t>(x);
@@ -961,8 +1043,11 @@ struct Builder {
       for (const auto& g : impl.geoms) {
         if (g.id.kind != SurfaceKind::kWall || g.rects.empty() || g.room < 0) continue;
         const double side = (li.position - g.origin).dot(g.front);
-        if (side < -impl.proof_margin)
-          li.blockers[static_cast<std::size_t>(g.room)].push_back({&g, side});
+        if (side < -impl.proof_margin) {
+          li.blockers[static_cast<std::size_t>(g.room)].push_back(
+              {g.origin.x(), g.origin.y(), g.front.x(), g.front.y(), g.axis_u.x(), g.axis_u.y(),
+               side, g.rects.data(), g.rects.size()});
+        }
       }
     }
   }
@@ -1072,71 +1157,87 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
     }
   };
 
-  // Rows in runs of 8 pixels: one Embree packet of primary rays per run (coherent rays).
-  auto render_row = [&](int y) {
+  // A row at a time: the pixel-centre rays of the row are one batch (packets of 8 neighbouring
+  // pixels); with several samples per pixel, the samples of a run of pixels are another, each
+  // pixel's samples in packets of their own (padded to a multiple of 8).
+  const int slots = spp == 1 ? 1 : (spp + 7) / 8 * 8;
+  const int run = spp == 1 ? w : std::max(1, 2048 / slots);
+  struct RowState {
+    RayBatch centre, samples;
+  };
+  auto render_row = [&](int y, RowState& st) {
     std::uint8_t* rgb = frame->rgb.row(y);
     float* depth = frame->depth.row_as<float>(y);
     std::uint32_t* ids =
         frame->ids.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
-    Vec3d o[8], d[8], c[8];
-    double spread[8];
-    bool valid[8], any[8];
-    SurfaceHit hits[8];
+    RayBatch& c = st.centre;
+    c.Resize(w);
+    for (int x = 0; x < w; ++x) {
+      const auto i = static_cast<std::size_t>(x);
+      c.valid[i] = centre_ray(x, y, &c.o[i], &c.d[i]) ? 1 : 0;
+    }
+    // A pixel's angle from its neighbour in its run of 8 (0, no texture filtering, without one).
     for (int x0 = 0; x0 < w; x0 += 8) {
       const int n = std::min(8, w - x0);
-      for (int i = 0; i < n; ++i) valid[i] = centre_ray(x0 + i, y, &o[i], &d[i]);
-      // A pixel's angle from its neighbour in the run (0, no texture filtering, without one).
-      for (int i = 0; i < n; ++i) {
-        const int j = i + 1 < n ? i + 1 : i - 1;
-        spread[i] = j >= 0 && valid[i] && valid[j] ? (d[i] - d[j]).norm() : 0.0;
+      for (int k = 0; k < n; ++k) {
+        const int j = k + 1 < n ? k + 1 : k - 1;
+        const auto i = static_cast<std::size_t>(x0 + k);
+        const auto ij = static_cast<std::size_t>(x0 + j);
+        c.spread[i] =
+            j >= 0 && c.valid[i] != 0 && c.valid[ij] != 0 ? (c.d[i] - c.d[ij]).norm() : 0.0;
       }
-      const bool shade_centre = opt.shade && spp == 1;
-      impl.TracePacket(n, o, d, valid, spread, opt, hits, any, shade_centre ? c : nullptr);
-      for (int i = 0; i < n; ++i) {
-        const int x = x0 + i;
-        depth[x] = any[i] ? static_cast<float>(hits[i].distance) : 0.0f;
-        ids[x] = any[i] ? hits[i].id.Packed() : 0u;
-        rgb[3 * x] = rgb[3 * x + 1] = rgb[3 * x + 2] = 0;
+    }
+    impl.TraceBatch(c, opt, opt.shade && spp == 1);
+    for (int x = 0; x < w; ++x) {
+      const auto i = static_cast<std::size_t>(x);
+      depth[x] = c.hit[i] != 0 ? static_cast<float>(c.hits[i].distance) : 0.0f;
+      ids[x] = c.hit[i] != 0 ? c.hits[i].id.Packed() : 0u;
+      rgb[3 * x] = rgb[3 * x + 1] = rgb[3 * x + 2] = 0;
+    }
+    if (!opt.shade) return;
+    const auto row_pixel = static_cast<std::uint64_t>(y) * static_cast<std::uint64_t>(w);
+    if (spp == 1) {
+      for (int x = 0; x < w; ++x) {
+        const auto i = static_cast<std::size_t>(x);
+        if (c.valid[i] == 0) continue;  // outside the camera's valid region: black
+        develop(x, y, row_pixel + i, c.color[i], rgb + 3 * x);
       }
-      if (!opt.shade) continue;
-      for (int i = 0; i < n; ++i) {
-        const int x = x0 + i;
-        if (!valid[i]) continue;  // outside the camera's valid region: black
-        const auto pixel = static_cast<std::uint64_t>(y) * static_cast<std::uint64_t>(w) +
-                           static_cast<std::uint64_t>(x);
-        Vec3d sum = Vec3d::Zero();
-        if (spp == 1) {
-          sum = c[i];
-        } else {
-          // The pixel's samples, 8 per packet.
-          Vec3d so[8], sd[8], sc[8];
-          double ss[8];
-          std::fill(ss, ss + 8, spread[i] / grid);
-          bool sv[8], sa[8];
-          SurfaceHit sh[8];
-          for (int s0 = 0; s0 < spp; s0 += 8) {
-            const int m = std::min(8, spp - s0);
-            for (int k = 0; k < m; ++k) {
-              const int s = s0 + k;
-              double jx = Uniform(opt.seed, pixel, static_cast<std::uint64_t>(s), 0);
-              double jy = Uniform(opt.seed, pixel, static_cast<std::uint64_t>(s), 1);
-              if (opt.stratified) {
-                jx = ((s % grid) + jx) / grid;
-                jy = ((s / grid) + jy) / grid;
-              }
-              sv[k] = world_ray(Vec2d(x + jx - 0.5, y + jy - 0.5), &so[k], &sd[k]);
-            }
-            impl.TracePacket(m, so, sd, sv, ss, opt, sh, sa, sc);
-            for (int k = 0; k < m; ++k) sum += sc[k];
+      return;
+    }
+    RayBatch& sb = st.samples;
+    for (int x0 = 0; x0 < w; x0 += run) {
+      const int n = std::min(run, w - x0);
+      sb.Resize(n * slots);
+      for (int k = 0; k < n; ++k) {
+        const int x = x0 + k;
+        const auto pixel = row_pixel + static_cast<std::uint64_t>(x);
+        for (int s = 0; s < slots; ++s) {
+          const auto j = static_cast<std::size_t>(k * slots + s);
+          sb.valid[j] = 0;
+          if (c.valid[static_cast<std::size_t>(x)] == 0 || s >= spp) continue;
+          double jx = Uniform(opt.seed, pixel, static_cast<std::uint64_t>(s), 0);
+          double jy = Uniform(opt.seed, pixel, static_cast<std::uint64_t>(s), 1);
+          if (opt.stratified) {
+            jx = ((s % grid) + jx) / grid;
+            jy = ((s / grid) + jy) / grid;
           }
-          sum /= spp;
+          sb.valid[j] = world_ray(Vec2d(x + jx - 0.5, y + jy - 0.5), &sb.o[j], &sb.d[j]) ? 1 : 0;
+          sb.spread[j] = c.spread[static_cast<std::size_t>(x)] / grid;
         }
-        develop(x, y, pixel, sum, rgb + 3 * x);
+      }
+      impl.TraceBatch(sb, opt, true);
+      for (int k = 0; k < n; ++k) {
+        const int x = x0 + k;
+        if (c.valid[static_cast<std::size_t>(x)] == 0) continue;  // black
+        Vec3d sum = Vec3d::Zero();
+        for (int s = 0; s < spp; ++s) sum += sb.color[static_cast<std::size_t>(k * slots + s)];
+        sum /= spp;
+        develop(x, y, row_pixel + static_cast<std::uint64_t>(x), sum, rgb + 3 * x);
       }
     }
   };
 
-  ParallelRows(h, threads, 4, render_row);
+  ParallelRows<RowState>(h, threads, 4, render_row);
   return Status::Ok();
 }
 

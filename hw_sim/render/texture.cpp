@@ -34,10 +34,18 @@ inline double HashToUnit(std::uint32_t h) {
 }
 
 // ValueNoise with the seed's hash term already computed.
+// floor(x) as an integer (x finite, |x| < 2^63): the same value as std::floor, without the
+// library call.
+inline std::int64_t FloorToInt(double x) {
+  const auto i = static_cast<std::int64_t>(x);  // towards zero
+  return static_cast<double>(i) > x ? i - 1 : i;
+}
+
 inline double ValueNoiseHashed(double x, double y, std::uint32_t seed_term) {
-  const double fx = std::floor(x), fy = std::floor(y);
-  const auto ix = static_cast<std::uint32_t>(static_cast<std::int64_t>(fx));
-  const auto iy = static_cast<std::uint32_t>(static_cast<std::int64_t>(fy));
+  const std::int64_t jx = FloorToInt(x), jy = FloorToInt(y);
+  const auto fx = static_cast<double>(jx), fy = static_cast<double>(jy);
+  const auto ix = static_cast<std::uint32_t>(jx);
+  const auto iy = static_cast<std::uint32_t>(jy);
   const double tx = Quintic(x - fx), ty = Quintic(y - fy);
   const std::uint32_t hx0 = ix * kHashX, hx1 = (ix + 1u) * kHashX;
   const std::uint32_t hy0 = iy * kHashY ^ seed_term, hy1 = (iy + 1u) * kHashY ^ seed_term;
@@ -102,8 +110,7 @@ double LayerMask(const scene::TextureLayer& l, double u, double v, double footpr
   const double s = l.scale;
   switch (l.kind) {
     case scene::TextureKind::kChecker: {
-      const auto i = static_cast<std::int64_t>(std::floor(u / s)) +
-                     static_cast<std::int64_t>(std::floor(v / s));
+      const std::int64_t i = FloorToInt(u / s) + FloorToInt(v / s);
       return (i & 1) != 0 ? 1.0 : 0.0;
     }
     case scene::TextureKind::kNoise:
