@@ -669,6 +669,7 @@ void SceneRenderer::Impl::TraceBatch(RayBatch& b, const RenderOptions& opt, bool
       }
       RTCIntersectContext sctx;
       rtcInitIntersectContext(&sctx);
+      sctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // neighbouring points, one light
       rtcOccluded8(smask, rtc.get(), &sctx, &sr);
       for (int k = 0; k < n; ++k) {
         if (sr.tfar[k] < 0) continue;  // Embree sets tfar to -inf on a hit

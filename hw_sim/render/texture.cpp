@@ -2,6 +2,9 @@
 
 #include <algorithm>
 #include <cmath>
+#if defined(__SSE2__)
+#include <emmintrin.h>
+#endif
 
 namespace soi::sim {
 namespace {
@@ -34,6 +37,32 @@ inline double HashToUnit(std::uint32_t h) {
 }
 
 // ValueNoise with the seed's hash term already computed.
+#if defined(__SSE2__)
+// Four 32-bit lanes times a constant, modulo 2^32 (SSE2 multiplies only lanes 0 and 2 at once).
+inline __m128i MulLanes(__m128i a, std::uint32_t k) {
+  const __m128i kk = _mm_set1_epi32(static_cast<int>(k));
+  const __m128i even = _mm_mul_epu32(a, kk);
+  const __m128i odd = _mm_mul_epu32(_mm_srli_epi64(a, 32), kk);
+  return _mm_unpacklo_epi32(_mm_shuffle_epi32(even, _MM_SHUFFLE(0, 0, 2, 0)),
+                            _mm_shuffle_epi32(odd, _MM_SHUFFLE(0, 0, 2, 0)));
+}
+// Mix on four lanes.
+inline __m128i Mix4(__m128i h) {
+  h = _mm_xor_si128(h, _mm_srli_epi32(h, 16));
+  h = MulLanes(h, 0x7feb352du);
+  h = _mm_xor_si128(h, _mm_srli_epi32(h, 15));
+  h = MulLanes(h, 0x846ca68bu);
+  return _mm_xor_si128(h, _mm_srli_epi32(h, 16));
+}
+// Lanes 0 and 1 as unsigned integers, times 2^-32 (exact: (int)(h ^ 2^31) + 2^31 == h).
+inline __m128d ToUnit2(__m128i h) {
+  const __m128d v =
+      _mm_add_pd(_mm_cvtepi32_pd(_mm_xor_si128(h, _mm_set1_epi32(static_cast<int>(0x80000000u)))),
+                 _mm_set1_pd(2147483648.0));
+  return _mm_mul_pd(v, _mm_set1_pd(1.0 / 4294967296.0));
+}
+#endif
+
 // floor(x) as an integer (x finite, |x| < 2^63): the same value as std::floor, without the
 // library call.
 inline std::int64_t FloorToInt(double x) {
@@ -49,10 +78,24 @@ inline double ValueNoiseHashed(double x, double y, std::uint32_t seed_term) {
   const double tx = Quintic(x - fx), ty = Quintic(y - fy);
   const std::uint32_t hx0 = ix * kHashX, hx1 = (ix + 1u) * kHashX;
   const std::uint32_t hy0 = iy * kHashY ^ seed_term, hy1 = (iy + 1u) * kHashY ^ seed_term;
+#if defined(__SSE2__)
+  // The four corners' hashes at once (SSE2 is part of x86-64): lanes v00, v01, v10, v11. The
+  // same integer and IEEE double operations as the scalar code, so the same bits.
+  const __m128i h =
+      Mix4(_mm_xor_si128(_mm_set_epi32(static_cast<int>(hx1), static_cast<int>(hx1),
+                                       static_cast<int>(hx0), static_cast<int>(hx0)),
+                         _mm_set_epi32(static_cast<int>(hy1), static_cast<int>(hy0),
+                                       static_cast<int>(hy1), static_cast<int>(hy0))));
+  const __m128d lo = ToUnit2(h), hi = ToUnit2(_mm_shuffle_epi32(h, _MM_SHUFFLE(1, 0, 3, 2)));
+  // (a, b) = (v00, v01) + ((v10, v11) - (v00, v01)) * tx
+  const __m128d ab = _mm_add_pd(lo, _mm_mul_pd(_mm_sub_pd(hi, lo), _mm_set1_pd(tx)));
+  const double a = _mm_cvtsd_f64(ab), b = _mm_cvtsd_f64(_mm_unpackhi_pd(ab, ab));
+#else
   const double v00 = HashToUnit(hx0 ^ hy0), v10 = HashToUnit(hx1 ^ hy0);
   const double v01 = HashToUnit(hx0 ^ hy1), v11 = HashToUnit(hx1 ^ hy1);
   const double a = v00 + (v10 - v00) * tx;
   const double b = v01 + (v11 - v01) * tx;
+#endif
   return a + (b - a) * ty;
 }
 
