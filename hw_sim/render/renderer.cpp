@@ -80,8 +80,13 @@ struct LightInfo {
     double fx, fy;  // its unit normal towards its room (walls are vertical)
     double ux, uy;  // its unit direction along the floor
     double light_side;
-    const std::array<double, 5>* rects;  // GeometryInfo::rects
-    std::size_t num_rects;
+    // The wall's solid quads shrunk by the margin (s0, s1, z0, z1), and for the test against
+    // their diagonal: s0, z0, s1 - s0, z1 - z0 and margin x the diagonal's length.
+    struct Rect {
+      double s_lo, s_hi, z_lo, z_hi;
+      double s0, z0, ds, dz, limit;
+    };
+    std::vector<Rect> rects;
   };
   std::vector<std::vector<Blocker>> blockers;
 };
@@ -431,8 +436,10 @@ void SceneRenderer::Impl::Finish(unsigned geom_id, unsigned prim_id, float tfar,
 bool SceneRenderer::Impl::ProvenOccluded(const LightInfo& light, int room, const Vec3d& p) const {
   if (room < 0 || static_cast<std::size_t>(room) >= light.blockers.size()) return false;
   const double m = proof_margin;
+  const auto& candidates = light.blockers[static_cast<std::size_t>(room)];
+  if (candidates.empty()) return false;
   const Vec3d to = light.position - p;
-  for (const LightInfo::Blocker& b : light.blockers[static_cast<std::size_t>(room)]) {
+  for (const LightInfo::Blocker& b : candidates) {
     const double rx = p.x() - b.ox, ry = p.y() - b.oy;
     const double side = rx * b.fx + ry * b.fy;
     if (side <= m) continue;  // not clearly on the room's side of this wall
@@ -440,11 +447,10 @@ bool SceneRenderer::Impl::ProvenOccluded(const LightInfo& light, int room, const
     const double f = side / (side - b.light_side);
     const double sx = rx * b.ux + ry * b.uy + f * (to.x() * b.ux + to.y() * b.uy);
     const double z = p.z() + f * to.z();
-    for (std::size_t k = 0; k < b.num_rects; ++k) {
-      const auto& r = b.rects[k];
-      if (!(sx > r[0] + m && sx < r[1] - m && z > r[2] + m && z < r[3] - m)) continue;
-      const double cross = (sx - r[0]) * (r[3] - r[2]) - (z - r[2]) * (r[1] - r[0]);
-      if (std::abs(cross) > m * r[4]) return true;
+    for (const auto& r : b.rects) {
+      if (!(sx > r.s_lo && sx < r.s_hi && z > r.z_lo && z < r.z_hi)) continue;
+      const double cross = (sx - r.s0) * r.dz - (z - r.z0) * r.ds;
+      if (std::abs(cross) > r.limit) return true;
     }
   }
   return false;
@@ -1045,9 +1051,14 @@ struct Builder {
         if (g.id.kind != SurfaceKind::kWall || g.rects.empty() || g.room < 0) continue;
         const double side = (li.position - g.origin).dot(g.front);
         if (side < -impl.proof_margin) {
-          li.blockers[static_cast<std::size_t>(g.room)].push_back(
-              {g.origin.x(), g.origin.y(), g.front.x(), g.front.y(), g.axis_u.x(), g.axis_u.y(),
-               side, g.rects.data(), g.rects.size()});
+          LightInfo::Blocker b{g.origin.x(), g.origin.y(), g.front.x(), g.front.y(),
+                               g.axis_u.x(), g.axis_u.y(), side,        {}};
+          const double m = impl.proof_margin;
+          for (const auto& r : g.rects) {
+            b.rects.push_back({r[0] + m, r[1] - m, r[2] + m, r[3] - m, r[0], r[2], r[1] - r[0],
+                               r[3] - r[2], m * r[4]});
+          }
+          li.blockers[static_cast<std::size_t>(g.room)].push_back(std::move(b));
         }
       }
     }
