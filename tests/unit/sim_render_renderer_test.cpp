@@ -311,6 +311,74 @@ TEST(SimRenderRenderer, SameSeedSameFrameOnAnyThreadCount) {
   EXPECT_GT(changed, 128 * 128);  // the noise differs almost everywhere in the valid disc
 }
 
+// The renderer keeps each camera's pixel rays between frames: rendering another camera in
+// between must not change a frame, and the other camera must get its own rays.
+TEST(SimRenderRenderer, FramesDoNotDependOnTheCamerasRenderedBefore) {
+  auto renderer = MakeRenderer(Room());
+  ASSERT_NE(renderer, nullptr);
+  auto a = Paraboloid(96, 40, 47.5);
+  auto b = Paraboloid(96, 30, 47.5);  // same size, other focal radius
+  const SE3d pose = SE3d::Translation({2.0, 1.5, 1.6});
+  RenderedFrame fa, fb, fa2, fresh;
+  ASSERT_TRUE(renderer->Render(*a, pose, {}, &fa).ok());
+  ASSERT_TRUE(renderer->Render(*b, pose, {}, &fb).ok());
+  ASSERT_TRUE(renderer->Render(*a, pose, {}, &fa2).ok());
+  EXPECT_TRUE(image::SameContent(fa.rgb, fa2.rgb));
+  EXPECT_TRUE(image::SameContent(fa.depth, fa2.depth));
+  EXPECT_EQ(fa.ids, fa2.ids);
+  EXPECT_FALSE(image::SameContent(fa.depth, fb.depth));
+  auto renderer2 = MakeRenderer(Room());
+  ASSERT_NE(renderer2, nullptr);
+  ASSERT_TRUE(renderer2->Render(*b, pose, {}, &fresh).ok());
+  EXPECT_TRUE(image::SameContent(fb.rgb, fresh.rgb));
+  EXPECT_TRUE(image::SameContent(fb.depth, fresh.depth));
+}
+
+// Shadow rays to a light in the next room: the floor is lit exactly where the line to the light
+// passes through the doorway (the renderer settles most of these rays without tracing them).
+TEST(SimRenderRenderer, LightInTheNextRoomShinesOnlyThroughTheDoorway) {
+  scene::Scene s = Room();
+  s.materials[1].texture.clear();                     // plain walls
+  s.rooms[0].doorways.push_back({1, 1.0, 1.0, 2.0});  // x = 4, y 1..2, up to z = 2
+  scene::Room next = s.rooms[0];
+  next.name = "next";
+  next.floor = {{4, 0}, {7, 0}, {7, 3}, {4, 3}};
+  next.doorways.clear();
+  s.rooms.push_back(next);
+  s.lighting.ambient_intensity = 0;
+  const Vec3d light(6.0, 1.5, 2.3);
+  s.lighting.lights[0].position = light;
+  s.lighting.lights[0].intensity = 6;
+  auto renderer = MakeRenderer(s);
+  ASSERT_NE(renderer, nullptr);
+  auto cam = Paraboloid(160, 70, 79.5);
+  const Vec3d eye(1.5, 1.5, 1.6);
+  RenderedFrame f;
+  ASSERT_TRUE(renderer->Render(*cam, SE3d::Translation(eye), {}, &f).ok());
+  int lit = 0, dark = 0;
+  for (int y = 0; y < 160; ++y) {
+    for (int x = 0; x < 160; ++x) {
+      if (f.IdAt(x, y) != SurfaceId{SurfaceKind::kFloor, 0}) continue;
+      camera::Ray ray;
+      ASSERT_TRUE(cam->Unproject(Vec2d(x, y), &ray));
+      const Vec3d p = eye + f.DepthAt(x, y) * ray.direction;
+      const double t = (4.0 - p.x()) / (light.x() - p.x());
+      const Vec3d c = p + t * (light - p);
+      // Skip points whose line to the light passes within 1 cm of the doorway's edges.
+      if (std::abs(c.y() - 1.0) < 0.01 || std::abs(c.y() - 2.0) < 0.01 ||
+          std::abs(c.z() - 2.0) < 0.01)
+        continue;
+      const bool through = c.y() > 1.0 && c.y() < 2.0 && c.z() < 2.0;
+      const std::uint8_t* px = f.rgb.row(y) + 3 * x;
+      const bool bright = px[0] + px[1] + px[2] > 0;
+      EXPECT_EQ(bright, through) << "pixel " << x << ", " << y;
+      (through ? lit : dark) += 1;
+    }
+  }
+  EXPECT_GT(lit, 50);
+  EXPECT_GT(dark, 500);
+}
+
 // Nearest analytic hit of a ray in the test room: walls, floor, ceiling and an axis-aligned box.
 SurfaceId AnalyticHit(const Vec3d& o, const Vec3d& d, const Eigen::AlignedBox3d& box, double* t_out,
                       double* margin) {
