@@ -104,8 +104,9 @@ struct SurfaceHit {
 };
 
 // A scene compiled for ray tracing: Embree device, geometry and the material tables. Built once
-// per scene (tens of milliseconds for the built-in ones); immutable afterwards, so Render and
-// Trace may be called from many threads at once. Keeps a copy of the scene.
+// per scene (tens of milliseconds for the built-in ones); immutable afterwards but for a cache of
+// the pixel rays of the cameras it rendered last (behind a mutex), so Render and Trace may be
+// called from many threads at once. Keeps a copy of the scene.
 class SceneRenderer {
  public:
   static Result<std::unique_ptr<SceneRenderer>> Create(const scene::Scene& scene);
