@@ -48,7 +48,13 @@ def main():
     for path in sorted(out_dir.glob("*.json")):
         if path.name == "summary.json":
             continue
-        data = json.loads(path.read_text())
+        text = path.read_text().strip()
+        if not text:
+            # Google Benchmark writes nothing when the filter matched no benchmark.
+            sections.append(f"<h2>{html.escape(path.stem)}</h2><p>no runs (the filter matched "
+                            "no benchmark of this program)</p>")
+            continue
+        data = json.loads(text)
         rows = [b for b in data.get("benchmarks", []) if b.get("run_type") != "aggregate"]
         keys = []
         for b in rows:
