@@ -4,14 +4,11 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Spatial_sort_traits_adapter_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
-#include <CGAL/property_map.h>
-#include <CGAL/spatial_sort.h>
 
 #include <mutex>
-#include <numeric>
 #include <utility>
 
-#include "internal.hpp"
+#include "space_common.hpp"
 
 namespace soi::nav {
 namespace {
@@ -34,19 +31,20 @@ geom::Vec2d ToVec(const Point& p) {
 
 }  // namespace
 
-struct Delaunay2::Impl {
-  DT dt;
-  detail::IdRegistry<VH> ids;
-  std::uint64_t epoch = 1;
-  // Hull edges (dimension 2, counter-clockwise) or the segment chain (dimension 1), built on
-  // first use after a modification: only clamped and degenerate queries need them.
-  mutable std::mutex boundary_mu;
-  mutable bool boundary_valid = false;
-  mutable std::vector<std::pair<VH, VH>> boundary;
+// Boundary: the hull edges (dimension 2, counter-clockwise) or the segment chain (dimension 1):
+// only clamped and degenerate queries need them.
+struct Delaunay2::Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
+  static constexpr const char* kName = "Delaunay2";
+  static constexpr int kFullDimension = 2;
+  using Point = soi::nav::Point;
+  using Simplex = FH;
+  using Simplices = Tds::Face_range;
+  using SortTraits =
+      CGAL::Spatial_sort_traits_adapter_2<K, CGAL::Pointer_property_map<Point>::const_type>;
 
-  void modified() {
-    ++epoch;
-    boundary_valid = false;
+  static Point Checked(const geom::Vec2d& v, const char* what, std::size_t index) {
+    detail::CheckFinite(v.data(), 2, what, index);
+    return ToPoint(v);
   }
 
   const std::vector<std::pair<VH, VH>>& Boundary() const {
@@ -76,7 +74,7 @@ struct Delaunay2::Impl {
     return boundary;
   }
 
-  FH FixedStart() const {
+  FH Start() const {
     const FH f = dt.infinite_vertex()->face();
     return f->neighbor(f->index(dt.infinite_vertex()));
   }
@@ -193,7 +191,7 @@ struct Delaunay2::Impl {
     return loc;
   }
 
-  void ForNeighbours(VH v, const std::function<void(VH)>& fn) const {
+  void ForNeighbours(VH v, const std::function<void(VH)>& fn, bool /*solid_only*/) const {
     if (dt.dimension() < 1) return;
     auto vc = dt.incident_vertices(v), done = vc;
     do {
@@ -224,106 +222,19 @@ Delaunay2::Delaunay2(Delaunay2&&) noexcept = default;
 Delaunay2& Delaunay2::operator=(Delaunay2&&) noexcept = default;
 
 SampleId Delaunay2::insert(SampleId id, const geom::Vec2d& position) {
-  detail::CheckFinite(position.data(), 2, "Delaunay2::insert", 0);
-  if (impl_->ids.has(id) || id == kNoSample) {
-    throw std::invalid_argument("Delaunay2::insert: sample id " + std::to_string(id) +
-                                " is already used (or reserved)");
-  }
-  impl_->modified();
-  return impl_->InsertOne(id, ToPoint(position), FH(), nullptr)->info();
+  return detail::InsertSample(*impl_, id, position);
 }
 
 std::vector<DuplicateMerge> Delaunay2::insert(std::span<const Sample2> samples) {
-  std::unordered_set<SampleId> seen;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    detail::CheckFinite(samples[i].position.data(), 2, "Delaunay2::insert", i);
-    if (samples[i].id == kNoSample || impl_->ids.has(samples[i].id) ||
-        !seen.insert(samples[i].id).second) {
-      throw std::invalid_argument("Delaunay2::insert: sample " + std::to_string(i) + " has id " +
-                                  std::to_string(samples[i].id) + ", already used (or reserved)");
-    }
-  }
-  impl_->modified();
-  std::vector<Point> pts;
-  pts.reserve(samples.size());
-  for (const auto& s : samples) pts.push_back(ToPoint(s.position));
-  // Exact duplicates inside the batch: the first in input order owns the position, so sort
-  // stably and let a later equal point become an alias of it.
-  std::vector<std::size_t> order(samples.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return CGAL::compare_xy(pts[a], pts[b]) == CGAL::SMALLER;
-  });
-  std::vector<DuplicateMerge> merges;
-  std::vector<std::size_t> unique;
-  for (std::size_t k = 0; k < order.size();) {
-    std::size_t e = k + 1;
-    while (e < order.size() && pts[order[e]] == pts[order[k]]) ++e;
-    unique.push_back(order[k]);
-    for (std::size_t j = k + 1; j < e; ++j) {
-      merges.push_back({samples[order[j]].id, kNoSample});  // owner filled in below
-    }
-    k = e;
-  }
-  using Pmap = CGAL::Pointer_property_map<Point>::const_type;
-  using Traits = CGAL::Spatial_sort_traits_adapter_2<K, Pmap>;
-  CGAL::spatial_sort(unique.begin(), unique.end(),
-                     Traits(CGAL::make_property_map(std::as_const(pts))));
-  FH hint;
-  std::unordered_map<std::size_t, SampleId> owner_of_index;
-  for (std::size_t idx : unique) {
-    const VH v = impl_->InsertOne(samples[idx].id, pts[idx], hint, &merges);
-    hint = v->face();
-    owner_of_index[idx] = v->info();
-  }
-  // Resolve the in-batch aliases to the owners of their positions.
-  std::size_t m = 0;
-  for (std::size_t k = 0; k < order.size();) {
-    std::size_t e = k + 1;
-    while (e < order.size() && pts[order[e]] == pts[order[k]]) ++e;
-    const SampleId owner = owner_of_index[order[k]];
-    for (std::size_t j = k + 1; j < e; ++j, ++m) {
-      merges[m].vertex = owner;
-      impl_->ids.addAlias(merges[m].alias, owner);
-    }
-    k = e;
-  }
-  std::sort(merges.begin(), merges.end(),
-            [](const DuplicateMerge& a, const DuplicateMerge& b) { return a.alias < b.alias; });
-  return merges;
+  return detail::InsertSamples(*impl_, samples);
 }
 
 void Delaunay2::remove(SampleId id) {
-  const VH v = impl_->ids.vertex(id, "Delaunay2::remove");
-  impl_->modified();
-  const SampleId heir = impl_->ids.drop(id);
-  if (heir == kNoSample) {
-    impl_->dt.remove(v);
-  } else {
-    v->info() = heir;
-  }
+  detail::RemoveSample(*impl_, id);
 }
 
 std::vector<SampleId> Delaunay2::collapse(SampleId u, SampleId v) {
-  const SampleId ou = impl_->ids.ownerOf(u, "Delaunay2::collapse (u)");
-  const SampleId ov = impl_->ids.ownerOf(v, "Delaunay2::collapse (v)");
-  const auto nb = neighbours(ou);
-  if (ou == ov || !std::binary_search(nb.begin(), nb.end(), ov)) {
-    throw std::invalid_argument("Delaunay2::collapse: samples " + std::to_string(u) + " and " +
-                                std::to_string(v) + " are not Delaunay neighbours");
-  }
-  std::vector<SampleId> removed{u};
-  if (u != ou) removed.push_back(ou);
-  if (const auto* al = impl_->ids.aliasesOf(ou)) {
-    for (SampleId a : *al) {
-      if (a != u) removed.push_back(a);
-    }
-  }
-  const VH vu = impl_->ids.vertex(ou, "Delaunay2::collapse");
-  impl_->modified();
-  for (SampleId id : removed) (void)impl_->ids.drop(id);
-  impl_->dt.remove(vu);
-  return removed;
+  return detail::CollapseSamples(*impl_, u, v);
 }
 
 std::size_t Delaunay2::sampleCount() const {
@@ -349,61 +260,29 @@ int Delaunay2::dimension() const {
 }
 
 std::vector<SampleId> Delaunay2::neighbours(SampleId id) const {
-  const VH v = impl_->ids.vertex(id, "Delaunay2::neighbours");
-  std::vector<SampleId> out;
-  impl_->ForNeighbours(v, [&](VH n) { out.push_back(n->info()); });
-  std::sort(out.begin(), out.end());
-  return out;
+  return detail::SortedNeighbours(*impl_, id);
 }
 
 std::vector<Edge> Delaunay2::edges() const {
-  std::vector<Edge> out;
   const auto& dt = impl_->dt;
-  if (dt.dimension() < 1) return out;
-  for (auto e = dt.finite_edges_begin(); e != dt.finite_edges_end(); ++e) {
-    const SampleId a = e->first->vertex(DT::ccw(e->second))->info();
-    const SampleId b = e->first->vertex(DT::cw(e->second))->info();
-    out.push_back({std::min(a, b), std::max(a, b)});
-  }
-  std::sort(out.begin(), out.end());
-  return out;
+  if (dt.dimension() < 1) return {};
+  return detail::SortedEdges(dt.finite_edges_begin(), dt.finite_edges_end());
 }
 
 std::vector<Triangle> Delaunay2::triangles() const {
-  std::vector<Triangle> out;
   const auto& dt = impl_->dt;
-  if (dt.dimension() < 2) return out;
-  std::unordered_map<const void*, std::int64_t> index;
-  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f) {
-    index[&*f] = static_cast<std::int64_t>(out.size());
-    Triangle t;
-    for (int i = 0; i < 3; ++i) t.ids[static_cast<std::size_t>(i)] = f->vertex(i)->info();
-    out.push_back(t);
-  }
-  std::size_t k = 0;
-  for (auto f = dt.finite_faces_begin(); f != dt.finite_faces_end(); ++f, ++k) {
-    for (int i = 0; i < 3; ++i) {
-      const FH n = f->neighbor(i);
-      out[k].neighbours[static_cast<std::size_t>(i)] = dt.is_infinite(n) ? -1 : index.at(&*n);
-    }
-  }
-  return out;
+  if (dt.dimension() < 2) return {};
+  return detail::Snapshot<Triangle>(dt.finite_faces_begin(), dt.finite_faces_end(),
+                                    [&](FH n) { return dt.is_infinite(n); });
 }
 
 Location Delaunay2::locate(const geom::Vec2d& q) const {
-  std::uint64_t rng = 0x9E3779B97F4A7C15ull;
-  const FH start = impl_->dt.dimension() == 2 ? impl_->FixedStart() : FH();
-  return impl_->Locate(ToPoint(q), start, rng, nullptr, nullptr);
+  return detail::LocateUnhinted(*impl_, ToPoint(q));
 }
 
 std::vector<SampleId> Delaunay2::nearest(const geom::Vec2d& q, std::size_t k) const {
   if (impl_->dt.number_of_vertices() == 0) return {};
-  const Location loc = locate(q);
-  const VH start = impl_->ids.vertex(loc.ids[0], "Delaunay2::nearest");
-  const Point p = ToPoint(q);
-  return detail::NearestOnGraph(
-      start, k, [&](VH v) { return CGAL::squared_distance(v->point(), p); },
-      [&](VH v, const auto& fn) { impl_->ForNeighbours(v, fn); }, [](VH v) { return v->info(); });
+  return detail::NearestSamples(*impl_, locate(q), ToPoint(q), k);
 }
 
 bool Delaunay2::isValid() const {
@@ -413,21 +292,7 @@ bool Delaunay2::isValid() const {
 Locator2::Locator2(const Delaunay2& space) : space_(&space) {}
 
 Location Locator2::locate(const geom::Vec2d& q) {
-  const auto& impl = *space_->impl_;
-  FH start;
-  if (impl.dt.dimension() == 2) {
-    if (hint_ != nullptr && epoch_ == impl.epoch) {
-      start = Tds::Face_range::s_iterator_to(
-          *const_cast<Tds::Face*>(static_cast<const Tds::Face*>(hint_)));
-    } else {
-      start = impl.FixedStart();
-    }
-  }
-  FH last;
-  Location loc = impl.Locate(ToPoint(q), start, rng_, &last, &steps_);
-  hint_ = last == FH() ? nullptr : &*last;
-  epoch_ = impl.epoch;
-  return loc;
+  return detail::LocateHinted(*space_->impl_, ToPoint(q), hint_, epoch_, rng_, steps_);
 }
 
 }  // namespace soi::nav

@@ -4,14 +4,11 @@
 #include <CGAL/Exact_predicates_inexact_constructions_kernel.h>
 #include <CGAL/Spatial_sort_traits_adapter_3.h>
 #include <CGAL/Triangulation_vertex_base_with_info_3.h>
-#include <CGAL/property_map.h>
-#include <CGAL/spatial_sort.h>
 
 #include <mutex>
-#include <numeric>
 #include <utility>
 
-#include "internal.hpp"
+#include "space_common.hpp"
 
 namespace soi::nav {
 namespace {
@@ -36,25 +33,26 @@ double Det(const geom::Vec3d& a, const geom::Vec3d& b, const geom::Vec3d& c) {
   return a.dot(b.cross(c));
 }
 
+// Boundary simplices: the hull's triangles in dimension 3; the triangles (dimension 2) or
+// segments (dimension 1) of a degenerate set. Segments have c == VH().
+struct Piece {
+  VH a, b, c;
+};
+
 }  // namespace
 
-struct Delaunay3::Impl {
-  DT dt;
-  detail::IdRegistry<VH> ids;
-  std::uint64_t epoch = 1;
-  // Boundary simplices, built on first use after a modification: the hull's triangles in
-  // dimension 3; the triangles (dimension 2) or segments (dimension 1) of a degenerate set.
-  // Segments have c == VH().
-  struct Piece {
-    VH a, b, c;
-  };
-  mutable std::mutex boundary_mu;
-  mutable bool boundary_valid = false;
-  mutable std::vector<Piece> boundary;
+struct Delaunay3::Impl : detail::SpaceState<DT, Piece> {
+  static constexpr const char* kName = "Delaunay3";
+  static constexpr int kFullDimension = 3;
+  using Point = soi::nav::Point;
+  using Simplex = CH;
+  using Simplices = Tds::Cell_range;
+  using SortTraits =
+      CGAL::Spatial_sort_traits_adapter_3<K, CGAL::Pointer_property_map<Point>::const_type>;
 
-  void modified() {
-    ++epoch;
-    boundary_valid = false;
+  static Point Checked(const geom::Vec3d& v, const char* what, std::size_t index) {
+    detail::CheckFinite(v.data(), 3, what, index);
+    return ToPoint(v);
   }
 
   const std::vector<Piece>& Boundary() const {
@@ -84,7 +82,7 @@ struct Delaunay3::Impl {
     return boundary;
   }
 
-  CH FixedStart() const {
+  CH Start() const {
     const CH c = dt.infinite_vertex()->cell();
     return c->neighbor(c->index(dt.infinite_vertex()));
   }
@@ -242,7 +240,7 @@ struct Delaunay3::Impl {
     return loc;
   }
 
-  void ForNeighbours(VH v, const std::function<void(VH)>& fn) const {
+  void ForNeighbours(VH v, const std::function<void(VH)>& fn, bool /*solid_only*/) const {
     if (dt.dimension() < 1) return;
     std::vector<VH> nb;
     dt.finite_adjacent_vertices(v, std::back_inserter(nb));
@@ -272,102 +270,19 @@ Delaunay3::Delaunay3(Delaunay3&&) noexcept = default;
 Delaunay3& Delaunay3::operator=(Delaunay3&&) noexcept = default;
 
 SampleId Delaunay3::insert(SampleId id, const geom::Vec3d& position) {
-  detail::CheckFinite(position.data(), 3, "Delaunay3::insert", 0);
-  if (impl_->ids.has(id) || id == kNoSample) {
-    throw std::invalid_argument("Delaunay3::insert: sample id " + std::to_string(id) +
-                                " is already used (or reserved)");
-  }
-  impl_->modified();
-  return impl_->InsertOne(id, ToPoint(position), CH(), nullptr)->info();
+  return detail::InsertSample(*impl_, id, position);
 }
 
 std::vector<DuplicateMerge> Delaunay3::insert(std::span<const Sample3> samples) {
-  std::unordered_set<SampleId> seen;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    detail::CheckFinite(samples[i].position.data(), 3, "Delaunay3::insert", i);
-    if (samples[i].id == kNoSample || impl_->ids.has(samples[i].id) ||
-        !seen.insert(samples[i].id).second) {
-      throw std::invalid_argument("Delaunay3::insert: sample " + std::to_string(i) + " has id " +
-                                  std::to_string(samples[i].id) + ", already used (or reserved)");
-    }
-  }
-  impl_->modified();
-  std::vector<Point> pts;
-  pts.reserve(samples.size());
-  for (const auto& s : samples) pts.push_back(ToPoint(s.position));
-  // Exact duplicates inside the batch: the first in input order owns the position.
-  std::vector<std::size_t> order(samples.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return CGAL::compare_xyz(pts[a], pts[b]) == CGAL::SMALLER;
-  });
-  std::vector<std::size_t> unique;
-  std::vector<DuplicateMerge> merges;
-  for (std::size_t k = 0; k < order.size();) {
-    std::size_t e = k + 1;
-    while (e < order.size() && pts[order[e]] == pts[order[k]]) ++e;
-    unique.push_back(order[k]);
-    for (std::size_t j = k + 1; j < e; ++j) merges.push_back({samples[order[j]].id, kNoSample});
-    k = e;
-  }
-  using Pmap = CGAL::Pointer_property_map<Point>::const_type;
-  using Traits = CGAL::Spatial_sort_traits_adapter_3<K, Pmap>;
-  CGAL::spatial_sort(unique.begin(), unique.end(),
-                     Traits(CGAL::make_property_map(std::as_const(pts))));
-  CH hint;
-  std::unordered_map<std::size_t, SampleId> owner_of_index;
-  for (std::size_t idx : unique) {
-    const VH v = impl_->InsertOne(samples[idx].id, pts[idx], hint, &merges);
-    hint = v->cell();
-    owner_of_index[idx] = v->info();
-  }
-  std::size_t m = 0;
-  for (std::size_t k = 0; k < order.size();) {
-    std::size_t e = k + 1;
-    while (e < order.size() && pts[order[e]] == pts[order[k]]) ++e;
-    const SampleId owner = owner_of_index[order[k]];
-    for (std::size_t j = k + 1; j < e; ++j, ++m) {
-      merges[m].vertex = owner;
-      impl_->ids.addAlias(merges[m].alias, owner);
-    }
-    k = e;
-  }
-  std::sort(merges.begin(), merges.end(),
-            [](const DuplicateMerge& a, const DuplicateMerge& b) { return a.alias < b.alias; });
-  return merges;
+  return detail::InsertSamples(*impl_, samples);
 }
 
 void Delaunay3::remove(SampleId id) {
-  const VH v = impl_->ids.vertex(id, "Delaunay3::remove");
-  impl_->modified();
-  const SampleId heir = impl_->ids.drop(id);
-  if (heir == kNoSample) {
-    impl_->dt.remove(v);
-  } else {
-    v->info() = heir;
-  }
+  detail::RemoveSample(*impl_, id);
 }
 
 std::vector<SampleId> Delaunay3::collapse(SampleId u, SampleId v) {
-  const SampleId ou = impl_->ids.ownerOf(u, "Delaunay3::collapse (u)");
-  const SampleId ov = impl_->ids.ownerOf(v, "Delaunay3::collapse (v)");
-  const auto nb = neighbours(ou);
-  if (ou == ov || !std::binary_search(nb.begin(), nb.end(), ov)) {
-    throw std::invalid_argument("Delaunay3::collapse: samples " + std::to_string(u) + " and " +
-                                std::to_string(v) + " are not Delaunay neighbours");
-  }
-  std::vector<SampleId> removed{u};
-  if (u != ou) removed.push_back(ou);
-  if (const auto* al = impl_->ids.aliasesOf(ou)) {
-    for (SampleId a : *al) {
-      if (a != u) removed.push_back(a);
-    }
-  }
-  const VH vu = impl_->ids.vertex(ou, "Delaunay3::collapse");
-  impl_->modified();
-  for (SampleId id : removed) (void)impl_->ids.drop(id);
-  impl_->dt.remove(vu);
-  return removed;
+  return detail::CollapseSamples(*impl_, u, v);
 }
 
 std::size_t Delaunay3::sampleCount() const {
@@ -393,61 +308,29 @@ int Delaunay3::dimension() const {
 }
 
 std::vector<SampleId> Delaunay3::neighbours(SampleId id) const {
-  const VH v = impl_->ids.vertex(id, "Delaunay3::neighbours");
-  std::vector<SampleId> out;
-  impl_->ForNeighbours(v, [&](VH n) { out.push_back(n->info()); });
-  std::sort(out.begin(), out.end());
-  return out;
+  return detail::SortedNeighbours(*impl_, id);
 }
 
 std::vector<Edge> Delaunay3::edges() const {
-  std::vector<Edge> out;
   const auto& dt = impl_->dt;
-  if (dt.dimension() < 1) return out;
-  for (auto e = dt.finite_edges_begin(); e != dt.finite_edges_end(); ++e) {
-    const SampleId a = e->first->vertex(e->second)->info();
-    const SampleId b = e->first->vertex(e->third)->info();
-    out.push_back({std::min(a, b), std::max(a, b)});
-  }
-  std::sort(out.begin(), out.end());
-  return out;
+  if (dt.dimension() < 1) return {};
+  return detail::SortedEdges(dt.finite_edges_begin(), dt.finite_edges_end());
 }
 
 std::vector<Tetrahedron> Delaunay3::tetrahedra() const {
-  std::vector<Tetrahedron> out;
   const auto& dt = impl_->dt;
-  if (dt.dimension() < 3) return out;
-  std::unordered_map<const void*, std::int64_t> index;
-  for (auto c = dt.finite_cells_begin(); c != dt.finite_cells_end(); ++c) {
-    index[&*c] = static_cast<std::int64_t>(out.size());
-    Tetrahedron t;
-    for (int i = 0; i < 4; ++i) t.ids[static_cast<std::size_t>(i)] = c->vertex(i)->info();
-    out.push_back(t);
-  }
-  std::size_t k = 0;
-  for (auto c = dt.finite_cells_begin(); c != dt.finite_cells_end(); ++c, ++k) {
-    for (int i = 0; i < 4; ++i) {
-      const CH n = c->neighbor(i);
-      out[k].neighbours[static_cast<std::size_t>(i)] = dt.is_infinite(n) ? -1 : index.at(&*n);
-    }
-  }
-  return out;
+  if (dt.dimension() < 3) return {};
+  return detail::Snapshot<Tetrahedron>(dt.finite_cells_begin(), dt.finite_cells_end(),
+                                       [&](CH n) { return dt.is_infinite(n); });
 }
 
 Location Delaunay3::locate(const geom::Vec3d& q) const {
-  std::uint64_t rng = 0x9E3779B97F4A7C15ull;
-  const CH start = impl_->dt.dimension() == 3 ? impl_->FixedStart() : CH();
-  return impl_->Locate(ToPoint(q), start, rng, nullptr, nullptr);
+  return detail::LocateUnhinted(*impl_, ToPoint(q));
 }
 
 std::vector<SampleId> Delaunay3::nearest(const geom::Vec3d& q, std::size_t k) const {
   if (impl_->dt.number_of_vertices() == 0) return {};
-  const Location loc = locate(q);
-  const VH start = impl_->ids.vertex(loc.ids[0], "Delaunay3::nearest");
-  const Point p = ToPoint(q);
-  return detail::NearestOnGraph(
-      start, k, [&](VH v) { return CGAL::squared_distance(v->point(), p); },
-      [&](VH v, const auto& fn) { impl_->ForNeighbours(v, fn); }, [](VH v) { return v->info(); });
+  return detail::NearestSamples(*impl_, locate(q), ToPoint(q), k);
 }
 
 bool Delaunay3::isValid() const {
@@ -457,21 +340,7 @@ bool Delaunay3::isValid() const {
 Locator3::Locator3(const Delaunay3& space) : space_(&space) {}
 
 Location Locator3::locate(const geom::Vec3d& q) {
-  const auto& impl = *space_->impl_;
-  CH start;
-  if (impl.dt.dimension() == 3) {
-    if (hint_ != nullptr && epoch_ == impl.epoch) {
-      start = Tds::Cell_range::s_iterator_to(
-          *const_cast<Tds::Cell*>(static_cast<const Tds::Cell*>(hint_)));
-    } else {
-      start = impl.FixedStart();
-    }
-  }
-  CH last;
-  Location loc = impl.Locate(ToPoint(q), start, rng_, &last, &steps_);
-  hint_ = last == CH() ? nullptr : &*last;
-  epoch_ = impl.epoch;
-  return loc;
+  return detail::LocateHinted(*space_->impl_, ToPoint(q), hint_, epoch_, rng_, steps_);
 }
 
 }  // namespace soi::nav

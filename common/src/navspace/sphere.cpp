@@ -7,14 +7,11 @@
 #include <CGAL/Triangulation_on_sphere_face_base_2.h>
 #include <CGAL/Triangulation_on_sphere_vertex_base_2.h>
 #include <CGAL/Triangulation_vertex_base_with_info_2.h>
-#include <CGAL/property_map.h>
-#include <CGAL/spatial_sort.h>
 
 #include <mutex>
-#include <numeric>
 #include <utility>
 
-#include "internal.hpp"
+#include "space_common.hpp"
 
 namespace soi::nav {
 namespace {
@@ -69,21 +66,16 @@ ArcPoint NearestOnArc(const Vec3d& q, const Vec3d& a, const Vec3d& b) {
 
 }  // namespace
 
-struct SphereDelaunay::Impl {
-  DT dt;
-  detail::IdRegistry<VH> ids;
-  std::uint64_t epoch = 1;
-  // Boundary arcs, built on first use after a modification: between solid and ghost faces
-  // (samples that leave part of the sphere uncovered), or the circle's arcs when every sample
-  // lies on one circle (dimension 1).
-  mutable std::mutex boundary_mu;
-  mutable bool boundary_valid = false;
-  mutable std::vector<std::pair<VH, VH>> boundary;
-
-  void modified() {
-    ++epoch;
-    boundary_valid = false;
-  }
+// Boundary arcs: between solid and ghost faces (samples that leave part of the sphere
+// uncovered), or the circle's arcs when every sample lies on one circle (dimension 1).
+struct SphereDelaunay::Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
+  static constexpr const char* kName = "SphereDelaunay";
+  static constexpr int kFullDimension = 2;
+  using Point = soi::nav::Point;
+  using Simplex = FH;
+  using Simplices = Tds::Face_range;
+  using SortTraits =
+      CGAL::Spatial_sort_traits_adapter_3<K, CGAL::Pointer_property_map<Point>::const_type>;
 
   const std::vector<std::pair<VH, VH>>& Boundary() const {
     std::lock_guard<std::mutex> lock(boundary_mu);
@@ -132,7 +124,7 @@ struct SphereDelaunay::Impl {
     return boundary;
   }
 
-  FH SolidStart() const {
+  FH Start() const {
     for (auto f = dt.all_faces_begin(); f != dt.all_faces_end(); ++f) {
       if (!dt.is_ghost(f)) return f;
     }
@@ -272,7 +264,8 @@ struct SphereDelaunay::Impl {
     } while (++fc != done);
   }
 
-  static Point Normalised(const Vec3d& d, const char* what, std::size_t index) {
+  // Validates a direction and normalises it.
+  static Point Checked(const Vec3d& d, const char* what, std::size_t index) {
     detail::CheckFinite(d.data(), 3, what, index);
     const double n = d.norm();
     if (!(n > 0.0)) {
@@ -304,103 +297,19 @@ SphereDelaunay::SphereDelaunay(SphereDelaunay&&) noexcept = default;
 SphereDelaunay& SphereDelaunay::operator=(SphereDelaunay&&) noexcept = default;
 
 SampleId SphereDelaunay::insert(SampleId id, const Vec3d& position) {
-  const Point p = Impl::Normalised(position, "SphereDelaunay::insert", 0);
-  if (impl_->ids.has(id) || id == kNoSample) {
-    throw std::invalid_argument("SphereDelaunay::insert: sample id " + std::to_string(id) +
-                                " is already used (or reserved)");
-  }
-  impl_->modified();
-  return impl_->InsertOne(id, p, FH(), nullptr)->info();
+  return detail::InsertSample(*impl_, id, position);
 }
 
 std::vector<DuplicateMerge> SphereDelaunay::insert(std::span<const SphereSample> samples) {
-  std::unordered_set<SampleId> seen;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    (void)Impl::Normalised(samples[i].position, "SphereDelaunay::insert", i);
-    if (samples[i].id == kNoSample || impl_->ids.has(samples[i].id) ||
-        !seen.insert(samples[i].id).second) {
-      throw std::invalid_argument("SphereDelaunay::insert: sample " + std::to_string(i) +
-                                  " has id " + std::to_string(samples[i].id) +
-                                  ", already used (or reserved)");
-    }
-  }
-  impl_->modified();
-  std::vector<Point> pts;
-  pts.reserve(samples.size());
-  for (const auto& s : samples) pts.push_back(Impl::Normalised(s.position, "", 0));
-  // Exact duplicates inside the batch: the first in input order owns the position.
-  std::vector<std::size_t> order(samples.size());
-  std::iota(order.begin(), order.end(), std::size_t{0});
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) {
-    return CGAL::compare_xyz(pts[a], pts[b]) == CGAL::SMALLER;
-  });
-  std::vector<std::size_t> unique;
-  std::vector<DuplicateMerge> merges;
-  for (std::size_t k = 0; k < order.size();) {
-    std::size_t e = k + 1;
-    while (e < order.size() && pts[order[e]] == pts[order[k]]) ++e;
-    unique.push_back(order[k]);
-    for (std::size_t j = k + 1; j < e; ++j) merges.push_back({samples[order[j]].id, kNoSample});
-    k = e;
-  }
-  using Pmap = CGAL::Pointer_property_map<Point>::const_type;
-  using Traits = CGAL::Spatial_sort_traits_adapter_3<K, Pmap>;
-  CGAL::spatial_sort(unique.begin(), unique.end(),
-                     Traits(CGAL::make_property_map(std::as_const(pts))));
-  FH hint;
-  std::unordered_map<std::size_t, SampleId> owner_of_index;
-  for (std::size_t idx : unique) {
-    const VH v = impl_->InsertOne(samples[idx].id, pts[idx], hint, &merges);
-    hint = v->face();
-    owner_of_index[idx] = v->info();
-  }
-  std::size_t m = 0;
-  for (std::size_t k = 0; k < order.size();) {
-    std::size_t e = k + 1;
-    while (e < order.size() && pts[order[e]] == pts[order[k]]) ++e;
-    const SampleId owner = owner_of_index[order[k]];
-    for (std::size_t j = k + 1; j < e; ++j, ++m) {
-      merges[m].vertex = owner;
-      impl_->ids.addAlias(merges[m].alias, owner);
-    }
-    k = e;
-  }
-  std::sort(merges.begin(), merges.end(),
-            [](const DuplicateMerge& a, const DuplicateMerge& b) { return a.alias < b.alias; });
-  return merges;
+  return detail::InsertSamples(*impl_, samples);
 }
 
 void SphereDelaunay::remove(SampleId id) {
-  const VH v = impl_->ids.vertex(id, "SphereDelaunay::remove");
-  impl_->modified();
-  const SampleId heir = impl_->ids.drop(id);
-  if (heir == kNoSample) {
-    impl_->dt.remove(v);
-  } else {
-    v->info() = heir;
-  }
+  detail::RemoveSample(*impl_, id);
 }
 
 std::vector<SampleId> SphereDelaunay::collapse(SampleId u, SampleId v) {
-  const SampleId ou = impl_->ids.ownerOf(u, "SphereDelaunay::collapse (u)");
-  const SampleId ov = impl_->ids.ownerOf(v, "SphereDelaunay::collapse (v)");
-  const auto nb = neighbours(ou);
-  if (ou == ov || !std::binary_search(nb.begin(), nb.end(), ov)) {
-    throw std::invalid_argument("SphereDelaunay::collapse: samples " + std::to_string(u) + " and " +
-                                std::to_string(v) + " are not Delaunay neighbours");
-  }
-  std::vector<SampleId> removed{u};
-  if (u != ou) removed.push_back(ou);
-  if (const auto* al = impl_->ids.aliasesOf(ou)) {
-    for (SampleId a : *al) {
-      if (a != u) removed.push_back(a);
-    }
-  }
-  const VH vu = impl_->ids.vertex(ou, "SphereDelaunay::collapse");
-  impl_->modified();
-  for (SampleId id : removed) (void)impl_->ids.drop(id);
-  impl_->dt.remove(vu);
-  return removed;
+  return detail::CollapseSamples(*impl_, u, v);
 }
 
 std::size_t SphereDelaunay::sampleCount() const {
@@ -428,71 +337,38 @@ int SphereDelaunay::dimension() const {
 }
 
 std::vector<SampleId> SphereDelaunay::neighbours(SampleId id) const {
-  const VH v = impl_->ids.vertex(id, "SphereDelaunay::neighbours");
-  std::vector<SampleId> out;
-  impl_->ForNeighbours(
-      v, [&](VH n) { out.push_back(n->info()); }, true);
-  std::sort(out.begin(), out.end());
-  return out;
+  return detail::SortedNeighbours(*impl_, id);
 }
 
 std::vector<Edge> SphereDelaunay::edges() const {
-  std::vector<Edge> out;
   const auto& dt = impl_->dt;
-  if (dt.dimension() < 2) {
-    if (dt.number_of_vertices() >= 2) {
-      for (const auto& [a, b] : impl_->Boundary()) {
-        out.push_back({std::min(a->info(), b->info()), std::max(a->info(), b->info())});
-      }
+  std::vector<Edge> out;
+  if (dt.dimension() == 2) {
+    out = detail::SortedEdges(dt.solid_edges_begin(), dt.solid_edges_end());
+  } else if (dt.number_of_vertices() >= 2) {
+    for (const auto& [a, b] : impl_->Boundary()) {
+      out.push_back({std::min(a->info(), b->info()), std::max(a->info(), b->info())});
     }
-  } else {
-    for (auto e = dt.solid_edges_begin(); e != dt.solid_edges_end(); ++e) {
-      const SampleId a = e->first->vertex(DT::ccw(e->second))->info();
-      const SampleId b = e->first->vertex(DT::cw(e->second))->info();
-      out.push_back({std::min(a, b), std::max(a, b)});
-    }
+    std::sort(out.begin(), out.end());
   }
-  std::sort(out.begin(), out.end());
   out.erase(std::unique(out.begin(), out.end()), out.end());
   return out;
 }
 
 std::vector<Triangle> SphereDelaunay::triangles() const {
-  std::vector<Triangle> out;
   const auto& dt = impl_->dt;
-  if (dt.dimension() < 2) return out;
-  std::unordered_map<const void*, std::int64_t> index;
-  for (auto f = dt.solid_faces_begin(); f != dt.solid_faces_end(); ++f) {
-    index[&*f] = static_cast<std::int64_t>(out.size());
-    Triangle t;
-    for (int i = 0; i < 3; ++i) t.ids[static_cast<std::size_t>(i)] = f->vertex(i)->info();
-    out.push_back(t);
-  }
-  std::size_t k = 0;
-  for (auto f = dt.solid_faces_begin(); f != dt.solid_faces_end(); ++f, ++k) {
-    for (int i = 0; i < 3; ++i) {
-      const FH n = f->neighbor(i);
-      out[k].neighbours[static_cast<std::size_t>(i)] = dt.is_ghost(n) ? -1 : index.at(&*n);
-    }
-  }
-  return out;
+  if (dt.dimension() < 2) return {};
+  return detail::Snapshot<Triangle>(dt.solid_faces_begin(), dt.solid_faces_end(),
+                                    [&](FH n) { return dt.is_ghost(n); });
 }
 
 Location SphereDelaunay::locate(const Vec3d& q) const {
-  std::uint64_t rng = 0x9E3779B97F4A7C15ull;
-  const FH start = impl_->dt.dimension() == 2 ? impl_->SolidStart() : FH();
-  return impl_->Locate(ToPoint(q), start, rng, nullptr, nullptr);
+  return detail::LocateUnhinted(*impl_, ToPoint(q));
 }
 
 std::vector<SampleId> SphereDelaunay::nearest(const Vec3d& q, std::size_t k) const {
   if (impl_->dt.number_of_vertices() == 0) return {};
-  const Location loc = locate(q);
-  const VH start = impl_->ids.vertex(loc.ids[0], "SphereDelaunay::nearest");
-  const Point pn = ToPoint(q.normalized());
-  return detail::NearestOnGraph(
-      start, k, [&](VH v) { return CGAL::squared_distance(v->point(), pn); },
-      [&](VH v, const auto& fn) { impl_->ForNeighbours(v, fn, false); },
-      [](VH v) { return v->info(); });
+  return detail::NearestSamples(*impl_, locate(q), ToPoint(q.normalized()), k);
 }
 
 bool SphereDelaunay::isValid() const {
@@ -502,21 +378,7 @@ bool SphereDelaunay::isValid() const {
 SphereLocator::SphereLocator(const SphereDelaunay& space) : space_(&space) {}
 
 Location SphereLocator::locate(const Vec3d& q) {
-  const auto& impl = *space_->impl_;
-  FH start;
-  if (impl.dt.dimension() == 2) {
-    if (hint_ != nullptr && epoch_ == impl.epoch) {
-      start = Tds::Face_range::s_iterator_to(
-          *const_cast<Tds::Face*>(static_cast<const Tds::Face*>(hint_)));
-    } else {
-      start = impl.SolidStart();
-    }
-  }
-  FH last;
-  Location loc = impl.Locate(ToPoint(q), start, rng_, &last, &steps_);
-  hint_ = last == FH() ? nullptr : &*last;
-  epoch_ = impl.epoch;
-  return loc;
+  return detail::LocateHinted(*space_->impl_, ToPoint(q), hint_, epoch_, rng_, steps_);
 }
 
 }  // namespace soi::nav
