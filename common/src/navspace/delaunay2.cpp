@@ -33,7 +33,7 @@ geom::Vec2d ToVec(const Point& p) {
 
 // Boundary: the hull edges (dimension 2, counter-clockwise) or the segment chain (dimension 1):
 // only clamped and degenerate queries need them.
-struct Delaunay2::Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
+struct detail::Delaunay2Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
   static constexpr const char* kName = "Delaunay2";
   static constexpr int kFullDimension = 2;
   using Point = soi::nav::Point;
@@ -45,6 +45,14 @@ struct Delaunay2::Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
   static Point Checked(const geom::Vec2d& v, const char* what, std::size_t index) {
     detail::CheckFinite(v.data(), 2, what, index);
     return ToPoint(v);
+  }
+  static Point Query(const geom::Vec2d& q) { return ToPoint(q); }
+  static Point Target(const geom::Vec2d& q) { return ToPoint(q); }
+  static geom::Vec2d PositionOf(const Point& p) { return ToVec(p); }
+  int Dimension() const { return dt.number_of_vertices() == 0 ? -1 : dt.dimension(); }
+  std::vector<Edge> Edges() const {
+    if (dt.dimension() < 1) return {};
+    return detail::SortedEdges(dt.finite_edges_begin(), dt.finite_edges_end());
   }
 
   const std::vector<std::pair<VH, VH>>& Boundary() const {
@@ -216,59 +224,6 @@ struct Delaunay2::Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
   }
 };
 
-Delaunay2::Delaunay2() : impl_(std::make_unique<Impl>()) {}
-Delaunay2::~Delaunay2() = default;
-Delaunay2::Delaunay2(Delaunay2&&) noexcept = default;
-Delaunay2& Delaunay2::operator=(Delaunay2&&) noexcept = default;
-
-SampleId Delaunay2::insert(SampleId id, const geom::Vec2d& position) {
-  return detail::InsertSample(*impl_, id, position);
-}
-
-std::vector<DuplicateMerge> Delaunay2::insert(std::span<const Sample2> samples) {
-  return detail::InsertSamples(*impl_, samples);
-}
-
-void Delaunay2::remove(SampleId id) {
-  detail::RemoveSample(*impl_, id);
-}
-
-std::vector<SampleId> Delaunay2::collapse(SampleId u, SampleId v) {
-  return detail::CollapseSamples(*impl_, u, v);
-}
-
-std::size_t Delaunay2::sampleCount() const {
-  return impl_->ids.sampleCount();
-}
-std::size_t Delaunay2::vertexCount() const {
-  return impl_->dt.number_of_vertices();
-}
-bool Delaunay2::contains(SampleId id) const {
-  return impl_->ids.has(id);
-}
-geom::Vec2d Delaunay2::position(SampleId id) const {
-  return ToVec(impl_->ids.vertex(id, "Delaunay2::position")->point());
-}
-SampleId Delaunay2::vertexOf(SampleId id) const {
-  return impl_->ids.ownerOf(id, "Delaunay2::vertexOf");
-}
-std::vector<DuplicateMerge> Delaunay2::duplicates() const {
-  return impl_->ids.merges();
-}
-int Delaunay2::dimension() const {
-  return impl_->dt.number_of_vertices() == 0 ? -1 : impl_->dt.dimension();
-}
-
-std::vector<SampleId> Delaunay2::neighbours(SampleId id) const {
-  return detail::SortedNeighbours(*impl_, id);
-}
-
-std::vector<Edge> Delaunay2::edges() const {
-  const auto& dt = impl_->dt;
-  if (dt.dimension() < 1) return {};
-  return detail::SortedEdges(dt.finite_edges_begin(), dt.finite_edges_end());
-}
-
 std::vector<Triangle> Delaunay2::triangles() const {
   const auto& dt = impl_->dt;
   if (dt.dimension() < 2) return {};
@@ -276,23 +231,7 @@ std::vector<Triangle> Delaunay2::triangles() const {
                                     [&](FH n) { return dt.is_infinite(n); });
 }
 
-Location Delaunay2::locate(const geom::Vec2d& q) const {
-  return detail::LocateUnhinted(*impl_, ToPoint(q));
-}
-
-std::vector<SampleId> Delaunay2::nearest(const geom::Vec2d& q, std::size_t k) const {
-  if (impl_->dt.number_of_vertices() == 0) return {};
-  return detail::NearestSamples(*impl_, locate(q), ToPoint(q), k);
-}
-
-bool Delaunay2::isValid() const {
-  return impl_->dt.is_valid();
-}
-
-Locator2::Locator2(const Delaunay2& space) : space_(&space) {}
-
-Location Locator2::locate(const geom::Vec2d& q) {
-  return detail::LocateHinted(*space_->impl_, ToPoint(q), hint_, epoch_, rng_, steps_);
-}
+template class detail::DelaunaySpace<detail::Delaunay2Impl, geom::Vec2d, Sample2>;
+template class detail::SpaceLocator<Delaunay2, geom::Vec2d>;
 
 }  // namespace soi::nav

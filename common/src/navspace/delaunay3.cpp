@@ -41,7 +41,7 @@ struct Piece {
 
 }  // namespace
 
-struct Delaunay3::Impl : detail::SpaceState<DT, Piece> {
+struct detail::Delaunay3Impl : detail::SpaceState<DT, Piece> {
   static constexpr const char* kName = "Delaunay3";
   static constexpr int kFullDimension = 3;
   using Point = soi::nav::Point;
@@ -53,6 +53,14 @@ struct Delaunay3::Impl : detail::SpaceState<DT, Piece> {
   static Point Checked(const geom::Vec3d& v, const char* what, std::size_t index) {
     detail::CheckFinite(v.data(), 3, what, index);
     return ToPoint(v);
+  }
+  static Point Query(const geom::Vec3d& q) { return ToPoint(q); }
+  static Point Target(const geom::Vec3d& q) { return ToPoint(q); }
+  static geom::Vec3d PositionOf(const Point& p) { return ToVec(p); }
+  int Dimension() const { return dt.number_of_vertices() == 0 ? -1 : dt.dimension(); }
+  std::vector<Edge> Edges() const {
+    if (dt.dimension() < 1) return {};
+    return detail::SortedEdges(dt.finite_edges_begin(), dt.finite_edges_end());
   }
 
   const std::vector<Piece>& Boundary() const {
@@ -264,59 +272,6 @@ struct Delaunay3::Impl : detail::SpaceState<DT, Piece> {
   }
 };
 
-Delaunay3::Delaunay3() : impl_(std::make_unique<Impl>()) {}
-Delaunay3::~Delaunay3() = default;
-Delaunay3::Delaunay3(Delaunay3&&) noexcept = default;
-Delaunay3& Delaunay3::operator=(Delaunay3&&) noexcept = default;
-
-SampleId Delaunay3::insert(SampleId id, const geom::Vec3d& position) {
-  return detail::InsertSample(*impl_, id, position);
-}
-
-std::vector<DuplicateMerge> Delaunay3::insert(std::span<const Sample3> samples) {
-  return detail::InsertSamples(*impl_, samples);
-}
-
-void Delaunay3::remove(SampleId id) {
-  detail::RemoveSample(*impl_, id);
-}
-
-std::vector<SampleId> Delaunay3::collapse(SampleId u, SampleId v) {
-  return detail::CollapseSamples(*impl_, u, v);
-}
-
-std::size_t Delaunay3::sampleCount() const {
-  return impl_->ids.sampleCount();
-}
-std::size_t Delaunay3::vertexCount() const {
-  return impl_->dt.number_of_vertices();
-}
-bool Delaunay3::contains(SampleId id) const {
-  return impl_->ids.has(id);
-}
-geom::Vec3d Delaunay3::position(SampleId id) const {
-  return ToVec(impl_->ids.vertex(id, "Delaunay3::position")->point());
-}
-SampleId Delaunay3::vertexOf(SampleId id) const {
-  return impl_->ids.ownerOf(id, "Delaunay3::vertexOf");
-}
-std::vector<DuplicateMerge> Delaunay3::duplicates() const {
-  return impl_->ids.merges();
-}
-int Delaunay3::dimension() const {
-  return impl_->dt.number_of_vertices() == 0 ? -1 : impl_->dt.dimension();
-}
-
-std::vector<SampleId> Delaunay3::neighbours(SampleId id) const {
-  return detail::SortedNeighbours(*impl_, id);
-}
-
-std::vector<Edge> Delaunay3::edges() const {
-  const auto& dt = impl_->dt;
-  if (dt.dimension() < 1) return {};
-  return detail::SortedEdges(dt.finite_edges_begin(), dt.finite_edges_end());
-}
-
 std::vector<Tetrahedron> Delaunay3::tetrahedra() const {
   const auto& dt = impl_->dt;
   if (dt.dimension() < 3) return {};
@@ -324,23 +279,7 @@ std::vector<Tetrahedron> Delaunay3::tetrahedra() const {
                                        [&](CH n) { return dt.is_infinite(n); });
 }
 
-Location Delaunay3::locate(const geom::Vec3d& q) const {
-  return detail::LocateUnhinted(*impl_, ToPoint(q));
-}
-
-std::vector<SampleId> Delaunay3::nearest(const geom::Vec3d& q, std::size_t k) const {
-  if (impl_->dt.number_of_vertices() == 0) return {};
-  return detail::NearestSamples(*impl_, locate(q), ToPoint(q), k);
-}
-
-bool Delaunay3::isValid() const {
-  return impl_->dt.is_valid();
-}
-
-Locator3::Locator3(const Delaunay3& space) : space_(&space) {}
-
-Location Locator3::locate(const geom::Vec3d& q) {
-  return detail::LocateHinted(*space_->impl_, ToPoint(q), hint_, epoch_, rng_, steps_);
-}
+template class detail::DelaunaySpace<detail::Delaunay3Impl, geom::Vec3d, Sample3>;
+template class detail::SpaceLocator<Delaunay3, geom::Vec3d>;
 
 }  // namespace soi::nav

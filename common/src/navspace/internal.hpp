@@ -26,15 +26,19 @@ class IdRegistry {
   bool isOwner(SampleId id) const { return owners_.count(id) != 0; }
   std::size_t sampleCount() const { return owners_.size() + alias_owner_.size(); }
 
-  SampleId ownerOf(SampleId id, const char* what) const {
+  // `space` and `op` name the caller in the message for an unknown id ("Delaunay2::remove").
+  SampleId ownerOf(SampleId id, const char* space, const char* op) const {
     if (owners_.count(id) != 0) return id;
     auto it = alias_owner_.find(id);
     if (it == alias_owner_.end()) {
-      throw std::invalid_argument(std::string(what) + ": no sample with id " + std::to_string(id));
+      throw std::invalid_argument(std::string(space) + "::" + op + ": no sample with id " +
+                                  std::to_string(id));
     }
     return it->second;
   }
-  VertexHandle vertex(SampleId id, const char* what) const { return owners_.at(ownerOf(id, what)); }
+  VertexHandle vertex(SampleId id, const char* space, const char* op) const {
+    return owners_.at(ownerOf(id, space, op));
+  }
   void addOwner(SampleId id, VertexHandle v) { owners_[id] = v; }
   void addAlias(SampleId alias, SampleId owner) {
     alias_owner_[alias] = owner;

@@ -9,6 +9,9 @@
 //   Simplices                  the TDS range of Simplex (to turn a locator's hint back into one)
 //   SortTraits                 spatial sort traits over a Pointer_property_map<Point>
 //   static Point Checked(position, what, index)   validates and converts a position
+//   static Point Query(position), Target(position)  a query for locate() / for nearest()
+//   static Position PositionOf(point)
+//   int Dimension() const, std::vector<Edge> Edges() const
 //   VH InsertOne(id, point, hint, merges)
 //   Simplex Start() const                          the fixed start of an unhinted walk
 //   Location Locate(q, start, rng, last, steps) const
@@ -31,6 +34,7 @@
 #include <vector>
 
 #include "internal.hpp"
+#include "soi/common/navspace/delaunay_space.hpp"
 
 namespace soi::nav::detail {
 
@@ -147,7 +151,7 @@ std::vector<DuplicateMerge> InsertSamples(Impl& impl, std::span<const S> samples
 // Removes one sample; the earliest alias (if any) inherits its vertex.
 template <typename Impl>
 void RemoveSample(Impl& impl, SampleId id) {
-  const auto v = impl.ids.vertex(id, What<Impl>("remove").c_str());
+  const auto v = impl.ids.vertex(id, Impl::kName, "remove");
   impl.modified();
   const SampleId heir = impl.ids.drop(id);
   if (heir == kNoSample) {
@@ -160,7 +164,7 @@ void RemoveSample(Impl& impl, SampleId id) {
 // Delaunay neighbours (the solid ones on the sphere) of a sample's vertex, sorted.
 template <typename Impl>
 std::vector<SampleId> SortedNeighbours(const Impl& impl, SampleId id) {
-  const auto v = impl.ids.vertex(id, What<Impl>("neighbours").c_str());
+  const auto v = impl.ids.vertex(id, Impl::kName, "neighbours");
   std::vector<SampleId> out;
   impl.ForNeighbours(
       v, [&](typename Impl::VH n) { out.push_back(n->info()); }, true);
@@ -171,8 +175,8 @@ std::vector<SampleId> SortedNeighbours(const Impl& impl, SampleId id) {
 // Half-edge collapse u -> v: u's vertex goes with every sample on it (u first).
 template <typename Impl>
 std::vector<SampleId> CollapseSamples(Impl& impl, SampleId u, SampleId v) {
-  const SampleId ou = impl.ids.ownerOf(u, What<Impl>("collapse (u)").c_str());
-  const SampleId ov = impl.ids.ownerOf(v, What<Impl>("collapse (v)").c_str());
+  const SampleId ou = impl.ids.ownerOf(u, Impl::kName, "collapse (u)");
+  const SampleId ov = impl.ids.ownerOf(v, Impl::kName, "collapse (v)");
   const auto nb = SortedNeighbours(impl, ou);
   if (ou == ov || !std::binary_search(nb.begin(), nb.end(), ov)) {
     throw std::invalid_argument(What<Impl>("collapse") + ": samples " + std::to_string(u) +
@@ -185,7 +189,7 @@ std::vector<SampleId> CollapseSamples(Impl& impl, SampleId u, SampleId v) {
       if (a != u) removed.push_back(a);
     }
   }
-  const auto vu = impl.ids.vertex(ou, What<Impl>("collapse").c_str());
+  const auto vu = impl.ids.vertex(ou, Impl::kName, "collapse");
   impl.modified();
   for (SampleId id : removed) (void)impl.ids.drop(id);
   impl.dt.remove(vu);
@@ -273,11 +277,96 @@ template <typename Impl>
 std::vector<SampleId> NearestSamples(const Impl& impl, const Location& loc,
                                      const typename Impl::Point& p, std::size_t k) {
   using VH = typename Impl::VH;
-  const VH start = impl.ids.vertex(loc.ids[0], What<Impl>("nearest").c_str());
+  const VH start = impl.ids.vertex(loc.ids[0], Impl::kName, "nearest");
   return NearestOnGraph(
       start, k, [&](VH v) { return CGAL::squared_distance(v->point(), p); },
       [&](VH v, const auto& fn) { impl.ForNeighbours(v, fn, false); },
       [](VH v) { return v->info(); });
+}
+
+// The public members, defined once for the three spaces (each instantiates them explicitly).
+template <typename I, typename P, typename S>
+DelaunaySpace<I, P, S>::DelaunaySpace() : impl_(std::make_unique<I>()) {}
+template <typename I, typename P, typename S>
+DelaunaySpace<I, P, S>::~DelaunaySpace() = default;
+template <typename I, typename P, typename S>
+DelaunaySpace<I, P, S>::DelaunaySpace(DelaunaySpace&&) noexcept = default;
+template <typename I, typename P, typename S>
+DelaunaySpace<I, P, S>& DelaunaySpace<I, P, S>::operator=(DelaunaySpace&&) noexcept = default;
+
+template <typename I, typename P, typename S>
+SampleId DelaunaySpace<I, P, S>::insert(SampleId id, const P& position) {
+  return InsertSample(*impl_, id, position);
+}
+template <typename I, typename P, typename S>
+std::vector<DuplicateMerge> DelaunaySpace<I, P, S>::insert(std::span<const S> samples) {
+  return InsertSamples(*impl_, samples);
+}
+template <typename I, typename P, typename S>
+void DelaunaySpace<I, P, S>::remove(SampleId id) {
+  RemoveSample(*impl_, id);
+}
+template <typename I, typename P, typename S>
+std::vector<SampleId> DelaunaySpace<I, P, S>::collapse(SampleId u, SampleId v) {
+  return CollapseSamples(*impl_, u, v);
+}
+
+template <typename I, typename P, typename S>
+std::size_t DelaunaySpace<I, P, S>::sampleCount() const {
+  return impl_->ids.sampleCount();
+}
+template <typename I, typename P, typename S>
+std::size_t DelaunaySpace<I, P, S>::vertexCount() const {
+  return impl_->dt.number_of_vertices();
+}
+template <typename I, typename P, typename S>
+bool DelaunaySpace<I, P, S>::contains(SampleId id) const {
+  return impl_->ids.has(id);
+}
+template <typename I, typename P, typename S>
+P DelaunaySpace<I, P, S>::position(SampleId id) const {
+  return I::PositionOf(impl_->ids.vertex(id, I::kName, "position")->point());
+}
+template <typename I, typename P, typename S>
+SampleId DelaunaySpace<I, P, S>::vertexOf(SampleId id) const {
+  return impl_->ids.ownerOf(id, I::kName, "vertexOf");
+}
+template <typename I, typename P, typename S>
+std::vector<DuplicateMerge> DelaunaySpace<I, P, S>::duplicates() const {
+  return impl_->ids.merges();
+}
+template <typename I, typename P, typename S>
+int DelaunaySpace<I, P, S>::dimension() const {
+  return impl_->Dimension();
+}
+
+template <typename I, typename P, typename S>
+std::vector<SampleId> DelaunaySpace<I, P, S>::neighbours(SampleId id) const {
+  return SortedNeighbours(*impl_, id);
+}
+template <typename I, typename P, typename S>
+std::vector<Edge> DelaunaySpace<I, P, S>::edges() const {
+  return impl_->Edges();
+}
+
+template <typename I, typename P, typename S>
+Location DelaunaySpace<I, P, S>::locate(const P& q) const {
+  return LocateUnhinted(*impl_, I::Query(q));
+}
+template <typename I, typename P, typename S>
+std::vector<SampleId> DelaunaySpace<I, P, S>::nearest(const P& q, std::size_t k) const {
+  if (impl_->dt.number_of_vertices() == 0) return {};
+  return NearestSamples(*impl_, locate(q), I::Target(q), k);
+}
+template <typename I, typename P, typename S>
+bool DelaunaySpace<I, P, S>::isValid() const {
+  return impl_->dt.is_valid();
+}
+
+template <typename Space, typename P>
+Location SpaceLocator<Space, P>::locate(const P& q) {
+  using I = typename Space::Impl;
+  return LocateHinted(*space_->impl_, I::Query(q), hint_, epoch_, rng_, steps_);
 }
 
 }  // namespace soi::nav::detail

@@ -68,7 +68,7 @@ ArcPoint NearestOnArc(const Vec3d& q, const Vec3d& a, const Vec3d& b) {
 
 // Boundary arcs: between solid and ghost faces (samples that leave part of the sphere
 // uncovered), or the circle's arcs when every sample lies on one circle (dimension 1).
-struct SphereDelaunay::Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
+struct detail::SphereDelaunayImpl : detail::SpaceState<DT, std::pair<VH, VH>> {
   static constexpr const char* kName = "SphereDelaunay";
   static constexpr int kFullDimension = 2;
   using Point = soi::nav::Point;
@@ -274,6 +274,27 @@ struct SphereDelaunay::Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
     }
     return ToPoint(d / n);
   }
+  static Point Query(const Vec3d& q) { return ToPoint(q); }
+  static Point Target(const Vec3d& q) { return ToPoint(q.normalized()); }
+  static Vec3d PositionOf(const Point& p) { return ToVec(p); }
+  int Dimension() const {
+    // CGAL counts -2 (empty), -1 (one vertex), 0 (two), 1 (one circle), 2.
+    const int d = dt.dimension();
+    return d <= -1 ? d + 1 : (d == 0 ? 1 : d);
+  }
+  std::vector<Edge> Edges() const {
+    std::vector<Edge> out;
+    if (dt.dimension() == 2) {
+      out = detail::SortedEdges(dt.solid_edges_begin(), dt.solid_edges_end());
+    } else if (dt.number_of_vertices() >= 2) {
+      for (const auto& [a, b] : Boundary()) {
+        out.push_back({std::min(a->info(), b->info()), std::max(a->info(), b->info())});
+      }
+      std::sort(out.begin(), out.end());
+    }
+    out.erase(std::unique(out.begin(), out.end()), out.end());
+    return out;
+  }
 
   VH InsertOne(SampleId id, const Point& p, FH hint, std::vector<DuplicateMerge>* merges) {
     const std::size_t before = dt.number_of_vertices();
@@ -291,70 +312,6 @@ struct SphereDelaunay::Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
   }
 };
 
-SphereDelaunay::SphereDelaunay() : impl_(std::make_unique<Impl>()) {}
-SphereDelaunay::~SphereDelaunay() = default;
-SphereDelaunay::SphereDelaunay(SphereDelaunay&&) noexcept = default;
-SphereDelaunay& SphereDelaunay::operator=(SphereDelaunay&&) noexcept = default;
-
-SampleId SphereDelaunay::insert(SampleId id, const Vec3d& position) {
-  return detail::InsertSample(*impl_, id, position);
-}
-
-std::vector<DuplicateMerge> SphereDelaunay::insert(std::span<const SphereSample> samples) {
-  return detail::InsertSamples(*impl_, samples);
-}
-
-void SphereDelaunay::remove(SampleId id) {
-  detail::RemoveSample(*impl_, id);
-}
-
-std::vector<SampleId> SphereDelaunay::collapse(SampleId u, SampleId v) {
-  return detail::CollapseSamples(*impl_, u, v);
-}
-
-std::size_t SphereDelaunay::sampleCount() const {
-  return impl_->ids.sampleCount();
-}
-std::size_t SphereDelaunay::vertexCount() const {
-  return impl_->dt.number_of_vertices();
-}
-bool SphereDelaunay::contains(SampleId id) const {
-  return impl_->ids.has(id);
-}
-Vec3d SphereDelaunay::position(SampleId id) const {
-  return ToVec(impl_->ids.vertex(id, "SphereDelaunay::position")->point());
-}
-SampleId SphereDelaunay::vertexOf(SampleId id) const {
-  return impl_->ids.ownerOf(id, "SphereDelaunay::vertexOf");
-}
-std::vector<DuplicateMerge> SphereDelaunay::duplicates() const {
-  return impl_->ids.merges();
-}
-int SphereDelaunay::dimension() const {
-  // CGAL counts -2 (empty), -1 (one vertex), 0 (two), 1 (one circle), 2.
-  const int d = impl_->dt.dimension();
-  return d <= -1 ? d + 1 : (d == 0 ? 1 : d);
-}
-
-std::vector<SampleId> SphereDelaunay::neighbours(SampleId id) const {
-  return detail::SortedNeighbours(*impl_, id);
-}
-
-std::vector<Edge> SphereDelaunay::edges() const {
-  const auto& dt = impl_->dt;
-  std::vector<Edge> out;
-  if (dt.dimension() == 2) {
-    out = detail::SortedEdges(dt.solid_edges_begin(), dt.solid_edges_end());
-  } else if (dt.number_of_vertices() >= 2) {
-    for (const auto& [a, b] : impl_->Boundary()) {
-      out.push_back({std::min(a->info(), b->info()), std::max(a->info(), b->info())});
-    }
-    std::sort(out.begin(), out.end());
-  }
-  out.erase(std::unique(out.begin(), out.end()), out.end());
-  return out;
-}
-
 std::vector<Triangle> SphereDelaunay::triangles() const {
   const auto& dt = impl_->dt;
   if (dt.dimension() < 2) return {};
@@ -362,23 +319,7 @@ std::vector<Triangle> SphereDelaunay::triangles() const {
                                     [&](FH n) { return dt.is_ghost(n); });
 }
 
-Location SphereDelaunay::locate(const Vec3d& q) const {
-  return detail::LocateUnhinted(*impl_, ToPoint(q));
-}
-
-std::vector<SampleId> SphereDelaunay::nearest(const Vec3d& q, std::size_t k) const {
-  if (impl_->dt.number_of_vertices() == 0) return {};
-  return detail::NearestSamples(*impl_, locate(q), ToPoint(q.normalized()), k);
-}
-
-bool SphereDelaunay::isValid() const {
-  return impl_->dt.is_valid();
-}
-
-SphereLocator::SphereLocator(const SphereDelaunay& space) : space_(&space) {}
-
-Location SphereLocator::locate(const Vec3d& q) {
-  return detail::LocateHinted(*space_->impl_, ToPoint(q), hint_, epoch_, rng_, steps_);
-}
+template class detail::DelaunaySpace<detail::SphereDelaunayImpl, Vec3d, SphereSample>;
+template class detail::SpaceLocator<SphereDelaunay, Vec3d>;
 
 }  // namespace soi::nav

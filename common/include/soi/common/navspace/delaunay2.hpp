@@ -10,12 +10,10 @@
 // thread modifies the triangulation.
 #pragma once
 
-#include <cstdint>
-#include <memory>
-#include <span>
 #include <vector>
 
 #include "soi/common/geometry/transform.hpp"
+#include "soi/common/navspace/delaunay_space.hpp"
 #include "soi/common/navspace/types.hpp"
 
 namespace soi::nav {
@@ -25,81 +23,30 @@ struct Sample2 {
   geom::Vec2d position = geom::Vec2d::Zero();
 };
 
-class Locator2;
+namespace detail {
+struct Delaunay2Impl;
+}  // namespace detail
 
-class Delaunay2 {
+// The shared members (insertion, removal, collapse, ids, neighbours, edges, locate, nearest,
+// isValid) are documented in delaunay_space.hpp. dimension(): -1 empty, 0 one position, 1 all
+// collinear, 2 otherwise.
+class Delaunay2 : public detail::DelaunaySpace<detail::Delaunay2Impl, geom::Vec2d, Sample2> {
  public:
-  Delaunay2();
-  ~Delaunay2();
-  Delaunay2(Delaunay2&&) noexcept;
-  Delaunay2& operator=(Delaunay2&&) noexcept;
-  Delaunay2(const Delaunay2&) = delete;
-  Delaunay2& operator=(const Delaunay2&) = delete;
-
-  // Inserts one sample; returns the id owning its vertex (`id` itself unless it duplicates an
-  // existing position). Throws std::invalid_argument for a used id or a non-finite position.
-  SampleId insert(SampleId id, const geom::Vec2d& position);
-  // Inserts many samples (spatially sorted, so much faster than one by one); returns the
-  // duplicates merged by this call. Throws std::invalid_argument (naming the index) as above;
-  // then nothing was inserted.
-  std::vector<DuplicateMerge> insert(std::span<const Sample2> samples);
-
-  // Removes one sample. If other samples share its vertex the vertex stays, owned by the earliest
-  // of them; otherwise the vertex goes and its hole is retriangulated. Throws
-  // std::invalid_argument for an unknown id.
-  void remove(SampleId id);
-  // Half-edge collapse u -> v (compression tree): removes u's vertex with every sample on it,
-  // keeping v. u and v must be Delaunay neighbours. Returns the ids removed (u first).
-  std::vector<SampleId> collapse(SampleId u, SampleId v);
-
-  std::size_t sampleCount() const;  // samples, aliases included
-  std::size_t vertexCount() const;  // distinct positions
-  bool contains(SampleId id) const;
-  geom::Vec2d position(SampleId id) const;         // throws std::invalid_argument for an unknown id
-  SampleId vertexOf(SampleId id) const;            // id owning the vertex of `id`
-  std::vector<DuplicateMerge> duplicates() const;  // every alias, sorted by alias id
-
-  // -1 empty, 0 one position, 1 all collinear, 2 otherwise.
-  int dimension() const;
   bool degenerate() const { return dimension() < 2; }
-
-  // Delaunay neighbours of a sample's vertex (the owning ids), sorted ascending.
-  std::vector<SampleId> neighbours(SampleId id) const;
-  std::vector<Edge> edges() const;          // sorted
   std::vector<Triangle> triangles() const;  // finite triangles (empty when degenerate)
-
-  // Locates `q`, walking from a fixed hull face (no hint); see Locator2 for coherent queries.
-  Location locate(const geom::Vec2d& q) const;
-  // The k samples nearest to q (vertex owners, nearest first, ties by id).
-  std::vector<SampleId> nearest(const geom::Vec2d& q, std::size_t k) const;
-
-  // CGAL's structural and Delaunay validity check.
-  bool isValid() const;
-
-  struct Impl;
-
- private:
-  friend class Locator2;
-  std::unique_ptr<Impl> impl_;
 };
 
 // Point location that walks from the triangle found by the previous query (viewer motion is
-// coherent, so most walks are a step or two). One per viewer; bound to one thread at a time.
-// The Delaunay2 must outlive the locator and stay at its address; a modification of it only
+// coherent, so most walks are a step or two); locate() and stepsWalked() (triangles
+// visited) as in detail::SpaceLocator. One per viewer; bound to one thread at a time. The
+// Delaunay2 must outlive the locator and stay at its address; a modification of it only
 // makes the next query start afresh.
-class Locator2 {
+class Locator2 : public detail::SpaceLocator<Delaunay2, geom::Vec2d> {
  public:
-  explicit Locator2(const Delaunay2& space);
-  Location locate(const geom::Vec2d& q);
-  // Triangles visited by the walks so far (a measure of coherence).
-  std::uint64_t stepsWalked() const { return steps_; }
-
- private:
-  const Delaunay2* space_;
-  const void* hint_ = nullptr;  // the last face, valid while epoch_ matches the space's
-  std::uint64_t epoch_ = 0;
-  std::uint64_t rng_ = 0x9E3779B97F4A7C15ull;
-  std::uint64_t steps_ = 0;
+  using SpaceLocator::SpaceLocator;
 };
+
+extern template class detail::DelaunaySpace<detail::Delaunay2Impl, geom::Vec2d, Sample2>;
+extern template class detail::SpaceLocator<Delaunay2, geom::Vec2d>;
 
 }  // namespace soi::nav
