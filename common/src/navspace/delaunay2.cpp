@@ -22,38 +22,15 @@ using Point = K::Point_2;
 using VH = DT::Vertex_handle;
 using FH = DT::Face_handle;
 
-Point ToPoint(const geom::Vec2d& v) {
-  return {v.x(), v.y()};
-}
-geom::Vec2d ToVec(const Point& p) {
-  return {p.x(), p.y()};
-}
-
 }  // namespace
 
 // Boundary: the hull edges (dimension 2, counter-clockwise) or the segment chain (dimension 1):
 // only clamped and degenerate queries need them.
-struct detail::Delaunay2Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
+struct detail::Delaunay2Impl : detail::EuclideanState<DT, std::pair<VH, VH>, geom::Vec2d> {
   static constexpr const char* kName = "Delaunay2";
-  static constexpr int kFullDimension = 2;
-  using Point = soi::nav::Point;
-  using Simplex = FH;
   using Simplices = Tds::Face_range;
   using SortTraits =
       CGAL::Spatial_sort_traits_adapter_2<K, CGAL::Pointer_property_map<Point>::const_type>;
-
-  static Point Checked(const geom::Vec2d& v, const char* what, std::size_t index) {
-    detail::CheckFinite(v.data(), 2, what, index);
-    return ToPoint(v);
-  }
-  static Point Query(const geom::Vec2d& q) { return ToPoint(q); }
-  static Point Target(const geom::Vec2d& q) { return ToPoint(q); }
-  static geom::Vec2d PositionOf(const Point& p) { return ToVec(p); }
-  int Dimension() const { return dt.number_of_vertices() == 0 ? -1 : dt.dimension(); }
-  std::vector<Edge> Edges() const {
-    if (dt.dimension() < 1) return {};
-    return detail::SortedEdges(dt.finite_edges_begin(), dt.finite_edges_end());
-  }
 
   const std::vector<std::pair<VH, VH>>& Boundary() const {
     std::lock_guard<std::mutex> lock(boundary_mu);
@@ -80,11 +57,6 @@ struct detail::Delaunay2Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
     }
     boundary_valid = true;
     return boundary;
-  }
-
-  FH Start() const {
-    const FH f = dt.infinite_vertex()->face();
-    return f->neighbor(f->index(dt.infinite_vertex()));
   }
 
   // Interpolation on segment [a, b] at parameter t; exact_a / exact_b: q is that endpoint.
@@ -132,71 +104,26 @@ struct detail::Delaunay2Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
 
   Location Locate(const Point& q, FH start, std::uint64_t& rng, FH* last,
                   std::uint64_t* steps) const {
-    Location loc;
     const int dim = dt.dimension();
-    if (dim < 0) return loc;
-    if (dim == 0) {
-      const VH v = dt.finite_vertices_begin();
-      loc.degenerate = true;
-      loc.size = 1;
-      loc.ids[0] = v->info();
-      loc.weights[0] = 1.0;
-      loc.kind = LocateKind::kOnVertex;
-      if (v->point() != q) {
-        loc.kind = LocateKind::kOutsideHull;
-        loc.clamped = true;
-        loc.clamp_distance = (ToVec(v->point()) - ToVec(q)).norm();
-      }
-      return loc;
-    }
+    if (dim < 0) return Location();
+    if (dim == 0) return OneSample(q);
     if (dim == 1) return Clamp(q, true);
-
     FH f = start;
-    FH prev;
     CGAL::Orientation o[3];
-    std::uint64_t walked = 0;
-    for (;;) {
-      if (dt.is_infinite(f)) {
-        if (last) *last = prev;
-        if (steps) *steps += walked;
-        return Clamp(q, false);
-      }
-      ++walked;
-      const unsigned r = detail::NextRandom(rng) % 3u;
-      bool moved = false;
-      for (unsigned k = 0; k < 3; ++k) {
-        const int i = static_cast<int>((r + k) % 3u);
-        if (f->neighbor(i) == prev) {
-          o[i] = CGAL::POSITIVE;  // we came across this edge from its negative side
-          continue;
-        }
-        o[i] = CGAL::orientation(f->vertex(DT::ccw(i))->point(), f->vertex(DT::cw(i))->point(), q);
-        if (o[i] == CGAL::NEGATIVE) {
-          prev = f;
-          f = f->neighbor(i);
-          moved = true;
-          break;
-        }
-      }
-      if (!moved) break;
-    }
-    if (last) *last = f;
-    if (steps) *steps += walked;
-    double raw[3];
-    bool zero[3];
-    int support = 0;
-    for (int i = 0; i < 3; ++i) {
-      loc.ids[static_cast<std::size_t>(i)] = f->vertex(i)->info();
+    const bool inside = detail::Walk(
+        f, o, rng, last, steps, [&](FH s) { return dt.is_infinite(s); },
+        [&](FH s, int i) {
+          return CGAL::orientation(s->vertex(DT::ccw(i))->point(), s->vertex(DT::cw(i))->point(),
+                                   q);
+        });
+    if (!inside) return Clamp(q, false);
+    const geom::Vec2d qv = ToVec(q);
+    return detail::SimplexLocation(f, o, [&](int i) {
       // Twice the area of (q, edge opposite i): the barycentric weight of vertex i, unnormalised.
-      const geom::Vec2d a = ToVec(f->vertex(DT::ccw(i))->point()) - ToVec(q);
-      const geom::Vec2d b = ToVec(f->vertex(DT::cw(i))->point()) - ToVec(q);
-      raw[i] = a.x() * b.y() - a.y() * b.x();
-      zero[i] = o[i] == CGAL::COLLINEAR;
-      support += zero[i] ? 0 : 1;
-    }
-    detail::FinishWeights(loc, raw, zero, 3);
-    loc.kind = detail::KindFromSupport(support, 3);
-    return loc;
+      const geom::Vec2d a = ToVec(f->vertex(DT::ccw(i))->point()) - qv;
+      const geom::Vec2d b = ToVec(f->vertex(DT::cw(i))->point()) - qv;
+      return a.x() * b.y() - a.y() * b.x();
+    });
   }
 
   void ForNeighbours(VH v, const std::function<void(VH)>& fn, bool /*solid_only*/) const {
@@ -205,22 +132,6 @@ struct detail::Delaunay2Impl : detail::SpaceState<DT, std::pair<VH, VH>> {
     do {
       if (!dt.is_infinite(vc)) fn(vc);
     } while (++vc != done);
-  }
-
-  VH InsertOne(SampleId id, const Point& p, FH hint, std::vector<DuplicateMerge>* merges) {
-    DT::Locate_type lt;
-    int li;
-    const FH loc = dt.locate(p, lt, li, hint);
-    if (lt == DT::VERTEX) {
-      const VH v = loc->vertex(li);
-      ids.addAlias(id, v->info());
-      if (merges) merges->push_back({id, v->info()});
-      return v;
-    }
-    const VH v = dt.insert(p, lt, loc, li);
-    v->info() = id;
-    ids.addOwner(id, v);
-    return v;
   }
 };
 

@@ -22,13 +22,6 @@ using Point = K::Point_3;
 using VH = DT::Vertex_handle;
 using CH = DT::Cell_handle;
 
-Point ToPoint(const geom::Vec3d& v) {
-  return {v.x(), v.y(), v.z()};
-}
-geom::Vec3d ToVec(const Point& p) {
-  return {p.x(), p.y(), p.z()};
-}
-
 double Det(const geom::Vec3d& a, const geom::Vec3d& b, const geom::Vec3d& c) {
   return a.dot(b.cross(c));
 }
@@ -41,27 +34,11 @@ struct Piece {
 
 }  // namespace
 
-struct detail::Delaunay3Impl : detail::SpaceState<DT, Piece> {
+struct detail::Delaunay3Impl : detail::EuclideanState<DT, Piece, geom::Vec3d> {
   static constexpr const char* kName = "Delaunay3";
-  static constexpr int kFullDimension = 3;
-  using Point = soi::nav::Point;
-  using Simplex = CH;
   using Simplices = Tds::Cell_range;
   using SortTraits =
       CGAL::Spatial_sort_traits_adapter_3<K, CGAL::Pointer_property_map<Point>::const_type>;
-
-  static Point Checked(const geom::Vec3d& v, const char* what, std::size_t index) {
-    detail::CheckFinite(v.data(), 3, what, index);
-    return ToPoint(v);
-  }
-  static Point Query(const geom::Vec3d& q) { return ToPoint(q); }
-  static Point Target(const geom::Vec3d& q) { return ToPoint(q); }
-  static geom::Vec3d PositionOf(const Point& p) { return ToVec(p); }
-  int Dimension() const { return dt.number_of_vertices() == 0 ? -1 : dt.dimension(); }
-  std::vector<Edge> Edges() const {
-    if (dt.dimension() < 1) return {};
-    return detail::SortedEdges(dt.finite_edges_begin(), dt.finite_edges_end());
-  }
 
   const std::vector<Piece>& Boundary() const {
     std::lock_guard<std::mutex> lock(boundary_mu);
@@ -88,11 +65,6 @@ struct detail::Delaunay3Impl : detail::SpaceState<DT, Piece> {
     }
     boundary_valid = true;
     return boundary;
-  }
-
-  CH Start() const {
-    const CH c = dt.infinite_vertex()->cell();
-    return c->neighbor(c->index(dt.infinite_vertex()));
   }
 
   // Nearest point of the boundary pieces. In a degenerate set exact tests decide whether q lies
@@ -173,79 +145,31 @@ struct detail::Delaunay3Impl : detail::SpaceState<DT, Piece> {
 
   Location Locate(const Point& q, CH start, std::uint64_t& rng, CH* last,
                   std::uint64_t* steps) const {
-    Location loc;
     const int dim = dt.number_of_vertices() == 0 ? -1 : dt.dimension();
-    if (dim < 0) return loc;
-    if (dim == 0) {
-      const VH v = dt.finite_vertices_begin();
-      loc.degenerate = true;
-      loc.size = 1;
-      loc.ids[0] = v->info();
-      loc.weights[0] = 1.0;
-      loc.kind = LocateKind::kOnVertex;
-      if (v->point() != q) {
-        loc.kind = LocateKind::kOutsideHull;
-        loc.clamped = true;
-        loc.clamp_distance = (ToVec(v->point()) - ToVec(q)).norm();
-      }
-      return loc;
-    }
+    if (dim < 0) return Location();
+    if (dim == 0) return OneSample(q);
     if (dim < 3) return Clamp(q, true);
-
     CH c = start;
-    CH prev;
     CGAL::Orientation o[4];
-    std::uint64_t walked = 0;
-    for (;;) {
-      if (dt.is_infinite(c)) {
-        if (last) *last = prev;
-        if (steps) *steps += walked;
-        return Clamp(q, false);
-      }
-      ++walked;
-      const unsigned r = detail::NextRandom(rng) & 3u;
-      bool moved = false;
-      const Point* p[4] = {&c->vertex(0)->point(), &c->vertex(1)->point(), &c->vertex(2)->point(),
-                           &c->vertex(3)->point()};
-      for (unsigned k = 0; k < 4; ++k) {
-        const int i = static_cast<int>((r + k) & 3u);
-        if (c->neighbor(i) == prev) {
-          o[i] = CGAL::POSITIVE;  // we came across this facet from its negative side
-          continue;
-        }
-        const Point* s[4] = {p[0], p[1], p[2], p[3]};
-        s[i] = &q;
-        o[i] = CGAL::orientation(*s[0], *s[1], *s[2], *s[3]);
-        if (o[i] == CGAL::NEGATIVE) {
-          prev = c;
-          c = c->neighbor(i);
-          moved = true;
-          break;
-        }
-      }
-      if (!moved) break;
-    }
-    if (last) *last = c;
-    if (steps) *steps += walked;
-    double raw[4];
-    bool zero[4];
-    int support = 0;
+    const bool inside = detail::Walk(
+        c, o, rng, last, steps, [&](CH s) { return dt.is_infinite(s); },
+        [&](CH s, int i) {
+          const Point* p[4] = {&s->vertex(0)->point(), &s->vertex(1)->point(),
+                               &s->vertex(2)->point(), &s->vertex(3)->point()};
+          p[i] = &q;
+          return CGAL::orientation(*p[0], *p[1], *p[2], *p[3]);
+        });
+    if (!inside) return Clamp(q, false);
     const geom::Vec3d qv = ToVec(q);
     geom::Vec3d v[4];
     for (int i = 0; i < 4; ++i) v[i] = ToVec(c->vertex(i)->point()) - qv;
-    for (int i = 0; i < 4; ++i) {
-      loc.ids[static_cast<std::size_t>(i)] = c->vertex(i)->info();
+    return detail::SimplexLocation(c, o, [&](int i) {
       // Volume of the tetrahedron with vertex i replaced by q (relative coordinates keep it
       // accurate): vertex i's barycentric weight, unnormalised.
       geom::Vec3d s[4] = {v[0], v[1], v[2], v[3]};
       s[i] = geom::Vec3d::Zero();
-      raw[i] = Det(s[1] - s[0], s[2] - s[0], s[3] - s[0]);
-      zero[i] = o[i] == CGAL::COPLANAR;
-      support += zero[i] ? 0 : 1;
-    }
-    detail::FinishWeights(loc, raw, zero, 4);
-    loc.kind = detail::KindFromSupport(support, 4);
-    return loc;
+      return Det(s[1] - s[0], s[2] - s[0], s[3] - s[0]);
+    });
   }
 
   void ForNeighbours(VH v, const std::function<void(VH)>& fn, bool /*solid_only*/) const {
@@ -253,22 +177,6 @@ struct detail::Delaunay3Impl : detail::SpaceState<DT, Piece> {
     std::vector<VH> nb;
     dt.finite_adjacent_vertices(v, std::back_inserter(nb));
     for (VH n : nb) fn(n);
-  }
-
-  VH InsertOne(SampleId id, const Point& p, CH hint, std::vector<DuplicateMerge>* merges) {
-    DT::Locate_type lt;
-    int li, lj;
-    const CH loc = dt.locate(p, lt, li, lj, hint);
-    if (lt == DT::VERTEX) {
-      const VH v = loc->vertex(li);
-      ids.addAlias(id, v->info());
-      if (merges) merges->push_back({id, v->info()});
-      return v;
-    }
-    const VH v = dt.insert(p, lt, loc, li, lj);
-    v->info() = id;
-    ids.addOwner(id, v);
-    return v;
   }
 };
 

@@ -67,6 +67,161 @@ auto IncidentSimplex(VH v) {
   }
 }
 
+// State and conversions of the Euclidean spaces (plane, spacetime): positions are Eigen vectors
+// of the triangulation's dimension, the hull is bounded by the infinite vertex's simplices, and
+// CGAL's locate reports an existing vertex for a duplicate.
+template <typename DT, typename BoundaryPiece, typename Position>
+struct EuclideanState : SpaceState<DT, BoundaryPiece> {
+  using Point = typename DT::Point;
+  using VH = typename DT::Vertex_handle;
+  using Simplex = decltype(IncidentSimplex(VH()));
+  static constexpr int kFullDimension = static_cast<int>(Position::RowsAtCompileTime);
+
+  static Point ToPoint(const Position& v) {
+    if constexpr (kFullDimension == 2) {
+      return {v.x(), v.y()};
+    } else {
+      return {v.x(), v.y(), v.z()};
+    }
+  }
+  static Position ToVec(const Point& p) {
+    if constexpr (kFullDimension == 2) {
+      return {p.x(), p.y()};
+    } else {
+      return {p.x(), p.y(), p.z()};
+    }
+  }
+  static Point Checked(const Position& v, const char* what, std::size_t index) {
+    CheckFinite(v.data(), kFullDimension, what, index);
+    return ToPoint(v);
+  }
+  static Point Query(const Position& q) { return ToPoint(q); }
+  static Point Target(const Position& q) { return ToPoint(q); }
+  static Position PositionOf(const Point& p) { return ToVec(p); }
+
+  int Dimension() const { return this->dt.number_of_vertices() == 0 ? -1 : this->dt.dimension(); }
+  std::vector<Edge> Edges() const;
+
+  // The finite simplex across a hull facet (the fixed start of unhinted walks).
+  Simplex Start() const {
+    const auto inf = this->dt.infinite_vertex();
+    const Simplex s = IncidentSimplex(inf);
+    return s->neighbor(s->index(inf));
+  }
+
+  // The single sample of a dimension-0 space.
+  Location OneSample(const Point& q) const;
+
+  VH InsertOne(SampleId id, const Point& p, Simplex hint, std::vector<DuplicateMerge>* merges) {
+    typename DT::Locate_type lt;
+    int li = 0, lj = 0;
+    Simplex loc;
+    if constexpr (kFullDimension == 2) {
+      loc = this->dt.locate(p, lt, li, hint);
+    } else {
+      loc = this->dt.locate(p, lt, li, lj, hint);
+    }
+    if (lt == DT::VERTEX) return RecordSample(*this, id, loc->vertex(li), false, merges);
+    VH v;
+    if constexpr (kFullDimension == 2) {
+      v = this->dt.insert(p, lt, loc, li);
+    } else {
+      v = this->dt.insert(p, lt, loc, li, lj);
+    }
+    return RecordSample(*this, id, v, true, merges);
+  }
+};
+
+// Records sample `id` on vertex v: a vertex just created is owned by it; an existing one (a
+// duplicate position) gets it as an alias, listed in `merges` when given.
+template <typename Impl, typename VH>
+VH RecordSample(Impl& impl, SampleId id, VH v, bool created, std::vector<DuplicateMerge>* merges) {
+  if (!created) {
+    impl.ids.addAlias(id, v->info());
+    if (merges) merges->push_back({id, v->info()});
+    return v;
+  }
+  v->info() = id;
+  impl.ids.addOwner(id, v);
+  return v;
+}
+
+// Visibility walk over N-simplices from s: at each simplex its facets are tested starting at a
+// random one (side(s, i): q's side of the facet opposite vertex i) and the first with q strictly
+// behind it is crossed. Returns true with s holding q and o[i] the facets' orientations (POSITIVE
+// for the facet it came through), or false once it leaves the hull (outside(s)). *last gets the
+// last simplex inside, *steps the simplices visited.
+template <int N, typename Simplex, typename Outside, typename Side>
+bool Walk(Simplex& s, CGAL::Orientation (&o)[N], std::uint64_t& rng, Simplex* last,
+          std::uint64_t* steps, Outside outside, Side side) {
+  constexpr unsigned n = static_cast<unsigned>(N);
+  Simplex prev;
+  std::uint64_t walked = 0;
+  bool inside = true;
+  for (;;) {
+    if (outside(s)) {
+      inside = false;
+      break;
+    }
+    ++walked;
+    const unsigned r = NextRandom(rng) % n;
+    bool moved = false;
+    for (unsigned k = 0; k < n; ++k) {
+      const int i = static_cast<int>((r + k) % n);
+      if (s->neighbor(i) == prev) {
+        o[i] = CGAL::POSITIVE;  // we came across this facet from its negative side
+        continue;
+      }
+      o[i] = side(s, i);
+      if (o[i] == CGAL::NEGATIVE) {
+        prev = s;
+        s = s->neighbor(i);
+        moved = true;
+        break;
+      }
+    }
+    if (!moved) break;
+  }
+  if (last) *last = inside ? s : prev;
+  if (steps) *steps += walked;
+  return inside;
+}
+
+// Location in the N-simplex s found by a walk: raw(i) is vertex i's unnormalised weight; the
+// facets q lies on (o[i] zero, by the exact predicates) give exactly zero weights.
+template <int N, typename Simplex, typename Raw>
+Location SimplexLocation(Simplex s, const CGAL::Orientation (&o)[N], Raw raw_of) {
+  Location loc;
+  double raw[N];
+  bool zero[N];
+  int support = 0;
+  for (int i = 0; i < N; ++i) {
+    loc.ids[static_cast<std::size_t>(i)] = s->vertex(i)->info();
+    raw[i] = raw_of(i);
+    zero[i] = o[i] == CGAL::ZERO;
+    support += zero[i] ? 0 : 1;
+  }
+  FinishWeights(loc, raw, zero, N);
+  loc.kind = KindFromSupport(support, N);
+  return loc;
+}
+
+// A space of one sample: weight 1 on it, clamped (by `distance`) unless the query is on it.
+inline Location OneSampleLocation(SampleId id, bool at_it, double distance) {
+  Location loc;
+  loc.degenerate = true;
+  loc.size = 1;
+  loc.ids[0] = id;
+  loc.weights[0] = 1.0;
+  loc.kind = LocateKind::kOnVertex;
+  if (!at_it) {
+    loc.kind = LocateKind::kOutsideHull;
+    loc.clamped = true;
+    loc.clamp_distance = distance;
+  }
+  return loc;
+}
+
 template <typename Impl>
 std::string What(const char* op) {
   return std::string(Impl::kName) + "::" + op;
@@ -282,6 +437,18 @@ std::vector<SampleId> NearestSamples(const Impl& impl, const Location& loc,
       start, k, [&](VH v) { return CGAL::squared_distance(v->point(), p); },
       [&](VH v, const auto& fn) { impl.ForNeighbours(v, fn, false); },
       [](VH v) { return v->info(); });
+}
+
+template <typename DT, typename BoundaryPiece, typename Position>
+std::vector<Edge> EuclideanState<DT, BoundaryPiece, Position>::Edges() const {
+  if (this->dt.dimension() < 1) return {};
+  return SortedEdges(this->dt.finite_edges_begin(), this->dt.finite_edges_end());
+}
+
+template <typename DT, typename BoundaryPiece, typename Position>
+Location EuclideanState<DT, BoundaryPiece, Position>::OneSample(const Point& q) const {
+  const VH v = this->dt.finite_vertices_begin();
+  return OneSampleLocation(v->info(), v->point() == q, (ToVec(v->point()) - ToVec(q)).norm());
 }
 
 // The public members, defined once for the three spaces (each instantiates them explicitly).

@@ -172,77 +172,36 @@ struct detail::SphereDelaunayImpl : detail::SpaceState<DT, std::pair<VH, VH>> {
 
   Location Locate(const Point& q, FH start, std::uint64_t& rng, FH* last,
                   std::uint64_t* steps) const {
-    Location loc;
     const std::size_t nv = dt.number_of_vertices();
-    if (nv == 0) return loc;
+    if (nv == 0) return Location();
     if (nv == 1) {
       const VH v = dt.vertices_begin();
-      loc.degenerate = true;
-      loc.size = 1;
-      loc.ids[0] = v->info();
-      loc.weights[0] = 1.0;
-      loc.kind = LocateKind::kOnVertex;
       const bool same =
           CGAL::collinear(kCentre, v->point(), q) && ToVec(v->point()).dot(ToVec(q)) > 0;
-      if (!same) {
-        loc.kind = LocateKind::kOutsideHull;
-        loc.clamped = true;
-        loc.clamp_distance = std::acos(
-            std::clamp(ToVec(v->point()).normalized().dot(ToVec(q).normalized()), -1.0, 1.0));
-      }
-      return loc;
+      return detail::OneSampleLocation(
+          v->info(), same,
+          std::acos(
+              std::clamp(ToVec(v->point()).normalized().dot(ToVec(q).normalized()), -1.0, 1.0)));
     }
     if (dt.dimension() < 2) return Clamp(q, true);
-
     FH f = start;
-    FH prev;
     CGAL::Orientation o[3];
-    std::uint64_t walked = 0;
-    for (;;) {
-      if (dt.is_ghost(f)) {
-        // Walked across a boundary arc of the (spherically convex) covered region.
-        if (last) *last = prev;
-        if (steps) *steps += walked;
-        return Clamp(q, false);
-      }
-      ++walked;
-      const unsigned r = detail::NextRandom(rng) % 3u;
-      bool moved = false;
-      for (unsigned k = 0; k < 3; ++k) {
-        const int i = static_cast<int>((r + k) % 3u);
-        if (f->neighbor(i) == prev) {
-          o[i] = CGAL::POSITIVE;
-          continue;
-        }
-        o[i] = Side(f->vertex(DT::ccw(i))->point(), f->vertex(DT::cw(i))->point(), q);
-        if (o[i] == CGAL::NEGATIVE) {
-          prev = f;
-          f = f->neighbor(i);
-          moved = true;
-          break;
-        }
-      }
-      if (!moved) break;
-    }
-    if (last) *last = f;
-    if (steps) *steps += walked;
-    double raw[3];
-    bool zero[3];
-    int support = 0;
+    // Reaching a ghost face: walked across a boundary arc of the (spherically convex) covered
+    // region.
+    const bool inside = detail::Walk(
+        f, o, rng, last, steps, [&](FH s) { return dt.is_ghost(s); },
+        [&](FH s, int i) {
+          return Side(s->vertex(DT::ccw(i))->point(), s->vertex(DT::cw(i))->point(), q);
+        });
+    if (!inside) return Clamp(q, false);
     const Vec3d qv = ToVec(q);
-    for (int i = 0; i < 3; ++i) {
-      loc.ids[static_cast<std::size_t>(i)] = f->vertex(i)->info();
+    return detail::SimplexLocation(f, o, [&](int i) {
       // det(edge opposite i, q): barycentric weight of vertex i of the gnomonic projection of q
       // onto the triangle's plane, unnormalised.
       const Vec3d a = ToVec(f->vertex(DT::ccw(i))->point());
       const Vec3d b = ToVec(f->vertex(DT::cw(i))->point());
-      raw[i] = a.cross(b).dot(qv);
-      zero[i] = o[i] == CGAL::COPLANAR;
-      support += zero[i] ? 0 : 1;
-    }
-    detail::FinishWeights(loc, raw, zero, 3);
-    loc.kind = detail::KindFromSupport(support, 3);
-    return loc;
+      return a.cross(b).dot(qv);
+    });
   }
 
   // All hull edges count here, ghost ones included: the whole hull is the spherical Delaunay
@@ -300,15 +259,9 @@ struct detail::SphereDelaunayImpl : detail::SpaceState<DT, std::pair<VH, VH>> {
     const std::size_t before = dt.number_of_vertices();
     const VH v = dt.insert(p, hint);
     if (v == VH()) throw std::invalid_argument("SphereDelaunay::insert: direction is not usable");
-    if (dt.number_of_vertices() == before) {
-      // Equal, or closer than CGAL's on-sphere resolution: merged into the existing vertex.
-      ids.addAlias(id, v->info());
-      if (merges) merges->push_back({id, v->info()});
-      return v;
-    }
-    v->info() = id;
-    ids.addOwner(id, v);
-    return v;
+    // No new vertex: equal, or closer than CGAL's on-sphere resolution: merged into the existing
+    // one.
+    return detail::RecordSample(*this, id, v, dt.number_of_vertices() != before, merges);
   }
 };
 
