@@ -18,7 +18,6 @@ using Vb = CGAL::Triangulation_vertex_base_with_info_2<SampleId, K>;
 using Fb = CGAL::Triangulation_face_base_2<K>;
 using Tds = CGAL::Triangulation_data_structure_2<Vb, Fb>;
 using DT = CGAL::Delaunay_triangulation_2<K, Tds>;
-using Point = K::Point_2;
 using VH = DT::Vertex_handle;
 using FH = DT::Face_handle;
 

@@ -18,7 +18,6 @@ using Vb = CGAL::Triangulation_vertex_base_with_info_3<SampleId, K>;
 using Cb = CGAL::Delaunay_triangulation_cell_base_3<K>;
 using Tds = CGAL::Triangulation_data_structure_3<Vb, Cb>;
 using DT = CGAL::Delaunay_triangulation_3<K, Tds>;
-using Point = K::Point_3;
 using VH = DT::Vertex_handle;
 using CH = DT::Cell_handle;
 
