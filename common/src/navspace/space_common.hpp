@@ -2,7 +2,8 @@
 // each space's implementation (its triangulation, handles and point type). Only the CGAL
 // translation units include this.
 //
-// An implementation `Impl` (derived from SpaceState) provides:
+// An implementation `Impl` (derived from SpaceState; the plane's and spacetime's from
+// EuclideanState, which supplies the conversions, Dimension, Edges, Start and InsertOne) provides:
 //   kName                      the public class name, for messages
 //   kFullDimension             the triangulation dimension in which the walk runs
 //   Point, VH, Simplex         CGAL point, vertex handle and face / cell handle
