@@ -68,9 +68,14 @@ function(soi_fuzzer name)
   endif()
 endfunction()
 
-# SOI_TEST_AREAS narrows the build to some areas (e.g. "camera;navspace") while working on them.
+# SOI_TEST_AREAS narrows the build to some areas (e.g. "camera;navspace") while working on them;
+# empty (the default) declares every area, so a cached value never goes stale as areas are added.
 set(SOI_ALL_TEST_AREAS core geometry image config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults sim_render sim_world sim_frames)
-set(SOI_TEST_AREAS "${SOI_ALL_TEST_AREAS}" CACHE STRING "Test areas to declare (tests/<area>.cmake)")
-foreach(area IN LISTS SOI_TEST_AREAS)
+set(SOI_TEST_AREAS "" CACHE STRING "Test areas to declare (tests/<area>.cmake); empty = all")
+set(soi_areas ${SOI_TEST_AREAS})
+if(NOT soi_areas)
+  set(soi_areas ${SOI_ALL_TEST_AREAS})
+endif()
+foreach(area IN LISTS soi_areas)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)
 endforeach()

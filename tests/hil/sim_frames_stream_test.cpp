@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "sim_process.hpp"
 #include "soi/hw_sim/sim_camera_source.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
@@ -30,78 +31,31 @@ constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kPeriod = 50 * kMs;    // --camera-rate 20
 constexpr std::int64_t kWait = 10'000 * kMs;  // a frame that is due arrives well within this
 
-std::string TempPath(const std::string& stem) {
-  static int n = 0;
-  return (std::filesystem::temp_directory_path() /
-          (stem + "-" + std::to_string(getpid()) + "-" + std::to_string(++n)))
-      .string();
-}
+using hil::TempPath;
 
 // soi-sim in lockstep on the office scene with a small camera; killed and reaped at the end.
 class Sim {
  public:
   explicit Sim(std::vector<std::string> extra = {}, bool lockstep = true)
-      : sock_(TempPath("soi-frames-ctl")) {
-    std::vector<std::string> args = {"--scene",       "office",     "--control",     sock_,
+      : sock_(TempPath("soi-frames-ctl")), process_(Args(sock_, std::move(extra), lockstep)) {}
+  ~Sim() { std::filesystem::remove(sock_); }
+
+  bool WaitReady() { return process_.WaitReady(); }
+  const std::string& sock() const { return sock_; }
+  int tcp_port() const { return process_.tcp_port(); }
+
+ private:
+  static std::vector<std::string> Args(const std::string& sock, std::vector<std::string> extra,
+                                       bool lockstep) {
+    std::vector<std::string> args = {"--scene",       "office",     "--control",     sock,
                                      "--camera-size", "128x128",    "--camera-rate", "20",
                                      "--modbus-tcp",  "127.0.0.1:0"};
     if (lockstep) args.push_back("--lockstep");
     args.insert(args.end(), extra.begin(), extra.end());
-    int out[2];
-    if (pipe(out) != 0) return;
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(out[1], STDOUT_FILENO);
-      close(out[0]);
-      close(out[1]);
-      static std::string exe = SOI_SIM_EXE;
-      std::vector<char*> argv{exe.data()};
-      for (std::string& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      execv(exe.c_str(), argv.data());
-      _exit(127);
-    }
-    close(out[1]);
-    out_ = out[0];
+    return args;
   }
-  ~Sim() {
-    if (pid_ > 0) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    if (out_ >= 0) close(out_);
-    std::filesystem::remove(sock_);
-  }
-  Sim(const Sim&) = delete;
-  Sim& operator=(const Sim&) = delete;
-
-  // Reads status lines until "soi-sim: ready".
-  bool WaitReady() {
-    std::string buf;
-    for (;;) {
-      pollfd p{out_, POLLIN, 0};
-      if (poll(&p, 1, 20'000) <= 0) return false;
-      char c[256];
-      const ssize_t n = read(out_, c, sizeof(c));
-      if (n <= 0) return false;
-      buf.append(c, static_cast<std::size_t>(n));
-      for (std::size_t nl; (nl = buf.find('\n')) != std::string::npos;) {
-        const std::string line = buf.substr(0, nl);
-        buf.erase(0, nl + 1);
-        const std::string tcp = "soi-sim: modbus-tcp ";
-        if (line.rfind(tcp, 0) == 0) tcp_port_ = std::stoi(line.substr(line.rfind(':') + 1));
-        if (line == "soi-sim: ready") return true;
-      }
-    }
-  }
-  const std::string& sock() const { return sock_; }
-  int tcp_port() const { return tcp_port_; }
-
- private:
   std::string sock_;
-  pid_t pid_ = -1;
-  int out_ = -1;
-  int tcp_port_ = -1;
+  hil::SimProcess process_;
 };
 
 // A started simulator, a control client and an active camera.

@@ -19,6 +19,7 @@
 #include <thread>
 #include <vector>
 
+#include "sim_process.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
 namespace soi::sim {
@@ -31,83 +32,8 @@ constexpr std::int64_t kMs = 1'000'000;
 constexpr int kCommOffline = 0x2000, kMode = 0x200D, kControl = 0x200E, kAccelLeft = 0x2080,
               kTargetLeft = 0x2088, kBusVoltage = 0x20A1, kEncoderLeft = 0x20A7;
 
-std::string TempPath(const std::string& stem) {
-  static int n = 0;
-  return (std::filesystem::temp_directory_path() /
-          (stem + "-" + std::to_string(getpid()) + "-" + std::to_string(++n)))
-      .string();
-}
-
-// A soi-sim child process; SIGKILLed and reaped if the test did not end it.
-class SimProcess {
- public:
-  explicit SimProcess(std::vector<std::string> args) {
-    int out[2];
-    if (pipe(out) != 0) return;
-    pid_ = fork();
-    if (pid_ == 0) {
-      dup2(out[1], STDOUT_FILENO);
-      close(out[0]);
-      close(out[1]);
-      std::vector<char*> argv;
-      static std::string exe = SOI_SIM_EXE;
-      argv.push_back(exe.data());
-      for (std::string& a : args) argv.push_back(a.data());
-      argv.push_back(nullptr);
-      execv(exe.c_str(), argv.data());
-      _exit(127);
-    }
-    close(out[1]);
-    out_ = out[0];
-  }
-  ~SimProcess() {
-    if (pid_ > 0 && !reaped_) {
-      kill(pid_, SIGKILL);
-      waitpid(pid_, nullptr, 0);
-    }
-    if (out_ >= 0) close(out_);
-  }
-  SimProcess(const SimProcess&) = delete;
-  SimProcess& operator=(const SimProcess&) = delete;
-
-  // Reads status lines until "soi-sim: ready"; false on exit or after 20 s.
-  bool WaitReady() {
-    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(20);
-    std::string buf;
-    while (std::chrono::steady_clock::now() < deadline) {
-      pollfd p{out_, POLLIN, 0};
-      if (poll(&p, 1, 200) <= 0) continue;
-      char c[256];
-      const ssize_t n = read(out_, c, sizeof(c));
-      if (n <= 0) return false;
-      buf.append(c, static_cast<std::size_t>(n));
-      std::size_t nl;
-      while ((nl = buf.find('\n')) != std::string::npos) {
-        const std::string line = buf.substr(0, nl);
-        buf.erase(0, nl + 1);
-        const std::string tcp = "soi-sim: modbus-tcp ";
-        if (line.rfind(tcp, 0) == 0) tcp_port_ = std::stoi(line.substr(line.rfind(':') + 1));
-        if (line == "soi-sim: ready") return true;
-      }
-    }
-    return false;
-  }
-  // Waits for the exit; returns the wait status.
-  int Wait() {
-    int status = 0;
-    waitpid(pid_, &status, 0);
-    reaped_ = true;
-    return status;
-  }
-  pid_t pid() const { return pid_; }
-  int tcp_port() const { return tcp_port_; }
-
- private:
-  pid_t pid_ = -1;
-  int out_ = -1;
-  int tcp_port_ = -1;
-  bool reaped_ = false;
-};
+using hil::SimProcess;
+using hil::TempPath;
 
 struct ModbusDeleter {
   void operator()(modbus_t* c) const {
