@@ -798,22 +798,7 @@ struct Builder {
   }
 
   Status Walls() {
-    struct Opening {
-      Vec2d a, b;
-      double height;
-    };
-    std::vector<Opening> openings;
-    for (const auto& room : s.rooms) {
-      const std::size_t n = room.floor.size();
-      for (const auto& d : room.doorways) {
-        if (d.wall >= n) continue;
-        const Vec2d a = room.floor[d.wall], b = room.floor[(d.wall + 1) % n];
-        const double len = (b - a).norm();
-        if (len <= 0) continue;
-        const Vec2d u = (b - a) / len;
-        openings.push_back({a + u * d.offset, a + u * std::min(len, d.offset + d.width), d.height});
-      }
-    }
+    const std::vector<scene::DoorwayOpening> openings = scene::DoorwayOpenings(s);
     for (std::size_t r = 0; r < s.rooms.size(); ++r) {
       const auto& room = s.rooms[r];
       SOI_ASSIGN_OR_RETURN(

@@ -85,9 +85,8 @@ std::vector<Vec3d> Object::HullPoints() const {
 
 // ---------------------------------------------------------------- FloorPlan
 
-FloorPlan::FloorPlan(const Scene& scene) : scene_(&scene) {
-  // Doorway openings as floor segments on their wall line.
-  std::vector<Segment> openings;
+std::vector<DoorwayOpening> DoorwayOpenings(const Scene& scene) {
+  std::vector<DoorwayOpening> openings;
   for (const auto& room : scene.rooms) {
     const std::size_t n = room.floor.size();
     for (const auto& d : room.doorways) {
@@ -96,9 +95,15 @@ FloorPlan::FloorPlan(const Scene& scene) : scene_(&scene) {
       const double len = (b - a).norm();
       if (len <= 0) continue;
       const Vec2d u = (b - a) / len;
-      openings.push_back({a + u * d.offset, a + u * std::min(len, d.offset + d.width)});
+      openings.push_back({a + u * d.offset, a + u * std::min(len, d.offset + d.width), d.height});
     }
   }
+  return openings;
+}
+
+FloorPlan::FloorPlan(const Scene& scene) : scene_(&scene) {
+  std::vector<Segment> openings;
+  for (const DoorwayOpening& o : DoorwayOpenings(scene)) openings.push_back({o.a, o.b});
   // Each room edge minus every opening lying on it.
   for (const auto& room : scene.rooms) {
     const std::size_t n = room.floor.size();

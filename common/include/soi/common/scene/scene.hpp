@@ -231,4 +231,12 @@ class FloorPlan {
 // `offset`; used for `proxy: {from_rooms: true}`.
 Proxy ProxyFromRooms(const Scene& scene, const Vec3d& offset);
 
+// A doorway as a floor segment on its wall's line, with its height. Doorways whose wall index
+// is out of range or whose wall has zero length are left out.
+struct DoorwayOpening {
+  Vec2d a, b;
+  double height = 0;
+};
+std::vector<DoorwayOpening> DoorwayOpenings(const Scene& scene);
+
 }  // namespace soi::scene
