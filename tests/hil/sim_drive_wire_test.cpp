@@ -12,15 +12,12 @@
 #include <string>
 
 #include "soi/hw_sim/modbus_server.hpp"
+#include "temp_path.hpp"
 
 namespace soi::sim {
 namespace {
 
 using namespace zlac;
-
-int64_t SteadyNs() {
-  return SteadyClock::Instance().NowNs();
-}
 
 struct ModbusDeleter {
   void operator()(modbus_t* c) const {
@@ -30,11 +27,7 @@ struct ModbusDeleter {
 };
 using ModbusPtr = std::unique_ptr<modbus_t, ModbusDeleter>;
 
-std::string TempPath(const std::string& stem) {
-  return (std::filesystem::temp_directory_path() /
-          (stem + "-" + std::to_string(getpid()) + "-" + std::to_string(SteadyNs() % 1000000)))
-      .string();
-}
+using hil::TempPath;
 
 class WireTest : public ::testing::TestWithParam<std::string> {
  protected:

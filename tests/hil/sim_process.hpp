@@ -9,19 +9,12 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <filesystem>
 #include <string>
 #include <vector>
 
-namespace soi::sim::hil {
+#include "temp_path.hpp"
 
-// A fresh path in the temporary directory: "<tmp>/<stem>-<pid>-<n>".
-inline std::string TempPath(const std::string& stem) {
-  static int n = 0;
-  return (std::filesystem::temp_directory_path() /
-          (stem + "-" + std::to_string(getpid()) + "-" + std::to_string(++n)))
-      .string();
-}
+namespace soi::sim::hil {
 
 class SimProcess {
  public:

@@ -69,19 +69,27 @@ std::unique_ptr<SimClient> Client(const std::string& sock) {
   return c.ok() ? std::move(c).value() : nullptr;
 }
 
-class SimProcessTest : public ::testing::TestWithParam<std::string> {};
+// soi-sim in lockstep on gallery, with a control client and a Modbus master on the transport
+// the parameter names ("tcp" or "rtu").
+class SimProcessTest : public ::testing::TestWithParam<std::string> {
+ protected:
+  void SetUp() override {
+    ASSERT_TRUE(sim.WaitReady());
+    client = Client(sock);
+    ASSERT_TRUE(client);
+    m = GetParam() == "tcp" ? Connect(modbus_new_tcp("127.0.0.1", sim.tcp_port()))
+                            : Connect(modbus_new_rtu(pty.c_str(), 115200, 'N', 8, 1));
+  }
+  const std::string sock = TempPath("soi-sim-ctl"), pty = TempPath("soi-sim-pty");
+  SimProcess sim{{"--scene", "gallery", "--lockstep", "--control", sock, "--modbus-pty", pty,
+                  "--modbus-tcp", "127.0.0.1:0"}};
+  std::unique_ptr<SimClient> client;
+  ModbusPtr m;
+};
 
 TEST_P(SimProcessTest, LockstepModbusMovesTheTruePose) {
-  const std::string sock = TempPath("soi-sim-ctl"), pty = TempPath("soi-sim-pty");
-  SimProcess sim({"--scene", "gallery", "--lockstep", "--control", sock, "--modbus-pty", pty,
-                  "--modbus-tcp", "127.0.0.1:0"});
-  ASSERT_TRUE(sim.WaitReady());
-  auto client = Client(sock);
-  ASSERT_TRUE(client);
   EXPECT_TRUE(client->hello().lockstep);
   EXPECT_EQ(client->hello().scene_name, "gallery");
-  ModbusPtr m = GetParam() == "tcp" ? Connect(modbus_new_tcp("127.0.0.1", sim.tcp_port()))
-                                    : Connect(modbus_new_rtu(pty.c_str(), 115200, 'N', 8, 1));
   auto start = client->TruthNow();
   ASSERT_TRUE(start.ok());
   EnableAndDrive(m.get(), 60, -60);
@@ -108,14 +116,6 @@ TEST_P(SimProcessTest, LockstepModbusMovesTheTruePose) {
 }
 
 TEST_P(SimProcessTest, InjectedFaultsShowOnTheWireAndTheSocket) {
-  const std::string sock = TempPath("soi-sim-ctl"), pty = TempPath("soi-sim-pty");
-  SimProcess sim({"--scene", "gallery", "--lockstep", "--control", sock, "--modbus-pty", pty,
-                  "--modbus-tcp", "127.0.0.1:0"});
-  ASSERT_TRUE(sim.WaitReady());
-  auto client = Client(sock);
-  ASSERT_TRUE(client);
-  ModbusPtr m = GetParam() == "tcp" ? Connect(modbus_new_tcp("127.0.0.1", sim.tcp_port()))
-                                    : Connect(modbus_new_rtu(pty.c_str(), 115200, 'N', 8, 1));
   uint16_t v[1];
   ASSERT_TRUE(client->StepBy(200 * kMs).ok());
   ASSERT_EQ(modbus_read_registers(m.get(), kBusVoltage, 1, v), 1);
