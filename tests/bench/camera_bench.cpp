@@ -5,12 +5,14 @@
 
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <map>
 #include <memory>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
+#include "../unit/camera_specs.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/camera/paraboloid_nontelecentric.hpp"
 #include "soi/common/camera/reprojection.hpp"
@@ -20,57 +22,13 @@ namespace {
 using soi::camera::CameraModel;
 using soi::camera::CameraSpec;
 
+// The test cameras (tests/unit/camera_specs.hpp), by model name.
 CameraSpec Spec(const std::string& model) {
-  if (model == "paraboloid") {
-    return {model, 1, 1024, 1024, {{"focal_radius", 512}, {"cx", 511.5}, {"cy", 511.5}}};
+  for (const CameraSpec& spec : soi::camera::testing::AllSpecs()) {
+    if (spec.model == model) return spec;
   }
-  if (model == "paraboloid_nontelecentric") {
-    return {model,
-            1,
-            1024,
-            1024,
-            {{"focal_radius", 500},
-             {"cx", 510.25},
-             {"cy", 514.5},
-             {"aspect", 1.01},
-             {"k1", 0.02},
-             {"k2", -0.005},
-             {"mirror_h", 0.0167},
-             {"pinhole_distance", 0.25},
-             {"tilt_x", 0.01},
-             {"tilt_y", -0.02},
-             {"offset_x", 0.001},
-             {"offset_y", -0.0005},
-             {"offset_z", 0.002}}};
-  }
-  if (model == "mei") {
-    return {model,
-            1,
-            1024,
-            1024,
-            {{"fx", 520},
-             {"fy", 515},
-             {"cx", 512},
-             {"cy", 510},
-             {"xi", 0.95},
-             {"k1", -0.05},
-             {"k2", 0.01},
-             {"p1", 1e-4},
-             {"p2", -2e-4}}};
-  }
-  return {"pinhole_radtan",
-          1,
-          1024,
-          1024,
-          {{"fx", 600},
-           {"fy", 600},
-           {"cx", 512},
-           {"cy", 512},
-           {"k1", -0.2},
-           {"k2", 0.05},
-           {"p1", 1e-3},
-           {"p2", -5e-4},
-           {"k3", 0.001}}};
+  std::fprintf(stderr, "camera_bench: no test camera for model '%s'\n", model.c_str());
+  std::abort();
 }
 
 const char* const kModels[] = {"paraboloid", "paraboloid_nontelecentric", "mei", "pinhole_radtan"};
