@@ -9,3 +9,11 @@ soi_library(cart_hal
   INCLUDE ${SOI_CART_INCLUDE}
   PUBLIC_LIBS soi::core)
 add_library(soi::hal ALIAS soi_cart_hal)
+
+# Components, each in its own folder with its own CMakeLists.txt (dependency order): the device
+# backends, then tracking, motion, safety, the capture pipeline, and the daemon that joins them.
+foreach(component drive gpio camera gamepad tracking motion safety capture daemon)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
+    add_subdirectory(${component})
+  endif()
+endforeach()

@@ -89,3 +89,7 @@ soi_library(hw_sim_camera
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::sim_client soi::hal)
 add_library(soi::sim_camera ALIAS soi_hw_sim_camera)
+
+# devices over the socket: the cart's `sim` GpioLines and Gamepad backends (the soi-cartd side of
+# the simulated GPIO bank and gamepad), over the control socket.
+include(${CMAKE_CURRENT_SOURCE_DIR}/control/cart_devices.cmake OPTIONAL)
