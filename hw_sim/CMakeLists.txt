@@ -93,3 +93,7 @@ add_library(soi::sim_camera ALIAS soi_hw_sim_camera)
 # devices over the socket: the cart's `sim` GpioLines and Gamepad backends (the soi-cartd side of
 # the simulated GPIO bank and gamepad), over the control socket.
 include(${CMAKE_CURRENT_SOURCE_DIR}/control/cart_devices.cmake OPTIONAL)
+
+# v4l2_shim: an LD_PRELOAD library that answers a UVC camera's V4L2 ioctls and mmap streaming
+# with simulator frames, so the cart's real V4L2 backend runs against soi-sim.
+include(${CMAKE_CURRENT_SOURCE_DIR}/v4l2_shim/v4l2_shim.cmake OPTIONAL)
