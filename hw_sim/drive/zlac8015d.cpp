@@ -125,8 +125,9 @@ uint16_t Zlac8015d::ReadRegister(uint16_t a) const {
   auto s16 = [](double x) {
     return static_cast<uint16_t>(static_cast<int16_t>(std::clamp(std::lround(x), -32768L, 32767L)));
   };
+  // The drive's counter is a wrapping int32; via int64 the conversion is modular, not UB.
   auto enc = [&](int i) {
-    return static_cast<uint32_t>(static_cast<int32_t>(std::floor(ch_[i].encoder)));
+    return static_cast<uint32_t>(static_cast<int64_t>(std::floor(ch_[i].encoder)));
   };
   switch (a) {
     case kCommOfflineMs: return comm_offline_ms_;
