@@ -8,3 +8,7 @@ soi_gtest(camera_stability_tests LABEL stability
 soi_benchmark(camera_bench
   SOURCES bench/camera_bench.cpp
   LIBS soi::camera)
+# CameraSpec YAML files (common/src/camera/camera_spec_yaml.cpp).
+soi_gtest(camera_spec_yaml_tests LABEL unit
+  SOURCES unit/camera_spec_yaml_test.cpp
+  LIBS soi::camera)
