@@ -59,7 +59,7 @@ add_library(soi::sim_control ALIAS soi_hw_sim_control)
 
 # client: the control socket's client library (the cart's sim backends and the tests).
 soi_library(hw_sim_client
-  SOURCES control/packet_socket.cpp control/sim_client.cpp
+  SOURCES control/sim_client.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::proto soi::core soi::camera soi::geometry soi::image)
 add_library(soi::sim_client ALIAS soi_hw_sim_client)

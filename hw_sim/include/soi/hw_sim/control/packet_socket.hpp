@@ -1,64 +1,22 @@
-// Unix-domain SOCK_SEQPACKET plumbing shared by the control server and its client: an owning fd,
-// one packet out (optionally with a file descriptor attached by SCM_RIGHTS), one packet in.
-// Not synchronised: each socket is used by one thread at a time.
+// The simulator's use of common's SOCK_SEQPACKET plumbing (soi/common/core/packet_socket.hpp),
+// and the packet size limits of its control socket.
 #pragma once
 
 #include <cstddef>
-#include <cstdint>
-#include <string>
-#include <string_view>
-#include <utility>
-#include <vector>
 
-#include "soi/common/core/status.hpp"
+#include "soi/common/core/packet_socket.hpp"
 
 namespace soi::sim {
 
-// Closes its descriptor on destruction.
-class UniqueFd {
- public:
-  UniqueFd() = default;
-  explicit UniqueFd(int fd) : fd_(fd) {}
-  ~UniqueFd() { reset(); }
-  UniqueFd(UniqueFd&& o) noexcept : fd_(std::exchange(o.fd_, -1)) {}
-  UniqueFd& operator=(UniqueFd&& o) noexcept {
-    if (this != &o) {
-      reset();
-      fd_ = std::exchange(o.fd_, -1);
-    }
-    return *this;
-  }
-  UniqueFd(const UniqueFd&) = delete;
-  UniqueFd& operator=(const UniqueFd&) = delete;
-
-  int get() const { return fd_; }
-  bool valid() const { return fd_ >= 0; }
-  int release() { return std::exchange(fd_, -1); }
-  void reset(int fd = -1);
-
- private:
-  int fd_ = -1;
-};
+using soi::MakeSharedBuffer;
+using soi::Packet;
+using soi::ReceivePacket;
+using soi::SendPacket;
+using soi::UniqueFd;
 
 // Largest request packet the simulator reads; longer ones are answered ERROR_CODE_TOO_LARGE.
 inline constexpr std::size_t kMaxRequestBytes = 64 * 1024;
 // Largest reply or event packet (images travel in shared memory, not in packets).
 inline constexpr std::size_t kMaxReplyBytes = 1024 * 1024;
-
-// Sends one packet, with `fd` attached when >= 0. MSG_NOSIGNAL: a vanished peer is an error,
-// not a SIGPIPE.
-Status SendPacket(int sock, std::string_view bytes, int fd = -1);
-
-struct Packet {
-  std::vector<std::uint8_t> bytes;
-  std::size_t full_size = 0;  // the packet's real length (> bytes.size() when truncated)
-  UniqueFd fd;                // an attached descriptor, if any
-  bool closed = false;        // the peer closed the connection
-};
-// Receives one packet of up to `max_bytes` (longer ones are truncated and reported).
-Result<Packet> ReceivePacket(int sock, std::size_t max_bytes);
-
-// A memfd holding `bytes` (sealed against growth and shrinking), for sending to a client.
-Result<UniqueFd> MakeSharedBuffer(const std::string& name, const void* data, std::size_t bytes);
 
 }  // namespace soi::sim

@@ -1,4 +1,4 @@
-#include "soi/hw_sim/control/packet_socket.hpp"
+#include "soi/common/core/packet_socket.hpp"
 
 #include <fcntl.h>
 #include <sys/mman.h>
@@ -8,7 +8,7 @@
 #include <cerrno>
 #include <cstring>
 
-namespace soi::sim {
+namespace soi {
 
 void UniqueFd::reset(int fd) {
   if (fd_ >= 0) ::close(fd_);
@@ -93,4 +93,4 @@ Result<UniqueFd> MakeSharedBuffer(const std::string& name, const void* data, std
   return fd;
 }
 
-}  // namespace soi::sim
+}  // namespace soi
