@@ -12,7 +12,14 @@ add_library(soi::hal ALIAS soi_cart_hal)
 
 # Components, each in its own folder with its own CMakeLists.txt (dependency order): the device
 # backends, then tracking, motion, safety, the capture pipeline, and the daemon that joins them.
-foreach(component drive gpio camera gamepad tracking motion safety capture daemon)
+# SOI_CART_COMPONENTS narrows the build to some of them while working on them (empty = all).
+set(SOI_CART_COMPONENTS "" CACHE STRING "cart components to build (empty = all)")
+set(soi_cart_all drive gpio camera gamepad tracking motion safety capture api daemon)
+set(soi_cart_components ${SOI_CART_COMPONENTS})
+if(NOT soi_cart_components)
+  set(soi_cart_components ${soi_cart_all})
+endif()
+foreach(component IN LISTS soi_cart_components)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${component}/CMakeLists.txt)
     add_subdirectory(${component})
   endif()

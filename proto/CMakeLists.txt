@@ -3,7 +3,8 @@
 # soi/<package path>/<name>.pb.h.
 set(SOI_PROTO_FILES
   soi/v1/geometry.proto
-  soi/v1/sim.proto)
+  soi/v1/sim.proto
+  soi/v1/cart.proto)
 
 add_library(soi_proto ${SOI_PROTO_FILES})
 add_library(soi::proto ALIAS soi_proto)

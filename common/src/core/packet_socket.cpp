@@ -3,6 +3,8 @@
 #include <fcntl.h>
 #include <sys/mman.h>
 #include <sys/socket.h>
+#include <sys/stat.h>
+#include <sys/un.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -90,6 +92,54 @@ Result<UniqueFd> MakeSharedBuffer(const std::string& name, const void* data, std
     done += static_cast<std::size_t>(n);
   }
   ::fcntl(fd.get(), F_ADD_SEALS, F_SEAL_GROW | F_SEAL_SHRINK | F_SEAL_SEAL);
+  return fd;
+}
+
+namespace {
+
+Result<sockaddr_un> SocketAddress(const std::string& path, std::string_view what) {
+  sockaddr_un addr{};
+  if (path.empty() || path.size() >= sizeof(addr.sun_path))
+    return InvalidArgument(std::string(what) + " path '" + path + "': expected 1.." +
+                           std::to_string(sizeof(addr.sun_path) - 1) + " characters");
+  addr.sun_family = AF_UNIX;
+  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
+  return addr;
+}
+
+}  // namespace
+
+Result<UniqueFd> ListenSeqPacket(const std::string& path, std::string_view what, int backlog) {
+  SOI_ASSIGN_OR_RETURN(const sockaddr_un addr, SocketAddress(path, what));
+  const auto* sa = reinterpret_cast<const sockaddr*>(&addr);
+  const std::string name = std::string(what) + " '" + path + "'";
+  struct stat st {};
+  if (::lstat(path.c_str(), &st) == 0) {
+    if (!S_ISSOCK(st.st_mode))
+      return FailedPrecondition(name + " exists and is not a socket; not replacing it");
+    // A live server answers connect(); a stale file left by a crashed one does not.
+    UniqueFd probe(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
+    if (probe.valid() && ::connect(probe.get(), sa, sizeof(addr)) == 0)
+      return FailedPrecondition(name + " is in use by another process");
+    ::unlink(path.c_str());
+  }
+  UniqueFd fd(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
+  if (!fd.valid()) return ErrnoStatus(std::string(what), errno);
+  if (::bind(fd.get(), sa, sizeof(addr)) != 0) return ErrnoStatus("binding " + name, errno);
+  if (::listen(fd.get(), backlog) != 0) {
+    const int err = errno;
+    ::unlink(path.c_str());
+    return ErrnoStatus("listening on " + name, err);
+  }
+  return fd;
+}
+
+Result<UniqueFd> ConnectSeqPacket(const std::string& path, std::string_view what) {
+  SOI_ASSIGN_OR_RETURN(const sockaddr_un addr, SocketAddress(path, what));
+  UniqueFd fd(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
+  if (!fd.valid()) return ErrnoStatus(std::string(what), errno);
+  if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0)
+    return ErrnoStatus("connecting to " + std::string(what) + " '" + path + "'", errno);
   return fd;
 }
 

@@ -54,6 +54,13 @@ struct Packet {
 // Receives one packet of up to `max_bytes` (longer ones are truncated and reported).
 Result<Packet> ReceivePacket(int sock, std::size_t max_bytes);
 
+// A listening SOCK_SEQPACKET socket bound at `path`. A stale socket file (nobody answers on it) is
+// replaced; a live one, or a path that is not a socket, is refused. `what` names the socket in
+// errors ("control socket", "cart API socket").
+Result<UniqueFd> ListenSeqPacket(const std::string& path, std::string_view what, int backlog = 16);
+// A connection to the SOCK_SEQPACKET socket at `path`.
+Result<UniqueFd> ConnectSeqPacket(const std::string& path, std::string_view what);
+
 // A memfd holding `bytes` (sealed against growth and shrinking), for sending to a client.
 Result<UniqueFd> MakeSharedBuffer(const std::string& name, const void* data, std::size_t bytes);
 
