@@ -94,8 +94,8 @@ Status Zlac8015dDrive::Transact(Status s) {
 void Zlac8015dDrive::Latch(const Status& s) {
   if (latched_.ok()) {
     latched_ = s;
-    GetLogger("cart.drive")
-        ->error("{}: fault latched, stopping both wheels: {}", name(), s.ToString());
+    // Every latched message names the device already.
+    GetLogger("cart.drive")->error("fault latched, stopping both wheels: {}", s.ToString());
   }
   enabled_ = false;
   zero_pending_ = true;
