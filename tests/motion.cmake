@@ -1,0 +1,1 @@
+# cart motion: zigzag coverage planner, path follower, run progress, coverage map.
