@@ -1,0 +1,83 @@
+// The live pose: an extended Kalman filter over the cart's planar pose (x, y, theta). Wheel
+// odometry predicts (exact arc per step, noise proportional to each wheel's travel); bearings to
+// mapped fiducials update (iterated, in information form, so any number of bearings costs a 3x3
+// solve), each gated first by its Mahalanobis distance at the prediction. With fewer than
+// `min_fiducials` accepted bearings the frame is flagged kFlagFewFiducials, with none
+// kFlagOdometryOnly; the covariance then grows with the odometry noise alone.
+// Exposes T_world_camera with the 6x6 covariance the dataset's FrameRecord stores.
+// Not thread-safe: one owner (the tracking thread) calls every method.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <span>
+
+#include "soi/cart/tracking/fiducial_map.hpp"
+#include "soi/cart/tracking/fiducial_tracker.hpp"
+#include "soi/common/dataset/record.hpp"
+#include "soi/common/geometry/transform.hpp"
+
+namespace soi::cart::tracking {
+
+struct OdometryModel {
+  double wheel_diameter_m = 0.165;
+  double track_width_m = 0.40;
+  // 1-sigma of each wheel's ground travel per step: fraction of the travel, plus a floor.
+  double sigma_fraction = 0.02;
+  double sigma_floor_m = 2e-5;
+};
+
+struct PoseFilterOptions {
+  OdometryModel odometry;
+  geom::SE3d T_cart_camera = geom::SE3d::Translation({0, 0, 1.6});
+  double gate_chi2 = 13.8;  // 2 dof, 99.9 %
+  int min_fiducials = 2;
+  int iterations = 3;  // iterated EKF steps per update
+  // Variances the planar model does not estimate, for the 6x6 camera covariance.
+  double height_sigma_m = 0.005;
+  double tilt_sigma_rad = 0.0035;
+  Status Validate() const;
+};
+
+struct FilterUpdateStats {
+  int accepted = 0;
+  int gated = 0;            // finite bearings rejected by the gate
+  int non_finite = 0;       // NaN / inf / zero bearings, rejected
+  int unknown = 0;          // bearings whose map index is out of range
+  std::uint32_t flags = 0;  // dataset::FrameFlags for the frame
+};
+
+class PoseFilter {
+ public:
+  PoseFilter(const FiducialMap& map, PoseFilterOptions options);
+
+  // kInvalidArgument for a non-finite pose or a covariance that is not symmetric positive
+  // definite.
+  Status Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance);
+  // Wheel rotation since the last call, radians (positive rolls forward).
+  Status PredictWheels(double left_rad, double right_rad);
+  FilterUpdateStats Update(std::span<const Bearing> bearings);
+
+  const geom::SE2d& pose() const { return pose_; }
+  const Eigen::Matrix3d& covariance() const { return cov_; }
+  // Dead-reckoned pose from the wheels alone (what FrameRecord's odom_* fields hold).
+  const geom::SE2d& odometry_pose() const { return odom_; }
+  geom::SE3d CameraPose() const;
+  // (x, y, z, rx, ry, rz), rotation-vector perturbation in the camera frame.
+  Eigen::Matrix<double, 6, 6> CameraCovariance() const;
+  // The prior the tracker wants for the next frame.
+  PosePrior Prior() const;
+  // Writes position, orientation, covariance, odom_* and ORs the flags into `record`.
+  void FillRecord(const FilterUpdateStats& stats, dataset::FrameRecord* record) const;
+
+  const PoseFilterOptions& options() const { return options_; }
+
+ private:
+  const FiducialMap* map_;
+  PoseFilterOptions options_;
+  geom::SE2d pose_;
+  Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
+  geom::SE2d odom_;
+};
+
+}  // namespace soi::cart::tracking

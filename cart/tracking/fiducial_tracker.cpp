@@ -1,0 +1,310 @@
+#include "soi/cart/tracking/fiducial_tracker.hpp"
+
+#include <apriltag/apriltag.h>
+#include <apriltag/common/zarray.h>
+#include <apriltag/tag36h11.h>
+#include <apriltag/tagStandard41h12.h>
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <string>
+
+namespace soi::cart::tracking {
+
+// libapriltag handles: one detector with every family of the map. Destroyed in reverse order.
+struct FiducialTracker::Detectors {
+  apriltag_detector_t* detector = nullptr;
+  apriltag_family_t* tag36h11 = nullptr;
+  apriltag_family_t* tag41h12 = nullptr;
+  Detectors() = default;
+  Detectors(const Detectors&) = delete;
+  Detectors& operator=(const Detectors&) = delete;
+  ~Detectors() {
+    if (detector != nullptr) apriltag_detector_destroy(detector);
+    if (tag36h11 != nullptr) tag36h11_destroy(tag36h11);
+    if (tag41h12 != nullptr) tagStandard41h12_destroy(tag41h12);
+  }
+  // The scene family of a detection, or false for a family the map does not use.
+  bool FamilyOf(const apriltag_family_t* f, scene::TagFamily* out) const {
+    if (f == tag36h11 && f != nullptr) {
+      *out = scene::TagFamily::kTag36h11;
+      return true;
+    }
+    if (f == tag41h12 && f != nullptr) {
+      *out = scene::TagFamily::kTagStandard41h12;
+      return true;
+    }
+    return false;
+  }
+};
+
+namespace {
+
+// Owns one zarray of detections.
+class DetectionList {
+ public:
+  explicit DetectionList(zarray_t* z) : z_(z) {}
+  ~DetectionList() {
+    if (z_ != nullptr) apriltag_detections_destroy(z_);
+  }
+  DetectionList(const DetectionList&) = delete;
+  DetectionList& operator=(const DetectionList&) = delete;
+  int size() const { return z_ == nullptr ? 0 : zarray_size(z_); }
+  apriltag_detection_t* at(int i) const {
+    apriltag_detection_t* d = nullptr;
+    zarray_get(z_, i, &d);
+    return d;
+  }
+
+ private:
+  zarray_t* z_;
+};
+
+double Ms(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+Status TrackerOptions::Validate() const {
+  auto bad = [](const char* field, const char* range) {
+    return InvalidArgument(std::string("tracker options: ") + field + " must be " + range);
+  };
+  if (patch_size < 16 || patch_size > 512) return bad("patch_size", "in 16..512");
+  if (!(tag_fill > 0.05 && tag_fill <= 0.9)) return bad("tag_fill", "in (0.05, 0.9]");
+  if (!(margin_sigmas >= 0 && margin_sigmas <= 10)) return bad("margin_sigmas", "in [0, 10]");
+  if (full_frame_every < 0) return bad("full_frame_every", ">= 0");
+  if (!(full_frame_decimation >= 1 && full_frame_decimation <= 8)) {
+    return bad("full_frame_decimation", "in [1, 8]");
+  }
+  if (min_tags_for_lock < 0) return bad("min_tags_for_lock", ">= 0");
+  if (!(max_prior_sigma_m > 0)) return bad("max_prior_sigma_m", "> 0");
+  if (!(bearing_sigma_px > 0)) return bad("bearing_sigma_px", "> 0");
+  if (detector_threads < 1 || detector_threads > 64) return bad("detector_threads", "in 1..64");
+  return Status::Ok();
+}
+
+Result<std::unique_ptr<FiducialTracker>> FiducialTracker::Create(const FiducialMap& map,
+                                                                 std::vector<scene::Segment> walls,
+                                                                 const camera::CameraModel& camera,
+                                                                 TrackerOptions options) {
+  SOI_RETURN_IF_ERROR(options.Validate());
+  if (camera.width() < 2 || camera.height() < 2) {
+    return InvalidArgument("tracker: camera image must be at least 2 x 2 pixels");
+  }
+  auto d = std::make_unique<Detectors>();
+  d->detector = apriltag_detector_create();
+  if (d->detector == nullptr) return Internal("libapriltag: apriltag_detector_create failed");
+  for (scene::TagFamily fam : map.families()) {
+    apriltag_family_t* f = nullptr;
+    if (fam == scene::TagFamily::kTag36h11) {
+      f = d->tag36h11 = tag36h11_create();
+    } else {
+      f = d->tag41h12 = tagStandard41h12_create();
+    }
+    if (f == nullptr)
+      return Internal("libapriltag: cannot create family " +
+                      std::string(scene::TagFamilyName(fam)));
+    apriltag_detector_add_family(d->detector, f);
+  }
+  d->detector->nthreads = options.detector_threads;
+  d->detector->quad_sigma = 0.0f;
+  d->detector->refine_edges = true;
+  return std::unique_ptr<FiducialTracker>(
+      new FiducialTracker(map, std::move(walls), camera, options, std::move(d)));
+}
+
+FiducialTracker::FiducialTracker(const FiducialMap& map, std::vector<scene::Segment> walls,
+                                 const camera::CameraModel& camera, TrackerOptions options,
+                                 std::unique_ptr<Detectors> detectors)
+    : predictor_(map, std::move(walls), camera, options.visibility),
+      rectifier_(predictor_.camera()),
+      options_(options),
+      detectors_(std::move(detectors)) {
+  patch_.resize(static_cast<std::size_t>(options_.patch_size * options_.patch_size));
+  flipped_.resize(static_cast<std::size_t>(camera.width()) *
+                  static_cast<std::size_t>(camera.height()));
+}
+
+FiducialTracker::~FiducialTracker() = default;
+
+Status FiducialTracker::CheckFrame(const image::ConstImageView& frame) const {
+  const camera::CameraModel& cam = predictor_.camera();
+  if (frame.data == nullptr || frame.width != cam.width() || frame.height != cam.height()) {
+    return InvalidArgument("tracker: frame is " + std::to_string(frame.width) + " x " +
+                           std::to_string(frame.height) + ", the camera model expects " +
+                           std::to_string(cam.width()) + " x " + std::to_string(cam.height()));
+  }
+  if (frame.format != image::PixelFormat::kGray8 && frame.format != image::PixelFormat::kRgb8) {
+    return InvalidArgument(std::string("tracker: frame format ") +
+                           image::PixelFormatName(frame.format) + ", expected gray8 or rgb8");
+  }
+  return Status::Ok();
+}
+
+void FiducialTracker::AddBearing(int map_index, const geom::Vec3d& ray, TrackResult* out) const {
+  // Angular size of one source pixel at the tag, so the noise follows the mirror's resolution.
+  const camera::CameraModel& cam = predictor_.camera();
+  geom::Vec2d px, px1;
+  camera::Ray r1;
+  double pixel_angle = 1e-3;
+  if (cam.Project(ray, &px) && cam.Unproject(px + geom::Vec2d(1, 0), &r1)) {
+    pixel_angle = std::max(1e-6, std::acos(std::clamp(r1.direction.dot(ray), -1.0, 1.0)));
+  }
+  out->bearings.push_back({map_index, ray, options_.bearing_sigma_px * pixel_angle});
+}
+
+Status FiducialTracker::Track(const image::ConstImageView& frame, const PosePrior& prior,
+                              TrackResult* out) {
+  const bool periodic = options_.full_frame_every > 0 &&
+                        frame_count_ % static_cast<std::uint64_t>(options_.full_frame_every) == 0;
+  const bool vague = !(prior.position_sigma_m <= options_.max_prior_sigma_m);
+  ++frame_count_;
+  if (reacquire_ || periodic || vague) {
+    reacquire_ = false;
+    return DetectFullFrame(frame, options_.full_frame_decimation, out);
+  }
+  SOI_RETURN_IF_ERROR(TrackPredicted(frame, prior, out));
+  if (out->stats.found < options_.min_tags_for_lock &&
+      out->stats.predicted >= options_.min_tags_for_lock) {
+    reacquire_ = true;
+  }
+  return Status::Ok();
+}
+
+Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const PosePrior& prior,
+                                       TrackResult* out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SOI_RETURN_IF_ERROR(CheckFrame(frame));
+  out->detections.clear();
+  out->bearings.clear();
+  out->stats = {};
+  if (!prior.T_world_camera.translation().allFinite() ||
+      !prior.T_world_camera.rotation().coeffs().allFinite()) {
+    return InvalidArgument("tracker: pose prior is not finite");
+  }
+  predictor_.Predict(prior.T_world_camera, &out->predicted);
+  out->stats.predicted = static_cast<int>(out->predicted.size());
+  const geom::SE3d T_camera_world = prior.T_world_camera.inverse();
+  const int n = options_.patch_size;
+  const double pos_sigma = std::isfinite(prior.position_sigma_m) ? prior.position_sigma_m : 1.0;
+  const double head_sigma = std::isfinite(prior.heading_sigma_rad) ? prior.heading_sigma_rad : 1.0;
+  apriltag_detector_t* td = detectors_->detector;
+  td->quad_decimate = 1.0f;
+  for (const PredictedTag& p : out->predicted) {
+    const MappedFiducial& f = predictor_.map()[static_cast<std::size_t>(p.map_index)];
+    const double tag_angle = f.size / p.range_m;
+    const double margin =
+        options_.margin_sigmas * (pos_sigma / p.range_m + head_sigma) * 2.0 + tag_angle;
+    // At least tag_fill of the patch when the prior is good; never under 16 px of tag.
+    double fov = std::max(tag_angle / options_.tag_fill, margin);
+    fov = std::min({fov, tag_angle * n / 16.0, 2.5});
+    PatchGeometry patch;
+    geom::Vec3d up = T_camera_world.rotate(f.pose.rotate(geom::Vec3d::UnitY()));
+    if (!PatchRectifier::Aim(p.direction, up, fov, n, &patch) &&
+        !PatchRectifier::Aim(p.direction, T_camera_world.rotate(geom::Vec3d::UnitZ()), fov, n,
+                             &patch)) {
+      continue;
+    }
+    SOI_RETURN_IF_ERROR(rectifier_.Rectify(frame, patch, patch_.data()));
+    image_u8_t im{n, n, n, patch_.data()};
+    DetectionList dets(apriltag_detector_detect(td, &im));
+    const apriltag_detection_t* best = nullptr;
+    double best_d2 = 1e300;
+    for (int i = 0; i < dets.size(); ++i) {
+      const apriltag_detection_t* d = dets.at(i);
+      scene::TagFamily fam;
+      if (!detectors_->FamilyOf(d->family, &fam) || fam != f.family || d->id != f.id) continue;
+      if (d->decision_margin < options_.min_decision_margin) continue;
+      const double dx = d->c[0] - patch.centre(), dy = d->c[1] - patch.centre();
+      if (dx * dx + dy * dy < best_d2) {
+        best_d2 = dx * dx + dy * dy;
+        best = d;
+      }
+    }
+    if (best == nullptr) continue;
+    dataset::FiducialDetection det;
+    det.family_id = f.family_index;
+    det.tag_id = static_cast<std::uint32_t>(f.id);
+    det.decision_margin = best->decision_margin;
+    bool mapped = true;
+    for (int k = 0; k < 4 && mapped; ++k) {
+      geom::Vec2d px;
+      mapped = rectifier_.PatchToImage(patch, {best->p[k][0], best->p[k][1]}, &px);
+      det.corners[static_cast<std::size_t>(2 * k)] = static_cast<float>(px.x());
+      det.corners[static_cast<std::size_t>(2 * k + 1)] = static_cast<float>(px.y());
+    }
+    geom::Vec2d centre;
+    if (!mapped || !rectifier_.PatchToImage(patch, {best->c[0], best->c[1]}, &centre)) continue;
+    det.centre = {static_cast<float>(centre.x()), static_cast<float>(centre.y())};
+    out->detections.push_back(det);
+    AddBearing(p.map_index, PatchRectifier::PatchRay(patch, {best->c[0], best->c[1]}), out);
+  }
+  out->stats.found = static_cast<int>(out->detections.size());
+  out->stats.ms = Ms(t0);
+  return Status::Ok();
+}
+
+Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, double decimation,
+                                        TrackResult* out) {
+  const auto t0 = std::chrono::steady_clock::now();
+  SOI_RETURN_IF_ERROR(CheckFrame(frame));
+  if (!(decimation >= 1 && decimation <= 8)) {
+    return InvalidArgument("tracker: full-frame decimation must be in [1, 8]");
+  }
+  out->detections.clear();
+  out->bearings.clear();
+  out->predicted.clear();
+  out->stats = {};
+  out->stats.full_frame = true;
+  const int w = frame.width, h = frame.height;
+  // The catadioptric image is mirror-reversed: flip left-right so tags read.
+  for (int y = 0; y < h; ++y) {
+    const std::uint8_t* src = frame.row(y);
+    std::uint8_t* dst = flipped_.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
+    if (frame.format == image::PixelFormat::kGray8) {
+      for (int x = 0; x < w; ++x) dst[w - 1 - x] = src[x];
+    } else {
+      for (int x = 0; x < w; ++x) {
+        const std::uint8_t* p = src + 3 * x;
+        dst[w - 1 - x] = static_cast<std::uint8_t>((p[0] + p[1] + p[2] + 1) / 3);
+      }
+    }
+  }
+  apriltag_detector_t* td = detectors_->detector;
+  td->quad_decimate = static_cast<float>(decimation);
+  image_u8_t im{w, h, w, flipped_.data()};
+  DetectionList dets(apriltag_detector_detect(td, &im));
+  const camera::CameraModel& cam = predictor_.camera();
+  for (int i = 0; i < dets.size(); ++i) {
+    const apriltag_detection_t* d = dets.at(i);
+    scene::TagFamily fam;
+    if (!detectors_->FamilyOf(d->family, &fam)) continue;
+    const int index = predictor_.map().Find(fam, d->id);
+    if (index < 0) {
+      ++out->stats.unknown;
+      continue;
+    }
+    if (d->decision_margin < options_.min_decision_margin) continue;
+    const geom::Vec2d centre(w - 1 - d->c[0], d->c[1]);
+    camera::Ray ray;
+    if (!cam.Unproject(centre, &ray)) continue;
+    dataset::FiducialDetection det;
+    det.family_id = predictor_.map()[static_cast<std::size_t>(index)].family_index;
+    det.tag_id = static_cast<std::uint32_t>(d->id);
+    det.decision_margin = d->decision_margin;
+    for (std::size_t k = 0; k < 4; ++k) {
+      det.corners[2 * k] = static_cast<float>(w - 1 - d->p[k][0]);
+      det.corners[2 * k + 1] = static_cast<float>(d->p[k][1]);
+    }
+    det.centre = {static_cast<float>(centre.x()), static_cast<float>(centre.y())};
+    out->detections.push_back(det);
+    AddBearing(index, ray.direction.normalized(), out);
+  }
+  out->stats.found = static_cast<int>(out->detections.size());
+  out->stats.ms = Ms(t0);
+  return Status::Ok();
+}
+
+}  // namespace soi::cart::tracking

@@ -1,0 +1,225 @@
+#include "soi/cart/tracking/pose_filter.hpp"
+
+#include <ceres/jet.h>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <string>
+
+#include "soi/cart/tracking/pose_from_bearings.hpp"
+
+namespace soi::cart::tracking {
+namespace {
+
+using Jet3 = ceres::Jet<double, 3>;
+
+// Residual (normalised) and its 2x3 Jacobian at xyt (relative to origin) by forward-mode Jets.
+void Linearise(const Eigen::Vector3d& xyt, const geom::Vec3d& fiducial, const geom::SE3d& T_cc,
+               const Bearing& b, const geom::Vec2d& origin, Eigen::Vector2d* r,
+               Eigen::Matrix<double, 2, 3>* H) {
+  Jet3 x[3];
+  for (int k = 0; k < 3; ++k) x[k] = Jet3(xyt[k], k);
+  const Eigen::Matrix<Jet3, 2, 1> rj =
+      BearingResidual(x, fiducial, T_cc, b.direction, b.sigma_rad, origin);
+  for (int i = 0; i < 2; ++i) {
+    (*r)[i] = rj[i].a;
+    H->row(i) = rj[i].v.transpose();
+  }
+}
+
+bool UsableBearing(const Bearing& b) {
+  return b.direction.allFinite() && b.direction.norm() > 1e-12 && std::isfinite(b.sigma_rad) &&
+         b.sigma_rad > 0;
+}
+
+}  // namespace
+
+Status PoseFilterOptions::Validate() const {
+  auto bad = [](const char* field, const char* range) {
+    return InvalidArgument(std::string("pose filter options: ") + field + " must be " + range);
+  };
+  if (!(odometry.wheel_diameter_m > 0)) return bad("odometry.wheel_diameter_m", "> 0");
+  if (!(odometry.track_width_m > 0)) return bad("odometry.track_width_m", "> 0");
+  if (!(odometry.sigma_fraction >= 0)) return bad("odometry.sigma_fraction", ">= 0");
+  if (!(odometry.sigma_floor_m > 0)) return bad("odometry.sigma_floor_m", "> 0");
+  if (!(gate_chi2 > 0)) return bad("gate_chi2", "> 0");
+  if (min_fiducials < 1) return bad("min_fiducials", ">= 1");
+  if (iterations < 1 || iterations > 20) return bad("iterations", "in 1..20");
+  if (!T_cart_camera.translation().allFinite()) return bad("T_cart_camera", "finite");
+  return Status::Ok();
+}
+
+PoseFilter::PoseFilter(const FiducialMap& map, PoseFilterOptions options)
+    : map_(&map), options_(options) {}
+
+Status PoseFilter::Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance) {
+  SOI_RETURN_IF_ERROR(options_.Validate());
+  if (!std::isfinite(pose.x) || !std::isfinite(pose.y) || !std::isfinite(pose.theta)) {
+    return InvalidArgument("pose filter: reset pose is not finite");
+  }
+  if (!covariance.allFinite() ||
+      (covariance - covariance.transpose()).norm() > 1e-9 * (1 + covariance.norm())) {
+    return InvalidArgument("pose filter: reset covariance is not finite and symmetric");
+  }
+  if (Eigen::LLT<Eigen::Matrix3d>(covariance).info() != Eigen::Success) {
+    return InvalidArgument("pose filter: reset covariance is not positive definite");
+  }
+  pose_ = {pose.x, pose.y, geom::SE2d::WrapAngle(pose.theta)};
+  odom_ = pose_;
+  cov_ = covariance;
+  return Status::Ok();
+}
+
+Status PoseFilter::PredictWheels(double left_rad, double right_rad) {
+  if (!std::isfinite(left_rad) || !std::isfinite(right_rad)) {
+    return InvalidArgument("pose filter: wheel rotation is not finite");
+  }
+  const OdometryModel& m = options_.odometry;
+  const double sl = 0.5 * m.wheel_diameter_m * left_rad;
+  const double sr = 0.5 * m.wheel_diameter_m * right_rad;
+  const double W = m.track_width_m;
+  const double ds = 0.5 * (sl + sr), dth = (sr - sl) / W;
+  // Exact arc: chord of length ds * sinc(dth / 2) at the mid heading.
+  const double half = 0.5 * dth;
+  const double chord = std::abs(half) < 1e-9 ? ds : ds * std::sin(half) / half;
+  auto advance = [&](geom::SE2d& p) {
+    const double phi = p.theta + half;
+    p.x += chord * std::cos(phi);
+    p.y += chord * std::sin(phi);
+    p.theta = geom::SE2d::WrapAngle(p.theta + dth);
+  };
+  const double phi = pose_.theta + half;
+  const double c = std::cos(phi), s = std::sin(phi);
+  Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+  F(0, 2) = -chord * s;
+  F(1, 2) = chord * c;
+  Eigen::Matrix<double, 3, 2> G;
+  G << 0.5 * c + ds * s / (2 * W), 0.5 * c - ds * s / (2 * W),  //
+      0.5 * s - ds * c / (2 * W), 0.5 * s + ds * c / (2 * W),   //
+      -1.0 / W, 1.0 / W;
+  const double ql = m.sigma_fraction * std::abs(sl) + m.sigma_floor_m;
+  const double qr = m.sigma_fraction * std::abs(sr) + m.sigma_floor_m;
+  const Eigen::Vector2d q(ql * ql, qr * qr);
+  cov_ = F * cov_ * F.transpose() + G * q.asDiagonal() * G.transpose();
+  cov_ = 0.5 * (cov_ + cov_.transpose());
+  advance(pose_);
+  advance(odom_);
+  return Status::Ok();
+}
+
+FilterUpdateStats PoseFilter::Update(std::span<const Bearing> bearings) {
+  FilterUpdateStats st;
+  const geom::Vec2d origin(pose_.x, pose_.y);
+  const Eigen::Vector3d x0(0, 0, pose_.theta);
+  const geom::SE3d& T_cc = options_.T_cart_camera;
+  // Gate every bearing at the prediction; keep the accepted ones (by index, no allocation for
+  // typical frames: a fixed-capacity list).
+  constexpr int kMaxBearings = 256;
+  int accepted[kMaxBearings];
+  int n = 0;
+  for (std::size_t i = 0; i < bearings.size(); ++i) {
+    const Bearing& b = bearings[i];
+    if (b.map_index < 0 || static_cast<std::size_t>(b.map_index) >= map_->size()) {
+      ++st.unknown;
+      continue;
+    }
+    if (!UsableBearing(b)) {
+      ++st.non_finite;
+      continue;
+    }
+    Eigen::Vector2d r;
+    Eigen::Matrix<double, 2, 3> H;
+    Linearise(x0, (*map_)[static_cast<std::size_t>(b.map_index)].centre(), T_cc, b, origin, &r, &H);
+    const Eigen::Matrix2d S = H * cov_ * H.transpose() + Eigen::Matrix2d::Identity();
+    const double d2 = r.dot(S.ldlt().solve(r));
+    if (!(d2 <= options_.gate_chi2) || n >= kMaxBearings) {
+      ++st.gated;
+      continue;
+    }
+    accepted[n++] = static_cast<int>(i);
+  }
+  st.accepted = n;
+  if (n > 0) {
+    const Eigen::Matrix3d A0 = cov_.inverse();
+    Eigen::Vector3d x = x0;
+    Eigen::Matrix3d A = A0;
+    for (int it = 0; it < options_.iterations; ++it) {
+      A = A0;
+      Eigen::Vector3d dx = x - x0;
+      dx[2] = geom::SE2d::WrapAngle(dx[2]);
+      Eigen::Vector3d g = A0 * dx;
+      for (int k = 0; k < n; ++k) {
+        const Bearing& b = bearings[static_cast<std::size_t>(accepted[k])];
+        Eigen::Vector2d r;
+        Eigen::Matrix<double, 2, 3> H;
+        Linearise(x, (*map_)[static_cast<std::size_t>(b.map_index)].centre(), T_cc, b, origin, &r,
+                  &H);
+        A += H.transpose() * H;
+        g += H.transpose() * r;
+      }
+      const Eigen::Vector3d step = -A.ldlt().solve(g);
+      if (!step.allFinite()) break;
+      x += step;
+      if (step.head<2>().norm() < 1e-7 && std::abs(step[2]) < 1e-8) break;
+    }
+    Eigen::Matrix3d P = A.inverse();
+    if (x.allFinite() && P.allFinite()) {
+      pose_ = {origin.x() + x[0], origin.y() + x[1], geom::SE2d::WrapAngle(x[2])};
+      cov_ = 0.5 * (P + P.transpose());
+    }
+  }
+  if (st.accepted < options_.min_fiducials) st.flags |= dataset::kFlagFewFiducials;
+  if (st.accepted == 0) st.flags |= dataset::kFlagOdometryOnly;
+  return st;
+}
+
+geom::SE3d PoseFilter::CameraPose() const {
+  return geom::LiftToSE3(pose_, 0.0) * options_.T_cart_camera;
+}
+
+Eigen::Matrix<double, 6, 6> PoseFilter::CameraCovariance() const {
+  const geom::Vec3d o = options_.T_cart_camera.translation();
+  const geom::Mat3d R_cc = options_.T_cart_camera.rotationMatrix();
+  const double c = std::cos(pose_.theta), s = std::sin(pose_.theta);
+  Eigen::Matrix<double, 6, 3> J = Eigen::Matrix<double, 6, 3>::Zero();
+  J(0, 0) = 1;
+  J(1, 1) = 1;
+  J(0, 2) = -s * o.x() - c * o.y();
+  J(1, 2) = c * o.x() - s * o.y();
+  J.block<3, 1>(3, 2) = R_cc.transpose() * geom::Vec3d::UnitZ();
+  Eigen::Matrix<double, 6, 6> C = J * cov_ * J.transpose();
+  // What the planar model takes as known: camera height and tilt (floor unevenness).
+  C(2, 2) += options_.height_sigma_m * options_.height_sigma_m;
+  const geom::Mat3d R_wc = CameraPose().rotationMatrix();
+  const geom::Mat3d tilt_world =
+      options_.tilt_sigma_rad * options_.tilt_sigma_rad *
+      (geom::Mat3d::Identity() - geom::Vec3d::UnitZ() * geom::Vec3d::UnitZ().transpose());
+  C.block<3, 3>(3, 3) += R_wc.transpose() * tilt_world * R_wc;
+  return C;
+}
+
+PosePrior PoseFilter::Prior() const {
+  PosePrior p;
+  p.T_world_camera = CameraPose();
+  Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov_.topLeftCorner<2, 2>());
+  p.position_sigma_m = std::sqrt(std::max(0.0, eig.eigenvalues()[1]));
+  p.heading_sigma_rad = std::sqrt(std::max(0.0, cov_(2, 2)));
+  return p;
+}
+
+void PoseFilter::FillRecord(const FilterUpdateStats& stats, dataset::FrameRecord* record) const {
+  const geom::SE3d T = CameraPose();
+  for (int i = 0; i < 3; ++i) record->position[static_cast<std::size_t>(i)] = T.translation()[i];
+  record->orientation = {T.rotation().w(), T.rotation().x(), T.rotation().y(), T.rotation().z()};
+  const Eigen::Matrix<double, 6, 6> C = CameraCovariance();
+  for (int r = 0; r < 6; ++r) {
+    for (int c = 0; c < 6; ++c) record->covariance[static_cast<std::size_t>(6 * r + c)] = C(r, c);
+  }
+  record->odom_x = odom_.x;
+  record->odom_y = odom_.y;
+  record->odom_theta = odom_.theta;
+  record->flags |= stats.flags;
+}
+
+}  // namespace soi::cart::tracking
