@@ -44,7 +44,7 @@ add_library(soi::sim_render ALIAS soi_hw_sim_render)
 
 # world: the scene, the cart (drive, physics, GPIO, gamepad, battery), faults and the truth log.
 soi_library(hw_sim_world
-  SOURCES world/world.cpp
+  SOURCES world/world.cpp world/motion_script.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::scene soi::sim_drive soi::sim_physics soi::sim_devices soi::sim_faults)
 add_library(soi::sim_world ALIAS soi_hw_sim_world)
@@ -77,7 +77,7 @@ target_compile_options(soi-sim PRIVATE -Wno-null-dereference)
 # layout is shared with the client, so the client library carries its code.
 target_sources(soi_hw_sim_client PRIVATE frames/frame_ring.cpp)
 soi_library(hw_sim_frames
-  SOURCES frames/frame_stream.cpp
+  SOURCES frames/frame_stream.cpp frames/frame_cache.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::sim_world soi::sim_render soi::sim_client soi::camera)
 add_library(soi::sim_frames ALIAS soi_hw_sim_frames)

@@ -73,6 +73,27 @@ ControlReply ErrorReply(std::uint64_t id, pb::ErrorCode code, const std::string&
   return Serialize(m);
 }
 
+// Zero fields keep the renderer's defaults.
+RenderOptions FromProto(const pb::RenderSettings& r) {
+  RenderOptions o;
+  if (r.samples_per_pixel() != 0) o.samples_per_pixel = r.samples_per_pixel();
+  o.read_noise = r.read_noise();
+  o.shot_noise = r.shot_noise();
+  o.vignetting = r.vignetting();
+  if (r.gain() != 0) o.gain = r.gain();
+  if (r.shutter() != 0) o.shutter = r.shutter();
+  return o;
+}
+
+void ToProto(const RenderOptions& o, pb::RenderSettings* r) {
+  r->set_samples_per_pixel(o.samples_per_pixel);
+  r->set_read_noise(o.read_noise);
+  r->set_shot_noise(o.shot_noise);
+  r->set_vignetting(o.vignetting);
+  r->set_gain(o.gain);
+  r->set_shutter(o.shutter);
+}
+
 }  // namespace
 
 ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::uint8_t> packet,
@@ -112,6 +133,7 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       h->set_lockstep(world_.lockstep());
       h->set_physics_tick_ns(world_.options().physics_tick_ns);
       h->set_drive_slave_id(world_.options().drive_slave_id);
+      for (int sid : world_.drive_slave_ids()) h->add_drive_slave_ids(sid);
       break;
     }
     case pb::ClientMessage::kGetTime: resp->mutable_time()->set_now_ns(world_.now_ns()); break;
@@ -241,8 +263,10 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       spec.parameters = std::map<std::string, double>(r.parameters().begin(), r.parameters().end());
       auto model = camera::CreateCameraModel(spec);
       if (!model.ok()) return fail_status(model.status().WithContext("render_at"));
-      RenderOptions options;
+      RenderOptions options = FromProto(r.settings());
       options.seed = r.seed();
+      if (Status v = options.Validate(); !v.ok())
+        return fail_status(v.WithContext("render_at.settings"));
       RenderedFrame frame;
       const Status s = renderer_->Render(**model, *pose, options, &frame);
       if (!s.ok()) return fail_status(s.WithContext("render_at"));
@@ -283,6 +307,11 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
         info->set_ring_bytes(frames_->ring_bytes());
         info->set_model(frames_->spec().model);
         for (const auto& [k, v] : frames_->spec().parameters) (*info->mutable_parameters())[k] = v;
+        ToProto(o.render, info->mutable_render());
+        info->set_default_exposure_us(o.default_exposure_us);
+        info->set_default_gain(o.default_gain);
+        info->set_scripted(world_.scripted());
+        info->set_render_ahead(frames_->render_ahead());
         break;
       }
       if (!conn.camera)
@@ -299,8 +328,10 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
               pb::ERROR_CODE_INVALID_ARGUMENT,
               "start_camera.format: " + std::to_string(c.format()) + ", expected RGB24 or GRAY8");
         }
-        const Status s = frames_->Start(format, c.exposure_us() == 0 ? 10000.0 : c.exposure_us(),
-                                        c.gain() == 0 ? 1.0 : c.gain());
+        const FrameStreamOptions& o = frames_->options();
+        const Status s =
+            frames_->Start(format, c.exposure_us() == 0 ? o.default_exposure_us : c.exposure_us(),
+                           c.gain() == 0 ? o.default_gain : c.gain());
         if (!s.ok()) return fail_status(s);
       } else if (req.request_case() == pb::ClientMessage::kStopCamera) {
         frames_->Stop();
@@ -319,6 +350,7 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
         c->set_stalled(st.stalled);
         c->set_late(st.late);
         c->set_released(st.released);
+        c->set_cache_hits(frames_->cache_hits());
       }
       break;
     }

@@ -219,6 +219,12 @@ Status SimClient::RegisterCart(int pid) {
 
 Result<image::Image> SimClient::RenderAt(const camera::CameraSpec& spec,
                                          const geom::SE3d& T_world_camera, std::uint64_t seed) {
+  return RenderAt(spec, T_world_camera, seed, pb::RenderSettings());
+}
+
+Result<image::Image> SimClient::RenderAt(const camera::CameraSpec& spec,
+                                         const geom::SE3d& T_world_camera, std::uint64_t seed,
+                                         const v1::sim::RenderSettings& settings) {
   pb::ClientMessage m;
   pb::RenderAt* r = m.mutable_render_at();
   const auto& q = T_world_camera.rotation();
@@ -236,6 +242,7 @@ Result<image::Image> SimClient::RenderAt(const camera::CameraSpec& spec,
   r->set_height(spec.height);
   for (const auto& [k, v] : spec.parameters) (*r->mutable_parameters())[k] = v;
   r->set_seed(seed);
+  *r->mutable_settings() = settings;
   UniqueFd fd;
   SOI_ASSIGN_OR_RETURN(pb::Response resp, Call(m, &fd));
   SOI_RETURN_IF_ERROR(FromError(resp.error(), "render_at"));

@@ -149,8 +149,10 @@ uint16_t Zlac8015d::ReadRegister(uint16_t a) const {
     case kEncoderLeftLow: return static_cast<uint16_t>(enc(0) & 0xFFFF);
     case kEncoderRightHigh: return static_cast<uint16_t>(enc(1) >> 16);
     case kEncoderRightLow: return static_cast<uint16_t>(enc(1) & 0xFFFF);
-    case kActualSpeedLeft: return s16(ch_[0].actual_rpm * 10.0);
-    case kActualSpeedRight: return s16(ch_[1].actual_rpm * 10.0);
+    case kActualSpeedLeft:
+      return s16((speed_feedback_ ? (*speed_feedback_)[0] : ch_[0].actual_rpm) * 10.0);
+    case kActualSpeedRight:
+      return s16((speed_feedback_ ? (*speed_feedback_)[1] : ch_[1].actual_rpm) * 10.0);
     case kCurrentLeft: return s16(ch_[0].current_a * 10.0);
     case kCurrentRight: return s16(ch_[1].current_a * 10.0);
     default: return 0;
@@ -266,6 +268,11 @@ WheelOutput Zlac8015d::output(Wheel w) const {
 void Zlac8015d::AddWheelRevolutions(Wheel w, double revolutions) {
   std::lock_guard lock(mu_);
   ch_[static_cast<int>(w)].encoder += revolutions * params_.counts_per_revolution;
+}
+
+void Zlac8015d::SetSpeedFeedback(std::optional<std::array<double, 2>> rpm) {
+  std::lock_guard lock(mu_);
+  speed_feedback_ = rpm;
 }
 
 void Zlac8015d::SetEncodersFollowMotor(bool follow) {

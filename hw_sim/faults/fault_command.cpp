@@ -114,16 +114,21 @@ Result<FaultCommand> ParseFaultCommand(std::string_view line) {
     if (next >= end) return w.Expected(end, what);
     return w.Number(next++, lo, hi, what);
   };
+  // Optional trailing "id N": which drive on the bus.
+  auto drive_id = [&]() -> Status {
+    if (next >= end) return Status::Ok();
+    if (w.at(next) != "id") return w.Expected(next, "'id' or the end of the command");
+    ++next;
+    SOI_ASSIGN_OR_RETURN(double id, number(1, 247, "a slave id 1..247"));
+    if (id != std::floor(id)) return w.Expected(next - 1, "a slave id 1..247");
+    c.drive_id = static_cast<int>(id);
+    return Status::Ok();
+  };
   if (comp == "drive") {
-    if (type == "off" || type == "on") {
-      c.kind = type == "off" ? FaultKind::kDriveOff : FaultKind::kDriveOn;
-      if (next < end) {
-        if (w.at(next) != "id") return w.Expected(next, "'id' or the end of the command");
-        ++next;
-        SOI_ASSIGN_OR_RETURN(double id, number(1, 247, "a slave id 1..247"));
-        if (id != std::floor(id)) return w.Expected(next - 1, "a slave id 1..247");
-        c.drive_id = static_cast<int>(id);
-      }
+    // "dead" reads as "off": the drive stops answering.
+    if (type == "off" || type == "on" || type == "dead") {
+      c.kind = type == "on" ? FaultKind::kDriveOn : FaultKind::kDriveOff;
+      SOI_RETURN_IF_ERROR(drive_id());
     } else if (type == "crc") {
       c.kind = FaultKind::kDriveCrc;
       SOI_ASSIGN_OR_RETURN(c.value, number(0, 1, "a rate in [0, 1]"));
@@ -148,8 +153,9 @@ Result<FaultCommand> ParseFaultCommand(std::string_view line) {
       } else {
         ++next;
       }
+      SOI_RETURN_IF_ERROR(drive_id());
     } else {
-      return w.Expected(2, "off, on, crc, latency or fault");
+      return w.Expected(2, "off, on, dead, crc, latency or fault");
     }
   } else if (comp == "wheels") {
     if (type != "slip") return w.Expected(2, "slip");
@@ -223,6 +229,7 @@ std::string FaultCommand::ToString() const {
             : left        ? "left"
                           : "right")
         << " " << fault_bits;
+      if (drive_id) s << " id " << *drive_id;
       break;
     case FaultKind::kWheelSlip: s << "wheels slip " << Num(value) << " " << Num(duration_s); break;
     case FaultKind::kCameraStall: s << "camera stall " << Num(value); break;

@@ -90,6 +90,61 @@ std::int64_t FrameStream::NextIndexAfter(std::int64_t t_ns) const {
   return k;
 }
 
+std::uint64_t FrameStream::FrameSeed(std::int64_t k) const {
+  const std::uint64_t base = options_.seed ? *options_.seed : world_.options().seed;
+  return base * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(k);
+}
+
+geom::SE3d FrameStream::CameraPoseAt(std::int64_t t_ns) const {
+  if (world_.scripted()) return CameraPoseOf(world_.geometry(), world_.options().script->At(t_ns));
+  Result<TruthSample> truth = world_.TruthAt(t_ns);
+  return truth.ok() ? truth->camera : world_.Truth().camera;
+}
+
+Status FrameStream::RenderGrid(std::int64_t k, const geom::SE3d& pose, double exposure_us,
+                               double gain, RenderedFrame* frame) const {
+  RenderOptions ro = options_.render;
+  ro.seed = FrameSeed(k);
+  ro.gain = gain;
+  ro.shutter = exposure_us / kReferenceExposureUs;
+  return renderer_.Render(*model_, pose, ro, frame);
+}
+
+Status FrameStream::RenderAhead(std::size_t memory_budget,
+                                const std::optional<std::filesystem::path>& dir,
+                                ProgressOutput progress) {
+  if (!world_.scripted())
+    return FailedPrecondition("render-ahead: needs a scripted world (--script)");
+  std::int64_t last = 0;
+  while (FrameTimeNs(last + 1) <= world_.options().script->end_ns()) ++last;
+  if (last == 0) return InvalidArgument("render-ahead: the script ends before the first frame");
+  const std::size_t row = static_cast<std::size_t>(options_.width) * 3;
+  const std::size_t bytes = row * static_cast<std::size_t>(options_.height);
+  SOI_ASSIGN_OR_RETURN(FrameCache cache, FrameCache::Create(static_cast<std::size_t>(last), bytes,
+                                                            memory_budget, dir));
+  ProgressOptions po;
+  po.unit = "frames";
+  ProgressReporter reporter("render-ahead", last, std::move(progress), SteadyClock::Instance(), po);
+  RenderedFrame frame;
+  for (std::int64_t k = 1; k <= last; ++k) {
+    SOI_RETURN_IF_ERROR(RenderGrid(k, CameraPoseAt(FrameTimeNs(k)), options_.default_exposure_us,
+                                   options_.default_gain, &frame)
+                            .WithContext("render-ahead frame " + std::to_string(k)));
+    std::uint8_t* dst = cache.frame(static_cast<std::size_t>(k - 1)).data();
+    for (int y = 0; y < options_.height; ++y)
+      std::memcpy(dst + row * static_cast<std::size_t>(y), frame.rgb.row(y), row);
+    reporter.Add();
+  }
+  reporter.Finish();
+  cache_ = std::move(cache);
+  return Status::Ok();
+}
+
+std::uint64_t FrameStream::cache_hits() const {
+  std::lock_guard lock(mu_);
+  return cache_hits_;
+}
+
 Status FrameStream::StartRealTime() {
   std::lock_guard lock(mu_);
   if (thread_.joinable()) return Status::Ok();
@@ -223,33 +278,41 @@ void FrameStream::Capture(std::int64_t k) {
   f.exposure_us = exposure_us_;
   f.gain = gain_;
   f.black = fate == FrameFate::kBlack;
-  f.seed = world_.options().seed * 0x9E3779B97F4A7C15ull + sequence;
+  f.seed = FrameSeed(k);
   lock.unlock();
 
-  Result<TruthSample> truth = world_.TruthAt(t);
-  f.camera = truth.ok() ? truth->camera : world_.Truth().camera;
+  f.camera = CameraPoseAt(t);
   const std::size_t pixels = static_cast<std::size_t>(f.width) * static_cast<std::size_t>(f.height);
   const std::size_t bytes = pixels * static_cast<std::size_t>(BytesPerPixel(f.format));
   std::span<std::uint8_t> out = ring_.pixels(slot);
   bool ok = true;
+  bool cache_hit = false;
   if (f.black) {
     std::memset(out.data(), 0, bytes);
   } else {
-    RenderOptions ro = options_.render;
-    ro.seed = f.seed;
-    ro.gain = f.gain;
-    ro.shutter = f.exposure_us / kReferenceExposureUs;
+    const std::size_t row = static_cast<std::size_t>(f.width) * 3;
+    // Render-ahead frames hold the default exposure and gain; others are rendered now.
+    const bool cached = k >= 1 && static_cast<std::size_t>(k) <= cache_.count() &&
+                        f.exposure_us == options_.default_exposure_us &&
+                        f.gain == options_.default_gain;
     RenderedFrame frame;
-    const Status s = renderer_.Render(*model_, f.camera, ro, &frame);
-    if (!s.ok()) {
-      GetLogger("sim.frames")->error("frame {}: {}", sequence, s.message());
-      ok = false;
-    } else {
-      const std::size_t row = static_cast<std::size_t>(f.width) * 3;
+    if (!cached) {
+      const Status s = RenderGrid(k, f.camera, f.exposure_us, f.gain, &frame);
+      if (!s.ok()) {
+        GetLogger("sim.frames")->error("frame {}: {}", sequence, s.message());
+        ok = false;
+      }
+    }
+    cache_hit = cached;
+    if (cached && f.format == RingPixelFormat::kRgb24) {
+      std::memcpy(out.data(), cache_.frame(static_cast<std::size_t>(k - 1)).data(), bytes);
+    } else if (ok) {
       const std::size_t out_row =
           static_cast<std::size_t>(f.width) * static_cast<std::size_t>(BytesPerPixel(f.format));
       for (int y = 0; y < f.height; ++y) {
-        const std::uint8_t* src = frame.rgb.row(y);
+        const std::uint8_t* src = cached ? cache_.frame(static_cast<std::size_t>(k - 1)).data() +
+                                               row * static_cast<std::size_t>(y)
+                                         : frame.rgb.row(y);
         std::uint8_t* dst = out.data() + static_cast<std::size_t>(y) * out_row;
         if (f.format == RingPixelFormat::kRgb24) {
           std::memcpy(dst, src, row);
@@ -280,6 +343,7 @@ void FrameStream::Capture(std::int64_t k) {
   }
   ring_.StoreState(slot, SlotState::kReady);
   ++stats_.delivered;
+  if (cache_hit) ++cache_hits_;
   if (f.black) ++stats_.black;
   notices_.push_back(f);
 }

@@ -91,8 +91,12 @@ StepResult CartPhysics::Step(double dt_s, double left_rad_s, double right_rad_s)
 }
 
 geom::SE3d CartPhysics::camera_pose() const {
-  const geom::SE3d cart = geom::LiftToSE3(pose_, 0.0);
-  return cart * geom::SE3d(geometry_.camera_rotation, geometry_.camera_offset_m);
+  return CameraPoseOf(geometry_, pose_);
+}
+
+geom::SE3d CameraPoseOf(const CartGeometry& geometry, const geom::SE2d& cart_pose) {
+  const geom::SE3d cart = geom::LiftToSE3(cart_pose, 0.0);
+  return cart * geom::SE3d(geometry.camera_rotation, geometry.camera_offset_m);
 }
 
 }  // namespace soi::sim

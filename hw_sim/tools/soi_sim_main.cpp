@@ -21,6 +21,7 @@
 #include <tuple>
 #include <vector>
 
+#include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/core/log.hpp"
 #include "soi/hw_sim/control/control_server.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
@@ -87,6 +88,26 @@ Result<std::pair<int, int>> ParseSize(const std::string& s) {
   }
 }
 
+// "1,2": slave ids 1..247, no repeats.
+Result<std::vector<int>> ParseDriveIds(const std::string& s) {
+  std::vector<int> ids;
+  std::stringstream in(s);
+  for (std::string part; std::getline(in, part, ',');) {
+    try {
+      std::size_t used = 0;
+      const int id = std::stoi(part, &used);
+      if (used != part.size() || id < 1 || id > 247) throw std::out_of_range(part);
+      for (int seen : ids)
+        if (seen == id) return InvalidArgument("--drive-ids '" + s + "': " + part + " twice");
+      ids.push_back(id);
+    } catch (const std::exception&) {
+      return InvalidArgument("--drive-ids '" + s + "': '" + part + "' is not a slave id 1..247");
+    }
+  }
+  if (ids.empty()) return InvalidArgument("--drive-ids '" + s + "': expected ids like 1,2");
+  return ids;
+}
+
 int Fail(const std::string& message) {
   std::cerr << "soi-sim: " << message << "\n";
   return 2;
@@ -102,7 +123,11 @@ int main(int argc, char** argv) {
   std::vector<std::string> faults;
   bool lockstep = false;
   std::uint64_t seed = 1;
-  std::string camera_size = "512x512";
+  std::string camera_size;
+  std::string camera_file, script_arg, render_ahead_dir, drive_ids_arg;
+  bool render_ahead = false;
+  std::size_t render_ahead_memory_mb = 4096;
+  std::uint64_t camera_seed = 0;
   FrameStreamOptions camera;
   app.add_option("--scene", scene_arg, "built-in scene name (scenes/NAME.yaml) or a scene file")
       ->required();
@@ -119,6 +144,29 @@ int main(int argc, char** argv) {
   app.add_option("--camera-rate", camera.rate_hz, "camera frame rate (Hz)");
   app.add_option("--camera-size", camera_size, "camera image size WxH (pixels)");
   app.add_option("--camera-slots", camera.slots, "frames in the shared-memory ring");
+  app.add_option("--camera", camera_file, "camera spec YAML (model, width, height, parameters)");
+  app.add_option("--camera-spp", camera.render.samples_per_pixel, "samples per pixel");
+  app.add_option("--camera-read-noise", camera.render.read_noise,
+                 "read noise (std dev on the linear signal in [0, 1])");
+  app.add_option("--camera-shot-noise", camera.render.shot_noise,
+                 "shot noise (variance per unit of linear signal)");
+  app.add_option("--camera-vignetting", camera.render.vignetting,
+                 "vignetting: signal * (1 - V r^2), r over half the smaller side");
+  app.add_option("--camera-exposure-us", camera.default_exposure_us,
+                 "exposure when StartCamera gives none (10000 = shutter 1)");
+  app.add_option("--camera-gain", camera.default_gain, "gain when StartCamera gives none");
+  auto* seed_opt = app.add_option("--camera-seed", camera_seed,
+                                  "base of the frame noise seeds (default --seed)");
+  app.add_option("--script", script_arg,
+                 "scripted motion (benchmark mode): a pose file 't x y theta_deg' or 'walk'");
+  app.add_flag("--render-ahead", render_ahead,
+               "render every frame of the script before serving (needs --script)");
+  app.add_option("--render-ahead-memory-mb", render_ahead_memory_mb,
+                 "memory budget of the render-ahead cache (MiB)");
+  app.add_option("--render-ahead-dir", render_ahead_dir,
+                 "file-backed render-ahead cache in this directory (runs larger than RAM)");
+  app.add_option("--drive-ids", drive_ids_arg,
+                 "slave ids on the bus, the cart's drive first, e.g. 1,2 (default 1)");
   CLI11_PARSE(app, argc, argv);
 
   LogConfig log_config;
@@ -140,10 +188,43 @@ int main(int argc, char** argv) {
     if (!start.ok()) return Fail(start.status().message());
     options.start = *start;
   }
-  if (auto size = ParseSize(camera_size); size.ok())
+  if (!camera_file.empty()) {
+    auto spec = camera::LoadCameraSpec(camera_file);
+    if (!spec.ok()) return Fail("--camera: " + spec.status().message());
+    camera.spec = *spec;
+    camera.width = spec->width;
+    camera.height = spec->height;
+  }
+  if (!camera_size.empty()) {
+    auto size = ParseSize(camera_size);
+    if (!size.ok()) return Fail(size.status().message());
+    if (!camera_file.empty() && *size != std::make_pair(camera.width, camera.height))
+      return Fail("--camera-size " + camera_size + ": differs from the size in --camera " +
+                  camera_file + " (" + std::to_string(camera.width) + "x" +
+                  std::to_string(camera.height) + ")");
     std::tie(camera.width, camera.height) = *size;
-  else
-    return Fail(size.status().message());
+  } else if (camera_file.empty()) {
+    camera.width = camera.height = 512;
+  }
+  if (seed_opt->count() > 0) camera.seed = camera_seed;
+  if (!drive_ids_arg.empty()) {
+    auto ids = ParseDriveIds(drive_ids_arg);
+    if (!ids.ok()) return Fail(ids.status().message());
+    options.drive_slave_id = ids->front();
+    options.spare_drive_ids.assign(ids->begin() + 1, ids->end());
+  }
+  if (!script_arg.empty()) {
+    auto script = script_arg == "walk" ? MotionScript::FromWalkPath(*scene)
+                                       : MotionScript::LoadFile(script_arg);
+    if (!script.ok()) return Fail("--script: " + script.status().message());
+    if (!start_arg.empty()) return Fail("--start: not with --script (the script sets the pose)");
+    options.script = std::make_shared<const MotionScript>(std::move(script).value());
+  }
+  if (render_ahead && !options.script) return Fail("--render-ahead: needs --script");
+  if (render_ahead && control.empty())
+    return Fail("--render-ahead: needs --control (frames are served on the control socket)");
+  if (!render_ahead_dir.empty() && !render_ahead)
+    return Fail("--render-ahead-dir: needs --render-ahead");
   if (Status s = camera.Validate(); !s.ok()) return Fail("--camera: " + s.message());
   std::vector<FaultCommand> fault_commands;
   for (const std::string& f : faults) {
@@ -200,10 +281,20 @@ int main(int argc, char** argv) {
       renderer = std::move(r).value();
     else
       log->warn("no renderer for RenderAt: {}", r.status().message());
+    if (!renderer && render_ahead) return Fail("--render-ahead: no renderer for this scene");
     if (renderer) {
       auto f = FrameStream::Create(*world, *renderer, camera);
       if (!f.ok()) return Fail("--camera: " + f.status().message());
       frames = std::move(f).value();
+      if (render_ahead) {
+        std::optional<std::filesystem::path> dir;
+        if (!render_ahead_dir.empty()) dir = render_ahead_dir;
+        if (Status s = frames->RenderAhead(render_ahead_memory_mb << 20, dir); !s.ok())
+          return Fail(s.message());
+        std::cout << "soi-sim: render-ahead " << frames->cached_frames() << " frames" << std::endl;
+        // Real time starts once the frames are ready, not while they were being rendered.
+        world->RestartClock();
+      }
       if (!lockstep) {
         if (Status s = frames->StartRealTime(); !s.ok()) return Fail(s.message());
       }

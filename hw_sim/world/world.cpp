@@ -1,6 +1,7 @@
 #include "soi/hw_sim/world/world.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 #include <numbers>
 
@@ -17,14 +18,23 @@ constexpr double kRpmToRadS = kTwoPi / 60.0;
 class OffsetSteadyClock final : public Clock {
  public:
   OffsetSteadyClock() : origin_(SteadyClock::Instance().NowNs()) {}
-  std::int64_t NowNs() const override { return SteadyClock::Instance().NowNs() - origin_; }
+  // Atomic: the Modbus threads may read the clock meanwhile.
+  void Restart() { origin_.store(SteadyClock::Instance().NowNs(), std::memory_order_relaxed); }
+  std::int64_t NowNs() const override {
+    return SteadyClock::Instance().NowNs() - origin_.load(std::memory_order_relaxed);
+  }
   bool SleepUntil(std::int64_t deadline_ns) override {
-    return SteadyClock::Instance().SleepUntil(deadline_ns + origin_);
+    return SteadyClock::Instance().SleepUntil(deadline_ns +
+                                              origin_.load(std::memory_order_relaxed));
   }
 
  private:
-  std::int64_t origin_;
+  std::atomic<std::int64_t> origin_;
 };
+
+double WrapAngle(double a) {
+  return std::remainder(a, kTwoPi);
+}
 
 std::int64_t FaultTimeNs(const FaultCommand& f) {
   return f.at_s ? static_cast<std::int64_t>(std::llround(*f.at_s * 1e9)) : 0;
@@ -113,7 +123,9 @@ Result<std::unique_ptr<World>> World::Create(scene::Scene scene, WorldOptions op
                            std::to_string(options.physics_tick_ns));
   if (options.truth_period_ns < options.physics_tick_ns)
     return InvalidArgument("world: truth_period_ns must be at least one physics tick");
-  const geom::SE2d start = options.start ? *options.start : DefaultStart(scene);
+  const geom::SE2d start = options.script  ? options.script->At(0)
+                           : options.start ? *options.start
+                                           : DefaultStart(scene);
   std::unique_ptr<World> w(new World(std::move(scene), std::move(options)));
   std::vector<Segment2> obstacles = ObstacleSegments(w->scene_);
   w->obstacle_count_ = obstacles.size();
@@ -128,8 +140,21 @@ Result<std::unique_ptr<World>> World::Create(scene::Scene scene, WorldOptions op
                            std::to_string(-clearance) + " m");
   }
   SOI_RETURN_IF_ERROR(w->modbus_->AddDrive(w->options_.drive_slave_id, &w->drive_));
+  for (int id : w->options_.spare_drive_ids) {
+    auto spare = std::make_unique<Zlac8015d>(w->options_.drive);
+    spare->Advance(0);
+    if (Status s = w->modbus_->AddDrive(id, spare.get()); !s.ok())
+      return s.WithContext("spare drive");
+    w->spare_drives_.emplace_back(id, std::move(spare));
+  }
   w->RecordLocked(true);
   return w;
+}
+
+void World::RestartClock() {
+  std::lock_guard lock(mu_);
+  if (steady_offset_ && now_ns_ == 0)
+    static_cast<OffsetSteadyClock*>(steady_offset_.get())->Restart();
 }
 
 std::int64_t World::now_ns() const {
@@ -153,6 +178,13 @@ void World::TickLocked(std::int64_t t_ns) {
     if (power_lost_) return;
   }
   const double dt = static_cast<double>(t_ns - now_ns_) * 1e-9;
+  for (auto& [id, spare] : spare_drives_) spare->Advance(t_ns);
+  if (options_.script) {
+    ScriptedTickLocked(t_ns, dt);
+    now_ns_ = t_ns;
+    RecordLocked(false);
+    return;
+  }
   drive_.Advance(t_ns);
   left_rpm_ = drive_.output(Wheel::kLeft).speed_rpm;
   right_rpm_ = drive_.output(Wheel::kRight).speed_rpm;
@@ -175,6 +207,44 @@ void World::TickLocked(std::int64_t t_ns) {
   RecordLocked(false);
 }
 
+// The cart moves as the script says; the wheels (and so the encoders and the drive's speed
+// feedback) turn as a differential drive without slip must turn to make that motion.
+void World::ScriptedTickLocked(std::int64_t t_ns, double dt) {
+  drive_.Advance(t_ns);  // registers, watchdog and battery go on; its motors move nothing
+  const geom::SE2d before = physics_->pose();
+  const geom::SE2d after = options_.script->At(t_ns);
+  const double dth = WrapAngle(after.theta - before.theta);
+  const double mid = before.theta + 0.5 * dth;
+  const double ds = std::cos(mid) * (after.x - before.x) + std::sin(mid) * (after.y - before.y);
+  const double half_track = 0.5 * options_.geometry.track_width_m;
+  const double radius = 0.5 * options_.geometry.wheel_diameter_m;
+  const double lw = (ds - dth * half_track) / radius;
+  const double rw = (ds + dth * half_track) / radius;
+  physics_->set_pose(after);
+  left_rpm_ = dt > 0 ? lw / dt / kRpmToRadS : 0.0;
+  right_rpm_ = dt > 0 ? -rw / dt / kRpmToRadS : 0.0;  // mirrored right motor
+  drive_.SetSpeedFeedback(std::array<double, 2>{left_rpm_, right_rpm_});
+  drive_.AddWheelRevolutions(Wheel::kLeft, lw / kTwoPi);
+  drive_.AddWheelRevolutions(Wheel::kRight, -rw / kTwoPi);
+  left_wheel_rad_ += lw;
+  right_wheel_rad_ += rw;
+  gpio_->SetInput(InputLine::kBumperFront, fault_front_);
+  gpio_->SetInput(InputLine::kBumperRear, fault_rear_);
+}
+
+Zlac8015d* World::drive_at(int slave_id) {
+  if (slave_id == options_.drive_slave_id) return &drive_;
+  for (auto& [id, d] : spare_drives_)
+    if (id == slave_id) return d.get();
+  return nullptr;
+}
+
+std::vector<int> World::drive_slave_ids() const {
+  std::vector<int> ids{options_.drive_slave_id};
+  for (const auto& [id, d] : spare_drives_) ids.push_back(id);
+  return ids;
+}
+
 // ---------------------------------------------------------------- faults
 
 Status World::Inject(std::string_view text) {
@@ -183,11 +253,11 @@ Status World::Inject(std::string_view text) {
 }
 
 Status World::Inject(const FaultCommand& fault) {
-  if ((fault.kind == FaultKind::kDriveOff || fault.kind == FaultKind::kDriveOn) && fault.drive_id &&
-      *fault.drive_id != options_.drive_slave_id) {
+  if (fault.drive_id && drive_at(*fault.drive_id) == nullptr) {
+    std::string ids;
+    for (int id : drive_slave_ids()) ids += (ids.empty() ? "" : ", ") + std::to_string(id);
     return NotFound("'" + fault.ToString() + "': no drive at slave id " +
-                    std::to_string(*fault.drive_id) + " (the simulated drive is id " +
-                    std::to_string(options_.drive_slave_id) + ")");
+                    std::to_string(*fault.drive_id) + " (the drives are id " + ids + ")");
   }
   std::lock_guard lock(mu_);
   if (power_lost_) return FailedPrecondition("'" + fault.ToString() + "': power is lost");
@@ -207,17 +277,22 @@ void World::ApplyLocked(const FaultCommand& f) {
   switch (f.kind) {
     case FaultKind::kDriveOff:
     case FaultKind::kDriveOn:
-      answering_ = f.kind == FaultKind::kDriveOn;
-      modbus_->SetAnswering(options_.drive_slave_id, answering_);
+      for (int id : drive_slave_ids()) {
+        if (f.drive_id && *f.drive_id != id) continue;
+        modbus_->SetAnswering(id, f.kind == FaultKind::kDriveOn);
+        if (id == options_.drive_slave_id) answering_ = f.kind == FaultKind::kDriveOn;
+      }
       break;
     case FaultKind::kDriveCrc: modbus_->SetCrcErrorRate(f.value, options_.seed + 17); break;
     case FaultKind::kDriveLatency:
       modbus_->SetExtraLatencyMs(static_cast<int>(std::lround(f.value)));
       break;
-    case FaultKind::kDriveFaultBits:
-      if (f.left) drive_.RaiseFault(Wheel::kLeft, f.fault_bits);
-      if (f.right) drive_.RaiseFault(Wheel::kRight, f.fault_bits);
+    case FaultKind::kDriveFaultBits: {
+      Zlac8015d* d = f.drive_id ? drive_at(*f.drive_id) : &drive_;
+      if (f.left) d->RaiseFault(Wheel::kLeft, f.fault_bits);
+      if (f.right) d->RaiseFault(Wheel::kRight, f.fault_bits);
       break;
+    }
     case FaultKind::kWheelSlip: physics_->SlipBurst(f.value, f.duration_s); break;
     case FaultKind::kCameraStall:
       camera_.stall_until_ns = now_ns_ + static_cast<std::int64_t>(std::llround(f.value * 1e9));

@@ -70,11 +70,30 @@ TEST(FaultCommand, ErrorsNameTheWordAndWhatWasExpected) {
   EXPECT_NE(Error("").find("expected 'failure'"), std::string::npos);
 }
 
+TEST(FaultCommand, ADriveIsAddressedById) {
+  const FaultCommand dead = Parse("failure drive dead id 2");
+  EXPECT_EQ(dead.kind, FaultKind::kDriveOff);
+  ASSERT_TRUE(dead.drive_id.has_value());
+  EXPECT_EQ(*dead.drive_id, 2);
+  EXPECT_EQ(dead.ToString(), "failure drive off id 2");
+  const FaultCommand bits = Parse("failure drive fault right overload id 7 at 1.5");
+  EXPECT_TRUE(bits.right);
+  EXPECT_FALSE(bits.left);
+  ASSERT_TRUE(bits.drive_id.has_value());
+  EXPECT_EQ(*bits.drive_id, 7);
+  EXPECT_FALSE(Parse("failure drive fault left 4").drive_id.has_value());
+  EXPECT_NE(Error("failure drive fault left 4 id 300").find("expected a slave id 1..247"),
+            std::string::npos);
+  EXPECT_NE(Error("failure drive fault left 4 slave 2").find("word 6 'slave': expected 'id'"),
+            std::string::npos);
+}
+
 TEST(FaultCommand, ToStringRoundTrips) {
   for (const char* s :
        {"failure drive off id 3", "failure drive crc 0.25 at 3", "failure drive fault left 4",
         "failure wheels slip 0.5 2", "failure camera black 0.1", "failure bumper rear hit",
-        "failure battery low 0.05", "failure power loss at 60"}) {
+        "failure battery low 0.05", "failure power loss at 60",
+        "failure drive fault both 16 id 2"}) {
     const FaultCommand c = Parse(s);
     const FaultCommand back = Parse(c.ToString());
     EXPECT_EQ(back.ToString(), c.ToString()) << s;

@@ -80,6 +80,9 @@ class CartPhysics {
   std::mt19937_64 rng_;
 };
 
+// T_world_camera of a cart standing at `cart_pose`.
+geom::SE3d CameraPoseOf(const CartGeometry& geometry, const geom::SE2d& cart_pose);
+
 // Exact pose after moving for `dt` at forward speed v (m/s) and yaw rate w (rad/s).
 geom::SE2d IntegrateArc(const geom::SE2d& p, double v, double w, double dt);
 

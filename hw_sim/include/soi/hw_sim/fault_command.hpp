@@ -1,11 +1,11 @@
 // Fault-injection commands, after PX4's `failure <component> <type>`: one line of text, given on
 // soi-sim's command line (--fault "...", repeatable) or through its control socket.
 //
-//   failure drive off [id N]            drive not answering (all drives, or slave N)
+//   failure drive off|dead [id N]       drive not answering (all drives, or slave N)
 //   failure drive on [id N]             answering again
 //   failure drive crc RATE              CRC errors on a fraction RATE in [0, 1] of frames
 //   failure drive latency MS            extra answer latency
-//   failure drive fault left|right|both BITS   raise fault bits (a number, or a name:
+//   failure drive fault left|right|both BITS [id N]   raise fault bits (a number, or a name:
 //                                        over_voltage under_voltage over_current overload
 //                                        encoder speed hall over_temperature)
 //   failure wheels slip FRACTION SECONDS  wheel slip burst
@@ -53,7 +53,9 @@ std::string_view FaultKindName(FaultKind k);
 
 struct FaultCommand {
   FaultKind kind = FaultKind::kDriveOff;
-  std::optional<int> drive_id;       // kDriveOff / kDriveOn: one slave, or all when absent
+  // kDriveOff / kDriveOn: one slave, or all when absent; kDriveFaultBits: one slave, or the
+  // cart's drive when absent.
+  std::optional<int> drive_id;
   double value = 0;                  // rate, ms, fraction, seconds or state of charge, by kind
   double duration_s = 0;             // kWheelSlip
   std::uint16_t fault_bits = 0;      // kDriveFaultBits

@@ -61,6 +61,10 @@ class SimClient {
   // An RGB8 image of the scene seen by `spec` at `T_world_camera`.
   Result<image::Image> RenderAt(const camera::CameraSpec& spec, const geom::SE3d& T_world_camera,
                                 std::uint64_t seed = 0);
+  // The same with the renderer's sensor options (noise, vignetting, samples, gain, shutter), e.g.
+  // the CameraInfo's `render` with a frame's gain and shutter, to reproduce a stream frame.
+  Result<image::Image> RenderAt(const camera::CameraSpec& spec, const geom::SE3d& T_world_camera,
+                                std::uint64_t seed, const v1::sim::RenderSettings& settings);
 
   // The camera frame stream (docs/simulator.md "Camera frame stream"). OpenCamera claims the
   // camera for this connection and returns the ring's memfd in `ring`; FrameReady events then

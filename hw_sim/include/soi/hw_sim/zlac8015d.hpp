@@ -11,6 +11,7 @@
 #include <array>
 #include <cstdint>
 #include <mutex>
+#include <optional>
 #include <span>
 
 namespace soi::sim {
@@ -113,6 +114,9 @@ class Zlac8015d {
   void AddWheelRevolutions(Wheel w, double revolutions);
   // When set, encoders follow the motor speed directly (no physics attached).
   void SetEncodersFollowMotor(bool follow);
+  // Scripted motion (benchmark mode): the actual-speed registers report these rpm (left, right)
+  // instead of the ramped motor speed; nullopt goes back to the motor.
+  void SetSpeedFeedback(std::optional<std::array<double, 2>> rpm);
 
   // --- fault injection ---
   void RaiseFault(Wheel w, uint16_t bits);
@@ -149,6 +153,7 @@ class Zlac8015d {
   bool enabled_ = false;
   bool estopped_ = false;
   bool encoders_follow_motor_ = true;
+  std::optional<std::array<double, 2>> speed_feedback_;
   bool watchdog_tripped_ = false;
   int64_t last_request_ns_ = 0;
   int64_t now_ns_ = 0;

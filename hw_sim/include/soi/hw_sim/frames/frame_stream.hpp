@@ -25,8 +25,10 @@
 #include <vector>
 
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/core/progress.hpp"
 #include "soi/common/core/status.hpp"
 #include "soi/common/geometry/transform.hpp"
+#include "soi/hw_sim/frames/frame_cache.hpp"
 #include "soi/hw_sim/frames/frame_ring.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 #include "soi/hw_sim/world/world.hpp"
@@ -42,6 +44,11 @@ struct FrameStreamOptions {
   camera::CameraSpec spec;
   // Renderer settings for every frame (gain and shutter come from StartCamera).
   RenderOptions render;
+  // What StartCamera's exposure_us / gain of 0 mean (soi-sim --camera-exposure-us, --camera-gain).
+  double default_exposure_us = 10000;
+  double default_gain = 1;
+  // Base of the frame seeds (FrameSeed); default: the world's seed.
+  std::optional<std::uint64_t> seed;
 
   Status Validate() const;
 };
@@ -99,6 +106,22 @@ class FrameStream {
   std::size_t ring_bytes() const { return static_cast<std::size_t>(ring_.header().total_bytes); }
   // Capture time of grid frame k.
   std::int64_t FrameTimeNs(std::int64_t k) const;
+  // The renderer seed of grid frame k: a frame's noise depends on its capture time only.
+  std::uint64_t FrameSeed(std::int64_t k) const;
+  // T_world_camera at `t_ns`: the script's pose in a scripted world, else World::TruthAt.
+  geom::SE3d CameraPoseAt(std::int64_t t_ns) const;
+
+  // Scripted worlds only, before serving: renders every grid frame from k = 1 to the script's
+  // end at the default exposure and gain into a cache (memory within `memory_budget` bytes, or
+  // a file-backed mapping in `dir`), with progress on `progress`. Frames due then come from the
+  // cache (one copy into the ring) when their exposure and gain are the defaults; any other
+  // frame is rendered live, which gives the same pixels.
+  Status RenderAhead(std::size_t memory_budget, const std::optional<std::filesystem::path>& dir,
+                     ProgressOutput progress = ProgressOutput::Stderr());
+  bool render_ahead() const { return cache_.count() > 0; }
+  std::size_t cached_frames() const { return cache_.count(); }
+  // Frames served from the cache so far.
+  std::uint64_t cache_hits() const;
 
  private:
   FrameStream(World& world, const SceneRenderer& renderer, FrameStreamOptions options,
@@ -108,12 +131,16 @@ class FrameStream {
   void RenderLoop();
   // First grid index due strictly after `t_ns`.
   std::int64_t NextIndexAfter(std::int64_t t_ns) const;
+  // Renders grid frame k at `pose` into `frame`.
+  Status RenderGrid(std::int64_t k, const geom::SE3d& pose, double exposure_us, double gain,
+                    RenderedFrame* frame) const;
 
   World& world_;
   const SceneRenderer& renderer_;
   FrameStreamOptions options_;
   std::unique_ptr<camera::CameraModel> model_;
   FrameRingMapping ring_;
+  FrameCache cache_;  // grid frames 1..count, written by RenderAhead before serving
 
   mutable std::mutex mu_;
   std::condition_variable cv_;
@@ -127,6 +154,7 @@ class FrameStream {
   double exposure_us_ = 10000, gain_ = 1;
   std::vector<FrameNotice> notices_;
   FrameStats stats_;
+  std::uint64_t cache_hits_ = 0;
   std::thread thread_;
 };
 

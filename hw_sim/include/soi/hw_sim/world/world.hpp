@@ -36,6 +36,7 @@
 #include "soi/hw_sim/fault_command.hpp"
 #include "soi/hw_sim/modbus_server.hpp"
 #include "soi/hw_sim/sim_devices.hpp"
+#include "soi/hw_sim/world/motion_script.hpp"
 #include "soi/hw_sim/zlac8015d.hpp"
 
 namespace soi::sim {
@@ -51,6 +52,13 @@ struct WorldOptions {
   DriveParams drive;
   SlipModel slip;
   int drive_slave_id = 1;
+  // More drives on the bus (docs/modbus-drive.md "Several drives"): spare axes with their own
+  // registers and watchdog whose motors turn no wheel.
+  std::vector<int> spare_drive_ids;
+  // Scripted motion (benchmark mode): the true pose follows the script, the encoders and the
+  // drive's actual-speed registers report the wheel motion it implies, and drive commands are
+  // answered but move nothing. The start pose is the script's at t = 0.
+  std::shared_ptr<const MotionScript> script;
   std::uint64_t seed = 1;
   std::int64_t physics_tick_ns = kDefaultPhysicsTickNs;
   // Truth history: one sample every `truth_period_ns`, kept for `truth_history_s` (older
@@ -100,6 +108,9 @@ class World {
   // Non-null in lockstep mode.
   ManualClock* manual_clock() { return manual_.get(); }
   bool lockstep() const { return options_.lockstep; }
+  // Real time, before the world has moved: simulator time 0 becomes now (soi-sim calls it after
+  // rendering ahead). A no-op in lockstep or once time has passed.
+  void RestartClock();
   // Runs physics ticks until simulator time `t_ns` (whole ticks; a remainder waits for the
   // next call). In lockstep also moves the clock, tick by tick. Applies scheduled faults at
   // their time. Returns the time reached.
@@ -131,6 +142,11 @@ class World {
 
   // --- devices (simulator side) ---
   Zlac8015d& drive() { return drive_; }
+  // The drive at a slave id (the cart's or a spare), null when none.
+  Zlac8015d* drive_at(int slave_id);
+  // Every slave id on the bus, the cart's drive first.
+  std::vector<int> drive_slave_ids() const;
+  bool scripted() const { return options_.script != nullptr; }
   ModbusDriveServer& modbus() { return *modbus_; }
   std::shared_ptr<SimGpioBank> gpio() { return gpio_; }
   std::shared_ptr<SimGamepadState> gamepad() { return gamepad_; }
@@ -148,6 +164,7 @@ class World {
  private:
   World(scene::Scene scene, WorldOptions options);
   void TickLocked(std::int64_t t_ns);
+  void ScriptedTickLocked(std::int64_t t_ns, double dt);
   void ApplyLocked(const FaultCommand& f);
   void RecordLocked(bool force);
   void WriteLogLocked(const TruthSample& s);
@@ -161,6 +178,7 @@ class World {
 
   mutable std::mutex mu_;
   Zlac8015d drive_;
+  std::vector<std::pair<int, std::unique_ptr<Zlac8015d>>> spare_drives_;
   std::unique_ptr<ModbusDriveServer> modbus_;
   std::shared_ptr<SimGpioBank> gpio_;
   std::shared_ptr<SimGamepadState> gamepad_;
