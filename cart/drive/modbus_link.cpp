@@ -90,6 +90,10 @@ void ModbusLink::Close() {
   ctx_.reset();
 }
 
+void ModbusLink::Flush() {
+  if (ctx_) modbus_flush(ctx_.get());
+}
+
 Status ModbusLink::Failure(const char* function, std::uint16_t address, int count,
                            std::string_view what, int err) {
   std::string regs = Hex(address);

@@ -51,6 +51,9 @@ class ModbusLink {
   Status WriteRegisters(std::uint16_t address, int count, const std::uint16_t* values, int retries,
                         std::string_view what);
 
+  // Drops bytes already received (late answers to requests that timed out).
+  void Flush();
+
   // "/dev/ttyUSB0" or "tcp:127.0.0.1:502".
   const std::string& where() const { return where_; }
 

@@ -104,6 +104,8 @@ void Zlac8015dDrive::Latch(const Status& s) {
 
 bool Zlac8015dDrive::WriteZero() {
   if (!link_->is_open()) return false;
+  // Answers to requests that timed out may have arrived since; they would pair with this one.
+  link_->Flush();
   const std::uint16_t zero[2] = {0, 0};
   ++counters_.transactions;
   // No retries: the next call tries again while zero_pending_ stays set.
@@ -394,6 +396,7 @@ Status Zlac8015dDrive::EmergencyStop() {
 
 Status Zlac8015dDrive::ClearFaults() {
   SOI_RETURN_IF_ERROR(RequireActive("ClearFaults"));
+  link_->Flush();  // late answers from before must not pair with the bring-up's requests
   if (zero_pending_ && !WriteZero()) {
     return Unavailable(name() + ": ClearFaults: the drive still does not take the stop; fault " +
                        "stays latched: " + latched_.message());

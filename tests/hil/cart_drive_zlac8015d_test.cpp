@@ -384,6 +384,45 @@ TEST_P(DriveTest, ConfigureNamesAnAbsentDrive) {
   EXPECT_TRUE(Contains(s2, "slave id 2")) << s2.ToString();
 }
 
+TEST_P(DriveTest, SlowAnswersPastTheResponseTimeoutLatchAndRecover) {
+  StartServer();
+  Up(Options());  // response timeout 100 ms
+  Cycle({2.0, 2.0}, 20 * kMs);
+  server_->SetExtraLatencyMs(250);
+  const Status w = drive_->Write({2.0, 2.0});
+  ASSERT_FALSE(w.ok());
+  EXPECT_EQ(w.code(), StatusCode::kTimeout) << w.ToString();
+  server_->SetExtraLatencyMs(0);
+  // Once the late answers have arrived, ClearFaults drops them before its own requests (they
+  // would otherwise pair with its first request).
+  std::this_thread::sleep_for(std::chrono::milliseconds(1000));
+  const Status c = drive_->ClearFaults();
+  ASSERT_TRUE(c.ok()) << c.ToString();
+  for (int i = 0; i < 5; ++i) Cycle({2.0, 2.0}, 20 * kMs);
+  EXPECT_EQ(SignedReg(zlac::kTargetSpeedLeft), 19);
+  EXPECT_GT(drive_->counters().failures, 0u);
+}
+
+TEST_P(DriveTest, StatusPollLatchesADriveDisabledBehindTheCartsBack) {
+  StartServer();
+  Zlac8015dOptions o = Options();
+  o.status_read_period = 3;
+  Up(o);
+  Cycle({2.0, 2.0}, 20 * kMs);
+  ASSERT_EQ(model_->WriteSingle(clock_.NowNs(), zlac::kControlWord, zlac::kCmdDisable),
+            sim::ModbusException::kNone);
+  Status s;
+  hal::DriveFeedback fb;
+  for (int i = 0; i < 3 && s.ok(); ++i) {
+    clock_.AdvanceBy(20 * kMs);
+    s = drive_->Read(&fb);
+  }
+  ASSERT_FALSE(s.ok());
+  EXPECT_TRUE(Contains(s, "control word (0x200E) reads 0x0007")) << s.ToString();
+  EXPECT_EQ(drive_->Write({2.0, 2.0}).code(), StatusCode::kFailedPrecondition);
+  EXPECT_EQ(SignedReg(zlac::kTargetSpeedLeft), 0);
+}
+
 INSTANTIATE_TEST_SUITE_P(Transports, DriveTest, ::testing::Values("tcp", "rtu"));
 
 class DriveRtuTest : public DriveTest {};
