@@ -66,14 +66,19 @@ class Zlac8015dDrive final : public hal::MotorDrive {
  public:
   // `clock` stamps feedback and times the wait for the wheels to stop; it must outlive this.
   Zlac8015dDrive(Zlac8015dOptions options, Clock& clock);
+  // Still active: writes zero targets and disables (best effort, one try each).
   ~Zlac8015dDrive() override;
 
   // "zlac8015d:/dev/ttyUSB0@1" or "zlac8015d:tcp:127.0.0.1:502@1".
   std::string name() const override;
 
   Status Write(const hal::WheelSpeeds& command) override;
-  // Fills `feedback` whenever the FC03 succeeded. Fails when a transaction fails (feedback
-  // untouched) and on the cycle that finds a drive alarm (feedback filled, fault latched).
+  // Fills `feedback` whenever the feedback block (0x20A5..0x20AE) was read, even when the call
+  // then reports a new drive alarm or a failed status read; leaves it untouched when that block
+  // fails. left_counts/right_counts are wrap-free motor counts since Activate, in the motor's
+  // own sense (the mirrored right motor counts down going forward); the angles and speeds are
+  // the wheels', forward positive. A drive alarm is reported by the Read that finds it; later
+  // Reads return ok with feedback while it stays latched (latched_fault() keeps it).
   Status Read(hal::DriveFeedback* feedback) override;
   Status EmergencyStop() override;
   Status ClearFaults() override;
