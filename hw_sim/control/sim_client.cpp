@@ -61,8 +61,11 @@ Result<std::unique_ptr<SimClient>> SimClient::Connect(const std::string& path,
   m.mutable_hello()->set_client_name(client_name);
   SOI_ASSIGN_OR_RETURN(pb::Response r, c->Call(m));
   SOI_RETURN_IF_ERROR(FromError(r.error(), "hello"));
-  c->hello_ = {r.hello().scene_name(), r.hello().lockstep(), r.hello().physics_tick_ns(),
-               r.hello().drive_slave_id()};
+  c->hello_ = {r.hello().scene_name(),
+               r.hello().lockstep(),
+               r.hello().physics_tick_ns(),
+               r.hello().drive_slave_id(),
+               {r.hello().drive_slave_ids().begin(), r.hello().drive_slave_ids().end()}};
   return c;
 }
 

@@ -13,11 +13,13 @@
 #include <chrono>
 #include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <memory>
 #include <string>
 #include <vector>
 
 #include "sim_process.hpp"
+#include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/hw_sim/sim_camera_source.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
@@ -335,6 +337,156 @@ TEST(SimFrames, RealTimeFramesLieOnTheGridInOrderAndEveryMissIsCounted) {
   EXPECT_GE(stats->captured(), accounted);
   EXPECT_LE(stats->captured(), accounted + 1);
   ASSERT_TRUE(rig.camera->Deactivate().ok());
+}
+
+// Writes `text` to a fresh temporary file and removes it at the end of the scope.
+class TempFile {
+ public:
+  TempFile(const std::string& stem, const std::string& text) : path_(TempPath(stem)) {
+    std::ofstream(path_) << text;
+  }
+  ~TempFile() { std::filesystem::remove(path_); }
+  const std::string& path() const { return path_; }
+
+ private:
+  std::string path_;
+};
+
+// A misaligned non-telecentric paraboloid at 128 x 128 (the calibration work's kind of camera).
+camera::CameraSpec NonTelecentric128() {
+  return {"paraboloid_nontelecentric",
+          1,
+          128,
+          128,
+          {{"focal_radius", 62},
+           {"cx", 63.8},
+           {"cy", 64.3},
+           {"aspect", 1.01},
+           {"k1", 0.02},
+           {"mirror_h", 0.0167},
+           {"pinhole_distance", 0.25},
+           {"tilt_x", 0.01},
+           {"offset_z", 0.002}}};
+}
+
+std::size_t DifferingRows(const image::Image& img, const CameraFrame& f) {
+  std::size_t differ = 0;
+  for (int y = 0; y < 128; ++y)
+    differ += std::memcmp(img.row(y), f.data.data() + y * 128 * 3, 128 * 3) != 0;
+  return differ;
+}
+
+TEST(SimFrames, ACameraFileAndSensorOptionsGiveFramesEqualToRenderAtWithThem) {
+  const camera::CameraSpec want = NonTelecentric128();
+  TempFile file("soi-frames-cam.yaml", camera::CameraSpecToYaml(want));
+  Rig rig({"--camera", file.path(), "--camera-read-noise", "0.02", "--camera-shot-noise", "0.01",
+           "--camera-vignetting", "0.3", "--camera-spp", "2", "--camera-seed", "77"});
+  ASSERT_TRUE(rig.ready);
+  // The stream reports the true intrinsics and sensor options.
+  const pb::CameraInfo& info = rig.camera->info();
+  const camera::CameraSpec spec = SpecOf(info);
+  EXPECT_EQ(spec.model, want.model);
+  EXPECT_EQ(spec.parameters, want.parameters);
+  EXPECT_EQ(info.render().samples_per_pixel(), 2);
+  EXPECT_DOUBLE_EQ(info.render().read_noise(), 0.02);
+  EXPECT_DOUBLE_EQ(info.render().shot_noise(), 0.01);
+  EXPECT_DOUBLE_EQ(info.render().vignetting(), 0.3);
+  Spin(rig.sim.tcp_port());
+  for (std::int64_t k = 1; k <= 3; ++k) {
+    ASSERT_EQ(rig.control->StepTo(k * kPeriod).value(), k * kPeriod);
+    CameraFrame f;
+    ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+    const pb::FrameReady& meta = rig.camera->last_frame();
+    auto truth = rig.control->TruthAt(f.stamp_ns);
+    ASSERT_TRUE(truth.ok());
+    pb::RenderSettings settings = info.render();
+    settings.set_gain(meta.gain());
+    settings.set_shutter(meta.exposure_us() / 10000.0);
+    auto same = rig.control->RenderAt(spec, truth->camera, meta.seed(), settings);
+    ASSERT_TRUE(same.ok()) << same.status().ToString();
+    EXPECT_EQ(DifferingRows(*same, f), 0u) << "frame " << f.sequence;
+    // Without the sensor options (or with another seed) the image is not the same: the options
+    // reached the renderer.
+    auto plain = rig.control->RenderAt(spec, truth->camera, meta.seed());
+    ASSERT_TRUE(plain.ok());
+    EXPECT_GT(DifferingRows(*plain, f), 64u);
+    auto reseeded = rig.control->RenderAt(spec, truth->camera, meta.seed() + 1, settings);
+    ASSERT_TRUE(reseeded.ok());
+    EXPECT_GT(DifferingRows(*reseeded, f), 64u);
+    ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+  }
+}
+
+// A short scripted run in the office: straight, then a turn in place.
+constexpr const char* kOfficeScript =
+    "# t x y theta_deg\n0 1.2 1.2 0\n1.0 1.6 1.2 0\n1.5 1.6 1.2 40\n";
+
+TEST(SimFrames, RenderAheadFramesAreBitIdenticalToLiveFramesAtTheSameStamps) {
+  TempFile script("soi-frames-script.txt", kOfficeScript);
+  const std::vector<std::string> common = {"--script", script.path(), "--camera-read-noise",
+                                           "0.01"};
+  std::vector<std::string> ahead = common;
+  ahead.push_back("--render-ahead");
+  Rig cached(ahead);
+  Rig live(common);
+  ASSERT_TRUE(cached.ready);
+  ASSERT_TRUE(live.ready);
+  EXPECT_TRUE(cached.camera->info().render_ahead());
+  EXPECT_TRUE(cached.camera->info().scripted());
+  EXPECT_FALSE(live.camera->info().render_ahead());
+  std::vector<std::uint8_t> previous;
+  constexpr std::int64_t kFrames = 8;
+  for (std::int64_t k = 1; k <= kFrames; ++k) {
+    ASSERT_EQ(cached.control->StepTo(k * kPeriod).value(), k * kPeriod);
+    ASSERT_EQ(live.control->StepTo(k * kPeriod).value(), k * kPeriod);
+    CameraFrame a, b;
+    ASSERT_TRUE(cached.camera->Dequeue(kWait, &a).ok());
+    ASSERT_TRUE(live.camera->Dequeue(kWait, &b).ok());
+    EXPECT_EQ(a.stamp_ns, b.stamp_ns);
+    EXPECT_EQ(cached.camera->last_frame().seed(), live.camera->last_frame().seed());
+    ASSERT_EQ(a.data.size(), b.data.size());
+    EXPECT_EQ(std::memcmp(a.data.data(), b.data.data(), a.data.size()), 0) << "frame " << k;
+    // The script moves the cart, so the frames change.
+    const std::vector<std::uint8_t> now(a.data.begin(), a.data.end());
+    if (!previous.empty()) {
+      EXPECT_NE(now, previous);
+    }
+    previous = now;
+    // The true pose is the script's: 0.4 m/s along +x for the first second.
+    auto truth = live.control->TruthAt(a.stamp_ns);
+    ASSERT_TRUE(truth.ok());
+    EXPECT_NEAR(truth->cart.x, 1.2 + 0.4 * static_cast<double>(a.stamp_ns) * 1e-9, 1e-9);
+    ASSERT_TRUE(cached.camera->Requeue(a.buffer_id).ok());
+    ASSERT_TRUE(live.camera->Requeue(b.buffer_id).ok());
+  }
+  EXPECT_EQ(cached.camera->Stats()->cache_hits(), static_cast<std::uint64_t>(kFrames));
+  EXPECT_EQ(live.camera->Stats()->cache_hits(), 0u);
+}
+
+TEST(SimFrames, ABadScriptLineOrCameraFieldIsAnErrorNamingTheFileAndLine) {
+  TempFile script("soi-frames-badscript.txt", "0 1.2 1.2 0\n1.0 1.6 oops 0\n");
+  TempFile cam("soi-frames-badcam.yaml",
+               "format_version: 1\nmodel: paraboloid\nwidth: 64\nheight: 64\n"
+               "parameters: {focal_radius: 32, cx: 31.5, cy: 31.5, skew: 2}\n");
+  const std::string sock = TempPath("soi-frames-bad-ctl");
+  const std::pair<std::vector<std::string>, std::string> cases[] = {
+      {{"--scene", "office", "--control", sock, "--script", script.path()},
+       script.path() + ":2: y: expected a number, got 'oops'"},
+      {{"--scene", "office", "--control", sock, "--camera", cam.path()}, cam.path() + ":5:"},
+      {{"--scene", "office", "--control", sock, "--render-ahead"},
+       "--render-ahead: needs --script"},
+      {{"--scene", "office", "--control", sock, "--drive-ids", "1,1"}, "1 twice"},
+  };
+  for (const auto& [args, expected] : cases) {
+    hil::SimProcess sim(args, /*capture_stderr=*/true);
+    EXPECT_FALSE(sim.WaitReady());
+    const int status = sim.Wait();
+    EXPECT_TRUE(WIFEXITED(status));
+    EXPECT_EQ(WEXITSTATUS(status), 2);
+    const std::string err = sim.Stderr();
+    EXPECT_NE(err.find(expected), std::string::npos) << "wanted '" << expected << "' in: " << err;
+  }
+  std::filesystem::remove(sock);
 }
 
 }  // namespace

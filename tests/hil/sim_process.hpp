@@ -18,14 +18,23 @@ namespace soi::sim::hil {
 
 class SimProcess {
  public:
-  explicit SimProcess(std::vector<std::string> args) {
+  // capture_stderr: stderr goes to a pipe read by Stderr() (only for runs that end quickly: a
+  // full pipe would block the simulator's logging).
+  explicit SimProcess(std::vector<std::string> args, bool capture_stderr = false) {
     int out[2];
     if (pipe(out) != 0) return;
+    int err[2] = {-1, -1};
+    if (capture_stderr && pipe(err) != 0) return;
     pid_ = fork();
     if (pid_ == 0) {
       dup2(out[1], STDOUT_FILENO);
       close(out[0]);
       close(out[1]);
+      if (err[1] >= 0) {
+        dup2(err[1], STDERR_FILENO);
+        close(err[0]);
+        close(err[1]);
+      }
       static std::string exe = SOI_SIM_EXE;
       std::vector<char*> argv{exe.data()};
       for (std::string& a : args) argv.push_back(a.data());
@@ -35,6 +44,10 @@ class SimProcess {
     }
     close(out[1]);
     out_ = out[0];
+    if (err[1] >= 0) {
+      close(err[1]);
+      err_ = err[0];
+    }
   }
   ~SimProcess() {
     if (pid_ > 0 && !reaped_) {
@@ -42,6 +55,15 @@ class SimProcess {
       waitpid(pid_, nullptr, 0);
     }
     if (out_ >= 0) close(out_);
+    if (err_ >= 0) close(err_);
+  }
+  // Everything the process wrote on stderr (when captured), read to its end: call after Wait.
+  std::string Stderr() {
+    std::string text;
+    char c[512];
+    for (ssize_t n; err_ >= 0 && (n = read(err_, c, sizeof(c))) > 0;)
+      text.append(c, static_cast<std::size_t>(n));
+    return text;
   }
   SimProcess(const SimProcess&) = delete;
   SimProcess& operator=(const SimProcess&) = delete;
@@ -80,6 +102,7 @@ class SimProcess {
  private:
   pid_t pid_ = -1;
   int out_ = -1;
+  int err_ = -1;
   int tcp_port_ = -1;
   bool reaped_ = false;
 };

@@ -316,5 +316,52 @@ TEST(SimProcess, BadArgumentsAreClearErrors) {
   }
 }
 
+TEST(SimProcess, TwoDrivesOnTheBusAnswerAtTheirIdsAndFailApart) {
+  const std::string sock = TempPath("soi-sim-ctl"), pty = TempPath("soi-sim-pty");
+  SimProcess sim({"--scene", "gallery", "--lockstep", "--control", sock, "--modbus-pty", pty,
+                  "--modbus-tcp", "127.0.0.1:0", "--drive-ids", "1,2"});
+  ASSERT_TRUE(sim.WaitReady());
+  auto client = Client(sock);
+  ASSERT_TRUE(client);
+  EXPECT_EQ(client->hello().drive_slave_id, 1);
+  EXPECT_EQ(client->hello().drive_slave_ids, (std::vector<int>{1, 2}));
+  ModbusPtr tcp = Connect(modbus_new_tcp("127.0.0.1", sim.tcp_port()));
+  ModbusPtr rtu = Connect(modbus_new_rtu(pty.c_str(), 115200, 'N', 8, 1));
+  for (modbus_t* m : {tcp.get(), rtu.get()}) {
+    uint16_t v[1];
+    for (int id : {1, 2}) {
+      modbus_set_slave(m, id);
+      EXPECT_EQ(modbus_read_registers(m, kBusVoltage, 1, v), 1)
+          << "id " << id << ": " << modbus_strerror(errno);
+    }
+    // Each drive keeps its own registers: a mode written at id 2 is not id 1's.
+    modbus_set_slave(m, 2);
+    ASSERT_EQ(modbus_write_register(m, kMode, 1), 1);
+    EXPECT_EQ(modbus_read_registers(m, kMode, 1, v), 1);
+    EXPECT_EQ(v[0], 1);
+    modbus_set_slave(m, 1);
+    EXPECT_EQ(modbus_read_registers(m, kMode, 1, v), 1);
+    EXPECT_EQ(v[0], 3);
+    modbus_set_slave(m, 2);
+    ASSERT_EQ(modbus_write_register(m, kMode, 3), 1);
+  }
+  // A dead spare: id 2 times out, id 1 goes on answering; and back.
+  ASSERT_TRUE(client->InjectFault("failure drive dead id 2").ok());
+  EXPECT_EQ(client->InjectFault("failure drive off id 3").code(), StatusCode::kNotFound);
+  for (modbus_t* m : {tcp.get(), rtu.get()}) {
+    uint16_t v[1];
+    modbus_set_slave(m, 2);
+    EXPECT_EQ(modbus_read_registers(m, kBusVoltage, 1, v), -1);
+    EXPECT_EQ(errno, ETIMEDOUT);
+    modbus_flush(m);
+    modbus_set_slave(m, 1);
+    EXPECT_EQ(modbus_read_registers(m, kBusVoltage, 1, v), 1) << modbus_strerror(errno);
+  }
+  ASSERT_TRUE(client->InjectFault("failure drive on id 2").ok());
+  uint16_t v[1];
+  modbus_set_slave(tcp.get(), 2);
+  EXPECT_EQ(modbus_read_registers(tcp.get(), kBusVoltage, 1, v), 1) << modbus_strerror(errno);
+}
+
 }  // namespace
 }  // namespace soi::sim

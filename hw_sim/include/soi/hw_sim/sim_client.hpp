@@ -26,6 +26,7 @@ struct SimHello {
   bool lockstep = false;
   std::int64_t physics_tick_ns = 0;
   int drive_slave_id = 1;
+  std::vector<int> drive_slave_ids;  // every drive on the bus, the cart's first
 };
 
 struct SimTruth {
