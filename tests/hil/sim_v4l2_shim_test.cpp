@@ -4,9 +4,13 @@
 // at their stamp (PSNR bound), YUYV whose luma is exactly the JFIF luma of that render,
 // sequence gaps for injected and buffer-starved drops, a stalled camera timing out, and
 // manual exposure read back from the controls.
+#include <fcntl.h>
 #include <gtest/gtest.h>
+#include <linux/videodev2.h>
 #include <modbus/modbus.h>
 #include <stdlib.h>
+#include <sys/ioctl.h>
+#include <unistd.h>
 
 #include <cerrno>
 #include <cstring>
@@ -289,6 +293,61 @@ TEST(SimV4l2Shim, ManualExposureIsSetAndReadBackThroughTheControls) {
   EXPECT_DOUBLE_EQ(f.exposure.exposure_us, 2000);
   EXPECT_DOUBLE_EQ(f.exposure.gain, 2.0);
   ASSERT_TRUE(rig.camera->Deactivate().ok());
+}
+
+// The shim answers raw ioctls with the errno a driver gives.
+TEST(SimV4l2Shim, RawIoctlsGetTheDriversErrnos) {
+  Sim sim;
+  ASSERT_TRUE(sim.WaitReady());
+  unsetenv("SOI_V4L2_SHIM_SIM_SOCKET");
+  EXPECT_LT(::open(kDevice, O_RDWR), 0);  // no simulator named
+  EXPECT_EQ(errno, ENODEV);
+  setenv("SOI_V4L2_SHIM_SIM_SOCKET", sim.sock().c_str(), 1);
+  const int fd = ::open(kDevice, O_RDWR | O_NONBLOCK);
+  ASSERT_GE(fd, 0) << std::strerror(errno);
+  v4l2_edid edid{};
+  EXPECT_LT(::ioctl(fd, VIDIOC_G_EDID, &edid), 0);
+  EXPECT_EQ(errno, ENOTTY);  // unknown ioctl
+  v4l2_fmtdesc desc{};
+  desc.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  desc.index = 2;
+  EXPECT_LT(::ioctl(fd, VIDIOC_ENUM_FMT, &desc), 0);
+  EXPECT_EQ(errno, EINVAL);  // past the last format
+  v4l2_control ctl{};
+  ctl.id = V4L2_CID_GAIN;
+  ctl.value = 99999;
+  EXPECT_LT(::ioctl(fd, VIDIOC_S_CTRL, &ctl), 0);
+  EXPECT_EQ(errno, ERANGE);
+  v4l2_requestbuffers req{};
+  req.count = 2;
+  req.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  req.memory = V4L2_MEMORY_MMAP;
+  ASSERT_EQ(::ioctl(fd, VIDIOC_REQBUFS, &req), 0);
+  v4l2_format f{};
+  f.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  EXPECT_LT(::ioctl(fd, VIDIOC_S_FMT, &f), 0);
+  EXPECT_EQ(errno, EBUSY);  // buffers allocated
+  for (std::uint32_t i = 0; i < req.count; ++i) {
+    v4l2_buffer b{};
+    b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+    b.memory = V4L2_MEMORY_MMAP;
+    b.index = i;
+    ASSERT_EQ(::ioctl(fd, VIDIOC_QBUF, &b), 0);
+    EXPECT_LT(::ioctl(fd, VIDIOC_QBUF, &b), 0);
+    EXPECT_EQ(errno, EINVAL);  // already queued
+  }
+  int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  ASSERT_EQ(::ioctl(fd, VIDIOC_STREAMON, &type), 0);
+  v4l2_buffer b{};
+  b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
+  b.memory = V4L2_MEMORY_MMAP;
+  EXPECT_LT(::ioctl(fd, VIDIOC_DQBUF, &b), 0);
+  EXPECT_EQ(errno, EAGAIN);  // O_NONBLOCK, no frame yet
+  char byte = 0;
+  EXPECT_LT(::read(fd, &byte, 1), 0);
+  EXPECT_EQ(errno, EINVAL);  // no read I/O
+  ASSERT_EQ(::ioctl(fd, VIDIOC_STREAMOFF, &type), 0);
+  EXPECT_EQ(::close(fd), 0);
 }
 
 }  // namespace
