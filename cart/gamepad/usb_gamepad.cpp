@@ -231,12 +231,13 @@ class UsbGamepad final : public hal::Gamepad {
 
   Status SubmitAll() {
     cancelling_ = false;
-    for (TransferPtr& t : transfers_) {
+    for (std::size_t i = 0; i < transfers_.size(); ++i) {
+      TransferPtr& t = transfers_[i];
       if (!t) t.reset(libusb_alloc_transfer(0));
       if (!t) return Internal(name() + ": libusb_alloc_transfer failed");
-      libusb_fill_interrupt_transfer(
-          t.get(), handle_.get(), endpoint_, buffers_[&t - transfers_.data()].data(),
-          static_cast<int>(kBufferBytes), &UsbGamepad::OnTransfer, this, 0);
+      libusb_fill_interrupt_transfer(t.get(), handle_.get(), endpoint_, buffers_[i].data(),
+                                     static_cast<int>(kBufferBytes), &UsbGamepad::OnTransfer, this,
+                                     0);
       if (const int rc = libusb_submit_transfer(t.get()); rc != 0)
         return IoError(name() + ": submitting an interrupt transfer: " + UsbError(rc));
       ++in_flight_;

@@ -147,6 +147,7 @@ class GpiodLines final : public hal::GpioLines {
 
   Status WaitEvents(std::int64_t timeout_ns, std::vector<hal::GpioEvent>* events) override {
     SOI_RETURN_IF_ERROR(RequireActive("wait_events"));
+    SOI_RETURN_IF_ERROR(WaitAndRead(0));  // edges already queued, even with a zero timeout
     const std::int64_t deadline = clock_.NowNs() + std::max<std::int64_t>(timeout_ns, 0);
     const auto real_deadline = std::chrono::steady_clock::now() +
                                std::chrono::nanoseconds(std::max<std::int64_t>(timeout_ns, 0));

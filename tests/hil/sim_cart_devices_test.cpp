@@ -207,6 +207,23 @@ TEST_F(SimCartDevicesTest, SimulatorGoneIsUnavailableNotACrash) {
   EXPECT_NE(s.message().find("sim:gamepad@" + sock), std::string::npos) << s.message();
 }
 
+TEST(SimCartDevices, OptionsSection) {
+  auto doc = config::Document::LoadString(
+      "gpio: {type: sim, socket: /run/soi-sim.sock, reply_timeout_ms: 750}\n"
+      "gamepad: {type: sim, sockt: /tmp/x}\n",
+      "cart.yaml");
+  ASSERT_TRUE(doc.ok());
+  const SimDeviceOptions o = ParseSimDeviceOptions(doc->root()["gpio"]);
+  EXPECT_TRUE(doc->ok());
+  EXPECT_EQ(o.socket, "/run/soi-sim.sock");
+  EXPECT_EQ(o.reply_timeout_ms, 750);
+  ParseSimDeviceOptions(doc->root()["gamepad"]);
+  ASSERT_FALSE(doc->ok());
+  const std::string m = doc->status().message();
+  EXPECT_NE(m.find("did you mean 'socket'"), std::string::npos) << m;
+  EXPECT_NE(m.find("gamepad.socket"), std::string::npos) << m;  // required
+}
+
 TEST(SimCartDevices, NoSimulatorNamesTheSocket) {
   ManualClock clock;
   const std::string sock = TempPath("soi-sim-none");
