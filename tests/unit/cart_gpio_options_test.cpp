@@ -134,3 +134,20 @@ TEST(GpiodOptions, ValidateNeedsTheEstop) {
 
 }  // namespace
 }  // namespace soi::cart::gpio
+
+#ifdef SOI_NO_GPIOD
+namespace soi::cart::gpio {
+namespace {
+TEST(GpiodLines, UnsupportedWithoutLibgpiod) {
+  ManualClock clock;
+  GpiodOptions o;
+  o.inputs[0].configured = true;
+  o.inputs[0].offset = 17;
+  EXPECT_FALSE(GpiodAvailable());
+  const auto lines = CreateGpiodLines(o, clock);
+  EXPECT_EQ(lines.status().code(), StatusCode::kUnsupported);
+  EXPECT_NE(lines.status().message().find("SOI_WITH_GPIOD"), std::string::npos);
+}
+}  // namespace
+}  // namespace soi::cart::gpio
+#endif
