@@ -81,7 +81,7 @@ class UsbGamepad final : public hal::Gamepad {
     SOI_RETURN_IF_ERROR(o_.Validate());
     libusb_context* raw = nullptr;
     if (const int rc = libusb_init(&raw); rc != 0)
-      return Unavailable(name() + ": libusb_init: " + UsbError(rc));
+      return Unavailable("libusb_init: " + UsbError(rc));
     ctx_.reset(raw);
     if (libusb_has_capability(LIBUSB_CAP_HAS_HOTPLUG)) {
       const int rc = libusb_hotplug_register_callback(
@@ -175,12 +175,12 @@ class UsbGamepad final : public hal::Gamepad {
   Status OpenDevice() {
     HandlePtr h(libusb_open_device_with_vid_pid(ctx_.get(), o_.vendor_id, o_.product_id));
     if (!h)
-      return NotFound(name() + ": no " + Ids(o_.vendor_id, o_.product_id) +
+      return NotFound("no " + Ids(o_.vendor_id, o_.product_id) +
                       " on the USB bus (or no permission to open it); " + ListDevices());
     libusb_set_auto_detach_kernel_driver(h.get(), 1);  // unsupported off Linux: then no-op
     if (const int rc = libusb_claim_interface(h.get(), o_.interface_number); rc != 0)
-      return Unavailable(name() + ": claiming interface " + std::to_string(o_.interface_number) +
-                         ": " + UsbError(rc));
+      return Unavailable("claiming interface " + std::to_string(o_.interface_number) + ": " +
+                         UsbError(rc));
     const Result<unsigned char> ep = FindEndpoint(h.get());
     if (!ep.ok()) {
       libusb_release_interface(h.get(), o_.interface_number);
@@ -196,7 +196,7 @@ class UsbGamepad final : public hal::Gamepad {
   Result<unsigned char> FindEndpoint(libusb_device_handle* h) const {
     libusb_config_descriptor* raw = nullptr;
     if (const int rc = libusb_get_active_config_descriptor(libusb_get_device(h), &raw); rc != 0)
-      return IoError(name() + ": reading the configuration descriptor: " + UsbError(rc));
+      return IoError("reading the configuration descriptor: " + UsbError(rc));
     ConfigPtr config(raw);
     for (int i = 0; i < config->bNumInterfaces; ++i) {
       const libusb_interface& itf = config->interface[i];
@@ -211,7 +211,7 @@ class UsbGamepad final : public hal::Gamepad {
         }
       }
     }
-    return NotFound(name() + ": interface " + std::to_string(o_.interface_number) +
+    return NotFound("interface " + std::to_string(o_.interface_number) +
                     " has no interrupt IN endpoint (not an Xbox 360 class pad?)");
   }
 
@@ -234,12 +234,12 @@ class UsbGamepad final : public hal::Gamepad {
     for (std::size_t i = 0; i < transfers_.size(); ++i) {
       TransferPtr& t = transfers_[i];
       if (!t) t.reset(libusb_alloc_transfer(0));
-      if (!t) return Internal(name() + ": libusb_alloc_transfer failed");
+      if (!t) return Internal("libusb_alloc_transfer failed");
       libusb_fill_interrupt_transfer(t.get(), handle_.get(), endpoint_, buffers_[i].data(),
                                      static_cast<int>(kBufferBytes), &UsbGamepad::OnTransfer, this,
                                      0);
       if (const int rc = libusb_submit_transfer(t.get()); rc != 0)
-        return IoError(name() + ": submitting an interrupt transfer: " + UsbError(rc));
+        return IoError("submitting an interrupt transfer: " + UsbError(rc));
       ++in_flight_;
     }
     return Status::Ok();

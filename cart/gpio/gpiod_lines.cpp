@@ -142,7 +142,8 @@ class GpiodLines final : public hal::GpioLines {
 
   Status WriteOutput(OutputLine line, bool on) override {
     SOI_RETURN_IF_ERROR(RequireActive("write_output"));
-    return Set(line, on);
+    const Status s = Set(line, on);
+    return s.ok() ? s : s.WithContext(name());
   }
 
   Status WaitEvents(std::int64_t timeout_ns, std::vector<hal::GpioEvent>* events) override {
@@ -180,8 +181,7 @@ class GpiodLines final : public hal::GpioLines {
       const int err = errno;
       return Status(
           err == ENOENT || err == ENODEV ? StatusCode::kNotFound : StatusCode::kUnavailable,
-          name() + ": cannot open chip '" + o_.chip + "' (" + std::strerror(err) + "); " +
-              ListChips());
+          "cannot open chip '" + o_.chip + "' (" + std::strerror(err) + "); " + ListChips());
     }
     std::vector<std::pair<std::string, unsigned>> taken;  // key, offset
     for (std::size_t i = 0; i < 3; ++i) {
@@ -220,8 +220,7 @@ class GpiodLines final : public hal::GpioLines {
       if (!in.request) continue;
       const int v = gpiod_line_get_value(in.request.get());
       if (v < 0)
-        return ErrnoStatus(name() + ": reading " + std::string(hal::InputLineName(kInputs[i])),
-                           errno);
+        return ErrnoStatus("reading " + std::string(hal::InputLineName(kInputs[i])), errno);
       in.debouncer.Reset(v == 1);
       if (kInputs[i] == InputLine::kEstop) queued_.push_back({InputLine::kEstop, v == 1, now});
     }
@@ -264,10 +263,10 @@ class GpiodLines final : public hal::GpioLines {
       l = gpiod_chip_find_line(chip_.get(), o.name.c_str());
     }
     if (l) return l;
-    return NotFound(
-        name() + ": gpio." + std::string(key) + ": no line " + o.Describe() + " on chip " +
-        Str(gpiod_chip_name(chip_.get())) + " [" + Str(gpiod_chip_label(chip_.get())) + "], " +
-        std::to_string(gpiod_chip_num_lines(chip_.get())) + " " + ListLines(chip_.get()));
+    return NotFound("gpio." + std::string(key) + ": no line " + o.Describe() + " on chip " +
+                    Str(gpiod_chip_name(chip_.get())) + " [" + Str(gpiod_chip_label(chip_.get())) +
+                    "], " + std::to_string(gpiod_chip_num_lines(chip_.get())) + " " +
+                    ListLines(chip_.get()));
   }
 
   // Two keys naming one line (one by offset, one by name) would fight over it.
@@ -276,8 +275,8 @@ class GpiodLines final : public hal::GpioLines {
     const unsigned off = gpiod_line_offset(l);
     for (const auto& [k, o] : *taken)
       if (o == off)
-        return InvalidArgument(name() + ": gpio." + std::string(key) + " is line " +
-                               std::to_string(off) + ", already gpio." + k);
+        return InvalidArgument("gpio." + std::string(key) + " is line " + std::to_string(off) +
+                               ", already gpio." + k);
     taken->emplace_back(std::string(key), off);
     return Status::Ok();
   }
@@ -285,16 +284,18 @@ class GpiodLines final : public hal::GpioLines {
   Status RequestFailed(std::string_view key, const LineOptions& o, gpiod_line* l, int err) const {
     std::string why = std::strerror(err);
     if (err == EBUSY) why += ", used by '" + Str(gpiod_line_consumer(l)) + "'";
-    return Status(
-        err == EBUSY ? StatusCode::kUnavailable : StatusCode::kIoError,
-        name() + ": requesting gpio." + std::string(key) + " (line " + o.Describe() + "): " + why);
+    return Status(err == EBUSY ? StatusCode::kUnavailable : StatusCode::kIoError,
+                  "requesting gpio." + std::string(key) + " (line " + o.Describe() + "): " + why);
   }
 
   Status Set(OutputLine line, bool on) {
     const std::size_t i = static_cast<std::size_t>(line);
-    if (!out_[i]) return NotWired("output", hal::OutputLineName(line));
+    if (!out_[i])
+      return FailedPrecondition("output " + std::string(hal::OutputLineName(line)) +
+                                " is not configured (no gpio." +
+                                std::string(hal::OutputLineName(line)) + " section)");
     if (gpiod_line_set_value(out_[i].get(), on ? 1 : 0) != 0)
-      return ErrnoStatus(name() + ": setting " + std::string(hal::OutputLineName(line)), errno);
+      return ErrnoStatus("setting " + std::string(hal::OutputLineName(line)), errno);
     return Status::Ok();
   }
 
@@ -308,7 +309,7 @@ class GpiodLines final : public hal::GpioLines {
       if (n <= 0) return Status::Ok();
       gpiod_line_event ev[16];
       if (gpiod_line_event_read_multiple(in.request.get(), ev, 16) < 0)
-        return ErrnoStatus(name() + ": reading edge events", errno);
+        return ErrnoStatus("reading edge events", errno);
     }
   }
 

@@ -16,9 +16,9 @@ SimGamepadClient::~SimGamepadClient() = default;
 Status SimGamepadClient::OnConfigure() {
   auto c =
       SimClient::Connect(o_.socket, "sim-gamepad", std::chrono::milliseconds(o_.reply_timeout_ms));
-  if (!c.ok()) return Unavailable(name() + ": " + c.status().message());
+  if (!c.ok()) return Unavailable("" + c.status().message());
   auto map = SimTimeMap::Measure(*c.value(), clock_);
-  if (!map.ok()) return map.status().WithContext(name());
+  if (!map.ok()) return map.status();
   client_ = std::move(c).value();
   map_ = *map;
   return Status::Ok();

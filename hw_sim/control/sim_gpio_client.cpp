@@ -40,13 +40,13 @@ SimGpioClient::~SimGpioClient() = default;
 Status SimGpioClient::OnConfigure() {
   auto c =
       SimClient::Connect(o_.socket, "sim-gpio", std::chrono::milliseconds(o_.reply_timeout_ms));
-  if (!c.ok()) return Unavailable(name() + ": " + c.status().message());
+  if (!c.ok()) return Unavailable("" + c.status().message());
   client_ = std::move(c).value();
   auto map = SimTimeMap::Measure(*client_, clock_);
   Status s = map.ok() ? client_->SubscribeGpio() : map.status();
   if (!s.ok()) {
     client_.reset();
-    return s.WithContext(name());
+    return s;
   }
   map_ = *map;
   return Status::Ok();
@@ -58,8 +58,7 @@ Status SimGpioClient::OnActivate() {
   SOI_RETURN_IF_ERROR(client_->TakeEvents(std::chrono::milliseconds(0)).status());
   SOI_ASSIGN_OR_RETURN(const pb::GpioState g, client_->GetGpio());
   if (g.inputs_size() < 3)
-    return Corrupt(name() + ": gpio state with " + std::to_string(g.inputs_size()) +
-                   " inputs, expected 3");
+    return Corrupt("gpio state with " + std::to_string(g.inputs_size()) + " inputs, expected 3");
   // Edges sent between the drain and the reply are already in that state: Collect drops an
   // event that repeats the level it knows, so none is lost or doubled.
   for (int i = 0; i < 3; ++i) level_[static_cast<std::size_t>(i)] = g.inputs(i);
@@ -73,7 +72,7 @@ Status SimGpioClient::OnDeactivate() {
   for (OutputLine l : {OutputLine::kStatusLed, OutputLine::kBeeper, OutputLine::kFiducialLights}) {
     const Status s =
         client_->SetGpioOutput(static_cast<pb::OutputLine>(static_cast<int>(l)), false);
-    if (first.ok() && !s.ok()) first = s.WithContext(name());
+    if (first.ok() && !s.ok()) first = s;
   }
   return first;
 }
