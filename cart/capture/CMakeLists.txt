@@ -1,0 +1,6 @@
+# capture: camera -> bounded queues -> tracker stage and JPEG encoder pool -> dataset writer.
+soi_library(cart_capture
+  SOURCES options.cpp pipeline.cpp
+  INCLUDE ${SOI_CART_INCLUDE}
+  PUBLIC_LIBS soi::hal soi::core soi::image soi::dataset soi::config
+  PRIVATE_LIBS soi::opencv)
