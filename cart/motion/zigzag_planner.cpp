@@ -280,9 +280,7 @@ Result<ZigzagPlan> ZigzagPlanner::Plan(const WalkableRegion& region,
   if (start && !(std::isfinite(start->x()) && std::isfinite(start->y()))) {
     return InvalidArgument("zigzag plan: the start point is not finite");
   }
-  if (region.empty() || region.Area() <= 0) {
-    return InvalidArgument("zigzag plan: the walkable region is empty");
-  }
+  if (region.empty()) return InvalidArgument("zigzag plan: the walkable region is empty");
   SOI_ASSIGN_OR_RETURN(WalkableRegion planned, ShrinkRegion(region, options_.wall_margin));
   if (planned.empty()) {
     return InvalidArgument(fmt::format(

@@ -133,12 +133,14 @@ TEST(MotionStability, RotatedAndFarOffsetCoordinatesGiveTheSamePlan) {
   ASSERT_TRUE(base.ok()) << base.status().ToString();
   ExpectSound(*base, 0.99);
   const double angle = 37 * std::numbers::pi / 180;
-  for (const Vec2d offset : {Vec2d(0, 0), Vec2d(1e4, -1e4)}) {
+  for (const Vec2d& offset : {Vec2d(0, 0), Vec2d(1e4, -1e4)}) {
     auto moved = ZigzagPlanner(o).Plan(WalkableRegion(
         {RegionPolygon{Transform(ell, angle, offset), {Transform(pillar, angle, offset)}}}));
     ASSERT_TRUE(moved.ok()) << moved.status().ToString();
     ExpectSound(*moved, 0.99);
-    EXPECT_NEAR(moved->stats.planned_area, base->stats.planned_area, 1e-6);
+    // Equal up to the polygonal corners of the margin, which do not rotate with the region.
+    EXPECT_NEAR(moved->stats.planned_area, base->stats.planned_area,
+                2e-3 * base->stats.planned_area);
     EXPECT_NEAR(moved->stats.row_length, base->stats.row_length, 0.02 * base->stats.row_length);
     EXPECT_NEAR(static_cast<double>(moved->rows.size()), static_cast<double>(base->rows.size()),
                 0.03 * base->rows.size());

@@ -100,7 +100,9 @@ RunResult Drive(const Office& o, sim::CartPhysics& cart, PathFollower& follower,
         stop_after_rows = -2;
       }
     }
-    if (cmd.row >= 0) EXPECT_TRUE(progress.SetPosition(cmd.row, cmd.along_m).ok());
+    if (cmd.row >= 0) {
+      EXPECT_TRUE(progress.SetPosition(cmd.row, cmd.along_m).ok());
+    }
     if (cmd.done) {
       r.done = true;
       break;
@@ -264,9 +266,16 @@ TEST(MotionRun, ResumeAfterStopContinuesFromTheRightRow) {
   EXPECT_GT(loaded->along(), 0.9);
   PathFollower follower(o.plan, Opts());
   ASSERT_TRUE(follower.Start({cart.pose(), {}}, &*loaded).ok());
-  const FollowerCommand first = follower.Update({cart.pose(), {}}, kDt);
-  EXPECT_EQ(first.next_row, half);
-  EXPECT_GT(first.along_m, 0.8) << "resumes near where it stopped, not at the row start";
+  FollowerCommand cmd = follower.Update({cart.pose(), {}}, kDt);
+  EXPECT_EQ(cmd.next_row, half);
+  // The approach ends on the stopped row, near where it stopped, not at the row start.
+  for (int k = 0; k < 20000 && cmd.row < 0; ++k) {
+    cart.Step(kDt, cmd.wheels.left, cmd.wheels.right);
+    cmd = follower.Update({cart.pose(), {}}, kDt);
+  }
+  EXPECT_EQ(cmd.row, half);
+  EXPECT_GT(cmd.along_m, loaded->along() - Opts().resume_overlap_m - 0.01);
+  EXPECT_LT(cmd.along_m, loaded->along());
   const RunResult r = Drive(o, cart, follower, *loaded, nullptr, {}, 400000);
   EXPECT_TRUE(r.done);
   EXPECT_FALSE(r.collided);
