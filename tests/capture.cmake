@@ -2,3 +2,16 @@
 soi_gtest(capture_unit_tests LABEL unit
   SOURCES unit/capture_pipeline_test.cpp
   LIBS soi::cart_capture soi::dataset soi::image soi::config)
+
+soi_gtest(capture_sim_process_tests LABEL hil
+  SOURCES hil/capture_sim_camera_test.cpp
+  LIBS soi::cart_capture soi::sim_camera soi::sim_client soi::dataset)
+target_compile_definitions(capture_sim_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>")
+add_dependencies(capture_sim_process_tests soi-sim)
+
+soi_benchmark(capture_bench
+  SOURCES bench/capture_bench.cpp
+  LIBS soi::cart_capture soi::sim_render soi::scene soi::camera soi::image soi::opencv)
+if(TARGET capture_bench)
+  target_compile_definitions(capture_bench PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+endif()
