@@ -43,6 +43,7 @@ Status PoseFilterOptions::Validate() const {
   if (!(odometry.track_width_m > 0)) return bad("odometry.track_width_m", "> 0");
   if (!(odometry.sigma_fraction >= 0)) return bad("odometry.sigma_fraction", ">= 0");
   if (!(odometry.sigma_floor_m > 0)) return bad("odometry.sigma_floor_m", "> 0");
+  if (!(odometry.slip_sigma_fraction >= 0)) return bad("odometry.slip_sigma_fraction", ">= 0");
   if (!(gate_chi2 > 0)) return bad("gate_chi2", "> 0");
   if (min_fiducials < 1) return bad("min_fiducials", ">= 1");
   if (iterations < 1 || iterations > 20) return bad("iterations", "in 1..20");
@@ -101,7 +102,10 @@ Status PoseFilter::PredictWheels(double left_rad, double right_rad) {
   const double ql = m.sigma_fraction * std::abs(sl) + m.sigma_floor_m;
   const double qr = m.sigma_fraction * std::abs(sr) + m.sigma_floor_m;
   const Eigen::Vector2d q(ql * ql, qr * qr);
-  cov_ = F * cov_ * F.transpose() + G * q.asDiagonal() * G.transpose();
+  const Eigen::Vector3d slip_dir(c, s, 0.0);
+  const double qs = m.slip_sigma_fraction * std::abs(ds);
+  cov_ = F * cov_ * F.transpose() + G * q.asDiagonal() * G.transpose() +
+         qs * qs * slip_dir * slip_dir.transpose();
   cov_ = 0.5 * (cov_ + cov_.transpose());
   advance(pose_);
   advance(odom_);

@@ -5,6 +5,7 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <string>
 
@@ -53,6 +54,9 @@ Status PoseFromBearingsOptions::Validate() const {
   }
   if (max_iterations < 1) return InvalidArgument("pose from bearings: max_iterations must be >= 1");
   if (max_pairs < 1) return InvalidArgument("pose from bearings: max_pairs must be >= 1");
+  if (!(max_relative_sigma > 0)) {
+    return InvalidArgument("pose from bearings: max_relative_sigma must be > 0");
+  }
   return Status::Ok();
 }
 
@@ -117,8 +121,11 @@ Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> b
   }
   // Hypotheses from pairs, scored by a truncated quadratic over every bearing.
   const double cap = options_.outlier_sigmas * options_.outlier_sigmas;
-  double best_cost = 1e300;
-  geom::SE2d best;
+  // The few best hypotheses are refined (a poor pair, e.g. nearly collinear, can score best
+  // yet start the solver in the wrong basin); the refined fit with most inliers wins.
+  constexpr int kKeep = 4;
+  std::array<std::pair<double, geom::SE2d>, kKeep> best;
+  best.fill({1e300, geom::SE2d{}});
   int pairs = 0;
   for (std::size_t i = 0; i < usable_.size() && pairs < options_.max_pairs; ++i) {
     for (std::size_t j = i + 1; j < usable_.size() && pairs < options_.max_pairs; ++j) {
@@ -135,9 +142,10 @@ Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> b
                                          T_cart_camera_, b.direction, b.sigma_rad, origin)
                              .squaredNorm());
       }
-      if (cost < best_cost) {
-        best_cost = cost;
-        best = *hyp;
+      if (cost < best.back().first) {
+        best.back() = {cost, *hyp};
+        std::sort(best.begin(), best.end(),
+                  [](const auto& l, const auto& r) { return l.first < r.first; });
       }
     }
   }
@@ -147,7 +155,16 @@ Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> b
                               " not finite or unmapped) give no closed-form pair; need two to "
                               "distinct fiducials above or below the camera");
   }
-  auto refined = Refine(usable_, best);
+  Result<PlanarPoseEstimate> refined = FailedPrecondition("pose from bearings: no hypothesis");
+  for (int k = 0; k < std::min(kKeep, pairs); ++k) {
+    auto r = Refine(usable_, best[static_cast<std::size_t>(k)].second);
+    if (r.ok() && (!refined.ok() || r->inliers > refined->inliers ||
+                   (r->inliers == refined->inliers && r->rms_sigmas < refined->rms_sigmas))) {
+      refined = std::move(r);
+    } else if (!r.ok() && !refined.ok() && k == 0) {
+      refined = std::move(r);
+    }
+  }
   if (refined.ok()) refined->non_finite += non_finite;
   return refined;
 }
@@ -226,6 +243,22 @@ Result<PlanarPoseEstimate> PoseFromBearings::Refine(std::span<const Bearing> bea
   est.covariance = eig.eigenvectors() * eig.eigenvalues().cwiseInverse().asDiagonal() *
                    eig.eigenvectors().transpose();
   est.covariance *= std::max(1.0, chi2 / dof);
+  double range = 0;
+  for (const Bearing& b : used) {
+    range +=
+        ((*map_)[static_cast<std::size_t>(b.map_index)].centre().head<2>() - est.pose.translation())
+            .norm();
+  }
+  range /= static_cast<double>(used.size());
+  const double sigma_xy =
+      std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(est.covariance.topLeftCorner<2, 2>())
+                    .eigenvalues()[1]);
+  if (!(sigma_xy <= options_.max_relative_sigma * std::max(range, 1.0))) {
+    return FailedPrecondition("pose from bearings: weak geometry, horizontal sigma " +
+                              std::to_string(sigma_xy) + " m at a mean range of " +
+                              std::to_string(range) + " m (limit " +
+                              std::to_string(options_.max_relative_sigma) + " of the range)");
+  }
   est.inliers = static_cast<int>(used.size());
   est.outliers = outliers;
   est.non_finite = non_finite;

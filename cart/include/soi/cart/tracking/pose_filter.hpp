@@ -25,6 +25,9 @@ struct OdometryModel {
   // 1-sigma of each wheel's ground travel per step: fraction of the travel, plus a floor.
   double sigma_fraction = 0.02;
   double sigma_floor_m = 2e-5;
+  // 1-sigma of slip common to both wheels (the cart moves less than the encoders say), as a
+  // fraction of the travel; any mean slip belongs in it too, since the filter has no bias state.
+  double slip_sigma_fraction = 0.015;
 };
 
 struct PoseFilterOptions {

@@ -36,7 +36,10 @@ struct PoseFromBearingsOptions {
   double huber_sigmas = 2.0;    // Huber threshold, in sigmas of the residual
   double outlier_sigmas = 6.0;  // residuals above this after the fit are outliers
   int max_iterations = 30;
-  int max_pairs = 200;  // hypotheses tried (widest subtended angle first)
+  int max_pairs = 200;  // closed-form pair hypotheses tried
+  // A fix whose horizontal 1-sigma exceeds this fraction of the mean range to its fiducials is
+  // refused (weak geometry: the linearised covariance would not describe the error).
+  double max_relative_sigma = 0.05;
   Status Validate() const;
 };
 
@@ -85,7 +88,7 @@ class PoseFromBearings {
   // Closed-form hypotheses, then refinement. kFailedPrecondition (saying how many usable
   // bearings there were) with fewer than two finite bearings to distinct mapped fiducials or
   // when no pair gives a pose; kFailedPrecondition when the bearings leave the pose
-  // unconstrained (singular information).
+  // unconstrained (singular information) or too weakly ("weak geometry", max_relative_sigma).
   Result<PlanarPoseEstimate> Estimate(std::span<const Bearing> bearings);
   // Refinement only, from `initial`; needs at least two usable bearings.
   Result<PlanarPoseEstimate> Refine(std::span<const Bearing> bearings, const geom::SE2d& initial);
