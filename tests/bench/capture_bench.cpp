@@ -4,7 +4,8 @@
 // Frames are rendered ahead (the simulator's renderer, gallery walk path) so the renderer is not
 // the limit, then fed through an in-bench camera paced at 30 fps on the steady clock, looping
 // over the set. A frame the pipeline is too slow to take at its due time is skipped by the
-// camera (a sequence gap), so a blocked camera thread shows up as drops. The analyzer stage runs
+// camera once its 4-buffer ring wraps (a sequence gap), so a blocked camera thread shows up as
+// drops. The analyzer stage runs
 // a placeholder workload of about a tracker's size (blur, adaptive threshold and contours at half
 // resolution) until the real tracker is plugged in through the same FrameAnalyzer interface.
 //
@@ -13,7 +14,7 @@
 // alongside the other stages).
 //
 //   capture_bench [--seconds 300] [--frames 60] [--size 1024] [--quality 90] [--encoders 1]
-//                 [--analyzer placeholder|none] [--dir DIR]
+//                 [--analyzer placeholder|none] [--analyzer-repeat 6] [--dir DIR]
 #include <time.h>
 #include <unistd.h>
 
@@ -48,6 +49,7 @@ struct Args {
   int quality = 90;
   int encoders = 1;
   std::string analyzer = "placeholder";
+  int analyzer_repeat = 6;  // ~10 ms per 1024^2 frame here, like AprilTag at decimation 2
   std::string dir;
 };
 
@@ -105,10 +107,12 @@ class PacedCamera : public cart::hal::CameraSource {
     SteadyClock& clock = SteadyClock::Instance();
     if (start_ns_ == 0) start_ns_ = clock.NowNs();
     const std::int64_t now = clock.NowNs();
-    // The latest frame already due, or the next one.
+    // Like a V4L2 device with a ring of kRing buffers: a frame is lost only when the reader is
+    // so late that the ring has wrapped over it.
+    constexpr std::int64_t kRing = 4;
     std::uint64_t k = next_;
-    const std::int64_t due_now = (now - start_ns_) / period_ns_;
-    if (static_cast<std::int64_t>(k) < due_now) k = static_cast<std::uint64_t>(due_now);
+    const std::int64_t oldest = (now - start_ns_) / period_ns_ - kRing + 1;
+    if (static_cast<std::int64_t>(k) < oldest) k = static_cast<std::uint64_t>(oldest);
     const std::int64_t due = start_ns_ + static_cast<std::int64_t>(k) * period_ns_;
     if (due >= end_ns_) {
       clock.SleepFor(std::min<std::int64_t>(timeout_ns, 10'000'000));
@@ -148,8 +152,15 @@ class PacedCamera : public cart::hal::CameraSource {
 // (decimate, blur, adaptive threshold, contours). Replace with the real tracker's adapter.
 class PlaceholderAnalyzer : public cart::capture::FrameAnalyzer {
  public:
+  explicit PlaceholderAnalyzer(int repeat) : repeat_(std::max(1, repeat)) {}
   Status Analyze(const cart::capture::FrameView& frame,
                  cart::capture::FrameAnnotations* out) override {
+    for (int i = 0; i < repeat_; ++i) Once(frame, out);
+    return Status::Ok();
+  }
+
+ private:
+  void Once(const cart::capture::FrameView& frame, cart::capture::FrameAnnotations* out) {
     const cv::Mat gray = frame.gray.AsMat();
     cv::resize(gray, half_, cv::Size(), 0.5, 0.5, cv::INTER_AREA);
     cv::GaussianBlur(half_, blur_, cv::Size(5, 5), 0.8);
@@ -157,10 +168,9 @@ class PlaceholderAnalyzer : public cart::capture::FrameAnalyzer {
     contours_.clear();
     cv::findContours(bin_, contours_, cv::RETR_LIST, cv::CHAIN_APPROX_SIMPLE);
     out->flags |= contours_.size() > 4 ? 0u : dataset::kFlagFewFiducials;
-    return Status::Ok();
   }
 
- private:
+  int repeat_;
   cv::Mat half_, blur_, bin_;
   std::vector<std::vector<cv::Point>> contours_;
 };
@@ -246,7 +256,7 @@ int main(int argc, char** argv) {
   PacedCamera camera(&frames, 30.0, end);
   (void)camera.Configure();
   (void)camera.Activate();
-  PlaceholderAnalyzer analyzer;
+  PlaceholderAnalyzer analyzer(args.analyzer_repeat);
   cart::capture::PipelineDeps deps;
   deps.camera = &camera;
   if (args.analyzer == "placeholder") deps.analyzer = &analyzer;
