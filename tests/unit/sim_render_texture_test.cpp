@@ -5,7 +5,9 @@
 #include <apriltag/tagStandard41h12.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <vector>
 
 #include "soi/hw_sim/render/tag_pattern.hpp"
@@ -52,6 +54,56 @@ TEST(SimRenderTexture, FbmAddsDetailAtFinerScales) {
     EXPECT_LE(Fbm(x, y, 3, 6, 2.0, 0.5), 1.0);
   }
   EXPECT_GT(c6, 4 * c1);
+}
+
+// The octave loop written plainly with the public ValueNoise: any faster FilteredFbm (octaves or
+// pixels in SIMD lanes) must give exactly these bits.
+double ReferenceFilteredFbm(double x, double y, std::uint32_t seed, int octaves, double lacunarity,
+                            double gain, double footprint) {
+  double sum = 0, norm = 0, amp = 1, freq = 1;
+  for (int o = 0; o < octaves; ++o) {
+    const double keep = footprint <= 0 ? 1.0 : std::clamp((1.0 / freq) / footprint - 1.0, 0.0, 1.0);
+    double value = 0.5;
+    if (keep > 0)
+      value = 0.5 + keep * (ValueNoise(x * freq, y * freq,
+                                       seed + 0x9e37u * static_cast<std::uint32_t>(o)) -
+                            0.5);
+    sum += amp * value;
+    norm += amp;
+    amp *= gain;
+    freq *= lacunarity;
+  }
+  return norm > 0 ? sum / norm : 0.0;
+}
+
+TEST(SimRenderTexture, FilteredFbmHasTheBitsOfThePlainOctaveLoop) {
+  std::uint64_t state = 12345;
+  auto next = [&] {
+    state = state * 6364136223846793005ull + 1442695040888963407ull;
+    return static_cast<double>(state >> 11) * (1.0 / 9007199254740992.0);
+  };
+  int compared = 0;
+  for (double range : {3.0, 1e4, 3e9}) {  // 3e9: beyond 32-bit lattice indices
+    for (int i = 0; i < 2000; ++i) {
+      const double x = (next() - 0.5) * range, y = (next() - 0.5) * range;
+      const int octaves = 1 + i % 7;
+      const double footprint = i % 3 == 0 ? 0.0 : next() * 0.5;
+      const double lac = i % 2 == 0 ? 2.0 : 2.1, gain = i % 4 == 0 ? 0.6 : 0.5;
+      const auto seed = static_cast<std::uint32_t>(i);
+      const double got = FilteredFbm(x, y, seed, octaves, lac, gain, footprint);
+      const double want = ReferenceFilteredFbm(x, y, seed, octaves, lac, gain, footprint);
+      ASSERT_EQ(std::memcmp(&got, &want, sizeof got), 0)
+          << x << " " << y << " octaves " << octaves << ": " << got << " vs " << want;
+      ++compared;
+    }
+  }
+  EXPECT_EQ(compared, 6000);
+  // Integer and negative coordinates (floor exactly at and below lattice lines).
+  for (double v : {-3.0, -2.5, -1.0, -0.0, 0.0, 1.0, 7.999999999, 1073741823.0, -1073741824.0}) {
+    const double got = FilteredFbm(v, -v, 9, 4, 2.0, 0.5, 0.0);
+    const double want = ReferenceFilteredFbm(v, -v, 9, 4, 2.0, 0.5, 0.0);
+    EXPECT_EQ(std::memcmp(&got, &want, sizeof got), 0) << v;
+  }
 }
 
 TEST(SimRenderTexture, CheckerBricksAndWoodMasks) {
