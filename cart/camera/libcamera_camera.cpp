@@ -14,7 +14,7 @@
 #include <mutex>
 #include <utility>
 
-namespace soi::cart::camera {
+namespace soi::cart::cameras {
 namespace {
 
 namespace lc = ::libcamera;
@@ -340,4 +340,4 @@ Status LibcameraCamera::Requeue(int buffer_id) {
   return Status::Ok();
 }
 
-}  // namespace soi::cart::camera
+}  // namespace soi::cart::cameras

@@ -7,7 +7,7 @@
 #include "soi/cart/camera/libcamera_camera.hpp"
 #endif
 
-namespace soi::cart::camera {
+namespace soi::cart::cameras {
 namespace {
 
 hal::PixelFormat ReadPixelFormat(const config::Node& node, hal::PixelFormat fallback) {
@@ -85,4 +85,4 @@ Result<std::unique_ptr<hal::CameraSource>> MakeLibcameraCamera(const LibcameraOp
 #endif
 }
 
-}  // namespace soi::cart::camera
+}  // namespace soi::cart::cameras

@@ -18,7 +18,7 @@
 
 #include "soi/common/core/packet_socket.hpp"
 
-namespace soi::cart::camera {
+namespace soi::cart::cameras {
 namespace {
 
 using hal::PixelFormat;
@@ -519,4 +519,4 @@ Status V4l2Camera::Requeue(int buffer_id) {
   return Status::Ok();
 }
 
-}  // namespace soi::cart::camera
+}  // namespace soi::cart::cameras

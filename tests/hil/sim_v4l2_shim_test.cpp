@@ -25,7 +25,7 @@
 #include "soi/common/image/metrics.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
-namespace soi::cart::camera {
+namespace soi::cart::cameras {
 namespace {
 
 using hal::CameraFrame;
@@ -351,4 +351,4 @@ TEST(SimV4l2Shim, RawIoctlsGetTheDriversErrnos) {
 }
 
 }  // namespace
-}  // namespace soi::cart::camera
+}  // namespace soi::cart::cameras

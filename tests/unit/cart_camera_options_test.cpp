@@ -11,7 +11,7 @@
 #include "soi/cart/camera/v4l2_camera.hpp"
 #endif
 
-namespace soi::cart::camera {
+namespace soi::cart::cameras {
 namespace {
 
 using ::testing::HasSubstr;
@@ -169,4 +169,4 @@ TEST(LibcameraCamera, NoCameraNamesWhatWasLookedForAndWhatExists) {
 #endif
 
 }  // namespace
-}  // namespace soi::cart::camera
+}  // namespace soi::cart::cameras

@@ -28,7 +28,7 @@
 #include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/core/clock.hpp"
 
-namespace soi::cart::camera {
+namespace soi::cart::cameras {
 
 class LibcameraCamera final : public hal::CameraSource {
  public:
@@ -65,4 +65,4 @@ class LibcameraCamera final : public hal::CameraSource {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace soi::cart::camera
+}  // namespace soi::cart::cameras

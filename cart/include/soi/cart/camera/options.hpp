@@ -18,7 +18,7 @@
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
 
-namespace soi::cart::camera {
+namespace soi::cart::cameras {
 
 struct V4l2Options {
   std::string device = "/dev/video0";
@@ -57,4 +57,4 @@ Result<std::unique_ptr<hal::CameraSource>> MakeV4l2Camera(const V4l2Options& opt
 Result<std::unique_ptr<hal::CameraSource>> MakeLibcameraCamera(const LibcameraOptions& options,
                                                                Clock& clock);
 
-}  // namespace soi::cart::camera
+}  // namespace soi::cart::cameras

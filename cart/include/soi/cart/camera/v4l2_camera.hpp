@@ -37,7 +37,7 @@
 #include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/core/clock.hpp"
 
-namespace soi::cart::camera {
+namespace soi::cart::cameras {
 
 struct FrameSize {
   int width = 0;
@@ -100,4 +100,4 @@ class V4l2Camera final : public hal::CameraSource {
   std::unique_ptr<Impl> impl_;
 };
 
-}  // namespace soi::cart::camera
+}  // namespace soi::cart::cameras

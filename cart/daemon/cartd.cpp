@@ -1,0 +1,776 @@
+#include "soi/cart/daemon/cartd.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "soi/cart/camera/options.hpp"
+#include "soi/cart/drive/zlac8015d_drive.hpp"
+#include "soi/cart/gamepad/usb_gamepad.hpp"
+#include "soi/cart/gpio/gpiod_lines.hpp"
+#include "soi/common/core/log.hpp"
+#include "soi/hw_sim/sim_camera_source.hpp"
+#include "soi/hw_sim/sim_gamepad_client.hpp"
+#include "soi/hw_sim/sim_gpio_client.hpp"
+
+namespace soi::cart::daemon {
+
+namespace pb = ::soi::v1::cart;
+namespace fs = std::filesystem;
+
+namespace {
+
+constexpr const char* kVersion = "0.1.0";
+
+// The simulator's time on this process's steady clock: one Now() round trip fixes the offset
+// (both sides run on CLOCK_MONOTONIC, so it does not drift). Thread-safe.
+class SimTimeClock final : public Clock {
+ public:
+  explicit SimTimeClock(std::int64_t offset_ns) : offset_ns_(offset_ns) {}
+  std::int64_t NowNs() const override { return SteadyClock::Instance().NowNs() - offset_ns_; }
+  bool SleepUntil(std::int64_t deadline_ns) override {
+    return SteadyClock::Instance().SleepUntil(deadline_ns + offset_ns_);
+  }
+
+ private:
+  std::int64_t offset_ns_;
+};
+
+pb::SafetyState ToProto(safety::SafetyState s) {
+  switch (s) {
+    case safety::SafetyState::kDisarmed: return pb::SAFETY_STATE_DISABLED;
+    case safety::SafetyState::kEnabled: return pb::SAFETY_STATE_ENABLED;
+    case safety::SafetyState::kMoving: return pb::SAFETY_STATE_MOVING;
+    case safety::SafetyState::kStopped: return pb::SAFETY_STATE_STOPPED;
+    case safety::SafetyState::kEstopLatched: return pb::SAFETY_STATE_ESTOP_LATCHED;
+    case safety::SafetyState::kFault: return pb::SAFETY_STATE_FAULT;
+  }
+  return pb::SAFETY_STATE_UNSPECIFIED;
+}
+
+pb::RunState ToProto(RunState s) {
+  switch (s) {
+    case RunState::kIdle: return pb::RUN_STATE_IDLE;
+    case RunState::kRunning: return pb::RUN_STATE_RUNNING;
+    case RunState::kPaused: return pb::RUN_STATE_PAUSED;
+    case RunState::kDone: return pb::RUN_STATE_DONE;
+    case RunState::kStopped: return pb::RUN_STATE_STOPPED;
+  }
+  return pb::RUN_STATE_IDLE;
+}
+
+void SetError(pb::Reply* reply, const Status& s) {
+  pb::ErrorCode code = pb::ERROR_CODE_INTERNAL;
+  switch (s.code()) {
+    case StatusCode::kOk: code = pb::ERROR_CODE_NONE; break;
+    case StatusCode::kInvalidArgument:
+    case StatusCode::kParseError: code = pb::ERROR_CODE_INVALID_ARGUMENT; break;
+    case StatusCode::kFailedPrecondition:
+    case StatusCode::kNotFound:
+    case StatusCode::kUnavailable: code = pb::ERROR_CODE_FAILED_PRECONDITION; break;
+    case StatusCode::kUnsupported: code = pb::ERROR_CODE_UNSUPPORTED; break;
+    default: break;
+  }
+  reply->mutable_error()->set_code(code);
+  reply->mutable_error()->set_message(s.message());
+}
+
+std::string DefaultRunName(std::int64_t now_ns) {
+  const std::time_t t = std::time(nullptr);
+  char buf[32];
+  std::tm tm{};
+  gmtime_r(&t, &tm);
+  std::strftime(buf, sizeof(buf), "run-%Y%m%d-%H%M%S", &tm);
+  return std::string(buf) + "-" + std::to_string((now_ns / 1'000'000) % 1000);
+}
+
+}  // namespace
+
+Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config) {
+  std::unique_ptr<Cartd> d(new Cartd(std::move(config)));
+  const CartdConfig& c = d->config_;
+  SOI_ASSIGN_OR_RETURN(d->scene_, scene::LoadScene(c.scene));
+  if (c.data_dir.empty()) return InvalidArgument(c.file.string() + ": data_dir is required");
+  if (c.clock == ClockSource::kSim) {
+    SOI_ASSIGN_OR_RETURN(
+        auto client, sim::SimClient::Connect(c.sim.socket, "soi-cartd-clock",
+                                             std::chrono::milliseconds(c.sim.reply_timeout_ms)));
+    if (client->hello().lockstep)
+      return Unsupported("soi-sim runs in lockstep; soi-cartd follows a real-time simulator only");
+    SOI_ASSIGN_OR_RETURN(const sim::SimTimeMap map,
+                         sim::SimTimeMap::Measure(*client, SteadyClock::Instance()));
+    d->owned_clock_ = std::make_unique<SimTimeClock>(map.offset_ns());
+    d->clock_ = d->owned_clock_.get();
+  } else {
+    d->clock_ = &SteadyClock::Instance();
+  }
+  SOI_ASSIGN_OR_RETURN(d->supervisor_,
+                       safety::SafetySupervisor::Create(
+                           *d->clock_, c.safety,
+                           [p = d.get()](const safety::SafetyEvent& e) { p->OnSafetyEvent(e); }));
+  motion::FollowerOptions follower;
+  follower.wheel_diameter_m = c.wheel_diameter_m;
+  follower.track_width_m = c.track_width_m;
+  follower.max_wheel_rad_s = c.drive.zlac8015d.drive.max_wheel_rad_s;
+  SOI_RETURN_IF_ERROR(follower.Validate());
+  d->run_ = std::make_unique<RunController>(d->scene_, c.data_dir, follower);
+  SOI_RETURN_IF_ERROR(d->MakeDevices());
+  return d;
+}
+
+Cartd::~Cartd() {
+  (void)Shutdown();
+}
+
+Status Cartd::MakeDevices() {
+  const CartdConfig& c = config_;
+  if (c.drive.type == "zlac8015d")
+    drive_ = std::make_unique<drive::Zlac8015dDrive>(c.drive.zlac8015d, *clock_);
+  if (c.gpio.type == "gpiod") {
+    SOI_ASSIGN_OR_RETURN(gpio_, gpio::CreateGpiodLines(c.gpio.gpiod, *clock_));
+  } else if (c.gpio.type == "sim") {
+    gpio_ = std::make_unique<sim::SimGpioClient>(c.gpio.sim, *clock_);
+  }
+  if (c.camera.type == "v4l2") {
+    SOI_ASSIGN_OR_RETURN(camera_, cameras::MakeV4l2Camera(c.camera.v4l2, *clock_));
+  } else if (c.camera.type == "libcamera") {
+    SOI_ASSIGN_OR_RETURN(camera_, cameras::MakeLibcameraCamera(c.camera.libcamera, *clock_));
+  } else if (c.camera.type == "sim") {
+    camera_ = std::make_unique<sim::SimCameraSource>(
+        c.sim.socket, std::chrono::milliseconds(c.sim.reply_timeout_ms));
+  }
+  if (c.gamepad.type == "usb") {
+    SOI_ASSIGN_OR_RETURN(gamepad_, gamepad::CreateUsbGamepad(c.gamepad.usb, *clock_));
+  } else if (c.gamepad.type == "sim") {
+    gamepad_ = std::make_unique<sim::SimGamepadClient>(c.gamepad.sim, *clock_);
+  }
+  if (!drive_ || !gpio_ || !camera_)
+    return InvalidArgument(c.file.string() + ": the drive, gpio and camera sections are required");
+  return Status::Ok();
+}
+
+Status Cartd::Start() {
+  auto log = GetLogger("cartd");
+  const CartdConfig& c = config_;
+  // The drive first: its watchdog protects everything that follows.
+  SOI_RETURN_IF_ERROR(drive_->Configure());
+  SOI_RETURN_IF_ERROR(drive_->Activate());
+  SOI_RETURN_IF_ERROR(gpio_->Configure());
+  SOI_RETURN_IF_ERROR(gpio_->Activate());
+  if (gamepad_) {
+    SOI_RETURN_IF_ERROR(gamepad_->Configure());
+    SOI_RETURN_IF_ERROR(gamepad_->Activate());
+  }
+  SOI_RETURN_IF_ERROR(camera_->Configure());
+  hal::FrameFormat wanted;
+  if (c.camera.type == "v4l2") {
+    wanted = {c.camera.v4l2.width, c.camera.v4l2.height, c.camera.v4l2.pixel_format,
+              c.camera.v4l2.fps};
+  } else if (c.camera.type == "libcamera") {
+    wanted = {c.camera.libcamera.width, c.camera.libcamera.height, c.camera.libcamera.pixel_format,
+              c.camera.libcamera.fps};
+  } else {
+    wanted = c.camera.sim_format;
+  }
+  SOI_ASSIGN_OR_RETURN(camera_format_, camera_->Negotiate(wanted));
+
+  // The intrinsics: the config's calibration, else what the simulated camera reports.
+  std::optional<camera::CameraSpec> spec = c.camera.model;
+  if (!spec) {
+    if (auto* simcam = dynamic_cast<sim::SimCameraSource*>(camera_.get())) {
+      camera::CameraSpec s;
+      s.model = simcam->info().model();
+      s.width = simcam->info().width();
+      s.height = simcam->info().height();
+      for (const auto& [k, v] : simcam->info().parameters()) s.parameters[k] = v;
+      spec = s;
+    }
+  }
+  if (!spec)
+    return InvalidArgument(c.file.string() +
+                           ": camera.model (the calibrated intrinsics) is required for a " +
+                           c.camera.type + " camera");
+  SOI_ASSIGN_OR_RETURN(camera_model_, camera::CreateCameraModel(*spec));
+  LocalizerOptions lo;
+  lo.tracker = c.tracking;
+  lo.filter = c.pose_filter;
+  lo.wheel_diameter_m = c.wheel_diameter_m;
+  lo.track_width_m = c.track_width_m;
+  SOI_ASSIGN_OR_RETURN(localizer_, Localizer::Create(scene_, *camera_model_, lo, odometry_));
+
+  metadata_.software_version = std::string("soi-cartd ") + kVersion;
+  metadata_.camera_intrinsics = {{"model", spec->model},
+                                 {"width", spec->width},
+                                 {"height", spec->height},
+                                 {"parameters", spec->parameters}};
+  metadata_.config = {{"cart", c.name},
+                      {"scene", scene_.name},
+                      {"wheel_diameter_m", c.wheel_diameter_m},
+                      {"track_width_m", c.track_width_m}};
+  nlohmann::json fids = nlohmann::json::array();
+  for (const scene::Fiducial& f : scene_.fiducials) {
+    const geom::Vec3d p = f.pose.translation();
+    fids.push_back({{"family", scene::TagFamilyName(f.family)},
+                    {"id", f.id},
+                    {"size", f.size},
+                    {"position", {p.x(), p.y(), p.z()}}});
+  }
+  metadata_.fiducials = fids;
+  metadata_.floor_plan = {{"scene_file", c.scene.string()}};
+
+  std::error_code ec;
+  fs::create_directories(c.data_dir, ec);
+  if (ec) return IoError("creating data_dir " + c.data_dir.string() + ": " + ec.message());
+
+  api::ApiServerOptions ao;
+  ao.socket_path = c.api.socket;
+  ao.rate_limit_hz = c.api.rate_limit_hz;
+  fs::create_directories(fs::path(ao.socket_path).parent_path(), ec);
+  SOI_ASSIGN_OR_RETURN(api_, api::ApiServer::Start(ao, *this, *clock_));
+
+  started_ = true;
+  control_thread_ = std::thread([this] { ControlLoop(); });
+  log->info("soi-cartd {} ready: scene '{}', drive {}, camera {} {}x{}, API {}", kVersion,
+            scene_.name, drive_->name(), camera_->name(), camera_format_.width,
+            camera_format_.height, c.api.socket);
+  systemd_.Ready("ready: scene " + scene_.name);
+  return Status::Ok();
+}
+
+Status Cartd::Shutdown() {
+  if (shut_down_) return Status::Ok();
+  shut_down_ = true;
+  auto log = GetLogger("cartd");
+  systemd_.Stopping();
+  Status first;
+  auto keep = [&](const Status& s) {
+    if (!s.ok() && first.ok()) first = s;
+    if (!s.ok()) log->warn("shutdown: {}", s.ToString());
+  };
+  if (started_) {
+    // End the run and stop the wheels from the control thread, then stop it.
+    keep(OnControl([this] {
+      if (run_->active()) EndRun(false, "daemon shutting down");
+      supervisor_->RequestStop(safety::EventSource::kOther, "daemon shutting down");
+      return Status::Ok();
+    }));
+    stop_ = true;
+    if (control_thread_.joinable()) control_thread_.join();
+  }
+  if (api_) api_->Stop();
+  // Ramp to zero and disable (the backend waits for the wheels to stop).
+  if (drive_ && drive_->active()) keep(drive_->Deactivate());
+  if (pipeline_) {
+    keep(pipeline_->Stop());
+    pipeline_.reset();
+  }
+  if (camera_ && camera_->active()) keep(camera_->Deactivate());
+  if (gpio_ && gpio_->active()) keep(gpio_->Deactivate());
+  if (gamepad_ && gamepad_->active()) keep(gamepad_->Deactivate());
+  for (hal::Device* d : std::initializer_list<hal::Device*>{drive_.get(), camera_.get(),
+                                                            gpio_.get(), gamepad_.get()})
+    if (d && d->state() != hal::DeviceState::kUnconfigured) (void)d->Cleanup();
+  log->info("soi-cartd stopped");
+  return first;
+}
+
+Status Cartd::OnControl(std::function<Status()> task) {
+  if (std::this_thread::get_id() == control_thread_.get_id() || !control_thread_.joinable())
+    return task();
+  auto promise = std::make_shared<std::promise<Status>>();
+  std::future<Status> result = promise->get_future();
+  {
+    std::lock_guard lock(tasks_mu_);
+    tasks_.push_back([promise, t = std::move(task)] { promise->set_value(t()); });
+  }
+  if (result.wait_for(std::chrono::seconds(2)) != std::future_status::ready)
+    return Status(StatusCode::kTimeout, "the control loop did not answer within 2 s");
+  return result.get();
+}
+
+void Cartd::ControlLoop() {
+  auto log = GetLogger("cartd");
+  const auto period = static_cast<std::int64_t>(1e9 / config_.control_hz);
+  std::int64_t next = clock_->NowNs();
+  std::int64_t last = next;
+  while (!stop_) {
+    const std::int64_t now = clock_->NowNs();
+    const double dt = static_cast<double>(now - last) * 1e-9;
+    last = now;
+    Cycle(now, dt);
+    next += period;
+    if (next < clock_->NowNs()) next = clock_->NowNs();  // overran: no catch-up burst
+    clock_->SleepUntil(next);
+  }
+  // Leave the wheels at zero whatever happened.
+  if (drive_->active() && drive_->latched_fault().ok()) (void)drive_->Write({});
+}
+
+hal::WheelSpeeds Cartd::TeleopWheels(double v, double w) const {
+  const double r = 0.5 * config_.wheel_diameter_m;
+  v = std::clamp(v, -config_.teleop_max_speed_m_s, config_.teleop_max_speed_m_s);
+  w = std::clamp(w, -config_.teleop_max_turn_rad_s, config_.teleop_max_turn_rad_s);
+  return {(v - 0.5 * w * config_.track_width_m) / r, (v + 0.5 * w * config_.track_width_m) / r};
+}
+
+motion::PoseEstimate Cartd::PoseForRun() const {
+  const LivePose live = localizer_->Live();
+  motion::PoseEstimate p;
+  p.pose = live.pose;
+  p.covariance = live.valid ? live.covariance : Eigen::Matrix3d::Identity() * 100.0;
+  return p;
+}
+
+void Cartd::Cycle(std::int64_t now, double dt) {
+  auto log = GetLogger("cartd");
+  // API commands.
+  std::deque<std::function<void()>> tasks;
+  {
+    std::lock_guard lock(tasks_mu_);
+    tasks.swap(tasks_);
+  }
+  for (auto& t : tasks) t();
+
+  // Inputs.
+  std::vector<hal::GpioEvent> events;
+  if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
+  for (const hal::GpioEvent& e : events) supervisor_->OnGpioEvent(e);
+
+  if (Status s = drive_->Read(&feedback_); s.ok()) {
+    supervisor_->OnDriveFeedback(feedback_);
+    odometry_.Add({feedback_.stamp_ns, feedback_.left_angle_rad, feedback_.right_angle_rad,
+                   feedback_.left_counts, feedback_.right_counts});
+  }
+  supervisor_->OnDriveLatchedFault(drive_->latched_fault());
+
+  if (gamepad_) {
+    hal::GamepadState pad;
+    if (gamepad_->Poll(&pad).ok() && pad.connected) {
+      supervisor_->OnGamepadDeadman(pad.deadman);
+      bool console_holds;
+      {
+        std::lock_guard lock(authority_mu_);
+        console_holds = authority_client_ != 0;
+      }
+      // The pad on the cart drives when no console client holds control.
+      if (!console_holds && !run_->active() && pad.deadman) {
+        supervisor_->SetControlAuthority(true);
+        safety::OperatorCommand cmd;
+        cmd.sequence = ++gamepad_sequence_;
+        cmd.deadman = pad.deadman;
+        cmd.source = safety::CommandSource::kGamepad;
+        cmd.wheels = TeleopWheels(pad.axes[1] * config_.teleop_max_speed_m_s,
+                                  -pad.axes[0] * config_.teleop_max_turn_rad_s);
+        supervisor_->OnOperatorCommand(cmd);
+      }
+    }
+  }
+
+  // The run.
+  if (waiting_for_fix_) {
+    const LivePose live = localizer_->Live();
+    if (live.valid) {
+      waiting_for_fix_ = false;
+      if (Status s = run_->Begin(PoseForRun()); !s.ok()) {
+        log->error("run: {}", s.ToString());
+        supervisor_->EndRun();
+        EndRun(false, s.message());
+      }
+    } else if (now > fix_deadline_ns_) {
+      waiting_for_fix_ = false;
+      supervisor_->EndRun();
+      EndRun(false, "no fiducial fix within 10 s of the start");
+    }
+  }
+  if (run_->snapshot().state == RunState::kRunning) {
+    const motion::FollowerCommand cmd = run_->Update(PoseForRun(), dt);
+    supervisor_->OnRunCommand(cmd.wheels);
+    if (cmd.done) {
+      supervisor_->EndRun();
+      EndRun(true, "all rows covered");
+    }
+  }
+
+  // The decision, and the one drive write of the cycle.
+  const safety::CycleOutput out = supervisor_->Cycle();
+  if (out.emergency_stop) {
+    if (Status s = drive_->EmergencyStop(); !s.ok()) log->error("e-stop: {}", s.ToString());
+  }
+  if (drive_->active() && drive_->latched_fault().ok()) {
+    const Status ws = drive_->Write(out.command);
+    supervisor_->OnDriveWriteResult(ws);
+    last_command_ = out.command;
+  }
+  if (out.end_run && run_->active())
+    EndRun(false, std::string(safety::StopReasonName(out.end_run_reason)));
+
+  // Coverage grows with the frames written.
+  if (pipeline_) {
+    const capture::CaptureCounters cc = pipeline_->counters();
+    if (cc.written > coverage_written_) {
+      const LivePose live = localizer_->Live();
+      for (; coverage_written_ < cc.written; ++coverage_written_)
+        if (live.valid) run_->AddFrame(live.pose.x, live.pose.y);
+    }
+    if (!pipeline_->running() && run_->active()) {
+      const capture::StopInfo si = pipeline_->stop_info();
+      supervisor_->RequestStop(safety::EventSource::kOther, "capture stopped: " + si.message);
+    }
+  }
+  (void)gpio_->WriteOutput(hal::OutputLine::kStatusLed, out.drive_enabled);
+  systemd_.Ping(SteadyClock::Instance().NowNs());
+  UpdateStatus(now);
+}
+
+Status Cartd::StartCapture() {
+  SOI_RETURN_IF_ERROR(camera_->Activate());
+  capture::CaptureOptions co;
+  co.jpeg_quality = config_.capture.jpeg_quality;
+  co.encoder_threads = config_.capture.encoder_threads;
+  co.queue_capacity = config_.capture.queue_frames;
+  co.disk_reserve_bytes = static_cast<std::uint64_t>(config_.capture.disk_reserve_mb * 1024 * 1024);
+  co.durability = config_.capture.durability;
+  capture::PipelineDeps deps;
+  deps.camera = camera_.get();
+  deps.analyzer = localizer_.get();
+  deps.poses = localizer_.get();
+  deps.clock = clock_;
+  deps.on_stop = [this](const capture::StopInfo& si) {
+    GetLogger("cartd")->warn("capture stopped: {} ({})", capture::StopReasonName(si.reason),
+                             si.message);
+  };
+  Result<std::unique_ptr<capture::CapturePipeline>> p = capture::CapturePipeline::Start(
+      run_->dataset_dir(), metadata_, camera_format_, co, std::move(deps));
+  if (!p.ok()) {
+    (void)camera_->Deactivate();
+    return p.status();
+  }
+  pipeline_ = std::move(*p);
+  coverage_written_ = 0;
+  (void)gpio_->WriteOutput(hal::OutputLine::kFiducialLights, true);
+  return Status::Ok();
+}
+
+void Cartd::StopCapture(const std::string& why) {
+  auto log = GetLogger("cartd");
+  if (pipeline_) {
+    if (Status s = pipeline_->Stop(); !s.ok()) log->error("capture: {}", s.ToString());
+    const capture::CaptureCounters cc = pipeline_->counters();
+    log->info("capture stopped ({}): {} captured, {} written, {} dropped", why, cc.captured,
+              cc.written, cc.dropped_total());
+    pipeline_.reset();
+  }
+  if (camera_->active()) (void)camera_->Deactivate();
+  (void)gpio_->WriteOutput(hal::OutputLine::kFiducialLights, false);
+}
+
+void Cartd::EndRun(bool done, const std::string& reason) {
+  waiting_for_fix_ = false;
+  StopCapture(reason);
+  run_->End(done, reason);
+  Publish(pb::EVENT_KIND_RUN, done ? "run-done" : "run-stopped", reason);
+}
+
+Status Cartd::StartRun(const pb::StartRun& r) {
+  if (run_->active()) return FailedPrecondition("a run is already active");
+  motion::ZigzagOptions z = config_.zigzag;
+  const pb::ZigzagParameters& p = r.zigzag();
+  if (p.row_spacing_m() > 0) z.row_spacing = p.row_spacing_m();
+  if (p.speed_m_s() > 0) z.speed = p.speed_m_s();
+  if (p.margin_m() > 0) z.wall_margin = p.margin_m();
+  if (p.auto_angle())
+    z.row_angle.reset();
+  else if (p.row_angle_rad() != 0)
+    z.row_angle = p.row_angle_rad();
+  SOI_RETURN_IF_ERROR(z.Validate());
+  const std::string name = r.run_name().empty() ? DefaultRunName(clock_->NowNs()) : r.run_name();
+  const LivePose live = localizer_->Live();
+  std::optional<geom::Vec2d> start;
+  if (live.valid) start = geom::Vec2d(live.pose.x, live.pose.y);
+  SOI_RETURN_IF_ERROR(run_->Prepare(name, z, r.resume(), start));
+  SOI_RETURN_IF_ERROR(supervisor_->StartRun());
+  if (Status s = StartCapture(); !s.ok()) {
+    supervisor_->EndRun();
+    run_->End(false, s.message());
+    return s;
+  }
+  // Motion waits for the first fiducial fix of this capture.
+  waiting_for_fix_ = true;
+  fix_deadline_ns_ = clock_->NowNs() + 10 * kNanosPerSecond;
+  Publish(pb::EVENT_KIND_RUN, "run-started", name);
+  return Status::Ok();
+}
+
+void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req, pb::Reply* reply) {
+  auto holds = [&] {
+    std::lock_guard lock(authority_mu_);
+    return authority_client_ == client.id;
+  };
+  auto need_authority = [&]() -> Status {
+    if (holds()) return Status::Ok();
+    std::lock_guard lock(authority_mu_);
+    return Status(StatusCode::kFailedPrecondition, authority_client_ == 0
+                                                       ? "acquire control first"
+                                                       : "control is held by " + authority_name_);
+  };
+  Status st;
+  if (holds())
+    (void)OnControl([this] {
+      supervisor_->OnConsoleHeartbeat();
+      return Status::Ok();
+    });
+  switch (req.command_case()) {
+    case pb::Request::kGetStatus: *reply->mutable_status() = CurrentStatus(); break;
+    case pb::Request::kAcquireControl: {
+      bool granted = false;
+      {
+        std::lock_guard lock(authority_mu_);
+        if (authority_client_ == 0 || authority_client_ == client.id ||
+            req.acquire_control().force()) {
+          authority_client_ = client.id;
+          authority_name_ = client.name;
+          granted = true;
+        }
+      }
+      if (!granted) {
+        std::lock_guard lock(authority_mu_);
+        reply->mutable_error()->set_code(pb::ERROR_CODE_PERMISSION_DENIED);
+        reply->mutable_error()->set_message("control is held by " + authority_name_);
+        return;
+      }
+      st = OnControl([this] {
+        supervisor_->SetControlAuthority(true);
+        return Status::Ok();
+      });
+      Publish(pb::EVENT_KIND_CONTROL, "control-acquired", client.name);
+      break;
+    }
+    case pb::Request::kReleaseControl:
+      if (holds()) ClientGone(client);
+      break;
+    case pb::Request::kDrive: {
+      if (st = need_authority(); !st.ok()) break;
+      const pb::Drive& d = req.drive();
+      if (!std::isfinite(d.linear_m_s()) || !std::isfinite(d.angular_rad_s())) {
+        st = InvalidArgument("drive: linear_m_s and angular_rad_s must be finite");
+        break;
+      }
+      st = OnControl([this, d] {
+        safety::OperatorCommand cmd;
+        cmd.sequence = d.sequence();
+        cmd.deadman = d.deadman();
+        cmd.source = safety::CommandSource::kConsole;
+        cmd.wheels = TeleopWheels(d.linear_m_s(), d.angular_rad_s());
+        return supervisor_->OnOperatorCommand(cmd)
+                   ? Status::Ok()
+                   : FailedPrecondition("drive command refused (state " +
+                                        std::string(safety::SafetyStateName(supervisor_->state())) +
+                                        ")");
+      });
+      break;
+    }
+    case pb::Request::kEnable:
+      if (st = need_authority(); !st.ok()) break;
+      st = OnControl([this] {
+        if (!drive_->latched_fault().ok()) SOI_RETURN_IF_ERROR(drive_->ClearFaults());
+        return supervisor_->Enable(config_.drive.zlac8015d.drive.watchdog_ms);
+      });
+      break;
+    case pb::Request::kDisable:
+      st = OnControl([this] {
+        supervisor_->Disable();
+        return Status::Ok();
+      });
+      break;
+    case pb::Request::kEstop: {
+      // Any client, authority or not.
+      const std::string why =
+          req.estop().reason().empty() ? "console e-stop by " + client.name : req.estop().reason();
+      st = OnControl([this, why] {
+        supervisor_->ConsoleEstop(why);
+        return Status::Ok();
+      });
+      break;
+    }
+    case pb::Request::kRearm:
+      if (st = need_authority(); !st.ok()) break;
+      st = OnControl([this] { return supervisor_->Rearm(); });
+      break;
+    case pb::Request::kStartRun:
+      if (st = need_authority(); !st.ok()) break;
+      st = OnControl([this, r = req.start_run()] { return StartRun(r); });
+      break;
+    case pb::Request::kPauseRun:
+      if (st = need_authority(); !st.ok()) break;
+      st = OnControl([this] {
+        run_->Pause();
+        return Status::Ok();
+      });
+      break;
+    case pb::Request::kResumeRun:
+      if (st = need_authority(); !st.ok()) break;
+      st = OnControl([this] { return run_->Resume(PoseForRun()); });
+      break;
+    case pb::Request::kStopRun:
+      if (st = need_authority(); !st.ok()) break;
+      st = OnControl([this] {
+        if (!run_->active()) return FailedPrecondition("no run is active");
+        supervisor_->EndRun();
+        EndRun(false, "stopped by the operator");
+        return Status::Ok();
+      });
+      break;
+    case pb::Request::kSetExposure:
+      st = Unsupported("exposure changes take effect at the next capture start (not yet wired)");
+      break;
+    case pb::Request::kGetEvents: {
+      std::lock_guard lock(status_mu_);
+      for (const pb::Event& e : recent_events_)
+        if (e.sequence() > req.get_events().after_sequence())
+          *reply->mutable_events()->add_events() = e;
+      break;
+    }
+    case pb::Request::kGetPlan: {
+      const std::optional<motion::ZigzagPlan> plan = run_->plan();
+      if (!plan) {
+        st = FailedPrecondition("no run has been planned");
+        break;
+      }
+      pb::Plan* out = reply->mutable_plan();
+      for (const motion::ZigzagRow& row : plan->rows) {
+        pb::Plan::Row* r = out->add_rows();
+        r->set_x0(row.start.x());
+        r->set_y0(row.start.y());
+        r->set_x1(row.end.x());
+        r->set_y1(row.end.y());
+      }
+      out->set_plan_hash(motion::PlanHash(*plan));
+      out->set_path_length_m(plan->stats.path_length);
+      out->set_coverage_fraction(plan->stats.covered_fraction);
+      break;
+    }
+    case pb::Request::kGetCoverage: {
+      const std::optional<motion::CompactCoverage> cov = run_->Coverage();
+      if (!cov) {
+        st = FailedPrecondition("no run has been planned");
+        break;
+      }
+      pb::Coverage* out = reply->mutable_coverage();
+      out->set_origin_x(cov->origin_x);
+      out->set_origin_y(cov->origin_y);
+      out->set_cell_m(cov->cell_size_m);
+      out->set_width(static_cast<std::uint32_t>(cov->width));
+      out->set_height(static_cast<std::uint32_t>(cov->height));
+      out->set_counts(std::string(cov->cells.begin(), cov->cells.end()));
+      break;
+    }
+    default: st = Unsupported("unknown request");
+  }
+  if (!st.ok()) SetError(reply, st);
+}
+
+void Cartd::ClientGone(const api::ClientInfo& client) {
+  bool was = false;
+  {
+    std::lock_guard lock(authority_mu_);
+    if (authority_client_ == client.id) {
+      authority_client_ = 0;
+      authority_name_.clear();
+      was = true;
+    }
+  }
+  if (was) {
+    (void)OnControl([this] {
+      supervisor_->SetControlAuthority(false);
+      return Status::Ok();
+    });
+    Publish(pb::EVENT_KIND_CONTROL, "control-released", client.name);
+  }
+}
+
+pb::HelloReply Cartd::Describe() {
+  pb::HelloReply h;
+  h.set_version(pb::API_VERSION_CURRENT);
+  h.set_cart_name(config_.name);
+  h.set_scene_name(scene_.name);
+  h.set_daemon_version(kVersion);
+  return h;
+}
+
+void Cartd::Publish(pb::EventKind kind, const std::string& what, const std::string& detail) {
+  pb::Event e;
+  {
+    std::lock_guard lock(status_mu_);
+    e.set_sequence(++event_sequence_);
+    e.set_time_ns(clock_->NowNs());
+    e.set_kind(kind);
+    e.set_what(what);
+    e.set_detail(detail);
+    recent_events_.push_back(e);
+    while (recent_events_.size() > 512) recent_events_.pop_front();
+  }
+  if (api_) api_->PublishEvent(e);
+}
+
+void Cartd::OnSafetyEvent(const safety::SafetyEvent& e) {
+  safety::LoggingEventSink()(e);
+  Publish(pb::EVENT_KIND_SAFETY, std::string(safety::EventKindName(e.kind)), e.text);
+}
+
+void Cartd::UpdateStatus(std::int64_t now) {
+  pb::Status s;
+  s.set_time_ns(now);
+  const LivePose live = localizer_->Live();
+  pb::Pose2* p = s.mutable_pose();
+  p->set_x(live.pose.x);
+  p->set_y(live.pose.y);
+  p->set_theta(live.pose.theta);
+  for (int i = 0; i < 9; ++i) p->add_covariance(live.covariance(i / 3, i % 3));
+  s.set_pose_source(live.source == LivePoseSource::kFiducials  ? pb::POSE_SOURCE_FIDUCIALS
+                    : live.source == LivePoseSource::kOdometry ? pb::POSE_SOURCE_ODOMETRY
+                                                               : pb::POSE_SOURCE_NONE);
+  for (std::uint32_t id : live.visible_ids) s.add_visible_fiducials(id);
+  s.set_predicted_fiducials(static_cast<std::uint32_t>(live.predicted));
+  s.set_tracking_ms(live.tracking_ms);
+  if (pipeline_) {
+    const capture::CaptureCounters cc = pipeline_->counters();
+    pb::CaptureCounters* c = s.mutable_capture();
+    c->set_captured(cc.captured);
+    c->set_analyzed(cc.analyzed);
+    c->set_encoded(cc.encoded);
+    c->set_written(cc.written);
+    for (int i = 0; i < capture::kDropReasonCount; ++i)
+      if (cc.dropped[i] > 0)
+        (*c->mutable_dropped())[std::string(
+            capture::DropReasonName(static_cast<capture::DropReason>(i)))] = cc.dropped[i];
+    c->set_queue_depth(static_cast<std::uint32_t>(cc.analyze_queue_depth + cc.encode_queue_depth));
+    s.set_disk_free_bytes(cc.last_free_bytes);
+  }
+  s.set_battery_volts(feedback_.bus_voltage);
+  s.set_drive_faults_left(feedback_.left_faults);
+  s.set_drive_faults_right(feedback_.right_faults);
+  s.set_drive_fault(drive_->latched_fault().ok() ? "" : drive_->latched_fault().message());
+  s.set_safety(ToProto(supervisor_->state()));
+  s.set_stop_reason(std::string(safety::StopReasonName(supervisor_->reason())));
+  const RunSnapshot run = run_->snapshot();
+  s.set_run(ToProto(run.state));
+  s.set_rows_done(static_cast<std::uint32_t>(run.rows_done));
+  s.set_rows_total(static_cast<std::uint32_t>(run.rows_total));
+  s.set_run_name(run.name);
+  s.set_run_end_reason(run.end_reason);
+  {
+    std::lock_guard lock(authority_mu_);
+    s.set_control_holder(authority_name_);
+  }
+  s.set_wheel_left_rad_s(feedback_.speed.left);
+  s.set_wheel_right_rad_s(feedback_.speed.right);
+  std::lock_guard lock(status_mu_);
+  s.set_last_event_sequence(event_sequence_);
+  status_ = std::move(s);
+}
+
+pb::Status Cartd::CurrentStatus() {
+  std::lock_guard lock(status_mu_);
+  return status_;
+}
+
+}  // namespace soi::cart::daemon

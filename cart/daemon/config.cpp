@@ -1,0 +1,241 @@
+#include "soi/cart/daemon/config.hpp"
+
+#include <cmath>
+#include <numbers>
+
+#include "soi/common/config/yaml.hpp"
+#include "soi/hw_sim/sim_gpio_client.hpp"
+
+namespace soi::cart::daemon {
+
+namespace {
+
+using config::Node;
+using config::NumberSpec;
+
+std::filesystem::path Resolve(const std::filesystem::path& dir, const std::string& p) {
+  if (p.empty()) return {};
+  const std::filesystem::path path(p);
+  return path.is_absolute() ? path : (dir / path).lexically_normal();
+}
+
+// `{type: ..., ...}`: the type, with the rest of the section left to the backend's parser.
+std::string SectionType(const Node& section, std::initializer_list<std::string_view> types) {
+  if (!section.defined()) return {};
+  if (!section.IsMap()) {
+    section.ErrorExpected("a map with a `type` field");
+    return {};
+  }
+  const Node t = section.Required("type", "the backend name");
+  if (!t.defined()) return {};
+  const std::string type = t.AsString();
+  bool known = false;
+  std::string list;
+  for (std::string_view n : types) {
+    known = known || n == type;
+    list += (list.empty() ? "" : ", ") + std::string(n);
+  }
+  if (!known) t.ErrorExpected("one of " + list);
+  return type;
+}
+
+void ParseCart(const Node& n, CartdConfig* c) {
+  if (!n.defined()) return;
+  n.ExpectMap({"wheel_diameter_m", "track_width_m", "camera_offset_m", "camera_yaw_deg"});
+  c->wheel_diameter_m = n.Number("wheel_diameter_m", NumberSpec::Positive("metres"), 0.165);
+  c->track_width_m = n.Number("track_width_m", NumberSpec::Positive("metres"), 0.40);
+  const std::vector<double> off =
+      n.Numbers("camera_offset_m", NumberSpec::Any("metres"), 3, {0.0, 0.0, 1.6});
+  const double yaw = n.Number("camera_yaw_deg", NumberSpec::Range(-180, 180, "degrees"), 0.0);
+  if (off.size() == 3)
+    c->T_cart_camera = geom::SE3d(
+        geom::SE3d::Quat(Eigen::AngleAxisd(yaw * std::numbers::pi / 180.0, geom::Vec3d::UnitZ())),
+        geom::Vec3d(off[0], off[1], off[2]));
+}
+
+void ParseCamera(const Node& n, const CartdConfig& top, CameraSection* cam) {
+  cam->type = SectionType(n, {"v4l2", "libcamera", "sim"});
+  if (cam->type == "v4l2") {
+    cam->v4l2 = cameras::ParseV4l2Options(n);
+  } else if (cam->type == "libcamera") {
+    cam->libcamera = cameras::ParseLibcameraOptions(n);
+  } else if (cam->type == "sim") {
+    n.ExpectMap({"type", "pixel_format"});
+    cam->sim_format.pixel_format = n.Enum<hal::PixelFormat>(
+        "pixel_format", {{"gray8", hal::PixelFormat::kGray8}, {"rgb24", hal::PixelFormat::kRgb24}},
+        hal::PixelFormat::kGray8);
+    if (top.sim.socket.empty()) n.Error("a `sim` camera needs the top-level sim.socket");
+  }
+}
+
+void ParseSafety(const Node& n, safety::SafetyConfig* s) {
+  if (!n.defined()) return;
+  n.ExpectMap({"deadman_timeout_s", "max_drive_watchdog_ms", "low_battery_v",
+               "battery_hysteresis_v", "run_requires_console_link", "console_link_timeout_s",
+               "run_requires_gamepad_deadman"});
+  s->deadman_timeout_ns = static_cast<std::int64_t>(
+      n.Number("deadman_timeout_s", NumberSpec::Range(0.05, 5, "seconds"), 0.5) * 1e9);
+  s->max_drive_watchdog_ms =
+      static_cast<int>(n.Integer("max_drive_watchdog_ms", 1, 60000, s->max_drive_watchdog_ms));
+  s->low_battery_v = n.Number("low_battery_v", NumberSpec::NonNegative("volts"), s->low_battery_v);
+  s->battery_hysteresis_v =
+      n.Number("battery_hysteresis_v", NumberSpec::NonNegative("volts"), s->battery_hysteresis_v);
+  s->run_requires_console_link = n.Bool("run_requires_console_link", s->run_requires_console_link);
+  s->console_link_timeout_ns = static_cast<std::int64_t>(
+      n.Number("console_link_timeout_s", NumberSpec::Range(0.1, 60, "seconds"), 1.0) * 1e9);
+  s->run_requires_gamepad_deadman =
+      n.Bool("run_requires_gamepad_deadman", s->run_requires_gamepad_deadman);
+}
+
+void ParseTracking(const Node& n, tracking::TrackerOptions* t) {
+  if (!n.defined()) return;
+  n.ExpectMap({"patch_size", "full_frame_every", "full_frame_decimation", "bearing_sigma_px",
+               "min_decision_margin", "max_range_m"});
+  t->patch_size = static_cast<int>(n.Integer("patch_size", 16, 512, t->patch_size));
+  t->full_frame_every =
+      static_cast<int>(n.Integer("full_frame_every", 0, 100000, t->full_frame_every));
+  t->full_frame_decimation =
+      n.Number("full_frame_decimation", NumberSpec::Range(1, 8), t->full_frame_decimation);
+  t->bearing_sigma_px =
+      n.Number("bearing_sigma_px", NumberSpec::Positive("pixels"), t->bearing_sigma_px);
+  t->min_decision_margin = static_cast<float>(
+      n.Number("min_decision_margin", NumberSpec::NonNegative(), t->min_decision_margin));
+  t->visibility.max_range_m =
+      n.Number("max_range_m", NumberSpec::Positive("metres"), t->visibility.max_range_m);
+}
+
+void ParseZigzag(const Node& n, motion::ZigzagOptions* z) {
+  if (!n.defined()) return;
+  n.ExpectMap(
+      {"row_spacing_m", "wall_margin_m", "row_angle_deg", "speed_m_s", "transit_speed_m_s"});
+  z->row_spacing = n.Number("row_spacing_m", NumberSpec::Range(0.005, 2, "metres"), z->row_spacing);
+  z->wall_margin = n.Number("wall_margin_m", NumberSpec::NonNegative("metres"), z->wall_margin);
+  if (n.Has("row_angle_deg"))
+    z->row_angle =
+        n.Number("row_angle_deg", NumberSpec::Range(-180, 180, "degrees")) * std::numbers::pi / 180;
+  z->speed = n.Number("speed_m_s", NumberSpec::Range(0.01, 1.5, "m/s"), z->speed);
+  z->transit_speed =
+      n.Number("transit_speed_m_s", NumberSpec::Range(0.01, 1.5, "m/s"), z->transit_speed);
+}
+
+void ParseCapture(const Node& n, CaptureSection* c) {
+  if (!n.defined()) return;
+  n.ExpectMap({"jpeg_quality", "encoder_threads", "queue_frames", "disk_reserve_mb",
+               "commit_every_frames", "commit_every_ms"});
+  c->jpeg_quality = static_cast<int>(n.Integer("jpeg_quality", 1, 100, c->jpeg_quality));
+  c->encoder_threads = static_cast<int>(n.Integer("encoder_threads", 1, 16, c->encoder_threads));
+  c->queue_frames = static_cast<int>(n.Integer("queue_frames", 1, 256, c->queue_frames));
+  c->disk_reserve_mb =
+      n.Number("disk_reserve_mb", NumberSpec::NonNegative("MB"), c->disk_reserve_mb);
+  c->durability.every_frames = static_cast<std::uint32_t>(
+      n.Integer("commit_every_frames", 0, 1000000, c->durability.every_frames));
+  c->durability.every_interval =
+      std::chrono::milliseconds(n.Integer("commit_every_ms", 0, 3600000, 0));
+}
+
+void ParseLog(const Node& n, LogConfig* log) {
+  if (!n.defined()) return;
+  n.ExpectMap({"level", "file", "console"});
+  log->level = n.String("level", log->level);
+  if (!ParseLogLevel(log->level).ok())
+    n["level"].ErrorExpected("trace, debug, info, warn, error, critical or off");
+  log->file_path = n.String("file", "");
+  log->console = n.Bool("console", true);
+}
+
+Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::path& file) {
+  SOI_RETURN_IF_ERROR(doc.CheckFormatVersion({kCartdConfigFormatVersion}).status());
+  const std::filesystem::path dir = file.parent_path();
+  const Node root = doc.root();
+  root.ExpectMap({"format_version", "name", "scene", "data_dir", "clock", "sim", "control_hz",
+                  "cart", "drive", "gpio", "camera", "gamepad", "api", "capture", "safety",
+                  "tracking", "zigzag", "teleop", "log"});
+  CartdConfig c;
+  c.file = file;
+  c.name = root.String("name", "cart");
+  c.scene = Resolve(dir, root.String("scene"));
+  c.data_dir = Resolve(dir, root.String("data_dir"));
+  c.clock = root.Enum<ClockSource>("clock",
+                                   {{"steady", ClockSource::kSteady}, {"sim", ClockSource::kSim}},
+                                   ClockSource::kSteady);
+  if (const Node s = root["sim"]; s.defined()) {
+    s.ExpectMap({"socket", "reply_timeout_ms"});
+    c.sim.socket = s.String("socket");
+    c.sim.reply_timeout_ms = static_cast<int>(s.Integer("reply_timeout_ms", 10, 60000, 2000));
+  }
+  if (c.clock == ClockSource::kSim && c.sim.socket.empty())
+    root["clock"].Error("clock: sim needs the simulator's socket in sim.socket");
+  c.control_hz = root.Number("control_hz", NumberSpec::Range(10, 1000, "Hz"), 100);
+  ParseCart(root["cart"], &c);
+
+  const Node drive = root.Required("drive", "the motor drive section");
+  c.drive.type = SectionType(drive, {"zlac8015d"});
+  if (c.drive.type == "zlac8015d") c.drive.zlac8015d = drive::ParseZlac8015dOptions(drive);
+  // The wheels are the cart's, whatever the drive says about them.
+  c.drive.zlac8015d.drive.wheel_diameter_m = c.wheel_diameter_m;
+  c.drive.zlac8015d.drive.track_width_m = c.track_width_m;
+
+  const Node gpio = root.Required("gpio", "the GPIO section (the e-stop line is mandatory)");
+  c.gpio.type = SectionType(gpio, {"gpiod", "sim"});
+  if (c.gpio.type == "gpiod") {
+    c.gpio.gpiod = gpio::ParseGpiodOptions(gpio);
+  } else if (c.gpio.type == "sim") {
+    c.gpio.sim = sim::ParseSimDeviceOptions(gpio);
+  }
+  ParseCamera(root.Required("camera", "the camera section"), c, &c.camera);
+
+  if (const Node pad = root["gamepad"]; pad.defined()) {
+    c.gamepad.type = SectionType(pad, {"none", "usb", "sim"});
+    if (c.gamepad.type == "usb") c.gamepad.usb = gamepad::ParseUsbGamepadOptions(pad);
+    if (c.gamepad.type == "sim") c.gamepad.sim = sim::ParseSimDeviceOptions(pad);
+  }
+  if (const Node api = root["api"]; api.defined()) {
+    api.ExpectMap({"socket", "rate_limit_hz"});
+    c.api.socket = Resolve(dir, api.String("socket", c.api.socket)).string();
+    c.api.rate_limit_hz = api.Number("rate_limit_hz", NumberSpec::Range(1, 10000, "Hz"), 200);
+  }
+  ParseCapture(root["capture"], &c.capture);
+  ParseSafety(root["safety"], &c.safety);
+  ParseTracking(root["tracking"], &c.tracking);
+  ParseZigzag(root["zigzag"], &c.zigzag);
+  if (const Node t = root["teleop"]; t.defined()) {
+    t.ExpectMap({"max_speed_m_s", "max_turn_rad_s"});
+    c.teleop_max_speed_m_s = t.Number("max_speed_m_s", NumberSpec::Range(0.01, 2, "m/s"), 0.5);
+    c.teleop_max_turn_rad_s = t.Number("max_turn_rad_s", NumberSpec::Range(0.01, 5, "rad/s"), 1.0);
+  }
+  ParseLog(root["log"], &c.log);
+
+  c.pose_filter.odometry.wheel_diameter_m = c.wheel_diameter_m;
+  c.pose_filter.odometry.track_width_m = c.track_width_m;
+  c.pose_filter.T_cart_camera = c.T_cart_camera;
+  c.safety.max_wheel_rad_s = c.drive.zlac8015d.drive.max_wheel_rad_s;
+  SOI_RETURN_IF_ERROR(doc.status());
+  // Cross-field checks the YAML accessors cannot make.
+  std::string bad;
+  auto check = [&](const Status& s) {
+    if (!s.ok()) bad += (bad.empty() ? "" : "\n") + file.string() + ": " + s.message();
+  };
+  check(c.safety.Validate());
+  check(c.tracking.Validate());
+  check(c.zigzag.Validate());
+  check(c.pose_filter.Validate());
+  if (c.gpio.type == "gpiod") check(c.gpio.gpiod.Validate());
+  if (c.gamepad.type == "usb") check(c.gamepad.usb.Validate());
+  if (!bad.empty()) return InvalidArgument(bad);
+  return c;
+}
+
+}  // namespace
+
+Result<CartdConfig> LoadCartdConfig(const std::filesystem::path& path) {
+  SOI_ASSIGN_OR_RETURN(config::Document doc, config::Document::LoadFile(path));
+  return Parse(doc, std::filesystem::absolute(path));
+}
+
+Result<CartdConfig> ParseCartdConfig(const std::string& text, const std::string& name,
+                                     const std::filesystem::path& dir) {
+  SOI_ASSIGN_OR_RETURN(config::Document doc, config::Document::LoadString(text, name));
+  return Parse(doc, dir / name);
+}
+
+}  // namespace soi::cart::daemon

@@ -1,0 +1,187 @@
+#include "soi/cart/daemon/localizer.hpp"
+
+#include <cmath>
+
+#include "soi/common/core/log.hpp"
+
+namespace soi::cart::daemon {
+
+geom::SE2d RollWheels(const geom::SE2d& pose, double left_rad, double right_rad,
+                      double wheel_diameter_m, double track_width_m) {
+  const double r = 0.5 * wheel_diameter_m;
+  const double ds = 0.5 * r * (left_rad + right_rad);
+  const double dtheta = r * (right_rad - left_rad) / track_width_m;
+  // Exact arc: the chord has length 2 R sin(dtheta / 2) at half the turn; sinc keeps it finite
+  // for straight motion.
+  const double half = 0.5 * dtheta;
+  const double chord = std::abs(half) < 1e-9 ? ds : ds * std::sin(half) / half;
+  geom::SE2d out = pose;
+  out.x += chord * std::cos(pose.theta + half);
+  out.y += chord * std::sin(pose.theta + half);
+  out.theta = geom::SE2d::WrapAngle(pose.theta + dtheta);
+  return out;
+}
+
+Localizer::Localizer(tracking::FiducialMap map, const LocalizerOptions& options,
+                     const OdometryHistory& odometry)
+    : map_(std::move(map)), options_(options), odometry_(odometry) {}
+
+Result<std::unique_ptr<Localizer>> Localizer::Create(const scene::Scene& scene,
+                                                     const camera::CameraModel& camera,
+                                                     const LocalizerOptions& options,
+                                                     const OdometryHistory& odometry) {
+  SOI_ASSIGN_OR_RETURN(tracking::FiducialMap map, tracking::FiducialMap::FromScene(scene));
+  if (map.size() < 2)
+    return FailedPrecondition("scene '" + scene.name + "' maps " + std::to_string(map.size()) +
+                              " fiducials; the live pose needs at least two");
+  std::unique_ptr<Localizer> l(new Localizer(std::move(map), options, odometry));
+  const scene::FloorPlan plan(scene);
+  SOI_ASSIGN_OR_RETURN(l->tracker_, tracking::FiducialTracker::Create(l->map_, plan.walls(), camera,
+                                                                      options.tracker));
+  SOI_RETURN_IF_ERROR(options.filter.Validate());
+  l->filter_ = std::make_unique<tracking::PoseFilter>(l->map_, options.filter);
+  l->initializer_ =
+      std::make_unique<tracking::PoseFromBearings>(l->map_, options.filter.T_cart_camera);
+  return l;
+}
+
+Status Localizer::Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance) {
+  if (!std::isfinite(pose.x) || !std::isfinite(pose.y) || !std::isfinite(pose.theta) ||
+      !covariance.allFinite())
+    return InvalidArgument("pose reset: pose and covariance must be finite");
+  std::lock_guard lock(mu_);
+  reset_pending_ = true;
+  reset_pose_ = pose;
+  reset_cov_ = covariance;
+  return Status::Ok();
+}
+
+Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotations* out) {
+  const WheelAngles w = odometry_.At(frame.stamp_ns).value_or(WheelAngles{frame.stamp_ns});
+  bool initialised = false;
+  {
+    std::lock_guard lock(mu_);
+    if (reset_pending_) {
+      SOI_RETURN_IF_ERROR(filter_->Reset(reset_pose_, reset_cov_));
+      reset_pending_ = false;
+      initialised_ = true;
+      have_wheels_ = false;
+    }
+    initialised = initialised_;
+  }
+  if (initialised && have_wheels_)
+    SOI_RETURN_IF_ERROR(filter_->PredictWheels(w.left_rad - last_wheels_.left_rad,
+                                               w.right_rad - last_wheels_.right_rad));
+  tracking::PosePrior prior;
+  if (initialised) {
+    prior = filter_->Prior();
+  } else {
+    // No idea where the cart is: a prior vague enough that the tracker searches the frame.
+    prior.position_sigma_m = 1e3;
+    prior.heading_sigma_rad = 10.0;
+  }
+  SOI_RETURN_IF_ERROR(tracker_->Track(frame.gray, prior, &result_));
+
+  bool fresh_init = false;
+  tracking::FilterUpdateStats stats;
+  if (!initialised) {
+    Result<tracking::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
+    if (est.ok()) {
+      // The fit's covariance is honest but can be tiny; a floor keeps the first updates from
+      // being gated away by a slightly optimistic start.
+      Eigen::Matrix3d cov = est->covariance;
+      cov.diagonal() += Eigen::Vector3d(1e-4, 1e-4, 1e-4);
+      SOI_RETURN_IF_ERROR(filter_->Reset(est->pose, cov));
+      initialised = fresh_init = true;
+      GetLogger("cart.pose")
+          ->info("first fix from {} fiducials: ({:.3f}, {:.3f}, {:.1f} deg)", est->inliers,
+                 est->pose.x, est->pose.y, est->pose.theta * 180 / M_PI);
+    }
+  }
+  if (initialised && !fresh_init) stats = filter_->Update(result_.bearings);
+  if (fresh_init) stats.accepted = static_cast<int>(result_.bearings.size());
+
+  out->detections = result_.detections;
+  if (initialised) {
+    dataset::FrameRecord rec;
+    filter_->FillRecord(stats, &rec);
+    out->has_pose = true;
+    out->position = rec.position;
+    out->orientation = rec.orientation;
+    out->covariance = rec.covariance;
+    out->flags = rec.flags;
+  } else {
+    out->flags |= dataset::kFlagPoseInvalid | dataset::kFlagFewFiducials;
+  }
+
+  std::lock_guard lock(mu_);
+  initialised_ = initialised;
+  last_wheels_ = w;
+  have_wheels_ = true;
+  ++live_.frames;
+  live_.valid = initialised;
+  live_.stamp_ns = frame.stamp_ns;
+  if (initialised) {
+    live_.pose = filter_->pose();
+    live_.covariance = filter_->covariance();
+    odom_pose_ = filter_->odometry_pose();
+  }
+  const bool fix = stats.accepted >= options_.filter.min_fiducials;
+  if (fix) ++live_.fixes;
+  live_.source = !initialised ? LivePoseSource::kNone
+                 : fix        ? LivePoseSource::kFiducials
+                              : LivePoseSource::kOdometry;
+  live_.visible_ids.clear();
+  for (const dataset::FiducialDetection& d : result_.detections)
+    live_.visible_ids.push_back(d.tag_id);
+  live_.predicted = result_.stats.predicted;
+  live_.tracking_ms = result_.stats.ms;
+  return Status::Ok();
+}
+
+bool Localizer::At(std::int64_t stamp_ns, capture::PoseSample* out) {
+  const std::optional<WheelAngles> w = odometry_.At(stamp_ns);
+  if (!w) return false;
+  out->encoder_left = w->left_counts;
+  out->encoder_right = w->right_counts;
+  const geom::SE2d odom = Odometry(*w);
+  out->odom_x = odom.x;
+  out->odom_y = odom.y;
+  out->odom_theta = odom.theta;
+  const LivePose live = Live();
+  if (!live.valid) return true;
+  // The analyzer's pose is the frame's; this one backs it up only when the analyzer failed.
+  const geom::SE3d T = geom::LiftToSE3(live.pose, 0.0) * options_.filter.T_cart_camera;
+  out->has_live_pose = true;
+  out->position = {T.translation().x(), T.translation().y(), T.translation().z()};
+  out->orientation = {T.rotation().w(), T.rotation().x(), T.rotation().y(), T.rotation().z()};
+  return true;
+}
+
+geom::SE2d Localizer::Odometry(const WheelAngles& w) const {
+  // Dead reckoning from the wheels' start as one arc: what the record's odom_* fields are
+  // documented to hold is the integrated pose, which the filter keeps; this straight-from-start
+  // version is only the fallback of At() before the filter has run.
+  std::lock_guard lock(mu_);
+  if (have_wheels_ && initialised_) {
+    return RollWheels(odom_pose_, w.left_rad - last_wheels_.left_rad,
+                      w.right_rad - last_wheels_.right_rad, options_.wheel_diameter_m,
+                      options_.track_width_m);
+  }
+  return RollWheels({}, w.left_rad, w.right_rad, options_.wheel_diameter_m, options_.track_width_m);
+}
+
+LivePose Localizer::Live() const {
+  const std::optional<WheelAngles> now = odometry_.Latest();
+  std::lock_guard lock(mu_);
+  LivePose l = live_;
+  if (l.valid && now && have_wheels_ && now->stamp_ns > l.stamp_ns) {
+    l.pose = RollWheels(l.pose, now->left_rad - last_wheels_.left_rad,
+                        now->right_rad - last_wheels_.right_rad, options_.wheel_diameter_m,
+                        options_.track_width_m);
+    l.stamp_ns = now->stamp_ns;
+  }
+  return l;
+}
+
+}  // namespace soi::cart::daemon

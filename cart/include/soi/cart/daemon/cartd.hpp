@@ -1,0 +1,134 @@
+// soi-cartd's core: the devices the config names, the safety supervisor, the live pose, the
+// automated zigzag run, the capture pipeline and the control API, joined by one control loop.
+//
+// Threads:
+//   control loop (control_hz): GPIO events, drive feedback, gamepad, API commands (posted to
+//     it as tasks), the run's path follower, the supervisor's decision, the drive write. Every
+//     device but the camera is bound to this thread, and so is the supervisor.
+//   capture pipeline (cart_capture): camera, analyzer (the Localizer), encoders, writer; runs
+//     only while an automated run is capturing.
+//   API server (cart_api): decodes requests and posts them to the control loop, waiting for
+//     the reply (ApiHandler methods run there).
+//   main: waits for SIGTERM/SIGINT and calls Shutdown().
+//
+// Shutdown order (SIGTERM): the run ends (progress saved), the wheels ramp to zero, the drive is
+// disabled, the capture pipeline drains, commits and fsyncs the dataset, the devices are
+// deactivated, the API socket closes.
+#pragma once
+
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <functional>
+#include <future>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+#include <thread>
+
+#include "soi/cart/api/api_server.hpp"
+#include "soi/cart/capture/pipeline.hpp"
+#include "soi/cart/daemon/config.hpp"
+#include "soi/cart/daemon/localizer.hpp"
+#include "soi/cart/daemon/odometry_history.hpp"
+#include "soi/cart/daemon/run_controller.hpp"
+#include "soi/cart/daemon/systemd.hpp"
+#include "soi/cart/hal/camera_source.hpp"
+#include "soi/cart/hal/gamepad.hpp"
+#include "soi/cart/hal/gpio_lines.hpp"
+#include "soi/cart/hal/motor_drive.hpp"
+#include "soi/cart/safety/supervisor.hpp"
+
+namespace soi::cart::daemon {
+
+class Cartd final : public api::ApiHandler {
+ public:
+  // Loads the scene, makes the clock and the devices (nothing is opened yet).
+  static Result<std::unique_ptr<Cartd>> Create(CartdConfig config);
+  ~Cartd() override;
+
+  // Configures and activates the devices (a device that cannot open names itself and why),
+  // starts the control loop and the API server.
+  Status Start();
+  // The ordered stop (see the file comment). Idempotent; returns the first error.
+  Status Shutdown();
+
+  // ApiHandler (the API server's thread).
+  void HandleRequest(const api::ClientInfo& client, const v1::cart::Request& request,
+                     v1::cart::Reply* reply) override;
+  v1::cart::Status CurrentStatus() override;
+  v1::cart::HelloReply Describe() override;
+  void ClientGone(const api::ClientInfo& client) override;
+
+  Clock& clock() { return *clock_; }
+  const CartdConfig& config() const { return config_; }
+
+ private:
+  explicit Cartd(CartdConfig config) : config_(std::move(config)) {}
+  Status MakeDevices();
+  void ControlLoop();
+  void Cycle(std::int64_t now_ns, double dt_s);
+  // Runs `task` on the control thread and waits (up to 2 s) for it.
+  Status OnControl(std::function<Status()> task);
+  void Publish(v1::cart::EventKind kind, const std::string& what, const std::string& detail);
+  void OnSafetyEvent(const safety::SafetyEvent& e);
+
+  // Control thread.
+  Status StartRun(const v1::cart::StartRun& request);
+  Status StartCapture();
+  void StopCapture(const std::string& why);
+  void EndRun(bool done, const std::string& reason);
+  motion::PoseEstimate PoseForRun() const;
+  hal::WheelSpeeds TeleopWheels(double v, double w) const;
+  void UpdateStatus(std::int64_t now_ns);
+
+  CartdConfig config_;
+  std::unique_ptr<Clock> owned_clock_;
+  Clock* clock_ = nullptr;
+  scene::Scene scene_;
+  std::unique_ptr<camera::CameraModel> camera_model_;
+  dataset::Metadata metadata_;
+
+  std::unique_ptr<hal::MotorDrive> drive_;
+  std::unique_ptr<hal::GpioLines> gpio_;
+  std::unique_ptr<hal::CameraSource> camera_;
+  std::unique_ptr<hal::Gamepad> gamepad_;
+  hal::FrameFormat camera_format_;
+
+  OdometryHistory odometry_;
+  std::unique_ptr<Localizer> localizer_;
+  std::unique_ptr<safety::SafetySupervisor> supervisor_;
+  std::unique_ptr<RunController> run_;
+  std::unique_ptr<capture::CapturePipeline> pipeline_;
+  std::unique_ptr<api::ApiServer> api_;
+  SystemdNotifier systemd_;
+
+  // Control-thread state.
+  bool waiting_for_fix_ = false;
+  std::int64_t fix_deadline_ns_ = 0;
+  std::uint64_t coverage_written_ = 0;
+  std::uint64_t gamepad_sequence_ = 0;
+  hal::DriveFeedback feedback_;
+  hal::WheelSpeeds last_command_;
+
+  std::thread control_thread_;
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> started_{false};
+  bool shut_down_ = false;
+
+  std::mutex tasks_mu_;
+  std::deque<std::function<void()>> tasks_;
+
+  // Control authority (API thread; read by the control thread through tasks).
+  std::mutex authority_mu_;
+  std::uint64_t authority_client_ = 0;
+  std::string authority_name_;
+
+  mutable std::mutex status_mu_;
+  v1::cart::Status status_;
+  std::uint64_t event_sequence_ = 0;
+  std::deque<v1::cart::Event> recent_events_;
+};
+
+}  // namespace soi::cart::daemon

@@ -1,0 +1,117 @@
+// soi-cartd's configuration: one YAML file (docs/cartd.md has every field), validated as a
+// whole before anything starts, with errors that name file:line:column and the field:
+//
+//   cart.yaml:12:11: drive.baud: expected one of 9600, 19200, 38400, 57600, 115200, got 11520
+//
+// Backends are chosen by each device section's `type`; each backend parses its own section
+// (its Parse*Options), so this file only dispatches. Relative paths are relative to the file.
+// Plain values; thread-compatible.
+#pragma once
+
+#include <filesystem>
+#include <optional>
+#include <string>
+
+#include "soi/cart/camera/options.hpp"
+#include "soi/cart/drive/zlac8015d_drive.hpp"
+#include "soi/cart/gamepad/usb_gamepad.hpp"
+#include "soi/cart/gpio/gpiod_lines.hpp"
+#include "soi/cart/hal/camera_source.hpp"
+#include "soi/cart/motion/zigzag_planner.hpp"
+#include "soi/cart/safety/supervisor.hpp"
+#include "soi/cart/tracking/fiducial_tracker.hpp"
+#include "soi/cart/tracking/pose_filter.hpp"
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/common/core/log.hpp"
+#include "soi/common/dataset/writer.hpp"
+#include "soi/common/geometry/transform.hpp"
+#include "soi/hw_sim/sim_gpio_client.hpp"
+
+namespace soi::cart::daemon {
+
+inline constexpr int kCartdConfigFormatVersion = 1;
+
+// Where the cart's clock comes from. kSim: the simulator's time (soi-sim's frames and truth are
+// stamped in it), so every stamp the daemon writes compares directly with the truth log.
+enum class ClockSource { kSteady, kSim };
+
+struct SimSection {
+  std::string socket;  // soi-sim's --control socket (clock: sim, and every `type: sim` device)
+  int reply_timeout_ms = 2000;
+};
+
+struct DriveSection {
+  std::string type = "zlac8015d";
+  drive::Zlac8015dOptions zlac8015d;
+};
+
+struct GpioSection {
+  std::string type = "gpiod";  // gpiod | sim
+  gpio::GpiodOptions gpiod;
+  sim::SimDeviceOptions sim;
+};
+
+struct CameraSection {
+  std::string type = "v4l2";  // v4l2 | libcamera | sim
+  cameras::V4l2Options v4l2;
+  cameras::LibcameraOptions libcamera;
+  hal::FrameFormat sim_format;  // what the `sim` backend negotiates
+  // The camera's intrinsics (a calibration). The `sim` camera reports the true ones, used when
+  // this is absent.
+  std::optional<camera::CameraSpec> model;
+};
+
+struct GamepadSection {
+  std::string type = "none";  // none | usb | sim
+  gamepad::UsbGamepadOptions usb;
+  sim::SimDeviceOptions sim;
+};
+
+struct ApiSection {
+  std::string socket = "/run/soi-cartd/api.sock";
+  double rate_limit_hz = 200;
+};
+
+struct CaptureSection {
+  int jpeg_quality = 90;
+  int encoder_threads = 1;
+  int queue_frames = 8;
+  double disk_reserve_mb = 512;
+  dataset::DurabilityPolicy durability;
+};
+
+struct CartdConfig {
+  std::filesystem::path file;
+  std::string name = "cart";
+  std::filesystem::path scene;     // floor plan, fiducial map, walkable region
+  std::filesystem::path data_dir;  // one dataset folder per run below it
+  ClockSource clock = ClockSource::kSteady;
+  SimSection sim;
+  double control_hz = 100;
+  // Cart geometry: wheels and the camera's mounting on the cart.
+  double wheel_diameter_m = 0.165;
+  double track_width_m = 0.40;
+  geom::SE3d T_cart_camera = geom::SE3d::Translation({0, 0, 1.6});
+
+  DriveSection drive;
+  GpioSection gpio;
+  CameraSection camera;
+  GamepadSection gamepad;
+  ApiSection api;
+  CaptureSection capture;
+  safety::SafetyConfig safety;
+  tracking::TrackerOptions tracking;
+  tracking::PoseFilterOptions pose_filter;
+  motion::ZigzagOptions zigzag;
+  double teleop_max_speed_m_s = 0.5;
+  double teleop_max_turn_rad_s = 1.0;
+  LogConfig log;
+};
+
+// Loads and validates `path`; every problem found is in the error, one per line.
+Result<CartdConfig> LoadCartdConfig(const std::filesystem::path& path);
+// The same from text (tests); `name` stands for the file in messages, `dir` resolves paths.
+Result<CartdConfig> ParseCartdConfig(const std::string& text, const std::string& name,
+                                     const std::filesystem::path& dir);
+
+}  // namespace soi::cart::daemon

@@ -1,0 +1,97 @@
+// The daemon's live pose: the fiducial tracker and the pose filter (soi::cart_tracking) fed by
+// the capture pipeline's frames, with the wheel odometry the control loop reads.
+//
+// As the capture pipeline's FrameAnalyzer it runs on the analyzer thread: for each frame it
+// advances the filter with the wheel rotation up to the frame's stamp (from OdometryHistory),
+// tracks the fiducials with the filter's prior, updates the filter with their bearings and
+// annotates the frame (detections, T_world_camera, covariance, flags). Before the first fix it
+// detects on the whole frame and initialises from the bearings (closed form + refinement).
+// As the PoseProvider it gives the writer thread the odometry at a frame's stamp.
+// Live() serves the control loop and the API: the pose at the last frame, carried forward to
+// now by the wheel rotation since (dead reckoning between frames).
+//
+// Thread-safety: Analyze on the analyzer thread, At on the writer thread, Live/Reset from any
+// thread; the shared state sits behind a mutex.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <memory>
+#include <mutex>
+#include <vector>
+
+#include "soi/cart/capture/analyzer.hpp"
+#include "soi/cart/daemon/odometry_history.hpp"
+#include "soi/cart/tracking/fiducial_tracker.hpp"
+#include "soi/cart/tracking/pose_filter.hpp"
+#include "soi/cart/tracking/pose_from_bearings.hpp"
+#include "soi/common/scene/scene.hpp"
+
+namespace soi::cart::daemon {
+
+enum class LivePoseSource { kNone, kFiducials, kOdometry };
+
+struct LivePose {
+  bool valid = false;  // false until the first fix (or an explicit Reset)
+  std::int64_t stamp_ns = 0;
+  geom::SE2d pose;
+  Eigen::Matrix3d covariance = Eigen::Matrix3d::Identity();
+  LivePoseSource source = LivePoseSource::kNone;
+  std::vector<std::uint32_t> visible_ids;  // tags found in the last frame
+  int predicted = 0;
+  double tracking_ms = 0;
+  std::uint64_t frames = 0;
+  std::uint64_t fixes = 0;  // frames with at least two fiducials
+};
+
+struct LocalizerOptions {
+  tracking::TrackerOptions tracker;
+  tracking::PoseFilterOptions filter;
+  double wheel_diameter_m = 0.165;
+  double track_width_m = 0.40;
+};
+
+class Localizer final : public capture::FrameAnalyzer, public capture::PoseProvider {
+ public:
+  static Result<std::unique_ptr<Localizer>> Create(const scene::Scene& scene,
+                                                   const camera::CameraModel& camera,
+                                                   const LocalizerOptions& options,
+                                                   const OdometryHistory& odometry);
+
+  Status Analyze(const capture::FrameView& frame, capture::FrameAnnotations* out) override;
+  bool At(std::int64_t stamp_ns, capture::PoseSample* out) override;
+
+  LivePose Live() const;
+  // Forgets the filter's state and starts from `pose` (an operator's placement).
+  Status Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance);
+
+ private:
+  Localizer(tracking::FiducialMap map, const LocalizerOptions& options,
+            const OdometryHistory& odometry);
+  geom::SE2d Odometry(const WheelAngles& w) const;
+
+  tracking::FiducialMap map_;
+  LocalizerOptions options_;
+  const OdometryHistory& odometry_;
+  std::unique_ptr<tracking::FiducialTracker> tracker_;
+  std::unique_ptr<tracking::PoseFilter> filter_;
+  std::unique_ptr<tracking::PoseFromBearings> initializer_;
+  tracking::TrackResult result_;  // reused frame to frame
+
+  mutable std::mutex mu_;  // guards the members below
+  bool initialised_ = false;
+  bool reset_pending_ = false;
+  geom::SE2d reset_pose_;
+  Eigen::Matrix3d reset_cov_ = Eigen::Matrix3d::Identity();
+  bool have_wheels_ = false;
+  WheelAngles last_wheels_;  // the wheel angles the filter has advanced to
+  geom::SE2d odom_pose_;     // the filter's dead-reckoned pose at last_wheels_
+  LivePose live_;
+};
+
+// Advances a planar pose by the rotation of two wheels (radians, forward positive): the exact
+// arc of a differential drive.
+geom::SE2d RollWheels(const geom::SE2d& pose, double left_rad, double right_rad,
+                      double wheel_diameter_m, double track_width_m);
+
+}  // namespace soi::cart::daemon
