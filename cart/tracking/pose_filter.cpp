@@ -102,10 +102,10 @@ Status PoseFilter::PredictWheels(double left_rad, double right_rad) {
   const double ql = m.sigma_fraction * std::abs(sl) + m.sigma_floor_m;
   const double qr = m.sigma_fraction * std::abs(sr) + m.sigma_floor_m;
   const Eigen::Vector2d q(ql * ql, qr * qr);
-  const Eigen::Vector3d slip_dir(c, s, 0.0);
-  const double qs = m.slip_sigma_fraction * std::abs(ds);
+  // Common-mode slip scales the whole step (travel and turn) by (1 - slip): rank-one noise.
+  const Eigen::Vector3d slip_dir = m.slip_sigma_fraction * Eigen::Vector3d(c * ds, s * ds, dth);
   cov_ = F * cov_ * F.transpose() + G * q.asDiagonal() * G.transpose() +
-         qs * qs * slip_dir * slip_dir.transpose();
+         slip_dir * slip_dir.transpose();
   cov_ = 0.5 * (cov_ + cov_.transpose());
   advance(pose_);
   advance(odom_);
