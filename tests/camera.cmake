@@ -12,3 +12,7 @@ soi_benchmark(camera_bench
 soi_gtest(camera_spec_yaml_tests LABEL unit
   SOURCES unit/camera_spec_yaml_test.cpp
   LIBS soi::camera)
+soi_fuzzer(camera_spec_yaml_fuzzer
+  SOURCES fuzz/camera_spec_yaml_fuzzer.cpp
+  LIBS soi::camera
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/camera_spec_yaml_fuzzer)

@@ -12,3 +12,7 @@ soi_fuzzer(sim_control_request_fuzzer
   SOURCES fuzz/sim_control_request_fuzzer.cpp
   LIBS soi::sim_control
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/sim_control_request_fuzzer)
+soi_fuzzer(sim_motion_script_fuzzer
+  SOURCES fuzz/sim_motion_script_fuzzer.cpp
+  LIBS soi::sim_world
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/sim_motion_script_fuzzer)
