@@ -11,6 +11,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -463,8 +464,35 @@ TEST(SimFrames, RenderAheadFramesAreBitIdenticalToLiveFramesAtTheSameStamps) {
   EXPECT_EQ(live.camera->Stats()->cache_hits(), 0u);
 }
 
+TEST(SimFrames, RealTimeRenderAheadServesFramesFromTheCacheAlongTheScript) {
+  TempFile script("soi-frames-rt-script.txt", kOfficeScript);
+  Rig rig({"--script", script.path(), "--render-ahead", "--render-ahead-dir",
+           std::filesystem::temp_directory_path().string()},
+          /*lockstep=*/false);
+  ASSERT_TRUE(rig.ready);
+  EXPECT_TRUE(rig.camera->info().render_ahead());
+  int frames = 0;
+  while (frames < 6) {
+    CameraFrame f;
+    ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+    // Each stamp lies on the grid and the pose it was rendered from is the script's.
+    EXPECT_EQ(f.stamp_ns % kPeriod, 0);
+    if (f.stamp_ns <= 1'000'000'000) {
+      const geom::SE3d pose = PoseOf(rig.camera->last_frame().camera_pose());
+      EXPECT_NEAR(pose.translation().x(), 1.2 + 0.4 * static_cast<double>(f.stamp_ns) * 1e-9, 1e-9);
+    }
+    ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
+    ++frames;
+  }
+  auto stats = rig.camera->Stats();
+  ASSERT_TRUE(stats.ok());
+  EXPECT_GE(stats->cache_hits(), 1u);
+  EXPECT_LE(stats->cache_hits(), stats->delivered());
+}
+
 TEST(SimFrames, ABadScriptLineOrCameraFieldIsAnErrorNamingTheFileAndLine) {
   TempFile script("soi-frames-badscript.txt", "0 1.2 1.2 0\n1.0 1.6 oops 0\n");
+  TempFile good("soi-frames-goodscript.txt", kOfficeScript);
   TempFile cam("soi-frames-badcam.yaml",
                "format_version: 1\nmodel: paraboloid\nwidth: 64\nheight: 64\n"
                "parameters: {focal_radius: 32, cx: 31.5, cy: 31.5, skew: 2}\n");
@@ -476,14 +504,25 @@ TEST(SimFrames, ABadScriptLineOrCameraFieldIsAnErrorNamingTheFileAndLine) {
       {{"--scene", "office", "--control", sock, "--render-ahead"},
        "--render-ahead: needs --script"},
       {{"--scene", "office", "--control", sock, "--drive-ids", "1,1"}, "1 twice"},
+      {{"--scene", "office", "--control", sock, "--script", good.path(), "--render-ahead",
+        "--render-ahead-memory-mb", "1"},
+       "render-ahead: 22 frames need 17 MiB, over the memory budget of 1 MiB"},
+      {{"--scene", "office", "--control", sock, "--script", good.path(), "--start", "1,1,0"},
+       "--start: not with --script"},
   };
   for (const auto& [args, expected] : cases) {
-    hil::SimProcess sim(args, /*capture_stderr=*/true);
-    EXPECT_FALSE(sim.WaitReady());
-    const int status = sim.Wait();
+    // Through the shell, so the test reads stderr and the exit status directly.
+    std::string cmd = std::string("'") + SOI_SIM_EXE + "'";
+    for (const std::string& a : args) cmd += " '" + a + "'";
+    cmd += " 2>&1 >/dev/null";
+    FILE* out = ::popen(cmd.c_str(), "r");
+    ASSERT_NE(out, nullptr);
+    std::string err;
+    char buf[512];
+    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, out)) > 0;) err.append(buf, n);
+    const int status = ::pclose(out);
     EXPECT_TRUE(WIFEXITED(status));
-    EXPECT_EQ(WEXITSTATUS(status), 2);
-    const std::string err = sim.Stderr();
+    EXPECT_EQ(WEXITSTATUS(status), 2) << cmd;
     EXPECT_NE(err.find(expected), std::string::npos) << "wanted '" << expected << "' in: " << err;
   }
   std::filesystem::remove(sock);
