@@ -1,0 +1,313 @@
+#include "soi/host/calibration/intrinsics.hpp"
+
+#include <fmt/format.h>
+
+#include <chrono>
+#include <cmath>
+#include <stdexcept>
+
+#include "residuals.hpp"
+#include "soi/common/camera/mei.hpp"
+#include "soi/common/camera/paraboloid.hpp"
+#include "soi/common/camera/paraboloid_nontelecentric.hpp"
+
+namespace soi::calib {
+
+namespace {
+
+using Clock = std::chrono::steady_clock;
+using camera::MeiModel;
+using camera::ParaboloidModel;
+using camera::ParaboloidNonTelecentricModel;
+using NT = ParaboloidNonTelecentricModel;
+
+double Seconds(Clock::time_point since) {
+  return std::chrono::duration<double>(Clock::now() - since).count();
+}
+
+class HistoryCallback final : public ceres::IterationCallback {
+ public:
+  HistoryCallback(std::string stage, Clock::time_point start, std::vector<CostSample>* out)
+      : stage_(std::move(stage)), start_(start), out_(out) {}
+  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
+    out_->push_back({stage_, s.iteration, Seconds(start_), s.cost});
+    return ceres::SOLVER_CONTINUE;
+  }
+
+ private:
+  std::string stage_;
+  Clock::time_point start_;
+  std::vector<CostSample>* out_;
+};
+
+double Param(const camera::CameraSpec& spec, const char* name, double fallback) {
+  const auto it = spec.parameters.find(name);
+  return it == spec.parameters.end() ? fallback : it->second;
+}
+
+template <class Model>
+camera::CameraSpec SpecOf(const std::array<double, Model::kNumParams>& k, int width, int height) {
+  camera::CameraSpec spec;
+  spec.model = Model::kName;
+  spec.width = width;
+  spec.height = height;
+  for (int i = 0; i < Model::kNumParams; ++i) spec.parameters[Model::kParamNames[i]] = k[i];
+  return spec;
+}
+
+template <class Model>
+ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::kNumParams> k,
+                  const std::vector<SE3d>& poses0, const std::vector<int>& fixed,
+                  const IntrinsicsOptions& options, Clock::time_point start) {
+  constexpr int kN = Model::kNumParams;
+  const auto t0 = Clock::now();
+  ModelFit fit;
+  fit.model = Model::kName;
+  std::vector<std::array<double, 6>> poses(poses0.size());
+  for (size_t i = 0; i < poses0.size(); ++i) internal::PoseToParams(poses0[i], poses[i].data());
+
+  ceres::Problem cp;
+  cp.AddParameterBlock(k.data(), kN);
+  if (!fixed.empty()) cp.SetManifold(k.data(), new ceres::SubsetManifold(kN, fixed));
+  std::vector<double> sigmas;
+  std::vector<bool> frame_used(poses.size(), false);
+  for (const Observation& o : problem.observations) {
+    const Vec3d x = problem.fiducials[static_cast<size_t>(o.fiducial)].Corner(o.corner);
+    internal::IntrinsicReprojection<Model> f(x, o.pixel, o.sigma_px);
+    double r[2];
+    if (!f(k.data(), poses[static_cast<size_t>(o.frame)].data(), r) ||
+        !std::isfinite(r[0] + r[1])) {
+      ++fit.observations_dropped;
+      continue;
+    }
+    cp.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<internal::IntrinsicReprojection<Model>, 2, kN, 6>(
+            new internal::IntrinsicReprojection<Model>(f)),
+        nullptr, k.data(), poses[static_cast<size_t>(o.frame)].data());
+    sigmas.push_back(o.sigma_px);
+    frame_used[static_cast<size_t>(o.frame)] = true;
+  }
+  fit.observations_used = static_cast<int>(sigmas.size());
+  const int n_free = kN - static_cast<int>(fixed.size()) +
+                     6 * static_cast<int>(std::count(frame_used.begin(), frame_used.end(), true));
+  const int n_res = 2 * fit.observations_used;
+  if (fit.observations_used == 0 || n_res <= n_free) {
+    fit.message = fmt::format("{}: {} corners in the field of view for {} unknowns: too few",
+                              Model::kName, fit.observations_used, n_free);
+    fit.spec = SpecOf<Model>(k, problem.camera.width, problem.camera.height);
+    fit.poses = poses0;
+    return fit;
+  }
+
+  auto ordering = std::make_shared<ceres::ParameterBlockOrdering>();
+  for (size_t i = 0; i < poses.size(); ++i) {
+    if (frame_used[i]) ordering->AddElementToGroup(poses[i].data(), 0);
+  }
+  ordering->AddElementToGroup(k.data(), 1);
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::DENSE_SCHUR;
+  so.linear_solver_ordering = ordering;
+  so.max_num_iterations = options.max_iterations;
+  so.function_tolerance = options.function_tolerance;
+  so.parameter_tolerance = options.parameter_tolerance;
+  so.gradient_tolerance = 1e-14;
+  so.num_threads = options.num_threads;
+  HistoryCallback history(Model::kName, start, &fit.cost_history);
+  so.callbacks.push_back(&history);
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &cp, &summary);
+
+  fit.converged = summary.termination_type == ceres::CONVERGENCE;
+  fit.message = summary.message;
+  fit.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  fit.initial_rms_px = 0;
+  std::vector<double> residuals;
+  double cost = 0;
+  cp.Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr, nullptr);
+  double sum2 = 0;
+  fit.residuals_px.reserve(sigmas.size());
+  for (size_t i = 0; i < sigmas.size(); ++i) {
+    const double ex = residuals[2 * i] * sigmas[i], ey = residuals[2 * i + 1] * sigmas[i];
+    sum2 += ex * ex + ey * ey;
+    fit.residuals_px.push_back(std::hypot(ex, ey));
+  }
+  fit.rms_px = std::sqrt(sum2 / (2.0 * static_cast<double>(sigmas.size())));
+  // Per-axis RMS at the start, from the normalised initial cost and the mean sigma.
+  double mean_s2 = 0;
+  for (double s : sigmas) mean_s2 += s * s;
+  mean_s2 /= static_cast<double>(sigmas.size());
+  fit.initial_rms_px =
+      std::sqrt(summary.initial_cost * mean_s2 / static_cast<double>(sigmas.size()));
+  fit.variance_factor = 2.0 * summary.final_cost / static_cast<double>(n_res - n_free);
+
+  std::array<double, kN * kN> cov{};
+  if (options.compute_covariance && summary.IsSolutionUsable()) {
+    ceres::Covariance::Options co;
+    co.num_threads = options.num_threads;
+    co.algorithm_type = ceres::SPARSE_QR;
+    ceres::Covariance covariance(co);
+    const std::vector<std::pair<const double*, const double*>> blocks = {{k.data(), k.data()}};
+    if (covariance.Compute(blocks, &cp) &&
+        covariance.GetCovarianceBlock(k.data(), k.data(), cov.data())) {
+      fit.covariance_ok = true;
+    } else {
+      fit.covariance_message =
+          "the Jacobian is rank deficient: some parameters are not determined by these views";
+    }
+  }
+  const double scale = options.scale_covariance_by_fit ? std::max(fit.variance_factor, 1e-300) : 1;
+  for (int i = 0; i < kN; ++i) {
+    FittedParameter p;
+    p.name = Model::kParamNames[i];
+    p.value = k[i];
+    p.fitted = std::find(fixed.begin(), fixed.end(), i) == fixed.end();
+    if (p.fitted && fit.covariance_ok) p.sigma = std::sqrt(std::max(0.0, cov[i * kN + i] * scale));
+    fit.parameters.push_back(p);
+  }
+  fit.spec = SpecOf<Model>(k, problem.camera.width, problem.camera.height);
+  fit.poses.resize(poses.size());
+  for (size_t i = 0; i < poses.size(); ++i) fit.poses[i] = internal::ParamsToPose(poses[i].data());
+  fit.time_s = Seconds(t0);
+  return fit;
+}
+
+std::array<double, ParaboloidModel::kNumParams> IdealStart(const camera::CameraSpec& spec) {
+  std::array<double, ParaboloidModel::kNumParams> k{};
+  const double w = spec.width, h = spec.height;
+  if (spec.model == "mei") {
+    k[ParaboloidModel::kFocalRadius] =
+        0.5 * (Param(spec, "fx", 0.5 * w) + Param(spec, "fy", 0.5 * w));
+  } else {
+    k[ParaboloidModel::kFocalRadius] = Param(spec, "focal_radius", 0.5 * std::min(w, h));
+  }
+  k[ParaboloidModel::kCx] = Param(spec, "cx", 0.5 * (w - 1));
+  k[ParaboloidModel::kCy] = Param(spec, "cy", 0.5 * (h - 1));
+  k[ParaboloidModel::kMaxFieldAngleDeg] = Param(spec, "max_field_angle_deg", 90.0);
+  return k;
+}
+
+}  // namespace
+
+bool IntrinsicsOptions::IsValid(std::string* error) const {
+  auto fail = [&](std::string m) {
+    if (error != nullptr) *error = std::move(m);
+    return false;
+  };
+  if (models.empty()) return fail("models: give at least one model");
+  for (const std::string& m : models) {
+    if (m != ParaboloidModel::kName && m != NT::kName && m != MeiModel::kName) {
+      return fail("models: unknown model \"" + m +
+                  "\" (expected paraboloid, paraboloid_nontelecentric or mei)");
+    }
+  }
+  if (!(nominal_mirror_h > 0) || !std::isfinite(nominal_mirror_h)) {
+    return fail("nominal_mirror_h: expected a positive length in metres");
+  }
+  if (!(nominal_pinhole_distance > nominal_mirror_h) || !std::isfinite(nominal_pinhole_distance)) {
+    return fail("nominal_pinhole_distance: expected a length greater than nominal_mirror_h");
+  }
+  if (max_iterations < 1) return fail("max_iterations: expected at least 1");
+  if (!(function_tolerance > 0) || !(parameter_tolerance > 0)) {
+    return fail("function_tolerance, parameter_tolerance: expected positive values");
+  }
+  if (num_threads < 1) return fail("num_threads: expected at least 1");
+  return true;
+}
+
+const ModelFit* IntrinsicsResult::Find(const std::string& model) const {
+  for (const ModelFit& f : fits) {
+    if (f.model == model) return &f;
+  }
+  return nullptr;
+}
+
+std::string IntrinsicsResult::ComparisonTable() const {
+  std::string out = fmt::format("{:<27} {:>9} {:>9} {:>6} {:>8} {:>8}\n", "model", "RMS px",
+                                "start px", "iters", "time s", "corners");
+  for (const ModelFit& f : fits) {
+    out += fmt::format("{:<27} {:>9.4f} {:>9.3f} {:>6} {:>8.2f} {:>8}{}\n", f.model, f.rms_px,
+                       f.initial_rms_px, f.iterations, f.time_s, f.observations_used,
+                       f.converged ? "" : "  (not converged)");
+  }
+  for (const ModelFit& f : fits) {
+    out += fmt::format("{}:{}\n", f.model,
+                       f.covariance_ok ? "" : " (no covariance: " + f.covariance_message + ")");
+    for (const FittedParameter& p : f.parameters) {
+      if (p.fitted) {
+        out += fmt::format("  {:<20} {:>14.8g} +- {:.3g}\n", p.name, p.value, p.sigma);
+      } else {
+        out += fmt::format("  {:<20} {:>14.8g} (fixed)\n", p.name, p.value);
+      }
+    }
+  }
+  return out;
+}
+
+IntrinsicsResult CalibrateIntrinsics(const CalibrationProblem& problem,
+                                     const IntrinsicsOptions& options) {
+  std::string error;
+  if (!options.IsValid(&error)) throw std::invalid_argument("IntrinsicsOptions: " + error);
+  if (problem.frames.empty() || problem.observations.empty()) {
+    throw std::invalid_argument(
+        "CalibrateIntrinsics: the problem has no frames or no observations");
+  }
+  if (problem.camera.width <= 0 || problem.camera.height <= 0) {
+    throw std::invalid_argument("CalibrateIntrinsics: camera width and height must be positive");
+  }
+  const auto start = Clock::now();
+  IntrinsicsResult result;
+  std::vector<SE3d> poses0;
+  for (const Frame& f : problem.frames) poses0.push_back(f.T_world_camera);
+
+  const auto wants = [&](const char* m) {
+    return std::find(options.models.begin(), options.models.end(), m) != options.models.end();
+  };
+  const std::array<double, ParaboloidModel::kNumParams> k_ideal0 = IdealStart(problem.camera);
+  ModelFit ideal = FitModel<ParaboloidModel>(problem, k_ideal0, poses0,
+                                             {ParaboloidModel::kMaxFieldAngleDeg}, options, start);
+  // Later models start from the ideal fit when it gave something usable.
+  const bool ideal_ok = !ideal.parameters.empty();
+  const std::array<double, ParaboloidModel::kNumParams> ki =
+      ideal_ok ? std::array<double, ParaboloidModel::kNumParams>{ideal.parameters[0].value,
+                                                                 ideal.parameters[1].value,
+                                                                 ideal.parameters[2].value,
+                                                                 ideal.parameters[3].value}
+               : k_ideal0;
+  const std::vector<SE3d>& poses1 = ideal_ok ? ideal.poses : poses0;
+  if (wants(ParaboloidModel::kName)) result.fits.push_back(ideal);
+
+  if (wants(NT::kName)) {
+    std::array<double, NT::kNumParams> k{};
+    const bool nt_spec = problem.camera.model == NT::kName;
+    k[NT::kFocalRadius] = ki[ParaboloidModel::kFocalRadius];
+    k[NT::kCx] = ki[ParaboloidModel::kCx];
+    k[NT::kCy] = ki[ParaboloidModel::kCy];
+    k[NT::kAspect] = 1.0;
+    k[NT::kMirrorH] = nt_spec ? Param(problem.camera, "mirror_h", options.nominal_mirror_h)
+                              : options.nominal_mirror_h;
+    k[NT::kPinholeDistance] =
+        nt_spec ? Param(problem.camera, "pinhole_distance", options.nominal_pinhole_distance)
+                : options.nominal_pinhole_distance;
+    for (int i : {NT::kOffsetX, NT::kOffsetY, NT::kOffsetZ}) {
+      k[i] = nt_spec ? Param(problem.camera, NT::kParamNames[i], 0.0) : 0.0;
+    }
+    k[NT::kMaxFieldAngleDeg] = ki[ParaboloidModel::kMaxFieldAngleDeg];
+    result.fits.push_back(FitModel<NT>(
+        problem, k, poses1,
+        {NT::kMirrorH, NT::kOffsetX, NT::kOffsetY, NT::kOffsetZ, NT::kMaxFieldAngleDeg}, options,
+        start));
+  }
+  if (wants(MeiModel::kName)) {
+    std::array<double, MeiModel::kNumParams> k{};
+    k[MeiModel::kFx] = k[MeiModel::kFy] = ki[ParaboloidModel::kFocalRadius];
+    k[MeiModel::kCx] = ki[ParaboloidModel::kCx];
+    k[MeiModel::kCy] = ki[ParaboloidModel::kCy];
+    k[MeiModel::kXi] = 1.0;
+    k[MeiModel::kMaxFieldAngleDeg] = ki[ParaboloidModel::kMaxFieldAngleDeg];
+    result.fits.push_back(FitModel<MeiModel>(
+        problem, k, poses1, {MeiModel::kSkew, MeiModel::kMaxFieldAngleDeg}, options, start));
+  }
+  return result;
+}
+
+}  // namespace soi::calib

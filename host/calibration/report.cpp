@@ -1,0 +1,289 @@
+#include "soi/host/calibration/report.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <cstring>
+#include <fstream>
+#include <map>
+
+namespace soi::calib {
+
+namespace {
+
+constexpr int kW = 640, kH = 280, kMargin = 50;
+
+std::string Escape(const std::string& s) {
+  std::string out;
+  for (char c : s) {
+    switch (c) {
+      case '<': out += "&lt;"; break;
+      case '>': out += "&gt;"; break;
+      case '&': out += "&amp;"; break;
+      default: out += c;
+    }
+  }
+  return out;
+}
+
+nlohmann::json PoseJson(const SE3d& T) {
+  const auto& q = T.rotation();
+  const Vec3d& t = T.translation();
+  return {{"position", {t.x(), t.y(), t.z()}}, {"quaternion", {q.w(), q.x(), q.y(), q.z()}}};
+}
+
+nlohmann::json HistoryJson(const std::vector<CostSample>& h) {
+  nlohmann::json out = nlohmann::json::array();
+  for (const CostSample& c : h) {
+    out.push_back(
+        {{"stage", c.stage}, {"iteration", c.iteration}, {"time_s", c.time_s}, {"cost", c.cost}});
+  }
+  return out;
+}
+
+std::string Page(const std::string& title, const std::string& body) {
+  return fmt::format(
+      "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{0}</title>\n<style>body{{font-"
+      "family:sans-serif;margin:2em}}table{{border-collapse:collapse}}td,th{{border:1px solid "
+      "#ccc;padding:2px 8px;text-align:right}}</style></head>\n<body><h1>{0}</h1>\n{1}</body></"
+      "html>\n",
+      Escape(title), body);
+}
+
+}  // namespace
+
+nlohmann::json IntrinsicsToJson(const IntrinsicsResult& result) {
+  nlohmann::json fits = nlohmann::json::array();
+  for (const ModelFit& f : result.fits) {
+    nlohmann::json params = nlohmann::json::object();
+    for (const FittedParameter& p : f.parameters) {
+      params[p.name] = {{"value", p.value}, {"fitted", p.fitted}, {"sigma", p.sigma}};
+    }
+    nlohmann::json poses = nlohmann::json::array();
+    for (const SE3d& T : f.poses) poses.push_back(PoseJson(T));
+    fits.push_back({{"model", f.model},
+                    {"camera_intrinsics",
+                     {{"model", f.spec.model},
+                      {"width", f.spec.width},
+                      {"height", f.spec.height},
+                      {"parameters", f.spec.parameters}}},
+                    {"converged", f.converged},
+                    {"message", f.message},
+                    {"rms_px", f.rms_px},
+                    {"initial_rms_px", f.initial_rms_px},
+                    {"iterations", f.iterations},
+                    {"time_s", f.time_s},
+                    {"observations_used", f.observations_used},
+                    {"observations_dropped", f.observations_dropped},
+                    {"covariance_ok", f.covariance_ok},
+                    {"covariance_message", f.covariance_message},
+                    {"variance_factor", f.variance_factor},
+                    {"parameters", params},
+                    {"poses", poses},
+                    {"cost_history", HistoryJson(f.cost_history)}});
+  }
+  return {{"format", "soi-intrinsics"}, {"format_version", 1}, {"fits", fits}};
+}
+
+nlohmann::json BundleToJson(const CalibrationProblem& problem, const BundleResult& result) {
+  const BundleSummary& s = result.summary;
+  nlohmann::json frames = nlohmann::json::array();
+  for (size_t i = 0; i < result.poses.size(); ++i) {
+    nlohmann::json f = PoseJson(result.poses[i]);
+    f["frame_number"] = i < problem.frames.size() ? problem.frames[i].frame_number : 0;
+    frames.push_back(f);
+  }
+  nlohmann::json tags = nlohmann::json::array();
+  for (size_t j = 0; j < result.fiducials.size(); ++j) {
+    nlohmann::json t = PoseJson(result.fiducials[j]);
+    if (j < problem.fiducials.size()) {
+      t["family"] = problem.fiducials[j].family;
+      t["id"] = problem.fiducials[j].id;
+      t["size"] = problem.fiducials[j].size;
+    }
+    tags.push_back(t);
+  }
+  nlohmann::json cov = nlohmann::json::array();
+  for (const PoseCovariance& c : s.covariances) {
+    std::vector<double> m(c.covariance.data(), c.covariance.data() + 36);
+    cov.push_back({{"frame", c.frame}, {"covariance", m}});
+  }
+  return {{"format", "soi-bundle"},
+          {"format_version", 1},
+          {"summary",
+           {{"strategy", BundleStrategyName(s.strategy)},
+            {"linear_solver", s.linear_solver},
+            {"usable", s.usable},
+            {"converged", s.converged},
+            {"message", s.message},
+            {"frames", s.frames},
+            {"fiducials", s.fiducials},
+            {"observations", s.observations},
+            {"observations_dropped", s.observations_dropped},
+            {"frames_unconstrained", s.frames_unconstrained},
+            {"fiducials_unobserved", s.fiducials_unobserved},
+            {"rejected_non_finite", s.rejected.non_finite},
+            {"rejected_other", s.rejected.total() - s.rejected.non_finite},
+            {"initial_cost", s.initial_cost},
+            {"final_cost", s.final_cost},
+            {"initial_rms_px", s.initial_rms_px},
+            {"rms_px", s.rms_px},
+            {"iterations", s.iterations},
+            {"time_s", s.time_s},
+            {"covariance_ok", s.covariance_ok},
+            {"covariance_message", s.covariance_message}}},
+          {"camera_height_m", result.camera_height_m},
+          {"frames", frames},
+          {"fiducials", tags},
+          {"pose_covariances", cov},
+          {"cost_history", HistoryJson(s.cost_history)}};
+}
+
+std::string ResidualHistogramSvg(const std::vector<double>& r, const std::string& title) {
+  constexpr int kBins = 40;
+  std::vector<double> sorted(r.begin(), r.end());
+  std::sort(sorted.begin(), sorted.end());
+  // The range covers the 99.5th percentile so one outlier does not flatten the plot.
+  const double top =
+      sorted.empty()
+          ? 1.0
+          : std::max(1e-9,
+                     sorted[static_cast<size_t>(0.995 * static_cast<double>(sorted.size() - 1))]);
+  std::vector<int> bins(kBins, 0);
+  for (double v : r) {
+    if (!std::isfinite(v)) continue;
+    const int b = std::min(kBins - 1, static_cast<int>(v / top * kBins));
+    ++bins[static_cast<size_t>(std::max(0, b))];
+  }
+  const int peak = std::max(1, *std::max_element(bins.begin(), bins.end()));
+  std::string svg = fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\">\n<text x=\"{}\" "
+      "y=\"20\" font-size=\"14\">{}</text>\n",
+      kW, kH, kMargin, Escape(title));
+  const double bw = static_cast<double>(kW - 2 * kMargin) / kBins;
+  for (int b = 0; b < kBins; ++b) {
+    const double h = static_cast<double>(kH - 2 * kMargin) * bins[static_cast<size_t>(b)] / peak;
+    svg += fmt::format(
+        "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" fill=\"#4a7bd0\"/>\n",
+        kMargin + b * bw, kH - kMargin - h, bw * 0.9, h);
+  }
+  svg += fmt::format(
+      "<text x=\"{}\" y=\"{}\" font-size=\"12\">0</text><text x=\"{}\" y=\"{}\" font-size=\"12\" "
+      "text-anchor=\"end\">{:.3g} px</text><text x=\"{}\" y=\"{}\" font-size=\"12\">{} corners, "
+      "peak bin {}</text>\n</svg>\n",
+      kMargin, kH - kMargin + 16, kW - kMargin, kH - kMargin + 16, top, kMargin, kH - 12, r.size(),
+      peak);
+  return svg;
+}
+
+std::string CostHistorySvg(const std::vector<CostSample>& history, const std::string& title) {
+  std::string svg = fmt::format(
+      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\">\n<text x=\"{}\" "
+      "y=\"20\" font-size=\"14\">{}</text>\n",
+      kW, kH, kMargin, Escape(title));
+  double tmax = 1e-9, cmin = 1e300, cmax = 0;
+  for (const CostSample& c : history) {
+    if (!(c.cost > 0) || !std::isfinite(c.cost)) continue;
+    tmax = std::max(tmax, c.time_s);
+    cmin = std::min(cmin, c.cost);
+    cmax = std::max(cmax, c.cost);
+  }
+  if (cmax <= 0) return svg + "<text x=\"50\" y=\"60\">no cost history</text></svg>\n";
+  const double l0 = std::log10(cmin), l1 = std::max(std::log10(cmax), l0 + 1e-6);
+  auto px = [&](const CostSample& c) {
+    return std::pair<double, double>(
+        kMargin + (kW - 2 * kMargin) * c.time_s / tmax,
+        kH - kMargin - (kH - 2 * kMargin) * (std::log10(c.cost) - l0) / (l1 - l0));
+  };
+  // One polyline through all samples in time order, a marker per sample coloured by stage.
+  const char* colours[] = {"#d04a4a", "#4a7bd0", "#3a9a4a", "#a05ac0", "#c08a2a"};
+  std::map<std::string, int> stage_colour;
+  std::string points;
+  std::string marks;
+  for (const CostSample& c : history) {
+    if (!(c.cost > 0) || !std::isfinite(c.cost)) continue;
+    const auto [x, y] = px(c);
+    points += fmt::format("{:.1f},{:.1f} ", x, y);
+    const int col =
+        stage_colour.emplace(c.stage, static_cast<int>(stage_colour.size()) % 5).first->second;
+    marks += fmt::format("<circle cx=\"{:.1f}\" cy=\"{:.1f}\" r=\"3\" fill=\"{}\"/>\n", x, y,
+                         colours[col]);
+  }
+  svg += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"#888\"/>\n", points) + marks;
+  int k = 0;
+  for (const auto& [stage, col] : stage_colour) {
+    svg += fmt::format("<text x=\"{}\" y=\"{}\" font-size=\"12\" fill=\"{}\">{}</text>\n",
+                       kW - kMargin - 100, 40 + 14 * k++, colours[col], Escape(stage));
+  }
+  svg += fmt::format(
+      "<text x=\"{}\" y=\"{}\" font-size=\"12\">cost {:.3g} .. {:.3g} (log), time 0 .. {:.3g} "
+      "s</text>\n</svg>\n",
+      kMargin, kH - 12, cmin, cmax, tmax);
+  return svg;
+}
+
+std::string IntrinsicsReportHtml(const IntrinsicsResult& result) {
+  std::string body =
+      "<h2>Models</h2>\n<table><tr><th>model</th><th>RMS px</th><th>start "
+      "px</th><th>iterations</th><th>time s</th><th>corners</th></tr>\n";
+  for (const ModelFit& f : result.fits) {
+    body += fmt::format(
+        "<tr><td>{}</td><td>{:.4f}</td><td>{:.3f}</td><td>{}</td><td>{:.2f}</td><td>{}</td></tr>\n",
+        f.model, f.rms_px, f.initial_rms_px, f.iterations, f.time_s, f.observations_used);
+  }
+  body += "</table>\n";
+  for (const ModelFit& f : result.fits) {
+    body += fmt::format(
+        "<h2>{}</h2>\n<p>{}</p>\n<table><tr><th>parameter</th><th>value</"
+        "th><th>sigma</th></tr>\n",
+        f.model, Escape(f.message + (f.covariance_ok ? "" : "; " + f.covariance_message)));
+    for (const FittedParameter& p : f.parameters) {
+      body += fmt::format("<tr><td>{}</td><td>{:.8g}</td><td>{}</td></tr>\n", p.name, p.value,
+                          p.fitted ? fmt::format("{:.3g}", p.sigma) : "fixed");
+    }
+    body += "</table>\n" + ResidualHistogramSvg(f.residuals_px, f.model + ": |residual|, px") +
+            CostHistorySvg(f.cost_history, f.model + ": cost against time");
+  }
+  return Page("Intrinsic calibration", body);
+}
+
+std::string BundleReportHtml(const BundleResult& result) {
+  const BundleSummary& s = result.summary;
+  std::string body = fmt::format("<p>{}</p>\n", Escape(s.BriefReport()));
+  body += ResidualHistogramSvg(result.residuals_px, "|reprojection error|, px");
+  body += CostHistorySvg(s.cost_history, "joint cost against time");
+  if (!s.covariances.empty()) {
+    body +=
+        "<h2>Pose standard deviations</h2>\n<table><tr><th>frame</th><th>x mm</th><th>y "
+        "mm</th><th>z mm</th><th>rx deg</th><th>ry deg</th><th>rz deg</th></tr>\n";
+    for (const PoseCovariance& c : s.covariances) {
+      body += fmt::format("<tr><td>{}</td>", c.frame);
+      for (int i = 0; i < 6; ++i) {
+        const double sd = std::sqrt(std::max(0.0, c.covariance(i, i)));
+        body += fmt::format("<td>{:.3f}</td>", i < 3 ? sd * 1e3 : sd * 180.0 / M_PI);
+      }
+      body += "</tr>\n";
+    }
+    body += "</table>\n";
+  }
+  return Page("Bundle adjustment", body);
+}
+
+Status WriteTextFile(const std::filesystem::path& path, const std::string& text) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) return IoError("cannot write " + tmp.string() + ": " + std::strerror(errno));
+    out << text;
+    out.flush();
+    if (!out) return IoError("writing " + tmp.string() + " failed: " + std::strerror(errno));
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) return IoError("renaming " + tmp.string() + " to " + path.string() + ": " + ec.message());
+  return Status::Ok();
+}
+
+}  // namespace soi::calib

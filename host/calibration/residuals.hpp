@@ -1,0 +1,189 @@
+// Ceres cost functors of the calibration suite. Poses and tag poses are 6-vectors: an
+// angle-axis rotation (3) then a translation (3), of T_world_camera or T_world_tag.
+// Functors are immutable after construction; thread-safe.
+#pragma once
+
+#include <ceres/ceres.h>
+#include <ceres/rotation.h>
+
+#include <type_traits>
+
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/host/calibration/problem.hpp"
+
+namespace soi::calib::internal {
+
+// p_cam = R_wc^T (X_w - t_wc).
+template <typename T>
+void WorldToCamera(const T* pose, const T* x_world, T* p_cam) {
+  const T d[3] = {x_world[0] - pose[3], x_world[1] - pose[4], x_world[2] - pose[5]};
+  const T w_inv[3] = {-pose[0], -pose[1], -pose[2]};
+  ceres::AngleAxisRotatePoint(w_inv, d, p_cam);
+}
+
+// Projects through a CameraModel in double precision; for Jets the derivative is chained
+// through the model's exact Jacobian, so only the pose algebra is differentiated by Jets.
+template <typename T>
+bool ProjectThrough(const camera::CameraModel& cam, const T* p, T* pixel) {
+  if constexpr (std::is_same_v<T, double>) {
+    Eigen::Vector2d u;
+    if (!cam.Project(Eigen::Vector3d(p[0], p[1], p[2]), &u)) return false;
+    pixel[0] = u.x();
+    pixel[1] = u.y();
+    return true;
+  } else {
+    Eigen::Vector2d u;
+    camera::RowJacobian23 j;
+    if (!cam.ProjectJacobian(Eigen::Vector3d(p[0].a, p[1].a, p[2].a), &u, &j, nullptr)) {
+      return false;
+    }
+    for (int r = 0; r < 2; ++r) {
+      pixel[r].a = u[r];
+      pixel[r].v = j(r, 0) * p[0].v + j(r, 1) * p[1].v + j(r, 2) * p[2].v;
+    }
+    return true;
+  }
+}
+
+// Intrinsic calibration: a corner at a fixed world point seen from a free pose, through the
+// templated model `Model` with its parameter vector free.
+template <class Model>
+struct IntrinsicReprojection {
+  IntrinsicReprojection(const Vec3d& x_world, const Vec2d& observed, double sigma)
+      : x(x_world), obs(observed), inv_sigma(1.0 / sigma) {}
+  template <typename T>
+  bool operator()(const T* k, const T* pose, T* r) const {
+    const T xw[3] = {T(x.x()), T(x.y()), T(x.z())};
+    T pc[3];
+    WorldToCamera(pose, xw, pc);
+    T px[2];
+    if (!Model::Project(k, pc, px)) return false;
+    r[0] = (px[0] - obs.x()) * inv_sigma;
+    r[1] = (px[1] - obs.y()) * inv_sigma;
+    return true;
+  }
+  Vec3d x;
+  Vec2d obs;
+  double inv_sigma;
+};
+
+// Bundle adjustment: corner `corner` of a tag with a free pose, seen from a free camera pose,
+// through fixed intrinsics.
+struct BundleReprojection {
+  BundleReprojection(const camera::CameraModel* camera, const Vec3d& corner_in_tag,
+                     const Vec2d& observed, double sigma)
+      : cam(camera), c(corner_in_tag), obs(observed), inv_sigma(1.0 / sigma) {}
+  template <typename T>
+  bool operator()(const T* pose, const T* tag, T* r) const {
+    const T ct[3] = {T(c.x()), T(c.y()), T(c.z())};
+    T xw[3];
+    ceres::AngleAxisRotatePoint(tag, ct, xw);
+    xw[0] += tag[3];
+    xw[1] += tag[4];
+    xw[2] += tag[5];
+    T pc[3];
+    WorldToCamera(pose, xw, pc);
+    T px[2];
+    if (!ProjectThrough(*cam, pc, px)) return false;
+    r[0] = (px[0] - obs.x()) * inv_sigma;
+    r[1] = (px[1] - obs.y()) * inv_sigma;
+    return true;
+  }
+  const camera::CameraModel* cam;
+  Vec3d c;
+  Vec2d obs;
+  double inv_sigma;
+};
+
+// Planar motion: the camera stays at one (free) height with its mirror axis vertical.
+struct PlanarMotionPrior {
+  PlanarMotionPrior(double sigma_height, double sigma_tilt)
+      : inv_h(1.0 / sigma_height), inv_tilt(1.0 / sigma_tilt) {}
+  template <typename T>
+  bool operator()(const T* pose, const T* height, T* r) const {
+    const T ez[3] = {T(0), T(0), T(1)};
+    T axis[3];
+    ceres::AngleAxisRotatePoint(pose, ez, axis);
+    r[0] = (pose[5] - height[0]) * inv_h;
+    r[1] = axis[0] * inv_tilt;
+    r[2] = axis[1] * inv_tilt;
+    return true;
+  }
+  double inv_h, inv_tilt;
+};
+
+template <typename T>
+T WrapAngle(const T& a) {
+  using std::atan2;
+  using std::cos;
+  using std::sin;
+  return atan2(sin(a), cos(a));
+}
+
+// Wheel odometry between consecutive frames: the planar motion of frame j in frame i.
+struct OdometryFactor {
+  OdometryFactor(const SE2d& delta, double sigma_xy, double sigma_theta)
+      : d(delta), inv_xy(1.0 / sigma_xy), inv_th(1.0 / sigma_theta) {}
+  template <typename T>
+  bool operator()(const T* pi, const T* pj, T* r) const {
+    using std::atan2;
+    const T dt[3] = {pj[3] - pi[3], pj[4] - pi[4], pj[5] - pi[5]};
+    const T wi_inv[3] = {-pi[0], -pi[1], -pi[2]};
+    T local[3];
+    ceres::AngleAxisRotatePoint(wi_inv, dt, local);
+    const T ex[3] = {T(1), T(0), T(0)};
+    T xi[3], xj[3];
+    ceres::AngleAxisRotatePoint(pi, ex, xi);
+    ceres::AngleAxisRotatePoint(pj, ex, xj);
+    const T dtheta = atan2(xj[1], xj[0]) - atan2(xi[1], xi[0]);
+    r[0] = (local[0] - d.x) * inv_xy;
+    r[1] = (local[1] - d.y) * inv_xy;
+    r[2] = WrapAngle(dtheta - T(d.theta)) * inv_th;
+    return true;
+  }
+  SE2d d;
+  double inv_xy, inv_th;
+};
+
+// The operator's tape-measured tag pose: position and rotation (rotation-vector error in the
+// tag frame).
+struct FiducialPoseFactor {
+  FiducialPoseFactor(const SE3d& prior, double sigma_position, double sigma_rotation)
+      : inv_p(1.0 / sigma_position), inv_r(1.0 / sigma_rotation) {
+    t = prior.translation();
+    const Eigen::AngleAxisd aa(prior.rotation().conjugate());
+    w_inv = aa.angle() * aa.axis();
+  }
+  template <typename T>
+  bool operator()(const T* tag, T* r) const {
+    T q_tag[4], q_inv[4], q_err[4];
+    ceres::AngleAxisToQuaternion(tag, q_tag);
+    const T wi[3] = {T(w_inv.x()), T(w_inv.y()), T(w_inv.z())};
+    ceres::AngleAxisToQuaternion(wi, q_inv);
+    ceres::QuaternionProduct(q_inv, q_tag, q_err);
+    T e[3];
+    ceres::QuaternionToAngleAxis(q_err, e);
+    for (int i = 0; i < 3; ++i) {
+      r[i] = (tag[3 + i] - t[i]) * inv_p;
+      r[3 + i] = e[i] * inv_r;
+    }
+    return true;
+  }
+  Vec3d t, w_inv;
+  double inv_p, inv_r;
+};
+
+// Pose <-> 6-vector.
+inline void PoseToParams(const SE3d& T, double* p) {
+  const Eigen::AngleAxisd aa(T.rotation());
+  const Vec3d w = aa.angle() * aa.axis();
+  for (int i = 0; i < 3; ++i) {
+    p[i] = w[i];
+    p[3 + i] = T.translation()[i];
+  }
+}
+inline SE3d ParamsToPose(const double* p) {
+  return SE3d::FromAngleAxis(Vec3d(p[0], p[1], p[2]), Vec3d(p[3], p[4], p[5]));
+}
+
+}  // namespace soi::calib::internal

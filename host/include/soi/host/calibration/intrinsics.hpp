@@ -1,0 +1,78 @@
+// Intrinsic calibration: from corners of fiducials at surveyed positions seen at several cart
+// positions, fit a camera model jointly with the poses (Ceres). The ideal paraboloid is fitted
+// first from the problem's initial spec; the non-telecentric paraboloid and Mei's model start
+// from it. Fiducials stay at their surveyed positions (the priors' means).
+//
+// Parameters held fixed, and why: max_field_angle_deg (a field limit, not an optical one);
+// non-telecentric mirror_h (the mirror's manufactured size: it sets the metric scale of the
+// non-centrality, which corner data determines only weakly) and offset_x/y/z (with every pose
+// free they equal a shift of all poses); Mei's skew.
+//
+// CalibrateIntrinsics is a pure function of its arguments; thread-safe.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "soi/host/calibration/problem.hpp"
+
+namespace soi::calib {
+
+struct IntrinsicsOptions {
+  // Models to fit, in order; "paraboloid" is always fitted first since the others start from it.
+  std::vector<std::string> models = {"paraboloid", "paraboloid_nontelecentric", "mei"};
+  // Used when the problem's spec is not a non-telecentric one (design values of the S1 mirror).
+  double nominal_mirror_h = 0.0167;
+  double nominal_pinhole_distance = 0.25;
+  int max_iterations = 200;
+  double function_tolerance = 1e-12;
+  double parameter_tolerance = 1e-12;
+  int num_threads = 2;
+  bool compute_covariance = true;
+  // Scale the covariance by the a-posteriori variance factor (chi^2 / dof) so that a wrong
+  // detection sigma still gives honest standard deviations.
+  bool scale_covariance_by_fit = true;
+
+  bool IsValid(std::string* error) const;
+};
+
+struct FittedParameter {
+  std::string name;
+  double value = 0;
+  bool fitted = false;  // false: held fixed
+  double sigma = 0;     // standard deviation (0 when fixed or when the covariance failed)
+};
+
+struct ModelFit {
+  std::string model;
+  camera::CameraSpec spec;  // the fitted camera
+  bool converged = false;
+  std::string message;  // Ceres' termination message, or why the fit failed
+  double rms_px = 0;    // reprojection RMS over the corners used (per axis, pixels)
+  double initial_rms_px = 0;
+  int iterations = 0;
+  double time_s = 0;
+  int observations_used = 0;
+  int observations_dropped = 0;  // outside the model's field at the start
+  bool covariance_ok = false;
+  std::string covariance_message;
+  double variance_factor = 1;  // chi^2 / dof
+  std::vector<FittedParameter> parameters;
+  std::vector<SE3d> poses;           // fitted T_world_camera per frame
+  std::vector<double> residuals_px;  // per used corner: |reprojection error|, pixels
+  std::vector<CostSample> cost_history;
+};
+
+struct IntrinsicsResult {
+  std::vector<ModelFit> fits;
+  const ModelFit* Find(const std::string& model) const;
+  // One line per model: RMS, iterations, time, and the parameters with their sigmas.
+  std::string ComparisonTable() const;
+};
+
+// Throws std::invalid_argument on invalid options or an empty problem; a fit that fails is
+// reported in its ModelFit (converged false, message).
+IntrinsicsResult CalibrateIntrinsics(const CalibrationProblem& problem,
+                                     const IntrinsicsOptions& options = {});
+
+}  // namespace soi::calib
