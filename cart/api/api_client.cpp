@@ -51,19 +51,20 @@ Result<bool> ApiClient::ReadOne(int timeout_ms, pb::ServerMessage* m) {
   return true;
 }
 
-Result<pb::Reply> ApiClient::AwaitReply(std::uint64_t id) {
+Result<pb::Reply> ApiClient::AwaitReply(std::optional<std::uint64_t> id) {
   const auto deadline = std::chrono::steady_clock::now() + timeout_;
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0)
-      return Status(StatusCode::kTimeout, "cart API: no reply to request " + std::to_string(id) +
+      return Status(StatusCode::kTimeout, "cart API: no reply to request " + std::to_string(id.value_or(0)) +
                                               " within " + std::to_string(timeout_.count()) +
                                               " ms");
     pb::ServerMessage m;
     SOI_ASSIGN_OR_RETURN(const bool got, ReadOne(static_cast<int>(left.count()), &m));
     if (!got) continue;
-    if (m.has_reply() && (m.reply().id() == id || m.reply().id() == 0)) return m.reply();
+    // Id 0: a request the daemon could not decode (so it could not echo the id).
+    if (m.has_reply() && (!id || m.reply().id() == *id || m.reply().id() == 0)) return m.reply();
     if (!m.has_reply()) queued_.push_back(std::move(m));
   }
 }
@@ -85,7 +86,7 @@ Result<pb::Reply> ApiClient::Call(pb::Request request) {
 
 Result<pb::Reply> ApiClient::SendBytes(const std::string& bytes) {
   SOI_RETURN_IF_ERROR(SendPacket(fd_.get(), bytes));
-  return AwaitReply(0);
+  return AwaitReply(std::nullopt);
 }
 
 Result<pb::Status> ApiClient::GetStatus() {

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "soi/common/core/log.hpp"
+#include "soi/common/dataset/reader.hpp"
 #include "soi/common/dataset/writer.hpp"
 #include "soi/common/image/jpeg.hpp"
 
@@ -247,6 +248,12 @@ struct CapturePipeline::Impl {
   void WriteOne(Slot& slot, bool& write_stopped, bool& have_last, std::uint64_t& last_seq,
                 int& since_check, std::int64_t& last_check_ns);
   bool CheckDisk(std::uint64_t after_frame);
+
+  // Appending to an existing dataset (a resumed run): frame numbers continue after its last.
+  bool appending = false;
+  std::uint64_t frame_base = 0;
+  bool have_first_seq = false;
+  std::uint64_t first_seq = 0;
 };
 
 void CapturePipeline::Impl::CaptureLoop() {
@@ -470,7 +477,15 @@ void CapturePipeline::Impl::WriteOne(Slot& slot, bool& write_stopped, bool& have
     return;
   }
   dataset::FrameRecord& r = record_;
-  r.frame_number = slot.meta.sequence;
+  if (appending) {
+    if (!have_first_seq) {
+      first_seq = slot.meta.sequence;
+      have_first_seq = true;
+    }
+    r.frame_number = frame_base + (slot.meta.sequence - first_seq);
+  } else {
+    r.frame_number = slot.meta.sequence;
+  }
   r.capture_time_ns = slot.meta.stamp_ns;
   r.exposure_us = static_cast<std::uint32_t>(std::clamp(slot.meta.exposure.exposure_us, 0.0, 4e9));
   r.gain = static_cast<float>(slot.meta.exposure.gain);
@@ -593,7 +608,24 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
     const Clock* c = impl->deps.clock;
     wopt.clock = [c] { return std::chrono::nanoseconds(c->NowNs()); };
   }
-  SOI_ASSIGN_OR_RETURN(impl->writer, dataset::DatasetWriter::Create(dir, metadata, wopt));
+
+  if (options.append && std::filesystem::exists(dir / "metadata.json", ec)) {
+    // A killed capture leaves a torn tail; trim it (committed frames are kept) and go on.
+    SOI_ASSIGN_OR_RETURN(const dataset::RepairReport repair, dataset::RepairDataset(dir));
+    if (repair.records_trimmed > 0 || repair.index_bytes_trimmed > 0)
+      GetLogger("cart.capture")
+          ->info("{}: trimmed a torn tail of {} index bytes ({} uncommitted records)", dir.string(),
+                 repair.index_bytes_trimmed, repair.records_trimmed);
+    {
+      SOI_ASSIGN_OR_RETURN(auto reader, dataset::DatasetReader::Open(dir));
+      if (reader->frame_count() > 0)
+        impl->frame_base = reader->record(reader->frame_count() - 1).frame_number + 1;
+    }
+    impl->appending = true;
+    SOI_ASSIGN_OR_RETURN(impl->writer, dataset::DatasetWriter::OpenForAppend(dir, wopt));
+  } else {
+    SOI_ASSIGN_OR_RETURN(impl->writer, dataset::DatasetWriter::Create(dir, metadata, wopt));
+  }
 
   SOI_ASSIGN_OR_RETURN(image::JpegDecoder dec, image::JpegDecoder::Create());
   impl->decoder.emplace(std::move(dec));

@@ -1,5 +1,7 @@
 #include "soi/cart/daemon/cartd.hpp"
 
+#include <unistd.h>
+
 #include <cmath>
 #include <numbers>
 
@@ -227,6 +229,13 @@ Status Cartd::Start() {
   fs::create_directories(fs::path(ao.socket_path).parent_path(), ec);
   SOI_ASSIGN_OR_RETURN(api_, api::ApiServer::Start(ao, *this, *clock_));
 
+  if (!c.sim.socket.empty()) {
+    // The simulator's `failure power loss` kills the processes registered here, as a real power
+    // loss would.
+    SOI_ASSIGN_OR_RETURN(auto client, sim::SimClient::Connect(c.sim.socket, "soi-cartd"));
+    SOI_RETURN_IF_ERROR(client->RegisterCart(static_cast<int>(getpid())));
+  }
+
   started_ = true;
   control_thread_ = std::thread([this] { ControlLoop(); });
   log->info("soi-cartd {} ready: scene '{}', drive {}, camera {} {}x{}, API {}", kVersion,
@@ -429,11 +438,25 @@ Status Cartd::StartCapture() {
   co.queue_capacity = config_.capture.queue_frames;
   co.disk_reserve_bytes = static_cast<std::uint64_t>(config_.capture.disk_reserve_mb * 1024 * 1024);
   co.durability = config_.capture.durability;
+  co.append = true;  // a resumed run continues its dataset
   capture::PipelineDeps deps;
   deps.camera = camera_.get();
   deps.analyzer = localizer_.get();
   deps.poses = localizer_.get();
   deps.clock = clock_;
+  if (config_.capture.free_space_from_sim) {
+    // Called on the writer thread only, so one client of its own serves it.
+    auto client = std::make_shared<std::unique_ptr<sim::SimClient>>();
+    deps.free_space = [client,
+                       socket = config_.sim.socket](const fs::path& dir) -> Result<std::uint64_t> {
+      if (!*client) {
+        SOI_ASSIGN_OR_RETURN(*client, sim::SimClient::Connect(socket, "soi-cartd-disk"));
+      }
+      SOI_ASSIGN_OR_RETURN(const bool full, (*client)->DiskFull());
+      if (full) return std::uint64_t{0};
+      return capture::StatvfsFreeSpace(dir);
+    };
+  }
   deps.on_stop = [this](const capture::StopInfo& si) {
     GetLogger("cartd")->warn("capture stopped: {} ({})", capture::StopReasonName(si.reason),
                              si.message);
@@ -461,6 +484,42 @@ void Cartd::StopCapture(const std::string& why) {
   }
   if (camera_->active()) (void)camera_->Deactivate();
   (void)gpio_->WriteOutput(hal::OutputLine::kFiducialLights, false);
+}
+
+void Cartd::PauseRun(const std::string& reason) {
+  waiting_for_fix_ = false;
+  StopCapture(reason);
+  run_->Pause();
+  Publish(pb::EVENT_KIND_RUN, "run-paused", reason);
+}
+
+Status Cartd::ResumeRun() {
+  if (run_->snapshot().state != RunState::kPaused)
+    return FailedPrecondition("the run is not paused");
+  SOI_RETURN_IF_ERROR(supervisor_->StartRun());
+  if (Status s = StartCapture(); !s.ok()) {
+    supervisor_->EndRun();
+    return s;
+  }
+  waiting_for_fix_ = true;
+  fix_deadline_ns_ = clock_->NowNs() + 10 * kNanosPerSecond;
+  Publish(pb::EVENT_KIND_RUN, "run-resumed", run_->snapshot().name);
+  return Status::Ok();
+}
+
+void Cartd::MeasureLatency(const safety::CycleOutput& out,
+                           const std::vector<hal::GpioEvent>& events) {
+  const std::int64_t done = clock_->NowNs();  // the cycle's write has returned
+  for (const hal::GpioEvent& e : events)
+    if (e.line == hal::InputLine::kEstop && e.active) estop_edge_ns_ = e.stamp_ns;
+  const bool zero = out.command.left == 0 && out.command.right == 0;
+  if (estop_edge_ns_ && zero) {
+    last_estop_latency_ms_ = static_cast<double>(done - *estop_edge_ns_) * 1e-6;
+    estop_edge_ns_.reset();
+  }
+  if (out.reason == safety::StopReason::kDeadman && zero && was_moving_ && last_teleop_ns_ > 0)
+    last_deadman_stop_ms_ = static_cast<double>(done - last_teleop_ns_) * 1e-6;
+  was_moving_ = out.motion_allowed && !zero;
 }
 
 void Cartd::EndRun(bool done, const std::string& reason) {
@@ -560,11 +619,12 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
         cmd.deadman = d.deadman();
         cmd.source = safety::CommandSource::kConsole;
         cmd.wheels = TeleopWheels(d.linear_m_s(), d.angular_rad_s());
-        return supervisor_->OnOperatorCommand(cmd)
-                   ? Status::Ok()
-                   : FailedPrecondition("drive command refused (state " +
-                                        std::string(safety::SafetyStateName(supervisor_->state())) +
-                                        ")");
+        const bool ok = supervisor_->OnOperatorCommand(cmd);
+        if (ok && cmd.deadman) last_teleop_ns_ = clock_->NowNs();
+        return ok ? Status::Ok()
+                  : FailedPrecondition("drive command refused (state " +
+                                       std::string(safety::SafetyStateName(supervisor_->state())) +
+                                       ")");
       });
       break;
     }
@@ -586,6 +646,7 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
       const std::string why =
           req.estop().reason().empty() ? "console e-stop by " + client.name : req.estop().reason();
       st = OnControl([this, why] {
+        estop_edge_ns_ = clock_->NowNs();
         supervisor_->ConsoleEstop(why);
         return Status::Ok();
       });
@@ -608,7 +669,7 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
       break;
     case pb::Request::kResumeRun:
       if (st = need_authority(); !st.ok()) break;
-      st = OnControl([this] { return run_->Resume(PoseForRun()); });
+      st = OnControl([this] { return ResumeRun(); });
       break;
     case pb::Request::kStopRun:
       if (st = need_authority(); !st.ok()) break;
@@ -763,6 +824,8 @@ void Cartd::UpdateStatus(std::int64_t now) {
   }
   s.set_wheel_left_rad_s(feedback_.speed.left);
   s.set_wheel_right_rad_s(feedback_.speed.right);
+  s.set_last_estop_latency_ms(last_estop_latency_ms_);
+  s.set_last_deadman_stop_ms(last_deadman_stop_ms_);
   std::lock_guard lock(status_mu_);
   s.set_last_event_sequence(event_sequence_);
   status_ = std::move(s);

@@ -121,7 +121,7 @@ void ParseZigzag(const Node& n, motion::ZigzagOptions* z) {
 void ParseCapture(const Node& n, CaptureSection* c) {
   if (!n.defined()) return;
   n.ExpectMap({"jpeg_quality", "encoder_threads", "queue_frames", "disk_reserve_mb",
-               "commit_every_frames", "commit_every_ms"});
+               "commit_every_frames", "commit_every_ms", "free_space"});
   c->jpeg_quality = static_cast<int>(n.Integer("jpeg_quality", 1, 100, c->jpeg_quality));
   c->encoder_threads = static_cast<int>(n.Integer("encoder_threads", 1, 16, c->encoder_threads));
   c->queue_frames = static_cast<int>(n.Integer("queue_frames", 1, 256, c->queue_frames));
@@ -131,6 +131,7 @@ void ParseCapture(const Node& n, CaptureSection* c) {
       n.Integer("commit_every_frames", 0, 1000000, c->durability.every_frames));
   c->durability.every_interval =
       std::chrono::milliseconds(n.Integer("commit_every_ms", 0, 3600000, 0));
+  c->free_space_from_sim = n.Enum<bool>("free_space", {{"statvfs", false}, {"sim", true}}, false);
 }
 
 void ParseLog(const Node& n, LogConfig* log) {
@@ -204,6 +205,9 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
     c.teleop_max_turn_rad_s = t.Number("max_turn_rad_s", NumberSpec::Range(0.01, 5, "rad/s"), 1.0);
   }
   ParseLog(root["log"], &c.log);
+  if (c.capture.free_space_from_sim && c.sim.socket.empty())
+    root["capture"]["free_space"].Error(
+        "free_space: sim needs the simulator's socket in sim.socket");
 
   c.pose_filter.odometry.wheel_diameter_m = c.wheel_diameter_m;
   c.pose_filter.odometry.track_width_m = c.track_width_m;

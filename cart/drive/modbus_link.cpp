@@ -90,6 +90,11 @@ void ModbusLink::Close() {
   ctx_.reset();
 }
 
+void ModbusLink::DiscardStale() {
+  if (stale_ && ctx_) modbus_flush(ctx_.get());
+  stale_ = false;
+}
+
 void ModbusLink::Flush() {
   if (ctx_) modbus_flush(ctx_.get());
 }
@@ -106,6 +111,9 @@ Status ModbusLink::Failure(const char* function, std::uint16_t address, int coun
 void ModbusLink::Recover(int err) {
   if (!ctx_) return;
   modbus_flush(ctx_.get());
+  // A reply that was only late arrives after this flush; the next transaction flushes again
+  // first, or it would read that stale reply as its own (libmodbus: "Invalid data").
+  stale_ = true;
   if (options_.tcp && LinkBroken(err)) {
     modbus_close(ctx_.get());
     (void)modbus_connect(ctx_.get());  // the next transaction reports if this failed
@@ -116,6 +124,7 @@ Status ModbusLink::ReadRegisters(std::uint16_t address, int count, std::uint16_t
                                  std::string_view what) {
   if (!ctx_) return FailedPrecondition(where_ + ": not open");
   int err = 0;
+  DiscardStale();
   for (int attempt = 0; attempt <= retries; ++attempt) {
     if (modbus_read_registers(ctx_.get(), address, count, out) == count) return Status::Ok();
     err = errno;
@@ -128,6 +137,7 @@ Status ModbusLink::WriteRegister(std::uint16_t address, std::uint16_t value, int
                                  std::string_view what) {
   if (!ctx_) return FailedPrecondition(where_ + ": not open");
   int err = 0;
+  DiscardStale();
   for (int attempt = 0; attempt <= retries; ++attempt) {
     if (modbus_write_register(ctx_.get(), address, value) == 1) return Status::Ok();
     err = errno;
@@ -140,6 +150,7 @@ Status ModbusLink::WriteRegisters(std::uint16_t address, int count, const std::u
                                   int retries, std::string_view what) {
   if (!ctx_) return FailedPrecondition(where_ + ": not open");
   int err = 0;
+  DiscardStale();
   for (int attempt = 0; attempt <= retries; ++attempt) {
     if (modbus_write_registers(ctx_.get(), address, count, values) == count) return Status::Ok();
     err = errno;

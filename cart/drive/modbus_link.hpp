@@ -62,6 +62,8 @@ class ModbusLink {
                  int err);
   // After a failure: drops stale bytes and, when the TCP link broke, reconnects.
   void Recover(int err);
+  // Before a transaction that follows a failure: drops a late reply that arrived since.
+  void DiscardStale();
 
   struct Deleter {
     void operator()(_modbus* ctx) const;
@@ -69,6 +71,7 @@ class ModbusLink {
   std::unique_ptr<_modbus, Deleter> ctx_;
   ModbusLinkOptions options_;
   std::string where_;
+  bool stale_ = false;  // a failure happened; a late reply may still be on the line
 };
 
 }  // namespace soi::cart::drive::detail

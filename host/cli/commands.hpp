@@ -18,5 +18,7 @@ enum ExitCode : int {
 
 // `soi dataset info|check|extract`.
 void RegisterDatasetCommands(CLI::App& app);
+// `soi cart status|drive|enable|disable|estop|rearm|run|events` (a running soi-cartd).
+void RegisterCartCommands(CLI::App& app);
 
 }  // namespace soi::cli

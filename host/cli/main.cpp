@@ -9,6 +9,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
   app.set_version_flag("--version", "soi 0.1.0");
   soi::cli::RegisterDatasetCommands(app);
+  soi::cli::RegisterCartCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

@@ -9,6 +9,7 @@
 #include <cstdint>
 #include <deque>
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -32,7 +33,7 @@ class ApiClient {
   Result<v1::cart::Reply> Call(v1::cart::Request request);
   // The same, but hands back error replies as replies (for protocol tests).
   Result<v1::cart::Reply> CallRaw(v1::cart::Request request);
-  // Sends raw bytes as one packet and returns the next reply (for protocol tests).
+  // Sends raw bytes as one packet and returns the next reply, whatever its id (protocol tests).
   Result<v1::cart::Reply> SendBytes(const std::string& bytes);
 
   Result<v1::cart::Status> GetStatus();
@@ -44,7 +45,8 @@ class ApiClient {
   ApiClient(UniqueFd fd, std::chrono::milliseconds timeout)
       : fd_(std::move(fd)), timeout_(timeout) {}
   Result<bool> ReadOne(int timeout_ms, v1::cart::ServerMessage* m);
-  Result<v1::cart::Reply> AwaitReply(std::uint64_t id);
+  // The reply to `id` (any reply when nullopt).
+  Result<v1::cart::Reply> AwaitReply(std::optional<std::uint64_t> id);
 
   UniqueFd fd_;
   std::chrono::milliseconds timeout_;

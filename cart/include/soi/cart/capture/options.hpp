@@ -35,6 +35,9 @@ struct CaptureOptions {
   std::int64_t dequeue_timeout_ns = 100 * kNanosPerMilli;
   // Consecutive camera errors (not timeouts) after which the run stops.
   int max_camera_errors = 10;
+  // A dataset already in the directory is appended to (its torn tail trimmed first) instead of
+  // refused: a resumed run continues its capture. Frame numbers continue after its last frame.
+  bool append = false;
 
   // Ok, or InvalidArgument naming the field and its accepted range.
   Status Validate() const;

@@ -79,6 +79,10 @@ class Cartd final : public api::ApiHandler {
   Status StartCapture();
   void StopCapture(const std::string& why);
   void EndRun(bool done, const std::string& reason);
+  // A safety stop pauses the run (capture stopped, progress kept); ResumeRun continues it.
+  void PauseRun(const std::string& reason);
+  Status ResumeRun();
+  void MeasureLatency(const safety::CycleOutput& out, const std::vector<hal::GpioEvent>& events);
   motion::PoseEstimate PoseForRun() const;
   hal::WheelSpeeds TeleopWheels(double v, double w) const;
   void UpdateStatus(std::int64_t now_ns);
@@ -111,6 +115,11 @@ class Cartd final : public api::ApiHandler {
   std::uint64_t gamepad_sequence_ = 0;
   hal::DriveFeedback feedback_;
   hal::WheelSpeeds last_command_;
+  std::optional<std::int64_t> estop_edge_ns_;
+  std::int64_t last_teleop_ns_ = 0;
+  bool was_moving_ = false;
+  double last_estop_latency_ms_ = 0;
+  double last_deadman_stop_ms_ = 0;
 
   std::thread control_thread_;
   std::atomic<bool> stop_{false};

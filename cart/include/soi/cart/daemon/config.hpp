@@ -78,6 +78,9 @@ struct CaptureSection {
   int queue_frames = 8;
   double disk_reserve_mb = 512;
   dataset::DurabilityPolicy durability;
+  // Where the free space of data_dir comes from: statvfs, or the simulator's disk state (which
+  // `failure disk full` sets), for hil tests and the demo.
+  bool free_space_from_sim = false;
 };
 
 struct CartdConfig {

@@ -1,0 +1,21 @@
+# soi-cartd: its config (unit) and the daemon as a process against soi-sim (hil).
+soi_gtest(cartd_unit_tests LABEL unit
+  SOURCES unit/cartd_config_test.cpp unit/cartd_odometry_test.cpp unit/cart_api_test.cpp
+  LIBS soi::cart_daemon)
+target_compile_definitions(cartd_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
+                                                    SOI_CARTD_CONFIG_DIR="${CMAKE_SOURCE_DIR}/cart/daemon/config")
+soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900
+  SOURCES hil/cartd_process_test.cpp
+  LIBS soi::cart_api soi::sim_client soi::dataset)
+target_compile_definitions(cartd_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>"
+                                                       SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
+                                                       SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+add_dependencies(cartd_process_tests soi-sim soi-cartd)
+soi_fuzzer(cart_api_request_fuzzer
+  SOURCES fuzz/cart_api_request_fuzzer.cpp
+  LIBS soi::cart_api
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/cart_api_request_fuzzer)
+soi_fuzzer(cartd_config_fuzzer
+  SOURCES fuzz/cartd_config_fuzzer.cpp
+  LIBS soi::cart_daemon
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/cartd_config_fuzzer)

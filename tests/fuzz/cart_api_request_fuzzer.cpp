@@ -1,0 +1,52 @@
+// Fuzzes the cart API server's request decoding: every input is one packet from a client that
+// has said Hello. The server must answer each (with an error or a reply) and stay up.
+#include <cstddef>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <string>
+
+#include "soi/cart/api/api_client.hpp"
+#include "soi/cart/api/api_server.hpp"
+
+namespace {
+
+namespace pb = ::soi::v1::cart;
+
+class NullHandler : public soi::cart::api::ApiHandler {
+ public:
+  void HandleRequest(const soi::cart::api::ClientInfo&, const pb::Request& r,
+                     pb::Reply* reply) override {
+    if (r.has_get_status()) *reply->mutable_status() = CurrentStatus();
+  }
+  pb::Status CurrentStatus() override { return {}; }
+  pb::HelloReply Describe() override { return {}; }
+  void ClientGone(const soi::cart::api::ClientInfo&) override {}
+};
+
+struct Harness {
+  Harness() {
+    soi::cart::api::ApiServerOptions o;
+    o.socket_path =
+        (std::filesystem::temp_directory_path() / ("cart-api-fuzz-" + std::to_string(getpid())))
+            .string();
+    o.rate_limit_hz = 1e9;
+    o.rate_burst = 1e9;
+    server = std::move(
+        soi::cart::api::ApiServer::Start(o, handler, soi::SteadyClock::Instance()).value());
+    client = std::move(soi::cart::api::ApiClient::Connect(o.socket_path, "fuzz").value());
+  }
+  NullHandler handler;
+  std::unique_ptr<soi::cart::api::ApiServer> server;
+  std::unique_ptr<soi::cart::api::ApiClient> client;
+};
+
+}  // namespace
+
+extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
+  static Harness h;
+  if (size == 0) return 0;  // an empty packet reads as a closed connection
+  auto reply = h.client->SendBytes(std::string(reinterpret_cast<const char*>(data), size));
+  if (!reply.ok()) __builtin_trap();  // the server must answer every packet
+  return 0;
+}

@@ -1,0 +1,560 @@
+// soi-cartd as a process against soi-sim (real time) over Modbus RTU on a pty: a complete
+// automated zigzag run of `office` checked against the simulator's truth, the reaction to every
+// fault the simulator injects (docs/cartd.md has the table with these test names), and a SIGKILL
+// mid-run after which the drive's watchdog stops the wheels and a restarted daemon resumes.
+//
+// The daemon's clock is the simulator's (clock: sim), so its stamps compare with the truth.
+#include <gtest/gtest.h>
+#include <signal.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <memory>
+#include <numbers>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "child_process.hpp"
+#include "sim_process.hpp"
+#include "soi/cart/api/api_client.hpp"
+#include "soi/common/dataset/reader.hpp"
+#include "soi/hw_sim/sim_client.hpp"
+
+namespace soi::cart {
+namespace {
+
+namespace pb = ::soi::v1::cart;
+namespace fs = std::filesystem;
+using sim::hil::ChildProcess;
+using sim::hil::SimProcess;
+using sim::hil::TempPath;
+using namespace std::chrono_literals;
+
+constexpr double kDeg = 180.0 / std::numbers::pi;
+
+class CartdHil : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = TempPath("cartd-hil");
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    api_.reset();
+    cartd_.reset();
+    simc_.reset();
+    sim_.reset();
+    if (!HasFailure()) fs::remove_all(dir_);
+  }
+
+  std::string Path(const std::string& name) const { return (fs::path(dir_) / name).string(); }
+
+  void StartSim(const std::vector<std::string>& faults = {}) {
+    std::vector<std::string> args{"--scene",       SOI_SCENES_DIR "/office.yaml",
+                                  "--modbus-pty",  Path("drive"),
+                                  "--control",     Path("sim.sock"),
+                                  "--camera-size", "512x512",
+                                  "--camera-rate", "10",
+                                  "--seed",        "7",
+                                  "--log-level",   "warn"};
+    for (const std::string& f : faults) {
+      args.push_back("--fault");
+      args.push_back(f);
+    }
+    sim_ = std::make_unique<SimProcess>(args, Path("sim.log"));
+    ASSERT_TRUE(sim_->WaitReady()) << "soi-sim did not start; see " << Path("sim.log");
+    auto c = sim::SimClient::Connect(Path("sim.sock"), "cartd-hil");
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    simc_ = std::move(*c);
+  }
+
+  void WriteConfig(const std::string& extra_capture = "") {
+    std::ofstream f(Path("cart.yaml"));
+    f << "format_version: 1\n"
+      << "name: hil-cart\n"
+      << "scene: " << SOI_SCENES_DIR << "/office.yaml\n"
+      << "data_dir: " << Path("runs") << "\n"
+      << "clock: sim\n"
+      << "sim: {socket: " << Path("sim.sock") << "}\n"
+      << "drive: {type: zlac8015d, transport: rtu, device: " << Path("drive")
+      << ", baud: 115200, slave_id: 1, watchdog_ms: 300, response_timeout_ms: 100}\n"
+      << "gpio: {type: sim, socket: " << Path("sim.sock") << "}\n"
+      << "camera: {type: sim, pixel_format: gray8}\n"
+      << "api: {socket: " << Path("cartd.sock") << "}\n"
+      << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 16" << extra_capture
+      << "}\n"
+      << "safety: {run_requires_console_link: false}\n"
+      << "zigzag: {row_spacing_m: 0.5, speed_m_s: 0.3}\n";
+  }
+
+  void StartCartd() {
+    cartd_ = std::make_unique<ChildProcess>(
+        SOI_CARTD_EXE, std::vector<std::string>{"--config", Path("cart.yaml")}, Path("cartd.log"));
+    ASSERT_TRUE(cartd_->WaitForLine("soi-cartd: ready", {}, 30s))
+        << "soi-cartd did not start; see " << Path("cartd.log");
+    auto c = api::ApiClient::Connect(Path("cartd.sock"), "hil");
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    api_ = std::move(*c);
+  }
+
+  void Start(const std::vector<std::string>& faults = {}, const std::string& extra_capture = "") {
+    StartSim(faults);
+    WriteConfig(extra_capture);
+    StartCartd();
+  }
+
+  pb::Reply Call(pb::Request req) {
+    auto r = api_->Call(std::move(req));
+    EXPECT_TRUE(r.ok()) << r.status().ToString();
+    return r.ok() ? *r : pb::Reply{};
+  }
+  Status CallStatus(pb::Request req) { return api_->Call(std::move(req)).status(); }
+
+  pb::Status GetStatus() {
+    auto s = api_->GetStatus();
+    EXPECT_TRUE(s.ok()) << s.status().ToString();
+    return s.ok() ? *s : pb::Status{};
+  }
+
+  void AcquireAndEnable() {
+    pb::Request a;
+    a.mutable_acquire_control();
+    Call(a);
+    pb::Request e;
+    e.mutable_enable();
+    Call(e);
+  }
+
+  void StartRun(const std::string& name, bool resume = false) {
+    AcquireAndEnable();
+    pb::Request r;
+    r.mutable_start_run()->set_run_name(name);
+    r.mutable_start_run()->set_resume(resume);
+    Call(r);
+  }
+
+  // Polls the status until `pred` holds; the last status seen.
+  pb::Status WaitFor(const std::function<bool(const pb::Status&)>& pred,
+                     std::chrono::seconds timeout, const char* what) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    pb::Status s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      s = GetStatus();
+      if (pred(s)) return s;
+      std::this_thread::sleep_for(100ms);
+    }
+    ADD_FAILURE() << "timed out waiting for " << what << "; last status: " << s.ShortDebugString();
+    return s;
+  }
+
+  pb::Status WaitMoving() {
+    return WaitFor(
+        [](const pb::Status& s) {
+          return s.safety() == pb::SAFETY_STATE_MOVING && s.run() == pb::RUN_STATE_RUNNING;
+        },
+        40s, "the run moving");
+  }
+
+  // Simulator seconds until both wheels are at rest (truth), from now; -1 after `timeout_s`.
+  double SecondsUntilWheelsStop(double timeout_s) {
+    const auto t0 = simc_->Now();
+    EXPECT_TRUE(t0.ok());
+    for (;;) {
+      auto t = simc_->TruthNow();
+      if (!t.ok()) return -1;
+      if (t->left_rpm == 0 && t->right_rpm == 0) return static_cast<double>(t->t_ns - *t0) * 1e-9;
+      if (static_cast<double>(t->t_ns - *t0) * 1e-9 > timeout_s) return -1;
+      std::this_thread::sleep_for(5ms);
+    }
+  }
+
+  void Inject(const std::string& fault) {
+    const Status s = simc_->InjectFault(fault);
+    ASSERT_TRUE(s.ok()) << fault << ": " << s.ToString();
+  }
+
+  std::string dir_;
+  std::unique_ptr<SimProcess> sim_;
+  std::unique_ptr<sim::SimClient> simc_;
+  std::unique_ptr<ChildProcess> cartd_;
+  std::unique_ptr<api::ApiClient> api_;
+};
+
+struct PoseErrors {
+  double rms_position_m = 0;
+  double rms_heading_deg = 0;
+  std::size_t frames = 0;
+};
+
+// The recorded live pose of every frame against the simulator's truth at its stamp.
+PoseErrors CompareWithTruth(const dataset::DatasetReader& reader, sim::SimClient& simc) {
+  PoseErrors e;
+  double sp = 0, sh = 0;
+  for (std::size_t k = 0; k < reader.frame_count(); ++k) {
+    const dataset::FrameRecord& r = reader.record(k);
+    if (r.flags & dataset::kFlagPoseInvalid) continue;
+    auto t = simc.TruthAt(r.capture_time_ns);
+    if (!t.ok()) continue;
+    const geom::Vec3d p(r.position[0], r.position[1], r.position[2]);
+    const geom::SE3d::Quat q(r.orientation[0], r.orientation[1], r.orientation[2],
+                             r.orientation[3]);
+    const double dp = (p - t->camera.translation()).head<2>().norm();
+    const double dh = std::abs(geom::SE2d::WrapAngle(
+        std::atan2(q.toRotationMatrix()(1, 0), q.toRotationMatrix()(0, 0)) -
+        std::atan2(t->camera.rotationMatrix()(1, 0), t->camera.rotationMatrix()(0, 0))));
+    sp += dp * dp;
+    sh += dh * dh;
+    ++e.frames;
+  }
+  if (e.frames > 0) {
+    e.rms_position_m = std::sqrt(sp / static_cast<double>(e.frames));
+    e.rms_heading_deg = std::sqrt(sh / static_cast<double>(e.frames)) * kDeg;
+  }
+  return e;
+}
+
+TEST_F(CartdHil, ZigzagRunOfOfficeMatchesTruth) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("office");
+  const pb::Status done = WaitFor(
+      [](const pb::Status& s) {
+        return s.run() == pb::RUN_STATE_DONE || s.run() == pb::RUN_STATE_STOPPED;
+      },
+      400s, "the run to end");
+  ASSERT_EQ(done.run(), pb::RUN_STATE_DONE) << done.run_end_reason();
+  EXPECT_EQ(done.rows_done(), done.rows_total());
+  EXPECT_GE(done.rows_total(), 4u);
+
+  const fs::path run = Path("runs/office");
+  EXPECT_TRUE(fs::exists(run / "plan.json"));
+  EXPECT_TRUE(fs::exists(run / "progress.json"));
+  EXPECT_TRUE(fs::exists(run / "coverage.png"));
+  auto check = dataset::CheckDataset(run / "dataset");
+  ASSERT_TRUE(check.ok()) << check.status().ToString();
+  EXPECT_TRUE(check->issues.empty());
+  EXPECT_FALSE(check->has_torn_tail());
+  auto reader = dataset::DatasetReader::Open(run / "dataset");
+  ASSERT_TRUE(reader.ok());
+  // Every frame the camera produced reached the dataset: the sequence has no gaps.
+  const auto& first = (*reader)->record(0);
+  const auto& last = (*reader)->record((*reader)->frame_count() - 1);
+  EXPECT_EQ(last.frame_number - first.frame_number + 1, (*reader)->frame_count());
+  EXPECT_GE((*reader)->frame_count(), 300u);
+  const PoseErrors e = CompareWithTruth(**reader, *simc_);
+  std::printf("office run: %zu frames, %u rows; live pose RMS %.2f mm, %.3f deg\n",
+              (*reader)->frame_count(), done.rows_total(), e.rms_position_m * 1e3,
+              e.rms_heading_deg);
+  EXPECT_GE(e.frames, (*reader)->frame_count() * 9 / 10);
+  EXPECT_LE(e.rms_position_m, 0.03);
+  EXPECT_LE(e.rms_heading_deg, 0.5);
+  // Detections went into the index.
+  std::size_t with_tags = 0;
+  for (std::size_t k = 0; k < (*reader)->frame_count(); ++k)
+    with_tags += (*reader)->record(k).detections.size() >= 2;
+  EXPECT_GE(with_tags, (*reader)->frame_count() * 9 / 10);
+}
+
+TEST_F(CartdHil, SigkillMidRunWatchdogStopsWheelsAndRestartResumes) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("killed");
+  WaitFor(
+      [](const pb::Status& s) {
+        return s.rows_done() >= 1 && s.safety() == pb::SAFETY_STATE_MOVING;
+      },
+      200s, "one row covered");
+  const std::uint64_t written = GetStatus().capture().written();
+  api_.reset();
+  kill(cartd_->pid(), SIGKILL);
+  cartd_->Wait();
+  // The drive's communication watchdog (300 ms) ramps both wheels to rest.
+  const double stop_s = SecondsUntilWheelsStop(3.0);
+  std::printf("SIGKILL: wheels at rest %.3f s (simulator time) after the kill\n", stop_s);
+  EXPECT_GE(stop_s, 0.0) << "the wheels never stopped";
+  EXPECT_LE(stop_s, 1.0);
+
+  const fs::path ds = Path("runs/killed/dataset");
+  {
+    auto reader = dataset::DatasetReader::Open(ds);
+    ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+    // Every frame committed before the kill (durability: every frame) is there.
+    EXPECT_GE((*reader)->frame_count(), written);
+  }
+  ASSERT_NO_FATAL_FAILURE(StartCartd());
+  StartRun("killed", /*resume=*/true);
+  const pb::Status done = WaitFor(
+      [](const pb::Status& s) {
+        return s.run() == pb::RUN_STATE_DONE || s.run() == pb::RUN_STATE_STOPPED;
+      },
+      400s, "the resumed run to end");
+  ASSERT_EQ(done.run(), pb::RUN_STATE_DONE) << done.run_end_reason();
+  EXPECT_EQ(done.rows_done(), done.rows_total());
+  auto check = dataset::CheckDataset(ds);
+  ASSERT_TRUE(check.ok());
+  EXPECT_TRUE(check->issues.empty());
+  auto reader = dataset::DatasetReader::Open(ds);
+  ASSERT_TRUE(reader.ok());
+  EXPECT_GT((*reader)->frame_count(), written);
+  for (std::size_t k = 1; k < (*reader)->frame_count(); ++k)
+    ASSERT_GT((*reader)->record(k).frame_number, (*reader)->record(k - 1).frame_number) << k;
+}
+
+TEST_F(CartdHil, EstopStopsWithin50msPausesTheRunAndNeedsRearm) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("estop");
+  WaitMoving();
+  Inject("failure estop press");
+  const pb::Status s =
+      WaitFor([](const pb::Status& x) { return x.safety() == pb::SAFETY_STATE_ESTOP_LATCHED; }, 5s,
+              "the e-stop latch");
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+  const pb::Status after = WaitFor(
+      [](const pb::Status& x) { return x.last_estop_latency_ms() > 0; }, 5s, "the e-stop latency");
+  std::printf("e-stop edge to zero-speed write: %.2f ms (simulator time)\n",
+              after.last_estop_latency_ms());
+  EXPECT_LE(after.last_estop_latency_ms(), 50.0);
+  EXPECT_EQ(
+      WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_PAUSED; }, 5s, "the pause")
+          .run(),
+      pb::RUN_STATE_PAUSED);
+  pb::Request rearm;
+  rearm.mutable_rearm();
+  EXPECT_FALSE(CallStatus(rearm).ok()) << "re-arm must be refused while the button is pressed";
+  Inject("failure estop release");
+  std::this_thread::sleep_for(300ms);
+  EXPECT_TRUE(CallStatus(rearm).ok());
+  pb::Request en;
+  en.mutable_enable();
+  EXPECT_TRUE(CallStatus(en).ok());
+  pb::Request resume;
+  resume.mutable_resume_run();
+  EXPECT_TRUE(CallStatus(resume).ok());
+  WaitMoving();
+  (void)s;
+}
+
+TEST_F(CartdHil, BumperHitStopsAndPausesTheRun) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("bumper");
+  WaitMoving();
+  Inject("failure bumper front hit");
+  const pb::Status s =
+      WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_PAUSED; }, 5s, "the pause");
+  EXPECT_NE(s.stop_reason().find("bumper"), std::string::npos) << s.stop_reason();
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+}
+
+TEST_F(CartdHil, DriveNotAnsweringLatchesAFaultAndTheWatchdogStopsTheWheels) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("drive-off");
+  WaitMoving();
+  Inject("failure drive off");
+  const double stop_s = SecondsUntilWheelsStop(3.0);
+  EXPECT_GE(stop_s, 0.0);
+  EXPECT_LE(stop_s, 1.0);
+  const pb::Status s =
+      WaitFor([](const pb::Status& x) { return x.safety() == pb::SAFETY_STATE_FAULT; }, 5s,
+              "the drive fault");
+  EXPECT_FALSE(s.drive_fault().empty());
+  EXPECT_EQ(
+      WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_PAUSED; }, 5s, "the pause")
+          .run(),
+      pb::RUN_STATE_PAUSED);
+  Inject("failure drive on");
+  std::this_thread::sleep_for(300ms);
+  pb::Request rearm;
+  rearm.mutable_rearm();
+  EXPECT_TRUE(CallStatus(rearm).ok());
+  pb::Request en;
+  en.mutable_enable();
+  EXPECT_TRUE(CallStatus(en).ok()) << "Enable clears the drive's latched fault";
+  EXPECT_EQ(WaitFor([](const pb::Status& x) { return x.safety() == pb::SAFETY_STATE_ENABLED; }, 5s,
+                    "enabled")
+                .drive_fault(),
+            "");
+}
+
+TEST_F(CartdHil, DriveFaultBitLatchesAFault) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("fault-bit");
+  WaitMoving();
+  Inject("failure drive fault left 0x4");
+  const pb::Status s =
+      WaitFor([](const pb::Status& x) { return x.safety() == pb::SAFETY_STATE_FAULT; }, 5s,
+              "the drive fault");
+  EXPECT_EQ(s.drive_faults_left() & 0x4, 0x4u);
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+}
+
+TEST_F(CartdHil, CrcErrorsLatchAFaultOnAFailedWrite) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("crc");
+  WaitMoving();
+  Inject("failure drive crc 0.5");
+  WaitFor([](const pb::Status& x) { return x.safety() == pb::SAFETY_STATE_FAULT; }, 10s,
+          "the drive fault");
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+}
+
+TEST_F(CartdHil, LowBatteryEndsTheRun) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("battery");
+  WaitMoving();
+  Inject("failure battery low 0.02");
+  const pb::Status s = WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_STOPPED; },
+                               20s, "the run to end");
+  EXPECT_NE(s.run_end_reason().find("battery"), std::string::npos) << s.run_end_reason();
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+}
+
+TEST_F(CartdHil, DiskFullStopsTheRunWithAConsistentDataset) {
+  ASSERT_NO_FATAL_FAILURE(Start({}, ", free_space: sim"));
+  StartRun("disk");
+  WaitFor([](const pb::Status& x) { return x.capture().written() >= 20; }, 40s, "frames written");
+  Inject("failure disk full");
+  const pb::Status s = WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_STOPPED; },
+                               20s, "the run to end");
+  EXPECT_NE(s.run_end_reason().find("stop"), std::string::npos) << s.run_end_reason();
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+  auto check = dataset::CheckDataset(Path("runs/disk/dataset"));
+  ASSERT_TRUE(check.ok()) << check.status().ToString();
+  EXPECT_TRUE(check->issues.empty());
+  EXPECT_FALSE(check->has_torn_tail());
+  EXPECT_GE(check->frames_ok, 20u);
+}
+
+TEST_F(CartdHil, CameraStallFallsBackToOdometryAndRecovers) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("stall");
+  WaitMoving();
+  WaitFor([](const pb::Status& x) { return x.pose_source() == pb::POSE_SOURCE_FIDUCIALS; }, 10s,
+          "a fix");
+  const std::uint64_t before = GetStatus().capture().captured();
+  Inject("failure camera stall 2");
+  std::this_thread::sleep_for(1500ms);
+  const pb::Status during = GetStatus();
+  EXPECT_LE(during.capture().captured(), before + 2) << "frames kept coming during the stall";
+  WaitFor([](const pb::Status& x) { return x.pose_source() == pb::POSE_SOURCE_FIDUCIALS; }, 10s,
+          "fiducials again after the stall");
+  EXPECT_GT(GetStatus().capture().captured(), during.capture().captured());
+}
+
+TEST_F(CartdHil, DroppedFramesAreCounted) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("drops");
+  WaitMoving();
+  Inject("failure camera drop 0.5");
+  const pb::Status s = WaitFor(
+      [](const pb::Status& x) {
+        auto it = x.capture().dropped().find("camera_gap");
+        return it != x.capture().dropped().end() && it->second >= 3;
+      },
+      20s, "camera gaps counted");
+  EXPECT_GE(s.capture().dropped().at("camera_gap"), 3u);
+}
+
+TEST_F(CartdHil, WheelSlipIsCorrectedByFiducials) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("slip");
+  WaitMoving();
+  Inject("failure wheels slip 0.4 1.5");
+  std::this_thread::sleep_for(2500ms);
+  // After the burst the live pose agrees with the truth again.
+  WaitFor([](const pb::Status& x) { return x.pose_source() == pb::POSE_SOURCE_FIDUCIALS; }, 10s,
+          "a fix");
+  std::this_thread::sleep_for(500ms);
+  const pb::Status s = GetStatus();
+  auto t = simc_->TruthAt(s.time_ns());
+  ASSERT_TRUE(t.ok());
+  const double err = std::hypot(s.pose().x() - t->cart.x, s.pose().y() - t->cart.y);
+  std::printf("after a slip burst: live pose %.1f mm from the truth\n", err * 1e3);
+  EXPECT_LE(err, 0.03);
+}
+
+TEST_F(CartdHil, DeadmanExpiryStopsTeleopAfterHalfASecond) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  AcquireAndEnable();
+  for (std::uint64_t seq = 1; seq <= 20; ++seq) {
+    pb::Request d;
+    d.mutable_drive()->set_sequence(seq);
+    d.mutable_drive()->set_linear_m_s(0.1);
+    d.mutable_drive()->set_deadman(true);
+    Call(d);
+    std::this_thread::sleep_for(50ms);
+  }
+  // No more commands: the deadman expires.
+  const pb::Status s = WaitFor([](const pb::Status& x) { return x.last_deadman_stop_ms() > 0; }, 5s,
+                               "the deadman stop");
+  std::printf("deadman: last command to zero-speed write %.1f ms (simulator time)\n",
+              s.last_deadman_stop_ms());
+  EXPECT_GE(s.last_deadman_stop_ms(), 500.0);
+  EXPECT_LE(s.last_deadman_stop_ms(), 550.0);
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+}
+
+TEST_F(CartdHil, PowerLossKeepsEveryCommittedFrame) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("power");
+  WaitFor([](const pb::Status& x) { return x.capture().written() >= 30; }, 40s, "frames written");
+  const std::uint64_t written = GetStatus().capture().written();
+  api_.reset();
+  (void)simc_->InjectFault("failure power loss");  // the reply may never come
+  cartd_->Wait();
+  sim_->Wait();
+  auto check = dataset::CheckDataset(Path("runs/power/dataset"));
+  ASSERT_TRUE(check.ok()) << check.status().ToString();
+  EXPECT_GE(check->frames_ok, written);
+  // A torn tail is allowed (the power went mid-write); repair trims it and keeps the rest.
+  auto repair = dataset::RepairDataset(Path("runs/power/dataset"));
+  ASSERT_TRUE(repair.ok());
+  auto reader = dataset::DatasetReader::Open(Path("runs/power/dataset"));
+  ASSERT_TRUE(reader.ok());
+  EXPECT_GE((*reader)->frame_count(), written);
+}
+
+TEST_F(CartdHil, ApiRefusesDrivingWithoutAuthorityAndMalformedRequests) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  pb::Request d;
+  d.mutable_drive()->set_sequence(1);
+  d.mutable_drive()->set_deadman(true);
+  auto r = api_->CallRaw(d);
+  ASSERT_TRUE(r.ok());
+  EXPECT_EQ(r->error().code(), pb::ERROR_CODE_FAILED_PRECONDITION);
+  auto bad = api_->SendBytes(std::string("\xff\xff\xff\x01garbage", 11));
+  ASSERT_TRUE(bad.ok());
+  EXPECT_EQ(bad->error().code(), pb::ERROR_CODE_MALFORMED);
+  // A second client cannot take control from the first, but may press the e-stop.
+  AcquireAndEnable();
+  auto other = api::ApiClient::Connect(Path("cartd.sock"), "other");
+  ASSERT_TRUE(other.ok());
+  pb::Request a;
+  a.mutable_acquire_control();
+  auto denied = (*other)->CallRaw(a);
+  ASSERT_TRUE(denied.ok());
+  EXPECT_EQ(denied->error().code(), pb::ERROR_CODE_PERMISSION_DENIED);
+  pb::Request e;
+  e.mutable_estop()->set_reason("from a watcher");
+  EXPECT_TRUE((*other)->Call(e).ok());
+  WaitFor([](const pb::Status& x) { return x.safety() == pb::SAFETY_STATE_ESTOP_LATCHED; }, 5s,
+          "the latch");
+}
+
+TEST_F(CartdHil, SigtermStopsCleanly) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("term");
+  WaitFor([](const pb::Status& x) { return x.capture().written() >= 20; }, 40s, "frames written");
+  api_.reset();
+  const int status = cartd_->Signal(SIGTERM);
+  ASSERT_TRUE(WIFEXITED(status));
+  EXPECT_EQ(WEXITSTATUS(status), 0);
+  EXPECT_GE(SecondsUntilWheelsStop(1.0), 0.0);
+  auto check = dataset::CheckDataset(Path("runs/term/dataset"));
+  ASSERT_TRUE(check.ok());
+  EXPECT_TRUE(check->issues.empty());
+  EXPECT_FALSE(check->has_torn_tail());
+}
+
+}  // namespace
+}  // namespace soi::cart
