@@ -88,9 +88,32 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
     frame_used[static_cast<size_t>(o.frame)] = true;
   }
   fit.observations_used = static_cast<int>(sigmas.size());
+  // The cart rolls on a flat floor with the mirror axis vertical: without this prior a shift of
+  // the principal point trades against tilting every pose when the tags span few elevations.
+  double height = 0;
+  int n_prior = 0;
+  if (options.planar_weight > 0) {
+    int n = 0;
+    for (size_t i = 0; i < poses.size(); ++i) {
+      if (!frame_used[i]) continue;
+      height += poses[i][5];
+      ++n;
+    }
+    height /= std::max(1, n);
+    for (size_t i = 0; i < poses.size(); ++i) {
+      if (!frame_used[i]) continue;
+      cp.AddResidualBlock(new ceres::AutoDiffCostFunction<internal::PlanarMotionPrior, 3, 6, 1>(
+                              new internal::PlanarMotionPrior(
+                                  options.planar_sigma_height_m / options.planar_weight,
+                                  options.planar_sigma_tilt_rad / options.planar_weight)),
+                          nullptr, poses[i].data(), &height);
+      n_prior += 3;
+    }
+  }
   const int n_free = kN - static_cast<int>(fixed.size()) +
-                     6 * static_cast<int>(std::count(frame_used.begin(), frame_used.end(), true));
-  const int n_res = 2 * fit.observations_used;
+                     6 * static_cast<int>(std::count(frame_used.begin(), frame_used.end(), true)) +
+                     (n_prior > 0 ? 1 : 0);
+  const int n_res = 2 * fit.observations_used + n_prior;
   if (fit.observations_used == 0 || n_res <= n_free) {
     fit.message = fmt::format("{}: {} corners in the field of view for {} unknowns: too few",
                               Model::kName, fit.observations_used, n_free);
@@ -104,6 +127,7 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
     if (frame_used[i]) ordering->AddElementToGroup(poses[i].data(), 0);
   }
   ordering->AddElementToGroup(k.data(), 1);
+  if (n_prior > 0) ordering->AddElementToGroup(&height, 1);
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
   so.linear_solver_ordering = ordering;
@@ -206,6 +230,12 @@ bool IntrinsicsOptions::IsValid(std::string* error) const {
   if (!(nominal_pinhole_distance > nominal_mirror_h) || !std::isfinite(nominal_pinhole_distance)) {
     return fail("nominal_pinhole_distance: expected a length greater than nominal_mirror_h");
   }
+  if (!(planar_weight >= 0) || !std::isfinite(planar_weight)) {
+    return fail("planar_weight: expected a finite weight >= 0 (0 turns the prior off)");
+  }
+  if (!(planar_sigma_height_m > 0) || !(planar_sigma_tilt_rad > 0)) {
+    return fail("planar_sigma_height_m, planar_sigma_tilt_rad: expected positive values");
+  }
   if (max_iterations < 1) return fail("max_iterations: expected at least 1");
   if (!(function_tolerance > 0) || !(parameter_tolerance > 0)) {
     return fail("function_tolerance, parameter_tolerance: expected positive values");
@@ -280,8 +310,6 @@ IntrinsicsResult CalibrateIntrinsics(const CalibrationProblem& problem,
     std::array<double, NT::kNumParams> k{};
     const bool nt_spec = problem.camera.model == NT::kName;
     k[NT::kFocalRadius] = ki[ParaboloidModel::kFocalRadius];
-    k[NT::kCx] = ki[ParaboloidModel::kCx];
-    k[NT::kCy] = ki[ParaboloidModel::kCy];
     k[NT::kAspect] = 1.0;
     k[NT::kMirrorH] = nt_spec ? Param(problem.camera, "mirror_h", options.nominal_mirror_h)
                               : options.nominal_mirror_h;
@@ -292,6 +320,18 @@ IntrinsicsResult CalibrateIntrinsics(const CalibrationProblem& problem,
       k[i] = nt_spec ? Param(problem.camera, NT::kParamNames[i], 0.0) : 0.0;
     }
     k[NT::kMaxFieldAngleDeg] = ki[ParaboloidModel::kMaxFieldAngleDeg];
+    // A tilted lens moves the mirror's image: at the axis u - cx = F (d / h) tan(tilt_y) and
+    // v - cy = -aspect F (d / h) tan(tilt_x). The lens's principal point starts at the image
+    // centre (or the spec's), the tilts where they put the ideal fit's centre. Starting from
+    // the ideal centre with no tilt instead lands in a distant local minimum along the
+    // valley where principal point and tilt trade.
+    k[NT::kCx] = nt_spec ? Param(problem.camera, "cx", 0.5 * (problem.camera.width - 1))
+                         : 0.5 * (problem.camera.width - 1);
+    k[NT::kCy] = nt_spec ? Param(problem.camera, "cy", 0.5 * (problem.camera.height - 1))
+                         : 0.5 * (problem.camera.height - 1);
+    const double gain = k[NT::kFocalRadius] * k[NT::kPinholeDistance] / k[NT::kMirrorH];
+    k[NT::kTiltY] = std::atan((ki[ParaboloidModel::kCx] - k[NT::kCx]) / gain);
+    k[NT::kTiltX] = -std::atan((ki[ParaboloidModel::kCy] - k[NT::kCy]) / gain);
     result.fits.push_back(FitModel<NT>(
         problem, k, poses1,
         {NT::kMirrorH, NT::kOffsetX, NT::kOffsetY, NT::kOffsetZ, NT::kMaxFieldAngleDeg}, options,

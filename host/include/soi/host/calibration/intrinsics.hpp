@@ -24,6 +24,11 @@ struct IntrinsicsOptions {
   // Used when the problem's spec is not a non-telecentric one (design values of the S1 mirror).
   double nominal_mirror_h = 0.0167;
   double nominal_pinhole_distance = 0.25;
+  // Planar-motion prior on the poses (one free height, mirror axis vertical), as in
+  // BundleOptions; 0 turns it off (free 6-DOF poses, e.g. for a hand-held target).
+  double planar_weight = 1.0;
+  double planar_sigma_height_m = 0.01;
+  double planar_sigma_tilt_rad = 0.005;
   int max_iterations = 200;
   double function_tolerance = 1e-12;
   double parameter_tolerance = 1e-12;

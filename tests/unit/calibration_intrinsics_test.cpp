@@ -1,0 +1,100 @@
+// Intrinsic calibration on synthetic gallery views of a non-telecentric camera (issue figure:
+// 0.25 px detection noise, non-telecentric RMS <= 0.35 px with parameters within 3 sigma of
+// truth, the ideal model's RMS at least 5x higher).
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <stdexcept>
+
+#include "calibration_synthetic.hpp"
+#include "soi/host/calibration/intrinsics.hpp"
+#include "soi/host/calibration/report.hpp"
+
+namespace soi::calib {
+namespace {
+
+testing::SyntheticData GalleryViews(double sigma, std::uint64_t seed) {
+  testing::SyntheticOptions o;
+  o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
+  o.true_camera = testing::TrueNonTelecentricCamera();
+  // The nominal camera the operator starts from: an ideal paraboloid near the design values.
+  o.start_camera = {
+      "paraboloid", 1, 1024, 1024, {{"focal_radius", 480}, {"cx", 511.5}, {"cy", 511.5}}};
+  o.frames = 40;
+  o.line_spacing_m = 1.2;
+  o.step_m = 0.6;
+  o.pixel_sigma = sigma;
+  o.prior_error_max_m = 0;  // surveyed fiducials
+  o.prior_rotation_error_rad = 0;
+  o.seed = seed;
+  auto d = testing::MakeSynthetic(o);
+  EXPECT_TRUE(d.ok()) << d.status().ToString();
+  return std::move(d).value();
+}
+
+TEST(CalibrationIntrinsics, NonTelecentricFitReachesTheIssueFigure) {
+  const testing::SyntheticData d = GalleryViews(0.25, 7);
+  ASSERT_GT(d.problem.observations.size(), 1000u);
+  const IntrinsicsResult r = CalibrateIntrinsics(d.problem);
+  std::printf("%s", r.ComparisonTable().c_str());
+  const ModelFit* nt = r.Find("paraboloid_nontelecentric");
+  const ModelFit* ideal = r.Find("paraboloid");
+  const ModelFit* mei = r.Find("mei");
+  ASSERT_NE(nt, nullptr);
+  ASSERT_NE(ideal, nullptr);
+  ASSERT_NE(mei, nullptr);
+  EXPECT_TRUE(nt->converged) << nt->message;
+  EXPECT_LE(nt->rms_px, 0.35);
+  EXPECT_GE(ideal->rms_px, 5.0 * nt->rms_px);
+  ASSERT_TRUE(nt->covariance_ok) << nt->covariance_message;
+  const camera::CameraSpec truth = testing::TrueNonTelecentricCamera();
+  int fitted = 0;
+  for (const FittedParameter& p : nt->parameters) {
+    if (!p.fitted) continue;
+    ++fitted;
+    const double t = truth.parameters.at(p.name);
+    EXPECT_GT(p.sigma, 0) << p.name;
+    EXPECT_LE(std::abs(p.value - t), 3 * p.sigma)
+        << p.name << ": " << p.value << " vs truth " << t << " sigma " << p.sigma;
+  }
+  EXPECT_EQ(fitted, 9);
+  // The fitted camera reprojects: the spec builds and its RMS matches the residuals.
+  EXPECT_TRUE(camera::CreateCameraModel(nt->spec).ok());
+  EXPECT_EQ(nt->residuals_px.size(), static_cast<size_t>(nt->observations_used));
+  // The report carries every model.
+  const nlohmann::json j = IntrinsicsToJson(r);
+  EXPECT_EQ(j["fits"].size(), 3u);
+  EXPECT_NE(IntrinsicsReportHtml(r).find("<svg"), std::string::npos);
+}
+
+TEST(CalibrationIntrinsics, NoiselessDataFitsToTheNoiseFloor) {
+  const testing::SyntheticData d = GalleryViews(0.0, 3);
+  IntrinsicsOptions o;
+  o.models = {"paraboloid", "paraboloid_nontelecentric"};
+  o.compute_covariance = false;
+  const IntrinsicsResult r = CalibrateIntrinsics(d.problem, o);
+  const ModelFit* nt = r.Find("paraboloid_nontelecentric");
+  ASSERT_NE(nt, nullptr);
+  EXPECT_LT(nt->rms_px, 1e-3);
+  EXPECT_NEAR(nt->spec.parameters.at("k1"), 0.02, 1e-4);
+  EXPECT_NEAR(nt->spec.parameters.at("tilt_y"), -0.02, 1e-4);
+}
+
+TEST(CalibrationIntrinsics, OptionsAreValidatedUpFront) {
+  const testing::SyntheticData d = GalleryViews(0.25, 1);
+  IntrinsicsOptions o;
+  std::string why;
+  o.models = {"fisheye"};
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("fisheye"), std::string::npos);
+  EXPECT_THROW(CalibrateIntrinsics(d.problem, o), std::invalid_argument);
+  o = {};
+  o.nominal_pinhole_distance = 0.001;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("nominal_pinhole_distance"), std::string::npos);
+  EXPECT_THROW(CalibrateIntrinsics(CalibrationProblem{}, IntrinsicsOptions{}),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace soi::calib
