@@ -74,6 +74,7 @@ Status TrackerOptions::Validate() const {
   if (patch_size < 16 || patch_size > 512) return bad("patch_size", "in 16..512");
   if (!(tag_fill > 0.05 && tag_fill <= 0.9)) return bad("tag_fill", "in (0.05, 0.9]");
   if (!(margin_sigmas >= 0 && margin_sigmas <= 10)) return bad("margin_sigmas", "in [0, 10]");
+  if (!(max_patch_scale >= 1 && max_patch_scale <= 8)) return bad("max_patch_scale", "in [1, 8]");
   if (full_frame_every < 0) return bad("full_frame_every", ">= 0");
   if (!(full_frame_decimation >= 1 && full_frame_decimation <= 8)) {
     return bad("full_frame_decimation", "in [1, 8]");
@@ -122,7 +123,7 @@ FiducialTracker::FiducialTracker(const FiducialMap& map, std::vector<scene::Segm
       rectifier_(predictor_.camera()),
       options_(options),
       detectors_(std::move(detectors)) {
-  patch_.resize(static_cast<std::size_t>(options_.patch_size * options_.patch_size));
+  patch_.resize(static_cast<std::size_t>(options_.patch_size * options_.patch_size));  // grows
   flipped_.resize(static_cast<std::size_t>(camera.width()) *
                   static_cast<std::size_t>(camera.height()));
 }
@@ -173,12 +174,65 @@ Status FiducialTracker::Track(const image::ConstImageView& frame, const PosePrio
   return Status::Ok();
 }
 
+bool FiducialTracker::PlanPatch(const MappedFiducial& f, const PredictedTag& p,
+                                const geom::SE3d& T_camera_world, const geom::Vec3d& up,
+                                double pos_sigma, double head_sigma, PatchGeometry* patch) const {
+  const geom::Vec3d centre = T_camera_world * f.centre();
+  // Patch axes: u along the tag's x, v down the tag (its -y), so the tag reads the right way.
+  const geom::Vec3d right = T_camera_world.rotate(f.pose.rotate(geom::Vec3d::UnitX()));
+  const geom::Vec3d down = -T_camera_world.rotate(f.pose.rotate(geom::Vec3d::UnitY()));
+  const geom::Vec3d normal = right.cross(down);
+  const double side = centre.dot(normal);
+  // Where the tag's centre lands on its plane (as the prior camera sees the plane) when the
+  // true camera is off by `shift` (camera frame) and turned by `yaw` about the vertical.
+  auto moved = [&](const geom::Vec3d& shift, double yaw) {
+    const geom::Vec3d d = Eigen::AngleAxisd(yaw, up) * (centre - shift);
+    const double dn = d.dot(normal);
+    return std::abs(dn) > 1e-9 ? geom::Vec3d(d * (side / dn) - centre) : geom::Vec3d(1e3, 1e3, 0);
+  };
+  geom::Vec3d along = centre - centre.dot(up) * up;
+  if (along.norm() < 1e-9) along = up.unitOrthogonal();
+  along.normalize();
+  const geom::Vec3d across = up.cross(along);
+  const double k = options_.margin_sigmas;
+  const geom::Vec3d shifts[3] = {moved(k * pos_sigma * along, 0), moved(k * pos_sigma * across, 0),
+                                 moved(geom::Vec3d::Zero(), k * head_sigma)};
+  // Floor unevenness tilts the camera a few mrad: a small share everywhere.
+  const double tilt = k * 0.0035 * p.range_m;
+  double mx = tilt, my = tilt;
+  for (const geom::Vec3d& s : shifts) {
+    mx += std::abs(s.dot(right));
+    my += std::abs(s.dot(down));
+  }
+  // The tag and its quiet zone (the family's full printed width around the detected square).
+  const apriltag_family_t* fam =
+      f.family == scene::TagFamily::kTag36h11 ? detectors_->tag36h11 : detectors_->tag41h12;
+  const double quiet = fam != nullptr && fam->width_at_border > 0
+                           ? static_cast<double>(fam->total_width) / fam->width_at_border
+                           : 1.25;
+  const double half = 0.5 * f.size * (quiet + 0.1);
+  double m = f.size / (options_.tag_fill * options_.patch_size);  // metres per patch pixel
+  const double cap = options_.max_patch_scale * options_.patch_size;
+  const double need = 2.0 * std::max(half + mx, half + my) / m;
+  if (need > cap) m = std::min(m * need / cap, f.size / 16.0);
+  const int w = static_cast<int>(std::ceil(std::min(cap, 2.0 * (half + mx) / m)));
+  const int h = static_cast<int>(std::ceil(std::min(cap, 2.0 * (half + my) / m)));
+  if (PatchRectifier::AimAtPlane(centre, right, down, m, w, h, patch)) return true;
+  // Fallback: a square view along the bearing.
+  const double tag_angle = f.size / p.range_m;
+  const int n = options_.patch_size;
+  const double fov = std::min(tag_angle / options_.tag_fill, 2.5);
+  return PatchRectifier::Aim(p.direction, -down, fov, n, patch) ||
+         PatchRectifier::Aim(p.direction, up, fov, n, patch);
+}
+
 Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const PosePrior& prior,
                                        TrackResult* out) {
   const auto t0 = std::chrono::steady_clock::now();
   SOI_RETURN_IF_ERROR(CheckFrame(frame));
   out->detections.clear();
   out->bearings.clear();
+  out->attempts.clear();
   out->stats = {};
   if (!prior.T_world_camera.translation().allFinite() ||
       !prior.T_world_camera.rotation().coeffs().allFinite()) {
@@ -187,37 +241,39 @@ Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const
   predictor_.Predict(prior.T_world_camera, &out->predicted);
   out->stats.predicted = static_cast<int>(out->predicted.size());
   const geom::SE3d T_camera_world = prior.T_world_camera.inverse();
-  const int n = options_.patch_size;
   const double pos_sigma = std::isfinite(prior.position_sigma_m) ? prior.position_sigma_m : 1.0;
   const double head_sigma = std::isfinite(prior.heading_sigma_rad) ? prior.heading_sigma_rad : 1.0;
+  const geom::Vec3d up = T_camera_world.rotate(geom::Vec3d::UnitZ());  // world up, camera frame
   apriltag_detector_t* td = detectors_->detector;
   td->quad_decimate = 1.0f;
   for (const PredictedTag& p : out->predicted) {
     const MappedFiducial& f = predictor_.map()[static_cast<std::size_t>(p.map_index)];
-    const double tag_angle = f.size / p.range_m;
-    const double margin =
-        options_.margin_sigmas * (pos_sigma / p.range_m + head_sigma) * 2.0 + tag_angle;
-    // At least tag_fill of the patch when the prior is good; never under 16 px of tag.
-    double fov = std::max(tag_angle / options_.tag_fill, margin);
-    fov = std::min({fov, tag_angle * n / 16.0, 2.5});
     PatchGeometry patch;
-    geom::Vec3d up = T_camera_world.rotate(f.pose.rotate(geom::Vec3d::UnitY()));
-    if (!PatchRectifier::Aim(p.direction, up, fov, n, &patch) &&
-        !PatchRectifier::Aim(p.direction, T_camera_world.rotate(geom::Vec3d::UnitZ()), fov, n,
-                             &patch)) {
-      continue;
-    }
+    if (!PlanPatch(f, p, T_camera_world, up, pos_sigma, head_sigma, &patch)) continue;
+    const std::size_t bytes =
+        static_cast<std::size_t>(patch.width) * static_cast<std::size_t>(patch.height);
+    if (patch_.size() < bytes) patch_.resize(bytes);
     SOI_RETURN_IF_ERROR(rectifier_.Rectify(frame, patch, patch_.data()));
-    image_u8_t im{n, n, n, patch_.data()};
+    image_u8_t im{patch.width, patch.height, patch.width, patch_.data()};
     DetectionList dets(apriltag_detector_detect(td, &im));
+    PatchAttempt& attempt = out->attempts.emplace_back();
+    attempt.map_index = p.map_index;
+    attempt.patch = patch;
+    // Metres per pixel at the tag (plane patches) or radians per pixel (bearing patches).
+    attempt.tag_px =
+        f.size *
+        (patch.ray_from_px * geom::Vec3d(patch.centre_px.x(), patch.centre_px.y(), 1)).norm() /
+        (p.range_m * patch.ray_from_px.col(0).norm());
+    attempt.detections = dets.size();
     const apriltag_detection_t* best = nullptr;
     double best_d2 = 1e300;
     for (int i = 0; i < dets.size(); ++i) {
       const apriltag_detection_t* d = dets.at(i);
       scene::TagFamily fam;
       if (!detectors_->FamilyOf(d->family, &fam) || fam != f.family || d->id != f.id) continue;
+      attempt.best_margin = std::max(attempt.best_margin, d->decision_margin);
       if (d->decision_margin < options_.min_decision_margin) continue;
-      const double dx = d->c[0] - patch.centre(), dy = d->c[1] - patch.centre();
+      const double dx = d->c[0] - patch.centre_px.x(), dy = d->c[1] - patch.centre_px.y();
       if (dx * dx + dy * dy < best_d2) {
         best_d2 = dx * dx + dy * dy;
         best = d;
@@ -238,6 +294,7 @@ Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const
     geom::Vec2d centre;
     if (!mapped || !rectifier_.PatchToImage(patch, {best->c[0], best->c[1]}, &centre)) continue;
     det.centre = {static_cast<float>(centre.x()), static_cast<float>(centre.y())};
+    attempt.accepted = true;
     out->detections.push_back(det);
     AddBearing(p.map_index, PatchRectifier::PatchRay(patch, {best->c[0], best->c[1]}), out);
   }
@@ -256,6 +313,7 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
   out->detections.clear();
   out->bearings.clear();
   out->predicted.clear();
+  out->attempts.clear();
   out->stats = {};
   out->stats.full_frame = true;
   const int w = frame.width, h = frame.height;

@@ -11,22 +11,45 @@ bool PatchRectifier::Aim(const geom::Vec3d& direction, const geom::Vec3d& up, do
     return false;
   }
   const geom::Vec3d z = direction.normalized();
-  geom::Vec3d down = -(up - up.dot(z) * z);  // patch y points down the image
+  geom::Vec3d down = -(up - up.dot(z) * z);  // patch v points down the image
   if (down.norm() < 1e-6) return false;
   down.normalize();
   const geom::Vec3d x = down.cross(z);  // right-handed: x = y cross z
-  patch->R_cam_patch.col(0) = x;
-  patch->R_cam_patch.col(1) = down;
-  patch->R_cam_patch.col(2) = z;
-  patch->size = size;
-  patch->focal_px = 0.5 * size / std::tan(0.5 * fov_rad);
+  const double f = 0.5 * size / std::tan(0.5 * fov_rad);
+  const double c = 0.5 * (size - 1);
+  patch->ray_from_px.col(0) = x / f;
+  patch->ray_from_px.col(1) = down / f;
+  patch->ray_from_px.col(2) = z - (c / f) * (x + down);
+  patch->width = patch->height = size;
+  patch->centre_px = {c, c};
+  return true;
+}
+
+bool PatchRectifier::AimAtPlane(const geom::Vec3d& centre, const geom::Vec3d& right,
+                                const geom::Vec3d& down, double metres_per_px, int width,
+                                int height, PatchGeometry* patch) {
+  if (!centre.allFinite() || !right.allFinite() || !down.allFinite() || width <= 0 || height <= 0 ||
+      !(metres_per_px > 0) || !std::isfinite(metres_per_px)) {
+    return false;
+  }
+  const geom::Vec3d n = right.cross(down);
+  if (n.norm() < 1e-6) return false;
+  const double cu = 0.5 * (width - 1), cv = 0.5 * (height - 1);
+  Eigen::Matrix3d M;
+  M.col(0) = metres_per_px * right;
+  M.col(1) = metres_per_px * down;
+  M.col(2) = centre - cu * M.col(0) - cv * M.col(1);
+  // A plane through the centre of projection would be seen edge-on.
+  if (!(std::abs(centre.dot(n)) > 1e-9 * centre.norm()) || centre.norm() == 0) return false;
+  patch->ray_from_px = M;
+  patch->width = width;
+  patch->height = height;
+  patch->centre_px = {cu, cv};
   return true;
 }
 
 geom::Vec3d PatchRectifier::PatchRay(const PatchGeometry& patch, const geom::Vec2d& patch_px) {
-  const geom::Vec3d p((patch_px.x() - patch.centre()) / patch.focal_px,
-                      (patch_px.y() - patch.centre()) / patch.focal_px, 1.0);
-  return (patch.R_cam_patch * p).normalized();
+  return (patch.ray_from_px * geom::Vec3d(patch_px.x(), patch_px.y(), 1.0)).normalized();
 }
 
 bool PatchRectifier::PatchToImage(const PatchGeometry& patch, const geom::Vec2d& patch_px,
@@ -40,20 +63,18 @@ Status PatchRectifier::Rectify(const image::ConstImageView& frame, const PatchGe
     return InvalidArgument(std::string("patch rectifier: frame format ") +
                            image::PixelFormatName(frame.format) + ", expected gray8 or rgb8");
   }
-  if (patch.size <= 0 || frame.empty()) {
+  if (patch.width <= 0 || patch.height <= 0 || frame.empty()) {
     return InvalidArgument("patch rectifier: empty patch or frame");
   }
   const int channels = frame.format == image::PixelFormat::kRgb8 ? 3 : 1;
-  const int n = patch.size;
-  const double c = patch.centre();
-  const double inv_f = 1.0 / patch.focal_px;
+  const int w = patch.width;
   const double max_x = frame.width - 1, max_y = frame.height - 1;
-  for (int v = 0; v < n; ++v) {
+  const geom::Vec3d step = patch.ray_from_px.col(0);
+  for (int v = 0; v < patch.height; ++v) {
     // Row start and step of the (unnormalised) ray; Project only needs the direction.
-    const geom::Vec3d row0 = patch.R_cam_patch * geom::Vec3d(-c * inv_f, (v - c) * inv_f, 1.0);
-    const geom::Vec3d step = patch.R_cam_patch.col(0) * inv_f;
-    std::uint8_t* dst = out + static_cast<std::size_t>(v) * static_cast<std::size_t>(n);
-    for (int u = 0; u < n; ++u) {
+    const geom::Vec3d row0 = patch.ray_from_px * geom::Vec3d(0.0, v, 1.0);
+    std::uint8_t* dst = out + static_cast<std::size_t>(v) * static_cast<std::size_t>(w);
+    for (int u = 0; u < w; ++u) {
       geom::Vec2d px;
       const geom::Vec3d ray = row0 + step * u;
       if (!camera_->Project(ray, &px) ||

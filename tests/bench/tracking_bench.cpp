@@ -10,6 +10,7 @@
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -24,6 +25,7 @@
 #include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/image/png.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
@@ -34,6 +36,11 @@ using namespace soi;
 using namespace soi::cart::tracking;
 
 constexpr int kSize = 1024;
+// A tag counts as visible when IdCoverage is at least this (SOI_TRACKING_BENCH_MIN_COVERAGE).
+double MinCoverage() {
+  const char* e = std::getenv("SOI_TRACKING_BENCH_MIN_COVERAGE");
+  return e != nullptr ? std::atof(e) : 0.99;
+}
 
 struct Run {
   scene::Scene scene;
@@ -46,7 +53,51 @@ struct Run {
   std::vector<geom::SE2d> truth;                  // cart pose at each frame
   std::vector<std::pair<double, double>> wheels;  // wheel rotation since the previous frame
   std::vector<std::vector<int>> visible;          // truly visible tags (>= 12 px) per frame
+  // What the truth says about each truly visible tag, same order as `visible`.
+  struct TagTruth {
+    double footprint_px = 0, range_m = 0, view_deg = 0, coverage = 0;
+  };
+  std::vector<std::vector<TagTruth>> visible_truth;
+  int occluded = 0;  // predicted from the true pose but not fully shown by the id buffer
 };
+
+// How much of a tag the camera really sees: the fraction of the pixels around it that show
+// what they should in the renderer's id buffer. Inside its projected quad shrunk by 10 % (the
+// edges bend a little in the catadioptric image) a pixel must show the tag itself; out to 1.25
+// times the quad (the quiet zone, 10 / 8 of the black square for tag36h11) it must show no
+// object (a bust or a column in front of the tag's border hides it from the detector as well).
+double IdCoverage(const sim::RenderedFrame& rf, const PredictedTag& t) {
+  std::array<geom::Vec2d, 4> inner, outer;
+  geom::Vec2d lo = t.centre_px, hi = t.centre_px;
+  for (std::size_t k = 0; k < 4; ++k) {
+    inner[k] = t.centre_px + 0.9 * (t.corners[k] - t.centre_px);
+    outer[k] = t.centre_px + 1.25 * (t.corners[k] - t.centre_px);
+    lo = lo.cwiseMin(outer[k]);
+    hi = hi.cwiseMax(outer[k]);
+  }
+  auto in_quad = [](const std::array<geom::Vec2d, 4>& q, double x, double y) {
+    int pos = 0;
+    for (std::size_t k = 0; k < 4; ++k) {
+      const geom::Vec2d e = q[(k + 1) % 4] - q[k], d = geom::Vec2d(x, y) - q[k];
+      pos += e.x() * d.y() - e.y() * d.x() >= 0 ? 1 : 0;
+    }
+    return pos == 0 || pos == 4;
+  };
+  int total = 0, good = 0;
+  for (int y = std::max(0, static_cast<int>(lo.y()));
+       y <= std::min(rf.rgb.height() - 1, static_cast<int>(hi.y()) + 1); ++y) {
+    for (int x = std::max(0, static_cast<int>(lo.x()));
+         x <= std::min(rf.rgb.width() - 1, static_cast<int>(hi.x()) + 1); ++x) {
+      if (!in_quad(outer, x, y)) continue;
+      ++total;
+      const sim::SurfaceId id = rf.IdAt(x, y);
+      const bool self =
+          id.kind == sim::SurfaceKind::kFiducial && static_cast<int>(id.index) == t.map_index;
+      good += in_quad(inner, x, y) ? self : (self || id.kind != sim::SurfaceKind::kObject);
+    }
+  }
+  return total > 0 ? static_cast<double>(good) / total : 0.0;
+}
 
 Run& GetRun() {
   static Run* run = [] {
@@ -81,6 +132,7 @@ Run& GetRun() {
     VisibilityOptions vis;
     vis.min_footprint_px = 12;
     VisibilityPredictor truth_pred(*r->map, r->walls, *r->cam, vis);
+    const double min_coverage = MinCoverage();
     sim::RenderOptions opt;
     opt.read_noise = 0.004;
     std::size_t target = 1;
@@ -114,19 +166,42 @@ Run& GetRun() {
         }
       }
       r->frames.push_back(std::move(gray));
+      // Truly visible: predicted from the true pose with a footprint of 12 px or more, and the
+      // renderer's id buffer showing the whole tag and its quiet zone (IdCoverage).
       truth_pred.Predict(cart.camera_pose(), &pred);
       std::vector<int> vis_ids;
+      std::vector<Run::TagTruth> vis_truth;
+      const geom::Vec3d eye = cart.camera_pose().translation();
       for (const auto& t : pred) {
-        const sim::SurfaceId id = rf.IdAt(static_cast<int>(std::lround(t.centre_px.x())),
-                                          static_cast<int>(std::lround(t.centre_px.y())));
-        if (id.kind == sim::SurfaceKind::kFiducial && static_cast<int>(id.index) == t.map_index) {
-          vis_ids.push_back(t.map_index);
+        const MappedFiducial& mf = (*r->map)[static_cast<std::size_t>(t.map_index)];
+        Run::TagTruth tt;
+        tt.footprint_px = t.footprint_px;
+        tt.range_m = t.range_m;
+        tt.view_deg =
+            std::acos(std::clamp(
+                mf.pose.rotate(geom::Vec3d::UnitZ()).dot((eye - mf.centre()).normalized()), -1.0,
+                1.0)) *
+            180 / M_PI;
+        tt.coverage = IdCoverage(rf, t);
+        if (tt.coverage < min_coverage) {
+          if (std::getenv("SOI_TRACKING_BENCH_DIAG") != nullptr) {
+            std::printf(
+                "occluded frame %d tag %d: footprint %.1f px, range %.2f m, coverage %.3f\n", f,
+                t.map_index, tt.footprint_px, tt.range_m, tt.coverage);
+          }
+          ++r->occluded;
+          continue;
         }
+        vis_ids.push_back(t.map_index);
+        vis_truth.push_back(tt);
       }
       r->visible.push_back(vis_ids);
+      r->visible_truth.push_back(vis_truth);
     }
-    std::printf("gallery run: %d frames, %.1f m, ends at (%.2f, %.2f)\n", frames,
-                0.4 * 0.5 * frames, cart.pose().x, cart.pose().y);
+    std::printf(
+        "gallery run: %d frames, %.1f m, ends at (%.2f, %.2f); %d predicted tags >= 12 px left "
+        "out as occluded (id buffer)\n",
+        frames, 0.4 * 0.5 * frames, cart.pose().x, cart.pose().y, r->occluded);
     return r;
   }();
   return *run;
@@ -142,6 +217,40 @@ struct DetectFigures {
 };
 std::map<std::string, DetectFigures> g_detect;
 
+// SOI_TRACKING_BENCH_DIAG=DIR: one line per missed visible tag (its truth and, for patches,
+// what the detector made of the patch), and the patch as DIR/miss_<frame>_<tag>_<size>.png.
+void ReportMiss(const Run& run, std::size_t f, std::size_t i, const TrackResult& res, int mode,
+                const char* dir) {
+  const int v = run.visible[f][i];
+  const Run::TagTruth& t = run.visible_truth[f][i];
+  std::printf(
+      "miss %s frame %zu tag %d: footprint %.1f px, range %.2f m, view %.0f deg, "
+      "coverage %.3f",
+      mode == 0 ? "patch" : "full", f, v, t.footprint_px, t.range_m, t.view_deg, t.coverage);
+  for (const PatchAttempt& a : res.attempts) {
+    if (a.map_index != v) continue;
+    std::printf("; patch %d x %d px, tag %.1f px in it, %d detections, margin %.1f", a.patch.width,
+                a.patch.height, a.tag_px, a.detections, a.best_margin);
+    const int w = a.patch.width, h = a.patch.height;
+    std::vector<std::uint8_t> buf(static_cast<std::size_t>(w * h));
+    image::Image im(w, h, image::PixelFormat::kGray8);
+    const PatchRectifier rect(*run.cam);
+    if (rect.Rectify(run.frames[f].view(), a.patch, buf.data()).ok()) {
+      for (int y = 0; y < h; ++y) std::copy_n(buf.data() + y * w, w, im.row(y));
+      const std::string name = std::string(dir) + "/miss_" + std::to_string(f) + "_" +
+                               std::to_string(v) + "_" + std::to_string(w) + "x" +
+                               std::to_string(h) + ".png";
+      (void)image::WritePng(name, im.view());
+    }
+  }
+  if (mode == 0 &&
+      res.attempts.end() == std::find_if(res.attempts.begin(), res.attempts.end(),
+                                         [&](const auto& a) { return a.map_index == v; })) {
+    std::printf("; not predicted from the prior");
+  }
+  std::printf("\n");
+}
+
 // mode: 0 = prediction + patches, else full frame at that decimation.
 void BM_Detect(benchmark::State& state) {
   Run& run = GetRun();
@@ -154,6 +263,7 @@ void BM_Detect(benchmark::State& state) {
   TrackResult res;
   std::vector<double> ms;
   int visible = 0, found = 0;
+  const char* diag = std::getenv("SOI_TRACKING_BENCH_DIAG");
   for (auto _ : state) {
     ms.clear();
     visible = found = 0;
@@ -171,9 +281,13 @@ void BM_Detect(benchmark::State& state) {
       ms.push_back(
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
       if (!st.ok()) state.SkipWithError(st.ToString().c_str());
-      for (int v : run.visible[f]) {
+      for (std::size_t i = 0; i < run.visible[f].size(); ++i) {
+        const int v = run.visible[f][i];
         ++visible;
-        for (const auto& b : res.bearings) found += b.map_index == v ? 1 : 0;
+        int hit = 0;
+        for (const auto& b : res.bearings) hit += b.map_index == v ? 1 : 0;
+        found += hit;
+        if (hit == 0 && diag != nullptr) ReportMiss(run, f, i, res, mode, diag);
       }
     }
   }

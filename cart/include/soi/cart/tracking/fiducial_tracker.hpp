@@ -22,10 +22,16 @@ namespace soi::cart::tracking {
 
 struct TrackerOptions {
   VisibilityOptions visibility;
-  int patch_size = 64;         // rectified patch edge, pixels
-  double tag_fill = 0.4;       // the tag's edge as a fraction of the patch edge
-  double margin_sigmas = 3.0;  // the patch also covers this many sigmas of bearing error
-  int full_frame_every = 30;   // periodic re-acquisition (frames); 0 = never
+  // Patches are views parallel to the tag's plane (the tag appears square however obliquely it
+  // is seen) with the tag's edge tag_fill * patch_size pixels long; each patch covers the tag,
+  // its quiet zone and margin_sigmas of the prior's error as it moves the tag across the plane,
+  // so it is rectangular and grows for vague priors and oblique tags, up to max_patch_scale *
+  // patch_size on a side (beyond that the tag shrinks in the patch, down to 16 px).
+  int patch_size = 64;         // nominal patch edge, pixels
+  double tag_fill = 0.4;       // the tag's edge as a fraction of the nominal patch edge
+  double margin_sigmas = 3.0;  // the patch also covers this many sigmas of the prior's error
+  double max_patch_scale = 3.0;
+  int full_frame_every = 30;  // periodic re-acquisition (frames); 0 = never
   double full_frame_decimation = 2.0;
   int min_tags_for_lock = 2;       // fewer found than this (with more predicted): lost
   double max_prior_sigma_m = 0.5;  // a vaguer prior triggers full-frame detection
@@ -57,11 +63,23 @@ struct TrackStats {
   bool full_frame = false;
 };
 
+// What TrackPredicted tried for one predicted tag (for logs and diagnostics): the patch it
+// rectified and what the detector made of it.
+struct PatchAttempt {
+  int map_index = -1;
+  PatchGeometry patch;
+  double tag_px = 0;          // the tag's expected edge in the patch, pixels
+  int detections = 0;         // detections of any tag in the patch
+  float best_margin = -1.0f;  // best decision margin of the wanted tag; -1 when not decoded
+  bool accepted = false;
+};
+
 struct TrackResult {
   // Full-frame pixels; corners in the detector's order for the tag seen the right way round.
   std::vector<dataset::FiducialDetection> detections;
   std::vector<Bearing> bearings;  // one per detection, same order
   std::vector<PredictedTag> predicted;
+  std::vector<PatchAttempt> attempts;  // one per patch tried (TrackPredicted only)
   TrackStats stats;
 };
 
@@ -98,6 +116,11 @@ class FiducialTracker {
                   std::unique_ptr<Detectors> detectors);
   Status CheckFrame(const image::ConstImageView& frame) const;
   void AddBearing(int map_index, const geom::Vec3d& ray, TrackResult* out) const;
+  // The patch for one predicted tag (tag-plane view covering the prior's error); false when no
+  // patch can be aimed.
+  bool PlanPatch(const MappedFiducial& f, const PredictedTag& p, const geom::SE3d& T_camera_world,
+                 const geom::Vec3d& up, double pos_sigma, double head_sigma,
+                 PatchGeometry* patch) const;
 
   VisibilityPredictor predictor_;
   PatchRectifier rectifier_;

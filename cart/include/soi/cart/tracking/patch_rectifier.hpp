@@ -1,10 +1,12 @@
-// A small rectified perspective patch around a predicted bearing: a virtual pinhole camera at
-// the centre of projection looks along the bearing; each patch pixel's ray is projected through
-// the catadioptric camera model and the frame is sampled there (bilinear). The patch shows the
-// tag the right way round and with straight edges, which is what the AprilTag detector's edge
-// fitting and decoding assume (a raw catadioptric frame is mirror-reversed and bends edges).
+// A small rectified perspective patch around a predicted fiducial: a virtual pinhole camera at
+// the centre of projection; each patch pixel's ray is projected through the catadioptric camera
+// model and the frame is sampled there (bilinear). Two aims: along a bearing (a square view of
+// `fov` across), or with the image plane parallel to the tag's plane, so that the tag appears
+// square and undistorted however obliquely it is seen (a homography of the tag plane). The
+// patch shows the tag the right way round and with straight edges, which is what the AprilTag
+// detector's edge fitting and decoding assume (a raw catadioptric frame is mirror-reversed and
+// bends edges).
 //
-// Bound to one thread (it owns its scratch rows); the camera is borrowed and must outlive it.
 #pragma once
 
 #include <cstdint>
@@ -17,12 +19,12 @@
 
 namespace soi::cart::tracking {
 
-// Virtual pinhole: x right, y down, z along the bearing (camera-frame axes as columns).
+// Virtual pinhole: the camera-frame ray (not unit length) through patch pixel (u, v) is
+// ray_from_px * (u, v, 1); u runs right, v down. `centre_px` is where the aimed-at point lies.
 struct PatchGeometry {
-  Eigen::Matrix3d R_cam_patch = Eigen::Matrix3d::Identity();
-  double focal_px = 1;
-  int size = 0;  // square patch, pixels
-  double centre() const { return 0.5 * (size - 1); }
+  Eigen::Matrix3d ray_from_px = Eigen::Matrix3d::Identity();
+  int width = 0, height = 0;  // pixels
+  geom::Vec2d centre_px = geom::Vec2d::Zero();
 };
 
 class PatchRectifier {
@@ -34,8 +36,15 @@ class PatchRectifier {
   // parallel or not finite.
   static bool Aim(const geom::Vec3d& direction, const geom::Vec3d& up, double fov_rad, int size,
                   PatchGeometry* patch);
+  // A `width` x `height` patch of a plane through `centre` (camera frame, metres): patch u runs
+  // along `right`, v along `down` (orthonormal, in the plane), `metres_per_px` apart; `centre`
+  // lies at the patch's middle. False for non-finite input, a degenerate frame, or a plane
+  // through the centre of projection (seen edge-on).
+  static bool AimAtPlane(const geom::Vec3d& centre, const geom::Vec3d& right,
+                         const geom::Vec3d& down, double metres_per_px, int width, int height,
+                         PatchGeometry* patch);
 
-  // Samples `frame` (gray8 or rgb8; rgb is averaged to gray) into `out` (size * size bytes,
+  // Samples `frame` (gray8 or rgb8; rgb is averaged to gray) into `out` (width * height bytes,
   // row-major). Patch pixels whose rays leave the model's field of view or the image are 0.
   // kInvalidArgument for an unsupported pixel format or a patch without pixels.
   Status Rectify(const image::ConstImageView& frame, const PatchGeometry& patch,
