@@ -16,9 +16,10 @@ set(SOI_SHARED_TESTDATA_DIR ${SOI_SHARED_DIR}/testdata CACHE PATH "Peer test dat
 add_custom_target(fuzzers)
 add_custom_target(benchmarks)
 
-# soi_gtest(<name> LABEL <label> SOURCES ... LIBS ... [TIMEOUT s])
+# soi_gtest(<name> LABEL <label> SOURCES ... LIBS ... [TIMEOUT s] [SERIAL])
+# SERIAL: the tests run alone (real-time hil tests whose timing must not share the CPU).
 function(soi_gtest name)
-  cmake_parse_arguments(ARG "" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
+  cmake_parse_arguments(ARG "SERIAL" "LABEL;TIMEOUT" "SOURCES;LIBS" ${ARGN})
   if(NOT ARG_TIMEOUT)
     set(ARG_TIMEOUT 300)
   endif()
@@ -27,8 +28,12 @@ function(soi_gtest name)
   target_compile_definitions(${name} PRIVATE SOI_TEST_DATA_DIR="${SOI_TEST_DATA_DIR}"
                                              SOI_SHARED_TESTDATA_DIR="${SOI_SHARED_TESTDATA_DIR}")
   soi_project_target(${name})
+  set(serial FALSE)
+  if(ARG_SERIAL)
+    set(serial TRUE)
+  endif()
   gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
-    PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT})
+    PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial})
 endfunction()
 
 # soi_benchmark(<name> SOURCES ... LIBS ...): a Google Benchmark program; scripts/bench runs them.

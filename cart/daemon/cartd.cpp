@@ -409,8 +409,22 @@ void Cartd::Cycle(std::int64_t now, double dt) {
     supervisor_->OnDriveWriteResult(ws);
     last_command_ = out.command;
   }
-  if (out.end_run && run_->active())
-    EndRun(false, std::string(safety::StopReasonName(out.end_run_reason)));
+  if (out.end_run && run_->active()) {
+    const std::string why(safety::StopReasonName(out.end_run_reason));
+    switch (out.end_run_reason) {
+      case safety::StopReason::kEstopGpio:
+      case safety::StopReason::kEstopConsole:
+      case safety::StopReason::kBumperFront:
+      case safety::StopReason::kBumperRear:
+      case safety::StopReason::kDriveWriteFailed:
+      case safety::StopReason::kDriveFault:
+        PauseRun(why);  // the operator clears the cause, re-arms, enables and resumes
+        break;
+      default:
+        EndRun(false, why);
+    }
+  }
+  MeasureLatency(out, events);
 
   // Coverage grows with the frames written.
   if (pipeline_) {
@@ -420,9 +434,13 @@ void Cartd::Cycle(std::int64_t now, double dt) {
       for (; coverage_written_ < cc.written; ++coverage_written_)
         if (live.valid) run_->AddFrame(live.pose.x, live.pose.y);
     }
-    if (!pipeline_->running() && run_->active()) {
+    if ((capture_stopped_ || !pipeline_->running()) && run_->active()) {
       const capture::StopInfo si = pipeline_->stop_info();
-      supervisor_->RequestStop(safety::EventSource::kOther, "capture stopped: " + si.message);
+      const std::string why = std::string("capture stopped: ") +
+                              std::string(capture::StopReasonName(si.reason)) + ": " + si.message;
+      supervisor_->RequestStop(safety::EventSource::kOther, why);
+      supervisor_->EndRun();
+      EndRun(false, why);
     }
   }
   (void)gpio_->WriteOutput(hal::OutputLine::kStatusLed, out.drive_enabled);
@@ -460,6 +478,7 @@ Status Cartd::StartCapture() {
   deps.on_stop = [this](const capture::StopInfo& si) {
     GetLogger("cartd")->warn("capture stopped: {} ({})", capture::StopReasonName(si.reason),
                              si.message);
+    capture_stopped_ = true;  // the control loop ends the run (on_stop must not Stop())
   };
   Result<std::unique_ptr<capture::CapturePipeline>> p = capture::CapturePipeline::Start(
       run_->dataset_dir(), metadata_, camera_format_, co, std::move(deps));
@@ -468,6 +487,7 @@ Status Cartd::StartCapture() {
     return p.status();
   }
   pipeline_ = std::move(*p);
+  capture_stopped_ = false;
   coverage_written_ = 0;
   (void)gpio_->WriteOutput(hal::OutputLine::kFiducialLights, true);
   return Status::Ok();
@@ -654,7 +674,15 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
     }
     case pb::Request::kRearm:
       if (st = need_authority(); !st.ok()) break;
-      st = OnControl([this] { return supervisor_->Rearm(); });
+      st = OnControl([this] {
+        if (supervisor_->snapshot().estop_line_active)
+          return FailedPrecondition("the e-stop button is still pressed; release it first");
+        // The drive latched its own e-stop or alarm; clearing it re-enables the drive, which is
+        // safe because the supervisor keeps the command at zero until a fresh Enable.
+        if (!drive_->latched_fault().ok()) SOI_RETURN_IF_ERROR(drive_->ClearFaults());
+        supervisor_->OnDriveLatchedFault(drive_->latched_fault());
+        return supervisor_->Rearm();
+      });
       break;
     case pb::Request::kStartRun:
       if (st = need_authority(); !st.ok()) break;

@@ -6,6 +6,11 @@
 
 namespace soi::cart::daemon {
 
+namespace {
+constexpr std::int64_t kStaleFrameNs = 500'000'000;
+constexpr int kGatedFramesToReset = 3;
+}  // namespace
+
 geom::SE2d RollWheels(const geom::SE2d& pose, double left_rad, double right_rad,
                       double wheel_diameter_m, double track_width_m) {
   const double r = 0.5 * wheel_diameter_m;
@@ -98,7 +103,27 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
                  est->pose.x, est->pose.y, est->pose.theta * 180 / M_PI);
     }
   }
-  if (initialised && !fresh_init) stats = filter_->Update(result_.bearings);
+  if (initialised && !fresh_init) {
+    stats = filter_->Update(result_.bearings);
+    // Every bearing gated away, frame after frame: the filter is sure of a wrong pose (wheel
+    // slip beyond its odometry model). Start again from the bearings alone.
+    gated_frames_ = (stats.accepted == 0 && stats.gated >= 2) ? gated_frames_ + 1 : 0;
+    if (gated_frames_ >= kGatedFramesToReset) {
+      Result<tracking::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
+      if (est.ok()) {
+        Eigen::Matrix3d cov = est->covariance;
+        cov.diagonal() += Eigen::Vector3d(1e-4, 1e-4, 1e-4);
+        SOI_RETURN_IF_ERROR(filter_->Reset(est->pose, cov));
+        GetLogger("cart.pose")
+            ->warn("pose re-initialised from {} fiducials after {} frames of rejected bearings",
+                   est->inliers, gated_frames_);
+        stats = {};
+        stats.accepted = est->inliers;
+        ++reinitialisations_;
+      }
+      gated_frames_ = 0;
+    }
+  }
   if (fresh_init) stats.accepted = static_cast<int>(result_.bearings.size());
 
   out->detections = result_.detections;
@@ -175,6 +200,9 @@ LivePose Localizer::Live() const {
   const std::optional<WheelAngles> now = odometry_.Latest();
   std::lock_guard lock(mu_);
   LivePose l = live_;
+  // Without frames for a while (a stalled camera) the pose is dead reckoning, whatever the last
+  // frame had.
+  if (l.valid && now && now->stamp_ns - l.stamp_ns > kStaleFrameNs) l.source = LivePoseSource::kOdometry;
   if (l.valid && now && have_wheels_ && now->stamp_ns > l.stamp_ns) {
     l.pose = RollWheels(l.pose, now->left_rad - last_wheels_.left_rad,
                         now->right_rad - last_wheels_.right_rad, options_.wheel_diameter_m,

@@ -20,5 +20,9 @@ enum ExitCode : int {
 void RegisterDatasetCommands(CLI::App& app);
 // `soi cart status|drive|enable|disable|estop|rearm|run|events` (a running soi-cartd).
 void RegisterCartCommands(CLI::App& app);
+// `soi eval poses` (accuracy against the simulator's truth log).
+void RegisterEvalCommands(CLI::App& app);
+// `soi calibrate intrinsics` and `soi bundle` (host calibration, docs/calibration.md).
+void RegisterCalibrationCommands(CLI::App& app);
 
 }  // namespace soi::cli

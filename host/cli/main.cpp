@@ -10,6 +10,8 @@ int main(int argc, char** argv) {
   app.set_version_flag("--version", "soi 0.1.0");
   soi::cli::RegisterDatasetCommands(app);
   soi::cli::RegisterCartCommands(app);
+  soi::cli::RegisterCalibrationCommands(app);
+  soi::cli::RegisterEvalCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

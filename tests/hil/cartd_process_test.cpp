@@ -80,7 +80,7 @@ class CartdHil : public ::testing::Test {
       << "clock: sim\n"
       << "sim: {socket: " << Path("sim.sock") << "}\n"
       << "drive: {type: zlac8015d, transport: rtu, device: " << Path("drive")
-      << ", baud: 115200, slave_id: 1, watchdog_ms: 300, response_timeout_ms: 100}\n"
+      << ", baud: 115200, slave_id: 1, watchdog_ms: 500, response_timeout_ms: 250}\n"
       << "gpio: {type: sim, socket: " << Path("sim.sock") << "}\n"
       << "camera: {type: sim, pixel_format: gray8}\n"
       << "api: {socket: " << Path("cartd.sock") << "}\n"
@@ -380,7 +380,7 @@ TEST_F(CartdHil, DriveFaultBitLatchesAFault) {
   ASSERT_NO_FATAL_FAILURE(Start());
   StartRun("fault-bit");
   WaitMoving();
-  Inject("failure drive fault left 0x4");
+  Inject("failure drive fault left over_current");
   const pb::Status s =
       WaitFor([](const pb::Status& x) { return x.safety() == pb::SAFETY_STATE_FAULT; }, 5s,
               "the drive fault");
@@ -402,7 +402,7 @@ TEST_F(CartdHil, LowBatteryEndsTheRun) {
   ASSERT_NO_FATAL_FAILURE(Start());
   StartRun("battery");
   WaitMoving();
-  Inject("failure battery low 0.02");
+  Inject("failure battery low 0.2");
   const pb::Status s = WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_STOPPED; },
                                20s, "the run to end");
   EXPECT_NE(s.run_end_reason().find("battery"), std::string::npos) << s.run_end_reason();
@@ -416,7 +416,7 @@ TEST_F(CartdHil, DiskFullStopsTheRunWithAConsistentDataset) {
   Inject("failure disk full");
   const pb::Status s = WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_STOPPED; },
                                20s, "the run to end");
-  EXPECT_NE(s.run_end_reason().find("stop"), std::string::npos) << s.run_end_reason();
+  EXPECT_NE(s.run_end_reason().find("disk_reserve"), std::string::npos) << s.run_end_reason();
   EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
   auto check = dataset::CheckDataset(Path("runs/disk/dataset"));
   ASSERT_TRUE(check.ok()) << check.status().ToString();

@@ -26,7 +26,7 @@ TEST(CartdConfig, ShippedExampleValidates) {
   auto c = LoadCartdConfig(SOI_CARTD_CONFIG_DIR "/sim-office.yaml");
   ASSERT_TRUE(c.ok()) << c.status().ToString();
   EXPECT_EQ(c->clock, ClockSource::kSim);
-  EXPECT_EQ(c->drive.zlac8015d.drive.watchdog_ms, 300);
+  EXPECT_EQ(c->drive.zlac8015d.drive.watchdog_ms, 500);
   EXPECT_TRUE(c->scene.is_absolute());
 }
 

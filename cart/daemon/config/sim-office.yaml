@@ -15,8 +15,8 @@ drive:
   device: /tmp/soi/drive       # the simulator's pty symlink
   baud: 115200
   slave_id: 1
-  watchdog_ms: 300
-  response_timeout_ms: 100    # the simulator shares the CPU with everything else
+  watchdog_ms: 500
+  response_timeout_ms: 250    # the simulator shares the CPU with everything else
 gpio: {type: sim, socket: /tmp/soi/sim.sock}
 camera: {type: sim, pixel_format: gray8}
 gamepad: {type: sim, socket: /tmp/soi/sim.sock}

@@ -123,6 +123,7 @@ class Cartd final : public api::ApiHandler {
 
   std::thread control_thread_;
   std::atomic<bool> stop_{false};
+  std::atomic<bool> capture_stopped_{false};  // set by the pipeline's on_stop
   std::atomic<bool> started_{false};
   bool shut_down_ = false;
 

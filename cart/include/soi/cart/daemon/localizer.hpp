@@ -77,6 +77,8 @@ class Localizer final : public capture::FrameAnalyzer, public capture::PoseProvi
   std::unique_ptr<tracking::PoseFilter> filter_;
   std::unique_ptr<tracking::PoseFromBearings> initializer_;
   tracking::TrackResult result_;  // reused frame to frame
+  int gated_frames_ = 0;          // consecutive frames whose bearings were all rejected
+  std::uint64_t reinitialisations_ = 0;
 
   mutable std::mutex mu_;  // guards the members below
   bool initialised_ = false;

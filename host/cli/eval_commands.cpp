@@ -1,0 +1,186 @@
+// `soi eval poses DATASET --truth TRUTH.csv [--svg FILE] [--json]`: the live pose recorded in a
+// capture against the simulator's truth log (soi-sim --truth-log, CSV form), interpolated at
+// each frame's stamp (the cart runs on simulator time under clock: sim). Prints RMS, 95th
+// percentile and maximum of the position and heading errors and draws the error along the run.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "commands.hpp"
+#include "soi/common/dataset/reader.hpp"
+
+namespace soi::cli {
+namespace {
+
+[[noreturn]] void Fail(int code, const std::string& message) {
+  std::fprintf(stderr, "soi eval: %s\n", message.c_str());
+  throw CLI::RuntimeError(code);
+}
+
+struct TruthSample {
+  double t = 0, x = 0, y = 0, yaw = 0;  // the camera's position and heading
+};
+
+// Reads soi-sim's CSV truth log; names the line and column of anything unexpected.
+std::vector<TruthSample> ReadTruth(const std::string& path) {
+  std::ifstream f(path);
+  if (!f) Fail(kExitCannotOpen, "cannot open truth log " + path);
+  std::string line;
+  std::getline(f, line);
+  std::vector<std::string> cols;
+  {
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
+  }
+  auto col = [&](const std::string& name) {
+    const auto it = std::find(cols.begin(), cols.end(), name);
+    if (it == cols.end())
+      Fail(kExitCannotOpen, path + ":1: no column '" + name + "' (a soi-sim --truth-log CSV?)");
+    return static_cast<std::size_t>(it - cols.begin());
+  };
+  const std::size_t ct = col("t_s"), cx = col("cam_tx"), cy = col("cam_ty"), cw = col("cam_qw"),
+                    cz = col("cam_qz");
+  std::vector<TruthSample> out;
+  for (int n = 2; std::getline(f, line); ++n) {
+    std::vector<double> v;
+    std::stringstream ss(line);
+    for (std::string c; std::getline(ss, c, ',');) {
+      char* end = nullptr;
+      v.push_back(std::strtod(c.c_str(), &end));
+      if (end == c.c_str())
+        Fail(kExitCorrupt, path + ":" + std::to_string(n) + ": column " + std::to_string(v.size()) +
+                               ": expected a number, got '" + c + "'");
+    }
+    if (v.size() < cols.size()) continue;  // a torn last line of a killed simulator
+    // Heading of a camera rotated about z only: 2 atan2(qz, qw).
+    out.push_back({v[ct], v[cx], v[cy], 2 * std::atan2(v[cz], v[cw])});
+  }
+  if (out.size() < 2) Fail(kExitCorrupt, path + ": fewer than two truth samples");
+  return out;
+}
+
+TruthSample At(const std::vector<TruthSample>& truth, double t) {
+  auto it = std::lower_bound(truth.begin(), truth.end(), t,
+                             [](const TruthSample& s, double v) { return s.t < v; });
+  if (it == truth.begin()) return truth.front();
+  if (it == truth.end()) return truth.back();
+  const TruthSample& b = *it;
+  const TruthSample& a = *std::prev(it);
+  const double f = (t - a.t) / (b.t - a.t);
+  const double dyaw = std::remainder(b.yaw - a.yaw, 2 * std::numbers::pi);
+  return {t, a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.yaw + f * dyaw};
+}
+
+double Percentile(std::vector<double> v, double q) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
+}
+
+void WriteSvg(const std::string& path, const std::vector<double>& t, const std::vector<double>& ep,
+              const std::vector<double>& eh) {
+  std::ofstream f(path);
+  if (!f) Fail(kExitOutputError, "cannot write " + path);
+  const double w = 900, h = 360, m = 50;
+  const double t0 = t.front(), t1 = std::max(t.back(), t0 + 1e-9);
+  const double pmax = std::max(1e-3, *std::max_element(ep.begin(), ep.end())) * 1.1;
+  const double hmax = std::max(1e-3, *std::max_element(eh.begin(), eh.end())) * 1.1;
+  auto X = [&](double v) { return m + (v - t0) / (t1 - t0) * (w - 2 * m); };
+  auto poly = [&](const std::vector<double>& e, double emax, const char* color) {
+    f << "<polyline fill='none' stroke='" << color << "' stroke-width='1' points='";
+    for (std::size_t i = 0; i < e.size(); ++i)
+      f << X(t[i]) << "," << (h - m - e[i] / emax * (h - 2 * m)) << " ";
+    f << "'/>\n";
+  };
+  f << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
+    << "' font-family='sans-serif' font-size='12'>\n"
+    << "<rect width='100%' height='100%' fill='white'/>\n"
+    << "<line x1='" << m << "' y1='" << h - m << "' x2='" << w - m << "' y2='" << h - m
+    << "' stroke='black'/>\n"
+    << "<line x1='" << m << "' y1='" << m << "' x2='" << m << "' y2='" << h - m
+    << "' stroke='black'/>\n"
+    << "<text x='" << w / 2 << "' y='" << h - 15 << "' text-anchor='middle'>time (s), " << t0
+    << " to " << t1 << "</text>\n"
+    << "<text x='" << m << "' y='" << m - 10 << "' fill='#1f77b4'>position error (mm), axis max "
+    << pmax * 1e3 << "</text>\n"
+    << "<text x='" << w - m << "' y='" << m - 10
+    << "' fill='#d62728' text-anchor='end'>heading error (deg), axis max " << hmax << "</text>\n";
+  poly(ep, pmax, "#1f77b4");
+  poly(eh, hmax, "#d62728");
+  f << "</svg>\n";
+}
+
+}  // namespace
+
+void RegisterEvalCommands(CLI::App& app) {
+  CLI::App* eval = app.add_subcommand("eval", "accuracy against the simulator's ground truth");
+  eval->require_subcommand(1);
+  struct Args {
+    std::string dataset, truth, svg;
+    bool json = false;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* poses = eval->add_subcommand("poses", "live pose of a capture against a truth log");
+  poses->add_option("DATASET", a->dataset, "capture dataset directory")->required();
+  poses->add_option("--truth", a->truth, "soi-sim --truth-log CSV")->required();
+  poses->add_option("--svg", a->svg, "write the error along the run as SVG");
+  poses->add_flag("--json", a->json, "print the figures as JSON");
+  poses->callback([a] {
+    auto reader = dataset::DatasetReader::Open(a->dataset);
+    if (!reader.ok())
+      Fail(kExitCannotOpen,
+           "cannot open dataset " + a->dataset + ": " + reader.status().ToString());
+    const std::vector<TruthSample> truth = ReadTruth(a->truth);
+    std::vector<double> t, ep, eh;
+    std::size_t invalid = 0;
+    for (std::size_t k = 0; k < (*reader)->frame_count(); ++k) {
+      const dataset::FrameRecord& r = (*reader)->record(k);
+      if (r.flags & dataset::kFlagPoseInvalid) {
+        ++invalid;
+        continue;
+      }
+      const double ts = static_cast<double>(r.capture_time_ns) * 1e-9;
+      const TruthSample s = At(truth, ts);
+      const auto& q = r.orientation;  // w, x, y, z
+      const double yaw =
+          std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
+      t.push_back(ts);
+      ep.push_back(std::hypot(r.position[0] - s.x, r.position[1] - s.y));
+      eh.push_back(std::abs(std::remainder(yaw - s.yaw, 2 * std::numbers::pi)) * 180 /
+                   std::numbers::pi);
+    }
+    if (t.empty()) Fail(kExitCorrupt, a->dataset + ": no frame has a live pose");
+    auto rms = [](const std::vector<double>& v) {
+      double s = 0;
+      for (double x : v) s += x * x;
+      return std::sqrt(s / static_cast<double>(v.size()));
+    };
+    nlohmann::json j = {{"frames", t.size()},
+                        {"frames_without_pose", invalid},
+                        {"position_rms_m", rms(ep)},
+                        {"position_p95_m", Percentile(ep, 0.95)},
+                        {"position_max_m", *std::max_element(ep.begin(), ep.end())},
+                        {"heading_rms_deg", rms(eh)},
+                        {"heading_p95_deg", Percentile(eh, 0.95)},
+                        {"heading_max_deg", *std::max_element(eh.begin(), eh.end())}};
+    if (!a->svg.empty()) WriteSvg(a->svg, t, ep, eh);
+    if (a->json) {
+      std::printf("%s\n", j.dump(2).c_str());
+      return;
+    }
+    std::printf("live pose against truth, %zu frames (%zu without a pose):\n", t.size(), invalid);
+    std::printf("  position  RMS %.1f mm   p95 %.1f mm   max %.1f mm\n", rms(ep) * 1e3,
+                Percentile(ep, 0.95) * 1e3, j["position_max_m"].get<double>() * 1e3);
+    std::printf("  heading   RMS %.3f deg  p95 %.3f deg  max %.3f deg\n", rms(eh),
+                Percentile(eh, 0.95), j["heading_max_deg"].get<double>());
+  });
+}
+
+}  // namespace soi::cli
