@@ -44,6 +44,10 @@ Status PoseFilterOptions::Validate() const {
   if (!(odometry.sigma_fraction >= 0)) return bad("odometry.sigma_fraction", ">= 0");
   if (!(odometry.sigma_floor_m > 0)) return bad("odometry.sigma_floor_m", "> 0");
   if (!(odometry.slip_sigma_fraction >= 0)) return bad("odometry.slip_sigma_fraction", ">= 0");
+  if (!(odometry.travel_scale_sigma >= 0 && odometry.travel_scale_sigma < 0.5)) {
+    return bad("odometry.travel_scale_sigma", "in [0, 0.5)");
+  }
+  if (!(odometry.travel_scale_walk >= 0)) return bad("odometry.travel_scale_walk", ">= 0");
   if (!(gate_chi2 > 0)) return bad("gate_chi2", "> 0");
   if (min_fiducials < 1) return bad("min_fiducials", ">= 1");
   if (iterations < 1 || iterations > 20) return bad("iterations", "in 1..20");
@@ -68,8 +72,22 @@ Status PoseFilter::Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covarian
   }
   pose_ = {pose.x, pose.y, geom::SE2d::WrapAngle(pose.theta)};
   odom_ = pose_;
-  cov_ = covariance;
+  scale_ = 1.0;
+  Eigen::Matrix4d P = Eigen::Matrix4d::Zero();
+  P.topLeftCorner<3, 3>() = covariance;
+  const double ss = options_.odometry.travel_scale_sigma;
+  P(3, 3) = ss > 0 ? ss * ss : 1.0;  // a placeholder when the scale is fixed: never coupled
+  SetCovariance(P);
   return Status::Ok();
+}
+
+void PoseFilter::SetCovariance(const Eigen::Matrix4d& P) {
+  cov4_ = 0.5 * (P + P.transpose());
+  if (!(options_.odometry.travel_scale_sigma > 0)) {
+    cov4_.row(3).head<3>().setZero();
+    cov4_.col(3).head<3>().setZero();
+  }
+  cov_ = cov4_.topLeftCorner<3, 3>();
 }
 
 Status PoseFilter::PredictWheels(double left_rad, double right_rad) {
@@ -77,38 +95,50 @@ Status PoseFilter::PredictWheels(double left_rad, double right_rad) {
     return InvalidArgument("pose filter: wheel rotation is not finite");
   }
   const OdometryModel& m = options_.odometry;
-  const double sl = 0.5 * m.wheel_diameter_m * left_rad;
-  const double sr = 0.5 * m.wheel_diameter_m * right_rad;
+  const bool scaled = m.travel_scale_sigma > 0;
+  const double k = scaled ? scale_ : 1.0;
   const double W = m.track_width_m;
+  // Encoder travel of each wheel, then the ground step with the travel scale.
+  const double el = 0.5 * m.wheel_diameter_m * left_rad;
+  const double er = 0.5 * m.wheel_diameter_m * right_rad;
+  const double sl = k * el, sr = k * er;
   const double ds = 0.5 * (sl + sr), dth = (sr - sl) / W;
   // Exact arc: chord of length ds * sinc(dth / 2) at the mid heading.
+  auto step = [W](geom::SE2d& p, double l, double r) {
+    const double d = 0.5 * (l + r), t = (r - l) / W, h = 0.5 * t;
+    const double chord = std::abs(h) < 1e-9 ? d : d * std::sin(h) / h;
+    p.x += chord * std::cos(p.theta + h);
+    p.y += chord * std::sin(p.theta + h);
+    p.theta = geom::SE2d::WrapAngle(p.theta + t);
+  };
   const double half = 0.5 * dth;
   const double chord = std::abs(half) < 1e-9 ? ds : ds * std::sin(half) / half;
-  auto advance = [&](geom::SE2d& p) {
-    const double phi = p.theta + half;
-    p.x += chord * std::cos(phi);
-    p.y += chord * std::sin(phi);
-    p.theta = geom::SE2d::WrapAngle(p.theta + dth);
-  };
   const double phi = pose_.theta + half;
   const double c = std::cos(phi), s = std::sin(phi);
-  Eigen::Matrix3d F = Eigen::Matrix3d::Identity();
+  Eigen::Matrix4d F = Eigen::Matrix4d::Identity();
   F(0, 2) = -chord * s;
   F(1, 2) = chord * c;
-  Eigen::Matrix<double, 3, 2> G;
-  G << 0.5 * c + ds * s / (2 * W), 0.5 * c - ds * s / (2 * W),  //
-      0.5 * s - ds * c / (2 * W), 0.5 * s + ds * c / (2 * W),   //
+  // d(step)/d(scale): the whole arc stretches (chord and turn scale together, to first order).
+  if (scaled) {
+    F(0, 3) = chord * c / k;
+    F(1, 3) = chord * s / k;
+    F(2, 3) = dth / k;
+  }
+  Eigen::Matrix<double, 4, 2> G = Eigen::Matrix<double, 4, 2>::Zero();
+  G.topRows<3>() << 0.5 * c + ds * s / (2 * W), 0.5 * c - ds * s / (2 * W),  //
+      0.5 * s - ds * c / (2 * W), 0.5 * s + ds * c / (2 * W),                //
       -1.0 / W, 1.0 / W;
   const double ql = m.sigma_fraction * std::abs(sl) + m.sigma_floor_m;
   const double qr = m.sigma_fraction * std::abs(sr) + m.sigma_floor_m;
   const Eigen::Vector2d q(ql * ql, qr * qr);
   // Common-mode slip scales the whole step (travel and turn) by (1 - slip): rank-one noise.
-  const Eigen::Vector3d slip_dir = m.slip_sigma_fraction * Eigen::Vector3d(c * ds, s * ds, dth);
-  cov_ = F * cov_ * F.transpose() + G * q.asDiagonal() * G.transpose() +
-         slip_dir * slip_dir.transpose();
-  cov_ = 0.5 * (cov_ + cov_.transpose());
-  advance(pose_);
-  advance(odom_);
+  Eigen::Vector4d slip_dir = Eigen::Vector4d::Zero();
+  slip_dir.head<3>() = m.slip_sigma_fraction * Eigen::Vector3d(c * ds, s * ds, dth);
+  Eigen::Matrix4d Q = G * q.asDiagonal() * G.transpose() + slip_dir * slip_dir.transpose();
+  if (scaled) Q(3, 3) = m.travel_scale_walk * m.travel_scale_walk * std::abs(ds);
+  SetCovariance(F * cov4_ * F.transpose() + Q);
+  step(pose_, sl, sr);
+  step(odom_, el, er);
   return Status::Ok();
 }
 
@@ -145,32 +175,36 @@ FilterUpdateStats PoseFilter::Update(std::span<const Bearing> bearings) {
   }
   st.accepted = n;
   if (n > 0) {
-    const Eigen::Matrix3d A0 = cov_.inverse();
-    Eigen::Vector3d x = x0;
-    Eigen::Matrix3d A = A0;
+    // Iterated update in information form over (x, y, theta, scale); bearings see the pose
+    // only, the scale moves through its correlation with the pose.
+    const Eigen::Matrix4d A0 = cov4_.inverse();
+    const Eigen::Vector4d s0(x0[0], x0[1], x0[2], scale_);
+    Eigen::Vector4d x = s0;
+    Eigen::Matrix4d A = A0;
     for (int it = 0; it < options_.iterations; ++it) {
       A = A0;
-      Eigen::Vector3d dx = x - x0;
+      Eigen::Vector4d dx = x - s0;
       dx[2] = geom::SE2d::WrapAngle(dx[2]);
-      Eigen::Vector3d g = A0 * dx;
+      Eigen::Vector4d g = A0 * dx;
       for (int k = 0; k < n; ++k) {
         const Bearing& b = bearings[static_cast<std::size_t>(accepted[k])];
         Eigen::Vector2d r;
         Eigen::Matrix<double, 2, 3> H;
-        Linearise(x, (*map_)[static_cast<std::size_t>(b.map_index)].centre(), T_cc, b, origin, &r,
-                  &H);
-        A += H.transpose() * H;
-        g += H.transpose() * r;
+        Linearise(x.head<3>(), (*map_)[static_cast<std::size_t>(b.map_index)].centre(), T_cc, b,
+                  origin, &r, &H);
+        A.topLeftCorner<3, 3>() += H.transpose() * H;
+        g.head<3>() += H.transpose() * r;
       }
-      const Eigen::Vector3d step = -A.ldlt().solve(g);
+      const Eigen::Vector4d step = -A.ldlt().solve(g);
       if (!step.allFinite()) break;
       x += step;
       if (step.head<2>().norm() < 1e-7 && std::abs(step[2]) < 1e-8) break;
     }
-    Eigen::Matrix3d P = A.inverse();
+    const Eigen::Matrix4d P = A.inverse();
     if (x.allFinite() && P.allFinite()) {
       pose_ = {origin.x() + x[0], origin.y() + x[1], geom::SE2d::WrapAngle(x[2])};
-      cov_ = 0.5 * (P + P.transpose());
+      if (options_.odometry.travel_scale_sigma > 0) scale_ = x[3];
+      SetCovariance(P);
     }
   }
   if (st.accepted < options_.min_fiducials) st.flags |= dataset::kFlagFewFiducials;

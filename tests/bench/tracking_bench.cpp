@@ -302,6 +302,7 @@ void BM_Detect(benchmark::State& state) {
 BENCHMARK(BM_Detect)
     ->Args({1, 0})
     ->Args({2, 0})
+    ->Args({0, 32})
     ->Args({0, 48})
     ->Args({0, 64})
     ->Iterations(1)

@@ -139,13 +139,14 @@ DriveResult Drive(const FiducialMap& map, PoseFilter& filter, double seconds, bo
 }
 
 // The filter's odometry noise for the simulated wheels: encoder noise 0.002 rad per step on a
-// 0.0825 m radius, slip N(0.005, 0.01) clamped at 0 (mean and spread together ~0.013).
+// 0.0825 m radius, slip N(0.005, 0.01) clamped at 0 per step: mean 0.007 (the travel scale the
+// filter estimates, 0.993) and spread 0.0074 (white, per step).
 PoseFilterOptions DriveOptions() {
   PoseFilterOptions opt;
   opt.T_cart_camera = kMount;
   opt.odometry.sigma_fraction = 0.0;
   opt.odometry.sigma_floor_m = 0.002 * 0.0825;
-  opt.odometry.slip_sigma_fraction = 0.013;
+  opt.odometry.slip_sigma_fraction = 0.0074;
   return opt;
 }
 
@@ -159,14 +160,32 @@ TEST(TrackingPoseFilter, SimulatedDriveIsAccurateAndConsistent) {
       "drive 60 s, %d frames: RMS %.2f mm, %.3f deg; mean NEES %.2f, %.0f %% under "
       "chi2(3, 95 %%)\n",
       d.frames, d.rms_pos * 1e3, d.rms_heading * 180 / M_PI, d.mean_nees, 100 * d.within95);
+  std::printf("travel scale %.4f +- %.4f (truth: mean slip 0.007)\n", filter.travel_scale(),
+              std::sqrt(filter.travel_scale_variance()));
   EXPECT_LT(d.rms_pos, 0.01);
   EXPECT_LT(d.rms_heading, 0.2 * M_PI / 180);
-  // Consistency: the mean NEES of 3-dof errors near 3, and about 95 % of frames inside the
-  // chi-square 95 % bound (frames are correlated in time, so the bounds are kept wide).
-  EXPECT_GT(d.mean_nees, 1.0);
-  EXPECT_LT(d.mean_nees, 6.0);
-  // Measured: mean NEES 4.8, 81 % of frames inside (the filter is somewhat overconfident here).
-  EXPECT_GT(d.within95, 0.75);
+  // Consistency: the mean NEES of 3-dof errors is chi-square(3 N) / N. Frames 0.1 s apart are
+  // correlated (the error decorrelates over about ten updates), so take N = 60 effective
+  // samples: chi2(180) / 60 lies in [2.41, 3.66] with 95 % probability.
+  EXPECT_GT(d.mean_nees, 2.41);
+  EXPECT_LT(d.mean_nees, 3.66);
+  EXPECT_GT(d.within95, 0.9);  // chi-square(3) 95 % bound: about 95 % of frames inside
+  EXPECT_NEAR(filter.travel_scale(), 0.993, 3 * std::sqrt(filter.travel_scale_variance()));
+}
+
+// Without the travel-scale state, a mean slip is an error the white odometry noise cannot
+// describe: the same drive leaves the filter overconfident (this is what the scale state fixes).
+TEST(TrackingPoseFilter, AFixedTravelScaleIsOverconfidentUnderMeanSlip) {
+  const FiducialMap map = OfficeMap();
+  PoseFilterOptions opt = DriveOptions();
+  opt.odometry.travel_scale_sigma = 0;
+  PoseFilter filter(map, opt);
+  ASSERT_TRUE(filter.Reset({2.0, 0.5, 0.0}, Eigen::Vector3d(1e-4, 1e-4, 1e-4).asDiagonal()).ok());
+  const DriveResult d = Drive(map, filter, 60.0, true);
+  std::printf("fixed travel scale: mean NEES %.2f, %.0f %% under chi2(3, 95 %%)\n", d.mean_nees,
+              100 * d.within95);
+  EXPECT_EQ(filter.travel_scale(), 1.0);
+  EXPECT_GT(d.mean_nees, 3.66);
 }
 
 TEST(TrackingPoseFilter, OdometryOnlyGrowsTheCovarianceAndFlagsTheFrames) {

@@ -1,4 +1,6 @@
-// The live pose: an extended Kalman filter over the cart's planar pose (x, y, theta). Wheel
+// The live pose: an extended Kalman filter over the cart's planar pose (x, y, theta) and the
+// wheels' travel scale (a slowly varying slip the bearings reveal; a white-noise model of a
+// mean slip makes the filter overconfident, since that error adds up step after step). Wheel
 // odometry predicts (exact arc per step, noise proportional to each wheel's travel); bearings to
 // mapped fiducials update (iterated, in information form, so any number of bearings costs a 3x3
 // solve), each gated first by its Mahalanobis distance at the prediction. With fewer than
@@ -26,8 +28,13 @@ struct OdometryModel {
   double sigma_fraction = 0.02;
   double sigma_floor_m = 2e-5;
   // 1-sigma of slip common to both wheels (the cart moves less than the encoders say), as a
-  // fraction of the travel; any mean slip belongs in it too, since the filter has no bias state.
+  // fraction of the travel, per step (white); a mean slip is the travel scale's business.
   double slip_sigma_fraction = 0.015;
+  // The travel scale (ground travel / encoder travel: mean slip, tyre wear and load), estimated
+  // as a fourth state from the bearings: its 1-sigma about 1 at Reset, and its random walk per
+  // square root of metre travelled. travel_scale_sigma = 0 fixes the scale at 1.
+  double travel_scale_sigma = 0.02;
+  double travel_scale_walk = 0.002;
 };
 
 struct PoseFilterOptions {
@@ -62,7 +69,11 @@ class PoseFilter {
   FilterUpdateStats Update(std::span<const Bearing> bearings);
 
   const geom::SE2d& pose() const { return pose_; }
+  // The pose's 3x3 block of the covariance (the travel scale marginalised out).
   const Eigen::Matrix3d& covariance() const { return cov_; }
+  // Estimated ground travel per encoder travel, and its variance.
+  double travel_scale() const { return scale_; }
+  double travel_scale_variance() const { return cov4_(3, 3); }
   // Dead-reckoned pose from the wheels alone (what FrameRecord's odom_* fields hold).
   const geom::SE2d& odometry_pose() const { return odom_; }
   geom::SE3d CameraPose() const;
@@ -78,8 +89,12 @@ class PoseFilter {
  private:
   const FiducialMap* map_;
   PoseFilterOptions options_;
+  void SetCovariance(const Eigen::Matrix4d& P);
+
   geom::SE2d pose_;
-  Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();
+  double scale_ = 1.0;
+  Eigen::Matrix4d cov4_ = Eigen::Matrix4d::Identity();  // (x, y, theta, scale)
+  Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();   // cov4_'s pose block
   geom::SE2d odom_;
 };
 
