@@ -27,3 +27,14 @@ soi_benchmark(calibration_bench
 if(TARGET calibration_bench)
   target_compile_definitions(calibration_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()
+
+# The `soi calibrate` and `soi bundle` commands as processes (when the CLI is part of the build).
+if(TARGET soi)
+  soi_gtest(calibration_cli_tests LABEL unit TIMEOUT 600
+    SOURCES unit/calibration_cli_test.cpp
+    LIBS calibration_synthetic soi::calibration)
+  target_compile_definitions(calibration_cli_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}"
+                                                           SOI_CLI_PATH="$<TARGET_FILE:soi>")
+  target_compile_options(calibration_cli_tests PRIVATE -Wno-null-dereference)
+  add_dependencies(calibration_cli_tests soi)
+endif()

@@ -172,10 +172,12 @@ class JointProblem {
 
 class HistoryCallback final : public ceres::IterationCallback {
  public:
-  HistoryCallback(std::string stage, Clock::time_point start, std::vector<CostSample>* out)
-      : stage_(std::move(stage)), start_(start), out_(out) {}
+  HistoryCallback(std::string stage, Clock::time_point start, std::vector<CostSample>* out,
+                  const std::function<void(const CostSample&)>* notify)
+      : stage_(std::move(stage)), start_(start), out_(out), notify_(notify) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     out_->push_back({stage_, s.iteration, Seconds(start_), s.cost});
+    if (notify_ != nullptr && *notify_) (*notify_)(out_->back());
     return ceres::SOLVER_CONTINUE;
   }
 
@@ -183,6 +185,7 @@ class HistoryCallback final : public ceres::IterationCallback {
   std::string stage_;
   Clock::time_point start_;
   std::vector<CostSample>* out_;
+  const std::function<void(const CostSample&)>* notify_;
 };
 
 LinearSolver ChooseSolver(const BundleOptions& o, int frames) {
@@ -480,7 +483,7 @@ BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
     so.function_tolerance = o.function_tolerance;
     so.num_threads = o.num_threads;
     so.logging_type = ceres::SILENT;
-    HistoryCallback history("joint", start, &sum.cost_history);
+    HistoryCallback history("joint", start, &sum.cost_history, &o.on_iteration);
     so.callbacks.push_back(&history);
     ceres::Solver::Summary cs;
     ceres::Solve(so, &joint.problem(), &cs);
@@ -525,8 +528,10 @@ BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
         if (n > 0) s.height = z / n;
       }
       sum.cost_history.push_back({"poses", round + 1, Seconds(start), joint.Cost()});
+      if (o.on_iteration) o.on_iteration(sum.cost_history.back());
       FiducialStep(p, cam, o, obs_of_tag, selected, &s);
       sum.cost_history.push_back({"fiducials", round + 1, Seconds(start), joint.Cost()});
+      if (o.on_iteration) o.on_iteration(sum.cost_history.back());
     }
     PoseStep(p, cam, o, obs_of_frame, &s);
     if (first_fixed) s.poses[0] = first;

@@ -27,10 +27,12 @@ double Seconds(Clock::time_point since) {
 
 class HistoryCallback final : public ceres::IterationCallback {
  public:
-  HistoryCallback(std::string stage, Clock::time_point start, std::vector<CostSample>* out)
-      : stage_(std::move(stage)), start_(start), out_(out) {}
+  HistoryCallback(std::string stage, Clock::time_point start, std::vector<CostSample>* out,
+                  const std::function<void(const CostSample&)>* notify)
+      : stage_(std::move(stage)), start_(start), out_(out), notify_(notify) {}
   ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
     out_->push_back({stage_, s.iteration, Seconds(start_), s.cost});
+    if (notify_ != nullptr && *notify_) (*notify_)(out_->back());
     return ceres::SOLVER_CONTINUE;
   }
 
@@ -38,6 +40,7 @@ class HistoryCallback final : public ceres::IterationCallback {
   std::string stage_;
   Clock::time_point start_;
   std::vector<CostSample>* out_;
+  const std::function<void(const CostSample&)>* notify_;
 };
 
 double Param(const camera::CameraSpec& spec, const char* name, double fallback) {
@@ -136,7 +139,7 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
   so.parameter_tolerance = options.parameter_tolerance;
   so.gradient_tolerance = 1e-14;
   so.num_threads = options.num_threads;
-  HistoryCallback history(Model::kName, start, &fit.cost_history);
+  HistoryCallback history(Model::kName, start, &fit.cost_history, &options.on_iteration);
   so.callbacks.push_back(&history);
   ceres::Solver::Summary summary;
   ceres::Solve(so, &cp, &summary);

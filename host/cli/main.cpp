@@ -11,6 +11,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterDatasetCommands(app);
   soi::cli::RegisterCartCommands(app);
   soi::cli::RegisterCalibrationCommands(app);
+  soi::cli::RegisterCalibrationCommands(app);
   soi::cli::RegisterEvalCommands(app);
   try {
     app.parse(argc, argv);

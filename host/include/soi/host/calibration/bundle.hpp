@@ -19,6 +19,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -69,6 +70,10 @@ struct BundleOptions {
 
   // Frames whose marginal 6x6 covariance is computed, spread over the run: 0 none, -1 all.
   int covariance_frames = 20;
+
+  // Called after each solver iteration (joint) or half step (alternation), on the calling
+  // thread; for progress displays. May be empty.
+  std::function<void(const CostSample&)> on_iteration;
 
   bool IsValid(std::string* error) const;
 };

@@ -11,6 +11,7 @@
 // CalibrateIntrinsics is a pure function of its arguments; thread-safe.
 #pragma once
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -37,6 +38,9 @@ struct IntrinsicsOptions {
   // Scale the covariance by the a-posteriori variance factor (chi^2 / dof) so that a wrong
   // detection sigma still gives honest standard deviations.
   bool scale_covariance_by_fit = true;
+
+  // Called after each solver iteration of each model, on the calling thread. May be empty.
+  std::function<void(const CostSample&)> on_iteration;
 
   bool IsValid(std::string* error) const;
 };
