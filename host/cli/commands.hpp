@@ -24,7 +24,5 @@ void RegisterCartCommands(CLI::App& app);
 void RegisterEvalCommands(CLI::App& app);
 // `soi calibrate intrinsics` and `soi bundle` (host calibration, docs/calibration.md).
 void RegisterCalibrationCommands(CLI::App& app);
-// `soi calibrate intrinsics` and `soi bundle` (host calibration, docs/calibration.md).
-void RegisterCalibrationCommands(CLI::App& app);
 
 }  // namespace soi::cli

@@ -11,7 +11,6 @@ int main(int argc, char** argv) {
   soi::cli::RegisterDatasetCommands(app);
   soi::cli::RegisterCartCommands(app);
   soi::cli::RegisterCalibrationCommands(app);
-  soi::cli::RegisterCalibrationCommands(app);
   soi::cli::RegisterEvalCommands(app);
   try {
     app.parse(argc, argv);
