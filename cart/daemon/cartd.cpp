@@ -339,11 +339,7 @@ void Cartd::Cycle(std::int64_t now, double dt) {
   }
   for (auto& t : tasks) t();
 
-  // Inputs.
-  std::vector<hal::GpioEvent> events;
-  if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
-  for (const hal::GpioEvent& e : events) supervisor_->OnGpioEvent(e);
-
+  // Inputs: the drive first, so the GPIO events read below are as fresh as the decision.
   if (Status s = drive_->Read(&feedback_); s.ok()) {
     supervisor_->OnDriveFeedback(feedback_);
     odometry_.Add({feedback_.stamp_ns, feedback_.left_angle_rad, feedback_.right_angle_rad,
@@ -399,6 +395,10 @@ void Cartd::Cycle(std::int64_t now, double dt) {
     }
   }
 
+  std::vector<hal::GpioEvent> events;
+  if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
+  for (const hal::GpioEvent& e : events) supervisor_->OnGpioEvent(e);
+
   // The decision, and the one drive write of the cycle.
   const safety::CycleOutput out = supervisor_->Cycle();
   if (out.emergency_stop) {
@@ -420,8 +420,7 @@ void Cartd::Cycle(std::int64_t now, double dt) {
       case safety::StopReason::kDriveFault:
         PauseRun(why);  // the operator clears the cause, re-arms, enables and resumes
         break;
-      default:
-        EndRun(false, why);
+      default: EndRun(false, why);
     }
   }
   MeasureLatency(out, events);

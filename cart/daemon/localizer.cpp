@@ -9,6 +9,7 @@ namespace soi::cart::daemon {
 namespace {
 constexpr std::int64_t kStaleFrameNs = 500'000'000;
 constexpr int kGatedFramesToReset = 3;
+constexpr int kLostFrames = 5;  // frames without a fix before searching the whole frame
 }  // namespace
 
 geom::SE2d RollWheels(const geom::SE2d& pose, double left_rad, double right_rad,
@@ -85,7 +86,13 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
     prior.position_sigma_m = 1e3;
     prior.heading_sigma_rad = 10.0;
   }
-  SOI_RETURN_IF_ERROR(tracker_->Track(frame.gray, prior, &result_));
+  if (!initialised || frames_without_fix_ >= kLostFrames) {
+    // Lost or never found: the whole frame at full resolution (decimation 2 misses small tags),
+    // every frame until the pose is back.
+    SOI_RETURN_IF_ERROR(tracker_->DetectFullFrame(frame.gray, 1.0, &result_));
+  } else {
+    SOI_RETURN_IF_ERROR(tracker_->Track(frame.gray, prior, &result_));
+  }
 
   bool fresh_init = false;
   tracking::FilterUpdateStats stats;
@@ -105,10 +112,13 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
   }
   if (initialised && !fresh_init) {
     stats = filter_->Update(result_.bearings);
-    // Every bearing gated away, frame after frame: the filter is sure of a wrong pose (wheel
-    // slip beyond its odometry model). Start again from the bearings alone.
+    // Every bearing of a frame gated away while no frame has given a fix for a while: the
+    // filter is sure of a wrong pose (wheel slip beyond its odometry model). Start again from
+    // the bearings alone.
+    frames_without_fix_ =
+        stats.accepted >= options_.filter.min_fiducials ? 0 : frames_without_fix_ + 1;
     gated_frames_ = (stats.accepted == 0 && stats.gated >= 2) ? gated_frames_ + 1 : 0;
-    if (gated_frames_ >= kGatedFramesToReset) {
+    if (gated_frames_ >= 1 && frames_without_fix_ >= kGatedFramesToReset) {
       Result<tracking::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
       if (est.ok()) {
         Eigen::Matrix3d cov = est->covariance;
@@ -120,6 +130,7 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
         stats = {};
         stats.accepted = est->inliers;
         ++reinitialisations_;
+        frames_without_fix_ = 0;
       }
       gated_frames_ = 0;
     }
@@ -202,7 +213,8 @@ LivePose Localizer::Live() const {
   LivePose l = live_;
   // Without frames for a while (a stalled camera) the pose is dead reckoning, whatever the last
   // frame had.
-  if (l.valid && now && now->stamp_ns - l.stamp_ns > kStaleFrameNs) l.source = LivePoseSource::kOdometry;
+  if (l.valid && now && now->stamp_ns - l.stamp_ns > kStaleFrameNs)
+    l.source = LivePoseSource::kOdometry;
   if (l.valid && now && have_wheels_ && now->stamp_ns > l.stamp_ns) {
     l.pose = RollWheels(l.pose, now->left_rad - last_wheels_.left_rad,
                         now->right_rad - last_wheels_.right_rad, options_.wheel_diameter_m,

@@ -402,7 +402,7 @@ TEST_F(CartdHil, LowBatteryEndsTheRun) {
   ASSERT_NO_FATAL_FAILURE(Start());
   StartRun("battery");
   WaitMoving();
-  Inject("failure battery low 0.2");
+  Inject("failure battery low 0.3");
   const pb::Status s = WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_STOPPED; },
                                20s, "the run to end");
   EXPECT_NE(s.run_end_reason().find("battery"), std::string::npos) << s.run_end_reason();

@@ -78,6 +78,7 @@ class Localizer final : public capture::FrameAnalyzer, public capture::PoseProvi
   std::unique_ptr<tracking::PoseFromBearings> initializer_;
   tracking::TrackResult result_;  // reused frame to frame
   int gated_frames_ = 0;          // consecutive frames whose bearings were all rejected
+  int frames_without_fix_ = 0;    // consecutive frames with fewer than two accepted bearings
   std::uint64_t reinitialisations_ = 0;
 
   mutable std::mutex mu_;  // guards the members below
