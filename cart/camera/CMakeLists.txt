@@ -1,6 +1,6 @@
 # camera: the cart's real camera backends behind hal::CameraSource (V4L2, libcamera), each built
 # only when its option (cmake/SoiHardware.cmake) is on; option parsing and the factories always.
-set(soi_camera_sources options.cpp)
+set(soi_camera_sources options.cpp camera_backend.cpp)
 if(SOI_WITH_V4L2)
   list(APPEND soi_camera_sources v4l2_camera.cpp)
 endif()

@@ -14,36 +14,13 @@
 #include <mutex>
 #include <utility>
 
+#include "camera_common.hpp"
+
 namespace soi::cart::cameras {
 namespace {
 
 namespace lc = ::libcamera;
 using hal::PixelFormat;
-
-std::int64_t MonotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * kNanosPerSecond + ts.tv_nsec;
-}
-
-// One mmap of a dmabuf (RAII).
-class Mapping {
- public:
-  Mapping(void* addr, std::size_t length) : addr_(addr), length_(length) {}
-  ~Mapping() {
-    if (addr_ && addr_ != MAP_FAILED) ::munmap(addr_, length_);
-  }
-  Mapping(Mapping&& o) noexcept
-      : addr_(std::exchange(o.addr_, nullptr)), length_(std::exchange(o.length_, 0)) {}
-  Mapping& operator=(Mapping&&) = delete;
-  Mapping(const Mapping&) = delete;
-  Mapping& operator=(const Mapping&) = delete;
-  const std::uint8_t* data() const { return static_cast<const std::uint8_t*>(addr_); }
-
- private:
-  void* addr_;
-  std::size_t length_;
-};
 
 }  // namespace
 
@@ -77,15 +54,9 @@ struct LibcameraCamera::Impl {
 };
 
 LibcameraCamera::LibcameraCamera(LibcameraOptions options, Clock& clock)
-    : options_(std::move(options)), clock_(clock), impl_(std::make_unique<Impl>()) {
-  format_.width = options_.width;
-  format_.height = options_.height;
-  format_.pixel_format = options_.pixel_format;
-  format_.fps = options_.fps;
-  exposure_.automatic = options_.auto_exposure;
-  exposure_.exposure_us = options_.exposure_us;
-  exposure_.gain = options_.gain;
-}
+    : CameraBackend(options, clock),
+      options_(std::move(options)),
+      impl_(std::make_unique<Impl>()) {}
 
 LibcameraCamera::~LibcameraCamera() {
   Impl& d = *impl_;
@@ -102,11 +73,6 @@ std::string LibcameraCamera::name() const {
   if (impl_->camera) return "libcamera:" + impl_->camera->id();
   return "libcamera:" +
          (options_.camera_id.empty() ? std::string("first camera") : options_.camera_id);
-}
-
-void LibcameraCamera::Warn(std::string message) {
-  if (std::find(warnings_.begin(), warnings_.end(), message) == warnings_.end())
-    warnings_.push_back(std::move(message));
 }
 
 Status LibcameraCamera::OnConfigure() {
@@ -184,8 +150,7 @@ Result<hal::FrameFormat> LibcameraCamera::Negotiate(const hal::FrameFormat& want
 }
 
 Status LibcameraCamera::SetExposure(const hal::Exposure& exposure) {
-  if (!(exposure.exposure_us > 0) || !(exposure.gain > 0))
-    return InvalidArgument(name() + ": exposure_us and gain must be > 0");
+  SOI_RETURN_IF_ERROR(CheckExposure(exposure));
   exposure_ = exposure;
   return Status::Ok();
 }
@@ -230,10 +195,7 @@ Status LibcameraCamera::OnActivate() {
   if (const int r = d.camera->start(&start); r < 0)
     return Unavailable(name() + ": Camera::start failed: " + std::strerror(-r));
   d.started = true;
-  const std::int64_t m0 = MonotonicNs();
-  const std::int64_t c = clock_.NowNs();
-  const std::int64_t m1 = MonotonicNs();
-  d.clock_offset_ns = c - (m0 + (m1 - m0) / 2);
+  d.clock_offset_ns = MeasureClockOffsetNs();
   for (auto& r : d.requests)
     if (const int e = d.camera->queueRequest(r.get()); e < 0)
       return Unavailable(name() + ": Camera::queueRequest failed: " + std::strerror(-e));
@@ -283,9 +245,7 @@ Status LibcameraCamera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame
     {
       std::unique_lock lock(d.mu);
       if (!d.cv.wait_until(lock, deadline, [&] { return !d.completed.empty(); }))
-        return Status(
-            StatusCode::kTimeout,
-            name() + ": no frame within " + std::to_string(timeout_ns / kNanosPerMilli) + " ms");
+        return NoFrameWithin(timeout_ns);
       req = d.completed.front();
       d.completed.pop_front();
     }
@@ -294,7 +254,7 @@ Status LibcameraCamera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame
     if (index >= d.requests.size() || !fb) return Internal(name() + ": unknown completed request");
     const lc::FrameMetadata& md = fb->metadata();
     if (md.status != lc::FrameMetadata::FrameSuccess) {
-      ++dropped_error_;
+      ++stats_.dropped_error;
       req->reuse(lc::Request::ReuseBuffers);
       if (const int r = d.camera->queueRequest(req); r < 0)
         return Unavailable(name() + ": Camera::queueRequest failed: " + std::strerror(-r));
@@ -305,6 +265,7 @@ Status LibcameraCamera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame
                                  ? plane.size()
                                  : std::min<std::size_t>(md.planes()[0].bytesused, plane.size());
     d.lent[index] = true;
+    ++stats_.frames;
     frame->sequence = md.sequence;
     frame->stamp_ns = static_cast<std::int64_t>(md.timestamp) + d.clock_offset_ns;
     frame->format = format_;
@@ -320,9 +281,7 @@ Status LibcameraCamera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame
 Status LibcameraCamera::Requeue(int buffer_id) {
   SOI_RETURN_IF_ERROR(RequireActive("requeue"));
   Impl& d = *impl_;
-  if (buffer_id < 0 || static_cast<std::size_t>(buffer_id) >= d.lent.size() ||
-      !d.lent[static_cast<std::size_t>(buffer_id)])
-    return InvalidArgument(name() + ": buffer " + std::to_string(buffer_id) + " is not lent");
+  SOI_RETURN_IF_ERROR(CheckLent(d.lent, buffer_id));
   const auto i = static_cast<std::size_t>(buffer_id);
   lc::Request* req = d.requests[i].get();
   req->reuse(lc::Request::ReuseBuffers);

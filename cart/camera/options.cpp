@@ -1,5 +1,8 @@
 #include "soi/cart/camera/options.hpp"
 
+#include <array>
+#include <string_view>
+
 #if SOI_CART_CAMERA_V4L2
 #include "soi/cart/camera/v4l2_camera.hpp"
 #endif
@@ -10,48 +13,44 @@
 namespace soi::cart::cameras {
 namespace {
 
-hal::PixelFormat ReadPixelFormat(const config::Node& node, hal::PixelFormat fallback) {
-  return node.Enum<hal::PixelFormat>(
+// The keys of a camera section: `type`, the backend's own key (device or camera), then those of
+// StreamOptions.
+std::array<std::string_view, 10> SectionKeys(std::string_view own) {
+  return {"type", own,       "width",         "height",      "pixel_format",
+          "fps",  "buffers", "auto_exposure", "exposure_us", "gain"};
+}
+
+// Reads the StreamOptions keys of a section into `o` (its values are the defaults).
+void ReadStreamOptions(const config::Node& node, StreamOptions* o) {
+  o->width = static_cast<int>(node.Integer("width", 16, 8192, o->width));
+  o->height = static_cast<int>(node.Integer("height", 16, 8192, o->height));
+  o->pixel_format = node.Enum<hal::PixelFormat>(
       "pixel_format", {{"mjpeg", hal::PixelFormat::kMjpeg}, {"yuyv", hal::PixelFormat::kYuyv}},
-      fallback);
+      o->pixel_format);
+  o->fps = node.Number("fps", config::NumberSpec{"Hz", 0.0, 240.0, true, false}, o->fps);
+  o->buffers = static_cast<int>(node.Integer("buffers", 2, 32, o->buffers));
+  o->auto_exposure = node.Bool("auto_exposure", o->auto_exposure);
+  o->exposure_us = node.Number(
+      "exposure_us", config::NumberSpec{"microseconds", 0.0, 1e7, true, false}, o->exposure_us);
+  o->gain = node.Number("gain", config::NumberSpec{"", 0.0, 1000.0, true, false}, o->gain);
 }
 
 }  // namespace
 
 V4l2Options ParseV4l2Options(const config::Node& node) {
   V4l2Options o;
-  if (!node.ExpectMap({"type", "device", "width", "height", "pixel_format", "fps", "buffers",
-                       "auto_exposure", "exposure_us", "gain"}))
-    return o;
+  if (!node.ExpectMap(SectionKeys("device"))) return o;
   o.device = node.String("device", o.device);
   if (o.device.empty()) node["device"].ErrorExpected("a device path such as /dev/video0");
-  o.width = static_cast<int>(node.Integer("width", 16, 8192, o.width));
-  o.height = static_cast<int>(node.Integer("height", 16, 8192, o.height));
-  o.pixel_format = ReadPixelFormat(node, o.pixel_format);
-  o.fps = node.Number("fps", config::NumberSpec{"Hz", 0.0, 240.0, true, false}, o.fps);
-  o.buffers = static_cast<int>(node.Integer("buffers", 2, 32, o.buffers));
-  o.auto_exposure = node.Bool("auto_exposure", o.auto_exposure);
-  o.exposure_us = node.Number(
-      "exposure_us", config::NumberSpec{"microseconds", 0.0, 1e7, true, false}, o.exposure_us);
-  o.gain = node.Number("gain", config::NumberSpec{"", 0.0, 1000.0, true, false}, o.gain);
+  ReadStreamOptions(node, &o);
   return o;
 }
 
 LibcameraOptions ParseLibcameraOptions(const config::Node& node) {
   LibcameraOptions o;
-  if (!node.ExpectMap({"type", "camera", "width", "height", "pixel_format", "fps", "buffers",
-                       "auto_exposure", "exposure_us", "gain"}))
-    return o;
+  if (!node.ExpectMap(SectionKeys("camera"))) return o;
   o.camera_id = node.String("camera", o.camera_id);
-  o.width = static_cast<int>(node.Integer("width", 16, 8192, o.width));
-  o.height = static_cast<int>(node.Integer("height", 16, 8192, o.height));
-  o.pixel_format = ReadPixelFormat(node, o.pixel_format);
-  o.fps = node.Number("fps", config::NumberSpec{"Hz", 0.0, 240.0, true, false}, o.fps);
-  o.buffers = static_cast<int>(node.Integer("buffers", 2, 32, o.buffers));
-  o.auto_exposure = node.Bool("auto_exposure", o.auto_exposure);
-  o.exposure_us = node.Number(
-      "exposure_us", config::NumberSpec{"microseconds", 0.0, 1e7, true, false}, o.exposure_us);
-  o.gain = node.Number("gain", config::NumberSpec{"", 0.0, 1000.0, true, false}, o.gain);
+  ReadStreamOptions(node, &o);
   return o;
 }
 

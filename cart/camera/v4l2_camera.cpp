@@ -16,6 +16,7 @@
 #include <limits>
 #include <utility>
 
+#include "camera_common.hpp"
 #include "soi/common/core/packet_socket.hpp"
 
 namespace soi::cart::cameras {
@@ -23,14 +24,8 @@ namespace {
 
 using hal::PixelFormat;
 
-constexpr std::uint32_t Fourcc(char a, char b, char c, char d) {
-  return static_cast<std::uint32_t>(static_cast<unsigned char>(a)) |
-         static_cast<std::uint32_t>(static_cast<unsigned char>(b)) << 8 |
-         static_cast<std::uint32_t>(static_cast<unsigned char>(c)) << 16 |
-         static_cast<std::uint32_t>(static_cast<unsigned char>(d)) << 24;
-}
-constexpr std::uint32_t kMjpeg = Fourcc('M', 'J', 'P', 'G');
-constexpr std::uint32_t kYuyv = Fourcc('Y', 'U', 'Y', 'V');
+constexpr std::uint32_t kMjpeg = V4L2_PIX_FMT_MJPEG;
+constexpr std::uint32_t kYuyv = V4L2_PIX_FMT_YUYV;
 
 std::string FourccName(std::uint32_t f) {
   std::string s(4, ' ');
@@ -48,36 +43,10 @@ int Xioctl(int fd, unsigned long request, void* arg) {
   return r;
 }
 
-std::int64_t MonotonicNs() {
-  timespec ts{};
-  clock_gettime(CLOCK_MONOTONIC, &ts);
-  return static_cast<std::int64_t>(ts.tv_sec) * kNanosPerSecond + ts.tv_nsec;
-}
-
 std::string CString(const __u8* s, std::size_t n) {
   const auto* c = reinterpret_cast<const char*>(s);
   return std::string(c, strnlen(c, n));
 }
-
-// One mmap'ed driver buffer (RAII).
-class Mapping {
- public:
-  Mapping(void* addr, std::size_t length) : addr_(addr), length_(length) {}
-  ~Mapping() {
-    if (addr_ != MAP_FAILED && addr_ != nullptr) ::munmap(addr_, length_);
-  }
-  Mapping(Mapping&& o) noexcept
-      : addr_(std::exchange(o.addr_, nullptr)), length_(std::exchange(o.length_, 0)) {}
-  Mapping& operator=(Mapping&&) = delete;
-  Mapping(const Mapping&) = delete;
-  Mapping& operator=(const Mapping&) = delete;
-  const std::uint8_t* data() const { return static_cast<const std::uint8_t*>(addr_); }
-  std::size_t length() const { return length_; }
-
- private:
-  void* addr_;
-  std::size_t length_;
-};
 
 struct Control {
   bool present = false;
@@ -123,27 +92,16 @@ struct V4l2Camera::Impl {
 };
 
 V4l2Camera::V4l2Camera(V4l2Options options, Clock& clock)
-    : options_(std::move(options)), clock_(clock), impl_(std::make_unique<Impl>()) {
-  format_.width = options_.width;
-  format_.height = options_.height;
-  format_.pixel_format = options_.pixel_format;
-  format_.fps = options_.fps;
-  exposure_.automatic = options_.auto_exposure;
-  exposure_.exposure_us = options_.exposure_us;
-  exposure_.gain = options_.gain;
-  applied_ = exposure_;
-}
+    : CameraBackend(options, clock),
+      options_(std::move(options)),
+      applied_(exposure_),
+      impl_(std::make_unique<Impl>()) {}
 
 V4l2Camera::~V4l2Camera() {
   if (impl_->streaming) {
     int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
     Xioctl(impl_->fd.get(), VIDIOC_STREAMOFF, &type);
   }
-}
-
-void V4l2Camera::Warn(std::string message) {
-  if (std::find(warnings_.begin(), warnings_.end(), message) == warnings_.end())
-    warnings_.push_back(std::move(message));
 }
 
 Status V4l2Camera::OnConfigure() {
@@ -305,8 +263,7 @@ Result<hal::FrameFormat> V4l2Camera::DoNegotiate(const hal::FrameFormat& wanted)
 }
 
 Status V4l2Camera::SetExposure(const hal::Exposure& exposure) {
-  if (!(exposure.exposure_us > 0) || !(exposure.gain > 0))
-    return InvalidArgument(name() + ": exposure_us and gain must be > 0");
+  SOI_RETURN_IF_ERROR(CheckExposure(exposure));
   exposure_ = exposure;
   if (state() == hal::DeviceState::kInactive || state() == hal::DeviceState::kActive)
     return ApplyExposure();
@@ -398,11 +355,7 @@ Status V4l2Camera::OnActivate() {
   int type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   if (Xioctl(fd, VIDIOC_STREAMON, &type) < 0) return d.Errno(name(), "VIDIOC_STREAMON");
   d.streaming = true;
-  // The clock mapping (header comment): the midpoint of two monotonic reads around the clock's.
-  const std::int64_t m0 = MonotonicNs();
-  const std::int64_t c = clock_.NowNs();
-  const std::int64_t m1 = MonotonicNs();
-  d.clock_offset_ns = c - (m0 + (m1 - m0) / 2);
+  d.clock_offset_ns = MeasureClockOffsetNs();  // the clock mapping (header comment)
   d.have_last = false;
   return Status::Ok();
 }
@@ -450,10 +403,7 @@ Status V4l2Camera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame) {
       if (errno != EAGAIN) return d.Errno(name(), "VIDIOC_DQBUF");
       const auto left =
           std::chrono::ceil<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
-      if (left.count() <= 0)
-        return Status(
-            StatusCode::kTimeout,
-            name() + ": no frame within " + std::to_string(timeout_ns / kNanosPerMilli) + " ms");
+      if (left.count() <= 0) return NoFrameWithin(timeout_ns);
       pollfd p{fd, POLLIN, 0};
       const int r = ::poll(&p, 1, static_cast<int>(std::min<long>(left.count(), 1 << 30)));
       if (r < 0 && errno != EINTR) return d.Errno(name(), "poll");
@@ -506,9 +456,7 @@ Status V4l2Camera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame) {
 Status V4l2Camera::Requeue(int buffer_id) {
   SOI_RETURN_IF_ERROR(RequireActive("requeue"));
   Impl& d = *impl_;
-  if (buffer_id < 0 || static_cast<std::size_t>(buffer_id) >= d.lent.size() ||
-      !d.lent[static_cast<std::size_t>(buffer_id)])
-    return InvalidArgument(name() + ": buffer " + std::to_string(buffer_id) + " is not lent");
+  SOI_RETURN_IF_ERROR(CheckLent(d.lent, buffer_id));
   v4l2_buffer b{};
   b.type = V4L2_BUF_TYPE_VIDEO_CAPTURE;
   b.memory = V4L2_MEMORY_MMAP;

@@ -33,14 +33,8 @@ namespace {
 
 namespace pb = ::soi::v1::sim;
 
-constexpr std::uint32_t Fourcc(char a, char b, char c, char d) {
-  return static_cast<std::uint32_t>(static_cast<unsigned char>(a)) |
-         static_cast<std::uint32_t>(static_cast<unsigned char>(b)) << 8 |
-         static_cast<std::uint32_t>(static_cast<unsigned char>(c)) << 16 |
-         static_cast<std::uint32_t>(static_cast<unsigned char>(d)) << 24;
-}
-constexpr std::uint32_t kMjpeg = Fourcc('M', 'J', 'P', 'G');
-constexpr std::uint32_t kYuyv = Fourcc('Y', 'U', 'Y', 'V');
+constexpr std::uint32_t kMjpeg = V4L2_PIX_FMT_MJPEG;
+constexpr std::uint32_t kYuyv = V4L2_PIX_FMT_YUYV;
 constexpr std::uint32_t kMaxBuffers = 32;
 
 // Controls: UVC-like ranges. Exposure in 100 us units; gain in hundredths (100 = unity).

@@ -3,7 +3,6 @@
 // numbers, pixels equal to a RenderAt of the true pose at the stamp, a full ring drops and
 // counts, camera faults (stall, drop, black) and malformed ReleaseFrame requests.
 #include <gtest/gtest.h>
-#include <modbus/modbus.h>
 #include <poll.h>
 #include <signal.h>
 #include <sys/wait.h>
@@ -20,6 +19,7 @@
 #include <vector>
 
 #include "sim_process.hpp"
+#include "sim_spin.hpp"
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/hw_sim/sim_camera_source.hpp"
 #include "soi/hw_sim/sim_client.hpp"
@@ -132,26 +132,10 @@ TEST(SimFrames, LifecycleNameAndNegotiation) {
   EXPECT_TRUE(other.Configure().ok());
 }
 
-// Spins the cart in place (both motors +rpm) over Modbus TCP so frames differ over time.
-void Spin(int port) {
-  modbus_t* m = modbus_new_tcp("127.0.0.1", port);
-  ASSERT_NE(m, nullptr);
-  modbus_set_slave(m, 1);
-  ASSERT_EQ(modbus_connect(m), 0) << modbus_strerror(errno);
-  EXPECT_EQ(modbus_write_register(m, 0x200D, 3), 1);  // velocity mode
-  const uint16_t ramps[4] = {0, 0, 0, 0};
-  EXPECT_EQ(modbus_write_registers(m, 0x2080, 4, ramps), 4);
-  EXPECT_EQ(modbus_write_register(m, 0x200E, 0x08), 1);  // enable
-  const uint16_t v[2] = {40, 40};
-  EXPECT_EQ(modbus_write_registers(m, 0x2088, 2, v), 2);
-  modbus_close(m);
-  modbus_free(m);
-}
-
 TEST(SimFrames, FramesAreDueAtExactStampsAndEqualRenderAtOfTheTruePose) {
   Rig rig;
   ASSERT_TRUE(rig.ready);
-  Spin(rig.sim.tcp_port());
+  hil::SpinInPlace(rig.sim.tcp_port());
   const camera::CameraSpec spec = SpecOf(rig.camera->info());
   std::vector<std::uint8_t> previous;
   for (std::int64_t k = 1; k <= 6; ++k) {
@@ -392,7 +376,7 @@ TEST(SimFrames, ACameraFileAndSensorOptionsGiveFramesEqualToRenderAtWithThem) {
   EXPECT_DOUBLE_EQ(info.render().read_noise(), 0.02);
   EXPECT_DOUBLE_EQ(info.render().shot_noise(), 0.01);
   EXPECT_DOUBLE_EQ(info.render().vignetting(), 0.3);
-  Spin(rig.sim.tcp_port());
+  hil::SpinInPlace(rig.sim.tcp_port());
   for (std::int64_t k = 1; k <= 3; ++k) {
     ASSERT_EQ(rig.control->StepTo(k * kPeriod).value(), k * kPeriod);
     CameraFrame f;

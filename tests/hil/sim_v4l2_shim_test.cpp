@@ -7,7 +7,6 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <linux/videodev2.h>
-#include <modbus/modbus.h>
 #include <stdlib.h>
 #include <sys/ioctl.h>
 #include <unistd.h>
@@ -20,6 +19,7 @@
 #include <vector>
 
 #include "sim_process.hpp"
+#include "sim_spin.hpp"
 #include "soi/cart/camera/v4l2_camera.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/common/image/metrics.hpp"
@@ -71,27 +71,26 @@ struct Rig {
     camera = std::make_unique<V4l2Camera>(o, SteadyClock::Instance());
     configured = camera->Configure();
   }
+  // Steps the simulator to grid time k (k * kPeriod) and takes the frame due there.
+  Status FrameAt(std::int64_t k, CameraFrame* f) {
+    if (auto t = control->StepTo(k * kPeriod); !t.ok()) return t.status();
+    return camera->Dequeue(kWait, f);
+  }
+  // Configured -> streaming, with the first frame (grid time 1, sequence 0) taken and given back.
+  Status StreamPastFirstFrame() {
+    SOI_RETURN_IF_ERROR(configured);
+    SOI_RETURN_IF_ERROR(camera->Activate());
+    CameraFrame f;
+    SOI_RETURN_IF_ERROR(FrameAt(1, &f));
+    if (f.sequence != 0)
+      return Internal("the first frame has sequence " + std::to_string(f.sequence));
+    return camera->Requeue(f.buffer_id);
+  }
   Sim sim;
   std::unique_ptr<sim::SimClient> control;
   std::unique_ptr<V4l2Camera> camera;
   Status configured = Internal("not started");
 };
-
-// Spins the cart in place over Modbus TCP so frames differ over time.
-void Spin(int port) {
-  modbus_t* m = modbus_new_tcp("127.0.0.1", port);
-  ASSERT_NE(m, nullptr);
-  modbus_set_slave(m, 1);
-  ASSERT_EQ(modbus_connect(m), 0) << modbus_strerror(errno);
-  EXPECT_EQ(modbus_write_register(m, 0x200D, 3), 1);  // velocity mode
-  const uint16_t ramps[4] = {0, 0, 0, 0};
-  EXPECT_EQ(modbus_write_registers(m, 0x2080, 4, ramps), 4);
-  EXPECT_EQ(modbus_write_register(m, 0x200E, 0x08), 1);  // enable
-  const uint16_t v[2] = {40, 40};
-  EXPECT_EQ(modbus_write_registers(m, 0x2088, 2, v), 2);
-  modbus_close(m);
-  modbus_free(m);
-}
 
 // The stream's camera (docs/simulator.md: an ideal paraboloid filling the image, centred).
 ::soi::camera::CameraSpec StreamSpec() {
@@ -104,15 +103,19 @@ void Spin(int port) {
   return spec;
 }
 
-// The renderer seed of frame `sequence` with --seed 1 (docs/simulator.md, frame stream).
-std::uint64_t SeedOf(std::uint64_t sequence) {
-  return 0x9E3779B97F4A7C15ull + sequence;
+// The renderer seed of the frame of grid index k (due at k * kPeriod) with --seed 1:
+// base * 0x9E3779B97F4A7C15 + k (docs/simulator.md, frame stream). The frame's FrameReady, which
+// names its seed, goes to the camera's owner (the shim's connection), not to `control`.
+std::uint64_t SeedOf(std::int64_t grid_index) {
+  constexpr std::uint64_t kBase = 1;  // --seed 1, no --camera-seed
+  return kBase * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(grid_index);
 }
 
+// A render of the true pose at `t_ns` with the seed of the frame of grid index `grid_index`.
 Result<image::Image> RenderTruth(sim::SimClient& control, std::int64_t t_ns,
-                                 std::uint64_t sequence) {
+                                 std::int64_t grid_index) {
   SOI_ASSIGN_OR_RETURN(sim::SimTruth truth, control.TruthAt(t_ns));
-  return control.RenderAt(StreamSpec(), truth.camera, SeedOf(sequence));
+  return control.RenderAt(StreamSpec(), truth.camera, SeedOf(grid_index));
 }
 
 TEST(SimV4l2Shim, CapabilitiesAndNegotiation) {
@@ -155,7 +158,7 @@ TEST(SimV4l2Shim, CapabilitiesAndNegotiation) {
 TEST(SimV4l2Shim, MjpegFramesAreRenderAtOfTheTruePoseAtTheirStamp) {
   Rig rig;
   ASSERT_TRUE(rig.configured.ok()) << rig.configured.ToString();
-  Spin(rig.sim.tcp_port());
+  sim::hil::SpinInPlace(rig.sim.tcp_port());
   ASSERT_TRUE(rig.camera->Activate().ok());
   std::int64_t offset = 0;  // frame stamp - simulator stamp: constant (the documented mapping)
   for (std::int64_t k = 1; k <= 4; ++k) {
@@ -174,14 +177,14 @@ TEST(SimV4l2Shim, MjpegFramesAreRenderAtOfTheTruePoseAtTheirStamp) {
     auto decoded = image::DecodeJpeg(f.data, {});
     ASSERT_TRUE(decoded.ok()) << decoded.status().ToString();
     ASSERT_EQ(decoded->width(), kSize);
-    auto truth = RenderTruth(*rig.control, k * kPeriod, f.sequence);
+    auto truth = RenderTruth(*rig.control, k * kPeriod, k);
     ASSERT_TRUE(truth.ok()) << truth.status().ToString();
     auto psnr = image::ComputePsnr(decoded->view(), truth->view());
     ASSERT_TRUE(psnr.ok()) << psnr.status().ToString();
     EXPECT_GT(psnr->psnr, 30.0) << "frame " << f.sequence;
     // A frame of another pose is far off: the bound tells poses apart.
     if (k > 1) {
-      auto other = RenderTruth(*rig.control, (k - 1) * kPeriod, f.sequence);
+      auto other = RenderTruth(*rig.control, (k - 1) * kPeriod, k);
       ASSERT_TRUE(other.ok());
       EXPECT_LT(image::ComputePsnr(decoded->view(), other->view())->psnr, psnr->psnr);
     }
@@ -202,7 +205,7 @@ TEST(SimV4l2Shim, YuyvLumaIsExactlyTheJfifLumaOfTheRender) {
     CameraFrame f;
     ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
     ASSERT_EQ(f.data.size(), static_cast<std::size_t>(kSize * kSize * 2));
-    auto truth = RenderTruth(*rig.control, k * kPeriod, f.sequence);
+    auto truth = RenderTruth(*rig.control, k * kPeriod, k);
     ASSERT_TRUE(truth.ok()) << truth.status().ToString();
     std::size_t differ = 0;
     for (int y = 0; y < kSize; ++y) {
@@ -221,19 +224,14 @@ TEST(SimV4l2Shim, YuyvLumaIsExactlyTheJfifLumaOfTheRender) {
 
 TEST(SimV4l2Shim, DroppedFramesShowAsSequenceGaps) {
   Rig rig;
-  ASSERT_TRUE(rig.configured.ok()) << rig.configured.ToString();
-  ASSERT_TRUE(rig.camera->Activate().ok());
+  const Status started = rig.StreamPastFirstFrame();
+  ASSERT_TRUE(started.ok()) << started.ToString();
   CameraFrame f;
-  ASSERT_TRUE(rig.control->StepTo(kPeriod).ok());
-  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
-  EXPECT_EQ(f.sequence, 0u);
-  ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
   // The simulator drops frames 1 and 2.
   ASSERT_TRUE(rig.control->InjectFault("failure camera drop 1").ok());
   ASSERT_TRUE(rig.control->StepTo(3 * kPeriod).ok());
   ASSERT_TRUE(rig.control->InjectFault("failure camera ok").ok());
-  ASSERT_TRUE(rig.control->StepTo(4 * kPeriod).ok());
-  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+  ASSERT_TRUE(rig.FrameAt(4, &f).ok());
   EXPECT_EQ(f.sequence, 3u);
   EXPECT_EQ(rig.camera->stats().sequence_gaps, 2u);
   // Holding every buffer: the driver has nowhere to put frames and drops them, as a UVC
@@ -241,16 +239,14 @@ TEST(SimV4l2Shim, DroppedFramesShowAsSequenceGaps) {
   std::vector<CameraFrame> held = {f};
   const int buffers = rig.camera->options().buffers;
   for (int k = 5; k < 5 + buffers - 1; ++k) {
-    ASSERT_TRUE(rig.control->StepTo(k * kPeriod).ok());
-    ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+    ASSERT_TRUE(rig.FrameAt(k, &f).ok());
     held.push_back(f);
   }
   const std::int64_t starved = 5 + buffers - 1;
   ASSERT_TRUE(rig.control->StepTo((starved + 1) * kPeriod).ok());  // two frames, no buffer
   EXPECT_EQ(rig.camera->Dequeue(300 * kMs, &f).code(), StatusCode::kTimeout);
   for (const CameraFrame& h : held) ASSERT_TRUE(rig.camera->Requeue(h.buffer_id).ok());
-  ASSERT_TRUE(rig.control->StepTo((starved + 2) * kPeriod).ok());
-  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+  ASSERT_TRUE(rig.FrameAt(starved + 2, &f).ok());
   EXPECT_EQ(f.sequence, static_cast<std::uint64_t>(starved + 1));
   EXPECT_EQ(rig.camera->stats().sequence_gaps, 4u);
   ASSERT_TRUE(rig.camera->Deactivate().ok());
@@ -258,20 +254,16 @@ TEST(SimV4l2Shim, DroppedFramesShowAsSequenceGaps) {
 
 TEST(SimV4l2Shim, AStalledCameraTimesOut) {
   Rig rig;
-  ASSERT_TRUE(rig.configured.ok()) << rig.configured.ToString();
-  ASSERT_TRUE(rig.camera->Activate().ok());
+  const Status started = rig.StreamPastFirstFrame();
+  ASSERT_TRUE(started.ok()) << started.ToString();
   CameraFrame f;
-  ASSERT_TRUE(rig.control->StepTo(kPeriod).ok());
-  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
-  ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
   ASSERT_TRUE(rig.control->InjectFault("failure camera stall 1").ok());
   ASSERT_TRUE(rig.control->StepTo(10 * kPeriod).ok());
   const Status s = rig.camera->Dequeue(300 * kMs, &f);
   EXPECT_EQ(s.code(), StatusCode::kTimeout) << s.ToString();
   EXPECT_NE(s.message().find(kDevice), std::string::npos) << s.message();
-  ASSERT_TRUE(rig.control->StepTo(21 * kPeriod).ok());  // the stall is over
-  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
-  EXPECT_EQ(f.sequence, 1u);  // stalled frames were never taken: no gap
+  ASSERT_TRUE(rig.FrameAt(21, &f).ok());  // the stall is over
+  EXPECT_EQ(f.sequence, 1u);              // stalled frames were never taken: no gap
   ASSERT_TRUE(rig.camera->Deactivate().ok());
 }
 
@@ -286,9 +278,8 @@ TEST(SimV4l2Shim, ManualExposureIsSetAndReadBackThroughTheControls) {
   e.exposure_us = 0;
   EXPECT_EQ(rig.camera->SetExposure(e).code(), StatusCode::kInvalidArgument);
   ASSERT_TRUE(rig.camera->Activate().ok());
-  ASSERT_TRUE(rig.control->StepTo(kPeriod).ok());
   CameraFrame f;
-  ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
+  ASSERT_TRUE(rig.FrameAt(1, &f).ok());
   EXPECT_FALSE(f.exposure.automatic);
   EXPECT_DOUBLE_EQ(f.exposure.exposure_us, 2000);
   EXPECT_DOUBLE_EQ(f.exposure.gain, 2.0);

@@ -3,23 +3,15 @@
 #include <gtest/gtest.h>
 
 #include "soi/cart/gamepad/usb_gamepad.hpp"
+#include "yaml_test_util.hpp"
 
 namespace soi::cart::gamepad {
 namespace {
 
-struct Parsed {
-  UsbGamepadOptions options;
-  Status status;
-};
+using Parsed = test::ParsedSection<UsbGamepadOptions>;
 
 Parsed Parse(const std::string& yaml) {
-  auto doc = config::Document::LoadString(yaml, "cart.yaml");
-  EXPECT_TRUE(doc.ok()) << doc.status().ToString();
-  if (!doc.ok()) return {};
-  Parsed p;
-  p.options = ParseUsbGamepadOptions(doc->root()["gamepad"]);
-  p.status = doc->status();
-  return p;
+  return test::ParseSection(yaml, "gamepad", ParseUsbGamepadOptions);
 }
 
 TEST(UsbGamepadOptions, Defaults) {

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include "soi/cart/gpio/gpiod_lines.hpp"
+#include "yaml_test_util.hpp"
 
 namespace soi::cart::gpio {
 namespace {
@@ -9,19 +10,10 @@ namespace {
 using hal::InputLine;
 using hal::OutputLine;
 
-struct Parsed {
-  GpiodOptions options;
-  Status status;
-};
+using Parsed = test::ParsedSection<GpiodOptions>;
 
 Parsed Parse(const std::string& yaml) {
-  auto doc = config::Document::LoadString(yaml, "cart.yaml");
-  EXPECT_TRUE(doc.ok()) << doc.status().ToString();
-  if (!doc.ok()) return {};
-  Parsed p;
-  p.options = ParseGpiodOptions(doc->root()["gpio"]);
-  p.status = doc->status();
-  return p;
+  return test::ParseSection(yaml, "gpio", ParseGpiodOptions);
 }
 
 TEST(GpiodOptions, FullSection) {

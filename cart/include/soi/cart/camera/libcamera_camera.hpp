@@ -7,7 +7,8 @@
 // libcamera completes requests on its own thread: the requestCompleted slot only pushes the
 // request onto a bounded internal queue (at most one entry per request), which Dequeue waits
 // on. Frames are lent views of the mmap'ed dmabuf planes until Requeue queues the request again.
-// Frames whose FrameMetadata status is FrameError are requeued and counted as drops.
+// Frames whose FrameMetadata status is FrameError are requeued and counted in
+// stats().dropped_error.
 //
 // Stamps: FrameMetadata::timestamp is CLOCK_MONOTONIC; as in the V4L2 backend, an offset to the
 // injected clock is measured once at start and added to every stamp.
@@ -24,13 +25,14 @@
 #include <string>
 #include <vector>
 
+#include "soi/cart/camera/camera_backend.hpp"
 #include "soi/cart/camera/options.hpp"
 #include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/core/clock.hpp"
 
 namespace soi::cart::cameras {
 
-class LibcameraCamera final : public hal::CameraSource {
+class LibcameraCamera final : public CameraBackend {
  public:
   LibcameraCamera(LibcameraOptions options, Clock& clock);
   ~LibcameraCamera() override;
@@ -43,9 +45,6 @@ class LibcameraCamera final : public hal::CameraSource {
   Status Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame) override;
   Status Requeue(int buffer_id) override;
 
-  const std::vector<std::string>& warnings() const { return warnings_; }
-  std::uint64_t dropped_error() const { return dropped_error_; }
-
  protected:
   Status OnConfigure() override;
   Status OnActivate() override;
@@ -54,14 +53,8 @@ class LibcameraCamera final : public hal::CameraSource {
 
  private:
   struct Impl;
-  void Warn(std::string message);
 
   LibcameraOptions options_;
-  Clock& clock_;
-  hal::FrameFormat format_;
-  hal::Exposure exposure_;
-  std::vector<std::string> warnings_;
-  std::uint64_t dropped_error_ = 0;
   std::unique_ptr<Impl> impl_;
 };
 

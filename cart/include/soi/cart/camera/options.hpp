@@ -20,28 +20,26 @@
 
 namespace soi::cart::cameras {
 
-struct V4l2Options {
-  std::string device = "/dev/video0";
+// What both backends take: the stream's size, format and rate, its buffers and the exposure.
+struct StreamOptions {
   int width = 1024;
   int height = 1024;
   hal::PixelFormat pixel_format = hal::PixelFormat::kMjpeg;  // mjpeg | yuyv
   double fps = 15.0;
-  int buffers = 4;  // mmap buffers requested (REQBUFS), 2 .. 32
+  int buffers = 4;  // 2 .. 32: mmap buffers (V4L2 REQBUFS), or frame buffers and requests
   bool auto_exposure = true;
   double exposure_us = 10000;  // used when auto_exposure is false
-  double gain = 1.0;           // a factor: 1 is the device's default gain (see v4l2_camera.hpp)
+  // A factor: 1 is the device's default gain (V4L2, see v4l2_camera.hpp), or libcamera's
+  // AnalogueGain.
+  double gain = 1.0;
 };
 
-struct LibcameraOptions {
+struct V4l2Options : StreamOptions {
+  std::string device = "/dev/video0";
+};
+
+struct LibcameraOptions : StreamOptions {
   std::string camera_id;  // empty: the first camera libcamera lists
-  int width = 1024;
-  int height = 1024;
-  hal::PixelFormat pixel_format = hal::PixelFormat::kMjpeg;  // mjpeg | yuyv
-  double fps = 15.0;
-  int buffers = 4;  // frame buffers and requests, 2 .. 32
-  bool auto_exposure = true;
-  double exposure_us = 10000;
-  double gain = 1.0;  // analogue gain factor (libcamera's AnalogueGain)
 };
 
 V4l2Options ParseV4l2Options(const config::Node& node);

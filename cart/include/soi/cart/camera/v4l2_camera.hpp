@@ -33,6 +33,7 @@
 #include <string>
 #include <vector>
 
+#include "soi/cart/camera/camera_backend.hpp"
 #include "soi/cart/camera/options.hpp"
 #include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/core/clock.hpp"
@@ -49,13 +50,7 @@ struct FrameSize {
 // nullopt when none is offered.
 std::optional<FrameSize> NearestFrameSize(std::span<const FrameSize> offered, FrameSize wanted);
 
-struct CameraStats {
-  std::uint64_t frames = 0;         // frames handed out by Dequeue
-  std::uint64_t dropped_error = 0;  // buffers flagged as errors (requeued, not handed out)
-  std::uint64_t sequence_gaps = 0;  // frames missing between consecutive sequence numbers
-};
-
-class V4l2Camera final : public hal::CameraSource {
+class V4l2Camera final : public CameraBackend {
  public:
   V4l2Camera(V4l2Options options, Clock& clock);
   ~V4l2Camera() override;
@@ -69,10 +64,6 @@ class V4l2Camera final : public hal::CameraSource {
   Status Requeue(int buffer_id) override;
 
   const V4l2Options& options() const { return options_; }
-  const hal::FrameFormat& format() const { return format_; }
-  const CameraStats& stats() const { return stats_; }
-  // Missing controls, an unsettable frame rate and adjusted formats, one line each.
-  const std::vector<std::string>& warnings() const { return warnings_; }
   // The driver and card names from VIDIOC_QUERYCAP (after Configure).
   const std::string& driver() const { return driver_; }
   const std::string& card() const { return card_; }
@@ -87,15 +78,9 @@ class V4l2Camera final : public hal::CameraSource {
   struct Impl;
   Result<hal::FrameFormat> DoNegotiate(const hal::FrameFormat& wanted);
   Status ApplyExposure();
-  void Warn(std::string message);
 
   V4l2Options options_;
-  Clock& clock_;
-  hal::FrameFormat format_;
-  hal::Exposure exposure_;  // wanted
-  hal::Exposure applied_;   // read back from the device
-  CameraStats stats_;
-  std::vector<std::string> warnings_;
+  hal::Exposure applied_;  // read back from the device
   std::string driver_, card_;
   std::unique_ptr<Impl> impl_;
 };
