@@ -11,7 +11,8 @@ add_dependencies(capture_sim_process_tests soi-sim)
 
 soi_benchmark(capture_bench
   SOURCES bench/capture_bench.cpp
-  LIBS soi::cart_capture soi::sim_render soi::scene soi::camera soi::image soi::opencv)
+  LIBS soi::cart_capture soi::cart_tracking soi::sim_render soi::sim_physics soi::scene soi::camera
+       soi::image soi::opencv)
 if(TARGET capture_bench)
   target_compile_definitions(capture_bench PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 endif()

@@ -1,20 +1,30 @@
 // Capture goal: 1024 x 1024 frames at 30 fps sustained for 5 minutes with tracking and JPEG q90
 // on 2 cores, with zero dropped frames; CPU per stage.
 //
-// Frames are rendered ahead (the simulator's renderer, gallery walk path) so the renderer is not
-// the limit, then fed through an in-bench camera paced at 30 fps on the steady clock, looping
-// over the set. A frame the pipeline is too slow to take at its due time is skipped by the
-// camera once its 4-buffer ring wraps (a sequence gap), so a blocked camera thread shows up as
-// drops. The analyzer stage runs
-// a placeholder workload of about a tracker's size (blur, adaptive threshold and contours at half
-// resolution) until the real tracker is plugged in through the same FrameAnalyzer interface.
+// Frames are rendered ahead (the simulator's renderer, from the cart's camera at poses along
+// the gallery's walk path, heading along it) so the renderer is not the limit, then fed through
+// an in-bench camera paced at 30 fps on the steady clock, going over the set forwards and
+// backwards (the cart drives the path there and back, so consecutive frames stay neighbours).
+// A frame the pipeline is too slow to take at its due time is skipped by the camera once its
+// 4-buffer ring wraps (a sequence gap), so a blocked camera thread shows up as drops.
+//
+// Analyzers: `tracker` runs the real FiducialTracker and PoseFilter (the live configuration:
+// predicted patches, full-frame re-acquisition at decimation 2 every 30 frames); the filter
+// predicts with wheel odometry derived from consecutive true poses and updates with the
+// bearings, and the live pose is compared with the truth. `placeholder` is a workload of
+// about a tracker's size (blur, adaptive threshold and contours at half resolution); `none`
+// runs no analyzer.
 //
 // Baseline in the same run: one TurboJPEG encoder encoding the same frames back to back, alone;
 // the pipeline's encode p50 is reported as a ratio to it (1.0 = no slowdown from running
 // alongside the other stages).
 //
-//   capture_bench [--seconds 300] [--frames 60] [--size 1024] [--quality 90] [--encoders 1]
-//                 [--analyzer placeholder|none] [--analyzer-repeat 6] [--dir DIR]
+//   capture_bench [--seconds 300] [--frames 60] [--speed 0.4] [--size 1024] [--quality 90]
+//                 [--encoders 1] [--analyzer tracker|placeholder|none] [--analyzer-repeat 6]
+//                 [--dir DIR]
+// --speed: the frames are 1/30 s apart at this speed along the path (0.4 m/s: 60 frames cover
+// 0.8 m, there and back), so the tracker's prior is as good as on the cart; 0 spreads the set
+// over the whole path (0.45 m apart for 60 frames: harder priors, bigger patches).
 #include <time.h>
 #include <unistd.h>
 
@@ -26,14 +36,19 @@
 #include <cstring>
 #include <filesystem>
 #include <memory>
+#include <mutex>
 #include <opencv2/imgproc.hpp>
 #include <string>
 #include <vector>
 
 #include "soi/cart/capture/pipeline.hpp"
+#include "soi/cart/tracking/fiducial_tracker.hpp"
+#include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/image/jpeg.hpp"
+#include "soi/common/scene/floor.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/hw_sim/cart_physics.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
 namespace {
@@ -49,6 +64,7 @@ struct Args {
   int quality = 90;
   int encoders = 1;
   std::string analyzer = "placeholder";
+  double speed = 0.4;       // m/s along the walk path between frames; 0 spreads the set over it
   int analyzer_repeat = 6;  // ~10 ms per 1024^2 frame here, like AprilTag at decimation 2
   std::string dir;
 };
@@ -78,6 +94,10 @@ Args ParseArgs(int argc, char** argv) {
       a.encoders = std::atoi(need().c_str());
     else if (k == "--analyzer")
       a.analyzer = need();
+    else if (k == "--speed")
+      a.speed = std::atof(need().c_str());
+    else if (k == "--analyzer-repeat")
+      a.analyzer_repeat = std::atoi(need().c_str());
     else if (k == "--dir")
       a.dir = need();
     else {
@@ -85,13 +105,21 @@ Args ParseArgs(int argc, char** argv) {
       std::exit(2);
     }
   }
-  if (a.seconds <= 0 || a.frames < 1 || a.size < 64 || a.encoders < 1) {
+  if (a.seconds <= 0 || a.frames < 1 || a.size < 64 || a.encoders < 1 || a.speed < 0) {
     std::fprintf(stderr,
                  "capture_bench: --seconds > 0, --frames >= 1, --size >= 64, "
-                 "--encoders >= 1\n");
+                 "--encoders >= 1, --speed >= 0\n");
     std::exit(2);
   }
   return a;
+}
+
+// The rendered frame shown at camera sequence k: the set forwards, then backwards, and again.
+std::size_t FrameIndex(std::uint64_t k, std::size_t n) {
+  if (n < 2) return 0;
+  const std::uint64_t period = 2 * (n - 1);
+  const std::uint64_t j = k % period;
+  return static_cast<std::size_t>(j < n ? j : period - j);
 }
 
 // Paced camera: frame k is due at start + k / fps; frames whose time passed while the pipeline
@@ -123,7 +151,7 @@ class PacedCamera : public cart::hal::CameraSource {
       return {StatusCode::kTimeout, "not due"};
     }
     clock.SleepUntil(due);
-    const image::Image& img = (*frames_)[k % frames_->size()];
+    const image::Image& img = (*frames_)[FrameIndex(k, frames_->size())];
     frame->sequence = k;
     frame->stamp_ns = due;
     frame->format = {img.width(), img.height(), cart::hal::PixelFormat::kRgb24, 30.0};
@@ -175,6 +203,141 @@ class PlaceholderAnalyzer : public cart::capture::FrameAnalyzer {
   std::vector<std::vector<cv::Point>> contours_;
 };
 
+// The real tracker stage: FiducialTracker + PoseFilter, as the daemon's localizer runs them,
+// with odometry from the true poses (the bench has no drive) and the live pose checked against
+// the truth. Runs on the pipeline's analyzer thread; the figures are read after Stop.
+class TrackerAnalyzer : public cart::capture::FrameAnalyzer {
+ public:
+  static std::unique_ptr<TrackerAnalyzer> Create(const scene::Scene& scene,
+                                                 const camera::CameraModel& cam,
+                                                 const sim::CartGeometry& geo,
+                                                 std::vector<geom::SE2d> truth,
+                                                 const image::Image& warm_up) {
+    auto a = std::unique_ptr<TrackerAnalyzer>(new TrackerAnalyzer);
+    auto map = cart::tracking::FiducialMap::FromScene(scene);
+    if (!map.ok()) return nullptr;
+    a->map_ = std::make_unique<cart::tracking::FiducialMap>(std::move(map).value());
+    auto tracker =
+        cart::tracking::FiducialTracker::Create(*a->map_, scene::FloorPlan(scene).walls(), cam);
+    if (!tracker.ok()) return nullptr;
+    a->tracker_ = std::move(tracker).value();
+    cart::tracking::PoseFilterOptions fopt;
+    fopt.T_cart_camera = geom::SE3d(geo.camera_rotation, geo.camera_offset_m);
+    fopt.odometry.wheel_diameter_m = geo.wheel_diameter_m;
+    fopt.odometry.track_width_m = geo.track_width_m;
+    a->filter_ = std::make_unique<cart::tracking::PoseFilter>(*a->map_, fopt);
+    a->geo_ = geo;
+    a->truth_ = std::move(truth);
+    // Warm up (libapriltag's and the tracker's buffers grow on the first frames), as the daemon
+    // is warm by the time a capture starts; the first tracked frame still re-acquires.
+    const cart::tracking::PosePrior prior{geom::LiftToSE3(a->truth_[0], 0.0) * fopt.T_cart_camera,
+                                          0.02, 0.01};
+    for (double dec : {2.0, 1.0})
+      (void)a->tracker_->DetectFullFrame(warm_up.view(), dec, &a->result_);
+    (void)a->tracker_->TrackPredicted(warm_up.view(), prior, &a->result_);
+    a->tracker_->ForceReacquisition();
+    return a;
+  }
+
+  Status Analyze(const cart::capture::FrameView& frame,
+                 cart::capture::FrameAnnotations* out) override {
+    const std::size_t i = FrameIndex(frame.sequence, truth_.size());
+    if (!started_) {
+      SOI_RETURN_IF_ERROR(filter_->Reset(
+          truth_[i], Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.02 * 0.02).asDiagonal()));
+      started_ = true;
+    } else {
+      // Wheel rotations that take the cart from the previous frame's true pose to this one's:
+      // turn on the spot to face along (or away from) the move, drive straight, turn again.
+      const geom::SE2d& a = truth_[last_];
+      const geom::SE2d& b = truth_[i];
+      const geom::Vec2d d(b.x - a.x, b.y - a.y);
+      double turn1 = 0, drive = d.norm();
+      if (drive > 1e-9) {
+        turn1 = geom::SE2d::WrapAngle(std::atan2(d.y(), d.x()) - a.theta);
+        if (std::abs(turn1) > M_PI / 2) {  // reverse instead of turning round
+          turn1 = geom::SE2d::WrapAngle(turn1 + M_PI);
+          drive = -drive;
+        }
+      }
+      const double turn2 = geom::SE2d::WrapAngle(b.theta - a.theta - turn1);
+      const double rad = 0.5 * geo_.wheel_diameter_m, half_w = 0.5 * geo_.track_width_m;
+      SOI_RETURN_IF_ERROR(filter_->PredictWheels(-turn1 * half_w / rad, turn1 * half_w / rad));
+      SOI_RETURN_IF_ERROR(filter_->PredictWheels(drive / rad, drive / rad));
+      SOI_RETURN_IF_ERROR(filter_->PredictWheels(-turn2 * half_w / rad, turn2 * half_w / rad));
+    }
+    last_ = i;
+    const auto t0 = std::chrono::steady_clock::now();
+    SOI_RETURN_IF_ERROR(tracker_->Track(frame.gray, filter_->Prior(), &result_));
+    const cart::tracking::FilterUpdateStats st = filter_->Update(result_.bearings);
+    const double ms =
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    dataset::FrameRecord rec;
+    filter_->FillRecord(st, &rec);
+    out->detections = result_.detections;
+    out->has_pose = true;
+    out->position = rec.position;
+    out->orientation = rec.orientation;
+    out->covariance = rec.covariance;
+    out->flags = rec.flags;
+    const geom::SE2d& t = truth_[i];
+    const geom::SE2d& e = filter_->pose();
+    const double dh = geom::SE2d::WrapAngle(e.theta - t.theta);
+    if (trace_) {
+      std::fprintf(stderr,
+                   "trace seq %llu frame %zu: truth (%.3f, %.3f, %.1f) est (%.3f, %.3f, %.1f) "
+                   "found %d/%d full %d accepted %d gated %d %.1f ms\n",
+                   static_cast<unsigned long long>(frame.sequence), i, t.x, t.y,
+                   t.theta * 180 / M_PI, e.x, e.y, e.theta * 180 / M_PI, result_.stats.found,
+                   result_.stats.predicted, result_.stats.full_frame ? 1 : 0, st.accepted, st.gated,
+                   ms);
+    }
+    std::lock_guard lock(mu_);
+    (result_.stats.full_frame ? full_ms_ : patch_ms_).push_back(ms);
+    all_ms_.push_back(ms);
+    se_pos_ += (e.translation() - t.translation()).squaredNorm();
+    se_head_ += dh * dh;
+    found_ += result_.stats.found;
+    flagged_ += st.flags != 0 ? 1 : 0;
+    return Status::Ok();
+  }
+
+  void Print() const {
+    std::lock_guard lock(mu_);
+    auto pct = [](std::vector<double> v, double q) {
+      if (v.empty()) return 0.0;
+      std::sort(v.begin(), v.end());
+      return v[static_cast<std::size_t>(std::min<double>(v.size() - 1, q * v.size()))];
+    };
+    const double n = std::max<double>(1, all_ms_.size());
+    std::printf(
+        "capture_bench: tracker frames=%zu tracking_ms p50=%.2f p99=%.2f (patch frames %zu: "
+        "p50=%.2f p99=%.2f; full-frame frames %zu: p50=%.2f p99=%.2f) tags_per_frame=%.2f "
+        "flagged_frames=%d live_pose_rms pos_mm=%.1f heading_deg=%.3f\n",
+        all_ms_.size(), pct(all_ms_, 0.5), pct(all_ms_, 0.99), patch_ms_.size(),
+        pct(patch_ms_, 0.5), pct(patch_ms_, 0.99), full_ms_.size(), pct(full_ms_, 0.5),
+        pct(full_ms_, 0.99), found_ / n, flagged_, 1e3 * std::sqrt(se_pos_ / n),
+        std::sqrt(se_head_ / n) * 180 / M_PI);
+  }
+
+ private:
+  TrackerAnalyzer() = default;
+  std::unique_ptr<cart::tracking::FiducialMap> map_;
+  std::unique_ptr<cart::tracking::FiducialTracker> tracker_;
+  std::unique_ptr<cart::tracking::PoseFilter> filter_;
+  sim::CartGeometry geo_;
+  std::vector<geom::SE2d> truth_;
+  cart::tracking::TrackResult result_;
+  bool started_ = false;
+  bool trace_ = std::getenv("SOI_CAPTURE_BENCH_TRACE") != nullptr;  // a line per frame
+  std::size_t last_ = 0;
+  mutable std::mutex mu_;
+  std::vector<double> all_ms_, patch_ms_, full_ms_;
+  double se_pos_ = 0, se_head_ = 0;
+  double found_ = 0;
+  int flagged_ = 0;
+};
+
 double Percent(std::int64_t cpu_ns, double wall_s) {
   return 100.0 * static_cast<double>(cpu_ns) * 1e-9 / wall_s;
 }
@@ -206,19 +369,24 @@ int main(int argc, char** argv) {
   for (std::size_t i = 1; i < pts.size(); ++i)
     cum.push_back(cum.back() + (pts[i] - pts[i - 1]).norm());
   std::vector<image::Image> frames;
+  std::vector<geom::SE2d> truth;
+  const sim::CartGeometry geo;
   const auto t_render = std::chrono::steady_clock::now();
   sim::RenderOptions ropt;
   ropt.threads = 2;
   ropt.read_noise = 0.01;
   for (int k = 0; k < args.frames; ++k) {
-    const double s = cum.back() * k / args.frames;
+    const double s = args.speed > 0 ? std::fmod(args.speed * k / 30.0, cum.back())
+                                    : cum.back() * k / args.frames;
     std::size_t i = 1;
     while (i + 1 < cum.size() && cum[i] < s) ++i;
     const double t = (s - cum[i - 1]) / std::max(1e-9, cum[i] - cum[i - 1]);
     const geom::Vec2d p = pts[i - 1] + t * (pts[i] - pts[i - 1]);
+    const geom::Vec2d dir = pts[i] - pts[i - 1];
+    truth.push_back({p.x(), p.y(), std::atan2(dir.y(), dir.x())});
     ropt.seed = static_cast<std::uint64_t>(k);
     sim::RenderedFrame rf;
-    if (!(*renderer)->Render(**cam, geom::SE3d::Translation({p.x(), p.y(), 1.6}), ropt, &rf).ok()) {
+    if (!(*renderer)->Render(**cam, sim::CameraPoseOf(geo, truth.back()), ropt, &rf).ok()) {
       std::fprintf(stderr, "capture_bench: render failed\n");
       return 1;
     }
@@ -257,9 +425,22 @@ int main(int argc, char** argv) {
   (void)camera.Configure();
   (void)camera.Activate();
   PlaceholderAnalyzer analyzer(args.analyzer_repeat);
+  std::unique_ptr<TrackerAnalyzer> tracker;
   cart::capture::PipelineDeps deps;
   deps.camera = &camera;
-  if (args.analyzer == "placeholder") deps.analyzer = &analyzer;
+  if (args.analyzer == "placeholder") {
+    deps.analyzer = &analyzer;
+  } else if (args.analyzer == "tracker") {
+    tracker = TrackerAnalyzer::Create(*scene, **cam, geo, truth, frames[0]);
+    if (tracker == nullptr) {
+      std::fprintf(stderr, "capture_bench: cannot create the tracker\n");
+      return 1;
+    }
+    deps.analyzer = tracker.get();
+  } else if (args.analyzer != "none") {
+    std::fprintf(stderr, "capture_bench: --analyzer must be tracker, placeholder or none\n");
+    return 2;
+  }
   cart::capture::CaptureOptions opt;
   opt.jpeg_quality = args.quality;
   opt.encoder_threads = args.encoders;
@@ -316,5 +497,10 @@ int main(int argc, char** argv) {
       Percent(c.cpu.write_ns, wall), 100.0 * proc_cpu / wall, c.encode_ms_p50, c.encode_ms_p99,
       base_p50, c.encode_ms_p50 / base_p50, static_cast<double>(c.bytes_written) / 1e6 / wall,
       static_cast<double>(c.written) / wall, dropped == 0 && st.ok() ? "met" : "missed");
+  if (tracker != nullptr) {
+    std::printf("capture_bench: analyze_errors=%llu\n",
+                static_cast<unsigned long long>(c.analyze_errors));
+    tracker->Print();
+  }
   return 0;
 }
