@@ -51,8 +51,8 @@ struct State {
 // The joint objective over a State (which it borrows and reads at every Evaluate).
 class JointProblem {
  public:
-  JointProblem(const CalibrationProblem& p, const camera::CameraModel& cam, const BundleOptions& o,
-               State* s, BundleSummary* summary)
+  JointProblem(const CalibrationProblem& p, const internal::PointProjector& cam,
+               const BundleOptions& o, State* s, BundleSummary* summary)
       : problem_(Options()) {
     const size_t nf = p.frames.size();
     frame_observed_.assign(nf, false);
@@ -206,8 +206,8 @@ ceres::Solver::Options SmallSolveOptions() {
 }
 
 // Alternation, pose step: each frame from the fiducials alone (tags and height held).
-void PoseStep(const CalibrationProblem& p, const camera::CameraModel& cam, const BundleOptions& o,
-              const std::vector<std::vector<int>>& obs_of_frame, State* s) {
+void PoseStep(const CalibrationProblem& p, const internal::PointProjector& cam,
+              const BundleOptions& o, const std::vector<std::vector<int>>& obs_of_frame, State* s) {
   const int nf = static_cast<int>(p.frames.size());
   ParallelFor(nf, o.num_threads, [&](int i) {
     const std::vector<int>& list = obs_of_frame[static_cast<size_t>(i)];
@@ -264,7 +264,7 @@ void PoseStep(const CalibrationProblem& p, const camera::CameraModel& cam, const
 }
 
 // Alternation, fiducial step: each tag from the selected frames (poses held) and its prior.
-void FiducialStep(const CalibrationProblem& p, const camera::CameraModel& cam,
+void FiducialStep(const CalibrationProblem& p, const internal::PointProjector& cam,
                   const BundleOptions& o, const std::vector<std::vector<int>>& obs_of_tag,
                   const std::vector<bool>& selected, State* s) {
   if (!o.fit_fiducials) return;
@@ -440,7 +440,7 @@ BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
   if (!cam_or.ok()) {
     throw std::invalid_argument("BundleAdjust: camera: " + cam_or.status().message());
   }
-  const camera::CameraModel& cam = *cam_or.value();
+  const internal::PointProjector cam(*cam_or.value());
   const auto start = Clock::now();
 
   BundleResult result;

@@ -6,9 +6,15 @@
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 
+#include <string>
 #include <type_traits>
+#include <vector>
 
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/camera/mei.hpp"
+#include "soi/common/camera/paraboloid_nontelecentric.hpp"
+#include "soi/common/camera/pinhole_radtan.hpp"
+#include "soi/common/camera/scalar.hpp"
 #include "soi/host/calibration/problem.hpp"
 
 namespace soi::calib::internal {
@@ -21,25 +27,74 @@ void WorldToCamera(const T* pose, const T* x_world, T* p_cam) {
   ceres::AngleAxisRotatePoint(w_inv, d, p_cam);
 }
 
-// Projects through a CameraModel in double precision; for Jets the derivative is chained
-// through the model's exact Jacobian, so only the pose algebra is differentiated by Jets.
-template <typename T>
-bool ProjectThrough(const camera::CameraModel& cam, const T* p, T* pixel) {
-  if constexpr (std::is_same_v<T, double>) {
+// Fixed intrinsics: projection with the derivative with respect to the point only (three dual
+// slots instead of CameraModel::ProjectJacobian's 3 + parameters; bundle adjustment never
+// needs the parameter derivatives). Immutable; thread-safe.
+class PointProjector {
+ public:
+  explicit PointProjector(const camera::CameraModel& cam) : cam_(&cam) {
+    const std::string name = cam.ModelName();
+    if (name == camera::ParaboloidNonTelecentricModel::kName) {
+      kind_ = Kind::kNonTelecentric;
+    } else if (name == camera::MeiModel::kName) {
+      kind_ = Kind::kMei;
+    } else if (name == camera::PinholeRadTanModel::kName) {
+      kind_ = Kind::kPinhole;
+    }
+    for (double v : cam.Parameters()) k_.emplace_back(v);
+  }
+
+  // j: d pixel / d point, 2 x 3 row-major.
+  bool Project(const double* p, double* pixel, double* j) const {
+    switch (kind_) {
+      case Kind::kNonTelecentric:
+        return ProjectDual<camera::ParaboloidNonTelecentricModel>(p, pixel, j);
+      case Kind::kMei: return ProjectDual<camera::MeiModel>(p, pixel, j);
+      case Kind::kPinhole: return ProjectDual<camera::PinholeRadTanModel>(p, pixel, j);
+      case Kind::kOther: break;
+    }
     Eigen::Vector2d u;
-    if (!cam.Project(Eigen::Vector3d(p[0], p[1], p[2]), &u)) return false;
+    camera::RowJacobian23 jj;
+    if (!cam_->ProjectJacobian(Eigen::Vector3d(p[0], p[1], p[2]), &u, &jj, nullptr)) return false;
     pixel[0] = u.x();
     pixel[1] = u.y();
+    for (int i = 0; i < 6; ++i) j[i] = jj(i / 3, i % 3);
     return true;
-  } else {
-    Eigen::Vector2d u;
-    camera::RowJacobian23 j;
-    if (!cam.ProjectJacobian(Eigen::Vector3d(p[0].a, p[1].a, p[2].a), &u, &j, nullptr)) {
-      return false;
+  }
+
+ private:
+  using D = camera::Dual<double, 3>;
+  enum class Kind { kNonTelecentric, kMei, kPinhole, kOther };
+  template <class Model>
+  bool ProjectDual(const double* p, double* pixel, double* j) const {
+    const D pd[3] = {D::Variable(p[0], 0), D::Variable(p[1], 1), D::Variable(p[2], 2)};
+    D px[2];
+    if (!Model::Project(k_.data(), pd, px)) return false;
+    if (!std::isfinite(px[0].a) || !std::isfinite(px[1].a)) return false;
+    for (int r = 0; r < 2; ++r) {
+      pixel[r] = px[r].a;
+      for (int c = 0; c < 3; ++c) j[r * 3 + c] = px[r].v[static_cast<size_t>(c)];
     }
+    return true;
+  }
+  const camera::CameraModel* cam_;
+  Kind kind_ = Kind::kOther;
+  std::vector<D> k_;
+};
+
+// Projects with fixed intrinsics; for Jets the derivative is chained through the model's exact
+// point Jacobian, so only the pose algebra is differentiated by Jets.
+template <typename T>
+bool ProjectThrough(const PointProjector& cam, const T* p, T* pixel) {
+  double u[2], j[6];
+  if constexpr (std::is_same_v<T, double>) {
+    return cam.Project(p, pixel, j);
+  } else {
+    const double pd[3] = {p[0].a, p[1].a, p[2].a};
+    if (!cam.Project(pd, u, j)) return false;
     for (int r = 0; r < 2; ++r) {
       pixel[r].a = u[r];
-      pixel[r].v = j(r, 0) * p[0].v + j(r, 1) * p[1].v + j(r, 2) * p[2].v;
+      pixel[r].v = j[3 * r] * p[0].v + j[3 * r + 1] * p[1].v + j[3 * r + 2] * p[2].v;
     }
     return true;
   }
@@ -70,7 +125,7 @@ struct IntrinsicReprojection {
 // Bundle adjustment: corner `corner` of a tag with a free pose, seen from a free camera pose,
 // through fixed intrinsics.
 struct BundleReprojection {
-  BundleReprojection(const camera::CameraModel* camera, const Vec3d& corner_in_tag,
+  BundleReprojection(const PointProjector* camera, const Vec3d& corner_in_tag,
                      const Vec2d& observed, double sigma)
       : cam(camera), c(corner_in_tag), obs(observed), inv_sigma(1.0 / sigma) {}
   template <typename T>
@@ -89,7 +144,7 @@ struct BundleReprojection {
     r[1] = (px[1] - obs.y()) * inv_sigma;
     return true;
   }
-  const camera::CameraModel* cam;
+  const PointProjector* cam;
   Vec3d c;
   Vec2d obs;
   double inv_sigma;
