@@ -2,11 +2,14 @@
 // path, CartPhysics for the truth and the wheel rotations with slip):
 //  1. ms per frame (p50, p99) of prediction + rectified patches against full-frame AprilTag
 //     detection at decimation 1 and 2, with the detection rate of truly visible tags (predicted
-//     from the true pose, footprint >= 12 px, the renderer's id buffer showing the tag);
+//     from the true pose, footprint >= 12 px, the renderer's id buffer showing the whole tag
+//     and no object in its quiet zone: IdCoverage >= SOI_TRACKING_BENCH_MIN_COVERAGE, 0.99);
+//     every mode keeps a detection only at the same decision margin (TrackerOptions);
 //  2. the live pose (tracker + filter) against truth for several patch sizes and full-frame
 //     decimations: RMS position and heading error against tracking time per frame, written as
 //     an SVG curve and a JSON summary next to --benchmark_out (or in the working directory).
-// SOI_TRACKING_BENCH_FRAMES sets the number of frames (default 80, one every 0.5 s at 0.4 m/s).
+// SOI_TRACKING_BENCH_FRAMES sets the number of frames (default 80, one every 0.5 s at 0.4 m/s);
+// SOI_TRACKING_BENCH_DIAG=DIR logs every missed visible tag and writes its patch there.
 #include <benchmark/benchmark.h>
 
 #include <algorithm>

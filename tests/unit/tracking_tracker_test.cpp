@@ -184,6 +184,56 @@ TEST_F(TrackingOnOffice, BadFramesAreRefusedWithTheReason) {
   EXPECT_NE(t.status().message().find("patch_size"), std::string::npos);
 }
 
+// A patch parallel to a plane is a similarity of the plane: every patch pixel's ray meets the
+// plane at centre + m * ((u - cu) right + (v - cv) down), however obliquely the plane is seen.
+TEST(TrackingPatch, PlaneAimedPatchMapsPixelsToEvenlySpacedPlanePoints) {
+  const geom::Vec3d centre(2.0, 0.5, 0.3);
+  // A plane seen at about 70 degrees: its normal far from the line of sight.
+  const geom::Vec3d normal = geom::Vec3d(-0.2, 1.0, 0.1).normalized();
+  const geom::Vec3d right = normal.cross(geom::Vec3d::UnitZ()).normalized();
+  const geom::Vec3d down = normal.cross(right);
+  const double m = 0.004;
+  PatchGeometry patch;
+  ASSERT_TRUE(PatchRectifier::AimAtPlane(centre, right, down, m, 101, 41, &patch));
+  EXPECT_NEAR(patch.centre_px.x(), 50.0, 1e-12);
+  EXPECT_NEAR(patch.centre_px.y(), 20.0, 1e-12);
+  EXPECT_LT((PatchRectifier::PatchRay(patch, patch.centre_px) - centre.normalized()).norm(), 1e-12);
+  for (const geom::Vec2d& uv : {geom::Vec2d(0, 0), geom::Vec2d(100, 40), geom::Vec2d(13.5, 27)}) {
+    const geom::Vec3d ray = PatchRectifier::PatchRay(patch, uv);
+    const geom::Vec3d hit = ray * (centre.dot(normal) / ray.dot(normal));
+    const geom::Vec3d want = centre + m * ((uv.x() - 50) * right + (uv.y() - 20) * down);
+    EXPECT_LT((hit - want).norm(), 1e-12) << uv.transpose();
+  }
+  // Degenerate frames and a plane through the centre of projection are refused.
+  EXPECT_FALSE(PatchRectifier::AimAtPlane(centre, right, right, m, 10, 10, &patch));
+  EXPECT_FALSE(PatchRectifier::AimAtPlane(geom::Vec3d(1, 0, 0), geom::Vec3d(1, 0, 0).cross(normal),
+                                          geom::Vec3d(1, 0, 0), m, 10, 10, &patch));
+  EXPECT_FALSE(PatchRectifier::AimAtPlane(centre, right, down, 0.0, 10, 10, &patch));
+}
+
+// Patches grow with the prior's uncertainty (they cover its error on the tag's plane) while the
+// tag keeps its size in them, and every accepted patch is one of the detections.
+TEST_F(TrackingOnOffice, PatchesCoverThePriorsErrorAndKeepTheTagsSize) {
+  TrackResult tight, loose;
+  ASSERT_TRUE(tracker_->TrackPredicted(frame_.rgb.view(), {pose_, 0.01, 0.005}, &tight).ok());
+  ASSERT_TRUE(tracker_->TrackPredicted(frame_.rgb.view(), {pose_, 0.05, 0.02}, &loose).ok());
+  ASSERT_EQ(tight.attempts.size(), loose.attempts.size());
+  ASSERT_FALSE(tight.attempts.empty());
+  const TrackerOptions& o = tracker_->options();
+  int accepted = 0;
+  for (std::size_t i = 0; i < tight.attempts.size(); ++i) {
+    const PatchAttempt& a = tight.attempts[i];
+    const PatchAttempt& b = loose.attempts[i];
+    EXPECT_EQ(a.map_index, b.map_index);
+    EXPECT_GE(b.patch.width * b.patch.height, a.patch.width * a.patch.height);
+    EXPECT_LE(std::max(b.patch.width, b.patch.height), o.max_patch_scale * o.patch_size + 1);
+    EXPECT_NEAR(a.tag_px, o.tag_fill * o.patch_size, 1e-6);
+    accepted += a.accepted ? 1 : 0;
+  }
+  EXPECT_EQ(accepted, tight.stats.found);
+  EXPECT_EQ(static_cast<int>(tight.detections.size()), tight.stats.found);
+}
+
 TEST(TrackingMap, RepeatedAndInvalidFiducialsAreNamed) {
   std::vector<scene::Fiducial> f(2);
   f[0].id = 3;
