@@ -38,3 +38,11 @@ if(TARGET soi)
   target_compile_options(calibration_cli_tests PRIVATE -Wno-null-dereference)
   add_dependencies(calibration_cli_tests soi)
 endif()
+
+# A few frames of the generator against the simulator's renderer and libapriltag.
+if(TARGET soi::sim_render)
+  soi_gtest(calibration_render_tests LABEL unit TIMEOUT 600
+    SOURCES unit/calibration_render_test.cpp
+    LIBS calibration_synthetic soi::sim_render PkgConfig::APRILTAG)
+  target_compile_definitions(calibration_render_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
+endif()
