@@ -2,7 +2,7 @@
 // projected through the true non-telecentric camera, 0.5 px noise, tape-measured fiducial
 // priors off by up to 10 cm, live-pose starts 5 cm / 1.1 deg off, odometry with 1 % drift):
 //  1. `gallery`, SOI_CALIBRATION_BENCH_FRAMES frames (default 2000): the joint solve with each
-//     linear solver and the alternation with 1, 2 and 4 rounds; pose RMS (mm, deg) and fiducial
+//     linear solver and the alternation with 1, 2, 4 and 10 rounds; pose RMS (mm, deg) and fiducial
 //     RMS (mm) against truth, absolute and after the best rigid alignment of the fiducials,
 //     against run time; time ratios against the DENSE_SCHUR joint solve in the same process;
 //  2. the marginal covariance of 20 poses on the same problem;
@@ -125,6 +125,7 @@ BENCHMARK(BM_GalleryAlternation)
     ->Arg(1)
     ->Arg(2)
     ->Arg(4)
+    ->Arg(10)
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
