@@ -372,6 +372,9 @@ void Cartd::Cycle(std::int64_t now, double dt) {
 
   // The run.
   if (waiting_for_fix_) {
+    // The run is supervised from its start: hold the wheels still (a fresh zero command) until
+    // the first fix, so the supervisor's command timeout does not end it meanwhile.
+    supervisor_->OnRunCommand({});
     const LivePose live = localizer_->Live();
     if (live.valid) {
       waiting_for_fix_ = false;
@@ -385,6 +388,10 @@ void Cartd::Cycle(std::int64_t now, double dt) {
       supervisor_->EndRun();
       EndRun(false, "no fiducial fix within 10 s of the start");
     }
+  }
+  if (run_->snapshot().state == RunState::kRunning && !supervisor_->run_active()) {
+    // Whatever ended the supervisor's run (its event says why) ends this one too.
+    EndRun(false, "the safety supervisor ended the run");
   }
   if (run_->snapshot().state == RunState::kRunning) {
     const motion::FollowerCommand cmd = run_->Update(PoseForRun(), dt);
@@ -409,7 +416,7 @@ void Cartd::Cycle(std::int64_t now, double dt) {
     supervisor_->OnDriveWriteResult(ws);
     last_command_ = out.command;
   }
-  if (out.end_run && run_->active()) {
+  if (out.end_run && (run_->active() || waiting_for_fix_)) {
     const std::string why(safety::StopReasonName(out.end_run_reason));
     switch (out.end_run_reason) {
       case safety::StopReason::kEstopGpio:

@@ -78,7 +78,8 @@ Status RunController::Prepare(const std::string& name, const motion::ZigzagOptio
   std::lock_guard lock(mu_);
   run_dir_ = dir;
   snap_ = {};
-  snap_.state = RunState::kIdle;
+  // Running from here: the daemon holds the wheels still until the first fix, then Begin()s.
+  snap_.state = RunState::kRunning;
   snap_.name = name;
   snap_.rows_total = static_cast<int>(plan.rows.size());
   snap_.rows_done = progress->covered_count();

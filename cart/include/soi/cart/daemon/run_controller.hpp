@@ -49,8 +49,9 @@ class RunController {
                 motion::FollowerOptions follower);
 
   // Plans a new run `name` (or loads the plan and progress of an existing one when `resume`),
-  // making its folder. kFailedPrecondition for a new run whose folder exists, or a resume whose
-  // plan or progress is missing or does not match.
+  // making its folder. The run is running from here (Update commands zero until Begin).
+  // kFailedPrecondition for a new run whose folder exists, or a resume whose plan or progress is
+  // missing or does not match.
   Status Prepare(const std::string& name, const motion::ZigzagOptions& options, bool resume,
                  std::optional<geom::Vec2d> start);
   // Starts (or resumes) following from `pose`.
