@@ -141,13 +141,22 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
   so.num_threads = options.num_threads;
   HistoryCallback history(Model::kName, start, &fit.cost_history, &options.on_iteration);
   so.callbacks.push_back(&history);
+  // Per-axis RMS at the start, from the reprojection residuals (they come first).
+  {
+    std::vector<double> r0;
+    cp.Evaluate(ceres::Problem::EvaluateOptions(), nullptr, &r0, nullptr, nullptr);
+    double s2 = 0;
+    for (size_t i = 0; i < sigmas.size(); ++i) {
+      s2 += (r0[2 * i] * r0[2 * i] + r0[2 * i + 1] * r0[2 * i + 1]) * sigmas[i] * sigmas[i];
+    }
+    fit.initial_rms_px = std::sqrt(s2 / (2.0 * static_cast<double>(sigmas.size())));
+  }
   ceres::Solver::Summary summary;
   ceres::Solve(so, &cp, &summary);
 
   fit.converged = summary.termination_type == ceres::CONVERGENCE;
   fit.message = summary.message;
   fit.iterations = static_cast<int>(summary.iterations.size()) - 1;
-  fit.initial_rms_px = 0;
   std::vector<double> residuals;
   double cost = 0;
   cp.Evaluate(ceres::Problem::EvaluateOptions(), &cost, &residuals, nullptr, nullptr);
@@ -159,12 +168,6 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
     fit.residuals_px.push_back(std::hypot(ex, ey));
   }
   fit.rms_px = std::sqrt(sum2 / (2.0 * static_cast<double>(sigmas.size())));
-  // Per-axis RMS at the start, from the normalised initial cost and the mean sigma.
-  double mean_s2 = 0;
-  for (double s : sigmas) mean_s2 += s * s;
-  mean_s2 /= static_cast<double>(sigmas.size());
-  fit.initial_rms_px =
-      std::sqrt(summary.initial_cost * mean_s2 / static_cast<double>(sigmas.size()));
   fit.variance_factor = 2.0 * summary.final_cost / static_cast<double>(n_res - n_free);
 
   std::array<double, kN * kN> cov{};
