@@ -389,10 +389,6 @@ void Cartd::Cycle(std::int64_t now, double dt) {
       EndRun(false, "no fiducial fix within 10 s of the start");
     }
   }
-  if (run_->snapshot().state == RunState::kRunning && !supervisor_->run_active()) {
-    // Whatever ended the supervisor's run (its event says why) ends this one too.
-    EndRun(false, "the safety supervisor ended the run");
-  }
   if (run_->snapshot().state == RunState::kRunning) {
     const motion::FollowerCommand cmd = run_->Update(PoseForRun(), dt);
     supervisor_->OnRunCommand(cmd.wheels);
@@ -431,6 +427,10 @@ void Cartd::Cycle(std::int64_t now, double dt) {
     }
   }
   MeasureLatency(out, events);
+  if (run_->snapshot().state == RunState::kRunning && !supervisor_->run_active()) {
+    // The supervisor's run ended without telling this cycle why (its event says): end it too.
+    EndRun(false, "the safety supervisor ended the run");
+  }
 
   // Coverage grows with the frames written.
   if (pipeline_) {

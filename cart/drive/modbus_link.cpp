@@ -2,8 +2,11 @@
 
 #include <modbus/modbus.h>
 
+#include <algorithm>
 #include <cerrno>
+#include <chrono>
 #include <cstdio>
+#include <thread>
 
 namespace soi::cart::drive::detail {
 
@@ -90,6 +93,14 @@ void ModbusLink::Close() {
   ctx_.reset();
 }
 
+void ModbusLink::Resync() {
+  // Let the answer still on its way arrive, then drop it.
+  std::this_thread::sleep_for(
+      std::chrono::milliseconds(std::max(2, options_.response_timeout_ms / 5)));
+  if (ctx_) modbus_flush(ctx_.get());
+  stale_ = false;
+}
+
 void ModbusLink::DiscardStale() {
   if (stale_ && ctx_) modbus_flush(ctx_.get());
   stale_ = false;
@@ -125,10 +136,15 @@ Status ModbusLink::ReadRegisters(std::uint16_t address, int count, std::uint16_t
   if (!ctx_) return FailedPrecondition(where_ + ": not open");
   int err = 0;
   DiscardStale();
-  for (int attempt = 0; attempt <= retries; ++attempt) {
+  bool desync_retry = false;
+  for (int attempt = 0; attempt <= retries + (desync_retry ? 1 : 0); ++attempt) {
     if (modbus_read_registers(ctx_.get(), address, count, out) == count) return Status::Ok();
     err = errno;
     Recover(err);
+    // A reply that does not match the request is a late answer to an earlier one (RTU has no
+    // transaction ids), not a failed drive: resynchronise once, whatever the retry budget.
+    desync_retry = desync_retry || err == EMBBADDATA;
+    if (err == EMBBADDATA) Resync();
   }
   return Failure("FC03 read", address, count, what, err);
 }
@@ -138,10 +154,15 @@ Status ModbusLink::WriteRegister(std::uint16_t address, std::uint16_t value, int
   if (!ctx_) return FailedPrecondition(where_ + ": not open");
   int err = 0;
   DiscardStale();
-  for (int attempt = 0; attempt <= retries; ++attempt) {
+  bool desync_retry = false;
+  for (int attempt = 0; attempt <= retries + (desync_retry ? 1 : 0); ++attempt) {
     if (modbus_write_register(ctx_.get(), address, value) == 1) return Status::Ok();
     err = errno;
     Recover(err);
+    // A reply that does not match the request is a late answer to an earlier one (RTU has no
+    // transaction ids), not a failed drive: resynchronise once, whatever the retry budget.
+    desync_retry = desync_retry || err == EMBBADDATA;
+    if (err == EMBBADDATA) Resync();
   }
   return Failure("FC06 write", address, 1, what, err);
 }
@@ -151,10 +172,15 @@ Status ModbusLink::WriteRegisters(std::uint16_t address, int count, const std::u
   if (!ctx_) return FailedPrecondition(where_ + ": not open");
   int err = 0;
   DiscardStale();
-  for (int attempt = 0; attempt <= retries; ++attempt) {
+  bool desync_retry = false;
+  for (int attempt = 0; attempt <= retries + (desync_retry ? 1 : 0); ++attempt) {
     if (modbus_write_registers(ctx_.get(), address, count, values) == count) return Status::Ok();
     err = errno;
     Recover(err);
+    // A reply that does not match the request is a late answer to an earlier one (RTU has no
+    // transaction ids), not a failed drive: resynchronise once, whatever the retry budget.
+    desync_retry = desync_retry || err == EMBBADDATA;
+    if (err == EMBBADDATA) Resync();
   }
   return Failure("FC16 write", address, count, what, err);
 }

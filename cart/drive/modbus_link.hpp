@@ -64,6 +64,8 @@ class ModbusLink {
   void Recover(int err);
   // Before a transaction that follows a failure: drops a late reply that arrived since.
   void DiscardStale();
+  // After a mismatched reply: waits briefly for the late one and drops it.
+  void Resync();
 
   struct Deleter {
     void operator()(_modbus* ctx) const;

@@ -82,6 +82,30 @@ void PrintStatus(const pb::Status& s, bool json) {
               s.control_holder().empty() ? "(nobody)" : s.control_holder().c_str());
 }
 
+// Prints progress until the run ends: exit 0 when done, kExitOutputError when it stopped or
+// paused (the reason is printed).
+void WaitForRun(cart::api::ApiClient& c) {
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    auto st = c.GetStatus();
+    if (!st.ok()) Fail(kExitOutputError, st.status().message());
+    std::printf("\r%s: %u/%u rows, %lu frames   ", pb::RunState_Name(st->run()).c_str(),
+                st->rows_done(), st->rows_total(),
+                static_cast<unsigned long>(st->capture().written()));
+    std::fflush(stdout);
+    if (st->run() == pb::RUN_STATE_DONE) {
+      std::printf("\n%s\n", st->run_end_reason().c_str());
+      return;
+    }
+    if (st->run() == pb::RUN_STATE_STOPPED || st->run() == pb::RUN_STATE_PAUSED) {
+      std::printf(
+          "\n%s: %s\n", st->run() == pb::RUN_STATE_PAUSED ? "paused" : "stopped",
+          (st->run() == pb::RUN_STATE_PAUSED ? st->stop_reason() : st->run_end_reason()).c_str());
+      throw CLI::RuntimeError(kExitOutputError);
+    }
+  }
+}
+
 }  // namespace
 
 void RegisterCartCommands(CLI::App& app) {
@@ -184,21 +208,11 @@ void RegisterCartCommands(CLI::App& app) {
     s->mutable_zigzag()->set_row_spacing_m(r->spacing);
     s->mutable_zigzag()->set_speed_m_s(r->speed);
     CallOrFail(*c, req);
-    if (!r->wait) return;
-    for (;;) {
-      std::this_thread::sleep_for(std::chrono::seconds(1));
-      auto st = c->GetStatus();
-      if (!st.ok()) Fail(kExitOutputError, st.status().message());
-      std::printf("\r%s: %u/%u rows, %lu frames   ", pb::RunState_Name(st->run()).c_str(),
-                  st->rows_done(), st->rows_total(),
-                  static_cast<unsigned long>(st->capture().written()));
-      std::fflush(stdout);
-      if (st->run() == pb::RUN_STATE_DONE || st->run() == pb::RUN_STATE_STOPPED) {
-        std::printf("\n%s\n", st->run_end_reason().c_str());
-        if (st->run() == pb::RUN_STATE_STOPPED) throw CLI::RuntimeError(kExitOutputError);
-        return;
-      }
-    }
+    if (r->wait) WaitForRun(*c);
+  });
+  run->add_subcommand("wait", "wait until the run is done, stopped or paused")->callback([o] {
+    auto c = ConnectOrFail(*o);
+    WaitForRun(*c);
   });
   auto run_cmd = [&](const char* name, const char* help, auto fill) {
     run->add_subcommand(name, help)->callback([o, fill] {
