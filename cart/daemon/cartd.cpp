@@ -2,6 +2,7 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -339,8 +340,14 @@ void Cartd::Cycle(std::int64_t now, double dt) {
   }
   for (auto& t : tasks) t();
 
-  // Inputs: the drive first, so the GPIO events read below are as fresh as the decision.
-  if (Status s = drive_->Read(&feedback_); s.ok()) {
+  // Inputs. GPIO before and after the drive read: an e-stop seen first skips the read (its
+  // round trip would only delay the stop), one arriving during it still makes this cycle.
+  std::vector<hal::GpioEvent> events;
+  if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
+  const bool estop_edge = std::any_of(events.begin(), events.end(), [](const hal::GpioEvent& e) {
+    return e.line == hal::InputLine::kEstop && e.active;
+  });
+  if (Status s = estop_edge ? Status::Ok() : drive_->Read(&feedback_); s.ok() && !estop_edge) {
     supervisor_->OnDriveFeedback(feedback_);
     odometry_.Add({feedback_.stamp_ns, feedback_.left_angle_rad, feedback_.right_angle_rad,
                    feedback_.left_counts, feedback_.right_counts});
@@ -398,8 +405,9 @@ void Cartd::Cycle(std::int64_t now, double dt) {
     }
   }
 
-  std::vector<hal::GpioEvent> events;
-  if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
+  if (!estop_edge) {
+    if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
+  }
   for (const hal::GpioEvent& e : events) supervisor_->OnGpioEvent(e);
 
   // The decision, and the one drive write of the cycle.

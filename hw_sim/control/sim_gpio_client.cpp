@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <utility>
 
 namespace soi::sim {
@@ -10,13 +11,25 @@ namespace pb = ::soi::v1::sim;
 using cart::hal::InputLine;
 using cart::hal::OutputLine;
 
+namespace {
+constexpr int kMeasureRoundTrips = 16;
+}  // namespace
+
 Result<SimTimeMap> SimTimeMap::Measure(SimClient& client, const Clock& cart_clock) {
   SimTimeMap m;
   if (client.hello().lockstep) return m;
-  const std::int64_t before = cart_clock.NowNs();
-  SOI_ASSIGN_OR_RETURN(const std::int64_t sim_now, client.Now());
-  const std::int64_t after = cart_clock.NowNs();
-  m.offset_ns_ = before + (after - before) / 2 - sim_now;
+  // The offset's error is at most half the round trip, so the quickest of a few round trips
+  // wins (a busy machine can stretch one to tens of milliseconds).
+  std::int64_t best_rtt = std::numeric_limits<std::int64_t>::max();
+  for (int i = 0; i < kMeasureRoundTrips; ++i) {
+    const std::int64_t before = cart_clock.NowNs();
+    SOI_ASSIGN_OR_RETURN(const std::int64_t sim_now, client.Now());
+    const std::int64_t after = cart_clock.NowNs();
+    if (after - before < best_rtt) {
+      best_rtt = after - before;
+      m.offset_ns_ = before + (after - before) / 2 - sim_now;
+    }
+  }
   return m;
 }
 

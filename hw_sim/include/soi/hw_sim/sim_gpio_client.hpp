@@ -37,7 +37,8 @@ namespace soi::sim {
 // Simulator time to the cart's clock (see above). A value type; not thread-safe.
 class SimTimeMap {
  public:
-  // Lockstep: identity. Real time: offset from one Now() round trip against `cart_clock`.
+  // Lockstep: identity. Real time: offset from the quickest of 16 Now() round trips against
+  // `cart_clock` (the error is at most half that round trip).
   static Result<SimTimeMap> Measure(SimClient& client, const Clock& cart_clock);
   std::int64_t ToCart(std::int64_t sim_ns) const { return sim_ns + offset_ns_; }
   std::int64_t offset_ns() const { return offset_ns_; }
