@@ -4,8 +4,6 @@
 #include <poll.h>
 #include <sys/eventfd.h>
 #include <sys/socket.h>
-#include <sys/stat.h>
-#include <sys/un.h>
 #include <unistd.h>
 
 #include <cerrno>
@@ -406,38 +404,7 @@ ControlServer::~ControlServer() {
 }
 
 Status ControlServer::Start(const std::string& path) {
-  sockaddr_un addr{};
-  if (path.empty() || path.size() >= sizeof(addr.sun_path))
-    return InvalidArgument("control socket path '" + path + "': expected 1.." +
-                           std::to_string(sizeof(addr.sun_path) - 1) + " characters");
-  addr.sun_family = AF_UNIX;
-  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
-  const auto* sa = reinterpret_cast<const sockaddr*>(&addr);
-
-  struct stat st {};
-  if (::lstat(path.c_str(), &st) == 0) {
-    if (!S_ISSOCK(st.st_mode))
-      return FailedPrecondition("control socket path '" + path +
-                                "' exists and is not a socket; not replacing it");
-    // A live simulator answers connect(); a stale file from a crashed one does not.
-    UniqueFd probe(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
-    if (probe.valid() && ::connect(probe.get(), sa, sizeof(addr)) == 0)
-      return FailedPrecondition("control socket '" + path + "' is in use by another simulator");
-    ::unlink(path.c_str());
-  }
-  listen_.reset(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
-  if (!listen_.valid()) return ErrnoStatus("control socket", errno);
-  if (::bind(listen_.get(), sa, sizeof(addr)) != 0) {
-    const int err = errno;
-    listen_.reset();
-    return ErrnoStatus("binding control socket '" + path + "'", err);
-  }
-  if (::listen(listen_.get(), 16) != 0) {
-    const int err = errno;
-    listen_.reset();
-    ::unlink(path.c_str());
-    return ErrnoStatus("listening on control socket '" + path + "'", err);
-  }
+  SOI_ASSIGN_OR_RETURN(listen_, ListenSeqPacket(path, "control socket"));
   wake_.reset(::eventfd(0, EFD_CLOEXEC | EFD_NONBLOCK));
   if (!wake_.valid()) return ErrnoStatus("eventfd", errno);
   path_ = path;

@@ -4,7 +4,6 @@
 #include <sys/mman.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
-#include <sys/un.h>
 
 #include <cerrno>
 #include <cstring>
@@ -46,15 +45,7 @@ SimTruth FromProto(const pb::TruthPose& t) {
 Result<std::unique_ptr<SimClient>> SimClient::Connect(const std::string& path,
                                                       const std::string& client_name,
                                                       std::chrono::milliseconds reply_timeout) {
-  sockaddr_un addr{};
-  if (path.empty() || path.size() >= sizeof(addr.sun_path))
-    return InvalidArgument("control socket path '" + path + "' is empty or too long");
-  addr.sun_family = AF_UNIX;
-  std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
-  UniqueFd fd(::socket(AF_UNIX, SOCK_SEQPACKET | SOCK_CLOEXEC, 0));
-  if (!fd.valid()) return ErrnoStatus("control socket", errno);
-  if (::connect(fd.get(), reinterpret_cast<const sockaddr*>(&addr), sizeof(addr)) != 0)
-    return ErrnoStatus("connecting to simulator control socket '" + path + "'", errno);
+  SOI_ASSIGN_OR_RETURN(UniqueFd fd, ConnectSeqPacket(path, "simulator control socket"));
   std::unique_ptr<SimClient> c(new SimClient(std::move(fd), reply_timeout));
   pb::ClientMessage m;
   m.mutable_hello()->set_protocol_version(pb::PROTOCOL_VERSION_CURRENT);
