@@ -422,22 +422,28 @@ void Cartd::Cycle(std::int64_t now, double dt) {
   }
   if (out.end_run && (run_->active() || waiting_for_fix_)) {
     const std::string why(safety::StopReasonName(out.end_run_reason));
-    switch (out.end_run_reason) {
-      case safety::StopReason::kEstopGpio:
-      case safety::StopReason::kEstopConsole:
-      case safety::StopReason::kBumperFront:
-      case safety::StopReason::kBumperRear:
-      case safety::StopReason::kDriveWriteFailed:
-      case safety::StopReason::kDriveFault:
-        PauseRun(why);  // the operator clears the cause, re-arms, enables and resumes
-        break;
-      default: EndRun(false, why);
+    // A safety stop pauses (the operator clears the cause, re-arms, enables and resumes); judge
+    // by the state as well as the reason, since a stalled drive can first show as the run's
+    // command timeout.
+    const bool safety_stop = out.state == safety::SafetyState::kEstopLatched ||
+                             out.state == safety::SafetyState::kFault ||
+                             !drive_->latched_fault().ok() ||
+                             out.end_run_reason == safety::StopReason::kBumperFront ||
+                             out.end_run_reason == safety::StopReason::kBumperRear;
+    if (safety_stop) {
+      PauseRun(why);
+    } else {
+      EndRun(false, why);
     }
   }
   MeasureLatency(out, events);
   if (run_->snapshot().state == RunState::kRunning && !supervisor_->run_active()) {
-    // The supervisor's run ended without telling this cycle why (its event says): end it too.
-    EndRun(false, "the safety supervisor ended the run");
+    // The supervisor's run ended without telling this cycle why (its event says): follow it.
+    if (!drive_->latched_fault().ok()) {
+      PauseRun("drive fault");
+    } else {
+      EndRun(false, "the safety supervisor ended the run");
+    }
   }
 
   // Coverage grows with the frames written.

@@ -207,7 +207,9 @@ Result<std::vector<Vec2d>> WalkableRegion::ShortestPath(const Vec2d& a, const Ve
   dist[src] = 0;
   queue.emplace(0, src);
   while (!queue.empty()) {
-    const auto [du, u] = queue.top();
+    // Plain variables: clang 14 cannot capture structured bindings in the lambda below.
+    const double du = queue.top().first;
+    const int u = queue.top().second;
     queue.pop();
     if (du > dist[u]) continue;
     if (u == dst) break;
