@@ -6,6 +6,7 @@
 #include <cerrno>
 #include <chrono>
 #include <cstdio>
+#include <functional>
 #include <thread>
 
 namespace soi::cart::drive::detail {
@@ -131,14 +132,14 @@ void ModbusLink::Recover(int err) {
   }
 }
 
-Status ModbusLink::ReadRegisters(std::uint16_t address, int count, std::uint16_t* out, int retries,
-                                 std::string_view what) {
+Status ModbusLink::Transact(const std::function<bool()>& op, int retries, const char* function,
+                            std::uint16_t address, int count, std::string_view what) {
   if (!ctx_) return FailedPrecondition(where_ + ": not open");
   int err = 0;
   DiscardStale();
   bool desync_retry = false;
   for (int attempt = 0; attempt <= retries + (desync_retry ? 1 : 0); ++attempt) {
-    if (modbus_read_registers(ctx_.get(), address, count, out) == count) return Status::Ok();
+    if (op()) return Status::Ok();
     err = errno;
     Recover(err);
     // A reply that does not match the request is a late answer to an earlier one (RTU has no
@@ -146,43 +147,26 @@ Status ModbusLink::ReadRegisters(std::uint16_t address, int count, std::uint16_t
     desync_retry = desync_retry || err == EMBBADDATA;
     if (err == EMBBADDATA) Resync();
   }
-  return Failure("FC03 read", address, count, what, err);
+  return Failure(function, address, count, what, err);
+}
+
+Status ModbusLink::ReadRegisters(std::uint16_t address, int count, std::uint16_t* out, int retries,
+                                 std::string_view what) {
+  return Transact([&] { return modbus_read_registers(ctx_.get(), address, count, out) == count; },
+                  retries, "FC03 read", address, count, what);
 }
 
 Status ModbusLink::WriteRegister(std::uint16_t address, std::uint16_t value, int retries,
                                  std::string_view what) {
-  if (!ctx_) return FailedPrecondition(where_ + ": not open");
-  int err = 0;
-  DiscardStale();
-  bool desync_retry = false;
-  for (int attempt = 0; attempt <= retries + (desync_retry ? 1 : 0); ++attempt) {
-    if (modbus_write_register(ctx_.get(), address, value) == 1) return Status::Ok();
-    err = errno;
-    Recover(err);
-    // A reply that does not match the request is a late answer to an earlier one (RTU has no
-    // transaction ids), not a failed drive: resynchronise once, whatever the retry budget.
-    desync_retry = desync_retry || err == EMBBADDATA;
-    if (err == EMBBADDATA) Resync();
-  }
-  return Failure("FC06 write", address, 1, what, err);
+  return Transact([&] { return modbus_write_register(ctx_.get(), address, value) == 1; }, retries,
+                  "FC06 write", address, 1, what);
 }
 
 Status ModbusLink::WriteRegisters(std::uint16_t address, int count, const std::uint16_t* values,
                                   int retries, std::string_view what) {
-  if (!ctx_) return FailedPrecondition(where_ + ": not open");
-  int err = 0;
-  DiscardStale();
-  bool desync_retry = false;
-  for (int attempt = 0; attempt <= retries + (desync_retry ? 1 : 0); ++attempt) {
-    if (modbus_write_registers(ctx_.get(), address, count, values) == count) return Status::Ok();
-    err = errno;
-    Recover(err);
-    // A reply that does not match the request is a late answer to an earlier one (RTU has no
-    // transaction ids), not a failed drive: resynchronise once, whatever the retry budget.
-    desync_retry = desync_retry || err == EMBBADDATA;
-    if (err == EMBBADDATA) Resync();
-  }
-  return Failure("FC16 write", address, count, what, err);
+  return Transact(
+      [&] { return modbus_write_registers(ctx_.get(), address, count, values) == count; }, retries,
+      "FC16 write", address, count, what);
 }
 
 }  // namespace soi::cart::drive::detail

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <cstdint>
+#include <functional>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -60,6 +61,9 @@ class ModbusLink {
  private:
   Status Failure(const char* function, std::uint16_t address, int count, std::string_view what,
                  int err);
+  // One transaction `op` (true on success) with the retry and resynchronisation policy.
+  Status Transact(const std::function<bool()>& op, int retries, const char* function,
+                  std::uint16_t address, int count, std::string_view what);
   // After a failure: drops stale bytes and, when the TCP link broke, reconnects.
   void Recover(int err);
   // Before a transaction that follows a failure: drops a late reply that arrived since.
