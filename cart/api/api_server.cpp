@@ -18,6 +18,8 @@ namespace pb = ::soi::v1::cart;
 
 namespace {
 
+constexpr double kMinStatusHz = 0.1;
+
 struct Connection {
   UniqueFd fd;
   ClientInfo info;
@@ -169,9 +171,11 @@ void ApiServer::Loop() {
           SetError(reply, pb::ERROR_CODE_FAILED_PRECONDITION, "send Hello first");
         } else if (req.has_subscribe()) {
           const double hz = req.subscribe().status_hz();
-          if (!(hz >= 0 && hz <= options_.max_status_hz)) {
+          // 0 (no stream) or a rate whose period fits the clock; NaN fails both tests.
+          if (!(hz == 0 || (hz >= kMinStatusHz && hz <= options_.max_status_hz))) {
             SetError(reply, pb::ERROR_CODE_INVALID_ARGUMENT,
-                     "subscribe.status_hz: expected 0.." + std::to_string(options_.max_status_hz));
+                     "subscribe.status_hz: expected 0 (none) or " + std::to_string(kMinStatusHz) +
+                         ".." + std::to_string(options_.max_status_hz));
           } else {
             c.status_hz = hz;
             c.next_status_ns = now;

@@ -4,6 +4,7 @@
 #include <sys/socket.h>
 
 #include <atomic>
+#include <cmath>
 #include <filesystem>
 #include <thread>
 
@@ -153,6 +154,19 @@ TEST_F(CartApi, StatusStreamAndEvents) {
   EXPECT_GE(statuses, 5);
   EXPECT_LE(statuses, 20);
   EXPECT_EQ(events, 1);
+}
+
+TEST_F(CartApi, AbsurdStatusRatesAreRefused) {
+  auto c = ApiClient::Connect(opt_.socket_path, "watcher");
+  ASSERT_TRUE(c.ok());
+  for (double hz : {1e-300, -1.0, 1e9, std::nan("")}) {
+    pb::Request r;
+    r.mutable_subscribe()->set_status_hz(hz);
+    auto rep = (*c)->CallRaw(r);
+    ASSERT_TRUE(rep.ok());
+    EXPECT_EQ(rep->error().code(), pb::ERROR_CODE_INVALID_ARGUMENT) << hz;
+  }
+  EXPECT_TRUE((*c)->GetStatus().ok());
 }
 
 TEST_F(CartApi, ClientGoneIsReported) {
