@@ -5,6 +5,7 @@
 #include <map>
 #include <random>
 
+#include "camera_specs.hpp"
 #include "soi/common/dataset/writer.hpp"
 
 namespace soi::calib::testing {
@@ -52,23 +53,11 @@ std::vector<SE2d> Walk(const scene::FloorPlan& floor, int count, double spacing,
 }  // namespace
 
 camera::CameraSpec TrueNonTelecentricCamera() {
-  return {"paraboloid_nontelecentric",
-          1,
-          1024,
-          1024,
-          {{"focal_radius", 500},
-           {"cx", 510.25},
-           {"cy", 514.5},
-           {"aspect", 1.01},
-           {"k1", 0.02},
-           {"k2", -0.005},
-           {"mirror_h", 0.0167},
-           {"pinhole_distance", 0.25},
-           {"tilt_x", 0.01},
-           {"tilt_y", -0.02},
-           {"offset_x", 0.0},
-           {"offset_y", 0.0},
-           {"offset_z", 0.0}}};
+  // The test camera, less its mirror offsets: the intrinsic fit holds them (they are exactly a
+  // shift of every pose), so the truth it is compared with has none.
+  camera::CameraSpec spec = camera::testing::NonTelecentricSpec();
+  for (const char* k : {"offset_x", "offset_y", "offset_z"}) spec.parameters[k] = 0.0;
+  return spec;
 }
 
 SyntheticData MakeSyntheticFromPoses(const std::vector<SE3d>& true_poses,
