@@ -283,15 +283,17 @@ Status Cartd::Shutdown() {
   return first;
 }
 
+void Cartd::Post(std::function<void()> task) {
+  std::lock_guard lock(tasks_mu_);
+  tasks_.push_back(std::move(task));
+}
+
 Status Cartd::OnControl(std::function<Status()> task) {
   if (std::this_thread::get_id() == control_thread_.get_id() || !control_thread_.joinable())
     return task();
   auto promise = std::make_shared<std::promise<Status>>();
   std::future<Status> result = promise->get_future();
-  {
-    std::lock_guard lock(tasks_mu_);
-    tasks_.push_back([promise, t = std::move(task)] { promise->set_value(t()); });
-  }
+  Post([promise, t = std::move(task)] { promise->set_value(t()); });
   if (result.wait_for(std::chrono::seconds(2)) != std::future_status::ready)
     return Status(StatusCode::kTimeout, "the control loop did not answer within 2 s");
   return result.get();
@@ -612,11 +614,9 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
                                                        : "control is held by " + authority_name_);
   };
   Status st;
-  if (holds())
-    (void)OnControl([this] {
-      supervisor_->OnConsoleHeartbeat();
-      return Status::Ok();
-    });
+  // The holder's link is alive; no need to wait for the control loop to note it (it runs the
+  // posted tasks in order, so the heartbeat lands before this request's own task).
+  if (holds()) Post([this] { supervisor_->OnConsoleHeartbeat(); });
   switch (req.command_case()) {
     case pb::Request::kGetStatus: *reply->mutable_status() = CurrentStatus(); break;
     case pb::Request::kAcquireControl: {

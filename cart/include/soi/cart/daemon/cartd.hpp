@@ -69,6 +69,8 @@ class Cartd final : public api::ApiHandler {
   Status MakeDevices();
   void ControlLoop();
   void Cycle(std::int64_t now_ns, double dt_s);
+  // Queues `task` for the control thread's next cycle, without waiting.
+  void Post(std::function<void()> task);
   // Runs `task` on the control thread and waits (up to 2 s) for it.
   Status OnControl(std::function<Status()> task);
   void Publish(v1::cart::EventKind kind, const std::string& what, const std::string& detail);
