@@ -422,6 +422,8 @@ void Cartd::Cycle(std::int64_t now, double dt) {
     supervisor_->OnDriveWriteResult(ws);
     last_command_ = out.command;
   }
+  // Latency ends here, not after the pause below: stopping the capture flushes the dataset.
+  MeasureLatency(out, events, clock_->NowNs());
   if (out.end_run && (run_->active() || waiting_for_fix_)) {
     const std::string why(safety::StopReasonName(out.end_run_reason));
     // A safety stop pauses (the operator clears the cause, re-arms, enables and resumes); judge
@@ -438,7 +440,6 @@ void Cartd::Cycle(std::int64_t now, double dt) {
       EndRun(false, why);
     }
   }
-  MeasureLatency(out, events);
   if (run_->snapshot().state == RunState::kRunning && !supervisor_->run_active()) {
     // The supervisor's run ended without telling this cycle why (its event says): follow it.
     if (!drive_->latched_fault().ok()) {
@@ -550,17 +551,16 @@ Status Cartd::ResumeRun() {
 }
 
 void Cartd::MeasureLatency(const safety::CycleOutput& out,
-                           const std::vector<hal::GpioEvent>& events) {
-  const std::int64_t done = clock_->NowNs();  // the cycle's write has returned
+                           const std::vector<hal::GpioEvent>& events, std::int64_t written_ns) {
   for (const hal::GpioEvent& e : events)
     if (e.line == hal::InputLine::kEstop && e.active) estop_edge_ns_ = e.stamp_ns;
   const bool zero = out.command.left == 0 && out.command.right == 0;
   if (estop_edge_ns_ && zero) {
-    last_estop_latency_ms_ = static_cast<double>(done - *estop_edge_ns_) * 1e-6;
+    last_estop_latency_ms_ = static_cast<double>(written_ns - *estop_edge_ns_) * 1e-6;
     estop_edge_ns_.reset();
   }
   if (out.reason == safety::StopReason::kDeadman && zero && was_moving_ && last_teleop_ns_ > 0)
-    last_deadman_stop_ms_ = static_cast<double>(done - last_teleop_ns_) * 1e-6;
+    last_deadman_stop_ms_ = static_cast<double>(written_ns - last_teleop_ns_) * 1e-6;
   was_moving_ = out.motion_allowed && !zero;
 }
 

@@ -172,6 +172,7 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       t->set_right_rpm(s->right_rpm);
       t->set_left_wheel_rad(s->left_wheel_rad);
       t->set_right_wheel_rad(s->right_wheel_rad);
+      t->set_drive_stop_command_ns(world_.drive().last_stop_command_ns());
       break;
     }
     case pb::ClientMessage::kInjectFault: {

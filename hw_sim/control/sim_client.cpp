@@ -37,6 +37,7 @@ SimTruth FromProto(const pb::TruthPose& t) {
                         geom::Vec3d(c.tx(), c.ty(), c.tz()));
   s.left_rpm = t.left_rpm();
   s.right_rpm = t.right_rpm();
+  s.drive_stop_command_ns = t.drive_stop_command_ns();
   return s;
 }
 

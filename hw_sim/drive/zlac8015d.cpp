@@ -192,13 +192,24 @@ ModbusException Zlac8015d::WriteMultiple(int64_t now_ns, uint16_t address,
     const ModbusException e = ValidateWrite(static_cast<uint16_t>(address + i), values[i]);
     if (e != ModbusException::kNone) return e;
   }
+  const bool was_commanding = Commanding();
   for (size_t i = 0; i < values.size(); ++i)
     ApplyWrite(static_cast<uint16_t>(address + i), values[i]);
+  if (was_commanding && !Commanding()) last_stop_command_ns_ = now_ns;
   return ModbusException::kNone;
 }
 
 bool Zlac8015d::Running() const {
   return enabled_ && !estopped_ && mode_ == 3 && ch_[0].fault == 0 && ch_[1].fault == 0;
+}
+
+bool Zlac8015d::Commanding() const {
+  return Running() && (ch_[0].target_rpm != 0 || ch_[1].target_rpm != 0);
+}
+
+int64_t Zlac8015d::last_stop_command_ns() const {
+  std::lock_guard lock(mu_);
+  return last_stop_command_ns_;
 }
 
 void Zlac8015d::Advance(int64_t now_ns) {

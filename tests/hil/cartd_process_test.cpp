@@ -150,12 +150,22 @@ class CartdHil : public ::testing::Test {
     return s;
   }
 
+  // The run under way and the wheels turning (a run holds them at zero until its first fix).
   pb::Status WaitMoving() {
-    return WaitFor(
-        [](const pb::Status& s) {
-          return s.safety() == pb::SAFETY_STATE_MOVING && s.run() == pb::RUN_STATE_RUNNING;
+    const pb::Status s = WaitFor(
+        [](const pb::Status& x) {
+          return x.safety() == pb::SAFETY_STATE_MOVING && x.run() == pb::RUN_STATE_RUNNING;
         },
         40s, "the run moving");
+    const auto deadline = std::chrono::steady_clock::now() + 10s;
+    while (std::chrono::steady_clock::now() < deadline) {
+      auto t = simc_->TruthNow();
+      if (!t.ok()) break;
+      if (t->left_rpm != 0 || t->right_rpm != 0) return s;
+      std::this_thread::sleep_for(10ms);
+    }
+    ADD_FAILURE() << "the wheels did not turn within 10 s of the run moving";
+    return s;
   }
 
   // Simulator seconds until both wheels are at rest (truth), from now; -1 after `timeout_s`.
@@ -305,6 +315,8 @@ TEST_F(CartdHil, EstopStopsPausesTheRunAndNeedsRearm) {
   ASSERT_NO_FATAL_FAILURE(Start());
   StartRun("estop");
   WaitMoving();
+  const auto pressed = simc_->Now();  // the edge's stamp is at most an injection later
+  ASSERT_TRUE(pressed.ok());
   Inject("failure estop press");
   const pb::Status s =
       WaitFor([](const pb::Status& x) { return x.safety() == pb::SAFETY_STATE_ESTOP_LATCHED; }, 5s,
@@ -312,11 +324,22 @@ TEST_F(CartdHil, EstopStopsPausesTheRunAndNeedsRearm) {
   EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
   const pb::Status after = WaitFor(
       [](const pb::Status& x) { return x.last_estop_latency_ms() > 0; }, 5s, "the e-stop latency");
-  std::printf("e-stop edge to zero-speed write: %.2f ms (simulator time)\n",
-              after.last_estop_latency_ms());
-  // The figure (goal: 50 ms) is reported, not asserted: it is a speed figure and depends on the
-  // machine's load. The test checks the stop came well within a deadman period.
-  EXPECT_LE(after.last_estop_latency_ms(), 500.0);
+  // The same latency seen from the drive: when the stop command arrived there.
+  const auto truth = simc_->TruthNow();
+  ASSERT_TRUE(truth.ok());
+  ASSERT_GT(truth->drive_stop_command_ns, *pressed) << "the drive never received a stop";
+  const double at_drive_ms = static_cast<double>(truth->drive_stop_command_ns - *pressed) * 1e-6;
+  std::printf(
+      "e-stop edge to zero-speed write: %.2f ms by the cart, %.2f ms at the drive "
+      "(simulator time)\n",
+      after.last_estop_latency_ms(), at_drive_ms);
+  // The figures (goal: 50 ms) are reported, not asserted: they are speed figures and depend on
+  // the machine's load. The test checks the stop came well within a deadman period, and that
+  // the cart's own figure tells the truth: it ends when the write's reply is back, so after the
+  // drive had it (less the clock offset's error), and not long after.
+  EXPECT_LE(at_drive_ms, 500.0);
+  EXPECT_GE(after.last_estop_latency_ms(), at_drive_ms - 5.0);
+  EXPECT_LE(after.last_estop_latency_ms(), at_drive_ms + 100.0);
   EXPECT_EQ(
       WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_PAUSED; }, 5s, "the pause")
           .run(),
@@ -478,23 +501,36 @@ TEST_F(CartdHil, WheelSlipIsCorrectedByFiducials) {
 TEST_F(CartdHil, DeadmanExpiryStopsTeleopAfterHalfASecond) {
   ASSERT_NO_FATAL_FAILURE(Start());
   AcquireAndEnable();
+  std::int64_t last_sent_ns = 0;
   for (std::uint64_t seq = 1; seq <= 20; ++seq) {
     pb::Request d;
     d.mutable_drive()->set_sequence(seq);
     d.mutable_drive()->set_linear_m_s(0.1);
     d.mutable_drive()->set_deadman(true);
+    const auto sent = simc_->Now();
+    ASSERT_TRUE(sent.ok());
+    last_sent_ns = *sent;
     Call(d);
     std::this_thread::sleep_for(50ms);
   }
   // No more commands: the deadman expires.
   const pb::Status s = WaitFor([](const pb::Status& x) { return x.last_deadman_stop_ms() > 0; }, 5s,
                                "the deadman stop");
-  std::printf("deadman: last command to zero-speed write %.1f ms (simulator time)\n",
-              s.last_deadman_stop_ms());
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+  const auto truth = simc_->TruthNow();
+  ASSERT_TRUE(truth.ok());
+  ASSERT_GT(truth->drive_stop_command_ns, last_sent_ns) << "the drive never received a stop";
+  // From before the last command was sent: an upper bound of the time since it arrived.
+  const double at_drive_ms =
+      static_cast<double>(truth->drive_stop_command_ns - last_sent_ns) * 1e-6;
+  std::printf(
+      "deadman: last command to zero-speed write %.1f ms by the cart, at most %.1f ms at "
+      "the drive (simulator time)\n",
+      s.last_deadman_stop_ms(), at_drive_ms);
   // Never before the timeout; how soon after it (goal: 50 ms) is reported.
   EXPECT_GE(s.last_deadman_stop_ms(), 500.0);
   EXPECT_LE(s.last_deadman_stop_ms(), 1000.0);
-  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+  EXPECT_LE(at_drive_ms, 1000.0);
 }
 
 TEST_F(CartdHil, PowerLossKeepsEveryCommittedFrame) {

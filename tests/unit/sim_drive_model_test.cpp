@@ -187,6 +187,30 @@ TEST(Zlac8015d, EmergencyStopIsQuickAndLatches) {
   EXPECT_FALSE(d.output(Wheel::kLeft).enabled);  // latched until the alarm is cleared
 }
 
+TEST(Zlac8015d, StopCommandsAreStampedWhenTheyEndCommandedMotion) {
+  Zlac8015d d;
+  d.Advance(0);
+  EXPECT_EQ(d.last_stop_command_ns(), 0);
+  SetSpeeds(d, 10 * kMs, 0, 0);  // not moving: nothing stopped
+  Enable(d, 20 * kMs);
+  SetSpeeds(d, 30 * kMs, 0, 0);
+  EXPECT_EQ(d.last_stop_command_ns(), 0);
+  SetSpeeds(d, 40 * kMs, 100, 100);
+  SetSpeeds(d, 50 * kMs, 0, 100);  // one wheel still commanded
+  EXPECT_EQ(d.last_stop_command_ns(), 0);
+  SetSpeeds(d, 60 * kMs, 0, 0);
+  EXPECT_EQ(d.last_stop_command_ns(), 60 * kMs);
+  SetSpeeds(d, 70 * kMs, 0, 0);  // a repeated zero is not a new stop
+  EXPECT_EQ(d.last_stop_command_ns(), 60 * kMs);
+  SetSpeeds(d, 80 * kMs, -50, 0);
+  ASSERT_EQ(d.WriteSingle(90 * kMs, kControlWord, kCmdEmergencyStop), ModbusException::kNone);
+  EXPECT_EQ(d.last_stop_command_ns(), 90 * kMs);
+  ASSERT_EQ(d.WriteSingle(100 * kMs, kControlWord, kCmdClearAlarm), ModbusException::kNone);
+  Enable(d, 110 * kMs);  // the old target is live again
+  ASSERT_EQ(d.WriteSingle(120 * kMs, kControlWord, kCmdDisable), ModbusException::kNone);
+  EXPECT_EQ(d.last_stop_command_ns(), 120 * kMs);
+}
+
 TEST(Zlac8015d, BatterySagsUnderLoadAndLowBatteryFaults) {
   Zlac8015d d;
   d.Advance(0);

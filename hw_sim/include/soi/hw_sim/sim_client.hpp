@@ -34,6 +34,7 @@ struct SimTruth {
   geom::SE2d cart;
   geom::SE3d camera;
   double left_rpm = 0, right_rpm = 0;
+  std::int64_t drive_stop_command_ns = 0;  // see TruthPose in sim.proto
 };
 
 class SimClient {

@@ -124,6 +124,10 @@ class Zlac8015d {
   double battery_state_of_charge() const;
   double bus_voltage() const;
   bool watchdog_tripped() const;  // the watchdog stopped the wheels and no request came since
+  // Simulator time of the latest write that took the wheels from commanded motion to a stop
+  // (both targets zero, disable or e-stop); 0 before any. Safety latency is measured from the
+  // drive's side with it, independently of what the cart reports about itself.
+  int64_t last_stop_command_ns() const;
 
  private:
   struct Channel {
@@ -144,6 +148,7 @@ class Zlac8015d {
   void NoteRequest(int64_t now_ns);
   void AdvanceLocked(int64_t now_ns);
   bool Running() const;
+  bool Commanding() const;  // running with a nonzero target on a wheel
 
   mutable std::mutex mu_;
   DriveParams params_;
@@ -156,6 +161,7 @@ class Zlac8015d {
   std::optional<std::array<double, 2>> speed_feedback_;
   bool watchdog_tripped_ = false;
   int64_t last_request_ns_ = 0;
+  int64_t last_stop_command_ns_ = 0;
   int64_t now_ns_ = 0;
   bool started_ = false;
   double soc_ = 1.0;

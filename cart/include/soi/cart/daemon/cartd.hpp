@@ -84,7 +84,9 @@ class Cartd final : public api::ApiHandler {
   // A safety stop pauses the run (capture stopped, progress kept); ResumeRun continues it.
   void PauseRun(const std::string& reason);
   Status ResumeRun();
-  void MeasureLatency(const safety::CycleOutput& out, const std::vector<hal::GpioEvent>& events);
+  // `written_ns`: when the cycle's drive write (or e-stop) returned.
+  void MeasureLatency(const safety::CycleOutput& out, const std::vector<hal::GpioEvent>& events,
+                      std::int64_t written_ns);
   motion::PoseEstimate PoseForRun() const;
   hal::WheelSpeeds TeleopWheels(double v, double w) const;
   void UpdateStatus(std::int64_t now_ns);
