@@ -11,10 +11,11 @@ soi_library(cart_hal
 add_library(soi::hal ALIAS soi_cart_hal)
 
 # Components, each in its own folder with its own CMakeLists.txt (dependency order): the device
-# backends, then tracking, motion, safety, the capture pipeline, and the daemon that joins them.
+# backends, then tracking, motion, safety, the capture pipeline, the control API and the browser
+# console on it, and the daemon that joins them.
 # SOI_CART_COMPONENTS narrows the build to some of them while working on them (empty = all).
 set(SOI_CART_COMPONENTS "" CACHE STRING "cart components to build (empty = all)")
-set(soi_cart_all drive gpio camera gamepad tracking motion safety capture api daemon)
+set(soi_cart_all drive gpio camera gamepad tracking motion safety capture api console daemon)
 set(soi_cart_components ${SOI_CART_COMPONENTS})
 if(NOT soi_cart_components)
   set(soi_cart_components ${soi_cart_all})
