@@ -5,6 +5,22 @@ option(SOI_WERROR "Treat warnings on the project's own code as errors" ON)
 option(SOI_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
 # libFuzzer needs clang; with another compiler the harnesses build as plain replay programs.
 set(SOI_FUZZ_ENGINE "auto" CACHE STRING "auto | libfuzzer | replay")
+# Debug information where the build type asks for it: full (-g), lines (line tables only: every
+# backtrace and sanitizer report still names file:line, for about a fifth less compile time; what
+# CI builds with), none. Added after the build type's flags, so the last -g option wins.
+set(SOI_DEBUG_INFO "full" CACHE STRING "full | lines | none")
+set_property(CACHE SOI_DEBUG_INFO PROPERTY STRINGS full lines none)
+if(SOI_DEBUG_INFO STREQUAL "lines")
+  if(CMAKE_CXX_COMPILER_ID STREQUAL "Clang")
+    add_compile_options(-gline-tables-only)
+  else()
+    add_compile_options(-g1)
+  endif()
+elseif(SOI_DEBUG_INFO STREQUAL "none")
+  add_compile_options(-g0)
+elseif(NOT SOI_DEBUG_INFO STREQUAL "full")
+  message(FATAL_ERROR "SOI_DEBUG_INFO: '${SOI_DEBUG_INFO}'; expected full, lines or none")
+endif()
 
 find_program(SOI_CCACHE ccache)
 if(SOI_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
