@@ -16,3 +16,10 @@ soi_fuzzer(camera_spec_yaml_fuzzer
   SOURCES fuzz/camera_spec_yaml_fuzzer.cpp
   LIBS soi::camera
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/camera_spec_yaml_fuzzer)
+# The cylindrical panorama unwrap (common/src/camera/panorama.cpp).
+soi_gtest(camera_panorama_tests LABEL unit
+  SOURCES unit/camera_panorama_test.cpp
+  LIBS soi::camera soi::image)
+soi_gtest(camera_panorama_stability_tests LABEL stability
+  SOURCES stability/camera_panorama_stability_test.cpp
+  LIBS soi::camera soi::image)
