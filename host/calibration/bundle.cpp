@@ -9,17 +9,16 @@
 #include <thread>
 
 #include "residuals.hpp"
+#include "solver_history.hpp"
 
 namespace soi::calib {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = internal::SolveClock;
+using internal::HistoryCallback;
+using internal::Seconds;
 using Params = std::array<double, 6>;
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
 
 // Runs fn(i) for i in [0, n) on `threads` threads.
 template <typename Fn>
@@ -168,24 +167,6 @@ class JointProblem {
   std::vector<bool> frame_observed_;
   std::vector<int> free_frames_;
   bool first_fixed_ = false;
-};
-
-class HistoryCallback final : public ceres::IterationCallback {
- public:
-  HistoryCallback(std::string stage, Clock::time_point start, std::vector<CostSample>* out,
-                  const std::function<void(const CostSample&)>* notify)
-      : stage_(std::move(stage)), start_(start), out_(out), notify_(notify) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-    out_->push_back({stage_, s.iteration, Seconds(start_), s.cost});
-    if (notify_ != nullptr && *notify_) (*notify_)(out_->back());
-    return ceres::SOLVER_CONTINUE;
-  }
-
- private:
-  std::string stage_;
-  Clock::time_point start_;
-  std::vector<CostSample>* out_;
-  const std::function<void(const CostSample&)>* notify_;
 };
 
 LinearSolver ChooseSolver(const BundleOptions& o, int frames) {

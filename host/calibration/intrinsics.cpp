@@ -10,38 +10,19 @@
 #include "soi/common/camera/mei.hpp"
 #include "soi/common/camera/paraboloid.hpp"
 #include "soi/common/camera/paraboloid_nontelecentric.hpp"
+#include "solver_history.hpp"
 
 namespace soi::calib {
 
 namespace {
 
-using Clock = std::chrono::steady_clock;
+using Clock = internal::SolveClock;
 using camera::MeiModel;
 using camera::ParaboloidModel;
 using camera::ParaboloidNonTelecentricModel;
+using internal::HistoryCallback;
+using internal::Seconds;
 using NT = ParaboloidNonTelecentricModel;
-
-double Seconds(Clock::time_point since) {
-  return std::chrono::duration<double>(Clock::now() - since).count();
-}
-
-class HistoryCallback final : public ceres::IterationCallback {
- public:
-  HistoryCallback(std::string stage, Clock::time_point start, std::vector<CostSample>* out,
-                  const std::function<void(const CostSample&)>* notify)
-      : stage_(std::move(stage)), start_(start), out_(out), notify_(notify) {}
-  ceres::CallbackReturnType operator()(const ceres::IterationSummary& s) override {
-    out_->push_back({stage_, s.iteration, Seconds(start_), s.cost});
-    if (notify_ != nullptr && *notify_) (*notify_)(out_->back());
-    return ceres::SOLVER_CONTINUE;
-  }
-
- private:
-  std::string stage_;
-  Clock::time_point start_;
-  std::vector<CostSample>* out_;
-  const std::function<void(const CostSample&)>* notify_;
-};
 
 double Param(const camera::CameraSpec& spec, const char* name, double fallback) {
   const auto it = spec.parameters.find(name);
