@@ -1,7 +1,7 @@
 # cart capture: the capture pipeline (camera -> tracker stage and JPEG pool -> dataset).
 soi_gtest(capture_unit_tests LABEL unit
-  SOURCES unit/capture_pipeline_test.cpp
-  LIBS soi::cart_capture soi::dataset soi::image soi::config)
+  SOURCES unit/capture_pipeline_test.cpp unit/capture_preview_test.cpp
+  LIBS soi::cart_capture soi::camera soi::dataset soi::image soi::config)
 
 soi_gtest(capture_sim_process_tests LABEL hil
   SOURCES hil/capture_sim_camera_test.cpp

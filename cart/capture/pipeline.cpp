@@ -200,8 +200,8 @@ struct CapturePipeline::Impl {
 
   // Counters.
   std::atomic<std::uint64_t> captured{0}, analyzed{0}, analyze_errors{0}, encoded{0},
-      passed_through{0}, written{0}, committed{0}, camera_timeouts{0}, camera_errors{0},
-      buffer_growths{0}, bytes_written{0}, disk_checks{0}, last_free{0};
+      passed_through{0}, written{0}, committed{0}, not_recorded{0}, camera_timeouts{0},
+      camera_errors{0}, buffer_growths{0}, bytes_written{0}, disk_checks{0}, last_free{0};
   std::array<std::atomic<std::uint64_t>, kDropReasonCount> dropped{};
   std::atomic<std::size_t> reorder_depth{0};
   std::atomic<std::int64_t> cpu_capture{0}, cpu_analyze{0}, cpu_write{0};
@@ -249,6 +249,9 @@ struct CapturePipeline::Impl {
                 int& since_check, std::int64_t& last_check_ns);
   bool CheckDisk(std::uint64_t after_frame);
 
+  // False in the live mode: no writer, no encoders.
+  bool recording = true;
+  std::size_t slots_wanted = 0;
   // Appending to an existing dataset (a resumed run): frame numbers continue after its last.
   bool appending = false;
   std::uint64_t frame_base = 0;
@@ -307,7 +310,7 @@ void CapturePipeline::Impl::CaptureLoop() {
       Drop(DropReason::kAnalyzerBehind);
       continue;
     }
-    if (encode_q.size() >= static_cast<std::size_t>(options.queue_capacity)) {
+    if (recording && encode_q.size() >= static_cast<std::size_t>(options.queue_capacity)) {
       requeue();
       free_q.TryPush(s);
       Drop(DropReason::kEncoderBehind);
@@ -326,9 +329,9 @@ void CapturePipeline::Impl::CaptureLoop() {
     slot.encode_failed = false;
     slot.error.clear();
     slot.annotations.Clear();
-    slot.pending.store(2, std::memory_order_relaxed);
+    slot.pending.store(recording ? 2 : 1, std::memory_order_relaxed);
     analyze_q.TryPush(s);
-    encode_q.TryPush(s);
+    if (recording) encode_q.TryPush(s);
     cpu_capture.store(ThreadCpuNs(), std::memory_order_relaxed);
   }
   cpu_capture.store(ThreadCpuNs(), std::memory_order_relaxed);
@@ -349,7 +352,7 @@ void CapturePipeline::Impl::AnalyzeLoop() {
         break;
       case hal::PixelFormat::kRgb24:
       case hal::PixelFormat::kYuyv: {
-        if (deps.analyzer == nullptr) break;
+        if (deps.analyzer == nullptr && deps.preview == nullptr) break;
         const bool rgb = fmt.pixel_format == hal::PixelFormat::kRgb24;
         const cv::Mat src(h, w, rgb ? CV_8UC3 : CV_8UC2, slot.raw.data());
         if (!gray.Reset(w, h, image::PixelFormat::kGray8).ok()) {
@@ -384,6 +387,8 @@ void CapturePipeline::Impl::AnalyzeLoop() {
         slot.annotations.Clear();
       }
     }
+    if (deps.preview != nullptr && have_view && !slot.bad_frame && !view.empty())
+      (void)deps.preview->Offer(view, slot.meta.stamp_ns);
     analyzed.fetch_add(1, std::memory_order_relaxed);
     cpu_analyze.store(ThreadCpuNs(), std::memory_order_relaxed);
     Finish(s);
@@ -470,6 +475,10 @@ void CapturePipeline::Impl::WriteOne(Slot& slot, bool& write_stopped, bool& have
   if (slot.encode_failed) {
     Drop(DropReason::kEncodeFailed);
     GetLogger("cart.capture")->warn("frame dropped: {}", slot.error);
+    return;
+  }
+  if (!recording) {
+    not_recorded.fetch_add(1, std::memory_order_relaxed);
     return;
   }
   if (write_stopped) {
@@ -595,6 +604,7 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
   const std::size_t cap = static_cast<std::size_t>(options.queue_capacity);
   const std::size_t n_slots = 2 * cap + static_cast<std::size_t>(options.encoder_threads) + 2;
   auto impl = std::make_unique<Impl>(n_slots, cap);
+  impl->slots_wanted = n_slots;
   impl->dir = dir;
   impl->options = options;
   impl->deps = std::move(deps);
@@ -627,9 +637,17 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
     SOI_ASSIGN_OR_RETURN(impl->writer, dataset::DatasetWriter::Create(dir, metadata, wopt));
   }
 
+  return Launch(std::move(impl), format);
+}
+
+Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Launch(std::unique_ptr<Impl> impl,
+                                                                 const hal::FrameFormat& format) {
+  const CaptureOptions& options = impl->options;
+  const std::size_t n_slots = impl->slots_wanted;
   SOI_ASSIGN_OR_RETURN(image::JpegDecoder dec, image::JpegDecoder::Create());
   impl->decoder.emplace(std::move(dec));
-  for (int i = 0; i < options.encoder_threads; ++i) {
+  const int n_encoders = impl->recording ? options.encoder_threads : 0;
+  for (int i = 0; i < n_encoders; ++i) {
     SOI_ASSIGN_OR_RETURN(image::JpegEncoder enc, image::JpegEncoder::Create());
     impl->encoders.push_back(std::move(enc));
   }
@@ -638,7 +656,7 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
   impl->slots = std::vector<Slot>(n_slots);
   for (std::size_t i = 0; i < n_slots; ++i) {
     impl->slots[i].raw.reserve(px * 3);
-    impl->slots[i].jpeg.reserve(px);
+    if (impl->recording) impl->slots[i].jpeg.reserve(px);
     impl->slots[i].annotations.detections.reserve(64);
     (void)impl->free_q.TryPush(static_cast<int>(i));
   }
@@ -649,11 +667,30 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
 
   Impl* p = impl.get();
   p->writer_thread = std::thread([p] { p->WriterLoop(); });
-  for (int i = 0; i < options.encoder_threads; ++i)
+  for (int i = 0; i < n_encoders; ++i)
     p->encode_threads.emplace_back([p, i] { p->EncodeLoop(static_cast<std::size_t>(i)); });
   p->analyze_thread = std::thread([p] { p->AnalyzeLoop(); });
   p->capture_thread = std::thread([p] { p->CaptureLoop(); });
   return std::unique_ptr<CapturePipeline>(new CapturePipeline(std::move(impl)));
+}
+
+Result<std::unique_ptr<CapturePipeline>> CapturePipeline::StartLive(const hal::FrameFormat& format,
+                                                                    const CaptureOptions& options,
+                                                                    PipelineDeps deps) {
+  SOI_RETURN_IF_ERROR(options.Validate().WithContext("capture options"));
+  if (deps.camera == nullptr) return InvalidArgument("capture: no camera given");
+  if (format.width <= 0 || format.height <= 0)
+    return InvalidArgument("capture: frame format " + std::to_string(format.width) + "x" +
+                           std::to_string(format.height) + ": expected a positive size");
+  const std::size_t cap = static_cast<std::size_t>(options.queue_capacity);
+  const std::size_t n_slots = cap + 2;
+  auto impl = std::make_unique<Impl>(n_slots, cap);
+  impl->slots_wanted = n_slots;
+  impl->recording = false;
+  impl->options = options;
+  impl->deps = std::move(deps);
+  impl->clock = impl->deps.clock != nullptr ? impl->deps.clock : &SteadyClock::Instance();
+  return Launch(std::move(impl), format);
 }
 
 CapturePipeline::CapturePipeline(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
@@ -682,9 +719,12 @@ Status CapturePipeline::Stop() {
     if (t.joinable()) t.join();
   m.done_q.Close();
   if (m.writer_thread.joinable()) m.writer_thread.join();
-  Status st = m.writer->Close();
-  if (st.ok() && !m.first_error.ok()) st = m.first_error;
-  m.committed.store(m.writer->committed_frames());
+  Status st;
+  if (m.writer) {
+    st = m.writer->Close();
+    if (st.ok() && !m.first_error.ok()) st = m.first_error;
+    m.committed.store(m.writer->committed_frames());
+  }
   m.running.store(false);
   std::lock_guard lock(m.stop_mu);
   m.close_status = st;
@@ -693,6 +733,10 @@ Status CapturePipeline::Stop() {
 
 bool CapturePipeline::running() const {
   return impl_->running.load();
+}
+
+bool CapturePipeline::recording() const {
+  return impl_->recording;
 }
 
 StopInfo CapturePipeline::stop_info() const {
@@ -715,6 +759,7 @@ CaptureCounters CapturePipeline::counters() const {
   c.passed_through = ld(m.passed_through);
   c.written = ld(m.written);
   c.committed = ld(m.committed);
+  c.not_recorded = ld(m.not_recorded);
   for (int i = 0; i < kDropReasonCount; ++i)
     c.dropped[i] = ld(m.dropped[static_cast<std::size_t>(i)]);
   c.camera_timeouts = ld(m.camera_timeouts);

@@ -27,6 +27,15 @@
 // through the stop callback. A write error (ENOSPC included) is handled the same way; committed
 // frames are never lost (DatasetWriter rolls a failed append back).
 //
+// Live (non-recording) mode, StartLive: the same capture and analyzer threads without the
+// encoder pool, the dataset or the disk checks, for the live pose and the preview while no run
+// records (the daemon streams the camera at all times). Analyzed frames are counted as
+// not_recorded; after Stop(), captured == not_recorded + dropped.
+//
+// Preview: with deps.preview set, the analyzer thread offers every frame's gray pixels to the
+// PreviewEncoder (which takes one a few times a second and copies only that one); the capture
+// thread never touches it, and what is written is the same with or without it.
+//
 // Thread-safety: Start/Stop from one thread (the daemon's); counters(), running() and
 // stop_info() from any thread. The stop callback runs on the writer thread (or the capture thread
 // for camera failures) once per pipeline; it must not call Stop() (post it to the daemon's loop).
@@ -43,6 +52,7 @@
 
 #include "soi/cart/capture/analyzer.hpp"
 #include "soi/cart/capture/options.hpp"
+#include "soi/cart/capture/preview.hpp"
 #include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
@@ -97,7 +107,8 @@ struct CaptureCounters {
   std::uint64_t encoded = 0;  // includes MJPEG frames passed through
   std::uint64_t passed_through = 0;
   std::uint64_t written = 0;
-  std::uint64_t committed = 0;  // durable in the dataset
+  std::uint64_t committed = 0;     // durable in the dataset
+  std::uint64_t not_recorded = 0;  // live mode: analyzed, never meant to be written
   std::uint64_t dropped[kDropReasonCount] = {};
   std::uint64_t camera_timeouts = 0;
   std::uint64_t camera_errors = 0;
@@ -125,6 +136,7 @@ struct PipelineDeps {
   const Clock* clock = nullptr;         // for the disk-check interval; SteadyClock if null
   FreeSpaceFn free_space;               // StatvfsFreeSpace if empty
   std::function<void(const StopInfo&)> on_stop;  // see the file comment
+  PreviewEncoder* preview = nullptr;  // optional; borrowed; offered frames by the analyzer
 };
 
 class CapturePipeline {
@@ -137,6 +149,11 @@ class CapturePipeline {
                                                         const hal::FrameFormat& format,
                                                         const CaptureOptions& options,
                                                         PipelineDeps deps);
+  // The live (non-recording) mode: camera and analyzer (and preview) only; no dataset, no
+  // encoders, no disk checks. Fails on invalid options or a missing camera.
+  static Result<std::unique_ptr<CapturePipeline>> StartLive(const hal::FrameFormat& format,
+                                                            const CaptureOptions& options,
+                                                            PipelineDeps deps);
   ~CapturePipeline();  // Stop()s
   CapturePipeline(const CapturePipeline&) = delete;
   CapturePipeline& operator=(const CapturePipeline&) = delete;
@@ -147,15 +164,19 @@ class CapturePipeline {
   Status Stop();
 
   bool running() const;
+  bool recording() const;  // false in the live mode
   CaptureCounters counters() const;
   // Why the pipeline stopped (kNone while running).
   StopInfo stop_info() const;
-  const std::filesystem::path& dir() const;
+  const std::filesystem::path& dir() const;  // empty in the live mode
 
   struct Impl;
 
  private:
   explicit CapturePipeline(std::unique_ptr<Impl> impl);
+  // Sizes the slots, makes the codecs and starts the threads (both modes).
+  static Result<std::unique_ptr<CapturePipeline>> Launch(std::unique_ptr<Impl> impl,
+                                                         const hal::FrameFormat& format);
   std::unique_ptr<Impl> impl_;
 };
 
