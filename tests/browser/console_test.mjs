@@ -407,9 +407,15 @@ async function main() {
       await sleep(800);
       await pageB.keyboard.up('KeyW');
       await pageB.keyboard.up('Space');
-      check((await errorCode(pageB)) === 'ERROR_CODE_PERMISSION_DENIED', 'driving from the second console was not refused');
+      // soi-cartd answers Drive without authority with FAILED_PRECONDITION "control is held by
+      // ..." (only AcquireControl says PERMISSION_DENIED); either is a refusal the page shows.
+      const refused = await pageB.evaluate(() => window.soiConsole.lastError);
+      check(refused && refused.request === 'drive', `driving from the second console was not refused (last error ${JSON.stringify(refused)})`);
+      check(refused.code === 'ERROR_CODE_PERMISSION_DENIED' ||
+        (refused.code === 'ERROR_CODE_FAILED_PRECONDITION' && /control/.test(refused.message)),
+      `driving from the second console: ${refused.code} '${refused.message}'`);
       const text = await pageB.textContent('#last-error');
-      check(/PERMISSION_DENIED/.test(text), `the refusal is not shown: '${text}'`);
+      check(text.includes(refused.code.replace('ERROR_CODE_', '')), `the refusal is not shown: '${text}'`);
       const after = await consoleState(pageA);
       check(wheelsAtRest(after), 'the wheels turned while the second console held the deadman');
       const p = poseOf(after);

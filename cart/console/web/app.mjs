@@ -303,12 +303,20 @@ function addLog(level, text, kind) {
   while (ol.children.length > LOG_LIMIT) ol.lastChild.remove();
 }
 
+let lastErrorLine = null; // {key, li, count}: repeats (10 Hz drive refusals) count on one line
 function showError(code, message, kind) {
   state.lastError = { code, message, request: kind };
   const el = $('last-error');
   el.dataset.code = code;
   el.textContent = kind + ': ' + code.replace('ERROR_CODE_', '') + (message ? ' - ' + message : '');
-  addLog('error', kind + ' refused: ' + code + (message ? ' (' + message + ')' : ''), 'error');
+  const text = kind + ' refused: ' + code + (message ? ' (' + message + ')' : '');
+  if (lastErrorLine && lastErrorLine.key === text && lastErrorLine.li.parentNode && $('log').firstChild === lastErrorLine.li) {
+    lastErrorLine.count++;
+    lastErrorLine.li.textContent = new Date().toLocaleTimeString() + ' error ' + text + ' x' + lastErrorLine.count;
+    return;
+  }
+  addLog('error', text, 'error');
+  lastErrorLine = { key: text, li: $('log').firstChild, count: 1 };
 }
 
 function clearError() {
