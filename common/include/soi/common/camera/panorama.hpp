@@ -1,5 +1,5 @@
 // CylindricalPanorama: unwraps a catadioptric (or any) camera image into a cylindrical
-// panorama through a lookup table computed once from the camera model.
+// panorama through a lookup table computed once from the camera model (a RayRemap).
 //
 // Output geometry (camera frame of camera_model.hpp: z up along the mirror axis, x forward on
 // the cart when the camera is mounted without rotation):
@@ -26,6 +26,7 @@
 #include <vector>
 
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/camera/ray_remap.hpp"
 #include "soi/common/core/status.hpp"
 #include "soi/common/image/image.hpp"
 
@@ -56,17 +57,7 @@ std::optional<ElevationRange> ElevationRangeOf(const CameraModel& camera, double
 
 class CylindricalPanorama {
  public:
-  // One output pixel's source: the top-left tap (x0, y0), the steps to the right and lower
-  // taps (0 at the image's last column / row) and their weights in 1/256. x0 < 0 marks a pixel
-  // with no source (black).
-  struct Tap {
-    std::int32_t x0 = -1;
-    std::int32_t y0 = -1;
-    std::uint8_t dx = 0;   // 0 or 1
-    std::uint8_t dy = 0;   // 0 or 1
-    std::uint16_t wx = 0;  // 0 .. 256
-    std::uint16_t wy = 0;  // 0 .. 256
-  };
+  using Tap = RayRemap::Tap;
 
   // Builds the table (width x height projections). InvalidArgument on invalid options or a
   // camera without pixels.
@@ -75,37 +66,34 @@ class CylindricalPanorama {
   static Result<CylindricalPanorama> Create(const CameraSpec& spec,
                                             const PanoramaOptions& options = {});
 
-  int width() const { return width_; }
-  int height() const { return height_; }
-  int source_width() const { return source_width_; }
-  int source_height() const { return source_height_; }
+  int width() const { return remap_->width(); }
+  int height() const { return remap_->height(); }
+  int source_width() const { return remap_->source_width(); }
+  int source_height() const { return remap_->source_height(); }
   double elevation_min_deg() const { return el_min_deg_; }
   double elevation_max_deg() const { return el_max_deg_; }
   // Output pixels with a source.
-  std::size_t valid_pixels() const { return valid_; }
+  std::size_t valid_pixels() const { return remap_->valid_pixels(); }
 
   // The unit ray direction (camera frame) of output pixel (c, r).
   Eigen::Vector3d RayAt(int c, int r) const;
-  const Tap& TapAt(int c, int r) const {
-    return taps_[static_cast<std::size_t>(r) * static_cast<std::size_t>(width_) +
-                 static_cast<std::size_t>(c)];
-  }
+  const Tap& TapAt(int c, int r) const { return remap_->TapAt(c, r); }
   // The source position (pixel coordinates) the tap of (c, r) samples: (x0 + wx / 256,
   // y0 + wy / 256); nullopt for a black pixel.
-  std::optional<Eigen::Vector2d> SourceAt(int c, int r) const;
+  std::optional<Eigen::Vector2d> SourceAt(int c, int r) const { return remap_->SourceAt(c, r); }
 
   // Unwraps a kGray8 or kRgb8 image of the camera's size into `out` (reset to width x height
   // in the source's format, reusing its buffer). InvalidArgument on another size or format.
-  Status Unwrap(image::ConstImageView src, image::Image* out) const;
-  Result<image::Image> Unwrap(image::ConstImageView src) const;
+  Status Unwrap(image::ConstImageView src, image::Image* out) const {
+    return remap_->Apply(src, out);
+  }
+  Result<image::Image> Unwrap(image::ConstImageView src) const { return remap_->Apply(src); }
 
  private:
   CylindricalPanorama() = default;
-  int width_ = 0, height_ = 0;
-  int source_width_ = 0, source_height_ = 0;
+  int width_ = 0, height_ = 0;  // the output size, for RayAt
   double el_min_deg_ = 0, el_max_deg_ = 0;
-  std::size_t valid_ = 0;
-  std::vector<Tap> taps_;
+  std::optional<RayRemap> remap_;
 };
 
 }  // namespace soi::camera
