@@ -47,6 +47,7 @@ function parseArgs(argv) {
 // ------------------------------------------------------------------ small helpers
 
 class AssertionError extends Error {}
+class FatalError extends AssertionError {} // ends a waitFor at once
 function check(cond, message) {
   if (!cond) throw new AssertionError(message);
 }
@@ -61,6 +62,7 @@ async function waitFor(what, fn, ms = 10000, every = 50) {
       last = await fn();
       if (last) return last;
     } catch (e) {
+      if (e instanceof FatalError) throw e;
       last = e;
     }
     if (Date.now() - t0 > ms) {
@@ -99,7 +101,7 @@ class Child {
 
   async waitForLine(re, ms) {
     return waitFor(`${this.name} to print ${re}`, () => {
-      if (this.exited) throw new Error(`${this.name} exited (${JSON.stringify(this.exited)}):\n${this.text.slice(-2000)}`);
+      if (this.exited) throw new FatalError(`${this.name} exited (${JSON.stringify(this.exited)}):\n${this.text.slice(-2000)}`);
       return this.text.match(re);
     }, ms, 100);
   }
@@ -249,6 +251,14 @@ async function main() {
     browser = await chromium.launch({ executablePath: args.chromium, args: ['--no-sandbox'], headless: true });
     const viewport = { width: 1280, height: 900 };
     const ctxA = await browser.newContext({ viewport });
+    // A stand-in for the Gamepad API: the page polls navigator.getGamepads(); a test sets
+    // window.__testGamepad (null: none connected).
+    await ctxA.addInitScript(() => {
+      window.__testGamepad = null;
+      Object.defineProperty(navigator, 'getGamepads', {
+        value: () => [window.__testGamepad], configurable: true,
+      });
+    });
     const pageA = await ctxA.newPage();
     const consoleErrors = [];
     pageA.on('pageerror', (e) => consoleErrors.push(String(e)));
@@ -389,6 +399,42 @@ async function main() {
       const shown = await pageA.getAttribute('#chip-pose', 'data-value');
       check(shown && shown.split(',').length === 3, `the pose chip shows '${shown}'`);
       check(Math.hypot(end.x - start.x, end.y - start.y) > 0.15, 'the pose did not move');
+    });
+
+    await scenario('ellipse-math', async () => {
+      const r = await pageA.evaluate(async () => {
+        const m = await import('/map.mjs');
+        return [m.ellipse95(4, 0, 1), m.ellipse95(2, 1, 2), m.ellipse95(1, 0, 1)];
+      });
+      const near = (a, b) => Math.abs(a - b) < 1e-9;
+      const k = Math.sqrt(5.991464547107979);
+      check(near(r[0].a, 2 * k) && near(r[0].b, k) && near(r[0].angle, 0), `diag(4, 1): ${JSON.stringify(r[0])}`);
+      check(near(r[1].a, Math.sqrt(3) * k) && near(r[1].b, k) && near(r[1].angle, Math.PI / 4), `[[2,1],[1,2]]: ${JSON.stringify(r[1])}`);
+      check(near(r[2].a, k) && near(r[2].b, k), `identity: ${JSON.stringify(r[2])}`);
+    });
+
+    await scenario('teleop-gamepad', async () => {
+      check(await pageA.evaluate(() => window.soiConsole.haveControl), 'the operator console does not hold control');
+      const start = poseOf(await consoleState(pageA));
+      const pad = (deadman, forward) => pageA.evaluate(([d, f]) => {
+        const buttons = Array.from({ length: 17 }, (_, i) => ({ pressed: i === 5 && d, value: i === 5 && d ? 1 : 0 }));
+        window.__testGamepad = { id: 'test pad', connected: true, mapping: 'standard', buttons, axes: [0, -f, 0, 0] };
+      }, [deadman, forward]);
+      try {
+        await pad(false, 1);
+        await sleep(400);
+        const idle = await consoleState(pageA);
+        check(!idle.driving, 'the stick alone (no deadman button) drives');
+        await pad(true, 1);
+        await waitState(pageA, 'the pose to move 0.1 m on the stick', (s) => {
+          const p = poseOf(s);
+          return s.driving && p && Math.hypot(p.x - start.x, p.y - start.y) > 0.1;
+        }, 15000);
+      } finally {
+        await pad(false, 0);
+      }
+      await waitState(pageA, 'the wheels at rest after the deadman button was released', (s) => !s.driving && wheelsAtRest(s), 3000);
+      await pageA.evaluate(() => { window.__testGamepad = null; });
     });
 
     await scenario('viewer-cannot-drive-but-can-estop', async () => {
