@@ -364,7 +364,8 @@ async function main() {
       await waitState(pageA, 'the drives to be enabled', (s) => safetyOf(s) === 'SAFETY_STATE_ENABLED', 10000);
       const start = poseOf(await consoleState(pageA));
       check(start, 'no pose before driving');
-      await pageA.focus('body');
+      // Space with a button focused must not press it (here: Disable).
+      await pageA.focus('#btn-disable');
       await pageA.keyboard.down('Space');
       await pageA.keyboard.down('KeyW');
       let moved;
@@ -388,7 +389,11 @@ async function main() {
       // The deadman contract is 0.5 s after the last fresh command; the page also sends an
       // explicit stop. Allow one status period and the browser's scheduling on top.
       check(deadmanStopMs < 1000, `the wheels were still turning ${deadmanStopMs} ms after the release`);
-      check(safetyOf(rest) !== 'SAFETY_STATE_MOVING' || wheelsAtRest(rest), 'still moving');
+      const after = await waitState(pageA, 'the drives to stay enabled after the release',
+        (s) => safetyOf(s) !== 'SAFETY_STATE_MOVING', 2000);
+      await sleep(300);
+      check(safetyOf(await consoleState(pageA)) === 'SAFETY_STATE_ENABLED',
+        `after the release the state is ${safetyOf(after)} (Space pressed the focused Disable button?)`);
       if (haveTruth) {
         await sleep(300);
         const t = lastTruth(truthFile);

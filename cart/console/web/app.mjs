@@ -220,6 +220,7 @@ function onStatus(st) {
   const holder = st.controlHolder || '';
   if (holder && holder !== CLIENT_NAME && !holder.includes(CLIENT_NAME)) state.haveControl = false;
   if (!holder) state.haveControl = false;
+  if (holder === CLIENT_NAME) state.haveControl = true;
   chip('chip-control', holder ? (state.haveControl ? 'you (' + holder + ')' : holder) : 'nobody', holder,
     state.haveControl ? 'ok' : undefined);
   $('chip-control').dataset.mine = String(state.haveControl);
@@ -418,6 +419,8 @@ function wireTeleop() {
   window.addEventListener('keyup', (ev) => {
     const k = KEYS[ev.code];
     if (!k) return;
+    // A focused button would take the Space release as a click (say, Start run).
+    if (!typingInField(ev)) ev.preventDefault();
     held.delete(k);
     if (k === 'deadman') teleopTick();
   });
