@@ -6,7 +6,7 @@ target_compile_definitions(cartd_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOUR
                                                     SOI_CARTD_CONFIG_DIR="${CMAKE_SOURCE_DIR}/cart/daemon/config")
 soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900 SERIAL
   SOURCES hil/cartd_process_test.cpp
-  LIBS soi::cart_api soi::sim_client soi::dataset)
+  LIBS soi::cart_api soi::sim_client soi::dataset soi::scene)
 target_compile_definitions(cartd_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>"
                                                        SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
                                                        SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")

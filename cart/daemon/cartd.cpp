@@ -10,6 +10,7 @@
 #include "soi/cart/drive/zlac8015d_drive.hpp"
 #include "soi/cart/gamepad/usb_gamepad.hpp"
 #include "soi/cart/gpio/gpiod_lines.hpp"
+#include "soi/cart/motion/region.hpp"
 #include "soi/common/core/log.hpp"
 #include "soi/hw_sim/sim_camera_source.hpp"
 #include "soi/hw_sim/sim_gamepad_client.hpp"
@@ -86,12 +87,69 @@ std::string DefaultRunName(std::int64_t now_ns) {
   return std::string(buf) + "-" + std::to_string((now_ns / 1'000'000) % 1000);
 }
 
+void AddPolygon(const scene::Polygon2& poly, pb::MapView::Polygon* out) {
+  for (const geom::Vec2d& v : poly) {
+    out->add_xy(v.x());
+    out->add_xy(v.y());
+  }
+}
+
+// The console's map of `scene`: walls, the walkable region (its largest piece's outer boundary,
+// every piece's holes as obstacles) and the fiducial map.
+pb::MapView MakeMapView(const scene::Scene& scene) {
+  pb::MapView m;
+  m.set_scene_name(scene.name);
+  const scene::FloorPlan plan(scene);
+  for (const scene::Segment& w : plan.walls()) {
+    pb::MapView::Segment* seg = m.add_walls();
+    seg->set_x0(w.a.x());
+    seg->set_y0(w.a.y());
+    seg->set_x1(w.b.x());
+    seg->set_y1(w.b.y());
+  }
+  if (scene.walkable.is_explicit()) {
+    AddPolygon(scene.walkable.outer, m.mutable_walkable());
+    for (const scene::Polygon2& h : scene.walkable.holes) AddPolygon(h, m.add_obstacles());
+  } else if (Result<motion::WalkableRegion> region = motion::WalkableRegionFromScene(scene, 0.0);
+             region.ok() && !region->empty()) {
+    const std::vector<motion::RegionPolygon>& pieces = region->polygons();
+    auto area = [](const scene::Polygon2& p) {
+      double a = 0;
+      for (std::size_t i = 0; i < p.size(); ++i) {
+        const geom::Vec2d& u = p[i];
+        const geom::Vec2d& v = p[(i + 1) % p.size()];
+        a += u.x() * v.y() - v.x() * u.y();
+      }
+      return std::abs(a) / 2;
+    };
+    std::size_t largest = 0;
+    for (std::size_t i = 1; i < pieces.size(); ++i)
+      if (area(pieces[i].outer) > area(pieces[largest].outer)) largest = i;
+    AddPolygon(pieces[largest].outer, m.mutable_walkable());
+    for (const motion::RegionPolygon& piece : pieces)
+      for (const scene::Polygon2& h : piece.holes) AddPolygon(h, m.add_obstacles());
+  }
+  for (const scene::Fiducial& f : scene.fiducials) {
+    pb::MapView::Fiducial* out = m.add_fiducials();
+    const geom::Vec3d p = f.pose.translation();
+    const geom::Vec3d n = f.normal();
+    out->set_id(static_cast<std::uint32_t>(f.id));
+    out->set_x(p.x());
+    out->set_y(p.y());
+    out->set_z(p.z());
+    out->set_yaw(std::atan2(n.y(), n.x()));
+    out->set_size_m(f.size);
+  }
+  return m;
+}
+
 }  // namespace
 
 Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config) {
   std::unique_ptr<Cartd> d(new Cartd(std::move(config)));
   const CartdConfig& c = d->config_;
   SOI_ASSIGN_OR_RETURN(d->scene_, scene::LoadScene(c.scene));
+  d->map_view_ = MakeMapView(d->scene_);
   if (c.data_dir.empty()) return InvalidArgument(c.file.string() + ": data_dir is required");
   if (c.clock == ClockSource::kSim) {
     SOI_ASSIGN_OR_RETURN(
@@ -237,6 +295,16 @@ Status Cartd::Start() {
     SOI_RETURN_IF_ERROR(client->RegisterCart(static_cast<int>(getpid())));
   }
 
+  if (c.preview.enabled) {
+    std::lock_guard lock(preview_mu_);
+    SOI_ASSIGN_OR_RETURN(preview_,
+                         capture::PreviewEncoder::Create(*camera_model_, c.preview, preview_sink_));
+    log->info("preview: {}x{} panorama, elevation {:.1f} .. {:.1f} deg, {} Hz, quality {}",
+              preview_->width(), preview_->height(), preview_->elevation_min_deg(),
+              preview_->elevation_max_deg(), c.preview.hz, c.preview.jpeg_quality);
+  }
+  StartLive();
+
   started_ = true;
   control_thread_ = std::thread([this] { ControlLoop(); });
   log->info("soi-cartd {} ready: scene '{}', drive {}, camera {} {}x{}, API {}", kVersion,
@@ -249,6 +317,7 @@ Status Cartd::Start() {
 Status Cartd::Shutdown() {
   if (shut_down_) return Status::Ok();
   shut_down_ = true;
+  shutting_down_ = true;  // no live pipeline comes back once the run has ended
   auto log = GetLogger("cartd");
   systemd_.Stopping();
   Status first;
@@ -273,6 +342,8 @@ Status Cartd::Shutdown() {
     keep(pipeline_->Stop());
     pipeline_.reset();
   }
+  StopLive();
+  if (preview_) preview_->Stop();  // the pointer stays: the sink setters may still look
   if (camera_ && camera_->active()) keep(camera_->Deactivate());
   if (gpio_ && gpio_->active()) keep(gpio_->Deactivate());
   if (gamepad_ && gamepad_->active()) keep(gamepad_->Deactivate());
@@ -466,13 +537,62 @@ void Cartd::Cycle(std::int64_t now, double dt) {
       EndRun(false, why);
     }
   }
+  // The live camera: replaced after a camera failure, retried once a second.
+  if (live_ && (live_stopped_ || !live_->running())) StopLive();
+  if (!live_ && !pipeline_ && config_.capture.live && now >= live_retry_ns_) StartLive();
   (void)gpio_->WriteOutput(hal::OutputLine::kStatusLed, out.drive_enabled);
   systemd_.Ping(SteadyClock::Instance().NowNs());
   UpdateStatus(now);
 }
 
+void Cartd::StartLive() {
+  if (!config_.capture.live || shutting_down_ || live_ || pipeline_) return;
+  auto log = GetLogger("cartd");
+  live_retry_ns_ = clock_->NowNs() + kNanosPerSecond;
+  if (!camera_->active()) {
+    if (Status s = camera_->Activate(); !s.ok()) {
+      log->warn("live camera: {}", s.ToString());
+      return;
+    }
+  }
+  capture::CaptureOptions co;
+  co.queue_capacity = config_.capture.queue_frames;
+  co.disk_reserve_bytes = 0;
+  capture::PipelineDeps deps;
+  deps.camera = camera_.get();
+  deps.analyzer = localizer_.get();
+  deps.clock = clock_;
+  deps.preview = preview_.get();
+  deps.on_stop = [this](const capture::StopInfo& si) {
+    GetLogger("cartd")->warn("live camera stopped: {} ({})", capture::StopReasonName(si.reason),
+                             si.message);
+    live_stopped_ = true;  // the control loop restarts it (on_stop must not Stop())
+  };
+  Result<std::unique_ptr<capture::CapturePipeline>> p =
+      capture::CapturePipeline::StartLive(camera_format_, co, std::move(deps));
+  if (!p.ok()) {
+    log->warn("live camera: {}", p.status().ToString());
+    (void)camera_->Deactivate();
+    return;
+  }
+  live_ = std::move(*p);
+  live_stopped_ = false;
+}
+
+void Cartd::StopLive() {
+  if (!live_) return;
+  if (Status s = live_->Stop(); !s.ok()) GetLogger("cartd")->warn("live camera: {}", s.ToString());
+  live_.reset();
+}
+
 Status Cartd::StartCapture() {
-  SOI_RETURN_IF_ERROR(camera_->Activate());
+  StopLive();  // the recording pipeline takes the camera over (it stays active)
+  if (!camera_->active()) {
+    if (Status s = camera_->Activate(); !s.ok()) {
+      StartLive();
+      return s;
+    }
+  }
   capture::CaptureOptions co;
   co.jpeg_quality = config_.capture.jpeg_quality;
   co.encoder_threads = config_.capture.encoder_threads;
@@ -485,6 +605,7 @@ Status Cartd::StartCapture() {
   deps.analyzer = localizer_.get();
   deps.poses = localizer_.get();
   deps.clock = clock_;
+  deps.preview = preview_.get();
   if (config_.capture.free_space_from_sim) {
     // Called on the writer thread only, so one client of its own serves it.
     auto client = std::make_shared<std::unique_ptr<sim::SimClient>>();
@@ -507,6 +628,7 @@ Status Cartd::StartCapture() {
       run_->dataset_dir(), metadata_, camera_format_, co, std::move(deps));
   if (!p.ok()) {
     (void)camera_->Deactivate();
+    StartLive();
     return p.status();
   }
   pipeline_ = std::move(*p);
@@ -525,8 +647,29 @@ void Cartd::StopCapture(const std::string& why) {
               cc.written, cc.dropped_total());
     pipeline_.reset();
   }
-  if (camera_->active()) (void)camera_->Deactivate();
+  if (config_.capture.live && !shutting_down_) {
+    StartLive();  // the camera stays active: the live pose and the preview go on
+  } else if (camera_->active()) {
+    (void)camera_->Deactivate();
+  }
   (void)gpio_->WriteOutput(hal::OutputLine::kFiducialLights, false);
+}
+
+void Cartd::SetPreviewSink(capture::PreviewSink sink) {
+  std::lock_guard lock(preview_mu_);
+  preview_sink_ = sink;
+  if (preview_) preview_->SetSink(std::move(sink));
+}
+
+std::shared_ptr<const std::string> Cartd::LatestPreview() const {
+  std::lock_guard lock(preview_mu_);
+  return preview_ ? preview_->latest() : nullptr;
+}
+
+std::optional<capture::PreviewCounters> Cartd::PreviewStats() const {
+  std::lock_guard lock(preview_mu_);
+  if (!preview_) return std::nullopt;
+  return preview_->counters();
 }
 
 void Cartd::PauseRun(const std::string& reason) {
@@ -757,6 +900,7 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
       out->set_coverage_fraction(plan->stats.covered_fraction);
       break;
     }
+    case pb::Request::kGetMap: *reply->mutable_map() = map_view_; break;
     case pb::Request::kGetCoverage: {
       const std::optional<motion::CompactCoverage> cov = run_->Coverage();
       if (!cov) {

@@ -121,7 +121,7 @@ void ParseZigzag(const Node& n, motion::ZigzagOptions* z) {
 void ParseCapture(const Node& n, CaptureSection* c) {
   if (!n.defined()) return;
   n.ExpectMap({"jpeg_quality", "encoder_threads", "queue_frames", "disk_reserve_mb",
-               "commit_every_frames", "commit_every_ms", "free_space"});
+               "commit_every_frames", "commit_every_ms", "free_space", "live"});
   c->jpeg_quality = static_cast<int>(n.Integer("jpeg_quality", 1, 100, c->jpeg_quality));
   c->encoder_threads = static_cast<int>(n.Integer("encoder_threads", 1, 16, c->encoder_threads));
   c->queue_frames = static_cast<int>(n.Integer("queue_frames", 1, 256, c->queue_frames));
@@ -132,6 +132,7 @@ void ParseCapture(const Node& n, CaptureSection* c) {
   c->durability.every_interval =
       std::chrono::milliseconds(n.Integer("commit_every_ms", 0, 3600000, 0));
   c->free_space_from_sim = n.Enum<bool>("free_space", {{"statvfs", false}, {"sim", true}}, false);
+  c->live = n.Bool("live", c->live);
 }
 
 void ParseLog(const Node& n, LogConfig* log) {
@@ -148,9 +149,10 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   SOI_RETURN_IF_ERROR(doc.CheckFormatVersion({kCartdConfigFormatVersion}).status());
   const std::filesystem::path dir = file.parent_path();
   const Node root = doc.root();
-  root.ExpectMap({"format_version", "name", "scene", "data_dir", "clock", "sim", "control_hz",
-                  "cart", "drive", "gpio", "camera", "gamepad", "api", "capture", "safety",
-                  "tracking", "zigzag", "teleop", "log"});
+  root.ExpectMap(
+      {"format_version", "name",   "scene",    "data_dir", "clock",   "sim", "control_hz",
+       "cart",           "drive",  "gpio",     "camera",   "gamepad", "api", "capture",
+       "preview",        "safety", "tracking", "zigzag",   "teleop",  "log"});
   CartdConfig c;
   c.file = file;
   c.name = root.String("name", "cart");
@@ -196,6 +198,7 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
     c.api.rate_limit_hz = api.Number("rate_limit_hz", NumberSpec::Range(1, 10000, "Hz"), 200);
   }
   ParseCapture(root["capture"], &c.capture);
+  c.preview = capture::ParsePreviewOptions(root["preview"]);
   ParseSafety(root["safety"], &c.safety);
   ParseTracking(root["tracking"], &c.tracking);
   ParseZigzag(root["zigzag"], &c.zigzag);
@@ -220,6 +223,7 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
     if (!s.ok()) bad += (bad.empty() ? "" : "\n") + file.string() + ": " + s.message();
   };
   check(c.safety.Validate());
+  if (c.preview.enabled) check(c.preview.Validate());
   check(c.tracking.Validate());
   check(c.zigzag.Validate());
   check(c.pose_filter.Validate());

@@ -22,6 +22,7 @@
 #include "sim_process.hpp"
 #include "soi/cart/api/api_client.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
 namespace soi::cart {
@@ -593,6 +594,56 @@ TEST_F(CartdHil, SigtermStopsCleanly) {
   ASSERT_TRUE(check.ok());
   EXPECT_TRUE(check->issues.empty());
   EXPECT_FALSE(check->has_torn_tail());
+}
+
+// GetMap: the console's map is the scene file's floor plan and fiducial map.
+TEST_F(CartdHil, GetMapAnswersTheOfficeFloorPlanAndFiducials) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  auto scene = scene::LoadScene(SOI_SCENES_DIR "/office.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  pb::Request req;
+  req.mutable_get_map();
+  const pb::Reply reply = Call(req);
+  ASSERT_EQ(reply.error().code(), pb::ERROR_CODE_NONE) << reply.error().message();
+  ASSERT_TRUE(reply.has_map());
+  const pb::MapView& m = reply.map();
+  EXPECT_EQ(m.scene_name(), scene->name);
+  ASSERT_EQ(m.fiducials_size(), static_cast<int>(scene->fiducials.size()));
+  ASSERT_GT(m.fiducials_size(), 0);
+  // office.yaml: {id: 2, position: [4, 1.5, 0.8], normal: [-1, 0, 0], size: 0.2}
+  const pb::MapView::Fiducial* two = nullptr;
+  for (const pb::MapView::Fiducial& f : m.fiducials())
+    if (f.id() == 2) two = &f;
+  ASSERT_NE(two, nullptr);
+  EXPECT_NEAR(two->x(), 4.0, 1e-9);
+  EXPECT_NEAR(two->y(), 1.5, 1e-9);
+  EXPECT_NEAR(two->z(), 0.8, 1e-9);
+  EXPECT_NEAR(std::abs(two->yaw()), std::numbers::pi, 1e-9);
+  EXPECT_NEAR(two->size_m(), 0.2, 1e-12);
+  const scene::FloorPlan plan(*scene);
+  EXPECT_EQ(m.walls_size(), static_cast<int>(plan.walls().size()));
+  ASSERT_GT(m.walls_size(), 0);
+  EXPECT_NEAR(m.walls(0).x0(), plan.walls()[0].a.x(), 1e-12);
+  EXPECT_NEAR(m.walls(0).y1(), plan.walls()[0].b.y(), 1e-12);
+  EXPECT_GE(m.walkable().xy_size(), 6);  // a polygon: at least three vertices
+  EXPECT_EQ(m.walkable().xy_size() % 2, 0);
+}
+
+// The camera streams while no run records: the live pose comes from fiducials before any run.
+TEST_F(CartdHil, LiveCameraGivesAFiducialPoseWithoutARun) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  const pb::Status s = WaitFor(
+      [](const pb::Status& x) {
+        return x.pose_source() == pb::POSE_SOURCE_FIDUCIALS && x.visible_fiducials_size() >= 2;
+      },
+      30s, "a fiducial fix without a run");
+  EXPECT_EQ(s.run(), pb::RUN_STATE_IDLE);
+  auto truth = simc_->TruthNow();
+  ASSERT_TRUE(truth.ok());
+  EXPECT_NEAR(s.pose().x(), truth->camera.translation().x(), 0.1);
+  EXPECT_NEAR(s.pose().y(), truth->camera.translation().y(), 0.1);
+  EXPECT_FALSE(fs::exists(Path("runs")) && !fs::is_empty(Path("runs")))
+      << "the live camera wrote a dataset";
 }
 
 }  // namespace

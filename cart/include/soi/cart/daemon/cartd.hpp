@@ -5,8 +5,13 @@
 //   control loop (control_hz): GPIO events, drive feedback, gamepad, API commands (posted to
 //     it as tasks), the run's path follower, the supervisor's decision, the drive write. Every
 //     device but the camera is bound to this thread, and so is the supervisor.
-//   capture pipeline (cart_capture): camera, analyzer (the Localizer), encoders, writer; runs
-//     only while an automated run is capturing.
+//   capture pipeline (cart_capture): camera, analyzer (the Localizer), encoders, writer, while
+//     an automated run is capturing; otherwise (capture.live, default on) the pipeline's live
+//     mode: camera and analyzer only, so the live pose and the preview work while the operator
+//     drives by hand. A run's start replaces the live pipeline by the recording one; its end or
+//     pause brings the live one back.
+//   preview encoder (capture::PreviewEncoder, `preview:`): fed by either pipeline's analyzer
+//     thread; runs the preview sink (SetPreviewSink) on its own thread.
 //   API server (cart_api): decodes requests and posts them to the control loop, waiting for
 //     the reply (ApiHandler methods run there).
 //   main: waits for SIGTERM/SIGINT and calls Shutdown().
@@ -61,6 +66,18 @@ class Cartd final : public api::ApiHandler {
   v1::cart::HelloReply Describe() override;
   void ClientGone(const api::ClientInfo& client) override;
 
+  // Where the preview's JPEGs go (the console server's PublishPreview); an empty function
+  // disconnects. Thread-safe; callable before or after Start. The sink runs on the preview
+  // encoder's thread, never on the control loop; it must not block for long (the encoder skips
+  // frames meanwhile, the capture does not wait). No effect with `preview: {enabled: false}`.
+  void SetPreviewSink(capture::PreviewSink sink);
+  // The newest preview JPEG (null before the first, or without a preview). Thread-safe.
+  std::shared_ptr<const std::string> LatestPreview() const;
+  // The preview encoder's counters; nullopt without a preview. Thread-safe.
+  std::optional<capture::PreviewCounters> PreviewStats() const;
+  // The floor plan and fiducial map as the GetMap request answers it. Immutable after Create.
+  const v1::cart::MapView& map_view() const { return map_view_; }
+
   Clock& clock() { return *clock_; }
   const CartdConfig& config() const { return config_; }
 
@@ -80,6 +97,9 @@ class Cartd final : public api::ApiHandler {
   Status StartRun(const v1::cart::StartRun& request);
   Status StartCapture();
   void StopCapture(const std::string& why);
+  // The live (non-recording) pipeline, when capture.live is on and no run records.
+  void StartLive();
+  void StopLive();
   void EndRun(bool done, const std::string& reason);
   // A safety stop pauses the run (capture stopped, progress kept); ResumeRun continues it.
   void PauseRun(const std::string& reason);
@@ -109,6 +129,15 @@ class Cartd final : public api::ApiHandler {
   std::unique_ptr<safety::SafetySupervisor> supervisor_;
   std::unique_ptr<RunController> run_;
   std::unique_ptr<capture::CapturePipeline> pipeline_;
+  std::unique_ptr<capture::CapturePipeline> live_;  // control thread (main before Start ends)
+  std::int64_t live_retry_ns_ = 0;
+  std::atomic<bool> live_stopped_{false};  // set by the live pipeline's on_stop
+  std::atomic<bool> shutting_down_{false};
+  // Created in Start; the pointer is then fixed until Shutdown's end.
+  mutable std::mutex preview_mu_;
+  capture::PreviewSink preview_sink_;
+  std::unique_ptr<capture::PreviewEncoder> preview_;
+  v1::cart::MapView map_view_;
   std::unique_ptr<api::ApiServer> api_;
   SystemdNotifier systemd_;
 

@@ -13,6 +13,7 @@
 #include <string>
 
 #include "soi/cart/camera/options.hpp"
+#include "soi/cart/capture/preview.hpp"
 #include "soi/cart/drive/zlac8015d_drive.hpp"
 #include "soi/cart/gamepad/usb_gamepad.hpp"
 #include "soi/cart/gpio/gpiod_lines.hpp"
@@ -81,6 +82,9 @@ struct CaptureSection {
   // Where the free space of data_dir comes from: statvfs, or the simulator's disk state (which
   // `failure disk full` sets), for hil tests and the demo.
   bool free_space_from_sim = false;
+  // Stream the camera while no run records (`capture.live`): the live pose and the preview keep
+  // working while the operator drives by hand. Frames are analyzed and previewed, never written.
+  bool live = true;
 };
 
 struct CartdConfig {
@@ -102,6 +106,7 @@ struct CartdConfig {
   GamepadSection gamepad;
   ApiSection api;
   CaptureSection capture;
+  capture::PreviewOptions preview;  // `preview:` (cart/capture/preview.hpp)
   safety::SafetyConfig safety;
   tracking::TrackerOptions tracking;
   tracking::PoseFilterOptions pose_filter;
