@@ -508,8 +508,11 @@ async function main() {
         (s) => safetyOf(s) === 'SAFETY_STATE_ESTOP_LATCHED' && wheelsAtRest(s), 3000);
       console.log(`  e-stop: latched with the wheels at rest in the status after ${Date.now() - t0} ms`);
       await waitState(pageA, 'the run to pause', (s) => runOf(s) === 'RUN_STATE_PAUSED', 5000);
-      check(s.status.lastEstopLatencyMs === undefined || s.status.lastEstopLatencyMs < 100,
-        `the daemon's e-stop latency is ${s.status.lastEstopLatencyMs} ms`);
+      // The daemon's own figure (e-stop edge to the zero-speed write): reported, and only a
+      // sanity bound asserted (the goal, 50 ms, is the hil tests' business).
+      const lat = s.status.lastEstopLatencyMs;
+      console.log(`  e-stop: the daemon's latency figure ${lat === undefined ? 'absent' : lat.toFixed(1) + ' ms'}`);
+      check(lat === undefined || lat < 500, `the daemon's e-stop latency is ${lat} ms`);
       check((await pageA.getAttribute('#chip-safety', 'data-value')) === 'SAFETY_STATE_ESTOP_LATCHED', 'the safety chip does not show the latch');
       check(await pageA.isVisible('#rearm-flow'), 'the re-arm flow is not shown');
       if (haveTruth) {
