@@ -86,5 +86,39 @@ TEST(CartdConfig, CrossFieldChecks) {
       << d.status().message();
 }
 
+TEST(CartdConfig, PreviewSectionAndTheLiveCamera) {
+  auto d = ParseCartdConfig(Base(), "cart.yaml", "/etc/soi");
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  EXPECT_TRUE(d->capture.live);
+  EXPECT_TRUE(d->preview.enabled);
+  EXPECT_EQ(d->preview.hz, 5.0);
+  EXPECT_EQ(d->preview.width, 1024);
+  EXPECT_EQ(d->preview.height, 256);
+  EXPECT_EQ(d->preview.jpeg_quality, 70);
+
+  auto c = ParseCartdConfig(Base("",
+                                 "capture: {live: false}\npreview: {hz: 2, width: 640, "
+                                 "height: 160, jpeg_quality: 50, elevation_min_deg: -40, "
+                                 "elevation_max_deg: 5}\n"),
+                            "cart.yaml", "/etc/soi");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_FALSE(c->capture.live);
+  EXPECT_EQ(c->preview.hz, 2.0);
+  EXPECT_EQ(c->preview.width, 640);
+  EXPECT_EQ(c->preview.height, 160);
+  EXPECT_EQ(c->preview.jpeg_quality, 50);
+  EXPECT_EQ(c->preview.elevation_min_deg, -40.0);
+  EXPECT_EQ(c->preview.elevation_max_deg, 5.0);
+
+  auto bad = ParseCartdConfig(Base("", "preview: {hz: 0, qualty: 3, elevation_max_deg: 5}\n"),
+                              "cart.yaml", "/etc/soi");
+  ASSERT_FALSE(bad.ok());
+  const std::string msg = bad.status().message();
+  EXPECT_NE(msg.find("cart.yaml:9"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("hz"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("qualty"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("elevation_min_deg"), std::string::npos) << msg;
+}
+
 }  // namespace
 }  // namespace soi::cart::daemon
