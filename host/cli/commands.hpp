@@ -24,5 +24,7 @@ void RegisterCartCommands(CLI::App& app);
 void RegisterEvalCommands(CLI::App& app);
 // `soi calibrate intrinsics` and `soi bundle` (host calibration, docs/calibration.md).
 void RegisterCalibrationCommands(CLI::App& app);
+// `soi export nerfstudio|colmap` (docs/export.md).
+void RegisterExportCommands(CLI::App& app);
 
 }  // namespace soi::cli

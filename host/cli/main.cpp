@@ -12,6 +12,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterCartCommands(app);
   soi::cli::RegisterCalibrationCommands(app);
   soi::cli::RegisterEvalCommands(app);
+  soi::cli::RegisterExportCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {
