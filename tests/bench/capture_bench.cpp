@@ -21,7 +21,11 @@
 //
 //   capture_bench [--seconds 300] [--frames 60] [--speed 0.4] [--size 1024] [--quality 90]
 //                 [--encoders 1] [--analyzer tracker|placeholder|none] [--analyzer-repeat 6]
-//                 [--dir DIR]
+//                 [--dir DIR] [--preview-hz HZ]
+// --preview-hz: with HZ > 0 the sustained run is made twice in the same invocation, without and
+// then with the live preview (cart/capture/preview.hpp, a 1024 x 256 panorama at q70 at HZ),
+// and the capture figures (drops, fps written, encoder and analyzer p50/p99, CPU per stage) are
+// printed for both and as ratios (preview / off). 0 (the default): one run, no preview.
 // --speed: the frames are 1/30 s apart at this speed along the path (0.4 m/s: 60 frames cover
 // 0.8 m, there and back), so the tracker's prior is as good as on the cart; 0 spreads the set
 // over the whole path (0.45 m apart for 60 frames: harder priors, bigger patches).
@@ -38,10 +42,12 @@
 #include <memory>
 #include <mutex>
 #include <opencv2/imgproc.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "soi/cart/capture/pipeline.hpp"
+#include "soi/cart/capture/preview.hpp"
 #include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/camera/camera_model.hpp"
@@ -67,6 +73,7 @@ struct Args {
   double speed = 0.4;       // m/s along the walk path between frames; 0 spreads the set over it
   int analyzer_repeat = 6;  // ~10 ms per 1024^2 frame here, like AprilTag at decimation 2
   std::string dir;
+  double preview_hz = 0;  // > 0: a second run with the preview at this rate, compared
 };
 
 Args ParseArgs(int argc, char** argv) {
@@ -100,15 +107,18 @@ Args ParseArgs(int argc, char** argv) {
       a.analyzer_repeat = std::atoi(need().c_str());
     else if (k == "--dir")
       a.dir = need();
+    else if (k == "--preview-hz")
+      a.preview_hz = std::atof(need().c_str());
     else {
       std::fprintf(stderr, "capture_bench: unknown argument '%s'\n", k.c_str());
       std::exit(2);
     }
   }
-  if (a.seconds <= 0 || a.frames < 1 || a.size < 64 || a.encoders < 1 || a.speed < 0) {
+  if (a.seconds <= 0 || a.frames < 1 || a.size < 64 || a.encoders < 1 || a.speed < 0 ||
+      a.preview_hz < 0 || a.preview_hz > 60) {
     std::fprintf(stderr,
                  "capture_bench: --seconds > 0, --frames >= 1, --size >= 64, "
-                 "--encoders >= 1, --speed >= 0\n");
+                 "--encoders >= 1, --speed >= 0, --preview-hz 0..60\n");
     std::exit(2);
   }
   return a;
@@ -342,6 +352,185 @@ double Percent(std::int64_t cpu_ns, double wall_s) {
   return 100.0 * static_cast<double>(cpu_ns) * 1e-9 / wall_s;
 }
 
+// Times the wrapped analyzer (or nothing, for --analyzer none: the pipeline's gray
+// conversion and the preview's offer are then all the analyzer thread does).
+class TimedAnalyzer : public cart::capture::FrameAnalyzer {
+ public:
+  explicit TimedAnalyzer(cart::capture::FrameAnalyzer* inner) : inner_(inner) {}
+  Status Analyze(const cart::capture::FrameView& frame,
+                 cart::capture::FrameAnnotations* out) override {
+    const auto t0 = std::chrono::steady_clock::now();
+    const Status st = inner_ != nullptr ? inner_->Analyze(frame, out) : Status::Ok();
+    ms_.push_back(
+        std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
+    return st;
+  }
+  // Called after the pipeline stopped.
+  double Quantile(double q) {
+    if (ms_.empty()) return 0;
+    std::sort(ms_.begin(), ms_.end());
+    return ms_[static_cast<std::size_t>(q * static_cast<double>(ms_.size() - 1))];
+  }
+
+ private:
+  cart::capture::FrameAnalyzer* inner_;
+  std::vector<double> ms_;  // the analyzer thread's only
+};
+
+struct RunResult {
+  double preview_hz = 0;
+  CaptureCounters c;
+  cart::capture::PreviewCounters preview;
+  Status stop;
+  double wall = 0;
+  double proc_cpu_pct = 0;
+  std::uint64_t dropped = 0;
+  double fps_written = 0;
+  double analyze_p50 = 0, analyze_p99 = 0;
+  std::unique_ptr<TrackerAnalyzer> tracker;
+
+  double CpuPct(std::int64_t ns) const { return Percent(ns, wall); }
+  void Print(const Args& args, double base_p50) const {
+    std::string reasons;
+    for (int i = 0; i < cart::capture::kDropReasonCount; ++i)
+      if (c.dropped[i] != 0)
+        reasons += " " + std::string(DropReasonName(static_cast<DropReason>(i))) + "=" +
+                   std::to_string(c.dropped[i]);
+    std::printf(
+        "capture_bench: size=%d fps=30 seconds=%.1f frames_set=%d quality=%d encoders=%d "
+        "analyzer=%s preview_hz=%.1f captured=%llu written=%llu dropped=%llu%s%s cpu_pct "
+        "capture=%.1f analyze=%.1f encode=%.1f write=%.1f process=%.1f encode_ms p50=%.2f "
+        "p99=%.2f analyze_ms p50=%.2f p99=%.2f baseline_encode_ms p50=%.2f encode_ratio=%.2f "
+        "write_MBps=%.1f fps_written=%.2f goal=%s\n",
+        args.size, wall, args.frames, args.quality, args.encoders, args.analyzer.c_str(),
+        preview_hz, static_cast<unsigned long long>(c.captured),
+        static_cast<unsigned long long>(c.written), static_cast<unsigned long long>(dropped),
+        reasons.empty() ? "" : " (", reasons.empty() ? "" : (reasons + " )").c_str(),
+        CpuPct(c.cpu.capture_ns), CpuPct(c.cpu.analyze_ns), CpuPct(c.cpu.encode_ns),
+        CpuPct(c.cpu.write_ns), proc_cpu_pct, c.encode_ms_p50, c.encode_ms_p99, analyze_p50,
+        analyze_p99, base_p50, c.encode_ms_p50 / base_p50,
+        static_cast<double>(c.bytes_written) / 1e6 / wall, fps_written,
+        dropped == 0 && stop.ok() ? "met" : "missed");
+    if (preview_hz > 0)
+      std::printf(
+          "capture_bench: preview hz=%.1f offered=%llu encoded=%llu skipped=%llu (rate %llu, "
+          "replaced %llu) errors=%llu encode_ms p50=%.2f p99=%.2f cpu_pct=%.1f kB_per_frame=%.1f\n",
+          preview_hz, static_cast<unsigned long long>(preview.offered),
+          static_cast<unsigned long long>(preview.encoded),
+          static_cast<unsigned long long>(preview.skipped()),
+          static_cast<unsigned long long>(preview.skipped_rate),
+          static_cast<unsigned long long>(preview.replaced),
+          static_cast<unsigned long long>(preview.errors), preview.encode_ms_p50,
+          preview.encode_ms_p99, CpuPct(preview.cpu_ns),
+          preview.encoded > 0
+              ? static_cast<double>(preview.bytes) / 1e3 / static_cast<double>(preview.encoded)
+              : 0.0);
+    if (tracker != nullptr) {
+      std::printf("capture_bench: analyze_errors=%llu\n",
+                  static_cast<unsigned long long>(c.analyze_errors));
+      tracker->Print();
+    }
+  }
+};
+
+// One sustained run of args.seconds; preview_hz 0: no preview encoder.
+std::optional<RunResult> SustainedRun(const Args& args, double preview_hz,
+                                      const std::vector<image::Image>& frames,
+                                      const std::vector<geom::SE2d>& truth,
+                                      const scene::Scene& scene, const camera::CameraModel& cam,
+                                      const sim::CartGeometry& geo) {
+  RunResult res;
+  res.preview_hz = preview_hz;
+  const std::filesystem::path dir = args.dir.empty()
+                                        ? std::filesystem::temp_directory_path() /
+                                              ("soi-capture-bench-" + std::to_string(getpid()))
+                                        : std::filesystem::path(args.dir);
+  std::filesystem::remove_all(dir);
+  std::unique_ptr<cart::capture::PreviewEncoder> preview;
+  if (preview_hz > 0) {
+    cart::capture::PreviewOptions po;
+    po.hz = preview_hz;
+    auto p = cart::capture::PreviewEncoder::Create(cam, po);
+    if (!p.ok()) {
+      std::fprintf(stderr, "capture_bench: preview: %s\n", p.status().ToString().c_str());
+      return std::nullopt;
+    }
+    preview = std::move(*p);
+  }
+  const std::int64_t start = SteadyClock::Instance().NowNs();
+  const std::int64_t end = start + static_cast<std::int64_t>(args.seconds * 1e9);
+  PacedCamera camera(&frames, 30.0, end);
+  (void)camera.Configure();
+  (void)camera.Activate();
+  PlaceholderAnalyzer analyzer(args.analyzer_repeat);
+  cart::capture::FrameAnalyzer* inner = nullptr;
+  if (args.analyzer == "placeholder") {
+    inner = &analyzer;
+  } else if (args.analyzer == "tracker") {
+    res.tracker = TrackerAnalyzer::Create(scene, cam, geo, truth, frames[0]);
+    if (res.tracker == nullptr) {
+      std::fprintf(stderr, "capture_bench: cannot create the tracker\n");
+      return std::nullopt;
+    }
+    inner = res.tracker.get();
+  } else if (args.analyzer != "none") {
+    std::fprintf(stderr, "capture_bench: --analyzer must be tracker, placeholder or none\n");
+    std::exit(2);
+  }
+  TimedAnalyzer timed(inner);
+  cart::capture::PipelineDeps deps;
+  deps.camera = &camera;
+  deps.analyzer = &timed;
+  deps.preview = preview.get();
+  cart::capture::CaptureOptions opt;
+  opt.jpeg_quality = args.quality;
+  opt.encoder_threads = args.encoders;
+  opt.disk_reserve_bytes = std::uint64_t{1} << 30;
+  opt.durability.every_frames = 30;  // one commit a second
+  timespec cpu0{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu0);
+  auto pipeline = cart::capture::CapturePipeline::Start(
+      dir, {}, {args.size, args.size, cart::hal::PixelFormat::kRgb24, 30.0}, opt, deps);
+  if (!pipeline.ok()) {
+    std::fprintf(stderr, "capture_bench: %s\n", pipeline.status().ToString().c_str());
+    return std::nullopt;
+  }
+  int last_report = 0;
+  while (SteadyClock::Instance().NowNs() < end &&
+         (*pipeline)->stop_info().reason == cart::capture::StopReason::kNone) {
+    SteadyClock::Instance().SleepFor(200'000'000);
+    const int el = static_cast<int>((SteadyClock::Instance().NowNs() - start) / kNanosPerSecond);
+    if (el / 30 > last_report) {
+      last_report = el / 30;
+      const CaptureCounters c = (*pipeline)->counters();
+      std::fprintf(
+          stderr, "capture_bench: %d s: captured %llu written %llu dropped %llu\n", el,
+          static_cast<unsigned long long>(c.captured), static_cast<unsigned long long>(c.written),
+          static_cast<unsigned long long>(c.dropped_total() + c.drops(DropReason::kCameraGap)));
+    }
+  }
+  res.stop = (*pipeline)->Stop();
+  if (preview) {
+    preview->Stop();
+    res.preview = preview->counters();
+  }
+  res.wall = static_cast<double>(SteadyClock::Instance().NowNs() - start) * 1e-9;
+  timespec cpu1{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu1);
+  const double proc_cpu = static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) +
+                          static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec) * 1e-9;
+  res.proc_cpu_pct = 100.0 * proc_cpu / res.wall;
+  res.c = (*pipeline)->counters();
+  std::filesystem::remove_all(dir);
+  if (!res.stop.ok())
+    std::fprintf(stderr, "capture_bench: stop: %s\n", res.stop.ToString().c_str());
+  res.dropped = res.c.dropped_total() + res.c.drops(DropReason::kCameraGap);
+  res.fps_written = static_cast<double>(res.c.written) / res.wall;
+  res.analyze_p50 = timed.Quantile(0.50);
+  res.analyze_p99 = timed.Quantile(0.99);
+  return res;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -413,94 +602,34 @@ int main(int argc, char** argv) {
   std::sort(base_ms.begin(), base_ms.end());
   const double base_p50 = base_ms[base_ms.size() / 2];
 
-  // --- the sustained run
-  const std::filesystem::path dir = args.dir.empty()
-                                        ? std::filesystem::temp_directory_path() /
-                                              ("soi-capture-bench-" + std::to_string(getpid()))
-                                        : std::filesystem::path(args.dir);
-  std::filesystem::remove_all(dir);
-  const std::int64_t start = SteadyClock::Instance().NowNs();
-  const std::int64_t end = start + static_cast<std::int64_t>(args.seconds * 1e9);
-  PacedCamera camera(&frames, 30.0, end);
-  (void)camera.Configure();
-  (void)camera.Activate();
-  PlaceholderAnalyzer analyzer(args.analyzer_repeat);
-  std::unique_ptr<TrackerAnalyzer> tracker;
-  cart::capture::PipelineDeps deps;
-  deps.camera = &camera;
-  if (args.analyzer == "placeholder") {
-    deps.analyzer = &analyzer;
-  } else if (args.analyzer == "tracker") {
-    tracker = TrackerAnalyzer::Create(*scene, **cam, geo, truth, frames[0]);
-    if (tracker == nullptr) {
-      std::fprintf(stderr, "capture_bench: cannot create the tracker\n");
-      return 1;
-    }
-    deps.analyzer = tracker.get();
-  } else if (args.analyzer != "none") {
-    std::fprintf(stderr, "capture_bench: --analyzer must be tracker, placeholder or none\n");
-    return 2;
+  // --- the sustained runs: without the preview, then (--preview-hz > 0) with it
+  std::vector<RunResult> results;
+  for (const double hz :
+       args.preview_hz > 0 ? std::vector<double>{0.0, args.preview_hz} : std::vector<double>{0.0}) {
+    std::optional<RunResult> run = SustainedRun(args, hz, frames, truth, *scene, **cam, geo);
+    if (!run) return 1;
+    run->Print(args, base_p50);
+    results.push_back(std::move(*run));
   }
-  cart::capture::CaptureOptions opt;
-  opt.jpeg_quality = args.quality;
-  opt.encoder_threads = args.encoders;
-  opt.disk_reserve_bytes = std::uint64_t{1} << 30;
-  opt.durability.every_frames = 30;  // one commit a second
-  timespec cpu0{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu0);
-  auto pipeline = cart::capture::CapturePipeline::Start(
-      dir, {}, {args.size, args.size, cart::hal::PixelFormat::kRgb24, 30.0}, opt, deps);
-  if (!pipeline.ok()) {
-    std::fprintf(stderr, "capture_bench: %s\n", pipeline.status().ToString().c_str());
-    return 1;
-  }
-  int last_report = 0;
-  while (SteadyClock::Instance().NowNs() < end &&
-         (*pipeline)->stop_info().reason == cart::capture::StopReason::kNone) {
-    SteadyClock::Instance().SleepFor(200'000'000);
-    const int el = static_cast<int>((SteadyClock::Instance().NowNs() - start) / kNanosPerSecond);
-    if (el / 30 > last_report) {
-      last_report = el / 30;
-      const CaptureCounters c = (*pipeline)->counters();
-      std::fprintf(
-          stderr, "capture_bench: %d s: captured %llu written %llu dropped %llu\n", el,
-          static_cast<unsigned long long>(c.captured), static_cast<unsigned long long>(c.written),
-          static_cast<unsigned long long>(c.dropped_total() + c.drops(DropReason::kCameraGap)));
-    }
-  }
-  const Status st = (*pipeline)->Stop();
-  const double wall = static_cast<double>(SteadyClock::Instance().NowNs() - start) * 1e-9;
-  timespec cpu1{};
-  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu1);
-  const double proc_cpu = static_cast<double>(cpu1.tv_sec - cpu0.tv_sec) +
-                          static_cast<double>(cpu1.tv_nsec - cpu0.tv_nsec) * 1e-9;
-  const CaptureCounters c = (*pipeline)->counters();
-  std::filesystem::remove_all(dir);
-  if (!st.ok()) std::fprintf(stderr, "capture_bench: stop: %s\n", st.ToString().c_str());
-
-  const std::uint64_t dropped = c.dropped_total() + c.drops(DropReason::kCameraGap);
-  std::string reasons;
-  for (int i = 0; i < cart::capture::kDropReasonCount; ++i)
-    if (c.dropped[i] != 0)
-      reasons += " " + std::string(DropReasonName(static_cast<DropReason>(i))) + "=" +
-                 std::to_string(c.dropped[i]);
-  std::printf(
-      "capture_bench: size=%d fps=30 seconds=%.1f frames_set=%d quality=%d encoders=%d "
-      "analyzer=%s captured=%llu written=%llu dropped=%llu%s%s cpu_pct capture=%.1f "
-      "analyze=%.1f encode=%.1f write=%.1f process=%.1f encode_ms p50=%.2f p99=%.2f "
-      "baseline_encode_ms p50=%.2f encode_ratio=%.2f write_MBps=%.1f fps_written=%.2f goal=%s\n",
-      args.size, wall, args.frames, args.quality, args.encoders, args.analyzer.c_str(),
-      static_cast<unsigned long long>(c.captured), static_cast<unsigned long long>(c.written),
-      static_cast<unsigned long long>(dropped), reasons.empty() ? "" : " (",
-      reasons.empty() ? "" : (reasons + " )").c_str(), Percent(c.cpu.capture_ns, wall),
-      Percent(c.cpu.analyze_ns, wall), Percent(c.cpu.encode_ns, wall),
-      Percent(c.cpu.write_ns, wall), 100.0 * proc_cpu / wall, c.encode_ms_p50, c.encode_ms_p99,
-      base_p50, c.encode_ms_p50 / base_p50, static_cast<double>(c.bytes_written) / 1e6 / wall,
-      static_cast<double>(c.written) / wall, dropped == 0 && st.ok() ? "met" : "missed");
-  if (tracker != nullptr) {
-    std::printf("capture_bench: analyze_errors=%llu\n",
-                static_cast<unsigned long long>(c.analyze_errors));
-    tracker->Print();
+  if (results.size() == 2) {
+    const RunResult& off = results[0];
+    const RunResult& on = results[1];
+    auto ratio = [](double a, double b) { return b > 0 ? a / b : 0.0; };
+    std::printf(
+        "capture_bench: preview %.1f Hz vs off: dropped %llu vs %llu, fps_written ratio=%.3f, "
+        "encode_ms p50 ratio=%.3f p99 ratio=%.3f, analyze_ms p50 ratio=%.3f p99 ratio=%.3f, "
+        "cpu ratio capture=%.2f analyze=%.2f encode=%.2f write=%.2f process=%.2f; preview "
+        "thread cpu_pct=%.1f\n",
+        args.preview_hz, static_cast<unsigned long long>(on.dropped),
+        static_cast<unsigned long long>(off.dropped), ratio(on.fps_written, off.fps_written),
+        ratio(on.c.encode_ms_p50, off.c.encode_ms_p50),
+        ratio(on.c.encode_ms_p99, off.c.encode_ms_p99), ratio(on.analyze_p50, off.analyze_p50),
+        ratio(on.analyze_p99, off.analyze_p99),
+        ratio(on.CpuPct(on.c.cpu.capture_ns), off.CpuPct(off.c.cpu.capture_ns)),
+        ratio(on.CpuPct(on.c.cpu.analyze_ns), off.CpuPct(off.c.cpu.analyze_ns)),
+        ratio(on.CpuPct(on.c.cpu.encode_ns), off.CpuPct(off.c.cpu.encode_ns)),
+        ratio(on.CpuPct(on.c.cpu.write_ns), off.CpuPct(off.c.cpu.write_ns)),
+        ratio(on.proc_cpu_pct, off.proc_cpu_pct), on.CpuPct(on.preview.cpu_ns));
   }
   return 0;
 }
