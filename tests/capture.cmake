@@ -16,3 +16,11 @@ soi_benchmark(capture_bench
 if(TARGET capture_bench)
   target_compile_definitions(capture_bench PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 endif()
+
+# The live preview on the sim camera, live then recording mode (soi-sim in lockstep).
+soi_gtest(capture_preview_sim_tests LABEL hil
+  SOURCES unit/capture_preview_sim_test.cpp
+  LIBS soi::cart_capture soi::camera soi::sim_camera soi::sim_client soi::dataset soi::image)
+target_compile_definitions(capture_preview_sim_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>")
+target_include_directories(capture_preview_sim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hil)
+add_dependencies(capture_preview_sim_tests soi-sim)
