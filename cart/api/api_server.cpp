@@ -18,26 +18,13 @@ namespace pb = ::soi::v1::cart;
 
 namespace {
 
-constexpr double kMinStatusHz = 0.1;
-
 struct Connection {
+  Connection(UniqueFd f, const SessionLimits& limits, ApiHandler& handler)
+      : fd(std::move(f)), session(limits, handler) {}
   UniqueFd fd;
-  ClientInfo info;
-  // Token bucket (rate limit).
-  double tokens = 0;
-  std::int64_t refilled_ns = 0;
-  // Subscription.
-  double status_hz = 0;
-  std::int64_t next_status_ns = 0;
-  bool events = false;
-  bool logs = false;
+  ApiSession session;
   std::deque<std::string> queued;  // serialised ServerMessages waiting for this client
 };
-
-void SetError(pb::Reply* reply, pb::ErrorCode code, const std::string& message) {
-  reply->mutable_error()->set_code(code);
-  reply->mutable_error()->set_message(message);
-}
 
 std::string Serialise(const pb::ServerMessage& m) {
   std::string bytes;
@@ -108,7 +95,10 @@ void ApiServer::PublishLog(const pb::LogLine& line) {
 void ApiServer::Loop() {
   auto log = GetLogger("cart.api");
   std::vector<std::unique_ptr<Connection>> conns;
-  std::uint64_t next_id = 1;
+  SessionLimits limits;
+  limits.rate_limit_hz = options_.rate_limit_hz;
+  limits.rate_burst = options_.rate_burst;
+  limits.max_status_hz = options_.max_status_hz;
 
   auto enqueue = [&](Connection& c, std::string bytes) {
     if (c.queued.size() >= options_.max_queued_messages) {
@@ -130,64 +120,19 @@ void ApiServer::Loop() {
   };
 
   auto handle = [&](Connection& c, const Packet& p) {
-    pb::ServerMessage out;
-    pb::Reply* reply = out.mutable_reply();
     pb::Request req;
-    const std::int64_t now = clock_.NowNs();
-    // Token bucket refill.
-    const double dt = c.refilled_ns == 0 ? 0.0 : static_cast<double>(now - c.refilled_ns) * 1e-9;
-    c.tokens = std::min(options_.rate_burst, c.tokens + dt * options_.rate_limit_hz);
-    c.refilled_ns = now;
+    pb::ServerMessage out;
     if (p.full_size > kMaxRequestBytes) {
-      SetError(reply, pb::ERROR_CODE_TOO_LARGE,
-               "request of " + std::to_string(p.full_size) + " bytes; at most " +
-                   std::to_string(kMaxRequestBytes) + " accepted");
+      out =
+          ApiSession::ErrorReply(pb::ERROR_CODE_TOO_LARGE,
+                                 "request of " + std::to_string(p.full_size) + " bytes; at most " +
+                                     std::to_string(kMaxRequestBytes) + " accepted");
     } else if (!req.ParseFromArray(p.bytes.data(), static_cast<int>(p.bytes.size()))) {
-      SetError(
-          reply, pb::ERROR_CODE_MALFORMED,
+      out = ApiSession::ErrorReply(
+          pb::ERROR_CODE_MALFORMED,
           "packet of " + std::to_string(p.bytes.size()) + " bytes is not a soi.v1.cart.Request");
     } else {
-      reply->set_id(req.id());
-      // E-stop is never rate limited: it must get through a flooding client's own burst.
-      const bool estop = req.has_estop();
-      if (!estop && c.tokens < 1.0) {
-        SetError(reply, pb::ERROR_CODE_RATE_LIMITED,
-                 "more than " + std::to_string(static_cast<int>(options_.rate_limit_hz)) +
-                     " requests per second");
-      } else {
-        if (!estop) c.tokens -= 1.0;
-        if (req.has_hello()) {
-          if (req.hello().version() != pb::API_VERSION_CURRENT) {
-            SetError(reply, pb::ERROR_CODE_UNSUPPORTED,
-                     "API version " + std::to_string(req.hello().version()) +
-                         "; this daemon speaks " + std::to_string(pb::API_VERSION_CURRENT));
-          } else {
-            c.info.hello_done = true;
-            c.info.name = req.hello().client_name().empty() ? "client-" + std::to_string(c.info.id)
-                                                            : req.hello().client_name();
-            *reply->mutable_hello() = handler_.Describe();
-          }
-        } else if (!c.info.hello_done) {
-          SetError(reply, pb::ERROR_CODE_FAILED_PRECONDITION, "send Hello first");
-        } else if (req.has_subscribe()) {
-          const double hz = req.subscribe().status_hz();
-          // 0 (no stream) or a rate whose period fits the clock; NaN fails both tests.
-          if (!(hz == 0 || (hz >= kMinStatusHz && hz <= options_.max_status_hz))) {
-            SetError(reply, pb::ERROR_CODE_INVALID_ARGUMENT,
-                     "subscribe.status_hz: expected 0 (none) or " + std::to_string(kMinStatusHz) +
-                         ".." + std::to_string(options_.max_status_hz));
-          } else {
-            c.status_hz = hz;
-            c.next_status_ns = now;
-            c.events = req.subscribe().events();
-            c.logs = req.subscribe().logs();
-          }
-        } else if (req.command_case() == pb::Request::COMMAND_NOT_SET) {
-          SetError(reply, pb::ERROR_CODE_UNSUPPORTED, "request without a command");
-        } else {
-          handler_.HandleRequest(c.info, req, reply);
-        }
-      }
+      out = c.session.Handle(req, clock_.NowNs());
     }
     enqueue(c, Serialise(out));
   };
@@ -197,8 +142,8 @@ void ApiServer::Loop() {
     const std::int64_t now = clock_.NowNs();
     int timeout_ms = 50;
     for (const auto& c : conns) {
-      if (c->status_hz > 0) {
-        const std::int64_t wait = (c->next_status_ns - now) / 1'000'000;
+      if (c->session.status_hz() > 0) {
+        const std::int64_t wait = (c->session.next_status_ns() - now) / 1'000'000;
         timeout_ms = static_cast<int>(std::clamp<std::int64_t>(wait, 0, timeout_ms));
       }
       if (!c->queued.empty()) timeout_ms = std::min(timeout_ms, 5);
@@ -223,11 +168,7 @@ void ApiServer::Loop() {
         if (static_cast<int>(conns.size()) >= options_.max_clients) {
           log->warn("cart API: refusing a connection: {} clients already", conns.size());
         } else {
-          auto c = std::make_unique<Connection>();
-          c->fd = std::move(fd);
-          c->info.id = next_id++;
-          c->tokens = options_.rate_burst;
-          conns.push_back(std::move(c));
+          conns.push_back(std::make_unique<Connection>(std::move(fd), limits, handler_));
         }
       }
     }
@@ -256,32 +197,30 @@ void ApiServer::Loop() {
     for (const pb::ServerMessage& m : published) {
       const std::string bytes = Serialise(m);
       for (auto& c : conns)
-        if ((m.has_event() && c->events) || (m.has_log() && c->logs)) enqueue(*c, bytes);
+        if (c->session.Wants(m)) enqueue(*c, bytes);
     }
     // Status stream.
     const std::int64_t t = clock_.NowNs();
     std::string status_bytes;
     for (auto& c : conns) {
-      if (c->status_hz <= 0 || t < c->next_status_ns) continue;
+      if (!c->session.TakeStatusDue(t)) continue;
       if (status_bytes.empty()) {
         pb::ServerMessage m;
         *m.mutable_status() = handler_.CurrentStatus();
         status_bytes = Serialise(m);
       }
       enqueue(*c, status_bytes);
-      const auto period = static_cast<std::int64_t>(1e9 / c->status_hz);
-      c->next_status_ns = std::max(c->next_status_ns + period, t);
     }
     for (std::size_t i = 0; i < conns.size(); ++i)
       if (!drop[i] && !flush(*conns[i])) drop[i] = true;
     for (std::size_t i = conns.size(); i-- > 0;) {
       if (!drop[i]) continue;
-      handler_.ClientGone(conns[i]->info);
+      conns[i]->session.Close();
       conns.erase(conns.begin() + static_cast<std::ptrdiff_t>(i));
     }
     clients_ = static_cast<int>(conns.size());
   }
-  for (auto& c : conns) handler_.ClientGone(c->info);
+  for (auto& c : conns) c->session.Close();
   clients_ = 0;
 }
 

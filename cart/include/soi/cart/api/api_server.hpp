@@ -3,8 +3,9 @@
 // subscribers the status stream, events and log lines.
 //
 // The server knows connections, not the cart: it decodes, enforces the packet size limit, the
-// Hello handshake and a per-client command rate limit, and hands every request to an
-// ApiHandler. Authority and safety rules live in the handler (the daemon).
+// Hello handshake and a per-client command rate limit (through ApiSession, shared with the
+// console), and hands every request to an ApiHandler. Authority and safety rules live in the
+// handler (the daemon).
 //
 // Thread-safety: the server runs one thread of its own; the handler's methods are called on that
 // thread only. Publish* may be called from any thread.
@@ -18,6 +19,8 @@
 #include <string>
 #include <thread>
 
+#include "soi/cart/api/api_handler.hpp"
+#include "soi/cart/api/api_session.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/packet_socket.hpp"
 #include "soi/common/core/status.hpp"
@@ -28,24 +31,6 @@ namespace soi::cart::api {
 // Largest request the daemon reads; longer ones are answered ERROR_CODE_TOO_LARGE.
 inline constexpr std::size_t kMaxRequestBytes = 16 * 1024;
 inline constexpr std::size_t kMaxServerMessageBytes = 1024 * 1024;
-
-struct ClientInfo {
-  std::uint64_t id = 0;     // unique for the server's lifetime
-  std::string name;         // from Hello
-  bool hello_done = false;  // requests before Hello are refused
-};
-
-class ApiHandler {
- public:
-  virtual ~ApiHandler() = default;
-  // Answers one request from `client` (Hello has been handled). Sets reply->error on failure.
-  virtual void HandleRequest(const ClientInfo& client, const v1::cart::Request& request,
-                             v1::cart::Reply* reply) = 0;
-  virtual v1::cart::Status CurrentStatus() = 0;
-  virtual v1::cart::HelloReply Describe() = 0;
-  // The connection closed: release what it held (control authority).
-  virtual void ClientGone(const ClientInfo& client) = 0;
-};
 
 struct ApiServerOptions {
   std::string socket_path;
