@@ -1,0 +1,13 @@
+# console: the browser console's server (docs/console.md): the control API as protobuf JSON over
+# WebSocket, the page from web/ built into the binary, token login with session cookies, the
+# live preview as MJPEG; Boost.Beast on one io thread, TLS through OpenSSL.
+include(${CMAKE_CURRENT_SOURCE_DIR}/SoiEmbedFiles.cmake)
+soi_library(cart_console
+  SOURCES console_server.cpp console_options.cpp json_codec.cpp assets.cpp
+  INCLUDE ${SOI_CART_INCLUDE}
+  PUBLIC_LIBS soi::cart_api soi::config soi::proto soi::core
+  PRIVATE_LIBS Boost::headers OpenSSL::SSL OpenSSL::Crypto Threads::Threads)
+soi_embed_files(soi_cart_console ${CMAKE_CURRENT_SOURCE_DIR}/web)
+# GCC 12 reports -Wnull-dereference inside Asio's scheduler once it is inlined into this file
+# (boost/asio/detail/impl/scheduler.ipp); the warning is about Boost's code, not ours.
+set_source_files_properties(console_server.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
