@@ -553,12 +553,15 @@ async function main() {
         });
         return {
           malformed: await once('{"id": 1, "hello": '),
-          oversized: await once(JSON.stringify({ id: 1, hello: { clientName: 'x'.repeat(1 << 20) } })),
+          oversized: await once(JSON.stringify({ id: 1, hello: { clientName: 'x'.repeat(20000) } })),
+          huge: await once(JSON.stringify({ id: 1, hello: { clientName: 'x'.repeat(1 << 20) } })),
         };
       });
       check(closes.malformed.code === 1007, `a malformed message closed with ${closes.malformed.code} '${closes.malformed.reason}', expected 1007`);
       check(closes.malformed.reason.length > 0, 'the 1007 close has no reason');
-      check(closes.oversized.code === 1009, `an oversized message closed with ${closes.oversized.code} '${closes.oversized.reason}', expected 1009`);
+      check(closes.oversized.code === 1009, `a 20 kB message closed with ${closes.oversized.code} '${closes.oversized.reason}', expected 1009`);
+      check(closes.oversized.reason.length > 0, 'the 1009 close of a 20 kB message has no reason');
+      check(closes.huge.code === 1009, `a 1 MiB message closed with ${closes.huge.code} '${closes.huge.reason}', expected 1009`);
       // The first console keeps being served.
       await waitState(pageA, 'more status on the first console', (s) => s.link === 'ready' && s.statusCount > count0 + 5, 5000);
     }, () => [pageB || pageA]);
