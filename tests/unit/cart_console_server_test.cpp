@@ -496,6 +496,48 @@ TEST_F(CartConsole, BadMessagesCloseOnlyTheirConnection) {
   }
 }
 
+TEST_F(CartConsole, ASlowConsumerLosesOldMessagesNotTheConnection) {
+  opt_.max_queued_messages = 8;
+  StartServer();
+  auto w = HelloWs(Login());
+  ASSERT_NE(w, nullptr);
+  const int small = 4096;
+  ::setsockopt(w->ws.next_layer().native_handle(), SOL_SOCKET, SO_RCVBUF, &small, sizeof(small));
+  pb::Request sub;
+  sub.set_id(2);
+  sub.mutable_subscribe()->set_events(true);
+  ASSERT_EQ(w->Call(sub).reply().error().code(), pb::ERROR_CODE_NONE);
+  // Far more than the socket buffers hold, while the client reads nothing.
+  for (int i = 0; i < 2000; ++i) {
+    pb::Event e;
+    e.set_sequence(static_cast<std::uint64_t>(i));
+    e.set_detail(std::string(8192, 'd'));
+    server_->PublishEvent(e);
+  }
+  pb::Event last;
+  last.set_what("last");
+  server_->PublishEvent(last);
+  for (int i = 0; i < 200 && server_->dropped_messages() == 0; ++i)
+    std::this_thread::sleep_for(10ms);
+  EXPECT_GT(server_->dropped_messages(), 0u);
+  // The connection lives, and the newest event arrives.
+  bool got_last = false;
+  for (int i = 0; i < 2100 && !got_last; ++i)
+    got_last = ParseServerMessage(w->Read()).event().what() == "last";
+  EXPECT_TRUE(got_last);
+}
+
+TEST_F(CartConsole, ASilentPeerIsDropped) {
+  opt_.idle_timeout_s = 1;
+  StartServer();
+  auto w = HelloWs(Login());
+  ASSERT_NE(w, nullptr);
+  // This client neither reads nor answers the server's pings.
+  for (int i = 0; i < 400 && handler_.gone.load() == 0; ++i) std::this_thread::sleep_for(10ms);
+  EXPECT_EQ(handler_.gone.load(), 1);
+  EXPECT_EQ(server_->clients(), 0);
+}
+
 TEST_F(CartConsole, ClientsBeyondTheLimitGet503) {
   opt_.max_clients = 1;
   StartServer();
