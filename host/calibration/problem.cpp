@@ -187,6 +187,14 @@ Result<std::vector<FiducialPrior>> FiducialsFromJson(const nlohmann::json& j,
   return out;
 }
 
+std::vector<std::string> FiducialFamilies(const std::vector<FiducialPrior>& fiducials) {
+  std::vector<std::string> families;
+  for (const FiducialPrior& f : fiducials)
+    if (std::find(families.begin(), families.end(), f.family) == families.end())
+      families.push_back(f.family);
+  return families;
+}
+
 Result<CalibrationProblem> ProblemFromDataset(const dataset::DatasetReader& reader,
                                               const DatasetLoadOptions& options) {
   const std::string source = (reader.dir() / dataset::kMetadataFileName).string();
@@ -195,12 +203,7 @@ Result<CalibrationProblem> ProblemFromDataset(const dataset::DatasetReader& read
                        CameraSpecFromJson(reader.metadata().camera_intrinsics, source));
   SOI_ASSIGN_OR_RETURN(problem.fiducials,
                        FiducialsFromJson(reader.metadata().fiducials, source, options));
-  std::vector<std::string> families;
-  for (const FiducialPrior& f : problem.fiducials) {
-    if (std::find(families.begin(), families.end(), f.family) == families.end()) {
-      families.push_back(f.family);
-    }
-  }
+  const std::vector<std::string> families = FiducialFamilies(problem.fiducials);
   for (size_t k = 0; k < reader.frame_count(); ++k) {
     const dataset::FrameRecord& r = reader.record(k);
     if (options.skip_pose_invalid && (r.flags & dataset::kFlagPoseInvalid) != 0) continue;

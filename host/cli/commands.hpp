@@ -26,5 +26,7 @@ void RegisterEvalCommands(CLI::App& app);
 void RegisterCalibrationCommands(CLI::App& app);
 // `soi export nerfstudio|colmap` (docs/export.md).
 void RegisterExportCommands(CLI::App& app);
+// `soi error-model` (docs/error-model.md).
+void RegisterErrorModelCommands(CLI::App& app);
 
 }  // namespace soi::cli

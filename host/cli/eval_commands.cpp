@@ -15,6 +15,7 @@
 
 #include "commands.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "truth_log.hpp"
 
 namespace soi::cli {
 namespace {
@@ -22,66 +23,6 @@ namespace {
 [[noreturn]] void Fail(int code, const std::string& message) {
   std::fprintf(stderr, "soi eval: %s\n", message.c_str());
   throw CLI::RuntimeError(code);
-}
-
-struct TruthSample {
-  double t = 0, x = 0, y = 0, yaw = 0;  // the camera's position and heading
-};
-
-// Reads soi-sim's CSV truth log; names the line and column of anything unexpected.
-std::vector<TruthSample> ReadTruth(const std::string& path) {
-  std::ifstream f(path);
-  if (!f) Fail(kExitCannotOpen, "cannot open truth log " + path);
-  std::string line;
-  std::getline(f, line);
-  std::vector<std::string> cols;
-  {
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) cols.push_back(c);
-  }
-  auto col = [&](const std::string& name) {
-    const auto it = std::find(cols.begin(), cols.end(), name);
-    if (it == cols.end())
-      Fail(kExitCannotOpen, path + ":1: no column '" + name + "' (a soi-sim --truth-log CSV?)");
-    return static_cast<std::size_t>(it - cols.begin());
-  };
-  const std::size_t ct = col("t_s"), cx = col("cam_tx"), cy = col("cam_ty"), cw = col("cam_qw"),
-                    cz = col("cam_qz");
-  std::vector<TruthSample> out;
-  for (int n = 2; std::getline(f, line); ++n) {
-    std::vector<double> v;
-    std::stringstream ss(line);
-    for (std::string c; std::getline(ss, c, ',');) {
-      char* end = nullptr;
-      v.push_back(std::strtod(c.c_str(), &end));
-      if (end == c.c_str())
-        Fail(kExitCorrupt, path + ":" + std::to_string(n) + ": column " + std::to_string(v.size()) +
-                               ": expected a number, got '" + c + "'");
-    }
-    if (v.size() < cols.size()) continue;  // a torn last line of a killed simulator
-    // Heading of a camera rotated about z only: 2 atan2(qz, qw).
-    out.push_back({v[ct], v[cx], v[cy], 2 * std::atan2(v[cz], v[cw])});
-  }
-  if (out.size() < 2) Fail(kExitCorrupt, path + ": fewer than two truth samples");
-  return out;
-}
-
-TruthSample At(const std::vector<TruthSample>& truth, double t) {
-  auto it = std::lower_bound(truth.begin(), truth.end(), t,
-                             [](const TruthSample& s, double v) { return s.t < v; });
-  if (it == truth.begin()) return truth.front();
-  if (it == truth.end()) return truth.back();
-  const TruthSample& b = *it;
-  const TruthSample& a = *std::prev(it);
-  const double f = (t - a.t) / (b.t - a.t);
-  const double dyaw = std::remainder(b.yaw - a.yaw, 2 * std::numbers::pi);
-  return {t, a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.yaw + f * dyaw};
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
 }
 
 void WriteSvg(const std::string& path, const std::vector<double>& t, const std::vector<double>& ep,
@@ -137,7 +78,11 @@ void RegisterEvalCommands(CLI::App& app) {
     if (!reader.ok())
       Fail(kExitCannotOpen,
            "cannot open dataset " + a->dataset + ": " + reader.status().ToString());
-    const std::vector<TruthSample> truth = ReadTruth(a->truth);
+    auto truth_log = ReadTruthLog(a->truth);
+    if (!truth_log.ok())
+      Fail(truth_log.status().code() == StatusCode::kIoError ? kExitCannotOpen : kExitCorrupt,
+           truth_log.status().message());
+    const std::vector<TruthSample>& truth = *truth_log;
     std::vector<double> t, ep, eh;
     std::size_t invalid = 0;
     for (std::size_t k = 0; k < (*reader)->frame_count(); ++k) {
@@ -147,7 +92,7 @@ void RegisterEvalCommands(CLI::App& app) {
         continue;
       }
       const double ts = static_cast<double>(r.capture_time_ns) * 1e-9;
-      const TruthSample s = At(truth, ts);
+      const TruthSample s = TruthAt(truth, ts);
       const auto& q = r.orientation;  // w, x, y, z
       const double yaw =
           std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));

@@ -13,6 +13,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterCalibrationCommands(app);
   soi::cli::RegisterEvalCommands(app);
   soi::cli::RegisterExportCommands(app);
+  soi::cli::RegisterErrorModelCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

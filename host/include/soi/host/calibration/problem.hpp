@@ -117,6 +117,9 @@ Result<CalibrationProblem> LoadProblem(const std::filesystem::path& dataset_dir,
 Result<std::vector<FiducialPrior>> FiducialsFromJson(const nlohmann::json& j,
                                                      const std::string& source,
                                                      const DatasetLoadOptions& options = {});
+// The fiducial families in order of first appearance: what FiducialDetection::family_id
+// indexes (docs/dataset-format.md).
+std::vector<std::string> FiducialFamilies(const std::vector<FiducialPrior>& fiducials);
 // Parses metadata.camera_intrinsics.
 Result<camera::CameraSpec> CameraSpecFromJson(const nlohmann::json& j, const std::string& source);
 

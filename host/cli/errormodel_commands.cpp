@@ -1,0 +1,256 @@
+// `soi error-model DATASET --out DIR [--poses bundle.json] [--pixel-bound PX]
+// [--fiducial-bound M] [--truth TRUTH.csv] [--step N]`: the per-image pose error bound
+// (host/errormodel, docs/error-model.md) of every frame with a pose, written as
+// DIR/error_model.json and a map DIR/error_model.svg (the path coloured by bound, the
+// fiducials); with a truth log, the true error beside each bound and the figures that say
+// whether the bound is conservative and how tight.
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <memory>
+#include <mutex>
+#include <nlohmann/json.hpp>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "commands.hpp"
+#include "soi/common/core/progress.hpp"
+#include "soi/common/dataset/reader.hpp"
+#include "soi/host/calibration/problem.hpp"
+#include "soi/host/errormodel/error_model.hpp"
+#include "truth_log.hpp"
+
+namespace soi::cli {
+namespace {
+
+[[noreturn]] void Fail(int code, const std::string& message) {
+  std::fprintf(stderr, "soi error-model: %s\n", message.c_str());
+  throw CLI::RuntimeError(code);
+}
+
+struct Args {
+  std::string dataset, out, truth;
+  double pixel_bound = 1.0;
+  double fiducial_bound = 0.01;
+  int step = 1;
+  int threads = 2;
+};
+
+struct FrameBound {
+  std::uint64_t frame_number = 0;
+  double t = 0;
+  Eigen::Vector2d xy = Eigen::Vector2d::Zero();
+  errormodel::RegionBound bound;
+  double true_error = -1;  // -1: no truth
+};
+
+// Bound colour: green (small) to red (the largest finite bound); grey when unbounded.
+std::string Colour(double v, double vmax) {
+  if (!std::isfinite(v)) return "#999999";
+  const double f = std::clamp(v / std::max(vmax, 1e-9), 0.0, 1.0);
+  char buf[16];
+  std::snprintf(buf, sizeof buf, "#%02x%02x30", static_cast<int>(255 * f),
+                static_cast<int>(200 * (1 - f)));
+  return buf;
+}
+
+void WriteMap(const std::string& path, const std::vector<FrameBound>& frames,
+              const std::vector<calib::FiducialPrior>& fiducials, double vmax) {
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  auto grow = [&](double x, double y) {
+    x0 = std::min(x0, x), y0 = std::min(y0, y), x1 = std::max(x1, x), y1 = std::max(y1, y);
+  };
+  for (const FrameBound& f : frames) grow(f.xy.x(), f.xy.y());
+  for (const calib::FiducialPrior& p : fiducials)
+    grow(p.T_world_tag.translation().x(), p.T_world_tag.translation().y());
+  const double w = 900, m = 40;
+  const double s = (w - 2 * m) / std::max({x1 - x0, y1 - y0, 1e-6});
+  const double h = (y1 - y0) * s + 2 * m + 30;
+  auto X = [&](double x) { return m + (x - x0) * s; };
+  auto Y = [&](double y) { return h - 30 - m - (y - y0) * s; };
+  std::ofstream f(path);
+  if (!f) Fail(kExitOutputError, "cannot write " + path);
+  f << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
+    << "' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' "
+       "fill='white'/>\n";
+  for (const FrameBound& fb : frames)
+    f << "<circle cx='" << X(fb.xy.x()) << "' cy='" << Y(fb.xy.y()) << "' r='2' fill='"
+      << Colour(fb.bound.bound_m, vmax) << "'/>\n";
+  for (const calib::FiducialPrior& p : fiducials) {
+    const auto& t = p.T_world_tag.translation();
+    f << "<rect x='" << X(t.x()) - 4 << "' y='" << Y(t.y()) - 4
+      << "' width='8' height='8' fill='black'><title>" << p.family << " " << p.id
+      << "</title></rect>\n";
+  }
+  f << "<text x='" << m << "' y='" << h - 10 << "'>pose error bound per image: green 0 to red "
+    << vmax * 1e3 << " mm; grey: unbounded; black squares: fiducials</text>\n</svg>\n";
+}
+
+void Run(const Args& a) {
+  auto reader = dataset::DatasetReader::Open(a.dataset);
+  if (!reader.ok()) Fail(kExitCannotOpen, reader.status().ToString());
+  const dataset::DatasetReader& r = **reader;
+  const std::string meta = a.dataset + "/metadata.json";
+  auto spec = calib::CameraSpecFromJson(r.metadata().camera_intrinsics, meta);
+  if (!spec.ok()) Fail(kExitCannotOpen, spec.status().ToString());
+  auto cam = camera::CreateCameraModel(*spec);
+  if (!cam.ok()) Fail(kExitCannotOpen, meta + ": camera_intrinsics: " + cam.status().message());
+  auto fids = calib::FiducialsFromJson(r.metadata().fiducials, meta);
+  if (!fids.ok()) Fail(kExitCannotOpen, fids.status().ToString());
+  calib::CalibrationProblem lookup;  // for FindFiducial
+  lookup.fiducials = *fids;
+  const std::vector<std::string> families = calib::FiducialFamilies(*fids);
+  std::vector<TruthSample> truth;
+  if (!a.truth.empty()) {
+    auto t = ReadTruthLog(a.truth);
+    if (!t.ok())
+      Fail(t.status().code() == StatusCode::kIoError ? kExitCannotOpen : kExitCorrupt,
+           t.status().message());
+    truth = std::move(*t);
+  }
+  std::vector<std::size_t> todo;
+  for (std::size_t k = 0; k < r.frame_count(); k += static_cast<std::size_t>(a.step))
+    if (!(r.record(k).flags & dataset::kFlagPoseInvalid)) todo.push_back(k);
+  if (todo.empty()) Fail(kExitCorrupt, a.dataset + ": no frame has a pose");
+
+  errormodel::ErrorModelOptions o;
+  o.fiducial_bound_m = a.fiducial_bound;
+  std::vector<FrameBound> out(todo.size());
+  ProgressReporter progress("error model", static_cast<std::int64_t>(todo.size()));
+  std::atomic<std::size_t> next{0};
+  auto worker = [&] {
+    for (std::size_t i = next++; i < todo.size(); i = next++) {
+      const dataset::FrameRecord& rec = r.record(todo[i]);
+      const Eigen::Quaterniond q(rec.orientation[0], rec.orientation[1], rec.orientation[2],
+                                 rec.orientation[3]);
+      std::vector<errormodel::BearingObs> obs;
+      for (const dataset::FiducialDetection& d : rec.detections) {
+        const int fi = d.family_id < families.size()
+                           ? lookup.FindFiducial(families[d.family_id], static_cast<int>(d.tag_id))
+                           : -1;
+        if (fi < 0) continue;
+        const Eigen::Vector2d px(d.centre[0], d.centre[1]);
+        camera::Ray ray;
+        if (!(*cam)->Unproject(px, &ray)) continue;
+        obs.push_back({(*fids)[static_cast<std::size_t>(fi)].T_world_tag.translation(),
+                       q.normalized() * ray.direction,
+                       errormodel::AngularBound(**cam, px, a.pixel_bound)});
+      }
+      FrameBound& fb = out[i];
+      fb.frame_number = rec.frame_number;
+      fb.t = static_cast<double>(rec.capture_time_ns) * 1e-9;
+      fb.xy = {rec.position[0], rec.position[1]};
+      fb.bound = errormodel::BoundRegion(fb.xy, rec.position[2], obs, o);
+      if (!truth.empty()) {
+        const TruthSample s = TruthAt(truth, fb.t);
+        fb.true_error = std::hypot(fb.xy.x() - s.x, fb.xy.y() - s.y);
+      }
+      progress.Add();
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < a.threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  progress.Finish();
+
+  // Figures: bounds over the bounded frames, as metres and as a fraction of the environment's
+  // diagonal (the bounding box of the path and the fiducials).
+  std::vector<double> bounds, ratios;
+  std::size_t within = 0, with_truth = 0;
+  double x0 = 1e300, y0 = 1e300, x1 = -1e300, y1 = -1e300;
+  for (const FrameBound& f : out) {
+    x0 = std::min(x0, f.xy.x()), y0 = std::min(y0, f.xy.y());
+    x1 = std::max(x1, f.xy.x()), y1 = std::max(y1, f.xy.y());
+    if (!f.bound.bounded) continue;
+    bounds.push_back(f.bound.bound_m);
+    if (f.true_error >= 0) {
+      ++with_truth;
+      within += f.true_error <= f.bound.bound_m;
+      ratios.push_back(f.bound.bound_m / std::max(f.true_error, 1e-6));
+    }
+  }
+  for (const calib::FiducialPrior& p : *fids) {
+    const auto& t = p.T_world_tag.translation();
+    x0 = std::min(x0, t.x()), y0 = std::min(y0, t.y());
+    x1 = std::max(x1, t.x()), y1 = std::max(y1, t.y());
+  }
+  const double diagonal = std::hypot(x1 - x0, y1 - y0);
+  const double vmax = bounds.empty() ? 0 : *std::max_element(bounds.begin(), bounds.end());
+  nlohmann::json summary = {
+      {"frames", out.size()},
+      {"bounded", bounds.size()},
+      {"pixel_bound_px", a.pixel_bound},
+      {"fiducial_bound_m", a.fiducial_bound},
+      {"diagonal_m", diagonal},
+      {"bound_min_m", bounds.empty() ? 0 : *std::min_element(bounds.begin(), bounds.end())},
+      {"bound_median_m", Percentile(bounds, 0.5)},
+      {"bound_p95_m", Percentile(bounds, 0.95)},
+      {"bound_max_m", vmax},
+      {"bound_min_of_diagonal",
+       bounds.empty() ? 0 : *std::min_element(bounds.begin(), bounds.end()) / diagonal},
+      {"bound_median_of_diagonal", Percentile(bounds, 0.5) / diagonal}};
+  if (with_truth > 0) {
+    summary["true_error_within_bound"] = static_cast<double>(within) / with_truth;
+    summary["bound_over_true_error_median"] = Percentile(ratios, 0.5);
+  }
+  nlohmann::json frames = nlohmann::json::array();
+  for (const FrameBound& f : out) {
+    nlohmann::json j = {{"frame_number", f.frame_number},
+                        {"fiducials", f.bound.fiducials},
+                        {"bounded", f.bound.bounded}};
+    if (f.bound.bounded) j["bound_m"] = f.bound.bound_m;
+    if (f.true_error >= 0) j["true_error_m"] = f.true_error;
+    frames.push_back(j);
+  }
+  std::error_code ec;
+  std::filesystem::create_directories(a.out, ec);
+  if (ec) Fail(kExitOutputError, "cannot create " + a.out + ": " + ec.message());
+  {
+    std::ofstream f(a.out + "/error_model.json");
+    f << nlohmann::json{{"format", "soi-error-model"},
+                        {"format_version", 1},
+                        {"summary", summary},
+                        {"frames", frames}}
+             .dump(1)
+      << "\n";
+    if (!f) Fail(kExitOutputError, "cannot write " + a.out + "/error_model.json");
+  }
+  WriteMap(a.out + "/error_model.svg", out, *fids, vmax);
+  std::printf(
+      "error model: %zu frames, %zu bounded; bound median %.1f mm (%.5f of the %.1f m "
+      "diagonal), p95 %.1f mm, min %.1f mm, max %.1f mm\n",
+      out.size(), bounds.size(), Percentile(bounds, 0.5) * 1e3, Percentile(bounds, 0.5) / diagonal,
+      diagonal, Percentile(bounds, 0.95) * 1e3, summary["bound_min_m"].get<double>() * 1e3,
+      vmax * 1e3);
+  if (with_truth > 0)
+    std::printf(
+        "  against the truth: true error within the bound in %.2f %% of %zu frames; "
+        "median bound / true error %.2f\n",
+        100.0 * static_cast<double>(within) / with_truth, with_truth, Percentile(ratios, 0.5));
+  std::printf("wrote %s/error_model.json and %s/error_model.svg\n", a.out.c_str(), a.out.c_str());
+}
+
+}  // namespace
+
+void RegisterErrorModelCommands(CLI::App& app) {
+  auto a = std::make_shared<Args>();
+  CLI::App* c = app.add_subcommand("error-model",
+                                   "Per-image pose error bound from detection and fiducial bounds");
+  c->add_option("dataset", a->dataset, "Capture dataset directory")->required();
+  c->add_option("--out", a->out, "Output directory")->required();
+  c->add_option("--pixel-bound", a->pixel_bound, "Bound of a detection's error (px)")
+      ->check(CLI::Range(0.0, 100.0));
+  c->add_option("--fiducial-bound", a->fiducial_bound,
+                "Bound of a mapped fiducial's distance from its true position (m)")
+      ->check(CLI::Range(0.0, 10.0));
+  c->add_option("--truth", a->truth, "soi-sim --truth-log CSV: compare with the true error");
+  c->add_option("--step", a->step, "Every N-th frame")->check(CLI::Range(1, 1000000));
+  c->add_option("--threads", a->threads, "Worker threads")->check(CLI::Range(1, 256));
+  c->callback([a] { Run(*a); });
+}
+
+}  // namespace soi::cli
