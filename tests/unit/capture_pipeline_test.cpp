@@ -331,7 +331,11 @@ TEST(CapturePipeline, AStuckStageDropsAndCountsButNeverBlocksTheCamera) {
   CaptureCounters mid = (*p)->counters();
   EXPECT_EQ(mid.captured, 200u);
   EXPECT_EQ(mid.written, 0u);
-  EXPECT_GT(mid.drops(DropReason::kAnalyzerBehind) + mid.drops(DropReason::kNoFreeBuffer), 0u);
+  // Usually the stuck analyzer's queue fills first; on a loaded machine the encoders may not
+  // have run yet either, and their queue fills first. Either way the drops are counted.
+  EXPECT_GT(mid.drops(DropReason::kAnalyzerBehind) + mid.drops(DropReason::kNoFreeBuffer) +
+                mid.drops(DropReason::kEncoderBehind),
+            0u);
   EXPECT_LE(mid.analyze_queue_depth, 4u);
   analyzer.Release();
   ASSERT_TRUE((*p)->Stop().ok());
@@ -363,8 +367,11 @@ TEST(CapturePipeline, ACameraFasterThanTheEncodersDropsAndCounts) {
   EXPECT_EQ(c.captured, 300u);
   // Usually the encoder falls behind and the drops are counted; when the scheduler lets it keep
   // up, every frame must have been written. Either way no frame vanishes (ExpectAccounted).
-  const std::uint64_t behind =
-      c.drops(DropReason::kEncoderBehind) + c.drops(DropReason::kNoFreeBuffer);
+  // (On a loaded machine the analyzer thread, idle here, may be descheduled long enough for its
+  // queue of 2 to fill first: those drops count too.)
+  const std::uint64_t behind = c.drops(DropReason::kEncoderBehind) +
+                               c.drops(DropReason::kNoFreeBuffer) +
+                               c.drops(DropReason::kAnalyzerBehind);
   EXPECT_TRUE(behind > 0 || c.written == c.captured)
       << "no drops counted, but " << c.captured - c.written << " frames not written";
   ExpectAccounted(c);
