@@ -101,7 +101,13 @@ bool InRegion(const Vec2d& p, double camera_z, std::span<const BearingObs> obs,
 RegionBound BoundRegion(const Vec2d& estimate, double camera_z, std::span<const BearingObs> obs,
                         const ErrorModelOptions& o) {
   RegionBound out;
-  const std::vector<Measured> ms = Usable(obs);
+  std::vector<Measured> ms = Usable(obs);
+  // Nearest fiducials first: their constraints change fastest with position, so a point outside
+  // the region is usually rejected by the first one tested.
+  std::sort(ms.begin(), ms.end(), [&](const Measured& a, const Measured& b) {
+    return (a.obs->fiducial.head<2>() - estimate).squaredNorm() <
+           (b.obs->fiducial.head<2>() - estimate).squaredNorm();
+  });
   out.fiducials = static_cast<int>(ms.size());
   if (!o.Validate().ok() || ms.size() < 2 || !estimate.allFinite() || !std::isfinite(camera_z))
     return out;
@@ -109,7 +115,9 @@ RegionBound BoundRegion(const Vec2d& estimate, double camera_z, std::span<const 
   out.estimate_in_region = Feasible(estimate, camera_z, ms, o.fiducial_bound_m);
   // March each direction to twice its farthest feasible point so far (and at least 5 cm), so a
   // constraint that is violated briefly does not end the region early; a direction that finds
-  // nothing keeps searching to the same reach as the others.
+  // nothing keeps searching to the same reach as the others. Steps of 4 h, and the last feasible
+  // one refined to h by bisection (a sliver of the region thinner than 4 h may be missed).
+  const double coarse = 4.0 * h;
   double reach = 0.05;
   double farthest = out.estimate_in_region ? 0.0 : -1.0;
   bool unbounded = false;
@@ -118,12 +126,26 @@ RegionBound BoundRegion(const Vec2d& estimate, double camera_z, std::span<const 
     const double a = 2.0 * kPi * k / o.directions;
     const Vec2d u(std::cos(a), std::sin(a));
     double last = out.estimate_in_region ? 0.0 : -1.0;
-    for (double t = h; t <= std::max(reach, 2.0 * last); t += h) {
+    for (double t = coarse; t <= std::max(reach, 2.0 * last); t += coarse) {
       if (t > o.max_radius_m) {
         unbounded = true;
         break;
       }
-      if (Feasible(estimate + t * u, camera_z, ms, o.fiducial_bound_m)) last = t;
+      if (Feasible(estimate + t * u, camera_z, ms, o.fiducial_bound_m)) {
+        last = t;
+        if (o.give_up_beyond_m > 0 && t > o.give_up_beyond_m) {
+          out.exceeded = true;
+          return out;
+        }
+      }
+    }
+    if (last >= 0 && !unbounded) {
+      double lo = last, hi = last + coarse;  // feasible at lo, not found at hi
+      while (hi - lo > h) {
+        const double mid = 0.5 * (lo + hi);
+        (Feasible(estimate + mid * u, camera_z, ms, o.fiducial_bound_m) ? lo : hi) = mid;
+      }
+      last = lo;
     }
     farthest = std::max(farthest, last);
     reach = std::max(reach, 2.0 * last);

@@ -44,6 +44,9 @@ struct ErrorModelOptions {
   int directions = 72;             // marching directions
   double resolution_m = 0.0005;    // marching step
   double max_radius_m = 2.0;       // a region reaching this far is unbounded
+  // When > 0, stop as soon as the region is known to reach beyond this (the planner only asks
+  // whether a bound is met): bounded is then false and exceeded true.
+  double give_up_beyond_m = 0;
   Status Validate() const;         // Ok, or InvalidArgument naming the field
 };
 
@@ -53,6 +56,7 @@ struct RegionBound {
   double bound_m = std::numeric_limits<double>::infinity();
   int fiducials = 0;  // usable observations (finite, fiducial not at the camera)
   bool estimate_in_region = false;
+  bool exceeded = false;  // stopped early: the region reaches beyond give_up_beyond_m
   std::vector<Vec2d> outline;  // the farthest feasible point per direction (world x, y)
 };
 

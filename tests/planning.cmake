@@ -1,0 +1,5 @@
+# Fiducial planning (host/planning) on the office scene, verified with the cart's estimator.
+soi_gtest(planning_unit_tests LABEL unit TIMEOUT 300
+  SOURCES unit/planning_test.cpp
+  LIBS soi::planning soi::errormodel soi::cart_tracking soi::scene soi::camera)
+target_compile_definitions(planning_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
