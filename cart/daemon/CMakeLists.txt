@@ -2,9 +2,9 @@
 # config (the simulator's `sim` backends come from hw_sim's client libraries), tracking and the
 # live pose, the safety supervisor, zigzag runs, the capture pipeline and the control API.
 soi_library(cart_daemon
-  SOURCES config.cpp systemd.cpp odometry_history.cpp
+  SOURCES config.cpp systemd.cpp odometry_history.cpp api_fanout.cpp
   INCLUDE ${SOI_CART_INCLUDE}
-  PUBLIC_LIBS soi::cart_api soi::cart_drive soi::cart_gpio soi::cart_camera soi::cart_gamepad
+  PUBLIC_LIBS soi::cart_api soi::cart_console soi::cart_drive soi::cart_gpio soi::cart_camera soi::cart_gamepad
               soi::cart_tracking soi::cart_motion soi::cart_safety
               soi::sim_camera soi::sim_cart_devices soi::config soi::dataset soi::scene)
 if(SOI_WITH_SYSTEMD)

@@ -286,7 +286,30 @@ Status Cartd::Start() {
   ao.socket_path = c.api.socket;
   ao.rate_limit_hz = c.api.rate_limit_hz;
   fs::create_directories(fs::path(ao.socket_path).parent_path(), ec);
-  SOI_ASSIGN_OR_RETURN(api_, api::ApiServer::Start(ao, *this, *clock_));
+  serialized_ = std::make_unique<SerializedHandler>(*this);
+  SOI_ASSIGN_OR_RETURN(api_, api::ApiServer::Start(ao, *serialized_, *clock_));
+  if (c.console) {
+    fs::create_directories(fs::path(c.console->token_file).parent_path(), ec);
+    auto con = console::ConsoleServer::Start(*c.console, *serialized_, *clock_);
+    if (!con.ok()) return con.status().WithContext(c.file.string() + ": console");
+    console_ = std::move(*con);
+    // The token goes to the log once, when it is made; later starts name the file only.
+    if (console_->token_created())
+      log->warn("console: {} (a new access token; it is kept in {})", console_->login_url(),
+                c.console->token_file);
+    else
+      log->info("console: {} (access token in {})", console_->url(), c.console->token_file);
+    SetPreviewSink([con = console_.get()](std::shared_ptr<const std::string> jpeg) {
+      con->PublishPreview(std::move(jpeg));
+    });
+  }
+  log_lines_ = std::make_shared<LogLineSink>([this] { return clock_->NowNs(); },
+                                             [this](const pb::LogLine& line) {
+                                               if (api_) api_->PublishLog(line);
+                                               if (console_) console_->PublishLog(line);
+                                             });
+  log_lines_->set_level(spdlog::level::info);
+  AddLogSink(log_lines_);
 
   if (!c.sim.socket.empty()) {
     // The simulator's `failure power loss` kills the processes registered here, as a real power
@@ -334,6 +357,11 @@ Status Cartd::Shutdown() {
     }));
     stop_ = true;
     if (control_thread_.joinable()) control_thread_.join();
+  }
+  if (log_lines_) RemoveLogSink(log_lines_);
+  if (console_) {
+    SetPreviewSink({});
+    console_->Stop();
   }
   if (api_) api_->Stop();
   // Ramp to zero and disable (the backend waits for the wheels to stop).
@@ -962,6 +990,7 @@ void Cartd::Publish(pb::EventKind kind, const std::string& what, const std::stri
     while (recent_events_.size() > 512) recent_events_.pop_front();
   }
   if (api_) api_->PublishEvent(e);
+  if (console_) console_->PublishEvent(e);
 }
 
 void Cartd::OnSafetyEvent(const safety::SafetyEvent& e) {

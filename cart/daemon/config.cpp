@@ -152,7 +152,7 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   root.ExpectMap(
       {"format_version", "name",   "scene",    "data_dir", "clock",   "sim", "control_hz",
        "cart",           "drive",  "gpio",     "camera",   "gamepad", "api", "capture",
-       "preview",        "safety", "tracking", "zigzag",   "teleop",  "log"});
+       "preview",        "safety", "tracking", "zigzag",   "teleop",  "log", "console"});
   CartdConfig c;
   c.file = file;
   c.name = root.String("name", "cart");
@@ -199,6 +199,13 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   }
   ParseCapture(root["capture"], &c.capture);
   c.preview = capture::ParsePreviewOptions(root["preview"]);
+  if (const Node con = root["console"]; con.defined()) {
+    c.console = console::ParseConsoleOptions(con);
+    for (std::string* path : {&c.console->token_file, &c.console->tls_cert, &c.console->tls_key})
+      if (!path->empty()) *path = Resolve(dir, *path).string();
+    if (c.console->token_file.empty())
+      c.console->token_file = (c.data_dir / "console-token").string();
+  }
   ParseSafety(root["safety"], &c.safety);
   ParseTracking(root["tracking"], &c.tracking);
   ParseZigzag(root["zigzag"], &c.zigzag);

@@ -12,8 +12,9 @@
 //     pause brings the live one back.
 //   preview encoder (capture::PreviewEncoder, `preview:`): fed by either pipeline's analyzer
 //     thread; runs the preview sink (SetPreviewSink) on its own thread.
-//   API server (cart_api): decodes requests and posts them to the control loop, waiting for
-//     the reply (ApiHandler methods run there).
+//   API server (cart_api) and console server (cart_console, when configured): decode requests
+//     and post them to the control loop, waiting for the reply; both call the ApiHandler
+//     methods through one SerializedHandler, so they run one at a time.
 //   main: waits for SIGTERM/SIGINT and calls Shutdown().
 //
 // Shutdown order (SIGTERM): the run ends (progress saved), the wheels ramp to zero, the drive is
@@ -34,6 +35,8 @@
 
 #include "soi/cart/api/api_server.hpp"
 #include "soi/cart/capture/pipeline.hpp"
+#include "soi/cart/console/console_server.hpp"
+#include "soi/cart/daemon/api_fanout.hpp"
 #include "soi/cart/daemon/config.hpp"
 #include "soi/cart/daemon/localizer.hpp"
 #include "soi/cart/daemon/odometry_history.hpp"
@@ -138,7 +141,11 @@ class Cartd final : public api::ApiHandler {
   capture::PreviewSink preview_sink_;
   std::unique_ptr<capture::PreviewEncoder> preview_;
   v1::cart::MapView map_view_;
+  // Both servers call the handler through this (each from its own thread).
+  std::unique_ptr<SerializedHandler> serialized_;
   std::unique_ptr<api::ApiServer> api_;
+  std::unique_ptr<console::ConsoleServer> console_;  // when the config has `console:`
+  spdlog::sink_ptr log_lines_;                       // log records to both servers' subscribers
   SystemdNotifier systemd_;
 
   // Control-thread state.

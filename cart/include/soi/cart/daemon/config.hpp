@@ -14,6 +14,7 @@
 
 #include "soi/cart/camera/options.hpp"
 #include "soi/cart/capture/preview.hpp"
+#include "soi/cart/console/console_options.hpp"
 #include "soi/cart/drive/zlac8015d_drive.hpp"
 #include "soi/cart/gamepad/usb_gamepad.hpp"
 #include "soi/cart/gpio/gpiod_lines.hpp"
@@ -107,6 +108,10 @@ struct CartdConfig {
   ApiSection api;
   CaptureSection capture;
   capture::PreviewOptions preview;  // `preview:` (cart/capture/preview.hpp)
+  // `console:` (docs/console.md): the browser console's server, on when the section is there.
+  // Relative paths resolve against the config's folder; an empty token_file becomes
+  // <data_dir>/console-token.
+  std::optional<console::ConsoleOptions> console;
   safety::SafetyConfig safety;
   tracking::TrackerOptions tracking;
   tracking::PoseFilterOptions pose_filter;
