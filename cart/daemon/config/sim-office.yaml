@@ -23,6 +23,7 @@ gamepad: {type: sim, socket: /tmp/soi/sim.sock}
 api: {socket: /tmp/soi/cartd.sock}
 capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 64, live: true}
 preview: {enabled: true, hz: 5, width: 1024, height: 256, jpeg_quality: 70}  # docs/cartd.md
+console: {bind: 127.0.0.1, port: 8080}  # the browser console (docs/console.md); token in data_dir
 safety: {run_requires_console_link: false}
 zigzag: {row_spacing_m: 0.25, speed_m_s: 0.18}
 log: {level: info}
