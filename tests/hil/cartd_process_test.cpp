@@ -276,7 +276,8 @@ TEST_F(CartdHil, SigkillMidRunWatchdogStopsWheelsAndRestartResumes) {
         return s.rows_done() >= 1 && s.safety() == pb::SAFETY_STATE_MOVING;
       },
       200s, "one row covered");
-  const std::uint64_t written = GetStatus().capture().written();
+  const pb::Status before = GetStatus();
+  const std::uint64_t written = before.capture().written();
   api_.reset();
   kill(cartd_->pid(), SIGKILL);
   cartd_->Wait();
@@ -295,13 +296,28 @@ TEST_F(CartdHil, SigkillMidRunWatchdogStopsWheelsAndRestartResumes) {
   }
   ASSERT_NO_FATAL_FAILURE(StartCartd());
   StartRun("killed", /*resume=*/true);
+  // The restarted daemon goes on from the rows the killed one covered, and covers more (a whole
+  // run to its end is CartdHil.ZigzagRunOfOfficeMatchesTruth's), then stops cleanly.
+  const pb::Status resumed = WaitFor(
+      [](const pb::Status& s) { return s.run() == pb::RUN_STATE_RUNNING && s.rows_total() > 0; },
+      60s, "the resumed run");
+  EXPECT_GE(resumed.rows_done(), before.rows_done()) << "the run started over";
+  const std::uint32_t goal = std::min(before.rows_done() + 1, resumed.rows_total());
+  const pb::Status more = WaitFor(
+      [goal](const pb::Status& s) {
+        return s.rows_done() >= goal || s.run() != pb::RUN_STATE_RUNNING;
+      },
+      200s, "a row covered after the restart");
+  EXPECT_GE(more.rows_done(), goal) << more.run_end_reason();
+  pb::Request stop;
+  stop.mutable_stop_run();
+  Call(stop);
   const pb::Status done = WaitFor(
       [](const pb::Status& s) {
         return s.run() == pb::RUN_STATE_DONE || s.run() == pb::RUN_STATE_STOPPED;
       },
-      400s, "the resumed run to end");
-  ASSERT_EQ(done.run(), pb::RUN_STATE_DONE) << done.run_end_reason();
-  EXPECT_EQ(done.rows_done(), done.rows_total());
+      60s, "the resumed run to stop");
+  EXPECT_TRUE(done.run() == pb::RUN_STATE_DONE || done.run() == pb::RUN_STATE_STOPPED);
   auto check = dataset::CheckDataset(ds);
   ASSERT_TRUE(check.ok());
   EXPECT_TRUE(check->issues.empty());
