@@ -166,7 +166,7 @@ const consoleState = (page) => page.evaluate(() => {
   if (!c) return null;
   return { link: c.link, status: c.status, statusCount: c.statusCount, lastError: c.lastError,
     haveControl: c.haveControl, map: c.map, plan: c.plan, coverage: c.coverage, driving: c.driving,
-    previewLoaded: c.previewLoaded, lastClose: c.lastClose };
+    previewLoaded: c.previewLoaded, lastClose: c.lastClose, coveredFraction: c.coveredFraction };
 });
 const safetyOf = (s) => (s && s.status && s.status.safety) || 'SAFETY_STATE_UNSPECIFIED';
 const runOf = (s) => (s && s.status && s.status.run) || 'RUN_STATE_IDLE';
@@ -179,6 +179,14 @@ async function waitState(page, what, pred, ms = 10000) {
     const s = await consoleState(page);
     return pred(s) ? s : null;
   }, ms, 50);
+}
+
+// Walkable cells of a Coverage (JSON mapping) with at least one frame (255: not walkable).
+function coveredCells(cov) {
+  if (!cov || !cov.counts) return 0;
+  let n = 0;
+  for (const c of Buffer.from(cov.counts, 'base64')) if (c > 0 && c < 255) n++;
+  return n;
 }
 
 async function errorCode(page) {
@@ -323,6 +331,7 @@ async function main() {
         (await pageA.getAttribute('#chip-link', 'data-rtt-ms')) !== '', 5000);
     });
 
+    let previewBefore = null;
     await scenario('panorama', async () => {
       // Two different frames through /preview.jpg, with the page's session cookie.
       const first = await waitFor('a first preview frame', async () => {
@@ -330,10 +339,9 @@ async function main() {
         return r.status() === 200 ? await r.body() : null;
       }, 15000, 200);
       check(first[0] === 0xff && first[1] === 0xd8, 'preview.jpg is not a JPEG');
-      await waitFor('a second, different preview frame', async () => {
-        const r = await ctxA.request.get(baseUrl + '/preview.jpg');
-        return r.status() === 200 && !(await r.body()).equals(first);
-      }, 10000, 200);
+      // The simulated camera renders a still cart without noise, so frames differ once the cart
+      // moves: teleop-keyboard checks that.
+      previewBefore = first;
       await waitFor('the <img> to show the MJPEG stream', () =>
         pageA.evaluate(() => { const i = document.getElementById('preview'); return i.complete && i.naturalWidth > 0; }), 15000, 100);
       const size = await pageA.evaluate(() => { const i = document.getElementById('preview'); return [i.naturalWidth, i.naturalHeight]; });
@@ -377,6 +385,13 @@ async function main() {
         }, 15000);
         check(safetyOf(moved) === 'SAFETY_STATE_MOVING', `safety while driving: ${safetyOf(moved)}`);
         check(Math.abs(moved.status.wheelLeftRadS || 0) > 0.5, 'the wheels do not turn while driving');
+        // The panorama follows the moving cart: a frame different from the one before driving.
+        if (previewBefore) {
+          await waitFor('a different preview frame while driving', async () => {
+            const r = await ctxA.request.get(baseUrl + '/preview.jpg');
+            return r.status() === 200 && !(await r.body()).equals(previewBefore);
+          }, 4000, 100);
+        }
       } finally {
         await pageA.keyboard.up('KeyW');
         await pageA.keyboard.up('Space');
@@ -490,10 +505,12 @@ async function main() {
       await waitState(pageA, 'the run to start', (s) => runOf(s) === 'RUN_STATE_RUNNING', 15000);
       const planned = await waitState(pageA, 'the plan to arrive', (s) => s.plan && (s.plan.rows || []).length > 1, 10000);
       check(planned.status.rowsTotal > 0, 'rows_total is 0 while running');
-      const first = await waitState(pageA, 'some coverage', (s) => s.coverage && (s.coverage.coveredFraction || 0) > 0, 30000);
-      const f0 = first.coverage.coveredFraction;
-      const grown = await waitState(pageA, 'the coverage to grow', (s) => s.coverage && (s.coverage.coveredFraction || 0) > f0, 30000);
-      coverageSeen = grown.coverage.coveredFraction;
+      const first = await waitState(pageA, 'some coverage', (s) => coveredCells(s.coverage) > 0, 45000);
+      const n0 = coveredCells(first.coverage);
+      const grown = await waitState(pageA, 'the coverage to grow', (s) => coveredCells(s.coverage) > n0, 30000);
+      coverageSeen = coveredCells(grown.coverage);
+      console.log(`  coverage: ${n0} then ${coverageSeen} cells, ${(100 * grown.coveredFraction).toFixed(1)} % of the floor`);
+      check(grown.coveredFraction > 0 && grown.coveredFraction <= 1, `the page's covered fraction is ${grown.coveredFraction}`);
       const shown = parseFloat(await pageA.getAttribute('#coverage-fraction', 'data-value'));
       check(shown > 0, 'the coverage figure is not shown');
       check(runOf(grown) === 'RUN_STATE_RUNNING', `the run is ${runOf(grown)}`);
@@ -561,7 +578,10 @@ async function main() {
       check(closes.malformed.reason.length > 0, 'the 1007 close has no reason');
       check(closes.oversized.code === 1009, `a 20 kB message closed with ${closes.oversized.code} '${closes.oversized.reason}', expected 1009`);
       check(closes.oversized.reason.length > 0, 'the 1009 close of a 20 kB message has no reason');
-      check(closes.huge.code === 1009, `a 1 MiB message closed with ${closes.huge.code} '${closes.huge.reason}', expected 1009`);
+      // Over four times the limit Beast closes at once, while Chromium is still sending: the
+      // browser may see the connection reset (1006) instead of the 1009 close frame.
+      console.log(`  a 1 MiB message: closed with ${closes.huge.code}`);
+      check(closes.huge.code === 1009 || closes.huge.code === 1006, `a 1 MiB message closed with ${closes.huge.code} '${closes.huge.reason}', expected 1009`);
       // The first console keeps being served.
       await waitState(pageA, 'more status on the first console', (s) => s.link === 'ready' && s.statusCount > count0 + 5, 5000);
     }, () => [pageB || pageA]);

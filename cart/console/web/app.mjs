@@ -1,7 +1,7 @@
 // The operator console: the WebSocket link to soi-cartd (soi.v1.cart Request / ServerMessage in
 // protobuf's JSON mapping), the status chips, the map, teleop (keyboard, gamepad, touch) and the
 // run and safety buttons. window.soiConsole exposes a read-only view of the state for tests.
-import { MapView } from './map.mjs';
+import { MapView, coverageFraction } from './map.mjs';
 
 const $ = (id) => document.getElementById(id);
 const CLIENT_NAME = 'console-' + Math.random().toString(36).slice(2, 8);
@@ -21,6 +21,7 @@ const state = {
   map: null,
   plan: null,
   coverage: null,
+  coveredFraction: 0,
   lastError: null, // {code, message, request}
   lastClose: null, // {code, reason}
   driving: false,
@@ -174,7 +175,9 @@ async function refreshCoverage() {
     if (!isError(r) && r.coverage) {
       state.coverage = r.coverage;
       mapView.setCoverage(r.coverage);
-      const f = r.coverage.coveredFraction || 0;
+      // The daemon's figure when it sends one, else counted from the cells over the floor.
+      const f = r.coverage.coveredFraction || coverageFraction(r.coverage, state.map);
+      state.coveredFraction = f;
       const el = $('coverage-fraction');
       el.dataset.value = String(f);
       el.textContent = 'coverage ' + (100 * f).toFixed(1) + ' %';
@@ -545,6 +548,7 @@ window.soiConsole = Object.freeze({
   get map() { return copy(state.map); },
   get plan() { return copy(state.plan); },
   get coverage() { return copy(state.coverage); },
+  get coveredFraction() { return state.coveredFraction; },
   get lastError() { return copy(state.lastError); },
   get lastClose() { return copy(state.lastClose); },
   get driving() { return state.driving; },

@@ -31,6 +31,55 @@ function polygonPoints(poly) {
   return pts;
 }
 
+function insidePolygon(pts, x, y) {
+  let inside = false;
+  for (let i = 0, j = pts.length - 1; i < pts.length; j = i++) {
+    const [xi, yi] = pts[i], [xj, yj] = pts[j];
+    if ((yi > y) !== (yj > y) && x < ((xj - xi) * (y - yi)) / (yj - yi) + xi) inside = !inside;
+  }
+  return inside;
+}
+
+// A Coverage cell of 255 lies outside the walkable region (soi-cartd's compact coverage:
+// min(count, 254) for walkable cells).
+export const NOT_WALKABLE = 255;
+
+// The covered share of the floor: walkable cells with at least one frame over the walkable
+// cells. Without 255 cells, walkable is judged from the map (centre inside the walkable outline,
+// outside every obstacle), or every cell without a map.
+export function coverageFraction(cov, map) {
+  const w = cov.width || 0, h = cov.height || 0, cell = cov.cellM || 0;
+  const counts = decodeBase64(cov.counts);
+  if (!(w > 0 && h > 0 && cell > 0) || counts.length < w * h) return 0;
+  if (counts.includes(NOT_WALKABLE)) {
+    let floor = 0, covered = 0;
+    for (let k = 0; k < w * h; k++) {
+      if (counts[k] === NOT_WALKABLE) continue;
+      floor++;
+      if (counts[k] > 0) covered++;
+    }
+    return floor ? covered / floor : 0;
+  }
+  const walk = map ? polygonPoints(map.walkable) : [];
+  const holes = map ? (map.obstacles || []).map(polygonPoints).filter((p) => p.length > 2) : [];
+  let floor = 0, covered = 0;
+  for (let j = 0; j < h; j++) {
+    const y = (cov.originY || 0) + (j + 0.5) * cell;
+    for (let i = 0; i < w; i++) {
+      const n = counts[j * w + i];
+      if (walk.length > 2) {
+        const x = (cov.originX || 0) + (i + 0.5) * cell;
+        if (!insidePolygon(walk, x, y) || holes.some((p) => insidePolygon(p, x, y))) {
+          continue;
+        }
+      }
+      floor++;
+      if (n > 0) covered++;
+    }
+  }
+  return floor ? covered / floor : 0;
+}
+
 export class MapView {
   constructor(canvas) {
     this.canvas = canvas;
@@ -93,7 +142,7 @@ export class MapView {
         for (let i = 0; i < w; i++) {
           const n = counts[j * w + i];
           const o = ((h - 1 - j) * w + i) * 4;
-          if (n === 0) { img.data[o + 3] = 0; continue; }
+          if (n === 0 || n === NOT_WALKABLE) { img.data[o + 3] = 0; continue; }
           const t = Math.min(1, n / 8);
           img.data[o] = Math.round(40 + 215 * t);
           img.data[o + 1] = Math.round(200 - 120 * t);
