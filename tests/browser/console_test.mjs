@@ -510,7 +510,10 @@ async function main() {
       const grown = await waitState(pageA, 'the coverage to grow', (s) => coveredCells(s.coverage) > n0, 30000);
       coverageSeen = coveredCells(grown.coverage);
       console.log(`  coverage: ${n0} then ${coverageSeen} cells, ${(100 * grown.coveredFraction).toFixed(1)} % of the floor`);
-      check(grown.coveredFraction > 0 && grown.coveredFraction <= 1, `the page's covered fraction is ${grown.coveredFraction}`);
+      const floor = [...Buffer.from(grown.coverage.counts, 'base64')].filter((c) => c !== 255).length;
+      check(floor > 0, 'the coverage grid has no walkable cell');
+      check(Math.abs(grown.coveredFraction - coverageSeen / floor) < 1e-9,
+        `the page's covered fraction ${grown.coveredFraction} is not ${coverageSeen}/${floor} walkable cells`);
       const shown = parseFloat(await pageA.getAttribute('#coverage-fraction', 'data-value'));
       check(shown > 0, 'the coverage figure is not shown');
       check(runOf(grown) === 'RUN_STATE_RUNNING', `the run is ${runOf(grown)}`);
