@@ -518,6 +518,8 @@ async function main() {
       check(shown > 0, 'the coverage figure is not shown');
       check(runOf(grown) === 'RUN_STATE_RUNNING', `the run is ${runOf(grown)}`);
       check(/\d+\/\d+ rows/.test(await pageA.textContent('#chip-run')), 'the run chip shows no row progress');
+      await waitFor('the frame rate chip to show frames', async () =>
+        parseFloat(await pageA.getAttribute('#chip-fps', 'data-value')) > 0, 5000);
     });
 
     await scenario('estop-pauses-run', async () => {

@@ -206,6 +206,20 @@ function short(enumName, prefix) {
   return (enumName || '').replace(prefix, '').toLowerCase().replace(/_/g, ' ');
 }
 
+// Frames per second from the captured counter over about a second of cart time, for a status
+// without frame_rate_hz.
+const capturedHistory = [];
+function capturedRate(captured, timeNs) {
+  if (!timeNs) return 0;
+  const last = capturedHistory[capturedHistory.length - 1];
+  if (last && (timeNs <= last.t || captured < last.n)) capturedHistory.length = 0; // restart
+  capturedHistory.push({ n: captured, t: timeNs });
+  while (capturedHistory.length > 2 && timeNs - capturedHistory[1].t >= 1e9) capturedHistory.shift();
+  const first = capturedHistory[0];
+  const dt = (timeNs - first.t) * 1e-9;
+  return dt > 0.2 ? (captured - first.n) / dt : 0;
+}
+
 function onStatus(st) {
   state.status = st;
   state.statusCount++;
@@ -228,7 +242,8 @@ function onStatus(st) {
     state.haveControl ? 'ok' : undefined);
   $('chip-control').dataset.mine = String(state.haveControl);
   const cap = st.capture || {};
-  chip('chip-fps', (cap.frameRateHz || 0).toFixed(1) + ' Hz', cap.frameRateHz || 0);
+  const fps = cap.frameRateHz || capturedRate(Number(cap.captured || 0), Number(st.timeNs || 0));
+  chip('chip-fps', fps.toFixed(1) + ' Hz', fps);
   let drops = 0;
   for (const v of Object.values(cap.dropped || {})) drops += Number(v) || 0;
   chip('chip-drops', String(drops), drops, drops > 0 ? 'warn' : undefined);
