@@ -1,8 +1,9 @@
 # The `soi` command line. Each command group lives in its own <group>_commands.cpp and is
 # registered from main.cpp (commands.hpp).
 add_executable(soi main.cpp dataset_commands.cpp cart_commands.cpp calibration_commands.cpp eval_commands.cpp
-  export_commands.cpp errormodel_commands.cpp truth_log.cpp)
-target_link_libraries(soi PRIVATE soi::dataset soi::core soi::cart_api soi::calibration soi::export soi::errormodel CLI11::CLI11 nlohmann_json::nlohmann_json)
+  export_commands.cpp errormodel_commands.cpp truth_log.cpp
+  planning_commands.cpp)
+target_link_libraries(soi PRIVATE soi::dataset soi::core soi::cart_api soi::calibration soi::export soi::errormodel soi::planning soi::scene yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
 soi_project_target(soi)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string when CLI11's option
 # parsing is inlined here (a known false positive); keep every other warning an error.

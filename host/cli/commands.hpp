@@ -28,5 +28,7 @@ void RegisterCalibrationCommands(CLI::App& app);
 void RegisterExportCommands(CLI::App& app);
 // `soi error-model` (docs/error-model.md).
 void RegisterErrorModelCommands(CLI::App& app);
+// `soi plan-fiducials` (docs/fiducial-planning.md).
+void RegisterPlanningCommands(CLI::App& app);
 
 }  // namespace soi::cli

@@ -14,6 +14,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterEvalCommands(app);
   soi::cli::RegisterExportCommands(app);
   soi::cli::RegisterErrorModelCommands(app);
+  soi::cli::RegisterPlanningCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {
