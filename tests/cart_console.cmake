@@ -7,6 +7,8 @@ soi_fuzzer(cart_console_request_fuzzer
   SOURCES fuzz/cart_console_request_fuzzer.cpp
   LIBS soi::cart_console
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/cart_console_request_fuzzer)
-# GCC 12 reports -Wnull-dereference inside Asio's scheduler once inlined (Boost's code, not ours).
+# GCC 12 reports -Wnull-dereference inside Asio's scheduler and (with SOI_SANITIZE)
+# -Wmaybe-uninitialized inside Beast's HTTP parser once they are inlined here
+# (boost/asio/detail/impl/scheduler.ipp, boost/beast/http/impl/basic_parser.hpp): Boost's code.
 set_source_files_properties(unit/cart_console_server_test.cpp PROPERTIES COMPILE_OPTIONS
-                            -Wno-null-dereference)
+                            "-Wno-null-dereference;-Wno-maybe-uninitialized")

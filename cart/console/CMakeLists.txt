@@ -8,6 +8,8 @@ soi_library(cart_console
   PUBLIC_LIBS soi::cart_api soi::config soi::proto soi::core
   PRIVATE_LIBS Boost::headers OpenSSL::SSL OpenSSL::Crypto Threads::Threads)
 soi_embed_files(soi_cart_console ${CMAKE_CURRENT_SOURCE_DIR}/web)
-# GCC 12 reports -Wnull-dereference inside Asio's scheduler once it is inlined into this file
-# (boost/asio/detail/impl/scheduler.ipp); the warning is about Boost's code, not ours.
-set_source_files_properties(console_server.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+# GCC 12 reports -Wnull-dereference inside Asio's scheduler and (with SOI_SANITIZE)
+# -Wmaybe-uninitialized inside Beast's HTTP parser once they are inlined here
+# (boost/asio/detail/impl/scheduler.ipp, boost/beast/http/impl/basic_parser.hpp): Boost's code.
+set_source_files_properties(console_server.cpp PROPERTIES COMPILE_OPTIONS
+                            "-Wno-null-dereference;-Wno-maybe-uninitialized")

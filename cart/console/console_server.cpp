@@ -186,6 +186,7 @@ struct ConsoleServer::Impl {
   std::optional<ssl::context> tls;
   net::io_context ioc{1};
   tcp::acceptor acceptor{ioc};
+  net::steady_timer accept_retry{ioc};
   std::optional<net::executor_work_guard<net::io_context::executor_type>> work;
   std::thread thread;
   std::mutex stop_mutex;
@@ -810,7 +811,16 @@ void ConsoleServer::Impl::StartConnection(Stream stream, std::string remote) {
 void ConsoleServer::Impl::Accept() {
   acceptor.async_accept(ioc, [this](beast::error_code ec, tcp::socket socket) {
     if (ec == net::error::operation_aborted || !acceptor.is_open()) return;
-    if (!ec) {
+    if (ec) {
+      // Out of descriptors or the like: try again shortly instead of spinning.
+      log->warn("console: accept: {}", ec.message());
+      accept_retry.expires_after(std::chrono::milliseconds(100));
+      accept_retry.async_wait([this](beast::error_code e) {
+        if (!e && acceptor.is_open()) Accept();
+      });
+      return;
+    }
+    {
       beast::error_code e2;
       const tcp::endpoint peer = socket.remote_endpoint(e2);
       std::string remote = e2 ? std::string("unknown") : peer.address().to_string();
@@ -860,6 +870,7 @@ void ConsoleServer::Impl::Stop() {
   net::post(ioc, [this] {
     beast::error_code ec;
     acceptor.close(ec);
+    accept_retry.cancel();
     for (auto& [id, weak] : std::map(ws_clients))
       if (auto c = weak.lock()) c->CloseNow();
     for (auto& [id, weak] : std::map(viewers))

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include "soi/cart/api/api_session.hpp"
 #include "soi/cart/console/assets.hpp"
 #include "soi/cart/console/console_options.hpp"
 #include "soi/cart/console/json_codec.hpp"
@@ -77,6 +78,69 @@ TEST(CartConsoleCodec, CloseReasonsFitTheFrame) {
   std::string utf8(122, 'a');
   utf8 += "\xc3\xa9\xc3\xa9";
   EXPECT_EQ(CloseReason(utf8).size(), 122u);
+}
+
+class CountingHandler : public api::ApiHandler {
+ public:
+  void HandleRequest(const api::ClientInfo&, const pb::Request&, pb::Reply*) override {
+    ++requests;
+  }
+  pb::Status CurrentStatus() override { return {}; }
+  pb::HelloReply Describe() override { return {}; }
+  void ClientGone(const api::ClientInfo&) override { ++gone; }
+  int requests = 0, gone = 0;
+};
+
+// The per-client protocol both servers share, on explicit times.
+TEST(CartApiSession, RateLimitHelloSubscribeAndClose) {
+  CountingHandler handler;
+  api::SessionLimits limits;
+  limits.rate_limit_hz = 1;
+  limits.rate_burst = 2;
+  api::ApiSession s(limits, handler);
+  api::ApiSession other(limits, handler);
+  EXPECT_NE(s.info().id, other.info().id);
+  pb::Request get;
+  get.set_id(4);
+  get.mutable_get_status();
+  EXPECT_EQ(s.Handle(get, 1'000'000'000).reply().error().code(),
+            pb::ERROR_CODE_FAILED_PRECONDITION);  // before Hello; took a token
+  pb::Request hello;
+  hello.mutable_hello()->set_version(pb::API_VERSION_CURRENT);
+  EXPECT_EQ(s.Handle(hello, 1'000'000'000).reply().error().code(), pb::ERROR_CODE_NONE);
+  EXPECT_EQ(s.Handle(get, 1'000'000'000).reply().error().code(), pb::ERROR_CODE_RATE_LIMITED);
+  pb::Request estop;
+  estop.mutable_estop();
+  EXPECT_EQ(s.Handle(estop, 1'000'000'000).reply().error().code(), pb::ERROR_CODE_NONE);
+  EXPECT_EQ(handler.requests, 1);
+  // One token back a second later.
+  const pb::ServerMessage r = s.Handle(get, 2'000'000'000);
+  EXPECT_EQ(r.reply().id(), 4u);
+  EXPECT_EQ(r.reply().error().code(), pb::ERROR_CODE_NONE);
+  EXPECT_EQ(handler.requests, 2);
+
+  pb::Request sub;
+  sub.mutable_subscribe()->set_status_hz(2);
+  sub.mutable_subscribe()->set_logs(true);
+  EXPECT_EQ(s.Handle(sub, 5'000'000'000).reply().error().code(), pb::ERROR_CODE_NONE);
+  EXPECT_TRUE(s.TakeStatusDue(5'000'000'000));
+  EXPECT_FALSE(s.TakeStatusDue(5'400'000'000));
+  EXPECT_TRUE(s.TakeStatusDue(5'500'000'000));
+  pb::ServerMessage log;
+  log.mutable_log();
+  pb::ServerMessage event;
+  event.mutable_event();
+  EXPECT_TRUE(s.Wants(log));
+  EXPECT_FALSE(s.Wants(event));
+
+  s.Close();
+  s.Close();
+  EXPECT_EQ(handler.gone, 1);
+  EXPECT_FALSE(s.Wants(log));
+  EXPECT_FALSE(s.TakeStatusDue(9'000'000'000));
+  EXPECT_EQ(s.Handle(get, 9'000'000'000).reply().error().code(),
+            pb::ERROR_CODE_FAILED_PRECONDITION);
+  EXPECT_EQ(handler.requests, 2);
 }
 
 TEST(CartConsoleOptions, ParsesAndValidates) {

@@ -22,6 +22,8 @@
 #include <fstream>
 #include <thread>
 
+#include "soi/cart/api/api_client.hpp"
+#include "soi/cart/api/api_server.hpp"
 #include "soi/cart/console/assets.hpp"
 #include "soi/cart/console/console_server.hpp"
 
@@ -380,6 +382,27 @@ TEST_F(CartConsole, HelloAndGetStatusInJson) {
   EXPECT_GT(m.reply().status().time_ns(), 0);
   EXPECT_EQ(handler_.requests.load(), 1);
   EXPECT_EQ(server_->clients(), 1);
+}
+
+TEST_F(CartConsole, ClientIdsAreUniqueAcrossTheSocketAndTheConsole) {
+  StartServer();
+  api::ApiServerOptions ao;
+  ao.socket_path = (dir_ / "api.sock").string();
+  auto api_server = api::ApiServer::Start(ao, handler_, SteadyClock::Instance());
+  ASSERT_TRUE(api_server.ok()) << api_server.status().ToString();
+  auto native = api::ApiClient::Connect(ao.socket_path, "native");
+  ASSERT_TRUE(native.ok()) << native.status().ToString();
+  ASSERT_TRUE((*native)->GetStatus().ok());
+  const std::uint64_t native_id = handler_.last_client_id.load();
+  auto w = HelloWs(Login());
+  ASSERT_NE(w, nullptr);
+  pb::Request get;
+  get.set_id(2);
+  get.mutable_get_status();
+  ASSERT_EQ(w->Call(get).reply().error().code(), pb::ERROR_CODE_NONE);
+  EXPECT_NE(handler_.last_client_id.load(), native_id);
+  native->reset();
+  (*api_server)->Stop();
 }
 
 TEST_F(CartConsole, StatusStreamAtTheAskedRateAndPublishedEvents) {
