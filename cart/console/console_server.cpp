@@ -589,7 +589,18 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection<Stream
     } else {
       beast::error_code ec;
       Socket(stream_).shutdown(tcp::socket::shutdown_send, ec);
+      if (!ec) Drain();
     }
+  }
+
+  // Reads and drops what the peer still sends until it closes (or the idle timeout), so that
+  // closing with unread bytes does not reset the connection under the answer just sent.
+  void Drain() {
+    Expire();
+    stream_.async_read_some(net::buffer(drain_),
+                            [self = this->shared_from_this()](beast::error_code ec, std::size_t) {
+                              if (!ec) self->Drain();
+                            });
   }
 
   ConsoleServer::Impl& s_;
@@ -598,6 +609,7 @@ class HttpConnection : public std::enable_shared_from_this<HttpConnection<Stream
   beast::flat_buffer buf_;
   std::optional<http::request_parser<http::string_body>> parser_;
   Response res_;
+  std::array<char, 1024> drain_{};
 };
 
 }  // namespace

@@ -304,6 +304,15 @@ TEST_F(CartConsole, AWrongTokenIs401AndLoginAttemptsAreRateLimited) {
   EXPECT_EQ(Fetch(http::verb::get, "/login?token=").result(), http::status::too_many_requests);
 }
 
+TEST_F(CartConsole, OversizedHeadersAndBodiesAreRefused) {
+  StartServer();
+  EXPECT_EQ(Fetch(http::verb::get, "/healthz", "x=" + std::string(10000, 'c')).result(),
+            http::status::request_header_fields_too_large);
+  EXPECT_EQ(Fetch(http::verb::post, "/login", "", "token=" + std::string(5000, 'a')).result(),
+            http::status::payload_too_large);
+  EXPECT_EQ(Fetch(http::verb::get, "/healthz").body(), "ok");
+}
+
 TEST_F(CartConsole, TokenFileIsCreatedPrivateAndReusedOnRestart) {
   StartServer();
   EXPECT_TRUE(server_->token_created());
