@@ -777,9 +777,11 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
     std::lock_guard lock(authority_mu_);
     return authority_client_ == client.id;
   };
+  bool held_by_another = false;  // the refusal is PERMISSION_DENIED, not FAILED_PRECONDITION
   auto need_authority = [&]() -> Status {
     if (holds()) return Status::Ok();
     std::lock_guard lock(authority_mu_);
+    held_by_another = authority_client_ != 0;
     return Status(StatusCode::kFailedPrecondition, authority_client_ == 0
                                                        ? "acquire control first"
                                                        : "control is held by " + authority_name_);
@@ -942,11 +944,20 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
       out->set_width(static_cast<std::uint32_t>(cov->width));
       out->set_height(static_cast<std::uint32_t>(cov->height));
       out->set_counts(std::string(cov->cells.begin(), cov->cells.end()));
+      // Of the walkable cells (255 marks the others), those with at least one frame.
+      std::size_t walkable = 0, covered = 0;
+      for (std::uint8_t v : cov->cells) {
+        walkable += v != 255;
+        covered += v != 255 && v > 0;
+      }
+      out->set_covered_fraction(walkable ? static_cast<double>(covered) / walkable : 0.0);
       break;
     }
     default: st = Unsupported("unknown request");
   }
   if (!st.ok()) SetError(reply, st);
+  if (!st.ok() && held_by_another)
+    reply->mutable_error()->set_code(pb::ERROR_CODE_PERMISSION_DENIED);
 }
 
 void Cartd::ClientGone(const api::ClientInfo& client) {
@@ -1013,9 +1024,21 @@ void Cartd::UpdateStatus(std::int64_t now) {
   for (std::uint32_t id : live.visible_ids) s.add_visible_fiducials(id);
   s.set_predicted_fiducials(static_cast<std::uint32_t>(live.predicted));
   s.set_tracking_ms(live.tracking_ms);
-  if (pipeline_) {
-    const capture::CaptureCounters cc = pipeline_->counters();
+  // The recording pipeline's counters during a run, the live one's otherwise.
+  if (const capture::CapturePipeline* pl = pipeline_ ? pipeline_.get() : live_.get()) {
+    const capture::CaptureCounters cc = pl->counters();
     pb::CaptureCounters* c = s.mutable_capture();
+    // Frame rate over the last second or so (a new pipeline starts its counters at zero).
+    if (cc.captured < rate_captured_ || rate_ns_ == 0) {
+      rate_captured_ = cc.captured;
+      rate_ns_ = now;
+    } else if (now - rate_ns_ >= kNanosPerSecond) {
+      frame_rate_hz_ = static_cast<double>(cc.captured - rate_captured_) * 1e9 /
+                       static_cast<double>(now - rate_ns_);
+      rate_captured_ = cc.captured;
+      rate_ns_ = now;
+    }
+    c->set_frame_rate_hz(frame_rate_hz_);
     c->set_captured(cc.captured);
     c->set_analyzed(cc.analyzed);
     c->set_encoded(cc.encoded);

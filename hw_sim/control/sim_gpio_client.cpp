@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cstdlib>
 #include <limits>
 #include <utility>
 
@@ -30,6 +31,10 @@ Result<SimTimeMap> SimTimeMap::Measure(SimClient& client, const Clock& cart_cloc
       m.offset_ns_ = before + (after - before) / 2 - sim_now;
     }
   }
+  // A cart clock that already reads simulator time (soi-cartd's clock: sim) measures an offset
+  // of zero within the round trip's error: take it as exactly zero, so stamps from every device
+  // agree with the cart's clock instead of differing by their maps' separate errors.
+  if (std::abs(m.offset_ns_) <= best_rtt) m.offset_ns_ = 0;
   return m;
 }
 

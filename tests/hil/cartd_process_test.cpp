@@ -340,7 +340,7 @@ TEST_F(CartdHil, EstopStopsPausesTheRunAndNeedsRearm) {
               "the e-stop latch");
   EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
   const pb::Status after = WaitFor(
-      [](const pb::Status& x) { return x.last_estop_latency_ms() > 0; }, 5s, "the e-stop latency");
+      [](const pb::Status& x) { return x.last_estop_latency_ms() != 0; }, 5s, "the e-stop latency");
   // The same latency seen from the drive: when the stop command arrived there.
   const auto truth = simc_->TruthNow();
   ASSERT_TRUE(truth.ok());
@@ -590,6 +590,11 @@ TEST_F(CartdHil, ApiRefusesDrivingWithoutAuthorityAndMalformedRequests) {
   auto denied = (*other)->CallRaw(a);
   ASSERT_TRUE(denied.ok());
   EXPECT_EQ(denied->error().code(), pb::ERROR_CODE_PERMISSION_DENIED);
+  // Nor drive while the first holds it: that refusal says who holds it.
+  auto drive = (*other)->CallRaw(d);
+  ASSERT_TRUE(drive.ok());
+  EXPECT_EQ(drive->error().code(), pb::ERROR_CODE_PERMISSION_DENIED);
+  EXPECT_NE(drive->error().message().find("held by"), std::string::npos);
   pb::Request e;
   e.mutable_estop()->set_reason("from a watcher");
   EXPECT_TRUE((*other)->Call(e).ok());

@@ -38,7 +38,8 @@ namespace soi::sim {
 class SimTimeMap {
  public:
   // Lockstep: identity. Real time: offset from the quickest of 16 Now() round trips against
-  // `cart_clock` (the error is at most half that round trip).
+  // `cart_clock` (the error is at most half that round trip); an offset within that round trip
+  // of zero is zero (a cart clock that is the simulator's).
   static Result<SimTimeMap> Measure(SimClient& client, const Clock& cart_clock);
   std::int64_t ToCart(std::int64_t sim_ns) const { return sim_ns + offset_ns_; }
   std::int64_t offset_ns() const { return offset_ns_; }

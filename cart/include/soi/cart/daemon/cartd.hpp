@@ -160,6 +160,9 @@ class Cartd final : public api::ApiHandler {
   bool was_moving_ = false;
   double last_estop_latency_ms_ = 0;
   double last_deadman_stop_ms_ = 0;
+  std::uint64_t rate_captured_ = 0;  // frame rate: captured count and time of the last sample
+  std::int64_t rate_ns_ = 0;
+  double frame_rate_hz_ = 0;
 
   std::thread control_thread_;
   std::atomic<bool> stop_{false};
