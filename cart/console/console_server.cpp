@@ -150,6 +150,19 @@ struct ConsoleServer::Impl {
   template <class Stream>
   void StartConnection(Stream stream, std::string remote);
   void DrainOutbox();
+  // Queues an event or log line for the subscribers (any thread); the oldest goes when full.
+  void Publish(pb::ServerMessage m) {
+    std::lock_guard lock(mutex);
+    if (outbox.size() >= options.max_queued_messages) {
+      outbox.pop_front();
+      ++dropped;
+    }
+    outbox.push_back(std::move(m));
+    if (!drain_posted) {
+      drain_posted = true;
+      net::post(ioc, [this] { DrainOutbox(); });
+    }
+  }
   void NotifyViewers();
   void Stop();
   std::string Url() const;
@@ -964,29 +977,15 @@ void ConsoleServer::Stop() {
 }
 
 void ConsoleServer::PublishEvent(const pb::Event& event) {
-  std::lock_guard lock(impl_->mutex);
-  if (impl_->outbox.size() >= impl_->options.max_queued_messages) {
-    impl_->outbox.pop_front();
-    ++impl_->dropped;
-  }
-  *impl_->outbox.emplace_back().mutable_event() = event;
-  if (!impl_->drain_posted) {
-    impl_->drain_posted = true;
-    net::post(impl_->ioc, [s = impl_.get()] { s->DrainOutbox(); });
-  }
+  pb::ServerMessage m;
+  *m.mutable_event() = event;
+  impl_->Publish(std::move(m));
 }
 
 void ConsoleServer::PublishLog(const pb::LogLine& line) {
-  std::lock_guard lock(impl_->mutex);
-  if (impl_->outbox.size() >= impl_->options.max_queued_messages) {
-    impl_->outbox.pop_front();
-    ++impl_->dropped;
-  }
-  *impl_->outbox.emplace_back().mutable_log() = line;
-  if (!impl_->drain_posted) {
-    impl_->drain_posted = true;
-    net::post(impl_->ioc, [s = impl_.get()] { s->DrainOutbox(); });
-  }
+  pb::ServerMessage m;
+  *m.mutable_log() = line;
+  impl_->Publish(std::move(m));
 }
 
 void ConsoleServer::PublishPreview(std::shared_ptr<const std::string> jpeg) {

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <thread>
 
+#include "recording_api_handler.hpp"
 #include "soi/cart/api/api_client.hpp"
 #include "soi/cart/api/api_server.hpp"
 
@@ -17,29 +18,7 @@ namespace {
 namespace pb = ::soi::v1::cart;
 using namespace std::chrono_literals;
 
-class RecordingHandler : public ApiHandler {
- public:
-  void HandleRequest(const ClientInfo& client, const pb::Request& request,
-                     pb::Reply* reply) override {
-    ++requests;
-    last_client = client.name;
-    if (request.has_get_status()) *reply->mutable_status() = CurrentStatus();
-  }
-  pb::Status CurrentStatus() override {
-    pb::Status s;
-    s.set_time_ns(++status_calls);
-    return s;
-  }
-  pb::HelloReply Describe() override {
-    pb::HelloReply h;
-    h.set_version(pb::API_VERSION_CURRENT);
-    h.set_cart_name("test-cart");
-    return h;
-  }
-  void ClientGone(const ClientInfo&) override { ++gone; }
-  std::atomic<int> requests{0}, status_calls{0}, gone{0};
-  std::string last_client;
-};
+using testing::RecordingHandler;
 
 class CartApi : public ::testing::Test {
  protected:
@@ -63,7 +42,7 @@ TEST_F(CartApi, HelloThenRequests) {
   EXPECT_EQ((*c)->hello().cart_name(), "test-cart");
   auto s = (*c)->GetStatus();
   ASSERT_TRUE(s.ok());
-  EXPECT_EQ(handler_.last_client, "tester");
+  EXPECT_EQ(handler_.last_client(), "tester");
 }
 
 TEST_F(CartApi, RequestsBeforeHelloAreRefused) {

@@ -22,6 +22,7 @@
 #include <fstream>
 #include <thread>
 
+#include "recording_api_handler.hpp"
 #include "soi/cart/api/api_client.hpp"
 #include "soi/cart/api/api_server.hpp"
 #include "soi/cart/console/assets.hpp"
@@ -39,29 +40,7 @@ namespace ssl = boost::asio::ssl;
 using tcp = net::ip::tcp;
 using namespace std::chrono_literals;
 
-class RecordingHandler : public api::ApiHandler {
- public:
-  void HandleRequest(const api::ClientInfo& client, const pb::Request& request,
-                     pb::Reply* reply) override {
-    ++requests;
-    last_client_id = client.id;
-    if (request.has_get_status()) *reply->mutable_status() = CurrentStatus();
-  }
-  pb::Status CurrentStatus() override {
-    pb::Status s;
-    s.set_time_ns(++status_calls);
-    return s;
-  }
-  pb::HelloReply Describe() override {
-    pb::HelloReply h;
-    h.set_version(pb::API_VERSION_CURRENT);
-    h.set_cart_name("test-cart");
-    return h;
-  }
-  void ClientGone(const api::ClientInfo&) override { ++gone; }
-  std::atomic<int> requests{0}, status_calls{0}, gone{0};
-  std::atomic<std::uint64_t> last_client_id{0};
-};
+using api::testing::RecordingHandler;
 
 // Sync reads that give up instead of hanging a broken test.
 void SetReceiveTimeout(tcp::socket& s, std::chrono::milliseconds t) {
