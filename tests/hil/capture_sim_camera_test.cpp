@@ -9,7 +9,7 @@
 #include <thread>
 #include <vector>
 
-#include "sim_process.hpp"
+#include "lockstep_camera.hpp"
 #include "soi/cart/capture/pipeline.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/hw_sim/sim_camera_source.hpp"
@@ -18,25 +18,17 @@
 namespace soi::cart::capture {
 namespace {
 
-constexpr std::int64_t kPeriod = 50'000'000;  // --camera-rate 20
+constexpr std::int64_t kPeriod = sim::hil::kLockstepCameraPeriodNs;
 constexpr int kFrames = 300;
 
 TEST(CaptureSim, SimCameraFramesReachTheDatasetInOrderAndCheckClean) {
-  const std::string sock = sim::hil::TempPath("soi-capture-ctl");
   const std::filesystem::path dir = sim::hil::TempPath("soi-capture-dataset");
-  sim::hil::SimProcess process({"--scene", "office", "--control", sock, "--camera-size", "256x256",
-                                "--camera-rate", "20", "--lockstep"});
-  ASSERT_TRUE(process.WaitReady());
-  auto control = sim::SimClient::Connect(sock, "capture-test");
-  ASSERT_TRUE(control.ok()) << control.status().ToString();
-  sim::SimCameraSource camera(sock);
-  ASSERT_TRUE(camera.Configure().ok());
-  hal::FrameFormat wanted;
-  wanted.pixel_format = hal::PixelFormat::kRgb24;
-  auto format = camera.Negotiate(wanted);
-  ASSERT_TRUE(format.ok()) << format.status().ToString();
-  ASSERT_EQ(format->width, 256);
-  ASSERT_TRUE(camera.Activate().ok());
+  sim::hil::LockstepCamera sim;
+  ASSERT_NO_FATAL_FAILURE(sim.Start("soi-capture", hal::PixelFormat::kRgb24));
+  ASSERT_EQ(sim.format.width, 256);
+  sim::SimCameraSource& camera = *sim.camera;
+  std::unique_ptr<sim::SimClient>* control = &sim.control;
+  const hal::FrameFormat* format = &sim.format;
 
   PipelineDeps deps;
   deps.camera = &camera;
@@ -78,7 +70,7 @@ TEST(CaptureSim, SimCameraFramesReachTheDatasetInOrderAndCheckClean) {
     EXPECT_EQ((*reader)->record(k).capture_time_ns, static_cast<std::int64_t>(k + 1) * kPeriod);
   }
   std::filesystem::remove_all(dir);
-  std::filesystem::remove(sock);
+  std::filesystem::remove(sim.socket);
 }
 
 }  // namespace

@@ -13,7 +13,7 @@
 #include <thread>
 #include <vector>
 
-#include "../hil/sim_process.hpp"
+#include "../hil/lockstep_camera.hpp"
 #include "soi/cart/capture/pipeline.hpp"
 #include "soi/cart/capture/preview.hpp"
 #include "soi/common/dataset/reader.hpp"
@@ -24,8 +24,8 @@
 namespace soi::cart::capture {
 namespace {
 
-constexpr std::int64_t kPeriod = 50'000'000;  // --camera-rate 20
-constexpr int kFrames = 60;                   // per mode: 3 s of simulator time
+constexpr std::int64_t kPeriod = sim::hil::kLockstepCameraPeriodNs;
+constexpr int kFrames = 60;  // per mode: 3 s of simulator time
 
 struct Jpegs {
   std::mutex mu;
@@ -65,20 +65,12 @@ void ExpectDecodable(Jpegs& jpegs, std::size_t from, int w, int h) {
 }
 
 TEST(CapturePreviewSim, LiveThenRecordingBothPreviewAndTheDatasetHasEveryFrame) {
-  const std::string sock = sim::hil::TempPath("soi-preview-ctl");
   const std::filesystem::path dir = sim::hil::TempPath("soi-preview-dataset");
-  sim::hil::SimProcess process({"--scene", "office", "--control", sock, "--camera-size", "256x256",
-                                "--camera-rate", "20", "--lockstep"});
-  ASSERT_TRUE(process.WaitReady());
-  auto control = sim::SimClient::Connect(sock, "preview-test");
-  ASSERT_TRUE(control.ok()) << control.status().ToString();
-  sim::SimCameraSource camera(sock);
-  ASSERT_TRUE(camera.Configure().ok());
-  hal::FrameFormat wanted;
-  wanted.pixel_format = hal::PixelFormat::kGray8;
-  auto format = camera.Negotiate(wanted);
-  ASSERT_TRUE(format.ok()) << format.status().ToString();
-  ASSERT_TRUE(camera.Activate().ok());
+  sim::hil::LockstepCamera sim;
+  ASSERT_NO_FATAL_FAILURE(sim.Start("soi-preview", hal::PixelFormat::kGray8));
+  sim::SimCameraSource& camera = *sim.camera;
+  std::unique_ptr<sim::SimClient>* control = &sim.control;
+  const hal::FrameFormat* format = &sim.format;
 
   // The camera model as the daemon makes it: from what the simulated camera reports.
   camera::CameraSpec spec;
@@ -155,7 +147,7 @@ TEST(CapturePreviewSim, LiveThenRecordingBothPreviewAndTheDatasetHasEveryFrame) 
     EXPECT_EQ((*reader)->record(k).frame_number, (*reader)->record(k - 1).frame_number + 1);
   EXPECT_EQ((*reader)->record(0).capture_time_ns, (kFrames + 1) * kPeriod);
   std::filesystem::remove_all(dir);
-  std::filesystem::remove(sock);
+  std::filesystem::remove(sim.socket);
 }
 
 }  // namespace
