@@ -55,11 +55,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const pb::ServerMessage reply = session->Handle(d.request, ++now);
   if (!reply.has_reply() || reply.reply().id() != d.request.id()) __builtin_trap();
   if (console::EncodeServerMessage(reply).empty()) __builtin_trap();
-  // A decoded request survives its own JSON round trip.
-  std::string json;
-  if (!google::protobuf::util::MessageToJsonString(d.request, &json).ok()) __builtin_trap();
-  const console::DecodeResult again = console::DecodeRequest(json, true, json.size());
-  if (!again.ok || again.request.SerializeAsString() != d.request.SerializeAsString())
+  // A decoded request survives JSON round trips: after one (which may normalise, e.g. a -0.0
+  // that the printer writes as -0 and the parser reads back as 0), its JSON form is a fixed
+  // point. Compared as JSON, not as bytes or fields (NaN equals nothing).
+  auto round_trip = [](const pb::Request& r) {
+    std::string json;
+    if (!google::protobuf::util::MessageToJsonString(r, &json).ok()) __builtin_trap();
+    const console::DecodeResult back = console::DecodeRequest(json, true, json.size());
+    if (!back.ok) __builtin_trap();
+    return back.request;
+  };
+  const pb::Request once = round_trip(d.request);
+  std::string json_once, json_twice;
+  if (!google::protobuf::util::MessageToJsonString(once, &json_once).ok() ||
+      !google::protobuf::util::MessageToJsonString(round_trip(once), &json_twice).ok() ||
+      json_once != json_twice)
     __builtin_trap();
   return 0;
 }
