@@ -171,6 +171,17 @@ struct Slot {
   std::atomic<int> pending{0};
 };
 
+// What both kinds of start refuse: bad options, no camera, a frame without pixels.
+Status CheckStart(const hal::FrameFormat& format, const CaptureOptions& options,
+                  const PipelineDeps& deps) {
+  SOI_RETURN_IF_ERROR(options.Validate().WithContext("capture options"));
+  if (deps.camera == nullptr) return InvalidArgument("capture: no camera given");
+  if (format.width <= 0 || format.height <= 0)
+    return InvalidArgument("capture: frame format " + std::to_string(format.width) + "x" +
+                           std::to_string(format.height) + ": expected a positive size");
+  return Status::Ok();
+}
+
 }  // namespace
 
 struct CapturePipeline::Impl {
@@ -583,11 +594,7 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
                                                                 const hal::FrameFormat& format,
                                                                 const CaptureOptions& options,
                                                                 PipelineDeps deps) {
-  SOI_RETURN_IF_ERROR(options.Validate().WithContext("capture options"));
-  if (deps.camera == nullptr) return InvalidArgument("capture: no camera given");
-  if (format.width <= 0 || format.height <= 0)
-    return InvalidArgument("capture: frame format " + std::to_string(format.width) + "x" +
-                           std::to_string(format.height) + ": expected a positive size");
+  SOI_RETURN_IF_ERROR(CheckStart(format, options, deps));
   if (!deps.free_space) deps.free_space = StatvfsFreeSpace;
   const Clock* clock = deps.clock != nullptr ? deps.clock : &SteadyClock::Instance();
 
@@ -677,11 +684,7 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Launch(std::unique_ptr
 Result<std::unique_ptr<CapturePipeline>> CapturePipeline::StartLive(const hal::FrameFormat& format,
                                                                     const CaptureOptions& options,
                                                                     PipelineDeps deps) {
-  SOI_RETURN_IF_ERROR(options.Validate().WithContext("capture options"));
-  if (deps.camera == nullptr) return InvalidArgument("capture: no camera given");
-  if (format.width <= 0 || format.height <= 0)
-    return InvalidArgument("capture: frame format " + std::to_string(format.width) + "x" +
-                           std::to_string(format.height) + ": expected a positive size");
+  SOI_RETURN_IF_ERROR(CheckStart(format, options, deps));
   const std::size_t cap = static_cast<std::size_t>(options.queue_capacity);
   const std::size_t n_slots = cap + 2;
   auto impl = std::make_unique<Impl>(n_slots, cap);

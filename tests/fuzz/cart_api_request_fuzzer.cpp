@@ -6,6 +6,7 @@
 #include <memory>
 #include <string>
 
+#include "../unit/recording_api_handler.hpp"
 #include "soi/cart/api/api_client.hpp"
 #include "soi/cart/api/api_server.hpp"
 
@@ -13,16 +14,8 @@ namespace {
 
 namespace pb = ::soi::v1::cart;
 
-class NullHandler : public soi::cart::api::ApiHandler {
- public:
-  void HandleRequest(const soi::cart::api::ClientInfo&, const pb::Request& r,
-                     pb::Reply* reply) override {
-    if (r.has_get_status()) *reply->mutable_status() = CurrentStatus();
-  }
-  pb::Status CurrentStatus() override { return {}; }
-  pb::HelloReply Describe() override { return {}; }
-  void ClientGone(const soi::cart::api::ClientInfo&) override {}
-};
+// Answers GetStatus and counts the rest (the API servers' unit tests use it too).
+using soi::cart::api::testing::RecordingHandler;
 
 struct Harness {
   Harness() {
@@ -36,7 +29,7 @@ struct Harness {
         soi::cart::api::ApiServer::Start(o, handler, soi::SteadyClock::Instance()).value());
     client = std::move(soi::cart::api::ApiClient::Connect(o.socket_path, "fuzz").value());
   }
-  NullHandler handler;
+  RecordingHandler handler;
   std::unique_ptr<soi::cart::api::ApiServer> server;
   std::unique_ptr<soi::cart::api::ApiClient> client;
 };

@@ -9,6 +9,7 @@
 #include <string>
 #include <string_view>
 
+#include "../unit/recording_api_handler.hpp"
 #include "soi/cart/api/api_session.hpp"
 #include "soi/cart/console/json_codec.hpp"
 
@@ -17,21 +18,13 @@ namespace {
 namespace pb = ::soi::v1::cart;
 namespace console = ::soi::cart::console;
 
-class NullHandler : public soi::cart::api::ApiHandler {
- public:
-  void HandleRequest(const soi::cart::api::ClientInfo&, const pb::Request& r,
-                     pb::Reply* reply) override {
-    if (r.has_get_status()) *reply->mutable_status() = CurrentStatus();
-  }
-  pb::Status CurrentStatus() override { return {}; }
-  pb::HelloReply Describe() override { return {}; }
-  void ClientGone(const soi::cart::api::ClientInfo&) override {}
-};
+// Answers GetStatus and counts the rest (the API servers' unit tests use it too).
+using soi::cart::api::testing::RecordingHandler;
 
 }  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
-  static NullHandler handler;
+  static RecordingHandler handler;
   static soi::cart::api::ApiSession* session = [] {
     soi::cart::api::SessionLimits limits;
     limits.rate_limit_hz = 1e9;
