@@ -4,6 +4,7 @@
 // metadata or the bundle.
 #include <cstdio>
 #include <fstream>
+#include <functional>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
@@ -91,6 +92,17 @@ void Report(const char* what, const exports::ExportSummary& s, const std::string
   for (const std::string& k : s.skipped) std::printf("  skipped: %s\n", k.c_str());
 }
 
+// Runs one export with a progress bar over its frames and reports what it wrote.
+void RunExport(
+    const std::string& name, const ExportArgs& a, std::size_t frames,
+    const std::function<Result<exports::ExportSummary>(const exports::ProgressFn&)>& run) {
+  ProgressReporter progress("export " + name, static_cast<std::int64_t>(frames));
+  auto s = run([&](std::size_t d, std::size_t) { progress.Set(static_cast<std::int64_t>(d)); });
+  progress.Finish();
+  if (!s.ok()) Fail(kExitOutputError, s.status().ToString());
+  Report(name.c_str(), *s, a.out);
+}
+
 void AddCommon(CLI::App* c, ExportArgs* a) {
   c->add_option("dataset", a->dataset, "Capture dataset directory")->required();
   c->add_option("--out", a->out, "Output directory")->required();
@@ -117,13 +129,9 @@ void RegisterExportCommands(CLI::App& app) {
     o.width = ns->width;
     o.jpeg_quality = ns->quality;
     o.threads = ns->threads;
-    ProgressReporter progress("export nerfstudio", static_cast<std::int64_t>(l.poses.size()));
-    auto s = exports::ExportNerfstudio(
-        *l.reader, *l.camera, l.poses, o, ns->out,
-        [&](std::size_t d, std::size_t) { progress.Set(static_cast<std::int64_t>(d)); });
-    progress.Finish();
-    if (!s.ok()) Fail(kExitOutputError, s.status().ToString());
-    Report("nerfstudio", *s, ns->out);
+    RunExport("nerfstudio", *ns, l.poses.size(), [&](const exports::ProgressFn& p) {
+      return exports::ExportNerfstudio(*l.reader, *l.camera, l.poses, o, ns->out, p);
+    });
   });
 
   auto cm = std::make_shared<ExportArgs>();
@@ -139,13 +147,9 @@ void RegisterExportCommands(CLI::App& app) {
     o.jpeg_quality = cm->quality;
     o.threads = cm->threads;
     const std::vector<exports::Fiducial3d> fids = Fiducials(*cm, *l.reader);
-    ProgressReporter progress("export colmap", static_cast<std::int64_t>(l.poses.size()));
-    auto s = exports::ExportColmap(
-        *l.reader, *l.camera, l.poses, fids, o, cm->out,
-        [&](std::size_t d, std::size_t) { progress.Set(static_cast<std::int64_t>(d)); });
-    progress.Finish();
-    if (!s.ok()) Fail(kExitOutputError, s.status().ToString());
-    Report("colmap", *s, cm->out);
+    RunExport("colmap", *cm, l.poses.size(), [&](const exports::ProgressFn& p) {
+      return exports::ExportColmap(*l.reader, *l.camera, l.poses, fids, o, cm->out, p);
+    });
   });
 }
 
