@@ -167,8 +167,7 @@ TEST(ErrorModelStability, WeakAndExtremeCases) {
     EXPECT_TRUE(std::isfinite(b.bound_m));
     EXPECT_TRUE(b.estimate_in_region);
   }
-  // Nearly collinear (f1 and f3 on either side, 178 degrees apart) with f2: finite, and larger
-  // than with a well-spread set.
+  // Nearly collinear (f1 and f3 on either side, 178 degrees apart) with f2: still bounded.
   {
     const std::vector<BearingObs> obs = {
         {f1, dir(f1, p), 1e-3}, {f3, dir(f3, p), 1e-3}, {f2, dir(f2, p), 1e-3}};
