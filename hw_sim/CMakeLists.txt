@@ -97,3 +97,12 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/control/cart_devices.cmake OPTIONAL)
 # v4l2_shim: an LD_PRELOAD library that answers a UVC camera's V4L2 ioctls and mmap streaming
 # with simulator frames, so the cart's real V4L2 backend runs against soi-sim.
 include(${CMAKE_CURRENT_SOURCE_DIR}/v4l2_shim/v4l2_shim.cmake OPTIONAL)
+
+# soi-sim-capture: a capture dataset rendered directly (zigzag over the walkable region) with its
+# truth log, for the host stages after capture.
+add_executable(soi-sim-capture tools/soi_sim_capture.cpp)
+target_link_libraries(soi-sim-capture PRIVATE soi::sim_frames soi::sim_render soi::sim_physics
+  soi::dataset soi::camera soi::scene soi::image soi::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_definitions(soi-sim-capture PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+soi_project_target(soi-sim-capture)
+target_compile_options(soi-sim-capture PRIVATE -Wno-null-dereference)

@@ -1,0 +1,240 @@
+// soi-sim-capture: a capture dataset written by the simulator directly, with the truth beside it.
+//
+//   soi-sim-capture --scene gallery --spacing 0.05 --size 1024 --out RUN [--limit N] [--seed S]
+//
+// Plans a zigzag of viewpoints over the scene's walkable region, renders each with the ray tracer
+// through the camera spec (the simulator's default paraboloid, or --camera FILE) from the camera
+// pose the cart would have there, and writes RUN/dataset (a real capture dataset: JPEG frames,
+// records with the pose as live pose, metadata with camera, floor plan and fiducials) and
+// RUN/truth.csv (the CSV form of soi-sim --truth-log). No cart, no drive, no tracking: the live
+// pose *is* the truth, which is what the host stages after capture need to be measured alone.
+#include <CLI/CLI.hpp>
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <nlohmann/json.hpp>
+#include <numbers>
+#include <string>
+#include <vector>
+
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/common/camera/camera_spec_yaml.hpp"
+#include "soi/common/core/progress.hpp"
+#include "soi/common/dataset/writer.hpp"
+#include "soi/common/image/jpeg.hpp"
+#include "soi/common/scene/scene.hpp"
+#include "soi/hw_sim/cart_physics.hpp"
+#include "soi/hw_sim/frames/frame_stream.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
+
+#ifndef SOI_SCENES_DIR
+#define SOI_SCENES_DIR "scenes"
+#endif
+
+namespace {
+
+using namespace soi;  // NOLINT(google-build-using-namespace)
+
+int Fail(const std::string& message) {
+  std::cerr << "soi-sim-capture: " << message << "\n";
+  return 2;
+}
+
+std::filesystem::path ResolveScene(const std::string& arg) {
+  const std::filesystem::path p(arg);
+  if (p.has_extension() || p.has_parent_path() || std::filesystem::exists(p)) return p;
+  return std::filesystem::path(SOI_SCENES_DIR) / (arg + ".yaml");
+}
+
+struct Viewpoint {
+  geom::SE2d cart;
+  double t_s = 0;  // capture time along the walk
+};
+
+// A row walk: rows `spacing` apart along y, a viewpoint every `spacing` along x, every other row
+// walked backwards, walkable points only. The cart's boustrophedon planner (cart/motion) is a
+// cart internal, which hw_sim may not depend on (DESIGN.md section 3); this walk needs no path
+// following, only the viewpoints and their order.
+std::vector<Viewpoint> PlanRows(const scene::Scene& scene, double spacing, double speed,
+                                bool heading_travel, const std::vector<double>& region) {
+  const scene::FloorPlan plan(scene);
+  Eigen::AlignedBox3d box = plan.Bounds();
+  if (region.size() == 4) {
+    box.min().x() = std::max(box.min().x(), region[0]);
+    box.min().y() = std::max(box.min().y(), region[1]);
+    box.max().x() = std::min(box.max().x(), region[2]);
+    box.max().y() = std::min(box.max().y(), region[3]);
+  }
+  std::vector<Viewpoint> out;
+  const double x0 = box.min().x() + spacing / 2, x1 = box.max().x();
+  const double y0 = box.min().y() + spacing / 2, y1 = box.max().y();
+  const int nx = static_cast<int>(std::floor((x1 - x0) / spacing)) + 1;
+  double t = 0;
+  geom::Vec2d last(std::nan(""), std::nan(""));
+  int row = 0;
+  for (double y = y0; y <= y1; y += spacing, ++row) {
+    const bool forward = row % 2 == 0;
+    for (int i = 0; i < nx; ++i) {
+      const int k = forward ? i : nx - 1 - i;
+      const geom::Vec2d p(x0 + k * spacing, y);
+      if (!plan.IsWalkable(p)) continue;
+      if (!std::isnan(last.x())) t += (p - last).norm() / speed;
+      last = p;
+      const double theta = heading_travel ? (forward ? 0.0 : std::numbers::pi) : 0.0;
+      out.push_back({{p.x(), p.y(), theta}, t});
+    }
+  }
+  return out;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Renders a zigzag capture of a scene into a dataset, with its truth log"};
+  std::string scene_arg = "gallery", out_dir, camera_file, heading = "travel";
+  double spacing = 0.05, speed = 0.3, read_noise = 0, shot_noise = 0;
+  int size = 1024, quality = 90, spp = 1, threads = 0;
+  std::int64_t limit = 0;
+  std::uint64_t seed = 1;
+  std::vector<double> region;
+  app.add_option("--scene", scene_arg, "built-in scene name (scenes/NAME.yaml) or a scene file");
+  app.add_option("--spacing", spacing, "distance between rows and between viewpoints (m)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--size", size, "image width and height (pixels)")->check(CLI::Range(16, 8192));
+  app.add_option("--out", out_dir, "run directory: RUN/dataset and RUN/truth.csv")->required();
+  app.add_option("--limit", limit, "stop after this many frames (0: the whole walk)")
+      ->check(CLI::NonNegativeNumber);
+  app.add_option("--seed", seed, "renderer seed (sensor noise, antialiasing jitter)");
+  app.add_option("--camera", camera_file, "camera spec YAML (default: the simulator's paraboloid)");
+  app.add_option("--quality", quality, "JPEG quality of the frames")->check(CLI::Range(1, 100));
+  app.add_option("--spp", spp, "samples per pixel")->check(CLI::Range(1, 256));
+  app.add_option("--read-noise", read_noise, "sensor read noise (linear signal)");
+  app.add_option("--shot-noise", shot_noise, "sensor shot noise (linear signal)");
+  app.add_option("--speed", speed, "walking speed for the capture times (m/s)")
+      ->check(CLI::PositiveNumber);
+  app.add_option("--heading", heading, "travel: the cart faces along each row; fixed: always +x")
+      ->check(CLI::IsMember({"travel", "fixed"}));
+  app.add_option("--region", region, "only viewpoints inside XMIN YMIN XMAX YMAX (m)")->expected(4);
+  app.add_option("--threads", threads, "render threads (0: all cores)");
+  CLI11_PARSE(app, argc, argv);
+
+  const std::filesystem::path scene_path = ResolveScene(scene_arg);
+  if (!std::filesystem::exists(scene_path))
+    return Fail("scene '" + scene_arg + "': no file " + scene_path.string());
+  Result<scene::Scene> scene = scene::LoadScene(scene_path);
+  if (!scene.ok()) return Fail(scene.status().message());
+
+  camera::CameraSpec spec = sim::DefaultCameraSpec(size, size);
+  if (!camera_file.empty()) {
+    auto loaded = camera::LoadCameraSpec(camera_file);
+    if (!loaded.ok()) return Fail("--camera: " + loaded.status().message());
+    spec = *loaded;
+  }
+  auto model = camera::CreateCameraModel(spec);
+  if (!model.ok()) return Fail("camera: " + model.status().message());
+  auto renderer = sim::SceneRenderer::Create(*scene);
+  if (!renderer.ok()) return Fail(renderer.status().message());
+
+  std::vector<Viewpoint> walk = PlanRows(*scene, spacing, speed, heading == "travel", region);
+  if (walk.empty()) return Fail("scene '" + scene->name + "': no walkable viewpoint");
+  if (limit > 0 && static_cast<std::size_t>(limit) < walk.size())
+    walk.resize(static_cast<std::size_t>(limit));
+
+  const std::filesystem::path run(out_dir);
+  std::error_code ec;
+  std::filesystem::create_directories(run, ec);
+  if (ec) return Fail("creating " + run.string() + ": " + ec.message());
+
+  dataset::Metadata meta;
+  meta.software_version = "soi-sim-capture 1";
+  meta.camera_intrinsics = {{"model", spec.model},
+                            {"width", spec.width},
+                            {"height", spec.height},
+                            {"parameters", spec.parameters}};
+  nlohmann::json fids = nlohmann::json::array();
+  for (const scene::Fiducial& f : scene->fiducials) {
+    const geom::Vec3d p = f.pose.translation();
+    fids.push_back({{"family", scene::TagFamilyName(f.family)},
+                    {"id", f.id},
+                    {"size", f.size},
+                    {"position", {p.x(), p.y(), p.z()}}});
+  }
+  meta.fiducials = fids;
+  meta.floor_plan = {{"scene_file", std::filesystem::absolute(scene_path).string()}};
+  meta.config = {{"scene", scene->name},
+                 {"capture", "soi-sim-capture"},
+                 {"spacing_m", spacing},
+                 {"heading", heading},
+                 {"seed", seed},
+                 {"region", region},
+                 {"samples_per_pixel", spp},
+                 {"read_noise", read_noise},
+                 {"shot_noise", shot_noise}};
+
+  dataset::WriterOptions wo;
+  wo.durability.every_frames = 64;  // nothing races the writer; commit in batches
+  auto writer = dataset::DatasetWriter::Create(run / "dataset", meta, wo);
+  if (!writer.ok()) return Fail(writer.status().message());
+
+  std::ofstream truth(run / "truth.csv", std::ios::trunc);
+  if (!truth) return Fail("cannot write " + (run / "truth.csv").string());
+  truth.precision(10);
+  truth << "t_s,x,y,theta,cam_qw,cam_qx,cam_qy,cam_qz,cam_tx,cam_ty,cam_tz,left_rpm,right_rpm,"
+           "left_wheel_rad,right_wheel_rad\n";
+
+  auto jpeg = image::JpegEncoder::Create();
+  if (!jpeg.ok()) return Fail(jpeg.status().message());
+  image::JpegEncodeOptions jo;
+  jo.quality = quality;
+  sim::RenderOptions ro;
+  ro.samples_per_pixel = spp;
+  ro.read_noise = read_noise;
+  ro.shot_noise = shot_noise;
+  ro.threads = threads;
+  if (Status s = ro.Validate(); !s.ok()) return Fail(s.message());
+
+  const sim::CartGeometry geometry;
+  sim::RenderedFrame frame;
+  std::vector<std::uint8_t> bytes;
+  ProgressOptions po;
+  po.unit = "frames";
+  ProgressReporter progress("capture", static_cast<std::int64_t>(walk.size()),
+                            ProgressOutput::Stderr(), SteadyClock::Instance(), po);
+  for (std::size_t k = 0; k < walk.size(); ++k) {
+    const geom::SE3d pose = sim::CameraPoseOf(geometry, walk[k].cart);
+    ro.seed = seed * 0x9E3779B97F4A7C15ull + k;
+    if (Status s = (*renderer)->Render(**model, pose, ro, &frame); !s.ok())
+      return Fail("frame " + std::to_string(k) + ": " + s.message());
+    if (Status s = jpeg->EncodeTo(frame.rgb, jo, &bytes); !s.ok())
+      return Fail("frame " + std::to_string(k) + ": " + s.message());
+    dataset::FrameRecord r;
+    r.frame_number = k;
+    r.capture_time_ns = static_cast<std::int64_t>(std::llround(walk[k].t_s * 1e9));
+    r.exposure_us = 10000;
+    r.gain = 1.0f;
+    r.odom_x = walk[k].cart.x;
+    r.odom_y = walk[k].cart.y;
+    r.odom_theta = walk[k].cart.theta;
+    const auto& q = pose.rotation();
+    const auto& t = pose.translation();
+    r.position = {t.x(), t.y(), t.z()};
+    r.orientation = {q.w(), q.x(), q.y(), q.z()};
+    if (Status s = (*writer)->Append(r, bytes); !s.ok())
+      return Fail("frame " + std::to_string(k) + ": " + s.message());
+    truth << walk[k].t_s << ',' << walk[k].cart.x << ',' << walk[k].cart.y << ','
+          << walk[k].cart.theta << ',' << q.w() << ',' << q.x() << ',' << q.y() << ',' << q.z()
+          << ',' << t.x() << ',' << t.y() << ',' << t.z() << ",0,0,0,0\n";
+    progress.Add();
+  }
+  progress.Finish();
+  if (Status s = (*writer)->Close(); !s.ok()) return Fail(s.message());
+  truth.close();
+  if (!truth) return Fail("writing " + (run / "truth.csv").string() + " failed");
+  std::cout << "soi-sim-capture: " << walk.size() << " frames of " << scene->name << " at "
+            << spacing << " m, " << size << "x" << size << " -> " << (run / "dataset").string()
+            << ", truth " << (run / "truth.csv").string() << "\n";
+  return 0;
+}
