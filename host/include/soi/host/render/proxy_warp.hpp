@@ -1,0 +1,131 @@
+// The proxy warp (vis2002 section 7): a captured image is warped to a novel centre of
+// projection through 3-D feature points on the scene's polygonal proxy. Target-view rays are
+// cast through a grid of pixels onto the proxy; the hit points, projected into the source view,
+// are the source coordinates of those pixels, and the coordinates in between are interpolated.
+// Where a grid cell straddles a silhouette (its corners hit different proxy surfaces, depths
+// jump, a corner misses) the cell is refined per pixel so that edges are not smeared.
+//
+// Every pose is T_world_camera (geometry/transform.hpp); cameras are any common/camera model,
+// so the same code warps omnidirectional, cylindrical and planar views.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <limits>
+#include <memory>
+#include <vector>
+
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/common/core/status.hpp"
+#include "soi/common/geometry/transform.hpp"
+#include "soi/common/image/image.hpp"
+#include "soi/common/scene/scene.hpp"
+
+namespace soi::render {
+
+// One ray's first proxy hit.
+struct ProxyHit {
+  float distance = std::numeric_limits<float>::infinity();  // along the unit direction
+  std::uint32_t triangle = kNoTriangle;
+  geom::Vec3d point = geom::Vec3d::Zero();   // world frame
+  geom::Vec3d normal = geom::Vec3d::Zero();  // unit geometric normal, world frame
+  static constexpr std::uint32_t kNoTriangle = 0xffffffffu;
+  bool hit() const { return triangle != kNoTriangle; }
+};
+
+// scene::Proxy built for ray queries (Embree 3). Immutable after Build; every const member is
+// thread-safe (Embree's intersection queries are). Copies share the built geometry.
+class ProxyGeometry {
+ public:
+  // InvalidArgument naming the bad triangle (an index out of range, a non-finite vertex, zero
+  // area) or an empty proxy; kInternal when Embree fails.
+  static Result<ProxyGeometry> Build(const scene::Proxy& proxy);
+
+  // The first hit of a world ray (unit direction) on the proxy placed at `proxy_offset`
+  // (p_world = proxy_offset * p_proxy); false when it hits nothing.
+  bool Intersect(const geom::Vec3d& origin, const geom::Vec3d& direction,
+                 const geom::SE3d& proxy_offset, ProxyHit* hit) const;
+  // The same with the proxy as given.
+  bool Intersect(const geom::Vec3d& origin, const geom::Vec3d& direction, ProxyHit* hit) const {
+    return Intersect(origin, direction, geom::SE3d(), hit);
+  }
+
+  std::size_t triangle_count() const;
+  // The bounding box's diagonal (metres), the scale of depth comparisons.
+  double diagonal() const;
+
+  struct Impl;
+
+ private:
+  explicit ProxyGeometry(std::shared_ptr<const Impl> impl) : impl_(std::move(impl)) {}
+  std::shared_ptr<const Impl> impl_;
+};
+
+// One camera: its model and pose.
+struct View {
+  const camera::CameraModel* camera = nullptr;
+  geom::SE3d T_world_camera;
+};
+
+struct WarpOptions {
+  int grid_step = 8;        // feature points every grid_step target pixels (>= 1)
+  geom::SE3d proxy_offset;  // rigid correction of the proxy's registration (identity = none);
+                            // the compressor optimises it per residual
+  // A cell is a silhouette (refined per pixel) when one of its corners misses the proxy, lies off
+  // the plane of another corner's surface by more than `max_offset_ratio` of its depth (a depth
+  // jump), or sees a surface whose normal differs by more than `max_normal_angle_deg`.
+  double max_offset_ratio = 0.01;
+  double max_normal_angle_deg = 10.0;
+  // Ok, or InvalidArgument naming the field.
+  Status Validate() const;
+};
+
+// For each pixel of the target view, the source pixel to sample (NaN where the proxy is not hit
+// or the source camera does not see the point). Row-major, width * height entries each.
+struct WarpField {
+  int width = 0, height = 0;
+  std::vector<float> map_x, map_y;
+  // Pixels refined per pixel (silhouette cells), for reports.
+  std::size_t refined_pixels = 0;
+  bool valid(int x, int y) const {
+    const float v = map_x[static_cast<std::size_t>(y) * static_cast<std::size_t>(width) +
+                          static_cast<std::size_t>(x)];
+    return v == v;
+  }
+};
+
+// The target view's proxy hits on the feature-point grid and, inside silhouette cells, at every
+// pixel: what all source views of one target share, so a renderer casts once per frame and
+// projects into each of its three images (ComputeWarpFieldFromHits). Value type.
+struct ProxyHits {
+  int width = 0, height = 0, step = 0;
+  int grid_w = 0, grid_h = 0;  // grid points: x = min(i * step, width - 1), likewise y
+  std::vector<Eigen::Vector3f> grid_points;  // world frame; NaN where nothing is hit
+  std::vector<std::uint8_t> cell_refined;    // (grid_w - 1) x (grid_h - 1)
+  // Per pixel of refined cells: world point (NaN: no hit); indexed like the image, only
+  // written in refined cells.
+  std::vector<Eigen::Vector3f> pixel_points;
+  std::size_t refined_pixels = 0;
+};
+
+// Casts the grid (and the silhouette cells' pixels) of `target` onto the proxy. Throws
+// std::invalid_argument on a null camera or invalid options.
+ProxyHits CastProxyHits(const ProxyGeometry& proxy, const View& target, const WarpOptions& options);
+// Projects the hits into `source`: the warp field of the target.
+WarpField ComputeWarpFieldFromHits(const ProxyHits& hits, const View& source);
+
+WarpField ComputeWarpField(const ProxyGeometry& proxy, const View& target, const View& source,
+                           const WarpOptions& options);
+
+// The field of a warp that only rotates: each target ray, as a direction, looked up in the
+// source (the source as if taken at the target's centre of projection; "blending without
+// warping" of the paper's comparison).
+WarpField ComputeRotationField(const View& target, const View& source);
+
+// Samples `source` (RGB8) through `field` with bilinear interpolation into `out` (RGB8, field's
+// size); pixels without a source stay black. With `coverage` non-null it becomes a kGray8 mask
+// (255 where a source was sampled). Throws std::invalid_argument on a non-RGB8 source.
+void ApplyWarp(const image::Image& source, const WarpField& field, image::Image& out,
+               image::Image* coverage = nullptr);
+
+}  // namespace soi::render

@@ -1,0 +1,7 @@
+# host render: novel-view reconstruction (the proxy warp, image sources, the renderer).
+set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
+
+soi_gtest(render_unit_tests LABEL unit
+  SOURCES unit/render_proxy_warp_test.cpp
+  LIBS soi::render soi::camera soi::scene)
+target_compile_definitions(render_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
