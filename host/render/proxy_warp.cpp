@@ -7,11 +7,11 @@
 #include <stdexcept>
 #include <string>
 
+#include "warp_kernel.hpp"
+
 namespace soi::render {
 
 namespace {
-
-constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
 
 struct DeviceDeleter {
   void operator()(RTCDevice d) const { rtcReleaseDevice(d); }
@@ -156,234 +156,262 @@ Status WarpOptions::Validate() const {
   return Status::Ok();
 }
 
+namespace detail {
+
 namespace {
 
-// A world point as floats, NaN for none.
-Eigen::Vector3f NoPoint() {
-  return Eigen::Vector3f::Constant(kNaN);
+inline bool IsPoint(const Eigen::Vector3f& p) {
+  return p.x() == p.x();
 }
 
-struct CornerHit {
-  bool hit = false;
-  float depth = 0;
-  geom::Vec3d point;
-  geom::Vec3d normal;
-};
-
-bool TraceTarget(const ProxyGeometry& proxy, const View& target, const WarpOptions& options,
-                 double x, double y, ProxyHit* hit) {
+// The world point (or direction, at infinity) a target pixel sees; false for none.
+inline bool TracePixel(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
+                       bool at_infinity, double x, double y, ProxyHit* hit) {
   camera::Ray ray;
   if (!target.camera->Unproject({x, y}, &ray)) return false;
-  const geom::Vec3d o = target.T_world_camera * ray.origin;
   const geom::Vec3d d = target.T_world_camera.rotate(ray.direction);
-  return proxy.Intersect(o, d, options.proxy_offset, hit);
+  if (at_infinity) {
+    hit->point = d;
+    hit->distance = 1;
+    hit->normal = -d;
+    hit->triangle = 0;
+    return true;
+  }
+  return proxy->Intersect(target.T_world_camera * ray.origin, d, options.proxy_offset, hit);
 }
 
-}  // namespace
-
-ProxyHits CastProxyHits(const ProxyGeometry& proxy, const View& target,
-                        const WarpOptions& options) {
-  if (target.camera == nullptr) throw std::invalid_argument("CastProxyHits: target camera is null");
-  if (Status s = options.Validate(); !s.ok()) throw std::invalid_argument(s.ToString());
-  ProxyHits h;
-  h.width = target.camera->width();
-  h.height = target.camera->height();
-  h.step = options.grid_step;
-  h.grid_w = (h.width - 1 + h.step - 1) / h.step + 1;
-  h.grid_h = (h.height - 1 + h.step - 1) / h.step + 1;
-  if (h.width == 1) h.grid_w = 1;
-  if (h.height == 1) h.grid_h = 1;
-  const auto gx = [&](int i) { return std::min(i * h.step, h.width - 1); };
-  const auto gy = [&](int j) { return std::min(j * h.step, h.height - 1); };
-  h.grid_points.assign(static_cast<std::size_t>(h.grid_w) * h.grid_h, NoPoint());
-  std::vector<CornerHit> corners(h.grid_points.size());
-  for (int j = 0; j < h.grid_h; ++j) {
-    for (int i = 0; i < h.grid_w; ++i) {
-      ProxyHit hit;
-      const std::size_t k = static_cast<std::size_t>(j) * h.grid_w + i;
-      if (TraceTarget(proxy, target, options, gx(i), gy(j), &hit)) {
-        h.grid_points[k] = hit.point.cast<float>();
-        corners[k] = {true, hit.distance, hit.point, hit.normal};
-      }
-    }
-  }
-  const double cos_max = std::cos(options.max_normal_angle_deg * M_PI / 180.0);
-  const int cw = std::max(h.grid_w - 1, 1), ch = std::max(h.grid_h - 1, 1);
-  h.cell_refined.assign(static_cast<std::size_t>(cw) * ch, 0);
-  bool any_refined = false;
-  for (int j = 0; j + 1 < h.grid_h; ++j) {
-    for (int i = 0; i + 1 < h.grid_w; ++i) {
-      const CornerHit* c[4] = {&corners[static_cast<std::size_t>(j) * h.grid_w + i],
-                               &corners[static_cast<std::size_t>(j) * h.grid_w + i + 1],
-                               &corners[static_cast<std::size_t>(j + 1) * h.grid_w + i],
-                               &corners[static_cast<std::size_t>(j + 1) * h.grid_w + i + 1]};
-      int hits = 0;
-      const CornerHit* first = nullptr;
-      for (const CornerHit* k : c) {
-        if (!k->hit) continue;
-        ++hits;
-        if (first == nullptr) first = k;
-      }
-      if (hits == 0) continue;  // outside the view or looking at nothing: stays empty
-      bool same_surface = true;
-      for (const CornerHit* k : c) {
-        if (!k->hit || k == first) continue;
-        const double offset = std::abs(first->normal.dot(k->point - first->point));
-        if (k->normal.dot(first->normal) < cos_max ||
-            offset > options.max_offset_ratio * std::min(first->depth, k->depth)) {
-          same_surface = false;
-        }
-      }
-      const bool refine = hits < 4 || !same_surface;
-      if (refine) {
-        h.cell_refined[static_cast<std::size_t>(j) * cw + i] = 1;
-        any_refined = true;
-      }
-    }
-  }
-  if (any_refined) {
-    h.pixel_points.assign(static_cast<std::size_t>(h.width) * h.height, NoPoint());
-    for (int j = 0; j + 1 < h.grid_h; ++j) {
-      for (int i = 0; i + 1 < h.grid_w; ++i) {
-        if (!h.cell_refined[static_cast<std::size_t>(j) * cw + i]) continue;
-        for (int y = gy(j); y <= gy(j + 1); ++y) {
-          for (int x = gx(i); x <= gx(i + 1); ++x) {
-            const std::size_t p = static_cast<std::size_t>(y) * h.width + x;
-            if (h.pixel_points[p].x() == h.pixel_points[p].x()) continue;  // shared border
-            ProxyHit hit;
-            if (TraceTarget(proxy, target, options, x, y, &hit)) {
-              h.pixel_points[p] = hit.point.cast<float>();
-            }
-            ++h.refined_pixels;
-          }
-        }
-      }
-    }
-  }
-  return h;
-}
-
-namespace {
-
-// The source pixel of a world point, or NaN.
-inline void ProjectInto(const camera::CameraModel& cam, const geom::SE3d& T_camera_world,
-                        const Eigen::Vector3f& p, float* sx, float* sy) {
+// The source pixel of a world point (or direction), or NaN.
+inline void ProjectInto(const SourceGrid& s, bool at_infinity, const Eigen::Vector3f& p, float* sx,
+                        float* sy) {
   *sx = kNaN;
   *sy = kNaN;
-  if (!(p.x() == p.x())) return;
+  if (!IsPoint(p)) return;
+  Eigen::Vector3f q = s.R_camera_world * p;
+  if (!at_infinity) q += s.t_camera_world;
   Eigen::Vector2d px;
-  if (!cam.Project(T_camera_world * p.cast<double>(), &px) || !cam.InImage(px)) return;
+  if (!s.camera->Project(q.cast<double>(), &px) || !s.camera->InImage(px)) return;
   *sx = static_cast<float>(px.x());
   *sy = static_cast<float>(px.y());
 }
 
 }  // namespace
 
-WarpField ComputeWarpFieldFromHits(const ProxyHits& hits, const View& source) {
-  if (source.camera == nullptr) {
-    throw std::invalid_argument("ComputeWarpFieldFromHits: source camera is null");
-  }
-  const camera::CameraModel& cam = *source.camera;
-  const geom::SE3d T_cw = source.T_world_camera.inverse();
-  WarpField f;
-  f.width = hits.width;
-  f.height = hits.height;
-  f.refined_pixels = hits.refined_pixels;
-  const std::size_t n = static_cast<std::size_t>(f.width) * f.height;
-  f.map_x.assign(n, kNaN);
-  f.map_y.assign(n, kNaN);
-  std::vector<float> gsx(hits.grid_points.size()), gsy(hits.grid_points.size());
-  for (std::size_t k = 0; k < hits.grid_points.size(); ++k) {
-    ProjectInto(cam, T_cw, hits.grid_points[k], &gsx[k], &gsy[k]);
-  }
-  const int step = hits.step;
-  const auto gx = [&](int i) { return std::min(i * step, f.width - 1); };
-  const auto gy = [&](int j) { return std::min(j * step, f.height - 1); };
-  const int cw = std::max(hits.grid_w - 1, 1);
-  if (hits.grid_w == 1 || hits.grid_h == 1) {
-    // A one-pixel-wide view: the grid points are every pixel along it.
-    for (int j = 0; j < hits.grid_h; ++j) {
-      for (int i = 0; i < hits.grid_w; ++i) {
-        const std::size_t k = static_cast<std::size_t>(j) * hits.grid_w + i;
-        const std::size_t p = static_cast<std::size_t>(gy(j)) * f.width + gx(i);
-        f.map_x[p] = gsx[k];
-        f.map_y[p] = gsy[k];
+void InitGrid(const camera::CameraModel& target, int step, bool at_infinity, Grid* g) {
+  g->width = target.width();
+  g->height = target.height();
+  g->step = step;
+  g->at_infinity = at_infinity;
+  g->grid_w = g->width <= 1 ? 1 : (g->width - 1 + step - 1) / step + 1;
+  g->grid_h = g->height <= 1 ? 1 : (g->height - 1 + step - 1) / step + 1;
+  const std::size_t n = static_cast<std::size_t>(g->grid_w) * g->grid_h;
+  g->points.assign(n, Eigen::Vector3f::Constant(kNaN));
+  g->normals.assign(n, Eigen::Vector3f::Zero());
+  g->depths.assign(n, 0.0f);
+  g->refined.assign(static_cast<std::size_t>(g->cells_x()) * g->cells_y(), 0);
+}
+
+void InitSource(const Grid& g, const View& source, SourceGrid* s) {
+  s->camera = source.camera;
+  s->T_camera_world = source.T_world_camera.inverse();
+  s->R_camera_world = s->T_camera_world.rotationMatrix().cast<float>();
+  s->t_camera_world = s->T_camera_world.translation().cast<float>();
+  s->sx.assign(g.points.size(), kNaN);
+  s->sy.assign(g.points.size(), kNaN);
+}
+
+void CastGridRows(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
+                  int j0, int j1, Grid* g, std::span<SourceGrid> sources) {
+  for (int j = j0; j < j1; ++j) {
+    for (int i = 0; i < g->grid_w; ++i) {
+      const std::size_t k = static_cast<std::size_t>(j) * g->grid_w + i;
+      ProxyHit hit;
+      if (TracePixel(proxy, target, options, g->at_infinity, g->gx(i), g->gy(j), &hit)) {
+        g->points[k] = hit.point.cast<float>();
+        g->normals[k] = hit.normal.cast<float>();
+        g->depths[k] = hit.distance;
+      } else {
+        g->points[k] = Eigen::Vector3f::Constant(kNaN);
       }
+      for (SourceGrid& s : sources)
+        ProjectInto(s, g->at_infinity, g->points[k], &s.sx[k], &s.sy[k]);
     }
-    return f;
   }
-  for (int j = 0; j + 1 < hits.grid_h; ++j) {
-    for (int i = 0; i + 1 < hits.grid_w; ++i) {
-      const int x0 = gx(i), x1 = gx(i + 1), y0 = gy(j), y1 = gy(j + 1);
-      if (hits.cell_refined[static_cast<std::size_t>(j) * cw + i]) {
-        for (int y = y0; y <= y1; ++y) {
-          for (int x = x0; x <= x1; ++x) {
-            const std::size_t p = static_cast<std::size_t>(y) * f.width + x;
-            ProjectInto(cam, T_cw, hits.pixel_points[p], &f.map_x[p], &f.map_y[p]);
+}
+
+void ClassifyCellRows(const WarpOptions& options, int j0, int j1, Grid* g) {
+  const float cos_max = static_cast<float>(std::cos(options.max_normal_angle_deg * M_PI / 180.0));
+  const float ratio = static_cast<float>(options.max_offset_ratio);
+  const int cx = g->cells_x();
+  for (int j = j0; j < j1; ++j) {
+    for (int i = 0; i < cx; ++i) {
+      const int i1 = std::min(i + 1, g->grid_w - 1), jj1 = std::min(j + 1, g->grid_h - 1);
+      const std::size_t k[4] = {static_cast<std::size_t>(j) * g->grid_w + i,
+                                static_cast<std::size_t>(j) * g->grid_w + i1,
+                                static_cast<std::size_t>(jj1) * g->grid_w + i,
+                                static_cast<std::size_t>(jj1) * g->grid_w + i1};
+      int hits = 0;
+      int first = -1;
+      for (int c = 0; c < 4; ++c) {
+        if (!IsPoint(g->points[k[c]])) continue;
+        ++hits;
+        if (first < 0) first = c;
+      }
+      std::uint8_t refine = 0;
+      if (hits > 0 && hits < 4) refine = 1;
+      if (hits == 4 && !g->at_infinity) {
+        const Eigen::Vector3f& p0 = g->points[k[first]];
+        const Eigen::Vector3f& n0 = g->normals[k[first]];
+        for (int c = 1; c < 4; ++c) {
+          const float offset = std::abs(n0.dot(g->points[k[c]] - p0));
+          if (g->normals[k[c]].dot(n0) < cos_max ||
+              offset > ratio * std::min(g->depths[k[first]], g->depths[k[c]])) {
+            refine = 1;
+          }
+        }
+      }
+      g->refined[static_cast<std::size_t>(j) * cx + i] = refine;
+    }
+  }
+}
+
+std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
+                     const Grid& g, std::span<const SourceGrid> sources, int j0, int j1, int row0,
+                     std::span<float* const> map_x, std::span<float* const> map_y) {
+  const int cx = g.cells_x();
+  const std::size_t ns = sources.size();
+  const std::size_t w = static_cast<std::size_t>(g.width);
+  std::size_t traced = 0;
+  for (int j = j0; j < j1; ++j) {
+    const int y0 = g.gy(j), y_end = g.RowEnd(j);
+    const int jj1 = std::min(j + 1, g.grid_h - 1);
+    const float inv_h = 1.0f / static_cast<float>(std::max(g.gy(jj1) - y0, 1));
+    for (int i = 0; i < cx; ++i) {
+      const int x0 = g.gx(i), x_end = g.ColEnd(i);
+      const int i1 = std::min(i + 1, g.grid_w - 1);
+      const float inv_w = 1.0f / static_cast<float>(std::max(g.gx(i1) - x0, 1));
+      const std::size_t k00 = static_cast<std::size_t>(j) * g.grid_w + i;
+      const std::size_t k10 = static_cast<std::size_t>(j) * g.grid_w + i1;
+      const std::size_t k01 = static_cast<std::size_t>(jj1) * g.grid_w + i;
+      const std::size_t k11 = static_cast<std::size_t>(jj1) * g.grid_w + i1;
+      const bool none = !IsPoint(g.points[k00]) && !IsPoint(g.points[k10]) &&
+                        !IsPoint(g.points[k01]) && !IsPoint(g.points[k11]);
+      if (none) {
+        for (std::size_t s = 0; s < ns; ++s) {
+          for (int y = y0; y < y_end; ++y) {
+            std::fill_n(map_x[s] + static_cast<std::size_t>(y - row0) * w + x0, x_end - x0, kNaN);
+            std::fill_n(map_y[s] + static_cast<std::size_t>(y - row0) * w + x0, x_end - x0, kNaN);
           }
         }
         continue;
       }
-      const std::size_t k00 = static_cast<std::size_t>(j) * hits.grid_w + i;
-      const std::size_t k10 = k00 + 1, k01 = k00 + hits.grid_w, k11 = k01 + 1;
-      // A corner the source does not see (behind it, off its image) makes the cell per pixel
-      // too: project each pixel's interpolated point instead of interpolating coordinates.
-      const bool all = gsx[k00] == gsx[k00] && gsx[k10] == gsx[k10] && gsx[k01] == gsx[k01] &&
-                       gsx[k11] == gsx[k11];
-      const float inv_w = 1.0f / static_cast<float>(x1 - x0);
-      const float inv_h = 1.0f / static_cast<float>(y1 - y0);
-      for (int y = y0; y <= y1; ++y) {
-        const float v = static_cast<float>(y - y0) * inv_h;
-        for (int x = x0; x <= x1; ++x) {
-          const float u = static_cast<float>(x - x0) * inv_w;
-          const std::size_t p = static_cast<std::size_t>(y) * f.width + x;
-          const float w00 = (1 - u) * (1 - v), w10 = u * (1 - v), w01 = (1 - u) * v, w11 = u * v;
+      if (g.refined[static_cast<std::size_t>(j) * cx + i]) {
+        // A silhouette: every pixel's own ray, so edges stay sharp.
+        for (int y = y0; y < y_end; ++y) {
+          for (int x = x0; x < x_end; ++x) {
+            ProxyHit hit;
+            Eigen::Vector3f p = Eigen::Vector3f::Constant(kNaN);
+            if (TracePixel(proxy, target, options, g.at_infinity, x, y, &hit)) {
+              p = hit.point.cast<float>();
+            }
+            ++traced;
+            const std::size_t o = static_cast<std::size_t>(y - row0) * w + x;
+            for (std::size_t s = 0; s < ns; ++s) {
+              ProjectInto(sources[s], g.at_infinity, p, &map_x[s][o], &map_y[s][o]);
+            }
+          }
+        }
+        continue;
+      }
+      for (std::size_t s = 0; s < ns; ++s) {
+        const SourceGrid& sg = sources[s];
+        const bool all = sg.sx[k00] == sg.sx[k00] && sg.sx[k10] == sg.sx[k10] &&
+                         sg.sx[k01] == sg.sx[k01] && sg.sx[k11] == sg.sx[k11];
+        for (int y = y0; y < y_end; ++y) {
+          const float v = static_cast<float>(y - y0) * inv_h;
+          float* ox = map_x[s] + static_cast<std::size_t>(y - row0) * w;
+          float* oy = map_y[s] + static_cast<std::size_t>(y - row0) * w;
           if (all) {
-            f.map_x[p] = w00 * gsx[k00] + w10 * gsx[k10] + w01 * gsx[k01] + w11 * gsx[k11];
-            f.map_y[p] = w00 * gsy[k00] + w10 * gsy[k10] + w01 * gsy[k01] + w11 * gsy[k11];
+            // Interpolated along the row: start and slope of the cell's left and right edges.
+            const float lx = sg.sx[k00] + v * (sg.sx[k01] - sg.sx[k00]);
+            const float rx = sg.sx[k10] + v * (sg.sx[k11] - sg.sx[k10]);
+            const float ly = sg.sy[k00] + v * (sg.sy[k01] - sg.sy[k00]);
+            const float ry = sg.sy[k10] + v * (sg.sy[k11] - sg.sy[k10]);
+            const float dx = (rx - lx) * inv_w, dy = (ry - ly) * inv_w;
+            for (int x = x0; x < x_end; ++x) {
+              const float u = static_cast<float>(x - x0);
+              ox[x] = lx + u * dx;
+              oy[x] = ly + u * dy;
+            }
           } else {
-            const Eigen::Vector3f q = w00 * hits.grid_points[k00] + w10 * hits.grid_points[k10] +
-                                      w01 * hits.grid_points[k01] + w11 * hits.grid_points[k11];
-            ProjectInto(cam, T_cw, q, &f.map_x[p], &f.map_y[p]);
+            // A corner this source does not see: project each pixel's interpolated point.
+            for (int x = x0; x < x_end; ++x) {
+              const float u = static_cast<float>(x - x0) * inv_w;
+              const Eigen::Vector3f q = (1 - u) * (1 - v) * g.points[k00] +
+                                        u * (1 - v) * g.points[k10] + (1 - u) * v * g.points[k01] +
+                                        u * v * g.points[k11];
+              ProjectInto(sg, g.at_infinity, q, &ox[x], &oy[x]);
+            }
           }
         }
       }
     }
   }
-  return f;
+  return traced;
+}
+
+}  // namespace detail
+
+namespace {
+
+std::vector<WarpField> Fields(const ProxyGeometry* proxy, const View& target,
+                              const std::vector<View>& sources, const WarpOptions& options,
+                              bool at_infinity) {
+  if (target.camera == nullptr) throw std::invalid_argument("warp: target camera is null");
+  for (const View& v : sources) {
+    if (v.camera == nullptr) throw std::invalid_argument("warp: source camera is null");
+  }
+  if (Status s = options.Validate(); !s.ok()) throw std::invalid_argument(s.ToString());
+  detail::Grid g;
+  detail::InitGrid(*target.camera, at_infinity ? 8 : options.grid_step, at_infinity, &g);
+  std::vector<detail::SourceGrid> sg(sources.size());
+  for (std::size_t s = 0; s < sources.size(); ++s) detail::InitSource(g, sources[s], &sg[s]);
+  detail::CastGridRows(proxy, target, options, 0, g.grid_h, &g, sg);
+  detail::ClassifyCellRows(options, 0, g.cells_y(), &g);
+  std::vector<WarpField> out(sources.size());
+  std::vector<float*> mx, my;
+  for (WarpField& f : out) {
+    f.width = g.width;
+    f.height = g.height;
+    f.map_x.assign(static_cast<std::size_t>(g.width) * g.height, detail::kNaN);
+    f.map_y.assign(f.map_x.size(), detail::kNaN);
+    mx.push_back(f.map_x.data());
+    my.push_back(f.map_y.data());
+  }
+  const std::size_t traced =
+      detail::FillBand(proxy, target, options, g, sg, 0, g.cells_y(), 0, mx, my);
+  for (WarpField& f : out) f.refined_pixels = at_infinity ? 0 : traced;
+  return out;
+}
+
+}  // namespace
+
+std::vector<WarpField> ComputeWarpFields(const ProxyGeometry& proxy, const View& target,
+                                         const std::vector<View>& sources,
+                                         const WarpOptions& options) {
+  return Fields(&proxy, target, sources, options, false);
 }
 
 WarpField ComputeWarpField(const ProxyGeometry& proxy, const View& target, const View& source,
                            const WarpOptions& options) {
-  return ComputeWarpFieldFromHits(CastProxyHits(proxy, target, options), source);
+  return std::move(Fields(&proxy, target, {source}, options, false).front());
 }
 
 WarpField ComputeRotationField(const View& target, const View& source) {
-  if (target.camera == nullptr || source.camera == nullptr) {
-    throw std::invalid_argument("ComputeRotationField: camera is null");
-  }
-  WarpField f;
-  f.width = target.camera->width();
-  f.height = target.camera->height();
-  const std::size_t n = static_cast<std::size_t>(f.width) * f.height;
-  f.map_x.assign(n, kNaN);
-  f.map_y.assign(n, kNaN);
-  // Source-from-target rotation; translations are ignored (the scene at infinity).
-  const Eigen::Quaterniond q =
-      source.T_world_camera.rotation().conjugate() * target.T_world_camera.rotation();
-  const Eigen::Matrix3d R = q.toRotationMatrix();
-  camera::Ray ray;
-  Eigen::Vector2d px;
-  for (int y = 0; y < f.height; ++y) {
-    for (int x = 0; x < f.width; ++x) {
-      if (!target.camera->Unproject({x, y}, &ray)) continue;
-      if (!source.camera->Project(R * ray.direction, &px) || !source.camera->InImage(px)) continue;
-      const std::size_t p = static_cast<std::size_t>(y) * f.width + x;
-      f.map_x[p] = static_cast<float>(px.x());
-      f.map_y[p] = static_cast<float>(px.y());
-    }
-  }
-  return f;
+  // Translations are ignored: the scene at infinity.
+  View t = target, s = source;
+  t.T_world_camera = geom::SE3d(target.T_world_camera.rotation(), geom::Vec3d::Zero());
+  s.T_world_camera = geom::SE3d(source.T_world_camera.rotation(), geom::Vec3d::Zero());
+  return std::move(Fields(nullptr, t, {s}, WarpOptions{}, true).front());
 }
 
 void ApplyWarp(const image::Image& source, const WarpField& field, image::Image& out,

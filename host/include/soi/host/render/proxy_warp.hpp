@@ -94,28 +94,15 @@ struct WarpField {
   }
 };
 
-// The target view's proxy hits on the feature-point grid and, inside silhouette cells, at every
-// pixel: what all source views of one target share, so a renderer casts once per frame and
-// projects into each of its three images (ComputeWarpFieldFromHits). Value type.
-struct ProxyHits {
-  int width = 0, height = 0, step = 0;
-  int grid_w = 0, grid_h = 0;  // grid points: x = min(i * step, width - 1), likewise y
-  std::vector<Eigen::Vector3f> grid_points;  // world frame; NaN where nothing is hit
-  std::vector<std::uint8_t> cell_refined;    // (grid_w - 1) x (grid_h - 1)
-  // Per pixel of refined cells: world point (NaN: no hit); indexed like the image, only
-  // written in refined cells.
-  std::vector<Eigen::Vector3f> pixel_points;
-  std::size_t refined_pixels = 0;
-};
-
-// Casts the grid (and the silhouette cells' pixels) of `target` onto the proxy. Throws
-// std::invalid_argument on a null camera or invalid options.
-ProxyHits CastProxyHits(const ProxyGeometry& proxy, const View& target, const WarpOptions& options);
-// Projects the hits into `source`: the warp field of the target.
-WarpField ComputeWarpFieldFromHits(const ProxyHits& hits, const View& source);
-
+// Throws std::invalid_argument on a null camera or invalid options.
 WarpField ComputeWarpField(const ProxyGeometry& proxy, const View& target, const View& source,
                            const WarpOptions& options);
+
+// The fields of several sources of one target: the target's rays are cast once and projected
+// into each source (what a renderer does for the three images of a triangle).
+std::vector<WarpField> ComputeWarpFields(const ProxyGeometry& proxy, const View& target,
+                                         const std::vector<View>& sources,
+                                         const WarpOptions& options);
 
 // The field of a warp that only rotates: each target ray, as a direction, looked up in the
 // source (the source as if taken at the target's centre of projection; "blending without
