@@ -1,10 +1,10 @@
 # render: novel-view reconstruction (vis2002 section 7): the proxy warp, image sources and the
 # renderer that blends the three captured images around the viewer.
 find_package(embree 3 REQUIRED)
-find_package(OpenCV REQUIRED COMPONENTS core)
 soi_library(host_render
-  SOURCES proxy_warp.cpp
+  SOURCES proxy_warp.cpp renderer.cpp views.cpp image_source.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
-  PUBLIC_LIBS soi::camera soi::scene soi::image soi::geometry soi::core
-  PRIVATE_LIBS embree Threads::Threads)
+  PUBLIC_LIBS soi::camera soi::scene soi::image soi::navspace soi::dataset soi::geometry soi::core
+              Threads::Threads
+  PRIVATE_LIBS soi::export soi::calibration embree)
 add_library(soi::render ALIAS soi_host_render)

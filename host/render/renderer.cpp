@@ -1,0 +1,337 @@
+#include "soi/host/render/renderer.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <stdexcept>
+
+#include "warp_kernel.hpp"
+
+namespace soi::render {
+
+const char* MethodName(Method method) {
+  switch (method) {
+    case Method::kNearest: return "nearest";
+    case Method::kBlend: return "blend";
+    case Method::kProxy: return "proxy";
+  }
+  return "?";
+}
+
+Result<Method> ParseMethod(const std::string& name) {
+  for (Method m : {Method::kNearest, Method::kBlend, Method::kProxy}) {
+    if (name == MethodName(m)) return m;
+  }
+  return InvalidArgument("method \"" + name + "\" is unknown (expected nearest, blend or proxy)");
+}
+
+Status RendererOptions::Validate() const {
+  if (threads < 1 || threads > 256) {
+    return InvalidArgument("renderer options: threads is " + std::to_string(threads) +
+                           " (expected 1..256)");
+  }
+  return warp.Validate();
+}
+
+// ---------------------------------------------------------------- BandPool
+
+BandPool::BandPool(int threads) {
+  for (int i = 1; i < threads; ++i) workers_.emplace_back([this, i] { Work(i); });
+}
+
+BandPool::~BandPool() {
+  {
+    std::lock_guard<std::mutex> lock(mu_);
+    stop_ = true;
+  }
+  start_.notify_all();
+  for (std::thread& t : workers_) t.join();
+}
+
+void BandPool::Run(int n, const std::function<void(int, int)>& fn) {
+  if (n <= 0) return;
+  std::unique_lock<std::mutex> lock(mu_);
+  fn_ = &fn;
+  n_ = n;
+  next_ = 0;
+  active_ = static_cast<int>(workers_.size());
+  ++generation_;
+  lock.unlock();
+  start_.notify_all();
+  for (;;) {
+    lock.lock();
+    const int i = next_ < n_ ? next_++ : -1;
+    lock.unlock();
+    if (i < 0) break;
+    fn(i, 0);
+  }
+  lock.lock();
+  done_.wait(lock, [this] { return active_ == 0; });
+  fn_ = nullptr;
+}
+
+void BandPool::Work(int slot) {
+  std::uint64_t seen = 0;
+  std::unique_lock<std::mutex> lock(mu_);
+  for (;;) {
+    start_.wait(lock, [&] { return stop_ || generation_ != seen; });
+    if (stop_) return;
+    seen = generation_;
+    for (;;) {
+      const int i = next_ < n_ ? next_++ : -1;
+      if (i < 0) break;
+      const auto* fn = fn_;
+      lock.unlock();
+      (*fn)(i, slot);
+      lock.lock();
+    }
+    if (--active_ == 0) done_.notify_all();
+  }
+}
+
+// ---------------------------------------------------------------- renderer
+
+struct NovelViewRenderer::Scratch {
+  detail::Grid grid;
+  std::vector<detail::SourceGrid> sources;
+  // Per pool slot: the band's source coordinates, per source.
+  std::vector<std::vector<std::vector<float>>> map_x, map_y;
+  std::vector<std::size_t> traced, covered;
+};
+
+NovelViewRenderer::NovelViewRenderer(ImageSource& source, const ProxyGeometry* proxy,
+                                     const RendererOptions& o)
+    : source_(&source), proxy_(proxy), options_(o), scratch_(std::make_unique<Scratch>()) {}
+
+Result<std::unique_ptr<NovelViewRenderer>> NovelViewRenderer::Create(
+    ImageSource& source, const ProxyGeometry* proxy, const RendererOptions& options) {
+  if (Status s = options.Validate(); !s.ok()) return s;
+  const auto& nodes = source.nodes();
+  if (nodes.empty()) return InvalidArgument("renderer: the image source has no nodes");
+  std::unique_ptr<NovelViewRenderer> r(new NovelViewRenderer(source, proxy, options));
+  std::vector<nav::Sample2> samples;
+  samples.reserve(nodes.size());
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    const SourceNode& n = nodes[k];
+    if (!n.plane_position.allFinite()) {
+      return InvalidArgument("renderer: node " + std::to_string(n.id) +
+                             " has a non-finite capture-plane position");
+    }
+    if (!r->node_index_.emplace(n.id, k).second) {
+      return InvalidArgument("renderer: node id " + std::to_string(n.id) + " appears twice");
+    }
+    samples.push_back({n.id, n.plane_position});
+  }
+  r->delaunay_.insert(samples);
+  r->locator_.emplace(r->delaunay_);
+  r->pool_ = std::make_unique<BandPool>(options.threads);
+  return r;
+}
+
+nav::Location NovelViewRenderer::Locate(const geom::Vec2d& p) {
+  return locator_->locate(p);
+}
+
+namespace {
+
+// Bilinear RGB sample with the half-pixel border repeating the edge (camera_model.hpp pixel
+// convention); false outside.
+inline bool Sample(const image::Image& img, float fx, float fy, float* rgb) {
+  const int sw = img.width(), sh = img.height();
+  if (!(fx >= -0.5f && fy >= -0.5f && fx <= static_cast<float>(sw) - 0.5f &&
+        fy <= static_cast<float>(sh) - 0.5f)) {
+    return false;
+  }
+  const float cx = std::clamp(fx, 0.0f, static_cast<float>(sw - 1));
+  const float cy = std::clamp(fy, 0.0f, static_cast<float>(sh - 1));
+  const int x0 = static_cast<int>(cx), y0 = static_cast<int>(cy);
+  const int dx = x0 + 1 < sw ? 3 : 0;
+  const std::size_t dy = y0 + 1 < sh ? img.stride() : 0;
+  const float ax = cx - static_cast<float>(x0), ay = cy - static_cast<float>(y0);
+  const std::uint8_t* p = img.row(y0) + 3 * x0;
+  for (int c = 0; c < 3; ++c) {
+    const float top = p[c] + ax * (static_cast<float>(p[c + dx]) - p[c]);
+    const float bot = p[c + dy] + ax * (static_cast<float>(p[c + dy + dx]) - p[c + dy]);
+    rgb[c] = top + ay * (bot - top);
+  }
+  return true;
+}
+
+}  // namespace
+
+Status NovelViewRenderer::Render(const View& view, Method method, image::Image* out,
+                                 RenderInfo* info, image::Image* coverage) {
+  if (view.camera == nullptr || out == nullptr) {
+    return InvalidArgument("render: the view has no camera or no output image");
+  }
+  if (method == Method::kProxy && proxy_ == nullptr) {
+    return InvalidArgument("render: method proxy needs a proxy (the scene has none)");
+  }
+  if (!view.T_world_camera.translation().allFinite()) {
+    return InvalidArgument("render: the view position is not finite");
+  }
+  RenderInfo local;
+  RenderInfo& ri = info != nullptr ? *info : local;
+  ri = RenderInfo{};
+  const geom::Vec3d cop = view.T_world_camera.translation();
+  ri.location = locator_->locate({cop.x(), cop.y()});
+  ri.outside_hull = ri.location.clamped;
+  ri.clamp_distance = ri.location.clamp_distance;
+  ri.degenerate = ri.location.degenerate;
+
+  // The images and weights: the simplex's (or its largest weight only, for nearest).
+  struct Used {
+    nav::SampleId id;
+    double weight;
+    std::shared_ptr<const image::Image> image;
+    const SourceNode* node;
+  };
+  std::vector<Used> used;
+  int best = 0;
+  for (int k = 1; k < ri.location.size; ++k) {
+    if (ri.location.weights[k] > ri.location.weights[best]) best = k;
+  }
+  for (int k = 0; k < ri.location.size; ++k) {
+    if (method == Method::kNearest && k != best) continue;
+    if (method != Method::kNearest && !(ri.location.weights[k] > 0)) continue;
+    const nav::SampleId id = ri.location.ids[k];
+    auto it = node_index_.find(id);
+    if (it == node_index_.end()) continue;
+    std::shared_ptr<const image::Image> img = source_->Get(id);
+    if (img == nullptr || img->format() != image::PixelFormat::kRgb8 ||
+        img->width() != source_->camera().width() || img->height() != source_->camera().height()) {
+      ++ri.images_missing;
+      continue;
+    }
+    used.push_back({id, method == Method::kNearest ? 1.0 : ri.location.weights[k], std::move(img),
+                    &source_->nodes()[it->second]});
+  }
+  if (Status s = out->Reset(view.camera->width(), view.camera->height(), image::PixelFormat::kRgb8);
+      !s.ok()) {
+    return s;
+  }
+  if (coverage != nullptr) {
+    if (Status s = coverage->Reset(out->width(), out->height(), image::PixelFormat::kGray8);
+        !s.ok()) {
+      return s;
+    }
+  }
+  double wsum = 0;
+  for (const Used& u : used) wsum += u.weight;
+  if (used.empty() || !(wsum > 0)) {
+    out->Fill(0);
+    if (coverage != nullptr) coverage->Fill(0);
+    return Status(StatusCode::kUnavailable,
+                  "render: no image of the viewpoint's simplex is in memory");
+  }
+  ri.images_used = static_cast<int>(used.size());
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    used[k].weight /= wsum;
+    ri.ids[k] = used[k].id;
+    ri.weights[k] = used[k].weight;
+  }
+
+  // Rotation-only methods put every camera at the origin (the scene at infinity).
+  const bool at_infinity = method != Method::kProxy;
+  View target = view;
+  if (at_infinity) target.T_world_camera = geom::SE3d(view.T_world_camera.rotation(), {0, 0, 0});
+  Scratch& sc = *scratch_;
+  detail::Grid& g = sc.grid;
+  detail::InitGrid(*view.camera, at_infinity ? 8 : options_.warp.grid_step, at_infinity, &g);
+  sc.sources.resize(used.size());
+  for (std::size_t k = 0; k < used.size(); ++k) {
+    View sv{&source_->camera(), used[k].node->T_world_camera};
+    if (at_infinity) sv.T_world_camera = geom::SE3d(sv.T_world_camera.rotation(), {0, 0, 0});
+    detail::InitSource(g, sv, &sc.sources[k]);
+  }
+  const ProxyGeometry* proxy = at_infinity ? nullptr : proxy_;
+  const WarpOptions& wo = options_.warp;
+  const int threads = pool_->threads();
+  constexpr int kGridRowsPerTask = 2;
+  const int grid_tasks = (g.grid_h + kGridRowsPerTask - 1) / kGridRowsPerTask;
+  pool_->Run(grid_tasks, [&](int t, int) {
+    const int j0 = t * kGridRowsPerTask, j1 = std::min(j0 + kGridRowsPerTask, g.grid_h);
+    detail::CastGridRows(proxy, target, wo, j0, j1, &g, sc.sources);
+  });
+
+  constexpr int kCellRowsPerBand = 2;
+  const int cells_y = g.cells_y();
+  const int bands = (cells_y + kCellRowsPerBand - 1) / kCellRowsPerBand;
+  const std::size_t band_pixels =
+      static_cast<std::size_t>(kCellRowsPerBand * g.step + 1) * static_cast<std::size_t>(g.width);
+  sc.map_x.resize(threads);
+  sc.map_y.resize(threads);
+  sc.traced.assign(threads, 0);
+  sc.covered.assign(threads, 0);
+  for (int t = 0; t < threads; ++t) {
+    sc.map_x[t].resize(used.size());
+    sc.map_y[t].resize(used.size());
+    for (std::size_t k = 0; k < used.size(); ++k) {
+      sc.map_x[t][k].resize(band_pixels);
+      sc.map_y[t][k].resize(band_pixels);
+    }
+  }
+  const int ns = static_cast<int>(used.size());
+  float weights[3] = {0, 0, 0};
+  const image::Image* images[3] = {nullptr, nullptr, nullptr};
+  for (int k = 0; k < ns; ++k) {
+    weights[k] = static_cast<float>(used[k].weight);
+    images[k] = used[k].image.get();
+  }
+  pool_->Run(bands, [&](int b, int slot) {
+    const int j0 = b * kCellRowsPerBand, j1 = std::min(j0 + kCellRowsPerBand, cells_y);
+    detail::ClassifyCellRows(wo, j0, j1, &g);
+    const int row0 = g.gy(j0), row_end = g.RowEnd(j1 - 1);
+    float* mx[3];
+    float* my[3];
+    for (int k = 0; k < ns; ++k) {
+      mx[k] = sc.map_x[slot][k].data();
+      my[k] = sc.map_y[slot][k].data();
+    }
+    sc.traced[slot] +=
+        detail::FillBand(proxy, target, wo, g, sc.sources, j0, j1, row0,
+                         std::span<float* const>(mx, ns), std::span<float* const>(my, ns));
+    std::size_t covered = 0;
+    for (int y = row0; y < row_end; ++y) {
+      std::uint8_t* o = out->row(y);
+      std::uint8_t* m = coverage != nullptr ? coverage->row(y) : nullptr;
+      const std::size_t off =
+          static_cast<std::size_t>(y - row0) * static_cast<std::size_t>(g.width);
+      for (int x = 0; x < g.width; ++x) {
+        float acc[3] = {0, 0, 0};
+        float wsum_px = 0;
+        for (int k = 0; k < ns; ++k) {
+          float rgb[3];
+          if (!Sample(*images[k], mx[k][off + x], my[k][off + x], rgb)) continue;
+          acc[0] += weights[k] * rgb[0];
+          acc[1] += weights[k] * rgb[1];
+          acc[2] += weights[k] * rgb[2];
+          wsum_px += weights[k];
+        }
+        if (wsum_px > 0) {
+          const float inv = 1.0f / wsum_px;
+          for (int c = 0; c < 3; ++c) {
+            o[3 * x + c] = static_cast<std::uint8_t>(std::min(acc[c] * inv + 0.5f, 255.0f));
+          }
+          ++covered;
+          if (m) m[x] = 255;
+        } else {
+          o[3 * x] = o[3 * x + 1] = o[3 * x + 2] = 0;
+          if (m) m[x] = 0;
+        }
+      }
+    }
+    sc.covered[slot] += covered;
+  });
+  std::size_t covered = 0;
+  for (int t = 0; t < threads; ++t) {
+    ri.refined_pixels += sc.traced[t];
+    covered += sc.covered[t];
+  }
+  if (at_infinity) ri.refined_pixels = 0;
+  ri.covered_fraction =
+      static_cast<double>(covered) / (static_cast<double>(g.width) * static_cast<double>(g.height));
+  return Status::Ok();
+}
+
+}  // namespace soi::render
