@@ -103,6 +103,8 @@ NovelViewRenderer::NovelViewRenderer(ImageSource& source, const ProxyGeometry* p
                                      const RendererOptions& o)
     : source_(&source), proxy_(proxy), options_(o), scratch_(std::make_unique<Scratch>()) {}
 
+NovelViewRenderer::~NovelViewRenderer() = default;
+
 Result<std::unique_ptr<NovelViewRenderer>> NovelViewRenderer::Create(
     ImageSource& source, const ProxyGeometry* proxy, const RendererOptions& options) {
   if (Status s = options.Validate(); !s.ok()) return s;

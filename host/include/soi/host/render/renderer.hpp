@@ -86,6 +86,9 @@ class NovelViewRenderer {
   static Result<std::unique_ptr<NovelViewRenderer>> Create(ImageSource& source,
                                                            const ProxyGeometry* proxy,
                                                            const RendererOptions& options = {});
+  ~NovelViewRenderer();
+  NovelViewRenderer(const NovelViewRenderer&) = delete;
+  NovelViewRenderer& operator=(const NovelViewRenderer&) = delete;
 
   // Renders `view` (any camera; its pose's translation is the novel centre of projection) into
   // `out` (kRgb8, the view camera's size). `coverage`, when non-null, becomes a kGray8 mask.
