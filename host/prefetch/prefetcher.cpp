@@ -1,0 +1,730 @@
+#include "soi/host/prefetch/prefetcher.hpp"
+
+#include <fcntl.h>
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+
+namespace soi::prefetch {
+namespace {
+
+bool Finite(const geom::Vec2d& v) {
+  return std::isfinite(v.x()) && std::isfinite(v.y());
+}
+
+// Distance from a box to the segment a-b (0 when they meet). The box is convex, so the distance
+// along the segment is convex too: a golden-section search finds its minimum; the exact clamp
+// at both ends and a box-contains check keep it exact where it matters (touching, inside).
+double BoxDistance(const std::array<double, 4>& b, const geom::Vec2d& p) {
+  const double dx = std::max({b[0] - p.x(), 0.0, p.x() - b[2]});
+  const double dy = std::max({b[1] - p.y(), 0.0, p.y() - b[3]});
+  return std::hypot(dx, dy);
+}
+
+double SegmentBoxDistance(const std::array<double, 4>& b, const geom::Vec2d& a,
+                          const geom::Vec2d& c) {
+  double lo = 0, hi = 1;
+  auto f = [&](double t) { return BoxDistance(b, a + t * (c - a)); };
+  if ((c - a).squaredNorm() < 1e-18) return f(0);
+  const double g = (std::sqrt(5.0) - 1) / 2;
+  double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
+  double f1 = f(x1), f2 = f(x2);
+  for (int i = 0; i < 40; ++i) {
+    if (f1 <= f2) {
+      hi = x2;
+      x2 = x1;
+      f2 = f1;
+      x1 = hi - g * (hi - lo);
+      f1 = f(x1);
+    } else {
+      lo = x1;
+      x1 = x2;
+      f1 = f2;
+      x2 = lo + g * (hi - lo);
+      f2 = f(x2);
+    }
+  }
+  return std::min({f(0), f(1), f1, f2});
+}
+
+}  // namespace
+
+std::string CheckPrefetchTree(const PrefetchTree& tree, std::uint64_t file_size) {
+  const auto n = static_cast<std::int64_t>(tree.nodes.size());
+  if (n == 0) return "the tree has no nodes";
+  if (tree.root < 0 || tree.root >= n) {
+    return "root " + std::to_string(tree.root) + " is not a node (0.." + std::to_string(n - 1) +
+           ")";
+  }
+  auto name = [](std::int64_t i) { return "node " + std::to_string(i); };
+  std::vector<int> seen(static_cast<std::size_t>(n), 0);
+  std::vector<std::int32_t> stack{tree.root};
+  while (!stack.empty()) {
+    const std::int32_t i = stack.back();
+    stack.pop_back();
+    if (seen[static_cast<std::size_t>(i)]++ > 0) return name(i) + " is reached twice (a cycle)";
+    const PrefetchNode& node = tree.nodes[static_cast<std::size_t>(i)];
+    if (!Finite(node.position)) return name(i) + ": position is not finite";
+    const auto& b = node.bounds;
+    for (double v : b) {
+      if (!std::isfinite(v)) return name(i) + ": bounds are not finite";
+    }
+    constexpr double kTol = 1e-9;
+    if (node.position.x() < b[0] - kTol || node.position.x() > b[2] + kTol ||
+        node.position.y() < b[1] - kTol || node.position.y() > b[3] + kTol) {
+      return name(i) + ": position lies outside its bounds";
+    }
+    if (file_size > 0 &&
+        (node.blob.offset > file_size || node.blob.size > file_size - node.blob.offset)) {
+      return name(i) + ": blob [" + std::to_string(node.blob.offset) + ", +" +
+             std::to_string(node.blob.size) + ") runs past the end of the file (" +
+             std::to_string(file_size) + " bytes)";
+    }
+    for (std::int32_t c : node.children) {
+      if (c == kNoNode) continue;
+      if (c < 0 || c >= n) return name(i) + ": child " + std::to_string(c) + " is not a node";
+      const PrefetchNode& child = tree.nodes[static_cast<std::size_t>(c)];
+      if (child.parent != i) {
+        return name(c) + ": parent is " + std::to_string(child.parent) + ", expected " +
+               std::to_string(i);
+      }
+      const auto& cb = child.bounds;
+      if (cb[0] < b[0] - kTol || cb[1] < b[1] - kTol || cb[2] > b[2] + kTol ||
+          cb[3] > b[3] + kTol) {
+        return name(c) + ": bounds are not inside its parent's";
+      }
+      stack.push_back(c);
+    }
+  }
+  if (tree.nodes[static_cast<std::size_t>(tree.root)].parent != kNoNode) {
+    return "root " + std::to_string(tree.root) + " has a parent";
+  }
+  for (std::int64_t i = 0; i < n; ++i) {
+    if (seen[static_cast<std::size_t>(i)] == 0) return name(i) + " is not reached from the root";
+  }
+  if (!tree.nodes[static_cast<std::size_t>(tree.root)].stores_image()) {
+    return "root " + std::to_string(tree.root) + " stores no image (blob size 0)";
+  }
+  return {};
+}
+
+double NodeProbability(const std::array<double, 4>& bounds, const ViewerState& viewer,
+                       const ProbabilityOptions& options) {
+  const geom::Vec2d ahead = viewer.position + viewer.velocity * options.lookahead_s;
+  const double d = Finite(ahead) ? SegmentBoxDistance(bounds, viewer.position, ahead)
+                                 : BoxDistance(bounds, viewer.position);
+  if (!Finite(viewer.position)) return 1e-300;  // no position: no preference
+  double direction_term = 1.0;
+  // A non-finite view direction says nothing about where the viewer looks.
+  if (options.direction_weight > 0 && std::isfinite(viewer.view_direction)) {
+    const geom::Vec2d nearest(std::clamp(viewer.position.x(), bounds[0], bounds[2]),
+                              std::clamp(viewer.position.y(), bounds[1], bounds[3]));
+    const geom::Vec2d to = nearest - viewer.position;
+    double cos_a = 1.0;
+    if (to.norm() > 1e-12) {
+      const geom::Vec2d dir(std::cos(viewer.view_direction), std::sin(viewer.view_direction));
+      cos_a = std::clamp(to.normalized().dot(dir), -1.0, 1.0);
+    }
+    direction_term = (1 - options.direction_weight) + options.direction_weight * (1 + cos_a) / 2;
+  }
+  // Never exactly 0, so that far nodes still order by distance.
+  return std::max(std::exp(-d / options.length_scale), 1e-300) * direction_term;
+}
+
+// ------------------------------------------------------------------------------------- reader
+
+Result<std::unique_ptr<BandwidthReader>> BandwidthReader::Open(const std::filesystem::path& path,
+                                                               Options options, Clock& clock) {
+  if (options.advance_clock && dynamic_cast<ManualClock*>(&clock) == nullptr) {
+    return InvalidArgument("BandwidthReader: advance_clock needs a ManualClock");
+  }
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return ErrnoStatus("opening " + path.string(), errno);
+  struct stat st {};
+  if (::fstat(fd, &st) != 0) {
+    const int err = errno;
+    ::close(fd);
+    return ErrnoStatus("stat of " + path.string(), err);
+  }
+  return std::unique_ptr<BandwidthReader>(
+      new BandwidthReader(path, fd, static_cast<std::uint64_t>(st.st_size), options, clock));
+}
+
+BandwidthReader::BandwidthReader(std::filesystem::path path, int fd, std::uint64_t file_size,
+                                 Options options, Clock& clock)
+    : path_(std::move(path)), fd_(fd), file_size_(file_size), options_(options), clock_(clock) {}
+
+BandwidthReader::~BandwidthReader() {
+  if (fd_ >= 0) ::close(fd_);
+}
+
+Result<std::vector<std::uint8_t>> BandwidthReader::Read(std::uint64_t offset, std::uint64_t size) {
+  std::lock_guard lock(mutex_);
+  std::vector<std::uint8_t> bytes(size);
+  std::uint64_t got = 0;
+  while (got < size) {
+    const ssize_t r =
+        ::pread(fd_, bytes.data() + got, size - got, static_cast<off_t>(offset + got));
+    if (r < 0) {
+      if (errno == EINTR) continue;
+      return ErrnoStatus("reading " + path_.string() + " at byte " + std::to_string(offset + got),
+                         errno);
+    }
+    if (r == 0) break;
+    got += static_cast<std::uint64_t>(r);
+  }
+  bytes_read_ += got;
+  // The bytes that came off the disk are paid for even when the read is short.
+  if (options_.bytes_per_second > 0 && got > 0) {
+    const std::int64_t start = std::max(clock_.NowNs(), busy_until_ns_);
+    const auto span_ns = static_cast<std::int64_t>(
+        std::llround(static_cast<double>(got) / options_.bytes_per_second * 1e9));
+    busy_until_ns_ = start + span_ns;
+    busy_seconds_ += static_cast<double>(span_ns) * 1e-9;
+    if (options_.advance_clock) {
+      static_cast<ManualClock&>(clock_).AdvanceTo(busy_until_ns_);
+    } else {
+      clock_.SleepUntil(busy_until_ns_);
+    }
+  }
+  if (got < size) {
+    return Corrupt(path_.string() + ": short read at byte " + std::to_string(offset) +
+                   ": expected " + std::to_string(size) + " bytes, the file gave " +
+                   std::to_string(got) + " (file size " + std::to_string(file_size_) + ")");
+  }
+  return bytes;
+}
+
+std::uint64_t BandwidthReader::bytes_read() const {
+  std::lock_guard lock(mutex_);
+  return bytes_read_;
+}
+
+double BandwidthReader::busy_seconds() const {
+  std::lock_guard lock(mutex_);
+  return busy_seconds_;
+}
+
+// ------------------------------------------------------------------------------------- cut
+
+std::string CutOptions::Validate() const {
+  if (!(budget_mb > 0) || !std::isfinite(budget_mb)) return "budget_mb must be > 0";
+  if (!(probability.length_scale > 0)) return "probability.length_scale must be > 0";
+  if (!(probability.lookahead_s >= 0)) return "probability.lookahead_s must be >= 0";
+  if (!(probability.direction_weight >= 0 && probability.direction_weight <= 1)) {
+    return "probability.direction_weight must be in [0, 1]";
+  }
+  if (!(retry_after_s >= 0)) return "retry_after_s must be >= 0";
+  return {};
+}
+
+Cut::Cut(PrefetchTree tree, BandwidthReader& reader, DecodeFn decode, CutOptions options,
+         Clock& clock)
+    : tree_(std::move(tree)),
+      reader_(reader),
+      decode_(std::move(decode)),
+      options_(std::move(options)),
+      clock_(clock) {}
+
+Result<std::unique_ptr<Cut>> Cut::Create(PrefetchTree tree, BandwidthReader& reader,
+                                         DecodeFn decode, CutOptions options, Clock& clock) {
+  if (std::string e = options.Validate(); !e.empty()) return InvalidArgument("cut options: " + e);
+  if (!decode) return InvalidArgument("cut: no decode function");
+  if (std::string e = CheckPrefetchTree(tree, reader.file_size()); !e.empty()) {
+    return InvalidArgument("prefetch tree over " + reader.path().string() + ": " + e);
+  }
+  const auto budget = static_cast<std::uint64_t>(options.budget_mb * 1e6);
+  const PrefetchNode& root = tree.nodes[static_cast<std::size_t>(tree.root)];
+  if (root.blob.size > budget) {
+    return InvalidArgument("cache budget of " + std::to_string(budget) +
+                           " bytes is smaller than the root image (node " +
+                           std::to_string(tree.root) + ", " + std::to_string(root.blob.size) +
+                           " bytes), which must always be cached");
+  }
+  std::unique_ptr<Cut> cut(
+      new Cut(std::move(tree), reader, std::move(decode), std::move(options), clock));
+  cut->budget_ = budget;
+  const std::size_t n = cut->tree_.nodes.size();
+  cut->state_.resize(n);
+  cut->pins_ = std::make_unique<std::atomic<int>[]>(n);
+  cut->depth_.assign(n, 0);
+  cut->image_node_.assign(n, kNoNode);
+  // Parents first: walk down from the root.
+  std::vector<std::int32_t> order{cut->tree_.root};
+  for (std::size_t k = 0; k < order.size(); ++k) {
+    const std::int32_t i = order[k];
+    const PrefetchNode& node = cut->tree_.nodes[static_cast<std::size_t>(i)];
+    cut->image_node_[static_cast<std::size_t>(i)] =
+        node.stores_image() ? i : cut->image_node_[static_cast<std::size_t>(node.parent)];
+    for (std::int32_t c : node.children) {
+      if (c == kNoNode) continue;
+      cut->depth_[static_cast<std::size_t>(c)] = cut->depth_[static_cast<std::size_t>(i)] + 1;
+      order.push_back(c);
+    }
+  }
+  StepPlan root_plan{cut->tree_.root, {}};
+  Result<DecodedImage> image = cut->Fetch(root_plan);
+  if (!image.ok()) return image.status().WithContext("loading the root");
+  cut->Cache(cut->tree_.root, std::move(image).value());
+  return cut;
+}
+
+std::size_t Cut::Index(std::int32_t node) const {
+  if (node < 0 || static_cast<std::size_t>(node) >= tree_.nodes.size()) {
+    throw std::invalid_argument("prefetch: node " + std::to_string(node) + " is not in the tree");
+  }
+  return static_cast<std::size_t>(node);
+}
+
+std::int32_t Cut::image_node(std::int32_t node) const {
+  return image_node_[Index(node)];
+}
+
+DecodedImage Cut::image(std::int32_t node) const {
+  const std::size_t i = Index(node);
+  if (!state_[i].cached) return nullptr;
+  return state_[static_cast<std::size_t>(image_node_[i])].image;
+}
+
+void Cut::Pin(std::int32_t node) const {
+  pins_[Index(node)].fetch_add(1);
+}
+void Cut::Unpin(std::int32_t node) const {
+  pins_[Index(node)].fetch_sub(1);
+}
+bool Cut::pinned(std::int32_t node) const {
+  return pins_[Index(node)].load() > 0;
+}
+
+std::vector<std::int32_t> Cut::cached_nodes() const {
+  std::vector<std::int32_t> out;
+  for (std::size_t i = 0; i < state_.size(); ++i) {
+    if (state_[i].cached) out.push_back(static_cast<std::int32_t>(i));
+  }
+  return out;
+}
+
+void Cut::SortLists() {
+  auto& st = state_;
+  auto& depth = depth_;
+  std::sort(fetch_.begin(), fetch_.end(), [&](std::int32_t a, std::int32_t b) {
+    const auto &sa = st[static_cast<std::size_t>(a)], &sb = st[static_cast<std::size_t>(b)];
+    if (sa.probability != sb.probability) return sa.probability > sb.probability;
+    if (depth[static_cast<std::size_t>(a)] != depth[static_cast<std::size_t>(b)]) {
+      return depth[static_cast<std::size_t>(a)] < depth[static_cast<std::size_t>(b)];
+    }
+    return a < b;
+  });
+  std::sort(evict_.begin(), evict_.end(), [&](std::int32_t a, std::int32_t b) {
+    const auto &sa = st[static_cast<std::size_t>(a)], &sb = st[static_cast<std::size_t>(b)];
+    if (sa.probability != sb.probability) return sa.probability < sb.probability;
+    if (depth[static_cast<std::size_t>(a)] != depth[static_cast<std::size_t>(b)]) {
+      return depth[static_cast<std::size_t>(a)] > depth[static_cast<std::size_t>(b)];
+    }
+    return a < b;
+  });
+}
+
+void Cut::Update(const ViewerState& viewer) {
+  viewer_ = viewer;
+  for (std::int32_t i : fetch_) {
+    state_[static_cast<std::size_t>(i)].probability = NodeProbability(
+        tree_.nodes[static_cast<std::size_t>(i)].bounds, viewer_, options_.probability);
+  }
+  for (std::int32_t i : evict_) {
+    state_[static_cast<std::size_t>(i)].probability = NodeProbability(
+        tree_.nodes[static_cast<std::size_t>(i)].bounds, viewer_, options_.probability);
+  }
+  SortLists();
+}
+
+std::optional<Cut::StepPlan> Cut::Plan() const {
+  const std::int64_t now = clock_.NowNs();
+  for (std::int32_t f : fetch_) {
+    const NodeState& fs = state_[static_cast<std::size_t>(f)];
+    if (fs.failed_until_ns > now) continue;  // resting after a failed load
+    const std::uint64_t need = tree_.nodes[static_cast<std::size_t>(f)].blob.size;
+    StepPlan plan{f, {}};
+    std::uint64_t free = budget_ - cached_bytes_;
+    if (need <= free) return plan;
+    const std::int32_t parent = tree_.nodes[static_cast<std::size_t>(f)].parent;
+    for (std::int32_t e : evict_) {  // least likely first
+      if (free >= need) break;
+      const NodeState& es = state_[static_cast<std::size_t>(e)];
+      if (!(es.probability < fs.probability)) break;  // the rest are at least as likely
+      if (e == tree_.root || e == parent || pinned(e)) continue;
+      plan.evictions.push_back(e);
+      free += tree_.nodes[static_cast<std::size_t>(e)].blob.size;
+    }
+    if (free >= need) return plan;
+    // The likeliest fetch node does not fit; the paper's swap stops here (the lists are sorted,
+    // so anything after it is less likely still).
+    return std::nullopt;
+  }
+  return std::nullopt;
+}
+
+Result<DecodedImage> Cut::Fetch(const StepPlan& plan) const {
+  const PrefetchNode& node = tree_.nodes[Index(plan.node)];
+  if (!node.stores_image()) return DecodedImage{};  // a placeholder: its ancestor's image
+  auto bytes = reader_.Read(node.blob.offset, node.blob.size);
+  if (!bytes.ok()) return bytes.status().WithContext("node " + std::to_string(plan.node));
+  try {
+    auto image = decode_(plan.node, *bytes);
+    if (!image.ok()) {
+      return image.status().WithContext("decoding node " + std::to_string(plan.node));
+    }
+    return image;
+  } catch (const std::exception& e) {
+    return Internal("decoding node " + std::to_string(plan.node) + " threw: " + e.what());
+  }
+}
+
+bool Cut::Commit(const StepPlan& plan, Result<DecodedImage> image) {
+  const std::size_t f = Index(plan.node);
+  if (!image.ok()) {
+    ++stats_.load_errors;
+    stats_.last_error = image.status().ToString();
+    state_[f].failed_until_ns =
+        clock_.NowNs() + static_cast<std::int64_t>(options_.retry_after_s * 1e9);
+    return false;
+  }
+  if (state_[f].cached || !state_[f].in_fetch) return false;  // the cut moved meanwhile
+  for (std::int32_t e : plan.evictions) {
+    const NodeState& es = state_[Index(e)];
+    if (!es.cached || !es.in_evict || pinned(e)) return false;  // pinned by a frame meanwhile
+  }
+  for (std::int32_t e : plan.evictions) Evict(e);
+  if (tree_.nodes[f].blob.size > budget_ - cached_bytes_) return false;
+  Cache(plan.node, std::move(image).value());
+  return true;
+}
+
+bool Cut::Step() {
+  std::optional<StepPlan> plan = Plan();
+  if (!plan) return false;
+  return Commit(*plan, Fetch(*plan));
+}
+
+namespace {
+void Erase(std::vector<std::int32_t>& list, std::int32_t node) {
+  list.erase(std::remove(list.begin(), list.end(), node), list.end());
+}
+}  // namespace
+
+void Cut::Cache(std::int32_t node, DecodedImage image) {
+  const std::size_t i = Index(node);
+  const PrefetchNode& n = tree_.nodes[i];
+  NodeState& s = state_[i];
+  s.cached = true;
+  s.image = std::move(image);
+  s.failed_until_ns = 0;
+  cached_bytes_ += n.blob.size;
+  ++stats_.nodes_fetched;
+  stats_.bytes_cached += n.blob.size;
+  if (n.stores_image()) {
+    delaunay_.insert(n.image, n.position);
+    image_node_of_[n.image] = node;
+  }
+  if (s.in_fetch) {
+    Erase(fetch_, node);
+    s.in_fetch = false;
+  }
+  s.probability = NodeProbability(n.bounds, viewer_, options_.probability);
+  if (s.cached_children == 0) {
+    evict_.push_back(node);
+    s.in_evict = true;
+  }
+  if (n.parent != kNoNode) {
+    NodeState& ps = state_[static_cast<std::size_t>(n.parent)];
+    if (++ps.cached_children == 1 && ps.in_evict) {
+      Erase(evict_, n.parent);
+      ps.in_evict = false;
+    }
+  }
+  for (std::int32_t c : n.children) {
+    if (c == kNoNode) continue;
+    NodeState& cs = state_[static_cast<std::size_t>(c)];
+    cs.probability = NodeProbability(tree_.nodes[static_cast<std::size_t>(c)].bounds, viewer_,
+                                     options_.probability);
+    fetch_.push_back(c);
+    cs.in_fetch = true;
+  }
+  SortLists();
+}
+
+void Cut::Evict(std::int32_t node) {
+  const std::size_t i = Index(node);
+  const PrefetchNode& n = tree_.nodes[i];
+  NodeState& s = state_[i];
+  s.cached = false;
+  s.image.reset();
+  cached_bytes_ -= n.blob.size;
+  stats_.bytes_cached -= n.blob.size;
+  ++stats_.nodes_evicted;
+  if (n.stores_image()) {
+    delaunay_.remove(n.image);
+    image_node_of_.erase(n.image);
+  }
+  Erase(evict_, node);
+  s.in_evict = false;
+  for (std::int32_t c : n.children) {
+    if (c == kNoNode) continue;
+    Erase(fetch_, c);
+    state_[static_cast<std::size_t>(c)].in_fetch = false;
+  }
+  fetch_.push_back(node);
+  s.in_fetch = true;
+  NodeState& ps = state_[static_cast<std::size_t>(n.parent)];
+  if (--ps.cached_children == 0) {
+    evict_.push_back(n.parent);
+    ps.in_evict = true;
+  }
+  SortLists();
+}
+
+Surrounding Cut::Locate(const geom::Vec2d& q, nav::Locator2* locator) const {
+  Surrounding out;
+  if (delaunay_.sampleCount() == 0 || !Finite(q)) return out;
+  const nav::Location loc = locator != nullptr ? locator->locate(q) : delaunay_.locate(q);
+  out.size = std::min(loc.size, 3);
+  for (int k = 0; k < out.size; ++k) {
+    out.images[static_cast<std::size_t>(k)] =
+        static_cast<std::uint32_t>(loc.ids[static_cast<std::size_t>(k)]);
+    out.weights[static_cast<std::size_t>(k)] = loc.weights[static_cast<std::size_t>(k)];
+    auto it = image_node_of_.find(out.images[static_cast<std::size_t>(k)]);
+    out.nodes[static_cast<std::size_t>(k)] = it == image_node_of_.end() ? kNoNode : it->second;
+  }
+  out.inside = !loc.degenerate && !loc.clamped && loc.size == 3 &&
+               (loc.kind == nav::LocateKind::kInside || loc.kind == nav::LocateKind::kOnEdge ||
+                loc.kind == nav::LocateKind::kOnVertex);
+  const auto nearest = delaunay_.nearest(q, 1);
+  if (!nearest.empty()) {
+    out.nearest_image = static_cast<std::uint32_t>(nearest[0]);
+    auto it = image_node_of_.find(out.nearest_image);
+    out.nearest_node = it == image_node_of_.end() ? kNoNode : it->second;
+  }
+  return out;
+}
+
+CutStats Cut::stats() const {
+  CutStats s = stats_;
+  s.bytes_read = reader_.bytes_read();
+  s.evict_list = evict_.size();
+  s.fetch_list = fetch_.size();
+  s.cached_nodes = 0;
+  s.cached_images = delaunay_.sampleCount();
+  for (const NodeState& st : state_) s.cached_nodes += st.cached ? 1 : 0;
+  return s;
+}
+
+std::string Cut::CheckInvariants() const {
+  auto name = [](std::size_t i) { return "node " + std::to_string(i); };
+  if (!state_[static_cast<std::size_t>(tree_.root)].cached) return "the root is not cached";
+  std::uint64_t bytes = 0;
+  std::size_t images = 0, in_evict = 0, in_fetch = 0;
+  for (std::size_t i = 0; i < state_.size(); ++i) {
+    const PrefetchNode& n = tree_.nodes[i];
+    const NodeState& s = state_[i];
+    const bool parent_cached =
+        n.parent == kNoNode || state_[static_cast<std::size_t>(n.parent)].cached;
+    int cached_children = 0;
+    for (std::int32_t c : n.children) {
+      if (c != kNoNode && state_[static_cast<std::size_t>(c)].cached) ++cached_children;
+    }
+    if (s.cached && !parent_cached) return name(i) + " is cached but its parent is not";
+    if (s.cached_children != cached_children) return name(i) + ": cached-children count is off";
+    const bool should_evict = s.cached && cached_children == 0;
+    const bool should_fetch = !s.cached && parent_cached && n.parent != kNoNode;
+    if (s.in_evict != should_evict) return name(i) + ": evict-list membership is wrong";
+    if (s.in_fetch != should_fetch) return name(i) + ": fetch-list membership is wrong";
+    if (s.cached) {
+      bytes += n.blob.size;
+      if (n.stores_image()) ++images;
+    }
+    in_evict += s.in_evict ? 1 : 0;
+    in_fetch += s.in_fetch ? 1 : 0;
+  }
+  if (in_evict != evict_.size()) return "the evict list holds duplicates or strays";
+  if (in_fetch != fetch_.size()) return "the fetch list holds duplicates or strays";
+  if (bytes != cached_bytes_) return "the cached byte count is off";
+  if (bytes > budget_) {
+    return "cached " + std::to_string(bytes) + " bytes over the budget of " +
+           std::to_string(budget_);
+  }
+  if (images != delaunay_.sampleCount()) {
+    return "the triangulation holds " + std::to_string(delaunay_.sampleCount()) +
+           " viewpoints, the cache " + std::to_string(images) + " images";
+  }
+  return {};
+}
+
+// ------------------------------------------------------------------------------------- thread
+
+std::string PrefetcherOptions::Validate() const {
+  if (std::string e = cut.Validate(); !e.empty()) return e;
+  if (!(update_hz >= 1 && update_hz <= 1000)) return "update_hz must be in [1, 1000]";
+  return {};
+}
+
+Prefetcher::Prefetcher(std::unique_ptr<BandwidthReader> reader, PrefetcherOptions options,
+                       Clock& clock)
+    : reader_(std::move(reader)), options_(std::move(options)), clock_(clock) {}
+
+Result<std::unique_ptr<Prefetcher>> Prefetcher::Create(PrefetchTree tree,
+                                                       std::unique_ptr<BandwidthReader> reader,
+                                                       DecodeFn decode, PrefetcherOptions options,
+                                                       Clock& clock) {
+  if (std::string e = options.Validate(); !e.empty()) {
+    return InvalidArgument("prefetcher options: " + e);
+  }
+  if (!reader) return InvalidArgument("prefetcher: no reader");
+  std::unique_ptr<Prefetcher> p(new Prefetcher(std::move(reader), options, clock));
+  SOI_ASSIGN_OR_RETURN(
+      p->cut_, Cut::Create(std::move(tree), *p->reader_, std::move(decode), options.cut, clock));
+  p->thread_ = std::thread([raw = p.get()] { raw->Run(); });
+  return p;
+}
+
+Prefetcher::~Prefetcher() {
+  stop_ = true;
+  idle_cv_.notify_all();
+  if (thread_.joinable()) thread_.join();
+}
+
+void Prefetcher::SetViewer(const ViewerState& viewer) {
+  std::lock_guard lock(viewer_mutex_);
+  viewer_ = viewer;
+  ++viewer_serial_;
+  idle_ = false;
+}
+
+void Prefetcher::Run() {
+  const auto period = static_cast<std::int64_t>(1e9 / options_.update_hz);
+  while (!stop_) {
+    const std::int64_t start = clock_.NowNs();
+    ViewerState viewer;
+    std::uint64_t serial = 0;
+    {
+      std::lock_guard lock(viewer_mutex_);
+      viewer = viewer_;
+      serial = viewer_serial_;
+    }
+    {
+      std::unique_lock lock(cut_mutex_);
+      cut_->Update(viewer);
+    }
+    bool nothing_to_do = false;
+    while (!stop_ && clock_.NowNs() < start + period) {
+      std::optional<Cut::StepPlan> plan;
+      {
+        std::shared_lock lock(cut_mutex_);
+        plan = cut_->Plan();
+      }
+      if (!plan) {
+        nothing_to_do = true;
+        break;
+      }
+      // The read and the decode run without the lock: frames keep rendering meanwhile.
+      Result<DecodedImage> image = cut_->Fetch(*plan);
+      std::unique_lock lock(cut_mutex_);
+      cut_->Commit(*plan, std::move(image));
+    }
+    if (nothing_to_do) {
+      std::lock_guard lock(viewer_mutex_);
+      if (serial == viewer_serial_) {
+        idle_ = true;
+        idle_cv_.notify_all();
+      }
+    }
+    clock_.SleepUntil(start + period);
+  }
+}
+
+bool Prefetcher::WaitIdle(double timeout_s) {
+  std::unique_lock lock(viewer_mutex_);
+  return idle_cv_.wait_for(lock, std::chrono::duration<double>(timeout_s), [&] {
+    return idle_ || stop_.load();
+  }) && idle_;
+}
+
+Prefetcher::Frame Prefetcher::Acquire(const geom::Vec2d& q, nav::Locator2* locator) {
+  Frame frame;
+  std::shared_lock lock(cut_mutex_);
+  frame.surrounding_ = cut_->Locate(q, locator);
+  for (int k = 0; k < frame.surrounding_.size; ++k) {
+    const std::int32_t node = frame.surrounding_.nodes[static_cast<std::size_t>(k)];
+    if (node == kNoNode) continue;
+    cut_->Pin(node);
+    frame.images_[static_cast<std::size_t>(k)] = cut_->image(node);
+  }
+  if (!frame.surrounding_.inside) ++misses_;
+  frame.owner_ = this;
+  return frame;
+}
+
+std::unique_ptr<nav::Locator2> Prefetcher::NewLocator() {
+  return std::make_unique<nav::Locator2>(cut_->triangulation());
+}
+
+void Prefetcher::UnpinAll(const std::array<std::int32_t, 3>& nodes, int size) {
+  for (int k = 0; k < size; ++k) {
+    if (nodes[static_cast<std::size_t>(k)] != kNoNode)
+      cut_->Unpin(nodes[static_cast<std::size_t>(k)]);
+  }
+}
+
+Prefetcher::Frame::Frame(Frame&& other) noexcept
+    : owner_(other.owner_), surrounding_(other.surrounding_), images_(std::move(other.images_)) {
+  other.owner_ = nullptr;
+}
+
+Prefetcher::Frame& Prefetcher::Frame::operator=(Frame&& other) noexcept {
+  if (this != &other) {
+    Release();
+    owner_ = other.owner_;
+    surrounding_ = other.surrounding_;
+    images_ = std::move(other.images_);
+    other.owner_ = nullptr;
+  }
+  return *this;
+}
+
+Prefetcher::Frame::~Frame() {
+  Release();
+}
+
+void Prefetcher::Frame::Release() {
+  if (owner_ != nullptr) owner_->UnpinAll(surrounding_.nodes, surrounding_.size);
+  owner_ = nullptr;
+}
+
+std::vector<std::int32_t> Prefetcher::Resident() const {
+  std::shared_lock lock(cut_mutex_);
+  return cut_->cached_nodes();
+}
+
+DecodedImage Prefetcher::Image(std::int32_t node) const {
+  std::shared_lock lock(cut_mutex_);
+  return cut_->image(node);
+}
+
+CutStats Prefetcher::stats() const {
+  std::shared_lock lock(cut_mutex_);
+  CutStats s = cut_->stats();
+  s.misses = misses_.load();
+  return s;
+}
+
+std::string Prefetcher::CheckInvariants() const {
+  std::shared_lock lock(cut_mutex_);
+  return cut_->CheckInvariants();
+}
+
+}  // namespace soi::prefetch

@@ -1,0 +1,296 @@
+// The prefetcher on real files: cut invariants, the bandwidth limiter, a viewer standing still,
+// failed reads, pinning, and the threaded API.
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <set>
+
+#include "prefetch_tree_util.hpp"
+#include "soi/host/prefetch/prefetcher.hpp"
+
+namespace soi::prefetch {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Fixture {
+  fs::path file;
+  std::vector<geom::Vec2d> viewpoints;
+  testing::Built built;
+  ~Fixture() {
+    std::error_code ec;
+    fs::remove(file, ec);
+  }
+};
+
+// A grid of nx x ny viewpoints `step` apart; references 4000 bytes, residuals 1000.
+std::unique_ptr<Fixture> MakeGrid(int nx, int ny, double step, const std::string& name) {
+  auto f = std::make_unique<Fixture>();
+  for (int y = 0; y < ny; ++y) {
+    for (int x = 0; x < nx; ++x) f->viewpoints.emplace_back(x * step, y * step);
+  }
+  f->built = testing::BuildMedianTree(f->viewpoints, 5, [](std::int32_t, int, bool ref) {
+    return ref ? std::uint64_t{4000} : std::uint64_t{1000};
+  });
+  f->file = fs::temp_directory_path() /
+            ("soi_prefetch_" + name + "_" + std::to_string(::getpid()) + ".bin");
+  EXPECT_TRUE(testing::WriteTreeFile(f->file, f->built.tree));
+  return f;
+}
+
+std::uint64_t TotalBytes(const PrefetchTree& t) {
+  std::uint64_t s = 0;
+  for (const auto& n : t.nodes) s += n.blob.size;
+  return s;
+}
+
+TEST(PrefetchTree, MedianTreeIsConsistent) {
+  auto f = MakeGrid(8, 5, 0.1, "consistent");
+  EXPECT_EQ(CheckPrefetchTree(f->built.tree, fs::file_size(f->file)), "");
+  std::set<std::uint32_t> stored;
+  for (const auto& n : f->built.tree.nodes) {
+    if (n.stores_image()) {
+      EXPECT_TRUE(stored.insert(n.image).second) << "image stored twice";
+    }
+  }
+  EXPECT_EQ(stored.size(), f->viewpoints.size());
+  // A broken link is named.
+  PrefetchTree broken = f->built.tree;
+  broken.nodes[static_cast<std::size_t>(broken.nodes[0].children[0])].parent = 7;
+  EXPECT_NE(CheckPrefetchTree(broken).find("parent is 7"), std::string::npos);
+}
+
+TEST(NodeProbability, GrowsWithNearnessAndTowardTheViewDirection) {
+  ProbabilityOptions o;
+  ViewerState v;
+  v.position = {0, 0};
+  v.view_direction = 0;  // looking along +x
+  const std::array<double, 4> inside{-1, -1, 1, 1}, near_ahead{1, -0.1, 1.2, 0.1},
+      far_ahead{3, -0.1, 3.2, 0.1}, near_behind{-1.2, -0.1, -1, 0.1};
+  EXPECT_DOUBLE_EQ(NodeProbability(inside, v, o), 1.0);
+  EXPECT_GT(NodeProbability(near_ahead, v, o), NodeProbability(far_ahead, v, o));
+  EXPECT_GT(NodeProbability(near_ahead, v, o), NodeProbability(near_behind, v, o));
+  // Moving toward a box makes it likelier (the predicted path passes near it).
+  ViewerState moving = v;
+  moving.velocity = {2.0, 0};
+  EXPECT_GT(NodeProbability(far_ahead, moving, o), NodeProbability(far_ahead, v, o));
+}
+
+TEST(BandwidthReader, VirtualTimeIsExactlyBytesOverRate) {
+  auto f = MakeGrid(4, 4, 0.1, "virtual");
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(f->file, {1e6, true}, clock);
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  ASSERT_TRUE((*reader)->Read(0, 5000).ok());
+  ASSERT_TRUE((*reader)->Read(100, 2500).ok());
+  EXPECT_EQ((*reader)->bytes_read(), 7500u);
+  EXPECT_EQ(clock.NowNs(), 7'500'000);  // 7500 bytes at 1 MB/s
+}
+
+TEST(BandwidthReader, RealRateWithinToleranceOverAShortRead) {
+  auto f = MakeGrid(30, 30, 0.1, "rate");
+  const std::uint64_t size = fs::file_size(f->file);
+  ASSERT_GT(size, 1'000'000u);
+  constexpr double kRate = 20e6;
+  auto reader = BandwidthReader::Open(f->file, {kRate, false}, SteadyClock::Instance());
+  ASSERT_TRUE(reader.ok());
+  const auto t0 = std::chrono::steady_clock::now();
+  constexpr std::uint64_t kChunk = 125'000;
+  for (int i = 0; i < 8; ++i) ASSERT_TRUE((*reader)->Read(i * kChunk, kChunk).ok());
+  const double elapsed =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double expected = 8.0 * kChunk / kRate;  // 50 ms
+  // Generous: pacing never runs ahead of the rate; a loaded machine may only be slower.
+  EXPECT_GT(elapsed / expected, 0.9);
+  EXPECT_LT(elapsed / expected, 4.0);
+  EXPECT_NEAR((*reader)->busy_seconds() / expected, 1.0, 0.01);
+}
+
+TEST(BandwidthReader, ShortReadNamesTheFileAndByte) {
+  auto f = MakeGrid(2, 2, 0.1, "short");
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(f->file, {1e6, true}, clock);
+  ASSERT_TRUE(reader.ok());
+  const std::uint64_t size = fs::file_size(f->file);
+  auto r = (*reader)->Read(size - 10, 100);
+  ASSERT_FALSE(r.ok());
+  EXPECT_EQ(r.status().code(), StatusCode::kCorrupt);
+  EXPECT_NE(r.status().message().find("short read at byte " + std::to_string(size - 10)),
+            std::string::npos)
+      << r.status().ToString();
+  EXPECT_EQ((*reader)->bytes_read(), 10u);  // what came off the disk is counted
+}
+
+TEST(Cut, InvariantsHoldAlongAWalkAndTheBudgetIsNeverExceeded) {
+  auto f = MakeGrid(20, 20, 0.1, "walk");
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(f->file, {2e6, true}, clock);
+  ASSERT_TRUE(reader.ok());
+  CutOptions o;
+  o.budget_mb = 0.06;  // about 12 % of the tree
+  ASSERT_LT(o.budget_mb * 1e6, 0.2 * static_cast<double>(TotalBytes(f->built.tree)));
+  auto cut = Cut::Create(f->built.tree, **reader, testing::DecodeTestBlob, o, clock);
+  ASSERT_TRUE(cut.ok()) << cut.status().ToString();
+  EXPECT_EQ((*cut)->CheckInvariants(), "");
+  std::uint64_t evicted_seen = 0;
+  for (int frame = 0; frame < 300; ++frame) {
+    const double t = frame / 30.0;
+    ViewerState v;
+    v.position = {0.1 + 1.7 * t / 10.0, 0.9 + 0.8 * std::sin(t)};
+    v.velocity = {0.17, 0.8 * std::cos(t)};
+    v.view_direction = std::atan2(v.velocity.y(), v.velocity.x());
+    (*cut)->Update(v);
+    for (int s = 0; s < 5 && (*cut)->Step(); ++s) {
+      ASSERT_EQ((*cut)->CheckInvariants(), "") << "frame " << frame;
+    }
+    const CutStats st = (*cut)->stats();
+    ASSERT_LE(st.bytes_cached, (*cut)->budget_bytes());
+    evicted_seen = st.nodes_evicted;
+    // Fetch list = children of the cut, both sorted by probability.
+    const auto& fl = (*cut)->fetch_list();
+    for (std::size_t k = 1; k < fl.size(); ++k) {
+      ASSERT_GE((*cut)->probability(fl[k - 1]), (*cut)->probability(fl[k]));
+    }
+    const auto& el = (*cut)->evict_list();
+    for (std::size_t k = 1; k < el.size(); ++k) {
+      ASSERT_LE((*cut)->probability(el[k - 1]), (*cut)->probability(el[k]));
+    }
+  }
+  EXPECT_GT(evicted_seen, 0u) << "the budget was meant to force evictions";
+  EXPECT_TRUE((*cut)->cached(f->built.tree.root));
+}
+
+TEST(Cut, AViewerStandingStillEndsWithItsNearestImagesCached) {
+  auto f = MakeGrid(16, 16, 0.1, "still");
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(f->file, {1e6, true}, clock);
+  ASSERT_TRUE(reader.ok());
+  CutOptions o;
+  o.budget_mb = 0.05;  // a fraction of the tree: only what is near fits
+  auto cut = Cut::Create(f->built.tree, **reader, testing::DecodeTestBlob, o, clock);
+  ASSERT_TRUE(cut.ok()) << cut.status().ToString();
+  ViewerState v;
+  v.position = {0.93, 0.47};
+  (*cut)->Update(v);
+  int steps = 0;
+  while ((*cut)->Step() && steps < 100000) ++steps;
+  ASSERT_LT(steps, 100000);
+  // The triangle of all captured images around the viewer, and the nearest one.
+  nav::Delaunay2 all;
+  std::vector<nav::Sample2> samples;
+  for (std::size_t i = 0; i < f->viewpoints.size(); ++i) samples.push_back({i, f->viewpoints[i]});
+  all.insert(samples);
+  const nav::Location want = all.locate(v.position);
+  const Surrounding got = (*cut)->Locate(v.position, nullptr);
+  ASSERT_TRUE(got.inside);
+  std::set<std::uint64_t> want_ids(want.ids.begin(), want.ids.begin() + want.size);
+  std::set<std::uint64_t> got_ids(got.images.begin(), got.images.begin() + got.size);
+  EXPECT_EQ(want_ids, got_ids);
+  EXPECT_EQ(got.nearest_image, all.nearest(v.position, 1)[0]);
+  EXPECT_EQ((*cut)->CheckInvariants(), "");
+}
+
+// Flips a byte of a node's blob in the file.
+void Corrupt(const fs::path& file, std::uint64_t at) {
+  std::fstream io(file, std::ios::in | std::ios::out | std::ios::binary);
+  io.seekg(static_cast<std::streamoff>(at));
+  char c = 0;
+  io.read(&c, 1);
+  c = static_cast<char>(c ^ 0x5a);
+  io.seekp(static_cast<std::streamoff>(at));
+  io.write(&c, 1);
+}
+
+TEST(Cut, ACorruptBlobIsReportedByNodeAndTheRestStillLoads) {
+  auto f = MakeGrid(8, 8, 0.1, "corrupt");
+  const auto& root = f->built.tree.nodes[static_cast<std::size_t>(f->built.tree.root)];
+  // Corrupt a stored child of the root: it will be among the first fetched.
+  std::int32_t victim = kNoNode;
+  for (std::int32_t c : root.children) {
+    if (f->built.tree.nodes[static_cast<std::size_t>(c)].stores_image()) victim = c;
+  }
+  ASSERT_NE(victim, kNoNode);
+  Corrupt(f->file, f->built.tree.nodes[static_cast<std::size_t>(victim)].blob.offset + 30);
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(f->file, {1e6, true}, clock);
+  ASSERT_TRUE(reader.ok());
+  CutOptions o;
+  o.budget_mb = 10;
+  auto cut = Cut::Create(f->built.tree, **reader, testing::DecodeTestBlob, o, clock);
+  ASSERT_TRUE(cut.ok());
+  (*cut)->Update(ViewerState{});
+  for (int i = 0; i < 500; ++i) (*cut)->Step();
+  const CutStats st = (*cut)->stats();
+  EXPECT_GE(st.load_errors, 1u);
+  EXPECT_NE(st.last_error.find("node " + std::to_string(victim)), std::string::npos)
+      << st.last_error;
+  EXPECT_NE(st.last_error.find("CRC"), std::string::npos) << st.last_error;
+  EXPECT_FALSE((*cut)->cached(victim));
+  EXPECT_GT(st.cached_nodes, 1u);  // the other subtree came in
+  EXPECT_EQ((*cut)->CheckInvariants(), "");
+}
+
+TEST(Cut, AFileTruncatedUnderTheCutIsAShortReadNamingTheNode) {
+  auto f = MakeGrid(8, 8, 0.1, "truncated");
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(f->file, {1e6, true}, clock);
+  ASSERT_TRUE(reader.ok());
+  CutOptions o;
+  o.budget_mb = 10;
+  auto cut = Cut::Create(f->built.tree, **reader, testing::DecodeTestBlob, o, clock);
+  ASSERT_TRUE(cut.ok());
+  // Cut the file to the root's blob only, after the tree was checked against it.
+  const auto& root = f->built.tree.nodes[static_cast<std::size_t>(f->built.tree.root)];
+  fs::resize_file(f->file, root.blob.offset + root.blob.size);
+  (*cut)->Update(ViewerState{});
+  for (int i = 0; i < 50; ++i) (*cut)->Step();
+  const CutStats st = (*cut)->stats();
+  EXPECT_GE(st.load_errors, 1u);
+  EXPECT_NE(st.last_error.find("node "), std::string::npos) << st.last_error;
+  EXPECT_NE(st.last_error.find("short read"), std::string::npos) << st.last_error;
+  EXPECT_EQ((*cut)->CheckInvariants(), "");
+}
+
+TEST(Prefetcher, ThreadServesFramesAndPinnedImagesStay) {
+  auto f = MakeGrid(16, 16, 0.1, "thread");
+  auto reader = BandwidthReader::Open(f->file, {50e6, false}, SteadyClock::Instance());
+  ASSERT_TRUE(reader.ok());
+  PrefetcherOptions o;
+  o.cut.budget_mb = 0.05;
+  o.update_hz = 30;
+  auto p = Prefetcher::Create(f->built.tree, std::move(reader).value(), testing::DecodeTestBlob, o);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  ViewerState v;
+  v.position = {0.25, 0.25};
+  (*p)->SetViewer(v);
+  ASSERT_TRUE((*p)->WaitIdle(10));
+  auto locator = (*p)->NewLocator();
+  Prefetcher::Frame frame = (*p)->Acquire(v.position, locator.get());
+  ASSERT_TRUE(frame.surrounding().inside);
+  for (int k = 0; k < 3; ++k) EXPECT_NE(frame.images()[static_cast<std::size_t>(k)], nullptr);
+  // Walk away to the far corner: the pinned nodes must survive the swaps there.
+  v.position = {1.45, 1.45};
+  (*p)->SetViewer(v);
+  ASSERT_TRUE((*p)->WaitIdle(10));
+  const auto resident = (*p)->Resident();
+  const std::set<std::int32_t> res(resident.begin(), resident.end());
+  for (int k = 0; k < 3; ++k) {
+    EXPECT_TRUE(res.count(frame.surrounding().nodes[static_cast<std::size_t>(k)]))
+        << "pinned node evicted";
+  }
+  EXPECT_EQ((*p)->CheckInvariants(), "");
+  const CutStats st = (*p)->stats();
+  EXPECT_GT(st.nodes_evicted, 0u);
+  EXPECT_GT(st.bytes_read, 0u);
+  EXPECT_GE(st.bytes_read, st.bytes_cached);  // every cached byte came through the reader
+  frame = Prefetcher::Frame{};                // unpins
+  Prefetcher::Frame there = (*p)->Acquire(v.position, locator.get());
+  EXPECT_TRUE(there.surrounding().inside);
+}
+
+}  // namespace
+}  // namespace soi::prefetch
