@@ -5,3 +5,10 @@ soi_gtest(render_unit_tests LABEL unit
   SOURCES unit/render_proxy_warp_test.cpp unit/render_renderer_test.cpp
   LIBS soi::render soi::sim_render soi::camera soi::scene soi::image)
 target_compile_definitions(render_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
+
+soi_benchmark(render_quality_bench
+  SOURCES bench/render_quality_bench.cpp
+  LIBS soi::render soi::sim_render soi::scene soi::camera soi::image nlohmann_json::nlohmann_json)
+if(TARGET render_quality_bench)
+  target_compile_definitions(render_quality_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
+endif()
