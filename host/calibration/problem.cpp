@@ -222,7 +222,17 @@ Result<CalibrationProblem> ProblemFromDataset(const dataset::DatasetReader& read
     f.odometry = {r.odom_x, r.odom_y, r.odom_theta};
     problem.frames.push_back(f);
     const int frame = static_cast<int>(problem.frames.size()) - 1;
-    for (const dataset::FiducialDetection& d : r.detections) {
+    const std::vector<dataset::FiducialDetection>* detections = &r.detections;
+    if (options.detections != nullptr) {
+      const auto it = options.detections->find(r.frame_number);
+      if (it == options.detections->end()) {
+        return ParseError(fmt::format(
+            "{}: record {} (frame {}): not in the detections file (made for another dataset?)",
+            reader.dir().string(), k, r.frame_number));
+      }
+      detections = &it->second;
+    }
+    for (const dataset::FiducialDetection& d : *detections) {
       const int fid = d.family_id < families.size()
                           ? problem.FindFiducial(families[d.family_id], static_cast<int>(d.tag_id))
                           : -1;

@@ -3,6 +3,18 @@
 add_executable(soi main.cpp dataset_commands.cpp cart_commands.cpp calibration_commands.cpp eval_commands.cpp
   export_commands.cpp errormodel_commands.cpp truth_log.cpp
   planning_commands.cpp)
+target_sources(soi PRIVATE compress_commands.cpp)
+target_link_libraries(soi PRIVATE soi::sea)
+target_sources(soi PRIVATE track_commands.cpp)
+target_link_libraries(soi PRIVATE soi::track)
+target_sources(soi PRIVATE walk_commands.cpp)
+target_link_libraries(soi PRIVATE soi::viewer)
+target_sources(soi PRIVATE demo_commands.cpp demo_process.cpp)
+target_compile_definitions(soi PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+target_sources(soi PRIVATE render_commands.cpp)
+target_link_libraries(soi PRIVATE soi::render)
+set_source_files_properties(render_commands.cpp PROPERTIES
+  COMPILE_DEFINITIONS SOI_RENDER_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 target_link_libraries(soi PRIVATE soi::dataset soi::core soi::cart_api soi::calibration soi::export soi::errormodel soi::planning soi::scene yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
 soi_project_target(soi)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string when CLI11's option

@@ -14,6 +14,7 @@
 #include "soi/host/calibration/intrinsics.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/calibration/report.hpp"
+#include "soi/host/track/offline_tracker.hpp"
 
 namespace soi::cli {
 namespace {
@@ -25,9 +26,26 @@ using namespace soi::calib;
   throw CLI::RuntimeError(code);
 }
 
-CalibrationProblem LoadOrFail(const char* group, const std::string& dir, double sigma_px) {
+// `--detections`: live (the records'), offline (DIR's `soi track` file) or a file's path.
+CalibrationProblem LoadOrFail(const char* group, const std::string& dir, double sigma_px,
+                              const std::string& detections) {
   DatasetLoadOptions lo;
   lo.detection_sigma_px = sigma_px;
+  track::DetectionsFile file;
+  if (detections != "live") {
+    const std::filesystem::path path = detections == "offline" ? track::DefaultDetectionsPath(dir)
+                                                               : std::filesystem::path(detections);
+    auto f = track::ReadDetectionsFile(path);
+    if (!f.ok()) {
+      Fail(group, kExitCannotOpen,
+           f.status().ToString() + (detections == "offline" ? " (run `soi track` first)" : ""));
+    }
+    file = std::move(f).value();
+    lo.detections = &file.by_frame;
+    std::fprintf(stderr, "soi %s: detections from %s (%lld offline, %lld live)\n", group,
+                 path.string().c_str(), static_cast<long long>(file.offline),
+                 static_cast<long long>(file.live));
+  }
   auto p = LoadProblem(dir, lo);
   if (!p.ok())
     Fail(group, kExitCannotOpen, "cannot read dataset " + dir + ": " + p.status().ToString());
@@ -61,6 +79,7 @@ struct IntrinsicsArgs {
   double sigma_px = 0.5;
   double planar_weight = 1.0;
   int max_iterations = 200;
+  std::string detections = "live";
 };
 
 void RunIntrinsics(const IntrinsicsArgs& a) {
@@ -71,7 +90,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   o.max_iterations = a.max_iterations;
   std::string why;
   if (!o.IsValid(&why)) Fail(group, kExitUsage, why);
-  const CalibrationProblem p = LoadOrFail(group, a.dir, a.sigma_px);
+  const CalibrationProblem p = LoadOrFail(group, a.dir, a.sigma_px, a.detections);
   MakeOutDir(group, a.out);
   std::fprintf(stderr, "soi %s: %zu frames, %zu fiducials, %zu corners\n", group, p.frames.size(),
                p.fiducials.size(), p.observations.size());
@@ -105,6 +124,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
 struct BundleArgs {
   std::string dir, out, intrinsics, model = "paraboloid_nontelecentric";
   std::string strategy = "joint", solver = "auto", loss = "huber", gauge = "priors";
+  std::string detections = "live";
   double sigma_px = 0.5, loss_scale = 3.0, planar_weight = 1.0;
   bool no_odometry = false;
   int covariance_frames = 20, max_iterations = 50, rounds = 3;
@@ -164,7 +184,7 @@ void RunBundle(const BundleArgs& a) {
   o.alternation_rounds = a.rounds;
   std::string why;
   if (!o.IsValid(&why)) Fail(group, kExitUsage, why);
-  CalibrationProblem p = LoadOrFail(group, a.dir, a.sigma_px);
+  CalibrationProblem p = LoadOrFail(group, a.dir, a.sigma_px, a.detections);
   if (!a.intrinsics.empty()) p.camera = IntrinsicsFromFile(group, a.intrinsics, a.model);
   MakeOutDir(group, a.out);
   std::fprintf(stderr, "soi bundle: %zu frames, %zu fiducials, %zu corners, camera %s\n",
@@ -213,6 +233,8 @@ void RegisterCalibrationCommands(CLI::App& app) {
                    "Weight of the planar-motion prior on the poses (0: off)");
   intr->add_option("--max-iterations", ia->max_iterations, "Solver iterations per model")
       ->check(CLI::PositiveNumber);
+  intr->add_option("--detections", ia->detections,
+                   "live (the records'), offline (`soi track`'s file in the dataset) or a file");
   intr->callback([ia] { RunIntrinsics(*ia); });
 
   auto ba = std::make_shared<BundleArgs>();
@@ -236,6 +258,8 @@ void RegisterCalibrationCommands(CLI::App& app) {
                      "Frames whose marginal covariance is computed (-1: all, 0: none)");
   bundle->add_option("--max-iterations", ba->max_iterations, "Joint solver iterations");
   bundle->add_option("--rounds", ba->rounds, "Alternation rounds");
+  bundle->add_option("--detections", ba->detections,
+                     "live (the records'), offline (`soi track`'s file in the dataset) or a file");
   bundle->callback([ba] { RunBundle(*ba); });
 }
 

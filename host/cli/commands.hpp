@@ -30,5 +30,17 @@ void RegisterExportCommands(CLI::App& app);
 void RegisterErrorModelCommands(CLI::App& app);
 // `soi plan-fiducials` (docs/fiducial-planning.md).
 void RegisterPlanningCommands(CLI::App& app);
+// `soi track` (offline fiducial detection, docs/tracking-offline.md).
+void RegisterTrackCommands(CLI::App& app);
+// `soi walk` (the walkthrough viewer, docs/viewer.md).
+void RegisterWalkCommands(CLI::App& app);
+// `soi demo` (the main job on a simulated scene, README.md).
+void RegisterDemoCommands(CLI::App& app);
+
+// `soi compress` and `soi sea info|check` (docs/compression.md).
+void RegisterCompressCommands(CLI::App& app);
+
+// `soi render` (novel views along a path, docs/reconstruction.md).
+void RegisterRenderCommands(CLI::App& app);
 
 }  // namespace soi::cli

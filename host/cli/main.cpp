@@ -15,6 +15,11 @@ int main(int argc, char** argv) {
   soi::cli::RegisterExportCommands(app);
   soi::cli::RegisterErrorModelCommands(app);
   soi::cli::RegisterPlanningCommands(app);
+  soi::cli::RegisterRenderCommands(app);
+  soi::cli::RegisterCompressCommands(app);
+  soi::cli::RegisterTrackCommands(app);
+  soi::cli::RegisterWalkCommands(app);
+  soi::cli::RegisterDemoCommands(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::RuntimeError& e) {

@@ -12,6 +12,7 @@
 #include <array>
 #include <cstdint>
 #include <filesystem>
+#include <map>
 #include <string>
 #include <vector>
 
@@ -100,6 +101,10 @@ struct DatasetLoadOptions {
   double default_sigma_rotation_rad = 0.1;
   double guessed_orientation_sigma_rad = 0.5;  // for tags whose metadata gives no orientation
   bool skip_pose_invalid = true;  // frames flagged kFlagPoseInvalid have no usable start pose
+  // When set, each record's detections are replaced by these (by frame number: the merged
+  // detections of `soi track`, host/track); a record whose frame is missing is an error (the
+  // file belongs to another dataset). Not owned.
+  const std::map<std::uint64_t, std::vector<dataset::FiducialDetection>>* detections = nullptr;
 };
 
 // Builds a problem from a dataset: metadata.camera_intrinsics ({model, width, height,
