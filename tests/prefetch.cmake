@@ -6,3 +6,14 @@ soi_gtest(prefetch_unit_tests LABEL unit TIMEOUT 120
 soi_gtest(prefetch_stability_tests LABEL stability TIMEOUT 120
   SOURCES stability/prefetch_stability_test.cpp
   LIBS soi::prefetch soi::navspace soi::dataset soi::core)
+
+# Table 3 (a plain program: it prints the table and writes JSON and SVG; `benchmarks` builds it).
+if(SOI_BUILD_BENCHMARKS)
+  add_executable(prefetch_table3_bench bench/prefetch_table3_bench.cpp)
+  target_link_libraries(prefetch_table3_bench PRIVATE soi::prefetch soi::sim_render soi::scene
+                        soi::camera soi::image soi::navspace soi::dataset soi::core)
+  target_compile_definitions(prefetch_table3_bench PRIVATE
+                             SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+  soi_project_target(prefetch_table3_bench)
+  add_dependencies(benchmarks prefetch_table3_bench)
+endif()

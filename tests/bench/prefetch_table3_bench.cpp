@@ -1,0 +1,455 @@
+// Table 3 of vis2002 (prefetching performance) on the built-in gallery: the mean distance from
+// the viewer to the surrounding trio of cached images over the mean distance to the surrounding
+// trio of all captured images (1.0 is perfect), for walks along the scene's walk path at 0.25,
+// 0.5 and 1.0 m/s with 256, 512 and 1024 px images read at 40 MB/s.
+//
+// Capture: a zigzag of viewpoints over the walkable floor. Blob sizes: measured here from real
+// compressed images: the simulator renders paraboloid frames of the gallery at each resolution,
+// a reference is the frame as JPEG q75, a residual is the JPEG q75 of the difference of two
+// frames `spacing` apart (no warp, so an upper bound of a predicted residual). Tree: median
+// splits shaped like the sea's tree (tests/unit/prefetch_tree_util.hpp), references every 5th
+// level, written as a real file whose blobs are read back with pread. Time: a virtual clock that
+// the reader moves by bytes / rate on every read, so the bandwidth is modelled exactly; frames
+// are evaluated at 30 Hz of that clock with exactly the reads finished by then.
+//
+// Usage: prefetch_table3_bench [--out DIR] [--budget-mb MB] [--spacing M] [--rate MBps]
+// Writes DIR/prefetch_table3.json and DIR/prefetch_table3.svg (table and the metric along the
+// walk).
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "../unit/prefetch_tree_util.hpp"
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/common/core/progress.hpp"
+#include "soi/common/image/jpeg.hpp"
+#include "soi/common/navspace/delaunay2.hpp"
+#include "soi/common/scene/scene.hpp"
+#include "soi/host/prefetch/prefetcher.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
+
+namespace fs = std::filesystem;
+using namespace soi;
+using prefetch::Cut;
+
+namespace {
+
+struct Args {
+  fs::path out = ".";
+  double budget_mb = 128;
+  double spacing = 0.1;
+  double rate_mbps = 40;
+};
+
+struct Sizes {
+  double reference = 0, residual = 0;
+};
+
+// Mean JPEG q75 sizes of a frame and of the difference of two frames `spacing` apart.
+Result<Sizes> MeasureBlobSizes(const scene::Scene& scene, int size, double spacing) {
+  SOI_ASSIGN_OR_RETURN(auto renderer, sim::SceneRenderer::Create(scene));
+  const double c = (size - 1) / 2.0;
+  SOI_ASSIGN_OR_RETURN(
+      auto cam,
+      camera::CreateCameraModel(
+          {"paraboloid", 1, size, size, {{"focal_radius", size / 2.0}, {"cx", c}, {"cy", c}}}));
+  SOI_ASSIGN_OR_RETURN(auto enc, image::JpegEncoder::Create());
+  sim::RenderOptions opt;
+  opt.threads = 2;
+  opt.read_noise = 0.004;
+  Sizes s;
+  const auto& path = scene.walk_path->points;
+  const int pairs = 2;
+  for (int k = 0; k < pairs; ++k) {
+    const geom::Vec2d at = path[static_cast<std::size_t>(k * 3) % path.size()];
+    sim::RenderedFrame a, b;
+    SOI_RETURN_IF_ERROR(
+        renderer->Render(*cam, geom::SE3d::Translation({at.x(), at.y(), 1.6}), opt, &a));
+    SOI_RETURN_IF_ERROR(
+        renderer->Render(*cam, geom::SE3d::Translation({at.x() + spacing, at.y(), 1.6}), opt, &b));
+    SOI_ASSIGN_OR_RETURN(auto ref, enc.Encode(a.rgb, {.quality = 75}));
+    s.reference += static_cast<double>(ref.size());
+    image::Image diff(size, size, image::PixelFormat::kRgb8);
+    for (int y = 0; y < size; ++y) {
+      for (int x = 0; x < 3 * size; ++x) {
+        diff.row(y)[x] = static_cast<std::uint8_t>(
+            std::clamp(128 + int(b.rgb.row(y)[x]) - int(a.rgb.row(y)[x]), 0, 255));
+      }
+    }
+    SOI_ASSIGN_OR_RETURN(auto res, enc.Encode(diff, {.quality = 75}));
+    s.residual += static_cast<double>(res.size());
+  }
+  s.reference /= pairs;
+  s.residual /= pairs;
+  return s;
+}
+
+// Boustrophedon rows `spacing` apart over the walkable floor, a viewpoint every `spacing`.
+std::vector<geom::Vec2d> Zigzag(const scene::Scene& scene, double spacing) {
+  scene::FloorPlan plan(scene);
+  const auto box = plan.Bounds();
+  std::vector<geom::Vec2d> out;
+  int row = 0;
+  for (double y = box.min().y() + spacing / 2; y < box.max().y(); y += spacing, ++row) {
+    std::vector<geom::Vec2d> line;
+    for (double x = box.min().x() + spacing / 2; x < box.max().x(); x += spacing) {
+      if (plan.IsWalkable({x, y})) line.emplace_back(x, y);
+    }
+    if (row % 2 == 1) std::reverse(line.begin(), line.end());
+    out.insert(out.end(), line.begin(), line.end());
+  }
+  return out;
+}
+
+struct Walk {
+  std::vector<geom::Vec2d> points;
+  std::vector<double> along;  // arc length at each point
+  double length() const { return along.back(); }
+  // Position and unit direction at arc length s.
+  void At(double s, geom::Vec2d* p, geom::Vec2d* dir) const {
+    s = std::clamp(s, 0.0, length());
+    std::size_t i = 1;
+    while (i + 1 < points.size() && along[i] < s) ++i;
+    const geom::Vec2d d = points[i] - points[i - 1];
+    const double len = d.norm();
+    *dir = len > 0 ? geom::Vec2d(d / len) : geom::Vec2d(1, 0);
+    const double t = len > 0 ? (s - along[i - 1]) / len : 0;
+    *p = points[i - 1] + std::clamp(t, 0.0, 1.0) * d;
+  }
+};
+
+struct RunResult {
+  int size = 0;
+  double speed = 0;
+  double ratio = 0;
+  std::uint64_t frames = 0, frames_without_triple = 0, frames_outside_capture = 0;
+  double startup_s = 0;
+  std::uint64_t bytes_read = 0, fetched = 0, evicted = 0, load_errors = 0;
+  double mean_cached = 0, mean_all = 0;
+  std::vector<double> series;  // per frame ratio of trio distances (decimated)
+};
+
+double TrioDistance(const geom::Vec2d& q, const std::vector<geom::Vec2d>& vp,
+                    const std::array<std::uint32_t, 3>& ids, int n) {
+  if (n <= 0) return 0;
+  double s = 0;
+  for (int k = 0; k < n; ++k) s += (vp[ids[static_cast<std::size_t>(k)]] - q).norm();
+  return s / n;
+}
+
+Result<RunResult> RunWalk(const prefetch::PrefetchTree& tree, const fs::path& file,
+                          const std::vector<geom::Vec2d>& vp, const nav::Delaunay2& all,
+                          const Walk& walk, double speed, const Args& args, int size) {
+  ManualClock clock;
+  SOI_ASSIGN_OR_RETURN(auto reader,
+                       prefetch::BandwidthReader::Open(file, {args.rate_mbps * 1e6, true}, clock));
+  prefetch::CutOptions o;
+  o.budget_mb = args.budget_mb;
+  SOI_ASSIGN_OR_RETURN(auto cut,
+                       Cut::Create(tree, *reader, prefetch::testing::DecodeTestBlob, o, clock));
+  RunResult r;
+  r.size = size;
+  r.speed = speed;
+  // Start-up: the viewer stands at the start until the prefetcher has nothing more to load or
+  // 10 s pass (the walk starts once the first images are in, as a viewer would).
+  prefetch::ViewerState v;
+  geom::Vec2d dir;
+  walk.At(0, &v.position, &dir);
+  v.view_direction = std::atan2(dir.y(), dir.x());
+  cut->Update(v);
+  const std::int64_t startup_end = 10 * kNanosPerSecond;
+  while (clock.NowNs() < startup_end && cut->Step()) {
+  }
+  r.startup_s = clock.NowSeconds();
+  const std::int64_t t0 = clock.NowNs();
+  const double frame_s = 1.0 / 30;
+  const auto frames = static_cast<std::uint64_t>(walk.length() / speed / frame_s) + 1;
+  nav::Locator2 cached_locator(cut->triangulation());
+  nav::Locator2 all_locator(all);
+  double sum_cached = 0, sum_all = 0;
+  ProgressReporter progress(
+      "walk " + std::to_string(size) + " px at " + std::to_string(speed).substr(0, 4) + " m/s",
+      static_cast<std::int64_t>(frames));
+  std::uint64_t frame = 0;
+  auto frame_time = [&](std::uint64_t k) {
+    return t0 + static_cast<std::int64_t>(std::llround(k * frame_s * 1e9));
+  };
+  auto viewer_at = [&](std::uint64_t k) {
+    prefetch::ViewerState s;
+    geom::Vec2d d;
+    walk.At(speed * k * frame_s, &s.position, &d);
+    s.velocity = speed * d;
+    s.view_direction = std::atan2(d.y(), d.x());
+    return s;
+  };
+  cut->Update(viewer_at(0));
+  while (frame < frames) {
+    // Every frame whose time has come sees exactly the reads finished by then.
+    while (frame < frames && clock.NowNs() >= frame_time(frame)) {
+      const prefetch::ViewerState s = viewer_at(frame);
+      const prefetch::Surrounding got = cut->Locate(s.position, &cached_locator);
+      const nav::Location want = all_locator.locate(s.position);
+      std::array<std::uint32_t, 3> want_ids{};
+      for (int k = 0; k < std::min(want.size, 3); ++k) {
+        want_ids[static_cast<std::size_t>(k)] =
+            static_cast<std::uint32_t>(want.ids[static_cast<std::size_t>(k)]);
+      }
+      const bool capture_inside = !want.clamped && !want.degenerate;
+      const double dc = TrioDistance(s.position, vp, got.images, got.size);
+      const double da = TrioDistance(s.position, vp, want_ids, std::min(want.size, 3));
+      sum_cached += dc;
+      sum_all += da;
+      if (!capture_inside) {
+        ++r.frames_outside_capture;
+      } else if (!got.inside) {
+        ++r.frames_without_triple;
+      }
+      if (frame % 15 == 0) r.series.push_back(da > 0 ? dc / da : 1.0);
+      ++frame;
+      progress.Add();
+      if (frame < frames) cut->Update(viewer_at(frame));
+    }
+    if (frame >= frames) break;
+    if (!cut->Step()) clock.AdvanceTo(frame_time(frame));
+  }
+  progress.Finish();
+  r.frames = frames;
+  r.ratio = sum_all > 0 ? sum_cached / sum_all : 0;
+  r.mean_cached = sum_cached / static_cast<double>(frames);
+  r.mean_all = sum_all / static_cast<double>(frames);
+  const auto st = cut->stats();
+  r.bytes_read = st.bytes_read;
+  r.fetched = st.nodes_fetched;
+  r.evicted = st.nodes_evicted;
+  r.load_errors = st.load_errors;
+  if (std::string e = cut->CheckInvariants(); !e.empty()) return Internal("cut invariant: " + e);
+  return r;
+}
+
+const std::map<int, std::array<double, 3>> kPaper = {
+    {256, {1.00, 1.04, 1.98}}, {512, {1.03, 1.51, 3.24}}, {1024, {1.38, 2.72, 5.11}}};
+const std::array<double, 3> kSpeeds = {0.25, 0.5, 1.0};
+
+void WriteSvg(const fs::path& path, const std::vector<RunResult>& runs) {
+  std::ostringstream s;
+  const int w = 760, h = 560;
+  s << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
+    << "' font-family='sans-serif' font-size='13'>\n<rect width='100%' height='100%' "
+       "fill='white'/>\n";
+  s << "<text x='20' y='24' font-size='16'>Prefetching (vis2002 Table 3) on the gallery: "
+       "measured / paper</text>\n";
+  s << "<text x='20' y='56'>px</text>";
+  for (int j = 0; j < 3; ++j) {
+    s << "<text x='" << 90 + j * 150 << "' y='56'>" << kSpeeds[static_cast<std::size_t>(j)]
+      << " m/s</text>";
+  }
+  int row = 0;
+  for (int size : {256, 512, 1024}) {
+    const int y = 84 + row * 26;
+    s << "<text x='20' y='" << y << "'>" << size << "</text>";
+    for (int j = 0; j < 3; ++j) {
+      for (const auto& r : runs) {
+        if (r.size != size || r.speed != kSpeeds[static_cast<std::size_t>(j)]) continue;
+        const double paper = kPaper.at(size)[static_cast<std::size_t>(j)];
+        s << "<text x='" << 90 + j * 150 << "' y='" << y << "' fill='"
+          << (r.ratio <= paper ? "#070" : "#b00") << "'>";
+        char buf[64];
+        std::snprintf(buf, sizeof buf, "%.2f / %.2f", r.ratio, paper);
+        s << buf << "</text>";
+      }
+    }
+    ++row;
+  }
+  // The metric along the walk (per half second), one line per run.
+  const int px = 60, py = 190, pw = 660, ph = 320;
+  double ymax = 1.5;
+  std::size_t xmax = 1;
+  for (const auto& r : runs) {
+    for (double v : r.series) ymax = std::max(ymax, v);
+    xmax = std::max(xmax, r.series.size());
+  }
+  ymax = std::min(ymax, 12.0);
+  s << "<rect x='" << px << "' y='" << py << "' width='" << pw << "' height='" << ph
+    << "' fill='none' stroke='#888'/>\n";
+  s << "<text x='" << px << "' y='" << py - 8
+    << "'>trio distance ratio along the walk (x: walk fraction)</text>\n";
+  for (double t = 1; t <= ymax; t += 1) {
+    const double yy = py + ph - (t / ymax) * ph;
+    s << "<line x1='" << px << "' x2='" << px + pw << "' y1='" << yy << "' y2='" << yy
+      << "' stroke='#eee'/><text x='" << px - 24 << "' y='" << yy + 4 << "'>" << t << "</text>\n";
+  }
+  const char* colors[] = {"#1b9e77", "#d95f02", "#7570b3"};
+  const double dash[] = {0, 4, 1.5};
+  for (const auto& r : runs) {
+    const int ci = r.size == 256 ? 0 : r.size == 512 ? 1 : 2;
+    const int si = r.speed == 0.25 ? 0 : r.speed == 0.5 ? 1 : 2;
+    s << "<polyline fill='none' stroke='" << colors[ci] << "' stroke-width='1.2'"
+      << (dash[si] > 0 ? " stroke-dasharray='" + std::to_string(dash[si] * 2) + "'" : "")
+      << " points='";
+    for (std::size_t k = 0; k < r.series.size(); ++k) {
+      const double xx =
+          px + pw * static_cast<double>(k) / std::max<std::size_t>(1, r.series.size() - 1);
+      const double yy = py + ph - std::min(r.series[k], ymax) / ymax * ph;
+      s << xx << ',' << yy << ' ';
+    }
+    s << "'/>\n";
+  }
+  s << "<text x='" << px << "' y='" << py + ph + 24
+    << "'>colour: 256 green, 512 orange, 1024 purple; solid 0.25, dashed 0.5, dotted 1.0 "
+       "m/s</text>\n</svg>\n";
+  std::ofstream(path) << s.str();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // lines appear as runs finish, also in a pipe
+  Args args;
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string k = argv[i];
+    if (k == "--out") {
+      args.out = argv[i + 1];
+    } else if (k == "--budget-mb") {
+      args.budget_mb = std::stod(argv[i + 1]);
+    } else if (k == "--spacing") {
+      args.spacing = std::stod(argv[i + 1]);
+    } else if (k == "--rate") {
+      args.rate_mbps = std::stod(argv[i + 1]);
+    } else {
+      std::fprintf(stderr, "unknown option %s\n", k.c_str());
+      return 2;
+    }
+  }
+  auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/gallery.yaml");
+  if (!scene.ok() || !scene->walk_path) {
+    std::fprintf(stderr, "gallery: %s\n", scene.status().ToString().c_str());
+    return 1;
+  }
+  const std::vector<geom::Vec2d> vp = Zigzag(*scene, args.spacing);
+  nav::Delaunay2 all;
+  {
+    std::vector<nav::Sample2> samples;
+    for (std::size_t i = 0; i < vp.size(); ++i) samples.push_back({i, vp[i]});
+    all.insert(samples);
+  }
+  Walk walk;
+  walk.points = scene->walk_path->points;
+  walk.along.push_back(0);
+  for (std::size_t i = 1; i < walk.points.size(); ++i) {
+    walk.along.push_back(walk.along.back() + (walk.points[i] - walk.points[i - 1]).norm());
+  }
+  std::printf(
+      "gallery: %zu viewpoints on a zigzag %.2f m apart; walk path %.1f m; reader %.0f "
+      "MB/s (virtual clock); cache budget %.0f MB\n",
+      vp.size(), args.spacing, walk.length(), args.rate_mbps, args.budget_mb);
+  std::error_code ec;
+  fs::create_directories(args.out, ec);
+  std::vector<RunResult> runs;
+  std::map<int, Sizes> sizes;
+  bool all_met = true;
+  for (int size : {256, 512, 1024}) {
+    auto measured = MeasureBlobSizes(*scene, size, args.spacing);
+    if (!measured.ok()) {
+      std::fprintf(stderr, "measuring blob sizes: %s\n", measured.status().ToString().c_str());
+      return 1;
+    }
+    sizes[size] = *measured;
+    auto built = prefetch::testing::BuildMedianTree(vp, 5, [&](std::int32_t, int, bool ref) {
+      return static_cast<std::uint64_t>(ref ? measured->reference : measured->residual);
+    });
+    const fs::path file =
+        fs::temp_directory_path() /
+        ("soi_prefetch_table3_" + std::to_string(size) + "_" + std::to_string(::getpid()) + ".bin");
+    if (!prefetch::testing::WriteTreeFile(file, built.tree)) {
+      std::fprintf(stderr, "cannot write %s\n", file.c_str());
+      return 1;
+    }
+    std::printf(
+        "%4d px: reference %.1f KB, residual %.1f KB (JPEG q75 of rendered frames); tree "
+        "%zu nodes, file %.1f MB\n",
+        size, measured->reference / 1e3, measured->residual / 1e3, built.tree.nodes.size(),
+        static_cast<double>(fs::file_size(file)) / 1e6);
+    for (std::size_t j = 0; j < kSpeeds.size(); ++j) {
+      auto r = RunWalk(built.tree, file, vp, all, walk, kSpeeds[j], args, size);
+      if (!r.ok()) {
+        std::fprintf(stderr, "walk: %s\n", r.status().ToString().c_str());
+        fs::remove(file, ec);
+        return 1;
+      }
+      const double paper = kPaper.at(size)[j];
+      all_met = all_met && r->ratio <= paper && r->frames_without_triple == 0;
+      std::printf(
+          "  %4d px %.2f m/s: ratio %.3f (paper %.2f, %s); frames %llu, without a "
+          "surrounding triple %llu, outside the capture %llu; start-up %.2f s; read "
+          "%.1f MB, fetched %llu, evicted %llu, load errors %llu\n",
+          size, kSpeeds[j], r->ratio, paper, r->ratio <= paper ? "met" : "NOT met",
+          static_cast<unsigned long long>(r->frames),
+          static_cast<unsigned long long>(r->frames_without_triple),
+          static_cast<unsigned long long>(r->frames_outside_capture), r->startup_s,
+          static_cast<double>(r->bytes_read) / 1e6, static_cast<unsigned long long>(r->fetched),
+          static_cast<unsigned long long>(r->evicted),
+          static_cast<unsigned long long>(r->load_errors));
+      runs.push_back(std::move(r).value());
+    }
+    fs::remove(file, ec);
+  }
+  std::printf(
+      "\nTable 3 (measured / paper), ratio of mean trio distances:\n  px    0.25 m/s     "
+      "0.5 m/s      1.0 m/s\n");
+  for (int size : {256, 512, 1024}) {
+    std::printf("  %4d", size);
+    for (const auto& r : runs) {
+      if (r.size == size)
+        std::printf("  %.2f / %.2f", r.ratio,
+                    kPaper.at(size)[r.speed == 0.25  ? 0
+                                    : r.speed == 0.5 ? 1
+                                                     : 2]);
+    }
+    std::printf("\n");
+  }
+  std::ofstream json(args.out / "prefetch_table3.json");
+  json << "{\n  \"format_version\": 1,\n  \"viewpoints\": " << vp.size()
+       << ",\n  \"spacing_m\": " << args.spacing << ",\n  \"walk_length_m\": " << walk.length()
+       << ",\n  \"reader_mb_per_s\": " << args.rate_mbps << ",\n  \"budget_mb\": " << args.budget_mb
+       << ",\n  \"clock\": \"virtual\",\n  \"blob_sizes\": {";
+  bool first = true;
+  for (const auto& [size, s] : sizes) {
+    json << (first ? "" : ",") << "\n    \"" << size << "\": {\"reference_bytes\": " << s.reference
+         << ", \"residual_bytes\": " << s.residual << "}";
+    first = false;
+  }
+  json << "\n  },\n  \"runs\": [";
+  first = true;
+  for (const auto& r : runs) {
+    const double paper = kPaper.at(r.size)[r.speed == 0.25 ? 0 : r.speed == 0.5 ? 1 : 2];
+    json << (first ? "" : ",") << "\n    {\"size_px\": " << r.size
+         << ", \"speed_m_per_s\": " << r.speed << ", \"ratio\": " << r.ratio
+         << ", \"paper\": " << paper << ", \"met\": " << (r.ratio <= paper ? "true" : "false")
+         << ", \"frames\": " << r.frames
+         << ", \"frames_without_triple\": " << r.frames_without_triple
+         << ", \"frames_outside_capture\": " << r.frames_outside_capture
+         << ", \"startup_s\": " << r.startup_s
+         << ", \"mean_trio_distance_cached_m\": " << r.mean_cached
+         << ", \"mean_trio_distance_all_m\": " << r.mean_all << ", \"bytes_read\": " << r.bytes_read
+         << ", \"nodes_fetched\": " << r.fetched << ", \"nodes_evicted\": " << r.evicted
+         << ", \"load_errors\": " << r.load_errors << "}";
+    first = false;
+  }
+  json << "\n  ]\n}\n";
+  WriteSvg(args.out / "prefetch_table3.svg", runs);
+  std::printf(
+      "wrote %s and %s; every cell at or below the paper with no frame missing its "
+      "triple: %s\n",
+      (args.out / "prefetch_table3.json").c_str(), (args.out / "prefetch_table3.svg").c_str(),
+      all_met ? "yes" : "no");
+  return 0;
+}
