@@ -1,0 +1,389 @@
+#include "soi/host/sea/sea.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <cmath>
+#include <mutex>
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+#include "soi/common/image/metrics.hpp"
+
+namespace soi::sea {
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point a) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
+}
+
+nlohmann::json SpecToJson(const camera::CameraSpec& s) {
+  return {{"model", s.model},
+          {"format_version", s.format_version},
+          {"width", s.width},
+          {"height", s.height},
+          {"parameters", s.parameters}};
+}
+
+Result<camera::CameraSpec> SpecFromJson(const nlohmann::json& j, const std::string& source) {
+  if (!j.is_object() || !j.contains("model") || !j["model"].is_string() || !j.contains("width") ||
+      !j["width"].is_number_integer() || !j.contains("height") ||
+      !j["height"].is_number_integer() || !j.contains("parameters") || !j["parameters"].is_object())
+    return Corrupt(source + ": metadata.camera: expected model, width, height, parameters");
+  camera::CameraSpec s;
+  s.model = j["model"].get<std::string>();
+  s.format_version = j.value("format_version", camera::CameraSpec::kFormatVersion);
+  s.width = j["width"].get<int>();
+  s.height = j["height"].get<int>();
+  for (const auto& [k, v] : j["parameters"].items()) {
+    if (!v.is_number())
+      return Corrupt(source + ": metadata.camera.parameters." + k + ": not a number");
+    s.parameters[k] = v.get<double>();
+  }
+  return s;
+}
+
+nlohmann::json ProxyToJson(const std::optional<scene::Proxy>& p) {
+  if (!p) return nullptr;
+  nlohmann::json v = nlohmann::json::array(), t = nlohmann::json::array();
+  for (const auto& x : p->vertices) v.push_back({x.x(), x.y(), x.z()});
+  for (const auto& x : p->triangles) t.push_back({x[0], x[1], x[2]});
+  return {{"vertices", v}, {"triangles", t}};
+}
+
+Result<std::optional<scene::Proxy>> ProxyFromJson(const nlohmann::json& j,
+                                                  const std::string& source) {
+  if (j.is_null()) return std::optional<scene::Proxy>();
+  const std::string where = source + ": metadata.proxy";
+  if (!j.is_object() || !j.contains("vertices") || !j["vertices"].is_array() ||
+      !j.contains("triangles") || !j["triangles"].is_array())
+    return Corrupt(where + ": expected vertices and triangles");
+  scene::Proxy p;
+  for (const auto& v : j["vertices"]) {
+    if (!v.is_array() || v.size() != 3 || !v[0].is_number() || !v[1].is_number() ||
+        !v[2].is_number())
+      return Corrupt(where + ".vertices: expected [x, y, z]");
+    p.vertices.emplace_back(v[0].get<double>(), v[1].get<double>(), v[2].get<double>());
+  }
+  for (const auto& t : j["triangles"]) {
+    if (!t.is_array() || t.size() != 3) return Corrupt(where + ".triangles: expected [a, b, c]");
+    std::array<int, 3> tri{};
+    for (int k = 0; k < 3; ++k) {
+      if (!t[static_cast<std::size_t>(k)].is_number_integer())
+        return Corrupt(where + ".triangles: expected integers");
+      tri[static_cast<std::size_t>(k)] = t[static_cast<std::size_t>(k)].get<int>();
+      if (tri[static_cast<std::size_t>(k)] < 0 ||
+          tri[static_cast<std::size_t>(k)] >= static_cast<int>(p.vertices.size()))
+        return Corrupt(where + ".triangles: vertex index out of range");
+    }
+    p.triangles.push_back(tri);
+  }
+  return std::optional<scene::Proxy>(std::move(p));
+}
+
+image::Image Thumbnail(const image::Image& img, int side) {
+  cv::Mat small;
+  cv::resize(img.AsMat(), small, cv::Size(side, side), 0, 0, cv::INTER_AREA);
+  auto r = image::Image::FromMat(small);
+  return r.ok() ? std::move(*r) : image::Image();
+}
+
+}  // namespace
+
+std::string CompressOptions::Validate() const {
+  if (std::string w = tree.levels_per_reference < 1 ? "levels_per_reference must be >= 1" : "";
+      !w.empty())
+    return w;
+  if (std::string w = codec.Validate(); !w.empty()) return "codec: " + w;
+  if (threads < 1 || threads > 256) return "threads must be 1..256";
+  if (energy_size < 8 || energy_size > 4096) return "energy_size must be 8..4096";
+  return {};
+}
+
+image::Image ValidMask(const camera::CameraModel& camera) {
+  image::Image m(camera.width(), camera.height(), image::PixelFormat::kGray8);
+  for (int y = 0; y < camera.height(); ++y)
+    for (int x = 0; x < camera.width(); ++x)
+      m.row(y)[x] = camera.IsValid(Eigen::Vector2d(x, y)) ? 255 : 0;
+  return m;
+}
+
+Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions& opt_in,
+                                 const std::filesystem::path& out, ProgressReporter* progress) {
+  const auto t0 = std::chrono::steady_clock::now();
+  CompressOptions opt = opt_in;
+  if (std::string why = opt.Validate(); !why.empty()) return InvalidArgument("compress: " + why);
+  const std::size_t n = in.poses.size();
+  if (n == 0) return InvalidArgument("compress: no images");
+  if (in.frame_numbers.size() != n)
+    return InvalidArgument("compress: frame_numbers and poses differ in length");
+  if (!in.load) return InvalidArgument("compress: no image loader");
+  SOI_ASSIGN_OR_RETURN(std::unique_ptr<camera::CameraModel> cam,
+                       camera::CreateCameraModel(in.camera));
+  SOI_ASSIGN_OR_RETURN(std::unique_ptr<Predictor> predictor,
+                       MakePredictor(opt.predictor, in.proxy));
+  CompressSummary sum;
+  sum.predictor = PredictorKindName(opt.predictor);
+  sum.codec = CodecName(opt.codec.codec);
+  if (opt.optimize && !predictor->uses_offsets()) {
+    sum.notes.push_back(std::string("optimisation skipped: the ") + sum.predictor +
+                        " predictor has no proxy offsets");
+    opt.optimize = false;
+  }
+
+  std::vector<geom::Vec2d> vp(n);
+  for (std::size_t i = 0; i < n; ++i)
+    vp[i] = {in.poses[i].translation().x(), in.poses[i].translation().y()};
+  if (opt.tree.priority == CollapsePriority::kResidualEnergy) {
+    // Thumbnails once; the energy of a pair is their plain difference there (the paper computes
+    // energy at 128 x 128).
+    std::vector<image::Image> thumbs(n);
+    for (std::size_t i = 0; i < n; ++i) {
+      SOI_ASSIGN_OR_RETURN(image::Image img, in.load(i));
+      thumbs[i] = Thumbnail(img, opt.energy_size);
+    }
+    opt.tree.energy = [thumbs = std::move(thumbs)](std::uint32_t a, std::uint32_t b) {
+      return ResidualEnergy(thumbs[a], thumbs[b]);
+    };
+  }
+  SOI_ASSIGN_OR_RETURN(Tree tree, BuildTree(vp, opt.tree));
+  sum.seconds_tree = Seconds(t0);
+
+  std::vector<SeaNode> nodes(tree.nodes.size());
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    nodes[k].tree = tree.nodes[k];
+    nodes[k].frame_number = in.frame_numbers[tree.nodes[k].image];
+    nodes[k].T_world_camera = in.poses[tree.nodes[k].image];
+  }
+  // Work by reference: encode it, decode it, then every residual predicted from it. Each image
+  // is loaded once and only one decoded reference per worker is held.
+  std::vector<std::int32_t> refs;
+  std::vector<std::vector<std::int32_t>> residuals_of(nodes.size());
+  for (std::size_t k = 0; k < nodes.size(); ++k) {
+    const TreeNode& t = nodes[k].tree;
+    if (t.kind == NodeKind::kReference) refs.push_back(static_cast<std::int32_t>(k));
+    if (t.kind == NodeKind::kResidual)
+      residuals_of[static_cast<std::size_t>(t.image_node)].push_back(static_cast<std::int32_t>(k));
+    if (t.kind == NodeKind::kPlaceholder) ++sum.placeholders;
+  }
+  // Top of the tree first, so the file starts with what a prefetcher reads first.
+  std::sort(refs.begin(), refs.end(), [&](std::int32_t a, std::int32_t b) {
+    return nodes[static_cast<std::size_t>(a)].tree.level <
+           nodes[static_cast<std::size_t>(b)].tree.level;
+  });
+
+  SOI_ASSIGN_OR_RETURN(std::unique_ptr<SeaWriter> writer, SeaWriter::Create(out));
+  const image::Image mask = ValidMask(*cam);
+  image::PsnrOptions po;
+  po.mask = mask;
+  sum.psnr.assign(n, 0);
+  std::mutex mu;  // writer, nodes[].blob / offset, sums
+  Status failed;
+  std::atomic<std::size_t> next{0};
+  double energy_before = 0, energy_after = 0;
+  std::size_t optimised = 0;
+
+  auto worker = [&] {
+    for (;;) {
+      const std::size_t g = next.fetch_add(1);
+      if (g >= refs.size()) return;
+      {
+        std::lock_guard lock(mu);
+        if (!failed.ok()) return;
+      }
+      auto run = [&]() -> Status {
+        const std::int32_t r = refs[g];
+        SeaNode& rn = nodes[static_cast<std::size_t>(r)];
+        SOI_ASSIGN_OR_RETURN(image::Image ref_img, in.load(rn.tree.image));
+        if (ref_img.width() != cam->width() || ref_img.height() != cam->height() ||
+            ref_img.format() != image::PixelFormat::kRgb8)
+          return InvalidArgument("image " + std::to_string(rn.tree.image) + ": not RGB8 of " +
+                                 std::to_string(cam->width()) + "x" +
+                                 std::to_string(cam->height()));
+        SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> ref_bytes, EncodeImage(ref_img, opt.codec));
+        SOI_ASSIGN_OR_RETURN(image::Image ref_dec,
+                             DecodeImage(ref_bytes, opt.codec.codec, cam->width(), cam->height()));
+        SOI_ASSIGN_OR_RETURN(image::PsnrResult rp, image::ComputePsnr(ref_dec, ref_img, po));
+        {
+          std::lock_guard lock(mu);
+          SOI_ASSIGN_OR_RETURN(rn.blob, writer->AddBlob(r, ref_bytes));
+          sum.reference_bytes += ref_bytes.size();
+          sum.psnr[rn.tree.image] = rp.psnr;
+          ++sum.references;
+        }
+        if (progress) progress->Add();
+        const View src_view{cam.get(), rn.T_world_camera};
+        image::Image pred;
+        for (std::int32_t s : residuals_of[static_cast<std::size_t>(r)]) {
+          SeaNode& sn = nodes[static_cast<std::size_t>(s)];
+          SOI_ASSIGN_OR_RETURN(image::Image target, in.load(sn.tree.image));
+          const View dst_view{cam.get(), sn.T_world_camera};
+          ProxyOffset off;
+          double eb = 0, ea = 0;
+          if (opt.optimize) {
+            SOI_ASSIGN_OR_RETURN(off, OptimizeOffset(*predictor, ref_dec, src_view, target,
+                                                     dst_view, opt.search, &eb, &ea));
+          }
+          SOI_RETURN_IF_ERROR(predictor->Predict(ref_dec, src_view, dst_view, off, &pred));
+          SOI_ASSIGN_OR_RETURN(image::Image res, ResidualOf(target, pred));
+          SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> bytes, EncodeImage(res, opt.codec));
+          SOI_ASSIGN_OR_RETURN(image::Image res_dec,
+                               DecodeImage(bytes, opt.codec.codec, cam->width(), cam->height()));
+          SOI_ASSIGN_OR_RETURN(image::Image dec, AddResidual(pred, res_dec));
+          SOI_ASSIGN_OR_RETURN(image::PsnrResult p, image::ComputePsnr(dec, target, po));
+          std::lock_guard lock(mu);
+          SOI_ASSIGN_OR_RETURN(sn.blob, writer->AddBlob(s, bytes));
+          sn.offset = off;
+          sum.residual_bytes += bytes.size();
+          sum.psnr[sn.tree.image] = p.psnr;
+          ++sum.residuals;
+          if (opt.optimize) {
+            energy_before += eb;
+            energy_after += ea;
+            ++optimised;
+          }
+          if (progress) progress->Add();
+        }
+        return Status::Ok();
+      };
+      Status st = run();
+      if (!st.ok()) {
+        std::lock_guard lock(mu);
+        if (failed.ok()) failed = st;
+        return;
+      }
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int t = 1; t < opt.threads; ++t) pool.emplace_back(worker);
+  worker();
+  for (std::thread& t : pool) t.join();
+  SOI_RETURN_IF_ERROR(failed.WithContext("compress"));
+
+  SeaHeader h;
+  h.codec = opt.codec.codec;
+  h.predictor = opt.predictor;
+  h.levels_per_reference = static_cast<std::uint16_t>(opt.tree.levels_per_reference);
+  h.width = static_cast<std::uint32_t>(cam->width());
+  h.height = static_cast<std::uint32_t>(cam->height());
+  h.root = tree.root;
+  nlohmann::json meta = {
+      {"format", "soi-sea"},
+      {"camera", SpecToJson(in.camera)},
+      {"proxy", ProxyToJson(in.proxy)},
+      {"predictor", sum.predictor},
+      {"codec", {{"name", sum.codec}, {"quality", opt.codec.quality}}},
+      {"levels_per_reference", opt.tree.levels_per_reference},
+      {"priority", opt.tree.priority == CollapsePriority::kInverseDistance ? "distance" : "energy"},
+      {"optimize", opt.optimize},
+      {"images", n},
+      {"source", in.source}};
+  SOI_RETURN_IF_ERROR(writer->Finish(h, nodes, meta));
+  sum.images = n;
+  sum.nodes = nodes.size();
+  sum.depth = tree.depth;
+  std::error_code ec;
+  sum.file_bytes = std::filesystem::file_size(out, ec);
+  sum.raw_bytes = static_cast<std::uint64_t>(n) * static_cast<std::uint64_t>(cam->width()) *
+                  static_cast<std::uint64_t>(cam->height()) * 3;
+  double total = 0;
+  sum.min_psnr = INFINITY;
+  for (double p : sum.psnr) {
+    total += std::isfinite(p) ? p : 99.0;
+    sum.min_psnr = std::min(sum.min_psnr, p);
+  }
+  sum.mean_psnr = total / static_cast<double>(n);
+  if (optimised) {
+    sum.mean_energy_before = energy_before / static_cast<double>(optimised);
+    sum.mean_energy_after = energy_after / static_cast<double>(optimised);
+  }
+  sum.seconds_total = Seconds(t0);
+  return sum;
+}
+
+// ---------------------------------------------------------------- decoding
+
+Result<std::unique_ptr<SeaDecoder>> SeaDecoder::Create(const SeaDirectory& dir) {
+  std::unique_ptr<SeaDecoder> d(new SeaDecoder());
+  d->dir_ = &dir;
+  const nlohmann::json& m = dir.metadata();
+  if (!m.contains("camera")) return Corrupt(dir.source() + ": metadata has no camera");
+  SOI_ASSIGN_OR_RETURN(camera::CameraSpec spec, SpecFromJson(m["camera"], dir.source()));
+  auto cam = camera::CreateCameraModel(spec);
+  if (!cam.ok()) return Corrupt(dir.source() + ": metadata.camera: " + cam.status().message());
+  d->camera_ = std::move(*cam);
+  if (d->camera_->width() != static_cast<int>(dir.header().width) ||
+      d->camera_->height() != static_cast<int>(dir.header().height))
+    return Corrupt(dir.source() + ": metadata.camera size differs from the header's image size");
+  SOI_ASSIGN_OR_RETURN(std::optional<scene::Proxy> proxy,
+                       ProxyFromJson(m.value("proxy", nlohmann::json()), dir.source()));
+  auto pred = MakePredictor(dir.header().predictor, proxy);
+  if (!pred.ok()) return pred.status().WithContext(dir.source());
+  d->predictor_ = std::move(*pred);
+  return d;
+}
+
+Result<image::Image> SeaDecoder::DecodeReference(std::int32_t node,
+                                                 std::span<const std::uint8_t> blob) const {
+  if (node < 0 || static_cast<std::size_t>(node) >= dir_->nodes().size())
+    return InvalidArgument(dir_->source() + ": no node " + std::to_string(node));
+  const SeaNode& s = dir_->node(node);
+  if (s.tree.kind != NodeKind::kReference)
+    return InvalidArgument(dir_->source() + ": node " + std::to_string(node) + " is a " +
+                           NodeKindName(s.tree.kind) + ", not a reference");
+  SOI_RETURN_IF_ERROR(dir_->CheckBlob(s.blob, blob));
+  auto img = DecodeImage(blob, dir_->header().codec, camera_->width(), camera_->height());
+  if (!img.ok())
+    return img.status().WithContext(dir_->source() + ": node " + std::to_string(node) +
+                                    " (reference)");
+  return img;
+}
+
+Result<image::Image> SeaDecoder::DecodeResidual(std::int32_t node, const image::Image& reference,
+                                                std::span<const std::uint8_t> blob) const {
+  if (node < 0 || static_cast<std::size_t>(node) >= dir_->nodes().size())
+    return InvalidArgument(dir_->source() + ": no node " + std::to_string(node));
+  const SeaNode& s = dir_->node(node);
+  const std::string where = dir_->source() + ": node " + std::to_string(node) + " (residual)";
+  if (s.tree.kind != NodeKind::kResidual)
+    return InvalidArgument(dir_->source() + ": node " + std::to_string(node) + " is a " +
+                           NodeKindName(s.tree.kind) + ", not a residual");
+  SOI_RETURN_IF_ERROR(dir_->CheckBlob(s.blob, blob));
+  auto res = DecodeImage(blob, dir_->header().codec, camera_->width(), camera_->height());
+  if (!res.ok()) return res.status().WithContext(where);
+  const SeaNode& r = dir_->node(s.tree.image_node);
+  image::Image pred;
+  SOI_RETURN_IF_ERROR(predictor_
+                          ->Predict(reference, View{camera_.get(), r.T_world_camera},
+                                    View{camera_.get(), s.T_world_camera}, s.offset, &pred)
+                          .WithContext(where));
+  auto out = AddResidual(pred, *res);
+  if (!out.ok()) return out.status().WithContext(where);
+  return out;
+}
+
+std::vector<std::int32_t> SeaDecoder::BlobsFor(std::int32_t node) const {
+  if (node < 0 || static_cast<std::size_t>(node) >= dir_->nodes().size()) return {};
+  const SeaNode* s = &dir_->node(node);
+  if (s->tree.kind == NodeKind::kPlaceholder) s = &dir_->node(s->tree.image_node);
+  if (s->tree.kind == NodeKind::kReference) return {s->blob};
+  return {dir_->node(s->tree.image_node).blob, s->blob};
+}
+
+Result<image::Image> SeaDecoder::DecodeNode(std::int32_t node, const BlobFetch& fetch) const {
+  if (node < 0 || static_cast<std::size_t>(node) >= dir_->nodes().size())
+    return InvalidArgument(dir_->source() + ": no node " + std::to_string(node));
+  std::int32_t k = node;
+  if (dir_->node(k).tree.kind == NodeKind::kPlaceholder) k = dir_->node(k).tree.image_node;
+  const SeaNode& s = dir_->node(k);
+  if (s.tree.kind == NodeKind::kReference) {
+    SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> b, fetch(s.blob));
+    return DecodeReference(k, b);
+  }
+  SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> rb, fetch(dir_->node(s.tree.image_node).blob));
+  SOI_ASSIGN_OR_RETURN(image::Image ref, DecodeReference(s.tree.image_node, rb));
+  SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> b, fetch(s.blob));
+  return DecodeResidual(k, ref, b);
+}
+
+}  // namespace soi::sea

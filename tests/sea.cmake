@@ -1,0 +1,14 @@
+# The multiresolution compression tree (host/sea, docs/compression.md).
+set(SOI_SEA_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
+soi_gtest(sea_unit_tests LABEL unit
+  SOURCES unit/sea_tree_test.cpp unit/sea_container_test.cpp
+  LIBS soi::sea soi::sim_render soi::sim_frames soi::sim_physics)
+target_compile_definitions(sea_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SEA_SCENES_DIR}")
+soi_gtest(sea_stability_tests LABEL stability
+  SOURCES stability/sea_tree_stability_test.cpp
+  LIBS soi::sea soi::sim_render soi::sim_frames soi::sim_physics)
+target_compile_definitions(sea_stability_tests PRIVATE SOI_SCENES_DIR="${SOI_SEA_SCENES_DIR}")
+soi_fuzzer(sea_container_fuzzer
+  SOURCES fuzz/sea_container_fuzzer.cpp
+  LIBS soi::sea
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/sea_container_fuzzer)
