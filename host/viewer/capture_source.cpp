@@ -1,0 +1,209 @@
+#include <algorithm>
+#include <cmath>
+#include <list>
+#include <numbers>
+#include <optional>
+#include <sstream>
+#include <unordered_set>
+
+#include "soi/common/scene/scene.hpp"
+#include "soi/host/render/image_source.hpp"
+#include "soi/host/render/proxy_warp.hpp"
+#include "soi/host/render/renderer.hpp"
+#include "soi/host/render/views.hpp"
+#include "soi/host/viewer/view_source.hpp"
+
+namespace soi::viewer {
+namespace {
+
+// Mirrors the dataset source's least-recently-used cache (same capacity, same order of Get
+// calls), so the viewer can show which images are resident and count the decodes; the dataset
+// source keeps its cache private.
+class TrackingSource final : public render::ImageSource {
+ public:
+  TrackingSource(std::unique_ptr<render::DatasetSource> inner, std::size_t capacity)
+      : inner_(std::move(inner)), capacity_(capacity) {}
+  const camera::CameraModel& camera() const override { return inner_->camera(); }
+  const std::vector<render::SourceNode>& nodes() const override { return inner_->nodes(); }
+  std::shared_ptr<const image::Image> Get(nav::SampleId id) override {
+    std::shared_ptr<const image::Image> img = inner_->Get(id);
+    if (!img) return img;
+    auto it = std::find(lru_.begin(), lru_.end(), id);
+    if (it != lru_.end()) {
+      lru_.splice(lru_.begin(), lru_, it);
+    } else {
+      ++loads_;
+      lru_.push_front(id);
+      while (lru_.size() > capacity_) lru_.pop_back();
+    }
+    return img;
+  }
+  std::size_t loads() const { return loads_; }
+  std::vector<std::size_t> resident() const { return {lru_.begin(), lru_.end()}; }
+  Status last_error() const { return inner_->last_error(); }
+  const render::DatasetSource& inner() const { return *inner_; }
+
+ private:
+  std::unique_ptr<render::DatasetSource> inner_;
+  std::size_t capacity_;
+  std::list<std::size_t> lru_;
+  std::size_t loads_ = 0;
+};
+
+}  // namespace
+
+struct CaptureViewSource::Impl {
+  std::filesystem::path dir;
+  std::unique_ptr<TrackingSource> images;
+  scene::Scene scene;
+  std::optional<scene::FloorPlan> plan;
+  std::optional<render::ProxyGeometry> proxy;
+  std::unique_ptr<render::NovelViewRenderer> renderer;
+  double eye_height = 1.2;
+  MapInfo map;
+  CaptureSourceOptions options;
+};
+
+CaptureViewSource::CaptureViewSource(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
+CaptureViewSource::~CaptureViewSource() = default;
+
+Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
+    const std::filesystem::path& run_or_dataset, const CaptureSourceOptions& options) {
+  if (options.cache_images < 3)
+    return InvalidArgument("capture source: cache_images must be >= 3 (one triangle)");
+  std::filesystem::path dir = run_or_dataset;
+  if (std::filesystem::exists(dir / "dataset" / dataset::kMetadataFileName)) dir /= "dataset";
+  if (!std::filesystem::exists(dir / dataset::kMetadataFileName))
+    return NotFound(run_or_dataset.string() + ": neither a capture dataset nor a run (no " +
+                    dataset::kMetadataFileName + " in it or in its dataset/)");
+  auto impl = std::make_unique<Impl>();
+  impl->dir = dir;
+  impl->options = options;
+  SOI_ASSIGN_OR_RETURN(
+      std::unique_ptr<render::DatasetSource> ds,
+      render::DatasetSource::Open(dir, render::DatasetPoses{}, options.cache_images));
+  impl->images = std::make_unique<TrackingSource>(std::move(ds), options.cache_images);
+
+  // The scene: the floor plan (walkable region, walls for the map) and the proxy.
+  std::filesystem::path scene_path = options.scene;
+  if (scene_path.empty()) {
+    const nlohmann::json& fp = impl->images->inner().reader().metadata().floor_plan;
+    if (!fp.is_object() || !fp.contains("scene_file") || !fp["scene_file"].is_string())
+      return NotFound((dir / dataset::kMetadataFileName).string() +
+                      ": floor_plan.scene_file: none; name the scene with --scene");
+    scene_path = fp["scene_file"].get<std::string>();
+  }
+  SOI_ASSIGN_OR_RETURN(impl->scene, scene::LoadScene(scene_path));
+  impl->plan.emplace(impl->scene);
+  if (impl->scene.proxy) {
+    SOI_ASSIGN_OR_RETURN(render::ProxyGeometry proxy,
+                         render::ProxyGeometry::Build(*impl->scene.proxy));
+    impl->proxy.emplace(std::move(proxy));
+  }
+
+  const std::vector<render::SourceNode>& nodes = impl->images->nodes();
+  if (nodes.size() < 3)
+    return FailedPrecondition(dir.string() + ": " + std::to_string(nodes.size()) +
+                              " frames with a pose; the viewer needs at least 3");
+  double z_sum = 0;
+  std::size_t max_id = 0;
+  for (const render::SourceNode& n : nodes) max_id = std::max<std::size_t>(max_id, n.id);
+  impl->map.capture_points.assign(max_id + 1, geom::Vec2d(NAN, NAN));
+  for (const render::SourceNode& n : nodes) {
+    impl->map.capture_points[n.id] = n.plane_position;
+    impl->map.bounds.extend(n.plane_position);
+    z_sum += n.T_world_camera.translation().z();
+  }
+  impl->eye_height = z_sum / static_cast<double>(nodes.size());
+  impl->map.walls = impl->plan->walls();
+  render::RendererOptions ro;
+  ro.threads = options.threads;
+  ro.warp.grid_step = options.grid_step;
+  SOI_ASSIGN_OR_RETURN(
+      impl->renderer,
+      render::NovelViewRenderer::Create(*impl->images, impl->proxy ? &*impl->proxy : nullptr, ro));
+  if (impl->renderer->triangulation().degenerate())
+    return FailedPrecondition(dir.string() + ": the capture points are collinear; no triangle");
+  return std::unique_ptr<CaptureViewSource>(new CaptureViewSource(std::move(impl)));
+}
+
+Result<RenderedView> CaptureViewSource::Render(const ViewerPose& pose, int width, int height) {
+  if (width < 8 || height < 8 || width > 8192 || height > 8192)
+    return InvalidArgument("view size " + std::to_string(width) + "x" + std::to_string(height) +
+                           ": each side must lie in [8, 8192]");
+  if (!std::isfinite(pose.x) || !std::isfinite(pose.y) || !std::isfinite(pose.yaw_deg) ||
+      !(std::abs(pose.pitch_deg) < 90) || !(pose.fov_deg > 0 && pose.fov_deg < 180))
+    return InvalidArgument(
+        "view pose: position and heading must be finite, pitch in (-90, 90), fov in (0, 180)");
+  Impl& m = *impl_;
+  render::ViewSpec spec;
+  spec.kind = render::ViewKind::kPlanar;
+  spec.width = width;
+  spec.height = height;
+  spec.fov_deg = pose.fov_deg;
+  spec.pitch_deg = pose.pitch_deg;
+  SOI_ASSIGN_OR_RETURN(std::unique_ptr<camera::CameraModel> cam,
+                       render::MakeViewCamera(spec, m.images->camera()));
+  const render::View view{cam.get(),
+                          render::ViewPose(spec, geom::Vec3d(pose.x, pose.y, m.eye_height),
+                                           pose.yaw_deg * std::numbers::pi / 180.0)};
+  RenderedView out;
+  render::RenderInfo info;
+  const std::size_t loads_before = m.images->loads();
+  const Status s = m.renderer->Render(
+      view, m.proxy ? render::Method::kProxy : render::Method::kBlend, &out.rgb, &info);
+  if (!s.ok()) {
+    const Status cause = m.images->last_error();
+    return Status(s.code(), s.message() + (cause.ok() ? "" : " (" + cause.ToString() + ")"));
+  }
+  out.kind = info.location.kind;
+  out.clamped = info.outside_hull;
+  out.clamp_distance_m = info.clamp_distance;
+  out.sources = info.images_used;
+  out.missing = info.images_missing;
+  for (int i = 0; i < 3; ++i) {
+    out.frames[static_cast<std::size_t>(i)] = info.ids[static_cast<std::size_t>(i)];
+    out.weights[static_cast<std::size_t>(i)] = info.weights[static_cast<std::size_t>(i)];
+  }
+  out.loaded = m.images->loads() - loads_before;
+  out.covered = info.covered_fraction;
+  return out;
+}
+
+const MapInfo& CaptureViewSource::map() const {
+  return impl_->map;
+}
+
+std::vector<std::size_t> CaptureViewSource::Resident() const {
+  return impl_->images->resident();
+}
+
+bool CaptureViewSource::Walkable(const geom::Vec2d& p) const {
+  if (!impl_->plan->IsWalkable(p)) return false;
+  const nav::Location loc = impl_->renderer->triangulation().locate(p);
+  return loc.kind != nav::LocateKind::kEmpty && loc.kind != nav::LocateKind::kOutsideHull;
+}
+
+ViewerPose CaptureViewSource::StartPose() const {
+  const geom::Vec2d c = impl_->map.bounds.center();
+  const std::vector<nav::SampleId> near = impl_->renderer->triangulation().nearest(c, 1);
+  const geom::Vec2d q = impl_->map.capture_points.at(near.at(0));
+  ViewerPose p;
+  p.x = q.x();
+  p.y = q.y();
+  return p;
+}
+
+std::string CaptureViewSource::Describe() const {
+  std::ostringstream s;
+  s << impl_->dir.string() << ": " << impl_->images->nodes().size() << " captured images of "
+    << impl_->scene.name << ", eye height " << impl_->eye_height << " m, "
+    << (impl_->proxy ? "proxy warp" : "no proxy: blending without warping");
+  return s.str();
+}
+
+double CaptureViewSource::eye_height_m() const {
+  return impl_->eye_height;
+}
+
+}  // namespace soi::viewer
