@@ -310,25 +310,39 @@ std::vector<std::int32_t> Cut::cached_nodes() const {
   return out;
 }
 
+bool Cut::FetchBefore(std::int32_t a, std::int32_t b) const {
+  const double pa = state_[static_cast<std::size_t>(a)].probability;
+  const double pb = state_[static_cast<std::size_t>(b)].probability;
+  if (pa != pb) return pa > pb;
+  const int da = depth_[static_cast<std::size_t>(a)], db = depth_[static_cast<std::size_t>(b)];
+  if (da != db) return da < db;
+  return a < b;
+}
+
+bool Cut::EvictBefore(std::int32_t a, std::int32_t b) const {
+  const double pa = state_[static_cast<std::size_t>(a)].probability;
+  const double pb = state_[static_cast<std::size_t>(b)].probability;
+  if (pa != pb) return pa < pb;
+  const int da = depth_[static_cast<std::size_t>(a)], db = depth_[static_cast<std::size_t>(b)];
+  if (da != db) return da > db;
+  return a < b;
+}
+
 void Cut::SortLists() {
-  auto& st = state_;
-  auto& depth = depth_;
-  std::sort(fetch_.begin(), fetch_.end(), [&](std::int32_t a, std::int32_t b) {
-    const auto &sa = st[static_cast<std::size_t>(a)], &sb = st[static_cast<std::size_t>(b)];
-    if (sa.probability != sb.probability) return sa.probability > sb.probability;
-    if (depth[static_cast<std::size_t>(a)] != depth[static_cast<std::size_t>(b)]) {
-      return depth[static_cast<std::size_t>(a)] < depth[static_cast<std::size_t>(b)];
-    }
-    return a < b;
-  });
-  std::sort(evict_.begin(), evict_.end(), [&](std::int32_t a, std::int32_t b) {
-    const auto &sa = st[static_cast<std::size_t>(a)], &sb = st[static_cast<std::size_t>(b)];
-    if (sa.probability != sb.probability) return sa.probability < sb.probability;
-    if (depth[static_cast<std::size_t>(a)] != depth[static_cast<std::size_t>(b)]) {
-      return depth[static_cast<std::size_t>(a)] > depth[static_cast<std::size_t>(b)];
-    }
-    return a < b;
-  });
+  std::sort(fetch_.begin(), fetch_.end(),
+            [this](std::int32_t a, std::int32_t b) { return FetchBefore(a, b); });
+  std::sort(evict_.begin(), evict_.end(),
+            [this](std::int32_t a, std::int32_t b) { return EvictBefore(a, b); });
+}
+
+void Cut::InsertSorted(std::vector<std::int32_t>& list, std::int32_t node, bool fetch) {
+  auto it =
+      fetch
+          ? std::lower_bound(list.begin(), list.end(), node,
+                             [this](std::int32_t a, std::int32_t b) { return FetchBefore(a, b); })
+          : std::lower_bound(list.begin(), list.end(), node,
+                             [this](std::int32_t a, std::int32_t b) { return EvictBefore(a, b); });
+  list.insert(it, node);
 }
 
 void Cut::Update(const ViewerState& viewer) {
@@ -438,7 +452,7 @@ void Cut::Cache(std::int32_t node, DecodedImage image) {
   }
   s.probability = NodeProbability(n.bounds, viewer_, options_.probability);
   if (s.cached_children == 0) {
-    evict_.push_back(node);
+    InsertSorted(evict_, node, false);
     s.in_evict = true;
   }
   if (n.parent != kNoNode) {
@@ -453,10 +467,9 @@ void Cut::Cache(std::int32_t node, DecodedImage image) {
     NodeState& cs = state_[static_cast<std::size_t>(c)];
     cs.probability = NodeProbability(tree_.nodes[static_cast<std::size_t>(c)].bounds, viewer_,
                                      options_.probability);
-    fetch_.push_back(c);
+    InsertSorted(fetch_, c, true);
     cs.in_fetch = true;
   }
-  SortLists();
 }
 
 void Cut::Evict(std::int32_t node) {
@@ -479,14 +492,15 @@ void Cut::Evict(std::int32_t node) {
     Erase(fetch_, c);
     state_[static_cast<std::size_t>(c)].in_fetch = false;
   }
-  fetch_.push_back(node);
+  InsertSorted(fetch_, node, true);
   s.in_fetch = true;
   NodeState& ps = state_[static_cast<std::size_t>(n.parent)];
   if (--ps.cached_children == 0) {
-    evict_.push_back(n.parent);
+    ps.probability = NodeProbability(tree_.nodes[static_cast<std::size_t>(n.parent)].bounds,
+                                     viewer_, options_.probability);
+    InsertSorted(evict_, n.parent, false);
     ps.in_evict = true;
   }
-  SortLists();
 }
 
 Surrounding Cut::Locate(const geom::Vec2d& q, nav::Locator2* locator) const {

@@ -10,7 +10,8 @@
 // splits shaped like the sea's tree (tests/unit/prefetch_tree_util.hpp), references every 5th
 // level, written as a real file whose blobs are read back with pread. Time: a virtual clock that
 // the reader moves by bytes / rate on every read, so the bandwidth is modelled exactly; frames
-// are evaluated at 30 Hz of that clock with exactly the reads finished by then.
+// are evaluated at 30 Hz of that clock with exactly the reads finished by then. The walk starts
+// once the cut has caught up at its first point (the cached triangle there is the finest).
 //
 // Usage: prefetch_table3_bench [--out DIR] [--budget-mb MB] [--spacing M] [--rate MBps]
 // Writes DIR/prefetch_table3.json and DIR/prefetch_table3.svg (table and the metric along the
@@ -24,6 +25,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <set>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -159,15 +161,23 @@ Result<RunResult> RunWalk(const prefetch::PrefetchTree& tree, const fs::path& fi
   RunResult r;
   r.size = size;
   r.speed = speed;
-  // Start-up: the viewer stands at the start until the prefetcher has nothing more to load or
-  // 10 s pass (the walk starts once the first images are in, as a viewer would).
+  // Start-up: the viewer stands at the start until the cut has caught up there (the cached
+  // triangle around it is that of all captured images), at most 10 s; the walk starts then,
+  // with the rest of the cut still to come.
   prefetch::ViewerState v;
   geom::Vec2d dir;
   walk.At(0, &v.position, &dir);
   v.view_direction = std::atan2(dir.y(), dir.x());
   cut->Update(v);
+  const nav::Location start = all.locate(v.position);
+  std::set<std::uint64_t> start_ids(start.ids.begin(), start.ids.begin() + start.size);
+  auto caught_up = [&] {
+    const prefetch::Surrounding got = cut->Locate(v.position, nullptr);
+    return got.inside &&
+           std::set<std::uint64_t>(got.images.begin(), got.images.begin() + got.size) == start_ids;
+  };
   const std::int64_t startup_end = 10 * kNanosPerSecond;
-  while (clock.NowNs() < startup_end && cut->Step()) {
+  while (clock.NowNs() < startup_end && !caught_up() && cut->Step()) {
   }
   r.startup_s = clock.NowSeconds();
   const std::int64_t t0 = clock.NowNs();
@@ -409,7 +419,7 @@ int main(int argc, char** argv) {
     std::printf("  %4d", size);
     for (const auto& r : runs) {
       if (r.size == size)
-        std::printf("  %.2f / %.2f", r.ratio,
+        std::printf("  %.3f / %.2f", r.ratio,
                     kPaper.at(size)[r.speed == 0.25  ? 0
                                     : r.speed == 0.5 ? 1
                                                      : 2]);

@@ -243,6 +243,9 @@ class Cut {
   void Evict(std::int32_t node);
   void Relist(std::int32_t node);
   void SortLists();
+  bool FetchBefore(std::int32_t a, std::int32_t b) const;  // the fetch list's order
+  bool EvictBefore(std::int32_t a, std::int32_t b) const;  // the evict list's order
+  void InsertSorted(std::vector<std::int32_t>& list, std::int32_t node, bool fetch);
 
   PrefetchTree tree_;
   BandwidthReader& reader_;
