@@ -17,3 +17,11 @@ if(SOI_BUILD_BENCHMARKS)
   soi_project_target(prefetch_table3_bench)
   add_dependencies(benchmarks prefetch_table3_bench)
 endif()
+
+# The prefetcher over a real container of host/sea.
+if(TARGET soi::sea)
+  soi_gtest(prefetch_sea_tests LABEL unit TIMEOUT 120
+    SOURCES unit/prefetch_sea_test.cpp
+    LIBS soi::prefetch soi::sea soi::sim_render soi::sim_frames soi::sim_physics)
+  target_compile_definitions(prefetch_sea_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+endif()
