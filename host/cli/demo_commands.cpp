@@ -1,0 +1,417 @@
+// `soi demo [--scene NAME] [--quick] [--spacing M] [--out DIR]`: the main job on a simulated
+// scene, end to end. soi-sim serves the scene's devices (the ZLAC8015D drive over Modbus RTU on a
+// pty, GPIO, the ray-traced catadioptric camera), soi-cartd drives an automated zigzag capture
+// run against it, and then each host stage runs as a `soi` subcommand of its own (so a stage of
+// the demo is exactly what a user would type), timed, its figures gathered into DIR/report.html.
+//
+// The scene's declared capabilities decide which stages run (scene/stages.hpp); the report says
+// what was skipped and why.
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "commands.hpp"
+#include "demo_process.hpp"
+#include "soi/cart/api/api_client.hpp"
+#include "soi/common/core/progress.hpp"
+#include "soi/common/scene/scene.hpp"
+#include "soi/common/scene/stages.hpp"
+
+#ifndef SOI_SCENES_DIR
+#define SOI_SCENES_DIR "scenes"
+#endif
+
+namespace soi::cli {
+namespace {
+
+namespace fs = std::filesystem;
+namespace pb = ::soi::v1::cart;
+using SteadyClock = std::chrono::steady_clock;
+
+[[noreturn]] void Fail(int code, const std::string& message) {
+  std::fprintf(stderr, "soi demo: %s\n", message.c_str());
+  throw CLI::RuntimeError(code);
+}
+
+struct DemoOptions {
+  std::string scene = "gallery";
+  bool quick = false;
+  double spacing = 0;  // 0: 0.5 m, or 1.0 m with --quick
+  std::string out;
+  std::string sim_exe, cartd_exe;  // default: next to this program in the build tree
+  int console_port = 0;            // 0: any free port
+  int camera_size = 512;
+};
+
+struct StageTime {
+  std::string name;
+  double seconds = 0;
+  std::string result;  // one line for the report
+};
+
+// The demo's own state: where things are, what ran, how long it took.
+class Demo {
+ public:
+  Demo(DemoOptions o, fs::path out, fs::path self) : o_(std::move(o)), out_(std::move(out)) {
+    const fs::path build = self.parent_path().parent_path().parent_path();
+    soi_ = self;
+    sim_exe_ = o_.sim_exe.empty() ? build / "hw_sim" / "soi-sim" : fs::path(o_.sim_exe);
+    cartd_exe_ =
+        o_.cartd_exe.empty() ? build / "cart" / "daemon" / "soi-cartd" : fs::path(o_.cartd_exe);
+  }
+
+  // Runs `body`, printing its banner and time; the body returns its result line.
+  template <typename Body>
+  void Stage(const std::string& name, Body body) {
+    ++stage_;
+    std::printf("== %d/%d %s\n", stage_, stage_count_, name.c_str());
+    std::fflush(stdout);
+    const auto t0 = SteadyClock::now();
+    std::string result = body();
+    const double s = std::chrono::duration<double>(SteadyClock::now() - t0).count();
+    std::printf("   %s (%.0f s)\n", result.c_str(), s);
+    std::fflush(stdout);
+    times_.push_back({name, s, result});
+  }
+
+  // Runs `soi ARGS...`: stdout to DIR/logs/<log>.out, stderr (its progress) to the terminal.
+  // Fails the demo when the stage fails, naming the command and its output file.
+  void RunSoi(const std::string& log, const std::vector<std::string>& args) {
+    const fs::path out = out_ / "logs" / (log + ".out");
+    Result<int> rc = RunToEnd(soi_, args, out, "");
+    std::string line = "soi";
+    for (const std::string& a : args) line += " " + a;
+    if (!rc.ok()) Fail(kExitCannotOpen, line + ": " + rc.status().message());
+    if (*rc != 0)
+      Fail(kExitOutputError,
+           "'" + line + "' failed (exit " + std::to_string(*rc) + "); see " + out.string());
+  }
+
+  DemoOptions o_;
+  fs::path out_, soi_, sim_exe_, cartd_exe_;
+  int stage_ = 0, stage_count_ = 0;
+  std::vector<StageTime> times_;
+};
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+nlohmann::json ReadJson(const fs::path& p) {
+  std::ifstream f(p);
+  if (!f) Fail(kExitCannotOpen, "cannot read " + p.string());
+  try {
+    return nlohmann::json::parse(f);
+  } catch (const nlohmann::json::exception& e) {
+    Fail(kExitCorrupt, p.string() + ": " + e.what());
+  }
+}
+
+pb::Reply Call(cart::api::ApiClient& c, pb::Request req, const char* what) {
+  Result<pb::Reply> r = c.Call(std::move(req));
+  if (!r.ok()) Fail(kExitOutputError, std::string(what) + ": " + r.status().message());
+  return *r;
+}
+
+// Drives the zigzag run to its end as an operator would: a safety stop (a Modbus transaction
+// lost on a busy machine, say) is cleared, the drive re-armed and enabled, and the run resumed
+// from its last covered row, as long as that makes progress. Returns the final status.
+pb::Status CaptureRun(cart::api::ApiClient& c, double spacing) {
+  pb::Request acquire;
+  acquire.mutable_acquire_control()->set_force(false);
+  Call(c, acquire, "acquire control");
+  pb::Request enable;
+  enable.mutable_enable();
+  Call(c, enable, "enable");
+  pb::Request start;
+  start.mutable_start_run()->set_run_name("capture");
+  start.mutable_start_run()->mutable_zigzag()->set_row_spacing_m(spacing);
+  Call(c, start, "start run");
+  int recoveries = 0;
+  std::uint32_t rows_at_recovery = 0;
+  std::unique_ptr<ProgressReporter> rows;
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    Result<pb::Status> st = c.GetStatus();
+    if (!st.ok()) Fail(kExitOutputError, "cart status: " + st.status().message());
+    if (!rows && st->rows_total() > 0)
+      rows = std::make_unique<ProgressReporter>("capture rows", st->rows_total());
+    if (rows) rows->Set(st->rows_done());
+    if (st->run() == pb::RUN_STATE_DONE) {
+      if (rows) rows->Finish();
+      return *st;
+    }
+    if (st->run() != pb::RUN_STATE_STOPPED && st->run() != pb::RUN_STATE_PAUSED) continue;
+    std::fprintf(
+        stderr, "   the run %s (%s); recovering: re-arm, enable, resume\n",
+        st->run() == pb::RUN_STATE_PAUSED ? "paused" : "stopped",
+        (st->run() == pb::RUN_STATE_PAUSED ? st->stop_reason() : st->run_end_reason()).c_str());
+    // Gives up only when recoveries stop making progress: a loaded machine may lose a Modbus
+    // transaction every few rows, a broken setup loses them all.
+    if (st->rows_done() > rows_at_recovery) recoveries = 0;
+    rows_at_recovery = st->rows_done();
+    if (++recoveries > 5)
+      Fail(kExitOutputError, "the capture run did not complete: 5 recoveries without a new row");
+    pb::Request rearm;
+    rearm.mutable_rearm();
+    (void)c.Call(rearm);  // nothing to clear is fine
+    Call(c, enable, "enable");
+    pb::Request resume;
+    if (st->run() == pb::RUN_STATE_PAUSED) {
+      resume.mutable_resume_run();
+    } else {
+      resume = start;
+      resume.mutable_start_run()->set_resume(true);
+    }
+    Call(c, resume, "resume run");
+  }
+}
+
+std::string CartConfig(const DemoOptions& o, const fs::path& scene_file, const fs::path& out,
+                       const fs::path& run_dir, double spacing) {
+  std::ostringstream y;
+  y << "# soi-cartd for the demo: every device is the simulator's.\n"
+    << "format_version: 1\nname: demo-cart\n"
+    << "scene: " << scene_file.string() << "\n"
+    << "data_dir: " << (out / "runs").string() << "\n"
+    << "clock: sim\n"
+    << "sim: {socket: " << (run_dir / "sim.sock").string() << "}\n"
+    << "drive: {type: zlac8015d, transport: rtu, device: " << (run_dir / "drive").string()
+    << ", baud: 115200, slave_id: 1, watchdog_ms: 500, response_timeout_ms: 250}\n"
+    << "gpio: {type: sim, socket: " << (run_dir / "sim.sock").string() << "}\n"
+    << "camera: {type: sim, pixel_format: rgb24}\n"
+    << "api: {socket: " << (run_dir / "cartd.sock").string() << "}\n"
+    << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 256, free_space: sim}\n"
+    << "safety: {run_requires_console_link: false}\n"
+    << "zigzag: {row_spacing_m: " << spacing << ", speed_m_s: 0.3}\n"
+    << "preview: {hz: 5}\n"
+    << "console: {port: " << o.console_port << ", token_file: " << (out / "console-token").string()
+    << "}\n";
+  return y.str();
+}
+
+std::string Html(const std::string& s) {
+  std::string r;
+  for (char c : s) {
+    switch (c) {
+      case '<': r += "&lt;"; break;
+      case '>': r += "&gt;"; break;
+      case '&': r += "&amp;"; break;
+      default: r += c;
+    }
+  }
+  return r;
+}
+
+// DIR/report.html: every figure the demo produced, by stage, with relative links so the folder
+// can be moved or served as it is.
+void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
+                 const scene::StagePlan& plan, const nlohmann::json& figures) {
+  std::ofstream f(out / "report.html");
+  if (!f) Fail(kExitOutputError, "cannot write " + (out / "report.html").string());
+  f << "<!doctype html>\n<html lang='en'><head><meta charset='utf-8'><title>" << Html(title)
+    << "</title>\n<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;"
+       "color:#222}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 8px;"
+       "text-align:left}img{max-width:100%;border:1px solid #ddd}h2{margin-top:1.6em}</style>"
+       "</head><body>\n<h1>"
+    << Html(title) << "</h1>\n";
+  auto img = [&](const std::string& rel, const std::string& alt) {
+    if (fs::exists(out / rel))
+      f << "<figure><img src='" << rel << "' alt='" << Html(alt) << "'><figcaption>" << Html(alt)
+        << "</figcaption></figure>\n";
+  };
+  f << "<h2>Capture</h2>\n";
+  if (figures.contains("capture")) {
+    const auto& c = figures["capture"];
+    f << "<p>" << c.value("frames", 0) << " frames over " << c.value("rows", 0)
+      << " rows, row spacing " << c.value("spacing_m", 0.0) << " m.</p>\n";
+  }
+  img("runs/capture/coverage.png", "coverage map: where images were captured");
+  f << "<h2>Live pose against truth</h2>\n";
+  if (figures.contains("live_pose")) {
+    const auto& p = figures["live_pose"];
+    f << "<p>position RMS " << p.value("position_rms_m", 0.0) * 1e3 << " mm, heading RMS "
+      << p.value("heading_rms_deg", 0.0) << " deg over " << p.value("frames", 0)
+      << " frames.</p>\n";
+  }
+  img("pose-error.svg", "live pose error along the run");
+  f << "<h2>Stage times</h2>\n<table><tr><th>stage</th><th>time</th><th>result</th></tr>\n";
+  double total = 0;
+  for (const StageTime& t : d.times_) {
+    f << "<tr><td>" << Html(t.name) << "</td><td>" << std::lround(t.seconds) << " s</td><td>"
+      << Html(t.result) << "</td></tr>\n";
+    total += t.seconds;
+  }
+  f << "<tr><th>total</th><th>" << std::lround(total) << " s</th><th></th></tr></table>\n";
+  f << "<h2>Stages the scene does not need</h2>\n<ul>\n";
+  for (const scene::StageDecision& s : plan.Skipped())
+    f << "<li>" << Html(s.ToString()) << "</li>\n";
+  f << "</ul>\n</body></html>\n";
+}
+
+void RunDemo(const DemoOptions& o) {
+  fs::path scene_file = o.scene;
+  if (!fs::exists(scene_file)) scene_file = fs::path(SOI_SCENES_DIR) / (o.scene + ".yaml");
+  if (!fs::exists(scene_file))
+    Fail(kExitUsage, "no scene '" + o.scene + "' (a built-in name or a scene file)");
+  scene_file = fs::absolute(scene_file);
+  Result<scene::Scene> scene = scene::LoadScene(scene_file);
+  if (!scene.ok()) Fail(kExitCorrupt, scene.status().message());
+  const double spacing = o.spacing > 0 ? o.spacing : (o.quick ? 1.0 : 0.5);
+
+  fs::path out = o.out;
+  if (out.empty()) {
+    char stamp[32];
+    const std::time_t now = std::time(nullptr);
+    std::strftime(stamp, sizeof(stamp), "demo-%Y%m%d-%H%M%S", std::gmtime(&now));
+    out = fs::path("out") / stamp;
+  }
+  std::error_code ec;
+  fs::create_directories(out / "logs", ec);
+  if (ec) Fail(kExitOutputError, "cannot create " + out.string() + ": " + ec.message());
+  out = fs::canonical(out);
+
+  char self_buf[4096];
+  const ssize_t n = readlink("/proc/self/exe", self_buf, sizeof(self_buf) - 1);
+  if (n <= 0) Fail(kExitCannotOpen, "cannot find this program (/proc/self/exe)");
+  Demo d(o, out, fs::path(std::string(self_buf, static_cast<std::size_t>(n))));
+
+  // Unix socket paths must stay short: they live in a private folder under /tmp.
+  char tmpl[] = "/tmp/soi-demo.XXXXXX";
+  if (!mkdtemp(tmpl)) Fail(kExitOutputError, "cannot create a folder under /tmp");
+  const fs::path run_dir = tmpl;
+  struct RemoveDir {
+    fs::path p;
+    ~RemoveDir() {
+      std::error_code e;
+      fs::remove_all(p, e);
+    }
+  } remove_run_dir{run_dir};
+
+  const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
+  d.stage_count_ = 4;
+  std::printf("soi demo: scene %s, rows every %.2f m, output in %s\n", scene->name.c_str(), spacing,
+              out.c_str());
+  nlohmann::json figures;
+
+  std::optional<DemoProcess> sim, cartd;
+  d.Stage("simulator (soi-sim: drive on a Modbus RTU pty, GPIO, ray-traced camera)", [&] {
+    Result<DemoProcess> p = DemoProcess::Start(
+        d.sim_exe_,
+        {"--scene", scene_file.string(), "--modbus-pty", (run_dir / "drive").string(), "--control",
+         (run_dir / "sim.sock").string(), "--camera-size",
+         std::to_string(o.camera_size) + "x" + std::to_string(o.camera_size), "--camera-rate", "10",
+         "--truth-log", (out / "truth.csv").string(), "--log-level", "warn"},
+        out / "logs" / "soi-sim.out", out / "logs" / "soi-sim.log");
+    if (!p.ok()) Fail(kExitCannotOpen, p.status().message());
+    sim = std::move(*p);
+    const Status ready = sim->WaitForLine("soi-sim: ready", std::chrono::seconds(60));
+    if (!ready.ok()) Fail(kExitOutputError, "soi-sim: " + ready.message());
+    return std::string("ready, ") + std::to_string(o.camera_size) + " px colour camera at 10 Hz";
+  });
+
+  d.Stage("cart daemon (soi-cartd over Modbus RTU, tracking fiducials, capturing JPEG frames)",
+          [&] {
+            {
+              std::ofstream cfg(out / "cart.yaml");
+              cfg << CartConfig(o, scene_file, out, run_dir, spacing);
+              if (!cfg) Fail(kExitOutputError, "cannot write " + (out / "cart.yaml").string());
+            }
+            Result<DemoProcess> p =
+                DemoProcess::Start(d.cartd_exe_, {"--config", (out / "cart.yaml").string()},
+                                   out / "logs" / "soi-cartd.out", out / "logs" / "soi-cartd.log");
+            if (!p.ok()) Fail(kExitCannotOpen, p.status().message());
+            cartd = std::move(*p);
+            const Status ready = cartd->WaitForLine("soi-cartd: ready", std::chrono::seconds(60));
+            if (!ready.ok()) Fail(kExitOutputError, "soi-cartd: " + ready.message());
+            // The operator console's login URL (a fresh token for each output folder).
+            std::istringstream log(ReadFile(cartd->stderr_path()));
+            for (std::string line; std::getline(log, line);) {
+              const std::size_t at = line.find("console: http");
+              if (at != std::string::npos) {
+                std::printf("   operator console: %s\n", line.substr(at + 9).c_str());
+                break;
+              }
+            }
+            return std::string("ready");
+          });
+
+  d.Stage("automated zigzag capture run", [&] {
+    auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
+    if (!c.ok()) Fail(kExitCannotOpen, "cart daemon: " + c.status().ToString());
+    const pb::Status st = CaptureRun(**c, spacing);
+    figures["capture"] = {{"frames", st.capture().written()},
+                          {"rows", st.rows_total()},
+                          {"spacing_m", spacing},
+                          {"end", st.run_end_reason()}};
+    c->reset();
+    cartd->Stop();
+    cartd.reset();
+    return std::to_string(st.capture().written()) + " frames over " +
+           std::to_string(st.rows_total()) + " rows";
+  });
+
+  const fs::path dataset = out / "runs" / "capture" / "dataset";
+  d.Stage("check the capture and compare the live pose with the truth", [&] {
+    d.RunSoi("dataset-check", {"dataset", "check", dataset.string()});
+    sim->Stop();  // the truth log is complete once the simulator has flushed it
+    sim.reset();
+    d.RunSoi("eval-poses",
+             {"eval", "poses", dataset.string(), "--truth", (out / "truth.csv").string(), "--svg",
+              (out / "pose-error.svg").string(), "--json"});
+    figures["live_pose"] = ReadJson(out / "logs" / "eval-poses.out");
+    char line[160];
+    std::snprintf(line, sizeof(line), "dataset checks clean; live pose RMS %.1f mm, %.3f deg",
+                  figures["live_pose"].value("position_rms_m", 0.0) * 1e3,
+                  figures["live_pose"].value("heading_rms_deg", 0.0));
+    return std::string(line);
+  });
+
+  const std::string title = "Sea of Images demo: " + scene->name;
+  WriteReport(d, out, title, plan, figures);
+  {
+    std::ofstream j(out / "figures.json");
+    j << figures.dump(2) << "\n";
+  }
+  double total = 0;
+  for (const StageTime& t : d.times_) total += t.seconds;
+  std::printf("\nsoi demo: done in %.0f s. Open the report:\n  xdg-open %s\n", total,
+              (out / "report.html").c_str());
+  std::printf("or serve the folder: python3 -m http.server -d %s 8000\n", out.c_str());
+}
+
+}  // namespace
+
+void RegisterDemoCommands(CLI::App& app) {
+  auto o = std::make_shared<DemoOptions>();
+  CLI::App* demo = app.add_subcommand(
+      "demo", "the main job on a simulated scene: capture, check, report (docs: README.md)");
+  demo->add_option("--scene", o->scene, "built-in scene name (scenes/NAME.yaml) or a scene file");
+  demo->add_flag("--quick", o->quick, "wide rows: a short run");
+  demo->add_option("--spacing", o->spacing, "row spacing of the capture run (m)")
+      ->check(CLI::PositiveNumber);
+  demo->add_option("--out", o->out, "output folder (default out/demo-<time>)");
+  demo->add_option("--sim", o->sim_exe, "soi-sim to run (default: the build tree's)");
+  demo->add_option("--cartd", o->cartd_exe, "soi-cartd to run (default: the build tree's)");
+  demo->add_option("--console-port", o->console_port, "operator console port (0: any free)");
+  demo->add_option("--camera-size", o->camera_size, "camera image width and height (px)")
+      ->check(CLI::Range(64, 2048));
+  demo->callback([o] { RunDemo(*o); });
+}
+
+}  // namespace soi::cli
