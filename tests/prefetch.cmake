@@ -8,10 +8,11 @@ soi_gtest(prefetch_stability_tests LABEL stability TIMEOUT 120
   LIBS soi::prefetch soi::navspace soi::dataset soi::core)
 
 # Table 3 (a plain program: it prints the table and writes JSON and SVG; `benchmarks` builds it).
-if(SOI_BUILD_BENCHMARKS)
+if(SOI_BUILD_BENCHMARKS AND TARGET soi::sea)
   add_executable(prefetch_table3_bench bench/prefetch_table3_bench.cpp)
-  target_link_libraries(prefetch_table3_bench PRIVATE soi::prefetch soi::sim_render soi::scene
-                        soi::camera soi::image soi::navspace soi::dataset soi::core)
+  target_link_libraries(prefetch_table3_bench PRIVATE soi::prefetch soi::sea soi::sim_render
+                        soi::sim_frames soi::sim_physics soi::scene soi::camera soi::image
+                        soi::navspace soi::dataset soi::core)
   target_compile_definitions(prefetch_table3_bench PRIVATE
                              SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
   soi_project_target(prefetch_table3_bench)

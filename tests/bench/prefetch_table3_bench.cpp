@@ -3,12 +3,11 @@
 // trio of all captured images (1.0 is perfect), for walks along the scene's walk path at 0.25,
 // 0.5 and 1.0 m/s with 256, 512 and 1024 px images read at 40 MB/s.
 //
-// Capture: a zigzag of viewpoints over the walkable floor. Blob sizes: measured here from real
-// compressed images: the simulator renders paraboloid frames of the gallery at each resolution,
-// a reference is the frame as JPEG q75, a residual is the JPEG q75 of the difference of two
-// frames `spacing` apart (no warp, so an upper bound of a predicted residual). Tree: median
-// splits shaped like the sea's tree (tests/unit/prefetch_tree_util.hpp), references every 5th
-// level, written as a real file whose blobs are read back with pread. Time: a virtual clock that
+// Capture: a zigzag of viewpoints over the walkable floor. Blob sizes: measured here from a real
+// container: the simulator renders 8 gallery frames at each resolution and host/sea compresses
+// them with its defaults; the means of its reference and residual blobs are used. Tree: the
+// sea's own (sea::BuildTree over the zigzag, references every 5th level), its blobs written as a
+// real file (header and CRC per blob) read back with pread. Time: a virtual clock that
 // the reader moves by bytes / rate on every read, so the bandwidth is modelled exactly; frames
 // are evaluated at 30 Hz of that clock with exactly the reads finished by then. The walk starts
 // once the cut has caught up at its first point (the cached triangle there is the finest).
@@ -37,6 +36,11 @@
 #include "soi/common/navspace/delaunay2.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/prefetch/prefetcher.hpp"
+#include "soi/host/sea/container.hpp"
+#include "soi/host/sea/sea.hpp"
+#include "soi/host/sea/tree.hpp"
+#include "soi/hw_sim/cart_physics.hpp"
+#include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
 namespace fs = std::filesystem;
@@ -56,43 +60,83 @@ struct Sizes {
   double reference = 0, residual = 0;
 };
 
-// Mean JPEG q75 sizes of a frame and of the difference of two frames `spacing` apart.
-Result<Sizes> MeasureBlobSizes(const scene::Scene& scene, int size, double spacing) {
+// Mean reference and residual blob sizes of a real container: a 4 x 2 grid of gallery frames
+// `spacing` apart rendered by the simulator at `size` px and compressed by host/sea with its
+// default options (what `soi compress` writes).
+Result<Sizes> MeasureBlobSizes(const scene::Scene& scene, int size, double spacing,
+                               const geom::Vec2d& at) {
   SOI_ASSIGN_OR_RETURN(auto renderer, sim::SceneRenderer::Create(scene));
-  const double c = (size - 1) / 2.0;
-  SOI_ASSIGN_OR_RETURN(
-      auto cam,
-      camera::CreateCameraModel(
-          {"paraboloid", 1, size, size, {{"focal_radius", size / 2.0}, {"cx", c}, {"cy", c}}}));
-  SOI_ASSIGN_OR_RETURN(auto enc, image::JpegEncoder::Create());
+  sea::CompressInput in;
+  in.camera = sim::DefaultCameraSpec(size, size);
+  SOI_ASSIGN_OR_RETURN(auto cam, camera::CreateCameraModel(in.camera));
   sim::RenderOptions opt;
   opt.threads = 2;
   opt.read_noise = 0.004;
-  Sizes s;
-  const auto& path = scene.walk_path->points;
-  const int pairs = 2;
-  for (int k = 0; k < pairs; ++k) {
-    const geom::Vec2d at = path[static_cast<std::size_t>(k * 3) % path.size()];
-    sim::RenderedFrame a, b;
-    SOI_RETURN_IF_ERROR(
-        renderer->Render(*cam, geom::SE3d::Translation({at.x(), at.y(), 1.6}), opt, &a));
-    SOI_RETURN_IF_ERROR(
-        renderer->Render(*cam, geom::SE3d::Translation({at.x() + spacing, at.y(), 1.6}), opt, &b));
-    SOI_ASSIGN_OR_RETURN(auto ref, enc.Encode(a.rgb, {.quality = 75}));
-    s.reference += static_cast<double>(ref.size());
-    image::Image diff(size, size, image::PixelFormat::kRgb8);
-    for (int y = 0; y < size; ++y) {
-      for (int x = 0; x < 3 * size; ++x) {
-        diff.row(y)[x] = static_cast<std::uint8_t>(
-            std::clamp(128 + int(b.rgb.row(y)[x]) - int(a.rgb.row(y)[x]), 0, 255));
-      }
+  const sim::CartGeometry g;
+  std::vector<image::Image> frames;
+  for (int j = 0; j < 2; ++j) {
+    for (int i = 0; i < 4; ++i) {
+      const geom::SE3d pose =
+          sim::CameraPoseOf(g, {at.x() + i * spacing, at.y() + j * spacing, 0.0});
+      sim::RenderedFrame f;
+      SOI_RETURN_IF_ERROR(renderer->Render(*cam, pose, opt, &f));
+      in.poses.push_back(pose);
+      in.frame_numbers.push_back(in.frame_numbers.size());
+      frames.push_back(f.rgb);
     }
-    SOI_ASSIGN_OR_RETURN(auto res, enc.Encode(diff, {.quality = 75}));
-    s.residual += static_cast<double>(res.size());
   }
-  s.reference /= pairs;
-  s.residual /= pairs;
+  in.load = [&frames](std::size_t i) -> Result<image::Image> { return frames.at(i); };
+  in.proxy = scene.proxy;
+  const fs::path path = fs::temp_directory_path() / ("soi_prefetch_sizes_" + std::to_string(size) +
+                                                     "_" + std::to_string(::getpid()) + ".soi");
+  SOI_ASSIGN_OR_RETURN(auto summary, sea::Compress(in, sea::CompressOptions{}, path));
+  (void)summary;
+  SOI_ASSIGN_OR_RETURN(auto file, sea::SeaFile::Open(path));
+  Sizes s;
+  int refs = 0, residuals = 0;
+  for (const sea::SeaNode& n : file->directory().nodes()) {
+    if (n.blob == sea::kNoNode) continue;
+    const double bytes = file->directory().blobs().at(static_cast<std::size_t>(n.blob)).size;
+    if (n.tree.kind == sea::NodeKind::kReference) {
+      s.reference += bytes;
+      ++refs;
+    } else if (n.tree.kind == sea::NodeKind::kResidual) {
+      s.residual += bytes;
+      ++residuals;
+    }
+  }
+  std::error_code ec;
+  fs::remove(path, ec);
+  if (refs == 0 || residuals == 0)
+    return Internal("the size container has no reference or residual");
+  s.reference /= refs;
+  s.residual /= residuals;
   return s;
+}
+
+// The sea's tree (half-edge collapses of the viewpoints' Delaunay triangulation) with blobs of
+// the measured sizes for its references and residuals.
+Result<prefetch::PrefetchTree> SeaTree(const std::vector<geom::Vec2d>& vp, const Sizes& sizes) {
+  sea::TreeOptions o;
+  o.levels_per_reference = 5;
+  SOI_ASSIGN_OR_RETURN(sea::Tree tree, sea::BuildTree(vp, o));
+  prefetch::PrefetchTree out;
+  out.root = tree.root;
+  for (const sea::TreeNode& n : tree.nodes) {
+    prefetch::PrefetchNode p;
+    p.parent = n.parent;
+    p.children = n.children;
+    p.image = n.image;
+    p.position = n.position;
+    p.bounds = n.bounds;
+    if (n.kind != sea::NodeKind::kPlaceholder) {
+      p.blob.size = prefetch::testing::kBlobHeader +
+                    static_cast<std::uint64_t>(
+                        n.kind == sea::NodeKind::kReference ? sizes.reference : sizes.residual);
+    }
+    out.nodes.push_back(p);
+  }
+  return out;
 }
 
 // Boustrophedon rows `spacing` apart over the walkable floor, a viewpoint every `spacing`.
@@ -367,29 +411,31 @@ int main(int argc, char** argv) {
   std::map<int, Sizes> sizes;
   bool all_met = true;
   for (int size : {256, 512, 1024}) {
-    auto measured = MeasureBlobSizes(*scene, size, args.spacing);
+    auto measured = MeasureBlobSizes(*scene, size, args.spacing, walk.points[0]);
     if (!measured.ok()) {
       std::fprintf(stderr, "measuring blob sizes: %s\n", measured.status().ToString().c_str());
       return 1;
     }
     sizes[size] = *measured;
-    auto built = prefetch::testing::BuildMedianTree(vp, 5, [&](std::int32_t, int, bool ref) {
-      return static_cast<std::uint64_t>(ref ? measured->reference : measured->residual);
-    });
+    auto tree = SeaTree(vp, *measured);
+    if (!tree.ok()) {
+      std::fprintf(stderr, "building the tree: %s\n", tree.status().ToString().c_str());
+      return 1;
+    }
     const fs::path file =
         fs::temp_directory_path() /
         ("soi_prefetch_table3_" + std::to_string(size) + "_" + std::to_string(::getpid()) + ".bin");
-    if (!prefetch::testing::WriteTreeFile(file, built.tree)) {
+    if (!prefetch::testing::WriteTreeFile(file, *tree)) {
       std::fprintf(stderr, "cannot write %s\n", file.c_str());
       return 1;
     }
     std::printf(
-        "%4d px: reference %.1f KB, residual %.1f KB (JPEG q75 of rendered frames); tree "
-        "%zu nodes, file %.1f MB\n",
-        size, measured->reference / 1e3, measured->residual / 1e3, built.tree.nodes.size(),
+        "%4d px: reference %.1f KB, residual %.1f KB (mean blobs of a sea container of "
+        "8 rendered frames); tree %zu nodes, file %.1f MB\n",
+        size, measured->reference / 1e3, measured->residual / 1e3, tree->nodes.size(),
         static_cast<double>(fs::file_size(file)) / 1e6);
     for (std::size_t j = 0; j < kSpeeds.size(); ++j) {
-      auto r = RunWalk(built.tree, file, vp, all, walk, kSpeeds[j], args, size);
+      auto r = RunWalk(*tree, file, vp, all, walk, kSpeeds[j], args, size);
       if (!r.ok()) {
         std::fprintf(stderr, "walk: %s\n", r.status().ToString().c_str());
         fs::remove(file, ec);
