@@ -12,3 +12,15 @@ soi_benchmark(render_quality_bench
 if(TARGET render_quality_bench)
   target_compile_definitions(render_quality_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()
+
+soi_benchmark(render_speed_bench
+  SOURCES bench/render_speed_bench.cpp
+  LIBS soi::render soi::sim_render soi::scene soi::camera soi::image nlohmann_json::nlohmann_json
+       opencv_imgproc)
+if(TARGET render_speed_bench)
+  target_compile_definitions(render_speed_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
+endif()
+
+soi_gtest(render_stability_tests LABEL stability
+  SOURCES stability/render_stability_test.cpp
+  LIBS soi::render soi::camera soi::scene soi::image)

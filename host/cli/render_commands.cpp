@@ -1,0 +1,266 @@
+// `soi render RUN --path PATH --out DIR [--method nearest|blend|proxy] [--view
+// omni|cylindrical|planar] [--size WxH] [--fov DEG] [--poses bundle.json | --truth-log
+// truth.csv] [--scene SCENE] [--step M]`: novel views along a path (docs/reconstruction.md),
+// as numbered PNGs and an HTML page showing them. RUN is a capture dataset; other image sources
+// (the compressed sea) plug in behind render::ImageSource (OpenSource below).
+#include <yaml-cpp/yaml.h>
+
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <sstream>
+#include <string>
+
+#include "commands.hpp"
+#include "soi/common/core/progress.hpp"
+#include "soi/common/image/png.hpp"
+#include "soi/common/scene/scene.hpp"
+#include "soi/host/render/renderer.hpp"
+#include "soi/host/render/views.hpp"
+#include "truth_log.hpp"
+
+namespace soi::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+[[noreturn]] void Fail(int code, const std::string& message) {
+  std::fprintf(stderr, "soi render: %s\n", message.c_str());
+  throw CLI::RuntimeError(code);
+}
+
+struct RenderArgs {
+  std::string run, path, out, method = "proxy", view = "omni", size = "512x512", poses, truth,
+                              scene;
+  double fov = 60, step = 0.05, pitch = 0;
+  int threads = 2;
+};
+
+// The viewer's path: points on the capture plane and the scene it came from, if any.
+struct PathInput {
+  std::vector<geom::Vec2d> points;
+  std::optional<scene::Scene> scene;
+};
+
+std::optional<scene::Scene> LoadSceneArg(const std::string& name_or_file) {
+  fs::path p = name_or_file;
+  if (!fs::exists(p) && p.extension().empty() && p.parent_path().empty()) {
+    p = fs::path(SOI_RENDER_SCENES_DIR) / (name_or_file + ".yaml");
+  }
+  if (!fs::exists(p)) return std::nullopt;
+  auto s = scene::LoadScene(p);
+  if (!s.ok()) Fail(kExitCannotOpen, s.status().ToString());
+  return std::move(*s);
+}
+
+// A path file: CSV lines "x,y" (a header line that is not numbers is skipped) or YAML
+// {format_version: 1, points: [[x, y], ...]}; or a scene (name or file) with a walk_path.
+PathInput LoadPath(const std::string& arg) {
+  PathInput in;
+  const fs::path p = arg;
+  if (p.extension() == ".csv") {
+    std::ifstream f(p);
+    if (!f) Fail(kExitCannotOpen, arg + ": cannot be read");
+    std::string line;
+    int n = 0;
+    while (std::getline(f, line)) {
+      ++n;
+      if (line.empty() || line[0] == '#') continue;
+      double x = 0, y = 0;
+      char comma = 0;
+      std::istringstream ss(line);
+      if (!(ss >> x >> comma >> y) || comma != ',') {
+        if (n == 1) continue;  // a header
+        Fail(kExitCannotOpen, arg + ":" + std::to_string(n) + ": expected \"x,y\"");
+      }
+      in.points.push_back({x, y});
+    }
+  } else if (fs::exists(p) && (p.extension() == ".yaml" || p.extension() == ".yml")) {
+    YAML::Node root;
+    try {
+      root = YAML::LoadFile(arg);
+    } catch (const YAML::Exception& e) {
+      Fail(kExitCannotOpen, arg + ": " + e.what());
+    }
+    if (root["rooms"]) {
+      in.scene = LoadSceneArg(arg);
+    } else {
+      if (!root["format_version"] || root["format_version"].as<int>(0) != 1) {
+        Fail(kExitCannotOpen, arg + ": format_version: expected 1");
+      }
+      const YAML::Node pts = root["points"];
+      if (!pts || !pts.IsSequence()) Fail(kExitCannotOpen, arg + ": points: expected a list");
+      for (std::size_t i = 0; i < pts.size(); ++i) {
+        if (!pts[i].IsSequence() || pts[i].size() != 2) {
+          Fail(kExitCannotOpen, arg + ": points[" + std::to_string(i) + "]: expected [x, y]");
+        }
+        in.points.push_back({pts[i][0].as<double>(), pts[i][1].as<double>()});
+      }
+    }
+  } else {
+    in.scene = LoadSceneArg(arg);
+    if (!in.scene) Fail(kExitCannotOpen, arg + ": no such scene or path file");
+  }
+  if (in.scene) {
+    if (!in.scene->walk_path) Fail(kExitCannotOpen, arg + ": the scene has no walk_path");
+    in.points = in.scene->walk_path->points;
+  }
+  for (const geom::Vec2d& q : in.points) {
+    if (!q.allFinite()) Fail(kExitCannotOpen, arg + ": a path point is not finite");
+  }
+  if (in.points.empty()) Fail(kExitCannotOpen, arg + ": the path has no points");
+  return in;
+}
+
+// The image source of RUN. A capture dataset for now; the compressed sea's reader is the other
+// kind this will open.
+std::unique_ptr<render::ImageSource> OpenSource(const RenderArgs& a) {
+  render::DatasetPoses poses;
+  if (!a.poses.empty()) {
+    poses.kind = render::DatasetPoses::Kind::kBundle;
+    poses.bundle_json = a.poses;
+  }
+  auto src = render::DatasetSource::Open(a.run, poses);
+  if (!src.ok()) Fail(kExitCannotOpen, src.status().ToString());
+  if (a.truth.empty()) return std::move(*src);
+  // The truth log's planar pose at each frame's capture time (height as recorded).
+  auto truth = ReadTruthLog(a.truth);
+  if (!truth.ok()) Fail(kExitCannotOpen, truth.status().ToString());
+  render::DatasetPoses given;
+  given.kind = render::DatasetPoses::Kind::kGiven;
+  for (const render::SourceNode& n : (*src)->nodes()) {
+    const auto& rec = (*src)->reader().record(static_cast<std::size_t>(n.id));
+    const TruthSample s = TruthAt(*truth, static_cast<double>(rec.capture_time_ns) * 1e-9);
+    given.given[static_cast<std::size_t>(n.id)] =
+        geom::SE3d(geom::SE3d::Quat(Eigen::AngleAxisd(s.yaw, Eigen::Vector3d::UnitZ())),
+                   {s.x, s.y, n.T_world_camera.translation().z()});
+  }
+  auto with_truth = render::DatasetSource::Open(a.run, given);
+  if (!with_truth.ok()) Fail(kExitCannotOpen, with_truth.status().ToString());
+  return std::move(*with_truth);
+}
+
+void Run(const RenderArgs& a) {
+  auto method = render::ParseMethod(a.method);
+  if (!method.ok()) Fail(kExitUsage, method.status().message());
+  render::ViewSpec spec;
+  if (a.view == "omni") {
+    spec.kind = render::ViewKind::kOmni;
+  } else if (a.view == "cylindrical") {
+    spec.kind = render::ViewKind::kCylindrical;
+  } else if (a.view == "planar") {
+    spec.kind = render::ViewKind::kPlanar;
+  } else {
+    Fail(kExitUsage, "--view " + a.view + ": expected omni, cylindrical or planar");
+  }
+  if (std::sscanf(a.size.c_str(), "%dx%d", &spec.width, &spec.height) != 2) {
+    Fail(kExitUsage, "--size " + a.size + ": expected WxH, e.g. 512x512");
+  }
+  spec.fov_deg = a.fov;
+  spec.pitch_deg = a.pitch;
+  if (!(a.step > 0)) Fail(kExitUsage, "--step: expected a positive distance in metres");
+  if (!a.poses.empty() && !a.truth.empty())
+    Fail(kExitUsage, "give --poses or --truth-log, not both");
+
+  PathInput path = LoadPath(a.path);
+  if (!a.scene.empty()) {
+    path.scene = LoadSceneArg(a.scene);
+    if (!path.scene) Fail(kExitCannotOpen, a.scene + ": no such scene");
+  }
+  std::unique_ptr<render::ImageSource> source = OpenSource(a);
+  auto view_cam = render::MakeViewCamera(spec, source->camera());
+  if (!view_cam.ok()) Fail(kExitUsage, view_cam.status().ToString());
+
+  std::optional<render::ProxyGeometry> proxy;
+  if (path.scene && path.scene->proxy) {
+    auto p = render::ProxyGeometry::Build(*path.scene->proxy);
+    if (!p.ok()) Fail(kExitCannotOpen, path.scene->name + ": " + p.status().ToString());
+    proxy = std::move(*p);
+  }
+  if (*method == render::Method::kProxy && !proxy) {
+    Fail(kExitUsage, "--method proxy needs a scene with a proxy (a scene as PATH, or --scene)");
+  }
+  render::RendererOptions ro;
+  ro.threads = a.threads;
+  auto renderer = render::NovelViewRenderer::Create(*source, proxy ? &*proxy : nullptr, ro);
+  if (!renderer.ok()) Fail(kExitUsage, renderer.status().ToString());
+
+  // Eye height: the captures' mean; viewpoints every --step metres, facing along the path.
+  double height = 0;
+  for (const render::SourceNode& n : source->nodes()) height += n.T_world_camera.translation().z();
+  height /= static_cast<double>(source->nodes().size());
+  struct Viewpoint {
+    geom::Vec2d p;
+    double yaw;
+  };
+  std::vector<Viewpoint> views;
+  for (std::size_t k = 0; k + 1 < path.points.size(); ++k) {
+    const geom::Vec2d d = path.points[k + 1] - path.points[k];
+    const double len = d.norm();
+    if (len <= 0) continue;
+    const double yaw = std::atan2(d.y(), d.x());
+    for (double s = 0; s < len; s += a.step) views.push_back({path.points[k] + d * (s / len), yaw});
+  }
+  if (path.points.size() == 1 || views.empty()) views.push_back({path.points.back(), 0});
+
+  fs::create_directories(a.out);
+  ProgressReporter progress("render", static_cast<std::int64_t>(views.size()),
+                            ProgressOutput::Stderr(), SteadyClock::Instance(), {.unit = "frames"});
+  std::size_t clamped = 0, failed = 0;
+  std::ofstream html(fs::path(a.out) / "index.html");
+  html << "<!doctype html><html><head><meta charset=\"utf-8\"><title>soi render</title>"
+       << "<style>body{font-family:sans-serif}img{max-width:32%;margin:2px}</style></head><body>"
+       << "<h1>soi render: " << render::MethodName(*method) << ", " << a.view << " " << a.size
+       << "</h1><p>" << views.size() << " frames every " << a.step << " m along " << a.path
+       << "</p>\n";
+  image::Image frame;
+  for (std::size_t k = 0; k < views.size(); ++k) {
+    const geom::SE3d T =
+        render::ViewPose(spec, {views[k].p.x(), views[k].p.y(), height}, views[k].yaw);
+    render::RenderInfo info;
+    const Status s = (*renderer)->Render({view_cam->get(), T}, *method, &frame, &info);
+    if (!s.ok()) ++failed;
+    if (info.outside_hull) ++clamped;
+    char name[32];
+    std::snprintf(name, sizeof(name), "frame_%05zu.png", k);
+    if (Status w = image::WritePng(fs::path(a.out) / name, frame); !w.ok()) {
+      Fail(kExitOutputError, w.ToString());
+    }
+    html << "<img src=\"" << name << "\" title=\"" << name << " (" << views[k].p.x() << ", "
+         << views[k].p.y() << ")" << (info.outside_hull ? " outside the capture hull" : "")
+         << "\">\n";
+    progress.Add();
+  }
+  progress.Finish();
+  html << "</body></html>\n";
+  std::printf(
+      "wrote %zu frames to %s (%zu outside the capture hull, clamped; %zu without images)\n",
+      views.size(), a.out.c_str(), clamped, failed);
+}
+
+}  // namespace
+
+void RegisterRenderCommands(CLI::App& app) {
+  auto a = std::make_shared<RenderArgs>();
+  CLI::App* cmd =
+      app.add_subcommand("render", "Render novel views along a path (docs/reconstruction.md)");
+  cmd->add_option("run", a->run, "Capture dataset directory")->required();
+  cmd->add_option("--path", a->path, "Scene name/file (its walk_path) or a path file (.csv, .yaml)")
+      ->required();
+  cmd->add_option("--out", a->out, "Output directory (frame_NNNNN.png, index.html)")->required();
+  cmd->add_option("--method", a->method, "nearest, blend or proxy (default proxy)");
+  cmd->add_option("--view", a->view, "omni, cylindrical or planar (default omni)");
+  cmd->add_option("--size", a->size, "Output size WxH (default 512x512)");
+  cmd->add_option("--fov", a->fov, "Planar view: horizontal field of view, degrees (default 60)");
+  cmd->add_option("--pitch", a->pitch, "Planar view: tilt above the horizon, degrees");
+  cmd->add_option("--poses", a->poses, "Poses from a bundle.json (default: live poses)");
+  cmd->add_option("--truth-log", a->truth, "Poses from a soi-sim truth log CSV");
+  cmd->add_option("--scene", a->scene, "Scene whose proxy to use when PATH is a path file");
+  cmd->add_option("--step", a->step, "Metres between frames along the path (default 0.05)");
+  cmd->add_option("--threads", a->threads, "Renderer threads (default 2)");
+  cmd->callback([a] { Run(*a); });
+}
+
+}  // namespace soi::cli

@@ -1,0 +1,146 @@
+// Reconstruction speed: an omnidirectional novel view by the proxy warp (three images warped
+// and blended, NovelViewRenderer on 2 threads) at 1024 x 1024 (goal: 60 fps or more) and
+// 512 x 512 (goal: 200 fps or more), beside a baseline measured in the same process at the same
+// size: three cv::remap calls with precomputed maps plus a weighted blend (OpenCV on 2 threads),
+// the least any reconstruction from three images costs. The viewpoint moves every frame.
+//
+//   render_speed_bench [--frames N] [--out DIR]
+// Prints ms per frame, fps and the ratio to the baseline; writes DIR/render_speed.json.
+#include <chrono>
+#include <cstdio>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+
+#include "soi/common/scene/scene.hpp"
+#include "soi/host/render/renderer.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
+
+namespace {
+
+using namespace soi;
+using Clock = std::chrono::steady_clock;
+
+double Seconds(Clock::time_point a, Clock::time_point b) {
+  return std::chrono::duration<double>(b - a).count();
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  int frames = 60;
+  std::filesystem::path out_dir = "render_speed";
+  for (int i = 1; i + 1 < argc; i += 2) {
+    const std::string a = argv[i];
+    if (a == "--frames") {
+      frames = std::atoi(argv[i + 1]);
+    } else if (a == "--out") {
+      out_dir = argv[i + 1];
+    } else {
+      std::fprintf(stderr, "unknown option %s\n", a.c_str());
+      return 2;
+    }
+  }
+  if (frames < 1) return 2;
+  std::filesystem::create_directories(out_dir);
+  cv::setNumThreads(2);
+  auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/gallery.yaml");
+  if (!scene.ok()) return 1;
+  auto sim = sim::SceneRenderer::Create(*scene);
+  auto proxy = render::ProxyGeometry::Build(*scene->proxy);
+  if (!sim.ok() || !proxy.ok()) return 1;
+  nlohmann::json report;
+  report["threads"] = 2;
+  report["frames"] = frames;
+  bool all_met = true;
+  for (const auto& [size, goal_fps] : {std::pair<int, double>{1024, 60.0}, {512, 200.0}}) {
+    auto cam = camera::CreateCameraModel(
+        {"paraboloid",
+         1,
+         size,
+         size,
+         {{"focal_radius", size / 2.0}, {"cx", (size - 1) / 2.0}, {"cy", (size - 1) / 2.0}}});
+    if (!cam.ok()) return 1;
+    // Three captures 20 cm apart in the hall, the viewer near their centroid.
+    render::MemorySource source((*cam)->Clone());
+    const geom::Vec2d at[3] = {{4.0, 2.0}, {4.2, 2.0}, {4.1, 2.17}};
+    sim::RenderOptions so;
+    so.threads = 2;
+    for (int k = 0; k < 3; ++k) {
+      sim::RenderedFrame f;
+      const geom::SE3d T = geom::SE3d::Translation({at[k].x(), at[k].y(), 1.6});
+      if (!(*sim)->Render(**cam, T, so, &f).ok()) return 1;
+      if (!source.Add(k, T, std::make_shared<const image::Image>(std::move(f.rgb))).ok()) return 1;
+    }
+    auto renderer = render::NovelViewRenderer::Create(source, &*proxy);
+    if (!renderer.ok()) return 1;
+    const auto viewpoint = [&](int i) {
+      const double s = 0.01 * (i % 10);
+      return geom::SE3d::Translation({4.07 + s, 2.05 + 0.5 * s, 1.6});
+    };
+    image::Image out;
+    render::RenderInfo info;
+    // Warm-up: first-touch allocations of the output and the pool's scratch.
+    if (!(*renderer)
+             ->Render({cam->get(), viewpoint(0)}, render::Method::kProxy, &out, &info)
+             .ok()) {
+      return 1;
+    }
+    const auto t0 = Clock::now();
+    for (int i = 0; i < frames; ++i) {
+      if (!(*renderer)
+               ->Render({cam->get(), viewpoint(i)}, render::Method::kProxy, &out, &info)
+               .ok()) {
+        return 1;
+      }
+    }
+    const double ours = Seconds(t0, Clock::now()) / frames;
+
+    // Baseline: maps precomputed once (from the proxy warp of the first viewpoint), then three
+    // remaps and a blend per frame.
+    std::vector<render::View> sources;
+    for (const render::SourceNode& n : source.nodes())
+      sources.push_back({cam->get(), n.T_world_camera});
+    const std::vector<render::WarpField> fields =
+        render::ComputeWarpFields(*proxy, {cam->get(), viewpoint(0)}, sources, {});
+    cv::Mat mx[3], my[3], src[3], warped[3], blend;
+    for (int k = 0; k < 3; ++k) {
+      mx[k] = cv::Mat(size, size, CV_32FC1, const_cast<float*>(fields[k].map_x.data())).clone();
+      my[k] = cv::Mat(size, size, CV_32FC1, const_cast<float*>(fields[k].map_y.data())).clone();
+      src[k] = source.Get(k)->AsMat();
+    }
+    const auto t1 = Clock::now();
+    for (int i = 0; i < frames; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        cv::remap(src[k], warped[k], mx[k], my[k], cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+      }
+      cv::addWeighted(warped[0], 0.4, warped[1], 0.3, 0.0, blend);
+      cv::addWeighted(blend, 1.0, warped[2], 0.3, 0.0, blend);
+    }
+    const double base = Seconds(t1, Clock::now()) / frames;
+    const bool met = 1.0 / ours >= goal_fps;
+    all_met = all_met && met;
+    std::printf(
+        "%4dx%-4d omni, proxy warp: %7.2f ms/frame (%6.1f fps, goal %.0f: %s); baseline 3 x "
+        "cv::remap + blend: %6.2f ms (%6.1f fps); ours / baseline = %.2f x the time; %zu "
+        "silhouette pixels traced per frame\n",
+        size, size, ours * 1e3, 1.0 / ours, goal_fps, met ? "met" : "NOT met", base * 1e3,
+        1.0 / base, ours / base, info.refined_pixels);
+    report[std::to_string(size)] = {{"ms_per_frame", ours * 1e3},
+                                    {"fps", 1.0 / ours},
+                                    {"goal_fps", goal_fps},
+                                    {"goal_met", met},
+                                    {"baseline_ms_per_frame", base * 1e3},
+                                    {"baseline_fps", 1.0 / base},
+                                    {"time_ratio_to_baseline", ours / base},
+                                    {"refined_pixels", info.refined_pixels}};
+  }
+  report["all_goals_met"] = all_met;
+  std::ofstream(out_dir / "render_speed.json") << report.dump(2) << "\n";
+  std::printf("wrote %s\n", (out_dir / "render_speed.json").string().c_str());
+  return 0;
+}
