@@ -1,0 +1,119 @@
+// `soi walk SEA_OR_RUN [--size WxH] [--fov DEG] [--headless --path PATH --out DIR|FILE.mp4]
+// [--record PATH] [--script FILE --frames N --screenshot FILE]`: the walkthrough viewer
+// (docs/viewer.md). Views come from the capture dataset of a run (host/viewer).
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+
+#include "commands.hpp"
+#include "soi/host/viewer/view_source.hpp"
+#include "soi/host/viewer/walk.hpp"
+
+namespace soi::cli {
+namespace {
+
+[[noreturn]] void Fail(int code, const std::string& message) {
+  std::fprintf(stderr, "soi walk: %s\n", message.c_str());
+  throw CLI::RuntimeError(code);
+}
+
+// Exit code when no window can be opened, so scripts (and the screenshot test) can tell a
+// missing display from a failure.
+constexpr int kExitNoDisplay = 7;
+
+struct WalkArgs {
+  std::string input, size = "640x480", scene, path, out, record, script, screenshot;
+  double fov = 60, fps = 30, speed = 0.5;
+  bool headless = false;
+  std::int64_t frames = 0;
+  int cache = 24;
+};
+
+void ParseSize(const std::string& s, int* w, int* h) {
+  char x = 0;
+  std::istringstream in(s);
+  if (!(in >> *w >> x >> *h) || x != 'x' || !in.eof() || *w < 8 || *h < 8 || *w > 8192 || *h > 8192)
+    Fail(kExitUsage, "--size '" + s + "': expected WxH with each side in [8, 8192]");
+}
+
+void Run(const WalkArgs& a) {
+  int w = 0, h = 0;
+  ParseSize(a.size, &w, &h);
+  viewer::CaptureSourceOptions so;
+  so.scene = a.scene;
+  so.cache_images = static_cast<std::size_t>(a.cache);
+  auto source = viewer::CaptureViewSource::Open(a.input, so);
+  if (!source.ok()) Fail(kExitCannotOpen, source.status().ToString());
+  std::fprintf(stderr, "soi walk: %s\n", (*source)->Describe().c_str());
+  if (a.headless) {
+    if (a.path.empty() || a.out.empty()) Fail(kExitUsage, "--headless needs --path and --out");
+    auto path = viewer::ReadPath(a.path, a.fps, a.fov);
+    if (!path.ok()) Fail(kExitCannotOpen, path.status().ToString());
+    viewer::HeadlessOptions ho;
+    ho.width = w;
+    ho.height = h;
+    ho.fps = a.fps;
+    auto summary = viewer::RenderPath(**source, *path, ho, a.out);
+    if (!summary.ok()) Fail(kExitOutputError, summary.status().ToString());
+    std::printf("soi walk: %zu frames -> %s, %zu outside the capture hull, %.1f%% covered\n",
+                summary->frames, a.out.c_str(), summary->clamped, 100.0 * summary->mean_covered);
+    return;
+  }
+  viewer::InteractiveOptions io;
+  io.width = w;
+  io.height = h;
+  io.fov_deg = a.fov;
+  io.walk.speed_m_s = a.speed;
+  io.record = a.record;
+  io.screenshot = a.screenshot;
+  io.frames = a.frames;
+  if (!a.script.empty()) {
+    std::ifstream f(a.script);
+    if (!f) Fail(kExitCannotOpen, "--script " + a.script + ": cannot open");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    auto events = viewer::ParseScript(ss.str(), a.script);
+    if (!events.ok()) Fail(kExitCannotOpen, events.status().ToString());
+    io.script = std::move(*events);
+    io.fixed_dt_s = 1.0 / a.fps;
+  }
+  if (!a.screenshot.empty() && a.frames <= 0) Fail(kExitUsage, "--screenshot needs --frames N");
+  auto summary = viewer::RunInteractive(**source, io);
+  if (!summary.ok()) {
+    Fail(summary.status().code() == StatusCode::kUnavailable ? kExitNoDisplay : kExitOutputError,
+         summary.status().ToString());
+  }
+  const viewer::ViewerPose& p = summary->last_pose;
+  std::printf(
+      "soi walk: %lld frames, %.1f fps, last pose x %.4f y %.4f yaw %.3f pitch %.3f "
+      "fov %.2f\n",
+      static_cast<long long>(summary->frames), summary->mean_fps, p.x, p.y, p.yaw_deg, p.pitch_deg,
+      p.fov_deg);
+}
+
+}  // namespace
+
+void RegisterWalkCommands(CLI::App& app) {
+  auto a = std::make_shared<WalkArgs>();
+  CLI::App* c = app.add_subcommand("walk", "walk through a captured run (window or headless)");
+  c->add_option("SEA_OR_RUN", a->input, "run directory (RUN/dataset) or capture dataset")
+      ->required();
+  c->add_option("--size", a->size, "view size WxH (pixels)");
+  c->add_option("--fov", a->fov, "horizontal field of view (degrees)")->check(CLI::Range(1, 179));
+  c->add_option("--scene", a->scene, "scene file (default: the dataset's floor_plan.scene_file)");
+  c->add_flag("--headless", a->headless, "render --path to --out without a window");
+  c->add_option("--path", a->path, "path to render: CSV (as --record writes) or YAML walk_path");
+  c->add_option("--out", a->out, "headless output: a directory of PNGs or a .mp4/.mkv/.webm");
+  c->add_option("--fps", a->fps, "video frame rate, YAML path sampling, script time step")
+      ->check(CLI::Range(1.0, 240.0));
+  c->add_option("--record", a->record, "write the walked path (CSV) on exit (R toggles)");
+  c->add_option("--speed", a->speed, "walking speed (m/s)")->check(CLI::Range(0.05, 5.0));
+  c->add_option("--script", a->script, "scripted input: FRAME EVENT ARGS per line");
+  c->add_option("--frames", a->frames, "quit after N frames")->check(CLI::NonNegativeNumber);
+  c->add_option("--screenshot", a->screenshot, "PNG of the window's last frame");
+  c->add_option("--cache", a->cache, "decoded images kept in memory")->check(CLI::Range(3, 100000));
+  c->callback([a] { Run(*a); });
+}
+
+}  // namespace soi::cli
