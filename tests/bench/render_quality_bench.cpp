@@ -160,9 +160,12 @@ int main(int argc, char** argv) {
       for (double s = 0; s < len; s += 0.25) {
         const geom::Vec2d p = path[k] + (path[k + 1] - path[k]) * (s / len);
         if (plan.RoomAt(p) != 0 || !plan.IsWalkable(p)) continue;
-        // Points on a capture reproduce it exactly (infinite PSNR): they say nothing.
+        // Points on (or within round-off of) a capture reproduce it exactly (infinite PSNR):
+        // they say nothing.
         const nav::Location loc = renderer.Locate(p);
-        if (loc.clamped || loc.kind == nav::LocateKind::kOnVertex) continue;
+        double w_max = 0;
+        for (int i = 0; i < loc.size; ++i) w_max = std::max(w_max, loc.weights[i]);
+        if (loc.clamped || w_max > 0.999) continue;
         on_path.push_back(p);
       }
     }
