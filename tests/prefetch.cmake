@@ -23,6 +23,6 @@ endif()
 if(TARGET soi::sea)
   soi_gtest(prefetch_sea_tests LABEL unit TIMEOUT 120
     SOURCES unit/prefetch_sea_test.cpp
-    LIBS soi::prefetch soi::sea soi::sim_render soi::sim_frames soi::sim_physics)
+    LIBS soi::prefetch soi::sea soi::render soi::sim_render soi::sim_frames soi::sim_physics)
   target_compile_definitions(prefetch_sea_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 endif()

@@ -80,6 +80,32 @@ std::string CheckPrefetchTree(const PrefetchTree& tree, std::uint64_t file_size)
         node.position.y() < b[1] - kTol || node.position.y() > b[3] + kTol) {
       return name(i) + ": position lies outside its bounds";
     }
+    if (node.stores_image() && node.memory == 0) {
+      return name(i) +
+             ": memory is 0; a stored node must say how many bytes its decoded image "
+             "holds (the cache budget counts them)";
+    }
+    if (!node.stores_image() && node.memory != 0) {
+      return name(i) + ": a placeholder (blob size 0) holds no memory, got " +
+             std::to_string(node.memory) + " bytes";
+    }
+    if (node.reference != kNoNode) {
+      if (node.reference < 0 || node.reference >= n) {
+        return name(i) + ": reference " + std::to_string(node.reference) + " is not a node";
+      }
+      if (!tree.nodes[static_cast<std::size_t>(node.reference)].stores_image()) {
+        return name(i) + ": reference " + std::to_string(node.reference) + " stores no image";
+      }
+      std::int32_t a = node.parent;
+      int guard = 0;
+      while (a != kNoNode && a != node.reference && a >= 0 && a < n && ++guard <= n) {
+        a = tree.nodes[static_cast<std::size_t>(a)].parent;
+      }
+      if (a != node.reference) {
+        return name(i) + ": reference " + std::to_string(node.reference) +
+               " is not an ancestor (it must be cached whenever the node can be fetched)";
+      }
+    }
     if (file_size > 0 &&
         (node.blob.offset > file_size || node.blob.size > file_size - node.blob.offset)) {
       return name(i) + ": blob [" + std::to_string(node.blob.offset) + ", +" +
@@ -241,11 +267,11 @@ Result<std::unique_ptr<Cut>> Cut::Create(PrefetchTree tree, BandwidthReader& rea
   }
   const auto budget = static_cast<std::uint64_t>(options.budget_mb * 1e6);
   const PrefetchNode& root = tree.nodes[static_cast<std::size_t>(tree.root)];
-  if (root.blob.size > budget) {
+  if (root.memory > budget) {
     return InvalidArgument("cache budget of " + std::to_string(budget) +
                            " bytes is smaller than the root image (node " +
-                           std::to_string(tree.root) + ", " + std::to_string(root.blob.size) +
-                           " bytes), which must always be cached");
+                           std::to_string(tree.root) + ", " + std::to_string(root.memory) +
+                           " bytes in memory), which must always be cached");
   }
   std::unique_ptr<Cut> cut(
       new Cut(std::move(tree), reader, std::move(decode), std::move(options), clock));
@@ -363,7 +389,7 @@ std::optional<Cut::StepPlan> Cut::Plan() const {
   for (std::int32_t f : fetch_) {
     const NodeState& fs = state_[static_cast<std::size_t>(f)];
     if (fs.failed_until_ns > now) continue;  // resting after a failed load
-    const std::uint64_t need = tree_.nodes[static_cast<std::size_t>(f)].blob.size;
+    const std::uint64_t need = tree_.nodes[static_cast<std::size_t>(f)].memory;
     StepPlan plan{f, {}};
     std::uint64_t free = budget_ - cached_bytes_;
     if (need <= free) return plan;
@@ -374,7 +400,7 @@ std::optional<Cut::StepPlan> Cut::Plan() const {
       if (!(es.probability < fs.probability)) break;  // the rest are at least as likely
       if (e == tree_.root || e == parent || pinned(e)) continue;
       plan.evictions.push_back(e);
-      free += tree_.nodes[static_cast<std::size_t>(e)].blob.size;
+      free += tree_.nodes[static_cast<std::size_t>(e)].memory;
     }
     if (free >= need) return plan;
     // The likeliest fetch node does not fit; the paper's swap stops here (the lists are sorted,
@@ -387,10 +413,21 @@ std::optional<Cut::StepPlan> Cut::Plan() const {
 Result<DecodedImage> Cut::Fetch(const StepPlan& plan) const {
   const PrefetchNode& node = tree_.nodes[Index(plan.node)];
   if (!node.stores_image()) return DecodedImage{};  // a placeholder: its ancestor's image
+  // Only the thread driving the cut changes it, and the reference is an ancestor of a node whose
+  // parent is cached, so it cannot leave before this fetch commits.
+  DecodedImage reference;
+  if (node.reference != kNoNode) {
+    const NodeState& rs = state_[Index(node.reference)];
+    if (!rs.cached || !rs.image) {
+      return FailedPrecondition("node " + std::to_string(plan.node) + ": its reference node " +
+                                std::to_string(node.reference) + " is not resident");
+    }
+    reference = rs.image;
+  }
   auto bytes = reader_.Read(node.blob.offset, node.blob.size);
   if (!bytes.ok()) return bytes.status().WithContext("node " + std::to_string(plan.node));
   try {
-    auto image = decode_(plan.node, *bytes);
+    auto image = decode_(plan.node, *bytes, reference);
     if (!image.ok()) {
       return image.status().WithContext("decoding node " + std::to_string(plan.node));
     }
@@ -415,7 +452,7 @@ bool Cut::Commit(const StepPlan& plan, Result<DecodedImage> image) {
     if (!es.cached || !es.in_evict || pinned(e)) return false;  // pinned by a frame meanwhile
   }
   for (std::int32_t e : plan.evictions) Evict(e);
-  if (tree_.nodes[f].blob.size > budget_ - cached_bytes_) return false;
+  if (tree_.nodes[f].memory > budget_ - cached_bytes_) return false;
   Cache(plan.node, std::move(image).value());
   return true;
 }
@@ -439,9 +476,9 @@ void Cut::Cache(std::int32_t node, DecodedImage image) {
   s.cached = true;
   s.image = std::move(image);
   s.failed_until_ns = 0;
-  cached_bytes_ += n.blob.size;
+  cached_bytes_ += n.memory;
   ++stats_.nodes_fetched;
-  stats_.bytes_cached += n.blob.size;
+  stats_.bytes_cached += n.memory;
   if (n.stores_image()) {
     delaunay_.insert(n.image, n.position);
     image_node_of_[n.image] = node;
@@ -478,8 +515,8 @@ void Cut::Evict(std::int32_t node) {
   NodeState& s = state_[i];
   s.cached = false;
   s.image.reset();
-  cached_bytes_ -= n.blob.size;
-  stats_.bytes_cached -= n.blob.size;
+  cached_bytes_ -= n.memory;
+  stats_.bytes_cached -= n.memory;
   ++stats_.nodes_evicted;
   if (n.stores_image()) {
     delaunay_.remove(n.image);
@@ -559,7 +596,7 @@ std::string Cut::CheckInvariants() const {
     if (s.in_evict != should_evict) return name(i) + ": evict-list membership is wrong";
     if (s.in_fetch != should_fetch) return name(i) + ": fetch-list membership is wrong";
     if (s.cached) {
-      bytes += n.blob.size;
+      bytes += n.memory;
       if (n.stores_image()) ++images;
     }
     in_evict += s.in_evict ? 1 : 0;
@@ -648,7 +685,7 @@ void Prefetcher::Run() {
       // The read and the decode run without the lock: frames keep rendering meanwhile.
       Result<DecodedImage> image = cut_->Fetch(*plan);
       std::unique_lock lock(cut_mutex_);
-      cut_->Commit(*plan, std::move(image));
+      if (cut_->Commit(*plan, std::move(image))) ++version_;
     }
     if (nothing_to_do) {
       std::lock_guard lock(viewer_mutex_);
@@ -722,6 +759,18 @@ void Prefetcher::Frame::Release() {
 std::vector<std::int32_t> Prefetcher::Resident() const {
   std::shared_lock lock(cut_mutex_);
   return cut_->cached_nodes();
+}
+
+std::vector<Prefetcher::ResidentImage> Prefetcher::Snapshot(std::uint64_t* version) const {
+  std::shared_lock lock(cut_mutex_);
+  if (version != nullptr) *version = version_.load();
+  std::vector<ResidentImage> out;
+  for (std::int32_t node : cut_->cached_nodes()) {
+    const PrefetchNode& n = cut_->tree().nodes[static_cast<std::size_t>(node)];
+    if (!n.stores_image()) continue;
+    out.push_back({n.image, node, cut_->image(node)});
+  }
+  return out;
 }
 
 DecodedImage Prefetcher::Image(std::int32_t node) const {

@@ -164,6 +164,92 @@ TEST(Cut, InvariantsHoldAlongAWalkAndTheBudgetIsNeverExceeded) {
   EXPECT_TRUE((*cut)->cached(f->built.tree.root));
 }
 
+TEST(Cut, TheBudgetCountsDecodedMemoryNotBlobBytes) {
+  // Decoded images 8 times their blobs (a 1024 px RGB image is 3 MB, its JPEG a few 100 KB).
+  std::vector<geom::Vec2d> vp;
+  for (int y = 0; y < 12; ++y) {
+    for (int x = 0; x < 12; ++x) vp.emplace_back(x * 0.1, y * 0.1);
+  }
+  testing::Built built = testing::BuildMedianTree(
+      vp, 5, [](std::int32_t, int, bool ref) { return ref ? 4000 : 1000; }, 8);
+  const fs::path file =
+      fs::temp_directory_path() / ("soi_prefetch_memory_" + std::to_string(::getpid()) + ".bin");
+  ASSERT_TRUE(testing::WriteTreeFile(file, built.tree));
+  std::uint64_t blobs = 0, memory = 0;
+  for (const auto& n : built.tree.nodes) {
+    blobs += n.blob.size;
+    memory += n.memory;
+  }
+  ASSERT_EQ(memory, 8 * blobs);
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(file, {1e6, true}, clock);
+  ASSERT_TRUE(reader.ok());
+  CutOptions o;
+  o.budget_mb = 2.0 * static_cast<double>(blobs) / 1e6;  // every blob twice over, a quarter of
+                                                         // the decoded images
+  auto cut =
+      Cut::Create(built.tree, **reader, testing::ReferenceCheckingDecoder(built.tree), o, clock);
+  ASSERT_TRUE(cut.ok()) << cut.status().ToString();
+  ViewerState v;
+  v.position = {0.55, 0.55};
+  (*cut)->Update(v);
+  while ((*cut)->Step()) {
+  }
+  const CutStats st = (*cut)->stats();
+  EXPECT_EQ(st.load_errors, 0u) << st.last_error;
+  EXPECT_EQ((*cut)->CheckInvariants(), "");
+  EXPECT_LE(st.bytes_cached, (*cut)->budget_bytes());
+  EXPECT_GT(st.bytes_cached, (*cut)->budget_bytes() / 2);  // it filled up
+  std::uint64_t held = 0;
+  for (std::int32_t n : (*cut)->cached_nodes()) {
+    held += built.tree.nodes[static_cast<std::size_t>(n)].memory;
+  }
+  EXPECT_EQ(held, st.bytes_cached);
+  EXPECT_LT(st.cached_images, vp.size() / 3);  // counting blobs would have cached them all
+  // A tree that does not say what its nodes hold is refused, naming the node.
+  PrefetchTree silent = built.tree;
+  silent.nodes[static_cast<std::size_t>(silent.root)].memory = 0;
+  EXPECT_NE(CheckPrefetchTree(silent).find("memory is 0"), std::string::npos);
+  fs::remove(file);
+}
+
+TEST(Cut, AResidualIsDecodedWithItsResidentReference) {
+  auto f = MakeGrid(16, 16, 0.1, "reference");
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(f->file, {1e6, true}, clock);
+  ASSERT_TRUE(reader.ok());
+  CutOptions o;
+  o.budget_mb = 0.03;
+  std::uint64_t with_reference = 0;
+  DecodeFn inner = testing::ReferenceCheckingDecoder(f->built.tree);
+  DecodeFn counting = [&](std::int32_t node, std::span<const std::uint8_t> bytes,
+                          const DecodedImage& ref) {
+    if (ref) ++with_reference;
+    return inner(node, bytes, ref);
+  };
+  auto cut = Cut::Create(f->built.tree, **reader, counting, o, clock);
+  ASSERT_TRUE(cut.ok()) << cut.status().ToString();
+  for (int frame = 0; frame < 200; ++frame) {
+    ViewerState v;
+    v.position = {1.5 * frame / 200.0, 0.2 + 1.2 * frame / 200.0};
+    v.velocity = {0.2, 0.18};
+    (*cut)->Update(v);
+    for (int s = 0; s < 4 && (*cut)->Step(); ++s) {
+    }
+  }
+  const CutStats st = (*cut)->stats();
+  EXPECT_EQ(st.load_errors, 0u) << st.last_error;
+  EXPECT_GT(st.nodes_evicted, 0u);
+  EXPECT_GT(with_reference, 20u);
+  // Every cached residual's reference is cached: the cut holds all ancestors.
+  for (std::int32_t n : (*cut)->cached_nodes()) {
+    const std::int32_t ref = f->built.tree.nodes[static_cast<std::size_t>(n)].reference;
+    if (ref != kNoNode) {
+      EXPECT_TRUE((*cut)->cached(ref)) << "node " << n;
+    }
+  }
+}
+
 TEST(Cut, AViewerStandingStillEndsWithItsNearestImagesCached) {
   auto f = MakeGrid(16, 16, 0.1, "still");
   ManualClock clock;

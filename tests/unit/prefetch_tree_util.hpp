@@ -75,10 +75,12 @@ inline std::int32_t Build(std::vector<std::uint32_t> images,
 }
 }  // namespace detail
 
-// blob_size(node, level, is_reference): payload bytes of a stored node.
-inline Built BuildMedianTree(
-    const std::vector<geom::Vec2d>& viewpoints, int levels_per_reference,
-    const std::function<std::uint64_t(std::int32_t, int, bool)>& blob_size) {
+// blob_size(node, level, is_reference): payload bytes of a stored node. memory_per_blob_byte: the
+// decoded image's size over the blob's (1: the test image is its blob). A residual's reference is
+// its nearest reference ancestor, as in the sea's tree.
+inline Built BuildMedianTree(const std::vector<geom::Vec2d>& viewpoints, int levels_per_reference,
+                             const std::function<std::uint64_t(std::int32_t, int, bool)>& blob_size,
+                             std::uint64_t memory_per_blob_byte = 1) {
   Built out;
   std::vector<std::uint32_t> all(viewpoints.size());
   std::iota(all.begin(), all.end(), 0u);
@@ -97,6 +99,14 @@ inline Built BuildMedianTree(
       const bool ref = level % levels_per_reference == 0;
       out.reference[static_cast<std::size_t>(i)] = ref;
       node.blob.size = kBlobHeader + blob_size(i, level, ref);
+      node.memory = node.blob.size * memory_per_blob_byte;
+      if (!ref) {
+        std::int32_t a = node.parent;
+        while (!out.reference[static_cast<std::size_t>(a)]) {
+          a = out.tree.nodes[static_cast<std::size_t>(a)].parent;
+        }
+        node.reference = a;
+      }
     }
     for (std::int32_t c : node.children) {
       if (c != kNoNode) stack.push_back({c, level + 1});
@@ -138,8 +148,10 @@ inline bool WriteTreeFile(const std::filesystem::path& path, PrefetchTree& tree)
   return static_cast<bool>(out);
 }
 
-// The decode of a test blob: checks the header and the CRC; the image is the payload size.
-inline Result<DecodedImage> DecodeTestBlob(std::int32_t node, std::span<const std::uint8_t> bytes) {
+// The decode of a test blob: checks the header and the CRC; the image is the blob's size. A
+// residual's image is the reference's (a number) plus its own, so a missing reference fails.
+inline Result<DecodedImage> DecodeTestBlob(std::int32_t node, std::span<const std::uint8_t> bytes,
+                                           const DecodedImage& reference) {
   if (bytes.size() < kBlobHeader) {
     return Corrupt("blob of " + std::to_string(bytes.size()) + " bytes: expected at least " +
                    std::to_string(kBlobHeader) + " (the header)");
@@ -160,7 +172,22 @@ inline Result<DecodedImage> DecodeTestBlob(std::int32_t node, std::span<const st
   if (dataset::Crc32c(bytes.data() + kBlobHeader, bytes.size() - kBlobHeader) != crc) {
     return Corrupt("byte 16: payload CRC mismatch");
   }
+  (void)reference;
   return DecodedImage(std::make_shared<std::uint64_t>(size));
+}
+
+// DecodeTestBlob that also requires the reference of every node of `tree` that has one: a
+// FailedPrecondition naming the node when the cut hands it none.
+inline DecodeFn ReferenceCheckingDecoder(const PrefetchTree& tree) {
+  std::vector<std::int32_t> refs;
+  for (const PrefetchNode& n : tree.nodes) refs.push_back(n.reference);
+  return [refs](std::int32_t node, std::span<const std::uint8_t> bytes,
+                const DecodedImage& reference) -> Result<DecodedImage> {
+    if (refs.at(static_cast<std::size_t>(node)) != kNoNode && !reference) {
+      return FailedPrecondition("node " + std::to_string(node) + " decoded without its reference");
+    }
+    return DecodeTestBlob(node, bytes, reference);
+  };
 }
 
 }  // namespace soi::prefetch::testing

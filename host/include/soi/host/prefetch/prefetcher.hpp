@@ -57,6 +57,14 @@ struct PrefetchNode {
   geom::Vec2d position = geom::Vec2d::Zero();
   std::array<double, 4> bounds{0, 0, 0, 0};  // subtree viewpoints: min x, min y, max x, max y
   NodeBlob blob;
+  // Bytes the node holds in memory while cached: its decoded image (1024 x 1024 RGB = 3 MB), plus
+  // its blob if the decoder keeps it. The cache budget counts these, not the blob bytes, because
+  // that is what stays resident for the renderer. 0 for a placeholder.
+  std::uint64_t memory = 0;
+  // The node whose decoded image this node's decode needs (a residual's reference), kNoNode for
+  // a node that decodes alone. It must be an ancestor storing an image: the cut holds every
+  // ancestor of a node it can fetch, so the reference is always resident when it is needed.
+  std::int32_t reference = kNoNode;
   bool stores_image() const { return blob.size > 0; }
 };
 
@@ -66,7 +74,8 @@ struct PrefetchTree {
 };
 
 // Empty when the tree is usable (links consistent, one root, finite positions, bounds holding
-// the subtree, blobs inside file_size when file_size > 0), else the first problem, naming the node.
+// the subtree, blobs inside file_size when file_size > 0, a memory size for every stored node,
+// references that are stored ancestors), else the first problem, naming the node.
 std::string CheckPrefetchTree(const PrefetchTree& tree, std::uint64_t file_size = 0);
 
 // The viewer as the renderer last reported it.
@@ -139,13 +148,17 @@ class BandwidthReader {
 
 // A decoded node image; opaque to the prefetcher (the renderer's image type behind it).
 using DecodedImage = std::shared_ptr<const void>;
-// Turns a node's bytes into its image. Runs on the prefetching thread. An error leaves the node
-// uncached (it is counted and retried later, never taken down with the prefetcher).
-using DecodeFn =
-    std::function<Result<DecodedImage>(std::int32_t node, std::span<const std::uint8_t> bytes)>;
+// Turns a node's bytes into its image; `reference` is the decoded image of the node's reference
+// (PrefetchNode::reference, resident by the cut's invariant), null when it has none. Runs on the
+// prefetching thread (the decode is part of the fetch's cost). An error leaves the node uncached
+// (it is counted and retried later, never taken down with the prefetcher).
+using DecodeFn = std::function<Result<DecodedImage>(
+    std::int32_t node, std::span<const std::uint8_t> bytes, const DecodedImage& reference)>;
 
 struct CutOptions {
-  double budget_mb = 128;  // cache budget over the nodes' blob bytes, 1 MB = 1e6 bytes
+  // Cache budget over the bytes the cached nodes hold in memory (PrefetchNode::memory: the
+  // decoded images), 1 MB = 1e6 bytes. 256 MB holds 85 decoded 1024 px images.
+  double budget_mb = 256;
   ProbabilityOptions probability;
   // A node whose load failed is not tried again for this long (seconds of the cut's clock).
   double retry_after_s = 1.0;
@@ -154,7 +167,7 @@ struct CutOptions {
 
 struct CutStats {
   std::uint64_t bytes_read = 0;
-  std::uint64_t bytes_cached = 0;
+  std::uint64_t bytes_cached = 0;  // memory held by the cached nodes (what the budget counts)
   std::uint64_t nodes_fetched = 0;
   std::uint64_t nodes_evicted = 0;
   std::uint64_t load_errors = 0;
@@ -316,6 +329,15 @@ class Prefetcher {
   // Blocks until the prefetcher has nothing more worth loading for the current viewer, or
   // timeout_s passes; true when idle.
   bool WaitIdle(double timeout_s);
+  // Counts the changes of the cut (each committed swap); a renderer re-reads the cut when it moved.
+  std::uint64_t version() const { return version_.load(); }
+  // The cached images at one moment (one per stored node), with the version they belong to.
+  struct ResidentImage {
+    std::uint32_t image = 0;
+    std::int32_t node = kNoNode;
+    DecodedImage decoded;
+  };
+  std::vector<ResidentImage> Snapshot(std::uint64_t* version = nullptr) const;
 
  private:
   Prefetcher(std::unique_ptr<BandwidthReader> reader, PrefetcherOptions options, Clock& clock);
@@ -334,6 +356,7 @@ class Prefetcher {
   std::uint64_t viewer_serial_ = 0;
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> misses_{0};
+  std::atomic<std::uint64_t> version_{0};
   std::thread thread_;
 };
 
