@@ -257,17 +257,25 @@ void ClassifyCellRows(const WarpOptions& options, int j0, int j1, Grid* g) {
         if (first < 0) first = c;
       }
       std::uint8_t refine = 0;
-      if (hits > 0 && hits < 4) refine = 1;
-      if (hits == 4 && !g->at_infinity) {
+      bool coplanar = true;
+      if (hits > 0 && !g->at_infinity) {
         const Eigen::Vector3f& p0 = g->points[k[first]];
         const Eigen::Vector3f& n0 = g->normals[k[first]];
-        for (int c = 1; c < 4; ++c) {
+        for (int c = first + 1; c < 4; ++c) {
+          if (!IsPoint(g->points[k[c]])) continue;
           const float offset = std::abs(n0.dot(g->points[k[c]] - p0));
           if (g->normals[k[c]].dot(n0) < cos_max ||
               offset > ratio * std::min(g->depths[k[first]], g->depths[k[c]])) {
-            refine = 1;
+            coplanar = false;
           }
         }
+      }
+      if (!coplanar) {
+        refine = kTraceCell;
+      } else if (hits > 0 && hits < 4) {
+        // Corners without a ray (the mirror's rim, the image's edge) on one surface: each
+        // pixel's ray meets that surface's plane, no tracing needed.
+        refine = g->at_infinity ? kTraceCell : kPlaneCell;
       }
       g->refined[static_cast<std::size_t>(j) * cx + i] = refine;
     }
@@ -304,16 +312,38 @@ std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpO
         }
         continue;
       }
-      if (g.refined[static_cast<std::size_t>(j) * cx + i]) {
-        // A silhouette: every pixel's own ray, so edges stay sharp.
+      const std::uint8_t kind = g.refined[static_cast<std::size_t>(j) * cx + i];
+      if (kind != 0) {
+        // A silhouette: every pixel's own ray, so edges stay sharp (traced, or met with the one
+        // plane the cell's corners lie on).
+        std::size_t kp = k00;
+        for (std::size_t kk : {k00, k10, k01, k11}) {
+          if (IsPoint(g.points[kk])) {
+            kp = kk;
+            break;
+          }
+        }
+        const geom::Vec3d plane_p = g.points[kp].cast<double>();
+        const geom::Vec3d plane_n = g.normals[kp].cast<double>();
         for (int y = y0; y < y_end; ++y) {
           for (int x = x0; x < x_end; ++x) {
-            ProxyHit hit;
             Eigen::Vector3f p = Eigen::Vector3f::Constant(kNaN);
-            if (TracePixel(proxy, target, options, g.at_infinity, x, y, &hit)) {
-              p = hit.point.cast<float>();
+            if (kind == kPlaneCell) {
+              camera::Ray ray;
+              if (target.camera->Unproject({x, y}, &ray)) {
+                const geom::Vec3d o = target.T_world_camera * ray.origin;
+                const geom::Vec3d d = target.T_world_camera.rotate(ray.direction);
+                const double den = plane_n.dot(d);
+                const double t = std::abs(den) > 1e-12 ? plane_n.dot(plane_p - o) / den : -1.0;
+                if (t > 0) p = (o + t * d).cast<float>();
+              }
+            } else {
+              ProxyHit hit;
+              if (TracePixel(proxy, target, options, g.at_infinity, x, y, &hit)) {
+                p = hit.point.cast<float>();
+              }
+              ++traced;
             }
-            ++traced;
             const std::size_t o = static_cast<std::size_t>(y - row0) * w + x;
             for (std::size_t s = 0; s < ns; ++s) {
               ProjectInto(sources[s], g.at_infinity, p, &map_x[s][o], &map_y[s][o]);

@@ -15,6 +15,9 @@
 namespace soi::render::detail {
 
 inline constexpr float kNaN = std::numeric_limits<float>::quiet_NaN();
+// Grid::refined values: interpolated (0), traced per pixel, or per pixel on the corners' plane.
+inline constexpr std::uint8_t kTraceCell = 1;
+inline constexpr std::uint8_t kPlaneCell = 2;
 
 struct Grid {
   int width = 0, height = 0, step = 1, grid_w = 0, grid_h = 0;
