@@ -271,6 +271,38 @@ Result<CalibrationProblem> ProblemFromDataset(const dataset::DatasetReader& read
   return problem;
 }
 
+Result<CalibrationProblem> MergeRuns(const std::vector<CalibrationProblem>& runs,
+                                     const std::vector<std::string>& names) {
+  if (runs.empty()) return InvalidArgument("MergeRuns: no runs");
+  CalibrationProblem out;
+  out.camera = runs[0].camera;
+  for (std::size_t r = 0; r < runs.size(); ++r) {
+    const CalibrationProblem& p = runs[r];
+    const std::string name = r < names.size() ? names[r] : fmt::format("run {}", r);
+    if (p.camera.model != out.camera.model || p.camera.width != out.camera.width ||
+        p.camera.height != out.camera.height) {
+      return InvalidArgument(fmt::format(
+          "{}: camera {} {}x{}, but {} has {} {}x{}: one camera per fit", name, p.camera.model,
+          p.camera.width, p.camera.height, names.empty() ? std::string("the first run") : names[0],
+          out.camera.model, out.camera.width, out.camera.height));
+    }
+    const int frame0 = static_cast<int>(out.frames.size());
+    const int fid0 = static_cast<int>(out.fiducials.size());
+    out.frames.insert(out.frames.end(), p.frames.begin(), p.frames.end());
+    out.fiducials.insert(out.fiducials.end(), p.fiducials.begin(), p.fiducials.end());
+    for (Observation o : p.observations) {
+      o.frame += frame0;
+      o.fiducial += fid0;
+      out.observations.push_back(o);
+    }
+    out.rejected.non_finite += p.rejected.non_finite;
+    out.rejected.bad_sigma += p.rejected.bad_sigma;
+    out.rejected.unknown_fiducial += p.rejected.unknown_fiducial;
+    out.rejected.bad_index += p.rejected.bad_index;
+  }
+  return out;
+}
+
 Result<CalibrationProblem> LoadProblem(const std::filesystem::path& dataset_dir,
                                        const DatasetLoadOptions& options) {
   SOI_ASSIGN_OR_RETURN(auto reader, dataset::DatasetReader::Open(dataset_dir));

@@ -1,6 +1,14 @@
 // `soi calibrate intrinsics DIR --out OUTDIR` and `soi bundle DIR --out OUTDIR`: calibration
 // and bundle adjustment of a capture dataset (docs/calibration.md). Each writes a JSON result
 // and an HTML report (residual histogram, cost against time) and shows progress on stderr.
+#include <fcntl.h>
+#include <fmt/format.h>
+#include <spawn.h>
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -15,6 +23,8 @@
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/calibration/report.hpp"
 #include "soi/host/track/offline_tracker.hpp"
+
+extern char** environ;
 
 namespace soi::cli {
 namespace {
@@ -74,7 +84,8 @@ void MakeOutDir(const char* group, const std::string& out) {
 }
 
 struct IntrinsicsArgs {
-  std::string dir, out;
+  std::vector<std::string> dirs;
+  std::string out;
   std::vector<std::string> models = {"paraboloid", "paraboloid_nontelecentric", "mei"};
   double sigma_px = 0.5;
   double planar_weight = 1.0;
@@ -90,10 +101,23 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   o.max_iterations = a.max_iterations;
   std::string why;
   if (!o.IsValid(&why)) Fail(group, kExitUsage, why);
-  const CalibrationProblem p = LoadOrFail(group, a.dir, a.sigma_px, a.detections);
+  // Several runs of one cart: one camera fitted to all of them (each run its own poses and
+  // surveyed tags).
+  std::vector<CalibrationProblem> runs;
+  for (const std::string& dir : a.dirs) {
+    runs.push_back(LoadOrFail(group, dir, a.sigma_px, a.detections));
+    std::fprintf(stderr, "soi %s: %s: %zu frames, %zu fiducials, %zu corners\n", group, dir.c_str(),
+                 runs.back().frames.size(), runs.back().fiducials.size(),
+                 runs.back().observations.size());
+  }
+  auto merged = MergeRuns(runs, a.dirs);
+  if (!merged.ok()) Fail(group, kExitCannotOpen, merged.status().message());
+  const CalibrationProblem& p = *merged;
   MakeOutDir(group, a.out);
-  std::fprintf(stderr, "soi %s: %zu frames, %zu fiducials, %zu corners\n", group, p.frames.size(),
-               p.fiducials.size(), p.observations.size());
+  if (a.dirs.size() > 1) {
+    std::fprintf(stderr, "soi %s: %zu runs: %zu frames, %zu fiducials, %zu corners\n", group,
+                 a.dirs.size(), p.frames.size(), p.fiducials.size(), p.observations.size());
+  }
   // One bar over all models' iterations (each model may stop early).
   ProgressReporter progress("calibrate", static_cast<int64_t>(a.max_iterations * o.models.size()));
   int64_t done = 0;
@@ -214,6 +238,204 @@ void RunBundle(const BundleArgs& a) {
   if (!r.summary.usable) Fail(group, kExitCorrupt, "the solve failed: " + r.summary.message);
 }
 
+struct BatchArgs {
+  std::vector<std::string> dirs;
+  std::vector<std::string> truths;  // one soi-sim truth log per run, optional
+  std::string out, strategy = "joint", model = "paraboloid_nontelecentric";
+  bool track = false;
+  int threads = 2;
+  double sigma_px = 0.5, pixel_bound = 1.0, fiducial_bound = 0.01;
+  int error_model_step = 1;
+};
+
+// One step of the batch: this executable again with `args` (the same code as run by hand),
+// its output going to `log`. Returns the exit status.
+int RunStep(const std::vector<std::string>& args, const std::filesystem::path& log) {
+  std::vector<char*> argv;
+  std::string self = "/proc/self/exe";
+  argv.push_back(self.data());
+  std::vector<std::string> copy = args;
+  for (std::string& a : copy) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  posix_spawn_file_actions_t fa;
+  posix_spawn_file_actions_init(&fa);
+  posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+  posix_spawn_file_actions_adddup2(&fa, 1, 2);
+  pid_t pid = 0;
+  const int rc = posix_spawn(&pid, self.c_str(), &fa, nullptr, argv.data(), environ);
+  posix_spawn_file_actions_destroy(&fa);
+  if (rc != 0) return 127;
+  int status = 0;
+  while (waitpid(pid, &status, 0) < 0 && errno == EINTR) {
+  }
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128;
+}
+
+nlohmann::json ReadJsonOr(const std::filesystem::path& path) {
+  std::ifstream in(path);
+  if (!in) return nullptr;
+  try {
+    return nlohmann::json::parse(in);
+  } catch (const nlohmann::json::exception&) {
+    return nullptr;
+  }
+}
+
+// A run's name in the output: its directory, or the parent's for `.../<run>/dataset`.
+std::string RunName(const std::string& dir, std::vector<std::string>* used) {
+  std::filesystem::path p = std::filesystem::path(dir).lexically_normal();
+  if (p.filename().empty()) p = p.parent_path();
+  std::string name = p.filename().string();
+  if (name == "dataset" && p.has_parent_path()) name = p.parent_path().filename().string();
+  if (name.empty()) name = "run";
+  std::string unique = name;
+  for (int k = 2; std::find(used->begin(), used->end(), unique) != used->end(); ++k)
+    unique = name + "-" + std::to_string(k);
+  used->push_back(unique);
+  return unique;
+}
+
+void RunBatch(const BatchArgs& a) {
+  const char* group = "calibrate batch";
+  if (!a.truths.empty() && a.truths.size() != a.dirs.size()) {
+    Fail(group, kExitUsage,
+         fmt::format("--truth: {} logs for {} runs (one per run, in order)", a.truths.size(),
+                     a.dirs.size()));
+  }
+  MakeOutDir(group, a.out);
+  const std::filesystem::path out(a.out);
+  std::vector<std::string> names, used;
+  for (const std::string& d : a.dirs) names.push_back(RunName(d, &used));
+  const std::string threads = std::to_string(a.threads);
+  const std::string sigma = fmt::format("{}", a.sigma_px);
+  const std::string detections = a.track ? "offline" : "live";
+  // Steps: track per run, one intrinsic fit over all runs, bundle and error model per run.
+  const std::int64_t steps = static_cast<std::int64_t>(a.dirs.size()) * (a.track ? 3 : 2) + 1;
+  ProgressReporter progress("calibrate batch", steps);
+  std::vector<std::string> failures;
+  auto step = [&](const std::string& what, const std::vector<std::string>& args,
+                  const std::filesystem::path& log) {
+    const int rc = RunStep(args, log);
+    progress.Add();
+    if (rc != 0) failures.push_back(fmt::format("{}: exit {} (see {})", what, rc, log.string()));
+    return rc == 0;
+  };
+  std::vector<bool> ok(a.dirs.size(), true);
+  for (std::size_t i = 0; i < a.dirs.size(); ++i) {
+    MakeOutDir(group, (out / names[i]).string());
+    if (a.track) {
+      ok[i] = step(names[i] + " track", {"track", a.dirs[i], "--threads", threads},
+                   out / names[i] / "track.log");
+    }
+  }
+  std::vector<std::string> intr = {"calibrate", "intrinsics"};
+  for (std::size_t i = 0; i < a.dirs.size(); ++i)
+    if (ok[i]) intr.push_back(a.dirs[i]);
+  intr.insert(intr.end(), {"--out", (out / "intrinsics").string(), "--sigma-px", sigma,
+                           "--detections", detections, "--models", "paraboloid," + a.model});
+  const bool have_intrinsics =
+      intr.size() > 2 + 8 && step("intrinsics", intr, out / "intrinsics.log");
+  for (std::size_t i = 0; i < a.dirs.size(); ++i) {
+    if (!ok[i]) continue;
+    std::vector<std::string> b = {
+        "bundle",       a.dirs[i],  "--out",      (out / names[i]).string(),
+        "--strategy",   a.strategy, "--sigma-px", sigma,
+        "--detections", detections};
+    if (have_intrinsics) {
+      b.insert(b.end(), {"--intrinsics", (out / "intrinsics" / "intrinsics.json").string(),
+                         "--model", a.model});
+    }
+    step(names[i] + " bundle", b, out / names[i] / "bundle.log");
+    std::vector<std::string> e = {"error-model",
+                                  a.dirs[i],
+                                  "--out",
+                                  (out / names[i]).string(),
+                                  "--pixel-bound",
+                                  fmt::format("{}", a.pixel_bound),
+                                  "--fiducial-bound",
+                                  fmt::format("{}", a.fiducial_bound),
+                                  "--step",
+                                  std::to_string(a.error_model_step),
+                                  "--threads",
+                                  threads};
+    if (!a.truths.empty()) e.insert(e.end(), {"--truth", a.truths[i]});
+    step(names[i] + " error model", e, out / names[i] / "error_model.log");
+  }
+  progress.Finish();
+
+  // The summary table, from what each step wrote.
+  nlohmann::json rows = nlohmann::json::array();
+  std::string table =
+      fmt::format("{:<16} {:>7} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9}\n", "run", "frames",
+                  "live det", "offl det", "agree px", "RMS px", "bound mm", "p95 mm", "in bound");
+  std::string html =
+      "<table><tr><th>run</th><th>frames</th><th>live detections</th><th>offline "
+      "detections</th><th>live/offline corner RMS px</th><th>bundle RMS px</th><th>bound median "
+      "mm</th><th>bound p95 mm</th><th>true error within bound</th><th>reports</th></tr>\n";
+  for (std::size_t i = 0; i < a.dirs.size(); ++i) {
+    const nlohmann::json t =
+        a.track ? ReadJsonOr(track::DefaultDetectionsPath(a.dirs[i])) : nullptr;
+    const nlohmann::json b = ReadJsonOr(out / names[i] / "bundle.json");
+    const nlohmann::json e = ReadJsonOr(out / names[i] / "error_model.json");
+    const auto num = [](const nlohmann::json& j, std::initializer_list<const char*> path) {
+      const nlohmann::json* p = &j;
+      for (const char* k : path) {
+        if (!p->is_object() || !p->contains(k)) return std::nan("");
+        p = &(*p)[k];
+      }
+      return p->is_number() ? p->get<double>() : std::nan("");
+    };
+    const double frames = num(b, {"summary", "frames"});
+    const double live = num(t, {"summary", "live_detections"});
+    const double offline = num(t, {"summary", "offline_detections"});
+    const double agree = num(t, {"summary", "agreement", "rms_px"});
+    const double rms = num(b, {"summary", "rms_px"});
+    const double median = num(e, {"summary", "bound_median_m"}) * 1e3;
+    const double p95 = num(e, {"summary", "bound_p95_m"}) * 1e3;
+    const double within = num(e, {"summary", "true_error_within_bound"}) * 100;
+    const auto cell = [](double v, int digits) {
+      return std::isfinite(v) ? fmt::format("{:.{}f}", v, digits) : std::string("-");
+    };
+    table += fmt::format("{:<16} {:>7} {:>9} {:>9} {:>8} {:>8} {:>9} {:>9} {:>9}\n", names[i],
+                         cell(frames, 0), cell(live, 0), cell(offline, 0), cell(agree, 3),
+                         cell(rms, 3), cell(median, 1), cell(p95, 1),
+                         std::isfinite(within) ? cell(within, 1) + " %" : "-");
+    html += fmt::format(
+        "<tr><td>{0}</td><td>{1}</td><td>{2}</td><td>{3}</td><td>{4}</td><td>{5}</td><td>{6}</td>"
+        "<td>{7}</td><td>{8}</td><td><a href=\"{0}/bundle.html\">bundle</a> <a "
+        "href=\"{0}/error_model.html\">error model</a></td></tr>\n",
+        HtmlEscape(names[i]), cell(frames, 0), cell(live, 0), cell(offline, 0), cell(agree, 3),
+        cell(rms, 3), cell(median, 1), cell(p95, 1), cell(within, 1));
+    rows.push_back({{"run", names[i]},
+                    {"dataset", a.dirs[i]},
+                    {"frames", frames},
+                    {"live_detections", live},
+                    {"offline_detections", offline},
+                    {"corner_agreement_rms_px", agree},
+                    {"bundle_rms_px", rms},
+                    {"bound_median_mm", median},
+                    {"bound_p95_mm", p95},
+                    {"true_error_within_bound", within / 100}});
+  }
+  html +=
+      "</table>\n<p>One camera fitted to every run: <a "
+      "href=\"intrinsics/intrinsics.html\">intrinsics</a>.</p>\n";
+  for (const std::string& f : failures) html += "<p>failed: " + HtmlEscape(f) + "</p>\n";
+  std::printf("%s", table.c_str());
+  nlohmann::json summary = {{"runs", rows},
+                            {"failures", failures},
+                            {"intrinsics", have_intrinsics ? "intrinsics/intrinsics.json" : ""}};
+  for (auto& r : summary["runs"])
+    for (auto& [k, v] : r.items())
+      if (v.is_number() && !std::isfinite(v.get<double>())) v = nullptr;
+  WriteOrFail(group, out / "batch.json", summary.dump(2) + "\n");
+  WriteOrFail(group, out / "batch.html", HtmlPage("Calibration of several runs", html));
+  std::printf("wrote %s and %s\n", (out / "batch.json").string().c_str(),
+              (out / "batch.html").string().c_str());
+  for (const std::string& f : failures) std::fprintf(stderr, "soi %s: %s\n", group, f.c_str());
+  if (!failures.empty()) Fail(group, kExitCorrupt, fmt::format("{} steps failed", failures.size()));
+}
+
 }  // namespace
 
 void RegisterCalibrationCommands(CLI::App& app) {
@@ -223,7 +445,8 @@ void RegisterCalibrationCommands(CLI::App& app) {
   CLI::App* intr = cal->add_subcommand(
       "intrinsics",
       "Fit the ideal, non-telecentric and Mei models with the poses to the fiducial corners");
-  intr->add_option("dir", ia->dir, "Dataset directory")->required();
+  intr->add_option("dirs", ia->dirs, "Dataset directories (several runs: one camera for all)")
+      ->required();
   intr->add_option("--out", ia->out, "Output directory (intrinsics.json, intrinsics.html)")
       ->required();
   intr->add_option("--models", ia->models, "Models to fit")->delimiter(',');
@@ -236,6 +459,28 @@ void RegisterCalibrationCommands(CLI::App& app) {
   intr->add_option("--detections", ia->detections,
                    "live (the records'), offline (`soi track`'s file in the dataset) or a file");
   intr->callback([ia] { RunIntrinsics(*ia); });
+
+  auto bt = std::make_shared<BatchArgs>();
+  CLI::App* batch = cal->add_subcommand(
+      "batch",
+      "Several runs of one cart: track, one intrinsic fit over all, bundle and error model per "
+      "run, a summary table");
+  batch->add_option("dirs", bt->dirs, "Dataset directories")->required();
+  batch->add_option("--out", bt->out, "Output directory (batch.json, batch.html, one per run)")
+      ->required();
+  batch->add_flag("--track", bt->track,
+                  "Detect offline first (soi track) and calibrate on the merged detections");
+  batch->add_option("--truth", bt->truths, "soi-sim truth logs, one per run in order");
+  batch->add_option("--strategy", bt->strategy, "Bundle strategy: joint or alternation");
+  batch->add_option("--model", bt->model, "Camera model fitted and used by the bundles");
+  batch->add_option("--sigma-px", bt->sigma_px, "Corner detection sigma, pixels")
+      ->check(CLI::PositiveNumber);
+  batch->add_option("--pixel-bound", bt->pixel_bound, "Error model: detection bound, px");
+  batch->add_option("--fiducial-bound", bt->fiducial_bound, "Error model: fiducial bound, m");
+  batch->add_option("--error-model-step", bt->error_model_step, "Error model: every N-th frame")
+      ->check(CLI::Range(1, 1000000));
+  batch->add_option("--threads", bt->threads, "Threads per step")->check(CLI::Range(1, 256));
+  batch->callback([bt] { RunBatch(*bt); });
 
   auto ba = std::make_shared<BundleArgs>();
   CLI::App* bundle =

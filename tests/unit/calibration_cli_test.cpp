@@ -86,6 +86,51 @@ TEST_F(CalibrationCli, CalibratesThenBundleAdjusts) {
   EXPECT_NE(text.find("<svg"), std::string::npos);
 }
 
+// Two runs of one camera: one intrinsic fit over both, then bundle and error model per run and a
+// table of them.
+TEST_F(CalibrationCli, BatchCalibratesSeveralRunsWithOneCamera) {
+  testing::SyntheticOptions o;
+  o.scene_file = std::string(SOI_SCENES_DIR) + "/office.yaml";
+  o.true_camera = testing::TrueNonTelecentricCamera();
+  o.frames = 30;
+  o.line_spacing_m = 0.8;
+  o.step_m = 0.4;
+  o.pixel_sigma = 0.25;
+  o.start_camera = {
+      "paraboloid", 1, 1024, 1024, {{"focal_radius", 480}, {"cx", 511.5}, {"cy", 511.5}}};
+  o.seed = 11;
+  auto d = testing::MakeSynthetic(o);
+  ASSERT_TRUE(d.ok());
+  ASSERT_TRUE(testing::WriteSyntheticDataset(root_ / "office" / "dataset", d->problem).ok());
+  std::string out;
+  ASSERT_EQ(RunSoi("calibrate batch " + (root_ / "run").string() + " " +
+                       (root_ / "office" / "dataset").string() + " --out " +
+                       (root_ / "batch").string() + " --sigma-px 0.25 --error-model-step 5",
+                   &out),
+            0)
+      << out;
+  const nlohmann::json b = ReadJson(root_ / "batch" / "batch.json");
+  ASSERT_EQ(b["runs"].size(), 2u);
+  EXPECT_EQ(b["runs"][0]["run"], "run");
+  EXPECT_EQ(b["runs"][1]["run"], "office");  // `.../office/dataset` is named by its run
+  for (const auto& r : b["runs"]) {
+    EXPECT_LT(r["bundle_rms_px"].get<double>(), 0.5) << r.dump();
+  }
+  // The error model ran per run (it bounds from the records' live poses and camera, which here
+  // are 5 cm and a wrong focal off, so few frames are bounded: its figures are not checked).
+  EXPECT_TRUE(fs::exists(root_ / "batch" / "run" / "error_model.json"));
+  EXPECT_TRUE(fs::exists(root_ / "batch" / "office" / "error_model.json"));
+  const nlohmann::json intr = ReadJson(root_ / "batch" / "intrinsics" / "intrinsics.json");
+  const nlohmann::json one = ReadJson(root_ / "batch" / "run" / "bundle.json");
+  const nlohmann::json two = ReadJson(root_ / "batch" / "office" / "bundle.json");
+  // One camera from both runs' corners.
+  EXPECT_EQ(intr["fits"][1]["observations_used"].get<int>(),
+            one["summary"]["observations"].get<int>() + two["summary"]["observations"].get<int>())
+      << intr["fits"][1].dump().substr(0, 400);
+  EXPECT_TRUE(fs::exists(root_ / "batch" / "batch.html"));
+  EXPECT_NE(out.find("office"), std::string::npos) << out;
+}
+
 TEST_F(CalibrationCli, BadInputGetsAClearErrorAndExitCode) {
   std::string out;
   EXPECT_EQ(

@@ -263,7 +263,20 @@ Status WriteSyntheticDataset(const std::filesystem::path& dir, const Calibration
       d.corners[static_cast<size_t>(2 * o->corner)] = static_cast<float>(o->pixel.x());
       d.corners[static_cast<size_t>(2 * o->corner + 1)] = static_cast<float>(o->pixel.y());
     }
-    for (auto& [id, d] : dets) r.detections.push_back(d);
+    for (auto& [id, d] : dets) {
+      // The centre as the detector reports it: where the diagonals cross (the projected centre
+      // of a planar square seen through a locally projective image).
+      const Eigen::Vector2d a(d.corners[0], d.corners[1]), b(d.corners[2], d.corners[3]),
+          c(d.corners[4], d.corners[5]), e(d.corners[6], d.corners[7]);
+      const Eigen::Vector2d u = c - a, v = e - b;
+      const double den = u.x() * v.y() - u.y() * v.x();
+      const Eigen::Vector2d mid =
+          std::abs(den) > 1e-12
+              ? Eigen::Vector2d(a + u * (((b - a).x() * v.y() - (b - a).y() * v.x()) / den))
+              : Eigen::Vector2d(0.25 * (a + b + c + e));
+      d.centre = {static_cast<float>(mid.x()), static_cast<float>(mid.y())};
+      r.detections.push_back(d);
+    }
     SOI_RETURN_IF_ERROR(writer->Append(r, jpeg));
   }
   return writer->Close();

@@ -118,6 +118,14 @@ Result<CalibrationProblem> ProblemFromDataset(const dataset::DatasetReader& read
 Result<CalibrationProblem> LoadProblem(const std::filesystem::path& dataset_dir,
                                        const DatasetLoadOptions& options = {});
 
+// Several capture runs of one camera as one problem for the intrinsic fit: frames, fiducials
+// and observations concatenated (each run keeps its own fiducials, even where ids repeat:
+// tags are surveyed per run), the first run's camera. kInvalidArgument when the runs' cameras
+// differ in model or image size (`names` label the runs in the message). Frames of different
+// runs are not linked by odometry, so the result is for CalibrateIntrinsics, not BundleAdjust.
+Result<CalibrationProblem> MergeRuns(const std::vector<CalibrationProblem>& runs,
+                                     const std::vector<std::string>& names);
+
 // Parses metadata.fiducials; `source` names the file in messages.
 Result<std::vector<FiducialPrior>> FiducialsFromJson(const nlohmann::json& j,
                                                      const std::string& source,
