@@ -12,3 +12,13 @@ soi_fuzzer(sea_container_fuzzer
   SOURCES fuzz/sea_container_fuzzer.cpp
   LIBS soi::sea
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/sea_container_fuzzer)
+# The compression figures on a capture run (a plain program: it drives ffmpeg and writes JSON and
+# HTML; docs/compression.md says how to run it).
+if(SOI_BUILD_BENCHMARKS)
+  add_executable(sea_compression_bench bench/sea_compression_bench.cpp)
+  target_link_libraries(sea_compression_bench PRIVATE soi::sea soi::dataset soi::export
+    soi::calibration soi::image soi::scene CLI11::CLI11 nlohmann_json::nlohmann_json)
+  soi_project_target(sea_compression_bench)
+  target_compile_options(sea_compression_bench PRIVATE -Wno-null-dereference)
+  add_dependencies(benchmarks sea_compression_bench)
+endif()

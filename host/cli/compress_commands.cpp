@@ -1,0 +1,311 @@
+// `soi compress RUN -o SEA.soi`: a capture run into the sea-of-images multiresolution tree
+// (docs/compression.md); `soi sea info|check SEA.soi`: print and verify a container.
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <string>
+
+#include "commands.hpp"
+#include "soi/common/core/progress.hpp"
+#include "soi/common/dataset/reader.hpp"
+#include "soi/common/image/jpeg.hpp"
+#include "soi/common/image/metrics.hpp"
+#include "soi/common/scene/scene.hpp"
+#include "soi/host/calibration/problem.hpp"
+#include "soi/host/export/export.hpp"
+#include "soi/host/sea/sea.hpp"
+#include "truth_log.hpp"
+
+namespace soi::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+[[noreturn]] void Fail(const char* cmd, int code, const std::string& message) {
+  std::fprintf(stderr, "soi %s: %s\n", cmd, message.c_str());
+  throw CLI::RuntimeError(code);
+}
+
+// A run directory (soi-sim-capture's RUN, holding dataset/) or the dataset directory itself.
+fs::path DatasetDir(const std::string& run) {
+  const fs::path p(run);
+  if (!fs::exists(p / "metadata.json") && fs::exists(p / "dataset" / "metadata.json"))
+    return p / "dataset";
+  return p;
+}
+
+struct CompressArgs {
+  std::string run, out, poses, truth, scene, priority = "distance", codec = "jpeg",
+                                             predictor = "auto", json;
+  int levels = 5, quality = 85, threads = 2, limit = 0;
+  bool optimize = false;
+};
+
+void RunCompress(const CompressArgs& a) {
+  const char* cmd = "compress";
+  const fs::path dir = DatasetDir(a.run);
+  auto reader = dataset::DatasetReader::Open(dir);
+  if (!reader.ok()) Fail(cmd, kExitCannotOpen, reader.status().ToString());
+  const dataset::DatasetReader& r = **reader;
+  const std::string meta_file = (dir / "metadata.json").string();
+  auto spec = calib::CameraSpecFromJson(r.metadata().camera_intrinsics, meta_file);
+  if (!spec.ok()) Fail(cmd, kExitCannotOpen, spec.status().ToString());
+
+  std::vector<exports::FramePose> poses;
+  if (!a.poses.empty()) {
+    auto p = exports::BundlePoses(r, a.poses);
+    if (!p.ok()) Fail(cmd, kExitCannotOpen, p.status().ToString());
+    poses = std::move(*p);
+  } else {
+    poses = exports::LivePoses(r);
+  }
+  if (!a.truth.empty()) {
+    // The truth log's planar pose at each frame's capture time (height and tilt as recorded).
+    auto truth = ReadTruthLog(a.truth);
+    if (!truth.ok()) Fail(cmd, kExitCannotOpen, truth.status().ToString());
+    for (exports::FramePose& fp : poses) {
+      const TruthSample s =
+          TruthAt(*truth, static_cast<double>(r.record(fp.index).capture_time_ns) * 1e-9);
+      const geom::Vec3d t(s.x, s.y, fp.T_world_camera.translation().z());
+      const geom::SE3d::Quat q(Eigen::AngleAxisd(s.yaw, Eigen::Vector3d::UnitZ()));
+      fp.T_world_camera = geom::SE3d(q, t);
+    }
+  }
+  if (a.limit > 0 && static_cast<std::size_t>(a.limit) < poses.size())
+    poses.resize(static_cast<std::size_t>(a.limit));
+  if (poses.empty()) Fail(cmd, kExitCannotOpen, dir.string() + ": no frames");
+
+  sea::CompressInput in;
+  in.camera = *spec;
+  for (const exports::FramePose& fp : poses) {
+    in.poses.push_back(fp.T_world_camera);
+    in.frame_numbers.push_back(fp.frame_number);
+  }
+  in.load = [&r, &poses](std::size_t i) -> Result<image::Image> {
+    SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> bytes, r.ReadFrame(poses[i].index));
+    image::JpegDecodeOptions jo;
+    jo.output = image::JpegDecodeOptions::Output::kRgb8;
+    return image::DecodeJpeg(bytes, jo);
+  };
+  std::string scene_file = a.scene;
+  if (scene_file.empty() && r.metadata().floor_plan.is_object())
+    scene_file = r.metadata().floor_plan.value("scene_file", "");
+  if (!scene_file.empty()) {
+    auto scene = scene::LoadScene(scene_file);
+    if (!scene.ok()) Fail(cmd, kExitCannotOpen, scene.status().ToString());
+    in.proxy = scene->proxy;
+  }
+  in.source = {{"dataset", fs::absolute(dir).string()},
+               {"poses", !a.truth.empty()  ? "truth log"
+                         : a.poses.empty() ? "live"
+                                           : "bundle"},
+               {"scene_file", scene_file}};
+
+  sea::CompressOptions o;
+  o.tree.levels_per_reference = a.levels;
+  o.tree.priority = a.priority == "energy" ? sea::CollapsePriority::kResidualEnergy
+                                           : sea::CollapsePriority::kInverseDistance;
+  auto codec = sea::ParseCodec(a.codec);
+  if (!codec.ok()) Fail(cmd, kExitUsage, codec.status().message());
+  o.codec.codec = *codec;
+  o.codec.quality = a.quality;
+  o.optimize = a.optimize;
+  o.threads = a.threads;
+  if (a.predictor == "differencing") {
+    o.predictor = sea::PredictorKind::kDifferencing;
+  } else if (a.predictor == "proxy-warp") {
+    o.predictor = sea::PredictorKind::kProxyWarp;
+  } else {
+    o.predictor = sea::ProxyWarpAvailable() && in.proxy ? sea::PredictorKind::kProxyWarp
+                                                        : sea::PredictorKind::kDifferencing;
+  }
+  ProgressOptions po;
+  po.unit = "images";
+  ProgressReporter progress("compress", static_cast<std::int64_t>(poses.size()),
+                            ProgressOutput::Stderr(), SteadyClock::Instance(), po);
+  auto sum = sea::Compress(in, o, a.out, &progress);
+  progress.Finish();
+  if (!sum.ok())
+    Fail(cmd, sum.status().code() == StatusCode::kIoError ? kExitOutputError : kExitCannotOpen,
+         sum.status().ToString());
+  std::uint64_t jpeg_bytes = 0;
+  for (const exports::FramePose& fp : poses) jpeg_bytes += r.record(fp.index).frame_length;
+  const sea::CompressSummary& s = *sum;
+  std::printf("%s: %zu images -> %s\n", a.out.c_str(), s.images, a.out.c_str());
+  std::printf("  tree: %zu nodes, depth %d, %zu references, %zu residuals, %zu placeholders\n",
+              s.nodes, s.depth, s.references, s.residuals, s.placeholders);
+  std::printf("  predictor %s, codec %s q%d, L = %d, priority %s%s\n", s.predictor.c_str(),
+              s.codec.c_str(), a.quality, a.levels, a.priority.c_str(),
+              a.optimize ? ", optimised offsets" : "");
+  std::printf("  size %.2f MB (references %.2f MB, residuals %.2f MB); raw RGB %.1f MB\n",
+              s.file_bytes / 1e6, s.reference_bytes / 1e6, s.residual_bytes / 1e6,
+              s.raw_bytes / 1e6);
+  std::printf("  ratio %.1f:1 against raw RGB, %.2fx against the captured JPEG frames (%.2f MB)\n",
+              s.ratio(), s.file_bytes ? static_cast<double>(jpeg_bytes) / s.file_bytes : 0.0,
+              jpeg_bytes / 1e6);
+  std::printf("  PSNR against the captured frames: mean %.2f dB, min %.2f dB\n", s.mean_psnr,
+              s.min_psnr);
+  if (s.mean_energy_before > 0)
+    std::printf("  residual energy: %.1f before, %.1f after the offset search\n",
+                s.mean_energy_before, s.mean_energy_after);
+  std::printf("  time %.1f s (tree %.2f s), %.1f ms per image\n", s.seconds_total, s.seconds_tree,
+              1e3 * s.seconds_total / static_cast<double>(s.images));
+  for (const std::string& note : s.notes) std::printf("  note: %s\n", note.c_str());
+  if (!a.json.empty()) {
+    nlohmann::json j = {{"images", s.images},
+                        {"nodes", s.nodes},
+                        {"depth", s.depth},
+                        {"references", s.references},
+                        {"residuals", s.residuals},
+                        {"placeholders", s.placeholders},
+                        {"file_bytes", s.file_bytes},
+                        {"reference_bytes", s.reference_bytes},
+                        {"residual_bytes", s.residual_bytes},
+                        {"raw_bytes", s.raw_bytes},
+                        {"jpeg_bytes", jpeg_bytes},
+                        {"ratio", s.ratio()},
+                        {"mean_psnr", s.mean_psnr},
+                        {"min_psnr", s.min_psnr},
+                        {"seconds", s.seconds_total},
+                        {"predictor", s.predictor},
+                        {"codec", s.codec},
+                        {"quality", a.quality},
+                        {"levels_per_reference", a.levels},
+                        {"priority", a.priority},
+                        {"optimize", a.optimize},
+                        {"notes", s.notes}};
+    std::ofstream f(a.json);
+    f << j.dump(2) << "\n";
+    if (!f) Fail(cmd, kExitOutputError, "cannot write " + a.json);
+  }
+}
+
+void RunInfo(const std::string& path) {
+  auto file = sea::SeaFile::Open(path);
+  if (!file.ok())
+    Fail("sea info", file.status().code() == StatusCode::kCorrupt ? kExitCorrupt : kExitCannotOpen,
+         file.status().ToString());
+  const sea::SeaDirectory& d = (*file)->directory();
+  const sea::SeaHeader& h = d.header();
+  std::size_t kinds[3] = {0, 0, 0};
+  std::uint64_t bytes[3] = {0, 0, 0};
+  int depth = 0;
+  for (const sea::SeaNode& n : d.nodes()) {
+    const auto k = static_cast<std::size_t>(n.tree.kind);
+    ++kinds[k];
+    if (n.blob >= 0) bytes[k] += d.blobs()[static_cast<std::size_t>(n.blob)].size;
+    depth = std::max(depth, static_cast<int>(n.tree.level));
+  }
+  std::printf("%s: sea-of-images container, format version %u\n", path.c_str(), h.format_version);
+  std::printf("  images %zu of %ux%u, %u nodes (depth %d), %u blobs\n", d.image_count(), h.width,
+              h.height, h.node_count, depth, h.blob_count);
+  std::printf("  references %zu (%.2f MB), residuals %zu (%.2f MB), placeholders %zu\n", kinds[0],
+              bytes[0] / 1e6, kinds[1], bytes[1] / 1e6, kinds[2]);
+  std::printf("  codec %s, predictor %s, L = %u, root node %d\n", sea::CodecName(h.codec),
+              sea::PredictorKindName(h.predictor), h.levels_per_reference, h.root);
+  const auto& m = d.metadata();
+  std::printf("  priority %s, optimize %s, source %s\n", m.value("priority", "?").c_str(),
+              m.value("optimize", false) ? "yes" : "no",
+              m.contains("source") ? m["source"].value("dataset", "?").c_str() : "?");
+}
+
+void RunCheck(const std::string& path, const std::string& against) {
+  const char* cmd = "sea check";
+  auto file = sea::SeaFile::Open(path);
+  if (!file.ok())
+    Fail(cmd, file.status().code() == StatusCode::kCorrupt ? kExitCorrupt : kExitCannotOpen,
+         file.status().ToString());
+  const sea::SeaFile& f = **file;
+  const sea::SeaDirectory& d = f.directory();
+  auto dec = sea::SeaDecoder::Create(d);
+  if (!dec.ok()) Fail(cmd, kExitCorrupt, dec.status().ToString());
+  std::unique_ptr<dataset::DatasetReader> reader;
+  std::map<std::uint64_t, std::size_t> by_frame;
+  if (!against.empty()) {
+    auto rr = dataset::DatasetReader::Open(DatasetDir(against));
+    if (!rr.ok()) Fail(cmd, kExitCannotOpen, rr.status().ToString());
+    reader = std::move(*rr);
+    for (std::size_t k = 0; k < reader->frame_count(); ++k)
+      by_frame[reader->record(k).frame_number] = k;
+  }
+  const image::Image mask = sea::ValidMask((*dec)->camera());
+  image::PsnrOptions po;
+  po.mask = mask;
+  ProgressReporter progress("check", static_cast<std::int64_t>(d.image_count()));
+  double psnr_sum = 0, psnr_min = INFINITY;
+  std::size_t compared = 0;
+  auto fetch = [&f](std::int32_t b) { return f.ReadBlob(b); };
+  for (std::uint32_t i = 0; i < d.image_count(); ++i) {
+    const std::int32_t node = d.OwnerOfImage(i);
+    auto img = (*dec)->DecodeNode(node, fetch);
+    if (!img.ok()) Fail(cmd, kExitCorrupt, img.status().ToString());
+    if (reader) {
+      const auto it = by_frame.find(d.node(node).frame_number);
+      if (it == by_frame.end())
+        Fail(cmd, kExitCannotOpen,
+             "frame " + std::to_string(d.node(node).frame_number) + " of node " +
+                 std::to_string(node) + " is not in " + against);
+      auto bytes = reader->ReadFrame(it->second);
+      if (!bytes.ok()) Fail(cmd, kExitCannotOpen, bytes.status().ToString());
+      image::JpegDecodeOptions jo;
+      jo.output = image::JpegDecodeOptions::Output::kRgb8;
+      auto orig = image::DecodeJpeg(*bytes, jo);
+      if (!orig.ok()) Fail(cmd, kExitCannotOpen, orig.status().ToString());
+      auto p = image::ComputePsnr(*img, *orig, po);
+      if (!p.ok()) Fail(cmd, kExitCannotOpen, p.status().ToString());
+      psnr_sum += p->psnr;
+      psnr_min = std::min(psnr_min, p->psnr);
+      ++compared;
+    }
+    progress.Add();
+  }
+  progress.Finish();
+  std::printf("%s: ok: %zu images decode, every blob and record checks\n", path.c_str(),
+              d.image_count());
+  if (compared)
+    std::printf("  PSNR against %s: mean %.2f dB, min %.2f dB over %zu images\n", against.c_str(),
+                psnr_sum / static_cast<double>(compared), psnr_min, compared);
+}
+
+}  // namespace
+
+void RegisterCompressCommands(CLI::App& app) {
+  auto a = std::make_shared<CompressArgs>();
+  CLI::App* c = app.add_subcommand("compress", "Compress a capture run into a sea-of-images tree");
+  c->add_option("run", a->run, "Run directory (holding dataset/) or capture dataset")->required();
+  c->add_option("-o,--out", a->out, "Output container (.soi)")->required();
+  auto* poses =
+      c->add_option("--poses", a->poses, "bundle.json of `soi bundle` (default: live poses)");
+  c->add_option("--truth-log", a->truth, "poses from a soi-sim truth log (CSV)")->excludes(poses);
+  c->add_option("--levels-per-reference", a->levels, "L: reference images every L levels")
+      ->check(CLI::Range(1, 1000));
+  c->add_option("--priority", a->priority, "edge-collapse priority")
+      ->check(CLI::IsMember({"distance", "energy"}));
+  c->add_flag("--optimize", a->optimize, "search proxy offsets per residual");
+  c->add_option("--quality", a->quality, "codec quality 1..100")->check(CLI::Range(1, 100));
+  c->add_option("--codec", a->codec, "image codec")->check(CLI::IsMember({"jpeg", "jxl"}));
+  c->add_option("--predictor", a->predictor, "residual predictor")
+      ->check(CLI::IsMember({"auto", "differencing", "proxy-warp"}));
+  c->add_option("--scene", a->scene, "scene file for the proxy (default: the dataset's)");
+  c->add_option("--threads", a->threads, "worker threads")->check(CLI::Range(1, 256));
+  c->add_option("--limit", a->limit, "only the first N frames")->check(CLI::NonNegativeNumber);
+  c->add_option("--json", a->json, "write the summary as JSON");
+  c->callback([a] { RunCompress(*a); });
+
+  CLI::App* s = app.add_subcommand("sea", "Inspect a sea-of-images container");
+  s->require_subcommand(1);
+  auto path = std::make_shared<std::string>();
+  auto against = std::make_shared<std::string>();
+  CLI::App* info = s->add_subcommand("info", "Print a container's header and tree");
+  info->add_option("container", *path, "container (.soi)")->required();
+  info->callback([path] { RunInfo(*path); });
+  CLI::App* check = s->add_subcommand("check", "Verify every record and blob; decode every image");
+  check->add_option("container", *path, "container (.soi)")->required();
+  check->add_option("--against", *against, "compare with the captured frames of this run (PSNR)");
+  check->callback([path, against] { RunCheck(*path, *against); });
+}
+
+}  // namespace soi::cli
