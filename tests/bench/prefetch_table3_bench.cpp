@@ -1,23 +1,33 @@
 // Table 3 of vis2002 (prefetching performance) on the built-in gallery: the mean distance from
 // the viewer to the surrounding trio of cached images over the mean distance to the surrounding
 // trio of all captured images (1.0 is perfect), for walks along the scene's walk path at 0.25,
-// 0.5 and 1.0 m/s with 256, 512 and 1024 px images read at 40 MB/s.
+// 0.5 and 1.0 m/s with 256, 512 and 1024 px images read at 40 MB/s, a cache of 256 MB of
+// decoded images, each fetch charged its read and its decode.
 //
-// Capture: a zigzag of viewpoints over the walkable floor. Blob sizes: measured here from a real
-// container: the simulator renders 8 gallery frames at each resolution and host/sea compresses
-// them with its defaults; the means of its reference and residual blobs are used. Tree: the
-// sea's own (sea::BuildTree over the zigzag, references every 5th level), its blobs written as a
-// real file (header and CRC per blob) read back with pread. Time: a virtual clock that
-// the reader moves by bytes / rate on every read, so the bandwidth is modelled exactly; frames
-// are evaluated at 30 Hz of that clock with exactly the reads finished by then. The walk starts
+// Capture: a zigzag of viewpoints over the walkable floor. Blob sizes and decode times: measured
+// here on a real container: the simulator renders 8 gallery frames at each resolution and
+// host/sea compresses them as `soi compress` does (the proxy-warp predictor when the build has
+// it); the means of its reference and residual blobs are used, and the median time of
+// SeaDecoder's reference decode and residual decode (decode, prediction from the decoded
+// reference, residual add) over its nodes. Tree: the sea's own (sea::BuildTree over the zigzag,
+// references every 5th level, each residual's reference an ancestor), its blobs written as a real
+// file (header and CRC per blob) read back with pread. Memory: every cached stored node holds its
+// decoded RGB image (size x size x 3 bytes); the budget counts those. Time: a virtual clock that
+// the reader moves by bytes / rate on every read and the decode then moves by the measured
+// decode time of the node's kind (read and decode run one after the other on the prefetching
+// thread, as in Prefetcher), so bandwidth and decoding are modelled without waiting; frames are
+// evaluated at 30 Hz of that clock with exactly the fetches finished by then. The walk starts
 // once the cut has caught up at its first point (the cached triangle there is the finest).
 //
 // Usage: prefetch_table3_bench [--out DIR] [--budget-mb MB] [--spacing M] [--rate MBps]
+//                              [--predictor proxy-warp|differencing] [--decode-scale X]
+//        --decode-scale multiplies the measured decode times (0: decoding free, the old model)
 // Writes DIR/prefetch_table3.json and DIR/prefetch_table3.svg (table and the metric along the
 // walk).
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -51,20 +61,32 @@ namespace {
 
 struct Args {
   fs::path out = ".";
-  double budget_mb = 128;
+  double budget_mb = 256;
   double spacing = 0.1;
   double rate_mbps = 40;
+  std::string predictor = "proxy-warp";
+  double decode_scale = 1;
 };
 
 struct Sizes {
-  double reference = 0, residual = 0;
+  double reference = 0, residual = 0;                    // mean blob bytes
+  double reference_decode_s = 0, residual_decode_s = 0;  // median decode times, measured
+  std::uint64_t decoded_bytes = 0;                       // one decoded image in memory
+  std::string predictor;
+  int references = 0, residuals = 0;
 };
 
-// Mean reference and residual blob sizes of a real container: a 4 x 2 grid of gallery frames
-// `spacing` apart rendered by the simulator at `size` px and compressed by host/sea with its
-// default options (what `soi compress` writes).
-Result<Sizes> MeasureBlobSizes(const scene::Scene& scene, int size, double spacing,
-                               const geom::Vec2d& at) {
+double Median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+// Mean reference and residual blob sizes and median decode times of a real container: a 4 x 2
+// grid of gallery frames `spacing` apart rendered by the simulator at `size` px and compressed
+// by host/sea with its default options and the given predictor.
+Result<Sizes> MeasureContainer(const scene::Scene& scene, int size, double spacing,
+                               const geom::Vec2d& at, sea::PredictorKind predictor) {
   SOI_ASSIGN_OR_RETURN(auto renderer, sim::SceneRenderer::Create(scene));
   sea::CompressInput in;
   in.camera = sim::DefaultCameraSpec(size, size);
@@ -89,28 +111,56 @@ Result<Sizes> MeasureBlobSizes(const scene::Scene& scene, int size, double spaci
   in.proxy = scene.proxy;
   const fs::path path = fs::temp_directory_path() / ("soi_prefetch_sizes_" + std::to_string(size) +
                                                      "_" + std::to_string(::getpid()) + ".soi");
-  SOI_ASSIGN_OR_RETURN(auto summary, sea::Compress(in, sea::CompressOptions{}, path));
-  (void)summary;
+  sea::CompressOptions co;
+  co.predictor = predictor;
+  SOI_ASSIGN_OR_RETURN(auto summary, sea::Compress(in, co, path));
   SOI_ASSIGN_OR_RETURN(auto file, sea::SeaFile::Open(path));
+  const sea::SeaDirectory& dir = file->directory();
+  SOI_ASSIGN_OR_RETURN(auto decoder, sea::SeaDecoder::Create(dir));
   Sizes s;
-  int refs = 0, residuals = 0;
-  for (const sea::SeaNode& n : file->directory().nodes()) {
-    if (n.blob == sea::kNoNode) continue;
-    const double bytes = file->directory().blobs().at(static_cast<std::size_t>(n.blob)).size;
-    if (n.tree.kind == sea::NodeKind::kReference) {
-      s.reference += bytes;
-      ++refs;
-    } else if (n.tree.kind == sea::NodeKind::kResidual) {
-      s.residual += bytes;
-      ++residuals;
+  s.predictor = summary.predictor;
+  s.decoded_bytes = static_cast<std::uint64_t>(size) * static_cast<std::uint64_t>(size) * 3;
+  std::vector<double> ref_t, res_t;
+  // Three rounds over every stored node; the medians resist a busy machine's outliers.
+  for (int round = 0; round < 3; ++round) {
+    for (std::size_t k = 0; k < dir.nodes().size(); ++k) {
+      const sea::SeaNode& n = dir.nodes()[k];
+      if (n.blob == sea::kNoNode) continue;
+      const auto node = static_cast<std::int32_t>(k);
+      SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> blob, file->ReadBlob(n.blob));
+      if (n.tree.kind == sea::NodeKind::kReference) {
+        const auto t0 = std::chrono::steady_clock::now();
+        SOI_ASSIGN_OR_RETURN(image::Image img, decoder->DecodeReference(node, blob));
+        ref_t.push_back(
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        if (round == 0) {
+          s.reference += static_cast<double>(blob.size());
+          ++s.references;
+        }
+      } else if (n.tree.kind == sea::NodeKind::kResidual) {
+        // The reference is resident in the cut (an ancestor), so only the residual is paid.
+        SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> rb,
+                             file->ReadBlob(dir.node(n.tree.image_node).blob));
+        SOI_ASSIGN_OR_RETURN(image::Image ref, decoder->DecodeReference(n.tree.image_node, rb));
+        const auto t0 = std::chrono::steady_clock::now();
+        SOI_ASSIGN_OR_RETURN(image::Image img, decoder->DecodeResidual(node, ref, blob));
+        res_t.push_back(
+            std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+        if (round == 0) {
+          s.residual += static_cast<double>(blob.size());
+          ++s.residuals;
+        }
+      }
     }
   }
   std::error_code ec;
   fs::remove(path, ec);
-  if (refs == 0 || residuals == 0)
+  if (s.references == 0 || s.residuals == 0)
     return Internal("the size container has no reference or residual");
-  s.reference /= refs;
-  s.residual /= residuals;
+  s.reference /= s.references;
+  s.residual /= s.residuals;
+  s.reference_decode_s = Median(ref_t);
+  s.residual_decode_s = Median(res_t);
   return s;
 }
 
@@ -133,7 +183,9 @@ Result<prefetch::PrefetchTree> SeaTree(const std::vector<geom::Vec2d>& vp, const
       p.blob.size = prefetch::testing::kBlobHeader +
                     static_cast<std::uint64_t>(
                         n.kind == sea::NodeKind::kReference ? sizes.reference : sizes.residual);
+      p.memory = sizes.decoded_bytes;
     }
+    if (n.kind == sea::NodeKind::kResidual) p.reference = n.image_node;
     out.nodes.push_back(p);
   }
   return out;
@@ -180,6 +232,8 @@ struct RunResult {
   std::uint64_t frames = 0, frames_without_triple = 0, frames_outside_capture = 0;
   double startup_s = 0;
   std::uint64_t bytes_read = 0, fetched = 0, evicted = 0, load_errors = 0;
+  std::uint64_t decodes = 0;
+  double decode_s = 0, read_s = 0, walk_s = 0;  // virtual time decoding, reading, walking
   double mean_cached = 0, mean_all = 0;
   std::vector<double> series;  // per frame ratio of trio distances (decimated)
 };
@@ -194,15 +248,30 @@ double TrioDistance(const geom::Vec2d& q, const std::vector<geom::Vec2d>& vp,
 
 Result<RunResult> RunWalk(const prefetch::PrefetchTree& tree, const fs::path& file,
                           const std::vector<geom::Vec2d>& vp, const nav::Delaunay2& all,
-                          const Walk& walk, double speed, const Args& args, int size) {
+                          const Walk& walk, double speed, const Args& args, int size,
+                          const Sizes& sizes) {
   ManualClock clock;
   SOI_ASSIGN_OR_RETURN(auto reader,
                        prefetch::BandwidthReader::Open(file, {args.rate_mbps * 1e6, true}, clock));
   prefetch::CutOptions o;
   o.budget_mb = args.budget_mb;
-  SOI_ASSIGN_OR_RETURN(auto cut,
-                       Cut::Create(tree, *reader, prefetch::testing::DecodeTestBlob, o, clock));
   RunResult r;
+  // The blob is checked (header, CRC) and the decode charged to the clock after the read, by the
+  // node's kind; a residual without its reference fails (it never does: the cut holds it).
+  const auto ref_ns = static_cast<std::int64_t>(sizes.reference_decode_s * args.decode_scale * 1e9);
+  const auto res_ns = static_cast<std::int64_t>(sizes.residual_decode_s * args.decode_scale * 1e9);
+  prefetch::DecodeFn decode = prefetch::testing::ReferenceCheckingDecoder(tree);
+  prefetch::DecodeFn charged =
+      [&](std::int32_t node, std::span<const std::uint8_t> bytes,
+          const prefetch::DecodedImage& ref) -> Result<prefetch::DecodedImage> {
+    const bool residual = tree.nodes[static_cast<std::size_t>(node)].reference != prefetch::kNoNode;
+    const std::int64_t dt = residual ? res_ns : ref_ns;
+    clock.AdvanceBy(dt);
+    r.decode_s += static_cast<double>(dt) * 1e-9;
+    ++r.decodes;
+    return decode(node, bytes, ref);
+  };
+  SOI_ASSIGN_OR_RETURN(auto cut, Cut::Create(tree, *reader, charged, o, clock));
   r.size = size;
   r.speed = speed;
   // Start-up: the viewer stands at the start until the cut has caught up there (the cached
@@ -285,6 +354,8 @@ Result<RunResult> RunWalk(const prefetch::PrefetchTree& tree, const fs::path& fi
   r.fetched = st.nodes_fetched;
   r.evicted = st.nodes_evicted;
   r.load_errors = st.load_errors;
+  r.read_s = reader->busy_seconds();
+  r.walk_s = clock.NowSeconds() - r.startup_s;
   if (std::string e = cut->CheckInvariants(); !e.empty()) return Internal("cut invariant: " + e);
   return r;
 }
@@ -378,6 +449,10 @@ int main(int argc, char** argv) {
       args.spacing = std::stod(argv[i + 1]);
     } else if (k == "--rate") {
       args.rate_mbps = std::stod(argv[i + 1]);
+    } else if (k == "--predictor") {
+      args.predictor = argv[i + 1];
+    } else if (k == "--decode-scale") {
+      args.decode_scale = std::stod(argv[i + 1]);
     } else {
       std::fprintf(stderr, "unknown option %s\n", k.c_str());
       return 2;
@@ -401,17 +476,29 @@ int main(int argc, char** argv) {
   for (std::size_t i = 1; i < walk.points.size(); ++i) {
     walk.along.push_back(walk.along.back() + (walk.points[i] - walk.points[i - 1]).norm());
   }
+  sea::PredictorKind predictor = sea::PredictorKind::kDifferencing;
+  if (args.predictor == "proxy-warp") {
+    if (!sea::ProxyWarpAvailable() || !scene->proxy) {
+      std::fprintf(stderr, "--predictor proxy-warp: not in this build or no proxy in the scene\n");
+      return 2;
+    }
+    predictor = sea::PredictorKind::kProxyWarp;
+  } else if (args.predictor != "differencing") {
+    std::fprintf(stderr, "--predictor %s: expected proxy-warp or differencing\n",
+                 args.predictor.c_str());
+    return 2;
+  }
   std::printf(
       "gallery: %zu viewpoints on a zigzag %.2f m apart; walk path %.1f m; reader %.0f "
-      "MB/s (virtual clock); cache budget %.0f MB\n",
-      vp.size(), args.spacing, walk.length(), args.rate_mbps, args.budget_mb);
+      "MB/s (virtual clock); cache budget %.0f MB of decoded images; decode times x %.2f\n",
+      vp.size(), args.spacing, walk.length(), args.rate_mbps, args.budget_mb, args.decode_scale);
   std::error_code ec;
   fs::create_directories(args.out, ec);
   std::vector<RunResult> runs;
   std::map<int, Sizes> sizes;
   bool all_met = true;
   for (int size : {256, 512, 1024}) {
-    auto measured = MeasureBlobSizes(*scene, size, args.spacing, walk.points[0]);
+    auto measured = MeasureContainer(*scene, size, args.spacing, walk.points[0], predictor);
     if (!measured.ok()) {
       std::fprintf(stderr, "measuring blob sizes: %s\n", measured.status().ToString().c_str());
       return 1;
@@ -431,11 +518,17 @@ int main(int argc, char** argv) {
     }
     std::printf(
         "%4d px: reference %.1f KB, residual %.1f KB (mean blobs of a sea container of "
-        "8 rendered frames); tree %zu nodes, file %.1f MB\n",
-        size, measured->reference / 1e3, measured->residual / 1e3, tree->nodes.size(),
-        static_cast<double>(fs::file_size(file)) / 1e6);
+        "8 rendered frames, %s predictor); decode %.1f ms a reference, %.1f ms a residual "
+        "(median of %d and %d, measured here); decoded image %.2f MB, %.0f fit the budget; "
+        "tree %zu nodes, file %.1f MB\n",
+        size, measured->reference / 1e3, measured->residual / 1e3, measured->predictor.c_str(),
+        measured->reference_decode_s * 1e3, measured->residual_decode_s * 1e3,
+        3 * measured->references, 3 * measured->residuals,
+        static_cast<double>(measured->decoded_bytes) / 1e6,
+        std::floor(args.budget_mb * 1e6 / static_cast<double>(measured->decoded_bytes)),
+        tree->nodes.size(), static_cast<double>(fs::file_size(file)) / 1e6);
     for (std::size_t j = 0; j < kSpeeds.size(); ++j) {
-      auto r = RunWalk(*tree, file, vp, all, walk, kSpeeds[j], args, size);
+      auto r = RunWalk(*tree, file, vp, all, walk, kSpeeds[j], args, size, *measured);
       if (!r.ok()) {
         std::fprintf(stderr, "walk: %s\n", r.status().ToString().c_str());
         fs::remove(file, ec);
@@ -446,14 +539,16 @@ int main(int argc, char** argv) {
       std::printf(
           "  %4d px %.2f m/s: ratio %.3f (paper %.2f, %s); frames %llu, without a "
           "surrounding triple %llu, outside the capture %llu; start-up %.2f s; read "
-          "%.1f MB, fetched %llu, evicted %llu, load errors %llu\n",
+          "%.1f MB, fetched %llu, evicted %llu, load errors %llu; walk %.1f s: reading %.1f s, "
+          "decoding %.1f s (%llu decodes)\n",
           size, kSpeeds[j], r->ratio, paper, r->ratio <= paper ? "met" : "NOT met",
           static_cast<unsigned long long>(r->frames),
           static_cast<unsigned long long>(r->frames_without_triple),
           static_cast<unsigned long long>(r->frames_outside_capture), r->startup_s,
           static_cast<double>(r->bytes_read) / 1e6, static_cast<unsigned long long>(r->fetched),
           static_cast<unsigned long long>(r->evicted),
-          static_cast<unsigned long long>(r->load_errors));
+          static_cast<unsigned long long>(r->load_errors), r->walk_s, r->read_s, r->decode_s,
+          static_cast<unsigned long long>(r->decodes));
       runs.push_back(std::move(r).value());
     }
     fs::remove(file, ec);
@@ -476,11 +571,15 @@ int main(int argc, char** argv) {
   json << "{\n  \"format_version\": 1,\n  \"viewpoints\": " << vp.size()
        << ",\n  \"spacing_m\": " << args.spacing << ",\n  \"walk_length_m\": " << walk.length()
        << ",\n  \"reader_mb_per_s\": " << args.rate_mbps << ",\n  \"budget_mb\": " << args.budget_mb
+       << ",\n  \"budget_counts\": \"decoded images\",\n  \"decode_scale\": " << args.decode_scale
        << ",\n  \"clock\": \"virtual\",\n  \"blob_sizes\": {";
   bool first = true;
   for (const auto& [size, s] : sizes) {
     json << (first ? "" : ",") << "\n    \"" << size << "\": {\"reference_bytes\": " << s.reference
-         << ", \"residual_bytes\": " << s.residual << "}";
+         << ", \"residual_bytes\": " << s.residual << ", \"predictor\": \"" << s.predictor
+         << "\", \"reference_decode_s\": " << s.reference_decode_s
+         << ", \"residual_decode_s\": " << s.residual_decode_s
+         << ", \"decoded_image_bytes\": " << s.decoded_bytes << "}";
     first = false;
   }
   json << "\n  },\n  \"runs\": [";
@@ -497,7 +596,9 @@ int main(int argc, char** argv) {
          << ", \"mean_trio_distance_cached_m\": " << r.mean_cached
          << ", \"mean_trio_distance_all_m\": " << r.mean_all << ", \"bytes_read\": " << r.bytes_read
          << ", \"nodes_fetched\": " << r.fetched << ", \"nodes_evicted\": " << r.evicted
-         << ", \"load_errors\": " << r.load_errors << "}";
+         << ", \"load_errors\": " << r.load_errors << ", \"decodes\": " << r.decodes
+         << ", \"decode_s\": " << r.decode_s << ", \"read_s\": " << r.read_s
+         << ", \"walk_s\": " << r.walk_s << "}";
     first = false;
   }
   json << "\n  ]\n}\n";
