@@ -139,6 +139,64 @@ bool ProxyGeometry::Intersect(const geom::Vec3d& origin, const geom::Vec3d& dire
   return true;
 }
 
+void ProxyGeometry::IntersectStream(std::span<const Eigen::Vector3f> origins,
+                                    std::span<const Eigen::Vector3f> directions,
+                                    const geom::SE3d& proxy_offset, Eigen::Vector3f* points,
+                                    Eigen::Vector3f* normals, float* distances) const {
+  const std::size_t n = std::min(origins.size(), directions.size());
+  if (n == 0) return;
+  thread_local std::vector<RTCRayHit> rays;
+  rays.resize(n);
+  const geom::SE3d inv = proxy_offset.inverse();
+  const Eigen::Matrix3f R_inv = inv.rotationMatrix().cast<float>();
+  const Eigen::Vector3f t_inv = inv.translation().cast<float>();
+  for (std::size_t i = 0; i < n; ++i) {
+    const Eigen::Vector3f o = R_inv * origins[i] + t_inv;
+    const Eigen::Vector3f d = R_inv * directions[i];
+    RTCRayHit& rh = rays[i];
+    rh.ray.org_x = o.x();
+    rh.ray.org_y = o.y();
+    rh.ray.org_z = o.z();
+    rh.ray.dir_x = d.x();
+    rh.ray.dir_y = d.y();
+    rh.ray.dir_z = d.z();
+    rh.ray.tnear = 0.0f;
+    // A NaN direction: an empty interval, so Embree skips the ray.
+    rh.ray.tfar = std::numeric_limits<float>::infinity();
+    if (d.x() != d.x()) {
+      rh.ray.dir_x = rh.ray.dir_y = 0.0f;
+      rh.ray.dir_z = 1.0f;
+      rh.ray.tfar = -1.0f;
+    }
+    rh.ray.mask = 0xffffffffu;
+    rh.ray.flags = 0;
+    rh.ray.time = 0;
+    rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+    rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  }
+  RTCIntersectContext context;
+  rtcInitIntersectContext(&context);
+  context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+  rtcIntersect1M(impl_->scene.get(), &context, rays.data(), static_cast<unsigned>(n),
+                 sizeof(RTCRayHit));
+  const Eigen::Matrix3f R = proxy_offset.rotationMatrix().cast<float>();
+  const Eigen::Vector3f t = proxy_offset.translation().cast<float>();
+  for (std::size_t i = 0; i < n; ++i) {
+    const RTCRayHit& rh = rays[i];
+    if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID || !std::isfinite(rh.ray.tfar)) {
+      points[i] = Eigen::Vector3f::Constant(std::numeric_limits<float>::quiet_NaN());
+      if (normals != nullptr) normals[i] = Eigen::Vector3f::Zero();
+      if (distances != nullptr) distances[i] = 0.0f;
+      continue;
+    }
+    const Eigen::Vector3f o(rh.ray.org_x, rh.ray.org_y, rh.ray.org_z);
+    const Eigen::Vector3f d(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
+    points[i] = R * (o + d * rh.ray.tfar) + t;
+    if (normals != nullptr) normals[i] = R * impl_->normals[rh.hit.primID].cast<float>();
+    if (distances != nullptr) distances[i] = rh.ray.tfar;
+  }
+}
+
 Status WarpOptions::Validate() const {
   if (grid_step < 1 || grid_step > 4096) {
     return InvalidArgument("warp options: grid_step is " + std::to_string(grid_step) +
@@ -164,20 +222,22 @@ inline bool IsPoint(const Eigen::Vector3f& p) {
   return p.x() == p.x();
 }
 
-// The world point (or direction, at infinity) a target pixel sees; false for none.
-inline bool TracePixel(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
-                       bool at_infinity, double x, double y, ProxyHit* hit) {
-  camera::Ray ray;
-  if (!target.camera->Unproject({x, y}, &ray)) return false;
-  const geom::Vec3d d = target.T_world_camera.rotate(ray.direction);
-  if (at_infinity) {
-    hit->point = d;
-    hit->distance = 1;
-    hit->normal = -d;
-    hit->triangle = 0;
+// A target pixel's world ray (from the table when there is one); false for none.
+inline bool WorldRay(const View& target, const RayTable* rays, const Eigen::Matrix3f& R,
+                     const Eigen::Vector3f& t, int x, int y, Eigen::Vector3f* o,
+                     Eigen::Vector3f* d) {
+  if (rays != nullptr) {
+    const Eigen::Vector3f& dc = rays->Dir(x, y);
+    if (dc.x() != dc.x()) return false;
+    *d = R * dc;
+    *o = R * rays->origin + t;
     return true;
   }
-  return proxy->Intersect(target.T_world_camera * ray.origin, d, options.proxy_offset, hit);
+  camera::Ray ray;
+  if (!target.camera->Unproject({x, y}, &ray)) return false;
+  *d = (target.T_world_camera.rotate(ray.direction)).cast<float>();
+  *o = (target.T_world_camera * ray.origin).cast<float>();
+  return true;
 }
 
 // The source pixel of a world point (or direction), or NaN.
@@ -220,20 +280,36 @@ void InitSource(const Grid& g, const View& source, SourceGrid* s) {
 }
 
 void CastGridRows(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
-                  int j0, int j1, Grid* g, std::span<SourceGrid> sources) {
+                  int j0, int j1, Grid* g, std::span<SourceGrid> sources, const RayTable* rays) {
+  const Eigen::Matrix3f R = target.T_world_camera.rotationMatrix().cast<float>();
+  const Eigen::Vector3f t = target.T_world_camera.translation().cast<float>();
+  const Eigen::Vector3f none = Eigen::Vector3f::Constant(kNaN);
+  thread_local std::vector<Eigen::Vector3f> org, dir;
+  org.resize(g->grid_w);
+  dir.resize(g->grid_w);
   for (int j = j0; j < j1; ++j) {
+    const std::size_t k0 = static_cast<std::size_t>(j) * g->grid_w;
     for (int i = 0; i < g->grid_w; ++i) {
-      const std::size_t k = static_cast<std::size_t>(j) * g->grid_w + i;
-      ProxyHit hit;
-      if (TracePixel(proxy, target, options, g->at_infinity, g->gx(i), g->gy(j), &hit)) {
-        g->points[k] = hit.point.cast<float>();
-        g->normals[k] = hit.normal.cast<float>();
-        g->depths[k] = hit.distance;
-      } else {
-        g->points[k] = Eigen::Vector3f::Constant(kNaN);
+      if (!WorldRay(target, rays, R, t, g->gx(i), g->gy(j), &org[i], &dir[i])) {
+        org[i] = Eigen::Vector3f::Zero();
+        dir[i] = none;
       }
+    }
+    if (g->at_infinity) {
+      for (int i = 0; i < g->grid_w; ++i) {
+        g->points[k0 + i] = dir[i];
+        g->normals[k0 + i] = -dir[i];
+        g->depths[k0 + i] = 1.0f;
+      }
+    } else {
+      proxy->IntersectStream(std::span<const Eigen::Vector3f>(org.data(), g->grid_w),
+                             std::span<const Eigen::Vector3f>(dir.data(), g->grid_w),
+                             options.proxy_offset, g->points.data() + k0, g->normals.data() + k0,
+                             g->depths.data() + k0);
+    }
+    for (int i = 0; i < g->grid_w; ++i) {
       for (SourceGrid& s : sources)
-        ProjectInto(s, g->at_infinity, g->points[k], &s.sx[k], &s.sy[k]);
+        ProjectInto(s, g->at_infinity, g->points[k0 + i], &s.sx[k0 + i], &s.sy[k0 + i]);
     }
   }
 }
@@ -284,7 +360,11 @@ void ClassifyCellRows(const WarpOptions& options, int j0, int j1, Grid* g) {
 
 std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
                      const Grid& g, std::span<const SourceGrid> sources, int j0, int j1, int row0,
-                     std::span<float* const> map_x, std::span<float* const> map_y) {
+                     std::span<float* const> map_x, std::span<float* const> map_y,
+                     const RayTable* rays) {
+  const Eigen::Matrix3f R = target.T_world_camera.rotationMatrix().cast<float>();
+  const Eigen::Vector3f t = target.T_world_camera.translation().cast<float>();
+  thread_local std::vector<Eigen::Vector3f> org, dir, pts;
   const int cx = g.cells_x();
   const std::size_t ns = sources.size();
   const std::size_t w = static_cast<std::size_t>(g.width);
@@ -323,30 +403,44 @@ std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpO
             break;
           }
         }
-        const geom::Vec3d plane_p = g.points[kp].cast<double>();
-        const geom::Vec3d plane_n = g.normals[kp].cast<double>();
+        const Eigen::Vector3f plane_p = g.points[kp];
+        const Eigen::Vector3f plane_n = g.normals[kp];
+        const int cw = x_end - x0;
+        const std::size_t n = static_cast<std::size_t>(cw) * static_cast<std::size_t>(y_end - y0);
+        org.resize(n);
+        dir.resize(n);
+        pts.resize(n);
         for (int y = y0; y < y_end; ++y) {
           for (int x = x0; x < x_end; ++x) {
-            Eigen::Vector3f p = Eigen::Vector3f::Constant(kNaN);
-            if (kind == kPlaneCell) {
-              camera::Ray ray;
-              if (target.camera->Unproject({x, y}, &ray)) {
-                const geom::Vec3d o = target.T_world_camera * ray.origin;
-                const geom::Vec3d d = target.T_world_camera.rotate(ray.direction);
-                const double den = plane_n.dot(d);
-                const double t = std::abs(den) > 1e-12 ? plane_n.dot(plane_p - o) / den : -1.0;
-                if (t > 0) p = (o + t * d).cast<float>();
-              }
-            } else {
-              ProxyHit hit;
-              if (TracePixel(proxy, target, options, g.at_infinity, x, y, &hit)) {
-                p = hit.point.cast<float>();
-              }
-              ++traced;
+            const std::size_t q = static_cast<std::size_t>(y - y0) * cw + (x - x0);
+            if (!WorldRay(target, rays, R, t, x, y, &org[q], &dir[q])) {
+              org[q] = Eigen::Vector3f::Zero();
+              dir[q] = Eigen::Vector3f::Constant(kNaN);
             }
+          }
+        }
+        if (kind == kPlaneCell) {
+          for (std::size_t q = 0; q < n; ++q) {
+            pts[q] = Eigen::Vector3f::Constant(kNaN);
+            if (dir[q].x() != dir[q].x()) continue;
+            const float den = plane_n.dot(dir[q]);
+            const float tt = std::abs(den) > 1e-12f ? plane_n.dot(plane_p - org[q]) / den : -1.0f;
+            if (tt > 0) pts[q] = org[q] + tt * dir[q];
+          }
+        } else if (g.at_infinity) {
+          for (std::size_t q = 0; q < n; ++q) pts[q] = dir[q];
+          traced += n;
+        } else {
+          // One ray stream per cell: Embree traces it as packets.
+          proxy->IntersectStream(org, dir, options.proxy_offset, pts.data(), nullptr, nullptr);
+          traced += n;
+        }
+        for (int y = y0; y < y_end; ++y) {
+          for (int x = x0; x < x_end; ++x) {
+            const std::size_t q = static_cast<std::size_t>(y - y0) * cw + (x - x0);
             const std::size_t o = static_cast<std::size_t>(y - row0) * w + x;
             for (std::size_t s = 0; s < ns; ++s) {
-              ProjectInto(sources[s], g.at_infinity, p, &map_x[s][o], &map_y[s][o]);
+              ProjectInto(sources[s], g.at_infinity, pts[q], &map_x[s][o], &map_y[s][o]);
             }
           }
         }
@@ -387,6 +481,56 @@ std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpO
     }
   }
   return traced;
+}
+
+bool RayTable::Matches(const camera::CameraModel& camera) const {
+  if (dirs.empty() || camera.width() != width || camera.height() != height ||
+      model != camera.ModelName()) {
+    return false;
+  }
+  const std::span<const double> p = camera.Parameters();
+  return std::equal(p.begin(), p.end(), params.begin(), params.end());
+}
+
+bool RayTable::Build(const camera::CameraModel& camera) {
+  dirs.clear();
+  if (!camera.IsCentral()) return false;
+  model = camera.ModelName();
+  const std::span<const double> p = camera.Parameters();
+  params.assign(p.begin(), p.end());
+  width = camera.width();
+  height = camera.height();
+  dirs.assign(static_cast<std::size_t>(width) * static_cast<std::size_t>(height),
+              Eigen::Vector3f::Constant(kNaN));
+  bool have_origin = false;
+  for (int y = 0; y < height; ++y) {
+    for (int x = 0; x < width; ++x) {
+      camera::Ray ray;
+      if (!camera.Unproject({x, y}, &ray)) continue;
+      if (!have_origin) {
+        origin = ray.origin.cast<float>();
+        have_origin = true;
+      }
+      dirs[static_cast<std::size_t>(y) * width + x] = ray.direction.cast<float>();
+    }
+  }
+  return true;
+}
+
+void Texture::Build(const image::Image& rgb8) {
+  width = rgb8.width();
+  height = rgb8.height();
+  stride = static_cast<std::size_t>(width) + 2;
+  texels.resize(stride * (static_cast<std::size_t>(height) + 2));
+  for (int y = -1; y <= height; ++y) {
+    const std::uint8_t* r = rgb8.row(std::clamp(y, 0, height - 1));
+    std::uint32_t* o = texels.data() + static_cast<std::size_t>(y + 1) * stride;
+    for (int x = -1; x <= width; ++x) {
+      const std::uint8_t* p = r + 3 * std::clamp(x, 0, width - 1);
+      o[x + 1] = static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
+                 static_cast<std::uint32_t>(p[2]) << 16 | 0xff000000u;
+    }
+  }
 }
 
 }  // namespace detail

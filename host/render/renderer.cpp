@@ -97,6 +97,42 @@ struct NovelViewRenderer::Scratch {
   // Per pool slot: the band's source coordinates, per source.
   std::vector<std::vector<std::vector<float>>> map_x, map_y;
   std::vector<std::size_t> traced, covered;
+  // The view camera's pixel rays, rebuilt when the camera changes.
+  detail::RayTable rays;
+  // RGBA8 copies of recently used source images, keyed by the image object itself (a weak
+  // reference, so the source alone decides what stays in memory).
+  struct CachedTexture {
+    std::weak_ptr<const image::Image> image;
+    const image::Image* address = nullptr;
+    std::uint64_t used = 0;
+    detail::Texture texture;
+  };
+  std::vector<CachedTexture> textures;
+  std::uint64_t clock = 0;
+
+  const detail::Texture& TextureOf(const std::shared_ptr<const image::Image>& img) {
+    ++clock;
+    CachedTexture* slot = nullptr;
+    for (CachedTexture& c : textures) {
+      if (c.address == img.get() && !c.image.expired() && c.image.lock() == img) {
+        c.used = clock;
+        return c.texture;
+      }
+    }
+    constexpr std::size_t kTextures = 6;
+    if (textures.size() < kTextures) {
+      slot = &textures.emplace_back();
+    } else {
+      slot = &*std::min_element(
+          textures.begin(), textures.end(),
+          [](const CachedTexture& a, const CachedTexture& b) { return a.used < b.used; });
+    }
+    slot->image = img;
+    slot->address = img.get();
+    slot->used = clock;
+    slot->texture.Build(*img);
+    return slot->texture;
+  }
 };
 
 NovelViewRenderer::NovelViewRenderer(ImageSource& source, const ProxyGeometry* proxy,
@@ -134,32 +170,7 @@ nav::Location NovelViewRenderer::Locate(const geom::Vec2d& p) {
   return locator_->locate(p);
 }
 
-namespace {
-
-// Bilinear RGB sample with the half-pixel border repeating the edge (camera_model.hpp pixel
-// convention); false outside.
-inline bool Sample(const image::Image& img, float fx, float fy, float* rgb) {
-  const int sw = img.width(), sh = img.height();
-  if (!(fx >= -0.5f && fy >= -0.5f && fx <= static_cast<float>(sw) - 0.5f &&
-        fy <= static_cast<float>(sh) - 0.5f)) {
-    return false;
-  }
-  const float cx = std::clamp(fx, 0.0f, static_cast<float>(sw - 1));
-  const float cy = std::clamp(fy, 0.0f, static_cast<float>(sh - 1));
-  const int x0 = static_cast<int>(cx), y0 = static_cast<int>(cy);
-  const int dx = x0 + 1 < sw ? 3 : 0;
-  const std::size_t dy = y0 + 1 < sh ? img.stride() : 0;
-  const float ax = cx - static_cast<float>(x0), ay = cy - static_cast<float>(y0);
-  const std::uint8_t* p = img.row(y0) + 3 * x0;
-  for (int c = 0; c < 3; ++c) {
-    const float top = p[c] + ax * (static_cast<float>(p[c + dx]) - p[c]);
-    const float bot = p[c + dy] + ax * (static_cast<float>(p[c + dy + dx]) - p[c + dy]);
-    rgb[c] = top + ay * (bot - top);
-  }
-  return true;
-}
-
-}  // namespace
+namespace {}  // namespace
 
 Status NovelViewRenderer::Render(const View& view, Method method, image::Image* out,
                                  RenderInfo* info, image::Image* coverage) {
@@ -240,6 +251,8 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
   Scratch& sc = *scratch_;
   detail::Grid& g = sc.grid;
   detail::InitGrid(*view.camera, at_infinity ? 8 : options_.warp.grid_step, at_infinity, &g);
+  if (!sc.rays.Matches(*view.camera)) sc.rays.Build(*view.camera);
+  const detail::RayTable* rays = sc.rays.dirs.empty() ? nullptr : &sc.rays;
   sc.sources.resize(used.size());
   for (std::size_t k = 0; k < used.size(); ++k) {
     View sv{&source_->camera(), used[k].node->T_world_camera};
@@ -253,7 +266,7 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
   const int grid_tasks = (g.grid_h + kGridRowsPerTask - 1) / kGridRowsPerTask;
   pool_->Run(grid_tasks, [&](int t, int) {
     const int j0 = t * kGridRowsPerTask, j1 = std::min(j0 + kGridRowsPerTask, g.grid_h);
-    detail::CastGridRows(proxy, target, wo, j0, j1, &g, sc.sources);
+    detail::CastGridRows(proxy, target, wo, j0, j1, &g, sc.sources, rays);
   });
 
   constexpr int kCellRowsPerBand = 2;
@@ -275,10 +288,23 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
   }
   const int ns = static_cast<int>(used.size());
   float weights[3] = {0, 0, 0};
-  const image::Image* images[3] = {nullptr, nullptr, nullptr};
+  const detail::Texture* textures[3] = {nullptr, nullptr, nullptr};
+  // The weights in 1/256 for the common case (every image covers the pixel): they sum to 256
+  // exactly, so a blend of equal texels returns that texel.
+  std::uint32_t wfix[3] = {0, 0, 0};
+  std::uint32_t wfix_sum = 0;
   for (int k = 0; k < ns; ++k) {
     weights[k] = static_cast<float>(used[k].weight);
-    images[k] = used[k].image.get();
+    textures[k] = &sc.TextureOf(used[k].image);
+    wfix[k] = static_cast<std::uint32_t>(std::lround(used[k].weight * 256.0));
+    wfix_sum += wfix[k];
+  }
+  {
+    int kmax = 0;
+    for (int k = 1; k < ns; ++k) {
+      if (wfix[k] > wfix[kmax]) kmax = k;
+    }
+    wfix[kmax] = wfix[kmax] + 256 - wfix_sum;
   }
   pool_->Run(bands, [&](int b, int slot) {
     const int j0 = b * kCellRowsPerBand, j1 = std::min(j0 + kCellRowsPerBand, cells_y);
@@ -292,29 +318,52 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
     }
     sc.traced[slot] +=
         detail::FillBand(proxy, target, wo, g, sc.sources, j0, j1, row0,
-                         std::span<float* const>(mx, ns), std::span<float* const>(my, ns));
+                         std::span<float* const>(mx, ns), std::span<float* const>(my, ns), rays);
     std::size_t covered = 0;
     for (int y = row0; y < row_end; ++y) {
       std::uint8_t* o = out->row(y);
       std::uint8_t* m = coverage != nullptr ? coverage->row(y) : nullptr;
       const std::size_t off =
           static_cast<std::size_t>(y - row0) * static_cast<std::size_t>(g.width);
+      constexpr std::uint32_t kLo = 0x00ff00ffu;
       for (int x = 0; x < g.width; ++x) {
-        float acc[3] = {0, 0, 0};
-        float wsum_px = 0;
+        std::uint32_t texel[3] = {0, 0, 0};
+        int hit_mask = 0;
         for (int k = 0; k < ns; ++k) {
-          float rgb[3];
-          if (!Sample(*images[k], mx[k][off + x], my[k][off + x], rgb)) continue;
-          acc[0] += weights[k] * rgb[0];
-          acc[1] += weights[k] * rgb[1];
-          acc[2] += weights[k] * rgb[2];
-          wsum_px += weights[k];
-        }
-        if (wsum_px > 0) {
-          const float inv = 1.0f / wsum_px;
-          for (int c = 0; c < 3; ++c) {
-            o[3 * x + c] = static_cast<std::uint8_t>(std::min(acc[c] * inv + 0.5f, 255.0f));
+          if (detail::SampleTexture(*textures[k], mx[k][off + x], my[k][off + x], &texel[k])) {
+            hit_mask |= 1 << k;
           }
+        }
+        std::uint32_t c;
+        if (hit_mask == (1 << ns) - 1) {
+          // Two channels per word: 255 * 256 fits each 16-bit lane.
+          std::uint32_t rb = 0x00800080u, ga = 0x00800080u;
+          for (int k = 0; k < ns; ++k) {
+            rb += (texel[k] & kLo) * wfix[k];
+            ga += ((texel[k] >> 8) & kLo) * wfix[k];
+          }
+          c = ((rb >> 8) & kLo) | (((ga >> 8) & kLo) << 8);
+        } else if (hit_mask != 0) {
+          // Some image does not see the pixel: the others' weights, renormalised.
+          float acc[3] = {0, 0, 0};
+          float wsum_px = 0;
+          for (int k = 0; k < ns; ++k) {
+            if (!(hit_mask & (1 << k))) continue;
+            for (int ch = 0; ch < 3; ++ch) {
+              acc[ch] += weights[k] * static_cast<float>((texel[k] >> (8 * ch)) & 0xffu);
+            }
+            wsum_px += weights[k];
+          }
+          const float inv = 1.0f / wsum_px;
+          c = 0;
+          for (int ch = 0; ch < 3; ++ch) {
+            c |= static_cast<std::uint32_t>(std::min(acc[ch] * inv + 0.5f, 255.0f)) << (8 * ch);
+          }
+        }
+        if (hit_mask != 0) {
+          o[3 * x] = static_cast<std::uint8_t>(c);
+          o[3 * x + 1] = static_cast<std::uint8_t>(c >> 8);
+          o[3 * x + 2] = static_cast<std::uint8_t>(c >> 16);
           ++covered;
           if (m) m[x] = 255;
         } else {

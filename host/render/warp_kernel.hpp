@@ -8,6 +8,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <span>
+#include <string>
 #include <vector>
 
 #include "soi/host/render/proxy_warp.hpp"
@@ -37,6 +38,25 @@ struct Grid {
   int ColEnd(int i) const { return i + 1 >= cells_x() ? width : gx(i + 1); }
 };
 
+// The target camera's pixel rays in its own frame (they only rotate and move with the view, so
+// one table serves every frame of a walk). Central models only; Matches() compares the model's
+// name, size and parameters, not its address. Not thread-safe to Build; Dir() is read-only.
+struct RayTable {
+  std::string model;
+  std::vector<double> params;
+  int width = 0, height = 0;
+  Eigen::Vector3f origin = Eigen::Vector3f::Zero();
+  std::vector<Eigen::Vector3f> dirs;  // unit, camera frame; NaN where the model has no ray
+
+  bool Matches(const camera::CameraModel& camera) const;
+  // False (and the table left empty) for a non-central model.
+  bool Build(const camera::CameraModel& camera);
+  const Eigen::Vector3f& Dir(int x, int y) const {
+    return dirs[static_cast<std::size_t>(y) * static_cast<std::size_t>(width) +
+                static_cast<std::size_t>(x)];
+  }
+};
+
 // One source's projection of the grid.
 struct SourceGrid {
   const camera::CameraModel* camera = nullptr;
@@ -47,16 +67,54 @@ struct SourceGrid {
 };
 
 void InitGrid(const camera::CameraModel& target, int step, bool at_infinity, Grid* grid);
+// `rays`, when non-null, is the target camera's table (RayTable::Matches) and replaces its
+// per-pixel Unproject; silhouette pixels are then cast as Embree ray streams.
 void InitSource(const Grid& grid, const View& source, SourceGrid* s);
 // Casts grid rows [j0, j1) and projects them into every source.
 void CastGridRows(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
-                  int j0, int j1, Grid* grid, std::span<SourceGrid> sources);
+                  int j0, int j1, Grid* grid, std::span<SourceGrid> sources,
+                  const RayTable* rays = nullptr);
 // Classifies cell rows [j0, j1) (after every grid row they touch is cast).
 void ClassifyCellRows(const WarpOptions& options, int j0, int j1, Grid* grid);
 // Fills source coordinates of the pixel rows of cell rows [j0, j1) for every source: map_x[s]
 // row r (absolute) at map_x[s] + (r - row0) * width. Returns the pixels traced per pixel.
 std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
                      const Grid& grid, std::span<const SourceGrid> sources, int j0, int j1,
-                     int row0, std::span<float* const> map_x, std::span<float* const> map_y);
+                     int row0, std::span<float* const> map_x, std::span<float* const> map_y,
+                     const RayTable* rays = nullptr);
+
+// A source image for the fused sampling pass: RGBA8 texels in one 32-bit word each, with a
+// replicated one-pixel border so a bilinear tap never needs clamping. Immutable once built.
+struct Texture {
+  int width = 0, height = 0;  // of the image, without the border
+  std::size_t stride = 0;     // texels per padded row (width + 2)
+  std::vector<std::uint32_t> texels;
+  void Build(const image::Image& rgb8);
+};
+
+// Bilinear sample at source pixel (fx, fy) (camera_model.hpp convention: the half-pixel border
+// repeats the edge) in 1/128-pixel fixed point, four channels at once in two 16-bit lanes per
+// word; false outside (or NaN). Portable integer code, no clamping on the fast path.
+inline bool SampleTexture(const Texture& t, float fx, float fy, std::uint32_t* rgba) {
+  if (!(fx >= -0.5f && fy >= -0.5f && fx <= static_cast<float>(t.width) - 0.5f &&
+        fy <= static_cast<float>(t.height) - 0.5f)) {
+    return false;
+  }
+  // +1: the border column/row; positive, so truncation is the floor.
+  const int X = static_cast<int>((fx + 1.0f) * 128.0f), Y = static_cast<int>((fy + 1.0f) * 128.0f);
+  const std::uint32_t ax = static_cast<std::uint32_t>(X & 127),
+                      ay = static_cast<std::uint32_t>(Y & 127);
+  const std::uint32_t* p = t.texels.data() + static_cast<std::size_t>(Y >> 7) * t.stride +
+                           static_cast<std::size_t>(X >> 7);
+  constexpr std::uint32_t kLo = 0x00ff00ffu, kHalf = 0x00400040u;
+  const auto lerp = [](std::uint32_t a, std::uint32_t b, std::uint32_t w) {
+    const std::uint32_t rb = (((a & kLo) * (128 - w) + (b & kLo) * w + kHalf) >> 7) & kLo;
+    const std::uint32_t ga =
+        ((((a >> 8) & kLo) * (128 - w) + ((b >> 8) & kLo) * w + kHalf) >> 7) & kLo;
+    return rb | (ga << 8);
+  };
+  *rgba = lerp(lerp(p[0], p[1], ax), lerp(p[t.stride], p[t.stride + 1], ax), ay);
+  return true;
+}
 
 }  // namespace soi::render::detail

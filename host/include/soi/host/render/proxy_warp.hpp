@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <limits>
 #include <memory>
+#include <span>
 #include <vector>
 
 #include "soi/common/camera/camera_model.hpp"
@@ -49,6 +50,14 @@ class ProxyGeometry {
   bool Intersect(const geom::Vec3d& origin, const geom::Vec3d& direction, ProxyHit* hit) const {
     return Intersect(origin, direction, geom::SE3d(), hit);
   }
+
+  // Many rays at once, as one Embree ray stream (what silhouette cells cast): ray i from
+  // origins[i] along directions[i] (world frame, unit; a NaN direction is no ray). points[i]
+  // is the hit (NaN on a miss), normals[i] its unit normal, distances[i] the distance along
+  // the ray (any of normals/distances may be null). The spans have equal sizes.
+  void IntersectStream(std::span<const Eigen::Vector3f> origins,
+                       std::span<const Eigen::Vector3f> directions, const geom::SE3d& proxy_offset,
+                       Eigen::Vector3f* points, Eigen::Vector3f* normals, float* distances) const;
 
   std::size_t triangle_count() const;
   // The bounding box's diagonal (metres), the scale of depth comparisons.
