@@ -4,6 +4,8 @@
 // DIR/error_model.json and a map DIR/error_model.svg (the path coloured by bound, the
 // fiducials); with a truth log, the true error beside each bound and the figures that say
 // whether the bound is conservative and how tight.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -20,6 +22,7 @@
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/host/calibration/problem.hpp"
+#include "soi/host/calibration/report.hpp"
 #include "soi/host/errormodel/error_model.hpp"
 #include "truth_log.hpp"
 
@@ -231,7 +234,54 @@ void Run(const Args& a) {
         "  against the truth: true error within the bound in %.2f %% of %zu frames; "
         "median bound / true error %.2f\n",
         100.0 * static_cast<double>(within) / with_truth, with_truth, Percentile(ratios, 0.5));
-  std::printf("wrote %s/error_model.json and %s/error_model.svg\n", a.out.c_str(), a.out.c_str());
+  // The report: the bound map, the bound histogram and, with truth, bound and true error along
+  // the path.
+  {
+    std::ifstream map_in(a.out + "/error_model.svg");
+    const std::string map_svg((std::istreambuf_iterator<char>(map_in)), {});
+    std::vector<double> bounds_mm, true_mm;
+    calib::PlotSeries bound_s{"bound", "#d04a4a", {}, {}}, truth_s{"true error", "#4a7bd0", {}, {}};
+    for (const FrameBound& f : out) {
+      if (f.bound.bounded) bounds_mm.push_back(f.bound.bound_m * 1e3);
+      if (f.true_error >= 0) true_mm.push_back(f.true_error * 1e3);
+      const double t = f.t - (out.empty() ? 0 : out.front().t);
+      if (f.bound.bounded) {
+        bound_s.x.push_back(t);
+        bound_s.y.push_back(f.bound.bound_m * 1e3);
+      }
+      if (f.true_error >= 0) {
+        truth_s.x.push_back(t);
+        truth_s.y.push_back(f.true_error * 1e3);
+      }
+    }
+    std::string body = fmt::format(
+        "<p>{} frames, {} bounded (pixel bound {} px, fiducial bound {} m); bound median {:.1f} "
+        "mm ({:.5f} of the {:.1f} m diagonal), p95 {:.1f} mm, max {:.1f} mm.</p>\n",
+        out.size(), bounds.size(), a.pixel_bound, a.fiducial_bound, Percentile(bounds, 0.5) * 1e3,
+        Percentile(bounds, 0.5) / std::max(diagonal, 1e-9), diagonal,
+        Percentile(bounds, 0.95) * 1e3, vmax * 1e3);
+    if (with_truth > 0) {
+      body += fmt::format(
+          "<p>Against the truth: true error within the bound in {:.2f} % of {} frames; median "
+          "bound / true error {:.2f}.</p>\n",
+          100.0 * static_cast<double>(within) / static_cast<double>(with_truth), with_truth,
+          Percentile(ratios, 0.5));
+    }
+    body += "<h2>Error-bound map over the floor</h2>\n" + map_svg;
+    body += calib::HistogramSvg(bounds_mm, "pose error bound per image", "mm", "frames");
+    if (with_truth > 0) {
+      body += calib::HistogramSvg(true_mm, "true position error per image", "mm", "frames");
+      body += calib::LinePlotSvg({bound_s, truth_s}, "bound and true error along the path",
+                                 "time s", "mm");
+    } else {
+      body += calib::LinePlotSvg({bound_s}, "bound along the path", "time s", "mm");
+    }
+    const Status w = calib::WriteTextFile(a.out + "/error_model.html",
+                                          calib::HtmlPage("Per-image pose error bound", body));
+    if (!w.ok()) Fail(kExitOutputError, w.ToString());
+  }
+  std::printf("wrote %s/error_model.json, %s/error_model.svg and %s/error_model.html\n",
+              a.out.c_str(), a.out.c_str(), a.out.c_str());
 }
 
 }  // namespace

@@ -120,6 +120,12 @@ TEST_F(CalibrationCli, BatchCalibratesSeveralRunsWithOneCamera) {
   // are 5 cm and a wrong focal off, so few frames are bounded: its figures are not checked).
   EXPECT_TRUE(fs::exists(root_ / "batch" / "run" / "error_model.json"));
   EXPECT_TRUE(fs::exists(root_ / "batch" / "office" / "error_model.json"));
+  {
+    std::ifstream html(root_ / "batch" / "office" / "error_model.html");
+    const std::string text((std::istreambuf_iterator<char>(html)), {});
+    EXPECT_NE(text.find("Error-bound map over the floor"), std::string::npos);
+    EXPECT_NE(text.find("<svg"), std::string::npos);
+  }
   const nlohmann::json intr = ReadJson(root_ / "batch" / "intrinsics" / "intrinsics.json");
   const nlohmann::json one = ReadJson(root_ / "batch" / "run" / "bundle.json");
   const nlohmann::json two = ReadJson(root_ / "batch" / "office" / "bundle.json");
