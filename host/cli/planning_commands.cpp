@@ -19,6 +19,7 @@
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/host/calibration/report.hpp"
 #include "soi/host/planning/planner.hpp"
 
 namespace soi::cli {
@@ -195,8 +196,42 @@ void Run(Args& a) {
       a.o.target_bound_m * 1e3, r->planned.unachievable, r->planned.worst_bound_m * 1e3,
       r->planned.median_bound_m * 1e3, r->uniform_step, r->uniform.chosen.size(), ratio,
       r->seconds);
-  std::printf("wrote %s/%s-planned.yaml, %s/plan.json and %s/plan.svg\n", a.out.c_str(),
-              stem.c_str(), a.out.c_str(), a.out.c_str());
+  {
+    // The report: the figures, the bound map and each placement's bound per viewpoint.
+    std::ifstream map_in(a.out + "/plan.svg");
+    const std::string map_svg((std::istreambuf_iterator<char>(map_in)), {});
+    const auto bounds_mm = [](const planning::Placement& pl) {
+      std::vector<double> v;
+      for (const planning::ViewpointResult& vp : pl.viewpoints)
+        if (std::isfinite(vp.bound_m)) v.push_back(vp.bound_m * 1e3);
+      return v;
+    };
+    std::string body =
+        "<table><tr><th>placement</th><th>fiducials</th><th>worst bound mm</th><th>median "
+        "bound mm</th></tr>\n";
+    body += "<tr><td>planned</td><td>" + std::to_string(r->planned.chosen.size()) + "</td><td>" +
+            std::to_string(r->planned.worst_bound_m * 1e3) + "</td><td>" +
+            std::to_string(r->planned.median_bound_m * 1e3) + "</td></tr>\n";
+    body += "<tr><td>uniform (every " + std::to_string(r->uniform_step) +
+            "-th candidate)</td><td>" + std::to_string(r->uniform.chosen.size()) + "</td><td>" +
+            std::to_string(r->uniform.worst_bound_m * 1e3) + "</td><td>" +
+            std::to_string(r->uniform.median_bound_m * 1e3) + "</td></tr>\n</table>\n";
+    body += "<p>" + std::to_string(r->candidates.size()) + " candidates, " +
+            std::to_string(r->planned.viewpoints.size()) + " viewpoints (" +
+            std::to_string(r->planned.unachievable) + " unachievable), target " +
+            std::to_string(a.o.target_bound_m * 1e3) + " mm; uniform / planned " +
+            std::to_string(ratio) + "; " + std::to_string(r->seconds) + " s.</p>\n";
+    body += "<h2>Bound over the floor</h2>\n" + map_svg;
+    body += calib::HistogramSvg(bounds_mm(r->planned), "planned: bound per viewpoint", "mm",
+                                "viewpoints");
+    body += calib::HistogramSvg(bounds_mm(r->uniform), "uniform: bound per viewpoint", "mm",
+                                "viewpoints");
+    const Status w = calib::WriteTextFile(a.out + "/plan.html",
+                                          calib::HtmlPage("Fiducial plan: " + sc->name, body));
+    if (!w.ok()) Fail(kExitOutputError, w.ToString());
+  }
+  std::printf("wrote %s/%s-planned.yaml, %s/plan.json, %s/plan.svg and %s/plan.html\n",
+              a.out.c_str(), stem.c_str(), a.out.c_str(), a.out.c_str(), a.out.c_str());
 }
 
 }  // namespace
