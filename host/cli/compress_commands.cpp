@@ -134,7 +134,7 @@ void RunCompress(const CompressArgs& a) {
   std::uint64_t jpeg_bytes = 0;
   for (const exports::FramePose& fp : poses) jpeg_bytes += r.record(fp.index).frame_length;
   const sea::CompressSummary& s = *sum;
-  std::printf("%s: %zu images -> %s\n", a.out.c_str(), s.images, a.out.c_str());
+  std::printf("%s: %zu images -> %s\n", a.run.c_str(), s.images, a.out.c_str());
   std::printf("  tree: %zu nodes, depth %d, %zu references, %zu residuals, %zu placeholders\n",
               s.nodes, s.depth, s.references, s.residuals, s.placeholders);
   std::printf("  predictor %s, codec %s q%d, L = %d, priority %s%s\n", s.predictor.c_str(),

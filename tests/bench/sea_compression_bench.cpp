@@ -384,18 +384,18 @@ int main(int argc, char** argv) {
         pts.push_back(RunX265(c, xn, g, crf, out, preset));
         bp.emplace_back(pts.back().psnr, pts.back().bytes);
       }
-      const double bytes = BytesAtPsnr(bp, psnr_best);
+      const double bytes = BytesAtPsnr(bp, ours_psnr);
       // A random frame k of a closed GOP needs the frames from its I-frame to itself.
       double frames = 0;
-      for (std::size_t k = 0; k < images; ++k)
+      for (std::size_t k = 0; k < xn; ++k)
         frames += static_cast<double>(k % static_cast<std::size_t>(g) + 1);
-      frames /= static_cast<double>(images);
-      const double per_frame_ms = 1e3 * pts.back().decode_s / static_cast<double>(images);
+      frames /= static_cast<double>(xn);
+      const double per_frame_ms = 1e3 * pts.back().decode_s / static_cast<double>(xn);
       std::printf(
           "  GOP %-4d at %.2f dB: %.2f MB (ratio %.1f:1, %.2fx ours); random access "
           "%.1f frames, %.1f ms\n",
-          g, psnr_best, bytes / 1e6, static_cast<double>(c.raw_bytes()) / bytes,
-          bytes / static_cast<double>(chosen.s.file_bytes), frames, frames * per_frame_ms);
+          g, ours_psnr, bytes / 1e6, raw_x / bytes, bytes / static_cast<double>(ours_bytes), frames,
+          frames * per_frame_ms);
       nlohmann::json jp = nlohmann::json::array();
       for (const X265Point& p : pts)
         jp.push_back({{"crf", p.crf},
