@@ -27,10 +27,14 @@ double BoxDistance(const std::array<double, 4>& b, const geom::Vec2d& p) {
   return std::hypot(dx, dy);
 }
 
+// min over t in [0, 1] of |box - (a + t (c - a))| + cost * t |c - a|: convex in t (a convex
+// distance plus a linear term).
 double SegmentBoxDistance(const std::array<double, 4>& b, const geom::Vec2d& a,
-                          const geom::Vec2d& c) {
+                          const geom::Vec2d& c, double cost) {
   double lo = 0, hi = 1;
-  auto f = [&](double t) { return BoxDistance(b, a + t * (c - a)); };
+  const double len = (c - a).norm();
+  if (!std::isfinite(len)) return BoxDistance(b, a);  // an absurd velocity predicts nothing
+  auto f = [&](double t) { return BoxDistance(b, a + t * (c - a)) + cost * t * len; };
   if ((c - a).squaredNorm() < 1e-18) return f(0);
   const double g = (std::sqrt(5.0) - 1) / 2;
   double x1 = hi - g * (hi - lo), x2 = lo + g * (hi - lo);
@@ -143,8 +147,9 @@ std::string CheckPrefetchTree(const PrefetchTree& tree, std::uint64_t file_size)
 double NodeProbability(const std::array<double, 4>& bounds, const ViewerState& viewer,
                        const ProbabilityOptions& options) {
   const geom::Vec2d ahead = viewer.position + viewer.velocity * options.lookahead_s;
-  const double d = Finite(ahead) ? SegmentBoxDistance(bounds, viewer.position, ahead)
-                                 : BoxDistance(bounds, viewer.position);
+  const double d = Finite(ahead)
+                       ? SegmentBoxDistance(bounds, viewer.position, ahead, options.path_cost)
+                       : BoxDistance(bounds, viewer.position);
   if (!Finite(viewer.position)) return 1e-300;  // no position: no preference
   double direction_term = 1.0;
   // A non-finite view direction says nothing about where the viewer looks.
@@ -157,7 +162,10 @@ double NodeProbability(const std::array<double, 4>& bounds, const ViewerState& v
       const geom::Vec2d dir(std::cos(viewer.view_direction), std::sin(viewer.view_direction));
       cos_a = std::clamp(to.normalized().dot(dir), -1.0, 1.0);
     }
-    direction_term = (1 - options.direction_weight) + options.direction_weight * (1 + cos_a) / 2;
+    const double w =
+        options.direction_weight *
+        (options.direction_radius > 0 ? 1 - std::exp(-to.norm() / options.direction_radius) : 1.0);
+    direction_term = (1 - w) + w * (1 + cos_a) / 2;
   }
   // Never exactly 0, so that far nodes still order by distance.
   return std::max(std::exp(-d / options.length_scale), 1e-300) * direction_term;
@@ -243,6 +251,12 @@ std::string CutOptions::Validate() const {
   if (!(budget_mb > 0) || !std::isfinite(budget_mb)) return "budget_mb must be > 0";
   if (!(probability.length_scale > 0)) return "probability.length_scale must be > 0";
   if (!(probability.lookahead_s >= 0)) return "probability.lookahead_s must be >= 0";
+  if (!(probability.path_cost >= 0 && probability.path_cost <= 1)) {
+    return "probability.path_cost must be in [0, 1]";
+  }
+  if (!(probability.direction_radius >= 0) || !std::isfinite(probability.direction_radius)) {
+    return "probability.direction_radius must be a finite number >= 0";
+  }
   if (!(probability.direction_weight >= 0 && probability.direction_weight <= 1)) {
     return "probability.direction_weight must be in [0, 1]";
   }

@@ -1,5 +1,6 @@
 // The prefetcher on extreme cases: a budget below the root image, standing and absurdly fast
-// viewers, a viewer far outside the capture hull, non-finite viewer input, a tree of one node.
+// viewers, a viewer far outside the capture hull, non-finite viewer input, a tree of one node, a
+// budget of exactly the root's decoded image, decoded images near the 64-bit limit.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -129,6 +130,46 @@ TEST(PrefetchStability, ATreeOfOneNode) {
   EXPECT_EQ(at.size, 1);
   EXPECT_EQ(at.nearest_image, 0u);
   EXPECT_EQ((*cut)->CheckInvariants(), "");
+}
+
+TEST(PrefetchStability, ABudgetOfExactlyTheRootImageHoldsTheRootAlone) {
+  auto s = Make(6, 6, "rootonly");
+  const PrefetchNode& root = s->built.tree.nodes[static_cast<std::size_t>(s->built.tree.root)];
+  CutOptions o;
+  o.budget_mb = static_cast<double>(root.memory) / 1e6;
+  auto cut = Cut::Create(s->built.tree, *s->reader,
+                         testing::ReferenceCheckingDecoder(s->built.tree), o, s->clock);
+  ASSERT_TRUE(cut.ok()) << cut.status().ToString();
+  ViewerState v;
+  v.position = {0.25, 0.25};
+  v.velocity = {3, 0};
+  (*cut)->Update(v);
+  for (int i = 0; i < 50; ++i) (*cut)->Step();
+  EXPECT_EQ((*cut)->CheckInvariants(), "");
+  EXPECT_EQ((*cut)->stats().cached_images, 1u);
+  EXPECT_EQ((*cut)->stats().bytes_cached, root.memory);
+  // Still an image to draw: the root, nearest and only.
+  const Surrounding got = (*cut)->Locate(v.position, nullptr);
+  EXPECT_EQ(got.nearest_node, s->built.tree.root);
+}
+
+TEST(PrefetchStability, DecodedSizesNearTheLimitDoNotWrapTheBudget) {
+  auto s = Make(4, 4, "huge");
+  PrefetchTree tree = s->built.tree;
+  // Every node but the root claims nearly 2^64 bytes: none fits, none wraps the free count.
+  for (std::size_t i = 0; i < tree.nodes.size(); ++i) {
+    if (static_cast<std::int32_t>(i) != tree.root && tree.nodes[i].stores_image()) {
+      tree.nodes[i].memory = std::numeric_limits<std::uint64_t>::max() - 10;
+    }
+  }
+  CutOptions o;
+  o.budget_mb = 1;
+  auto cut = Cut::Create(tree, *s->reader, testing::DecodeTestBlob, o, s->clock);
+  ASSERT_TRUE(cut.ok()) << cut.status().ToString();
+  (*cut)->Update(ViewerState{});
+  for (int i = 0; i < 20; ++i) (*cut)->Step();
+  EXPECT_EQ((*cut)->CheckInvariants(), "");
+  EXPECT_LE((*cut)->stats().bytes_cached, (*cut)->budget_bytes());
 }
 
 }  // namespace

@@ -78,6 +78,18 @@ TEST(NodeProbability, GrowsWithNearnessAndTowardTheViewDirection) {
   ViewerState moving = v;
   moving.velocity = {2.0, 0};
   EXPECT_GT(NodeProbability(far_ahead, moving, o), NodeProbability(far_ahead, v, o));
+  // The image just behind a moving viewer (a vertex of its triangle) is needed before one half
+  // a metre ahead on its path.
+  ViewerState walking;
+  walking.position = {0, 0};
+  walking.velocity = {1.0, 0};
+  walking.view_direction = 0;
+  const std::array<double, 4> just_behind{-0.07, 0.02, -0.07, 0.02}, half_ahead{0.5, 0, 0.5, 0};
+  EXPECT_GT(NodeProbability(just_behind, walking, o), NodeProbability(half_ahead, walking, o));
+  // With no path cost every box on the path is as likely as the viewer's own.
+  ProbabilityOptions free_path = o;
+  free_path.path_cost = 0;
+  EXPECT_NEAR(NodeProbability(half_ahead, walking, free_path), 1.0, 1e-6);
 }
 
 TEST(BandwidthReader, VirtualTimeIsExactlyBytesOverRate) {

@@ -88,21 +88,30 @@ struct ViewerState {
 struct ProbabilityOptions {
   double length_scale = 0.75;  // metres at which the distance term falls to 1/e
   double lookahead_s = 1.0;    // how far ahead the velocity predicts the viewer
+  // What a metre along the predicted path costs in distance, in [0, 1]: a box the viewer reaches
+  // in t seconds is needed later than one at the viewer now, so it counts path_cost * |v| t
+  // farther. 0: every box on the path is as urgent as the viewer's own (a tight budget then
+  // trades the images around the viewer for images a second ahead); 1: no lookahead.
+  double path_cost = 0.5;
   // Weight of the view-direction term; 0 ignores the direction (omnidirectional images are used
   // whole, so the direction matters less than for a narrow view).
   double direction_weight = 0.35;
+  // The direction term fades in over this distance from the viewer: the images right behind it
+  // are as needed as those right ahead (they make the triangle around it).
+  double direction_radius = 0.25;
 };
 
 // The probability that node `bounds` is needed next, in (0, 1]:
-//   p = exp(-d / s) * ((1 - w) + w * (1 + cos a) / 2)
-// d: distance from the box to the predicted path, the segment from the position to
-//    position + velocity * lookahead (the viewer will pass near boxes along it);
+//   p = exp(-d / s) * ((1 - w') + w' * (1 + cos a) / 2),  w' = w * (1 - exp(-r / R))
+// d: min over the predicted path (the segment from the position to position + velocity *
+//    lookahead) of the distance from the path point to the box plus path_cost times the path
+//    length to that point;
 // s: length_scale; a: angle between the view direction and the direction from the viewer to the
-//    box's nearest point (0 inside the box); w: direction_weight.
-// A box holding the viewer (or the path through it) gets the distance term 1. A non-finite
-// velocity counts as standing still, a non-finite direction drops the direction term. The box of a
-// node holds its children's boxes, so a parent is never farther than its children: the cut grows
-// from the root toward the viewer.
+//    box's nearest point (0 inside the box); r: distance from the viewer to the box; w:
+//    direction_weight; R: direction_radius.
+// A box holding the viewer gets 1. A non-finite velocity counts as standing still, a non-finite
+// direction drops the direction term. The box of a node holds its children's boxes, so a parent
+// is never farther than its children: the cut grows from the root toward the viewer.
 double NodeProbability(const std::array<double, 4>& bounds, const ViewerState& viewer,
                        const ProbabilityOptions& options);
 
