@@ -2,7 +2,7 @@
 set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
 soi_gtest(render_unit_tests LABEL unit
-  SOURCES unit/render_proxy_warp_test.cpp unit/render_renderer_test.cpp
+  SOURCES unit/render_proxy_warp_test.cpp unit/render_renderer_test.cpp unit/render_path_file_test.cpp
   LIBS soi::render soi::sim_render soi::camera soi::scene soi::image)
 target_compile_definitions(render_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 
@@ -24,3 +24,8 @@ endif()
 soi_gtest(render_stability_tests LABEL stability
   SOURCES stability/render_stability_test.cpp
   LIBS soi::render soi::camera soi::scene soi::image)
+
+soi_fuzzer(render_path_fuzzer
+  SOURCES fuzz/render_path_fuzzer.cpp
+  LIBS soi::render
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/render_path_fuzzer)

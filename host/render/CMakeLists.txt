@@ -2,9 +2,9 @@
 # renderer that blends the three captured images around the viewer.
 find_package(embree 3 REQUIRED)
 soi_library(host_render
-  SOURCES proxy_warp.cpp renderer.cpp views.cpp image_source.cpp
+  SOURCES proxy_warp.cpp renderer.cpp views.cpp image_source.cpp path_file.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::camera soi::scene soi::image soi::navspace soi::dataset soi::geometry soi::core
               Threads::Threads
-  PRIVATE_LIBS soi::export soi::calibration embree)
+  PRIVATE_LIBS soi::export soi::calibration embree yaml-cpp)
 add_library(soi::render ALIAS soi_host_render)
