@@ -26,3 +26,11 @@ if(TARGET soi::sea)
     LIBS soi::prefetch soi::sea soi::render soi::sim_render soi::sim_frames soi::sim_physics)
   target_compile_definitions(prefetch_sea_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 endif()
+
+# The prefetcher over whatever a sea container parser accepts.
+if(TARGET soi::sea)
+  soi_fuzzer(prefetch_tree_fuzzer
+    SOURCES fuzz/prefetch_tree_fuzzer.cpp
+    LIBS soi::prefetch soi::sea
+    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/prefetch_tree_fuzzer)
+endif()
