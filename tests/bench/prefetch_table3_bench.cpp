@@ -364,7 +364,7 @@ const std::map<int, std::array<double, 3>> kPaper = {
     {256, {1.00, 1.04, 1.98}}, {512, {1.03, 1.51, 3.24}}, {1024, {1.38, 2.72, 5.11}}};
 const std::array<double, 3> kSpeeds = {0.25, 0.5, 1.0};
 
-void WriteSvg(const fs::path& path, const std::vector<RunResult>& runs) {
+void WriteSvg(const fs::path& path, const std::vector<RunResult>& runs, const Args& args) {
   std::ostringstream s;
   const int w = 760, h = 560;
   s << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
@@ -372,6 +372,9 @@ void WriteSvg(const fs::path& path, const std::vector<RunResult>& runs) {
        "fill='white'/>\n";
   s << "<text x='20' y='24' font-size='16'>Prefetching (vis2002 Table 3) on the gallery: "
        "measured / paper</text>\n";
+  s << "<text x='20' y='40' font-size='11'>budget " << args.budget_mb
+    << " MB of decoded images, reader " << args.rate_mbps << " MB/s, decode times x "
+    << args.decode_scale << " (measured), virtual clock</text>\n";
   s << "<text x='20' y='56'>px</text>";
   for (int j = 0; j < 3; ++j) {
     s << "<text x='" << 90 + j * 150 << "' y='56'>" << kSpeeds[static_cast<std::size_t>(j)]
@@ -602,7 +605,7 @@ int main(int argc, char** argv) {
     first = false;
   }
   json << "\n  ]\n}\n";
-  WriteSvg(args.out / "prefetch_table3.svg", runs);
+  WriteSvg(args.out / "prefetch_table3.svg", runs, args);
   std::printf(
       "wrote %s and %s; every cell at or below the paper with no frame missing its "
       "triple: %s\n",
