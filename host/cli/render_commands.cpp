@@ -10,6 +10,7 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <optional>
 #include <sstream>
 #include <string>
 
@@ -17,6 +18,7 @@
 #include "soi/common/core/progress.hpp"
 #include "soi/common/image/png.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/host/render/path_file.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/host/render/views.hpp"
 #include "truth_log.hpp"
@@ -38,9 +40,10 @@ struct RenderArgs {
   int threads = 2;
 };
 
-// The viewer's path: points on the capture plane and the scene it came from, if any.
+// The viewer's path: points on the capture plane (with a view each when the file gives one) and
+// the scene it came from, if any.
 struct PathInput {
-  std::vector<geom::Vec2d> points;
+  std::vector<render::PathPoint> points;
   std::optional<scene::Scene> scene;
 };
 
@@ -55,60 +58,35 @@ std::optional<scene::Scene> LoadSceneArg(const std::string& name_or_file) {
   return std::move(*s);
 }
 
-// A path file: CSV lines "x,y" (a header line that is not numbers is skipped) or YAML
-// {format_version: 1, points: [[x, y], ...]}; or a scene (name or file) with a walk_path.
+// A path file (render/path_file.hpp: CSV x,y or a recorded walk, YAML points or walk_path), or a
+// scene (name or file) with a walk_path.
 PathInput LoadPath(const std::string& arg) {
   PathInput in;
   const fs::path p = arg;
-  if (p.extension() == ".csv") {
-    std::ifstream f(p);
-    if (!f) Fail(kExitCannotOpen, arg + ": cannot be read");
-    std::string line;
-    int n = 0;
-    while (std::getline(f, line)) {
-      ++n;
-      if (line.empty() || line[0] == '#') continue;
-      double x = 0, y = 0;
-      char comma = 0;
-      std::istringstream ss(line);
-      if (!(ss >> x >> comma >> y) || comma != ',') {
-        if (n == 1) continue;  // a header
-        Fail(kExitCannotOpen, arg + ":" + std::to_string(n) + ": expected \"x,y\"");
-      }
-      in.points.push_back({x, y});
-    }
-  } else if (fs::exists(p) && (p.extension() == ".yaml" || p.extension() == ".yml")) {
-    YAML::Node root;
+  const std::string ext = p.extension().string();
+  bool scene_file = false;
+  if (fs::exists(p) && (ext == ".yaml" || ext == ".yml")) {
     try {
-      root = YAML::LoadFile(arg);
+      scene_file = static_cast<bool>(YAML::LoadFile(arg)["rooms"]);
     } catch (const YAML::Exception& e) {
-      Fail(kExitCannotOpen, arg + ": " + e.what());
+      Fail(kExitCannotOpen, arg + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
     }
-    if (root["rooms"]) {
-      in.scene = LoadSceneArg(arg);
-    } else {
-      if (!root["format_version"] || root["format_version"].as<int>(0) != 1) {
-        Fail(kExitCannotOpen, arg + ": format_version: expected 1");
-      }
-      const YAML::Node pts = root["points"];
-      if (!pts || !pts.IsSequence()) Fail(kExitCannotOpen, arg + ": points: expected a list");
-      for (std::size_t i = 0; i < pts.size(); ++i) {
-        if (!pts[i].IsSequence() || pts[i].size() != 2) {
-          Fail(kExitCannotOpen, arg + ": points[" + std::to_string(i) + "]: expected [x, y]");
-        }
-        in.points.push_back({pts[i][0].as<double>(), pts[i][1].as<double>()});
-      }
-    }
+  }
+  if (ext == ".csv" || ((ext == ".yaml" || ext == ".yml") && fs::exists(p) && !scene_file)) {
+    auto file = render::ReadPathFile(p);
+    if (!file.ok()) Fail(kExitCannotOpen, file.status().ToString());
+    in.points = std::move(file->points);
   } else {
     in.scene = LoadSceneArg(arg);
     if (!in.scene) Fail(kExitCannotOpen, arg + ": no such scene or path file");
-  }
-  if (in.scene) {
     if (!in.scene->walk_path) Fail(kExitCannotOpen, arg + ": the scene has no walk_path");
-    in.points = in.scene->walk_path->points;
-  }
-  for (const geom::Vec2d& q : in.points) {
-    if (!q.allFinite()) Fail(kExitCannotOpen, arg + ": a path point is not finite");
+    for (const geom::Vec2d& q : in.scene->walk_path->points) {
+      if (!q.allFinite()) Fail(kExitCannotOpen, arg + ": walk_path: a point is not finite");
+      render::PathPoint pp;
+      pp.x = q.x();
+      pp.y = q.y();
+      in.points.push_back(pp);
+    }
   }
   if (in.points.empty()) Fail(kExitCannotOpen, arg + ": the path has no points");
   return in;
@@ -193,17 +171,30 @@ void Run(const RenderArgs& a) {
   height /= static_cast<double>(source->nodes().size());
   struct Viewpoint {
     geom::Vec2d p;
-    double yaw;
+    double yaw;                       // radians
+    std::optional<double> pitch_deg;  // the file's, else --pitch
+    std::optional<double> fov_deg;    // the file's, else --fov
   };
   std::vector<Viewpoint> views;
-  for (std::size_t k = 0; k + 1 < path.points.size(); ++k) {
-    const geom::Vec2d d = path.points[k + 1] - path.points[k];
-    const double len = d.norm();
-    if (len <= 0) continue;
-    const double yaw = std::atan2(d.y(), d.x());
-    for (double s = 0; s < len; s += a.step) views.push_back({path.points[k] + d * (s / len), yaw});
+  bool has_views = !path.points.empty();
+  for (const render::PathPoint& q : path.points) has_views = has_views && q.yaw_deg.has_value();
+  if (has_views) {
+    // A recorded walk: one frame per sample, looking where it looked.
+    for (const render::PathPoint& q : path.points) {
+      views.push_back({{q.x, q.y}, *q.yaw_deg * M_PI / 180.0, q.pitch_deg, q.fov_deg});
+    }
+  } else {
+    for (std::size_t k = 0; k + 1 < path.points.size(); ++k) {
+      const geom::Vec2d p0(path.points[k].x, path.points[k].y);
+      const geom::Vec2d d = geom::Vec2d(path.points[k + 1].x, path.points[k + 1].y) - p0;
+      const double len = d.norm();
+      if (len <= 0) continue;
+      const double yaw = std::atan2(d.y(), d.x());
+      for (double s = 0; s < len; s += a.step) views.push_back({p0 + d * (s / len), yaw, {}, {}});
+    }
+    if (path.points.size() == 1 || views.empty())
+      views.push_back({{path.points.back().x, path.points.back().y}, 0, {}, {}});
   }
-  if (path.points.size() == 1 || views.empty()) views.push_back({path.points.back(), 0});
 
   fs::create_directories(a.out);
   ProgressReporter progress("render", static_cast<std::int64_t>(views.size()),
@@ -216,9 +207,19 @@ void Run(const RenderArgs& a) {
        << "</h1><p>" << views.size() << " frames every " << a.step << " m along " << a.path
        << "</p>\n";
   image::Image frame;
+  double current_fov = spec.fov_deg;
   for (std::size_t k = 0; k < views.size(); ++k) {
+    render::ViewSpec vs = spec;
+    vs.pitch_deg = views[k].pitch_deg.value_or(spec.pitch_deg);
+    vs.fov_deg = views[k].fov_deg.value_or(spec.fov_deg);
+    if (vs.kind == render::ViewKind::kPlanar && vs.fov_deg != current_fov) {
+      // A recorded walk's zoom: the planar camera of that field of view.
+      view_cam = render::MakeViewCamera(vs, source->camera());
+      if (!view_cam.ok()) Fail(kExitUsage, view_cam.status().ToString());
+      current_fov = vs.fov_deg;
+    }
     const geom::SE3d T =
-        render::ViewPose(spec, {views[k].p.x(), views[k].p.y(), height}, views[k].yaw);
+        render::ViewPose(vs, {views[k].p.x(), views[k].p.y(), height}, views[k].yaw);
     render::RenderInfo info;
     const Status s = (*renderer)->Render({view_cam->get(), T}, *method, &frame, &info);
     if (!s.ok()) ++failed;

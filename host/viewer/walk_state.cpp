@@ -10,6 +10,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "soi/host/render/path_file.hpp"
+
 namespace soi::viewer {
 namespace {
 
@@ -155,57 +157,56 @@ void WalkState::Advance(double dt_s) {
 }
 
 Status WritePathCsv(const std::filesystem::path& path, const std::vector<PathSample>& samples) {
-  std::ofstream f(path, std::ios::trunc);
-  if (!f) return IoError("cannot write " + path.string());
-  f.precision(9);
-  f << "t_s,x,y,yaw_deg,pitch_deg,fov_deg\n";
+  std::vector<render::PathPoint> points;
+  points.reserve(samples.size());
   for (const PathSample& s : samples)
-    f << s.t_s << ',' << s.pose.x << ',' << s.pose.y << ',' << s.pose.yaw_deg << ','
-      << s.pose.pitch_deg << ',' << s.pose.fov_deg << '\n';
-  f.close();
-  if (!f) return IoError("writing " + path.string() + " failed");
-  return Status::Ok();
+    points.push_back({s.pose.x, s.pose.y, s.t_s, s.pose.yaw_deg, s.pose.pitch_deg, s.pose.fov_deg});
+  return render::WritePathCsv(path, points);
 }
 
-Result<std::vector<PathSample>> ParsePathCsv(std::string_view text, const std::string& source) {
-  static constexpr const char* kFields[] = {"t_s", "x", "y", "yaw_deg", "pitch_deg", "fov_deg"};
-  const std::vector<std::string_view> lines = SplitLines(text);
-  std::string header(lines.empty() ? std::string_view() : lines[0]);
-  if (!header.empty() && header.back() == '\r') header.pop_back();
-  if (header != "t_s,x,y,yaw_deg,pitch_deg,fov_deg")
-    return ParseError(source + ":1: expected the header t_s,x,y,yaw_deg,pitch_deg,fov_deg");
-  std::vector<PathSample> out;
-  for (std::size_t n = 1; n < lines.size(); ++n) {
-    std::string_view line = lines[n];
-    if (line.empty() || line == "\r") continue;
-    const std::string where = source + ":" + std::to_string(n + 1);
-    double v[6];
-    std::size_t start = 0;
-    for (int i = 0; i < 6; ++i) {
-      std::size_t end = line.find(',', start);
-      if (i < 5 && end == std::string_view::npos)
-        return ParseError(where + ": expected 6 fields, found " + std::to_string(i + 1));
-      if (i == 5) {
-        if (end != std::string_view::npos)
-          return ParseError(where + ": expected 6 fields, found more");
-        end = line.size();
+namespace {
+
+// The walk of a path file (render/path_file.hpp): a recorded walk sample by sample (a missing
+// heading along travel, pitch 0, `fov_deg`), otherwise the polyline walked at its speed (0.3 m/s
+// by default) and sampled at `fps`.
+Result<std::vector<PathSample>> ToSamples(const render::PathFile& file, const std::string& source,
+                                          double fps, double fov_deg) {
+  const std::vector<render::PathPoint>& pts = file.points;
+  if (file.timed()) {
+    std::vector<PathSample> out;
+    out.reserve(pts.size());
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      double yaw = 0;
+      if (pts[i].yaw_deg) {
+        yaw = *pts[i].yaw_deg;
+      } else if (pts.size() > 1) {
+        const std::size_t a = i + 1 < pts.size() ? i : i - 1;
+        yaw = std::atan2(pts[a + 1].y - pts[a].y, pts[a + 1].x - pts[a].x) / kDeg;
       }
-      if (!ParseDouble(line.substr(start, end - start), &v[i]))
-        return ParseError(where + ": field " + kFields[i] + ": expected a finite number, got '" +
-                          std::string(line.substr(start, end - start)) + "'");
-      start = end + 1;
+      out.push_back({*pts[i].t_s,
+                     {pts[i].x, pts[i].y, yaw, pts[i].pitch_deg.value_or(0),
+                      pts[i].fov_deg.value_or(fov_deg)}});
     }
-    if (!out.empty() && v[0] < out.back().t_s)
-      return ParseError(where + ": field t_s: times must not decrease (" + std::to_string(v[0]) +
-                        " after " + std::to_string(out.back().t_s) + ")");
-    if (!(v[5] > 0 && v[5] < 180))
-      return ParseError(where + ": field fov_deg: expected a value in (0, 180)");
-    if (!(std::abs(v[4]) < 90))
-      return ParseError(where + ": field pitch_deg: expected a value in (-90, 90)");
-    out.push_back({v[0], {v[1], v[2], v[3], v[4], v[5]}});
+    return out;
   }
-  if (out.empty()) return ParseError(source + ": no samples");
-  return out;
+  const double speed = file.speed_m_s.value_or(0.3);
+  std::vector<geom::Vec2d> points;
+  for (const render::PathPoint& p : pts) points.emplace_back(p.x, p.y);
+  // Bounded so a hostile file cannot ask for billions of frames.
+  double length = 0;
+  for (std::size_t i = 1; i < points.size(); ++i) length += (points[i] - points[i - 1]).norm();
+  if (length / speed * fps > 1e6)
+    return ParseError(source + ": walk_path: more than a million frames at " + std::to_string(fps) +
+                      " fps");
+  return SamplePolyline(points, speed, fps, fov_deg);
+}
+
+}  // namespace
+
+Result<std::vector<PathSample>> ParsePathCsv(std::string_view text, const std::string& source) {
+  auto file = render::ParsePathCsv(text, source);
+  if (!file.ok()) return file.status();
+  return ToSamples(*file, source, 30, 60);
 }
 
 std::vector<PathSample> SamplePolyline(const std::vector<geom::Vec2d>& points, double speed_m_s,
@@ -239,61 +240,18 @@ Result<std::vector<PathSample>> ParsePathYaml(std::string_view text, const std::
                                               double fps, double fov_deg) {
   if (!(fps > 0) || !(fov_deg > 0 && fov_deg < 180))
     return InvalidArgument("path " + source + ": fps must be > 0 and fov in (0, 180)");
-  YAML::Node root;
-  try {
-    root = YAML::Load(std::string(text));
-  } catch (const YAML::Exception& e) {
-    return ParseError(source + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
-  if (!root.IsMap() || !root["walk_path"])
-    return ParseError(source + ": expected a map with a walk_path section");
-  const YAML::Node wp = root["walk_path"];
-  if (!wp.IsMap()) return ParseError(source + ": walk_path: expected a map {speed, points}");
-  double speed = 0.3;
-  try {
-    if (wp["speed"]) speed = wp["speed"].as<double>();
-  } catch (const YAML::Exception&) {
-    return ParseError(source + ": walk_path.speed: expected a number");
-  }
-  if (!(speed > 0) || !std::isfinite(speed))
-    return ParseError(source + ": walk_path.speed: expected a positive number");
-  const YAML::Node pts = wp["points"];
-  if (!pts || !pts.IsSequence() || pts.size() < 2)
-    return ParseError(source + ": walk_path.points: expected a list of at least 2 [x, y]");
-  std::vector<geom::Vec2d> points;
-  for (std::size_t i = 0; i < pts.size(); ++i) {
-    const std::string where = source + ": walk_path.points[" + std::to_string(i) + "]";
-    const YAML::Node p = pts[i];
-    if (!p.IsSequence() || p.size() != 2) return ParseError(where + ": expected [x, y]");
-    double x = 0, y = 0;
-    try {
-      x = p[0].as<double>();
-      y = p[1].as<double>();
-    } catch (const YAML::Exception&) {
-      return ParseError(where + ": expected two numbers");
-    }
-    if (!std::isfinite(x) || !std::isfinite(y)) return ParseError(where + ": expected finite");
-    points.emplace_back(x, y);
-  }
-  // Bounded so a hostile file cannot ask for billions of frames.
-  double length = 0;
-  for (std::size_t i = 1; i < points.size(); ++i) length += (points[i] - points[i - 1]).norm();
-  if (length / speed * fps > 1e6)
-    return ParseError(source + ": walk_path: more than a million frames at " + std::to_string(fps) +
-                      " fps");
-  return SamplePolyline(points, speed, fps, fov_deg);
+  auto file = render::ParsePathYaml(text, source);
+  if (!file.ok()) return file.status();
+  return ToSamples(*file, source, fps, fov_deg);
 }
 
 Result<std::vector<PathSample>> ReadPath(const std::filesystem::path& path, double fps,
                                          double fov_deg) {
-  std::ifstream f(path, std::ios::binary);
-  if (!f) return NotFound("path file " + path.string() + ": cannot open");
-  std::stringstream ss;
-  ss << f.rdbuf();
-  const std::string ext = path.extension().string();
-  if (ext == ".csv") return ParsePathCsv(ss.str(), path.string());
-  if (ext == ".yaml" || ext == ".yml") return ParsePathYaml(ss.str(), path.string(), fps, fov_deg);
-  return Unsupported("path file " + path.string() + ": expected a .csv or .yaml file");
+  if (!(fps > 0) || !(fov_deg > 0 && fov_deg < 180))
+    return InvalidArgument("path " + path.string() + ": fps must be > 0 and fov in (0, 180)");
+  auto file = render::ReadPathFile(path);
+  if (!file.ok()) return file.status();
+  return ToSamples(*file, path.string(), fps, fov_deg);
 }
 
 Result<std::vector<ScriptEvent>> ParseScript(std::string_view text, const std::string& source) {

@@ -100,10 +100,11 @@ class WalkState {
   std::vector<PathSample> recorded_;
 };
 
-// Path files. CSV (what --record writes): a header `t_s,x,y,yaw_deg,pitch_deg,fov_deg`, then one
-// sample per line, times non-decreasing. YAML: the scene format's walk path (docs/scene-format.md)
-// as a document `walk_path: {speed, points}` or a whole scene file, sampled at `fps` along the
-// polyline with the heading along travel and `fov_deg`.
+// Path files: the format of render/path_file.hpp (docs/reconstruction.md, "Path files"), shared
+// with `soi render --path`. --record writes the CSV t_s,x,y,yaw_deg,pitch_deg,fov_deg. A file
+// with times is walked sample by sample; one without (x,y CSV, YAML points, a scene's
+// walk_path) is walked along its polyline at its speed (0.3 m/s by default), sampled at `fps`,
+// heading along travel, with `fov_deg` (30 fps and 60 degrees for ParsePathCsv).
 Status WritePathCsv(const std::filesystem::path& path, const std::vector<PathSample>& samples);
 // `source` names the text in messages (line and field).
 Result<std::vector<PathSample>> ParsePathCsv(std::string_view text, const std::string& source);
