@@ -112,6 +112,15 @@ std::string ReadFile(const fs::path& p) {
   return s.str();
 }
 
+// The last non-empty line of a file (a command's one-line summary).
+std::string LastLine(const fs::path& p) {
+  std::istringstream in(ReadFile(p));
+  std::string last;
+  for (std::string l; std::getline(in, l);)
+    if (!l.empty()) last = l;
+  return last;
+}
+
 nlohmann::json ReadJson(const fs::path& p) {
   std::ifstream f(p);
   if (!f) Fail(kExitCannotOpen, "cannot read " + p.string());
@@ -250,6 +259,41 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
       << " frames.</p>\n";
   }
   img("pose-error.svg", "live pose error along the run");
+  auto link = [&](const std::string& rel, const std::string& text) {
+    if (fs::exists(out / rel)) f << "<p><a href='" << rel << "'>" << Html(text) << "</a></p>\n";
+  };
+  // A stage's summary as a two-column table of its numbers and words.
+  auto table = [&](const nlohmann::json& j) {
+    f << "<table>\n";
+    for (const auto& [k, v] : j.items())
+      if (v.is_primitive())
+        f << "<tr><td>" << Html(k) << "</td><td>" << Html(v.dump()) << "</td></tr>\n";
+    f << "</table>\n";
+  };
+  if (figures.contains("bundle")) {
+    f << "<h2>Bundle adjustment</h2>\n";
+    if (figures.contains("bundle_pose")) {
+      const auto& p = figures["bundle_pose"];
+      f << "<p>Bundle-adjusted pose against truth: position RMS "
+        << p.value("position_rms_m", 0.0) * 1e3 << " mm, heading RMS "
+        << p.value("heading_rms_deg", 0.0) << " deg over " << p.value("frames", 0)
+        << " frames.</p>\n";
+    }
+    img("bundle-pose-error.svg", "bundle-adjusted pose error against truth along the run");
+    link("calibration/bundle.html",
+         "the bundle adjustment's report (residuals, cost against time)");
+    table(figures["bundle"]);
+  }
+  if (figures.contains("error_model")) {
+    f << "<h2>Error model</h2>\n";
+    img("error-model/error_model.svg", "error-bound map: the path coloured by each image's bound");
+    link("error-model/error_model.html", "the error model's report");
+    table(figures["error_model"]);
+  }
+  if (figures.contains("compression")) {
+    f << "<h2>Compression</h2>\n";
+    table(figures["compression"]);
+  }
   f << "<h2>Stage times</h2>\n<table><tr><th>stage</th><th>time</th><th>result</th></tr>\n";
   double total = 0;
   for (const StageTime& t : d.times_) {
@@ -304,7 +348,7 @@ void RunDemo(const DemoOptions& o) {
   } remove_run_dir{run_dir};
 
   const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
-  d.stage_count_ = 4;
+  d.stage_count_ = 8;
   std::printf("soi demo: scene %s, rows every %.2f m, output in %s\n", scene->name.c_str(), spacing,
               out.c_str());
   nlohmann::json figures;
@@ -381,6 +425,63 @@ void RunDemo(const DemoOptions& o) {
                   figures["live_pose"].value("heading_rms_deg", 0.0));
     return std::string(line);
   });
+
+  const fs::path calib = out / "calibration";
+  d.Stage("offline tracking (soi track: every frame re-detected at full quality)", [&] {
+    d.RunSoi("track", {"track", dataset.string(), "--threads", "2"});
+    return LastLine(out / "logs" / "track.out");
+  });
+
+  d.Stage("bundle adjustment (soi bundle: poses and fiducials, Ceres)", [&] {
+    d.RunSoi("bundle",
+             {"bundle", dataset.string(), "--out", calib.string(), "--detections", "offline"});
+    const nlohmann::json b = ReadJson(calib / "bundle.json");
+    figures["bundle"] = b.value("summary", nlohmann::json::object());
+    d.RunSoi("eval-bundle",
+             {"eval", "poses", dataset.string(), "--truth", (out / "truth.csv").string(), "--poses",
+              (calib / "bundle.json").string(), "--svg", (out / "bundle-pose-error.svg").string(),
+              "--json"});
+    figures["bundle_pose"] = ReadJson(out / "logs" / "eval-bundle.out");
+    char line[200];
+    std::snprintf(line, sizeof(line),
+                  "reprojection RMS %.3f px; pose RMS against truth %.1f mm, %.3f deg",
+                  figures["bundle"].value("rms_px", 0.0),
+                  figures["bundle_pose"].value("position_rms_m", 0.0) * 1e3,
+                  figures["bundle_pose"].value("heading_rms_deg", 0.0));
+    return std::string(line);
+  });
+
+  d.Stage("error model (soi error-model: the region of each image's centre of projection)", [&] {
+    d.RunSoi("error-model",
+             {"error-model", dataset.string(), "--out", (out / "error-model").string(), "--truth",
+              (out / "truth.csv").string()});
+    const nlohmann::json e = ReadJson(out / "error-model" / "error_model.json");
+    figures["error_model"] = e.value("summary", nlohmann::json::object());
+    const nlohmann::json& sm = figures["error_model"];
+    char line[200];
+    std::snprintf(line, sizeof(line),
+                  "median bound %.1f mm (%.4f of the diagonal); true error within the bound for "
+                  "%.1f %% of frames",
+                  sm.value("bound_median_m", 0.0) * 1e3, sm.value("bound_median_of_diagonal", 0.0),
+                  sm.value("true_error_within_bound", 0.0) * 100);
+    return std::string(line);
+  });
+
+  d.Stage(
+      "compression (soi compress: the multiresolution tree of reference and residual images)", [&] {
+        d.RunSoi("compress",
+                 {"compress", dataset.string(), "-o", (out / "sea.soi").string(), "--poses",
+                  (calib / "bundle.json").string(), "--json", (out / "compress.json").string()});
+        figures["compression"] = ReadJson(out / "compress.json");
+        const nlohmann::json& c = figures["compression"];
+        char line[200];
+        std::snprintf(line, sizeof(line),
+                      "%.1f:1 against raw RGB at a mean PSNR of %.2f dB (%zu images, %.2f MB)",
+                      c.value("ratio", 0.0), c.value("mean_psnr", 0.0),
+                      c.value("images", std::size_t{0}),
+                      static_cast<double>(c.value("file_bytes", std::size_t{0})) / 1e6);
+        return std::string(line);
+      });
 
   const std::string title = "Sea of Images demo: " + scene->name;
   WriteReport(d, out, title, plan, figures);

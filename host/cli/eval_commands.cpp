@@ -1,7 +1,8 @@
-// `soi eval poses DATASET --truth TRUTH.csv [--svg FILE] [--json]`: the live pose recorded in a
-// capture against the simulator's truth log (soi-sim --truth-log, CSV form), interpolated at
-// each frame's stamp (the cart runs on simulator time under clock: sim). Prints RMS, 95th
-// percentile and maximum of the position and heading errors and draws the error along the run.
+// `soi eval poses DATASET --truth TRUTH.csv [--poses bundle.json] [--svg FILE] [--json]`: the live
+// pose recorded in a capture (or a bundle adjustment's, with --poses) against the simulator's
+// truth log (soi-sim --truth-log, CSV form), interpolated at each frame's stamp (the cart runs on
+// simulator time under clock: sim). Prints RMS, 95th percentile and maximum of the position and
+// heading errors and draws the error along the run.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -15,6 +16,7 @@
 
 #include "commands.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/host/export/export.hpp"
 #include "truth_log.hpp"
 
 namespace soi::cli {
@@ -64,13 +66,14 @@ void RegisterEvalCommands(CLI::App& app) {
   CLI::App* eval = app.add_subcommand("eval", "accuracy against the simulator's ground truth");
   eval->require_subcommand(1);
   struct Args {
-    std::string dataset, truth, svg;
+    std::string dataset, truth, svg, poses;
     bool json = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* poses = eval->add_subcommand("poses", "live pose of a capture against a truth log");
   poses->add_option("DATASET", a->dataset, "capture dataset directory")->required();
   poses->add_option("--truth", a->truth, "soi-sim --truth-log CSV")->required();
+  poses->add_option("--poses", a->poses, "a bundle.json of `soi bundle` (default: live poses)");
   poses->add_option("--svg", a->svg, "write the error along the run as SVG");
   poses->add_flag("--json", a->json, "print the figures as JSON");
   poses->callback([a] {
@@ -85,21 +88,34 @@ void RegisterEvalCommands(CLI::App& app) {
     const std::vector<TruthSample>& truth = *truth_log;
     std::vector<double> t, ep, eh;
     std::size_t invalid = 0;
-    for (std::size_t k = 0; k < (*reader)->frame_count(); ++k) {
-      const dataset::FrameRecord& r = (*reader)->record(k);
-      if (r.flags & dataset::kFlagPoseInvalid) {
-        ++invalid;
-        continue;
-      }
+    auto add = [&](const dataset::FrameRecord& r, double x, double y, double yaw) {
       const double ts = static_cast<double>(r.capture_time_ns) * 1e-9;
       const TruthSample s = TruthAt(truth, ts);
-      const auto& q = r.orientation;  // w, x, y, z
-      const double yaw =
-          std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3]));
       t.push_back(ts);
-      ep.push_back(std::hypot(r.position[0] - s.x, r.position[1] - s.y));
+      ep.push_back(std::hypot(x - s.x, y - s.y));
       eh.push_back(std::abs(std::remainder(yaw - s.yaw, 2 * std::numbers::pi)) * 180 /
                    std::numbers::pi);
+    };
+    if (!a->poses.empty()) {
+      auto bundle = exports::BundlePoses(**reader, a->poses);
+      if (!bundle.ok()) Fail(kExitCorrupt, bundle.status().message());
+      invalid = (*reader)->frame_count() - bundle->size();
+      for (const exports::FramePose& p : *bundle) {
+        const Eigen::Matrix3d R = p.T_world_camera.rotation().toRotationMatrix();
+        const Eigen::Vector3d c = p.T_world_camera.translation();
+        add((*reader)->record(p.index), c.x(), c.y(), std::atan2(R(1, 0), R(0, 0)));
+      }
+    } else {
+      for (std::size_t k = 0; k < (*reader)->frame_count(); ++k) {
+        const dataset::FrameRecord& r = (*reader)->record(k);
+        if (r.flags & dataset::kFlagPoseInvalid) {
+          ++invalid;
+          continue;
+        }
+        const auto& q = r.orientation;  // w, x, y, z
+        add(r, r.position[0], r.position[1],
+            std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3])));
+      }
     }
     if (t.empty()) Fail(kExitCorrupt, a->dataset + ": no frame has a live pose");
     auto rms = [](const std::vector<double>& v) {
@@ -120,7 +136,8 @@ void RegisterEvalCommands(CLI::App& app) {
       std::printf("%s\n", j.dump(2).c_str());
       return;
     }
-    std::printf("live pose against truth, %zu frames (%zu without a pose):\n", t.size(), invalid);
+    std::printf("%s pose against truth, %zu frames (%zu without a pose):\n",
+                a->poses.empty() ? "live" : "bundle-adjusted", t.size(), invalid);
     std::printf("  position  RMS %.1f mm   p95 %.1f mm   max %.1f mm\n", rms(ep) * 1e3,
                 Percentile(ep, 0.95) * 1e3, j["position_max_m"].get<double>() * 1e3);
     std::printf("  heading   RMS %.3f deg  p95 %.3f deg  max %.3f deg\n", rms(eh),
