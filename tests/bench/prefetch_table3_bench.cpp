@@ -230,6 +230,10 @@ struct RunResult {
   double speed = 0;
   double ratio = 0;
   std::uint64_t frames = 0, frames_without_triple = 0, frames_outside_capture = 0;
+  // Of the frames without a triple: within 0.2 m of the capture's hull, and the largest distance
+  // the cut's triangulation clamped the viewer by (outside the hull of the cached images).
+  std::uint64_t misses_near_hull = 0;
+  double miss_clamp_m = 0;
   double startup_s = 0;
   std::uint64_t bytes_read = 0, fetched = 0, evicted = 0, load_errors = 0;
   std::uint64_t decodes = 0;
@@ -237,6 +241,41 @@ struct RunResult {
   double mean_cached = 0, mean_all = 0;
   std::vector<double> series;  // per frame ratio of trio distances (decimated)
 };
+
+// The convex hull of the viewpoints, counter-clockwise (monotone chain).
+std::vector<geom::Vec2d> Hull(std::vector<geom::Vec2d> p) {
+  std::sort(p.begin(), p.end(), [](const geom::Vec2d& a, const geom::Vec2d& b) {
+    return a.x() != b.x() ? a.x() < b.x() : a.y() < b.y();
+  });
+  auto cross = [](const geom::Vec2d& o, const geom::Vec2d& a, const geom::Vec2d& b) {
+    return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
+  };
+  std::vector<geom::Vec2d> h(2 * p.size());
+  std::size_t k = 0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  for (std::size_t i = p.size() - 1, t = k + 1; i-- > 0;) {
+    while (k >= t && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
+    h[k++] = p[i];
+  }
+  h.resize(k > 0 ? k - 1 : 0);
+  return h;
+}
+
+double DistanceToPolygon(const std::vector<geom::Vec2d>& poly, const geom::Vec2d& q) {
+  double best = 1e300;
+  for (std::size_t i = 0; i < poly.size(); ++i) {
+    const geom::Vec2d& a = poly[i];
+    const geom::Vec2d& b = poly[(i + 1) % poly.size()];
+    const geom::Vec2d ab = b - a;
+    const double t =
+        ab.squaredNorm() > 0 ? std::clamp((q - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0;
+    best = std::min(best, (a + t * ab - q).norm());
+  }
+  return best;
+}
 
 double TrioDistance(const geom::Vec2d& q, const std::vector<geom::Vec2d>& vp,
                     const std::array<std::uint32_t, 3>& ids, int n) {
@@ -250,6 +289,7 @@ Result<RunResult> RunWalk(const prefetch::PrefetchTree& tree, const fs::path& fi
                           const std::vector<geom::Vec2d>& vp, const nav::Delaunay2& all,
                           const Walk& walk, double speed, const Args& args, int size,
                           const Sizes& sizes) {
+  const std::vector<geom::Vec2d> hull = Hull(vp);
   ManualClock clock;
   SOI_ASSIGN_OR_RETURN(auto reader,
                        prefetch::BandwidthReader::Open(file, {args.rate_mbps * 1e6, true}, clock));
@@ -335,6 +375,9 @@ Result<RunResult> RunWalk(const prefetch::PrefetchTree& tree, const fs::path& fi
         ++r.frames_outside_capture;
       } else if (!got.inside) {
         ++r.frames_without_triple;
+        if (DistanceToPolygon(hull, s.position) < 0.2) ++r.misses_near_hull;
+        const nav::Location cl = cut->triangulation().locate(s.position);
+        r.miss_clamp_m = std::max(r.miss_clamp_m, cl.clamp_distance);
       }
       if (frame % 15 == 0) r.series.push_back(da > 0 ? dc / da : 1.0);
       ++frame;
@@ -552,6 +595,12 @@ int main(int argc, char** argv) {
           static_cast<unsigned long long>(r->evicted),
           static_cast<unsigned long long>(r->load_errors), r->walk_s, r->read_s, r->decode_s,
           static_cast<unsigned long long>(r->decodes));
+      if (r->frames_without_triple > 0) {
+        std::printf(
+            "    frames without a triple: %llu within 0.2 m of the capture's hull; the cached "
+            "images' hull missed the viewer by at most %.2e m\n",
+            static_cast<unsigned long long>(r->misses_near_hull), r->miss_clamp_m);
+      }
       runs.push_back(std::move(r).value());
     }
     fs::remove(file, ec);
