@@ -2,7 +2,10 @@
 // viewpoint meets a pose error bound (host/planning, docs/fiducial-planning.md). Writes
 // DIR/<scene>-planned.yaml (the scene with its fiducials replaced by the plan: what soi-sim and
 // soi-cartd read), DIR/plan.json (the figures, the planned and the uniform placement) and
-// DIR/plan.svg (the bound over the floor, walls and fiducials).
+// DIR/plan.svg (the bound over the floor, walls and fiducials). With --verify, the plan is checked
+// by a simulated capture of the planned scene (host/planning/verify.hpp): frames ray-traced at
+// viewpoints every --verify-spacing metres, fiducials detected, poses estimated and each bound
+// compared with the true error; the figures go into plan.json and plan.html.
 #include <yaml-cpp/yaml.h>
 
 #include <algorithm>
@@ -21,6 +24,9 @@
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/calibration/report.hpp"
 #include "soi/host/planning/planner.hpp"
+#ifdef SOI_HAVE_PLAN_VERIFY
+#include "soi/host/planning/verify.hpp"
+#endif
 
 namespace soi::cli {
 namespace {
@@ -34,6 +40,9 @@ struct Args {
   std::string scene, out, camera;
   std::string heights = "0.9,1.3";
   planning::PlannerOptions o;
+  bool verify = false;
+  double verify_spacing = 1.0;
+  int verify_spp = 4;
 };
 
 std::string Colour(double v, double target) {
@@ -187,6 +196,82 @@ void Run(Args& a) {
                         {"median_bound_m", r->uniform.median_bound_m}}},
                       {"uniform_over_planned", ratio},
                       {"seconds", r->seconds}};
+  std::string verify_html;
+  if (a.verify) {
+#ifdef SOI_HAVE_PLAN_VERIFY
+    // The scene as written: what the simulator and the cart would read.
+    const std::string written = a.out + "/" + stem + "-planned.yaml";
+    auto planned = scene::LoadScene(written);
+    if (!planned.ok()) Fail(kExitCorrupt, planned.status().ToString());
+    planning::VerifyOptions vo;
+    vo.viewpoint_spacing_m = a.verify_spacing;
+    vo.camera_height_m = a.o.camera_height_m;
+    vo.target_bound_m = a.o.target_bound_m;
+    vo.pixel_bound_px = a.o.pixel_bound_px;
+    vo.samples_per_pixel = a.verify_spp;
+    vo.threads = a.o.threads;
+    if (Status s = vo.Validate(); !s.ok()) Fail(kExitUsage, s.message());
+    planning::PlannerOptions grid;
+    grid.viewpoint_spacing_m = a.verify_spacing;
+    ProgressReporter vp("verify: rendered capture",
+                        static_cast<std::int64_t>(planning::ViewpointGrid(*planned, grid).size()));
+    auto v = planning::VerifyPlan(*planned, **cam, vo, [&](std::size_t d, std::size_t) {
+      vp.Set(static_cast<std::int64_t>(d));
+    });
+    vp.Finish();
+    if (!v.ok()) Fail(kExitCorrupt, written + ": verify: " + v.status().ToString());
+    nlohmann::json views = nlohmann::json::array();
+    for (const planning::VerifiedViewpoint& p : v->viewpoints) {
+      nlohmann::json e = {{"position", {p.position.x(), p.position.y()}},
+                          {"heading_rad", p.heading},
+                          {"detected", p.detected},
+                          {"estimated", p.estimated},
+                          {"meets", p.meets},
+                          {"within", p.within}};
+      if (std::isfinite(p.bound_m)) e["bound_m"] = p.bound_m;
+      if (std::isfinite(p.true_error_m)) e["true_error_m"] = p.true_error_m;
+      views.push_back(e);
+    }
+    j["verify"] = {{"viewpoint_spacing_m", a.verify_spacing},
+                   {"viewpoints", v->viewpoints.size()},
+                   {"estimated", v->estimated},
+                   {"bounded", v->bounded},
+                   {"fraction_meets_target", v->fraction_meets},
+                   {"fraction_true_error_within_bound", v->fraction_within},
+                   {"bound_over_true_error_median", v->bound_over_true_error_median},
+                   {"seconds", v->seconds},
+                   {"per_viewpoint", views}};
+    std::printf(
+        "verify: %zu rendered viewpoints (%d posed, %d bounded): bound within the %.0f mm "
+        "target at %.1f %%, true error within the bound at %.1f %% of the bounded, median bound "
+        "/ true error %.2f; %.1f s\n",
+        v->viewpoints.size(), v->estimated, v->bounded, a.o.target_bound_m * 1e3,
+        100 * v->fraction_meets, 100 * v->fraction_within, v->bound_over_true_error_median,
+        v->seconds);
+    std::vector<double> true_mm, bound_mm;
+    for (const planning::VerifiedViewpoint& p : v->viewpoints) {
+      if (std::isfinite(p.true_error_m)) true_mm.push_back(p.true_error_m * 1e3);
+      if (std::isfinite(p.bound_m)) bound_mm.push_back(p.bound_m * 1e3);
+    }
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "<h2>Verified by a rendered capture</h2>\n<p>%zu viewpoints every %.2f m over "
+                  "the walkable floor, ray-traced in the planned scene, fiducials detected on the "
+                  "whole frame: %d posed, %d bounded; the bound meets the %.0f mm target at "
+                  "%.1f %% of the viewpoints; the true error is within the bound at %.1f %% of "
+                  "the bounded; median bound / true error %.2f.</p>\n",
+                  v->viewpoints.size(), a.verify_spacing, v->estimated, v->bounded,
+                  a.o.target_bound_m * 1e3, 100 * v->fraction_meets, 100 * v->fraction_within,
+                  v->bound_over_true_error_median);
+    verify_html = buf;
+    verify_html +=
+        calib::HistogramSvg(bound_mm, "rendered capture: bound per viewpoint", "mm", "viewpoints");
+    verify_html += calib::HistogramSvg(true_mm, "rendered capture: true error per viewpoint", "mm",
+                                       "viewpoints");
+#else
+    Fail(kExitUsage, "--verify: this build has no simulator renderer");
+#endif
+  }
   std::ofstream(a.out + "/plan.json") << j.dump(2) << "\n";
   std::printf(
       "plan: %zu fiducials (of %zu candidates) for %zu viewpoints at %.0f mm "
@@ -226,6 +311,7 @@ void Run(Args& a) {
                                 "viewpoints");
     body += calib::HistogramSvg(bounds_mm(r->uniform), "uniform: bound per viewpoint", "mm",
                                 "viewpoints");
+    body += verify_html;
     const Status w = calib::WriteTextFile(a.out + "/plan.html",
                                           calib::HtmlPage("Fiducial plan: " + sc->name, body));
     if (!w.ok()) Fail(kExitOutputError, w.ToString());
@@ -254,6 +340,12 @@ void RegisterPlanningCommands(CLI::App& app) {
   c->add_option("--camera", a->camera,
                 "CameraSpec YAML (default: the ideal paraboloid, 1024 x 1024, focal radius 512)");
   c->add_option("--threads", a->o.threads, "Worker threads");
+  c->add_flag("--verify", a->verify,
+              "Check the plan by a rendered capture of the planned scene (detect, pose, bound)");
+  c->add_option("--verify-spacing", a->verify_spacing, "Viewpoint spacing of the check (m)")
+      ->check(CLI::Range(0.05, 100.0));
+  c->add_option("--verify-samples", a->verify_spp, "Rendered samples per pixel of the check")
+      ->check(CLI::Range(1, 64));
   c->callback([a] { Run(*a); });
 }
 
