@@ -208,6 +208,9 @@ Status WarpOptions::Validate() const {
   if (!(max_normal_angle_deg >= 0 && max_normal_angle_deg <= 180)) {
     return InvalidArgument("warp options: max_normal_angle_deg must be in 0..180");
   }
+  if (!(max_interpolation_error_px >= 0) || !std::isfinite(max_interpolation_error_px)) {
+    return InvalidArgument("warp options: max_interpolation_error_px must be finite and >= 0");
+  }
   if (!proxy_offset.translation().allFinite() || !proxy_offset.rotation().coeffs().allFinite()) {
     return InvalidArgument("warp options: proxy_offset is not finite");
   }
@@ -252,6 +255,55 @@ inline void ProjectInto(const SourceGrid& s, bool at_infinity, const Eigen::Vect
   if (!s.camera->Project(q.cast<double>(), &px) || !s.camera->InImage(px)) return;
   *sx = static_cast<float>(px.x());
   *sy = static_cast<float>(px.y());
+}
+
+constexpr int kProbes = 5;
+
+// Whether a cell flagged as a silhouette may be interpolated after all: its centre and edge
+// midpoints, traced, project into every source within max_interpolation_error_px of the
+// interpolation of its corners.
+bool InterpolationHolds(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
+                        const Grid& g, std::span<const SourceGrid> sources, const RayTable* rays,
+                        const Eigen::Matrix3f& R, const Eigen::Vector3f& t, int i, int j) {
+  const int i1 = std::min(i + 1, g.grid_w - 1), j1 = std::min(j + 1, g.grid_h - 1);
+  const std::size_t k00 = static_cast<std::size_t>(j) * g.grid_w + i;
+  const std::size_t k10 = static_cast<std::size_t>(j) * g.grid_w + i1;
+  const std::size_t k01 = static_cast<std::size_t>(j1) * g.grid_w + i;
+  const std::size_t k11 = static_cast<std::size_t>(j1) * g.grid_w + i1;
+  for (std::size_t k : {k00, k10, k01, k11}) {
+    if (!IsPoint(g.points[k])) return false;
+    for (const SourceGrid& s : sources) {
+      if (s.sx[k] != s.sx[k]) return false;
+    }
+  }
+  const int x0 = g.gx(i), y0 = g.gy(j), w = g.gx(i1) - x0, h = g.gy(j1) - y0;
+  if (w < 2 || h < 2) return false;
+  const int px[kProbes] = {x0 + w / 2, x0 + w / 2, x0, x0 + w, x0 + w / 2};
+  const int py[kProbes] = {y0 + h / 2, y0, y0 + h / 2, y0 + h / 2, y0 + h};
+  Eigen::Vector3f org[kProbes], dir[kProbes], pts[kProbes];
+  for (int q = 0; q < kProbes; ++q) {
+    if (!WorldRay(target, rays, R, t, px[q], py[q], &org[q], &dir[q])) return false;
+  }
+  proxy->IntersectStream(org, dir, options.proxy_offset, pts, nullptr, nullptr);
+  const float tol2 =
+      static_cast<float>(options.max_interpolation_error_px * options.max_interpolation_error_px);
+  for (int q = 0; q < kProbes; ++q) {
+    if (!IsPoint(pts[q])) return false;
+    const float u = static_cast<float>(px[q] - x0) / static_cast<float>(w);
+    const float v = static_cast<float>(py[q] - y0) / static_cast<float>(h);
+    for (const SourceGrid& s : sources) {
+      float sx = 0, sy = 0;
+      ProjectInto(s, false, pts[q], &sx, &sy);
+      if (sx != sx) return false;
+      const auto lerp2 = [&](const std::vector<float>& a) {
+        return (1 - u) * (1 - v) * a[k00] + u * (1 - v) * a[k10] + (1 - u) * v * a[k01] +
+               u * v * a[k11];
+      };
+      const float ex = sx - lerp2(s.sx), ey = sy - lerp2(s.sy);
+      if (ex * ex + ey * ey > tol2) return false;
+    }
+  }
+  return true;
 }
 
 }  // namespace
@@ -392,7 +444,12 @@ std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpO
         }
         continue;
       }
-      const std::uint8_t kind = g.refined[static_cast<std::size_t>(j) * cx + i];
+      std::uint8_t kind = g.refined[static_cast<std::size_t>(j) * cx + i];
+      if (kind == kTraceCell && !g.at_infinity && options.max_interpolation_error_px > 0 &&
+          InterpolationHolds(proxy, target, options, g, sources, rays, R, t, i, j)) {
+        kind = 0;
+        traced += kProbes;
+      }
       if (kind != 0) {
         // A silhouette: every pixel's own ray, so edges stay sharp (traced, or met with the one
         // plane the cell's corners lie on).

@@ -85,6 +85,11 @@ struct WarpOptions {
   // jump), or sees a surface whose normal differs by more than `max_normal_angle_deg`.
   double max_offset_ratio = 0.01;
   double max_normal_angle_deg = 10.0;
+  // Such a cell with all four corners on the proxy is still interpolated when probes at its
+  // centre and edge midpoints, traced and projected into every source, land within this many
+  // source pixels of the interpolated coordinates (the parallax across the edge is too small
+  // to show: a crease, or a depth jump seen from nearby sources). 0 refines every such cell.
+  double max_interpolation_error_px = 0.5;
   // Ok, or InvalidArgument naming the field.
   Status Validate() const;
 };
