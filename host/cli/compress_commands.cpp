@@ -38,7 +38,7 @@ fs::path DatasetDir(const std::string& run) {
 }
 
 struct CompressArgs {
-  std::string run, out, poses, truth, scene, priority = "distance", codec = "jpeg",
+  std::string run, out, poses, truth, scene, priority = "distance", codec = "jxl",
                                              predictor = "auto", json;
   int levels = 5, quality = 85, threads = 2, limit = 0;
   bool optimize = false;
@@ -286,7 +286,8 @@ void RegisterCompressCommands(CLI::App& app) {
       ->check(CLI::IsMember({"distance", "energy"}));
   c->add_flag("--optimize", a->optimize, "search proxy offsets per residual");
   c->add_option("--quality", a->quality, "codec quality 1..100")->check(CLI::Range(1, 100));
-  c->add_option("--codec", a->codec, "image codec")->check(CLI::IsMember({"jpeg", "jxl"}));
+  c->add_option("--codec", a->codec, "image codec (jxl: half the size of jpeg at equal PSNR)")
+      ->check(CLI::IsMember({"jpeg", "jxl"}));
   c->add_option("--predictor", a->predictor, "residual predictor")
       ->check(CLI::IsMember({"auto", "differencing", "proxy-warp"}));
   c->add_option("--scene", a->scene, "scene file for the proxy (default: the dataset's)");
