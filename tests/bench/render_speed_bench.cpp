@@ -4,8 +4,11 @@
 // size: three cv::remap calls with precomputed maps plus a weighted blend (OpenCV on 2 threads),
 // the least any reconstruction from three images costs. The viewpoint moves every frame.
 //
-//   render_speed_bench [--frames N] [--out DIR]
-// Prints ms per frame, fps and the ratio to the baseline; writes DIR/render_speed.json.
+//   render_speed_bench [--frames N] [--rounds R] [--out DIR]
+// Ours and the baseline alternate for R rounds of N frames each (so load from other processes
+// hits both alike); prints the medians of ms per frame, fps and the ratio to the baseline;
+// writes DIR/render_speed.json.
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
@@ -15,6 +18,7 @@
 #include <opencv2/core.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
+#include <vector>
 
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/render/renderer.hpp"
@@ -33,11 +37,14 @@ double Seconds(Clock::time_point a, Clock::time_point b) {
 
 int main(int argc, char** argv) {
   int frames = 60;
+  int rounds = 5;
   std::filesystem::path out_dir = "render_speed";
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string a = argv[i];
     if (a == "--frames") {
       frames = std::atoi(argv[i + 1]);
+    } else if (a == "--rounds") {
+      rounds = std::atoi(argv[i + 1]);
     } else if (a == "--out") {
       out_dir = argv[i + 1];
     } else {
@@ -45,7 +52,7 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
-  if (frames < 1) return 2;
+  if (frames < 1 || rounds < 1) return 2;
   std::filesystem::create_directories(out_dir);
   cv::setNumThreads(2);
   auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/gallery.yaml");
@@ -90,16 +97,6 @@ int main(int argc, char** argv) {
              .ok()) {
       return 1;
     }
-    const auto t0 = Clock::now();
-    for (int i = 0; i < frames; ++i) {
-      if (!(*renderer)
-               ->Render({cam->get(), viewpoint(i)}, render::Method::kProxy, &out, &info)
-               .ok()) {
-        return 1;
-      }
-    }
-    const double ours = Seconds(t0, Clock::now()) / frames;
-
     // Baseline: maps precomputed once (from the proxy warp of the first viewpoint), then three
     // remaps and a blend per frame.
     std::vector<render::View> sources;
@@ -113,30 +110,58 @@ int main(int argc, char** argv) {
       my[k] = cv::Mat(size, size, CV_32FC1, const_cast<float*>(fields[k].map_y.data())).clone();
       src[k] = source.Get(k)->AsMat();
     }
-    const auto t1 = Clock::now();
-    for (int i = 0; i < frames; ++i) {
-      for (int k = 0; k < 3; ++k) {
-        cv::remap(src[k], warped[k], mx[k], my[k], cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+    const auto run_ours = [&]() -> double {
+      const auto t0 = Clock::now();
+      for (int i = 0; i < frames; ++i) {
+        if (!(*renderer)
+                 ->Render({cam->get(), viewpoint(i)}, render::Method::kProxy, &out, &info)
+                 .ok()) {
+          return -1;
+        }
       }
-      cv::addWeighted(warped[0], 0.4, warped[1], 0.3, 0.0, blend);
-      cv::addWeighted(blend, 1.0, warped[2], 0.3, 0.0, blend);
+      return Seconds(t0, Clock::now()) / frames;
+    };
+    const auto run_base = [&]() {
+      const auto t1 = Clock::now();
+      for (int i = 0; i < frames; ++i) {
+        for (int k = 0; k < 3; ++k) {
+          cv::remap(src[k], warped[k], mx[k], my[k], cv::INTER_LINEAR, cv::BORDER_CONSTANT);
+        }
+        cv::addWeighted(warped[0], 0.4, warped[1], 0.3, 0.0, blend);
+        cv::addWeighted(blend, 1.0, warped[2], 0.3, 0.0, blend);
+      }
+      return Seconds(t1, Clock::now()) / frames;
+    };
+    std::vector<double> ours_t, base_t, ratio_t;
+    for (int r = 0; r < rounds; ++r) {
+      const double o = run_ours();
+      if (o < 0) return 1;
+      const double b = run_base();
+      ours_t.push_back(o);
+      base_t.push_back(b);
+      ratio_t.push_back(o / b);
     }
-    const double base = Seconds(t1, Clock::now()) / frames;
+    const auto median = [](std::vector<double> v) {
+      std::sort(v.begin(), v.end());
+      return v[v.size() / 2];
+    };
+    const double ours = median(ours_t), base = median(base_t), ratio = median(ratio_t);
     const bool met = 1.0 / ours >= goal_fps;
     all_met = all_met && met;
     std::printf(
         "%4dx%-4d omni, proxy warp: %7.2f ms/frame (%6.1f fps, goal %.0f: %s); baseline 3 x "
         "cv::remap + blend: %6.2f ms (%6.1f fps); ours / baseline = %.2f x the time; %zu "
-        "silhouette pixels traced per frame\n",
+        "rays traced per frame (silhouette pixels and probes)\n",
         size, size, ours * 1e3, 1.0 / ours, goal_fps, met ? "met" : "NOT met", base * 1e3,
-        1.0 / base, ours / base, info.refined_pixels);
+        1.0 / base, ratio, info.refined_pixels);
     report[std::to_string(size)] = {{"ms_per_frame", ours * 1e3},
                                     {"fps", 1.0 / ours},
                                     {"goal_fps", goal_fps},
                                     {"goal_met", met},
                                     {"baseline_ms_per_frame", base * 1e3},
                                     {"baseline_fps", 1.0 / base},
-                                    {"time_ratio_to_baseline", ours / base},
+                                    {"time_ratio_to_baseline", ratio},
+                                    {"rounds", rounds},
                                     {"refined_pixels", info.refined_pixels}};
   }
   report["all_goals_met"] = all_met;
