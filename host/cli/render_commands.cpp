@@ -1,8 +1,11 @@
-// `soi render RUN --path PATH --out DIR [--method nearest|blend|proxy] [--view
+// `soi render SEA.soi|RUN --path PATH --out DIR [--method nearest|blend|proxy] [--view
 // omni|cylindrical|planar] [--size WxH] [--fov DEG] [--poses bundle.json | --truth-log
-// truth.csv] [--scene SCENE] [--step M]`: novel views along a path (docs/reconstruction.md),
-// as numbered PNGs and an HTML page showing them. RUN is a capture dataset; other image sources
-// (the compressed sea) plug in behind render::ImageSource (OpenSource below).
+// truth.csv] [--scene SCENE] [--step M] [--truth]`: novel views along a path
+// (docs/reconstruction.md), as numbered PNGs, frames.json and an HTML page showing them.
+// SEA.soi (from `soi compress`) is read through the prefetcher's cut over a bandwidth-limited
+// reader, each frame waiting for the cut to catch up (docs/prefetching.md); RUN is a capture
+// dataset read directly. --truth also renders the simulator's true image of every frame and
+// scores the reconstruction against it.
 #include <yaml-cpp/yaml.h>
 
 #include <cmath>
@@ -10,17 +13,21 @@
 #include <filesystem>
 #include <fstream>
 #include <memory>
+#include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
 #include <string>
 
 #include "commands.hpp"
 #include "soi/common/core/progress.hpp"
+#include "soi/common/image/metrics.hpp"
 #include "soi/common/image/png.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/host/prefetch/prefetch_source.hpp"
 #include "soi/host/render/path_file.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/host/render/views.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
 #include "truth_log.hpp"
 
 namespace soi::cli {
@@ -38,7 +45,31 @@ struct RenderArgs {
                               scene;
   double fov = 60, step = 0.05, pitch = 0;
   int threads = 2;
+  bool truth_images = false;
+  double budget_mb = 256, reader_mb_s = 40, speed = 0.5;
 };
+
+// PSNR over the pixels the true image sees (the simulator's surface ids; the black outside the
+// mirror's circle would otherwise count as perfect agreement). +inf for identical pixels.
+double MaskedPsnr(const image::Image& a, const sim::RenderedFrame& truth) {
+  double se = 0;
+  std::size_t n = 0;
+  for (int y = 0; y < a.height(); ++y) {
+    const std::uint8_t* pa = a.row(y);
+    const std::uint8_t* pb = truth.rgb.row(y);
+    for (int x = 0; x < a.width(); ++x) {
+      if (truth.IdAt(x, y).kind == sim::SurfaceKind::kNone) continue;
+      for (int c = 0; c < 3; ++c) {
+        const double d = static_cast<double>(pa[3 * x + c]) - pb[3 * x + c];
+        se += d * d;
+      }
+      n += 3;
+    }
+  }
+  if (n == 0) return 0;
+  return se == 0 ? std::numeric_limits<double>::infinity()
+                 : 10 * std::log10(255.0 * 255.0 / (se / static_cast<double>(n)));
+}
 
 // The viewer's path: points on the capture plane (with a view each when the file gives one) and
 // the scene it came from, if any.
@@ -147,8 +178,26 @@ void Run(const RenderArgs& a) {
     path.scene = LoadSceneArg(a.scene);
     if (!path.scene) Fail(kExitCannotOpen, a.scene + ": no such scene");
   }
-  std::unique_ptr<render::ImageSource> source = OpenSource(a);
-  auto view_cam = render::MakeViewCamera(spec, source->camera());
+  // The images: a container through the prefetcher's cut, or a capture dataset directly.
+  const bool sea_input = fs::is_regular_file(a.run);
+  std::unique_ptr<prefetch::PrefetchedSea> sea;
+  std::unique_ptr<render::ImageSource> source;
+  if (sea_input) {
+    if (!a.poses.empty() || !a.truth.empty())
+      Fail(kExitUsage, "--poses and --truth-log apply to a capture dataset; " + a.run +
+                           " carries its own poses");
+    prefetch::PrefetchedSeaOptions po;
+    po.prefetcher.cut.budget_mb = a.budget_mb;
+    po.bytes_per_second = a.reader_mb_s * 1e6;
+    auto opened = prefetch::PrefetchedSea::Open(a.run, po);
+    if (!opened.ok()) Fail(kExitCannotOpen, opened.status().ToString());
+    sea = std::move(*opened);
+  } else {
+    source = OpenSource(a);
+  }
+  const camera::CameraModel& capture_camera = sea ? sea->camera() : source->camera();
+  const std::vector<render::SourceNode>& capture_nodes = sea ? sea->all_nodes() : source->nodes();
+  auto view_cam = render::MakeViewCamera(spec, capture_camera);
   if (!view_cam.ok()) Fail(kExitUsage, view_cam.status().ToString());
 
   std::optional<render::ProxyGeometry> proxy;
@@ -162,13 +211,32 @@ void Run(const RenderArgs& a) {
   }
   render::RendererOptions ro;
   ro.threads = a.threads;
-  auto renderer = render::NovelViewRenderer::Create(*source, proxy ? &*proxy : nullptr, ro);
-  if (!renderer.ok()) Fail(kExitUsage, renderer.status().ToString());
+  std::unique_ptr<render::NovelViewRenderer> direct;
+  std::unique_ptr<prefetch::CutRenderer> through_cut;
+  if (sea) {
+    prefetch::CutRendererOptions co;
+    co.renderer = ro;
+    co.wait_idle_s = 10;  // offline: every frame from the cut that has caught up with it
+    auto r = prefetch::CutRenderer::Create(*sea, proxy ? &*proxy : nullptr, co);
+    if (!r.ok()) Fail(kExitUsage, r.status().ToString());
+    through_cut = std::move(*r);
+  } else {
+    auto r = render::NovelViewRenderer::Create(*source, proxy ? &*proxy : nullptr, ro);
+    if (!r.ok()) Fail(kExitUsage, r.status().ToString());
+    direct = std::move(*r);
+  }
+  std::unique_ptr<sim::SceneRenderer> truth_renderer;
+  if (a.truth_images) {
+    if (!path.scene) Fail(kExitUsage, "--truth needs the scene (a scene as PATH, or --scene)");
+    auto t = sim::SceneRenderer::Create(*path.scene);
+    if (!t.ok()) Fail(kExitCannotOpen, t.status().ToString());
+    truth_renderer = std::move(*t);
+  }
 
   // Eye height: the captures' mean; viewpoints every --step metres, facing along the path.
   double height = 0;
-  for (const render::SourceNode& n : source->nodes()) height += n.T_world_camera.translation().z();
-  height /= static_cast<double>(source->nodes().size());
+  for (const render::SourceNode& n : capture_nodes) height += n.T_world_camera.translation().z();
+  height /= static_cast<double>(capture_nodes.size());
   struct Viewpoint {
     geom::Vec2d p;
     double yaw;                       // radians
@@ -208,20 +276,29 @@ void Run(const RenderArgs& a) {
        << "</p>\n";
   image::Image frame;
   double current_fov = spec.fov_deg;
+  nlohmann::json frames_json = nlohmann::json::array();
+  std::vector<double> psnrs, ssims;
   for (std::size_t k = 0; k < views.size(); ++k) {
     render::ViewSpec vs = spec;
     vs.pitch_deg = views[k].pitch_deg.value_or(spec.pitch_deg);
     vs.fov_deg = views[k].fov_deg.value_or(spec.fov_deg);
     if (vs.kind == render::ViewKind::kPlanar && vs.fov_deg != current_fov) {
       // A recorded walk's zoom: the planar camera of that field of view.
-      view_cam = render::MakeViewCamera(vs, source->camera());
+      view_cam = render::MakeViewCamera(vs, capture_camera);
       if (!view_cam.ok()) Fail(kExitUsage, view_cam.status().ToString());
       current_fov = vs.fov_deg;
     }
     const geom::SE3d T =
         render::ViewPose(vs, {views[k].p.x(), views[k].p.y(), height}, views[k].yaw);
     render::RenderInfo info;
-    const Status s = (*renderer)->Render({view_cam->get(), T}, *method, &frame, &info);
+    // The walking velocity along the path, for the prefetcher's prediction.
+    const geom::Vec2d velocity =
+        k + 1 < views.size() && (views[k + 1].p - views[k].p).norm() > 0
+            ? geom::Vec2d((views[k + 1].p - views[k].p).normalized() * a.speed)
+            : geom::Vec2d::Zero();
+    const Status s =
+        through_cut ? through_cut->Render({view_cam->get(), T}, *method, &frame, &info, velocity)
+                    : direct->Render({view_cam->get(), T}, *method, &frame, &info);
     if (!s.ok()) ++failed;
     if (info.outside_hull) ++clamped;
     char name[32];
@@ -229,16 +306,84 @@ void Run(const RenderArgs& a) {
     if (Status w = image::WritePng(fs::path(a.out) / name, frame); !w.ok()) {
       Fail(kExitOutputError, w.ToString());
     }
-    html << "<img src=\"" << name << "\" title=\"" << name << " (" << views[k].p.x() << ", "
+    nlohmann::json fj = {{"file", name},
+                         {"x", views[k].p.x()},
+                         {"y", views[k].p.y()},
+                         {"yaw_deg", views[k].yaw * 180 / M_PI},
+                         {"outside_hull", info.outside_hull},
+                         {"rendered", s.ok()}};
+    html << "<figure><img src=\"" << name << "\" title=\"" << name << " (" << views[k].p.x() << ", "
          << views[k].p.y() << ")" << (info.outside_hull ? " outside the capture hull" : "")
-         << "\">\n";
+         << "\">";
+    if (truth_renderer && s.ok()) {
+      sim::RenderOptions tro;
+      tro.threads = a.threads;
+      sim::RenderedFrame truth;
+      if (Status t = truth_renderer->Render(*view_cam->get(), T, tro, &truth); !t.ok())
+        Fail(kExitOutputError, "true image of " + std::string(name) + ": " + t.ToString());
+      char tname[32];
+      std::snprintf(tname, sizeof(tname), "truth_%05zu.png", k);
+      if (Status w = image::WritePng(fs::path(a.out) / tname, truth.rgb); !w.ok())
+        Fail(kExitOutputError, w.ToString());
+      const double psnr = MaskedPsnr(frame, truth);
+      auto ssim = image::ComputeSsim(frame, truth.rgb);
+      fj["truth"] = tname;
+      fj["psnr_db"] = std::isfinite(psnr) ? nlohmann::json(psnr) : nlohmann::json("inf");
+      if (ssim.ok()) fj["ssim"] = ssim->ssim;
+      if (std::isfinite(psnr) && !info.outside_hull) psnrs.push_back(psnr);
+      if (ssim.ok() && !info.outside_hull) ssims.push_back(ssim->ssim);
+      html << "<img src=\"" << tname << "\" title=\"the simulator's true image\">"
+           << "<figcaption>" << name << ": PSNR " << psnr << " dB against the true image"
+           << "</figcaption>";
+    }
+    html << "</figure>\n";
+    frames_json.push_back(fj);
     progress.Add();
   }
   progress.Finish();
   html << "</body></html>\n";
+  nlohmann::json summary = {{"frames", views.size()},
+                            {"outside_hull", clamped},
+                            {"without_images", failed},
+                            {"method", render::MethodName(*method)},
+                            {"view", a.view},
+                            {"size", a.size},
+                            {"source", sea ? "container through the prefetcher's cut" : "dataset"}};
+  auto mean = [](const std::vector<double>& v) {
+    double m = 0;
+    for (double x : v) m += x;
+    return v.empty() ? 0.0 : m / static_cast<double>(v.size());
+  };
+  if (truth_renderer) {
+    summary["truth_frames_scored"] = psnrs.size();
+    summary["mean_psnr_db"] = mean(psnrs);
+    summary["mean_ssim"] = mean(ssims);
+  }
+  if (through_cut) {
+    const prefetch::CutStats st = sea->prefetcher().stats();
+    summary["prefetch"] = {{"bytes_read", st.bytes_read},
+                           {"nodes_fetched", st.nodes_fetched},
+                           {"nodes_evicted", st.nodes_evicted},
+                           {"load_errors", st.load_errors}};
+  }
+  {
+    std::ofstream fjson(fs::path(a.out) / "frames.json");
+    fjson << nlohmann::json{{"format", "soi-render"},
+                            {"format_version", 1},
+                            {"summary", summary},
+                            {"frames", frames_json}}
+                 .dump(2)
+          << "\n";
+    if (!fjson)
+      Fail(kExitOutputError, "cannot write " + (fs::path(a.out) / "frames.json").string());
+  }
   std::printf(
       "wrote %zu frames to %s (%zu outside the capture hull, clamped; %zu without images)\n",
       views.size(), a.out.c_str(), clamped, failed);
+  if (truth_renderer)
+    std::printf(
+        "against the true images (%zu frames inside the hull): mean PSNR %.2f dB, SSIM %.3f\n",
+        psnrs.size(), mean(psnrs), mean(ssims));
 }
 
 }  // namespace
@@ -247,7 +392,8 @@ void RegisterRenderCommands(CLI::App& app) {
   auto a = std::make_shared<RenderArgs>();
   CLI::App* cmd =
       app.add_subcommand("render", "Render novel views along a path (docs/reconstruction.md)");
-  cmd->add_option("run", a->run, "Capture dataset directory")->required();
+  cmd->add_option("run", a->run, "A container (.soi, from soi compress) or a capture dataset")
+      ->required();
   cmd->add_option("--path", a->path, "Scene name/file (its walk_path) or a path file (.csv, .yaml)")
       ->required();
   cmd->add_option("--out", a->out, "Output directory (frame_NNNNN.png, index.html)")->required();
@@ -261,6 +407,14 @@ void RegisterRenderCommands(CLI::App& app) {
   cmd->add_option("--scene", a->scene, "Scene whose proxy to use when PATH is a path file");
   cmd->add_option("--step", a->step, "Metres between frames along the path (default 0.05)");
   cmd->add_option("--threads", a->threads, "Renderer threads (default 2)");
+  cmd->add_flag("--truth", a->truth_images,
+                "also render the simulator's true image of each frame and score against it");
+  cmd->add_option("--budget-mb", a->budget_mb, "container: the cut's memory for decoded images")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--reader-mb-s", a->reader_mb_s, "container: the reader's bandwidth (MB/s)")
+      ->check(CLI::PositiveNumber);
+  cmd->add_option("--speed", a->speed, "walking speed for the prefetcher's prediction (m/s)")
+      ->check(CLI::PositiveNumber);
   cmd->callback([a] { Run(*a); });
 }
 
