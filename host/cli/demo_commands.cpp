@@ -294,6 +294,29 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
     f << "<h2>Compression</h2>\n";
     table(figures["compression"]);
   }
+  if (figures.contains("novel_views")) {
+    f << "<h2>Novel views beside the true images</h2>\n<p>Reconstructed from the container "
+         "through the prefetcher's cut (left) and the simulator's true image at the same "
+         "viewpoint (right), along the scene's walk path.</p>\n";
+    table(figures["novel_views"]["summary"]);
+    f << "<table><tr><th>viewpoint</th><th>reconstruction</th><th>truth</th><th>PSNR</th></tr>\n";
+    for (const auto& fr : figures["novel_views"]["frames"]) {
+      if (!fr.contains("truth")) continue;
+      f << "<tr><td>(" << fr.value("x", 0.0) << ", " << fr.value("y", 0.0)
+        << ")</td><td><img src='novel-views/" << fr.value("file", "") << "' width='256'></td>"
+        << "<td><img src='novel-views/" << fr.value("truth", "") << "' width='256'></td><td>"
+        << Html(fr["psnr_db"].dump()) << " dB</td></tr>\n";
+    }
+    f << "</table>\n";
+  }
+  if (figures.contains("walkthrough")) {
+    f << "<h2>Walkthrough</h2>\n";
+    if (fs::exists(out / "walkthrough.mp4"))
+      f << "<video src='walkthrough.mp4' controls width='640'></video>\n";
+    link("walkthrough/index.html", "every frame of the walkthrough");
+    f << "<h3>Prefetching during the walkthrough</h3>\n";
+    if (figures["walkthrough"].contains("prefetch")) table(figures["walkthrough"]["prefetch"]);
+  }
   f << "<h2>Stage times</h2>\n<table><tr><th>stage</th><th>time</th><th>result</th></tr>\n";
   double total = 0;
   for (const StageTime& t : d.times_) {
@@ -348,7 +371,7 @@ void RunDemo(const DemoOptions& o) {
   } remove_run_dir{run_dir};
 
   const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
-  d.stage_count_ = 8;
+  d.stage_count_ = 10;
   std::printf("soi demo: scene %s, rows every %.2f m, output in %s\n", scene->name.c_str(), spacing,
               out.c_str());
   nlohmann::json figures;
@@ -482,6 +505,37 @@ void RunDemo(const DemoOptions& o) {
                       static_cast<double>(c.value("file_bytes", std::size_t{0})) / 1e6);
         return std::string(line);
       });
+
+  d.Stage("novel views against the simulator's true images (soi render --truth)", [&] {
+    d.RunSoi("render-truth",
+             {"render", (out / "sea.soi").string(), "--path", scene_file.string(), "--out",
+              (out / "novel-views").string(), "--size", "512x512", "--step", "1.0", "--truth"});
+    const nlohmann::json r = ReadJson(out / "novel-views" / "frames.json");
+    figures["novel_views"] = r;
+    const nlohmann::json& sm = r["summary"];
+    char line[200];
+    std::snprintf(line, sizeof(line), "%d views, mean PSNR %.2f dB, SSIM %.3f against the truth",
+                  sm.value("truth_frames_scored", 0), sm.value("mean_psnr_db", 0.0),
+                  sm.value("mean_ssim", 0.0));
+    return std::string(line);
+  });
+
+  d.Stage("walkthrough along the scene's path (soi render through the prefetcher, ffmpeg)", [&] {
+    const fs::path walk = out / "walkthrough";
+    d.RunSoi("render-walk", {"render", (out / "sea.soi").string(), "--path", scene_file.string(),
+                             "--out", walk.string(), "--view", "planar", "--size", "640x480",
+                             "--fov", "90", "--pitch", "-25", "--step", o.quick ? "0.2" : "0.1"});
+    figures["walkthrough"] = ReadJson(walk / "frames.json")["summary"];
+    // A video when ffmpeg is there; the PNGs are the walkthrough either way.
+    const Result<int> rc = RunToEnd(
+        "/usr/bin/ffmpeg",
+        {"-y", "-loglevel", "error", "-framerate", "10", "-i", (walk / "frame_%05d.png").string(),
+         "-c:v", "libx264", "-pix_fmt", "yuv420p", (out / "walkthrough.mp4").string()},
+        out / "logs" / "ffmpeg.out", out / "logs" / "ffmpeg.log");
+    const bool video = rc.ok() && *rc == 0;
+    return std::to_string(figures["walkthrough"].value("frames", 0)) + " frames" +
+           (video ? ", walkthrough.mp4" : " (no video: ffmpeg failed, see logs/ffmpeg.log)");
+  });
 
   const std::string title = "Sea of Images demo: " + scene->name;
   WriteReport(d, out, title, plan, figures);
