@@ -174,12 +174,10 @@ pb::Status CaptureRun(cart::api::ApiClient& c, double spacing) {
     // transaction every few rows, a broken setup loses them all.
     if (st->rows_done() > rows_at_recovery) recoveries = 0;
     rows_at_recovery = st->rows_done();
-    if (++recoveries > 5)
-      Fail(kExitOutputError, "the capture run did not complete: 5 recoveries without a new row");
+    if (++recoveries > 10)
+      Fail(kExitOutputError, "the capture run did not complete: 10 recoveries without a new row");
     pb::Request rearm;
     rearm.mutable_rearm();
-    (void)c.Call(rearm);  // nothing to clear is fine
-    Call(c, enable, "enable");
     pb::Request resume;
     if (st->run() == pb::RUN_STATE_PAUSED) {
       resume.mutable_resume_run();
@@ -187,7 +185,18 @@ pb::Status CaptureRun(cart::api::ApiClient& c, double spacing) {
       resume = start;
       resume.mutable_start_run()->set_resume(true);
     }
-    Call(c, resume, "resume run");
+    // A step refused (the drive still reporting its fault a moment after the re-arm, say) is
+    // tried again on the next round; only rounds without progress count against the run.
+    for (const auto& [req, what] :
+         {std::pair{rearm, "re-arm"}, std::pair{enable, "enable"}, std::pair{resume, "resume"}}) {
+      Result<pb::Reply> r = c.Call(req);
+      if (!r.ok() && std::string(what) != "re-arm") {
+        std::fprintf(stderr, "   %s refused: %s; trying again\n", what,
+                     r.status().message().c_str());
+        std::this_thread::sleep_for(std::chrono::seconds(1));
+        break;
+      }
+    }
   }
 }
 

@@ -4,6 +4,7 @@
 // `soi walk` window shows the view and the overlay.
 #include <gtest/gtest.h>
 #include <sys/wait.h>
+#include <unistd.h>
 
 #include <cstdlib>
 #include <filesystem>
@@ -31,7 +32,8 @@ int Shell(const std::string& cmd) {
 class ViewerSourceTest : public testing::Test {
  protected:
   static void SetUpTestSuite() {
-    run_ = new fs::path(fs::path(testing::TempDir()) / "viewer_run");
+    // ctest runs each test in a process of its own, in parallel: one folder per process.
+    run_ = new fs::path(fs::path(testing::TempDir()) / ("viewer_run-" + std::to_string(getpid())));
     fs::remove_all(*run_);
     // Rows 0.4 m apart over x 0.6-3.4, y 0.6-2.2 of the hall.
     const std::string cmd = std::string(SOI_SIM_CAPTURE) +
