@@ -345,7 +345,7 @@ void RunBatch(const BatchArgs& a) {
       b.insert(b.end(), {"--intrinsics", (out / "intrinsics" / "intrinsics.json").string(),
                          "--model", a.model});
     }
-    step(names[i] + " bundle", b, out / names[i] / "bundle.log");
+    const bool bundled = step(names[i] + " bundle", b, out / names[i] / "bundle.log");
     std::vector<std::string> e = {"error-model",
                                   a.dirs[i],
                                   "--out",
@@ -358,6 +358,14 @@ void RunBatch(const BatchArgs& a) {
                                   std::to_string(a.error_model_step),
                                   "--threads",
                                   threads};
+    // The bound is taken around what the run's calibration produced: the bundle's poses and
+    // fiducials and the camera fitted over all runs (the live poses and the dataset's camera
+    // only where those steps failed).
+    if (bundled) e.insert(e.end(), {"--poses", (out / names[i] / "bundle.json").string()});
+    if (have_intrinsics) {
+      e.insert(e.end(), {"--intrinsics", (out / "intrinsics" / "intrinsics.json").string(),
+                         "--model", a.model});
+    }
     if (!a.truths.empty()) e.insert(e.end(), {"--truth", a.truths[i]});
     step(names[i] + " error model", e, out / names[i] / "error_model.log");
   }

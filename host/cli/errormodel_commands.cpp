@@ -1,6 +1,7 @@
-// `soi error-model DATASET --out DIR [--poses bundle.json] [--pixel-bound PX]
-// [--fiducial-bound M] [--truth TRUTH.csv] [--step N]`: the per-image pose error bound
-// (host/errormodel, docs/error-model.md) of every frame with a pose, written as
+// `soi error-model DATASET --out DIR [--poses bundle.json] [--intrinsics intrinsics.json
+// [--model NAME]] [--pixel-bound PX] [--fiducial-bound M] [--truth TRUTH.csv] [--step N]`: the
+// per-image pose error bound (host/errormodel, docs/error-model.md) of every frame with a pose
+// (the records' live poses, or a bundle adjustment's poses and fiducials), written as
 // DIR/error_model.json and a map DIR/error_model.svg (the path coloured by bound, the
 // fiducials); with a truth log, the true error beside each bound and the figures that say
 // whether the bound is conservative and how tight.
@@ -24,6 +25,7 @@
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/calibration/report.hpp"
 #include "soi/host/errormodel/error_model.hpp"
+#include "soi/host/export/export.hpp"
 #include "truth_log.hpp"
 
 namespace soi::cli {
@@ -35,7 +37,7 @@ namespace {
 }
 
 struct Args {
-  std::string dataset, out, truth;
+  std::string dataset, out, truth, poses, intrinsics, model = "paraboloid_nontelecentric";
   double pixel_bound = 1.0;
   double fiducial_bound = 0.01;
   int step = 1;
@@ -92,17 +94,88 @@ void WriteMap(const std::string& path, const std::vector<FrameBound>& frames,
     << vmax * 1e3 << " mm; grey: unbounded; black squares: fiducials</text>\n</svg>\n";
 }
 
+// The camera of `model` in `soi calibrate intrinsics`' output.
+camera::CameraSpec IntrinsicsOrFail(const std::string& path, const std::string& model) {
+  std::ifstream in(path);
+  if (!in) Fail(kExitCannotOpen, "cannot read " + path);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded()) Fail(kExitCannotOpen, path + ": not JSON");
+  if (!j.is_object() || !j.contains("fits") || !j["fits"].is_array())
+    Fail(kExitCannotOpen,
+         path + ": field \"fits\": expected the list `soi calibrate intrinsics` writes");
+  for (const nlohmann::json& f : j["fits"]) {
+    if (!f.is_object() || f.value("model", "") != model) continue;
+    auto spec = calib::CameraSpecFromJson(f.value("camera_intrinsics", nlohmann::json()), path);
+    if (!spec.ok()) Fail(kExitCannotOpen, spec.status().ToString());
+    return *spec;
+  }
+  Fail(kExitCannotOpen, path + ": fits: no fit of model " + model);
+}
+
+// The adjusted fiducial positions of a bundle.json replace the tape-measured ones: the bound
+// must be taken around the map the poses were solved against.
+void AdjustedFiducialsOrFail(const std::string& path, std::vector<calib::FiducialPrior>* fids) {
+  std::ifstream in(path);
+  if (!in) Fail(kExitCannotOpen, "cannot read " + path);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  if (j.is_discarded() || !j.is_object() || !j.contains("fiducials") || !j["fiducials"].is_array())
+    Fail(kExitCannotOpen, path + ": fiducials: expected the array `soi bundle` writes");
+  const nlohmann::json& tags = j["fiducials"];
+  for (std::size_t k = 0; k < tags.size(); ++k) {
+    const nlohmann::json& t = tags[k];
+    const std::string where = path + ": fiducials[" + std::to_string(k) + "]";
+    if (!t.is_object() || !t.contains("family") || !t["family"].is_string() || !t.contains("id") ||
+        !t["id"].is_number_integer())
+      Fail(kExitCannotOpen, where + ": expected family (string) and id (integer)");
+    const nlohmann::json* pos = t.contains("position") ? &t["position"] : nullptr;
+    if (pos == nullptr || !pos->is_array() || pos->size() != 3 || !(*pos)[0].is_number() ||
+        !(*pos)[1].is_number() || !(*pos)[2].is_number())
+      Fail(kExitCannotOpen, where + ": position: expected [x, y, z]");
+    const Eigen::Vector3d p((*pos)[0].get<double>(), (*pos)[1].get<double>(),
+                            (*pos)[2].get<double>());
+    if (!p.allFinite()) Fail(kExitCannotOpen, where + ": position: not finite");
+    const std::string family = t["family"].get<std::string>();
+    const int id = t["id"].get<int>();
+    bool found = false;
+    for (calib::FiducialPrior& f : *fids) {
+      if (f.family != family || f.id != id) continue;
+      f.T_world_tag = geom::SE3d(f.T_world_tag.rotation(), p);
+      found = true;
+    }
+    if (!found)
+      Fail(kExitCannotOpen, where + ": " + family + " " + std::to_string(id) +
+                                " is not among the dataset's fiducials");
+  }
+}
+
+// One frame's pose estimate: what the bound is taken around.
+struct Estimate {
+  std::size_t index = 0;
+  Eigen::Vector3d position = Eigen::Vector3d::Zero();
+  Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
+};
+
 void Run(const Args& a) {
   auto reader = dataset::DatasetReader::Open(a.dataset);
   if (!reader.ok()) Fail(kExitCannotOpen, reader.status().ToString());
   const dataset::DatasetReader& r = **reader;
   const std::string meta = a.dataset + "/metadata.json";
-  auto spec = calib::CameraSpecFromJson(r.metadata().camera_intrinsics, meta);
-  if (!spec.ok()) Fail(kExitCannotOpen, spec.status().ToString());
-  auto cam = camera::CreateCameraModel(*spec);
-  if (!cam.ok()) Fail(kExitCannotOpen, meta + ": camera_intrinsics: " + cam.status().message());
+  camera::CameraSpec spec;
+  if (!a.intrinsics.empty()) {
+    spec = IntrinsicsOrFail(a.intrinsics, a.model);
+  } else {
+    auto s = calib::CameraSpecFromJson(r.metadata().camera_intrinsics, meta);
+    if (!s.ok()) Fail(kExitCannotOpen, s.status().ToString());
+    spec = *s;
+  }
+  auto cam = camera::CreateCameraModel(spec);
+  if (!cam.ok())
+    Fail(kExitCannotOpen, (a.intrinsics.empty() ? meta + ": camera_intrinsics: "
+                                                : a.intrinsics + ": " + a.model + ": ") +
+                              cam.status().message());
   auto fids = calib::FiducialsFromJson(r.metadata().fiducials, meta);
   if (!fids.ok()) Fail(kExitCannotOpen, fids.status().ToString());
+  if (!a.poses.empty()) AdjustedFiducialsOrFail(a.poses, &*fids);
   calib::CalibrationProblem lookup;  // for FindFiducial
   lookup.fiducials = *fids;
   const std::vector<std::string> families = calib::FiducialFamilies(*fids);
@@ -114,10 +187,24 @@ void Run(const Args& a) {
            t.status().message());
     truth = std::move(*t);
   }
-  std::vector<std::size_t> todo;
-  for (std::size_t k = 0; k < r.frame_count(); k += static_cast<std::size_t>(a.step))
-    if (!(r.record(k).flags & dataset::kFlagPoseInvalid)) todo.push_back(k);
-  if (todo.empty()) Fail(kExitCorrupt, a.dataset + ": no frame has a pose");
+  std::vector<Estimate> todo;
+  if (!a.poses.empty()) {
+    auto p = exports::BundlePoses(r, a.poses, a.step);
+    if (!p.ok()) Fail(kExitCannotOpen, p.status().ToString());
+    for (const exports::FramePose& f : *p)
+      todo.push_back({f.index, f.T_world_camera.translation(), f.T_world_camera.rotation()});
+  } else {
+    for (std::size_t k = 0; k < r.frame_count(); k += static_cast<std::size_t>(a.step)) {
+      const dataset::FrameRecord& rec = r.record(k);
+      if (rec.flags & dataset::kFlagPoseInvalid) continue;
+      todo.push_back({k,
+                      {rec.position[0], rec.position[1], rec.position[2]},
+                      Eigen::Quaterniond(rec.orientation[0], rec.orientation[1], rec.orientation[2],
+                                         rec.orientation[3])});
+    }
+  }
+  if (todo.empty())
+    Fail(kExitCorrupt, (a.poses.empty() ? a.dataset : a.poses) + ": no frame has a pose");
 
   errormodel::ErrorModelOptions o;
   o.fiducial_bound_m = a.fiducial_bound;
@@ -126,9 +213,9 @@ void Run(const Args& a) {
   std::atomic<std::size_t> next{0};
   auto worker = [&] {
     for (std::size_t i = next++; i < todo.size(); i = next++) {
-      const dataset::FrameRecord& rec = r.record(todo[i]);
-      const Eigen::Quaterniond q(rec.orientation[0], rec.orientation[1], rec.orientation[2],
-                                 rec.orientation[3]);
+      const Estimate& est = todo[i];
+      const dataset::FrameRecord& rec = r.record(est.index);
+      const Eigen::Quaterniond& q = est.rotation;
       std::vector<errormodel::BearingObs> obs;
       for (const dataset::FiducialDetection& d : rec.detections) {
         const int fi = d.family_id < families.size()
@@ -145,8 +232,8 @@ void Run(const Args& a) {
       FrameBound& fb = out[i];
       fb.frame_number = rec.frame_number;
       fb.t = static_cast<double>(rec.capture_time_ns) * 1e-9;
-      fb.xy = {rec.position[0], rec.position[1]};
-      fb.bound = errormodel::BoundRegion(fb.xy, rec.position[2], obs, o);
+      fb.xy = est.position.head<2>();
+      fb.bound = errormodel::BoundRegion(fb.xy, est.position.z(), obs, o);
       if (!truth.empty()) {
         const TruthSample s = TruthAt(truth, fb.t);
         fb.true_error = std::hypot(fb.xy.x() - s.x, fb.xy.y() - s.y);
@@ -188,6 +275,8 @@ void Run(const Args& a) {
       {"bounded", bounds.size()},
       {"pixel_bound_px", a.pixel_bound},
       {"fiducial_bound_m", a.fiducial_bound},
+      {"poses", a.poses.empty() ? std::string("live") : a.poses},
+      {"camera", a.intrinsics.empty() ? std::string("dataset") : a.intrinsics + " " + a.model},
       {"diagonal_m", diagonal},
       {"bound_min_m", bounds.empty() ? 0 : *std::min_element(bounds.begin(), bounds.end())},
       {"bound_median_m", Percentile(bounds, 0.5)},
@@ -297,6 +386,11 @@ void RegisterErrorModelCommands(CLI::App& app) {
   c->add_option("--fiducial-bound", a->fiducial_bound,
                 "Bound of a mapped fiducial's distance from its true position (m)")
       ->check(CLI::Range(0.0, 10.0));
+  c->add_option("--poses", a->poses,
+                "bundle.json from `soi bundle`: its poses and fiducials (default: live poses)");
+  c->add_option("--intrinsics", a->intrinsics,
+                "intrinsics.json from `soi calibrate intrinsics` (default: the dataset's camera)");
+  c->add_option("--model", a->model, "Which fit of --intrinsics to use");
   c->add_option("--truth", a->truth, "soi-sim --truth-log CSV: compare with the true error");
   c->add_option("--step", a->step, "Every N-th frame")->check(CLI::Range(1, 1000000));
   c->add_option("--threads", a->threads, "Worker threads")->check(CLI::Range(1, 256));

@@ -4,6 +4,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -24,6 +25,25 @@ int RunSoi(const std::string& args, std::string* output) {
   output->assign(std::istreambuf_iterator<char>(in), {});
   fs::remove(log);
   return WIFEXITED(rc) ? WEXITSTATUS(rc) : -1;
+}
+
+std::string Num(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%.9g", v);
+  return buf;
+}
+
+// The true poses as a soi-sim truth log (the synthetic frames are 0.1 s apart; the camera turns
+// about z only).
+void WriteTruthLog(const fs::path& p, const std::vector<SE3d>& poses) {
+  std::ofstream f(p);
+  f << "t_s,cam_tx,cam_ty,cam_qw,cam_qz\n";
+  for (std::size_t i = 0; i < poses.size(); ++i) {
+    const auto& q = poses[i].rotation();
+    const auto& t = poses[i].translation();
+    f << Num(0.1 * static_cast<double>(i)) << ',' << Num(t.x()) << ',' << Num(t.y()) << ','
+      << Num(q.w()) << ',' << Num(q.z()) << '\n';
+  }
 }
 
 nlohmann::json ReadJson(const fs::path& p) {
@@ -52,9 +72,14 @@ class CalibrationCli : public ::testing::Test {
     auto d = testing::MakeSynthetic(o);
     ASSERT_TRUE(d.ok());
     ASSERT_TRUE(testing::WriteSyntheticDataset(root_ / "run", d->problem).ok());
+    run_truth_ = d->true_poses;
   }
-  void TearDown() override { fs::remove_all(root_); }
+  // Kept when a test fails, to look at what the commands wrote.
+  void TearDown() override {
+    if (!HasFailure()) fs::remove_all(root_);
+  }
   fs::path root_;
+  std::vector<SE3d> run_truth_;
 };
 
 TEST_F(CalibrationCli, CalibratesThenBundleAdjusts) {
@@ -98,16 +123,26 @@ TEST_F(CalibrationCli, BatchCalibratesSeveralRunsWithOneCamera) {
   o.pixel_sigma = 0.25;
   o.start_camera = {
       "paraboloid", 1, 1024, 1024, {{"focal_radius", 480}, {"cx", 511.5}, {"cy", 511.5}}};
+  // Tape-measured exactly, as the first run: with the default 10 cm tape errors on so short a run
+  // the fit over both runs leaves 1.4 px RMS and the bundle's fiducials 2.6 cm (median) from the
+  // truth, more than the error model's 1 cm fiducial bound (then 67 % and 50 % of the frames
+  // hold).
+  o.prior_error_max_m = 0;
+  o.prior_rotation_error_rad = 0;
   o.seed = 11;
   auto d = testing::MakeSynthetic(o);
   ASSERT_TRUE(d.ok());
   ASSERT_TRUE(testing::WriteSyntheticDataset(root_ / "office" / "dataset", d->problem).ok());
+  WriteTruthLog(root_ / "run_truth.csv", run_truth_);
+  WriteTruthLog(root_ / "office_truth.csv", d->true_poses);
   std::string out;
-  ASSERT_EQ(RunSoi("calibrate batch " + (root_ / "run").string() + " " +
-                       (root_ / "office" / "dataset").string() + " --out " +
-                       (root_ / "batch").string() + " --sigma-px 0.25 --error-model-step 5",
-                   &out),
-            0)
+  ASSERT_EQ(
+      RunSoi("calibrate batch " + (root_ / "run").string() + " " +
+                 (root_ / "office" / "dataset").string() + " --out " + (root_ / "batch").string() +
+                 " --sigma-px 0.25 --truth " + (root_ / "run_truth.csv").string() + " " +
+                 (root_ / "office_truth.csv").string(),
+             &out),
+      0)
       << out;
   const nlohmann::json b = ReadJson(root_ / "batch" / "batch.json");
   ASSERT_EQ(b["runs"].size(), 2u);
@@ -116,10 +151,26 @@ TEST_F(CalibrationCli, BatchCalibratesSeveralRunsWithOneCamera) {
   for (const auto& r : b["runs"]) {
     EXPECT_LT(r["bundle_rms_px"].get<double>(), 0.5) << r.dump();
   }
-  // The error model ran per run (it bounds from the records' live poses and camera, which here
-  // are 5 cm and a wrong focal off, so few frames are bounded: its figures are not checked).
-  EXPECT_TRUE(fs::exists(root_ / "batch" / "run" / "error_model.json"));
-  EXPECT_TRUE(fs::exists(root_ / "batch" / "office" / "error_model.json"));
+  // The error model bounds each run's bundle-adjusted poses, with its adjusted fiducials and
+  // the fitted camera (the records' live poses are 5 cm off and their camera's focal is wrong,
+  // so few frames were bounded from them): every frame is bounded and the bound holds against
+  // the truth. Its tightness is printed, not checked: the bundle's poses are 1 to 2 mm off while
+  // 1 px and 1 cm are worst-case bounds (median bound / true error 8.4 and 22 here).
+  for (const char* run : {"run", "office"}) {
+    const nlohmann::json e = ReadJson(root_ / "batch" / run / "error_model.json");
+    const nlohmann::json& s = e["summary"];
+    EXPECT_NE(s["poses"].get<std::string>().find("bundle.json"), std::string::npos) << run;
+    EXPECT_NE(s["camera"].get<std::string>().find("intrinsics.json"), std::string::npos) << run;
+    EXPECT_EQ(s["bounded"].get<double>(), s["frames"].get<double>()) << run << s.dump();
+    EXPECT_GE(s["true_error_within_bound"].get<double>(), 0.999) << run << s.dump();
+    EXPECT_LT(s["bound_median_m"].get<double>(), 0.025) << run << s.dump();
+    std::printf(
+        "%s: bound median %.1f mm, true error within the bound %.1f %%, median bound / "
+        "true error %.2f\n",
+        run, s["bound_median_m"].get<double>() * 1e3,
+        s["true_error_within_bound"].get<double>() * 100,
+        s["bound_over_true_error_median"].get<double>());
+  }
   {
     std::ifstream html(root_ / "batch" / "office" / "error_model.html");
     const std::string text((std::istreambuf_iterator<char>(html)), {});
@@ -162,6 +213,17 @@ TEST_F(CalibrationCli, BadInputGetsAClearErrorAndExitCode) {
                    &out),
             3);
   EXPECT_NE(out.find("fits"), std::string::npos) << out;
+  // The error model's bundle and camera inputs name the file and the field.
+  EXPECT_EQ(RunSoi("error-model " + (root_ / "run").string() + " --out " + (root_ / "em").string() +
+                       " --intrinsics " + (root_ / "bad.json").string(),
+                   &out),
+            3);
+  EXPECT_NE(out.find("bad.json: field \"fits\""), std::string::npos) << out;
+  EXPECT_EQ(RunSoi("error-model " + (root_ / "run").string() + " --out " + (root_ / "em").string() +
+                       " --poses " + (root_ / "bad.json").string(),
+                   &out),
+            3);
+  EXPECT_NE(out.find("bad.json: fiducials"), std::string::npos) << out;
   EXPECT_EQ(RunSoi("calibrate intrinsics " + (root_ / "run").string() + " --out " +
                        (root_ / "cal").string() + " --models fisheye",
                    &out),
