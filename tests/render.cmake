@@ -8,7 +8,8 @@ target_compile_definitions(render_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENE
 
 soi_benchmark(render_quality_bench
   SOURCES bench/render_quality_bench.cpp
-  LIBS soi::render soi::sim_render soi::scene soi::camera soi::image nlohmann_json::nlohmann_json)
+  LIBS soi::render soi::sim_render soi::scene soi::camera soi::image nlohmann_json::nlohmann_json
+       CLI11::CLI11)
 if(TARGET render_quality_bench)
   target_compile_definitions(render_quality_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()
@@ -16,7 +17,7 @@ endif()
 soi_benchmark(render_speed_bench
   SOURCES bench/render_speed_bench.cpp
   LIBS soi::render soi::sim_render soi::scene soi::camera soi::image nlohmann_json::nlohmann_json
-       opencv_imgproc)
+       opencv_imgproc CLI11::CLI11)
 if(TARGET render_speed_bench)
   target_compile_definitions(render_speed_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()

@@ -8,6 +8,7 @@
 //   render_quality_bench [--spacing M] [--size PX] [--centroids N] [--out DIR]
 // Prints the figures and writes DIR/render_quality.json and comparison PNGs (truth, nearest,
 // blend, proxy side by side).
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -61,21 +62,12 @@ int main(int argc, char** argv) {
   int size = 256;
   int centroids = 40;
   std::filesystem::path out_dir = "render_quality";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    if (a == "--spacing") {
-      spacing = std::atof(argv[i + 1]);
-    } else if (a == "--size") {
-      size = std::atoi(argv[i + 1]);
-    } else if (a == "--centroids") {
-      centroids = std::atoi(argv[i + 1]);
-    } else if (a == "--out") {
-      out_dir = argv[i + 1];
-    } else {
-      std::fprintf(stderr, "unknown option %s\n", a.c_str());
-      return 2;
-    }
-  }
+  CLI::App app{"render quality against the truth"};
+  app.add_option("--spacing", spacing, "capture spacing (m)");
+  app.add_option("--size", size, "image size (px)");
+  app.add_option("--centroids", centroids, "triangle centroids scored");
+  app.add_option("--out", out_dir, "output folder");
+  CLI11_PARSE(app, argc, argv);
   if (!(spacing > 0.01) || size < 32 || centroids < 1) {
     std::fprintf(stderr, "bad --spacing, --size or --centroids\n");
     return 2;

@@ -8,6 +8,7 @@
 // Ours and the baseline alternate for R rounds of N frames each (so load from other processes
 // hits both alike); prints the medians of ms per frame, fps and the ratio to the baseline;
 // writes DIR/render_speed.json.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -39,19 +40,11 @@ int main(int argc, char** argv) {
   int frames = 60;
   int rounds = 5;
   std::filesystem::path out_dir = "render_speed";
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string a = argv[i];
-    if (a == "--frames") {
-      frames = std::atoi(argv[i + 1]);
-    } else if (a == "--rounds") {
-      rounds = std::atoi(argv[i + 1]);
-    } else if (a == "--out") {
-      out_dir = argv[i + 1];
-    } else {
-      std::fprintf(stderr, "unknown option %s\n", a.c_str());
-      return 2;
-    }
-  }
+  CLI::App app{"render speed against three cv::remap calls"};
+  app.add_option("--frames", frames, "frames timed per round");
+  app.add_option("--rounds", rounds, "rounds (medians reported)");
+  app.add_option("--out", out_dir, "output folder");
+  CLI11_PARSE(app, argc, argv);
   if (frames < 1 || rounds < 1) return 2;
   std::filesystem::create_directories(out_dir);
   cv::setNumThreads(2);
