@@ -41,6 +41,13 @@ struct FiducialTracker::Detectors {
 
 namespace {
 
+// libapriltag puts pixel centres at half-integers (pixel (0, 0) covers [0, 1) x [0, 1)); the
+// camera models and the rectified patches put them at integers. Without this the detections are
+// half a pixel off in both axes (measured on rendered frames against the true projections).
+geom::Vec2d FromAprilTag(const double p[2]) {
+  return {p[0] - 0.5, p[1] - 0.5};
+}
+
 // Owns one zarray of detections.
 class DetectionList {
  public:
@@ -273,9 +280,9 @@ Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const
       if (!detectors_->FamilyOf(d->family, &fam) || fam != f.family || d->id != f.id) continue;
       attempt.best_margin = std::max(attempt.best_margin, d->decision_margin);
       if (d->decision_margin < options_.min_decision_margin) continue;
-      const double dx = d->c[0] - patch.centre_px.x(), dy = d->c[1] - patch.centre_px.y();
-      if (dx * dx + dy * dy < best_d2) {
-        best_d2 = dx * dx + dy * dy;
+      const double d2 = (FromAprilTag(d->c) - patch.centre_px).squaredNorm();
+      if (d2 < best_d2) {
+        best_d2 = d2;
         best = d;
       }
     }
@@ -287,16 +294,16 @@ Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const
     bool mapped = true;
     for (int k = 0; k < 4 && mapped; ++k) {
       geom::Vec2d px;
-      mapped = rectifier_.PatchToImage(patch, {best->p[k][0], best->p[k][1]}, &px);
+      mapped = rectifier_.PatchToImage(patch, FromAprilTag(best->p[k]), &px);
       det.corners[static_cast<std::size_t>(2 * k)] = static_cast<float>(px.x());
       det.corners[static_cast<std::size_t>(2 * k + 1)] = static_cast<float>(px.y());
     }
     geom::Vec2d centre;
-    if (!mapped || !rectifier_.PatchToImage(patch, {best->c[0], best->c[1]}, &centre)) continue;
+    if (!mapped || !rectifier_.PatchToImage(patch, FromAprilTag(best->c), &centre)) continue;
     det.centre = {static_cast<float>(centre.x()), static_cast<float>(centre.y())};
     attempt.accepted = true;
     out->detections.push_back(det);
-    AddBearing(p.map_index, PatchRectifier::PatchRay(patch, {best->c[0], best->c[1]}), out);
+    AddBearing(p.map_index, PatchRectifier::PatchRay(patch, FromAprilTag(best->c)), out);
   }
   out->stats.found = static_cast<int>(out->detections.size());
   out->stats.ms = Ms(t0);
@@ -345,7 +352,9 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
       continue;
     }
     if (d->decision_margin < options_.min_decision_margin) continue;
-    const geom::Vec2d centre(w - 1 - d->c[0], d->c[1]);
+    // The detector ran on the left-right flipped image.
+    const geom::Vec2d c = FromAprilTag(d->c);
+    const geom::Vec2d centre(w - 1 - c.x(), c.y());
     camera::Ray ray;
     if (!cam.Unproject(centre, &ray)) continue;
     dataset::FiducialDetection det;
@@ -353,8 +362,9 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
     det.tag_id = static_cast<std::uint32_t>(d->id);
     det.decision_margin = d->decision_margin;
     for (std::size_t k = 0; k < 4; ++k) {
-      det.corners[2 * k] = static_cast<float>(w - 1 - d->p[k][0]);
-      det.corners[2 * k + 1] = static_cast<float>(d->p[k][1]);
+      const geom::Vec2d q = FromAprilTag(d->p[k]);
+      det.corners[2 * k] = static_cast<float>(w - 1 - q.x());
+      det.corners[2 * k + 1] = static_cast<float>(q.y());
     }
     det.centre = {static_cast<float>(centre.x()), static_cast<float>(centre.y())};
     out->detections.push_back(det);

@@ -72,7 +72,8 @@ TEST(CalibrationRender, DetectedCornersMatchTheGeneratorInOrder) {
       zarray_get(dets, k, &det);
       if (det->decision_margin < 30 || !expected.count({det->id, 0})) continue;
       for (int c = 0; c < kCornersPerTag; ++c) {
-        const Vec2d got(w - 1 - det->p[c][0], det->p[c][1]);
+        // libapriltag's pixel centres are at half-integers, ours at integers; x flipped back.
+        const Vec2d got(w - 1 - (det->p[c][0] - 0.5), det->p[c][1] - 0.5);
         const double err = (got - expected[{det->id, c}]).norm();
         worst = std::max(worst, err);
         sum2 += err * err;
