@@ -46,9 +46,9 @@ using SteadyClock = std::chrono::steady_clock;
 }
 
 struct DemoOptions {
-  std::string scene = "gallery";
+  std::string scene;  // empty: gallery, or office with --quick
   bool quick = false;
-  double spacing = 0;  // 0: 0.5 m, or 1.0 m with --quick
+  double spacing = 0;  // 0: 0.5 m
   std::string out;
   std::string sim_exe, cartd_exe;  // default: next to this program in the build tree
   int console_port = 0;            // 0: any free port
@@ -340,7 +340,10 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
   f << "</ul>\n</body></html>\n";
 }
 
-void RunDemo(const DemoOptions& o) {
+void RunDemo(const DemoOptions& options) {
+  DemoOptions o = options;
+  // --quick: the small office (a capture of about two minutes) unless a scene is named.
+  if (o.scene.empty()) o.scene = o.quick ? "office" : "gallery";
   fs::path scene_file = o.scene;
   if (!fs::exists(scene_file)) scene_file = fs::path(SOI_SCENES_DIR) / (o.scene + ".yaml");
   if (!fs::exists(scene_file))
@@ -348,7 +351,7 @@ void RunDemo(const DemoOptions& o) {
   scene_file = fs::absolute(scene_file);
   Result<scene::Scene> scene = scene::LoadScene(scene_file);
   if (!scene.ok()) Fail(kExitCorrupt, scene.status().message());
-  const double spacing = o.spacing > 0 ? o.spacing : (o.quick ? 1.0 : 0.5);
+  const double spacing = o.spacing > 0 ? o.spacing : 0.5;
 
   fs::path out = o.out;
   if (out.empty()) {
@@ -565,8 +568,9 @@ void RegisterDemoCommands(CLI::App& app) {
   auto o = std::make_shared<DemoOptions>();
   CLI::App* demo = app.add_subcommand(
       "demo", "the main job on a simulated scene: capture, check, report (docs: README.md)");
-  demo->add_option("--scene", o->scene, "built-in scene name (scenes/NAME.yaml) or a scene file");
-  demo->add_flag("--quick", o->quick, "wide rows: a short run");
+  demo->add_option("--scene", o->scene,
+                   "built-in scene name (scenes/NAME.yaml) or a scene file (default gallery)");
+  demo->add_flag("--quick", o->quick, "a short run: the office scene unless --scene names one");
   demo->add_option("--spacing", o->spacing, "row spacing of the capture run (m)")
       ->check(CLI::PositiveNumber);
   demo->add_option("--out", o->out, "output folder (default out/demo-<time>)");
