@@ -26,6 +26,7 @@
 #include "demo_process.hpp"
 #include "soi/cart/api/api_client.hpp"
 #include "soi/common/core/progress.hpp"
+#include "soi/common/dataset/reader.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/common/scene/stages.hpp"
 
@@ -434,15 +435,18 @@ void RunDemo(const DemoOptions& options) {
     auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
     if (!c.ok()) Fail(kExitCannotOpen, "cart daemon: " + c.status().ToString());
     const pb::Status st = CaptureRun(**c, spacing);
-    figures["capture"] = {{"frames", st.capture().written()},
+    c->reset();
+    cartd->Stop();  // flushes and closes the dataset
+    cartd.reset();
+    // The frames the dataset holds (the daemon's counters restart with each resumed leg).
+    auto reader = dataset::DatasetReader::Open(out / "runs" / "capture" / "dataset");
+    if (!reader.ok()) Fail(kExitCorrupt, "the capture: " + reader.status().ToString());
+    const std::size_t frames = (*reader)->frame_count();
+    figures["capture"] = {{"frames", frames},
                           {"rows", st.rows_total()},
                           {"spacing_m", spacing},
                           {"end", st.run_end_reason()}};
-    c->reset();
-    cartd->Stop();
-    cartd.reset();
-    return std::to_string(st.capture().written()) + " frames over " +
-           std::to_string(st.rows_total()) + " rows";
+    return std::to_string(frames) + " frames over " + std::to_string(st.rows_total()) + " rows";
   });
 
   const fs::path dataset = out / "runs" / "capture" / "dataset";
