@@ -159,13 +159,11 @@ Result<PathFile> ParsePathCsv(std::string_view text, const std::string& source) 
   return out;
 }
 
-Result<PathFile> ParsePathYaml(std::string_view text, const std::string& source) {
-  YAML::Node root;
-  try {
-    root = YAML::Load(std::string(text));
-  } catch (const YAML::Exception& e) {
-    return ParseError(source + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
-  }
+namespace {
+
+// The path of a loaded document; yaml-cpp may throw on shapes it did not expect (a key that
+// names no node, say): the caller turns that into a parse error too.
+Result<PathFile> PathFromYaml(const YAML::Node& root, const std::string& source) {
   if (!root.IsMap()) {
     return ParseError(source +
                       ": expected a map {format_version: 1, points} or a walk_path section");
@@ -218,6 +216,16 @@ Result<PathFile> ParsePathYaml(std::string_view text, const std::string& source)
     out.points.push_back(q);
   }
   return out;
+}
+
+}  // namespace
+
+Result<PathFile> ParsePathYaml(std::string_view text, const std::string& source) {
+  try {
+    return PathFromYaml(YAML::Load(std::string(text)), source);
+  } catch (const YAML::Exception& e) {
+    return ParseError(source + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
 }
 
 Result<PathFile> ReadPathFile(const std::filesystem::path& path) {
