@@ -29,6 +29,7 @@
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/common/scene/stages.hpp"
+#include "soi/host/calibration/report.hpp"
 
 #ifndef SOI_SCENES_DIR
 #define SOI_SCENES_DIR "scenes"
@@ -224,17 +225,9 @@ std::string CartConfig(const DemoOptions& o, const fs::path& scene_file, const f
   return y.str();
 }
 
+// One escaper for every report (host/calibration/report.hpp).
 std::string Html(const std::string& s) {
-  std::string r;
-  for (char c : s) {
-    switch (c) {
-      case '<': r += "&lt;"; break;
-      case '>': r += "&gt;"; break;
-      case '&': r += "&amp;"; break;
-      default: r += c;
-    }
-  }
-  return r;
+  return calib::HtmlEscape(s);
 }
 
 // DIR/report.html: every figure the demo produced, by stage, with relative links so the folder

@@ -5,21 +5,13 @@
 
 #include <cmath>
 
+#include "../unit/render_test_cameras.hpp"
 #include "soi/host/render/renderer.hpp"
 
 namespace soi::render {
 namespace {
 
-std::unique_ptr<camera::CameraModel> Omni(int size) {
-  auto c = camera::CreateCameraModel(
-      {"paraboloid",
-       1,
-       size,
-       size,
-       {{"focal_radius", size / 2.0}, {"cx", (size - 1) / 2.0}, {"cy", (size - 1) / 2.0}}});
-  EXPECT_TRUE(c.ok());
-  return std::move(c.value());
-}
+using testing::Omni;
 
 // A closed box room [-5, 5]^2 x [0, 3] as the proxy.
 scene::Proxy Room() {

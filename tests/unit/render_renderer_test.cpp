@@ -5,6 +5,7 @@
 #include <cmath>
 #include <random>
 
+#include "render_test_cameras.hpp"
 #include "soi/common/image/metrics.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/render/renderer.hpp"
@@ -14,16 +15,7 @@
 namespace soi::render {
 namespace {
 
-std::unique_ptr<camera::CameraModel> Omni(int size) {
-  auto c = camera::CreateCameraModel(
-      {"paraboloid",
-       1,
-       size,
-       size,
-       {{"focal_radius", size / 2.0}, {"cx", (size - 1) / 2.0}, {"cy", (size - 1) / 2.0}}});
-  EXPECT_TRUE(c.ok());
-  return std::move(c.value());
-}
+using testing::Omni;
 
 struct Gallery {
   scene::Scene scene;
