@@ -537,7 +537,7 @@ void RunDemo(const DemoOptions& options) {
     figures["walkthrough"] = ReadJson(walk / "frames.json")["summary"];
     // A video when ffmpeg is there; the PNGs are the walkthrough either way.
     const Result<int> rc = RunToEnd(
-        "/usr/bin/ffmpeg",
+        "ffmpeg",
         {"-y", "-loglevel", "error", "-framerate", "10", "-i", (walk / "frame_%05d.png").string(),
          "-c:v", "libx264", "-pix_fmt", "yuv420p", (out / "walkthrough.mp4").string()},
         out / "logs" / "ffmpeg.out", out / "logs" / "ffmpeg.log");

@@ -41,7 +41,10 @@ Result<pid_t> Spawn(const std::filesystem::path& exe, const std::vector<std::str
   for (std::string& a : storage) argv.push_back(a.data());
   argv.push_back(nullptr);
   pid_t pid = -1;
-  const int rc = posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
+  // A bare name ("ffmpeg") is looked up on PATH.
+  const bool bare = !exe.has_parent_path();
+  const int rc = bare ? posix_spawnp(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ)
+                      : posix_spawn(&pid, exe.c_str(), &fa, nullptr, argv.data(), environ);
   posix_spawn_file_actions_destroy(&fa);
   if (rc != 0) return IoError("cannot start " + exe.string() + ": " + std::strerror(rc));
   return pid;
@@ -53,7 +56,7 @@ Result<DemoProcess> DemoProcess::Start(const std::filesystem::path& exe,
                                        const std::vector<std::string>& args,
                                        const std::filesystem::path& stdout_path,
                                        const std::filesystem::path& stderr_path) {
-  if (access(exe.c_str(), X_OK) != 0)
+  if (exe.has_parent_path() && access(exe.c_str(), X_OK) != 0)
     return IoError("cannot run " + exe.string() + ": " + std::strerror(errno));
   Result<pid_t> pid = Spawn(exe, args, stdout_path, stderr_path);
   if (!pid.ok()) return pid.status();

@@ -20,9 +20,9 @@ namespace soi::cli {
 
 class DemoProcess {
  public:
-  // Starts `exe args...` with stdout to `stdout_path` and stderr to `stderr_path` (truncated;
-  // empty: the demo's own stderr, where a stage's progress shows on the terminal).
-  // kIoError when the files cannot be opened or the program cannot be started.
+  // Starts `exe args...` (a bare name is looked up on PATH) with stdout to `stdout_path` and stderr
+  // to `stderr_path` (truncated; empty: the demo's own stderr, where a stage's progress shows on
+  // the terminal). kIoError when the files cannot be opened or the program cannot be started.
   static Result<DemoProcess> Start(const std::filesystem::path& exe,
                                    const std::vector<std::string>& args,
                                    const std::filesystem::path& stdout_path,
