@@ -172,6 +172,8 @@ Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config) {
   follower.wheel_diameter_m = c.wheel_diameter_m;
   follower.track_width_m = c.track_width_m;
   follower.max_wheel_rad_s = c.drive.zlac8015d.drive.max_wheel_rad_s;
+  follower.max_yaw_rate = c.zigzag.turn_rate;
+  follower.max_accel = c.zigzag.max_accel;
   SOI_RETURN_IF_ERROR(follower.Validate());
   d->run_ = std::make_unique<RunController>(d->scene_, c.data_dir, follower);
   SOI_RETURN_IF_ERROR(d->MakeDevices());

@@ -106,8 +106,8 @@ void ParseTracking(const Node& n, tracking::TrackerOptions* t) {
 
 void ParseZigzag(const Node& n, motion::ZigzagOptions* z) {
   if (!n.defined()) return;
-  n.ExpectMap(
-      {"row_spacing_m", "wall_margin_m", "row_angle_deg", "speed_m_s", "transit_speed_m_s"});
+  n.ExpectMap({"row_spacing_m", "wall_margin_m", "row_angle_deg", "speed_m_s", "transit_speed_m_s",
+               "turn_rate_deg_s", "accel_m_s2"});
   z->row_spacing = n.Number("row_spacing_m", NumberSpec::Range(0.005, 2, "metres"), z->row_spacing);
   z->wall_margin = n.Number("wall_margin_m", NumberSpec::NonNegative("metres"), z->wall_margin);
   if (n.Has("row_angle_deg"))
@@ -116,6 +116,11 @@ void ParseZigzag(const Node& n, motion::ZigzagOptions* z) {
   z->speed = n.Number("speed_m_s", NumberSpec::Range(0.01, 1.5, "m/s"), z->speed);
   z->transit_speed =
       n.Number("transit_speed_m_s", NumberSpec::Range(0.01, 1.5, "m/s"), z->transit_speed);
+  // The plan's turn and acceleration model is also what the path follower is held to.
+  z->turn_rate = n.Number("turn_rate_deg_s", NumberSpec::Range(1, 180, "degrees/s"),
+                          z->turn_rate * 180 / std::numbers::pi) *
+                 std::numbers::pi / 180;
+  z->max_accel = n.Number("accel_m_s2", NumberSpec::Range(0.01, 2, "m/s^2"), z->max_accel);
 }
 
 void ParseCapture(const Node& n, CaptureSection* c) {
