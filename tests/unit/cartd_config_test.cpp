@@ -30,6 +30,16 @@ TEST(CartdConfig, ShippedExampleValidates) {
   EXPECT_TRUE(c->scene.is_absolute());
 }
 
+// The README's real-hardware example: a ZLAC8015D on /dev/ttyUSB0, a V4L2 camera, gpiochip lines.
+TEST(CartdConfig, RealCartExampleValidates) {
+  auto c = LoadCartdConfig(SOI_CARTD_CONFIG_DIR "/cart-zlac8015d-v4l2.yaml");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->clock, ClockSource::kSteady);
+  EXPECT_EQ(c->drive.type, "zlac8015d");
+  EXPECT_EQ(c->gpio.type, "gpiod");
+  EXPECT_EQ(c->camera.type, "v4l2");
+}
+
 TEST(CartdConfig, RelativePathsAreRelativeToTheFile) {
   auto c = ParseCartdConfig(Base(), "cart.yaml", "/etc/soi");
   ASSERT_TRUE(c.ok()) << c.status().ToString();
