@@ -5,6 +5,7 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "blend_kernel.hpp"
 #include "warp_kernel.hpp"
 
 namespace soi::render {
@@ -319,58 +320,23 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
     sc.traced[slot] +=
         detail::FillBand(proxy, target, wo, g, sc.sources, j0, j1, row0,
                          std::span<float* const>(mx, ns), std::span<float* const>(my, ns), rays);
+    detail::BlendRow br;
+    br.sources = ns;
+    for (int k = 0; k < ns; ++k) {
+      br.textures[k] = textures[k];
+      br.wfix[k] = wfix[k];
+      br.weights[k] = weights[k];
+    }
     std::size_t covered = 0;
     for (int y = row0; y < row_end; ++y) {
-      std::uint8_t* o = out->row(y);
-      std::uint8_t* m = coverage != nullptr ? coverage->row(y) : nullptr;
       const std::size_t off =
           static_cast<std::size_t>(y - row0) * static_cast<std::size_t>(g.width);
-      constexpr std::uint32_t kLo = 0x00ff00ffu;
-      for (int x = 0; x < g.width; ++x) {
-        std::uint32_t texel[3] = {0, 0, 0};
-        int hit_mask = 0;
-        for (int k = 0; k < ns; ++k) {
-          if (detail::SampleTexture(*textures[k], mx[k][off + x], my[k][off + x], &texel[k])) {
-            hit_mask |= 1 << k;
-          }
-        }
-        std::uint32_t c;
-        if (hit_mask == (1 << ns) - 1) {
-          // Two channels per word: 255 * 256 fits each 16-bit lane.
-          std::uint32_t rb = 0x00800080u, ga = 0x00800080u;
-          for (int k = 0; k < ns; ++k) {
-            rb += (texel[k] & kLo) * wfix[k];
-            ga += ((texel[k] >> 8) & kLo) * wfix[k];
-          }
-          c = ((rb >> 8) & kLo) | (((ga >> 8) & kLo) << 8);
-        } else if (hit_mask != 0) {
-          // Some image does not see the pixel: the others' weights, renormalised.
-          float acc[3] = {0, 0, 0};
-          float wsum_px = 0;
-          for (int k = 0; k < ns; ++k) {
-            if (!(hit_mask & (1 << k))) continue;
-            for (int ch = 0; ch < 3; ++ch) {
-              acc[ch] += weights[k] * static_cast<float>((texel[k] >> (8 * ch)) & 0xffu);
-            }
-            wsum_px += weights[k];
-          }
-          const float inv = 1.0f / wsum_px;
-          c = 0;
-          for (int ch = 0; ch < 3; ++ch) {
-            c |= static_cast<std::uint32_t>(std::min(acc[ch] * inv + 0.5f, 255.0f)) << (8 * ch);
-          }
-        }
-        if (hit_mask != 0) {
-          o[3 * x] = static_cast<std::uint8_t>(c);
-          o[3 * x + 1] = static_cast<std::uint8_t>(c >> 8);
-          o[3 * x + 2] = static_cast<std::uint8_t>(c >> 16);
-          ++covered;
-          if (m) m[x] = 255;
-        } else {
-          o[3 * x] = o[3 * x + 1] = o[3 * x + 2] = 0;
-          if (m) m[x] = 0;
-        }
+      for (int k = 0; k < ns; ++k) {
+        br.map_x[k] = mx[k] + off;
+        br.map_y[k] = my[k] + off;
       }
+      covered += detail::SampleBlendRow(br, g.width, out->row(y),
+                                        coverage != nullptr ? coverage->row(y) : nullptr);
     }
     sc.covered[slot] += covered;
   });

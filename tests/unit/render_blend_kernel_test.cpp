@@ -1,0 +1,140 @@
+// The row sampling and blending kernel: the AVX2 path gives the portable path's pixels exactly
+// (coverage edges, NaN and out-of-image coordinates, texture borders, 1 to 3 sources, rows not a
+// multiple of 8), and the portable path's blend is the bilinear sample it claims.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <random>
+#include <vector>
+
+#include "blend_kernel.hpp"
+
+namespace soi::render::detail {
+namespace {
+
+image::Image Noise(int w, int h, std::uint32_t seed) {
+  image::Image img;
+  EXPECT_TRUE(img.Reset(w, h, image::PixelFormat::kRgb8).ok());
+  std::mt19937 rng(seed);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < 3 * w; ++x) img.row(y)[x] = static_cast<std::uint8_t>(rng() & 0xff);
+  }
+  return img;
+}
+
+struct Case {
+  std::vector<Texture> textures;
+  std::vector<std::vector<float>> mx, my;
+  BlendRow row;
+};
+
+// Coordinates that are mostly inside (runs of all-covered pixels), with NaN, out-of-image and
+// exact-border values sprinkled in so that every branch of the kernel is taken.
+Case MakeCase(int sources, int n, std::uint32_t seed) {
+  Case c;
+  std::mt19937 rng(seed);
+  c.textures.resize(sources);
+  c.mx.assign(sources, std::vector<float>(n));
+  c.my.assign(sources, std::vector<float>(n));
+  const double w[3] = {0.5, 0.3, 0.2};
+  std::uint32_t sum = 0;
+  for (int k = 0; k < sources; ++k) {
+    const int tw = 37 + 11 * k, th = 23 + 7 * k;
+    c.textures[k].Build(Noise(tw, th, seed + k));
+    std::uniform_real_distribution<float> ux(-0.5f, tw - 0.5f), uy(-0.5f, th - 0.5f);
+    std::uniform_real_distribution<float> wide(-3.0f, tw + 3.0f);
+    for (int x = 0; x < n; ++x) {
+      const unsigned r = rng() % 64;
+      float fx = ux(rng), fy = uy(rng);
+      if (r == 0) fx = std::numeric_limits<float>::quiet_NaN();
+      if (r == 1) fy = std::numeric_limits<float>::quiet_NaN();
+      if (r == 2) fx = wide(rng);
+      if (r == 3) fx = -0.5f;
+      if (r == 4) fy = static_cast<float>(th) - 0.5f;
+      if (r == 5) fx = static_cast<float>(tw) - 0.5f;
+      if (r == 6) fx = std::nextafter(-0.5f, -1.0f);
+      if (r == 7) fx = std::numeric_limits<float>::infinity();
+      c.mx[k][x] = fx;
+      c.my[k][x] = fy;
+    }
+    c.row.textures[k] = &c.textures[k];
+    c.row.map_x[k] = c.mx[k].data();
+    c.row.map_y[k] = c.my[k].data();
+    c.row.weights[k] = static_cast<float>(w[k] / (sources == 1 ? 0.5 : sources == 2 ? 0.8 : 1.0));
+    c.row.wfix[k] = static_cast<std::uint32_t>(std::lround(c.row.weights[k] * 256.0));
+    sum += c.row.wfix[k];
+  }
+  c.row.wfix[0] += 256 - sum;
+  c.row.sources = sources;
+  // A block of 8 that no source covers, and one that every source covers.
+  for (int k = 0; k < sources && n >= 32; ++k) {
+    for (int x = 8; x < 16; ++x) c.mx[k][x] = std::numeric_limits<float>::quiet_NaN();
+    for (int x = 16; x < 24; ++x) c.mx[k][x] = c.my[k][x] = 3.25f;
+  }
+  return c;
+}
+
+TEST(RenderBlendKernel, Avx2MatchesPortablePixelForPixel) {
+  if (!HaveAvx2()) GTEST_SKIP() << "the processor has no AVX2";
+  for (int sources = 1; sources <= 3; ++sources) {
+    for (int n : {1, 7, 8, 9, 31, 64, 333}) {
+      Case c = MakeCase(sources, n, static_cast<std::uint32_t>(17 * sources + n));
+      std::vector<std::uint8_t> a(3 * n + 32, 7), b(3 * n + 32, 7), ma(n, 9), mb(n, 9);
+      const std::size_t ca = SampleBlendRowPortable(c.row, n, a.data(), ma.data());
+      const std::size_t cb = SampleBlendRowAvx2(c.row, n, b.data(), mb.data());
+      EXPECT_EQ(ca, cb) << sources << " sources, " << n << " pixels";
+      for (int i = 0; i < 3 * n + 32; ++i) {
+        ASSERT_EQ(a[i], b[i]) << "byte " << i << " of " << n << " pixels, " << sources
+                              << " sources (bytes past the row must stay untouched)";
+      }
+      for (int i = 0; i < n; ++i) ASSERT_EQ(ma[i], mb[i]) << "mask " << i;
+      // Without a mask too.
+      std::vector<std::uint8_t> d(3 * n + 32, 7);
+      EXPECT_EQ(SampleBlendRowAvx2(c.row, n, d.data(), nullptr), ca);
+      EXPECT_EQ(d, a);
+    }
+  }
+}
+
+TEST(RenderBlendKernel, PortableIsTheBilinearBlendAndBlackWhereNothingCovers) {
+  Case c = MakeCase(3, 64, 5);
+  std::vector<std::uint8_t> rgb(3 * 64), mask(64);
+  SampleBlendRowPortable(c.row, 64, rgb.data(), mask.data());
+  for (int x = 0; x < 64; ++x) {
+    double acc[3] = {0, 0, 0}, wsum = 0;
+    for (int k = 0; k < 3; ++k) {
+      const float fx = c.mx[k][x], fy = c.my[k][x];
+      const Texture& t = c.textures[k];
+      if (!(fx >= -0.5f && fy >= -0.5f && fx <= t.width - 0.5f && fy <= t.height - 0.5f)) continue;
+      // The texture's border repeats the edge: clamp the taps.
+      const double cx = std::clamp<double>(fx, 0, t.width - 1),
+                   cy = std::clamp<double>(fy, 0, t.height - 1);
+      const int x0 = static_cast<int>(cx), y0 = static_cast<int>(cy);
+      const int x1 = std::min(x0 + 1, t.width - 1), y1 = std::min(y0 + 1, t.height - 1);
+      const double ax = cx - x0, ay = cy - y0;
+      const auto tex = [&](int xx, int yy, int ch) {
+        return static_cast<double>(
+            (t.texels[static_cast<std::size_t>(yy + 1) * t.stride + xx + 1] >> (8 * ch)) & 0xff);
+      };
+      for (int ch = 0; ch < 3; ++ch) {
+        const double top = tex(x0, y0, ch) + ax * (tex(x1, y0, ch) - tex(x0, y0, ch));
+        const double bot = tex(x0, y1, ch) + ax * (tex(x1, y1, ch) - tex(x0, y1, ch));
+        acc[ch] += c.row.weights[k] * (top + ay * (bot - top));
+      }
+      wsum += c.row.weights[k];
+    }
+    if (wsum == 0) {
+      EXPECT_EQ(mask[x], 0);
+      EXPECT_EQ(rgb[3 * x] | rgb[3 * x + 1] | rgb[3 * x + 2], 0) << "pixel " << x;
+      continue;
+    }
+    EXPECT_EQ(mask[x], 255);
+    // Fixed point: 1/128-pixel taps, 1/256 weights, three roundings.
+    for (int ch = 0; ch < 3; ++ch) {
+      EXPECT_NEAR(rgb[3 * x + ch], acc[ch] / wsum, 4.0) << "pixel " << x << " channel " << ch;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace soi::render::detail
