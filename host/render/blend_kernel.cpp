@@ -80,9 +80,21 @@ SOI_AVX2 inline __m256i Lerp16(__m256i a, __m256i b, __m256i w) {
   return _mm256_srli_epi16(_mm256_add_epi16(s, _mm256_set1_epi16(64)), 7);
 }
 
+// The two horizontal taps of four pixels, gathered as one 64-bit word each (a texel and its
+// right neighbour): half the loads of gathering every tap alone. Returns the 16-bit channels of
+// the left taps in *a and the right ones in *b, pixels (0, 1 | 2, 3) of the four.
+SOI_AVX2 inline void Taps4(const int* base, __m128i idx, __m256i* a, __m256i* b) {
+  const __m256i g = _mm256_i32gather_epi64(reinterpret_cast<const long long*>(base), idx, 4);
+  const __m256i z = _mm256_setzero_si256();
+  const __m256i u0 = _mm256_unpacklo_epi8(g, z);  // pixels 0 | 2: left, right taps
+  const __m256i u1 = _mm256_unpackhi_epi8(g, z);  // pixels 1 | 3
+  *a = _mm256_unpacklo_epi64(u0, u1);
+  *b = _mm256_unpackhi_epi64(u0, u1);
+}
+
 // Eight bilinear samples of one texture at 1/128-pixel coordinates (X, Y, lanes of invalid
-// pixels zeroed beforehand), as 16-bit channels: lo holds pixels 0, 1, 4, 5 and hi 2, 3, 6, 7
-// (the order of unpacklo/unpackhi, undone by the final pack).
+// pixels zeroed beforehand), as 16-bit channels: lo holds pixels 0, 1 | 2, 3 and hi 4, 5 | 6, 7
+// (undone by the final pack's permute).
 SOI_AVX2 inline void Bilinear8(const Texture& t, __m256i X, __m256i Y, __m256i* lo, __m256i* hi) {
   const __m256i m127 = _mm256_set1_epi32(127);
   const __m256i stride = _mm256_set1_epi32(static_cast<int>(t.stride));
@@ -90,23 +102,24 @@ SOI_AVX2 inline void Bilinear8(const Texture& t, __m256i X, __m256i Y, __m256i* 
                                        _mm256_srli_epi32(X, 7));
   const int* base = reinterpret_cast<const int*>(t.texels.data());
   const int* below = base + t.stride;
-  const __m256i p00 = _mm256_i32gather_epi32(base, idx, 4);
-  const __m256i p01 = _mm256_i32gather_epi32(base + 1, idx, 4);
-  const __m256i p10 = _mm256_i32gather_epi32(below, idx, 4);
-  const __m256i p11 = _mm256_i32gather_epi32(below + 1, idx, 4);
-  // Each pixel's weight in both 16-bit halves of its word, then in all four channels.
+  const __m128i idx_l = _mm256_castsi256_si128(idx), idx_h = _mm256_extracti128_si256(idx, 1);
+  __m256i a0, b0, a1, b1, c0, d0, c1, d1;
+  Taps4(base, idx_l, &a0, &b0);
+  Taps4(base, idx_h, &a1, &b1);
+  Taps4(below, idx_l, &c0, &d0);
+  Taps4(below, idx_h, &c1, &d1);
+  // Each pixel's weight in both 16-bit halves of its word, then in all four of its channels.
   const __m256i ax = _mm256_and_si256(X, m127), ay = _mm256_and_si256(Y, m127);
   const __m256i ax2 = _mm256_or_si256(ax, _mm256_slli_epi32(ax, 16));
   const __m256i ay2 = _mm256_or_si256(ay, _mm256_slli_epi32(ay, 16));
-  const __m256i axl = _mm256_unpacklo_epi32(ax2, ax2), axh = _mm256_unpackhi_epi32(ax2, ax2);
-  const __m256i ayl = _mm256_unpacklo_epi32(ay2, ay2), ayh = _mm256_unpackhi_epi32(ay2, ay2);
-  const __m256i z = _mm256_setzero_si256();
-  const __m256i top_l = Lerp16(_mm256_unpacklo_epi8(p00, z), _mm256_unpacklo_epi8(p01, z), axl);
-  const __m256i top_h = Lerp16(_mm256_unpackhi_epi8(p00, z), _mm256_unpackhi_epi8(p01, z), axh);
-  const __m256i bot_l = Lerp16(_mm256_unpacklo_epi8(p10, z), _mm256_unpacklo_epi8(p11, z), axl);
-  const __m256i bot_h = Lerp16(_mm256_unpackhi_epi8(p10, z), _mm256_unpackhi_epi8(p11, z), axh);
-  *lo = Lerp16(top_l, bot_l, ayl);
-  *hi = Lerp16(top_h, bot_h, ayh);
+  const __m256i first = _mm256_setr_epi32(0, 0, 1, 1, 2, 2, 3, 3);
+  const __m256i second = _mm256_setr_epi32(4, 4, 5, 5, 6, 6, 7, 7);
+  const __m256i axl = _mm256_permutevar8x32_epi32(ax2, first);
+  const __m256i axh = _mm256_permutevar8x32_epi32(ax2, second);
+  const __m256i ayl = _mm256_permutevar8x32_epi32(ay2, first);
+  const __m256i ayh = _mm256_permutevar8x32_epi32(ay2, second);
+  *lo = Lerp16(Lerp16(a0, b0, axl), Lerp16(c0, d0, axl), ayl);
+  *hi = Lerp16(Lerp16(a1, b1, axh), Lerp16(c1, d1, axh), ayh);
 }
 
 }  // namespace
@@ -172,8 +185,9 @@ SOI_AVX2 std::size_t SampleBlendRowAvx2(const BlendRow& row, int n, std::uint8_t
       acc_l = _mm256_add_epi16(acc_l, _mm256_mullo_epi16(lo, wfix[k]));
       acc_h = _mm256_add_epi16(acc_h, _mm256_mullo_epi16(hi, wfix[k]));
     }
-    const __m256i rgba =
-        _mm256_packus_epi16(_mm256_srli_epi16(acc_l, 8), _mm256_srli_epi16(acc_h, 8));
+    // The pack interleaves the halves by 128-bit lane: pixels 0 1 4 5 | 2 3 6 7, reordered.
+    const __m256i rgba = _mm256_permute4x64_epi64(
+        _mm256_packus_epi16(_mm256_srli_epi16(acc_l, 8), _mm256_srli_epi16(acc_h, 8)), 0xd8);
     const __m256i packed = _mm256_shuffle_epi8(rgba, to_rgb);
     std::uint8_t* o = rgb + 3 * x;
     // The first lane's 16-byte store spills 4 bytes that the second lane's then overwrites.

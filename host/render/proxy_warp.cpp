@@ -6,6 +6,7 @@
 #include <cmath>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 
 #include "warp_kernel.hpp"
 
@@ -251,10 +252,10 @@ inline void ProjectInto(const SourceGrid& s, bool at_infinity, const Eigen::Vect
   if (!IsPoint(p)) return;
   Eigen::Vector3f q = s.R_camera_world * p;
   if (!at_infinity) q += s.t_camera_world;
-  Eigen::Vector2d px;
-  if (!s.camera->Project(q.cast<double>(), &px) || !s.camera->InImage(px)) return;
-  *sx = static_cast<float>(px.x());
-  *sy = static_cast<float>(px.y());
+  double u = 0, v = 0;
+  if (!s.projector.Project(q.cast<double>(), &u, &v)) return;
+  *sx = static_cast<float>(u);
+  *sy = static_cast<float>(v);
 }
 
 constexpr int kProbes = 5;
@@ -322,8 +323,22 @@ void InitGrid(const camera::CameraModel& target, int step, bool at_infinity, Gri
   g->refined.assign(static_cast<std::size_t>(g->cells_x()) * g->cells_y(), 0);
 }
 
+void SourceProjector::Set(const camera::CameraModel* c) {
+  using M = camera::ParaboloidModel;
+  camera = c;
+  const std::span<const double> k = c->Parameters();
+  paraboloid = std::string_view(c->ModelName()) == M::kName && k.size() == M::kNumParams;
+  if (!paraboloid) return;
+  focal_radius = k[M::kFocalRadius];
+  cx = k[M::kCx];
+  cy = k[M::kCy];
+  const double tmax = std::tan(k[M::kMaxFieldAngleDeg] * (M_PI / 360.0));
+  tmax2 = tmax * tmax;
+}
+
 void InitSource(const Grid& g, const View& source, SourceGrid* s) {
   s->camera = source.camera;
+  s->projector.Set(source.camera);
   s->T_camera_world = source.T_world_camera.inverse();
   s->R_camera_world = s->T_camera_world.rotationMatrix().cast<float>();
   s->t_camera_world = s->T_camera_world.translation().cast<float>();

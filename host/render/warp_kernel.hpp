@@ -6,11 +6,13 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <cmath>
 #include <cstdint>
 #include <span>
 #include <string>
 #include <vector>
 
+#include "soi/common/camera/paraboloid.hpp"
 #include "soi/host/render/proxy_warp.hpp"
 
 namespace soi::render::detail {
@@ -57,9 +59,41 @@ struct RayTable {
   }
 };
 
+// A source camera's Project and InImage, inlined for the ideal paraboloid (the capture
+// camera's model, projected once per silhouette pixel and source) with the field-angle bound
+// computed once instead of per call; the model's own arithmetic in the same order, so the
+// pixels are bit-identical. Other models go through the virtual Project. Immutable once set.
+struct SourceProjector {
+  const camera::CameraModel* camera = nullptr;
+  bool paraboloid = false;
+  double focal_radius = 0, cx = 0, cy = 0, tmax2 = 0;
+  void Set(const camera::CameraModel* c);
+  // CameraModel::Project && InImage.
+  bool Project(const Eigen::Vector3d& p, double* u, double* v) const {
+    if (paraboloid) {
+      const double r2 = p[0] * p[0] + p[1] * p[1];
+      const double n = std::sqrt(r2 + p[2] * p[2]);
+      if (!(n > 0.0)) return false;
+      const double denom = n - p[2];
+      if (!(denom > 0.0)) return false;
+      if (r2 > tmax2 * denom * denom * (1.0 + camera::ParaboloidModel::kRimSlack)) return false;
+      const double s = focal_radius / denom;
+      *u = cx + s * p[0];
+      *v = cy + s * p[1];
+    } else {
+      Eigen::Vector2d px;
+      if (!camera->Project(p, &px)) return false;
+      *u = px.x();
+      *v = px.y();
+    }
+    return *u >= -0.5 && *v >= -0.5 && *u <= camera->width() - 0.5 && *v <= camera->height() - 0.5;
+  }
+};
+
 // One source's projection of the grid.
 struct SourceGrid {
   const camera::CameraModel* camera = nullptr;
+  SourceProjector projector;
   geom::SE3d T_camera_world;
   Eigen::Matrix3f R_camera_world;
   Eigen::Vector3f t_camera_world;

@@ -7,12 +7,14 @@
 //   render_speed_bench [--frames N] [--rounds R] [--out DIR]
 // Ours and the baseline alternate for R rounds of N frames each (so load from other processes
 // hits both alike); prints the medians of ms per frame, fps and the ratio to the baseline;
-// writes DIR/render_speed.json.
+// writes DIR/render_speed.json. The CPU time of all threads per frame is reported beside the
+// wall time (with its ratio), the steadier figure where other work shares the machine.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstdlib>
+#include <ctime>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -33,6 +35,18 @@ using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) {
   return std::chrono::duration<double>(b - a).count();
 }
+
+// CPU seconds of the whole process (every thread): on a machine shared with other work the
+// wall time varies with their load, the CPU time much less.
+double CpuSeconds() {
+  timespec t{};
+  clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &t);
+  return static_cast<double>(t.tv_sec) + 1e-9 * static_cast<double>(t.tv_nsec);
+}
+
+struct Timing {
+  double wall = 0, cpu = 0;  // seconds per frame
+};
 
 }  // namespace
 
@@ -103,19 +117,21 @@ int main(int argc, char** argv) {
       my[k] = cv::Mat(size, size, CV_32FC1, const_cast<float*>(fields[k].map_y.data())).clone();
       src[k] = source.Get(k)->AsMat();
     }
-    const auto run_ours = [&]() -> double {
+    const auto run_ours = [&]() -> Timing {
       const auto t0 = Clock::now();
+      const double c0 = CpuSeconds();
       for (int i = 0; i < frames; ++i) {
         if (!(*renderer)
                  ->Render({cam->get(), viewpoint(i)}, render::Method::kProxy, &out, &info)
                  .ok()) {
-          return -1;
+          return {-1, -1};
         }
       }
-      return Seconds(t0, Clock::now()) / frames;
+      return {Seconds(t0, Clock::now()) / frames, (CpuSeconds() - c0) / frames};
     };
-    const auto run_base = [&]() {
+    const auto run_base = [&]() -> Timing {
       const auto t1 = Clock::now();
+      const double c1 = CpuSeconds();
       for (int i = 0; i < frames; ++i) {
         for (int k = 0; k < 3; ++k) {
           cv::remap(src[k], warped[k], mx[k], my[k], cv::INTER_LINEAR, cv::BORDER_CONSTANT);
@@ -123,22 +139,26 @@ int main(int argc, char** argv) {
         cv::addWeighted(warped[0], 0.4, warped[1], 0.3, 0.0, blend);
         cv::addWeighted(blend, 1.0, warped[2], 0.3, 0.0, blend);
       }
-      return Seconds(t1, Clock::now()) / frames;
+      return {Seconds(t1, Clock::now()) / frames, (CpuSeconds() - c1) / frames};
     };
-    std::vector<double> ours_t, base_t, ratio_t;
+    std::vector<double> ours_t, base_t, ratio_t, ours_c, base_c, ratio_c;
     for (int r = 0; r < rounds; ++r) {
-      const double o = run_ours();
-      if (o < 0) return 1;
-      const double b = run_base();
-      ours_t.push_back(o);
-      base_t.push_back(b);
-      ratio_t.push_back(o / b);
+      const Timing o = run_ours();
+      if (o.wall < 0) return 1;
+      const Timing b = run_base();
+      ours_t.push_back(o.wall);
+      base_t.push_back(b.wall);
+      ratio_t.push_back(o.wall / b.wall);
+      ours_c.push_back(o.cpu);
+      base_c.push_back(b.cpu);
+      ratio_c.push_back(o.cpu / b.cpu);
     }
     const auto median = [](std::vector<double> v) {
       std::sort(v.begin(), v.end());
       return v[v.size() / 2];
     };
     const double ours = median(ours_t), base = median(base_t), ratio = median(ratio_t);
+    const double ours_cpu = median(ours_c), base_cpu = median(base_c), ratio_cpu = median(ratio_c);
     const bool met = 1.0 / ours >= goal_fps;
     all_met = all_met && met;
     std::printf(
@@ -147,6 +167,10 @@ int main(int argc, char** argv) {
         "rays traced per frame (silhouette pixels and probes)\n",
         size, size, ours * 1e3, 1.0 / ours, goal_fps, met ? "met" : "NOT met", base * 1e3,
         1.0 / base, ratio, info.refined_pixels);
+    std::printf(
+        "          CPU time (all threads): ours %.2f ms/frame, baseline %.2f ms; ours / baseline "
+        "= %.2f x\n",
+        ours_cpu * 1e3, base_cpu * 1e3, ratio_cpu);
     report[std::to_string(size)] = {{"ms_per_frame", ours * 1e3},
                                     {"fps", 1.0 / ours},
                                     {"goal_fps", goal_fps},
@@ -154,6 +178,9 @@ int main(int argc, char** argv) {
                                     {"baseline_ms_per_frame", base * 1e3},
                                     {"baseline_fps", 1.0 / base},
                                     {"time_ratio_to_baseline", ratio},
+                                    {"cpu_ms_per_frame", ours_cpu * 1e3},
+                                    {"baseline_cpu_ms_per_frame", base_cpu * 1e3},
+                                    {"cpu_ratio_to_baseline", ratio_cpu},
                                     {"rounds", rounds},
                                     {"refined_pixels", info.refined_pixels}};
   }

@@ -1,6 +1,7 @@
-// The row sampling and blending kernel: the AVX2 path gives the portable path's pixels exactly
-// (coverage edges, NaN and out-of-image coordinates, texture borders, 1 to 3 sources, rows not a
-// multiple of 8), and the portable path's blend is the bilinear sample it claims.
+// The render kernels: the row sampling and blending's AVX2 path gives the portable path's pixels
+// exactly (coverage edges, NaN and out-of-image coordinates, texture borders, 1 to 3 sources,
+// rows not a multiple of 8), the portable path's blend is the bilinear sample it claims, and the
+// inlined source projection is the camera model's Project and InImage bit for bit.
 #include <gtest/gtest.h>
 
 #include <cmath>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "blend_kernel.hpp"
+#include "render_test_cameras.hpp"
 
 namespace soi::render::detail {
 namespace {
@@ -133,6 +135,60 @@ TEST(RenderBlendKernel, PortableIsTheBilinearBlendAndBlackWhereNothingCovers) {
     for (int ch = 0; ch < 3; ++ch) {
       EXPECT_NEAR(rgb[3 * x + ch], acc[ch] / wsum, 4.0) << "pixel " << x << " channel " << ch;
     }
+  }
+}
+
+TEST(RenderSourceProjector, IsTheModelsProjectAndInImageBitForBit) {
+  std::vector<std::unique_ptr<camera::CameraModel>> cams;
+  cams.push_back(testing::Omni(128));
+  for (double max_deg : {60.0, 90.0, 120.0}) {
+    auto c = camera::CreateCameraModel(
+        {"paraboloid",
+         1,
+         200,
+         150,
+         {{"focal_radius", 70.0}, {"cx", 99.5}, {"cy", 74.25}, {"max_field_angle_deg", max_deg}}});
+    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    cams.push_back(std::move(c.value()));
+  }
+  auto pin = camera::CreateCameraModel(
+      {"pinhole_radtan", 1, 64, 48, {{"fx", 50.0}, {"fy", 50.0}, {"cx", 31.5}, {"cy", 23.5}}});
+  ASSERT_TRUE(pin.ok()) << pin.status().ToString();
+  cams.push_back(std::move(pin.value()));
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 1.0);
+  for (const auto& cam : cams) {
+    SourceProjector p;
+    p.Set(cam.get());
+    EXPECT_EQ(p.paraboloid, std::string(cam->ModelName()) == "paraboloid");
+    std::vector<Eigen::Vector3d> pts = {{0, 0, 0},
+                                        {0, 0, 1},
+                                        {0, 0, -1},
+                                        {1, 0, 0},
+                                        {0, -1, 0},
+                                        {1e-300, 0, -1e-300},
+                                        {1e300, 1e300, -1e300}};
+    // Every pixel's own ray (the rim and image edges included), then random directions.
+    for (int y = 0; y < cam->height(); y += 3) {
+      for (int x = 0; x < cam->width(); x += 3) {
+        camera::Ray r;
+        if (cam->Unproject({x, y}, &r)) pts.push_back(r.direction * (1.0 + 0.1 * (x % 7)));
+      }
+    }
+    for (int i = 0; i < 2000; ++i) pts.emplace_back(n(rng), n(rng), n(rng));
+    int seen = 0;
+    for (const Eigen::Vector3d& q : pts) {
+      Eigen::Vector2d ref;
+      const bool want = cam->Project(q, &ref) && cam->InImage(ref);
+      double u = 0, v = 0;
+      const bool got = p.Project(q, &u, &v);
+      ASSERT_EQ(got, want) << cam->ModelName() << " at " << q.transpose();
+      if (!want) continue;
+      ++seen;
+      EXPECT_EQ(u, ref.x()) << cam->ModelName() << " at " << q.transpose();
+      EXPECT_EQ(v, ref.y()) << cam->ModelName() << " at " << q.transpose();
+    }
+    EXPECT_GT(seen, 100) << cam->ModelName();
   }
 }
 
