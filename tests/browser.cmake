@@ -11,3 +11,13 @@ if(TARGET soi-sim AND TARGET soi-cartd)
             --scenes ${CMAKE_SOURCE_DIR}/scenes --artifacts ${browser_artifacts})
   set_tests_properties(browser_console PROPERTIES LABELS browser RUN_SERIAL TRUE TIMEOUT 600)
 endif()
+
+# The demo's report: `soi demo --quick` end to end (soi-sim, soi-cartd over Modbus RTU, every host
+# stage), then report.html in headless Chromium with its images (tests/browser/README.md).
+if(TARGET soi AND TARGET soi-sim AND TARGET soi-cartd)
+  add_test(NAME browser_demo_report
+    COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/browser/run.sh report_test.mjs
+            --chromium ${SOI_CHROMIUM} --soi $<TARGET_FILE:soi>
+            --artifacts ${CMAKE_CURRENT_BINARY_DIR}/browser-artifacts/report)
+  set_tests_properties(browser_demo_report PROPERTIES LABELS browser RUN_SERIAL TRUE TIMEOUT 900)
+endif()

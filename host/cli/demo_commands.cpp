@@ -50,7 +50,7 @@ using SteadyClock = std::chrono::steady_clock;
 struct DemoOptions {
   std::string scene;  // empty: gallery, or office with --quick
   bool quick = false;
-  double spacing = 0;  // 0: 0.5 m
+  double spacing = 0;  // 0: 1 m, or 0.5 m with --quick (the small office)
   std::string out;
   std::string sim_exe, cartd_exe;  // default: next to this program in the build tree
   int console_port = 0;            // 0: any free port
@@ -218,7 +218,10 @@ std::string CartConfig(const DemoOptions& o, const fs::path& scene_file, const f
     << "api: {socket: " << (run_dir / "cartd.sock").string() << "}\n"
     << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 256, free_space: sim}\n"
     << "safety: {run_requires_console_link: false}\n"
-    << "zigzag: {row_spacing_m: " << spacing << ", speed_m_s: 0.3}\n"
+    // Faster than the paper's 7 in/s cart so the demo fits in minutes: 10 frames/s at 0.5 m/s
+    // is still an image every 5 cm along a row.
+    << "zigzag: {row_spacing_m: " << spacing
+    << ", speed_m_s: 0.5, transit_speed_m_s: 0.4, turn_rate_deg_s: 60, accel_m_s2: 0.4}\n"
     << "preview: {hz: 5}\n"
     << "console: {port: " << o.console_port << ", token_file: " << (out / "console-token").string()
     << "}\n";
@@ -228,6 +231,16 @@ std::string CartConfig(const DemoOptions& o, const fs::path& scene_file, const f
 // One escaper for every report (host/calibration/report.hpp).
 std::string Html(const std::string& s) {
   return calib::HtmlEscape(s);
+}
+
+// A figure for a table cell: numbers to 4 significant digits, strings without their quotes.
+std::string Cell(const nlohmann::json& v) {
+  if (v.is_number_float()) {
+    char b[32];
+    std::snprintf(b, sizeof(b), "%.4g", v.get<double>());
+    return b;
+  }
+  return v.is_string() ? v.get<std::string>() : v.dump();
 }
 
 // DIR/report.html: every figure the demo produced, by stage, with relative links so the folder
@@ -242,6 +255,17 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
        "text-align:left}img{max-width:100%;border:1px solid #ddd}h2{margin-top:1.6em}</style>"
        "</head><body>\n<h1>"
     << Html(title) << "</h1>\n";
+  // First what ran, how long it took and its headline figure; the sections follow.
+  f << "<h2>Stage times</h2>\n<table class='stages'><tr><th>stage</th><th>time</th>"
+       "<th>result</th></tr>\n";
+  double total = 0;
+  for (const StageTime& t : d.times_) {
+    f << "<tr><td>" << Html(t.name) << "</td><td>" << std::lround(t.seconds) << " s</td><td>"
+      << Html(t.result) << "</td></tr>\n";
+    total += t.seconds;
+  }
+  f << "<tr><th>total</th><th>" << std::lround(total) << " s</th><th></th></tr></table>\n";
+
   auto img = [&](const std::string& rel, const std::string& alt) {
     if (fs::exists(out / rel))
       f << "<figure><img src='" << rel << "' alt='" << Html(alt) << "'><figcaption>" << Html(alt)
@@ -257,8 +281,8 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
   f << "<h2>Live pose against truth</h2>\n";
   if (figures.contains("live_pose")) {
     const auto& p = figures["live_pose"];
-    f << "<p>position RMS " << p.value("position_rms_m", 0.0) * 1e3 << " mm, heading RMS "
-      << p.value("heading_rms_deg", 0.0) << " deg over " << p.value("frames", 0)
+    f << "<p>position RMS " << Cell(p.value("position_rms_m", 0.0) * 1e3) << " mm, heading RMS "
+      << Cell(p.value("heading_rms_deg", 0.0)) << " deg over " << p.value("frames", 0)
       << " frames.</p>\n";
   }
   img("pose-error.svg", "live pose error along the run");
@@ -270,7 +294,7 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
     f << "<table>\n";
     for (const auto& [k, v] : j.items())
       if (v.is_primitive())
-        f << "<tr><td>" << Html(k) << "</td><td>" << Html(v.dump()) << "</td></tr>\n";
+        f << "<tr><td>" << Html(k) << "</td><td>" << Html(Cell(v)) << "</td></tr>\n";
     f << "</table>\n";
   };
   if (figures.contains("bundle")) {
@@ -278,8 +302,8 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
     if (figures.contains("bundle_pose")) {
       const auto& p = figures["bundle_pose"];
       f << "<p>Bundle-adjusted pose against truth: position RMS "
-        << p.value("position_rms_m", 0.0) * 1e3 << " mm, heading RMS "
-        << p.value("heading_rms_deg", 0.0) << " deg over " << p.value("frames", 0)
+        << Cell(p.value("position_rms_m", 0.0) * 1e3) << " mm, heading RMS "
+        << Cell(p.value("heading_rms_deg", 0.0)) << " deg over " << p.value("frames", 0)
         << " frames.</p>\n";
     }
     img("bundle-pose-error.svg", "bundle-adjusted pose error against truth along the run");
@@ -302,13 +326,14 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
          "through the prefetcher's cut (left) and the simulator's true image at the same "
          "viewpoint (right), along the scene's walk path.</p>\n";
     table(figures["novel_views"]["summary"]);
-    f << "<table><tr><th>viewpoint</th><th>reconstruction</th><th>truth</th><th>PSNR</th></tr>\n";
+    f << "<table class='novel'><tr><th>viewpoint</th><th>reconstruction</th><th>truth</th>"
+         "<th>PSNR</th></tr>\n";
     for (const auto& fr : figures["novel_views"]["frames"]) {
       if (!fr.contains("truth")) continue;
       f << "<tr><td>(" << fr.value("x", 0.0) << ", " << fr.value("y", 0.0)
         << ")</td><td><img src='novel-views/" << fr.value("file", "") << "' width='256'></td>"
         << "<td><img src='novel-views/" << fr.value("truth", "") << "' width='256'></td><td>"
-        << Html(fr["psnr_db"].dump()) << " dB</td></tr>\n";
+        << Html(Cell(fr["psnr_db"])) << " dB</td></tr>\n";
     }
     f << "</table>\n";
   }
@@ -317,17 +342,15 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
     if (fs::exists(out / "walkthrough.mp4"))
       f << "<video src='walkthrough.mp4' controls width='640'></video>\n";
     link("walkthrough/index.html", "every frame of the walkthrough");
-    f << "<h3>Prefetching during the walkthrough</h3>\n";
-    if (figures["walkthrough"].contains("prefetch")) table(figures["walkthrough"]["prefetch"]);
+    if (figures["walkthrough"].contains("prefetch")) {
+      f << "<h2>Prefetching</h2>\n<p>The walkthrough walked in real time through the prefetcher's "
+           "cut (a memory budget, a bandwidth-limited reader over the container). The paper's "
+           "Table 3 measure: the mean distance from the viewer to the images each frame was made "
+           "from, over the same for the nearest captured images (1.00: always the best "
+           "images).</p>\n";
+      table(figures["walkthrough"]["prefetch"]);
+    }
   }
-  f << "<h2>Stage times</h2>\n<table><tr><th>stage</th><th>time</th><th>result</th></tr>\n";
-  double total = 0;
-  for (const StageTime& t : d.times_) {
-    f << "<tr><td>" << Html(t.name) << "</td><td>" << std::lround(t.seconds) << " s</td><td>"
-      << Html(t.result) << "</td></tr>\n";
-    total += t.seconds;
-  }
-  f << "<tr><th>total</th><th>" << std::lround(total) << " s</th><th></th></tr></table>\n";
   f << "<h2>Stages the scene does not need</h2>\n<ul>\n";
   for (const scene::StageDecision& s : plan.Skipped())
     f << "<li>" << Html(s.ToString()) << "</li>\n";
@@ -345,7 +368,9 @@ void RunDemo(const DemoOptions& options) {
   scene_file = fs::absolute(scene_file);
   Result<scene::Scene> scene = scene::LoadScene(scene_file);
   if (!scene.ok()) Fail(kExitCorrupt, scene.status().message());
-  const double spacing = o.spacing > 0 ? o.spacing : 0.5;
+  // Rows 1 m apart and an image every 5 cm along them: the density that fits the full demo in
+  // about 15 minutes on 2 cores; --spacing 0.5 doubles the rows (and the capture time).
+  const double spacing = o.spacing > 0 ? o.spacing : (o.quick ? 0.5 : 1.0);
 
   fs::path out = o.out;
   if (out.empty()) {
@@ -531,18 +556,46 @@ void RunDemo(const DemoOptions& options) {
 
   d.Stage("walkthrough along the scene's path (soi render through the prefetcher, ffmpeg)", [&] {
     const fs::path walk = out / "walkthrough";
-    d.RunSoi("render-walk", {"render", (out / "sea.soi").string(), "--path", scene_file.string(),
-                             "--out", walk.string(), "--view", "planar", "--size", "640x480",
-                             "--fov", "90", "--pitch", "-25", "--step", o.quick ? "0.2" : "0.1"});
+    // Walked at 1 m/s in real time with a 40 MB/s reader: the paper's Table 3 setting.
+    const double step = o.quick ? 0.2 : 0.1, speed = 1.0;
+    d.RunSoi("render-walk", {"render",
+                             (out / "sea.soi").string(),
+                             "--path",
+                             scene_file.string(),
+                             "--out",
+                             walk.string(),
+                             "--view",
+                             "planar",
+                             "--size",
+                             "640x480",
+                             "--fov",
+                             "90",
+                             "--pitch",
+                             "-25",
+                             "--step",
+                             std::to_string(step),
+                             "--real-time",
+                             "--speed",
+                             std::to_string(speed),
+                             "--reader-mb-s",
+                             "40"});
     figures["walkthrough"] = ReadJson(walk / "frames.json")["summary"];
-    // A video when ffmpeg is there; the PNGs are the walkthrough either way.
+    // A video when ffmpeg is there (at the walk's own pace); the PNGs are the walkthrough either
+    // way.
     const Result<int> rc = RunToEnd(
         "ffmpeg",
-        {"-y", "-loglevel", "error", "-framerate", "10", "-i", (walk / "frame_%05d.png").string(),
-         "-c:v", "libx264", "-pix_fmt", "yuv420p", (out / "walkthrough.mp4").string()},
+        {"-y", "-loglevel", "error", "-framerate", std::to_string(std::lround(speed / step)), "-i",
+         (walk / "frame_%05d.png").string(), "-c:v", "libx264", "-pix_fmt", "yuv420p",
+         (out / "walkthrough.mp4").string()},
         out / "logs" / "ffmpeg.out", out / "logs" / "ffmpeg.log");
     const bool video = rc.ok() && *rc == 0;
-    return std::to_string(figures["walkthrough"].value("frames", 0)) + " frames" +
+    const nlohmann::json& pf = figures["walkthrough"].value("prefetch", nlohmann::json::object());
+    char line[200];
+    std::snprintf(line, sizeof(line),
+                  "%d frames at %.1f m/s, trio distance ratio %.2f (Table 3), %d without images",
+                  figures["walkthrough"].value("frames", 0), speed,
+                  pf.value("trio_distance_ratio", 0.0), pf.value("frames_without_images", 0));
+    return std::string(line) +
            (video ? ", walkthrough.mp4" : " (no video: ffmpeg failed, see logs/ffmpeg.log)");
   });
 
@@ -557,6 +610,8 @@ void RunDemo(const DemoOptions& options) {
   std::printf("\nsoi demo: done in %.0f s. Open the report:\n  xdg-open %s\n", total,
               (out / "report.html").c_str());
   std::printf("or serve the folder: python3 -m http.server -d %s 8000\n", out.c_str());
+  std::printf("Walk through the result (mouse and keys; --help for the options):\n  soi walk %s\n",
+              (out / "sea.soi").c_str());
 }
 
 }  // namespace
@@ -564,7 +619,8 @@ void RunDemo(const DemoOptions& options) {
 void RegisterDemoCommands(CLI::App& app) {
   auto o = std::make_shared<DemoOptions>();
   CLI::App* demo = app.add_subcommand(
-      "demo", "the main job on a simulated scene: capture, check, report (docs: README.md)");
+      "demo",
+      "the main job on a simulated scene: capture, calibration, compression, walkthrough, report");
   demo->add_option("--scene", o->scene,
                    "built-in scene name (scenes/NAME.yaml) or a scene file (default gallery)");
   demo->add_flag("--quick", o->quick, "a short run: the office scene unless --scene names one");

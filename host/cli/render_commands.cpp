@@ -17,11 +17,15 @@
 #include <optional>
 #include <sstream>
 #include <string>
+#include <thread>
+#include <unordered_map>
 
 #include "commands.hpp"
+#include "soi/common/core/clock.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/image/metrics.hpp"
 #include "soi/common/image/png.hpp"
+#include "soi/common/navspace/delaunay2.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/prefetch/prefetch_source.hpp"
 #include "soi/host/render/path_file.hpp"
@@ -46,8 +50,24 @@ struct RenderArgs {
   double fov = 60, step = 0.05, pitch = 0;
   int threads = 2;
   bool truth_images = false;
+  bool real_time = false;
   double budget_mb = 256, reader_mb_s = 40, speed = 0.5;
 };
+
+// The mean distance from p to the images of a simplex: the paper's measure of how far the images
+// a frame is made from are (Table 3 compares it for the cut and for every captured image).
+double TrioDistance(const geom::Vec2d& p, const std::unordered_map<std::uint64_t, geom::Vec2d>& at,
+                    const nav::SampleId* ids, int n) {
+  double sum = 0;
+  int used = 0;
+  for (int k = 0; k < n; ++k) {
+    auto it = at.find(static_cast<std::uint64_t>(ids[k]));
+    if (it == at.end()) continue;
+    sum += (it->second - p).norm();
+    ++used;
+  }
+  return used > 0 ? sum / used : 0.0;
+}
 
 // PSNR over the pixels the true image sees (the simulator's surface ids; the black outside the
 // mirror's circle would otherwise count as perfect agreement). +inf for identical pixels.
@@ -216,7 +236,9 @@ void Run(const RenderArgs& a) {
   if (sea) {
     prefetch::CutRendererOptions co;
     co.renderer = ro;
-    co.wait_idle_s = 10;  // offline: every frame from the cut that has caught up with it
+    // Offline: every frame from the cut that has caught up with it; in real time the frame uses
+    // whatever the cut holds when its time comes.
+    co.wait_idle_s = a.real_time ? 0 : 10;
     auto r = prefetch::CutRenderer::Create(*sea, proxy ? &*proxy : nullptr, co);
     if (!r.ok()) Fail(kExitUsage, r.status().ToString());
     through_cut = std::move(*r);
@@ -278,7 +300,28 @@ void Run(const RenderArgs& a) {
   double current_fov = spec.fov_deg;
   nlohmann::json frames_json = nlohmann::json::array();
   std::vector<double> psnrs, ssims;
+  // Every captured image, for the distance to the images a frame could have used at best.
+  nav::Delaunay2 all_captures;
+  std::unordered_map<std::uint64_t, geom::Vec2d> capture_at;
+  {
+    std::vector<nav::Sample2> samples;
+    for (const render::SourceNode& n : capture_nodes) {
+      samples.push_back({n.id, n.plane_position});
+      capture_at[static_cast<std::uint64_t>(n.id)] = n.plane_position;
+    }
+    all_captures.insert(samples);
+  }
+  nav::Locator2 all_locator(all_captures);
+  double sum_used = 0, sum_best = 0;
+  // --real-time: frame k is due step/speed seconds after frame k - 1, as for a viewer walking.
+  const auto walk_start = std::chrono::steady_clock::now();
+  const double frame_s = a.step / a.speed;
   for (std::size_t k = 0; k < views.size(); ++k) {
+    if (a.real_time) {
+      std::this_thread::sleep_until(
+          walk_start + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                           std::chrono::duration<double>(frame_s * static_cast<double>(k))));
+    }
     render::ViewSpec vs = spec;
     vs.pitch_deg = views[k].pitch_deg.value_or(spec.pitch_deg);
     vs.fov_deg = views[k].fov_deg.value_or(spec.fov_deg);
@@ -301,6 +344,12 @@ void Run(const RenderArgs& a) {
                     : direct->Render({view_cam->get(), T}, *method, &frame, &info);
     if (!s.ok()) ++failed;
     if (info.outside_hull) ++clamped;
+    const nav::Location best = all_locator.locate(views[k].p);
+    const double d_used = TrioDistance(views[k].p, capture_at, info.ids.data(), info.images_used);
+    const double d_best =
+        TrioDistance(views[k].p, capture_at, best.ids.data(), std::min(best.size, 3));
+    sum_used += d_used;
+    sum_best += d_best;
     char name[32];
     std::snprintf(name, sizeof(name), "frame_%05zu.png", k);
     if (Status w = image::WritePng(fs::path(a.out) / name, frame); !w.ok()) {
@@ -311,7 +360,9 @@ void Run(const RenderArgs& a) {
                          {"y", views[k].p.y()},
                          {"yaw_deg", views[k].yaw * 180 / M_PI},
                          {"outside_hull", info.outside_hull},
-                         {"rendered", s.ok()}};
+                         {"rendered", s.ok()},
+                         {"trio_distance_m", d_used},
+                         {"trio_distance_all_m", d_best}};
     html << "<figure><img src=\"" << name << "\" title=\"" << name << " (" << views[k].p.x() << ", "
          << views[k].p.y() << ")" << (info.outside_hull ? " outside the capture hull" : "")
          << "\">";
@@ -361,10 +412,19 @@ void Run(const RenderArgs& a) {
   }
   if (through_cut) {
     const prefetch::CutStats st = sea->prefetcher().stats();
-    summary["prefetch"] = {{"bytes_read", st.bytes_read},
-                           {"nodes_fetched", st.nodes_fetched},
-                           {"nodes_evicted", st.nodes_evicted},
-                           {"load_errors", st.load_errors}};
+    summary["prefetch"] = {
+        {"pace", a.real_time ? "real time" : "offline (waits for the cut)"},
+        {"speed_m_s", a.speed},
+        {"budget_mb", a.budget_mb},
+        {"reader_mb_s", a.reader_mb_s},
+        {"trio_distance_ratio", sum_best > 0 ? sum_used / sum_best : 1.0},
+        {"mean_trio_distance_m", sum_used / std::max<double>(views.size(), 1)},
+        {"mean_trio_distance_all_m", sum_best / std::max<double>(views.size(), 1)},
+        {"frames_without_images", failed},
+        {"bytes_read", st.bytes_read},
+        {"nodes_fetched", st.nodes_fetched},
+        {"nodes_evicted", st.nodes_evicted},
+        {"load_errors", st.load_errors}};
   }
   {
     std::ofstream fjson(fs::path(a.out) / "frames.json");
@@ -415,6 +475,9 @@ void RegisterRenderCommands(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   cmd->add_option("--speed", a->speed, "walking speed for the prefetcher's prediction (m/s)")
       ->check(CLI::PositiveNumber);
+  cmd->add_flag("--real-time", a->real_time,
+                "container: walk at --speed in real time (a frame every step/speed seconds) and "
+                "use what the cut holds then, as the viewer does; default: wait for the cut");
   cmd->callback([a] { Run(*a); });
 }
 

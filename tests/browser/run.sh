@@ -1,8 +1,13 @@
 #!/bin/sh
-# The console's browser tests as ctest runs them: checks that node, the npm packages and Chromium
-# are there (scripts/setup installs them), then runs console_test.mjs with the given arguments.
-#   run.sh [--chromium PATH] --sim SOI_SIM --cartd SOI_CARTD --scenes DIR --artifacts DIR
+# The browser tests as ctest runs them: checks that node, the npm packages and Chromium are there
+# (scripts/setup installs them), then runs a test script (default console_test.mjs) with the given
+# arguments.
+#   run.sh [SCRIPT.mjs] [--chromium PATH] ARGS...
+#   run.sh console_test.mjs --sim SOI_SIM --cartd SOI_CARTD --scenes DIR --artifacts DIR
+#   run.sh report_test.mjs --soi SOI --artifacts DIR
 here=$(cd "$(dirname "$0")" && pwd)
+script=console_test.mjs
+case ${1:-} in *.mjs) script=$1; shift ;; esac
 chromium=/usr/bin/chromium
 prev=""
 for a in "$@"; do
@@ -17,4 +22,4 @@ if [ -n "$missing" ]; then
   echo "browser tests: missing:$missing run scripts/setup" >&2
   exit 1
 fi
-cd "$here" && exec node console_test.mjs "$@"
+cd "$here" && exec node "$script" "$@"
