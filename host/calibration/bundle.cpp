@@ -2,11 +2,12 @@
 
 #include <fmt/format.h>
 
-#include <atomic>
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <set>
 #include <stdexcept>
-#include <thread>
 
 #include "residuals.hpp"
 #include "solver_history.hpp"
@@ -20,19 +21,6 @@ using internal::HistoryCallback;
 using internal::Seconds;
 using Params = std::array<double, 6>;
 
-// Runs fn(i) for i in [0, n) on `threads` threads.
-template <typename Fn>
-void ParallelFor(int n, int threads, const Fn& fn) {
-  std::atomic<int> next{0};
-  auto work = [&] {
-    for (int i = next++; i < n; i = next++) fn(i);
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::min(threads, n); ++t) pool.emplace_back(work);
-  work();
-  for (std::thread& t : pool) t.join();
-}
-
 ceres::LossFunction* MakeLoss(const BundleOptions& o) {
   switch (o.loss) {
     case RobustLoss::kHuber: return new ceres::HuberLoss(o.loss_scale);
@@ -40,6 +28,25 @@ ceres::LossFunction* MakeLoss(const BundleOptions& o) {
     case RobustLoss::kNone: break;
   }
   return nullptr;
+}
+
+// Wheel odometry between frames i and i + 1 (null when either lacks it).
+ceres::CostFunction* MakeOdometryCost(const CalibrationProblem& p, const BundleOptions& o,
+                                      size_t i) {
+  const Frame &a = p.frames[i], &b = p.frames[i + 1];
+  if (!a.has_odometry || !b.has_odometry) return nullptr;
+  const SE2d d = a.odometry.inverse() * b.odometry;
+  const double dist = std::hypot(d.x, d.y);
+  const double sxy = std::max(o.odometry_sigma_min_m, o.odometry_sigma_fraction * dist);
+  const double sth = std::max(o.odometry_sigma_min_rad, o.odometry_sigma_rad_per_m * dist);
+  return new ceres::AutoDiffCostFunction<internal::OdometryFactor, 3, 6, 6>(
+      new internal::OdometryFactor(d, sxy, sth));
+}
+
+ceres::CostFunction* MakePlanarCost(const BundleOptions& o) {
+  return new ceres::AutoDiffCostFunction<internal::PlanarMotionPrior, 3, 6, 1>(
+      new internal::PlanarMotionPrior(o.planar_sigma_height_m / o.planar_weight,
+                                      o.planar_sigma_tilt_rad / o.planar_weight));
 }
 
 struct State {
@@ -55,7 +62,8 @@ class JointProblem {
       : problem_(Options()) {
     const size_t nf = p.frames.size();
     frame_observed_.assign(nf, false);
-    std::vector<bool> tag_observed(p.fiducials.size(), false);
+    tag_observed_.assign(p.fiducials.size(), false);
+    std::vector<bool>& tag_observed = tag_observed_;
     for (const Observation& ob : p.observations) {
       const FiducialPrior& f = p.fiducials[static_cast<size_t>(ob.fiducial)];
       internal::BundleReprojection res(&cam, CornerInTag(ob.corner, f.size), ob.pixel, ob.sigma_px);
@@ -66,6 +74,7 @@ class JointProblem {
         ++summary->observations_dropped;
         continue;
       }
+      used_.push_back(static_cast<int>(&ob - p.observations.data()));
       reprojection_.push_back(problem_.AddResidualBlock(
           new ceres::AutoDiffCostFunction<internal::BundleReprojection, 2, 6, 6>(
               new internal::BundleReprojection(res)),
@@ -77,16 +86,9 @@ class JointProblem {
     std::vector<bool> linked(nf, false);
     if (o.use_odometry) {
       for (size_t i = 0; i + 1 < nf; ++i) {
-        const Frame &a = p.frames[i], &b = p.frames[i + 1];
-        if (!a.has_odometry || !b.has_odometry) continue;
-        const SE2d d = a.odometry.inverse() * b.odometry;
-        const double dist = std::hypot(d.x, d.y);
-        const double sxy = std::max(o.odometry_sigma_min_m, o.odometry_sigma_fraction * dist);
-        const double sth = std::max(o.odometry_sigma_min_rad, o.odometry_sigma_rad_per_m * dist);
-        problem_.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<internal::OdometryFactor, 3, 6, 6>(
-                new internal::OdometryFactor(d, sxy, sth)),
-            nullptr, s->poses[i].data(), s->poses[i + 1].data());
+        ceres::CostFunction* c = MakeOdometryCost(p, o, i);
+        if (c == nullptr) continue;
+        problem_.AddResidualBlock(c, nullptr, s->poses[i].data(), s->poses[i + 1].data());
         linked[i] = linked[i + 1] = true;
       }
     }
@@ -97,11 +99,7 @@ class JointProblem {
         continue;
       }
       if (o.planar_weight > 0) {
-        problem_.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<internal::PlanarMotionPrior, 3, 6, 1>(
-                new internal::PlanarMotionPrior(o.planar_sigma_height_m / o.planar_weight,
-                                                o.planar_sigma_tilt_rad / o.planar_weight)),
-            nullptr, pose, &s->height);
+        problem_.AddResidualBlock(MakePlanarCost(o), nullptr, pose, &s->height);
       }
       free_frames_.push_back(static_cast<int>(i));
     }
@@ -130,6 +128,9 @@ class JointProblem {
 
   ceres::Problem& problem() { return problem_; }
   const std::vector<int>& free_frames() const { return free_frames_; }
+  // Observations with a residual (those projecting at the start), by index.
+  const std::vector<int>& used_observations() const { return used_; }
+  const std::vector<bool>& tag_observed() const { return tag_observed_; }
   bool first_fixed() const { return first_fixed_; }
 
   double Cost() {
@@ -163,6 +164,8 @@ class JointProblem {
   }
   ceres::Problem problem_;
   std::vector<ceres::ResidualBlockId> reprojection_;
+  std::vector<int> used_;
+  std::vector<bool> tag_observed_;
   std::vector<double> sigmas_;
   std::vector<bool> frame_observed_;
   std::vector<int> free_frames_;
@@ -176,123 +179,261 @@ LinearSolver ChooseSolver(const BundleOptions& o, int frames) {
   return LinearSolver::kIterativeSchur;
 }
 
-ceres::Solver::Options SmallSolveOptions() {
+constexpr int kFirstPoseStepIterations = 10;
+
+ceres::Solver::Options StepSolveOptions(const BundleOptions& o, ceres::LinearSolverType type) {
   ceres::Solver::Options so;
-  so.linear_solver_type = ceres::DENSE_QR;
-  so.max_num_iterations = 20;
-  so.num_threads = 1;
+  so.linear_solver_type = type;
+  so.max_num_iterations = o.max_iterations;
+  so.function_tolerance = o.function_tolerance;
+  so.num_threads = o.num_threads;
   so.logging_type = ceres::SILENT;
-  so.function_tolerance = 1e-9;
   return so;
 }
 
-// Alternation, pose step: each frame from the fiducials alone (tags and height held).
-void PoseStep(const CalibrationProblem& p, const internal::PointProjector& cam,
-              const BundleOptions& o, const std::vector<std::vector<int>>& obs_of_frame, State* s) {
-  const int nf = static_cast<int>(p.frames.size());
-  ParallelFor(nf, o.num_threads, [&](int i) {
-    const std::vector<int>& list = obs_of_frame[static_cast<size_t>(i)];
-    if (list.empty()) return;
-    ceres::Problem::Options po;
-    ceres::Problem prob(po);
-    double* pose = s->poses[static_cast<size_t>(i)].data();
-    double height = s->height;
-    // Held blocks are copied: Ceres writes every block back, and other threads read the tags.
-    std::vector<Params> tags;
-    std::vector<int> tag_of;
-    tags.reserve(list.size());
-    int n = 0;
-    for (int k : list) {
-      const Observation& ob = p.observations[static_cast<size_t>(k)];
-      const FiducialPrior& f = p.fiducials[static_cast<size_t>(ob.fiducial)];
-      internal::BundleReprojection res(&cam, CornerInTag(ob.corner, f.size), ob.pixel, ob.sigma_px);
-      if (tag_of.empty() || tag_of.back() != ob.fiducial) {
-        tag_of.push_back(ob.fiducial);
-        tags.push_back(s->tags[static_cast<size_t>(ob.fiducial)]);
-      }
-      double* tag = tags.back().data();
-      double r[2];
-      if (!res(pose, tag, r) || !std::isfinite(r[0] + r[1])) continue;
-      prob.AddResidualBlock(new ceres::AutoDiffCostFunction<internal::BundleReprojection, 2, 6, 6>(
-                                new internal::BundleReprojection(res)),
-                            MakeLoss(o), pose, tag);
-      prob.SetParameterBlockConstant(tag);
-      ++n;
-    }
-    if (n == 0) return;
-    if (o.planar_weight > 0) {
-      prob.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<internal::PlanarMotionPrior, 3, 6, 1>(
-              new internal::PlanarMotionPrior(o.planar_sigma_height_m / o.planar_weight,
-                                              o.planar_sigma_tilt_rad / o.planar_weight)),
-          nullptr, pose, &height);
-      prob.SetParameterBlockConstant(&height);
-    }
-    ceres::Solver::Summary summary;
-    ceres::Solve(SmallSolveOptions(), &prob, &summary);
-  });
-  // Frames without corners follow the odometry from their predecessor.
-  for (int i = 1; i < nf; ++i) {
-    const Frame &a = p.frames[static_cast<size_t>(i - 1)], &b = p.frames[static_cast<size_t>(i)];
-    if (!obs_of_frame[static_cast<size_t>(i)].empty() || !a.has_odometry || !b.has_odometry) {
-      continue;
-    }
-    const SE2d d = a.odometry.inverse() * b.odometry;
-    const SE3d prev = internal::ParamsToPose(s->poses[static_cast<size_t>(i - 1)].data());
-    const SE3d next = prev * geom::LiftToSE3(d, 0.0);
-    internal::PoseToParams(next, s->poses[static_cast<size_t>(i)].data());
+// The paper's alternation over a State: a pose step (every pose, the tags held) and a fiducial
+// step (the tags with the chosen subset of the poses). The two half-step problems are built once
+// and read the State's blocks at each solve. Not thread-safe.
+class Alternation {
+ public:
+  Alternation(const CalibrationProblem& p, const internal::PointProjector& cam,
+              const BundleOptions& o, const std::vector<int>& used, State* s)
+      : p_(p), cam_(cam), o_(o), used_(used), s_(s) {
+    BuildPoseStep();
   }
-}
 
-// Alternation, fiducial step: each tag from the selected frames (poses held) and its prior.
-void FiducialStep(const CalibrationProblem& p, const internal::PointProjector& cam,
-                  const BundleOptions& o, const std::vector<std::vector<int>>& obs_of_tag,
-                  const std::vector<bool>& selected, State* s) {
-  if (!o.fit_fiducials) return;
-  const int nt = static_cast<int>(p.fiducials.size());
-  ParallelFor(nt, o.num_threads, [&](int j) {
-    const std::vector<int>& all = obs_of_tag[static_cast<size_t>(j)];
-    if (all.empty()) return;
-    std::vector<int> use;
-    std::vector<int> frames_used;
-    for (int k : all) {
-      const int fr = p.observations[static_cast<size_t>(k)].frame;
-      if (!selected[static_cast<size_t>(fr)]) continue;
-      use.push_back(k);
-      if (frames_used.empty() || frames_used.back() != fr) frames_used.push_back(fr);
+  // Tags held, the poses form a chain (odometry): a banded system, sparse Cholesky.
+  void PoseStep(int max_iterations) {
+    ceres::Solver::Options so = StepSolveOptions(o_, ceres::SPARSE_NORMAL_CHOLESKY);
+    so.max_num_iterations = std::min(so.max_num_iterations, max_iterations);
+    ceres::Solver::Summary cs;
+    ceres::Solve(so, &pose_problem_, &cs);
+  }
+
+  // Chooses the frames of the fiducial step (from the current poses) and builds its problem.
+  void ChooseFiducialFrames() {
+    selected_ = SelectForConditioning();
+    BuildFiducialStep();
+  }
+  int selected_count() const {
+    return static_cast<int>(std::count(selected_.begin(), selected_.end(), true));
+  }
+
+  // The subset's poses are independent given the tags (no odometry between them): eliminated
+  // by the Schur complement, leaving the tags' small dense system.
+  void FiducialStep() {
+    if (!o_.fit_fiducials) return;
+    ceres::Solver::Summary cs;
+    ceres::Solve(StepSolveOptions(o_, ceres::DENSE_SCHUR), &fiducial_problem_, &cs);
+  }
+
+ private:
+  void AddReprojection(ceres::Problem* prob, const Observation& ob) {
+    const FiducialPrior& f = p_.fiducials[static_cast<size_t>(ob.fiducial)];
+    prob->AddResidualBlock(new ceres::AutoDiffCostFunction<internal::BundleReprojection, 2, 6, 6>(
+                               new internal::BundleReprojection(
+                                   &cam_, CornerInTag(ob.corner, f.size), ob.pixel, ob.sigma_px)),
+                           MakeLoss(o_), s_->poses[static_cast<size_t>(ob.frame)].data(),
+                           s_->tags[static_cast<size_t>(ob.fiducial)].data());
+  }
+
+  // Every frame from the tags it sees, linked to its neighbours by the odometry and to the
+  // shared height by the planar prior; the tags held.
+  void BuildPoseStep() {
+    const size_t nf = p_.frames.size();
+    std::vector<bool> in(nf, false);
+    for (int k : used_) {
+      const Observation& ob = p_.observations[static_cast<size_t>(k)];
+      AddReprojection(&pose_problem_, ob);
+      in[static_cast<size_t>(ob.frame)] = true;
     }
-    // A tag seen from fewer than two selected frames uses every frame that sees it.
-    if (frames_used.size() < 2) use = all;
-    const FiducialPrior& f = p.fiducials[static_cast<size_t>(j)];
-    ceres::Problem prob;
-    double* tag = s->tags[static_cast<size_t>(j)].data();
-    std::vector<Params> poses;
-    std::vector<int> pose_of;
-    poses.reserve(use.size());
-    for (int k : use) {
-      const Observation& ob = p.observations[static_cast<size_t>(k)];
-      if (pose_of.empty() || pose_of.back() != ob.frame) {
-        pose_of.push_back(ob.frame);
-        poses.push_back(s->poses[static_cast<size_t>(ob.frame)]);
+    for (Params& t : s_->tags) {
+      if (pose_problem_.HasParameterBlock(t.data()))
+        pose_problem_.SetParameterBlockConstant(t.data());
+    }
+    if (o_.use_odometry) {
+      for (size_t i = 0; i + 1 < nf; ++i) {
+        ceres::CostFunction* c = MakeOdometryCost(p_, o_, i);
+        if (c == nullptr) continue;
+        pose_problem_.AddResidualBlock(c, nullptr, s_->poses[i].data(), s_->poses[i + 1].data());
+        in[i] = in[i + 1] = true;
       }
-      double* pose = poses.back().data();
-      internal::BundleReprojection res(&cam, CornerInTag(ob.corner, f.size), ob.pixel, ob.sigma_px);
-      double r[2];
-      if (!res(pose, tag, r) || !std::isfinite(r[0] + r[1])) continue;
-      prob.AddResidualBlock(new ceres::AutoDiffCostFunction<internal::BundleReprojection, 2, 6, 6>(
-                                new internal::BundleReprojection(res)),
-                            MakeLoss(o), pose, tag);
-      prob.SetParameterBlockConstant(pose);
     }
-    prob.AddResidualBlock(new ceres::AutoDiffCostFunction<internal::FiducialPoseFactor, 6, 6>(
-                              new internal::FiducialPoseFactor(f.T_world_tag, f.sigma_position_m,
-                                                               f.sigma_rotation_rad)),
-                          nullptr, tag);
-    ceres::Solver::Summary summary;
-    ceres::Solve(SmallSolveOptions(), &prob, &summary);
-  });
-}
+    for (size_t i = 0; i < nf; ++i) {
+      if (in[i] && o_.planar_weight > 0) {
+        pose_problem_.AddResidualBlock(MakePlanarCost(o_), nullptr, s_->poses[i].data(),
+                                       &s_->height);
+      }
+    }
+    if (o_.gauge == Gauge::kFirstPose && pose_problem_.HasParameterBlock(s_->poses[0].data())) {
+      pose_problem_.SetParameterBlockConstant(s_->poses[0].data());
+    }
+  }
 
+  // The tags from the chosen subset of the poses: each tag from the chosen frames that see it
+  // (from all that see it, those held, when fewer than two chosen ones do), with its prior.
+  // The subset's poses move with the tags (with the planar prior): a tag and the poses that see
+  // it shift together along directions the images cannot tell apart, and with the poses held
+  // that coupled mode would close only at the priors' weight per round. The other poses are
+  // not part of this step; the pose step then follows the tags.
+  void BuildFiducialStep() {
+    const size_t nt = p_.fiducials.size();
+    std::vector<std::vector<int>> chosen(nt), all(nt);
+    std::vector<std::vector<int>> frames_chosen(nt);
+    for (int k : used_) {
+      const Observation& ob = p_.observations[static_cast<size_t>(k)];
+      const size_t j = static_cast<size_t>(ob.fiducial);
+      all[j].push_back(k);
+      if (!selected_[static_cast<size_t>(ob.frame)]) continue;
+      chosen[j].push_back(k);
+      if (frames_chosen[j].empty() || frames_chosen[j].back() != ob.frame) {
+        frames_chosen[j].push_back(ob.frame);
+      }
+    }
+    for (size_t j = 0; j < nt; ++j) {
+      if (all[j].empty()) continue;
+      for (int k : frames_chosen[j].size() >= 2 ? chosen[j] : all[j]) {
+        AddReprojection(&fiducial_problem_, p_.observations[static_cast<size_t>(k)]);
+      }
+      const FiducialPrior& f = p_.fiducials[j];
+      fiducial_problem_.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<internal::FiducialPoseFactor, 6, 6>(
+              new internal::FiducialPoseFactor(f.T_world_tag, f.sigma_position_m,
+                                               f.sigma_rotation_rad)),
+          nullptr, s_->tags[j].data());
+    }
+    for (size_t i = 0; i < s_->poses.size(); ++i) {
+      double* x = s_->poses[i].data();
+      if (!fiducial_problem_.HasParameterBlock(x)) continue;
+      const bool held = !selected_[i] || (i == 0 && o_.gauge == Gauge::kFirstPose);
+      if (held) {
+        fiducial_problem_.SetParameterBlockConstant(x);
+      } else if (o_.planar_weight > 0) {
+        fiducial_problem_.AddResidualBlock(MakePlanarCost(o_), nullptr, x, &s_->height);
+      }
+    }
+  }
+
+  // About `alternation_pose_fraction` of the observing frames, chosen so that each tag is seen
+  // from across its range of viewing directions and distances and across the run: each tag's
+  // observers are binned by azimuth in the tag frame (6 bins over the half space in front),
+  // distance (3 bins, log-spaced over that tag's range) and time (4 quarters of the run); the
+  // tags take turns, each taking a frame from its least-covered non-empty bin, so that a tag's
+  // position is fixed by rays that cross at wide angles rather than by a run of nearly parallel
+  // ones (what a stride through the run gives a tag that is seen mostly from one aisle).
+  std::vector<bool> SelectForConditioning() const {
+    constexpr int kAz = 6, kDist = 3, kTime = 4, kCells = kAz * kDist * kTime;
+    constexpr int kMinFramesPerTag = 12;
+    const size_t nf = p_.frames.size(), nt = p_.fiducials.size();
+    std::vector<std::vector<int>> seen_by(nt);  // frames per tag
+    std::vector<int> tags_in_frame(nf, 0);
+    for (int k : used_) {
+      const Observation& ob = p_.observations[static_cast<size_t>(k)];
+      std::vector<int>& v = seen_by[static_cast<size_t>(ob.fiducial)];
+      if (v.empty() || v.back() != ob.frame) {
+        v.push_back(ob.frame);
+        ++tags_in_frame[static_cast<size_t>(ob.frame)];
+      }
+    }
+    int observing = 0;
+    for (int c : tags_in_frame) observing += c > 0;
+    const int budget =
+        std::max(1, static_cast<int>(std::ceil(o_.alternation_pose_fraction * observing)));
+    // Per tag: its frames grouped by cell.
+    std::vector<std::vector<std::vector<int>>> cells(nt, std::vector<std::vector<int>>(kCells));
+    std::vector<std::vector<std::pair<int, int>>> cells_of_frame(nf);  // (tag, cell)
+    for (size_t j = 0; j < nt; ++j) {
+      if (seen_by[j].empty()) continue;
+      const SE3d tag_inv = internal::ParamsToPose(s_->tags[j].data()).inverse();
+      std::vector<double> az, dist;
+      for (int f : seen_by[j]) {
+        const Vec3d v = tag_inv * Vec3d(s_->poses[static_cast<size_t>(f)][3],
+                                        s_->poses[static_cast<size_t>(f)][4],
+                                        s_->poses[static_cast<size_t>(f)][5]);
+        az.push_back(std::atan2(v.x(), v.z()));
+        dist.push_back(std::max(v.norm(), 1e-3));
+      }
+      const double lo = std::log(*std::min_element(dist.begin(), dist.end()));
+      const double hi = std::log(*std::max_element(dist.begin(), dist.end()));
+      for (size_t m = 0; m < seen_by[j].size(); ++m) {
+        const int f = seen_by[j][m];
+        const int a = std::clamp(static_cast<int>((az[m] + M_PI_2) / M_PI * kAz), 0, kAz - 1);
+        const int d =
+            hi > lo ? std::clamp(static_cast<int>((std::log(dist[m]) - lo) / (hi - lo) * kDist), 0,
+                                 kDist - 1)
+                    : 0;
+        const int t =
+            std::clamp(static_cast<int>(static_cast<double>(f) * kTime / static_cast<double>(nf)),
+                       0, kTime - 1);
+        const int c = a + kAz * (d + kDist * t);
+        cells[j][static_cast<size_t>(c)].push_back(f);
+        cells_of_frame[static_cast<size_t>(f)].push_back({static_cast<int>(j), c});
+      }
+    }
+    std::vector<bool> selected(nf, false);
+    std::vector<std::vector<int>> covered(nt, std::vector<int>(kCells, 0));
+    std::vector<std::vector<size_t>> next(nt, std::vector<size_t>(kCells, 0));
+    std::vector<int> chosen(nt, 0);  // chosen frames that see each tag
+    int count = 0;
+    auto take = [&](int f) {
+      selected[static_cast<size_t>(f)] = true;
+      ++count;
+      for (const auto& [j, c] : cells_of_frame[static_cast<size_t>(f)]) {
+        ++covered[static_cast<size_t>(j)][static_cast<size_t>(c)];
+        ++chosen[static_cast<size_t>(j)];
+      }
+    };
+    // Takes one more frame for tag j; false when every frame that sees it is taken.
+    auto take_for = [&](size_t j) {
+      // The least-covered cell that still has an unchosen frame (ties: the fuller cell).
+      int best = -1;
+      for (int c = 0; c < kCells; ++c) {
+        const std::vector<int>& v = cells[j][static_cast<size_t>(c)];
+        size_t& k = next[j][static_cast<size_t>(c)];
+        while (k < v.size() && selected[static_cast<size_t>(v[k])]) ++k;
+        if (k >= v.size()) continue;
+        if (best < 0 ||
+            covered[j][static_cast<size_t>(c)] < covered[j][static_cast<size_t>(best)] ||
+            (covered[j][static_cast<size_t>(c)] == covered[j][static_cast<size_t>(best)] &&
+             v.size() > cells[j][static_cast<size_t>(best)].size())) {
+          best = c;
+        }
+      }
+      if (best < 0) return false;
+      // Within the cell: the middle one in time first, then a prime stride through the rest.
+      const std::vector<int>& v = cells[j][static_cast<size_t>(best)];
+      int pick = v[next[j][static_cast<size_t>(best)]];
+      for (size_t r = 0, n = v.size(); r < n; ++r) {
+        const size_t idx = (n / 2 + r * 7919) % n;
+        if (!selected[static_cast<size_t>(v[idx])]) {
+          pick = v[idx];
+          break;
+        }
+      }
+      take(pick);
+      return true;
+    };
+    for (bool progress = true; progress && count < budget;) {
+      progress = false;
+      for (size_t j = 0; j < nt && count < budget; ++j) progress = take_for(j) || progress;
+    }
+    // A tag seen from few places gets few frames of an even share: each keeps at least
+    // kMinFramesPerTag (or all its frames), a small excess over the fraction.
+    for (size_t j = 0; j < nt; ++j) {
+      while (chosen[j] < kMinFramesPerTag && take_for(j)) {
+      }
+    }
+    return selected;
+  }
+
+  const CalibrationProblem& p_;
+  const internal::PointProjector& cam_;
+  const BundleOptions& o_;
+  const std::vector<int>& used_;
+  State* s_;
+  ceres::Problem pose_problem_, fiducial_problem_;
+  std::vector<bool> selected_;
+};
 // d(rotation vector, camera frame) / d(angle-axis parameters): the right Jacobian of SO(3).
 Eigen::Matrix3d RightJacobian(const Vec3d& w) {
   const double th = w.norm();
@@ -394,9 +535,16 @@ bool BundleOptions::IsValid(std::string* error) const {
   if (!positive(function_tolerance)) return fail("function_tolerance: expected a positive value");
   if (num_threads < 1) return fail("num_threads: expected at least 1");
   if (strategy == BundleStrategy::kAlternation) {
-    if (alternation_rounds < 1) return fail("alternation_rounds: expected at least 1");
+    if (alternation_rounds < 1)
+      return fail("alternation_rounds: expected at least 1 (the most rounds)");
     if (!(alternation_pose_fraction > 0 && alternation_pose_fraction <= 1)) {
       return fail("alternation_pose_fraction: expected a fraction in (0, 1]");
+    }
+    if (!(alternation_cost_tolerance >= 0) || !std::isfinite(alternation_cost_tolerance) ||
+        !(alternation_change_tolerance_m >= 0) || !std::isfinite(alternation_change_tolerance_m)) {
+      return fail(
+          "alternation_cost_tolerance, alternation_change_tolerance_m: expected finite values "
+          ">= 0");
     }
   }
   if (covariance_frames < -1) return fail("covariance_frames: expected -1 (all), 0 or a count");
@@ -473,54 +621,79 @@ BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
     sum.message = cs.message;
     sum.iterations = static_cast<int>(cs.iterations.size()) - 1;
   } else {
-    sum.linear_solver = "DENSE_QR per block";
-    std::vector<std::vector<int>> obs_of_frame(p.frames.size()), obs_of_tag(p.fiducials.size());
-    for (size_t k = 0; k < p.observations.size(); ++k) {
-      obs_of_frame[static_cast<size_t>(p.observations[k].frame)].push_back(static_cast<int>(k));
-      obs_of_tag[static_cast<size_t>(p.observations[k].fiducial)].push_back(static_cast<int>(k));
-    }
-    // About a fraction of the observing frames, evenly spread over the run.
-    std::vector<bool> selected(p.frames.size(), false);
-    const double stride = 1.0 / o.alternation_pose_fraction;
-    double next = 0;
-    int seen = 0;
-    for (size_t i = 0; i < p.frames.size(); ++i) {
-      if (obs_of_frame[i].empty()) continue;
-      if (seen >= next) {
-        selected[i] = true;
-        next += stride;
+    sum.linear_solver = "SPARSE_NORMAL_CHOLESKY per half step";
+    Alternation alt(p, cam, o, joint.used_observations(), &s);
+    std::vector<SE3d> poses_out, tags_out;
+    auto finish_round = [&](int round, const State& before) {
+      AlternationRound r;
+      r.round = round;
+      r.time_s = Seconds(start);
+      r.cost = joint.Cost();
+      for (size_t i = 0; i < s.poses.size(); ++i) {
+        r.max_pose_change_m =
+            std::max(r.max_pose_change_m, (Eigen::Map<const Vec3d>(s.poses[i].data() + 3) -
+                                           Eigen::Map<const Vec3d>(before.poses[i].data() + 3))
+                                              .norm());
       }
-      ++seen;
-    }
-    const bool first_fixed = joint.first_fixed();
-    const Params first = s.poses[0];
-    for (int round = 0; round < o.alternation_rounds; ++round) {
-      PoseStep(p, cam, o, obs_of_frame, &s);
-      if (first_fixed) s.poses[0] = first;
-      if (o.planar_weight > 0) {
-        // The shared height: the mean over the observing frames.
-        double z = 0;
-        int n = 0;
-        for (size_t i = 0; i < p.frames.size(); ++i) {
-          if (obs_of_frame[i].empty()) continue;
-          z += s.poses[i][5];
-          ++n;
-        }
-        if (n > 0) s.height = z / n;
+      for (size_t j = 0; j < s.tags.size(); ++j) {
+        r.max_fiducial_change_m =
+            std::max(r.max_fiducial_change_m, (Eigen::Map<const Vec3d>(s.tags[j].data() + 3) -
+                                               Eigen::Map<const Vec3d>(before.tags[j].data() + 3))
+                                                  .norm());
       }
-      sum.cost_history.push_back({"poses", round + 1, Seconds(start), joint.Cost()});
+      sum.rounds.push_back(r);
+      if (o.on_round) {
+        poses_out.resize(s.poses.size());
+        tags_out.resize(s.tags.size());
+        for (size_t i = 0; i < s.poses.size(); ++i)
+          poses_out[i] = internal::ParamsToPose(s.poses[i].data());
+        for (size_t j = 0; j < s.tags.size(); ++j)
+          tags_out[j] = internal::ParamsToPose(s.tags[j].data());
+        o.on_round(r, poses_out, tags_out);
+      }
+    };
+    auto sample = [&](const char* stage, int round) {
+      sum.cost_history.push_back({stage, round, Seconds(start), joint.Cost()});
       if (o.on_iteration) o.on_iteration(sum.cost_history.back());
-      FiducialStep(p, cam, o, obs_of_tag, selected, &s);
-      sum.cost_history.push_back({"fiducials", round + 1, Seconds(start), joint.Cost()});
-      if (o.on_iteration) o.on_iteration(sum.cost_history.back());
+      ++sum.iterations;
+    };
+    State before = s;
+    // The first pose step fits the poses to tags still at their priors (centimetres off, so
+    // the odometry and the corners disagree and it converges slowly); it only has to be close
+    // enough to choose the subset and start the fiducial step, which fixes the tags.
+    alt.PoseStep(kFirstPoseStepIterations);
+    sample("poses", 0);
+    finish_round(0, before);
+    // Chosen from the first poses, which are already close (the tags start at their priors).
+    alt.ChooseFiducialFrames();
+    sum.fiducial_step_frames = alt.selected_count();
+    bool converged = false;
+    int round = 1;
+    for (; round <= o.alternation_rounds && !converged; ++round) {
+      before = s;
+      const double cost_before = sum.rounds.back().cost;
+      alt.FiducialStep();
+      sample("fiducials", round);
+      alt.PoseStep(o.max_iterations);
+      sample("poses", round);
+      finish_round(round, before);
+      const AlternationRound& r = sum.rounds.back();
+      converged = (cost_before - r.cost) <= o.alternation_cost_tolerance * r.cost &&
+                  r.max_pose_change_m <= o.alternation_change_tolerance_m;
     }
-    PoseStep(p, cam, o, obs_of_frame, &s);
-    if (first_fixed) s.poses[0] = first;
-    sum.cost_history.push_back({"poses", o.alternation_rounds + 1, Seconds(start), joint.Cost()});
-    sum.iterations = 2 * o.alternation_rounds + 1;
     sum.usable = true;
-    sum.converged = true;
-    sum.message = fmt::format("{} alternation rounds and a last pose step", o.alternation_rounds);
+    sum.converged = converged;
+    sum.message = converged
+                      ? fmt::format(
+                            "converged after {} rounds (cost change <= {:g} of the cost, no camera "
+                            "moved more than {:g} m in the last round); {} frames in the fiducial "
+                            "step",
+                            round - 1, o.alternation_cost_tolerance,
+                            o.alternation_change_tolerance_m, sum.fiducial_step_frames)
+                      : fmt::format(
+                            "stopped at the round limit ({}) before converging; {} frames in the "
+                            "fiducial step",
+                            o.alternation_rounds, sum.fiducial_step_frames);
   }
   if (!AllFinite(s)) {
     sum.usable = false;

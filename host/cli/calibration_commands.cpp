@@ -150,8 +150,8 @@ struct BundleArgs {
   std::string strategy = "joint", solver = "auto", loss = "huber", gauge = "priors";
   std::string detections = "live";
   double sigma_px = 0.5, loss_scale = 3.0, planar_weight = 1.0;
-  bool no_odometry = false;
-  int covariance_frames = 20, max_iterations = 50, rounds = 3;
+  bool no_odometry = false, fixed_fiducials = false;
+  int covariance_frames = 20, max_iterations = 50, rounds = 30;
 };
 
 // The camera from `soi calibrate intrinsics` output: the fit of `model`.
@@ -203,6 +203,7 @@ void RunBundle(const BundleArgs& a) {
   o.loss_scale = a.loss_scale;
   o.planar_weight = a.planar_weight;
   o.use_odometry = !a.no_odometry;
+  o.fit_fiducials = !a.fixed_fiducials;
   o.covariance_frames = a.covariance_frames;
   o.max_iterations = a.max_iterations;
   o.alternation_rounds = a.rounds;
@@ -214,7 +215,7 @@ void RunBundle(const BundleArgs& a) {
   std::fprintf(stderr, "soi bundle: %zu frames, %zu fiducials, %zu corners, camera %s\n",
                p.frames.size(), p.fiducials.size(), p.observations.size(), p.camera.model.c_str());
   const int64_t steps =
-      o.strategy == BundleStrategy::kJoint ? o.max_iterations : 2 * o.alternation_rounds;
+      o.strategy == BundleStrategy::kJoint ? o.max_iterations : 2 * o.alternation_rounds + 1;
   ProgressReporter progress("bundle", steps);
   int64_t step = 0;
   o.on_iteration = [&](const CostSample& c) {
@@ -507,10 +508,13 @@ void RegisterCalibrationCommands(CLI::App& app) {
       ->check(CLI::PositiveNumber);
   bundle->add_option("--planar-weight", ba->planar_weight, "Planar-motion prior weight (0: off)");
   bundle->add_flag("--no-odometry", ba->no_odometry, "Leave the wheel odometry out");
+  bundle->add_flag("--fixed-fiducials", ba->fixed_fiducials,
+                   "Hold the fiducials at the surveyed map (only the poses are adjusted)");
   bundle->add_option("--covariance-frames", ba->covariance_frames,
                      "Frames whose marginal covariance is computed (-1: all, 0: none)");
   bundle->add_option("--max-iterations", ba->max_iterations, "Joint solver iterations");
-  bundle->add_option("--rounds", ba->rounds, "Alternation rounds");
+  bundle->add_option("--rounds", ba->rounds,
+                     "Alternation: the most rounds (it stops earlier once converged)");
   bundle->add_option("--detections", ba->detections,
                      "live (the records'), offline (`soi track`'s file in the dataset) or a file");
   bundle->callback([ba] { RunBundle(*ba); });

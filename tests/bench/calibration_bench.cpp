@@ -111,24 +111,37 @@ BENCHMARK(BM_GalleryJoint)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
 
+// One row per outer round of the alternation: error against truth as it runs.
+struct RoundFigure {
+  AlternationRound round;
+  testing::Errors absolute, aligned;
+};
+std::vector<RoundFigure> g_rounds;
+
+// The alternation run to convergence (its own stopping rule, at most 60 rounds), the error
+// against truth recorded after every round.
 void BM_GalleryAlternation(benchmark::State& state) {
   const testing::SyntheticData& d = Run(EnvInt("SOI_CALIBRATION_BENCH_FRAMES", 2000));
   BundleOptions o;
   o.strategy = BundleStrategy::kAlternation;
-  o.alternation_rounds = static_cast<int>(state.range(0));
+  o.alternation_rounds = 60;
   o.covariance_frames = 0;
+  o.on_round = [&](const AlternationRound& r, const std::vector<SE3d>& poses,
+                   const std::vector<SE3d>& tags) {
+    g_rounds.push_back({r, testing::Compare(poses, tags, d.true_poses, d.true_tags, false),
+                        testing::Compare(poses, tags, d.true_poses, d.true_tags, true)});
+  };
   BundleResult r;
-  for (auto _ : state) r = BundleAdjust(d.problem, o);
-  Record("alternation/" + std::to_string(o.alternation_rounds), d, r, state);
+  for (auto _ : state) {
+    g_rounds.clear();
+    r = BundleAdjust(d.problem, o);
+  }
+  Record("alternation", d, r, state);
+  state.counters["rounds"] = static_cast<double>(r.summary.rounds.size()) - 1;
+  state.counters["fiducial_step_frames"] = r.summary.fiducial_step_frames;
+  std::printf("%s\n", r.summary.message.c_str());
 }
-BENCHMARK(BM_GalleryAlternation)
-    ->Arg(1)
-    ->Arg(2)
-    ->Arg(4)
-    ->Arg(10)
-    ->Iterations(1)
-    ->Unit(benchmark::kSecond)
-    ->UseRealTime();
+BENCHMARK(BM_GalleryAlternation)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 void BM_GalleryCovariance(benchmark::State& state) {
   const testing::SyntheticData& d = Run(EnvInt("SOI_CALIBRATION_BENCH_FRAMES", 2000));
@@ -280,6 +293,20 @@ int main(int argc, char** argv) {
         f.aligned.fiducial_rms_m * 1e3);
     if (f.covariance_s > 0) std::printf("  covariance %.2f s", f.covariance_s);
     std::printf("\n");
+  }
+  if (!g_rounds.empty()) {
+    std::printf(
+        "\nAlternation per round (round 0: the first pose step; the joint cost, the largest "
+        "camera move in the round, error against truth):\n");
+    for (const RoundFigure& f : g_rounds) {
+      std::printf(
+          "  round %2d  %7.2f s  cost %12.6g  moved %8.3f mm  pose %6.2f mm "
+          "%.4f deg  fid %6.2f mm  (aligned: pose %6.2f mm, fid %6.2f mm)\n",
+          f.round.round, f.round.time_s, f.round.cost, f.round.max_pose_change_m * 1e3,
+          f.absolute.position_rms_m * 1e3, f.absolute.rotation_rms_deg,
+          f.absolute.fiducial_rms_m * 1e3, f.aligned.position_rms_m * 1e3,
+          f.aligned.fiducial_rms_m * 1e3);
+    }
   }
   WriteFigures(out);
   std::printf("figures: %s\n", (out / "calibration_bench.html").string().c_str());

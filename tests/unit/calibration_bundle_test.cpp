@@ -100,16 +100,48 @@ TEST(CalibrationBundle, AlternationReachesTheJointAnswer) {
   const testing::SyntheticData d = OfficeRun(150);
   BundleOptions o;
   o.strategy = BundleStrategy::kAlternation;
-  o.alternation_rounds = 4;
+  o.covariance_frames = 0;
+  int calls = 0;
+  o.on_round = [&](const AlternationRound& r, const std::vector<SE3d>& poses,
+                   const std::vector<SE3d>& tags) {
+    EXPECT_EQ(r.round, calls++);
+    EXPECT_EQ(poses.size(), d.problem.frames.size());
+    EXPECT_EQ(tags.size(), d.problem.fiducials.size());
+  };
   const BundleResult r = BundleAdjust(d.problem, o);
   const testing::Errors e = testing::Compare(r.poses, r.fiducials, d.true_poses, d.true_tags, true);
   Print("alternation", r, e);
+  BundleOptions jo;
+  jo.covariance_frames = 0;
+  const BundleResult joint = BundleAdjust(d.problem, jo);
   EXPECT_TRUE(r.summary.usable);
+  EXPECT_TRUE(r.summary.converged) << r.summary.message;
   EXPECT_LT(r.summary.final_cost, r.summary.initial_cost);
-  EXPECT_LT(e.position_rms_m, 0.015);
-  EXPECT_LT(e.fiducial_rms_m, 0.015);
-  // One history sample per half step plus the start.
-  EXPECT_EQ(r.summary.cost_history.size(), 1u + 2u * 4u + 1u);
+  // The fixed point is not the joint optimum (the tags see only the subset) but close to it.
+  EXPECT_LT(r.summary.final_cost, 1.05 * joint.summary.final_cost);
+  EXPECT_LT(e.position_rms_m, 0.01);
+  EXPECT_LT(e.rotation_rms_deg, 0.2);
+  EXPECT_LT(e.fiducial_rms_m, 0.01);
+  // The subset: about a tenth of the frames, plus what the tags seen from few frames need.
+  EXPECT_GE(r.summary.fiducial_step_frames, 15);
+  EXPECT_LT(r.summary.fiducial_step_frames, 75);
+  // Rounds: round 0 (the first pose step) and each later one reported, the stopping rule met
+  // by the last; the history has the start, the first pose step and two half steps per round.
+  ASSERT_GE(r.summary.rounds.size(), 2u);
+  EXPECT_EQ(calls, static_cast<int>(r.summary.rounds.size()));
+  EXPECT_LE(r.summary.rounds.back().max_pose_change_m, o.alternation_change_tolerance_m);
+  EXPECT_EQ(r.summary.cost_history.size(), 2u + 2u * (r.summary.rounds.size() - 1));
+  for (size_t k = 2; k < r.summary.rounds.size(); ++k) {
+    EXPECT_LE(r.summary.rounds[k].cost, r.summary.rounds[k - 1].cost * (1 + 1e-9));
+  }
+  // A round limit that stops it early says so.
+  o.alternation_rounds = 1;
+  o.alternation_change_tolerance_m = 0;
+  o.on_round = nullptr;
+  const BundleResult early = BundleAdjust(d.problem, o);
+  EXPECT_FALSE(early.summary.converged);
+  EXPECT_NE(early.summary.message.find("round limit"), std::string::npos);
+  EXPECT_EQ(early.summary.rounds.size(), 2u);
 }
 
 TEST(CalibrationBundle, EverySolverGivesTheSameAnswer) {
@@ -192,6 +224,10 @@ TEST(CalibrationBundle, OptionsAreValidatedBeforeSolving) {
   o.alternation_pose_fraction = 0;
   EXPECT_FALSE(o.IsValid(&why));
   EXPECT_NE(why.find("alternation_pose_fraction"), std::string::npos);
+  o.alternation_pose_fraction = 0.1;
+  o.alternation_cost_tolerance = -1;
+  EXPECT_FALSE(o.IsValid(&why));
+  EXPECT_NE(why.find("alternation_cost_tolerance"), std::string::npos);
   o = {};
   o.sparse_schur_max_frames = 1;
   EXPECT_FALSE(o.IsValid(&why));

@@ -10,10 +10,15 @@
 // kFirstPose also holds frame 0 at its initial pose (the world frame of the run's start).
 // Both leave no free direction as long as some fiducial has a prior.
 //
-// Strategies: kJoint solves everything at once; kAlternation is the paper's: poses from the
-// fiducials (each frame alone), then the fiducials from about `alternation_pose_fraction` of
-// the poses spread over the run, repeated, and a last pose step. The cost history of both is
-// the joint objective, so they compare.
+// Strategies: kJoint solves everything at once; kAlternation is the paper's: the poses from the
+// fiducials (tags held; with the odometry and planar factors that link the poses), then the
+// fiducials from a sparse subset of about `alternation_pose_fraction` of the poses, chosen for
+// conditioning (spread over the run and over each tag's viewing directions and distances), the
+// subset's poses adjusted with the tags; repeated until a round lowers the joint cost by less
+// than `alternation_cost_tolerance` (relative) and moves no camera by more than
+// `alternation_change_tolerance_m`, or `alternation_rounds` is reached. The other 90 % of the
+// poses never enter the fiducial step. The cost history of both strategies is the joint
+// objective, so they compare.
 //
 // BundleAdjust is a pure function of its arguments; thread-safe.
 #pragma once
@@ -38,6 +43,15 @@ const char* LinearSolverName(LinearSolver s);
 bool ParseBundleStrategy(const std::string& name, BundleStrategy* out);
 bool ParseLinearSolver(const std::string& name, LinearSolver* out);
 bool ParseRobustLoss(const std::string& name, RobustLoss* out);
+
+// One round of the alternation (round 0: the first pose step from the start).
+struct AlternationRound {
+  int round = 0;
+  double time_s = 0;             // since the start of the run
+  double cost = 0;               // the joint objective after the round
+  double max_pose_change_m = 0;  // the largest camera displacement in the round
+  double max_fiducial_change_m = 0;
+};
 
 struct BundleOptions {
   BundleStrategy strategy = BundleStrategy::kJoint;
@@ -65,8 +79,10 @@ struct BundleOptions {
   double function_tolerance = 1e-7;
   int num_threads = 2;
 
-  int alternation_rounds = 3;
+  int alternation_rounds = 30;  // at most
   double alternation_pose_fraction = 0.1;
+  double alternation_cost_tolerance = 1e-5;
+  double alternation_change_tolerance_m = 1e-4;
 
   // Frames whose marginal 6x6 covariance is computed, spread over the run: 0 none, -1 all.
   int covariance_frames = 20;
@@ -74,6 +90,11 @@ struct BundleOptions {
   // Called after each solver iteration (joint) or half step (alternation), on the calling
   // thread; for progress displays. May be empty.
   std::function<void(const CostSample&)> on_iteration;
+  // Alternation only: called after each round with the estimate so far (T_world_camera per
+  // frame, T_world_tag per fiducial), on the calling thread; for error-per-round figures.
+  std::function<void(const AlternationRound&, const std::vector<SE3d>& poses,
+                     const std::vector<SE3d>& fiducials)>
+      on_round;
 
   bool IsValid(std::string* error) const;
 };
@@ -103,6 +124,8 @@ struct BundleSummary {
   double time_s = 0;
   double covariance_time_s = 0;
   std::vector<CostSample> cost_history;
+  std::vector<AlternationRound> rounds;  // alternation only
+  int fiducial_step_frames = 0;          // alternation: frames the fiducial step uses
   bool covariance_ok = false;
   std::string covariance_message;
   std::vector<PoseCovariance> covariances;
