@@ -1,6 +1,7 @@
-// `soi walk SEA_OR_RUN [--size WxH] [--fov DEG] [--headless --path PATH --out DIR|FILE.mp4]
-// [--record PATH] [--script FILE --frames N --screenshot FILE]`: the walkthrough viewer
-// (docs/viewer.md). Views come from the capture dataset of a run (host/viewer).
+// `soi walk SEA_OR_RUN [--size WxH] [--fov DEG] [--pitch DEG] [--headless --path PATH --out
+// DIR|FILE.mp4] [--record PATH] [--script FILE --frames N --screenshot FILE] [--budget-mb N]
+// [--reader-mb-s R]`: the walkthrough viewer (docs/viewer.md). Views come from a compressed sea
+// (SEA.soi) through the prefetcher's cut, or from the capture dataset of a run (host/viewer).
 #include <cstdio>
 #include <fstream>
 #include <sstream>
@@ -24,7 +25,8 @@ constexpr int kExitNoDisplay = 7;
 
 struct WalkArgs {
   std::string input, size = "640x480", scene, path, out, record, script, screenshot;
-  double fov = 60, fps = 30, speed = 0.5;
+  double fov = 60, fps = 30, speed = 0.5, pitch = -20;
+  double budget_mb = 256, reader_mb_s = 40, wait_idle = -1;
   bool headless = false;
   std::int64_t frames = 0;
   int cache = 24;
@@ -40,15 +42,21 @@ void ParseSize(const std::string& s, int* w, int* h) {
 void Run(const WalkArgs& a) {
   int w = 0, h = 0;
   ParseSize(a.size, &w, &h);
-  viewer::CaptureSourceOptions so;
-  so.scene = a.scene;
-  so.cache_images = static_cast<std::size_t>(a.cache);
-  auto source = viewer::CaptureViewSource::Open(a.input, so);
+  viewer::SourceOptions so;
+  so.capture.scene = a.scene;
+  so.capture.cache_images = static_cast<std::size_t>(a.cache);
+  so.sea.scene = a.scene;
+  so.sea.budget_mb = a.budget_mb;
+  so.sea.reader_mb_s = a.reader_mb_s;
+  // Headless and scripted frames wait for the cut to catch up (reproducible); a walk by hand
+  // draws from whatever the cut holds.
+  so.sea.wait_idle_s = a.wait_idle >= 0 ? a.wait_idle : a.headless || !a.script.empty() ? 10 : 0;
+  auto source = viewer::OpenViewSource(a.input, so);
   if (!source.ok()) Fail(kExitCannotOpen, source.status().ToString());
   std::fprintf(stderr, "soi walk: %s\n", (*source)->Describe().c_str());
   if (a.headless) {
     if (a.path.empty() || a.out.empty()) Fail(kExitUsage, "--headless needs --path and --out");
-    auto path = viewer::ReadPath(a.path, a.fps, a.fov);
+    auto path = viewer::ReadPath(a.path, a.fps, a.fov, a.pitch);
     if (!path.ok()) Fail(kExitCannotOpen, path.status().ToString());
     viewer::HeadlessOptions ho;
     ho.width = w;
@@ -58,12 +66,24 @@ void Run(const WalkArgs& a) {
     if (!summary.ok()) Fail(kExitOutputError, summary.status().ToString());
     std::printf("soi walk: %zu frames -> %s, %zu outside the capture hull, %.1f%% covered\n",
                 summary->frames, a.out.c_str(), summary->clamped, 100.0 * summary->mean_covered);
+    if (const auto& p = summary->prefetch) {
+      std::printf(
+          "soi walk: prefetcher: %llu images read (%.2f MB), %llu evicted, %llu load errors, "
+          "cut %.1f of %.0f MB; %zu frames degraded\n",
+          static_cast<unsigned long long>(p->nodes_fetched), p->bytes_read / 1e6,
+          static_cast<unsigned long long>(p->nodes_evicted),
+          static_cast<unsigned long long>(p->load_errors), p->cached_bytes / 1e6,
+          p->budget_bytes / 1e6, summary->degraded);
+      if (!p->last_error.empty())
+        std::printf("soi walk: last load error: %s\n", p->last_error.c_str());
+    }
     return;
   }
   viewer::InteractiveOptions io;
   io.width = w;
   io.height = h;
   io.fov_deg = a.fov;
+  io.pitch_deg = a.pitch;
   io.walk.speed_m_s = a.speed;
   io.record = a.record;
   io.screenshot = a.screenshot;
@@ -96,9 +116,24 @@ void Run(const WalkArgs& a) {
 
 void RegisterWalkCommands(CLI::App& app) {
   auto a = std::make_shared<WalkArgs>();
-  CLI::App* c = app.add_subcommand("walk", "walk through a captured run (window or headless)");
-  c->add_option("SEA_OR_RUN", a->input, "run directory (RUN/dataset) or capture dataset")
+  CLI::App* c =
+      app.add_subcommand("walk", "walk through a sea or a captured run (window or headless)");
+  c->add_option("SEA_OR_RUN", a->input,
+                "compressed sea (.soi, from soi compress), run directory (RUN/dataset) or capture "
+                "dataset")
       ->required();
+  c->add_option("--pitch", a->pitch,
+                "start pitch, and a path's without one (degrees, up positive; the mirror sees "
+                "below its horizon)")
+      ->check(CLI::Range(-89.0, 89.0));
+  c->add_option("--budget-mb", a->budget_mb, "sea: the cut's memory for decoded images (MB)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--reader-mb-s", a->reader_mb_s, "sea: the reader's bandwidth (MB/s)")
+      ->check(CLI::PositiveNumber);
+  c->add_option("--wait-idle", a->wait_idle,
+                "sea: seconds each frame waits for the cut to catch up (default 10 headless or "
+                "scripted, 0 by hand)")
+      ->check(CLI::Range(0.0, 600.0));
   c->add_option("--size", a->size, "view size WxH (pixels)");
   c->add_option("--fov", a->fov, "horizontal field of view (degrees)")->check(CLI::Range(1, 179));
   c->add_option("--scene", a->scene, "scene file (default: the dataset's floor_plan.scene_file)");

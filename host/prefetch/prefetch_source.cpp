@@ -1,5 +1,6 @@
 #include "soi/host/prefetch/prefetch_source.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 
@@ -70,6 +71,32 @@ const render::SourceNode* PrefetchedSea::node_of(nav::SampleId id) const {
   return it == index_.end() ? nullptr : &nodes_[it->second];
 }
 
+// ------------------------------------------------------------------------------ ImageCutStates
+
+int TreeDepth(const sea::SeaDirectory& directory) {
+  int depth = 0;
+  for (const sea::SeaNode& n : directory.nodes()) depth = std::max<int>(depth, n.tree.level);
+  return depth;
+}
+
+std::vector<ImageCutState> ImageCutStates(const PrefetchedSea& sea) {
+  const sea::SeaDirectory& dir = sea.directory();
+  std::vector<ImageCutState> out(dir.image_count());
+  const std::vector<sea::SeaNode>& nodes = dir.nodes();
+  for (const sea::SeaNode& n : nodes) {
+    if (n.tree.leaf() && n.tree.image < out.size()) out[n.tree.image].leaf_level = n.tree.level;
+  }
+  for (const std::int32_t k : sea.prefetcher().Resident()) {
+    if (k < 0 || static_cast<std::size_t>(k) >= nodes.size()) continue;
+    const sea::SeaNode& n = nodes[static_cast<std::size_t>(k)];
+    if (n.tree.image >= out.size()) continue;
+    ImageCutState& st = out[n.tree.image];
+    st.cut_level = std::max<int>(st.cut_level, n.tree.level);
+    if (n.blob != sea::kNoNode) st.resident = true;
+  }
+  return out;
+}
+
 // ------------------------------------------------------------------------------ CutSource
 
 std::unique_ptr<CutSource> CutSource::Take(const PrefetchedSea& sea) {
@@ -121,6 +148,11 @@ Status CutRenderer::Render(const render::View& view, render::Method method, imag
   // The way the viewer moves is where it looks next; standing still says nothing.
   v.view_direction = velocity.norm() > 1e-9 ? std::atan2(velocity.y(), velocity.x())
                                             : std::numeric_limits<double>::quiet_NaN();
+  return Render(view, method, out, info, v);
+}
+
+Status CutRenderer::Render(const render::View& view, render::Method method, image::Image* out,
+                           render::RenderInfo* info, const ViewerState& v) {
   sea_.prefetcher().SetViewer(v);
   if (options_.wait_idle_s > 0) sea_.prefetcher().WaitIdle(options_.wait_idle_s);
   if (sea_.prefetcher().version() != source_->version()) SOI_RETURN_IF_ERROR(Refresh());

@@ -127,7 +127,8 @@ Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
   return std::unique_ptr<CaptureViewSource>(new CaptureViewSource(std::move(impl)));
 }
 
-Result<RenderedView> CaptureViewSource::Render(const ViewerPose& pose, int width, int height) {
+Result<RenderedView> CaptureViewSource::Render(const ViewerPose& pose, int width, int height,
+                                               const geom::Vec2d& /*velocity*/) {
   if (width < 8 || height < 8 || width > 8192 || height > 8192)
     return InvalidArgument("view size " + std::to_string(width) + "x" + std::to_string(height) +
                            ": each side must lie in [8, 8192]");

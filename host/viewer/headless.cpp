@@ -111,11 +111,23 @@ Result<HeadlessSummary> RenderPath(ViewSource& source, const std::vector<PathSam
     progress.emplace("walk", static_cast<std::int64_t>(path.size()), ProgressOutput::Stderr(),
                      SteadyClock::Instance(), po);
   for (std::size_t i = 0; i < path.size(); ++i) {
-    Result<RenderedView> view = source.Render(path[i].pose, options.width, options.height);
+    // The walking velocity between samples, for a source that prefetches ahead of the viewer.
+    geom::Vec2d velocity = geom::Vec2d::Zero();
+    if (path.size() > 1) {
+      const std::size_t a = i + 1 < path.size() ? i : i - 1;
+      const double dt = path[a + 1].t_s - path[a].t_s;
+      if (dt > 0)
+        velocity =
+            geom::Vec2d(path[a + 1].pose.x - path[a].pose.x, path[a + 1].pose.y - path[a].pose.y) /
+            dt;
+    }
+    Result<RenderedView> view =
+        source.Render(path[i].pose, options.width, options.height, velocity);
     if (!view.ok())
       return Status(view.status().code(),
                     "path sample " + std::to_string(i) + ": " + view.status().message());
     summary.clamped += view->clamped;
+    summary.degraded += view->missing > 0;
     summary.mean_covered += view->covered;
     if (video) {
       SOI_RETURN_IF_ERROR(video->Write(view->rgb));
@@ -130,6 +142,7 @@ Result<HeadlessSummary> RenderPath(ViewSource& source, const std::vector<PathSam
   if (video) SOI_RETURN_IF_ERROR(video->Finish());
   if (progress) progress->Finish();
   summary.mean_covered /= static_cast<double>(summary.frames);
+  summary.prefetch = source.Prefetch();
   return summary;
 }
 

@@ -10,8 +10,10 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <iostream>
 #include <numbers>
+#include <optional>
 #include <unordered_set>
 
 #include "soi/common/image/png.hpp"
@@ -96,8 +98,17 @@ bool KeyOf(SDL_Keycode k, WalkKey* key) {
   }
 }
 
-void DrawMap(const ViewSource& source, const RenderedView& view, const WalkState& walk,
-             float side) {
+ImU32 CacheColour(CacheState s) {
+  switch (s) {
+    case CacheState::kFull: return IM_COL32(80, 220, 120, 255);
+    case CacheState::kCoarser: return IM_COL32(90, 170, 255, 255);
+    case CacheState::kNotLoaded: break;
+  }
+  return IM_COL32(120, 130, 150, 255);
+}
+
+void DrawMap(const ViewSource& source, const std::vector<CacheState>& states,
+             const RenderedView& view, const WalkState& walk, float side) {
   const MapInfo& map = source.map();
   ImDrawList* dl = ImGui::GetWindowDrawList();
   const ImVec2 o = ImGui::GetCursorScreenPos();
@@ -114,13 +125,11 @@ void DrawMap(const ViewSource& source, const RenderedView& view, const WalkState
   dl->AddRectFilled(o, ImVec2(o.x + side, o.y + side), IM_COL32(20, 24, 32, 230));
   for (const scene::Segment& s : map.walls)
     dl->AddLine(at(s.a), at(s.b), IM_COL32(200, 200, 200, 255), 1.5f);
-  const std::vector<std::size_t> resident = source.Resident();
-  const std::unordered_set<std::size_t> res(resident.begin(), resident.end());
   for (std::size_t i = 0; i < map.capture_points.size(); ++i) {
     const geom::Vec2d& p = map.capture_points[i];
     if (!std::isfinite(p.x())) continue;
-    dl->AddCircleFilled(at(p), res.count(i) ? 2.5f : 1.5f,
-                        res.count(i) ? IM_COL32(80, 220, 120, 255) : IM_COL32(120, 130, 150, 255));
+    const CacheState st = i < states.size() ? states[i] : CacheState::kNotLoaded;
+    dl->AddCircleFilled(at(p), st == CacheState::kNotLoaded ? 1.5f : 2.5f, CacheColour(st));
   }
   if (view.sources >= 2) {
     for (int i = 0; i < view.sources; ++i)
@@ -149,6 +158,7 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
   SOI_RETURN_IF_ERROR(shell.Open(options.width, options.height));
   ViewerPose start = source.StartPose();
   start.fov_deg = options.fov_deg;
+  start.pitch_deg = options.pitch_deg;
   WalkState walk(start, options.walk, [&](const geom::Vec2d& p) { return source.Walkable(p); });
   InteractiveSummary summary;
   using Clock = std::chrono::steady_clock;
@@ -156,6 +166,10 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
   const auto t0 = last;
   double fps = 0, render_ms = 0;
   std::size_t loads = 0;
+  // Read rates over a window of about a second (the overlay's "reads per second").
+  std::optional<PrefetchInfo> rate_from;
+  auto rate_t0 = last;
+  double read_mb_s = 0, fetch_per_s = 0;
   bool dragging = false, quit = false;
   RenderedView view;
   const float W = static_cast<float>(options.width), H = static_cast<float>(options.height);
@@ -208,7 +222,8 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
     walk.Advance(options.fixed_dt_s > 0 ? options.fixed_dt_s : std::min(dt, 0.25));
 
     const auto r0 = Clock::now();
-    Result<RenderedView> rendered = source.Render(walk.pose(), options.width, options.height);
+    Result<RenderedView> rendered =
+        source.Render(walk.pose(), options.width, options.height, walk.velocity());
     if (!rendered.ok()) return rendered.status();
     view = std::move(rendered).value();
     render_ms = std::chrono::duration<double, std::milli>(Clock::now() - r0).count();
@@ -230,13 +245,56 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
     ImGui::Text("speed %.2f m/s  (+/-)", walk.speed_m_s());
     ImGui::Text("%s: %d images, %.0f%% covered", nav::LocateKindName(view.kind), view.sources,
                 100.0 * view.covered);
-    ImGui::Text("cache %zu resident, %zu loads", source.Resident().size(), loads);
+    const std::vector<CacheState> states = source.CacheStates();
+    const std::optional<PrefetchInfo> pf = source.Prefetch();
+    if (pf) {
+      const auto now_rate = Clock::now();
+      const double span = std::chrono::duration<double>(now_rate - rate_t0).count();
+      if (!rate_from) {
+        rate_from = pf;
+        rate_t0 = now_rate;
+      } else if (span >= 1.0) {
+        read_mb_s = static_cast<double>(pf->bytes_read - rate_from->bytes_read) / 1e6 / span;
+        fetch_per_s = static_cast<double>(pf->nodes_fetched - rate_from->nodes_fetched) / span;
+        rate_from = pf;
+        rate_t0 = now_rate;
+      }
+      ImGui::Text("cut %.1f / %.0f MB, %zu of %zu images", pf->cached_bytes / 1e6,
+                  pf->budget_bytes / 1e6, pf->cached_images, pf->total_images);
+      ImGui::Text("fetch queue %zu, evict list %zu", pf->fetch_list, pf->evict_list);
+      ImGui::Text("reads %.2f MB/s, %.1f images/s (%llu read)", read_mb_s, fetch_per_s,
+                  static_cast<unsigned long long>(pf->nodes_fetched));
+      if (view.sources > 0) {
+        char levels[96] = "levels used";
+        for (int i = 0; i < view.sources; ++i) {
+          const std::size_t k = static_cast<std::size_t>(i);
+          const std::size_t used = std::strlen(levels);
+          std::snprintf(levels + used, sizeof levels - used, " %d/%d", view.levels[k],
+                        view.leaf_levels[k]);
+        }
+        ImGui::Text("%s (depth %d)", levels, pf->tree_depth);
+      }
+      if (pf->load_errors > 0)
+        ImGui::TextColored(ImVec4(1, 0.35f, 0.3f, 1), "%llu load errors: %.60s",
+                           static_cast<unsigned long long>(pf->load_errors),
+                           pf->last_error.c_str());
+    } else {
+      ImGui::Text("cache %zu resident, %zu loads", source.Resident().size(), loads);
+    }
     if (view.clamped)
       ImGui::TextColored(ImVec4(1, 0.35f, 0.3f, 1), "outside capture hull (%.2f m)",
                          view.clamp_distance_m);
     if (view.missing > 0)
       ImGui::TextColored(ImVec4(1, 0.6f, 0.2f, 1), "degraded: %d image(s) not in memory",
                          view.missing);
+    // The mini-map's legend.
+    ImGui::TextUnformatted("map:");
+    for (const auto& [state, name] :
+         {std::pair{CacheState::kFull, "full"}, std::pair{CacheState::kCoarser, "coarser"},
+          std::pair{CacheState::kNotLoaded, "not loaded"}}) {
+      ImGui::SameLine();
+      ImGui::TextColored(ImGui::ColorConvertU32ToFloat4(CacheColour(state)), "%s", name);
+    }
     if (walk.blocked()) ImGui::TextColored(ImVec4(1, 0.8f, 0.3f, 1), "at the boundary");
     if (walk.recording())
       ImGui::TextColored(ImVec4(1, 0.3f, 0.3f, 1), "REC %zu samples (R)", walk.recorded().size());
@@ -247,7 +305,7 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
     ImGui::Begin("map", nullptr,
                  ImGuiWindowFlags_NoDecoration | ImGuiWindowFlags_AlwaysAutoResize |
                      ImGuiWindowFlags_NoMove | ImGuiWindowFlags_NoFocusOnAppearing);
-    DrawMap(source, view, walk, side);
+    DrawMap(source, states, view, walk, side);
     ImGui::End();
     ImGui::Render();
     glViewport(0, 0, options.width, options.height);

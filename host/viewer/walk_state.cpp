@@ -133,6 +133,7 @@ void WalkState::Advance(double dt_s) {
   const double forward = held(WalkKey::kForward) - held(WalkKey::kBack);
   const double left = held(WalkKey::kStrafeLeft) - held(WalkKey::kStrafeRight);
   blocked_ = false;
+  const geom::Vec2d before(pose_.x, pose_.y);
   if (forward != 0 || left != 0) {
     const double yaw = pose_.yaw_deg * kDeg;
     geom::Vec2d dir = forward * geom::Vec2d(std::cos(yaw), std::sin(yaw)) +
@@ -153,6 +154,8 @@ void WalkState::Advance(double dt_s) {
     }
     if (!moved) blocked_ = true;
   }
+  velocity_ =
+      dt_s > 0 ? geom::Vec2d((geom::Vec2d(pose_.x, pose_.y) - before) / dt_s) : geom::Vec2d::Zero();
   if (recording_) recorded_.push_back({time_s_, pose_});
 }
 
@@ -167,10 +170,10 @@ Status WritePathCsv(const std::filesystem::path& path, const std::vector<PathSam
 namespace {
 
 // The walk of a path file (render/path_file.hpp): a recorded walk sample by sample (a missing
-// heading along travel, pitch 0, `fov_deg`), otherwise the polyline walked at its speed (0.3 m/s
-// by default) and sampled at `fps`.
+// heading along travel, `pitch_deg`, `fov_deg`), otherwise the polyline walked at its speed (0.3
+// m/s by default) and sampled at `fps`.
 Result<std::vector<PathSample>> ToSamples(const render::PathFile& file, const std::string& source,
-                                          double fps, double fov_deg) {
+                                          double fps, double fov_deg, double pitch_deg = 0) {
   const std::vector<render::PathPoint>& pts = file.points;
   if (file.timed()) {
     std::vector<PathSample> out;
@@ -184,7 +187,7 @@ Result<std::vector<PathSample>> ToSamples(const render::PathFile& file, const st
         yaw = std::atan2(pts[a + 1].y - pts[a].y, pts[a + 1].x - pts[a].x) / kDeg;
       }
       out.push_back({*pts[i].t_s,
-                     {pts[i].x, pts[i].y, yaw, pts[i].pitch_deg.value_or(0),
+                     {pts[i].x, pts[i].y, yaw, pts[i].pitch_deg.value_or(pitch_deg),
                       pts[i].fov_deg.value_or(fov_deg)}});
     }
     return out;
@@ -198,7 +201,7 @@ Result<std::vector<PathSample>> ToSamples(const render::PathFile& file, const st
   if (length / speed * fps > 1e6)
     return ParseError(source + ": walk_path: more than a million frames at " + std::to_string(fps) +
                       " fps");
-  return SamplePolyline(points, speed, fps, fov_deg);
+  return SamplePolyline(points, speed, fps, fov_deg, pitch_deg);
 }
 
 }  // namespace
@@ -210,7 +213,7 @@ Result<std::vector<PathSample>> ParsePathCsv(std::string_view text, const std::s
 }
 
 std::vector<PathSample> SamplePolyline(const std::vector<geom::Vec2d>& points, double speed_m_s,
-                                       double fps, double fov_deg) {
+                                       double fps, double fov_deg, double pitch_deg) {
   std::vector<PathSample> out;
   if (points.empty() || !(speed_m_s > 0) || !(fps > 0)) return out;
   const double step = speed_m_s / fps;
@@ -219,7 +222,7 @@ std::vector<PathSample> SamplePolyline(const std::vector<geom::Vec2d>& points, d
     const geom::Vec2d d = points[1] - points[0];
     yaw = std::atan2(d.y(), d.x()) / kDeg;
   }
-  out.push_back({0, {points[0].x(), points[0].y(), yaw, 0, fov_deg}});
+  out.push_back({0, {points[0].x(), points[0].y(), yaw, pitch_deg, fov_deg}});
   double carried = 0;  // distance walked past the last sample
   for (std::size_t i = 1; i < points.size(); ++i) {
     const geom::Vec2d d = points[i] - points[i - 1];
@@ -229,7 +232,8 @@ std::vector<PathSample> SamplePolyline(const std::vector<geom::Vec2d>& points, d
     double s = step - carried;
     for (; s <= len + 1e-12; s += step) {
       const geom::Vec2d p = points[i - 1] + d * (s / len);
-      out.push_back({static_cast<double>(out.size()) / fps, {p.x(), p.y(), yaw, 0, fov_deg}});
+      out.push_back(
+          {static_cast<double>(out.size()) / fps, {p.x(), p.y(), yaw, pitch_deg, fov_deg}});
     }
     carried = len - (s - step);
   }
@@ -246,12 +250,13 @@ Result<std::vector<PathSample>> ParsePathYaml(std::string_view text, const std::
 }
 
 Result<std::vector<PathSample>> ReadPath(const std::filesystem::path& path, double fps,
-                                         double fov_deg) {
-  if (!(fps > 0) || !(fov_deg > 0 && fov_deg < 180))
-    return InvalidArgument("path " + path.string() + ": fps must be > 0 and fov in (0, 180)");
+                                         double fov_deg, double pitch_deg) {
+  if (!(fps > 0) || !(fov_deg > 0 && fov_deg < 180) || !(std::abs(pitch_deg) < 90))
+    return InvalidArgument("path " + path.string() +
+                           ": fps must be > 0, fov in (0, 180) and pitch in (-90, 90)");
   auto file = render::ReadPathFile(path);
   if (!file.ok()) return file.status();
-  return ToSamples(*file, path.string(), fps, fov_deg);
+  return ToSamples(*file, path.string(), fps, fov_deg, pitch_deg);
 }
 
 Result<std::vector<ScriptEvent>> ParseScript(std::string_view text, const std::string& source) {

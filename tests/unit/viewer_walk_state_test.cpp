@@ -1,6 +1,7 @@
 // The viewer's state machine without a window: keys, mouse and wheel to camera motion, the
 // region it keeps to, the recorded path and its files, the input script.
 #include <gtest/gtest.h>
+#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
@@ -90,6 +91,23 @@ TEST(ViewerWalkState, SlidesAlongTheBoundaryAndStopsInACorner) {
   EXPECT_GT(w.pose().y, 1.6);
 }
 
+// The velocity the prefetcher predicts from is what the last step did, blocked parts excluded.
+TEST(ViewerWalkState, VelocityIsTheLastStepsMotion) {
+  WalkState w = Make(3.9, 1, 0);
+  EXPECT_EQ(w.velocity(), geom::Vec2d::Zero());
+  w.KeyDown(WalkKey::kBack);
+  w.Advance(0.2);
+  EXPECT_NEAR(w.velocity().x(), -0.5, 1e-9);
+  EXPECT_NEAR(w.velocity().y(), 0.0, 1e-9);
+  w.KeyUp(WalkKey::kBack);
+  w.KeyDown(WalkKey::kForward);
+  w.Advance(1.0);  // into the wall at x = 4: stopped
+  EXPECT_TRUE(w.blocked());
+  EXPECT_NEAR(w.velocity().norm(), 0.0, 1e-9);
+  w.Advance(0);
+  EXPECT_EQ(w.velocity(), geom::Vec2d::Zero());
+}
+
 TEST(ViewerWalkState, StartOutsideTheRegionIsRefused) {
   ViewerPose p;
   p.x = 10;
@@ -170,6 +188,26 @@ TEST(ViewerPathFiles, YamlWalkPathIsSampledAlongThePolyline) {
       ParsePathYaml("walk_path:\n  speed: 1e-9\n  points: [[0, 0], [100, 0]]\n", "w.yaml", 30, 60);
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("million"), std::string::npos);
+}
+
+// A path without pitch (a polyline, or a CSV without the column) gets the caller's pitch; one
+// with it keeps its own.
+TEST(ViewerPathFiles, MissingPitchIsTheCallersPitch) {
+  const std::filesystem::path dir =
+      std::filesystem::path(testing::TempDir()) / ("viewer_pitch-" + std::to_string(::getpid()));
+  std::filesystem::create_directories(dir);
+  {
+    std::ofstream(dir / "p.yaml") << "format_version: 1\npoints: [[0, 0], [1, 0]]\n";
+    std::ofstream(dir / "t.csv") << "t_s,x,y,yaw_deg,pitch_deg,fov_deg\n0,0,0,0,5,60\n";
+  }
+  auto poly = ReadPath(dir / "p.yaml", 10, 60, -20);
+  ASSERT_TRUE(poly.ok()) << poly.status().ToString();
+  for (const PathSample& s : *poly) EXPECT_DOUBLE_EQ(s.pose.pitch_deg, -20);
+  auto timed = ReadPath(dir / "t.csv", 10, 60, -20);
+  ASSERT_TRUE(timed.ok()) << timed.status().ToString();
+  EXPECT_DOUBLE_EQ(timed->at(0).pose.pitch_deg, 5);
+  EXPECT_FALSE(ReadPath(dir / "p.yaml", 10, 60, 90).ok());
+  std::filesystem::remove_all(dir);
 }
 
 TEST(ViewerScript, ParsesAndDrivesTheState) {

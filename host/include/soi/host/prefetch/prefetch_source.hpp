@@ -10,6 +10,7 @@
 //                  never none: graceful degradation).
 //   CutRenderer:   a NovelViewRenderer that reports each frame's viewer to the prefetcher and
 //                  takes a new snapshot (and triangulation) only when the cut has changed.
+// And ImageCutStates: where the cut stands at each captured image (a viewer's map of the cache).
 #pragma once
 
 #include <cstdint>
@@ -66,6 +67,23 @@ class PrefetchedSea {
   std::unordered_map<nav::SampleId, std::size_t> index_;
 };
 
+// Where the cut stands at one captured image's viewpoint. The tree stores each image once, at the
+// highest node at its viewpoint; the placeholders below it, down to the image's leaf, say that
+// the sampling there is the capture's own. So the image is in memory at full resolution when the
+// cut reaches its leaf, in memory at a coarser level when its stored node is cached but the cut
+// stops above the leaf (its finer neighbours are not loaded), and not loaded otherwise.
+struct ImageCutState {
+  bool resident = false;  // the node storing the image is cached (its decoded image in memory)
+  int cut_level = -1;     // level of the deepest cached node at the image's viewpoint; -1: none
+  int leaf_level = 0;     // level of the image's leaf
+  bool full() const { return resident && cut_level >= leaf_level; }
+};
+// One per captured image (indexed as all_nodes()'s ids), from the cut at this moment.
+// Thread-safe (reads the prefetcher's cached nodes under its lock).
+std::vector<ImageCutState> ImageCutStates(const PrefetchedSea& sea);
+// The deepest level of the container's tree.
+int TreeDepth(const sea::SeaDirectory& directory);
+
 // The images of the cut at one moment as an ImageSource. It holds the decoded images it was
 // made with, so they stay valid after the prefetcher evicts them (memory beyond the budget is at
 // most what was swapped out since the snapshot). Immutable after Take; thread-safe.
@@ -105,6 +123,10 @@ class CutRenderer {
   Status Render(const render::View& view, render::Method method, image::Image* out,
                 render::RenderInfo* info = nullptr,
                 const geom::Vec2d& velocity = geom::Vec2d::Zero());
+  // The same with the whole viewer as the prefetcher is to see it (position, velocity, and the
+  // view direction of a planar view, which a walk knows and the velocity does not say).
+  Status Render(const render::View& view, render::Method method, image::Image* out,
+                render::RenderInfo* info, const ViewerState& viewer);
   const CutSource& source() const { return *source_; }
   std::uint64_t snapshots() const { return snapshots_; }  // snapshots taken so far
 

@@ -86,6 +86,9 @@ class WalkState {
   bool recording() const { return recording_; }
   // The last Advance wanted to move and the region stopped some of it.
   bool blocked() const { return blocked_; }
+  // Where the last Advance moved the viewer, per second (m/s; zero when it stood or dt was 0):
+  // what the prefetcher predicts from.
+  const geom::Vec2d& velocity() const { return velocity_; }
   const std::vector<PathSample>& recorded() const { return recorded_; }
 
  private:
@@ -96,6 +99,7 @@ class WalkState {
   double speed_;
   bool recording_ = false;
   bool blocked_ = false;
+  geom::Vec2d velocity_ = geom::Vec2d::Zero();
   bool held_[static_cast<int>(WalkKey::kCount)] = {};
   std::vector<PathSample> recorded_;
 };
@@ -104,7 +108,8 @@ class WalkState {
 // with `soi render --path`. --record writes the CSV t_s,x,y,yaw_deg,pitch_deg,fov_deg. A file
 // with times is walked sample by sample; one without (x,y CSV, YAML points, a scene's
 // walk_path) is walked along its polyline at its speed (0.3 m/s by default), sampled at `fps`,
-// heading along travel, with `fov_deg` (30 fps and 60 degrees for ParsePathCsv).
+// heading along travel, with `fov_deg` (30 fps and 60 degrees for ParsePathCsv). A sample whose
+// file gives no pitch gets `pitch_deg` (0 unless the caller says otherwise).
 Status WritePathCsv(const std::filesystem::path& path, const std::vector<PathSample>& samples);
 // `source` names the text in messages (line and field).
 Result<std::vector<PathSample>> ParsePathCsv(std::string_view text, const std::string& source);
@@ -112,10 +117,10 @@ Result<std::vector<PathSample>> ParsePathYaml(std::string_view text, const std::
                                               double fps, double fov_deg);
 // By extension: .csv, .yaml / .yml.
 Result<std::vector<PathSample>> ReadPath(const std::filesystem::path& path, double fps,
-                                         double fov_deg);
+                                         double fov_deg, double pitch_deg = 0);
 // Samples a polyline at `fps` walking at `speed_m_s`, heading along each segment.
 std::vector<PathSample> SamplePolyline(const std::vector<geom::Vec2d>& points, double speed_m_s,
-                                       double fps, double fov_deg);
+                                       double fps, double fov_deg, double pitch_deg = 0);
 
 // Scripted input for `soi walk --script`: one event per line, `FRAME EVENT ARGS`, `#` comments:
 //   12 down forward        (key held from frame 12; keys: WalkKeyName)
