@@ -267,6 +267,77 @@ TEST(CalibrationStability, NoFiducialAtAllIsAClearErrorOrAnHonestRefusal) {
   EXPECT_EQ(r.summary.fiducials_unobserved, static_cast<int>(d.problem.fiducials.size()));
 }
 
+// The alternation on the same hard cases: only two tags, a tag seen in one frame, coordinates
+// 10 km out, no tag at all. Finite, and as close to the truth as the joint solve (within a
+// few millimetres), or (no tag) finite with the poses following the odometry.
+TEST(CalibrationStability, AlternationOnTheHardCases) {
+  BundleOptions alt;
+  alt.strategy = BundleStrategy::kAlternation;
+  alt.covariance_frames = 0;
+  BundleOptions joint;
+  joint.covariance_frames = 0;
+  auto compare = [&](const char* name, const testing::SyntheticData& d) {
+    const BundleResult a = BundleAdjust(d.problem, alt);
+    const BundleResult j = BundleAdjust(d.problem, joint);
+    ASSERT_TRUE(a.summary.usable) << name << ": " << a.summary.message;
+    EXPECT_TRUE(Finite(a)) << name;
+    const testing::Errors ea =
+        testing::Compare(a.poses, a.fiducials, d.true_poses, d.true_tags, false);
+    const testing::Errors ej =
+        testing::Compare(j.poses, j.fiducials, d.true_poses, d.true_tags, false);
+    std::printf(
+        "%s: alternation pose %.2f mm fid %.2f mm (%zu rounds), joint pose %.2f mm fid %.2f mm\n",
+        name, ea.position_rms_m * 1e3, ea.fiducial_rms_m * 1e3, a.summary.rounds.size() - 1,
+        ej.position_rms_m * 1e3, ej.fiducial_rms_m * 1e3);
+    EXPECT_LT(ea.position_rms_m, ej.position_rms_m + 0.005) << name;
+    EXPECT_LT(ea.fiducial_rms_m, ej.fiducial_rms_m + 0.01) << name;
+  };
+  {
+    const std::vector<scene::Fiducial> tags = {WallTag(0, {0, 0, 1.0}, {0, 1, 0}),
+                                               WallTag(1, {1.5, 0, 1.1}, {0, 1, 0})};
+    std::vector<SE3d> poses;
+    for (int i = 0; i < 30; ++i) {
+      poses.push_back(CameraAt(0.2 + 0.04 * i, 1.5 + 0.03 * i, 0.01 * i));
+    }
+    compare("two fiducials", testing::MakeSyntheticFromPoses(poses, tags, Options()));
+  }
+  testing::SyntheticData d = Office(100);
+  {
+    testing::SyntheticData one = d;
+    int keep_frame = -1;
+    std::vector<Observation> kept;
+    for (const Observation& ob : one.problem.observations) {
+      if (ob.fiducial == 0) {
+        if (keep_frame < 0) keep_frame = ob.frame;
+        if (ob.frame != keep_frame) continue;
+      }
+      kept.push_back(ob);
+    }
+    one.problem.observations = kept;
+    compare("a tag in one frame", one);
+  }
+  {
+    testing::SyntheticData far = d;
+    const SE3d shift = SE3d::Translation(Vec3d(1e4, -1e4, 0));
+    for (SE3d& T : far.true_poses) T = shift * T;
+    for (SE3d& T : far.true_tags) T = shift * T;
+    for (Frame& f : far.problem.frames) {
+      f.T_world_camera = shift * f.T_world_camera;
+      f.odometry.x += 1e4;
+      f.odometry.y -= 1e4;
+    }
+    for (FiducialPrior& f : far.problem.fiducials) f.T_world_tag = shift * f.T_world_tag;
+    compare("10 km out", far);
+  }
+  {
+    testing::SyntheticData none = d;
+    none.problem.observations.clear();
+    const BundleResult a = BundleAdjust(none.problem, alt);
+    EXPECT_TRUE(Finite(a));
+    EXPECT_EQ(a.summary.fiducial_step_frames, 0);
+  }
+}
+
 TEST(CalibrationStability, IntrinsicsWithTooFewCornersSayWhy) {
   const std::vector<scene::Fiducial> tags = {WallTag(0, {0, 0, 1.0}, {0, 1, 0})};
   const testing::SyntheticData d =
