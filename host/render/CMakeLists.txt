@@ -2,7 +2,7 @@
 # renderer that blends the three captured images around the viewer.
 find_package(embree 3 REQUIRED)
 soi_library(host_render
-  SOURCES proxy_warp.cpp blend_kernel.cpp renderer.cpp views.cpp image_source.cpp path_file.cpp
+  SOURCES proxy_warp.cpp blend_kernel.cpp project_kernel.cpp renderer.cpp views.cpp image_source.cpp path_file.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::camera soi::scene soi::image soi::navspace soi::dataset soi::geometry soi::core
               Threads::Threads

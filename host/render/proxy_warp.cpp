@@ -244,20 +244,6 @@ inline bool WorldRay(const View& target, const RayTable* rays, const Eigen::Matr
   return true;
 }
 
-// The source pixel of a world point (or direction), or NaN.
-inline void ProjectInto(const SourceGrid& s, bool at_infinity, const Eigen::Vector3f& p, float* sx,
-                        float* sy) {
-  *sx = kNaN;
-  *sy = kNaN;
-  if (!IsPoint(p)) return;
-  Eigen::Vector3f q = s.R_camera_world * p;
-  if (!at_infinity) q += s.t_camera_world;
-  double u = 0, v = 0;
-  if (!s.projector.Project(q.cast<double>(), &u, &v)) return;
-  *sx = static_cast<float>(u);
-  *sy = static_cast<float>(v);
-}
-
 constexpr int kProbes = 5;
 
 // Whether a cell flagged as a silhouette may be interpolated after all: its centre and edge
@@ -374,9 +360,9 @@ void CastGridRows(const ProxyGeometry* proxy, const View& target, const WarpOpti
                              options.proxy_offset, g->points.data() + k0, g->normals.data() + k0,
                              g->depths.data() + k0);
     }
-    for (int i = 0; i < g->grid_w; ++i) {
-      for (SourceGrid& s : sources)
-        ProjectInto(s, g->at_infinity, g->points[k0 + i], &s.sx[k0 + i], &s.sy[k0 + i]);
+    for (SourceGrid& s : sources) {
+      ProjectPoints(s, g->at_infinity, g->points.data() + k0, static_cast<std::size_t>(g->grid_w),
+                    s.sx.data() + k0, s.sy.data() + k0);
     }
   }
 }
@@ -507,13 +493,13 @@ std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpO
           proxy->IntersectStream(org, dir, options.proxy_offset, pts.data(), nullptr, nullptr);
           traced += n;
         }
-        for (int y = y0; y < y_end; ++y) {
-          for (int x = x0; x < x_end; ++x) {
-            const std::size_t q = static_cast<std::size_t>(y - y0) * cw + (x - x0);
-            const std::size_t o = static_cast<std::size_t>(y - row0) * w + x;
-            for (std::size_t s = 0; s < ns; ++s) {
-              ProjectInto(sources[s], g.at_infinity, pts[q], &map_x[s][o], &map_y[s][o]);
-            }
+        // Each cell row is contiguous in the band's maps: projected straight into them.
+        for (std::size_t s = 0; s < ns; ++s) {
+          for (int y = y0; y < y_end; ++y) {
+            const std::size_t q = static_cast<std::size_t>(y - y0) * cw;
+            const std::size_t o = static_cast<std::size_t>(y - row0) * w + x0;
+            ProjectPoints(sources[s], g.at_infinity, pts.data() + q, static_cast<std::size_t>(cw),
+                          map_x[s] + o, map_y[s] + o);
           }
         }
         continue;

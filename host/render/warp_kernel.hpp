@@ -100,6 +100,31 @@ struct SourceGrid {
   std::vector<float> sx, sy;  // per grid point; NaN where the source does not see it
 };
 
+// The source pixel of a world point (or direction, at_infinity), or NaN for both.
+inline void ProjectInto(const SourceGrid& s, bool at_infinity, const Eigen::Vector3f& p, float* sx,
+                        float* sy) {
+  *sx = kNaN;
+  *sy = kNaN;
+  if (!(p.x() == p.x())) return;
+  Eigen::Vector3f q = s.R_camera_world * p;
+  if (!at_infinity) q += s.t_camera_world;
+  double u = 0, v = 0;
+  if (!s.projector.Project(q.cast<double>(), &u, &v)) return;
+  *sx = static_cast<float>(u);
+  *sy = static_cast<float>(v);
+}
+
+// ProjectInto of n points. The AVX2 path (paraboloid sources, 8 points at a time in float)
+// agrees with the scalar one to float rounding (about 1e-4 pixel); at the field's rim and the
+// image's edge a point within that rounding of the bound may fall either way.
+void ProjectPointsScalar(const SourceGrid& s, bool at_infinity, const Eigen::Vector3f* p,
+                         std::size_t n, float* sx, float* sy);
+void ProjectPointsAvx2(const SourceGrid& s, bool at_infinity, const Eigen::Vector3f* p,
+                       std::size_t n, float* sx, float* sy);
+// The fastest this processor runs.
+void ProjectPoints(const SourceGrid& s, bool at_infinity, const Eigen::Vector3f* p, std::size_t n,
+                   float* sx, float* sy);
+
 void InitGrid(const camera::CameraModel& target, int step, bool at_infinity, Grid* grid);
 // `rays`, when non-null, is the target camera's table (RayTable::Matches) and replaces its
 // per-pixel Unproject; silhouette pixels are then cast as Embree ray streams.

@@ -192,5 +192,50 @@ TEST(RenderSourceProjector, IsTheModelsProjectAndInImageBitForBit) {
   }
 }
 
+TEST(RenderSourceProjector, BatchedAvx2AgreesWithTheScalarProjection) {
+  if (!HaveAvx2()) GTEST_SKIP() << "the processor has no AVX2";
+  auto cam = testing::Omni(256);
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 2.0);
+  for (bool at_infinity : {false, true}) {
+    SourceGrid s;
+    Grid g;
+    InitGrid(*cam, 8, at_infinity, &g);
+    const geom::SE3d pose(
+        Eigen::Quaterniond(Eigen::AngleAxisd(0.3, Eigen::Vector3d(0.1, 0.2, 1.0).normalized())),
+        {1.1, 2.05, 1.62});
+    InitSource(g, {cam.get(), at_infinity ? geom::SE3d(pose.rotation(), {0, 0, 0}) : pose}, &s);
+    std::vector<Eigen::Vector3f> pts;
+    for (int i = 0; i < 4001; ++i) {
+      pts.emplace_back(static_cast<float>(1.0 + n(rng)), static_cast<float>(2.0 + n(rng)),
+                       static_cast<float>(1.6 + n(rng)));
+      if (i % 97 == 0) pts.back() = Eigen::Vector3f::Constant(kNaN);
+      if (i % 89 == 0) pts.back() = s.T_camera_world.inverse().translation().cast<float>();
+    }
+    std::vector<float> ax(pts.size()), ay(pts.size()), bx(pts.size()), by(pts.size());
+    ProjectPointsScalar(s, at_infinity, pts.data(), pts.size(), ax.data(), ay.data());
+    ProjectPointsAvx2(s, at_infinity, pts.data(), pts.size(), bx.data(), by.data());
+    int seen = 0, boundary = 0;
+    for (std::size_t i = 0; i < pts.size(); ++i) {
+      const bool a = ax[i] == ax[i], b = bx[i] == bx[i];
+      if (a != b) {
+        // Only a point within rounding of the rim or the image edge may fall either way.
+        const float u = a ? ax[i] : bx[i], v = a ? ay[i] : by[i];
+        const float edge = std::min({u + 0.5f, v + 0.5f, 255.5f - u, 255.5f - v,
+                                     std::abs(std::hypot(u - 127.5f, v - 127.5f) - 128.0f)});
+        EXPECT_LT(edge, 1e-2f) << "point " << i << " at " << pts[i].transpose();
+        ++boundary;
+        continue;
+      }
+      if (!a) continue;
+      ++seen;
+      EXPECT_NEAR(ax[i], bx[i], 2e-3f) << "point " << i;
+      EXPECT_NEAR(ay[i], by[i], 2e-3f) << "point " << i;
+    }
+    EXPECT_GT(seen, 500);  // the lower hemisphere of the source
+    EXPECT_LT(boundary, 5);
+  }
+}
+
 }  // namespace
 }  // namespace soi::render::detail
