@@ -90,8 +90,7 @@ struct Row {
 };
 
 Row RunOurs(const Capture& c, const std::string& name, sea::PredictorKind kind, int L, int q,
-            bool optimize, std::size_t images, const fs::path& out,
-            sea::Codec codec = sea::Codec::kJpeg) {
+            bool optimize, std::size_t images, const fs::path& out, sea::Codec codec) {
   sea::CompressInput in;
   in.camera = c.spec;
   for (std::size_t i = 0; i < images; ++i) {
@@ -107,14 +106,15 @@ Row RunOurs(const Capture& c, const std::string& name, sea::PredictorKind kind, 
   o.codec.codec = codec;
   o.optimize = optimize;
   o.threads = 2;
-  ProgressReporter progress(name + " q" + std::to_string(q), static_cast<std::int64_t>(images));
+  ProgressReporter progress(name + " " + sea::CodecName(codec) + " q" + std::to_string(q),
+                            static_cast<std::int64_t>(images));
   auto s = sea::Compress(in, o, out, &progress);
   progress.Finish();
   if (!s.ok()) Die(name + ": " + s.status().ToString());
   Row r{name, *s, q, 1e3 * s->seconds_total / static_cast<double>(images)};
-  std::printf("  %-28s q%-3d %9.2f MB  ratio %6.1f:1  PSNR %.2f dB (min %.2f)  %6.1f ms/image\n",
-              name.c_str(), q, s->file_bytes / 1e6, s->ratio(), s->mean_psnr, s->min_psnr,
-              r.per_image_ms);
+  std::printf("  %-28s %s q%-3d %9.2f MB  ratio %6.1f:1  PSNR %.2f dB (min %.2f)  %6.1f ms/image\n",
+              name.c_str(), sea::CodecName(codec), q, s->file_bytes / 1e6, s->ratio(), s->mean_psnr,
+              s->min_psnr, r.per_image_ms);
   return r;
 }
 
@@ -221,7 +221,9 @@ int main(int argc, char** argv) {
   std::size_t images = 2000, optimize_images = 100, codec_images = 0, x265_images = 0;
   double target = 36.0;
   std::vector<int> qualities{60, 70, 80, 90}, gops{8, 32, 250}, crfs{20, 24, 28};
-  bool x265 = true;
+  bool x265 = true, ablation = true;
+  std::string codec_name = "jxl";
+  std::size_t random_samples = 40;
   app.add_option("--run", run, "capture run (RUN or RUN/dataset)")->required();
   app.add_option("--images", images, "images to compress (the first N in capture order)");
   app.add_option("--out", out, "output directory");
@@ -236,9 +238,17 @@ int main(int argc, char** argv) {
                  "images for the JPEG / JPEG XL comparison on residuals (0: skip)");
   app.add_option("--scene", scene_file, "scene for the proxy (default: the dataset's)");
   app.add_flag("!--no-x265", x265, "skip the x265 peer");
+  app.add_flag("!--no-ablation", ablation, "skip the ablation");
+  app.add_option("--codec", codec_name,
+                 "image codec of the tree: jxl (the container's default) "
+                 "or jpeg")
+      ->check(CLI::IsMember({"jxl", "jpeg"}));
+  app.add_option("--random-samples", random_samples, "random images decoded for the access time")
+      ->check(CLI::Range(1, 100000));
   app.add_option("--x265-images", x265_images,
                  "images for the x265 peer and its own sea-of-images baseline (0: all)");
   CLI11_PARSE(app, argc, argv);
+  const sea::Codec codec = *sea::ParseCodec(codec_name);
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress of a long run shows in a log as it comes
 
   Capture c;
@@ -265,18 +275,16 @@ int main(int argc, char** argv) {
   const fs::path sea_file = fs::path(out) / "sea.soi";
   std::printf("sea_compression_bench: %zu images of %dx%d from %s (raw RGB %.1f MB)\n", images,
               c.spec.width, c.spec.height, dir.string().c_str(), c.raw_bytes() / 1e6);
-  nlohmann::json J = {{"images", images},
-                      {"width", c.spec.width},
-                      {"height", c.spec.height},
-                      {"run", fs::absolute(dir).string()},
-                      {"target_psnr", target}};
+  nlohmann::json J = {{"images", images},        {"width", c.spec.width},
+                      {"height", c.spec.height}, {"run", fs::absolute(dir).string()},
+                      {"target_psnr", target},   {"codec", sea::CodecName(codec)}};
 
   // 1. Ours, quality sweep.
   std::printf("1. proxy warp, L = 5, quality sweep\n");
   std::vector<Row> sweep;
   for (int q : qualities)
     sweep.push_back(RunOurs(c, "proxy warp", sea::PredictorKind::kProxyWarp, 5, q, false, images,
-                            fs::path(out) / ("sea-q" + std::to_string(q) + ".soi")));
+                            fs::path(out) / ("sea-q" + std::to_string(q) + ".soi"), codec));
   const Row* best = nullptr;
   for (const Row& r : sweep)
     if (r.s.mean_psnr >= target && (!best || r.s.file_bytes < best->s.file_bytes)) best = &r;
@@ -326,32 +334,83 @@ int main(int argc, char** argv) {
                {"ratio_raw", static_cast<double>(c.raw_bytes()) / jpeg_bytes},
                {"over_ours", jpeg_over_ours}};
 
-  // 3. Random access: decode random images from the file, against one JPEG decode.
-  std::printf("3. random access\n");
+  // 3. Random access: decode random images from the file, against one JPEG decode of a captured
+  // frame. Each image is timed end to end (DecodeNode) and then by step: blob reads, the
+  // reference's decode, the residual's decode, and the warp with the residual added.
+  std::printf("3. random access (%s)\n", sea::CodecName(codec));
   auto file = sea::SeaFile::Open(sea_file);
   if (!file.ok()) Die(file.status().ToString());
-  auto dec = sea::SeaDecoder::Create((*file)->directory());
+  const sea::SeaDirectory& sd = (*file)->directory();
+  auto dec = sea::SeaDecoder::Create(sd);
   if (!dec.ok()) Die(dec.status().ToString());
   std::mt19937 rng(5);
   std::uniform_int_distribution<std::uint32_t> pick(0, static_cast<std::uint32_t>(images - 1));
-  const int samples = 40;
-  std::vector<std::uint32_t> order(samples);
+  std::vector<std::uint32_t> order(random_samples);
   for (auto& o : order) o = pick(rng);
   auto t0 = WallClock::now();
+  std::size_t codec_decodes = 0, residual_samples = 0;
   for (std::uint32_t i : order) {
-    auto img = (*dec)->DecodeNode((*file)->directory().OwnerOfImage(i),
-                                  [&](std::int32_t b) { return (*file)->ReadBlob(b); });
+    const std::int32_t k = sd.OwnerOfImage(i);
+    codec_decodes += (*dec)->BlobsFor(k).size();
+    auto img = (*dec)->DecodeNode(k, [&](std::int32_t b) { return (*file)->ReadBlob(b); });
     if (!img.ok()) Die(img.status().ToString());
   }
-  const double ours_ms = 1e3 * Since(t0) / samples;
+  const double ours_ms = 1e3 * Since(t0) / static_cast<double>(random_samples);
+  double read_s = 0, ref_s = 0, res_s = 0, warp_s = 0;
+  for (std::uint32_t i : order) {
+    const std::int32_t k = sd.OwnerOfImage(i);
+    const sea::SeaNode& n = sd.node(k);
+    const std::int32_t r = n.tree.kind == sea::NodeKind::kReference ? k : n.tree.image_node;
+    auto t = WallClock::now();
+    auto rb = (*file)->ReadBlob(sd.node(r).blob);
+    if (!rb.ok()) Die(rb.status().ToString());
+    std::vector<std::uint8_t> sb;
+    if (r != k) {
+      auto b = (*file)->ReadBlob(n.blob);
+      if (!b.ok()) Die(b.status().ToString());
+      sb = std::move(*b);
+    }
+    read_s += Since(t);
+    t = WallClock::now();
+    auto ref = (*dec)->DecodeReference(r, *rb);
+    if (!ref.ok()) Die(ref.status().ToString());
+    ref_s += Since(t);
+    if (r == k) continue;
+    ++residual_samples;
+    t = WallClock::now();
+    auto res = sea::DecodeImage(sb, sd.header().codec, c.spec.width, c.spec.height);
+    if (!res.ok()) Die(res.status().ToString());
+    const double one_res = Since(t);
+    res_s += one_res;
+    t = WallClock::now();
+    auto img = (*dec)->DecodeResidual(k, *ref, sb);
+    if (!img.ok()) Die(img.status().ToString());
+    warp_s += std::max(0.0, Since(t) - one_res);  // DecodeResidual decodes the residual again
+  }
+  const double per = 1e3 / static_cast<double>(random_samples);
+  const double decodes = static_cast<double>(codec_decodes) / static_cast<double>(random_samples);
   t0 = WallClock::now();
   for (std::uint32_t i : order) (void)c.MustLoad(i);
-  const double jpeg_ms = 1e3 * Since(t0) / samples;
-  std::printf("  ours %.1f ms per random image, one JPEG frame %.1f ms (ratio %.2f)\n", ours_ms,
-              jpeg_ms, ours_ms / jpeg_ms);
-  std::printf("  compression %.1f ms per image (%.1f JPEG decodes)\n", chosen.per_image_ms,
+  const double jpeg_ms = 1e3 * Since(t0) / static_cast<double>(random_samples);
+  std::printf(
+      "  ours %.1f ms per random image (%.2f %s decodes: %zu of %zu images are residuals), "
+      "one JPEG frame %.1f ms (ratio %.2f)\n",
+      ours_ms, decodes, sea::CodecName(codec), residual_samples, random_samples, jpeg_ms,
+      ours_ms / jpeg_ms);
+  std::printf(
+      "  per image: blob reads %.2f ms, reference decode %.1f ms, residual decode %.1f ms, "
+      "warp + add %.1f ms\n",
+      read_s * per, ref_s * per, res_s * per, warp_s * per);
+  std::printf("  compression %.1f ms per image (%.1f JPEG frame decodes)\n", chosen.per_image_ms,
               chosen.per_image_ms / jpeg_ms);
-  J["random_access"] = {{"ours_ms", ours_ms},
+  J["random_access"] = {{"samples", random_samples},
+                        {"ours_ms", ours_ms},
+                        {"codec_decodes_per_image", decodes},
+                        {"residual_samples", residual_samples},
+                        {"read_ms", read_s * per},
+                        {"reference_decode_ms", ref_s * per},
+                        {"residual_decode_ms", res_s * per},
+                        {"warp_add_ms", warp_s * per},
                         {"jpeg_ms", jpeg_ms},
                         {"ratio_to_jpeg", ours_ms / jpeg_ms},
                         {"blobs_read", "1 (reference) or 2 (residual)"}};
@@ -366,7 +425,7 @@ int main(int argc, char** argv) {
     double ours_psnr = psnr_best;
     if (xn != images) {
       const Row r = RunOurs(c, "proxy warp (x265 set)", sea::PredictorKind::kProxyWarp, 5, q_best,
-                            false, xn, fs::path(out) / "x265-set.soi");
+                            false, xn, fs::path(out) / "x265-set.soi", codec);
       ours_bytes = r.s.file_bytes;
       ours_psnr = r.s.mean_psnr;
       fs::remove(fs::path(out) / "x265-set.soi");
@@ -415,23 +474,25 @@ int main(int argc, char** argv) {
   J["x265"] = jx;
 
   // 5. Ablation at the chosen quality.
-  std::printf("5. ablation at q%d\n", q_best);
   const fs::path tmp = fs::path(out) / "ablation.soi";
   std::vector<Row> ab;
-  ab.push_back(RunOurs(c, "intra only (L = 1)", sea::PredictorKind::kDifferencing, 1, q_best, false,
-                       images, tmp));
-  ab.push_back(
-      RunOurs(c, "differencing", sea::PredictorKind::kDifferencing, 5, q_best, false, images, tmp));
-  ab.push_back(chosen);
-  ab.back().name = "proxy warp";
-  const std::size_t opt_n = std::min(optimize_images, images);
-  ab.push_back(RunOurs(c, "proxy warp, no optimisation", sea::PredictorKind::kProxyWarp, 5, q_best,
-                       false, opt_n, tmp));
-  ab.back().name = "proxy warp (first " + std::to_string(opt_n) + ")";
-  ab.push_back(
-      RunOurs(c, "optimisation", sea::PredictorKind::kProxyWarp, 5, q_best, true, opt_n, tmp));
-  ab.back().name = "proxy warp + optimisation (first " + std::to_string(opt_n) + ")";
-  fs::remove(tmp);
+  if (ablation) {
+    std::printf("5. ablation at %s q%d\n", sea::CodecName(codec), q_best);
+    ab.push_back(RunOurs(c, "intra only (L = 1)", sea::PredictorKind::kDifferencing, 1, q_best,
+                         false, images, tmp, codec));
+    ab.push_back(RunOurs(c, "differencing", sea::PredictorKind::kDifferencing, 5, q_best, false,
+                         images, tmp, codec));
+    ab.push_back(chosen);
+    ab.back().name = "proxy warp";
+    const std::size_t opt_n = std::min(optimize_images, images);
+    ab.push_back(RunOurs(c, "proxy warp, no optimisation", sea::PredictorKind::kProxyWarp, 5,
+                         q_best, false, opt_n, tmp, codec));
+    ab.back().name = "proxy warp (first " + std::to_string(opt_n) + ")";
+    ab.push_back(RunOurs(c, "optimisation", sea::PredictorKind::kProxyWarp, 5, q_best, true, opt_n,
+                         tmp, codec));
+    ab.back().name = "proxy warp + optimisation (first " + std::to_string(opt_n) + ")";
+    fs::remove(tmp);
+  }
   nlohmann::json ja = nlohmann::json::array();
   for (const Row& r : ab)
     ja.push_back({{"name", r.name},
@@ -451,11 +512,11 @@ int main(int argc, char** argv) {
   if (codec_images > 0) {
     const std::size_t n = std::min(codec_images, images);
     std::printf("6. codec on real residuals (first %zu images)\n", n);
-    for (sea::Codec codec : {sea::Codec::kJpeg, sea::Codec::kJxl})
+    for (sea::Codec each : {sea::Codec::kJpeg, sea::Codec::kJxl})
       for (int q : qualities) {
-        const Row r = RunOurs(c, std::string(sea::CodecName(codec)), sea::PredictorKind::kProxyWarp,
-                              5, q, false, n, tmp, codec);
-        jc.push_back({{"codec", sea::CodecName(codec)},
+        const Row r = RunOurs(c, std::string(sea::CodecName(each)), sea::PredictorKind::kProxyWarp,
+                              5, q, false, n, tmp, each);
+        jc.push_back({{"codec", sea::CodecName(each)},
                       {"quality", q},
                       {"bytes", r.s.file_bytes},
                       {"residual_bytes", r.s.residual_bytes},
@@ -476,9 +537,10 @@ int main(int argc, char** argv) {
     << " MB; PSNR over the mirror's disc against the captured frames.</p>"
     << "<h2>At equal PSNR (" << Fmt("%.2f", psnr_best) << " dB)</h2><table><tr><th>method<th>MB"
     << "<th>ratio to raw<th>size / ours<th>random access</tr>"
-    << "<tr><td>sea of images (proxy warp, q" << q_best << ")<td>"
+    << "<tr><td>sea of images (proxy warp, " << sea::CodecName(codec) << " q" << q_best << ")<td>"
     << Fmt("%.2f", chosen.s.file_bytes / 1e6) << "<td>" << Fmt("%.1f", chosen.s.ratio())
-    << ":1<td>1.00<td>" << Fmt("%.1f", ours_ms) << " ms (1-2 blobs)</tr>"
+    << ":1<td>1.00<td>" << Fmt("%.1f", ours_ms) << " ms (" << Fmt("%.2f", decodes)
+    << " decodes)</tr>"
     << "<tr><td>per-image JPEG<td>" << Fmt("%.2f", jpeg_bytes / 1e6) << "<td>"
     << Fmt("%.1f", c.raw_bytes() / jpeg_bytes) << ":1<td>" << Fmt("%.2f", jpeg_over_ours) << "<td>"
     << Fmt("%.1f", jpeg_ms) << " ms</tr>";
@@ -490,7 +552,8 @@ int main(int argc, char** argv) {
       << Fmt("%.2f", x["over_ours"].get<double>()) << "<td>"
       << Fmt("%.1f", x["random_access_frames"].get<double>()) << " frames, "
       << Fmt("%.1f", x["random_access_ms"].get<double>()) << " ms</tr>";
-  h << "</table><h2>Ablation (q" << q_best << ")</h2><table><tr><th>variant<th>images<th>MB"
+  h << "</table><h2>Ablation (" << sea::CodecName(codec) << " q" << q_best
+    << ")</h2><table><tr><th>variant<th>images<th>MB"
     << "<th>ratio<th>PSNR dB<th>references<th>residuals<th>ms / image</tr>";
   for (const Row& r : ab)
     h << "<tr><td>" << r.name << "<td>" << r.s.images << "<td>" << Fmt("%.2f", r.s.file_bytes / 1e6)
