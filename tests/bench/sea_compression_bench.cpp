@@ -223,7 +223,7 @@ int main(int argc, char** argv) {
   std::vector<int> qualities{60, 70, 80, 90}, gops{8, 32, 250}, crfs{20, 24, 28};
   bool x265 = true, ablation = true;
   std::string codec_name = "jxl";
-  std::size_t random_samples = 40;
+  std::size_t random_samples = 40, ablation_images = 0;
   app.add_option("--run", run, "capture run (RUN or RUN/dataset)")->required();
   app.add_option("--images", images, "images to compress (the first N in capture order)");
   app.add_option("--out", out, "output directory");
@@ -239,6 +239,8 @@ int main(int argc, char** argv) {
   app.add_option("--scene", scene_file, "scene for the proxy (default: the dataset's)");
   app.add_flag("!--no-x265", x265, "skip the x265 peer");
   app.add_flag("!--no-ablation", ablation, "skip the ablation");
+  app.add_option("--ablation-images", ablation_images,
+                 "images for the ablation's intra, differencing and proxy-warp rows (0: all)");
   app.add_option("--codec", codec_name,
                  "image codec of the tree: jxl (the container's default) "
                  "or jpeg")
@@ -478,11 +480,18 @@ int main(int argc, char** argv) {
   std::vector<Row> ab;
   if (ablation) {
     std::printf("5. ablation at %s q%d\n", sea::CodecName(codec), q_best);
+    // Every row on the same images: the first --ablation-images (all by default).
+    const std::size_t an = ablation_images > 0 ? std::min(ablation_images, images) : images;
     ab.push_back(RunOurs(c, "intra only (L = 1)", sea::PredictorKind::kDifferencing, 1, q_best,
-                         false, images, tmp, codec));
-    ab.push_back(RunOurs(c, "differencing", sea::PredictorKind::kDifferencing, 5, q_best, false,
-                         images, tmp, codec));
-    ab.push_back(chosen);
+                         false, an, tmp, codec));
+    ab.push_back(RunOurs(c, "differencing", sea::PredictorKind::kDifferencing, 5, q_best, false, an,
+                         tmp, codec));
+    if (an == images) {
+      ab.push_back(chosen);
+    } else {
+      ab.push_back(RunOurs(c, "proxy warp", sea::PredictorKind::kProxyWarp, 5, q_best, false, an,
+                           tmp, codec));
+    }
     ab.back().name = "proxy warp";
     const std::size_t opt_n = std::min(optimize_images, images);
     ab.push_back(RunOurs(c, "proxy warp, no optimisation", sea::PredictorKind::kProxyWarp, 5,
