@@ -42,3 +42,11 @@ if(TARGET soi::sea AND TARGET soi)
     SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
   target_include_directories(viewer_sea_stability_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 endif()
+# `soi walk SEA.soi`'s reading of a container: whatever the container parser accepts.
+if(TARGET soi::sea)
+  soi_fuzzer(viewer_sea_fuzzer
+    SOURCES fuzz/viewer_sea_fuzzer.cpp
+    LIBS soi::viewer soi::sea
+    CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/viewer_sea_fuzzer)
+  target_compile_definitions(viewer_sea_fuzzer PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+endif()

@@ -68,7 +68,8 @@ void Run(const WalkArgs& a) {
                 summary->frames, a.out.c_str(), summary->clamped, 100.0 * summary->mean_covered);
     if (const auto& p = summary->prefetch) {
       std::printf(
-          "soi walk: prefetcher: %llu images read (%.2f MB), %llu evicted, %llu load errors, "
+          "soi walk: prefetcher: %llu nodes fetched (%.2f MB read), %llu evicted, %llu load "
+          "errors, "
           "cut %.1f of %.0f MB; %zu frames degraded\n",
           static_cast<unsigned long long>(p->nodes_fetched), p->bytes_read / 1e6,
           static_cast<unsigned long long>(p->nodes_evicted),

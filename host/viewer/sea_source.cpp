@@ -39,12 +39,8 @@ struct SeaViewSource::Impl {
 SeaViewSource::SeaViewSource(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 SeaViewSource::~SeaViewSource() = default;
 
-namespace {
-
-// The scene a container was compressed with: metadata source.scene_file, as given to `soi
-// compress` (absolute, or relative to where it ran: tried as is, then beside the container).
-Result<std::filesystem::path> SceneOf(const sea::SeaDirectory& dir,
-                                      const std::filesystem::path& sea_path) {
+Result<std::filesystem::path> SeaSceneFile(const sea::SeaDirectory& dir,
+                                           const std::filesystem::path& sea_path) {
   const nlohmann::json& m = dir.metadata();
   const nlohmann::json* src = m.is_object() && m.contains("source") ? &m["source"] : nullptr;
   if (src == nullptr || !src->is_object() || !src->contains("scene_file") ||
@@ -59,8 +55,6 @@ Result<std::filesystem::path> SceneOf(const sea::SeaDirectory& dir,
   if (std::filesystem::exists(beside, ec)) return beside;
   return named;
 }
-
-}  // namespace
 
 Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem::path& path,
                                                            const SeaSourceOptions& options) {
@@ -81,7 +75,7 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem
 
   std::filesystem::path scene_path = options.scene;
   if (scene_path.empty()) {
-    SOI_ASSIGN_OR_RETURN(scene_path, SceneOf(dir, path));
+    SOI_ASSIGN_OR_RETURN(scene_path, SeaSceneFile(dir, path));
   }
   SOI_ASSIGN_OR_RETURN(impl->scene, scene::LoadScene(scene_path));
   impl->plan.emplace(impl->scene);

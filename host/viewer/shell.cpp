@@ -262,10 +262,10 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
       ImGui::Text("cut %.1f / %.0f MB, %zu of %zu images", pf->cached_bytes / 1e6,
                   pf->budget_bytes / 1e6, pf->cached_images, pf->total_images);
       ImGui::Text("fetch queue %zu, evict list %zu", pf->fetch_list, pf->evict_list);
-      ImGui::Text("reads %.2f MB/s, %.1f images/s (%llu read)", read_mb_s, fetch_per_s,
+      ImGui::Text("reads %.2f MB/s, %.1f nodes/s (%llu fetched)", read_mb_s, fetch_per_s,
                   static_cast<unsigned long long>(pf->nodes_fetched));
       if (view.sources > 0) {
-        char levels[96] = "levels used";
+        char levels[96] = "levels used (cut/leaf)";
         for (int i = 0; i < view.sources; ++i) {
           const std::size_t k = static_cast<std::size_t>(i);
           const std::size_t used = std::strlen(levels);

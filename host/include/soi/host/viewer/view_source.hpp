@@ -25,6 +25,10 @@
 #include "soi/common/scene/floor.hpp"
 #include "soi/host/viewer/walk_state.hpp"
 
+namespace soi::sea {
+class SeaDirectory;
+}  // namespace soi::sea
+
 namespace soi::viewer {
 
 // One reconstructed view and how it was made.
@@ -183,6 +187,12 @@ class SeaViewSource final : public ViewSource {
   explicit SeaViewSource(std::unique_ptr<Impl> impl);
   std::unique_ptr<Impl> impl_;
 };
+
+// The scene a container was compressed with: its metadata's source.scene_file as `soi compress`
+// wrote it (absolute, or relative to where it ran: tried as is, then beside `sea_path`).
+// NotFound naming the file and field when the metadata has none (or not a string).
+Result<std::filesystem::path> SeaSceneFile(const sea::SeaDirectory& directory,
+                                           const std::filesystem::path& sea_path);
 
 // The source for `soi walk INPUT`: a regular file is a sea container, anything else a run or a
 // capture dataset.
