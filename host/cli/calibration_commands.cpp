@@ -12,12 +12,14 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
 #include "soi/common/core/progress.hpp"
+#include "soi/common/dataset/reader.hpp"
 #include "soi/host/calibration/bundle.hpp"
 #include "soi/host/calibration/intrinsics.hpp"
 #include "soi/host/calibration/problem.hpp"
@@ -42,9 +44,11 @@ CalibrationProblem LoadOrFail(const char* group, const std::string& dir, double 
   DatasetLoadOptions lo;
   lo.detection_sigma_px = sigma_px;
   track::DetectionsFile file;
+  std::map<std::uint64_t, std::vector<dataset::FiducialDetection>> live_first;
   if (detections != "live") {
-    const std::filesystem::path path = detections == "offline" ? track::DefaultDetectionsPath(dir)
-                                                               : std::filesystem::path(detections);
+    const bool from_dataset = detections == "offline" || detections == "live-first";
+    const std::filesystem::path path =
+        from_dataset ? track::DefaultDetectionsPath(dir) : std::filesystem::path(detections);
     auto f = track::ReadDetectionsFile(path);
     if (!f.ok()) {
       Fail(group, kExitCannotOpen,
@@ -52,6 +56,38 @@ CalibrationProblem LoadOrFail(const char* group, const std::string& dir, double 
     }
     file = std::move(f).value();
     lo.detections = &file.by_frame;
+    if (detections == "live-first") {
+      // The cart's corners come from patches rectified to the tag's plane; the full-frame
+      // re-detection fits straight edges to the mirror's curved image of a tag, which biases
+      // its corners (measured against rendered truth: the tag about 1 % small and its centre
+      // 0.1-0.2 px outward). So the live corners where the cart found the tag, the offline
+      // ones only for tags it missed.
+      auto reader = dataset::DatasetReader::Open(dir);
+      if (!reader.ok()) {
+        Fail(group, kExitCannotOpen,
+             "cannot read dataset " + dir + ": " + reader.status().ToString());
+      }
+      long long added = 0;
+      for (size_t k = 0; k < (*reader)->frame_count(); ++k) {
+        const dataset::FrameRecord& r = (*reader)->record(k);
+        std::vector<dataset::FiducialDetection>& out = live_first[r.frame_number];
+        out = r.detections;
+        const auto it = file.by_frame.find(r.frame_number);
+        if (it == file.by_frame.end()) continue;
+        for (const dataset::FiducialDetection& d : it->second) {
+          const bool have = std::any_of(out.begin(), out.end(), [&](const auto& l) {
+            return l.family_id == d.family_id && l.tag_id == d.tag_id;
+          });
+          if (!have) {
+            out.push_back(d);
+            ++added;
+          }
+        }
+      }
+      lo.detections = &live_first;
+      std::fprintf(stderr, "soi %s: live detections first, %lld tags only the offline pass found\n",
+                   group, added);
+    }
     std::fprintf(stderr, "soi %s: detections from %s (%lld offline, %lld live)\n", group,
                  path.string().c_str(), static_cast<long long>(file.offline),
                  static_cast<long long>(file.live));
@@ -465,8 +501,10 @@ void RegisterCalibrationCommands(CLI::App& app) {
                    "Weight of the planar-motion prior on the poses (0: off)");
   intr->add_option("--max-iterations", ia->max_iterations, "Solver iterations per model")
       ->check(CLI::PositiveNumber);
-  intr->add_option("--detections", ia->detections,
-                   "live (the records'), offline (`soi track`'s file in the dataset) or a file");
+  intr->add_option(
+      "--detections", ia->detections,
+      "live (the records'), offline (`soi track`'s file in the dataset), live-first (the "
+      "records', and the file's for tags the cart missed) or a file");
   intr->callback([ia] { RunIntrinsics(*ia); });
 
   auto bt = std::make_shared<BatchArgs>();
@@ -515,8 +553,10 @@ void RegisterCalibrationCommands(CLI::App& app) {
   bundle->add_option("--max-iterations", ba->max_iterations, "Joint solver iterations");
   bundle->add_option("--rounds", ba->rounds,
                      "Alternation: the most rounds (it stops earlier once converged)");
-  bundle->add_option("--detections", ba->detections,
-                     "live (the records'), offline (`soi track`'s file in the dataset) or a file");
+  bundle->add_option(
+      "--detections", ba->detections,
+      "live (the records'), offline (`soi track`'s file in the dataset), live-first (the "
+      "records', and the file's for tags the cart missed) or a file");
   bundle->callback([ba] { RunBundle(*ba); });
 }
 

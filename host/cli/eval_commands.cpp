@@ -3,6 +3,7 @@
 // truth log (soi-sim --truth-log, CSV form), interpolated at each frame's stamp (the cart runs on
 // simulator time under clock: sim). Prints RMS, 95th percentile and maximum of the position and
 // heading errors and draws the error along the run.
+#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -60,6 +61,44 @@ void WriteSvg(const std::string& path, const std::vector<double>& t, const std::
   f << "</svg>\n";
 }
 
+// The planar motion (and with `scale` the similarity) that best maps the estimated positions
+// onto the true ones, and the RMS left after it: what of the error is the run's placement in the
+// world (the gauge its fiducial priors leave) and what its shape.
+struct Alignment {
+  double rms_m = 0, rotation_deg = 0, shift_m = 0, scale = 1;
+};
+Alignment Align(const std::vector<Eigen::Vector2d>& est, const std::vector<Eigen::Vector2d>& tru,
+                bool scale) {
+  Alignment a;
+  if (est.empty()) return a;
+  Eigen::Vector2d me = Eigen::Vector2d::Zero(), mt = Eigen::Vector2d::Zero();
+  for (std::size_t i = 0; i < est.size(); ++i) {
+    me += est[i];
+    mt += tru[i];
+  }
+  me /= static_cast<double>(est.size());
+  mt /= static_cast<double>(est.size());
+  double sxx = 0, sxy = 0, see = 0;
+  for (std::size_t i = 0; i < est.size(); ++i) {
+    const Eigen::Vector2d e = est[i] - me, g = tru[i] - mt;
+    sxx += e.dot(g);
+    sxy += e.x() * g.y() - e.y() * g.x();
+    see += e.squaredNorm();
+  }
+  const double th = std::atan2(sxy, sxx);
+  a.scale = scale && see > 0 ? std::hypot(sxx, sxy) / see : 1.0;
+  const Eigen::Matrix2d R = Eigen::Rotation2Dd(th).toRotationMatrix();
+  double s2 = 0;
+  for (std::size_t i = 0; i < est.size(); ++i) {
+    const Eigen::Vector2d m = mt + a.scale * R * (est[i] - me);
+    s2 += (m - tru[i]).squaredNorm();
+    a.shift_m = std::max(a.shift_m, (m - est[i]).norm());
+  }
+  a.rms_m = std::sqrt(s2 / static_cast<double>(est.size()));
+  a.rotation_deg = th * 180 / std::numbers::pi;
+  return a;
+}
+
 }  // namespace
 
 void RegisterEvalCommands(CLI::App& app) {
@@ -87,11 +126,14 @@ void RegisterEvalCommands(CLI::App& app) {
            truth_log.status().message());
     const std::vector<TruthSample>& truth = *truth_log;
     std::vector<double> t, ep, eh;
+    std::vector<Eigen::Vector2d> est, tru;
     std::size_t invalid = 0;
     auto add = [&](const dataset::FrameRecord& r, double x, double y, double yaw) {
       const double ts = static_cast<double>(r.capture_time_ns) * 1e-9;
       const TruthSample s = TruthAt(truth, ts);
       t.push_back(ts);
+      est.emplace_back(x, y);
+      tru.emplace_back(s.x, s.y);
       ep.push_back(std::hypot(x - s.x, y - s.y));
       eh.push_back(std::abs(std::remainder(yaw - s.yaw, 2 * std::numbers::pi)) * 180 /
                    std::numbers::pi);
@@ -123,6 +165,7 @@ void RegisterEvalCommands(CLI::App& app) {
       for (double x : v) s += x * x;
       return std::sqrt(s / static_cast<double>(v.size()));
     };
+    const Alignment rigid = Align(est, tru, false), similar = Align(est, tru, true);
     nlohmann::json j = {{"frames", t.size()},
                         {"frames_without_pose", invalid},
                         {"position_rms_m", rms(ep)},
@@ -130,7 +173,12 @@ void RegisterEvalCommands(CLI::App& app) {
                         {"position_max_m", *std::max_element(ep.begin(), ep.end())},
                         {"heading_rms_deg", rms(eh)},
                         {"heading_p95_deg", Percentile(eh, 0.95)},
-                        {"heading_max_deg", *std::max_element(eh.begin(), eh.end())}};
+                        {"heading_max_deg", *std::max_element(eh.begin(), eh.end())},
+                        {"aligned_position_rms_m", rigid.rms_m},
+                        {"aligned_rotation_deg", rigid.rotation_deg},
+                        {"aligned_shift_m", rigid.shift_m},
+                        {"similarity_position_rms_m", similar.rms_m},
+                        {"similarity_scale", similar.scale}};
     if (!a->svg.empty()) WriteSvg(a->svg, t, ep, eh);
     if (a->json) {
       std::printf("%s\n", j.dump(2).c_str());
@@ -142,6 +190,11 @@ void RegisterEvalCommands(CLI::App& app) {
                 Percentile(ep, 0.95) * 1e3, j["position_max_m"].get<double>() * 1e3);
     std::printf("  heading   RMS %.3f deg  p95 %.3f deg  max %.3f deg\n", rms(eh),
                 Percentile(eh, 0.95), j["heading_max_deg"].get<double>());
+    std::printf(
+        "  position after the best rigid 2-D alignment (%.1f mm, %.3f deg) RMS %.1f mm; after the "
+        "best similarity (scale %.5f) RMS %.1f mm\n",
+        rigid.shift_m * 1e3, rigid.rotation_deg, rigid.rms_m * 1e3, similar.scale,
+        similar.rms_m * 1e3);
   });
 }
 

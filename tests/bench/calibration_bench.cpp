@@ -2,9 +2,10 @@
 // projected through the true non-telecentric camera, 0.5 px noise, tape-measured fiducial
 // priors off by up to 10 cm, live-pose starts 5 cm / 1.1 deg off, odometry with 1 % drift):
 //  1. `gallery`, SOI_CALIBRATION_BENCH_FRAMES frames (default 2000): the joint solve with each
-//     linear solver and the alternation with 1, 2, 4 and 10 rounds; pose RMS (mm, deg) and fiducial
-//     RMS (mm) against truth, absolute and after the best rigid alignment of the fiducials,
-//     against run time; time ratios against the DENSE_SCHUR joint solve in the same process;
+//     linear solver and the alternation run to its stopping rule, with its cost and error after
+//     every round; pose RMS (mm, deg) and fiducial RMS (mm) against truth, absolute and after
+//     the best rigid alignment of the fiducials, against run time; time ratios against the
+//     DENSE_SCHUR joint solve in the same process;
 //  2. the marginal covariance of 20 poses on the same problem;
 //  3. a SOI_CALIBRATION_BENCH_BIG_FRAMES-frame run (default 15000) solved with the solver the
 //     size selects (goal: at most 60 s on 2 cores).
@@ -202,6 +203,17 @@ std::string ErrorTimeSvg() {
   }
   s += "<text x='260' y='405'>run time (s)</text><text x='15' y='210' transform='rotate(-90 15 "
        "210)'>pose RMS (mm)</text>\n";
+  // The alternation's rounds: its error against time as it runs (round 0 off the top is cut).
+  if (!g_rounds.empty()) {
+    s += "<polyline fill='none' stroke='darkorange' stroke-dasharray='4 3' points='";
+    for (const RoundFigure& r : g_rounds) {
+      char buf[64];
+      std::snprintf(buf, sizeof buf, "%.1f,%.1f ", X(r.round.time_s),
+                    Y(std::min(r.absolute.position_rms_m * 1e3, emax)));
+      s += buf;
+    }
+    s += "'/>\n";
+  }
   for (const Figure& f : g_figures) {
     if (f.name.rfind("large", 0) == 0) continue;
     const bool joint = f.name.rfind("joint", 0) == 0;
@@ -214,6 +226,26 @@ std::string ErrorTimeSvg() {
     s += buf;
   }
   return s + "</svg>\n";
+}
+
+std::string RoundsTable() {
+  if (g_rounds.empty()) return "";
+  std::string t =
+      "<h2>Alternation, per round</h2>\n<table><tr><th>round</th><th>time s</th><th>joint "
+      "cost</th><th>largest camera move mm</th><th>pose mm</th><th>pose deg</th><th>fiducial "
+      "mm</th><th>aligned pose mm</th><th>aligned fiducial mm</th></tr>\n";
+  for (const RoundFigure& f : g_rounds) {
+    char buf[512];
+    std::snprintf(buf, sizeof buf,
+                  "<tr><td>%d</td><td>%.2f</td><td>%.6g</td><td>%.3f</td><td>%.2f</td><td>%.4f</td>"
+                  "<td>%.2f</td><td>%.2f</td><td>%.2f</td></tr>\n",
+                  f.round.round, f.round.time_s, f.round.cost, f.round.max_pose_change_m * 1e3,
+                  f.absolute.position_rms_m * 1e3, f.absolute.rotation_rms_deg,
+                  f.absolute.fiducial_rms_m * 1e3, f.aligned.position_rms_m * 1e3,
+                  f.aligned.fiducial_rms_m * 1e3);
+    t += buf;
+  }
+  return t + "</table>\n";
 }
 
 void WriteFigures(const std::filesystem::path& dir) {
@@ -257,7 +289,7 @@ void WriteFigures(const std::filesystem::path& dir) {
       "adjustment on synthetic gallery runs</h1>\n<table><tr><th>run</th><th>frames</th><th>"
       "solver</th><th>time s</th><th>iterations</th><th>RMS px</th><th>pose mm</th><th>pose "
       "deg</th><th>fiducial mm</th><th>aligned pose mm</th></tr>\n" +
-      rows + "</table>\n" + ErrorTimeSvg() + "</body></html>\n";
+      rows + "</table>\n" + ErrorTimeSvg() + RoundsTable() + "</body></html>\n";
   for (const auto& [name, text] :
        std::vector<std::pair<std::string, std::string>>{{"calibration_bench.csv", csv},
                                                         {"calibration_bench.json", js.dump(2)},
