@@ -8,3 +8,6 @@ soi_library(host_render
               Threads::Threads
   PRIVATE_LIBS soi::export soi::calibration embree yaml-cpp)
 add_library(soi::render ALIAS soi_host_render)
+# The fused sampling computes interpolated coordinates as FillBand does (a multiply, then an
+# add): no contraction into FMA, so the AVX2 and portable paths give the same bytes.
+set_source_files_properties(blend_kernel.cpp PROPERTIES COMPILE_OPTIONS -ffp-contract=off)

@@ -11,13 +11,29 @@ namespace {
 
 constexpr std::uint32_t kLo = 0x00ff00ffu;
 
+// Pixel x's coordinates in source k.
+inline void Coord(const BlendRow& row, int k, int x, float* fx, float* fy) {
+  const int b = x / LinearBlocks::kBlock;
+  if (row.linear != nullptr && row.linear[b] != 0) {
+    const float* p = row.params + 12 * b + 4 * k;
+    const float u = static_cast<float>(x - b * LinearBlocks::kBlock);
+    *fx = p[0] + u * p[1];
+    *fy = p[2] + u * p[3];
+    return;
+  }
+  *fx = row.map_x[k][x];
+  *fy = row.map_y[k][x];
+}
+
 // One pixel, the reference both implementations share: returns the packed RGB (0 when no
 // source covers it) and whether any did.
 inline bool BlendPixel(const BlendRow& row, int x, std::uint32_t* rgb) {
   std::uint32_t texel[3] = {0, 0, 0};
   int hit_mask = 0;
   for (int k = 0; k < row.sources; ++k) {
-    if (SampleTexture(*row.textures[k], row.map_x[k][x], row.map_y[k][x], &texel[k])) {
+    float fx = 0, fy = 0;
+    Coord(row, k, x, &fx, &fy);
+    if (SampleTexture(*row.textures[k], fx, fy, &texel[k])) {
       hit_mask |= 1 << k;
     }
   }
@@ -145,13 +161,25 @@ SOI_AVX2 std::size_t SampleBlendRowAvx2(const BlendRow& row, int n, std::uint8_t
   // RGBA words to packed RGB, 4 pixels per 128-bit lane into its first 12 bytes.
   const __m256i to_rgb = _mm256_setr_epi8(0, 1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1, 0,
                                           1, 2, 4, 5, 6, 8, 9, 10, 12, 13, 14, -1, -1, -1, -1);
+  const __m256 iota = _mm256_setr_ps(0, 1, 2, 3, 4, 5, 6, 7);
   int x = 0;
   for (; x + 8 <= n; x += 8) {
     __m256i X[3], Y[3];
     int all = 0xff, any = 0;
+    const int b = x / LinearBlocks::kBlock;
+    const float* lin = row.linear != nullptr && row.linear[b] != 0 ? row.params + 12 * b : nullptr;
     for (int k = 0; k < ns; ++k) {
-      const __m256 fx = _mm256_loadu_ps(row.map_x[k] + x);
-      const __m256 fy = _mm256_loadu_ps(row.map_y[k] + x);
+      __m256 fx, fy;
+      if (lin != nullptr) {
+        // Coord's arithmetic (this file is compiled without contraction into FMA).
+        fx = _mm256_add_ps(_mm256_set1_ps(lin[4 * k]),
+                           _mm256_mul_ps(iota, _mm256_set1_ps(lin[4 * k + 1])));
+        fy = _mm256_add_ps(_mm256_set1_ps(lin[4 * k + 2]),
+                           _mm256_mul_ps(iota, _mm256_set1_ps(lin[4 * k + 3])));
+      } else {
+        fx = _mm256_loadu_ps(row.map_x[k] + x);
+        fy = _mm256_loadu_ps(row.map_y[k] + x);
+      }
       // Ordered comparisons: NaN is outside.
       const __m256 in = _mm256_and_ps(_mm256_and_ps(_mm256_cmp_ps(fx, lo_bound, _CMP_GE_OQ),
                                                     _mm256_cmp_ps(fy, lo_bound, _CMP_GE_OQ)),

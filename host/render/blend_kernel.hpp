@@ -18,6 +18,10 @@ struct BlendRow {
   // Source coordinates of the row's pixels (NaN: the source does not see the pixel).
   const float* map_x[3] = {nullptr, nullptr, nullptr};
   const float* map_y[3] = {nullptr, nullptr, nullptr};
+  // Optional: the row's blocks of 8 whose coordinates are a start and a slope instead
+  // (LinearBlocks, this row's part: linear[b], params + 12 * b); their maps are not read.
+  const std::uint8_t* linear = nullptr;
+  const float* params = nullptr;
   // The weights in 1/256, summing to 256 (every source covers the pixel), and as floats (the
   // renormalised blend where some source does not).
   std::uint32_t wfix[3] = {0, 0, 0};

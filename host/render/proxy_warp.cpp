@@ -414,7 +414,7 @@ void ClassifyCellRows(const WarpOptions& options, int j0, int j1, Grid* g) {
 std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
                      const Grid& g, std::span<const SourceGrid> sources, int j0, int j1, int row0,
                      std::span<float* const> map_x, std::span<float* const> map_y,
-                     const RayTable* rays) {
+                     const RayTable* rays, const LinearBlocks* linear) {
   const Eigen::Matrix3f R = target.T_world_camera.rotationMatrix().cast<float>();
   const Eigen::Vector3f t = target.T_world_camera.translation().cast<float>();
   thread_local std::vector<Eigen::Vector3f> org, dir, pts;
@@ -504,10 +504,37 @@ std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpO
         }
         continue;
       }
+      const auto seen_whole = [&](const SourceGrid& sg) {
+        return sg.sx[k00] == sg.sx[k00] && sg.sx[k10] == sg.sx[k10] && sg.sx[k01] == sg.sx[k01] &&
+               sg.sx[k11] == sg.sx[k11];
+      };
+      if (linear != nullptr && g.step == LinearBlocks::kBlock &&
+          x_end - x0 == LinearBlocks::kBlock && ns <= 3 &&
+          std::all_of(sources.begin(), sources.end(), seen_whole)) {
+        const int b = x0 / LinearBlocks::kBlock;
+        for (int y = y0; y < y_end; ++y) {
+          const float v = static_cast<float>(y - y0) * inv_h;
+          const std::size_t rb = static_cast<std::size_t>(y - row0) * linear->blocks + b;
+          linear->linear[rb] = 1;
+          float* prm = linear->params + rb * 12;
+          for (std::size_t s = 0; s < ns; ++s) {
+            // The same start and slope the per-pixel loop below uses.
+            const SourceGrid& sg = sources[s];
+            const float lx = sg.sx[k00] + v * (sg.sx[k01] - sg.sx[k00]);
+            const float rx = sg.sx[k10] + v * (sg.sx[k11] - sg.sx[k10]);
+            const float ly = sg.sy[k00] + v * (sg.sy[k01] - sg.sy[k00]);
+            const float ry = sg.sy[k10] + v * (sg.sy[k11] - sg.sy[k10]);
+            prm[4 * s] = lx;
+            prm[4 * s + 1] = (rx - lx) * inv_w;
+            prm[4 * s + 2] = ly;
+            prm[4 * s + 3] = (ry - ly) * inv_w;
+          }
+        }
+        continue;
+      }
       for (std::size_t s = 0; s < ns; ++s) {
         const SourceGrid& sg = sources[s];
-        const bool all = sg.sx[k00] == sg.sx[k00] && sg.sx[k10] == sg.sx[k10] &&
-                         sg.sx[k01] == sg.sx[k01] && sg.sx[k11] == sg.sx[k11];
+        const bool all = seen_whole(sg);
         for (int y = y0; y < y_end; ++y) {
           const float v = static_cast<float>(y - y0) * inv_h;
           float* ox = map_x[s] + static_cast<std::size_t>(y - row0) * w;

@@ -97,6 +97,9 @@ struct NovelViewRenderer::Scratch {
   std::vector<detail::SourceGrid> sources;
   // Per pool slot: the band's source coordinates, per source.
   std::vector<std::vector<std::vector<float>>> map_x, map_y;
+  // Per pool slot: the band's interpolated blocks (detail::LinearBlocks).
+  std::vector<std::vector<std::uint8_t>> linear;
+  std::vector<std::vector<float>> linear_params;
   std::vector<std::size_t> traced, covered;
   // The view camera's pixel rays, rebuilt when the camera changes.
   detail::RayTable rays;
@@ -277,6 +280,11 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
       static_cast<std::size_t>(kCellRowsPerBand * g.step + 1) * static_cast<std::size_t>(g.width);
   sc.map_x.resize(threads);
   sc.map_y.resize(threads);
+  const bool fused = g.step == detail::LinearBlocks::kBlock;
+  const int blocks = (g.width + detail::LinearBlocks::kBlock - 1) / detail::LinearBlocks::kBlock;
+  const std::size_t band_rows = static_cast<std::size_t>(kCellRowsPerBand * g.step + 1);
+  sc.linear.resize(threads);
+  sc.linear_params.resize(threads);
   sc.traced.assign(threads, 0);
   sc.covered.assign(threads, 0);
   for (int t = 0; t < threads; ++t) {
@@ -285,6 +293,10 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
     for (std::size_t k = 0; k < used.size(); ++k) {
       sc.map_x[t][k].resize(band_pixels);
       sc.map_y[t][k].resize(band_pixels);
+    }
+    if (fused) {
+      sc.linear[t].resize(band_rows * static_cast<std::size_t>(blocks));
+      sc.linear_params[t].resize(band_rows * static_cast<std::size_t>(blocks) * 12);
     }
   }
   const int ns = static_cast<int>(used.size());
@@ -317,9 +329,16 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
       mx[k] = sc.map_x[slot][k].data();
       my[k] = sc.map_y[slot][k].data();
     }
-    sc.traced[slot] +=
-        detail::FillBand(proxy, target, wo, g, sc.sources, j0, j1, row0,
-                         std::span<float* const>(mx, ns), std::span<float* const>(my, ns), rays);
+    detail::LinearBlocks lin;
+    if (fused) {
+      lin.blocks = blocks;
+      lin.linear = sc.linear[slot].data();
+      lin.params = sc.linear_params[slot].data();
+      std::fill_n(lin.linear, static_cast<std::size_t>(row_end - row0) * blocks, 0);
+    }
+    sc.traced[slot] += detail::FillBand(
+        proxy, target, wo, g, sc.sources, j0, j1, row0, std::span<float* const>(mx, ns),
+        std::span<float* const>(my, ns), rays, fused ? &lin : nullptr);
     detail::BlendRow br;
     br.sources = ns;
     for (int k = 0; k < ns; ++k) {
@@ -334,6 +353,12 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
       for (int k = 0; k < ns; ++k) {
         br.map_x[k] = mx[k] + off;
         br.map_y[k] = my[k] + off;
+      }
+      if (fused) {
+        const std::size_t rb =
+            static_cast<std::size_t>(y - row0) * static_cast<std::size_t>(blocks);
+        br.linear = lin.linear + rb;
+        br.params = lin.params + rb * 12;
       }
       covered += detail::SampleBlendRow(br, g.width, out->row(y),
                                         coverage != nullptr ? coverage->row(y) : nullptr);

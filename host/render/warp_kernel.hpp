@@ -135,12 +135,26 @@ void CastGridRows(const ProxyGeometry* proxy, const View& target, const WarpOpti
                   const RayTable* rays = nullptr);
 // Classifies cell rows [j0, j1) (after every grid row they touch is cast).
 void ClassifyCellRows(const WarpOptions& options, int j0, int j1, Grid* grid);
+// Interpolated cells handed to the sampling pass as start and slope instead of per-pixel
+// coordinates (so they are never written out and read back): with a grid step of 8, each
+// 8-pixel block of a row that is one such cell seen whole by every source. Per band row r
+// (from row0) and block b: linear[r * blocks + b] is 1 for such a block, whose coordinates are
+// x = lx + i * dx, y = ly + i * dy (i = 0..7) with params[((r * blocks + b) * 3 + s) * 4 + ..]
+// = lx, dx, ly, dy of source s; the maps of those pixels are left unwritten.
+struct LinearBlocks {
+  static constexpr int kBlock = 8;
+  int blocks = 0;  // per row: (width + 7) / 8
+  std::uint8_t* linear = nullptr;
+  float* params = nullptr;
+};
+
 // Fills source coordinates of the pixel rows of cell rows [j0, j1) for every source: map_x[s]
 // row r (absolute) at map_x[s] + (r - row0) * width. Returns the pixels traced per pixel.
+// With `linear` non-null (and a grid step of 8), blocks of interpolated cells go there instead.
 std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpOptions& options,
                      const Grid& grid, std::span<const SourceGrid> sources, int j0, int j1,
                      int row0, std::span<float* const> map_x, std::span<float* const> map_y,
-                     const RayTable* rays = nullptr);
+                     const RayTable* rays = nullptr, const LinearBlocks* linear = nullptr);
 
 // A source image for the fused sampling pass: RGBA8 texels in one 32-bit word each, with a
 // replicated one-pixel border so a bilinear tap never needs clamping. Immutable once built.

@@ -5,11 +5,13 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
 #include "blend_kernel.hpp"
 #include "render_test_cameras.hpp"
+#include "soi/common/scene/scene.hpp"
 
 namespace soi::render::detail {
 namespace {
@@ -234,6 +236,97 @@ TEST(RenderSourceProjector, BatchedAvx2AgreesWithTheScalarProjection) {
     }
     EXPECT_GT(seen, 500);  // the lower hemisphere of the source
     EXPECT_LT(boundary, 5);
+  }
+}
+
+// The band of a frame of the gallery: its cell rows' coordinates as maps only, and as maps plus
+// linear blocks; the blocks hold exactly the coordinates the maps would, and the row kernels
+// give the same bytes either way.
+TEST(RenderBlendKernel, LinearBlocksAreTheMapsTheyReplace) {
+  auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/gallery.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  auto proxy = ProxyGeometry::Build(*scene->proxy);
+  ASSERT_TRUE(proxy.ok()) << proxy.status().ToString();
+  auto cam = testing::Omni(256);
+  const View target{cam.get(), geom::SE3d::Translation({4.07, 2.06, 1.6})};
+  const View views[3] = {{cam.get(), geom::SE3d::Translation({4.0, 2.0, 1.6})},
+                         {cam.get(), geom::SE3d::Translation({4.2, 2.0, 1.6})},
+                         {cam.get(), geom::SE3d::Translation({4.1, 2.17, 1.6})}};
+  const WarpOptions options;
+  Grid g;
+  InitGrid(*cam, options.grid_step, false, &g);
+  std::vector<SourceGrid> sources(3);
+  for (int k = 0; k < 3; ++k) InitSource(g, views[k], &sources[k]);
+  CastGridRows(&*proxy, target, options, 0, g.grid_h, &g, sources);
+  ClassifyCellRows(options, 0, g.cells_y(), &g);
+  const std::size_t pixels = static_cast<std::size_t>(g.width) * g.height;
+  std::vector<std::vector<float>> ax(3, std::vector<float>(pixels, -7.0f)), ay = ax, bx = ax,
+                                                                            by = ax;
+  float* pax[3] = {ax[0].data(), ax[1].data(), ax[2].data()};
+  float* pay[3] = {ay[0].data(), ay[1].data(), ay[2].data()};
+  float* pbx[3] = {bx[0].data(), bx[1].data(), bx[2].data()};
+  float* pby[3] = {by[0].data(), by[1].data(), by[2].data()};
+  LinearBlocks lin;
+  lin.blocks = (g.width + 7) / 8;
+  std::vector<std::uint8_t> flags(static_cast<std::size_t>(lin.blocks) * g.height, 0);
+  std::vector<float> params(flags.size() * 12, 0.0f);
+  lin.linear = flags.data();
+  lin.params = params.data();
+  FillBand(&*proxy, target, options, g, sources, 0, g.cells_y(), 0, pax, pay);
+  FillBand(&*proxy, target, options, g, sources, 0, g.cells_y(), 0, pbx, pby, nullptr, &lin);
+  std::size_t linear_blocks = 0;
+  for (int y = 0; y < g.height; ++y) {
+    for (int x = 0; x < g.width; ++x) {
+      const std::size_t o = static_cast<std::size_t>(y) * g.width + x;
+      const std::size_t b = static_cast<std::size_t>(y) * lin.blocks + x / 8;
+      for (int k = 0; k < 3; ++k) {
+        float fx = bx[k][o], fy = by[k][o];
+        if (flags[b] != 0) {
+          const float* p = params.data() + 12 * b + 4 * k;
+          const float u = static_cast<float>(x % 8);
+          fx = p[0] + u * p[1];
+          fy = p[2] + u * p[3];
+        }
+        // Bit for bit, NaN included.
+        ASSERT_EQ(std::memcmp(&fx, &ax[k][o], 4), 0)
+            << "pixel " << x << "," << y << " source " << k;
+        ASSERT_EQ(std::memcmp(&fy, &ay[k][o], 4), 0)
+            << "pixel " << x << "," << y << " source " << k;
+      }
+    }
+  }
+  for (std::uint8_t f : flags) linear_blocks += f;
+  EXPECT_GT(linear_blocks, flags.size() / 2);
+  // The row kernels over both.
+  image::Image img = Noise(256, 256, 9);
+  Texture tex;
+  tex.Build(img);
+  BlendRow a, b;
+  a.sources = b.sources = 3;
+  const std::uint32_t wfix[3] = {103, 77, 76};
+  for (int k = 0; k < 3; ++k) {
+    a.textures[k] = b.textures[k] = &tex;
+    a.wfix[k] = b.wfix[k] = wfix[k];
+    a.weights[k] = b.weights[k] = static_cast<float>(wfix[k]) / 256.0f;
+  }
+  std::vector<std::uint8_t> ra(3 * 256), rb(3 * 256), rc(3 * 256);
+  for (int y = 0; y < g.height; ++y) {
+    const std::size_t o = static_cast<std::size_t>(y) * g.width;
+    for (int k = 0; k < 3; ++k) {
+      a.map_x[k] = ax[k].data() + o;
+      a.map_y[k] = ay[k].data() + o;
+      b.map_x[k] = bx[k].data() + o;
+      b.map_y[k] = by[k].data() + o;
+    }
+    b.linear = flags.data() + static_cast<std::size_t>(y) * lin.blocks;
+    b.params = params.data() + static_cast<std::size_t>(y) * lin.blocks * 12;
+    SampleBlendRowPortable(a, g.width, ra.data(), nullptr);
+    SampleBlendRowPortable(b, g.width, rb.data(), nullptr);
+    ASSERT_EQ(ra, rb) << "row " << y << " (portable)";
+    if (HaveAvx2()) {
+      SampleBlendRowAvx2(b, g.width, rc.data(), nullptr);
+      ASSERT_EQ(ra, rc) << "row " << y << " (AVX2)";
+    }
   }
 }
 
