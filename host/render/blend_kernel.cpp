@@ -108,6 +108,14 @@ SOI_AVX2 inline void Taps4(const int* base, __m128i idx, __m256i* a, __m256i* b)
   *b = _mm256_unpackhi_epi64(u0, u1);
 }
 
+// Texels q[r] of 16 in a row, r in 0..15 per lane (high: r >= 8).
+SOI_AVX2 inline __m256i Pick(const int* q, __m256i r, __m256i high) {
+  const __m256i lo8 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q));
+  const __m256i hi8 = _mm256_loadu_si256(reinterpret_cast<const __m256i*>(q + 8));
+  return _mm256_blendv_epi8(_mm256_permutevar8x32_epi32(lo8, r),
+                            _mm256_permutevar8x32_epi32(hi8, r), high);
+}
+
 // Eight bilinear samples of one texture at 1/128-pixel coordinates (X, Y, lanes of invalid
 // pixels zeroed beforehand), as 16-bit channels: lo holds pixels 0, 1 | 2, 3 and hi 4, 5 | 6, 7
 // (undone by the final pack's permute).
@@ -118,12 +126,42 @@ SOI_AVX2 inline void Bilinear8(const Texture& t, __m256i X, __m256i Y, __m256i* 
                                        _mm256_srli_epi32(X, 7));
   const int* base = reinterpret_cast<const int*>(t.texels.data());
   const int* below = base + t.stride;
-  const __m128i idx_l = _mm256_castsi256_si128(idx), idx_h = _mm256_extracti128_si256(idx, 1);
   __m256i a0, b0, a1, b1, c0, d0, c1, d1;
-  Taps4(base, idx_l, &a0, &b0);
-  Taps4(base, idx_h, &a1, &b1);
-  Taps4(below, idx_l, &c0, &d0);
-  Taps4(below, idx_h, &c1, &d1);
+  // Where the eight pixels' taps lie on one texel row within 16 texels (a warp close to the
+  // identity, most blocks), two plain loads per row and a permute replace the gathers.
+  const __m256i xi = _mm256_srli_epi32(X, 7), yi = _mm256_srli_epi32(Y, 7);
+  const __m256i y0 = _mm256_permutevar8x32_epi32(yi, _mm256_setzero_si256());
+  const __m256i x0 = _mm256_min_epi32(_mm256_permutevar8x32_epi32(xi, _mm256_setzero_si256()),
+                                      _mm256_permutevar8x32_epi32(xi, _mm256_set1_epi32(7)));
+  const __m256i rel = _mm256_sub_epi32(xi, x0);
+  const __m256i off =
+      _mm256_or_si256(_mm256_xor_si256(_mm256_cmpeq_epi32(yi, y0), _mm256_set1_epi32(-1)),
+                      _mm256_or_si256(_mm256_cmpgt_epi32(rel, _mm256_set1_epi32(14)),
+                                      _mm256_cmpgt_epi32(_mm256_setzero_si256(), rel)));
+  if (_mm256_testz_si256(off, off)) {
+    const int* p = base + _mm256_extract_epi32(idx, 0) -
+                   (_mm256_extract_epi32(xi, 0) - _mm256_extract_epi32(x0, 0));
+    const __m256i r1 = _mm256_add_epi32(rel, _mm256_set1_epi32(1));
+    const __m256i hi0 = _mm256_cmpgt_epi32(rel, _mm256_set1_epi32(7));
+    const __m256i hi1 = _mm256_cmpgt_epi32(r1, _mm256_set1_epi32(7));
+    const __m256i p00 = Pick(p, rel, hi0), p01 = Pick(p, r1, hi1);
+    const __m256i p10 = Pick(p + t.stride, rel, hi0), p11 = Pick(p + t.stride, r1, hi1);
+    // The gathers' layout: 16-bit channels of pixels 0..3, then 4..7.
+    a0 = _mm256_cvtepu8_epi16(_mm256_castsi256_si128(p00));
+    a1 = _mm256_cvtepu8_epi16(_mm256_extracti128_si256(p00, 1));
+    b0 = _mm256_cvtepu8_epi16(_mm256_castsi256_si128(p01));
+    b1 = _mm256_cvtepu8_epi16(_mm256_extracti128_si256(p01, 1));
+    c0 = _mm256_cvtepu8_epi16(_mm256_castsi256_si128(p10));
+    c1 = _mm256_cvtepu8_epi16(_mm256_extracti128_si256(p10, 1));
+    d0 = _mm256_cvtepu8_epi16(_mm256_castsi256_si128(p11));
+    d1 = _mm256_cvtepu8_epi16(_mm256_extracti128_si256(p11, 1));
+  } else {
+    const __m128i idx_l = _mm256_castsi256_si128(idx), idx_h = _mm256_extracti128_si256(idx, 1);
+    Taps4(base, idx_l, &a0, &b0);
+    Taps4(base, idx_h, &a1, &b1);
+    Taps4(below, idx_l, &c0, &d0);
+    Taps4(below, idx_h, &c1, &d1);
+  }
   // Each pixel's weight in both 16-bit halves of its word, then in all four of its channels.
   const __m256i ax = _mm256_and_si256(X, m127), ay = _mm256_and_si256(Y, m127);
   const __m256i ax2 = _mm256_or_si256(ax, _mm256_slli_epi32(ax, 16));

@@ -606,7 +606,7 @@ void Texture::Build(const image::Image& rgb8) {
   width = rgb8.width();
   height = rgb8.height();
   stride = static_cast<std::size_t>(width) + 2;
-  texels.resize(stride * (static_cast<std::size_t>(height) + 2));
+  texels.assign(stride * (static_cast<std::size_t>(height) + 2) + kSlack, 0);
   for (int y = -1; y <= height; ++y) {
     const std::uint8_t* r = rgb8.row(std::clamp(y, 0, height - 1));
     std::uint32_t* o = texels.data() + static_cast<std::size_t>(y + 1) * stride;

@@ -157,8 +157,10 @@ std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpO
                      const RayTable* rays = nullptr, const LinearBlocks* linear = nullptr);
 
 // A source image for the fused sampling pass: RGBA8 texels in one 32-bit word each, with a
-// replicated one-pixel border so a bilinear tap never needs clamping. Immutable once built.
+// replicated one-pixel border so a bilinear tap never needs clamping, and kSlack words after
+// the last row (the vector path loads 16 texels from a row's first tap). Immutable once built.
 struct Texture {
+  static constexpr std::size_t kSlack = 16;
   int width = 0, height = 0;  // of the image, without the border
   std::size_t stride = 0;     // texels per padded row (width + 2)
   std::vector<std::uint32_t> texels;
