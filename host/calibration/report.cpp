@@ -110,8 +110,18 @@ nlohmann::json BundleToJson(const CalibrationProblem& problem, const BundleResul
     std::vector<double> m(c.covariance.data(), c.covariance.data() + 36);
     cov.push_back({{"frame", c.frame}, {"covariance", m}});
   }
+  nlohmann::json rounds = nlohmann::json::array();
+  for (const AlternationRound& r : s.rounds) {
+    rounds.push_back({{"round", r.round},
+                      {"time_s", r.time_s},
+                      {"cost", r.cost},
+                      {"max_pose_change_m", r.max_pose_change_m},
+                      {"max_fiducial_change_m", r.max_fiducial_change_m}});
+  }
   return {{"format", "soi-bundle"},
           {"format_version", 1},
+          {"alternation_rounds", rounds},
+          {"fiducial_step_frames", s.fiducial_step_frames},
           {"summary",
            {{"strategy", BundleStrategyName(s.strategy)},
             {"linear_solver", s.linear_solver},
@@ -307,6 +317,19 @@ std::string BundleReportHtml(const BundleResult& result) {
   std::string body = fmt::format("<p>{}</p>\n", Escape(s.BriefReport()));
   body += ResidualHistogramSvg(result.residuals_px, "|reprojection error|, px");
   body += CostHistorySvg(s.cost_history, "joint cost against time");
+  if (!s.rounds.empty()) {
+    body += fmt::format(
+        "<h2>Alternation rounds</h2>\n<p>{} frames in the fiducial step.</p>\n<table><tr><th>"
+        "round</th><th>time s</th><th>joint cost</th><th>largest camera move mm</th><th>largest "
+        "fiducial move mm</th></tr>\n",
+        s.fiducial_step_frames);
+    for (const AlternationRound& r : s.rounds) {
+      body += fmt::format(
+          "<tr><td>{}</td><td>{:.2f}</td><td>{:.6g}</td><td>{:.3f}</td><td>{:.3f}</td></tr>\n",
+          r.round, r.time_s, r.cost, r.max_pose_change_m * 1e3, r.max_fiducial_change_m * 1e3);
+    }
+    body += "</table>\n";
+  }
   if (!s.covariances.empty()) {
     body +=
         "<h2>Pose standard deviations</h2>\n<table><tr><th>frame</th><th>x mm</th><th>y "

@@ -134,6 +134,11 @@ TEST(CalibrationBundle, AlternationReachesTheJointAnswer) {
   for (size_t k = 2; k < r.summary.rounds.size(); ++k) {
     EXPECT_LE(r.summary.rounds[k].cost, r.summary.rounds[k - 1].cost * (1 + 1e-9));
   }
+  // The rounds go into bundle.json and its report.
+  const nlohmann::json j = BundleToJson(d.problem, r);
+  EXPECT_EQ(j["alternation_rounds"].size(), r.summary.rounds.size());
+  EXPECT_EQ(j["fiducial_step_frames"], r.summary.fiducial_step_frames);
+  EXPECT_NE(BundleReportHtml(r).find("Alternation rounds"), std::string::npos);
   // A round limit that stops it early says so.
   o.alternation_rounds = 1;
   o.alternation_change_tolerance_m = 0;
