@@ -148,12 +148,15 @@ void ProxyGeometry::IntersectStream(std::span<const Eigen::Vector3f> origins,
   if (n == 0) return;
   thread_local std::vector<RTCRayHit> rays;
   rays.resize(n);
+  // The registered proxy as given (the common case): no transform either way.
+  const bool moved = proxy_offset.translation() != geom::Vec3d::Zero() ||
+                     proxy_offset.rotation().coeffs() != Eigen::Quaterniond::Identity().coeffs();
   const geom::SE3d inv = proxy_offset.inverse();
   const Eigen::Matrix3f R_inv = inv.rotationMatrix().cast<float>();
   const Eigen::Vector3f t_inv = inv.translation().cast<float>();
   for (std::size_t i = 0; i < n; ++i) {
-    const Eigen::Vector3f o = R_inv * origins[i] + t_inv;
-    const Eigen::Vector3f d = R_inv * directions[i];
+    const Eigen::Vector3f o = moved ? Eigen::Vector3f(R_inv * origins[i] + t_inv) : origins[i];
+    const Eigen::Vector3f d = moved ? Eigen::Vector3f(R_inv * directions[i]) : directions[i];
     RTCRayHit& rh = rays[i];
     rh.ray.org_x = o.x();
     rh.ray.org_y = o.y();
@@ -192,8 +195,10 @@ void ProxyGeometry::IntersectStream(std::span<const Eigen::Vector3f> origins,
     }
     const Eigen::Vector3f o(rh.ray.org_x, rh.ray.org_y, rh.ray.org_z);
     const Eigen::Vector3f d(rh.ray.dir_x, rh.ray.dir_y, rh.ray.dir_z);
-    points[i] = R * (o + d * rh.ray.tfar) + t;
-    if (normals != nullptr) normals[i] = R * impl_->normals[rh.hit.primID].cast<float>();
+    const Eigen::Vector3f p = o + d * rh.ray.tfar;
+    const Eigen::Vector3f nrm = impl_->normals[rh.hit.primID].cast<float>();
+    points[i] = moved ? Eigen::Vector3f(R * p + t) : p;
+    if (normals != nullptr) normals[i] = moved ? Eigen::Vector3f(R * nrm) : nrm;
     if (distances != nullptr) distances[i] = rh.ray.tfar;
   }
 }
@@ -242,6 +247,33 @@ inline bool WorldRay(const View& target, const RayTable* rays, const Eigen::Matr
   *d = (target.T_world_camera.rotate(ray.direction)).cast<float>();
   *o = (target.T_world_camera * ray.origin).cast<float>();
   return true;
+}
+
+// WorldRay of pixels [x0, x1) of row y into o[0..), d[0..) (no ray: a zero origin and a NaN
+// direction); from the table, the origin moved once for the row.
+inline void WorldRayRow(const View& target, const RayTable* rays, const Eigen::Matrix3f& R,
+                        const Eigen::Vector3f& t, int x0, int x1, int y, Eigen::Vector3f* o,
+                        Eigen::Vector3f* d) {
+  if (rays == nullptr) {
+    for (int x = x0; x < x1; ++x) {
+      if (!WorldRay(target, rays, R, t, x, y, &o[x - x0], &d[x - x0])) {
+        o[x - x0] = Eigen::Vector3f::Zero();
+        d[x - x0] = Eigen::Vector3f::Constant(kNaN);
+      }
+    }
+    return;
+  }
+  const Eigen::Vector3f origin = R * rays->origin + t;
+  const Eigen::Vector3f* dc = &rays->Dir(x0, y);
+  for (int i = 0; i < x1 - x0; ++i) {
+    if (dc[i].x() != dc[i].x()) {
+      o[i] = Eigen::Vector3f::Zero();
+      d[i] = Eigen::Vector3f::Constant(kNaN);
+      continue;
+    }
+    d[i] = R * dc[i];
+    o[i] = origin;
+  }
 }
 
 constexpr int kProbes = 5;
@@ -469,13 +501,8 @@ std::size_t FillBand(const ProxyGeometry* proxy, const View& target, const WarpO
         dir.resize(n);
         pts.resize(n);
         for (int y = y0; y < y_end; ++y) {
-          for (int x = x0; x < x_end; ++x) {
-            const std::size_t q = static_cast<std::size_t>(y - y0) * cw + (x - x0);
-            if (!WorldRay(target, rays, R, t, x, y, &org[q], &dir[q])) {
-              org[q] = Eigen::Vector3f::Zero();
-              dir[q] = Eigen::Vector3f::Constant(kNaN);
-            }
-          }
+          const std::size_t q = static_cast<std::size_t>(y - y0) * cw;
+          WorldRayRow(target, rays, R, t, x0, x_end, y, org.data() + q, dir.data() + q);
         }
         if (kind == kPlaneCell) {
           for (std::size_t q = 0; q < n; ++q) {
