@@ -3,6 +3,7 @@
 // [--reader-mb-s R]`: the walkthrough viewer (docs/viewer.md). Views come from a compressed sea
 // (SEA.soi) through the prefetcher's cut, or from the capture dataset of a run (host/viewer).
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 #include <string>
@@ -56,7 +57,14 @@ void Run(const WalkArgs& a) {
   std::fprintf(stderr, "soi walk: %s\n", (*source)->Describe().c_str());
   if (a.headless) {
     if (a.path.empty() || a.out.empty()) Fail(kExitUsage, "--headless needs --path and --out");
-    auto path = viewer::ReadPath(a.path, a.fps, a.fov, a.pitch);
+    // A built-in scene's name stands for its file (its walk_path), as for `soi render --path`.
+    std::filesystem::path path_file = a.path;
+    const std::filesystem::path builtin =
+        std::filesystem::path(SOI_SCENES_DIR) / (a.path + ".yaml");
+    if (!std::filesystem::exists(path_file) && path_file.extension().empty() &&
+        std::filesystem::exists(builtin))
+      path_file = builtin;
+    auto path = viewer::ReadPath(path_file, a.fps, a.fov, a.pitch);
     if (!path.ok()) Fail(kExitCannotOpen, path.status().ToString());
     viewer::HeadlessOptions ho;
     ho.width = w;
@@ -139,7 +147,9 @@ void RegisterWalkCommands(CLI::App& app) {
   c->add_option("--fov", a->fov, "horizontal field of view (degrees)")->check(CLI::Range(1, 179));
   c->add_option("--scene", a->scene, "scene file (default: the dataset's floor_plan.scene_file)");
   c->add_flag("--headless", a->headless, "render --path to --out without a window");
-  c->add_option("--path", a->path, "path to render: CSV (as --record writes) or YAML walk_path");
+  c->add_option(
+      "--path", a->path,
+      "path to render: CSV (as --record writes), YAML walk_path, or a built-in scene's name");
   c->add_option("--out", a->out, "headless output: a directory of PNGs or a .mp4/.mkv/.webm");
   c->add_option("--fps", a->fps, "video frame rate, YAML path sampling, script time step")
       ->check(CLI::Range(1.0, 240.0));

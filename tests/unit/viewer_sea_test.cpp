@@ -176,7 +176,7 @@ TEST_F(ViewerSeaTest, HeadlessWritesTheSourcesFramesAndAVideo) {
   EXPECT_TRUE(std::isinf(psnr->psnr)) << psnr->psnr;
 
   // The polyline, walked at 0.3 m/s, looks --pitch down.
-  const std::string poly = soi + " --headless --size 96x64 --fps 5 --pitch -35 --path " +
+  const std::string poly = soi + " --headless --size 96x64 --fps 2 --pitch -35 --path " +
                            (dir / "path.yaml").string() + " --out " + (dir / "poly").string() +
                            " > /dev/null 2>&1";
   ASSERT_EQ(Shell(poly), 0) << poly;
