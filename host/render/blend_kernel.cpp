@@ -10,6 +10,7 @@ namespace soi::render::detail {
 namespace {
 
 constexpr std::uint32_t kLo = 0x00ff00ffu;
+constexpr int kPrefetchTexels = 64;
 
 // Pixel x's coordinates in source k.
 inline void Coord(const BlendRow& row, int k, int x, float* fx, float* fy) {
@@ -141,6 +142,9 @@ SOI_AVX2 inline void Bilinear8(const Texture& t, __m256i X, __m256i Y, __m256i* 
   if (_mm256_testz_si256(off, off)) {
     const int* p = base + _mm256_extract_epi32(idx, 0) -
                    (_mm256_extract_epi32(xi, 0) - _mm256_extract_epi32(x0, 0));
+    // The texels of the blocks a few ahead on the same rows: the loads stall on memory else.
+    _mm_prefetch(reinterpret_cast<const char*>(p + kPrefetchTexels), _MM_HINT_T0);
+    _mm_prefetch(reinterpret_cast<const char*>(p + t.stride + kPrefetchTexels), _MM_HINT_T0);
     const __m256i r1 = _mm256_add_epi32(rel, _mm256_set1_epi32(1));
     const __m256i hi0 = _mm256_cmpgt_epi32(rel, _mm256_set1_epi32(7));
     const __m256i hi1 = _mm256_cmpgt_epi32(r1, _mm256_set1_epi32(7));
