@@ -339,8 +339,8 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
   }
   if (figures.contains("walkthrough")) {
     f << "<h2>Walkthrough</h2>\n";
-    if (fs::exists(out / "walkthrough.mp4"))
-      f << "<video src='walkthrough.mp4' controls width='640'></video>\n";
+    if (fs::exists(out / "walkthrough.webm"))
+      f << "<video src='walkthrough.webm' controls width='640'></video>\n";
     link("walkthrough/index.html", "every frame of the walkthrough");
     if (figures["walkthrough"].contains("prefetch")) {
       f << "<h2>Prefetching</h2>\n<p>The walkthrough walked in real time through the prefetcher's "
@@ -541,9 +541,9 @@ void RunDemo(const DemoOptions& options) {
       });
 
   d.Stage("novel views against the simulator's true images (soi render --truth)", [&] {
-    d.RunSoi("render-truth",
-             {"render", (out / "sea.soi").string(), "--path", scene_file.string(), "--out",
-              (out / "novel-views").string(), "--size", "512x512", "--step", "1.0", "--truth"});
+    d.RunSoi("render-truth", {"render", (out / "sea.soi").string(), "--path", scene_file.string(),
+                              "--out", (out / "novel-views").string(), "--size", "512x512",
+                              "--step", o.quick ? "1.0" : "2.0", "--truth"});
     const nlohmann::json r = ReadJson(out / "novel-views" / "frames.json");
     figures["novel_views"] = r;
     const nlohmann::json& sm = r["summary"];
@@ -580,13 +580,14 @@ void RunDemo(const DemoOptions& options) {
                              "--reader-mb-s",
                              "40"});
     figures["walkthrough"] = ReadJson(walk / "frames.json")["summary"];
-    // A video when ffmpeg is there (at the walk's own pace); the PNGs are the walkthrough either
-    // way.
+    // A video when ffmpeg is there (at the walk's own pace; VP9 in WebM, which browsers play
+    // without H.264); the PNGs are the walkthrough either way.
     const Result<int> rc = RunToEnd(
         "ffmpeg",
         {"-y", "-loglevel", "error", "-framerate", std::to_string(std::lround(speed / step)), "-i",
-         (walk / "frame_%05d.png").string(), "-c:v", "libx264", "-pix_fmt", "yuv420p",
-         (out / "walkthrough.mp4").string()},
+         (walk / "frame_%05d.png").string(), "-c:v", "libvpx-vp9", "-deadline", "realtime",
+         "-cpu-used", "8", "-b:v", "2M", "-pix_fmt", "yuv420p",
+         (out / "walkthrough.webm").string()},
         out / "logs" / "ffmpeg.out", out / "logs" / "ffmpeg.log");
     const bool video = rc.ok() && *rc == 0;
     const nlohmann::json& pf = figures["walkthrough"].value("prefetch", nlohmann::json::object());
@@ -596,7 +597,7 @@ void RunDemo(const DemoOptions& options) {
                   figures["walkthrough"].value("frames", 0), speed,
                   pf.value("trio_distance_ratio", 0.0), pf.value("frames_without_images", 0));
     return std::string(line) +
-           (video ? ", walkthrough.mp4" : " (no video: ffmpeg failed, see logs/ffmpeg.log)");
+           (video ? ", walkthrough.webm" : " (no video: ffmpeg failed, see logs/ffmpeg.log)");
   });
 
   const std::string title = "Sea of Images demo: " + scene->name;

@@ -312,7 +312,7 @@ void Run(const RenderArgs& a) {
     all_captures.insert(samples);
   }
   nav::Locator2 all_locator(all_captures);
-  double sum_used = 0, sum_best = 0;
+  double sum_used = 0, sum_best = 0, render_s = 0, walked_m = 0;
   // --real-time: frame k is due step/speed seconds after frame k - 1, as for a viewer walking.
   const auto walk_start = std::chrono::steady_clock::now();
   const double frame_s = a.step / a.speed;
@@ -339,9 +339,13 @@ void Run(const RenderArgs& a) {
         k + 1 < views.size() && (views[k + 1].p - views[k].p).norm() > 0
             ? geom::Vec2d((views[k + 1].p - views[k].p).normalized() * a.speed)
             : geom::Vec2d::Zero();
+    const auto render_start = std::chrono::steady_clock::now();
     const Status s =
         through_cut ? through_cut->Render({view_cam->get(), T}, *method, &frame, &info, velocity)
                     : direct->Render({view_cam->get(), T}, *method, &frame, &info);
+    render_s +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - render_start).count();
+    if (k > 0) walked_m += (views[k].p - views[k - 1].p).norm();
     if (!s.ok()) ++failed;
     if (info.outside_hull) ++clamped;
     const nav::Location best = all_locator.locate(views[k].p);
@@ -394,6 +398,7 @@ void Run(const RenderArgs& a) {
   progress.Finish();
   html << "</body></html>\n";
   nlohmann::json summary = {{"frames", views.size()},
+                            {"mean_render_ms", 1e3 * render_s / std::max<double>(views.size(), 1)},
                             {"outside_hull", clamped},
                             {"without_images", failed},
                             {"method", render::MethodName(*method)},
@@ -415,6 +420,11 @@ void Run(const RenderArgs& a) {
     summary["prefetch"] = {
         {"pace", a.real_time ? "real time" : "offline (waits for the cut)"},
         {"speed_m_s", a.speed},
+        // Frames slower than step/speed walk slower than asked: said here.
+        {"walked_speed_m_s", walked_m / std::max(std::chrono::duration<double>(
+                                                     std::chrono::steady_clock::now() - walk_start)
+                                                     .count(),
+                                                 1e-9)},
         {"budget_mb", a.budget_mb},
         {"reader_mb_s", a.reader_mb_s},
         {"trio_distance_ratio", sum_best > 0 ? sum_used / sum_best : 1.0},

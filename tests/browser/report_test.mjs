@@ -82,7 +82,8 @@ async function main() {
     const errors = [];
     page.on('pageerror', (e) => errors.push(String(e)));
     const missing = [];
-    page.on('requestfailed', (r) => missing.push(r.url()));
+    // Media loads are cancelled by the player once it has what it needs: not a failure.
+    page.on('requestfailed', (r) => { if (r.resourceType() !== 'media') missing.push(r.url()); });
     await page.goto(pathToFileURL(path.resolve(report)).href, { waitUntil: 'load' });
 
     await check('title', async () => {
@@ -139,10 +140,9 @@ async function main() {
         v.addEventListener('error', () => resolve({ ok: false, code: v.error && v.error.code }));
         setTimeout(() => resolve({ ok: false, code: 'timeout' }), 5000);
       }));
-      // Chromium builds without H.264 report a decode error: the file being there is checked.
       const src = await page.$eval('video', (v) => v.getAttribute('src'));
       expect(fs.existsSync(path.join(path.dirname(report), src)), `no ${src}`);
-      if (!state.ok) console.log(`  note: the video did not load in this Chromium (${state.code})`);
+      expect(state.ok && state.w > 0, `the video ${src} did not load (${state.code})`);
     });
 
     await check('no script errors', async () => {
