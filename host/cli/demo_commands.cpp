@@ -114,15 +114,6 @@ std::string ReadFile(const fs::path& p) {
   return s.str();
 }
 
-// The last non-empty line of a file (a command's one-line summary).
-std::string LastLine(const fs::path& p) {
-  std::istringstream in(ReadFile(p));
-  std::string last;
-  for (std::string l; std::getline(in, l);)
-    if (!l.empty()) last = l;
-  return last;
-}
-
 nlohmann::json ReadJson(const fs::path& p) {
   std::ifstream f(p);
   if (!f) Fail(kExitCannotOpen, "cannot read " + p.string());
@@ -486,7 +477,15 @@ void RunDemo(const DemoOptions& options) {
   const fs::path calib = out / "calibration";
   d.Stage("offline tracking (soi track: every frame re-detected at full quality)", [&] {
     d.RunSoi("track", {"track", dataset.string(), "--threads", "2"});
-    return LastLine(out / "logs" / "track.out");
+    const nlohmann::json t =
+        ReadJson(dataset / "detections-offline.json").value("summary", nlohmann::json());
+    figures["tracking"] = t;
+    char line[200];
+    std::snprintf(line, sizeof(line),
+                  "%d offline and %d live detections; corners agree to %.3f px RMS",
+                  t.value("offline_detections", 0), t.value("live_detections", 0),
+                  t.value("agreement", nlohmann::json::object()).value("rms_px", 0.0));
+    return std::string(line);
   });
 
   d.Stage("bundle adjustment (soi bundle: poses and fiducials, Ceres)", [&] {
