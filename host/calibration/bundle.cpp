@@ -728,8 +728,25 @@ BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
       blocks.emplace_back(s.poses[static_cast<size_t>(f)].data(),
                           s.poses[static_cast<size_t>(f)].data());
     }
+    // The fitted tags too (what the error model's fiducial bound is taken from); the
+    // factorisation is shared, so they cost little more.
+    std::vector<int> cov_tags;
+    for (size_t j = 0; o.fit_fiducials && j < p.fiducials.size(); ++j) {
+      if (!joint.tag_observed()[j]) continue;
+      cov_tags.push_back(static_cast<int>(j));
+      blocks.emplace_back(s.tags[j].data(), s.tags[j].data());
+    }
     if (covariance.Compute(blocks, &joint.problem())) {
       sum.covariance_ok = true;
+      for (int j : cov_tags) {
+        const double* tag = s.tags[static_cast<size_t>(j)].data();
+        Eigen::Matrix<double, 6, 6, Eigen::RowMajor> c;
+        covariance.GetCovarianceBlock(tag, tag, c.data());
+        FiducialCovariance fc;
+        fc.fiducial = j;
+        fc.position = c.block<3, 3>(3, 3);  // the translation is the world position
+        if (fc.position.allFinite()) sum.fiducial_covariances.push_back(fc);
+      }
       for (int f : cov_frames) {
         const double* pose = s.poses[static_cast<size_t>(f)].data();
         Eigen::Matrix<double, 6, 6, Eigen::RowMajor> c;

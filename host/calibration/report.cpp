@@ -13,6 +13,17 @@ namespace soi::calib {
 
 namespace {
 
+// The q-quantile (0..1) by rank of the finite values; 0 for none.
+double Quantile(const std::vector<double>& values, double q) {
+  std::vector<double> v;
+  for (double x : values)
+    if (std::isfinite(x)) v.push_back(x);
+  if (v.empty()) return 0;
+  const size_t k = std::min(v.size() - 1, static_cast<size_t>(std::ceil(q * (v.size() - 1))));
+  std::nth_element(v.begin(), v.begin() + static_cast<std::ptrdiff_t>(k), v.end());
+  return v[k];
+}
+
 constexpr int kW = 640, kH = 280, kMargin = 50;
 
 std::string Escape(const std::string& s) {
@@ -98,6 +109,11 @@ nlohmann::json BundleToJson(const CalibrationProblem& problem, const BundleResul
   nlohmann::json tags = nlohmann::json::array();
   for (size_t j = 0; j < result.fiducials.size(); ++j) {
     nlohmann::json t = PoseJson(result.fiducials[j]);
+    for (const FiducialCovariance& c : s.fiducial_covariances) {
+      if (c.fiducial != static_cast<int>(j)) continue;
+      Eigen::Matrix<double, 3, 3, Eigen::RowMajor> m = c.position;
+      t["position_covariance"] = std::vector<double>(m.data(), m.data() + 9);
+    }
     if (j < problem.fiducials.size()) {
       t["family"] = problem.fiducials[j].family;
       t["id"] = problem.fiducials[j].id;
@@ -140,6 +156,9 @@ nlohmann::json BundleToJson(const CalibrationProblem& problem, const BundleResul
             {"final_cost", s.final_cost},
             {"initial_rms_px", s.initial_rms_px},
             {"rms_px", s.rms_px},
+            {"residual_px_p99", Quantile(result.residuals_px, 0.99)},
+            {"residual_px_p999", Quantile(result.residuals_px, 0.999)},
+            {"residual_px_max", Quantile(result.residuals_px, 1.0)},
             {"iterations", s.iterations},
             {"time_s", s.time_s},
             {"covariance_ok", s.covariance_ok},

@@ -7,6 +7,7 @@
 // whether the bound is conservative and how tight.
 #include <fmt/format.h>
 
+#include <Eigen/Eigenvalues>
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -40,6 +41,8 @@ struct Args {
   std::string dataset, out, truth, poses, intrinsics, model = "paraboloid_nontelecentric";
   double pixel_bound = 1.0;
   double fiducial_bound = 0.01;
+  bool pixel_bound_given = false, fiducial_bound_given = false;
+  std::string pixel_bound_source = "default", fiducial_bound_source = "default";
   int step = 1;
   int threads = 2;
 };
@@ -114,12 +117,59 @@ camera::CameraSpec IntrinsicsOrFail(const std::string& path, const std::string& 
 
 // The adjusted fiducial positions of a bundle.json replace the tape-measured ones: the bound
 // must be taken around the map the poses were solved against.
-void AdjustedFiducialsOrFail(const std::string& path, std::vector<calib::FiducialPrior>* fids) {
+// 3-D Gaussian: the radius holding 99.9 % of it is 4.03 sigma (chi-square, 3 degrees of freedom).
+constexpr double kFiducialSigmas999 = 4.03;
+
+// The bounds a bundle adjustment's own statistics give, for the bounds not set on the command
+// line: the detections' from the 99.9th percentile of its corner reprojection residuals (a tag
+// centre, from four corners, errs less than a corner). A bound the file lacks keeps its
+// default. Names what it used in the *_source fields.
+void BoundsFromBundle(const nlohmann::json& j, Args* a) {
+  const nlohmann::json* s = j.contains("summary") ? &j["summary"] : nullptr;
+  if (!a->pixel_bound_given && s != nullptr && s->is_object() && s->contains("residual_px_p999") &&
+      (*s)["residual_px_p999"].is_number()) {
+    const double v = (*s)["residual_px_p999"].get<double>();
+    if (std::isfinite(v) && v > 0) {
+      a->pixel_bound = v;
+      a->pixel_bound_source = "the bundle's 99.9th percentile corner residual";
+    }
+  }
+  if (a->fiducial_bound_given || !j["fiducials"].is_array()) return;
+  double worst = -1;
+  for (const nlohmann::json& t : j["fiducials"]) {
+    if (!t.is_object() || !t.contains("position_covariance")) continue;
+    const nlohmann::json& c = t["position_covariance"];
+    if (!c.is_array() || c.size() != 9) continue;
+    Eigen::Matrix3d m;
+    bool ok = true;
+    for (int k = 0; k < 9 && ok; ++k) {
+      ok = c[static_cast<std::size_t>(k)].is_number();
+      if (ok) m(k / 3, k % 3) = c[static_cast<std::size_t>(k)].get<double>();
+    }
+    if (!ok || !m.allFinite()) continue;
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> es(0.5 * (m + m.transpose()));
+    worst = std::max(worst, std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff())));
+  }
+  // Not used as the bound: the marginal sigma is mostly the priors' common datum (every tag and
+  // every pose shifted together), which the bound, taking each fiducial as independently off,
+  // would count again per tag (measured on the gallery capture: a bound 4x looser than the
+  // default). Reported, so the choice can be checked.
+  if (worst > 0) {
+    a->fiducial_bound_source = fmt::format(
+        "default; the fitted fiducials' largest marginal sigma is {:.1f} mm, most of it the "
+        "priors' common datum, {:.3f} m at 4.03 sigma",
+        worst * 1e3, kFiducialSigmas999 * worst);
+  }
+}
+
+void AdjustedFiducialsOrFail(const std::string& path, std::vector<calib::FiducialPrior>* fids,
+                             Args* a) {
   std::ifstream in(path);
   if (!in) Fail(kExitCannotOpen, "cannot read " + path);
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
   if (j.is_discarded() || !j.is_object() || !j.contains("fiducials") || !j["fiducials"].is_array())
     Fail(kExitCannotOpen, path + ": fiducials: expected the array `soi bundle` writes");
+  BoundsFromBundle(j, a);
   const nlohmann::json& tags = j["fiducials"];
   for (std::size_t k = 0; k < tags.size(); ++k) {
     const nlohmann::json& t = tags[k];
@@ -155,7 +205,7 @@ struct Estimate {
   Eigen::Quaterniond rotation = Eigen::Quaterniond::Identity();
 };
 
-void Run(const Args& a) {
+void Run(Args a) {
   auto reader = dataset::DatasetReader::Open(a.dataset);
   if (!reader.ok()) Fail(kExitCannotOpen, reader.status().ToString());
   const dataset::DatasetReader& r = **reader;
@@ -175,7 +225,11 @@ void Run(const Args& a) {
                               cam.status().message());
   auto fids = calib::FiducialsFromJson(r.metadata().fiducials, meta);
   if (!fids.ok()) Fail(kExitCannotOpen, fids.status().ToString());
-  if (!a.poses.empty()) AdjustedFiducialsOrFail(a.poses, &*fids);
+  if (!a.poses.empty()) AdjustedFiducialsOrFail(a.poses, &*fids, &a);
+  std::fprintf(stderr,
+               "soi error-model: detection bound %.3f px (%s), fiducial bound %.4f m (%s)\n",
+               a.pixel_bound, a.pixel_bound_source.c_str(), a.fiducial_bound,
+               a.fiducial_bound_source.c_str());
   calib::CalibrationProblem lookup;  // for FindFiducial
   lookup.fiducials = *fids;
   const std::vector<std::string> families = calib::FiducialFamilies(*fids);
@@ -275,6 +329,8 @@ void Run(const Args& a) {
       {"bounded", bounds.size()},
       {"pixel_bound_px", a.pixel_bound},
       {"fiducial_bound_m", a.fiducial_bound},
+      {"pixel_bound_source", a.pixel_bound_source},
+      {"fiducial_bound_source", a.fiducial_bound_source},
       {"poses", a.poses.empty() ? std::string("live") : a.poses},
       {"camera", a.intrinsics.empty() ? std::string("dataset") : a.intrinsics + " " + a.model},
       {"diagonal_m", diagonal},
@@ -381,11 +437,15 @@ void RegisterErrorModelCommands(CLI::App& app) {
                                    "Per-image pose error bound from detection and fiducial bounds");
   c->add_option("dataset", a->dataset, "Capture dataset directory")->required();
   c->add_option("--out", a->out, "Output directory")->required();
-  c->add_option("--pixel-bound", a->pixel_bound, "Bound of a detection's error (px)")
-      ->check(CLI::Range(0.0, 100.0));
-  c->add_option("--fiducial-bound", a->fiducial_bound,
-                "Bound of a mapped fiducial's distance from its true position (m)")
-      ->check(CLI::Range(0.0, 10.0));
+  CLI::Option* pb =
+      c->add_option("--pixel-bound", a->pixel_bound,
+                    "Bound of a detection's error (px; default 1, or with --poses the bundle's "
+                    "99.9th percentile corner residual)")
+          ->check(CLI::Range(0.0, 100.0));
+  CLI::Option* fb =
+      c->add_option("--fiducial-bound", a->fiducial_bound,
+                    "Bound of a mapped fiducial's distance from its true position (m)")
+          ->check(CLI::Range(0.0, 10.0));
   c->add_option("--poses", a->poses,
                 "bundle.json from `soi bundle`: its poses and fiducials (default: live poses)");
   c->add_option("--intrinsics", a->intrinsics,
@@ -394,7 +454,13 @@ void RegisterErrorModelCommands(CLI::App& app) {
   c->add_option("--truth", a->truth, "soi-sim --truth-log CSV: compare with the true error");
   c->add_option("--step", a->step, "Every N-th frame")->check(CLI::Range(1, 1000000));
   c->add_option("--threads", a->threads, "Worker threads")->check(CLI::Range(1, 256));
-  c->callback([a] { Run(*a); });
+  c->callback([a, pb, fb] {
+    a->pixel_bound_given = pb->count() > 0;
+    a->fiducial_bound_given = fb->count() > 0;
+    if (a->pixel_bound_given) a->pixel_bound_source = "--pixel-bound";
+    if (a->fiducial_bound_given) a->fiducial_bound_source = "--fiducial-bound";
+    Run(*a);
+  });
 }
 
 }  // namespace soi::cli

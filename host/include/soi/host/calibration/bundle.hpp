@@ -107,6 +107,12 @@ struct PoseCovariance {
   Eigen::Matrix<double, 6, 6> covariance = Eigen::Matrix<double, 6, 6>::Zero();
 };
 
+// Marginal covariance of one fitted fiducial's centre in the world frame (m^2).
+struct FiducialCovariance {
+  int fiducial = 0;
+  Eigen::Matrix3d position = Eigen::Matrix3d::Zero();
+};
+
 struct BundleSummary {
   BundleStrategy strategy = BundleStrategy::kJoint;
   std::string linear_solver;  // what ran ("SPARSE_SCHUR", ...)
@@ -129,6 +135,7 @@ struct BundleSummary {
   bool covariance_ok = false;
   std::string covariance_message;
   std::vector<PoseCovariance> covariances;
+  std::vector<FiducialCovariance> fiducial_covariances;  // with the poses' (covariance_frames)
 
   std::string BriefReport() const;
 };
