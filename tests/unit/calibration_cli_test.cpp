@@ -188,6 +188,45 @@ TEST_F(CalibrationCli, BatchCalibratesSeveralRunsWithOneCamera) {
   EXPECT_NE(out.find("office"), std::string::npos) << out;
 }
 
+// `soi eval poses` tells the run's placement in the world from its shape: against a truth log
+// moved by a rigid planar motion the absolute error grows by the motion, the error after the
+// best rigid alignment stays what it was against the true log.
+TEST_F(CalibrationCli, EvalPosesSeparatesPlacementFromShape) {
+  std::string out;
+  WriteTruthLog(root_ / "truth.csv", run_truth_);
+  ASSERT_EQ(RunSoi("eval poses " + (root_ / "run").string() + " --truth " +
+                       (root_ / "truth.csv").string() + " --json",
+                   &out),
+            0)
+      << out;
+  const nlohmann::json at_truth = nlohmann::json::parse(out);
+  const SE3d G = geom::LiftToSE3(SE2d{0.3, -0.2, 2.0 * M_PI / 180.0}, 0.0);
+  std::vector<SE3d> moved;
+  for (const SE3d& T : run_truth_) moved.push_back(G * T);
+  WriteTruthLog(root_ / "moved.csv", moved);
+  ASSERT_EQ(RunSoi("eval poses " + (root_ / "run").string() + " --truth " +
+                       (root_ / "moved.csv").string() + " --json",
+                   &out),
+            0)
+      << out;
+  const nlohmann::json at_moved = nlohmann::json::parse(out);
+  const double abs_true = at_truth["position_rms_m"].get<double>();
+  const double abs_moved = at_moved["position_rms_m"].get<double>();
+  const double aligned_moved = at_moved["aligned_position_rms_m"].get<double>();
+  std::printf(
+      "live poses: %.1f mm against the truth, %.1f mm against the moved truth, %.1f mm "
+      "after alignment (rotation %.3f deg)\n",
+      abs_true * 1e3, abs_moved * 1e3, aligned_moved * 1e3,
+      at_moved["aligned_rotation_deg"].get<double>());
+  EXPECT_GT(abs_moved, 0.25);
+  EXPECT_LE(aligned_moved, abs_true + 1e-9);  // the best alignment does no worse than none
+  EXPECT_NEAR(aligned_moved, at_truth["aligned_position_rms_m"].get<double>(), 1e-3);
+  EXPECT_NEAR(at_moved["aligned_rotation_deg"].get<double>(),
+              at_truth["aligned_rotation_deg"].get<double>() + 2.0, 0.01);
+  EXPECT_NEAR(at_moved["similarity_scale"].get<double>(), 1.0, 0.05);
+  EXPECT_LE(at_moved["similarity_position_rms_m"].get<double>(), aligned_moved + 1e-9);
+}
+
 TEST_F(CalibrationCli, BadInputGetsAClearErrorAndExitCode) {
   std::string out;
   EXPECT_EQ(
