@@ -1,14 +1,16 @@
 // Compression figures of the sea-of-images tree (vis2002 section 9, Table 2) on a capture run,
-// e.g. soi-sim-capture's gallery at 5 cm (docs/compression.md):
+// e.g. soi-sim-capture's gallery at 5 cm (docs/compression.md), every table with one codec
+// (--codec: JPEG XL, the container's default, or JPEG):
 //  1. ours (proxy warp) at a quality sweep: ratio against raw RGB at the cheapest quality whose
 //     mean PSNR against the captured frames is at least --target-psnr;
 //  2. per-image JPEG at equal PSNR (the paper's "another 2-3x");
-//  3. random-access decode time per image and compression time per image, as ratios to one
-//     JPEG decode measured in the same process;
+//  3. random-access decode time per image (with the codec decodes it takes, and the time of each
+//     step) and compression time per image, as ratios to one JPEG decode of a captured frame
+//     measured in the same process;
 //  4. a peer: x265 (Debian's ffmpeg) on the capture-order sequence at equal PSNR with GOP 8, 32
 //     and 250, with its random-access cost (frames to decode to reach a random frame, and time);
-//  5. an ablation like Table 2: intra only (L = 1), differencing, proxy warp, proxy warp with
-//     optimised offsets.
+//  5. an ablation like Table 2: intra only (L = 1), differencing, proxy warp (on the first
+//     --ablation-images), proxy warp with optimised offsets (on the first --optimize-images).
 // PSNR is over the pixels the camera sees (the mirror's disc), RGB, against the captured frames.
 // Writes sea_compression_bench.json and sea_compression_bench.html to --out.
 //
@@ -482,17 +484,19 @@ int main(int argc, char** argv) {
     std::printf("5. ablation at %s q%d\n", sea::CodecName(codec), q_best);
     // Every row on the same images: the first --ablation-images (all by default).
     const std::size_t an = ablation_images > 0 ? std::min(ablation_images, images) : images;
-    ab.push_back(RunOurs(c, "intra only (L = 1)", sea::PredictorKind::kDifferencing, 1, q_best,
+    const std::string first = an == images ? "" : " (first " + std::to_string(an) + ")";
+    ab.push_back(RunOurs(c, "intra only (L = 1)" + first, sea::PredictorKind::kDifferencing, 1,
+                         q_best, false, an, tmp, codec));
+    ab.push_back(RunOurs(c, "differencing" + first, sea::PredictorKind::kDifferencing, 5, q_best,
                          false, an, tmp, codec));
-    ab.push_back(RunOurs(c, "differencing", sea::PredictorKind::kDifferencing, 5, q_best, false, an,
-                         tmp, codec));
     if (an == images) {
       ab.push_back(chosen);
     } else {
       ab.push_back(RunOurs(c, "proxy warp", sea::PredictorKind::kProxyWarp, 5, q_best, false, an,
                            tmp, codec));
     }
-    ab.back().name = "proxy warp";
+    ab.back().name =
+        an == images ? std::string("proxy warp") : "proxy warp (first " + std::to_string(an) + ")";
     const std::size_t opt_n = std::min(optimize_images, images);
     ab.push_back(RunOurs(c, "proxy warp, no optimisation", sea::PredictorKind::kProxyWarp, 5,
                          q_best, false, opt_n, tmp, codec));
