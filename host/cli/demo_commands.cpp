@@ -490,7 +490,7 @@ void RunDemo(const DemoOptions& options) {
 
   d.Stage("bundle adjustment (soi bundle: poses and fiducials, Ceres)", [&] {
     d.RunSoi("bundle",
-             {"bundle", dataset.string(), "--out", calib.string(), "--detections", "offline"});
+             {"bundle", dataset.string(), "--out", calib.string(), "--detections", "live-first"});
     const nlohmann::json b = ReadJson(calib / "bundle.json");
     figures["bundle"] = b.value("summary", nlohmann::json::object());
     d.RunSoi("eval-bundle",
