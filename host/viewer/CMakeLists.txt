@@ -6,7 +6,7 @@ find_package(OpenGL REQUIRED)
 find_package(PkgConfig REQUIRED)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 soi_library(host_viewer
-  SOURCES walk_state.cpp capture_source.cpp sea_source.cpp headless.cpp shell.cpp
+  SOURCES walk_state.cpp planar_view.cpp capture_source.cpp sea_source.cpp headless.cpp shell.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::scene soi::navspace soi::image soi::camera soi::geometry soi::core
   PRIVATE_LIBS soi::prefetch soi::sea soi::render soi::dataset yaml-cpp PkgConfig::IMGUI SDL2::SDL2

@@ -6,6 +6,7 @@
 #include <sstream>
 #include <unordered_set>
 
+#include "planar_view.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/render/image_source.hpp"
 #include "soi/host/render/proxy_warp.hpp"
@@ -129,25 +130,11 @@ Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
 
 Result<RenderedView> CaptureViewSource::Render(const ViewerPose& pose, int width, int height,
                                                const geom::Vec2d& /*velocity*/) {
-  if (width < 8 || height < 8 || width > 8192 || height > 8192)
-    return InvalidArgument("view size " + std::to_string(width) + "x" + std::to_string(height) +
-                           ": each side must lie in [8, 8192]");
-  if (!std::isfinite(pose.x) || !std::isfinite(pose.y) || !std::isfinite(pose.yaw_deg) ||
-      !(std::abs(pose.pitch_deg) < 90) || !(pose.fov_deg > 0 && pose.fov_deg < 180))
-    return InvalidArgument(
-        "view pose: position and heading must be finite, pitch in (-90, 90), fov in (0, 180)");
   Impl& m = *impl_;
-  render::ViewSpec spec;
-  spec.kind = render::ViewKind::kPlanar;
-  spec.width = width;
-  spec.height = height;
-  spec.fov_deg = pose.fov_deg;
-  spec.pitch_deg = pose.pitch_deg;
-  SOI_ASSIGN_OR_RETURN(std::unique_ptr<camera::CameraModel> cam,
-                       render::MakeViewCamera(spec, m.images->camera()));
-  const render::View view{cam.get(),
-                          render::ViewPose(spec, geom::Vec3d(pose.x, pose.y, m.eye_height),
-                                           pose.yaw_deg * std::numbers::pi / 180.0)};
+  SOI_ASSIGN_OR_RETURN(
+      const detail::PlanarView pv,
+      detail::MakePlanarView(pose, width, height, m.images->camera(), m.eye_height));
+  const render::View& view = pv.view;
   RenderedView out;
   render::RenderInfo info;
   const std::size_t loads_before = m.images->loads();
