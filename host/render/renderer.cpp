@@ -111,10 +111,15 @@ struct NovelViewRenderer::Scratch {
     std::uint64_t used = 0;
     detail::Texture texture;
   };
+  static constexpr std::size_t kTextures = 6;
   std::vector<CachedTexture> textures;
   std::uint64_t clock = 0;
 
+  // The reference stays valid for the frame: the vector never grows past its first reservation
+  // (a frame takes three slots of six, and the least recently used one it evicts is never one of
+  // them).
   const detail::Texture& TextureOf(const std::shared_ptr<const image::Image>& img) {
+    if (textures.capacity() < kTextures) textures.reserve(kTextures);
     ++clock;
     CachedTexture* slot = nullptr;
     for (CachedTexture& c : textures) {
@@ -123,7 +128,6 @@ struct NovelViewRenderer::Scratch {
         return c.texture;
       }
     }
-    constexpr std::size_t kTextures = 6;
     if (textures.size() < kTextures) {
       slot = &textures.emplace_back();
     } else {
