@@ -56,9 +56,7 @@ class TrackingSource final : public render::ImageSource {
 struct CaptureViewSource::Impl {
   std::filesystem::path dir;
   std::unique_ptr<TrackingSource> images;
-  scene::Scene scene;
-  std::optional<scene::FloorPlan> plan;
-  std::optional<render::ProxyGeometry> proxy;
+  detail::ViewScene world;  // the scene, its floor plan and proxy
   std::unique_ptr<render::NovelViewRenderer> renderer;
   double eye_height = 1.2;
   MapInfo map;
@@ -94,13 +92,7 @@ Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
                       ": floor_plan.scene_file: none; name the scene with --scene");
     scene_path = fp["scene_file"].get<std::string>();
   }
-  SOI_ASSIGN_OR_RETURN(impl->scene, scene::LoadScene(scene_path));
-  impl->plan.emplace(impl->scene);
-  if (impl->scene.proxy) {
-    SOI_ASSIGN_OR_RETURN(render::ProxyGeometry proxy,
-                         render::ProxyGeometry::Build(*impl->scene.proxy));
-    impl->proxy.emplace(std::move(proxy));
-  }
+  SOI_RETURN_IF_ERROR(detail::LoadViewScene(scene_path, &impl->world));
 
   const std::vector<render::SourceNode>& nodes = impl->images->nodes();
   if (nodes.size() < 3)
@@ -116,13 +108,13 @@ Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
     z_sum += n.T_world_camera.translation().z();
   }
   impl->eye_height = z_sum / static_cast<double>(nodes.size());
-  impl->map.walls = impl->plan->walls();
+  impl->map.walls = impl->world.plan->walls();
   render::RendererOptions ro;
   ro.threads = options.threads;
   ro.warp.grid_step = options.grid_step;
-  SOI_ASSIGN_OR_RETURN(
-      impl->renderer,
-      render::NovelViewRenderer::Create(*impl->images, impl->proxy ? &*impl->proxy : nullptr, ro));
+  SOI_ASSIGN_OR_RETURN(impl->renderer,
+                       render::NovelViewRenderer::Create(
+                           *impl->images, impl->world.proxy ? &*impl->world.proxy : nullptr, ro));
   if (impl->renderer->triangulation().degenerate())
     return FailedPrecondition(dir.string() + ": the capture points are collinear; no triangle");
   return std::unique_ptr<CaptureViewSource>(new CaptureViewSource(std::move(impl)));
@@ -139,7 +131,7 @@ Result<RenderedView> CaptureViewSource::Render(const ViewerPose& pose, int width
   render::RenderInfo info;
   const std::size_t loads_before = m.images->loads();
   const Status s = m.renderer->Render(
-      view, m.proxy ? render::Method::kProxy : render::Method::kBlend, &out.rgb, &info);
+      view, m.world.proxy ? render::Method::kProxy : render::Method::kBlend, &out.rgb, &info);
   if (!s.ok()) {
     const Status cause = m.images->last_error();
     return Status(s.code(), s.message() + (cause.ok() ? "" : " (" + cause.ToString() + ")"));
@@ -167,7 +159,7 @@ std::vector<std::size_t> CaptureViewSource::Resident() const {
 }
 
 bool CaptureViewSource::Walkable(const geom::Vec2d& p) const {
-  if (!impl_->plan->IsWalkable(p)) return false;
+  if (!impl_->world.plan->IsWalkable(p)) return false;
   const nav::Location loc = impl_->renderer->triangulation().locate(p);
   return loc.kind != nav::LocateKind::kEmpty && loc.kind != nav::LocateKind::kOutsideHull;
 }
@@ -185,8 +177,8 @@ ViewerPose CaptureViewSource::StartPose() const {
 std::string CaptureViewSource::Describe() const {
   std::ostringstream s;
   s << impl_->dir.string() << ": " << impl_->images->nodes().size() << " captured images of "
-    << impl_->scene.name << ", eye height " << impl_->eye_height << " m, "
-    << (impl_->proxy ? "proxy warp" : "no proxy: blending without warping");
+    << impl_->world.scene.name << ", eye height " << impl_->eye_height << " m, "
+    << (impl_->world.proxy ? "proxy warp" : "no proxy: blending without warping");
   return s.str();
 }
 

@@ -8,6 +8,17 @@
 
 namespace soi::viewer::detail {
 
+Status LoadViewScene(const std::filesystem::path& scene_file, ViewScene* out) {
+  SOI_ASSIGN_OR_RETURN(out->scene, scene::LoadScene(scene_file));
+  out->plan.emplace(out->scene);
+  if (out->scene.proxy) {
+    SOI_ASSIGN_OR_RETURN(render::ProxyGeometry proxy,
+                         render::ProxyGeometry::Build(*out->scene.proxy));
+    out->proxy.emplace(std::move(proxy));
+  }
+  return Status::Ok();
+}
+
 Result<PlanarView> MakePlanarView(const ViewerPose& pose, int width, int height,
                                   const camera::CameraModel& capture_camera, double eye_height) {
   if (width < 8 || height < 8 || width > 8192 || height > 8192)

@@ -1,16 +1,29 @@
-// The viewer's planar view at a walk pose, shared by the view sources (a capture dataset, a
-// sea): the pose checked, the planar camera of its size and field of view built around the
-// capture camera, and the view at eye height. Plain functions, no state.
+// What the viewer's two sources (a capture dataset, a sea) share: the scene they walk in (floor
+// plan, proxy) and the planar view at a walk pose (the pose checked, the planar camera of its size
+// and field of view built around the capture camera, the view at eye height). Plain functions.
 #pragma once
 
+#include <filesystem>
 #include <memory>
+#include <optional>
 
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/scene/scene.hpp"
+#include "soi/host/render/proxy_warp.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/host/viewer/walk_state.hpp"
 
 namespace soi::viewer::detail {
+
+// The scene a view source walks in; the proxy only when the scene has one (else the views are
+// blended without warping).
+struct ViewScene {
+  scene::Scene scene;
+  std::optional<scene::FloorPlan> plan;
+  std::optional<render::ProxyGeometry> proxy;
+};
+Status LoadViewScene(const std::filesystem::path& scene_file, ViewScene* out);
 
 struct PlanarView {
   std::unique_ptr<camera::CameraModel> camera;

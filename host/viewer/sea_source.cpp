@@ -26,9 +26,7 @@ struct SeaViewSource::Impl {
   SeaSourceOptions options;
   // Declared before what uses them: destroyed after.
   std::unique_ptr<prefetch::PrefetchedSea> sea;
-  scene::Scene scene;
-  std::optional<scene::FloorPlan> plan;
-  std::optional<render::ProxyGeometry> proxy;
+  detail::ViewScene world;  // the scene, its floor plan and proxy
   std::unique_ptr<prefetch::CutRenderer> renderer;
   nav::Delaunay2 hull;  // every captured viewpoint
   MapInfo map;
@@ -78,13 +76,7 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem
   if (scene_path.empty()) {
     SOI_ASSIGN_OR_RETURN(scene_path, SeaSceneFile(dir, path));
   }
-  SOI_ASSIGN_OR_RETURN(impl->scene, scene::LoadScene(scene_path));
-  impl->plan.emplace(impl->scene);
-  if (impl->scene.proxy) {
-    SOI_ASSIGN_OR_RETURN(render::ProxyGeometry proxy,
-                         render::ProxyGeometry::Build(*impl->scene.proxy));
-    impl->proxy.emplace(std::move(proxy));
-  }
+  SOI_RETURN_IF_ERROR(detail::LoadViewScene(scene_path, &impl->world));
 
   const std::vector<render::SourceNode>& nodes = impl->sea->all_nodes();
   if (nodes.size() < 3)
@@ -101,7 +93,7 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem
     samples.push_back({n.id, n.plane_position});
   }
   impl->eye_height = z_sum / static_cast<double>(nodes.size());
-  impl->map.walls = impl->plan->walls();
+  impl->map.walls = impl->world.plan->walls();
   impl->hull.insert(samples);
   if (impl->hull.degenerate())
     return FailedPrecondition(path.string() + ": the capture points are collinear; no triangle");
@@ -111,8 +103,9 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem
   co.renderer.threads = options.threads;
   co.renderer.warp.grid_step = options.grid_step;
   co.wait_idle_s = options.wait_idle_s;
-  SOI_ASSIGN_OR_RETURN(impl->renderer, prefetch::CutRenderer::Create(
-                                           *impl->sea, impl->proxy ? &*impl->proxy : nullptr, co));
+  SOI_ASSIGN_OR_RETURN(impl->renderer,
+                       prefetch::CutRenderer::Create(
+                           *impl->sea, impl->world.proxy ? &*impl->world.proxy : nullptr, co));
   return std::unique_ptr<SeaViewSource>(new SeaViewSource(std::move(impl)));
 }
 
@@ -130,8 +123,9 @@ Result<RenderedView> SeaViewSource::Render(const ViewerPose& pose, int width, in
   viewer.view_direction = yaw;
   RenderedView out;
   render::RenderInfo info;
-  const Status s = m.renderer->Render(
-      view, m.proxy ? render::Method::kProxy : render::Method::kBlend, &out.rgb, &info, viewer);
+  const Status s =
+      m.renderer->Render(view, m.world.proxy ? render::Method::kProxy : render::Method::kBlend,
+                         &out.rgb, &info, viewer);
   const prefetch::CutStats stats = m.sea->prefetcher().stats();
   if (!s.ok()) {
     return Status(s.code(), s.message() + (stats.last_error.empty()
@@ -202,7 +196,7 @@ std::optional<PrefetchInfo> SeaViewSource::Prefetch() const {
 }
 
 bool SeaViewSource::Walkable(const geom::Vec2d& p) const {
-  if (!impl_->plan->IsWalkable(p)) return false;
+  if (!impl_->world.plan->IsWalkable(p)) return false;
   const nav::Location loc = impl_->hull.locate(p);
   return loc.kind != nav::LocateKind::kEmpty && loc.kind != nav::LocateKind::kOutsideHull;
 }
@@ -221,14 +215,14 @@ std::string SeaViewSource::Describe() const {
   const sea::SeaDirectory& dir = impl_->sea->directory();
   std::ostringstream s;
   s << impl_->path.string() << ": " << impl_->sea->all_nodes().size() << " images of "
-    << impl_->scene.name << " in a tree of " << dir.nodes().size() << " nodes, depth "
+    << impl_->world.scene.name << " in a tree of " << dir.nodes().size() << " nodes, depth "
     << impl_->depth << ", eye height " << impl_->eye_height << " m; the prefetcher's cut in "
     << impl_->options.budget_mb << " MB, reading at ";
   if (impl_->options.reader_mb_s > 0)
     s << impl_->options.reader_mb_s << " MB/s";
   else
     s << "the disk's speed";
-  s << "; " << (impl_->proxy ? "proxy warp" : "no proxy: blending without warping");
+  s << "; " << (impl_->world.proxy ? "proxy warp" : "no proxy: blending without warping");
   return s.str();
 }
 
