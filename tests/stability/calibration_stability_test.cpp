@@ -162,8 +162,8 @@ testing::SyntheticData Office(int frames, int non_finite = 0) {
   return std::move(d).value();
 }
 
-TEST(CalibrationStability, CoordinatesTenKilometresFromTheOrigin) {
-  const testing::SyntheticData d = Office(100);
+// The same run 10 km from the origin (poses, tags, priors and odometry moved alike).
+testing::SyntheticData TenKilometresOut(const testing::SyntheticData& d) {
   testing::SyntheticData far = d;
   const SE3d shift = SE3d::Translation(Vec3d(1e4, -1e4, 0));
   for (SE3d& T : far.true_poses) T = shift * T;
@@ -174,6 +174,12 @@ TEST(CalibrationStability, CoordinatesTenKilometresFromTheOrigin) {
     f.odometry.y -= 1e4;
   }
   for (FiducialPrior& f : far.problem.fiducials) f.T_world_tag = shift * f.T_world_tag;
+  return far;
+}
+
+TEST(CalibrationStability, CoordinatesTenKilometresFromTheOrigin) {
+  const testing::SyntheticData d = Office(100);
+  const testing::SyntheticData far = TenKilometresOut(d);
   BundleOptions o;
   const BundleResult r0 = BundleAdjust(d.problem, o);
   const BundleResult r1 = BundleAdjust(far.problem, o);
@@ -316,19 +322,7 @@ TEST(CalibrationStability, AlternationOnTheHardCases) {
     one.problem.observations = kept;
     compare("a tag in one frame", one);
   }
-  {
-    testing::SyntheticData far = d;
-    const SE3d shift = SE3d::Translation(Vec3d(1e4, -1e4, 0));
-    for (SE3d& T : far.true_poses) T = shift * T;
-    for (SE3d& T : far.true_tags) T = shift * T;
-    for (Frame& f : far.problem.frames) {
-      f.T_world_camera = shift * f.T_world_camera;
-      f.odometry.x += 1e4;
-      f.odometry.y -= 1e4;
-    }
-    for (FiducialPrior& f : far.problem.fiducials) f.T_world_tag = shift * f.T_world_tag;
-    compare("10 km out", far);
-  }
+  compare("10 km out", TenKilometresOut(d));
   {
     testing::SyntheticData none = d;
     none.problem.observations.clear();
