@@ -13,28 +13,10 @@
 #include <span>
 #include <string>
 
+#include "fuzz_scratch_file.hpp"
 #include "soi/host/prefetch/prefetch_source.hpp"
 #include "soi/host/prefetch/prefetcher.hpp"
 #include "soi/host/prefetch/sea_tree.hpp"
-
-namespace {
-
-// The reader works on a file: each input is written to one per process, removed at exit.
-struct Scratch {
-  std::filesystem::path path = std::filesystem::temp_directory_path() /
-                               ("soi_prefetch_fuzz_" + std::to_string(::getpid()) + ".soi");
-  ~Scratch() {
-    std::error_code ec;
-    std::filesystem::remove(path, ec);
-  }
-};
-
-const std::filesystem::path& ScratchFile() {
-  static const Scratch scratch;
-  return scratch.path;
-}
-
-}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace soi;
@@ -47,12 +29,9 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!dec.ok()) return 0;
   const prefetch::PrefetchTree tree = prefetch::FromSeaDirectory(*dir);
   if (!prefetch::CheckPrefetchTree(tree, size).empty()) return 0;
-  {
-    std::ofstream out(ScratchFile(), std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
-  }
+  const std::filesystem::path& file = fuzz::WriteScratchFile("soi_prefetch_fuzz", data, size);
   ManualClock clock;
-  auto reader = prefetch::BandwidthReader::Open(ScratchFile(), {1e6, true}, clock);
+  auto reader = prefetch::BandwidthReader::Open(file, {1e6, true}, clock);
   if (!reader.ok()) return 0;
   prefetch::CutOptions o;
   // Room for the root and two more decoded images: swaps and evictions happen.

@@ -14,27 +14,9 @@
 #include <span>
 #include <string>
 
+#include "fuzz_scratch_file.hpp"
 #include "soi/host/sea/container.hpp"
 #include "soi/host/viewer/view_source.hpp"
-
-namespace {
-
-// The source reads a file: each input is written to one per process, removed at exit.
-struct Scratch {
-  std::filesystem::path path = std::filesystem::temp_directory_path() /
-                               ("soi_viewer_sea_fuzz_" + std::to_string(::getpid()) + ".soi");
-  ~Scratch() {
-    std::error_code ec;
-    std::filesystem::remove(path, ec);
-  }
-};
-
-const std::filesystem::path& ScratchFile() {
-  static const Scratch scratch;
-  return scratch.path;
-}
-
-}  // namespace
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace soi;
@@ -47,10 +29,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   }
   // Images this large cannot come from a corpus file; decoding them would only be slow.
   if (static_cast<std::uint64_t>(dir->header().width) * dir->header().height > (1u << 20)) return 0;
-  {
-    std::ofstream out(ScratchFile(), std::ios::binary | std::ios::trunc);
-    out.write(reinterpret_cast<const char*>(data), static_cast<std::streamsize>(size));
-  }
+  const std::filesystem::path& file = fuzz::WriteScratchFile("soi_viewer_sea_fuzz", data, size);
   viewer::SeaSourceOptions o;
   o.scene = std::filesystem::path(SOI_SCENES_DIR) / "office.yaml";
   o.reader_mb_s = 0;
@@ -58,7 +37,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   o.threads = 1;
   // Room for the root and two more decoded images: swaps and evictions happen.
   o.budget_mb = 3.0 * static_cast<double>(dir->header().width) * dir->header().height * 3 / 1e6;
-  auto src = viewer::SeaViewSource::Open(ScratchFile(), o);
+  auto src = viewer::SeaViewSource::Open(file, o);
   if (!src.ok()) return 0;
   const viewer::MapInfo& map = (*src)->map();
   const geom::Vec2d c = map.bounds.center();
