@@ -57,9 +57,9 @@ Result<pb::Reply> ApiClient::AwaitReply(std::optional<std::uint64_t> id) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
     if (left.count() <= 0)
-      return Status(StatusCode::kTimeout, "cart API: no reply to request " + std::to_string(id.value_or(0)) +
-                                              " within " + std::to_string(timeout_.count()) +
-                                              " ms");
+      return Status(StatusCode::kTimeout, "cart API: no reply to request " +
+                                              std::to_string(id.value_or(0)) + " within " +
+                                              std::to_string(timeout_.count()) + " ms");
     pb::ServerMessage m;
     SOI_ASSIGN_OR_RETURN(const bool got, ReadOne(static_cast<int>(left.count()), &m));
     if (!got) continue;

@@ -47,7 +47,7 @@ struct ErrorModelOptions {
   // When > 0, stop as soon as the region is known to reach beyond this (the planner only asks
   // whether a bound is met): bounded is then false and exceeded true.
   double give_up_beyond_m = 0;
-  Status Validate() const;         // Ok, or InvalidArgument naming the field
+  Status Validate() const;  // Ok, or InvalidArgument naming the field
 };
 
 struct RegionBound {
@@ -56,7 +56,7 @@ struct RegionBound {
   double bound_m = std::numeric_limits<double>::infinity();
   int fiducials = 0;  // usable observations (finite, fiducial not at the camera)
   bool estimate_in_region = false;
-  bool exceeded = false;  // stopped early: the region reaches beyond give_up_beyond_m
+  bool exceeded = false;       // stopped early: the region reaches beyond give_up_beyond_m
   std::vector<Vec2d> outline;  // the farthest feasible point per direction (world x, y)
 };
 
