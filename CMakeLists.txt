@@ -16,7 +16,9 @@ include(SoiOptions)       # warnings-as-errors helper, ccache, sanitizer/fuzz sw
 include(SoiDependencies)  # required Debian libraries
 include(SoiHardware)      # optional hardware backends, detected, never required
 
-# Layers (DESIGN.md section 3): each may use only those above it in this list.
+# Layers (docs/architecture.md, "Layers"): common at the bottom, proto on it, then hw_sim and
+# cart side by side (neither links the other), host on top (with the cart's API client and the
+# simulator's truth renderer as its only ways across). scripts/module-graph checks the rules.
 add_subdirectory(common)
 add_subdirectory(proto)
 add_subdirectory(hw_sim)

@@ -18,6 +18,10 @@ pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 # Modbus: the cart's drive client and the simulator's drive server both use libmodbus.
 pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
+# AprilTag: common's fiducial detector and the simulator's tag drawing (its code tables).
+pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
+# Embree 3: common's ray casting (raytrace), used by the simulator's camera and the proxy warp.
+find_package(embree 3 REQUIRED)
 
 # CLI11 on Debian 12 ships a header and a CMake config; fall back to the header alone.
 if(NOT TARGET CLI11::CLI11)

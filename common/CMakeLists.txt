@@ -4,7 +4,7 @@
 set(SOI_COMMON_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
 # Component order is dependency order: each may use only those before it.
-set(SOI_COMMON_COMPONENTS core geometry image config camera navspace dataset scene)
+set(SOI_COMMON_COMPONENTS core geometry image config camera hal navspace dataset run scene fiducial coverage raytrace)
 add_library(soi_common INTERFACE)
 add_library(soi::common ALIAS soi_common)
 foreach(component IN LISTS SOI_COMMON_COMPONENTS)

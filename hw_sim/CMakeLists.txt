@@ -1,5 +1,5 @@
-# hw_sim: the hardware simulator. It depends on common and on the cart's HAL interfaces only,
-# never on cart internals (DESIGN.md section 3). Each component is one soi_library.
+# hw_sim: the hardware simulator. It depends on common and proto only, never on cart or host
+# (docs/architecture.md, Layers). Each component is one soi_library.
 set(SOI_HW_SIM_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
 # drive: simulated ZLAC8015D motor drive and its Modbus RTU (pty) / TCP server.
@@ -17,7 +17,7 @@ soi_library(hw_sim_physics
   PUBLIC_LIBS soi::geometry)
 add_library(soi::sim_physics ALIAS soi_hw_sim_physics)
 
-# devices: simulated GPIO lines and gamepad behind the cart's HAL interfaces.
+# devices: simulated GPIO lines and gamepad behind common's HAL interfaces.
 soi_library(hw_sim_devices
   SOURCES devices/sim_devices.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
@@ -32,15 +32,20 @@ soi_library(hw_sim_faults
 add_library(soi::sim_faults ALIAS soi_hw_sim_faults)
 
 # render: the ray-traced camera (Embree 3) and AprilTag drawing from libapriltag's code tables.
-find_package(embree 3 REQUIRED)
-# GLOBAL: the tests link the detector too.
-pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET GLOBAL apriltag)
 soi_library(hw_sim_render
   SOURCES render/renderer.cpp render/texture.cpp render/tag_pattern.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::camera soi::scene soi::image
-  PRIVATE_LIBS embree PkgConfig::APRILTAG Threads::Threads)
+  PRIVATE_LIBS soi::raytrace embree PkgConfig::APRILTAG Threads::Threads)
 add_library(soi::sim_render ALIAS soi_hw_sim_render)
+
+# truth: the true image from any pose, for scoring (host evaluation commands link only this).
+soi_library(hw_sim_truth
+  SOURCES truth/truth_renderer.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::camera soi::scene soi::image soi::geometry soi::core
+  PRIVATE_LIBS soi::sim_render)
+add_library(soi::sim_truth ALIAS soi_hw_sim_truth)
 
 # world: the scene, the cart (drive, physics, GPIO, gamepad, battery), faults and the truth log.
 soi_library(hw_sim_world
@@ -57,11 +62,12 @@ soi_library(hw_sim_control
   PRIVATE_LIBS soi::sim_render soi::camera)
 add_library(soi::sim_control ALIAS soi_hw_sim_control)
 
-# client: the control socket's client library (the cart's sim backends and the tests).
+# client: the whole control socket (truth, RenderAt, faults, stepping) for the simulator's tools
+# and the tests; the device side it derives from is proto's sim_link, which the cart links.
 soi_library(hw_sim_client
   SOURCES control/sim_client.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
-  PUBLIC_LIBS soi::proto soi::core soi::camera soi::geometry soi::image)
+  PUBLIC_LIBS soi::sim_link soi::proto soi::core soi::camera soi::geometry soi::image)
 add_library(soi::sim_client ALIAS soi_hw_sim_client)
 
 # soi-sim: the simulator process.
@@ -73,9 +79,8 @@ soi_project_target(soi-sim)
 # option parsing (a false positive; host/cli does the same).
 target_compile_options(soi-sim PRIVATE -Wno-null-dereference)
 
-# frames: the camera frame stream (frames from the true pose into a shared-memory ring). The ring
-# layout is shared with the client, so the client library carries its code.
-target_sources(soi_hw_sim_client PRIVATE frames/frame_ring.cpp)
+# frames: the camera frame stream (frames from the true pose into a shared-memory ring, whose
+# layout is proto's sim_link, shared with the cart's `sim` camera backend).
 soi_library(hw_sim_frames
   SOURCES frames/frame_stream.cpp frames/frame_cache.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
@@ -83,26 +88,18 @@ soi_library(hw_sim_frames
 add_library(soi::sim_frames ALIAS soi_hw_sim_frames)
 target_link_libraries(soi_hw_sim_control PUBLIC soi::sim_frames)
 
-# camera: the cart's `sim` CameraSource backend over the control socket and the frame ring.
-soi_library(hw_sim_camera
-  SOURCES control/sim_camera_source.cpp
-  INCLUDE ${SOI_HW_SIM_INCLUDE}
-  PUBLIC_LIBS soi::sim_client soi::hal)
-add_library(soi::sim_camera ALIAS soi_hw_sim_camera)
-
-# devices over the socket: the cart's `sim` GpioLines and Gamepad backends (the soi-cartd side of
-# the simulated GPIO bank and gamepad), over the control socket.
-include(${CMAKE_CURRENT_SOURCE_DIR}/control/cart_devices.cmake OPTIONAL)
+# The cart's `sim` backends (camera, GPIO, gamepad over the control socket) are cart code:
+# cart/backends/sim, on proto's sim_link.
 
 # v4l2_shim: an LD_PRELOAD library that answers a UVC camera's V4L2 ioctls and mmap streaming
 # with simulator frames, so the cart's real V4L2 backend runs against soi-sim.
 include(${CMAKE_CURRENT_SOURCE_DIR}/v4l2_shim/v4l2_shim.cmake OPTIONAL)
 
-# soi-sim-capture: a capture dataset rendered directly (zigzag over the walkable region) with its
-# truth log, for the host stages after capture.
+# soi-sim-capture: a capture dataset rendered directly along the cart's zigzag (common's planner)
+# with its truth log, for the host stages after capture.
 add_executable(soi-sim-capture tools/soi_sim_capture.cpp)
 target_link_libraries(soi-sim-capture PRIVATE soi::sim_frames soi::sim_render soi::sim_physics
-  soi::dataset soi::camera soi::scene soi::image soi::core CLI11::CLI11 nlohmann_json::nlohmann_json)
+  soi::coverage soi::dataset soi::camera soi::scene soi::image soi::core CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_definitions(soi-sim-capture PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 soi_project_target(soi-sim-capture)
 target_compile_options(soi-sim-capture PRIVATE -Wno-null-dereference)

@@ -45,43 +45,19 @@ ALLOWED_EDGES = [
      "evaluation scores against the simulator's truth renderer"),
 ]
 
-# `"node3" [ label = "soi_proto\n(soi::proto)", shape = octagon ];` (the alias after the name)
 # Edges inside a module that run the wrong way: a library that must stay free of another one.
 FORBIDDEN_EDGES = [
     (re.compile(r"^soi_host_render$"), re.compile(r"^soi_host_(export|calibration)$"),
      "the renderer reads runs through common's run reader, not the exporters or the calibration"),
 ]
 
-# Forbidden edges still in the code while they are being moved out: printed, not failed. This
-# list only shrinks; an edge that is gone must leave it (a stale entry fails the check).
-PENDING_EDGES = {
-    ("soi", "soi_hw_sim_render"),
-    ("soi_cart_daemon", "soi_hw_sim_camera"),
-    ("soi_cart_daemon", "soi_hw_sim_cart_devices"),
-    ("soi_host_planning", "soi_cart_tracking"),
-    ("soi_host_planning_verify", "soi_cart_tracking"),
-    ("soi_host_planning_verify", "soi_hw_sim_render"),
-    ("soi_host_track", "soi_cart_tracking"),
-    ("soi_hw_sim_camera", "soi_cart_hal"),
-    ("soi_hw_sim_cart_devices", "soi_cart_hal"),
-    ("soi_hw_sim_devices", "soi_cart_hal"),
-    ("soi_host_render", "soi_host_calibration"),
-    ("soi_host_render", "soi_host_export"),
-}
-PENDING_INCLUDE_FILES = {
-    "cart/daemon/cartd.cpp",
-    "cart/daemon/config.cpp",
-    "cart/include/soi/cart/daemon/config.hpp",
-    "host/cli/render_commands.cpp",
-    "host/planning/planner.cpp",
-    "host/planning/verify.cpp",
-    "host/track/offline_tracker.cpp",
-    "hw_sim/include/soi/hw_sim/sim_camera_source.hpp",
-    "hw_sim/include/soi/hw_sim/sim_devices.hpp",
-    "hw_sim/include/soi/hw_sim/sim_gamepad_client.hpp",
-    "hw_sim/include/soi/hw_sim/sim_gpio_client.hpp",
-}
+# Edges inside a module that run the wrong way: a library that must stay free of another one.
+FORBIDDEN_EDGES = [
+    (re.compile(r"^soi_host_render$"), re.compile(r"^soi_host_(export|calibration)$"),
+     "the renderer reads runs through common's run reader, not the exporters or the calibration"),
+]
 
+# `"node3" [ label = "soi_proto\n(soi::proto)", shape = octagon ];` (the alias after the name)
 NODE_RE = re.compile(r'^\s*"(node\d+)"\s*\[\s*label\s*=\s*"([^"\\]+)')
 # `"node1" -> "node3" [ style = dotted ] // soi_cart_api -> soi_proto`
 EDGE_RE = re.compile(r'^\s*"(node\d+)"\s*->\s*"(node\d+)"')
@@ -134,15 +110,7 @@ def violation(a, b):
 
 def check(path):
     targets, edges = read_graph(path)
-    found = sorted((a, b, why) for a, b in edges if (why := violation(a, b)))
-    bad = [e for e in found if (e[0], e[1]) not in PENDING_EDGES]
-    for a, b, why in found:
-        if (a, b) in PENDING_EDGES:
-            print(f"layers: pending edge {a} -> {b} ({module_of(a)} -> {module_of(b)}: {why}; "
-                  "being moved out)")
-    stale = sorted(PENDING_EDGES - {(a, b) for a, b, _ in found})
-    for a, b in stale:
-        print(f"layers: {a} -> {b} is listed as pending but is gone: remove it from PENDING_EDGES")
+    bad = sorted((a, b, why) for a, b in edges if (why := violation(a, b)))
     per_module = defaultdict(int)
     for t in targets:
         per_module[module_of(t)] += 1
@@ -150,7 +118,7 @@ def check(path):
           f" targets; {len(edges)} link edges between them")
     for a, b, why in bad:
         print(f"layers: forbidden edge {a} -> {b} ({module_of(a)} -> {module_of(b)}: {why})")
-    if bad or stale:
+    if bad:
         print(f"layers: {len(bad)} forbidden edges; the rules are in docs/architecture.md "
               "(Layers) and scripts/layers.py")
         return 1
@@ -173,7 +141,6 @@ ALLOWED_INCLUDES = [
 def includes(root):
     import os
     bad = []
-    pending = set()
     checked = 0
     for module in ALLOWED_MODULES:
         for folder, _, files in os.walk(os.path.join(root, module)):
@@ -194,15 +161,7 @@ def includes(root):
                         header = line.split("<" if "<" in line else '"')[1].rstrip('">\n')
                         if any(f.match(rel) and h.match(header) for f, h in ALLOWED_INCLUDES):
                             continue
-                        if rel in PENDING_INCLUDE_FILES:
-                            pending.add(rel)
-                            continue
                         bad.append(f"{rel}:{number}: includes {header} ({module} -> {used})")
-    for p in sorted(pending):
-        print(f"layers: pending includes across layers in {p} (being moved out)")
-    for p in sorted(PENDING_INCLUDE_FILES - pending):
-        print(f"layers: {p} is listed as pending but includes nothing forbidden: remove it")
-        bad.append(p)
     for b in bad:
         print(f"layers: forbidden include {b}")
     print(f"layers: {checked} source files, {len(bad)} forbidden includes")

@@ -8,9 +8,9 @@ soi_gtest(camera_stability_tests LABEL stability
 soi_benchmark(camera_bench
   SOURCES bench/camera_bench.cpp
   LIBS soi::camera)
-# CameraSpec YAML files (common/src/camera/camera_spec_yaml.cpp).
+# CameraSpec YAML files and JSON values (common/src/camera/camera_spec_yaml.cpp, _json.cpp).
 soi_gtest(camera_spec_yaml_tests LABEL unit
-  SOURCES unit/camera_spec_yaml_test.cpp
+  SOURCES unit/camera_spec_yaml_test.cpp unit/camera_spec_json_test.cpp
   LIBS soi::camera)
 soi_fuzzer(camera_spec_yaml_fuzzer
   SOURCES fuzz/camera_spec_yaml_fuzzer.cpp

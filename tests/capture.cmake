@@ -5,13 +5,13 @@ soi_gtest(capture_unit_tests LABEL unit
 
 soi_gtest(capture_sim_process_tests LABEL hil
   SOURCES hil/capture_sim_camera_test.cpp
-  LIBS soi::cart_capture soi::sim_camera soi::sim_client soi::dataset)
+  LIBS soi::cart_capture soi::cart_sim soi::sim_client soi::dataset)
 target_compile_definitions(capture_sim_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>")
 add_dependencies(capture_sim_process_tests soi-sim)
 
 soi_benchmark(capture_bench
   SOURCES bench/capture_bench.cpp
-  LIBS soi::cart_capture soi::cart_tracking soi::sim_render soi::sim_physics soi::scene soi::camera
+  LIBS soi::cart_capture soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera
        soi::image soi::opencv)
 if(TARGET capture_bench)
   target_compile_definitions(capture_bench PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
@@ -20,7 +20,7 @@ endif()
 # The live preview on the sim camera, live then recording mode (soi-sim in lockstep).
 soi_gtest(capture_preview_sim_tests LABEL hil
   SOURCES unit/capture_preview_sim_test.cpp
-  LIBS soi::cart_capture soi::camera soi::sim_camera soi::sim_client soi::dataset soi::image)
+  LIBS soi::cart_capture soi::camera soi::cart_sim soi::sim_client soi::dataset soi::image)
 target_compile_definitions(capture_preview_sim_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>")
 target_include_directories(capture_preview_sim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hil)
 add_dependencies(capture_preview_sim_tests soi-sim)

@@ -16,8 +16,8 @@ soi_fuzzer(sea_container_fuzzer
 # HTML; docs/compression.md says how to run it).
 if(SOI_BUILD_BENCHMARKS)
   add_executable(sea_compression_bench bench/sea_compression_bench.cpp)
-  target_link_libraries(sea_compression_bench PRIVATE soi::sea soi::dataset soi::export
-    soi::calibration soi::image soi::scene CLI11::CLI11 nlohmann_json::nlohmann_json)
+  target_link_libraries(sea_compression_bench PRIVATE soi::sea soi::dataset soi::run
+    soi::image soi::scene CLI11::CLI11 nlohmann_json::nlohmann_json)
   soi_project_target(sea_compression_bench)
   target_compile_options(sea_compression_bench PRIVATE -Wno-null-dereference)
   add_dependencies(benchmarks sea_compression_bench)

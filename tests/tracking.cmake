@@ -4,16 +4,16 @@ set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
 soi_gtest(tracking_unit_tests LABEL unit
   SOURCES unit/tracking_tracker_test.cpp unit/tracking_pose_test.cpp
-  LIBS soi::cart_tracking soi::sim_render soi::sim_physics soi::scene soi::camera)
+  LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
 target_compile_definitions(tracking_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 
 soi_gtest(tracking_stability_tests LABEL stability
   SOURCES stability/tracking_stability_test.cpp
-  LIBS soi::cart_tracking soi::scene soi::camera)
+  LIBS soi::cart_tracking soi::fiducial soi::scene soi::camera)
 
 soi_benchmark(tracking_bench
   SOURCES bench/tracking_bench.cpp
-  LIBS soi::cart_tracking soi::sim_render soi::sim_physics soi::scene soi::camera)
+  LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
 if(TARGET tracking_bench)
   target_compile_definitions(tracking_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()

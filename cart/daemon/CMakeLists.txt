@@ -1,12 +1,11 @@
 # daemon: soi-cartd, which joins the cart's components: the device backends chosen by the
-# config (the simulator's `sim` backends come from hw_sim's client libraries), tracking and the
-# live pose, the safety supervisor, zigzag runs, the capture pipeline and the control API.
+# config (the `sim` ones from cart/backends/sim), tracking and the live pose, the safety supervisor, zigzag runs, the capture pipeline and the control API.
 soi_library(cart_daemon
-  SOURCES config.cpp systemd.cpp odometry_history.cpp api_fanout.cpp
+  SOURCES backends.cpp config.cpp control_authority.cpp systemd.cpp odometry_history.cpp api_fanout.cpp
   INCLUDE ${SOI_CART_INCLUDE}
   PUBLIC_LIBS soi::cart_api soi::cart_console soi::cart_drive soi::cart_gpio soi::cart_camera soi::cart_gamepad
               soi::cart_tracking soi::cart_motion soi::cart_safety
-              soi::sim_camera soi::sim_cart_devices soi::config soi::dataset soi::scene)
+              soi::cart_sim soi::config soi::dataset soi::scene)
 if(SOI_WITH_SYSTEMD)
   target_link_libraries(soi_cart_daemon PRIVATE PkgConfig::LIBSYSTEMD)
   target_compile_definitions(soi_cart_daemon PRIVATE SOI_HAVE_SYSTEMD=1)

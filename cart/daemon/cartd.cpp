@@ -4,17 +4,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 
+#include "soi/cart/backends/sim/sim_camera_source.hpp"
+#include "soi/cart/backends/sim/sim_gamepad_client.hpp"
+#include "soi/cart/backends/sim/sim_gpio_client.hpp"
 #include "soi/cart/camera/options.hpp"
 #include "soi/cart/drive/zlac8015d_drive.hpp"
 #include "soi/cart/gamepad/usb_gamepad.hpp"
 #include "soi/cart/gpio/gpiod_lines.hpp"
-#include "soi/cart/motion/region.hpp"
+#include "soi/cart/motion/plan_io.hpp"
+#include "soi/common/camera/camera_spec_json.hpp"
 #include "soi/common/core/log.hpp"
-#include "soi/hw_sim/sim_camera_source.hpp"
-#include "soi/hw_sim/sim_gamepad_client.hpp"
-#include "soi/hw_sim/sim_gpio_client.hpp"
+#include "soi/common/coverage/region.hpp"
 
 namespace soi::cart::daemon {
 
@@ -110,9 +113,10 @@ pb::MapView MakeMapView(const scene::Scene& scene) {
   if (scene.walkable.is_explicit()) {
     AddPolygon(scene.walkable.outer, m.mutable_walkable());
     for (const scene::Polygon2& h : scene.walkable.holes) AddPolygon(h, m.add_obstacles());
-  } else if (Result<motion::WalkableRegion> region = motion::WalkableRegionFromScene(scene, 0.0);
+  } else if (Result<coverage::WalkableRegion> region =
+                 coverage::WalkableRegionFromScene(scene, 0.0);
              region.ok() && !region->empty()) {
-    const std::vector<motion::RegionPolygon>& pieces = region->polygons();
+    const std::vector<coverage::RegionPolygon>& pieces = region->polygons();
     auto area = [](const scene::Polygon2& p) {
       double a = 0;
       for (std::size_t i = 0; i < p.size(); ++i) {
@@ -126,7 +130,7 @@ pb::MapView MakeMapView(const scene::Scene& scene) {
     for (std::size_t i = 1; i < pieces.size(); ++i)
       if (area(pieces[i].outer) > area(pieces[largest].outer)) largest = i;
     AddPolygon(pieces[largest].outer, m.mutable_walkable());
-    for (const motion::RegionPolygon& piece : pieces)
+    for (const coverage::RegionPolygon& piece : pieces)
       for (const scene::Polygon2& h : piece.holes) AddPolygon(h, m.add_obstacles());
   }
   for (const scene::Fiducial& f : scene.fiducials) {
@@ -145,16 +149,16 @@ pb::MapView MakeMapView(const scene::Scene& scene) {
 
 }  // namespace
 
-Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config) {
-  std::unique_ptr<Cartd> d(new Cartd(std::move(config)));
+Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config, const BackendRegistry& backends) {
+  std::unique_ptr<Cartd> d(new Cartd(std::move(config), backends));
   const CartdConfig& c = d->config_;
   SOI_ASSIGN_OR_RETURN(d->scene_, scene::LoadScene(c.scene));
   d->map_view_ = MakeMapView(d->scene_);
   if (c.data_dir.empty()) return InvalidArgument(c.file.string() + ": data_dir is required");
   if (c.clock == ClockSource::kSim) {
-    SOI_ASSIGN_OR_RETURN(
-        auto client, sim::SimClient::Connect(c.sim.socket, "soi-cartd-clock",
-                                             std::chrono::milliseconds(c.sim.reply_timeout_ms)));
+    SOI_ASSIGN_OR_RETURN(auto client,
+                         sim::SimLink::Connect(c.sim.socket, "soi-cartd-clock",
+                                               std::chrono::milliseconds(c.sim.reply_timeout_ms)));
     if (client->hello().lockstep)
       return Unsupported("soi-sim runs in lockstep; soi-cartd follows a real-time simulator only");
     SOI_ASSIGN_OR_RETURN(const sim::SimTimeMap map,
@@ -186,26 +190,24 @@ Cartd::~Cartd() {
 
 Status Cartd::MakeDevices() {
   const CartdConfig& c = config_;
-  if (c.drive.type == "zlac8015d")
-    drive_ = std::make_unique<drive::Zlac8015dDrive>(c.drive.zlac8015d, *clock_);
-  if (c.gpio.type == "gpiod") {
-    SOI_ASSIGN_OR_RETURN(gpio_, gpio::CreateGpiodLines(c.gpio.gpiod, *clock_));
-  } else if (c.gpio.type == "sim") {
-    gpio_ = std::make_unique<sim::SimGpioClient>(c.gpio.sim, *clock_);
-  }
-  if (c.camera.type == "v4l2") {
-    SOI_ASSIGN_OR_RETURN(camera_, cameras::MakeV4l2Camera(c.camera.v4l2, *clock_));
-  } else if (c.camera.type == "libcamera") {
-    SOI_ASSIGN_OR_RETURN(camera_, cameras::MakeLibcameraCamera(c.camera.libcamera, *clock_));
-  } else if (c.camera.type == "sim") {
-    camera_ = std::make_unique<sim::SimCameraSource>(
-        c.sim.socket, std::chrono::milliseconds(c.sim.reply_timeout_ms));
-  }
-  if (c.gamepad.type == "usb") {
-    SOI_ASSIGN_OR_RETURN(gamepad_, gamepad::CreateUsbGamepad(c.gamepad.usb, *clock_));
-  } else if (c.gamepad.type == "sim") {
-    gamepad_ = std::make_unique<sim::SimGamepadClient>(c.gamepad.sim, *clock_);
-  }
+  // Each section's backend was checked against the registry when the config was read; a
+  // config built by hand may still name one this registry lacks.
+  auto missing = [&c](const char* section, const std::string& type) {
+    return InvalidArgument(c.file.string() + ": " + section + ".type '" + type +
+                           "' is not a backend of this build");
+  };
+  const auto* drive = backends_->drives.Find(c.drive.type);
+  if (drive == nullptr) return missing("drive", c.drive.type);
+  SOI_ASSIGN_OR_RETURN(drive_, drive->make(c, *clock_));
+  const auto* gpio = backends_->gpio.Find(c.gpio.type);
+  if (gpio == nullptr) return missing("gpio", c.gpio.type);
+  SOI_ASSIGN_OR_RETURN(gpio_, gpio->make(c, *clock_));
+  const auto* camera = backends_->cameras.Find(c.camera.type);
+  if (camera == nullptr) return missing("camera", c.camera.type);
+  SOI_ASSIGN_OR_RETURN(camera_, camera->make(c, *clock_));
+  const auto* gamepad = backends_->gamepads.Find(c.gamepad.type);
+  if (gamepad == nullptr) return missing("gamepad", c.gamepad.type);
+  SOI_ASSIGN_OR_RETURN(gamepad_, gamepad->make(c, *clock_));
   if (!drive_ || !gpio_ || !camera_)
     return InvalidArgument(c.file.string() + ": the drive, gpio and camera sections are required");
   return Status::Ok();
@@ -224,34 +226,15 @@ Status Cartd::Start() {
     SOI_RETURN_IF_ERROR(gamepad_->Activate());
   }
   SOI_RETURN_IF_ERROR(camera_->Configure());
-  hal::FrameFormat wanted;
-  if (c.camera.type == "v4l2") {
-    wanted = {c.camera.v4l2.width, c.camera.v4l2.height, c.camera.v4l2.pixel_format,
-              c.camera.v4l2.fps};
-  } else if (c.camera.type == "libcamera") {
-    wanted = {c.camera.libcamera.width, c.camera.libcamera.height, c.camera.libcamera.pixel_format,
-              c.camera.libcamera.fps};
-  } else {
-    wanted = c.camera.sim_format;
-  }
-  SOI_ASSIGN_OR_RETURN(camera_format_, camera_->Negotiate(wanted));
+  SOI_ASSIGN_OR_RETURN(camera_format_, camera_->Negotiate(c.camera.format));
 
-  // The intrinsics: the config's calibration, else what the simulated camera reports.
+  // The intrinsics: the config's calibration, else what the camera itself states.
   std::optional<camera::CameraSpec> spec = c.camera.model;
-  if (!spec) {
-    if (auto* simcam = dynamic_cast<sim::SimCameraSource*>(camera_.get())) {
-      camera::CameraSpec s;
-      s.model = simcam->info().model();
-      s.width = simcam->info().width();
-      s.height = simcam->info().height();
-      for (const auto& [k, v] : simcam->info().parameters()) s.parameters[k] = v;
-      spec = s;
-    }
-  }
+  if (!spec) spec = camera_->StatedIntrinsics();
   if (!spec)
     return InvalidArgument(c.file.string() +
                            ": camera.model (the calibrated intrinsics) is required for a " +
-                           c.camera.type + " camera");
+                           c.camera.type + " camera, which states none of its own");
   SOI_ASSIGN_OR_RETURN(camera_model_, camera::CreateCameraModel(*spec));
   LocalizerOptions lo;
   lo.tracker = c.tracking;
@@ -261,10 +244,7 @@ Status Cartd::Start() {
   SOI_ASSIGN_OR_RETURN(localizer_, Localizer::Create(scene_, *camera_model_, lo, odometry_));
 
   metadata_.software_version = std::string("soi-cartd ") + kVersion;
-  metadata_.camera_intrinsics = {{"model", spec->model},
-                                 {"width", spec->width},
-                                 {"height", spec->height},
-                                 {"parameters", spec->parameters}};
+  metadata_.camera_intrinsics = camera::CameraSpecToJson(*spec);
   metadata_.config = {{"cart", c.name},
                       {"scene", scene_.name},
                       {"wheel_diameter_m", c.wheel_diameter_m},
@@ -316,7 +296,7 @@ Status Cartd::Start() {
   if (!c.sim.socket.empty()) {
     // The simulator's `failure power loss` kills the processes registered here, as a real power
     // loss would.
-    SOI_ASSIGN_OR_RETURN(auto client, sim::SimClient::Connect(c.sim.socket, "soi-cartd"));
+    SOI_ASSIGN_OR_RETURN(auto client, sim::SimLink::Connect(c.sim.socket, "soi-cartd"));
     SOI_RETURN_IF_ERROR(client->RegisterCart(static_cast<int>(getpid())));
   }
 
@@ -461,11 +441,7 @@ void Cartd::Cycle(std::int64_t now, double dt) {
     hal::GamepadState pad;
     if (gamepad_->Poll(&pad).ok() && pad.connected) {
       supervisor_->OnGamepadDeadman(pad.deadman);
-      bool console_holds;
-      {
-        std::lock_guard lock(authority_mu_);
-        console_holds = authority_client_ != 0;
-      }
+      const bool console_holds = authority_.Held();
       // The pad on the cart drives when no console client holds control.
       if (!console_holds && !run_->active() && pad.deadman) {
         supervisor_->SetControlAuthority(true);
@@ -638,11 +614,11 @@ Status Cartd::StartCapture() {
   deps.preview = preview_.get();
   if (config_.capture.free_space_from_sim) {
     // Called on the writer thread only, so one client of its own serves it.
-    auto client = std::make_shared<std::unique_ptr<sim::SimClient>>();
+    auto client = std::make_shared<std::unique_ptr<sim::SimLink>>();
     deps.free_space = [client,
                        socket = config_.sim.socket](const fs::path& dir) -> Result<std::uint64_t> {
       if (!*client) {
-        SOI_ASSIGN_OR_RETURN(*client, sim::SimClient::Connect(socket, "soi-cartd-disk"));
+        SOI_ASSIGN_OR_RETURN(*client, sim::SimLink::Connect(socket, "soi-cartd-disk"));
       }
       SOI_ASSIGN_OR_RETURN(const bool full, (*client)->DiskFull());
       if (full) return std::uint64_t{0};
@@ -746,7 +722,7 @@ void Cartd::EndRun(bool done, const std::string& reason) {
 
 Status Cartd::StartRun(const pb::StartRun& r) {
   if (run_->active()) return FailedPrecondition("a run is already active");
-  motion::ZigzagOptions z = config_.zigzag;
+  coverage::ZigzagOptions z = config_.zigzag;
   const pb::ZigzagParameters& p = r.zigzag();
   if (p.row_spacing_m() > 0) z.row_spacing = p.row_spacing_m();
   if (p.speed_m_s() > 0) z.speed = p.speed_m_s();
@@ -774,211 +750,221 @@ Status Cartd::StartRun(const pb::StartRun& r) {
   return Status::Ok();
 }
 
+// The API's requests, one handler each: whether it needs control authority, and what it does.
+// Handlers run on the API or console thread (one at a time, through SerializedHandler) and
+// reach the devices only through tasks on the control thread (OnControl, Post).
+struct Cartd::Route {
+  bool needs_authority = false;
+  Status (Cartd::*handle)(RequestContext& r) = nullptr;
+};
+
+const Cartd::Route* Cartd::FindRoute(pb::Request::CommandCase command) {
+  static const std::map<pb::Request::CommandCase, Route> routes = {
+      {pb::Request::kGetStatus, {false, &Cartd::OnGetStatus}},
+      {pb::Request::kAcquireControl, {false, &Cartd::OnAcquireControl}},
+      {pb::Request::kReleaseControl, {false, &Cartd::OnReleaseControl}},
+      {pb::Request::kDrive, {true, &Cartd::OnDrive}},
+      {pb::Request::kEnable, {true, &Cartd::OnEnable}},
+      {pb::Request::kDisable, {false, &Cartd::OnDisable}},
+      {pb::Request::kEstop, {false, &Cartd::OnEstop}},  // any client, authority or not
+      {pb::Request::kRearm, {true, &Cartd::OnRearm}},
+      {pb::Request::kStartRun, {true, &Cartd::OnStartRun}},
+      {pb::Request::kPauseRun, {true, &Cartd::OnPauseRun}},
+      {pb::Request::kResumeRun, {true, &Cartd::OnResumeRun}},
+      {pb::Request::kStopRun, {true, &Cartd::OnStopRun}},
+      {pb::Request::kSetExposure, {false, &Cartd::OnSetExposure}},
+      {pb::Request::kGetEvents, {false, &Cartd::OnGetEvents}},
+      {pb::Request::kGetPlan, {false, &Cartd::OnGetPlan}},
+      {pb::Request::kGetMap, {false, &Cartd::OnGetMap}},
+      {pb::Request::kGetCoverage, {false, &Cartd::OnGetCoverage}},
+  };
+  const auto it = routes.find(command);
+  return it == routes.end() ? nullptr : &it->second;
+}
+
 void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req, pb::Reply* reply) {
-  auto holds = [&] {
-    std::lock_guard lock(authority_mu_);
-    return authority_client_ == client.id;
-  };
-  bool held_by_another = false;  // the refusal is PERMISSION_DENIED, not FAILED_PRECONDITION
-  auto need_authority = [&]() -> Status {
-    if (holds()) return Status::Ok();
-    std::lock_guard lock(authority_mu_);
-    held_by_another = authority_client_ != 0;
-    return Status(StatusCode::kFailedPrecondition, authority_client_ == 0
-                                                       ? "acquire control first"
-                                                       : "control is held by " + authority_name_);
-  };
-  Status st;
+  RequestContext r{client, req, reply};
   // The holder's link is alive; no need to wait for the control loop to note it (it runs the
   // posted tasks in order, so the heartbeat lands before this request's own task).
-  if (holds()) Post([this] { supervisor_->OnConsoleHeartbeat(); });
-  switch (req.command_case()) {
-    case pb::Request::kGetStatus: *reply->mutable_status() = CurrentStatus(); break;
-    case pb::Request::kAcquireControl: {
-      bool granted = false;
-      {
-        std::lock_guard lock(authority_mu_);
-        if (authority_client_ == 0 || authority_client_ == client.id ||
-            req.acquire_control().force()) {
-          authority_client_ = client.id;
-          authority_name_ = client.name;
-          granted = true;
-        }
-      }
-      if (!granted) {
-        std::lock_guard lock(authority_mu_);
-        reply->mutable_error()->set_code(pb::ERROR_CODE_PERMISSION_DENIED);
-        reply->mutable_error()->set_message("control is held by " + authority_name_);
-        return;
-      }
-      st = OnControl([this] {
-        supervisor_->SetControlAuthority(true);
-        return Status::Ok();
-      });
-      Publish(pb::EVENT_KIND_CONTROL, "control-acquired", client.name);
-      break;
-    }
-    case pb::Request::kReleaseControl:
-      if (holds()) ClientGone(client);
-      break;
-    case pb::Request::kDrive: {
-      if (st = need_authority(); !st.ok()) break;
-      const pb::Drive& d = req.drive();
-      if (!std::isfinite(d.linear_m_s()) || !std::isfinite(d.angular_rad_s())) {
-        st = InvalidArgument("drive: linear_m_s and angular_rad_s must be finite");
-        break;
-      }
-      st = OnControl([this, d] {
-        safety::OperatorCommand cmd;
-        cmd.sequence = d.sequence();
-        cmd.deadman = d.deadman();
-        cmd.source = safety::CommandSource::kConsole;
-        cmd.wheels = TeleopWheels(d.linear_m_s(), d.angular_rad_s());
-        const bool ok = supervisor_->OnOperatorCommand(cmd);
-        if (ok && cmd.deadman) last_teleop_ns_ = clock_->NowNs();
-        return ok ? Status::Ok()
-                  : FailedPrecondition("drive command refused (state " +
-                                       std::string(safety::SafetyStateName(supervisor_->state())) +
-                                       ")");
-      });
-      break;
-    }
-    case pb::Request::kEnable:
-      if (st = need_authority(); !st.ok()) break;
-      st = OnControl([this] {
-        if (!drive_->latched_fault().ok()) SOI_RETURN_IF_ERROR(drive_->ClearFaults());
-        return supervisor_->Enable(config_.drive.zlac8015d.drive.watchdog_ms);
-      });
-      break;
-    case pb::Request::kDisable:
-      st = OnControl([this] {
-        supervisor_->Disable();
-        return Status::Ok();
-      });
-      break;
-    case pb::Request::kEstop: {
-      // Any client, authority or not.
-      const std::string why =
-          req.estop().reason().empty() ? "console e-stop by " + client.name : req.estop().reason();
-      st = OnControl([this, why] {
-        estop_edge_ns_ = clock_->NowNs();
-        supervisor_->ConsoleEstop(why);
-        return Status::Ok();
-      });
-      break;
-    }
-    case pb::Request::kRearm:
-      if (st = need_authority(); !st.ok()) break;
-      st = OnControl([this] {
-        if (supervisor_->snapshot().estop_line_active)
-          return FailedPrecondition("the e-stop button is still pressed; release it first");
-        // The drive latched its own e-stop or alarm; clearing it re-enables the drive, which is
-        // safe because the supervisor keeps the command at zero until a fresh Enable.
-        if (!drive_->latched_fault().ok()) SOI_RETURN_IF_ERROR(drive_->ClearFaults());
-        supervisor_->OnDriveLatchedFault(drive_->latched_fault());
-        return supervisor_->Rearm();
-      });
-      break;
-    case pb::Request::kStartRun:
-      if (st = need_authority(); !st.ok()) break;
-      st = OnControl([this, r = req.start_run()] { return StartRun(r); });
-      break;
-    case pb::Request::kPauseRun:
-      if (st = need_authority(); !st.ok()) break;
-      st = OnControl([this] {
-        run_->Pause();
-        return Status::Ok();
-      });
-      break;
-    case pb::Request::kResumeRun:
-      if (st = need_authority(); !st.ok()) break;
-      st = OnControl([this] { return ResumeRun(); });
-      break;
-    case pb::Request::kStopRun:
-      if (st = need_authority(); !st.ok()) break;
-      st = OnControl([this] {
-        if (!run_->active()) return FailedPrecondition("no run is active");
-        supervisor_->EndRun();
-        EndRun(false, "stopped by the operator");
-        return Status::Ok();
-      });
-      break;
-    case pb::Request::kSetExposure:
-      st = Unsupported("exposure changes take effect at the next capture start (not yet wired)");
-      break;
-    case pb::Request::kGetEvents: {
-      std::lock_guard lock(status_mu_);
-      for (const pb::Event& e : recent_events_)
-        if (e.sequence() > req.get_events().after_sequence())
-          *reply->mutable_events()->add_events() = e;
-      break;
-    }
-    case pb::Request::kGetPlan: {
-      const std::optional<motion::ZigzagPlan> plan = run_->plan();
-      if (!plan) {
-        st = FailedPrecondition("no run has been planned");
-        break;
-      }
-      pb::Plan* out = reply->mutable_plan();
-      for (const motion::ZigzagRow& row : plan->rows) {
-        pb::Plan::Row* r = out->add_rows();
-        r->set_x0(row.start.x());
-        r->set_y0(row.start.y());
-        r->set_x1(row.end.x());
-        r->set_y1(row.end.y());
-      }
-      out->set_plan_hash(motion::PlanHash(*plan));
-      out->set_path_length_m(plan->stats.path_length);
-      out->set_coverage_fraction(plan->stats.covered_fraction);
-      break;
-    }
-    case pb::Request::kGetMap: *reply->mutable_map() = map_view_; break;
-    case pb::Request::kGetCoverage: {
-      const std::optional<motion::CompactCoverage> cov = run_->Coverage();
-      if (!cov) {
-        st = FailedPrecondition("no run has been planned");
-        break;
-      }
-      pb::Coverage* out = reply->mutable_coverage();
-      out->set_origin_x(cov->origin_x);
-      out->set_origin_y(cov->origin_y);
-      out->set_cell_m(cov->cell_size_m);
-      out->set_width(static_cast<std::uint32_t>(cov->width));
-      out->set_height(static_cast<std::uint32_t>(cov->height));
-      out->set_counts(std::string(cov->cells.begin(), cov->cells.end()));
-      // Of the walkable cells (255 marks the others), those with at least one frame.
-      std::size_t walkable = 0, covered = 0;
-      for (std::uint8_t v : cov->cells) {
-        walkable += v != 255;
-        covered += v != 255 && v > 0;
-      }
-      out->set_covered_fraction(walkable ? static_cast<double>(covered) / walkable : 0.0);
-      break;
-    }
-    default: st = Unsupported("unknown request");
+  if (authority_.Holds(client.id)) Post([this] { supervisor_->OnConsoleHeartbeat(); });
+  const Route* route = FindRoute(req.command_case());
+  Status st;
+  if (route == nullptr) {
+    st = Unsupported("unknown request");
+  } else if (route->needs_authority) {
+    st = authority_.Require(client.id, &r.denied);
   }
+  if (st.ok()) st = (this->*route->handle)(r);
   if (!st.ok()) SetError(reply, st);
-  if (!st.ok() && held_by_another)
-    reply->mutable_error()->set_code(pb::ERROR_CODE_PERMISSION_DENIED);
+  // A refusal because another client holds control is PERMISSION_DENIED, not FAILED_PRECONDITION.
+  if (!st.ok() && r.denied) reply->mutable_error()->set_code(pb::ERROR_CODE_PERMISSION_DENIED);
+}
+
+Status Cartd::OnGetStatus(RequestContext& r) {
+  *r.reply->mutable_status() = CurrentStatus();
+  return Status::Ok();
+}
+
+Status Cartd::OnAcquireControl(RequestContext& r) {
+  if (Status s =
+          authority_.Acquire(r.client.id, r.client.name, r.request.acquire_control().force());
+      !s.ok()) {
+    r.denied = true;
+    return s;
+  }
+  const Status st = OnControl([this] {
+    supervisor_->SetControlAuthority(true);
+    return Status::Ok();
+  });
+  Publish(pb::EVENT_KIND_CONTROL, "control-acquired", r.client.name);
+  return st;
+}
+
+Status Cartd::OnReleaseControl(RequestContext& r) {
+  ClientGone(r.client);
+  return Status::Ok();
+}
+
+Status Cartd::OnDrive(RequestContext& r) {
+  const pb::Drive& d = r.request.drive();
+  if (!std::isfinite(d.linear_m_s()) || !std::isfinite(d.angular_rad_s()))
+    return InvalidArgument("drive: linear_m_s and angular_rad_s must be finite");
+  return OnControl([this, d] {
+    safety::OperatorCommand cmd;
+    cmd.sequence = d.sequence();
+    cmd.deadman = d.deadman();
+    cmd.source = safety::CommandSource::kConsole;
+    cmd.wheels = TeleopWheels(d.linear_m_s(), d.angular_rad_s());
+    const bool ok = supervisor_->OnOperatorCommand(cmd);
+    if (ok && cmd.deadman) last_teleop_ns_ = clock_->NowNs();
+    return ok ? Status::Ok()
+              : FailedPrecondition("drive command refused (state " +
+                                   std::string(safety::SafetyStateName(supervisor_->state())) +
+                                   ")");
+  });
+}
+
+Status Cartd::OnEnable(RequestContext&) {
+  return OnControl([this] {
+    if (!drive_->latched_fault().ok()) SOI_RETURN_IF_ERROR(drive_->ClearFaults());
+    return supervisor_->Enable(config_.drive.zlac8015d.drive.watchdog_ms);
+  });
+}
+
+Status Cartd::OnDisable(RequestContext&) {
+  return OnControl([this] {
+    supervisor_->Disable();
+    return Status::Ok();
+  });
+}
+
+Status Cartd::OnEstop(RequestContext& r) {
+  const std::string why = r.request.estop().reason().empty() ? "console e-stop by " + r.client.name
+                                                             : r.request.estop().reason();
+  return OnControl([this, why] {
+    estop_edge_ns_ = clock_->NowNs();
+    supervisor_->ConsoleEstop(why);
+    return Status::Ok();
+  });
+}
+
+Status Cartd::OnRearm(RequestContext&) {
+  return OnControl([this] {
+    if (supervisor_->snapshot().estop_line_active)
+      return FailedPrecondition("the e-stop button is still pressed; release it first");
+    // The drive latched its own e-stop or alarm; clearing it re-enables the drive, which is
+    // safe because the supervisor keeps the command at zero until a fresh Enable.
+    if (!drive_->latched_fault().ok()) SOI_RETURN_IF_ERROR(drive_->ClearFaults());
+    supervisor_->OnDriveLatchedFault(drive_->latched_fault());
+    return supervisor_->Rearm();
+  });
+}
+
+Status Cartd::OnStartRun(RequestContext& r) {
+  return OnControl([this, start = r.request.start_run()] { return StartRun(start); });
+}
+
+Status Cartd::OnPauseRun(RequestContext&) {
+  return OnControl([this] {
+    run_->Pause();
+    return Status::Ok();
+  });
+}
+
+Status Cartd::OnResumeRun(RequestContext&) {
+  return OnControl([this] { return ResumeRun(); });
+}
+
+Status Cartd::OnStopRun(RequestContext&) {
+  return OnControl([this] {
+    if (!run_->active()) return FailedPrecondition("no run is active");
+    supervisor_->EndRun();
+    EndRun(false, "stopped by the operator");
+    return Status::Ok();
+  });
+}
+
+Status Cartd::OnSetExposure(RequestContext&) {
+  return Unsupported("exposure changes take effect at the next capture start (not yet wired)");
+}
+
+Status Cartd::OnGetEvents(RequestContext& r) {
+  std::lock_guard lock(status_mu_);
+  for (const pb::Event& e : recent_events_)
+    if (e.sequence() > r.request.get_events().after_sequence())
+      *r.reply->mutable_events()->add_events() = e;
+  return Status::Ok();
+}
+
+Status Cartd::OnGetPlan(RequestContext& r) {
+  const std::optional<coverage::ZigzagPlan> plan = run_->plan();
+  if (!plan) return FailedPrecondition("no run has been planned");
+  pb::Plan* out = r.reply->mutable_plan();
+  for (const coverage::ZigzagRow& row : plan->rows) {
+    pb::Plan::Row* row_out = out->add_rows();
+    row_out->set_x0(row.start.x());
+    row_out->set_y0(row.start.y());
+    row_out->set_x1(row.end.x());
+    row_out->set_y1(row.end.y());
+  }
+  out->set_plan_hash(motion::PlanHash(*plan));
+  out->set_path_length_m(plan->stats.path_length);
+  out->set_coverage_fraction(plan->stats.covered_fraction);
+  return Status::Ok();
+}
+
+Status Cartd::OnGetMap(RequestContext& r) {
+  *r.reply->mutable_map() = map_view_;
+  return Status::Ok();
+}
+
+Status Cartd::OnGetCoverage(RequestContext& r) {
+  const std::optional<motion::CompactCoverage> cov = run_->Coverage();
+  if (!cov) return FailedPrecondition("no run has been planned");
+  pb::Coverage* out = r.reply->mutable_coverage();
+  out->set_origin_x(cov->origin_x);
+  out->set_origin_y(cov->origin_y);
+  out->set_cell_m(cov->cell_size_m);
+  out->set_width(static_cast<std::uint32_t>(cov->width));
+  out->set_height(static_cast<std::uint32_t>(cov->height));
+  out->set_counts(std::string(cov->cells.begin(), cov->cells.end()));
+  // Of the walkable cells (255 marks the others), those with at least one frame.
+  std::size_t walkable = 0, covered = 0;
+  for (std::uint8_t v : cov->cells) {
+    walkable += v != 255;
+    covered += v != 255 && v > 0;
+  }
+  out->set_covered_fraction(walkable ? static_cast<double>(covered) / walkable : 0.0);
+  return Status::Ok();
 }
 
 void Cartd::ClientGone(const api::ClientInfo& client) {
-  bool was = false;
-  {
-    std::lock_guard lock(authority_mu_);
-    if (authority_client_ == client.id) {
-      authority_client_ = 0;
-      authority_name_.clear();
-      was = true;
-    }
-  }
-  if (was) {
-    (void)OnControl([this] {
-      supervisor_->SetControlAuthority(false);
-      return Status::Ok();
-    });
-    Publish(pb::EVENT_KIND_CONTROL, "control-released", client.name);
-  }
+  if (!authority_.Release(client.id)) return;
+  (void)OnControl([this] {
+    supervisor_->SetControlAuthority(false);
+    return Status::Ok();
+  });
+  Publish(pb::EVENT_KIND_CONTROL, "control-released", client.name);
 }
 
 pb::HelloReply Cartd::Describe() {
@@ -1064,10 +1050,7 @@ void Cartd::UpdateStatus(std::int64_t now) {
   s.set_rows_total(static_cast<std::uint32_t>(run.rows_total));
   s.set_run_name(run.name);
   s.set_run_end_reason(run.end_reason);
-  {
-    std::lock_guard lock(authority_mu_);
-    s.set_control_holder(authority_name_);
-  }
+  s.set_control_holder(authority_.holder_name());
   s.set_wheel_left_rad_s(feedback_.speed.left);
   s.set_wheel_right_rad_s(feedback_.speed.right);
   s.set_last_estop_latency_ms(last_estop_latency_ms_);

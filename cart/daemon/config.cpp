@@ -3,8 +3,8 @@
 #include <cmath>
 #include <numbers>
 
+#include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/config/yaml.hpp"
-#include "soi/hw_sim/sim_gpio_client.hpp"
 
 namespace soi::cart::daemon {
 
@@ -19,24 +19,35 @@ std::filesystem::path Resolve(const std::filesystem::path& dir, const std::strin
   return path.is_absolute() ? path : (dir / path).lexically_normal();
 }
 
-// `{type: ..., ...}`: the type, with the rest of the section left to the backend's parser.
-std::string SectionType(const Node& section, std::initializer_list<std::string_view> types) {
-  if (!section.defined()) return {};
+// `{type: ..., ...}`: the type (one of `table`'s), then the backend's own keys through its parser.
+template <class Table, class Section>
+void ParseDeviceSection(const Node& section, const Table& table, const CartdConfig& top,
+                        Section* out) {
+  if (!section.defined()) return;
   if (!section.IsMap()) {
     section.ErrorExpected("a map with a `type` field");
-    return {};
+    return;
   }
   const Node t = section.Required("type", "the backend name");
-  if (!t.defined()) return {};
+  if (!t.defined()) return;
   const std::string type = t.AsString();
-  bool known = false;
-  std::string list;
-  for (std::string_view n : types) {
-    known = known || n == type;
-    list += (list.empty() ? "" : ", ") + std::string(n);
+  const auto* backend = table.Find(type);
+  if (backend == nullptr) {
+    std::string list;
+    for (const std::string& n : table.Types()) list += (list.empty() ? "" : ", ") + n;
+    t.ErrorExpected("one of " + list);
+    return;
   }
-  if (!known) t.ErrorExpected("one of " + list);
-  return type;
+  out->type = type;
+  if (backend->parse) backend->parse(section, top, out);
+}
+
+// The backend's checks once the whole config is read.
+template <class Table, class Section>
+Status ValidateDeviceSection(const Table& table, const Section& section) {
+  const auto* backend = table.Find(section.type);
+  if (backend == nullptr || !backend->validate) return Status::Ok();
+  return backend->validate(section);
 }
 
 void ParseCart(const Node& n, CartdConfig* c) {
@@ -53,19 +64,11 @@ void ParseCart(const Node& n, CartdConfig* c) {
         geom::Vec3d(off[0], off[1], off[2]));
 }
 
-void ParseCamera(const Node& n, const CartdConfig& top, CameraSection* cam) {
-  cam->type = SectionType(n, {"v4l2", "libcamera", "sim"});
-  if (cam->type == "v4l2") {
-    cam->v4l2 = cameras::ParseV4l2Options(n);
-  } else if (cam->type == "libcamera") {
-    cam->libcamera = cameras::ParseLibcameraOptions(n);
-  } else if (cam->type == "sim") {
-    n.ExpectMap({"type", "pixel_format"});
-    cam->sim_format.pixel_format = n.Enum<hal::PixelFormat>(
-        "pixel_format", {{"gray8", hal::PixelFormat::kGray8}, {"rgb24", hal::PixelFormat::kRgb24}},
-        hal::PixelFormat::kGray8);
-    if (top.sim.socket.empty()) n.Error("a `sim` camera needs the top-level sim.socket");
-  }
+void ParseCamera(const Node& n, const CartdConfig& top, const BackendRegistry& backends,
+                 CameraSection* cam) {
+  ParseDeviceSection(n, backends.cameras, top, cam);
+  // The calibrated intrinsics, whatever the backend (a camera spec map, docs/camera-models.md).
+  if (n.defined() && n.IsMap() && n.Has("model")) cam->model = camera::ParseCameraSpec(n["model"]);
 }
 
 void ParseSafety(const Node& n, safety::SafetyConfig* s) {
@@ -87,7 +90,7 @@ void ParseSafety(const Node& n, safety::SafetyConfig* s) {
       n.Bool("run_requires_gamepad_deadman", s->run_requires_gamepad_deadman);
 }
 
-void ParseTracking(const Node& n, tracking::TrackerOptions* t) {
+void ParseTracking(const Node& n, fiducial::TrackerOptions* t) {
   if (!n.defined()) return;
   n.ExpectMap({"patch_size", "full_frame_every", "full_frame_decimation", "bearing_sigma_px",
                "min_decision_margin", "max_range_m"});
@@ -104,7 +107,7 @@ void ParseTracking(const Node& n, tracking::TrackerOptions* t) {
       n.Number("max_range_m", NumberSpec::Positive("metres"), t->visibility.max_range_m);
 }
 
-void ParseZigzag(const Node& n, motion::ZigzagOptions* z) {
+void ParseZigzag(const Node& n, coverage::ZigzagOptions* z) {
   if (!n.defined()) return;
   n.ExpectMap({"row_spacing_m", "wall_margin_m", "row_angle_deg", "speed_m_s", "transit_speed_m_s",
                "turn_rate_deg_s", "accel_m_s2"});
@@ -150,7 +153,8 @@ void ParseLog(const Node& n, LogConfig* log) {
   log->console = n.Bool("console", true);
 }
 
-Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::path& file) {
+Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::path& file,
+                          const BackendRegistry& backends) {
   SOI_RETURN_IF_ERROR(doc.CheckFormatVersion({kCartdConfigFormatVersion}).status());
   const std::filesystem::path dir = file.parent_path();
   const Node root = doc.root();
@@ -176,27 +180,16 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   c.control_hz = root.Number("control_hz", NumberSpec::Range(10, 1000, "Hz"), 100);
   ParseCart(root["cart"], &c);
 
-  const Node drive = root.Required("drive", "the motor drive section");
-  c.drive.type = SectionType(drive, {"zlac8015d"});
-  if (c.drive.type == "zlac8015d") c.drive.zlac8015d = drive::ParseZlac8015dOptions(drive);
+  ParseDeviceSection(root.Required("drive", "the motor drive section"), backends.drives, c,
+                     &c.drive);
   // The wheels are the cart's, whatever the drive says about them.
   c.drive.zlac8015d.drive.wheel_diameter_m = c.wheel_diameter_m;
   c.drive.zlac8015d.drive.track_width_m = c.track_width_m;
 
-  const Node gpio = root.Required("gpio", "the GPIO section (the e-stop line is mandatory)");
-  c.gpio.type = SectionType(gpio, {"gpiod", "sim"});
-  if (c.gpio.type == "gpiod") {
-    c.gpio.gpiod = gpio::ParseGpiodOptions(gpio);
-  } else if (c.gpio.type == "sim") {
-    c.gpio.sim = sim::ParseSimDeviceOptions(gpio);
-  }
-  ParseCamera(root.Required("camera", "the camera section"), c, &c.camera);
-
-  if (const Node pad = root["gamepad"]; pad.defined()) {
-    c.gamepad.type = SectionType(pad, {"none", "usb", "sim"});
-    if (c.gamepad.type == "usb") c.gamepad.usb = gamepad::ParseUsbGamepadOptions(pad);
-    if (c.gamepad.type == "sim") c.gamepad.sim = sim::ParseSimDeviceOptions(pad);
-  }
+  ParseDeviceSection(root.Required("gpio", "the GPIO section (the e-stop line is mandatory)"),
+                     backends.gpio, c, &c.gpio);
+  ParseCamera(root.Required("camera", "the camera section"), c, backends, &c.camera);
+  ParseDeviceSection(root["gamepad"], backends.gamepads, c, &c.gamepad);
   if (const Node api = root["api"]; api.defined()) {
     api.ExpectMap({"socket", "rate_limit_hz"});
     c.api.socket = Resolve(dir, api.String("socket", c.api.socket)).string();
@@ -239,23 +232,31 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   check(c.tracking.Validate());
   check(c.zigzag.Validate());
   check(c.pose_filter.Validate());
-  if (c.gpio.type == "gpiod") check(c.gpio.gpiod.Validate());
-  if (c.gamepad.type == "usb") check(c.gamepad.usb.Validate());
+  check(ValidateDeviceSection(backends.drives, c.drive));
+  check(ValidateDeviceSection(backends.gpio, c.gpio));
+  check(ValidateDeviceSection(backends.cameras, c.camera));
+  check(ValidateDeviceSection(backends.gamepads, c.gamepad));
+  if (c.camera.model) {
+    auto model = camera::CreateCameraModel(*c.camera.model);
+    if (!model.ok()) check(model.status().WithContext("camera.model"));
+  }
   if (!bad.empty()) return InvalidArgument(bad);
   return c;
 }
 
 }  // namespace
 
-Result<CartdConfig> LoadCartdConfig(const std::filesystem::path& path) {
+Result<CartdConfig> LoadCartdConfig(const std::filesystem::path& path,
+                                    const BackendRegistry& backends) {
   SOI_ASSIGN_OR_RETURN(config::Document doc, config::Document::LoadFile(path));
-  return Parse(doc, std::filesystem::absolute(path));
+  return Parse(doc, std::filesystem::absolute(path), backends);
 }
 
 Result<CartdConfig> ParseCartdConfig(const std::string& text, const std::string& name,
-                                     const std::filesystem::path& dir) {
+                                     const std::filesystem::path& dir,
+                                     const BackendRegistry& backends) {
   SOI_ASSIGN_OR_RETURN(config::Document doc, config::Document::LoadString(text, name));
-  return Parse(doc, dir / name);
+  return Parse(doc, dir / name, backends);
 }
 
 }  // namespace soi::cart::daemon

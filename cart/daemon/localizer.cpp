@@ -28,7 +28,7 @@ geom::SE2d RollWheels(const geom::SE2d& pose, double left_rad, double right_rad,
   return out;
 }
 
-Localizer::Localizer(tracking::FiducialMap map, const LocalizerOptions& options,
+Localizer::Localizer(fiducial::FiducialMap map, const LocalizerOptions& options,
                      const OdometryHistory& odometry)
     : map_(std::move(map)), options_(options), odometry_(odometry) {}
 
@@ -36,18 +36,18 @@ Result<std::unique_ptr<Localizer>> Localizer::Create(const scene::Scene& scene,
                                                      const camera::CameraModel& camera,
                                                      const LocalizerOptions& options,
                                                      const OdometryHistory& odometry) {
-  SOI_ASSIGN_OR_RETURN(tracking::FiducialMap map, tracking::FiducialMap::FromScene(scene));
+  SOI_ASSIGN_OR_RETURN(fiducial::FiducialMap map, fiducial::FiducialMap::FromScene(scene));
   if (map.size() < 2)
     return FailedPrecondition("scene '" + scene.name + "' maps " + std::to_string(map.size()) +
                               " fiducials; the live pose needs at least two");
   std::unique_ptr<Localizer> l(new Localizer(std::move(map), options, odometry));
   const scene::FloorPlan plan(scene);
-  SOI_ASSIGN_OR_RETURN(l->tracker_, tracking::FiducialTracker::Create(l->map_, plan.walls(), camera,
+  SOI_ASSIGN_OR_RETURN(l->tracker_, fiducial::FiducialTracker::Create(l->map_, plan.walls(), camera,
                                                                       options.tracker));
   SOI_RETURN_IF_ERROR(options.filter.Validate());
   l->filter_ = std::make_unique<tracking::PoseFilter>(l->map_, options.filter);
   l->initializer_ =
-      std::make_unique<tracking::PoseFromBearings>(l->map_, options.filter.T_cart_camera);
+      std::make_unique<fiducial::PoseFromBearings>(l->map_, options.filter.T_cart_camera);
   return l;
 }
 
@@ -78,7 +78,7 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
   if (initialised && have_wheels_)
     SOI_RETURN_IF_ERROR(filter_->PredictWheels(w.left_rad - last_wheels_.left_rad,
                                                w.right_rad - last_wheels_.right_rad));
-  tracking::PosePrior prior;
+  fiducial::PosePrior prior;
   if (initialised) {
     prior = filter_->Prior();
   } else {
@@ -97,7 +97,7 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
   bool fresh_init = false;
   tracking::FilterUpdateStats stats;
   if (!initialised) {
-    Result<tracking::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
+    Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
     if (est.ok()) {
       // The fit's covariance is honest but can be tiny; a floor keeps the first updates from
       // being gated away by a slightly optimistic start.
@@ -119,7 +119,7 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
         stats.accepted >= options_.filter.min_fiducials ? 0 : frames_without_fix_ + 1;
     gated_frames_ = (stats.accepted == 0 && stats.gated >= 2) ? gated_frames_ + 1 : 0;
     if (gated_frames_ >= 1 && frames_without_fix_ >= kGatedFramesToReset) {
-      Result<tracking::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
+      Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
       if (est.ok()) {
         Eigen::Matrix3d cov = est->covariance;
         cov.diagonal() += Eigen::Vector3d(1e-4, 1e-4, 1e-4);

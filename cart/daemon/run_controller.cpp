@@ -1,5 +1,6 @@
 #include "soi/cart/daemon/run_controller.hpp"
 
+#include "soi/cart/motion/plan_io.hpp"
 #include "soi/common/core/log.hpp"
 
 namespace soi::cart::daemon {
@@ -20,7 +21,7 @@ std::string_view RunStateName(RunState s) {
 RunController::RunController(const scene::Scene& scene, fs::path data_dir,
                              motion::FollowerOptions follower)
     : scene_(scene), data_dir_(std::move(data_dir)), follower_options_(follower) {
-  Result<motion::WalkableRegion> r = motion::WalkableRegionFromScene(scene, 0.0);
+  Result<coverage::WalkableRegion> r = coverage::WalkableRegionFromScene(scene, 0.0);
   if (r.ok()) {
     region_ = std::move(*r);
   } else {
@@ -43,7 +44,7 @@ bool RunController::dataset_exists() const {
   return fs::exists(dataset_dir() / "metadata.json", ec);
 }
 
-Status RunController::Prepare(const std::string& name, const motion::ZigzagOptions& options,
+Status RunController::Prepare(const std::string& name, const coverage::ZigzagOptions& options,
                               bool resume, std::optional<geom::Vec2d> start) {
   if (active()) return FailedPrecondition("a run is already active");
   SOI_RETURN_IF_ERROR(region_status_);
@@ -51,7 +52,7 @@ Status RunController::Prepare(const std::string& name, const motion::ZigzagOptio
     return InvalidArgument("run name '" + name + "': expected a plain folder name");
   const fs::path dir = data_dir_ / name;
   std::error_code ec;
-  motion::ZigzagPlan plan;
+  coverage::ZigzagPlan plan;
   std::optional<motion::RunProgress> progress;
   if (resume) {
     SOI_ASSIGN_OR_RETURN(plan, motion::LoadPlan(dir / "plan.json"));
@@ -67,7 +68,7 @@ Status RunController::Prepare(const std::string& name, const motion::ZigzagOptio
     if (fs::exists(dir, ec))
       return FailedPrecondition("run '" + name + "' exists in " + data_dir_.string() +
                                 "; resume it or choose another name");
-    SOI_ASSIGN_OR_RETURN(plan, motion::ZigzagPlanner(options).Plan(region_, start));
+    SOI_ASSIGN_OR_RETURN(plan, coverage::ZigzagPlanner(options).Plan(region_, start));
     fs::create_directories(dir, ec);
     if (ec) return IoError("creating run folder " + dir.string() + ": " + ec.message());
     SOI_RETURN_IF_ERROR(motion::SavePlan(dir / "plan.json", plan));
@@ -188,7 +189,7 @@ std::optional<motion::CompactCoverage> RunController::Coverage() const {
   return coverage_->Compact();
 }
 
-std::optional<motion::ZigzagPlan> RunController::plan() const {
+std::optional<coverage::ZigzagPlan> RunController::plan() const {
   std::lock_guard lock(mu_);
   return plan_;
 }

@@ -54,7 +54,7 @@ Status CoverageMapOptions::Validate() const {
 }
 
 Result<CoverageMap> CoverageMap::Create(const Eigen::AlignedBox2d& bounds,
-                                        const WalkableRegion& walkable,
+                                        const coverage::WalkableRegion& walkable,
                                         const CoverageMapOptions& options) {
   SOI_RETURN_IF_ERROR(options.Validate());
   if (bounds.isEmpty() || !bounds.min().allFinite() || !bounds.max().allFinite()) {
@@ -162,7 +162,7 @@ Result<image::Image> CoverageMap::Render(const CoverageOverlay& overlay, int ppc
         static_cast<int>(std::lround((p.x() - origin_.x()) / cell_ * ppc)),
         static_cast<int>(std::lround(height_ * ppc - (p.y() - origin_.y()) / cell_ * ppc)));
   };
-  for (const ZigzagRow& r : overlay.rows)
+  for (const coverage::ZigzagRow& r : overlay.rows)
     cv::line(mat, px(r.start), px(r.end), cv::Scalar(80, 140, 255), 1);
   for (const Polygon2& ob : overlay.obstacles) {
     std::vector<cv::Point> pts;

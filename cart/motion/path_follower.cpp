@@ -5,6 +5,8 @@
 #include <algorithm>
 #include <cmath>
 
+#include "soi/cart/motion/plan_io.hpp"
+
 namespace soi::cart::motion {
 namespace {
 
@@ -72,7 +74,7 @@ Status FollowerOptions::Validate() const {
   return Status::Ok();
 }
 
-PathFollower::PathFollower(const ZigzagPlan& plan, FollowerOptions options)
+PathFollower::PathFollower(const coverage::ZigzagPlan& plan, FollowerOptions options)
     : plan_(plan), options_(options), region_(plan.region) {
   if (options_.speed <= 0) options_.speed = plan.options.speed;
   if (options_.transit_speed <= 0) options_.transit_speed = plan.options.transit_speed;
@@ -96,7 +98,7 @@ Status PathFollower::Start(const PoseEstimate& pose, const RunProgress* progress
     phase_ = FollowPhase::kDone;
     return Status::Ok();
   }
-  const ZigzagRow& row0 = plan_.rows[first];
+  const coverage::ZigzagRow& row0 = plan_.rows[first];
   const double len0 = (row0.end - row0.start).norm();
   double along0 = 0;
   if (progress && progress->current_row() == first) {
@@ -131,7 +133,7 @@ Status PathFollower::Start(const PoseEstimate& pose, const RunProgress* progress
         add_path(*path, r);
       }
     }
-    const ZigzagRow& row = plan_.rows[r];
+    const coverage::ZigzagRow& row = plan_.rows[r];
     pieces_.push_back({r == first ? entry : row.start, row.end, r, r, r == first ? along0 : 0});
     prev = r;
   }

@@ -1,4 +1,6 @@
 // Plan files: JSON for the console and for resume, with a hash of what the cart drives.
+#include "soi/cart/motion/plan_io.hpp"
+
 #include <fmt/format.h>
 
 #include <bit>
@@ -6,7 +8,7 @@
 
 #include "atomic_file.hpp"
 #include "json_fields.hpp"
-#include "soi/cart/motion/zigzag_planner.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 
 namespace soi::cart::motion {
 namespace {
@@ -52,11 +54,11 @@ Polygon2 ReadRing(const Json& v, const std::string& path) {
 
 }  // namespace
 
-std::uint64_t PlanHash(const ZigzagPlan& plan) {
+std::uint64_t PlanHash(const coverage::ZigzagPlan& plan) {
   Fnv f;
   f.Double(plan.options.row_spacing);
   f.Double(plan.row_angle);
-  for (const RegionPolygon& rp : plan.region) {
+  for (const coverage::RegionPolygon& rp : plan.region) {
     f.Int(static_cast<std::int64_t>(rp.outer.size()));
     for (const Vec2d& p : rp.outer) f.Point(p);
     for (const Polygon2& h : rp.holes) {
@@ -65,7 +67,7 @@ std::uint64_t PlanHash(const ZigzagPlan& plan) {
     }
   }
   f.Int(static_cast<std::int64_t>(plan.rows.size()));
-  for (const ZigzagRow& r : plan.rows) {
+  for (const coverage::ZigzagRow& r : plan.rows) {
     f.Point(r.start);
     f.Point(r.end);
     f.Int(r.cell);
@@ -77,12 +79,12 @@ std::uint64_t PlanHash(const ZigzagPlan& plan) {
   return f.h;
 }
 
-std::string PlanHashHex(const ZigzagPlan& plan) {
+std::string PlanHashHex(const coverage::ZigzagPlan& plan) {
   return fmt::format("{:016x}", PlanHash(plan));
 }
 
-std::string PlanToJson(const ZigzagPlan& plan) {
-  const ZigzagOptions& o = plan.options;
+std::string PlanToJson(const coverage::ZigzagPlan& plan) {
+  const coverage::ZigzagOptions& o = plan.options;
   Json j;
   j["format_version"] = kZigzagPlanFormatVersion;
   j["kind"] = "soi.zigzag_plan";
@@ -100,19 +102,19 @@ std::string PlanToJson(const ZigzagPlan& plan) {
   j["options"] = opt;
   j["row_angle"] = plan.row_angle;
   Json region = Json::array();
-  for (const RegionPolygon& rp : plan.region) {
+  for (const coverage::RegionPolygon& rp : plan.region) {
     Json holes = Json::array();
     for (const Polygon2& h : rp.holes) holes.push_back(Ring(h));
     region.push_back({{"outer", Ring(rp.outer)}, {"holes", holes}});
   }
   j["region"] = region;
   Json cells = Json::array();
-  for (const ZigzagCell& c : plan.cells) {
+  for (const coverage::ZigzagCell& c : plan.cells) {
     cells.push_back({{"first_row", c.first_row}, {"row_count", c.row_count}, {"area", c.area}});
   }
   j["cells"] = cells;
   Json rows = Json::array();
-  for (const ZigzagRow& r : plan.rows) {
+  for (const coverage::ZigzagRow& r : plan.rows) {
     rows.push_back({{"start", PointJson(r.start)}, {"end", PointJson(r.end)}, {"cell", r.cell}});
   }
   j["rows"] = rows;
@@ -123,7 +125,7 @@ std::string PlanToJson(const ZigzagPlan& plan) {
     transitions.push_back(path);
   }
   j["transitions"] = transitions;
-  const ZigzagStats& s = plan.stats;
+  const coverage::ZigzagStats& s = plan.stats;
   j["stats"] = {{"input_area", s.input_area},
                 {"planned_area", s.planned_area},
                 {"unreachable_area", s.unreachable_area},
@@ -139,7 +141,7 @@ std::string PlanToJson(const ZigzagPlan& plan) {
   return j.dump(1);
 }
 
-Result<ZigzagPlan> PlanFromJson(std::string_view text, const std::string& name) {
+Result<coverage::ZigzagPlan> PlanFromJson(std::string_view text, const std::string& name) {
   Json j = Json::parse(text.begin(), text.end(), nullptr, /*allow_exceptions=*/false);
   if (j.is_discarded()) {
     // Parse again with exceptions only to learn the byte of the error.
@@ -161,9 +163,9 @@ Result<ZigzagPlan> PlanFromJson(std::string_view text, const std::string& name) 
     if (String(j, "", "kind") != "soi.zigzag_plan") {
       throw FieldError("kind: expected \"soi.zigzag_plan\"");
     }
-    ZigzagPlan plan;
+    coverage::ZigzagPlan plan;
     const Json& o = Get(j, "", "options");
-    ZigzagOptions& opt = plan.options;
+    coverage::ZigzagOptions& opt = plan.options;
     opt.row_spacing = Number(o, "options", "row_spacing");
     opt.wall_margin = Number(o, "options", "wall_margin");
     opt.angle_candidates = static_cast<int>(Integer(o, "options", "angle_candidates", 1, 360));
@@ -179,7 +181,7 @@ Result<ZigzagPlan> PlanFromJson(std::string_view text, const std::string& name) 
     const Json& region = Array(j, "", "region");
     for (std::size_t i = 0; i < region.size(); ++i) {
       const std::string path = fmt::format("region[{}]", i);
-      RegionPolygon rp;
+      coverage::RegionPolygon rp;
       rp.outer = ReadRing(Get(region[i], path, "outer"), path + ".outer");
       const Json& holes = Array(region[i], path, "holes");
       for (std::size_t h = 0; h < holes.size(); ++h) {
@@ -192,7 +194,7 @@ Result<ZigzagPlan> PlanFromJson(std::string_view text, const std::string& name) 
     const auto nrows = static_cast<long long>(rows.size());
     for (std::size_t i = 0; i < cells.size(); ++i) {
       const std::string path = fmt::format("cells[{}]", i);
-      ZigzagCell c;
+      coverage::ZigzagCell c;
       c.first_row = static_cast<int>(Integer(cells[i], path, "first_row", 0, nrows));
       c.row_count = static_cast<int>(Integer(cells[i], path, "row_count", 0, nrows - c.first_row));
       c.area = Number(cells[i], path, "area");
@@ -200,7 +202,7 @@ Result<ZigzagPlan> PlanFromJson(std::string_view text, const std::string& name) 
     }
     for (std::size_t i = 0; i < rows.size(); ++i) {
       const std::string path = fmt::format("rows[{}]", i);
-      ZigzagRow r;
+      coverage::ZigzagRow r;
       r.start = Point(Get(rows[i], path, "start"), path + ".start");
       r.end = Point(Get(rows[i], path, "end"), path + ".end");
       r.cell = static_cast<int>(
@@ -225,7 +227,7 @@ Result<ZigzagPlan> PlanFromJson(std::string_view text, const std::string& name) 
       plan.transitions.push_back(std::move(t));
     }
     const Json& s = Get(j, "", "stats");
-    ZigzagStats& st = plan.stats;
+    coverage::ZigzagStats& st = plan.stats;
     st.input_area = Number(s, "stats", "input_area");
     st.planned_area = Number(s, "stats", "planned_area");
     st.unreachable_area = Number(s, "stats", "unreachable_area");
@@ -254,11 +256,11 @@ Result<ZigzagPlan> PlanFromJson(std::string_view text, const std::string& name) 
   }
 }
 
-Status SavePlan(const std::filesystem::path& path, const ZigzagPlan& plan) {
+Status SavePlan(const std::filesystem::path& path, const coverage::ZigzagPlan& plan) {
   return WriteFileAtomically(path, PlanToJson(plan));
 }
 
-Result<ZigzagPlan> LoadPlan(const std::filesystem::path& path) {
+Result<coverage::ZigzagPlan> LoadPlan(const std::filesystem::path& path) {
   SOI_ASSIGN_OR_RETURN(std::string text, ReadWholeFile(path));
   return PlanFromJson(text, path.string());
 }

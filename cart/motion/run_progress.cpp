@@ -6,12 +6,13 @@
 
 #include "atomic_file.hpp"
 #include "json_fields.hpp"
+#include "soi/cart/motion/plan_io.hpp"
 
 namespace soi::cart::motion {
 
 using namespace json_fields;  // NOLINT(google-build-using-namespace)
 
-RunProgress::RunProgress(const ZigzagPlan& plan)
+RunProgress::RunProgress(const coverage::ZigzagPlan& plan)
     : plan_hash_(PlanHashHex(plan)), covered_(plan.rows.size(), false) {}
 
 bool RunProgress::covered(int row) const {
@@ -80,7 +81,7 @@ std::string RunProgress::ToJson() const {
 }
 
 Result<RunProgress> RunProgress::FromJson(std::string_view text, const std::string& name,
-                                          const ZigzagPlan& plan) {
+                                          const coverage::ZigzagPlan& plan) {
   const Json j = Json::parse(text.begin(), text.end(), nullptr, false);
   if (j.is_discarded()) return ParseError(name + ": not JSON");
   try {
@@ -132,7 +133,8 @@ Status RunProgress::Save(const std::filesystem::path& path) const {
   return WriteFileAtomically(path, ToJson());
 }
 
-Result<RunProgress> RunProgress::Load(const std::filesystem::path& path, const ZigzagPlan& plan) {
+Result<RunProgress> RunProgress::Load(const std::filesystem::path& path,
+                                      const coverage::ZigzagPlan& plan) {
   SOI_ASSIGN_OR_RETURN(std::string text, ReadWholeFile(path));
   return FromJson(text, path.string(), plan);
 }

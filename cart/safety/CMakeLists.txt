@@ -1,4 +1,4 @@
-# safety: the safety supervisor (DESIGN.md section 6), pure logic on an injected clock.
+# safety: the safety supervisor (docs/architecture.md, "Safety on the cart"), pure logic on an injected clock.
 soi_library(cart_safety
   SOURCES supervisor.cpp
   INCLUDE ${SOI_CART_INCLUDE}

@@ -7,7 +7,7 @@
 #include <cmath>
 #include <string>
 
-#include "soi/cart/tracking/pose_from_bearings.hpp"
+#include "soi/common/fiducial/pose_from_bearings.hpp"
 
 namespace soi::cart::tracking {
 namespace {
@@ -16,19 +16,19 @@ using Jet3 = ceres::Jet<double, 3>;
 
 // Residual (normalised) and its 2x3 Jacobian at xyt (relative to origin) by forward-mode Jets.
 void Linearise(const Eigen::Vector3d& xyt, const geom::Vec3d& fiducial, const geom::SE3d& T_cc,
-               const Bearing& b, const geom::Vec2d& origin, Eigen::Vector2d* r,
+               const fiducial::Bearing& b, const geom::Vec2d& origin, Eigen::Vector2d* r,
                Eigen::Matrix<double, 2, 3>* H) {
   Jet3 x[3];
   for (int k = 0; k < 3; ++k) x[k] = Jet3(xyt[k], k);
   const Eigen::Matrix<Jet3, 2, 1> rj =
-      BearingResidual(x, fiducial, T_cc, b.direction, b.sigma_rad, origin);
+      fiducial::BearingResidual(x, fiducial, T_cc, b.direction, b.sigma_rad, origin);
   for (int i = 0; i < 2; ++i) {
     (*r)[i] = rj[i].a;
     H->row(i) = rj[i].v.transpose();
   }
 }
 
-bool UsableBearing(const Bearing& b) {
+bool UsableBearing(const fiducial::Bearing& b) {
   return b.direction.allFinite() && b.direction.norm() > 1e-12 && std::isfinite(b.sigma_rad) &&
          b.sigma_rad > 0;
 }
@@ -55,7 +55,7 @@ Status PoseFilterOptions::Validate() const {
   return Status::Ok();
 }
 
-PoseFilter::PoseFilter(const FiducialMap& map, PoseFilterOptions options)
+PoseFilter::PoseFilter(const fiducial::FiducialMap& map, PoseFilterOptions options)
     : map_(&map), options_(options) {}
 
 Status PoseFilter::Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance) {
@@ -142,7 +142,7 @@ Status PoseFilter::PredictWheels(double left_rad, double right_rad) {
   return Status::Ok();
 }
 
-FilterUpdateStats PoseFilter::Update(std::span<const Bearing> bearings) {
+FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings) {
   FilterUpdateStats st;
   const geom::Vec2d origin(pose_.x, pose_.y);
   const Eigen::Vector3d x0(0, 0, pose_.theta);
@@ -153,7 +153,7 @@ FilterUpdateStats PoseFilter::Update(std::span<const Bearing> bearings) {
   int accepted[kMaxBearings];
   int n = 0;
   for (std::size_t i = 0; i < bearings.size(); ++i) {
-    const Bearing& b = bearings[i];
+    const fiducial::Bearing& b = bearings[i];
     if (b.map_index < 0 || static_cast<std::size_t>(b.map_index) >= map_->size()) {
       ++st.unknown;
       continue;
@@ -187,7 +187,7 @@ FilterUpdateStats PoseFilter::Update(std::span<const Bearing> bearings) {
       dx[2] = geom::SE2d::WrapAngle(dx[2]);
       Eigen::Vector4d g = A0 * dx;
       for (int k = 0; k < n; ++k) {
-        const Bearing& b = bearings[static_cast<std::size_t>(accepted[k])];
+        const fiducial::Bearing& b = bearings[static_cast<std::size_t>(accepted[k])];
         Eigen::Vector2d r;
         Eigen::Matrix<double, 2, 3> H;
         Linearise(x.head<3>(), (*map_)[static_cast<std::size_t>(b.map_index)].centre(), T_cc, b,
@@ -237,8 +237,8 @@ Eigen::Matrix<double, 6, 6> PoseFilter::CameraCovariance() const {
   return C;
 }
 
-PosePrior PoseFilter::Prior() const {
-  PosePrior p;
+fiducial::PosePrior PoseFilter::Prior() const {
+  fiducial::PosePrior p;
   p.T_world_camera = CameraPose();
   Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> eig(cov_.topLeftCorner<2, 2>());
   p.position_sigma_m = std::sqrt(std::max(0.0, eig.eigenvalues()[1]));

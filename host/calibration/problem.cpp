@@ -4,6 +4,8 @@
 
 #include <cmath>
 
+#include "soi/common/camera/camera_spec_json.hpp"
+
 namespace soi::calib {
 
 namespace {
@@ -93,38 +95,6 @@ std::vector<int> CalibrationProblem::ObservationsPerFiducial() const {
   return n;
 }
 
-Result<camera::CameraSpec> CameraSpecFromJson(const nlohmann::json& j, const std::string& source) {
-  const std::string where = source + ": camera_intrinsics";
-  if (!j.is_object()) return ParseError(where + ": expected an object");
-  camera::CameraSpec spec;
-  const auto model = j.find("model");
-  if (model == j.end() || !model->is_string()) {
-    return ParseError(where + ".model: expected a model name");
-  }
-  spec.model = model->get<std::string>();
-  for (const char* key : {"width", "height"}) {
-    const auto it = j.find(key);
-    if (it == j.end() || !it->is_number_integer() || it->get<int>() <= 0) {
-      return ParseError(fmt::format("{}.{}: expected a positive integer", where, key));
-    }
-    (std::string(key) == "width" ? spec.width : spec.height) = it->get<int>();
-  }
-  const auto params = j.find("parameters");
-  if (params == j.end() || !params->is_object()) {
-    return ParseError(where + ".parameters: expected an object of name: value");
-  }
-  for (const auto& [name, value] : params->items()) {
-    if (!value.is_number()) {
-      return ParseError(fmt::format("{}.parameters.{}: expected a number", where, name));
-    }
-    spec.parameters[name] = value.get<double>();
-  }
-  // CreateCameraModel checks names, ranges and defaults.
-  auto cam = camera::CreateCameraModel(spec);
-  if (!cam.ok()) return cam.status().WithContext(where);
-  return cam.value()->Spec();
-}
-
 Result<std::vector<FiducialPrior>> FiducialsFromJson(const nlohmann::json& j,
                                                      const std::string& source,
                                                      const DatasetLoadOptions& options) {
@@ -200,7 +170,8 @@ Result<CalibrationProblem> ProblemFromDataset(const dataset::DatasetReader& read
   const std::string source = (reader.dir() / dataset::kMetadataFileName).string();
   CalibrationProblem problem;
   SOI_ASSIGN_OR_RETURN(problem.camera,
-                       CameraSpecFromJson(reader.metadata().camera_intrinsics, source));
+                       camera::CameraSpecFromJson(reader.metadata().camera_intrinsics,
+                                                  source + ": camera_intrinsics"));
   SOI_ASSIGN_OR_RETURN(problem.fiducials,
                        FiducialsFromJson(reader.metadata().fiducials, source, options));
   const std::vector<std::string> families = FiducialFamilies(problem.fiducials);

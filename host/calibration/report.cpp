@@ -9,6 +9,8 @@
 #include <fstream>
 #include <map>
 
+#include "soi/common/camera/camera_spec_json.hpp"
+
 namespace soi::calib {
 
 namespace {
@@ -75,11 +77,7 @@ nlohmann::json IntrinsicsToJson(const IntrinsicsResult& result) {
     nlohmann::json poses = nlohmann::json::array();
     for (const SE3d& T : f.poses) poses.push_back(PoseJson(T));
     fits.push_back({{"model", f.model},
-                    {"camera_intrinsics",
-                     {{"model", f.spec.model},
-                      {"width", f.spec.width},
-                      {"height", f.spec.height},
-                      {"parameters", f.spec.parameters}}},
+                    {"camera_intrinsics", camera::CameraSpecToJson(f.spec)},
                     {"converged", f.converged},
                     {"message", f.message},
                     {"rms_px", f.rms_px},

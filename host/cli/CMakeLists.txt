@@ -12,16 +12,13 @@ target_link_libraries(soi PRIVATE soi::viewer)
 target_sources(soi PRIVATE demo_commands.cpp demo_process.cpp)
 target_compile_definitions(soi PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 target_sources(soi PRIVATE render_commands.cpp)
-target_link_libraries(soi PRIVATE soi::render soi::prefetch soi::sim_render)
+target_link_libraries(soi PRIVATE soi::render soi::prefetch soi::sim_truth)
 set_source_files_properties(render_commands.cpp PROPERTIES
   COMPILE_DEFINITIONS SOI_RENDER_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
-target_link_libraries(soi PRIVATE soi::dataset soi::core soi::cart_api soi::calibration soi::export soi::errormodel soi::planning soi::scene yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(soi PRIVATE soi::run soi::dataset soi::core soi::cart_api soi::calibration soi::export soi::errormodel soi::planning soi::scene yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
 soi_project_target(soi)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string when CLI11's option
 # parsing is inlined here (a known false positive); keep every other warning an error.
 target_compile_options(soi PRIVATE -Wno-null-dereference)
-# soi plan-fiducials --verify: a rendered capture of the plan (when the simulator's renderer is built).
-if(TARGET soi::planning_verify)
-  target_link_libraries(soi PRIVATE soi::planning_verify)
-  set_property(SOURCE planning_commands.cpp APPEND PROPERTY COMPILE_DEFINITIONS SOI_HAVE_PLAN_VERIFY)
-endif()
+# soi plan-fiducials --verify: a rendered capture of the plan, scored against the truth.
+target_link_libraries(soi PRIVATE soi::eval)

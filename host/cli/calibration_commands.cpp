@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "soi/common/camera/camera_spec_json.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/host/calibration/bundle.hpp"
@@ -209,7 +210,8 @@ camera::CameraSpec IntrinsicsFromFile(const char* group, const std::string& path
   }
   for (const nlohmann::json& f : j["fits"]) {
     if (!f.is_object() || f.value("model", "") != model) continue;
-    auto spec = CameraSpecFromJson(f.value("camera_intrinsics", nlohmann::json()), path);
+    auto spec = camera::CameraSpecFromJson(f.value("camera_intrinsics", nlohmann::json()),
+                                           path + ": camera_intrinsics");
     if (!spec.ok()) Fail(group, kExitCannotOpen, spec.status().ToString());
     return spec.value();
   }

@@ -13,6 +13,7 @@
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/common/image/metrics.hpp"
+#include "soi/common/run/run.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/export/export.hpp"
@@ -47,26 +48,15 @@ struct CompressArgs {
 void RunCompress(const CompressArgs& a) {
   const char* cmd = "compress";
   const fs::path dir = DatasetDir(a.run);
-  auto reader = dataset::DatasetReader::Open(dir);
-  if (!reader.ok()) Fail(cmd, kExitCannotOpen, reader.status().ToString());
-  const dataset::DatasetReader& r = **reader;
-  const std::string meta_file = (dir / "metadata.json").string();
-  auto spec = calib::CameraSpecFromJson(r.metadata().camera_intrinsics, meta_file);
-  if (!spec.ok()) Fail(cmd, kExitCannotOpen, spec.status().ToString());
-
-  std::vector<exports::FramePose> poses;
-  if (!a.poses.empty()) {
-    auto p = exports::BundlePoses(r, a.poses);
-    if (!p.ok()) Fail(cmd, kExitCannotOpen, p.status().ToString());
-    poses = std::move(*p);
-  } else {
-    poses = exports::LivePoses(r);
-  }
+  auto opened = run::OpenRun(dir, {a.poses, 1});
+  if (!opened.ok()) Fail(cmd, kExitCannotOpen, opened.status().ToString());
+  const dataset::DatasetReader& r = *opened->reader;
+  std::vector<run::FramePose>& poses = opened->poses;
   if (!a.truth.empty()) {
     // The truth log's planar pose at each frame's capture time (height and tilt as recorded).
     auto truth = ReadTruthLog(a.truth);
     if (!truth.ok()) Fail(cmd, kExitCannotOpen, truth.status().ToString());
-    for (exports::FramePose& fp : poses) {
+    for (run::FramePose& fp : poses) {
       const TruthSample s =
           TruthAt(*truth, static_cast<double>(r.record(fp.index).capture_time_ns) * 1e-9);
       const geom::Vec3d t(s.x, s.y, fp.T_world_camera.translation().z());
@@ -79,8 +69,8 @@ void RunCompress(const CompressArgs& a) {
   if (poses.empty()) Fail(cmd, kExitCannotOpen, dir.string() + ": no frames");
 
   sea::CompressInput in;
-  in.camera = *spec;
-  for (const exports::FramePose& fp : poses) {
+  in.camera = opened->spec;
+  for (const run::FramePose& fp : poses) {
     in.poses.push_back(fp.T_world_camera);
     in.frame_numbers.push_back(fp.frame_number);
   }
@@ -132,7 +122,7 @@ void RunCompress(const CompressArgs& a) {
     Fail(cmd, sum.status().code() == StatusCode::kIoError ? kExitOutputError : kExitCannotOpen,
          sum.status().ToString());
   std::uint64_t jpeg_bytes = 0;
-  for (const exports::FramePose& fp : poses) jpeg_bytes += r.record(fp.index).frame_length;
+  for (const run::FramePose& fp : poses) jpeg_bytes += r.record(fp.index).frame_length;
   const sea::CompressSummary& s = *sum;
   std::printf("%s: %zu images -> %s\n", a.run.c_str(), s.images, a.out.c_str());
   std::printf("  tree: %zu nodes, depth %d, %zu references, %zu residuals, %zu placeholders\n",

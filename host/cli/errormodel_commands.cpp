@@ -21,8 +21,10 @@
 #include <vector>
 
 #include "commands.hpp"
+#include "soi/common/camera/camera_spec_json.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/common/run/run.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/calibration/report.hpp"
 #include "soi/host/errormodel/error_model.hpp"
@@ -108,7 +110,8 @@ camera::CameraSpec IntrinsicsOrFail(const std::string& path, const std::string& 
          path + ": field \"fits\": expected the list `soi calibrate intrinsics` writes");
   for (const nlohmann::json& f : j["fits"]) {
     if (!f.is_object() || f.value("model", "") != model) continue;
-    auto spec = calib::CameraSpecFromJson(f.value("camera_intrinsics", nlohmann::json()), path);
+    auto spec = camera::CameraSpecFromJson(f.value("camera_intrinsics", nlohmann::json()),
+                                           path + ": camera_intrinsics");
     if (!spec.ok()) Fail(kExitCannotOpen, spec.status().ToString());
     return *spec;
   }
@@ -214,7 +217,8 @@ void Run(Args a) {
   if (!a.intrinsics.empty()) {
     spec = IntrinsicsOrFail(a.intrinsics, a.model);
   } else {
-    auto s = calib::CameraSpecFromJson(r.metadata().camera_intrinsics, meta);
+    auto s =
+        camera::CameraSpecFromJson(r.metadata().camera_intrinsics, meta + ": camera_intrinsics");
     if (!s.ok()) Fail(kExitCannotOpen, s.status().ToString());
     spec = *s;
   }
@@ -243,9 +247,9 @@ void Run(Args a) {
   }
   std::vector<Estimate> todo;
   if (!a.poses.empty()) {
-    auto p = exports::BundlePoses(r, a.poses, a.step);
+    auto p = run::BundlePoses(r, a.poses, a.step);
     if (!p.ok()) Fail(kExitCannotOpen, p.status().ToString());
-    for (const exports::FramePose& f : *p)
+    for (const run::FramePose& f : *p)
       todo.push_back({f.index, f.T_world_camera.translation(), f.T_world_camera.rotation()});
   } else {
     for (std::size_t k = 0; k < r.frame_count(); k += static_cast<std::size_t>(a.step)) {

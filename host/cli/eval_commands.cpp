@@ -17,6 +17,7 @@
 
 #include "commands.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/common/run/run.hpp"
 #include "soi/host/export/export.hpp"
 #include "truth_log.hpp"
 
@@ -139,10 +140,10 @@ void RegisterEvalCommands(CLI::App& app) {
                    std::numbers::pi);
     };
     if (!a->poses.empty()) {
-      auto bundle = exports::BundlePoses(**reader, a->poses);
+      auto bundle = run::BundlePoses(**reader, a->poses);
       if (!bundle.ok()) Fail(kExitCorrupt, bundle.status().message());
       invalid = (*reader)->frame_count() - bundle->size();
-      for (const exports::FramePose& p : *bundle) {
+      for (const run::FramePose& p : *bundle) {
         const Eigen::Matrix3d R = p.T_world_camera.rotation().toRotationMatrix();
         const Eigen::Vector3d c = p.T_world_camera.translation();
         add((*reader)->record(p.index), c.x(), c.y(), std::atan2(R(1, 0), R(0, 0)));

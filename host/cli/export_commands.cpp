@@ -12,6 +12,7 @@
 #include "commands.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/common/run/run.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/export/export.hpp"
 
@@ -35,27 +36,14 @@ struct ExportArgs {
 struct Loaded {
   std::unique_ptr<dataset::DatasetReader> reader;
   std::unique_ptr<camera::CameraModel> camera;
-  std::vector<exports::FramePose> poses;
+  std::vector<run::FramePose> poses;
 };
 
 Loaded Load(const ExportArgs& a) {
-  Loaded l;
-  auto reader = dataset::DatasetReader::Open(a.dataset);
-  if (!reader.ok()) Fail(kExitCannotOpen, reader.status().ToString());
-  l.reader = std::move(*reader);
-  const std::string meta = a.dataset + "/metadata.json";
-  auto spec = calib::CameraSpecFromJson(l.reader->metadata().camera_intrinsics, meta);
-  if (!spec.ok()) Fail(kExitCannotOpen, spec.status().ToString());
-  auto cam = camera::CreateCameraModel(*spec);
-  if (!cam.ok()) Fail(kExitCannotOpen, meta + ": camera_intrinsics: " + cam.status().message());
-  l.camera = std::move(*cam);
-  if (a.poses.empty()) {
-    l.poses = exports::LivePoses(*l.reader, a.step);
-  } else {
-    auto p = exports::BundlePoses(*l.reader, a.poses, a.step);
-    if (!p.ok()) Fail(kExitCannotOpen, p.status().ToString());
-    l.poses = std::move(*p);
-  }
+  run::PoseSource source{a.poses, a.step};
+  auto opened = run::OpenRun(a.dataset, source);
+  if (!opened.ok()) Fail(kExitCannotOpen, opened.status().ToString());
+  Loaded l{std::move(opened->reader), std::move(opened->camera), std::move(opened->poses)};
   if (l.poses.empty()) Fail(kExitCannotOpen, a.dataset + ": no frames to export");
   return l;
 }

@@ -3,7 +3,7 @@
 // DIR/<scene>-planned.yaml (the scene with its fiducials replaced by the plan: what soi-sim and
 // soi-cartd read), DIR/plan.json (the figures, the planned and the uniform placement) and
 // DIR/plan.svg (the bound over the floor, walls and fiducials). With --verify, the plan is checked
-// by a simulated capture of the planned scene (host/planning/verify.hpp): frames ray-traced at
+// by a simulated capture of the planned scene (host/eval/plan_verify.hpp): frames ray-traced at
 // viewpoints every --verify-spacing metres, fiducials detected, poses estimated and each bound
 // compared with the true error; the figures go into plan.json and plan.html.
 #include <yaml-cpp/yaml.h>
@@ -23,10 +23,8 @@
 #include "soi/common/core/progress.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/calibration/report.hpp"
+#include "soi/host/eval/plan_verify.hpp"
 #include "soi/host/planning/planner.hpp"
-#ifdef SOI_HAVE_PLAN_VERIFY
-#include "soi/host/planning/verify.hpp"
-#endif
 
 namespace soi::cli {
 namespace {
@@ -198,7 +196,6 @@ void Run(Args& a) {
                       {"seconds", r->seconds}};
   std::string verify_html;
   if (a.verify) {
-#ifdef SOI_HAVE_PLAN_VERIFY
     // The scene as written: what the simulator and the cart would read.
     const std::string written = a.out + "/" + stem + "-planned.yaml";
     auto planned = scene::LoadScene(written);
@@ -268,9 +265,6 @@ void Run(Args& a) {
         calib::HistogramSvg(bound_mm, "rendered capture: bound per viewpoint", "mm", "viewpoints");
     verify_html += calib::HistogramSvg(true_mm, "rendered capture: true error per viewpoint", "mm",
                                        "viewpoints");
-#else
-    Fail(kExitUsage, "--verify: this build has no simulator renderer");
-#endif
   }
   std::ofstream(a.out + "/plan.json") << j.dump(2) << "\n";
   std::printf(

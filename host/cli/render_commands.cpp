@@ -31,7 +31,7 @@
 #include "soi/host/render/path_file.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/host/render/views.hpp"
-#include "soi/hw_sim/render/renderer.hpp"
+#include "soi/hw_sim/truth/truth_renderer.hpp"
 #include "truth_log.hpp"
 
 namespace soi::cli {
@@ -71,14 +71,14 @@ double TrioDistance(const geom::Vec2d& p, const std::unordered_map<std::uint64_t
 
 // PSNR over the pixels the true image sees (the simulator's surface ids; the black outside the
 // mirror's circle would otherwise count as perfect agreement). +inf for identical pixels.
-double MaskedPsnr(const image::Image& a, const sim::RenderedFrame& truth) {
+double MaskedPsnr(const image::Image& a, const sim::TruthImage& truth) {
   double se = 0;
   std::size_t n = 0;
   for (int y = 0; y < a.height(); ++y) {
     const std::uint8_t* pa = a.row(y);
     const std::uint8_t* pb = truth.rgb.row(y);
     for (int x = 0; x < a.width(); ++x) {
-      if (truth.IdAt(x, y).kind == sim::SurfaceKind::kNone) continue;
+      if (!truth.Seen(x, y)) continue;
       for (int c = 0; c < 3; ++c) {
         const double d = static_cast<double>(pa[3 * x + c]) - pb[3 * x + c];
         se += d * d;
@@ -247,10 +247,10 @@ void Run(const RenderArgs& a) {
     if (!r.ok()) Fail(kExitUsage, r.status().ToString());
     direct = std::move(*r);
   }
-  std::unique_ptr<sim::SceneRenderer> truth_renderer;
+  std::unique_ptr<sim::TruthRenderer> truth_renderer;
   if (a.truth_images) {
     if (!path.scene) Fail(kExitUsage, "--truth needs the scene (a scene as PATH, or --scene)");
-    auto t = sim::SceneRenderer::Create(*path.scene);
+    auto t = sim::TruthRenderer::Create(*path.scene);
     if (!t.ok()) Fail(kExitCannotOpen, t.status().ToString());
     truth_renderer = std::move(*t);
   }
@@ -371,9 +371,9 @@ void Run(const RenderArgs& a) {
          << views[k].p.y() << ")" << (info.outside_hull ? " outside the capture hull" : "")
          << "\">";
     if (truth_renderer && s.ok()) {
-      sim::RenderOptions tro;
+      sim::TruthSettings tro;
       tro.threads = a.threads;
-      sim::RenderedFrame truth;
+      sim::TruthImage truth;
       if (Status t = truth_renderer->Render(*view_cam->get(), T, tro, &truth); !t.ok())
         Fail(kExitOutputError, "true image of " + std::string(name) + ": " + t.ToString());
       char tname[32];

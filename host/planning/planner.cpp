@@ -8,7 +8,7 @@
 #include <numeric>
 #include <thread>
 
-#include "soi/cart/tracking/visibility.hpp"
+#include "soi/common/fiducial/visibility.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/errormodel/error_model.hpp"
 
@@ -53,21 +53,21 @@ class Planner {
           std::vector<Candidate> candidates, std::vector<Vec2d> viewpoints, const PlannerOptions& o)
       : candidates_(std::move(candidates)), viewpoints_(std::move(viewpoints)), o_(o) {
     std::vector<scene::Fiducial> fids = ToFiducials(candidates_, All(), o_);
-    auto map = cart::tracking::FiducialMap::FromFiducials(fids);
-    cart::tracking::VisibilityOptions vo;
+    auto map = fiducial::FiducialMap::FromFiducials(fids);
+    fiducial::VisibilityOptions vo;
     vo.min_footprint_px = o_.min_footprint_px;
     const scene::FloorPlan plan(scene);
     if (map.ok()) {
       map_ = std::move(*map);
-      const cart::tracking::VisibilityPredictor predictor(map_, plan.walls(), camera, vo);
+      const fiducial::VisibilityPredictor predictor(map_, plan.walls(), camera, vo);
       views_.resize(viewpoints_.size());
       seen_by_.resize(candidates_.size());
       AllOf(viewpoints_.size(), o_.threads, [&](std::size_t v) {
-        std::vector<cart::tracking::PredictedTag> tags;
+        std::vector<fiducial::PredictedTag> tags;
         const geom::SE3d T(Eigen::Quaterniond::Identity(),
                            Vec3d(viewpoints_[v].x(), viewpoints_[v].y(), o_.camera_height_m));
         predictor.Predict(T, &tags);
-        for (const cart::tracking::PredictedTag& t : tags) {
+        for (const fiducial::PredictedTag& t : tags) {
           const double eps = errormodel::AngularBound(camera, t.centre_px, o_.pixel_bound_px);
           if (!std::isfinite(eps)) continue;
           views_[v].push_back(
@@ -148,7 +148,7 @@ class Planner {
   std::vector<Candidate> candidates_;
   std::vector<Vec2d> viewpoints_;
   PlannerOptions o_;
-  cart::tracking::FiducialMap map_;
+  fiducial::FiducialMap map_;
   std::vector<View> views_;
   std::vector<std::vector<std::size_t>> seen_by_;
 };

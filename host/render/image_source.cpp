@@ -3,8 +3,7 @@
 #include <string>
 
 #include "soi/common/image/jpeg.hpp"
-#include "soi/host/calibration/problem.hpp"
-#include "soi/host/export/export.hpp"
+#include "soi/common/run/run.hpp"
 
 namespace soi::render {
 
@@ -49,38 +48,27 @@ std::shared_ptr<const image::Image> MemorySource::Get(nav::SampleId id) {
 Result<std::unique_ptr<DatasetSource>> DatasetSource::Open(const std::filesystem::path& dir,
                                                            const DatasetPoses& poses,
                                                            std::size_t cache_frames) {
-  auto reader = dataset::DatasetReader::Open(dir);
-  if (!reader.ok()) return reader.status();
+  run::PoseSource source;
+  if (poses.kind == DatasetPoses::Kind::kBundle) source.bundle_json = poses.bundle_json;
+  SOI_ASSIGN_OR_RETURN(run::Run opened, run::OpenRun(dir, source));
   std::unique_ptr<DatasetSource> s(new DatasetSource());
-  s->reader_ = std::move(reader.value());
+  s->reader_ = std::move(opened.reader);
   s->cache_frames_ = std::max<std::size_t>(cache_frames, 1);
-  auto spec = calib::CameraSpecFromJson(s->reader_->metadata().camera_intrinsics,
-                                        (dir / "metadata.json").string());
-  if (!spec.ok()) return spec.status();
-  auto cam = camera::CreateCameraModel(spec.value());
-  if (!cam.ok()) return cam.status().WithContext(dir.string());
-  s->camera_ = std::move(cam.value());
-  std::vector<exports::FramePose> fp;
-  switch (poses.kind) {
-    case DatasetPoses::Kind::kLive: fp = exports::LivePoses(*s->reader_); break;
-    case DatasetPoses::Kind::kBundle: {
-      auto b = exports::BundlePoses(*s->reader_, poses.bundle_json);
-      if (!b.ok()) return b.status();
-      fp = std::move(b.value());
-      break;
-    }
-    case DatasetPoses::Kind::kGiven:
-      for (const auto& [index, T] : poses.given) {
-        if (index >= s->reader_->frame_count()) {
-          return InvalidArgument(dir.string() + ": pose given for frame index " +
-                                 std::to_string(index) + " (the dataset has " +
-                                 std::to_string(s->reader_->frame_count()) + " frames)");
-        }
-        fp.push_back({index, s->reader_->record(index).frame_number, T});
+  s->camera_ = std::move(opened.camera);
+  std::vector<run::FramePose> fp;
+  if (poses.kind == DatasetPoses::Kind::kGiven) {
+    for (const auto& [index, T] : poses.given) {
+      if (index >= s->reader_->frame_count()) {
+        return InvalidArgument(dir.string() + ": pose given for frame index " +
+                               std::to_string(index) + " (the dataset has " +
+                               std::to_string(s->reader_->frame_count()) + " frames)");
       }
-      break;
+      fp.push_back({index, s->reader_->record(index).frame_number, T});
+    }
+  } else {
+    fp = std::move(opened.poses);
   }
-  for (const exports::FramePose& p : fp) {
+  for (const run::FramePose& p : fp) {
     if (!FinitePose(p.T_world_camera)) {
       return InvalidArgument(dir.string() + ": frame " + std::to_string(p.frame_number) +
                              " has a non-finite pose");

@@ -8,6 +8,7 @@
 #include <opencv2/imgproc.hpp>
 #include <thread>
 
+#include "soi/common/camera/camera_spec_json.hpp"
 #include "soi/common/image/metrics.hpp"
 
 namespace soi::sea {
@@ -15,32 +16,6 @@ namespace {
 
 double Seconds(std::chrono::steady_clock::time_point a) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - a).count();
-}
-
-nlohmann::json SpecToJson(const camera::CameraSpec& s) {
-  return {{"model", s.model},
-          {"format_version", s.format_version},
-          {"width", s.width},
-          {"height", s.height},
-          {"parameters", s.parameters}};
-}
-
-Result<camera::CameraSpec> SpecFromJson(const nlohmann::json& j, const std::string& source) {
-  if (!j.is_object() || !j.contains("model") || !j["model"].is_string() || !j.contains("width") ||
-      !j["width"].is_number_integer() || !j.contains("height") ||
-      !j["height"].is_number_integer() || !j.contains("parameters") || !j["parameters"].is_object())
-    return Corrupt(source + ": metadata.camera: expected model, width, height, parameters");
-  camera::CameraSpec s;
-  s.model = j["model"].get<std::string>();
-  s.format_version = j.value("format_version", camera::CameraSpec::kFormatVersion);
-  s.width = j["width"].get<int>();
-  s.height = j["height"].get<int>();
-  for (const auto& [k, v] : j["parameters"].items()) {
-    if (!v.is_number())
-      return Corrupt(source + ": metadata.camera.parameters." + k + ": not a number");
-    s.parameters[k] = v.get<double>();
-  }
-  return s;
 }
 
 nlohmann::json ProxyToJson(const std::optional<scene::Proxy>& p) {
@@ -269,7 +244,7 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
   h.root = tree.root;
   nlohmann::json meta = {
       {"format", "soi-sea"},
-      {"camera", SpecToJson(in.camera)},
+      {"camera", camera::CameraSpecToJson(in.camera)},
       {"proxy", ProxyToJson(in.proxy)},
       {"predictor", sum.predictor},
       {"codec", {{"name", sum.codec}, {"quality", opt.codec.quality}}},
@@ -308,7 +283,10 @@ Result<std::unique_ptr<SeaDecoder>> SeaDecoder::Create(const SeaDirectory& dir) 
   d->dir_ = &dir;
   const nlohmann::json& m = dir.metadata();
   if (!m.contains("camera")) return Corrupt(dir.source() + ": metadata has no camera");
-  SOI_ASSIGN_OR_RETURN(camera::CameraSpec spec, SpecFromJson(m["camera"], dir.source()));
+  auto parsed_spec = camera::CameraSpecFromJson(m["camera"], dir.source() + ": metadata.camera");
+  // A container's metadata is machine-written: a bad camera in it is corruption.
+  if (!parsed_spec.ok()) return Corrupt(parsed_spec.status().message());
+  const camera::CameraSpec spec = std::move(parsed_spec.value());
   auto cam = camera::CreateCameraModel(spec);
   if (!cam.ok()) return Corrupt(dir.source() + ": metadata.camera: " + cam.status().message());
   d->camera_ = std::move(*cam);

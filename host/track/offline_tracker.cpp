@@ -11,9 +11,10 @@
 #include <sstream>
 #include <thread>
 
-#include "soi/cart/tracking/fiducial_map.hpp"
-#include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/camera/camera_spec_json.hpp"
+#include "soi/common/fiducial/fiducial_map.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/calibration/report.hpp"
@@ -44,10 +45,10 @@ double Percentile(std::vector<double> v, double q) {
 
 // One worker's detector and buffers (the tracker is bound to one thread).
 struct Worker {
-  std::unique_ptr<cart::tracking::FiducialTracker> tracker;
+  std::unique_ptr<fiducial::FiducialTracker> tracker;
   image::JpegDecoder decoder;
   image::Image gray;
-  cart::tracking::TrackResult result;
+  fiducial::TrackResult result;
 };
 
 }  // namespace
@@ -127,7 +128,8 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
   const auto t0 = std::chrono::steady_clock::now();
   const std::string source = (reader.dir() / dataset::kMetadataFileName).string();
   SOI_ASSIGN_OR_RETURN(const camera::CameraSpec spec,
-                       calib::CameraSpecFromJson(reader.metadata().camera_intrinsics, source));
+                       camera::CameraSpecFromJson(reader.metadata().camera_intrinsics,
+                                                  source + ": camera_intrinsics"));
   auto camera = camera::CreateCameraModel(spec);
   if (!camera.ok()) return camera.status().WithContext(source + ": camera_intrinsics");
   SOI_ASSIGN_OR_RETURN(const std::vector<calib::FiducialPrior> priors,
@@ -150,7 +152,7 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
     f.pose = priors[i].T_world_tag;
     fiducials.push_back(f);
   }
-  auto map = cart::tracking::FiducialMap::FromFiducials(fiducials);
+  auto map = fiducial::FiducialMap::FromFiducials(fiducials);
   if (!map.ok()) return map.status().WithContext(source + ": fiducials");
 
   TrackRun run;
@@ -165,14 +167,14 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
     run.frames[k].live = reader.record(k).detections;
   }
 
-  cart::tracking::TrackerOptions to;
+  fiducial::TrackerOptions to;
   to.min_decision_margin = options.min_decision_margin;
   to.detector_threads = options.detector_threads;
   const int threads = static_cast<int>(std::min<std::size_t>(
       static_cast<std::size_t>(options.threads), std::max<std::size_t>(1, n)));
   std::vector<Worker> workers;
   for (int t = 0; t < threads; ++t) {
-    auto tracker = cart::tracking::FiducialTracker::Create(*map, {}, **camera, to);
+    auto tracker = fiducial::FiducialTracker::Create(*map, {}, **camera, to);
     if (!tracker.ok()) return tracker.status();
     auto decoder = image::JpegDecoder::Create();
     if (!decoder.ok()) return decoder.status();

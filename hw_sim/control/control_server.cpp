@@ -19,8 +19,8 @@
 namespace soi::sim {
 
 namespace pb = ::soi::v1::sim;
-using cart::hal::InputLine;
-using cart::hal::OutputLine;
+using hal::InputLine;
+using hal::OutputLine;
 
 namespace {
 
@@ -223,7 +223,7 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       break;
     }
     case pb::ClientMessage::kGetGamepad: {
-      const cart::hal::GamepadState s = world_.gamepad()->Snapshot();
+      const hal::GamepadState s = world_.gamepad()->Snapshot();
       pb::GamepadState* g = resp->mutable_gamepad();
       g->set_connected(s.connected);
       g->set_stamp_ns(s.stamp_ns);
@@ -384,7 +384,7 @@ std::vector<std::string> ControlDispatcher::PendingEvents(Connection& conn) {
     }
   }
   if (conn.gpio_subscriber < 0) return out;
-  for (const cart::hal::GpioEvent& e : world_.gpio()->TakeEvents(conn.gpio_subscriber, 0)) {
+  for (const hal::GpioEvent& e : world_.gpio()->TakeEvents(conn.gpio_subscriber, 0)) {
     pb::ServerMessage m;
     pb::GpioEvent* g = m.mutable_event()->mutable_gpio();
     g->set_line(static_cast<pb::InputLine>(static_cast<int>(e.line)));

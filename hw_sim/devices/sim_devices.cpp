@@ -5,9 +5,9 @@
 
 namespace soi::sim {
 
-using cart::hal::GpioEvent;
-using cart::hal::InputLine;
-using cart::hal::OutputLine;
+using hal::GpioEvent;
+using hal::InputLine;
+using hal::OutputLine;
 
 namespace {
 size_t Index(InputLine l) {
@@ -136,9 +136,9 @@ void SimGamepadState::SetDeadman(bool held) {
   state_.stamp_ns = clock_.NowNs();
 }
 
-cart::hal::GamepadState SimGamepadState::Snapshot() const {
+hal::GamepadState SimGamepadState::Snapshot() const {
   std::lock_guard lock(mu_);
-  cart::hal::GamepadState s = state_;
+  hal::GamepadState s = state_;
   if (!s.connected) {
     // A disconnected pad reports neutral inputs: nothing it last said may keep the cart moving.
     s.axes = {};
@@ -148,7 +148,7 @@ cart::hal::GamepadState SimGamepadState::Snapshot() const {
   return s;
 }
 
-Status SimGamepad::Poll(cart::hal::GamepadState* state) {
+Status SimGamepad::Poll(hal::GamepadState* state) {
   SOI_RETURN_IF_ERROR(RequireActive("Poll"));
   *state = pad_->Snapshot();
   return Status::Ok();

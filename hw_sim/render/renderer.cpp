@@ -14,6 +14,7 @@
 #include <string>
 #include <thread>
 
+#include "soi/common/raytrace/embree.hpp"
 #include "soi/hw_sim/render/tag_pattern.hpp"
 #include "soi/hw_sim/render/texture.hpp"
 
@@ -132,13 +133,6 @@ struct RayBatch {
     mat.resize(m);
     q_ray.resize(m);
   }
-};
-
-struct DeviceDeleter {
-  void operator()(RTCDeviceTy* d) const { rtcReleaseDevice(d); }
-};
-struct SceneDeleter {
-  void operator()(RTCSceneTy* s) const { rtcReleaseScene(s); }
 };
 
 // Counter-based random numbers: a value depends only on (seed, pixel, sample, stream).
@@ -264,8 +258,8 @@ Status RenderOptions::Validate() const {
 
 struct SceneRenderer::Impl {
   scene::Scene scene;
-  std::unique_ptr<RTCDeviceTy, DeviceDeleter> device;
-  std::unique_ptr<RTCSceneTy, SceneDeleter> rtc;
+  raytrace::Device device;
+  raytrace::Scene rtc;
   std::deque<GeometryInfo> geoms;  // deque: stable addresses for Embree's user pointers
   std::vector<TagPattern> tags;
   std::vector<LightInfo> lights;
@@ -291,19 +285,13 @@ struct SceneRenderer::Impl {
   bool ProvenOccluded(const LightInfo& light, int room, const Vec3d& p) const;
 
   void AddMesh(GeometryInfo info) {
-    RTCGeometry g = rtcNewGeometry(device.get(), RTC_GEOMETRY_TYPE_TRIANGLE);
-    auto* vb = static_cast<float*>(rtcSetNewGeometryBuffer(
-        g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3, 3 * sizeof(float), info.verts.size()));
-    auto* ib = static_cast<unsigned*>(rtcSetNewGeometryBuffer(
-        g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3, 3 * sizeof(unsigned), info.tris.size()));
-    for (std::size_t i = 0; i < info.verts.size(); ++i) {
-      for (int k = 0; k < 3; ++k)
-        vb[3 * i + static_cast<std::size_t>(k)] = static_cast<float>(info.verts[i][k]);
+    auto mesh =
+        raytrace::NewTriangleMesh<unsigned>(device.get(), info.verts, info.tris, "renderer");
+    if (!mesh.ok()) {
+      error = mesh.status().message();
+      return;
     }
-    for (std::size_t i = 0; i < info.tris.size(); ++i) {
-      for (int k = 0; k < 3; ++k)
-        ib[3 * i + static_cast<std::size_t>(k)] = info.tris[i][static_cast<std::size_t>(k)];
-    }
+    RTCGeometry g = *mesh;
     triangles += info.tris.size();
     info.planes.reserve(info.tris.size());
     for (const auto& tri : info.tris) {
@@ -1063,10 +1051,9 @@ SceneRenderer::~SceneRenderer() = default;
 Result<std::unique_ptr<SceneRenderer>> SceneRenderer::Create(const scene::Scene& scene) {
   auto impl = std::make_unique<Impl>();
   impl->scene = scene;
-  impl->device.reset(rtcNewDevice(nullptr));
-  if (!impl->device) return Internal("rtcNewDevice failed: Embree could not start");
+  SOI_ASSIGN_OR_RETURN(impl->device, raytrace::NewDevice(nullptr, "renderer"));
   rtcSetDeviceErrorFunction(impl->device.get(), EmbreeError, impl.get());
-  impl->rtc.reset(rtcNewScene(impl->device.get()));
+  SOI_ASSIGN_OR_RETURN(impl->rtc, raytrace::NewScene(impl->device.get(), "renderer"));
   rtcSetSceneBuildQuality(impl->rtc.get(), RTC_BUILD_QUALITY_HIGH);
   Builder b{*impl, impl->scene, {}};
   for (std::size_t i = 0; i < impl->scene.materials.size(); ++i) {

@@ -2,10 +2,10 @@
 //
 //   soi-sim-capture --scene gallery --spacing 0.05 --size 1024 --out RUN [--limit N] [--seed S]
 //
-// Plans a zigzag of viewpoints over the scene's walkable region, renders each with the ray tracer
-// through the camera spec (the simulator's default paraboloid, or --camera FILE) from the camera
-// pose the cart would have there, and writes RUN/dataset (a real capture dataset: JPEG frames,
-// records with the pose as live pose, metadata with camera, floor plan and fiducials) and
+// Plans the cart's zigzag over the scene's walkable region (common/coverage), renders each with the
+// ray tracer through the camera spec (the simulator's default paraboloid, or --camera FILE) from
+// the camera pose the cart would have there, and writes RUN/dataset (a real capture dataset: JPEG
+// frames, records with the pose as live pose, metadata with camera, floor plan and fiducials) and
 // RUN/truth.csv (the CSV form of soi-sim --truth-log). No cart, no drive, no tracking: the live
 // pose *is* the truth, which is what the host stages after capture need to be measured alone.
 #include <CLI/CLI.hpp>
@@ -21,8 +21,10 @@
 #include <vector>
 
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/camera/camera_spec_json.hpp"
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/core/progress.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/dataset/writer.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/common/scene/scene.hpp"
@@ -54,37 +56,42 @@ struct Viewpoint {
   double t_s = 0;  // capture time along the walk
 };
 
-// A row walk: rows `spacing` apart along y, a viewpoint every `spacing` along x, every other row
-// walked backwards, walkable points only. The cart's boustrophedon planner (cart/motion) is a
-// cart internal, which hw_sim may not depend on (DESIGN.md section 3); this walk needs no path
-// following, only the viewpoints and their order.
-std::vector<Viewpoint> PlanRows(const scene::Scene& scene, double spacing, double speed,
-                                bool heading_travel, const std::vector<double>& region) {
-  const scene::FloorPlan plan(scene);
-  Eigen::AlignedBox3d box = plan.Bounds();
-  if (region.size() == 4) {
-    box.min().x() = std::max(box.min().x(), region[0]);
-    box.min().y() = std::max(box.min().y(), region[1]);
-    box.max().x() = std::min(box.max().x(), region[2]);
-    box.max().y() = std::min(box.max().y(), region[3]);
-  }
+// The viewpoints of the zigzag the cart itself would drive over the walkable region (common's
+// boustrophedon planner, rows `spacing` apart along x, no extra wall margin): one every
+// `spacing` along each row, in driving order, stamped with the time the walk reaches it at
+// `speed` along the rows and the transitions between them. Only those inside `region` (XMIN
+// YMIN XMAX YMAX) when one is given.
+Result<std::vector<Viewpoint>> PlanWalk(const scene::Scene& scene, double spacing, double speed,
+                                        bool heading_travel, const std::vector<double>& region) {
+  SOI_ASSIGN_OR_RETURN(const coverage::WalkableRegion walkable,
+                       coverage::WalkableRegionFromScene(scene, 0.0));
+  coverage::ZigzagOptions o;
+  o.row_spacing = spacing;
+  o.row_angle = 0.0;
+  o.wall_margin = 0.0;
+  o.speed = o.transit_speed = speed;
+  SOI_ASSIGN_OR_RETURN(const coverage::ZigzagPlan plan, coverage::ZigzagPlanner(o).Plan(walkable));
+  auto inside = [&region](const geom::Vec2d& p) {
+    return region.size() != 4 ||
+           (p.x() >= region[0] && p.y() >= region[1] && p.x() <= region[2] && p.y() <= region[3]);
+  };
   std::vector<Viewpoint> out;
-  const double x0 = box.min().x() + spacing / 2, x1 = box.max().x();
-  const double y0 = box.min().y() + spacing / 2, y1 = box.max().y();
-  const int nx = static_cast<int>(std::floor((x1 - x0) / spacing)) + 1;
-  double t = 0;
-  geom::Vec2d last(std::nan(""), std::nan(""));
-  int row = 0;
-  for (double y = y0; y <= y1; y += spacing, ++row) {
-    const bool forward = row % 2 == 0;
-    for (int i = 0; i < nx; ++i) {
-      const int k = forward ? i : nx - 1 - i;
-      const geom::Vec2d p(x0 + k * spacing, y);
-      if (!plan.IsWalkable(p)) continue;
-      if (!std::isnan(last.x())) t += (p - last).norm() / speed;
-      last = p;
-      const double theta = heading_travel ? (forward ? 0.0 : std::numbers::pi) : 0.0;
-      out.push_back({{p.x(), p.y(), theta}, t});
+  double walked = 0;  // metres along the path
+  for (std::size_t r = 0; r < plan.rows.size(); ++r) {
+    const coverage::ZigzagRow& row = plan.rows[r];
+    const geom::Vec2d d = row.end - row.start;
+    const double length = d.norm();
+    const geom::Vec2d dir = length > 0 ? geom::Vec2d(d / length) : geom::Vec2d(1, 0);
+    const double theta = heading_travel ? std::atan2(dir.y(), dir.x()) : 0.0;
+    const int n = static_cast<int>(std::floor(length / spacing + 1e-9)) + 1;
+    for (int k = 0; k < n; ++k) {
+      const geom::Vec2d p = row.start + dir * (k * spacing);
+      if (inside(p)) out.push_back({{p.x(), p.y(), theta}, (walked + k * spacing) / speed});
+    }
+    walked += length;
+    if (r < plan.transitions.size()) {
+      const std::vector<geom::Vec2d>& tr = plan.transitions[r];
+      for (std::size_t k = 1; k < tr.size(); ++k) walked += (tr[k] - tr[k - 1]).norm();
     }
   }
   return out;
@@ -138,7 +145,9 @@ int main(int argc, char** argv) {
   auto renderer = sim::SceneRenderer::Create(*scene);
   if (!renderer.ok()) return Fail(renderer.status().message());
 
-  std::vector<Viewpoint> walk = PlanRows(*scene, spacing, speed, heading == "travel", region);
+  auto planned = PlanWalk(*scene, spacing, speed, heading == "travel", region);
+  if (!planned.ok()) return Fail("scene '" + scene->name + "': " + planned.status().message());
+  std::vector<Viewpoint> walk = std::move(*planned);
   if (walk.empty()) return Fail("scene '" + scene->name + "': no walkable viewpoint");
   if (limit > 0 && static_cast<std::size_t>(limit) < walk.size())
     walk.resize(static_cast<std::size_t>(limit));
@@ -150,10 +159,7 @@ int main(int argc, char** argv) {
 
   dataset::Metadata meta;
   meta.software_version = "soi-sim-capture 1";
-  meta.camera_intrinsics = {{"model", spec.model},
-                            {"width", spec.width},
-                            {"height", spec.height},
-                            {"parameters", spec.parameters}};
+  meta.camera_intrinsics = camera::CameraSpecToJson(spec);
   nlohmann::json fids = nlohmann::json::array();
   for (const scene::Fiducial& f : scene->fiducials) {
     const geom::Vec3d p = f.pose.translation();

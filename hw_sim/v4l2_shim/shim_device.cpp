@@ -25,8 +25,8 @@
 #include <vector>
 
 #include "soi/common/image/jpeg.hpp"
-#include "soi/hw_sim/frames/frame_ring.hpp"
-#include "soi/hw_sim/sim_client.hpp"
+#include "soi/proto/frame_ring.hpp"
+#include "soi/proto/sim_link.hpp"
 
 namespace soi::sim::v4l2_shim {
 namespace {
@@ -98,7 +98,7 @@ class Device {
       Log("SOI_V4L2_SHIM_SIM_SOCKET is not set: no simulator to take frames from");
       return Fail(ENODEV);
     }
-    auto client = SimClient::Connect(sock, "v4l2-shim");
+    auto client = SimLink::Connect(sock, "v4l2-shim");
     if (!client.ok()) {
       Log(client.status().ToString());
       return Fail(ENODEV);
@@ -580,7 +580,7 @@ class Device {
   std::condition_variable cv_;
   int fd_ = -1;
   std::atomic<int> fd_published_{-1};
-  std::unique_ptr<SimClient> client_;
+  std::unique_ptr<SimLink> client_;
   FrameRingMapping ring_;
   pb::CameraInfo info_;
   std::int64_t mono_offset_ns_ = 0;

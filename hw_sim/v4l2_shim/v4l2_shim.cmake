@@ -33,20 +33,20 @@ target_link_libraries(soi_v4l2_shim_proto PUBLIC protobuf::libprotobuf-lite)
 set_target_properties(soi_v4l2_shim_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 
 # The simulator client's own sources, compiled again against the lite messages.
-get_target_property(soi_shim_client_sources soi_hw_sim_client SOURCES)
+get_target_property(soi_shim_client_sources soi_proto_sim_link SOURCES)
 set(soi_shim_client_abs)
 foreach(s IN LISTS soi_shim_client_sources)
   if(IS_ABSOLUTE ${s})
     list(APPEND soi_shim_client_abs ${s})
   else()
-    list(APPEND soi_shim_client_abs ${CMAKE_CURRENT_SOURCE_DIR}/${s})
+    list(APPEND soi_shim_client_abs ${CMAKE_SOURCE_DIR}/proto/${s})
   endif()
 endforeach()
 
 add_library(soi_v4l2_shim SHARED
   v4l2_shim/interpose.cpp v4l2_shim/shim_device.cpp ${soi_shim_client_abs})
 target_include_directories(soi_v4l2_shim BEFORE PRIVATE ${soi_shim_gen})
-target_include_directories(soi_v4l2_shim PRIVATE ${SOI_HW_SIM_INCLUDE})
+target_include_directories(soi_v4l2_shim PRIVATE ${SOI_HW_SIM_INCLUDE} ${CMAKE_SOURCE_DIR}/proto/include)
 target_link_libraries(soi_v4l2_shim PRIVATE soi_v4l2_shim_proto soi::core soi::camera
                                             soi::geometry soi::image Threads::Threads ${CMAKE_DL_LIBS})
 target_link_options(soi_v4l2_shim PRIVATE

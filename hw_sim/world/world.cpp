@@ -7,7 +7,7 @@
 
 namespace soi::sim {
 
-using cart::hal::InputLine;
+using hal::InputLine;
 
 namespace {
 

@@ -48,9 +48,9 @@
 
 #include "soi/cart/capture/pipeline.hpp"
 #include "soi/cart/capture/preview.hpp"
-#include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/common/scene/floor.hpp"
 #include "soi/common/scene/scene.hpp"
@@ -134,14 +134,14 @@ std::size_t FrameIndex(std::uint64_t k, std::size_t n) {
 
 // Paced camera: frame k is due at start + k / fps; frames whose time passed while the pipeline
 // was busy are skipped, as a real sensor would overwrite them.
-class PacedCamera : public cart::hal::CameraSource {
+class PacedCamera : public hal::CameraSource {
  public:
   PacedCamera(const std::vector<image::Image>* frames, double fps, std::int64_t end_ns)
       : frames_(frames), period_ns_(static_cast<std::int64_t>(1e9 / fps)), end_ns_(end_ns) {}
   std::string name() const override { return "bench:paced"; }
-  Result<cart::hal::FrameFormat> Negotiate(const cart::hal::FrameFormat& w) override { return w; }
-  Status SetExposure(const cart::hal::Exposure&) override { return Status::Ok(); }
-  Status Dequeue(std::int64_t timeout_ns, cart::hal::CameraFrame* frame) override {
+  Result<hal::FrameFormat> Negotiate(const hal::FrameFormat& w) override { return w; }
+  Status SetExposure(const hal::Exposure&) override { return Status::Ok(); }
+  Status Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame) override {
     SteadyClock& clock = SteadyClock::Instance();
     if (start_ns_ == 0) start_ns_ = clock.NowNs();
     const std::int64_t now = clock.NowNs();
@@ -164,7 +164,7 @@ class PacedCamera : public cart::hal::CameraSource {
     const image::Image& img = (*frames_)[FrameIndex(k, frames_->size())];
     frame->sequence = k;
     frame->stamp_ns = due;
-    frame->format = {img.width(), img.height(), cart::hal::PixelFormat::kRgb24, 30.0};
+    frame->format = {img.width(), img.height(), hal::PixelFormat::kRgb24, 30.0};
     frame->data = {img.data(), static_cast<std::size_t>(img.width()) * img.height() * 3};
     frame->buffer_id = 0;
     next_ = k + 1;
@@ -224,11 +224,11 @@ class TrackerAnalyzer : public cart::capture::FrameAnalyzer {
                                                  std::vector<geom::SE2d> truth,
                                                  const image::Image& warm_up) {
     auto a = std::unique_ptr<TrackerAnalyzer>(new TrackerAnalyzer);
-    auto map = cart::tracking::FiducialMap::FromScene(scene);
+    auto map = fiducial::FiducialMap::FromScene(scene);
     if (!map.ok()) return nullptr;
-    a->map_ = std::make_unique<cart::tracking::FiducialMap>(std::move(map).value());
+    a->map_ = std::make_unique<fiducial::FiducialMap>(std::move(map).value());
     auto tracker =
-        cart::tracking::FiducialTracker::Create(*a->map_, scene::FloorPlan(scene).walls(), cam);
+        fiducial::FiducialTracker::Create(*a->map_, scene::FloorPlan(scene).walls(), cam);
     if (!tracker.ok()) return nullptr;
     a->tracker_ = std::move(tracker).value();
     cart::tracking::PoseFilterOptions fopt;
@@ -240,8 +240,8 @@ class TrackerAnalyzer : public cart::capture::FrameAnalyzer {
     a->truth_ = std::move(truth);
     // Warm up (libapriltag's and the tracker's buffers grow on the first frames), as the daemon
     // is warm by the time a capture starts; the first tracked frame still re-acquires.
-    const cart::tracking::PosePrior prior{geom::LiftToSE3(a->truth_[0], 0.0) * fopt.T_cart_camera,
-                                          0.02, 0.01};
+    const fiducial::PosePrior prior{geom::LiftToSE3(a->truth_[0], 0.0) * fopt.T_cart_camera, 0.02,
+                                    0.01};
     for (double dec : {2.0, 1.0})
       (void)a->tracker_->DetectFullFrame(warm_up.view(), dec, &a->result_);
     (void)a->tracker_->TrackPredicted(warm_up.view(), prior, &a->result_);
@@ -332,12 +332,12 @@ class TrackerAnalyzer : public cart::capture::FrameAnalyzer {
 
  private:
   TrackerAnalyzer() = default;
-  std::unique_ptr<cart::tracking::FiducialMap> map_;
-  std::unique_ptr<cart::tracking::FiducialTracker> tracker_;
+  std::unique_ptr<fiducial::FiducialMap> map_;
+  std::unique_ptr<fiducial::FiducialTracker> tracker_;
   std::unique_ptr<cart::tracking::PoseFilter> filter_;
   sim::CartGeometry geo_;
   std::vector<geom::SE2d> truth_;
-  cart::tracking::TrackResult result_;
+  fiducial::TrackResult result_;
   bool started_ = false;
   bool trace_ = std::getenv("SOI_CAPTURE_BENCH_TRACE") != nullptr;  // a line per frame
   std::size_t last_ = 0;
@@ -490,7 +490,7 @@ std::optional<RunResult> SustainedRun(const Args& args, double preview_hz,
   timespec cpu0{};
   clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &cpu0);
   auto pipeline = cart::capture::CapturePipeline::Start(
-      dir, {}, {args.size, args.size, cart::hal::PixelFormat::kRgb24, 30.0}, opt, deps);
+      dir, {}, {args.size, args.size, hal::PixelFormat::kRgb24, 30.0}, opt, deps);
   if (!pipeline.ok()) {
     std::fprintf(stderr, "capture_bench: %s\n", pipeline.status().ToString().c_str());
     return std::nullopt;

@@ -33,9 +33,8 @@
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/common/image/metrics.hpp"
+#include "soi/common/run/run.hpp"
 #include "soi/common/scene/scene.hpp"
-#include "soi/host/calibration/problem.hpp"
-#include "soi/host/export/export.hpp"
 #include "soi/host/sea/sea.hpp"
 
 namespace {
@@ -56,7 +55,7 @@ double Since(WallClock::time_point t) {
 struct Capture {
   std::unique_ptr<dataset::DatasetReader> reader;
   camera::CameraSpec spec;
-  std::vector<exports::FramePose> poses;
+  std::vector<run::FramePose> poses;
   std::optional<scene::Proxy> proxy;
   image::Image mask;
 
@@ -258,13 +257,11 @@ int main(int argc, char** argv) {
   Capture c;
   fs::path dir(run);
   if (fs::exists(dir / "dataset" / "metadata.json")) dir /= "dataset";
-  auto reader = dataset::DatasetReader::Open(dir);
-  if (!reader.ok()) Die(reader.status().ToString());
-  c.reader = std::move(*reader);
-  auto spec = calib::CameraSpecFromJson(c.reader->metadata().camera_intrinsics, dir.string());
-  if (!spec.ok()) Die(spec.status().ToString());
-  c.spec = *spec;
-  c.poses = exports::LivePoses(*c.reader);
+  auto opened = run::OpenRun(dir);
+  if (!opened.ok()) Die(opened.status().ToString());
+  c.reader = std::move(opened->reader);
+  c.spec = opened->spec;
+  c.poses = std::move(opened->poses);
   images = std::min(images, c.poses.size());
   c.poses.resize(images);
   if (scene_file.empty() && c.reader->metadata().floor_plan.is_object())

@@ -25,9 +25,9 @@
 #include <string>
 #include <vector>
 
-#include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/image/png.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
@@ -36,6 +36,7 @@
 namespace {
 
 using namespace soi;
+using namespace soi::fiducial;
 using namespace soi::cart::tracking;
 
 constexpr int kSize = 1024;

@@ -20,7 +20,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   GamepadMapping m;
   // Vary the dead zone with the unused tail bytes so the fuzzer explores the mapping too.
   m.dead_zone = data[14] / 256.0;
-  const soi::cart::hal::GamepadState s = ToGamepadState(*r, m, 0);
+  const soi::hal::GamepadState s = ToGamepadState(*r, m, 0);
   for (double a : s.axes)
     if (!std::isfinite(a) || a < -1.0 || a > 1.0) std::abort();
   return 0;

@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "lockstep_camera.hpp"
+#include "soi/cart/backends/sim/sim_camera_source.hpp"
 #include "soi/cart/capture/pipeline.hpp"
 #include "soi/common/dataset/reader.hpp"
-#include "soi/hw_sim/sim_camera_source.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
 namespace soi::cart::capture {

@@ -10,7 +10,7 @@
 #include <string>
 
 #include "sim_process.hpp"
-#include "soi/hw_sim/sim_camera_source.hpp"
+#include "soi/cart/backends/sim/sim_camera_source.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 #include "temp_path.hpp"
 
@@ -23,9 +23,9 @@ struct LockstepCamera {
   std::unique_ptr<SimProcess> process;
   std::unique_ptr<SimClient> control;  // steps the simulator
   std::optional<SimCameraSource> camera;
-  cart::hal::FrameFormat format;
+  hal::FrameFormat format;
 
-  void Start(const std::string& stem, cart::hal::PixelFormat pixel_format) {
+  void Start(const std::string& stem, hal::PixelFormat pixel_format) {
     socket = TempPath(stem + "-ctl");
     process = std::make_unique<SimProcess>(
         std::vector<std::string>{"--scene", "office", "--control", socket, "--camera-size",
@@ -36,7 +36,7 @@ struct LockstepCamera {
     control = std::move(*c);
     camera.emplace(socket);
     ASSERT_TRUE(camera->Configure().ok());
-    cart::hal::FrameFormat wanted;
+    hal::FrameFormat wanted;
     wanted.pixel_format = pixel_format;
     auto f = camera->Negotiate(wanted);
     ASSERT_TRUE(f.ok()) << f.status().ToString();

@@ -11,18 +11,18 @@
 #include <vector>
 
 #include "sim_process.hpp"
+#include "soi/cart/backends/sim/sim_gamepad_client.hpp"
+#include "soi/cart/backends/sim/sim_gpio_client.hpp"
 #include "soi/hw_sim/sim_client.hpp"
-#include "soi/hw_sim/sim_gamepad_client.hpp"
-#include "soi/hw_sim/sim_gpio_client.hpp"
 
 namespace soi::sim {
 namespace {
 
 namespace pb = ::soi::v1::sim;
-using cart::hal::GamepadButton;
-using cart::hal::GpioEvent;
-using cart::hal::InputLine;
-using cart::hal::OutputLine;
+using hal::GamepadButton;
+using hal::GpioEvent;
+using hal::InputLine;
+using hal::OutputLine;
 using hil::SimProcess;
 using hil::TempPath;
 constexpr std::int64_t kMs = 1'000'000;
@@ -151,7 +151,7 @@ TEST_F(SimCartDevicesTest, GamepadSetByTheTestIsPolledWithTheDeadman) {
   SimGamepadClient pad({sock, 2000}, clock);
   ASSERT_TRUE(pad.Configure().ok());
   ASSERT_TRUE(pad.Activate().ok());
-  cart::hal::GamepadState s;
+  hal::GamepadState s;
   ASSERT_TRUE(pad.Poll(&s).ok());
   EXPECT_FALSE(s.deadman);
 
@@ -201,7 +201,7 @@ TEST_F(SimCartDevicesTest, SimulatorGoneIsUnavailableNotACrash) {
   Status s = gpio.WaitEvents(200 * kMs, &ev);
   for (int i = 0; i < 5 && s.ok(); ++i) s = gpio.WaitEvents(200 * kMs, &ev);
   EXPECT_EQ(s.code(), StatusCode::kUnavailable) << s.ToString();
-  cart::hal::GamepadState st;
+  hal::GamepadState st;
   s = pad.Poll(&st);
   EXPECT_EQ(s.code(), StatusCode::kUnavailable) << s.ToString();
   EXPECT_NE(s.message().find("sim:gamepad@" + sock), std::string::npos) << s.message();
@@ -269,7 +269,7 @@ TEST(SimCartDevices, RealTimeStampsAreCarriedToTheCartClock) {
   set.set_deadman(true);
   const std::int64_t set_at = clock.NowNs();
   ASSERT_TRUE((*test)->SetGamepad(set).ok());
-  cart::hal::GamepadState s;
+  hal::GamepadState s;
   ASSERT_TRUE(pad.Poll(&s).ok());
   EXPECT_TRUE(s.deadman);
   EXPECT_NEAR(static_cast<double>(s.stamp_ns), static_cast<double>(set_at), 20.0 * kMs);

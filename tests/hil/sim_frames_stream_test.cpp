@@ -20,16 +20,16 @@
 
 #include "sim_process.hpp"
 #include "sim_spin.hpp"
+#include "soi/cart/backends/sim/sim_camera_source.hpp"
 #include "soi/common/camera/camera_spec_yaml.hpp"
-#include "soi/hw_sim/sim_camera_source.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
 namespace soi::sim {
 namespace {
 
 namespace pb = ::soi::v1::sim;
-using cart::hal::CameraFrame;
-using cart::hal::PixelFormat;
+using hal::CameraFrame;
+using hal::PixelFormat;
 constexpr std::int64_t kMs = 1'000'000;
 constexpr std::int64_t kPeriod = 50 * kMs;    // --camera-rate 20
 constexpr std::int64_t kWait = 10'000 * kMs;  // a frame that is due arrives well within this
@@ -100,7 +100,7 @@ TEST(SimFrames, LifecycleNameAndNegotiation) {
   CameraFrame f;
   EXPECT_EQ(cam.Dequeue(0, &f).code(), StatusCode::kFailedPrecondition);
   ASSERT_TRUE(cam.Configure().ok());
-  cart::hal::FrameFormat wanted;
+  hal::FrameFormat wanted;
   wanted.pixel_format = PixelFormat::kGray8;
   auto got = cam.Negotiate(wanted);
   ASSERT_TRUE(got.ok()) << got.status().ToString();
@@ -111,7 +111,7 @@ TEST(SimFrames, LifecycleNameAndNegotiation) {
   // A second camera client is refused: one owner at a time.
   SimCameraSource other(sim.sock());
   EXPECT_FALSE(other.Configure().ok());
-  EXPECT_EQ(other.state(), cart::hal::DeviceState::kError);
+  EXPECT_EQ(other.state(), hal::DeviceState::kError);
   ASSERT_TRUE(other.Cleanup().ok());
   ASSERT_TRUE(cam.Activate().ok());
   auto control = SimClient::Connect(sim.sock()).value();

@@ -1,8 +1,9 @@
-// Degenerate and extreme input for the navigation spaces (DESIGN.md sections 2 and 8): exact
-// grids (co-circular quadruples), collinear points, duplicates, frames on exact time planes
-// (coplanar quintuples), rings of view directions, uncovered parts of the sphere. Each result is
-// checked with CGAL's is_valid and an independent exact empty-circle/sphere test, and queries,
-// including ones exactly on edges and vertices, are verified with exact orientation tests.
+// Degenerate and extreme input for the navigation spaces (docs/architecture.md, "The spine" and
+// "Numerical care"): exact grids (co-circular quadruples), collinear points, duplicates, frames on
+// exact time planes (coplanar quintuples), rings of view directions, uncovered parts of the sphere.
+// Each result is checked with CGAL's is_valid and an independent exact empty-circle/sphere test,
+// and queries, including ones exactly on edges and vertices, are verified with exact orientation
+// tests.
 #include <gtest/gtest.h>
 
 #include <map>

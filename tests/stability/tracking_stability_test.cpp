@@ -8,14 +8,17 @@
 
 #include "../unit/tracking_synthetic.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
-#include "soi/cart/tracking/pose_from_bearings.hpp"
+#include "soi/common/fiducial/pose_from_bearings.hpp"
 
 namespace soi::cart::tracking {
+
+// The fiducial geometry these tests drive with the pose filter.
+using namespace ::soi::fiducial;  // NOLINT(google-build-using-namespace)
 namespace {
 
-using testing::NoisyBearings;
-using testing::PoseError;
-using testing::TrueBearing;
+using fiducial::testing::NoisyBearings;
+using fiducial::testing::PoseError;
+using fiducial::testing::TrueBearing;
 
 const geom::SE3d kMount = geom::SE3d::Translation({0.0, 0.0, 1.6});
 

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "calibration_synthetic.hpp"
+#include "soi/common/camera/camera_spec_json.hpp"
 #include "soi/host/calibration/problem.hpp"
 
 namespace soi::calib {
@@ -142,9 +143,9 @@ TEST(CalibrationProblemJson, ErrorsNameTheField) {
                         "metadata.json");
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("duplicate"), std::string::npos);
-  auto c = CameraSpecFromJson(json::parse(R"({"model": "paraboloid", "width": 1024,
+  auto c = camera::CameraSpecFromJson(json::parse(R"({"model": "paraboloid", "width": 1024,
       "height": 1024, "parameters": {"focal_radius": 500, "cx": 511.5}})"),
-                              "metadata.json");
+                                      "metadata.json: camera_intrinsics");
   ASSERT_FALSE(c.ok());
   EXPECT_NE(c.status().message().find("camera_intrinsics"), std::string::npos);
   EXPECT_NE(c.status().message().find("cy"), std::string::npos) << c.status().message();

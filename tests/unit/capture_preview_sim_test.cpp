@@ -14,11 +14,11 @@
 #include <vector>
 
 #include "../hil/lockstep_camera.hpp"
+#include "soi/cart/backends/sim/sim_camera_source.hpp"
 #include "soi/cart/capture/pipeline.hpp"
 #include "soi/cart/capture/preview.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/image/jpeg.hpp"
-#include "soi/hw_sim/sim_camera_source.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
 namespace soi::cart::capture {

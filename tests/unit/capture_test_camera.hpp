@@ -13,7 +13,7 @@
 #include <thread>
 #include <vector>
 
-#include "soi/cart/hal/camera_source.hpp"
+#include "soi/common/hal/camera_source.hpp"
 
 namespace soi::cart::capture::testing {
 

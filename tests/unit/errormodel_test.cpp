@@ -9,17 +9,17 @@
 #include <cstdio>
 #include <random>
 
-#include "soi/cart/tracking/pose_from_bearings.hpp"
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/fiducial/pose_from_bearings.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/errormodel/error_model.hpp"
 
 namespace soi::errormodel {
 namespace {
 
-using cart::tracking::Bearing;
-using cart::tracking::FiducialMap;
-using cart::tracking::PoseFromBearings;
+using fiducial::Bearing;
+using fiducial::FiducialMap;
+using fiducial::PoseFromBearings;
 
 const geom::SE3d kMount = geom::SE3d::Translation({0.12, -0.04, 1.6});
 

@@ -14,6 +14,7 @@
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/dataset/writer.hpp"
 #include "soi/common/image/jpeg.hpp"
+#include "soi/common/run/run.hpp"
 
 namespace soi::exports {
 namespace {
@@ -81,7 +82,7 @@ Fixture MakeDataset(const std::string& name) {
   }
   EXPECT_TRUE(writer->Close().ok());
   fx.reader = std::move(dataset::DatasetReader::Open(fx.dir)).value();
-  fx.poses = LivePoses(*fx.reader);
+  fx.poses = run::LivePoses(*fx.reader);
   return fx;
 }
 

@@ -4,9 +4,9 @@
 
 #include <vector>
 
-#include "soi/cart/hal/device.hpp"
+#include "soi/common/hal/device.hpp"
 
-namespace soi::cart::hal {
+namespace soi::hal {
 namespace {
 
 // A device whose hooks record calls and fail on request.
@@ -78,4 +78,4 @@ TEST(HalDevice, CleanupOfActiveDeviceDeactivatesFirst) {
 }
 
 }  // namespace
-}  // namespace soi::cart::hal
+}  // namespace soi::hal

@@ -5,8 +5,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include "soi/cart/motion/plan_io.hpp"
 #include "soi/cart/motion/run_progress.hpp"
-#include "soi/cart/motion/zigzag_planner.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/scene/scene.hpp"
 
 namespace soi::cart::motion {
@@ -20,9 +21,9 @@ scene::Scene Load(const char* name) {
 
 // Every row and transition sampled every centimetre lies in the plan's region, which lies in
 // the scene's walkable region.
-void ExpectInside(const ZigzagPlan& plan, const scene::Scene& sc) {
+void ExpectInside(const coverage::ZigzagPlan& plan, const scene::Scene& sc) {
   const scene::FloorPlan fp(sc);
-  const WalkableRegion region(plan.region);
+  const coverage::WalkableRegion region(plan.region);
   auto check = [&](const Vec2d& a, const Vec2d& b, const std::string& what) {
     const int n = std::max(1, static_cast<int>(std::ceil((b - a).norm() / 0.01)));
     for (int k = 0; k <= n; ++k) {
@@ -46,8 +47,8 @@ void ExpectInside(const ZigzagPlan& plan, const scene::Scene& sc) {
 }
 
 // Within a cell, consecutive rows run in opposite directions and are `spacing` apart.
-void ExpectAlternating(const ZigzagPlan& plan) {
-  for (const ZigzagCell& c : plan.cells) {
+void ExpectAlternating(const coverage::ZigzagPlan& plan) {
+  for (const coverage::ZigzagCell& c : plan.cells) {
     for (int k = c.first_row; k + 1 < c.first_row + c.row_count; ++k) {
       const Vec2d d0 = plan.rows[k].end - plan.rows[k].start,
                   d1 = plan.rows[k + 1].end - plan.rows[k + 1].start;
@@ -63,19 +64,21 @@ void ExpectAlternating(const ZigzagPlan& plan) {
 
 TEST(MotionPlanner, OfficeCoversWalkableAreaAndStaysInside) {
   const scene::Scene sc = Load("office.yaml");
-  auto region = WalkableRegionFromScene(sc, 0.0);
+  auto region = coverage::WalkableRegionFromScene(sc, 0.0);
   ASSERT_TRUE(region.ok()) << region.status().ToString();
   // 4 x 3 m room, 0.3 m margin, minus the grown desk and cabinet.
   EXPECT_GT(region->Area(), 4.0);
   EXPECT_LT(region->Area(), 3.4 * 2.4);
-  ZigzagOptions o;
+  coverage::ZigzagOptions o;
   o.row_spacing = 0.03;
   o.wall_margin = 0.05;
-  auto plan = ZigzagPlanner(o).Plan(*region);
+  auto plan = coverage::ZigzagPlanner(o).Plan(*region);
   ASSERT_TRUE(plan.ok()) << plan.status().ToString();
   EXPECT_GE(plan->stats.covered_fraction, 0.99);
   // The same measured independently of the planner's own figure, on a finer grid.
-  EXPECT_GE(CoveredFraction(WalkableRegion(plan->region), plan->rows, 0.015, 0.004), 0.99);
+  EXPECT_GE(
+      coverage::CoveredFraction(coverage::WalkableRegion(plan->region), plan->rows, 0.015, 0.004),
+      0.99);
   ExpectInside(*plan, sc);
   ExpectAlternating(*plan);
   // Rows run along the room's long side (x) to keep the turns few.
@@ -86,11 +89,11 @@ TEST(MotionPlanner, OfficeCoversWalkableAreaAndStaysInside) {
 
 TEST(MotionPlanner, NoExtraMarginCoversTheScenesWalkableRegion) {
   const scene::Scene sc = Load("office.yaml");
-  auto region = WalkableRegionFromScene(sc, 0.0);
+  auto region = coverage::WalkableRegionFromScene(sc, 0.0);
   ASSERT_TRUE(region.ok());
-  ZigzagOptions o;
+  coverage::ZigzagOptions o;
   o.wall_margin = 0;
-  auto plan = ZigzagPlanner(o).Plan(*region);
+  auto plan = coverage::ZigzagPlanner(o).Plan(*region);
   ASSERT_TRUE(plan.ok()) << plan.status().ToString();
   EXPECT_GE(plan->stats.covered_fraction_of_input, 0.99);
   ExpectInside(*plan, sc);
@@ -98,12 +101,12 @@ TEST(MotionPlanner, NoExtraMarginCoversTheScenesWalkableRegion) {
 
 TEST(MotionPlanner, GalleryConcaveRoomsAndObstacles) {
   const scene::Scene sc = Load("gallery.yaml");
-  auto region = WalkableRegionFromScene(sc, 0.0);
+  auto region = coverage::WalkableRegionFromScene(sc, 0.0);
   ASSERT_TRUE(region.ok()) << region.status().ToString();
   ASSERT_EQ(region->polygons().size(), 1u) << "the doorways connect the rooms";
-  ZigzagOptions o;
+  coverage::ZigzagOptions o;
   o.row_spacing = 0.04;
-  auto plan = ZigzagPlanner(o).Plan(*region);
+  auto plan = coverage::ZigzagPlanner(o).Plan(*region);
   ASSERT_TRUE(plan.ok()) << plan.status().ToString();
   EXPECT_GE(plan->stats.covered_fraction, 0.99);
   EXPECT_GT(plan->cells.size(), 3u) << "obstacles and doorways split the sweep into cells";
@@ -114,12 +117,12 @@ TEST(MotionPlanner, GalleryConcaveRoomsAndObstacles) {
 
 TEST(MotionPlanner, GivenAngleIsUsed) {
   const scene::Scene sc = Load("office.yaml");
-  auto region = WalkableRegionFromScene(sc, 0.0);
+  auto region = coverage::WalkableRegionFromScene(sc, 0.0);
   ASSERT_TRUE(region.ok());
-  ZigzagOptions o;
+  coverage::ZigzagOptions o;
   o.row_angle = 0.3;
   o.row_spacing = 0.05;
-  auto plan = ZigzagPlanner(o).Plan(*region);
+  auto plan = coverage::ZigzagPlanner(o).Plan(*region);
   ASSERT_TRUE(plan.ok()) << plan.status().ToString();
   EXPECT_NEAR(plan->row_angle, 0.3, 1e-12);
   EXPECT_GE(plan->stats.covered_fraction, 0.99);
@@ -130,33 +133,34 @@ TEST(MotionPlanner, GivenAngleIsUsed) {
 
 TEST(MotionPlanner, OptionsValidatedUpFront) {
   const scene::Scene sc = Load("office.yaml");
-  auto region = WalkableRegionFromScene(sc, 0.0);
+  auto region = coverage::WalkableRegionFromScene(sc, 0.0);
   ASSERT_TRUE(region.ok());
-  ZigzagOptions o;
+  coverage::ZigzagOptions o;
   o.row_spacing = 0;
-  auto plan = ZigzagPlanner(o).Plan(*region);
+  auto plan = coverage::ZigzagPlanner(o).Plan(*region);
   ASSERT_FALSE(plan.ok());
   EXPECT_NE(plan.status().message().find("row_spacing"), std::string::npos)
       << plan.status().message();
   o = {};
   o.speed = -1;
-  EXPECT_NE(ZigzagPlanner(o).Plan(*region).status().message().find("speed"), std::string::npos);
+  EXPECT_NE(coverage::ZigzagPlanner(o).Plan(*region).status().message().find("speed"),
+            std::string::npos);
   o = {};
   o.wall_margin = 3;  // nothing left of a 4 x 3 room
-  auto gone = ZigzagPlanner(o).Plan(*region);
+  auto gone = coverage::ZigzagPlanner(o).Plan(*region);
   ASSERT_FALSE(gone.ok());
   EXPECT_NE(gone.status().message().find("wall margin"), std::string::npos)
       << gone.status().message();
-  EXPECT_FALSE(ZigzagPlanner({}).Plan(WalkableRegion()).ok());
+  EXPECT_FALSE(coverage::ZigzagPlanner({}).Plan(coverage::WalkableRegion()).ok());
 }
 
 TEST(MotionPlanner, PlanFileRoundTripAndErrors) {
   const scene::Scene sc = Load("office.yaml");
-  auto region = WalkableRegionFromScene(sc, 0.0);
+  auto region = coverage::WalkableRegionFromScene(sc, 0.0);
   ASSERT_TRUE(region.ok());
-  ZigzagOptions o;
+  coverage::ZigzagOptions o;
   o.row_spacing = 0.05;
-  auto plan = ZigzagPlanner(o).Plan(*region);
+  auto plan = coverage::ZigzagPlanner(o).Plan(*region);
   ASSERT_TRUE(plan.ok());
   const auto dir = std::filesystem::path(::testing::TempDir()) / "motion_plan_io";
   std::filesystem::create_directories(dir);

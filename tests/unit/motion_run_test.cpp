@@ -9,8 +9,9 @@
 
 #include "soi/cart/motion/coverage_map.hpp"
 #include "soi/cart/motion/path_follower.hpp"
+#include "soi/cart/motion/plan_io.hpp"
 #include "soi/cart/motion/run_progress.hpp"
-#include "soi/cart/motion/zigzag_planner.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/image/png.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
@@ -22,7 +23,7 @@ constexpr double kDt = 0.02;  // 50 Hz control loop
 
 struct Office {
   scene::Scene scene;
-  ZigzagPlan plan;
+  coverage::ZigzagPlan plan;
   std::vector<sim::Segment2> obstacles;
   CoverageOverlay overlay;
 };
@@ -32,12 +33,12 @@ Office MakeOffice(double spacing) {
   auto sc = scene::LoadScene(std::filesystem::path(SOI_SCENES_DIR) / "office.yaml");
   EXPECT_TRUE(sc.ok()) << sc.status().ToString();
   o.scene = std::move(sc).value();
-  auto region = WalkableRegionFromScene(o.scene, 0.0);
+  auto region = coverage::WalkableRegionFromScene(o.scene, 0.0);
   EXPECT_TRUE(region.ok());
-  ZigzagOptions opt;
+  coverage::ZigzagOptions opt;
   opt.row_spacing = spacing;
   opt.wall_margin = 0.05;
-  auto plan = ZigzagPlanner(opt).Plan(*region, Vec2d(1.0, 1.5));
+  auto plan = coverage::ZigzagPlanner(opt).Plan(*region, Vec2d(1.0, 1.5));
   EXPECT_TRUE(plan.ok()) << plan.status().ToString();
   o.plan = std::move(plan).value();
   const scene::FloorPlan fp(o.scene);
@@ -110,7 +111,7 @@ RunResult Drive(const Office& o, sim::CartPhysics& cart, PathFollower& follower,
     const sim::StepResult step = cart.Step(kDt, cmd.wheels.left, cmd.wheels.right);
     r.collided = r.collided || step.collided;
     if (cmd.row >= 0 && cmd.phase == FollowPhase::kDriving) {
-      const ZigzagRow& row = o.plan.rows[cmd.row];
+      const coverage::ZigzagRow& row = o.plan.rows[cmd.row];
       const Vec2d u = (row.end - row.start).normalized();
       const Vec2d d = cart.pose().translation() - row.start;
       const double e = std::abs(u.x() * d.y() - u.y() * d.x());
@@ -153,7 +154,7 @@ TEST(MotionRun, OfficePerfectPoseCoversAllRows) {
   ASSERT_TRUE(follower.Start({cart.pose(), {}}, &progress).ok());
   const Eigen::AlignedBox3d b3 = scene::FloorPlan(o.scene).Bounds();
   auto map = CoverageMap::Create(Eigen::AlignedBox2d(b3.min().head<2>(), b3.max().head<2>()),
-                                 WalkableRegion(o.plan.region));
+                                 coverage::WalkableRegion(o.plan.region));
   ASSERT_TRUE(map.ok()) << map.status().ToString();
   const RunResult r = Drive(o, cart, follower, progress, &*map, {}, 400000);
   EXPECT_TRUE(r.done);
@@ -310,7 +311,7 @@ TEST(MotionRun, ProgressOfAnotherPlanIsRefused) {
 }
 
 TEST(MotionRun, CoverageMapCountsAndDensity) {
-  WalkableRegion square({RegionPolygon{{{0, 0}, {1, 0}, {1, 1}, {0, 1}}, {}}});
+  coverage::WalkableRegion square({coverage::RegionPolygon{{{0, 0}, {1, 0}, {1, 1}, {0, 1}}, {}}});
   auto map = CoverageMap::Create(Eigen::AlignedBox2d(Vec2d(0, 0), Vec2d(1, 1)), square, {0.1});
   ASSERT_TRUE(map.ok());
   EXPECT_EQ(map->width(), 10);

@@ -7,9 +7,9 @@
 #include <cstdio>
 #include <random>
 
-#include "soi/cart/tracking/pose_from_bearings.hpp"
-#include "soi/cart/tracking/visibility.hpp"
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/fiducial/pose_from_bearings.hpp"
+#include "soi/common/fiducial/visibility.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/errormodel/error_model.hpp"
 #include "soi/host/planning/planner.hpp"
@@ -74,14 +74,14 @@ TEST(FiducialPlanning, APlanVerifiedWithNoisyBearingsKeepsItsBound) {
   const Result<PlanResult>& r = OfficePlan();
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   const std::vector<scene::Fiducial> fids = ToFiducials(r->candidates, r->planned.chosen, o);
-  auto map = cart::tracking::FiducialMap::FromFiducials(fids);
+  auto map = fiducial::FiducialMap::FromFiducials(fids);
   ASSERT_TRUE(map.ok());
   const scene::FloorPlan plan(office);
-  cart::tracking::VisibilityOptions vo;
+  fiducial::VisibilityOptions vo;
   vo.min_footprint_px = o.min_footprint_px;
-  const cart::tracking::VisibilityPredictor predictor(*map, plan.walls(), *cam, vo);
+  const fiducial::VisibilityPredictor predictor(*map, plan.walls(), *cam, vo);
   const geom::SE3d mount = geom::SE3d::Translation({0, 0, o.camera_height_m});
-  cart::tracking::PoseFromBearings solver(*map, mount);
+  fiducial::PoseFromBearings solver(*map, mount);
   std::mt19937_64 rng(21);
   const Eigen::AlignedBox3d box = plan.Bounds();
   std::uniform_real_distribution<double> ux(box.min().x(), box.max().x()),
@@ -91,9 +91,9 @@ TEST(FiducialPlanning, APlanVerifiedWithNoisyBearingsKeepsItsBound) {
     const geom::SE2d cart{ux(rng), uy(rng), ut(rng)};
     if (!plan.IsWalkable({cart.x, cart.y})) continue;
     const geom::SE3d T = geom::LiftToSE3(cart, 0.0) * mount;
-    std::vector<cart::tracking::PredictedTag> tags;
+    std::vector<fiducial::PredictedTag> tags;
     predictor.Predict(T, &tags);
-    std::vector<cart::tracking::Bearing> bearings;
+    std::vector<fiducial::Bearing> bearings;
     std::vector<double> eps;
     for (const auto& t : tags) {
       const double e = errormodel::AngularBound(*cam, t.centre_px, o.pixel_bound_px);
@@ -102,7 +102,7 @@ TEST(FiducialPlanning, APlanVerifiedWithNoisyBearingsKeepsItsBound) {
       const Vec3d a = std::abs(b.z()) < 0.9 ? Vec3d::UnitZ() : Vec3d::UnitX();
       const Vec3d e1 = b.cross(a).normalized(), e2 = b.cross(e1);
       const double phi = 2 * M_PI * u01(rng);
-      cart::tracking::Bearing br;
+      fiducial::Bearing br;
       br.map_index = t.map_index;
       br.direction = Eigen::AngleAxisd(e * u01(rng), std::cos(phi) * e1 + std::sin(phi) * e2) * b;
       br.sigma_rad = e / 2;

@@ -10,8 +10,8 @@
 
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/host/eval/plan_verify.hpp"
 #include "soi/host/planning/planner.hpp"
-#include "soi/host/planning/verify.hpp"
 
 namespace soi::planning {
 namespace {

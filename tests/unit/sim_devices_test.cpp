@@ -6,9 +6,9 @@
 namespace soi::sim {
 namespace {
 
-using cart::hal::GpioEvent;
-using cart::hal::InputLine;
-using cart::hal::OutputLine;
+using hal::GpioEvent;
+using hal::InputLine;
+using hal::OutputLine;
 
 TEST(SimGpio, EstopEventCarriesSimulatorTime) {
   ManualClock clock(1000);
@@ -88,7 +88,7 @@ TEST(SimGamepad, DisconnectedPadIsNeutral) {
   pad->SetConnected(true);
   pad->SetAxes({0.5, 2.0, 0, -3.0});
   pad->SetDeadman(true);
-  cart::hal::GamepadState s;
+  hal::GamepadState s;
   ASSERT_TRUE(gp.Poll(&s).ok());
   EXPECT_TRUE(s.connected);
   EXPECT_EQ(s.axes[1], 1.0);  // clamped

@@ -14,7 +14,7 @@
 namespace soi::sim {
 namespace {
 
-using cart::hal::InputLine;
+using hal::InputLine;
 using namespace zlac;
 
 constexpr double kPi = std::numbers::pi;

@@ -11,9 +11,9 @@
 #include <map>
 
 #include "calibration_synthetic.hpp"
-#include "soi/cart/tracking/fiducial_map.hpp"
-#include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/common/dataset/writer.hpp"
+#include "soi/common/fiducial/fiducial_map.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/track/offline_tracker.hpp"
@@ -49,9 +49,9 @@ const Rendered& Dataset() {
     out.scene = scene::LoadScene(o.scene_file).value();
     auto renderer = sim::SceneRenderer::Create(out.scene).value();
     auto cam = camera::CreateCameraModel(o.true_camera).value();
-    auto map = cart::tracking::FiducialMap::FromScene(out.scene).value();
+    auto map = fiducial::FiducialMap::FromScene(out.scene).value();
     const scene::FloorPlan plan(out.scene);
-    auto tracker = cart::tracking::FiducialTracker::Create(map, plan.walls(), *cam).value();
+    auto tracker = fiducial::FiducialTracker::Create(map, plan.walls(), *cam).value();
 
     dataset::Metadata md;
     md.software_version = "track test";
@@ -80,9 +80,9 @@ const Rendered& Dataset() {
       ro.threads = 2;
       sim::RenderedFrame frame;
       EXPECT_TRUE(renderer->Render(*cam, out.poses[i], ro, &frame).ok());
-      cart::tracking::PosePrior prior;
+      fiducial::PosePrior prior;
       prior.T_world_camera = out.poses[i];
-      cart::tracking::TrackResult live;
+      fiducial::TrackResult live;
       EXPECT_TRUE(tracker->TrackPredicted(frame.rgb, prior, &live).ok());
       dataset::FrameRecord rec;
       rec.frame_number = i;

@@ -7,17 +7,20 @@
 #include <random>
 
 #include "soi/cart/tracking/pose_filter.hpp"
-#include "soi/cart/tracking/pose_from_bearings.hpp"
+#include "soi/common/fiducial/pose_from_bearings.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
 #include "tracking_synthetic.hpp"
 
 namespace soi::cart::tracking {
+
+// The fiducial geometry these tests drive with the pose filter.
+using namespace ::soi::fiducial;  // NOLINT(google-build-using-namespace)
 namespace {
 
-using testing::NoisyBearings;
-using testing::PoseError;
-using testing::TrueBearing;
+using fiducial::testing::NoisyBearings;
+using fiducial::testing::PoseError;
+using fiducial::testing::TrueBearing;
 
 FiducialMap OfficeMap() {
   auto s = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/office.yaml");

@@ -5,9 +5,9 @@
 #include <random>
 #include <vector>
 
-#include "soi/cart/tracking/fiducial_tracker.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 
-namespace soi::cart::tracking::testing {
+namespace soi::fiducial::testing {
 
 inline Bearing TrueBearing(const FiducialMap& map, int index, const geom::SE2d& cart,
                            const geom::SE3d& T_cart_camera) {
@@ -44,4 +44,4 @@ inline geom::Vec3d PoseError(const geom::SE2d& est, const geom::SE2d& truth) {
   return {est.x - truth.x, est.y - truth.y, geom::SE2d::WrapAngle(est.theta - truth.theta)};
 }
 
-}  // namespace soi::cart::tracking::testing
+}  // namespace soi::fiducial::testing

@@ -5,12 +5,12 @@
 #include <cstdio>
 #include <set>
 
-#include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
-namespace soi::cart::tracking {
+namespace soi::fiducial {
 namespace {
 
 scene::Scene Load(const char* name) {
@@ -255,4 +255,4 @@ TEST(TrackingMap, RepeatedAndInvalidFiducialsAreNamed) {
 }
 
 }  // namespace
-}  // namespace soi::cart::tracking
+}  // namespace soi::fiducial

@@ -18,9 +18,9 @@
 #include <string>
 #include <vector>
 
-#include "soi/cart/hal/gamepad.hpp"
-#include "soi/cart/hal/gpio_lines.hpp"
 #include "soi/common/core/clock.hpp"
+#include "soi/common/hal/gamepad.hpp"
+#include "soi/common/hal/gpio_lines.hpp"
 
 namespace soi::sim {
 
@@ -29,20 +29,20 @@ class SimGpioBank {
   explicit SimGpioBank(const Clock& clock) : clock_(clock) {}
 
   // Simulator side.
-  void SetInput(cart::hal::InputLine line, bool active);
-  bool output(cart::hal::OutputLine line) const;
+  void SetInput(hal::InputLine line, bool active);
+  bool output(hal::OutputLine line) const;
   // How many times an output was switched on since the start (e.g. beeps).
-  int output_rises(cart::hal::OutputLine line) const;
+  int output_rises(hal::OutputLine line) const;
 
   // Cart side (SimGpioLines).
-  bool input(cart::hal::InputLine line) const;
-  void SetOutput(cart::hal::OutputLine line, bool on);
+  bool input(hal::InputLine line) const;
+  void SetOutput(hal::OutputLine line, bool on);
   // Takes the events queued since the last call for `subscriber` (each subscriber has its own
   // queue); waits up to `timeout_ns` of *real* time for one when none is queued.
   int Subscribe();
   // Stops queueing for `subscriber` and frees its queue (a control client went away).
   void Unsubscribe(int subscriber);
-  std::vector<cart::hal::GpioEvent> TakeEvents(int subscriber, std::int64_t timeout_ns);
+  std::vector<hal::GpioEvent> TakeEvents(int subscriber, std::int64_t timeout_ns);
 
  private:
   const Clock& clock_;
@@ -52,17 +52,17 @@ class SimGpioBank {
   std::array<bool, 3> outputs_{};
   std::array<int, 3> rises_{};
   // Queues by subscriber id; a released id keeps no queue (nullopt) and is not reused.
-  std::vector<std::optional<std::deque<cart::hal::GpioEvent>>> queues_;
+  std::vector<std::optional<std::deque<hal::GpioEvent>>> queues_;
 };
 
 // HAL backend "sim" for GpioLines.
-class SimGpioLines final : public cart::hal::GpioLines {
+class SimGpioLines final : public hal::GpioLines {
  public:
   explicit SimGpioLines(std::shared_ptr<SimGpioBank> bank) : bank_(std::move(bank)) {}
   std::string name() const override { return "sim:gpio"; }
-  Result<bool> ReadInput(cart::hal::InputLine line) override;
-  Status WriteOutput(cart::hal::OutputLine line, bool on) override;
-  Status WaitEvents(std::int64_t timeout_ns, std::vector<cart::hal::GpioEvent>* events) override;
+  Result<bool> ReadInput(hal::InputLine line) override;
+  Status WriteOutput(hal::OutputLine line, bool on) override;
+  Status WaitEvents(std::int64_t timeout_ns, std::vector<hal::GpioEvent>* events) override;
 
  protected:
   Status OnConfigure() override;
@@ -82,20 +82,20 @@ class SimGamepadState {
   void SetAxes(const std::array<double, 4>& axes);  // clamped to [-1, 1]
   void SetButtons(std::uint32_t buttons);
   void SetDeadman(bool held);
-  cart::hal::GamepadState Snapshot() const;
+  hal::GamepadState Snapshot() const;
 
  private:
   const Clock& clock_;
   mutable std::mutex mu_;
-  cart::hal::GamepadState state_;
+  hal::GamepadState state_;
 };
 
 // HAL backend "sim" for Gamepad.
-class SimGamepad final : public cart::hal::Gamepad {
+class SimGamepad final : public hal::Gamepad {
  public:
   explicit SimGamepad(std::shared_ptr<SimGamepadState> pad) : pad_(std::move(pad)) {}
   std::string name() const override { return "sim:gamepad"; }
-  Status Poll(cart::hal::GamepadState* state) override;
+  Status Poll(hal::GamepadState* state) override;
 
  protected:
   Status OnConfigure() override { return Status::Ok(); }

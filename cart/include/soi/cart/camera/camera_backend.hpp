@@ -10,9 +10,9 @@
 #include <vector>
 
 #include "soi/cart/camera/options.hpp"
-#include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/hal/camera_source.hpp"
 
 namespace soi::cart::cameras {
 

@@ -27,8 +27,8 @@
 
 #include "soi/cart/camera/camera_backend.hpp"
 #include "soi/cart/camera/options.hpp"
-#include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/core/clock.hpp"
+#include "soi/common/hal/camera_source.hpp"
 
 namespace soi::cart::cameras {
 

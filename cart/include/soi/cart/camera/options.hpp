@@ -13,10 +13,10 @@
 #include <memory>
 #include <string>
 
-#include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/config/yaml.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/hal/camera_source.hpp"
 
 namespace soi::cart::cameras {
 

@@ -7,8 +7,8 @@
 #include <cstdint>
 #include <vector>
 
-#include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/dataset/record.hpp"
+#include "soi/common/hal/camera_source.hpp"
 #include "soi/common/image/image.hpp"
 
 namespace soi::cart::capture {

@@ -1,5 +1,5 @@
 // CapturePipeline: camera -> bounded queues -> tracker stage and JPEG encoder pool -> dataset
-// writer (DESIGN.md sections 4 and 7).
+// writer (docs/architecture.md, "Data flow of a frame" and "Errors and validation").
 //
 //   capture thread --slot--> analyze queue --> analyzer thread (gray, FrameAnalyzer) --+
 //        |         \-slot--> encode queue  --> encoder pool (TurboJPEG, one per thread) -+-->
@@ -53,10 +53,10 @@
 #include "soi/cart/capture/analyzer.hpp"
 #include "soi/cart/capture/options.hpp"
 #include "soi/cart/capture/preview.hpp"
-#include "soi/cart/hal/camera_source.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
 #include "soi/common/dataset/metadata.hpp"
+#include "soi/common/hal/camera_source.hpp"
 
 namespace soi::cart::capture {
 

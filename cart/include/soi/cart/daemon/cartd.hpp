@@ -37,23 +37,27 @@
 #include "soi/cart/capture/pipeline.hpp"
 #include "soi/cart/console/console_server.hpp"
 #include "soi/cart/daemon/api_fanout.hpp"
+#include "soi/cart/daemon/backends.hpp"
 #include "soi/cart/daemon/config.hpp"
+#include "soi/cart/daemon/control_authority.hpp"
 #include "soi/cart/daemon/localizer.hpp"
 #include "soi/cart/daemon/odometry_history.hpp"
 #include "soi/cart/daemon/run_controller.hpp"
 #include "soi/cart/daemon/systemd.hpp"
-#include "soi/cart/hal/camera_source.hpp"
-#include "soi/cart/hal/gamepad.hpp"
-#include "soi/cart/hal/gpio_lines.hpp"
-#include "soi/cart/hal/motor_drive.hpp"
 #include "soi/cart/safety/supervisor.hpp"
+#include "soi/common/hal/camera_source.hpp"
+#include "soi/common/hal/gamepad.hpp"
+#include "soi/common/hal/gpio_lines.hpp"
+#include "soi/common/hal/motor_drive.hpp"
 
 namespace soi::cart::daemon {
 
 class Cartd final : public api::ApiHandler {
  public:
-  // Loads the scene, makes the clock and the devices (nothing is opened yet).
-  static Result<std::unique_ptr<Cartd>> Create(CartdConfig config);
+  // Loads the scene, makes the clock and the devices (nothing is opened yet) with the backends
+  // the config names, from `backends` (kept by reference: it must outlive the daemon).
+  static Result<std::unique_ptr<Cartd>> Create(
+      CartdConfig config, const BackendRegistry& backends = BackendRegistry::Builtin());
   ~Cartd() override;
 
   // Configures and activates the devices (a device that cannot open names itself and why),
@@ -85,7 +89,8 @@ class Cartd final : public api::ApiHandler {
   const CartdConfig& config() const { return config_; }
 
  private:
-  explicit Cartd(CartdConfig config) : config_(std::move(config)) {}
+  Cartd(CartdConfig config, const BackendRegistry& backends)
+      : config_(std::move(config)), backends_(&backends) {}
   Status MakeDevices();
   void ControlLoop();
   void Cycle(std::int64_t now_ns, double dt_s);
@@ -111,10 +116,38 @@ class Cartd final : public api::ApiHandler {
   void MeasureLatency(const safety::CycleOutput& out, const std::vector<hal::GpioEvent>& events,
                       std::int64_t written_ns);
   motion::PoseEstimate PoseForRun() const;
+
+  // The API's requests (HandleRequest dispatches through FindRoute).
+  struct RequestContext {
+    const api::ClientInfo& client;
+    const v1::cart::Request& request;
+    v1::cart::Reply* reply;
+    bool denied = false;  // refused because another client holds control
+  };
+  struct Route;
+  static const Route* FindRoute(v1::cart::Request::CommandCase command);
+  Status OnGetStatus(RequestContext& r);
+  Status OnAcquireControl(RequestContext& r);
+  Status OnReleaseControl(RequestContext& r);
+  Status OnDrive(RequestContext& r);
+  Status OnEnable(RequestContext& r);
+  Status OnDisable(RequestContext& r);
+  Status OnEstop(RequestContext& r);
+  Status OnRearm(RequestContext& r);
+  Status OnStartRun(RequestContext& r);
+  Status OnPauseRun(RequestContext& r);
+  Status OnResumeRun(RequestContext& r);
+  Status OnStopRun(RequestContext& r);
+  Status OnSetExposure(RequestContext& r);
+  Status OnGetEvents(RequestContext& r);
+  Status OnGetPlan(RequestContext& r);
+  Status OnGetMap(RequestContext& r);
+  Status OnGetCoverage(RequestContext& r);
   hal::WheelSpeeds TeleopWheels(double v, double w) const;
   void UpdateStatus(std::int64_t now_ns);
 
   CartdConfig config_;
+  const BackendRegistry* backends_;
   std::unique_ptr<Clock> owned_clock_;
   Clock* clock_ = nullptr;
   scene::Scene scene_;
@@ -173,10 +206,7 @@ class Cartd final : public api::ApiHandler {
   std::mutex tasks_mu_;
   std::deque<std::function<void()>> tasks_;
 
-  // Control authority (API thread; read by the control thread through tasks).
-  std::mutex authority_mu_;
-  std::uint64_t authority_client_ = 0;
-  std::string authority_name_;
+  ControlAuthority authority_;
 
   mutable std::mutex status_mu_;
   v1::cart::Status status_;

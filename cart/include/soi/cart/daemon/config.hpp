@@ -12,22 +12,23 @@
 #include <optional>
 #include <string>
 
+#include "soi/cart/backends/sim/sim_gpio_client.hpp"
 #include "soi/cart/camera/options.hpp"
 #include "soi/cart/capture/preview.hpp"
 #include "soi/cart/console/console_options.hpp"
+#include "soi/cart/daemon/backends.hpp"
 #include "soi/cart/drive/zlac8015d_drive.hpp"
 #include "soi/cart/gamepad/usb_gamepad.hpp"
 #include "soi/cart/gpio/gpiod_lines.hpp"
-#include "soi/cart/hal/camera_source.hpp"
-#include "soi/cart/motion/zigzag_planner.hpp"
 #include "soi/cart/safety/supervisor.hpp"
-#include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/log.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/dataset/writer.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/geometry/transform.hpp"
-#include "soi/hw_sim/sim_gpio_client.hpp"
+#include "soi/common/hal/camera_source.hpp"
 
 namespace soi::cart::daemon {
 
@@ -57,9 +58,9 @@ struct CameraSection {
   std::string type = "v4l2";  // v4l2 | libcamera | sim
   cameras::V4l2Options v4l2;
   cameras::LibcameraOptions libcamera;
-  hal::FrameFormat sim_format;  // what the `sim` backend negotiates
-  // The camera's intrinsics (a calibration). The `sim` camera reports the true ones, used when
-  // this is absent.
+  hal::FrameFormat format;  // what the daemon asks the backend for (its parser fills it)
+  // `model`: the camera's intrinsics from a calibration. Without it the daemon takes what the
+  // camera itself states (CameraSource::StatedIntrinsics), and refuses a camera that states none.
   std::optional<camera::CameraSpec> model;
 };
 
@@ -113,18 +114,21 @@ struct CartdConfig {
   // <data_dir>/console-token.
   std::optional<console::ConsoleOptions> console;
   safety::SafetyConfig safety;
-  tracking::TrackerOptions tracking;
+  fiducial::TrackerOptions tracking;
   tracking::PoseFilterOptions pose_filter;
-  motion::ZigzagOptions zigzag;
+  coverage::ZigzagOptions zigzag;
   double teleop_max_speed_m_s = 0.5;
   double teleop_max_turn_rad_s = 1.0;
   LogConfig log;
 };
 
-// Loads and validates `path`; every problem found is in the error, one per line.
-Result<CartdConfig> LoadCartdConfig(const std::filesystem::path& path);
+// Loads and validates `path`; every problem found is in the error, one per line. Device
+// sections are read by the backends of `backends` (backends.hpp).
+Result<CartdConfig> LoadCartdConfig(const std::filesystem::path& path,
+                                    const BackendRegistry& backends = BackendRegistry::Builtin());
 // The same from text (tests); `name` stands for the file in messages, `dir` resolves paths.
 Result<CartdConfig> ParseCartdConfig(const std::string& text, const std::string& name,
-                                     const std::filesystem::path& dir);
+                                     const std::filesystem::path& dir,
+                                     const BackendRegistry& backends = BackendRegistry::Builtin());
 
 }  // namespace soi::cart::daemon

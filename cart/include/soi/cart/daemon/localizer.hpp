@@ -22,9 +22,9 @@
 
 #include "soi/cart/capture/analyzer.hpp"
 #include "soi/cart/daemon/odometry_history.hpp"
-#include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
-#include "soi/cart/tracking/pose_from_bearings.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
+#include "soi/common/fiducial/pose_from_bearings.hpp"
 #include "soi/common/scene/scene.hpp"
 
 namespace soi::cart::daemon {
@@ -45,7 +45,7 @@ struct LivePose {
 };
 
 struct LocalizerOptions {
-  tracking::TrackerOptions tracker;
+  fiducial::TrackerOptions tracker;
   tracking::PoseFilterOptions filter;
   double wheel_diameter_m = 0.165;
   double track_width_m = 0.40;
@@ -66,17 +66,17 @@ class Localizer final : public capture::FrameAnalyzer, public capture::PoseProvi
   Status Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance);
 
  private:
-  Localizer(tracking::FiducialMap map, const LocalizerOptions& options,
+  Localizer(fiducial::FiducialMap map, const LocalizerOptions& options,
             const OdometryHistory& odometry);
   geom::SE2d Odometry(const WheelAngles& w) const;
 
-  tracking::FiducialMap map_;
+  fiducial::FiducialMap map_;
   LocalizerOptions options_;
   const OdometryHistory& odometry_;
-  std::unique_ptr<tracking::FiducialTracker> tracker_;
+  std::unique_ptr<fiducial::FiducialTracker> tracker_;
   std::unique_ptr<tracking::PoseFilter> filter_;
-  std::unique_ptr<tracking::PoseFromBearings> initializer_;
-  tracking::TrackResult result_;  // reused frame to frame
+  std::unique_ptr<fiducial::PoseFromBearings> initializer_;
+  fiducial::TrackResult result_;  // reused frame to frame
   int gated_frames_ = 0;          // consecutive frames whose bearings were all rejected
   int frames_without_fix_ = 0;    // consecutive frames with fewer than two accepted bearings
   std::uint64_t reinitialisations_ = 0;

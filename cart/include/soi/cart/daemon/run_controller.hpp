@@ -22,7 +22,7 @@
 #include "soi/cart/motion/coverage_map.hpp"
 #include "soi/cart/motion/path_follower.hpp"
 #include "soi/cart/motion/run_progress.hpp"
-#include "soi/cart/motion/zigzag_planner.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/scene/scene.hpp"
 
 namespace soi::cart::daemon {
@@ -52,7 +52,7 @@ class RunController {
   // making its folder. The run is running from here (Update commands zero until Begin).
   // kFailedPrecondition for a new run whose folder exists, or a resume whose plan or progress is
   // missing or does not match.
-  Status Prepare(const std::string& name, const motion::ZigzagOptions& options, bool resume,
+  Status Prepare(const std::string& name, const coverage::ZigzagOptions& options, bool resume,
                  std::optional<geom::Vec2d> start);
   // Starts (or resumes) following from `pose`.
   Status Begin(const motion::PoseEstimate& pose);
@@ -70,7 +70,7 @@ class RunController {
   bool active() const;  // running or paused
   RunSnapshot snapshot() const;
   std::optional<motion::CompactCoverage> Coverage() const;
-  std::optional<motion::ZigzagPlan> plan() const;
+  std::optional<coverage::ZigzagPlan> plan() const;
   std::filesystem::path run_dir() const;
   std::filesystem::path dataset_dir() const { return run_dir() / "dataset"; }
   // Whether the run's dataset already holds frames (a resumed run appends to it).
@@ -82,7 +82,7 @@ class RunController {
   const scene::Scene& scene_;
   std::filesystem::path data_dir_;
   motion::FollowerOptions follower_options_;
-  motion::WalkableRegion region_;
+  coverage::WalkableRegion region_;
   Status region_status_;
 
   // Control thread.
@@ -91,7 +91,7 @@ class RunController {
   double since_save_s_ = 0;
 
   mutable std::mutex mu_;  // guards the members below
-  std::optional<motion::ZigzagPlan> plan_;
+  std::optional<coverage::ZigzagPlan> plan_;
   std::optional<motion::RunProgress> progress_;
   std::optional<motion::CoverageMap> coverage_;
   std::filesystem::path run_dir_;

@@ -21,9 +21,9 @@
 #include <vector>
 
 #include "soi/cart/drive/conversions.hpp"
-#include "soi/cart/hal/motor_drive.hpp"
 #include "soi/common/config/yaml.hpp"
 #include "soi/common/core/clock.hpp"
+#include "soi/common/hal/motor_drive.hpp"
 
 namespace soi::cart::drive {
 

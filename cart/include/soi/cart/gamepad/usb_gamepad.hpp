@@ -27,9 +27,9 @@
 #include <memory>
 
 #include "soi/cart/gamepad/xbox360_report.hpp"
-#include "soi/cart/hal/gamepad.hpp"
 #include "soi/common/config/yaml.hpp"
 #include "soi/common/core/clock.hpp"
+#include "soi/common/hal/gamepad.hpp"
 
 namespace soi::cart::gamepad {
 

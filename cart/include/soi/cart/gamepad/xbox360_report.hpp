@@ -16,8 +16,8 @@
 #include <string>
 #include <string_view>
 
-#include "soi/cart/hal/gamepad.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/hal/gamepad.hpp"
 
 namespace soi::cart::gamepad {
 

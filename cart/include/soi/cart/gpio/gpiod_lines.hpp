@@ -30,10 +30,10 @@
 #include <memory>
 #include <string>
 
-#include "soi/cart/hal/gpio_lines.hpp"
 #include "soi/common/config/yaml.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/hal/gpio_lines.hpp"
 
 namespace soi::cart::gpio {
 

@@ -12,12 +12,15 @@
 #include <string>
 #include <vector>
 
-#include "soi/cart/motion/region.hpp"
-#include "soi/cart/motion/zigzag_planner.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/coverage/region.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/image/image.hpp"
 
 namespace soi::cart::motion {
+
+using geom::Vec2d;
+using scene::Polygon2;
 
 struct CoverageMapOptions {
   double cell_size_m = 0.05;
@@ -39,7 +42,7 @@ struct CoverageStats {
 struct CoverageOverlay {
   std::vector<scene::Segment> walls;
   std::vector<Polygon2> obstacles;
-  std::vector<ZigzagRow> rows;
+  std::vector<coverage::ZigzagRow> rows;
 };
 
 // The grid in a compact form: one byte per cell, row-major from the minimum corner (y up), 255
@@ -58,7 +61,7 @@ class CoverageMap {
  public:
   // kInvalidArgument for bad options, an empty box or a grid over 16 million cells.
   static Result<CoverageMap> Create(const Eigen::AlignedBox2d& bounds,
-                                    const WalkableRegion& walkable,
+                                    const coverage::WalkableRegion& walkable,
                                     const CoverageMapOptions& options = {});
 
   // Counts a frame captured at (x, y); false (and counted as outside) when off the grid.

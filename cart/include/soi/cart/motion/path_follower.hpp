@@ -16,13 +16,16 @@
 #include <Eigen/Core>
 #include <vector>
 
-#include "soi/cart/hal/motor_drive.hpp"
-#include "soi/cart/motion/region.hpp"
 #include "soi/cart/motion/run_progress.hpp"
-#include "soi/cart/motion/zigzag_planner.hpp"
+#include "soi/common/coverage/region.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/geometry/transform.hpp"
+#include "soi/common/hal/motor_drive.hpp"
 
 namespace soi::cart::motion {
+
+using geom::Vec2d;
+using scene::Polygon2;
 
 struct FollowerOptions {
   double wheel_diameter_m = 0.165;
@@ -70,7 +73,7 @@ struct FollowerCommand {
 class PathFollower {
  public:
   // Keeps a copy of the plan's pieces and its region (for approach paths).
-  PathFollower(const ZigzagPlan& plan, FollowerOptions options);
+  PathFollower(const coverage::ZigzagPlan& plan, FollowerOptions options);
 
   // Begins (or resumes) the run from `pose`: the approach goes through the region to the
   // first uncovered row of `progress` (all rows when null), at the stop point less the resume
@@ -90,9 +93,9 @@ class PathFollower {
   };
   FollowerCommand Finish(FollowerCommand cmd, double v, double w, double dt_s);
 
-  ZigzagPlan plan_;
+  coverage::ZigzagPlan plan_;
   FollowerOptions options_;
-  WalkableRegion region_;
+  coverage::WalkableRegion region_;
   std::vector<Piece> pieces_;
   std::size_t piece_ = 0;
   FollowPhase phase_ = FollowPhase::kIdle;

@@ -10,8 +10,8 @@
 #include <string>
 #include <vector>
 
-#include "soi/cart/motion/zigzag_planner.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/coverage/zigzag_planner.hpp"
 
 namespace soi::cart::motion {
 
@@ -19,7 +19,7 @@ inline constexpr int kRunProgressFormatVersion = 1;
 
 class RunProgress {
  public:
-  explicit RunProgress(const ZigzagPlan& plan);
+  explicit RunProgress(const coverage::ZigzagPlan& plan);
 
   const std::string& plan_hash() const { return plan_hash_; }
   int row_count() const { return static_cast<int>(covered_.size()); }
@@ -40,9 +40,10 @@ class RunProgress {
   // Refuses (kFailedPrecondition) a progress file whose plan hash or row count differs from
   // `plan`'s, naming both hashes; kParseError naming `name` and the field for bad content.
   static Result<RunProgress> FromJson(std::string_view text, const std::string& name,
-                                      const ZigzagPlan& plan);
+                                      const coverage::ZigzagPlan& plan);
   Status Save(const std::filesystem::path& path) const;
-  static Result<RunProgress> Load(const std::filesystem::path& path, const ZigzagPlan& plan);
+  static Result<RunProgress> Load(const std::filesystem::path& path,
+                                  const coverage::ZigzagPlan& plan);
 
  private:
   std::string plan_hash_;

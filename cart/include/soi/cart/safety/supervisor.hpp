@@ -1,9 +1,10 @@
-// SafetySupervisor: the cart's safety rules (DESIGN.md section 6) as pure logic. The control
-// loop feeds it every input it has (operator commands, GPIO edges, drive feedback and write
-// results, battery, stop requests) and calls Cycle() once per control cycle; Cycle() says which
-// wheel command may be written, whether the drive must be e-stopped or disabled, and whether an
-// automated run must end. No I/O: time comes from the injected Clock, events go to an in-memory
-// ring (and to an optional sink, e.g. the log), so every rule is testable in simulated time.
+// SafetySupervisor: the cart's safety rules (docs/architecture.md, "Safety on the cart") as pure
+// logic. The control loop feeds it every input it has (operator commands, GPIO edges, drive
+// feedback and write results, battery, stop requests) and calls Cycle() once per control cycle;
+// Cycle() says which wheel command may be written, whether the drive must be e-stopped or disabled,
+// and whether an automated run must end. No I/O: time comes from the injected Clock, events go to
+// an in-memory ring (and to an optional sink, e.g. the log), so every rule is testable in simulated
+// time.
 //
 // State machine (docs/safety.md has the full table, one test per row):
 //
@@ -51,10 +52,10 @@
 #include <string_view>
 #include <vector>
 
-#include "soi/cart/hal/gpio_lines.hpp"
-#include "soi/cart/hal/motor_drive.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/hal/gpio_lines.hpp"
+#include "soi/common/hal/motor_drive.hpp"
 
 namespace soi::cart::safety {
 

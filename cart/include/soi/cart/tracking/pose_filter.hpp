@@ -14,9 +14,9 @@
 #include <cstdint>
 #include <span>
 
-#include "soi/cart/tracking/fiducial_map.hpp"
-#include "soi/cart/tracking/fiducial_tracker.hpp"
 #include "soi/common/dataset/record.hpp"
+#include "soi/common/fiducial/fiducial_map.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/geometry/transform.hpp"
 
 namespace soi::cart::tracking {
@@ -59,14 +59,14 @@ struct FilterUpdateStats {
 
 class PoseFilter {
  public:
-  PoseFilter(const FiducialMap& map, PoseFilterOptions options);
+  PoseFilter(const fiducial::FiducialMap& map, PoseFilterOptions options);
 
   // kInvalidArgument for a non-finite pose or a covariance that is not symmetric positive
   // definite.
   Status Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance);
   // Wheel rotation since the last call, radians (positive rolls forward).
   Status PredictWheels(double left_rad, double right_rad);
-  FilterUpdateStats Update(std::span<const Bearing> bearings);
+  FilterUpdateStats Update(std::span<const fiducial::Bearing> bearings);
 
   const geom::SE2d& pose() const { return pose_; }
   // The pose's 3x3 block of the covariance (the travel scale marginalised out).
@@ -80,14 +80,14 @@ class PoseFilter {
   // (x, y, z, rx, ry, rz), rotation-vector perturbation in the camera frame.
   Eigen::Matrix<double, 6, 6> CameraCovariance() const;
   // The prior the tracker wants for the next frame.
-  PosePrior Prior() const;
+  fiducial::PosePrior Prior() const;
   // Writes position, orientation, covariance, odom_* and ORs the flags into `record`.
   void FillRecord(const FilterUpdateStats& stats, dataset::FrameRecord* record) const;
 
   const PoseFilterOptions& options() const { return options_; }
 
  private:
-  const FiducialMap* map_;
+  const fiducial::FiducialMap* map_;
   PoseFilterOptions options_;
   void SetCovariance(const Eigen::Matrix4d& P);
 

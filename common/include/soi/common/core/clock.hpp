@@ -1,5 +1,5 @@
-// Injectable clock (DESIGN.md section 7): everything that waits or stamps time takes a Clock&,
-// so tests can run the simulator and the daemon in lockstep on a ManualClock.
+// Injectable clock (docs/architecture.md, "Errors and validation"): everything that waits or stamps
+// time takes a Clock&, so tests can run the simulator and the daemon in lockstep on a ManualClock.
 //
 // Time is a signed count of nanoseconds on a monotonic time line whose origin is the clock's
 // own (not the Unix epoch).

@@ -1,6 +1,7 @@
-// Progress of long operations (DESIGN.md section 9). On a terminal: one bar with count, rate
-// and ETA, redrawn in place at most ~10 times a second. Otherwise (a log file, CI): plain lines
-// at a coarse interval, "compress: 1200/5000 (24%), 310/s, ETA 12 s". Finish() writes a summary.
+// Progress of long operations (docs/architecture.md, "Tests, benchmarks, reports"). On a terminal:
+// one bar with count, rate and ETA, redrawn in place at most ~10 times a second. Otherwise (a log
+// file, CI): plain lines at a coarse interval, "compress: 1200/5000 (24%), 310/s, ETA 12 s".
+// Finish() writes a summary.
 //
 //   soi::ProgressReporter progress("compress", nodes.size());
 //   for (...) { ...; progress.Add(); }

@@ -1,6 +1,7 @@
 // Status and Result<T>: how functions on real-time and I/O paths report failure without
-// throwing (DESIGN.md section 7). A Status carries a code and a message that names the file,
-// field, device or byte concerned; Result<T> carries either a value or a failed Status.
+// throwing (docs/architecture.md, "Errors and validation"). A Status carries a code and a message
+// that names the file, field, device or byte concerned; Result<T> carries either a value or a
+// failed Status.
 #pragma once
 
 #include <cassert>

@@ -1,6 +1,6 @@
-// Vocabulary shared by the three navigation spaces (DESIGN.md section 2): sample ids, the result
-// of a point location and the record of merged duplicate samples.
-// Value types; not synchronised.
+// Vocabulary shared by the three navigation spaces (docs/architecture.md, "The spine"): sample ids,
+// the result of a point location and the record of merged duplicate samples. Value types; not
+// synchronised.
 #pragma once
 
 #include <array>

@@ -1,5 +1,6 @@
-// The pipeline's stages and the plan a scene implies (DESIGN.md section 2): a scene declares
-// what it has, the pipeline runs only the stages it needs, and says why it skips the others
+// The pipeline's stages and the plan a scene implies (docs/architecture.md, "The spine"): a scene
+// declares what it has, the pipeline runs only the stages it needs, and says why it skips the
+// others
 // ("spacetime tetrahedra: skipped, scene is static").
 //
 // To add a stage: add it to Stage before kCount, name it in StageName, give its rule in

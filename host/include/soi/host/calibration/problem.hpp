@@ -133,8 +133,6 @@ Result<std::vector<FiducialPrior>> FiducialsFromJson(const nlohmann::json& j,
 // The fiducial families in order of first appearance: what FiducialDetection::family_id
 // indexes (docs/dataset-format.md).
 std::vector<std::string> FiducialFamilies(const std::vector<FiducialPrior>& fiducials);
-// Parses metadata.camera_intrinsics.
-Result<camera::CameraSpec> CameraSpecFromJson(const nlohmann::json& j, const std::string& source);
 
 // Tag frame facing `normal` (x horizontal to the viewer's right), as scene files define it.
 SE3d TagPoseFromNormal(const Vec3d& position, const Vec3d& normal);

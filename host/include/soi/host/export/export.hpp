@@ -26,25 +26,15 @@
 #include "soi/common/core/status.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/geometry/transform.hpp"
+#include "soi/common/run/run.hpp"
 
 namespace soi::exports {
 
 using geom::SE3d;
 using geom::Vec3d;
 
-// The pose of one dataset frame (by its index in the reader).
-struct FramePose {
-  std::size_t index = 0;
-  std::uint64_t frame_number = 0;
-  SE3d T_world_camera;
-};
-
-// Every frame's live pose, every `step`-th frame (step >= 1).
-std::vector<FramePose> LivePoses(const dataset::DatasetReader& reader, int step = 1);
-// The poses of a bundle.json (format soi-bundle) for the frames of `reader` it names, every
-// `step`-th of them; errors name the file and the entry.
-Result<std::vector<FramePose>> BundlePoses(const dataset::DatasetReader& reader,
-                                           const std::filesystem::path& bundle_json, int step = 1);
+// Poses come from common's run reader (run::LivePoses, run::BundlePoses).
+using run::FramePose;
 
 // Progress of a long export: frames done of total.
 using ProgressFn = std::function<void(std::size_t done, std::size_t total)>;

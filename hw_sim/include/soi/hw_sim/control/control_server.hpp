@@ -16,8 +16,8 @@
 #include <vector>
 
 #include "soi/common/core/status.hpp"
-#include "soi/hw_sim/control/packet_socket.hpp"
 #include "soi/hw_sim/world/world.hpp"
+#include "soi/proto/sim_packets.hpp"
 
 namespace soi::sim {
 

@@ -29,9 +29,9 @@
 #include "soi/common/core/status.hpp"
 #include "soi/common/geometry/transform.hpp"
 #include "soi/hw_sim/frames/frame_cache.hpp"
-#include "soi/hw_sim/frames/frame_ring.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 #include "soi/hw_sim/world/world.hpp"
+#include "soi/proto/frame_ring.hpp"
 
 namespace soi::sim {
 

@@ -1,0 +1,58 @@
+#include "soi/common/fiducial/visibility.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace soi::fiducial {
+
+VisibilityPredictor::VisibilityPredictor(const FiducialMap& map, std::vector<scene::Segment> walls,
+                                         const camera::CameraModel& camera,
+                                         VisibilityOptions options)
+    : map_(&map), walls_(std::move(walls)), camera_(camera.Clone()), options_(options) {}
+
+bool VisibilityPredictor::SightLineClear(const geom::Vec3d& camera_position, int map_index) const {
+  const geom::Vec3d& f = (*map_)[static_cast<std::size_t>(map_index)].centre();
+  return scene::SightLineClear(camera_position.head<2>(), f.head<2>(), walls_);
+}
+
+void VisibilityPredictor::Predict(const geom::SE3d& T_world_camera,
+                                  std::vector<PredictedTag>* out) const {
+  out->clear();
+  const geom::SE3d T_camera_world = T_world_camera.inverse();
+  const geom::Vec3d eye = T_world_camera.translation();
+  const double cos_max_view = std::cos(options_.max_view_angle_rad);
+  static constexpr double kCornerSign[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
+  for (std::size_t i = 0; i < map_->size(); ++i) {
+    const MappedFiducial& f = (*map_)[i];
+    const geom::Vec3d to_eye = eye - f.centre();
+    const double range = to_eye.norm();
+    if (!(range >= options_.min_range_m && range <= options_.max_range_m)) continue;
+    // The tag must face the camera.
+    if (f.pose.rotate(geom::Vec3d::UnitZ()).dot(to_eye) < cos_max_view * range) continue;
+    if (!SightLineClear(eye, static_cast<int>(i))) continue;
+    PredictedTag t;
+    t.map_index = static_cast<int>(i);
+    t.range_m = range;
+    const geom::Vec3d c_cam = T_camera_world * f.centre();
+    t.direction = c_cam.normalized();
+    if (!camera_->Project(c_cam, &t.centre_px) || !camera_->InImage(t.centre_px)) continue;
+    bool ok = true;
+    for (int k = 0; k < 4 && ok; ++k) {
+      const geom::Vec3d corner_tag(kCornerSign[k][0] * 0.5 * f.size,
+                                   kCornerSign[k][1] * 0.5 * f.size, 0.0);
+      ok = camera_->Project(T_camera_world * (f.pose * corner_tag),
+                            &t.corners[static_cast<std::size_t>(k)]) &&
+           camera_->InImage(t.corners[static_cast<std::size_t>(k)]);
+    }
+    if (!ok) continue;
+    double shortest = 1e300;
+    for (std::size_t k = 0; k < 4; ++k) {
+      shortest = std::min(shortest, (t.corners[k] - t.corners[(k + 1) % 4]).norm());
+    }
+    t.footprint_px = shortest;
+    if (t.footprint_px < options_.min_footprint_px) continue;
+    out->push_back(t);
+  }
+}
+
+}  // namespace soi::fiducial
