@@ -4,6 +4,11 @@ soi_gtest(cartd_unit_tests LABEL unit
   LIBS soi::cart_daemon)
 target_compile_definitions(cartd_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
                                                     SOI_CARTD_CONFIG_DIR="${CMAKE_SOURCE_DIR}/cart/daemon/config")
+# Cartd in-process on fake devices named by config (the backend registry).
+soi_gtest(cartd_inprocess_tests LABEL unit TIMEOUT 120
+  SOURCES unit/cartd_inprocess_test.cpp
+  LIBS soi::cart_daemon)
+target_compile_definitions(cartd_inprocess_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900 SERIAL
   SOURCES hil/cartd_process_test.cpp
   LIBS soi::cart_api soi::sim_client soi::dataset soi::scene)

@@ -148,44 +148,30 @@ void ApiServer::Loop() {
       }
       if (!c->queued.empty()) timeout_ms = std::min(timeout_ms, 5);
     }
-    std::vector<pollfd> fds;
-    fds.push_back({wake_.get(), POLLIN, 0});
-    fds.push_back({listen_.get(), POLLIN, 0});
-    for (const auto& c : conns) fds.push_back({c->fd.get(), POLLIN, 0});
-    const int n = ::poll(fds.data(), fds.size(), timeout_ms);
-    if (n < 0 && errno != EINTR) {
-      log->error("cart API socket poll: {}", std::strerror(errno));
+    std::vector<int> client_fds;
+    for (const auto& c : conns) client_fds.push_back(c->fd.get());
+    Result<ServerPoll> polled = PollServer(wake_.get(), listen_.get(), client_fds, timeout_ms);
+    if (!polled.ok()) {
+      log->error("cart API socket: {}", polled.status().ToString());
       break;
     }
-    if (fds[0].revents & POLLIN) {
-      std::uint64_t v;
-      [[maybe_unused]] const ssize_t r = ::read(wake_.get(), &v, sizeof(v));
-    }
     if (stop_) break;
-    if (fds[1].revents & POLLIN) {
-      UniqueFd fd(::accept4(listen_.get(), nullptr, nullptr, SOCK_CLOEXEC));
-      if (fd.valid()) {
-        if (static_cast<int>(conns.size()) >= options_.max_clients) {
-          log->warn("cart API: refusing a connection: {} clients already", conns.size());
-        } else {
-          conns.push_back(std::make_unique<Connection>(std::move(fd), limits, handler_));
-        }
+    if (polled->accepted.valid()) {
+      if (static_cast<int>(conns.size()) >= options_.max_clients) {
+        log->warn("cart API: refusing a connection: {} clients already", conns.size());
+      } else {
+        conns.push_back(
+            std::make_unique<Connection>(std::move(polled->accepted), limits, handler_));
       }
     }
     std::vector<bool> drop(conns.size(), false);
-    for (std::size_t i = 0; i < conns.size(); ++i) {
+    for (std::size_t i = 0; i < client_fds.size(); ++i) {
       Connection& c = *conns[i];
-      const short re = i + 2 < fds.size() ? fds[i + 2].revents : 0;
-      if (re & POLLIN) {
-        Result<Packet> p = ReceivePacket(c.fd.get(), kMaxRequestBytes);
-        if (!p.ok() || p->closed) {
-          drop[i] = true;
-          continue;
-        }
-        handle(c, *p);
-      } else if (re & (POLLHUP | POLLERR | POLLNVAL)) {
-        drop[i] = true;
-        continue;
+      Packet p;
+      switch (ReadClient(c.fd.get(), polled->client_events[i], kMaxRequestBytes, &p)) {
+        case ClientReady::kPacket: handle(c, p); break;
+        case ClientReady::kGone: drop[i] = true; break;
+        case ClientReady::kNothing: break;
       }
     }
     // Broadcast what other threads published.

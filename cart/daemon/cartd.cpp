@@ -413,24 +413,38 @@ motion::PoseEstimate Cartd::PoseForRun() const {
   return p;
 }
 
+// One control cycle: read the inputs, decide, write the outputs. Everything here runs on the
+// control thread, which every device but the camera is bound to.
 void Cartd::Cycle(std::int64_t now, double dt) {
-  auto log = GetLogger("cartd");
-  // API commands.
+  RunPostedTasks();
+  CycleInputs in = ReadInputs();
+  const safety::CycleOutput out = Decide(now, dt, &in);
+  WriteOutputs(now, out, in);
+}
+
+// The API's and console's commands, in the order they were posted.
+void Cartd::RunPostedTasks() {
   std::deque<std::function<void()>> tasks;
   {
     std::lock_guard lock(tasks_mu_);
     tasks.swap(tasks_);
   }
   for (auto& t : tasks) t();
+}
 
-  // Inputs. GPIO before and after the drive read: an e-stop seen first skips the read (its
-  // round trip would only delay the stop), one arriving during it still makes this cycle.
-  std::vector<hal::GpioEvent> events;
+// GPIO, the drive's feedback and the gamepad, each handed to the supervisor as it is read.
+Cartd::CycleInputs Cartd::ReadInputs() {
+  auto log = GetLogger("cartd");
+  CycleInputs in;
+  std::vector<hal::GpioEvent>& events = in.events;
+  // GPIO before and after the drive read: an e-stop seen first skips the read (its round trip
+  // would only delay the stop), one arriving during it still makes this cycle (Decide).
   if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
-  const bool estop_edge = std::any_of(events.begin(), events.end(), [](const hal::GpioEvent& e) {
+  in.estop_edge = std::any_of(events.begin(), events.end(), [](const hal::GpioEvent& e) {
     return e.line == hal::InputLine::kEstop && e.active;
   });
-  if (Status s = estop_edge ? Status::Ok() : drive_->Read(&feedback_); s.ok() && !estop_edge) {
+  if (Status s = in.estop_edge ? Status::Ok() : drive_->Read(&feedback_);
+      s.ok() && !in.estop_edge) {
     supervisor_->OnDriveFeedback(feedback_);
     odometry_.Add({feedback_.stamp_ns, feedback_.left_angle_rad, feedback_.right_angle_rad,
                    feedback_.left_counts, feedback_.right_counts});
@@ -455,7 +469,13 @@ void Cartd::Cycle(std::int64_t now, double dt) {
       }
     }
   }
+  return in;
+}
 
+// The run's wheel command, a last look at GPIO, and the supervisor's decision.
+safety::CycleOutput Cartd::Decide(std::int64_t now, double dt, CycleInputs* in) {
+  auto log = GetLogger("cartd");
+  std::vector<hal::GpioEvent>& events = in->events;
   // The run.
   if (waiting_for_fix_) {
     // The run is supervised from its start: hold the wheels still (a fresh zero command) until
@@ -484,13 +504,19 @@ void Cartd::Cycle(std::int64_t now, double dt) {
     }
   }
 
-  if (!estop_edge) {
+  if (!in->estop_edge) {
     if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
   }
   for (const hal::GpioEvent& e : events) supervisor_->OnGpioEvent(e);
 
-  // The decision, and the one drive write of the cycle.
-  const safety::CycleOutput out = supervisor_->Cycle();
+  return supervisor_->Cycle();
+}
+
+// The cycle's one drive write (or e-stop), then what follows from the decision: the run paused
+// or ended, coverage, the live camera, the status LED, the watchdog ping and the snapshot.
+void Cartd::WriteOutputs(std::int64_t now, const safety::CycleOutput& out, const CycleInputs& in) {
+  auto log = GetLogger("cartd");
+  const std::vector<hal::GpioEvent>& events = in.events;
   if (out.emergency_stop) {
     if (Status s = drive_->EmergencyStop(); !s.ok()) log->error("e-stop: {}", s.ToString());
   }

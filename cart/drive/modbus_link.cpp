@@ -9,15 +9,11 @@
 #include <functional>
 #include <thread>
 
+#include "soi/common/core/text.hpp"
+
 namespace soi::cart::drive::detail {
 
 namespace {
-
-std::string Hex(std::uint16_t v) {
-  char buf[8];
-  std::snprintf(buf, sizeof buf, "0x%04X", v);
-  return buf;
-}
 
 StatusCode CodeFor(int err) {
   switch (err) {
@@ -113,8 +109,8 @@ void ModbusLink::Flush() {
 
 Status ModbusLink::Failure(const char* function, std::uint16_t address, int count,
                            std::string_view what, int err) {
-  std::string regs = Hex(address);
-  if (count > 1) regs += ".." + Hex(static_cast<std::uint16_t>(address + count - 1));
+  std::string regs = Hex(address, 4);
+  if (count > 1) regs += ".." + Hex(static_cast<std::uint16_t>(address + count - 1), 4);
   return Status(CodeFor(err), where_ + ": slave id " + std::to_string(options_.slave_id) + ": " +
                                   function + " " + regs + " (" + std::string(what) +
                                   "): " + modbus_strerror(err));

@@ -7,6 +7,7 @@
 
 #include "modbus_link.hpp"
 #include "soi/common/core/log.hpp"
+#include "soi/common/core/text.hpp"
 
 namespace soi::cart::drive {
 
@@ -34,18 +35,12 @@ constexpr int kMaxRegisterMs = 32767;
 constexpr int kStoppedDeciRpm = 5;  // |speed| <= 0.5 rpm counts as stopped
 constexpr std::int64_t kStopPollNs = 20 * kNanosPerMilli;
 
-std::string Hex(std::uint16_t v) {
-  char buf[8];
-  std::snprintf(buf, sizeof buf, "0x%04X", v);
-  return buf;
-}
-
 std::string FaultText(std::uint16_t bits) {
   static constexpr std::pair<std::uint16_t, const char*> kNames[] = {
       {0x0001, "over-voltage"}, {0x0002, "under-voltage"},   {0x0004, "over-current"},
       {0x0008, "overload"},     {0x0020, "encoder"},         {0x0040, "speed"},
       {0x0200, "Hall"},         {0x0400, "over-temperature"}};
-  std::string out = Hex(bits);
+  std::string out = Hex(bits, 4);
   std::string names;
   std::uint16_t known = 0;
   for (const auto& [bit, name] : kNames) {
@@ -235,8 +230,8 @@ Status Zlac8015dDrive::Bringup(bool reset_origin) {
     problem = IoError(name() + ": operating mode (0x200D) reads " + std::to_string(mc[0]) +
                       ", expected 3 (velocity)");
   } else if (mc[1] != kCmdEnable) {
-    problem = IoError(name() + ": drive did not enable: control word (0x200E) reads " + Hex(mc[1]) +
-                      ", expected 0x0008");
+    problem = IoError(name() + ": drive did not enable: control word (0x200E) reads " +
+                      Hex(mc[1], 4) + ", expected 0x0008");
   }
   if (!problem.ok()) {
     Latch(problem);
@@ -337,7 +332,7 @@ Status Zlac8015dDrive::ReadStatusRegisters() {
   }
   if (latched_.ok() && mc[1] != kCmdEnable) {
     const Status s = IoError(name() + ": drive no longer enabled: control word (0x200E) reads " +
-                             Hex(mc[1]) + ", expected 0x0008");
+                             Hex(mc[1], 4) + ", expected 0x0008");
     Latch(s);
     return s;
   }

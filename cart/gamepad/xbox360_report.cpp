@@ -5,15 +5,11 @@
 #include <cmath>
 #include <cstdio>
 
+#include "soi/common/core/text.hpp"
+
 namespace soi::cart::gamepad {
 
 namespace {
-
-std::string Hex(unsigned v) {
-  char b[8];
-  std::snprintf(b, sizeof(b), "0x%02x", v & 0xffu);
-  return b;
-}
 
 std::int16_t Int16Le(std::span<const std::uint8_t> b, std::size_t at) {
   return static_cast<std::int16_t>(static_cast<std::uint16_t>(b[at] | (b[at + 1] << 8)));
@@ -36,12 +32,12 @@ void DeadZone(double x, double y, double zone, double* ox, double* oy) {
 Result<Xbox360Report> ParseXbox360Report(std::span<const std::uint8_t> b) {
   if (b.empty()) return ParseError("xbox360 report: empty, expected 20 bytes");
   if (b[0] != 0x00)
-    return ParseError("xbox360 report: byte 0 (message type) is " + Hex(b[0]) +
+    return ParseError("xbox360 report: byte 0 (message type) is " + Hex(b[0], 2) +
                       ", expected 0x00 (input report)");
   if (b.size() < 2)
     return ParseError("xbox360 report: 1 byte, expected 20 (byte 1, the length, is missing)");
   if (b[1] != kXbox360ReportBytes)
-    return ParseError("xbox360 report: byte 1 (length) is " + Hex(b[1]) + ", expected 0x14");
+    return ParseError("xbox360 report: byte 1 (length) is " + Hex(b[1], 2) + ", expected 0x14");
   if (b.size() != kXbox360ReportBytes)
     return ParseError("xbox360 report: " + std::to_string(b.size()) +
                       " bytes, expected 20 (as byte 1 says)");

@@ -10,9 +10,6 @@
 namespace soi::cart::motion {
 namespace {
 
-double Wrap(double a) {
-  return std::atan2(std::sin(a), std::cos(a));
-}
 double Cross(const Vec2d& a, const Vec2d& b) {
   return a.x() * b.y() - a.y() * b.x();
 }
@@ -225,7 +222,7 @@ FollowerCommand PathFollower::Update(const PoseEstimate& est, double dt_s) {
   const Vec2d target = pc->a + u * (std::max(s, 0.0) + options_.lookahead_m);
   const Vec2d d = target - p;
   const double dist = d.norm();
-  const double alpha = Wrap(std::atan2(d.y(), d.x()) - pose.theta);
+  const double alpha = geom::WrapAngle(std::atan2(d.y(), d.x()) - pose.theta);
   if (phase_ == FollowPhase::kDriving && std::abs(alpha) > options_.reacquire_angle_rad) {
     phase_ = FollowPhase::kTurning;
   }

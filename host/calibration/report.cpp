@@ -26,20 +26,9 @@ double Quantile(const std::vector<double>& values, double q) {
   return v[k];
 }
 
-constexpr int kW = 640, kH = 280, kMargin = 50;
-
-std::string Escape(const std::string& s) {
-  std::string out;
-  for (char c : s) {
-    switch (c) {
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '&': out += "&amp;"; break;
-      default: out += c;
-    }
-  }
-  return out;
-}
+constexpr int kW = report::kPlotWidth, kH = report::kPlotHeight, kMargin = report::kPlotMargin;
+using report::HtmlEscape;
+using report::HtmlPage;
 
 nlohmann::json PoseJson(const SE3d& T) {
   const auto& q = T.rotation();
@@ -54,15 +43,6 @@ nlohmann::json HistoryJson(const std::vector<CostSample>& h) {
         {{"stage", c.stage}, {"iteration", c.iteration}, {"time_s", c.time_s}, {"cost", c.cost}});
   }
   return out;
-}
-
-std::string Page(const std::string& title, const std::string& body) {
-  return fmt::format(
-      "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{0}</title>\n<style>body{{font-"
-      "family:sans-serif;margin:2em}}table{{border-collapse:collapse}}td,th{{border:1px solid "
-      "#ccc;padding:2px 8px;text-align:right}}</style></head>\n<body><h1>{0}</h1>\n{1}</body></"
-      "html>\n",
-      Escape(title), body);
 }
 
 }  // namespace
@@ -168,101 +148,15 @@ nlohmann::json BundleToJson(const CalibrationProblem& problem, const BundleResul
           {"cost_history", HistoryJson(s.cost_history)}};
 }
 
-std::string HistogramSvg(const std::vector<double>& r, const std::string& title,
-                         const std::string& unit, const std::string& what) {
-  constexpr int kBins = 40;
-  std::vector<double> sorted;
-  for (double v : r)
-    if (std::isfinite(v)) sorted.push_back(v);
-  std::sort(sorted.begin(), sorted.end());
-  // The range covers the 99.5th percentile so one outlier does not flatten the plot.
-  const double top =
-      sorted.empty()
-          ? 1.0
-          : std::max(1e-9,
-                     sorted[static_cast<size_t>(0.995 * static_cast<double>(sorted.size() - 1))]);
-  std::vector<int> bins(kBins, 0);
-  for (double v : sorted) {
-    const int b = std::min(kBins - 1, static_cast<int>(v / top * kBins));
-    ++bins[static_cast<size_t>(std::max(0, b))];
-  }
-  const int peak = std::max(1, *std::max_element(bins.begin(), bins.end()));
-  std::string svg = fmt::format(
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\">\n<text x=\"{}\" "
-      "y=\"20\" font-size=\"14\">{}</text>\n",
-      kW, kH, kMargin, Escape(title));
-  const double bw = static_cast<double>(kW - 2 * kMargin) / kBins;
-  for (int b = 0; b < kBins; ++b) {
-    const double h = static_cast<double>(kH - 2 * kMargin) * bins[static_cast<size_t>(b)] / peak;
-    svg += fmt::format(
-        "<rect x=\"{:.1f}\" y=\"{:.1f}\" width=\"{:.1f}\" height=\"{:.1f}\" fill=\"#4a7bd0\"/>\n",
-        kMargin + b * bw, kH - kMargin - h, bw * 0.9, h);
-  }
-  const double median = sorted.empty() ? 0.0 : sorted[sorted.size() / 2];
-  svg += fmt::format(
-      "<text x=\"{}\" y=\"{}\" font-size=\"12\">0</text><text x=\"{}\" y=\"{}\" font-size=\"12\" "
-      "text-anchor=\"end\">{:.3g} {}</text><text x=\"{}\" y=\"{}\" font-size=\"12\">{} {}, "
-      "median {:.3g} {}, peak bin {}</text>\n</svg>\n",
-      kMargin, kH - kMargin + 16, kW - kMargin, kH - kMargin + 16, top, Escape(unit), kMargin,
-      kH - 12, sorted.size(), Escape(what), median, Escape(unit), peak);
-  return svg;
-}
-
 std::string ResidualHistogramSvg(const std::vector<double>& r, const std::string& title) {
-  return HistogramSvg(r, title, "px", "corners");
-}
-
-std::string LinePlotSvg(const std::vector<PlotSeries>& series, const std::string& title,
-                        const std::string& x_label, const std::string& y_label) {
-  std::string svg = fmt::format(
-      "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\">\n<text x=\"{}\" "
-      "y=\"20\" font-size=\"14\">{}</text>\n",
-      kW, kH, kMargin, Escape(title));
-  double x0 = 1e300, x1 = -1e300, y1 = 0;
-  for (const PlotSeries& s : series) {
-    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
-      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
-      x0 = std::min(x0, s.x[i]);
-      x1 = std::max(x1, s.x[i]);
-      y1 = std::max(y1, s.y[i]);
-    }
-  }
-  if (x0 > x1) return svg + "<text x=\"50\" y=\"60\">no data</text></svg>\n";
-  if (x1 <= x0) x1 = x0 + 1;
-  if (y1 <= 0) y1 = 1;
-  int k = 0;
-  for (const PlotSeries& s : series) {
-    std::string points;
-    for (size_t i = 0; i < s.x.size() && i < s.y.size(); ++i) {
-      if (!std::isfinite(s.x[i]) || !std::isfinite(s.y[i])) continue;
-      points +=
-          fmt::format("{:.1f},{:.1f} ", kMargin + (kW - 2 * kMargin) * (s.x[i] - x0) / (x1 - x0),
-                      kH - kMargin - (kH - 2 * kMargin) * std::max(0.0, s.y[i]) / y1);
-    }
-    svg += fmt::format("<polyline points=\"{}\" fill=\"none\" stroke=\"{}\"/>\n", points, s.colour);
-    svg += fmt::format("<text x=\"{}\" y=\"{}\" font-size=\"12\" fill=\"{}\">{}</text>\n",
-                       kW - kMargin - 160, 40 + 14 * k++, s.colour, Escape(s.name));
-  }
-  svg += fmt::format(
-      "<text x=\"{}\" y=\"{}\" font-size=\"12\">{} {:.4g} .. {:.4g}; {} 0 .. "
-      "{:.4g}</text>\n</svg>\n",
-      kMargin, kH - 12, Escape(x_label), x0, x1, Escape(y_label), y1);
-  return svg;
-}
-
-std::string HtmlEscape(const std::string& s) {
-  return Escape(s);
-}
-
-std::string HtmlPage(const std::string& title, const std::string& body) {
-  return Page(title, body);
+  return report::HistogramSvg(r, title, "px", "corners");
 }
 
 std::string CostHistorySvg(const std::vector<CostSample>& history, const std::string& title) {
   std::string svg = fmt::format(
       "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\">\n<text x=\"{}\" "
       "y=\"20\" font-size=\"14\">{}</text>\n",
-      kW, kH, kMargin, Escape(title));
+      kW, kH, kMargin, HtmlEscape(title));
   double tmax = 1e-9, cmin = 1e300, cmax = 0;
   for (const CostSample& c : history) {
     if (!(c.cost > 0) || !std::isfinite(c.cost)) continue;
@@ -295,7 +189,7 @@ std::string CostHistorySvg(const std::vector<CostSample>& history, const std::st
   int k = 0;
   for (const auto& [stage, col] : stage_colour) {
     svg += fmt::format("<text x=\"{}\" y=\"{}\" font-size=\"12\" fill=\"{}\">{}</text>\n",
-                       kW - kMargin - 100, 40 + 14 * k++, colours[col], Escape(stage));
+                       kW - kMargin - 100, 40 + 14 * k++, colours[col], HtmlEscape(stage));
   }
   svg += fmt::format(
       "<text x=\"{}\" y=\"{}\" font-size=\"12\">cost {:.3g} .. {:.3g} (log), time 0 .. {:.3g} "
@@ -318,7 +212,7 @@ std::string IntrinsicsReportHtml(const IntrinsicsResult& result) {
     body += fmt::format(
         "<h2>{}</h2>\n<p>{}</p>\n<table><tr><th>parameter</th><th>value</"
         "th><th>sigma</th></tr>\n",
-        f.model, Escape(f.message + (f.covariance_ok ? "" : "; " + f.covariance_message)));
+        f.model, HtmlEscape(f.message + (f.covariance_ok ? "" : "; " + f.covariance_message)));
     for (const FittedParameter& p : f.parameters) {
       body += fmt::format("<tr><td>{}</td><td>{:.8g}</td><td>{}</td></tr>\n", p.name, p.value,
                           p.fitted ? fmt::format("{:.3g}", p.sigma) : "fixed");
@@ -326,12 +220,12 @@ std::string IntrinsicsReportHtml(const IntrinsicsResult& result) {
     body += "</table>\n" + ResidualHistogramSvg(f.residuals_px, f.model + ": |residual|, px") +
             CostHistorySvg(f.cost_history, f.model + ": cost against time");
   }
-  return Page("Intrinsic calibration", body);
+  return HtmlPage("Intrinsic calibration", body);
 }
 
 std::string BundleReportHtml(const BundleResult& result) {
   const BundleSummary& s = result.summary;
-  std::string body = fmt::format("<p>{}</p>\n", Escape(s.BriefReport()));
+  std::string body = fmt::format("<p>{}</p>\n", HtmlEscape(s.BriefReport()));
   body += ResidualHistogramSvg(result.residuals_px, "|reprojection error|, px");
   body += CostHistorySvg(s.cost_history, "joint cost against time");
   if (!s.rounds.empty()) {
@@ -361,22 +255,7 @@ std::string BundleReportHtml(const BundleResult& result) {
     }
     body += "</table>\n";
   }
-  return Page("Bundle adjustment", body);
-}
-
-Status WriteTextFile(const std::filesystem::path& path, const std::string& text) {
-  const std::filesystem::path tmp = path.string() + ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return IoError("cannot write " + tmp.string() + ": " + std::strerror(errno));
-    out << text;
-    out.flush();
-    if (!out) return IoError("writing " + tmp.string() + " failed: " + std::strerror(errno));
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return IoError("renaming " + tmp.string() + " to " + path.string() + ": " + ec.message());
-  return Status::Ok();
+  return HtmlPage("Bundle adjustment", body);
 }
 
 }  // namespace soi::calib

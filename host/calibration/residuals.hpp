@@ -167,14 +167,6 @@ struct PlanarMotionPrior {
   double inv_h, inv_tilt;
 };
 
-template <typename T>
-T WrapAngle(const T& a) {
-  using std::atan2;
-  using std::cos;
-  using std::sin;
-  return atan2(sin(a), cos(a));
-}
-
 // Wheel odometry between consecutive frames: the planar motion of frame j in frame i.
 struct OdometryFactor {
   OdometryFactor(const SE2d& delta, double sigma_xy, double sigma_theta)
@@ -193,7 +185,7 @@ struct OdometryFactor {
     const T dtheta = atan2(xj[1], xj[0]) - atan2(xi[1], xi[0]);
     r[0] = (local[0] - d.x) * inv_xy;
     r[1] = (local[1] - d.y) * inv_xy;
-    r[2] = WrapAngle(dtheta - T(d.theta)) * inv_th;
+    r[2] = geom::WrapAngle(dtheta - T(d.theta)) * inv_th;
     return true;
   }
   SE2d d;

@@ -110,7 +110,7 @@ CalibrationProblem LoadOrFail(const char* group, const std::string& dir, double 
 }
 
 void WriteOrFail(const char* group, const std::filesystem::path& path, const std::string& text) {
-  const Status s = WriteTextFile(path, text);
+  const Status s = report::WriteTextFile(path, text);
   if (!s.ok()) Fail(group, kExitOutputError, s.ToString());
 }
 
@@ -451,8 +451,8 @@ void RunBatch(const BatchArgs& a) {
         "<tr><td>{0}</td><td>{1}</td><td>{2}</td><td>{3}</td><td>{4}</td><td>{5}</td><td>{6}</td>"
         "<td>{7}</td><td>{8}</td><td><a href=\"{0}/bundle.html\">bundle</a> <a "
         "href=\"{0}/error_model.html\">error model</a></td></tr>\n",
-        HtmlEscape(names[i]), cell(frames, 0), cell(live, 0), cell(offline, 0), cell(agree, 3),
-        cell(rms, 3), cell(median, 1), cell(p95, 1), cell(within, 1));
+        report::HtmlEscape(names[i]), cell(frames, 0), cell(live, 0), cell(offline, 0),
+        cell(agree, 3), cell(rms, 3), cell(median, 1), cell(p95, 1), cell(within, 1));
     rows.push_back({{"run", names[i]},
                     {"dataset", a.dirs[i]},
                     {"frames", frames},
@@ -467,7 +467,7 @@ void RunBatch(const BatchArgs& a) {
   html +=
       "</table>\n<p>One camera fitted to every run: <a "
       "href=\"intrinsics/intrinsics.html\">intrinsics</a>.</p>\n";
-  for (const std::string& f : failures) html += "<p>failed: " + HtmlEscape(f) + "</p>\n";
+  for (const std::string& f : failures) html += "<p>failed: " + report::HtmlEscape(f) + "</p>\n";
   std::printf("%s", table.c_str());
   nlohmann::json summary = {{"runs", rows},
                             {"failures", failures},
@@ -476,7 +476,7 @@ void RunBatch(const BatchArgs& a) {
     for (auto& [k, v] : r.items())
       if (v.is_number() && !std::isfinite(v.get<double>())) v = nullptr;
   WriteOrFail(group, out / "batch.json", summary.dump(2) + "\n");
-  WriteOrFail(group, out / "batch.html", HtmlPage("Calibration of several runs", html));
+  WriteOrFail(group, out / "batch.html", report::HtmlPage("Calibration of several runs", html));
   std::printf("wrote %s and %s\n", (out / "batch.json").string().c_str(),
               (out / "batch.html").string().c_str());
   for (const std::string& f : failures) std::fprintf(stderr, "soi %s: %s\n", group, f.c_str());

@@ -221,7 +221,7 @@ std::string CartConfig(const DemoOptions& o, const fs::path& scene_file, const f
 
 // One escaper for every report (host/calibration/report.hpp).
 std::string Html(const std::string& s) {
-  return calib::HtmlEscape(s);
+  return report::HtmlEscape(s);
 }
 
 // A figure for a table cell: numbers to 4 significant digits, strings without their quotes.

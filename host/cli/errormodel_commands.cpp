@@ -22,6 +22,7 @@
 
 #include "commands.hpp"
 #include "soi/common/camera/camera_spec_json.hpp"
+#include "soi/common/core/parallel.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/run/run.hpp"
@@ -268,41 +269,35 @@ void Run(Args a) {
   o.fiducial_bound_m = a.fiducial_bound;
   std::vector<FrameBound> out(todo.size());
   ProgressReporter progress("error model", static_cast<std::int64_t>(todo.size()));
-  std::atomic<std::size_t> next{0};
-  auto worker = [&] {
-    for (std::size_t i = next++; i < todo.size(); i = next++) {
-      const Estimate& est = todo[i];
-      const dataset::FrameRecord& rec = r.record(est.index);
-      const Eigen::Quaterniond& q = est.rotation;
-      std::vector<errormodel::BearingObs> obs;
-      for (const dataset::FiducialDetection& d : rec.detections) {
-        const int fi = d.family_id < families.size()
-                           ? lookup.FindFiducial(families[d.family_id], static_cast<int>(d.tag_id))
-                           : -1;
-        if (fi < 0) continue;
-        const Eigen::Vector2d px(d.centre[0], d.centre[1]);
-        camera::Ray ray;
-        if (!(*cam)->Unproject(px, &ray)) continue;
-        obs.push_back({(*fids)[static_cast<std::size_t>(fi)].T_world_tag.translation(),
-                       q.normalized() * ray.direction,
-                       errormodel::AngularBound(**cam, px, a.pixel_bound)});
-      }
-      FrameBound& fb = out[i];
-      fb.frame_number = rec.frame_number;
-      fb.t = static_cast<double>(rec.capture_time_ns) * 1e-9;
-      fb.xy = est.position.head<2>();
-      fb.bound = errormodel::BoundRegion(fb.xy, est.position.z(), obs, o);
-      if (!truth.empty()) {
-        const TruthSample s = TruthAt(truth, fb.t);
-        fb.true_error = std::hypot(fb.xy.x() - s.x, fb.xy.y() - s.y);
-      }
-      progress.Add();
+  (void)ParallelFor(todo.size(), a.threads, [&](int, std::size_t i) {
+    const Estimate& est = todo[i];
+    const dataset::FrameRecord& rec = r.record(est.index);
+    const Eigen::Quaterniond& q = est.rotation;
+    std::vector<errormodel::BearingObs> obs;
+    for (const dataset::FiducialDetection& d : rec.detections) {
+      const int fi = d.family_id < families.size()
+                         ? lookup.FindFiducial(families[d.family_id], static_cast<int>(d.tag_id))
+                         : -1;
+      if (fi < 0) continue;
+      const Eigen::Vector2d px(d.centre[0], d.centre[1]);
+      camera::Ray ray;
+      if (!(*cam)->Unproject(px, &ray)) continue;
+      obs.push_back({(*fids)[static_cast<std::size_t>(fi)].T_world_tag.translation(),
+                     q.normalized() * ray.direction,
+                     errormodel::AngularBound(**cam, px, a.pixel_bound)});
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < a.threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
+    FrameBound& fb = out[i];
+    fb.frame_number = rec.frame_number;
+    fb.t = static_cast<double>(rec.capture_time_ns) * 1e-9;
+    fb.xy = est.position.head<2>();
+    fb.bound = errormodel::BoundRegion(fb.xy, est.position.z(), obs, o);
+    if (!truth.empty()) {
+      const TruthSample s = TruthAt(truth, fb.t);
+      fb.true_error = std::hypot(fb.xy.x() - s.x, fb.xy.y() - s.y);
+    }
+    progress.Add();
+    return Status::Ok();
+  });
   progress.Finish();
 
   // Figures: bounds over the bounded frames, as metres and as a fraction of the environment's
@@ -389,7 +384,8 @@ void Run(Args a) {
     std::ifstream map_in(a.out + "/error_model.svg");
     const std::string map_svg((std::istreambuf_iterator<char>(map_in)), {});
     std::vector<double> bounds_mm, true_mm;
-    calib::PlotSeries bound_s{"bound", "#d04a4a", {}, {}}, truth_s{"true error", "#4a7bd0", {}, {}};
+    report::PlotSeries bound_s{"bound", "#d04a4a", {}, {}},
+        truth_s{"true error", "#4a7bd0", {}, {}};
     for (const FrameBound& f : out) {
       if (f.bound.bounded) bounds_mm.push_back(f.bound.bound_m * 1e3);
       if (f.true_error >= 0) true_mm.push_back(f.true_error * 1e3);
@@ -417,16 +413,16 @@ void Run(Args a) {
           Percentile(ratios, 0.5));
     }
     body += "<h2>Error-bound map over the floor</h2>\n" + map_svg;
-    body += calib::HistogramSvg(bounds_mm, "pose error bound per image", "mm", "frames");
+    body += report::HistogramSvg(bounds_mm, "pose error bound per image", "mm", "frames");
     if (with_truth > 0) {
-      body += calib::HistogramSvg(true_mm, "true position error per image", "mm", "frames");
-      body += calib::LinePlotSvg({bound_s, truth_s}, "bound and true error along the path",
-                                 "time s", "mm");
+      body += report::HistogramSvg(true_mm, "true position error per image", "mm", "frames");
+      body += report::LinePlotSvg({bound_s, truth_s}, "bound and true error along the path",
+                                  "time s", "mm");
     } else {
-      body += calib::LinePlotSvg({bound_s}, "bound along the path", "time s", "mm");
+      body += report::LinePlotSvg({bound_s}, "bound along the path", "time s", "mm");
     }
-    const Status w = calib::WriteTextFile(a.out + "/error_model.html",
-                                          calib::HtmlPage("Per-image pose error bound", body));
+    const Status w = report::WriteTextFile(a.out + "/error_model.html",
+                                           report::HtmlPage("Per-image pose error bound", body));
     if (!w.ok()) Fail(kExitOutputError, w.ToString());
   }
   std::printf("wrote %s/error_model.json, %s/error_model.svg and %s/error_model.html\n",

@@ -136,8 +136,7 @@ void RegisterEvalCommands(CLI::App& app) {
       est.emplace_back(x, y);
       tru.emplace_back(s.x, s.y);
       ep.push_back(std::hypot(x - s.x, y - s.y));
-      eh.push_back(std::abs(std::remainder(yaw - s.yaw, 2 * std::numbers::pi)) * 180 /
-                   std::numbers::pi);
+      eh.push_back(std::abs(geom::WrapAngle(yaw - s.yaw)) * 180 / std::numbers::pi);
     };
     if (!a->poses.empty()) {
       auto bundle = run::BundlePoses(**reader, a->poses);

@@ -262,9 +262,9 @@ void Run(Args& a) {
                   v->bound_over_true_error_median);
     verify_html = buf;
     verify_html +=
-        calib::HistogramSvg(bound_mm, "rendered capture: bound per viewpoint", "mm", "viewpoints");
-    verify_html += calib::HistogramSvg(true_mm, "rendered capture: true error per viewpoint", "mm",
-                                       "viewpoints");
+        report::HistogramSvg(bound_mm, "rendered capture: bound per viewpoint", "mm", "viewpoints");
+    verify_html += report::HistogramSvg(true_mm, "rendered capture: true error per viewpoint", "mm",
+                                        "viewpoints");
   }
   std::ofstream(a.out + "/plan.json") << j.dump(2) << "\n";
   std::printf(
@@ -301,13 +301,13 @@ void Run(Args& a) {
             std::to_string(a.o.target_bound_m * 1e3) + " mm; uniform / planned " +
             std::to_string(ratio) + "; " + std::to_string(r->seconds) + " s.</p>\n";
     body += "<h2>Bound over the floor</h2>\n" + map_svg;
-    body += calib::HistogramSvg(bounds_mm(r->planned), "planned: bound per viewpoint", "mm",
-                                "viewpoints");
-    body += calib::HistogramSvg(bounds_mm(r->uniform), "uniform: bound per viewpoint", "mm",
-                                "viewpoints");
+    body += report::HistogramSvg(bounds_mm(r->planned), "planned: bound per viewpoint", "mm",
+                                 "viewpoints");
+    body += report::HistogramSvg(bounds_mm(r->uniform), "uniform: bound per viewpoint", "mm",
+                                 "viewpoints");
     body += verify_html;
-    const Status w = calib::WriteTextFile(a.out + "/plan.html",
-                                          calib::HtmlPage("Fiducial plan: " + sc->name, body));
+    const Status w = report::WriteTextFile(a.out + "/plan.html",
+                                           report::HtmlPage("Fiducial plan: " + sc->name, body));
     if (!w.ok()) Fail(kExitOutputError, w.ToString());
   }
   std::printf("wrote %s/%s-planned.yaml, %s/plan.json, %s/plan.svg and %s/plan.html\n",

@@ -71,7 +71,7 @@ void RunTrack(const TrackArgs& a) {
   html.replace_extension(".html");
   for (const auto& [path, text] : {std::pair{out, track::TrackRunToJson(*run).dump(1) + "\n"},
                                    std::pair{html, track::TrackReportHtml(*run)}}) {
-    if (const Status w = calib::WriteTextFile(path, text); !w.ok())
+    if (const Status w = report::WriteTextFile(path, text); !w.ok())
       Fail(kExitOutputError, w.ToString());
   }
   std::printf("wrote %s and %s\n", out.string().c_str(), html.string().c_str());

@@ -7,6 +7,8 @@
 #include <numbers>
 #include <sstream>
 
+#include "soi/common/core/stats.hpp"
+
 namespace soi::cli {
 
 Result<std::vector<TruthSample>> ReadTruthLog(const std::string& path) {
@@ -55,14 +57,8 @@ TruthSample TruthAt(const std::vector<TruthSample>& truth, double t) {
   const TruthSample& b = *it;
   const TruthSample& a = *std::prev(it);
   const double f = (t - a.t) / (b.t - a.t);
-  const double dyaw = std::remainder(b.yaw - a.yaw, 2 * std::numbers::pi);
+  const double dyaw = geom::WrapAngle(b.yaw - a.yaw);
   return {t, a.x + f * (b.x - a.x), a.y + f * (b.y - a.y), a.yaw + f * dyaw};
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
 }
 
 }  // namespace soi::cli

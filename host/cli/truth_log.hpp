@@ -5,6 +5,7 @@
 #include <string>
 #include <vector>
 
+#include "soi/common/core/stats.hpp"
 #include "soi/common/core/status.hpp"
 
 namespace soi::cli {
@@ -17,7 +18,5 @@ struct TruthSample {
 Result<std::vector<TruthSample>> ReadTruthLog(const std::string& path);
 // Linear interpolation (heading on the circle); the end samples outside the log's span.
 TruthSample TruthAt(const std::vector<TruthSample>& truth, double t);
-// The q-quantile (0..1) by rank; 0 for an empty list.
-double Percentile(std::vector<double> v, double q);
 
 }  // namespace soi::cli

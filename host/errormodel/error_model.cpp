@@ -10,12 +10,6 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 
-double Wrap(double a) {  // to (-pi, pi]
-  a = std::fmod(a + kPi, 2.0 * kPi);
-  if (a < 0) a += 2.0 * kPi;
-  return a - kPi;
-}
-
 // What one observation says, precomputed: measured azimuth and elevation.
 struct Measured {
   const BearingObs* obs;
@@ -62,14 +56,14 @@ bool Feasible(const Vec2d& p, double camera_z, const std::vector<Measured>& ms, 
     if (c <= -1.0) continue;
     const double half = std::acos(c);
     if (half >= kPi / 2) continue;  // too wide to intersect safely on the circle: leave it out
-    const double centre = Wrap(m.azimuth - au);
+    const double centre = geom::WrapAngle(m.azimuth - au);
     if (!have) {
       have = true;
       ref = centre;
       lo = -half;
       hi = half;
     } else {
-      const double k = Wrap(centre - ref);
+      const double k = geom::WrapAngle(centre - ref);
       lo = std::max(lo, k - half);
       hi = std::min(hi, k + half);
     }

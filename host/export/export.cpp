@@ -1,6 +1,5 @@
 #include "soi/host/export/export.hpp"
 
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -8,9 +7,9 @@
 #include <nlohmann/json.hpp>
 #include <optional>
 #include <sstream>
-#include <thread>
 
 #include "soi/common/camera/ray_remap.hpp"
+#include "soi/common/core/parallel.hpp"
 #include "soi/common/image/jpeg.hpp"
 
 namespace soi::exports {
@@ -56,32 +55,19 @@ Status MakeDirs(const fs::path& dir) {
   return Status::Ok();
 }
 
-// Runs job(i) for i in [0, n) on `threads` threads; the first error stops the others and is
-// returned. `progress` is told of each finished item (serialised).
-Status ParallelFor(std::size_t n, int threads, const std::function<Status(std::size_t)>& job,
-                   const ProgressFn& progress) {
-  std::atomic<std::size_t> next{0}, done{0};
+// soi::ParallelFor with `progress` told of each finished item (serialised).
+Status ParallelExport(std::size_t n, int threads, const std::function<Status(std::size_t)>& job,
+                      const ProgressFn& progress) {
   std::mutex mu;
-  Status first;
-  std::atomic<bool> failed{false};
-  auto worker = [&] {
-    for (std::size_t i = next++; i < n && !failed; i = next++) {
-      Status s = job(i);
+  std::size_t done = 0;
+  return ParallelFor(n, threads, [&](int, std::size_t i) {
+    SOI_RETURN_IF_ERROR(job(i));
+    if (progress) {
       std::lock_guard lock(mu);
-      if (!s.ok()) {
-        if (first.ok()) first = s;
-        failed = true;
-        return;
-      }
-      const std::size_t d = ++done;
-      if (progress) progress(d, n);
+      progress(++done, n);
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
-  return first;
+    return Status::Ok();
+  });
 }
 
 // Decodes frame k of the reader in the camera's format, resamples it with `remap` and writes the
@@ -172,7 +158,7 @@ Result<ExportSummary> ExportNerfstudio(const dataset::DatasetReader& reader,
     frames.push_back({{"file_path", name}, {"transform_matrix", m}});
   }
   const std::vector<const camera::RayRemap*> remaps = {&remap};
-  SOI_RETURN_IF_ERROR(ParallelFor(
+  SOI_RETURN_IF_ERROR(ParallelExport(
       poses.size(), o.threads,
       [&](std::size_t i) {
         return ResampleFrame(reader, poses[i].index, remaps, {paths[i]}, o.jpeg_quality);
@@ -312,7 +298,7 @@ Result<ExportSummary> ExportColmap(const dataset::DatasetReader& reader,
   }
   std::vector<const camera::RayRemap*> remap_ptrs;
   for (const camera::RayRemap& m : remaps) remap_ptrs.push_back(&m);
-  SOI_RETURN_IF_ERROR(ParallelFor(
+  SOI_RETURN_IF_ERROR(ParallelExport(
       poses.size(), o.threads,
       [&](std::size_t i) {
         return ResampleFrame(reader, poses[i].index, remap_ptrs, paths[i], o.jpeg_quality);

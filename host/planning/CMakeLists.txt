@@ -4,5 +4,5 @@ soi_library(host_planning
   SOURCES planner.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::scene soi::camera soi::core
-  PRIVATE_LIBS soi::errormodel soi::fiducial soi::calibration Threads::Threads)
+  PRIVATE_LIBS soi::errormodel soi::fiducial soi::calibration soi::report)
 add_library(soi::planning ALIAS soi_host_planning)

@@ -1,13 +1,12 @@
 #include "soi/host/planning/planner.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
 #include <numeric>
-#include <thread>
 
+#include "soi/common/core/parallel.hpp"
 #include "soi/common/fiducial/visibility.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/errormodel/error_model.hpp"
@@ -34,17 +33,11 @@ using View = std::vector<Sighting>;
 
 // Runs fn(i) for i in [0, n) on `threads` threads until fn returns false; true when none did.
 bool AllOf(std::size_t n, int threads, const std::function<bool(std::size_t)>& fn) {
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> failed{false};
-  auto worker = [&] {
-    for (std::size_t i = next++; i < n && !failed; i = next++)
-      if (!fn(i)) failed = true;
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < std::max(1, threads); ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
-  return !failed;
+  return ParallelFor(n, threads,
+                     [&](int, std::size_t i) {
+                       return fn(i) ? Status::Ok() : FailedPrecondition("stopped");
+                     })
+      .ok();
 }
 
 class Planner {

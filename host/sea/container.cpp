@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "soi/common/core/text.hpp"
 #include "soi/common/dataset/crc32c.hpp"
 
 namespace soi::sea {
@@ -24,12 +25,6 @@ T Get(const std::uint8_t* p) {
   T v;
   std::memcpy(&v, p, sizeof(T));
   return v;
-}
-
-std::string Hex(std::uint64_t v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "0x%llx", static_cast<unsigned long long>(v));
-  return buf;
 }
 
 // Header field offsets.

@@ -9,6 +9,7 @@
 #include <thread>
 
 #include "soi/common/camera/camera_spec_json.hpp"
+#include "soi/common/core/parallel.hpp"
 #include "soi/common/image/metrics.hpp"
 
 namespace soi::sea {
@@ -153,86 +154,63 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
   po.mask = mask;
   sum.psnr.assign(n, 0);
   std::mutex mu;  // writer, nodes[].blob / offset, sums
-  Status failed;
-  std::atomic<std::size_t> next{0};
   double energy_before = 0, energy_after = 0;
   std::size_t optimised = 0;
 
-  auto worker = [&] {
-    for (;;) {
-      const std::size_t g = next.fetch_add(1);
-      if (g >= refs.size()) return;
-      {
-        std::lock_guard lock(mu);
-        if (!failed.ok()) return;
-      }
-      auto run = [&]() -> Status {
-        const std::int32_t r = refs[g];
-        SeaNode& rn = nodes[static_cast<std::size_t>(r)];
-        SOI_ASSIGN_OR_RETURN(image::Image ref_img, in.load(rn.tree.image));
-        if (ref_img.width() != cam->width() || ref_img.height() != cam->height() ||
-            ref_img.format() != image::PixelFormat::kRgb8)
-          return InvalidArgument("image " + std::to_string(rn.tree.image) + ": not RGB8 of " +
-                                 std::to_string(cam->width()) + "x" +
-                                 std::to_string(cam->height()));
-        SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> ref_bytes, EncodeImage(ref_img, opt.codec));
-        SOI_ASSIGN_OR_RETURN(image::Image ref_dec,
-                             DecodeImage(ref_bytes, opt.codec.codec, cam->width(), cam->height()));
-        SOI_ASSIGN_OR_RETURN(image::PsnrResult rp, image::ComputePsnr(ref_dec, ref_img, po));
-        {
-          std::lock_guard lock(mu);
-          SOI_ASSIGN_OR_RETURN(rn.blob, writer->AddBlob(r, ref_bytes));
-          sum.reference_bytes += ref_bytes.size();
-          sum.psnr[rn.tree.image] = rp.psnr;
-          ++sum.references;
-        }
-        if (progress) progress->Add();
-        const View src_view{cam.get(), rn.T_world_camera};
-        image::Image pred;
-        for (std::int32_t s : residuals_of[static_cast<std::size_t>(r)]) {
-          SeaNode& sn = nodes[static_cast<std::size_t>(s)];
-          SOI_ASSIGN_OR_RETURN(image::Image target, in.load(sn.tree.image));
-          const View dst_view{cam.get(), sn.T_world_camera};
-          ProxyOffset off;
-          double eb = 0, ea = 0;
-          if (opt.optimize) {
-            SOI_ASSIGN_OR_RETURN(off, OptimizeOffset(*predictor, ref_dec, src_view, target,
-                                                     dst_view, opt.search, &eb, &ea));
-          }
-          SOI_RETURN_IF_ERROR(predictor->Predict(ref_dec, src_view, dst_view, off, &pred));
-          SOI_ASSIGN_OR_RETURN(image::Image res, ResidualOf(target, pred));
-          SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> bytes, EncodeImage(res, opt.codec));
-          SOI_ASSIGN_OR_RETURN(image::Image res_dec,
-                               DecodeImage(bytes, opt.codec.codec, cam->width(), cam->height()));
-          SOI_ASSIGN_OR_RETURN(image::Image dec, AddResidual(pred, res_dec));
-          SOI_ASSIGN_OR_RETURN(image::PsnrResult p, image::ComputePsnr(dec, target, po));
-          std::lock_guard lock(mu);
-          SOI_ASSIGN_OR_RETURN(sn.blob, writer->AddBlob(s, bytes));
-          sn.offset = off;
-          sum.residual_bytes += bytes.size();
-          sum.psnr[sn.tree.image] = p.psnr;
-          ++sum.residuals;
-          if (opt.optimize) {
-            energy_before += eb;
-            energy_after += ea;
-            ++optimised;
-          }
-          if (progress) progress->Add();
-        }
-        return Status::Ok();
-      };
-      Status st = run();
-      if (!st.ok()) {
-        std::lock_guard lock(mu);
-        if (failed.ok()) failed = st;
-        return;
-      }
+  const Status failed = ParallelFor(refs.size(), opt.threads, [&](int, std::size_t g) -> Status {
+    const std::int32_t r = refs[g];
+    SeaNode& rn = nodes[static_cast<std::size_t>(r)];
+    SOI_ASSIGN_OR_RETURN(image::Image ref_img, in.load(rn.tree.image));
+    if (ref_img.width() != cam->width() || ref_img.height() != cam->height() ||
+        ref_img.format() != image::PixelFormat::kRgb8)
+      return InvalidArgument("image " + std::to_string(rn.tree.image) + ": not RGB8 of " +
+                             std::to_string(cam->width()) + "x" + std::to_string(cam->height()));
+    SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> ref_bytes, EncodeImage(ref_img, opt.codec));
+    SOI_ASSIGN_OR_RETURN(image::Image ref_dec,
+                         DecodeImage(ref_bytes, opt.codec.codec, cam->width(), cam->height()));
+    SOI_ASSIGN_OR_RETURN(image::PsnrResult rp, image::ComputePsnr(ref_dec, ref_img, po));
+    {
+      std::lock_guard lock(mu);
+      SOI_ASSIGN_OR_RETURN(rn.blob, writer->AddBlob(r, ref_bytes));
+      sum.reference_bytes += ref_bytes.size();
+      sum.psnr[rn.tree.image] = rp.psnr;
+      ++sum.references;
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < opt.threads; ++t) pool.emplace_back(worker);
-  worker();
-  for (std::thread& t : pool) t.join();
+    if (progress) progress->Add();
+    const View src_view{cam.get(), rn.T_world_camera};
+    image::Image pred;
+    for (std::int32_t s : residuals_of[static_cast<std::size_t>(r)]) {
+      SeaNode& sn = nodes[static_cast<std::size_t>(s)];
+      SOI_ASSIGN_OR_RETURN(image::Image target, in.load(sn.tree.image));
+      const View dst_view{cam.get(), sn.T_world_camera};
+      ProxyOffset off;
+      double eb = 0, ea = 0;
+      if (opt.optimize) {
+        SOI_ASSIGN_OR_RETURN(off, OptimizeOffset(*predictor, ref_dec, src_view, target, dst_view,
+                                                 opt.search, &eb, &ea));
+      }
+      SOI_RETURN_IF_ERROR(predictor->Predict(ref_dec, src_view, dst_view, off, &pred));
+      SOI_ASSIGN_OR_RETURN(image::Image res, ResidualOf(target, pred));
+      SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> bytes, EncodeImage(res, opt.codec));
+      SOI_ASSIGN_OR_RETURN(image::Image res_dec,
+                           DecodeImage(bytes, opt.codec.codec, cam->width(), cam->height()));
+      SOI_ASSIGN_OR_RETURN(image::Image dec, AddResidual(pred, res_dec));
+      SOI_ASSIGN_OR_RETURN(image::PsnrResult p, image::ComputePsnr(dec, target, po));
+      std::lock_guard lock(mu);
+      SOI_ASSIGN_OR_RETURN(sn.blob, writer->AddBlob(s, bytes));
+      sn.offset = off;
+      sum.residual_bytes += bytes.size();
+      sum.psnr[sn.tree.image] = p.psnr;
+      ++sum.residuals;
+      if (opt.optimize) {
+        energy_before += eb;
+        energy_after += ea;
+        ++optimised;
+      }
+      if (progress) progress->Add();
+    }
+    return Status::Ok();
+  });
   SOI_RETURN_IF_ERROR(failed.WithContext("compress"));
 
   SeaHeader h;

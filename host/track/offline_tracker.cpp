@@ -13,6 +13,8 @@
 
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/camera/camera_spec_json.hpp"
+#include "soi/common/core/parallel.hpp"
+#include "soi/common/core/stats.hpp"
 #include "soi/common/fiducial/fiducial_map.hpp"
 #include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/image/jpeg.hpp"
@@ -35,12 +37,6 @@ const dataset::FiducialDetection* Find(const std::vector<dataset::FiducialDetect
   for (const dataset::FiducialDetection& d : v)
     if (KeyOf(d) == k) return &d;
   return nullptr;
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1) + 0.5)];
 }
 
 // One worker's detector and buffers (the tracker is bound to one thread).
@@ -180,35 +176,29 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
     if (!decoder.ok()) return decoder.status();
     workers.push_back({std::move(*tracker), std::move(*decoder), {}, {}});
   }
-  std::atomic<std::size_t> next{0};
   std::atomic<std::uint64_t> done{0};
   std::mutex progress_mutex;
-  auto work = [&](Worker& w) {
+  (void)ParallelFor(n, threads, [&](int worker, std::size_t k) {
+    Worker& w = workers[static_cast<std::size_t>(worker)];
     image::JpegDecodeOptions dopt;
     dopt.output = image::JpegDecodeOptions::Output::kGray8;
-    for (std::size_t k = next++; k < n; k = next++) {
-      FrameDetections& f = run.frames[k];
-      auto bytes = reader.ReadFrame(k);
-      Status s = bytes.ok() ? w.decoder.Decode(*bytes, &w.gray, dopt) : bytes.status();
-      if (s.ok()) s = w.tracker->DetectFullFrame(w.gray, options.decimation, &w.result);
-      if (s.ok()) {
-        f.offline_ran = true;
-        f.offline = w.result.detections;
-      } else {
-        f.offline_error = fmt::format("record {} (frame {}): {}", k, f.frame_number, s.ToString());
-      }
-      const std::uint64_t d = ++done;
-      if (options.progress) {
-        std::lock_guard<std::mutex> lock(progress_mutex);
-        options.progress(d, n);
-      }
+    FrameDetections& f = run.frames[k];
+    auto bytes = reader.ReadFrame(k);
+    Status s = bytes.ok() ? w.decoder.Decode(*bytes, &w.gray, dopt) : bytes.status();
+    if (s.ok()) s = w.tracker->DetectFullFrame(w.gray, options.decimation, &w.result);
+    if (s.ok()) {
+      f.offline_ran = true;
+      f.offline = w.result.detections;
+    } else {
+      f.offline_error = fmt::format("record {} (frame {}): {}", k, f.frame_number, s.ToString());
     }
-  };
-  std::vector<std::thread> pool;
-  for (int t = 1; t < threads; ++t)
-    pool.emplace_back(work, std::ref(workers[static_cast<std::size_t>(t)]));
-  work(workers[0]);
-  for (std::thread& t : pool) t.join();
+    const std::uint64_t d = ++done;
+    if (options.progress) {
+      std::lock_guard<std::mutex> lock(progress_mutex);
+      options.progress(d, n);
+    }
+    return Status::Ok();
+  });
 
   TrackSummary& s = run.summary;
   s.threads = threads;
@@ -435,21 +425,22 @@ std::string TrackReportHtml(const TrackRun& run) {
       s.merged_live, s.merged_offline, a.tags, a.distances_px.size(), a.rms_px, a.median_px,
       a.p95_px, a.max_px);
   body +=
-      calib::HistogramSvg(a.distances_px, "live against offline corner distance", "px", "corners");
-  calib::PlotSeries live{"live", "#d04a4a", {}, {}}, offline{"offline", "#4a7bd0", {}, {}};
+      report::HistogramSvg(a.distances_px, "live against offline corner distance", "px", "corners");
+  report::PlotSeries live{"live", "#d04a4a", {}, {}}, offline{"offline", "#4a7bd0", {}, {}};
   for (std::size_t i = 0; i < run.frames.size(); ++i) {
     live.x.push_back(static_cast<double>(i));
     live.y.push_back(static_cast<double>(run.frames[i].live.size()));
     offline.x.push_back(static_cast<double>(i));
     offline.y.push_back(static_cast<double>(run.frames[i].offline.size()));
   }
-  body += calib::LinePlotSvg({live, offline}, "detections per frame along the run", "frame",
-                             "detections");
+  body += report::LinePlotSvg({live, offline}, "detections per frame along the run", "frame",
+                              "detections");
   std::string failed;
   for (const FrameDetections& f : run.frames)
-    if (!f.offline_error.empty()) failed += "<li>" + calib::HtmlEscape(f.offline_error) + "</li>\n";
+    if (!f.offline_error.empty())
+      failed += "<li>" + report::HtmlEscape(f.offline_error) + "</li>\n";
   if (!failed.empty()) body += "<h2>Frames not tracked offline</h2>\n<ul>\n" + failed + "</ul>\n";
-  return calib::HtmlPage("Offline tracking", body);
+  return report::HtmlPage("Offline tracking", body);
 }
 
 }  // namespace soi::track

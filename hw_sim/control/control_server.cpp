@@ -449,38 +449,31 @@ void ControlServer::Loop() {
     return ok;
   };
   for (;;) {
-    std::vector<pollfd> fds;
-    fds.push_back({wake_.get(), POLLIN, 0});
-    fds.push_back({listen_.get(), POLLIN, 0});
-    for (const Client& c : clients) fds.push_back({c.fd.get(), POLLIN, 0});
-    const int n = ::poll(fds.data(), fds.size(), kPollMs);
-    if (n < 0 && errno != EINTR) {
-      log->error("control socket poll: {}", std::strerror(errno));
+    std::vector<int> client_fds;
+    for (const Client& c : clients) client_fds.push_back(c.fd.get());
+    Result<ServerPoll> polled = PollServer(wake_.get(), listen_.get(), client_fds, kPollMs);
+    if (!polled.ok()) {
+      log->error("control socket: {}", polled.status().ToString());
       break;
     }
-    if (fds[0].revents != 0) break;
-    if (fds[1].revents & POLLIN) {
-      UniqueFd c(::accept4(listen_.get(), nullptr, nullptr, SOCK_CLOEXEC));
-      if (c.valid()) clients.push_back({std::move(c), {}});
-    }
+    if (polled->woken) break;
     std::vector<bool> drop(clients.size(), false);
-    for (std::size_t i = 0; i < clients.size() && i + 2 < fds.size(); ++i) {
+    for (std::size_t i = 0; i < client_fds.size(); ++i) {
       Client& c = clients[i];
-      const short re = fds[i + 2].revents;
-      if (re & POLLIN) {
-        Result<Packet> p = ReceivePacket(c.fd.get(), kMaxRequestBytes);
-        if (!p.ok() || p->closed) {
-          drop[i] = true;
-          continue;
+      Packet p;
+      switch (ReadClient(c.fd.get(), polled->client_events[i], kMaxRequestBytes, &p)) {
+        case ClientReady::kPacket: {
+          ControlReply r = dispatcher_.Handle(c.conn, p.bytes, p.full_size);
+          if (!send_events(c) || !SendPacket(c.fd.get(), r.bytes, r.fd.get()).ok()) drop[i] = true;
+          break;
         }
-        ControlReply r = dispatcher_.Handle(c.conn, p->bytes, p->full_size);
-        if (!send_events(c) || !SendPacket(c.fd.get(), r.bytes, r.fd.get()).ok()) drop[i] = true;
-      } else if (re & (POLLHUP | POLLERR | POLLNVAL)) {
-        drop[i] = true;
-      } else if (!send_events(c)) {
-        drop[i] = true;
+        case ClientReady::kGone: drop[i] = true; break;
+        case ClientReady::kNothing:
+          if (!send_events(c)) drop[i] = true;
+          break;
       }
     }
+    if (polled->accepted.valid()) clients.push_back({std::move(polled->accepted), {}});
     for (std::size_t i = clients.size(); i-- > 0;) {
       if (!drop[i]) continue;
       // Release what the connection held in the world, or its GPIO queue grows forever.

@@ -9,13 +9,7 @@
 
 namespace soi::sim {
 
-namespace {
-
-double WrapAngle(double a) {
-  return std::remainder(a, 2.0 * std::numbers::pi);
-}
-
-}  // namespace
+namespace {}  // namespace
 
 Result<MotionScript> MotionScript::FromPoses(std::vector<ScriptPose> poses,
                                              const std::string& name) {
@@ -89,7 +83,7 @@ Result<MotionScript> MotionScript::FromWalkPath(const scene::Scene& scene) {
   for (std::size_t i = 1; i < pts.size(); ++i) {
     const geom::Vec2d a = pts[i - 1], b = pts[i];
     const double want = std::atan2(b.y() - a.y(), b.x() - a.x());
-    const double turn = WrapAngle(want - heading);
+    const double turn = geom::WrapAngle(want - heading);
     if (std::abs(turn) > 1e-9) {
       t += std::abs(turn) / kWalkTurnRateRadS;
       heading += turn;
@@ -110,7 +104,7 @@ geom::SE2d MotionScript::At(std::int64_t t_ns) const {
   const ScriptPose& a = *std::prev(it);
   const double u = static_cast<double>(t_ns - a.t_ns) / static_cast<double>(b.t_ns - a.t_ns);
   return {a.pose.x + u * (b.pose.x - a.pose.x), a.pose.y + u * (b.pose.y - a.pose.y),
-          a.pose.theta + u * WrapAngle(b.pose.theta - a.pose.theta)};
+          a.pose.theta + u * geom::WrapAngle(b.pose.theta - a.pose.theta)};
 }
 
 }  // namespace soi::sim

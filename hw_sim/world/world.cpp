@@ -32,10 +32,6 @@ class OffsetSteadyClock final : public Clock {
   std::atomic<std::int64_t> origin_;
 };
 
-double WrapAngle(double a) {
-  return std::remainder(a, kTwoPi);
-}
-
 std::int64_t FaultTimeNs(const FaultCommand& f) {
   return f.at_s ? static_cast<std::int64_t>(std::llround(*f.at_s * 1e9)) : 0;
 }
@@ -213,7 +209,7 @@ void World::ScriptedTickLocked(std::int64_t t_ns, double dt) {
   drive_.Advance(t_ns);  // registers, watchdog and battery go on; its motors move nothing
   const geom::SE2d before = physics_->pose();
   const geom::SE2d after = options_.script->At(t_ns);
-  const double dth = WrapAngle(after.theta - before.theta);
+  const double dth = geom::WrapAngle(after.theta - before.theta);
   const double mid = before.theta + 0.5 * dth;
   const double ds = std::cos(mid) * (after.x - before.x) + std::sin(mid) * (after.y - before.y);
   const double half_track = 0.5 * options_.geometry.track_width_m;

@@ -27,6 +27,7 @@
 
 #include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/camera/camera_model.hpp"
+#include "soi/common/core/stats.hpp"
 #include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/image/png.hpp"
 #include "soi/common/scene/scene.hpp"
@@ -209,11 +210,6 @@ Run& GetRun() {
     return r;
   }();
   return *run;
-}
-
-double Percentile(std::vector<double> v, double q) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v[static_cast<std::size_t>(std::min<double>(v.size() - 1, q * v.size()))];
 }
 
 struct DetectFigures {

@@ -1,6 +1,7 @@
 #include "soi/common/core/packet_socket.hpp"
 
 #include <fcntl.h>
+#include <poll.h>
 #include <sys/mman.h>
 #include <sys/socket.h>
 #include <sys/stat.h>
@@ -76,6 +77,42 @@ Result<Packet> ReceivePacket(int sock, std::size_t max_bytes) {
   p.full_size = static_cast<std::size_t>(n);
   p.bytes.resize(std::min(p.full_size, max_bytes));
   return p;
+}
+
+Result<ServerPoll> PollServer(int wake_fd, int listen_fd, const std::vector<int>& clients,
+                              int timeout_ms) {
+  std::vector<pollfd> fds;
+  fds.reserve(clients.size() + 2);
+  fds.push_back({wake_fd, POLLIN, 0});
+  fds.push_back({listen_fd, POLLIN, 0});
+  for (int c : clients) fds.push_back({c, POLLIN, 0});
+  ServerPoll out;
+  out.client_events.assign(clients.size(), 0);
+  const int n = ::poll(fds.data(), fds.size(), timeout_ms);
+  if (n < 0) {
+    if (errno == EINTR) return out;
+    return ErrnoStatus("poll", errno);
+  }
+  if (fds[0].revents != 0) {
+    out.woken = true;
+    std::uint64_t v;
+    [[maybe_unused]] const ssize_t r = ::read(wake_fd, &v, sizeof(v));
+  }
+  if (fds[1].revents & POLLIN)
+    out.accepted.reset(::accept4(listen_fd, nullptr, nullptr, SOCK_CLOEXEC));
+  for (std::size_t i = 0; i < clients.size(); ++i) out.client_events[i] = fds[i + 2].revents;
+  return out;
+}
+
+ClientReady ReadClient(int fd, short revents, std::size_t max_bytes, Packet* packet) {
+  if (revents & POLLIN) {
+    Result<Packet> p = ReceivePacket(fd, max_bytes);
+    if (!p.ok() || p->closed) return ClientReady::kGone;
+    *packet = std::move(*p);
+    return ClientReady::kPacket;
+  }
+  if (revents & (POLLHUP | POLLERR | POLLNVAL)) return ClientReady::kGone;
+  return ClientReady::kNothing;
 }
 
 Result<UniqueFd> MakeSharedBuffer(const std::string& name, const void* data, std::size_t bytes) {

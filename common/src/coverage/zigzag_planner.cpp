@@ -197,10 +197,6 @@ double Heading(const Vec2d& a, const Vec2d& b) {
   return std::atan2(b.y() - a.y(), b.x() - a.x());
 }
 
-double WrapAngle(double a) {
-  return std::atan2(std::sin(a), std::cos(a));
-}
-
 void FillStats(ZigzagPlan& plan, double input_area, double planned_area, double unreachable,
                const WalkableRegion& piece, const WalkableRegion& input) {
   const ZigzagOptions& o = plan.options;
@@ -235,7 +231,7 @@ void FillStats(ZigzagPlan& plan, double input_area, double planned_area, double 
     s.duration_s += TrapezoidTime(len, is_row[i] ? o.speed : o.transit_speed, o.max_accel);
     const double h = Heading(pieces[i].first, pieces[i].second);
     if (heading) {
-      const double turn = std::abs(WrapAngle(h - *heading));
+      const double turn = std::abs(geom::WrapAngle(h - *heading));
       s.turn_angle += turn;
       s.duration_s += TrapezoidTime(turn, o.turn_rate, o.turn_accel);
     }
@@ -343,7 +339,7 @@ Result<ZigzagPlan> ZigzagPlanner::Plan(const WalkableRegion& region,
 
   ZigzagPlan plan;
   plan.options = options_;
-  plan.row_angle = WrapAngle(best_angle);
+  plan.row_angle = geom::WrapAngle(best_angle);
   plan.region = piece.polygons();
 
   // Greedy tour over cells: enter each at the corner nearest to where the cart is.

@@ -93,7 +93,16 @@ class Cartd final : public api::ApiHandler {
       : config_(std::move(config)), backends_(&backends) {}
   Status MakeDevices();
   void ControlLoop();
+  // One control cycle: RunPostedTasks, ReadInputs, Decide, WriteOutputs.
+  struct CycleInputs {
+    std::vector<hal::GpioEvent> events;  // this cycle's GPIO changes (both looks)
+    bool estop_edge = false;             // an e-stop press among the first look's
+  };
   void Cycle(std::int64_t now_ns, double dt_s);
+  void RunPostedTasks();
+  CycleInputs ReadInputs();
+  safety::CycleOutput Decide(std::int64_t now_ns, double dt_s, CycleInputs* in);
+  void WriteOutputs(std::int64_t now_ns, const safety::CycleOutput& out, const CycleInputs& in);
   // Queues `task` for the control thread's next cycle, without waiting.
   void Post(std::function<void()> task);
   // Runs `task` on the control thread and waits (up to 2 s) for it.

@@ -61,6 +61,23 @@ Result<UniqueFd> ListenSeqPacket(const std::string& path, std::string_view what,
 // A connection to the SOCK_SEQPACKET socket at `path`.
 Result<UniqueFd> ConnectSeqPacket(const std::string& path, std::string_view what);
 
+// One round of a packet server's loop (the simulator's control socket, the cart API): waits up
+// to `timeout_ms` on `wake_fd` (an eventfd another thread writes to stop or nudge the loop; it
+// is drained here), on `listen_fd` (one pending connection is accepted) and on the clients'
+// descriptors. EINTR counts as a timeout; kIoError when poll itself fails.
+struct ServerPoll {
+  bool woken = false;
+  UniqueFd accepted;                 // invalid when no connection came
+  std::vector<short> client_events;  // poll revents of each client, in the order given
+};
+Result<ServerPoll> PollServer(int wake_fd, int listen_fd, const std::vector<int>& clients,
+                              int timeout_ms);
+
+// What a client's revents from PollServer mean: a packet (received into *packet, up to
+// `max_bytes`), the client gone (hung up, closed, or its socket failed), or nothing yet.
+enum class ClientReady { kNothing, kPacket, kGone };
+ClientReady ReadClient(int fd, short revents, std::size_t max_bytes, Packet* packet);
+
 // A memfd holding `bytes` (sealed against growth and shrinking), for sending to a client.
 Result<UniqueFd> MakeSharedBuffer(const std::string& name, const void* data, std::size_t bytes);
 

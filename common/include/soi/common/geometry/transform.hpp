@@ -99,6 +99,16 @@ using SE3d = SE3<double>;
 
 // Planar pose of the cart: position (x, y) on the floor and heading theta (radians, from +x
 // toward +y).
+// An angle wrapped into (-pi, pi], as atan2(sin a, cos a): exact enough for every caller and
+// differentiable, so Ceres' jets flow through it.
+template <typename T>
+T WrapAngle(const T& a) {
+  using std::atan2;
+  using std::cos;
+  using std::sin;
+  return atan2(sin(a), cos(a));
+}
+
 template <typename T>
 struct SE2 {
   T x{0}, y{0}, theta{0};
@@ -120,13 +130,8 @@ struct SE2 {
     const T c = cos(theta), s = sin(theta);
     return {-(c * x + s * y), s * x - c * y, WrapAngle(-theta)};
   }
-  // Wraps an angle into (-pi, pi].
-  static T WrapAngle(T a) {
-    using std::atan2;
-    using std::cos;
-    using std::sin;
-    return atan2(sin(a), cos(a));
-  }
+  // Wraps an angle into (-pi, pi] (geom::WrapAngle).
+  static T WrapAngle(T a) { return geom::WrapAngle(a); }
 };
 
 using SE2d = SE2<double>;

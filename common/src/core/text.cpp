@@ -1,0 +1,15 @@
+#include "soi/common/core/text.hpp"
+
+#include <algorithm>
+#include <cstdio>
+
+namespace soi {
+
+std::string Hex(std::uint64_t value, int digits) {
+  char buf[24];
+  std::snprintf(buf, sizeof buf, "0x%0*llX", std::clamp(digits, 1, 16),
+                static_cast<unsigned long long>(value));
+  return buf;
+}
+
+}  // namespace soi
