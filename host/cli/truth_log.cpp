@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "soi/common/core/stats.hpp"
+#include "soi/common/geometry/transform.hpp"
 
 namespace soi::cli {
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include "soi/common/geometry/transform.hpp"
+
 namespace soi::errormodel {
 
 namespace {

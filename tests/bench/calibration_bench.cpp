@@ -294,7 +294,7 @@ void WriteFigures(const std::filesystem::path& dir) {
        std::vector<std::pair<std::string, std::string>>{{"calibration_bench.csv", csv},
                                                         {"calibration_bench.json", js.dump(2)},
                                                         {"calibration_bench.html", html}}) {
-    const Status s = WriteTextFile(dir / name, text);
+    const Status s = report::WriteTextFile(dir / name, text);
     if (!s.ok()) std::fprintf(stderr, "%s\n", s.ToString().c_str());
   }
 }
