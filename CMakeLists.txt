@@ -25,6 +25,12 @@ add_subdirectory(hw_sim)
 add_subdirectory(cart)
 add_subdirectory(host)
 
+# The built-in scenes. Programs look names up at run time in share/soi/scenes next to their bin/
+# (soi/common/scene/find.hpp): installed, that is the installed copy; in the build tree, a link
+# made here to the source's scenes/, so an edited scene needs no rebuild.
+file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/soi)
+file(CREATE_LINK ${CMAKE_SOURCE_DIR}/scenes ${CMAKE_BINARY_DIR}/share/soi/scenes SYMBOLIC)
+
 if(SOI_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
