@@ -73,7 +73,6 @@ add_library(soi::sim_client ALIAS soi_hw_sim_client)
 # soi-sim: the simulator process.
 add_executable(soi-sim tools/soi_sim_main.cpp)
 target_link_libraries(soi-sim PRIVATE soi::sim_control soi::sim_render CLI11::CLI11)
-target_compile_definitions(soi-sim PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 soi_project_target(soi-sim)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string as inlined into CLI11's
 # option parsing (a false positive; host/cli does the same).
@@ -100,6 +99,5 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/v4l2_shim/v4l2_shim.cmake OPTIONAL)
 add_executable(soi-sim-capture tools/soi_sim_capture.cpp)
 target_link_libraries(soi-sim-capture PRIVATE soi::sim_frames soi::sim_render soi::sim_physics
   soi::coverage soi::dataset soi::camera soi::scene soi::image soi::core CLI11::CLI11 nlohmann_json::nlohmann_json)
-target_compile_definitions(soi-sim-capture PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 soi_project_target(soi-sim-capture)
 target_compile_options(soi-sim-capture PRIVATE -Wno-null-dereference)

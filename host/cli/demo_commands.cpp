@@ -27,13 +27,10 @@
 #include "soi/cart/api/api_client.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/common/scene/find.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/common/scene/stages.hpp"
 #include "soi/host/calibration/report.hpp"
-
-#ifndef SOI_SCENES_DIR
-#define SOI_SCENES_DIR "scenes"
-#endif
 
 namespace soi::cli {
 namespace {
@@ -352,11 +349,10 @@ void RunDemo(const DemoOptions& options) {
   DemoOptions o = options;
   // --quick: the small office (a capture of about two minutes) unless a scene is named.
   if (o.scene.empty()) o.scene = o.quick ? "office" : "gallery";
-  fs::path scene_file = o.scene;
-  if (!fs::exists(scene_file)) scene_file = fs::path(SOI_SCENES_DIR) / (o.scene + ".yaml");
-  if (!fs::exists(scene_file))
-    Fail(kExitUsage, "no scene '" + o.scene + "' (a built-in name or a scene file)");
-  scene_file = fs::absolute(scene_file);
+  Result<fs::path> found = scene::FindScene(o.scene);
+  if (!found.ok()) Fail(kExitUsage, found.status().message());
+  if (!fs::exists(*found)) Fail(kExitUsage, "no scene file " + found->string());
+  const fs::path scene_file = fs::absolute(*found);
   Result<scene::Scene> scene = scene::LoadScene(scene_file);
   if (!scene.ok()) Fail(kExitCorrupt, scene.status().message());
   // Rows 1 m apart and an image every 5 cm along them: the density that fits the full demo in
@@ -621,8 +617,9 @@ void RegisterDemoCommands(CLI::App& app) {
   CLI::App* demo = app.add_subcommand(
       "demo",
       "the main job on a simulated scene: capture, calibration, compression, walkthrough, report");
-  demo->add_option("--scene", o->scene,
-                   "built-in scene name (scenes/NAME.yaml) or a scene file (default gallery)");
+  demo->add_option(
+      "--scene", o->scene,
+      "built-in scene name (NAME.yaml on the scene path) or a scene file (default gallery)");
   demo->add_flag("--quick", o->quick, "a short run: the office scene unless --scene names one");
   demo->add_option("--spacing", o->spacing, "row spacing of the capture run (m)")
       ->check(CLI::PositiveNumber);

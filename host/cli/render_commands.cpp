@@ -26,6 +26,7 @@
 #include "soi/common/image/metrics.hpp"
 #include "soi/common/image/png.hpp"
 #include "soi/common/navspace/delaunay2.hpp"
+#include "soi/common/scene/find.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/prefetch/prefetch_source.hpp"
 #include "soi/host/render/path_file.hpp"
@@ -98,13 +99,13 @@ struct PathInput {
   std::optional<scene::Scene> scene;
 };
 
+// A scene name that is found nowhere fails here, naming where it was looked for; a file that does
+// not exist is nullopt (the caller says what it expected).
 std::optional<scene::Scene> LoadSceneArg(const std::string& name_or_file) {
-  fs::path p = name_or_file;
-  if (!fs::exists(p) && p.extension().empty() && p.parent_path().empty()) {
-    p = fs::path(SOI_RENDER_SCENES_DIR) / (name_or_file + ".yaml");
-  }
-  if (!fs::exists(p)) return std::nullopt;
-  auto s = scene::LoadScene(p);
+  auto p = scene::FindScene(name_or_file);
+  if (!p.ok()) Fail(kExitCannotOpen, p.status().message());
+  if (!fs::exists(*p)) return std::nullopt;
+  auto s = scene::LoadScene(*p);
   if (!s.ok()) Fail(kExitCannotOpen, s.status().ToString());
   return std::move(*s);
 }

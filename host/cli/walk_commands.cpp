@@ -9,6 +9,7 @@
 #include <string>
 
 #include "commands.hpp"
+#include "soi/common/scene/find.hpp"
 #include "soi/host/viewer/view_source.hpp"
 #include "soi/host/viewer/walk.hpp"
 
@@ -44,9 +45,13 @@ void Run(const WalkArgs& a) {
   int w = 0, h = 0;
   ParseSize(a.size, &w, &h);
   viewer::SourceOptions so;
-  so.capture.scene = a.scene;
+  if (!a.scene.empty()) {
+    auto scene_file = scene::FindScene(a.scene);
+    if (!scene_file.ok()) Fail(kExitCannotOpen, "--scene: " + scene_file.status().message());
+    so.capture.scene = *scene_file;
+    so.sea.scene = *scene_file;
+  }
   so.capture.cache_images = static_cast<std::size_t>(a.cache);
-  so.sea.scene = a.scene;
   so.sea.budget_mb = a.budget_mb;
   so.sea.reader_mb_s = a.reader_mb_s;
   // Headless and scripted frames wait for the cut to catch up (reproducible); a walk by hand
@@ -58,13 +63,9 @@ void Run(const WalkArgs& a) {
   if (a.headless) {
     if (a.path.empty() || a.out.empty()) Fail(kExitUsage, "--headless needs --path and --out");
     // A built-in scene's name stands for its file (its walk_path), as for `soi render --path`.
-    std::filesystem::path path_file = a.path;
-    const std::filesystem::path builtin =
-        std::filesystem::path(SOI_SCENES_DIR) / (a.path + ".yaml");
-    if (!std::filesystem::exists(path_file) && path_file.extension().empty() &&
-        std::filesystem::exists(builtin))
-      path_file = builtin;
-    auto path = viewer::ReadPath(path_file, a.fps, a.fov, a.pitch);
+    auto path_file = scene::FindScene(a.path);
+    if (!path_file.ok()) Fail(kExitCannotOpen, "--path: " + path_file.status().message());
+    auto path = viewer::ReadPath(*path_file, a.fps, a.fov, a.pitch);
     if (!path.ok()) Fail(kExitCannotOpen, path.status().ToString());
     viewer::HeadlessOptions ho;
     ho.width = w;
@@ -145,7 +146,8 @@ void RegisterWalkCommands(CLI::App& app) {
       ->check(CLI::Range(0.0, 600.0));
   c->add_option("--size", a->size, "view size WxH (pixels)");
   c->add_option("--fov", a->fov, "horizontal field of view (degrees)")->check(CLI::Range(1, 179));
-  c->add_option("--scene", a->scene, "scene file (default: the dataset's floor_plan.scene_file)");
+  c->add_option("--scene", a->scene,
+                "scene name or file (default: the dataset's floor_plan.scene_file)");
   c->add_flag("--headless", a->headless, "render --path to --out without a window");
   c->add_option(
       "--path", a->path,

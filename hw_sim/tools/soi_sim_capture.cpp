@@ -27,14 +27,11 @@
 #include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/dataset/writer.hpp"
 #include "soi/common/image/jpeg.hpp"
+#include "soi/common/scene/find.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
-
-#ifndef SOI_SCENES_DIR
-#define SOI_SCENES_DIR "scenes"
-#endif
 
 namespace {
 
@@ -43,12 +40,6 @@ using namespace soi;  // NOLINT(google-build-using-namespace)
 int Fail(const std::string& message) {
   std::cerr << "soi-sim-capture: " << message << "\n";
   return 2;
-}
-
-std::filesystem::path ResolveScene(const std::string& arg) {
-  const std::filesystem::path p(arg);
-  if (p.has_extension() || p.has_parent_path() || std::filesystem::exists(p)) return p;
-  return std::filesystem::path(SOI_SCENES_DIR) / (arg + ".yaml");
 }
 
 struct Viewpoint {
@@ -107,7 +98,8 @@ int main(int argc, char** argv) {
   std::int64_t limit = 0;
   std::uint64_t seed = 1;
   std::vector<double> region;
-  app.add_option("--scene", scene_arg, "built-in scene name (scenes/NAME.yaml) or a scene file");
+  app.add_option("--scene", scene_arg,
+                 "built-in scene name (NAME.yaml on the scene path) or a scene file");
   app.add_option("--spacing", spacing, "distance between rows and between viewpoints (m)")
       ->check(CLI::PositiveNumber);
   app.add_option("--size", size, "image width and height (pixels)")->check(CLI::Range(16, 8192));
@@ -128,7 +120,9 @@ int main(int argc, char** argv) {
   app.add_option("--threads", threads, "render threads (0: all cores)");
   CLI11_PARSE(app, argc, argv);
 
-  const std::filesystem::path scene_path = ResolveScene(scene_arg);
+  const Result<std::filesystem::path> found = scene::FindScene(scene_arg);
+  if (!found.ok()) return Fail(found.status().message());
+  const std::filesystem::path scene_path = *found;
   if (!std::filesystem::exists(scene_path))
     return Fail("scene '" + scene_arg + "': no file " + scene_path.string());
   Result<scene::Scene> scene = scene::LoadScene(scene_path);

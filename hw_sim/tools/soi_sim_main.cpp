@@ -23,25 +23,16 @@
 
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/core/log.hpp"
+#include "soi/common/scene/find.hpp"
 #include "soi/hw_sim/control/control_server.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 #include "soi/hw_sim/world/world.hpp"
 
-#ifndef SOI_SCENES_DIR
-#define SOI_SCENES_DIR "scenes"
-#endif
-
 namespace {
 
 using namespace soi;
 using namespace soi::sim;
-
-std::filesystem::path ResolveScene(const std::string& arg, const std::string& scenes_dir) {
-  const std::filesystem::path p(arg);
-  if (p.has_extension() || p.has_parent_path() || std::filesystem::exists(p)) return p;
-  return std::filesystem::path(scenes_dir) / (arg + ".yaml");
-}
 
 Result<geom::SE2d> ParseStart(const std::string& s) {
   std::vector<double> v;
@@ -118,7 +109,7 @@ int Fail(const std::string& message) {
 int main(int argc, char** argv) {
   CLI::App app{"soi-sim: the Sea of Images hardware simulator"};
   std::string scene_arg, modbus_pty, modbus_tcp, control, start_arg, truth_log;
-  std::string scenes_dir = SOI_SCENES_DIR;
+  std::string scenes_dir;
   std::string log_level = "info";
   std::vector<std::string> faults;
   bool lockstep = false;
@@ -129,9 +120,11 @@ int main(int argc, char** argv) {
   std::size_t render_ahead_memory_mb = 4096;
   std::uint64_t camera_seed = 0;
   FrameStreamOptions camera;
-  app.add_option("--scene", scene_arg, "built-in scene name (scenes/NAME.yaml) or a scene file")
+  app.add_option("--scene", scene_arg,
+                 "built-in scene name (NAME.yaml on the scene path) or a scene file")
       ->required();
-  app.add_option("--scenes-dir", scenes_dir, "where built-in scene names are looked up");
+  app.add_option("--scenes-dir", scenes_dir,
+                 "look up scene names here first (then SOI_SCENES_PATH, then share/soi/scenes)");
   app.add_option("--modbus-pty", modbus_pty, "symlink to create to the drive's RTU pty");
   app.add_option("--modbus-tcp", modbus_tcp, "Modbus TCP address HOST:PORT (port 0: any free)");
   app.add_option("--control", control, "control socket path (Unix SOCK_SEQPACKET)");
@@ -174,10 +167,13 @@ int main(int argc, char** argv) {
   if (Status s = ConfigureLogging(log_config); !s.ok()) return Fail(s.message());
   auto log = GetLogger("sim");
 
-  const std::filesystem::path scene_path = ResolveScene(scene_arg, scenes_dir);
-  if (!std::filesystem::exists(scene_path))
-    return Fail("scene '" + scene_arg + "': no file " + scene_path.string());
-  Result<scene::Scene> scene = scene::LoadScene(scene_path);
+  std::vector<std::filesystem::path> first_dirs;
+  if (!scenes_dir.empty()) first_dirs.emplace_back(scenes_dir);
+  const Result<std::filesystem::path> scene_path = scene::FindScene(scene_arg, first_dirs);
+  if (!scene_path.ok()) return Fail(scene_path.status().message());
+  if (!std::filesystem::exists(*scene_path))
+    return Fail("scene '" + scene_arg + "': no file " + scene_path->string());
+  Result<scene::Scene> scene = scene::LoadScene(*scene_path);
   if (!scene.ok()) return Fail(scene.status().message());
 
   WorldOptions options;
@@ -321,7 +317,7 @@ int main(int argc, char** argv) {
       }
     });
   }
-  log->info("scene '{}' ({}), {} obstacle segments, {}", world->scene().name, scene_path.string(),
+  log->info("scene '{}' ({}), {} obstacle segments, {}", world->scene().name, scene_path->string(),
             world->obstacle_count(), lockstep ? "lockstep" : "real time");
   std::cout << "soi-sim: ready" << std::endl;
 
