@@ -49,10 +49,31 @@ struct DemoOptions {
   bool quick = false;
   double spacing = 0;  // 0: 1 m, or 0.5 m with --quick (the small office)
   std::string out;
-  std::string sim_exe, cartd_exe;  // default: next to this program in the build tree
+  std::string sim_exe, cartd_exe;  // default: FindProgram's search
   int console_port = 0;            // 0: any free port
   int camera_size = 512;
 };
+
+// The program `name` the demo runs, found relative to this one: next to it (installed, all
+// programs share one bin/), then where the build tree puts it (`build_path`, relative to the build
+// directory, which is two levels above host/cli/soi), then on PATH. Fails naming every place.
+fs::path FindProgram(const std::string& name, const fs::path& self, const fs::path& build_path) {
+  std::vector<fs::path> candidates{self.parent_path() / name,
+                                   self.parent_path().parent_path().parent_path() / build_path};
+  if (const char* path = std::getenv("PATH")) {
+    std::stringstream dirs(path);
+    for (std::string dir; std::getline(dirs, dir, ':');)
+      if (!dir.empty()) candidates.push_back(fs::path(dir) / name);
+  }
+  std::string looked;
+  for (const fs::path& c : candidates) {
+    std::error_code ec;
+    if (fs::is_regular_file(c, ec) && access(c.c_str(), X_OK) == 0) return c;
+    looked += (looked.empty() ? "" : ", ") + c.string();
+  }
+  Fail(kExitCannotOpen, "cannot find " + name + " (looked for " + looked + "); name it with --" +
+                            (name == "soi-sim" ? "sim" : "cartd"));
+}
 
 struct StageTime {
   std::string name;
@@ -64,11 +85,12 @@ struct StageTime {
 class Demo {
  public:
   Demo(DemoOptions o, fs::path out, fs::path self) : o_(std::move(o)), out_(std::move(out)) {
-    const fs::path build = self.parent_path().parent_path().parent_path();
     soi_ = self;
-    sim_exe_ = o_.sim_exe.empty() ? build / "hw_sim" / "soi-sim" : fs::path(o_.sim_exe);
-    cartd_exe_ =
-        o_.cartd_exe.empty() ? build / "cart" / "daemon" / "soi-cartd" : fs::path(o_.cartd_exe);
+    sim_exe_ = o_.sim_exe.empty() ? FindProgram("soi-sim", self, fs::path("hw_sim") / "soi-sim")
+                                  : fs::path(o_.sim_exe);
+    cartd_exe_ = o_.cartd_exe.empty()
+                     ? FindProgram("soi-cartd", self, fs::path("cart") / "daemon" / "soi-cartd")
+                     : fs::path(o_.cartd_exe);
   }
 
   // Runs `body`, printing its banner and time; the body returns its result line.
@@ -624,8 +646,10 @@ void RegisterDemoCommands(CLI::App& app) {
   demo->add_option("--spacing", o->spacing, "row spacing of the capture run (m)")
       ->check(CLI::PositiveNumber);
   demo->add_option("--out", o->out, "output folder (default out/demo-<time>)");
-  demo->add_option("--sim", o->sim_exe, "soi-sim to run (default: the build tree's)");
-  demo->add_option("--cartd", o->cartd_exe, "soi-cartd to run (default: the build tree's)");
+  demo->add_option("--sim", o->sim_exe,
+                   "soi-sim to run (default: next to soi, in the build tree, or on PATH)");
+  demo->add_option("--cartd", o->cartd_exe,
+                   "soi-cartd to run (default: next to soi, in the build tree, or on PATH)");
   demo->add_option("--console-port", o->console_port, "operator console port (0: any free)");
   demo->add_option("--camera-size", o->camera_size, "camera image width and height (px)")
       ->check(CLI::Range(64, 2048));
