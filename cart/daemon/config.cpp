@@ -2,9 +2,11 @@
 
 #include <cmath>
 #include <numbers>
+#include <system_error>
 
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/config/yaml.hpp"
+#include "soi/common/scene/find.hpp"
 
 namespace soi::cart::daemon {
 
@@ -17,6 +19,24 @@ std::filesystem::path Resolve(const std::filesystem::path& dir, const std::strin
   if (p.empty()) return {};
   const std::filesystem::path path(p);
   return path.is_absolute() ? path : (dir / path).lexically_normal();
+}
+
+// A scene file relative to the config's folder, or a built-in scene's bare name (`office`), found
+// as soi-sim finds it (scene/find.hpp), so the shipped examples work from the source tree and
+// installed alike.
+std::filesystem::path ResolveScene(const Node& node, const std::filesystem::path& dir,
+                                   const std::string& p) {
+  const std::filesystem::path path(p);
+  std::error_code ec;
+  if (p.empty() || path.has_extension() || path.has_parent_path() ||
+      std::filesystem::is_regular_file(dir / path, ec))
+    return Resolve(dir, p);
+  Result<std::filesystem::path> found = scene::FindScene(p, {dir});
+  if (!found.ok()) {
+    node.Error(found.status().message());
+    return {};
+  }
+  return std::filesystem::absolute(*found);
 }
 
 // `{type: ..., ...}`: the type (one of `table`'s), then the backend's own keys through its parser.
@@ -165,7 +185,7 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   CartdConfig c;
   c.file = file;
   c.name = root.String("name", "cart");
-  c.scene = Resolve(dir, root.String("scene"));
+  c.scene = ResolveScene(root["scene"], dir, root.String("scene"));
   c.data_dir = Resolve(dir, root.String("data_dir"));
   c.clock = root.Enum<ClockSource>("clock",
                                    {{"steady", ClockSource::kSteady}, {"sim", ClockSource::kSim}},

@@ -47,6 +47,26 @@ TEST(CartdConfig, RelativePathsAreRelativeToTheFile) {
   EXPECT_EQ(c->pose_filter.T_cart_camera.translation().z(), 1.6);
 }
 
+// A bare name is a built-in scene (here the build tree's share/soi/scenes, as installed next to
+// bin/); a name found nowhere is an error at the field, naming where it was looked for.
+TEST(CartdConfig, SceneByBuiltInName) {
+  std::string text = Base();
+  const std::string line = "scene: " SOI_SCENES_DIR "/office.yaml\n";
+  text.replace(text.find(line), line.size(), "scene: office\n");
+  auto c = ParseCartdConfig(text, "cart.yaml", "/etc/soi");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_TRUE(c->scene.is_absolute());
+  EXPECT_EQ(c->scene.filename(), "office.yaml");
+
+  text.replace(text.find("scene: office"), 13, "scene: no-such-scene");
+  c = ParseCartdConfig(text, "cart.yaml", "/etc/soi");
+  ASSERT_FALSE(c.ok());
+  const std::string& m = c.status().message();
+  EXPECT_NE(m.find("cart.yaml:2:"), std::string::npos) << m;
+  EXPECT_NE(m.find("no scene 'no-such-scene'"), std::string::npos) << m;
+  EXPECT_NE(m.find("/etc/soi"), std::string::npos) << "the config's folder is searched: " << m;
+}
+
 TEST(CartdConfig, ErrorsNameLineAndField) {
   auto c =
       ParseCartdConfig(Base(", baud: fast", "zigzag: {row_spacng_m: 0.03}\n"), "cart.yaml", "/x");

@@ -1,10 +1,11 @@
 # soi-cartd on a real cart: a ZLAC8015D dual hub-motor drive on a USB-RS485 adapter, a V4L2
 # camera looking up into the paraboloidal mirror, e-stop, bumpers and lights on a gpiochip.
 # Install as /etc/soi/cart.yaml and run `soi-cartd --config /etc/soi/cart.yaml` (or the systemd
-# unit cart/daemon/soi-cartd.service). docs/cartd.md lists every field.
+# unit soi-cartd.service). docs/cartd.md lists every field.
 format_version: 1
 name: cart-1
-scene: ../../../scenes/office.yaml  # the building's floor plan and fiducial map (scene format)
+scene: office                       # the building's floor plan and fiducial map (scene format):
+                                    # a file (relative to this one), or a built-in scene's name
 data_dir: /var/lib/soi/runs         # one folder per run
 clock: steady
 control_hz: 100

@@ -3,7 +3,7 @@
 #   soi-sim --scene office --modbus-pty /tmp/soi/drive --control /tmp/soi/sim.sock
 format_version: 1
 name: sim-cart
-scene: ../../../scenes/office.yaml
+scene: office                  # the built-in scene (share/soi/scenes), as soi-sim finds it
 data_dir: /tmp/soi/runs
 clock: sim                     # stamps in simulator time: they compare directly with the truth
 sim: {socket: /tmp/soi/sim.sock}
