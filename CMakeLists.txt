@@ -30,6 +30,7 @@ add_subdirectory(host)
 # made here to the source's scenes/, so an edited scene needs no rebuild.
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/soi)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/scenes ${CMAKE_BINARY_DIR}/share/soi/scenes SYMBOLIC)
+install(DIRECTORY scenes/ DESTINATION share/soi/scenes COMPONENT host FILES_MATCHING PATTERN "*.yaml")
 
 if(SOI_BUILD_TESTS)
   enable_testing()

@@ -101,3 +101,7 @@ target_link_libraries(soi-sim-capture PRIVATE soi::sim_frames soi::sim_render so
   soi::coverage soi::dataset soi::camera soi::scene soi::image soi::core CLI11::CLI11 nlohmann_json::nlohmann_json)
 soi_project_target(soi-sim-capture)
 target_compile_options(soi-sim-capture PRIVATE -Wno-null-dereference)
+
+# Both programs find the built-in scenes at run time (soi/common/scene/find.hpp), so the installed
+# ones need nothing from the build tree.
+install(TARGETS soi-sim soi-sim-capture RUNTIME DESTINATION bin COMPONENT host)

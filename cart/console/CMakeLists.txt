@@ -13,3 +13,6 @@ soi_embed_files(soi_cart_console ${CMAKE_CURRENT_SOURCE_DIR}/web)
 # (boost/asio/detail/impl/scheduler.ipp, boost/beast/http/impl/basic_parser.hpp): Boost's code.
 set_source_files_properties(console_server.cpp PROPERTIES COMPILE_OPTIONS
                             "-Wno-null-dereference;-Wno-maybe-uninitialized")
+# The same files, installed for reading and for serving them from elsewhere (a reverse proxy);
+# the daemon itself serves its built-in copy.
+install(DIRECTORY web/ DESTINATION share/soi/console COMPONENT cart)

@@ -20,5 +20,14 @@ target_link_libraries(soi-cartd PRIVATE soi::cart_daemon CLI11::CLI11)
 soi_project_target(soi-cartd)
 # As for soi-sim: GCC 12 -Wnull-dereference false positive inside std::string in CLI11.
 target_compile_options(soi-cartd PRIVATE -Wno-null-dereference)
-install(TARGETS soi-cartd RUNTIME DESTINATION bin)
-install(FILES soi-cartd.service DESTINATION lib/systemd/system)
+install(TARGETS soi-cartd RUNTIME DESTINATION bin COMPONENT cart)
+# The unit names the daemon by its installed path, known only at install time: cpack installs
+# with the package's prefix (/usr), whatever prefix the build was configured with.
+set(soi_unit ${CMAKE_CURRENT_BINARY_DIR}/soi-cartd.service)
+install(CODE "set(SOI_BINDIR \"\${CMAKE_INSTALL_PREFIX}/bin\")
+configure_file(\"${CMAKE_CURRENT_SOURCE_DIR}/soi-cartd.service.in\" \"${soi_unit}\" @ONLY)"
+        COMPONENT cart)
+install(FILES ${soi_unit} DESTINATION lib/systemd/system COMPONENT cart)
+# Example configs, for /etc/soi/cart.yaml (docs/cartd.md).
+install(FILES config/sim-office.yaml config/cart-zlac8015d-v4l2.yaml DESTINATION share/soi/examples
+        COMPONENT cart)

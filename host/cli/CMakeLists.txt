@@ -19,3 +19,4 @@ soi_project_target(soi)
 target_compile_options(soi PRIVATE -Wno-null-dereference)
 # soi plan-fiducials --verify: a rendered capture of the plan, scored against the truth.
 target_link_libraries(soi PRIVATE soi::eval)
+install(TARGETS soi RUNTIME DESTINATION bin COMPONENT host)
