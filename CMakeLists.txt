@@ -37,4 +37,5 @@ if(SOI_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+include(SoiPackaging)     # install components cart and host, the Debian packages (cpack)
 include(SoiSummary)
