@@ -27,13 +27,10 @@
 #include "soi/cart/api/api_client.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/common/scene/find.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/common/scene/stages.hpp"
 #include "soi/host/calibration/report.hpp"
-
-#ifndef SOI_SCENES_DIR
-#define SOI_SCENES_DIR "scenes"
-#endif
 
 namespace soi::cli {
 namespace {
@@ -52,10 +49,31 @@ struct DemoOptions {
   bool quick = false;
   double spacing = 0;  // 0: 1 m, or 0.5 m with --quick (the small office)
   std::string out;
-  std::string sim_exe, cartd_exe;  // default: next to this program in the build tree
+  std::string sim_exe, cartd_exe;  // default: FindProgram's search
   int console_port = 0;            // 0: any free port
   int camera_size = 512;
 };
+
+// The program `name` the demo runs, found relative to this one: next to it (installed, all
+// programs share one bin/), then where the build tree puts it (`build_path`, relative to the build
+// directory, which is two levels above host/cli/soi), then on PATH. Fails naming every place.
+fs::path FindProgram(const std::string& name, const fs::path& self, const fs::path& build_path) {
+  std::vector<fs::path> candidates{self.parent_path() / name,
+                                   self.parent_path().parent_path().parent_path() / build_path};
+  if (const char* path = std::getenv("PATH")) {
+    std::stringstream dirs(path);
+    for (std::string dir; std::getline(dirs, dir, ':');)
+      if (!dir.empty()) candidates.push_back(fs::path(dir) / name);
+  }
+  std::string looked;
+  for (const fs::path& c : candidates) {
+    std::error_code ec;
+    if (fs::is_regular_file(c, ec) && access(c.c_str(), X_OK) == 0) return c;
+    looked += (looked.empty() ? "" : ", ") + c.string();
+  }
+  Fail(kExitCannotOpen, "cannot find " + name + " (looked for " + looked + "); name it with --" +
+                            (name == "soi-sim" ? "sim" : "cartd"));
+}
 
 struct StageTime {
   std::string name;
@@ -67,11 +85,12 @@ struct StageTime {
 class Demo {
  public:
   Demo(DemoOptions o, fs::path out, fs::path self) : o_(std::move(o)), out_(std::move(out)) {
-    const fs::path build = self.parent_path().parent_path().parent_path();
     soi_ = self;
-    sim_exe_ = o_.sim_exe.empty() ? build / "hw_sim" / "soi-sim" : fs::path(o_.sim_exe);
-    cartd_exe_ =
-        o_.cartd_exe.empty() ? build / "cart" / "daemon" / "soi-cartd" : fs::path(o_.cartd_exe);
+    sim_exe_ = o_.sim_exe.empty() ? FindProgram("soi-sim", self, fs::path("hw_sim") / "soi-sim")
+                                  : fs::path(o_.sim_exe);
+    cartd_exe_ = o_.cartd_exe.empty()
+                     ? FindProgram("soi-cartd", self, fs::path("cart") / "daemon" / "soi-cartd")
+                     : fs::path(o_.cartd_exe);
   }
 
   // Runs `body`, printing its banner and time; the body returns its result line.
@@ -352,11 +371,10 @@ void RunDemo(const DemoOptions& options) {
   DemoOptions o = options;
   // --quick: the small office (a capture of about two minutes) unless a scene is named.
   if (o.scene.empty()) o.scene = o.quick ? "office" : "gallery";
-  fs::path scene_file = o.scene;
-  if (!fs::exists(scene_file)) scene_file = fs::path(SOI_SCENES_DIR) / (o.scene + ".yaml");
-  if (!fs::exists(scene_file))
-    Fail(kExitUsage, "no scene '" + o.scene + "' (a built-in name or a scene file)");
-  scene_file = fs::absolute(scene_file);
+  Result<fs::path> found = scene::FindScene(o.scene);
+  if (!found.ok()) Fail(kExitUsage, found.status().message());
+  if (!fs::exists(*found)) Fail(kExitUsage, "no scene file " + found->string());
+  const fs::path scene_file = fs::absolute(*found);
   Result<scene::Scene> scene = scene::LoadScene(scene_file);
   if (!scene.ok()) Fail(kExitCorrupt, scene.status().message());
   // Rows 1 m apart and an image every 5 cm along them: the density that fits the full demo in
@@ -621,14 +639,17 @@ void RegisterDemoCommands(CLI::App& app) {
   CLI::App* demo = app.add_subcommand(
       "demo",
       "the main job on a simulated scene: capture, calibration, compression, walkthrough, report");
-  demo->add_option("--scene", o->scene,
-                   "built-in scene name (scenes/NAME.yaml) or a scene file (default gallery)");
+  demo->add_option(
+      "--scene", o->scene,
+      "built-in scene name (NAME.yaml on the scene path) or a scene file (default gallery)");
   demo->add_flag("--quick", o->quick, "a short run: the office scene unless --scene names one");
   demo->add_option("--spacing", o->spacing, "row spacing of the capture run (m)")
       ->check(CLI::PositiveNumber);
   demo->add_option("--out", o->out, "output folder (default out/demo-<time>)");
-  demo->add_option("--sim", o->sim_exe, "soi-sim to run (default: the build tree's)");
-  demo->add_option("--cartd", o->cartd_exe, "soi-cartd to run (default: the build tree's)");
+  demo->add_option("--sim", o->sim_exe,
+                   "soi-sim to run (default: next to soi, in the build tree, or on PATH)");
+  demo->add_option("--cartd", o->cartd_exe,
+                   "soi-cartd to run (default: next to soi, in the build tree, or on PATH)");
   demo->add_option("--console-port", o->console_port, "operator console port (0: any free)");
   demo->add_option("--camera-size", o->camera_size, "camera image width and height (px)")
       ->check(CLI::Range(64, 2048));
