@@ -1,7 +1,11 @@
 # Tests. Labels (ctest -L): lint, unit, stability, hil, browser, fuzz-smoke.
-# Each area of the code base keeps its test declarations in tests/<area>.cmake, with sources in
-# unit/, stability/, bench/ and fuzz/.
+# Each area of the code base keeps its test declarations in tests/<area>.cmake. Sources:
+# unit/<module>/ (common, hw_sim, cart, host, as the sources are split), stability/, hil/,
+# bench/, fuzz/; fixtures and synthetic-data makers several tests share in support/ (on every
+# test target's include path). Names: <component>_<topic>_test.cpp, targets
+# <area>_<kind>_tests (unit, stability, ...) or <area>_<topic>_tests.
 include(GoogleTest)
+include_directories(${CMAKE_CURRENT_SOURCE_DIR}/support)
 
 # Engine for fuzz harnesses (resolved in cmake/SoiOptions.cmake): libFuzzer under clang,
 # otherwise a replay driver that runs the seed corpus through the harness as a unit test (so

@@ -2,7 +2,7 @@
 # problems with ground truth (tests/unit/calibration_synthetic.*) for tests and the benchmark.
 set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
-add_library(calibration_synthetic STATIC unit/calibration_synthetic.cpp)
+add_library(calibration_synthetic STATIC support/calibration_synthetic.cpp)
 target_include_directories(calibration_synthetic PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/unit)
 target_link_libraries(calibration_synthetic PUBLIC soi::calibration soi::scene soi::camera soi::dataset)
 soi_project_target(calibration_synthetic)
@@ -10,8 +10,8 @@ soi_project_target(calibration_synthetic)
 target_compile_options(calibration_synthetic PRIVATE -Wno-null-dereference)
 
 soi_gtest(calibration_unit_tests LABEL unit TIMEOUT 600
-  SOURCES unit/calibration_problem_test.cpp unit/calibration_intrinsics_test.cpp
-          unit/calibration_bundle_test.cpp
+  SOURCES unit/host/calibration_problem_test.cpp unit/host/calibration_intrinsics_test.cpp
+          unit/host/calibration_bundle_test.cpp
   LIBS calibration_synthetic soi::calibration)
 target_compile_definitions(calibration_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 target_compile_options(calibration_unit_tests PRIVATE -Wno-null-dereference)
@@ -31,7 +31,7 @@ endif()
 # The `soi calibrate` and `soi bundle` commands as processes (when the CLI is part of the build).
 if(TARGET soi)
   soi_gtest(calibration_cli_tests LABEL unit TIMEOUT 600
-    SOURCES unit/calibration_cli_test.cpp
+    SOURCES unit/host/calibration_cli_test.cpp
     LIBS calibration_synthetic soi::calibration)
   target_compile_definitions(calibration_cli_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}"
                                                            SOI_CLI_PATH="$<TARGET_FILE:soi>")
@@ -42,7 +42,7 @@ endif()
 # A few frames of the generator against the simulator's renderer and libapriltag.
 if(TARGET soi::sim_render)
   soi_gtest(calibration_render_tests LABEL unit TIMEOUT 600
-    SOURCES unit/calibration_render_test.cpp
+    SOURCES unit/host/calibration_render_test.cpp
     LIBS calibration_synthetic soi::sim_render PkgConfig::APRILTAG)
   target_compile_definitions(calibration_render_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()

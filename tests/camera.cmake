@@ -1,6 +1,6 @@
 # Camera models and reprojection (common/src/camera).
 soi_gtest(camera_unit_tests LABEL unit
-  SOURCES unit/camera_models_test.cpp unit/camera_reprojection_test.cpp
+  SOURCES unit/common/camera_models_test.cpp unit/common/camera_reprojection_test.cpp
   LIBS soi::camera Ceres::ceres)
 soi_gtest(camera_stability_tests LABEL stability
   SOURCES stability/camera_stability_test.cpp
@@ -10,7 +10,7 @@ soi_benchmark(camera_bench
   LIBS soi::camera)
 # CameraSpec YAML files and JSON values (common/src/camera/camera_spec_yaml.cpp, _json.cpp).
 soi_gtest(camera_spec_yaml_tests LABEL unit
-  SOURCES unit/camera_spec_yaml_test.cpp unit/camera_spec_json_test.cpp
+  SOURCES unit/common/camera_spec_yaml_test.cpp unit/common/camera_spec_json_test.cpp
   LIBS soi::camera)
 soi_fuzzer(camera_spec_yaml_fuzzer
   SOURCES fuzz/camera_spec_yaml_fuzzer.cpp
@@ -18,7 +18,7 @@ soi_fuzzer(camera_spec_yaml_fuzzer
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/camera_spec_yaml_fuzzer)
 # The cylindrical panorama unwrap (common/src/camera/panorama.cpp).
 soi_gtest(camera_panorama_tests LABEL unit
-  SOURCES unit/camera_panorama_test.cpp
+  SOURCES unit/common/camera_panorama_test.cpp
   LIBS soi::camera soi::image)
 soi_gtest(camera_panorama_stability_tests LABEL stability
   SOURCES stability/camera_panorama_stability_test.cpp

@@ -1,6 +1,6 @@
 # cart capture: the capture pipeline (camera -> tracker stage and JPEG pool -> dataset).
 soi_gtest(capture_unit_tests LABEL unit
-  SOURCES unit/capture_pipeline_test.cpp unit/capture_preview_test.cpp
+  SOURCES unit/cart/capture_pipeline_test.cpp unit/cart/capture_preview_test.cpp
   LIBS soi::cart_capture soi::camera soi::dataset soi::image soi::config)
 
 soi_gtest(capture_sim_process_tests LABEL hil
@@ -19,7 +19,7 @@ endif()
 
 # The live preview on the sim camera, live then recording mode (soi-sim in lockstep).
 soi_gtest(capture_preview_sim_tests LABEL hil
-  SOURCES unit/capture_preview_sim_test.cpp
+  SOURCES unit/cart/capture_preview_sim_test.cpp
   LIBS soi::cart_capture soi::camera soi::cart_sim soi::sim_client soi::dataset soi::image)
 target_compile_definitions(capture_preview_sim_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>")
 target_include_directories(capture_preview_sim_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hil)

@@ -2,5 +2,5 @@
 # that are missing or not cameras (no camera is needed). The backends against a camera: the
 # sim_v4l2_shim area.
 soi_gtest(cart_camera_unit_tests LABEL unit
-  SOURCES unit/cart_camera_options_test.cpp
+  SOURCES unit/cart/cart_camera_options_test.cpp
   LIBS soi::cart_camera)

@@ -1,7 +1,7 @@
 # The cart's ZLAC8015D MotorDrive backend: options and conversions (pure), and the backend
 # against the simulated drive over Modbus TCP on loopback and RTU on a pty (hil).
 soi_gtest(cart_drive_unit_tests LABEL unit
-  SOURCES unit/cart_drive_options_test.cpp
+  SOURCES unit/cart/cart_drive_options_test.cpp
   LIBS soi::cart_drive)
 soi_gtest(cart_drive_stability_tests LABEL stability
   SOURCES stability/cart_drive_conversions_test.cpp

@@ -1,7 +1,7 @@
 # cart gamepad: the Xbox 360 report parser and mapping, the libusb backend's options and (with
 # libusb) its no-pad paths, and a fuzz harness for the parser.
 soi_gtest(cart_gamepad_unit_tests LABEL unit
-  SOURCES unit/cart_gamepad_report_test.cpp unit/cart_gamepad_usb_test.cpp
+  SOURCES unit/cart/cart_gamepad_report_test.cpp unit/cart/cart_gamepad_usb_test.cpp
   LIBS soi::cart_gamepad)
 if(NOT SOI_WITH_LIBUSB)
   # Without the backend only the parser and options tests apply.

@@ -1,12 +1,12 @@
 # soi-cartd: its config (unit) and the daemon as a process against soi-sim (hil).
 soi_gtest(cartd_unit_tests LABEL unit
-  SOURCES unit/cartd_config_test.cpp unit/cartd_odometry_test.cpp unit/cart_api_test.cpp
+  SOURCES unit/cart/cartd_config_test.cpp unit/cart/cartd_odometry_test.cpp unit/cart/cart_api_test.cpp
   LIBS soi::cart_daemon)
 target_compile_definitions(cartd_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
                                                     SOI_CARTD_CONFIG_DIR="${CMAKE_SOURCE_DIR}/cart/daemon/config")
 # Cartd in-process on fake devices named by config (the backend registry).
 soi_gtest(cartd_inprocess_tests LABEL unit TIMEOUT 120
-  SOURCES unit/cartd_inprocess_test.cpp
+  SOURCES unit/cart/cartd_inprocess_test.cpp
   LIBS soi::cart_daemon)
 target_compile_definitions(cartd_inprocess_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900 SERIAL

@@ -1,7 +1,7 @@
 # The `soi` command line (host/cli), run as a process on generated datasets.
 if(TARGET soi)
   soi_gtest(cli_unit_tests LABEL unit
-    SOURCES unit/cli_dataset_test.cpp
+    SOURCES unit/host/cli_dataset_test.cpp
     LIBS soi::dataset)
   target_include_directories(cli_unit_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit)
   target_compile_definitions(cli_unit_tests PRIVATE SOI_CLI_PATH="$<TARGET_FILE:soi>")

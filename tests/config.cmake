@@ -1,3 +1,3 @@
 soi_gtest(config_unit_tests LABEL unit
-  SOURCES unit/config_yaml_test.cpp
+  SOURCES unit/common/config_yaml_test.cpp
   LIBS soi::config)

@@ -1,6 +1,6 @@
 # The capture dataset format (common/src/dataset).
 soi_gtest(dataset_unit_tests LABEL unit
-  SOURCES unit/dataset_format_test.cpp unit/dataset_io_test.cpp
+  SOURCES unit/common/dataset_format_test.cpp unit/common/dataset_io_test.cpp
   LIBS soi::dataset)
 soi_gtest(dataset_stability_tests LABEL stability
   SOURCES stability/dataset_crash_test.cpp

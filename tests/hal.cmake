@@ -1,3 +1,3 @@
 soi_gtest(hal_unit_tests LABEL unit
-  SOURCES unit/hal_device_test.cpp
+  SOURCES unit/common/hal_device_test.cpp
   LIBS soi::hal)

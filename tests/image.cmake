@@ -1,7 +1,7 @@
 # The image component of common: Image, JPEG (TurboJPEG), PNG (libpng), PSNR/SSIM.
 soi_gtest(image_unit_tests LABEL unit
-  SOURCES unit/image_image_test.cpp unit/image_jpeg_test.cpp unit/image_png_test.cpp
-          unit/image_metrics_test.cpp
+  SOURCES unit/common/image_image_test.cpp unit/common/image_jpeg_test.cpp unit/common/image_png_test.cpp
+          unit/common/image_metrics_test.cpp
   LIBS soi::image)
 # The unit tests check that every fuzz seed file is valid input.
 target_compile_definitions(image_unit_tests PRIVATE

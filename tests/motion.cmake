@@ -1,6 +1,6 @@
 # cart motion: zigzag coverage planner, path follower, run progress, coverage map.
 soi_gtest(motion_unit_tests LABEL unit
-  SOURCES unit/motion_planner_test.cpp unit/motion_run_test.cpp
+  SOURCES unit/cart/motion_planner_test.cpp unit/cart/motion_run_test.cpp
   LIBS soi::cart_motion soi::sim_physics soi::image)
 # The office run's coverage map is also written here for people to look at.
 target_compile_definitions(motion_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"

@@ -1,11 +1,11 @@
 # Fiducial planning (host/planning) on the office scene, verified with the cart's estimator.
 soi_gtest(planning_unit_tests LABEL unit TIMEOUT 300
-  SOURCES unit/planning_test.cpp
+  SOURCES unit/host/planning_test.cpp
   LIBS soi::planning soi::errormodel soi::cart_tracking soi::fiducial soi::scene soi::camera)
 target_compile_definitions(planning_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 
 # The plan checked by a rendered capture (the simulator's ray tracer, the cart's detector).
 soi_gtest(planning_verify_tests LABEL unit TIMEOUT 300
-  SOURCES unit/planning_verify_test.cpp
+  SOURCES unit/host/planning_verify_test.cpp
   LIBS soi::eval soi::planning soi::scene soi::camera)
 target_compile_definitions(planning_verify_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")

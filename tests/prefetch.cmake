@@ -1,7 +1,7 @@
 # Predictive prefetching (host/prefetch): the cut invariants, the bandwidth limiter, failures of
 # reads and decodes, extreme viewers; Table 3 of vis2002 as a benchmark on the gallery scene.
 soi_gtest(prefetch_unit_tests LABEL unit TIMEOUT 120
-  SOURCES unit/prefetch_test.cpp
+  SOURCES unit/host/prefetch_test.cpp
   LIBS soi::prefetch soi::navspace soi::dataset soi::core)
 soi_gtest(prefetch_stability_tests LABEL stability TIMEOUT 120
   SOURCES stability/prefetch_stability_test.cpp
@@ -22,7 +22,7 @@ endif()
 # The prefetcher over a real container of host/sea.
 if(TARGET soi::sea)
   soi_gtest(prefetch_sea_tests LABEL unit TIMEOUT 120
-    SOURCES unit/prefetch_sea_test.cpp
+    SOURCES unit/host/prefetch_sea_test.cpp
     LIBS soi::prefetch soi::sea soi::render soi::sim_render soi::sim_frames soi::sim_physics)
   target_compile_definitions(prefetch_sea_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 endif()

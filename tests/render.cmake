@@ -2,8 +2,8 @@
 set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
 soi_gtest(render_unit_tests LABEL unit
-  SOURCES unit/render_proxy_warp_test.cpp unit/render_renderer_test.cpp unit/render_path_file_test.cpp
-          unit/render_blend_kernel_test.cpp
+  SOURCES unit/host/render_proxy_warp_test.cpp unit/host/render_renderer_test.cpp unit/host/render_path_file_test.cpp
+          unit/host/render_blend_kernel_test.cpp
   LIBS soi::render soi::sim_render soi::camera soi::scene soi::image)
 # The kernel tests reach the component's private headers.
 target_include_directories(render_unit_tests PRIVATE ${CMAKE_SOURCE_DIR}/host/render)

@@ -1,4 +1,4 @@
 # cart safety: the safety supervisor (docs/safety.md), in simulated time.
 soi_gtest(safety_unit_tests LABEL unit
-  SOURCES unit/safety_supervisor_test.cpp
+  SOURCES unit/cart/safety_supervisor_test.cpp
   LIBS soi::cart_safety)

@@ -1,5 +1,5 @@
 soi_gtest(scene_unit_tests LABEL unit
-  SOURCES unit/scene_model_test.cpp unit/scene_find_test.cpp
+  SOURCES unit/common/scene_model_test.cpp unit/common/scene_find_test.cpp
   LIBS soi::scene)
 soi_gtest(scene_stability_tests LABEL stability
   SOURCES stability/scene_floor_stability_test.cpp

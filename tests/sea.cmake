@@ -1,7 +1,7 @@
 # The multiresolution compression tree (host/sea, docs/compression.md).
 set(SOI_SEA_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 soi_gtest(sea_unit_tests LABEL unit
-  SOURCES unit/sea_tree_test.cpp unit/sea_container_test.cpp
+  SOURCES unit/host/sea_tree_test.cpp unit/host/sea_container_test.cpp
   LIBS soi::sea soi::sim_render soi::sim_frames soi::sim_physics)
 target_compile_definitions(sea_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SEA_SCENES_DIR}")
 soi_gtest(sea_stability_tests LABEL stability

@@ -1,5 +1,5 @@
 soi_gtest(sim_drive_unit_tests LABEL unit
-  SOURCES unit/sim_drive_model_test.cpp
+  SOURCES unit/hw_sim/sim_drive_model_test.cpp
   LIBS soi::sim_drive)
 # The drive over real wires: libmodbus as a client over TCP and the pty, and mbpoll (a
 # third-party Modbus master) as a peer.

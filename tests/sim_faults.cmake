@@ -1,5 +1,5 @@
 soi_gtest(sim_faults_unit_tests LABEL unit
-  SOURCES unit/sim_fault_command_test.cpp
+  SOURCES unit/hw_sim/sim_fault_command_test.cpp
   LIBS soi::sim_faults)
 soi_fuzzer(sim_fault_command_fuzzer
   SOURCES fuzz/sim_fault_command_fuzzer.cpp

@@ -2,8 +2,8 @@
 set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
 soi_gtest(sim_render_unit_tests LABEL unit
-  SOURCES unit/sim_render_scenes_test.cpp unit/sim_render_texture_test.cpp
-          unit/sim_render_renderer_test.cpp unit/sim_render_gallery_test.cpp
+  SOURCES unit/hw_sim/sim_render_scenes_test.cpp unit/hw_sim/sim_render_texture_test.cpp
+          unit/hw_sim/sim_render_renderer_test.cpp unit/hw_sim/sim_render_gallery_test.cpp
   LIBS soi::sim_render soi::scene soi::camera soi::image PkgConfig::APRILTAG)
 target_compile_definitions(sim_render_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 

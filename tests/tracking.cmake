@@ -3,7 +3,7 @@
 set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
 soi_gtest(tracking_unit_tests LABEL unit
-  SOURCES unit/tracking_tracker_test.cpp unit/tracking_pose_test.cpp
+  SOURCES unit/common/fiducial_tracker_test.cpp unit/cart/tracking_pose_test.cpp
   LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
 target_compile_definitions(tracking_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 

@@ -1,7 +1,7 @@
 # The walkthrough viewer (host/viewer, `soi walk`): the walk state machine and its files, the
 # capture-dataset view source against the ray tracer, and a screenshot of the window under Xvfb.
 soi_gtest(viewer_unit_tests LABEL unit TIMEOUT 120
-  SOURCES unit/viewer_walk_state_test.cpp
+  SOURCES unit/host/viewer_walk_state_test.cpp
   LIBS soi::viewer soi::geometry soi::core)
 soi_gtest(viewer_stability_tests LABEL stability TIMEOUT 120
   SOURCES stability/viewer_walk_stability_test.cpp
@@ -9,7 +9,7 @@ soi_gtest(viewer_stability_tests LABEL stability TIMEOUT 120
 # Builds a small capture with soi-sim-capture, so the simulator must be there.
 if(TARGET soi-sim-capture AND TARGET soi)
   soi_gtest(viewer_source_tests LABEL unit TIMEOUT 120
-    SOURCES unit/viewer_source_test.cpp
+    SOURCES unit/host/viewer_source_test.cpp
     LIBS soi::viewer soi::render soi::sim_render soi::scene soi::camera soi::image soi::core)
   target_compile_definitions(viewer_source_tests PRIVATE
     SOI_SIM_CAPTURE="$<TARGET_FILE:soi-sim-capture>" SOI_CLI="$<TARGET_FILE:soi>"
@@ -27,7 +27,7 @@ soi_fuzzer(viewer_input_fuzzer
 # stability cases (far outside the hull, a budget for the root alone, a corrupt image).
 if(TARGET soi::sea AND TARGET soi)
   soi_gtest(viewer_sea_tests LABEL unit TIMEOUT 120
-    SOURCES unit/viewer_sea_test.cpp
+    SOURCES unit/host/viewer_sea_test.cpp
     LIBS soi::viewer soi::sea soi::render soi::sim_render soi::sim_frames soi::sim_physics
       soi::scene soi::camera soi::image soi::core)
   target_compile_definitions(viewer_sea_tests PRIVATE SOI_CLI="$<TARGET_FILE:soi>"

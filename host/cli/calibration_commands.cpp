@@ -34,11 +34,6 @@ namespace {
 
 using namespace soi::calib;
 
-[[noreturn]] void Fail(const char* group, int code, const std::string& message) {
-  std::fprintf(stderr, "soi %s: %s\n", group, message.c_str());
-  throw CLI::RuntimeError(code);
-}
-
 // `--detections`: live (the records'), offline (DIR's `soi track` file) or a file's path.
 CalibrationProblem LoadOrFail(const char* group, const std::string& dir, double sigma_px,
                               const std::string& detections) {

@@ -18,10 +18,7 @@ namespace {
 namespace pb = ::soi::v1::cart;
 using Clock = std::chrono::steady_clock;
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi cart: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "cart";  // Fail's prefix: "soi cart: ..."
 
 struct CartOptions {
   std::string socket = "/run/soi-cartd/api.sock";
@@ -30,13 +27,13 @@ struct CartOptions {
 
 std::unique_ptr<cart::api::ApiClient> ConnectOrFail(const CartOptions& o) {
   auto c = cart::api::ApiClient::Connect(o.socket, "soi-cli");
-  if (!c.ok()) Fail(kExitCannotOpen, c.status().ToString());
+  if (!c.ok()) Fail(kCommand, kExitCannotOpen, c.status().ToString());
   return std::move(*c);
 }
 
 pb::Reply CallOrFail(cart::api::ApiClient& c, pb::Request req) {
   auto r = c.Call(std::move(req));
-  if (!r.ok()) Fail(kExitOutputError, r.status().message());
+  if (!r.ok()) Fail(kCommand, kExitOutputError, r.status().message());
   return *r;
 }
 
@@ -88,7 +85,7 @@ void WaitForRun(cart::api::ApiClient& c) {
   for (;;) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     auto st = c.GetStatus();
-    if (!st.ok()) Fail(kExitOutputError, st.status().message());
+    if (!st.ok()) Fail(kCommand, kExitOutputError, st.status().message());
     std::printf("\r%s: %u/%u rows, %lu frames   ", pb::RunState_Name(st->run()).c_str(),
                 st->rows_done(), st->rows_total(),
                 static_cast<unsigned long>(st->capture().written()));
@@ -118,7 +115,7 @@ void RegisterCartCommands(CLI::App& app) {
   cart->add_subcommand("status", "print the cart's status")->callback([o] {
     auto c = ConnectOrFail(*o);
     auto s = c->GetStatus();
-    if (!s.ok()) Fail(kExitOutputError, s.status().message());
+    if (!s.ok()) Fail(kCommand, kExitOutputError, s.status().message());
     PrintStatus(*s, o->json);
   });
 

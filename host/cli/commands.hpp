@@ -3,6 +3,8 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <string>
+#include <string_view>
 
 namespace soi::cli {
 
@@ -15,6 +17,10 @@ enum ExitCode : int {
   kExitCorrupt = 5,      // `dataset check`/`extract`: corrupt records or frames
   kExitOutputError = 6,  // `dataset extract`: the output could not be written
 };
+
+// Prints "soi <command>: <message>" to stderr and ends the command with exit status `code`
+// (thrown as CLI::RuntimeError, which main turns into the exit status): how every command fails.
+[[noreturn]] void Fail(std::string_view command, int code, const std::string& message);
 
 // `soi dataset info|check|extract`.
 void RegisterDatasetCommands(CLI::App& app);

@@ -25,11 +25,6 @@ namespace {
 
 namespace fs = std::filesystem;
 
-[[noreturn]] void Fail(const char* cmd, int code, const std::string& message) {
-  std::fprintf(stderr, "soi %s: %s\n", cmd, message.c_str());
-  throw CLI::RuntimeError(code);
-}
-
 // A run directory (soi-sim-capture's RUN, holding dataset/) or the dataset directory itself.
 fs::path DatasetDir(const std::string& run) {
   const fs::path p(run);

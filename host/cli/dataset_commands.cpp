@@ -21,14 +21,12 @@ namespace {
 
 using namespace soi::dataset;
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi dataset: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "dataset";  // Fail's prefix: "soi dataset: ..."
 
 std::unique_ptr<DatasetReader> OpenOrFail(const std::string& dir) {
   auto r = DatasetReader::Open(dir);
-  if (!r.ok()) Fail(kExitCannotOpen, "cannot open dataset " + dir + ": " + r.status().ToString());
+  if (!r.ok())
+    Fail(kCommand, kExitCannotOpen, "cannot open dataset " + dir + ": " + r.status().ToString());
   return std::move(r).value();
 }
 
@@ -103,7 +101,8 @@ void RunCheck(const std::string& dir, bool repair) {
   {
     auto probe = DatasetReader::Open(dir);
     if (!probe.ok()) {
-      Fail(kExitCannotOpen, "cannot open dataset " + dir + ": " + probe.status().ToString());
+      Fail(kCommand, kExitCannotOpen,
+           "cannot open dataset " + dir + ": " + probe.status().ToString());
     }
     // The reporter needs the total up front.
     ProgressReporter progress("check", static_cast<int64_t>((*probe)->frame_count()));
@@ -116,13 +115,13 @@ void RunCheck(const std::string& dir, bool repair) {
     if (repair) {
       auto rep = RepairDataset(dir, on_progress);
       if (!rep.ok())
-        Fail(kExitCannotOpen, "repair of " + dir + " failed: " + rep.status().ToString());
+        Fail(kCommand, kExitCannotOpen, "repair of " + dir + " failed: " + rep.status().ToString());
       report = rep->before;
       repaired = std::move(rep).value();
     } else {
       auto chk = CheckDataset(dir, on_progress);
       if (!chk.ok())
-        Fail(kExitCannotOpen, "check of " + dir + " failed: " + chk.status().ToString());
+        Fail(kCommand, kExitCannotOpen, "check of " + dir + " failed: " + chk.status().ToString());
       report = std::move(chk).value();
     }
     progress.Finish();
@@ -141,13 +140,14 @@ void RunCheck(const std::string& dir, bool repair) {
       std::printf(", removed %zu segments\n", repaired->segments_removed.size());
     }
     if (report.has_corruption()) {
-      Fail(kExitCorrupt, dir + ": corrupt records or frames (listed above)" +
-                             std::string(repair ? "; --repair trims only a torn tail" : ""));
+      Fail(kCommand, kExitCorrupt,
+           dir + ": corrupt records or frames (listed above)" +
+               std::string(repair ? "; --repair trims only a torn tail" : ""));
     }
     if (report.has_torn_tail() && !repair) {
-      Fail(kExitTornTail, dir + ": torn tail at index byte " +
-                              std::to_string(report.torn_tail_offset) +
-                              "; run `soi dataset check --repair " + dir + "` to trim it");
+      Fail(kCommand, kExitTornTail,
+           dir + ": torn tail at index byte " + std::to_string(report.torn_tail_offset) +
+               "; run `soi dataset check --repair " + dir + "` to trim it");
     }
     std::printf("%s: ok\n", dir.c_str());
   }
@@ -191,7 +191,7 @@ std::pair<size_t, size_t> ParseRange(const std::string& spec, size_t n) {
   if (spec.empty()) return {0, n};
   const size_t colon = spec.find(':');
   if (colon == std::string::npos) {
-    Fail(kExitUsage, "--frames " + spec + ": expected A:B (frame indices, B exclusive)");
+    Fail(kCommand, kExitUsage, "--frames " + spec + ": expected A:B (frame indices, B exclusive)");
   }
   auto number = [&spec](const std::string& s, size_t fallback) -> size_t {
     if (s.empty()) return fallback;
@@ -202,12 +202,13 @@ std::pair<size_t, size_t> ParseRange(const std::string& spec, size_t n) {
     } catch (const std::exception&) {
       used = 0;
     }
-    if (used != s.size()) Fail(kExitUsage, "--frames " + spec + ": \"" + s + "\" is not a number");
+    if (used != s.size())
+      Fail(kCommand, kExitUsage, "--frames " + spec + ": \"" + s + "\" is not a number");
     return static_cast<size_t>(v);
   };
   const size_t a = number(spec.substr(0, colon), 0);
   const size_t b = std::min(number(spec.substr(colon + 1), n), n);
-  if (a > b) Fail(kExitUsage, "--frames " + spec + ": start is after end");
+  if (a > b) Fail(kCommand, kExitUsage, "--frames " + spec + ": start is after end");
   return {a, b};
 }
 
@@ -216,7 +217,7 @@ void RunExtract(const std::string& dir, const std::string& out, const std::strin
   const auto [a, b] = ParseRange(frames, r->frame_count());
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
-  if (ec) Fail(kExitOutputError, "cannot create " + out + ": " + ec.message());
+  if (ec) Fail(kCommand, kExitOutputError, "cannot create " + out + ": " + ec.message());
   ProgressReporter progress("extract", static_cast<int64_t>(b - a));
   nlohmann::json records = nlohmann::json::array();
   size_t bad = 0;
@@ -237,7 +238,7 @@ void RunExtract(const std::string& dir, const std::string& out, const std::strin
     f.write(reinterpret_cast<const char*>(bytes->data()),
             static_cast<std::streamsize>(bytes->size()));
     f.close();
-    if (!f) Fail(kExitOutputError, "cannot write " + path.string());
+    if (!f) Fail(kCommand, kExitOutputError, "cannot write " + path.string());
     nlohmann::json j = RecordJson(rec);
     j["index"] = k;
     j["file"] = name;
@@ -250,10 +251,10 @@ void RunExtract(const std::string& dir, const std::string& out, const std::strin
             .dump(1)
      << "\n";
   jf.close();
-  if (!jf) Fail(kExitOutputError, "cannot write " + json_path.string());
+  if (!jf) Fail(kCommand, kExitOutputError, "cannot write " + json_path.string());
   std::printf("extracted %zu frames (indices %zu..%zu) to %s\n", records.size(), a, b, out.c_str());
   if (bad > 0)
-    Fail(kExitCorrupt, std::to_string(bad) + " frames failed their CRC and were skipped");
+    Fail(kCommand, kExitCorrupt, std::to_string(bad) + " frames failed their CRC and were skipped");
 }
 
 }  // namespace

@@ -39,10 +39,7 @@ namespace fs = std::filesystem;
 namespace pb = ::soi::v1::cart;
 using SteadyClock = std::chrono::steady_clock;
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi demo: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "demo";  // Fail's prefix: "soi demo: ..."
 
 struct DemoOptions {
   std::string scene;  // empty: gallery, or office with --quick
@@ -71,8 +68,9 @@ fs::path FindProgram(const std::string& name, const fs::path& self, const fs::pa
     if (fs::is_regular_file(c, ec) && access(c.c_str(), X_OK) == 0) return c;
     looked += (looked.empty() ? "" : ", ") + c.string();
   }
-  Fail(kExitCannotOpen, "cannot find " + name + " (looked for " + looked + "); name it with --" +
-                            (name == "soi-sim" ? "sim" : "cartd"));
+  Fail(kCommand, kExitCannotOpen,
+       "cannot find " + name + " (looked for " + looked + "); name it with --" +
+           (name == "soi-sim" ? "sim" : "cartd"));
 }
 
 struct StageTime {
@@ -114,9 +112,9 @@ class Demo {
     Result<int> rc = RunToEnd(soi_, args, out, "");
     std::string line = "soi";
     for (const std::string& a : args) line += " " + a;
-    if (!rc.ok()) Fail(kExitCannotOpen, line + ": " + rc.status().message());
+    if (!rc.ok()) Fail(kCommand, kExitCannotOpen, line + ": " + rc.status().message());
     if (*rc != 0)
-      Fail(kExitOutputError,
+      Fail(kCommand, kExitOutputError,
            "'" + line + "' failed (exit " + std::to_string(*rc) + "); see " + out.string());
   }
 
@@ -135,17 +133,17 @@ std::string ReadFile(const fs::path& p) {
 
 nlohmann::json ReadJson(const fs::path& p) {
   std::ifstream f(p);
-  if (!f) Fail(kExitCannotOpen, "cannot read " + p.string());
+  if (!f) Fail(kCommand, kExitCannotOpen, "cannot read " + p.string());
   try {
     return nlohmann::json::parse(f);
   } catch (const nlohmann::json::exception& e) {
-    Fail(kExitCorrupt, p.string() + ": " + e.what());
+    Fail(kCommand, kExitCorrupt, p.string() + ": " + e.what());
   }
 }
 
 pb::Reply Call(cart::api::ApiClient& c, pb::Request req, const char* what) {
   Result<pb::Reply> r = c.Call(std::move(req));
-  if (!r.ok()) Fail(kExitOutputError, std::string(what) + ": " + r.status().message());
+  if (!r.ok()) Fail(kCommand, kExitOutputError, std::string(what) + ": " + r.status().message());
   return *r;
 }
 
@@ -169,7 +167,7 @@ pb::Status CaptureRun(cart::api::ApiClient& c, double spacing) {
   for (;;) {
     std::this_thread::sleep_for(std::chrono::seconds(1));
     Result<pb::Status> st = c.GetStatus();
-    if (!st.ok()) Fail(kExitOutputError, "cart status: " + st.status().message());
+    if (!st.ok()) Fail(kCommand, kExitOutputError, "cart status: " + st.status().message());
     if (!rows && st->rows_total() > 0)
       rows = std::make_unique<ProgressReporter>("capture rows", st->rows_total());
     if (rows) rows->Set(st->rows_done());
@@ -187,7 +185,8 @@ pb::Status CaptureRun(cart::api::ApiClient& c, double spacing) {
     if (st->rows_done() > rows_at_recovery) recoveries = 0;
     rows_at_recovery = st->rows_done();
     if (++recoveries > 10)
-      Fail(kExitOutputError, "the capture run did not complete: 10 recoveries without a new row");
+      Fail(kCommand, kExitOutputError,
+           "the capture run did not complete: 10 recoveries without a new row");
     pb::Request rearm;
     rearm.mutable_rearm();
     pb::Request resume;
@@ -258,7 +257,7 @@ std::string Cell(const nlohmann::json& v) {
 void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
                  const scene::StagePlan& plan, const nlohmann::json& figures) {
   std::ofstream f(out / "report.html");
-  if (!f) Fail(kExitOutputError, "cannot write " + (out / "report.html").string());
+  if (!f) Fail(kCommand, kExitOutputError, "cannot write " + (out / "report.html").string());
   f << "<!doctype html>\n<html lang='en'><head><meta charset='utf-8'><title>" << Html(title)
     << "</title>\n<style>body{font-family:sans-serif;max-width:1100px;margin:2em auto;"
        "color:#222}table{border-collapse:collapse}td,th{border:1px solid #ccc;padding:4px 8px;"
@@ -372,11 +371,11 @@ void RunDemo(const DemoOptions& options) {
   // --quick: the small office (a capture of about two minutes) unless a scene is named.
   if (o.scene.empty()) o.scene = o.quick ? "office" : "gallery";
   Result<fs::path> found = scene::FindScene(o.scene);
-  if (!found.ok()) Fail(kExitUsage, found.status().message());
-  if (!fs::exists(*found)) Fail(kExitUsage, "no scene file " + found->string());
+  if (!found.ok()) Fail(kCommand, kExitUsage, found.status().message());
+  if (!fs::exists(*found)) Fail(kCommand, kExitUsage, "no scene file " + found->string());
   const fs::path scene_file = fs::absolute(*found);
   Result<scene::Scene> scene = scene::LoadScene(scene_file);
-  if (!scene.ok()) Fail(kExitCorrupt, scene.status().message());
+  if (!scene.ok()) Fail(kCommand, kExitCorrupt, scene.status().message());
   // Rows 1 m apart and an image every 5 cm along them: the density that fits the full demo in
   // about 15 minutes on 2 cores; --spacing 0.5 doubles the rows (and the capture time).
   const double spacing = o.spacing > 0 ? o.spacing : (o.quick ? 0.5 : 1.0);
@@ -390,17 +389,17 @@ void RunDemo(const DemoOptions& options) {
   }
   std::error_code ec;
   fs::create_directories(out / "logs", ec);
-  if (ec) Fail(kExitOutputError, "cannot create " + out.string() + ": " + ec.message());
+  if (ec) Fail(kCommand, kExitOutputError, "cannot create " + out.string() + ": " + ec.message());
   out = fs::canonical(out);
 
   char self_buf[4096];
   const ssize_t n = readlink("/proc/self/exe", self_buf, sizeof(self_buf) - 1);
-  if (n <= 0) Fail(kExitCannotOpen, "cannot find this program (/proc/self/exe)");
+  if (n <= 0) Fail(kCommand, kExitCannotOpen, "cannot find this program (/proc/self/exe)");
   Demo d(o, out, fs::path(std::string(self_buf, static_cast<std::size_t>(n))));
 
   // Unix socket paths must stay short: they live in a private folder under /tmp.
   char tmpl[] = "/tmp/soi-demo.XXXXXX";
-  if (!mkdtemp(tmpl)) Fail(kExitOutputError, "cannot create a folder under /tmp");
+  if (!mkdtemp(tmpl)) Fail(kCommand, kExitOutputError, "cannot create a folder under /tmp");
   const fs::path run_dir = tmpl;
   struct RemoveDir {
     fs::path p;
@@ -425,10 +424,10 @@ void RunDemo(const DemoOptions& options) {
          std::to_string(o.camera_size) + "x" + std::to_string(o.camera_size), "--camera-rate", "10",
          "--truth-log", (out / "truth.csv").string(), "--log-level", "warn"},
         out / "logs" / "soi-sim.out", out / "logs" / "soi-sim.log");
-    if (!p.ok()) Fail(kExitCannotOpen, p.status().message());
+    if (!p.ok()) Fail(kCommand, kExitCannotOpen, p.status().message());
     sim = std::move(*p);
     const Status ready = sim->WaitForLine("soi-sim: ready", std::chrono::seconds(60));
-    if (!ready.ok()) Fail(kExitOutputError, "soi-sim: " + ready.message());
+    if (!ready.ok()) Fail(kCommand, kExitOutputError, "soi-sim: " + ready.message());
     return std::string("ready, ") + std::to_string(o.camera_size) + " px colour camera at 10 Hz";
   });
 
@@ -437,15 +436,16 @@ void RunDemo(const DemoOptions& options) {
             {
               std::ofstream cfg(out / "cart.yaml");
               cfg << CartConfig(o, scene_file, out, run_dir, spacing);
-              if (!cfg) Fail(kExitOutputError, "cannot write " + (out / "cart.yaml").string());
+              if (!cfg)
+                Fail(kCommand, kExitOutputError, "cannot write " + (out / "cart.yaml").string());
             }
             Result<DemoProcess> p =
                 DemoProcess::Start(d.cartd_exe_, {"--config", (out / "cart.yaml").string()},
                                    out / "logs" / "soi-cartd.out", out / "logs" / "soi-cartd.log");
-            if (!p.ok()) Fail(kExitCannotOpen, p.status().message());
+            if (!p.ok()) Fail(kCommand, kExitCannotOpen, p.status().message());
             cartd = std::move(*p);
             const Status ready = cartd->WaitForLine("soi-cartd: ready", std::chrono::seconds(60));
-            if (!ready.ok()) Fail(kExitOutputError, "soi-cartd: " + ready.message());
+            if (!ready.ok()) Fail(kCommand, kExitOutputError, "soi-cartd: " + ready.message());
             // The operator console's login URL (a fresh token for each output folder).
             std::istringstream log(ReadFile(cartd->stderr_path()));
             for (std::string line; std::getline(log, line);) {
@@ -460,14 +460,14 @@ void RunDemo(const DemoOptions& options) {
 
   d.Stage("automated zigzag capture run", [&] {
     auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
-    if (!c.ok()) Fail(kExitCannotOpen, "cart daemon: " + c.status().ToString());
+    if (!c.ok()) Fail(kCommand, kExitCannotOpen, "cart daemon: " + c.status().ToString());
     const pb::Status st = CaptureRun(**c, spacing);
     c->reset();
     cartd->Stop();  // flushes and closes the dataset
     cartd.reset();
     // The frames the dataset holds (the daemon's counters restart with each resumed leg).
     auto reader = dataset::DatasetReader::Open(out / "runs" / "capture" / "dataset");
-    if (!reader.ok()) Fail(kExitCorrupt, "the capture: " + reader.status().ToString());
+    if (!reader.ok()) Fail(kCommand, kExitCorrupt, "the capture: " + reader.status().ToString());
     const std::size_t frames = (*reader)->frame_count();
     figures["capture"] = {{"frames", frames},
                           {"rows", st.rows_total()},

@@ -35,10 +35,7 @@
 namespace soi::cli {
 namespace {
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi error-model: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "error-model";  // Fail's prefix: "soi error-model: ..."
 
 struct Args {
   std::string dataset, out, truth, poses, intrinsics, model = "paraboloid_nontelecentric";
@@ -83,7 +80,7 @@ void WriteMap(const std::string& path, const std::vector<FrameBound>& frames,
   auto X = [&](double x) { return m + (x - x0) * s; };
   auto Y = [&](double y) { return h - 30 - m - (y - y0) * s; };
   std::ofstream f(path);
-  if (!f) Fail(kExitOutputError, "cannot write " + path);
+  if (!f) Fail(kCommand, kExitOutputError, "cannot write " + path);
   f << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
     << "' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' "
        "fill='white'/>\n";
@@ -103,20 +100,20 @@ void WriteMap(const std::string& path, const std::vector<FrameBound>& frames,
 // The camera of `model` in `soi calibrate intrinsics`' output.
 camera::CameraSpec IntrinsicsOrFail(const std::string& path, const std::string& model) {
   std::ifstream in(path);
-  if (!in) Fail(kExitCannotOpen, "cannot read " + path);
+  if (!in) Fail(kCommand, kExitCannotOpen, "cannot read " + path);
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
-  if (j.is_discarded()) Fail(kExitCannotOpen, path + ": not JSON");
+  if (j.is_discarded()) Fail(kCommand, kExitCannotOpen, path + ": not JSON");
   if (!j.is_object() || !j.contains("fits") || !j["fits"].is_array())
-    Fail(kExitCannotOpen,
+    Fail(kCommand, kExitCannotOpen,
          path + ": field \"fits\": expected the list `soi calibrate intrinsics` writes");
   for (const nlohmann::json& f : j["fits"]) {
     if (!f.is_object() || f.value("model", "") != model) continue;
     auto spec = camera::CameraSpecFromJson(f.value("camera_intrinsics", nlohmann::json()),
                                            path + ": camera_intrinsics");
-    if (!spec.ok()) Fail(kExitCannotOpen, spec.status().ToString());
+    if (!spec.ok()) Fail(kCommand, kExitCannotOpen, spec.status().ToString());
     return *spec;
   }
-  Fail(kExitCannotOpen, path + ": fits: no fit of model " + model);
+  Fail(kCommand, kExitCannotOpen, path + ": fits: no fit of model " + model);
 }
 
 // The adjusted fiducial positions of a bundle.json replace the tape-measured ones: the bound
@@ -169,10 +166,10 @@ void BoundsFromBundle(const nlohmann::json& j, Args* a) {
 void AdjustedFiducialsOrFail(const std::string& path, std::vector<calib::FiducialPrior>* fids,
                              Args* a) {
   std::ifstream in(path);
-  if (!in) Fail(kExitCannotOpen, "cannot read " + path);
+  if (!in) Fail(kCommand, kExitCannotOpen, "cannot read " + path);
   const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
   if (j.is_discarded() || !j.is_object() || !j.contains("fiducials") || !j["fiducials"].is_array())
-    Fail(kExitCannotOpen, path + ": fiducials: expected the array `soi bundle` writes");
+    Fail(kCommand, kExitCannotOpen, path + ": fiducials: expected the array `soi bundle` writes");
   BoundsFromBundle(j, a);
   const nlohmann::json& tags = j["fiducials"];
   for (std::size_t k = 0; k < tags.size(); ++k) {
@@ -180,14 +177,14 @@ void AdjustedFiducialsOrFail(const std::string& path, std::vector<calib::Fiducia
     const std::string where = path + ": fiducials[" + std::to_string(k) + "]";
     if (!t.is_object() || !t.contains("family") || !t["family"].is_string() || !t.contains("id") ||
         !t["id"].is_number_integer())
-      Fail(kExitCannotOpen, where + ": expected family (string) and id (integer)");
+      Fail(kCommand, kExitCannotOpen, where + ": expected family (string) and id (integer)");
     const nlohmann::json* pos = t.contains("position") ? &t["position"] : nullptr;
     if (pos == nullptr || !pos->is_array() || pos->size() != 3 || !(*pos)[0].is_number() ||
         !(*pos)[1].is_number() || !(*pos)[2].is_number())
-      Fail(kExitCannotOpen, where + ": position: expected [x, y, z]");
+      Fail(kCommand, kExitCannotOpen, where + ": position: expected [x, y, z]");
     const Eigen::Vector3d p((*pos)[0].get<double>(), (*pos)[1].get<double>(),
                             (*pos)[2].get<double>());
-    if (!p.allFinite()) Fail(kExitCannotOpen, where + ": position: not finite");
+    if (!p.allFinite()) Fail(kCommand, kExitCannotOpen, where + ": position: not finite");
     const std::string family = t["family"].get<std::string>();
     const int id = t["id"].get<int>();
     bool found = false;
@@ -197,8 +194,9 @@ void AdjustedFiducialsOrFail(const std::string& path, std::vector<calib::Fiducia
       found = true;
     }
     if (!found)
-      Fail(kExitCannotOpen, where + ": " + family + " " + std::to_string(id) +
-                                " is not among the dataset's fiducials");
+      Fail(kCommand, kExitCannotOpen,
+           where + ": " + family + " " + std::to_string(id) +
+               " is not among the dataset's fiducials");
   }
 }
 
@@ -211,7 +209,7 @@ struct Estimate {
 
 void Run(Args a) {
   auto reader = dataset::DatasetReader::Open(a.dataset);
-  if (!reader.ok()) Fail(kExitCannotOpen, reader.status().ToString());
+  if (!reader.ok()) Fail(kCommand, kExitCannotOpen, reader.status().ToString());
   const dataset::DatasetReader& r = **reader;
   const std::string meta = a.dataset + "/metadata.json";
   camera::CameraSpec spec;
@@ -220,16 +218,17 @@ void Run(Args a) {
   } else {
     auto s =
         camera::CameraSpecFromJson(r.metadata().camera_intrinsics, meta + ": camera_intrinsics");
-    if (!s.ok()) Fail(kExitCannotOpen, s.status().ToString());
+    if (!s.ok()) Fail(kCommand, kExitCannotOpen, s.status().ToString());
     spec = *s;
   }
   auto cam = camera::CreateCameraModel(spec);
   if (!cam.ok())
-    Fail(kExitCannotOpen, (a.intrinsics.empty() ? meta + ": camera_intrinsics: "
-                                                : a.intrinsics + ": " + a.model + ": ") +
-                              cam.status().message());
+    Fail(kCommand, kExitCannotOpen,
+         (a.intrinsics.empty() ? meta + ": camera_intrinsics: "
+                               : a.intrinsics + ": " + a.model + ": ") +
+             cam.status().message());
   auto fids = calib::FiducialsFromJson(r.metadata().fiducials, meta);
-  if (!fids.ok()) Fail(kExitCannotOpen, fids.status().ToString());
+  if (!fids.ok()) Fail(kCommand, kExitCannotOpen, fids.status().ToString());
   if (!a.poses.empty()) AdjustedFiducialsOrFail(a.poses, &*fids, &a);
   std::fprintf(stderr,
                "soi error-model: detection bound %.3f px (%s), fiducial bound %.4f m (%s)\n",
@@ -242,14 +241,14 @@ void Run(Args a) {
   if (!a.truth.empty()) {
     auto t = ReadTruthLog(a.truth);
     if (!t.ok())
-      Fail(t.status().code() == StatusCode::kIoError ? kExitCannotOpen : kExitCorrupt,
+      Fail(kCommand, t.status().code() == StatusCode::kIoError ? kExitCannotOpen : kExitCorrupt,
            t.status().message());
     truth = std::move(*t);
   }
   std::vector<Estimate> todo;
   if (!a.poses.empty()) {
     auto p = run::BundlePoses(r, a.poses, a.step);
-    if (!p.ok()) Fail(kExitCannotOpen, p.status().ToString());
+    if (!p.ok()) Fail(kCommand, kExitCannotOpen, p.status().ToString());
     for (const run::FramePose& f : *p)
       todo.push_back({f.index, f.T_world_camera.translation(), f.T_world_camera.rotation()});
   } else {
@@ -263,7 +262,7 @@ void Run(Args a) {
     }
   }
   if (todo.empty())
-    Fail(kExitCorrupt, (a.poses.empty() ? a.dataset : a.poses) + ": no frame has a pose");
+    Fail(kCommand, kExitCorrupt, (a.poses.empty() ? a.dataset : a.poses) + ": no frame has a pose");
 
   errormodel::ErrorModelOptions o;
   o.fiducial_bound_m = a.fiducial_bound;
@@ -355,7 +354,7 @@ void Run(Args a) {
   }
   std::error_code ec;
   std::filesystem::create_directories(a.out, ec);
-  if (ec) Fail(kExitOutputError, "cannot create " + a.out + ": " + ec.message());
+  if (ec) Fail(kCommand, kExitOutputError, "cannot create " + a.out + ": " + ec.message());
   {
     std::ofstream f(a.out + "/error_model.json");
     f << nlohmann::json{{"format", "soi-error-model"},
@@ -364,7 +363,7 @@ void Run(Args a) {
                         {"frames", frames}}
              .dump(1)
       << "\n";
-    if (!f) Fail(kExitOutputError, "cannot write " + a.out + "/error_model.json");
+    if (!f) Fail(kCommand, kExitOutputError, "cannot write " + a.out + "/error_model.json");
   }
   WriteMap(a.out + "/error_model.svg", out, *fids, vmax);
   std::printf(
@@ -423,7 +422,7 @@ void Run(Args a) {
     }
     const Status w = report::WriteTextFile(a.out + "/error_model.html",
                                            report::HtmlPage("Per-image pose error bound", body));
-    if (!w.ok()) Fail(kExitOutputError, w.ToString());
+    if (!w.ok()) Fail(kCommand, kExitOutputError, w.ToString());
   }
   std::printf("wrote %s/error_model.json, %s/error_model.svg and %s/error_model.html\n",
               a.out.c_str(), a.out.c_str(), a.out.c_str());

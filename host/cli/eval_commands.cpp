@@ -24,15 +24,12 @@
 namespace soi::cli {
 namespace {
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi eval: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "eval";  // Fail's prefix: "soi eval: ..."
 
 void WriteSvg(const std::string& path, const std::vector<double>& t, const std::vector<double>& ep,
               const std::vector<double>& eh) {
   std::ofstream f(path);
-  if (!f) Fail(kExitOutputError, "cannot write " + path);
+  if (!f) Fail(kCommand, kExitOutputError, "cannot write " + path);
   const double w = 900, h = 360, m = 50;
   const double t0 = t.front(), t1 = std::max(t.back(), t0 + 1e-9);
   const double pmax = std::max(1e-3, *std::max_element(ep.begin(), ep.end())) * 1.1;
@@ -119,11 +116,12 @@ void RegisterEvalCommands(CLI::App& app) {
   poses->callback([a] {
     auto reader = dataset::DatasetReader::Open(a->dataset);
     if (!reader.ok())
-      Fail(kExitCannotOpen,
+      Fail(kCommand, kExitCannotOpen,
            "cannot open dataset " + a->dataset + ": " + reader.status().ToString());
     auto truth_log = ReadTruthLog(a->truth);
     if (!truth_log.ok())
-      Fail(truth_log.status().code() == StatusCode::kIoError ? kExitCannotOpen : kExitCorrupt,
+      Fail(kCommand,
+           truth_log.status().code() == StatusCode::kIoError ? kExitCannotOpen : kExitCorrupt,
            truth_log.status().message());
     const std::vector<TruthSample>& truth = *truth_log;
     std::vector<double> t, ep, eh;
@@ -140,7 +138,7 @@ void RegisterEvalCommands(CLI::App& app) {
     };
     if (!a->poses.empty()) {
       auto bundle = run::BundlePoses(**reader, a->poses);
-      if (!bundle.ok()) Fail(kExitCorrupt, bundle.status().message());
+      if (!bundle.ok()) Fail(kCommand, kExitCorrupt, bundle.status().message());
       invalid = (*reader)->frame_count() - bundle->size();
       for (const run::FramePose& p : *bundle) {
         const Eigen::Matrix3d R = p.T_world_camera.rotation().toRotationMatrix();
@@ -159,7 +157,7 @@ void RegisterEvalCommands(CLI::App& app) {
             std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3])));
       }
     }
-    if (t.empty()) Fail(kExitCorrupt, a->dataset + ": no frame has a live pose");
+    if (t.empty()) Fail(kCommand, kExitCorrupt, a->dataset + ": no frame has a live pose");
     auto rms = [](const std::vector<double>& v) {
       double s = 0;
       for (double x : v) s += x * x;

@@ -19,10 +19,7 @@
 namespace soi::cli {
 namespace {
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi export: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "export";  // Fail's prefix: "soi export: ..."
 
 struct ExportArgs {
   std::string dataset, out, poses;
@@ -42,9 +39,9 @@ struct Loaded {
 Loaded Load(const ExportArgs& a) {
   run::PoseSource source{a.poses, a.step};
   auto opened = run::OpenRun(a.dataset, source);
-  if (!opened.ok()) Fail(kExitCannotOpen, opened.status().ToString());
+  if (!opened.ok()) Fail(kCommand, kExitCannotOpen, opened.status().ToString());
   Loaded l{std::move(opened->reader), std::move(opened->camera), std::move(opened->poses)};
-  if (l.poses.empty()) Fail(kExitCannotOpen, a.dataset + ": no frames to export");
+  if (l.poses.empty()) Fail(kCommand, kExitCannotOpen, a.dataset + ": no frames to export");
   return l;
 }
 
@@ -58,7 +55,8 @@ std::vector<exports::Fiducial3d> Fiducials(const ExportArgs& a, const dataset::D
       for (const nlohmann::json& t : j["fiducials"]) {
         if (!t.contains("id") || !t.contains("position") || !t["position"].is_array() ||
             t["position"].size() != 3)
-          Fail(kExitCannotOpen, a.poses + ": fiducials: expected id and position [x, y, z]");
+          Fail(kCommand, kExitCannotOpen,
+               a.poses + ": fiducials: expected id and position [x, y, z]");
         out.push_back({t["id"].get<int>(),
                        {t["position"][0].get<double>(), t["position"][1].get<double>(),
                         t["position"][2].get<double>()}});
@@ -67,7 +65,7 @@ std::vector<exports::Fiducial3d> Fiducials(const ExportArgs& a, const dataset::D
     }
   }
   auto fids = calib::FiducialsFromJson(r.metadata().fiducials, a.dataset + "/metadata.json");
-  if (!fids.ok()) Fail(kExitCannotOpen, fids.status().ToString());
+  if (!fids.ok()) Fail(kCommand, kExitCannotOpen, fids.status().ToString());
   for (const calib::FiducialPrior& p : *fids) out.push_back({p.id, p.T_world_tag.translation()});
   return out;
 }
@@ -87,7 +85,7 @@ void RunExport(
   ProgressReporter progress("export " + name, static_cast<std::int64_t>(frames));
   auto s = run([&](std::size_t d, std::size_t) { progress.Set(static_cast<std::int64_t>(d)); });
   progress.Finish();
-  if (!s.ok()) Fail(kExitOutputError, s.status().ToString());
+  if (!s.ok()) Fail(kCommand, kExitOutputError, s.status().ToString());
   Report(name.c_str(), *s, a.out);
 }
 

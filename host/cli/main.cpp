@@ -1,8 +1,19 @@
 // soi: the host suite's command line. Command groups register themselves here; each runs from
 // its CLI11 callback and reports failure with an exit code (commands.hpp).
 #include <CLI/CLI.hpp>
+#include <cstdio>
 
 #include "commands.hpp"
+
+namespace soi::cli {
+
+void Fail(std::string_view command, int code, const std::string& message) {
+  std::fprintf(stderr, "soi %.*s: %s\n", static_cast<int>(command.size()), command.data(),
+               message.c_str());
+  throw CLI::RuntimeError(code);
+}
+
+}  // namespace soi::cli
 
 int main(int argc, char** argv) {
   CLI::App app{"soi: Sea of Images host tools (capture datasets, calibration, rendering)"};

@@ -29,10 +29,7 @@
 namespace soi::cli {
 namespace {
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi plan-fiducials: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "plan-fiducials";  // Fail's prefix: "soi plan-fiducials: ..."
 
 struct Args {
   std::string scene, out, camera;
@@ -62,7 +59,7 @@ void WriteSvg(const std::string& path, const scene::Scene& sc, const planning::P
   auto X = [&](double x) { return m + (x - box.min().x()) * s; };
   auto Y = [&](double y) { return h - 40 - m - (y - box.min().y()) * s; };
   std::ofstream f(path);
-  if (!f) Fail(kExitOutputError, "cannot write " + path);
+  if (!f) Fail(kCommand, kExitOutputError, "cannot write " + path);
   f << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
     << "' font-family='sans-serif' font-size='12'>\n<rect width='100%' height='100%' "
        "fill='white'/>\n";
@@ -98,7 +95,7 @@ void WriteScene(const std::string& path, const scene::Scene& sc,
   try {
     root = YAML::LoadFile(sc.file);
   } catch (const YAML::Exception& e) {
-    Fail(kExitCannotOpen, sc.file + ": " + e.what());
+    Fail(kCommand, kExitCannotOpen, sc.file + ": " + e.what());
   }
   YAML::Node list(YAML::NodeType::Sequence);
   for (const scene::Fiducial& f : fids) {
@@ -126,30 +123,30 @@ void WriteScene(const std::string& path, const scene::Scene& sc,
         return std::string(e.c_str());
       }()
     << "\n";
-  if (!f) Fail(kExitOutputError, "cannot write " + path);
+  if (!f) Fail(kCommand, kExitOutputError, "cannot write " + path);
 }
 
 void Run(Args& a) {
   auto sc = scene::LoadScene(a.scene);
-  if (!sc.ok()) Fail(kExitCannotOpen, sc.status().ToString());
+  if (!sc.ok()) Fail(kCommand, kExitCannotOpen, sc.status().ToString());
   camera::CameraSpec spec{
       "paraboloid", 1, 1024, 1024, {{"focal_radius", 512}, {"cx", 511.5}, {"cy", 511.5}}};
   if (!a.camera.empty()) {
     auto s = camera::LoadCameraSpec(a.camera);
-    if (!s.ok()) Fail(kExitCannotOpen, s.status().ToString());
+    if (!s.ok()) Fail(kCommand, kExitCannotOpen, s.status().ToString());
     spec = *s;
   }
   auto cam = camera::CreateCameraModel(spec);
-  if (!cam.ok()) Fail(kExitCannotOpen, "camera: " + cam.status().message());
+  if (!cam.ok()) Fail(kCommand, kExitCannotOpen, "camera: " + cam.status().message());
   a.o.mount_heights_m.clear();
   std::stringstream hs(a.heights);
   for (std::string t; std::getline(hs, t, ',');) {
     char* end = nullptr;
     const double v = std::strtod(t.c_str(), &end);
-    if (end == t.c_str()) Fail(kExitUsage, "--heights: '" + t + "' is not a number");
+    if (end == t.c_str()) Fail(kCommand, kExitUsage, "--heights: '" + t + "' is not a number");
     a.o.mount_heights_m.push_back(v);
   }
-  if (Status s = a.o.Validate(); !s.ok()) Fail(kExitUsage, s.message());
+  if (Status s = a.o.Validate(); !s.ok()) Fail(kCommand, kExitUsage, s.message());
   std::unique_ptr<ProgressReporter> progress;
   std::string stage;
   auto r = planning::PlanFiducials(
@@ -163,10 +160,10 @@ void Run(Args& a) {
         progress->Set(static_cast<std::int64_t>(done));
       });
   if (progress) progress->Finish();
-  if (!r.ok()) Fail(kExitCannotOpen, r.status().ToString());
+  if (!r.ok()) Fail(kCommand, kExitCannotOpen, r.status().ToString());
   std::error_code ec;
   std::filesystem::create_directories(a.out, ec);
-  if (ec) Fail(kExitOutputError, "cannot create " + a.out + ": " + ec.message());
+  if (ec) Fail(kCommand, kExitOutputError, "cannot create " + a.out + ": " + ec.message());
   const std::vector<scene::Fiducial> fids =
       planning::ToFiducials(r->candidates, r->planned.chosen, a.o);
   const std::string stem = std::filesystem::path(a.scene).stem().string();
@@ -199,7 +196,7 @@ void Run(Args& a) {
     // The scene as written: what the simulator and the cart would read.
     const std::string written = a.out + "/" + stem + "-planned.yaml";
     auto planned = scene::LoadScene(written);
-    if (!planned.ok()) Fail(kExitCorrupt, planned.status().ToString());
+    if (!planned.ok()) Fail(kCommand, kExitCorrupt, planned.status().ToString());
     planning::VerifyOptions vo;
     vo.viewpoint_spacing_m = a.verify_spacing;
     vo.camera_height_m = a.o.camera_height_m;
@@ -207,7 +204,7 @@ void Run(Args& a) {
     vo.pixel_bound_px = a.o.pixel_bound_px;
     vo.samples_per_pixel = a.verify_spp;
     vo.threads = a.o.threads;
-    if (Status s = vo.Validate(); !s.ok()) Fail(kExitUsage, s.message());
+    if (Status s = vo.Validate(); !s.ok()) Fail(kCommand, kExitUsage, s.message());
     planning::PlannerOptions grid;
     grid.viewpoint_spacing_m = a.verify_spacing;
     ProgressReporter vp("verify: rendered capture",
@@ -216,7 +213,7 @@ void Run(Args& a) {
       vp.Set(static_cast<std::int64_t>(d));
     });
     vp.Finish();
-    if (!v.ok()) Fail(kExitCorrupt, written + ": verify: " + v.status().ToString());
+    if (!v.ok()) Fail(kCommand, kExitCorrupt, written + ": verify: " + v.status().ToString());
     nlohmann::json views = nlohmann::json::array();
     for (const planning::VerifiedViewpoint& p : v->viewpoints) {
       nlohmann::json e = {{"position", {p.position.x(), p.position.y()}},
@@ -308,7 +305,7 @@ void Run(Args& a) {
     body += verify_html;
     const Status w = report::WriteTextFile(a.out + "/plan.html",
                                            report::HtmlPage("Fiducial plan: " + sc->name, body));
-    if (!w.ok()) Fail(kExitOutputError, w.ToString());
+    if (!w.ok()) Fail(kCommand, kExitOutputError, w.ToString());
   }
   std::printf("wrote %s/%s-planned.yaml, %s/plan.json, %s/plan.svg and %s/plan.html\n",
               a.out.c_str(), stem.c_str(), a.out.c_str(), a.out.c_str(), a.out.c_str());

@@ -40,10 +40,7 @@ namespace {
 
 namespace fs = std::filesystem;
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi render: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "render";  // Fail's prefix: "soi render: ..."
 
 struct RenderArgs {
   std::string run, path, out, method = "proxy", view = "omni", size = "512x512", poses, truth,
@@ -103,10 +100,10 @@ struct PathInput {
 // not exist is nullopt (the caller says what it expected).
 std::optional<scene::Scene> LoadSceneArg(const std::string& name_or_file) {
   auto p = scene::FindScene(name_or_file);
-  if (!p.ok()) Fail(kExitCannotOpen, p.status().message());
+  if (!p.ok()) Fail(kCommand, kExitCannotOpen, p.status().message());
   if (!fs::exists(*p)) return std::nullopt;
   auto s = scene::LoadScene(*p);
-  if (!s.ok()) Fail(kExitCannotOpen, s.status().ToString());
+  if (!s.ok()) Fail(kCommand, kExitCannotOpen, s.status().ToString());
   return std::move(*s);
 }
 
@@ -121,26 +118,27 @@ PathInput LoadPath(const std::string& arg) {
     try {
       scene_file = static_cast<bool>(YAML::LoadFile(arg)["rooms"]);
     } catch (const YAML::Exception& e) {
-      Fail(kExitCannotOpen, arg + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
+      Fail(kCommand, kExitCannotOpen, arg + ":" + std::to_string(e.mark.line + 1) + ": " + e.msg);
     }
   }
   if (ext == ".csv" || ((ext == ".yaml" || ext == ".yml") && fs::exists(p) && !scene_file)) {
     auto file = render::ReadPathFile(p);
-    if (!file.ok()) Fail(kExitCannotOpen, file.status().ToString());
+    if (!file.ok()) Fail(kCommand, kExitCannotOpen, file.status().ToString());
     in.points = std::move(file->points);
   } else {
     in.scene = LoadSceneArg(arg);
-    if (!in.scene) Fail(kExitCannotOpen, arg + ": no such scene or path file");
-    if (!in.scene->walk_path) Fail(kExitCannotOpen, arg + ": the scene has no walk_path");
+    if (!in.scene) Fail(kCommand, kExitCannotOpen, arg + ": no such scene or path file");
+    if (!in.scene->walk_path) Fail(kCommand, kExitCannotOpen, arg + ": the scene has no walk_path");
     for (const geom::Vec2d& q : in.scene->walk_path->points) {
-      if (!q.allFinite()) Fail(kExitCannotOpen, arg + ": walk_path: a point is not finite");
+      if (!q.allFinite())
+        Fail(kCommand, kExitCannotOpen, arg + ": walk_path: a point is not finite");
       render::PathPoint pp;
       pp.x = q.x();
       pp.y = q.y();
       in.points.push_back(pp);
     }
   }
-  if (in.points.empty()) Fail(kExitCannotOpen, arg + ": the path has no points");
+  if (in.points.empty()) Fail(kCommand, kExitCannotOpen, arg + ": the path has no points");
   return in;
 }
 
@@ -153,11 +151,11 @@ std::unique_ptr<render::ImageSource> OpenSource(const RenderArgs& a) {
     poses.bundle_json = a.poses;
   }
   auto src = render::DatasetSource::Open(a.run, poses);
-  if (!src.ok()) Fail(kExitCannotOpen, src.status().ToString());
+  if (!src.ok()) Fail(kCommand, kExitCannotOpen, src.status().ToString());
   if (a.truth.empty()) return std::move(*src);
   // The truth log's planar pose at each frame's capture time (height as recorded).
   auto truth = ReadTruthLog(a.truth);
-  if (!truth.ok()) Fail(kExitCannotOpen, truth.status().ToString());
+  if (!truth.ok()) Fail(kCommand, kExitCannotOpen, truth.status().ToString());
   render::DatasetPoses given;
   given.kind = render::DatasetPoses::Kind::kGiven;
   for (const render::SourceNode& n : (*src)->nodes()) {
@@ -168,13 +166,13 @@ std::unique_ptr<render::ImageSource> OpenSource(const RenderArgs& a) {
                    {s.x, s.y, n.T_world_camera.translation().z()});
   }
   auto with_truth = render::DatasetSource::Open(a.run, given);
-  if (!with_truth.ok()) Fail(kExitCannotOpen, with_truth.status().ToString());
+  if (!with_truth.ok()) Fail(kCommand, kExitCannotOpen, with_truth.status().ToString());
   return std::move(*with_truth);
 }
 
 void Run(const RenderArgs& a) {
   auto method = render::ParseMethod(a.method);
-  if (!method.ok()) Fail(kExitUsage, method.status().message());
+  if (!method.ok()) Fail(kCommand, kExitUsage, method.status().message());
   render::ViewSpec spec;
   if (a.view == "omni") {
     spec.kind = render::ViewKind::kOmni;
@@ -183,21 +181,21 @@ void Run(const RenderArgs& a) {
   } else if (a.view == "planar") {
     spec.kind = render::ViewKind::kPlanar;
   } else {
-    Fail(kExitUsage, "--view " + a.view + ": expected omni, cylindrical or planar");
+    Fail(kCommand, kExitUsage, "--view " + a.view + ": expected omni, cylindrical or planar");
   }
   if (std::sscanf(a.size.c_str(), "%dx%d", &spec.width, &spec.height) != 2) {
-    Fail(kExitUsage, "--size " + a.size + ": expected WxH, e.g. 512x512");
+    Fail(kCommand, kExitUsage, "--size " + a.size + ": expected WxH, e.g. 512x512");
   }
   spec.fov_deg = a.fov;
   spec.pitch_deg = a.pitch;
-  if (!(a.step > 0)) Fail(kExitUsage, "--step: expected a positive distance in metres");
+  if (!(a.step > 0)) Fail(kCommand, kExitUsage, "--step: expected a positive distance in metres");
   if (!a.poses.empty() && !a.truth.empty())
-    Fail(kExitUsage, "give --poses or --truth-log, not both");
+    Fail(kCommand, kExitUsage, "give --poses or --truth-log, not both");
 
   PathInput path = LoadPath(a.path);
   if (!a.scene.empty()) {
     path.scene = LoadSceneArg(a.scene);
-    if (!path.scene) Fail(kExitCannotOpen, a.scene + ": no such scene");
+    if (!path.scene) Fail(kCommand, kExitCannotOpen, a.scene + ": no such scene");
   }
   // The images: a container through the prefetcher's cut, or a capture dataset directly.
   const bool sea_input = fs::is_regular_file(a.run);
@@ -205,13 +203,14 @@ void Run(const RenderArgs& a) {
   std::unique_ptr<render::ImageSource> source;
   if (sea_input) {
     if (!a.poses.empty() || !a.truth.empty())
-      Fail(kExitUsage, "--poses and --truth-log apply to a capture dataset; " + a.run +
-                           " carries its own poses");
+      Fail(kCommand, kExitUsage,
+           "--poses and --truth-log apply to a capture dataset; " + a.run +
+               " carries its own poses");
     prefetch::PrefetchedSeaOptions po;
     po.prefetcher.cut.budget_mb = a.budget_mb;
     po.bytes_per_second = a.reader_mb_s * 1e6;
     auto opened = prefetch::PrefetchedSea::Open(a.run, po);
-    if (!opened.ok()) Fail(kExitCannotOpen, opened.status().ToString());
+    if (!opened.ok()) Fail(kCommand, kExitCannotOpen, opened.status().ToString());
     sea = std::move(*opened);
   } else {
     source = OpenSource(a);
@@ -219,16 +218,17 @@ void Run(const RenderArgs& a) {
   const camera::CameraModel& capture_camera = sea ? sea->camera() : source->camera();
   const std::vector<render::SourceNode>& capture_nodes = sea ? sea->all_nodes() : source->nodes();
   auto view_cam = render::MakeViewCamera(spec, capture_camera);
-  if (!view_cam.ok()) Fail(kExitUsage, view_cam.status().ToString());
+  if (!view_cam.ok()) Fail(kCommand, kExitUsage, view_cam.status().ToString());
 
   std::optional<render::ProxyGeometry> proxy;
   if (path.scene && path.scene->proxy) {
     auto p = render::ProxyGeometry::Build(*path.scene->proxy);
-    if (!p.ok()) Fail(kExitCannotOpen, path.scene->name + ": " + p.status().ToString());
+    if (!p.ok()) Fail(kCommand, kExitCannotOpen, path.scene->name + ": " + p.status().ToString());
     proxy = std::move(*p);
   }
   if (*method == render::Method::kProxy && !proxy) {
-    Fail(kExitUsage, "--method proxy needs a scene with a proxy (a scene as PATH, or --scene)");
+    Fail(kCommand, kExitUsage,
+         "--method proxy needs a scene with a proxy (a scene as PATH, or --scene)");
   }
   render::RendererOptions ro;
   ro.threads = a.threads;
@@ -241,18 +241,19 @@ void Run(const RenderArgs& a) {
     // whatever the cut holds when its time comes.
     co.wait_idle_s = a.real_time ? 0 : 10;
     auto r = prefetch::CutRenderer::Create(*sea, proxy ? &*proxy : nullptr, co);
-    if (!r.ok()) Fail(kExitUsage, r.status().ToString());
+    if (!r.ok()) Fail(kCommand, kExitUsage, r.status().ToString());
     through_cut = std::move(*r);
   } else {
     auto r = render::NovelViewRenderer::Create(*source, proxy ? &*proxy : nullptr, ro);
-    if (!r.ok()) Fail(kExitUsage, r.status().ToString());
+    if (!r.ok()) Fail(kCommand, kExitUsage, r.status().ToString());
     direct = std::move(*r);
   }
   std::unique_ptr<sim::TruthRenderer> truth_renderer;
   if (a.truth_images) {
-    if (!path.scene) Fail(kExitUsage, "--truth needs the scene (a scene as PATH, or --scene)");
+    if (!path.scene)
+      Fail(kCommand, kExitUsage, "--truth needs the scene (a scene as PATH, or --scene)");
     auto t = sim::TruthRenderer::Create(*path.scene);
-    if (!t.ok()) Fail(kExitCannotOpen, t.status().ToString());
+    if (!t.ok()) Fail(kCommand, kExitCannotOpen, t.status().ToString());
     truth_renderer = std::move(*t);
   }
 
@@ -329,7 +330,7 @@ void Run(const RenderArgs& a) {
     if (vs.kind == render::ViewKind::kPlanar && vs.fov_deg != current_fov) {
       // A recorded walk's zoom: the planar camera of that field of view.
       view_cam = render::MakeViewCamera(vs, capture_camera);
-      if (!view_cam.ok()) Fail(kExitUsage, view_cam.status().ToString());
+      if (!view_cam.ok()) Fail(kCommand, kExitUsage, view_cam.status().ToString());
       current_fov = vs.fov_deg;
     }
     const geom::SE3d T =
@@ -358,7 +359,7 @@ void Run(const RenderArgs& a) {
     char name[32];
     std::snprintf(name, sizeof(name), "frame_%05zu.png", k);
     if (Status w = image::WritePng(fs::path(a.out) / name, frame); !w.ok()) {
-      Fail(kExitOutputError, w.ToString());
+      Fail(kCommand, kExitOutputError, w.ToString());
     }
     nlohmann::json fj = {{"file", name},
                          {"x", views[k].p.x()},
@@ -376,11 +377,12 @@ void Run(const RenderArgs& a) {
       tro.threads = a.threads;
       sim::TruthImage truth;
       if (Status t = truth_renderer->Render(*view_cam->get(), T, tro, &truth); !t.ok())
-        Fail(kExitOutputError, "true image of " + std::string(name) + ": " + t.ToString());
+        Fail(kCommand, kExitOutputError,
+             "true image of " + std::string(name) + ": " + t.ToString());
       char tname[32];
       std::snprintf(tname, sizeof(tname), "truth_%05zu.png", k);
       if (Status w = image::WritePng(fs::path(a.out) / tname, truth.rgb); !w.ok())
-        Fail(kExitOutputError, w.ToString());
+        Fail(kCommand, kExitOutputError, w.ToString());
       const double psnr = MaskedPsnr(frame, truth);
       auto ssim = image::ComputeSsim(frame, truth.rgb);
       fj["truth"] = tname;
@@ -446,7 +448,8 @@ void Run(const RenderArgs& a) {
                  .dump(2)
           << "\n";
     if (!fjson)
-      Fail(kExitOutputError, "cannot write " + (fs::path(a.out) / "frames.json").string());
+      Fail(kCommand, kExitOutputError,
+           "cannot write " + (fs::path(a.out) / "frames.json").string());
   }
   std::printf(
       "wrote %zu frames to %s (%zu outside the capture hull, clamped; %zu without images)\n",

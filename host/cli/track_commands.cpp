@@ -22,10 +22,7 @@ struct TrackArgs {
   float min_margin = 25.0f;
 };
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi track: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "track";  // Fail's prefix: "soi track: ..."
 
 void RunTrack(const TrackArgs& a) {
   track::OfflineTrackOptions o;
@@ -33,12 +30,12 @@ void RunTrack(const TrackArgs& a) {
   o.decimation = a.decimation;
   o.min_decision_margin = a.min_margin;
   if (!track::ParseMergeRule(a.merge, &o.merge)) {
-    Fail(kExitUsage, "--merge: expected per-tag or per-frame, got " + a.merge);
+    Fail(kCommand, kExitUsage, "--merge: expected per-tag or per-frame, got " + a.merge);
   }
-  if (const Status s = o.Validate(); !s.ok()) Fail(kExitUsage, s.message());
+  if (const Status s = o.Validate(); !s.ok()) Fail(kCommand, kExitUsage, s.message());
   auto reader = dataset::DatasetReader::Open(a.dir);
   if (!reader.ok())
-    Fail(kExitCannotOpen, "cannot open " + a.dir + ": " + reader.status().ToString());
+    Fail(kCommand, kExitCannotOpen, "cannot open " + a.dir + ": " + reader.status().ToString());
   const std::filesystem::path out =
       a.out.empty() ? track::DefaultDetectionsPath(a.dir) : std::filesystem::path(a.out);
   ProgressReporter progress("track", static_cast<std::int64_t>((*reader)->frame_count()));
@@ -47,7 +44,7 @@ void RunTrack(const TrackArgs& a) {
   };
   auto run = track::TrackDataset(**reader, o);
   progress.Finish();
-  if (!run.ok()) Fail(kExitCannotOpen, run.status().ToString());
+  if (!run.ok()) Fail(kCommand, kExitCannotOpen, run.status().ToString());
   const track::TrackSummary& s = run->summary;
   const track::CornerAgreement& ag = s.agreement;
   std::printf(
@@ -72,7 +69,7 @@ void RunTrack(const TrackArgs& a) {
   for (const auto& [path, text] : {std::pair{out, track::TrackRunToJson(*run).dump(1) + "\n"},
                                    std::pair{html, track::TrackReportHtml(*run)}}) {
     if (const Status w = report::WriteTextFile(path, text); !w.ok())
-      Fail(kExitOutputError, w.ToString());
+      Fail(kCommand, kExitOutputError, w.ToString());
   }
   std::printf("wrote %s and %s\n", out.string().c_str(), html.string().c_str());
 }

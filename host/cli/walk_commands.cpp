@@ -16,10 +16,7 @@
 namespace soi::cli {
 namespace {
 
-[[noreturn]] void Fail(int code, const std::string& message) {
-  std::fprintf(stderr, "soi walk: %s\n", message.c_str());
-  throw CLI::RuntimeError(code);
-}
+constexpr const char* kCommand = "walk";  // Fail's prefix: "soi walk: ..."
 
 // Exit code when no window can be opened, so scripts (and the screenshot test) can tell a
 // missing display from a failure.
@@ -38,7 +35,7 @@ void ParseSize(const std::string& s, int* w, int* h) {
   char x = 0;
   std::istringstream in(s);
   if (!(in >> *w >> x >> *h) || x != 'x' || !in.eof() || *w < 8 || *h < 8 || *w > 8192 || *h > 8192)
-    Fail(kExitUsage, "--size '" + s + "': expected WxH with each side in [8, 8192]");
+    Fail(kCommand, kExitUsage, "--size '" + s + "': expected WxH with each side in [8, 8192]");
 }
 
 void Run(const WalkArgs& a) {
@@ -47,7 +44,8 @@ void Run(const WalkArgs& a) {
   viewer::SourceOptions so;
   if (!a.scene.empty()) {
     auto scene_file = scene::FindScene(a.scene);
-    if (!scene_file.ok()) Fail(kExitCannotOpen, "--scene: " + scene_file.status().message());
+    if (!scene_file.ok())
+      Fail(kCommand, kExitCannotOpen, "--scene: " + scene_file.status().message());
     so.capture.scene = *scene_file;
     so.sea.scene = *scene_file;
   }
@@ -58,21 +56,22 @@ void Run(const WalkArgs& a) {
   // draws from whatever the cut holds.
   so.sea.wait_idle_s = a.wait_idle >= 0 ? a.wait_idle : a.headless || !a.script.empty() ? 10 : 0;
   auto source = viewer::OpenViewSource(a.input, so);
-  if (!source.ok()) Fail(kExitCannotOpen, source.status().ToString());
+  if (!source.ok()) Fail(kCommand, kExitCannotOpen, source.status().ToString());
   std::fprintf(stderr, "soi walk: %s\n", (*source)->Describe().c_str());
   if (a.headless) {
-    if (a.path.empty() || a.out.empty()) Fail(kExitUsage, "--headless needs --path and --out");
+    if (a.path.empty() || a.out.empty())
+      Fail(kCommand, kExitUsage, "--headless needs --path and --out");
     // A built-in scene's name stands for its file (its walk_path), as for `soi render --path`.
     auto path_file = scene::FindScene(a.path);
-    if (!path_file.ok()) Fail(kExitCannotOpen, "--path: " + path_file.status().message());
+    if (!path_file.ok()) Fail(kCommand, kExitCannotOpen, "--path: " + path_file.status().message());
     auto path = viewer::ReadPath(*path_file, a.fps, a.fov, a.pitch);
-    if (!path.ok()) Fail(kExitCannotOpen, path.status().ToString());
+    if (!path.ok()) Fail(kCommand, kExitCannotOpen, path.status().ToString());
     viewer::HeadlessOptions ho;
     ho.width = w;
     ho.height = h;
     ho.fps = a.fps;
     auto summary = viewer::RenderPath(**source, *path, ho, a.out);
-    if (!summary.ok()) Fail(kExitOutputError, summary.status().ToString());
+    if (!summary.ok()) Fail(kCommand, kExitOutputError, summary.status().ToString());
     std::printf("soi walk: %zu frames -> %s, %zu outside the capture hull, %.1f%% covered\n",
                 summary->frames, a.out.c_str(), summary->clamped, 100.0 * summary->mean_covered);
     if (const auto& p = summary->prefetch) {
@@ -100,18 +99,20 @@ void Run(const WalkArgs& a) {
   io.frames = a.frames;
   if (!a.script.empty()) {
     std::ifstream f(a.script);
-    if (!f) Fail(kExitCannotOpen, "--script " + a.script + ": cannot open");
+    if (!f) Fail(kCommand, kExitCannotOpen, "--script " + a.script + ": cannot open");
     std::stringstream ss;
     ss << f.rdbuf();
     auto events = viewer::ParseScript(ss.str(), a.script);
-    if (!events.ok()) Fail(kExitCannotOpen, events.status().ToString());
+    if (!events.ok()) Fail(kCommand, kExitCannotOpen, events.status().ToString());
     io.script = std::move(*events);
     io.fixed_dt_s = 1.0 / a.fps;
   }
-  if (!a.screenshot.empty() && a.frames <= 0) Fail(kExitUsage, "--screenshot needs --frames N");
+  if (!a.screenshot.empty() && a.frames <= 0)
+    Fail(kCommand, kExitUsage, "--screenshot needs --frames N");
   auto summary = viewer::RunInteractive(**source, io);
   if (!summary.ok()) {
-    Fail(summary.status().code() == StatusCode::kUnavailable ? kExitNoDisplay : kExitOutputError,
+    Fail(kCommand,
+         summary.status().code() == StatusCode::kUnavailable ? kExitNoDisplay : kExitOutputError,
          summary.status().ToString());
   }
   const viewer::ViewerPose& p = summary->last_pose;

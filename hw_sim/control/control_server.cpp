@@ -457,6 +457,7 @@ void ControlServer::Loop() {
       break;
     }
     if (polled->woken) break;
+    if (polled->accepted.valid()) clients.push_back({std::move(polled->accepted), {}});
     std::vector<bool> drop(clients.size(), false);
     for (std::size_t i = 0; i < client_fds.size(); ++i) {
       Client& c = clients[i];
@@ -473,7 +474,6 @@ void ControlServer::Loop() {
           break;
       }
     }
-    if (polled->accepted.valid()) clients.push_back({std::move(polled->accepted), {}});
     for (std::size_t i = clients.size(); i-- > 0;) {
       if (!drop[i]) continue;
       // Release what the connection held in the world, or its GPIO queue grows forever.

@@ -12,7 +12,7 @@
 #include <string>
 #include <vector>
 
-#include "../unit/camera_specs.hpp"
+#include "camera_specs.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/camera/paraboloid_nontelecentric.hpp"
 #include "soi/common/camera/reprojection.hpp"
@@ -22,7 +22,7 @@ namespace {
 using soi::camera::CameraModel;
 using soi::camera::CameraSpec;
 
-// The test cameras (tests/unit/camera_specs.hpp), by model name.
+// The test cameras (tests/support/camera_specs.hpp), by model name.
 CameraSpec Spec(const std::string& model) {
   for (const CameraSpec& spec : soi::camera::testing::AllSpecs()) {
     if (spec.model == model) return spec;

@@ -1,5 +1,5 @@
 // Image component benchmarks on a 1024 x 1024 RGB frame with photo-like texture
-// (unit/image_test_patterns.hpp).
+// (support/image_test_patterns.hpp).
 //
 // JPEG: each iteration runs the wrapper (JpegEncoder / JpegDecoder, reused) and, interleaved in
 // the same loop so both see the same machine state, bare TurboJPEG calls written here: with a
@@ -15,7 +15,7 @@
 #include <cstdlib>
 #include <vector>
 
-#include "../unit/image_test_patterns.hpp"
+#include "image_test_patterns.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/common/image/metrics.hpp"
 

@@ -39,7 +39,7 @@
 #include <string>
 #include <vector>
 
-#include "../unit/prefetch_tree_util.hpp"
+#include "prefetch_tree_util.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/image/jpeg.hpp"

@@ -6,7 +6,7 @@
 #include <memory>
 #include <string>
 
-#include "../unit/recording_api_handler.hpp"
+#include "recording_api_handler.hpp"
 #include "soi/cart/api/api_client.hpp"
 #include "soi/cart/api/api_server.hpp"
 

@@ -9,7 +9,7 @@
 #include <string>
 #include <string_view>
 
-#include "../unit/recording_api_handler.hpp"
+#include "recording_api_handler.hpp"
 #include "soi/cart/api/api_session.hpp"
 #include "soi/cart/console/json_codec.hpp"
 

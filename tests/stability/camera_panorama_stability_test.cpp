@@ -6,7 +6,7 @@
 
 #include <cmath>
 
-#include "../unit/camera_test_cameras.hpp"
+#include "camera_test_cameras.hpp"
 #include "soi/common/camera/panorama.hpp"
 
 namespace soi::camera {

@@ -5,7 +5,7 @@
 #include <cmath>
 #include <random>
 
-#include "../unit/camera_test_cameras.hpp"
+#include "camera_test_cameras.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/camera/paraboloid_nontelecentric.hpp"
 

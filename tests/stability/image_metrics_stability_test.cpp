@@ -7,7 +7,7 @@
 #include <opencv2/core.hpp>
 #include <random>
 
-#include "../unit/image_ssim_reference.hpp"
+#include "image_ssim_reference.hpp"
 #include "soi/common/image/metrics.hpp"
 
 namespace soi::image {

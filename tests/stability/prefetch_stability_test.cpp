@@ -8,7 +8,7 @@
 #include <filesystem>
 #include <limits>
 
-#include "../unit/prefetch_tree_util.hpp"
+#include "prefetch_tree_util.hpp"
 #include "soi/host/prefetch/prefetcher.hpp"
 
 namespace soi::prefetch {

@@ -5,7 +5,7 @@
 
 #include <cmath>
 
-#include "../unit/render_test_cameras.hpp"
+#include "render_test_cameras.hpp"
 #include "soi/host/render/renderer.hpp"
 
 namespace soi::render {

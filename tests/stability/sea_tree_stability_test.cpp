@@ -4,7 +4,7 @@
 
 #include <fstream>
 
-#include "../unit/sea_test_capture.hpp"
+#include "sea_test_capture.hpp"
 #include "soi/host/sea/tree.hpp"
 
 namespace soi::sea {

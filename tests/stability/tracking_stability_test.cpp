@@ -6,9 +6,9 @@
 #include <cstdio>
 #include <random>
 
-#include "../unit/tracking_synthetic.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/fiducial/pose_from_bearings.hpp"
+#include "tracking_synthetic.hpp"
 
 namespace soi::cart::tracking {
 

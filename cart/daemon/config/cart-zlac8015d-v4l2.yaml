@@ -34,6 +34,14 @@ camera:
   height: 1024
   pixel_format: mjpeg
   fps: 15
+  # The intrinsics: a UVC camera states none of its own. These are the mirror's nominal values
+  # for a 1024 x 1024 image circle; replace them with the calibration of this cart's camera
+  # (`soi calibrate intrinsics`, docs/calibration.md and docs/camera-models.md).
+  model:
+    model: paraboloid
+    width: 1024
+    height: 1024
+    parameters: {focal_radius: 512, cx: 511.5, cy: 511.5}
 api: {socket: /run/soi-cartd/api.sock}
 capture: {jpeg_quality: 90, encoder_threads: 2, disk_reserve_mb: 512}
 preview: {hz: 5, width: 1024, height: 256, jpeg_quality: 70}

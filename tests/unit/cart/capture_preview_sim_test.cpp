@@ -13,7 +13,7 @@
 #include <thread>
 #include <vector>
 
-#include "../hil/lockstep_camera.hpp"
+#include "../../hil/lockstep_camera.hpp"
 #include "soi/cart/backends/sim/sim_camera_source.hpp"
 #include "soi/cart/capture/pipeline.hpp"
 #include "soi/cart/capture/preview.hpp"

@@ -68,7 +68,7 @@ struct Errors {
 Errors Compare(const std::vector<SE3d>& poses, const std::vector<SE3d>& tags,
                const std::vector<SE3d>& true_poses, const std::vector<SE3d>& true_tags, bool align);
 
-// The non-telecentric camera the calibration tests take as truth (tests/unit/camera_specs.hpp).
+// The non-telecentric camera the calibration tests take as truth (tests/support/camera_specs.hpp).
 camera::CameraSpec TrueNonTelecentricCamera();
 
 }  // namespace soi::calib::testing

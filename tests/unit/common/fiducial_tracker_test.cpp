@@ -1,4 +1,6 @@
 // Fiducial prediction and detection on frames rendered by the simulator's ray tracer.
+#include "soi/common/fiducial/fiducial_tracker.hpp"
+
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -6,7 +8,6 @@
 #include <set>
 
 #include "soi/common/camera/camera_model.hpp"
-#include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
