@@ -329,21 +329,7 @@ bool SceneRenderer::Impl::Intersect(const Vec3d& o, const Vec3d& d, double tnear
                                     SurfaceHit* hit, const GeometryInfo** info_out) const {
   RTCIntersectContext ctx;
   rtcInitIntersectContext(&ctx);
-  RTCRayHit rh;
-  rh.ray.org_x = static_cast<float>(o.x());
-  rh.ray.org_y = static_cast<float>(o.y());
-  rh.ray.org_z = static_cast<float>(o.z());
-  rh.ray.dir_x = static_cast<float>(d.x());
-  rh.ray.dir_y = static_cast<float>(d.y());
-  rh.ray.dir_z = static_cast<float>(d.z());
-  rh.ray.tnear = static_cast<float>(tnear);
-  rh.ray.tfar = static_cast<float>(tfar);
-  rh.ray.time = 0;
-  rh.ray.mask = 0xffffffffu;
-  rh.ray.id = 0;
-  rh.ray.flags = 0;
-  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
-  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  RTCRayHit rh = raytrace::MakeRayHit(o, d, tnear, tfar);
   rtcIntersect1(rtc.get(), &ctx, &rh);
   if (rh.hit.geomID == RTC_INVALID_GEOMETRY_ID) return false;
   Finish(rh.hit.geomID, rh.hit.primID, rh.ray.tfar, o, d, hit);

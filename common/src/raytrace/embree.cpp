@@ -17,6 +17,27 @@ Result<Scene> NewScene(RTCDevice device, const char* what) {
   return s;
 }
 
+RTCRayHit MakeRayHit(const geom::Vec3d& origin, const geom::Vec3d& direction, double tnear,
+                     double tfar) {
+  RTCRayHit rh;
+  rh.ray.org_x = static_cast<float>(origin.x());
+  rh.ray.org_y = static_cast<float>(origin.y());
+  rh.ray.org_z = static_cast<float>(origin.z());
+  rh.ray.dir_x = static_cast<float>(direction.x());
+  rh.ray.dir_y = static_cast<float>(direction.y());
+  rh.ray.dir_z = static_cast<float>(direction.z());
+  rh.ray.tnear = static_cast<float>(tnear);
+  rh.ray.tfar = static_cast<float>(tfar);
+  rh.ray.time = 0;
+  rh.ray.mask = 0xffffffffu;
+  rh.ray.id = 0;
+  rh.ray.flags = 0;
+  rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
+  rh.hit.instID[0] = RTC_INVALID_GEOMETRY_ID;
+  return rh;
+}
+
 template <class Index>
 Result<RTCGeometry> NewTriangleMesh(RTCDevice device, std::span<const geom::Vec3d> vertices,
                                     std::span<const std::array<Index, 3>> triangles,

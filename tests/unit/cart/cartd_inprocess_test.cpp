@@ -126,7 +126,7 @@ TEST_F(CartdInProcess, TeleopReachesTheWheelsAndAGpioEstopStopsThem) {
     return w.left > 0 && w.right > 0;
   })) << "last command "
       << fakes_.drive->last().left << ", " << fakes_.drive->last().right;
-  EXPECT_EQ(CartStatus().safety(), pb::SAFETY_STATE_MOVING);
+  EXPECT_TRUE(WaitFor([&] { return CartStatus().safety() == pb::SAFETY_STATE_MOVING; }));
 
   // WHEN the e-stop line is pressed
   fakes_.gpio->Set(hal::InputLine::kEstop, true);
@@ -143,7 +143,8 @@ TEST_F(CartdInProcess, OneClientHoldsControlOthersAreDeniedUnlessTheyForce) {
   ASSERT_TRUE(StartWith(Config()).ok());
   EXPECT_EQ(Ask(operator_, [](pb::Request* r) { r->mutable_acquire_control(); }).error().code(),
             pb::ERROR_CODE_NONE);
-  EXPECT_EQ(CartStatus().control_holder(), "operator");
+  // The status is the control loop's snapshot: it shows the holder from the next cycle on.
+  EXPECT_TRUE(WaitFor([&] { return CartStatus().control_holder() == "operator"; }));
   // Another client may watch, not take control, nor enable.
   const pb::Reply denied = Ask(watcher_, [](pb::Request* r) { r->mutable_acquire_control(); });
   EXPECT_EQ(denied.error().code(), pb::ERROR_CODE_PERMISSION_DENIED);
@@ -158,12 +159,12 @@ TEST_F(CartdInProcess, OneClientHoldsControlOthersAreDeniedUnlessTheyForce) {
   pb::Request force;
   force.mutable_acquire_control()->set_force(true);
   EXPECT_EQ(Ask(watcher_, force).error().code(), pb::ERROR_CODE_NONE);
-  EXPECT_EQ(CartStatus().control_holder(), "watcher");
+  EXPECT_TRUE(WaitFor([&] { return CartStatus().control_holder() == "watcher"; }));
   EXPECT_EQ(Ask(operator_, [](pb::Request* r) { r->mutable_rearm(); }).error().code(),
             pb::ERROR_CODE_PERMISSION_DENIED);
   // A client that goes away gives control up.
   cartd_->ClientGone(watcher_);
-  EXPECT_EQ(CartStatus().control_holder(), "");
+  EXPECT_TRUE(WaitFor([&] { return CartStatus().control_holder().empty(); }));
   EXPECT_EQ(Ask(operator_, [](pb::Request* r) { r->mutable_enable(); }).error().code(),
             pb::ERROR_CODE_FAILED_PRECONDITION);
 }

@@ -10,6 +10,7 @@
 #include <embree3/rtcore.h>
 
 #include <array>
+#include <limits>
 #include <memory>
 #include <span>
 
@@ -41,5 +42,10 @@ template <class Index>
 Result<RTCGeometry> NewTriangleMesh(RTCDevice device, std::span<const geom::Vec3d> vertices,
                                     std::span<const std::array<Index, 3>> triangles,
                                     const char* what);
+
+// One ray from `origin` along `direction` over [tnear, tfar], with no hit yet: what
+// rtcIntersect1 takes (positions rounded to float, as Embree works in).
+RTCRayHit MakeRayHit(const geom::Vec3d& origin, const geom::Vec3d& direction, double tnear = 0,
+                     double tfar = std::numeric_limits<double>::infinity());
 
 }  // namespace soi::raytrace
