@@ -6,7 +6,7 @@ target_compile_definitions(cartd_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOUR
                                                     SOI_CARTD_CONFIG_DIR="${CMAKE_SOURCE_DIR}/cart/daemon/config")
 # Cartd in-process on fake devices named by config (the backend registry).
 soi_gtest(cartd_inprocess_tests LABEL unit TIMEOUT 120
-  SOURCES unit/cart/cartd_inprocess_test.cpp
+  SOURCES unit/cart/cartd_inprocess_test.cpp unit/cart/run_controller_test.cpp
   LIBS soi::cart_daemon)
 target_compile_definitions(cartd_inprocess_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900 SERIAL
