@@ -126,7 +126,10 @@ class [[nodiscard]] Result {
 // SOI_ASSIGN_OR_RETURN(auto x, MakeX()); returns the Status when MakeX() failed.
 #define SOI_ASSIGN_OR_RETURN(lhs, expr) \
   SOI_ASSIGN_OR_RETURN_IMPL_(SOI_CONCAT_(soi_result_, __LINE__), lhs, expr)
+// `tmp` and `lhs` are names and declarations, which parentheses would break.
+// NOLINTBEGIN(bugprone-macro-parentheses)
 #define SOI_ASSIGN_OR_RETURN_IMPL_(tmp, lhs, expr) \
   auto tmp = (expr);                               \
   if (!tmp.ok()) return tmp.status();              \
   lhs = std::move(tmp).value()
+// NOLINTEND(bugprone-macro-parentheses)
