@@ -474,46 +474,30 @@ const char* LinearSolverName(LinearSolver s) {
   return "?";
 }
 
-bool ParseBundleStrategy(const std::string& name, BundleStrategy* out) {
-  if (name == "joint") {
-    *out = BundleStrategy::kJoint;
-  } else if (name == "alternation") {
-    *out = BundleStrategy::kAlternation;
-  } else {
-    return false;
-  }
-  return true;
+Result<BundleStrategy> ParseBundleStrategy(const std::string& name) {
+  if (name == "joint") return BundleStrategy::kJoint;
+  if (name == "alternation") return BundleStrategy::kAlternation;
+  return InvalidArgument("expected joint or alternation, got " + name);
 }
 
-bool ParseLinearSolver(const std::string& name, LinearSolver* out) {
+Result<LinearSolver> ParseLinearSolver(const std::string& name) {
   for (LinearSolver s : {LinearSolver::kAuto, LinearSolver::kDenseSchur, LinearSolver::kSparseSchur,
                          LinearSolver::kIterativeSchur}) {
-    if (name == LinearSolverName(s)) {
-      *out = s;
-      return true;
-    }
+    if (name == LinearSolverName(s)) return s;
   }
-  return false;
+  return InvalidArgument("expected auto, dense_schur, sparse_schur or iterative_schur, got " +
+                         name);
 }
 
-bool ParseRobustLoss(const std::string& name, RobustLoss* out) {
-  if (name == "none") {
-    *out = RobustLoss::kNone;
-  } else if (name == "huber") {
-    *out = RobustLoss::kHuber;
-  } else if (name == "cauchy") {
-    *out = RobustLoss::kCauchy;
-  } else {
-    return false;
-  }
-  return true;
+Result<RobustLoss> ParseRobustLoss(const std::string& name) {
+  if (name == "none") return RobustLoss::kNone;
+  if (name == "huber") return RobustLoss::kHuber;
+  if (name == "cauchy") return RobustLoss::kCauchy;
+  return InvalidArgument("expected none, huber or cauchy, got " + name);
 }
 
-bool BundleOptions::IsValid(std::string* error) const {
-  auto fail = [&](std::string m) {
-    if (error != nullptr) *error = std::move(m);
-    return false;
-  };
+Status BundleOptions::Validate() const {
+  auto fail = [](std::string m) { return InvalidArgument(std::move(m)); };
   auto positive = [](double v) { return v > 0 && std::isfinite(v); };
   if (dense_schur_max_frames < 0 || sparse_schur_max_frames < dense_schur_max_frames) {
     return fail("dense_schur_max_frames, sparse_schur_max_frames: expected 0 <= dense <= sparse");
@@ -548,7 +532,7 @@ bool BundleOptions::IsValid(std::string* error) const {
     }
   }
   if (covariance_frames < -1) return fail("covariance_frames: expected -1 (all), 0 or a count");
-  return true;
+  return Status::Ok();
 }
 
 std::string BundleSummary::BriefReport() const {
@@ -562,8 +546,8 @@ std::string BundleSummary::BriefReport() const {
 }
 
 BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
-  std::string error;
-  if (!o.IsValid(&error)) throw std::invalid_argument("BundleOptions: " + error);
+  if (const Status s = o.Validate(); !s.ok())
+    throw std::invalid_argument("BundleOptions: " + s.message());
   if (p.frames.empty()) throw std::invalid_argument("BundleAdjust: the problem has no frames");
   auto cam_or = camera::CreateCameraModel(p.camera);
   if (!cam_or.ok()) {

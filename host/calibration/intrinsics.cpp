@@ -199,11 +199,8 @@ std::array<double, ParaboloidModel::kNumParams> IdealStart(const camera::CameraS
 
 }  // namespace
 
-bool IntrinsicsOptions::IsValid(std::string* error) const {
-  auto fail = [&](std::string m) {
-    if (error != nullptr) *error = std::move(m);
-    return false;
-  };
+Status IntrinsicsOptions::Validate() const {
+  auto fail = [](std::string m) { return InvalidArgument(std::move(m)); };
   if (models.empty()) return fail("models: give at least one model");
   for (const std::string& m : models) {
     if (m != ParaboloidModel::kName && m != NT::kName && m != MeiModel::kName) {
@@ -228,7 +225,7 @@ bool IntrinsicsOptions::IsValid(std::string* error) const {
     return fail("function_tolerance, parameter_tolerance: expected positive values");
   }
   if (num_threads < 1) return fail("num_threads: expected at least 1");
-  return true;
+  return Status::Ok();
 }
 
 const ModelFit* IntrinsicsResult::Find(const std::string& model) const {
@@ -262,8 +259,8 @@ std::string IntrinsicsResult::ComparisonTable() const {
 
 IntrinsicsResult CalibrateIntrinsics(const CalibrationProblem& problem,
                                      const IntrinsicsOptions& options) {
-  std::string error;
-  if (!options.IsValid(&error)) throw std::invalid_argument("IntrinsicsOptions: " + error);
+  if (const Status s = options.Validate(); !s.ok())
+    throw std::invalid_argument("IntrinsicsOptions: " + s.message());
   if (problem.frames.empty() || problem.observations.empty()) {
     throw std::invalid_argument(
         "CalibrateIntrinsics: the problem has no frames or no observations");

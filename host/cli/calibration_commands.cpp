@@ -131,8 +131,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   o.models = a.models;
   o.planar_weight = a.planar_weight;
   o.max_iterations = a.max_iterations;
-  std::string why;
-  if (!o.IsValid(&why)) Fail(group, kExitUsage, why);
+  if (const Status s = o.Validate(); !s.ok()) Fail(group, kExitUsage, s.message());
   // Several runs of one cart: one camera fitted to all of them (each run its own poses and
   // surveyed tags).
   std::vector<CalibrationProblem> runs;
@@ -216,16 +215,15 @@ camera::CameraSpec IntrinsicsFromFile(const char* group, const std::string& path
 void RunBundle(const BundleArgs& a) {
   const char* group = "bundle";
   BundleOptions o;
-  if (!ParseBundleStrategy(a.strategy, &o.strategy)) {
-    Fail(group, kExitUsage, "--strategy: expected joint or alternation, got " + a.strategy);
-  }
-  if (!ParseLinearSolver(a.solver, &o.linear_solver)) {
-    Fail(group, kExitUsage,
-         "--solver: expected auto, dense_schur, sparse_schur or iterative_schur, got " + a.solver);
-  }
-  if (!ParseRobustLoss(a.loss, &o.loss)) {
-    Fail(group, kExitUsage, "--loss: expected none, huber or cauchy, got " + a.loss);
-  }
+  auto strategy = ParseBundleStrategy(a.strategy);
+  if (!strategy.ok()) Fail(group, kExitUsage, "--strategy: " + strategy.status().message());
+  o.strategy = *strategy;
+  auto solver = ParseLinearSolver(a.solver);
+  if (!solver.ok()) Fail(group, kExitUsage, "--solver: " + solver.status().message());
+  o.linear_solver = *solver;
+  auto loss = ParseRobustLoss(a.loss);
+  if (!loss.ok()) Fail(group, kExitUsage, "--loss: " + loss.status().message());
+  o.loss = *loss;
   if (a.gauge == "priors") {
     o.gauge = Gauge::kFiducialPriors;
   } else if (a.gauge == "first-pose") {
@@ -240,8 +238,7 @@ void RunBundle(const BundleArgs& a) {
   o.covariance_frames = a.covariance_frames;
   o.max_iterations = a.max_iterations;
   o.alternation_rounds = a.rounds;
-  std::string why;
-  if (!o.IsValid(&why)) Fail(group, kExitUsage, why);
+  if (const Status s = o.Validate(); !s.ok()) Fail(group, kExitUsage, s.message());
   CalibrationProblem p = LoadOrFail(group, a.dir, a.sigma_px, a.detections);
   if (!a.intrinsics.empty()) p.camera = IntrinsicsFromFile(group, a.intrinsics, a.model);
   MakeOutDir(group, a.out);

@@ -29,9 +29,9 @@ void RunTrack(const TrackArgs& a) {
   o.threads = a.threads;
   o.decimation = a.decimation;
   o.min_decision_margin = a.min_margin;
-  if (!track::ParseMergeRule(a.merge, &o.merge)) {
-    Fail(kCommand, kExitUsage, "--merge: expected per-tag or per-frame, got " + a.merge);
-  }
+  auto merge = track::ParseMergeRule(a.merge);
+  if (!merge.ok()) Fail(kCommand, kExitUsage, "--merge: " + merge.status().message());
+  o.merge = *merge;
   if (const Status s = o.Validate(); !s.ok()) Fail(kCommand, kExitUsage, s.message());
   auto reader = dataset::DatasetReader::Open(a.dir);
   if (!reader.ok())

@@ -247,21 +247,24 @@ double BandwidthReader::busy_seconds() const {
 
 // ------------------------------------------------------------------------------------- cut
 
-std::string CutOptions::Validate() const {
-  if (!(budget_mb > 0) || !std::isfinite(budget_mb)) return "budget_mb must be > 0";
-  if (!(probability.length_scale > 0)) return "probability.length_scale must be > 0";
-  if (!(probability.lookahead_s >= 0)) return "probability.lookahead_s must be >= 0";
+Status CutOptions::Validate() const {
+  if (!(budget_mb > 0) || !std::isfinite(budget_mb))
+    return InvalidArgument("budget_mb must be > 0");
+  if (!(probability.length_scale > 0))
+    return InvalidArgument("probability.length_scale must be > 0");
+  if (!(probability.lookahead_s >= 0))
+    return InvalidArgument("probability.lookahead_s must be >= 0");
   if (!(probability.path_cost >= 0 && probability.path_cost <= 1)) {
-    return "probability.path_cost must be in [0, 1]";
+    return InvalidArgument("probability.path_cost must be in [0, 1]");
   }
   if (!(probability.direction_radius >= 0) || !std::isfinite(probability.direction_radius)) {
-    return "probability.direction_radius must be a finite number >= 0";
+    return InvalidArgument("probability.direction_radius must be a finite number >= 0");
   }
   if (!(probability.direction_weight >= 0 && probability.direction_weight <= 1)) {
-    return "probability.direction_weight must be in [0, 1]";
+    return InvalidArgument("probability.direction_weight must be in [0, 1]");
   }
-  if (!(retry_after_s >= 0)) return "retry_after_s must be >= 0";
-  return {};
+  if (!(retry_after_s >= 0)) return InvalidArgument("retry_after_s must be >= 0");
+  return Status::Ok();
 }
 
 Cut::Cut(PrefetchTree tree, BandwidthReader& reader, DecodeFn decode, CutOptions options,
@@ -274,7 +277,7 @@ Cut::Cut(PrefetchTree tree, BandwidthReader& reader, DecodeFn decode, CutOptions
 
 Result<std::unique_ptr<Cut>> Cut::Create(PrefetchTree tree, BandwidthReader& reader,
                                          DecodeFn decode, CutOptions options, Clock& clock) {
-  if (std::string e = options.Validate(); !e.empty()) return InvalidArgument("cut options: " + e);
+  SOI_RETURN_IF_ERROR(options.Validate().WithContext("cut options"));
   if (!decode) return InvalidArgument("cut: no decode function");
   if (std::string e = CheckPrefetchTree(tree, reader.file_size()); !e.empty()) {
     return InvalidArgument("prefetch tree over " + reader.path().string() + ": " + e);
@@ -632,10 +635,11 @@ std::string Cut::CheckInvariants() const {
 
 // ------------------------------------------------------------------------------------- thread
 
-std::string PrefetcherOptions::Validate() const {
-  if (std::string e = cut.Validate(); !e.empty()) return e;
-  if (!(update_hz >= 1 && update_hz <= 1000)) return "update_hz must be in [1, 1000]";
-  return {};
+Status PrefetcherOptions::Validate() const {
+  SOI_RETURN_IF_ERROR(cut.Validate());
+  if (!(update_hz >= 1 && update_hz <= 1000))
+    return InvalidArgument("update_hz must be in [1, 1000]");
+  return Status::Ok();
 }
 
 Prefetcher::Prefetcher(std::unique_ptr<BandwidthReader> reader, PrefetcherOptions options,
@@ -646,9 +650,7 @@ Result<std::unique_ptr<Prefetcher>> Prefetcher::Create(PrefetchTree tree,
                                                        std::unique_ptr<BandwidthReader> reader,
                                                        DecodeFn decode, PrefetcherOptions options,
                                                        Clock& clock) {
-  if (std::string e = options.Validate(); !e.empty()) {
-    return InvalidArgument("prefetcher options: " + e);
-  }
+  SOI_RETURN_IF_ERROR(options.Validate().WithContext("prefetcher options"));
   if (!reader) return InvalidArgument("prefetcher: no reader");
   std::unique_ptr<Prefetcher> p(new Prefetcher(std::move(reader), options, clock));
   SOI_ASSIGN_OR_RETURN(

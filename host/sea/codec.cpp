@@ -27,12 +27,13 @@ Result<Codec> ParseCodec(const std::string& name) {
   return InvalidArgument("codec '" + name + "': expected jpeg or jxl");
 }
 
-std::string CodecOptions::Validate() const {
-  if (quality < 1 || quality > 100) return "quality must be 1..100, got " + std::to_string(quality);
+Status CodecOptions::Validate() const {
+  if (quality < 1 || quality > 100)
+    return InvalidArgument("quality must be 1..100, got " + std::to_string(quality));
   if (jxl_effort < 1 || jxl_effort > 9)
-    return "jxl_effort must be 1..9, got " + std::to_string(jxl_effort);
-  if (codec != Codec::kJpeg && codec != Codec::kJxl) return "unknown codec";
-  return {};
+    return InvalidArgument("jxl_effort must be 1..9, got " + std::to_string(jxl_effort));
+  if (codec != Codec::kJpeg && codec != Codec::kJxl) return InvalidArgument("unknown codec");
+  return Status::Ok();
 }
 
 namespace {
@@ -142,7 +143,7 @@ Status CheckPair(const image::Image& a, const image::Image& b) {
 
 Result<std::vector<std::uint8_t>> EncodeImage(const image::Image& rgb,
                                               const CodecOptions& options) {
-  if (std::string why = options.Validate(); !why.empty()) return InvalidArgument(why);
+  SOI_RETURN_IF_ERROR(options.Validate());
   if (rgb.format() != image::PixelFormat::kRgb8 || rgb.empty())
     return InvalidArgument("encode: expected a non-empty RGB8 image");
   if (options.codec == Codec::kJxl) return EncodeJxl(rgb, options);

@@ -66,14 +66,12 @@ image::Image Thumbnail(const image::Image& img, int side) {
 
 }  // namespace
 
-std::string CompressOptions::Validate() const {
-  if (std::string w = tree.levels_per_reference < 1 ? "levels_per_reference must be >= 1" : "";
-      !w.empty())
-    return w;
-  if (std::string w = codec.Validate(); !w.empty()) return "codec: " + w;
-  if (threads < 1 || threads > 256) return "threads must be 1..256";
-  if (energy_size < 8 || energy_size > 4096) return "energy_size must be 8..4096";
-  return {};
+Status CompressOptions::Validate() const {
+  if (tree.levels_per_reference < 1) return InvalidArgument("levels_per_reference must be >= 1");
+  SOI_RETURN_IF_ERROR(codec.Validate().WithContext("codec"));
+  if (threads < 1 || threads > 256) return InvalidArgument("threads must be 1..256");
+  if (energy_size < 8 || energy_size > 4096) return InvalidArgument("energy_size must be 8..4096");
+  return Status::Ok();
 }
 
 image::Image ValidMask(const camera::CameraModel& camera) {
@@ -88,7 +86,7 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
                                  const std::filesystem::path& out, ProgressReporter* progress) {
   const auto t0 = std::chrono::steady_clock::now();
   CompressOptions opt = opt_in;
-  if (std::string why = opt.Validate(); !why.empty()) return InvalidArgument("compress: " + why);
+  SOI_RETURN_IF_ERROR(opt.Validate().WithContext("compress"));
   const std::size_t n = in.poses.size();
   if (n == 0) return InvalidArgument("compress: no images");
   if (in.frame_numbers.size() != n)

@@ -19,12 +19,13 @@ const char* NodeKindName(NodeKind kind) {
   return "unknown";
 }
 
-std::string TreeOptions::Validate() const {
+Status TreeOptions::Validate() const {
   if (levels_per_reference < 1 || levels_per_reference > 1000)
-    return "levels_per_reference must be 1..1000, got " + std::to_string(levels_per_reference);
+    return InvalidArgument("levels_per_reference must be 1..1000, got " +
+                           std::to_string(levels_per_reference));
   if (priority == CollapsePriority::kResidualEnergy && !energy)
-    return "priority residual energy needs an energy function";
-  return {};
+    return InvalidArgument("priority residual energy needs an energy function");
+  return Status::Ok();
 }
 
 namespace {
@@ -66,8 +67,7 @@ struct Builder {
 }  // namespace
 
 Result<Tree> BuildTree(const std::vector<geom::Vec2d>& viewpoints, const TreeOptions& options) {
-  if (std::string why = options.Validate(); !why.empty())
-    return InvalidArgument("tree options: " + why);
+  SOI_RETURN_IF_ERROR(options.Validate().WithContext("tree options"));
   if (viewpoints.empty()) return InvalidArgument("tree: no viewpoints");
   if (viewpoints.size() > (std::size_t{1} << 30))
     return InvalidArgument("tree: more than 2^30 viewpoints");

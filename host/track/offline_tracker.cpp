@@ -53,15 +53,10 @@ const char* DetectionSourceName(DetectionSource source) {
   return source == DetectionSource::kLive ? "live" : "offline";
 }
 
-bool ParseMergeRule(const std::string& name, MergeRule* rule) {
-  if (name == "per-tag") {
-    *rule = MergeRule::kPerTag;
-  } else if (name == "per-frame") {
-    *rule = MergeRule::kPerFrame;
-  } else {
-    return false;
-  }
-  return true;
+Result<MergeRule> ParseMergeRule(const std::string& name) {
+  if (name == "per-tag") return MergeRule::kPerTag;
+  if (name == "per-frame") return MergeRule::kPerFrame;
+  return InvalidArgument("expected per-tag or per-frame, got " + name);
 }
 
 Status OfflineTrackOptions::Validate() const {

@@ -17,10 +17,11 @@ struct DatasetWriter::Files {
   std::filesystem::path segment_path;
 };
 
-std::string WriterOptions::Validate() const {
-  if (segment_max_bytes == 0) return "segment_max_bytes must be positive";
-  if (durability.every_interval.count() < 0) return "durability.every_interval must be >= 0";
-  return {};
+Status WriterOptions::Validate() const {
+  if (segment_max_bytes == 0) return InvalidArgument("segment_max_bytes must be positive");
+  if (durability.every_interval.count() < 0)
+    return InvalidArgument("durability.every_interval must be >= 0");
+  return Status::Ok();
 }
 
 DatasetWriter::DatasetWriter(std::filesystem::path dir, WriterOptions options)
@@ -59,9 +60,7 @@ Status DatasetWriter::OpenSegment(uint32_t id, bool truncate) {
 Result<std::unique_ptr<DatasetWriter>> DatasetWriter::Create(const std::filesystem::path& dir,
                                                              const Metadata& metadata,
                                                              const WriterOptions& options) {
-  if (const std::string why = options.Validate(); !why.empty()) {
-    return InvalidArgument("writer options: " + why);
-  }
+  SOI_RETURN_IF_ERROR(options.Validate().WithContext("writer options"));
   std::error_code ec;
   std::filesystem::create_directories(dir, ec);
   if (ec) return IoError("creating directory " + dir.string() + ": " + ec.message());
@@ -87,9 +86,7 @@ Result<std::unique_ptr<DatasetWriter>> DatasetWriter::Create(const std::filesyst
 
 Result<std::unique_ptr<DatasetWriter>> DatasetWriter::OpenForAppend(
     const std::filesystem::path& dir, const WriterOptions& options) {
-  if (const std::string why = options.Validate(); !why.empty()) {
-    return InvalidArgument("writer options: " + why);
-  }
+  SOI_RETURN_IF_ERROR(options.Validate().WithContext("writer options"));
   SOI_ASSIGN_OR_RETURN(auto reader, DatasetReader::Open(dir));
   if (reader->has_torn_tail()) {
     return FailedPrecondition(dir.string() + ": the index has a torn tail at byte " +

@@ -85,12 +85,14 @@ TEST(CalibrationIntrinsics, OptionsAreValidatedUpFront) {
   IntrinsicsOptions o;
   std::string why;
   o.models = {"fisheye"};
-  EXPECT_FALSE(o.IsValid(&why));
+  why = o.Validate().message();
+  EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("fisheye"), std::string::npos);
   EXPECT_THROW(CalibrateIntrinsics(d.problem, o), std::invalid_argument);
   o = {};
   o.nominal_pinhole_distance = 0.001;
-  EXPECT_FALSE(o.IsValid(&why));
+  why = o.Validate().message();
+  EXPECT_FALSE(why.empty());
   EXPECT_NE(why.find("nominal_pinhole_distance"), std::string::npos);
   EXPECT_THROW(CalibrateIntrinsics(CalibrationProblem{}, IntrinsicsOptions{}),
                std::invalid_argument);

@@ -38,7 +38,7 @@ struct WriterOptions {
   std::function<std::chrono::nanoseconds()> clock;
 
   // Empty when valid, else what is wrong.
-  std::string Validate() const;
+  Status Validate() const;
 };
 
 class DatasetWriter {

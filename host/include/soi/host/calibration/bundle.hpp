@@ -40,9 +40,10 @@ enum class Gauge { kFiducialPriors, kFirstPose };
 const char* BundleStrategyName(BundleStrategy s);
 const char* LinearSolverName(LinearSolver s);
 // Parses "joint" / "alternation", "auto" / "dense_schur" / ..., "none" / "huber" / "cauchy".
-bool ParseBundleStrategy(const std::string& name, BundleStrategy* out);
-bool ParseLinearSolver(const std::string& name, LinearSolver* out);
-bool ParseRobustLoss(const std::string& name, RobustLoss* out);
+// By name; kInvalidArgument listing the names it takes.
+Result<BundleStrategy> ParseBundleStrategy(const std::string& name);
+Result<LinearSolver> ParseLinearSolver(const std::string& name);
+Result<RobustLoss> ParseRobustLoss(const std::string& name);
 
 // One round of the alternation (round 0: the first pose step from the start).
 struct AlternationRound {
@@ -96,7 +97,7 @@ struct BundleOptions {
                      const std::vector<SE3d>& fiducials)>
       on_round;
 
-  bool IsValid(std::string* error) const;
+  Status Validate() const;  // kInvalidArgument naming the field
 };
 
 // Marginal covariance of one frame's pose: (x, y, z, rx, ry, rz), position in the world frame

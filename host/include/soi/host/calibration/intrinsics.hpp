@@ -42,7 +42,7 @@ struct IntrinsicsOptions {
   // Called after each solver iteration of each model, on the calling thread. May be empty.
   std::function<void(const CostSample&)> on_iteration;
 
-  bool IsValid(std::string* error) const;
+  Status Validate() const;  // kInvalidArgument naming the field
 };
 
 struct FittedParameter {

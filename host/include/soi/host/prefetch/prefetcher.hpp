@@ -171,7 +171,7 @@ struct CutOptions {
   ProbabilityOptions probability;
   // A node whose load failed is not tried again for this long (seconds of the cut's clock).
   double retry_after_s = 1.0;
-  std::string Validate() const;  // empty when valid
+  Status Validate() const;  // kInvalidArgument naming the field
 };
 
 struct CutStats {
@@ -289,7 +289,7 @@ class Cut {
 struct PrefetcherOptions {
   CutOptions cut;
   double update_hz = 20;  // recompute the probabilities this often (the paper: 10 to 30)
-  std::string Validate() const;
+  Status Validate() const;
 };
 
 // The asynchronous prefetching thread around a Cut. Thread-safe: SetViewer, Surrounding, Pin,

@@ -26,7 +26,7 @@ struct CodecOptions {
   int quality = 85;    // 1..100 (JPEG quality; for JPEG XL mapped to a distance as cjxl does)
   int jxl_effort = 3;  // libjxl effort 1..9
   // Empty when valid, else what is wrong.
-  std::string Validate() const;
+  Status Validate() const;
 };
 
 // RGB8 in, bytes out.

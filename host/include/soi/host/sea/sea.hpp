@@ -55,7 +55,7 @@ struct CompressOptions {
   int energy_size = 128;  // thumbnail side for the residual-energy collapse priority
   int threads = 2;
   // Empty when valid, else what is wrong.
-  std::string Validate() const;
+  Status Validate() const;
 };
 
 struct CompressSummary {

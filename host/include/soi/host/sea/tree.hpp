@@ -60,7 +60,7 @@ struct TreeOptions {
   std::function<double(std::uint32_t a, std::uint32_t b)> energy;
 
   // Empty when valid, else what is wrong.
-  std::string Validate() const;
+  Status Validate() const;
 };
 
 struct Tree {

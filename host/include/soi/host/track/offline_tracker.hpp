@@ -32,7 +32,7 @@ enum class DetectionSource { kLive, kOffline };
 const char* DetectionSourceName(DetectionSource source);
 
 enum class MergeRule { kPerTag, kPerFrame };
-bool ParseMergeRule(const std::string& name, MergeRule* rule);
+Result<MergeRule> ParseMergeRule(const std::string& name);
 
 struct SourcedDetection {
   dataset::FiducialDetection detection;
