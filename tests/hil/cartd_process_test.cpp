@@ -508,8 +508,15 @@ TEST_F(CartdHil, WheelSlipIsCorrectedByFiducials) {
           "a fix");
   std::this_thread::sleep_for(500ms);
   const pb::Status s = GetStatus();
+  // The cart's clock is the simulator's time measured once through an offset; on a loaded
+  // machine the simulator's physics can trail it by a tick, so its truth for that instant may
+  // not exist yet: wait for the simulator to reach it.
   auto t = simc_->TruthAt(s.time_ns());
-  ASSERT_TRUE(t.ok());
+  for (int k = 0; k < 200 && !t.ok(); ++k) {
+    std::this_thread::sleep_for(5ms);
+    t = simc_->TruthAt(s.time_ns());
+  }
+  ASSERT_TRUE(t.ok()) << t.status().ToString();
   const double err = std::hypot(s.pose().x() - t->cart.x, s.pose().y() - t->cart.y);
   std::printf("after a slip burst: live pose %.1f mm from the truth\n", err * 1e3);
   EXPECT_LE(err, 0.03);
