@@ -146,7 +146,7 @@ TEST(SimFrames, FramesAreDueAtExactStampsAndEqualRenderAtOfTheTruePose) {
     EXPECT_EQ(f.sequence, static_cast<std::uint64_t>(k - 1));
     EXPECT_EQ(f.format.pixel_format, PixelFormat::kRgb24);
     ASSERT_EQ(f.data.size(), 128u * 128u * 3u);
-    const pb::FrameReady& meta = rig.camera->last_frame();
+    const pb::FrameReady& meta = rig.camera->oracle_last_frame();
     EXPECT_EQ(meta.stamp_ns(), f.stamp_ns);
     // The frame was rendered from the true pose at its stamp ...
     auto truth = rig.control->TruthAt(f.stamp_ns);
@@ -253,7 +253,7 @@ TEST(SimFrames, CameraStallDropAndBlackFaults) {
     ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
     EXPECT_EQ(f.stamp_ns, k * kPeriod);
     EXPECT_TRUE(std::all_of(f.data.begin(), f.data.end(), [](std::uint8_t b) { return b == 0; }));
-    EXPECT_TRUE(rig.camera->last_frame().black());
+    EXPECT_TRUE(rig.camera->oracle_last_frame().black());
     ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());
   }
   EXPECT_EQ(rig.camera->Stats()->black(), 2u);
@@ -381,7 +381,7 @@ TEST(SimFrames, ACameraFileAndSensorOptionsGiveFramesEqualToRenderAtWithThem) {
     ASSERT_EQ(rig.control->StepTo(k * kPeriod).value(), k * kPeriod);
     CameraFrame f;
     ASSERT_TRUE(rig.camera->Dequeue(kWait, &f).ok());
-    const pb::FrameReady& meta = rig.camera->last_frame();
+    const pb::FrameReady& meta = rig.camera->oracle_last_frame();
     auto truth = rig.control->TruthAt(f.stamp_ns);
     ASSERT_TRUE(truth.ok());
     pb::RenderSettings settings = info.render();
@@ -428,7 +428,7 @@ TEST(SimFrames, RenderAheadFramesAreBitIdenticalToLiveFramesAtTheSameStamps) {
     ASSERT_TRUE(cached.camera->Dequeue(kWait, &a).ok());
     ASSERT_TRUE(live.camera->Dequeue(kWait, &b).ok());
     EXPECT_EQ(a.stamp_ns, b.stamp_ns);
-    EXPECT_EQ(cached.camera->last_frame().seed(), live.camera->last_frame().seed());
+    EXPECT_EQ(cached.camera->oracle_last_frame().seed(), live.camera->oracle_last_frame().seed());
     ASSERT_EQ(a.data.size(), b.data.size());
     EXPECT_EQ(std::memcmp(a.data.data(), b.data.data(), a.data.size()), 0) << "frame " << k;
     // The script moves the cart, so the frames change.
@@ -462,7 +462,7 @@ TEST(SimFrames, RealTimeRenderAheadServesFramesFromTheCacheAlongTheScript) {
     // Each stamp lies on the grid and the pose it was rendered from is the script's.
     EXPECT_EQ(f.stamp_ns % kPeriod, 0);
     if (f.stamp_ns <= 1'000'000'000) {
-      const geom::SE3d pose = PoseOf(rig.camera->last_frame().camera_pose());
+      const geom::SE3d pose = PoseOf(rig.camera->oracle_last_frame().camera_pose());
       EXPECT_NEAR(pose.translation().x(), 1.2 + 0.4 * static_cast<double>(f.stamp_ns) * 1e-9, 1e-9);
     }
     ASSERT_TRUE(rig.camera->Requeue(f.buffer_id).ok());

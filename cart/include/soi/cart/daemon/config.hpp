@@ -34,8 +34,9 @@ namespace soi::cart::daemon {
 
 inline constexpr int kCartdConfigFormatVersion = 1;
 
-// Where the cart's clock comes from. kSim: the simulator's time (soi-sim's frames and truth are
-// stamped in it), so every stamp the daemon writes compares directly with the truth log.
+// Where the cart's clock comes from. kSim: the simulator's time, as a real cart's clock would be
+// its own; the simulator's truth log, which only scores, is stamped in the same time. The
+// daemon reads no truth.
 enum class ClockSource { kSteady, kSim };
 
 struct SimSection {

@@ -46,11 +46,13 @@ class SimCameraSource : public hal::CameraSource {
   // Frames this backend skipped: a FrameReady whose slot no longer held that frame.
   std::uint64_t stale_notices() const { return stale_; }
   const v1::sim::CameraInfo& info() const { return info_; }
-  // The camera spec the simulator's CameraInfo states (once configured).
+  // The camera spec the simulator's CameraInfo states (once configured). Oracle: today the
+  // simulator states the spec it renders with, i.e. the true intrinsics, so figures of a daemon
+  // that relies on it (no camera.model in its config) are oracle figures on the intrinsics.
   std::optional<camera::CameraSpec> StatedIntrinsics() const override;
-  // The FrameReady of the last frame Dequeue returned (its true pose and renderer seed: ground
-  // truth for tests).
-  const v1::sim::FrameReady& last_frame() const { return last_; }
+  // Oracle, for the hil tests that score the stream: the FrameReady of the last frame Dequeue
+  // returned, with the simulator's true camera pose and renderer seed. No cart code reads it.
+  const v1::sim::FrameReady& oracle_last_frame() const { return last_; }
 
  protected:
   Status OnConfigure() override;
