@@ -13,6 +13,7 @@
 #include "cartd_fake_devices.hpp"
 #include "soi/cart/api/api_session.hpp"
 #include "soi/cart/daemon/cartd.hpp"
+#include "temp_path.hpp"
 
 #ifndef SOI_SCENES_DIR
 #define SOI_SCENES_DIR "scenes"
@@ -39,9 +40,7 @@ bool WaitFor(Pred pred, std::chrono::milliseconds limit = std::chrono::milliseco
 class CartdInProcess : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("soi-cartd-inprocess-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = sim::hil::TempPath("soi-cartd-inprocess");
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }

@@ -4,12 +4,12 @@
 #include "soi/cart/daemon/run_controller.hpp"
 
 #include <gtest/gtest.h>
-#include <unistd.h>
 
 #include <cmath>
 #include <filesystem>
 
 #include "soi/common/scene/scene.hpp"
+#include "temp_path.hpp"
 
 #ifndef SOI_SCENES_DIR
 #define SOI_SCENES_DIR "scenes"
@@ -23,9 +23,7 @@ namespace fs = std::filesystem;
 class RunControllerInProcess : public ::testing::Test {
  protected:
   void SetUp() override {
-    dir_ = fs::temp_directory_path() /
-           ("soi-run-controller-" + std::to_string(::getpid()) + "-" +
-            ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    dir_ = sim::hil::TempPath("soi-run-controller");
     fs::remove_all(dir_);
     auto s = scene::LoadScene(fs::path(SOI_SCENES_DIR) / "office.yaml");
     ASSERT_TRUE(s.ok()) << s.status().ToString();

@@ -1,4 +1,4 @@
-// Fresh temporary paths for tests that create sockets, pty links and files.
+// Fresh temporary paths for tests that create sockets, pty links, files and folders.
 #pragma once
 
 #include <unistd.h>
