@@ -49,9 +49,10 @@ add_library(soi::sim_truth ALIAS soi_hw_sim_truth)
 
 # world: the scene, the cart (drive, physics, GPIO, gamepad, battery), faults and the truth log.
 soi_library(hw_sim_world
-  SOURCES world/world.cpp world/motion_script.cpp
+  SOURCES world/world.cpp world/motion_script.cpp world/survey.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
-  PUBLIC_LIBS soi::scene soi::sim_drive soi::sim_physics soi::sim_devices soi::sim_faults)
+  PUBLIC_LIBS soi::scene soi::fiducial soi::sim_drive soi::sim_physics soi::sim_devices
+              soi::sim_faults)
 add_library(soi::sim_world ALIAS soi_hw_sim_world)
 
 # control: soi-sim's control socket (proto/soi/v1/sim.proto) served against the world.

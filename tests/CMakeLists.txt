@@ -13,8 +13,6 @@ include_directories(${CMAKE_CURRENT_SOURCE_DIR}/support)
 set(SOI_FUZZ_SECONDS 60 CACHE STRING "Seconds each libFuzzer harness runs in the fuzz-smoke tests")
 
 set(SOI_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
-get_filename_component(SOI_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
-set(SOI_SHARED_TESTDATA_DIR ${SOI_SHARED_DIR}/testdata CACHE PATH "Peer test data (read-only)")
 
 # Aggregate targets, so scripts can build one kind alone (the clang fuzz build builds `fuzzers`).
 add_custom_target(fuzzers)
@@ -29,8 +27,7 @@ function(soi_gtest name)
   endif()
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} GTest::gtest GTest::gmock GTest::gtest_main)
-  target_compile_definitions(${name} PRIVATE SOI_TEST_DATA_DIR="${SOI_TEST_DATA_DIR}"
-                                             SOI_SHARED_TESTDATA_DIR="${SOI_SHARED_TESTDATA_DIR}")
+  target_compile_definitions(${name} PRIVATE SOI_TEST_DATA_DIR="${SOI_TEST_DATA_DIR}")
   soi_project_target(${name})
   if(SOI_TEST_OPTIMIZATION)
     target_compile_options(${name} PRIVATE ${SOI_TEST_OPTIMIZATION})

@@ -11,7 +11,7 @@ soi_gtest(cartd_inprocess_tests LABEL unit TIMEOUT 120
 target_compile_definitions(cartd_inprocess_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900 SERIAL
   SOURCES hil/cartd_process_test.cpp
-  LIBS soi::cart_api soi::sim_client soi::dataset soi::scene)
+  LIBS soi::cart_api soi::sim_client soi::dataset soi::scene soi::fiducial)
 target_compile_definitions(cartd_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>"
                                                        SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
                                                        SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")

@@ -1,5 +1,6 @@
 soi_gtest(sim_world_unit_tests LABEL unit
   SOURCES unit/hw_sim/sim_world_test.cpp unit/hw_sim/sim_world_script_test.cpp
+          unit/hw_sim/sim_world_survey_test.cpp
   LIBS soi::sim_world)
 # soi-sim as a process: libmodbus over the pty and TCP, the control socket, faults, signals.
 soi_gtest(sim_world_process_tests LABEL hil

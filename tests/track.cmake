@@ -4,7 +4,7 @@ set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
 if(TARGET soi::sim_render AND TARGET calibration_synthetic)
   soi_gtest(track_unit_tests LABEL unit TIMEOUT 300
-    SOURCES unit/host/track_offline_test.cpp
+    SOURCES unit/host/track_offline_test.cpp unit/host/track_peer_data_test.cpp
     LIBS soi::track calibration_synthetic soi::sim_render soi::cart_tracking soi::fiducial soi::dataset soi::image)
   target_compile_definitions(track_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
   target_compile_options(track_unit_tests PRIVATE -Wno-null-dereference)

@@ -3,7 +3,8 @@
 set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
 soi_gtest(tracking_unit_tests LABEL unit
-  SOURCES unit/common/fiducial_tracker_test.cpp unit/cart/tracking_pose_test.cpp
+  SOURCES unit/common/fiducial_tracker_test.cpp unit/common/fiducial_survey_test.cpp
+          unit/cart/tracking_pose_test.cpp
   LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
 target_compile_definitions(tracking_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 
@@ -17,3 +18,8 @@ soi_benchmark(tracking_bench
 if(TARGET tracking_bench)
   target_compile_definitions(tracking_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()
+
+soi_fuzzer(fiducial_survey_fuzzer
+  SOURCES fuzz/fiducial_survey_fuzzer.cpp
+  LIBS soi::fiducial
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/fiducial_survey_fuzzer)

@@ -99,7 +99,7 @@ void AddPolygon(const scene::Polygon2& poly, pb::MapView::Polygon* out) {
 
 // The console's map of `scene`: walls, the walkable region (its largest piece's outer boundary,
 // every piece's holes as obstacles) and the fiducial map.
-pb::MapView MakeMapView(const scene::Scene& scene) {
+pb::MapView MakeMapView(const scene::Scene& scene, const fiducial::FiducialSurvey& fiducials) {
   pb::MapView m;
   m.set_scene_name(scene.name);
   const scene::FloorPlan plan(scene);
@@ -133,7 +133,8 @@ pb::MapView MakeMapView(const scene::Scene& scene) {
     for (const coverage::RegionPolygon& piece : pieces)
       for (const scene::Polygon2& h : piece.holes) AddPolygon(h, m.add_obstacles());
   }
-  for (const scene::Fiducial& f : scene.fiducials) {
+  for (const fiducial::SurveyedFiducial& sf : fiducials.fiducials) {
+    const scene::Fiducial& f = sf.tag;
     pb::MapView::Fiducial* out = m.add_fiducials();
     const geom::Vec3d p = f.pose.translation();
     const geom::Vec3d n = f.normal();
@@ -147,15 +148,45 @@ pb::MapView MakeMapView(const scene::Scene& scene) {
   return m;
 }
 
+// The map the cart tracks against (config.hpp, FiducialsSection): the survey the config names, or
+// as a labelled oracle the scene's exact tags, stated with a survey's smallest sigmas.
+Result<fiducial::FiducialSurvey> LiveFiducialMap(const CartdConfig& c, const scene::Scene& scene) {
+  if (!c.fiducials.oracle_scene) {
+    Result<fiducial::FiducialSurvey> s = fiducial::LoadFiducialSurvey(c.fiducials.map);
+    if (!s.ok())
+      return Status(s.status().code(),
+                    c.file.string() + ": fiducials.map: " + s.status().message());
+    if (!s->scene.empty() && s->scene != scene.name)
+      GetLogger("cartd")->warn("fiducial map {} says it maps '{}'; the scene is '{}'",
+                               c.fiducials.map.string(), s->scene, scene.name);
+    return s;
+  }
+  GetLogger("cartd")->warn(
+      "fiducials: oracle: scene: tracking against the scene's exact tag poses (truth no real "
+      "cart has; an ablation)");
+  fiducial::FiducialSurvey s;
+  s.name = scene.name + " (oracle: the scene's exact tags)";
+  s.scene = scene.name;
+  s.sigma_position_m = 1e-4;
+  s.sigma_normal_deg = 0.01;
+  for (const scene::Fiducial& f : scene.fiducials)
+    s.fiducials.push_back({f, s.sigma_position_m, s.sigma_normal_deg * M_PI / 180});
+  return s;
+}
+
 }  // namespace
 
-Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config, const BackendRegistry& backends) {
+Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config, const BackendRegistry& backends,
+                                             Clock* clock) {
   std::unique_ptr<Cartd> d(new Cartd(std::move(config), backends));
   const CartdConfig& c = d->config_;
   SOI_ASSIGN_OR_RETURN(d->scene_, scene::LoadScene(c.scene));
-  d->map_view_ = MakeMapView(d->scene_);
+  SOI_ASSIGN_OR_RETURN(d->fiducial_map_, LiveFiducialMap(c, d->scene_));
+  d->map_view_ = MakeMapView(d->scene_, d->fiducial_map_);
   if (c.data_dir.empty()) return InvalidArgument(c.file.string() + ": data_dir is required");
-  if (c.clock == ClockSource::kSim) {
+  if (clock != nullptr) {
+    d->clock_ = clock;
+  } else if (c.clock == ClockSource::kSim) {
     SOI_ASSIGN_OR_RETURN(auto client,
                          sim::SimLink::Connect(c.sim.socket, "soi-cartd-clock",
                                                std::chrono::milliseconds(c.sim.reply_timeout_ms)));
@@ -241,21 +272,32 @@ Status Cartd::Start() {
   lo.filter = c.pose_filter;
   lo.wheel_diameter_m = c.wheel_diameter_m;
   lo.track_width_m = c.track_width_m;
-  SOI_ASSIGN_OR_RETURN(localizer_, Localizer::Create(scene_, *camera_model_, lo, odometry_));
+  SOI_ASSIGN_OR_RETURN(fiducial::FiducialMap live_map, fiducial_map_.Map());
+  SOI_ASSIGN_OR_RETURN(
+      localizer_, Localizer::Create(scene_, std::move(live_map), *camera_model_, lo, odometry_));
 
   metadata_.software_version = std::string("soi-cartd ") + kVersion;
   metadata_.camera_intrinsics = camera::CameraSpecToJson(*spec);
   metadata_.config = {{"cart", c.name},
                       {"scene", scene_.name},
+                      {"fiducial_map", c.fiducials.oracle_scene ? std::string("oracle: scene")
+                                                                : c.fiducials.map.string()},
                       {"wheel_diameter_m", c.wheel_diameter_m},
                       {"track_width_m", c.track_width_m}};
   nlohmann::json fids = nlohmann::json::array();
-  for (const scene::Fiducial& f : scene_.fiducials) {
+  // The bundle adjustment's prior: the map as surveyed, with its stated sigmas
+  // (docs/dataset-format.md, fiducials).
+  for (const fiducial::SurveyedFiducial& sf : fiducial_map_.fiducials) {
+    const scene::Fiducial& f = sf.tag;
     const geom::Vec3d p = f.pose.translation();
+    const Eigen::Quaterniond& q = f.pose.rotation();
     fids.push_back({{"family", scene::TagFamilyName(f.family)},
                     {"id", f.id},
                     {"size", f.size},
-                    {"position", {p.x(), p.y(), p.z()}}});
+                    {"position", {p.x(), p.y(), p.z()}},
+                    {"quaternion", {q.w(), q.x(), q.y(), q.z()}},
+                    {"sigma_position_m", sf.sigma_position_m},
+                    {"sigma_rotation_rad", sf.sigma_rotation_rad}});
   }
   metadata_.fiducials = fids;
   metadata_.floor_plan = {{"scene_file", c.scene.string()}};
@@ -517,16 +559,21 @@ safety::CycleOutput Cartd::Decide(std::int64_t now, double dt, CycleInputs* in) 
 void Cartd::WriteOutputs(std::int64_t now, const safety::CycleOutput& out, const CycleInputs& in) {
   auto log = GetLogger("cartd");
   const std::vector<hal::GpioEvent>& events = in.events;
+  bool reached_drive = false;  // a quick stop or a speed write the drive acknowledged
   if (out.emergency_stop) {
-    if (Status s = drive_->EmergencyStop(); !s.ok()) log->error("e-stop: {}", s.ToString());
+    if (Status s = drive_->EmergencyStop(); !s.ok())
+      log->error("e-stop: {}", s.ToString());
+    else
+      reached_drive = true;
   }
   if (drive_->active() && drive_->latched_fault().ok()) {
     const Status ws = drive_->Write(out.command);
     supervisor_->OnDriveWriteResult(ws);
     last_command_ = out.command;
+    reached_drive = reached_drive || ws.ok();
   }
   // Latency ends here, not after the pause below: stopping the capture flushes the dataset.
-  MeasureLatency(out, events, clock_->NowNs());
+  MeasureLatency(out, events, reached_drive, clock_->NowNs());
   if (out.end_run && (run_->active() || waiting_for_fix_)) {
     const std::string why(safety::StopReasonName(out.end_run_reason));
     // A safety stop pauses (the operator clears the cause, re-arms, enables and resumes); judge
@@ -726,17 +773,21 @@ Status Cartd::ResumeRun() {
 }
 
 void Cartd::MeasureLatency(const safety::CycleOutput& out,
-                           const std::vector<hal::GpioEvent>& events, std::int64_t written_ns) {
+                           const std::vector<hal::GpioEvent>& events, bool reached_drive,
+                           std::int64_t written_ns) {
   for (const hal::GpioEvent& e : events)
     if (e.line == hal::InputLine::kEstop && e.active) estop_edge_ns_ = e.stamp_ns;
+  // A latency ends with a stop the drive acknowledged; a cycle whose write failed ends none (the
+  // edge waits for the next cycle's write).
   const bool zero = out.command.left == 0 && out.command.right == 0;
-  if (estop_edge_ns_ && zero) {
+  if (reached_drive && estop_edge_ns_ && zero) {
     last_estop_latency_ms_ = static_cast<double>(written_ns - *estop_edge_ns_) * 1e-6;
     estop_edge_ns_.reset();
   }
-  if (out.reason == safety::StopReason::kDeadman && zero && was_moving_ && last_teleop_ns_ > 0)
+  if (reached_drive && out.reason == safety::StopReason::kDeadman && zero && was_moving_ &&
+      last_teleop_ns_ > 0)
     last_deadman_stop_ms_ = static_cast<double>(written_ns - last_teleop_ns_) * 1e-6;
-  was_moving_ = out.motion_allowed && !zero;
+  if (reached_drive) was_moving_ = out.motion_allowed && !zero;
 }
 
 void Cartd::EndRun(bool done, const std::string& reason) {

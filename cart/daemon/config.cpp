@@ -21,9 +21,9 @@ std::filesystem::path Resolve(const std::filesystem::path& dir, const std::strin
   return path.is_absolute() ? path : (dir / path).lexically_normal();
 }
 
-// A scene file relative to the config's folder, or a built-in scene's bare name (`office`), found
-// as soi-sim finds it (scene/find.hpp), so the shipped examples work from the source tree and
-// installed alike.
+// A scene (or fiducial map) file relative to the config's folder, or a built-in one's bare name
+// (`office`, `office-survey`), found as soi-sim finds scenes (scene/find.hpp), so the shipped
+// examples work from the source tree and installed alike.
 std::filesystem::path ResolveScene(const Node& node, const std::filesystem::path& dir,
                                    const std::string& p) {
   const std::filesystem::path path(p);
@@ -173,19 +173,38 @@ void ParseLog(const Node& n, LogConfig* log) {
   log->console = n.Bool("console", true);
 }
 
+void ParseFiducials(const Node& n, const std::filesystem::path& dir, FiducialsSection* out) {
+  if (!n.defined() || !n.ExpectMap({"map", "oracle"})) return;
+  if (n.Has("map") == n.Has("oracle")) {
+    n.Error("give exactly one of map: FILE (the surveyed map) or oracle: scene");
+    return;
+  }
+  if (n.Has("map")) {
+    // A file, or a survey shipped with the built-in scenes (`office-survey`).
+    out->map = ResolveScene(n["map"], dir, n.String("map"));
+    return;
+  }
+  n.Enum<int>("oracle", {{"scene", 1}});
+  out->oracle_scene = true;
+}
+
 Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::path& file,
                           const BackendRegistry& backends) {
   SOI_RETURN_IF_ERROR(doc.CheckFormatVersion({kCartdConfigFormatVersion}).status());
   const std::filesystem::path dir = file.parent_path();
   const Node root = doc.root();
-  root.ExpectMap(
-      {"format_version", "name",   "scene",    "data_dir", "clock",   "sim", "control_hz",
-       "cart",           "drive",  "gpio",     "camera",   "gamepad", "api", "capture",
-       "preview",        "safety", "tracking", "zigzag",   "teleop",  "log", "console"});
+  root.ExpectMap({"format_version", "name",    "scene",  "fiducials", "data_dir", "clock",   "sim",
+                  "control_hz",     "cart",    "drive",  "gpio",      "camera",   "gamepad", "api",
+                  "capture",        "preview", "safety", "tracking",  "zigzag",   "teleop",  "log",
+                  "console"});
   CartdConfig c;
   c.file = file;
   c.name = root.String("name", "cart");
   c.scene = ResolveScene(root["scene"], dir, root.String("scene"));
+  ParseFiducials(root.Required("fiducials",
+                               "the fiducial map: {map: FILE} (the building's survey, "
+                               "docs/fiducial-map.md) or, as an oracle, {oracle: scene}"),
+                 dir, &c.fiducials);
   c.data_dir = Resolve(dir, root.String("data_dir"));
   c.clock = root.Enum<ClockSource>("clock",
                                    {{"steady", ClockSource::kSteady}, {"sim", ClockSource::kSim}},

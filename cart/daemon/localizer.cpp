@@ -33,12 +33,13 @@ Localizer::Localizer(fiducial::FiducialMap map, const LocalizerOptions& options,
     : map_(std::move(map)), options_(options), odometry_(odometry) {}
 
 Result<std::unique_ptr<Localizer>> Localizer::Create(const scene::Scene& scene,
+                                                     fiducial::FiducialMap map,
                                                      const camera::CameraModel& camera,
                                                      const LocalizerOptions& options,
                                                      const OdometryHistory& odometry) {
-  SOI_ASSIGN_OR_RETURN(fiducial::FiducialMap map, fiducial::FiducialMap::FromScene(scene));
   if (map.size() < 2)
-    return FailedPrecondition("scene '" + scene.name + "' maps " + std::to_string(map.size()) +
+    return FailedPrecondition("the fiducial map of scene '" + scene.name + "' has " +
+                              std::to_string(map.size()) +
                               " fiducials; the live pose needs at least two");
   std::unique_ptr<Localizer> l(new Localizer(std::move(map), options, odometry));
   const scene::FloorPlan plan(scene);

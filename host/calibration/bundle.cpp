@@ -30,6 +30,19 @@ ceres::LossFunction* MakeLoss(const BundleOptions& o) {
   return nullptr;
 }
 
+// The surveyed pose of a tag as a prior, robust so that a mis-recorded tag (a misread tape) gives
+// way to what the images say instead of bending the poses that see it.
+void AddFiducialPrior(ceres::Problem* problem, const FiducialPrior& f, const BundleOptions& o,
+                      double* tag) {
+  ceres::LossFunction* loss = nullptr;
+  if (o.prior_loss == RobustLoss::kHuber) loss = new ceres::HuberLoss(o.prior_loss_scale);
+  if (o.prior_loss == RobustLoss::kCauchy) loss = new ceres::CauchyLoss(o.prior_loss_scale);
+  problem->AddResidualBlock(new ceres::AutoDiffCostFunction<internal::FiducialPoseFactor, 6, 6>(
+                                new internal::FiducialPoseFactor(f.T_world_tag, f.sigma_position_m,
+                                                                 f.sigma_rotation_rad)),
+                            loss, tag);
+}
+
 // Wheel odometry between frames i and i + 1 (null when either lacks it).
 ceres::CostFunction* MakeOdometryCost(const CalibrationProblem& p, const BundleOptions& o,
                                       size_t i) {
@@ -115,11 +128,7 @@ class JointProblem {
       const FiducialPrior& f = p.fiducials[j];
       double* tag = s->tags[j].data();
       if (o.fit_fiducials) {
-        problem_.AddResidualBlock(
-            new ceres::AutoDiffCostFunction<internal::FiducialPoseFactor, 6, 6>(
-                new internal::FiducialPoseFactor(f.T_world_tag, f.sigma_position_m,
-                                                 f.sigma_rotation_rad)),
-            nullptr, tag);
+        AddFiducialPrior(&problem_, f, o, tag);
       } else {
         problem_.SetParameterBlockConstant(tag);
       }
@@ -296,11 +305,7 @@ class Alternation {
         AddReprojection(&fiducial_problem_, p_.observations[static_cast<size_t>(k)]);
       }
       const FiducialPrior& f = p_.fiducials[j];
-      fiducial_problem_.AddResidualBlock(
-          new ceres::AutoDiffCostFunction<internal::FiducialPoseFactor, 6, 6>(
-              new internal::FiducialPoseFactor(f.T_world_tag, f.sigma_position_m,
-                                               f.sigma_rotation_rad)),
-          nullptr, s_->tags[j].data());
+      AddFiducialPrior(&fiducial_problem_, f, o_, s_->tags[j].data());
     }
     for (size_t i = 0; i < s_->poses.size(); ++i) {
       double* x = s_->poses[i].data();
@@ -505,6 +510,12 @@ Status BundleOptions::Validate() const {
   if (loss != RobustLoss::kNone && !positive(loss_scale)) {
     return fail("loss_scale: expected a positive scale (in detection sigmas)");
   }
+  if (prior_loss != RobustLoss::kNone && !positive(prior_loss_scale)) {
+    return fail("prior_loss_scale: expected a positive scale (in survey sigmas)");
+  }
+  if (!positive(prior_outlier_sigma)) {
+    return fail("prior_outlier_sigma: expected a positive threshold (in survey sigmas)");
+  }
   if (!(planar_weight >= 0) || !std::isfinite(planar_weight)) {
     return fail("planar_weight: expected a finite weight >= 0 (0 turns the prior off)");
   }
@@ -537,12 +548,23 @@ Status BundleOptions::Validate() const {
 
 std::string BundleSummary::BriefReport() const {
   return fmt::format(
-      "bundle ({}, {}): {} frames, {} fiducials, {} corners ({} dropped, {} rejected); cost "
-      "{:.6g} -> {:.6g}, RMS {:.3f} -> {:.3f} px, {} iterations, {:.2f} s; {}{}",
-      BundleStrategyName(strategy), linear_solver, frames, fiducials, observations,
-      observations_dropped, rejected.total(), initial_cost, final_cost, initial_rms_px, rms_px,
-      iterations, time_s, message,
-      covariance_ok || covariances.empty() ? "" : "; covariance: " + covariance_message);
+             "bundle ({}, {}): {} frames, {} fiducials, {} corners ({} dropped, {} rejected); cost "
+             "{:.6g} -> {:.6g}, RMS {:.3f} -> {:.3f} px, {} iterations, {:.2f} s; {}{}",
+             BundleStrategyName(strategy), linear_solver, frames, fiducials, observations,
+             observations_dropped, rejected.total(), initial_cost, final_cost, initial_rms_px,
+             rms_px, iterations, time_s, message,
+             covariance_ok || covariances.empty() ? "" : "; covariance: " + covariance_message) +
+         PriorOutlierReport();
+}
+
+std::string BundleSummary::PriorOutlierReport() const {
+  if (prior_outliers.empty()) return "";
+  std::string out =
+      fmt::format("; {} fiducial(s) disagree with the survey:", prior_outliers.size());
+  for (const PriorOutlier& q : prior_outliers)
+    out +=
+        fmt::format(" {} {} ({:.1f} cm, {:.1f} sigma)", q.family, q.id, 100 * q.moved_m, q.sigmas);
+  return out;
 }
 
 BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
@@ -763,6 +785,13 @@ BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
   result.fiducials.resize(p.fiducials.size());
   for (size_t j = 0; j < p.fiducials.size(); ++j) {
     result.fiducials[j] = internal::ParamsToPose(s.tags[j].data());
+    // The images moved the tag further from its surveyed place than the survey's sigma allows:
+    // the survey is wrong there (a tag never seen stays at its prior and is never flagged).
+    const FiducialPrior& f = p.fiducials[j];
+    const double moved_m = (result.fiducials[j].translation() - f.T_world_tag.translation()).norm();
+    const double sigmas = moved_m / f.sigma_position_m;
+    if (o.fit_fiducials && sigmas > o.prior_outlier_sigma)
+      sum.prior_outliers.push_back({static_cast<int>(j), f.family, f.id, moved_m, sigmas});
   }
   result.camera_height_m = s.height;
   return result;

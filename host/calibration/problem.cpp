@@ -45,18 +45,6 @@ Vec3d CornerInTag(int k, double size) {
   return {kCornerSign[k][0] * 0.5 * size, kCornerSign[k][1] * 0.5 * size, 0.0};
 }
 
-SE3d TagPoseFromNormal(const Vec3d& position, const Vec3d& normal) {
-  const Vec3d z = normal.normalized();
-  Vec3d x = Vec3d::UnitZ().cross(z);
-  if (x.norm() < 1e-6) x = Vec3d::UnitX() - Vec3d::UnitX().dot(z) * z;
-  x.normalize();
-  geom::Mat3d r;
-  r.col(0) = x;
-  r.col(1) = z.cross(x);
-  r.col(2) = z;
-  return SE3d(r, position);
-}
-
 bool CalibrationProblem::AddObservation(const Observation& o) {
   if (!Finite(o.pixel) || !std::isfinite(o.sigma_px)) {
     ++rejected.non_finite;

@@ -217,6 +217,7 @@ std::string CartConfig(const DemoOptions& o, const fs::path& scene_file, const f
   y << "# soi-cartd for the demo: every device is the simulator's.\n"
     << "format_version: 1\nname: demo-cart\n"
     << "scene: " << scene_file.string() << "\n"
+    << "fiducials: {map: " << (out / "fiducial-survey.yaml").string() << "}\n"
     << "data_dir: " << (out / "runs").string() << "\n"
     << "clock: sim\n"
     << "sim: {socket: " << (run_dir / "sim.sock").string() << "}\n"
@@ -363,7 +364,13 @@ void WriteReport(const Demo& d, const fs::path& out, const std::string& title,
   f << "<h2>Stages the scene does not need</h2>\n<ul>\n";
   for (const scene::StageDecision& s : plan.Skipped())
     f << "<li>" << Html(s.ToString()) << "</li>\n";
-  f << "</ul>\n</body></html>\n";
+  f << "</ul>\n";
+  if (const auto missing = plan.NotImplemented(); !missing.empty()) {
+    f << "<h2>Stages the scene needs that are not implemented</h2>\n<ul id='not-implemented'>\n";
+    for (const scene::StageDecision& s : missing) f << "<li>" << Html(s.ToString()) << "</li>\n";
+    f << "</ul>\n";
+  }
+  f << "</body></html>\n";
 }
 
 void RunDemo(const DemoOptions& options) {
@@ -413,10 +420,20 @@ void RunDemo(const DemoOptions& options) {
   d.stage_count_ = 10;
   std::printf("soi demo: scene %s, rows every %.2f m, output in %s\n", scene->name.c_str(), spacing,
               out.c_str());
+  for (const scene::StageDecision& s : plan.NotImplemented())
+    std::printf("soi demo: %s\n", s.ToString().c_str());
   nlohmann::json figures;
 
   std::optional<DemoProcess> sim, cartd;
   d.Stage("simulator (soi-sim: drive on a Modbus RTU pty, GPIO, ray-traced camera)", [&] {
+    // The building's fiducial map as a survey records it (1 cm, 1 degree, one tag in twenty
+    // misread): the only map the cart and the bundle see. What it got wrong stays in the log.
+    const Result<int> surveyed = RunToEnd(
+        d.sim_exe_, {"survey", scene_file.string(), "-o", (out / "fiducial-survey.yaml").string()},
+        out / "logs" / "soi-sim-survey.out", out / "logs" / "soi-sim-survey.log");
+    if (!surveyed.ok() || *surveyed != 0)
+      Fail(kCommand, kExitOutputError,
+           "soi-sim survey failed; see " + (out / "logs" / "soi-sim-survey.log").string());
     Result<DemoProcess> p = DemoProcess::Start(
         d.sim_exe_,
         {"--scene", scene_file.string(), "--modbus-pty", (run_dir / "drive").string(), "--control",
@@ -428,7 +445,8 @@ void RunDemo(const DemoOptions& options) {
     sim = std::move(*p);
     const Status ready = sim->WaitForLine("soi-sim: ready", std::chrono::seconds(60));
     if (!ready.ok()) Fail(kCommand, kExitOutputError, "soi-sim: " + ready.message());
-    return std::string("ready, ") + std::to_string(o.camera_size) + " px colour camera at 10 Hz";
+    return std::string("ready, ") + std::to_string(o.camera_size) +
+           " px colour camera at 10 Hz; fiducials surveyed into fiducial-survey.yaml";
   });
 
   d.Stage("cart daemon (soi-cartd over Modbus RTU, tracking fiducials, capturing JPEG frames)",

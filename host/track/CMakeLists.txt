@@ -4,8 +4,8 @@
 soi_library(host_track
   SOURCES offline_tracker.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
-  PUBLIC_LIBS soi::dataset soi::core nlohmann_json::nlohmann_json
-  PRIVATE_LIBS soi::fiducial soi::calibration soi::report soi::camera soi::image soi::scene fmt::fmt
+  PUBLIC_LIBS soi::fiducial soi::dataset soi::core nlohmann_json::nlohmann_json
+  PRIVATE_LIBS soi::calibration soi::report soi::camera soi::image soi::scene fmt::fmt
                Threads::Threads)
 add_library(soi::track ALIAS soi_host_track)
 # GCC 12 at -O2 reports -Wnull-dereference inside nlohmann::json's inlined accessors (a false

@@ -59,6 +59,15 @@ Result<MergeRule> ParseMergeRule(const std::string& name) {
   return InvalidArgument("expected per-tag or per-frame, got " + name);
 }
 
+fiducial::TrackerOptions OfflineTrackOptions::Tracker() const {
+  fiducial::TrackerOptions to;
+  to.min_decision_margin = min_decision_margin;
+  to.detector_threads = detector_threads;
+  to.refine_edges = refine_edges;
+  to.mirrored = mirrored;
+  return to;
+}
+
 Status OfflineTrackOptions::Validate() const {
   if (threads < 1 || threads > 256) return InvalidArgument("threads: expected 1..256");
   if (!(decimation >= 1 && decimation <= 8)) return InvalidArgument("decimation: expected 1..8");
@@ -158,9 +167,7 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
     run.frames[k].live = reader.record(k).detections;
   }
 
-  fiducial::TrackerOptions to;
-  to.min_decision_margin = options.min_decision_margin;
-  to.detector_threads = options.detector_threads;
+  const fiducial::TrackerOptions to = options.Tracker();
   const int threads = static_cast<int>(std::min<std::size_t>(
       static_cast<std::size_t>(options.threads), std::max<std::size_t>(1, n)));
   std::vector<Worker> workers;

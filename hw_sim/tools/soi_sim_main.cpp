@@ -11,7 +11,9 @@
 #include <CLI/CLI.hpp>
 #include <atomic>
 #include <cstdio>
+#include <cstring>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <memory>
 #include <optional>
@@ -27,6 +29,7 @@
 #include "soi/hw_sim/control/control_server.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
+#include "soi/hw_sim/world/survey.hpp"
 #include "soi/hw_sim/world/world.hpp"
 
 namespace {
@@ -104,10 +107,62 @@ int Fail(const std::string& message) {
   return 2;
 }
 
+// `soi-sim survey SCENE -o MAP.yaml`: the scene's fiducial map as a survey would record it
+// (survey.hpp). The map goes to the file; what the survey got wrong (truth, for scoring) goes to
+// stdout.
+int RunSurvey(int argc, char** argv) {
+  CLI::App app{"soi-sim survey: a surveyed fiducial map of a scene (docs/fiducial-map.md)"};
+  std::string scene_arg, out_path, scenes_dir;
+  SurveyOptions o;
+  std::vector<double> blunder_range{o.blunder_min_m, o.blunder_max_m};
+  app.add_option("scene", scene_arg, "built-in scene name or scene file")->required();
+  app.add_option("-o,--output", out_path, "the map file to write (YAML)")->required();
+  app.add_option("--scenes-dir", scenes_dir, "look up scene names here first");
+  app.add_option("--sigma-m", o.sigma_position_m, "position error, 1-sigma per axis (metres)");
+  app.add_option("--sigma-deg", o.sigma_normal_deg, "facing error, 1-sigma per axis (degrees)");
+  app.add_option("--blunder-fraction", o.blunder_fraction,
+                 "fraction of tags mis-recorded (at least one when above 0)");
+  app.add_option("--blunder-m", blunder_range, "mis-recording range MIN MAX (metres)")
+      ->expected(2)
+      ->delimiter(',');
+  app.add_option("--seed", o.seed, "random seed");
+  CLI11_PARSE(app, argc, argv);
+  o.blunder_min_m = blunder_range[0];
+  o.blunder_max_m = blunder_range[1];
+
+  std::vector<std::filesystem::path> first_dirs;
+  if (!scenes_dir.empty()) first_dirs.emplace_back(scenes_dir);
+  const Result<std::filesystem::path> scene_path = scene::FindScene(scene_arg, first_dirs);
+  if (!scene_path.ok()) return Fail(scene_path.status().message());
+  Result<scene::Scene> sc = scene::LoadScene(*scene_path);
+  if (!sc.ok()) return Fail(sc.status().message());
+  Result<SimulatedSurvey> survey = SurveyScene(*sc, o);
+  if (!survey.ok()) return Fail(survey.status().message());
+  {
+    std::ofstream f(out_path);
+    f << fiducial::FiducialSurveyYaml(survey->survey);
+    if (!f.flush()) return Fail("cannot write " + out_path);
+  }
+  std::printf("soi-sim survey: %zu fiducials of '%s' -> %s (sigma %.3g m, %.3g deg)\n",
+              survey->errors.size(), sc->name.c_str(), out_path.c_str(), o.sigma_position_m,
+              o.sigma_normal_deg);
+  std::printf(
+      "# truth, for scoring: what the survey got wrong\n# family id position_error_m "
+      "normal_error_deg blunder\n");
+  for (const SurveyError& e : survey->errors)
+    std::printf("%s %d %.4f %.3f %s\n", std::string(scene::TagFamilyName(e.family)).c_str(), e.id,
+                e.position_error_m, e.normal_error_deg, e.blunder ? "blunder" : "-");
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
+  if (argc > 1 && std::strcmp(argv[1], "survey") == 0) return RunSurvey(argc - 1, argv + 1);
   CLI::App app{"soi-sim: the Sea of Images hardware simulator"};
+  app.footer(
+      "Also: soi-sim survey SCENE -o MAP.yaml, the scene's fiducial map as a survey records it "
+      "(soi-sim survey --help).");
   std::string scene_arg, modbus_pty, modbus_tcp, control, start_arg, truth_log;
   std::string scenes_dir;
   std::string log_level = "info";

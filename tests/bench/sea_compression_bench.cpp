@@ -3,7 +3,8 @@
 // (--codec: JPEG XL, the container's default, or JPEG):
 //  1. ours (proxy warp) at a quality sweep: ratio against raw RGB at the cheapest quality whose
 //     mean PSNR against the captured frames is at least --target-psnr;
-//  2. per-image JPEG at equal PSNR (the paper's "another 2-3x");
+//  2. each image on its own at equal PSNR: JPEG (the paper's "another 2-3x") and JPEG XL (the
+//     tree's own gain over its codec); a target outside a codec's quality sweep is an error;
 //  3. random-access decode time per image (with the codec decodes it takes, and the time of each
 //     step) and compression time per image, as ratios to one JPEG decode of a captured frame
 //     measured in the same process;
@@ -35,6 +36,7 @@
 #include "soi/common/image/metrics.hpp"
 #include "soi/common/run/run.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/host/sea/codec.hpp"
 #include "soi/host/sea/sea.hpp"
 
 namespace {
@@ -119,33 +121,69 @@ Row RunOurs(const Capture& c, const std::string& name, sea::PredictorKind kind, 
   return r;
 }
 
-// Mean PSNR and bytes of per-image JPEG at quality q over every k-th image.
-std::pair<double, double> JpegAt(const Capture& c, int q, std::size_t images, std::size_t stride) {
+// Mean PSNR and bytes of each image coded on its own (JPEG through TurboJPEG, or JPEG XL through
+// the container's codec) at quality q, over every k-th image.
+std::pair<double, double> PerImageAt(const Capture& c, sea::Codec codec, int q, std::size_t images,
+                                     std::size_t stride) {
   double psnr = 0, bytes = 0;
   std::size_t n = 0;
-  image::JpegEncodeOptions jo;
-  jo.quality = q;
+  sea::CodecOptions co;
+  co.codec = codec;
+  co.quality = q;
   for (std::size_t i = 0; i < images; i += stride, ++n) {
     const image::Image img = c.MustLoad(i);
-    auto enc = image::EncodeJpeg(img, jo);
-    auto dec = image::DecodeJpeg(*enc, {image::JpegDecodeOptions::Output::kRgb8});
+    auto enc = sea::EncodeImage(img, co);
+    if (!enc.ok())
+      Die("per-image " + std::string(sea::CodecName(codec)) + ": " + enc.status().ToString());
+    auto dec = sea::DecodeImage(*enc, codec, img.width(), img.height());
+    if (!dec.ok()) Die("per-image decode: " + dec.status().ToString());
     psnr += c.Psnr(*dec, img);
     bytes += static_cast<double>(enc->size());
   }
   return {psnr / static_cast<double>(n), bytes / static_cast<double>(n)};
 }
 
-// Linear interpolation of bytes at `psnr` over (psnr, bytes) points sorted by psnr.
+// Linear interpolation of bytes at `psnr` over (psnr, bytes) points; NaN outside the points'
+// PSNR range (never the nearest end: a clamped baseline would flatter or wrong the comparison).
 double BytesAtPsnr(std::vector<std::pair<double, double>> pts, double psnr) {
   std::sort(pts.begin(), pts.end());
-  if (pts.empty()) return NAN;
-  if (psnr <= pts.front().first) return pts.front().second;
+  if (pts.empty() || psnr < pts.front().first || psnr > pts.back().first) return NAN;
   for (std::size_t k = 1; k < pts.size(); ++k)
     if (psnr <= pts[k].first) {
       const double f = (psnr - pts[k - 1].first) / (pts[k].first - pts[k - 1].first);
       return pts[k - 1].second + f * (pts[k].second - pts[k - 1].second);
     }
-  return NAN;  // beyond the sweep
+  return pts.back().second;  // psnr equals the top point
+}
+
+// Per-image coding at equal PSNR: a quality sweep widened until it brackets `psnr`; an error
+// naming the sweep's range when even quality 5..100 does not.
+double PerImageBytesAtPsnr(const Capture& c, sea::Codec codec, double psnr, std::size_t images,
+                           std::size_t stride) {
+  std::vector<std::pair<double, double>> pts;
+  auto sweep = [&](std::initializer_list<int> qs) {
+    for (int q : qs) {
+      const auto [p, b] = PerImageAt(c, codec, q, images, stride);
+      pts.emplace_back(p, b);
+      std::printf("  %s q%-3d PSNR %.2f dB  %.1f kB per image\n", sea::CodecName(codec), q, p,
+                  b / 1e3);
+    }
+  };
+  sweep({50, 60, 70, 75, 80, 85, 90, 95});
+  std::sort(pts.begin(), pts.end());
+  if (psnr < pts.front().first) sweep({5, 10, 20, 30, 40});
+  if (psnr > pts.back().first) sweep({97, 98, 99, 100});
+  const double bytes = BytesAtPsnr(pts, psnr);
+  if (std::isnan(bytes)) {
+    std::sort(pts.begin(), pts.end());
+    char m[200];
+    std::snprintf(m, sizeof(m),
+                  "per-image %s: the target %.2f dB is outside its sweep [%.2f, %.2f] dB "
+                  "(quality 5..100)",
+                  sea::CodecName(codec), psnr, pts.front().first, pts.back().first);
+    Die(m);
+  }
+  return bytes;
 }
 
 struct X265Point {
@@ -319,21 +357,24 @@ int main(int argc, char** argv) {
                {"depth", chosen.s.depth},
                {"compress_ms_per_image", chosen.per_image_ms}};
 
-  // 2. Per-image JPEG at equal PSNR.
-  std::printf("2. per-image JPEG at %.2f dB\n", psnr_best);
+  // 2. Each image on its own at equal PSNR: JPEG (the paper's "another 2-3x") and JPEG XL (the
+  // container's own codec without the tree: what the tree itself gains).
+  std::printf("2. per-image JPEG and JPEG XL at %.2f dB\n", psnr_best);
   const std::size_t stride = std::max<std::size_t>(1, images / 200);
-  std::vector<std::pair<double, double>> jpts;
-  for (int q : {50, 60, 70, 75, 80, 85, 90, 95}) {
-    const auto [p, b] = JpegAt(c, q, images, stride);
-    jpts.emplace_back(p, b);
-    std::printf("  JPEG q%-3d PSNR %.2f dB  %.1f kB per image\n", q, p, b / 1e3);
-  }
-  const double jpeg_bytes = BytesAtPsnr(jpts, psnr_best) * static_cast<double>(images);
+  const double jpeg_bytes = PerImageBytesAtPsnr(c, sea::Codec::kJpeg, psnr_best, images, stride) *
+                            static_cast<double>(images);
   const double jpeg_over_ours = jpeg_bytes / static_cast<double>(chosen.s.file_bytes);
   std::printf("  JPEG at equal PSNR: %.2f MB, %.2fx ours\n", jpeg_bytes / 1e6, jpeg_over_ours);
   J["jpeg"] = {{"bytes_at_equal_psnr", jpeg_bytes},
                {"ratio_raw", static_cast<double>(c.raw_bytes()) / jpeg_bytes},
                {"over_ours", jpeg_over_ours}};
+  const double jxl_bytes = PerImageBytesAtPsnr(c, sea::Codec::kJxl, psnr_best, images, stride) *
+                           static_cast<double>(images);
+  const double jxl_over_ours = jxl_bytes / static_cast<double>(chosen.s.file_bytes);
+  std::printf("  JPEG XL at equal PSNR: %.2f MB, %.2fx ours\n", jxl_bytes / 1e6, jxl_over_ours);
+  J["jxl_per_image"] = {{"bytes_at_equal_psnr", jxl_bytes},
+                        {"ratio_raw", static_cast<double>(c.raw_bytes()) / jxl_bytes},
+                        {"over_ours", jxl_over_ours}};
 
   // 3. Random access: decode random images from the file, against one JPEG decode of a captured
   // frame. Each image is timed end to end (DecodeNode) and then by step: blob reads, the
@@ -553,7 +594,10 @@ int main(int argc, char** argv) {
     << " decodes)</tr>"
     << "<tr><td>per-image JPEG<td>" << Fmt("%.2f", jpeg_bytes / 1e6) << "<td>"
     << Fmt("%.1f", c.raw_bytes() / jpeg_bytes) << ":1<td>" << Fmt("%.2f", jpeg_over_ours) << "<td>"
-    << Fmt("%.1f", jpeg_ms) << " ms</tr>";
+    << Fmt("%.1f", jpeg_ms) << " ms</tr>"
+    << "<tr><td>per-image JPEG XL<td>" << Fmt("%.2f", jxl_bytes / 1e6) << "<td>"
+    << Fmt("%.1f", c.raw_bytes() / jxl_bytes) << ":1<td>" << Fmt("%.2f", jxl_over_ours)
+    << "<td>one JPEG XL decode</tr>";
   for (const auto& x : jx)
     h << "<tr><td>x265 GOP " << x["gop"].get<int>() << " (first " << J.value("x265_images", 0)
       << " images, size / ours on those)<td>"

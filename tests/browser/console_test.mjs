@@ -234,6 +234,7 @@ async function main() {
         'format_version: 1',
         'name: browser-cart',
         `scene: ${path.join(args.scenes, 'office.yaml')}`,
+        `fiducials: {map: ${path.join(args.scenes, 'office-survey.yaml')}}`,
         `data_dir: ${path.join(tmp, 'runs')}`,
         'clock: sim',
         `sim: {socket: ${path.join(tmp, 'sim.sock')}}`,

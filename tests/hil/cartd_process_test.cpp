@@ -22,6 +22,7 @@
 #include "sim_process.hpp"
 #include "soi/cart/api/api_client.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/common/fiducial/survey.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/sim_client.hpp"
 
@@ -77,6 +78,7 @@ class CartdHil : public ::testing::Test {
     f << "format_version: 1\n"
       << "name: hil-cart\n"
       << "scene: " << SOI_SCENES_DIR << "/office.yaml\n"
+      << "fiducials: {map: " << SOI_SCENES_DIR << "/office-survey.yaml}\n"
       << "data_dir: " << Path("runs") << "\n"
       << "clock: sim\n"
       << "sim: {socket: " << Path("sim.sock") << "}\n"
@@ -624,11 +626,14 @@ TEST_F(CartdHil, SigtermStopsCleanly) {
   EXPECT_FALSE(check->has_torn_tail());
 }
 
-// GetMap: the console's map is the scene file's floor plan and fiducial map.
+// GetMap: the console's map is the scene file's floor plan and the surveyed fiducial map the
+// config names (not the scene's exact tags).
 TEST_F(CartdHil, GetMapAnswersTheOfficeFloorPlanAndFiducials) {
   ASSERT_NO_FATAL_FAILURE(Start());
   auto scene = scene::LoadScene(SOI_SCENES_DIR "/office.yaml");
   ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  auto survey = fiducial::LoadFiducialSurvey(SOI_SCENES_DIR "/office-survey.yaml");
+  ASSERT_TRUE(survey.ok()) << survey.status().ToString();
   pb::Request req;
   req.mutable_get_map();
   const pb::Reply reply = Call(req);
@@ -636,17 +641,21 @@ TEST_F(CartdHil, GetMapAnswersTheOfficeFloorPlanAndFiducials) {
   ASSERT_TRUE(reply.has_map());
   const pb::MapView& m = reply.map();
   EXPECT_EQ(m.scene_name(), scene->name);
-  ASSERT_EQ(m.fiducials_size(), static_cast<int>(scene->fiducials.size()));
+  ASSERT_EQ(m.fiducials_size(), static_cast<int>(survey->fiducials.size()));
   ASSERT_GT(m.fiducials_size(), 0);
-  // office.yaml: {id: 2, position: [4, 1.5, 0.8], normal: [-1, 0, 0], size: 0.2}
+  // office-survey.yaml's tag 2 (misread by 15 cm: office.yaml has it at [4, 1.5, 0.8]).
   const pb::MapView::Fiducial* two = nullptr;
   for (const pb::MapView::Fiducial& f : m.fiducials())
     if (f.id() == 2) two = &f;
   ASSERT_NE(two, nullptr);
-  EXPECT_NEAR(two->x(), 4.0, 1e-9);
-  EXPECT_NEAR(two->y(), 1.5, 1e-9);
-  EXPECT_NEAR(two->z(), 0.8, 1e-9);
-  EXPECT_NEAR(std::abs(two->yaw()), std::numbers::pi, 1e-9);
+  const int k = survey->Find(scene::TagFamily::kTag36h11, 2);
+  ASSERT_GE(k, 0);
+  const scene::Fiducial& surveyed = survey->fiducials[static_cast<std::size_t>(k)].tag;
+  EXPECT_NEAR(two->x(), surveyed.pose.translation().x(), 1e-9);
+  EXPECT_NEAR(two->y(), surveyed.pose.translation().y(), 1e-9);
+  EXPECT_NEAR(two->z(), surveyed.pose.translation().z(), 1e-9);
+  EXPECT_GT(std::hypot(two->x() - 4.0, two->y() - 1.5, two->z() - 0.8), 0.1);
+  EXPECT_NEAR(std::abs(two->yaw()), std::numbers::pi, 0.05);
   EXPECT_NEAR(two->size_m(), 0.2, 1e-12);
   const scene::FloorPlan plan(*scene);
   EXPECT_EQ(m.walls_size(), static_cast<int>(plan.walls().size()));

@@ -24,6 +24,13 @@ namespace soi::cart::daemon::testing {
 
 class FakeDrive final : public hal::MotorDrive {
  public:
+  // What reached the drive, stamped with the daemon's clock (a quick stop or a speed write).
+  struct Received {
+    std::int64_t t_ns = 0;
+    hal::WheelSpeeds command;
+    bool quick_stop = false;
+  };
+
   explicit FakeDrive(Clock& clock) : clock_(clock) {}
   std::string name() const override { return "fake:drive"; }
   Status Write(const hal::WheelSpeeds& command) override {
@@ -32,6 +39,7 @@ class FakeDrive final : public hal::MotorDrive {
     last_ = command;
     ++writes_;
     if (command.left != 0 || command.right != 0) ++moving_writes_;
+    received_.push_back({clock_.NowNs(), command, false});
     return Status::Ok();
   }
   Status Read(hal::DriveFeedback* f) override {
@@ -46,6 +54,7 @@ class FakeDrive final : public hal::MotorDrive {
     std::lock_guard lock(mu_);
     last_ = {};
     ++estops_;
+    received_.push_back({clock_.NowNs(), {}, true});
     latched_ = FailedPrecondition("fake:drive: quick stop latched");
     return Status::Ok();
   }
@@ -71,6 +80,10 @@ class FakeDrive final : public hal::MotorDrive {
     std::lock_guard lock(mu_);
     return estops_;
   }
+  std::vector<Received> received() const {
+    std::lock_guard lock(mu_);
+    return received_;
+  }
 
  protected:
   Status OnConfigure() override { return Status::Ok(); }
@@ -88,6 +101,7 @@ class FakeDrive final : public hal::MotorDrive {
   hal::WheelSpeeds last_;
   Status latched_;
   int writes_ = 0, moving_writes_ = 0, estops_ = 0;
+  std::vector<Received> received_;
 };
 
 class FakeGpio final : public hal::GpioLines {

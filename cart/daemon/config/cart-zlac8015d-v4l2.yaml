@@ -4,8 +4,10 @@
 # unit soi-cartd.service). docs/cartd.md lists every field.
 format_version: 1
 name: cart-1
-scene: office                       # the building's floor plan and fiducial map (scene format):
+scene: office                       # the building's floor plan (scene format):
                                     # a file (relative to this one), or a built-in scene's name
+fiducials: {map: office-survey}     # the building's surveyed fiducial map (docs/fiducial-map.md):
+                                    # a file (relative to this one), or a built-in map's name
 data_dir: /var/lib/soi/runs         # one folder per run
 clock: steady
 control_hz: 100

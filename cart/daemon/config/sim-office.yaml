@@ -4,6 +4,7 @@
 format_version: 1
 name: sim-cart
 scene: office                  # the built-in scene (share/soi/scenes), as soi-sim finds it
+fiducials: {map: office-survey}   # the surveyed map (soi-sim survey office), not the scene's exact tags
 data_dir: /tmp/soi/runs
 clock: sim                     # stamps in simulator time: they compare directly with the truth
 sim: {socket: /tmp/soi/sim.sock}

@@ -2,9 +2,9 @@
 # the host (offline tracking, fiducial planning) share: the surveyed map, visibility prediction,
 # the rectified-patch detector (and its full-frame mode), and the pose from bearings.
 soi_library(common_fiducial
-  SOURCES fiducial_map.cpp visibility.cpp patch_rectifier.cpp fiducial_tracker.cpp
+  SOURCES fiducial_map.cpp survey.cpp visibility.cpp patch_rectifier.cpp fiducial_tracker.cpp
           pose_from_bearings.cpp
   INCLUDE ${SOI_COMMON_INCLUDE}
-  PUBLIC_LIBS soi::camera soi::scene soi::image soi::geometry soi::dataset soi::core
+  PUBLIC_LIBS soi::camera soi::scene soi::config soi::image soi::geometry soi::dataset soi::core
   PRIVATE_LIBS PkgConfig::APRILTAG Ceres::ceres)
 add_library(soi::fiducial ALIAS soi_common_fiducial)

@@ -118,7 +118,7 @@ Result<std::unique_ptr<FiducialTracker>> FiducialTracker::Create(const FiducialM
   }
   d->detector->nthreads = options.detector_threads;
   d->detector->quad_sigma = 0.0f;
-  d->detector->refine_edges = true;
+  d->detector->refine_edges = options.refine_edges;
   return std::unique_ptr<FiducialTracker>(
       new FiducialTracker(map, std::move(walls), camera, options, std::move(d)));
 }
@@ -324,16 +324,19 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
   out->stats = {};
   out->stats.full_frame = true;
   const int w = frame.width, h = frame.height;
-  // The catadioptric image is mirror-reversed: flip left-right so tags read.
+  // The catadioptric image is mirror-reversed: flip left-right so tags read (options.mirrored).
+  const bool flip = options_.mirrored;
+  auto column = [&](double x) { return flip ? w - 1 - x : x; };
   for (int y = 0; y < h; ++y) {
     const std::uint8_t* src = frame.row(y);
     std::uint8_t* dst = flipped_.data() + static_cast<std::size_t>(y) * static_cast<std::size_t>(w);
-    if (frame.format == image::PixelFormat::kGray8) {
-      for (int x = 0; x < w; ++x) dst[w - 1 - x] = src[x];
-    } else {
-      for (int x = 0; x < w; ++x) {
+    for (int x = 0; x < w; ++x) {
+      const int to = flip ? w - 1 - x : x;
+      if (frame.format == image::PixelFormat::kGray8) {
+        dst[to] = src[x];
+      } else {
         const std::uint8_t* p = src + 3 * x;
-        dst[w - 1 - x] = static_cast<std::uint8_t>((p[0] + p[1] + p[2] + 1) / 3);
+        dst[to] = static_cast<std::uint8_t>((p[0] + p[1] + p[2] + 1) / 3);
       }
     }
   }
@@ -352,9 +355,9 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
       continue;
     }
     if (d->decision_margin < options_.min_decision_margin) continue;
-    // The detector ran on the left-right flipped image.
+    // The detector ran on the left-right flipped image (when mirrored).
     const geom::Vec2d c = FromAprilTag(d->c);
-    const geom::Vec2d centre(w - 1 - c.x(), c.y());
+    const geom::Vec2d centre(column(c.x()), c.y());
     camera::Ray ray;
     if (!cam.Unproject(centre, &ray)) continue;
     dataset::FiducialDetection det;
@@ -363,7 +366,7 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
     det.decision_margin = d->decision_margin;
     for (std::size_t k = 0; k < 4; ++k) {
       const geom::Vec2d q = FromAprilTag(d->p[k]);
-      det.corners[2 * k] = static_cast<float>(w - 1 - q.x());
+      det.corners[2 * k] = static_cast<float>(column(q.x()));
       det.corners[2 * k + 1] = static_cast<float>(q.y());
     }
     det.centre = {static_cast<float>(centre.x()), static_cast<float>(centre.y())};

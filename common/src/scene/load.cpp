@@ -6,6 +6,7 @@
 #include <fstream>
 #include <sstream>
 
+#include "soi/common/scene/fiducial_entry.hpp"
 #include "soi/common/scene/scene.hpp"
 
 namespace soi::scene {
@@ -57,19 +58,6 @@ geom::SE3d ReadObjectPose(const Node& n) {
   }
   const double yaw = n.Number("yaw", NumberSpec::Any("degrees"), 0.0) * kDeg;
   return geom::SE3d::FromAngleAxis(Vec3d(0, 0, yaw), t);
-}
-
-// Tag frame from a facing normal: x horizontal to the viewer's right, y = z x x.
-geom::SE3d PoseFromNormal(const Vec3d& position, const Vec3d& normal) {
-  const Vec3d z = normal.normalized();
-  Vec3d x = Vec3d::UnitZ().cross(z);
-  if (x.norm() < 1e-6) x = Vec3d::UnitX() - Vec3d::UnitX().dot(z) * z;  // floor / ceiling tag
-  x.normalize();
-  geom::Mat3d r;
-  r.col(0) = x;
-  r.col(1) = z.cross(x);
-  r.col(2) = z;
-  return geom::SE3d(r, position);
 }
 
 TextureLayer ReadLayer(const Node& n) {
@@ -141,41 +129,6 @@ Room ReadRoom(const Node& n, std::size_t index) {
     }
   }
   return r;
-}
-
-Fiducial ReadFiducial(const Node& n) {
-  Fiducial f;
-  if (!n.ExpectMap({"family", "id", "position", "normal", "quaternion", "size", "mount"})) {
-    return f;
-  }
-  f.family = n.Enum<TagFamily>("family", {{"tag36h11", TagFamily::kTag36h11},
-                                          {"tagStandard41h12", TagFamily::kTagStandard41h12}});
-  f.id = static_cast<int>(n.Integer("id", 0, TagFamilySize(f.family) - 1));
-  const Vec3d p = Vec3(n, "position", NumberSpec::Any("metres"));
-  if (n.Has("normal") == n.Has("quaternion")) {
-    n.Error("give exactly one of normal [nx, ny, nz] or quaternion [w, x, y, z]");
-    f.pose = geom::SE3d::Translation(p);
-  } else if (n.Has("normal")) {
-    const Vec3d normal = Vec3(n, "normal", NumberSpec::Any());
-    if (normal.norm() < 1e-9) {
-      n["normal"].Error("normal must not be zero");
-      f.pose = geom::SE3d::Translation(p);
-    } else {
-      f.pose = PoseFromNormal(p, normal);
-    }
-  } else {
-    const auto q = n.Numbers("quaternion", NumberSpec::Any(), 4);
-    const Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
-    if (quat.norm() < 1e-9) {
-      n["quaternion"].Error("quaternion [w, x, y, z] must not be zero");
-      f.pose = geom::SE3d::Translation(p);
-    } else {
-      f.pose = geom::SE3d(quat, p);
-    }
-  }
-  f.size = n.Number("size", NumberSpec::Positive("metres"));
-  f.mount = n.Enum<Mount>("mount", {{"wall", Mount::kWall}, {"free", Mount::kFree}}, Mount::kWall);
-  return f;
 }
 
 Object ReadObject(const Node& n, std::size_t index, const std::filesystem::path* base_dir) {
@@ -359,6 +312,54 @@ void AppendBox(Proxy& p, const Vec3d& lo, const Vec3d& hi) {
 
 }  // namespace
 
+// Tag frame from a facing normal: x horizontal to the viewer's right, y = z x x.
+geom::SE3d TagPoseFromNormal(const Vec3d& position, const Vec3d& normal) {
+  const Vec3d z = normal.normalized();
+  Vec3d x = Vec3d::UnitZ().cross(z);
+  if (x.norm() < 1e-6) x = Vec3d::UnitX() - Vec3d::UnitX().dot(z) * z;  // floor / ceiling tag
+  x.normalize();
+  geom::Mat3d r;
+  r.col(0) = x;
+  r.col(1) = z.cross(x);
+  r.col(2) = z;
+  return geom::SE3d(r, position);
+}
+
+Fiducial ReadFiducial(const config::Node& n, std::span<const std::string_view> extra_keys) {
+  Fiducial f;
+  std::vector<std::string_view> keys = {"family",     "id",   "position", "normal",
+                                        "quaternion", "size", "mount"};
+  keys.insert(keys.end(), extra_keys.begin(), extra_keys.end());
+  if (!n.ExpectMap(std::span<const std::string_view>(keys))) return f;
+  f.family = n.Enum<TagFamily>("family", {{"tag36h11", TagFamily::kTag36h11},
+                                          {"tagStandard41h12", TagFamily::kTagStandard41h12}});
+  f.id = static_cast<int>(n.Integer("id", 0, TagFamilySize(f.family) - 1));
+  const Vec3d p = Vec3(n, "position", NumberSpec::Any("metres"));
+  if (n.Has("normal") == n.Has("quaternion")) {
+    n.Error("give exactly one of normal [nx, ny, nz] or quaternion [w, x, y, z]");
+    f.pose = geom::SE3d::Translation(p);
+  } else if (n.Has("normal")) {
+    const Vec3d normal = Vec3(n, "normal", NumberSpec::Any());
+    if (normal.norm() < 1e-9) {
+      n["normal"].Error("normal must not be zero");
+      f.pose = geom::SE3d::Translation(p);
+    } else {
+      f.pose = TagPoseFromNormal(p, normal);
+    }
+  } else {
+    const auto q = n.Numbers("quaternion", NumberSpec::Any(), 4);
+    const Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
+    if (quat.norm() < 1e-9) {
+      n["quaternion"].Error("quaternion [w, x, y, z] must not be zero");
+      f.pose = geom::SE3d::Translation(p);
+    } else {
+      f.pose = geom::SE3d(quat, p);
+    }
+  }
+  f.size = n.Number("size", NumberSpec::Positive("metres"));
+  f.mount = n.Enum<Mount>("mount", {{"wall", Mount::kWall}, {"free", Mount::kFree}}, Mount::kWall);
+  return f;
+}
 Result<Scene> ParseScene(std::string_view text, const std::string& name,
                          bool allow_external_files) {
   const std::filesystem::path base_dir = std::filesystem::path(name).parent_path();

@@ -21,15 +21,26 @@ constexpr std::array<std::string_view, static_cast<std::size_t>(Stage::kCount)> 
     "spacetime tetrahedra",
 };
 
+// Stages with code in this tree. A stage the scene needs but that has none is reported as "not
+// implemented", never as running.
+constexpr bool Implemented(Stage stage) {
+  switch (stage) {
+    case Stage::kGlobalizedFeatures:
+    case Stage::kObjectCloseUps:
+    case Stage::kSpacetimeTetrahedra: return false;
+    default: return true;
+  }
+}
+
 constexpr auto kAll = [] {
   std::array<Stage, static_cast<std::size_t>(Stage::kCount)> all{};
   for (std::size_t i = 0; i < all.size(); ++i) all[i] = static_cast<Stage>(i);
   return all;
 }();
 
-StageDecision Decide(Stage stage, const Capabilities& caps) {
-  auto run = [&](std::string why) { return StageDecision{stage, true, std::move(why)}; };
-  auto skip = [&](std::string why) { return StageDecision{stage, false, std::move(why)}; };
+StageDecision DecideNeed(Stage stage, const Capabilities& caps) {
+  auto run = [&](std::string why) { return StageDecision{stage, true, true, std::move(why)}; };
+  auto skip = [&](std::string why) { return StageDecision{stage, false, true, std::move(why)}; };
   const bool tags = caps.fiducials != FiducialKind::kNone;
   switch (stage) {
     case Stage::kCapture: return run("every scene is captured");
@@ -63,7 +74,20 @@ StageDecision Decide(Stage stage, const Capabilities& caps) {
   return skip("unknown stage");
 }
 
+StageDecision Decide(Stage stage, const Capabilities& caps) {
+  StageDecision d = DecideNeed(stage, caps);
+  if (d.run && !Implemented(stage)) {
+    d.run = false;
+    d.implemented = false;
+  }
+  return d;
+}
+
 }  // namespace
+
+bool StageImplemented(Stage stage) {
+  return Implemented(stage);
+}
 
 std::string_view StageName(Stage stage) {
   const auto i = static_cast<std::size_t>(stage);
@@ -82,6 +106,8 @@ std::span<const Stage> AllStages() {
 }
 
 std::string StageDecision::ToString() const {
+  if (!implemented)
+    return std::string(StageName(stage)) + ": not implemented (the scene needs it: " + reason + ")";
   return std::string(StageName(stage)) + (run ? ": runs (" + reason + ")" : ": skipped, " + reason);
 }
 
@@ -103,7 +129,15 @@ std::vector<Stage> StagePlan::Running() const {
 std::vector<StageDecision> StagePlan::Skipped() const {
   std::vector<StageDecision> out;
   for (const auto& d : decisions) {
-    if (!d.run) out.push_back(d);
+    if (!d.run && d.implemented) out.push_back(d);
+  }
+  return out;
+}
+
+std::vector<StageDecision> StagePlan::NotImplemented() const {
+  std::vector<StageDecision> out;
+  for (const auto& d : decisions) {
+    if (!d.implemented) out.push_back(d);
   }
   return out;
 }

@@ -11,6 +11,8 @@ std::string Base(const std::string& drive_extra = "", const std::string& extra =
   return "format_version: 1\n"
          "scene: " SOI_SCENES_DIR
          "/office.yaml\n"
+         "fiducials: {map: " SOI_SCENES_DIR
+         "/office-survey.yaml}\n"
          "data_dir: runs\n"
          "clock: sim\n"
          "sim: {socket: /tmp/sim.sock}\n"
@@ -67,12 +69,48 @@ TEST(CartdConfig, SceneByBuiltInName) {
   EXPECT_NE(m.find("/etc/soi"), std::string::npos) << "the config's folder is searched: " << m;
 }
 
+// The live fiducial map is the building's survey (a file, or a built-in map's name); the scene's
+// exact tags only as a named oracle; a config that names neither says what it needs.
+TEST(CartdConfig, FiducialMapIsTheSurveyOrANamedOracle) {
+  std::string text = Base();
+  const std::string line = "fiducials: {map: " SOI_SCENES_DIR "/office-survey.yaml}\n";
+  ASSERT_NE(text.find(line), std::string::npos);
+  auto with = [&](const std::string& replacement) {
+    std::string t = text;
+    t.replace(t.find(line), line.size(), replacement);
+    return ParseCartdConfig(t, "cart.yaml", "/etc/soi");
+  };
+  auto c = with("fiducials: {map: office-survey}\n");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_EQ(c->fiducials.map.filename(), "office-survey.yaml");
+  EXPECT_FALSE(c->fiducials.oracle_scene);
+
+  c = with("fiducials: {oracle: scene}\n");
+  ASSERT_TRUE(c.ok()) << c.status().ToString();
+  EXPECT_TRUE(c->fiducials.oracle_scene);
+
+  c = with("");
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("fiducials"), std::string::npos) << c.status().message();
+  EXPECT_NE(c.status().message().find("docs/fiducial-map.md"), std::string::npos)
+      << c.status().message();
+
+  c = with("fiducials: {map: m.yaml, oracle: scene}\n");
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("exactly one"), std::string::npos) << c.status().message();
+
+  c = with("fiducials: {oracle: truth}\n");
+  ASSERT_FALSE(c.ok());
+  EXPECT_NE(c.status().message().find("fiducials.oracle"), std::string::npos)
+      << c.status().message();
+}
+
 TEST(CartdConfig, ErrorsNameLineAndField) {
   auto c =
       ParseCartdConfig(Base(", baud: fast", "zigzag: {row_spacng_m: 0.03}\n"), "cart.yaml", "/x");
   ASSERT_FALSE(c.ok());
   const std::string& m = c.status().message();
-  EXPECT_NE(m.find("cart.yaml:6:"), std::string::npos) << m;
+  EXPECT_NE(m.find("cart.yaml:7:"), std::string::npos) << m;
   EXPECT_NE(m.find("drive.baud"), std::string::npos) << m;
   EXPECT_NE(m.find("row_spacng_m"), std::string::npos) << m;
   EXPECT_NE(m.find("row_spacing_m"), std::string::npos) << "did you mean: " << m;
@@ -144,7 +182,7 @@ TEST(CartdConfig, PreviewSectionAndTheLiveCamera) {
                               "cart.yaml", "/etc/soi");
   ASSERT_FALSE(bad.ok());
   const std::string msg = bad.status().message();
-  EXPECT_NE(msg.find("cart.yaml:9"), std::string::npos) << msg;
+  EXPECT_NE(msg.find("cart.yaml:10"), std::string::npos) << msg;
   EXPECT_NE(msg.find("hz"), std::string::npos) << msg;
   EXPECT_NE(msg.find("qualty"), std::string::npos) << msg;
   EXPECT_NE(msg.find("elevation_min_deg"), std::string::npos) << msg;

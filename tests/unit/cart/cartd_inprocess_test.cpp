@@ -1,10 +1,13 @@
-// soi-cartd in-process (Cartd, its control loop, the Localizer and the capture pipeline's live
-// mode) on fake devices chosen by config through the backend registry: the API's requests
-// answered by the dispatcher, control authority, teleop reaching the wheels, a GPIO e-stop
-// stopping them, and the intrinsics rule. Timing goals are the hil tests' (simulator time);
-// here a wait only bounds how long a test may take to see a state.
+// soi-cartd in-process (Cartd, its control loop, the Localizer and the capture pipeline) on fake
+// devices chosen by config through the backend registry: the API's requests answered by the
+// dispatcher, control authority, teleop reaching the wheels, a GPIO e-stop stopping them, the
+// intrinsics rule. CartdLockstep runs the control loop on a ManualClock that moves only while the
+// loop sleeps, so the safety goals (e-stop edge to stop at the drive <= 50 ms, deadman expiry to
+// stop <= 550 ms after the last command) are asserted in deterministic time on any load; the
+// other tests' waits only bound how long a test may take to see a state.
 #include <gtest/gtest.h>
 
+#include <atomic>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -57,20 +60,22 @@ class CartdInProcess : public ::testing::Test {
            "name: bench-cart\n"
            "scene: " +
            (fs::path(SOI_SCENES_DIR) / "office.yaml").string() + "\n" +
-           "data_dir: " + (dir_ / "data").string() + "\n" +
+           "fiducials: {map: " + (fs::path(SOI_SCENES_DIR) / "office-survey.yaml").string() +
+           "}\n" + "data_dir: " + (dir_ / "data").string() + "\n" +
            "control_hz: 100\n"
            "drive: {type: fake}\n"
            "gpio: {type: fake}\n"
            "camera: " +
            camera + "\n" + "api: {socket: " + (dir_ / "api.sock").string() + "}\n" +
            "preview: {enabled: false}\n"
+           "capture: {live: false}\n"
            "log: {level: warn}\n";
   }
 
-  Status StartWith(const std::string& text) {
+  Status StartWith(const std::string& text, Clock* clock = nullptr) {
     auto config = ParseCartdConfig(text, "cart.yaml", dir_, registry_);
     if (!config.ok()) return config.status();
-    auto cartd = Cartd::Create(std::move(*config), registry_);
+    auto cartd = Cartd::Create(std::move(*config), registry_, clock);
     if (!cartd.ok()) return cartd.status();
     cartd_ = std::move(*cartd);
     return cartd_->Start();
@@ -200,6 +205,140 @@ TEST_F(CartdInProcess, UnknownBackendsAndBadModelsAreNamed) {
   ASSERT_FALSE(bad.ok());
   EXPECT_NE(bad.status().message().find("camera.model"), std::string::npos)
       << bad.status().message();
+}
+
+}  // namespace
+}  // namespace soi::cart::daemon
+
+namespace soi::cart::daemon {
+namespace {
+
+// Moves `clock` to the control loop's next wake-up each time it sleeps (a real millisecond apart,
+// so API calls from the test interleave with cycles as they would at 10x real time). Time never
+// moves while the loop works: what it does in a cycle takes zero time, and a latency is the number
+// of periods it waited.
+class Lockstep {
+ public:
+  explicit Lockstep(ManualClock& clock) : clock_(clock), thread_([this] { Run(); }) {}
+  ~Lockstep() {
+    stop_ = true;
+    thread_.join();
+  }
+
+ private:
+  void Run() {
+    while (!stop_) {
+      if (clock_.WaitForSleepers(1, std::chrono::milliseconds(10))) {
+        const std::optional<std::int64_t> next = clock_.NextDeadline();
+        if (next && *next > clock_.NowNs()) clock_.AdvanceTo(*next);
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
+  }
+  ManualClock& clock_;
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+};
+
+class CartdLockstep : public CartdInProcess {
+ protected:
+  void SetUp() override {
+    CartdInProcess::SetUp();
+    stepper_ = std::make_unique<Lockstep>(clock_);
+    ASSERT_TRUE(StartWith(Config(), &clock_).ok());
+    ASSERT_EQ(Ask(operator_, [](pb::Request* r) { r->mutable_acquire_control(); }).error().code(),
+              pb::ERROR_CODE_NONE);
+    ASSERT_EQ(Ask(operator_, [](pb::Request* r) { r->mutable_enable(); }).error().code(),
+              pb::ERROR_CODE_NONE);
+  }
+  void TearDown() override {
+    if (cartd_) {
+      EXPECT_TRUE(cartd_->Shutdown().ok());
+    }
+    cartd_.reset();
+    stepper_.reset();
+    CartdInProcess::TearDown();
+  }
+  pb::Reply Drive() {
+    pb::Request r;
+    r.mutable_drive()->set_sequence(++sequence_);
+    r.mutable_drive()->set_deadman(true);
+    r.mutable_drive()->set_linear_m_s(0.2);
+    return Ask(operator_, r);
+  }
+  // Drives until the wheels turn.
+  void GetMoving() {
+    ASSERT_TRUE(WaitFor([&] {
+      (void)Drive();
+      const hal::WheelSpeeds w = fakes_.drive->last();
+      return w.left > 0 && w.right > 0;
+    }));
+  }
+  // The first stop the drive received at or after `t_ns`: a quick stop or a zero-speed write.
+  std::optional<testing::FakeDrive::Received> FirstStopFrom(std::int64_t t_ns) const {
+    for (const testing::FakeDrive::Received& r : fakes_.drive->received()) {
+      if (r.t_ns >= t_ns && (r.quick_stop || (r.command.left == 0 && r.command.right == 0)))
+        return r;
+    }
+    return std::nullopt;
+  }
+
+  ManualClock clock_{1'000'000'000};
+  std::unique_ptr<Lockstep> stepper_;
+  std::uint64_t sequence_ = 0;
+};
+
+constexpr std::int64_t kMs = 1'000'000;
+
+TEST_F(CartdLockstep, EstopEdgeToStopAtTheDriveIsWithinFiftyMilliseconds) {
+  for (int trial = 0; trial < 5; ++trial) {
+    ASSERT_NO_FATAL_FAILURE(GetMoving());
+    // The edge lands wherever the loop happens to be; the GPIO stamps it with the clock.
+    const std::int64_t edge = clock_.NowNs();
+    fakes_.gpio->Set(hal::InputLine::kEstop, true);
+    ASSERT_TRUE(WaitFor([&] { return FirstStopFrom(edge).has_value(); }));
+    const testing::FakeDrive::Received stop = *FirstStopFrom(edge);
+    const double at_drive_ms = static_cast<double>(stop.t_ns - edge) * 1e-6;
+    std::printf("e-stop edge to stop at the drive: %.1f ms (deterministic time)\n", at_drive_ms);
+    EXPECT_LE(stop.t_ns - edge, 50 * kMs);  // the goal
+    EXPECT_TRUE(stop.quick_stop) << "the first stop is the drive's quick stop";
+    // The daemon's own figure ends at the same write.
+    ASSERT_TRUE(WaitFor([&] { return CartStatus().last_estop_latency_ms() > 0; }));
+    EXPECT_NEAR(CartStatus().last_estop_latency_ms(), at_drive_ms, 1e-6);
+    // Release, re-arm, enable for the next trial.
+    fakes_.gpio->Set(hal::InputLine::kEstop, false);
+    ASSERT_TRUE(WaitFor([&] {
+      return Ask(operator_, [](pb::Request* r) { r->mutable_rearm(); }).error().code() ==
+             pb::ERROR_CODE_NONE;
+    }));
+    ASSERT_TRUE(WaitFor([&] {
+      return Ask(operator_, [](pb::Request* r) { r->mutable_enable(); }).error().code() ==
+             pb::ERROR_CODE_NONE;
+    }));
+  }
+}
+
+TEST_F(CartdLockstep, DeadmanExpiryStopsTheDriveWithin550MillisecondsOfTheLastCommand) {
+  ASSERT_NO_FATAL_FAILURE(GetMoving());
+  // The last command: the control loop takes it at some cycle between these two instants.
+  const std::int64_t sent = clock_.NowNs();
+  ASSERT_EQ(Drive().error().code(), pb::ERROR_CODE_NONE);
+  const std::int64_t answered = clock_.NowNs();
+  ASSERT_TRUE(WaitFor([&] {
+    const hal::WheelSpeeds w = fakes_.drive->last();
+    return w.left == 0 && w.right == 0;
+  }));
+  const auto stop = FirstStopFrom(answered);
+  ASSERT_TRUE(stop.has_value());
+  std::printf("deadman: last command to stop at the drive %.1f..%.1f ms (deterministic time)\n",
+              static_cast<double>(stop->t_ns - answered) * 1e-6,
+              static_cast<double>(stop->t_ns - sent) * 1e-6);
+  EXPECT_LE(stop->t_ns - sent, 550 * kMs);      // the goal, from the earliest the command arrived
+  EXPECT_GE(stop->t_ns - answered, 500 * kMs);  // not before the 0.5 s a command stays fresh
+  ASSERT_TRUE(WaitFor([&] { return CartStatus().last_deadman_stop_ms() > 0; }));
+  const double reported_ms = CartStatus().last_deadman_stop_ms();
+  EXPECT_GE(reported_ms, static_cast<double>(stop->t_ns - answered) * 1e-6 - 1e-6);
+  EXPECT_LE(reported_ms, static_cast<double>(stop->t_ns - sent) * 1e-6 + 1e-6);
 }
 
 }  // namespace

@@ -251,11 +251,9 @@ TEST(JpegTest, PixelLimitStopsHugeHeadersBeforeAllocating) {
   EXPECT_NE(r.status().message().find("max_pixels"), std::string::npos);
 }
 
-TEST(JpegTest, DecodesRealPhotographsFromSharedTestData) {
-  const std::filesystem::path dir = std::filesystem::path(SOI_SHARED_TESTDATA_DIR) / "apriltag";
-  if (!std::filesystem::is_directory(dir)) {
-    GTEST_SKIP() << "no shared test data";
-  }
+TEST(JpegTest, DecodesRealPhotographsFromPeerTestData) {
+  const std::filesystem::path dir = std::filesystem::path(SOI_TEST_DATA_DIR) / "apriltag";
+  ASSERT_TRUE(std::filesystem::is_directory(dir)) << dir;
   int decoded = 0;
   auto decoder = JpegDecoder::Create();
   ASSERT_TRUE(decoder.ok());

@@ -201,7 +201,13 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
   EXPECT_EQ(a.decisions.size(), static_cast<std::size_t>(Stage::kCount));
   EXPECT_FALSE(a.Runs(Stage::kSpacetimeTetrahedra));
   EXPECT_TRUE(a.Runs(Stage::kProxyRegistration));
-  EXPECT_TRUE(a.Runs(Stage::kGlobalizedFeatures));
+  // Needed by a static scene, but without code: reported so, never as running.
+  EXPECT_FALSE(a.Runs(Stage::kGlobalizedFeatures));
+  EXPECT_THAT(a.ToString(), HasSubstr("globalized features: not implemented (the scene needs it: "
+                                      "static scene)\n"));
+  ASSERT_EQ(a.NotImplemented().size(), 1u);
+  EXPECT_FALSE(StageImplemented(Stage::kGlobalizedFeatures));
+  EXPECT_TRUE(StageImplemented(Stage::kBundleAdjustment));
   EXPECT_TRUE(a.Runs(Stage::kTracking));
   EXPECT_FALSE(a.Runs(Stage::kObjectCloseUps));
   EXPECT_THAT(a.ToString(), HasSubstr("spacetime tetrahedra: skipped, scene is static\n"));
@@ -210,11 +216,12 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
 
   Capabilities dynamic_none{true, false, true, FiducialKind::kNone};
   const StagePlan b = PlanStages(dynamic_none);
-  EXPECT_TRUE(b.Runs(Stage::kSpacetimeTetrahedra));
+  EXPECT_FALSE(b.Runs(Stage::kSpacetimeTetrahedra));  // needed, not implemented
   EXPECT_FALSE(b.Runs(Stage::kProxyRegistration));
   EXPECT_FALSE(b.Runs(Stage::kGlobalizedFeatures));
   EXPECT_FALSE(b.Runs(Stage::kBundleAdjustment));
-  EXPECT_TRUE(b.Runs(Stage::kObjectCloseUps));
+  EXPECT_FALSE(b.Runs(Stage::kObjectCloseUps));  // needed, not implemented
+  EXPECT_EQ(b.NotImplemented().size(), 2u);
   EXPECT_TRUE(b.Runs(Stage::kCapture));
   std::vector<std::string> skipped;
   for (const auto& d : b.Skipped()) skipped.push_back(d.ToString());
@@ -230,7 +237,9 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
 
   const auto scene = LoadScene(kDir + "l_hall.yaml");
   ASSERT_TRUE(scene.ok());
-  EXPECT_TRUE(scene->Plan().Runs(Stage::kObjectCloseUps));
+  EXPECT_FALSE(scene->Plan().Runs(Stage::kObjectCloseUps));
+  EXPECT_FALSE(
+      scene->Plan().decisions[static_cast<std::size_t>(Stage::kObjectCloseUps)].implemented);
 }
 
 TEST(SceneFloor, VisibilityAndWalkableOnConcavePlan) {

@@ -96,6 +96,45 @@ TEST(CalibrationBundle, JointSolveRecoversPosesAndFiducials) {
   EXPECT_NE(html.find("polyline"), std::string::npos);
 }
 
+// A surveyed map at 1 cm with one tag misread by 15 cm along its wall: the robust prior gives
+// way to the images, the tag is reported by id, the others are not, and the misread tag ends
+// near its true place.
+TEST(CalibrationBundle, AMisrecordedSurveyTagIsFlaggedById) {
+  testing::SyntheticOptions o;
+  o.scene_file = std::string(SOI_SCENES_DIR) + "/office.yaml";
+  o.true_camera = testing::TrueNonTelecentricCamera();
+  o.frames = 150;
+  o.step_m = 0.15;
+  o.line_spacing_m = 0.5;
+  o.prior_error_max_m = 0.01;
+  o.prior_sigma_position_m = 0.01;
+  o.prior_sigma_rotation_rad = 0.0175;
+  o.seed = 5;
+  auto made = testing::MakeSynthetic(o);
+  ASSERT_TRUE(made.ok()) << made.status().ToString();
+  testing::SyntheticData d = std::move(made).value();
+  const std::size_t bad = 2;
+  ASSERT_GT(d.problem.fiducials.size(), bad);
+  FiducialPrior& f = d.problem.fiducials[bad];
+  const Vec3d along_wall = f.T_world_tag.rotate(Vec3d::UnitX());
+  f.T_world_tag = SE3d(f.T_world_tag.rotation(), f.T_world_tag.translation() + 0.15 * along_wall);
+
+  const BundleResult r = BundleAdjust(d.problem);
+  const testing::Errors e =
+      testing::Compare(r.poses, r.fiducials, d.true_poses, d.true_tags, false);
+  Print("misread tag", r, e);
+  ASSERT_TRUE(r.summary.usable) << r.summary.message;
+  ASSERT_EQ(r.summary.prior_outliers.size(), 1u) << r.summary.BriefReport();
+  EXPECT_EQ(r.summary.prior_outliers[0].id, d.problem.fiducials[bad].id);
+  EXPECT_GT(r.summary.prior_outliers[0].moved_m, 0.10);
+  EXPECT_NE(r.summary.BriefReport().find("disagree with the survey"), std::string::npos);
+  const double bad_error_m =
+      (r.fiducials[bad].translation() - d.true_tags[bad].translation()).norm();
+  EXPECT_LT(bad_error_m, 0.02) << "the misread tag is placed by the images, not the survey";
+  EXPECT_LT(e.position_rms_m, 0.01);
+  EXPECT_LT(e.fiducial_rms_m, 0.01);
+}
+
 TEST(CalibrationBundle, AlternationReachesTheJointAnswer) {
   const testing::SyntheticData d = OfficeRun(150);
   BundleOptions o;

@@ -4,6 +4,7 @@
 format_version: 1
 name: sim-cart
 scene: ../../../scenes/office.yaml
+fiducials: {map: ../../../scenes/office-survey.yaml}
 data_dir: /tmp/soi/runs
 clock: sim                     # stamps in simulator time: they compare directly with the truth
 sim: {socket: /tmp/soi/sim.sock}

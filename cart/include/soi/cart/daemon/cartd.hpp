@@ -45,6 +45,7 @@
 #include "soi/cart/daemon/run_controller.hpp"
 #include "soi/cart/daemon/systemd.hpp"
 #include "soi/cart/safety/supervisor.hpp"
+#include "soi/common/fiducial/survey.hpp"
 #include "soi/common/hal/camera_source.hpp"
 #include "soi/common/hal/gamepad.hpp"
 #include "soi/common/hal/gpio_lines.hpp"
@@ -56,8 +57,11 @@ class Cartd final : public api::ApiHandler {
  public:
   // Loads the scene, makes the clock and the devices (nothing is opened yet) with the backends
   // the config names, from `backends` (kept by reference: it must outlive the daemon).
+  // `clock`, when given, replaces the config's (it must outlive the daemon): a ManualClock steps
+  // the control loop in lockstep, so a test measures latencies in deterministic time.
   static Result<std::unique_ptr<Cartd>> Create(
-      CartdConfig config, const BackendRegistry& backends = BackendRegistry::Builtin());
+      CartdConfig config, const BackendRegistry& backends = BackendRegistry::Builtin(),
+      Clock* clock = nullptr);
   ~Cartd() override;
 
   // Configures and activates the devices (a device that cannot open names itself and why),
@@ -121,9 +125,10 @@ class Cartd final : public api::ApiHandler {
   // A safety stop pauses the run (capture stopped, progress kept); ResumeRun continues it.
   void PauseRun(const std::string& reason);
   Status ResumeRun();
-  // `written_ns`: when the cycle's drive write (or e-stop) returned.
+  // `written_ns`: when the cycle's drive write (or e-stop) returned; `reached_drive`: whether
+  // the drive acknowledged one (only then does a latency end).
   void MeasureLatency(const safety::CycleOutput& out, const std::vector<hal::GpioEvent>& events,
-                      std::int64_t written_ns);
+                      bool reached_drive, std::int64_t written_ns);
   motion::PoseEstimate PoseForRun() const;
 
   // The API's requests (HandleRequest dispatches through FindRoute).
@@ -160,6 +165,7 @@ class Cartd final : public api::ApiHandler {
   std::unique_ptr<Clock> owned_clock_;
   Clock* clock_ = nullptr;
   scene::Scene scene_;
+  fiducial::FiducialSurvey fiducial_map_;  // what the cart tracks against (config `fiducials:`)
   std::unique_ptr<camera::CameraModel> camera_model_;
   dataset::Metadata metadata_;
 

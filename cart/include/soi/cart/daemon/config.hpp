@@ -90,10 +90,20 @@ struct CaptureSection {
   bool live = true;
 };
 
+// `fiducials:` where the live fiducial map comes from. A real cart has the building's surveyed
+// map (`{map: FILE}`, docs/fiducial-map.md), which is also what goes into each dataset as the
+// bundle adjustment's prior. `{oracle: scene}` tracks against the scene file's exact tag poses:
+// truth no real cart has, for ablations that measure what the survey's error costs.
+struct FiducialsSection {
+  std::filesystem::path map;
+  bool oracle_scene = false;
+};
+
 struct CartdConfig {
   std::filesystem::path file;
   std::string name = "cart";
-  std::filesystem::path scene;     // floor plan, fiducial map, walkable region
+  std::filesystem::path scene;  // floor plan and walkable region (its tags only as an oracle)
+  FiducialsSection fiducials;
   std::filesystem::path data_dir;  // one dataset folder per run below it
   ClockSource clock = ClockSource::kSteady;
   SimSection sim;

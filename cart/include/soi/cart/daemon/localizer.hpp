@@ -53,7 +53,9 @@ struct LocalizerOptions {
 
 class Localizer final : public capture::FrameAnalyzer, public capture::PoseProvider {
  public:
+  // `scene` gives the walls that hide tags; `map` is the fiducial map the cart was given.
   static Result<std::unique_ptr<Localizer>> Create(const scene::Scene& scene,
+                                                   fiducial::FiducialMap map,
                                                    const camera::CameraModel& camera,
                                                    const LocalizerOptions& options,
                                                    const OdometryHistory& odometry);

@@ -38,6 +38,13 @@ struct TrackerOptions {
   float min_decision_margin = 25.0f;
   double bearing_sigma_px = 0.4;  // detector centre noise, source pixels
   int detector_threads = 1;
+  // The paraboloidal mirror's image is mirror-reversed, so DetectFullFrame flips it left-right
+  // for the detector (and flips the corners back). False for images seen directly, through a
+  // lens only (a peer's photographs); corners are then the detector's own.
+  bool mirrored = true;
+  // libapriltag's edge refinement of each quad (better corners on blurred tags); off reproduces
+  // the reference detections of libapriltag's own tests.
+  bool refine_edges = true;
   // Ok, or kInvalidArgument naming the field and its accepted range.
   Status Validate() const;
 };
@@ -100,7 +107,7 @@ class FiducialTracker {
   // Only predicted patches (no re-acquisition logic).
   Status TrackPredicted(const image::ConstImageView& frame, const PosePrior& prior,
                         TrackResult* out);
-  // The whole frame, flipped left-right for the detector, at `decimation`.
+  // The whole frame at `decimation` (flipped left-right for the detector when options.mirrored).
   Status DetectFullFrame(const image::ConstImageView& frame, double decimation, TrackResult* out);
   // The next Track detects on the full frame.
   void ForceReacquisition() { reacquire_ = true; }

@@ -4,7 +4,8 @@
 // ("spacetime tetrahedra: skipped, scene is static").
 //
 // To add a stage: add it to Stage before kCount, name it in StageName, give its rule in
-// PlanStages. Value types and pure functions; thread-safe.
+// PlanStages, and say in StageImplemented whether it has code. Value types and pure functions;
+// thread-safe.
 #pragma once
 
 #include <optional>
@@ -48,11 +49,17 @@ struct Capabilities {
   FiducialKind fiducials = FiducialKind::kNone;
 };
 
+// Whether this build has code for `stage`.
+bool StageImplemented(Stage stage);
+
 struct StageDecision {
   Stage stage;
-  bool run = true;
-  std::string reason;  // why it runs or is skipped, in words for a report
-  // "spacetime tetrahedra: skipped, scene is static" / "capture: runs"
+  bool run = true;  // the pipeline runs it: needed and implemented
+  // False for a stage the scene needs that has no code yet (run is then false too).
+  bool implemented = true;
+  std::string reason;  // why it is needed or skipped, in words for a report
+  // "spacetime tetrahedra: skipped, scene is static" / "capture: runs (...)" /
+  // "globalized features: not implemented (the scene needs it: static scene)"
   std::string ToString() const;
 };
 
@@ -60,8 +67,9 @@ struct StagePlan {
   std::vector<StageDecision> decisions;  // in the order asked for
   bool Runs(Stage stage) const;
   std::vector<Stage> Running() const;
-  std::vector<StageDecision> Skipped() const;
-  std::string ToString() const;  // one decision per line
+  std::vector<StageDecision> Skipped() const;         // not needed by the scene
+  std::vector<StageDecision> NotImplemented() const;  // needed, but without code
+  std::string ToString() const;                       // one decision per line
 };
 
 // The decision for each of `stages` (all of them by default) for a scene with `caps`.

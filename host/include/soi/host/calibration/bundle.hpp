@@ -65,6 +65,12 @@ struct BundleOptions {
   double loss_scale = 3.0;  // in units of the detection sigma
   Gauge gauge = Gauge::kFiducialPriors;
   bool fit_fiducials = true;
+  // The surveyed tag poses' prior: robust (a mis-recorded tag gives way to the images), scale in
+  // units of the survey's sigmas; a tag the solve moves more than prior_outlier_sigma sigmas from
+  // its surveyed position is reported (BundleSummary::prior_outliers).
+  RobustLoss prior_loss = RobustLoss::kCauchy;
+  double prior_loss_scale = 3.0;
+  double prior_outlier_sigma = 5.0;
 
   double planar_weight = 1.0;  // multiplies the planar prior's residuals; 0 turns it off
   double planar_sigma_height_m = 0.01;
@@ -114,6 +120,15 @@ struct FiducialCovariance {
   Eigen::Matrix3d position = Eigen::Matrix3d::Zero();
 };
 
+// A fiducial whose surveyed position the images contradict.
+struct PriorOutlier {
+  int fiducial = 0;  // index into CalibrationProblem::fiducials
+  std::string family;
+  int id = 0;
+  double moved_m = 0;  // from the surveyed position to the solved one
+  double sigmas = 0;   // moved_m over the survey's sigma
+};
+
 struct BundleSummary {
   BundleStrategy strategy = BundleStrategy::kJoint;
   std::string linear_solver;  // what ran ("SPARSE_SCHUR", ...)
@@ -137,8 +152,10 @@ struct BundleSummary {
   std::string covariance_message;
   std::vector<PoseCovariance> covariances;
   std::vector<FiducialCovariance> fiducial_covariances;  // with the poses' (covariance_frames)
+  std::vector<PriorOutlier> prior_outliers;
 
   std::string BriefReport() const;
+  std::string PriorOutlierReport() const;  // "; 1 fiducial(s) disagree ...: tag36h11 3 (...)"
 };
 
 struct BundleResult {

@@ -20,6 +20,7 @@
 #include "soi/common/core/status.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/geometry/transform.hpp"
+#include "soi/common/scene/fiducial_entry.hpp"
 
 namespace soi::calib {
 
@@ -134,7 +135,7 @@ Result<std::vector<FiducialPrior>> FiducialsFromJson(const nlohmann::json& j,
 // indexes (docs/dataset-format.md).
 std::vector<std::string> FiducialFamilies(const std::vector<FiducialPrior>& fiducials);
 
-// Tag frame facing `normal` (x horizontal to the viewer's right), as scene files define it.
-SE3d TagPoseFromNormal(const Vec3d& position, const Vec3d& normal);
+// Tag frame facing `normal`, as scene files define it (one definition: scene/scene.hpp).
+using scene::TagPoseFromNormal;
 
 }  // namespace soi::calib

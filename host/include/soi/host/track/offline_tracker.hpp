@@ -25,6 +25,7 @@
 #include "soi/common/core/status.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/dataset/record.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
 
 namespace soi::track {
 
@@ -78,12 +79,20 @@ struct OfflineTrackOptions {
   int threads = 2;
   double decimation = 1.0;            // 1 = full quality; the cart's live default is 2
   float min_decision_margin = 25.0f;  // the cart tracker's default
+  // libapriltag's edge refinement, off: on the rendered gallery frames the unrefined corners are
+  // nearer the true ones (0.295 against 0.332 px RMS, worst 0.94 against 1.20 px,
+  // OfflineTrack.RedetectsEveryFrameNearTheTruthAndMergesPerTag), and on the AprilTag project's
+  // photographs refinement loses a 13 px tag (tests/unit/host/track_peer_data_test.cpp).
+  bool refine_edges = false;
+  bool mirrored = true;  // catadioptric frames (fiducial::TrackerOptions::mirrored)
   MergeRule merge = MergeRule::kPerTag;
   int detector_threads = 1;  // libapriltag's own threads per worker
   // Called with (frames done, frames) from the workers (serialised).
   std::function<void(std::uint64_t, std::uint64_t)> progress;
   // Ok, or kInvalidArgument naming the field.
   Status Validate() const;
+  // The detector settings each worker runs with.
+  fiducial::TrackerOptions Tracker() const;
 };
 
 struct TrackRun {
