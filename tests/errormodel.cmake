@@ -3,3 +3,10 @@ soi_gtest(errormodel_unit_tests LABEL unit
   SOURCES unit/host/errormodel_test.cpp
   LIBS soi::errormodel soi::cart_tracking soi::fiducial soi::scene soi::camera)
 target_compile_definitions(errormodel_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+
+# The error-model controller (`soi error-model`'s work) on a synthetic capture dataset.
+soi_gtest(errormodel_controller_tests LABEL unit
+  SOURCES unit/host/errormodel_controller_test.cpp
+  LIBS calibration_synthetic soi::errormodel)
+target_compile_definitions(errormodel_controller_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+target_compile_options(errormodel_controller_tests PRIVATE -Wno-null-dereference)

@@ -9,3 +9,10 @@ soi_gtest(planning_verify_tests LABEL unit TIMEOUT 300
   SOURCES unit/host/planning_verify_test.cpp
   LIBS soi::eval soi::planning soi::scene soi::camera)
 target_compile_definitions(planning_verify_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+
+# The planning controller (`soi plan-fiducials`' work) on the office scene, with a stand-in check.
+soi_gtest(planning_controller_tests LABEL unit TIMEOUT 300
+  SOURCES unit/host/planning_controller_test.cpp
+  LIBS soi::planning soi::scene soi::camera nlohmann_json::nlohmann_json)
+target_compile_definitions(planning_controller_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+target_compile_options(planning_controller_tests PRIVATE -Wno-null-dereference)

@@ -6,6 +6,8 @@
 #include <string>
 #include <string_view>
 
+#include "soi/common/core/status.hpp"
+
 namespace soi::cli {
 
 // Exit codes shared by every command (docs/dataset-format.md lists them for `soi dataset`).
@@ -21,6 +23,10 @@ enum ExitCode : int {
 // Prints "soi <command>: <message>" to stderr and ends the command with exit status `code`
 // (thrown as CLI::RuntimeError, which main turns into the exit status): how every command fails.
 [[noreturn]] void Fail(std::string_view command, int code, const std::string& message);
+// The exit code of a controller's failure (host/*/controller.hpp): a bad option is a usage
+// error, missing input to work on (no frame with a pose) a corrupt input, anything else an input
+// that could not be opened.
+int ExitCodeFor(const Status& status);
 
 // `soi dataset info|check|extract`.
 void RegisterDatasetCommands(CLI::App& app);

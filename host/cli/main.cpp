@@ -13,6 +13,14 @@ void Fail(std::string_view command, int code, const std::string& message) {
   throw CLI::RuntimeError(code);
 }
 
+int ExitCodeFor(const Status& status) {
+  switch (status.code()) {
+    case StatusCode::kInvalidArgument: return kExitUsage;
+    case StatusCode::kFailedPrecondition: return kExitCorrupt;
+    default: return kExitCannotOpen;
+  }
+}
+
 }  // namespace soi::cli
 
 int main(int argc, char** argv) {

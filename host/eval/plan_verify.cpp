@@ -14,24 +14,6 @@
 
 namespace soi::planning {
 
-Status VerifyOptions::Validate() const {
-  if (!(viewpoint_spacing_m > 0.01 && viewpoint_spacing_m < 100))
-    return InvalidArgument("verify.viewpoint_spacing_m: expected 0.01..100 m");
-  if (!(camera_height_m > 0 && camera_height_m < 10))
-    return InvalidArgument("verify.camera_height_m: expected 0..10 m");
-  if (!(target_bound_m > 0)) return InvalidArgument("verify.target_bound_m: expected > 0");
-  if (!(pixel_bound_px > 0 && pixel_bound_px < 100))
-    return InvalidArgument("verify.pixel_bound_px: expected 0..100");
-  if (!(fiducial_bound_m >= 0 && fiducial_bound_m < 10))
-    return InvalidArgument("verify.fiducial_bound_m: expected 0..10 m");
-  if (samples_per_pixel < 1 || samples_per_pixel > 64)
-    return InvalidArgument("verify.samples_per_pixel: expected 1..64");
-  if (!(decimation >= 1 && decimation <= 8))
-    return InvalidArgument("verify.decimation: expected 1..8");
-  if (threads < 1) return InvalidArgument("verify.threads: expected at least 1");
-  return Status::Ok();
-}
-
 Result<VerifyResult> VerifyPlan(const scene::Scene& planned, const camera::CameraModel& camera,
                                 const VerifyOptions& o, const VerifyProgressFn& progress) {
   SOI_RETURN_IF_ERROR(o.Validate());

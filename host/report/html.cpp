@@ -29,13 +29,75 @@ std::string HtmlEscape(const std::string& s) {
   return out;
 }
 
-std::string HtmlPage(const std::string& title, const std::string& body) {
+std::string HtmlPage(const std::string& title, const std::string& body, const std::string& style) {
   return fmt::format(
       "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>{0}</title>\n<style>body{{font-"
       "family:sans-serif;margin:2em}}table{{border-collapse:collapse}}td,th{{border:1px solid "
-      "#ccc;padding:2px 8px;text-align:right}}</style></head>\n<body><h1>{0}</h1>\n{1}</body></"
+      "#ccc;padding:2px 8px;text-align:right}}{2}</style></head>\n<body><h1>{0}</h1>\n{1}</body></"
       "html>\n",
-      HtmlEscape(title), body);
+      HtmlEscape(title), body, style);
+}
+
+std::string HtmlTable(const std::vector<std::string>& header,
+                      const std::vector<std::vector<std::string>>& rows) {
+  std::string out = "<table><tr>";
+  for (const std::string& h : header) out += "<th>" + HtmlEscape(h) + "</th>";
+  out += "</tr>\n";
+  for (const std::vector<std::string>& row : rows) {
+    out += "<tr>";
+    for (std::size_t k = 0; k < std::max(row.size(), header.size()); ++k)
+      out += "<td>" + (k < row.size() ? HtmlEscape(row[k]) : std::string()) + "</td>";
+    out += "</tr>\n";
+  }
+  return out + "</table>\n";
+}
+
+std::string ImageTag(const std::string& src, const std::string& title) {
+  return "<img src=\"" + HtmlEscape(src) + "\" title=\"" + HtmlEscape(title) + "\">";
+}
+
+std::string ImageFigure(const std::string& src, const std::string& title,
+                        const std::string& caption, const std::string& extra) {
+  std::string out = "<figure>" + ImageTag(src, title) + extra;
+  if (!caption.empty()) out += "<figcaption>" + HtmlEscape(caption) + "</figcaption>";
+  return out + "</figure>\n";
+}
+
+SvgCanvas::SvgCanvas(double width, double height)
+    : svg_(fmt::format("<svg xmlns='http://www.w3.org/2000/svg' width='{:g}' height='{:g}' "
+                       "font-family='sans-serif' font-size='12'>\n<rect width='100%' "
+                       "height='100%' fill='white'/>\n",
+                       width, height)) {}
+
+void SvgCanvas::Circle(double cx, double cy, double r, const std::string& fill,
+                       const std::string& stroke) {
+  svg_ +=
+      fmt::format("<circle cx='{:g}' cy='{:g}' r='{:g}' fill='{}'", cx, cy, r, HtmlEscape(fill));
+  if (!stroke.empty()) svg_ += " stroke='" + HtmlEscape(stroke) + "'";
+  svg_ += "/>\n";
+}
+
+void SvgCanvas::Rect(double x, double y, double w, double h, const std::string& fill,
+                     const std::string& title) {
+  svg_ += fmt::format("<rect x='{:g}' y='{:g}' width='{:g}' height='{:g}' fill='{}'", x, y, w, h,
+                      HtmlEscape(fill));
+  svg_ += title.empty() ? "/>\n" : "><title>" + HtmlEscape(title) + "</title></rect>\n";
+}
+
+void SvgCanvas::Line(double x1, double y1, double x2, double y2, const std::string& stroke,
+                     double width) {
+  svg_ += fmt::format(
+      "<line x1='{:g}' y1='{:g}' x2='{:g}' y2='{:g}' stroke='{}' "
+      "stroke-width='{:g}'/>\n",
+      x1, y1, x2, y2, HtmlEscape(stroke), width);
+}
+
+void SvgCanvas::Text(double x, double y, const std::string& text) {
+  svg_ += fmt::format("<text x='{:g}' y='{:g}'>{}</text>\n", x, y, HtmlEscape(text));
+}
+
+std::string SvgCanvas::Finish() const {
+  return svg_ + "</svg>\n";
 }
 
 std::string HistogramSvg(const std::vector<double>& r, const std::string& title,

@@ -1,6 +1,7 @@
 // The small SVG/HTML writer every host report uses (calibration, error model, planning,
-// tracking, the demo): self-contained pages, escaping, inline SVG histograms and line plots,
-// and files written through a rename. Pure functions; thread-safe.
+// rendering, evaluation, the demo): self-contained pages, escaping, tables, figures, inline SVG
+// histograms, line plots and maps (SvgCanvas), and files written through a rename. Pure
+// functions and value types; thread-safe.
 #pragma once
 
 #include <filesystem>
@@ -15,8 +16,39 @@ namespace soi::report {
 inline constexpr int kPlotWidth = 640, kPlotHeight = 280, kPlotMargin = 50;
 
 std::string HtmlEscape(const std::string& s);
-// A complete HTML document: the title as heading, `body` as is.
-std::string HtmlPage(const std::string& title, const std::string& body);
+// A complete HTML document: the title as heading, `body` as is; `style` is added to the page's
+// own rules (CSS, as is).
+std::string HtmlPage(const std::string& title, const std::string& body,
+                     const std::string& style = "");
+// A table with a header row; every cell is text (escaped). Rows shorter than the header are
+// padded with empty cells.
+std::string HtmlTable(const std::vector<std::string>& header,
+                      const std::vector<std::vector<std::string>>& rows);
+// An image with a title (tooltip) and an optional caption, as a <figure>; `extra` is more HTML
+// inside the figure before the caption (a second image beside the first).
+std::string ImageFigure(const std::string& src, const std::string& title,
+                        const std::string& caption = "", const std::string& extra = "");
+std::string ImageTag(const std::string& src, const std::string& title);
+
+// An SVG drawing in page coordinates, element by element; text and titles are escaped and
+// numbers written as %g (six significant digits). For maps over the floor (the error-bound and
+// fiducial-plan maps).
+class SvgCanvas {
+ public:
+  // A white background and the font every map uses.
+  SvgCanvas(double width, double height);
+  void Circle(double cx, double cy, double r, const std::string& fill,
+              const std::string& stroke = "");
+  void Rect(double x, double y, double w, double h, const std::string& fill,
+            const std::string& title = "");
+  void Line(double x1, double y1, double x2, double y2, const std::string& stroke, double width);
+  void Text(double x, double y, const std::string& text);
+  // The document, closed.
+  std::string Finish() const;
+
+ private:
+  std::string svg_;
+};
 
 // A histogram of non-negative values (non-finite ones left out) as an SVG element; `what`
 // names the counted items ("corners").

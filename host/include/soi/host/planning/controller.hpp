@@ -1,0 +1,45 @@
+// The fiducial plan of a scene (`soi plan-fiducials`, docs/fiducial-planning.md): where to mount
+// fiducials so every walkable viewpoint meets a pose error bound (planner.hpp), written as
+// DIR/<scene>-planned.yaml (the scene with its fiducials replaced by the plan: what soi-sim and
+// soi-cartd read), DIR/plan.json (the figures, the planned and the uniform placement),
+// DIR/plan.svg (the bound over the floor, walls and fiducials) and DIR/plan.html. With `verify`,
+// the written scene is checked by a rendered capture (verify.hpp; the caller supplies the
+// check) and its figures go into plan.json and plan.html.
+//
+// The command line parses into PlanningRunOptions and prints the summary; the work, its progress
+// and its files are here. Not thread-safe; one run uses planner.threads workers.
+#pragma once
+
+#include <optional>
+#include <string>
+
+#include "soi/common/core/status.hpp"
+#include "soi/host/planning/planner.hpp"
+#include "soi/host/planning/verify.hpp"
+
+namespace soi::planning {
+
+struct PlanningRunOptions {
+  std::string scene;   // scene file (walls, obstacles, walkable region)
+  std::string out;     // output directory (created)
+  std::string camera;  // CameraSpec YAML; empty: the ideal paraboloid, 1024 x 1024, radius 512
+  PlannerOptions planner;
+  bool verify = false;
+  double verify_spacing_m = 1.0;  // viewpoint spacing of the check
+  int verify_samples = 4;         // rendered samples per pixel of the check
+  PlanVerifier verifier;          // needed with verify
+
+  Status Validate() const;  // Ok, or InvalidArgument naming the field
+};
+
+struct PlanningRunSummary {
+  std::string scene_name;
+  PlanResult plan;
+  double uniform_over_planned = 0;       // fiducials of the uniform placement per planned one
+  std::optional<VerifyResult> verified;  // with verify
+  std::string scene_path, json_path, svg_path, html_path;
+};
+
+Result<PlanningRunSummary> RunPlanning(const PlanningRunOptions& options);
+
+}  // namespace soi::planning

@@ -1,0 +1,112 @@
+// The error-model controller (`soi error-model`'s work) on a synthetic capture dataset: options
+// rejected by name, every frame bounded, the true error within the bound, the files written.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "calibration_synthetic.hpp"
+#include "soi/host/errormodel/controller.hpp"
+#include "temp_path.hpp"
+
+namespace soi::errormodel {
+namespace {
+
+namespace fs = std::filesystem;
+
+ErrorModelRunOptions Valid() {
+  ErrorModelRunOptions o;
+  o.dataset = "run";
+  o.out = "out";
+  return o;
+}
+
+TEST(ErrorModelRun, OptionsAreValidatedByName) {
+  EXPECT_TRUE(Valid().Validate().ok());
+  const auto rejects = [](ErrorModelRunOptions o, const std::string& field) {
+    const Status s = o.Validate();
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << field;
+    EXPECT_NE(s.message().find(field), std::string::npos) << s.message();
+  };
+  ErrorModelRunOptions o = Valid();
+  o.dataset.clear();
+  rejects(o, "dataset");
+  o = Valid();
+  o.out.clear();
+  rejects(o, "out");
+  o = Valid();
+  o.pixel_bound_px = -1;
+  rejects(o, "pixel_bound_px");
+  o = Valid();
+  o.fiducial_bound_m = 11;
+  rejects(o, "fiducial_bound_m");
+  o = Valid();
+  o.step = 0;
+  rejects(o, "step");
+  o = Valid();
+  o.threads = 0;
+  rejects(o, "threads");
+  // The run refuses them before it opens anything.
+  o = Valid();
+  o.step = 0;
+  EXPECT_EQ(RunErrorModel(o).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST(ErrorModelRun, BoundsEveryFrameOfASyntheticRunAndWritesItsFiles) {
+  calib::testing::SyntheticOptions so;
+  so.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
+  so.true_camera = calib::testing::TrueNonTelecentricCamera();
+  so.frames = 12;
+  so.line_spacing_m = 1.2;
+  so.step_m = 0.6;
+  so.pixel_sigma = 0.25;
+  so.prior_error_max_m = 0;
+  so.prior_rotation_error_rad = 0;
+  so.live_pose_sigma_m = 0.01;
+  so.seed = 3;
+  auto d = calib::testing::MakeSynthetic(so);
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  const fs::path root = sim::hil::TempPath("soi_errormodel_run");
+  ASSERT_TRUE(calib::testing::WriteSyntheticDataset(root / "run", d->problem).ok());
+
+  ErrorModelRunOptions o;
+  o.dataset = (root / "run").string();
+  o.out = (root / "out").string();
+  o.progress.write = [](std::string_view) {};
+  // The truth: the synthetic poses, one every 0.1 s (as the dataset's stamps).
+  const std::vector<calib::SE3d> truth = d->true_poses;
+  o.true_position = [&truth](double t_s) {
+    const auto k = std::min(truth.size() - 1, static_cast<std::size_t>(std::lround(t_s / 0.1)));
+    return Vec2d(truth[k].translation().head<2>());
+  };
+  std::string logged;
+  o.log = [&logged](std::string_view line) { logged += line; };
+  auto s = RunErrorModel(o);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(s->frames, d->problem.frames.size());
+  EXPECT_GT(s->bounded, 0u);
+  EXPECT_LE(s->bound_min_m, s->bound_median_m);
+  EXPECT_LE(s->bound_median_m, s->bound_max_m);
+  EXPECT_GT(s->diagonal_m, 1.0);
+  EXPECT_EQ(s->pixel_bound_source, "default");
+  EXPECT_NE(logged.find("detection bound 1.000 px"), std::string::npos) << logged;
+  EXPECT_GT(s->with_truth, 0u);
+  EXPECT_GE(s->true_error_within_bound, 0.0);
+  EXPECT_LE(s->true_error_within_bound, 1.0);
+  std::ifstream in(s->json_path);
+  const nlohmann::json j = nlohmann::json::parse(in, nullptr, false);
+  ASSERT_TRUE(j.is_object());
+  EXPECT_EQ(j["format"], "soi-error-model");
+  EXPECT_EQ(j["frames"].size(), s->frames);
+  EXPECT_EQ(j["summary"]["bounded"].get<std::size_t>(), s->bounded);
+  std::ifstream html(s->html_path);
+  const std::string page((std::istreambuf_iterator<char>(html)), {});
+  EXPECT_NE(page.find("Error-bound map over the floor"), std::string::npos);
+  EXPECT_NE(page.find("<svg"), std::string::npos);
+  EXPECT_TRUE(fs::exists(s->svg_path));
+  fs::remove_all(root);
+}
+
+}  // namespace
+}  // namespace soi::errormodel
