@@ -3,6 +3,8 @@
 // truth log (soi-sim --truth-log, CSV form), interpolated at each frame's stamp (the cart runs on
 // simulator time under clock: sim). Prints RMS, 95th percentile and maximum of the position and
 // heading errors and draws the error along the run.
+#include <fmt/format.h>
+
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
@@ -19,6 +21,7 @@
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/run/run.hpp"
 #include "soi/host/export/export.hpp"
+#include "soi/host/report/html.hpp"
 #include "truth_log.hpp"
 
 namespace soi::cli {
@@ -28,35 +31,30 @@ constexpr const char* kCommand = "eval";  // Fail's prefix: "soi eval: ..."
 
 void WriteSvg(const std::string& path, const std::vector<double>& t, const std::vector<double>& ep,
               const std::vector<double>& eh) {
-  std::ofstream f(path);
-  if (!f) Fail(kCommand, kExitOutputError, "cannot write " + path);
   const double w = 900, h = 360, m = 50;
   const double t0 = t.front(), t1 = std::max(t.back(), t0 + 1e-9);
   const double pmax = std::max(1e-3, *std::max_element(ep.begin(), ep.end())) * 1.1;
   const double hmax = std::max(1e-3, *std::max_element(eh.begin(), eh.end())) * 1.1;
-  auto X = [&](double v) { return m + (v - t0) / (t1 - t0) * (w - 2 * m); };
-  auto poly = [&](const std::vector<double>& e, double emax, const char* color) {
-    f << "<polyline fill='none' stroke='" << color << "' stroke-width='1' points='";
-    for (std::size_t i = 0; i < e.size(); ++i)
-      f << X(t[i]) << "," << (h - m - e[i] / emax * (h - 2 * m)) << " ";
-    f << "'/>\n";
+  report::SvgCanvas svg(w, h);
+  svg.Line(m, h - m, w - m, h - m, "black");
+  svg.Line(m, m, m, h - m, "black");
+  svg.Text(w / 2, h - 15, fmt::format("time (s), {:g} to {:g}", t0, t1), "", "middle");
+  svg.Text(m, m - 10, fmt::format("position error (mm), axis max {:g}", pmax * 1e3), "#1f77b4");
+  svg.Text(w - m, m - 10, fmt::format("heading error (deg), axis max {:g}", hmax), "#d62728",
+           "end");
+  // Each error on its own axis: 0 at the bottom, its axis max at the top.
+  const auto curve = [&](const std::vector<double>& e, double emax, const char* colour) {
+    std::vector<double> xs, ys;
+    for (std::size_t i = 0; i < e.size(); ++i) {
+      xs.push_back(m + (t[i] - t0) / (t1 - t0) * (w - 2 * m));
+      ys.push_back(h - m - e[i] / emax * (h - 2 * m));
+    }
+    svg.Polyline(xs, ys, colour, 1);
   };
-  f << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
-    << "' font-family='sans-serif' font-size='12'>\n"
-    << "<rect width='100%' height='100%' fill='white'/>\n"
-    << "<line x1='" << m << "' y1='" << h - m << "' x2='" << w - m << "' y2='" << h - m
-    << "' stroke='black'/>\n"
-    << "<line x1='" << m << "' y1='" << m << "' x2='" << m << "' y2='" << h - m
-    << "' stroke='black'/>\n"
-    << "<text x='" << w / 2 << "' y='" << h - 15 << "' text-anchor='middle'>time (s), " << t0
-    << " to " << t1 << "</text>\n"
-    << "<text x='" << m << "' y='" << m - 10 << "' fill='#1f77b4'>position error (mm), axis max "
-    << pmax * 1e3 << "</text>\n"
-    << "<text x='" << w - m << "' y='" << m - 10
-    << "' fill='#d62728' text-anchor='end'>heading error (deg), axis max " << hmax << "</text>\n";
-  poly(ep, pmax, "#1f77b4");
-  poly(eh, hmax, "#d62728");
-  f << "</svg>\n";
+  curve(ep, pmax, "#1f77b4");
+  curve(eh, hmax, "#d62728");
+  if (Status s = report::WriteTextFile(path, svg.Finish()); !s.ok())
+    Fail(kCommand, kExitOutputError, s.ToString());
 }
 
 // The planar motion (and with `scale` the similarity) that best maps the estimated positions

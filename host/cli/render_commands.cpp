@@ -32,6 +32,7 @@
 #include "soi/host/render/path_file.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/host/render/views.hpp"
+#include "soi/host/report/html.hpp"
 #include "soi/hw_sim/truth/truth_renderer.hpp"
 #include "truth_log.hpp"
 
@@ -292,12 +293,10 @@ void Run(const RenderArgs& a) {
   ProgressReporter progress("render", static_cast<std::int64_t>(views.size()),
                             ProgressOutput::Stderr(), SteadyClock::Instance(), {.unit = "frames"});
   std::size_t clamped = 0, failed = 0;
-  std::ofstream html(fs::path(a.out) / "index.html");
-  html << "<!doctype html><html><head><meta charset=\"utf-8\"><title>soi render</title>"
-       << "<style>body{font-family:sans-serif}img{max-width:32%;margin:2px}</style></head><body>"
-       << "<h1>soi render: " << render::MethodName(*method) << ", " << a.view << " " << a.size
-       << "</h1><p>" << views.size() << " frames every " << a.step << " m along " << a.path
-       << "</p>\n";
+  // The page of every frame (and its true image), written when the last frame is.
+  std::ostringstream along;
+  along << views.size() << " frames every " << a.step << " m along " << a.path;
+  std::string html = "<p>" + report::HtmlEscape(along.str()) + "</p>\n";
   image::Image frame;
   double current_fov = spec.fov_deg;
   nlohmann::json frames_json = nlohmann::json::array();
@@ -369,9 +368,10 @@ void Run(const RenderArgs& a) {
                          {"rendered", s.ok()},
                          {"trio_distance_m", d_used},
                          {"trio_distance_all_m", d_best}};
-    html << "<figure><img src=\"" << name << "\" title=\"" << name << " (" << views[k].p.x() << ", "
-         << views[k].p.y() << ")" << (info.outside_hull ? " outside the capture hull" : "")
-         << "\">";
+    std::ostringstream title;
+    title << name << " (" << views[k].p.x() << ", " << views[k].p.y() << ")"
+          << (info.outside_hull ? " outside the capture hull" : "");
+    std::string truth_img, caption;
     if (truth_renderer && s.ok()) {
       sim::TruthSettings tro;
       tro.threads = a.threads;
@@ -390,16 +390,23 @@ void Run(const RenderArgs& a) {
       if (ssim.ok()) fj["ssim"] = ssim->ssim;
       if (std::isfinite(psnr) && !info.outside_hull) psnrs.push_back(psnr);
       if (ssim.ok() && !info.outside_hull) ssims.push_back(ssim->ssim);
-      html << "<img src=\"" << tname << "\" title=\"the simulator's true image\">"
-           << "<figcaption>" << name << ": PSNR " << psnr << " dB against the true image"
-           << "</figcaption>";
+      truth_img = report::ImageTag(tname, "the simulator's true image");
+      std::ostringstream c;
+      c << name << ": PSNR " << psnr << " dB against the true image";
+      caption = c.str();
     }
-    html << "</figure>\n";
+    html += report::ImageFigure(name, title.str(), caption, truth_img);
     frames_json.push_back(fj);
     progress.Add();
   }
   progress.Finish();
-  html << "</body></html>\n";
+  if (Status w = report::WriteTextFile(
+          fs::path(a.out) / "index.html",
+          report::HtmlPage(std::string("soi render: ") + render::MethodName(*method) + ", " +
+                               a.view + " " + a.size,
+                           html, "img{max-width:32%;margin:2px}"));
+      !w.ok())
+    Fail(kCommand, kExitOutputError, w.ToString());
   nlohmann::json summary = {{"frames", views.size()},
                             {"mean_render_ms", 1e3 * render_s / std::max<double>(views.size(), 1)},
                             {"outside_hull", clamped},

@@ -86,14 +86,26 @@ void SvgCanvas::Rect(double x, double y, double w, double h, const std::string& 
 
 void SvgCanvas::Line(double x1, double y1, double x2, double y2, const std::string& stroke,
                      double width) {
-  svg_ += fmt::format(
-      "<line x1='{:g}' y1='{:g}' x2='{:g}' y2='{:g}' stroke='{}' "
-      "stroke-width='{:g}'/>\n",
-      x1, y1, x2, y2, HtmlEscape(stroke), width);
+  svg_ += fmt::format("<line x1='{:g}' y1='{:g}' x2='{:g}' y2='{:g}' stroke='{}'", x1, y1, x2, y2,
+                      HtmlEscape(stroke));
+  svg_ += width > 0 ? fmt::format(" stroke-width='{:g}'/>\n", width) : std::string("/>\n");
 }
 
-void SvgCanvas::Text(double x, double y, const std::string& text) {
-  svg_ += fmt::format("<text x='{:g}' y='{:g}'>{}</text>\n", x, y, HtmlEscape(text));
+void SvgCanvas::Text(double x, double y, const std::string& text, const std::string& fill,
+                     const std::string& anchor) {
+  svg_ += fmt::format("<text x='{:g}' y='{:g}'", x, y);
+  if (!fill.empty()) svg_ += " fill='" + HtmlEscape(fill) + "'";
+  if (!anchor.empty()) svg_ += " text-anchor='" + HtmlEscape(anchor) + "'";
+  svg_ += ">" + HtmlEscape(text) + "</text>\n";
+}
+
+void SvgCanvas::Polyline(const std::vector<double>& x, const std::vector<double>& y,
+                         const std::string& stroke, double width) {
+  svg_ += fmt::format("<polyline fill='none' stroke='{}' stroke-width='{:g}' points='",
+                      HtmlEscape(stroke), width);
+  for (std::size_t i = 0; i < x.size() && i < y.size(); ++i)
+    svg_ += fmt::format("{:g},{:g} ", x[i], y[i]);
+  svg_ += "'/>\n";
 }
 
 std::string SvgCanvas::Finish() const {

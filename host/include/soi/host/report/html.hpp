@@ -41,8 +41,15 @@ class SvgCanvas {
               const std::string& stroke = "");
   void Rect(double x, double y, double w, double h, const std::string& fill,
             const std::string& title = "");
-  void Line(double x1, double y1, double x2, double y2, const std::string& stroke, double width);
-  void Text(double x, double y, const std::string& text);
+  // width 0: the viewer's default stroke width.
+  void Line(double x1, double y1, double x2, double y2, const std::string& stroke,
+            double width = 0);
+  // fill and anchor (start, middle, end) empty: the defaults.
+  void Text(double x, double y, const std::string& text, const std::string& fill = "",
+            const std::string& anchor = "");
+  // A polyline through (x[i], y[i]), unfilled.
+  void Polyline(const std::vector<double>& x, const std::vector<double>& y,
+                const std::string& stroke, double width);
   // The document, closed.
   std::string Finish() const;
 
