@@ -199,25 +199,26 @@ std::string CostHistorySvg(const std::vector<CostSample>& history, const std::st
 }
 
 std::string IntrinsicsReportHtml(const IntrinsicsResult& result) {
-  std::string body =
-      "<h2>Models</h2>\n<table><tr><th>model</th><th>RMS px</th><th>start "
-      "px</th><th>iterations</th><th>time s</th><th>corners</th></tr>\n";
+  std::vector<std::vector<std::string>> models;
   for (const ModelFit& f : result.fits) {
-    body += fmt::format(
-        "<tr><td>{}</td><td>{:.4f}</td><td>{:.3f}</td><td>{}</td><td>{:.2f}</td><td>{}</td></tr>\n",
-        f.model, f.rms_px, f.initial_rms_px, f.iterations, f.time_s, f.observations_used);
+    models.push_back({f.model, fmt::format("{:.4f}", f.rms_px),
+                      fmt::format("{:.3f}", f.initial_rms_px), std::to_string(f.iterations),
+                      fmt::format("{:.2f}", f.time_s), std::to_string(f.observations_used)});
   }
-  body += "</table>\n";
+  std::string body =
+      "<h2>Models</h2>\n" +
+      report::HtmlTable({"model", "RMS px", "start px", "iterations", "time s", "corners"}, models);
   for (const ModelFit& f : result.fits) {
-    body += fmt::format(
-        "<h2>{}</h2>\n<p>{}</p>\n<table><tr><th>parameter</th><th>value</"
-        "th><th>sigma</th></tr>\n",
-        f.model, HtmlEscape(f.message + (f.covariance_ok ? "" : "; " + f.covariance_message)));
+    std::vector<std::vector<std::string>> parameters;
     for (const FittedParameter& p : f.parameters) {
-      body += fmt::format("<tr><td>{}</td><td>{:.8g}</td><td>{}</td></tr>\n", p.name, p.value,
-                          p.fitted ? fmt::format("{:.3g}", p.sigma) : "fixed");
+      parameters.push_back({p.name, fmt::format("{:.8g}", p.value),
+                            p.fitted ? fmt::format("{:.3g}", p.sigma) : "fixed"});
     }
-    body += "</table>\n" + ResidualHistogramSvg(f.residuals_px, f.model + ": |residual|, px") +
+    body +=
+        fmt::format("<h2>{}</h2>\n<p>{}</p>\n", HtmlEscape(f.model),
+                    HtmlEscape(f.message + (f.covariance_ok ? "" : "; " + f.covariance_message)));
+    body += report::HtmlTable({"parameter", "value", "sigma"}, parameters) +
+            ResidualHistogramSvg(f.residuals_px, f.model + ": |residual|, px") +
             CostHistorySvg(f.cost_history, f.model + ": cost against time");
   }
   return HtmlPage("Intrinsic calibration", body);
@@ -229,31 +230,31 @@ std::string BundleReportHtml(const BundleResult& result) {
   body += ResidualHistogramSvg(result.residuals_px, "|reprojection error|, px");
   body += CostHistorySvg(s.cost_history, "joint cost against time");
   if (!s.rounds.empty()) {
-    body += fmt::format(
-        "<h2>Alternation rounds</h2>\n<p>{} frames in the fiducial step.</p>\n<table><tr><th>"
-        "round</th><th>time s</th><th>joint cost</th><th>largest camera move mm</th><th>largest "
-        "fiducial move mm</th></tr>\n",
-        s.fiducial_step_frames);
+    std::vector<std::vector<std::string>> rounds;
     for (const AlternationRound& r : s.rounds) {
-      body += fmt::format(
-          "<tr><td>{}</td><td>{:.2f}</td><td>{:.6g}</td><td>{:.3f}</td><td>{:.3f}</td></tr>\n",
-          r.round, r.time_s, r.cost, r.max_pose_change_m * 1e3, r.max_fiducial_change_m * 1e3);
+      rounds.push_back({std::to_string(r.round), fmt::format("{:.2f}", r.time_s),
+                        fmt::format("{:.6g}", r.cost),
+                        fmt::format("{:.3f}", r.max_pose_change_m * 1e3),
+                        fmt::format("{:.3f}", r.max_fiducial_change_m * 1e3)});
     }
-    body += "</table>\n";
+    body += fmt::format("<h2>Alternation rounds</h2>\n<p>{} frames in the fiducial step.</p>\n",
+                        s.fiducial_step_frames) +
+            report::HtmlTable({"round", "time s", "joint cost", "largest camera move mm",
+                               "largest fiducial move mm"},
+                              rounds);
   }
   if (!s.covariances.empty()) {
-    body +=
-        "<h2>Pose standard deviations</h2>\n<table><tr><th>frame</th><th>x mm</th><th>y "
-        "mm</th><th>z mm</th><th>rx deg</th><th>ry deg</th><th>rz deg</th></tr>\n";
+    std::vector<std::vector<std::string>> sds;
     for (const PoseCovariance& c : s.covariances) {
-      body += fmt::format("<tr><td>{}</td>", c.frame);
+      std::vector<std::string> row = {std::to_string(c.frame)};
       for (int i = 0; i < 6; ++i) {
         const double sd = std::sqrt(std::max(0.0, c.covariance(i, i)));
-        body += fmt::format("<td>{:.3f}</td>", i < 3 ? sd * 1e3 : sd * 180.0 / M_PI);
+        row.push_back(fmt::format("{:.3f}", i < 3 ? sd * 1e3 : sd * 180.0 / M_PI));
       }
-      body += "</tr>\n";
+      sds.push_back(std::move(row));
     }
-    body += "</table>\n";
+    body += "<h2>Pose standard deviations</h2>\n" +
+            report::HtmlTable({"frame", "x mm", "y mm", "z mm", "rx deg", "ry deg", "rz deg"}, sds);
   }
   return HtmlPage("Bundle adjustment", body);
 }
