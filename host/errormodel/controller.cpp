@@ -81,9 +81,10 @@ Result<nlohmann::json> ReadJson(const std::string& path) {
 // The camera of `model` in `soi calibrate intrinsics`' output.
 Result<camera::CameraSpec> IntrinsicsFromFile(const std::string& path, const std::string& model) {
   SOI_ASSIGN_OR_RETURN(const nlohmann::json j, ReadJson(path));
-  if (!j.is_object() || !j.contains("fits") || !j["fits"].is_array())
+  if (!j.is_object() || !j.contains("fits") || !j["fits"].is_array()) {
     return ParseError(path +
                       ": field \"fits\": expected the list `soi calibrate intrinsics` writes");
+  }
   for (const nlohmann::json& f : j["fits"]) {
     if (!f.is_object() || !f.contains("model") || !f["model"].is_string() ||
         f["model"].get<std::string>() != model)
@@ -168,9 +169,10 @@ Status AdjustFiducials(const ErrorModelRunOptions& o, std::vector<calib::Fiducia
       f.T_world_tag = geom::SE3d(f.T_world_tag.rotation(), p);
       found = true;
     }
-    if (!found)
-      return NotFound(where + ": " + family + " " + std::to_string(id) +
-                      " is not among the dataset's fiducials");
+    if (!found) {
+      return NotFound(
+          fmt::format("{}: {} {} is not among the dataset's fiducials", where, family, id));
+    }
   }
   return Status::Ok();
 }
@@ -256,9 +258,10 @@ Status ErrorModelRunOptions::Validate() const {
     return InvalidArgument("model: expected the name of a fit in the intrinsics file");
   if (pixel_bound_px && !(*pixel_bound_px >= 0 && *pixel_bound_px <= 100))
     return InvalidArgument(fmt::format("pixel_bound_px: {} is not in [0, 100]", *pixel_bound_px));
-  if (fiducial_bound_m && !(*fiducial_bound_m >= 0 && *fiducial_bound_m <= 10))
+  if (fiducial_bound_m && !(*fiducial_bound_m >= 0 && *fiducial_bound_m <= 10)) {
     return InvalidArgument(
         fmt::format("fiducial_bound_m: {} is not in [0, 10] m", *fiducial_bound_m));
+  }
   if (step < 1) return InvalidArgument(fmt::format("step: {} is not at least 1", step));
   if (threads < 1 || threads > 256)
     return InvalidArgument(fmt::format("threads: {} is not in [1, 256]", threads));
@@ -278,11 +281,12 @@ Result<ErrorModelRunSummary> RunErrorModel(const ErrorModelRunOptions& o) {
                                                           meta + ": camera_intrinsics"));
   }
   auto cam = camera::CreateCameraModel(spec);
-  if (!cam.ok())
+  if (!cam.ok()) {
     return Status(cam.status().code(),
                   (o.intrinsics.empty() ? meta + ": camera_intrinsics: "
                                         : o.intrinsics + ": " + o.model + ": ") +
                       cam.status().message());
+  }
   SOI_ASSIGN_OR_RETURN(std::vector<calib::FiducialPrior> fids,
                        calib::FiducialsFromJson(r.metadata().fiducials, meta));
   Bounds b;
@@ -290,9 +294,10 @@ Result<ErrorModelRunSummary> RunErrorModel(const ErrorModelRunOptions& o) {
   if (o.fiducial_bound_m)
     b.fiducial_m = *o.fiducial_bound_m, b.fiducial_source = "--fiducial-bound";
   if (!o.poses.empty()) SOI_RETURN_IF_ERROR(AdjustFiducials(o, &fids, &b));
-  if (o.log)
+  if (o.log) {
     o.log(fmt::format("detection bound {:.3f} px ({}), fiducial bound {:.4f} m ({})", b.pixel_px,
                       b.pixel_source, b.fiducial_m, b.fiducial_source));
+  }
   calib::CalibrationProblem lookup;  // for FindFiducial
   lookup.fiducials = fids;
   const std::vector<std::string> families = calib::FiducialFamilies(fids);

@@ -35,10 +35,11 @@ std::string MapSvg(const scene::Scene& sc, const PlanResult& r, const PlannerOpt
   auto Y = [&](double y) { return h - 40 - m - (y - box.min().y()) * s; };
   report::SvgCanvas svg(w, h);
   const double cell = o.viewpoint_spacing_m * s;
-  for (const ViewpointResult& v : r.planned.viewpoints)
+  for (const ViewpointResult& v : r.planned.viewpoints) {
     svg.Rect(X(v.position.x()) - cell / 2, Y(v.position.y()) - cell / 2, cell, cell,
              Colour(v.bound_m, o.target_bound_m),
              fmt::format("{:g} mm, {} visible", v.bound_m * 1e3, v.visible));
+  }
   for (const scene::Segment& seg : plan.walls())
     svg.Line(X(seg.a.x()), Y(seg.a.y()), X(seg.b.x()), Y(seg.b.y()), "black", 2);
   for (int c : r.uniform.chosen) {
@@ -221,9 +222,10 @@ Status PlanningRunOptions::Validate() const {
   if (scene.empty()) return InvalidArgument("scene: expected a scene file");
   if (out.empty()) return InvalidArgument("out: expected an output directory");
   SOI_RETURN_IF_ERROR(planner.Validate());
-  if (!(verify_spacing_m >= 0.05 && verify_spacing_m <= 100))
+  if (!(verify_spacing_m >= 0.05 && verify_spacing_m <= 100)) {
     return InvalidArgument(
         fmt::format("verify_spacing_m: {} is not in [0.05, 100] m", verify_spacing_m));
+  }
   if (verify_samples < 1 || verify_samples > 64)
     return InvalidArgument(fmt::format("verify_samples: {} is not in [1, 64]", verify_samples));
   if (verify && !verifier)
