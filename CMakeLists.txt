@@ -19,18 +19,25 @@ include(SoiHardware)      # optional hardware backends, detected, never required
 # Layers (docs/architecture.md, "Layers"): common at the bottom, proto on it, then hw_sim and
 # cart side by side (neither links the other), host on top (with the cart's API client and the
 # simulator's truth renderer as its only ways across). scripts/module-graph checks the rules.
+# SOI_PARTS=cart (cmake/SoiOptions.cmake) builds common, proto and cart only.
 add_subdirectory(common)
 add_subdirectory(proto)
-add_subdirectory(hw_sim)
+if(SOI_PART_SIM)
+  add_subdirectory(hw_sim)
+endif()
 add_subdirectory(cart)
-add_subdirectory(host)
+if(SOI_PART_HOST)
+  add_subdirectory(host)
+endif()
 
 # The built-in scenes. Programs look names up at run time in share/soi/scenes next to their bin/
 # (soi/common/scene/find.hpp): installed, that is the installed copy; in the build tree, a link
 # made here to the source's scenes/, so an edited scene needs no rebuild.
 file(MAKE_DIRECTORY ${CMAKE_BINARY_DIR}/share/soi)
 file(CREATE_LINK ${CMAKE_SOURCE_DIR}/scenes ${CMAKE_BINARY_DIR}/share/soi/scenes SYMBOLIC)
-install(DIRECTORY scenes/ DESTINATION share/soi/scenes COMPONENT host FILES_MATCHING PATTERN "*.yaml")
+if(SOI_PART_HOST)
+  install(DIRECTORY scenes/ DESTINATION share/soi/scenes COMPONENT host FILES_MATCHING PATTERN "*.yaml")
+endif()
 
 if(SOI_BUILD_TESTS)
   enable_testing()

@@ -1,4 +1,5 @@
-# Required libraries: Debian 12 packages listed in scripts/debian-packages.txt.
+# Required libraries: Debian 12 packages listed in scripts/debian-packages.txt (for the cart
+# on arm64: scripts/debian-packages-arm64.txt). SOI_PARTS=cart looks for the cart's only.
 find_package(PkgConfig REQUIRED)
 find_package(Threads REQUIRED)
 find_package(Eigen3 3.4 REQUIRED NO_MODULE)
@@ -6,22 +7,27 @@ find_package(CGAL 5.5 REQUIRED)
 find_package(Boost 1.74 REQUIRED)
 # TLS for the cart console (Boost.Beast over boost::asio::ssl); also its token compare.
 find_package(OpenSSL REQUIRED)
-find_package(yaml-cpp REQUIRED)
+find_package(yaml-cpp QUIET)
 find_package(spdlog REQUIRED)
 find_package(fmt REQUIRED)
 find_package(CLI11 QUIET CONFIG)
 find_package(nlohmann_json 3.11 REQUIRED)
 find_package(Protobuf REQUIRED)
-find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc)
-find_package(Ceres 2.1 REQUIRED)
+find_package(OpenCV 4.6 QUIET COMPONENTS core imgproc)
+if(SOI_PART_HOST)
+  find_package(Ceres 2.1 REQUIRED)
+endif()
 pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 # Modbus: the cart's drive client and the simulator's drive server both use libmodbus.
 pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
 # AprilTag: common's fiducial detector and the simulator's tag drawing (its code tables).
 pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
-# Embree 3: common's ray casting (raytrace), used by the simulator's camera and the proxy warp.
-find_package(embree 3 REQUIRED)
+# Embree 3: common's ray casting (raytrace), used by the simulator's camera and the proxy warp;
+# the cart has no use for it.
+if(SOI_PART_SIM OR SOI_PART_HOST)
+  find_package(embree 3 REQUIRED)
+endif()
 
 # CLI11 on Debian 12 ships a header and a CMake config; fall back to the header alone.
 if(NOT TARGET CLI11::CLI11)
@@ -30,11 +36,62 @@ if(NOT TARGET CLI11::CLI11)
   target_include_directories(CLI11::CLI11 INTERFACE ${CLI11_INCLUDE_DIR})
 endif()
 
+# yaml-cpp's CMake config is in libyaml-cpp-dev, which Debian 12 does not make Multi-Arch: same
+# (it cannot be installed for a second architecture beside the first): without the config, the
+# headers (the same for every architecture) and the shared library of libyaml-cpp0.7.
+if(NOT TARGET yaml-cpp)
+  find_path(SOI_YAML_CPP_INCLUDE_DIR yaml-cpp/yaml.h)
+  find_library(SOI_YAML_CPP_LIBRARY NAMES yaml-cpp libyaml-cpp.so.0.7)
+  if(NOT SOI_YAML_CPP_INCLUDE_DIR OR NOT SOI_YAML_CPP_LIBRARY)
+    message(FATAL_ERROR "yaml-cpp not found: no yaml-cpp CMake config, and headers "
+                        "'${SOI_YAML_CPP_INCLUDE_DIR}', library '${SOI_YAML_CPP_LIBRARY}' "
+                        "(install libyaml-cpp-dev, or libyaml-cpp0.7 for the target architecture)")
+  endif()
+  add_library(yaml-cpp UNKNOWN IMPORTED)
+  set_target_properties(yaml-cpp PROPERTIES IMPORTED_LOCATION ${SOI_YAML_CPP_LIBRARY}
+                                            INTERFACE_INCLUDE_DIRECTORIES ${SOI_YAML_CPP_INCLUDE_DIR})
+endif()
+
 # OpenCV's CMake config gives include dirs and plain library names; wrap them as one target.
+# The config is in libopencv-dev, which pulls every OpenCV module and is not Multi-Arch: same;
+# without it, the two modules the project uses from libopencv-core-dev and libopencv-imgproc-dev.
 add_library(soi_opencv INTERFACE)
-target_include_directories(soi_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
-target_link_libraries(soi_opencv INTERFACE ${OpenCV_LIBS})
+if(OpenCV_FOUND)
+  target_include_directories(soi_opencv SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(soi_opencv INTERFACE ${OpenCV_LIBS})
+else()
+  find_path(SOI_OPENCV_INCLUDE_DIR opencv2/core.hpp PATH_SUFFIXES opencv4)
+  find_path(SOI_OPENCV_CONFIG_INCLUDE_DIR opencv2/cvconfig.h PATH_SUFFIXES opencv4)
+  find_library(SOI_OPENCV_CORE_LIBRARY opencv_core)
+  find_library(SOI_OPENCV_IMGPROC_LIBRARY opencv_imgproc)
+  foreach(var SOI_OPENCV_INCLUDE_DIR SOI_OPENCV_CONFIG_INCLUDE_DIR SOI_OPENCV_CORE_LIBRARY
+              SOI_OPENCV_IMGPROC_LIBRARY)
+    if(NOT ${var})
+      message(FATAL_ERROR "OpenCV not found: no OpenCV CMake config, and ${var} is "
+                          "'${${var}}' (install libopencv-dev, or libopencv-core-dev and "
+                          "libopencv-imgproc-dev for the target architecture)")
+    endif()
+  endforeach()
+  target_include_directories(soi_opencv SYSTEM INTERFACE ${SOI_OPENCV_INCLUDE_DIR}
+                                                         ${SOI_OPENCV_CONFIG_INCLUDE_DIR})
+  target_link_libraries(soi_opencv INTERFACE ${SOI_OPENCV_IMGPROC_LIBRARY}
+                                             ${SOI_OPENCV_CORE_LIBRARY})
+endif()
 add_library(soi::opencv ALIAS soi_opencv)
+
+# Ceres: common's fiducial pose and the cart's pose filter use only its header-only parts
+# (ceres/tiny_solver.h, ceres/jet.h), so they link these headers, not the library, which the
+# host's solvers link (Ceres::ceres). The cart needs neither libceres nor glog and gflags, whose
+# -dev packages are not Multi-Arch: same: the headers of the build machine's libceres-dev serve
+# every architecture.
+find_path(SOI_CERES_INCLUDE_DIR ceres/tiny_solver.h)
+if(NOT SOI_CERES_INCLUDE_DIR)
+  message(FATAL_ERROR "Ceres headers (ceres/tiny_solver.h) not found (install libceres-dev)")
+endif()
+add_library(soi_ceres_headers INTERFACE)
+target_include_directories(soi_ceres_headers SYSTEM INTERFACE ${SOI_CERES_INCLUDE_DIR})
+target_link_libraries(soi_ceres_headers INTERFACE Eigen3::Eigen)
+add_library(soi::ceres_headers ALIAS soi_ceres_headers)
 
 if(SOI_BUILD_TESTS)
   find_package(GTest REQUIRED)

@@ -1,4 +1,19 @@
 # Build switches and the project's compile settings.
+# Which parts of the project to build: all (the default), or cart: common, proto, cart (soi-cartd)
+# and the tests that need neither the simulator nor the host, without the host-only libraries
+# (Embree, JPEG XL, SDL2, OpenGL, Dear ImGui, the Ceres library). The cart computer's build,
+# native or cross (scripts/cross, cmake/toolchains/).
+set(SOI_PARTS "all" CACHE STRING "all | cart")
+set_property(CACHE SOI_PARTS PROPERTY STRINGS all cart)
+if(SOI_PARTS STREQUAL "all")
+  set(SOI_PART_SIM ON)
+  set(SOI_PART_HOST ON)
+elseif(SOI_PARTS STREQUAL "cart")
+  set(SOI_PART_SIM OFF)
+  set(SOI_PART_HOST OFF)
+else()
+  message(FATAL_ERROR "SOI_PARTS: '${SOI_PARTS}'; expected all or cart")
+endif()
 option(SOI_BUILD_TESTS "Build unit, stability, hil and fuzz tests" ON)
 option(SOI_BUILD_BENCHMARKS "Build Google Benchmark programs in tests/bench" ON)
 option(SOI_WERROR "Treat warnings on the project's own code as errors" ON)

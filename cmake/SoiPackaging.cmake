@@ -24,6 +24,9 @@ set(CPACK_STRIP_FILES ON)
 # One package per component, and only these two (not the Unspecified component).
 set(CPACK_DEB_COMPONENT_INSTALL ON)
 set(CPACK_COMPONENTS_ALL cart host)
+if(NOT SOI_PART_HOST)
+  set(CPACK_COMPONENTS_ALL cart)  # SOI_PARTS=cart
+endif()
 
 set(CPACK_DEBIAN_PACKAGE_MAINTAINER "${SOI_PACKAGE_MAINTAINER}")
 set(CPACK_DEBIAN_PACKAGE_SECTION science)

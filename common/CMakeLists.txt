@@ -3,8 +3,13 @@
 # parser). soi::common links them all.
 set(SOI_COMMON_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 
-# Component order is dependency order: each may use only those before it.
-set(SOI_COMMON_COMPONENTS core geometry image config camera hal navspace dataset run scene fiducial coverage raytrace)
+# Component order is dependency order: each may use only those before it. raytrace (Embree) is
+# for the simulator's camera and the host's proxy warp only: a cart build (SOI_PARTS=cart) has
+# none.
+set(SOI_COMMON_COMPONENTS core geometry image config camera hal navspace dataset run scene fiducial coverage)
+if(SOI_PART_SIM OR SOI_PART_HOST)
+  list(APPEND SOI_COMMON_COMPONENTS raytrace)
+endif()
 add_library(soi_common INTERFACE)
 add_library(soi::common ALIAS soi_common)
 foreach(component IN LISTS SOI_COMMON_COMPONENTS)

@@ -16,9 +16,11 @@ set(SOI_TEST_DATA_DIR ${CMAKE_CURRENT_SOURCE_DIR}/data)
 get_filename_component(SOI_SHARED_DIR ${CMAKE_SOURCE_DIR}/../shared ABSOLUTE)
 set(SOI_SHARED_TESTDATA_DIR ${SOI_SHARED_DIR}/testdata CACHE PATH "Peer test data (read-only)")
 
-# Aggregate targets, so scripts can build one kind alone (the clang fuzz build builds `fuzzers`).
+# Aggregate targets, so scripts can build one kind alone (the clang fuzz build builds `fuzzers`,
+# scripts/cross builds `unit_tests`: every program the unit label runs).
 add_custom_target(fuzzers)
 add_custom_target(benchmarks)
+add_custom_target(unit_tests)
 
 # soi_gtest(<name> LABEL <label> SOURCES ... LIBS ... [TIMEOUT s] [SERIAL])
 # SERIAL: the tests run alone (real-time hil tests whose timing must not share the CPU).
@@ -39,8 +41,12 @@ function(soi_gtest name)
   if(ARG_SERIAL)
     set(serial TRUE)
   endif()
-  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST
+  # Listing a program's tests takes a second or two under an emulator (cross builds).
+  gtest_discover_tests(${name} DISCOVERY_MODE PRE_TEST DISCOVERY_TIMEOUT 60
     PROPERTIES LABELS ${ARG_LABEL} TIMEOUT ${ARG_TIMEOUT} RUN_SERIAL ${serial})
+  if(ARG_LABEL STREQUAL "unit")
+    add_dependencies(unit_tests ${name})
+  endif()
 endfunction()
 
 # soi_benchmark(<name> SOURCES ... LIBS ...): a Google Benchmark program; scripts/bench runs them.
@@ -77,6 +83,7 @@ function(soi_fuzzer name)
     target_sources(${name} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/replay_main.cpp)
     add_test(NAME ${name} COMMAND ${name} ${ARG_CORPUS})
     set_tests_properties(${name} PROPERTIES LABELS unit TIMEOUT 300)
+    add_dependencies(unit_tests ${name})
   endif()
 endfunction()
 
@@ -87,6 +94,15 @@ set(SOI_TEST_AREAS "" CACHE STRING "Test areas to declare (tests/<area>.cmake); 
 set(soi_areas ${SOI_TEST_AREAS})
 if(NOT soi_areas)
   set(soi_areas ${SOI_ALL_TEST_AREAS})
+endif()
+# A cart build (SOI_PARTS=cart) declares the areas of common and cart, and in them only the
+# tests that need neither soi-sim nor the simulator's libraries (the area files test
+# SOI_PART_SIM); lint (a configure of the whole project) and install (every program) need all.
+set(SOI_CART_TEST_AREAS core geometry image config camera navspace dataset scene hal cart_drive
+    cart_gpio cart_camera cart_gamepad tracking motion safety capture cart_console cartd)
+if(NOT SOI_PART_SIM)
+  string(REPLACE ";" "|" soi_cart_regex "${SOI_CART_TEST_AREAS}")
+  list(FILTER soi_areas INCLUDE REGEX "^(${soi_cart_regex})$")
 endif()
 foreach(area IN LISTS soi_areas)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)

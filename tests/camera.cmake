@@ -1,10 +1,10 @@
 # Camera models and reprojection (common/src/camera).
 soi_gtest(camera_unit_tests LABEL unit
   SOURCES unit/common/camera_models_test.cpp unit/common/camera_reprojection_test.cpp
-  LIBS soi::camera Ceres::ceres)
+  LIBS soi::camera soi::ceres_headers)
 soi_gtest(camera_stability_tests LABEL stability
   SOURCES stability/camera_stability_test.cpp
-  LIBS soi::camera Ceres::ceres)
+  LIBS soi::camera soi::ceres_headers)
 soi_benchmark(camera_bench
   SOURCES bench/camera_bench.cpp
   LIBS soi::camera)

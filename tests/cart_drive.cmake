@@ -6,6 +6,8 @@ soi_gtest(cart_drive_unit_tests LABEL unit
 soi_gtest(cart_drive_stability_tests LABEL stability
   SOURCES stability/cart_drive_conversions_test.cpp
   LIBS soi::cart_drive)
-soi_gtest(cart_drive_hil_tests LABEL hil
-  SOURCES hil/cart_drive_zlac8015d_test.cpp
-  LIBS soi::cart_drive soi::sim_drive)
+if(SOI_PART_SIM)
+  soi_gtest(cart_drive_hil_tests LABEL hil
+    SOURCES hil/cart_drive_zlac8015d_test.cpp
+    LIBS soi::cart_drive soi::sim_drive)
+endif()

@@ -9,13 +9,15 @@ soi_gtest(cartd_inprocess_tests LABEL unit TIMEOUT 120
   SOURCES unit/cart/cartd_inprocess_test.cpp unit/cart/run_controller_test.cpp
   LIBS soi::cart_daemon)
 target_compile_definitions(cartd_inprocess_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
-soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900 SERIAL
-  SOURCES hil/cartd_process_test.cpp
-  LIBS soi::cart_api soi::sim_client soi::dataset soi::scene)
-target_compile_definitions(cartd_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>"
-                                                       SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
-                                                       SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
-add_dependencies(cartd_process_tests soi-sim soi-cartd)
+if(SOI_PART_SIM)
+  soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900 SERIAL
+    SOURCES hil/cartd_process_test.cpp
+    LIBS soi::cart_api soi::sim_client soi::dataset soi::scene)
+  target_compile_definitions(cartd_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>"
+                                                         SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
+                                                         SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+  add_dependencies(cartd_process_tests soi-sim soi-cartd)
+endif()
 soi_fuzzer(cart_api_request_fuzzer
   SOURCES fuzz/cart_api_request_fuzzer.cpp
   LIBS soi::cart_api

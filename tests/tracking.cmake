@@ -2,18 +2,23 @@
 # live pose filter on a simulated drive; stability on degenerate geometry; the tracking bench.
 set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 
-soi_gtest(tracking_unit_tests LABEL unit
-  SOURCES unit/common/fiducial_tracker_test.cpp unit/cart/tracking_pose_test.cpp
-  LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
-target_compile_definitions(tracking_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
+# The unit tests detect fiducials on frames the simulator's renderer draws (not in a cart build).
+if(SOI_PART_SIM)
+  soi_gtest(tracking_unit_tests LABEL unit
+    SOURCES unit/common/fiducial_tracker_test.cpp unit/cart/tracking_pose_test.cpp
+    LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
+  target_compile_definitions(tracking_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
+endif()
 
 soi_gtest(tracking_stability_tests LABEL stability
   SOURCES stability/tracking_stability_test.cpp
   LIBS soi::cart_tracking soi::fiducial soi::scene soi::camera)
 
-soi_benchmark(tracking_bench
-  SOURCES bench/tracking_bench.cpp
-  LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
+if(SOI_PART_SIM)
+  soi_benchmark(tracking_bench
+    SOURCES bench/tracking_bench.cpp
+    LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
+endif()
 if(TARGET tracking_bench)
   target_compile_definitions(tracking_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()
