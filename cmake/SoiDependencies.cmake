@@ -21,8 +21,9 @@ pkg_check_modules(TURBOJPEG REQUIRED IMPORTED_TARGET libturbojpeg)
 pkg_check_modules(PNG REQUIRED IMPORTED_TARGET libpng)
 # Modbus: the cart's drive client and the simulator's drive server both use libmodbus.
 pkg_check_modules(LIBMODBUS REQUIRED IMPORTED_TARGET libmodbus)
-# AprilTag: common's fiducial detector and the simulator's tag drawing (its code tables).
-pkg_check_modules(APRILTAG REQUIRED IMPORTED_TARGET apriltag)
+# AprilTag: common's fiducial detector and the simulator's tag drawing (its code tables), as
+# soi::apriltag (below).
+pkg_check_modules(APRILTAG QUIET IMPORTED_TARGET apriltag)
 # Embree 3: common's ray casting (raytrace), used by the simulator's camera and the proxy warp;
 # the cart has no use for it.
 if(SOI_PART_SIM OR SOI_PART_HOST)
@@ -51,6 +52,26 @@ if(NOT TARGET yaml-cpp)
   set_target_properties(yaml-cpp PROPERTIES IMPORTED_LOCATION ${SOI_YAML_CPP_LIBRARY}
                                             INTERFACE_INCLUDE_DIRECTORIES ${SOI_YAML_CPP_INCLUDE_DIR})
 endif()
+
+# AprilTag through its pkg-config file, from libapriltag-dev. Debian 12's libapriltag-dev is
+# marked Multi-Arch: same but its CMake files differ between architectures, so dpkg refuses it
+# for a second one: without the .pc file, the headers (the same for every architecture) and the
+# shared library of libapriltag3.
+add_library(soi_apriltag INTERFACE)
+if(APRILTAG_FOUND)
+  target_link_libraries(soi_apriltag INTERFACE PkgConfig::APRILTAG)
+else()
+  find_path(SOI_APRILTAG_INCLUDE_DIR apriltag/apriltag.h)
+  find_library(SOI_APRILTAG_LIBRARY NAMES apriltag libapriltag.so.3)
+  if(NOT SOI_APRILTAG_INCLUDE_DIR OR NOT SOI_APRILTAG_LIBRARY)
+    message(FATAL_ERROR "AprilTag not found: no apriltag.pc, and headers "
+                        "'${SOI_APRILTAG_INCLUDE_DIR}', library '${SOI_APRILTAG_LIBRARY}' "
+                        "(install libapriltag-dev, or libapriltag3 for the target architecture)")
+  endif()
+  target_include_directories(soi_apriltag SYSTEM INTERFACE ${SOI_APRILTAG_INCLUDE_DIR})
+  target_link_libraries(soi_apriltag INTERFACE ${SOI_APRILTAG_LIBRARY})
+endif()
+add_library(soi::apriltag ALIAS soi_apriltag)
 
 # OpenCV's CMake config gives include dirs and plain library names; wrap them as one target.
 # The config is in libopencv-dev, which pulls every OpenCV module and is not Multi-Arch: same;

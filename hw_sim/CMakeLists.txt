@@ -36,7 +36,7 @@ soi_library(hw_sim_render
   SOURCES render/renderer.cpp render/texture.cpp render/tag_pattern.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::camera soi::scene soi::image
-  PRIVATE_LIBS soi::raytrace embree PkgConfig::APRILTAG Threads::Threads)
+  PRIVATE_LIBS soi::raytrace embree soi::apriltag Threads::Threads)
 add_library(soi::sim_render ALIAS soi_hw_sim_render)
 
 # truth: the true image from any pose, for scoring (host evaluation commands link only this).

@@ -43,6 +43,6 @@ endif()
 if(TARGET soi::sim_render)
   soi_gtest(calibration_render_tests LABEL unit TIMEOUT 600
     SOURCES unit/host/calibration_render_test.cpp
-    LIBS calibration_synthetic soi::sim_render PkgConfig::APRILTAG)
+    LIBS calibration_synthetic soi::sim_render soi::apriltag)
   target_compile_definitions(calibration_render_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()

@@ -4,7 +4,7 @@ set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 soi_gtest(sim_render_unit_tests LABEL unit
   SOURCES unit/hw_sim/sim_render_scenes_test.cpp unit/hw_sim/sim_render_texture_test.cpp
           unit/hw_sim/sim_render_renderer_test.cpp unit/hw_sim/sim_render_gallery_test.cpp
-  LIBS soi::sim_render soi::scene soi::camera soi::image PkgConfig::APRILTAG)
+  LIBS soi::sim_render soi::scene soi::camera soi::image soi::apriltag)
 target_compile_definitions(sim_render_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 
 soi_gtest(sim_render_stability_tests LABEL stability

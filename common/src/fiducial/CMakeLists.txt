@@ -6,5 +6,5 @@ soi_library(common_fiducial
           pose_from_bearings.cpp
   INCLUDE ${SOI_COMMON_INCLUDE}
   PUBLIC_LIBS soi::camera soi::scene soi::image soi::geometry soi::dataset soi::core
-  PRIVATE_LIBS PkgConfig::APRILTAG soi::ceres_headers)
+  PRIVATE_LIBS soi::apriltag soi::ceres_headers)
 add_library(soi::fiducial ALIAS soi_common_fiducial)
