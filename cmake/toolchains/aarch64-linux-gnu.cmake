@@ -11,6 +11,10 @@ set(SOI_CROSS_TRIPLET aarch64-linux-gnu)
 
 set(CMAKE_C_COMPILER ${SOI_CROSS_TRIPLET}-gcc)
 set(CMAKE_CXX_COMPILER ${SOI_CROSS_TRIPLET}-g++)
+# GCC's notes that the passing of some structs changed in GCC 10.1 (-Wpsabi) concern mixing code
+# built by older compilers; everything here is built by one, so they are only noise.
+set(CMAKE_C_FLAGS_INIT -Wno-psabi)
+set(CMAKE_CXX_FLAGS_INIT -Wno-psabi)
 
 # Multiarch: the target's libraries and CMake configs are in /usr/lib/aarch64-linux-gnu (found
 # through CMAKE_LIBRARY_ARCHITECTURE), architecture-independent headers in /usr/include, and the

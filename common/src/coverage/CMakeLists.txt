@@ -9,5 +9,7 @@ soi_library(common_coverage
   PRIVATE_LIBS CGAL::CGAL)
 add_library(soi::coverage ALIAS soi_common_coverage)
 # GCC 12's middle-end "potential null pointer dereference" inside CGAL's inlined containers
-# ignores SYSTEM headers; off for the CGAL unit only.
-set_source_files_properties(region_offset.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+# ignores SYSTEM headers, and for aarch64 so does its "may be used uninitialized" inside CGAL's
+# Epic_converter (a std::pair built from a default Line_2); off for the CGAL unit only.
+set_source_files_properties(region_offset.cpp PROPERTIES COMPILE_OPTIONS
+                            "-Wno-null-dereference;-Wno-maybe-uninitialized")
