@@ -12,12 +12,26 @@ namespace {
 
 constexpr uint32_t kPoly = 0x1EDC6F41;
 
-uint32_t ExtendPortable(uint32_t crc, const uint8_t* p, size_t n) {
-  // Boost keeps the running remainder before the final xor; seed it with the previous CRC undone.
-  boost::crc_optimal<32, kPoly, 0xFFFFFFFF, 0xFFFFFFFF, true, true> c(crc ^ 0xFFFFFFFFu);
-  c.process_bytes(p, n);
+uint32_t Reflect32(uint32_t v) {
+  uint32_t r = 0;
+  for (int i = 0; i < 32; ++i)
+    if ((v & (1u << i)) != 0) r |= 1u << (31 - i);
+  return r;
+}
+
+}  // namespace
+
+uint32_t internal::Crc32cExtendPortable(uint32_t crc, const void* data, size_t size) {
+  // Boost keeps the running remainder before the final xor, and takes the initial one in the
+  // unreflected bit order even for a reflected CRC: seed it with the previous CRC undone and
+  // reflected (unreflected, every split but the first gave a wrong CRC wherever SSE 4.2 is
+  // missing, arm64 carts included).
+  boost::crc_optimal<32, kPoly, 0xFFFFFFFF, 0xFFFFFFFF, true, true> c(Reflect32(crc ^ 0xFFFFFFFFu));
+  c.process_bytes(data, size);
   return c.checksum();
 }
+
+namespace {
 
 #if defined(__x86_64__)
 __attribute__((target("sse4.2"))) uint32_t ExtendHardware(uint32_t crc, const uint8_t* p,
@@ -51,7 +65,7 @@ uint32_t Crc32cExtend(uint32_t crc, const void* data, size_t size) {
 #if defined(__x86_64__)
   if (kHaveHardware) return ExtendHardware(crc, p, size);
 #endif
-  return ExtendPortable(crc, p, size);
+  return internal::Crc32cExtendPortable(crc, p, size);
 }
 
 uint32_t Crc32c(const void* data, size_t size) {

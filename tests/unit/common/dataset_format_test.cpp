@@ -31,6 +31,21 @@ TEST(Crc32c, ExtendEqualsWhole) {
   }
 }
 
+// The portable path (what a cart without SSE 4.2, an arm64 board, runs) against the whole-buffer
+// CRC at every split, whichever path this machine takes by default.
+TEST(Crc32c, PortablePathExtendsLikeTheWhole) {
+  std::vector<uint8_t> data(1000);
+  std::mt19937 rng(9);
+  for (auto& b : data) b = static_cast<uint8_t>(rng());
+  const uint32_t whole = Crc32c(data.data(), data.size());
+  EXPECT_EQ(internal::Crc32cExtendPortable(0, data.data(), data.size()), whole);
+  for (size_t split : {0, 1, 7, 8, 9, 500, 999, 1000}) {
+    const uint32_t head = internal::Crc32cExtendPortable(0, data.data(), split);
+    EXPECT_EQ(internal::Crc32cExtendPortable(head, data.data() + split, data.size() - split), whole)
+        << "split at " << split;
+  }
+}
+
 TEST(Crc32c, LocatesASingleDamagedByte) {
   std::vector<uint8_t> data(300);
   std::mt19937 rng(11);

@@ -20,6 +20,12 @@ inline uint32_t Crc32c(std::span<const uint8_t> bytes) {
 // Whether the hardware path is in use (for benchmarks and reports).
 bool Crc32cIsHardware();
 
+namespace internal {
+// The table-driven path (no SSE 4.2), exposed so tests check it on machines that have the
+// instruction.
+uint32_t Crc32cExtendPortable(uint32_t crc, const void* data, size_t size);
+}  // namespace internal
+
 // For a block whose stored CRC32C does not match, finds the single byte that, if it were the only
 // damaged byte, explains the mismatch. `covered` are the bytes the CRC covers and `stored` the CRC
 // as read. Returns the offset within `covered` (0..size-1), or size + i when the damage is byte i
