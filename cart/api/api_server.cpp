@@ -149,6 +149,7 @@ void ApiServer::Loop() {
       if (!c->queued.empty()) timeout_ms = std::min(timeout_ms, 5);
     }
     std::vector<int> client_fds;
+    client_fds.reserve(conns.size());
     for (const auto& c : conns) client_fds.push_back(c->fd.get());
     Result<ServerPoll> polled = PollServer(wake_.get(), listen_.get(), client_fds, timeout_ms);
     if (!polled.ok()) {

@@ -80,7 +80,7 @@ Status LibcameraCamera::OnConfigure() {
   d.manager = std::make_unique<lc::CameraManager>();
   if (const int r = d.manager->start(); r < 0) {
     d.manager.reset();
-    return Unavailable(name() + ": CameraManager::start failed: " + std::strerror(-r));
+    return Unavailable(name() + ": CameraManager::start failed: " + ErrnoText(-r));
   }
   const std::vector<std::shared_ptr<lc::Camera>> cameras = d.manager->cameras();
   std::string listed;
@@ -97,7 +97,7 @@ Status LibcameraCamera::OnConfigure() {
     return NotFound("libcamera: looked for " + looked_for + ", libcamera " +
                     lc::CameraManager::version() + " lists cameras: " + listed);
   if (const int r = d.camera->acquire(); r < 0)
-    return Unavailable(name() + ": cannot acquire the camera: " + std::strerror(-r) +
+    return Unavailable(name() + ": cannot acquire the camera: " + ErrnoText(-r) +
                        (r == -EBUSY ? " (in use by another process)" : ""));
   d.acquired = true;
   const lc::ControlInfoMap& controls = d.camera->controls();
@@ -140,7 +140,7 @@ Result<hal::FrameFormat> LibcameraCamera::Negotiate(const hal::FrameFormat& want
                        ", this backend takes MJPEG or YUYV");
   }
   if (const int r = d.camera->configure(d.config.get()); r < 0)
-    return Unavailable(name() + ": Camera::configure failed: " + std::strerror(-r));
+    return Unavailable(name() + ": Camera::configure failed: " + ErrnoText(-r));
   d.stream = sc.stream();
   got.width = static_cast<int>(sc.size.width);
   got.height = static_cast<int>(sc.size.height);
@@ -159,7 +159,7 @@ Status LibcameraCamera::OnActivate() {
   Impl& d = *impl_;
   d.allocator = std::make_unique<lc::FrameBufferAllocator>(d.camera);
   if (const int r = d.allocator->allocate(d.stream); r < 0)
-    return Unavailable(name() + ": FrameBufferAllocator::allocate failed: " + std::strerror(-r));
+    return Unavailable(name() + ": FrameBufferAllocator::allocate failed: " + ErrnoText(-r));
   const auto& buffers = d.allocator->buffers(d.stream);
   d.requests.clear();
   d.mappings.clear();
@@ -176,7 +176,7 @@ Status LibcameraCamera::OnActivate() {
     std::unique_ptr<lc::Request> req = d.camera->createRequest(i);
     if (!req) return Internal(name() + ": Camera::createRequest failed");
     if (const int r = req->addBuffer(d.stream, fb); r < 0)
-      return Internal(name() + ": Request::addBuffer failed: " + std::strerror(-r));
+      return Internal(name() + ": Request::addBuffer failed: " + ErrnoText(-r));
     d.requests.push_back(std::move(req));
   }
   d.lent.assign(d.requests.size(), false);
@@ -193,12 +193,12 @@ Status LibcameraCamera::OnActivate() {
   if (!exposure_.automatic && info.count(&lc::controls::AnalogueGain))
     start.set(lc::controls::AnalogueGain, static_cast<float>(exposure_.gain));
   if (const int r = d.camera->start(&start); r < 0)
-    return Unavailable(name() + ": Camera::start failed: " + std::strerror(-r));
+    return Unavailable(name() + ": Camera::start failed: " + ErrnoText(-r));
   d.started = true;
   d.clock_offset_ns = MeasureClockOffsetNs();
   for (auto& r : d.requests)
     if (const int e = d.camera->queueRequest(r.get()); e < 0)
-      return Unavailable(name() + ": Camera::queueRequest failed: " + std::strerror(-e));
+      return Unavailable(name() + ": Camera::queueRequest failed: " + ErrnoText(-e));
   return Status::Ok();
 }
 
@@ -207,7 +207,7 @@ Status LibcameraCamera::OnDeactivate() {
   Status result;
   if (d.started) {
     if (const int r = d.camera->stop(); r < 0)
-      result = Unavailable(name() + ": Camera::stop failed: " + std::strerror(-r));
+      result = Unavailable(name() + ": Camera::stop failed: " + ErrnoText(-r));
     d.started = false;
   }
   d.camera->requestCompleted.disconnect();
@@ -257,7 +257,7 @@ Status LibcameraCamera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame
       ++stats_.dropped_error;
       req->reuse(lc::Request::ReuseBuffers);
       if (const int r = d.camera->queueRequest(req); r < 0)
-        return Unavailable(name() + ": Camera::queueRequest failed: " + std::strerror(-r));
+        return Unavailable(name() + ": Camera::queueRequest failed: " + ErrnoText(-r));
       continue;
     }
     const std::span<const std::uint8_t> plane = d.planes[index];
@@ -294,7 +294,7 @@ Status LibcameraCamera::Requeue(int buffer_id) {
   if (!exposure_.automatic && info.count(&lc::controls::AnalogueGain))
     req->controls().set(lc::controls::AnalogueGain, static_cast<float>(exposure_.gain));
   if (const int r = d.camera->queueRequest(req); r < 0)
-    return Unavailable(name() + ": Camera::queueRequest failed: " + std::strerror(-r));
+    return Unavailable(name() + ": Camera::queueRequest failed: " + ErrnoText(-r));
   d.lent[i] = false;
   return Status::Ok();
 }

@@ -119,8 +119,7 @@ Status V4l2Camera::OnConfigure() {
   v4l2_capability cap{};
   if (Xioctl(fd, VIDIOC_QUERYCAP, &cap) < 0) {
     const int err = errno;
-    return Unavailable(dev +
-                       " is not a V4L2 device: VIDIOC_QUERYCAP failed: " + std::strerror(err));
+    return Unavailable(dev + " is not a V4L2 device: VIDIOC_QUERYCAP failed: " + ErrnoText(err));
   }
   driver_ = CString(cap.driver, sizeof(cap.driver));
   card_ = CString(cap.card, sizeof(cap.card));
@@ -257,7 +256,7 @@ Result<hal::FrameFormat> V4l2Camera::DoNegotiate(const hal::FrameFormat& wanted)
     if (t.numerator > 0 && t.denominator > 0)
       got.fps = static_cast<double>(t.denominator) / static_cast<double>(t.numerator);
   } else {
-    Warn(name() + ": VIDIOC_G_PARM failed: " + std::strerror(errno));
+    Warn(name() + ": VIDIOC_G_PARM failed: " + ErrnoText(errno));
   }
   return got;
 }

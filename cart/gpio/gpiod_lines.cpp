@@ -79,7 +79,7 @@ std::string ListChips() {
     const std::string path = "/dev/" + names[i];
     ChipPtr c(gpiod_chip_open(path.c_str()));
     if (!c) {
-      out += names[i] + " (cannot open: " + std::strerror(errno) + ")";
+      out += names[i] + " (cannot open: " + ErrnoText(errno) + ")";
       continue;
     }
     out += names[i] + " [" + Str(gpiod_chip_label(c.get())) + "] " +
@@ -181,7 +181,7 @@ class GpiodLines final : public hal::GpioLines {
       const int err = errno;
       return Status(
           err == ENOENT || err == ENODEV ? StatusCode::kNotFound : StatusCode::kUnavailable,
-          "cannot open chip '" + o_.chip + "' (" + std::strerror(err) + "); " + ListChips());
+          "cannot open chip '" + o_.chip + "' (" + ErrnoText(err) + "); " + ListChips());
     }
     std::vector<std::pair<std::string, unsigned>> taken;  // key, offset
     for (std::size_t i = 0; i < 3; ++i) {
@@ -282,7 +282,7 @@ class GpiodLines final : public hal::GpioLines {
   }
 
   Status RequestFailed(std::string_view key, const LineOptions& o, gpiod_line* l, int err) const {
-    std::string why = std::strerror(err);
+    std::string why = ErrnoText(err);
     if (err == EBUSY) why += ", used by '" + Str(gpiod_line_consumer(l)) + "'";
     return Status(err == EBUSY ? StatusCode::kUnavailable : StatusCode::kIoError,
                   "requesting gpio." + std::string(key) + " (line " + o.Describe() + "): " + why);

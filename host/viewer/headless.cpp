@@ -23,7 +23,7 @@ class FfmpegPipe {
  public:
   static Result<FfmpegPipe> Start(const std::filesystem::path& out, int w, int h, double fps) {
     int fds[2];
-    if (pipe2(fds, O_CLOEXEC) != 0) return IoError(std::string("pipe: ") + std::strerror(errno));
+    if (pipe2(fds, O_CLOEXEC) != 0) return IoError("pipe: " + ErrnoText(errno));
     const std::string size = std::to_string(w) + "x" + std::to_string(h);
     const std::string rate = std::to_string(fps);
     const std::string file = out.string();
@@ -31,7 +31,7 @@ class FfmpegPipe {
     if (pid < 0) {
       close(fds[0]);
       close(fds[1]);
-      return IoError(std::string("fork: ") + std::strerror(errno));
+      return IoError("fork: " + ErrnoText(errno));
     }
     if (pid == 0) {
       dup2(fds[0], STDIN_FILENO);
@@ -57,7 +57,7 @@ class FfmpegPipe {
       while (left > 0) {
         const ssize_t n = ::write(fd_, p, left);
         if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) return IoError(std::string("ffmpeg pipe: ") + std::strerror(errno));
+        if (n <= 0) return IoError("ffmpeg pipe: " + ErrnoText(errno));
         p += n;
         left -= static_cast<std::size_t>(n);
       }

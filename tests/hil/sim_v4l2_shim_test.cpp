@@ -295,7 +295,7 @@ TEST(SimV4l2Shim, RawIoctlsGetTheDriversErrnos) {
   EXPECT_EQ(errno, ENODEV);
   setenv("SOI_V4L2_SHIM_SIM_SOCKET", sim.sock().c_str(), 1);
   const int fd = ::open(kDevice, O_RDWR | O_NONBLOCK);
-  ASSERT_GE(fd, 0) << std::strerror(errno);
+  ASSERT_GE(fd, 0) << ErrnoText(errno);
   v4l2_edid edid{};
   EXPECT_LT(::ioctl(fd, VIDIOC_G_EDID, &edid), 0);
   EXPECT_EQ(errno, ENOTTY);  // unknown ioctl

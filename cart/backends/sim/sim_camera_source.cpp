@@ -53,7 +53,7 @@ Status SimCameraSource::OnActivate() {
 }
 
 Status SimCameraSource::OnDeactivate() {
-  const Status s = client_->StopCamera();
+  Status s = client_->StopCamera();
   pending_.clear();
   std::fill(lent_.begin(), lent_.end(), 0);
   return s;

@@ -2,6 +2,7 @@
 
 #include <cerrno>
 #include <cstring>
+#include <string>
 
 namespace soi {
 
@@ -33,8 +34,24 @@ Status Status::WithContext(const std::string& context) const {
   return {code_, context + ": " + message_};
 }
 
+namespace {
+// strerror_r comes in two shapes: GNU's returns the message (in buf or a static string), the
+// XSI one returns 0 and fills buf. Overloads on the return type take either.
+[[maybe_unused]] std::string StrerrorResult(const char* message, const char* /*buf*/, int /*err*/) {
+  return message;
+}
+[[maybe_unused]] std::string StrerrorResult(int rc, const char* buf, int err) {
+  return rc == 0 ? std::string(buf) : "unknown error " + std::to_string(err);
+}
+}  // namespace
+
+std::string ErrnoText(int err) {
+  char buf[256] = {};
+  return StrerrorResult(strerror_r(err, buf, sizeof buf), buf, err);
+}
+
 Status ErrnoStatus(const std::string& what, int err) {
-  std::string msg = what + ": " + std::strerror(err);
+  std::string msg = what + ": " + ErrnoText(err);
   switch (err) {
     case ENOSPC:
     case EFBIG:

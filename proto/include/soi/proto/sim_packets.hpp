@@ -15,8 +15,8 @@ using soi::SendPacket;
 using soi::UniqueFd;
 
 // Largest request packet the simulator reads; longer ones are answered ERROR_CODE_TOO_LARGE.
-inline constexpr std::size_t kMaxRequestBytes = 64 * 1024;
+inline constexpr std::size_t kMaxRequestBytes = std::size_t{64} * 1024;
 // Largest reply or event packet (images travel in shared memory, not in packets).
-inline constexpr std::size_t kMaxReplyBytes = 1024 * 1024;
+inline constexpr std::size_t kMaxReplyBytes = std::size_t{1024} * 1024;
 
 }  // namespace soi::sim

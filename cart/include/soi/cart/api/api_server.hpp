@@ -29,8 +29,8 @@
 namespace soi::cart::api {
 
 // Largest request the daemon reads; longer ones are answered ERROR_CODE_TOO_LARGE.
-inline constexpr std::size_t kMaxRequestBytes = 16 * 1024;
-inline constexpr std::size_t kMaxServerMessageBytes = 1024 * 1024;
+inline constexpr std::size_t kMaxRequestBytes = std::size_t{16} * 1024;
+inline constexpr std::size_t kMaxServerMessageBytes = std::size_t{1024} * 1024;
 
 struct ApiServerOptions {
   std::string socket_path;

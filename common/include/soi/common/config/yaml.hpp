@@ -162,8 +162,8 @@ class Node {
  private:
   friend class Document;
   struct State;
-  Node(YAML::Node node, std::string path, State* state)
-      : node_(std::move(node)), path_(std::move(path)), state_(state) {}
+  Node(const YAML::Node& node, std::string path, State* state)
+      : node_(node), path_(std::move(path)), state_(state) {}
   std::string ChildPath(std::string_view key) const;
   template <typename E>
   E EnumImpl(std::string_view key, EnumTable<E> table, const E* default_value) const {

@@ -16,8 +16,8 @@
 namespace soi {
 
 inline constexpr std::int64_t kNanosPerMicro = 1000;
-inline constexpr std::int64_t kNanosPerMilli = 1000 * 1000;
-inline constexpr std::int64_t kNanosPerSecond = 1000 * 1000 * 1000;
+inline constexpr std::int64_t kNanosPerMilli = 1'000'000;
+inline constexpr std::int64_t kNanosPerSecond = 1'000'000'000;
 
 // Interface. Implementations are thread-safe: NowNs and SleepUntil may be called from any
 // number of threads at once.

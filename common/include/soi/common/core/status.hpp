@@ -80,7 +80,11 @@ inline Status Internal(std::string m) {
   return {StatusCode::kInternal, std::move(m)};
 }
 
-// Status for a failed system call: "<what>: <strerror(err)>", code kOutOfSpace for ENOSPC,
+// The C library's message for errno value `err` ("No such file or directory"); thread-safe,
+// unlike std::strerror.
+std::string ErrnoText(int err);
+
+// Status for a failed system call: "<what>: <ErrnoText(err)>", code kOutOfSpace for ENOSPC,
 // EFBIG and EDQUOT, kNotFound for ENOENT, kIoError otherwise.
 Status ErrnoStatus(const std::string& what, int err);
 
