@@ -45,9 +45,10 @@ Result<bool> ApiClient::ReadOne(int timeout_ms, pb::ServerMessage* m) {
   if (n == 0) return false;
   SOI_ASSIGN_OR_RETURN(Packet pkt, ReceivePacket(fd_.get(), kMaxServerMessageBytes));
   if (pkt.closed) return Unavailable("the cart daemon closed the API connection");
-  if (!m->ParseFromArray(pkt.bytes.data(), static_cast<int>(pkt.bytes.size())))
+  if (!m->ParseFromArray(pkt.bytes.data(), static_cast<int>(pkt.bytes.size()))) {
     return ParseError("cart API: a packet of " + std::to_string(pkt.bytes.size()) +
                       " bytes is not a soi.v1.cart.ServerMessage");
+  }
   return true;
 }
 
@@ -56,10 +57,11 @@ Result<pb::Reply> ApiClient::AwaitReply(std::optional<std::uint64_t> id) {
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
-    if (left.count() <= 0)
+    if (left.count() <= 0) {
       return Status(StatusCode::kTimeout, "cart API: no reply to request " +
                                               std::to_string(id.value_or(0)) + " within " +
                                               std::to_string(timeout_.count()) + " ms");
+    }
     pb::ServerMessage m;
     SOI_ASSIGN_OR_RETURN(const bool got, ReadOne(static_cast<int>(left.count()), &m));
     if (!got) continue;

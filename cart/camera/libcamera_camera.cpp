@@ -93,12 +93,14 @@ Status LibcameraCamera::OnConfigure() {
   } else {
     d.camera = d.manager->get(options_.camera_id);
   }
-  if (!d.camera)
+  if (!d.camera) {
     return NotFound("libcamera: looked for " + looked_for + ", libcamera " +
                     lc::CameraManager::version() + " lists cameras: " + listed);
-  if (const int r = d.camera->acquire(); r < 0)
+  }
+  if (const int r = d.camera->acquire(); r < 0) {
     return Unavailable(name() + ": cannot acquire the camera: " + ErrnoText(-r) +
                        (r == -EBUSY ? " (in use by another process)" : ""));
+  }
   d.acquired = true;
   const lc::ControlInfoMap& controls = d.camera->controls();
   if (!controls.count(&lc::controls::AeEnable)) Warn(name() + ": no AeEnable control");
@@ -196,9 +198,11 @@ Status LibcameraCamera::OnActivate() {
     return Unavailable(name() + ": Camera::start failed: " + ErrnoText(-r));
   d.started = true;
   d.clock_offset_ns = MeasureClockOffsetNs();
-  for (auto& r : d.requests)
-    if (const int e = d.camera->queueRequest(r.get()); e < 0)
+  for (auto& r : d.requests) {
+    if (const int e = d.camera->queueRequest(r.get()); e < 0) {
       return Unavailable(name() + ": Camera::queueRequest failed: " + ErrnoText(-e));
+    }
+  }
   return Status::Ok();
 }
 
@@ -288,9 +292,10 @@ Status LibcameraCamera::Requeue(int buffer_id) {
   const lc::ControlInfoMap& info = d.camera->controls();
   if (info.count(&lc::controls::AeEnable))
     req->controls().set(lc::controls::AeEnable, exposure_.automatic);
-  if (!exposure_.automatic && info.count(&lc::controls::ExposureTime))
+  if (!exposure_.automatic && info.count(&lc::controls::ExposureTime)) {
     req->controls().set(lc::controls::ExposureTime,
                         static_cast<std::int32_t>(exposure_.exposure_us));
+  }
   if (!exposure_.automatic && info.count(&lc::controls::AnalogueGain))
     req->controls().set(lc::controls::AnalogueGain, static_cast<float>(exposure_.gain));
   if (const int r = d.camera->queueRequest(req); r < 0)

@@ -7,15 +7,18 @@ namespace soi::cart::capture {
 Status CaptureOptions::Validate() const {
   if (jpeg_quality < 1 || jpeg_quality > 100)
     return InvalidArgument("jpeg_quality: expected 1 .. 100, got " + std::to_string(jpeg_quality));
-  if (encoder_threads < 1 || encoder_threads > 64)
+  if (encoder_threads < 1 || encoder_threads > 64) {
     return InvalidArgument("encoder_threads: expected 1 .. 64, got " +
                            std::to_string(encoder_threads));
-  if (queue_capacity < 1 || queue_capacity > 1024)
+  }
+  if (queue_capacity < 1 || queue_capacity > 1024) {
     return InvalidArgument("queue_capacity: expected 1 .. 1024, got " +
                            std::to_string(queue_capacity));
-  if (disk_check_frames < 1)
+  }
+  if (disk_check_frames < 1) {
     return InvalidArgument("disk_check_frames: expected >= 1, got " +
                            std::to_string(disk_check_frames));
+  }
   if (disk_check_interval_ns <= 0) return InvalidArgument("disk_check_interval: expected > 0");
   if (segment_max_bytes < (std::uint64_t{1} << 20))
     return InvalidArgument("segment_max_bytes: expected at least 1 MiB");

@@ -133,9 +133,10 @@ Status SimCameraSource::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame
     const auto left =
         std::chrono::ceil<std::chrono::milliseconds>(deadline - std::chrono::steady_clock::now());
     SOI_RETURN_IF_ERROR(Collect(std::max(left, std::chrono::milliseconds(0))));
-    if (pending_.empty() && std::chrono::steady_clock::now() >= deadline)
+    if (pending_.empty() && std::chrono::steady_clock::now() >= deadline) {
       return Status(StatusCode::kTimeout,
                     name() + ": no frame within " + std::to_string(timeout_ns / 1'000'000) + " ms");
+    }
   }
 }
 

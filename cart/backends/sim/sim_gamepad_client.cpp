@@ -33,9 +33,10 @@ Status SimGamepadClient::Poll(hal::GamepadState* state) {
   SOI_RETURN_IF_ERROR(RequireActive("poll"));
   auto g = client_->GetGamepad();
   if (!g.ok()) return Unavailable(name() + ": " + g.status().message());
-  if (g->axes_size() != 0 && g->axes_size() != 4)
+  if (g->axes_size() != 0 && g->axes_size() != 4) {
     return Corrupt(name() + ": gamepad state with " + std::to_string(g->axes_size()) +
                    " axes, expected 4");
+  }
   hal::GamepadState s;
   s.connected = g->connected();
   s.stamp_ns = map_.ToCart(g->stamp_ns());
