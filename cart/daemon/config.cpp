@@ -78,10 +78,11 @@ void ParseCart(const Node& n, CartdConfig* c) {
   const std::vector<double> off =
       n.Numbers("camera_offset_m", NumberSpec::Any("metres"), 3, {0.0, 0.0, 1.6});
   const double yaw = n.Number("camera_yaw_deg", NumberSpec::Range(-180, 180, "degrees"), 0.0);
-  if (off.size() == 3)
+  if (off.size() == 3) {
     c->T_cart_camera = geom::SE3d(
         geom::SE3d::Quat(Eigen::AngleAxisd(yaw * std::numbers::pi / 180.0, geom::Vec3d::UnitZ())),
         geom::Vec3d(off[0], off[1], off[2]));
+  }
 }
 
 void ParseCamera(const Node& n, const CartdConfig& top, const BackendRegistry& backends,
@@ -133,9 +134,10 @@ void ParseZigzag(const Node& n, coverage::ZigzagOptions* z) {
                "turn_rate_deg_s", "accel_m_s2"});
   z->row_spacing = n.Number("row_spacing_m", NumberSpec::Range(0.005, 2, "metres"), z->row_spacing);
   z->wall_margin = n.Number("wall_margin_m", NumberSpec::NonNegative("metres"), z->wall_margin);
-  if (n.Has("row_angle_deg"))
+  if (n.Has("row_angle_deg")) {
     z->row_angle =
         n.Number("row_angle_deg", NumberSpec::Range(-180, 180, "degrees")) * std::numbers::pi / 180;
+  }
   z->speed = n.Number("speed_m_s", NumberSpec::Range(0.01, 1.5, "m/s"), z->speed);
   z->transit_speed =
       n.Number("transit_speed_m_s", NumberSpec::Range(0.01, 1.5, "m/s"), z->transit_speed);
@@ -233,9 +235,10 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
     c.teleop_max_turn_rad_s = t.Number("max_turn_rad_s", NumberSpec::Range(0.01, 5, "rad/s"), 1.0);
   }
   ParseLog(root["log"], &c.log);
-  if (c.capture.free_space_from_sim && c.sim.socket.empty())
+  if (c.capture.free_space_from_sim && c.sim.socket.empty()) {
     root["capture"]["free_space"].Error(
         "free_space: sim needs the simulator's socket in sim.socket");
+  }
 
   c.pose_filter.odometry.wheel_diameter_m = c.wheel_diameter_m;
   c.pose_filter.odometry.track_width_m = c.track_width_m;

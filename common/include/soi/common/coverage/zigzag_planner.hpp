@@ -80,7 +80,7 @@ struct ZigzagPlan {
 
 class ZigzagPlanner {
  public:
-  explicit ZigzagPlanner(ZigzagOptions options) : options_(std::move(options)) {}
+  explicit ZigzagPlanner(ZigzagOptions options) : options_(options) {}
 
   // Plans over `region`; `start` (if given) picks the piece to cover and the first cell.
   // Fails on invalid options, an empty region or one that vanishes under the margin.

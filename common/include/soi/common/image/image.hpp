@@ -74,7 +74,9 @@ struct ImageView {
   T* row_as(int y) const {
     return reinterpret_cast<T*>(row(y));
   }
-  Status Validate(const char* what) const { return ConstImageView(*this).Validate(what); }
+  Status Validate(const char* what) const {
+    return static_cast<ConstImageView>(*this).Validate(what);
+  }
   cv::Mat AsMat() const;
   operator ConstImageView() const {  // NOLINT(google-explicit-constructor)
     return {data, width, height, stride, format};
