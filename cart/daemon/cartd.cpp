@@ -86,8 +86,8 @@ std::string DefaultRunName(std::int64_t now_ns) {
   char buf[32];
   std::tm tm{};
   gmtime_r(&t, &tm);
-  std::strftime(buf, sizeof(buf), "run-%Y%m%d-%H%M%S", &tm);
-  return std::string(buf) + "-" + std::to_string((now_ns / 1'000'000) % 1000);
+  const std::size_t n = std::strftime(buf, sizeof(buf), "run-%Y%m%d-%H%M%S", &tm);
+  return std::string(buf, n) + "-" + std::to_string((now_ns / 1'000'000) % 1000);
 }
 
 void AddPolygon(const scene::Polygon2& poly, pb::MapView::Polygon* out) {
@@ -231,10 +231,11 @@ Status Cartd::Start() {
   // The intrinsics: the config's calibration, else what the camera itself states.
   std::optional<camera::CameraSpec> spec = c.camera.model;
   if (!spec) spec = camera_->StatedIntrinsics();
-  if (!spec)
+  if (!spec) {
     return InvalidArgument(c.file.string() +
                            ": camera.model (the calibrated intrinsics) is required for a " +
                            c.camera.type + " camera, which states none of its own");
+  }
   SOI_ASSIGN_OR_RETURN(camera_model_, camera::CreateCameraModel(*spec));
   LocalizerOptions lo;
   lo.tracker = c.tracking;
@@ -276,11 +277,12 @@ Status Cartd::Start() {
     if (!con.ok()) return con.status().WithContext(c.file.string() + ": console");
     console_ = std::move(*con);
     // The token goes to the log once, when it is made; later starts name the file only.
-    if (console_->token_created())
+    if (console_->token_created()) {
       log->warn("console: {} (a new access token; it is kept in {})", console_->login_url(),
                 c.console->token_file);
-    else
+    } else {
       log->info("console: {} (access token in {})", console_->url(), c.console->token_file);
+    }
     SetPreviewSink([con = console_.get()](std::shared_ptr<const std::string> jpeg) {
       con->PublishPreview(std::move(jpeg));
     });
@@ -753,10 +755,11 @@ Status Cartd::StartRun(const pb::StartRun& r) {
   if (p.row_spacing_m() > 0) z.row_spacing = p.row_spacing_m();
   if (p.speed_m_s() > 0) z.speed = p.speed_m_s();
   if (p.margin_m() > 0) z.wall_margin = p.margin_m();
-  if (p.auto_angle())
+  if (p.auto_angle()) {
     z.row_angle.reset();
-  else if (p.row_angle_rad() != 0)
+  } else if (p.row_angle_rad() != 0) {
     z.row_angle = p.row_angle_rad();
+  }
   SOI_RETURN_IF_ERROR(z.Validate());
   const std::string name = r.run_name().empty() ? DefaultRunName(clock_->NowNs()) : r.run_name();
   const LivePose live = localizer_->Live();
@@ -817,10 +820,10 @@ void Cartd::HandleRequest(const api::ClientInfo& client, const pb::Request& req,
   Status st;
   if (route == nullptr) {
     st = Unsupported("unknown request");
-  } else if (route->needs_authority) {
-    st = authority_.Require(client.id, &r.denied);
+  } else {
+    if (route->needs_authority) st = authority_.Require(client.id, &r.denied);
+    if (st.ok()) st = (this->*route->handle)(r);
   }
-  if (st.ok()) st = (this->*route->handle)(r);
   if (!st.ok()) SetError(reply, st);
   // A refusal because another client holds control is PERMISSION_DENIED, not FAILED_PRECONDITION.
   if (!st.ok() && r.denied) reply->mutable_error()->set_code(pb::ERROR_CODE_PERMISSION_DENIED);
@@ -838,7 +841,7 @@ Status Cartd::OnAcquireControl(RequestContext& r) {
     r.denied = true;
     return s;
   }
-  const Status st = OnControl([this] {
+  Status st = OnControl([this] {
     supervisor_->SetControlAuthority(true);
     return Status::Ok();
   });
@@ -936,9 +939,11 @@ Status Cartd::OnSetExposure(RequestContext&) {
 
 Status Cartd::OnGetEvents(RequestContext& r) {
   std::lock_guard lock(status_mu_);
-  for (const pb::Event& e : recent_events_)
-    if (e.sequence() > r.request.get_events().after_sequence())
+  for (const pb::Event& e : recent_events_) {
+    if (e.sequence() > r.request.get_events().after_sequence()) {
       *r.reply->mutable_events()->add_events() = e;
+    }
+  }
   return Status::Ok();
 }
 
@@ -1057,10 +1062,12 @@ void Cartd::UpdateStatus(std::int64_t now) {
     c->set_analyzed(cc.analyzed);
     c->set_encoded(cc.encoded);
     c->set_written(cc.written);
-    for (int i = 0; i < capture::kDropReasonCount; ++i)
-      if (cc.dropped[i] > 0)
+    for (int i = 0; i < capture::kDropReasonCount; ++i) {
+      if (cc.dropped[i] > 0) {
         (*c->mutable_dropped())[std::string(
             capture::DropReasonName(static_cast<capture::DropReason>(i)))] = cc.dropped[i];
+      }
+    }
     c->set_queue_depth(static_cast<std::uint32_t>(cc.analyze_queue_depth + cc.encode_queue_depth));
     s.set_disk_free_bytes(cc.last_free_bytes);
   }

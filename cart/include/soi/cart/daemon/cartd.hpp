@@ -130,7 +130,7 @@ class Cartd final : public api::ApiHandler {
   struct RequestContext {
     const api::ClientInfo& client;
     const v1::cart::Request& request;
-    v1::cart::Reply* reply;
+    v1::cart::Reply* reply = nullptr;
     bool denied = false;  // refused because another client holds control
   };
   struct Route;
