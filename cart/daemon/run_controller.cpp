@@ -1,5 +1,7 @@
 #include "soi/cart/daemon/run_controller.hpp"
 
+#include <utility>
+
 #include "soi/cart/motion/plan_io.hpp"
 #include "soi/common/core/log.hpp"
 
@@ -65,10 +67,11 @@ Status RunController::Prepare(const std::string& name, const coverage::ZigzagOpt
       return p.status().WithContext("resuming run '" + name + "'");
     }
   } else {
-    if (fs::exists(dir, ec))
+    if (fs::exists(dir, ec)) {
       return FailedPrecondition("run '" + name + "' exists in " + data_dir_.string() +
                                 "; resume it or choose another name");
-    SOI_ASSIGN_OR_RETURN(plan, coverage::ZigzagPlanner(options).Plan(region_, start));
+    }
+    SOI_ASSIGN_OR_RETURN(plan, coverage::ZigzagPlanner(options).Plan(region_, std::move(start)));
     fs::create_directories(dir, ec);
     if (ec) return IoError("creating run folder " + dir.string() + ": " + ec.message());
     SOI_RETURN_IF_ERROR(motion::SavePlan(dir / "plan.json", plan));
