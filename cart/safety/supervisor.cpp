@@ -291,21 +291,23 @@ void SafetySupervisor::OnGamepadDeadman(bool held) {
 // ------------------------------------------------------------------ lifecycle
 
 Status SafetySupervisor::Enable(int drive_watchdog_ms) {
-  auto refuse = [&](std::string why) {
+  auto refuse = [&](const std::string& why) {
     Raise(EventKind::kEnableRefused, EventSource::kSupervisor, StopReason::kNone,
           "enable refused: " + why);
     return FailedPrecondition("enable refused: " + why);
   };
   if (Enabled()) return Status::Ok();
-  if (state_ == SafetyState::kEstopLatched || state_ == SafetyState::kFault)
+  if (state_ == SafetyState::kEstopLatched || state_ == SafetyState::kFault) {
     return refuse("the cart is " + std::string(SafetyStateName(state_)) + " (" +
                   std::string(StopReasonName(reason_)) + "); re-arm first");
+  }
   if (estop_line_) return refuse("the e-stop button is pressed");
   if (drive_fault_) return refuse("the drive reports a fault");
-  if (drive_watchdog_ms <= 0 || drive_watchdog_ms > config_.max_drive_watchdog_ms)
+  if (drive_watchdog_ms <= 0 || drive_watchdog_ms > config_.max_drive_watchdog_ms) {
     return refuse("drive watchdog " + std::to_string(drive_watchdog_ms) + " ms: expected 1 .. " +
                   std::to_string(config_.max_drive_watchdog_ms) +
                   " ms so the wheels stop if the daemon dies");
+  }
   state_ = SafetyState::kEnabled;
   reason_ = StopReason::kNone;
   have_command_ = false;
@@ -326,7 +328,7 @@ void SafetySupervisor::Disable() {
 }
 
 Status SafetySupervisor::Rearm() {
-  auto refuse = [&](std::string why) {
+  auto refuse = [&](const std::string& why) {
     Raise(EventKind::kRearmRefused, EventSource::kSupervisor, StopReason::kNone,
           "re-arm refused: " + why);
     return FailedPrecondition("re-arm refused: " + why);
@@ -355,7 +357,7 @@ void SafetySupervisor::ConsoleEstop(std::string_view why) {
 // ------------------------------------------------------------------ automated run
 
 Status SafetySupervisor::StartRun() {
-  auto refuse = [&](std::string why) {
+  auto refuse = [&](const std::string& why) {
     Raise(EventKind::kRunRefused, EventSource::kRun, StopReason::kNone, "run refused: " + why);
     return FailedPrecondition("run refused: " + why);
   };

@@ -61,9 +61,10 @@ void FrameRingMapping::Reset() {
 
 Result<FrameRingMapping> FrameRingMapping::Create(std::uint32_t slots,
                                                   std::size_t max_frame_bytes) {
-  if (slots == 0 || slots > kMaxFrameSlots)
+  if (slots == 0 || slots > kMaxFrameSlots) {
     return InvalidArgument("frame ring: " + std::to_string(slots) + " slots, expected 1.." +
                            std::to_string(kMaxFrameSlots));
+  }
   if (max_frame_bytes == 0) return InvalidArgument("frame ring: empty frames");
   const std::size_t data_offset =
       RoundUp(sizeof(FrameRingHeader) + slots * sizeof(FrameSlotHeader), kPage);

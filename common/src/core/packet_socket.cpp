@@ -50,7 +50,7 @@ Result<Packet> ReceivePacket(int sock, std::size_t max_bytes) {
   alignas(cmsghdr) char control[CMSG_SPACE(sizeof(int) * 4)] = {};
   msg.msg_control = control;
   msg.msg_controllen = sizeof(control);
-  ssize_t n;
+  ssize_t n = 0;
   do {
     n = ::recvmsg(sock, &msg, MSG_TRUNC | MSG_CMSG_CLOEXEC);
   } while (n < 0 && errno == EINTR);
@@ -59,13 +59,14 @@ Result<Packet> ReceivePacket(int sock, std::size_t max_bytes) {
     if (c->cmsg_level != SOL_SOCKET || c->cmsg_type != SCM_RIGHTS) continue;
     const std::size_t count = (c->cmsg_len - CMSG_LEN(0)) / sizeof(int);
     for (std::size_t i = 0; i < count; ++i) {
-      int fd;
+      int fd = -1;
       std::memcpy(&fd, CMSG_DATA(c) + i * sizeof(int), sizeof(int));
       // Keep the first; close any extra so none leaks.
-      if (!p.fd.valid())
+      if (!p.fd.valid()) {
         p.fd.reset(fd);
-      else
+      } else {
         ::close(fd);
+      }
     }
   }
   if (n == 0 && (msg.msg_flags & MSG_TRUNC) == 0) {
@@ -95,7 +96,7 @@ Result<ServerPoll> PollServer(int wake_fd, int listen_fd, const std::vector<int>
   }
   if (fds[0].revents != 0) {
     out.woken = true;
-    std::uint64_t v;
+    std::uint64_t v = 0;
     [[maybe_unused]] const ssize_t r = ::read(wake_fd, &v, sizeof(v));
   }
   if (fds[1].revents & POLLIN)
@@ -136,9 +137,10 @@ namespace {
 
 Result<sockaddr_un> SocketAddress(const std::string& path, std::string_view what) {
   sockaddr_un addr{};
-  if (path.empty() || path.size() >= sizeof(addr.sun_path))
+  if (path.empty() || path.size() >= sizeof(addr.sun_path)) {
     return InvalidArgument(std::string(what) + " path '" + path + "': expected 1.." +
                            std::to_string(sizeof(addr.sun_path) - 1) + " characters");
+  }
   addr.sun_family = AF_UNIX;
   std::memcpy(addr.sun_path, path.c_str(), path.size() + 1);
   return addr;

@@ -14,7 +14,8 @@ namespace soi {
 ProgressOutput ProgressOutput::Stderr() {
   ProgressOutput out;
   out.write = [](std::string_view s) {
-    std::fwrite(s.data(), 1, s.size(), stderr);
+    // Best effort: a progress line lost on stderr is no error.
+    static_cast<void>(std::fwrite(s.data(), 1, s.size(), stderr));
     std::fflush(stderr);
   };
   const char* term = std::getenv("TERM");
@@ -104,7 +105,7 @@ std::string ProgressReporter::Text(std::int64_t done, std::int64_t now) const {
 }
 
 std::string ProgressReporter::BarLine(std::int64_t done, std::int64_t now) const {
-  const std::string text = Text(done, now);
+  std::string text = Text(done, now);
   if (total_ <= 0) return text;
   // "label [=====>      ] rest": the bar takes what the text leaves of the line.
   const auto colon = text.find(": ");
