@@ -128,9 +128,10 @@ Status V4l2Camera::OnConfigure() {
   if (!(d.caps & V4L2_CAP_VIDEO_CAPTURE)) lacks += "video capture (V4L2_CAP_VIDEO_CAPTURE)";
   if (!(d.caps & V4L2_CAP_STREAMING))
     lacks += std::string(lacks.empty() ? "" : " and ") + "streaming I/O (V4L2_CAP_STREAMING)";
-  if (!lacks.empty())
+  if (!lacks.empty()) {
     return Unsupported(dev + " (driver " + driver_ + ", card '" + card_ +
                        "') is not a capture + streaming device: it lacks " + lacks);
+  }
 
   // Formats and their sizes.
   d.mjpeg_sizes.clear();
@@ -225,20 +226,22 @@ Result<hal::FrameFormat> V4l2Camera::DoNegotiate(const hal::FrameFormat& wanted)
       return Unavailable(name() + ": VIDIOC_S_FMT: device busy (another process streams from it)");
     return d.Errno(name(), "VIDIOC_S_FMT");
   }
-  if (f.fmt.pix.pixelformat != kMjpeg && f.fmt.pix.pixelformat != kYuyv)
+  if (f.fmt.pix.pixelformat != kMjpeg && f.fmt.pix.pixelformat != kYuyv) {
     return Unsupported(name() + ": the driver set pixel format " +
                        FourccName(f.fmt.pix.pixelformat) + ", expected MJPG or YUYV");
+  }
   hal::FrameFormat got;
   got.width = static_cast<int>(f.fmt.pix.width);
   got.height = static_cast<int>(f.fmt.pix.height);
   got.pixel_format = f.fmt.pix.pixelformat == kMjpeg ? PixelFormat::kMjpeg : PixelFormat::kYuyv;
   d.sizeimage = f.fmt.pix.sizeimage;
   if (got.width != wanted.width || got.height != wanted.height ||
-      (wanted.pixel_format == PixelFormat::kMjpeg) != mjpeg)
+      (wanted.pixel_format == PixelFormat::kMjpeg) != mjpeg) {
     Warn(name() + ": wanted " + std::to_string(wanted.width) + "x" + std::to_string(wanted.height) +
          " " + std::string(hal::PixelFormatName(wanted.pixel_format)) + ", got " +
          std::to_string(got.width) + "x" + std::to_string(got.height) + " " +
          std::string(hal::PixelFormatName(got.pixel_format)));
+  }
 
   // Frame rate: timeperframe = 1 / fps.
   v4l2_streamparm p{};
@@ -327,9 +330,10 @@ Status V4l2Camera::OnActivate() {
     if (errno == EBUSY) return Unavailable(name() + ": VIDIOC_REQBUFS: device busy");
     return d.Errno(name(), "VIDIOC_REQBUFS (mmap)");
   }
-  if (req.count < 2)
+  if (req.count < 2) {
     return Unavailable(name() + ": the driver gave " + std::to_string(req.count) +
                        " buffers, at least 2 are needed");
+  }
   d.buffers.clear();
   d.buffers.reserve(req.count);
   for (std::uint32_t i = 0; i < req.count; ++i) {
@@ -410,9 +414,10 @@ Status V4l2Camera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame) {
         return IoError(name() + ": poll reports an error on the device (not streaming?)");
       continue;
     }
-    if (b.index >= d.buffers.size())
+    if (b.index >= d.buffers.size()) {
       return Internal(name() + ": VIDIOC_DQBUF returned buffer " + std::to_string(b.index) +
                       " of " + std::to_string(d.buffers.size()));
+    }
     // Widen the driver's 32-bit counter.
     std::uint64_t seq = b.sequence;
     if (d.have_last) {
@@ -431,9 +436,10 @@ Status V4l2Camera::Dequeue(std::int64_t timeout_ns, hal::CameraFrame* frame) {
     d.have_last = true;
     const Mapping& m = d.buffers[b.index];
     std::size_t bytes = b.bytesused ? b.bytesused : d.sizeimage;
-    if (bytes > m.length())
+    if (bytes > m.length()) {
       return Corrupt(name() + ": buffer " + std::to_string(b.index) + " says " +
                      std::to_string(bytes) + " bytes used of " + std::to_string(m.length()));
+    }
     if ((b.flags & V4L2_BUF_FLAG_TIMESTAMP_MASK) == V4L2_BUF_FLAG_TIMESTAMP_MONOTONIC) {
       const std::int64_t t = static_cast<std::int64_t>(b.timestamp.tv_sec) * kNanosPerSecond +
                              static_cast<std::int64_t>(b.timestamp.tv_usec) * kNanosPerMicro;

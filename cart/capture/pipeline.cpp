@@ -176,9 +176,10 @@ Status CheckStart(const hal::FrameFormat& format, const CaptureOptions& options,
                   const PipelineDeps& deps) {
   SOI_RETURN_IF_ERROR(options.Validate().WithContext("capture options"));
   if (deps.camera == nullptr) return InvalidArgument("capture: no camera given");
-  if (format.width <= 0 || format.height <= 0)
+  if (format.width <= 0 || format.height <= 0) {
     return InvalidArgument("capture: frame format " + std::to_string(format.width) + "x" +
                            std::to_string(format.height) + ": expected a positive size");
+  }
   return Status::Ok();
 }
 
@@ -284,10 +285,11 @@ void CapturePipeline::Impl::CaptureLoop() {
         camera_timeouts.fetch_add(1, std::memory_order_relaxed);
       } else {
         camera_errors.fetch_add(1, std::memory_order_relaxed);
-        if (++consecutive_errors >= options.max_camera_errors)
+        if (++consecutive_errors >= options.max_camera_errors) {
           TriggerStop(StopReason::kCameraError,
                       camera.name() + ": " + std::to_string(consecutive_errors) +
                           " Dequeue errors in a row, last: " + st.ToString());
+        }
       }
       cpu_capture.store(ThreadCpuNs(), std::memory_order_relaxed);
       continue;
@@ -603,10 +605,11 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
   std::filesystem::create_directories(dir, ec);
   if (ec) return IoError("capture: creating " + dir.string() + ": " + ec.message());
   SOI_ASSIGN_OR_RETURN(const std::uint64_t free, deps.free_space(dir));
-  if (free < options.disk_reserve_bytes)
+  if (free < options.disk_reserve_bytes) {
     return OutOfSpace("capture: " + dir.string() + " has " + std::to_string(free >> 20) +
                       " MiB free, below the reserve of " +
                       std::to_string(options.disk_reserve_bytes >> 20) + " MiB");
+  }
 
   const std::size_t cap = static_cast<std::size_t>(options.queue_capacity);
   const std::size_t n_slots = 2 * cap + static_cast<std::size_t>(options.encoder_threads) + 2;
@@ -629,10 +632,11 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
   if (options.append && std::filesystem::exists(dir / "metadata.json", ec)) {
     // A killed capture leaves a torn tail; trim it (committed frames are kept) and go on.
     SOI_ASSIGN_OR_RETURN(const dataset::RepairReport repair, dataset::RepairDataset(dir));
-    if (repair.records_trimmed > 0 || repair.index_bytes_trimmed > 0)
+    if (repair.records_trimmed > 0 || repair.index_bytes_trimmed > 0) {
       GetLogger("cart.capture")
           ->info("{}: trimmed a torn tail of {} index bytes ({} uncommitted records)", dir.string(),
                  repair.index_bytes_trimmed, repair.records_trimmed);
+    }
     {
       SOI_ASSIGN_OR_RETURN(auto reader, dataset::DatasetReader::Open(dir));
       if (reader->frame_count() > 0)

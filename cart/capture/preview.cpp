@@ -31,18 +31,22 @@ std::int64_t ThreadCpuNs() {
 }  // namespace
 
 Status PreviewOptions::Validate() const {
-  if (!(hz > 0.0 && hz <= 60.0))
+  if (!(hz > 0.0 && hz <= 60.0)) {
     return InvalidArgument("preview.hz: expected (0, 60] frames per second, got " +
                            std::to_string(hz));
-  if (width < kMinWidth || width > kMaxWidth)
+  }
+  if (width < kMinWidth || width > kMaxWidth) {
     return InvalidArgument("preview.width: expected " + std::to_string(kMinWidth) + " .. " +
                            std::to_string(kMaxWidth) + ", got " + std::to_string(width));
-  if (height < kMinHeight || height > kMaxHeight)
+  }
+  if (height < kMinHeight || height > kMaxHeight) {
     return InvalidArgument("preview.height: expected " + std::to_string(kMinHeight) + " .. " +
                            std::to_string(kMaxHeight) + ", got " + std::to_string(height));
-  if (jpeg_quality < 1 || jpeg_quality > 100)
+  }
+  if (jpeg_quality < 1 || jpeg_quality > 100) {
     return InvalidArgument("preview.jpeg_quality: expected 1 .. 100, got " +
                            std::to_string(jpeg_quality));
+  }
   camera::PanoramaOptions po;
   po.width = width;
   po.height = height;

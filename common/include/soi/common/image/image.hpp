@@ -75,7 +75,8 @@ struct ImageView {
     return reinterpret_cast<T*>(row(y));
   }
   Status Validate(const char* what) const {
-    return static_cast<ConstImageView>(*this).Validate(what);
+    const ConstImageView view = *this;
+    return view.Validate(what);
   }
   cv::Mat AsMat() const;
   operator ConstImageView() const {  // NOLINT(google-explicit-constructor)
