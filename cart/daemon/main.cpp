@@ -25,7 +25,9 @@ constexpr int kExitShutdown = 4;
 
 }  // namespace
 
-int main(int argc, char** argv) {
+// An exception out of main is a bug (the libraries return Status): std::terminate leaves the core
+// dump for it, and systemd restarts the daemon.
+int main(int argc, char** argv) {  // NOLINT(bugprone-exception-escape)
   using namespace soi::cart::daemon;
   CLI::App app{"soi-cartd: the Sea of Images capture cart daemon"};
   std::string config_path;

@@ -45,7 +45,7 @@ Status SimLink::SayHello(const std::string& client_name) {
 
 Result<bool> SimLink::ReadOne(int timeout_ms, pb::ServerMessage* m, UniqueFd* fd) {
   pollfd p{fd_.get(), POLLIN, 0};
-  int n;
+  int n = 0;
   do {
     n = ::poll(&p, 1, timeout_ms);
   } while (n < 0 && errno == EINTR);
@@ -55,9 +55,10 @@ Result<bool> SimLink::ReadOne(int timeout_ms, pb::ServerMessage* m, UniqueFd* fd
   if (pkt.closed) return Unavailable("the simulator closed the control connection");
   if (pkt.full_size > pkt.bytes.size())
     return Corrupt("simulator packet of " + std::to_string(pkt.full_size) + " bytes: too long");
-  if (!m->ParseFromArray(pkt.bytes.data(), static_cast<int>(pkt.bytes.size())))
+  if (!m->ParseFromArray(pkt.bytes.data(), static_cast<int>(pkt.bytes.size()))) {
     return Corrupt("simulator packet of " + std::to_string(pkt.bytes.size()) +
                    " bytes is not a soi.v1.sim.ServerMessage");
+  }
   if (fd != nullptr) *fd = std::move(pkt.fd);
   return true;
 }
@@ -68,9 +69,10 @@ Result<pb::Response> SimLink::CallRaw(const std::string& bytes, UniqueFd* fd) {
   for (;;) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         deadline - std::chrono::steady_clock::now());
-    if (left.count() <= 0)
+    if (left.count() <= 0) {
       return Status(StatusCode::kTimeout, "no reply from the simulator within " +
                                               std::to_string(timeout_.count()) + " ms");
+    }
     pb::ServerMessage m;
     UniqueFd attached;
     SOI_ASSIGN_OR_RETURN(bool got, ReadOne(static_cast<int>(left.count()), &m, &attached));
@@ -88,9 +90,10 @@ Result<pb::Response> SimLink::Call(pb::ClientMessage& request, UniqueFd* fd) {
   const std::uint64_t id = next_id_++;
   request.set_id(id);
   SOI_ASSIGN_OR_RETURN(pb::Response r, CallRaw(request.SerializeAsString(), fd));
-  if (r.id() != id && r.error().code() == pb::ERROR_CODE_NONE)
+  if (r.id() != id && r.error().code() == pb::ERROR_CODE_NONE) {
     return Corrupt("reply for request " + std::to_string(r.id()) + ", expected " +
                    std::to_string(id));
+  }
   return r;
 }
 
