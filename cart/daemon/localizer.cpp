@@ -37,9 +37,10 @@ Result<std::unique_ptr<Localizer>> Localizer::Create(const scene::Scene& scene,
                                                      const LocalizerOptions& options,
                                                      const OdometryHistory& odometry) {
   SOI_ASSIGN_OR_RETURN(fiducial::FiducialMap map, fiducial::FiducialMap::FromScene(scene));
-  if (map.size() < 2)
+  if (map.size() < 2) {
     return FailedPrecondition("scene '" + scene.name + "' maps " + std::to_string(map.size()) +
                               " fiducials; the live pose needs at least two");
+  }
   std::unique_ptr<Localizer> l(new Localizer(std::move(map), options, odometry));
   const scene::FloorPlan plan(scene);
   SOI_ASSIGN_OR_RETURN(l->tracker_, fiducial::FiducialTracker::Create(l->map_, plan.walls(), camera,
@@ -75,9 +76,10 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
     }
     initialised = initialised_;
   }
-  if (initialised && have_wheels_)
+  if (initialised && have_wheels_) {
     SOI_RETURN_IF_ERROR(filter_->PredictWheels(w.left_rad - last_wheels_.left_rad,
                                                w.right_rad - last_wheels_.right_rad));
+  }
   fiducial::PosePrior prior;
   if (initialised) {
     prior = filter_->Prior();
