@@ -325,14 +325,14 @@ Status Zlac8015dDrive::ReadStatusRegisters() {
   SOI_RETURN_IF_ERROR(Transact(link_->ReadRegisters(kRegMode, 2, mc, options_.read_retries,
                                                     "operating mode, control word")));
   if (latched_.ok() && mc[0] != kModeVelocity) {
-    const Status s = IoError(name() + ": operating mode (0x200D) reads " + std::to_string(mc[0]) +
-                             ", expected 3 (velocity)");
+    Status s = IoError(name() + ": operating mode (0x200D) reads " + std::to_string(mc[0]) +
+                       ", expected 3 (velocity)");
     Latch(s);
     return s;
   }
   if (latched_.ok() && mc[1] != kCmdEnable) {
-    const Status s = IoError(name() + ": drive no longer enabled: control word (0x200E) reads " +
-                             Hex(mc[1], 4) + ", expected 0x0008");
+    Status s = IoError(name() + ": drive no longer enabled: control word (0x200E) reads " +
+                       Hex(mc[1], 4) + ", expected 0x0008");
     Latch(s);
     return s;
   }
@@ -382,9 +382,9 @@ Status Zlac8015dDrive::Read(hal::DriveFeedback* feedback) {
 Status Zlac8015dDrive::EmergencyStop() {
   if (!link_->is_open()) return FailedPrecondition(name() + ": EmergencyStop while not open");
   // Retried: a repeated stop is never worse than a missed one.
-  const Status s = Transact(link_->WriteRegister(kRegControl, kCmdEmergencyStop,
-                                                 std::max(1, options_.write_retries),
-                                                 "control word: emergency stop"));
+  Status s = Transact(link_->WriteRegister(kRegControl, kCmdEmergencyStop,
+                                           std::max(1, options_.write_retries),
+                                           "control word: emergency stop"));
   Latch(s.ok() ? FailedPrecondition(name() + ": emergency stop (ClearFaults re-arms)") : s);
   return s;
 }
@@ -400,7 +400,7 @@ Status Zlac8015dDrive::ClearFaults() {
   latched_ = Status::Ok();
   // The full bring-up again: a drive that lost power in between is back at factory settings
   // (watchdog off).
-  const Status s = Bringup(/*reset_origin=*/false);
+  Status s = Bringup(/*reset_origin=*/false);
   if (s.ok() && !previous.ok()) {
     GetLogger("cart.drive")->info("{}: fault cleared: {}", name(), previous.message());
   }

@@ -15,8 +15,8 @@ namespace {
 
 std::string Ids(std::uint16_t v, std::uint16_t p) {
   char b[16];
-  std::snprintf(b, sizeof(b), "%04x:%04x", v, p);
-  return b;
+  const int n = std::snprintf(b, sizeof(b), "%04x:%04x", v, p);
+  return n > 0 ? std::string(b) : std::string();
 }
 
 std::string UsbError(int rc) {
@@ -47,7 +47,7 @@ constexpr int kMaxTransferErrors = 10;
 
 class UsbGamepad final : public hal::Gamepad {
  public:
-  UsbGamepad(UsbGamepadOptions options, Clock& clock) : o_(std::move(options)), clock_(clock) {}
+  UsbGamepad(UsbGamepadOptions options, Clock& clock) : o_(options), clock_(clock) {}
   ~UsbGamepad() override { Shutdown(); }
 
   std::string name() const override { return "usb:" + Ids(o_.vendor_id, o_.product_id); }
@@ -92,7 +92,7 @@ class UsbGamepad final : public hal::Gamepad {
           &UsbGamepad::OnHotplug, this, &hotplug_handle_);
       hotplug_ = rc == LIBUSB_SUCCESS;
     }
-    const Status open = OpenDevice();
+    Status open = OpenDevice();
     if (!open.ok() && o_.required) {
       Shutdown();
       return open;
@@ -103,7 +103,7 @@ class UsbGamepad final : public hal::Gamepad {
   Status OnActivate() override {
     state_ = {};
     if (handle_) {
-      const Status s = SubmitAll();
+      Status s = SubmitAll();
       if (!s.ok()) {
         CloseDevice();
         if (o_.required) return s;
@@ -174,13 +174,15 @@ class UsbGamepad final : public hal::Gamepad {
 
   Status OpenDevice() {
     HandlePtr h(libusb_open_device_with_vid_pid(ctx_.get(), o_.vendor_id, o_.product_id));
-    if (!h)
+    if (!h) {
       return NotFound("no " + Ids(o_.vendor_id, o_.product_id) +
                       " on the USB bus (or no permission to open it); " + ListDevices());
+    }
     libusb_set_auto_detach_kernel_driver(h.get(), 1);  // unsupported off Linux: then no-op
-    if (const int rc = libusb_claim_interface(h.get(), o_.interface_number); rc != 0)
+    if (const int rc = libusb_claim_interface(h.get(), o_.interface_number); rc != 0) {
       return Unavailable("claiming interface " + std::to_string(o_.interface_number) + ": " +
                          UsbError(rc));
+    }
     const Result<unsigned char> ep = FindEndpoint(h.get());
     if (!ep.ok()) {
       libusb_release_interface(h.get(), o_.interface_number);

@@ -53,6 +53,7 @@ GamepadMapping ParseGamepadMapping(const config::Node& node) {
   const config::Node deadman = node["deadman"];
   if (!deadman.defined() || deadman.IsNull()) return m;
   std::vector<std::string_view> names;
+  names.reserve(std::size(kButtons) + 2);
   for (Xbox360Button b : kButtons) names.push_back(Xbox360ButtonName(b));
   names.push_back("left_trigger");
   names.push_back("right_trigger");
@@ -75,9 +76,10 @@ GamepadMapping ParseGamepadMapping(const config::Node& node) {
 }
 
 Status UsbGamepadOptions::Validate() const {
-  if (interface_number < 0 || interface_number > 255)
+  if (interface_number < 0 || interface_number > 255) {
     return InvalidArgument("gamepad.interface: " + std::to_string(interface_number) +
                            ", expected 0..255");
+  }
   if (reopen_ms < 10)
     return InvalidArgument("gamepad.reopen_ms: " + std::to_string(reopen_ms) + ", expected >= 10");
   return mapping.Validate();

@@ -31,16 +31,18 @@ void DeadZone(double x, double y, double zone, double* ox, double* oy) {
 
 Result<Xbox360Report> ParseXbox360Report(std::span<const std::uint8_t> b) {
   if (b.empty()) return ParseError("xbox360 report: empty, expected 20 bytes");
-  if (b[0] != 0x00)
+  if (b[0] != 0x00) {
     return ParseError("xbox360 report: byte 0 (message type) is " + Hex(b[0], 2) +
                       ", expected 0x00 (input report)");
+  }
   if (b.size() < 2)
     return ParseError("xbox360 report: 1 byte, expected 20 (byte 1, the length, is missing)");
   if (b[1] != kXbox360ReportBytes)
     return ParseError("xbox360 report: byte 1 (length) is " + Hex(b[1], 2) + ", expected 0x14");
-  if (b.size() != kXbox360ReportBytes)
+  if (b.size() != kXbox360ReportBytes) {
     return ParseError("xbox360 report: " + std::to_string(b.size()) +
                       " bytes, expected 20 (as byte 1 says)");
+  }
   Xbox360Report r;
   r.buttons = static_cast<std::uint16_t>(b[2] | (b[3] << 8));
   r.left_trigger = b[4];
@@ -74,12 +76,14 @@ std::string_view Xbox360ButtonName(Xbox360Button b) {
 }
 
 Status GamepadMapping::Validate() const {
-  if (!(dead_zone >= 0 && dead_zone < 1))
+  if (!(dead_zone >= 0 && dead_zone < 1)) {
     return InvalidArgument("gamepad.dead_zone: " + std::to_string(dead_zone) +
                            ", expected a fraction in [0, 1)");
-  if (!(trigger_threshold > 0 && trigger_threshold < 1))
+  }
+  if (!(trigger_threshold > 0 && trigger_threshold < 1)) {
     return InvalidArgument("gamepad.trigger_threshold: " + std::to_string(trigger_threshold) +
                            ", expected a fraction in (0, 1)");
+  }
   if (deadman_buttons == 0 && !deadman_left_trigger && !deadman_right_trigger)
     return InvalidArgument("gamepad.deadman: empty, expected at least one button or trigger");
   return Status::Ok();

@@ -273,10 +273,12 @@ class GpiodLines final : public hal::GpioLines {
   Status CheckUnique(std::string_view key, gpiod_line* l,
                      std::vector<std::pair<std::string, unsigned>>* taken) const {
     const unsigned off = gpiod_line_offset(l);
-    for (const auto& [k, o] : *taken)
-      if (o == off)
+    for (const auto& [k, o] : *taken) {
+      if (o == off) {
         return InvalidArgument("gpio." + std::string(key) + " is line " + std::to_string(off) +
                                ", already gpio." + k);
+      }
+    }
     taken->emplace_back(std::string(key), off);
     return Status::Ok();
   }
@@ -290,10 +292,11 @@ class GpiodLines final : public hal::GpioLines {
 
   Status Set(OutputLine line, bool on) {
     const std::size_t i = static_cast<std::size_t>(line);
-    if (!out_[i])
+    if (!out_[i]) {
       return FailedPrecondition("output " + std::string(hal::OutputLineName(line)) +
                                 " is not configured (no gpio." +
                                 std::string(hal::OutputLineName(line)) + " section)");
+    }
     if (gpiod_line_set_value(out_[i].get(), on ? 1 : 0) != 0)
       return ErrnoStatus("setting " + std::string(hal::OutputLineName(line)), errno);
     return Status::Ok();
@@ -328,9 +331,10 @@ class GpiodLines final : public hal::GpioLines {
     for (nfds_t k = 0; k < n; ++k) {
       if (fds[k].revents == 0) continue;
       const std::size_t i = which[k];
-      if (fds[k].revents & (POLLERR | POLLHUP | POLLNVAL))
+      if (fds[k].revents & (POLLERR | POLLHUP | POLLNVAL)) {
         return IoError(name() + ": event fd of " + std::string(hal::InputLineName(kInputs[i])) +
                        " failed");
+      }
       gpiod_line_event ev[16];
       const int got = gpiod_line_event_read_multiple(in_[i].request.get(), ev, 16);
       if (got < 0) return ErrnoStatus(name() + ": reading edge events", errno);

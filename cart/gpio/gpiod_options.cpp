@@ -59,9 +59,10 @@ std::string LineOptions::Describe() const {
 
 Status GpiodOptions::Validate() const {
   if (chip.empty()) return InvalidArgument("gpio.chip: empty, expected a chip name, path or label");
-  if (debounce_ms < 0 || debounce_ms > 1000)
+  if (debounce_ms < 0 || debounce_ms > 1000) {
     return InvalidArgument("gpio.debounce_ms: " + std::to_string(debounce_ms) +
                            ", expected 0..1000");
+  }
   if (!inputs[0].configured)
     return InvalidArgument("gpio.estop: missing; the e-stop line is required");
   struct Used {
@@ -79,9 +80,10 @@ Status GpiodOptions::Validate() const {
       return InvalidArgument("gpio." + std::string(used[i].key) + ".line: missing");
     for (std::size_t j = 0; j < i; ++j) {
       const LineOptions& b = *used[j].line;
-      if ((a.offset >= 0 && a.offset == b.offset) || (a.offset < 0 && a.name == b.name))
+      if ((a.offset >= 0 && a.offset == b.offset) || (a.offset < 0 && a.name == b.name)) {
         return InvalidArgument("gpio." + std::string(used[i].key) + ".line: " + a.Describe() +
                                " is already gpio." + std::string(used[j].key));
+      }
     }
   }
   return Status::Ok();
