@@ -66,7 +66,7 @@ inline geom::Vec2d Point(const Json& v, const std::string& path) {
   if (!v.is_array() || v.size() != 2 || !v[0].is_number() || !v[1].is_number()) {
     throw FieldError(path + ": expected a point [x, y]");
   }
-  const geom::Vec2d p(v[0].get<double>(), v[1].get<double>());
+  geom::Vec2d p(v[0].get<double>(), v[1].get<double>());
   if (!std::isfinite(p.x()) || !std::isfinite(p.y())) throw FieldError(path + ": not finite");
   return p;
 }

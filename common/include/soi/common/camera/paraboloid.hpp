@@ -15,6 +15,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstddef>
 
 #include "soi/common/camera/scalar.hpp"
 
@@ -84,7 +85,7 @@ struct ParaboloidModel {
     }
     if (j_intr != nullptr) {
       for (int r = 0; r < 2; ++r) {
-        double* row = j_intr + r * kNumParams;
+        double* row = j_intr + std::ptrdiff_t{r} * kNumParams;
         row[kFocalRadius] = p[r] / denom;
         row[kCx] = r == 0 ? 1.0 : 0.0;
         row[kCy] = r == 1 ? 1.0 : 0.0;
