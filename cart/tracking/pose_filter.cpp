@@ -6,6 +6,7 @@
 #include <Eigen/Eigenvalues>
 #include <cmath>
 #include <string>
+#include <utility>
 
 #include "soi/common/fiducial/pose_from_bearings.hpp"
 
@@ -56,7 +57,7 @@ Status PoseFilterOptions::Validate() const {
 }
 
 PoseFilter::PoseFilter(const fiducial::FiducialMap& map, PoseFilterOptions options)
-    : map_(&map), options_(options) {}
+    : map_(&map), options_(std::move(options)) {}
 
 Status PoseFilter::Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance) {
   SOI_RETURN_IF_ERROR(options_.Validate());

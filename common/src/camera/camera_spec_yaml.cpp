@@ -18,9 +18,10 @@ Result<CameraSpec> FromDocument(const config::Document& doc) {
   auto model = CreateCameraModel(spec);
   if (!model.ok()) {
     std::string path = "model";
-    for (const auto& [name, value] : spec.parameters)
+    for (const auto& [name, value] : spec.parameters) {
       if (model.status().message().find("'" + name + "'") != std::string::npos)
         path = "parameters." + name;
+    }
     if (path == "model" && root.Has("parameters") &&
         model.status().message().find("parameter") != std::string::npos)
       path = "parameters";
@@ -69,7 +70,7 @@ std::string CameraSpecToYaml(const CameraSpec& spec) {
       << "\nwidth: " << spec.width << "\nheight: " << spec.height << "\nparameters:\n";
   for (const auto& [name, value] : spec.parameters) {
     char buf[64];
-    std::snprintf(buf, sizeof(buf), "%.17g", value);
+    if (std::snprintf(buf, sizeof(buf), "%.17g", value) < 0) buf[0] = '\0';
     out << "  " << name << ": " << buf << "\n";
   }
   return out.str();

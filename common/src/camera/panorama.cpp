@@ -19,26 +19,32 @@ Eigen::Vector3d Direction(double azimuth_rad, double elevation_rad) {
 }  // namespace
 
 Status PanoramaOptions::Validate() const {
-  if (width < 1 || width > kMaxSide)
+  if (width < 1 || width > kMaxSide) {
     return InvalidArgument("panorama width " + std::to_string(width) + ": expected 1.." +
                            std::to_string(kMaxSide));
-  if (height < 1 || height > kMaxSide)
+  }
+  if (height < 1 || height > kMaxSide) {
     return InvalidArgument("panorama height " + std::to_string(height) + ": expected 1.." +
                            std::to_string(kMaxSide));
-  if (elevation_min_deg.has_value() != elevation_max_deg.has_value())
+  }
+  if (elevation_min_deg.has_value() != elevation_max_deg.has_value()) {
     return InvalidArgument(
         "panorama elevation_min_deg and elevation_max_deg: expected both or neither");
+  }
   if (elevation_min_deg) {
     const double lo = *elevation_min_deg, hi = *elevation_max_deg;
-    if (!std::isfinite(lo) || lo < -90.0 || lo > 90.0)
+    if (!std::isfinite(lo) || lo < -90.0 || lo > 90.0) {
       return InvalidArgument("panorama elevation_min_deg " + std::to_string(lo) +
                              ": expected a finite value in [-90, 90]");
-    if (!std::isfinite(hi) || hi < -90.0 || hi > 90.0)
+    }
+    if (!std::isfinite(hi) || hi < -90.0 || hi > 90.0) {
       return InvalidArgument("panorama elevation_max_deg " + std::to_string(hi) +
                              ": expected a finite value in [-90, 90]");
-    if (!(lo < hi))
+    }
+    if (!(lo < hi)) {
       return InvalidArgument("panorama elevation_min_deg " + std::to_string(lo) +
                              ": expected below elevation_max_deg " + std::to_string(hi));
+    }
   }
   return Status::Ok();
 }
@@ -70,9 +76,10 @@ Result<CylindricalPanorama> CylindricalPanorama::Create(const CameraSpec& spec,
 Result<CylindricalPanorama> CylindricalPanorama::Create(const CameraModel& camera,
                                                         const PanoramaOptions& options) {
   SOI_RETURN_IF_ERROR(options.Validate());
-  if (camera.width() < 1 || camera.height() < 1)
+  if (camera.width() < 1 || camera.height() < 1) {
     return InvalidArgument("panorama: camera image " + std::to_string(camera.width()) + "x" +
                            std::to_string(camera.height()) + ": expected a positive size");
+  }
   CylindricalPanorama p;
   p.width_ = options.width;
   p.height_ = options.height;

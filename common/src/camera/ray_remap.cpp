@@ -34,12 +34,14 @@ std::optional<Eigen::Vector2d> ImageOfRay(const CameraModel& camera, const Eigen
 
 Result<RayRemap> RayRemap::Create(const CameraModel& camera, int width, int height,
                                   const RayOf& ray_of) {
-  if (width < 1 || width > kMaxRemapSide || height < 1 || height > kMaxRemapSide)
+  if (width < 1 || width > kMaxRemapSide || height < 1 || height > kMaxRemapSide) {
     return InvalidArgument("remap output " + std::to_string(width) + "x" + std::to_string(height) +
                            ": expected 1.." + std::to_string(kMaxRemapSide) + " per side");
-  if (camera.width() < 1 || camera.height() < 1)
+  }
+  if (camera.width() < 1 || camera.height() < 1) {
     return InvalidArgument("remap: camera image " + std::to_string(camera.width()) + "x" +
                            std::to_string(camera.height()) + ": expected a positive size");
+  }
   RayRemap m;
   m.width_ = width;
   m.height_ = height;
@@ -69,17 +71,20 @@ std::optional<Eigen::Vector2d> RayRemap::SourceAt(int c, int r) const {
 }
 
 Status RayRemap::Apply(image::ConstImageView src, image::Image* out) const {
-  if (src.format != image::PixelFormat::kGray8 && src.format != image::PixelFormat::kRgb8)
+  if (src.format != image::PixelFormat::kGray8 && src.format != image::PixelFormat::kRgb8) {
     return InvalidArgument(std::string("remap source format ") +
                            image::PixelFormatName(src.format) + ": expected gray8 or rgb8");
-  if (src.data == nullptr || src.width != source_width_ || src.height != source_height_)
+  }
+  if (src.data == nullptr || src.width != source_width_ || src.height != source_height_) {
     return InvalidArgument("remap source image " + std::to_string(src.width) + "x" +
                            std::to_string(src.height) + ": expected the camera's " +
                            std::to_string(source_width_) + "x" + std::to_string(source_height_));
+  }
   const int ch = image::Channels(src.format);
-  if (src.stride < static_cast<std::size_t>(src.width) * static_cast<std::size_t>(ch))
+  if (src.stride < static_cast<std::size_t>(src.width) * static_cast<std::size_t>(ch)) {
     return InvalidArgument("remap source stride " + std::to_string(src.stride) +
                            ": expected at least width x channels");
+  }
   SOI_RETURN_IF_ERROR(out->Reset(width_, height_, src.format));
   for (int r = 0; r < height_; ++r) {
     std::uint8_t* dst = out->row(r);
