@@ -74,7 +74,8 @@ Decomposition Decompose(const std::vector<Polygon2>& rings) {
   std::vector<double> ys;
   for (const Polygon2& ring : rings) {
     for (std::size_t i = 0; i < ring.size(); ++i) {
-      const Vec2d a = ring[i], b = ring[(i + 1) % ring.size()];
+      const Vec2d& a = ring[i];
+      const Vec2d& b = ring[(i + 1) % ring.size()];
       ys.push_back(a.y());
       if (std::abs(a.y() - b.y()) <= 1e-12) continue;  // horizontal edges bound no slab
       d.edges.push_back(a.y() < b.y() ? LocalEdge{a, b} : LocalEdge{b, a});

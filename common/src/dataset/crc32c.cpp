@@ -24,7 +24,7 @@ __attribute__((target("sse4.2"))) uint32_t ExtendHardware(uint32_t crc, const ui
                                                           size_t n) {
   uint64_t state = crc ^ 0xFFFFFFFFu;
   while (n >= 8) {
-    uint64_t word;
+    uint64_t word = 0;
     std::memcpy(&word, p, 8);  // unaligned-safe load
     state = _mm_crc32_u64(state, word);
     p += 8;

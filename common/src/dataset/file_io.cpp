@@ -26,7 +26,7 @@ void UniqueFd::reset() {
 }
 
 Result<UniqueFd> Open(const std::filesystem::path& path, int flags, unsigned mode) {
-  int fd;
+  int fd = -1;
   do {
     fd = ::open(path.c_str(), flags | O_CLOEXEC, mode);
   } while (fd < 0 && errno == EINTR);
@@ -86,7 +86,7 @@ Status PreadAll(int fd, void* data, size_t size, uint64_t offset,
 }
 
 Status DataSync(int fd, const std::filesystem::path& path) {
-  int rc;
+  int rc = 0;
   do {
     rc = ::fdatasync(fd);
   } while (rc != 0 && errno == EINTR);
@@ -95,7 +95,7 @@ Status DataSync(int fd, const std::filesystem::path& path) {
 }
 
 Status Truncate(int fd, uint64_t size, const std::filesystem::path& path) {
-  int rc;
+  int rc = 0;
   do {
     rc = ::ftruncate(fd, static_cast<off_t>(size));
   } while (rc != 0 && errno == EINTR);
@@ -108,7 +108,7 @@ Status Truncate(int fd, uint64_t size, const std::filesystem::path& path) {
 
 Status SyncDirectory(const std::filesystem::path& dir) {
   SOI_ASSIGN_OR_RETURN(UniqueFd fd, Open(dir, O_RDONLY | O_DIRECTORY));
-  int rc;
+  int rc = 0;
   do {
     rc = ::fsync(fd.get());
   } while (rc != 0 && errno == EINTR);

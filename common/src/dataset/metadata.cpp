@@ -8,8 +8,8 @@ namespace soi::dataset {
 
 std::string SegmentFileName(uint32_t segment_id) {
   char name[32];
-  std::snprintf(name, sizeof(name), "segment-%06u.bin", segment_id);
-  return name;
+  const int n = std::snprintf(name, sizeof(name), "segment-%06u.bin", segment_id);
+  return n > 0 ? std::string(name) : std::string();
 }
 
 nlohmann::json MetadataToJson(const Metadata& m) {

@@ -144,8 +144,10 @@ Result<std::vector<uint8_t>> DatasetReader::ReadFrame(size_t k) const {
   const uint32_t crc = Crc32c(bytes);
   if (crc != e.record.frame_crc32c) {
     char buf[64];
-    std::snprintf(buf, sizeof(buf), ": CRC32C is %08x, the record says %08x", crc,
-                  e.record.frame_crc32c);
+    if (std::snprintf(buf, sizeof(buf), ": CRC32C is %08x, the record says %08x", crc,
+                      e.record.frame_crc32c) < 0) {
+      buf[0] = '\0';
+    }
     return Corrupt(FrameName(e) + buf);
   }
   return bytes;
