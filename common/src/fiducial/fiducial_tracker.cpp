@@ -111,9 +111,10 @@ Result<std::unique_ptr<FiducialTracker>> FiducialTracker::Create(const FiducialM
     } else {
       f = d->tag41h12 = tagStandard41h12_create();
     }
-    if (f == nullptr)
+    if (f == nullptr) {
       return Internal("libapriltag: cannot create family " +
                       std::string(scene::TagFamilyName(fam)));
+    }
     apriltag_detector_add_family(d->detector, f);
   }
   d->detector->nthreads = options.detector_threads;
@@ -276,7 +277,7 @@ Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const
     double best_d2 = 1e300;
     for (int i = 0; i < dets.size(); ++i) {
       const apriltag_detection_t* d = dets.at(i);
-      scene::TagFamily fam;
+      scene::TagFamily fam = scene::TagFamily::kTag36h11;  // set by FamilyOf
       if (!detectors_->FamilyOf(d->family, &fam) || fam != f.family || d->id != f.id) continue;
       attempt.best_margin = std::max(attempt.best_margin, d->decision_margin);
       if (d->decision_margin < options_.min_decision_margin) continue;
@@ -332,7 +333,7 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
       for (int x = 0; x < w; ++x) dst[w - 1 - x] = src[x];
     } else {
       for (int x = 0; x < w; ++x) {
-        const std::uint8_t* p = src + 3 * x;
+        const std::uint8_t* p = src + std::ptrdiff_t{3} * x;
         dst[w - 1 - x] = static_cast<std::uint8_t>((p[0] + p[1] + p[2] + 1) / 3);
       }
     }
@@ -344,7 +345,7 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
   const camera::CameraModel& cam = predictor_.camera();
   for (int i = 0; i < dets.size(); ++i) {
     const apriltag_detection_t* d = dets.at(i);
-    scene::TagFamily fam;
+    scene::TagFamily fam = scene::TagFamily::kTag36h11;  // set by FamilyOf
     if (!detectors_->FamilyOf(d->family, &fam)) continue;
     const int index = predictor_.map().Find(fam, d->id);
     if (index < 0) {

@@ -87,7 +87,7 @@ Status PatchRectifier::Rectify(const image::ConstImageView& frame, const PatchGe
       const double ax = px.x() - x0, ay = px.y() - y0;
       const std::uint8_t* r0 = frame.row(y0) + static_cast<std::ptrdiff_t>(x0) * channels;
       const std::uint8_t* r1 = frame.row(y0 + 1) + static_cast<std::ptrdiff_t>(x0) * channels;
-      double a, b, cc, d;
+      double a = 0, b = 0, cc = 0, d = 0;
       if (channels == 1) {
         a = r0[0], b = r0[1], cc = r1[0], d = r1[1];
       } else {
