@@ -63,7 +63,7 @@ Status PoseFromBearingsOptions::Validate() const {
 Result<geom::SE2d> PoseFromBearingPair(const FiducialMap& map, const geom::SE3d& T_cart_camera,
                                        const Bearing& a, const Bearing& b) {
   const geom::Mat3d R = T_cart_camera.rotationMatrix();
-  const geom::Vec3d o = T_cart_camera.translation();
+  const geom::Vec3d& o = T_cart_camera.translation();
   geom::Vec2d P[2], F[2];
   const Bearing* in[2] = {&a, &b};
   for (int k = 0; k < 2; ++k) {

@@ -19,7 +19,7 @@ void VisibilityPredictor::Predict(const geom::SE3d& T_world_camera,
                                   std::vector<PredictedTag>* out) const {
   out->clear();
   const geom::SE3d T_camera_world = T_world_camera.inverse();
-  const geom::Vec3d eye = T_world_camera.translation();
+  const geom::Vec3d& eye = T_world_camera.translation();
   const double cos_max_view = std::cos(options_.max_view_angle_rad);
   static constexpr double kCornerSign[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
   for (std::size_t i = 0; i < map_->size(); ++i) {

@@ -15,7 +15,8 @@ Eigen::Vector3d YawPitchRollFromRotation(const Mat3d& R) {
   // R = Rz(y) Ry(p) Rx(r): R(2,0) = -sin p. Clamp so rounding never leaves asin's domain.
   const double sp = std::clamp(-R(2, 0), -1.0, 1.0);
   const double pitch = std::asin(sp);
-  double yaw, roll;
+  double yaw = 0.0;
+  double roll = 0.0;
   if (std::abs(sp) > 1.0 - 1e-12) {
     // Gimbal lock: only yaw - roll (or yaw + roll) is defined; put it all in yaw.
     roll = 0.0;

@@ -36,7 +36,8 @@ struct WriteContext {
 // error_ptr is the first member (char error[256]) of either context.
 void OnError(png_structp png, png_const_charp message) {
   char* error = static_cast<char*>(png_get_error_ptr(png));
-  std::snprintf(error, 256, "%s", message != nullptr ? message : "(no message)");
+  // A message cut to the buffer is still the message.
+  static_cast<void>(std::snprintf(error, 256, "%s", message != nullptr ? message : "(no message)"));
   png_longjmp(png, 1);
 }
 
@@ -47,9 +48,9 @@ void ReadFromMemory(png_structp png, png_bytep out, png_size_t length) {
   auto* ctx = static_cast<ReadContext*>(png_get_io_ptr(png));
   if (length > ctx->size - ctx->pos) {
     char message[128];
-    std::snprintf(message, sizeof message,
-                  "unexpected end of data: needed %zu bytes at byte %zu of %zu",
-                  static_cast<std::size_t>(length), ctx->pos, ctx->size);
+    static_cast<void>(std::snprintf(message, sizeof message,
+                                    "unexpected end of data: needed %zu bytes at byte %zu of %zu",
+                                    static_cast<std::size_t>(length), ctx->pos, ctx->size));
     png_error(png, message);
   }
   std::memcpy(out, ctx->data + ctx->pos, length);
@@ -148,7 +149,7 @@ Result<std::vector<std::uint8_t>> ReadWholeFile(const std::filesystem::path& pat
   }
   const bool failed = std::ferror(f) != 0;
   const int err = errno;
-  std::fclose(f);
+  static_cast<void>(std::fclose(f));  // opened for reading: closing loses nothing
   if (failed) return ErrnoStatus("reading PNG " + path.string(), err);
   return bytes;
 }

@@ -155,7 +155,7 @@ VH RecordSample(Impl& impl, SampleId id, VH v, bool created, std::vector<Duplica
 template <int N, typename Simplex, typename Outside, typename Side>
 bool Walk(Simplex& s, CGAL::Orientation (&o)[N], std::uint64_t& rng, Simplex* last,
           std::uint64_t* steps, Outside outside, Side side) {
-  constexpr unsigned n = static_cast<unsigned>(N);
+  constexpr unsigned kN = static_cast<unsigned>(N);
   Simplex prev;
   std::uint64_t walked = 0;
   bool inside = true;
@@ -165,10 +165,10 @@ bool Walk(Simplex& s, CGAL::Orientation (&o)[N], std::uint64_t& rng, Simplex* la
       break;
     }
     ++walked;
-    const unsigned r = NextRandom(rng) % n;
+    const unsigned r = NextRandom(rng) % kN;
     bool moved = false;
-    for (unsigned k = 0; k < n; ++k) {
-      const int i = static_cast<int>((r + k) % n);
+    for (unsigned k = 0; k < kN; ++k) {
+      const int i = static_cast<int>((r + k) % kN);
       if (s->neighbor(i) == prev) {
         o[i] = CGAL::POSITIVE;  // we came across this facet from its negative side
         continue;
@@ -355,7 +355,8 @@ std::vector<SampleId> CollapseSamples(Impl& impl, SampleId u, SampleId v) {
 // The two sample ids of a CGAL edge (a (face, i) pair in 2-D, a (cell, i, j) triple in 3-D).
 template <typename E>
 Edge EdgeOf(const E& e) {
-  SampleId a, b;
+  SampleId a = kNoSample;
+  SampleId b = kNoSample;
   if constexpr (requires { e.third; }) {
     a = e.first->vertex(e.second)->info();
     b = e.first->vertex(e.third)->info();
@@ -378,18 +379,18 @@ std::vector<Edge> SortedEdges(It begin, It end) {
 // (-1 where `outside(neighbour)`, i.e. at the hull boundary).
 template <typename Out, typename It, typename Outside>
 std::vector<Out> Snapshot(It begin, It end, Outside outside) {
-  constexpr int n = static_cast<int>(std::tuple_size_v<decltype(Out::ids)>);
+  constexpr int kN = static_cast<int>(std::tuple_size_v<decltype(Out::ids)>);
   std::vector<Out> out;
   std::unordered_map<const void*, std::int64_t> index;
   for (It s = begin; s != end; ++s) {
     index[&*s] = static_cast<std::int64_t>(out.size());
     Out t;
-    for (int i = 0; i < n; ++i) t.ids[static_cast<std::size_t>(i)] = s->vertex(i)->info();
+    for (int i = 0; i < kN; ++i) t.ids[static_cast<std::size_t>(i)] = s->vertex(i)->info();
     out.push_back(t);
   }
   std::size_t k = 0;
   for (It s = begin; s != end; ++s, ++k) {
-    for (int i = 0; i < n; ++i) {
+    for (int i = 0; i < kN; ++i) {
       const auto nb = s->neighbor(i);
       out[k].neighbours[static_cast<std::size_t>(i)] = outside(nb) ? -1 : index.at(&*nb);
     }

@@ -61,7 +61,8 @@ struct Edge {
   SampleId a = kNoSample;
   SampleId b = kNoSample;
   bool operator==(const Edge&) const = default;
-  auto operator<=>(const Edge&) const = default;
+  // clang-tidy 14 reports the 0 it compares the synthesized result with.
+  auto operator<=>(const Edge&) const = default;  // NOLINT(modernize-use-nullptr)
 };
 
 // A triangle (plane, sphere) of a snapshot: its sample ids counter-clockwise (seen from outside
