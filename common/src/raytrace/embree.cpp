@@ -19,7 +19,7 @@ Result<Scene> NewScene(RTCDevice device, const char* what) {
 
 RTCRayHit MakeRayHit(const geom::Vec3d& origin, const geom::Vec3d& direction, double tnear,
                      double tfar) {
-  RTCRayHit rh;
+  RTCRayHit rh{};
   rh.ray.org_x = static_cast<float>(origin.x());
   rh.ray.org_y = static_cast<float>(origin.y());
   rh.ray.org_z = static_cast<float>(origin.z());

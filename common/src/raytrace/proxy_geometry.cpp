@@ -86,7 +86,7 @@ bool ProxyGeometry::Intersect(const geom::Vec3d& origin, const geom::Vec3d& dire
   const geom::SE3d inv = proxy_offset.inverse();
   const geom::Vec3d o = inv * origin;
   const geom::Vec3d d = inv.rotate(direction);
-  RTCIntersectContext context;
+  RTCIntersectContext context{};
   rtcInitIntersectContext(&context);
   RTCRayHit rh = MakeRayHit(o, d);
   rtcIntersect1(impl_->scene.get(), &context, &rh);
@@ -136,7 +136,7 @@ void ProxyGeometry::IntersectStream(std::span<const Eigen::Vector3f> origins,
     rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
     rh.hit.primID = RTC_INVALID_GEOMETRY_ID;
   }
-  RTCIntersectContext context;
+  RTCIntersectContext context{};
   rtcInitIntersectContext(&context);
   context.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
   rtcIntersect1M(impl_->scene.get(), &context, rays.data(), static_cast<unsigned>(n),

@@ -29,9 +29,10 @@ Result<SE3d> PoseFromJson(const nlohmann::json& j, const std::string& where) {
     v[i] = e.get<double>();
   }
   Eigen::Quaterniond quat(v[3], v[4], v[5], v[6]);
-  if (std::abs(quat.norm() - 1.0) > 1e-6)
+  if (std::abs(quat.norm() - 1.0) > 1e-6) {
     return InvalidArgument(where + ": quaternion of norm " + std::to_string(quat.norm()) +
                            ": expected a unit quaternion");
+  }
   return SE3d(quat.normalized(), Vec3d(v[0], v[1], v[2]));
 }
 
@@ -72,9 +73,10 @@ Result<std::vector<FramePose>> BundlePoses(const dataset::DatasetReader& reader,
       return InvalidArgument(where + ": frame_number: expected an unsigned integer");
     const auto n = frames[i]["frame_number"].get<std::uint64_t>();
     const auto it = index_of.find(n);
-    if (it == index_of.end())
+    if (it == index_of.end()) {
       return InvalidArgument(where + ": frame_number " + std::to_string(n) +
                              " is not in the dataset " + reader.dir().string());
+    }
     SOI_ASSIGN_OR_RETURN(const SE3d T, PoseFromJson(frames[i], where));
     out.push_back({it->second, n, T});
   }

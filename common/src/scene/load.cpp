@@ -29,7 +29,7 @@ Vec3d Vec3Or(const Node& parent, std::string_view key, const NumberSpec& spec, V
   const auto v = parent.Numbers(key, spec, 3, {def.x(), def.y(), def.z()});
   return {v[0], v[1], v[2]};
 }
-Vec3d Color(const Node& parent, std::string_view key, Vec3d def) {
+Vec3d Color(const Node& parent, std::string_view key, const Vec3d& def) {
   return Vec3Or(parent, key, NumberSpec::Range(0, 1, "linear RGB"), def);
 }
 
@@ -310,7 +310,7 @@ Status ReadObj(const std::filesystem::path& path, Object& o) {
     std::string tag;
     if (!(ls >> tag) || tag[0] == '#') continue;
     if (tag == "v") {
-      double x, y, z;
+      double x = 0, y = 0, z = 0;
       if (!(ls >> x >> y >> z)) {
         return ParseError(fmt::format("{}:{}: expected 'v x y z'", path.string(), line_no));
       }
