@@ -708,6 +708,7 @@ BundleResult BundleAdjust(const CalibrationProblem& p, const BundleOptions& o) {
     co.algorithm_type = ceres::SPARSE_QR;
     ceres::Covariance covariance(co);
     std::vector<std::pair<const double*, const double*>> blocks;
+    blocks.reserve(cov_frames.size());
     for (int f : cov_frames) {
       blocks.emplace_back(s.poses[static_cast<size_t>(f)].data(),
                           s.poses[static_cast<size_t>(f)].data());

@@ -151,7 +151,7 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
   fit.rms_px = std::sqrt(sum2 / (2.0 * static_cast<double>(sigmas.size())));
   fit.variance_factor = 2.0 * summary.final_cost / static_cast<double>(n_res - n_free);
 
-  std::array<double, kN * kN> cov{};
+  std::array<double, static_cast<std::size_t>(kN) * kN> cov{};
   if (options.compute_covariance && summary.IsSolutionUsable()) {
     ceres::Covariance::Options co;
     co.num_threads = options.num_threads;

@@ -159,9 +159,10 @@ Result<std::vector<FiducialPrior>> FiducialsFromJson(const nlohmann::json& j,
 
 std::vector<std::string> FiducialFamilies(const std::vector<FiducialPrior>& fiducials) {
   std::vector<std::string> families;
-  for (const FiducialPrior& f : fiducials)
+  for (const FiducialPrior& f : fiducials) {
     if (std::find(families.begin(), families.end(), f.family) == families.end())
       families.push_back(f.family);
+  }
   return families;
 }
 

@@ -92,7 +92,7 @@ bool ProjectThrough(const PointProjector& cam, const T* p, T* pixel) {
   } else {
     const double pd[3] = {p[0].a, p[1].a, p[2].a};
     if (!cam.Project(pd, u, j)) return false;
-    for (int r = 0; r < 2; ++r) {
+    for (std::size_t r = 0; r < 2; ++r) {
       pixel[r].a = u[r];
       pixel[r].v = j[3 * r] * p[0].v + j[3 * r + 1] * p[1].v + j[3 * r + 2] * p[2].v;
     }
