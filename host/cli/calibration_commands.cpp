@@ -464,9 +464,10 @@ void RunBatch(const BatchArgs& a) {
   nlohmann::json summary = {{"runs", rows},
                             {"failures", failures},
                             {"intrinsics", have_intrinsics ? "intrinsics/intrinsics.json" : ""}};
-  for (auto& r : summary["runs"])
+  for (auto& r : summary["runs"]) {
     for (auto& [k, v] : r.items())
       if (v.is_number() && !std::isfinite(v.get<double>())) v = nullptr;
+  }
   WriteOrFail(group, out / "batch.json", summary.dump(2) + "\n");
   WriteOrFail(group, out / "batch.html", report::HtmlPage("Calibration of several runs", html));
   std::printf("wrote %s and %s\n", (out / "batch.json").string().c_str(),

@@ -230,9 +230,10 @@ void RegisterCartCommands(CLI::App& app) {
     pb::Request req;
     req.mutable_get_events();
     const pb::Reply rep = CallOrFail(*c, req);
-    for (const pb::Event& e : rep.events().events())
+    for (const pb::Event& e : rep.events().events()) {
       std::printf("%8.3f  %-8s %-20s %s\n", static_cast<double>(e.time_ns()) * 1e-9,
                   pb::EventKind_Name(e.kind()).c_str() + 11, e.what().c_str(), e.detail().c_str());
+    }
   });
 }
 
