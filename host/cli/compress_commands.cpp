@@ -27,7 +27,7 @@ namespace fs = std::filesystem;
 
 // A run directory (soi-sim-capture's RUN, holding dataset/) or the dataset directory itself.
 fs::path DatasetDir(const std::string& run) {
-  const fs::path p(run);
+  fs::path p(run);
   if (!fs::exists(p / "metadata.json") && fs::exists(p / "dataset" / "metadata.json"))
     return p / "dataset";
   return p;
@@ -113,9 +113,10 @@ void RunCompress(const CompressArgs& a) {
                             ProgressOutput::Stderr(), SteadyClock::Instance(), po);
   auto sum = sea::Compress(in, o, a.out, &progress);
   progress.Finish();
-  if (!sum.ok())
+  if (!sum.ok()) {
     Fail(cmd, sum.status().code() == StatusCode::kIoError ? kExitOutputError : kExitCannotOpen,
          sum.status().ToString());
+  }
   std::uint64_t jpeg_bytes = 0;
   for (const run::FramePose& fp : poses) jpeg_bytes += r.record(fp.index).frame_length;
   const sea::CompressSummary& s = *sum;
@@ -133,9 +134,10 @@ void RunCompress(const CompressArgs& a) {
               jpeg_bytes / 1e6);
   std::printf("  PSNR against the captured frames: mean %.2f dB, min %.2f dB\n", s.mean_psnr,
               s.min_psnr);
-  if (s.mean_energy_before > 0)
+  if (s.mean_energy_before > 0) {
     std::printf("  residual energy: %.1f before, %.1f after the offset search\n",
                 s.mean_energy_before, s.mean_energy_after);
+  }
   std::printf("  time %.1f s (tree %.2f s), %.1f ms per image\n", s.seconds_total, s.seconds_tree,
               1e3 * s.seconds_total / static_cast<double>(s.images));
   for (const std::string& note : s.notes) std::printf("  note: %s\n", note.c_str());
@@ -170,9 +172,10 @@ void RunCompress(const CompressArgs& a) {
 
 void RunInfo(const std::string& path) {
   auto file = sea::SeaFile::Open(path);
-  if (!file.ok())
+  if (!file.ok()) {
     Fail("sea info", file.status().code() == StatusCode::kCorrupt ? kExitCorrupt : kExitCannotOpen,
          file.status().ToString());
+  }
   const sea::SeaDirectory& d = (*file)->directory();
   const sea::SeaHeader& h = d.header();
   std::size_t kinds[3] = {0, 0, 0};
@@ -200,9 +203,10 @@ void RunInfo(const std::string& path) {
 void RunCheck(const std::string& path, const std::string& against) {
   const char* cmd = "sea check";
   auto file = sea::SeaFile::Open(path);
-  if (!file.ok())
+  if (!file.ok()) {
     Fail(cmd, file.status().code() == StatusCode::kCorrupt ? kExitCorrupt : kExitCannotOpen,
          file.status().ToString());
+  }
   const sea::SeaFile& f = **file;
   const sea::SeaDirectory& d = f.directory();
   auto dec = sea::SeaDecoder::Create(d);
@@ -229,10 +233,11 @@ void RunCheck(const std::string& path, const std::string& against) {
     if (!img.ok()) Fail(cmd, kExitCorrupt, img.status().ToString());
     if (reader) {
       const auto it = by_frame.find(d.node(node).frame_number);
-      if (it == by_frame.end())
+      if (it == by_frame.end()) {
         Fail(cmd, kExitCannotOpen,
              "frame " + std::to_string(d.node(node).frame_number) + " of node " +
                  std::to_string(node) + " is not in " + against);
+      }
       auto bytes = reader->ReadFrame(it->second);
       if (!bytes.ok()) Fail(cmd, kExitCannotOpen, bytes.status().ToString());
       image::JpegDecodeOptions jo;
@@ -250,9 +255,10 @@ void RunCheck(const std::string& path, const std::string& against) {
   progress.Finish();
   std::printf("%s: ok: %zu images decode, every blob and record checks\n", path.c_str(),
               d.image_count());
-  if (compared)
+  if (compared) {
     std::printf("  PSNR against %s: mean %.2f dB, min %.2f dB over %zu images\n", against.c_str(),
                 psnr_sum / static_cast<double>(compared), psnr_min, compared);
+  }
 }
 
 }  // namespace
