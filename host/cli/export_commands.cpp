@@ -54,9 +54,10 @@ std::vector<exports::Fiducial3d> Fiducials(const ExportArgs& a, const dataset::D
     if (!j.is_discarded() && j.contains("fiducials") && j["fiducials"].is_array()) {
       for (const nlohmann::json& t : j["fiducials"]) {
         if (!t.contains("id") || !t.contains("position") || !t["position"].is_array() ||
-            t["position"].size() != 3)
+            t["position"].size() != 3) {
           Fail(kCommand, kExitCannotOpen,
                a.poses + ": fiducials: expected id and position [x, y, z]");
+        }
         out.push_back({t["id"].get<int>(),
                        {t["position"][0].get<double>(), t["position"][1].get<double>(),
                         t["position"][2].get<double>()}});

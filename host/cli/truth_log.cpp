@@ -38,9 +38,10 @@ Result<std::vector<TruthSample>> ReadTruthLog(const std::string& path) {
     for (std::string c; std::getline(ss, c, ',');) {
       char* end = nullptr;
       v.push_back(std::strtod(c.c_str(), &end));
-      if (end == c.c_str())
+      if (end == c.c_str()) {
         return ParseError(path + ":" + std::to_string(n) + ": column " + std::to_string(v.size()) +
                           ": expected a number, got '" + c + "'");
+      }
     }
     if (v.size() < cols.size()) continue;  // a torn last line of a killed simulator
     // Heading of a camera rotated about z only: 2 atan2(qz, qw).

@@ -79,9 +79,10 @@ bool Feasible(const Vec2d& p, double camera_z, const std::vector<Measured>& ms, 
 Status ErrorModelOptions::Validate() const {
   if (!(fiducial_bound_m >= 0) || !std::isfinite(fiducial_bound_m))
     return InvalidArgument("error_model.fiducial_bound_m: expected a finite value >= 0");
-  if (directions < 8 || directions > 4096)
+  if (directions < 8 || directions > 4096) {
     return InvalidArgument("error_model.directions " + std::to_string(directions) +
                            ": expected 8..4096");
+  }
   if (!(resolution_m > 0) || !std::isfinite(resolution_m))
     return InvalidArgument("error_model.resolution_m: expected a finite value > 0");
   if (!(max_radius_m > resolution_m) || !std::isfinite(max_radius_m))
