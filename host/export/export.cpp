@@ -90,28 +90,32 @@ Status ResampleFrame(const dataset::DatasetReader& reader, std::size_t k,
 }
 
 Status ValidateCommon(const char* what, int quality, int threads) {
-  if (quality < 1 || quality > 100)
+  if (quality < 1 || quality > 100) {
     return InvalidArgument(std::string(what) + ".jpeg_quality " + std::to_string(quality) +
                            ": expected 1..100");
-  if (threads < 1 || threads > 256)
+  }
+  if (threads < 1 || threads > 256) {
     return InvalidArgument(std::string(what) + ".threads " + std::to_string(threads) +
                            ": expected 1..256");
+  }
   return Status::Ok();
 }
 
 }  // namespace
 
 Status NerfstudioOptions::Validate() const {
-  if (width < 4 || width > camera::kMaxRemapSide || width % 2 != 0)
+  if (width < 4 || width > camera::kMaxRemapSide || width % 2 != 0) {
     return InvalidArgument("nerfstudio.width " + std::to_string(width) + ": expected an even 4.." +
                            std::to_string(camera::kMaxRemapSide));
+  }
   return ValidateCommon("nerfstudio", jpeg_quality, threads);
 }
 
 Status ColmapOptions::Validate() const {
-  if (face_size < 2 || face_size > camera::kMaxRemapSide)
+  if (face_size < 2 || face_size > camera::kMaxRemapSide) {
     return InvalidArgument("colmap.face_size " + std::to_string(face_size) + ": expected 2.." +
                            std::to_string(camera::kMaxRemapSide));
+  }
   if (!(min_face_coverage >= 0.0 && min_face_coverage <= 1.0))
     return InvalidArgument("colmap.min_face_coverage: expected 0..1");
   return ValidateCommon("colmap", jpeg_quality, threads);
@@ -150,10 +154,11 @@ Result<ExportSummary> ExportNerfstudio(const dataset::DatasetReader& reader,
     const Vec3d& t = p.T_world_camera.translation();
     nlohmann::json m = nlohmann::json::array();
     for (int i = 0; i < 4; ++i) {
-      if (i < 3)
+      if (i < 3) {
         m.push_back({R(i, 0), R(i, 1), R(i, 2), t(i)});
-      else
+      } else {
         m.push_back({0.0, 0.0, 0.0, 1.0});
+      }
     }
     frames.push_back({{"file_path", name}, {"transform_matrix", m}});
   }
@@ -297,6 +302,7 @@ Result<ExportSummary> ExportColmap(const dataset::DatasetReader& reader,
     }
   }
   std::vector<const camera::RayRemap*> remap_ptrs;
+  remap_ptrs.reserve(remaps.size());
   for (const camera::RayRemap& m : remaps) remap_ptrs.push_back(&m);
   SOI_RETURN_IF_ERROR(ParallelExport(
       poses.size(), o.threads,
@@ -354,9 +360,10 @@ Result<std::map<std::string, SE3d>> ReadNerfstudioTransforms(const fs::path& pat
     Eigen::Matrix<double, 3, 4> m;
     for (int r = 0; r < 3; ++r) {
       const nlohmann::json& row = fr["transform_matrix"][r];
-      if (!row.is_array() || row.size() != 4)
+      if (!row.is_array() || row.size() != 4) {
         return InvalidArgument(where + ": transform_matrix row " + std::to_string(r) +
                                ": expected 4 numbers");
+      }
       for (int c = 0; c < 4; ++c) {
         if (!row[c].is_number())
           return InvalidArgument(where + ": transform_matrix: expected numbers");
@@ -387,15 +394,17 @@ Result<std::map<std::string, SE3d>> ReadColmapImages(const fs::path& path) {
     }
     std::istringstream in(line);
     long long id = 0, camera_id = 0;
-    double qw, qx, qy, qz, tx, ty, tz;
+    double qw = 0, qx = 0, qy = 0, qz = 0, tx = 0, ty = 0, tz = 0;
     std::string name;
-    if (!(in >> id >> qw >> qx >> qy >> qz >> tx >> ty >> tz >> camera_id >> name))
+    if (!(in >> id >> qw >> qx >> qy >> qz >> tx >> ty >> tz >> camera_id >> name)) {
       return InvalidArgument(path.string() + ":" + std::to_string(line_no) +
                              ": expected IMAGE_ID QW QX QY QZ TX TY TZ CAMERA_ID NAME");
+    }
     const Eigen::Quaterniond q(qw, qx, qy, qz);
-    if (!std::isfinite(q.norm()) || std::abs(q.norm() - 1.0) > 1e-6)
+    if (!std::isfinite(q.norm()) || std::abs(q.norm() - 1.0) > 1e-6) {
       return InvalidArgument(path.string() + ":" + std::to_string(line_no) +
                              ": expected a unit quaternion");
+    }
     out[name] = SE3d(q.normalized(), Vec3d(tx, ty, tz)).inverse();
     expect_points = true;
   }

@@ -69,9 +69,10 @@ class Planner {
         }
         return true;
       });
-      for (std::size_t v = 0; v < views_.size(); ++v)
+      for (std::size_t v = 0; v < views_.size(); ++v) {
         for (const Sighting& s : views_[v])
           seen_by_[static_cast<std::size_t>(s.candidate)].push_back(v);
+      }
     }
   }
 
@@ -203,9 +204,10 @@ std::vector<Vec2d> ViewpointGrid(const scene::Scene& scene, const PlannerOptions
   std::vector<Vec2d> out;
   if (box.isEmpty()) return out;
   const double s = o.viewpoint_spacing_m;
-  for (double y = box.min().y() + 0.5 * s; y < box.max().y(); y += s)
+  for (double y = box.min().y() + 0.5 * s; y < box.max().y(); y += s) {
     for (double x = box.min().x() + 0.5 * s; x < box.max().x(); x += s)
       if (plan.IsWalkable({x, y})) out.emplace_back(x, y);
+  }
   return out;
 }
 
@@ -240,10 +242,11 @@ Result<PlanResult> PlanFiducials(const scene::Scene& scene, const camera::Camera
   PlanResult res;
   res.candidates = CandidatesAlongWalls(scene, o);
   if (res.candidates.empty()) return FailedPrecondition("plan: the scene has no wall to mount on");
-  if (res.candidates.size() > 587)
+  if (res.candidates.size() > 587) {
     return InvalidArgument("plan: " + std::to_string(res.candidates.size()) +
                            " candidates, more ids than tag36h11 has (587): raise "
                            "candidate_spacing_m or use fewer mount heights");
+  }
   std::vector<Vec2d> viewpoints = ViewpointGrid(scene, o);
   if (viewpoints.empty()) return FailedPrecondition("plan: no walkable viewpoint");
   if (progress) progress("visibility", 0, viewpoints.size());

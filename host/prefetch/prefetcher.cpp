@@ -272,7 +272,7 @@ Cut::Cut(PrefetchTree tree, BandwidthReader& reader, DecodeFn decode, CutOptions
     : tree_(std::move(tree)),
       reader_(reader),
       decode_(std::move(decode)),
-      options_(std::move(options)),
+      options_(options),
       clock_(clock) {}
 
 Result<std::unique_ptr<Cut>> Cut::Create(PrefetchTree tree, BandwidthReader& reader,
@@ -290,8 +290,7 @@ Result<std::unique_ptr<Cut>> Cut::Create(PrefetchTree tree, BandwidthReader& rea
                            std::to_string(tree.root) + ", " + std::to_string(root.memory) +
                            " bytes in memory), which must always be cached");
   }
-  std::unique_ptr<Cut> cut(
-      new Cut(std::move(tree), reader, std::move(decode), std::move(options), clock));
+  std::unique_ptr<Cut> cut(new Cut(std::move(tree), reader, std::move(decode), options, clock));
   cut->budget_ = budget;
   const std::size_t n = cut->tree_.nodes.size();
   cut->state_.resize(n);
@@ -644,7 +643,7 @@ Status PrefetcherOptions::Validate() const {
 
 Prefetcher::Prefetcher(std::unique_ptr<BandwidthReader> reader, PrefetcherOptions options,
                        Clock& clock)
-    : reader_(std::move(reader)), options_(std::move(options)), clock_(clock) {}
+    : reader_(std::move(reader)), options_(options), clock_(clock) {}
 
 Result<std::unique_ptr<Prefetcher>> Prefetcher::Create(PrefetchTree tree,
                                                        std::unique_ptr<BandwidthReader> reader,

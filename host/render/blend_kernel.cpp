@@ -3,6 +3,7 @@
 #include <immintrin.h>
 
 #include <algorithm>
+#include <cstddef>
 #include <cstring>
 
 namespace soi::render::detail {
@@ -16,7 +17,7 @@ constexpr int kPrefetchTexels = 64;
 inline void Coord(const BlendRow& row, int k, int x, float* fx, float* fy) {
   const int b = x / LinearBlocks::kBlock;
   if (row.linear != nullptr && row.linear[b] != 0) {
-    const float* p = row.params + 12 * b + 4 * k;
+    const float* p = row.params + std::ptrdiff_t{12} * b + std::ptrdiff_t{4} * k;
     const float u = static_cast<float>(x - b * LinearBlocks::kBlock);
     *fx = p[0] + u * p[1];
     *fy = p[2] + u * p[3];
@@ -77,9 +78,10 @@ inline std::size_t BlendPixels(const BlendRow& row, int x0, int x1, std::uint8_t
   for (int x = x0; x < x1; ++x) {
     std::uint32_t c = 0;
     const bool hit = BlendPixel(row, x, &c);
-    rgb[3 * x] = static_cast<std::uint8_t>(c);
-    rgb[3 * x + 1] = static_cast<std::uint8_t>(c >> 8);
-    rgb[3 * x + 2] = static_cast<std::uint8_t>(c >> 16);
+    std::uint8_t* px = rgb + std::ptrdiff_t{3} * x;
+    px[0] = static_cast<std::uint8_t>(c);
+    px[1] = static_cast<std::uint8_t>(c >> 8);
+    px[2] = static_cast<std::uint8_t>(c >> 16);
     if (mask != nullptr) mask[x] = hit ? 255 : 0;
     covered += hit ? 1 : 0;
   }
@@ -209,15 +211,15 @@ SOI_AVX2 std::size_t SampleBlendRowAvx2(const BlendRow& row, int n, std::uint8_t
     __m256i X[3], Y[3];
     int all = 0xff, any = 0;
     const int b = x / LinearBlocks::kBlock;
-    const float* lin = row.linear != nullptr && row.linear[b] != 0 ? row.params + 12 * b : nullptr;
+    const float* lin =
+        row.linear != nullptr && row.linear[b] != 0 ? row.params + std::ptrdiff_t{12} * b : nullptr;
     for (int k = 0; k < ns; ++k) {
       __m256 fx, fy;
       if (lin != nullptr) {
         // Coord's arithmetic (this file is compiled without contraction into FMA).
-        fx = _mm256_add_ps(_mm256_set1_ps(lin[4 * k]),
-                           _mm256_mul_ps(iota, _mm256_set1_ps(lin[4 * k + 1])));
-        fy = _mm256_add_ps(_mm256_set1_ps(lin[4 * k + 2]),
-                           _mm256_mul_ps(iota, _mm256_set1_ps(lin[4 * k + 3])));
+        const float* lk = lin + std::ptrdiff_t{4} * k;
+        fx = _mm256_add_ps(_mm256_set1_ps(lk[0]), _mm256_mul_ps(iota, _mm256_set1_ps(lk[1])));
+        fy = _mm256_add_ps(_mm256_set1_ps(lk[2]), _mm256_mul_ps(iota, _mm256_set1_ps(lk[3])));
       } else {
         fx = _mm256_loadu_ps(row.map_x[k] + x);
         fy = _mm256_loadu_ps(row.map_y[k] + x);
@@ -238,7 +240,7 @@ SOI_AVX2 std::size_t SampleBlendRowAvx2(const BlendRow& row, int n, std::uint8_t
                               valid);
     }
     if (any == 0) {
-      std::memset(rgb + 3 * x, 0, 24);
+      std::memset(rgb + std::ptrdiff_t{3} * x, 0, 24);
       if (mask != nullptr) std::memset(mask + x, 0, 8);
       continue;
     }
@@ -259,7 +261,7 @@ SOI_AVX2 std::size_t SampleBlendRowAvx2(const BlendRow& row, int n, std::uint8_t
     const __m256i rgba = _mm256_permute4x64_epi64(
         _mm256_packus_epi16(_mm256_srli_epi16(acc_l, 8), _mm256_srli_epi16(acc_h, 8)), 0xd8);
     const __m256i packed = _mm256_shuffle_epi8(rgba, to_rgb);
-    std::uint8_t* o = rgb + 3 * x;
+    std::uint8_t* o = rgb + std::ptrdiff_t{3} * x;
     // The first lane's 16-byte store spills 4 bytes that the second lane's then overwrites.
     _mm_storeu_si128(reinterpret_cast<__m128i*>(o), _mm256_castsi256_si128(packed));
     const __m128i second = _mm256_extracti128_si256(packed, 1);

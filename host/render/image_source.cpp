@@ -34,7 +34,7 @@ Status MemorySource::Add(nav::SampleId id, const geom::SE3d& T_world_camera,
                            std::to_string(camera_->width()) + "x" +
                            std::to_string(camera_->height()) + " rgb8)");
   }
-  const geom::Vec3d t = T_world_camera.translation();
+  const geom::Vec3d& t = T_world_camera.translation();
   nodes_.push_back({id, T_world_camera, {t.x(), t.y()}});
   images_[id] = std::move(image);
   return Status::Ok();

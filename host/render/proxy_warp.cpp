@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <stdexcept>
 #include <string>
 #include <string_view>
@@ -445,7 +446,7 @@ void Texture::Build(const image::Image& rgb8) {
     const std::uint8_t* r = rgb8.row(std::clamp(y, 0, height - 1));
     std::uint32_t* o = texels.data() + static_cast<std::size_t>(y + 1) * stride;
     for (int x = -1; x <= width; ++x) {
-      const std::uint8_t* p = r + 3 * std::clamp(x, 0, width - 1);
+      const std::uint8_t* p = r + std::ptrdiff_t{3} * std::clamp(x, 0, width - 1);
       o[x + 1] = static_cast<std::uint32_t>(p[0]) | static_cast<std::uint32_t>(p[1]) << 8 |
                  static_cast<std::uint32_t>(p[2]) << 16 | 0xff000000u;
     }
@@ -532,7 +533,8 @@ void ApplyWarp(const image::Image& source, const WarpField& field, image::Image&
       const float fx = mx[x], fy = my[x];
       // The half-pixel border repeats the edge pixels (camera_model.hpp pixel convention).
       if (!(fx >= -0.5f && fy >= -0.5f && fx <= sw - 0.5f && fy <= sh - 0.5f)) {
-        o[3 * x] = o[3 * x + 1] = o[3 * x + 2] = 0;
+        std::uint8_t* px = o + std::ptrdiff_t{3} * x;
+        px[0] = px[1] = px[2] = 0;
         if (m) m[x] = 0;
         continue;
       }
