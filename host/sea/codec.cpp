@@ -73,7 +73,7 @@ Result<std::vector<std::uint8_t>> EncodeJxl(const image::Image& rgb, const Codec
   if (JxlEncoderAddImageFrame(fs, &fmt, packed.data(), packed.size()) != JXL_ENC_SUCCESS)
     return Internal("jxl: JxlEncoderAddImageFrame failed");
   JxlEncoderCloseInput(enc.get());
-  std::vector<std::uint8_t> out(64 * 1024);
+  std::vector<std::uint8_t> out(std::size_t{64} * 1024);
   std::uint8_t* next = out.data();
   std::size_t avail = out.size();
   for (;;) {
@@ -107,10 +107,11 @@ Result<image::Image> DecodeJxl(std::span<const std::uint8_t> bytes, int width, i
       JxlBasicInfo info;
       if (JxlDecoderGetBasicInfo(dec.get(), &info) != JXL_DEC_SUCCESS)
         return Corrupt("jxl: no basic info");
-      if (static_cast<int>(info.xsize) != width || static_cast<int>(info.ysize) != height)
+      if (static_cast<int>(info.xsize) != width || static_cast<int>(info.ysize) != height) {
         return Corrupt("jxl: image is " + std::to_string(info.xsize) + "x" +
                        std::to_string(info.ysize) + ", expected " + std::to_string(width) + "x" +
                        std::to_string(height));
+      }
     } else if (st == JXL_DEC_NEED_IMAGE_OUT_BUFFER) {
       packed.assign(static_cast<std::size_t>(width) * 3 * static_cast<std::size_t>(height), 0);
       if (JxlDecoderSetImageOutBuffer(dec.get(), &fmt, packed.data(), packed.size()) !=
@@ -132,10 +133,11 @@ Result<image::Image> DecodeJxl(std::span<const std::uint8_t> bytes, int width, i
 Status CheckPair(const image::Image& a, const image::Image& b) {
   if (a.format() != image::PixelFormat::kRgb8 || b.format() != image::PixelFormat::kRgb8)
     return InvalidArgument("residual: images must be RGB8");
-  if (a.width() != b.width() || a.height() != b.height())
+  if (a.width() != b.width() || a.height() != b.height()) {
     return InvalidArgument("residual: sizes differ (" + std::to_string(a.width()) + "x" +
                            std::to_string(a.height()) + " and " + std::to_string(b.width()) + "x" +
                            std::to_string(b.height()) + ")");
+  }
   return Status::Ok();
 }
 
@@ -154,19 +156,21 @@ Result<std::vector<std::uint8_t>> EncodeImage(const image::Image& rgb,
 
 Result<image::Image> DecodeImage(std::span<const std::uint8_t> bytes, Codec codec, int width,
                                  int height) {
-  if (width <= 0 || height <= 0 || static_cast<std::int64_t>(width) * height > (1ll << 26))
+  if (width <= 0 || height <= 0 || static_cast<std::int64_t>(width) * height > (1ll << 26)) {
     return InvalidArgument("decode: bad image size " + std::to_string(width) + "x" +
                            std::to_string(height));
+  }
   if (codec == Codec::kJxl) return DecodeJxl(bytes, width, height);
   if (codec != Codec::kJpeg) return Corrupt("decode: unknown codec");
   image::JpegDecodeOptions jo;
   jo.output = image::JpegDecodeOptions::Output::kRgb8;
   jo.max_pixels = static_cast<std::int64_t>(width) * height;
   SOI_ASSIGN_OR_RETURN(image::Image img, image::DecodeJpeg(bytes, jo));
-  if (img.width() != width || img.height() != height)
+  if (img.width() != width || img.height() != height) {
     return Corrupt("jpeg: image is " + std::to_string(img.width()) + "x" +
                    std::to_string(img.height()) + ", expected " + std::to_string(width) + "x" +
                    std::to_string(height));
+  }
   return img;
 }
 

@@ -143,10 +143,11 @@ Result<SeaHeader> ParseHeader(std::span<const std::uint8_t> b, const std::string
     return Corrupt(source + ": header byte " + std::to_string(byte) + " (" + HeaderFieldAt(byte) +
                    "): " + what);
   };
-  if (b.size() < kSeaHeaderSize)
+  if (b.size() < kSeaHeaderSize) {
     return Corrupt(source + ": truncated: " + std::to_string(b.size()) +
                    " bytes, a container starts with a " + std::to_string(kSeaHeaderSize) +
                    "-byte header");
+  }
   if (std::memcmp(b.data(), kSeaMagic.data(), kSeaMagic.size()) != 0)
     return Corrupt(source + ": not a sea-of-images container (magic 'SOI-SEA\\0' expected)");
   const std::uint32_t crc = Get<std::uint32_t>(b.data() + kHCrc);
@@ -159,16 +160,18 @@ Result<SeaHeader> ParseHeader(std::span<const std::uint8_t> b, const std::string
   }
   SeaHeader h;
   h.format_version = Get<std::uint32_t>(b.data() + kHVersion);
-  if (h.format_version != kSeaFormatVersion)
+  if (h.format_version != kSeaFormatVersion) {
     return Unsupported(source + ": format version " + std::to_string(h.format_version) +
                        ", this reader knows version " + std::to_string(kSeaFormatVersion));
+  }
   if (Get<std::uint32_t>(b.data() + kHHeaderSize) != kSeaHeaderSize)
     return bad(kHHeaderSize, "expected " + std::to_string(kSeaHeaderSize));
   h.node_count = Get<std::uint32_t>(b.data() + kHNodeCount);
   h.blob_count = Get<std::uint32_t>(b.data() + kHBlobCount);
-  if (h.node_count == 0 || h.node_count > kSeaMaxNodes)
+  if (h.node_count == 0 || h.node_count > kSeaMaxNodes) {
     return bad(kHNodeCount, "expected 1.." + std::to_string(kSeaMaxNodes) + ", got " +
                                 std::to_string(h.node_count));
+  }
   if (h.blob_count == 0 || h.blob_count > h.node_count)
     return bad(kHBlobCount, "expected 1..node_count, got " + std::to_string(h.blob_count));
   if (b[kHCodec] > 1) return bad(kHCodec, "expected 0 (jpeg) or 1 (jxl)");
@@ -179,9 +182,10 @@ Result<SeaHeader> ParseHeader(std::span<const std::uint8_t> b, const std::string
   if (h.levels_per_reference == 0) return bad(kHLevels, "expected at least 1");
   h.width = Get<std::uint32_t>(b.data() + kHWidth);
   h.height = Get<std::uint32_t>(b.data() + kHHeight);
-  if (h.width == 0 || h.height == 0 || h.width > 16384 || h.height > 16384)
+  if (h.width == 0 || h.height == 0 || h.width > 16384 || h.height > 16384) {
     return bad(kHWidth, "image size " + std::to_string(h.width) + "x" + std::to_string(h.height) +
                             " out of range 1..16384");
+  }
   h.root = Get<std::int32_t>(b.data() + kHRoot);
   if (h.root < 0 || static_cast<std::uint32_t>(h.root) >= h.node_count)
     return bad(kHRoot, "root " + std::to_string(h.root) + " is not a node");
@@ -193,9 +197,10 @@ Result<SeaHeader> ParseHeader(std::span<const std::uint8_t> b, const std::string
   h.metadata_size = Get<std::uint64_t>(b.data() + kHMetaSize);
   if (h.blobs_offset != kSeaHeaderSize) return bad(kHBlobsOffset, "expected 96");
   if (h.blobs_size > (std::uint64_t{1} << 48)) return bad(kHBlobsSize, "implausibly large");
-  if (h.table_offset != h.blobs_offset + h.blobs_size)
+  if (h.table_offset != h.blobs_offset + h.blobs_size) {
     return bad(kHTableOffset, "expected blobs_offset + blobs_size = " +
                                   std::to_string(h.blobs_offset + h.blobs_size));
+  }
   if (h.index_offset != h.table_offset + std::uint64_t{h.node_count} * kSeaNodeRecordSize)
     return bad(kHIndexOffset, "expected the end of the node table");
   if (h.metadata_offset != h.index_offset + std::uint64_t{h.blob_count} * kSeaIndexEntrySize)
@@ -217,9 +222,10 @@ Status SeaDirectory::CheckBlob(std::int32_t blob, std::span<const std::uint8_t> 
   const std::string where = source_ + ": blob " + std::to_string(blob) + " of node " +
                             std::to_string(r.node) + " (file bytes " + std::to_string(r.offset) +
                             ".." + std::to_string(r.offset + r.size) + ")";
-  if (bytes.size() != r.size)
+  if (bytes.size() != r.size) {
     return Corrupt(where + ": " + std::to_string(bytes.size()) + " bytes, the index says " +
                    std::to_string(r.size));
+  }
   if (dataset::Crc32c(bytes) != r.crc32c)
     return Corrupt(where + ": fails its CRC32C (stored " + Hex(r.crc32c) + ")");
   return Status::Ok();
@@ -232,14 +238,16 @@ Result<SeaDirectory> SeaDirectory::Parse(const SeaHeader& h, std::span<const std
   SeaDirectory d;
   d.header_ = h;
   d.source_ = source;
-  if (table.size() != std::size_t{h.node_count} * kSeaNodeRecordSize)
+  if (table.size() != std::size_t{h.node_count} * kSeaNodeRecordSize) {
     return Corrupt(source + ": node table is " + std::to_string(table.size()) +
                    " bytes, expected " +
                    std::to_string(std::size_t{h.node_count} * kSeaNodeRecordSize));
-  if (index.size() != std::size_t{h.blob_count} * kSeaIndexEntrySize)
+  }
+  if (index.size() != std::size_t{h.blob_count} * kSeaIndexEntrySize) {
     return Corrupt(source + ": blob index is " + std::to_string(index.size()) +
                    " bytes, expected " +
                    std::to_string(std::size_t{h.blob_count} * kSeaIndexEntrySize));
+  }
   const auto n = static_cast<std::int32_t>(h.node_count);
   d.nodes_.resize(h.node_count);
   for (std::int32_t k = 0; k < n; ++k) {
@@ -271,22 +279,23 @@ Result<SeaDirectory> SeaDirectory::Parse(const SeaHeader& h, std::span<const std
     s.blob = Get<std::int32_t>(p + kNBlob);
     t.position = {Get<double>(p + kNPosition), Get<double>(p + kNPosition + 8)};
     double pose[7];
-    for (int i = 0; i < 7; ++i) pose[i] = Get<double>(p + kNPose + 8 * i);
-    for (int i = 0; i < 7; ++i)
+    for (int i = 0; i < 7; ++i) pose[i] = Get<double>(p + kNPose + std::ptrdiff_t{8} * i);
+    for (int i = 0; i < 7; ++i) {
       if (!std::isfinite(pose[i]))
         return bad(kNPose + 8 * static_cast<std::size_t>(i), "not finite");
+    }
     const double qn =
         std::sqrt(pose[3] * pose[3] + pose[4] * pose[4] + pose[5] * pose[5] + pose[6] * pose[6]);
     if (std::abs(qn - 1) > 1e-6) return bad(kNPose + 24, "orientation is not a unit quaternion");
     s.T_world_camera = geom::SE3d(geom::SE3d::Quat(pose[3], pose[4], pose[5], pose[6]),
                                   geom::Vec3d(pose[0], pose[1], pose[2]));
     for (int i = 0; i < 6; ++i) {
-      s.offset.v[static_cast<std::size_t>(i)] = Get<float>(p + kNOffset + 4 * i);
+      s.offset.v[static_cast<std::size_t>(i)] = Get<float>(p + kNOffset + std::ptrdiff_t{4} * i);
       if (!std::isfinite(s.offset.v[static_cast<std::size_t>(i)]))
         return bad(kNOffset + 4 * static_cast<std::size_t>(i), "not finite");
     }
     for (int i = 0; i < 4; ++i)
-      t.bounds[static_cast<std::size_t>(i)] = Get<double>(p + kNBounds + 8 * i);
+      t.bounds[static_cast<std::size_t>(i)] = Get<double>(p + kNBounds + std::ptrdiff_t{8} * i);
     if (!t.position.allFinite()) return bad(kNPosition, "not finite");
     if (!(t.bounds[0] <= t.position.x() && t.position.x() <= t.bounds[2] &&
           t.bounds[1] <= t.position.y() && t.position.y() <= t.bounds[3]))
@@ -298,10 +307,11 @@ Result<SeaDirectory> SeaDirectory::Parse(const SeaHeader& h, std::span<const std
     if (t.image_node < 0 || t.image_node >= n) return bad(kNImageNode, "not a node");
     if (t.kind == NodeKind::kPlaceholder
             ? s.blob != kNoNode
-            : (s.blob < 0 || s.blob >= static_cast<std::int32_t>(h.blob_count)))
+            : (s.blob < 0 || s.blob >= static_cast<std::int32_t>(h.blob_count))) {
       return bad(kNBlob, std::string(NodeKindName(t.kind)) +
                              (t.kind == NodeKind::kPlaceholder ? " must have no blob (-1)"
                                                                : " needs a blob 0..blob_count-1"));
+    }
     if (t.image >= h.node_count) return bad(kNImage, "image index beyond the node count");
   }
   // Structure: links both ways, levels, the root, kinds and where they point.
@@ -327,9 +337,10 @@ Result<SeaDirectory> SeaDirectory::Parse(const SeaHeader& h, std::span<const std
     }
     for (int c = 0; c < 2; ++c) {
       const std::int32_t ch = t.children[static_cast<std::size_t>(c)];
-      if (ch != kNoNode && d.nodes_[static_cast<std::size_t>(ch)].tree.parent != k)
+      if (ch != kNoNode && d.nodes_[static_cast<std::size_t>(ch)].tree.parent != k) {
         return bad(c == 0 ? kNChild0 : kNChild1,
                    "child " + std::to_string(ch) + " has another parent");
+      }
     }
     if (t.children[0] != kNoNode && t.children[0] == t.children[1])
       return bad(kNChild1, "both children are one node");
@@ -352,10 +363,11 @@ Result<SeaDirectory> SeaDirectory::Parse(const SeaHeader& h, std::span<const std
         break;
     }
     if (s.blob != kNoNode) {
-      if (blob_node[static_cast<std::size_t>(s.blob)] != kNoNode)
+      if (blob_node[static_cast<std::size_t>(s.blob)] != kNoNode) {
         return bad(kNBlob, "blob " + std::to_string(s.blob) + " belongs to node " +
                                std::to_string(blob_node[static_cast<std::size_t>(s.blob)]) +
                                " too");
+      }
       blob_node[static_cast<std::size_t>(s.blob)] = k;
       images = std::max(images, t.image + 1);
     }
@@ -366,14 +378,16 @@ Result<SeaDirectory> SeaDirectory::Parse(const SeaHeader& h, std::span<const std
   for (std::int32_t k = 0; k < n; ++k) {
     const SeaNode& s = d.nodes_[static_cast<std::size_t>(k)];
     if (s.blob == kNoNode) continue;
-    if (s.tree.image >= images || d.owners_[s.tree.image] != kNoNode)
+    if (s.tree.image >= images || d.owners_[s.tree.image] != kNoNode) {
       return Corrupt(source + ": node " + std::to_string(k) + ": image " +
                      std::to_string(s.tree.image) + " is stored twice");
+    }
     d.owners_[s.tree.image] = k;
   }
-  for (std::uint32_t i = 0; i < images; ++i)
+  for (std::uint32_t i = 0; i < images; ++i) {
     if (d.owners_[i] == kNoNode)
       return Corrupt(source + ": image " + std::to_string(i) + " is stored by no node");
+  }
   d.blobs_.resize(h.blob_count);
   for (std::uint32_t b = 0; b < h.blob_count; ++b) {
     const std::size_t base = static_cast<std::size_t>(b) * kSeaIndexEntrySize;
@@ -399,21 +413,25 @@ Result<SeaDirectory> SeaDirectory::Parse(const SeaHeader& h, std::span<const std
     r.crc32c = Get<std::uint32_t>(p + 12);
     r.node = Get<std::int32_t>(p + 16);
     if (r.offset < h.blobs_offset || r.offset + r.size > h.table_offset ||
-        r.offset + r.size < r.offset)
+        r.offset + r.size < r.offset) {
       return Corrupt(at + ", offset): bytes " + std::to_string(r.offset) + ".." +
                      std::to_string(r.offset + r.size) + " are outside the blob region " +
                      std::to_string(h.blobs_offset) + ".." + std::to_string(h.table_offset));
-    if (r.node != blob_node[b])
+    }
+    if (r.node != blob_node[b]) {
       return Corrupt(at + ", node): says node " + std::to_string(r.node) + ", the table says " +
                      std::to_string(blob_node[b]));
+    }
   }
-  if (meta.size() != h.metadata_size + 4)
+  if (meta.size() != h.metadata_size + 4) {
     return Corrupt(source + ": metadata is " + std::to_string(meta.size()) + " bytes, expected " +
                    std::to_string(h.metadata_size + 4));
+  }
   if (dataset::Crc32c(meta.data(), h.metadata_size) !=
-      Get<std::uint32_t>(meta.data() + h.metadata_size))
+      Get<std::uint32_t>(meta.data() + h.metadata_size)) {
     return Corrupt(source + ": metadata (file bytes " + std::to_string(h.metadata_offset) + ".." +
                    std::to_string(h.metadata_offset + h.metadata_size) + ") fails its CRC32C");
+  }
   d.metadata_ = nlohmann::json::parse(
       meta.begin(), meta.begin() + static_cast<std::ptrdiff_t>(h.metadata_size), nullptr, false);
   if (d.metadata_.is_discarded() || !d.metadata_.is_object())
@@ -426,16 +444,18 @@ Result<SeaDirectory> SeaDirectory::Parse(const SeaHeader& h, std::span<const std
 Result<SeaDirectory> SeaDirectory::ParseFile(std::span<const std::uint8_t> file,
                                              const std::string& source) {
   SOI_ASSIGN_OR_RETURN(SeaHeader h, ParseHeader(file, source));
-  if (file.size() < h.file_size())
+  if (file.size() < h.file_size()) {
     return Corrupt(source + ": truncated: " + std::to_string(file.size()) +
                    " bytes, the header says " + std::to_string(h.file_size()) +
                    (file.size() < h.table_offset      ? " (cut inside the blobs)"
                     : file.size() < h.index_offset    ? " (cut inside the node table)"
                     : file.size() < h.metadata_offset ? " (cut inside the blob index)"
                                                       : " (cut inside the metadata)"));
-  if (file.size() > h.file_size())
+  }
+  if (file.size() > h.file_size()) {
     return Corrupt(source + ": " + std::to_string(file.size() - h.file_size()) +
                    " bytes after the end the header gives (" + std::to_string(h.file_size()) + ")");
+  }
   return Parse(h, file.subspan(h.table_offset, h.index_offset - h.table_offset),
                file.subspan(h.index_offset, h.metadata_offset - h.index_offset),
                file.subspan(h.metadata_offset, h.metadata_size + 4), source);
@@ -489,14 +509,14 @@ Result<std::unique_ptr<SeaFile>> SeaFile::Open(const std::filesystem::path& path
   SOI_RETURN_IF_ERROR(PreadAll(f->fd_, head.data(), head.size(), 0, src));
   SOI_ASSIGN_OR_RETURN(SeaHeader h, ParseHeader(head, src));
   if (size != h.file_size()) {
-    std::vector<std::uint8_t> fake(head);  // same message as ParseFile
-    if (size < h.file_size())
+    if (size < h.file_size()) {
       return Corrupt(src + ": truncated: " + std::to_string(size) + " bytes, the header says " +
                      std::to_string(h.file_size()) +
                      (size < h.table_offset      ? " (cut inside the blobs)"
                       : size < h.index_offset    ? " (cut inside the node table)"
                       : size < h.metadata_offset ? " (cut inside the blob index)"
                                                  : " (cut inside the metadata)"));
+    }
     return Corrupt(src + ": " + std::to_string(size - h.file_size()) +
                    " bytes after the end the header gives (" + std::to_string(h.file_size()) + ")");
   }
@@ -583,11 +603,11 @@ Status SeaWriter::Finish(SeaHeader h, const std::vector<SeaNode>& nodes,
     const auto& q = s.T_world_camera.rotation();
     const auto& tr = s.T_world_camera.translation();
     const double pose[7] = {tr.x(), tr.y(), tr.z(), q.w(), q.x(), q.y(), q.z()};
-    for (int i = 0; i < 7; ++i) Put<double>(p + kNPose + 8 * i, pose[i]);
+    for (int i = 0; i < 7; ++i) Put<double>(p + kNPose + std::ptrdiff_t{8} * i, pose[i]);
     for (int i = 0; i < 6; ++i)
-      Put<float>(p + kNOffset + 4 * i, s.offset.v[static_cast<std::size_t>(i)]);
+      Put<float>(p + kNOffset + std::ptrdiff_t{4} * i, s.offset.v[static_cast<std::size_t>(i)]);
     for (int i = 0; i < 4; ++i)
-      Put<double>(p + kNBounds + 8 * i, t.bounds[static_cast<std::size_t>(i)]);
+      Put<double>(p + kNBounds + std::ptrdiff_t{8} * i, t.bounds[static_cast<std::size_t>(i)]);
     Put<std::uint32_t>(p + kNCrc, dataset::Crc32c(p, kNCrc));
   }
   for (std::size_t b = 0; b < blobs_.size(); ++b) {
