@@ -39,12 +39,14 @@ class ProxyWarpPredictor final : public Predictor {
         const std::uint8_t* c = coverage.row(y);
         const std::uint8_t* s = source.row(y);
         std::uint8_t* o = out->row(y);
-        for (int x = 0; x < out->width(); ++x)
+        for (int x = 0; x < out->width(); ++x) {
           if (c[x] == 0) {
-            o[3 * x] = s[3 * x];
-            o[3 * x + 1] = s[3 * x + 1];
-            o[3 * x + 2] = s[3 * x + 2];
+            const std::ptrdiff_t at = std::ptrdiff_t{3} * x;
+            o[at] = s[at];
+            o[at + 1] = s[at + 1];
+            o[at + 2] = s[at + 2];
           }
+        }
       }
     }
     return Status::Ok();

@@ -76,9 +76,10 @@ Status CompressOptions::Validate() const {
 
 image::Image ValidMask(const camera::CameraModel& camera) {
   image::Image m(camera.width(), camera.height(), image::PixelFormat::kGray8);
-  for (int y = 0; y < camera.height(); ++y)
+  for (int y = 0; y < camera.height(); ++y) {
     for (int x = 0; x < camera.width(); ++x)
       m.row(y)[x] = camera.IsValid(Eigen::Vector2d(x, y)) ? 255 : 0;
+  }
   return m;
 }
 
@@ -160,9 +161,10 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
     SeaNode& rn = nodes[static_cast<std::size_t>(r)];
     SOI_ASSIGN_OR_RETURN(image::Image ref_img, in.load(rn.tree.image));
     if (ref_img.width() != cam->width() || ref_img.height() != cam->height() ||
-        ref_img.format() != image::PixelFormat::kRgb8)
+        ref_img.format() != image::PixelFormat::kRgb8) {
       return InvalidArgument("image " + std::to_string(rn.tree.image) + ": not RGB8 of " +
                              std::to_string(cam->width()) + "x" + std::to_string(cam->height()));
+    }
     SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> ref_bytes, EncodeImage(ref_img, opt.codec));
     SOI_ASSIGN_OR_RETURN(image::Image ref_dec,
                          DecodeImage(ref_bytes, opt.codec.codec, cam->width(), cam->height()));
@@ -282,14 +284,16 @@ Result<image::Image> SeaDecoder::DecodeReference(std::int32_t node,
   if (node < 0 || static_cast<std::size_t>(node) >= dir_->nodes().size())
     return InvalidArgument(dir_->source() + ": no node " + std::to_string(node));
   const SeaNode& s = dir_->node(node);
-  if (s.tree.kind != NodeKind::kReference)
+  if (s.tree.kind != NodeKind::kReference) {
     return InvalidArgument(dir_->source() + ": node " + std::to_string(node) + " is a " +
                            NodeKindName(s.tree.kind) + ", not a reference");
+  }
   SOI_RETURN_IF_ERROR(dir_->CheckBlob(s.blob, blob));
   auto img = DecodeImage(blob, dir_->header().codec, camera_->width(), camera_->height());
-  if (!img.ok())
+  if (!img.ok()) {
     return img.status().WithContext(dir_->source() + ": node " + std::to_string(node) +
                                     " (reference)");
+  }
   return img;
 }
 
@@ -299,9 +303,10 @@ Result<image::Image> SeaDecoder::DecodeResidual(std::int32_t node, const image::
     return InvalidArgument(dir_->source() + ": no node " + std::to_string(node));
   const SeaNode& s = dir_->node(node);
   const std::string where = dir_->source() + ": node " + std::to_string(node) + " (residual)";
-  if (s.tree.kind != NodeKind::kResidual)
+  if (s.tree.kind != NodeKind::kResidual) {
     return InvalidArgument(dir_->source() + ": node " + std::to_string(node) + " is a " +
                            NodeKindName(s.tree.kind) + ", not a residual");
+  }
   SOI_RETURN_IF_ERROR(dir_->CheckBlob(s.blob, blob));
   auto res = DecodeImage(blob, dir_->header().codec, camera_->width(), camera_->height());
   if (!res.ok()) return res.status().WithContext(where);

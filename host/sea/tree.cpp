@@ -20,9 +20,10 @@ const char* NodeKindName(NodeKind kind) {
 }
 
 Status TreeOptions::Validate() const {
-  if (levels_per_reference < 1 || levels_per_reference > 1000)
+  if (levels_per_reference < 1 || levels_per_reference > 1000) {
     return InvalidArgument("levels_per_reference must be 1..1000, got " +
                            std::to_string(levels_per_reference));
+  }
   if (priority == CollapsePriority::kResidualEnergy && !energy)
     return InvalidArgument("priority residual energy needs an energy function");
   return Status::Ok();
@@ -71,9 +72,10 @@ Result<Tree> BuildTree(const std::vector<geom::Vec2d>& viewpoints, const TreeOpt
   if (viewpoints.empty()) return InvalidArgument("tree: no viewpoints");
   if (viewpoints.size() > (std::size_t{1} << 30))
     return InvalidArgument("tree: more than 2^30 viewpoints");
-  for (std::size_t i = 0; i < viewpoints.size(); ++i)
+  for (std::size_t i = 0; i < viewpoints.size(); ++i) {
     if (!viewpoints[i].allFinite())
       return InvalidArgument("tree: viewpoint " + std::to_string(i) + " is not finite");
+  }
 
   Builder b(viewpoints);
   nav::Delaunay2 dt;
@@ -158,11 +160,12 @@ Result<Tree> BuildTree(const std::vector<geom::Vec2d>& viewpoints, const TreeOpt
     n.image_node = src;
     is_source[static_cast<std::size_t>(src)] = 1;
   }
-  for (std::size_t k = 0; k < t.nodes.size(); ++k)
+  for (std::size_t k = 0; k < t.nodes.size(); ++k) {
     if (is_source[k]) {
       t.nodes[k].kind = NodeKind::kReference;
       t.nodes[k].image_node = static_cast<std::int32_t>(k);
     }
+  }
   for (TreeNode& n : t.nodes) {
     if (n.leaf()) {
       n.bounds = {n.position.x(), n.position.y(), n.position.x(), n.position.y()};
@@ -239,9 +242,10 @@ std::string CheckTree(const Tree& t, int L) {
         t.nodes[static_cast<std::size_t>(x.parent)].image == x.image)
       return name(k) + ": stored below a node of the same image";
   }
-  for (std::size_t i = 0; i < stored.size(); ++i)
+  for (std::size_t i = 0; i < stored.size(); ++i) {
     if (stored[i] != 1)
       return "image " + std::to_string(i) + " stored " + std::to_string(stored[i]) + " times";
+  }
   return {};
 }
 

@@ -431,9 +431,10 @@ std::string TrackReportHtml(const TrackRun& run) {
   body += report::LinePlotSvg({live, offline}, "detections per frame along the run", "frame",
                               "detections");
   std::string failed;
-  for (const FrameDetections& f : run.frames)
+  for (const FrameDetections& f : run.frames) {
     if (!f.offline_error.empty())
       failed += "<li>" + report::HtmlEscape(f.offline_error) + "</li>\n";
+  }
   if (!failed.empty()) body += "<h2>Frames not tracked offline</h2>\n<ul>\n" + failed + "</ul>\n";
   return report::HtmlPage("Offline tracking", body);
 }

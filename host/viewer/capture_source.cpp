@@ -72,9 +72,10 @@ Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
     return InvalidArgument("capture source: cache_images must be >= 3 (one triangle)");
   std::filesystem::path dir = run_or_dataset;
   if (std::filesystem::exists(dir / "dataset" / dataset::kMetadataFileName)) dir /= "dataset";
-  if (!std::filesystem::exists(dir / dataset::kMetadataFileName))
+  if (!std::filesystem::exists(dir / dataset::kMetadataFileName)) {
     return NotFound(run_or_dataset.string() + ": neither a capture dataset nor a run (no " +
                     dataset::kMetadataFileName + " in it or in its dataset/)");
+  }
   auto impl = std::make_unique<Impl>();
   impl->dir = dir;
   impl->options = options;
@@ -87,17 +88,19 @@ Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
   std::filesystem::path scene_path = options.scene;
   if (scene_path.empty()) {
     const nlohmann::json& fp = impl->images->inner().reader().metadata().floor_plan;
-    if (!fp.is_object() || !fp.contains("scene_file") || !fp["scene_file"].is_string())
+    if (!fp.is_object() || !fp.contains("scene_file") || !fp["scene_file"].is_string()) {
       return NotFound((dir / dataset::kMetadataFileName).string() +
                       ": floor_plan.scene_file: none; name the scene with --scene");
+    }
     scene_path = fp["scene_file"].get<std::string>();
   }
   SOI_RETURN_IF_ERROR(detail::LoadViewScene(scene_path, &impl->world));
 
   const std::vector<render::SourceNode>& nodes = impl->images->nodes();
-  if (nodes.size() < 3)
+  if (nodes.size() < 3) {
     return FailedPrecondition(dir.string() + ": " + std::to_string(nodes.size()) +
                               " frames with a pose; the viewer needs at least 3");
+  }
   double z_sum = 0;
   std::size_t max_id = 0;
   for (const render::SourceNode& n : nodes) max_id = std::max<std::size_t>(max_id, n.id);

@@ -94,7 +94,7 @@ Result<HeadlessSummary> RenderPath(ViewSource& source, const std::vector<PathSam
   std::optional<FfmpegPipe> video;
   if (IsVideo(out)) {
     // A closed pipe must fail the write, not kill the process.
-    std::signal(SIGPIPE, SIG_IGN);
+    static_cast<void>(std::signal(SIGPIPE, SIG_IGN));  // the old disposition is not restored
     SOI_ASSIGN_OR_RETURN(FfmpegPipe p,
                          FfmpegPipe::Start(out, options.width, options.height, options.fps));
     video.emplace(std::move(p));
@@ -107,25 +107,28 @@ Result<HeadlessSummary> RenderPath(ViewSource& source, const std::vector<PathSam
   ProgressOptions po;
   po.unit = "frames";
   std::optional<ProgressReporter> progress;
-  if (options.progress)
+  if (options.progress) {
     progress.emplace("walk", static_cast<std::int64_t>(path.size()), ProgressOutput::Stderr(),
                      SteadyClock::Instance(), po);
+  }
   for (std::size_t i = 0; i < path.size(); ++i) {
     // The walking velocity between samples, for a source that prefetches ahead of the viewer.
     geom::Vec2d velocity = geom::Vec2d::Zero();
     if (path.size() > 1) {
       const std::size_t a = i + 1 < path.size() ? i : i - 1;
       const double dt = path[a + 1].t_s - path[a].t_s;
-      if (dt > 0)
+      if (dt > 0) {
         velocity =
             geom::Vec2d(path[a + 1].pose.x - path[a].pose.x, path[a + 1].pose.y - path[a].pose.y) /
             dt;
+      }
     }
     Result<RenderedView> view =
         source.Render(path[i].pose, options.width, options.height, velocity);
-    if (!view.ok())
+    if (!view.ok()) {
       return Status(view.status().code(),
                     "path sample " + std::to_string(i) + ": " + view.status().message());
+    }
     summary.clamped += view->clamped;
     summary.degraded += view->missing > 0;
     summary.mean_covered += view->covered;

@@ -21,13 +21,15 @@ Status LoadViewScene(const std::filesystem::path& scene_file, ViewScene* out) {
 
 Result<PlanarView> MakePlanarView(const ViewerPose& pose, int width, int height,
                                   const camera::CameraModel& capture_camera, double eye_height) {
-  if (width < 8 || height < 8 || width > 8192 || height > 8192)
+  if (width < 8 || height < 8 || width > 8192 || height > 8192) {
     return InvalidArgument("view size " + std::to_string(width) + "x" + std::to_string(height) +
                            ": each side must lie in [8, 8192]");
+  }
   if (!std::isfinite(pose.x) || !std::isfinite(pose.y) || !std::isfinite(pose.yaw_deg) ||
-      !(std::abs(pose.pitch_deg) < 90) || !(pose.fov_deg > 0 && pose.fov_deg < 180))
+      !(std::abs(pose.pitch_deg) < 90) || !(pose.fov_deg > 0 && pose.fov_deg < 180)) {
     return InvalidArgument(
         "view pose: position and heading must be finite, pitch in (-90, 90), fov in (0, 180)");
+  }
   render::ViewSpec spec;
   spec.kind = render::ViewKind::kPlanar;
   spec.width = width;

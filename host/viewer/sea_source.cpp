@@ -43,10 +43,11 @@ Result<std::filesystem::path> SeaSceneFile(const sea::SeaDirectory& dir,
   const nlohmann::json& m = dir.metadata();
   const nlohmann::json* src = m.is_object() && m.contains("source") ? &m["source"] : nullptr;
   if (src == nullptr || !src->is_object() || !src->contains("scene_file") ||
-      !(*src)["scene_file"].is_string() || (*src)["scene_file"].get<std::string>().empty())
+      !(*src)["scene_file"].is_string() || (*src)["scene_file"].get<std::string>().empty()) {
     return NotFound(dir.source() +
                     ": metadata source.scene_file: none (a container compressed without a "
                     "scene); name the scene with --scene");
+  }
   const std::filesystem::path named = (*src)["scene_file"].get<std::string>();
   std::error_code ec;
   if (std::filesystem::exists(named, ec) || named.is_absolute()) return named;
@@ -79,9 +80,10 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem
   SOI_RETURN_IF_ERROR(detail::LoadViewScene(scene_path, &impl->world));
 
   const std::vector<render::SourceNode>& nodes = impl->sea->all_nodes();
-  if (nodes.size() < 3)
+  if (nodes.size() < 3) {
     return FailedPrecondition(path.string() + ": " + std::to_string(nodes.size()) +
                               " images; the viewer needs at least 3");
+  }
   impl->map.capture_points.assign(dir.image_count(), geom::Vec2d(NAN, NAN));
   double z_sum = 0;
   std::vector<nav::Sample2> samples;
@@ -168,10 +170,11 @@ std::vector<CacheState> SeaViewSource::CacheStates() const {
   const std::vector<prefetch::ImageCutState> states = prefetch::ImageCutStates(*impl_->sea);
   std::vector<CacheState> out(impl_->map.capture_points.size(), CacheState::kNotLoaded);
   for (std::size_t i = 0; i < states.size() && i < out.size(); ++i) {
-    if (states[i].full())
+    if (states[i].full()) {
       out[i] = CacheState::kFull;
-    else if (states[i].resident)
+    } else if (states[i].resident) {
       out[i] = CacheState::kCoarser;
+    }
   }
   return out;
 }
@@ -218,10 +221,11 @@ std::string SeaViewSource::Describe() const {
     << impl_->world.scene.name << " in a tree of " << dir.nodes().size() << " nodes, depth "
     << impl_->depth << ", eye height " << impl_->eye_height << " m; the prefetcher's cut in "
     << impl_->options.budget_mb << " MB, reading at ";
-  if (impl_->options.reader_mb_s > 0)
+  if (impl_->options.reader_mb_s > 0) {
     s << impl_->options.reader_mb_s << " MB/s";
-  else
+  } else {
     s << "the disk's speed";
+  }
   s << "; " << (impl_->world.proxy ? "proxy warp" : "no proxy: blending without warping");
   return s.str();
 }

@@ -71,8 +71,10 @@ class Shell {
                  rgb.row(0));
     glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
   }
+  // ImGui's OpenGL back end takes the GL texture name as its ImTextureID (a pointer).
   ImTextureID texture() const {
-    return reinterpret_cast<ImTextureID>(static_cast<std::intptr_t>(texture_));
+    return reinterpret_cast<ImTextureID>(  // NOLINT(performance-no-int-to-ptr)
+        static_cast<std::intptr_t>(texture_));
   }
 
  private:
@@ -132,11 +134,12 @@ void DrawMap(const ViewSource& source, const std::vector<CacheState>& states,
     dl->AddCircleFilled(at(p), st == CacheState::kNotLoaded ? 1.5f : 2.5f, CacheColour(st));
   }
   if (view.sources >= 2) {
-    for (int i = 0; i < view.sources; ++i)
+    for (int i = 0; i < view.sources; ++i) {
       dl->AddLine(
           at(map.capture_points[view.frames[static_cast<std::size_t>(i)]]),
           at(map.capture_points[view.frames[static_cast<std::size_t>((i + 1) % view.sources)]]),
           IM_COL32(255, 210, 60, 255), 1.5f);
+    }
   }
   const ViewerPose& p = walk.pose();
   const double yaw = p.yaw_deg * std::numbers::pi / 180.0;
@@ -179,22 +182,23 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
       ImGui_ImplSDL2_ProcessEvent(&e);
       const bool ui_keys = ImGui::GetIO().WantCaptureKeyboard;
       const bool ui_mouse = ImGui::GetIO().WantCaptureMouse;
-      WalkKey key;
+      WalkKey key = WalkKey::kForward;  // set by KeyOf
       switch (e.type) {
         case SDL_QUIT: quit = true; break;
         case SDL_KEYDOWN:
           if (ui_keys) break;
-          if (e.key.keysym.sym == SDLK_ESCAPE)
+          if (e.key.keysym.sym == SDLK_ESCAPE) {
             quit = true;
-          else if (e.key.keysym.sym == SDLK_r && !e.key.repeat)
+          } else if (e.key.keysym.sym == SDLK_r && !e.key.repeat) {
             walk.SetRecording(!walk.recording());
-          else if (e.key.keysym.sym == SDLK_PLUS || e.key.keysym.sym == SDLK_EQUALS ||
-                   e.key.keysym.sym == SDLK_KP_PLUS)
+          } else if (e.key.keysym.sym == SDLK_PLUS || e.key.keysym.sym == SDLK_EQUALS ||
+                     e.key.keysym.sym == SDLK_KP_PLUS) {
             walk.ChangeSpeed(1);
-          else if (e.key.keysym.sym == SDLK_MINUS || e.key.keysym.sym == SDLK_KP_MINUS)
+          } else if (e.key.keysym.sym == SDLK_MINUS || e.key.keysym.sym == SDLK_KP_MINUS) {
             walk.ChangeSpeed(-1);
-          else if (KeyOf(e.key.keysym.sym, &key))
+          } else if (KeyOf(e.key.keysym.sym, &key)) {
             walk.KeyDown(key);
+          }
           break;
         case SDL_KEYUP:
           if (KeyOf(e.key.keysym.sym, &key)) walk.KeyUp(key);
@@ -274,19 +278,22 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
         }
         ImGui::Text("%s (depth %d)", levels, pf->tree_depth);
       }
-      if (pf->load_errors > 0)
+      if (pf->load_errors > 0) {
         ImGui::TextColored(ImVec4(1, 0.35f, 0.3f, 1), "%llu load errors: %.60s",
                            static_cast<unsigned long long>(pf->load_errors),
                            pf->last_error.c_str());
+      }
     } else {
       ImGui::Text("cache %zu resident, %zu loads", source.Resident().size(), loads);
     }
-    if (view.clamped)
+    if (view.clamped) {
       ImGui::TextColored(ImVec4(1, 0.35f, 0.3f, 1), "outside capture hull (%.2f m)",
                          view.clamp_distance_m);
-    if (view.missing > 0)
+    }
+    if (view.missing > 0) {
       ImGui::TextColored(ImVec4(1, 0.6f, 0.2f, 1), "degraded: %d image(s) not in memory",
                          view.missing);
+    }
     // The mini-map's legend.
     ImGui::TextUnformatted("map:");
     for (const auto& [state, name] :
@@ -321,10 +328,11 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
       glReadBuffer(GL_BACK);
       glPixelStorei(GL_PACK_ALIGNMENT, 1);
       glReadPixels(0, 0, options.width, options.height, GL_RGB, GL_UNSIGNED_BYTE, buf.data());
-      for (int y = 0; y < options.height; ++y)  // GL's rows run bottom-up
+      for (int y = 0; y < options.height; ++y) {  // GL's rows run bottom-up
         std::copy_n(buf.data() + static_cast<std::size_t>(options.height - 1 - y) *
                                      static_cast<std::size_t>(options.width) * 3,
                     static_cast<std::size_t>(options.width) * 3, shot.row(y));
+      }
       SOI_RETURN_IF_ERROR(image::WritePng(options.screenshot, shot));
     }
     SDL_GL_SwapWindow(shell.window());

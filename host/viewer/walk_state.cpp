@@ -84,9 +84,10 @@ WalkState::WalkState(const ViewerPose& start, const WalkOptions& options, Region
     : options_(options), inside_(std::move(inside)), pose_(start), speed_(options.speed_m_s) {
   if (Status s = options_.Validate(); !s.ok()) throw std::invalid_argument(s.message());
   if (!inside_) throw std::invalid_argument("WalkState: no region");
-  if (!std::isfinite(start.x) || !std::isfinite(start.y) || !inside_({start.x, start.y}))
+  if (!std::isfinite(start.x) || !std::isfinite(start.y) || !inside_({start.x, start.y})) {
     throw std::invalid_argument("WalkState: the start (" + std::to_string(start.x) + ", " +
                                 std::to_string(start.y) + ") is outside the region");
+  }
   pose_.yaw_deg = WrapDeg(std::isfinite(start.yaw_deg) ? start.yaw_deg : 0.0);
   pose_.pitch_deg = std::clamp(std::isfinite(start.pitch_deg) ? start.pitch_deg : 0.0,
                                -options_.max_pitch_deg, options_.max_pitch_deg);
@@ -194,13 +195,15 @@ Result<std::vector<PathSample>> ToSamples(const render::PathFile& file, const st
   }
   const double speed = file.speed_m_s.value_or(0.3);
   std::vector<geom::Vec2d> points;
+  points.reserve(pts.size());
   for (const render::PathPoint& p : pts) points.emplace_back(p.x, p.y);
   // Bounded so a hostile file cannot ask for billions of frames.
   double length = 0;
   for (std::size_t i = 1; i < points.size(); ++i) length += (points[i] - points[i - 1]).norm();
-  if (length / speed * fps > 1e6)
+  if (length / speed * fps > 1e6) {
     return ParseError(source + ": walk_path: more than a million frames at " + std::to_string(fps) +
                       " fps");
+  }
   return SamplePolyline(points, speed, fps, fov_deg, pitch_deg);
 }
 
@@ -251,9 +254,10 @@ Result<std::vector<PathSample>> ParsePathYaml(std::string_view text, const std::
 
 Result<std::vector<PathSample>> ReadPath(const std::filesystem::path& path, double fps,
                                          double fov_deg, double pitch_deg) {
-  if (!(fps > 0) || !(fov_deg > 0 && fov_deg < 180) || !(std::abs(pitch_deg) < 90))
+  if (!(fps > 0) || !(fov_deg > 0 && fov_deg < 180) || !(std::abs(pitch_deg) < 90)) {
     return InvalidArgument("path " + path.string() +
                            ": fps must be > 0, fov in (0, 180) and pitch in (-90, 90)");
+  }
   auto file = render::ReadPathFile(path);
   if (!file.ok()) return file.status();
   return ToSamples(*file, path.string(), fps, fov_deg, pitch_deg);
@@ -274,14 +278,16 @@ Result<std::vector<ScriptEvent>> ParseScript(std::string_view text, const std::s
       return ParseError(where + ": expected a frame number >= 0, got '" + words[0] + "'");
     ScriptEvent e;
     e.frame = static_cast<std::int64_t>(frame);
-    if (!out.empty() && e.frame < out.back().frame)
+    if (!out.empty() && e.frame < out.back().frame) {
       return ParseError(where + ": frame " + words[0] + " before frame " +
                         std::to_string(out.back().frame));
+    }
     const std::string& verb = words.size() > 1 ? words[1] : std::string();
     auto need = [&](std::size_t args) -> Status {
-      if (words.size() != args + 2)
+      if (words.size() != args + 2) {
         return ParseError(where + ": '" + verb + "' expects " + std::to_string(args) +
                           " argument(s)");
+      }
       return Status::Ok();
     };
     auto number = [&](std::size_t i, double* v) -> Status {
@@ -295,9 +301,10 @@ Result<std::vector<ScriptEvent>> ParseScript(std::string_view text, const std::s
       e.key = WalkKey::kCount;
       for (int k = 0; k < static_cast<int>(WalkKey::kCount); ++k)
         if (words[2] == WalkKeyName(static_cast<WalkKey>(k))) e.key = static_cast<WalkKey>(k);
-      if (e.key == WalkKey::kCount)
+      if (e.key == WalkKey::kCount) {
         return ParseError(where + ": unknown key '" + words[2] +
                           "' (forward, back, left, right, turn_left, turn_right)");
+      }
     } else if (verb == "drag") {
       SOI_RETURN_IF_ERROR(need(2));
       e.kind = ScriptEvent::Kind::kDrag;
