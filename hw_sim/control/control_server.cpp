@@ -137,9 +137,10 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
     case pb::ClientMessage::kGetTime: resp->mutable_time()->set_now_ns(world_.now_ns()); break;
     case pb::ClientMessage::kStepTo:
     case pb::ClientMessage::kStepBy: {
-      if (!world_.lockstep())
+      if (!world_.lockstep()) {
         return fail(pb::ERROR_CODE_FAILED_PRECONDITION,
                     "step: the simulator runs in real time (start it with --lockstep)");
+      }
       const std::int64_t now = world_.now_ns();
       const bool by = req.request_case() == pb::ClientMessage::kStepBy;
       const std::int64_t arg = by ? req.step_by().dt_ns() : req.step_to().t_ns();
@@ -194,9 +195,10 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
     }
     case pb::ClientMessage::kSetGpioOutput: {
       const int line = req.set_gpio_output().line();
-      if (line < 0 || line > 2)
+      if (line < 0 || line > 2) {
         return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
                     "set_gpio_output.line: " + std::to_string(line) + ", expected 0..2");
+      }
       world_.gpio()->SetOutput(static_cast<OutputLine>(line), req.set_gpio_output().on());
       break;
     }
@@ -205,14 +207,16 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       break;
     case pb::ClientMessage::kSetGamepad: {
       const pb::SetGamepad& g = req.set_gamepad();
-      if (g.axes_size() != 0 && g.axes_size() != 4)
+      if (g.axes_size() != 0 && g.axes_size() != 4) {
         return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
                     "set_gamepad.axes: " + std::to_string(g.axes_size()) + " values, expected 4");
+      }
       std::array<double, 4> axes{};
       for (int i = 0; i < g.axes_size(); ++i) {
-        if (!std::isfinite(g.axes(i)))
+        if (!std::isfinite(g.axes(i))) {
           return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
                       "set_gamepad.axes[" + std::to_string(i) + "] is not finite");
+        }
         axes[static_cast<std::size_t>(i)] = g.axes(i);
       }
       auto pad = world_.gamepad();
@@ -236,10 +240,11 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       resp->mutable_disk()->set_full(world_.disk().full);
       break;
     case pb::ClientMessage::kRegisterCart:
-      if (req.register_cart().pid() <= 0)
+      if (req.register_cart().pid() <= 0) {
         return fail(pb::ERROR_CODE_INVALID_ARGUMENT,
                     "register_cart.pid: " + std::to_string(req.register_cart().pid()) +
                         ", expected a process id > 0");
+      }
       world_.RegisterCartProcess(req.register_cart().pid());
       break;
     case pb::ClientMessage::kRenderAt: {
@@ -290,9 +295,10 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       if (frames_ == nullptr)
         return fail(pb::ERROR_CODE_UNSUPPORTED, "camera: this simulator has no frame stream");
       if (req.request_case() == pb::ClientMessage::kOpenCamera) {
-        if (!conn.camera && !frames_->Claim())
+        if (!conn.camera && !frames_->Claim()) {
           return fail(pb::ERROR_CODE_FAILED_PRECONDITION,
                       "open_camera: another connection holds the camera");
+        }
         conn.camera = true;
         UniqueFd dup(::fcntl(frames_->ring_fd(), F_DUPFD_CLOEXEC, 0));
         if (!dup.valid()) return fail(pb::ERROR_CODE_INTERNAL, "open_camera: dup failed");
@@ -313,9 +319,10 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
         info->set_render_ahead(frames_->render_ahead());
         break;
       }
-      if (!conn.camera)
+      if (!conn.camera) {
         return fail(pb::ERROR_CODE_FAILED_PRECONDITION,
                     "camera: this connection has not opened the camera (open_camera)");
+      }
       if (req.request_case() == pb::ClientMessage::kStartCamera) {
         const pb::StartCamera& c = req.start_camera();
         RingPixelFormat format = RingPixelFormat::kRgb24;
@@ -450,6 +457,7 @@ void ControlServer::Loop() {
   };
   for (;;) {
     std::vector<int> client_fds;
+    client_fds.reserve(clients.size());
     for (const Client& c : clients) client_fds.push_back(c.fd.get());
     Result<ServerPoll> polled = PollServer(wake_.get(), listen_.get(), client_fds, kPollMs);
     if (!polled.ok()) {

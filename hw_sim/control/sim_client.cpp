@@ -111,10 +111,11 @@ Result<image::Image> SimClient::RenderAt(const camera::CameraSpec& spec,
   const pb::RenderedImage& info = resp.image();
   const std::size_t bytes =
       static_cast<std::size_t>(info.width()) * static_cast<std::size_t>(info.height()) * 3;
-  if (!fd.valid() || info.bytes() != bytes)
+  if (!fd.valid() || info.bytes() != bytes) {
     return Corrupt("render_at reply: expected " + std::to_string(bytes) +
                    " bytes of RGB8 in an attached buffer, got " + std::to_string(info.bytes()) +
                    (fd.valid() ? "" : " and no buffer"));
+  }
   struct stat st {};
   if (::fstat(fd.get(), &st) != 0 || static_cast<std::size_t>(st.st_size) < bytes)
     return Corrupt("render_at reply: the shared buffer is smaller than the image");
@@ -122,9 +123,10 @@ Result<image::Image> SimClient::RenderAt(const camera::CameraSpec& spec,
   if (map == MAP_FAILED) return ErrnoStatus("mapping the rendered image", errno);
   image::Image img(info.width(), info.height(), image::PixelFormat::kRgb8);
   const std::size_t row = static_cast<std::size_t>(info.width()) * 3;
-  for (int y = 0; y < info.height(); ++y)
+  for (int y = 0; y < info.height(); ++y) {
     std::memcpy(img.row(y),
                 static_cast<const std::uint8_t*>(map) + row * static_cast<std::size_t>(y), row);
+  }
   ::munmap(map, bytes);
   return img;
 }

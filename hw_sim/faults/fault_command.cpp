@@ -175,22 +175,24 @@ Result<FaultCommand> ParseFaultCommand(std::string_view line) {
       return w.Expected(2, "stall, drop, black or ok");
     }
   } else if (comp == "estop") {
-    if (type == "press")
+    if (type == "press") {
       c.kind = FaultKind::kEstopPress;
-    else if (type == "release")
+    } else if (type == "release") {
       c.kind = FaultKind::kEstopRelease;
-    else
+    } else {
       return w.Expected(2, "press or release");
+    }
   } else if (comp == "bumper") {
     if (type != "front" && type != "rear") return w.Expected(2, "front or rear");
     c.front = type == "front";
     const std::string_view action = w.at(next);
-    if (action == "hit")
+    if (action == "hit") {
       c.kind = FaultKind::kBumperHit;
-    else if (action == "release")
+    } else if (action == "release") {
       c.kind = FaultKind::kBumperRelease;
-    else
+    } else {
       return w.Expected(next, "hit or release");
+    }
     ++next;
   } else if (comp == "battery") {
     if (type != "low") return w.Expected(2, "low");

@@ -21,11 +21,12 @@ Result<FrameCache> FrameCache::Create(std::size_t count, std::size_t frame_bytes
   c.count_ = count;
   c.frame_bytes_ = frame_bytes;
   if (!dir) {
-    if (bytes > memory_budget)
+    if (bytes > memory_budget) {
       return InvalidArgument("render-ahead: " + std::to_string(count) + " frames need " +
                              mib(bytes) + " MiB, over the memory budget of " + mib(memory_budget) +
                              " MiB (raise --render-ahead-memory-mb, or give --render-ahead-dir "
                              "for a file-backed cache)");
+    }
     void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
     if (p == MAP_FAILED) return ErrnoStatus("render-ahead: mapping " + mib(bytes) + " MiB", errno);
     c.data_ = static_cast<std::uint8_t*>(p);
@@ -44,9 +45,10 @@ Result<FrameCache> FrameCache::Create(std::size_t count, std::size_t frame_bytes
   void* p = ::mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_SHARED, fd, 0);
   const int e = errno;
   ::close(fd);  // the mapping keeps the file
-  if (p == MAP_FAILED)
+  if (p == MAP_FAILED) {
     return ErrnoStatus("render-ahead dir '" + dir->string() + "': mapping " + mib(bytes) + " MiB",
                        e);
+  }
   c.data_ = static_cast<std::uint8_t*>(p);
   c.mapped_ = bytes;
   c.file_backed_ = true;
