@@ -16,14 +16,16 @@ constexpr double kReferenceExposureUs = 10000.0;  // shutter 1 in RenderOptions
 }  // namespace
 
 Status FrameStreamOptions::Validate() const {
-  if (width <= 0 || height <= 0 || width > 4096 || height > 4096)
+  if (width <= 0 || height <= 0 || width > 4096 || height > 4096) {
     return InvalidArgument("camera size " + std::to_string(width) + "x" + std::to_string(height) +
                            ": expected 1..4096 per side");
+  }
   if (!(rate_hz > 0) || rate_hz > 1000)
     return InvalidArgument("camera rate " + std::to_string(rate_hz) + " Hz: expected (0, 1000]");
-  if (slots == 0 || slots > kMaxFrameSlots)
+  if (slots == 0 || slots > kMaxFrameSlots) {
     return InvalidArgument("camera slots " + std::to_string(slots) + ": expected 1.." +
                            std::to_string(kMaxFrameSlots));
+  }
   return render.Validate();
 }
 
@@ -48,9 +50,10 @@ Result<std::unique_ptr<FrameStream>> FrameStream::Create(World& world,
   auto model = camera::CreateCameraModel(options.spec);
   if (!model.ok()) return model.status().WithContext("camera model");
   const double period_ns = 1e9 / options.rate_hz;
-  if (period_ns < static_cast<double>(world.options().physics_tick_ns))
+  if (period_ns < static_cast<double>(world.options().physics_tick_ns)) {
     return InvalidArgument("camera rate " + std::to_string(options.rate_hz) +
                            " Hz: faster than the physics tick");
+  }
   const std::size_t max_bytes =
       static_cast<std::size_t>(options.width) * static_cast<std::size_t>(options.height) * 3;
   SOI_ASSIGN_OR_RETURN(FrameRingMapping ring, FrameRingMapping::Create(options.slots, max_bytes));
@@ -200,17 +203,20 @@ bool FrameStream::streaming() const {
 Status FrameStream::Release(std::uint32_t slot, std::uint64_t sequence) {
   std::lock_guard lock(mu_);
   const std::uint32_t n = ring_.slot_count();
-  if (slot >= n)
+  if (slot >= n) {
     return InvalidArgument("release_frame.slot: " + std::to_string(slot) + ", expected 0.." +
                            std::to_string(n - 1));
+  }
   const SlotState s = ring_.LoadState(slot);
-  if (s != SlotState::kReady && s != SlotState::kLent)
+  if (s != SlotState::kReady && s != SlotState::kLent) {
     return InvalidArgument("release_frame: slot " + std::to_string(slot) + " is " +
                            SlotStateName(s) + ", not lent");
-  if (ring_.slot(slot).sequence != sequence)
+  }
+  if (ring_.slot(slot).sequence != sequence) {
     return InvalidArgument("release_frame: slot " + std::to_string(slot) + " holds frame " +
                            std::to_string(ring_.slot(slot).sequence) + ", not " +
                            std::to_string(sequence));
+  }
   std::erase_if(notices_, [&](const FrameNotice& f) { return f.slot == slot; });
   ring_.StoreState(slot, SlotState::kFree);
   ++stats_.released;
@@ -219,7 +225,7 @@ Status FrameStream::Release(std::uint32_t slot, std::uint64_t sequence) {
 
 std::int64_t FrameStream::AdvanceWorldTo(std::int64_t t_ns) {
   for (;;) {
-    std::int64_t k;
+    std::int64_t k = 0;
     {
       std::lock_guard lock(mu_);
       if (!streaming_) break;
@@ -318,7 +324,7 @@ void FrameStream::Capture(std::int64_t k) {
           std::memcpy(dst, src, row);
         } else {
           for (int x = 0; x < f.width; ++x) {
-            const std::uint8_t* p = src + 3 * x;
+            const std::uint8_t* p = src + std::ptrdiff_t{3} * x;
             dst[x] = static_cast<std::uint8_t>((77 * p[0] + 150 * p[1] + 29 * p[2] + 128) >> 8);
           }
         }

@@ -19,7 +19,8 @@ double PointSegmentDistance(const geom::Vec2d& p, const Segment2& s) {
 
 geom::SE2d IntegrateArc(const geom::SE2d& p, double v, double w, double dt) {
   const double dtheta = w * dt;
-  double dx, dy;
+  double dx = 0.0;
+  double dy = 0.0;
   if (std::abs(dtheta) < 1e-9) {
     // Straight-line limit (second-order term keeps it exact to rounding for tiny turns).
     const double mid = p.theta + 0.5 * dtheta;
@@ -35,7 +36,7 @@ geom::SE2d IntegrateArc(const geom::SE2d& p, double v, double w, double dt) {
 
 CartPhysics::CartPhysics(CartGeometry geometry, std::vector<Segment2> obstacles, geom::SE2d start,
                          uint64_t seed)
-    : geometry_(geometry), obstacles_(std::move(obstacles)), pose_(start), rng_(seed) {}
+    : geometry_(std::move(geometry)), obstacles_(std::move(obstacles)), pose_(start), rng_(seed) {}
 
 void CartPhysics::SlipBurst(double fraction, double duration_s) {
   burst_fraction_ = std::clamp(fraction, 0.0, 1.0);

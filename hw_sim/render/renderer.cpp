@@ -6,6 +6,7 @@
 #include <array>
 #include <atomic>
 #include <cmath>
+#include <cstddef>
 #include <deque>
 #include <limits>
 #include <list>
@@ -327,7 +328,7 @@ struct SceneRenderer::Impl {
 
 bool SceneRenderer::Impl::Intersect(const Vec3d& o, const Vec3d& d, double tnear, double tfar,
                                     SurfaceHit* hit, const GeometryInfo** info_out) const {
-  RTCIntersectContext ctx;
+  RTCIntersectContext ctx{};
   rtcInitIntersectContext(&ctx);
   RTCRayHit rh = raytrace::MakeRayHit(o, d, tnear, tfar);
   rtcIntersect1(rtc.get(), &ctx, &rh);
@@ -431,9 +432,9 @@ bool SceneRenderer::Impl::ProvenOccluded(const LightInfo& light, int room, const
 }
 
 bool SceneRenderer::Impl::Occluded(const Vec3d& o, const Vec3d& d, double tfar) const {
-  RTCIntersectContext ctx;
+  RTCIntersectContext ctx{};
   rtcInitIntersectContext(&ctx);
-  RTCRay ray;
+  RTCRay ray{};
   ray.org_x = static_cast<float>(o.x());
   ray.org_y = static_cast<float>(o.y());
   ray.org_z = static_cast<float>(o.z());
@@ -543,7 +544,9 @@ void SceneRenderer::Impl::TraceBatch(RayBatch& b, const RenderOptions& opt, bool
   for (int p0 = 0; p0 < count; p0 += 8) {
     const int n = std::min(8, count - p0);
     alignas(32) int mask[8];
-    alignas(32) RTCRayHit8 rh;
+    // Every lane of every field Embree reads is set below (zeroing ~700 bytes per packet would
+    // only cost time).
+    alignas(32) RTCRayHit8 rh;  // NOLINT(cppcoreguidelines-pro-type-member-init)
     bool any = false;
     for (int k = 0; k < 8; ++k) {
       const int i = p0 + k;
@@ -573,7 +576,7 @@ void SceneRenderer::Impl::TraceBatch(RayBatch& b, const RenderOptions& opt, bool
       if (shade) b.color[i] = Vec3d::Zero();
     }
     if (!any) continue;
-    RTCIntersectContext ctx;
+    RTCIntersectContext ctx{};
     rtcInitIntersectContext(&ctx);
     ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
     rtcIntersect8(mask, rtc.get(), &ctx, &rh);
@@ -627,7 +630,7 @@ void SceneRenderer::Impl::TraceBatch(RayBatch& b, const RenderOptions& opt, bool
     for (int q0 = 0; q0 < queries; q0 += 8) {
       const int n = std::min(8, queries - q0);
       alignas(32) int smask[8];
-      alignas(32) RTCRay8 sr;
+      alignas(32) RTCRay8 sr;  // NOLINT(cppcoreguidelines-pro-type-member-init): set below
       for (int k = 0; k < 8; ++k) {
         const bool on = k < n;
         const auto q = static_cast<std::size_t>(q0 + (on ? k : 0));
@@ -647,7 +650,7 @@ void SceneRenderer::Impl::TraceBatch(RayBatch& b, const RenderOptions& opt, bool
         sr.id[k] = static_cast<unsigned>(k);
         sr.flags[k] = 0;
       }
-      RTCIntersectContext sctx;
+      RTCIntersectContext sctx{};
       rtcInitIntersectContext(&sctx);
       sctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;  // neighbouring points, one light
       rtcOccluded8(smask, rtc.get(), &sctx, &sr);
@@ -1079,7 +1082,7 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
   const Impl& impl = *impl_;
   const SrgbTable& srgb = Srgb();
   const Eigen::Matrix3d R = T_world_camera.rotationMatrix();
-  const Vec3d t = T_world_camera.translation();
+  const Vec3d& t = T_world_camera.translation();
   const int spp = opt.samples_per_pixel;
   const int grid = static_cast<int>(std::ceil(std::sqrt(static_cast<double>(spp))));
   const double exposure = opt.gain * opt.shutter;
@@ -1162,7 +1165,8 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
       const auto i = static_cast<std::size_t>(x);
       depth[x] = c.hit[i] != 0 ? static_cast<float>(c.hits[i].distance) : 0.0f;
       ids[x] = c.hit[i] != 0 ? c.hits[i].id.Packed() : 0u;
-      rgb[3 * x] = rgb[3 * x + 1] = rgb[3 * x + 2] = 0;
+      std::uint8_t* pix = rgb + std::ptrdiff_t{3} * x;
+      pix[0] = pix[1] = pix[2] = 0;
     }
     if (!opt.shade) return;
     const auto row_pixel = static_cast<std::uint64_t>(y) * static_cast<std::uint64_t>(w);
@@ -1170,7 +1174,7 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
       for (int x = 0; x < w; ++x) {
         const auto i = static_cast<std::size_t>(x);
         if (c.valid[i] == 0) continue;  // outside the camera's valid region: black
-        develop(x, y, row_pixel + i, c.color[i], rgb + 3 * x);
+        develop(x, y, row_pixel + i, c.color[i], rgb + std::ptrdiff_t{3} * x);
       }
       return;
     }
@@ -1202,7 +1206,7 @@ Status SceneRenderer::Render(const camera::CameraModel& camera, const geom::SE3d
         Vec3d sum = Vec3d::Zero();
         for (int s = 0; s < spp; ++s) sum += sb.color[static_cast<std::size_t>(k * slots + s)];
         sum /= spp;
-        develop(x, y, row_pixel + static_cast<std::uint64_t>(x), sum, rgb + 3 * x);
+        develop(x, y, row_pixel + static_cast<std::uint64_t>(x), sum, rgb + std::ptrdiff_t{3} * x);
       }
     }
   };
