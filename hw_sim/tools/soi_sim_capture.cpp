@@ -122,7 +122,7 @@ int main(int argc, char** argv) {
 
   const Result<std::filesystem::path> found = scene::FindScene(scene_arg);
   if (!found.ok()) return Fail(found.status().message());
-  const std::filesystem::path scene_path = *found;
+  const std::filesystem::path& scene_path = *found;
   if (!std::filesystem::exists(scene_path))
     return Fail("scene '" + scene_arg + "': no file " + scene_path.string());
   Result<scene::Scene> scene = scene::LoadScene(scene_path);
