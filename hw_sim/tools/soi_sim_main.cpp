@@ -194,10 +194,11 @@ int main(int argc, char** argv) {
   if (!camera_size.empty()) {
     auto size = ParseSize(camera_size);
     if (!size.ok()) return Fail(size.status().message());
-    if (!camera_file.empty() && *size != std::make_pair(camera.width, camera.height))
+    if (!camera_file.empty() && *size != std::make_pair(camera.width, camera.height)) {
       return Fail("--camera-size " + camera_size + ": differs from the size in --camera " +
                   camera_file + " (" + std::to_string(camera.width) + "x" +
                   std::to_string(camera.height) + ")");
+    }
     std::tie(camera.width, camera.height) = *size;
   } else if (camera_file.empty()) {
     camera.width = camera.height = 512;
@@ -273,10 +274,11 @@ int main(int argc, char** argv) {
   std::unique_ptr<ControlServer> server;
   if (!control.empty()) {
     auto r = SceneRenderer::Create(world->scene());
-    if (r.ok())
+    if (r.ok()) {
       renderer = std::move(r).value();
-    else
+    } else {
       log->warn("no renderer for RenderAt: {}", r.status().message());
+    }
     if (!renderer && render_ahead) return Fail("--render-ahead: no renderer for this scene");
     if (renderer) {
       auto f = FrameStream::Create(*world, *renderer, camera);

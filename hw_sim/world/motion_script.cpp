@@ -14,10 +14,12 @@ namespace {}  // namespace
 Result<MotionScript> MotionScript::FromPoses(std::vector<ScriptPose> poses,
                                              const std::string& name) {
   if (poses.empty()) return InvalidArgument(name + ": no poses");
-  for (std::size_t i = 1; i < poses.size(); ++i)
-    if (poses[i].t_ns <= poses[i - 1].t_ns)
+  for (std::size_t i = 1; i < poses.size(); ++i) {
+    if (poses[i].t_ns <= poses[i - 1].t_ns) {
       return InvalidArgument(name + ": pose " + std::to_string(i + 1) +
                              ": times must strictly increase");
+    }
+  }
   MotionScript s;
   s.poses_ = std::move(poses);
   s.name_ = name;
@@ -36,9 +38,10 @@ Result<MotionScript> MotionScript::Parse(const std::string& text, const std::str
     for (std::string word; words >> word;) w.push_back(word);
     if (w.empty()) continue;
     const std::string where = name + ":" + std::to_string(line_no) + ": ";
-    if (w.size() != 4)
+    if (w.size() != 4) {
       return InvalidArgument(where + "expected 4 fields 't x y theta_deg', got " +
                              std::to_string(w.size()));
+    }
     static constexpr const char* kFields[4] = {"t", "x", "y", "theta"};
     double v[4];
     for (int i = 0; i < 4; ++i) {

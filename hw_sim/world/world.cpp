@@ -114,9 +114,10 @@ World::~World() {
 
 Result<std::unique_ptr<World>> World::Create(scene::Scene scene, WorldOptions options) {
   if (scene.rooms.empty()) return InvalidArgument("scene '" + scene.name + "' has no rooms");
-  if (options.physics_tick_ns <= 0)
+  if (options.physics_tick_ns <= 0) {
     return InvalidArgument("world: physics_tick_ns must be > 0, got " +
                            std::to_string(options.physics_tick_ns));
+  }
   if (options.truth_period_ns < options.physics_tick_ns)
     return InvalidArgument("world: truth_period_ns must be at least one physics tick");
   const geom::SE2d start = options.script  ? options.script->At(0)
@@ -304,10 +305,11 @@ void World::ApplyLocked(const FaultCommand& f) {
     case FaultKind::kBumperRelease: {
       const bool hit = f.kind == FaultKind::kBumperHit;
       (f.front ? fault_front_ : fault_rear_) = hit;
-      if (f.front)
+      if (f.front) {
         gpio_->SetInput(InputLine::kBumperFront, contact_front_ || fault_front_);
-      else
+      } else {
         gpio_->SetInput(InputLine::kBumperRear, contact_rear_ || fault_rear_);
+      }
       break;
     }
     case FaultKind::kBatteryLow: drive_.SetBatteryStateOfCharge(f.value); break;
@@ -425,9 +427,10 @@ Status World::OpenTruthLog(const std::string& path) {
   if (!log_) return ErrnoStatus("truth log '" + path + "'", errno);
   log_csv_ = path.size() >= 4 && path.compare(path.size() - 4, 4, ".csv") == 0;
   log_.precision(10);
-  if (log_csv_)
+  if (log_csv_) {
     log_ << "t_s,x,y,theta,cam_qw,cam_qx,cam_qy,cam_qz,cam_tx,cam_ty,cam_tz,left_rpm,right_rpm,"
             "left_wheel_rad,right_wheel_rad\n";
+  }
   for (const TruthSample& s : history_) WriteLogLocked(s);
   return Status::Ok();
 }

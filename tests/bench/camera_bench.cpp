@@ -85,7 +85,7 @@ void BM_Unproject(benchmark::State& state, const char* model) {
 void BM_ProjectJacobian(benchmark::State& state, const char* model) {
   auto cam = Make(model);
   const Samples s = MakeSamples(*cam);
-  std::vector<double> jk(2 * cam->NumParameters());
+  std::vector<double> jk(std::size_t{2} * cam->NumParameters());
   for (auto _ : state) {
     for (const auto& p : s.points) {
       Eigen::Vector2d px;

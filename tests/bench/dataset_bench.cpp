@@ -17,7 +17,7 @@ namespace {
 
 using namespace soi::dataset;
 
-constexpr size_t kFrameBytes = 300 * 1024;
+constexpr size_t kFrameBytes = size_t{300} * 1024;
 constexpr int kBatch = 30;  // frames per iteration
 constexpr int kIterations = 8;
 
