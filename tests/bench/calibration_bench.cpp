@@ -53,7 +53,7 @@ const testing::SyntheticData& Run(int frames) {
     auto d = testing::MakeSynthetic(o);
     if (!d.ok()) {
       std::fprintf(stderr, "%s\n", d.status().ToString().c_str());
-      std::exit(1);  // NOLINT(concurrency-mt-unsafe): set-up, before any benchmark thread runs
+      std::exit(1);
     }
     slot = std::make_unique<testing::SyntheticData>(std::move(d).value());
   }

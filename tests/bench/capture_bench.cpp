@@ -89,27 +89,27 @@ Args ParseArgs(int argc, char** argv) {
       ++i;
       return std::string(v);
     };
-    if (k == "--seconds")
+    if (k == "--seconds") {
       a.seconds = std::atof(need().c_str());
-    else if (k == "--frames")
+    } else if (k == "--frames") {
       a.frames = std::atoi(need().c_str());
-    else if (k == "--size")
+    } else if (k == "--size") {
       a.size = std::atoi(need().c_str());
-    else if (k == "--quality")
+    } else if (k == "--quality") {
       a.quality = std::atoi(need().c_str());
-    else if (k == "--encoders")
+    } else if (k == "--encoders") {
       a.encoders = std::atoi(need().c_str());
-    else if (k == "--analyzer")
+    } else if (k == "--analyzer") {
       a.analyzer = need();
-    else if (k == "--speed")
+    } else if (k == "--speed") {
       a.speed = std::atof(need().c_str());
-    else if (k == "--analyzer-repeat")
+    } else if (k == "--analyzer-repeat") {
       a.analyzer_repeat = std::atoi(need().c_str());
-    else if (k == "--dir")
+    } else if (k == "--dir") {
       a.dir = need();
-    else if (k == "--preview-hz")
+    } else if (k == "--preview-hz") {
       a.preview_hz = std::atof(need().c_str());
-    else {
+    } else {
       std::fprintf(stderr, "capture_bench: unknown argument '%s'\n", k.c_str());
       std::exit(2);
     }
@@ -360,7 +360,7 @@ class TimedAnalyzer : public cart::capture::FrameAnalyzer {
   Status Analyze(const cart::capture::FrameView& frame,
                  cart::capture::FrameAnnotations* out) override {
     const auto t0 = std::chrono::steady_clock::now();
-    const Status st = inner_ != nullptr ? inner_->Analyze(frame, out) : Status::Ok();
+    Status st = inner_ != nullptr ? inner_->Analyze(frame, out) : Status::Ok();
     ms_.push_back(
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     return st;
@@ -392,10 +392,12 @@ struct RunResult {
   double CpuPct(std::int64_t ns) const { return Percent(ns, wall); }
   void Print(const Args& args, double base_p50) const {
     std::string reasons;
-    for (int i = 0; i < cart::capture::kDropReasonCount; ++i)
-      if (c.dropped[i] != 0)
+    for (int i = 0; i < cart::capture::kDropReasonCount; ++i) {
+      if (c.dropped[i] != 0) {
         reasons += " " + std::string(DropReasonName(static_cast<DropReason>(i))) + "=" +
                    std::to_string(c.dropped[i]);
+      }
+    }
     std::printf(
         "capture_bench: size=%d fps=30 seconds=%.1f frames_set=%d quality=%d encoders=%d "
         "analyzer=%s preview_hz=%.1f captured=%llu written=%llu dropped=%llu%s%s cpu_pct "
@@ -411,7 +413,7 @@ struct RunResult {
         analyze_p99, base_p50, c.encode_ms_p50 / base_p50,
         static_cast<double>(c.bytes_written) / 1e6 / wall, fps_written,
         dropped == 0 && stop.ok() ? "met" : "missed");
-    if (preview_hz > 0)
+    if (preview_hz > 0) {
       std::printf(
           "capture_bench: preview hz=%.1f offered=%llu encoded=%llu skipped=%llu (rate %llu, "
           "replaced %llu) errors=%llu encode_ms p50=%.2f p99=%.2f cpu_pct=%.1f kB_per_frame=%.1f\n",
@@ -425,6 +427,7 @@ struct RunResult {
           preview.encoded > 0
               ? static_cast<double>(preview.bytes) / 1e3 / static_cast<double>(preview.encoded)
               : 0.0);
+    }
     if (tracker != nullptr) {
       std::printf("capture_bench: analyze_errors=%llu\n",
                   static_cast<unsigned long long>(c.analyze_errors));
@@ -592,13 +595,14 @@ int main(int argc, char** argv) {
   jopt.quality = args.quality;
   std::vector<double> base_ms;
   std::vector<std::uint8_t> out;
-  for (int rep = 0; rep < 2; ++rep)
+  for (int rep = 0; rep < 2; ++rep) {
     for (const image::Image& img : frames) {
       const auto t0 = std::chrono::steady_clock::now();
       if (!enc->EncodeTo(img, jopt, &out).ok()) return 1;
       base_ms.push_back(
           std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
     }
+  }
   std::sort(base_ms.begin(), base_ms.end());
   const double base_p50 = base_ms[base_ms.size() / 2];
 

@@ -483,7 +483,8 @@ void WriteSvg(const fs::path& path, const std::vector<RunResult>& runs, const Ar
 }  // namespace
 
 int main(int argc, char** argv) {
-  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // lines appear as runs finish, also in a pipe
+  // Lines appear as runs finish, also in a pipe (if the mode cannot be set, they appear later).
+  static_cast<void>(std::setvbuf(stdout, nullptr, _IOLBF, 0));
   Args args;
   for (int i = 1; i + 1 < argc; i += 2) {
     const std::string k = argv[i];
@@ -611,11 +612,12 @@ int main(int argc, char** argv) {
   for (int size : {256, 512, 1024}) {
     std::printf("  %4d", size);
     for (const auto& r : runs) {
-      if (r.size == size)
+      if (r.size == size) {
         std::printf("  %.3f / %.2f", r.ratio,
                     kPaper.at(size)[r.speed == 0.25  ? 0
                                     : r.speed == 0.5 ? 1
                                                      : 2]);
+      }
     }
     std::printf("\n");
   }
