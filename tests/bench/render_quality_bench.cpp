@@ -49,7 +49,7 @@ image::Image SideBySide(const std::vector<const image::Image*>& row) {
   image::Image out(w * static_cast<int>(row.size()), h, image::PixelFormat::kRgb8);
   for (std::size_t k = 0; k < row.size(); ++k) {
     for (int y = 0; y < h; ++y) {
-      std::copy_n(row[k]->row(y), 3 * w, out.row(y) + 3 * w * k);
+      std::copy_n(row[k]->row(y), 3 * w, out.row(y) + std::size_t{3} * w * k);
     }
   }
   return out;

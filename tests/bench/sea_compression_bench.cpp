@@ -140,11 +140,12 @@ double BytesAtPsnr(std::vector<std::pair<double, double>> pts, double psnr) {
   std::sort(pts.begin(), pts.end());
   if (pts.empty()) return NAN;
   if (psnr <= pts.front().first) return pts.front().second;
-  for (std::size_t k = 1; k < pts.size(); ++k)
+  for (std::size_t k = 1; k < pts.size(); ++k) {
     if (psnr <= pts[k].first) {
       const double f = (psnr - pts[k - 1].first) / (pts[k].first - pts[k - 1].first);
       return pts[k - 1].second + f * (pts[k].second - pts[k - 1].second);
     }
+  }
   return NAN;  // beyond the sweep
 }
 
@@ -171,7 +172,9 @@ X265Point RunX265(const Capture& c, std::size_t images, int gop, int crf, const 
   for (std::size_t i = 0; i < images; ++i) {
     const image::Image img = c.MustLoad(i);
     for (int y = 0; y < img.height(); ++y)
-      std::fwrite(img.row(y), 1, static_cast<std::size_t>(img.width()) * 3, pipe);
+      // A short write shows as ffmpeg failing, below.
+      static_cast<void>(
+          std::fwrite(img.row(y), 1, static_cast<std::size_t>(img.width()) * 3, pipe));
   }
   if (::pclose(pipe) != 0) Die("ffmpeg x265 encode failed");
   p.encode_s = Since(t0);
@@ -186,9 +189,10 @@ X265Point RunX265(const Capture& c, std::size_t images, int gop, int crf, const 
   std::size_t n = 0;
   for (; n < images; ++n) {
     bool ok = true;
-    for (int y = 0; y < frame.height() && ok; ++y)
+    for (int y = 0; y < frame.height() && ok; ++y) {
       ok = std::fread(frame.row(y), 1, static_cast<std::size_t>(frame.width()) * 3, pipe) ==
            static_cast<std::size_t>(frame.width()) * 3;
+    }
     if (!ok) break;
     sum += c.Psnr(frame, c.MustLoad(n));
   }
@@ -252,7 +256,8 @@ int main(int argc, char** argv) {
                  "images for the x265 peer and its own sea-of-images baseline (0: all)");
   CLI11_PARSE(app, argc, argv);
   const sea::Codec codec = *sea::ParseCodec(codec_name);
-  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress of a long run shows in a log as it comes
+  // Progress of a long run shows in a log as it comes (if the mode cannot be set, later).
+  static_cast<void>(std::setvbuf(stdout, nullptr, _IOLBF, 0));
 
   Capture c;
   fs::path dir(run);
@@ -283,16 +288,19 @@ int main(int argc, char** argv) {
   // 1. Ours, quality sweep.
   std::printf("1. proxy warp, L = 5, quality sweep\n");
   std::vector<Row> sweep;
-  for (int q : qualities)
+  sweep.reserve(qualities.size());
+  for (int q : qualities) {
     sweep.push_back(RunOurs(c, "proxy warp", sea::PredictorKind::kProxyWarp, 5, q, false, images,
                             fs::path(out) / ("sea-q" + std::to_string(q) + ".soi"), codec));
+  }
   const Row* best = nullptr;
   for (const Row& r : sweep)
     if (r.s.mean_psnr >= target && (!best || r.s.file_bytes < best->s.file_bytes)) best = &r;
-  if (!best)
+  if (!best) {
     best = &*std::max_element(sweep.begin(), sweep.end(), [](const Row& a, const Row& b) {
       return a.s.mean_psnr < b.s.mean_psnr;
     });
+  }
   const int q_best = best->quality;
   const double psnr_best = best->s.mean_psnr;
   const Row chosen = *best;
@@ -301,13 +309,14 @@ int main(int argc, char** argv) {
     if (q != q_best) fs::remove(fs::path(out) / ("sea-q" + std::to_string(q) + ".soi"));
   fs::rename(fs::path(out) / ("sea-q" + std::to_string(q_best) + ".soi"), sea_file);
   nlohmann::json jsweep = nlohmann::json::array();
-  for (const Row& r : sweep)
+  for (const Row& r : sweep) {
     jsweep.push_back({{"quality", r.quality},
                       {"bytes", r.s.file_bytes},
                       {"ratio", r.s.ratio()},
                       {"mean_psnr", r.s.mean_psnr},
                       {"min_psnr", r.s.min_psnr},
                       {"ms_per_image", r.per_image_ms}});
+  }
   J["ours_sweep"] = jsweep;
   J["ours"] = {{"quality", q_best},
                {"bytes", chosen.s.file_bytes},
@@ -457,12 +466,13 @@ int main(int argc, char** argv) {
           g, ours_psnr, bytes / 1e6, raw_x / bytes, bytes / static_cast<double>(ours_bytes), frames,
           frames * per_frame_ms);
       nlohmann::json jp = nlohmann::json::array();
-      for (const X265Point& p : pts)
+      for (const X265Point& p : pts) {
         jp.push_back({{"crf", p.crf},
                       {"bytes", p.bytes},
                       {"psnr", p.psnr},
                       {"encode_s", p.encode_s},
                       {"decode_s", p.decode_s}});
+      }
       jx.push_back({{"gop", g},
                     {"bytes_at_equal_psnr", bytes},
                     {"ratio_raw", raw_x / bytes},
@@ -504,7 +514,7 @@ int main(int argc, char** argv) {
     fs::remove(tmp);
   }
   nlohmann::json ja = nlohmann::json::array();
-  for (const Row& r : ab)
+  for (const Row& r : ab) {
     ja.push_back({{"name", r.name},
                   {"images", r.s.images},
                   {"bytes", r.s.file_bytes},
@@ -515,6 +525,7 @@ int main(int argc, char** argv) {
                   {"ms_per_image", r.per_image_ms},
                   {"energy_before", r.s.mean_energy_before},
                   {"energy_after", r.s.mean_energy_after}});
+  }
   J["ablation"] = ja;
 
   // 6. The residual codec: JPEG against JPEG XL, same tree and predictor.
@@ -522,7 +533,7 @@ int main(int argc, char** argv) {
   if (codec_images > 0) {
     const std::size_t n = std::min(codec_images, images);
     std::printf("6. codec on real residuals (first %zu images)\n", n);
-    for (sea::Codec each : {sea::Codec::kJpeg, sea::Codec::kJxl})
+    for (sea::Codec each : {sea::Codec::kJpeg, sea::Codec::kJxl}) {
       for (int q : qualities) {
         const Row r = RunOurs(c, std::string(sea::CodecName(each)), sea::PredictorKind::kProxyWarp,
                               5, q, false, n, tmp, each);
@@ -533,6 +544,7 @@ int main(int argc, char** argv) {
                       {"mean_psnr", r.s.mean_psnr},
                       {"ms_per_image", r.per_image_ms}});
       }
+    }
     fs::remove(tmp);
   }
   J["codec"] = jc;
@@ -554,7 +566,7 @@ int main(int argc, char** argv) {
     << "<tr><td>per-image JPEG<td>" << Fmt("%.2f", jpeg_bytes / 1e6) << "<td>"
     << Fmt("%.1f", c.raw_bytes() / jpeg_bytes) << ":1<td>" << Fmt("%.2f", jpeg_over_ours) << "<td>"
     << Fmt("%.1f", jpeg_ms) << " ms</tr>";
-  for (const auto& x : jx)
+  for (const auto& x : jx) {
     h << "<tr><td>x265 GOP " << x["gop"].get<int>() << " (first " << J.value("x265_images", 0)
       << " images, size / ours on those)<td>"
       << Fmt("%.2f", x["bytes_at_equal_psnr"].get<double>() / 1e6) << "<td>"
@@ -562,29 +574,33 @@ int main(int argc, char** argv) {
       << Fmt("%.2f", x["over_ours"].get<double>()) << "<td>"
       << Fmt("%.1f", x["random_access_frames"].get<double>()) << " frames, "
       << Fmt("%.1f", x["random_access_ms"].get<double>()) << " ms</tr>";
+  }
   h << "</table><h2>Ablation (" << sea::CodecName(codec) << " q" << q_best
     << ")</h2><table><tr><th>variant<th>images<th>MB"
     << "<th>ratio<th>PSNR dB<th>references<th>residuals<th>ms / image</tr>";
-  for (const Row& r : ab)
+  for (const Row& r : ab) {
     h << "<tr><td>" << r.name << "<td>" << r.s.images << "<td>" << Fmt("%.2f", r.s.file_bytes / 1e6)
       << "<td>" << Fmt("%.1f", r.s.ratio()) << ":1<td>" << Fmt("%.2f", r.s.mean_psnr) << "<td>"
       << r.s.references << "<td>" << r.s.residuals << "<td>" << Fmt("%.0f", r.per_image_ms)
       << "</tr>";
+  }
   h << "</table><h2>Quality sweep (proxy warp, L = 5)</h2><table><tr><th>quality<th>MB<th>ratio"
     << "<th>mean PSNR<th>min PSNR</tr>";
-  for (const Row& r : sweep)
+  for (const Row& r : sweep) {
     h << "<tr><td>" << r.quality << "<td>" << Fmt("%.2f", r.s.file_bytes / 1e6) << "<td>"
       << Fmt("%.1f", r.s.ratio()) << ":1<td>" << Fmt("%.2f", r.s.mean_psnr) << "<td>"
       << Fmt("%.2f", r.s.min_psnr) << "</tr>";
+  }
   h << "</table>";
   if (!jc.empty()) {
     h << "<h2>Residual codec (first " << codec_images << " images)</h2><table><tr><th>codec"
       << "<th>quality<th>MB<th>mean PSNR<th>ms / image</tr>";
-    for (const auto& x : jc)
+    for (const auto& x : jc) {
       h << "<tr><td>" << x["codec"].get<std::string>() << "<td>" << x["quality"].get<int>()
         << "<td>" << Fmt("%.2f", x["bytes"].get<double>() / 1e6) << "<td>"
         << Fmt("%.2f", x["mean_psnr"].get<double>()) << "<td>"
         << Fmt("%.0f", x["ms_per_image"].get<double>()) << "</tr>";
+    }
     h << "</table>";
   }
   std::ofstream(fs::path(out) / "sea_compression_bench.html") << h.str();

@@ -167,7 +167,8 @@ Run& GetRun() {
         const std::uint8_t* src = rf.rgb.row(y);
         std::uint8_t* dst = gray.row(y);
         for (int x = 0; x < kSize; ++x) {
-          dst[x] = static_cast<std::uint8_t>((src[3 * x] + src[3 * x + 1] + src[3 * x + 2]) / 3);
+          const std::uint8_t* px = src + std::ptrdiff_t{3} * x;
+          dst[x] = static_cast<std::uint8_t>((px[0] + px[1] + px[2]) / 3);
         }
       }
       r->frames.push_back(std::move(gray));
@@ -236,7 +237,8 @@ void ReportMiss(const Run& run, std::size_t f, std::size_t i, const TrackResult&
     image::Image im(w, h, image::PixelFormat::kGray8);
     const PatchRectifier rect(*run.cam);
     if (rect.Rectify(run.frames[f].view(), a.patch, buf.data()).ok()) {
-      for (int y = 0; y < h; ++y) std::copy_n(buf.data() + y * w, w, im.row(y));
+      for (int y = 0; y < h; ++y)
+        std::copy_n(buf.data() + static_cast<std::ptrdiff_t>(y) * w, w, im.row(y));
       const std::string name = std::string(dir) + "/miss_" + std::to_string(f) + "_" +
                                std::to_string(v) + "_" + std::to_string(w) + "x" +
                                std::to_string(h) + ".png";
