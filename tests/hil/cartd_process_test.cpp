@@ -153,7 +153,7 @@ class CartdHil : public ::testing::Test {
 
   // The run under way and the wheels turning (a run holds them at zero until its first fix).
   pb::Status WaitMoving() {
-    const pb::Status s = WaitFor(
+    pb::Status s = WaitFor(
         [](const pb::Status& x) {
           return x.safety() == pb::SAFETY_STATE_MOVING && x.run() == pb::RUN_STATE_RUNNING;
         },

@@ -61,7 +61,7 @@ class ChildProcess {
       const ssize_t n = read(out_, c, sizeof(c));
       if (n <= 0) return false;
       buf_.append(c, static_cast<std::size_t>(n));
-      for (std::size_t nl; (nl = buf_.find('\n')) != std::string::npos;) {
+      for (std::size_t nl = 0; (nl = buf_.find('\n')) != std::string::npos;) {
         const std::string line = buf_.substr(0, nl);
         buf_.erase(0, nl + 1);
         if (on_line) on_line(line);

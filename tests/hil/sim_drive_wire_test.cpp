@@ -162,7 +162,7 @@ std::string RunCommand(const std::string& cmd, int* status) {
   std::string out;
   FILE* p = popen((cmd + " 2>&1").c_str(), "r");
   if (!p) return out;
-  std::array<char, 256> buf;
+  std::array<char, 256> buf{};
   while (fgets(buf.data(), buf.size(), p)) out += buf.data();
   *status = pclose(p);
   return out;
