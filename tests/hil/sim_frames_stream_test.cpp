@@ -160,7 +160,7 @@ TEST(SimFrames, FramesAreDueAtExactStampsAndEqualRenderAtOfTheTruePose) {
       ASSERT_TRUE(img.ok()) << img.status().ToString();
       std::size_t differ = 0;
       for (int y = 0; y < 128; ++y)
-        differ += std::memcmp(img->row(y), f.data.data() + y * 128 * 3, 128 * 3) != 0;
+        differ += std::memcmp(img->row(y), f.data.data() + std::size_t{128} * 3 * y, 128 * 3) != 0;
       EXPECT_EQ(differ, 0u) << "frame " << f.sequence;
     }
     // The cart spins, so the view changes from frame to frame.
@@ -357,7 +357,7 @@ camera::CameraSpec NonTelecentric128() {
 std::size_t DifferingRows(const image::Image& img, const CameraFrame& f) {
   std::size_t differ = 0;
   for (int y = 0; y < 128; ++y)
-    differ += std::memcmp(img.row(y), f.data.data() + y * 128 * 3, 128 * 3) != 0;
+    differ += std::memcmp(img.row(y), f.data.data() + std::size_t{128} * 3 * y, 128 * 3) != 0;
   return differ;
 }
 
@@ -503,7 +503,7 @@ TEST(SimFrames, ABadScriptLineOrCameraFieldIsAnErrorNamingTheFileAndLine) {
     ASSERT_NE(out, nullptr);
     std::string err;
     char buf[512];
-    for (std::size_t n; (n = std::fread(buf, 1, sizeof buf, out)) > 0;) err.append(buf, n);
+    for (std::size_t n = 0; (n = std::fread(buf, 1, sizeof buf, out)) > 0;) err.append(buf, n);
     const int status = ::pclose(out);
     EXPECT_TRUE(WIFEXITED(status));
     EXPECT_EQ(WEXITSTATUS(status), 2) << cmd;

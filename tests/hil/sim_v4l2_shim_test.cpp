@@ -211,7 +211,8 @@ TEST(SimV4l2Shim, YuyvLumaIsExactlyTheJfifLumaOfTheRender) {
     for (int y = 0; y < kSize; ++y) {
       const std::uint8_t* rgb = truth->view().row(y);
       for (int x = 0; x < kSize; ++x) {
-        const int r = rgb[3 * x], g = rgb[3 * x + 1], b = rgb[3 * x + 2];
+        const std::uint8_t* px = rgb + std::ptrdiff_t{3} * x;
+        const int r = px[0], g = px[1], b = px[2];
         const int luma = (19595 * r + 38470 * g + 7471 * b + 32768) >> 16;
         differ += f.data[static_cast<std::size_t>(2 * (y * kSize + x))] != luma;
       }

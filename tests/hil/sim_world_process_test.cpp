@@ -29,8 +29,8 @@ namespace pb = ::soi::v1::sim;
 constexpr std::int64_t kMs = 1'000'000;
 
 // Register addresses (docs/modbus-drive.md).
-constexpr int kCommOffline = 0x2000, kMode = 0x200D, kControl = 0x200E, kAccelLeft = 0x2080,
-              kTargetLeft = 0x2088, kBusVoltage = 0x20A1, kEncoderLeft = 0x20A7;
+constexpr int kMode = 0x200D, kControl = 0x200E, kAccelLeft = 0x2080, kTargetLeft = 0x2088,
+              kBusVoltage = 0x20A1, kEncoderLeft = 0x20A7;
 
 using hil::SimProcess;
 using hil::TempPath;
@@ -201,7 +201,7 @@ TEST(SimProcess, MalformedAndOversizedPacketsGetErrorsAndServingGoesOn) {
   auto r = client->CallRaw(std::string("\xff\xff\xff\xff garbage", 12));
   ASSERT_TRUE(r.ok());
   EXPECT_EQ(r->error().code(), pb::ERROR_CODE_MALFORMED);
-  r = client->CallRaw(std::string(200 * 1024, '\x08'));
+  r = client->CallRaw(std::string(std::size_t{200} * 1024, '\x08'));
   ASSERT_TRUE(r.ok()) << r.status().ToString();
   EXPECT_EQ(r->error().code(), pb::ERROR_CODE_TOO_LARGE);
   pb::ClientMessage hello;

@@ -76,6 +76,7 @@ TEST(CalibrationStability, OnlyTwoFiducialsVisible) {
   const std::vector<scene::Fiducial> tags = {WallTag(0, {0, 0, 1.0}, {0, 1, 0}),
                                              WallTag(1, {1.5, 0, 1.1}, {0, 1, 0})};
   std::vector<SE3d> poses;
+  poses.reserve(30);
   for (int i = 0; i < 30; ++i) poses.push_back(CameraAt(0.2 + 0.04 * i, 1.5 + 0.03 * i, 0.01 * i));
   const testing::SyntheticData d = testing::MakeSyntheticFromPoses(poses, tags, Options());
   for (int n : d.problem.ObservationsPerFrame()) ASSERT_EQ(n, 8);  // both tags, every frame
@@ -97,6 +98,7 @@ TEST(CalibrationStability, NearlyCollinearFiducialsGiveLargeButHonestCovariance)
   const std::vector<scene::Fiducial> tags = {WallTag(0, {0, 0, 1.0}, {0, 1, 0}, 0.08),
                                              WallTag(1, {0.1, 0, 1.0}, {0, 1, 0}, 0.08)};
   std::vector<SE3d> poses;
+  poses.reserve(20);
   for (int i = 0; i < 20; ++i) poses.push_back(CameraAt(0.05 + 0.02 * i, 5.0 + 0.05 * i, 0.3));
   testing::SyntheticOptions so = Options();
   so.min_footprint_px = 1;
@@ -116,6 +118,7 @@ TEST(CalibrationStability, NearlyCollinearFiducialsGiveLargeButHonestCovariance)
   const std::vector<scene::Fiducial> wide = {WallTag(0, {0, 0, 1.0}, {0, 1, 0}, 0.08),
                                              WallTag(1, {1.5, 0, 1.0}, {0, 1, 0}, 0.08)};
   std::vector<SE3d> near_poses;
+  near_poses.reserve(20);
   for (int i = 0; i < 20; ++i) near_poses.push_back(CameraAt(0.7 + 0.02 * i, 2.0 + 0.05 * i, 0.3));
   const testing::SyntheticData dw = testing::MakeSyntheticFromPoses(near_poses, wide, so);
   const BundleResult rw = BundleAdjust(dw.problem, o);
@@ -130,6 +133,7 @@ TEST(CalibrationStability, CameraNextToAFiducial) {
                                              WallTag(1, {2.0, 0, 1.0}, {0, 1, 0}),
                                              WallTag(2, {-2.0, 0, 0.9}, {0, 1, 0})};
   std::vector<SE3d> poses;
+  poses.reserve(25);
   // From 2 m away up to 0.25 m in front of tag 0 (it then fills a large part of the image).
   for (int i = 0; i < 25; ++i) poses.push_back(CameraAt(0.02 * i, 2.0 - 0.07 * i, 1.0 + 0.02 * i));
   const testing::SyntheticData d = testing::MakeSyntheticFromPoses(poses, tags, Options());
@@ -302,6 +306,7 @@ TEST(CalibrationStability, AlternationOnTheHardCases) {
     const std::vector<scene::Fiducial> tags = {WallTag(0, {0, 0, 1.0}, {0, 1, 0}),
                                                WallTag(1, {1.5, 0, 1.1}, {0, 1, 0})};
     std::vector<SE3d> poses;
+    poses.reserve(30);
     for (int i = 0; i < 30; ++i) {
       poses.push_back(CameraAt(0.2 + 0.04 * i, 1.5 + 0.03 * i, 0.01 * i));
     }

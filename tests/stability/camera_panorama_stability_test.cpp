@@ -12,8 +12,6 @@
 namespace soi::camera {
 namespace {
 
-using testing::Make;
-
 // Checks every tap explicitly and unwraps a gray and an RGB image of the camera's size.
 void CheckTable(const CylindricalPanorama& p) {
   const int w = p.source_width(), h = p.source_height();
@@ -54,12 +52,13 @@ void CheckTable(const CylindricalPanorama& p) {
     ASSERT_EQ(out->height(), p.height());
     std::size_t lit = 0;
     const int ch = out->channels();
-    for (int r = 0; r < out->height(); ++r)
+    for (int r = 0; r < out->height(); ++r) {
       for (int c = 0; c < out->width() * ch; ++c) {
         const int v = out->row(r)[c];
         ASSERT_TRUE(v == 0 || v == 200) << "pixel byte " << c << "," << r << " = " << v;
         lit += v == 200 ? 1 : 0;
       }
+    }
     EXPECT_EQ(lit, valid * static_cast<std::size_t>(ch));
   }
 }

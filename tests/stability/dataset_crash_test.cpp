@@ -66,7 +66,8 @@ void VerifyCommitted(const std::filesystem::path& dir, uint64_t from, uint64_t c
 [[noreturn]] void RunChildWriter(const std::filesystem::path& dir, int fd, uint32_t every,
                                  uint64_t limit_frames) {
   WriterOptions opt;
-  opt.segment_max_bytes = 48 * 1024;  // roll often, so kills land around segment creation too
+  opt.segment_max_bytes =
+      std::uint64_t{48} * 1024;  // roll often, so kills land around segment creation too
   opt.durability.every_frames = every;
   auto w = DatasetWriter::OpenForAppend(dir, opt);
   if (!w.ok()) ::_exit(2);
@@ -188,8 +189,8 @@ TEST_P(DatasetOutOfSpace, FileSizeLimitGivesAClearErrorAndLosesNothing) {
   if (pid == 0) {
     ::close(fds[0]);
     // Without this, crossing RLIMIT_FSIZE kills the process; ignored, write() fails with EFBIG.
-    ::signal(SIGXFSZ, SIG_IGN);
-    const rlimit lim{64 * 1024, 64 * 1024};
+    static_cast<void>(::signal(SIGXFSZ, SIG_IGN));
+    const rlimit lim{rlim_t{64} * 1024, rlim_t{64} * 1024};
     if (::setrlimit(RLIMIT_FSIZE, &lim) != 0) ::_exit(10);
     WriterOptions opt;
     opt.segment_max_bytes = c.segment_max_bytes;
