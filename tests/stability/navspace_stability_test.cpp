@@ -70,6 +70,7 @@ TEST(NavspaceStability, GridRemovalAndReinsertionKeepValidity) {
   (void)dt.insert(grid);
   std::mt19937_64 rng(2);
   std::vector<SampleId> ids;
+  ids.reserve(grid.size());
   for (const auto& s : grid) ids.push_back(s.id);
   std::shuffle(ids.begin(), ids.end(), rng);
   for (std::size_t k = 0; k < 800; ++k) dt.remove(ids[k]);
@@ -92,6 +93,7 @@ TEST(NavspaceStability, GridRemovalAndReinsertionKeepValidity) {
 TEST(NavspaceStability, CollinearSamplesInterpolateOnTheChain) {
   Delaunay2 dt;
   std::vector<Sample2> s;
+  s.reserve(50);
   for (int i = 0; i < 50; ++i) s.push_back({static_cast<SampleId>(i), Vec2d(3 * i, 2 * i)});
   (void)dt.insert(s);
   EXPECT_EQ(dt.dimension(), 1);
@@ -133,6 +135,7 @@ TEST(NavspaceStability, CollinearSamplesInterpolateOnTheChain) {
 TEST(NavspaceStability, DuplicatesAreMergedDeterministically) {
   auto grid = Grid(20, 0.5);
   std::vector<Sample2> s;
+  s.reserve(grid.size());
   for (const auto& g : grid) s.push_back(g);
   for (const auto& g : grid) s.push_back({g.id + 1000, g.position});  // every point twice
   for (int k = 0; k < 20; ++k) s.push_back({static_cast<SampleId>(5000 + k), grid[7].position});
