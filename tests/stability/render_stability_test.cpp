@@ -31,9 +31,10 @@ std::shared_ptr<const image::Image> Pattern(int size, int seed) {
   auto img = std::make_shared<image::Image>(size, size, image::PixelFormat::kRgb8);
   for (int y = 0; y < size; ++y) {
     for (int x = 0; x < size; ++x) {
-      for (int c = 0; c < 3; ++c)
+      for (int c = 0; c < 3; ++c) {
         img->row(y)[3 * x + c] =
             static_cast<std::uint8_t>((x * 7 + y * 13 + seed * 31 + c * 50) & 255);
+      }
     }
   }
   return img;

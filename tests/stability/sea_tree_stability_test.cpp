@@ -29,6 +29,7 @@ TEST(SeaTreeStability, AllAtOnePosition) {
 
 TEST(SeaTreeStability, CollinearViewpoints) {
   std::vector<geom::Vec2d> vp;
+  vp.reserve(40);
   for (int i = 0; i < 40; ++i) vp.emplace_back(0.05 * i, 2.0);
   auto t = BuildTree(vp, {});
   ASSERT_TRUE(t.ok()) << t.status().ToString();

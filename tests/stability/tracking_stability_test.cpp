@@ -22,7 +22,7 @@ using fiducial::testing::TrueBearing;
 
 const geom::SE3d kMount = geom::SE3d::Translation({0.0, 0.0, 1.6});
 
-scene::Fiducial Tag(int id, geom::Vec3d at, geom::Vec3d normal) {
+scene::Fiducial Tag(int id, const geom::Vec3d& at, const geom::Vec3d& normal) {
   scene::Fiducial f;
   f.id = id;
   const geom::Vec3d z = normal.normalized();
@@ -150,6 +150,7 @@ TEST(TrackingStability, TenKilometresFromTheOrigin) {
   const geom::SE2d truth{off.x() + 2.1, off.y() + 1.4, -0.4};
   PoseFromBearings solver(map, kMount);
   std::vector<Bearing> b;
+  b.reserve(4);
   for (int i = 0; i < 4; ++i) b.push_back(TrueBearing(map, i, truth, kMount));
   auto est = solver.Estimate(b);
   ASSERT_TRUE(est.ok()) << est.status().ToString();
@@ -177,6 +178,7 @@ TEST(TrackingStability, NonFiniteBearingsAreRejectedAndCounted) {
                                Tag(2, {4, 1.5, 0.8}, {-1, 0, 0})});
   const geom::SE2d truth{2, 1.5, 0.1};
   std::vector<Bearing> b;
+  b.reserve(3);
   for (int i = 0; i < 3; ++i) b.push_back(TrueBearing(map, i, truth, kMount));
   Bearing nan = b[0];
   nan.direction.x() = std::nan("");

@@ -49,13 +49,14 @@ inline SmallCapture RenderGrid(int nx, int ny, double spacing, int size = 64, do
   sim::RenderOptions ro;
   ro.threads = 2;
   sim::RenderedFrame f;
-  for (int j = 0; j < ny; ++j)
+  for (int j = 0; j < ny; ++j) {
     for (int i = 0; i < nx; ++i) {
       const geom::SE3d pose = sim::CameraPoseOf(g, {x0 + i * spacing, y0 + j * spacing, 0.0});
       EXPECT_TRUE((*renderer)->Render(**cam, pose, ro, &f).ok());
       c.poses.push_back(pose);
       c.images.push_back(f.rgb);
     }
+  }
   return c;
 }
 

@@ -36,6 +36,7 @@ inline std::vector<Bearing> NoisyBearings(const FiducialMap& map, const std::vec
                                           const geom::SE2d& cart, const geom::SE3d& T_cart_camera,
                                           double sigma, std::mt19937_64& rng) {
   std::vector<Bearing> out;
+  out.reserve(indices.size());
   for (int i : indices) out.push_back(NoisyBearing(map, i, cart, T_cart_camera, sigma, rng));
   return out;
 }

@@ -89,13 +89,15 @@ inline BoxStats CompareBox(const image::Image& a, const image::Image& b, int x0,
                            int y1) {
   BoxStats s;
   long n = 0;
-  for (int y = y0; y < y1; ++y)
-    for (int x = x0; x < x1; ++x, ++n)
+  for (int y = y0; y < y1; ++y) {
+    for (int x = x0; x < x1; ++x, ++n) {
       for (int c = 0; c < 3; ++c) {
         const int va = a.row(y)[3 * x + c], vb = b.row(y)[3 * x + c];
         s.mean_abs_diff += std::abs(va - vb);
         s.mean_level += va;
       }
+    }
+  }
   s.mean_abs_diff /= 3.0 * static_cast<double>(n);
   s.mean_level /= 3.0 * static_cast<double>(n);
   return s;
