@@ -115,7 +115,7 @@ SyntheticData MakeSyntheticFromPoses(const std::vector<SE3d>& true_poses,
     }
     p.frames.push_back(f);
     const SE3d T_cw = T.inverse();
-    const Vec3d eye = T.translation();
+    const Vec3d& eye = T.translation();
     for (size_t j = 0; j < tags.size(); ++j) {
       const scene::Fiducial& tag = tags[j];
       const Vec3d to_eye = eye - tag.pose.translation();
@@ -168,6 +168,7 @@ Result<SyntheticData> MakeSynthetic(const SyntheticOptions& o) {
   const std::vector<SE2d> walk = Walk(floor, o.frames, o.line_spacing_m, o.step_m);
   if (walk.empty()) return InvalidArgument(o.scene_file.string() + ": no walkable point");
   std::vector<SE3d> poses;
+  poses.reserve(walk.size());
   for (const SE2d& w : walk) poses.push_back(PlanarPose(w.x, w.y, w.theta, o.camera_height_m));
   return MakeSyntheticFromPoses(poses, scene.fiducials, o, &floor);
 }

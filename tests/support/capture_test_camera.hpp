@@ -26,7 +26,7 @@ struct ScriptedFrame {
 
 class ScriptedCamera : public hal::CameraSource {
  public:
-  ScriptedCamera(std::vector<ScriptedFrame> frames, int buffers = 4)
+  explicit ScriptedCamera(std::vector<ScriptedFrame> frames, int buffers = 4)
       : frames_(std::move(frames)), lent_(static_cast<std::size_t>(buffers), false) {}
 
   std::string name() const override { return "scripted:camera"; }

@@ -129,6 +129,7 @@ std::string CheckEmptySpheres(const Delaunay3& dt) {
   std::sort(owners.begin(), owners.end());
   owners.erase(std::unique(owners.begin(), owners.end()), owners.end());
   std::vector<P3> pos;
+  pos.reserve(pos.size() + owners.size());
   for (SampleId id : owners) pos.push_back(ToP(dt.position(id)));
   for (const auto& t : tets) {
     P3 v[4];
@@ -154,6 +155,7 @@ std::string CheckEmptyCaps(const SphereDelaunay& dt) {
   }
   std::sort(owners.begin(), owners.end());
   owners.erase(std::unique(owners.begin(), owners.end()), owners.end());
+  pos.reserve(pos.size() + owners.size());
   for (SampleId id : owners) pos.push_back(ToP(dt.position(id)));
   const P3 o(0, 0, 0);
   for (const auto& t : tris) {

@@ -353,11 +353,12 @@ TEST(CapturePipeline, ACameraFasterThanTheEncodersDropsAndCounts) {
   // keep up with a queue of 2.
   std::vector<ScriptedFrame> frames = FlatFrames(300, hal::PixelFormat::kRgb24, 640, 480);
   std::uint32_t lcg = 12345;
-  for (ScriptedFrame& f : frames)
+  for (ScriptedFrame& f : frames) {
     for (std::uint8_t& b : f.bytes) {
       lcg = lcg * 1664525u + 1013904223u;
       b = static_cast<std::uint8_t>(lcg >> 24);
     }
+  }
   ScriptedCamera cam(std::move(frames));
   CaptureOptions opt = Roomy();
   opt.queue_capacity = 2;
@@ -479,12 +480,12 @@ TEST(CapturePipeline, AWriteFailureFromTheKernelStopsWithoutLosingCommittedFrame
     ASSERT_EQ(getrlimit(RLIMIT_FSIZE, &old), 0);
     void (*old_handler)(int) = signal(SIGXFSZ, SIG_IGN);
     struct rlimit lim = old;
-    lim.rlim_cur = 100 * 1024;  // bytes per file
+    lim.rlim_cur = rlim_t{100} * 1024;  // bytes per file
     ASSERT_EQ(setrlimit(RLIMIT_FSIZE, &lim), 0);
     CaptureOptions opt = Roomy();
     c = CaptureAll(cam, 400, dir, {128, 128, hal::PixelFormat::kRgb24, 30}, opt, {}, &st, &info);
     setrlimit(RLIMIT_FSIZE, &old);
-    signal(SIGXFSZ, old_handler);
+    static_cast<void>(signal(SIGXFSZ, old_handler));
   }
   EXPECT_EQ(st.code(), StatusCode::kOutOfSpace) << st.ToString();
   EXPECT_EQ(info.reason, StopReason::kDiskFull) << info.message;

@@ -149,7 +149,7 @@ TEST(PreviewEncoder, TheNewestFrameWinsAndTheCallerNeverWaits) {
   std::condition_variable cv;
   bool in_sink = false, release = false;
   std::vector<double> means;
-  auto sink = [&](std::shared_ptr<const std::string> j) {
+  auto sink = [&](const std::shared_ptr<const std::string>& j) {
     const double m = MeanOf(*j);
     std::unique_lock lock(mu);
     means.push_back(m);
