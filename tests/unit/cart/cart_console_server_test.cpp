@@ -589,7 +589,7 @@ class MjpegReader {
   }
   std::string Until(const std::string& marker) {
     char buf[4096];
-    std::size_t at;
+    std::size_t at = 0;
     while ((at = data_.find(marker)) == std::string::npos) {
       const std::size_t got = s_.read_some(net::buffer(buf));
       data_.append(buf, got);
@@ -652,7 +652,7 @@ TEST_F(CartConsole, AStalledViewerDoesNotBlockPublishPreview) {
   MjpegReader stalled = OpenPreview(std::move(stalled_socket), Host(), cookie);
   for (int i = 0; i < 100 && server_->viewers() < 1; ++i) std::this_thread::sleep_for(5ms);
   // Far more than the socket buffers hold; the stalled viewer never reads.
-  const std::string big(512 * 1024, 'j');
+  const std::string big(std::size_t{512} * 1024, 'j');
   for (int i = 0; i < 100; ++i)
     server_->PublishPreview(std::make_shared<const std::string>(big + std::to_string(i)));
   server_->PublishPreview(std::make_shared<const std::string>("newest"));

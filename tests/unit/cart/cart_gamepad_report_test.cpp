@@ -135,10 +135,11 @@ TEST(Xbox360Report, AxisExtremesIncludingMinus32768) {
       const hal::GamepadState g = ToGamepadState(r, m, 0);
       SCOPED_TRACE(axis);
       EXPECT_DOUBLE_EQ(g.axes[static_cast<std::size_t>(axis)], raw < 0 ? -1.0 : 1.0);
-      for (int other = 0; other < 4; ++other)
+      for (int other = 0; other < 4; ++other) {
         if (other != axis) {
           EXPECT_EQ(g.axes[static_cast<std::size_t>(other)], 0.0);
         }
+      }
     }
   }
   EXPECT_DOUBLE_EQ(ScaleAxis(-32768), -1.0);
