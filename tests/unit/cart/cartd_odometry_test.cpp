@@ -30,7 +30,7 @@ TEST(OdometryHistory, InterpolatesAndClamps) {
 
 TEST(OdometryHistory, ForgetsOldSamples) {
   OdometryHistory h(1000);
-  for (int i = 0; i < 100; ++i) h.Add({i * 100, double(i), double(i), i, i});
+  for (int i = 0; i < 100; ++i) h.Add({std::int64_t{100} * i, double(i), double(i), i, i});
   EXPECT_LE(h.size(), 12u);
   EXPECT_DOUBLE_EQ(h.Latest()->left_rad, 99.0);
 }

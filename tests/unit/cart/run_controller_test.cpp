@@ -37,13 +37,13 @@ class RunControllerInProcess : public ::testing::Test {
   // `max_steps` pass; the pose it ends at.
   motion::PoseEstimate Drive(RunController& run, motion::PoseEstimate pose, int max_steps,
                              bool* done) {
-    constexpr double dt = 0.02;
+    constexpr double kDt = 0.02;
     *done = false;
     for (int k = 0; k < max_steps && !*done; ++k) {
-      const motion::FollowerCommand cmd = run.Update(pose, dt);
-      pose.pose.x += cmd.v * std::cos(pose.pose.theta) * dt;
-      pose.pose.y += cmd.v * std::sin(pose.pose.theta) * dt;
-      pose.pose.theta = geom::WrapAngle(pose.pose.theta + cmd.w * dt);
+      const motion::FollowerCommand cmd = run.Update(pose, kDt);
+      pose.pose.x += cmd.v * std::cos(pose.pose.theta) * kDt;
+      pose.pose.y += cmd.v * std::sin(pose.pose.theta) * kDt;
+      pose.pose.theta = geom::WrapAngle(pose.pose.theta + cmd.w * kDt);
       if (k % 10 == 0) run.AddFrame(pose.pose.x, pose.pose.y);
       *done = cmd.done;
     }

@@ -123,9 +123,10 @@ TEST_F(Supervisor, StaleOrOutOfOrderSequenceIsRefused) {
   EXPECT_EQ(out.command.left, 1);  // the refused ones changed nothing
   EXPECT_EQ(sup_.counters().commands_refused, 2u);
   bool named = false;
-  for (const SafetyEvent& e : sup_.events())
+  for (const SafetyEvent& e : sup_.events()) {
     named |=
         e.text.find("sequence 9 is stale or out of order (last accepted 10)") != std::string::npos;
+  }
   EXPECT_TRUE(named);
   // A stale command does not refresh the deadman.
   Step(400 * kMs);

@@ -189,7 +189,7 @@ TEST(CameraModelTest, JacobiansMatchFiniteDifferences) {
       const Eigen::Vector3d p = InsideDirection(*cam, std::sin(i), std::cos(1.7 * i)) * 3.0;
       Eigen::Vector2d px;
       RowJacobian23 jp;
-      std::vector<double> jk(2 * n);
+      std::vector<double> jk(std::size_t{2} * n);
       ASSERT_TRUE(cam->ProjectJacobian(p, &px, &jp, jk.data())) << spec.model;
       Eigen::Vector2d px2;
       ASSERT_TRUE(cam->Project(p, &px2));
@@ -239,7 +239,7 @@ void CheckJets(const CameraSpec& spec, const Eigen::Vector3d& p) {
   ASSERT_TRUE(M::Project(k.data(), pj, px)) << spec.model;
   Eigen::Vector2d ref;
   RowJacobian23 jp;
-  std::vector<double> jk(2 * kN);
+  std::vector<double> jk(std::size_t{2} * kN);
   ASSERT_TRUE(cam->ProjectJacobian(p, &ref, &jp, jk.data()));
   for (int r = 0; r < 2; ++r) {
     EXPECT_NEAR(px[r].a, ref[r], 1e-12);

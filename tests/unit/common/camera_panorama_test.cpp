@@ -109,7 +109,7 @@ TEST(CylindricalPanoramaTest, SyntheticSectorsUnwrapToColumns) {
       const bool outer = std::hypot(u - cx, v - cy) > ring;
       const auto value = static_cast<std::uint8_t>(20 + 25 * sector + (outer ? 10 : 0));
       gray.row(v)[u] = value;
-      rgb.row(v)[3 * u] = value;
+      rgb.row(v)[std::ptrdiff_t{3} * u] = value;
       rgb.row(v)[3 * u + 1] = static_cast<std::uint8_t>(255 - value);
       rgb.row(v)[3 * u + 2] = 7;
     }
@@ -134,7 +134,7 @@ TEST(CylindricalPanoramaTest, SyntheticSectorsUnwrapToColumns) {
         if (row == 3 || row == 4) continue;  // the ring's edge
         const int want = 20 + 25 * sector + (row < 4 ? 10 : 0);
         EXPECT_EQ(g->row(row)[col], want) << "column " << col << " row " << row;
-        EXPECT_EQ(c->row(row)[3 * col], want) << "column " << col << " row " << row;
+        EXPECT_EQ(c->row(row)[std::ptrdiff_t{3} * col], want) << "column " << col << " row " << row;
         EXPECT_EQ(c->row(row)[3 * col + 1], 255 - want);
         EXPECT_EQ(c->row(row)[3 * col + 2], 7);
       }
