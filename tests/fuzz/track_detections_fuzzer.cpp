@@ -13,7 +13,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     for (const auto& [frame, dets] : r->by_frame) {
       for (const auto& d : dets)
         if (d.family_id >= r->families.size()) __builtin_trap();
-}
+    }
   }
   return 0;
 }

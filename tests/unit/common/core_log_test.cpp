@@ -56,7 +56,7 @@ TEST_F(LogTest, BadLevelIsRejectedAndNamed) {
 
 TEST_F(LogTest, FileSink) {
   const std::string path = testing::TempDir() + "/soi_log_test.log";
-  std::remove(path.c_str());
+  static_cast<void>(std::remove(path.c_str()));  // a leftover file is harmless
   LogConfig config;
   config.console = false;
   config.file_path = path;

@@ -115,6 +115,7 @@ TEST(Progress, ConcurrentAddsAreAllCounted) {
   StringSink sink;
   ProgressReporter progress("work", 40000, sink.Output(false), clock);
   std::vector<std::thread> threads;
+  threads.reserve(4);
   for (int t = 0; t < 4; ++t) {
     threads.emplace_back([&] {
       for (int i = 0; i < 10000; ++i) progress.Add();

@@ -197,7 +197,7 @@ TEST(SsimTest, LumaAndPerChannelOnRgb) {
     std::vector<double> y;
     for (int r = 0; r < img.height(); ++r) {
       for (int x = 0; x < img.width(); ++x) {
-        const std::uint8_t* p = img.row(r) + 3 * x;
+        const std::uint8_t* p = img.row(r) + std::ptrdiff_t{3} * x;
         y.push_back(0.299 * p[0] + 0.587 * p[1] + 0.114 * p[2]);
       }
     }

@@ -171,6 +171,7 @@ TEST(NavspaceDelaunay2, NearestMatchesBruteForce) {
   for (int i = 0; i < 200; ++i) {
     const Vec2d q(u(rng), u(rng));
     std::vector<std::pair<double, SampleId>> all;
+    all.reserve(samples.size());
     for (const auto& s : samples) all.emplace_back((s.position - q).squaredNorm(), s.id);
     std::sort(all.begin(), all.end());
     const auto got = dt.nearest(q, 8);
@@ -204,7 +205,7 @@ TEST(NavspaceDelaunay3, BasicsNearestAndLocate) {
   const auto nb = dt.neighbours(1);
   EXPECT_EQ(dt.collapse(1, nb.back()), std::vector<SampleId>{1});
   EXPECT_TRUE(dt.isValid());
-  EXPECT_EQ(dt.tetrahedra().size() > 0, true);
+  EXPECT_EQ(!dt.tetrahedra().empty(), true);
 }
 
 TEST(NavspaceSphere, BasicsNearestAndLocate) {
@@ -285,10 +286,12 @@ TEST(NavspaceThreads, LocatorsPerThreadAgreeWithSequentialLocation) {
   Delaunay2 dt;
   (void)dt.insert(RandomPlane(5000, 13));
   std::vector<Vec2d> queries;
+  queries.reserve(4000);
   std::mt19937_64 rng(14);
   std::uniform_real_distribution<double> u(-1.0, 11.0);
   for (int i = 0; i < 4000; ++i) queries.emplace_back(u(rng), u(rng));
   std::vector<Location> expected;
+  expected.reserve(queries.size());
   for (const auto& q : queries) expected.push_back(dt.locate(q));
   std::vector<std::vector<Location>> got(3);
   std::vector<std::thread> threads;

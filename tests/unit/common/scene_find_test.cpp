@@ -28,15 +28,16 @@ class FindSceneTest : public ::testing::Test {
     unsetenv("SOI_SCENES_PATH");
   }
   void TearDown() override {
-    if (saved_)
+    if (saved_) {
       setenv("SOI_SCENES_PATH", saved_->c_str(), 1);
-    else
+    } else {
       unsetenv("SOI_SCENES_PATH");
+    }
     std::error_code ec;
     fs::remove_all(dir_, ec);
   }
   fs::path Make(const fs::path& rel) {
-    const fs::path p = dir_ / rel;
+    fs::path p = dir_ / rel;
     fs::create_directories(p.parent_path());
     std::ofstream(p) << "format_version: 1\n";
     return p;
