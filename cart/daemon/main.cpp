@@ -70,7 +70,7 @@ int main(int argc, char** argv) {  // NOLINT(bugprone-exception-escape)
   sigaddset(&set, SIGINT);
   sigaddset(&set, SIGHUP);
   pthread_sigmask(SIG_BLOCK, &set, nullptr);
-  signal(SIGPIPE, SIG_IGN);
+  static_cast<void>(signal(SIGPIPE, SIG_IGN));  // SIG_IGN cannot be refused
 
   soi::Result<std::unique_ptr<Cartd>> daemon = Cartd::Create(std::move(*config));
   if (!daemon.ok()) {
