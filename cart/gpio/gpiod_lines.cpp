@@ -79,7 +79,7 @@ std::string ListChips() {
     const std::string path = "/dev/" + names[i];
     ChipPtr c(gpiod_chip_open(path.c_str()));
     if (!c) {
-      out += names[i] + " (cannot open: " + std::strerror(errno) + ")";
+      out += names[i] + " (cannot open: " + ErrnoText(errno) + ")";
       continue;
     }
     out += names[i] + " [" + Str(gpiod_chip_label(c.get())) + "] " +
@@ -181,7 +181,7 @@ class GpiodLines final : public hal::GpioLines {
       const int err = errno;
       return Status(
           err == ENOENT || err == ENODEV ? StatusCode::kNotFound : StatusCode::kUnavailable,
-          "cannot open chip '" + o_.chip + "' (" + std::strerror(err) + "); " + ListChips());
+          "cannot open chip '" + o_.chip + "' (" + ErrnoText(err) + "); " + ListChips());
     }
     std::vector<std::pair<std::string, unsigned>> taken;  // key, offset
     for (std::size_t i = 0; i < 3; ++i) {
@@ -273,16 +273,18 @@ class GpiodLines final : public hal::GpioLines {
   Status CheckUnique(std::string_view key, gpiod_line* l,
                      std::vector<std::pair<std::string, unsigned>>* taken) const {
     const unsigned off = gpiod_line_offset(l);
-    for (const auto& [k, o] : *taken)
-      if (o == off)
+    for (const auto& [k, o] : *taken) {
+      if (o == off) {
         return InvalidArgument("gpio." + std::string(key) + " is line " + std::to_string(off) +
                                ", already gpio." + k);
+      }
+    }
     taken->emplace_back(std::string(key), off);
     return Status::Ok();
   }
 
   Status RequestFailed(std::string_view key, const LineOptions& o, gpiod_line* l, int err) const {
-    std::string why = std::strerror(err);
+    std::string why = ErrnoText(err);
     if (err == EBUSY) why += ", used by '" + Str(gpiod_line_consumer(l)) + "'";
     return Status(err == EBUSY ? StatusCode::kUnavailable : StatusCode::kIoError,
                   "requesting gpio." + std::string(key) + " (line " + o.Describe() + "): " + why);
@@ -290,10 +292,11 @@ class GpiodLines final : public hal::GpioLines {
 
   Status Set(OutputLine line, bool on) {
     const std::size_t i = static_cast<std::size_t>(line);
-    if (!out_[i])
+    if (!out_[i]) {
       return FailedPrecondition("output " + std::string(hal::OutputLineName(line)) +
                                 " is not configured (no gpio." +
                                 std::string(hal::OutputLineName(line)) + " section)");
+    }
     if (gpiod_line_set_value(out_[i].get(), on ? 1 : 0) != 0)
       return ErrnoStatus("setting " + std::string(hal::OutputLineName(line)), errno);
     return Status::Ok();
@@ -328,9 +331,10 @@ class GpiodLines final : public hal::GpioLines {
     for (nfds_t k = 0; k < n; ++k) {
       if (fds[k].revents == 0) continue;
       const std::size_t i = which[k];
-      if (fds[k].revents & (POLLERR | POLLHUP | POLLNVAL))
+      if (fds[k].revents & (POLLERR | POLLHUP | POLLNVAL)) {
         return IoError(name() + ": event fd of " + std::string(hal::InputLineName(kInputs[i])) +
                        " failed");
+      }
       gpiod_line_event ev[16];
       const int got = gpiod_line_event_read_multiple(in_[i].request.get(), ev, 16);
       if (got < 0) return ErrnoStatus(name() + ": reading edge events", errno);

@@ -23,7 +23,7 @@ class FfmpegPipe {
  public:
   static Result<FfmpegPipe> Start(const std::filesystem::path& out, int w, int h, double fps) {
     int fds[2];
-    if (pipe2(fds, O_CLOEXEC) != 0) return IoError(std::string("pipe: ") + std::strerror(errno));
+    if (pipe2(fds, O_CLOEXEC) != 0) return IoError("pipe: " + ErrnoText(errno));
     const std::string size = std::to_string(w) + "x" + std::to_string(h);
     const std::string rate = std::to_string(fps);
     const std::string file = out.string();
@@ -31,7 +31,7 @@ class FfmpegPipe {
     if (pid < 0) {
       close(fds[0]);
       close(fds[1]);
-      return IoError(std::string("fork: ") + std::strerror(errno));
+      return IoError("fork: " + ErrnoText(errno));
     }
     if (pid == 0) {
       dup2(fds[0], STDIN_FILENO);
@@ -57,7 +57,7 @@ class FfmpegPipe {
       while (left > 0) {
         const ssize_t n = ::write(fd_, p, left);
         if (n < 0 && errno == EINTR) continue;
-        if (n <= 0) return IoError(std::string("ffmpeg pipe: ") + std::strerror(errno));
+        if (n <= 0) return IoError("ffmpeg pipe: " + ErrnoText(errno));
         p += n;
         left -= static_cast<std::size_t>(n);
       }
@@ -94,7 +94,7 @@ Result<HeadlessSummary> RenderPath(ViewSource& source, const std::vector<PathSam
   std::optional<FfmpegPipe> video;
   if (IsVideo(out)) {
     // A closed pipe must fail the write, not kill the process.
-    std::signal(SIGPIPE, SIG_IGN);
+    static_cast<void>(std::signal(SIGPIPE, SIG_IGN));  // the old disposition is not restored
     SOI_ASSIGN_OR_RETURN(FfmpegPipe p,
                          FfmpegPipe::Start(out, options.width, options.height, options.fps));
     video.emplace(std::move(p));
@@ -107,25 +107,28 @@ Result<HeadlessSummary> RenderPath(ViewSource& source, const std::vector<PathSam
   ProgressOptions po;
   po.unit = "frames";
   std::optional<ProgressReporter> progress;
-  if (options.progress)
+  if (options.progress) {
     progress.emplace("walk", static_cast<std::int64_t>(path.size()), ProgressOutput::Stderr(),
                      SteadyClock::Instance(), po);
+  }
   for (std::size_t i = 0; i < path.size(); ++i) {
     // The walking velocity between samples, for a source that prefetches ahead of the viewer.
     geom::Vec2d velocity = geom::Vec2d::Zero();
     if (path.size() > 1) {
       const std::size_t a = i + 1 < path.size() ? i : i - 1;
       const double dt = path[a + 1].t_s - path[a].t_s;
-      if (dt > 0)
+      if (dt > 0) {
         velocity =
             geom::Vec2d(path[a + 1].pose.x - path[a].pose.x, path[a + 1].pose.y - path[a].pose.y) /
             dt;
+      }
     }
     Result<RenderedView> view =
         source.Render(path[i].pose, options.width, options.height, velocity);
-    if (!view.ok())
+    if (!view.ok()) {
       return Status(view.status().code(),
                     "path sample " + std::to_string(i) + ": " + view.status().message());
+    }
     summary.clamped += view->clamped;
     summary.degraded += view->missing > 0;
     summary.mean_covered += view->covered;
