@@ -5,11 +5,6 @@ soi_library(common_fiducial
   SOURCES fiducial_map.cpp survey.cpp visibility.cpp patch_rectifier.cpp fiducial_tracker.cpp
           pose_from_bearings.cpp
   INCLUDE ${SOI_COMMON_INCLUDE}
-<<<<<<< HEAD
   PUBLIC_LIBS soi::camera soi::scene soi::config soi::image soi::geometry soi::dataset soi::core
-  PRIVATE_LIBS PkgConfig::APRILTAG Ceres::ceres)
-=======
-  PUBLIC_LIBS soi::camera soi::scene soi::image soi::geometry soi::dataset soi::core
   PRIVATE_LIBS soi::apriltag soi::ceres_headers)
->>>>>>> cross
 add_library(soi::fiducial ALIAS soi_common_fiducial)
