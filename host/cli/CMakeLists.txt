@@ -11,7 +11,7 @@ target_sources(soi PRIVATE walk_commands.cpp)
 target_link_libraries(soi PRIVATE soi::viewer)
 target_sources(soi PRIVATE demo_commands.cpp demo_process.cpp)
 target_sources(soi PRIVATE render_commands.cpp)
-target_link_libraries(soi PRIVATE soi::render soi::prefetch soi::sim_truth)
+target_link_libraries(soi PRIVATE soi::novel_view soi::sim_truth)
 target_link_libraries(soi PRIVATE soi::run soi::dataset soi::core soi::cart_api soi::calibration soi::report soi::export soi::errormodel soi::planning soi::scene yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
 soi_project_target(soi)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string when CLI11's option

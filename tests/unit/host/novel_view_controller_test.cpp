@@ -1,0 +1,141 @@
+// The render controller (`soi render`'s work): options rejected by name, and a small run over a
+// rendered gallery container through the prefetcher's cut, scored against a true-image function
+// the test passes in (the controller links no simulator), with its files written.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "sea_test_capture.hpp"
+#include "soi/host/novel_view/controller.hpp"
+#include "soi/host/sea/sea.hpp"
+
+namespace soi::novel_view {
+namespace {
+
+namespace fs = std::filesystem;
+
+RenderRunOptions Valid() {
+  RenderRunOptions o;
+  o.input = "sea.soi";
+  o.path = "gallery";
+  o.out = "out";
+  return o;
+}
+
+TEST(RenderRun, OptionsAreValidatedByName) {
+  EXPECT_TRUE(Valid().Validate().ok());
+  const auto rejects = [](RenderRunOptions o, const std::string& field) {
+    const Status s = o.Validate();
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << field;
+    EXPECT_NE(s.message().find(field), std::string::npos) << s.message();
+  };
+  RenderRunOptions o = Valid();
+  o.input.clear();
+  rejects(o, "input");
+  o = Valid();
+  o.path.clear();
+  rejects(o, "path");
+  o = Valid();
+  o.out.clear();
+  rejects(o, "out");
+  o = Valid();
+  o.method = "nearestest";
+  rejects(o, "method");
+  o = Valid();
+  o.view = "fisheye";
+  rejects(o, "view");
+  o = Valid();
+  o.size = "512";
+  rejects(o, "size");
+  o = Valid();
+  o.step_m = 0;
+  rejects(o, "step_m");
+  o = Valid();
+  o.threads = 0;
+  rejects(o, "threads");
+  o = Valid();
+  o.budget_mb = -1;
+  rejects(o, "budget_mb");
+  o = Valid();
+  o.reader_mb_s = 0;
+  rejects(o, "reader_mb_s");
+  o = Valid();
+  o.speed_m_s = 0;
+  rejects(o, "speed_m_s");
+  o = Valid();
+  o.poses = "bundle.json";
+  o.true_pose = [](double) { return TruePose{}; };
+  rejects(o, "poses");
+  // The run refuses them before it opens anything.
+  o = Valid();
+  o.view = "fisheye";
+  EXPECT_EQ(RunRender(o).status().code(), StatusCode::kInvalidArgument);
+}
+
+TEST(RenderRun, RendersAContainerAlongAPathAndScoresAgainstTheTrueImages) {
+  // 4 x 3 gallery frames 0.2 m apart at 64 px, compressed.
+  const sea::testing::SmallCapture capture = sea::testing::RenderGrid(4, 3, 0.2, 64);
+  const fs::path root = sea::testing::TempPath("soi_novel_view_run");
+  fs::create_directories(root);
+  const fs::path container = root / "sea.soi";
+  ASSERT_TRUE(sea::Compress(capture.Input(), sea::CompressOptions(), container.string()).ok());
+  {
+    std::ofstream path(root / "path.csv");
+    path << "x,y\n1.1,1.1\n1.5,1.3\n";
+  }
+
+  RenderRunOptions o;
+  o.input = container.string();
+  o.path = (root / "path.csv").string();
+  o.scene = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
+  o.out = (root / "out").string();
+  o.size = "64x64";
+  o.step_m = 0.1;
+  o.progress.write = [](std::string_view) {};
+  // A mid-grey true image that sees every pixel: the scores are finite and the plumbing shows.
+  int created = 0, rendered = 0;
+  o.true_images = [&](const scene::Scene& scene) -> Result<TrueImageFn> {
+    EXPECT_EQ(scene.name, capture.scene.name);
+    ++created;
+    return TrueImageFn(
+        [&rendered](const camera::CameraModel& camera, const geom::SE3d&, TrueImage* out) {
+          ++rendered;
+          out->rgb = image::Image(camera.width(), camera.height(), image::PixelFormat::kRgb8);
+          for (int y = 0; y < camera.height(); ++y)
+            std::fill_n(out->rgb.row(y), 3 * camera.width(), std::uint8_t{128});
+          out->seen.assign(static_cast<std::size_t>(camera.width() * camera.height()), 1);
+          return Status::Ok();
+        });
+  };
+  auto s = RunRender(o);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(created, 1);
+  EXPECT_EQ(s->frames, 5u);  // 0.447 m every 0.1 m
+  EXPECT_EQ(rendered, static_cast<int>(s->frames - s->without_images));
+  EXPECT_TRUE(s->through_cut);
+  EXPECT_TRUE(s->scored);
+  EXPECT_GT(s->mean_psnr_db, 0);
+  EXPECT_TRUE(fs::exists(root / "out" / "frame_00000.png"));
+  EXPECT_TRUE(fs::exists(root / "out" / "index.html"));
+  std::ifstream f(s->frames_json_path);
+  const nlohmann::json j = nlohmann::json::parse(f);
+  EXPECT_EQ(j["format"], "soi-render");
+  EXPECT_EQ(j["frames"].size(), s->frames);
+  EXPECT_EQ(j["summary"]["source"], "container through the prefetcher's cut");
+  EXPECT_EQ(j["summary"]["truth_frames_scored"], s->truth_frames_scored);
+  EXPECT_TRUE(j["summary"].contains("prefetch"));
+
+  // A container carries its own poses: the truth's are refused, naming them.
+  o.true_pose = [](double) { return TruePose{}; };
+  auto refused = RunRender(o);
+  EXPECT_EQ(refused.status().code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(refused.status().message().find("true_pose"), std::string::npos);
+  std::error_code ec;
+  fs::remove_all(root, ec);
+}
+
+}  // namespace
+}  // namespace soi::novel_view
