@@ -40,7 +40,8 @@ ALLOWED_EDGES = [
     (re.compile(r"^soi_host_.*|^soi$"), re.compile(r"^soi_cart_api$"),
      "host drives a cart through the cart API client"),
     # Evaluation commands (render --truth, plan verification) score against the simulator's
-    # truth through its one small truth-renderer interface; no production host library does.
+    # truth through its one small truth-renderer interface; no production host library does
+    # (`soi` hands the render controller, host/novel_view, the truth renderer as a function).
     (re.compile(r"^soi$|^soi_host_eval$"), re.compile(r"^soi_hw_sim_truth$"),
      "evaluation scores against the simulator's truth renderer"),
 ]
@@ -49,12 +50,14 @@ ALLOWED_EDGES = [
 FORBIDDEN_EDGES = [
     (re.compile(r"^soi_host_render$"), re.compile(r"^soi_host_(export|calibration)$"),
      "the renderer reads runs through common's run reader, not the exporters or the calibration"),
-]
-
-# Edges inside a module that run the wrong way: a library that must stay free of another one.
-FORBIDDEN_EDGES = [
-    (re.compile(r"^soi_host_render$"), re.compile(r"^soi_host_(export|calibration)$"),
-     "the renderer reads runs through common's run reader, not the exporters or the calibration"),
+    # The render controller (`soi render`) sits above the renderer and the prefetcher.
+    (re.compile(r"^soi_host_(render|prefetch|sea)$"), re.compile(r"^soi_host_novel_view$"),
+     "novel_view is the controller above render and prefetch, not a part of them"),
+    # The demo runs every stage as a program; only the command line runs the demo.
+    (re.compile(r"^soi_host_(?!demo$).*"), re.compile(r"^soi_host_demo$"),
+     "only soi runs the demo"),
+    (re.compile(r"^soi_host_demo$"), re.compile(r"^soi_host_(?!report$).*"),
+     "the demo runs the host stages as `soi` processes and links only the report writer"),
 ]
 
 # `"node3" [ label = "soi_proto\n(soi::proto)", shape = octagon ];` (the alias after the name)

@@ -38,18 +38,42 @@ std::string HtmlPage(const std::string& title, const std::string& body, const st
       HtmlEscape(title), body, style);
 }
 
-std::string HtmlTable(const std::vector<std::string>& header,
-                      const std::vector<std::vector<std::string>>& rows) {
-  std::string out = "<table><tr>";
+namespace {
+
+std::string Table(const std::vector<std::string>& header,
+                  const std::vector<std::vector<std::string>>& rows, const std::string& css_class,
+                  bool escape_cells) {
+  std::string out =
+      css_class.empty() ? "<table><tr>" : "<table class=\"" + HtmlEscape(css_class) + "\"><tr>";
   for (const std::string& h : header) out += "<th>" + HtmlEscape(h) + "</th>";
   out += "</tr>\n";
   for (const std::vector<std::string>& row : rows) {
     out += "<tr>";
-    for (std::size_t k = 0; k < std::max(row.size(), header.size()); ++k)
-      out += "<td>" + (k < row.size() ? HtmlEscape(row[k]) : std::string()) + "</td>";
+    for (std::size_t k = 0; k < std::max(row.size(), header.size()); ++k) {
+      const std::string cell = k < row.size() ? row[k] : std::string();
+      out += "<td>" + (escape_cells ? HtmlEscape(cell) : cell) + "</td>";
+    }
     out += "</tr>\n";
   }
   return out + "</table>\n";
+}
+
+}  // namespace
+
+std::string HtmlTable(const std::vector<std::string>& header,
+                      const std::vector<std::vector<std::string>>& rows,
+                      const std::string& css_class) {
+  return Table(header, rows, css_class, true);
+}
+
+std::string HtmlMarkupTable(const std::vector<std::string>& header,
+                            const std::vector<std::vector<std::string>>& rows_html,
+                            const std::string& css_class) {
+  return Table(header, rows_html, css_class, false);
+}
+
+std::string HtmlLink(const std::string& href, const std::string& text) {
+  return "<a href=\"" + HtmlEscape(href) + "\">" + HtmlEscape(text) + "</a>";
 }
 
 std::string ImageTag(const std::string& src, const std::string& title) {

@@ -21,9 +21,18 @@ std::string HtmlEscape(const std::string& s);
 std::string HtmlPage(const std::string& title, const std::string& body,
                      const std::string& style = "");
 // A table with a header row; every cell is text (escaped). Rows shorter than the header are
-// padded with empty cells.
+// padded with empty cells. `css_class` (empty: none) names the table for a page's style and its
+// tests.
 std::string HtmlTable(const std::vector<std::string>& header,
-                      const std::vector<std::vector<std::string>>& rows);
+                      const std::vector<std::vector<std::string>>& rows,
+                      const std::string& css_class = "");
+// As HtmlTable, but the body's cells are HTML put in as they are (images, links); the header is
+// text.
+std::string HtmlMarkupTable(const std::vector<std::string>& header,
+                            const std::vector<std::vector<std::string>>& rows_html,
+                            const std::string& css_class = "");
+// A link to `href` (a relative path, say) whose text is `text` (escaped).
+std::string HtmlLink(const std::string& href, const std::string& text);
 // An image with a title (tooltip) and an optional caption, as a <figure>; `extra` is more HTML
 // inside the figure before the caption (a second image beside the first).
 std::string ImageFigure(const std::string& src, const std::string& title,

@@ -1,4 +1,4 @@
-#include "demo_process.hpp"
+#include "soi/host/demo/process.hpp"
 
 #include <fcntl.h>
 #include <signal.h>
@@ -14,7 +14,7 @@
 
 extern char** environ;
 
-namespace soi::cli {
+namespace soi::demo {
 namespace {
 
 int ExitCode(int status) {
@@ -175,4 +175,4 @@ Result<int> RunToEnd(const std::filesystem::path& exe, const std::vector<std::st
   return p->Wait();
 }
 
-}  // namespace soi::cli
+}  // namespace soi::demo

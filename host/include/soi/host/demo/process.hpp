@@ -16,7 +16,7 @@
 
 #include "soi/common/core/status.hpp"
 
-namespace soi::cli {
+namespace soi::demo {
 
 class DemoProcess {
  public:
@@ -61,4 +61,4 @@ Result<int> RunToEnd(const std::filesystem::path& exe, const std::vector<std::st
                      const std::filesystem::path& stdout_path,
                      const std::filesystem::path& stderr_path);
 
-}  // namespace soi::cli
+}  // namespace soi::demo

@@ -1,0 +1,725 @@
+// RunDemo: the simulator and the cart daemon as processes, the capture run driven over the cart
+// API, each host stage as a `soi` subcommand; figures.json and report.html from their outputs.
+#include "soi/host/demo/controller.hpp"
+
+#include <unistd.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <ctime>
+#include <filesystem>
+#include <fstream>
+#include <memory>
+#include <nlohmann/json.hpp>
+#include <optional>
+#include <sstream>
+#include <thread>
+#include <utility>
+
+#include "soi/cart/api/api_client.hpp"
+#include "soi/common/dataset/reader.hpp"
+#include "soi/common/scene/find.hpp"
+#include "soi/common/scene/scene.hpp"
+#include "soi/common/scene/stages.hpp"
+#include "soi/host/demo/process.hpp"
+#include "soi/host/report/html.hpp"
+
+namespace soi::demo {
+namespace {
+
+namespace fs = std::filesystem;
+namespace pb = ::soi::v1::cart;
+using Clock = std::chrono::steady_clock;
+
+void Say(const std::function<void(std::string_view)>& to, const std::string& line) {
+  if (to) to(line);
+}
+
+// The demo's own state: where things are, what ran, how long it took.
+class Demo {
+ public:
+  Demo(const DemoRunOptions& o, fs::path out, fs::path soi, fs::path sim, fs::path cartd)
+      : o_(o),
+        out_(std::move(out)),
+        soi_(std::move(soi)),
+        sim_exe_(std::move(sim)),
+        cartd_exe_(std::move(cartd)) {}
+
+  // Runs `body`, telling its banner and time; the body returns its result line.
+  template <typename Body>
+  Status Stage(const std::string& name, Body body) {
+    ++stage_;
+    Say(o_.print, "== " + std::to_string(stage_) + "/" + std::to_string(stage_count_) + " " + name);
+    const auto t0 = Clock::now();
+    Result<std::string> result = body();
+    if (!result.ok()) return result.status();
+    const double s = std::chrono::duration<double>(Clock::now() - t0).count();
+    char took[32];
+    std::snprintf(took, sizeof(took), " (%.0f s)", s);
+    Say(o_.print, "   " + *result + took);
+    times_.push_back({name, s, *result});
+    return Status::Ok();
+  }
+
+  // Runs `soi ARGS...`: stdout to OUT/logs/<log>.out, stderr (its progress) to the terminal.
+  // Fails when the stage fails, naming the command and its output file.
+  Status RunSoi(const std::string& log, const std::vector<std::string>& args) const {
+    const fs::path out = out_ / "logs" / (log + ".out");
+    Result<int> rc = RunToEnd(soi_, args, out, "");
+    std::string line = "soi";
+    for (const std::string& a : args) line += " " + a;
+    if (!rc.ok()) return IoError(line + ": " + rc.status().message());
+    if (*rc != 0)
+      return Internal("'" + line + "' failed (exit " + std::to_string(*rc) + "); see " +
+                      out.string());
+    return Status::Ok();
+  }
+
+  const DemoRunOptions& o_;
+  fs::path out_, soi_, sim_exe_, cartd_exe_;
+  int stage_ = 0, stage_count_ = 0;
+  std::vector<DemoStage> times_;
+};
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream f(p);
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+Result<nlohmann::json> ReadJson(const fs::path& p) {
+  std::ifstream f(p);
+  if (!f) return IoError("cannot read " + p.string());
+  try {
+    return nlohmann::json::parse(f);
+  } catch (const nlohmann::json::exception& e) {
+    return Corrupt(p.string() + ": " + e.what());
+  }
+}
+
+Result<pb::Reply> Call(cart::api::ApiClient& c, pb::Request req, const char* what) {
+  Result<pb::Reply> r = c.Call(std::move(req));
+  if (!r.ok()) return Status(r.status().code(), std::string(what) + ": " + r.status().message());
+  return r;
+}
+
+// Drives the zigzag run to its end as an operator would: a safety stop (a Modbus transaction
+// lost on a busy machine, say) is cleared, the drive re-armed and enabled, and the run resumed
+// from its last covered row, as long as that makes progress. Returns the final status.
+Result<pb::Status> CaptureRun(cart::api::ApiClient& c, double spacing, const DemoRunOptions& o) {
+  pb::Request acquire;
+  acquire.mutable_acquire_control()->set_force(false);
+  SOI_RETURN_IF_ERROR(Call(c, acquire, "acquire control").status());
+  pb::Request enable;
+  enable.mutable_enable();
+  SOI_RETURN_IF_ERROR(Call(c, enable, "enable").status());
+  pb::Request start;
+  start.mutable_start_run()->set_run_name("capture");
+  start.mutable_start_run()->mutable_zigzag()->set_row_spacing_m(spacing);
+  SOI_RETURN_IF_ERROR(Call(c, start, "start run").status());
+  int recoveries = 0;
+  std::uint32_t rows_at_recovery = 0;
+  std::unique_ptr<ProgressReporter> rows;
+  for (;;) {
+    std::this_thread::sleep_for(std::chrono::seconds(1));
+    Result<pb::Status> st = c.GetStatus();
+    if (!st.ok()) return Status(st.status().code(), "cart status: " + st.status().message());
+    if (!rows && st->rows_total() > 0)
+      rows = std::make_unique<ProgressReporter>("capture rows", st->rows_total(), o.progress);
+    if (rows) rows->Set(st->rows_done());
+    if (st->run() == pb::RUN_STATE_DONE) {
+      if (rows) rows->Finish();
+      return *st;
+    }
+    if (st->run() != pb::RUN_STATE_STOPPED && st->run() != pb::RUN_STATE_PAUSED) continue;
+    const bool paused = st->run() == pb::RUN_STATE_PAUSED;
+    Say(o.log, std::string("   the run ") + (paused ? "paused" : "stopped") + " (" +
+                   (paused ? st->stop_reason() : st->run_end_reason()) +
+                   "); recovering: re-arm, enable, resume");
+    // Gives up only when recoveries stop making progress: a loaded machine may lose a Modbus
+    // transaction every few rows, a broken setup loses them all.
+    if (st->rows_done() > rows_at_recovery) recoveries = 0;
+    rows_at_recovery = st->rows_done();
+    if (++recoveries > 10)
+      return Internal("the capture run did not complete: 10 recoveries without a new row");
+    pb::Request rearm;
+    rearm.mutable_rearm();
+    pb::Request resume;
+    if (paused) {
+      resume.mutable_resume_run();
+    } else {
+      resume = start;
+      resume.mutable_start_run()->set_resume(true);
+    }
+    // A step refused (the drive still reporting its fault a moment after the re-arm, say) is
+    // tried again on the next round; only rounds without progress count against the run.
+    for (const auto& [req, what] :
+         {std::pair{rearm, "re-arm"}, std::pair{enable, "enable"}, std::pair{resume, "resume"}}) {
+      Result<pb::Reply> r = c.Call(req);
+      if (!r.ok() && std::string(what) != "re-arm") {
+        Say(o.log,
+            std::string("   ") + what + " refused: " + r.status().message() + "; trying again");
+        std::this_thread::sleep_for(std::chrono::seconds(1));
+        break;
+      }
+    }
+  }
+}
+
+std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, const fs::path& out,
+                       const fs::path& run_dir, double spacing) {
+  std::ostringstream y;
+  y << "# soi-cartd for the demo: every device is the simulator's.\n"
+    << "format_version: 1\nname: demo-cart\n"
+    << "scene: " << scene_file.string() << "\n"
+    << "fiducials: {map: " << (out / "fiducial-survey.yaml").string() << "}\n"
+    << "data_dir: " << (out / "runs").string() << "\n"
+    << "clock: sim\n"
+    << "sim: {socket: " << (run_dir / "sim.sock").string() << "}\n"
+    << "drive: {type: zlac8015d, transport: rtu, device: " << (run_dir / "drive").string()
+    << ", baud: 115200, slave_id: 1, watchdog_ms: 500, response_timeout_ms: 250}\n"
+    << "gpio: {type: sim, socket: " << (run_dir / "sim.sock").string() << "}\n"
+    << "camera: {type: sim, pixel_format: rgb24}\n"
+    << "api: {socket: " << (run_dir / "cartd.sock").string() << "}\n"
+    << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 256, free_space: sim}\n"
+    << "safety: {run_requires_console_link: false}\n"
+    // Faster than the paper's 7 in/s cart so the demo fits in minutes: 10 frames/s at 0.5 m/s
+    // is still an image every 5 cm along a row.
+    << "zigzag: {row_spacing_m: " << spacing
+    << ", speed_m_s: 0.5, transit_speed_m_s: 0.4, turn_rate_deg_s: 60, accel_m_s2: 0.4}\n"
+    << "preview: {hz: 5}\n"
+    << "console: {port: " << o.console_port << ", token_file: " << (out / "console-token").string()
+    << "}\n";
+  return y.str();
+}
+
+// A figure for a table cell: numbers to 4 significant digits, strings without their quotes.
+std::string Cell(const nlohmann::json& v) {
+  if (v.is_number_float()) {
+    char b[32];
+    std::snprintf(b, sizeof(b), "%.4g", v.get<double>());
+    return b;
+  }
+  return v.is_string() ? v.get<std::string>() : v.dump();
+}
+
+std::string Paragraph(const std::string& text) {
+  return "<p>" + report::HtmlEscape(text) + "</p>\n";
+}
+
+std::string Section(const std::string& heading) {
+  return "<h2>" + report::HtmlEscape(heading) + "</h2>\n";
+}
+
+std::string List(const std::vector<scene::StageDecision>& items, const std::string& id = "") {
+  std::string html = id.empty() ? "<ul>\n" : "<ul id=\"" + id + "\">\n";
+  for (const scene::StageDecision& s : items)
+    html += "<li>" + report::HtmlEscape(s.ToString()) + "</li>\n";
+  return html + "</ul>\n";
+}
+
+// OUT/report.html: every figure the demo produced, by stage, with relative links so the folder
+// can be moved or served as it is.
+Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
+                   const std::string& title, const scene::StagePlan& plan,
+                   const nlohmann::json& figures) {
+  std::string html;
+  // First what ran, how long it took and its headline figure; the sections follow.
+  html += Section("Stage times");
+  std::vector<std::vector<std::string>> stage_rows;
+  double total = 0;
+  for (const DemoStage& t : times) {
+    stage_rows.push_back({t.name, std::to_string(std::lround(t.seconds)) + " s", t.result});
+    total += t.seconds;
+  }
+  stage_rows.push_back({"total", std::to_string(std::lround(total)) + " s", ""});
+  html += report::HtmlTable({"stage", "time", "result"}, stage_rows, "stages");
+
+  auto img = [&](const std::string& rel, const std::string& alt) {
+    if (fs::exists(out / rel)) html += report::ImageFigure(rel, alt, alt);
+  };
+  auto link = [&](const std::string& rel, const std::string& text) {
+    if (fs::exists(out / rel)) html += "<p>" + report::HtmlLink(rel, text) + "</p>\n";
+  };
+  // A stage's summary as a two-column table of its numbers and words.
+  auto table = [&](const nlohmann::json& j) {
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& [k, v] : j.items())
+      if (v.is_primitive()) rows.push_back({k, Cell(v)});
+    html += report::HtmlTable({"figure", "value"}, rows);
+  };
+  std::ostringstream p;
+  html += Section("Capture");
+  if (figures.contains("capture")) {
+    const auto& c = figures["capture"];
+    p << c.value("frames", 0) << " frames over " << c.value("rows", 0) << " rows, row spacing "
+      << c.value("spacing_m", 0.0) << " m.";
+    html += Paragraph(p.str());
+  }
+  img("runs/capture/coverage.png", "coverage map: where images were captured");
+  html += Section("Live pose against truth");
+  if (figures.contains("live_pose")) {
+    const auto& lp = figures["live_pose"];
+    p.str("");
+    p << "position RMS " << Cell(lp.value("position_rms_m", 0.0) * 1e3) << " mm, heading RMS "
+      << Cell(lp.value("heading_rms_deg", 0.0)) << " deg over " << lp.value("frames", 0)
+      << " frames.";
+    html += Paragraph(p.str());
+  }
+  img("pose-error.svg", "live pose error along the run");
+  if (figures.contains("bundle")) {
+    html += Section("Bundle adjustment");
+    if (figures.contains("bundle_pose")) {
+      const auto& bp = figures["bundle_pose"];
+      p.str("");
+      p << "Bundle-adjusted pose against truth: position RMS "
+        << Cell(bp.value("position_rms_m", 0.0) * 1e3) << " mm, heading RMS "
+        << Cell(bp.value("heading_rms_deg", 0.0)) << " deg over " << bp.value("frames", 0)
+        << " frames.";
+      html += Paragraph(p.str());
+    }
+    img("bundle-pose-error.svg", "bundle-adjusted pose error against truth along the run");
+    link("calibration/bundle.html",
+         "the bundle adjustment's report (residuals, cost against time)");
+    table(figures["bundle"]);
+  }
+  if (figures.contains("error_model")) {
+    html += Section("Error model");
+    img("error-model/error_model.svg", "error-bound map: the path coloured by each image's bound");
+    link("error-model/error_model.html", "the error model's report");
+    table(figures["error_model"]);
+  }
+  if (figures.contains("compression")) {
+    html += Section("Compression");
+    table(figures["compression"]);
+  }
+  if (figures.contains("novel_views")) {
+    html += Section("Novel views beside the true images");
+    html += Paragraph(
+        "Reconstructed from the container through the prefetcher's cut (left) and the "
+        "simulator's true image at the same viewpoint (right), along the scene's walk path.");
+    table(figures["novel_views"]["summary"]);
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& fr : figures["novel_views"]["frames"]) {
+      if (!fr.contains("truth")) continue;
+      std::ostringstream at;
+      at << "(" << fr.value("x", 0.0) << ", " << fr.value("y", 0.0) << ")";
+      const std::string file = "novel-views/" + fr.value("file", "");
+      const std::string truth = "novel-views/" + fr.value("truth", "");
+      rows.push_back({report::HtmlEscape(at.str()),
+                      "<img src=\"" + report::HtmlEscape(file) + "\" width=\"256\">",
+                      "<img src=\"" + report::HtmlEscape(truth) + "\" width=\"256\">",
+                      report::HtmlEscape(Cell(fr["psnr_db"])) + " dB"});
+    }
+    html +=
+        report::HtmlMarkupTable({"viewpoint", "reconstruction", "truth", "PSNR"}, rows, "novel");
+  }
+  if (figures.contains("walkthrough")) {
+    html += Section("Walkthrough");
+    if (fs::exists(out / "walkthrough.webm"))
+      html += "<video src=\"walkthrough.webm\" controls width=\"640\"></video>\n";
+    link("walkthrough/index.html", "every frame of the walkthrough");
+    if (figures["walkthrough"].contains("prefetch")) {
+      html += Section("Prefetching");
+      html += Paragraph(
+          "The walkthrough walked in real time through the prefetcher's cut (a memory budget, a "
+          "bandwidth-limited reader over the container). The paper's Table 3 measure: the mean "
+          "distance from the viewer to the images each frame was made from, over the same for "
+          "the nearest captured images (1.00: always the best images).");
+      table(figures["walkthrough"]["prefetch"]);
+    }
+  }
+  html += Section("Stages the scene does not need");
+  html += List(plan.Skipped());
+  if (const auto missing = plan.NotImplemented(); !missing.empty()) {
+    html += Section("Stages the scene needs that are not implemented");
+    html += List(missing, "not-implemented");
+  }
+  return report::WriteTextFile(
+      out / "report.html",
+      report::HtmlPage(title, html,
+                       "body{max-width:1100px;margin:2em auto;color:#222}td,th{padding:4px 8px;"
+                       "text-align:left}img{max-width:100%;border:1px solid #ddd}"
+                       "h2{margin-top:1.6em}"));
+}
+
+}  // namespace
+
+Result<std::string> FindProgram(const std::string& name, const std::string& self,
+                                const std::string& build_path) {
+  const fs::path s = self;
+  std::vector<fs::path> candidates{s.parent_path() / name,
+                                   s.parent_path().parent_path().parent_path() / build_path};
+  if (const char* path = std::getenv("PATH")) {
+    std::stringstream dirs(path);
+    for (std::string dir; std::getline(dirs, dir, ':');)
+      if (!dir.empty()) candidates.push_back(fs::path(dir) / name);
+  }
+  std::string looked;
+  for (const fs::path& c : candidates) {
+    std::error_code ec;
+    if (fs::is_regular_file(c, ec) && access(c.c_str(), X_OK) == 0) return c.string();
+    looked += (looked.empty() ? "" : ", ") + c.string();
+  }
+  return NotFound("cannot find " + name + " (looked for " + looked + ")");
+}
+
+Status DemoRunOptions::Validate() const {
+  if (soi_exe.empty()) return InvalidArgument("soi_exe: expected the soi program to run stages");
+  if (!(spacing_m >= 0) || !std::isfinite(spacing_m))
+    return InvalidArgument("spacing_m: " + std::to_string(spacing_m) +
+                           " is not a row spacing in metres (0: the default)");
+  if (console_port < 0 || console_port > 65535)
+    return InvalidArgument("console_port: " + std::to_string(console_port) +
+                           " is not in [0, 65535]");
+  if (camera_size < 64 || camera_size > 2048)
+    return InvalidArgument("camera_size: " + std::to_string(camera_size) +
+                           " is not in [64, 2048] px");
+  return Status::Ok();
+}
+
+Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
+  SOI_RETURN_IF_ERROR(o.Validate());
+  // Quick: the small office (a capture of about two minutes) unless a scene is named.
+  const std::string scene_name = o.scene.empty() ? (o.quick ? "office" : "gallery") : o.scene;
+  Result<fs::path> found = scene::FindScene(scene_name);
+  if (!found.ok()) return InvalidArgument("scene: " + found.status().message());
+  if (!fs::exists(*found)) return InvalidArgument("scene: no scene file " + found->string());
+  const fs::path scene_file = fs::absolute(*found);
+  Result<scene::Scene> scene = scene::LoadScene(scene_file);
+  if (!scene.ok()) return Corrupt(scene.status().message());
+  // Rows 1 m apart and an image every 5 cm along them: the density that fits the full demo in
+  // about 15 minutes on 2 cores; a spacing of 0.5 m doubles the rows (and the capture time).
+  const double spacing = o.spacing_m > 0 ? o.spacing_m : (o.quick ? 0.5 : 1.0);
+
+  fs::path sim_exe = o.sim_exe, cartd_exe = o.cartd_exe;
+  if (sim_exe.empty()) {
+    auto p = FindProgram("soi-sim", o.soi_exe, (fs::path("hw_sim") / "soi-sim").string());
+    if (!p.ok()) return NotFound("sim_exe: " + p.status().message());
+    sim_exe = *p;
+  }
+  if (cartd_exe.empty()) {
+    auto p =
+        FindProgram("soi-cartd", o.soi_exe, (fs::path("cart") / "daemon" / "soi-cartd").string());
+    if (!p.ok()) return NotFound("cartd_exe: " + p.status().message());
+    cartd_exe = *p;
+  }
+
+  fs::path out = o.out;
+  if (out.empty()) {
+    char stamp[32];
+    const std::time_t now = std::time(nullptr);
+    std::strftime(stamp, sizeof(stamp), "demo-%Y%m%d-%H%M%S", std::gmtime(&now));
+    out = fs::path("out") / stamp;
+  }
+  std::error_code ec;
+  fs::create_directories(out / "logs", ec);
+  if (ec) return IoError("cannot create " + out.string() + ": " + ec.message());
+  out = fs::canonical(out);
+  Demo d(o, out, o.soi_exe, sim_exe, cartd_exe);
+
+  // Unix socket paths must stay short: they live in a private folder under /tmp.
+  char tmpl[] = "/tmp/soi-demo.XXXXXX";
+  if (!mkdtemp(tmpl)) return IoError("cannot create a folder under /tmp");
+  const fs::path run_dir = tmpl;
+  struct RemoveDir {
+    fs::path p;
+    ~RemoveDir() {
+      std::error_code e;
+      fs::remove_all(p, e);
+    }
+  } remove_run_dir{run_dir};
+
+  const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
+  d.stage_count_ = 10;
+  char intro[64];
+  std::snprintf(intro, sizeof(intro), "%.2f", spacing);
+  Say(o.print,
+      "soi demo: scene " + scene->name + ", rows every " + intro + " m, output in " + out.string());
+  for (const scene::StageDecision& s : plan.NotImplemented())
+    Say(o.print, "soi demo: " + s.ToString());
+  nlohmann::json figures;
+
+  std::optional<DemoProcess> sim, cartd;
+  if (Status stage = d.Stage(
+          "simulator (soi-sim: drive on a Modbus RTU pty, GPIO, ray-traced camera)",
+          [&]() -> Result<std::string> {
+            // The building's fiducial map as a survey records it (1 cm, 1 degree, one tag in twenty
+            // misread): the only map the cart and the bundle see. What it got wrong stays in the
+            // log.
+            const Result<int> surveyed = RunToEnd(
+                d.sim_exe_,
+                {"survey", scene_file.string(), "-o", (out / "fiducial-survey.yaml").string()},
+                out / "logs" / "soi-sim-survey.out", out / "logs" / "soi-sim-survey.log");
+            if (!surveyed.ok() || *surveyed != 0)
+              return Internal("soi-sim survey failed; see " +
+                              (out / "logs" / "soi-sim-survey.log").string());
+            Result<DemoProcess> p = DemoProcess::Start(
+                d.sim_exe_,
+                {"--scene", scene_file.string(), "--modbus-pty", (run_dir / "drive").string(),
+                 "--control", (run_dir / "sim.sock").string(), "--camera-size",
+                 std::to_string(o.camera_size) + "x" + std::to_string(o.camera_size),
+                 "--camera-rate", "10", "--truth-log", (out / "truth.csv").string(), "--log-level",
+                 "warn"},
+                out / "logs" / "soi-sim.out", out / "logs" / "soi-sim.log");
+            if (!p.ok()) return p.status();
+            sim = std::move(*p);
+            const Status ready = sim->WaitForLine("soi-sim: ready", std::chrono::seconds(60));
+            if (!ready.ok()) return Status(ready.code(), "soi-sim: " + ready.message());
+            return std::string("ready, ") + std::to_string(o.camera_size) +
+                   " px colour camera at 10 Hz; fiducials surveyed into fiducial-survey.yaml";
+          });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "cart daemon (soi-cartd over Modbus RTU, tracking fiducials, capturing JPEG frames)",
+          [&]() -> Result<std::string> {
+            SOI_RETURN_IF_ERROR(report::WriteTextFile(
+                out / "cart.yaml", CartConfig(o, scene_file, out, run_dir, spacing)));
+            Result<DemoProcess> p =
+                DemoProcess::Start(d.cartd_exe_, {"--config", (out / "cart.yaml").string()},
+                                   out / "logs" / "soi-cartd.out", out / "logs" / "soi-cartd.log");
+            if (!p.ok()) return p.status();
+            cartd = std::move(*p);
+            const Status ready = cartd->WaitForLine("soi-cartd: ready", std::chrono::seconds(60));
+            if (!ready.ok()) return Status(ready.code(), "soi-cartd: " + ready.message());
+            // The operator console's login URL (a fresh token for each output folder).
+            std::istringstream log(ReadFile(cartd->stderr_path()));
+            for (std::string line; std::getline(log, line);) {
+              const std::size_t at = line.find("console: http");
+              if (at != std::string::npos) {
+                Say(o.print, "   operator console: " + line.substr(at + 9));
+                break;
+              }
+            }
+            return std::string("ready");
+          });
+      !stage.ok())
+    return stage;
+
+  const fs::path dataset = out / "runs" / "capture" / "dataset";
+  if (Status stage = d.Stage(
+          "automated zigzag capture run",
+          [&]() -> Result<std::string> {
+            auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
+            if (!c.ok()) return Status(c.status().code(), "cart daemon: " + c.status().ToString());
+            SOI_ASSIGN_OR_RETURN(const pb::Status st, CaptureRun(**c, spacing, o));
+            c->reset();
+            cartd->Stop();  // flushes and closes the dataset
+            cartd.reset();
+            // The frames the dataset holds (the daemon's counters restart with each resumed leg).
+            auto reader = dataset::DatasetReader::Open(dataset);
+            if (!reader.ok()) return Corrupt("the capture: " + reader.status().ToString());
+            const std::size_t frames = (*reader)->frame_count();
+            figures["capture"] = {{"frames", frames},
+                                  {"rows", st.rows_total()},
+                                  {"spacing_m", spacing},
+                                  {"end", st.run_end_reason()}};
+            return std::to_string(frames) + " frames over " + std::to_string(st.rows_total()) +
+                   " rows";
+          });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "check the capture and compare the live pose with the truth",
+          [&]() -> Result<std::string> {
+            SOI_RETURN_IF_ERROR(d.RunSoi("dataset-check", {"dataset", "check", dataset.string()}));
+            sim->Stop();  // the truth log is complete once the simulator has flushed it
+            sim.reset();
+            SOI_RETURN_IF_ERROR(d.RunSoi(
+                "eval-poses",
+                {"eval", "poses", dataset.string(), "--truth", (out / "truth.csv").string(),
+                 "--svg", (out / "pose-error.svg").string(), "--json"}));
+            SOI_ASSIGN_OR_RETURN(figures["live_pose"], ReadJson(out / "logs" / "eval-poses.out"));
+            char line[160];
+            std::snprintf(line, sizeof(line),
+                          "dataset checks clean; live pose RMS %.1f mm, %.3f deg",
+                          figures["live_pose"].value("position_rms_m", 0.0) * 1e3,
+                          figures["live_pose"].value("heading_rms_deg", 0.0));
+            return std::string(line);
+          });
+      !stage.ok())
+    return stage;
+
+  const fs::path calib = out / "calibration";
+  if (Status stage = d.Stage(
+          "offline tracking (soi track: every frame re-detected at full quality)",
+          [&]() -> Result<std::string> {
+            SOI_RETURN_IF_ERROR(d.RunSoi("track", {"track", dataset.string(), "--threads", "2"}));
+            SOI_ASSIGN_OR_RETURN(const nlohmann::json offline,
+                                 ReadJson(dataset / "detections-offline.json"));
+            const nlohmann::json t = offline.value("summary", nlohmann::json());
+            figures["tracking"] = t;
+            char line[200];
+            std::snprintf(line, sizeof(line),
+                          "%d offline and %d live detections; corners agree to %.3f px RMS",
+                          t.value("offline_detections", 0), t.value("live_detections", 0),
+                          t.value("agreement", nlohmann::json::object()).value("rms_px", 0.0));
+            return std::string(line);
+          });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "bundle adjustment (soi bundle: poses and fiducials, Ceres)",
+          [&]() -> Result<std::string> {
+            SOI_RETURN_IF_ERROR(d.RunSoi("bundle", {"bundle", dataset.string(), "--out",
+                                                    calib.string(), "--detections", "live-first"}));
+            SOI_ASSIGN_OR_RETURN(const nlohmann::json b, ReadJson(calib / "bundle.json"));
+            figures["bundle"] = b.value("summary", nlohmann::json::object());
+            SOI_RETURN_IF_ERROR(
+                d.RunSoi("eval-bundle",
+                         {"eval", "poses", dataset.string(), "--truth",
+                          (out / "truth.csv").string(), "--poses", (calib / "bundle.json").string(),
+                          "--svg", (out / "bundle-pose-error.svg").string(), "--json"}));
+            SOI_ASSIGN_OR_RETURN(figures["bundle_pose"],
+                                 ReadJson(out / "logs" / "eval-bundle.out"));
+            char line[200];
+            std::snprintf(line, sizeof(line),
+                          "reprojection RMS %.3f px; pose RMS against truth %.1f mm, %.3f deg",
+                          figures["bundle"].value("rms_px", 0.0),
+                          figures["bundle_pose"].value("position_rms_m", 0.0) * 1e3,
+                          figures["bundle_pose"].value("heading_rms_deg", 0.0));
+            return std::string(line);
+          });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "error model (soi error-model: the region of each image's centre of projection)",
+          [&]() -> Result<std::string> {
+            SOI_RETURN_IF_ERROR(d.RunSoi("error-model", {"error-model", dataset.string(), "--out",
+                                                         (out / "error-model").string(), "--truth",
+                                                         (out / "truth.csv").string()}));
+            SOI_ASSIGN_OR_RETURN(const nlohmann::json e,
+                                 ReadJson(out / "error-model" / "error_model.json"));
+            figures["error_model"] = e.value("summary", nlohmann::json::object());
+            const nlohmann::json& sm = figures["error_model"];
+            char line[200];
+            std::snprintf(
+                line, sizeof(line),
+                "median bound %.1f mm (%.4f of the diagonal); true error within the bound for "
+                "%.1f %% of frames",
+                sm.value("bound_median_m", 0.0) * 1e3, sm.value("bound_median_of_diagonal", 0.0),
+                sm.value("true_error_within_bound", 0.0) * 100);
+            return std::string(line);
+          });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "compression (soi compress: the multiresolution tree of reference and residual images)",
+          [&]() -> Result<std::string> {
+            SOI_RETURN_IF_ERROR(d.RunSoi(
+                "compress",
+                {"compress", dataset.string(), "-o", (out / "sea.soi").string(), "--poses",
+                 (calib / "bundle.json").string(), "--json", (out / "compress.json").string()}));
+            SOI_ASSIGN_OR_RETURN(figures["compression"], ReadJson(out / "compress.json"));
+            const nlohmann::json& c = figures["compression"];
+            char line[200];
+            std::snprintf(line, sizeof(line),
+                          "%.1f:1 against raw RGB at a mean PSNR of %.2f dB (%zu images, %.2f MB)",
+                          c.value("ratio", 0.0), c.value("mean_psnr", 0.0),
+                          c.value("images", std::size_t{0}),
+                          static_cast<double>(c.value("file_bytes", std::size_t{0})) / 1e6);
+            return std::string(line);
+          });
+      !stage.ok())
+    return stage;
+
+  if (Status stage =
+          d.Stage("novel views against the simulator's true images (soi render --truth)",
+                  [&]() -> Result<std::string> {
+                    SOI_RETURN_IF_ERROR(d.RunSoi(
+                        "render-truth",
+                        {"render", (out / "sea.soi").string(), "--path", scene_file.string(),
+                         "--out", (out / "novel-views").string(), "--size", "512x512", "--step",
+                         o.quick ? "1.0" : "2.0", "--truth"}));
+                    SOI_ASSIGN_OR_RETURN(figures["novel_views"],
+                                         ReadJson(out / "novel-views" / "frames.json"));
+                    const nlohmann::json& sm = figures["novel_views"]["summary"];
+                    char line[200];
+                    std::snprintf(line, sizeof(line),
+                                  "%d views, mean PSNR %.2f dB, SSIM %.3f against the truth",
+                                  sm.value("truth_frames_scored", 0), sm.value("mean_psnr_db", 0.0),
+                                  sm.value("mean_ssim", 0.0));
+                    return std::string(line);
+                  });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "walkthrough along the scene's path (soi render through the prefetcher, ffmpeg)",
+          [&]() -> Result<std::string> {
+            const fs::path walk = out / "walkthrough";
+            // Walked at 1 m/s in real time with a 40 MB/s reader: the paper's Table 3 setting.
+            const double step = o.quick ? 0.2 : 0.1, speed = 1.0;
+            SOI_RETURN_IF_ERROR(d.RunSoi("render-walk", {"render",
+                                                         (out / "sea.soi").string(),
+                                                         "--path",
+                                                         scene_file.string(),
+                                                         "--out",
+                                                         walk.string(),
+                                                         "--view",
+                                                         "planar",
+                                                         "--size",
+                                                         "640x480",
+                                                         "--fov",
+                                                         "90",
+                                                         "--pitch",
+                                                         "-25",
+                                                         "--step",
+                                                         std::to_string(step),
+                                                         "--real-time",
+                                                         "--speed",
+                                                         std::to_string(speed),
+                                                         "--reader-mb-s",
+                                                         "40"}));
+            SOI_ASSIGN_OR_RETURN(const nlohmann::json frames, ReadJson(walk / "frames.json"));
+            figures["walkthrough"] = frames["summary"];
+            // A video when ffmpeg is there (at the walk's own pace; VP9 in WebM, which browsers
+            // play without H.264); the PNGs are the walkthrough either way.
+            const Result<int> rc =
+                RunToEnd("ffmpeg",
+                         {"-y", "-loglevel", "error", "-framerate",
+                          std::to_string(std::lround(speed / step)), "-i",
+                          (walk / "frame_%05d.png").string(), "-c:v", "libvpx-vp9", "-deadline",
+                          "realtime", "-cpu-used", "8", "-b:v", "2M", "-pix_fmt", "yuv420p",
+                          (out / "walkthrough.webm").string()},
+                         out / "logs" / "ffmpeg.out", out / "logs" / "ffmpeg.log");
+            const bool video = rc.ok() && *rc == 0;
+            const nlohmann::json& pf =
+                figures["walkthrough"].value("prefetch", nlohmann::json::object());
+            char line[200];
+            std::snprintf(
+                line, sizeof(line),
+                "%d frames at %.1f m/s, trio distance ratio %.2f (Table 3), %d without images",
+                figures["walkthrough"].value("frames", 0), speed,
+                pf.value("trio_distance_ratio", 0.0), pf.value("frames_without_images", 0));
+            return std::string(line) + (video ? ", walkthrough.webm"
+                                              : " (no video: ffmpeg failed, see logs/ffmpeg.log)");
+          });
+      !stage.ok())
+    return stage;
+
+  DemoRunSummary sum;
+  sum.scene = scene->name;
+  sum.out = out.string();
+  sum.spacing_m = spacing;
+  sum.stages = d.times_;
+  for (const DemoStage& t : sum.stages) sum.total_s += t.seconds;
+  sum.report_path = (out / "report.html").string();
+  sum.figures_path = (out / "figures.json").string();
+  sum.sea_path = (out / "sea.soi").string();
+  SOI_RETURN_IF_ERROR(
+      WriteReport(sum.stages, out, "Sea of Images demo: " + scene->name, plan, figures));
+  SOI_RETURN_IF_ERROR(report::WriteTextFile(sum.figures_path, figures.dump(2) + "\n"));
+  return sum;
+}
+
+}  // namespace soi::demo

@@ -1,0 +1,101 @@
+// The demo controller (`soi demo`'s work): options rejected by name, its programs found or every
+// place named, and a stage that fails (a simulator that exits at once) stopping the demo with a
+// status that names the stage's log, before any report.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+#include <vector>
+
+#include "soi/host/demo/controller.hpp"
+#include "temp_path.hpp"
+
+namespace soi::demo {
+namespace {
+
+namespace fs = std::filesystem;
+
+DemoRunOptions Valid() {
+  DemoRunOptions o;
+  o.soi_exe = "/usr/bin/soi";
+  return o;
+}
+
+TEST(DemoRun, OptionsAreValidatedByName) {
+  EXPECT_TRUE(Valid().Validate().ok());
+  const auto rejects = [](DemoRunOptions o, const std::string& field) {
+    const Status s = o.Validate();
+    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << field;
+    EXPECT_NE(s.message().find(field), std::string::npos) << s.message();
+  };
+  DemoRunOptions o = Valid();
+  o.soi_exe.clear();
+  rejects(o, "soi_exe");
+  o = Valid();
+  o.spacing_m = -0.5;
+  rejects(o, "spacing_m");
+  o = Valid();
+  o.console_port = 70000;
+  rejects(o, "console_port");
+  o = Valid();
+  o.camera_size = 32;
+  rejects(o, "camera_size");
+  // The run refuses them before it starts anything.
+  o = Valid();
+  o.camera_size = 4096;
+  EXPECT_EQ(RunDemo(o).status().code(), StatusCode::kInvalidArgument);
+  // A scene found nowhere is the scene's fault.
+  o = Valid();
+  o.scene = "no-such-scene-anywhere";
+  const Status s = RunDemo(o).status();
+  EXPECT_EQ(s.code(), StatusCode::kInvalidArgument);
+  EXPECT_NE(s.message().find("scene"), std::string::npos) << s.message();
+}
+
+TEST(DemoRun, FindsAProgramNextToSoiOrNamesEveryPlace) {
+  const fs::path root = sim::hil::TempPath("soi_demo_find");
+  fs::create_directories(root / "bin");
+  const fs::path sim = root / "bin" / "soi-sim";
+  {
+    std::ofstream f(sim);
+    f << "#!/bin/sh\n";
+  }
+  fs::permissions(sim, fs::perms::owner_all);
+  auto found = FindProgram("soi-sim", (root / "bin" / "soi").string(), "hw_sim/soi-sim");
+  ASSERT_TRUE(found.ok()) << found.status().ToString();
+  EXPECT_EQ(*found, sim.string());
+  auto missing =
+      FindProgram("soi-no-such-program", (root / "bin" / "soi").string(), "nowhere/soi-none");
+  EXPECT_EQ(missing.status().code(), StatusCode::kNotFound);
+  EXPECT_NE(missing.status().message().find((root / "bin" / "soi-no-such-program").string()),
+            std::string::npos)
+      << missing.status().message();
+  std::error_code ec;
+  fs::remove_all(root, ec);
+}
+
+TEST(DemoRun, AFailingSimulatorStopsTheDemoAtItsFirstStage) {
+  const fs::path root = sim::hil::TempPath("soi_demo_fail");
+  DemoRunOptions o = Valid();
+  o.scene = std::string(SOI_SCENES_DIR) + "/office.yaml";
+  o.out = (root / "out").string();
+  o.sim_exe = "/bin/false";
+  o.cartd_exe = "/bin/false";
+  std::vector<std::string> printed;
+  o.print = [&printed](std::string_view line) { printed.emplace_back(line); };
+  const Status s = RunDemo(o).status();
+  EXPECT_FALSE(s.ok());
+  EXPECT_NE(s.message().find("soi-sim survey failed"), std::string::npos) << s.message();
+  EXPECT_NE(s.message().find("soi-sim-survey.log"), std::string::npos) << s.message();
+  ASSERT_GE(printed.size(), 2u);
+  EXPECT_EQ(printed[0].rfind("soi demo: scene office", 0), 0u) << printed[0];
+  EXPECT_EQ(printed.back().rfind("== 1/10 simulator", 0), 0u) << printed.back();
+  EXPECT_TRUE(fs::exists(root / "out" / "logs"));
+  EXPECT_FALSE(fs::exists(root / "out" / "report.html"));
+  std::error_code ec;
+  fs::remove_all(root, ec);
+}
+
+}  // namespace
+}  // namespace soi::demo
