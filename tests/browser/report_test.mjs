@@ -1,4 +1,4 @@
-// The demo's report (out/demo-<time>/report.html, host/cli/demo_commands.cpp) in headless
+// The demo's report (out/demo-<time>/report.html, host/demo/controller.cpp) in headless
 // Chromium, driven by playwright-core: it runs `soi demo --quick` (or takes a report already
 // made) and checks that the page renders with its images and the sections the demo promises.
 //
