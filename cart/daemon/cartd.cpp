@@ -153,12 +153,14 @@ pb::MapView MakeMapView(const scene::Scene& scene, const fiducial::FiducialSurve
 Result<fiducial::FiducialSurvey> LiveFiducialMap(const CartdConfig& c, const scene::Scene& scene) {
   if (!c.fiducials.oracle_scene) {
     Result<fiducial::FiducialSurvey> s = fiducial::LoadFiducialSurvey(c.fiducials.map);
-    if (!s.ok())
+    if (!s.ok()) {
       return Status(s.status().code(),
                     c.file.string() + ": fiducials.map: " + s.status().message());
-    if (!s->scene.empty() && s->scene != scene.name)
+    }
+    if (!s->scene.empty() && s->scene != scene.name) {
       GetLogger("cartd")->warn("fiducial map {} says it maps '{}'; the scene is '{}'",
                                c.fiducials.map.string(), s->scene, scene.name);
+    }
     return s;
   }
   GetLogger("cartd")->warn(
@@ -563,10 +565,11 @@ void Cartd::WriteOutputs(std::int64_t now, const safety::CycleOutput& out, const
   const std::vector<hal::GpioEvent>& events = in.events;
   bool reached_drive = false;  // a quick stop or a speed write the drive acknowledged
   if (out.emergency_stop) {
-    if (Status s = drive_->EmergencyStop(); !s.ok())
+    if (Status s = drive_->EmergencyStop(); !s.ok()) {
       log->error("e-stop: {}", s.ToString());
-    else
+    } else {
       reached_drive = true;
+    }
   }
   if (drive_->active() && drive_->latched_fault().ok()) {
     const Status ws = drive_->Write(out.command);

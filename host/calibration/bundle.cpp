@@ -561,9 +561,10 @@ std::string BundleSummary::PriorOutlierReport() const {
   if (prior_outliers.empty()) return "";
   std::string out =
       fmt::format("; {} fiducial(s) disagree with the survey:", prior_outliers.size());
-  for (const PriorOutlier& q : prior_outliers)
+  for (const PriorOutlier& q : prior_outliers) {
     out +=
         fmt::format(" {} {} ({:.1f} cm, {:.1f} sigma)", q.family, q.id, 100 * q.moved_m, q.sigmas);
+  }
   return out;
 }
 

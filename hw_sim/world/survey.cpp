@@ -17,18 +17,21 @@ constexpr double kDeg = M_PI / 180.0;
 
 Status SurveyOptions::Validate() const {
   auto finite_nonneg = [](double v) { return std::isfinite(v) && v >= 0; };
-  if (!finite_nonneg(sigma_position_m) || !finite_nonneg(sigma_normal_deg))
+  if (!finite_nonneg(sigma_position_m) || !finite_nonneg(sigma_normal_deg)) {
     return InvalidArgument(
         fmt::format("survey: sigma_position_m {} and sigma_normal_deg {} must be finite and >= 0",
                     sigma_position_m, sigma_normal_deg));
-  if (!(blunder_fraction >= 0 && blunder_fraction <= 1))
+  }
+  if (!(blunder_fraction >= 0 && blunder_fraction <= 1)) {
     return InvalidArgument(
         fmt::format("survey: blunder_fraction {} must be in [0, 1]", blunder_fraction));
+  }
   if (!finite_nonneg(blunder_min_m) || !(blunder_max_m >= blunder_min_m) ||
-      !std::isfinite(blunder_max_m))
+      !std::isfinite(blunder_max_m)) {
     return InvalidArgument(
         fmt::format("survey: blunder range [{}, {}] m must be finite with 0 <= min <= max",
                     blunder_min_m, blunder_max_m));
+  }
   return Status::Ok();
 }
 

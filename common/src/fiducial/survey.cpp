@@ -42,9 +42,10 @@ Result<FiducialSurvey> Read(const config::Document& doc, const std::string& name
         n.Number("sigma_normal_deg", NumberSpec::Positive("degrees"), s.sigma_normal_deg) * kDeg;
     for (std::size_t i = 0; i < s.fiducials.size(); ++i) {
       const scene::Fiducial& g = s.fiducials[i].tag;
-      if (g.family == f.tag.family && g.id == f.tag.id)
+      if (g.family == f.tag.family && g.id == f.tag.id) {
         n["id"].Error(fmt::format("{} {} is listed twice (also fiducials[{}])",
                                   scene::TagFamilyName(g.family), g.id, i));
+      }
     }
     s.fiducials.push_back(f);
   }
@@ -64,8 +65,9 @@ std::vector<scene::Fiducial> FiducialSurvey::Tags() const {
 }
 
 int FiducialSurvey::Find(scene::TagFamily family, int id) const {
-  for (std::size_t i = 0; i < fiducials.size(); ++i)
+  for (std::size_t i = 0; i < fiducials.size(); ++i) {
     if (fiducials[i].tag.family == family && fiducials[i].tag.id == id) return static_cast<int>(i);
+  }
   return -1;
 }
 
@@ -110,16 +112,19 @@ std::string FiducialSurveyYaml(const FiducialSurvey& survey) {
     // quaternion, or its corners would read back in the wrong order.
     const Eigen::Quaterniond upright = scene::TagPoseFromNormal(p, n).rotation();
     const Eigen::Quaterniond& q = f.tag.pose.rotation();
-    if (upright.angularDistance(q) < 1e-6)
+    if (upright.angularDistance(q) < 1e-6) {
       y << fmt::format("normal: [{:.6f}, {:.6f}, {:.6f}]", n.x(), n.y(), n.z());
-    else
+    } else {
       y << fmt::format("quaternion: [{:.8f}, {:.8f}, {:.8f}, {:.8f}]", q.w(), q.x(), q.y(), q.z());
+    }
     y << fmt::format(", size: {:g}", f.tag.size);
     if (f.tag.mount == scene::Mount::kFree) y << ", mount: free";
-    if (f.sigma_position_m != survey.sigma_position_m)
+    if (f.sigma_position_m != survey.sigma_position_m) {
       y << fmt::format(", sigma_position_m: {:g}", f.sigma_position_m);
-    if (std::abs(f.sigma_rotation_rad / kDeg - survey.sigma_normal_deg) > 1e-12)
+    }
+    if (std::abs(f.sigma_rotation_rad / kDeg - survey.sigma_normal_deg) > 1e-12) {
       y << fmt::format(", sigma_normal_deg: {:g}", f.sigma_rotation_rad / kDeg);
+    }
     y << "}\n";
   }
   return y.str();
