@@ -10,6 +10,12 @@ soi_gtest(cartd_inprocess_tests LABEL unit TIMEOUT 120
   LIBS soi::cart_daemon)
 target_compile_definitions(cartd_inprocess_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 if(SOI_PART_SIM)
+  # The Localizer on frames the simulator's renderer draws.
+  soi_gtest(localizer_inprocess_tests LABEL unit TIMEOUT 120
+    SOURCES unit/cart/localizer_inprocess_test.cpp
+    LIBS soi::cart_daemon soi::sim_render soi::sim_physics soi::fiducial)
+  target_compile_definitions(localizer_inprocess_tests PRIVATE
+                             SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
   soi_gtest(cartd_process_tests LABEL hil TIMEOUT 900 SERIAL
     SOURCES hil/cartd_process_test.cpp
     LIBS soi::cart_api soi::sim_client soi::dataset soi::scene soi::fiducial)

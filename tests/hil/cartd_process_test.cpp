@@ -352,10 +352,11 @@ TEST_F(CartdHil, EstopStopsPausesTheRunAndNeedsRearm) {
       "e-stop edge to zero-speed write: %.2f ms by the cart, %.2f ms at the drive "
       "(simulator time)\n",
       after.last_estop_latency_ms(), at_drive_ms);
-  // The figures (goal: 50 ms) are reported, not asserted: they are speed figures and depend on
-  // the machine's load. The test checks the stop came well within a deadman period, and that
-  // the cart's own figure tells the truth: it ends when the write's reply is back, so after the
-  // drive had it (less the clock offset's error), and not long after.
+  // The goal (50 ms) is asserted in deterministic time by CartdLockstep (the daemon's control
+  // loop on a ManualClock); here the simulator runs in real time on a loaded machine, so this
+  // checks the stop came well within a deadman period, and that the cart's own figure tells the
+  // truth: it ends when the write's reply is back, so after the drive had it (less the clock
+  // offset's error), and not long after.
   EXPECT_LE(at_drive_ms, 500.0);
   EXPECT_GE(after.last_estop_latency_ms(), at_drive_ms - 5.0);
   EXPECT_LE(after.last_estop_latency_ms(), at_drive_ms + 100.0);

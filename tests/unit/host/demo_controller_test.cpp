@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "options_test_util.hpp"
 #include "soi/host/demo/controller.hpp"
 #include "temp_path.hpp"
 
@@ -24,23 +25,18 @@ DemoRunOptions Valid() {
 
 TEST(DemoRun, OptionsAreValidatedByName) {
   EXPECT_TRUE(Valid().Validate().ok());
-  const auto rejects = [](DemoRunOptions o, const std::string& field) {
-    const Status s = o.Validate();
-    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << field;
-    EXPECT_NE(s.message().find(field), std::string::npos) << s.message();
-  };
   DemoRunOptions o = Valid();
   o.soi_exe.clear();
-  rejects(o, "soi_exe");
+  soi::testing::ExpectRejected(o, "soi_exe");
   o = Valid();
   o.spacing_m = -0.5;
-  rejects(o, "spacing_m");
+  soi::testing::ExpectRejected(o, "spacing_m");
   o = Valid();
   o.console_port = 70000;
-  rejects(o, "console_port");
+  soi::testing::ExpectRejected(o, "console_port");
   o = Valid();
   o.camera_size = 32;
-  rejects(o, "camera_size");
+  soi::testing::ExpectRejected(o, "camera_size");
   // The run refuses them before it starts anything.
   o = Valid();
   o.camera_size = 4096;

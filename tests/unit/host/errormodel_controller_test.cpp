@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "calibration_synthetic.hpp"
+#include "options_test_util.hpp"
 #include "soi/host/errormodel/controller.hpp"
 #include "temp_path.hpp"
 
@@ -24,29 +25,24 @@ ErrorModelRunOptions Valid() {
 
 TEST(ErrorModelRun, OptionsAreValidatedByName) {
   EXPECT_TRUE(Valid().Validate().ok());
-  const auto rejects = [](ErrorModelRunOptions o, const std::string& field) {
-    const Status s = o.Validate();
-    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << field;
-    EXPECT_NE(s.message().find(field), std::string::npos) << s.message();
-  };
   ErrorModelRunOptions o = Valid();
   o.dataset.clear();
-  rejects(o, "dataset");
+  soi::testing::ExpectRejected(o, "dataset");
   o = Valid();
   o.out.clear();
-  rejects(o, "out");
+  soi::testing::ExpectRejected(o, "out");
   o = Valid();
   o.pixel_bound_px = -1;
-  rejects(o, "pixel_bound_px");
+  soi::testing::ExpectRejected(o, "pixel_bound_px");
   o = Valid();
   o.fiducial_bound_m = 11;
-  rejects(o, "fiducial_bound_m");
+  soi::testing::ExpectRejected(o, "fiducial_bound_m");
   o = Valid();
   o.step = 0;
-  rejects(o, "step");
+  soi::testing::ExpectRejected(o, "step");
   o = Valid();
   o.threads = 0;
-  rejects(o, "threads");
+  soi::testing::ExpectRejected(o, "threads");
   // The run refuses them before it opens anything.
   o = Valid();
   o.step = 0;

@@ -8,6 +8,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "options_test_util.hpp"
 #include "sea_test_capture.hpp"
 #include "soi/host/novel_view/controller.hpp"
 #include "soi/host/sea/sea.hpp"
@@ -27,48 +28,43 @@ RenderRunOptions Valid() {
 
 TEST(RenderRun, OptionsAreValidatedByName) {
   EXPECT_TRUE(Valid().Validate().ok());
-  const auto rejects = [](RenderRunOptions o, const std::string& field) {
-    const Status s = o.Validate();
-    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << field;
-    EXPECT_NE(s.message().find(field), std::string::npos) << s.message();
-  };
   RenderRunOptions o = Valid();
   o.input.clear();
-  rejects(o, "input");
+  soi::testing::ExpectRejected(o, "input");
   o = Valid();
   o.path.clear();
-  rejects(o, "path");
+  soi::testing::ExpectRejected(o, "path");
   o = Valid();
   o.out.clear();
-  rejects(o, "out");
+  soi::testing::ExpectRejected(o, "out");
   o = Valid();
   o.method = "nearestest";
-  rejects(o, "method");
+  soi::testing::ExpectRejected(o, "method");
   o = Valid();
   o.view = "fisheye";
-  rejects(o, "view");
+  soi::testing::ExpectRejected(o, "view");
   o = Valid();
   o.size = "512";
-  rejects(o, "size");
+  soi::testing::ExpectRejected(o, "size");
   o = Valid();
   o.step_m = 0;
-  rejects(o, "step_m");
+  soi::testing::ExpectRejected(o, "step_m");
   o = Valid();
   o.threads = 0;
-  rejects(o, "threads");
+  soi::testing::ExpectRejected(o, "threads");
   o = Valid();
   o.budget_mb = -1;
-  rejects(o, "budget_mb");
+  soi::testing::ExpectRejected(o, "budget_mb");
   o = Valid();
   o.reader_mb_s = 0;
-  rejects(o, "reader_mb_s");
+  soi::testing::ExpectRejected(o, "reader_mb_s");
   o = Valid();
   o.speed_m_s = 0;
-  rejects(o, "speed_m_s");
+  soi::testing::ExpectRejected(o, "speed_m_s");
   o = Valid();
   o.poses = "bundle.json";
   o.true_pose = [](double) { return TruePose{}; };
-  rejects(o, "poses");
+  soi::testing::ExpectRejected(o, "poses");
   // The run refuses them before it opens anything.
   o = Valid();
   o.view = "fisheye";

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "options_test_util.hpp"
 #include "soi/host/planning/controller.hpp"
 #include "temp_path.hpp"
 
@@ -24,29 +25,24 @@ PlanningRunOptions Valid() {
 
 TEST(PlanningRun, OptionsAreValidatedByName) {
   EXPECT_TRUE(Valid().Validate().ok());
-  const auto rejects = [](const PlanningRunOptions& o, const std::string& field) {
-    const Status s = o.Validate();
-    EXPECT_EQ(s.code(), StatusCode::kInvalidArgument) << field;
-    EXPECT_NE(s.message().find(field), std::string::npos) << s.message();
-  };
   PlanningRunOptions o = Valid();
   o.scene.clear();
-  rejects(o, "scene");
+  soi::testing::ExpectRejected(o, "scene");
   o = Valid();
   o.out.clear();
-  rejects(o, "out");
+  soi::testing::ExpectRejected(o, "out");
   o = Valid();
   o.verify_spacing_m = 0.01;
-  rejects(o, "verify_spacing_m");
+  soi::testing::ExpectRejected(o, "verify_spacing_m");
   o = Valid();
   o.verify_samples = 0;
-  rejects(o, "verify_samples");
+  soi::testing::ExpectRejected(o, "verify_samples");
   o = Valid();
   o.verify = true;
-  rejects(o, "verifier");
+  soi::testing::ExpectRejected(o, "verifier");
   o = Valid();
   o.planner.target_bound_m = -1;
-  rejects(o, "target_bound_m");
+  soi::testing::ExpectRejected(o, "target_bound_m");
   EXPECT_EQ(RunPlanning(o).status().code(), StatusCode::kInvalidArgument);
 }
 
