@@ -186,8 +186,8 @@ void ParseFiducials(const Node& n, const std::filesystem::path& dir, FiducialsSe
     out->map = ResolveScene(n["map"], dir, n.String("map"));
     return;
   }
-  n.Enum<int>("oracle", {{"scene", 1}});
-  out->oracle_scene = true;
+  // The one oracle there is; the enum check names it when the value is anything else.
+  out->oracle_scene = n.Enum<bool>("oracle", {{"scene", true}});
 }
 
 Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::path& file,

@@ -2,6 +2,7 @@
 #include "soi/common/fiducial/survey.hpp"
 
 #include <fmt/format.h>
+#include <yaml-cpp/yaml.h>
 
 #include <cmath>
 #include <sstream>
@@ -82,18 +83,12 @@ Result<FiducialSurvey> ParseFiducialSurvey(std::string_view text, const std::str
 }
 
 std::string FiducialSurveyYaml(const FiducialSurvey& survey) {
-  // Names and scene are written as YAML double-quoted scalars so any text reads back.
-  auto quoted = [](const std::string& s) {
-    std::string q = "\"";
-    for (char c : s) {
-      if (c == '"' || c == '\\') q += '\\';
-      if (c == '\n') {
-        q += "\\n";
-        continue;
-      }
-      q += c;
-    }
-    return q + "\"";
+  // Names and scene as YAML double-quoted scalars (yaml-cpp's emitter escapes them), so any
+  // text reads back.
+  auto quoted = [](const std::string& text) {
+    YAML::Emitter e;
+    e << YAML::DoubleQuoted << text;
+    return std::string(e.c_str());
   };
   std::ostringstream y;
   y << "# A surveyed fiducial map (docs/fiducial-map.md): each tag's position and facing as\n"
