@@ -82,7 +82,7 @@ target_compile_options(soi-sim PRIVATE -Wno-null-dereference)
 # frames: the camera frame stream (frames from the true pose into a shared-memory ring, whose
 # layout is proto's sim_link, shared with the cart's `sim` camera backend).
 soi_library(hw_sim_frames
-  SOURCES frames/frame_stream.cpp frames/frame_cache.cpp
+  SOURCES frames/frame_stream.cpp frames/frame_cache.cpp frames/camera_assembly.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
   PUBLIC_LIBS soi::sim_world soi::sim_render soi::sim_client soi::camera)
 add_library(soi::sim_frames ALIAS soi_hw_sim_frames)

@@ -4,3 +4,6 @@ soi_gtest(sim_frames_process_tests LABEL hil
   LIBS soi::cart_sim soi::sim_client PkgConfig::LIBMODBUS)
 target_compile_definitions(sim_frames_process_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>")
 add_dependencies(sim_frames_process_tests soi-sim)
+soi_gtest(sim_frames_unit_tests LABEL unit
+  SOURCES unit/hw_sim/sim_frames_camera_assembly_test.cpp
+  LIBS soi::sim_frames)

@@ -15,9 +15,9 @@ namespace {
 
 // The keys of a camera section: `type` and `model` (the daemon's: the backend and the calibrated
 // intrinsics), the backend's own key (device or camera), then those of StreamOptions.
-std::array<std::string_view, 11> SectionKeys(std::string_view own) {
-  return {"type",          own,           "width", "height", "pixel_format", "fps", "buffers",
-          "auto_exposure", "exposure_us", "gain",  "model"};
+std::array<std::string_view, 12> SectionKeys(std::string_view own) {
+  return {"type",          own,           "width", "height", "pixel_format",  "fps", "buffers",
+          "auto_exposure", "exposure_us", "gain",  "model",  "model_sigma_px"};
 }
 
 // Reads the StreamOptions keys of a section into `o` (its values are the defaults).

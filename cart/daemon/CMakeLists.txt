@@ -29,5 +29,6 @@ configure_file(\"${CMAKE_CURRENT_SOURCE_DIR}/soi-cartd.service.in\" \"${soi_unit
         COMPONENT cart)
 install(FILES ${soi_unit} DESTINATION lib/systemd/system COMPONENT cart)
 # Example configs, for /etc/soi/cart.yaml (docs/cartd.md).
-install(FILES config/sim-office.yaml config/cart-zlac8015d-v4l2.yaml DESTINATION share/soi/examples
+install(FILES config/sim-office.yaml config/cart-zlac8015d-v4l2.yaml
+              config/camera-paraboloid-nominal-512.yaml DESTINATION share/soi/examples
         COMPONENT cart)

@@ -103,18 +103,22 @@ BackendRegistry MakeBuiltin() {
                  }});
   r.cameras.Add({"sim",
                  [](const config::Node& n, const CartdConfig& top, CameraSection* s) {
-                   n.ExpectMap({"type", "pixel_format", "model"});
+                   n.ExpectMap({"type", "pixel_format", "model", "model_sigma_px", "intrinsics"});
                    s->format.pixel_format = n.Enum<hal::PixelFormat>(
                        "pixel_format",
                        {{"gray8", hal::PixelFormat::kGray8}, {"rgb24", hal::PixelFormat::kRgb24}},
                        hal::PixelFormat::kGray8);
                    if (top.sim.socket.empty())
                      n.Error("a `sim` camera needs the top-level sim.socket");
+                   // The simulator's true camera as the intrinsics: an oracle, named as one.
+                   s->oracle_intrinsics =
+                       n.Enum<bool>("intrinsics", {{"none", false}, {"oracle", true}}, false);
                  },
                  nullptr,
                  [](const CartdConfig& c, Clock&) -> Result<std::unique_ptr<hal::CameraSource>> {
                    return std::unique_ptr<hal::CameraSource>(std::make_unique<sim::SimCameraSource>(
-                       c.sim.socket, std::chrono::milliseconds(c.sim.reply_timeout_ms)));
+                       c.sim.socket, std::chrono::milliseconds(c.sim.reply_timeout_ms),
+                       c.camera.oracle_intrinsics));
                  }});
 
   r.gamepads.Add(

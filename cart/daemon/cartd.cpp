@@ -263,15 +263,27 @@ Status Cartd::Start() {
 
   // The intrinsics: the config's calibration, else what the camera itself states.
   std::optional<camera::CameraSpec> spec = c.camera.model;
-  if (!spec) spec = camera_->StatedIntrinsics();
+  std::string intrinsics_source =
+      c.camera.model_file.empty() ? std::string("camera.model") : c.camera.model_file.string();
   if (!spec) {
-    return InvalidArgument(c.file.string() +
-                           ": camera.model (the calibrated intrinsics) is required for a " +
-                           c.camera.type + " camera, which states none of its own");
+    spec = camera_->StatedIntrinsics();
+    intrinsics_source = c.camera.oracle_intrinsics ? "oracle: simulator" : "stated by the camera";
+  }
+  if (!spec) {
+    return InvalidArgument(
+        c.file.string() + ": camera.model is required for a " + c.camera.type +
+        " camera, which states no intrinsics of its own: the calibration (the camera-MODEL.yaml "
+        "`soi calibrate intrinsics` writes) or the mirror's nominal spec, docs/camera-models.md");
+  }
+  if (c.camera.oracle_intrinsics) {
+    log->warn(
+        "camera: intrinsics: oracle: tracking with the simulator's true camera (truth no real "
+        "cart has; every pose figure of this run is an oracle on the intrinsics)");
   }
   SOI_ASSIGN_OR_RETURN(camera_model_, camera::CreateCameraModel(*spec));
   LocalizerOptions lo;
   lo.tracker = c.tracking;
+  lo.tracker.intrinsics_sigma_px = c.camera.model_sigma_px;
   lo.filter = c.pose_filter;
   lo.wheel_diameter_m = c.wheel_diameter_m;
   lo.track_width_m = c.track_width_m;
@@ -283,6 +295,7 @@ Status Cartd::Start() {
   metadata_.camera_intrinsics = camera::CameraSpecToJson(*spec);
   metadata_.config = {{"cart", c.name},
                       {"scene", scene_.name},
+                      {"intrinsics", intrinsics_source},
                       {"fiducial_map", c.fiducials.oracle_scene ? std::string("oracle: scene")
                                                                 : c.fiducials.map.string()},
                       {"wheel_diameter_m", c.wheel_diameter_m},
@@ -538,7 +551,9 @@ safety::CycleOutput Cartd::Decide(std::int64_t now, double dt, CycleInputs* in) 
     } else if (now > fix_deadline_ns_) {
       waiting_for_fix_ = false;
       supervisor_->EndRun();
-      EndRun(false, "no fiducial fix within 10 s of the start");
+      EndRun(false, "no fiducial fix within 10 s of the start" +
+                        (live.no_fix_reason.empty() ? std::string()
+                                                    : "; last frame: " + live.no_fix_reason));
     }
   }
   if (run_->snapshot().state == RunState::kRunning) {

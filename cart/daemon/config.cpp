@@ -85,11 +85,27 @@ void ParseCart(const Node& n, CartdConfig* c) {
   }
 }
 
-void ParseCamera(const Node& n, const CartdConfig& top, const BackendRegistry& backends,
-                 CameraSection* cam) {
+void ParseCamera(const Node& n, const std::filesystem::path& dir, const CartdConfig& top,
+                 const BackendRegistry& backends, CameraSection* cam) {
   ParseDeviceSection(n, backends.cameras, top, cam);
-  // The calibrated intrinsics, whatever the backend (a camera spec map, docs/camera-models.md).
-  if (n.defined() && n.IsMap() && n.Has("model")) cam->model = camera::ParseCameraSpec(n["model"]);
+  if (!n.defined() || !n.IsMap()) return;
+  cam->model_sigma_px =
+      n.Number("model_sigma_px", NumberSpec::NonNegative("pixels"), cam->model_sigma_px);
+  if (!n.Has("model")) return;
+  // The intrinsics, whatever the backend: a camera spec map (docs/camera-models.md) or the file
+  // that holds one (a calibration's camera-MODEL.yaml, the mirror's nominal spec).
+  const Node m = n["model"];
+  if (!m.IsScalar()) {
+    cam->model = camera::ParseCameraSpec(m);
+    return;
+  }
+  cam->model_file = Resolve(dir, n.String("model"));
+  Result<camera::CameraSpec> spec = camera::LoadCameraSpec(cam->model_file);
+  if (!spec.ok()) {
+    m.Error("a camera spec file: " + spec.status().message());
+    return;
+  }
+  cam->model = std::move(spec).value();
 }
 
 void ParseSafety(const Node& n, safety::SafetyConfig* s) {
@@ -229,7 +245,7 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
 
   ParseDeviceSection(root.Required("gpio", "the GPIO section (the e-stop line is mandatory)"),
                      backends.gpio, c, &c.gpio);
-  ParseCamera(root.Required("camera", "the camera section"), c, backends, &c.camera);
+  ParseCamera(root.Required("camera", "the camera section"), dir, c, backends, &c.camera);
   ParseDeviceSection(root["gamepad"], backends.gamepads, c, &c.gamepad);
   if (const Node api = root["api"]; api.defined()) {
     api.ExpectMap({"socket", "rate_limit_hz"});
@@ -281,6 +297,9 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   if (c.camera.model) {
     auto model = camera::CreateCameraModel(*c.camera.model);
     if (!model.ok()) check(model.status().WithContext("camera.model"));
+    if (c.camera.oracle_intrinsics)
+      check(
+          InvalidArgument("camera: give model (the calibration) or intrinsics: oracle, not both"));
   }
   if (!bad.empty()) return InvalidArgument(bad);
   return c;

@@ -10,6 +10,17 @@ namespace {
 constexpr std::int64_t kStaleFrameNs = 500'000'000;
 constexpr int kGatedFramesToReset = 3;
 constexpr int kLostFrames = 5;  // frames without a fix before searching the whole frame
+
+// "3 tag(s) found (ids 2, 5, 9): <why the pose solve refused them>".
+std::string NoFixReason(const fiducial::TrackResult& r, const Status& why) {
+  std::string ids;
+  for (const dataset::FiducialDetection& d : r.detections)
+    ids += (ids.empty() ? "" : ", ") + std::to_string(d.tag_id);
+  std::string s = std::to_string(r.detections.size()) + " tag(s) found";
+  if (!ids.empty()) s += " (ids " + ids + ")";
+  return s + ": " + why.message();
+}
+
 }  // namespace
 
 geom::SE2d RollWheels(const geom::SE2d& pose, double left_rad, double right_rad,
@@ -99,8 +110,10 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
 
   bool fresh_init = false;
   tracking::FilterUpdateStats stats;
+  std::string no_fix_reason;
   if (!initialised) {
     Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
+    if (!est.ok()) no_fix_reason = NoFixReason(result_, est.status());
     if (est.ok()) {
       // The fit's covariance is honest but can be tiny; a floor keeps the first updates from
       // being gated away by a slightly optimistic start.
@@ -175,6 +188,9 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
     live_.visible_ids.push_back(d.tag_id);
   live_.predicted = result_.stats.predicted;
   live_.tracking_ms = result_.stats.ms;
+  if (no_fix_reason != live_.no_fix_reason && !no_fix_reason.empty())
+    GetLogger("cart.pose")->info("no fix yet: {}", no_fix_reason);
+  live_.no_fix_reason = std::move(no_fix_reason);
   return Status::Ok();
 }
 

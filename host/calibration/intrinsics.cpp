@@ -53,25 +53,57 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
   ceres::Problem cp;
   cp.AddParameterBlock(k.data(), kN);
   if (!fixed.empty()) cp.SetManifold(k.data(), new ceres::SubsetManifold(kN, fixed));
+  std::vector<std::array<double, 6>> tags(problem.fiducials.size());
+  for (size_t j = 0; j < tags.size(); ++j)
+    internal::PoseToParams(problem.fiducials[j].T_world_tag, tags[j].data());
   std::vector<double> sigmas;
-  std::vector<bool> frame_used(poses.size(), false);
+  std::vector<bool> frame_used(poses.size(), false), tag_used(tags.size(), false);
   for (const Observation& o : problem.observations) {
-    const Vec3d x = problem.fiducials[static_cast<size_t>(o.fiducial)].Corner(o.corner);
-    internal::IntrinsicReprojection<Model> f(x, o.pixel, o.sigma_px);
+    const auto fi = static_cast<size_t>(o.fiducial);
+    double* pose = poses[static_cast<size_t>(o.frame)].data();
     double r[2];
-    if (!f(k.data(), poses[static_cast<size_t>(o.frame)].data(), r) ||
-        !std::isfinite(r[0] + r[1])) {
-      ++fit.observations_dropped;
-      continue;
+    if (options.free_fiducials) {
+      internal::IntrinsicTagReprojection<Model> f(CornerInTag(o.corner, problem.fiducials[fi].size),
+                                                  o.pixel, o.sigma_px);
+      if (!f(k.data(), pose, tags[fi].data(), r) || !std::isfinite(r[0] + r[1])) {
+        ++fit.observations_dropped;
+        continue;
+      }
+      cp.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<internal::IntrinsicTagReprojection<Model>, 2, kN, 6, 6>(
+              new internal::IntrinsicTagReprojection<Model>(f)),
+          nullptr, k.data(), pose, tags[fi].data());
+      tag_used[fi] = true;
+    } else {
+      internal::IntrinsicReprojection<Model> f(problem.fiducials[fi].Corner(o.corner), o.pixel,
+                                               o.sigma_px);
+      if (!f(k.data(), pose, r) || !std::isfinite(r[0] + r[1])) {
+        ++fit.observations_dropped;
+        continue;
+      }
+      cp.AddResidualBlock(
+          new ceres::AutoDiffCostFunction<internal::IntrinsicReprojection<Model>, 2, kN, 6>(
+              new internal::IntrinsicReprojection<Model>(f)),
+          nullptr, k.data(), pose);
     }
-    cp.AddResidualBlock(
-        new ceres::AutoDiffCostFunction<internal::IntrinsicReprojection<Model>, 2, kN, 6>(
-            new internal::IntrinsicReprojection<Model>(f)),
-        nullptr, k.data(), poses[static_cast<size_t>(o.frame)].data());
     sigmas.push_back(o.sigma_px);
     frame_used[static_cast<size_t>(o.frame)] = true;
   }
   fit.observations_used = static_cast<int>(sigmas.size());
+  // The survey as a prior on each tag seen, robust: a misread tape measure gives way to the
+  // images instead of pulling the camera model toward it.
+  int n_tags = 0;
+  for (size_t j = 0; j < tags.size(); ++j) {
+    if (!tag_used[j]) continue;
+    const FiducialPrior& f = problem.fiducials[j];
+    cp.AddResidualBlock(
+        new ceres::AutoDiffCostFunction<internal::FiducialPoseFactor, 6, 6>(
+            new internal::FiducialPoseFactor(f.T_world_tag, f.sigma_position_m,
+                                             f.sigma_rotation_rad)),
+        options.prior_loss_scale > 0 ? new ceres::CauchyLoss(options.prior_loss_scale) : nullptr,
+        tags[j].data());
+    ++n_tags;
+  }
   // The cart rolls on a flat floor with the mirror axis vertical: without this prior a shift of
   // the principal point trades against tilting every pose when the tags span few elevations.
   double height = 0;
@@ -94,10 +126,11 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
       n_prior += 3;
     }
   }
+  // Each tag's 6 prior residuals pay for its 6 unknowns.
   const int n_free = kN - static_cast<int>(fixed.size()) +
                      6 * static_cast<int>(std::count(frame_used.begin(), frame_used.end(), true)) +
-                     (n_prior > 0 ? 1 : 0);
-  const int n_res = 2 * fit.observations_used + n_prior;
+                     6 * n_tags + (n_prior > 0 ? 1 : 0);
+  const int n_res = 2 * fit.observations_used + n_prior + 6 * n_tags;
   if (fit.observations_used == 0 || n_res <= n_free) {
     fit.message = fmt::format("{}: {} corners in the field of view for {} unknowns: too few",
                               Model::kName, fit.observations_used, n_free);
@@ -112,6 +145,9 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
   }
   ordering->AddElementToGroup(k.data(), 1);
   if (n_prior > 0) ordering->AddElementToGroup(&height, 1);
+  for (size_t j = 0; j < tags.size(); ++j) {
+    if (tag_used[j]) ordering->AddElementToGroup(tags[j].data(), 1);
+  }
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::DENSE_SCHUR;
   so.linear_solver_ordering = ordering;
@@ -178,6 +214,15 @@ ModelFit FitModel(const CalibrationProblem& problem, std::array<double, Model::k
   fit.spec = SpecOf<Model>(k, problem.camera.width, problem.camera.height);
   fit.poses.resize(poses.size());
   for (size_t i = 0; i < poses.size(); ++i) fit.poses[i] = internal::ParamsToPose(poses[i].data());
+  fit.fiducial_poses.resize(tags.size());
+  for (size_t j = 0; j < tags.size(); ++j) {
+    fit.fiducial_poses[j] = internal::ParamsToPose(tags[j].data());
+    if (!tag_used[j]) continue;
+    const FiducialPrior& f = problem.fiducials[j];
+    const double moved = (fit.fiducial_poses[j].translation() - f.T_world_tag.translation()).norm();
+    if (options.free_fiducials && moved > options.prior_outlier_sigma * f.sigma_position_m)
+      fit.prior_outliers.push_back({static_cast<int>(j), f.family, f.id, moved});
+  }
   fit.time_s = Seconds(t0);
   return fit;
 }
@@ -225,6 +270,9 @@ Status IntrinsicsOptions::Validate() const {
     return fail("function_tolerance, parameter_tolerance: expected positive values");
   }
   if (num_threads < 1) return fail("num_threads: expected at least 1");
+  if (!(prior_loss_scale >= 0) || !std::isfinite(prior_loss_scale))
+    return fail("prior_loss_scale: expected a scale >= 0 in survey sigmas (0: no robust loss)");
+  if (!(prior_outlier_sigma > 0)) return fail("prior_outlier_sigma: expected a positive multiple");
   return Status::Ok();
 }
 

@@ -56,6 +56,9 @@ nlohmann::json IntrinsicsToJson(const IntrinsicsResult& result) {
     }
     nlohmann::json poses = nlohmann::json::array();
     for (const SE3d& T : f.poses) poses.push_back(PoseJson(T));
+    nlohmann::json outliers = nlohmann::json::array();
+    for (const ModelFit::PriorOutlier& o : f.prior_outliers)
+      outliers.push_back({{"family", o.family}, {"id", o.id}, {"moved_m", o.moved_m}});
     fits.push_back({{"model", f.model},
                     {"camera_intrinsics", camera::CameraSpecToJson(f.spec)},
                     {"converged", f.converged},
@@ -70,6 +73,7 @@ nlohmann::json IntrinsicsToJson(const IntrinsicsResult& result) {
                     {"covariance_message", f.covariance_message},
                     {"variance_factor", f.variance_factor},
                     {"parameters", params},
+                    {"prior_outliers", outliers},
                     {"poses", poses},
                     {"cost_history", HistoryJson(f.cost_history)}});
   }

@@ -27,6 +27,16 @@ void WorldToCamera(const T* pose, const T* x_world, T* p_cam) {
   ceres::AngleAxisRotatePoint(w_inv, d, p_cam);
 }
 
+// A point given in a tag's frame, in the world frame: x_w = R_wt c + t_wt.
+template <typename T>
+void TagToWorld(const T* tag, const Vec3d& c, T* xw) {
+  const T ct[3] = {T(c.x()), T(c.y()), T(c.z())};
+  ceres::AngleAxisRotatePoint(tag, ct, xw);
+  xw[0] += tag[3];
+  xw[1] += tag[4];
+  xw[2] += tag[5];
+}
+
 // Fixed intrinsics: projection with the derivative with respect to the point only (three dual
 // slots instead of CameraModel::ProjectJacobian's 3 + parameters; bundle adjustment never
 // needs the parameter derivatives). Immutable; thread-safe.
@@ -122,6 +132,29 @@ struct IntrinsicReprojection {
   double inv_sigma;
 };
 
+// Self-calibration: as IntrinsicReprojection, with the tag's pose free as well (held to the
+// survey by FiducialPoseFactor), so a mis-recorded tag does not bend the intrinsics.
+template <class Model>
+struct IntrinsicTagReprojection {
+  IntrinsicTagReprojection(const Vec3d& corner_in_tag, const Vec2d& observed, double sigma)
+      : c(corner_in_tag), obs(observed), inv_sigma(1.0 / sigma) {}
+  template <typename T>
+  bool operator()(const T* k, const T* pose, const T* tag, T* r) const {
+    T xw[3];
+    TagToWorld(tag, c, xw);
+    T pc[3];
+    WorldToCamera(pose, xw, pc);
+    T px[2];
+    if (!Model::Project(k, pc, px)) return false;
+    r[0] = (px[0] - obs.x()) * inv_sigma;
+    r[1] = (px[1] - obs.y()) * inv_sigma;
+    return true;
+  }
+  Vec3d c;
+  Vec2d obs;
+  double inv_sigma;
+};
+
 // Bundle adjustment: corner `corner` of a tag with a free pose, seen from a free camera pose,
 // through fixed intrinsics.
 struct BundleReprojection {
@@ -130,12 +163,8 @@ struct BundleReprojection {
       : cam(camera), c(corner_in_tag), obs(observed), inv_sigma(1.0 / sigma) {}
   template <typename T>
   bool operator()(const T* pose, const T* tag, T* r) const {
-    const T ct[3] = {T(c.x()), T(c.y()), T(c.z())};
     T xw[3];
-    ceres::AngleAxisRotatePoint(tag, ct, xw);
-    xw[0] += tag[3];
-    xw[1] += tag[4];
-    xw[2] += tag[5];
+    TagToWorld(tag, c, xw);
     T pc[3];
     WorldToCamera(pose, xw, pc);
     T px[2];

@@ -14,11 +14,14 @@
 #include <fstream>
 #include <map>
 #include <nlohmann/json.hpp>
+#include <optional>
 #include <string>
 #include <vector>
 
 #include "commands.hpp"
+#include "soi/common/camera/camera_compare.hpp"
 #include "soi/common/camera/camera_spec_json.hpp"
+#include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/host/calibration/bundle.hpp"
@@ -123,6 +126,8 @@ struct IntrinsicsArgs {
   double planar_weight = 1.0;
   int max_iterations = 200;
   std::string detections = "live";
+  bool fixed_fiducials = false;
+  std::string truth_camera;
 };
 
 void RunIntrinsics(const IntrinsicsArgs& a) {
@@ -131,7 +136,15 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   o.models = a.models;
   o.planar_weight = a.planar_weight;
   o.max_iterations = a.max_iterations;
+  o.free_fiducials = !a.fixed_fiducials;
   if (const Status s = o.Validate(); !s.ok()) Fail(group, kExitUsage, s.message());
+  // Scoring only: the simulator's true camera never enters the fit.
+  std::optional<camera::CameraSpec> truth;
+  if (!a.truth_camera.empty()) {
+    Result<camera::CameraSpec> t = camera::LoadCameraSpec(a.truth_camera);
+    if (!t.ok()) Fail(group, kExitCannotOpen, "--truth-camera: " + t.status().message());
+    truth = *t;
+  }
   // Several runs of one cart: one camera fitted to all of them (each run its own poses and
   // surveyed tags).
   std::vector<CalibrationProblem> runs;
@@ -170,7 +183,50 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   progress.Finish();
   std::printf("%s", r.ComparisonTable().c_str());
   const std::filesystem::path out(a.out);
-  WriteOrFail(group, out / "intrinsics.json", IntrinsicsToJson(r).dump(2) + "\n");
+  nlohmann::json j = IntrinsicsToJson(r);
+  for (std::size_t i = 0; i < r.fits.size(); ++i) {
+    const ModelFit& f = r.fits[i];
+    for (const ModelFit::PriorOutlier& po : f.prior_outliers) {
+      std::printf(
+          "%s: fiducial %s %d lies %.3f m from its surveyed position (an outlier of the "
+          "survey)\n",
+          f.model.c_str(), po.family.c_str(), po.id, po.moved_m);
+    }
+    // The spec as a file the cart config names (camera.model: FILE).
+    const std::filesystem::path spec_file = out / ("camera-" + f.model + ".yaml");
+    WriteOrFail(group, spec_file, camera::CameraSpecToYaml(f.spec));
+    j["fits"][i]["camera_file"] = spec_file.filename().string();
+    if (!truth) continue;
+    const Result<camera::CameraDifference> fit_err = camera::CompareCameras(f.spec, *truth);
+    const Result<camera::CameraDifference> start_err = camera::CompareCameras(p.camera, *truth);
+    if (!fit_err.ok() || !start_err.ok()) {
+      Fail(group, kExitUsage,
+           "--truth-camera: " + (fit_err.ok() ? start_err : fit_err).status().message());
+    }
+    std::printf(
+        "%s: %.3f px RMS (%.2f px at most) from the true camera; the spec it started "
+        "from, %.3f px (scored against the simulator's truth)\n",
+        f.model.c_str(), fit_err->rms_px, fit_err->max_px, start_err->rms_px);
+    j["fits"][i]["against_truth"] = {{"rms_px", fit_err->rms_px},
+                                     {"max_px", fit_err->max_px},
+                                     {"start_rms_px", start_err->rms_px}};
+  }
+  // The camera a cart should use: the converged fit with the lowest reprojection RMS.
+  const ModelFit* best = nullptr;
+  for (const ModelFit& f : r.fits) {
+    if (f.converged && (!best || f.rms_px < best->rms_px)) best = &f;
+  }
+  if (best) {
+    WriteOrFail(group, out / "camera.yaml", camera::CameraSpecToYaml(best->spec));
+    j["chosen"] = best->model;
+    std::printf(
+        "camera.yaml: the %s fit (the lowest RMS of the converged fits); name it as "
+        "camera.model in the cart's config\n",
+        best->model.c_str());
+  } else {
+    std::printf("no fit converged: no camera.yaml written\n");
+  }
+  WriteOrFail(group, out / "intrinsics.json", j.dump(2) + "\n");
   WriteOrFail(group, out / "intrinsics.html", IntrinsicsReportHtml(r));
   std::printf("wrote %s and %s\n", (out / "intrinsics.json").string().c_str(),
               (out / "intrinsics.html").string().c_str());
@@ -500,6 +556,11 @@ void RegisterCalibrationCommands(CLI::App& app) {
       "--detections", ia->detections,
       "live (the records'), offline (`soi track`'s file in the dataset), live-first (the "
       "records', and the file's for tags the cart missed) or a file");
+  intr->add_flag("--fixed-fiducials", ia->fixed_fiducials,
+                 "Hold the fiducials at their surveyed poses (a target known exactly); default: "
+                 "free under the survey's robust prior");
+  intr->add_option("--truth-camera", ia->truth_camera,
+                   "The simulator's true camera spec (soi-sim --camera-truth), to score each fit");
   intr->callback([ia] { RunIntrinsics(*ia); });
 
   auto bt = std::make_shared<BatchArgs>();

@@ -5,5 +5,6 @@ soi_library(host_demo
   SOURCES controller.cpp process.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::core
-  PRIVATE_LIBS soi::cart_api soi::dataset soi::scene soi::report nlohmann_json::nlohmann_json)
+  PRIVATE_LIBS soi::cart_api soi::dataset soi::scene soi::camera soi::report
+               nlohmann_json::nlohmann_json)
 add_library(soi::demo ALIAS soi_host_demo)

@@ -19,6 +19,8 @@
 #include <utility>
 
 #include "soi/cart/api/api_client.hpp"
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/scene/find.hpp"
 #include "soi/common/scene/scene.hpp"
@@ -109,7 +111,8 @@ Result<pb::Reply> Call(cart::api::ApiClient& c, pb::Request req, const char* wha
 // Drives the zigzag run to its end as an operator would: a safety stop (a Modbus transaction
 // lost on a busy machine, say) is cleared, the drive re-armed and enabled, and the run resumed
 // from its last covered row, as long as that makes progress. Returns the final status.
-Result<pb::Status> CaptureRun(cart::api::ApiClient& c, double spacing, const DemoRunOptions& o) {
+Result<pb::Status> CaptureRun(cart::api::ApiClient& c, const std::string& run_name, double spacing,
+                              const DemoRunOptions& o) {
   pb::Request acquire;
   acquire.mutable_acquire_control()->set_force(false);
   SOI_RETURN_IF_ERROR(Call(c, acquire, "acquire control").status());
@@ -117,7 +120,7 @@ Result<pb::Status> CaptureRun(cart::api::ApiClient& c, double spacing, const Dem
   enable.mutable_enable();
   SOI_RETURN_IF_ERROR(Call(c, enable, "enable").status());
   pb::Request start;
-  start.mutable_start_run()->set_run_name("capture");
+  start.mutable_start_run()->set_run_name(run_name);
   start.mutable_start_run()->mutable_zigzag()->set_row_spacing_m(spacing);
   SOI_RETURN_IF_ERROR(Call(c, start, "start run").status());
   int recoveries = 0;
@@ -128,7 +131,7 @@ Result<pb::Status> CaptureRun(cart::api::ApiClient& c, double spacing, const Dem
     Result<pb::Status> st = c.GetStatus();
     if (!st.ok()) return Status(st.status().code(), "cart status: " + st.status().message());
     if (!rows && st->rows_total() > 0)
-      rows = std::make_unique<ProgressReporter>("capture rows", st->rows_total(), o.progress);
+      rows = std::make_unique<ProgressReporter>(run_name + " rows", st->rows_total(), o.progress);
     if (rows) rows->Set(st->rows_done());
     if (st->run() == pb::RUN_STATE_DONE) {
       if (rows) rows->Finish();
@@ -169,8 +172,10 @@ Result<pb::Status> CaptureRun(cart::api::ApiClient& c, double spacing, const Dem
   }
 }
 
+// `camera_model`: the intrinsics the cart uses, off by `model_sigma_px` (1 sigma).
 std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, const fs::path& out,
-                       const fs::path& run_dir, double spacing) {
+                       const fs::path& run_dir, double spacing, const fs::path& camera_model,
+                       double model_sigma_px) {
   std::ostringstream y;
   y << "# soi-cartd for the demo: every device is the simulator's.\n"
     << "format_version: 1\nname: demo-cart\n"
@@ -182,7 +187,8 @@ std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, cons
     << "drive: {type: zlac8015d, transport: rtu, device: " << (run_dir / "drive").string()
     << ", baud: 115200, slave_id: 1, watchdog_ms: 500, response_timeout_ms: 250}\n"
     << "gpio: {type: sim, socket: " << (run_dir / "sim.sock").string() << "}\n"
-    << "camera: {type: sim, pixel_format: rgb24}\n"
+    << "camera: {type: sim, pixel_format: rgb24, model: " << camera_model.string()
+    << ", model_sigma_px: " << model_sigma_px << "}\n"
     << "api: {socket: " << (run_dir / "cartd.sock").string() << "}\n"
     << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 256, free_space: sim}\n"
     << "safety: {run_requires_console_link: false}\n"
@@ -252,6 +258,24 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
     html += report::HtmlTable({"figure", "value"}, rows);
   };
   std::ostringstream p;
+  if (figures.contains("intrinsics")) {
+    html += Section("Camera calibration");
+    html += Paragraph(
+        "The cart started from the mirror's nominal spec; a calibration run fitted each model "
+        "with the poses and the surveyed tags. The difference to the simulator's true camera "
+        "scores the fit (it never enters it).");
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& [model, f] : figures["intrinsics"]["fits"].items()) {
+      rows.push_back(
+          {model == figures["intrinsics"].value("chosen", "") ? model + " (chosen)" : model,
+           Cell(f.value("rms_px", 0.0)), Cell(f.value("against_truth_rms_px", 0.0))});
+    }
+    rows.push_back({"nominal spec", "",
+                    Cell(figures["intrinsics"]["against_truth"].value("start_rms_px", 0.0))});
+    html += report::HtmlTable({"model", "reprojection RMS (px)", "from the true camera (px RMS)"},
+                              rows, "intrinsics");
+    link("intrinsics/intrinsics.html", "the calibration's report");
+  }
   html += Section("Capture");
   if (figures.contains("capture")) {
     const auto& c = figures["capture"];
@@ -434,7 +458,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   } remove_run_dir{run_dir};
 
   const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
-  d.stage_count_ = 10;
+  d.stage_count_ = 11;
   char intro[64];
   std::snprintf(intro, sizeof(intro), "%.2f", spacing);
   Say(o.print,
@@ -444,6 +468,14 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   nlohmann::json figures;
 
   std::optional<DemoProcess> sim, cartd;
+  // The mirror's nominal spec: what the cart assumes until its camera is calibrated. The
+  // simulator's camera is a typical assembly of that mirror, a few pixels off it.
+  const fs::path nominal_camera = out / "camera-nominal.yaml";
+  if (Status s = report::WriteTextFile(
+          nominal_camera,
+          camera::CameraSpecToYaml(camera::NominalParaboloidSpec(o.camera_size, o.camera_size)));
+      !s.ok())
+    return s;
   if (Status stage = d.Stage(
           "simulator (soi-sim: drive on a Modbus RTU pty, GPIO, ray-traced camera)",
           [&]() -> Result<std::string> {
@@ -462,8 +494,8 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                 {"--scene", scene_file.string(), "--modbus-pty", (run_dir / "drive").string(),
                  "--control", (run_dir / "sim.sock").string(), "--camera-size",
                  std::to_string(o.camera_size) + "x" + std::to_string(o.camera_size),
-                 "--camera-rate", "10", "--truth-log", (out / "truth.csv").string(), "--log-level",
-                 "warn"},
+                 "--camera-rate", "10", "--truth-log", (out / "truth.csv").string(),
+                 "--camera-truth", (out / "truth-camera.yaml").string(), "--log-level", "warn"},
                 out / "logs" / "soi-sim.out", out / "logs" / "soi-sim.log");
             if (!p.ok()) return p.status();
             sim = std::move(*p);
@@ -475,27 +507,95 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
       !stage.ok())
     return stage;
 
+  // soi-cartd with `config` (its text) written to OUT/NAME.yaml; ready when this returns.
+  const auto start_cartd = [&](const std::string& name,
+                               const std::string& config) -> Result<DemoProcess> {
+    SOI_RETURN_IF_ERROR(report::WriteTextFile(out / (name + ".yaml"), config));
+    Result<DemoProcess> p =
+        DemoProcess::Start(d.cartd_exe_, {"--config", (out / (name + ".yaml")).string()},
+                           out / "logs" / (name + ".out"), out / "logs" / (name + ".log"));
+    if (!p.ok()) return p.status();
+    const Status ready = p->WaitForLine("soi-cartd: ready", std::chrono::seconds(60));
+    if (!ready.ok()) return Status(ready.code(), "soi-cartd: " + ready.message());
+    // The operator console's login URL (a fresh token for each output folder).
+    std::istringstream log(ReadFile(p->stderr_path()));
+    for (std::string line; std::getline(log, line);) {
+      const std::size_t at = line.find("console: http");
+      if (at != std::string::npos) {
+        Say(o.print, "   operator console: " + line.substr(at + 9));
+        break;
+      }
+    }
+    return p;
+  };
+
+  // A real cart's camera is calibrated before it captures: a coarse zigzag with the mirror's
+  // nominal spec, then `soi calibrate intrinsics` on it (the poses, the tags under the survey's
+  // prior and the camera together). The simulator's true camera only scores the result.
+  const fs::path intrinsics = out / "intrinsics";
+  // A mirror's nominal spec is good to about 1 % of the image (docs/camera-models.md); the
+  // calibration then to its reprojection RMS.
+  const double kNominalSigmaPx = 0.015 * o.camera_size;
+  double calibrated_sigma_px = 0.3;
+  const double calibration_spacing = std::max(2.0, 2 * spacing);
   if (Status stage = d.Stage(
-          "cart daemon (soi-cartd over Modbus RTU, tracking fiducials, capturing JPEG frames)",
+          "calibration run (soi-cartd with the mirror's nominal intrinsics, rows every " +
+              std::to_string(static_cast<int>(std::lround(calibration_spacing * 100))) +
+              " cm) and soi calibrate intrinsics",
           [&]() -> Result<std::string> {
-            SOI_RETURN_IF_ERROR(report::WriteTextFile(
-                out / "cart.yaml", CartConfig(o, scene_file, out, run_dir, spacing)));
-            Result<DemoProcess> p =
-                DemoProcess::Start(d.cartd_exe_, {"--config", (out / "cart.yaml").string()},
-                                   out / "logs" / "soi-cartd.out", out / "logs" / "soi-cartd.log");
-            if (!p.ok()) return p.status();
-            cartd = std::move(*p);
-            const Status ready = cartd->WaitForLine("soi-cartd: ready", std::chrono::seconds(60));
-            if (!ready.ok()) return Status(ready.code(), "soi-cartd: " + ready.message());
-            // The operator console's login URL (a fresh token for each output folder).
-            std::istringstream log(ReadFile(cartd->stderr_path()));
-            for (std::string line; std::getline(log, line);) {
-              const std::size_t at = line.find("console: http");
-              if (at != std::string::npos) {
-                Say(o.print, "   operator console: " + line.substr(at + 9));
-                break;
+            SOI_ASSIGN_OR_RETURN(
+                DemoProcess cal_cartd,
+                start_cartd("cart-calibration",
+                            CartConfig(o, scene_file, out, run_dir, calibration_spacing,
+                                       nominal_camera, kNominalSigmaPx)));
+            {
+              auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
+              if (!c.ok())
+                return Status(c.status().code(), "cart daemon: " + c.status().ToString());
+              SOI_RETURN_IF_ERROR(CaptureRun(**c, "calibration", calibration_spacing, o).status());
+            }
+            cal_cartd.Stop();
+            const fs::path cal_dataset = out / "runs" / "calibration" / "dataset";
+            SOI_RETURN_IF_ERROR(d.RunSoi(
+                "calibrate-intrinsics",
+                {"calibrate", "intrinsics", cal_dataset.string(), "--out", intrinsics.string(),
+                 "--truth-camera", (out / "truth-camera.yaml").string()}));
+            SOI_ASSIGN_OR_RETURN(const nlohmann::json j, ReadJson(intrinsics / "intrinsics.json"));
+            const std::string chosen = j.value("chosen", std::string());
+            if (chosen.empty()) return Internal("soi calibrate intrinsics: no fit converged");
+            nlohmann::json fig = {{"chosen", chosen}};
+            for (const nlohmann::json& f : j["fits"]) {
+              fig["fits"][f.value("model", std::string())] = {
+                  {"rms_px", f.value("rms_px", 0.0)},
+                  {"against_truth_rms_px",
+                   f.value("against_truth", nlohmann::json::object()).value("rms_px", 0.0)}};
+              if (f.value("model", std::string()) == chosen) {
+                fig["rms_px"] = f.value("rms_px", 0.0);
+                fig["against_truth"] = f.value("against_truth", nlohmann::json::object());
               }
             }
+            figures["intrinsics"] = fig;
+            calibrated_sigma_px = std::max(0.3, fig.value("rms_px", 0.0));
+            char line[240];
+            std::snprintf(line, sizeof(line),
+                          "%s: reprojection RMS %.3f px; %.2f px RMS from the true camera "
+                          "(the nominal spec: %.2f px)",
+                          chosen.c_str(), fig.value("rms_px", 0.0),
+                          fig["against_truth"].value("rms_px", 0.0),
+                          fig["against_truth"].value("start_rms_px", 0.0));
+            return std::string(line);
+          });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "cart daemon (soi-cartd over Modbus RTU with the calibrated camera, tracking fiducials, "
+          "capturing JPEG frames)",
+          [&]() -> Result<std::string> {
+            SOI_ASSIGN_OR_RETURN(
+                cartd,
+                start_cartd("cart", CartConfig(o, scene_file, out, run_dir, spacing,
+                                               intrinsics / "camera.yaml", calibrated_sigma_px)));
             return std::string("ready");
           });
       !stage.ok())
@@ -507,7 +607,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
           [&]() -> Result<std::string> {
             auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
             if (!c.ok()) return Status(c.status().code(), "cart daemon: " + c.status().ToString());
-            SOI_ASSIGN_OR_RETURN(const pb::Status st, CaptureRun(**c, spacing, o));
+            SOI_ASSIGN_OR_RETURN(const pb::Status st, CaptureRun(**c, "capture", spacing, o));
             c->reset();
             cartd->Stop();  // flushes and closes the dataset
             cartd.reset();

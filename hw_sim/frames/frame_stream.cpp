@@ -30,22 +30,12 @@ Status FrameStreamOptions::Validate() const {
   return render.Validate();
 }
 
-camera::CameraSpec DefaultCameraSpec(int width, int height) {
-  camera::CameraSpec spec;
-  spec.model = "paraboloid";
-  spec.width = width;
-  spec.height = height;
-  spec.parameters = {{"focal_radius", 0.5 * std::min(width, height)},
-                     {"cx", 0.5 * (width - 1)},
-                     {"cy", 0.5 * (height - 1)}};
-  return spec;
-}
-
 Result<std::unique_ptr<FrameStream>> FrameStream::Create(World& world,
                                                          const SceneRenderer& renderer,
                                                          FrameStreamOptions options) {
   SOI_RETURN_IF_ERROR(options.Validate());
-  if (options.spec.model.empty()) options.spec = DefaultCameraSpec(options.width, options.height);
+  if (options.spec.model.empty())
+    options.spec = camera::NominalParaboloidSpec(options.width, options.height);
   options.spec.width = options.width;
   options.spec.height = options.height;
   auto model = camera::CreateCameraModel(options.spec);

@@ -128,7 +128,7 @@ int main(int argc, char** argv) {
   Result<scene::Scene> scene = scene::LoadScene(scene_path);
   if (!scene.ok()) return Fail(scene.status().message());
 
-  camera::CameraSpec spec = sim::DefaultCameraSpec(size, size);
+  camera::CameraSpec spec = camera::NominalParaboloidSpec(size, size);
   if (!camera_file.empty()) {
     auto loaded = camera::LoadCameraSpec(camera_file);
     if (!loaded.ok()) return Fail("--camera: " + loaded.status().message());

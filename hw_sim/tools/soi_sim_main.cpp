@@ -23,10 +23,12 @@
 #include <tuple>
 #include <vector>
 
+#include "soi/common/camera/camera_compare.hpp"
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/core/log.hpp"
 #include "soi/common/scene/find.hpp"
 #include "soi/hw_sim/control/control_server.hpp"
+#include "soi/hw_sim/frames/camera_assembly.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 #include "soi/hw_sim/world/survey.hpp"
@@ -110,6 +112,13 @@ int Fail(const std::string& message) {
 // `soi-sim survey SCENE -o MAP.yaml`: the scene's fiducial map as a survey would record it
 // (survey.hpp). The map goes to the file; what the survey got wrong (truth, for scoring) goes to
 // stdout.
+Status WriteText(const std::string& path, const std::string& text) {
+  std::ofstream f(path);
+  f << text;
+  if (!f.flush()) return IoError("cannot write " + path);
+  return Status::Ok();
+}
+
 int RunSurvey(int argc, char** argv) {
   CLI::App app{"soi-sim survey: a surveyed fiducial map of a scene (docs/fiducial-map.md)"};
   std::string scene_arg, out_path, scenes_dir;
@@ -138,11 +147,8 @@ int RunSurvey(int argc, char** argv) {
   if (!sc.ok()) return Fail(sc.status().message());
   Result<SimulatedSurvey> survey = SurveyScene(*sc, o);
   if (!survey.ok()) return Fail(survey.status().message());
-  {
-    std::ofstream f(out_path);
-    f << fiducial::FiducialSurveyYaml(survey->survey);
-    if (!f.flush()) return Fail("cannot write " + out_path);
-  }
+  if (Status s = WriteText(out_path, fiducial::FiducialSurveyYaml(survey->survey)); !s.ok())
+    return Fail(s.message());
   std::printf("soi-sim survey: %zu fiducials of '%s' -> %s (sigma %.3g m, %.3g deg)\n",
               survey->errors.size(), sc->name.c_str(), out_path.c_str(), o.sigma_position_m,
               o.sigma_normal_deg);
@@ -174,6 +180,8 @@ int main(int argc, char** argv) {
   bool render_ahead = false;
   std::size_t render_ahead_memory_mb = 4096;
   std::uint64_t camera_seed = 0;
+  std::string camera_assembly = "typical", camera_truth;
+  std::uint64_t assembly_seed = 0;
   FrameStreamOptions camera;
   app.add_option("--scene", scene_arg,
                  "built-in scene name (NAME.yaml on the scene path) or a scene file")
@@ -192,7 +200,15 @@ int main(int argc, char** argv) {
   app.add_option("--camera-rate", camera.rate_hz, "camera frame rate (Hz)");
   app.add_option("--camera-size", camera_size, "camera image size WxH (pixels)");
   app.add_option("--camera-slots", camera.slots, "frames in the shared-memory ring");
-  app.add_option("--camera", camera_file, "camera spec YAML (model, width, height, parameters)");
+  app.add_option("--camera", camera_file,
+                 "camera spec YAML (model, width, height, parameters): the true camera as given");
+  app.add_option("--camera-assembly", camera_assembly,
+                 "without --camera: typical (the nominal paraboloid assembled with a real mirror "
+                 "and lens's tolerances) or ideal (the nominal exactly)");
+  auto* assembly_seed_opt = app.add_option("--camera-assembly-seed", assembly_seed,
+                                           "which typical assembly (default --seed)");
+  app.add_option("--camera-truth", camera_truth,
+                 "write the true camera spec (YAML) here, for scoring a calibration");
   app.add_option("--camera-spp", camera.render.samples_per_pixel, "samples per pixel");
   app.add_option("--camera-read-noise", camera.render.read_noise,
                  "read noise (std dev on the linear signal in [0, 1])");
@@ -257,6 +273,29 @@ int main(int argc, char** argv) {
     std::tie(camera.width, camera.height) = *size;
   } else if (camera_file.empty()) {
     camera.width = camera.height = 512;
+  }
+  if (camera_file.empty()) {
+    // No spec given: the nominal paraboloid as a real assembly makes it.
+    const Result<AssemblyTolerances> tolerances = ParseAssembly(camera_assembly);
+    if (!tolerances.ok()) return Fail("--camera-assembly: " + tolerances.status().message());
+    const camera::CameraSpec nominal = camera::NominalParaboloidSpec(camera.width, camera.height);
+    auto assembled =
+        AssembleCamera(nominal, *tolerances, assembly_seed_opt->count() > 0 ? assembly_seed : seed);
+    if (!assembled.ok()) return Fail("--camera-assembly: " + assembled.status().message());
+    camera.spec = *assembled;
+    const Result<camera::CameraDifference> diff = camera::CompareCameras(nominal, camera.spec);
+    if (diff.ok() && !tolerances->IsIdeal()) {
+      std::fprintf(stderr,
+                   "soi-sim: camera: a %s mirror assembly, %.1f px RMS (%.1f px at most) "
+                   "from the nominal paraboloid\n",
+                   camera_assembly.c_str(), diff->rms_px, diff->max_px);
+    }
+  } else if (assembly_seed_opt->count() > 0 || camera_assembly != "typical") {
+    return Fail("--camera-assembly: not with --camera (that file is the true camera)");
+  }
+  if (!camera_truth.empty()) {
+    if (Status s = WriteText(camera_truth, camera::CameraSpecToYaml(camera.spec)); !s.ok())
+      return Fail("--camera-truth: " + s.message());
   }
   if (seed_opt->count() > 0) camera.seed = camera_seed;
   if (!drive_ids_arg.empty()) {

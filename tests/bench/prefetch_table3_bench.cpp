@@ -89,7 +89,7 @@ Result<Sizes> MeasureContainer(const scene::Scene& scene, int size, double spaci
                                const geom::Vec2d& at, sea::PredictorKind predictor) {
   SOI_ASSIGN_OR_RETURN(auto renderer, sim::SceneRenderer::Create(scene));
   sea::CompressInput in;
-  in.camera = sim::DefaultCameraSpec(size, size);
+  in.camera = camera::NominalParaboloidSpec(size, size);
   SOI_ASSIGN_OR_RETURN(auto cam, camera::CreateCameraModel(in.camera));
   sim::RenderOptions opt;
   opt.threads = 2;

@@ -240,7 +240,7 @@ async function main() {
         `sim: {socket: ${path.join(tmp, 'sim.sock')}}`,
         `drive: {type: zlac8015d, transport: rtu, device: ${path.join(tmp, 'drive')}, baud: 115200, slave_id: 1, watchdog_ms: 500, response_timeout_ms: 250}`,
         `gpio: {type: sim, socket: ${path.join(tmp, 'sim.sock')}}`,
-        'camera: {type: sim, pixel_format: gray8}',
+        'camera: {type: sim, pixel_format: gray8, intrinsics: oracle}',  // the console under test, not the calibration
         `api: {socket: ${path.join(tmp, 'cartd.sock')}}`,
         'capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 16}',
         'safety: {run_requires_console_link: false}',

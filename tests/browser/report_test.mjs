@@ -123,11 +123,23 @@ async function main() {
       }
     });
 
+    await check('camera calibration', async () => {
+      const rows = await page.$$eval('table.intrinsics tr', (trs) => trs.map((tr) =>
+        Array.from(tr.querySelectorAll('td')).map((c) => c.textContent.trim())).filter((r) => r.length === 3));
+      expect(rows.some((r) => r[0].endsWith('(chosen)')), 'no chosen camera model');
+      const chosen = rows.find((r) => r[0].endsWith('(chosen)'));
+      const nominal = rows.find((r) => r[0] === 'nominal spec');
+      expect(nominal !== undefined, 'no nominal spec row');
+      // The calibration must beat the nominal spec against the true camera.
+      expect(parseFloat(chosen[2]) < parseFloat(nominal[2]),
+        `calibrated ${chosen[2]} px not better than nominal ${nominal ? nominal[2] : '?'} px`);
+    });
+
     await check('stage times', async () => {
       const rows = await page.$$eval('table.stages tr', (trs) => trs.map((tr) =>
         Array.from(tr.querySelectorAll('td,th')).map((c) => c.textContent.trim())));
       const stages = rows.filter((r) => r.length === 3 && /^\d+ s$/.test(r[1]) && r[0] !== 'total');
-      expect(stages.length === 10, `${stages.length} timed stages (expected 10)`);
+      expect(stages.length === 11, `${stages.length} timed stages (expected 11)`);
       expect(rows.some((r) => r[0] === 'total'), 'no total time');
     });
 

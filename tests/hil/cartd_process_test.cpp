@@ -84,8 +84,11 @@ class CartdHil : public ::testing::Test {
       << "sim: {socket: " << Path("sim.sock") << "}\n"
       << "drive: {type: zlac8015d, transport: rtu, device: " << Path("drive")
       << ", baud: 115200, slave_id: 1, watchdog_ms: 500, response_timeout_ms: 250}\n"
-      << "gpio: {type: sim, socket: " << Path("sim.sock") << "}\n"
-      << "camera: {type: sim, pixel_format: gray8}\n"
+      << "gpio: {type: sim, socket: " << Path("sim.sock")
+      << "}\n"
+      // The daemon's plumbing under test, not its calibration: the simulator's true camera as
+      // a labelled oracle (the demo measures the calibrated cart, docs/cartd.md "Figures").
+      << "camera: {type: sim, pixel_format: gray8, intrinsics: oracle}\n"
       << "api: {socket: " << Path("cartd.sock") << "}\n"
       << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 16" << extra_capture
       << "}\n"

@@ -41,7 +41,7 @@ inline SmallCapture RenderGrid(int nx, int ny, double spacing, int size = 64, do
   auto scene = scene::LoadScene(std::filesystem::path(SOI_SCENES_DIR) / "gallery.yaml");
   EXPECT_TRUE(scene.ok()) << scene.status().ToString();
   c.scene = *scene;
-  c.spec = sim::DefaultCameraSpec(size, size);
+  c.spec = camera::NominalParaboloidSpec(size, size);
   auto cam = camera::CreateCameraModel(c.spec);
   auto renderer = sim::SceneRenderer::Create(c.scene);
   EXPECT_TRUE(cam.ok() && renderer.ok());

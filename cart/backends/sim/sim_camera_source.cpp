@@ -8,8 +8,11 @@ namespace soi::sim {
 namespace pb = ::soi::v1::sim;
 using hal::PixelFormat;
 
-SimCameraSource::SimCameraSource(std::string socket_path, std::chrono::milliseconds reply_timeout)
-    : socket_path_(std::move(socket_path)), reply_timeout_(reply_timeout) {
+SimCameraSource::SimCameraSource(std::string socket_path, std::chrono::milliseconds reply_timeout,
+                                 bool oracle_intrinsics)
+    : socket_path_(std::move(socket_path)),
+      reply_timeout_(reply_timeout),
+      oracle_intrinsics_(oracle_intrinsics) {
   format_.pixel_format = PixelFormat::kRgb24;
 }
 
@@ -157,6 +160,11 @@ Result<pb::CameraStats> SimCameraSource::Stats() {
 }
 
 std::optional<camera::CameraSpec> SimCameraSource::StatedIntrinsics() const {
+  if (!oracle_intrinsics_) return std::nullopt;
+  return OracleIntrinsics();
+}
+
+std::optional<camera::CameraSpec> SimCameraSource::OracleIntrinsics() const {
   if (state() == hal::DeviceState::kUnconfigured || info_.model().empty()) return std::nullopt;
   camera::CameraSpec s;
   s.model = info_.model();

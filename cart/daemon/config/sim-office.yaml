@@ -19,7 +19,7 @@ drive:
   watchdog_ms: 500
   response_timeout_ms: 250    # the simulator shares the CPU with everything else
 gpio: {type: sim, socket: /tmp/soi/sim.sock}
-camera: {type: sim, pixel_format: gray8}
+camera: {type: sim, pixel_format: gray8, model: camera-paraboloid-nominal-512.yaml}  # nominal, until calibrated
 gamepad: {type: sim, socket: /tmp/soi/sim.sock}
 api: {socket: /tmp/soi/cartd.sock}
 capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 64, live: true}

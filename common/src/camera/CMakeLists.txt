@@ -1,5 +1,6 @@
 soi_library(common_camera
   SOURCES camera_model.cpp reprojection.cpp camera_spec_yaml.cpp camera_spec_json.cpp ray_remap.cpp
+          camera_compare.cpp
           panorama.cpp
   INCLUDE ${SOI_COMMON_INCLUDE}
   PUBLIC_LIBS soi::geometry soi::image soi::config Eigen3::Eigen soi::opencv

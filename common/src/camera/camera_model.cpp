@@ -1,5 +1,6 @@
 #include "soi/common/camera/camera_model.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <sstream>
@@ -234,6 +235,17 @@ Result<std::unique_ptr<CameraModel>> CreateCameraModel(const CameraSpec& spec) {
   for (const char* n : kModelNames) names += std::string(names.empty() ? "" : ", ") + n;
   return InvalidArgument("unknown camera model '" + spec.model + "' (expected one of: " + names +
                          ")");
+}
+
+CameraSpec NominalParaboloidSpec(int width, int height) {
+  CameraSpec spec;
+  spec.model = "paraboloid";
+  spec.width = width;
+  spec.height = height;
+  spec.parameters = {{"focal_radius", 0.5 * std::min(width, height)},
+                     {"cx", 0.5 * (width - 1)},
+                     {"cy", 0.5 * (height - 1)}};
+  return spec;
 }
 
 }  // namespace soi::camera

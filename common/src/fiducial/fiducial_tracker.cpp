@@ -89,6 +89,8 @@ Status TrackerOptions::Validate() const {
   if (min_tags_for_lock < 0) return bad("min_tags_for_lock", ">= 0");
   if (!(max_prior_sigma_m > 0)) return bad("max_prior_sigma_m", "> 0");
   if (!(bearing_sigma_px > 0)) return bad("bearing_sigma_px", "> 0");
+  if (!(intrinsics_sigma_px >= 0) || !std::isfinite(intrinsics_sigma_px))
+    return bad("intrinsics_sigma_px", ">= 0");
   if (detector_threads < 1 || detector_threads > 64) return bad("detector_threads", "in 1..64");
   return Status::Ok();
 }
@@ -161,7 +163,9 @@ void FiducialTracker::AddBearing(int map_index, const geom::Vec3d& ray, TrackRes
   if (cam.Project(ray, &px) && cam.Unproject(px + geom::Vec2d(1, 0), &r1)) {
     pixel_angle = std::max(1e-6, std::acos(std::clamp(r1.direction.dot(ray), -1.0, 1.0)));
   }
-  out->bearings.push_back({map_index, ray, options_.bearing_sigma_px * pixel_angle});
+  out->bearings.push_back(
+      {map_index, ray,
+       std::hypot(options_.bearing_sigma_px, options_.intrinsics_sigma_px) * pixel_angle});
 }
 
 Status FiducialTracker::Track(const image::ConstImageView& frame, const PosePrior& prior,

@@ -3,10 +3,12 @@
 // truth, the ideal model's RMS at least 5x higher).
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cstdio>
 #include <stdexcept>
 
 #include "calibration_synthetic.hpp"
+#include "soi/common/camera/camera_compare.hpp"
 #include "soi/host/calibration/intrinsics.hpp"
 #include "soi/host/calibration/report.hpp"
 
@@ -35,7 +37,11 @@ testing::SyntheticData GalleryViews(double sigma, std::uint64_t seed) {
 TEST(CalibrationIntrinsics, NonTelecentricFitReachesTheIssueFigure) {
   const testing::SyntheticData d = GalleryViews(0.25, 7);
   ASSERT_GT(d.problem.observations.size(), 1000u);
-  const IntrinsicsResult r = CalibrateIntrinsics(d.problem);
+  // The tags are exact here (a target known exactly): held there, so that a model's own error is
+  // not absorbed by tags moving within their loose (5 cm) priors.
+  IntrinsicsOptions io;
+  io.free_fiducials = false;
+  const IntrinsicsResult r = CalibrateIntrinsics(d.problem, io);
   std::printf("%s", r.ComparisonTable().c_str());
   const ModelFit* nt = r.Find("paraboloid_nontelecentric");
   const ModelFit* ideal = r.Find("paraboloid");
@@ -78,6 +84,62 @@ TEST(CalibrationIntrinsics, NoiselessDataFitsToTheNoiseFloor) {
   EXPECT_LT(nt->rms_px, 1e-3);
   EXPECT_NEAR(nt->spec.parameters.at("k1"), 0.02, 1e-4);
   EXPECT_NEAR(nt->spec.parameters.at("tilt_y"), -0.02, 1e-4);
+}
+
+// A real survey: every tag off by up to 2 cm, one misread by 15 cm. With the tags free under the
+// survey's robust prior the camera comes out as from an exact survey and the misread tag is
+// named; held at the survey, the same data bend the camera model.
+TEST(CalibrationIntrinsics, SurveyErrorsAndAMisreadTagCostTheCameraNothing) {
+  testing::SyntheticOptions o;
+  o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
+  o.true_camera = testing::TrueNonTelecentricCamera();
+  o.start_camera = {
+      "paraboloid", 1, 1024, 1024, {{"focal_radius", 480}, {"cx", 511.5}, {"cy", 511.5}}};
+  o.frames = 40;
+  o.line_spacing_m = 1.2;
+  o.step_m = 0.6;
+  o.pixel_sigma = 0.25;
+  o.prior_error_max_m = 0.02;
+  o.prior_rotation_error_rad = 0.01;
+  o.prior_sigma_position_m = 0.01;
+  o.prior_sigma_rotation_rad = 0.02;
+  o.seed = 11;
+  Result<testing::SyntheticData> d = testing::MakeSynthetic(o);
+  ASSERT_TRUE(d.ok()) << d.status().ToString();
+  // The misread tag: the most observed one, 15 cm along its wall.
+  const std::vector<int> per_tag = d->problem.ObservationsPerFiducial();
+  const auto misread =
+      static_cast<std::size_t>(std::max_element(per_tag.begin(), per_tag.end()) - per_tag.begin());
+  FiducialPrior& f = d->problem.fiducials[misread];
+  f.T_world_tag = SE3d(f.T_world_tag.rotation(),
+                       f.T_world_tag.translation() + f.T_world_tag.rotation() * Vec3d(0.15, 0, 0));
+
+  IntrinsicsOptions io;
+  io.models = {"paraboloid", "paraboloid_nontelecentric"};
+  io.compute_covariance = false;
+  const IntrinsicsResult free_fit = CalibrateIntrinsics(d->problem, io);
+  io.free_fiducials = false;
+  const IntrinsicsResult fixed_fit = CalibrateIntrinsics(d->problem, io);
+  const ModelFit* nt = free_fit.Find("paraboloid_nontelecentric");
+  const ModelFit* nt_fixed = fixed_fit.Find("paraboloid_nontelecentric");
+  ASSERT_NE(nt, nullptr);
+  ASSERT_NE(nt_fixed, nullptr);
+  EXPECT_TRUE(nt->converged) << nt->message;
+  const Result<camera::CameraDifference> err = camera::CompareCameras(nt->spec, o.true_camera);
+  const Result<camera::CameraDifference> err_fixed =
+      camera::CompareCameras(nt_fixed->spec, o.true_camera);
+  ASSERT_TRUE(err.ok() && err_fixed.ok());
+  std::printf(
+      "free tags: RMS %.3f px, %.3f px from the true camera; tags at the survey: RMS %.3f "
+      "px, %.3f px from the true camera\n",
+      nt->rms_px, err->rms_px, nt_fixed->rms_px, err_fixed->rms_px);
+  EXPECT_LE(nt->rms_px, 0.35);
+  EXPECT_LT(err->rms_px, 0.5);
+  EXPECT_GT(err_fixed->rms_px, 2 * err->rms_px);
+  ASSERT_EQ(nt->prior_outliers.size(), 1u);
+  EXPECT_EQ(nt->prior_outliers[0].id, f.id);
+  EXPECT_NEAR(nt->prior_outliers[0].moved_m, 0.15, 0.03);
+  EXPECT_TRUE(nt_fixed->prior_outliers.empty());
 }
 
 TEST(CalibrationIntrinsics, OptionsAreValidatedUpFront) {

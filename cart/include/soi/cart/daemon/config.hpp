@@ -60,9 +60,17 @@ struct CameraSection {
   cameras::V4l2Options v4l2;
   cameras::LibcameraOptions libcamera;
   hal::FrameFormat format;  // what the daemon asks the backend for (its parser fills it)
-  // `model`: the camera's intrinsics from a calibration. Without it the daemon takes what the
-  // camera itself states (CameraSource::StatedIntrinsics), and refuses a camera that states none.
+  // `model`: the camera's intrinsics, from a calibration (`soi calibrate intrinsics`) or the
+  // mirror's nominal spec: a spec map, or a file holding one (`model_file`, else empty). Without
+  // it the daemon takes what the camera itself states (CameraSource::StatedIntrinsics), and
+  // refuses a camera that states none; no real camera does, and a `sim` camera only as an
+  // oracle (`intrinsics: oracle`, the simulator's true camera).
   std::optional<camera::CameraSpec> model;
+  std::filesystem::path model_file;
+  // `model_sigma_px`: how far `model` may be off (1 sigma, pixels): about the calibration's RMS,
+  // several pixels for a nominal spec. The tracker widens its bearings' noise by it.
+  double model_sigma_px = 0.3;
+  bool oracle_intrinsics = false;  // sim: `intrinsics: oracle`
 };
 
 struct GamepadSection {

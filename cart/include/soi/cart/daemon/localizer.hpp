@@ -42,6 +42,9 @@ struct LivePose {
   double tracking_ms = 0;
   std::uint64_t frames = 0;
   std::uint64_t fixes = 0;  // frames with at least two fiducials
+  // While there is no fix: what the last frame's attempt at one saw and why it failed (the tags
+  // found, the pose solve's refusal), for the operator and a run that gives up.
+  std::string no_fix_reason;
 };
 
 struct LocalizerOptions {

@@ -86,6 +86,10 @@ class CameraModel {
   int height_;
 };
 
+// The ideal paraboloid filling the image (horizon radius half the smaller side, centred): the
+// nominal spec of a mirror sized to its sensor, what a cart assumes before calibration.
+CameraSpec NominalParaboloidSpec(int width, int height);
+
 // The registered model names.
 std::span<const char* const> CameraModelNames();
 

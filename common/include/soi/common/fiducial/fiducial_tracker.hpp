@@ -37,6 +37,10 @@ struct TrackerOptions {
   double max_prior_sigma_m = 0.5;  // a vaguer prior triggers full-frame detection
   float min_decision_margin = 25.0f;
   double bearing_sigma_px = 0.4;  // detector centre noise, source pixels
+  // How far the camera model itself may be off, source pixels (1 sigma): about a calibration's
+  // RMS, several pixels for a mirror's nominal spec. Added in quadrature to the detector noise,
+  // so a cart that has not been calibrated still accepts its bearings.
+  double intrinsics_sigma_px = 0.0;
   int detector_threads = 1;
   // The paraboloidal mirror's image is mirror-reversed, so DetectFullFrame flips it left-right
   // for the detector (and flips the corners back). False for images seen directly, through a

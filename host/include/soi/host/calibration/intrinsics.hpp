@@ -3,6 +3,11 @@
 // first from the problem's initial spec; the non-telecentric paraboloid and Mei's model start
 // from it. Fiducials stay at their surveyed positions (the priors' means).
 //
+// Fiducials: by default free, each held to its surveyed pose by a robust (Cauchy) prior with the
+// survey's sigmas, as in the bundle (a self-calibrating bundle): a tape measure off by a
+// centimetre, or a misread tag, then costs the camera model nothing. `free_fiducials = false`
+// holds them at the survey (for a target whose geometry is known exactly).
+//
 // Parameters held fixed, and why: max_field_angle_deg (a field limit, not an optical one);
 // non-telecentric mirror_h (the mirror's manufactured size: it sets the metric scale of the
 // non-centrality, which corner data determines only weakly) and offset_x/y/z (with every pose
@@ -30,6 +35,9 @@ struct IntrinsicsOptions {
   double planar_weight = 1.0;
   double planar_sigma_height_m = 0.01;
   double planar_sigma_tilt_rad = 0.005;
+  bool free_fiducials = true;
+  double prior_loss_scale = 3.0;     // Cauchy scale of the survey prior, in its sigmas; 0: none
+  double prior_outlier_sigma = 5.0;  // a tag moved further than this many sigmas is reported
   int max_iterations = 200;
   double function_tolerance = 1e-12;
   double parameter_tolerance = 1e-12;
@@ -68,6 +76,14 @@ struct ModelFit {
   double variance_factor = 1;  // chi^2 / dof
   std::vector<FittedParameter> parameters;
   std::vector<SE3d> poses;           // fitted T_world_camera per frame
+  std::vector<SE3d> fiducial_poses;  // fitted T_world_tag per fiducial (the survey if fixed)
+  struct PriorOutlier {
+    int fiducial = 0;  // index into CalibrationProblem::fiducials
+    std::string family;
+    int id = 0;
+    double moved_m = 0;  // how far the fit put it from its surveyed position
+  };
+  std::vector<PriorOutlier> prior_outliers;
   std::vector<double> residuals_px;  // per used corner: |reprojection error|, pixels
   std::vector<CostSample> cost_history;
 };

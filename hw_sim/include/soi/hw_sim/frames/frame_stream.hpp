@@ -40,7 +40,7 @@ struct FrameStreamOptions {
   int height = 512;
   double rate_hz = 15.0;
   std::uint32_t slots = 4;
-  // Empty model: the default paraboloid (DefaultCameraSpec).
+  // Empty model: the nominal paraboloid (camera::NominalParaboloidSpec).
   camera::CameraSpec spec;
   // Renderer settings for every frame (gain and shutter come from StartCamera).
   RenderOptions render;
@@ -52,9 +52,6 @@ struct FrameStreamOptions {
 
   Status Validate() const;
 };
-
-// An ideal paraboloid filling the image: focal radius half the smaller side, centred.
-camera::CameraSpec DefaultCameraSpec(int width, int height);
 
 struct FrameNotice {
   std::uint32_t slot = 0;

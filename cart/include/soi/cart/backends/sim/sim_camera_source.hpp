@@ -27,8 +27,11 @@ namespace soi::sim {
 
 class SimCameraSource : public hal::CameraSource {
  public:
+  // `oracle_intrinsics`: state the simulator's true camera as this camera's intrinsics (an
+  // oracle no real camera offers; off, the camera states none, as a V4L2 camera does).
   explicit SimCameraSource(std::string socket_path,
-                           std::chrono::milliseconds reply_timeout = std::chrono::seconds(10));
+                           std::chrono::milliseconds reply_timeout = std::chrono::seconds(10),
+                           bool oracle_intrinsics = false);
   ~SimCameraSource() override;
 
   std::string name() const override { return "sim:camera@" + socket_path_; }
@@ -46,10 +49,13 @@ class SimCameraSource : public hal::CameraSource {
   // Frames this backend skipped: a FrameReady whose slot no longer held that frame.
   std::uint64_t stale_notices() const { return stale_; }
   const v1::sim::CameraInfo& info() const { return info_; }
-  // The camera spec the simulator's CameraInfo states (once configured). Oracle: today the
-  // simulator states the spec it renders with, i.e. the true intrinsics, so figures of a daemon
-  // that relies on it (no camera.model in its config) are oracle figures on the intrinsics.
+  // Nothing, unless built with oracle_intrinsics: then the spec the simulator renders with (its
+  // CameraInfo), i.e. the true intrinsics, and every figure of a daemon relying on it is an
+  // oracle figure on the intrinsics. A real cart gives camera.model (a calibration or the
+  // mirror's nominal spec).
   std::optional<camera::CameraSpec> StatedIntrinsics() const override;
+  // The simulator's true camera (once configured), for tests that score against it.
+  std::optional<camera::CameraSpec> OracleIntrinsics() const;
   // Oracle, for the hil tests that score the stream: the FrameReady of the last frame Dequeue
   // returned, with the simulator's true camera pose and renderer seed. No cart code reads it.
   const v1::sim::FrameReady& oracle_last_frame() const { return last_; }
@@ -66,6 +72,7 @@ class SimCameraSource : public hal::CameraSource {
 
   std::string socket_path_;
   std::chrono::milliseconds reply_timeout_;
+  bool oracle_intrinsics_ = false;
   std::unique_ptr<SimLink> client_;
   FrameRingMapping ring_;
   v1::sim::CameraInfo info_;
