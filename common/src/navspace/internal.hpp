@@ -81,6 +81,22 @@ class IdRegistry {
     return heir;
   }
 
+  // Deals one vertex out again: `group` lists its owner and all its aliases, in any order;
+  // group[0] becomes the owner and the rest its aliases, earliest first, in the order given.
+  void regroup(const std::vector<SampleId>& group) {
+    const SampleId owner = group.front();
+    const auto a = alias_owner_.find(owner);
+    const SampleId old = a == alias_owner_.end() ? owner : a->second;
+    const VertexHandle v = owners_.at(old);
+    owners_.erase(old);
+    aliases_.erase(old);
+    alias_owner_.erase(owner);
+    owners_[owner] = v;
+    std::vector<SampleId> rest(group.begin() + 1, group.end());
+    for (SampleId r : rest) alias_owner_[r] = owner;
+    if (!rest.empty()) aliases_[owner] = std::move(rest);
+  }
+
   std::vector<DuplicateMerge> merges() const {
     std::vector<DuplicateMerge> out;
     out.reserve(alias_owner_.size());

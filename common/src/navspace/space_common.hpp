@@ -299,6 +299,37 @@ std::vector<DuplicateMerge> InsertSamples(Impl& impl, std::span<const S> samples
       impl.ids.addAlias(merges[m].alias, owner);
     }
   });
+  // Positions the space merges without their being equal (directions on the sphere closer than
+  // its resolution) met in spatial order, so the vertex went to whichever came first there. As
+  // for exact duplicates, the first in input order owns it and the others follow in input order,
+  // whatever the sort did (which differs with the last bits of the normalised directions).
+  std::unordered_map<SampleId, std::size_t> input_index;
+  input_index.reserve(samples.size());
+  for (std::size_t i = 0; i < samples.size(); ++i) input_index.emplace(samples[i].id, i);
+  std::unordered_set<SampleId> near_owners;
+  for (std::size_t j = m; j < merges.size(); ++j) {
+    if (input_index.count(merges[j].vertex) != 0) near_owners.insert(merges[j].vertex);
+  }
+  for (const SampleId owner : near_owners) {
+    // A vertex created by this call: its owner and aliases are all from this call.
+    std::vector<SampleId> group{owner};
+    if (const auto* aliases = impl.ids.aliasesOf(owner)) {
+      group.insert(group.end(), aliases->begin(), aliases->end());
+    }
+    std::sort(group.begin(), group.end(),
+              [&](SampleId a, SampleId b) { return input_index.at(a) < input_index.at(b); });
+    const auto v = impl.ids.vertex(owner, Impl::kName, "insert");
+    impl.ids.regroup(group);
+    v->info() = group.front();
+  }
+  if (!near_owners.empty()) {
+    merges.clear();
+    for (const auto& s : samples) {
+      if (!impl.ids.isOwner(s.id)) {
+        merges.push_back({s.id, impl.ids.ownerOf(s.id, Impl::kName, "insert")});
+      }
+    }
+  }
   std::sort(merges.begin(), merges.end(),
             [](const DuplicateMerge& a, const DuplicateMerge& b) { return a.alias < b.alias; });
   return merges;

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <array>
 #include <random>
 #include <set>
 #include <thread>
@@ -239,6 +240,30 @@ TEST(NavspaceSphere, BasicsNearestAndLocate) {
   dt.remove(3);
   EXPECT_TRUE(dt.isValid());
   EXPECT_EQ(testing::CheckEmptyCaps(dt), "");
+}
+
+// Directions closer than the sphere's resolution merge during the spatially sorted insertion;
+// whatever that order, the first of them in input order owns the vertex and the others follow it
+// in input order.
+TEST(NavspaceSphere, NearDuplicatesGoToTheFirstInInputOrder) {
+  std::mt19937_64 rng(32);
+  std::normal_distribution<double> g;
+  std::vector<SphereSample> background;
+  for (SampleId i = 0; i < 100; ++i) background.push_back({i, Vec3d(g(rng), g(rng), g(rng))});
+  const Vec3d d(0.3, -0.7, 0.2);
+  const std::array<Vec3d, 3> near{d, d + Vec3d(1e-9, 0, 0), 2.0 * d + Vec3d(0, 1e-9, 0)};
+  std::array<std::size_t, 3> perm{0, 1, 2};
+  do {
+    SphereDelaunay dt;
+    std::vector<SphereSample> s = background;
+    for (std::size_t k = 0; k < 3; ++k) s.push_back({100 + k, near[perm[k]]});
+    EXPECT_EQ(dt.insert(s), (std::vector<DuplicateMerge>{{101, 100}, {102, 100}}))
+        << perm[0] << perm[1] << perm[2];
+    EXPECT_EQ(dt.vertexCount(), 101u);
+    dt.remove(100);
+    EXPECT_EQ(dt.vertexOf(102), 101u);
+    EXPECT_TRUE(dt.isValid());
+  } while (std::next_permutation(perm.begin(), perm.end()));
 }
 
 }  // namespace
