@@ -31,11 +31,15 @@ set(CMAKE_FIND_ROOT_PATH_MODE_PACKAGE BOTH)
 set(ENV{PKG_CONFIG_LIBDIR} /usr/lib/${SOI_CROSS_TRIPLET}/pkgconfig:/usr/share/pkgconfig)
 unset(ENV{PKG_CONFIG_PATH})
 
-# The target's programs run under qemu-user with the cross toolchain's loader and libraries
-# first; the multiarch libraries (/usr/lib/aarch64-linux-gnu) are found by the target's loader.
+# The target's programs run under qemu-user with the multiarch loader (/lib/ld-linux-aarch64.so.1
+# of libc6:arm64), which finds every library in /usr/lib/aarch64-linux-gnu, libc.so.6 included.
+# Not with -L /usr/aarch64-linux-gnu: that takes the cross toolchain's older ld.so
+# (libc6-arm64-cross) but still libc6:arm64's libc.so.6, and the two disagree on ld.so's private
+# data (Debian 12: _rtld_global is 4512 bytes in 2.36-8cross1, 4520 in 2.36-9+deb12u15), so
+# e.g. the first pthread_create walks a bogus stack cache list forever.
 find_program(SOI_QEMU_AARCH64 NAMES qemu-aarch64 qemu-aarch64-static)
 if(SOI_QEMU_AARCH64)
-  set(CMAKE_CROSSCOMPILING_EMULATOR ${SOI_QEMU_AARCH64};-L;/usr/${SOI_CROSS_TRIPLET})
+  set(CMAKE_CROSSCOMPILING_EMULATOR ${SOI_QEMU_AARCH64};-L;/)
 else()
   message(WARNING "qemu-aarch64 not found (Debian's qemu-user): the tests build but cannot run here")
 endif()
