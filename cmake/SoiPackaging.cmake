@@ -35,6 +35,26 @@ set(CPACK_DEBIAN_PACKAGE_RELEASE 1)
 # Depends: from dpkg-shlibdeps over the ELF files of each package (dpkg-dev).
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)  # soi-cart_0.1.0-1_amd64.deb
+# Architecture: cpack asks dpkg, which names the build machine's; a cross build packages the
+# target's (Debian's names for the processors the toolchain files give), unless the cache sets it.
+if(CMAKE_CROSSCOMPILING AND NOT CPACK_DEBIAN_PACKAGE_ARCHITECTURE)
+  string(TOLOWER "${CMAKE_SYSTEM_PROCESSOR}" soi_processor)
+  if(soi_processor MATCHES "^(aarch64|arm64)$")
+    set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE arm64)
+  elseif(soi_processor MATCHES "^armv?7")
+    set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE armhf)
+  elseif(soi_processor MATCHES "^(x86_64|amd64)$")
+    set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE amd64)
+  elseif(soi_processor MATCHES "^i[3-6]86$")
+    set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE i386)
+  elseif(soi_processor STREQUAL "riscv64")
+    set(CPACK_DEBIAN_PACKAGE_ARCHITECTURE riscv64)
+  else()
+    message(WARNING "No Debian architecture known for CMAKE_SYSTEM_PROCESSOR "
+                    "'${CMAKE_SYSTEM_PROCESSOR}': the packages would name the build machine's; "
+                    "set CPACK_DEBIAN_PACKAGE_ARCHITECTURE")
+  endif()
+endif()
 
 set(CPACK_DEBIAN_CART_PACKAGE_NAME soi-cart)
 set(CPACK_DEBIAN_CART_PACKAGE_SECTION misc)
