@@ -9,6 +9,7 @@
 
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <thread>
@@ -302,9 +303,13 @@ TEST_F(CartdLockstep, EstopEdgeToStopAtTheDriveIsWithinFiftyMilliseconds) {
     std::printf("e-stop edge to stop at the drive: %.1f ms (deterministic time)\n", at_drive_ms);
     EXPECT_LE(stop.t_ns - edge, 50 * kMs);  // the goal
     EXPECT_TRUE(stop.quick_stop) << "the first stop is the drive's quick stop";
-    // The daemon's own figure ends at the same write.
-    ASSERT_TRUE(WaitFor([&] { return CartStatus().last_estop_latency_ms() > 0; }));
-    EXPECT_NEAR(CartStatus().last_estop_latency_ms(), at_drive_ms, 1e-6);
+    // The daemon's own figure ends at the same write. It may be 0 (the loop was awake at the
+    // edge and no clock time passed) and is the last trial's until the daemon records this one,
+    // so wait for the figure itself rather than for a non-zero one.
+    EXPECT_TRUE(WaitFor([&] {
+      return std::abs(CartStatus().last_estop_latency_ms() - at_drive_ms) < 1e-6;
+    })) << "the daemon reports "
+        << CartStatus().last_estop_latency_ms() << " ms";
     // Release, re-arm, enable for the next trial.
     fakes_.gpio->Set(hal::InputLine::kEstop, false);
     ASSERT_TRUE(WaitFor([&] {
