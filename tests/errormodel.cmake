@@ -7,6 +7,6 @@ target_compile_definitions(errormodel_unit_tests PRIVATE SOI_SCENES_DIR="${CMAKE
 # The error-model controller (`soi error-model`'s work) on a synthetic capture dataset.
 soi_gtest(errormodel_controller_tests LABEL unit
   SOURCES unit/host/errormodel_controller_test.cpp
-  LIBS calibration_synthetic soi::errormodel)
+  LIBS calibration_synthetic soi::errormodel soi::calibration)
 target_compile_definitions(errormodel_controller_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 target_compile_options(errormodel_controller_tests PRIVATE -Wno-null-dereference)

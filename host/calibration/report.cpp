@@ -144,6 +144,8 @@ nlohmann::json BundleToJson(const CalibrationProblem& problem, const BundleResul
             {"iterations", s.iterations},
             {"time_s", s.time_s},
             {"covariance_ok", s.covariance_ok},
+            {"covariance_frames", s.covariances.size()},
+            {"covariance_time_s", s.covariance_time_s},
             {"covariance_message", s.covariance_message}}},
           {"camera_height_m", result.camera_height_m},
           {"frames", frames},

@@ -19,11 +19,14 @@ constexpr const char* kCommand = "error-model";  // Fail's prefix: "soi error-mo
 
 struct Args {
   errormodel::ErrorModelRunOptions o;
-  std::string truth;
+  std::string truth, method = "region";
   double pixel_bound = 1.0, fiducial_bound = 0.01;
 };
 
 void Run(Args& a) {
+  const Result<errormodel::BoundMethod> method = errormodel::ParseBoundMethod(a.method);
+  if (!method.ok()) Fail(kCommand, kExitUsage, "--method: " + method.status().message());
+  a.o.method = *method;
   std::vector<TruthSample> truth;
   if (!a.truth.empty()) {
     auto t = ReadTruthLog(a.truth);
@@ -42,10 +45,11 @@ void Run(Args& a) {
   auto s = errormodel::RunErrorModel(a.o);
   if (!s.ok()) Fail(kCommand, ExitCodeFor(s.status()), s.status().ToString());
   std::printf(
-      "error model: %zu frames, %zu bounded; bound median %.1f mm (%.5f of the %.1f m "
-      "diagonal), p95 %.1f mm, min %.1f mm, max %.1f mm\n",
-      s->frames, s->bounded, s->bound_median_m * 1e3, s->bound_median_m / s->diagonal_m,
-      s->diagonal_m, s->bound_p95_m * 1e3, s->bound_min_m * 1e3, s->bound_max_m * 1e3);
+      "error model (%s, %.3f s): %zu frames, %zu bounded; bound median %.1f mm (%.5f of the "
+      "%.1f m diagonal), p95 %.1f mm, min %.1f mm, max %.1f mm\n",
+      s->method.c_str(), s->bound_time_s, s->frames, s->bounded, s->bound_median_m * 1e3,
+      s->bound_median_m / s->diagonal_m, s->diagonal_m, s->bound_p95_m * 1e3, s->bound_min_m * 1e3,
+      s->bound_max_m * 1e3);
   if (s->with_truth > 0)
     std::printf(
         "  against the truth: true error within the bound in %.2f %% of %zu frames; "
@@ -78,6 +82,12 @@ void RegisterErrorModelCommands(CLI::App& app) {
                 "intrinsics.json from `soi calibrate intrinsics` (default: the dataset's camera)");
   c->add_option("--model", a->o.model, "Which fit of --intrinsics to use");
   c->add_option("--truth", a->truth, "soi-sim --truth-log CSV: compare with the true error");
+  c->add_option("--method", a->method,
+                "region (the feasible region under hard bounds) or covariance (the bundle's "
+                "pose covariances: soi bundle --covariance-frames -1; needs --poses)");
+  c->add_option("--coverage", a->o.covariance_coverage,
+                "covariance: the probability the bound holds for a Gaussian error")
+      ->check(CLI::Range(0.5, 0.999999));
   c->add_option("--step", a->o.step, "Every N-th frame")->check(CLI::Range(1, 1000000));
   c->add_option("--threads", a->o.threads, "Worker threads")->check(CLI::Range(1, 256));
   c->callback([a, pb, fb] {

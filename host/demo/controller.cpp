@@ -312,9 +312,18 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
   }
   if (figures.contains("error_model")) {
     html += Section("Error model");
-    img("error-model/error_model.svg", "error-bound map: the path coloured by each image's bound");
-    link("error-model/error_model.html", "the error model's report");
-    table(figures["error_model"]);
+    html += Paragraph(
+        "Each image's pose error bound on the bundle's poses: the paper's feasible region under "
+        "hard bounds on every detection and fiducial, and the bundle's pose covariance "
+        "(corner residuals and the fiducials' joint uncertainty propagated through the solve) "
+        "at 99.9 % of a 2-D Gaussian. The truth only scores them.");
+    for (const char* method : {"covariance", "region"}) {
+      const std::string dir = std::string("error-model-") + method;
+      img(dir + "/error_model.svg",
+          std::string("error-bound map (") + method + "): the path coloured by each image's bound");
+      link(dir + "/error_model.html", std::string("the error model's report (") + method + ")");
+      if (figures["error_model"].contains(method)) table(figures["error_model"][method]);
+    }
   }
   if (figures.contains("compression")) {
     html += Section("Compression");
@@ -340,6 +349,27 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
     }
     html +=
         report::HtmlMarkupTable({"viewpoint", "reconstruction", "truth", "PSNR"}, rows, "novel");
+  }
+  if (figures.contains("oracle_true_poses") && figures.contains("compression") &&
+      figures.contains("novel_views")) {
+    html += Section("What pose error costs (oracle ablation)");
+    html += Paragraph(
+        "The figures above are on the bundle's poses, as a real cart's host would have them. "
+        "Beside them the same stages from the simulator's true poses, an oracle no real cart "
+        "has.");
+    const nlohmann::json& a = figures["oracle_true_poses"];
+    const nlohmann::json& c = figures["compression"];
+    const nlohmann::json& v = figures["novel_views"]["summary"];
+    html += report::HtmlTable({"figure", "bundle poses", "true poses (oracle)"},
+                              {{"compression ratio", Cell(c.value("ratio", 0.0)),
+                                Cell(a.value("compression_ratio", 0.0))},
+                               {"compression mean PSNR (dB)", Cell(c.value("mean_psnr", 0.0)),
+                                Cell(a.value("compression_mean_psnr_db", 0.0))},
+                               {"novel views mean PSNR (dB)", Cell(v.value("mean_psnr_db", 0.0)),
+                                Cell(a.value("novel_view_mean_psnr_db", 0.0))},
+                               {"novel views mean SSIM", Cell(v.value("mean_ssim", 0.0)),
+                                Cell(a.value("novel_view_mean_ssim", 0.0))}},
+                              "oracle");
   }
   if (figures.contains("walkthrough")) {
     html += Section("Walkthrough");
@@ -458,7 +488,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   } remove_run_dir{run_dir};
 
   const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
-  d.stage_count_ = 11;
+  d.stage_count_ = 12;
   char intro[64];
   std::snprintf(intro, sizeof(intro), "%.2f", spacing);
   Say(o.print,
@@ -668,8 +698,10 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   if (Status stage = d.Stage(
           "bundle adjustment (soi bundle: poses and fiducials, Ceres)",
           [&]() -> Result<std::string> {
-            SOI_RETURN_IF_ERROR(d.RunSoi("bundle", {"bundle", dataset.string(), "--out",
-                                                    calib.string(), "--detections", "live-first"}));
+            // Every frame's marginal covariance: what the error model propagates.
+            SOI_RETURN_IF_ERROR(
+                d.RunSoi("bundle", {"bundle", dataset.string(), "--out", calib.string(),
+                                    "--detections", "live-first", "--covariance-frames", "-1"}));
             SOI_ASSIGN_OR_RETURN(const nlohmann::json b, ReadJson(calib / "bundle.json"));
             figures["bundle"] = b.value("summary", nlohmann::json::object());
             SOI_RETURN_IF_ERROR(
@@ -691,22 +723,33 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
     return stage;
 
   if (Status stage = d.Stage(
-          "error model (soi error-model: the region of each image's centre of projection)",
+          "error model (soi error-model on the bundle's poses: the paper's region, and the "
+          "bundle's covariance propagated)",
           [&]() -> Result<std::string> {
-            SOI_RETURN_IF_ERROR(d.RunSoi("error-model", {"error-model", dataset.string(), "--out",
-                                                         (out / "error-model").string(), "--truth",
-                                                         (out / "truth.csv").string()}));
-            SOI_ASSIGN_OR_RETURN(const nlohmann::json e,
-                                 ReadJson(out / "error-model" / "error_model.json"));
-            figures["error_model"] = e.value("summary", nlohmann::json::object());
-            const nlohmann::json& sm = figures["error_model"];
-            char line[200];
+            // The paper's feasible region under hard bounds, and the bundle's own pose
+            // covariance (corner residuals and the fiducials' joint uncertainty propagated
+            // through the solve), each scored against the truth.
+            for (const char* method : {"region", "covariance"}) {
+              const fs::path em = out / (std::string("error-model-") + method);
+              SOI_RETURN_IF_ERROR(d.RunSoi(std::string("error-model-") + method,
+                                           {"error-model", dataset.string(), "--out", em.string(),
+                                            "--poses", (calib / "bundle.json").string(), "--method",
+                                            method, "--truth", (out / "truth.csv").string()}));
+              SOI_ASSIGN_OR_RETURN(const nlohmann::json e, ReadJson(em / "error_model.json"));
+              figures["error_model"][method] = e.value("summary", nlohmann::json::object());
+            }
+            const nlohmann::json& r = figures["error_model"]["region"];
+            const nlohmann::json& c = figures["error_model"]["covariance"];
+            char line[300];
             std::snprintf(
                 line, sizeof(line),
-                "median bound %.1f mm (%.4f of the diagonal); true error within the bound for "
-                "%.1f %% of frames",
-                sm.value("bound_median_m", 0.0) * 1e3, sm.value("bound_median_of_diagonal", 0.0),
-                sm.value("true_error_within_bound", 0.0) * 100);
+                "covariance: median bound %.1f mm, true error within it in %.1f %% of frames, "
+                "median bound/true %.2f; region: %.1f mm, %.1f %%, %.2f (%zu of %zu bounded)",
+                c.value("bound_median_m", 0.0) * 1e3, c.value("true_error_within_bound", 0.0) * 100,
+                c.value("bound_over_true_error_median", 0.0), r.value("bound_median_m", 0.0) * 1e3,
+                r.value("true_error_within_bound", 0.0) * 100,
+                r.value("bound_over_true_error_median", 0.0), r.value("bounded", std::size_t{0}),
+                r.value("frames", std::size_t{0}));
             return std::string(line);
           });
       !stage.ok())
@@ -750,6 +793,45 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                                   sm.value("mean_ssim", 0.0));
                     return std::string(line);
                   });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "oracle ablation: the same container and views from the true poses (what pose error "
+          "costs)",
+          [&]() -> Result<std::string> {
+            // True poses are an oracle no real cart has: only beside the figures above, to say
+            // what the bundle's pose error costs in compression ratio and in dB.
+            SOI_RETURN_IF_ERROR(
+                d.RunSoi("compress-oracle",
+                         {"compress", dataset.string(), "-o", (out / "sea-oracle.soi").string(),
+                          "--truth-log", (out / "truth.csv").string(), "--json",
+                          (out / "compress-oracle.json").string()}));
+            SOI_RETURN_IF_ERROR(
+                d.RunSoi("render-truth-oracle",
+                         {"render", (out / "sea-oracle.soi").string(), "--path",
+                          scene_file.string(), "--out", (out / "novel-views-oracle").string(),
+                          "--size", "512x512", "--step", o.quick ? "1.0" : "2.0", "--truth"}));
+            SOI_ASSIGN_OR_RETURN(const nlohmann::json c, ReadJson(out / "compress-oracle.json"));
+            SOI_ASSIGN_OR_RETURN(const nlohmann::json v,
+                                 ReadJson(out / "novel-views-oracle" / "frames.json"));
+            const nlohmann::json& vs = v["summary"];
+            nlohmann::json& a = figures["oracle_true_poses"];
+            a["compression_ratio"] = c.value("ratio", 0.0);
+            a["compression_mean_psnr_db"] = c.value("mean_psnr", 0.0);
+            a["novel_view_mean_psnr_db"] = vs.value("mean_psnr_db", 0.0);
+            a["novel_view_mean_ssim"] = vs.value("mean_ssim", 0.0);
+            const double dpsnr = figures["novel_views"]["summary"].value("mean_psnr_db", 0.0) -
+                                 vs.value("mean_psnr_db", 0.0);
+            a["novel_view_psnr_cost_db"] = -dpsnr;
+            char line[240];
+            std::snprintf(line, sizeof(line),
+                          "true poses: %.1f:1 at %.2f dB, novel views %.2f dB (bundle poses: "
+                          "%+.2f dB)",
+                          c.value("ratio", 0.0), c.value("mean_psnr", 0.0),
+                          vs.value("mean_psnr_db", 0.0), dpsnr);
+            return std::string(line);
+          });
       !stage.ok())
     return stage;
 

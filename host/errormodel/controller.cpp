@@ -4,9 +4,11 @@
 
 #include <Eigen/Eigenvalues>
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <nlohmann/json.hpp>
 #include <vector>
 
@@ -177,6 +179,42 @@ Status AdjustFiducials(const ErrorModelRunOptions& o, std::vector<calib::Fiducia
   return Status::Ok();
 }
 
+// The horizontal position covariance of each frame a bundle.json's `pose_covariances` hold, by
+// frame number (each entry's `frame` indexes its `frames`; the 6x6 is translation first).
+Result<std::map<std::uint64_t, Eigen::Matrix2d>> PoseCovariances(const std::string& path) {
+  SOI_ASSIGN_OR_RETURN(const nlohmann::json j, ReadJson(path));
+  if (!j.contains("pose_covariances") || !j["pose_covariances"].is_array() ||
+      !j.contains("frames") || !j["frames"].is_array())
+    return ParseError(path + ": pose_covariances: expected the array `soi bundle` writes");
+  const nlohmann::json& frames = j["frames"];
+  std::map<std::uint64_t, Eigen::Matrix2d> out;
+  for (std::size_t k = 0; k < j["pose_covariances"].size(); ++k) {
+    const nlohmann::json& c = j["pose_covariances"][k];
+    const std::string where = path + ": pose_covariances[" + std::to_string(k) + "]";
+    if (!c.is_object() || !c.contains("frame") || !c["frame"].is_number_unsigned() ||
+        !c.contains("covariance") || !c["covariance"].is_array() || c["covariance"].size() != 36)
+      return ParseError(where + ": expected frame (index) and covariance (36 numbers)");
+    const auto f = c["frame"].get<std::size_t>();
+    if (f >= frames.size() || !frames[f].contains("frame_number"))
+      return ParseError(where + ": frame " + std::to_string(f) + " is not among its frames");
+    Eigen::Matrix2d m;
+    for (int r = 0; r < 2; ++r) {
+      for (int q = 0; q < 2; ++q) {
+        const nlohmann::json& v = c["covariance"][static_cast<std::size_t>(r * 6 + q)];
+        if (!v.is_number()) return ParseError(where + ": covariance: not a number");
+        m(r, q) = v.get<double>();
+      }
+    }
+    if (!m.allFinite()) return ParseError(where + ": covariance: not finite");
+    out[frames[f]["frame_number"].get<std::uint64_t>()] = 0.5 * (m + m.transpose());
+  }
+  if (out.empty()) {
+    return FailedPrecondition(path +
+                              ": no pose covariances (run soi bundle --covariance-frames -1)");
+  }
+  return out;
+}
+
 // One frame's pose estimate: what the bound is taken around.
 struct Estimate {
   std::size_t index = 0;
@@ -251,6 +289,16 @@ std::string ReportBody(const ErrorModelRunSummary& s, const std::vector<FrameBou
 
 }  // namespace
 
+Result<BoundMethod> ParseBoundMethod(const std::string& name) {
+  if (name == "region") return BoundMethod::kRegion;
+  if (name == "covariance") return BoundMethod::kCovariance;
+  return InvalidArgument("method '" + name + "': expected region or covariance");
+}
+
+const char* BoundMethodName(BoundMethod m) {
+  return m == BoundMethod::kRegion ? "region" : "covariance";
+}
+
 Status ErrorModelRunOptions::Validate() const {
   if (dataset.empty()) return InvalidArgument("dataset: expected a capture dataset directory");
   if (out.empty()) return InvalidArgument("out: expected an output directory");
@@ -263,6 +311,11 @@ Status ErrorModelRunOptions::Validate() const {
         fmt::format("fiducial_bound_m: {} is not in [0, 10] m", *fiducial_bound_m));
   }
   if (step < 1) return InvalidArgument(fmt::format("step: {} is not at least 1", step));
+  if (method == BoundMethod::kCovariance && poses.empty())
+    return InvalidArgument("poses: the covariance method needs a bundle.json with covariances");
+  if (!(covariance_coverage > 0 && covariance_coverage < 1))
+    return InvalidArgument(
+        fmt::format("covariance_coverage: {} is not in (0, 1)", covariance_coverage));
   if (threads < 1 || threads > 256)
     return InvalidArgument(fmt::format("threads: {} is not in [1, 256]", threads));
   return Status::Ok();
@@ -305,6 +358,13 @@ Result<ErrorModelRunSummary> RunErrorModel(const ErrorModelRunOptions& o) {
 
   ErrorModelOptions eo;
   eo.fiducial_bound_m = b.fiducial_m;
+  std::map<std::uint64_t, Eigen::Matrix2d> covariances;
+  if (o.method == BoundMethod::kCovariance) {
+    SOI_ASSIGN_OR_RETURN(covariances, PoseCovariances(o.poses));
+  }
+  // A 2-D Gaussian holds probability p within sqrt(-2 ln(1 - p)) sigmas.
+  const double k_sigmas = std::sqrt(-2.0 * std::log1p(-o.covariance_coverage));
+  const auto t_bound = std::chrono::steady_clock::now();
   std::vector<FrameBound> out(todo.size());
   ProgressReporter progress("error model", static_cast<std::int64_t>(todo.size()), o.progress);
   (void)ParallelFor(todo.size(), o.threads, [&](int, std::size_t i) {
@@ -327,12 +387,25 @@ Result<ErrorModelRunSummary> RunErrorModel(const ErrorModelRunOptions& o) {
     fb.frame_number = rec.frame_number;
     fb.t = static_cast<double>(rec.capture_time_ns) * 1e-9;
     fb.xy = est.position.head<2>();
-    fb.bound = BoundRegion(fb.xy, est.position.z(), obs, eo);
+    if (o.method == BoundMethod::kRegion) {
+      fb.bound = BoundRegion(fb.xy, est.position.z(), obs, eo);
+    } else {
+      fb.bound.fiducials = static_cast<int>(obs.size());
+      const auto c = covariances.find(rec.frame_number);
+      if (c != covariances.end()) {
+        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(c->second);
+        fb.bound.bound_m = k_sigmas * std::sqrt(std::max(0.0, es.eigenvalues().maxCoeff()));
+        fb.bound.bounded = std::isfinite(fb.bound.bound_m);
+        fb.bound.estimate_in_region = true;
+      }
+    }
     if (o.true_position) fb.true_error = (fb.xy - o.true_position(fb.t)).norm();
     progress.Add();
     return Status::Ok();
   });
   progress.Finish();
+  const double bound_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t_bound).count();
 
   // Figures: bounds over the bounded frames, as metres and as a fraction of the environment's
   // diagonal (the bounding box of the path and the fiducials).
@@ -358,6 +431,8 @@ Result<ErrorModelRunSummary> RunErrorModel(const ErrorModelRunOptions& o) {
   }
   s.frames = out.size();
   s.bounded = bounds.size();
+  s.method = BoundMethodName(o.method);
+  s.bound_time_s = bound_time_s;
   s.pixel_bound_px = b.pixel_px;
   s.fiducial_bound_m = b.fiducial_m;
   s.pixel_bound_source = b.pixel_source;
@@ -372,6 +447,8 @@ Result<ErrorModelRunSummary> RunErrorModel(const ErrorModelRunOptions& o) {
     s.bound_over_true_error_median = Percentile(ratios, 0.5);
   }
   nlohmann::json summary = {
+      {"method", s.method},
+      {"bound_time_s", s.bound_time_s},
       {"frames", s.frames},
       {"bounded", s.bounded},
       {"pixel_bound_px", s.pixel_bound_px},

@@ -41,9 +41,10 @@ class Sim {
  public:
   Sim()
       : sock_(sim::hil::TempPath("soi-v4l2-ctl")),
+        // The nominal camera exactly (--camera-assembly ideal): the transport is under test.
         process_({"--scene", "office", "--control", sock_, "--camera-size", "128x128",
-                  "--camera-rate", "20", "--modbus-tcp", "127.0.0.1:0", "--seed", "1",
-                  "--lockstep"}) {}
+                  "--camera-assembly", "ideal", "--camera-rate", "20", "--modbus-tcp",
+                  "127.0.0.1:0", "--seed", "1", "--lockstep"}) {}
   ~Sim() { std::filesystem::remove(sock_); }
   bool WaitReady() { return process_.WaitReady(); }
   const std::string& sock() const { return sock_; }

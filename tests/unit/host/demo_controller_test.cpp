@@ -86,7 +86,7 @@ TEST(DemoRun, AFailingSimulatorStopsTheDemoAtItsFirstStage) {
   EXPECT_NE(s.message().find("soi-sim-survey.log"), std::string::npos) << s.message();
   ASSERT_GE(printed.size(), 2u);
   EXPECT_EQ(printed[0].rfind("soi demo: scene office", 0), 0u) << printed[0];
-  EXPECT_EQ(printed.back().rfind("== 1/10 simulator", 0), 0u) << printed.back();
+  EXPECT_EQ(printed.back().rfind("== 1/12 simulator", 0), 0u) << printed.back();
   EXPECT_TRUE(fs::exists(root / "out" / "logs"));
   EXPECT_FALSE(fs::exists(root / "out" / "report.html"));
   std::error_code ec;
