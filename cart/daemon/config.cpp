@@ -297,9 +297,10 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   if (c.camera.model) {
     auto model = camera::CreateCameraModel(*c.camera.model);
     if (!model.ok()) check(model.status().WithContext("camera.model"));
-    if (c.camera.oracle_intrinsics)
+    if (c.camera.oracle_intrinsics) {
       check(
           InvalidArgument("camera: give model (the calibration) or intrinsics: oracle, not both"));
+    }
   }
   if (!bad.empty()) return InvalidArgument(bad);
   return c;

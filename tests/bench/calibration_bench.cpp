@@ -1,6 +1,10 @@
 // Bundle adjustment benchmarks on synthetic runs with ground truth (no rendering: corners are
-// projected through the true non-telecentric camera, 0.5 px noise, tape-measured fiducial
-// priors off by up to 10 cm, live-pose starts 5 cm / 1.1 deg off, odometry with 1 % drift):
+// projected through the true non-telecentric camera, 0.5 px noise, 1 % of the detections
+// outliers moved 5-40 px, tape-measured fiducial priors off by up to 10 cm, live-pose starts
+// 5 cm / 1.1 deg off, odometry with 1 % drift). The bundle solves with the camera a calibration
+// gives (`CalibrateIntrinsics` on a calibration run of its own, 60 positions, the tags under
+// their priors), as a real host would; `oracle/joint` beside it solves with the true camera and
+// no outliers, to say what they cost:
 //  1. `gallery`, SOI_CALIBRATION_BENCH_FRAMES frames (default 2000): the joint solve with each
 //     linear solver and the alternation run to its stopping rule, with its cost and error after
 //     every round; pose RMS (mm, deg) and fiducial RMS (mm) against truth, absolute and after
@@ -24,7 +28,9 @@
 #include <vector>
 
 #include "calibration_synthetic.hpp"
+#include "soi/common/camera/camera_compare.hpp"
 #include "soi/host/calibration/bundle.hpp"
+#include "soi/host/calibration/intrinsics.hpp"
 #include "soi/host/calibration/report.hpp"
 
 namespace {
@@ -37,13 +43,54 @@ int EnvInt(const char* name, int fallback) {
   return e != nullptr && std::atoi(e) > 0 ? std::atoi(e) : fallback;
 }
 
-const testing::SyntheticData& Run(int frames) {
-  static std::map<int, std::unique_ptr<testing::SyntheticData>> cache;
-  auto& slot = cache[frames];
+// The camera a calibration run gives: 60 positions of their own (another seed), the nominal
+// ideal paraboloid to start from, the non-telecentric fit with the tags under their priors.
+const camera::CameraSpec& CalibratedCamera() {
+  static const camera::CameraSpec spec = [] {
+    testing::SyntheticOptions o;
+    o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
+    o.true_camera = testing::TrueNonTelecentricCamera();
+    o.start_camera = camera::NominalParaboloidSpec(o.true_camera.width, o.true_camera.height);
+    o.frames = 60;
+    o.line_spacing_m = 1.0;
+    o.step_m = 0.5;
+    o.pixel_sigma = 0.5;
+    o.prior_error_max_m = 0.02;
+    o.prior_sigma_position_m = 0.01;
+    o.seed = 7;
+    auto d = testing::MakeSynthetic(o);
+    if (!d.ok()) {
+      std::fprintf(stderr, "%s\n", d.status().ToString().c_str());
+      std::exit(1);
+    }
+    IntrinsicsOptions io;
+    io.models = {"paraboloid", "paraboloid_nontelecentric"};
+    io.compute_covariance = false;
+    const IntrinsicsResult r = CalibrateIntrinsics(d->problem, io);
+    const ModelFit* nt = r.Find("paraboloid_nontelecentric");
+    if (nt == nullptr || !nt->converged) {
+      std::fprintf(stderr, "the calibration run did not converge\n");
+      std::exit(1);
+    }
+    const auto err = camera::CompareCameras(nt->spec, o.true_camera);
+    std::fprintf(stderr, "calibrated camera: %.3f px RMS, %.3f px RMS from the true camera\n",
+                 nt->rms_px, err.ok() ? err->rms_px : -1.0);
+    return nt->spec;
+  }();
+  return spec;
+}
+
+// `oracle`: the true camera and no outliers (the ablation); else the calibrated camera and 1 %
+// outlier detections.
+const testing::SyntheticData& Run(int frames, bool oracle = false) {
+  static std::map<std::pair<int, bool>, std::unique_ptr<testing::SyntheticData>> cache;
+  auto& slot = cache[{frames, oracle}];
   if (!slot) {
     testing::SyntheticOptions o;
     o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
     o.true_camera = testing::TrueNonTelecentricCamera();
+    if (!oracle) o.start_camera = CalibratedCamera();
+    o.outlier_fraction = oracle ? 0.0 : 0.01;
     o.frames = frames;
     o.step_m = 0.1;
     o.line_spacing_m = 0.4;
@@ -111,6 +158,17 @@ BENCHMARK(BM_GalleryJoint)
     ->Iterations(1)
     ->Unit(benchmark::kSecond)
     ->UseRealTime();
+
+// The ablation: the same walk with the true camera and no outliers (an oracle no host has).
+void BM_GalleryJointOracle(benchmark::State& state) {
+  const testing::SyntheticData& d = Run(EnvInt("SOI_CALIBRATION_BENCH_FRAMES", 2000), true);
+  BundleOptions o;
+  o.covariance_frames = 0;
+  BundleResult r;
+  for (auto _ : state) r = BundleAdjust(d.problem, o);
+  Record("oracle/joint (true camera, no outliers)", d, r, state);
+}
+BENCHMARK(BM_GalleryJointOracle)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
 // One row per outer round of the alternation: error against truth as it runs.
 struct RoundFigure {

@@ -66,6 +66,8 @@ SyntheticData MakeSyntheticFromPoses(const std::vector<SE3d>& true_poses,
   std::mt19937_64 rng(o.seed);
   std::normal_distribution<double> n01(0, 1);
   std::uniform_real_distribution<double> u01(0, 1);
+  std::mt19937_64 out_rng(o.seed ^ 0x9e3779b97f4a7c15ULL);
+  std::uniform_real_distribution<double> out_u(0, 1);
   auto cam_or = camera::CreateCameraModel(o.true_camera);
   if (!cam_or.ok()) throw std::invalid_argument(cam_or.status().message());
   const camera::CameraModel& cam = *cam_or.value();
@@ -138,12 +140,20 @@ SyntheticData MakeSyntheticFromPoses(const std::vector<SE3d>& true_poses,
       for (size_t k = 0; k < 4; ++k)
         shortest = std::min(shortest, (px[k] - px[(k + 1) % 4]).norm());
       if (shortest < o.min_footprint_px) continue;
+      Vec2d outlier = Vec2d::Zero();
+      if (o.outlier_fraction > 0 && out_u(out_rng) < o.outlier_fraction) {
+        const double len =
+            o.outlier_min_px + (o.outlier_max_px - o.outlier_min_px) * out_u(out_rng);
+        const double dir = 2 * M_PI * out_u(out_rng);
+        outlier = len * Vec2d(std::cos(dir), std::sin(dir));
+        ++d.outliers_added;
+      }
       for (int k = 0; k < kCornersPerTag; ++k) {
         Observation ob;
         ob.frame = static_cast<int>(i);
         ob.fiducial = static_cast<int>(j);
         ob.corner = k;
-        ob.pixel = px[static_cast<size_t>(k)] + o.pixel_sigma * Vec2d(n01(rng), n01(rng));
+        ob.pixel = px[static_cast<size_t>(k)] + o.pixel_sigma * Vec2d(n01(rng), n01(rng)) + outlier;
         ob.sigma_px = o.pixel_sigma > 0 ? o.pixel_sigma : 0.1;
         p.AddObservation(ob);
       }

@@ -40,6 +40,11 @@ struct SyntheticOptions {
   double min_footprint_px = 6.0;
   // Non-finite detections appended (they must be rejected and counted).
   int non_finite_detections = 0;
+  // Outlier detections: this fraction of the tags seen has all four corners moved by one offset
+  // of uniform length in [outlier_min_px, outlier_max_px] (a reflection, a misplaced quad).
+  // Drawn from a stream of their own, so the other draws stay those of the same seed without.
+  double outlier_fraction = 0;
+  double outlier_min_px = 5, outlier_max_px = 40;
   std::uint64_t seed = 1;
 };
 
@@ -48,6 +53,7 @@ struct SyntheticData {
   std::vector<SE3d> true_poses;  // T_world_camera
   std::vector<SE3d> true_tags;   // T_world_tag, same order as problem.fiducials
   int non_finite_added = 0;
+  int outliers_added = 0;  // detections (4 corners each)
 };
 
 // Fails when the scene does not load or the walk has no walkable point.
