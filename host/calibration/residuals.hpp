@@ -110,6 +110,20 @@ bool ProjectThrough(const PointProjector& cam, const T* p, T* pixel) {
   }
 }
 
+// The normalised reprojection residual of world point `xw` seen from `pose` through `Model`
+// with parameters `k`; false outside the model's field.
+template <class Model, typename T>
+bool IntrinsicResidual(const T* k, const T* pose, const T* xw, const Vec2d& obs, double inv_sigma,
+                       T* r) {
+  T pc[3];
+  WorldToCamera(pose, xw, pc);
+  T px[2];
+  if (!Model::Project(k, pc, px)) return false;
+  r[0] = (px[0] - obs.x()) * inv_sigma;
+  r[1] = (px[1] - obs.y()) * inv_sigma;
+  return true;
+}
+
 // Intrinsic calibration: a corner at a fixed world point seen from a free pose, through the
 // templated model `Model` with its parameter vector free.
 template <class Model>
@@ -119,13 +133,7 @@ struct IntrinsicReprojection {
   template <typename T>
   bool operator()(const T* k, const T* pose, T* r) const {
     const T xw[3] = {T(x.x()), T(x.y()), T(x.z())};
-    T pc[3];
-    WorldToCamera(pose, xw, pc);
-    T px[2];
-    if (!Model::Project(k, pc, px)) return false;
-    r[0] = (px[0] - obs.x()) * inv_sigma;
-    r[1] = (px[1] - obs.y()) * inv_sigma;
-    return true;
+    return IntrinsicResidual<Model>(k, pose, xw, obs, inv_sigma, r);
   }
   Vec3d x;
   Vec2d obs;
@@ -142,13 +150,7 @@ struct IntrinsicTagReprojection {
   bool operator()(const T* k, const T* pose, const T* tag, T* r) const {
     T xw[3];
     TagToWorld(tag, c, xw);
-    T pc[3];
-    WorldToCamera(pose, xw, pc);
-    T px[2];
-    if (!Model::Project(k, pc, px)) return false;
-    r[0] = (px[0] - obs.x()) * inv_sigma;
-    r[1] = (px[1] - obs.y()) * inv_sigma;
-    return true;
+    return IntrinsicResidual<Model>(k, pose, xw, obs, inv_sigma, r);
   }
   Vec3d c;
   Vec2d obs;

@@ -15,21 +15,26 @@
 namespace soi::calib {
 namespace {
 
-testing::SyntheticData GalleryViews(double sigma, std::uint64_t seed) {
+// 40 gallery positions of the non-telecentric camera, starting from the nominal camera the
+// operator has (an ideal paraboloid near the design values), the tags exactly surveyed.
+testing::SyntheticOptions GalleryOptions(double sigma, std::uint64_t seed) {
   testing::SyntheticOptions o;
   o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
   o.true_camera = testing::TrueNonTelecentricCamera();
-  // The nominal camera the operator starts from: an ideal paraboloid near the design values.
   o.start_camera = {
       "paraboloid", 1, 1024, 1024, {{"focal_radius", 480}, {"cx", 511.5}, {"cy", 511.5}}};
   o.frames = 40;
   o.line_spacing_m = 1.2;
   o.step_m = 0.6;
   o.pixel_sigma = sigma;
-  o.prior_error_max_m = 0;  // surveyed fiducials
+  o.prior_error_max_m = 0;
   o.prior_rotation_error_rad = 0;
   o.seed = seed;
-  auto d = testing::MakeSynthetic(o);
+  return o;
+}
+
+testing::SyntheticData GalleryViews(double sigma, std::uint64_t seed) {
+  auto d = testing::MakeSynthetic(GalleryOptions(sigma, seed));
   EXPECT_TRUE(d.ok()) << d.status().ToString();
   return std::move(d).value();
 }
@@ -90,20 +95,11 @@ TEST(CalibrationIntrinsics, NoiselessDataFitsToTheNoiseFloor) {
 // survey's robust prior the camera comes out as from an exact survey and the misread tag is
 // named; held at the survey, the same data bend the camera model.
 TEST(CalibrationIntrinsics, SurveyErrorsAndAMisreadTagCostTheCameraNothing) {
-  testing::SyntheticOptions o;
-  o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
-  o.true_camera = testing::TrueNonTelecentricCamera();
-  o.start_camera = {
-      "paraboloid", 1, 1024, 1024, {{"focal_radius", 480}, {"cx", 511.5}, {"cy", 511.5}}};
-  o.frames = 40;
-  o.line_spacing_m = 1.2;
-  o.step_m = 0.6;
-  o.pixel_sigma = 0.25;
+  testing::SyntheticOptions o = GalleryOptions(0.25, 11);
   o.prior_error_max_m = 0.02;
   o.prior_rotation_error_rad = 0.01;
   o.prior_sigma_position_m = 0.01;
   o.prior_sigma_rotation_rad = 0.02;
-  o.seed = 11;
   Result<testing::SyntheticData> d = testing::MakeSynthetic(o);
   ASSERT_TRUE(d.ok()) << d.status().ToString();
   // The misread tag: the most observed one, 15 cm along its wall.

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 
 #include "calibration_synthetic.hpp"
@@ -18,6 +19,14 @@ namespace soi::errormodel {
 namespace {
 
 namespace fs = std::filesystem;
+
+// The synthetic truth at a stamp: one pose every 0.1 s (as the synthetic dataset's stamps).
+std::function<Vec2d(double)> TruePosition(const std::vector<calib::SE3d>& truth) {
+  return [&truth](double t_s) {
+    const auto k = std::min(truth.size() - 1, static_cast<std::size_t>(std::lround(t_s / 0.1)));
+    return Vec2d(truth[k].translation().head<2>());
+  };
+}
 
 ErrorModelRunOptions Valid() {
   ErrorModelRunOptions o;
@@ -83,10 +92,7 @@ TEST(ErrorModelRun, BoundsEveryFrameOfASyntheticRunAndWritesItsFiles) {
   o.progress.write = [](std::string_view) {};
   // The truth: the synthetic poses, one every 0.1 s (as the dataset's stamps).
   const std::vector<calib::SE3d> truth = d->true_poses;
-  o.true_position = [&truth](double t_s) {
-    const auto k = std::min(truth.size() - 1, static_cast<std::size_t>(std::lround(t_s / 0.1)));
-    return Vec2d(truth[k].translation().head<2>());
-  };
+  o.true_position = TruePosition(truth);
   std::string logged;
   o.log = [&logged](std::string_view line) { logged += line; };
   auto s = RunErrorModel(o);
@@ -150,10 +156,7 @@ TEST(ErrorModelRun, TheBundlesCovarianceBoundsEveryFrame) {
   o.method = BoundMethod::kCovariance;
   o.progress.write = [](std::string_view) {};
   const std::vector<calib::SE3d> truth = d->true_poses;
-  o.true_position = [&truth](double t_s) {
-    const auto k = std::min(truth.size() - 1, static_cast<std::size_t>(std::lround(t_s / 0.1)));
-    return Vec2d(truth[k].translation().head<2>());
-  };
+  o.true_position = TruePosition(truth);
   auto s = RunErrorModel(o);
   ASSERT_TRUE(s.ok()) << s.status().ToString();
   EXPECT_EQ(s->method, "covariance");
