@@ -8,10 +8,11 @@
 // A frame the pipeline is too slow to take at its due time is skipped by the camera once its
 // 4-buffer ring wraps (a sequence gap), so a blocked camera thread shows up as drops.
 //
-// Analyzers: `tracker` runs the real FiducialTracker and PoseFilter (the live configuration:
-// predicted patches, full-frame re-acquisition at decimation 2 every 30 frames); the filter
-// predicts with wheel odometry derived from consecutive true poses and updates with the
-// bearings, and the live pose is compared with the truth. `placeholder` is a workload of
+// Analyzers: `tracker` runs the daemon's Localizer (the live configuration: predicted patches,
+// full-frame re-acquisition at decimation 2 every 30 frames), cold: its first fix from a full
+// frame, the surveyed map, and wheel odometry from the simulated drive's encoders (the cart is
+// driven along the path by the simulator's physics, with slip and encoder noise); the live pose
+// is compared with the truth. `placeholder` is a workload of
 // about a tracker's size (blur, adaptive threshold and contours at half resolution); `none`
 // runs no analyzer.
 //
@@ -48,7 +49,8 @@
 
 #include "soi/cart/capture/pipeline.hpp"
 #include "soi/cart/capture/preview.hpp"
-#include "soi/cart/tracking/pose_filter.hpp"
+#include "soi/cart/daemon/localizer.hpp"
+#include "soi/cart/daemon/odometry_history.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/image/jpeg.hpp"
@@ -56,6 +58,7 @@
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
+#include "soi/hw_sim/world/survey.hpp"
 
 namespace {
 
@@ -123,6 +126,11 @@ Args ParseArgs(int argc, char** argv) {
   }
   return a;
 }
+
+// Cumulative wheel rotation the encoders read (radians, forward positive).
+struct Wheels {
+  double left = 0, right = 0;
+};
 
 // The rendered frame shown at camera sequence k: the set forwards, then backwards, and again.
 std::size_t FrameIndex(std::uint64_t k, std::size_t n) {
@@ -213,102 +221,81 @@ class PlaceholderAnalyzer : public cart::capture::FrameAnalyzer {
   std::vector<std::vector<cv::Point>> contours_;
 };
 
-// The real tracker stage: FiducialTracker + PoseFilter, as the daemon's localizer runs them,
-// with odometry from the true poses (the bench has no drive) and the live pose checked against
-// the truth. Runs on the pipeline's analyzer thread; the figures are read after Stop.
+// The real tracker stage: the daemon's Localizer (FiducialTracker + PoseFilter + the first fix
+// from a full frame) as soi-cartd runs it: it starts cold, with no pose, tracks against the
+// surveyed map (soi-sim survey's errors: 1 cm, 1 degree, one tag in twenty misread), and
+// predicts with the wheel angles the simulated drive's encoders read (slip and encoder noise
+// of CartPhysics). The live pose is compared with the truth. Runs on the pipeline's analyzer
+// thread; the figures are read after Stop. The camera model is the one the frames are rendered
+// with (an oracle on the intrinsics; the demo measures the calibrated cart).
 class TrackerAnalyzer : public cart::capture::FrameAnalyzer {
  public:
   static std::unique_ptr<TrackerAnalyzer> Create(const scene::Scene& scene,
                                                  const camera::CameraModel& cam,
                                                  const sim::CartGeometry& geo,
                                                  std::vector<geom::SE2d> truth,
-                                                 const image::Image& warm_up) {
+                                                 std::vector<Wheels> encoders) {
     auto a = std::unique_ptr<TrackerAnalyzer>(new TrackerAnalyzer);
-    auto map = fiducial::FiducialMap::FromScene(scene);
+    const Result<sim::SimulatedSurvey> survey = sim::SurveyScene(scene, sim::SurveyOptions{});
+    if (!survey.ok()) return nullptr;
+    Result<fiducial::FiducialMap> map = survey->survey.Map();
     if (!map.ok()) return nullptr;
-    a->map_ = std::make_unique<fiducial::FiducialMap>(std::move(map).value());
-    auto tracker =
-        fiducial::FiducialTracker::Create(*a->map_, scene::FloorPlan(scene).walls(), cam);
-    if (!tracker.ok()) return nullptr;
-    a->tracker_ = std::move(tracker).value();
-    cart::tracking::PoseFilterOptions fopt;
-    fopt.T_cart_camera = geom::SE3d(geo.camera_rotation, geo.camera_offset_m);
-    fopt.odometry.wheel_diameter_m = geo.wheel_diameter_m;
-    fopt.odometry.track_width_m = geo.track_width_m;
-    a->filter_ = std::make_unique<cart::tracking::PoseFilter>(*a->map_, fopt);
-    a->geo_ = geo;
+    cart::daemon::LocalizerOptions lo;
+    lo.filter.T_cart_camera = geom::SE3d(geo.camera_rotation, geo.camera_offset_m);
+    lo.filter.odometry.wheel_diameter_m = lo.wheel_diameter_m = geo.wheel_diameter_m;
+    lo.filter.odometry.track_width_m = lo.track_width_m = geo.track_width_m;
+    auto l = cart::daemon::Localizer::Create(scene, std::move(map).value(), cam, lo, a->odometry_);
+    if (!l.ok()) {
+      std::fprintf(stderr, "capture_bench: localizer: %s\n", l.status().ToString().c_str());
+      return nullptr;
+    }
+    a->localizer_ = std::move(l).value();
     a->truth_ = std::move(truth);
-    // Warm up (libapriltag's and the tracker's buffers grow on the first frames), as the daemon
-    // is warm by the time a capture starts; the first tracked frame still re-acquires.
-    const fiducial::PosePrior prior{geom::LiftToSE3(a->truth_[0], 0.0) * fopt.T_cart_camera, 0.02,
-                                    0.01};
-    for (double dec : {2.0, 1.0})
-      (void)a->tracker_->DetectFullFrame(warm_up.view(), dec, &a->result_);
-    (void)a->tracker_->TrackPredicted(warm_up.view(), prior, &a->result_);
-    a->tracker_->ForceReacquisition();
+    a->encoders_ = std::move(encoders);
     return a;
   }
 
   Status Analyze(const cart::capture::FrameView& frame,
                  cart::capture::FrameAnnotations* out) override {
     const std::size_t i = FrameIndex(frame.sequence, truth_.size());
-    if (!started_) {
-      SOI_RETURN_IF_ERROR(filter_->Reset(
-          truth_[i], Eigen::Vector3d(0.05 * 0.05, 0.05 * 0.05, 0.02 * 0.02).asDiagonal()));
-      started_ = true;
-    } else {
-      // Wheel rotations that take the cart from the previous frame's true pose to this one's:
-      // turn on the spot to face along (or away from) the move, drive straight, turn again.
-      const geom::SE2d& a = truth_[last_];
-      const geom::SE2d& b = truth_[i];
-      const geom::Vec2d d(b.x - a.x, b.y - a.y);
-      double turn1 = 0, drive = d.norm();
-      if (drive > 1e-9) {
-        turn1 = geom::SE2d::WrapAngle(std::atan2(d.y(), d.x()) - a.theta);
-        if (std::abs(turn1) > M_PI / 2) {  // reverse instead of turning round
-          turn1 = geom::SE2d::WrapAngle(turn1 + M_PI);
-          drive = -drive;
-        }
-      }
-      const double turn2 = geom::SE2d::WrapAngle(b.theta - a.theta - turn1);
-      const double rad = 0.5 * geo_.wheel_diameter_m, half_w = 0.5 * geo_.track_width_m;
-      SOI_RETURN_IF_ERROR(filter_->PredictWheels(-turn1 * half_w / rad, turn1 * half_w / rad));
-      SOI_RETURN_IF_ERROR(filter_->PredictWheels(drive / rad, drive / rad));
-      SOI_RETURN_IF_ERROR(filter_->PredictWheels(-turn2 * half_w / rad, turn2 * half_w / rad));
+    // The encoders' reading at this frame: the replay goes there and back, so the wheels turn
+    // back by what they turned on the way out.
+    if (started_) {
+      wheels_.left += encoders_[i].left - encoders_[last_].left;
+      wheels_.right += encoders_[i].right - encoders_[last_].right;
     }
+    started_ = true;
     last_ = i;
+    odometry_.Add({frame.stamp_ns, wheels_.left, wheels_.right, 0, 0});
     const auto t0 = std::chrono::steady_clock::now();
-    SOI_RETURN_IF_ERROR(tracker_->Track(frame.gray, filter_->Prior(), &result_));
-    const cart::tracking::FilterUpdateStats st = filter_->Update(result_.bearings);
+    SOI_RETURN_IF_ERROR(localizer_->Analyze(frame, out));
     const double ms =
         std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-    dataset::FrameRecord rec;
-    filter_->FillRecord(st, &rec);
-    out->detections = result_.detections;
-    out->has_pose = true;
-    out->position = rec.position;
-    out->orientation = rec.orientation;
-    out->covariance = rec.covariance;
-    out->flags = rec.flags;
+    const cart::daemon::LivePose live = localizer_->Live();
     const geom::SE2d& t = truth_[i];
-    const geom::SE2d& e = filter_->pose();
+    std::lock_guard lock(mu_);
+    all_ms_.push_back(ms);
+    ++frames_;
+    if (!live.valid) {
+      ++without_pose_;
+      return Status::Ok();
+    }
+    if (first_fix_frame_ < 0) first_fix_frame_ = static_cast<std::int64_t>(frames_);
+    const geom::SE2d& e = live.pose;
     const double dh = geom::SE2d::WrapAngle(e.theta - t.theta);
     if (trace_) {
       std::fprintf(stderr,
                    "trace seq %llu frame %zu: truth (%.3f, %.3f, %.1f) est (%.3f, %.3f, %.1f) "
-                   "found %d/%d full %d accepted %d gated %d %.1f ms\n",
+                   "tags %zu %.1f ms\n",
                    static_cast<unsigned long long>(frame.sequence), i, t.x, t.y,
-                   t.theta * 180 / M_PI, e.x, e.y, e.theta * 180 / M_PI, result_.stats.found,
-                   result_.stats.predicted, result_.stats.full_frame ? 1 : 0, st.accepted, st.gated,
+                   t.theta * 180 / M_PI, e.x, e.y, e.theta * 180 / M_PI, live.visible_ids.size(),
                    ms);
     }
-    std::lock_guard lock(mu_);
-    (result_.stats.full_frame ? full_ms_ : patch_ms_).push_back(ms);
-    all_ms_.push_back(ms);
+    ++with_pose_;
     se_pos_ += (e.translation() - t.translation()).squaredNorm();
     se_head_ += dh * dh;
-    found_ += result_.stats.found;
-    flagged_ += st.flags != 0 ? 1 : 0;
+    found_ += static_cast<double>(live.visible_ids.size());
+    flagged_ += live.source != cart::daemon::LivePoseSource::kFiducials ? 1 : 0;
     return Status::Ok();
   }
 
@@ -319,32 +306,31 @@ class TrackerAnalyzer : public cart::capture::FrameAnalyzer {
       std::sort(v.begin(), v.end());
       return v[static_cast<std::size_t>(std::min<double>(v.size() - 1, q * v.size()))];
     };
-    const double n = std::max<double>(1, all_ms_.size());
+    const double n = std::max<double>(1, static_cast<double>(with_pose_));
     std::printf(
-        "capture_bench: tracker frames=%zu tracking_ms p50=%.2f p99=%.2f (patch frames %zu: "
-        "p50=%.2f p99=%.2f; full-frame frames %zu: p50=%.2f p99=%.2f) tags_per_frame=%.2f "
-        "flagged_frames=%d live_pose_rms pos_mm=%.1f heading_deg=%.3f\n",
-        all_ms_.size(), pct(all_ms_, 0.5), pct(all_ms_, 0.99), patch_ms_.size(),
-        pct(patch_ms_, 0.5), pct(patch_ms_, 0.99), full_ms_.size(), pct(full_ms_, 0.5),
-        pct(full_ms_, 0.99), found_ / n, flagged_, 1e3 * std::sqrt(se_pos_ / n),
+        "capture_bench: tracker (cold start, surveyed map, encoder odometry) frames=%zu "
+        "first_fix_frame=%lld without_pose=%zu tracking_ms p50=%.2f p99=%.2f tags_per_frame=%.2f "
+        "frames_on_odometry=%d live_pose_rms pos_mm=%.1f heading_deg=%.3f\n",
+        frames_, static_cast<long long>(first_fix_frame_), without_pose_, pct(all_ms_, 0.5),
+        pct(all_ms_, 0.99), found_ / n, flagged_, 1e3 * std::sqrt(se_pos_ / n),
         std::sqrt(se_head_ / n) * 180 / M_PI);
   }
 
  private:
   TrackerAnalyzer() = default;
-  std::unique_ptr<fiducial::FiducialMap> map_;
-  std::unique_ptr<fiducial::FiducialTracker> tracker_;
-  std::unique_ptr<cart::tracking::PoseFilter> filter_;
-  sim::CartGeometry geo_;
+  cart::daemon::OdometryHistory odometry_{60'000'000'000};
+  std::unique_ptr<cart::daemon::Localizer> localizer_;
   std::vector<geom::SE2d> truth_;
-  fiducial::TrackResult result_;
+  std::vector<Wheels> encoders_;
+  Wheels wheels_;
   bool started_ = false;
   bool trace_ = std::getenv("SOI_CAPTURE_BENCH_TRACE") != nullptr;  // a line per frame
   std::size_t last_ = 0;
   mutable std::mutex mu_;
-  std::vector<double> all_ms_, patch_ms_, full_ms_;
-  double se_pos_ = 0, se_head_ = 0;
-  double found_ = 0;
+  std::vector<double> all_ms_;
+  std::size_t frames_ = 0, with_pose_ = 0, without_pose_ = 0;
+  std::int64_t first_fix_frame_ = -1;
+  double se_pos_ = 0, se_head_ = 0, found_ = 0;
   int flagged_ = 0;
 };
 
@@ -440,6 +426,7 @@ struct RunResult {
 std::optional<RunResult> SustainedRun(const Args& args, double preview_hz,
                                       const std::vector<image::Image>& frames,
                                       const std::vector<geom::SE2d>& truth,
+                                      const std::vector<Wheels>& encoders,
                                       const scene::Scene& scene, const camera::CameraModel& cam,
                                       const sim::CartGeometry& geo) {
   RunResult res;
@@ -470,7 +457,7 @@ std::optional<RunResult> SustainedRun(const Args& args, double preview_hz,
   if (args.analyzer == "placeholder") {
     inner = &analyzer;
   } else if (args.analyzer == "tracker") {
-    res.tracker = TrackerAnalyzer::Create(scene, cam, geo, truth, frames[0]);
+    res.tracker = TrackerAnalyzer::Create(scene, cam, geo, truth, encoders);
     if (res.tracker == nullptr) {
       std::fprintf(stderr, "capture_bench: cannot create the tracker\n");
       return std::nullopt;
@@ -562,11 +549,20 @@ int main(int argc, char** argv) {
     cum.push_back(cum.back() + (pts[i] - pts[i - 1]).norm());
   std::vector<image::Image> frames;
   std::vector<geom::SE2d> truth;
+  std::vector<Wheels> encoders;
   const sim::CartGeometry geo;
   const auto t_render = std::chrono::steady_clock::now();
   sim::RenderOptions ropt;
   ropt.threads = 2;
   ropt.read_noise = 0.01;
+  // The cart is driven along the path by the simulator's physics, which slips (1 % +- 0.5 %) and
+  // whose encoders are noisy: the truth is where it went, the encoders what it read.
+  std::optional<sim::CartPhysics> physics;
+  sim::SlipModel slip;
+  slip.mean = 0.01;
+  slip.stddev = 0.005;
+  slip.encoder_noise_rad = 0.0005;
+  Wheels read;
   for (int k = 0; k < args.frames; ++k) {
     const double s = args.speed > 0 ? std::fmod(args.speed * k / 30.0, cum.back())
                                     : cum.back() * k / args.frames;
@@ -575,7 +571,32 @@ int main(int argc, char** argv) {
     const double t = (s - cum[i - 1]) / std::max(1e-9, cum[i] - cum[i - 1]);
     const geom::Vec2d p = pts[i - 1] + t * (pts[i] - pts[i - 1]);
     const geom::Vec2d dir = pts[i] - pts[i - 1];
-    truth.push_back({p.x(), p.y(), std::atan2(dir.y(), dir.x())});
+    const geom::SE2d target{p.x(), p.y(), std::atan2(dir.y(), dir.x())};
+    if (!physics) {
+      physics.emplace(geo, std::vector<sim::Segment2>{}, target, 2026);
+      physics->SetSlip(slip);
+    } else {
+      // Wheel speeds that would take the cart from where it is to the path's next point in a
+      // frame period (turn, then drive, then turn), in 10 physics steps each.
+      const geom::SE2d from = physics->pose();
+      const geom::Vec2d d(target.x - from.x, target.y - from.y);
+      double turn1 = 0, drive = d.norm();
+      if (drive > 1e-9) turn1 = geom::SE2d::WrapAngle(std::atan2(d.y(), d.x()) - from.theta);
+      const double turn2 = geom::SE2d::WrapAngle(target.theta - from.theta - turn1);
+      const double rad = 0.5 * geo.wheel_diameter_m, half_w = 0.5 * geo.track_width_m;
+      const double dt = 1.0 / 30.0 / 30.0;
+      for (const auto& [wl, wr] : {std::pair{-turn1 * half_w / rad, turn1 * half_w / rad},
+                                   std::pair{drive / rad, drive / rad},
+                                   std::pair{-turn2 * half_w / rad, turn2 * half_w / rad}}) {
+        for (int step = 0; step < 10; ++step) {
+          const sim::StepResult st = physics->Step(dt, wl / (10 * dt), wr / (10 * dt));
+          read.left += st.left_wheel_rad;
+          read.right += st.right_wheel_rad;
+        }
+      }
+    }
+    truth.push_back(physics->pose());
+    encoders.push_back(read);
     ropt.seed = static_cast<std::uint64_t>(k);
     sim::RenderedFrame rf;
     if (!(*renderer)->Render(**cam, sim::CameraPoseOf(geo, truth.back()), ropt, &rf).ok()) {
@@ -610,7 +631,8 @@ int main(int argc, char** argv) {
   std::vector<RunResult> results;
   for (const double hz :
        args.preview_hz > 0 ? std::vector<double>{0.0, args.preview_hz} : std::vector<double>{0.0}) {
-    std::optional<RunResult> run = SustainedRun(args, hz, frames, truth, *scene, **cam, geo);
+    std::optional<RunResult> run =
+        SustainedRun(args, hz, frames, truth, encoders, *scene, **cam, geo);
     if (!run) return 1;
     run->Print(args, base_p50);
     results.push_back(std::move(*run));
