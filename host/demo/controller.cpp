@@ -111,8 +111,9 @@ Result<pb::Reply> Call(cart::api::ApiClient& c, pb::Request req, const char* wha
 // Drives the zigzag run to its end as an operator would: a safety stop (a Modbus transaction
 // lost on a busy machine, say) is cleared, the drive re-armed and enabled, and the run resumed
 // from its last covered row, as long as that makes progress. Returns the final status.
+// `margin_m`: extra wall clearance of the rows (0: the cart's default).
 Result<pb::Status> CaptureRun(cart::api::ApiClient& c, const std::string& run_name, double spacing,
-                              const DemoRunOptions& o) {
+                              double margin_m, const DemoRunOptions& o) {
   pb::Request acquire;
   acquire.mutable_acquire_control()->set_force(false);
   SOI_RETURN_IF_ERROR(Call(c, acquire, "acquire control").status());
@@ -122,6 +123,7 @@ Result<pb::Status> CaptureRun(cart::api::ApiClient& c, const std::string& run_na
   pb::Request start;
   start.mutable_start_run()->set_run_name(run_name);
   start.mutable_start_run()->mutable_zigzag()->set_row_spacing_m(spacing);
+  start.mutable_start_run()->mutable_zigzag()->set_margin_m(margin_m);
   SOI_RETURN_IF_ERROR(Call(c, start, "start run").status());
   int recoveries = 0;
   std::uint32_t rows_at_recovery = 0;
@@ -582,7 +584,10 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
               auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
               if (!c.ok())
                 return Status(c.status().code(), "cart daemon: " + c.status().ToString());
-              SOI_RETURN_IF_ERROR(CaptureRun(**c, "calibration", calibration_spacing, o).status());
+              // Rows kept 0.5 m further from the walls: on the nominal spec the live pose can be
+              // off by 10-25 cm where the tags are seen low (the gallery's).
+              SOI_RETURN_IF_ERROR(
+                  CaptureRun(**c, "calibration", calibration_spacing, 0.5, o).status());
             }
             cal_cartd.Stop();
             const fs::path cal_dataset = out / "runs" / "calibration" / "dataset";
@@ -637,7 +642,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
           [&]() -> Result<std::string> {
             auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
             if (!c.ok()) return Status(c.status().code(), "cart daemon: " + c.status().ToString());
-            SOI_ASSIGN_OR_RETURN(const pb::Status st, CaptureRun(**c, "capture", spacing, o));
+            SOI_ASSIGN_OR_RETURN(const pb::Status st, CaptureRun(**c, "capture", spacing, 0, o));
             c->reset();
             cartd->Stop();  // flushes and closes the dataset
             cartd.reset();
