@@ -11,7 +11,8 @@ soi_gtest(fiducial_unit_tests LABEL unit
 if(SOI_PART_SIM)
   soi_gtest(tracking_unit_tests LABEL unit
     SOURCES unit/common/fiducial_tracker_test.cpp unit/cart/tracking_pose_test.cpp
-    LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
+    LIBS soi::cart_tracking soi::fiducial soi::track soi::sim_render soi::sim_physics soi::scene
+         soi::camera)
   target_compile_definitions(tracking_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()
 
@@ -22,7 +23,8 @@ soi_gtest(tracking_stability_tests LABEL stability
 if(SOI_PART_SIM)
   soi_benchmark(tracking_bench
     SOURCES bench/tracking_bench.cpp
-    LIBS soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::scene soi::camera)
+    LIBS soi::cart_tracking soi::fiducial soi::track soi::sim_render soi::sim_physics soi::scene
+         soi::camera)
 endif()
 if(TARGET tracking_bench)
   target_compile_definitions(tracking_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")

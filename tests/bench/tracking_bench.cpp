@@ -31,6 +31,7 @@
 #include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/image/png.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/host/track/offline_tracker.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
@@ -40,7 +41,11 @@ using namespace soi;
 using namespace soi::fiducial;
 using namespace soi::cart::tracking;
 
-constexpr int kSize = 1024;
+// The camera's image size: SOI_TRACKING_BENCH_SIZE (default 1024).
+const int kSize = [] {
+  const char* e = std::getenv("SOI_TRACKING_BENCH_SIZE");
+  return e != nullptr && std::atoi(e) >= 128 ? std::atoi(e) : 1024;
+}();
 // A tag counts as visible when IdCoverage is at least this (SOI_TRACKING_BENCH_MIN_COVERAGE).
 double MinCoverage() {
   const char* e = std::getenv("SOI_TRACKING_BENCH_MIN_COVERAGE");
@@ -61,6 +66,8 @@ struct Run {
   // What the truth says about each truly visible tag, same order as `visible`.
   struct TagTruth {
     double footprint_px = 0, range_m = 0, view_deg = 0, coverage = 0;
+    std::array<geom::Vec2d, 4> corners;  // projected from the true pose, the detector's order
+    geom::Vec2d centre = geom::Vec2d::Zero();
   };
   std::vector<std::vector<TagTruth>> visible_truth;
   int occluded = 0;  // predicted from the true pose but not fully shown by the id buffer
@@ -189,6 +196,8 @@ Run& GetRun() {
                 1.0)) *
             180 / M_PI;
         tt.coverage = IdCoverage(rf, t);
+        tt.corners = t.corners;
+        tt.centre = t.centre_px;
         if (tt.coverage < min_coverage) {
           if (std::getenv("SOI_TRACKING_BENCH_DIAG") != nullptr) {
             std::printf(
@@ -467,6 +476,94 @@ void WriteCurve(const std::filesystem::path& dir) {
 
 }  // namespace
 
+// Corner accuracy against the truth: every detection of a truly visible tag, its four corners
+// against their projections from the true pose, binned by the tag's footprint. `live`: the
+// cart's tracker (rectified patches from a prior 2 cm / 0.5 degree off, edge refinement on);
+// `offline`: soi track's settings (full frame at decimation 1, no edge refinement). Bias: the
+// mean signed error along the centre-to-corner direction (negative: corners pulled inward).
+struct CornerBin {
+  double lo = 0, hi = 0;
+  int n = 0;
+  double se = 0, bias = 0;
+};
+std::map<std::string, std::vector<CornerBin>> g_corners;
+
+void BM_CornerAccuracy(benchmark::State& state) {
+  Run& run = GetRun();
+  const bool offline = state.range(0) == 1;
+  TrackerOptions opt = offline ? soi::track::OfflineTrackOptions().Tracker() : TrackerOptions();
+  auto tracker = FiducialTracker::Create(*run.map, run.walls, *run.cam, opt);
+  if (!tracker.ok()) {
+    state.SkipWithError(tracker.status().ToString().c_str());
+    return;
+  }
+  std::vector<CornerBin> bins;
+  for (const auto& [lo, hi] :
+       std::vector<std::pair<double, double>>{{12, 20}, {20, 30}, {30, 45}, {45, 70}, {70, 1e9}})
+    bins.push_back({lo, hi});
+  std::mt19937_64 rng(13);
+  std::normal_distribution<double> n(0, 1);
+  TrackResult res;
+  for (auto _ : state) {
+    for (CornerBin& b : bins) b.n = 0, b.se = b.bias = 0;
+    for (std::size_t f = 0; f < run.frames.size(); ++f) {
+      if (offline) {
+        (void)tracker.value()->DetectFullFrame(run.frames[f].view(), 1.0, &res);
+      } else {
+        geom::SE2d p = run.truth[f];
+        p.x += 0.02 * n(rng);
+        p.y += 0.02 * n(rng);
+        p.theta += 0.0087 * n(rng);
+        const PosePrior prior{geom::LiftToSE3(p, 0.0) * run.T_cart_camera, 0.03, 0.01};
+        (void)tracker.value()->TrackPredicted(run.frames[f].view(), prior, &res);
+      }
+      for (std::size_t d = 0; d < res.detections.size() && d < res.bearings.size(); ++d) {
+        const int v = res.bearings[d].map_index;
+        const auto it = std::find(run.visible[f].begin(), run.visible[f].end(), v);
+        if (it == run.visible[f].end()) continue;
+        const Run::TagTruth& t =
+            run.visible_truth[f][static_cast<std::size_t>(it - run.visible[f].begin())];
+        CornerBin* bin = nullptr;
+        for (CornerBin& b : bins) {
+          if (t.footprint_px >= b.lo && t.footprint_px < b.hi) bin = &b;
+        }
+        if (bin == nullptr) continue;
+        for (std::size_t k = 0; k < 4; ++k) {
+          const geom::Vec2d got(res.detections[d].corners[2 * k],
+                                res.detections[d].corners[2 * k + 1]);
+          const geom::Vec2d e = got - t.corners[k];
+          const geom::Vec2d out = (t.corners[k] - t.centre).normalized();
+          ++bin->n;
+          bin->se += e.squaredNorm();
+          bin->bias += e.dot(out);
+        }
+      }
+    }
+  }
+  int total = 0;
+  for (const CornerBin& b : bins) total += b.n;
+  state.counters["corners"] = total;
+  g_corners[std::string(offline ? "offline" : "live") + "/" + std::to_string(kSize)] = bins;
+}
+BENCHMARK(BM_CornerAccuracy)->Arg(0)->Arg(1)->Iterations(1)->Unit(benchmark::kSecond);
+
+void PrintCorners() {
+  if (g_corners.empty()) return;
+  std::printf(
+      "\nCorner error against the true projections, by tag footprint (px RMS per corner; "
+      "bias along the centre-to-corner direction, px):\n");
+  for (const auto& [name, bins] : g_corners) {
+    std::printf("  %-14s", name.c_str());
+    for (const CornerBin& b : bins) {
+      if (b.n == 0) continue;
+      std::printf("  [%g, %s) px: %d corners, RMS %.3f, bias %+.3f;", b.lo,
+                  b.hi > 1e8 ? "inf" : std::to_string(static_cast<int>(b.hi)).c_str(), b.n,
+                  std::sqrt(b.se / b.n), b.bias / b.n);
+    }
+    std::printf("\n");
+  }
+}
+
 int main(int argc, char** argv) {
   const std::filesystem::path out = OutDir(argc, argv);
   benchmark::Initialize(&argc, argv);
@@ -492,5 +589,6 @@ int main(int argc, char** argv) {
     WriteCurve(out);
     std::printf("curve: %s\n", (out / "tracking_bench_curve.svg").string().c_str());
   }
+  PrintCorners();
   return 0;
 }
