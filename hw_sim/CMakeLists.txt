@@ -98,7 +98,7 @@ include(${CMAKE_CURRENT_SOURCE_DIR}/v4l2_shim/v4l2_shim.cmake OPTIONAL)
 # soi-sim-capture: a capture dataset rendered directly along the cart's zigzag (common's planner)
 # with its truth log, for the host stages after capture.
 add_executable(soi-sim-capture tools/soi_sim_capture.cpp)
-target_link_libraries(soi-sim-capture PRIVATE soi::sim_frames soi::sim_render soi::sim_physics
+target_link_libraries(soi-sim-capture PRIVATE soi::sim_frames soi::sim_render soi::sim_physics soi::sim_world soi::fiducial
   soi::coverage soi::dataset soi::camera soi::scene soi::image soi::core CLI11::CLI11 nlohmann_json::nlohmann_json)
 soi_project_target(soi-sim-capture)
 target_compile_options(soi-sim-capture PRIVATE -Wno-null-dereference)

@@ -17,3 +17,10 @@ soi_fuzzer(sim_motion_script_fuzzer
   SOURCES fuzz/sim_motion_script_fuzzer.cpp
   LIBS soi::sim_world
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/sim_motion_script_fuzzer)
+# soi-sim-capture as a process: its live pose is the cart's own fix, the truth only as an oracle.
+soi_gtest(sim_capture_process_tests LABEL hil
+  SOURCES hil/sim_capture_test.cpp
+  LIBS soi::dataset)
+target_compile_definitions(sim_capture_process_tests
+                           PRIVATE SOI_SIM_CAPTURE="$<TARGET_FILE:soi-sim-capture>")
+add_dependencies(sim_capture_process_tests soi-sim-capture)

@@ -300,22 +300,8 @@ Status Cartd::Start() {
                                                                 : c.fiducials.map.string()},
                       {"wheel_diameter_m", c.wheel_diameter_m},
                       {"track_width_m", c.track_width_m}};
-  nlohmann::json fids = nlohmann::json::array();
-  // The bundle adjustment's prior: the map as surveyed, with its stated sigmas
-  // (docs/dataset-format.md, fiducials).
-  for (const fiducial::SurveyedFiducial& sf : fiducial_map_.fiducials) {
-    const scene::Fiducial& f = sf.tag;
-    const geom::Vec3d p = f.pose.translation();
-    const Eigen::Quaterniond& q = f.pose.rotation();
-    fids.push_back({{"family", scene::TagFamilyName(f.family)},
-                    {"id", f.id},
-                    {"size", f.size},
-                    {"position", {p.x(), p.y(), p.z()}},
-                    {"quaternion", {q.w(), q.x(), q.y(), q.z()}},
-                    {"sigma_position_m", sf.sigma_position_m},
-                    {"sigma_rotation_rad", sf.sigma_rotation_rad}});
-  }
-  metadata_.fiducials = fids;
+  // The bundle adjustment's prior: the map as surveyed, with its stated sigmas.
+  metadata_.fiducials = fiducial_map_.MetadataFiducials();
   metadata_.floor_plan = {{"scene_file", c.scene.string()}};
 
   std::error_code ec;

@@ -5,9 +5,13 @@
 // Plans the cart's zigzag over the scene's walkable region (common/coverage), renders each with the
 // ray tracer through the camera spec (the simulator's default paraboloid, or --camera FILE) from
 // the camera pose the cart would have there, and writes RUN/dataset (a real capture dataset: JPEG
-// frames, records with the pose as live pose, metadata with camera, floor plan and fiducials) and
-// RUN/truth.csv (the CSV form of soi-sim --truth-log). No cart, no drive, no tracking: the live
-// pose *is* the truth, which is what the host stages after capture need to be measured alone.
+// frames, records with a live pose, metadata with camera, floor plan and fiducials) and
+// RUN/truth.csv (the CSV form of soi-sim --truth-log). No cart and no drive: the live pose is the
+// cart's own fix (`--live-pose tracker`, the default: every frame detected at full resolution and
+// solved from its bearings, PoseFromBearings, against the building's surveyed map, which is also
+// the metadata's fiducials), or, as a labelled oracle, the truth (`--live-pose truth`, with the
+// scene's exact tags: to measure the host stages after capture alone). The camera is the one the
+// frames are rendered with (an oracle on the intrinsics either way).
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -17,6 +21,8 @@
 #include <iostream>
 #include <nlohmann/json.hpp>
 #include <numbers>
+#include <opencv2/imgproc.hpp>
+#include <random>
 #include <string>
 #include <vector>
 
@@ -26,12 +32,16 @@
 #include "soi/common/core/progress.hpp"
 #include "soi/common/coverage/zigzag_planner.hpp"
 #include "soi/common/dataset/writer.hpp"
+#include "soi/common/fiducial/fiducial_tracker.hpp"
+#include "soi/common/fiducial/pose_from_bearings.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/common/scene/find.hpp"
+#include "soi/common/scene/floor.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
+#include "soi/hw_sim/world/survey.hpp"
 
 namespace {
 
@@ -92,7 +102,8 @@ Result<std::vector<Viewpoint>> PlanWalk(const scene::Scene& scene, double spacin
 
 int main(int argc, char** argv) {
   CLI::App app{"Renders a zigzag capture of a scene into a dataset, with its truth log"};
-  std::string scene_arg = "gallery", out_dir, camera_file, heading = "travel";
+  std::string scene_arg = "gallery", out_dir, camera_file, heading = "travel",
+              live_pose = "tracker";
   double spacing = 0.05, speed = 0.3, read_noise = 0, shot_noise = 0;
   int size = 1024, quality = 90, spp = 1, threads = 0;
   std::int64_t limit = 0;
@@ -118,6 +129,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"travel", "fixed"}));
   app.add_option("--region", region, "only viewpoints inside XMIN YMIN XMAX YMAX (m)")->expected(4);
   app.add_option("--threads", threads, "render threads (0: all cores)");
+  app.add_option("--live-pose", live_pose,
+                 "tracker: the cart's own fix from each frame against the surveyed map; truth: "
+                 "the true pose (an oracle, labelled in the metadata)")
+      ->check(CLI::IsMember({"tracker", "truth"}));
   CLI11_PARSE(app, argc, argv);
 
   const Result<std::filesystem::path> found = scene::FindScene(scene_arg);
@@ -151,21 +166,43 @@ int main(int argc, char** argv) {
   std::filesystem::create_directories(run, ec);
   if (ec) return Fail("creating " + run.string() + ": " + ec.message());
 
+  const bool oracle_pose = live_pose == "truth";
   dataset::Metadata meta;
   meta.software_version = "soi-sim-capture 1";
   meta.camera_intrinsics = camera::CameraSpecToJson(spec);
-  nlohmann::json fids = nlohmann::json::array();
-  for (const scene::Fiducial& f : scene->fiducials) {
-    const geom::Vec3d p = f.pose.translation();
-    fids.push_back({{"family", scene::TagFamilyName(f.family)},
-                    {"id", f.id},
-                    {"size", f.size},
-                    {"position", {p.x(), p.y(), p.z()}}});
+  // The building's map as a survey records it (soi-sim survey's defaults): what the fix is
+  // solved against and the bundle's prior. The oracle run keeps the scene's exact tags.
+  sim::SurveyOptions so;
+  so.seed = seed;
+  const Result<sim::SimulatedSurvey> survey = sim::SurveyScene(*scene, so);
+  if (!survey.ok()) return Fail("survey: " + survey.status().message());
+  if (oracle_pose) {
+    nlohmann::json fids = nlohmann::json::array();
+    for (const scene::Fiducial& f : scene->fiducials) {
+      const geom::Vec3d p = f.pose.translation();
+      fids.push_back({{"family", scene::TagFamilyName(f.family)},
+                      {"id", f.id},
+                      {"size", f.size},
+                      {"position", {p.x(), p.y(), p.z()}}});
+    }
+    meta.fiducials = fids;
+  } else {
+    meta.fiducials = survey->survey.MetadataFiducials();
   }
-  meta.fiducials = fids;
+  const sim::CartGeometry geometry;
+  const geom::SE3d T_cart_camera(geometry.camera_rotation, geometry.camera_offset_m);
+  Result<fiducial::FiducialMap> live_map = survey->survey.Map();
+  if (!live_map.ok()) return Fail("survey: " + live_map.status().message());
+  fiducial::TrackerOptions to;
+  auto tracker =
+      fiducial::FiducialTracker::Create(*live_map, scene::FloorPlan(*scene).walls(), **model, to);
+  if (!tracker.ok()) return Fail("tracker: " + tracker.status().message());
+  fiducial::PoseFromBearings fix(*live_map, T_cart_camera);
   meta.floor_plan = {{"scene_file", std::filesystem::absolute(scene_path).string()}};
   meta.config = {{"scene", scene->name},
                  {"capture", "soi-sim-capture"},
+                 {"live_pose", oracle_pose ? "truth (oracle)" : "tracker: fix per frame"},
+                 {"fiducial_map", oracle_pose ? "oracle: scene" : "survey (soi-sim survey)"},
                  {"spacing_m", spacing},
                  {"heading", heading},
                  {"seed", seed},
@@ -196,8 +233,13 @@ int main(int argc, char** argv) {
   ro.threads = threads;
   if (Status s = ro.Validate(); !s.ok()) return Fail(s.message());
 
-  const sim::CartGeometry geometry;
   sim::RenderedFrame frame;
+  image::Image gray;
+  fiducial::TrackResult tracked;
+  std::size_t fixed = 0;
+  geom::SE2d odom;
+  std::mt19937_64 odo_rng(seed ^ 0x5851f42d4c957f2dULL);
+  std::normal_distribution<double> n01(0, 1);
   std::vector<std::uint8_t> bytes;
   ProgressOptions po;
   po.unit = "frames";
@@ -215,13 +257,46 @@ int main(int argc, char** argv) {
     r.capture_time_ns = static_cast<std::int64_t>(std::llround(walk[k].t_s * 1e9));
     r.exposure_us = 10000;
     r.gain = 1.0f;
-    r.odom_x = walk[k].cart.x;
-    r.odom_y = walk[k].cart.y;
-    r.odom_theta = walk[k].cart.theta;
+    if (oracle_pose) {
+      odom = walk[k].cart;
+    } else if (k > 0) {
+      // What wheel encoders integrate: the step between viewpoints with 1 % of scale error
+      // and 0.5 degrees per metre of heading drift (random walks), never the truth itself.
+      const geom::SE2d step = walk[k - 1].cart.inverse() * walk[k].cart;
+      const double d = std::hypot(step.x, step.y);
+      const geom::SE2d noisy{step.x * (1 + 0.01 * n01(odo_rng)), step.y * (1 + 0.01 * n01(odo_rng)),
+                             step.theta + 0.0087 * std::sqrt(d) * n01(odo_rng)};
+      odom = odom * noisy;
+    } else {
+      odom = {0, 0, 0};  // encoders start anywhere: odometry is relative
+    }
+    r.odom_x = odom.x;
+    r.odom_y = odom.y;
+    r.odom_theta = odom.theta;
     const auto& q = pose.rotation();
     const auto& t = pose.translation();
-    r.position = {t.x(), t.y(), t.z()};
-    r.orientation = {q.w(), q.x(), q.y(), q.z()};
+    if (oracle_pose) {
+      r.position = {t.x(), t.y(), t.z()};
+      r.orientation = {q.w(), q.x(), q.y(), q.z()};
+    } else {
+      // The cart's own fix: the whole frame at full resolution, the pose from its bearings.
+      gray = image::Image(frame.rgb.width(), frame.rgb.height(), image::PixelFormat::kGray8);
+      cv::Mat g = gray.AsMat();
+      cv::cvtColor(frame.rgb.AsMat(), g, cv::COLOR_RGB2GRAY);
+      if (Status s = (*tracker)->DetectFullFrame(gray.view(), 1.0, &tracked); !s.ok())
+        return Fail("frame " + std::to_string(k) + ": " + s.message());
+      r.detections = tracked.detections;
+      const Result<fiducial::PlanarPoseEstimate> est = fix.Estimate(tracked.bearings);
+      if (est.ok()) {
+        const geom::SE3d T = geom::LiftToSE3(est->pose, 0.0) * T_cart_camera;
+        const auto& qe = T.rotation();
+        r.position = {T.translation().x(), T.translation().y(), T.translation().z()};
+        r.orientation = {qe.w(), qe.x(), qe.y(), qe.z()};
+        ++fixed;
+      } else {
+        r.flags |= dataset::kFlagPoseInvalid | dataset::kFlagFewFiducials;
+      }
+    }
     if (Status s = (*writer)->Append(r, bytes); !s.ok())
       return Fail("frame " + std::to_string(k) + ": " + s.message());
     truth << walk[k].t_s << ',' << walk[k].cart.x << ',' << walk[k].cart.y << ','
@@ -235,6 +310,9 @@ int main(int argc, char** argv) {
   if (!truth) return Fail("writing " + (run / "truth.csv").string() + " failed");
   std::cout << "soi-sim-capture: " << walk.size() << " frames of " << scene->name << " at "
             << spacing << " m, " << size << "x" << size << " -> " << (run / "dataset").string()
-            << ", truth " << (run / "truth.csv").string() << "\n";
+            << ", truth " << (run / "truth.csv").string() << "; live pose: "
+            << (oracle_pose ? std::string("the truth (oracle)")
+                            : std::to_string(fixed) + " frames with a fix from their tags")
+            << "\n";
   return 0;
 }

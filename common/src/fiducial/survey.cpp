@@ -125,4 +125,21 @@ std::string FiducialSurveyYaml(const FiducialSurvey& survey) {
   return y.str();
 }
 
+nlohmann::json FiducialSurvey::MetadataFiducials() const {
+  nlohmann::json fids = nlohmann::json::array();
+  for (const SurveyedFiducial& sf : fiducials) {
+    const scene::Fiducial& f = sf.tag;
+    const geom::Vec3d p = f.pose.translation();
+    const Eigen::Quaterniond& q = f.pose.rotation();
+    fids.push_back({{"family", scene::TagFamilyName(f.family)},
+                    {"id", f.id},
+                    {"size", f.size},
+                    {"position", {p.x(), p.y(), p.z()}},
+                    {"quaternion", {q.w(), q.x(), q.y(), q.z()}},
+                    {"sigma_position_m", sf.sigma_position_m},
+                    {"sigma_rotation_rad", sf.sigma_rotation_rad}});
+  }
+  return fids;
+}
+
 }  // namespace soi::fiducial

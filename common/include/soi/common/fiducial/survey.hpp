@@ -19,6 +19,7 @@
 #pragma once
 
 #include <filesystem>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -47,6 +48,9 @@ struct FiducialSurvey {
 
   std::vector<scene::Fiducial> Tags() const;
   Result<FiducialMap> Map() const { return FiducialMap::FromFiducials(Tags()); }
+  // A dataset metadata's `fiducials` (docs/dataset-format.md): each tag as surveyed, with its
+  // quaternion and sigmas, the bundle adjustment's prior.
+  nlohmann::json MetadataFiducials() const;
   // The index of (family, id), or -1.
   int Find(scene::TagFamily family, int id) const;
 };
