@@ -569,7 +569,8 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   // calibration then to its reprojection RMS.
   const double kNominalSigmaPx = 0.015 * o.camera_size;
   double calibrated_sigma_px = 0.3;
-  const double calibration_spacing = std::max(2.0, 2 * spacing);
+  // Rows 1 m apart in the small office (a few rows), 2.5 m in the gallery: a few minutes.
+  const double calibration_spacing = o.quick ? 1.0 : 2.5;
   if (Status stage = d.Stage(
           "calibration run (soi-cartd with the mirror's nominal intrinsics, rows every " +
               std::to_string(static_cast<int>(std::lround(calibration_spacing * 100))) +
@@ -584,10 +585,10 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
               auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
               if (!c.ok())
                 return Status(c.status().code(), "cart daemon: " + c.status().ToString());
-              // Rows kept 0.5 m further from the walls: on the nominal spec the live pose can be
-              // off by 10-25 cm where the tags are seen low (the gallery's).
+              // Rows kept 0.3 m further from the walls: on the nominal spec the live pose is
+              // centimetres off, more where the tags are seen low (the gallery's).
               SOI_RETURN_IF_ERROR(
-                  CaptureRun(**c, "calibration", calibration_spacing, 0.5, o).status());
+                  CaptureRun(**c, "calibration", calibration_spacing, 0.3, o).status());
             }
             cal_cartd.Stop();
             const fs::path cal_dataset = out / "runs" / "calibration" / "dataset";

@@ -91,6 +91,7 @@ Status TrackerOptions::Validate() const {
   if (!(bearing_sigma_px > 0)) return bad("bearing_sigma_px", "> 0");
   if (!(intrinsics_sigma_px >= 0) || !std::isfinite(intrinsics_sigma_px))
     return bad("intrinsics_sigma_px", ">= 0");
+  if (!(map_sigma_m >= 0) || !std::isfinite(map_sigma_m)) return bad("map_sigma_m", ">= 0 m");
   if (detector_threads < 1 || detector_threads > 64) return bad("detector_threads", "in 1..64");
   return Status::Ok();
 }
@@ -154,18 +155,35 @@ Status FiducialTracker::CheckFrame(const image::ConstImageView& frame) const {
   return Status::Ok();
 }
 
-void FiducialTracker::AddBearing(int map_index, const geom::Vec3d& ray, TrackResult* out) const {
+void FiducialTracker::AddBearing(int map_index, const geom::Vec3d& ray,
+                                 const dataset::FiducialDetection& det, TrackResult* out) const {
   // Angular size of one source pixel at the tag, so the noise follows the mirror's resolution.
   const camera::CameraModel& cam = predictor_.camera();
-  geom::Vec2d px, px1;
+  geom::Vec2d px;
   camera::Ray r1;
   double pixel_angle = 1e-3;
   if (cam.Project(ray, &px) && cam.Unproject(px + geom::Vec2d(1, 0), &r1)) {
     pixel_angle = std::max(1e-6, std::acos(std::clamp(r1.direction.dot(ray), -1.0, 1.0)));
   }
-  out->bearings.push_back(
-      {map_index, ray,
-       std::hypot(options_.bearing_sigma_px, options_.intrinsics_sigma_px) * pixel_angle});
+  const double pixel_sigma =
+      std::hypot(options_.bearing_sigma_px, options_.intrinsics_sigma_px) * pixel_angle;
+  double map_sigma = 0;
+  if (options_.map_sigma_m > 0) {
+    // The range from the angle the tag's diagonals subtend (edge * sqrt 2 across).
+    camera::Ray a, b, c, d;
+    const auto corner = [&](int k, camera::Ray* out_ray) {
+      return cam.Unproject({det.corners[static_cast<std::size_t>(2 * k)],
+                            det.corners[static_cast<std::size_t>(2 * k + 1)]},
+                           out_ray);
+    };
+    if (corner(0, &a) && corner(2, &b) && corner(1, &c) && corner(3, &d)) {
+      const double angle = 0.5 * (std::acos(std::clamp(a.direction.dot(b.direction), -1.0, 1.0)) +
+                                  std::acos(std::clamp(c.direction.dot(d.direction), -1.0, 1.0)));
+      const double size = predictor_.map()[static_cast<std::size_t>(map_index)].size;
+      if (angle > 1e-6) map_sigma = options_.map_sigma_m / (size * std::sqrt(2.0) / angle);
+    }
+  }
+  out->bearings.push_back({map_index, ray, std::hypot(pixel_sigma, map_sigma)});
 }
 
 Status FiducialTracker::Track(const image::ConstImageView& frame, const PosePrior& prior,
@@ -308,7 +326,7 @@ Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const
     det.centre = {static_cast<float>(centre.x()), static_cast<float>(centre.y())};
     attempt.accepted = true;
     out->detections.push_back(det);
-    AddBearing(p.map_index, PatchRectifier::PatchRay(patch, FromAprilTag(best->c)), out);
+    AddBearing(p.map_index, PatchRectifier::PatchRay(patch, FromAprilTag(best->c)), det, out);
   }
   out->stats.found = static_cast<int>(out->detections.size());
   out->stats.ms = Ms(t0);
@@ -376,7 +394,7 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
     }
     det.centre = {static_cast<float>(centre.x()), static_cast<float>(centre.y())};
     out->detections.push_back(det);
-    AddBearing(index, ray.direction.normalized(), out);
+    AddBearing(index, ray.direction.normalized(), det, out);
   }
   out->stats.found = static_cast<int>(out->detections.size());
   out->stats.ms = Ms(t0);

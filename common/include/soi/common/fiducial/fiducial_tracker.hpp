@@ -41,6 +41,11 @@ struct TrackerOptions {
   // RMS, several pixels for a mirror's nominal spec. Added in quadrature to the detector noise,
   // so a cart that has not been calibrated still accepts its bearings.
   double intrinsics_sigma_px = 0.0;
+  // How far a mapped tag may be from where the map puts it (1 sigma, metres: the survey's
+  // stated sigma). Seen from range r it turns the bearing by up to sigma / r, which at a metre is
+  // ten times a pixel's noise; added in quadrature, so near tags of a real survey are not gated
+  // away. The range comes from the tag's apparent size.
+  double map_sigma_m = 0.0;
   int detector_threads = 1;
   // The paraboloidal mirror's image is mirror-reversed, so DetectFullFrame flips it left-right
   // for the detector (and flips the corners back). False for images seen directly, through a
@@ -126,7 +131,9 @@ class FiducialTracker {
                   const camera::CameraModel& camera, TrackerOptions options,
                   std::unique_ptr<Detectors> detectors);
   Status CheckFrame(const image::ConstImageView& frame) const;
-  void AddBearing(int map_index, const geom::Vec3d& ray, TrackResult* out) const;
+  // `corners`: the detection's corners (full-frame pixels), for the tag's range.
+  void AddBearing(int map_index, const geom::Vec3d& ray, const dataset::FiducialDetection& det,
+                  TrackResult* out) const;
   // The patch for one predicted tag (tag-plane view covering the prior's error); false when no
   // patch can be aimed.
   bool PlanPatch(const MappedFiducial& f, const PredictedTag& p, const geom::SE3d& T_camera_world,
