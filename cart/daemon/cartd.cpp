@@ -284,8 +284,6 @@ Status Cartd::Start() {
   LocalizerOptions lo;
   lo.tracker = c.tracking;
   lo.tracker.intrinsics_sigma_px = c.camera.model_sigma_px;
-  // The survey's stated sigma: what the map's tags may be off by.
-  lo.tracker.map_sigma_m = fiducial_map_.sigma_position_m;
   lo.filter = c.pose_filter;
   lo.wheel_diameter_m = c.wheel_diameter_m;
   lo.track_width_m = c.track_width_m;

@@ -130,7 +130,7 @@ void ParseSafety(const Node& n, safety::SafetyConfig* s) {
 void ParseTracking(const Node& n, fiducial::TrackerOptions* t) {
   if (!n.defined()) return;
   n.ExpectMap({"patch_size", "full_frame_every", "full_frame_decimation", "bearing_sigma_px",
-               "min_decision_margin", "max_range_m"});
+               "map_sigma_m", "min_decision_margin", "max_range_m"});
   t->patch_size = static_cast<int>(n.Integer("patch_size", 16, 512, t->patch_size));
   t->full_frame_every =
       static_cast<int>(n.Integer("full_frame_every", 0, 100000, t->full_frame_every));
@@ -138,6 +138,7 @@ void ParseTracking(const Node& n, fiducial::TrackerOptions* t) {
       n.Number("full_frame_decimation", NumberSpec::Range(1, 8), t->full_frame_decimation);
   t->bearing_sigma_px =
       n.Number("bearing_sigma_px", NumberSpec::Positive("pixels"), t->bearing_sigma_px);
+  t->map_sigma_m = n.Number("map_sigma_m", NumberSpec::NonNegative("metres"), t->map_sigma_m);
   t->min_decision_margin = static_cast<float>(
       n.Number("min_decision_margin", NumberSpec::NonNegative(), t->min_decision_margin));
   t->visibility.max_range_m =

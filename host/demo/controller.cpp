@@ -198,6 +198,8 @@ std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, cons
     // is still an image every 5 cm along a row.
     << "zigzag: {row_spacing_m: " << spacing
     << ", speed_m_s: 0.5, transit_speed_m_s: 0.4, turn_rate_deg_s: 60, accel_m_s2: 0.4}\n"
+    // The survey's sigma in the bearings' noise: its near tags are not gated away.
+    << "tracking: {map_sigma_m: 0.01}\n"
     << "preview: {hz: 5}\n"
     << "console: {port: " << o.console_port << ", token_file: " << (out / "console-token").string()
     << "}\n";

@@ -194,7 +194,7 @@ int main(int argc, char** argv) {
   Result<fiducial::FiducialMap> live_map = survey->survey.Map();
   if (!live_map.ok()) return Fail("survey: " + live_map.status().message());
   fiducial::TrackerOptions to;
-  to.map_sigma_m = survey->survey.sigma_position_m;  // as soi-cartd does
+  to.map_sigma_m = survey->survey.sigma_position_m;  // the survey's sigma in the bearings
   auto tracker =
       fiducial::FiducialTracker::Create(*live_map, scene::FloorPlan(*scene).walls(), **model, to);
   if (!tracker.ok()) return Fail("tracker: " + tracker.status().message());

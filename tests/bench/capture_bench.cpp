@@ -241,7 +241,8 @@ class TrackerAnalyzer : public cart::capture::FrameAnalyzer {
     Result<fiducial::FiducialMap> map = survey->survey.Map();
     if (!map.ok()) return nullptr;
     cart::daemon::LocalizerOptions lo;
-    lo.tracker.map_sigma_m = survey->survey.sigma_position_m;  // as soi-cartd does
+    // The survey's sigma in the bearings (tracking.map_sigma_m, as the demo's cart sets it).
+    lo.tracker.map_sigma_m = survey->survey.sigma_position_m;
     lo.filter.T_cart_camera = geom::SE3d(geo.camera_rotation, geo.camera_offset_m);
     lo.filter.odometry.wheel_diameter_m = lo.wheel_diameter_m = geo.wheel_diameter_m;
     lo.filter.odometry.track_width_m = lo.track_width_m = geo.track_width_m;
