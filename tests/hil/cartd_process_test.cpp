@@ -55,13 +55,14 @@ class CartdHil : public ::testing::Test {
   std::string Path(const std::string& name) const { return (fs::path(dir_) / name).string(); }
 
   void StartSim(const std::vector<std::string>& faults = {}) {
-    std::vector<std::string> args{"--scene",       SOI_SCENES_DIR "/office.yaml",
-                                  "--modbus-pty",  Path("drive"),
-                                  "--control",     Path("sim.sock"),
-                                  "--camera-size", "512x512",
-                                  "--camera-rate", "10",
-                                  "--seed",        "7",
-                                  "--log-level",   "warn"};
+    std::vector<std::string> args{
+        "--scene", SOI_SCENES_DIR "/office.yaml", "--modbus-pty", Path("drive"), "--control",
+        Path("sim.sock"), "--camera-size", "512x512", "--camera-rate", "10",
+        // The nominal camera exactly, as these tests were sized for: with a typical assembly
+        // (and 0.3 px of model sigma) the frames with two or more tags fell to 88-89 %, below
+        // ZigzagRunOfOfficeMatchesTruth's 90 % (the demo measures the assembled, calibrated
+        // cart).
+        "--camera-assembly", "ideal", "--seed", "7", "--log-level", "warn"};
     for (const std::string& f : faults) {
       args.push_back("--fault");
       args.push_back(f);
@@ -88,7 +89,8 @@ class CartdHil : public ::testing::Test {
       << "}\n"
       // The daemon's plumbing under test, not its calibration: the simulator's true camera as
       // a labelled oracle (the demo measures the calibrated cart, docs/cartd.md "Figures").
-      << "camera: {type: sim, pixel_format: gray8, intrinsics: oracle}\n"
+      // The oracle is the exact camera: no model error to add to the bearings.
+      << "camera: {type: sim, pixel_format: gray8, intrinsics: oracle, model_sigma_px: 0}\n"
       << "api: {socket: " << Path("cartd.sock") << "}\n"
       << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 16" << extra_capture
       << "}\n"
