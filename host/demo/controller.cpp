@@ -571,8 +571,8 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   // calibration then to its reprojection RMS.
   const double kNominalSigmaPx = 0.015 * o.camera_size;
   double calibrated_sigma_px = 0.3;
-  // Rows 1 m apart in the small office (a few rows), 2.5 m in the gallery: a few minutes.
-  const double calibration_spacing = o.quick ? 1.0 : 2.5;
+  // Rows 1 m apart in the small office (a few rows), 2 m (the cart's widest) in the gallery.
+  const double calibration_spacing = o.quick ? 1.0 : 2.0;
   if (Status stage = d.Stage(
           "calibration run (soi-cartd with the mirror's nominal intrinsics, rows every " +
               std::to_string(static_cast<int>(std::lround(calibration_spacing * 100))) +
