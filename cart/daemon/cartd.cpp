@@ -164,8 +164,8 @@ Result<fiducial::FiducialSurvey> LiveFiducialMap(const CartdConfig& c, const sce
     return s;
   }
   GetLogger("cartd")->warn(
-      "fiducials: oracle: scene: tracking against the scene's exact tag poses (truth no real "
-      "cart has; an ablation)");
+      "fiducials: oracle: scene: tracking against the scene's exact tag poses (an oracle no "
+      "real cart has; an ablation)");
   fiducial::FiducialSurvey s;
   s.name = scene.name + " (oracle: the scene's exact tags)";
   s.scene = scene.name;
@@ -277,8 +277,8 @@ Status Cartd::Start() {
   }
   if (c.camera.oracle_intrinsics) {
     log->warn(
-        "camera: intrinsics: oracle: tracking with the simulator's true camera (truth no real "
-        "cart has; every pose figure of this run is an oracle on the intrinsics)");
+        "camera: intrinsics: oracle: tracking with the simulator's own camera spec (an oracle no "
+        "real cart has; every pose figure of this run is an oracle on the intrinsics)");
   }
   SOI_ASSIGN_OR_RETURN(camera_model_, camera::CreateCameraModel(*spec));
   LocalizerOptions lo;

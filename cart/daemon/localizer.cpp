@@ -113,8 +113,9 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
   std::string no_fix_reason;
   if (!initialised) {
     Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
-    if (!est.ok()) no_fix_reason = NoFixReason(result_, est.status());
-    if (est.ok()) {
+    if (!est.ok()) {
+      no_fix_reason = NoFixReason(result_, est.status());
+    } else {
       // The fit's covariance is honest but can be tiny; a floor keeps the first updates from
       // being gated away by a slightly optimistic start.
       Eigen::Matrix3d cov = est->covariance;

@@ -160,12 +160,9 @@ Result<pb::CameraStats> SimCameraSource::Stats() {
 }
 
 std::optional<camera::CameraSpec> SimCameraSource::StatedIntrinsics() const {
-  if (!oracle_intrinsics_) return std::nullopt;
-  return OracleIntrinsics();
-}
-
-std::optional<camera::CameraSpec> SimCameraSource::OracleIntrinsics() const {
-  if (state() == hal::DeviceState::kUnconfigured || info_.model().empty()) return std::nullopt;
+  if (!oracle_intrinsics_ || state() == hal::DeviceState::kUnconfigured || info_.model().empty()) {
+    return std::nullopt;
+  }
   camera::CameraSpec s;
   s.model = info_.model();
   s.width = info_.width();

@@ -35,8 +35,7 @@ namespace soi::cart::daemon {
 inline constexpr int kCartdConfigFormatVersion = 1;
 
 // Where the cart's clock comes from. kSim: the simulator's time, as a real cart's clock would be
-// its own; the simulator's truth log, which only scores, is stamped in the same time. The
-// daemon reads no truth.
+// its own; the simulator's logs, which only score, are stamped in the same time.
 enum class ClockSource { kSteady, kSim };
 
 struct SimSection {
@@ -64,7 +63,7 @@ struct CameraSection {
   // mirror's nominal spec: a spec map, or a file holding one (`model_file`, else empty). Without
   // it the daemon takes what the camera itself states (CameraSource::StatedIntrinsics), and
   // refuses a camera that states none; no real camera does, and a `sim` camera only as an
-  // oracle (`intrinsics: oracle`, the simulator's true camera).
+  // oracle (`intrinsics: oracle`, the spec the simulator renders with).
   std::optional<camera::CameraSpec> model;
   std::filesystem::path model_file;
   // `model_sigma_px`: how far `model` may be off (1 sigma, pixels): about the calibration's RMS,
@@ -101,7 +100,7 @@ struct CaptureSection {
 // `fiducials:` where the live fiducial map comes from. A real cart has the building's surveyed
 // map (`{map: FILE}`, docs/fiducial-map.md), which is also what goes into each dataset as the
 // bundle adjustment's prior. `{oracle: scene}` tracks against the scene file's exact tag poses:
-// truth no real cart has, for ablations that measure what the survey's error costs.
+// an oracle no real cart has, for ablations that measure what the survey's error costs.
 struct FiducialsSection {
   std::filesystem::path map;
   bool oracle_scene = false;

@@ -27,7 +27,7 @@ namespace soi::sim {
 
 class SimCameraSource : public hal::CameraSource {
  public:
-  // `oracle_intrinsics`: state the simulator's true camera as this camera's intrinsics (an
+  // `oracle_intrinsics`: state the spec the simulator renders with as this camera's intrinsics (an
   // oracle no real camera offers; off, the camera states none, as a V4L2 camera does).
   explicit SimCameraSource(std::string socket_path,
                            std::chrono::milliseconds reply_timeout = std::chrono::seconds(10),
@@ -54,8 +54,6 @@ class SimCameraSource : public hal::CameraSource {
   // oracle figure on the intrinsics. A real cart gives camera.model (a calibration or the
   // mirror's nominal spec).
   std::optional<camera::CameraSpec> StatedIntrinsics() const override;
-  // The simulator's true camera (once configured), for tests that score against it.
-  std::optional<camera::CameraSpec> OracleIntrinsics() const;
   // Oracle, for the hil tests that score the stream: the FrameReady of the last frame Dequeue
   // returned, with the simulator's true camera pose and renderer seed. No cart code reads it.
   const v1::sim::FrameReady& oracle_last_frame() const { return last_; }
