@@ -143,10 +143,10 @@ void BoundsFromBundle(const nlohmann::json& j, const ErrorModelRunOptions& o, Bo
 
 // The adjusted fiducial positions of a bundle.json replace the tape-measured ones: the bound
 // must be taken around the map the poses were solved against.
-Status AdjustFiducials(const ErrorModelRunOptions& o, std::vector<calib::FiducialPrior>* fids,
-                       Bounds* b) {
+// `j`: the parsed bundle.json at `o.poses`.
+Status AdjustFiducials(const ErrorModelRunOptions& o, const nlohmann::json& j,
+                       std::vector<calib::FiducialPrior>* fids, Bounds* b) {
   const std::string& path = o.poses;
-  SOI_ASSIGN_OR_RETURN(const nlohmann::json j, ReadJson(path));
   if (!j.is_object() || !j.contains("fiducials") || !j["fiducials"].is_array())
     return ParseError(path + ": fiducials: expected the array `soi bundle` writes");
   BoundsFromBundle(j, o, b);
@@ -181,8 +181,8 @@ Status AdjustFiducials(const ErrorModelRunOptions& o, std::vector<calib::Fiducia
 
 // The horizontal position covariance of each frame a bundle.json's `pose_covariances` hold, by
 // frame number (each entry's `frame` indexes its `frames`; the 6x6 is translation first).
-Result<std::map<std::uint64_t, Eigen::Matrix2d>> PoseCovariances(const std::string& path) {
-  SOI_ASSIGN_OR_RETURN(const nlohmann::json j, ReadJson(path));
+Result<std::map<std::uint64_t, Eigen::Matrix2d>> PoseCovariances(const nlohmann::json& j,
+                                                                 const std::string& path) {
   if (!j.contains("pose_covariances") || !j["pose_covariances"].is_array() ||
       !j.contains("frames") || !j["frames"].is_array())
     return ParseError(path + ": pose_covariances: expected the array `soi bundle` writes");
@@ -346,7 +346,12 @@ Result<ErrorModelRunSummary> RunErrorModel(const ErrorModelRunOptions& o) {
   if (o.pixel_bound_px) b.pixel_px = *o.pixel_bound_px, b.pixel_source = "--pixel-bound";
   if (o.fiducial_bound_m)
     b.fiducial_m = *o.fiducial_bound_m, b.fiducial_source = "--fiducial-bound";
-  if (!o.poses.empty()) SOI_RETURN_IF_ERROR(AdjustFiducials(o, &fids, &b));
+  // The bundle's file, read once for its fiducials and (kCovariance) its covariances.
+  nlohmann::json bundle;
+  if (!o.poses.empty()) {
+    SOI_ASSIGN_OR_RETURN(bundle, ReadJson(o.poses));
+    SOI_RETURN_IF_ERROR(AdjustFiducials(o, bundle, &fids, &b));
+  }
   if (o.log) {
     o.log(fmt::format("detection bound {:.3f} px ({}), fiducial bound {:.4f} m ({})", b.pixel_px,
                       b.pixel_source, b.fiducial_m, b.fiducial_source));
@@ -360,7 +365,7 @@ Result<ErrorModelRunSummary> RunErrorModel(const ErrorModelRunOptions& o) {
   eo.fiducial_bound_m = b.fiducial_m;
   std::map<std::uint64_t, Eigen::Matrix2d> covariances;
   if (o.method == BoundMethod::kCovariance) {
-    SOI_ASSIGN_OR_RETURN(covariances, PoseCovariances(o.poses));
+    SOI_ASSIGN_OR_RETURN(covariances, PoseCovariances(bundle, o.poses));
   }
   // A 2-D Gaussian holds probability p within sqrt(-2 ln(1 - p)) sigmas.
   const double k_sigmas = std::sqrt(-2.0 * std::log1p(-o.covariance_coverage));
