@@ -19,6 +19,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <memory>
 #include <nlohmann/json.hpp>
 #include <numbers>
 #include <opencv2/imgproc.hpp>
@@ -98,6 +99,55 @@ Result<std::vector<Viewpoint>> PlanWalk(const scene::Scene& scene, double spacin
   return out;
 }
 
+// The cart's own fix from a frame, as its localizer makes the first one: the whole frame at full
+// resolution against the surveyed map, the pose from the bearings (PoseFromBearings). Holds the
+// detector and a gray buffer reused frame to frame.
+class CartFix {
+ public:
+  static Result<std::unique_ptr<CartFix>> Create(const scene::Scene& scene,
+                                                 const fiducial::FiducialSurvey& survey,
+                                                 const camera::CameraModel& camera,
+                                                 const geom::SE3d& T_cart_camera) {
+    std::unique_ptr<CartFix> f(new CartFix(T_cart_camera));
+    SOI_ASSIGN_OR_RETURN(f->map_, survey.Map());
+    fiducial::TrackerOptions to;
+    to.map_sigma_m = survey.sigma_position_m;  // the survey's sigma in the bearings
+    SOI_ASSIGN_OR_RETURN(f->tracker_, fiducial::FiducialTracker::Create(
+                                          f->map_, scene::FloorPlan(scene).walls(), camera, to));
+    f->solver_ = std::make_unique<fiducial::PoseFromBearings>(f->map_, T_cart_camera);
+    return f;
+  }
+
+  // Fills the record's detections and live pose, or flags it without one. True with a pose.
+  Result<bool> Fix(const image::Image& rgb, dataset::FrameRecord* r) {
+    if (gray_.width() != rgb.width() || gray_.height() != rgb.height())
+      gray_ = image::Image(rgb.width(), rgb.height(), image::PixelFormat::kGray8);
+    cv::Mat g = gray_.AsMat();
+    cv::cvtColor(rgb.AsMat(), g, cv::COLOR_RGB2GRAY);
+    SOI_RETURN_IF_ERROR(tracker_->DetectFullFrame(gray_.view(), 1.0, &tracked_));
+    r->detections = tracked_.detections;
+    const Result<fiducial::PlanarPoseEstimate> est = solver_->Estimate(tracked_.bearings);
+    if (!est.ok()) {
+      r->flags |= dataset::kFlagPoseInvalid | dataset::kFlagFewFiducials;
+      return false;
+    }
+    const geom::SE3d T = geom::LiftToSE3(est->pose, 0.0) * T_cart_camera_;
+    const auto& q = T.rotation();
+    r->position = {T.translation().x(), T.translation().y(), T.translation().z()};
+    r->orientation = {q.w(), q.x(), q.y(), q.z()};
+    return true;
+  }
+
+ private:
+  explicit CartFix(const geom::SE3d& T_cart_camera) : T_cart_camera_(T_cart_camera) {}
+  geom::SE3d T_cart_camera_;
+  fiducial::FiducialMap map_;
+  std::unique_ptr<fiducial::FiducialTracker> tracker_;
+  std::unique_ptr<fiducial::PoseFromBearings> solver_;
+  image::Image gray_;
+  fiducial::TrackResult tracked_;
+};
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -170,12 +220,8 @@ int main(int argc, char** argv) {
   dataset::Metadata meta;
   meta.software_version = "soi-sim-capture 1";
   meta.camera_intrinsics = camera::CameraSpecToJson(spec);
-  // The building's map as a survey records it (soi-sim survey's defaults): what the fix is
-  // solved against and the bundle's prior. The oracle run keeps the scene's exact tags.
-  sim::SurveyOptions so;
-  so.seed = seed;
-  const Result<sim::SimulatedSurvey> survey = sim::SurveyScene(*scene, so);
-  if (!survey.ok()) return Fail("survey: " + survey.status().message());
+  const sim::CartGeometry geometry;
+  std::unique_ptr<CartFix> fix;
   if (oracle_pose) {
     nlohmann::json fids = nlohmann::json::array();
     for (const scene::Fiducial& f : scene->fiducials) {
@@ -187,18 +233,18 @@ int main(int argc, char** argv) {
     }
     meta.fiducials = fids;
   } else {
+    // The building's map as a survey records it (soi-sim survey's defaults): what the fix is
+    // solved against and the bundle's prior. The oracle run keeps the scene's exact tags.
+    sim::SurveyOptions so;
+    so.seed = seed;
+    const Result<sim::SimulatedSurvey> survey = sim::SurveyScene(*scene, so);
+    if (!survey.ok()) return Fail("survey: " + survey.status().message());
     meta.fiducials = survey->survey.MetadataFiducials();
+    auto f = CartFix::Create(*scene, survey->survey, **model,
+                             geom::SE3d(geometry.camera_rotation, geometry.camera_offset_m));
+    if (!f.ok()) return Fail("tracker: " + f.status().message());
+    fix = std::move(f).value();
   }
-  const sim::CartGeometry geometry;
-  const geom::SE3d T_cart_camera(geometry.camera_rotation, geometry.camera_offset_m);
-  Result<fiducial::FiducialMap> live_map = survey->survey.Map();
-  if (!live_map.ok()) return Fail("survey: " + live_map.status().message());
-  fiducial::TrackerOptions to;
-  to.map_sigma_m = survey->survey.sigma_position_m;  // the survey's sigma in the bearings
-  auto tracker =
-      fiducial::FiducialTracker::Create(*live_map, scene::FloorPlan(*scene).walls(), **model, to);
-  if (!tracker.ok()) return Fail("tracker: " + tracker.status().message());
-  fiducial::PoseFromBearings fix(*live_map, T_cart_camera);
   meta.floor_plan = {{"scene_file", std::filesystem::absolute(scene_path).string()}};
   meta.config = {{"scene", scene->name},
                  {"capture", "soi-sim-capture"},
@@ -235,8 +281,6 @@ int main(int argc, char** argv) {
   if (Status s = ro.Validate(); !s.ok()) return Fail(s.message());
 
   sim::RenderedFrame frame;
-  image::Image gray;
-  fiducial::TrackResult tracked;
   std::size_t fixed = 0;
   geom::SE2d odom;
   std::mt19937_64 odo_rng(seed ^ 0x5851f42d4c957f2dULL);
@@ -280,23 +324,9 @@ int main(int argc, char** argv) {
       r.position = {t.x(), t.y(), t.z()};
       r.orientation = {q.w(), q.x(), q.y(), q.z()};
     } else {
-      // The cart's own fix: the whole frame at full resolution, the pose from its bearings.
-      gray = image::Image(frame.rgb.width(), frame.rgb.height(), image::PixelFormat::kGray8);
-      cv::Mat g = gray.AsMat();
-      cv::cvtColor(frame.rgb.AsMat(), g, cv::COLOR_RGB2GRAY);
-      if (Status s = (*tracker)->DetectFullFrame(gray.view(), 1.0, &tracked); !s.ok())
-        return Fail("frame " + std::to_string(k) + ": " + s.message());
-      r.detections = tracked.detections;
-      const Result<fiducial::PlanarPoseEstimate> est = fix.Estimate(tracked.bearings);
-      if (est.ok()) {
-        const geom::SE3d T = geom::LiftToSE3(est->pose, 0.0) * T_cart_camera;
-        const auto& qe = T.rotation();
-        r.position = {T.translation().x(), T.translation().y(), T.translation().z()};
-        r.orientation = {qe.w(), qe.x(), qe.y(), qe.z()};
-        ++fixed;
-      } else {
-        r.flags |= dataset::kFlagPoseInvalid | dataset::kFlagFewFiducials;
-      }
+      const Result<bool> got = fix->Fix(frame.rgb, &r);
+      if (!got.ok()) return Fail("frame " + std::to_string(k) + ": " + got.status().message());
+      fixed += *got ? 1 : 0;
     }
     if (Status s = (*writer)->Append(r, bytes); !s.ok())
       return Fail("frame " + std::to_string(k) + ": " + s.message());
