@@ -43,18 +43,24 @@ int EnvInt(const char* name, int fallback) {
   return e != nullptr && std::atoi(e) > 0 ? std::atoi(e) : fallback;
 }
 
+// A synthetic gallery walk of the true non-telecentric camera, 0.5 px noise.
+testing::SyntheticOptions GalleryWalk(int frames, double line_spacing_m, double step_m) {
+  testing::SyntheticOptions o;
+  o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
+  o.true_camera = testing::TrueNonTelecentricCamera();
+  o.frames = frames;
+  o.line_spacing_m = line_spacing_m;
+  o.step_m = step_m;
+  o.pixel_sigma = 0.5;
+  return o;
+}
+
 // The camera a calibration run gives: 60 positions of their own (another seed), the nominal
 // ideal paraboloid to start from, the non-telecentric fit with the tags under their priors.
 const camera::CameraSpec& CalibratedCamera() {
   static const camera::CameraSpec spec = [] {
-    testing::SyntheticOptions o;
-    o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
-    o.true_camera = testing::TrueNonTelecentricCamera();
+    testing::SyntheticOptions o = GalleryWalk(60, 1.0, 0.5);
     o.start_camera = camera::NominalParaboloidSpec(o.true_camera.width, o.true_camera.height);
-    o.frames = 60;
-    o.line_spacing_m = 1.0;
-    o.step_m = 0.5;
-    o.pixel_sigma = 0.5;
     o.prior_error_max_m = 0.02;
     o.prior_sigma_position_m = 0.01;
     o.seed = 7;
@@ -86,15 +92,9 @@ const testing::SyntheticData& Run(int frames, bool oracle = false) {
   static std::map<std::pair<int, bool>, std::unique_ptr<testing::SyntheticData>> cache;
   auto& slot = cache[{frames, oracle}];
   if (!slot) {
-    testing::SyntheticOptions o;
-    o.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
-    o.true_camera = testing::TrueNonTelecentricCamera();
+    testing::SyntheticOptions o = GalleryWalk(frames, 0.4, 0.1);
     if (!oracle) o.start_camera = CalibratedCamera();
     o.outlier_fraction = oracle ? 0.0 : 0.01;
-    o.frames = frames;
-    o.step_m = 0.1;
-    o.line_spacing_m = 0.4;
-    o.pixel_sigma = 0.5;
     o.prior_error_max_m = 0.10;
     o.seed = 2026;
     auto d = testing::MakeSynthetic(o);

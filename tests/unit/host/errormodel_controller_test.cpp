@@ -28,6 +28,17 @@ std::function<Vec2d(double)> TruePosition(const std::vector<calib::SE3d>& truth)
   };
 }
 
+// A synthetic gallery walk of the non-telecentric camera: rows 1.2 m apart, a frame every `step_m`.
+calib::testing::SyntheticOptions GalleryWalk(int frames, double step_m) {
+  calib::testing::SyntheticOptions so;
+  so.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
+  so.true_camera = calib::testing::TrueNonTelecentricCamera();
+  so.frames = frames;
+  so.line_spacing_m = 1.2;
+  so.step_m = step_m;
+  return so;
+}
+
 ErrorModelRunOptions Valid() {
   ErrorModelRunOptions o;
   o.dataset = "run";
@@ -70,12 +81,7 @@ TEST(ErrorModelRun, OptionsAreValidatedByName) {
 }
 
 TEST(ErrorModelRun, BoundsEveryFrameOfASyntheticRunAndWritesItsFiles) {
-  calib::testing::SyntheticOptions so;
-  so.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
-  so.true_camera = calib::testing::TrueNonTelecentricCamera();
-  so.frames = 12;
-  so.line_spacing_m = 1.2;
-  so.step_m = 0.6;
+  calib::testing::SyntheticOptions so = GalleryWalk(12, 0.6);
   so.pixel_sigma = 0.25;
   so.prior_error_max_m = 0;
   so.prior_rotation_error_rad = 0;
@@ -125,12 +131,7 @@ TEST(ErrorModelRun, BoundsEveryFrameOfASyntheticRunAndWritesItsFiles) {
 // frame with a covariance is bounded, by k sigma of its horizontal block, and the truth falls
 // within nearly every bound (tags surveyed to 1 cm, the bundle's sigmas honest).
 TEST(ErrorModelRun, TheBundlesCovarianceBoundsEveryFrame) {
-  calib::testing::SyntheticOptions so;
-  so.scene_file = std::string(SOI_SCENES_DIR) + "/gallery.yaml";
-  so.true_camera = calib::testing::TrueNonTelecentricCamera();
-  so.frames = 40;
-  so.line_spacing_m = 1.2;
-  so.step_m = 0.3;
+  calib::testing::SyntheticOptions so = GalleryWalk(40, 0.3);
   so.pixel_sigma = 0.5;
   so.prior_error_max_m = 0.01;
   so.prior_sigma_position_m = 0.01;
