@@ -17,6 +17,12 @@ if(SOI_BUILD_BENCHMARKS AND TARGET soi::sea)
                              SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
   soi_project_target(prefetch_table3_bench)
   add_dependencies(benchmarks prefetch_table3_bench)
+  # Table 3 on containers of `soi compress` at the paper's density (scripts/bench-table3).
+  add_executable(prefetch_table3_real_bench bench/prefetch_table3_real_bench.cpp)
+  target_link_libraries(prefetch_table3_real_bench PRIVATE soi::prefetch soi::sea soi::navspace
+                        soi::core)
+  soi_project_target(prefetch_table3_real_bench)
+  add_dependencies(benchmarks prefetch_table3_real_bench)
 endif()
 
 # The prefetcher over a real container of host/sea.

@@ -4,7 +4,7 @@ add_executable(soi main.cpp dataset_commands.cpp cart_commands.cpp calibration_c
   export_commands.cpp errormodel_commands.cpp truth_log.cpp
   planning_commands.cpp)
 target_sources(soi PRIVATE compress_commands.cpp)
-target_link_libraries(soi PRIVATE soi::sea)
+target_link_libraries(soi PRIVATE soi::sea soi::image soi_opencv)
 target_sources(soi PRIVATE track_commands.cpp)
 target_link_libraries(soi PRIVATE soi::track)
 target_sources(soi PRIVATE walk_commands.cpp)

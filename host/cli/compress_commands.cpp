@@ -6,6 +6,7 @@
 #include <fstream>
 #include <memory>
 #include <nlohmann/json.hpp>
+#include <opencv2/imgproc.hpp>
 #include <string>
 
 #include "commands.hpp"
@@ -36,7 +37,7 @@ fs::path DatasetDir(const std::string& run) {
 struct CompressArgs {
   std::string run, out, poses, truth, scene, priority = "distance", codec = "jxl",
                                              predictor = "auto", json;
-  int levels = 5, quality = 85, threads = 2, limit = 0;
+  int levels = 5, quality = 85, threads = 2, limit = 0, width = 0;
   bool optimize = false;
 };
 
@@ -61,19 +62,51 @@ void RunCompress(const CompressArgs& a) {
   }
   if (a.limit > 0 && static_cast<std::size_t>(a.limit) < poses.size())
     poses.resize(static_cast<std::size_t>(a.limit));
-  if (poses.empty()) Fail(cmd, kExitCannotOpen, dir.string() + ": no frames");
+  if (poses.empty()) {
+    Fail(cmd, kExitCannotOpen,
+         dir.string() + ": no frames with a pose (" + std::to_string(opened->frames_without_pose) +
+             " flagged without one)");
+  }
+  if (opened->frames_without_pose > 0) {
+    std::fprintf(stderr, "compress: %zu frames without a live pose (no fix) left out\n",
+                 opened->frames_without_pose);
+  }
 
   sea::CompressInput in;
   in.camera = opened->spec;
+  // --width: the sea stores the frames resampled (area average) to that width, the camera with
+  // them; what the paper's image sizes of one capture are.
+  const int width = a.width > 0 ? a.width : opened->spec.width;
+  if (width > opened->spec.width ||
+      (static_cast<std::int64_t>(opened->spec.height) * width) % opened->spec.width != 0) {
+    Fail(cmd, kExitUsage,
+         "--width " + std::to_string(width) + ": expected at most the frames' width " +
+             std::to_string(opened->spec.width) + " and a height of " +
+             std::to_string(opened->spec.height) + " x " + std::to_string(width) + " / " +
+             std::to_string(opened->spec.width) + " in whole pixels");
+  }
+  if (width != opened->spec.width) {
+    auto resized =
+        camera::ResizedCameraSpec(opened->spec, width,
+                                  static_cast<int>(static_cast<std::int64_t>(opened->spec.height) *
+                                                   width / opened->spec.width));
+    if (!resized.ok()) Fail(cmd, kExitUsage, "--width: " + resized.status().message());
+    in.camera = *resized;
+  }
   for (const run::FramePose& fp : poses) {
     in.poses.push_back(fp.T_world_camera);
     in.frame_numbers.push_back(fp.frame_number);
   }
-  in.load = [&r, &poses](std::size_t i) -> Result<image::Image> {
+  in.load = [&r, &poses, size = cv::Size(in.camera.width, in.camera.height)](
+                std::size_t i) -> Result<image::Image> {
     SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> bytes, r.ReadFrame(poses[i].index));
     image::JpegDecodeOptions jo;
     jo.output = image::JpegDecodeOptions::Output::kRgb8;
-    return image::DecodeJpeg(bytes, jo);
+    SOI_ASSIGN_OR_RETURN(image::Image img, image::DecodeJpeg(bytes, jo));
+    if (img.width() == size.width && img.height() == size.height) return img;
+    cv::Mat small;
+    cv::resize(img.AsMat(), small, size, 0, 0, cv::INTER_AREA);
+    return image::Image::Adopt(std::move(small));
   };
   std::string scene_file = a.scene;
   if (scene_file.empty() && r.metadata().floor_plan.is_object())
@@ -129,9 +162,10 @@ void RunCompress(const CompressArgs& a) {
   std::printf("  size %.2f MB (references %.2f MB, residuals %.2f MB); raw RGB %.1f MB\n",
               s.file_bytes / 1e6, s.reference_bytes / 1e6, s.residual_bytes / 1e6,
               s.raw_bytes / 1e6);
-  std::printf("  ratio %.1f:1 against raw RGB, %.2fx against the captured JPEG frames (%.2f MB)\n",
-              s.ratio(), s.file_bytes ? static_cast<double>(jpeg_bytes) / s.file_bytes : 0.0,
-              jpeg_bytes / 1e6);
+  std::printf(
+      "  ratio %.1f:1 against raw RGB, %.2fx against the captured JPEG frames (%.2f MB at %dx%d)\n",
+      s.ratio(), s.file_bytes ? static_cast<double>(jpeg_bytes) / s.file_bytes : 0.0,
+      jpeg_bytes / 1e6, opened->spec.width, opened->spec.height);
   std::printf("  PSNR against the captured frames: mean %.2f dB, min %.2f dB\n", s.mean_psnr,
               s.min_psnr);
   if (s.mean_energy_before > 0) {
@@ -270,6 +304,10 @@ void RegisterCompressCommands(CLI::App& app) {
   c->add_option("-o,--out", a->out, "Output container (.soi)")->required();
   auto* poses =
       c->add_option("--poses", a->poses, "bundle.json of `soi bundle` (default: live poses)");
+  c->add_option("--width", a->width,
+                "store the images resampled to this width (the height in proportion; default: "
+                "the frames' size)")
+      ->check(CLI::PositiveNumber);
   c->add_option("--truth-log", a->truth, "poses from a soi-sim truth log (CSV)")->excludes(poses);
   c->add_option("--levels-per-reference", a->levels, "L: reference images every L levels")
       ->check(CLI::Range(1, 1000));

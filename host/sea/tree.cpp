@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <queue>
 #include <stdexcept>
 #include <tuple>
@@ -81,8 +82,23 @@ Result<Tree> BuildTree(const std::vector<geom::Vec2d>& viewpoints, const TreeOpt
   nav::Delaunay2 dt;
   std::vector<nav::Sample2> samples(viewpoints.size());
   for (std::size_t i = 0; i < viewpoints.size(); ++i) samples[i] = {i, viewpoints[i]};
-  // Captures at one position collapse first (distance 0), into the vertex that owns it.
-  for (const nav::DuplicateMerge& m : dt.insert(samples)) b.Merge(m.vertex, m.alias);
+  // Captures at one position collapse first (distance 0), into the vertex that owns it, in rounds
+  // of pairs: a cart standing still for n frames gives a subtree of depth log2(n), not a chain.
+  std::map<std::uint64_t, std::vector<std::uint64_t>> at_vertex;
+  for (const nav::DuplicateMerge& m : dt.insert(samples)) at_vertex[m.vertex].push_back(m.alias);
+  for (auto& [vertex, aliases] : at_vertex) {
+    std::vector<std::uint64_t> round{vertex};
+    round.insert(round.end(), aliases.begin(), aliases.end());
+    while (round.size() > 1) {
+      std::vector<std::uint64_t> next;
+      for (std::size_t k = 0; k + 1 < round.size(); k += 2) {
+        b.Merge(round[k], round[k + 1]);
+        next.push_back(round[k]);
+      }
+      if (round.size() % 2 == 1) next.push_back(round.back());
+      round.swap(next);
+    }
+  }
 
   using Entry = std::tuple<double, std::uint64_t, std::uint64_t>;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<>> heap;

@@ -39,6 +39,7 @@
 #include <string>
 #include <vector>
 
+#include "prefetch_table3_common.hpp"
 #include "prefetch_tree_util.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/progress.hpp"
@@ -208,102 +209,16 @@ std::vector<geom::Vec2d> Zigzag(const scene::Scene& scene, double spacing) {
   return out;
 }
 
-struct Walk {
-  std::vector<geom::Vec2d> points;
-  std::vector<double> along;  // arc length at each point
-  double length() const { return along.back(); }
-  // Position and unit direction at arc length s.
-  void At(double s, geom::Vec2d* p, geom::Vec2d* dir) const {
-    s = std::clamp(s, 0.0, length());
-    std::size_t i = 1;
-    while (i + 1 < points.size() && along[i] < s) ++i;
-    const geom::Vec2d d = points[i] - points[i - 1];
-    const double len = d.norm();
-    *dir = len > 0 ? geom::Vec2d(d / len) : geom::Vec2d(1, 0);
-    const double t = len > 0 ? (s - along[i - 1]) / len : 0;
-    *p = points[i - 1] + std::clamp(t, 0.0, 1.0) * d;
-  }
-};
-
-struct RunResult {
-  int size = 0;
-  double speed = 0;
-  double ratio = 0;
-  std::uint64_t frames = 0, frames_without_triple = 0, frames_outside_capture = 0;
-  // Of the frames without a triple: within 0.2 m of the capture's hull, and the largest distance
-  // the cut's triangulation clamped the viewer by (outside the hull of the cached images).
-  std::uint64_t misses_near_hull = 0;
-  double miss_clamp_m = 0;
-  double startup_s = 0;
-  std::uint64_t bytes_read = 0, fetched = 0, evicted = 0, load_errors = 0;
-  std::uint64_t decodes = 0;
-  double decode_s = 0, read_s = 0, walk_s = 0;  // virtual time decoding, reading, walking
-  double mean_cached = 0, mean_all = 0;
-  std::vector<double> series;  // per frame ratio of trio distances (decimated)
-};
-
-// The convex hull of the viewpoints, counter-clockwise (monotone chain).
-std::vector<geom::Vec2d> Hull(std::vector<geom::Vec2d> p) {
-  std::sort(p.begin(), p.end(), [](const geom::Vec2d& a, const geom::Vec2d& b) {
-    return a.x() != b.x() ? a.x() < b.x() : a.y() < b.y();
-  });
-  auto cross = [](const geom::Vec2d& o, const geom::Vec2d& a, const geom::Vec2d& b) {
-    return (a - o).x() * (b - o).y() - (a - o).y() * (b - o).x();
-  };
-  std::vector<geom::Vec2d> h(2 * p.size());
-  std::size_t k = 0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    while (k >= 2 && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
-    h[k++] = p[i];
-  }
-  for (std::size_t i = p.size() - 1, t = k + 1; i-- > 0;) {
-    while (k >= t && cross(h[k - 2], h[k - 1], p[i]) <= 0) --k;
-    h[k++] = p[i];
-  }
-  h.resize(k > 0 ? k - 1 : 0);
-  return h;
-}
-
-double DistanceToPolygon(const std::vector<geom::Vec2d>& poly, const geom::Vec2d& q) {
-  double best = 1e300;
-  for (std::size_t i = 0; i < poly.size(); ++i) {
-    const geom::Vec2d& a = poly[i];
-    const geom::Vec2d& b = poly[(i + 1) % poly.size()];
-    const geom::Vec2d ab = b - a;
-    const double t =
-        ab.squaredNorm() > 0 ? std::clamp((q - a).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0;
-    best = std::min(best, (a + t * ab - q).norm());
-  }
-  return best;
-}
-
-double TrioDistance(const geom::Vec2d& q, const std::vector<geom::Vec2d>& vp,
-                    const std::array<std::uint32_t, 3>& ids, int n) {
-  if (n <= 0) return 0;
-  double s = 0;
-  for (int k = 0; k < n; ++k) s += (vp[ids[static_cast<std::size_t>(k)]] - q).norm();
-  return s / n;
-}
-
-Result<RunResult> RunWalk(const prefetch::PrefetchTree& tree, const fs::path& file,
-                          const std::vector<geom::Vec2d>& vp, const nav::Delaunay2& all,
-                          const Walk& walk, double speed, const Args& args, int size,
-                          const Sizes& sizes) {
-  const std::vector<geom::Vec2d> hull = Hull(vp);
-  ManualClock clock;
-  SOI_ASSIGN_OR_RETURN(auto reader,
-                       prefetch::BandwidthReader::Open(file, {args.rate_mbps * 1e6, true}, clock));
-  prefetch::CutOptions o;
-  o.budget_mb = args.budget_mb;
-  RunResult r;
-  // The blob is checked (header, CRC) and the decode charged to the clock after the read, by the
-  // node's kind; a residual without its reference fails (it never does: the cut holds it).
-  const auto ref_ns = static_cast<std::int64_t>(sizes.reference_decode_s * args.decode_scale * 1e9);
-  const auto res_ns = static_cast<std::int64_t>(sizes.residual_decode_s * args.decode_scale * 1e9);
+// The decode of the model: the blob checked (header, CRC, a residual's reference resident), the
+// node kind's measured decode time charged to the virtual clock.
+prefetch::DecodeFn ChargedDecode(const prefetch::PrefetchTree& tree, const Sizes& sizes,
+                                 double scale, ManualClock& clock, bench::RunResult& r) {
+  const auto ref_ns = static_cast<std::int64_t>(sizes.reference_decode_s * scale * 1e9);
+  const auto res_ns = static_cast<std::int64_t>(sizes.residual_decode_s * scale * 1e9);
   prefetch::DecodeFn decode = prefetch::testing::ReferenceCheckingDecoder(tree);
-  prefetch::DecodeFn charged =
-      [&](std::int32_t node, std::span<const std::uint8_t> bytes,
-          const prefetch::DecodedImage& ref) -> Result<prefetch::DecodedImage> {
+  return [&tree, &clock, &r, ref_ns, res_ns, decode](
+             std::int32_t node, std::span<const std::uint8_t> bytes,
+             const prefetch::DecodedImage& ref) -> Result<prefetch::DecodedImage> {
     const bool residual = tree.nodes[static_cast<std::size_t>(node)].reference != prefetch::kNoNode;
     const std::int64_t dt = residual ? res_ns : ref_ns;
     clock.AdvanceBy(dt);
@@ -311,173 +226,6 @@ Result<RunResult> RunWalk(const prefetch::PrefetchTree& tree, const fs::path& fi
     ++r.decodes;
     return decode(node, bytes, ref);
   };
-  SOI_ASSIGN_OR_RETURN(auto cut, Cut::Create(tree, *reader, charged, o, clock));
-  r.size = size;
-  r.speed = speed;
-  // Start-up: the viewer stands at the start until the cut has caught up there (the cached
-  // triangle around it is that of all captured images), at most 10 s; the walk starts then,
-  // with the rest of the cut still to come.
-  prefetch::ViewerState v;
-  geom::Vec2d dir;
-  walk.At(0, &v.position, &dir);
-  v.view_direction = std::atan2(dir.y(), dir.x());
-  cut->Update(v);
-  const nav::Location start = all.locate(v.position);
-  std::set<std::uint64_t> start_ids(start.ids.begin(), start.ids.begin() + start.size);
-  auto caught_up = [&] {
-    const prefetch::Surrounding got = cut->Locate(v.position, nullptr);
-    return got.inside &&
-           std::set<std::uint64_t>(got.images.begin(), got.images.begin() + got.size) == start_ids;
-  };
-  const std::int64_t startup_end = 10 * kNanosPerSecond;
-  while (clock.NowNs() < startup_end && !caught_up() && cut->Step()) {
-  }
-  r.startup_s = clock.NowSeconds();
-  const std::int64_t t0 = clock.NowNs();
-  const double frame_s = 1.0 / 30;
-  const auto frames = static_cast<std::uint64_t>(walk.length() / speed / frame_s) + 1;
-  nav::Locator2 cached_locator(cut->triangulation());
-  nav::Locator2 all_locator(all);
-  double sum_cached = 0, sum_all = 0;
-  ProgressReporter progress(
-      "walk " + std::to_string(size) + " px at " + std::to_string(speed).substr(0, 4) + " m/s",
-      static_cast<std::int64_t>(frames));
-  std::uint64_t frame = 0;
-  auto frame_time = [&](std::uint64_t k) {
-    return t0 + static_cast<std::int64_t>(std::llround(k * frame_s * 1e9));
-  };
-  auto viewer_at = [&](std::uint64_t k) {
-    prefetch::ViewerState s;
-    geom::Vec2d d;
-    walk.At(speed * k * frame_s, &s.position, &d);
-    s.velocity = speed * d;
-    s.view_direction = std::atan2(d.y(), d.x());
-    return s;
-  };
-  cut->Update(viewer_at(0));
-  while (frame < frames) {
-    // Every frame whose time has come sees exactly the reads finished by then.
-    while (frame < frames && clock.NowNs() >= frame_time(frame)) {
-      const prefetch::ViewerState s = viewer_at(frame);
-      const prefetch::Surrounding got = cut->Locate(s.position, &cached_locator);
-      const nav::Location want = all_locator.locate(s.position);
-      std::array<std::uint32_t, 3> want_ids{};
-      for (int k = 0; k < std::min(want.size, 3); ++k) {
-        want_ids[static_cast<std::size_t>(k)] =
-            static_cast<std::uint32_t>(want.ids[static_cast<std::size_t>(k)]);
-      }
-      const bool capture_inside = !want.clamped && !want.degenerate;
-      const double dc = TrioDistance(s.position, vp, got.images, got.size);
-      const double da = TrioDistance(s.position, vp, want_ids, std::min(want.size, 3));
-      sum_cached += dc;
-      sum_all += da;
-      if (!capture_inside) {
-        ++r.frames_outside_capture;
-      } else if (!got.inside) {
-        ++r.frames_without_triple;
-        if (DistanceToPolygon(hull, s.position) < 0.2) ++r.misses_near_hull;
-        const nav::Location cl = cut->triangulation().locate(s.position);
-        r.miss_clamp_m = std::max(r.miss_clamp_m, cl.clamp_distance);
-      }
-      if (frame % 15 == 0) r.series.push_back(da > 0 ? dc / da : 1.0);
-      ++frame;
-      progress.Add();
-      if (frame < frames) cut->Update(viewer_at(frame));
-    }
-    if (frame >= frames) break;
-    if (!cut->Step()) clock.AdvanceTo(frame_time(frame));
-  }
-  progress.Finish();
-  r.frames = frames;
-  r.ratio = sum_all > 0 ? sum_cached / sum_all : 0;
-  r.mean_cached = sum_cached / static_cast<double>(frames);
-  r.mean_all = sum_all / static_cast<double>(frames);
-  const auto st = cut->stats();
-  r.bytes_read = st.bytes_read;
-  r.fetched = st.nodes_fetched;
-  r.evicted = st.nodes_evicted;
-  r.load_errors = st.load_errors;
-  r.read_s = reader->busy_seconds();
-  r.walk_s = clock.NowSeconds() - r.startup_s;
-  if (std::string e = cut->CheckInvariants(); !e.empty()) return Internal("cut invariant: " + e);
-  return r;
-}
-
-const std::map<int, std::array<double, 3>> kPaper = {
-    {256, {1.00, 1.04, 1.98}}, {512, {1.03, 1.51, 3.24}}, {1024, {1.38, 2.72, 5.11}}};
-const std::array<double, 3> kSpeeds = {0.25, 0.5, 1.0};
-
-void WriteSvg(const fs::path& path, const std::vector<RunResult>& runs, const Args& args) {
-  std::ostringstream s;
-  const int w = 760, h = 560;
-  s << "<svg xmlns='http://www.w3.org/2000/svg' width='" << w << "' height='" << h
-    << "' font-family='sans-serif' font-size='13'>\n<rect width='100%' height='100%' "
-       "fill='white'/>\n";
-  s << "<text x='20' y='24' font-size='16'>Prefetching (vis2002 Table 3) on the gallery: "
-       "measured / paper</text>\n";
-  s << "<text x='20' y='40' font-size='11'>budget " << args.budget_mb
-    << " MB of decoded images, reader " << args.rate_mbps << " MB/s, decode times x "
-    << args.decode_scale << " (measured), virtual clock</text>\n";
-  s << "<text x='20' y='56'>px</text>";
-  for (int j = 0; j < 3; ++j) {
-    s << "<text x='" << 90 + j * 150 << "' y='56'>" << kSpeeds[static_cast<std::size_t>(j)]
-      << " m/s</text>";
-  }
-  int row = 0;
-  for (int size : {256, 512, 1024}) {
-    const int y = 84 + row * 26;
-    s << "<text x='20' y='" << y << "'>" << size << "</text>";
-    for (int j = 0; j < 3; ++j) {
-      for (const auto& r : runs) {
-        if (r.size != size || r.speed != kSpeeds[static_cast<std::size_t>(j)]) continue;
-        const double paper = kPaper.at(size)[static_cast<std::size_t>(j)];
-        s << "<text x='" << 90 + j * 150 << "' y='" << y << "' fill='"
-          << (r.ratio <= paper ? "#070" : "#b00") << "'>";
-        char buf[64];
-        std::snprintf(buf, sizeof buf, "%.2f / %.2f", r.ratio, paper);
-        s << buf << "</text>";
-      }
-    }
-    ++row;
-  }
-  // The metric along the walk (per half second), one line per run.
-  const int px = 60, py = 190, pw = 660, ph = 320;
-  double ymax = 1.5;
-  std::size_t xmax = 1;
-  for (const auto& r : runs) {
-    for (double v : r.series) ymax = std::max(ymax, v);
-    xmax = std::max(xmax, r.series.size());
-  }
-  ymax = std::min(ymax, 12.0);
-  s << "<rect x='" << px << "' y='" << py << "' width='" << pw << "' height='" << ph
-    << "' fill='none' stroke='#888'/>\n";
-  s << "<text x='" << px << "' y='" << py - 8
-    << "'>trio distance ratio along the walk (x: walk fraction)</text>\n";
-  for (double t = 1; t <= ymax; t += 1) {
-    const double yy = py + ph - (t / ymax) * ph;
-    s << "<line x1='" << px << "' x2='" << px + pw << "' y1='" << yy << "' y2='" << yy
-      << "' stroke='#eee'/><text x='" << px - 24 << "' y='" << yy + 4 << "'>" << t << "</text>\n";
-  }
-  const char* colors[] = {"#1b9e77", "#d95f02", "#7570b3"};
-  const double dash[] = {0, 4, 1.5};
-  for (const auto& r : runs) {
-    const int ci = r.size == 256 ? 0 : r.size == 512 ? 1 : 2;
-    const int si = r.speed == 0.25 ? 0 : r.speed == 0.5 ? 1 : 2;
-    s << "<polyline fill='none' stroke='" << colors[ci] << "' stroke-width='1.2'"
-      << (dash[si] > 0 ? " stroke-dasharray='" + std::to_string(dash[si] * 2) + "'" : "")
-      << " points='";
-    for (std::size_t k = 0; k < r.series.size(); ++k) {
-      const double xx =
-          px + pw * static_cast<double>(k) / std::max<std::size_t>(1, r.series.size() - 1);
-      const double yy = py + ph - std::min(r.series[k], ymax) / ymax * ph;
-      s << xx << ',' << yy << ' ';
-    }
-    s << "'/>\n";
-  }
-  s << "<text x='" << px << "' y='" << py + ph + 24
-    << "'>colour: 256 green, 512 orange, 1024 purple; solid 0.25, dashed 0.5, dotted 1.0 "
-       "m/s</text>\n</svg>\n";
-  std::ofstream(path) << s.str();
 }
 
 }  // namespace
@@ -517,12 +265,7 @@ int main(int argc, char** argv) {
     for (std::size_t i = 0; i < vp.size(); ++i) samples.push_back({i, vp[i]});
     all.insert(samples);
   }
-  Walk walk;
-  walk.points = scene->walk_path->points;
-  walk.along.push_back(0);
-  for (std::size_t i = 1; i < walk.points.size(); ++i) {
-    walk.along.push_back(walk.along.back() + (walk.points[i] - walk.points[i - 1]).norm());
-  }
+  const bench::Walk walk(scene->walk_path->points);
   sea::PredictorKind predictor = sea::PredictorKind::kDifferencing;
   if (args.predictor == "proxy-warp") {
     if (!sea::ProxyWarpAvailable() || !scene->proxy) {
@@ -541,7 +284,7 @@ int main(int argc, char** argv) {
       vp.size(), args.spacing, walk.length(), args.rate_mbps, args.budget_mb, args.decode_scale);
   std::error_code ec;
   fs::create_directories(args.out, ec);
-  std::vector<RunResult> runs;
+  std::vector<std::pair<std::string, bench::RunResult>> runs;
   std::map<int, Sizes> sizes;
   bool all_met = true;
   for (int size : {256, 512, 1024}) {
@@ -574,52 +317,27 @@ int main(int argc, char** argv) {
         static_cast<double>(measured->decoded_bytes) / 1e6,
         std::floor(args.budget_mb * 1e6 / static_cast<double>(measured->decoded_bytes)),
         tree->nodes.size(), static_cast<double>(fs::file_size(file)) / 1e6);
-    for (std::size_t j = 0; j < kSpeeds.size(); ++j) {
-      auto r = RunWalk(*tree, file, vp, all, walk, kSpeeds[j], args, size, *measured);
+    for (const double speed : bench::kSpeeds) {
+      auto r = bench::RunVirtualWalk(
+          *tree, file, vp, all, walk, speed, size, args.budget_mb, args.rate_mbps,
+          [&](ManualClock& clock, bench::RunResult& res) {
+            return ChargedDecode(*tree, *measured, args.decode_scale, clock, res);
+          });
       if (!r.ok()) {
         std::fprintf(stderr, "walk: %s\n", r.status().ToString().c_str());
         fs::remove(file, ec);
         return 1;
       }
-      const double paper = kPaper.at(size)[j];
-      all_met = all_met && r->ratio <= paper && r->frames_without_triple == 0;
-      std::printf(
-          "  %4d px %.2f m/s: ratio %.3f (paper %.2f, %s); frames %llu, without a "
-          "surrounding triple %llu, outside the capture %llu; start-up %.2f s; read "
-          "%.1f MB, fetched %llu, evicted %llu, load errors %llu; walk %.1f s: reading %.1f s, "
-          "decoding %.1f s (%llu decodes)\n",
-          size, kSpeeds[j], r->ratio, paper, r->ratio <= paper ? "met" : "NOT met",
-          static_cast<unsigned long long>(r->frames),
-          static_cast<unsigned long long>(r->frames_without_triple),
-          static_cast<unsigned long long>(r->frames_outside_capture), r->startup_s,
-          static_cast<double>(r->bytes_read) / 1e6, static_cast<unsigned long long>(r->fetched),
-          static_cast<unsigned long long>(r->evicted),
-          static_cast<unsigned long long>(r->load_errors), r->walk_s, r->read_s, r->decode_s,
-          static_cast<unsigned long long>(r->decodes));
-      if (r->frames_without_triple > 0) {
-        std::printf(
-            "    frames without a triple: %llu within 0.2 m of the capture's hull; the cached "
-            "images' hull missed the viewer by at most %.2e m\n",
-            static_cast<unsigned long long>(r->misses_near_hull), r->miss_clamp_m);
-      }
-      runs.push_back(std::move(r).value());
+      all_met = all_met && r->met();
+      r->Print("model");
+      runs.emplace_back("model", std::move(r).value());
     }
     fs::remove(file, ec);
   }
-  std::printf(
-      "\nTable 3 (measured / paper), ratio of mean trio distances:\n  px    0.25 m/s     "
-      "0.5 m/s      1.0 m/s\n");
-  for (int size : {256, 512, 1024}) {
-    std::printf("  %4d", size);
-    for (const auto& r : runs) {
-      if (r.size == size) {
-        std::printf("  %.3f / %.2f", r.ratio,
-                    kPaper.at(size)[r.speed == 0.25  ? 0
-                                    : r.speed == 0.5 ? 1
-                                                     : 2]);
-      }
-    }
-    std::printf("\n");
+  std::printf("\nTable 3 (measured / paper), ratio of mean trio distances:\n");
+  for (const auto& [label, r] : runs) {
+    std::printf("  %4d px %.2f m/s  %.3f / %.2f\n", r.size, r.speed, r.ratio,
+                bench::PaperCell(r.size, r.speed));
   }
   std::ofstream json(args.out / "prefetch_table3.json");
   json << "{\n  \"format_version\": 1,\n  \"viewpoints\": " << vp.size()
@@ -638,25 +356,18 @@ int main(int argc, char** argv) {
   }
   json << "\n  },\n  \"runs\": [";
   first = true;
-  for (const auto& r : runs) {
-    const double paper = kPaper.at(r.size)[r.speed == 0.25 ? 0 : r.speed == 0.5 ? 1 : 2];
-    json << (first ? "" : ",") << "\n    {\"size_px\": " << r.size
-         << ", \"speed_m_per_s\": " << r.speed << ", \"ratio\": " << r.ratio
-         << ", \"paper\": " << paper << ", \"met\": " << (r.ratio <= paper ? "true" : "false")
-         << ", \"frames\": " << r.frames
-         << ", \"frames_without_triple\": " << r.frames_without_triple
-         << ", \"frames_outside_capture\": " << r.frames_outside_capture
-         << ", \"startup_s\": " << r.startup_s
-         << ", \"mean_trio_distance_cached_m\": " << r.mean_cached
-         << ", \"mean_trio_distance_all_m\": " << r.mean_all << ", \"bytes_read\": " << r.bytes_read
-         << ", \"nodes_fetched\": " << r.fetched << ", \"nodes_evicted\": " << r.evicted
-         << ", \"load_errors\": " << r.load_errors << ", \"decodes\": " << r.decodes
-         << ", \"decode_s\": " << r.decode_s << ", \"read_s\": " << r.read_s
-         << ", \"walk_s\": " << r.walk_s << "}";
+  for (const auto& [label, r] : runs) {
+    json << (first ? "" : ",") << "\n    " << r.Json("virtual");
     first = false;
   }
   json << "\n  ]\n}\n";
-  WriteSvg(args.out / "prefetch_table3.svg", runs, args);
+  bench::WriteTable3Svg(args.out / "prefetch_table3.svg", runs,
+                        "Prefetching (vis2002 Table 3) on the gallery: measured / paper, a model",
+                        "budget " + std::to_string(static_cast<int>(args.budget_mb)) +
+                            " MB of decoded images, "
+                            "reader " +
+                            std::to_string(static_cast<int>(args.rate_mbps)) +
+                            " MB/s, decode times measured and charged to a virtual clock");
   std::printf(
       "wrote %s and %s; every cell at or below the paper with no frame missing its "
       "triple: %s\n",

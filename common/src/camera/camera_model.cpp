@@ -248,4 +248,36 @@ CameraSpec NominalParaboloidSpec(int width, int height) {
   return spec;
 }
 
+Result<CameraSpec> ResizedCameraSpec(const CameraSpec& spec, int width, int height) {
+  if (width <= 0 || height <= 0 || spec.width <= 0 || spec.height <= 0) {
+    return InvalidArgument("resize camera: " + std::to_string(spec.width) + "x" +
+                           std::to_string(spec.height) + " to " + std::to_string(width) + "x" +
+                           std::to_string(height) + ": expected positive sizes");
+  }
+  const double fx = static_cast<double>(width) / spec.width;
+  const double fy = static_cast<double>(height) / spec.height;
+  if (std::abs(fx - fy) > 1e-12) {
+    return InvalidArgument("resize camera: " + std::to_string(spec.width) + "x" +
+                           std::to_string(spec.height) + " to " + std::to_string(width) + "x" +
+                           std::to_string(height) + ": expected the same factor on both axes");
+  }
+  const auto names = CameraModelNames();
+  if (std::find_if(names.begin(), names.end(), [&](const char* n) { return spec.model == n; }) ==
+      names.end()) {
+    return InvalidArgument("resize camera: unknown model \"" + spec.model + "\"");
+  }
+  // Every registered model names its pixel-unit parameters alike.
+  CameraSpec out = spec;
+  out.width = width;
+  out.height = height;
+  for (auto& [name, value] : out.parameters) {
+    if (name == "focal_radius" || name == "fx" || name == "fy" || name == "s") {
+      value *= fx;
+    } else if (name == "cx" || name == "cy") {
+      value = (value + 0.5) * fx - 0.5;
+    }
+  }
+  return out;
+}
+
 }  // namespace soi::camera

@@ -36,11 +36,17 @@ Result<SE3d> PoseFromJson(const nlohmann::json& j, const std::string& where) {
   return SE3d(quat.normalized(), Vec3d(v[0], v[1], v[2]));
 }
 
-std::vector<FramePose> LivePoses(const dataset::DatasetReader& reader, int step) {
+std::vector<FramePose> LivePoses(const dataset::DatasetReader& reader, int step,
+                                 std::size_t* without_pose) {
   std::vector<FramePose> out;
   step = std::max(1, step);
+  if (without_pose != nullptr) *without_pose = 0;
   for (std::size_t k = 0; k < reader.frame_count(); k += static_cast<std::size_t>(step)) {
     const dataset::FrameRecord& r = reader.record(k);
+    if ((r.flags & dataset::kFlagPoseInvalid) != 0) {
+      if (without_pose != nullptr) ++*without_pose;
+      continue;
+    }
     const Eigen::Quaterniond q(r.orientation[0], r.orientation[1], r.orientation[2],
                                r.orientation[3]);
     out.push_back({k, r.frame_number,
@@ -93,7 +99,7 @@ Result<Run> OpenRun(const fs::path& dir, const PoseSource& poses) {
   if (!cam.ok()) return cam.status().WithContext(dir.string());
   run.camera = std::move(cam.value());
   if (poses.bundle_json.empty()) {
-    run.poses = LivePoses(*run.reader, poses.step);
+    run.poses = LivePoses(*run.reader, poses.step, &run.frames_without_pose);
   } else {
     SOI_ASSIGN_OR_RETURN(run.poses, BundlePoses(*run.reader, poses.bundle_json, poses.step));
   }

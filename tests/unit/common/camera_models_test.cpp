@@ -180,6 +180,38 @@ TEST(CameraModelTest, FarPointsProjectWhereTheirRayDoes) {
   }
 }
 
+// A resampled frame's camera: every point lands where the pixel grid moved it, for every model.
+TEST(CameraSpecTest, ResizedSpecFollowsThePixelGrid) {
+  for (const CameraSpec& spec : AllSpecs()) {
+    for (const double f : {0.5, 0.25, 2.0}) {
+      const int w = static_cast<int>(spec.width * f), h = static_cast<int>(spec.height * f);
+      auto resized = ResizedCameraSpec(spec, w, h);
+      ASSERT_TRUE(resized.ok()) << spec.model << ": " << resized.status().ToString();
+      EXPECT_EQ(resized->width, w);
+      EXPECT_EQ(resized->height, h);
+      auto cam = Make(spec);
+      auto small = Make(*resized);
+      ASSERT_NE(small, nullptr) << spec.model;
+      for (int i = 0; i < 20; ++i) {
+        const Eigen::Vector3d p = 3.0 * InsideDirection(*cam, 0.1 * i - 1, 0.5 - 0.05 * i);
+        Eigen::Vector2d a, b;
+        ASSERT_TRUE(cam->Project(p, &a)) << spec.model;
+        ASSERT_TRUE(small->Project(p, &b)) << spec.model;
+        EXPECT_LT((b - ((a.array() + 0.5) * f - 0.5).matrix()).norm(), 1e-9)
+            << spec.model << " x" << f << " at " << p.transpose();
+      }
+    }
+  }
+  CameraSpec spec = testing::ParaboloidSpec();
+  auto bad = ResizedCameraSpec(spec, spec.width / 2, spec.height);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("same factor"), std::string::npos);
+  spec.model = "fisheye";
+  bad = ResizedCameraSpec(spec, spec.width, spec.height);
+  ASSERT_FALSE(bad.ok());
+  EXPECT_NE(bad.status().message().find("fisheye"), std::string::npos);
+}
+
 // Central differences of Project, against the model's Jacobians.
 TEST(CameraModelTest, JacobiansMatchFiniteDifferences) {
   for (const CameraSpec& spec : AllSpecs()) {

@@ -35,6 +35,19 @@ TEST(SeaTree, GridTreeHoldsItsInvariants) {
   EXPECT_LE(t->depth, 16);
 }
 
+// A cart standing still records many frames at one viewpoint: they become a balanced subtree
+// (depth log2 n), not a chain a prefetcher would have to hold whole to reach the last of them.
+TEST(SeaTree, ManyCapturesAtOneViewpointStayShallow) {
+  auto vp = Grid(6, 6, 0.05);
+  vp.insert(vp.end(), 1000, geom::Vec2d(0.1, 0.1));
+  vp.insert(vp.end(), 3, geom::Vec2d(0.2, 0.15));
+  auto t = BuildTree(vp, TreeOptions{});
+  ASSERT_TRUE(t.ok()) << t.status().ToString();
+  EXPECT_EQ(t->nodes.size(), 2 * vp.size() - 1);
+  EXPECT_EQ(CheckTree(*t, 5), "");
+  EXPECT_LE(t->depth, 10 + 16) << "1000 duplicates: log2 is 10, the grid's tree adds at most 16";
+}
+
 TEST(SeaTree, ReferencesSitEveryLLevels) {
   std::mt19937 rng(7);
   std::uniform_real_distribution<double> u(0, 3);

@@ -90,6 +90,14 @@ class CameraModel {
 // nominal spec of a mirror sized to its sensor, what a cart assumes before calibration.
 CameraSpec NominalParaboloidSpec(int width, int height);
 
+// The same camera with its image resampled to width x height (the same factor on both axes):
+// the parameters in pixels scale (focal_radius, fx, fy, the skew s), the principal point moves
+// with the pixel grid (centres at integers: c' = (c + 1/2) f - 1/2), the others (distortion,
+// mirror shape in metres, angles) stay. What a resampled frame of a calibrated camera needs.
+// kInvalidArgument for a non-positive size, different factors on the two axes, or a model not
+// registered here (naming it).
+Result<CameraSpec> ResizedCameraSpec(const CameraSpec& spec, int width, int height);
+
 // The registered model names.
 std::span<const char* const> CameraModelNames();
 

@@ -29,8 +29,11 @@ struct FramePose {
   geom::SE3d T_world_camera;
 };
 
-// Every `step`-th frame's live pose (step >= 1; smaller counts as 1).
-std::vector<FramePose> LivePoses(const dataset::DatasetReader& reader, int step = 1);
+// Every `step`-th frame's live pose (step >= 1; smaller counts as 1). A frame the cart flagged
+// without a pose (kFlagPoseInvalid: no fix) has none to give and is left out; `without_pose`, when
+// given, counts those frames.
+std::vector<FramePose> LivePoses(const dataset::DatasetReader& reader, int step = 1,
+                                 std::size_t* without_pose = nullptr);
 // The poses of a bundle.json for the frames of `reader` it names, every `step`-th of them.
 Result<std::vector<FramePose>> BundlePoses(const dataset::DatasetReader& reader,
                                            const std::filesystem::path& bundle_json, int step = 1);
@@ -48,6 +51,7 @@ struct Run {
   camera::CameraSpec spec;
   std::unique_ptr<camera::CameraModel> camera;
   std::vector<FramePose> poses;
+  std::size_t frames_without_pose = 0;  // live poses: frames flagged without one, left out
 };
 
 // Opens DIR (a dataset directory), its camera and its poses. kNotFound / kIoError / kCorrupt
