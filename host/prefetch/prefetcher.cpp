@@ -310,7 +310,7 @@ Result<std::unique_ptr<Cut>> Cut::Create(PrefetchTree tree, BandwidthReader& rea
       order.push_back(c);
     }
   }
-  StepPlan root_plan{cut->tree_.root, {}};
+  StepPlan root_plan{cut->tree_.root, {}, {}};  // the root is a reference
   Result<DecodedImage> image = cut->Fetch(root_plan);
   if (!image.ok()) return image.status().WithContext("loading the root");
   cut->Cache(cut->tree_.root, std::move(image).value());
@@ -400,23 +400,55 @@ void Cut::Update(const ViewerState& viewer) {
   SortLists();
 }
 
-std::optional<Cut::StepPlan> Cut::Plan() const {
+void Cut::InFlight::Add(const StepPlan& plan, const PrefetchTree& tree) {
+  nodes.push_back(plan.node);
+  evictions.insert(evictions.end(), plan.evictions.begin(), plan.evictions.end());
+  bytes += tree.nodes[static_cast<std::size_t>(plan.node)].memory;
+  for (std::int32_t e : plan.evictions) freed += tree.nodes[static_cast<std::size_t>(e)].memory;
+}
+
+void Cut::InFlight::Remove(const StepPlan& plan, const PrefetchTree& tree) {
+  nodes.erase(std::find(nodes.begin(), nodes.end(), plan.node));
+  for (std::int32_t e : plan.evictions)
+    evictions.erase(std::find(evictions.begin(), evictions.end(), e));
+  bytes -= tree.nodes[static_cast<std::size_t>(plan.node)].memory;
+  for (std::int32_t e : plan.evictions) freed -= tree.nodes[static_cast<std::size_t>(e)].memory;
+}
+
+std::optional<Cut::StepPlan> Cut::Plan(const InFlight* in_flight) const {
   const std::int64_t now = clock_.NowNs();
+  const InFlight none;
+  const InFlight& fl = in_flight != nullptr ? *in_flight : none;
+  auto flying = [&](std::int32_t n) {
+    return std::find(fl.nodes.begin(), fl.nodes.end(), n) != fl.nodes.end();
+  };
+  auto reserved = [&](std::int32_t n) {
+    return std::find(fl.evictions.begin(), fl.evictions.end(), n) != fl.evictions.end() ||
+           std::any_of(fl.nodes.begin(), fl.nodes.end(), [&](std::int32_t g) {
+             return tree_.nodes[static_cast<std::size_t>(g)].parent == n;
+           });
+  };
+  // What the budget has left once the fetches in flight commit.
+  const auto room = static_cast<std::int64_t>(budget_) - static_cast<std::int64_t>(cached_bytes_) -
+                    static_cast<std::int64_t>(fl.bytes) + static_cast<std::int64_t>(fl.freed);
   for (std::int32_t f : fetch_) {
     const NodeState& fs = state_[static_cast<std::size_t>(f)];
     if (fs.failed_until_ns > now) continue;  // resting after a failed load
-    const std::uint64_t need = tree_.nodes[static_cast<std::size_t>(f)].memory;
-    StepPlan plan{f, {}};
-    std::uint64_t free = budget_ - cached_bytes_;
+    if (flying(f)) continue;                 // another fetch thread has it
+    const PrefetchNode& fn = tree_.nodes[static_cast<std::size_t>(f)];
+    StepPlan plan{f, {}, {}};
+    if (fn.stores_image() && fn.reference != kNoNode)
+      plan.reference = state_[Index(fn.reference)].image;
+    const auto need = static_cast<std::int64_t>(fn.memory);
+    std::int64_t free = room;
     if (need <= free) return plan;
-    const std::int32_t parent = tree_.nodes[static_cast<std::size_t>(f)].parent;
     for (std::int32_t e : evict_) {  // least likely first
       if (free >= need) break;
       const NodeState& es = state_[static_cast<std::size_t>(e)];
       if (!(es.probability < fs.probability)) break;  // the rest are at least as likely
-      if (e == tree_.root || e == parent || pinned(e)) continue;
+      if (e == tree_.root || e == fn.parent || pinned(e) || reserved(e)) continue;
       plan.evictions.push_back(e);
-      free += tree_.nodes[static_cast<std::size_t>(e)].memory;
+      free += static_cast<std::int64_t>(tree_.nodes[static_cast<std::size_t>(e)].memory);
     }
     if (free >= need) return plan;
     // The likeliest fetch node does not fit; the paper's swap stops here (the lists are sorted,
@@ -429,16 +461,12 @@ std::optional<Cut::StepPlan> Cut::Plan() const {
 Result<DecodedImage> Cut::Fetch(const StepPlan& plan) const {
   const PrefetchNode& node = tree_.nodes[Index(plan.node)];
   if (!node.stores_image()) return DecodedImage{};  // a placeholder: its ancestor's image
-  // Only the thread driving the cut changes it, and the reference is an ancestor of a node whose
-  // parent is cached, so it cannot leave before this fetch commits.
-  DecodedImage reference;
-  if (node.reference != kNoNode) {
-    const NodeState& rs = state_[Index(node.reference)];
-    if (!rs.cached || !rs.image) {
-      return FailedPrecondition("node " + std::to_string(plan.node) + ": its reference node " +
-                                std::to_string(node.reference) + " is not resident");
-    }
-    reference = rs.image;
+  // The reference is an ancestor of a node whose parent is cached, so Plan found it resident;
+  // the plan holds its image, which outlives an eviction while this fetch runs.
+  const DecodedImage& reference = plan.reference;
+  if (node.reference != kNoNode && !reference) {
+    return FailedPrecondition("node " + std::to_string(plan.node) + ": its reference node " +
+                              std::to_string(node.reference) + " is not resident");
   }
   auto bytes = reader_.Read(node.blob.offset, node.blob.size);
   if (!bytes.ok()) return bytes.status().WithContext("node " + std::to_string(plan.node));
@@ -638,6 +666,9 @@ Status PrefetcherOptions::Validate() const {
   SOI_RETURN_IF_ERROR(cut.Validate());
   if (!(update_hz >= 1 && update_hz <= 1000))
     return InvalidArgument("update_hz must be in [1, 1000]");
+  if (fetch_threads < 1 || fetch_threads > 64)
+    return InvalidArgument("fetch_threads must be in [1, 64], got " +
+                           std::to_string(fetch_threads));
   return Status::Ok();
 }
 
@@ -654,14 +685,17 @@ Result<std::unique_ptr<Prefetcher>> Prefetcher::Create(PrefetchTree tree,
   std::unique_ptr<Prefetcher> p(new Prefetcher(std::move(reader), options, clock));
   SOI_ASSIGN_OR_RETURN(
       p->cut_, Cut::Create(std::move(tree), *p->reader_, std::move(decode), options.cut, clock));
-  p->thread_ = std::thread([raw = p.get()] { raw->Run(); });
+  for (int k = 0; k < options.fetch_threads; ++k)
+    p->threads_.emplace_back([raw = p.get(), k] { raw->Run(k); });
   return p;
 }
 
 Prefetcher::~Prefetcher() {
   stop_ = true;
   idle_cv_.notify_all();
-  if (thread_.joinable()) thread_.join();
+  for (std::thread& t : threads_) {
+    if (t.joinable()) t.join();
+  }
 }
 
 void Prefetcher::SetViewer(const ViewerState& viewer) {
@@ -671,18 +705,22 @@ void Prefetcher::SetViewer(const ViewerState& viewer) {
   idle_ = false;
 }
 
-void Prefetcher::Run() {
+void Prefetcher::Run(int worker) {
   const auto period = static_cast<std::int64_t>(1e9 / options_.update_hz);
   while (!stop_) {
     const std::int64_t start = clock_.NowNs();
-    ViewerState viewer;
     std::uint64_t serial = 0;
     {
       std::lock_guard lock(viewer_mutex_);
-      viewer = viewer_;
       serial = viewer_serial_;
     }
-    {
+    if (worker == 0) {
+      ViewerState viewer;
+      {
+        std::lock_guard lock(viewer_mutex_);
+        viewer = viewer_;
+        serial = viewer_serial_;
+      }
       std::unique_lock lock(cut_mutex_);
       cut_->Update(viewer);
     }
@@ -690,16 +728,20 @@ void Prefetcher::Run() {
     while (!stop_ && clock_.NowNs() < start + period) {
       std::optional<Cut::StepPlan> plan;
       {
-        std::shared_lock lock(cut_mutex_);
-        plan = cut_->Plan();
+        // Exclusive: the plan and its entry among the fetches in flight go together.
+        std::unique_lock lock(cut_mutex_);
+        plan = cut_->Plan(&in_flight_);
+        if (plan) {
+          in_flight_.Add(*plan, cut_->tree());
+        } else {
+          nothing_to_do = in_flight_.nodes.empty();
+        }
       }
-      if (!plan) {
-        nothing_to_do = true;
-        break;
-      }
+      if (!plan) break;
       // The read and the decode run without the lock: frames keep rendering meanwhile.
       Result<DecodedImage> image = cut_->Fetch(*plan);
       std::unique_lock lock(cut_mutex_);
+      in_flight_.Remove(*plan, cut_->tree());
       if (cut_->Commit(*plan, std::move(image))) ++version_;
     }
     if (nothing_to_do) {

@@ -14,6 +14,7 @@
 //
 // Usage: prefetch_table3_real_bench --sea SIZE=FILE [--sea SIZE=FILE ...] [--out DIR]
 //          [--walk "x,y x,y ..."] [--budget-mb MB] [--rate MBps] [--no-model] [--speeds a,b,c]
+//          [--fetch-threads N]   (the real prefetcher's read-and-decode threads; default 2)
 //   SIZE is the row of the table (256, 512 or 1024); the walk defaults to a loop around the
 //   middle half of the capture's bounding box. Writes DIR/prefetch_table3_real.json and .svg.
 // scripts/bench-table3 makes the containers (a zigzag over the gallery's cabinet) and runs this.
@@ -24,6 +25,8 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <mutex>
 #include <set>
 #include <sstream>
 #include <string>
@@ -51,6 +54,7 @@ struct Args {
   double budget_mb = 256;
   double rate_mbps = 40;
   bool model = true;
+  int fetch_threads = prefetch::PrefetcherOptions{}.fetch_threads;
   std::vector<double> speeds{bench::kSpeeds.begin(), bench::kSpeeds.end()};
 };
 
@@ -90,13 +94,16 @@ prefetch::DecodeFn TimedDecode(const Sea& s, bench::RunResult& r, ManualClock* c
   const sea::SeaDirectory& dir = s.file->directory();
   prefetch::DecodeFn decode =
       prefetch::SeaBlobDecoder(dir, prefetch::SeaImageDecoder(dir, *s.decoder));
-  return [decode, &r, clock](std::int32_t node, std::span<const std::uint8_t> bytes,
-                             const prefetch::DecodedImage& ref) -> Result<prefetch::DecodedImage> {
+  auto mutex = std::make_shared<std::mutex>();  // the fetch threads decode at once
+  return [decode, &r, clock, mutex](
+             std::int32_t node, std::span<const std::uint8_t> bytes,
+             const prefetch::DecodedImage& ref) -> Result<prefetch::DecodedImage> {
     const auto t0 = std::chrono::steady_clock::now();
     Result<prefetch::DecodedImage> out = decode(node, bytes, ref);
     const auto ns =
         std::chrono::duration_cast<std::chrono::nanoseconds>(std::chrono::steady_clock::now() - t0)
             .count();
+    std::lock_guard lock(*mutex);
     if (clock != nullptr) clock->AdvanceBy(ns);
     r.decode_s += static_cast<double>(ns) * 1e-9;
     ++r.decodes;
@@ -118,6 +125,7 @@ Result<bench::RunResult> RunRealWalk(const Sea& s, const bench::Walk& walk, doub
   prefetch::BandwidthReader* reader_view = reader.get();
   prefetch::PrefetcherOptions po;
   po.cut.budget_mb = args.budget_mb;
+  po.fetch_threads = args.fetch_threads;
   SOI_ASSIGN_OR_RETURN(
       auto pf, prefetch::Prefetcher::Create(prefetch::FromSeaDirectory(dir), std::move(reader),
                                             TimedDecode(s, r, nullptr), po, clock));
@@ -232,6 +240,8 @@ int main(int argc, char** argv) {
       args.budget_mb = std::stod(value());
     } else if (k == "--rate") {
       args.rate_mbps = std::stod(value());
+    } else if (k == "--fetch-threads") {
+      args.fetch_threads = std::stoi(value());
     } else if (k == "--no-model") {
       args.model = false;
     } else if (k == "--speeds") {

@@ -8,6 +8,8 @@
 #include <filesystem>
 #include <fstream>
 #include <set>
+#include <thread>
+#include <vector>
 
 #include "prefetch_tree_util.hpp"
 #include "soi/host/prefetch/prefetcher.hpp"
@@ -388,6 +390,65 @@ TEST(Prefetcher, ThreadServesFramesAndPinnedImagesStay) {
   frame = Prefetcher::Frame{};                // unpins
   Prefetcher::Frame there = (*p)->Acquire(v.position, locator.get());
   EXPECT_TRUE(there.surrounding().inside);
+}
+
+// GIVEN a fetch in flight, WHEN another fetch thread plans, THEN it takes another node and does
+// not evict the in-flight node's parent (its commit would find the node gone from the fetch list).
+TEST(Cut, PlanSkipsNodesInFlightAndKeepsTheirParents) {
+  auto f = MakeGrid(8, 8, 0.1, "in_flight");
+  ManualClock clock;
+  auto reader = BandwidthReader::Open(f->file, {0, false}, clock);
+  ASSERT_TRUE(reader.ok());
+  auto cut = Cut::Create(f->built.tree, **reader, testing::DecodeTestBlob, CutOptions{}, clock);
+  ASSERT_TRUE(cut.ok());
+  (*cut)->Update(ViewerState{});
+  auto first = (*cut)->Plan();
+  ASSERT_TRUE(first.has_value());
+  Cut::InFlight flying;
+  flying.Add(*first, f->built.tree);
+  auto second = (*cut)->Plan(&flying);
+  ASSERT_TRUE(second.has_value());
+  EXPECT_NE(second->node, first->node);
+  const std::int32_t parent = f->built.tree.nodes[static_cast<std::size_t>(first->node)].parent;
+  for (std::int32_t e : second->evictions) EXPECT_NE(e, parent);
+  // Both commit: the cut holds both and its invariants.
+  EXPECT_TRUE((*cut)->Commit(*second, (*cut)->Fetch(*second)));
+  EXPECT_TRUE((*cut)->Commit(*first, (*cut)->Fetch(*first)));
+  EXPECT_EQ((*cut)->CheckInvariants(), "");
+}
+
+// Four fetch threads under a budget of a few images, the viewer moving all the while: the cut
+// stays whole after every move, no fetch fails, and the viewer ends up surrounded.
+TEST(Prefetcher, SeveralFetchThreadsKeepTheCutWhole) {
+  auto f = MakeGrid(16, 16, 0.1, "fetch_threads");
+  auto reader = BandwidthReader::Open(f->file, {0, false}, SteadyClock::Instance());
+  ASSERT_TRUE(reader.ok());
+  PrefetcherOptions o;
+  o.cut.budget_mb = 0.05;
+  o.update_hz = 200;
+  o.fetch_threads = 4;
+  auto p = Prefetcher::Create(f->built.tree, std::move(reader).value(), testing::DecodeTestBlob, o);
+  ASSERT_TRUE(p.ok()) << p.status().ToString();
+  auto locator = (*p)->NewLocator();
+  ViewerState v;
+  for (int k = 0; k < 200; ++k) {
+    const double t = 0.05 * k;
+    v.position = {0.75 + 0.6 * std::cos(t), 0.75 + 0.6 * std::sin(t)};
+    v.velocity = {-0.6 * std::sin(t), 0.6 * std::cos(t)};
+    (*p)->SetViewer(v);
+    Prefetcher::Frame frame = (*p)->Acquire(v.position, locator.get());
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+    ASSERT_EQ((*p)->CheckInvariants(), "") << "after move " << k;
+  }
+  ASSERT_TRUE((*p)->WaitIdle(10));
+  EXPECT_TRUE((*p)->Acquire(v.position, locator.get()).surrounding().inside);
+  const CutStats st = (*p)->stats();
+  EXPECT_EQ(st.load_errors, 0u) << st.last_error;
+  EXPECT_GT(st.nodes_evicted, 0u);
+  EXPECT_GE(st.bytes_read, st.bytes_cached);
+  PrefetcherOptions bad;
+  bad.fetch_threads = 0;
+  EXPECT_NE(bad.Validate().message().find("fetch_threads"), std::string::npos);
 }
 
 }  // namespace

@@ -159,7 +159,8 @@ class BandwidthReader {
 using DecodedImage = std::shared_ptr<const void>;
 // Turns a node's bytes into its image; `reference` is the decoded image of the node's reference
 // (PrefetchNode::reference, resident by the cut's invariant), null when it has none. Runs on the
-// prefetching thread (the decode is part of the fetch's cost). An error leaves the node uncached
+// prefetcher's fetch threads, several at once (PrefetcherOptions::fetch_threads), so it must be
+// thread-safe (the decode is part of the fetch's cost). An error leaves the node uncached
 // (it is counted and retried later, never taken down with the prefetcher).
 using DecodeFn = std::function<Result<DecodedImage>(
     std::int32_t node, std::span<const std::uint8_t> bytes, const DecodedImage& reference)>;
@@ -216,11 +217,24 @@ class Cut {
   // more likely than what it would displace, or the budget cannot fit it). Fetch reads and
   // decodes (no change to the cut). Commit evicts and caches; it drops the swap when an eviction
   // got pinned meanwhile. A failed Fetch is counted and the node rests for retry_after_s.
+  // Several fetches may be in flight at once (Prefetcher's fetch threads): Plan skips the nodes
+  // in flight, neither evicts their parents nor what their plans evict, counts the memory they
+  // will hold and free, and takes the reference's decoded image into the plan (so Fetch reads
+  // nothing of the cut); Commit drops a swap the cut moved away from.
   struct StepPlan {
     std::int32_t node = kNoNode;
     std::vector<std::int32_t> evictions;
+    DecodedImage reference;  // the decoded image of the node's reference, when it has one
   };
-  std::optional<StepPlan> Plan() const;
+  struct InFlight {
+    std::vector<std::int32_t> nodes;      // being fetched
+    std::vector<std::int32_t> evictions;  // planned to make room for them
+    std::uint64_t bytes = 0;              // memory the nodes will hold
+    std::uint64_t freed = 0;              // memory the evictions will free
+    void Add(const StepPlan& plan, const PrefetchTree& tree);
+    void Remove(const StepPlan& plan, const PrefetchTree& tree);
+  };
+  std::optional<StepPlan> Plan(const InFlight* in_flight = nullptr) const;
   Result<DecodedImage> Fetch(const StepPlan& plan) const;
   bool Commit(const StepPlan& plan, Result<DecodedImage> image);
   // Plan, Fetch and Commit in one go; false when there was nothing to do or the swap failed.
@@ -289,6 +303,10 @@ class Cut {
 struct PrefetcherOptions {
   CutOptions cut;
   double update_hz = 20;  // recompute the probabilities this often (the paper: 10 to 30)
+  // Threads that read and decode, each one swap at a time (the first also recomputes the
+  // probabilities): decoding, not the disk, bounds how fast the cut follows a viewer, and a
+  // residual's decode (the proxy warp) is single-threaded.
+  int fetch_threads = 2;
   Status Validate() const;
 };
 
@@ -350,7 +368,7 @@ class Prefetcher {
 
  private:
   Prefetcher(std::unique_ptr<BandwidthReader> reader, PrefetcherOptions options, Clock& clock);
-  void Run();
+  void Run(int worker);
   void UnpinAll(const std::array<std::int32_t, 3>& nodes, int size);
 
   std::unique_ptr<BandwidthReader> reader_;
@@ -366,7 +384,8 @@ class Prefetcher {
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> misses_{0};
   std::atomic<std::uint64_t> version_{0};
-  std::thread thread_;
+  Cut::InFlight in_flight_;  // the fetch threads' plans being fetched (under cut_mutex_)
+  std::vector<std::thread> threads_;
 };
 
 }  // namespace soi::prefetch
