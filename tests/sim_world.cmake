@@ -24,3 +24,7 @@ soi_gtest(sim_capture_process_tests LABEL hil
 target_compile_definitions(sim_capture_process_tests
                            PRIVATE SOI_SIM_CAPTURE="$<TARGET_FILE:soi-sim-capture>")
 add_dependencies(sim_capture_process_tests soi-sim-capture)
+if(TARGET soi)  # `soi compress` on the capture, where the host is built
+  target_compile_definitions(sim_capture_process_tests PRIVATE SOI_CLI="$<TARGET_FILE:soi>")
+  add_dependencies(sim_capture_process_tests soi)
+endif()

@@ -177,6 +177,9 @@ void RunCompress(const CompressArgs& a) {
   for (const std::string& note : s.notes) std::printf("  note: %s\n", note.c_str());
   if (!a.json.empty()) {
     nlohmann::json j = {{"images", s.images},
+                        {"frames_without_pose", opened->frames_without_pose},
+                        {"width", in.camera.width},
+                        {"height", in.camera.height},
                         {"nodes", s.nodes},
                         {"depth", s.depth},
                         {"references", s.references},

@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <sstream>
 #include <string>
 
 #include "soi/common/dataset/reader.hpp"
@@ -58,5 +59,45 @@ TEST(SimCapture, LivePoseIsTheCartsOwnFixNotTheTruth) {
   EXPECT_LT(worst, 0.5) << "a fix half a metre off";
   fs::remove_all(root);
 }
+
+#ifdef SOI_CLI
+// `soi compress` on that capture: only the frames the cart placed go into the sea (a frame flagged
+// without a fix has no pose to stand at), and --width stores them resampled with their camera.
+TEST(SimCapture, CompressTakesFramesWithAFixAtTheWidthAsked) {
+  const fs::path root = sim::hil::TempPath("soi_sim_capture_compress");
+  fs::create_directories(root);
+  ASSERT_EQ(Capture(root / "run", ""), 0) << "see " << (root / "run.log");
+  auto reader = dataset::DatasetReader::Open(root / "run" / "dataset");
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  std::size_t placed = 0;
+  for (std::size_t k = 0; k < (*reader)->frame_count(); ++k)
+    placed += ((*reader)->record(k).flags & dataset::kFlagPoseInvalid) == 0 ? 1 : 0;
+  const std::size_t unplaced = (*reader)->frame_count() - placed;
+  auto compress = [&](const std::string& args) {
+    const std::string cmd = std::string(SOI_CLI) + " compress " + (root / "run").string() + " " +
+                            args + " > " + (root / "compress.log").string() + " 2>&1";
+    return std::system(cmd.c_str());
+  };
+  ASSERT_EQ(compress("--width 192 -o " + (root / "sea.soi").string() + " --json " +
+                     (root / "sea.json").string()),
+            0)
+      << "see " << (root / "compress.log");
+  std::ifstream in(root / "sea.json");
+  const nlohmann::json j = nlohmann::json::parse(in);
+  EXPECT_EQ(j.at("images").get<std::size_t>(), placed);
+  EXPECT_EQ(j.at("frames_without_pose").get<std::size_t>(), unplaced);
+  EXPECT_EQ(j.at("width").get<int>(), 192);
+  EXPECT_EQ(j.at("height").get<int>(), 192);
+  EXPECT_GT(j.at("mean_psnr").get<double>(), 30.0);
+  // A width the frames cannot be resampled to in whole pixels is refused, naming the option.
+  EXPECT_NE(compress("--width 500 -o " + (root / "bad.soi").string()), 0);
+  std::ifstream log(root / "compress.log");
+  std::stringstream text_stream;
+  text_stream << log.rdbuf();
+  const std::string text = text_stream.str();
+  EXPECT_NE(text.find("--width 500"), std::string::npos) << text;
+  fs::remove_all(root);
+}
+#endif  // SOI_CLI
 
 }  // namespace
