@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <limits>
 #include <numbers>
 #include <random>
+
+#include "soi/common/camera/camera_compare.hpp"
 
 namespace soi::sim {
 
@@ -117,6 +120,27 @@ Result<camera::CameraSpec> AssembleCamera(const camera::CameraSpec& nominal,
   s.parameters["max_field_angle_deg"] = max_field;
   SOI_RETURN_IF_ERROR(camera::CreateCameraModel(s).status().WithContext("assembled camera"));
   return s;
+}
+
+Result<camera::CameraSpec> AssembledNominalCamera(int width, int height,
+                                                  const std::string& assembly, std::uint64_t seed,
+                                                  std::string* report) {
+  SOI_ASSIGN_OR_RETURN(const AssemblyTolerances tolerances, ParseAssembly(assembly));
+  const camera::CameraSpec nominal = camera::NominalParaboloidSpec(width, height);
+  SOI_ASSIGN_OR_RETURN(camera::CameraSpec spec, AssembleCamera(nominal, tolerances, seed));
+  if (report != nullptr) {
+    report->clear();
+    const Result<camera::CameraDifference> diff = camera::CompareCameras(nominal, spec);
+    if (diff.ok() && !tolerances.IsIdeal()) {
+      char line[160];
+      std::snprintf(line, sizeof line,
+                    "a %s mirror assembly, %.1f px RMS (%.1f px at most) from the nominal "
+                    "paraboloid",
+                    assembly.c_str(), diff->rms_px, diff->max_px);
+      *report = line;
+    }
+  }
+  return spec;
 }
 
 }  // namespace soi::sim

@@ -10,8 +10,12 @@
 // cart's own fix (`--live-pose tracker`, the default: every frame detected at full resolution and
 // solved from its bearings, PoseFromBearings, against the building's surveyed map, which is also
 // the metadata's fiducials), or, as a labelled oracle, the truth (`--live-pose truth`, with the
-// scene's exact tags: to measure the host stages after capture alone). The camera is the one the
-// frames are rendered with (an oracle on the intrinsics either way).
+// scene's exact tags: to measure the host stages after capture alone). The frames are rendered
+// through the true camera (the nominal paraboloid as a typical mirror assembly makes it, as
+// soi-sim's: `--camera-assembly`, or the spec of `--camera FILE`); the cart states what it knows
+// (`--intrinsics`: the nominal spec by default, a calibration's camera.yaml, or `oracle`, the true
+// camera, labelled), and its fix and the metadata use that. `--camera-truth FILE` writes the true
+// spec for scoring.
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -40,6 +44,7 @@
 #include "soi/common/scene/floor.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
+#include "soi/hw_sim/frames/camera_assembly.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 #include "soi/hw_sim/world/survey.hpp"
@@ -153,7 +158,9 @@ class CartFix {
 int main(int argc, char** argv) {
   CLI::App app{"Renders a zigzag capture of a scene into a dataset, with its truth log"};
   std::string scene_arg = "gallery", out_dir, camera_file, heading = "travel",
-              live_pose = "tracker";
+              live_pose = "tracker", camera_assembly = "typical", camera_truth,
+              intrinsics = "nominal";
+  std::uint64_t assembly_seed = 0;
   double spacing = 0.05, speed = 0.3, read_noise = 0, shot_noise = 0;
   int size = 1024, quality = 90, spp = 1, threads = 0;
   std::int64_t limit = 0;
@@ -168,7 +175,19 @@ int main(int argc, char** argv) {
   app.add_option("--limit", limit, "stop after this many frames (0: the whole walk)")
       ->check(CLI::NonNegativeNumber);
   app.add_option("--seed", seed, "renderer seed (sensor noise, antialiasing jitter)");
-  app.add_option("--camera", camera_file, "camera spec YAML (default: the simulator's paraboloid)");
+  app.add_option("--camera", camera_file,
+                 "the true camera's spec YAML (default: the nominal paraboloid as "
+                 "--camera-assembly makes it)");
+  app.add_option("--camera-assembly", camera_assembly,
+                 "without --camera: typical (a real mirror and lens's tolerances) or ideal (the "
+                 "nominal exactly)")
+      ->check(CLI::IsMember({"typical", "ideal"}));
+  auto* assembly_seed_opt = app.add_option("--camera-assembly-seed", assembly_seed,
+                                           "which typical assembly (default --seed)");
+  app.add_option("--camera-truth", camera_truth, "write the true camera spec (YAML) here");
+  app.add_option("--intrinsics", intrinsics,
+                 "the camera the cart states: nominal (the mirror's spec), a calibration's "
+                 "camera.yaml, or oracle (the true camera, labelled)");
   app.add_option("--quality", quality, "JPEG quality of the frames")->check(CLI::Range(1, 100));
   app.add_option("--spp", spp, "samples per pixel")->check(CLI::Range(1, 256));
   app.add_option("--read-noise", read_noise, "sensor read noise (linear signal)");
@@ -193,14 +212,48 @@ int main(int argc, char** argv) {
   Result<scene::Scene> scene = scene::LoadScene(scene_path);
   if (!scene.ok()) return Fail(scene.status().message());
 
-  camera::CameraSpec spec = camera::NominalParaboloidSpec(size, size);
+  // The true camera the frames are rendered through, and the one the cart states.
+  camera::CameraSpec spec;
   if (!camera_file.empty()) {
+    if (assembly_seed_opt->count() > 0 || camera_assembly != "typical")
+      return Fail("--camera-assembly: not with --camera (that file is the true camera)");
     auto loaded = camera::LoadCameraSpec(camera_file);
     if (!loaded.ok()) return Fail("--camera: " + loaded.status().message());
     spec = *loaded;
+  } else {
+    std::string report;
+    auto assembled =
+        sim::AssembledNominalCamera(size, size, camera_assembly,
+                                    assembly_seed_opt->count() > 0 ? assembly_seed : seed, &report);
+    if (!assembled.ok()) return Fail("--camera-assembly: " + assembled.status().message());
+    spec = *assembled;
+    if (!report.empty()) std::cerr << "soi-sim-capture: camera: " << report << "\n";
   }
   auto model = camera::CreateCameraModel(spec);
   if (!model.ok()) return Fail("camera: " + model.status().message());
+  if (!camera_truth.empty()) {
+    std::ofstream t(camera_truth, std::ios::trunc);
+    t << camera::CameraSpecToYaml(spec);
+    if (!t) return Fail("--camera-truth: cannot write " + camera_truth);
+  }
+  camera::CameraSpec stated = camera::NominalParaboloidSpec(spec.width, spec.height);
+  std::string stated_label = "nominal spec (uncalibrated)";
+  if (intrinsics == "oracle") {
+    stated = spec;
+    stated_label = "oracle: the true camera";
+  } else if (intrinsics != "nominal") {
+    auto loaded = camera::LoadCameraSpec(intrinsics);
+    if (!loaded.ok()) return Fail("--intrinsics: " + loaded.status().message());
+    if (loaded->width != spec.width || loaded->height != spec.height) {
+      return Fail("--intrinsics " + intrinsics + ": a " + std::to_string(loaded->width) + "x" +
+                  std::to_string(loaded->height) + " camera for " + std::to_string(spec.width) +
+                  "x" + std::to_string(spec.height) + " frames");
+    }
+    stated = *loaded;
+    stated_label = "calibrated: " + std::filesystem::path(intrinsics).filename().string();
+  }
+  auto stated_model = camera::CreateCameraModel(stated);
+  if (!stated_model.ok()) return Fail("--intrinsics: " + stated_model.status().message());
   auto renderer = sim::SceneRenderer::Create(*scene);
   if (!renderer.ok()) return Fail(renderer.status().message());
 
@@ -219,7 +272,7 @@ int main(int argc, char** argv) {
   const bool oracle_pose = live_pose == "truth";
   dataset::Metadata meta;
   meta.software_version = "soi-sim-capture 1";
-  meta.camera_intrinsics = camera::CameraSpecToJson(spec);
+  meta.camera_intrinsics = camera::CameraSpecToJson(stated);
   const sim::CartGeometry geometry;
   std::unique_ptr<CartFix> fix;
   if (oracle_pose) {
@@ -240,7 +293,7 @@ int main(int argc, char** argv) {
     const Result<sim::SimulatedSurvey> survey = sim::SurveyScene(*scene, so);
     if (!survey.ok()) return Fail("survey: " + survey.status().message());
     meta.fiducials = survey->survey.MetadataFiducials();
-    auto f = CartFix::Create(*scene, survey->survey, **model,
+    auto f = CartFix::Create(*scene, survey->survey, **stated_model,
                              geom::SE3d(geometry.camera_rotation, geometry.camera_offset_m));
     if (!f.ok()) return Fail("tracker: " + f.status().message());
     fix = std::move(f).value();
@@ -250,6 +303,7 @@ int main(int argc, char** argv) {
                  {"capture", "soi-sim-capture"},
                  {"live_pose", oracle_pose ? "truth (oracle)" : "tracker: fix per frame"},
                  {"fiducial_map", oracle_pose ? "oracle: scene" : "survey (soi-sim survey)"},
+                 {"intrinsics", stated_label},
                  {"spacing_m", spacing},
                  {"heading", heading},
                  {"seed", seed},

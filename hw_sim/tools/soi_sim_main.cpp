@@ -276,20 +276,13 @@ int main(int argc, char** argv) {
   }
   if (camera_file.empty()) {
     // No spec given: the nominal paraboloid as a real assembly makes it.
-    const Result<AssemblyTolerances> tolerances = ParseAssembly(camera_assembly);
-    if (!tolerances.ok()) return Fail("--camera-assembly: " + tolerances.status().message());
-    const camera::CameraSpec nominal = camera::NominalParaboloidSpec(camera.width, camera.height);
+    std::string report;
     auto assembled =
-        AssembleCamera(nominal, *tolerances, assembly_seed_opt->count() > 0 ? assembly_seed : seed);
+        AssembledNominalCamera(camera.width, camera.height, camera_assembly,
+                               assembly_seed_opt->count() > 0 ? assembly_seed : seed, &report);
     if (!assembled.ok()) return Fail("--camera-assembly: " + assembled.status().message());
     camera.spec = *assembled;
-    const Result<camera::CameraDifference> diff = camera::CompareCameras(nominal, camera.spec);
-    if (diff.ok() && !tolerances->IsIdeal()) {
-      std::fprintf(stderr,
-                   "soi-sim: camera: a %s mirror assembly, %.1f px RMS (%.1f px at most) "
-                   "from the nominal paraboloid\n",
-                   camera_assembly.c_str(), diff->rms_px, diff->max_px);
-    }
+    if (!report.empty()) std::fprintf(stderr, "soi-sim: camera: %s\n", report.c_str());
   } else if (assembly_seed_opt->count() > 0 || camera_assembly != "typical") {
     return Fail("--camera-assembly: not with --camera (that file is the true camera)");
   }

@@ -36,10 +36,11 @@ class ViewerSourceTest : public testing::Test {
     run_ = new fs::path(fs::path(testing::TempDir()) / ("viewer_run-" + std::to_string(getpid())));
     fs::remove_all(*run_);
     // Rows 0.4 m apart over x 0.6-3.4, y 0.6-2.2 of the hall. The viewer's reconstruction is
-    // under test, not the poses: the true poses, as a labelled oracle.
+    // under test, not the poses nor the intrinsics: the true poses and the true camera, as
+    // labelled oracles.
     const std::string cmd = std::string(SOI_SIM_CAPTURE) +
                             " --scene gallery --spacing 0.4 --size 256 --region 0.4 0.4 3.4 2.2"
-                            " --live-pose truth --threads 2 --out " +
+                            " --live-pose truth --intrinsics oracle --threads 2 --out " +
                             run_->string() + " > /dev/null 2>&1";
     ASSERT_EQ(Shell(cmd), 0) << cmd;
   }

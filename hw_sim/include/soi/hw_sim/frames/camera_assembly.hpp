@@ -49,4 +49,12 @@ Result<AssemblyTolerances> ParseAssembly(const std::string& name);
 Result<camera::CameraSpec> AssembleCamera(const camera::CameraSpec& nominal,
                                           const AssemblyTolerances& tolerances, std::uint64_t seed);
 
+// The simulator's true camera when no spec is given: the nominal paraboloid of width x height
+// assembled with the named tolerances ("typical" or "ideal", as ParseAssembly). `report`, when
+// given, gets a line saying how far the assembly is from the nominal (empty for "ideal").
+// Errors name the assembly.
+Result<camera::CameraSpec> AssembledNominalCamera(int width, int height,
+                                                  const std::string& assembly, std::uint64_t seed,
+                                                  std::string* report = nullptr);
+
 }  // namespace soi::sim
