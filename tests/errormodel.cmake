@@ -10,3 +10,14 @@ soi_gtest(errormodel_controller_tests LABEL unit
   LIBS calibration_synthetic soi::errormodel soi::calibration)
 target_compile_definitions(errormodel_controller_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
 target_compile_options(errormodel_controller_tests PRIVATE -Wno-null-dereference)
+
+# The office end to end on estimated inputs (calibration, the cart's fixes, bundle, bound), as
+# processes: soi-sim-capture and soi.
+if(TARGET soi-sim-capture AND TARGET soi)
+  soi_gtest(estimated_inputs_tests LABEL hil TIMEOUT 300
+    SOURCES hil/estimated_inputs_test.cpp
+    LIBS soi::core)
+  target_compile_definitions(estimated_inputs_tests PRIVATE
+    SOI_SIM_CAPTURE="$<TARGET_FILE:soi-sim-capture>" SOI_CLI="$<TARGET_FILE:soi>")
+  add_dependencies(estimated_inputs_tests soi-sim-capture soi)
+endif()

@@ -108,6 +108,12 @@ nlohmann::json BundleToJson(const CalibrationProblem& problem, const BundleResul
     std::vector<double> m(c.covariance.data(), c.covariance.data() + 36);
     cov.push_back({{"frame", c.frame}, {"covariance", m}});
   }
+  // The tags the solve moved well away from their surveyed place: the survey's blunders.
+  nlohmann::json prior_outliers = nlohmann::json::array();
+  for (const PriorOutlier& q : s.prior_outliers) {
+    prior_outliers.push_back(
+        {{"family", q.family}, {"id", q.id}, {"moved_m", q.moved_m}, {"sigmas", q.sigmas}});
+  }
   nlohmann::json rounds = nlohmann::json::array();
   for (const AlternationRound& r : s.rounds) {
     rounds.push_back({{"round", r.round},
@@ -146,7 +152,8 @@ nlohmann::json BundleToJson(const CalibrationProblem& problem, const BundleResul
             {"covariance_ok", s.covariance_ok},
             {"covariance_frames", s.covariances.size()},
             {"covariance_time_s", s.covariance_time_s},
-            {"covariance_message", s.covariance_message}}},
+            {"covariance_message", s.covariance_message},
+            {"prior_outliers", prior_outliers}}},
           {"camera_height_m", result.camera_height_m},
           {"frames", frames},
           {"fiducials", tags},

@@ -6,7 +6,8 @@
 // ray tracer through the camera spec (the simulator's default paraboloid, or --camera FILE) from
 // the camera pose the cart would have there, and writes RUN/dataset (a real capture dataset: JPEG
 // frames, records with a live pose, metadata with camera, floor plan and fiducials) and
-// RUN/truth.csv (the CSV form of soi-sim --truth-log). No cart and no drive: the live pose is the
+// RUN/truth.csv (the CSV form of soi-sim --truth-log; with a surveyed map, RUN/survey-truth.csv:
+// what the survey got wrong, per tag). No cart and no drive: the live pose is the
 // cart's own fix (`--live-pose tracker`, the default: every frame detected at full resolution and
 // solved from its bearings, PoseFromBearings, against the building's surveyed map, which is also
 // the metadata's fiducials), or, as a labelled oracle, the truth (`--live-pose truth`, with the
@@ -293,6 +294,14 @@ int main(int argc, char** argv) {
     const Result<sim::SimulatedSurvey> survey = sim::SurveyScene(*scene, so);
     if (!survey.ok()) return Fail("survey: " + survey.status().message());
     meta.fiducials = survey->survey.MetadataFiducials();
+    // What the survey got wrong, beside truth.csv: for scoring the bundle's outliers only.
+    std::ofstream errors(run / "survey-truth.csv", std::ios::trunc);
+    errors << "family,id,position_error_m,normal_error_deg,blunder\n";
+    for (const sim::SurveyError& e : survey->errors) {
+      errors << scene::TagFamilyName(e.family) << ',' << e.id << ',' << e.position_error_m << ','
+             << e.normal_error_deg << ',' << (e.blunder ? 1 : 0) << '\n';
+    }
+    if (!errors) return Fail("cannot write " + (run / "survey-truth.csv").string());
     auto f = CartFix::Create(*scene, survey->survey, **stated_model,
                              geom::SE3d(geometry.camera_rotation, geometry.camera_offset_m));
     if (!f.ok()) return Fail("tracker: " + f.status().message());
