@@ -1,11 +1,12 @@
-// The office, end to end on what a real cart and host would have: the simulator renders through a
-// typical mirror assembly and the cart knows only the mirror's nominal spec and a surveyed map
-// with its blunders. A coarse calibration zigzag and `soi calibrate intrinsics` give the camera;
-// the capture states it; `soi bundle` adjusts the cart's own fixes against the survey prior;
-// `soi error-model --method covariance` bounds each pose. The truth (truth.csv, the camera truth,
-// survey-truth.csv) only scores, against the goals of docs/calibration.md and docs/error-model.md:
-// bundle poses within 1 cm and 0.2 deg RMS, every mis-recorded tag flagged, the bound valid in at
-// least 99.9 % of frames with a median bound / true error of at most 4.
+// The office and the gallery's hall, end to end on what a real cart and host would have: the
+// simulator renders through a typical mirror assembly and the cart knows only the mirror's nominal
+// spec and a surveyed map with its blunders. A coarse calibration zigzag and `soi calibrate
+// intrinsics` give the camera; the capture states it; `soi bundle` adjusts the cart's own fixes
+// against the survey prior; `soi error-model --method covariance` bounds each pose. The truth
+// (truth.csv, the camera truth, survey-truth.csv) only scores, against the goals of
+// docs/calibration.md and docs/error-model.md: bundle poses within 1 cm and 0.2 deg RMS, every
+// mis-recorded tag flagged, the bound valid in at least 99.9 % of frames with a median bound / true
+// error of at most 4.
 #include <gtest/gtest.h>
 
 #include <cstdio>
@@ -39,10 +40,14 @@ nlohmann::json Json(const fs::path& p) {
   return nlohmann::json::parse(Slurp(p));
 }
 
-TEST(EstimatedInputs, OfficeCalibratedBundledAndBoundedMeetsItsGoals) {
-  const fs::path root = soi::sim::hil::TempPath("soi_estimated_inputs");
+// Calibration zigzag, calibration, capture, bundle and bound on one scene; `run_args` says where
+// and how densely the capture goes.
+void CalibrateBundleAndBound(const std::string& scene, const std::string& run_args,
+                             int min_frames) {
+  const fs::path root = soi::sim::hil::TempPath("soi_estimated_inputs_" + scene);
   fs::create_directories(root);
-  const std::string capture = std::string(SOI_SIM_CAPTURE) + " --scene office --size 512 ";
+  const std::string capture =
+      std::string(SOI_SIM_CAPTURE) + " --scene " + scene + " --size 512 --threads 2 ";
   const std::string soi = std::string(SOI_CLI) + " ";
   // Calibration: rows 0.5 m apart with the nominal spec, then the fit.
   ASSERT_EQ(Shell(capture + "--spacing 0.5 --camera-truth " + (root / "true.yaml").string() +
@@ -57,11 +62,11 @@ TEST(EstimatedInputs, OfficeCalibratedBundledAndBoundedMeetsItsGoals) {
       << Slurp(root / "intrinsics.log");
   ASSERT_TRUE(fs::exists(root / "intrinsics" / "camera.yaml"));
   // The capture, its live poses the cart's fixes with the calibrated camera.
-  ASSERT_EQ(Shell(capture + "--spacing 0.2 --intrinsics " +
-                      (root / "intrinsics" / "camera.yaml").string() + " --out " +
-                      (root / "run").string(),
-                  root / "run.log"),
-            0)
+  ASSERT_EQ(
+      Shell(capture + run_args + " --intrinsics " + (root / "intrinsics" / "camera.yaml").string() +
+                " --out " + (root / "run").string(),
+            root / "run.log"),
+      0)
       << Slurp(root / "run.log");
   const fs::path dataset = root / "run" / "dataset";
   ASSERT_EQ(Shell(soi + "bundle " + dataset.string() + " --covariance-frames -1 --out " +
@@ -77,11 +82,11 @@ TEST(EstimatedInputs, OfficeCalibratedBundledAndBoundedMeetsItsGoals) {
       0)
       << Slurp(root / "eval.json");
   const nlohmann::json eval = Json(root / "eval.json");
-  RecordProperty("bundle_position_rms_mm",
-                 std::to_string(eval["position_rms_m"].get<double>() * 1e3));
+  ::testing::Test::RecordProperty("bundle_position_rms_mm",
+                                  std::to_string(eval["position_rms_m"].get<double>() * 1e3));
   EXPECT_LE(eval["position_rms_m"].get<double>(), 0.01);
   EXPECT_LE(eval["heading_rms_deg"].get<double>(), 0.2);
-  EXPECT_GE(eval["frames"].get<int>(), 140);
+  EXPECT_GE(eval["frames"].get<int>(), min_frames);
   // Every tag the survey mis-recorded is one the bundle says disagrees with it.
   std::set<int> flagged;
   const nlohmann::json bundle_json = Json(bundle);
@@ -112,15 +117,24 @@ TEST(EstimatedInputs, OfficeCalibratedBundledAndBoundedMeetsItsGoals) {
             0)
       << Slurp(root / "em.log");
   const nlohmann::json em = Json(root / "em" / "error_model.json")["summary"];
-  RecordProperty("bound_over_true_median",
-                 std::to_string(em["bound_over_true_error_median"].get<double>()));
+  ::testing::Test::RecordProperty("bound_over_true_median",
+                                  std::to_string(em["bound_over_true_error_median"].get<double>()));
   EXPECT_GE(em["true_error_within_bound"].get<double>(), 0.999);
   EXPECT_LE(em["bound_over_true_error_median"].get<double>(), 4.0);
-  if (HasFailure()) {
+  if (::testing::Test::HasFailure()) {
     std::printf("the run is kept in %s\n", root.c_str());
   } else {
     fs::remove_all(root);
   }
+}
+
+TEST(EstimatedInputs, OfficeMeetsItsGoals) {
+  CalibrateBundleAndBound("office", "--spacing 0.2", 140);
+}
+
+// The gallery's hall (the quick demo runs in the office; the gallery is the second scene).
+TEST(EstimatedInputs, GalleryHallMeetsItsGoals) {
+  CalibrateBundleAndBound("gallery", "--spacing 0.25 --region 0.4 0.4 6.6 4.6", 400);
 }
 
 }  // namespace
