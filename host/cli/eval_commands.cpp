@@ -62,6 +62,7 @@ void WriteSvg(const std::string& path, const std::vector<double>& t, const std::
 // world (the gauge its fiducial priors leave) and what its shape.
 struct Alignment {
   double rms_m = 0, rotation_deg = 0, shift_m = 0, scale = 1;
+  Eigen::Vector2d translation = Eigen::Vector2d::Zero();  // truth = scale R(rotation) est + this
 };
 Alignment Align(const std::vector<Eigen::Vector2d>& est, const std::vector<Eigen::Vector2d>& tru,
                 bool scale) {
@@ -91,6 +92,7 @@ Alignment Align(const std::vector<Eigen::Vector2d>& est, const std::vector<Eigen
     a.shift_m = std::max(a.shift_m, (m - est[i]).norm());
   }
   a.rms_m = std::sqrt(s2 / static_cast<double>(est.size()));
+  a.translation = mt - a.scale * R * me;
   a.rotation_deg = th * 180 / std::numbers::pi;
   return a;
 }
@@ -174,7 +176,13 @@ void RegisterEvalCommands(CLI::App& app) {
                         {"aligned_rotation_deg", rigid.rotation_deg},
                         {"aligned_shift_m", rigid.shift_m},
                         {"similarity_position_rms_m", similar.rms_m},
-                        {"similarity_scale", similar.scale}};
+                        {"similarity_scale", similar.scale},
+                        // Where the run's map frame lies in the world: the rigid alignment's
+                        // motion (soi render --truth-frame X,Y,YAW_DEG scores in the map frame).
+                        {"map_to_truth",
+                         {{"x_m", rigid.translation.x()},
+                          {"y_m", rigid.translation.y()},
+                          {"yaw_deg", rigid.rotation_deg}}}};
     if (!a->svg.empty()) WriteSvg(a->svg, t, ep, eh);
     if (a->json) {
       std::printf("%s\n", j.dump(2).c_str());

@@ -7,8 +7,10 @@
 // dataset read directly. --truth also renders the simulator's true image of every frame and
 // scores the reconstruction against it. The work is host/novel_view's controller; this parses
 // the flags, hands it the truth (the log's poses, the simulator's truth renderer) and prints.
+#include <cmath>
 #include <cstdio>
 #include <memory>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -25,7 +27,7 @@ constexpr const char* kCommand = "render";  // Fail's prefix: "soi render: ..."
 
 struct RenderArgs {
   novel_view::RenderRunOptions o;
-  std::string truth_log;
+  std::string truth_log, truth_frame;
   bool truth_images = false;
 };
 
@@ -58,6 +60,19 @@ void Run(RenderArgs& a) {
       return novel_view::TruePose{s.x, s.y, s.yaw};
     };
   }
+  if (!a.truth_frame.empty()) {
+    double x = 0, y = 0, yaw_deg = 0;
+    char c1 = 0, c2 = 0;
+    std::istringstream in(a.truth_frame);
+    if (!a.truth_images || !(in >> x >> c1 >> y >> c2 >> yaw_deg) || c1 != ',' || c2 != ',' ||
+        !std::isfinite(x) || !std::isfinite(y) || !std::isfinite(yaw_deg)) {
+      Fail(kCommand, kExitUsage,
+           "--truth-frame " + a.truth_frame + ": expected X,Y,YAW_DEG (with --truth)");
+    }
+    a.o.truth_from_map = geom::SE3d(
+        geom::SE3d::Quat(Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ())),
+        geom::Vec3d(x, y, 0));
+  }
   if (a.truth_images) {
     const int threads = a.o.threads;
     a.o.true_images = [threads](const scene::Scene& scene) -> Result<novel_view::TrueImageFn> {
@@ -75,6 +90,9 @@ void Run(RenderArgs& a) {
     std::printf(
         "against the true images (%zu frames inside the hull): mean PSNR %.2f dB, SSIM %.3f\n",
         s->truth_frames_scored, s->mean_psnr_db, s->mean_ssim);
+  if (s->scored && a.o.truth_from_map)
+    std::printf("  in the map's frame (its datum taken out); in the world's frame %.2f dB\n",
+                s->mean_psnr_db_world_frame);
 }
 
 }  // namespace
@@ -102,6 +120,9 @@ void RegisterRenderCommands(CLI::App& app) {
   cmd->add_option("--threads", o.threads, "Renderer threads (default 2)");
   cmd->add_flag("--truth", a->truth_images,
                 "also render the simulator's true image of each frame and score against it");
+  cmd->add_option("--truth-frame", a->truth_frame,
+                  "score in the map's frame: X,Y,YAW_DEG, where the map frame lies in the world "
+                  "(soi eval poses --json: map_to_truth); the world-frame score stays beside it");
   cmd->add_option("--budget-mb", o.budget_mb, "container: the cut's memory for decoded images")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--reader-mb-s", o.reader_mb_s, "container: the reader's bandwidth (MB/s)")

@@ -364,16 +364,21 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
     const nlohmann::json& a = figures["oracle_true_poses"];
     const nlohmann::json& c = figures["compression"];
     const nlohmann::json& v = figures["novel_views"]["summary"];
-    html += report::HtmlTable({"figure", "bundle poses", "true poses (oracle)"},
-                              {{"compression ratio", Cell(c.value("ratio", 0.0)),
-                                Cell(a.value("compression_ratio", 0.0))},
-                               {"compression mean PSNR (dB)", Cell(c.value("mean_psnr", 0.0)),
-                                Cell(a.value("compression_mean_psnr_db", 0.0))},
-                               {"novel views mean PSNR (dB)", Cell(v.value("mean_psnr_db", 0.0)),
-                                Cell(a.value("novel_view_mean_psnr_db", 0.0))},
-                               {"novel views mean SSIM", Cell(v.value("mean_ssim", 0.0)),
-                                Cell(a.value("novel_view_mean_ssim", 0.0))}},
-                              "oracle");
+    html += report::HtmlTable(
+        {"figure", "bundle poses", "true poses (oracle)"},
+        {{"compression ratio", Cell(c.value("ratio", 0.0)),
+          Cell(a.value("compression_ratio", 0.0))},
+         {"compression mean PSNR (dB)", Cell(c.value("mean_psnr", 0.0)),
+          Cell(a.value("compression_mean_psnr_db", 0.0))},
+         {"novel views mean PSNR (dB), in the map's frame", Cell(v.value("mean_psnr_db", 0.0)),
+          Cell(a.value("novel_view_mean_psnr_db", 0.0))},
+         {"novel views mean PSNR (dB), in the world's frame (the map's "
+          "datum counted)",
+          Cell(v.value("mean_psnr_db_world_frame", v.value("mean_psnr_db", 0.0))),
+          Cell(a.value("novel_view_mean_psnr_db", 0.0))},
+         {"novel views mean SSIM", Cell(v.value("mean_ssim", 0.0)),
+          Cell(a.value("novel_view_mean_ssim", 0.0))}},
+        "oracle");
   }
   if (figures.contains("walkthrough")) {
     html += Section("Walkthrough");
@@ -783,24 +788,37 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
       !stage.ok())
     return stage;
 
-  if (Status stage =
-          d.Stage("novel views against the simulator's true images (soi render --truth)",
-                  [&]() -> Result<std::string> {
-                    SOI_RETURN_IF_ERROR(d.RunSoi(
-                        "render-truth",
-                        {"render", (out / "sea.soi").string(), "--path", scene_file.string(),
-                         "--out", (out / "novel-views").string(), "--size", "512x512", "--step",
-                         o.quick ? "1.0" : "2.0", "--truth"}));
-                    SOI_ASSIGN_OR_RETURN(figures["novel_views"],
-                                         ReadJson(out / "novel-views" / "frames.json"));
-                    const nlohmann::json& sm = figures["novel_views"]["summary"];
-                    char line[200];
-                    std::snprintf(line, sizeof(line),
-                                  "%d views, mean PSNR %.2f dB, SSIM %.3f against the truth",
-                                  sm.value("truth_frames_scored", 0), sm.value("mean_psnr_db", 0.0),
-                                  sm.value("mean_ssim", 0.0));
-                    return std::string(line);
-                  });
+  if (Status stage = d.Stage(
+          "novel views against the simulator's true images (soi render --truth)",
+          [&]() -> Result<std::string> {
+            // Scored in the map's frame: a walker asks for views in the map, whose
+            // datum (where the survey's priors left it, a few mm) is a figure of its
+            // own (the bundle stage's); the world-frame score stays beside it.
+            std::vector<std::string> args = {
+                "render", (out / "sea.soi").string(),     "--path", scene_file.string(),
+                "--out",  (out / "novel-views").string(), "--size", "512x512",
+                "--step", o.quick ? "1.0" : "2.0",        "--truth"};
+            if (figures.contains("bundle_pose") &&
+                figures["bundle_pose"].contains("map_to_truth")) {
+              const nlohmann::json& m = figures["bundle_pose"]["map_to_truth"];
+              char frame[96];
+              std::snprintf(frame, sizeof(frame), "%.6f,%.6f,%.6f", m.value("x_m", 0.0),
+                            m.value("y_m", 0.0), m.value("yaw_deg", 0.0));
+              args.insert(args.end(), {"--truth-frame", frame});
+            }
+            SOI_RETURN_IF_ERROR(d.RunSoi("render-truth", args));
+            SOI_ASSIGN_OR_RETURN(figures["novel_views"],
+                                 ReadJson(out / "novel-views" / "frames.json"));
+            const nlohmann::json& sm = figures["novel_views"]["summary"];
+            char line[240];
+            std::snprintf(line, sizeof(line),
+                          "%d views, mean PSNR %.2f dB (in the map's frame; %.2f dB in "
+                          "the world's), SSIM %.3f against the truth",
+                          sm.value("truth_frames_scored", 0), sm.value("mean_psnr_db", 0.0),
+                          sm.value("mean_psnr_db_world_frame", sm.value("mean_psnr_db", 0.0)),
+                          sm.value("mean_ssim", 0.0));
+            return std::string(line);
+          });
       !stage.ok())
     return stage;
 
@@ -832,12 +850,19 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
             const double dpsnr = figures["novel_views"]["summary"].value("mean_psnr_db", 0.0) -
                                  vs.value("mean_psnr_db", 0.0);
             a["novel_view_psnr_cost_db"] = -dpsnr;
-            char line[240];
+            // And in the world's frame, the map's datum counted as error too.
+            a["novel_view_psnr_cost_world_frame_db"] =
+                vs.value("mean_psnr_db", 0.0) -
+                figures["novel_views"]["summary"].value(
+                    "mean_psnr_db_world_frame",
+                    figures["novel_views"]["summary"].value("mean_psnr_db", 0.0));
+            char line[280];
             std::snprintf(line, sizeof(line),
                           "true poses: %.1f:1 at %.2f dB, novel views %.2f dB (bundle poses: "
-                          "%+.2f dB)",
+                          "%+.2f dB in the map's frame, %+.2f dB in the world's)",
                           c.value("ratio", 0.0), c.value("mean_psnr", 0.0),
-                          vs.value("mean_psnr_db", 0.0), dpsnr);
+                          vs.value("mean_psnr_db", 0.0), dpsnr,
+                          -a["novel_view_psnr_cost_world_frame_db"].get<double>());
             return std::string(line);
           });
       !stage.ok())

@@ -313,7 +313,7 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
   image::Image frame;
   double current_fov = spec.fov_deg;
   nlohmann::json frames_json = nlohmann::json::array();
-  std::vector<double> psnrs, ssims;
+  std::vector<double> psnrs, ssims, psnrs_world;
   // Every captured image, for the distance to the images a frame could have used at best.
   nav::Delaunay2 all_captures;
   std::unordered_map<std::uint64_t, geom::Vec2d> capture_at;
@@ -385,8 +385,17 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
     std::string truth_img, caption;
     if (true_image && s.ok()) {
       TrueImage truth;
-      if (Status t = true_image(*view_cam->get(), T, &truth); !t.ok())
+      const geom::SE3d T_true = o.truth_from_map ? *o.truth_from_map * T : T;
+      if (Status t = true_image(*view_cam->get(), T_true, &truth); !t.ok())
         return Status(t.code(), "true image of " + std::string(name) + ": " + t.ToString());
+      if (o.truth_from_map) {
+        TrueImage world;
+        if (Status t = true_image(*view_cam->get(), T, &world); !t.ok())
+          return Status(t.code(), "true image of " + std::string(name) + ": " + t.ToString());
+        const double pw = MaskedPsnr(frame, world);
+        fj["psnr_db_world_frame"] = std::isfinite(pw) ? nlohmann::json(pw) : nlohmann::json("inf");
+        if (std::isfinite(pw) && !info.outside_hull) psnrs_world.push_back(pw);
+      }
       char tname[32];
       std::snprintf(tname, sizeof(tname), "truth_%05zu.png", k);
       SOI_RETURN_IF_ERROR(image::WritePng(fs::path(o.out) / tname, truth.rgb));
@@ -427,6 +436,15 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
     summary["truth_frames_scored"] = sum.truth_frames_scored;
     summary["mean_psnr_db"] = sum.mean_psnr_db;
     summary["mean_ssim"] = sum.mean_ssim;
+    summary["truth_frame"] = o.truth_from_map ? "map (its datum taken out)" : "world";
+    if (o.truth_from_map) {
+      sum.mean_psnr_db_world_frame = Mean(psnrs_world);
+      summary["mean_psnr_db_world_frame"] = sum.mean_psnr_db_world_frame;
+      const geom::Vec3d t = o.truth_from_map->translation();
+      const Eigen::Matrix3d R = o.truth_from_map->rotation().toRotationMatrix();
+      summary["truth_from_map"] = {
+          {"x_m", t.x()}, {"y_m", t.y()}, {"yaw_deg", std::atan2(R(1, 0), R(0, 0)) * 180 / M_PI}};
+    }
   }
   if (through_cut) {
     const prefetch::CutStats st = sea->prefetcher().stats();

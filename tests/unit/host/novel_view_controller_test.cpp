@@ -4,6 +4,8 @@
 #include <gtest/gtest.h>
 
 #include <algorithm>
+#include <cmath>
+#include <vector>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -123,6 +125,40 @@ TEST(RenderRun, RendersAContainerAlongAPathAndScoresAgainstTheTrueImages) {
   EXPECT_EQ(j["summary"]["source"], "container through the prefetcher's cut");
   EXPECT_EQ(j["summary"]["truth_frames_scored"], s->truth_frames_scored);
   EXPECT_TRUE(j["summary"].contains("prefetch"));
+
+  // Scored in a map frame 5 cm and 2 degrees off the world: each true image is asked at the
+  // map's pose of the view moved into the world, the world-frame score beside it.
+  std::vector<geom::SE3d> asked;
+  o.true_images = [&asked](const scene::Scene&) -> Result<TrueImageFn> {
+    return TrueImageFn(
+        [&asked](const camera::CameraModel& camera, const geom::SE3d& T, TrueImage* out) {
+          asked.push_back(T);
+          out->rgb = image::Image(camera.width(), camera.height(), image::PixelFormat::kRgb8);
+          for (int y = 0; y < camera.height(); ++y)
+            std::fill_n(out->rgb.row(y), 3 * camera.width(), std::uint8_t{128});
+          out->seen.assign(static_cast<std::size_t>(camera.width() * camera.height()), 1);
+          return Status::Ok();
+        });
+  };
+  const geom::SE3d map_in_world(
+      geom::SE3d::Quat(Eigen::AngleAxisd(2 * M_PI / 180, Eigen::Vector3d::UnitZ())),
+      geom::Vec3d(0.05, -0.03, 0));
+  o.truth_from_map = map_in_world;
+  auto framed = RunRender(o);
+  ASSERT_TRUE(framed.ok()) << framed.status().ToString();
+  ASSERT_EQ(asked.size(), 2 * (framed->frames - framed->without_images));
+  for (std::size_t k = 0; k + 1 < asked.size(); k += 2) {
+    // Map frame first (moved into the world), then the world frame (the view pose as asked).
+    const geom::SE3d moved = map_in_world * asked[k + 1];
+    EXPECT_LT((asked[k].translation() - moved.translation()).norm(), 1e-12);
+    EXPECT_LT(asked[k].rotation().angularDistance(moved.rotation()), 1e-12);
+  }
+  EXPECT_DOUBLE_EQ(framed->mean_psnr_db_world_frame, framed->mean_psnr_db);  // grey both ways
+  std::ifstream ff(framed->frames_json_path);
+  const nlohmann::json fj = nlohmann::json::parse(ff);
+  EXPECT_EQ(fj["summary"]["truth_frame"], "map (its datum taken out)");
+  EXPECT_NEAR(fj["summary"]["truth_from_map"]["yaw_deg"].get<double>(), 2.0, 1e-9);
+  o.truth_from_map.reset();
 
   // A container carries its own poses: the truth's are refused, naming them.
   o.true_pose = [](double) { return TruePose{}; };

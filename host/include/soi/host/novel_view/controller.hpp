@@ -12,6 +12,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <functional>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -64,6 +65,11 @@ struct RenderRunOptions {
   std::function<TruePose(double t_s)> true_pose;
   // Given the scene, the true-image function to score every frame against; empty: no scoring.
   std::function<Result<TrueImageFn>(const scene::Scene& scene)> true_images;
+  // Scoring in the map's frame: where the run's map frame lies in the world (its datum, which the
+  // survey's priors leave free: `soi eval poses`'s map_to_truth). The true image of a view at map
+  // pose T is then rendered at truth_from_map * T, and the world-frame score is kept beside it.
+  // Empty: the world frame (the datum's offset counted as reconstruction error).
+  std::optional<geom::SE3d> truth_from_map;
   ProgressOutput progress = ProgressOutput::Stderr();
 
   Status Validate() const;  // Ok, or InvalidArgument naming the field
@@ -76,7 +82,8 @@ struct RenderRunSummary {
   bool scored = false;                  // true images rendered
   std::size_t truth_frames_scored = 0;  // inside the hull, with a finite PSNR
   double mean_psnr_db = 0, mean_ssim = 0;
-  bool through_cut = false;  // the input was a container
+  double mean_psnr_db_world_frame = 0;  // with truth_from_map: the same views in the world frame
+  bool through_cut = false;             // the input was a container
   std::string frames_json_path, html_path;
 };
 
