@@ -15,7 +15,7 @@
 // PSNR is over the pixels the camera sees (the mirror's disc), RGB, against the captured frames.
 // Writes sea_compression_bench.json and sea_compression_bench.html to --out.
 //
-//   sea_compression_bench --run RUN --images 2000 --out DIR
+//   sea_compression_bench --run RUN [--poses bundle.json] --images 2000 --out DIR
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
@@ -260,7 +260,7 @@ std::string Fmt(const char* f, double v) {
 
 int main(int argc, char** argv) {
   CLI::App app{"sea-of-images compression figures"};
-  std::string run, out = "sea-bench", preset = "fast", scene_file;
+  std::string run, out = "sea-bench", preset = "fast", scene_file, poses;
   std::size_t images = 2000, optimize_images = 100, codec_images = 0, x265_images = 0;
   double target = 36.0;
   std::vector<int> qualities{60, 70, 80, 90}, gops{8, 32, 250}, crfs{20, 24, 28};
@@ -269,6 +269,9 @@ int main(int argc, char** argv) {
   std::size_t random_samples = 40, ablation_images = 0;
   app.add_option("--run", run, "capture run (RUN or RUN/dataset)")->required();
   app.add_option("--images", images, "images to compress (the first N in capture order)");
+  app.add_option("--poses", poses,
+                 "bundle.json of `soi bundle` (default: the run's live poses); for the oracle, "
+                 "a run captured with soi-sim-capture --live-pose truth --intrinsics oracle");
   app.add_option("--out", out, "output directory");
   app.add_option("--target-psnr", target, "mean PSNR the ratio is reported at (dB)");
   app.add_option("--qualities", qualities, "codec qualities to sweep");
@@ -300,7 +303,7 @@ int main(int argc, char** argv) {
   Capture c;
   fs::path dir(run);
   if (fs::exists(dir / "dataset" / "metadata.json")) dir /= "dataset";
-  auto opened = run::OpenRun(dir);
+  auto opened = run::OpenRun(dir, {poses, 1});
   if (!opened.ok()) Die(opened.status().ToString());
   c.reader = std::move(opened->reader);
   c.spec = opened->spec;
@@ -319,9 +322,17 @@ int main(int argc, char** argv) {
   const fs::path sea_file = fs::path(out) / "sea.soi";
   std::printf("sea_compression_bench: %zu images of %dx%d from %s (raw RGB %.1f MB)\n", images,
               c.spec.width, c.spec.height, dir.string().c_str(), c.raw_bytes() / 1e6);
-  nlohmann::json J = {{"images", images},        {"width", c.spec.width},
-                      {"height", c.spec.height}, {"run", fs::absolute(dir).string()},
-                      {"target_psnr", target},   {"codec", sea::CodecName(codec)}};
+  nlohmann::json J = {
+      {"images", images},
+      {"width", c.spec.width},
+      {"height", c.spec.height},
+      {"run", fs::absolute(dir).string()},
+      {"poses", poses.empty() ? "live" : fs::absolute(poses).string()},
+      {"intrinsics", c.reader->metadata().config.is_object()
+                         ? c.reader->metadata().config.value("intrinsics", "as stated")
+                         : std::string("as stated")},
+      {"target_psnr", target},
+      {"codec", sea::CodecName(codec)}};
 
   // 1. Ours, quality sweep.
   std::printf("1. proxy warp, L = 5, quality sweep\n");
