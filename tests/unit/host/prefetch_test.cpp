@@ -44,6 +44,18 @@ std::unique_ptr<Fixture> MakeGrid(int nx, int ny, double step, const std::string
   return f;
 }
 
+// A prefetcher on the real clock over a 16 x 16 grid's file, with a budget of a few images.
+Result<std::unique_ptr<Prefetcher>> GridPrefetcher(const Fixture& f, double bytes_per_second,
+                                                   double update_hz, int fetch_threads) {
+  SOI_ASSIGN_OR_RETURN(auto reader, BandwidthReader::Open(f.file, {bytes_per_second, false},
+                                                          SteadyClock::Instance()));
+  PrefetcherOptions o;
+  o.cut.budget_mb = 0.05;
+  o.update_hz = update_hz;
+  o.fetch_threads = fetch_threads;
+  return Prefetcher::Create(f.built.tree, std::move(reader), testing::DecodeTestBlob, o);
+}
+
 std::uint64_t TotalBytes(const PrefetchTree& t) {
   std::uint64_t s = 0;
   for (const auto& n : t.nodes) s += n.blob.size;
@@ -357,12 +369,7 @@ TEST(Cut, AFileTruncatedUnderTheCutIsAShortReadNamingTheNode) {
 
 TEST(Prefetcher, ThreadServesFramesAndPinnedImagesStay) {
   auto f = MakeGrid(16, 16, 0.1, "thread");
-  auto reader = BandwidthReader::Open(f->file, {50e6, false}, SteadyClock::Instance());
-  ASSERT_TRUE(reader.ok());
-  PrefetcherOptions o;
-  o.cut.budget_mb = 0.05;
-  o.update_hz = 30;
-  auto p = Prefetcher::Create(f->built.tree, std::move(reader).value(), testing::DecodeTestBlob, o);
+  auto p = GridPrefetcher(*f, 50e6, 30, PrefetcherOptions{}.fetch_threads);
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   ViewerState v;
   v.position = {0.25, 0.25};
@@ -421,13 +428,7 @@ TEST(Cut, PlanSkipsNodesInFlightAndKeepsTheirParents) {
 // stays whole after every move, no fetch fails, and the viewer ends up surrounded.
 TEST(Prefetcher, SeveralFetchThreadsKeepTheCutWhole) {
   auto f = MakeGrid(16, 16, 0.1, "fetch_threads");
-  auto reader = BandwidthReader::Open(f->file, {0, false}, SteadyClock::Instance());
-  ASSERT_TRUE(reader.ok());
-  PrefetcherOptions o;
-  o.cut.budget_mb = 0.05;
-  o.update_hz = 200;
-  o.fetch_threads = 4;
-  auto p = Prefetcher::Create(f->built.tree, std::move(reader).value(), testing::DecodeTestBlob, o);
+  auto p = GridPrefetcher(*f, 0, 200, 4);
   ASSERT_TRUE(p.ok()) << p.status().ToString();
   auto locator = (*p)->NewLocator();
   ViewerState v;
