@@ -5,10 +5,10 @@
 
 #include <algorithm>
 #include <cmath>
-#include <vector>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <vector>
 
 #include "options_test_util.hpp"
 #include "sea_test_capture.hpp"
