@@ -2,7 +2,7 @@
 // renderer uses the current cut to determine which images to use"). Three pieces:
 //   PrefetchedSea: a sea container opened for a walkthrough: its directory and decoder, a
 //                  bandwidth-limited reader and the Prefetcher whose decode runs the container's
-//                  decoder on the prefetching thread (a residual against its resident
+//                  decoder on the fetch threads (a residual against its resident
 //                  reference).
 //   CutSource:     the renderer's ImageSource over one snapshot of the cut: its nodes are the
 //                  images resident at that moment, so the renderer's Delaunay triangle is the

@@ -310,11 +310,12 @@ struct PrefetcherOptions {
   Status Validate() const;
 };
 
-// The asynchronous prefetching thread around a Cut. Thread-safe: SetViewer, Surrounding, Pin,
-// Resident, stats may be called from any thread while the prefetching thread runs. The Cut and its
-// triangulation are guarded by a shared mutex: a render query holds it shared for the few
-// microseconds of a point location, and the prefetcher takes it exclusively only to change the
-// cut (a read from disk happens outside it), so a triangle update never races a query: a frame
+// The asynchronous fetch threads around a Cut (options.fetch_threads; the first also recomputes
+// the probabilities). Thread-safe: SetViewer, Surrounding, Pin, Resident, stats may be called from
+// any thread while they run. The Cut and its triangulation are guarded by a shared mutex: a render
+// query holds it shared for the few microseconds of a point location, and a fetch thread takes it
+// exclusively only to plan or change the cut (the read and the decode happen outside it), so a
+// triangle update never races a query: a frame
 // sees the triangulation before or after a swap, never during one, and the images it pins stay
 // alive (shared ownership) and cached until unpinned.
 class Prefetcher {
