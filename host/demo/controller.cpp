@@ -797,7 +797,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
             std::vector<std::string> args = {
                 "render", (out / "sea.soi").string(),     "--path", scene_file.string(),
                 "--out",  (out / "novel-views").string(), "--size", "512x512",
-                "--step", o.quick ? "1.0" : "2.0",        "--truth"};
+                "--step", o.quick ? "0.5" : "2.0",        "--truth"};
             if (figures.contains("bundle_pose") &&
                 figures["bundle_pose"].contains("map_to_truth")) {
               const nlohmann::json& m = figures["bundle_pose"]["map_to_truth"];
@@ -837,7 +837,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                 d.RunSoi("render-truth-oracle",
                          {"render", (out / "sea-oracle.soi").string(), "--path",
                           scene_file.string(), "--out", (out / "novel-views-oracle").string(),
-                          "--size", "512x512", "--step", o.quick ? "1.0" : "2.0", "--truth"}));
+                          "--size", "512x512", "--step", o.quick ? "0.5" : "2.0", "--truth"}));
             SOI_ASSIGN_OR_RETURN(const nlohmann::json c, ReadJson(out / "compress-oracle.json"));
             SOI_ASSIGN_OR_RETURN(const nlohmann::json v,
                                  ReadJson(out / "novel-views-oracle" / "frames.json"));
