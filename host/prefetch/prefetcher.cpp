@@ -400,19 +400,15 @@ void Cut::Update(const ViewerState& viewer) {
   SortLists();
 }
 
-void Cut::InFlight::Add(const StepPlan& plan, const PrefetchTree& tree) {
+void Cut::InFlight::Add(const StepPlan& plan) {
   nodes.push_back(plan.node);
   evictions.insert(evictions.end(), plan.evictions.begin(), plan.evictions.end());
-  bytes += tree.nodes[static_cast<std::size_t>(plan.node)].memory;
-  for (std::int32_t e : plan.evictions) freed += tree.nodes[static_cast<std::size_t>(e)].memory;
 }
 
-void Cut::InFlight::Remove(const StepPlan& plan, const PrefetchTree& tree) {
+void Cut::InFlight::Remove(const StepPlan& plan) {
   nodes.erase(std::find(nodes.begin(), nodes.end(), plan.node));
   for (std::int32_t e : plan.evictions)
     evictions.erase(std::find(evictions.begin(), evictions.end(), e));
-  bytes -= tree.nodes[static_cast<std::size_t>(plan.node)].memory;
-  for (std::int32_t e : plan.evictions) freed -= tree.nodes[static_cast<std::size_t>(e)].memory;
 }
 
 std::optional<Cut::StepPlan> Cut::Plan(const InFlight* in_flight) const {
@@ -428,9 +424,13 @@ std::optional<Cut::StepPlan> Cut::Plan(const InFlight* in_flight) const {
              return tree_.nodes[static_cast<std::size_t>(g)].parent == n;
            });
   };
-  // What the budget has left once the fetches in flight commit.
-  const auto room = static_cast<std::int64_t>(budget_) - static_cast<std::int64_t>(cached_bytes_) -
-                    static_cast<std::int64_t>(fl.bytes) + static_cast<std::int64_t>(fl.freed);
+  // What the budget has left once the fetches in flight commit (a few nodes: one per thread).
+  auto memory = [&](std::int32_t n) {
+    return static_cast<std::int64_t>(tree_.nodes[static_cast<std::size_t>(n)].memory);
+  };
+  auto room = static_cast<std::int64_t>(budget_) - static_cast<std::int64_t>(cached_bytes_);
+  for (std::int32_t n : fl.nodes) room -= memory(n);
+  for (std::int32_t e : fl.evictions) room += memory(e);
   for (std::int32_t f : fetch_) {
     const NodeState& fs = state_[static_cast<std::size_t>(f)];
     if (fs.failed_until_ns > now) continue;  // resting after a failed load
@@ -439,7 +439,7 @@ std::optional<Cut::StepPlan> Cut::Plan(const InFlight* in_flight) const {
     StepPlan plan{f, {}, {}};
     if (fn.stores_image() && fn.reference != kNoNode)
       plan.reference = state_[Index(fn.reference)].image;
-    const auto need = static_cast<std::int64_t>(fn.memory);
+    const std::int64_t need = memory(f);
     std::int64_t free = room;
     if (need <= free) return plan;
     for (std::int32_t e : evict_) {  // least likely first
@@ -448,7 +448,7 @@ std::optional<Cut::StepPlan> Cut::Plan(const InFlight* in_flight) const {
       if (!(es.probability < fs.probability)) break;  // the rest are at least as likely
       if (e == tree_.root || e == fn.parent || pinned(e) || reserved(e)) continue;
       plan.evictions.push_back(e);
-      free += static_cast<std::int64_t>(tree_.nodes[static_cast<std::size_t>(e)].memory);
+      free += memory(e);
     }
     if (free >= need) return plan;
     // The likeliest fetch node does not fit; the paper's swap stops here (the lists are sorted,
@@ -709,13 +709,9 @@ void Prefetcher::Run(int worker) {
   const auto period = static_cast<std::int64_t>(1e9 / options_.update_hz);
   while (!stop_) {
     const std::int64_t start = clock_.NowNs();
-    std::uint64_t serial = 0;
-    {
-      std::lock_guard lock(viewer_mutex_);
-      serial = viewer_serial_;
-    }
-    if (worker == 0) {
+    if (worker == 0) {  // one thread keeps the probabilities; the others swap by them
       ViewerState viewer;
+      std::uint64_t serial = 0;
       {
         std::lock_guard lock(viewer_mutex_);
         viewer = viewer_;
@@ -723,8 +719,12 @@ void Prefetcher::Run(int worker) {
       }
       std::unique_lock lock(cut_mutex_);
       cut_->Update(viewer);
+      updated_serial_ = serial;
     }
+    // Nothing to do means idle only for the viewer the probabilities were computed for: a
+    // thread that finds no swap before they follow a new viewer has not caught up with it.
     bool nothing_to_do = false;
+    std::uint64_t serial = 0;
     while (!stop_ && clock_.NowNs() < start + period) {
       std::optional<Cut::StepPlan> plan;
       {
@@ -732,16 +732,17 @@ void Prefetcher::Run(int worker) {
         std::unique_lock lock(cut_mutex_);
         plan = cut_->Plan(&in_flight_);
         if (plan) {
-          in_flight_.Add(*plan, cut_->tree());
+          in_flight_.Add(*plan);
         } else {
           nothing_to_do = in_flight_.nodes.empty();
+          serial = updated_serial_;
         }
       }
       if (!plan) break;
       // The read and the decode run without the lock: frames keep rendering meanwhile.
       Result<DecodedImage> image = cut_->Fetch(*plan);
       std::unique_lock lock(cut_mutex_);
-      in_flight_.Remove(*plan, cut_->tree());
+      in_flight_.Remove(*plan);
       if (cut_->Commit(*plan, std::move(image))) ++version_;
     }
     if (nothing_to_do) {

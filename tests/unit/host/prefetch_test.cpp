@@ -412,7 +412,7 @@ TEST(Cut, PlanSkipsNodesInFlightAndKeepsTheirParents) {
   auto first = (*cut)->Plan();
   ASSERT_TRUE(first.has_value());
   Cut::InFlight flying;
-  flying.Add(*first, f->built.tree);
+  flying.Add(*first);
   auto second = (*cut)->Plan(&flying);
   ASSERT_TRUE(second.has_value());
   EXPECT_NE(second->node, first->node);

@@ -229,10 +229,8 @@ class Cut {
   struct InFlight {
     std::vector<std::int32_t> nodes;      // being fetched
     std::vector<std::int32_t> evictions;  // planned to make room for them
-    std::uint64_t bytes = 0;              // memory the nodes will hold
-    std::uint64_t freed = 0;              // memory the evictions will free
-    void Add(const StepPlan& plan, const PrefetchTree& tree);
-    void Remove(const StepPlan& plan, const PrefetchTree& tree);
+    void Add(const StepPlan& plan);
+    void Remove(const StepPlan& plan);
   };
   std::optional<StepPlan> Plan(const InFlight* in_flight = nullptr) const;
   Result<DecodedImage> Fetch(const StepPlan& plan) const;
@@ -385,7 +383,8 @@ class Prefetcher {
   std::atomic<bool> stop_{false};
   std::atomic<std::uint64_t> misses_{0};
   std::atomic<std::uint64_t> version_{0};
-  Cut::InFlight in_flight_;  // the fetch threads' plans being fetched (under cut_mutex_)
+  Cut::InFlight in_flight_;           // the fetch threads' plans being fetched (under cut_mutex_)
+  std::uint64_t updated_serial_ = 0;  // the viewer the cut's probabilities follow (cut_mutex_)
   std::vector<std::thread> threads_;
 };
 
