@@ -136,26 +136,19 @@ void RegisterEvalCommands(CLI::App& app) {
       ep.push_back(std::hypot(x - s.x, y - s.y));
       eh.push_back(std::abs(geom::WrapAngle(yaw - s.yaw)) * 180 / std::numbers::pi);
     };
+    // The live poses leave out the frames the cart flagged without a fix, and count them.
+    std::vector<run::FramePose> frames;
     if (!a->poses.empty()) {
       auto bundle = run::BundlePoses(**reader, a->poses);
       if (!bundle.ok()) Fail(kCommand, kExitCorrupt, bundle.status().message());
-      invalid = (*reader)->frame_count() - bundle->size();
-      for (const run::FramePose& p : *bundle) {
-        const Eigen::Matrix3d R = p.T_world_camera.rotation().toRotationMatrix();
-        const Eigen::Vector3d c = p.T_world_camera.translation();
-        add((*reader)->record(p.index), c.x(), c.y(), std::atan2(R(1, 0), R(0, 0)));
-      }
+      frames = std::move(*bundle);
+      invalid = (*reader)->frame_count() - frames.size();
     } else {
-      for (std::size_t k = 0; k < (*reader)->frame_count(); ++k) {
-        const dataset::FrameRecord& r = (*reader)->record(k);
-        if (r.flags & dataset::kFlagPoseInvalid) {
-          ++invalid;
-          continue;
-        }
-        const auto& q = r.orientation;  // w, x, y, z
-        add(r, r.position[0], r.position[1],
-            std::atan2(2 * (q[0] * q[3] + q[1] * q[2]), 1 - 2 * (q[2] * q[2] + q[3] * q[3])));
-      }
+      frames = run::LivePoses(**reader, 1, &invalid);
+    }
+    for (const run::FramePose& p : frames) {
+      const geom::SE2d planar = geom::ProjectToSE2(p.T_world_camera);
+      add((*reader)->record(p.index), planar.x, planar.y, planar.theta);
     }
     if (t.empty()) Fail(kCommand, kExitCorrupt, a->dataset + ": no frame has a live pose");
     auto rms = [](const std::vector<double>& v) {
