@@ -69,9 +69,7 @@ void Run(RenderArgs& a) {
       Fail(kCommand, kExitUsage,
            "--truth-frame " + a.truth_frame + ": expected X,Y,YAW_DEG (with --truth)");
     }
-    a.o.truth_from_map = geom::SE3d(
-        geom::SE3d::Quat(Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitZ())),
-        geom::Vec3d(x, y, 0));
+    a.o.truth_from_map = geom::LiftToSE3(geom::SE2d{x, y, yaw_deg * M_PI / 180}, 0.0);
   }
   if (a.truth_images) {
     const int threads = a.o.threads;

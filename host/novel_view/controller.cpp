@@ -440,10 +440,8 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
     if (o.truth_from_map) {
       sum.mean_psnr_db_world_frame = Mean(psnrs_world);
       summary["mean_psnr_db_world_frame"] = sum.mean_psnr_db_world_frame;
-      const geom::Vec3d t = o.truth_from_map->translation();
-      const Eigen::Matrix3d R = o.truth_from_map->rotation().toRotationMatrix();
-      summary["truth_from_map"] = {
-          {"x_m", t.x()}, {"y_m", t.y()}, {"yaw_deg", std::atan2(R(1, 0), R(0, 0)) * 180 / M_PI}};
+      const geom::SE2d m = geom::ProjectToSE2(*o.truth_from_map);
+      summary["truth_from_map"] = {{"x_m", m.x}, {"y_m", m.y}, {"yaw_deg", m.theta * 180 / M_PI}};
     }
   }
   if (through_cut) {
