@@ -77,8 +77,8 @@ void RunCompress(const CompressArgs& a) {
   // --width: the sea stores the frames resampled (area average) to that width, the camera with
   // them; what the paper's image sizes of one capture are.
   const int width = a.width > 0 ? a.width : opened->spec.width;
-  if (width > opened->spec.width ||
-      (static_cast<std::int64_t>(opened->spec.height) * width) % opened->spec.width != 0) {
+  const std::int64_t scaled_height = static_cast<std::int64_t>(opened->spec.height) * width;
+  if (width > opened->spec.width || scaled_height % opened->spec.width != 0) {
     Fail(cmd, kExitUsage,
          "--width " + std::to_string(width) + ": expected at most the frames' width " +
              std::to_string(opened->spec.width) + " and a height of " +
@@ -86,10 +86,8 @@ void RunCompress(const CompressArgs& a) {
              std::to_string(opened->spec.width) + " in whole pixels");
   }
   if (width != opened->spec.width) {
-    auto resized =
-        camera::ResizedCameraSpec(opened->spec, width,
-                                  static_cast<int>(static_cast<std::int64_t>(opened->spec.height) *
-                                                   width / opened->spec.width));
+    auto resized = camera::ResizedCameraSpec(opened->spec, width,
+                                             static_cast<int>(scaled_height / opened->spec.width));
     if (!resized.ok()) Fail(cmd, kExitUsage, "--width: " + resized.status().message());
     in.camera = *resized;
   }

@@ -207,6 +207,12 @@ std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, cons
 }
 
 // A figure for a table cell: numbers to 4 significant digits, strings without their quotes.
+// A `soi render --truth` summary's mean PSNR in the world's frame: the map-frame figure's
+// companion, or the only figure when the render was scored in the world's frame.
+double WorldFramePsnr(const nlohmann::json& summary) {
+  return summary.value("mean_psnr_db_world_frame", summary.value("mean_psnr_db", 0.0));
+}
+
 std::string Cell(const nlohmann::json& v) {
   if (v.is_number_float()) {
     char b[32];
@@ -374,8 +380,7 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
           Cell(a.value("novel_view_mean_psnr_db", 0.0))},
          {"novel views mean PSNR (dB), in the world's frame (the map's "
           "datum counted)",
-          Cell(v.value("mean_psnr_db_world_frame", v.value("mean_psnr_db", 0.0))),
-          Cell(a.value("novel_view_mean_psnr_db", 0.0))},
+          Cell(WorldFramePsnr(v)), Cell(a.value("novel_view_mean_psnr_db", 0.0))},
          {"novel views mean SSIM", Cell(v.value("mean_ssim", 0.0)),
           Cell(a.value("novel_view_mean_ssim", 0.0))}},
         "oracle");
@@ -788,37 +793,36 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
       !stage.ok())
     return stage;
 
-  if (Status stage = d.Stage(
-          "novel views against the simulator's true images (soi render --truth)",
-          [&]() -> Result<std::string> {
-            // Scored in the map's frame: a walker asks for views in the map, whose
-            // datum (where the survey's priors left it, a few mm) is a figure of its
-            // own (the bundle stage's); the world-frame score stays beside it.
-            std::vector<std::string> args = {
-                "render", (out / "sea.soi").string(),     "--path", scene_file.string(),
-                "--out",  (out / "novel-views").string(), "--size", "512x512",
-                "--step", o.quick ? "0.5" : "2.0",        "--truth"};
-            if (figures.contains("bundle_pose") &&
-                figures["bundle_pose"].contains("map_to_truth")) {
-              const nlohmann::json& m = figures["bundle_pose"]["map_to_truth"];
-              char frame[96];
-              std::snprintf(frame, sizeof(frame), "%.6f,%.6f,%.6f", m.value("x_m", 0.0),
-                            m.value("y_m", 0.0), m.value("yaw_deg", 0.0));
-              args.insert(args.end(), {"--truth-frame", frame});
-            }
-            SOI_RETURN_IF_ERROR(d.RunSoi("render-truth", args));
-            SOI_ASSIGN_OR_RETURN(figures["novel_views"],
-                                 ReadJson(out / "novel-views" / "frames.json"));
-            const nlohmann::json& sm = figures["novel_views"]["summary"];
-            char line[240];
-            std::snprintf(line, sizeof(line),
-                          "%d views, mean PSNR %.2f dB (in the map's frame; %.2f dB in "
-                          "the world's), SSIM %.3f against the truth",
-                          sm.value("truth_frames_scored", 0), sm.value("mean_psnr_db", 0.0),
-                          sm.value("mean_psnr_db_world_frame", sm.value("mean_psnr_db", 0.0)),
-                          sm.value("mean_ssim", 0.0));
-            return std::string(line);
-          });
+  if (Status stage =
+          d.Stage("novel views against the simulator's true images (soi render --truth)",
+                  [&]() -> Result<std::string> {
+                    // Scored in the map's frame: a walker asks for views in the map, whose
+                    // datum (where the survey's priors left it, a few mm) is a figure of its
+                    // own (the bundle stage's); the world-frame score stays beside it.
+                    std::vector<std::string> args = {
+                        "render", (out / "sea.soi").string(),     "--path", scene_file.string(),
+                        "--out",  (out / "novel-views").string(), "--size", "512x512",
+                        "--step", o.quick ? "0.5" : "2.0",        "--truth"};
+                    if (figures.contains("bundle_pose") &&
+                        figures["bundle_pose"].contains("map_to_truth")) {
+                      const nlohmann::json& m = figures["bundle_pose"]["map_to_truth"];
+                      char frame[96];
+                      std::snprintf(frame, sizeof(frame), "%.6f,%.6f,%.6f", m.value("x_m", 0.0),
+                                    m.value("y_m", 0.0), m.value("yaw_deg", 0.0));
+                      args.insert(args.end(), {"--truth-frame", frame});
+                    }
+                    SOI_RETURN_IF_ERROR(d.RunSoi("render-truth", args));
+                    SOI_ASSIGN_OR_RETURN(figures["novel_views"],
+                                         ReadJson(out / "novel-views" / "frames.json"));
+                    const nlohmann::json& sm = figures["novel_views"]["summary"];
+                    char line[240];
+                    std::snprintf(line, sizeof(line),
+                                  "%d views, mean PSNR %.2f dB (in the map's frame; %.2f dB in "
+                                  "the world's), SSIM %.3f against the truth",
+                                  sm.value("truth_frames_scored", 0), sm.value("mean_psnr_db", 0.0),
+                                  WorldFramePsnr(sm), sm.value("mean_ssim", 0.0));
+                    return std::string(line);
+                  });
       !stage.ok())
     return stage;
 
@@ -847,22 +851,19 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
             a["compression_mean_psnr_db"] = c.value("mean_psnr", 0.0);
             a["novel_view_mean_psnr_db"] = vs.value("mean_psnr_db", 0.0);
             a["novel_view_mean_ssim"] = vs.value("mean_ssim", 0.0);
-            const double dpsnr = figures["novel_views"]["summary"].value("mean_psnr_db", 0.0) -
-                                 vs.value("mean_psnr_db", 0.0);
+            const nlohmann::json& bundle_views = figures["novel_views"]["summary"];
+            const double dpsnr =
+                bundle_views.value("mean_psnr_db", 0.0) - vs.value("mean_psnr_db", 0.0);
             a["novel_view_psnr_cost_db"] = -dpsnr;
             // And in the world's frame, the map's datum counted as error too.
-            a["novel_view_psnr_cost_world_frame_db"] =
-                vs.value("mean_psnr_db", 0.0) -
-                figures["novel_views"]["summary"].value(
-                    "mean_psnr_db_world_frame",
-                    figures["novel_views"]["summary"].value("mean_psnr_db", 0.0));
+            const double dpsnr_world = WorldFramePsnr(bundle_views) - vs.value("mean_psnr_db", 0.0);
+            a["novel_view_psnr_cost_world_frame_db"] = -dpsnr_world;
             char line[280];
             std::snprintf(line, sizeof(line),
                           "true poses: %.1f:1 at %.2f dB, novel views %.2f dB (bundle poses: "
                           "%+.2f dB in the map's frame, %+.2f dB in the world's)",
                           c.value("ratio", 0.0), c.value("mean_psnr", 0.0),
-                          vs.value("mean_psnr_db", 0.0), dpsnr,
-                          -a["novel_view_psnr_cost_world_frame_db"].get<double>());
+                          vs.value("mean_psnr_db", 0.0), dpsnr, dpsnr_world);
             return std::string(line);
           });
       !stage.ok())
