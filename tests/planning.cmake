@@ -14,5 +14,8 @@ target_compile_definitions(planning_verify_tests PRIVATE SOI_SCENES_DIR="${CMAKE
 soi_gtest(planning_controller_tests LABEL unit TIMEOUT 300
   SOURCES unit/host/planning_controller_test.cpp
   LIBS soi::planning soi::scene soi::camera nlohmann_json::nlohmann_json)
-target_compile_definitions(planning_controller_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+target_compile_definitions(planning_controller_tests PRIVATE
+  SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
+  SOI_TEST_SCENES_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data/scenes"
+  SOI_CART_CONFIG_DIR="${CMAKE_SOURCE_DIR}/cart/daemon/config")
 target_compile_options(planning_controller_tests PRIVATE -Wno-null-dereference)

@@ -10,7 +10,8 @@ soi_gtest(fiducial_unit_tests LABEL unit
 # The unit tests detect fiducials on frames the simulator's renderer draws (not in a cart build).
 if(SOI_PART_SIM)
   soi_gtest(tracking_unit_tests LABEL unit
-    SOURCES unit/common/fiducial_tracker_test.cpp unit/cart/tracking_pose_test.cpp
+    SOURCES unit/common/fiducial_tracker_test.cpp unit/common/pose_from_corners_test.cpp
+            unit/cart/tracking_pose_test.cpp
     LIBS soi::cart_tracking soi::fiducial soi::track soi::sim_render soi::sim_physics soi::scene
          soi::camera)
   target_compile_definitions(tracking_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")

@@ -284,7 +284,9 @@ Status Cartd::Start() {
   LocalizerOptions lo;
   lo.tracker = c.tracking;
   lo.tracker.intrinsics_sigma_px = c.camera.model_sigma_px;
+  if (c.map_sigma_from_map) lo.tracker.map_sigma_m = fiducial_map_.sigma_position_m;
   lo.filter = c.pose_filter;
+  lo.corner_bearings = c.corner_bearings;
   lo.wheel_diameter_m = c.wheel_diameter_m;
   lo.track_width_m = c.track_width_m;
   SOI_ASSIGN_OR_RETURN(fiducial::FiducialMap live_map, fiducial_map_.Map());

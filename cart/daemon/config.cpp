@@ -127,10 +127,12 @@ void ParseSafety(const Node& n, safety::SafetyConfig* s) {
       n.Bool("run_requires_gamepad_deadman", s->run_requires_gamepad_deadman);
 }
 
-void ParseTracking(const Node& n, fiducial::TrackerOptions* t) {
+void ParseTracking(const Node& n, fiducial::TrackerOptions* t, bool* corner_bearings,
+                   bool* map_sigma_from_map) {
   if (!n.defined()) return;
+  *map_sigma_from_map = !n.Has("map_sigma_m");
   n.ExpectMap({"patch_size", "full_frame_every", "full_frame_decimation", "bearing_sigma_px",
-               "map_sigma_m", "min_decision_margin", "max_range_m"});
+               "corner_sigma_px", "bearings", "map_sigma_m", "min_decision_margin", "max_range_m"});
   t->patch_size = static_cast<int>(n.Integer("patch_size", 16, 512, t->patch_size));
   t->full_frame_every =
       static_cast<int>(n.Integer("full_frame_every", 0, 100000, t->full_frame_every));
@@ -138,6 +140,10 @@ void ParseTracking(const Node& n, fiducial::TrackerOptions* t) {
       n.Number("full_frame_decimation", NumberSpec::Range(1, 8), t->full_frame_decimation);
   t->bearing_sigma_px =
       n.Number("bearing_sigma_px", NumberSpec::Positive("pixels"), t->bearing_sigma_px);
+  t->corner_sigma_px =
+      n.Number("corner_sigma_px", NumberSpec::Positive("pixels"), t->corner_sigma_px);
+  *corner_bearings =
+      n.Enum<bool>("bearings", {{"corners", true}, {"centres", false}}, *corner_bearings);
   t->map_sigma_m = n.Number("map_sigma_m", NumberSpec::NonNegative("metres"), t->map_sigma_m);
   t->min_decision_margin = static_cast<float>(
       n.Number("min_decision_margin", NumberSpec::NonNegative(), t->min_decision_margin));
@@ -263,7 +269,7 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
       c.console->token_file = (c.data_dir / "console-token").string();
   }
   ParseSafety(root["safety"], &c.safety);
-  ParseTracking(root["tracking"], &c.tracking);
+  ParseTracking(root["tracking"], &c.tracking, &c.corner_bearings, &c.map_sigma_from_map);
   ParseZigzag(root["zigzag"], &c.zigzag);
   if (const Node t = root["teleop"]; t.defined()) {
     t.ExpectMap({"max_speed_m_s", "max_turn_rad_s"});

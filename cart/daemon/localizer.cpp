@@ -48,10 +48,12 @@ Result<std::unique_ptr<Localizer>> Localizer::Create(const scene::Scene& scene,
                                                      const camera::CameraModel& camera,
                                                      const LocalizerOptions& options,
                                                      const OdometryHistory& odometry) {
-  if (map.size() < 2) {
+  const std::size_t needed = options.corner_bearings ? 1 : 2;
+  if (map.size() < needed) {
     return FailedPrecondition("the fiducial map of scene '" + scene.name + "' has " +
                               std::to_string(map.size()) +
-                              " fiducials; the live pose needs at least two");
+                              " fiducials; the live pose needs at least " + std::to_string(needed) +
+                              (options.corner_bearings ? "" : " (tracking.bearings: centres)"));
   }
   std::unique_ptr<Localizer> l(new Localizer(std::move(map), options, odometry));
   const scene::FloorPlan plan(scene);
@@ -108,11 +110,14 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
     SOI_RETURN_IF_ERROR(tracker_->Track(frame.gray, prior, &result_));
   }
 
+  const std::vector<fiducial::Bearing>& bearings =
+      options_.corner_bearings ? result_.corner_bearings : result_.bearings;
+  const int tags_for_fix = options_.corner_bearings ? 1 : options_.filter.min_fiducials;
   bool fresh_init = false;
   tracking::FilterUpdateStats stats;
   std::string no_fix_reason;
   if (!initialised) {
-    Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
+    Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(bearings);
     if (!est.ok()) {
       no_fix_reason = NoFixReason(result_, est.status());
     } else {
@@ -123,36 +128,40 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
       SOI_RETURN_IF_ERROR(filter_->Reset(est->pose, cov));
       initialised = fresh_init = true;
       GetLogger("cart.pose")
-          ->info("first fix from {} fiducials: ({:.3f}, {:.3f}, {:.1f} deg)", est->inliers,
-                 est->pose.x, est->pose.y, est->pose.theta * 180 / M_PI);
+          ->info("first fix from {} tag(s), {} bearings: ({:.3f}, {:.3f}, {:.1f} deg)",
+                 result_.detections.size(), est->inliers, est->pose.x, est->pose.y,
+                 est->pose.theta * 180 / M_PI);
     }
   }
   if (initialised && !fresh_init) {
-    stats = filter_->Update(result_.bearings);
+    stats = filter_->Update(bearings);
     // Every bearing of a frame gated away while no frame has given a fix for a while: the
     // filter is sure of a wrong pose (wheel slip beyond its odometry model). Start again from
     // the bearings alone.
-    frames_without_fix_ =
-        stats.accepted >= options_.filter.min_fiducials ? 0 : frames_without_fix_ + 1;
+    frames_without_fix_ = stats.tags >= tags_for_fix ? 0 : frames_without_fix_ + 1;
     gated_frames_ = (stats.accepted == 0 && stats.gated >= 2) ? gated_frames_ + 1 : 0;
     if (gated_frames_ >= 1 && frames_without_fix_ >= kGatedFramesToReset) {
-      Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(result_.bearings);
+      Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(bearings);
       if (est.ok()) {
         Eigen::Matrix3d cov = est->covariance;
         cov.diagonal() += Eigen::Vector3d(1e-4, 1e-4, 1e-4);
         SOI_RETURN_IF_ERROR(filter_->Reset(est->pose, cov));
         GetLogger("cart.pose")
-            ->warn("pose re-initialised from {} fiducials after {} frames of rejected bearings",
+            ->warn("pose re-initialised from {} bearings after {} frames of rejected bearings",
                    est->inliers, gated_frames_);
         stats = {};
         stats.accepted = est->inliers;
+        stats.tags = static_cast<int>(result_.detections.size());
         ++reinitialisations_;
         frames_without_fix_ = 0;
       }
       gated_frames_ = 0;
     }
   }
-  if (fresh_init) stats.accepted = static_cast<int>(result_.bearings.size());
+  if (fresh_init) {
+    stats.accepted = static_cast<int>(bearings.size());
+    stats.tags = static_cast<int>(result_.detections.size());
+  }
 
   out->detections = result_.detections;
   if (initialised) {
@@ -179,7 +188,7 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
     live_.covariance = filter_->covariance();
     odom_pose_ = filter_->odometry_pose();
   }
-  const bool fix = stats.accepted >= options_.filter.min_fiducials;
+  const bool fix = stats.tags >= tags_for_fix;
   if (fix) ++live_.fixes;
   live_.source = !initialised ? LivePoseSource::kNone
                  : fix        ? LivePoseSource::kFiducials

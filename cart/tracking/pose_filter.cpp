@@ -159,13 +159,14 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
       ++st.unknown;
       continue;
     }
-    if (!UsableBearing(b)) {
+    if (!UsableBearing(b) || b.corner < -1 || b.corner >= fiducial::kCornersPerTag) {
       ++st.non_finite;
       continue;
     }
     Eigen::Vector2d r;
     Eigen::Matrix<double, 2, 3> H;
-    Linearise(x0, (*map_)[static_cast<std::size_t>(b.map_index)].centre(), T_cc, b, origin, &r, &H);
+    Linearise(x0, (*map_)[static_cast<std::size_t>(b.map_index)].Point(b.corner), T_cc, b, origin,
+              &r, &H);
     const Eigen::Matrix2d S = H * cov_ * H.transpose() + Eigen::Matrix2d::Identity();
     const double d2 = r.dot(S.ldlt().solve(r));
     if (!(d2 <= options_.gate_chi2) || n >= kMaxBearings) {
@@ -175,6 +176,15 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
     accepted[n++] = static_cast<int>(i);
   }
   st.accepted = n;
+  // Distinct tags among the accepted bearings (they come grouped by tag, a tag's corners
+  // together; a repeat further down is counted once too).
+  for (int k = 0; k < n; ++k) {
+    const int tag = bearings[static_cast<std::size_t>(accepted[k])].map_index;
+    bool seen = false;
+    for (int j = 0; j < k && !seen; ++j)
+      seen = bearings[static_cast<std::size_t>(accepted[j])].map_index == tag;
+    st.tags += seen ? 0 : 1;
+  }
   if (n > 0) {
     // Iterated update in information form over (x, y, theta, scale); bearings see the pose
     // only, the scale moves through its correlation with the pose.
@@ -191,8 +201,8 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
         const fiducial::Bearing& b = bearings[static_cast<std::size_t>(accepted[k])];
         Eigen::Vector2d r;
         Eigen::Matrix<double, 2, 3> H;
-        Linearise(x.head<3>(), (*map_)[static_cast<std::size_t>(b.map_index)].centre(), T_cc, b,
-                  origin, &r, &H);
+        Linearise(x.head<3>(), (*map_)[static_cast<std::size_t>(b.map_index)].Point(b.corner), T_cc,
+                  b, origin, &r, &H);
         A.topLeftCorner<3, 3>() += H.transpose() * H;
         g.head<3>() += H.transpose() * r;
       }
@@ -208,7 +218,7 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
       SetCovariance(P);
     }
   }
-  if (st.accepted < options_.min_fiducials) st.flags |= dataset::kFlagFewFiducials;
+  if (st.tags < options_.min_fiducials) st.flags |= dataset::kFlagFewFiducials;
   if (st.accepted == 0) st.flags |= dataset::kFlagOdometryOnly;
   return st;
 }

@@ -4,7 +4,7 @@
 soi_library(host_calibration
   SOURCES problem.cpp intrinsics.cpp bundle.cpp report.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
-  PUBLIC_LIBS soi::report soi::scene soi::camera soi::dataset soi::geometry soi::core nlohmann_json::nlohmann_json
+  PUBLIC_LIBS soi::report soi::scene soi::fiducial soi::camera soi::dataset soi::geometry soi::core nlohmann_json::nlohmann_json
   PRIVATE_LIBS Ceres::ceres fmt::fmt)
 add_library(soi::calibration ALIAS soi_host_calibration)
 # GCC 12 at -O2 reports -Wnull-dereference inside nlohmann::json's inlined accessors (a false

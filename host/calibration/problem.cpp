@@ -10,8 +10,6 @@ namespace soi::calib {
 
 namespace {
 
-constexpr double kCornerSign[kCornersPerTag][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
-
 bool Finite(const Vec2d& v) {
   return std::isfinite(v.x()) && std::isfinite(v.y());
 }
@@ -40,10 +38,6 @@ Result<double> ReadPositive(const nlohmann::json& j, const char* key, double fal
 }
 
 }  // namespace
-
-Vec3d CornerInTag(int k, double size) {
-  return {kCornerSign[k][0] * 0.5 * size, kCornerSign[k][1] * 0.5 * size, 0.0};
-}
 
 bool CalibrationProblem::AddObservation(const Observation& o) {
   if (!Finite(o.pixel) || !std::isfinite(o.sigma_px)) {

@@ -73,10 +73,14 @@ void RegisterPlanningCommands(CLI::App& app) {
   c->add_option("--spacing", o.candidate_spacing_m, "Candidate spacing along walls (m)");
   c->add_option("--heights", a->heights, "Mounting heights, comma-separated (m)");
   c->add_option("--tag-size", o.tag_size_m, "Tag edge (m)");
+  c->add_option("--mount-depth", o.mount_depth_m,
+                "How far a tag's face stands out of its wall (m; the scene's mount_depth)");
   c->add_option("--viewpoint-spacing", o.viewpoint_spacing_m, "Viewpoint grid spacing (m)");
   c->add_option("--camera-height", o.camera_height_m, "Camera height (m)");
   c->add_option("--camera", a->o.camera,
-                "CameraSpec YAML (default: the ideal paraboloid, 1024 x 1024, focal radius 512)");
+                "The cart's camera: a CameraSpec YAML (its calibration's camera.yaml, the "
+                "mirror's nominal spec) or a capture run's directory (default: the ideal "
+                "paraboloid, 1024 x 1024, focal radius 512)");
   c->add_option("--threads", o.threads, "Worker threads");
   c->add_flag("--verify", a->o.verify,
               "Check the plan by a rendered capture of the planned scene (detect, pose, bound)");

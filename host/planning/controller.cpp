@@ -10,8 +10,10 @@
 #include <nlohmann/json.hpp>
 #include <vector>
 
+#include "soi/common/camera/camera_spec_json.hpp"
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/core/progress.hpp"
+#include "soi/common/dataset/metadata.hpp"
 #include "soi/host/report/html.hpp"
 
 namespace soi::planning {
@@ -79,9 +81,24 @@ Status WriteScene(const std::string& path, const scene::Scene& sc,
       n["position"] = std::vector<double>{r3(p.x()), r3(p.y()), r3(p.z())};
       n["normal"] = std::vector<double>{r3(nrm.x()), r3(nrm.y()), r3(nrm.z())};
       n["size"] = f.size;
+      if (f.mount_depth > 0) n["mount_depth"] = f.mount_depth;
       list.push_back(n);
     }
     root["fiducials"] = list;
+    // An object's mesh file is named relative to its scene: keep it found from the new place.
+    if (root["objects"] && root["objects"].IsSequence()) {
+      const std::filesystem::path from = std::filesystem::path(sc.file).parent_path();
+      const std::filesystem::path to = std::filesystem::absolute(path).parent_path();
+      for (YAML::Node obj : root["objects"]) {
+        if (!obj.IsMap() || !obj["file"]) continue;
+        const std::filesystem::path file = obj["file"].as<std::string>();
+        if (file.is_absolute()) continue;
+        obj["file"] = std::filesystem::absolute(from / file)
+                          .lexically_normal()
+                          .lexically_relative(to.lexically_normal())
+                          .string();
+      }
+    }
     YAML::Emitter e;
     e.SetDoublePrecision(6);
     e << root;
@@ -238,7 +255,14 @@ Result<PlanningRunSummary> RunPlanning(const PlanningRunOptions& o) {
   SOI_ASSIGN_OR_RETURN(const scene::Scene sc, scene::LoadScene(o.scene));
   camera::CameraSpec spec{
       "paraboloid", 1, 1024, 1024, {{"focal_radius", 512}, {"cx", 511.5}, {"cy", 511.5}}};
-  if (!o.camera.empty()) {
+  if (!o.camera.empty() && std::filesystem::is_directory(o.camera)) {
+    // A capture run: the camera its cart tracked with (metadata.json's camera_intrinsics).
+    SOI_ASSIGN_OR_RETURN(const dataset::Metadata md, dataset::ReadMetadata(o.camera));
+    SOI_ASSIGN_OR_RETURN(spec, camera::CameraSpecFromJson(
+                                   md.camera_intrinsics,
+                                   (std::filesystem::path(o.camera) / "metadata.json").string() +
+                                       ": camera_intrinsics"));
+  } else if (!o.camera.empty()) {
     SOI_ASSIGN_OR_RETURN(spec, camera::LoadCameraSpec(o.camera));
   }
   auto cam = camera::CreateCameraModel(spec);

@@ -16,8 +16,9 @@ namespace soi::planning {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-// Candidates sit this far out from their wall, so the wall they hang on never hides them.
-constexpr double kStandOff = 0.01;
+// Candidates keep this far from a wall's end: an inner corner's other wall would hide them from
+// half the room, an outer corner's edge would cut the tag.
+constexpr double kCornerClearance = 0.1;
 
 scene::TagFamily FamilyOf(const std::string& name) {
   return name == "tagStandard41h12" ? scene::TagFamily::kTagStandard41h12
@@ -163,6 +164,8 @@ Status PlannerOptions::Validate() const {
   for (double h : mount_heights_m)
     if (!positive(h)) return InvalidArgument("plan.mount_heights_m: expected heights > 0");
   if (!positive(tag_size_m)) return InvalidArgument("plan.tag_size_m: expected > 0");
+  if (!(mount_depth_m >= 0 && mount_depth_m <= 0.2))
+    return InvalidArgument("plan.mount_depth_m: expected 0..0.2 m");
   if (family != "tag36h11" && family != "tagStandard41h12")
     return InvalidArgument("plan.family '" + family + "': expected tag36h11 or tagStandard41h12");
   if (!(viewpoint_spacing_m >= 0.02) || !std::isfinite(viewpoint_spacing_m))
@@ -175,6 +178,30 @@ Status PlannerOptions::Validate() const {
 std::vector<Candidate> CandidatesAlongWalls(const scene::Scene& scene, const PlannerOptions& o) {
   const scene::FloorPlan plan(scene);
   std::vector<Candidate> out;
+  // Whether an obstacle stands in front of the tag's face higher than its lower edge (a cabinet
+  // against the wall): such a place is no place for a tag.
+  const auto covered = [&](const Vec2d& front, double bottom_z) {
+    for (const scene::Object& obj : scene.objects) {
+      if (!obj.obstacle) continue;
+      std::vector<Vec2d> xy;
+      double top = -kInf;
+      for (const Vec3d& q : obj.HullPoints()) {
+        xy.emplace_back(q.x(), q.y());
+        top = std::max(top, q.z());
+      }
+      const scene::Polygon2 hull = scene::ConvexHull(std::move(xy));
+      if (top > bottom_z && hull.size() >= 3 &&
+          scene::Locate(hull, front) != scene::Where::kOutside)
+        return true;
+    }
+    return false;
+  };
+  // A wall between two rooms is an edge of both: its candidates once.
+  const auto known = [&](const Vec3d& p, const Vec3d& n) {
+    for (const Candidate& c : out)
+      if ((c.position - p).norm() < 1e-6 && c.normal.dot(n) > 0.999) return true;
+    return false;
+  };
   const std::vector<scene::Segment>& walls = plan.walls();
   for (std::size_t w = 0; w < walls.size(); ++w) {
     const Vec2d a = walls[w].a, b = walls[w].b;
@@ -187,11 +214,15 @@ std::vector<Candidate> CandidatesAlongWalls(const scene::Scene& scene, const Pla
       const double start = 0.5 * (len - steps * o.candidate_spacing_m);
       for (int k = 0; k <= steps; ++k) {
         const double s = start + k * o.candidate_spacing_m;
-        if (s < 0.1 || s > len - 0.1) continue;  // not in a corner
-        const Vec2d p = a + s * dir + kStandOff * n;
+        if (s < kCornerClearance || s > len - kCornerClearance) continue;
+        // On the wall plane, the face out by the mounting depth (scene::Fiducial::mount_depth).
+        const Vec2d p = a + s * dir + o.mount_depth_m * n;
         if (plan.RoomAt(p + 0.05 * n) < 0) continue;
-        for (double h : o.mount_heights_m)
-          out.push_back({Vec3d(p.x(), p.y(), h), Vec3d(n.x(), n.y(), 0), static_cast<int>(w), s});
+        for (double h : o.mount_heights_m) {
+          const Vec3d pos(p.x(), p.y(), h), nrm(n.x(), n.y(), 0);
+          if (covered(p + 0.05 * n, h - 0.5 * o.tag_size_m) || known(pos, nrm)) continue;
+          out.push_back({pos, nrm, static_cast<int>(w), s});
+        }
       }
     }
   }
@@ -222,6 +253,7 @@ std::vector<scene::Fiducial> ToFiducials(const std::vector<Candidate>& candidate
     f.id = id++;
     f.pose = calib::TagPoseFromNormal(k.position, k.normal);
     f.size = o.tag_size_m;
+    f.mount_depth = o.mount_depth_m;
     out.push_back(f);
   }
   return out;

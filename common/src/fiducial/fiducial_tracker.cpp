@@ -6,6 +6,7 @@
 #include <apriltag/tagStandard41h12.h>
 
 #include <algorithm>
+#include <array>
 #include <chrono>
 #include <cmath>
 #include <string>
@@ -89,6 +90,8 @@ Status TrackerOptions::Validate() const {
   if (min_tags_for_lock < 0) return bad("min_tags_for_lock", ">= 0");
   if (!(max_prior_sigma_m > 0)) return bad("max_prior_sigma_m", "> 0");
   if (!(bearing_sigma_px > 0)) return bad("bearing_sigma_px", "> 0");
+  if (!(corner_sigma_px > 0) || !std::isfinite(corner_sigma_px))
+    return bad("corner_sigma_px", "> 0");
   if (!(intrinsics_sigma_px >= 0) || !std::isfinite(intrinsics_sigma_px))
     return bad("intrinsics_sigma_px", ">= 0");
   if (!(map_sigma_m >= 0) || !std::isfinite(map_sigma_m)) return bad("map_sigma_m", ">= 0 m");
@@ -157,33 +160,46 @@ Status FiducialTracker::CheckFrame(const image::ConstImageView& frame) const {
 
 void FiducialTracker::AddBearing(int map_index, const geom::Vec3d& ray,
                                  const dataset::FiducialDetection& det, TrackResult* out) const {
-  // Angular size of one source pixel at the tag, so the noise follows the mirror's resolution.
+  // Angular size of one source pixel at a point, so the noise follows the mirror's resolution.
   const camera::CameraModel& cam = predictor_.camera();
-  geom::Vec2d px;
-  camera::Ray r1;
-  double pixel_angle = 1e-3;
-  if (cam.Project(ray, &px) && cam.Unproject(px + geom::Vec2d(1, 0), &r1)) {
-    pixel_angle = std::max(1e-6, std::acos(std::clamp(r1.direction.dot(ray), -1.0, 1.0)));
+  const auto pixel_angle = [&](const geom::Vec3d& dir) {
+    geom::Vec2d px;
+    camera::Ray r1;
+    if (cam.Project(dir, &px) && cam.Unproject(px + geom::Vec2d(1, 0), &r1))
+      return std::max(1e-6, std::acos(std::clamp(r1.direction.dot(dir), -1.0, 1.0)));
+    return 1e-3;
+  };
+  std::array<camera::Ray, kCornersPerTag> corner_rays;
+  bool corners_ok = true;
+  for (int k = 0; k < kCornersPerTag; ++k) {
+    corners_ok = corners_ok && cam.Unproject({det.corners[static_cast<std::size_t>(2 * k)],
+                                              det.corners[static_cast<std::size_t>(2 * k + 1)]},
+                                             &corner_rays[static_cast<std::size_t>(k)]);
   }
-  const double pixel_sigma =
-      std::hypot(options_.bearing_sigma_px, options_.intrinsics_sigma_px) * pixel_angle;
+  const auto angle = [&](int i, int j) {
+    return std::acos(std::clamp(corner_rays[static_cast<std::size_t>(i)].direction.dot(
+                                    corner_rays[static_cast<std::size_t>(j)].direction),
+                                -1.0, 1.0));
+  };
   double map_sigma = 0;
-  if (options_.map_sigma_m > 0) {
+  if (options_.map_sigma_m > 0 && corners_ok) {
     // The range from the angle the tag's diagonals subtend (edge * sqrt 2 across).
-    camera::Ray a, b, c, d;
-    const auto corner = [&](int k, camera::Ray* out_ray) {
-      return cam.Unproject({det.corners[static_cast<std::size_t>(2 * k)],
-                            det.corners[static_cast<std::size_t>(2 * k + 1)]},
-                           out_ray);
-    };
-    if (corner(0, &a) && corner(2, &b) && corner(1, &c) && corner(3, &d)) {
-      const double angle = 0.5 * (std::acos(std::clamp(a.direction.dot(b.direction), -1.0, 1.0)) +
-                                  std::acos(std::clamp(c.direction.dot(d.direction), -1.0, 1.0)));
-      const double size = predictor_.map()[static_cast<std::size_t>(map_index)].size;
-      if (angle > 1e-6) map_sigma = options_.map_sigma_m / (size * std::sqrt(2.0) / angle);
-    }
+    const double across = 0.5 * (angle(0, 2) + angle(1, 3));
+    const double size = predictor_.map()[static_cast<std::size_t>(map_index)].size;
+    if (across > 1e-6) map_sigma = options_.map_sigma_m / (size * std::sqrt(2.0) / across);
   }
-  out->bearings.push_back({map_index, ray, std::hypot(pixel_sigma, map_sigma)});
+  const double centre_px = std::hypot(options_.bearing_sigma_px, options_.intrinsics_sigma_px);
+  out->bearings.push_back(
+      {map_index, -1, ray, std::hypot(centre_px * pixel_angle(ray), map_sigma)});
+  if (!corners_ok) return;
+  // The four corners share the tag's survey error: each carries twice its sigma, so together
+  // they hold no more of the map's information than the centre alone.
+  const double corner_px = std::hypot(options_.corner_sigma_px, options_.intrinsics_sigma_px);
+  for (int k = 0; k < kCornersPerTag; ++k) {
+    const geom::Vec3d& d = corner_rays[static_cast<std::size_t>(k)].direction;
+    out->corner_bearings.push_back(
+        {map_index, k, d.normalized(), std::hypot(corner_px * pixel_angle(d), 2.0 * map_sigma)});
+  }
 }
 
 Status FiducialTracker::Track(const image::ConstImageView& frame, const PosePrior& prior,
@@ -262,6 +278,7 @@ Status FiducialTracker::TrackPredicted(const image::ConstImageView& frame, const
   SOI_RETURN_IF_ERROR(CheckFrame(frame));
   out->detections.clear();
   out->bearings.clear();
+  out->corner_bearings.clear();
   out->attempts.clear();
   out->stats = {};
   if (!prior.T_world_camera.translation().allFinite() ||
@@ -342,6 +359,7 @@ Status FiducialTracker::DetectFullFrame(const image::ConstImageView& frame, doub
   }
   out->detections.clear();
   out->bearings.clear();
+  out->corner_bearings.clear();
   out->predicted.clear();
   out->attempts.clear();
   out->stats = {};

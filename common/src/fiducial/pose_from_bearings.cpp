@@ -27,8 +27,8 @@ struct BearingCost {
     for (std::size_t i = 0; i < bearings->size(); ++i) {
       const Bearing& b = (*bearings)[i];
       Eigen::Matrix<T, 2, 1> r =
-          BearingResidual(x, (*map)[static_cast<std::size_t>(b.map_index)].centre(), *T_cart_camera,
-                          b.direction, b.sigma_rad, origin);
+          BearingResidual(x, (*map)[static_cast<std::size_t>(b.map_index)].Point(b.corner),
+                          *T_cart_camera, b.direction, b.sigma_rad, origin);
       if (huber > 0) {
         const T s2 = r.squaredNorm();
         if (s2 > T(huber * huber)) {
@@ -76,8 +76,9 @@ Result<geom::SE2d> PoseFromBearingPair(const FiducialMap& map, const geom::SE3d&
       return FailedPrecondition("bearing pair: direction is not finite or zero");
     }
     const MappedFiducial& f = map[static_cast<std::size_t>(br.map_index)];
+    const geom::Vec3d point = f.Point(br.corner);
     const geom::Vec3d d = R * br.direction.normalized();
-    const double dz = f.centre().z() - o.z();
+    const double dz = point.z() - o.z();
     // Range from elevation needs the fiducial clearly above or below the camera, on the side
     // the ray points to.
     if (std::abs(dz) < 1e-3 || d.z() * dz <= 0 || std::abs(d.z()) < 1e-6) {
@@ -86,11 +87,11 @@ Result<geom::SE2d> PoseFromBearingPair(const FiducialMap& map, const geom::SE3d&
                                 std::to_string(dz) + " m, ray z " + std::to_string(d.z()) + ")");
     }
     P[k] = o.head<2>() + (dz / d.z()) * d.head<2>();
-    F[k] = f.centre().head<2>();
+    F[k] = point.head<2>();
   }
   const geom::Vec2d vp = P[1] - P[0], vf = F[1] - F[0];
   if (vp.norm() < 1e-9 || vf.norm() < 1e-9) {
-    return FailedPrecondition("bearing pair: the two fiducials coincide on the floor plan");
+    return FailedPrecondition("bearing pair: the two points coincide on the floor plan");
   }
   const double theta = std::atan2(vf.y(), vf.x()) - std::atan2(vp.y(), vp.x());
   const Eigen::Rotation2Dd rot(theta);
@@ -104,8 +105,8 @@ PoseFromBearings::PoseFromBearings(const FiducialMap& map, const geom::SE3d& T_c
 
 bool PoseFromBearings::Usable(const Bearing& b) const {
   return b.map_index >= 0 && static_cast<std::size_t>(b.map_index) < map_->size() &&
-         b.direction.allFinite() && b.direction.norm() > 1e-12 && std::isfinite(b.sigma_rad) &&
-         b.sigma_rad > 0;
+         b.corner >= -1 && b.corner < kCornersPerTag && b.direction.allFinite() &&
+         b.direction.norm() > 1e-12 && std::isfinite(b.sigma_rad) && b.sigma_rad > 0;
 }
 
 Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> bearings) {
@@ -129,7 +130,10 @@ Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> b
   int pairs = 0;
   for (std::size_t i = 0; i < usable_.size() && pairs < options_.max_pairs; ++i) {
     for (std::size_t j = i + 1; j < usable_.size() && pairs < options_.max_pairs; ++j) {
-      if (usable_[i].map_index == usable_[j].map_index) continue;
+      // Two corners of one tag make a pair too (one tag is enough for a fix); a point twice
+      // does not.
+      if (usable_[i].map_index == usable_[j].map_index && usable_[i].corner == usable_[j].corner)
+        continue;
       auto hyp = PoseFromBearingPair(*map_, T_cart_camera_, usable_[i], usable_[j]);
       if (!hyp.ok()) continue;
       ++pairs;
@@ -137,10 +141,10 @@ Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> b
       const geom::Vec2d origin(hyp->x, hyp->y);
       double cost = 0;
       for (const Bearing& b : usable_) {
-        cost += std::min(cap,
-                         BearingResidual(x, (*map_)[static_cast<std::size_t>(b.map_index)].centre(),
-                                         T_cart_camera_, b.direction, b.sigma_rad, origin)
-                             .squaredNorm());
+        cost += std::min(
+            cap, BearingResidual(x, (*map_)[static_cast<std::size_t>(b.map_index)].Point(b.corner),
+                                 T_cart_camera_, b.direction, b.sigma_rad, origin)
+                     .squaredNorm());
       }
       if (cost < best.back().first) {
         best.back() = {cost, *hyp};
@@ -153,7 +157,8 @@ Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> b
     return FailedPrecondition("pose from bearings: " + std::to_string(usable_.size()) +
                               " usable bearings (" + std::to_string(non_finite) +
                               " not finite or unmapped) give no closed-form pair; need two to "
-                              "distinct fiducials above or below the camera");
+                              "distinct points above or below the camera (two tags' centres or "
+                              "one tag's corners)");
   }
   Result<PlanarPoseEstimate> refined = FailedPrecondition("pose from bearings: no hypothesis");
   for (int k = 0; k < std::min(kKeep, pairs); ++k) {
@@ -206,7 +211,7 @@ Result<PlanarPoseEstimate> PoseFromBearings::Refine(std::span<const Bearing> bea
   inliers.reserve(used.size());
   for (const Bearing& b : used) {
     const double r =
-        BearingResidual(x.data(), (*map_)[static_cast<std::size_t>(b.map_index)].centre(),
+        BearingResidual(x.data(), (*map_)[static_cast<std::size_t>(b.map_index)].Point(b.corner),
                         T_cart_camera_, b.direction, b.sigma_rad, origin)
             .norm();
     if (r <= options_.outlier_sigmas) {
@@ -245,9 +250,9 @@ Result<PlanarPoseEstimate> PoseFromBearings::Refine(std::span<const Bearing> bea
   est.covariance *= std::max(1.0, chi2 / dof);
   double range = 0;
   for (const Bearing& b : used) {
-    range +=
-        ((*map_)[static_cast<std::size_t>(b.map_index)].centre().head<2>() - est.pose.translation())
-            .norm();
+    range += ((*map_)[static_cast<std::size_t>(b.map_index)].Point(b.corner).head<2>() -
+              est.pose.translation())
+                 .norm();
   }
   range /= static_cast<double>(used.size());
   const double sigma_xy =

@@ -114,6 +114,7 @@ std::string FiducialSurveyYaml(const FiducialSurvey& survey) {
     }
     y << fmt::format(", size: {:g}", f.tag.size);
     if (f.tag.mount == scene::Mount::kFree) y << ", mount: free";
+    if (f.tag.mount_depth > 0) y << fmt::format(", mount_depth: {:g}", f.tag.mount_depth);
     if (f.sigma_position_m != survey.sigma_position_m) {
       y << fmt::format(", sigma_position_m: {:g}", f.sigma_position_m);
     }

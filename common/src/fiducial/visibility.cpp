@@ -21,7 +21,6 @@ void VisibilityPredictor::Predict(const geom::SE3d& T_world_camera,
   const geom::SE3d T_camera_world = T_world_camera.inverse();
   const geom::Vec3d& eye = T_world_camera.translation();
   const double cos_max_view = std::cos(options_.max_view_angle_rad);
-  static constexpr double kCornerSign[4][2] = {{-1, -1}, {1, -1}, {1, 1}, {-1, 1}};
   for (std::size_t i = 0; i < map_->size(); ++i) {
     const MappedFiducial& f = (*map_)[i];
     const geom::Vec3d to_eye = eye - f.centre();
@@ -37,11 +36,8 @@ void VisibilityPredictor::Predict(const geom::SE3d& T_world_camera,
     t.direction = c_cam.normalized();
     if (!camera_->Project(c_cam, &t.centre_px) || !camera_->InImage(t.centre_px)) continue;
     bool ok = true;
-    for (int k = 0; k < 4 && ok; ++k) {
-      const geom::Vec3d corner_tag(kCornerSign[k][0] * 0.5 * f.size,
-                                   kCornerSign[k][1] * 0.5 * f.size, 0.0);
-      ok = camera_->Project(T_camera_world * (f.pose * corner_tag),
-                            &t.corners[static_cast<std::size_t>(k)]) &&
+    for (int k = 0; k < kCornersPerTag && ok; ++k) {
+      ok = camera_->Project(T_camera_world * f.Point(k), &t.corners[static_cast<std::size_t>(k)]) &&
            camera_->InImage(t.corners[static_cast<std::size_t>(k)]);
     }
     if (!ok) continue;

@@ -287,15 +287,16 @@ Status ValidateScene(const Scene& scene) {
       bool on_wall = false;
       for (const auto& r : scene.rooms) {
         const double d = DistanceToBoundary(r.floor, xy);
-        if (d <= kWallTolerance && p.z() >= -kFloorEps && p.z() <= r.wall_height + kFloorEps) {
+        if (std::abs(d - f.mount_depth) <= kWallTolerance && p.z() >= -kFloorEps && p.z() <= r.wall_height + kFloorEps) {
           on_wall = true;
         }
       }
       if (!on_wall) {
         pr.Add(path + ".position",
                fmt::format("wall-mounted fiducial at ({}, {}, {}) is not on a wall of any room "
-                           "(within {} m, between floor and wall top)",
-                           p.x(), p.y(), p.z(), kWallTolerance));
+                           "(its face {} m out of the wall (mount_depth) within {} m, between "
+                           "floor and wall top)",
+                           p.x(), p.y(), p.z(), f.mount_depth, kWallTolerance));
       }
     } else {
       const int room = plan.RoomAt(xy);

@@ -1,13 +1,17 @@
 // The planning controller (`soi plan-fiducials`' work) on the office scene: options rejected by
 // name, the planned scene, figures and report written, and the check it is given run on the
-// scene as written.
+// scene as written; on every built-in and test scene, a plan for the demo cart's camera that the
+// scene validator accepts.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 
 #include "options_test_util.hpp"
+#include "soi/common/scene/scene.hpp"
 #include "soi/host/planning/controller.hpp"
 #include "temp_path.hpp"
 
@@ -86,6 +90,55 @@ TEST(PlanningRun, PlansTheOfficeAndChecksTheSceneAsWritten) {
   EXPECT_NE(page.find("<table>"), std::string::npos);
   EXPECT_NE(page.find("Verified by a rendered capture"), std::string::npos);
   EXPECT_TRUE(fs::exists(s->svg_path));
+  fs::remove_all(root);
+}
+
+// Scene files of a folder (surveyed maps left out).
+std::vector<fs::path> ScenesIn(const fs::path& dir) {
+  std::vector<fs::path> out;
+  for (const auto& e : fs::directory_iterator(dir)) {
+    const std::string name = e.path().filename().string();
+    if (e.path().extension() == ".yaml" && name.find("-survey") == std::string::npos)
+      out.push_back(e.path());
+  }
+  std::sort(out.begin(), out.end());
+  return out;
+}
+
+TEST(PlanningRun, EverySceneGetsAPlanItsValidatorAccepts) {
+  const fs::path root = sim::hil::TempPath("soi_planning_scenes");
+  std::vector<fs::path> scenes = ScenesIn(SOI_SCENES_DIR);
+  for (const fs::path& p : ScenesIn(SOI_TEST_SCENES_DIR)) scenes.push_back(p);
+  ASSERT_GE(scenes.size(), 8u);
+  int planned = 0;
+  for (const fs::path& scene : scenes) {
+    SCOPED_TRACE(scene.string());
+    PlanningRunOptions o;
+    o.scene = scene.string();
+    o.out = (root / scene.stem()).string();
+    // The demo cart's camera, its nominal spec at 512 x 512.
+    o.camera = SOI_CART_CONFIG_DIR "/camera-paraboloid-nominal-512.yaml";
+    o.planner.target_bound_m = 0.05;
+    o.planner.viewpoint_spacing_m = 0.8;
+    // A mounting plate on every other scene: the validator knows the face stands out.
+    o.planner.mount_depth_m = planned % 2 == 0 ? 0.0 : 0.02;
+    auto s = RunPlanning(o);
+    if (!s.ok()) {
+      // A scene without walls to mount on says so; nothing else may fail.
+      EXPECT_EQ(s.status().code(), StatusCode::kFailedPrecondition) << s.status().ToString();
+      continue;
+    }
+    auto loaded = scene::LoadScene(s->scene_path);
+    ASSERT_TRUE(loaded.ok()) << loaded.status().ToString();
+    EXPECT_EQ(loaded->fiducials.size(), s->plan.planned.chosen.size());
+    for (const scene::Fiducial& f : loaded->fiducials)
+      EXPECT_DOUBLE_EQ(f.mount_depth, o.planner.mount_depth_m);
+    std::printf("%-28s %3zu candidates, %2zu fiducials planned, worst bound %.1f mm, %s\n",
+                scene.filename().c_str(), s->plan.candidates.size(), s->plan.planned.chosen.size(),
+                s->plan.planned.worst_bound_m * 1e3, s->plan.planned.meets ? "meets" : "misses");
+    ++planned;
+  }
+  EXPECT_GE(planned, 8);
   fs::remove_all(root);
 }
 

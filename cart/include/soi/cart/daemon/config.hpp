@@ -133,6 +133,12 @@ struct CartdConfig {
   std::optional<console::ConsoleOptions> console;
   safety::SafetyConfig safety;
   fiducial::TrackerOptions tracking;
+  // `tracking.bearings`: corners (default: a tag's four corners, so one tag gives a fix) or
+  // centres (one bearing a tag; a fix needs two tags).
+  bool corner_bearings = true;
+  // `tracking.map_sigma_m` absent: the bearings carry the fiducial map's own stated sigma (a
+  // survey's sigma_position_m; 0 for the scene's exact tags).
+  bool map_sigma_from_map = true;
   tracking::PoseFilterOptions pose_filter;
   coverage::ZigzagOptions zigzag;
   double teleop_max_speed_m_s = 0.5;

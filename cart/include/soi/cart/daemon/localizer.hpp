@@ -3,7 +3,8 @@
 //
 // As the capture pipeline's FrameAnalyzer it runs on the analyzer thread: for each frame it
 // advances the filter with the wheel rotation up to the frame's stamp (from OdometryHistory),
-// tracks the fiducials with the filter's prior, updates the filter with their bearings and
+// tracks the fiducials with the filter's prior, updates the filter with the bearings to their
+// corners (or centres, LocalizerOptions::corner_bearings) and
 // annotates the frame (detections, T_world_camera, covariance, flags). Before the first fix it
 // detects on the whole frame and initialises from the bearings (closed form + refinement).
 // As the PoseProvider it gives the writer thread the odometry at a frame's stamp.
@@ -41,7 +42,7 @@ struct LivePose {
   int predicted = 0;
   double tracking_ms = 0;
   std::uint64_t frames = 0;
-  std::uint64_t fixes = 0;  // frames with at least two fiducials
+  std::uint64_t fixes = 0;  // frames whose bearings gave a fix (one tag's corners, or two tags)
   // While there is no fix: what the last frame's attempt at one saw and why it failed (the tags
   // found, the pose solve's refusal), for the operator and a run that gives up.
   std::string no_fix_reason;
@@ -50,6 +51,9 @@ struct LivePose {
 struct LocalizerOptions {
   fiducial::TrackerOptions tracker;
   tracking::PoseFilterOptions filter;
+  // The filter and the first fix take the tags' corners (one tag is a fix) rather than their
+  // centres (a fix needs filter.min_fiducials tags).
+  bool corner_bearings = true;
   double wheel_diameter_m = 0.165;
   double track_width_m = 0.40;
 };

@@ -2,10 +2,11 @@
 // wheels' travel scale (a slowly varying slip the bearings reveal; a white-noise model of a
 // mean slip makes the filter overconfident, since that error adds up step after step). Wheel
 // odometry predicts (exact arc per step, noise proportional to each wheel's travel); bearings to
-// mapped fiducials update (iterated, in information form, so any number of bearings costs a 3x3
-// solve), each gated first by its Mahalanobis distance at the prediction. With fewer than
-// `min_fiducials` accepted bearings the frame is flagged kFlagFewFiducials, with none
-// kFlagOdometryOnly; the covariance then grows with the odometry noise alone.
+// points of mapped fiducials (centres or corners) update (iterated, in information form, so any
+// number of bearings costs a 3x3 solve), each gated first by its Mahalanobis distance at the
+// prediction. With accepted bearings to fewer than `min_fiducials` tags the frame is flagged
+// kFlagFewFiducials, with none kFlagOdometryOnly; the covariance then grows with the odometry
+// noise alone.
 // Exposes T_world_camera with the 6x6 covariance the dataset's FrameRecord stores.
 // Not thread-safe: one owner (the tracking thread) calls every method.
 #pragma once
@@ -50,7 +51,8 @@ struct PoseFilterOptions {
 };
 
 struct FilterUpdateStats {
-  int accepted = 0;
+  int accepted = 0;          // bearings
+  int tags = 0;              // distinct tags among the accepted bearings
   int gated = 0;            // finite bearings rejected by the gate
   int non_finite = 0;       // NaN / inf / zero bearings, rejected
   int unknown = 0;          // bearings whose map index is out of range

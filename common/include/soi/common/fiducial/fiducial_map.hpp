@@ -14,6 +14,17 @@
 
 namespace soi::fiducial {
 
+inline constexpr int kCornersPerTag = 4;
+
+// Corner k of a tag of edge `size` in the tag frame of scene::Fiducial (x right, y up, z out of
+// the printed face), in the detector's order as FiducialDetection stores it: (sx, sy) * size / 2
+// with (sx, sy) = (-,-), (+,-), (+,+), (-,+).
+inline geom::Vec3d CornerInTag(int k, double size) {
+  const double sx = (k == 1 || k == 2) ? 1.0 : -1.0;
+  const double sy = k >= 2 ? 1.0 : -1.0;
+  return {sx * 0.5 * size, sy * 0.5 * size, 0.0};
+}
+
 struct MappedFiducial {
   scene::TagFamily family = scene::TagFamily::kTag36h11;
   int id = 0;
@@ -21,6 +32,10 @@ struct MappedFiducial {
   double size = 0.16;              // edge of the square the detector finds, metres
   std::uint16_t family_index = 0;  // index into FiducialMap::families()
   geom::Vec3d centre() const { return pose.translation(); }
+  // The world point a bearing aims at: the centre for corner -1, else corner 0..3.
+  geom::Vec3d Point(int corner) const {
+    return corner < 0 ? centre() : pose * CornerInTag(corner, size);
+  }
 };
 
 class FiducialMap {

@@ -37,6 +37,9 @@ struct TrackerOptions {
   double max_prior_sigma_m = 0.5;  // a vaguer prior triggers full-frame detection
   float min_decision_margin = 25.0f;
   double bearing_sigma_px = 0.4;  // detector centre noise, source pixels
+  // Detector corner noise, source pixels: tracking_bench's BM_CornerAccuracy measures 0.2-0.3
+  // px RMS against the true corners on tags up to 45 px, 0.55 px above (docs/tracking-offline.md).
+  double corner_sigma_px = 0.4;
   // How far the camera model itself may be off, source pixels (1 sigma): about a calibration's
   // RMS, several pixels for a mirror's nominal spec. Added in quadrature to the detector noise,
   // so a cart that has not been calibrated still accepts its bearings.
@@ -64,9 +67,11 @@ struct PosePrior {
   double heading_sigma_rad = 0.02;
 };
 
-// One tag seen: the unit ray to its centre in the camera frame with its 1-sigma angular noise.
+// One point of a tag seen: the unit ray to its centre (corner -1) or to one of its corners
+// (0..3, fiducial::CornerInTag's order) in the camera frame, with its 1-sigma angular noise.
 struct Bearing {
   int map_index = -1;
+  int corner = -1;
   geom::Vec3d direction = geom::Vec3d::Zero();
   double sigma_rad = 1e-3;
 };
@@ -93,7 +98,9 @@ struct PatchAttempt {
 struct TrackResult {
   // Full-frame pixels; corners in the detector's order for the tag seen the right way round.
   std::vector<dataset::FiducialDetection> detections;
-  std::vector<Bearing> bearings;  // one per detection, same order
+  std::vector<Bearing> bearings;  // to the tag centres: one per detection, same order
+  // To the corners: four per detection (none for a detection whose corner does not unproject).
+  std::vector<Bearing> corner_bearings;
   std::vector<PredictedTag> predicted;
   std::vector<PatchAttempt> attempts;  // one per patch tried (TrackPredicted only)
   TrackStats stats;

@@ -1,8 +1,10 @@
-// The cart's planar pose (x, y, heading) from bearings to mapped fiducials, the camera mounted
-// at a known T_cart_camera (so its height is known):
-//  - closed form from a pair (the paper's triangulation): each bearing's elevation and the known
-//    heights give the horizontal distance d_i, its azimuth the direction; the two cart-frame
-//    points and the two mapped points fix heading and position (2-point rigid fit);
+// The cart's planar pose (x, y, heading) from bearings to points of mapped fiducials (their
+// centres or their corners: Bearing::corner), the camera mounted at a known T_cart_camera (so
+// its height is known). The four corners of one tag are enough for a fix, a weak one at range
+// (the view angle comes from the tag's perspective only); two tags give a good one.
+//  - closed form from a pair of points (the paper's triangulation): each bearing's elevation and
+//    the known heights give the horizontal distance d_i, its azimuth the direction; the two
+//    cart-frame points and the two mapped points fix heading and position (2-point rigid fit);
 //  - every pair is a hypothesis scored by a robust cost over all bearings; the best is refined
 //    by Levenberg-Marquardt (ceres::TinySolver, automatic derivatives) with a Huber loss on the
 //    angular residuals; the covariance is the inverse Gauss-Newton information of the inliers,
@@ -75,8 +77,8 @@ Eigen::Matrix<T, 2, 1> BearingResidual(const T* xyt, const geom::Vec3d& fiducial
   return r;
 }
 
-// Closed form from two bearings to distinct fiducials. kFailedPrecondition when a fiducial is
-// at the camera's height (no range from elevation), the pair coincides, or input is not finite.
+// Closed form from two bearings to distinct points. kFailedPrecondition when a point is at the
+// camera's height (no range from elevation), the pair coincides, or input is not finite.
 Result<geom::SE2d> PoseFromBearingPair(const FiducialMap& map, const geom::SE3d& T_cart_camera,
                                        const Bearing& a, const Bearing& b);
 
@@ -86,7 +88,7 @@ class PoseFromBearings {
                    PoseFromBearingsOptions options = {});
 
   // Closed-form hypotheses, then refinement. kFailedPrecondition (saying how many usable
-  // bearings there were) with fewer than two finite bearings to distinct mapped fiducials or
+  // bearings there were) with fewer than two finite bearings to distinct mapped points or
   // when no pair gives a pose; kFailedPrecondition when the bearings leave the pose
   // unconstrained (singular information) or too weakly ("weak geometry", max_relative_sigma).
   Result<PlanarPoseEstimate> Estimate(std::span<const Bearing> bearings);

@@ -94,6 +94,10 @@ struct Fiducial {
   geom::SE3d pose;
   double size = 0.16;  // edge of the black square, metres
   Mount mount = Mount::kWall;
+  // How far the printed face stands out of its wall (a mounting plate, a frame), metres: the
+  // position is the face's centre, this far from the wall plane. 0 for a tag printed or glued
+  // flat on the wall.
+  double mount_depth = 0.0;
   Vec3d normal() const { return pose.rotate(Vec3d::UnitZ()); }
 };
 

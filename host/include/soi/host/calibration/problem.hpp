@@ -19,6 +19,7 @@
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/status.hpp"
 #include "soi/common/dataset/reader.hpp"
+#include "soi/common/fiducial/fiducial_map.hpp"
 #include "soi/common/geometry/transform.hpp"
 #include "soi/common/scene/fiducial_entry.hpp"
 
@@ -29,10 +30,8 @@ using geom::SE3d;
 using geom::Vec2d;
 using geom::Vec3d;
 
-inline constexpr int kCornersPerTag = 4;
-
-// Corner k of a tag of edge `size` in the tag frame.
-Vec3d CornerInTag(int k, double size);
+using fiducial::CornerInTag;
+using fiducial::kCornersPerTag;
 
 struct Frame {
   std::uint64_t frame_number = 0;

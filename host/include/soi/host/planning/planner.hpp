@@ -40,6 +40,9 @@ struct PlannerOptions {
   double candidate_spacing_m = 0.5;
   std::vector<double> mount_heights_m = {0.9, 1.3};
   double tag_size_m = 0.2;
+  // How far a tag's face stands out of its wall (scene::Fiducial::mount_depth); candidates are
+  // on the wall plane plus this.
+  double mount_depth_m = 0.0;
   std::string family = "tag36h11";
   double viewpoint_spacing_m = 0.4;
   double camera_height_m = 1.6;
