@@ -30,6 +30,15 @@ endif()
 if(TARGET tracking_bench)
   target_compile_definitions(tracking_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()
+# The smallest tag the live and offline trackers find, by footprint, on the corridor walk.
+if(SOI_PART_SIM)
+  soi_benchmark(detection_limit_bench
+    SOURCES bench/detection_limit_bench.cpp
+    LIBS soi::fiducial soi::track soi::report soi::sim_render soi::scene soi::camera)
+endif()
+if(TARGET detection_limit_bench)
+  target_compile_definitions(detection_limit_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
+endif()
 
 soi_fuzzer(fiducial_survey_fuzzer
   SOURCES fuzz/fiducial_survey_fuzzer.cpp

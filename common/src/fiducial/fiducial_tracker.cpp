@@ -208,11 +208,33 @@ Status FiducialTracker::Track(const image::ConstImageView& frame, const PosePrio
                         frame_count_ % static_cast<std::uint64_t>(options_.full_frame_every) == 0;
   const bool vague = !(prior.position_sigma_m <= options_.max_prior_sigma_m);
   ++frame_count_;
-  if (reacquire_ || periodic || vague) {
+  if (vague) {
     reacquire_ = false;
     return DetectFullFrame(frame, options_.full_frame_decimation, out);
   }
   SOI_RETURN_IF_ERROR(TrackPredicted(frame, prior, out));
+  if (reacquire_ || periodic) {
+    // Re-acquisition with a prior still worth having: the whole frame finds what the prediction
+    // missed (a tag the map has wrong, one the walls were thought to hide), and the patches keep
+    // the small tags that decimation loses.
+    reacquire_ = false;
+    const double patches_ms = out->stats.ms;
+    SOI_RETURN_IF_ERROR(DetectFullFrame(frame, options_.full_frame_decimation, &full_));
+    for (std::size_t d = 0; d < full_.detections.size(); ++d) {
+      const int index = full_.bearings[d].map_index;
+      const bool known = std::any_of(out->bearings.begin(), out->bearings.end(),
+                                     [&](const Bearing& b) { return b.map_index == index; });
+      if (known) continue;
+      out->detections.push_back(full_.detections[d]);
+      out->bearings.push_back(full_.bearings[d]);
+      for (const Bearing& b : full_.corner_bearings)
+        if (b.map_index == index) out->corner_bearings.push_back(b);
+    }
+    out->stats.found = static_cast<int>(out->detections.size());
+    out->stats.unknown += full_.stats.unknown;
+    out->stats.full_frame = true;
+    out->stats.ms = patches_ms + full_.stats.ms;
+  }
   if (out->stats.found < options_.min_tags_for_lock &&
       out->stats.predicted >= options_.min_tags_for_lock) {
     reacquire_ = true;

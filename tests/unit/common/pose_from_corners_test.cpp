@@ -52,7 +52,7 @@ struct Scored {
         "%-28s %3zu fixes (%d refused): RMS %6.1f mm, p95 %6.1f mm, worst %6.1f mm, RMS %.3f "
         "deg; NEES mean %.2f (3 expected), %.0f %% within chi2(3) 99 %%\n",
         what, error_m.size(), refused, 1e3 * Rms(error_m),
-        m.empty() ? 0.0 : 1e3 * Percentile(m, 95),
+        m.empty() ? 0.0 : 1e3 * Percentile(m, 0.95),
         m.empty() ? 0.0 : 1e3 * *std::max_element(m.begin(), m.end()), Rms(error_deg),
         nees.empty() ? 0.0 : std::accumulate(nees.begin(), nees.end(), 0.0) / nees.size(),
         100 * Honest());

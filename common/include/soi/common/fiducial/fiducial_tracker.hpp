@@ -1,8 +1,9 @@
 // Real-time fiducial tracking: predicts the visible tags from the pose prior (floor plan,
 // fiducial map, camera model), rectifies a small perspective patch around each predicted
 // bearing, runs libapriltag there and maps the corners back to full-frame pixels; every
-// `full_frame_every` frames, or when lock is lost or the prior is vague, it detects on the whole
-// (left-right flipped) frame instead to re-acquire.
+// `full_frame_every` frames, or when lock is lost, it also detects on the whole (left-right
+// flipped) frame and adds the tags the patches did not find; with a vague prior it detects on
+// the whole frame only.
 //
 // Bound to one thread: it owns the AprilTag detectors and scratch buffers, and Track mutates
 // them. Buffers grow on the first frames and are reused afterwards.
@@ -78,7 +79,7 @@ struct Bearing {
 
 struct TrackStats {
   double ms = 0;      // wall time of Track
-  int predicted = 0;  // tags predicted visible (0 on full-frame frames)
+  int predicted = 0;  // tags predicted visible (0 when only the full frame was searched)
   int found = 0;      // tags detected and in the map
   int unknown = 0;    // detections of tags not in the map (ignored)
   bool full_frame = false;
@@ -153,6 +154,7 @@ class FiducialTracker {
   std::unique_ptr<Detectors> detectors_;
   std::vector<std::uint8_t> patch_;
   std::vector<std::uint8_t> flipped_;
+  TrackResult full_;  // the full-frame pass of a re-acquiring Track, merged into its result
   std::uint64_t frame_count_ = 0;
   bool reacquire_ = true;
 };
