@@ -1098,6 +1098,7 @@ void Cartd::UpdateStatus(std::int64_t now) {
                     : live.source == LivePoseSource::kOdometry ? pb::POSE_SOURCE_ODOMETRY
                                                                : pb::POSE_SOURCE_NONE);
   for (std::uint32_t id : live.visible_ids) s.add_visible_fiducials(id);
+  if (!live.valid) s.set_no_fix_reason(live.no_fix_reason);
   s.set_predicted_fiducials(static_cast<std::uint32_t>(live.predicted));
   s.set_tracking_ms(live.tracking_ms);
   // The recording pipeline's counters during a run, the live one's otherwise.

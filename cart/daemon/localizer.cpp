@@ -1,5 +1,8 @@
 #include "soi/cart/daemon/localizer.hpp"
 
+#include <fmt/format.h>
+
+#include <algorithm>
 #include <cmath>
 
 #include "soi/common/core/log.hpp"
@@ -11,17 +14,64 @@ constexpr std::int64_t kStaleFrameNs = 500'000'000;
 constexpr int kGatedFramesToReset = 3;
 constexpr int kLostFrames = 5;  // frames without a fix before searching the whole frame
 
-// "3 tag(s) found (ids 2, 5, 9): <why the pose solve refused them>".
-std::string NoFixReason(const fiducial::TrackResult& r, const Status& why) {
-  std::string ids;
-  for (const dataset::FiducialDetection& d : r.detections)
-    ids += (ids.empty() ? "" : ", ") + std::to_string(d.tag_id);
-  std::string s = std::to_string(r.detections.size()) + " tag(s) found";
-  if (!ids.empty()) s += " (ids " + ids + ")";
-  return s + ": " + why.message();
+// Shortest edge of a detection's quad, pixels.
+double Footprint(const dataset::FiducialDetection& d) {
+  double shortest = 1e300;
+  for (std::size_t k = 0; k < 4; ++k) {
+    const std::size_t j = (k + 1) % 4;
+    const double dx = d.corners[2 * j] - d.corners[2 * k];
+    const double dy = d.corners[2 * j + 1] - d.corners[2 * k + 1];
+    shortest = std::min(shortest, std::hypot(dx, dy));
+  }
+  return shortest;
 }
 
 }  // namespace
+
+std::string NoFixDiagnosis(const fiducial::TrackResult& r, const Status& why,
+                           const std::optional<fiducial::PlanarPoseEstimate>& rough,
+                           const fiducial::VisibilityPredictor& predictor,
+                           const geom::SE3d& T_cart_camera) {
+  std::string s = std::to_string(r.detections.size()) + " tag(s) found";
+  for (std::size_t i = 0; i < r.detections.size(); ++i) {
+    const dataset::FiducialDetection& d = r.detections[i];
+    s += fmt::format("{} id {} ({:.0f} px, margin {:.0f})", i == 0 ? ": " : ", ", d.tag_id,
+                     Footprint(d), d.decision_margin);
+  }
+  s += "; pose solve: " + why.message();
+  if (rough) {
+    // Where the refused fit puts the cart is rough but near: what the floor plan shows from
+    // there says whether the tags are missing, too small or hidden.
+    std::vector<fiducial::PredictedTag> tags;
+    fiducial::VisibilityPredictor wide(predictor.map(), predictor.walls(), predictor.camera(), [&] {
+      fiducial::VisibilityOptions o = predictor.options();
+      o.min_footprint_px = 0;
+      return o;
+    }());
+    wide.Predict(geom::LiftToSE3(rough->pose, 0.0) * T_cart_camera, &tags);
+    s += fmt::format("; from about ({:.2f}, {:.2f}) the floor plan predicts ", rough->pose.x,
+                     rough->pose.y);
+    if (tags.empty()) s += "no tag in view";
+    for (std::size_t i = 0; i < tags.size(); ++i) {
+      const fiducial::MappedFiducial& f =
+          predictor.map()[static_cast<std::size_t>(tags[i].map_index)];
+      const bool found = std::any_of(r.detections.begin(), r.detections.end(), [&](const auto& d) {
+        return static_cast<int>(d.tag_id) == f.id;
+      });
+      s += fmt::format(
+          "{}id {} ({:.0f} px{})", i == 0 ? "" : ", ", f.id, tags[i].footprint_px,
+          found ? ""
+          : tags[i].footprint_px < predictor.options().min_footprint_px
+              ? fmt::format(", below the tracker's {:.0f} px", predictor.options().min_footprint_px)
+              : ", not found");
+    }
+  }
+  return s +
+         "; a fix needs one tag near enough for its corners to fix the pose (the fit's sigma "
+         "under 5 % of its range) or two tags at distinct bearings, above or below the camera";
+}
+
+namespace {}  // namespace
 
 geom::SE2d RollWheels(const geom::SE2d& pose, double left_rad, double right_rad,
                       double wheel_diameter_m, double track_width_m) {
@@ -119,7 +169,8 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
   if (!initialised) {
     Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(bearings);
     if (!est.ok()) {
-      no_fix_reason = NoFixReason(result_, est.status());
+      no_fix_reason = NoFixDiagnosis(result_, est.status(), initializer_->last_refused(),
+                                     tracker_->predictor(), options_.filter.T_cart_camera);
     } else {
       // The fit's covariance is honest but can be tiny; a floor keeps the first updates from
       // being gated away by a slightly optimistic start.

@@ -65,6 +65,7 @@ void PrintStatus(const pb::Status& s, bool json) {
                   : 0.0);
   std::printf("fiducials   %d seen, %u predicted, tracking %.1f ms\n", s.visible_fiducials_size(),
               s.predicted_fiducials(), s.tracking_ms());
+  if (!s.no_fix_reason().empty()) std::printf("no fix      %s\n", s.no_fix_reason().c_str());
   std::printf("safety      %s (%s)\n", pb::SafetyState_Name(s.safety()).c_str(),
               s.stop_reason().c_str());
   std::printf("run         %s %s: %u/%u rows%s%s\n", pb::RunState_Name(s.run()).c_str(),

@@ -77,6 +77,8 @@ void RegisterPlanningCommands(CLI::App& app) {
                 "How far a tag's face stands out of its wall (m; the scene's mount_depth)");
   c->add_option("--viewpoint-spacing", o.viewpoint_spacing_m, "Viewpoint grid spacing (m)");
   c->add_option("--camera-height", o.camera_height_m, "Camera height (m)");
+  c->add_option("--min-footprint", o.min_footprint_px,
+                "Smallest tag the tracker finds, shortest edge in px (detection_limit_bench)");
   c->add_option("--camera", a->o.camera,
                 "The cart's camera: a CameraSpec YAML (its calibration's camera.yaml, the "
                 "mirror's nominal spec) or a capture run's directory (default: the ideal "

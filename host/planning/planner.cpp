@@ -171,6 +171,7 @@ Status PlannerOptions::Validate() const {
   if (!(viewpoint_spacing_m >= 0.02) || !std::isfinite(viewpoint_spacing_m))
     return InvalidArgument("plan.viewpoint_spacing_m: expected >= 0.02");
   if (!positive(camera_height_m)) return InvalidArgument("plan.camera_height_m: expected > 0");
+  if (!positive(min_footprint_px)) return InvalidArgument("plan.min_footprint_px: expected > 0");
   if (threads < 1 || threads > 256) return InvalidArgument("plan.threads: expected 1..256");
   return Status::Ok();
 }

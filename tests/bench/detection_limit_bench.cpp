@@ -47,8 +47,8 @@ struct Sample {
 struct Frames {
   std::unique_ptr<camera::CameraModel> cam;
   std::vector<image::Image> gray;
-  std::vector<geom::SE3d> poses;                // true T_world_camera
-  std::vector<std::vector<Sample>> visible;     // per frame
+  std::vector<geom::SE3d> poses;             // true T_world_camera
+  std::vector<std::vector<Sample>> visible;  // per frame
 };
 
 struct Bin {
@@ -84,12 +84,10 @@ const Frames& FramesAt(int size) {
   if (it != cache.end()) return it->second;
   Frames& f = cache[size];
   const double c = 0.5 * (size - 1);
-  f.cam = std::move(camera::CreateCameraModel({"paraboloid",
-                                               1,
-                                               size,
-                                               size,
-                                               {{"focal_radius", 0.5 * size}, {"cx", c}, {"cy", c}}})
-                        .value());
+  f.cam = std::move(
+      camera::CreateCameraModel(
+          {"paraboloid", 1, size, size, {{"focal_radius", 0.5 * size}, {"cx", c}, {"cy", c}}})
+          .value());
   auto renderer = sim::SceneRenderer::Create(Corridor());
   if (!renderer.ok()) std::exit(1);
   VisibilityOptions vo;

@@ -258,6 +258,11 @@ function onStatus(st) {
     ((p.theta || 0) * 180 / Math.PI).toFixed(0) + '\u00b0 ' + short(st.poseSource, 'POSE_SOURCE_') : 'none',
   p ? [p.x || 0, p.y || 0, p.theta || 0].join(',') : '');
 
+  // Why there is no pose yet (the daemon's diagnosis), while there is none.
+  const noFix = $('no-fix');
+  noFix.hidden = !st.noFixReason;
+  noFix.textContent = st.noFixReason ? 'No pose yet: ' + st.noFixReason : '';
+
   // The re-arm flow: shown while the e-stop is latched or a fault is held.
   const flow = $('rearm-flow');
   if (safety === 'SAFETY_STATE_ESTOP_LATCHED' || safety === 'SAFETY_STATE_FAULT') {

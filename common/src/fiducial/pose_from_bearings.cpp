@@ -111,6 +111,7 @@ bool PoseFromBearings::Usable(const Bearing& b) const {
 
 Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> bearings) {
   SOI_RETURN_IF_ERROR(options_.Validate());
+  last_refused_.reset();
   usable_.clear();
   int non_finite = 0;
   for (const Bearing& b : bearings) {
@@ -170,7 +171,10 @@ Result<PlanarPoseEstimate> PoseFromBearings::Estimate(std::span<const Bearing> b
       refined = std::move(r);
     }
   }
-  if (refined.ok()) refined->non_finite += non_finite;
+  if (refined.ok()) {
+    refined->non_finite += non_finite;
+    last_refused_.reset();
+  }
   return refined;
 }
 
@@ -258,16 +262,18 @@ Result<PlanarPoseEstimate> PoseFromBearings::Refine(std::span<const Bearing> bea
   const double sigma_xy =
       std::sqrt(Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d>(est.covariance.topLeftCorner<2, 2>())
                     .eigenvalues()[1]);
+  est.inliers = static_cast<int>(used.size());
+  est.outliers = outliers;
+  est.non_finite = non_finite;
+  est.rms_sigmas = std::sqrt(chi2 / m);
   if (!(sigma_xy <= options_.max_relative_sigma * std::max(range, 1.0))) {
+    last_refused_ = est;
     return FailedPrecondition("pose from bearings: weak geometry, horizontal sigma " +
                               std::to_string(sigma_xy) + " m at a mean range of " +
                               std::to_string(range) + " m (limit " +
                               std::to_string(options_.max_relative_sigma) + " of the range)");
   }
-  est.inliers = static_cast<int>(used.size());
-  est.outliers = outliers;
-  est.non_finite = non_finite;
-  est.rms_sigmas = std::sqrt(chi2 / m);
+  last_refused_.reset();
   return est;
 }
 

@@ -58,6 +58,15 @@ struct LocalizerOptions {
   double track_width_m = 0.40;
 };
 
+// Why the first fix does not come, for the operator: the tags found with their size in pixels
+// and decision margin, the pose solve's refusal, what the floor plan predicts from where a
+// refused fit puts the cart (each tag found, too small for the tracker or not found), and what a
+// fix needs.
+std::string NoFixDiagnosis(const fiducial::TrackResult& r, const Status& why,
+                           const std::optional<fiducial::PlanarPoseEstimate>& rough,
+                           const fiducial::VisibilityPredictor& predictor,
+                           const geom::SE3d& T_cart_camera);
+
 class Localizer final : public capture::FrameAnalyzer, public capture::PoseProvider {
  public:
   // `scene` gives the walls that hide tags; `map` is the fiducial map the cart was given.

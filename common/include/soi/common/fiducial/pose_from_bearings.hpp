@@ -15,6 +15,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -94,6 +95,9 @@ class PoseFromBearings {
   Result<PlanarPoseEstimate> Estimate(std::span<const Bearing> bearings);
   // Refinement only, from `initial`; needs at least two usable bearings.
   Result<PlanarPoseEstimate> Refine(std::span<const Bearing> bearings, const geom::SE2d& initial);
+  // The last fit refused as weak geometry (by Estimate or Refine since the last success), for
+  // diagnosis only: roughly where the cart is when no fix comes.
+  const std::optional<PlanarPoseEstimate>& last_refused() const { return last_refused_; }
 
  private:
   bool Usable(const Bearing& b) const;
@@ -101,6 +105,7 @@ class PoseFromBearings {
   geom::SE3d T_cart_camera_;
   PoseFromBearingsOptions options_;
   std::vector<Bearing> usable_;
+  std::optional<PlanarPoseEstimate> last_refused_;
 };
 
 }  // namespace soi::fiducial

@@ -47,6 +47,7 @@ class VisibilityPredictor {
   const FiducialMap& map() const { return *map_; }
   const camera::CameraModel& camera() const { return *camera_; }
   const VisibilityOptions& options() const { return options_; }
+  const std::vector<scene::Segment>& walls() const { return walls_; }
 
  private:
   const FiducialMap* map_;
