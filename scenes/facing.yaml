@@ -1,7 +1,9 @@
 # Built-in scene "facing": a 6 x 3 m room with only two tag36h11 fiducials, one on each end wall,
 # facing each other, for the capture on floor plans nobody tuned for: from every point on the
 # line between them their bearings are 180 degrees apart, and near either end the far tag is a
-# few pixels across, so the near tag's corners carry the fix.
+# few pixels across, so the near tag's corners carry the fix. The cart starts midway, where both
+# are in view (from nearer an end, one tag's corners through the mirror's nominal spec are too
+# vague for a first fix).
 format_version: 1
 name: facing
 capabilities:
@@ -38,4 +40,4 @@ walkable:
   margin: 0.3
 walk_path:
   speed: 0.3
-  points: [[1.2, 1.5], [4.8, 1.5]]
+  points: [[3.0, 1.5], [4.8, 1.5], [1.2, 1.5]]

@@ -14,6 +14,10 @@ constexpr std::int64_t kStaleFrameNs = 500'000'000;
 constexpr int kGatedFramesToReset = 3;
 constexpr int kLostFrames = 5;  // frames without a fix before searching the whole frame
 
+// The smallest tag the live tracker finds 95 % of the time (shortest edge, px; measured by
+// detection_limit_bench at 512 and 1024 px, docs/fiducial-planning.md).
+constexpr double kReliableFootprintPx = 14.0;
+
 // Shortest edge of a detection's quad, pixels.
 double Footprint(const dataset::FiducialDetection& d) {
   double shortest = 1e300;
@@ -35,7 +39,7 @@ std::string NoFixDiagnosis(const fiducial::TrackResult& r, const Status& why,
   std::string s = std::to_string(r.detections.size()) + " tag(s) found";
   for (std::size_t i = 0; i < r.detections.size(); ++i) {
     const dataset::FiducialDetection& d = r.detections[i];
-    s += fmt::format("{} id {} ({:.0f} px, margin {:.0f})", i == 0 ? ": " : ", ", d.tag_id,
+    s += fmt::format("{}id {} ({:.0f} px, margin {:.0f})", i == 0 ? ": " : ", ", d.tag_id,
                      Footprint(d), d.decision_margin);
   }
   s += "; pose solve: " + why.message();
@@ -49,8 +53,8 @@ std::string NoFixDiagnosis(const fiducial::TrackResult& r, const Status& why,
       return o;
     }());
     wide.Predict(geom::LiftToSE3(rough->pose, 0.0) * T_cart_camera, &tags);
-    s += fmt::format("; from about ({:.2f}, {:.2f}) the floor plan predicts ", rough->pose.x,
-                     rough->pose.y);
+    s += fmt::format("; from about ({:.2f}, {:.2f}, {:.0f} deg) the floor plan predicts ",
+                     rough->pose.x, rough->pose.y, rough->pose.theta * 180 / M_PI);
     if (tags.empty()) s += "no tag in view";
     for (std::size_t i = 0; i < tags.size(); ++i) {
       const fiducial::MappedFiducial& f =
@@ -58,12 +62,12 @@ std::string NoFixDiagnosis(const fiducial::TrackResult& r, const Status& why,
       const bool found = std::any_of(r.detections.begin(), r.detections.end(), [&](const auto& d) {
         return static_cast<int>(d.tag_id) == f.id;
       });
-      s += fmt::format(
-          "{}id {} ({:.0f} px{})", i == 0 ? "" : ", ", f.id, tags[i].footprint_px,
-          found ? ""
-          : tags[i].footprint_px < predictor.options().min_footprint_px
-              ? fmt::format(", below the tracker's {:.0f} px", predictor.options().min_footprint_px)
-              : ", not found");
+      s += fmt::format("{}id {} ({:.0f} px{})", i == 0 ? "" : ", ", f.id, tags[i].footprint_px,
+                       found ? ""
+                       : tags[i].footprint_px < kReliableFootprintPx
+                           ? fmt::format(", not found: below the {:.0f} px the tracker finds",
+                                         kReliableFootprintPx)
+                           : ", not found");
     }
   }
   return s +

@@ -6,6 +6,7 @@
 #include <unistd.h>
 
 #include <cstdio>
+#include <map>
 #include <memory>
 #include <string>
 #include <string_view>
@@ -63,6 +64,14 @@ void RegisterDemoCommands(CLI::App& app) {
   demo->add_option("--console-port", o->console_port, "operator console port (0: any free)");
   demo->add_option("--camera-size", o->camera_size, "camera image width and height (px)")
       ->check(CLI::Range(64, 2048));
+  const std::map<std::string, demo::DemoRunOptions::Fiducials> fiducials = {
+      {"auto", demo::DemoRunOptions::Fiducials::kAuto},
+      {"scene", demo::DemoRunOptions::Fiducials::kScene},
+      {"plan", demo::DemoRunOptions::Fiducials::kPlan}};
+  demo->add_option("--fiducials", o->fiducials,
+                   "the scene's tags checked for the cart's camera: auto (plan new ones when they "
+                   "fall short), scene (keep them), plan (always plan)")
+      ->transform(CLI::CheckedTransformer(fiducials, CLI::ignore_case));
   demo->callback([o] { Run(*o); });
 }
 

@@ -35,6 +35,19 @@ void Run(Args& a) {
   a.o.verifier = planning::VerifyPlan;
   auto s = planning::RunPlanning(a.o);
   if (!s.ok()) Fail(kCommand, ExitCodeFor(s.status()), s.status().ToString());
+  if (s->check) {
+    const planning::FiducialCheck& c = *s->check;
+    std::printf(
+        "scene's fiducials: of %d viewpoints %d see no tag, %d one, %d two or more (>= %.0f px); "
+        "%d within the %.0f mm bound: %s\n",
+        c.viewpoints, c.none, c.one, c.two_or_more, a.o.planner.min_footprint_px, c.within_target,
+        a.o.planner.target_bound_m * 1e3,
+        c.Enough() ? "enough for a capture" : "not enough for a capture (plan fiducials)");
+  }
+  if (a.o.check_only) {
+    std::printf("wrote %s\n", s->json_path.c_str());
+    return;
+  }
   const planning::PlanResult& r = s->plan;
   const double target_mm = a.o.planner.target_bound_m * 1e3;
   if (s->verified) {
@@ -84,6 +97,8 @@ void RegisterPlanningCommands(CLI::App& app) {
                 "mirror's nominal spec) or a capture run's directory (default: the ideal "
                 "paraboloid, 1024 x 1024, focal radius 512)");
   c->add_option("--threads", o.threads, "Worker threads");
+  c->add_flag("--check", a->o.check_only,
+              "Only check the scene's own fiducials for the camera (DIR/check.json), no plan");
   c->add_flag("--verify", a->o.verify,
               "Check the plan by a rendered capture of the planned scene (detect, pose, bound)");
   c->add_option("--verify-spacing", a->o.verify_spacing_m, "Viewpoint spacing of the check (m)")

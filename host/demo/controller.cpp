@@ -2,6 +2,7 @@
 // API, each host stage as a `soi` subcommand; figures.json and report.html from their outputs.
 #include "soi/host/demo/controller.hpp"
 
+#include <fmt/format.h>
 #include <unistd.h>
 
 #include <chrono>
@@ -268,6 +269,20 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
     html += report::HtmlTable({"figure", "value"}, rows);
   };
   std::ostringstream p;
+  if (figures.contains("fiducials")) {
+    const nlohmann::json& f = figures["fiducials"];
+    html += Section("Fiducials");
+    html += Paragraph(
+        "The scene's own tags checked for the cart's camera (the mirror's nominal spec) with the "
+        "planner's visibility: the tracker's measured limit of 14 px, the walls, the range. " +
+        std::string(f.value("planned", false)
+                        ? "They were " + f.value("why", std::string()) +
+                              ", so `soi plan-fiducials` placed new ones, and the building "
+                              "(the simulator) and its survey have those."
+                        : "They were kept: " + f.value("why", std::string()) + "."));
+    if (f.contains("check")) table(f["check"]);
+    if (f.contains("plan")) table(f["plan"]);
+  }
   if (figures.contains("intrinsics")) {
     html += Section("Camera calibration");
     html += Paragraph(
@@ -456,7 +471,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   Result<fs::path> found = scene::FindScene(scene_name);
   if (!found.ok()) return InvalidArgument("scene: " + found.status().message());
   if (!fs::exists(*found)) return InvalidArgument("scene: no scene file " + found->string());
-  const fs::path scene_file = fs::absolute(*found);
+  fs::path scene_file = fs::absolute(*found);
   Result<scene::Scene> scene = scene::LoadScene(scene_file);
   if (!scene.ok()) return Corrupt(scene.status().message());
   // Rows 1 m apart and an image every 5 cm along them: the density that fits the full demo in
@@ -502,7 +517,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   } remove_run_dir{run_dir};
 
   const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
-  d.stage_count_ = 12;
+  d.stage_count_ = 13;
   char intro[64];
   std::snprintf(intro, sizeof(intro), "%.2f", spacing);
   Say(o.print,
@@ -520,6 +535,56 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
           camera::CameraSpecToYaml(camera::NominalParaboloidSpec(o.camera_size, o.camera_size)));
       !s.ok())
     return s;
+  // The scene's fiducials checked for the cart's camera; not enough of them for a capture, a
+  // plan mounts new ones (the building gets them before the capture: the simulator renders the
+  // planned scene, the survey measures it).
+  if (Status stage = d.Stage(
+          "fiducials for the cart's camera (soi plan-fiducials --check, a plan when they fall "
+          "short)",
+          [&]() -> Result<std::string> {
+            nlohmann::json& f = figures["fiducials"];
+            const std::vector<std::string> common = {"--camera", nominal_camera.string(),
+                                                     "--target-bound", "0.05"};
+            std::vector<std::string> check = {"plan-fiducials", scene_file.string(), "--out",
+                                              (out / "fiducial-check").string(), "--check"};
+            check.insert(check.end(), common.begin(), common.end());
+            SOI_RETURN_IF_ERROR(d.RunSoi("fiducial-check", check));
+            SOI_ASSIGN_OR_RETURN(f["check"], ReadJson(out / "fiducial-check" / "check.json"));
+            const nlohmann::json& c = f["check"];
+            const bool enough = c.value("enough", false);
+            const std::string seen = fmt::format(
+                "the scene's {} tags: of {} viewpoints {} see none, {} one, {} two or more at "
+                ">= {:g} px",
+                scene->fiducials.size(), c.value("viewpoints", 0), c.value("no_tag", 0),
+                c.value("one_tag", 0), c.value("two_or_more", 0), c.value("min_footprint_px", 0.0));
+            const bool replan = o.fiducials == DemoRunOptions::Fiducials::kPlan ||
+                                (o.fiducials == DemoRunOptions::Fiducials::kAuto && !enough);
+            f["planned"] = replan;
+            if (!replan) {
+              f["why"] = o.fiducials == DemoRunOptions::Fiducials::kScene && !enough
+                             ? "kept as asked (--fiducials scene), though not enough"
+                             : "enough for a capture";
+              return seen + "; kept (" + f["why"].get<std::string>() + ")";
+            }
+            std::vector<std::string> args = {"plan-fiducials", scene_file.string(), "--out",
+                                             (out / "fiducial-plan").string()};
+            args.insert(args.end(), common.begin(), common.end());
+            SOI_RETURN_IF_ERROR(d.RunSoi("fiducial-plan", args));
+            SOI_ASSIGN_OR_RETURN(const nlohmann::json p,
+                                 ReadJson(out / "fiducial-plan" / "plan.json"));
+            f["plan"] = p.value("planned", nlohmann::json::object());
+            f["why"] = enough ? "a plan asked for (--fiducials plan)" : "not enough for a capture";
+            scene_file = out / "fiducial-plan" / (scene_file.stem().string() + "-planned.yaml");
+            Result<scene::Scene> planned = scene::LoadScene(scene_file);
+            if (!planned.ok()) return planned.status();
+            *scene = std::move(*planned);
+            return seen + "; " + f["why"].get<std::string>() + ": planned " +
+                   std::to_string(scene->fiducials.size()) + " fiducials (" +
+                   scene_file.filename().string() + ")";
+          });
+      !stage.ok())
+    return stage;
+
   if (Status stage = d.Stage(
           "simulator (soi-sim: drive on a Modbus RTU pty, GPIO, ray-traced camera)",
           [&]() -> Result<std::string> {

@@ -112,6 +112,23 @@ Status WriteScene(const std::string& path, const scene::Scene& sc,
                         sc.name, o.target_bound_m, o.min_visible, yaml));
 }
 
+nlohmann::json CheckJson(const FiducialCheck& c, const PlannerOptions& o,
+                         const camera::CameraSpec& camera) {
+  return {{"format", "soi-fiducial-check"},
+          {"version", 1},
+          {"camera", {{"model", camera.model}, {"width", camera.width}, {"height", camera.height}}},
+          {"min_footprint_px", o.min_footprint_px},
+          {"target_bound_m", o.target_bound_m},
+          {"viewpoint_spacing_m", o.viewpoint_spacing_m},
+          {"viewpoints", c.viewpoints},
+          {"no_tag", c.none},
+          {"one_tag", c.one},
+          {"two_or_more", c.two_or_more},
+          {"within_target", c.within_target},
+          {"median_bound_m", c.placement.median_bound_m},
+          {"enough", c.Enough()}};
+}
+
 nlohmann::json PlanJson(const PlanningRunSummary& s, const PlannerOptions& o) {
   const PlanResult& r = s.plan;
   return {{"format", "soi-fiducial-plan"},
@@ -269,6 +286,19 @@ Result<PlanningRunSummary> RunPlanning(const PlanningRunOptions& o) {
   if (!cam.ok()) return Status(cam.status().code(), "camera: " + cam.status().message());
   PlanningRunSummary s;
   s.scene_name = sc.name;
+  if (!sc.fiducials.empty()) {
+    SOI_ASSIGN_OR_RETURN(s.check, CheckSceneFiducials(sc, **cam, o.planner));
+  }
+  if (o.check_only) {
+    if (!s.check) return FailedPrecondition(o.scene + ": the scene has no fiducials to check");
+    std::error_code ec;
+    std::filesystem::create_directories(o.out, ec);
+    if (ec) return IoError("cannot create " + o.out + ": " + ec.message());
+    s.json_path = o.out + "/check.json";
+    SOI_RETURN_IF_ERROR(
+        report::WriteTextFile(s.json_path, CheckJson(*s.check, o.planner, spec).dump(2) + "\n"));
+    return s;
+  }
   {
     // One progress line per stage of the planner.
     std::unique_ptr<ProgressReporter> progress;
@@ -305,6 +335,7 @@ Result<PlanningRunSummary> RunPlanning(const PlanningRunOptions& o) {
                                : static_cast<double>(r.uniform.chosen.size()) /
                                      static_cast<double>(r.planned.chosen.size());
   nlohmann::json j = PlanJson(s, o.planner);
+  if (s.check) j["scene_fiducials"] = CheckJson(*s.check, o.planner, spec);
   if (o.verify) {
     // The scene as written: what the simulator and the cart would read.
     auto planned = scene::LoadScene(s.scene_path);

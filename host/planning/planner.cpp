@@ -268,6 +268,37 @@ Placement Evaluate(const scene::Scene& scene, const camera::CameraModel& camera,
   return p.Evaluate(chosen, left_out);
 }
 
+Result<FiducialCheck> CheckSceneFiducials(const scene::Scene& scene,
+                                          const camera::CameraModel& camera,
+                                          const PlannerOptions& o) {
+  SOI_RETURN_IF_ERROR(o.Validate());
+  if (scene.fiducials.empty())
+    return FailedPrecondition("fiducial check: scene '" + scene.name + "' has no fiducials");
+  std::vector<Candidate> candidates;
+  std::vector<int> chosen;
+  for (const scene::Fiducial& f : scene.fiducials) {
+    chosen.push_back(static_cast<int>(candidates.size()));
+    candidates.push_back({f.pose.translation(), f.normal(), -1, 0});
+  }
+  const std::vector<Vec2d> viewpoints = ViewpointGrid(scene, o);
+  if (viewpoints.empty()) return FailedPrecondition("fiducial check: no walkable viewpoint");
+  // The scene's own tags keep their sizes: the planner's model takes one size for all, so the
+  // check runs with the smallest (the conservative choice).
+  PlannerOptions po = o;
+  po.tag_size_m = scene.fiducials.front().size;
+  for (const scene::Fiducial& f : scene.fiducials) po.tag_size_m = std::min(po.tag_size_m, f.size);
+  FiducialCheck c;
+  c.placement = Evaluate(scene, camera, candidates, chosen, viewpoints, po);
+  for (const ViewpointResult& v : c.placement.viewpoints) {
+    ++c.viewpoints;
+    if (v.visible == 0) ++c.none;
+    if (v.visible == 1) ++c.one;
+    if (v.visible >= 2) ++c.two_or_more;
+    if (v.ok) ++c.within_target;
+  }
+  return c;
+}
+
 Result<PlanResult> PlanFiducials(const scene::Scene& scene, const camera::CameraModel& camera,
                                  const PlannerOptions& o, const ProgressFn& progress) {
   SOI_RETURN_IF_ERROR(o.Validate());

@@ -11,8 +11,15 @@ VisibilityPredictor::VisibilityPredictor(const FiducialMap& map, std::vector<sce
     : map_(&map), walls_(std::move(walls)), camera_(camera.Clone()), options_(options) {}
 
 bool VisibilityPredictor::SightLineClear(const geom::Vec3d& camera_position, int map_index) const {
-  const geom::Vec3d& f = (*map_)[static_cast<std::size_t>(map_index)].centre();
-  return scene::SightLineClear(camera_position.head<2>(), f.head<2>(), walls_);
+  // The sight line ends a little in front of the tag: a surveyed tag is off its wall by the
+  // survey's error, and one measured a few millimetres behind the wall must not be hidden by the
+  // wall it hangs on (every such tag of a real survey would never be predicted).
+  constexpr double kStandOff = 0.05;
+  const MappedFiducial& f = (*map_)[static_cast<std::size_t>(map_index)];
+  geom::Vec2d n = f.pose.rotate(geom::Vec3d::UnitZ()).head<2>();
+  if (n.norm() > 1e-6) n.normalize();
+  return scene::SightLineClear(camera_position.head<2>(), f.centre().head<2>() + kStandOff * n,
+                               walls_);
 }
 
 void VisibilityPredictor::Predict(const geom::SE3d& T_world_camera,

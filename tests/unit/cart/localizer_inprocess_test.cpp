@@ -81,5 +81,49 @@ TEST(LocalizerInProcess, FirstFixFromAFullFrameThenFollowsTheDrive) {
   EXPECT_GE((*localizer)->Live().fixes, 30u);
 }
 
+// The `facing` scene from 0.8 m off its west tag with the mirror's nominal spec (7.7 px of model
+// error, as the demo's calibration run has it): one tag found, its corners too vague for a fix,
+// the far tag too small. The reason says so, tag by tag, from where the refused fit puts the cart.
+TEST(LocalizerInProcess, NoFixIsDiagnosedTagByTag) {
+  auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/facing.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  auto map = fiducial::FiducialMap::FromScene(*scene);
+  ASSERT_TRUE(map.ok());
+  const int size = 512;
+  auto cam = camera::CreateCameraModel(
+      {"paraboloid",
+       1,
+       size,
+       size,
+       {{"focal_radius", 0.5 * size}, {"cx", 0.5 * (size - 1)}, {"cy", 0.5 * (size - 1)}}});
+  ASSERT_TRUE(cam.ok());
+  auto renderer = sim::SceneRenderer::Create(*scene);
+  ASSERT_TRUE(renderer.ok()) << renderer.status().ToString();
+  const sim::CartGeometry geo;
+  LocalizerOptions lo;
+  lo.tracker.intrinsics_sigma_px = 0.015 * size;
+  lo.filter.T_cart_camera = geom::SE3d::Translation(geo.camera_offset_m);
+  OdometryHistory odometry;
+  auto localizer = Localizer::Create(*scene, std::move(*map), **cam, lo, odometry);
+  ASSERT_TRUE(localizer.ok()) << localizer.status().ToString();
+  const geom::SE2d truth{0.8, 1.5, 0.0};
+  odometry.Add({1'000'000'000, 0, 0, 0, 0});
+  sim::RenderedFrame frame;
+  ASSERT_TRUE((*renderer)->Render(**cam, sim::CameraPoseOf(geo, truth), {}, &frame).ok());
+  image::Image gray(size, size, image::PixelFormat::kGray8);
+  cv::Mat gray_mat = gray.AsMat();
+  cv::cvtColor(frame.rgb.AsMat(), gray_mat, cv::COLOR_RGB2GRAY);
+  capture::FrameAnnotations notes;
+  ASSERT_TRUE((*localizer)->Analyze({gray.view(), 0, 1'000'000'000, {}}, &notes).ok());
+  const LivePose live = (*localizer)->Live();
+  std::printf("no fix: %s\n", live.no_fix_reason.c_str());
+  ASSERT_FALSE(live.valid);
+  EXPECT_NE(live.no_fix_reason.find("1 tag(s) found: id 0 ("), std::string::npos);
+  EXPECT_NE(live.no_fix_reason.find("weak geometry"), std::string::npos);
+  EXPECT_NE(live.no_fix_reason.find("the floor plan predicts id 0"), std::string::npos);
+  EXPECT_NE(live.no_fix_reason.find("id 1 (9 px, not found: below the 14 px"), std::string::npos);
+  EXPECT_NE(live.no_fix_reason.find("a fix needs"), std::string::npos);
+}
+
 }  // namespace
 }  // namespace soi::cart::daemon

@@ -1,6 +1,7 @@
 // The demo controller (`soi demo`'s work): options rejected by name, its programs found or every
 // place named, and a stage that fails (a simulator that exits at once) stopping the demo with a
-// status that names the stage's log, before any report.
+// status that names the stage's log, before any report (after the check of the scene's
+// fiducials, which keeps the office's).
 #include <gtest/gtest.h>
 
 #include <filesystem>
@@ -76,6 +77,7 @@ TEST(DemoRun, AFailingSimulatorStopsTheDemoAtItsFirstStage) {
   DemoRunOptions o = Valid();
   o.scene = std::string(SOI_SCENES_DIR) + "/office.yaml";
   o.out = (root / "out").string();
+  o.soi_exe = SOI_EXE;  // the fiducial check before the simulator runs `soi plan-fiducials`
   o.sim_exe = "/bin/false";
   o.cartd_exe = "/bin/false";
   std::vector<std::string> printed;
@@ -86,7 +88,10 @@ TEST(DemoRun, AFailingSimulatorStopsTheDemoAtItsFirstStage) {
   EXPECT_NE(s.message().find("soi-sim-survey.log"), std::string::npos) << s.message();
   ASSERT_GE(printed.size(), 2u);
   EXPECT_EQ(printed[0].rfind("soi demo: scene office", 0), 0u) << printed[0];
-  EXPECT_EQ(printed.back().rfind("== 1/12 simulator", 0), 0u) << printed.back();
+  EXPECT_EQ(printed.back().rfind("== 2/13 simulator", 0), 0u) << printed.back();
+  // The office's own tags are enough for the demo cart's camera: kept, and the check says so.
+  EXPECT_TRUE(fs::exists(root / "out" / "fiducial-check" / "check.json"));
+  EXPECT_FALSE(fs::exists(root / "out" / "fiducial-plan"));
   EXPECT_TRUE(fs::exists(root / "out" / "logs"));
   EXPECT_FALSE(fs::exists(root / "out" / "report.html"));
   std::error_code ec;

@@ -32,6 +32,11 @@ struct DemoRunOptions {
   std::string sim_exe, cartd_exe;
   int console_port = 0;   // the operator console's port; 0: any free port
   int camera_size = 512;  // camera image width and height (px)
+  // The scene's fiducials against the cart's camera (soi plan-fiducials --check): kAuto plans
+  // new ones when they are not enough for a capture, kScene keeps them whatever the check says,
+  // kPlan always plans. The report says which and why.
+  enum class Fiducials { kAuto, kScene, kPlan };
+  Fiducials fiducials = Fiducials::kAuto;
   // Where the stage banners and results go, a line at a time (the terminal); none if empty.
   std::function<void(std::string_view line)> print;
   // Where the capture run's recoveries are told (stderr); none if empty.

@@ -4,7 +4,9 @@
 // soi-cartd read), DIR/plan.json (the figures, the planned and the uniform placement),
 // DIR/plan.svg (the bound over the floor, walls and fiducials) and DIR/plan.html. With `verify`,
 // the written scene is checked by a rendered capture (verify.hpp; the caller supplies the
-// check) and its figures go into plan.json and plan.html.
+// check) and its figures go into plan.json and plan.html. The scene's own fiducials are checked
+// for the camera too (FiducialCheck, in plan.json), or only they with `check_only`
+// (DIR/check.json).
 //
 // The command line parses into PlanningRunOptions and prints the summary; the work, its progress
 // and its files are here. Not thread-safe; one run uses planner.threads workers.
@@ -27,6 +29,9 @@ struct PlanningRunOptions {
   // paraboloid, 1024 x 1024, radius 512.
   std::string camera;
   PlannerOptions planner;
+  // Only check the scene's own fiducials for this camera (FiducialCheck): DIR/check.json, no
+  // plan.
+  bool check_only = false;
   bool verify = false;
   double verify_spacing_m = 1.0;  // viewpoint spacing of the check
   int verify_samples = 4;         // rendered samples per pixel of the check
@@ -40,6 +45,7 @@ struct PlanningRunSummary {
   PlanResult plan;
   double uniform_over_planned = 0;       // fiducials of the uniform placement per planned one
   std::optional<VerifyResult> verified;  // with verify
+  std::optional<FiducialCheck> check;    // the scene's own fiducials, when it has any
   std::string scene_path, json_path, svg_path, html_path;
 };
 

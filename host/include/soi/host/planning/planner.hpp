@@ -101,6 +101,22 @@ Placement Evaluate(const scene::Scene& scene, const camera::CameraModel& camera,
 Result<PlanResult> PlanFiducials(const scene::Scene& scene, const camera::CameraModel& camera,
                                  const PlannerOptions& o, const ProgressFn& progress = {});
 
+// What the scene's own fiducials give the cart at every viewpoint of the grid, with the
+// planner's visibility (footprint, walls, range) and bound through `camera`: how much of the
+// floor sees no tag, one, two or more, and meets the target bound.
+struct FiducialCheck {
+  Placement placement;  // the scene's fiducials as the candidates, all chosen
+  int viewpoints = 0, none = 0, one = 0, two_or_more = 0, within_target = 0;
+  // Enough for a capture: at most 5 % of the viewpoints without a tag (odometry carries the cart
+  // across such gaps; one tag's corners fix the pose) and at least half with two or more. The
+  // gallery at 512 px is just inside (2.8 % and 61 %) and its capture holds the live pose to
+  // 15.5 mm. The error bound is reported, not required: a capture's poses come from the bundle.
+  bool Enough() const { return none * 20 <= viewpoints && two_or_more * 2 >= viewpoints; }
+};
+Result<FiducialCheck> CheckSceneFiducials(const scene::Scene& scene,
+                                          const camera::CameraModel& camera,
+                                          const PlannerOptions& o);
+
 // The scene's fiducials replaced by the chosen candidates (ids from 0, the options' family and
 // size), for writing the scene file the simulator and the cart read.
 std::vector<scene::Fiducial> ToFiducials(const std::vector<Candidate>& candidates,
