@@ -47,11 +47,10 @@ std::string NoFixDiagnosis(const fiducial::TrackResult& r, const Status& why,
     // Where the refused fit puts the cart is rough but near: what the floor plan shows from
     // there says whether the tags are missing, too small or hidden.
     std::vector<fiducial::PredictedTag> tags;
-    fiducial::VisibilityPredictor wide(predictor.map(), predictor.walls(), predictor.camera(), [&] {
-      fiducial::VisibilityOptions o = predictor.options();
-      o.min_footprint_px = 0;
-      return o;
-    }());
+    fiducial::VisibilityOptions all = predictor.options();
+    all.min_footprint_px = 0;
+    fiducial::VisibilityPredictor wide(predictor.map(), predictor.walls(), predictor.camera(), all,
+                                       predictor.occluders());
     wide.Predict(geom::LiftToSE3(rough->pose, 0.0) * T_cart_camera, &tags);
     s += fmt::format("; from about ({:.2f}, {:.2f}, {:.0f} deg) the floor plan predicts ",
                      rough->pose.x, rough->pose.y, rough->pose.theta * 180 / M_PI);
@@ -111,8 +110,9 @@ Result<std::unique_ptr<Localizer>> Localizer::Create(const scene::Scene& scene,
   }
   std::unique_ptr<Localizer> l(new Localizer(std::move(map), options, odometry));
   const scene::FloorPlan plan(scene);
-  SOI_ASSIGN_OR_RETURN(l->tracker_, fiducial::FiducialTracker::Create(l->map_, plan.walls(), camera,
-                                                                      options.tracker));
+  SOI_ASSIGN_OR_RETURN(
+      l->tracker_, fiducial::FiducialTracker::Create(l->map_, plan.walls(), camera, options.tracker,
+                                                     plan.occluders()));
   SOI_RETURN_IF_ERROR(options.filter.Validate());
   l->filter_ = std::make_unique<tracking::PoseFilter>(l->map_, options.filter);
   l->initializer_ =

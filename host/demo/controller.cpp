@@ -142,6 +142,15 @@ Result<pb::Status> CaptureRun(cart::api::ApiClient& c, const std::string& run_na
     }
     if (st->run() != pb::RUN_STATE_STOPPED && st->run() != pb::RUN_STATE_PAUSED) continue;
     const bool paused = st->run() == pb::RUN_STATE_PAUSED;
+    // No first fix is not a glitch a retry cures: the cart has not moved, the next try sees the
+    // same frame. Stop with what the cart saw and needs.
+    if (!paused && st->run_end_reason().rfind("no fiducial fix", 0) == 0) {
+      if (rows) rows->Finish();
+      return FailedPrecondition(
+          "the cart got no first fix (" + st->run_end_reason() +
+          "); plan fiducials for this camera (soi demo --fiducials plan, or soi plan-fiducials) "
+          "or start the cart where two tags are in view");
+    }
     Say(o.log, std::string("   the run ") + (paused ? "paused" : "stopped") + " (" +
                    (paused ? st->stop_reason() : st->run_end_reason()) +
                    "); recovering: re-arm, enable, resume");

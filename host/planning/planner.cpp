@@ -53,7 +53,8 @@ class Planner {
     const scene::FloorPlan plan(scene);
     if (map.ok()) {
       map_ = std::move(*map);
-      const fiducial::VisibilityPredictor predictor(map_, plan.walls(), camera, vo);
+      const fiducial::VisibilityPredictor predictor(map_, plan.walls(), camera, vo,
+                                                    plan.occluders());
       views_.resize(viewpoints_.size());
       seen_by_.resize(candidates_.size());
       AllOf(viewpoints_.size(), o_.threads, [&](std::size_t v) {
@@ -182,19 +183,9 @@ std::vector<Candidate> CandidatesAlongWalls(const scene::Scene& scene, const Pla
   // Whether an obstacle stands in front of the tag's face higher than its lower edge (a cabinet
   // against the wall): such a place is no place for a tag.
   const auto covered = [&](const Vec2d& front, double bottom_z) {
-    for (const scene::Object& obj : scene.objects) {
-      if (!obj.obstacle) continue;
-      std::vector<Vec2d> xy;
-      double top = -kInf;
-      for (const Vec3d& q : obj.HullPoints()) {
-        xy.emplace_back(q.x(), q.y());
-        top = std::max(top, q.z());
-      }
-      const scene::Polygon2 hull = scene::ConvexHull(std::move(xy));
-      if (top > bottom_z && hull.size() >= 3 &&
-          scene::Locate(hull, front) != scene::Where::kOutside)
+    for (const scene::Occluder& occ : plan.occluders())
+      if (occ.top_z > bottom_z && scene::Locate(occ.footprint, front) != scene::Where::kOutside)
         return true;
-    }
     return false;
   };
   // A wall between two rooms is an edge of both: its candidates once.

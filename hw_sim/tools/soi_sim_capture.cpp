@@ -106,7 +106,8 @@ Result<std::vector<Viewpoint>> PlanWalk(const scene::Scene& scene, double spacin
 }
 
 // The cart's own fix from a frame, as its localizer makes the first one: the whole frame at full
-// resolution against the surveyed map, the pose from the bearings (PoseFromBearings). Holds the
+// resolution against the surveyed map, the pose from the bearings to the tags' corners
+// (PoseFromBearings). Holds the
 // detector and a gray buffer reused frame to frame.
 class CartFix {
  public:
@@ -118,8 +119,9 @@ class CartFix {
     SOI_ASSIGN_OR_RETURN(f->map_, survey.Map());
     fiducial::TrackerOptions to;
     to.map_sigma_m = survey.sigma_position_m;  // the survey's sigma in the bearings
+    const scene::FloorPlan plan(scene);
     SOI_ASSIGN_OR_RETURN(f->tracker_, fiducial::FiducialTracker::Create(
-                                          f->map_, scene::FloorPlan(scene).walls(), camera, to));
+                                          f->map_, plan.walls(), camera, to, plan.occluders()));
     f->solver_ = std::make_unique<fiducial::PoseFromBearings>(f->map_, T_cart_camera);
     return f;
   }
@@ -132,7 +134,7 @@ class CartFix {
     cv::cvtColor(rgb.AsMat(), g, cv::COLOR_RGB2GRAY);
     SOI_RETURN_IF_ERROR(tracker_->DetectFullFrame(gray_.view(), 1.0, &tracked_));
     r->detections = tracked_.detections;
-    const Result<fiducial::PlanarPoseEstimate> est = solver_->Estimate(tracked_.bearings);
+    const Result<fiducial::PlanarPoseEstimate> est = solver_->Estimate(tracked_.corner_bearings);
     if (!est.ok()) {
       r->flags |= dataset::kFlagPoseInvalid | dataset::kFlagFewFiducials;
       return false;

@@ -8,6 +8,7 @@
 // hard-scenes` runs them all). Each case prints its figures, one line a scene.
 #include <gtest/gtest.h>
 
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -25,21 +26,31 @@ namespace {
 namespace fs = std::filesystem;
 
 struct HardScene {
-  const char* name;
+  const char* label;  // the test's name
+  const char* name;   // the scene's
   DemoRunOptions::Fiducials fiducials;
   const char* why;  // what the scene is hard for
+  // The cart cannot get a first fix with these fiducials: the demo must stop at once with the
+  // daemon's diagnosis, not retry.
+  bool stops = false;
 };
 
 // kScene: the hard geometry is the point, so the scene's own tags stay even where the check
 // would plan more; kAuto: the check decides (and the report says what it did).
 const HardScene kScenes[] = {
-    {"l-room", DemoRunOptions::Fiducials::kScene,
+    {"l_room", "l-room", DemoRunOptions::Fiducials::kScene,
      "concave room, tags on the inner corner's walls, start 0.45 m from a wall"},
-    {"corridor", DemoRunOptions::Fiducials::kScene, "long corridor, tags near one line ahead"},
-    {"collinear", DemoRunOptions::Fiducials::kScene, "every tag along one wall"},
-    {"facing", DemoRunOptions::Fiducials::kScene,
-     "two tags facing each other, bearings 180 degrees apart between them"},
-    {"alcove", DemoRunOptions::Fiducials::kAuto,
+    {"corridor", "corridor", DemoRunOptions::Fiducials::kScene,
+     "long corridor, tags near one line ahead"},
+    {"collinear", "collinear", DemoRunOptions::Fiducials::kScene, "every tag along one wall"},
+    // Its two tags are 12-14 px from midway at 512 px and one tag's corners through the mirror's
+    // nominal spec are too vague for a first fix: with its own tags the demo stops and says so;
+    // with the check's plan it runs.
+    {"facing_own_tags", "facing", DemoRunOptions::Fiducials::kScene,
+     "two tags facing each other, too small from midway", true},
+    {"facing", "facing", DemoRunOptions::Fiducials::kAuto,
+     "two tags facing each other: the check plans more"},
+    {"alcove", "alcove", DemoRunOptions::Fiducials::kAuto,
      "one tag in view from the alcove's back; the check plans more"},
 };
 
@@ -48,7 +59,7 @@ std::vector<HardScene> Selected() {
   std::stringstream names(SOI_HARD_SCENES);
   for (std::string n; std::getline(names, n, ',');)
     for (const HardScene& s : kScenes)
-      if (n == s.name) out.push_back(s);
+      if (n == s.label) out.push_back(s);
   return out;
 }
 
@@ -56,7 +67,7 @@ class HardScenes : public ::testing::TestWithParam<HardScene> {};
 
 TEST_P(HardScenes, DemoCapturesCalibratesCompressesAndWalks) {
   const HardScene& hs = GetParam();
-  const fs::path root = sim::hil::TempPath(std::string("soi_hard_") + hs.name);
+  const fs::path root = sim::hil::TempPath(std::string("soi_hard_") + hs.label);
   DemoRunOptions o;
   o.scene = hs.name;
   o.quick = true;
@@ -70,7 +81,22 @@ TEST_P(HardScenes, DemoCapturesCalibratesCompressesAndWalks) {
     printed.emplace_back(line);
     std::printf("%.*s\n", static_cast<int>(line.size()), line.data());
   };
+  const auto t0 = std::chrono::steady_clock::now();
   const Result<DemoRunSummary> s = RunDemo(o);
+  if (hs.stops) {
+    const double seconds =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    ASSERT_FALSE(s.ok()) << hs.label << ": the demo ran without a first fix?";
+    const std::string& m = s.status().message();
+    std::printf("%s (%s): stopped after %.0f s: %s\n", hs.label, hs.why, seconds, m.c_str());
+    EXPECT_EQ(s.status().code(), StatusCode::kFailedPrecondition);
+    EXPECT_NE(m.find("no first fix"), std::string::npos);
+    EXPECT_NE(m.find("tag(s) found"), std::string::npos);
+    EXPECT_NE(m.find("the floor plan predicts"), std::string::npos);
+    EXPECT_NE(m.find("a fix needs"), std::string::npos);
+    if (!HasFailure()) fs::remove_all(root);
+    return;
+  }
   ASSERT_TRUE(s.ok()) << hs.name << ": " << s.status().ToString();
   std::ifstream in(s->figures_path);
   const nlohmann::json f = nlohmann::json::parse(in, nullptr, false);
@@ -81,7 +107,7 @@ TEST_P(HardScenes, DemoCapturesCalibratesCompressesAndWalks) {
   std::printf(
       "%s (%s): fiducials %s (%s); %d frames; live pose RMS %.1f mm, %.3f deg; bundle %.1f mm, "
       "%.3f deg; novel views: %zu\n",
-      hs.name, hs.why, fid.value("planned", false) ? "planned" : "the scene's",
+      hs.label, hs.why, fid.value("planned", false) ? "planned" : "the scene's",
       fid.value("why", std::string()).c_str(), f["capture"].value("frames", 0),
       live.value("position_rms_m", 0.0) * 1e3, live.value("heading_rms_deg", 0.0),
       bundle.value("position_rms_m", 0.0) * 1e3, bundle.value("heading_rms_deg", 0.0),
@@ -100,10 +126,7 @@ TEST_P(HardScenes, DemoCapturesCalibratesCompressesAndWalks) {
 
 INSTANTIATE_TEST_SUITE_P(Scenes, HardScenes, ::testing::ValuesIn(Selected()),
                          [](const ::testing::TestParamInfo<HardScene>& i) {
-                           std::string n = i.param.name;
-                           for (char& c : n)
-                             if (c == '-') c = '_';
-                           return n;
+                           return std::string(i.param.label);
                          });
 
 }  // namespace

@@ -99,10 +99,9 @@ Status TrackerOptions::Validate() const {
   return Status::Ok();
 }
 
-Result<std::unique_ptr<FiducialTracker>> FiducialTracker::Create(const FiducialMap& map,
-                                                                 std::vector<scene::Segment> walls,
-                                                                 const camera::CameraModel& camera,
-                                                                 TrackerOptions options) {
+Result<std::unique_ptr<FiducialTracker>> FiducialTracker::Create(
+    const FiducialMap& map, std::vector<scene::Segment> walls, const camera::CameraModel& camera,
+    TrackerOptions options, std::vector<scene::Occluder> occluders) {
   SOI_RETURN_IF_ERROR(options.Validate());
   if (camera.width() < 2 || camera.height() < 2) {
     return InvalidArgument("tracker: camera image must be at least 2 x 2 pixels");
@@ -126,14 +125,15 @@ Result<std::unique_ptr<FiducialTracker>> FiducialTracker::Create(const FiducialM
   d->detector->nthreads = options.detector_threads;
   d->detector->quad_sigma = 0.0f;
   d->detector->refine_edges = options.refine_edges;
-  return std::unique_ptr<FiducialTracker>(
-      new FiducialTracker(map, std::move(walls), camera, options, std::move(d)));
+  return std::unique_ptr<FiducialTracker>(new FiducialTracker(
+      map, std::move(walls), std::move(occluders), camera, options, std::move(d)));
 }
 
 FiducialTracker::FiducialTracker(const FiducialMap& map, std::vector<scene::Segment> walls,
+                                 std::vector<scene::Occluder> occluders,
                                  const camera::CameraModel& camera, TrackerOptions options,
                                  std::unique_ptr<Detectors> detectors)
-    : predictor_(map, std::move(walls), camera, options.visibility),
+    : predictor_(map, std::move(walls), camera, options.visibility, std::move(occluders)),
       rectifier_(predictor_.camera()),
       options_(options),
       detectors_(std::move(detectors)) {

@@ -5,10 +5,48 @@
 
 namespace soi::fiducial {
 
+namespace {
+
+// Whether the segment a-b passes through the prism: the part of it over the convex footprint
+// (clipped edge by edge), whose height is linear along it, meets [bottom, top].
+bool Crosses(const scene::Occluder& o, const geom::Vec3d& a, const geom::Vec3d& b) {
+  const std::size_t n = o.footprint.size();
+  if (n < 3) return false;
+  double t0 = 0, t1 = 1;
+  const geom::Vec2d d = (b - a).head<2>();
+  for (std::size_t i = 0; i < n && t0 <= t1; ++i) {
+    const geom::Vec2d p = o.footprint[i], q = o.footprint[(i + 1) % n];
+    const geom::Vec2d e = q - p;
+    // Inside is to the left of a counter-clockwise edge: cross(e, x - p) >= 0.
+    const double num = e.x() * (a.y() - p.y()) - e.y() * (a.x() - p.x());
+    const double den = e.x() * d.y() - e.y() * d.x();
+    if (std::abs(den) < 1e-15) {
+      if (num < 0) return false;  // parallel and outside this edge
+      continue;
+    }
+    const double t = -num / den;
+    if (den > 0) {
+      t0 = std::max(t0, t);  // entering
+    } else {
+      t1 = std::min(t1, t);  // leaving
+    }
+  }
+  if (t0 > t1) return false;
+  const double z0 = a.z() + t0 * (b.z() - a.z()), z1 = a.z() + t1 * (b.z() - a.z());
+  return std::min(z0, z1) <= o.top_z && std::max(z0, z1) >= o.bottom_z;
+}
+
+}  // namespace
+
 VisibilityPredictor::VisibilityPredictor(const FiducialMap& map, std::vector<scene::Segment> walls,
                                          const camera::CameraModel& camera,
-                                         VisibilityOptions options)
-    : map_(&map), walls_(std::move(walls)), camera_(camera.Clone()), options_(options) {}
+                                         VisibilityOptions options,
+                                         std::vector<scene::Occluder> occluders)
+    : map_(&map),
+      walls_(std::move(walls)),
+      occluders_(std::move(occluders)),
+      camera_(camera.Clone()),
+      options_(options) {}
 
 bool VisibilityPredictor::SightLineClear(const geom::Vec3d& camera_position, int map_index) const {
   // The sight line ends a little in front of the tag: a surveyed tag is off its wall by the
@@ -18,8 +56,11 @@ bool VisibilityPredictor::SightLineClear(const geom::Vec3d& camera_position, int
   const MappedFiducial& f = (*map_)[static_cast<std::size_t>(map_index)];
   geom::Vec2d n = f.pose.rotate(geom::Vec3d::UnitZ()).head<2>();
   if (n.norm() > 1e-6) n.normalize();
-  return scene::SightLineClear(camera_position.head<2>(), f.centre().head<2>() + kStandOff * n,
-                               walls_);
+  const geom::Vec3d end = f.centre() + kStandOff * geom::Vec3d(n.x(), n.y(), 0);
+  if (!scene::SightLineClear(camera_position.head<2>(), end.head<2>(), walls_)) return false;
+  for (const scene::Occluder& o : occluders_)
+    if (Crosses(o, camera_position, end)) return false;
+  return true;
 }
 
 void VisibilityPredictor::Predict(const geom::SE3d& T_world_camera,

@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <set>
 
 namespace soi::scene {
@@ -136,11 +137,19 @@ FloorPlan::FloorPlan(const Scene& scene) : scene_(&scene) {
     }
   }
   for (const auto& o : scene.objects) {
-    if (!o.obstacle) continue;
     std::vector<Vec2d> xy;
-    for (const auto& p : o.HullPoints()) xy.emplace_back(p.x(), p.y());
+    Occluder occ{
+        {}, std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
+    for (const auto& p : o.HullPoints()) {
+      xy.emplace_back(p.x(), p.y());
+      occ.bottom_z = std::min(occ.bottom_z, p.z());
+      occ.top_z = std::max(occ.top_z, p.z());
+    }
     Polygon2 hull = ConvexHull(std::move(xy));
-    if (hull.size() >= 3) obstacles_.push_back(std::move(hull));
+    if (hull.size() < 3) continue;
+    if (o.obstacle) obstacles_.push_back(hull);
+    occ.footprint = std::move(hull);
+    occluders_.push_back(std::move(occ));
   }
   for (const auto& room : scene.rooms) {
     for (const auto& p : room.floor) {
@@ -287,7 +296,8 @@ Status ValidateScene(const Scene& scene) {
       bool on_wall = false;
       for (const auto& r : scene.rooms) {
         const double d = DistanceToBoundary(r.floor, xy);
-        if (std::abs(d - f.mount_depth) <= kWallTolerance && p.z() >= -kFloorEps && p.z() <= r.wall_height + kFloorEps) {
+        if (std::abs(d - f.mount_depth) <= kWallTolerance && p.z() >= -kFloorEps &&
+            p.z() <= r.wall_height + kFloorEps) {
           on_wall = true;
         }
       }

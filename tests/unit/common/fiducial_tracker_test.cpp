@@ -62,6 +62,24 @@ TEST(TrackingPrediction, WallsHideTagsOfOtherRoomsDoorwaysShowThem) {
   EXPECT_FALSE(east.count(16));
 }
 
+TEST(TrackingPrediction, ObjectsHideTagsInThreeDimensions) {
+  const scene::Scene s = Load("gallery.yaml");
+  auto map = FiducialMap::FromScene(s);
+  ASSERT_TRUE(map.ok()) << map.status().ToString();
+  const scene::FloorPlan plan(s);
+  auto cam = Paraboloid(512);
+  VisibilityPredictor walls_only(*map, plan.walls(), *cam);
+  VisibilityPredictor pred(*map, plan.walls(), *cam, {}, plan.occluders());
+  // The column (3.6, 1.3), 3 m tall, stands on the line from (1.92, 3.05) to tag 2 on the south
+  // wall at (4.8, 0): hidden, though no wall is in the way.
+  const geom::SE3d behind_column = geom::SE3d::Translation({1.92, 3.05, 1.6});
+  EXPECT_TRUE(PredictedIds(walls_only, behind_column).count(2));
+  EXPECT_FALSE(PredictedIds(pred, behind_column).count(2));
+  // The west pedestal (1.03 m with its bust) stands between (2.3, 3.6) and tag 1 at (2.3, 0):
+  // the sight line from the 1.6 m camera passes over it at 1.4-1.5 m.
+  EXPECT_TRUE(PredictedIds(pred, geom::SE3d::Translation({2.3, 3.6, 1.6})).count(1));
+}
+
 class TrackingOnOffice : public ::testing::Test {
  protected:
   static constexpr int kSize = 512;

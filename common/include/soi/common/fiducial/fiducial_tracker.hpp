@@ -109,12 +109,11 @@ struct TrackResult {
 
 class FiducialTracker {
  public:
-  // The map and walls feed the predictor; the camera is cloned. kInvalidArgument for bad
-  // options; kInternal when libapriltag cannot create a detector.
-  static Result<std::unique_ptr<FiducialTracker>> Create(const FiducialMap& map,
-                                                         std::vector<scene::Segment> walls,
-                                                         const camera::CameraModel& camera,
-                                                         TrackerOptions options = {});
+  // The map, walls and occluders (scene::FloorPlan's) feed the predictor; the camera is cloned.
+  // kInvalidArgument for bad options; kInternal when libapriltag cannot create a detector.
+  static Result<std::unique_ptr<FiducialTracker>> Create(
+      const FiducialMap& map, std::vector<scene::Segment> walls, const camera::CameraModel& camera,
+      TrackerOptions options = {}, std::vector<scene::Occluder> occluders = {});
   ~FiducialTracker();
   FiducialTracker(const FiducialTracker&) = delete;
   FiducialTracker& operator=(const FiducialTracker&) = delete;
@@ -136,8 +135,8 @@ class FiducialTracker {
 
  private:
   FiducialTracker(const FiducialMap& map, std::vector<scene::Segment> walls,
-                  const camera::CameraModel& camera, TrackerOptions options,
-                  std::unique_ptr<Detectors> detectors);
+                  std::vector<scene::Occluder> occluders, const camera::CameraModel& camera,
+                  TrackerOptions options, std::unique_ptr<Detectors> detectors);
   Status CheckFrame(const image::ConstImageView& frame) const;
   // `corners`: the detection's corners (full-frame pixels), for the tag's range.
   void AddBearing(int map_index, const geom::Vec3d& ray, const dataset::FiducialDetection& det,

@@ -34,24 +34,29 @@ struct PredictedTag {
 
 class VisibilityPredictor {
  public:
-  // `walls` block sight (scene::FloorPlan::walls()); the camera is cloned.
+  // `walls` block sight (scene::FloorPlan::walls()), and so do `occluders` in 3-D (the objects,
+  // FloorPlan::occluders()); the camera is cloned.
   VisibilityPredictor(const FiducialMap& map, std::vector<scene::Segment> walls,
-                      const camera::CameraModel& camera, VisibilityOptions options = {});
+                      const camera::CameraModel& camera, VisibilityOptions options = {},
+                      std::vector<scene::Occluder> occluders = {});
 
   // Clears `out` and fills it (its capacity is reused: no allocation once it has grown).
   void Predict(const geom::SE3d& T_world_camera, std::vector<PredictedTag>* out) const;
 
-  // Whether the floor-plan line from the camera to fiducial `map_index` is clear of walls.
+  // Whether the line from the camera to fiducial `map_index` is clear of the walls (on the floor
+  // plan) and of the occluders (in 3-D).
   bool SightLineClear(const geom::Vec3d& camera_position, int map_index) const;
 
   const FiducialMap& map() const { return *map_; }
   const camera::CameraModel& camera() const { return *camera_; }
   const VisibilityOptions& options() const { return options_; }
   const std::vector<scene::Segment>& walls() const { return walls_; }
+  const std::vector<scene::Occluder>& occluders() const { return occluders_; }
 
  private:
   const FiducialMap* map_;
   std::vector<scene::Segment> walls_;
+  std::vector<scene::Occluder> occluders_;
   std::unique_ptr<camera::CameraModel> camera_;
   VisibilityOptions options_;
 };

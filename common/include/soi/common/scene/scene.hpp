@@ -201,6 +201,13 @@ Status ValidateScene(const Scene& scene);
 
 // Floor-plan queries on a scene (2-D, z ignored). Keeps a pointer to the scene, which must
 // outlive it.
+// What an object hides from a sight line: its convex footprint between two heights (a prism
+// around the object, so round objects hide a little more than they are).
+struct Occluder {
+  Polygon2 footprint;  // convex, counter-clockwise
+  double bottom_z = 0, top_z = 0;
+};
+
 class FloorPlan {
  public:
   explicit FloorPlan(const Scene& scene);
@@ -209,6 +216,9 @@ class FloorPlan {
   const std::vector<Segment>& walls() const { return walls_; }
   // Footprints (convex, counter-clockwise) of obstacle objects.
   const std::vector<Polygon2>& obstacles() const { return obstacles_; }
+  // Every object as a prism that hides what is behind it (obstacles or not: a display case on
+  // a plinth hides as well as a cabinet).
+  const std::vector<Occluder>& occluders() const { return occluders_; }
 
   // Index of a room containing p (boundary included), or -1.
   int RoomAt(const Vec2d& p) const;
@@ -228,6 +238,7 @@ class FloorPlan {
   const Scene* scene_;
   std::vector<Segment> walls_;
   std::vector<Polygon2> obstacles_;
+  std::vector<Occluder> occluders_;
   Eigen::AlignedBox3d bounds_;
 };
 
