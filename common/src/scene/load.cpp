@@ -328,7 +328,7 @@ geom::SE3d TagPoseFromNormal(const Vec3d& position, const Vec3d& normal) {
 Fiducial ReadFiducial(const config::Node& n, std::span<const std::string_view> extra_keys) {
   Fiducial f;
   std::vector<std::string_view> keys = {"family",     "id",   "position", "normal",
-                                        "quaternion", "size", "mount", "mount_depth"};
+                                        "quaternion", "size", "mount",    "mount_depth"};
   keys.insert(keys.end(), extra_keys.begin(), extra_keys.end());
   if (!n.ExpectMap(std::span<const std::string_view>(keys))) return f;
   f.family = n.Enum<TagFamily>("family", {{"tag36h11", TagFamily::kTag36h11},

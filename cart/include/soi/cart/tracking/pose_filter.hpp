@@ -51,8 +51,8 @@ struct PoseFilterOptions {
 };
 
 struct FilterUpdateStats {
-  int accepted = 0;          // bearings
-  int tags = 0;              // distinct tags among the accepted bearings
+  int accepted = 0;         // bearings
+  int tags = 0;             // distinct tags among the accepted bearings
   int gated = 0;            // finite bearings rejected by the gate
   int non_finite = 0;       // NaN / inf / zero bearings, rejected
   int unknown = 0;          // bearings whose map index is out of range

@@ -22,8 +22,8 @@
 namespace soi::planning {
 
 struct PlanningRunOptions {
-  std::string scene;   // scene file (walls, obstacles, walkable region)
-  std::string out;     // output directory (created)
+  std::string scene;  // scene file (walls, obstacles, walkable region)
+  std::string out;    // output directory (created)
   // The cart's camera: a CameraSpec YAML (its calibration's camera.yaml or the mirror's nominal
   // spec) or a capture run's directory (the camera in its metadata.json); empty: the ideal
   // paraboloid, 1024 x 1024, radius 512.
