@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "calibration_synthetic.hpp"
 #include "soi/common/camera/camera_compare.hpp"
 #include "soi/host/calibration/bundle.hpp"
@@ -224,17 +225,6 @@ void BM_Large(benchmark::State& state) {
 }
 BENCHMARK(BM_Large)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
 
-std::filesystem::path OutDir(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.rfind("--benchmark_out=", 0) == 0) {
-      const std::filesystem::path p(a.substr(16));
-      return p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
-    }
-  }
-  return ".";
-}
-
 std::string ErrorTimeSvg() {
   double tmax = 1e-3, emax = 1e-3;
   for (const Figure& f : g_figures) {
@@ -360,7 +350,7 @@ void WriteFigures(const std::filesystem::path& dir) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::filesystem::path out = OutDir(argc, argv);
+  const std::filesystem::path out = soi::bench::BenchOutDir(argc, argv);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/fiducial/fiducial_tracker.hpp"
 #include "soi/common/fiducial/visibility.hpp"
@@ -207,21 +208,10 @@ double SmallestDetectable(const Curve& c, double rate) {
   return limit;
 }
 
-std::filesystem::path OutDir(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.rfind("--benchmark_out=", 0) == 0) {
-      const std::filesystem::path p(a.substr(16));
-      return p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
-    }
-  }
-  return ".";
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
-  const std::filesystem::path out = OutDir(argc, argv);
+  const std::filesystem::path out = soi::bench::BenchOutDir(argc, argv);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

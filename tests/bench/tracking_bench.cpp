@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "soi/cart/tracking/pose_filter.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/stats.hpp"
@@ -400,17 +401,6 @@ BENCHMARK(BM_LivePose)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 
-std::filesystem::path OutDir(int argc, char** argv) {
-  for (int i = 1; i < argc; ++i) {
-    const std::string a = argv[i];
-    if (a.rfind("--benchmark_out=", 0) == 0) {
-      const std::filesystem::path p(a.substr(16));
-      return p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
-    }
-  }
-  return ".";
-}
-
 void WriteCurve(const std::filesystem::path& dir) {
   if (g_pose.empty()) return;
   double xmax = 1, ymax = 1;
@@ -565,7 +555,7 @@ void PrintCorners() {
 }
 
 int main(int argc, char** argv) {
-  const std::filesystem::path out = OutDir(argc, argv);
+  const std::filesystem::path out = soi::bench::BenchOutDir(argc, argv);
   benchmark::Initialize(&argc, argv);
   benchmark::RunSpecifiedBenchmarks();
   benchmark::Shutdown();

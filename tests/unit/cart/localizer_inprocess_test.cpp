@@ -17,6 +17,15 @@
 namespace soi::cart::daemon {
 namespace {
 
+Result<std::unique_ptr<camera::CameraModel>> Paraboloid(int size) {
+  return camera::CreateCameraModel(
+      {"paraboloid",
+       1,
+       size,
+       size,
+       {{"focal_radius", 0.5 * size}, {"cx", 0.5 * (size - 1)}, {"cy", 0.5 * (size - 1)}}});
+}
+
 TEST(LocalizerInProcess, FirstFixFromAFullFrameThenFollowsTheDrive) {
   auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/office.yaml");
   ASSERT_TRUE(scene.ok()) << scene.status().ToString();
@@ -25,12 +34,7 @@ TEST(LocalizerInProcess, FirstFixFromAFullFrameThenFollowsTheDrive) {
   auto map = survey->Map();
   ASSERT_TRUE(map.ok()) << map.status().ToString();
   const int size = 512;
-  auto cam = camera::CreateCameraModel(
-      {"paraboloid",
-       1,
-       size,
-       size,
-       {{"focal_radius", 0.5 * size}, {"cx", 0.5 * (size - 1)}, {"cy", 0.5 * (size - 1)}}});
+  auto cam = Paraboloid(size);
   ASSERT_TRUE(cam.ok());
   auto renderer = sim::SceneRenderer::Create(*scene);
   ASSERT_TRUE(renderer.ok()) << renderer.status().ToString();
@@ -90,12 +94,7 @@ TEST(LocalizerInProcess, NoFixIsDiagnosedTagByTag) {
   auto map = fiducial::FiducialMap::FromScene(*scene);
   ASSERT_TRUE(map.ok());
   const int size = 512;
-  auto cam = camera::CreateCameraModel(
-      {"paraboloid",
-       1,
-       size,
-       size,
-       {{"focal_radius", 0.5 * size}, {"cx", 0.5 * (size - 1)}, {"cy", 0.5 * (size - 1)}}});
+  auto cam = Paraboloid(size);
   ASSERT_TRUE(cam.ok());
   auto renderer = sim::SceneRenderer::Create(*scene);
   ASSERT_TRUE(renderer.ok()) << renderer.status().ToString();
