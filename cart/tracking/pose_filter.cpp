@@ -4,6 +4,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <algorithm>
 #include <cmath>
 #include <string>
 #include <utility>
@@ -27,6 +28,15 @@ void Linearise(const Eigen::Vector3d& xyt, const geom::Vec3d& fiducial, const ge
     (*r)[i] = rj[i].a;
     H->row(i) = rj[i].v.transpose();
   }
+}
+
+// The gate for `dof` residuals at the confidence `gate_2dof` states for one bearing (2 dof):
+// chi-square quantiles at 99.9 % are 13.82, 18.47, 22.46 and 26.12 for 2, 4, 6 and 8 dof;
+// other confidences scale with the 2-dof gate (Wilson-Hilferty is not worth it here).
+double GateChi2(double gate_2dof, int dof) {
+  static constexpr double kQ999[] = {13.82, 18.47, 22.46, 26.12, 29.59, 32.91, 36.12, 39.25};
+  const int k = std::clamp(dof / 2, 1, 8);
+  return gate_2dof * kQ999[k - 1] / kQ999[0];
 }
 
 bool UsableBearing(const fiducial::Bearing& b) {
@@ -148,32 +158,130 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
   const geom::Vec2d origin(pose_.x, pose_.y);
   const Eigen::Vector3d x0(0, 0, pose_.theta);
   const geom::SE3d& T_cc = options_.T_cart_camera;
-  // Gate every bearing at the prediction; keep the accepted ones (by index, no allocation for
-  // typical frames: a fixed-capacity list).
+  // Gate at the prediction, a tag at a time: the bearings to one tag's points (they come
+  // together) are accepted or refused jointly, so a mis-surveyed tag, whose corners are each a
+  // little off the same way, is refused as a whole rather than letting its least-wrong corners
+  // through. Kept by index, no allocation for typical frames: fixed-capacity lists.
   constexpr int kMaxBearings = 256;
+  constexpr int kMaxGroup = 8;
   int accepted[kMaxBearings];
   int n = 0;
-  for (std::size_t i = 0; i < bearings.size(); ++i) {
-    const fiducial::Bearing& b = bearings[i];
-    if (b.map_index < 0 || static_cast<std::size_t>(b.map_index) >= map_->size()) {
-      ++st.unknown;
+  for (std::size_t i = 0; i < bearings.size();) {
+    const int tag = bearings[i].map_index;
+    int group[kMaxGroup];
+    int m = 0;
+    std::size_t j = i;
+    for (; j < bearings.size() && bearings[j].map_index == tag; ++j) {
+      const fiducial::Bearing& b = bearings[j];
+      if (tag < 0 || static_cast<std::size_t>(tag) >= map_->size()) {
+        ++st.unknown;
+      } else if (!UsableBearing(b) || b.corner < -1 || b.corner >= fiducial::kCornersPerTag) {
+        ++st.non_finite;
+      } else if (m < kMaxGroup) {
+        group[m++] = static_cast<int>(j);
+      } else {
+        ++st.gated;
+      }
+    }
+    i = j;
+    if (m == 0) continue;
+    Eigen::Matrix<double, 2 * kMaxGroup, 1> r = Eigen::Matrix<double, 2 * kMaxGroup, 1>::Zero();
+    Eigen::Matrix<double, 2 * kMaxGroup, 3> H = Eigen::Matrix<double, 2 * kMaxGroup, 3>::Zero();
+    for (int k = 0; k < m; ++k) {
+      const fiducial::Bearing& b = bearings[static_cast<std::size_t>(group[k])];
+      Eigen::Vector2d rk;
+      Eigen::Matrix<double, 2, 3> Hk;
+      Linearise(x0, (*map_)[static_cast<std::size_t>(tag)].Point(b.corner), T_cc, b, origin, &rk,
+                &Hk);
+      r.segment<2>(2 * k) = rk;
+      H.block<2, 3>(2 * k, 0) = Hk;
+    }
+    const int dof = 2 * m;
+    const Eigen::MatrixXd S =
+        H.topRows(dof) * cov_ * H.topRows(dof).transpose() + Eigen::MatrixXd::Identity(dof, dof);
+    const double d2 = r.head(dof).dot(S.ldlt().solve(r.head(dof)));
+    if (!(d2 <= GateChi2(options_.gate_chi2, dof)) || n + m > kMaxBearings) {
+      st.gated += m;
       continue;
     }
-    if (!UsableBearing(b) || b.corner < -1 || b.corner >= fiducial::kCornersPerTag) {
-      ++st.non_finite;
-      continue;
+    for (int k = 0; k < m; ++k) accepted[n++] = group[k];
+  }
+  if (n > 0) {
+    // Iterated update in information form over (x, y, theta, scale); bearings see the pose
+    // only, the scale moves through its correlation with the pose.
+    const Eigen::Matrix4d A0 = cov4_.inverse();
+    const Eigen::Vector4d s0(x0[0], x0[1], x0[2], scale_);
+    Eigen::Vector4d x = s0;
+    Eigen::Matrix4d A = A0;
+    const auto solve = [&] {
+      x = s0;
+      A = A0;
+      for (int it = 0; it < options_.iterations; ++it) {
+        A = A0;
+        Eigen::Vector4d dx = x - s0;
+        dx[2] = geom::SE2d::WrapAngle(dx[2]);
+        Eigen::Vector4d g = A0 * dx;
+        for (int k = 0; k < n; ++k) {
+          const fiducial::Bearing& b = bearings[static_cast<std::size_t>(accepted[k])];
+          Eigen::Vector2d r;
+          Eigen::Matrix<double, 2, 3> H;
+          Linearise(x.head<3>(), (*map_)[static_cast<std::size_t>(b.map_index)].Point(b.corner),
+                    T_cc, b, origin, &r, &H);
+          A.topLeftCorner<3, 3>() += H.transpose() * H;
+          g.head<3>() += H.transpose() * r;
+        }
+        const Eigen::Vector4d step = -A.ldlt().solve(g);
+        if (!step.allFinite()) break;
+        x += step;
+        if (step.head<2>().norm() < 1e-7 && std::abs(step[2]) < 1e-8) break;
+      }
+    };
+    solve();
+    // A tag the others contradict (a survey's blunder: its corners agree with each other, not
+    // with the rest) passes a gate at a vague prediction; after the fit its residuals stand out.
+    // The worst such tag goes and the fit is redone, while two tags remain to fix the pose.
+    for (int round = 0; round < 2; ++round) {
+      int worst_tag = -1, tags = 0;
+      double worst = 0;
+      for (int k = 0; k < n;) {
+        const int tag = bearings[static_cast<std::size_t>(accepted[k])].map_index;
+        double d2 = 0;
+        int m = 0;
+        for (; k < n && bearings[static_cast<std::size_t>(accepted[k])].map_index == tag;
+             ++k, ++m) {
+          const fiducial::Bearing& b = bearings[static_cast<std::size_t>(accepted[k])];
+          Eigen::Vector2d r;
+          Eigen::Matrix<double, 2, 3> H;
+          Linearise(x.head<3>(), (*map_)[static_cast<std::size_t>(tag)].Point(b.corner), T_cc, b,
+                    origin, &r, &H);
+          d2 += r.squaredNorm();
+        }
+        ++tags;
+        const double excess = d2 / GateChi2(options_.gate_chi2, 2 * m);
+        if (excess > 1 && excess > worst) {
+          worst = excess;
+          worst_tag = tag;
+        }
+      }
+      if (worst_tag < 0 || tags < 3) break;
+      int kept = 0;
+      for (int k = 0; k < n; ++k) {
+        if (bearings[static_cast<std::size_t>(accepted[k])].map_index == worst_tag) {
+          ++st.gated;
+          ++st.contradicted;
+        } else {
+          accepted[kept++] = accepted[k];
+        }
+      }
+      n = kept;
+      solve();
     }
-    Eigen::Vector2d r;
-    Eigen::Matrix<double, 2, 3> H;
-    Linearise(x0, (*map_)[static_cast<std::size_t>(b.map_index)].Point(b.corner), T_cc, b, origin,
-              &r, &H);
-    const Eigen::Matrix2d S = H * cov_ * H.transpose() + Eigen::Matrix2d::Identity();
-    const double d2 = r.dot(S.ldlt().solve(r));
-    if (!(d2 <= options_.gate_chi2) || n >= kMaxBearings) {
-      ++st.gated;
-      continue;
+    const Eigen::Matrix4d P = A.inverse();
+    if (x.allFinite() && P.allFinite()) {
+      pose_ = {origin.x() + x[0], origin.y() + x[1], geom::SE2d::WrapAngle(x[2])};
+      if (options_.odometry.travel_scale_sigma > 0) scale_ = x[3];
+      SetCovariance(P);
     }
-    accepted[n++] = static_cast<int>(i);
   }
   st.accepted = n;
   // Distinct tags among the accepted bearings (they come grouped by tag, a tag's corners
@@ -184,39 +292,6 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
     for (int j = 0; j < k && !seen; ++j)
       seen = bearings[static_cast<std::size_t>(accepted[j])].map_index == tag;
     st.tags += seen ? 0 : 1;
-  }
-  if (n > 0) {
-    // Iterated update in information form over (x, y, theta, scale); bearings see the pose
-    // only, the scale moves through its correlation with the pose.
-    const Eigen::Matrix4d A0 = cov4_.inverse();
-    const Eigen::Vector4d s0(x0[0], x0[1], x0[2], scale_);
-    Eigen::Vector4d x = s0;
-    Eigen::Matrix4d A = A0;
-    for (int it = 0; it < options_.iterations; ++it) {
-      A = A0;
-      Eigen::Vector4d dx = x - s0;
-      dx[2] = geom::SE2d::WrapAngle(dx[2]);
-      Eigen::Vector4d g = A0 * dx;
-      for (int k = 0; k < n; ++k) {
-        const fiducial::Bearing& b = bearings[static_cast<std::size_t>(accepted[k])];
-        Eigen::Vector2d r;
-        Eigen::Matrix<double, 2, 3> H;
-        Linearise(x.head<3>(), (*map_)[static_cast<std::size_t>(b.map_index)].Point(b.corner), T_cc,
-                  b, origin, &r, &H);
-        A.topLeftCorner<3, 3>() += H.transpose() * H;
-        g.head<3>() += H.transpose() * r;
-      }
-      const Eigen::Vector4d step = -A.ldlt().solve(g);
-      if (!step.allFinite()) break;
-      x += step;
-      if (step.head<2>().norm() < 1e-7 && std::abs(step[2]) < 1e-8) break;
-    }
-    const Eigen::Matrix4d P = A.inverse();
-    if (x.allFinite() && P.allFinite()) {
-      pose_ = {origin.x() + x[0], origin.y() + x[1], geom::SE2d::WrapAngle(x[2])};
-      if (options_.odometry.travel_scale_sigma > 0) scale_ = x[3];
-      SetCovariance(P);
-    }
   }
   if (st.tags < options_.min_fiducials) st.flags |= dataset::kFlagFewFiducials;
   if (st.accepted == 0) st.flags |= dataset::kFlagOdometryOnly;

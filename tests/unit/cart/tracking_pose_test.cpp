@@ -224,3 +224,47 @@ TEST(TrackingPoseFilter, OdometryOnlyGrowsTheCovarianceAndFlagsTheFrames) {
 
 }  // namespace
 }  // namespace soi::cart::tracking
+
+namespace soi::cart::tracking {
+namespace {
+
+// A mis-surveyed tag among four, its four corners each a little off the same way, seen with a
+// prior vague enough that every tag passes the gate: the other three contradict it after the
+// fit, it is left out, and the pose stays near the truth.
+TEST(TrackingPoseFilter, ATagTheOthersContradictIsLeftOut) {
+  auto s = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/office.yaml");
+  ASSERT_TRUE(s.ok());
+  std::vector<scene::Fiducial> surveyed = s->fiducials;
+  // Tag 2 (on the east wall) misread by 15 cm along its wall.
+  surveyed[2].pose = geom::SE3d(surveyed[2].pose.rotation(),
+                                surveyed[2].pose.translation() + geom::Vec3d(0, 0.15, 0));
+  auto truth_map = fiducial::FiducialMap::FromScene(*s);
+  auto survey = fiducial::FiducialMap::FromFiducials(surveyed);
+  ASSERT_TRUE(truth_map.ok() && survey.ok());
+  const geom::SE2d truth{2.0, 1.5, 0.3};
+  const geom::SE3d T_wc = geom::LiftToSE3(truth, 0.0) * kMount;
+  std::vector<fiducial::Bearing> bearings;
+  for (int i : {1, 2, 3, 5}) {
+    const fiducial::MappedFiducial& f = (*truth_map)[static_cast<std::size_t>(i)];
+    for (int k = 0; k < fiducial::kCornersPerTag; ++k)
+      bearings.push_back({i, k, (T_wc.inverse() * f.Point(k)).normalized(), 2e-3});
+  }
+  PoseFilterOptions o;
+  o.T_cart_camera = kMount;
+  PoseFilter filter(*survey, o);
+  // 10 cm and 3 degrees off, uncertain enough for the blunder to pass the gate.
+  ASSERT_TRUE(filter
+                  .Reset({truth.x + 0.1, truth.y - 0.05, truth.theta + 0.05},
+                         Eigen::Vector3d(0.04, 0.04, 0.01).asDiagonal())
+                  .ok());
+  const FilterUpdateStats st = filter.Update(bearings);
+  const double error = PoseError(filter.pose(), truth).head<2>().norm();
+  std::printf("blunder: %d accepted, %d gated (%d contradicted), %d tags; error %.1f mm\n",
+              st.accepted, st.gated, st.contradicted, st.tags, error * 1e3);
+  EXPECT_EQ(st.contradicted, 4);
+  EXPECT_EQ(st.tags, 3);
+  EXPECT_LT(error, 0.005);
+}
+
+}  // namespace
+}  // namespace soi::cart::tracking

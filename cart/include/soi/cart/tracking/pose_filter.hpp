@@ -53,6 +53,7 @@ struct PoseFilterOptions {
 struct FilterUpdateStats {
   int accepted = 0;         // bearings
   int tags = 0;             // distinct tags among the accepted bearings
+  int contradicted = 0;     // of the gated: bearings of a tag the other tags' fit contradicted
   int gated = 0;            // finite bearings rejected by the gate
   int non_finite = 0;       // NaN / inf / zero bearings, rejected
   int unknown = 0;          // bearings whose map index is out of range
