@@ -3,8 +3,9 @@
 // mean slip makes the filter overconfident, since that error adds up step after step). Wheel
 // odometry predicts (exact arc per step, noise proportional to each wheel's travel); bearings to
 // points of mapped fiducials (centres or corners) update (iterated, in information form, so any
-// number of bearings costs a 3x3 solve), each gated first by its Mahalanobis distance at the
-// prediction. With accepted bearings to fewer than `min_fiducials` tags the frame is flagged
+// number of bearings costs a 3x3 solve), a tag's bearings gated together first by their
+// Mahalanobis distance at the prediction; after the fit, a tag whose residuals the other tags
+// contradict (a survey's blunder) is left out and the fit redone, while two tags remain. With accepted bearings to fewer than `min_fiducials` tags the frame is flagged
 // kFlagFewFiducials, with none kFlagOdometryOnly; the covariance then grows with the odometry
 // noise alone.
 // Exposes T_world_camera with the 6x6 covariance the dataset's FrameRecord stores.
