@@ -13,6 +13,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <ostream>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -57,6 +58,11 @@ const HardScene kScenes[] = {
     {"alcove", "alcove", DemoRunOptions::Fiducials::kAuto,
      "one tag in view from the alcove's back; the check plans more"},
 };
+
+// gtest names the case by its label (not its bytes).
+void PrintTo(const HardScene& s, std::ostream* os) {
+  *os << s.label;
+}
 
 std::vector<HardScene> Selected() {
   std::vector<HardScene> out;
