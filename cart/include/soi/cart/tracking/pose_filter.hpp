@@ -5,11 +5,11 @@
 // points of mapped fiducials (centres or corners) update (iterated, in information form, so any
 // number of bearings costs a 3x3 solve), a tag's bearings gated together first by their
 // Mahalanobis distance at the prediction; after the fit, a tag whose residuals the other tags
-// contradict (a survey's blunder) is left out and the fit redone, while two tags remain. With accepted bearings to fewer than `min_fiducials` tags the frame is flagged
-// kFlagFewFiducials, with none kFlagOdometryOnly; the covariance then grows with the odometry
-// noise alone.
-// Exposes T_world_camera with the 6x6 covariance the dataset's FrameRecord stores.
-// Not thread-safe: one owner (the tracking thread) calls every method.
+// contradict (a survey's blunder) is left out and the fit redone, while two tags remain. With
+// accepted bearings to fewer than `min_fiducials` tags the frame is flagged kFlagFewFiducials, with
+// none kFlagOdometryOnly; the covariance then grows with the odometry noise alone. Exposes
+// T_world_camera with the 6x6 covariance the dataset's FrameRecord stores. Not thread-safe: one
+// owner (the tracking thread) calls every method.
 #pragma once
 
 #include <Eigen/Core>
