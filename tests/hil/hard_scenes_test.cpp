@@ -47,7 +47,13 @@ const HardScene kScenes[] = {
      "concave room with its own eight tags"},
     {"corridor", "corridor", DemoRunOptions::Fiducials::kScene,
      "long corridor, tags near one line ahead"},
-    {"collinear", "collinear", DemoRunOptions::Fiducials::kScene, "every tag along one wall"},
+    // From its start 1 m off the wall two tags are in view, but through the mirror's nominal
+    // spec their fit is 6.2 cm at 1.09 m, just over the 5 % a first fix may have: it stops and
+    // says so.
+    {"collinear_own_tags", "collinear", DemoRunOptions::Fiducials::kScene,
+     "every tag along one wall", true},
+    {"collinear", "collinear", DemoRunOptions::Fiducials::kAuto,
+     "every tag along one wall: the check plans more"},
     // Its two tags are 12-14 px from midway at 512 px and one tag's corners through the mirror's
     // nominal spec are too vague for a first fix: with its own tags the demo stops and says so;
     // with the check's plan it runs.
