@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 
 #include "soi/common/core/log.hpp"
@@ -14,20 +15,13 @@ constexpr std::int64_t kStaleFrameNs = 500'000'000;
 constexpr int kGatedFramesToReset = 3;
 constexpr int kLostFrames = 5;  // frames without a fix before searching the whole frame
 
-// The smallest tag the live tracker finds 95 % of the time (shortest edge, px; measured by
-// detection_limit_bench at 512 and 1024 px, docs/fiducial-planning.md).
-constexpr double kReliableFootprintPx = 14.0;
+using fiducial::kReliableFootprintPx;
 
 // Shortest edge of a detection's quad, pixels.
 double Footprint(const dataset::FiducialDetection& d) {
-  double shortest = 1e300;
-  for (std::size_t k = 0; k < 4; ++k) {
-    const std::size_t j = (k + 1) % 4;
-    const double dx = d.corners[2 * j] - d.corners[2 * k];
-    const double dy = d.corners[2 * j + 1] - d.corners[2 * k + 1];
-    shortest = std::min(shortest, std::hypot(dx, dy));
-  }
-  return shortest;
+  std::array<geom::Vec2d, 4> q;
+  for (std::size_t k = 0; k < 4; ++k) q[k] = {d.corners[2 * k], d.corners[2 * k + 1]};
+  return fiducial::QuadFootprint(q);
 }
 
 }  // namespace
@@ -73,8 +67,6 @@ std::string NoFixDiagnosis(const fiducial::TrackResult& r, const Status& why,
          "; a fix needs one tag near enough for its corners to fix the pose (the fit's sigma "
          "under 5 % of its range) or two tags at distinct bearings, above or below the camera";
 }
-
-namespace {}  // namespace
 
 geom::SE2d RollWheels(const geom::SE2d& pose, double left_rad, double right_rad,
                       double wheel_diameter_m, double track_width_m) {

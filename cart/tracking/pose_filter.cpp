@@ -196,9 +196,12 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
       r.segment<2>(2 * k) = rk;
       H.block<2, 3>(2 * k, 0) = Hk;
     }
+    // Fixed-capacity matrices: no allocation per tag per frame.
+    using Innovation =
+        Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, 0, 2 * kMaxGroup, 2 * kMaxGroup>;
     const int dof = 2 * m;
-    const Eigen::MatrixXd S =
-        H.topRows(dof) * cov_ * H.topRows(dof).transpose() + Eigen::MatrixXd::Identity(dof, dof);
+    Innovation S = H.topRows(dof) * cov_ * H.topRows(dof).transpose();
+    S.diagonal().array() += 1.0;
     const double d2 = r.head(dof).dot(S.ldlt().solve(r.head(dof)));
     if (!(d2 <= GateChi2(options_.gate_chi2, dof)) || n + m > kMaxBearings) {
       st.gated += m;

@@ -216,13 +216,13 @@ std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, cons
   return y.str();
 }
 
-// A figure for a table cell: numbers to 4 significant digits, strings without their quotes.
 // A `soi render --truth` summary's mean PSNR in the world's frame: the map-frame figure's
 // companion, or the only figure when the render was scored in the world's frame.
 double WorldFramePsnr(const nlohmann::json& summary) {
   return summary.value("mean_psnr_db_world_frame", summary.value("mean_psnr_db", 0.0));
 }
 
+// A figure for a table cell: numbers to 4 significant digits, strings without their quotes.
 std::string Cell(const nlohmann::json& v) {
   if (v.is_number_float()) {
     char b[32];
@@ -283,7 +283,9 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
     html += Section("Fiducials");
     html += Paragraph(
         "The scene's own tags checked for the cart's camera (the mirror's nominal spec) with the "
-        "planner's visibility: the tracker's measured limit of 14 px, the walls, the range. " +
+        "planner's visibility: the tracker's measured limit of " +
+        Cell(f.contains("check") ? f["check"].value("min_footprint_px", 0.0) : 0.0) +
+        " px, the walls, the range. " +
         std::string(f.value("planned", false)
                         ? "They were " + f.value("why", std::string()) +
                               ", so `soi plan-fiducials` placed new ones, and the building "

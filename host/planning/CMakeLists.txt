@@ -5,8 +5,8 @@
 soi_library(host_planning
   SOURCES planner.cpp controller.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
-  PUBLIC_LIBS soi::scene soi::camera soi::core
-  PRIVATE_LIBS soi::errormodel soi::fiducial soi::calibration soi::dataset soi::report yaml-cpp fmt::fmt
+  PUBLIC_LIBS soi::scene soi::camera soi::fiducial soi::core
+  PRIVATE_LIBS soi::errormodel soi::calibration soi::dataset soi::report yaml-cpp fmt::fmt
                nlohmann_json::nlohmann_json)
 set_source_files_properties(controller.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 add_library(soi::planning ALIAS soi_host_planning)

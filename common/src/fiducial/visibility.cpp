@@ -38,6 +38,13 @@ bool Crosses(const scene::Occluder& o, const geom::Vec3d& a, const geom::Vec3d& 
 
 }  // namespace
 
+double QuadFootprint(const std::array<geom::Vec2d, 4>& corners) {
+  double shortest = 1e300;
+  for (std::size_t k = 0; k < 4; ++k)
+    shortest = std::min(shortest, (corners[k] - corners[(k + 1) % 4]).norm());
+  return shortest;
+}
+
 VisibilityPredictor::VisibilityPredictor(const FiducialMap& map, std::vector<scene::Segment> walls,
                                          const camera::CameraModel& camera,
                                          VisibilityOptions options,
@@ -89,11 +96,7 @@ void VisibilityPredictor::Predict(const geom::SE3d& T_world_camera,
            camera_->InImage(t.corners[static_cast<std::size_t>(k)]);
     }
     if (!ok) continue;
-    double shortest = 1e300;
-    for (std::size_t k = 0; k < 4; ++k) {
-      shortest = std::min(shortest, (t.corners[k] - t.corners[(k + 1) % 4]).norm());
-    }
-    t.footprint_px = shortest;
+    t.footprint_px = QuadFootprint(t.corners);
     if (t.footprint_px < options_.min_footprint_px) continue;
     out->push_back(t);
   }

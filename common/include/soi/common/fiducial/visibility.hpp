@@ -14,6 +14,14 @@
 
 namespace soi::fiducial {
 
+// The smallest tag the live tracker finds 95 % of the time: shortest projected edge, px, as
+// detection_limit_bench measures it at 512 and at 1024 px (docs/fiducial-planning.md). The
+// planner plans for it; the no-fix diagnosis names tags below it.
+inline constexpr double kReliableFootprintPx = 14.0;
+
+// A tag's footprint: the shortest edge of its quad in the image, px.
+double QuadFootprint(const std::array<geom::Vec2d, 4>& corners);
+
 struct VisibilityOptions {
   double min_range_m = 0.2;
   double max_range_m = 15.0;

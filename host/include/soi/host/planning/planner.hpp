@@ -25,6 +25,7 @@
 
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/fiducial/visibility.hpp"
 #include "soi/common/scene/scene.hpp"
 
 namespace soi::planning {
@@ -46,10 +47,9 @@ struct PlannerOptions {
   std::string family = "tag36h11";
   double viewpoint_spacing_m = 0.4;
   double camera_height_m = 1.6;
-  // The smallest tag (shortest projected edge, px) the live tracker finds: detection_limit_bench
-  // measures 95 % or more of tags found from 14 px up at 512 and at 1024 px (73-88 % at 12-14
-  // px, under half below 11), corners 0.33-0.49 px RMS (docs/fiducial-planning.md).
-  double min_footprint_px = 14.0;
+  // The smallest tag (shortest projected edge, px) the live tracker finds, measured
+  // (fiducial::kReliableFootprintPx: 73-88 % found at 12-14 px, under half below 11).
+  double min_footprint_px = fiducial::kReliableFootprintPx;
   int threads = 2;
   Status Validate() const;  // Ok, or InvalidArgument naming the field
 };
