@@ -99,6 +99,15 @@ else()
                                              ${SOI_OPENCV_CORE_LIBRARY})
 endif()
 add_library(soi::opencv ALIAS soi_opencv)
+# The host's feature globalization also tracks with OpenCV's video module (pyramidal
+# Lucas-Kanade), in libopencv-video-dev (pulled by libopencv-dev on the host).
+if(SOI_PART_HOST)
+  find_package(OpenCV 4.6 REQUIRED COMPONENTS core imgproc video)
+  add_library(soi_opencv_video INTERFACE)
+  target_include_directories(soi_opencv_video SYSTEM INTERFACE ${OpenCV_INCLUDE_DIRS})
+  target_link_libraries(soi_opencv_video INTERFACE opencv_video soi_opencv)
+  add_library(soi::opencv_video ALIAS soi_opencv_video)
+endif()
 
 # Ceres: common's fiducial pose and the cart's pose filter use only its header-only parts
 # (ceres/tiny_solver.h, ceres/jet.h), so they link these headers, not the library, which the

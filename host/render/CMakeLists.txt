@@ -1,9 +1,9 @@
-# render: novel-view reconstruction (vis2002 section 7): the proxy warp, image sources and the
-# renderer that blends the three captured images around the viewer.
+# render: novel-view reconstruction (vis2002 section 7, cga2003 Figure 7): the proxy and feature
+# warps, image sources and the renderer that blends the three captured images around the viewer.
 soi_library(host_render
-  SOURCES proxy_warp.cpp blend_kernel.cpp project_kernel.cpp renderer.cpp views.cpp image_source.cpp path_file.cpp
+  SOURCES proxy_warp.cpp feature_warp.cpp blend_kernel.cpp project_kernel.cpp renderer.cpp views.cpp image_source.cpp path_file.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
-  PUBLIC_LIBS soi::raytrace soi::camera soi::scene soi::image soi::navspace soi::dataset
+  PUBLIC_LIBS soi::features soi::raytrace soi::camera soi::scene soi::image soi::navspace soi::dataset
               soi::geometry soi::core Threads::Threads
   PRIVATE_LIBS soi::run yaml-cpp)
 add_library(soi::render ALIAS soi_host_render)

@@ -15,15 +15,17 @@ const char* MethodName(Method method) {
     case Method::kNearest: return "nearest";
     case Method::kBlend: return "blend";
     case Method::kProxy: return "proxy";
+    case Method::kFeature: return "feature";
   }
   return "?";
 }
 
 Result<Method> ParseMethod(const std::string& name) {
-  for (Method m : {Method::kNearest, Method::kBlend, Method::kProxy}) {
+  for (Method m : {Method::kNearest, Method::kBlend, Method::kProxy, Method::kFeature}) {
     if (name == MethodName(m)) return m;
   }
-  return InvalidArgument("method \"" + name + "\" is unknown (expected nearest, blend or proxy)");
+  return InvalidArgument("method \"" + name +
+                         "\" is unknown (expected nearest, blend, proxy or feature)");
 }
 
 Status RendererOptions::Validate() const {
@@ -31,6 +33,7 @@ Status RendererOptions::Validate() const {
     return InvalidArgument("renderer options: threads is " + std::to_string(threads) +
                            " (expected 1..256)");
   }
+  if (Status s = feature_warp.Validate(); !s.ok()) return s;
   return warp.Validate();
 }
 
@@ -101,6 +104,9 @@ struct NovelViewRenderer::Scratch {
   std::vector<std::vector<std::uint8_t>> linear;
   std::vector<std::vector<float>> linear_params;
   std::vector<std::size_t> traced, covered;
+  // The feature warp: full-frame source coordinates per image, scratch per pool slot.
+  std::vector<float> feature_x[3], feature_y[3];
+  std::vector<FeatureScratch> feature_scratch;
   // The view camera's pixel rays, rebuilt when the camera changes.
   detail::RayTable rays;
   // RGBA8 copies of recently used source images, keyed by the image object itself (a weak
@@ -144,17 +150,23 @@ struct NovelViewRenderer::Scratch {
 };
 
 NovelViewRenderer::NovelViewRenderer(ImageSource& source, const ProxyGeometry* proxy,
-                                     const RendererOptions& o)
-    : source_(&source), proxy_(proxy), options_(o), scratch_(std::make_unique<Scratch>()) {}
+                                     const RendererOptions& o, const FeatureMesh* features)
+    : source_(&source),
+      proxy_(proxy),
+      features_(features),
+      options_(o),
+      scratch_(std::make_unique<Scratch>()) {}
 
 NovelViewRenderer::~NovelViewRenderer() = default;
 
-Result<std::unique_ptr<NovelViewRenderer>> NovelViewRenderer::Create(
-    ImageSource& source, const ProxyGeometry* proxy, const RendererOptions& options) {
+Result<std::unique_ptr<NovelViewRenderer>> NovelViewRenderer::Create(ImageSource& source,
+                                                                     const ProxyGeometry* proxy,
+                                                                     const RendererOptions& options,
+                                                                     const FeatureMesh* features) {
   if (Status s = options.Validate(); !s.ok()) return s;
   const auto& nodes = source.nodes();
   if (nodes.empty()) return InvalidArgument("renderer: the image source has no nodes");
-  std::unique_ptr<NovelViewRenderer> r(new NovelViewRenderer(source, proxy, options));
+  std::unique_ptr<NovelViewRenderer> r(new NovelViewRenderer(source, proxy, options, features));
   std::vector<nav::Sample2> samples;
   samples.reserve(nodes.size());
   for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -178,8 +190,6 @@ nav::Location NovelViewRenderer::Locate(const geom::Vec2d& p) {
   return locator_->locate(p);
 }
 
-namespace {}  // namespace
-
 Status NovelViewRenderer::Render(const View& view, Method method, image::Image* out,
                                  RenderInfo* info, image::Image* coverage) {
   if (view.camera == nullptr || out == nullptr) {
@@ -187,6 +197,9 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
   }
   if (method == Method::kProxy && proxy_ == nullptr) {
     return InvalidArgument("render: method proxy needs a proxy (the scene has none)");
+  }
+  if (method == Method::kFeature && features_ == nullptr) {
+    return InvalidArgument("render: method feature needs globalized features (soi features)");
   }
   if (!view.T_world_camera.translation().allFinite()) {
     return InvalidArgument("render: the view position is not finite");
@@ -252,6 +265,13 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
     ri.weights[k] = used[k].weight;
   }
 
+  if (method == Method::kFeature) {
+    const SourceNode* nodes[3] = {nullptr, nullptr, nullptr};
+    for (std::size_t k = 0; k < used.size(); ++k) nodes[k] = used[k].node;
+    std::shared_ptr<const image::Image> held[3];
+    for (std::size_t k = 0; k < used.size(); ++k) held[k] = used[k].image;
+    return RenderFeature(view, static_cast<int>(used.size()), nodes, held, out, ri, coverage);
+  }
   // Rotation-only methods put every camera at the origin (the scene at infinity).
   const bool at_infinity = method != Method::kProxy;
   View target = view;
@@ -377,6 +397,65 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
   if (at_infinity) ri.refined_pixels = 0;
   ri.covered_fraction =
       static_cast<double>(covered) / (static_cast<double>(g.width) * static_cast<double>(g.height));
+  return Status::Ok();
+}
+
+// The feature warp: each image's field over the whole frame (one image per pool task), then
+// the same sampling and blending as the other methods, by bands of rows.
+Status NovelViewRenderer::RenderFeature(const View& view, int ns, const SourceNode* const* nodes,
+                                        const std::shared_ptr<const image::Image>* images,
+                                        image::Image* out, RenderInfo& ri, image::Image* coverage) {
+  Scratch& sc = *scratch_;
+  if (!sc.rays.Matches(*view.camera)) sc.rays.Build(*view.camera);
+  if (sc.rays.dirs.empty()) {
+    return InvalidArgument("render: method feature needs a central view camera (" +
+                           std::string(view.camera->ModelName()) + " is not)");
+  }
+  const int W = view.camera->width(), H = view.camera->height();
+  const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+  for (int k = 0; k < ns; ++k) {
+    sc.feature_x[k].resize(npix);
+    sc.feature_y[k].resize(npix);
+  }
+  sc.feature_scratch.resize(static_cast<std::size_t>(pool_->threads()));
+  pool_->Run(ns, [&](int k, int slot) {
+    const View sv{&source_->camera(), nodes[k]->T_world_camera};
+    ComputeFeatureField(features_->Of(nodes[k]->id), view, sv, proxy_, sc.rays.dirs,
+                        options_.feature_warp, &sc.feature_scratch[static_cast<std::size_t>(slot)],
+                        sc.feature_x[k].data(), sc.feature_y[k].data(), &ri.feature[k]);
+  });
+  detail::BlendRow proto;
+  proto.sources = ns;
+  std::uint32_t wsum = 0;
+  int kmax = 0;
+  for (int k = 0; k < ns; ++k) {
+    proto.weights[k] = static_cast<float>(ri.weights[k]);
+    proto.textures[k] = &sc.TextureOf(images[k]);
+    proto.wfix[k] = static_cast<std::uint32_t>(std::lround(ri.weights[k] * 256.0));
+    wsum += proto.wfix[k];
+    if (proto.wfix[k] > proto.wfix[kmax]) kmax = k;
+  }
+  proto.wfix[kmax] = proto.wfix[kmax] + 256 - wsum;
+  constexpr int kRowsPerBand = 16;
+  const int bands = (H + kRowsPerBand - 1) / kRowsPerBand;
+  sc.covered.assign(static_cast<std::size_t>(pool_->threads()), 0);
+  pool_->Run(bands, [&](int b, int slot) {
+    detail::BlendRow br = proto;
+    std::size_t covered = 0;
+    for (int y = b * kRowsPerBand; y < std::min(H, (b + 1) * kRowsPerBand); ++y) {
+      const std::size_t off = static_cast<std::size_t>(y) * static_cast<std::size_t>(W);
+      for (int k = 0; k < ns; ++k) {
+        br.map_x[k] = sc.feature_x[k].data() + off;
+        br.map_y[k] = sc.feature_y[k].data() + off;
+      }
+      covered += detail::SampleBlendRow(br, W, out->row(y),
+                                        coverage != nullptr ? coverage->row(y) : nullptr);
+    }
+    sc.covered[static_cast<std::size_t>(slot)] += covered;
+  });
+  std::size_t covered = 0;
+  for (std::size_t c : sc.covered) covered += c;
+  ri.covered_fraction = static_cast<double>(covered) / static_cast<double>(npix);
   return Status::Ok();
 }
 

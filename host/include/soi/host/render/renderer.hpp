@@ -6,7 +6,10 @@
 //  - kNearest: the image with the largest weight, only rotated to the output orientation;
 //  - kBlend: blending without warping: the three images, each only rotated (as if taken at the
 //    novel centre of projection), blended with barycentric weights;
-//  - kProxy: the proxy warp (proxy_warp.hpp) of each image, blended (ours).
+//  - kProxy: the proxy warp (proxy_warp.hpp) of each image, blended;
+//  - kFeature: the feature warp (feature_warp.hpp, cga2003 Figure 7c) of each image through the
+//    globalized features, blended; needs a FeatureMesh, not a proxy (the proxy, when there is one,
+//    gives the fill vertices their depth).
 // A pixel that some image does not cover takes the weights of those that do, renormalised.
 #pragma once
 
@@ -21,19 +24,21 @@
 #include <vector>
 
 #include "soi/common/navspace/delaunay2.hpp"
+#include "soi/host/render/feature_warp.hpp"
 #include "soi/host/render/image_source.hpp"
 #include "soi/host/render/proxy_warp.hpp"
 
 namespace soi::render {
 
-enum class Method { kNearest, kBlend, kProxy };
+enum class Method { kNearest, kBlend, kProxy, kFeature };
 const char* MethodName(Method method);
-// "nearest", "blend", "proxy"; InvalidArgument listing them otherwise.
+// "nearest", "blend", "proxy", "feature"; InvalidArgument listing them otherwise.
 Result<Method> ParseMethod(const std::string& name);
 
 struct RendererOptions {
   int threads = 2;  // worker threads of the renderer's pool (>= 1); the caller's is one of them
   WarpOptions warp;
+  FeatureWarpOptions feature_warp;
   // Ok, or InvalidArgument naming the field.
   Status Validate() const;
 };
@@ -47,9 +52,10 @@ struct RenderInfo {
   int images_used = 0;        // images blended (of location.size)
   int images_missing = 0;     // images of the simplex not in memory (their weight went to others)
   std::array<nav::SampleId, 3> ids{nav::kNoSample, nav::kNoSample, nav::kNoSample};
-  std::array<double, 3> weights{0, 0, 0};  // the weights used (sum 1 over the used images)
-  std::size_t refined_pixels = 0;          // silhouette pixels traced per pixel (kProxy)
-  double covered_fraction = 0;             // output pixels with at least one source
+  std::array<double, 3> weights{0, 0, 0};      // the weights used (sum 1 over the used images)
+  std::size_t refined_pixels = 0;              // silhouette pixels traced per pixel (kProxy)
+  std::array<FeatureFieldStats, 3> feature{};  // per image used (kFeature)
+  double covered_fraction = 0;                 // output pixels with at least one source
 };
 
 // A small pool of worker threads that runs one parallel loop at a time. Thread-safe for one
@@ -81,18 +87,20 @@ class BandPool {
 // owns its worker pool. The source (and the proxy) must outlive it.
 class NovelViewRenderer {
  public:
-  // The proxy may be null (then kProxy is refused). InvalidArgument on invalid options or a
-  // source without nodes.
+  // The proxy may be null (then kProxy is refused), and so may the features (then kFeature is).
+  // InvalidArgument on invalid options or a source without nodes. Both must outlive the renderer.
   static Result<std::unique_ptr<NovelViewRenderer>> Create(ImageSource& source,
                                                            const ProxyGeometry* proxy,
-                                                           const RendererOptions& options = {});
+                                                           const RendererOptions& options = {},
+                                                           const FeatureMesh* features = nullptr);
   ~NovelViewRenderer();
   NovelViewRenderer(const NovelViewRenderer&) = delete;
   NovelViewRenderer& operator=(const NovelViewRenderer&) = delete;
 
   // Renders `view` (any camera; its pose's translation is the novel centre of projection) into
   // `out` (kRgb8, the view camera's size). `coverage`, when non-null, becomes a kGray8 mask.
-  // InvalidArgument for kProxy without a proxy or a null camera; kUnavailable when no image of
+  // InvalidArgument for kProxy without a proxy, kFeature without features or with a
+  // non-central view camera, or a null camera; kUnavailable when no image of
   // the simplex is in memory (out is then black).
   Status Render(const View& view, Method method, image::Image* out, RenderInfo* info = nullptr,
                 image::Image* coverage = nullptr);
@@ -103,9 +111,14 @@ class NovelViewRenderer {
   ImageSource& source() { return *source_; }
 
  private:
-  NovelViewRenderer(ImageSource& source, const ProxyGeometry* proxy, const RendererOptions& o);
+  NovelViewRenderer(ImageSource& source, const ProxyGeometry* proxy, const RendererOptions& o,
+                    const FeatureMesh* features);
+  Status RenderFeature(const View& view, int ns, const SourceNode* const* nodes,
+                       const std::shared_ptr<const image::Image>* images, image::Image* out,
+                       RenderInfo& ri, image::Image* coverage);
   ImageSource* source_;
   const ProxyGeometry* proxy_;
+  const FeatureMesh* features_;
   RendererOptions options_;
   nav::Delaunay2 delaunay_;
   std::optional<nav::Locator2> locator_;

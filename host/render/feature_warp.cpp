@@ -1,0 +1,242 @@
+// The feature warp (feature_warp.hpp). The triangulation in the view is common's Delaunay
+// (CGAL); the rasterisation is a plain edge-function scan of each triangle's bounding box.
+#include "soi/host/render/feature_warp.hpp"
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "soi/common/navspace/delaunay2.hpp"
+
+namespace soi::render {
+namespace {
+
+constexpr float kNaNf = std::numeric_limits<float>::quiet_NaN();
+
+// Where the source camera sees a world point (NaN when it does not).
+Eigen::Vector2f ProjectInto(const View& v, const geom::SE3d& T_cw, const Eigen::Vector3f& p) {
+  Eigen::Vector2d px;
+  const Eigen::Vector3d pc = T_cw * p.cast<double>();
+  if (!v.camera->Project(pc, &px) || !v.camera->InImage(px)) return {kNaNf, kNaNf};
+  return px.cast<float>();
+}
+
+}  // namespace
+
+Status FeatureWarpOptions::Validate() const {
+  if (fill_step_px < 4) return InvalidArgument("feature warp: fill_step_px must be >= 4");
+  if (!(max_affine_error_px > 0)) {
+    return InvalidArgument("feature warp: max_affine_error_px must be > 0");
+  }
+  return Status::Ok();
+}
+
+FeatureMesh FeatureMesh::From(const features::FeatureSet& set) {
+  FeatureMesh m;
+  for (const features::GlobalFeature& f : set.features) {
+    if (!f.triangulated()) continue;
+    ++m.features_;
+    const Eigen::Vector3f p = f.point.cast<float>();
+    for (const features::Observation& o : f.observations) {
+      m.by_image_[o.image].push_back({p, o.x, o.y});
+    }
+  }
+  return m;
+}
+
+std::span<const FeatureMesh::Vertex> FeatureMesh::Of(nav::SampleId image) const {
+  auto it = by_image_.find(image);
+  if (it == by_image_.end()) return {};
+  return it->second;
+}
+
+void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const View& target,
+                         const View& source, const ProxyGeometry* proxy,
+                         std::span<const Eigen::Vector3f> target_dirs, const FeatureWarpOptions& o,
+                         FeatureScratch* sc, float* map_x, float* map_y, FeatureFieldStats* stats) {
+  const camera::CameraModel& tcam = *target.camera;
+  const int W = tcam.width(), H = tcam.height();
+  const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
+  std::fill_n(map_x, npix, kNaNf);
+  std::fill_n(map_y, npix, kNaNf);
+  FeatureFieldStats local;
+  FeatureFieldStats& st = stats != nullptr ? *stats : local;
+  st = FeatureFieldStats{};
+  const geom::SE3d T_tw = target.T_world_camera.inverse();
+  const geom::SE3d T_sw = source.T_world_camera.inverse();
+  const Eigen::Vector3d c_t = target.T_world_camera.translation();
+  const Eigen::Matrix3d R_wt = target.T_world_camera.rotationMatrix();
+  sc->q.clear();
+  sc->point.clear();
+  sc->src.clear();
+  sc->depth.clear();
+  const int step = o.fill_step_px;
+  const int bx = (W + step - 1) / step, by = (H + step - 1) / step;
+  sc->bins.resize(static_cast<std::size_t>(bx) * static_cast<std::size_t>(by));
+  for (auto& b : sc->bins) b.clear();
+  const auto dir_at = [&](int x, int y) -> const Eigen::Vector3f& {
+    return target_dirs[static_cast<std::size_t>(y) * static_cast<std::size_t>(W) +
+                       static_cast<std::size_t>(x)];
+  };
+
+  // The source's features, where the view sees them. The source pixel is the observation
+  // itself (what the globalization measured), the view's from the triangulated point.
+  for (const FeatureMesh::Vertex& v : vertices) {
+    const Eigen::Vector3d pc = T_tw * v.point.cast<double>();
+    Eigen::Vector2d q;
+    if (!tcam.Project(pc, &q) || !tcam.InImage(q)) continue;
+    const int cx = std::clamp(static_cast<int>(q.x() / step), 0, bx - 1);
+    const int cy = std::clamp(static_cast<int>(q.y() / step), 0, by - 1);
+    sc->bins[static_cast<std::size_t>(cy) * static_cast<std::size_t>(bx) +
+             static_cast<std::size_t>(cx)]
+        .push_back(static_cast<int>(sc->q.size()));
+    sc->q.push_back(q.cast<float>());
+    sc->point.push_back(v.point);
+    sc->src.push_back({v.x, v.y});
+    sc->depth.push_back(static_cast<float>(pc.norm()));
+  }
+  st.feature_vertices = static_cast<int>(sc->q.size());
+  const std::size_t n_features = sc->q.size();
+
+  // Fill vertices on a grid where no feature is within half a step. A node where the view has
+  // no ray (outside an omnidirectional view's circle) moves toward the image centre to the
+  // first pixel that has one, so the mesh reaches the rim.
+  std::vector<float> near_depths;
+  for (int j = 0; j <= by; ++j) {
+    for (int i = 0; i <= bx; ++i) {
+      int x = std::min(i * step, W - 1), y = std::min(j * step, H - 1);
+      if (!dir_at(x, y).allFinite()) {
+        const float x0 = static_cast<float>(x), y0 = static_cast<float>(y);
+        const float xc = 0.5f * static_cast<float>(W - 1), yc = 0.5f * static_cast<float>(H - 1);
+        bool found = false;
+        for (float t = 0.0625f; t <= 1.0f && !found; t += 0.0625f) {
+          const int xt = static_cast<int>(std::lround(x0 + t * (xc - x0)));
+          const int yt = static_cast<int>(std::lround(y0 + t * (yc - y0)));
+          if (dir_at(xt, yt).allFinite()) {
+            x = xt;
+            y = yt;
+            found = true;
+          }
+        }
+        if (!found) continue;
+      }
+      // A feature near: no fill here.
+      const int cx = std::min(x / step, bx - 1), cy = std::min(y / step, by - 1);
+      bool near = false;
+      near_depths.clear();
+      for (int r = 1; r <= std::max(bx, by) && near_depths.size() < 3; ++r) {
+        for (int yy = std::max(cy - r, 0); yy <= std::min(cy + r, by - 1); ++yy) {
+          for (int xx = std::max(cx - r, 0); xx <= std::min(cx + r, bx - 1); ++xx) {
+            // The ring only (the inside was searched at smaller r), except at r = 1.
+            if (r > 1 && std::abs(yy - cy) < r && std::abs(xx - cx) < r) continue;
+            for (int k : sc->bins[static_cast<std::size_t>(yy) * static_cast<std::size_t>(bx) +
+                                  static_cast<std::size_t>(xx)]) {
+              const Eigen::Vector2f d =
+                  sc->q[static_cast<std::size_t>(k)] -
+                  Eigen::Vector2f(static_cast<float>(x), static_cast<float>(y));
+              if (d.norm() < 0.5f * static_cast<float>(step)) near = true;
+              near_depths.push_back(sc->depth[static_cast<std::size_t>(k)]);
+            }
+          }
+        }
+        if (near) break;
+      }
+      if (near) continue;
+      const Eigen::Vector3d dir = R_wt * dir_at(x, y).cast<double>();
+      Eigen::Vector3d p;
+      ProxyHit hit;
+      if (proxy != nullptr && proxy->Intersect(c_t, dir, &hit)) {
+        p = hit.point;
+      } else {
+        double depth = 1e3;  // no feature in the whole view: as if at infinity
+        if (!near_depths.empty()) {
+          std::nth_element(
+              near_depths.begin(),
+              near_depths.begin() + static_cast<std::ptrdiff_t>(near_depths.size() / 2),
+              near_depths.end());
+          depth = near_depths[near_depths.size() / 2];
+        }
+        p = c_t + depth * dir;
+      }
+      const Eigen::Vector3f pf = p.cast<float>();
+      sc->q.push_back({static_cast<float>(x), static_cast<float>(y)});
+      sc->point.push_back(pf);
+      sc->src.push_back(ProjectInto(source, T_sw, pf));
+      sc->depth.push_back(static_cast<float>((p - c_t).norm()));
+    }
+  }
+  st.fill_vertices = static_cast<int>(sc->q.size() - n_features);
+  if (sc->q.size() < 3) return;
+
+  std::vector<nav::Sample2> samples(sc->q.size());
+  for (std::size_t k = 0; k < sc->q.size(); ++k) {
+    samples[k] = {static_cast<nav::SampleId>(k), sc->q[k].cast<double>()};
+  }
+  nav::Delaunay2 dt;
+  dt.insert(samples);
+  const std::vector<nav::Triangle> tris = dt.triangles();
+  st.triangles = static_cast<int>(tris.size());
+  // Each vertex's projected point, for the per-pixel path's correction (the observation minus
+  // where the point projects: the triangulation residual, carried smoothly).
+  std::vector<Eigen::Vector2f> proj(sc->q.size());
+  for (std::size_t k = 0; k < sc->q.size(); ++k) proj[k] = ProjectInto(source, T_sw, sc->point[k]);
+
+  for (const nav::Triangle& t : tris) {
+    const auto a = static_cast<std::size_t>(t.ids[0]), b = static_cast<std::size_t>(t.ids[1]),
+               c = static_cast<std::size_t>(t.ids[2]);
+    const Eigen::Vector2f &qa = sc->q[a], &qb = sc->q[b], &qc = sc->q[c];
+    const Eigen::Vector2f &sa = sc->src[a], &sb = sc->src[b], &sc_ = sc->src[c];
+    if (!sa.allFinite() || !sb.allFinite() || !sc_.allFinite()) continue;
+    const float area = (qb - qa).x() * (qc - qa).y() - (qb - qa).y() * (qc - qa).x();
+    if (!(std::abs(area) > 1e-6f)) continue;
+    // Does the affine map hold? The source's bend at the centroid and the edge midpoints.
+    bool per_pixel = !proj[a].allFinite() || !proj[b].allFinite() || !proj[c].allFinite();
+    const Eigen::Vector3f bary_probe[4] = {
+        {1.f / 3, 1.f / 3, 1.f / 3}, {0.5f, 0.5f, 0}, {0, 0.5f, 0.5f}, {0.5f, 0, 0.5f}};
+    for (int k = 0; k < 4 && !per_pixel; ++k) {
+      const Eigen::Vector3f& w = bary_probe[k];
+      const Eigen::Vector3f P = w[0] * sc->point[a] + w[1] * sc->point[b] + w[2] * sc->point[c];
+      const Eigen::Vector2f exact = ProjectInto(source, T_sw, P);
+      const Eigen::Vector2f lin = w[0] * proj[a] + w[1] * proj[b] + w[2] * proj[c];
+      per_pixel = !exact.allFinite() || (exact - lin).norm() > o.max_affine_error_px;
+    }
+    st.per_pixel_triangles += per_pixel ? 1 : 0;
+    const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({qa.x(), qb.x(), qc.x()}))));
+    const int x1 =
+        std::min(W - 1, static_cast<int>(std::floor(std::max({qa.x(), qb.x(), qc.x()}))));
+    const int y0 = std::max(0, static_cast<int>(std::ceil(std::min({qa.y(), qb.y(), qc.y()}))));
+    const int y1 =
+        std::min(H - 1, static_cast<int>(std::floor(std::max({qa.y(), qb.y(), qc.y()}))));
+    const float inv = 1.0f / area;
+    constexpr float kTol = -1e-5f;  // shared edges: a pixel on one is written by both, same value
+    for (int y = y0; y <= y1; ++y) {
+      const float py = static_cast<float>(y);
+      for (int x = x0; x <= x1; ++x) {
+        const float px = static_cast<float>(x);
+        const float wa = ((qb.x() - px) * (qc.y() - py) - (qb.y() - py) * (qc.x() - px)) * inv;
+        const float wb = ((qc.x() - px) * (qa.y() - py) - (qc.y() - py) * (qa.x() - px)) * inv;
+        const float wc = 1.0f - wa - wb;
+        if (wa < kTol || wb < kTol || wc < kTol) continue;
+        if (!dir_at(x, y).allFinite()) continue;
+        Eigen::Vector2f s;
+        if (!per_pixel) {
+          s = wa * sa + wb * sb + wc * sc_;
+        } else {
+          const Eigen::Vector3f P = wa * sc->point[a] + wb * sc->point[b] + wc * sc->point[c];
+          s = ProjectInto(source, T_sw, P);
+          if (!s.allFinite()) continue;
+          if (proj[a].allFinite() && proj[b].allFinite() && proj[c].allFinite()) {
+            s += wa * (sa - proj[a]) + wb * (sb - proj[b]) + wc * (sc_ - proj[c]);
+          }
+        }
+        const std::size_t i =
+            static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
+        map_x[i] = s.x();
+        map_y[i] = s.y();
+      }
+    }
+  }
+}
+
+}  // namespace soi::render
