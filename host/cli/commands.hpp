@@ -54,5 +54,7 @@ void RegisterCompressCommands(CLI::App& app);
 
 // `soi render` (novel views along a path, docs/reconstruction.md).
 void RegisterRenderCommands(CLI::App& app);
+// `soi features` (feature globalization, docs/features.md).
+void RegisterFeaturesCommands(CLI::App& app);
 
 }  // namespace soi::cli

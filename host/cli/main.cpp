@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterErrorModelCommands(app);
   soi::cli::RegisterPlanningCommands(app);
   soi::cli::RegisterRenderCommands(app);
+  soi::cli::RegisterFeaturesCommands(app);
   soi::cli::RegisterCompressCommands(app);
   soi::cli::RegisterTrackCommands(app);
   soi::cli::RegisterWalkCommands(app);

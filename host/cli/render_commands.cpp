@@ -1,4 +1,5 @@
-// `soi render SEA.soi|RUN --path PATH --out DIR [--method nearest|blend|proxy] [--view
+// `soi render SEA.soi|RUN --path PATH --out DIR [--method nearest|blend|proxy|feature
+// [--features FILE]] [--view
 // omni|cylindrical|planar] [--size WxH] [--fov DEG] [--poses bundle.json | --truth-log
 // truth.csv] [--scene SCENE] [--step M] [--truth]`: novel views along a path
 // (docs/reconstruction.md), as numbered PNGs, frames.json and an HTML page showing them.
@@ -105,7 +106,9 @@ void RegisterRenderCommands(CLI::App& app) {
   cmd->add_option("--path", o.path, "Scene name/file (its walk_path) or a path file (.csv, .yaml)")
       ->required();
   cmd->add_option("--out", o.out, "Output directory (frame_NNNNN.png, index.html)")->required();
-  cmd->add_option("--method", o.method, "nearest, blend or proxy (default proxy)");
+  cmd->add_option("--method", o.method, "nearest, blend, proxy or feature (default proxy)");
+  cmd->add_option("--features", o.features,
+                  "method feature: the run's features file (soi features)");
   cmd->add_option("--view", o.view, "omni, cylindrical or planar (default omni)");
   cmd->add_option("--size", o.size, "Output size WxH (default 512x512)");
   cmd->add_option("--fov", o.fov_deg,

@@ -23,6 +23,7 @@
 #include "soi/common/image/png.hpp"
 #include "soi/common/navspace/delaunay2.hpp"
 #include "soi/common/scene/find.hpp"
+#include "soi/host/features/features_file.hpp"
 #include "soi/host/prefetch/prefetch_source.hpp"
 #include "soi/host/render/path_file.hpp"
 #include "soi/host/render/renderer.hpp"
@@ -266,6 +267,26 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
   if (method == render::Method::kProxy && !proxy)
     return InvalidArgument(
         "method: proxy needs a scene with a proxy (a scene as the path, or scene)");
+  // The feature warp's features: a file of the run (node id = the dataset's frame index).
+  std::optional<render::FeatureMesh> features;
+  if (method == render::Method::kFeature) {
+    if (o.features.empty()) return InvalidArgument("method: feature needs features (soi features)");
+    if (sea) {
+      return InvalidArgument("method: feature reads a capture dataset's features file; " + o.input +
+                             " is a container (the container does not carry features)");
+    }
+    auto f = features::ReadFeatures(o.features);
+    if (!f.ok()) return Status(f.status().code(), f.status().message());
+    std::size_t known = 0;
+    for (const features::FeaturesFile::Image& im : f->images) {
+      for (const render::SourceNode& n : capture_nodes) known += n.id == im.id ? 1 : 0;
+    }
+    if (known == 0) {
+      return InvalidArgument(o.features + ": none of its " + std::to_string(f->images.size()) +
+                             " images is a frame of " + o.input);
+    }
+    features = render::FeatureMesh::From(f->set);
+  }
   render::RendererOptions ro;
   ro.threads = o.threads;
   std::unique_ptr<render::NovelViewRenderer> direct;
@@ -280,7 +301,8 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
     if (!r.ok()) return InvalidArgument(r.status().ToString());
     through_cut = std::move(*r);
   } else {
-    auto r = render::NovelViewRenderer::Create(*source, proxy ? &*proxy : nullptr, ro);
+    auto r = render::NovelViewRenderer::Create(*source, proxy ? &*proxy : nullptr, ro,
+                                               features ? &*features : nullptr);
     if (!r.ok()) return InvalidArgument(r.status().ToString());
     direct = std::move(*r);
   }

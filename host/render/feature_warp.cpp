@@ -26,6 +26,9 @@ Eigen::Vector2f ProjectInto(const View& v, const geom::SE3d& T_cw, const Eigen::
 
 Status FeatureWarpOptions::Validate() const {
   if (fill_step_px < 4) return InvalidArgument("feature warp: fill_step_px must be >= 4");
+  if (!(proxy_agreement_px > 0)) {
+    return InvalidArgument("feature warp: proxy_agreement_px must be > 0");
+  }
   if (!(max_affine_error_px > 0)) {
     return InvalidArgument("feature warp: max_affine_error_px must be > 0");
   }
@@ -54,12 +57,14 @@ std::span<const FeatureMesh::Vertex> FeatureMesh::Of(nav::SampleId image) const 
 void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const View& target,
                          const View& source, const ProxyGeometry* proxy,
                          std::span<const Eigen::Vector3f> target_dirs, const FeatureWarpOptions& o,
-                         FeatureScratch* sc, float* map_x, float* map_y, FeatureFieldStats* stats) {
+                         FeatureScratch* sc, float* map_x, float* map_y, FeatureFieldStats* stats,
+                         std::uint8_t* use_feature) {
   const camera::CameraModel& tcam = *target.camera;
   const int W = tcam.width(), H = tcam.height();
   const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
   std::fill_n(map_x, npix, kNaNf);
   std::fill_n(map_y, npix, kNaNf);
+  if (use_feature != nullptr) std::fill_n(use_feature, npix, std::uint8_t{0});
   FeatureFieldStats local;
   FeatureFieldStats& st = stats != nullptr ? *stats : local;
   st = FeatureFieldStats{};
@@ -71,6 +76,7 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
   sc->point.clear();
   sc->src.clear();
   sc->depth.clear();
+  sc->contradicted.clear();
   const int step = o.fill_step_px;
   const int bx = (W + step - 1) / step, by = (H + step - 1) / step;
   sc->bins.resize(static_cast<std::size_t>(bx) * static_cast<std::size_t>(by));
@@ -95,6 +101,20 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
     sc->point.push_back(v.point);
     sc->src.push_back({v.x, v.y});
     sc->depth.push_back(static_cast<float>(pc.norm()));
+    // Does the proxy agree? Its point on the view's ray through q, seen from the source.
+    bool contradicted = proxy == nullptr;
+    if (proxy != nullptr) {
+      camera::Ray ray;
+      ProxyHit hit;
+      contradicted = true;
+      if (tcam.Unproject(q, &ray) && proxy->Intersect(c_t, R_wt * ray.direction, &hit)) {
+        const Eigen::Vector2f s = ProjectInto(source, T_sw, hit.point.cast<float>());
+        contradicted = !s.allFinite() || (s - Eigen::Vector2f(v.x, v.y)).norm() >
+                                             static_cast<float>(o.proxy_agreement_px);
+      }
+    }
+    sc->contradicted.push_back(contradicted ? 1 : 0);
+    st.contradicted += contradicted ? 1 : 0;
   }
   st.feature_vertices = static_cast<int>(sc->q.size());
   const std::size_t n_features = sc->q.size();
@@ -164,6 +184,7 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
       sc->point.push_back(pf);
       sc->src.push_back(ProjectInto(source, T_sw, pf));
       sc->depth.push_back(static_cast<float>((p - c_t).norm()));
+      sc->contradicted.push_back(0);
     }
   }
   st.fill_vertices = static_cast<int>(sc->q.size() - n_features);
@@ -202,6 +223,8 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
       per_pixel = !exact.allFinite() || (exact - lin).norm() > o.max_affine_error_px;
     }
     st.per_pixel_triangles += per_pixel ? 1 : 0;
+    const std::uint8_t feature_here =
+        (sc->contradicted[a] | sc->contradicted[b] | sc->contradicted[c]) != 0 ? 1 : 0;
     const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({qa.x(), qb.x(), qc.x()}))));
     const int x1 =
         std::min(W - 1, static_cast<int>(std::floor(std::max({qa.x(), qb.x(), qc.x()}))));
@@ -234,6 +257,7 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
             static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
         map_x[i] = s.x();
         map_y[i] = s.y();
+        if (use_feature != nullptr) use_feature[i] = feature_here;
       }
     }
   }

@@ -106,6 +106,7 @@ struct NovelViewRenderer::Scratch {
   std::vector<std::size_t> traced, covered;
   // The feature warp: full-frame source coordinates per image, scratch per pool slot.
   std::vector<float> feature_x[3], feature_y[3];
+  std::vector<std::uint8_t> use_feature[3];
   std::vector<FeatureScratch> feature_scratch;
   // The view camera's pixel rays, rebuilt when the camera changes.
   detail::RayTable rays;
@@ -418,12 +419,28 @@ Status NovelViewRenderer::RenderFeature(const View& view, int ns, const SourceNo
     sc.feature_y[k].resize(npix);
   }
   sc.feature_scratch.resize(static_cast<std::size_t>(pool_->threads()));
+  std::vector<View> sources;
+  for (int k = 0; k < ns; ++k) sources.push_back({&source_->camera(), nodes[k]->T_world_camera});
   pool_->Run(ns, [&](int k, int slot) {
-    const View sv{&source_->camera(), nodes[k]->T_world_camera};
-    ComputeFeatureField(features_->Of(nodes[k]->id), view, sv, proxy_, sc.rays.dirs,
-                        options_.feature_warp, &sc.feature_scratch[static_cast<std::size_t>(slot)],
-                        sc.feature_x[k].data(), sc.feature_y[k].data(), &ri.feature[k]);
+    if (proxy_ != nullptr) sc.use_feature[k].resize(npix);
+    ComputeFeatureField(features_->Of(nodes[k]->id), view, sources[static_cast<std::size_t>(k)],
+                        proxy_, sc.rays.dirs, options_.feature_warp,
+                        &sc.feature_scratch[static_cast<std::size_t>(slot)], sc.feature_x[k].data(),
+                        sc.feature_y[k].data(), &ri.feature[k],
+                        proxy_ != nullptr ? sc.use_feature[k].data() : nullptr);
   });
+  // With a proxy, its warp (silhouettes refined per pixel) wherever the features confirm it.
+  if (proxy_ != nullptr) {
+    const std::vector<WarpField> pf = ComputeWarpFields(*proxy_, view, sources, options_.warp);
+    pool_->Run(ns, [&](int k, int) {
+      const WarpField& f = pf[static_cast<std::size_t>(k)];
+      for (std::size_t i = 0; i < npix; ++i) {
+        if (sc.use_feature[k][i] != 0) continue;
+        sc.feature_x[k][i] = f.map_x[i];
+        sc.feature_y[k][i] = f.map_y[i];
+      }
+    });
+  }
   detail::BlendRow proto;
   proto.sources = ns;
   std::uint32_t wsum = 0;

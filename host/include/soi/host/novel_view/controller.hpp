@@ -48,7 +48,8 @@ struct RenderRunOptions {
   std::string input;  // a container (.soi) or a capture dataset directory
   std::string path;   // a scene (name or file, its walk_path) or a path file (.csv, .yaml)
   std::string out;    // output directory (created)
-  std::string method = "proxy";        // nearest, blend or proxy
+  std::string method = "proxy";        // nearest, blend, proxy or feature
+  std::string features;                // feature: the features file (soi features) of the run
   std::string view = "omni";           // omni, cylindrical or planar
   std::string size = "512x512";        // WxH
   std::string poses;                   // dataset: poses from a bundle.json; empty: live poses

@@ -6,7 +6,10 @@
 // `max_affine_error_px` inside the triangle, per pixel through the source camera from the
 // barycentric 3-D point. Where features are sparse (textureless walls) fill vertices on a grid
 // take their depth from the proxy when there is one, or else from the nearest features' depths
-// (the warp needs no proxy).
+// (the warp needs no proxy). With a proxy, each feature is checked against it: `use_feature`
+// marks the pixels of triangles with a feature the proxy contradicts (the proxy is off there, or
+// misses an object); elsewhere the caller may take the proxy warp's finer field (its silhouettes
+// are refined per pixel; a feature mesh interpolates across them).
 //
 // Thread-safety: a FeatureMesh is immutable after From (any thread may read it);
 // ComputeFeatureField writes only its outputs and the caller's scratch.
@@ -25,7 +28,10 @@
 namespace soi::render {
 
 struct FeatureWarpOptions {
-  int fill_step_px = 32;             // fill-vertex grid (target pixels), where no feature is near
+  int fill_step_px = 16;  // fill-vertex grid (target pixels), where no feature is near
+  // With a proxy: a feature agrees with it when the proxy puts the feature's source pixel within
+  // this many pixels of where the feature was observed.
+  double proxy_agreement_px = 2.0;
   double max_affine_error_px = 0.5;  // a triangle's affine map may err this much, else per pixel
   // Ok, or InvalidArgument naming the field.
   Status Validate() const;
@@ -55,25 +61,29 @@ struct FeatureFieldStats {
   int fill_vertices = 0;     // grid vertices added where features are sparse
   int triangles = 0;
   int per_pixel_triangles = 0;  // mapped through the source camera pixel by pixel
+  int contradicted = 0;         // feature vertices the proxy contradicts
 };
 
 // Reused memory of ComputeFeatureField (one per thread).
 struct FeatureScratch {
-  std::vector<Eigen::Vector2f> q;      // vertex in the view
-  std::vector<Eigen::Vector3f> point;  // vertex in the world
-  std::vector<Eigen::Vector2f> src;    // vertex in the source (NaN: not seen)
-  std::vector<float> depth;            // vertex distance from the view's centre
-  std::vector<std::vector<int>> bins;  // feature vertices per fill cell
+  std::vector<Eigen::Vector2f> q;          // vertex in the view
+  std::vector<Eigen::Vector3f> point;      // vertex in the world
+  std::vector<Eigen::Vector2f> src;        // vertex in the source (NaN: not seen)
+  std::vector<float> depth;                // vertex distance from the view's centre
+  std::vector<std::uint8_t> contradicted;  // vertex: a feature the proxy contradicts
+  std::vector<std::vector<int>> bins;      // feature vertices per fill cell
 };
 
 // The source pixel of each target pixel (NaN where no triangle covers it, where the target
 // camera has no ray, or where the source does not see the point) into map_x / map_y (target
 // width x height, row-major). `target_dirs` are the target camera's unit rays in its own frame
-// (NaN where it has none), width x height; `proxy` may be null.
+// (NaN where it has none), width x height; `proxy` may be null. `use_feature` (may be null; width
+// x height) becomes 1 where a triangle with a contradicted feature covers the pixel, else 0.
 void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const View& target,
                          const View& source, const ProxyGeometry* proxy,
                          std::span<const Eigen::Vector3f> target_dirs,
                          const FeatureWarpOptions& options, FeatureScratch* scratch, float* map_x,
-                         float* map_y, FeatureFieldStats* stats = nullptr);
+                         float* map_y, FeatureFieldStats* stats = nullptr,
+                         std::uint8_t* use_feature = nullptr);
 
 }  // namespace soi::render
