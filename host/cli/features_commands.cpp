@@ -22,6 +22,7 @@ constexpr const char* kCommand = "features";
 struct FeaturesArgs {
   std::string run, out, poses;
   int step = 1;
+  std::size_t max_images = 0;
   bool single_path = false;
   features::GlobalizeOptions o;
 };
@@ -37,6 +38,13 @@ void Run(FeaturesArgs& a) {
     Fail(kCommand, kExitCorrupt,
          a.run + ": " + std::to_string(r.poses.size()) +
              " frames with a pose; globalization needs at least two");
+  }
+  if (a.max_images > 0 && r.poses.size() > a.max_images) {
+    // Evenly thinned to at most max_images (every k-th frame).
+    const std::size_t k = (r.poses.size() + a.max_images - 1) / a.max_images;
+    std::vector<run::FramePose> kept;
+    for (std::size_t i = 0; i < r.poses.size(); i += k) kept.push_back(r.poses[i]);
+    r.poses = std::move(kept);
   }
   std::vector<features::FeatureImage> images;
   features::FeaturesFile file;
@@ -107,6 +115,8 @@ void RegisterFeaturesCommands(CLI::App& app) {
   cmd->add_option("--out", a->out, "The features file to write")->required();
   cmd->add_option("--poses", a->poses, "Poses from a bundle.json (default: live poses)");
   cmd->add_option("--step", a->step, "Every step-th frame (default 1)")->check(CLI::PositiveNumber);
+  cmd->add_option("--max-images", a->max_images,
+                  "Every k-th frame, k chosen for at most this many images (default: all)");
   cmd->add_option("--source-spacing", o.source_spacing_m,
                   "Sources (detection images) at least this far apart, m (default 0.3)");
   cmd->add_option("--per-source", o.features_per_source, "Corners per source (default 400)");

@@ -85,6 +85,8 @@ void Run(RenderArgs& a) {
   std::printf(
       "wrote %zu frames to %s (%zu outside the capture hull, clamped; %zu without images)\n",
       s->frames, a.o.out.c_str(), s->outside_hull, s->without_images);
+  if (!s->first_failure.empty())
+    std::printf("the first frame without images failed with: %s\n", s->first_failure.c_str());
   if (s->scored)
     std::printf(
         "against the true images (%zu frames inside the hull): mean PSNR %.2f dB, SSIM %.3f\n",

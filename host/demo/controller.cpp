@@ -411,6 +411,33 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
           Cell(a.value("novel_view_mean_ssim", 0.0))}},
         "oracle");
   }
+  if (figures.contains("feature_warp")) {
+    html += Section("Feature warp (the paper's Figure 7)");
+    html += Paragraph(
+        "Novel views from the captured images on the bundle's poses: blending without warping, "
+        "the proxy warp, and the feature warp through the globalized features (soi features), "
+        "beside the simulator's true image. The feature warp takes the proxy's field where the "
+        "features confirm the proxy and the features' where they contradict it "
+        "(docs/features.md).");
+    const nlohmann::json& fw = figures["feature_warp"];
+    std::vector<std::vector<std::string>> rows;
+    for (const char* method : {"blend", "proxy", "feature"}) {
+      rows.push_back({method, Cell(fw[method].value("mean_psnr_db", 0.0)),
+                      Cell(fw[method].value("mean_ssim", 0.0)),
+                      Cell(fw[method].value("mean_render_ms", 0.0))});
+    }
+    html += report::HtmlTable({"method", "mean PSNR (dB)", "mean SSIM", "render (ms)"}, rows);
+    html += "<p>";
+    // One view, side by side: blend, proxy, feature, truth.
+    for (const char* file :
+         {"figure7-blend/frame_00001.png", "figure7-proxy/frame_00001.png",
+          "figure7-feature/frame_00001.png", "figure7-feature/truth_00001.png"}) {
+      if (fs::exists(out / file)) {
+        html += "<img src=\"" + std::string(file) + "\" width=\"24%\" alt=\"" + file + "\">";
+      }
+    }
+    html += "</p>\n";
+  }
   if (figures.contains("walkthrough")) {
     html += Section("Walkthrough");
     if (fs::exists(out / "walkthrough.webm"))
@@ -528,7 +555,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   } remove_run_dir{run_dir};
 
   const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
-  d.stage_count_ = 13;
+  d.stage_count_ = 14;
   char intro[64];
   std::snprintf(intro, sizeof(intro), "%.2f", spacing);
   Say(o.print,
@@ -899,6 +926,51 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                                   WorldFramePsnr(sm), sm.value("mean_ssim", 0.0));
                     return std::string(line);
                   });
+      !stage.ok())
+    return stage;
+
+  if (Status stage = d.Stage(
+          "globalized features and the feature warp (soi features on the bundle's poses; "
+          "blend, proxy and feature from the captured images: the paper's Figure 7)",
+          [&]() -> Result<std::string> {
+            // Thinned to a few hundred images: the globalization's time grows with the images
+            // and the sources (docs/features.md has the error against run time).
+            const fs::path feat = out / "features.feat";
+            SOI_RETURN_IF_ERROR(
+                d.RunSoi("features",
+                         {"features", dataset.string(), "--poses", (calib / "bundle.json").string(),
+                          "--out", feat.string(), "--max-images", o.quick ? "300" : "1200"}));
+            nlohmann::json& fw = figures["feature_warp"];
+            for (const char* method : {"blend", "proxy", "feature"}) {
+              const fs::path dir = out / (std::string("figure7-") + method);
+              std::vector<std::string> args = {
+                  "render",     dataset.string(),    "--poses",  (calib / "bundle.json").string(),
+                  "--features", feat.string(),       "--method", method,
+                  "--path",     scene_file.string(), "--out",    dir.string(),
+                  "--size",     "512x512",           "--step",   o.quick ? "1.0" : "3.0",
+                  "--truth"};
+              if (figures.contains("bundle_pose") &&
+                  figures["bundle_pose"].contains("map_to_truth")) {
+                const nlohmann::json& m = figures["bundle_pose"]["map_to_truth"];
+                char frame[96];
+                std::snprintf(frame, sizeof(frame), "%.6f,%.6f,%.6f", m.value("x_m", 0.0),
+                              m.value("y_m", 0.0), m.value("yaw_deg", 0.0));
+                args.insert(args.end(), {"--truth-frame", frame});
+              }
+              SOI_RETURN_IF_ERROR(d.RunSoi(std::string("render-") + method, args));
+              SOI_ASSIGN_OR_RETURN(const nlohmann::json v, ReadJson(dir / "frames.json"));
+              fw[method] = v["summary"];
+            }
+            char line[240];
+            std::snprintf(line, sizeof(line),
+                          "mean PSNR blend %.2f dB, proxy %.2f dB, feature %.2f dB (%d views, "
+                          "bundle poses, the map's frame)",
+                          fw["blend"].value("mean_psnr_db", 0.0),
+                          fw["proxy"].value("mean_psnr_db", 0.0),
+                          fw["feature"].value("mean_psnr_db", 0.0),
+                          fw["feature"].value("truth_frames_scored", 0));
+            return std::string(line);
+          });
       !stage.ok())
     return stage;
 

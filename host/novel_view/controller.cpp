@@ -16,6 +16,7 @@
 #include <sstream>
 #include <thread>
 #include <unordered_map>
+#include <unordered_set>
 #include <utility>
 
 #include "soi/common/core/clock.hpp"
@@ -125,7 +126,11 @@ Result<PathInput> LoadPath(const std::string& arg) {
 }
 
 // The image source of a capture dataset, its poses live, a bundle's or the truth's.
-Result<std::unique_ptr<render::ImageSource>> OpenSource(const RenderRunOptions& o) {
+// The dataset's frames with their poses (live or bundle; the truth's with `true_pose`), only
+// those of `only` when given (a features file's images: every method then renders from the same
+// images).
+Result<std::unique_ptr<render::ImageSource>> OpenSource(
+    const RenderRunOptions& o, const std::unordered_set<nav::SampleId>* only) {
   render::DatasetPoses poses;
   if (!o.poses.empty()) {
     poses.kind = render::DatasetPoses::Kind::kBundle;
@@ -133,20 +138,28 @@ Result<std::unique_ptr<render::ImageSource>> OpenSource(const RenderRunOptions& 
   }
   auto src = render::DatasetSource::Open(o.input, poses);
   if (!src.ok()) return IoError(src.status().ToString());
-  if (!o.true_pose) return std::unique_ptr<render::ImageSource>(std::move(*src));
-  // The truth's planar pose at each frame's capture time (height as recorded).
+  if (!o.true_pose && only == nullptr) return std::unique_ptr<render::ImageSource>(std::move(*src));
   render::DatasetPoses given;
   given.kind = render::DatasetPoses::Kind::kGiven;
   for (const render::SourceNode& n : (*src)->nodes()) {
-    const auto& rec = (*src)->reader().record(static_cast<std::size_t>(n.id));
-    const TruePose s = o.true_pose(static_cast<double>(rec.capture_time_ns) * 1e-9);
-    given.given[static_cast<std::size_t>(n.id)] =
-        geom::SE3d(geom::SE3d::Quat(Eigen::AngleAxisd(s.yaw, Eigen::Vector3d::UnitZ())),
-                   {s.x, s.y, n.T_world_camera.translation().z()});
+    if (only != nullptr && only->count(n.id) == 0) continue;
+    geom::SE3d T = n.T_world_camera;
+    if (o.true_pose) {
+      // The truth's planar pose at the frame's capture time (height as recorded).
+      const auto& rec = (*src)->reader().record(static_cast<std::size_t>(n.id));
+      const TruePose s = o.true_pose(static_cast<double>(rec.capture_time_ns) * 1e-9);
+      T = geom::SE3d(geom::SE3d::Quat(Eigen::AngleAxisd(s.yaw, Eigen::Vector3d::UnitZ())),
+                     {s.x, s.y, n.T_world_camera.translation().z()});
+    }
+    given.given[static_cast<std::size_t>(n.id)] = T;
   }
-  auto with_truth = render::DatasetSource::Open(o.input, given);
-  if (!with_truth.ok()) return IoError(with_truth.status().ToString());
-  return std::unique_ptr<render::ImageSource>(std::move(*with_truth));
+  if (given.given.empty()) {
+    return InvalidArgument(o.features + ": none of its images is a frame of " + o.input +
+                           " with a pose");
+  }
+  auto reopened = render::DatasetSource::Open(o.input, given);
+  if (!reopened.ok()) return IoError(reopened.status().ToString());
+  return std::unique_ptr<render::ImageSource>(std::move(*reopened));
 }
 
 Result<render::ViewSpec> ParseView(const RenderRunOptions& o) {
@@ -238,6 +251,23 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
   }
   // The images: a container through the prefetcher's cut, or a capture dataset directly.
   const bool sea_input = fs::is_regular_file(o.input);
+  // A features file (soi features) of the dataset: the feature warp's features, and the images
+  // every method renders from (those the features were found in).
+  std::optional<features::FeaturesFile> feature_file;
+  std::unordered_set<nav::SampleId> feature_images;
+  if (method == render::Method::kFeature && o.features.empty()) {
+    return InvalidArgument("method: feature needs features (soi features)");
+  }
+  if (!o.features.empty()) {
+    if (sea_input) {
+      return InvalidArgument("features: " + o.features + " belongs to a capture dataset; " +
+                             o.input + " is a container (the container does not carry features)");
+    }
+    auto f = features::ReadFeatures(o.features);
+    if (!f.ok()) return Status(f.status().code(), f.status().message());
+    for (const features::FeaturesFile::Image& im : f->images) feature_images.insert(im.id);
+    feature_file = std::move(*f);
+  }
   std::unique_ptr<prefetch::PrefetchedSea> sea;
   std::unique_ptr<render::ImageSource> source;
   if (sea_input) {
@@ -251,7 +281,7 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
     if (!opened.ok()) return IoError(opened.status().ToString());
     sea = std::move(*opened);
   } else {
-    SOI_ASSIGN_OR_RETURN(source, OpenSource(o));
+    SOI_ASSIGN_OR_RETURN(source, OpenSource(o, feature_file ? &feature_images : nullptr));
   }
   const camera::CameraModel& capture_camera = sea ? sea->camera() : source->camera();
   const std::vector<render::SourceNode>& capture_nodes = sea ? sea->all_nodes() : source->nodes();
@@ -267,26 +297,8 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
   if (method == render::Method::kProxy && !proxy)
     return InvalidArgument(
         "method: proxy needs a scene with a proxy (a scene as the path, or scene)");
-  // The feature warp's features: a file of the run (node id = the dataset's frame index).
   std::optional<render::FeatureMesh> features;
-  if (method == render::Method::kFeature) {
-    if (o.features.empty()) return InvalidArgument("method: feature needs features (soi features)");
-    if (sea) {
-      return InvalidArgument("method: feature reads a capture dataset's features file; " + o.input +
-                             " is a container (the container does not carry features)");
-    }
-    auto f = features::ReadFeatures(o.features);
-    if (!f.ok()) return Status(f.status().code(), f.status().message());
-    std::size_t known = 0;
-    for (const features::FeaturesFile::Image& im : f->images) {
-      for (const render::SourceNode& n : capture_nodes) known += n.id == im.id ? 1 : 0;
-    }
-    if (known == 0) {
-      return InvalidArgument(o.features + ": none of its " + std::to_string(f->images.size()) +
-                             " images is a frame of " + o.input);
-    }
-    features = render::FeatureMesh::From(f->set);
-  }
+  if (feature_file) features = render::FeatureMesh::From(feature_file->set);
   render::RendererOptions ro;
   ro.threads = o.threads;
   std::unique_ptr<render::NovelViewRenderer> direct;
@@ -382,7 +394,10 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
     render_s +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - render_start).count();
     if (k > 0) walked_m += (views[k].p - views[k - 1].p).norm();
-    if (!s.ok()) ++sum.without_images;
+    if (!s.ok()) {
+      if (sum.without_images == 0) sum.first_failure = s.ToString();
+      ++sum.without_images;
+    }
     if (info.outside_hull) ++sum.outside_hull;
     const nav::Location best = all_locator.locate(views[k].p);
     const double d_used = TrioDistance(views[k].p, capture_at, info.ids.data(), info.images_used);
@@ -447,6 +462,7 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
                             {"mean_render_ms", 1e3 * render_s / std::max<double>(views.size(), 1)},
                             {"outside_hull", sum.outside_hull},
                             {"without_images", sum.without_images},
+                            {"first_failure", sum.first_failure},
                             {"method", render::MethodName(method)},
                             {"view", o.view},
                             {"size", o.size},

@@ -107,6 +107,10 @@ struct NovelViewRenderer::Scratch {
   // The feature warp: full-frame source coordinates per image, scratch per pool slot.
   std::vector<float> feature_x[3], feature_y[3];
   std::vector<std::uint8_t> use_feature[3];
+  // A non-central view camera's ray directions (the RayTable serves central ones only).
+  std::vector<Eigen::Vector3f> feature_dirs;
+  std::vector<double> feature_dirs_params;
+  std::pair<int, int> feature_dirs_size{0, 0};
   std::vector<FeatureScratch> feature_scratch;
   // The view camera's pixel rays, rebuilt when the camera changes.
   detail::RayTable rays;
@@ -408,9 +412,31 @@ Status NovelViewRenderer::RenderFeature(const View& view, int ns, const SourceNo
                                         image::Image* out, RenderInfo& ri, image::Image* coverage) {
   Scratch& sc = *scratch_;
   if (!sc.rays.Matches(*view.camera)) sc.rays.Build(*view.camera);
+  const std::vector<Eigen::Vector3f>* dirs = &sc.rays.dirs;
   if (sc.rays.dirs.empty()) {
-    return InvalidArgument("render: method feature needs a central view camera (" +
-                           std::string(view.camera->ModelName()) + " is not)");
+    // A non-central view camera (a calibrated mirror): its rays' directions, their origins (a
+    // few millimetres apart) taken as the centre, which the feature mesh cannot resolve anyway.
+    const std::vector<double> params(view.camera->Parameters().begin(),
+                                     view.camera->Parameters().end());
+    if (sc.feature_dirs_params != params ||
+        sc.feature_dirs_size != std::pair(view.camera->width(), view.camera->height())) {
+      sc.feature_dirs.assign(static_cast<std::size_t>(view.camera->width()) *
+                                 static_cast<std::size_t>(view.camera->height()),
+                             Eigen::Vector3f::Constant(detail::kNaN));
+      for (int y = 0; y < view.camera->height(); ++y) {
+        for (int x = 0; x < view.camera->width(); ++x) {
+          camera::Ray ray;
+          if (view.camera->Unproject({x, y}, &ray)) {
+            sc.feature_dirs[static_cast<std::size_t>(y) *
+                                static_cast<std::size_t>(view.camera->width()) +
+                            static_cast<std::size_t>(x)] = ray.direction.cast<float>();
+          }
+        }
+      }
+      sc.feature_dirs_params = params;
+      sc.feature_dirs_size = {view.camera->width(), view.camera->height()};
+    }
+    dirs = &sc.feature_dirs;
   }
   const int W = view.camera->width(), H = view.camera->height();
   const std::size_t npix = static_cast<std::size_t>(W) * static_cast<std::size_t>(H);
@@ -424,7 +450,7 @@ Status NovelViewRenderer::RenderFeature(const View& view, int ns, const SourceNo
   pool_->Run(ns, [&](int k, int slot) {
     if (proxy_ != nullptr) sc.use_feature[k].resize(npix);
     ComputeFeatureField(features_->Of(nodes[k]->id), view, sources[static_cast<std::size_t>(k)],
-                        proxy_, sc.rays.dirs, options_.feature_warp,
+                        proxy_, *dirs, options_.feature_warp,
                         &sc.feature_scratch[static_cast<std::size_t>(slot)], sc.feature_x[k].data(),
                         sc.feature_y[k].data(), &ri.feature[k],
                         proxy_ != nullptr ? sc.use_feature[k].data() : nullptr);

@@ -139,7 +139,7 @@ async function main() {
       const rows = await page.$$eval('table.stages tr', (trs) => trs.map((tr) =>
         Array.from(tr.querySelectorAll('td,th')).map((c) => c.textContent.trim())));
       const stages = rows.filter((r) => r.length === 3 && /^\d+ s$/.test(r[1]) && r[0] !== 'total');
-      expect(stages.length === 13, `${stages.length} timed stages (expected 13)`);
+      expect(stages.length === 14, `${stages.length} timed stages (expected 14)`);
       expect(rows.some((r) => r[0] === 'total'), 'no total time');
     });
 

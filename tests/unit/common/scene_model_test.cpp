@@ -201,12 +201,20 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
   EXPECT_EQ(a.decisions.size(), static_cast<std::size_t>(Stage::kCount));
   EXPECT_FALSE(a.Runs(Stage::kSpacetimeTetrahedra));
   EXPECT_TRUE(a.Runs(Stage::kProxyRegistration));
-  // Needed by a static scene, but without code: reported so, never as running.
-  EXPECT_FALSE(a.Runs(Stage::kGlobalizedFeatures));
-  EXPECT_THAT(a.ToString(), HasSubstr("globalized features: not implemented (the scene needs it: "
-                                      "static scene)\n"));
-  ASSERT_EQ(a.NotImplemented().size(), 1u);
-  EXPECT_FALSE(StageImplemented(Stage::kGlobalizedFeatures));
+  EXPECT_TRUE(a.Runs(Stage::kGlobalizedFeatures));
+  EXPECT_THAT(a.ToString(), HasSubstr("globalized features: runs (static scene)\n"));
+  EXPECT_TRUE(a.NotImplemented().empty());
+  EXPECT_TRUE(StageImplemented(Stage::kGlobalizedFeatures));
+  // Needed by a scene with close-up objects, but without code: reported so, never as running.
+  Capabilities close_ups = static_proxy;
+  close_ups.close_up_objects = true;
+  const StagePlan with_close_ups = PlanStages(close_ups);
+  EXPECT_FALSE(with_close_ups.Runs(Stage::kObjectCloseUps));
+  EXPECT_THAT(with_close_ups.ToString(),
+              HasSubstr("VDGM/VDTM object close-ups: not implemented (the scene "
+                        "needs it: the scene has close-up objects)\n"));
+  ASSERT_EQ(with_close_ups.NotImplemented().size(), 1u);
+  EXPECT_FALSE(StageImplemented(Stage::kObjectCloseUps));
   EXPECT_TRUE(StageImplemented(Stage::kBundleAdjustment));
   EXPECT_TRUE(a.Runs(Stage::kTracking));
   EXPECT_FALSE(a.Runs(Stage::kObjectCloseUps));
@@ -221,7 +229,7 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
   EXPECT_FALSE(b.Runs(Stage::kGlobalizedFeatures));
   EXPECT_FALSE(b.Runs(Stage::kBundleAdjustment));
   EXPECT_FALSE(b.Runs(Stage::kObjectCloseUps));  // needed, not implemented
-  EXPECT_EQ(b.NotImplemented().size(), 2u);
+  EXPECT_EQ(b.NotImplemented().size(), 2u);      // spacetime tetrahedra, close-ups
   EXPECT_TRUE(b.Runs(Stage::kCapture));
   std::vector<std::string> skipped;
   for (const auto& d : b.Skipped()) skipped.push_back(d.ToString());

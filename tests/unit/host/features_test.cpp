@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "features_truth.hpp"
+#include "soi/common/image/metrics.hpp"
 #include "soi/host/features/features_file.hpp"
 #include "soi/host/render/renderer.hpp"
 
@@ -97,6 +98,76 @@ TEST(FeatureGlobalization, RefusesBadInputByName) {
   r = Globalize(*c.camera, c.images, failing, {});
   ASSERT_FALSE(r.ok());
   EXPECT_NE(r.status().message().find("segment missing"), std::string::npos);
+}
+
+// The feature warp between the captures: with no proxy it beats blending, with the scene's proxy
+// it stays with the proxy warp (it takes the proxy's field where the features confirm it).
+TEST(FeatureWarp, RendersBetweenTheCapturesWithAndWithoutAProxy) {
+  const auto& c = Capture();
+  auto set = Globalize(*c.camera, c.images, testing::LoaderOf(c), {});
+  ASSERT_TRUE(set.ok());
+  const render::FeatureMesh mesh = render::FeatureMesh::From(*set);
+  render::MemorySource source(c.camera->Clone());
+  for (std::size_t k = 0; k < c.images.size(); ++k) {
+    ASSERT_TRUE(source
+                    .Add(c.images[k].id, c.images[k].T_world_camera,
+                         std::make_shared<const image::Image>(c.frames[k].rgb.Clone()))
+                    .ok());
+  }
+  auto proxy = render::ProxyGeometry::Build(*c.scene.proxy);
+  ASSERT_TRUE(proxy.ok());
+  auto with_proxy = render::NovelViewRenderer::Create(source, &*proxy, {}, &mesh);
+  auto without = render::NovelViewRenderer::Create(source, nullptr, {}, &mesh);
+  ASSERT_TRUE(with_proxy.ok() && without.ok());
+  auto sim = sim::SceneRenderer::Create(c.scene);
+  ASSERT_TRUE(sim.ok());
+  const sim::CartGeometry g;
+  double blend = 0, proxy_db = 0, feature_alone = 0, feature_hybrid = 0;
+  int n = 0;
+  for (const geom::Vec2d& at :
+       {geom::Vec2d(1.36, 1.45), geom::Vec2d(1.52, 1.62), geom::Vec2d(1.70, 1.50)}) {
+    const geom::SE3d T = sim::CameraPoseOf(g, {at.x(), at.y(), 0.0});
+    sim::RenderOptions ro;
+    ro.threads = 2;
+    sim::RenderedFrame truth;
+    ASSERT_TRUE((*sim)->Render(*c.camera, T, ro, &truth).ok());
+    const render::View view{c.camera.get(), T};
+    image::Image out[4], cover[4];
+    render::RenderInfo info;
+    ASSERT_TRUE((*without)->Render(view, render::Method::kBlend, &out[0], nullptr, &cover[0]).ok());
+    ASSERT_TRUE(
+        (*with_proxy)->Render(view, render::Method::kProxy, &out[1], nullptr, &cover[1]).ok());
+    ASSERT_TRUE((*without)->Render(view, render::Method::kFeature, &out[2], &info, &cover[2]).ok());
+    EXPECT_GT(info.feature[0].feature_vertices, 100);
+    EXPECT_GT(info.covered_fraction, 0.5);
+    ASSERT_TRUE(
+        (*with_proxy)->Render(view, render::Method::kFeature, &out[3], nullptr, &cover[3]).ok());
+    image::Image mask = cover[0].Clone();
+    for (int y = 0; y < mask.height(); ++y) {
+      for (int x = 0; x < mask.width(); ++x) {
+        bool all = true;
+        for (int m = 0; m < 4; ++m) all = all && cover[m].row(y)[x] != 0;
+        mask.row(y)[x] = all ? 255 : 0;
+      }
+    }
+    double db[4];
+    for (int m = 0; m < 4; ++m) {
+      auto p = image::ComputePsnr(out[m], truth.rgb, {.peak = 0, .mask = mask});
+      ASSERT_TRUE(p.ok());
+      db[m] = p->psnr;
+    }
+    blend += db[0];
+    proxy_db += db[1];
+    feature_alone += db[2];
+    feature_hybrid += db[3];
+    ++n;
+  }
+  std::printf(
+      "mean PSNR over %d views: blend %.2f, proxy %.2f, feature (no proxy) %.2f, feature "
+      "(with the proxy) %.2f dB\n",
+      n, blend / n, proxy_db / n, feature_alone / n, feature_hybrid / n);
+  EXPECT_GT(feature_alone / n, blend / n + 2.0);
+  EXPECT_GT(feature_hybrid / n, proxy_db / n - 0.5);
 }
 
 FeaturesFile SmallFile() {

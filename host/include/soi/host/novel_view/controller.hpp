@@ -48,8 +48,10 @@ struct RenderRunOptions {
   std::string input;  // a container (.soi) or a capture dataset directory
   std::string path;   // a scene (name or file, its walk_path) or a path file (.csv, .yaml)
   std::string out;    // output directory (created)
-  std::string method = "proxy";        // nearest, blend, proxy or feature
-  std::string features;                // feature: the features file (soi features) of the run
+  std::string method = "proxy";  // nearest, blend, proxy or feature
+  // A features file (soi features) of the dataset: method feature's features; every method then
+  // renders from the images the features were found in.
+  std::string features;
   std::string view = "omni";           // omni, cylindrical or planar
   std::string size = "512x512";        // WxH
   std::string poses;                   // dataset: poses from a bundle.json; empty: live poses
@@ -80,6 +82,7 @@ struct RenderRunSummary {
   std::size_t frames = 0;
   std::size_t outside_hull = 0;         // clamped to the capture hull
   std::size_t without_images = 0;       // frames the renderer could not make
+  std::string first_failure;            // why the first of them failed
   bool scored = false;                  // true images rendered
   std::size_t truth_frames_scored = 0;  // inside the hull, with a finite PSNR
   double mean_psnr_db = 0, mean_ssim = 0;
