@@ -15,7 +15,7 @@ soi_fuzzer(features_file_fuzzer
 
 soi_benchmark(feature_warp_bench
   SOURCES bench/feature_warp_bench.cpp
-  LIBS soi::features soi::render soi::sim_render soi::scene soi::camera soi::image
+  LIBS soi::features soi::render soi::report soi::sim_render soi::scene soi::camera soi::image
        nlohmann_json::nlohmann_json CLI11::CLI11 yaml-cpp)
 if(TARGET feature_warp_bench)
   target_compile_definitions(feature_warp_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")

@@ -249,6 +249,17 @@ std::string List(const std::vector<scene::StageDecision>& items, const std::stri
 
 // OUT/report.html: every figure the demo produced, by stage, with relative links so the folder
 // can be moved or served as it is.
+// `soi render --truth` scores in the map's frame: where the bundle put the map in the world
+// (its datum), when the bundle stage measured it.
+void AddTruthFrame(const nlohmann::json& figures, std::vector<std::string>* args) {
+  if (!figures.contains("bundle_pose") || !figures["bundle_pose"].contains("map_to_truth")) return;
+  const nlohmann::json& m = figures["bundle_pose"]["map_to_truth"];
+  char frame[96];
+  std::snprintf(frame, sizeof(frame), "%.6f,%.6f,%.6f", m.value("x_m", 0.0), m.value("y_m", 0.0),
+                m.value("yaw_deg", 0.0));
+  args->insert(args->end(), {"--truth-frame", frame});
+}
+
 Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
                    const std::string& title, const scene::StagePlan& plan,
                    const nlohmann::json& figures) {
@@ -906,14 +917,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                         "render", (out / "sea.soi").string(),     "--path", scene_file.string(),
                         "--out",  (out / "novel-views").string(), "--size", "512x512",
                         "--step", o.quick ? "0.5" : "2.0",        "--truth"};
-                    if (figures.contains("bundle_pose") &&
-                        figures["bundle_pose"].contains("map_to_truth")) {
-                      const nlohmann::json& m = figures["bundle_pose"]["map_to_truth"];
-                      char frame[96];
-                      std::snprintf(frame, sizeof(frame), "%.6f,%.6f,%.6f", m.value("x_m", 0.0),
-                                    m.value("y_m", 0.0), m.value("yaw_deg", 0.0));
-                      args.insert(args.end(), {"--truth-frame", frame});
-                    }
+                    AddTruthFrame(figures, &args);
                     SOI_RETURN_IF_ERROR(d.RunSoi("render-truth", args));
                     SOI_ASSIGN_OR_RETURN(figures["novel_views"],
                                          ReadJson(out / "novel-views" / "frames.json"));
@@ -949,14 +953,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                   "--path",     scene_file.string(), "--out",    dir.string(),
                   "--size",     "512x512",           "--step",   o.quick ? "1.0" : "3.0",
                   "--truth"};
-              if (figures.contains("bundle_pose") &&
-                  figures["bundle_pose"].contains("map_to_truth")) {
-                const nlohmann::json& m = figures["bundle_pose"]["map_to_truth"];
-                char frame[96];
-                std::snprintf(frame, sizeof(frame), "%.6f,%.6f,%.6f", m.value("x_m", 0.0),
-                              m.value("y_m", 0.0), m.value("yaw_deg", 0.0));
-                args.insert(args.end(), {"--truth-frame", frame});
-              }
+              AddTruthFrame(figures, &args);
               SOI_RETURN_IF_ERROR(d.RunSoi(std::string("render-") + method, args));
               SOI_ASSIGN_OR_RETURN(const nlohmann::json v, ReadJson(dir / "frames.json"));
               fw[method] = v["summary"];

@@ -18,6 +18,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -30,6 +31,7 @@
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/features/globalize.hpp"
 #include "soi/host/render/renderer.hpp"
+#include "soi/host/report/html.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
 namespace {
@@ -65,6 +67,10 @@ int main(int argc, char** argv) {
   app.add_option("--per-source", gopt.features_per_source, "globalization: corners per source");
   app.add_option("--epsilon", gopt.epsilon_px, "globalization: epsilon (px)");
   app.add_option("--radius", gopt.radius_m, "globalization: propagation radius (m)");
+  bool sweep = false;
+  app.add_flag("--sweep", sweep,
+               "error against run time: the globalization's epsilon, corners per source and "
+               "propagation radius varied one at a time (no proxy), DIR/sweep.json and sweep.svg");
   CLI11_PARSE(app, argc, argv);
   std::filesystem::create_directories(out_dir);
   auto scene_or = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/gallery.yaml");
@@ -187,6 +193,105 @@ int main(int argc, char** argv) {
   }
   std::vector<image::Image> truths;
   for (const geom::Vec2d& p : at) truths.push_back(shoot(p));
+
+  if (sweep) {
+    // One parameter at a time around the defaults; the feature warp without a proxy (where
+    // the features alone make the view) against blending, and the globalization's time.
+    struct Config {
+      std::string series;
+      double value;
+      features::GlobalizeOptions o;
+    };
+    std::vector<Config> configs;
+    for (double e : {0.5, 1.0, 2.0, 3.0}) {
+      Config c{"epsilon (px)", e, gopt};
+      c.o.epsilon_px = e;
+      configs.push_back(c);
+    }
+    for (int n : {100, 200, 400, 800}) {
+      Config c{"corners per source", static_cast<double>(n), gopt};
+      c.o.features_per_source = n;
+      configs.push_back(c);
+    }
+    for (double r : {0.3, 0.6, 1.2, 2.4}) {
+      Config c{"propagation radius (m)", r, gopt};
+      c.o.radius_m = r;
+      configs.push_back(c);
+    }
+    auto plain = render::NovelViewRenderer::Create(source, nullptr, rop, &mesh);
+    if (!plain.ok()) return 1;
+    // Scored on the pixels both blending and the feature warp cover.
+    std::vector<image::Image> blend_out(at.size()), blend_cover(at.size());
+    for (std::size_t k = 0; k < at.size(); ++k) {
+      if (!(*plain)
+               ->Render({&camera, pose_at(at[k])}, render::Method::kBlend, &blend_out[k], nullptr,
+                        &blend_cover[k])
+               .ok()) {
+        return 1;
+      }
+    }
+    nlohmann::json rows = nlohmann::json::array();
+    std::map<std::string, report::PlotSeries> series;
+    const char* colours[3] = {"#4a7bd0", "#d0674a", "#3a9d5d"};
+    std::printf("%-24s %8s %10s %8s %8s %12s\n", "parameter", "value", "globalize", "labels",
+                "points", "feature-blend");
+    for (const Config& c : configs) {
+      features::GlobalizeStats cs;
+      const auto c0 = std::chrono::steady_clock::now();
+      auto cset = features::Globalize(camera, images, load, c.o, &cs);
+      const double secs =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - c0).count();
+      if (!cset.ok()) return 1;
+      const render::FeatureMesh cmesh = render::FeatureMesh::From(*cset);
+      auto r = render::NovelViewRenderer::Create(source, nullptr, rop, &cmesh);
+      if (!r.ok()) return 1;
+      std::vector<double> db, blend_db;
+      for (std::size_t k = 0; k < at.size(); ++k) {
+        image::Image out, cover;
+        if (!(*r)->Render({&camera, pose_at(at[k])}, render::Method::kFeature, &out, nullptr,
+                          &cover)
+                 .ok()) {
+          return 1;
+        }
+        for (int y = 0; y < size; ++y) {
+          for (int x = 0; x < size; ++x) {
+            if (blend_cover[k].row(y)[x] == 0) cover.row(y)[x] = 0;
+          }
+        }
+        db.push_back(image::ComputePsnr(out, truths[k], {.peak = 0, .mask = cover})->psnr);
+        blend_db.push_back(
+            image::ComputePsnr(blend_out[k], truths[k], {.peak = 0, .mask = cover})->psnr);
+      }
+      const double gain = Mean(db) - Mean(blend_db);
+      std::printf("%-24s %8g %9.1fs %8zu %8zu %+11.2f dB\n", c.series.c_str(), c.value, secs,
+                  cs.labels, cs.triangulated, gain);
+      rows.push_back({{"parameter", c.series},
+                      {"value", c.value},
+                      {"globalize_s", secs},
+                      {"labels", cs.labels},
+                      {"triangulated", cs.triangulated},
+                      {"feature_over_blend_db", gain}});
+      report::PlotSeries& ps = series[c.series];
+      ps.name = c.series;
+      ps.colour = colours[series.size() % 3];
+      ps.x.push_back(secs);
+      ps.y.push_back(std::max(0.0, gain));
+    }
+    std::vector<report::PlotSeries> all;
+    for (auto& [name, ps] : series) all.push_back(ps);
+    std::ofstream(out_dir / "sweep.json") << rows.dump(2) << "\n";
+    if (!report::WriteTextFile(
+             out_dir / "sweep.svg",
+             report::LinePlotSvg(all,
+                                 "feature warp without a proxy: gain over "
+                                 "blending against globalization time",
+                                 "globalization time (s, 2 cores)", "PSNR over blend (dB)"))
+             .ok()) {
+      return 1;
+    }
+    std::printf("wrote %s and sweep.svg\n", (out_dir / "sweep.json").string().c_str());
+    return 0;
+  }
 
   nlohmann::json report;
   report["captures"] = capture.size();

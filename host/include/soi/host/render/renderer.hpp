@@ -99,8 +99,8 @@ class NovelViewRenderer {
 
   // Renders `view` (any camera; its pose's translation is the novel centre of projection) into
   // `out` (kRgb8, the view camera's size). `coverage`, when non-null, becomes a kGray8 mask.
-  // InvalidArgument for kProxy without a proxy, kFeature without features, or a null camera; kUnavailable when no image of
-  // the simplex is in memory (out is then black).
+  // InvalidArgument for kProxy without a proxy, kFeature without features, or a null camera;
+  // kUnavailable when no image of the simplex is in memory (out is then black).
   Status Render(const View& view, Method method, image::Image* out, RenderInfo* info = nullptr,
                 image::Image* coverage = nullptr);
 
