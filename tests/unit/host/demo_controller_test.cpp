@@ -88,7 +88,7 @@ TEST(DemoRun, AFailingSimulatorStopsTheDemoAtItsFirstStage) {
   EXPECT_NE(s.message().find("soi-sim-survey.log"), std::string::npos) << s.message();
   ASSERT_GE(printed.size(), 2u);
   EXPECT_EQ(printed[0].rfind("soi demo: scene office", 0), 0u) << printed[0];
-  EXPECT_EQ(printed.back().rfind("== 2/13 simulator", 0), 0u) << printed.back();
+  EXPECT_EQ(printed.back().rfind("== 2/14 simulator", 0), 0u) << printed.back();
   // The office's own tags are enough for the demo cart's camera: kept, and the check says so.
   EXPECT_TRUE(fs::exists(root / "out" / "fiducial-check" / "check.json"));
   EXPECT_FALSE(fs::exists(root / "out" / "fiducial-plan"));
