@@ -68,6 +68,9 @@ int main(int argc, char** argv) {
   app.add_option("--epsilon", gopt.epsilon_px, "globalization: epsilon (px)");
   app.add_option("--radius", gopt.radius_m, "globalization: propagation radius (m)");
   bool sweep = false;
+  int speed_size = 1024, speed_frames = 10;
+  app.add_option("--speed-size", speed_size, "render speed: the view's size (px)");
+  app.add_option("--speed-frames", speed_frames, "render speed: frames per method (0: none)");
   app.add_flag("--sweep", sweep,
                "error against run time: the globalization's epsilon, corners per source and "
                "propagation radius varied one at a time (no proxy), DIR/sweep.json and sweep.svg");
@@ -386,6 +389,42 @@ int main(int argc, char** argv) {
     j["feature_ms_per_frame"] =
         feature_ms / static_cast<double>(std::max<std::size_t>(1, at.size()));
     report["variants"][v.name] = j;
+  }
+  // Render speed at a larger view (the captures stay at their size): proxy against feature,
+  // with and without the proxy, frames along a line through the capture, alternating methods.
+  if (speed_frames > 0) {
+    auto view_cam = camera::CreateCameraModel(camera::NominalParaboloidSpec(speed_size, speed_size));
+    if (!view_cam.ok()) return 1;
+    auto with_proxy = render::NovelViewRenderer::Create(source, &*proxy_exact, rop, &mesh);
+    auto no_proxy = render::NovelViewRenderer::Create(source, nullptr, rop, &mesh);
+    if (!with_proxy.ok() || !no_proxy.ok()) return 1;
+    struct Timed {
+      const char* name;
+      render::NovelViewRenderer* r;
+      render::Method m;
+      double ms = 0;
+    };
+    Timed timed[3] = {{"proxy warp", with_proxy->get(), render::Method::kProxy},
+                      {"feature warp with the proxy", with_proxy->get(), render::Method::kFeature},
+                      {"feature warp, no proxy", no_proxy->get(), render::Method::kFeature}};
+    image::Image out;
+    for (int f = 0; f < speed_frames; ++f) {
+      const geom::Vec2d p(1.3 + 1.4 * f / std::max(1, speed_frames - 1), 2.75);
+      for (Timed& t : timed) {
+        const auto t1 = std::chrono::steady_clock::now();
+        if (!t.r->Render({view_cam->get(), pose_at(p)}, t.m, &out).ok()) return 1;
+        t.ms += std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t1)
+                    .count();
+      }
+    }
+    std::printf("render speed at %d x %d (2 threads, %d frames each):\n", speed_size, speed_size,
+                speed_frames);
+    for (const Timed& t : timed) {
+      const double ms = t.ms / speed_frames;
+      std::printf("  %-28s %7.1f ms a frame (%5.1f fps), %.2fx the proxy warp's time\n", t.name, ms,
+                  1e3 / ms, t.ms / timed[0].ms);
+      report["speed"][t.name] = {{"ms_per_frame", ms}, {"size", speed_size}};
+    }
   }
   std::ofstream(out_dir / "feature_warp.json") << report.dump(2) << "\n";
   std::printf("wrote %s\n", (out_dir / "feature_warp.json").string().c_str());
