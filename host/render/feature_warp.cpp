@@ -81,6 +81,18 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
   const int bx = (W + step - 1) / step, by = (H + step - 1) / step;
   sc->bins.resize(static_cast<std::size_t>(bx) * static_cast<std::size_t>(by));
   for (auto& b : sc->bins) b.clear();
+  // Where the view has a ray, as bytes (the rasteriser reads it per pixel; the rays are 12 bytes).
+  bool stale = sc->valid_for != target_dirs.data() || sc->valid.size() != npix;
+  // The same table address may hold another camera's rays: a sample of pixels must agree.
+  for (std::size_t k = 0; k < 64 && !stale; ++k) {
+    const std::size_t i = k * (npix / 64);
+    stale = (sc->valid[i] != 0) != target_dirs[i].allFinite();
+  }
+  if (stale) {
+    sc->valid.resize(npix);
+    for (std::size_t i = 0; i < npix; ++i) sc->valid[i] = target_dirs[i].allFinite() ? 1 : 0;
+    sc->valid_for = target_dirs.data();
+  }
   const auto dir_at = [&](int x, int y) -> const Eigen::Vector3f& {
     return target_dirs[static_cast<std::size_t>(y) * static_cast<std::size_t>(W) +
                        static_cast<std::size_t>(x)];
@@ -233,30 +245,54 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
         std::min(H - 1, static_cast<int>(std::floor(std::max({qa.y(), qb.y(), qc.y()}))));
     const float inv = 1.0f / area;
     constexpr float kTol = -1e-5f;  // shared edges: a pixel on one is written by both, same value
+    // The barycentric weights are affine in x along a row: wa = wa0 + dwa x, wb = wb0 + dwb x.
+    const float dwa = (qb.y() - qc.y()) * inv, dwb = (qc.y() - qa.y()) * inv;
     for (int y = y0; y <= y1; ++y) {
       const float py = static_cast<float>(y);
-      for (int x = x0; x <= x1; ++x) {
+      const float wa0 = (qb.x() * (qc.y() - py) - (qb.y() - py) * qc.x()) * inv;
+      const float wb0 = (qc.x() * (qa.y() - py) - (qc.y() - py) * qa.x()) * inv;
+      // The row's span inside all three edges, widened a little (the per-pixel test decides).
+      float lo = static_cast<float>(x0), hi = static_cast<float>(x1);
+      bool empty = false;
+      const auto clip = [&](float w0, float dw) {
+        if (std::abs(dw) < 1e-12f) {
+          empty = empty || w0 < kTol;
+        } else if (dw > 0) {
+          lo = std::max(lo, (kTol - w0) / dw - 0.01f);
+        } else {
+          hi = std::min(hi, (kTol - w0) / dw + 0.01f);
+        }
+      };
+      clip(wa0, dwa);
+      clip(wb0, dwb);
+      clip(1.0f - wa0 - wb0, -dwa - dwb);
+      if (empty || !(lo <= hi)) continue;
+      const int xl = std::max(x0, static_cast<int>(std::ceil(lo)));
+      const int xr = std::min(x1, static_cast<int>(std::floor(hi)));
+      const std::size_t row = static_cast<std::size_t>(y) * static_cast<std::size_t>(W);
+      for (int x = xl; x <= xr; ++x) {
         const float px = static_cast<float>(x);
-        const float wa = ((qb.x() - px) * (qc.y() - py) - (qb.y() - py) * (qc.x() - px)) * inv;
-        const float wb = ((qc.x() - px) * (qa.y() - py) - (qc.y() - py) * (qa.x() - px)) * inv;
+        const float wa = wa0 + dwa * px, wb = wb0 + dwb * px;
         const float wc = 1.0f - wa - wb;
         if (wa < kTol || wb < kTol || wc < kTol) continue;
-        if (!dir_at(x, y).allFinite()) continue;
-        Eigen::Vector2f s;
+        const std::size_t i = row + static_cast<std::size_t>(x);
+        if (sc->valid[i] == 0) continue;
+        float sx, sy;
         if (!per_pixel) {
-          s = wa * sa + wb * sb + wc * sc_;
+          sx = wa * sa.x() + wb * sb.x() + wc * sc_.x();
+          sy = wa * sa.y() + wb * sb.y() + wc * sc_.y();
         } else {
           const Eigen::Vector3f P = wa * sc->point[a] + wb * sc->point[b] + wc * sc->point[c];
-          s = ProjectInto(source, T_sw, P);
+          Eigen::Vector2f s = ProjectInto(source, T_sw, P);
           if (!s.allFinite()) continue;
           if (proj[a].allFinite() && proj[b].allFinite() && proj[c].allFinite()) {
             s += wa * (sa - proj[a]) + wb * (sb - proj[b]) + wc * (sc_ - proj[c]);
           }
+          sx = s.x();
+          sy = s.y();
         }
-        const std::size_t i =
-            static_cast<std::size_t>(y) * static_cast<std::size_t>(W) + static_cast<std::size_t>(x);
-        map_x[i] = s.x();
-        map_y[i] = s.y();
+        map_x[i] = sx;
+        map_y[i] = sy;
         if (use_feature != nullptr) use_feature[i] = feature_here;
       }
     }

@@ -393,7 +393,8 @@ int main(int argc, char** argv) {
   // Render speed at a larger view (the captures stay at their size): proxy against feature,
   // with and without the proxy, frames along a line through the capture, alternating methods.
   if (speed_frames > 0) {
-    auto view_cam = camera::CreateCameraModel(camera::NominalParaboloidSpec(speed_size, speed_size));
+    auto view_cam =
+        camera::CreateCameraModel(camera::NominalParaboloidSpec(speed_size, speed_size));
     if (!view_cam.ok()) return 1;
     auto with_proxy = render::NovelViewRenderer::Create(source, &*proxy_exact, rop, &mesh);
     auto no_proxy = render::NovelViewRenderer::Create(source, nullptr, rop, &mesh);

@@ -71,7 +71,9 @@ struct FeatureScratch {
   std::vector<Eigen::Vector2f> src;        // vertex in the source (NaN: not seen)
   std::vector<float> depth;                // vertex distance from the view's centre
   std::vector<std::uint8_t> contradicted;  // vertex: a feature the proxy contradicts
-  std::vector<std::vector<int>> bins;      // feature vertices per fill cell
+  std::vector<std::uint8_t> valid;         // pixel: the view has a ray (of valid_for's table)
+  const Eigen::Vector3f* valid_for = nullptr;
+  std::vector<std::vector<int>> bins;  // feature vertices per fill cell
 };
 
 // The source pixel of each target pixel (NaN where no triangle covers it, where the target
