@@ -20,3 +20,9 @@ soi_benchmark(feature_warp_bench
 if(TARGET feature_warp_bench)
   target_compile_definitions(feature_warp_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()
+
+soi_gtest(features_stability_tests LABEL stability
+  SOURCES stability/features_stability_test.cpp
+  LIBS soi::features soi::render soi::sim_render soi::sim_physics soi::camera soi::scene soi::image)
+target_include_directories(features_stability_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
+target_compile_definitions(features_stability_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")

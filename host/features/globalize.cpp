@@ -30,8 +30,13 @@ double Since(Clock::time_point t0) {
 // Grey pyramids of the images, least recently used evicted beyond `capacity`.
 class PyramidCache {
  public:
-  PyramidCache(const ImageLoader& load, const GlobalizeOptions& o, std::size_t capacity)
-      : load_(&load), options_(&o), capacity_(std::max<std::size_t>(capacity, 2)) {}
+  PyramidCache(const ImageLoader& load, const GlobalizeOptions& o, std::size_t capacity, int width,
+               int height)
+      : load_(&load),
+        options_(&o),
+        capacity_(std::max<std::size_t>(capacity, 2)),
+        width_(width),
+        height_(height) {}
 
   // The pyramid of image `index`, or the load's error.
   Result<const std::vector<cv::Mat>*> Get(std::size_t index, GlobalizeStats* stats) {
@@ -43,6 +48,12 @@ class PyramidCache {
     Result<image::Image> img = (*load_)(index);
     if (!img.ok()) return img.status();
     ++stats->decodes;
+    if (img->width() != width_ || img->height() != height_) {
+      return InvalidArgument("features: image " + std::to_string(index) + " is " +
+                             std::to_string(img->width()) + " x " + std::to_string(img->height()) +
+                             ", the camera's " + std::to_string(width_) + " x " +
+                             std::to_string(height_));
+    }
     cv::Mat grey;
     const cv::Mat m = img->AsMat();
     if (img->format() == image::PixelFormat::kRgb8) {
@@ -69,6 +80,7 @@ class PyramidCache {
   const ImageLoader* load_;
   const GlobalizeOptions* options_;
   std::size_t capacity_;
+  int width_, height_;
   std::list<std::pair<std::size_t, std::vector<cv::Mat>>> order_;
   std::unordered_map<std::size_t, decltype(order_)::iterator> where_;
 };
@@ -300,7 +312,7 @@ Result<FeatureSet> Globalize(const camera::CameraModel& camera,
 
   const std::vector<std::size_t> sources = PickSources(images, o.source_spacing_m);
   st.sources = sources.size();
-  PyramidCache cache(load, o, static_cast<std::size_t>(o.cache_images));
+  PyramidCache cache(load, o, static_cast<std::size_t>(o.cache_images), W, H);
   std::vector<TrackObs> obs;
   std::int32_t next_track = 0;
   std::vector<nav::SampleId> track_source;
