@@ -19,6 +19,7 @@ soi_benchmark(feature_warp_bench
        nlohmann_json::nlohmann_json CLI11::CLI11 yaml-cpp)
 if(TARGET feature_warp_bench)
   target_compile_definitions(feature_warp_bench PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
+  target_include_directories(feature_warp_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 endif()
 
 soi_gtest(features_stability_tests LABEL stability

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "features_pairs.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/image/metrics.hpp"
 #include "soi/common/image/png.hpp"
@@ -67,7 +68,10 @@ int main(int argc, char** argv) {
   app.add_option("--per-source", gopt.features_per_source, "globalization: corners per source");
   app.add_option("--epsilon", gopt.epsilon_px, "globalization: epsilon (px)");
   app.add_option("--radius", gopt.radius_m, "globalization: propagation radius (m)");
-  bool sweep = false;
+  bool sweep = false, pairs = false;
+  app.add_flag("--pairs", pairs,
+               "correspondences per image pair by viewpoint distance, globalized against "
+               "single-path KLT (DIR/pairs.json)");
   int speed_size = 1024, speed_frames = 10;
   app.add_option("--speed-size", speed_size, "render speed: the view's size (px)");
   app.add_option("--speed-frames", speed_frames, "render speed: frames per method (0: none)");
@@ -197,6 +201,31 @@ int main(int argc, char** argv) {
   std::vector<image::Image> truths;
   for (const geom::Vec2d& p : at) truths.push_back(shoot(p));
 
+  if (pairs) {
+    features::GlobalizeOptions single = gopt;
+    single.merge = false;
+    auto alone = features::Globalize(camera, images, load, single);
+    if (!alone.ok()) return 1;
+    std::vector<geom::Vec2d> plane;
+    for (const features::FeatureImage& im : images) plane.push_back(im.plane_position);
+    const double band = 0.25;
+    const int bands = 8;
+    const auto g = features::testing::PairsByDistance(plane, *set, band, bands);
+    const auto one = features::testing::PairsByDistance(plane, *alone, band, bands, true);
+    nlohmann::json rows = nlohmann::json::array();
+    std::printf("%-12s %14s %14s %8s\n", "distance", "globalized", "single path", "ratio");
+    for (int k = 0; k < bands; ++k) {
+      const auto i = static_cast<std::size_t>(k);
+      std::printf("%4.2f-%4.2f m %14.1f %14.1f %7.2fx\n", band * k, band * (k + 1), g[i], one[i],
+                  one[i] > 0 ? g[i] / one[i] : 0.0);
+      rows.push_back({{"from_m", band * k},
+                      {"to_m", band * (k + 1)},
+                      {"globalized", g[i]},
+                      {"single_path", one[i]}});
+    }
+    std::ofstream(out_dir / "pairs.json") << rows.dump(2) << "\n";
+    return 0;
+  }
   if (sweep) {
     // One parameter at a time around the defaults; the feature warp without a proxy (where
     // the features alone make the view) against blending, and the globalization's time.

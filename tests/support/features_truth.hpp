@@ -13,6 +13,7 @@
 #include <unordered_map>
 #include <vector>
 
+#include "features_pairs.hpp"
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/features/globalize.hpp"
@@ -123,46 +124,11 @@ inline LabelScore ScoreLabels(const TruthCapture& c, const FeatureSet& set, doub
   return s;
 }
 
-// Correspondences (features seen in both) per image pair, averaged by viewpoint-distance band
-// [k * band, (k + 1) * band). `one_path`: only the features of one source's tree count for a
-// pair (the most of any source): single-path tracking, where a correspondence is what one track
-// carried from one image to the other (an ungrouped set counts a scene point once per source).
 inline std::vector<double> PairsByDistance(const TruthCapture& c, const FeatureSet& set,
                                            double band, int bands, bool one_path = false) {
-  std::vector<double> count(static_cast<std::size_t>(bands), 0);
-  std::vector<double> pairs(static_cast<std::size_t>(bands), 0);
-  const auto band_of = [&](std::size_t a, std::size_t b) {
-    const double d = (c.images[a].plane_position - c.images[b].plane_position).norm();
-    return static_cast<int>(d / band);
-  };
-  for (std::size_t a = 0; a < c.images.size(); ++a) {
-    for (std::size_t b = a + 1; b < c.images.size(); ++b) {
-      const int k = band_of(a, b);
-      if (k < bands) pairs[static_cast<std::size_t>(k)] += 1;
-    }
-  }
-  // pair -> source -> count
-  std::map<std::pair<std::size_t, std::size_t>, std::map<nav::SampleId, int>> per_pair;
-  for (const GlobalFeature& f : set.features) {
-    for (std::size_t i = 0; i < f.observations.size(); ++i) {
-      for (std::size_t j = i + 1; j < f.observations.size(); ++j) {
-        const auto a = static_cast<std::size_t>(f.observations[i].image);
-        const auto b = static_cast<std::size_t>(f.observations[j].image);
-        ++per_pair[{a, b}][one_path ? f.source : nav::kNoSample];
-      }
-    }
-  }
-  for (const auto& [ab, by_source] : per_pair) {
-    int most = 0;
-    for (const auto& [src, n] : by_source) most = std::max(most, n);
-    const int k = band_of(ab.first, ab.second);
-    if (k < bands) count[static_cast<std::size_t>(k)] += most;
-  }
-  for (int k = 0; k < bands; ++k) {
-    if (pairs[static_cast<std::size_t>(k)] > 0)
-      count[static_cast<std::size_t>(k)] /= pairs[static_cast<std::size_t>(k)];
-  }
-  return count;  // mean correspondences per image pair in each band
+  std::vector<geom::Vec2d> at;
+  for (const FeatureImage& im : c.images) at.push_back(im.plane_position);
+  return features::testing::PairsByDistance(at, set, band, bands, one_path);
 }
 
 inline ImageLoader LoaderOf(const TruthCapture& c) {
