@@ -5,6 +5,7 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "soi/common/navspace/delaunay2.hpp"
@@ -134,6 +135,14 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
   // Fill vertices on a grid where no feature is within half a step. A node where the view has
   // no ray (outside an omnidirectional view's circle) moves toward the image centre to the
   // first pixel that has one, so the mesh reaches the rim.
+  // The fill's depth search looks this many bins around a node, then takes the view's median.
+  constexpr int kMaxRing = 6;
+  double view_median_depth = 1e3;
+  if (n_features > 0) {
+    std::vector<float> d(sc->depth.begin(), sc->depth.end());
+    std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
+    view_median_depth = d[d.size() / 2];
+  }
   std::vector<float> near_depths;
   for (int j = 0; j <= by; ++j) {
     for (int i = 0; i <= bx; ++i) {
@@ -157,7 +166,7 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
       const int cx = std::min(x / step, bx - 1), cy = std::min(y / step, by - 1);
       bool near = false;
       near_depths.clear();
-      for (int r = 1; r <= std::max(bx, by) && near_depths.size() < 3; ++r) {
+      for (int r = 1; r <= kMaxRing && near_depths.size() < 3; ++r) {
         for (int yy = std::max(cy - r, 0); yy <= std::min(cy + r, by - 1); ++yy) {
           for (int xx = std::max(cx - r, 0); xx <= std::min(cx + r, bx - 1); ++xx) {
             // The ring only (the inside was searched at smaller r), except at r = 1.
@@ -181,7 +190,9 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
       if (proxy != nullptr && proxy->Intersect(c_t, dir, &hit)) {
         p = hit.point;
       } else {
-        double depth = 1e3;  // no feature in the whole view: as if at infinity
+        // The nearest features' median depth; none within the ring: the view's median; no
+        // feature in the whole view: as if at infinity.
+        double depth = view_median_depth;
         if (!near_depths.empty()) {
           std::nth_element(
               near_depths.begin(),
@@ -215,28 +226,16 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
   std::vector<Eigen::Vector2f> proj(sc->q.size());
   for (std::size_t k = 0; k < sc->q.size(); ++k) proj[k] = ProjectInto(source, T_sw, sc->point[k]);
 
-  for (const nav::Triangle& t : tris) {
-    const auto a = static_cast<std::size_t>(t.ids[0]), b = static_cast<std::size_t>(t.ids[1]),
-               c = static_cast<std::size_t>(t.ids[2]);
-    const Eigen::Vector2f &qa = sc->q[a], &qb = sc->q[b], &qc = sc->q[c];
-    const Eigen::Vector2f &sa = sc->src[a], &sb = sc->src[b], &sc_ = sc->src[c];
-    if (!sa.allFinite() || !sb.allFinite() || !sc_.allFinite()) continue;
+  constexpr float kTol = -1e-5f;  // shared edges: a pixel on one is written by both, same value
+  // One triangle of the view mapped affinely: its pixels get the barycentric combination of the
+  // corners' source pixels. The weights are affine in x along a row (wa = wa0 + dwa x), so each
+  // row is a span, found from the three edges.
+  const auto raster = [&](const Eigen::Vector2f& qa, const Eigen::Vector2f& qb,
+                          const Eigen::Vector2f& qc, const Eigen::Vector2f& sa,
+                          const Eigen::Vector2f& sb, const Eigen::Vector2f& sc3,
+                          std::uint8_t feature_here) {
     const float area = (qb - qa).x() * (qc - qa).y() - (qb - qa).y() * (qc - qa).x();
-    if (!(std::abs(area) > 1e-6f)) continue;
-    // Does the affine map hold? The source's bend at the centroid and the edge midpoints.
-    bool per_pixel = !proj[a].allFinite() || !proj[b].allFinite() || !proj[c].allFinite();
-    const Eigen::Vector3f bary_probe[4] = {
-        {1.f / 3, 1.f / 3, 1.f / 3}, {0.5f, 0.5f, 0}, {0, 0.5f, 0.5f}, {0.5f, 0, 0.5f}};
-    for (int k = 0; k < 4 && !per_pixel; ++k) {
-      const Eigen::Vector3f& w = bary_probe[k];
-      const Eigen::Vector3f P = w[0] * sc->point[a] + w[1] * sc->point[b] + w[2] * sc->point[c];
-      const Eigen::Vector2f exact = ProjectInto(source, T_sw, P);
-      const Eigen::Vector2f lin = w[0] * proj[a] + w[1] * proj[b] + w[2] * proj[c];
-      per_pixel = !exact.allFinite() || (exact - lin).norm() > o.max_affine_error_px;
-    }
-    st.per_pixel_triangles += per_pixel ? 1 : 0;
-    const std::uint8_t feature_here =
-        (sc->contradicted[a] | sc->contradicted[b] | sc->contradicted[c]) != 0 ? 1 : 0;
+    if (!(std::abs(area) > 1e-6f)) return;
     const int x0 = std::max(0, static_cast<int>(std::ceil(std::min({qa.x(), qb.x(), qc.x()}))));
     const int x1 =
         std::min(W - 1, static_cast<int>(std::floor(std::max({qa.x(), qb.x(), qc.x()}))));
@@ -244,8 +243,6 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
     const int y1 =
         std::min(H - 1, static_cast<int>(std::floor(std::max({qa.y(), qb.y(), qc.y()}))));
     const float inv = 1.0f / area;
-    constexpr float kTol = -1e-5f;  // shared edges: a pixel on one is written by both, same value
-    // The barycentric weights are affine in x along a row: wa = wa0 + dwa x, wb = wb0 + dwb x.
     const float dwa = (qb.y() - qc.y()) * inv, dwb = (qc.y() - qa.y()) * inv;
     for (int y = y0; y <= y1; ++y) {
       const float py = static_cast<float>(y);
@@ -277,25 +274,66 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
         if (wa < kTol || wb < kTol || wc < kTol) continue;
         const std::size_t i = row + static_cast<std::size_t>(x);
         if (sc->valid[i] == 0) continue;
-        float sx, sy;
-        if (!per_pixel) {
-          sx = wa * sa.x() + wb * sb.x() + wc * sc_.x();
-          sy = wa * sa.y() + wb * sb.y() + wc * sc_.y();
-        } else {
-          const Eigen::Vector3f P = wa * sc->point[a] + wb * sc->point[b] + wc * sc->point[c];
-          Eigen::Vector2f s = ProjectInto(source, T_sw, P);
-          if (!s.allFinite()) continue;
-          if (proj[a].allFinite() && proj[b].allFinite() && proj[c].allFinite()) {
-            s += wa * (sa - proj[a]) + wb * (sb - proj[b]) + wc * (sc_ - proj[c]);
-          }
-          sx = s.x();
-          sy = s.y();
-        }
-        map_x[i] = sx;
-        map_y[i] = sy;
+        map_x[i] = wa * sa.x() + wb * sb.x() + wc * sc3.x();
+        map_y[i] = wa * sa.y() + wb * sb.y() + wc * sc3.y();
         if (use_feature != nullptr) use_feature[i] = feature_here;
       }
     }
+  };
+  // Where the source's omnidirectional mapping bends inside a triangle (more than
+  // max_affine_error_px at its centroid or an edge's midpoint), the triangle is split in four,
+  // the new corners mapped through the source camera from their barycentric 3-D points, the
+  // corners' residuals (observation minus projection) carried along, down to 1/32 of its size.
+  struct Corner {
+    Eigen::Vector2f q;     // view
+    Eigen::Vector3f P;     // world
+    Eigen::Vector2f s;     // source pixel
+    Eigen::Vector2f corr;  // observation minus projection
+  };
+  const auto mid = [&](const Corner& u, const Corner& v) {
+    Corner m{0.5f * (u.q + v.q), 0.5f * (u.P + v.P), {}, 0.5f * (u.corr + v.corr)};
+    m.s = ProjectInto(source, T_sw, m.P) + m.corr;
+    return m;
+  };
+  const auto bent = [&](const Corner& a, const Corner& b, const Corner& c) {
+    const Eigen::Vector3f bary_probe[4] = {
+        {1.f / 3, 1.f / 3, 1.f / 3}, {0.5f, 0.5f, 0}, {0, 0.5f, 0.5f}, {0.5f, 0, 0.5f}};
+    for (const Eigen::Vector3f& w : bary_probe) {
+      const Eigen::Vector3f P = w[0] * a.P + w[1] * b.P + w[2] * c.P;
+      const Eigen::Vector2f exact =
+          ProjectInto(source, T_sw, P) + w[0] * a.corr + w[1] * b.corr + w[2] * c.corr;
+      const Eigen::Vector2f lin = w[0] * a.s + w[1] * b.s + w[2] * c.s;
+      if (!exact.allFinite() || (exact - lin).norm() > o.max_affine_error_px) return true;
+    }
+    return false;
+  };
+  std::function<void(const Corner&, const Corner&, const Corner&, int, std::uint8_t)> fill =
+      [&](const Corner& a, const Corner& b, const Corner& c, int depth, std::uint8_t here) {
+        if (!a.s.allFinite() || !b.s.allFinite() || !c.s.allFinite()) return;
+        if (depth == 0 || !bent(a, b, c)) {
+          raster(a.q, b.q, c.q, a.s, b.s, c.s, here);
+          return;
+        }
+        const Corner ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
+        fill(a, ab, ca, depth - 1, here);
+        fill(ab, b, bc, depth - 1, here);
+        fill(ca, bc, c, depth - 1, here);
+        fill(ab, bc, ca, depth - 1, here);
+      };
+  for (const nav::Triangle& t : tris) {
+    const auto a = static_cast<std::size_t>(t.ids[0]), b = static_cast<std::size_t>(t.ids[1]),
+               c = static_cast<std::size_t>(t.ids[2]);
+    if (!sc->src[a].allFinite() || !sc->src[b].allFinite() || !sc->src[c].allFinite()) continue;
+    const std::uint8_t here =
+        (sc->contradicted[a] | sc->contradicted[b] | sc->contradicted[c]) != 0 ? 1 : 0;
+    const auto corner = [&](std::size_t k) {
+      const Eigen::Vector2f corr =
+          proj[k].allFinite() ? Eigen::Vector2f(sc->src[k] - proj[k]) : Eigen::Vector2f::Zero();
+      return Corner{sc->q[k], sc->point[k], sc->src[k], corr};
+    };
+    const Corner ca = corner(a), cb = corner(b), cc = corner(c);
+    if (bent(ca, cb, cc)) ++st.per_pixel_triangles;
+    fill(ca, cb, cc, 5, here);
   }
 }
 

@@ -3,13 +3,14 @@
 // projected into the novel view and triangulated there (Delaunay in the view); each triangle maps
 // the view's pixels to the source's by the barycentric combination of its corners' source pixels
 // (affine), or, where the source's omnidirectional mapping bends more than
-// `max_affine_error_px` inside the triangle, per pixel through the source camera from the
-// barycentric 3-D point. Where features are sparse (textureless walls) fill vertices on a grid
-// take their depth from the proxy when there is one, or else from the nearest features' depths
-// (the warp needs no proxy). With a proxy, each feature is checked against it: `use_feature`
-// marks the pixels of triangles with a feature the proxy contradicts (the proxy is off there, or
-// misses an object); elsewhere the caller may take the proxy warp's finer field (its silhouettes
-// are refined per pixel; a feature mesh interpolates across them).
+// `max_affine_error_px` inside the triangle, split in four through the source camera (from the
+// barycentric 3-D points) until it does not, down to 1/32 of its size. Where features are sparse
+// (textureless walls) fill vertices on a grid take their depth from the proxy when there is one, or
+// else from the nearest features' depths (the warp needs no proxy). With a proxy, each feature is
+// checked against it: `use_feature` marks the pixels of triangles with a feature the proxy
+// contradicts (the proxy is off there, or misses an object); elsewhere the caller may take the
+// proxy warp's finer field (its silhouettes are refined per pixel; a feature mesh interpolates
+// across them).
 //
 // Thread-safety: a FeatureMesh is immutable after From (any thread may read it);
 // ComputeFeatureField writes only its outputs and the caller's scratch.
@@ -32,7 +33,7 @@ struct FeatureWarpOptions {
   // With a proxy: a feature agrees with it when the proxy puts the feature's source pixel within
   // this many pixels of where the feature was observed.
   double proxy_agreement_px = 2.0;
-  double max_affine_error_px = 0.5;  // a triangle's affine map may err this much, else per pixel
+  double max_affine_error_px = 0.5;  // a triangle's affine map may err this much, else split
   // Ok, or InvalidArgument naming the field.
   Status Validate() const;
 };
@@ -60,7 +61,7 @@ struct FeatureFieldStats {
   int feature_vertices = 0;  // features of the source projected into the view
   int fill_vertices = 0;     // grid vertices added where features are sparse
   int triangles = 0;
-  int per_pixel_triangles = 0;  // mapped through the source camera pixel by pixel
+  int per_pixel_triangles = 0;  // bent: subdivided through the source camera
   int contradicted = 0;         // feature vertices the proxy contradicts
 };
 
