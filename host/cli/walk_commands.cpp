@@ -23,7 +23,7 @@ constexpr const char* kCommand = "walk";  // Fail's prefix: "soi walk: ..."
 constexpr int kExitNoDisplay = 7;
 
 struct WalkArgs {
-  std::string input, size = "640x480", scene, path, out, record, script, screenshot;
+  std::string input, size = "640x480", scene, path, out, record, script, screenshot, features;
   double fov = 60, fps = 30, speed = 0.5, pitch = -20;
   double budget_mb = 256, reader_mb_s = 40, wait_idle = -1;
   bool headless = false;
@@ -50,6 +50,7 @@ void Run(const WalkArgs& a) {
     so.sea.scene = *scene_file;
   }
   so.capture.cache_images = static_cast<std::size_t>(a.cache);
+  so.capture.features = a.features;
   so.sea.budget_mb = a.budget_mb;
   so.sea.reader_mb_s = a.reader_mb_s;
   // Headless and scripted frames wait for the cut to catch up (reproducible); a walk by hand
@@ -162,6 +163,9 @@ void RegisterWalkCommands(CLI::App& app) {
   c->add_option("--frames", a->frames, "quit after N frames")->check(CLI::NonNegativeNumber);
   c->add_option("--screenshot", a->screenshot, "PNG of the window's last frame");
   c->add_option("--cache", a->cache, "decoded images kept in memory")->check(CLI::Range(3, 100000));
+  c->add_option(
+      "--features", a->features,
+      "run: the feature warp through this features file (soi features, docs/features.md)");
   c->callback([a] { Run(*a); });
 }
 

@@ -8,6 +8,7 @@
 
 #include "planar_view.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/host/features/features_file.hpp"
 #include "soi/host/render/image_source.hpp"
 #include "soi/host/render/proxy_warp.hpp"
 #include "soi/host/render/renderer.hpp"
@@ -58,6 +59,7 @@ struct CaptureViewSource::Impl {
   std::unique_ptr<TrackingSource> images;
   detail::ViewScene world;  // the scene, its floor plan and proxy
   std::unique_ptr<render::NovelViewRenderer> renderer;
+  std::optional<render::FeatureMesh> features;  // the feature warp's, when a file was given
   double eye_height = 1.2;
   MapInfo map;
   CaptureSourceOptions options;
@@ -82,6 +84,25 @@ Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
   SOI_ASSIGN_OR_RETURN(
       std::unique_ptr<render::DatasetSource> ds,
       render::DatasetSource::Open(dir, render::DatasetPoses{}, options.cache_images));
+  if (!options.features.empty()) {
+    // The feature warp: its features, and only the images they were found in (the others have
+    // none to warp by).
+    SOI_ASSIGN_OR_RETURN(const features::FeaturesFile f, features::ReadFeatures(options.features));
+    std::unordered_set<nav::SampleId> in_file;
+    for (const features::FeaturesFile::Image& im : f.images) in_file.insert(im.id);
+    render::DatasetPoses given;
+    given.kind = render::DatasetPoses::Kind::kGiven;
+    for (const render::SourceNode& n : ds->nodes()) {
+      if (in_file.count(n.id) != 0) given.given[static_cast<std::size_t>(n.id)] = n.T_world_camera;
+    }
+    if (given.given.empty()) {
+      return InvalidArgument(options.features.string() + ": none of its " +
+                             std::to_string(f.images.size()) + " images is a frame of " +
+                             dir.string() + " with a pose");
+    }
+    SOI_ASSIGN_OR_RETURN(ds, render::DatasetSource::Open(dir, given, options.cache_images));
+    impl->features = render::FeatureMesh::From(f.set);
+  }
   impl->images = std::make_unique<TrackingSource>(std::move(ds), options.cache_images);
 
   // The scene: the floor plan (walkable region, walls for the map) and the proxy.
@@ -117,7 +138,8 @@ Result<std::unique_ptr<CaptureViewSource>> CaptureViewSource::Open(
   ro.warp.grid_step = options.grid_step;
   SOI_ASSIGN_OR_RETURN(impl->renderer,
                        render::NovelViewRenderer::Create(
-                           *impl->images, impl->world.proxy ? &*impl->world.proxy : nullptr, ro));
+                           *impl->images, impl->world.proxy ? &*impl->world.proxy : nullptr, ro,
+                           impl->features ? &*impl->features : nullptr));
   if (impl->renderer->triangulation().degenerate())
     return FailedPrecondition(dir.string() + ": the capture points are collinear; no triangle");
   return std::unique_ptr<CaptureViewSource>(new CaptureViewSource(std::move(impl)));
@@ -133,8 +155,10 @@ Result<RenderedView> CaptureViewSource::Render(const ViewerPose& pose, int width
   RenderedView out;
   render::RenderInfo info;
   const std::size_t loads_before = m.images->loads();
-  const Status s = m.renderer->Render(
-      view, m.world.proxy ? render::Method::kProxy : render::Method::kBlend, &out.rgb, &info);
+  const render::Method method = m.features      ? render::Method::kFeature
+                                : m.world.proxy ? render::Method::kProxy
+                                                : render::Method::kBlend;
+  const Status s = m.renderer->Render(view, method, &out.rgb, &info);
   if (!s.ok()) {
     const Status cause = m.images->last_error();
     return Status(s.code(), s.message() + (cause.ok() ? "" : " (" + cause.ToString() + ")"));
@@ -181,7 +205,10 @@ std::string CaptureViewSource::Describe() const {
   std::ostringstream s;
   s << impl_->dir.string() << ": " << impl_->images->nodes().size() << " captured images of "
     << impl_->world.scene.name << ", eye height " << impl_->eye_height << " m, "
-    << (impl_->world.proxy ? "proxy warp" : "no proxy: blending without warping");
+    << (impl_->features
+            ? "feature warp (" + std::to_string(impl_->features->features()) + " features)"
+        : impl_->world.proxy ? std::string("proxy warp")
+                             : std::string("no proxy: blending without warping"));
   return s.str();
 }
 

@@ -104,6 +104,41 @@ TEST_F(ViewerSourceTest, ReconstructionMatchesTheRayTracerBetweenCapturePoints) 
   EXPECT_EQ((*src)->Resident().size(), 3u);
 }
 
+// The feature warp in the viewer: `soi features` on the run, then the same view through its
+// features (the proxy, which the scene has, taken where the features confirm it).
+TEST_F(ViewerSourceTest, TheFeatureWarpRendersTheSameView) {
+  const fs::path features = *run_ / "features.feat";
+  const std::string cmd = std::string(SOI_CLI) + " features " + run_->string() +
+                          "/dataset --source-spacing 0.5 --out " + features.string() +
+                          " > /dev/null 2>&1";
+  ASSERT_EQ(Shell(cmd), 0) << cmd;
+  CaptureSourceOptions o;
+  o.features = features;
+  auto src = CaptureViewSource::Open(*run_, o);
+  ASSERT_TRUE(src.ok()) << src.status().ToString();
+  EXPECT_NE((*src)->Describe().find("feature warp"), std::string::npos) << (*src)->Describe();
+  const ViewerPose pose{1.55, 1.25, 10, -30, 60};
+  auto view = (*src)->Render(pose, 160, 120);
+  ASSERT_TRUE(view.ok()) << view.status().ToString();
+  const image::Image truth = Truth(**src, pose, 160, 120);
+  auto psnr = image::ComputePsnr(view->rgb.view(), truth.view());
+  ASSERT_TRUE(psnr.ok());
+  auto plain = CaptureViewSource::Open(*run_);
+  ASSERT_TRUE(plain.ok());
+  auto proxy_view = (*plain)->Render(pose, 160, 120);
+  ASSERT_TRUE(proxy_view.ok());
+  auto proxy_psnr = image::ComputePsnr(proxy_view->rgb.view(), truth.view());
+  ASSERT_TRUE(proxy_psnr.ok());
+  std::printf("viewer, feature warp vs ray tracer: PSNR %.3f dB (proxy warp %.3f dB)\n", psnr->psnr,
+              proxy_psnr->psnr);
+  EXPECT_GT(psnr->psnr, proxy_psnr->psnr - 0.5);
+  // A features file of another run is refused by name.
+  o.features = *run_ / "no-such.feat";
+  auto missing = CaptureViewSource::Open(*run_, o);
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("no-such.feat"), std::string::npos);
+}
+
 TEST_F(ViewerSourceTest, OutsideTheCaptureHullIsFlaggedAndNotWalkable) {
   auto src = CaptureViewSource::Open(*run_);
   ASSERT_TRUE(src.ok()) << src.status().ToString();

@@ -111,6 +111,9 @@ struct CaptureSourceOptions {
   std::size_t cache_images = 24;  // decoded images kept (least recently used go first)
   int grid_step = 8;              // proxy warp's feature-point spacing
   int threads = 2;                // renderer threads
+  // A features file of the dataset (soi features): the feature warp (docs/features.md), from the
+  // images the features were found in.
+  std::filesystem::path features;
 };
 
 // Not thread-safe (one caller renders at a time; the cache is mutable).
