@@ -26,12 +26,7 @@ TEST(FeatureStability, ASingleRowIsACollinearPlaneAndStillCorresponds) {
   // A renderer over a collinear capture interpolates along it; the feature warp renders.
   const render::FeatureMesh mesh = render::FeatureMesh::From(*set);
   render::MemorySource source(c.camera->Clone());
-  for (std::size_t k = 0; k < c.images.size(); ++k) {
-    ASSERT_TRUE(source
-                    .Add(c.images[k].id, c.images[k].T_world_camera,
-                         std::make_shared<const image::Image>(c.frames[k].rgb.Clone()))
-                    .ok());
-  }
+  ASSERT_TRUE(testing::AddImages(c, &source).ok());
   auto r = render::NovelViewRenderer::Create(source, nullptr, {}, &mesh);
   ASSERT_TRUE(r.ok());
   image::Image out;
@@ -79,12 +74,7 @@ TEST(FeatureStability, AViewWithoutFeaturesFallsBackToTheFill) {
   const testing::TruthCapture c =
       testing::RenderRows("gallery.yaml", 3, 2, 0.1, 0.1, 128, 1.2, 1.5);
   render::MemorySource source(c.camera->Clone());
-  for (std::size_t k = 0; k < c.images.size(); ++k) {
-    ASSERT_TRUE(source
-                    .Add(c.images[k].id, c.images[k].T_world_camera,
-                         std::make_shared<const image::Image>(c.frames[k].rgb.Clone()))
-                    .ok());
-  }
+  ASSERT_TRUE(testing::AddImages(c, &source).ok());
   const render::FeatureMesh empty = render::FeatureMesh::From(FeatureSet{});
   auto r = render::NovelViewRenderer::Create(source, nullptr, {}, &empty);
   ASSERT_TRUE(r.ok());

@@ -17,6 +17,7 @@
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/features/globalize.hpp"
+#include "soi/host/render/image_source.hpp"
 #include "soi/hw_sim/cart_physics.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
@@ -129,6 +130,15 @@ inline std::vector<double> PairsByDistance(const TruthCapture& c, const FeatureS
   std::vector<geom::Vec2d> at;
   for (const FeatureImage& im : c.images) at.push_back(im.plane_position);
   return features::testing::PairsByDistance(at, set, band, bands, one_path);
+}
+
+// The capture's images into a renderer's in-memory source (ids as the capture's).
+inline Status AddImages(const TruthCapture& c, render::MemorySource* source) {
+  for (std::size_t k = 0; k < c.images.size(); ++k) {
+    SOI_RETURN_IF_ERROR(source->Add(c.images[k].id, c.images[k].T_world_camera,
+                                    std::make_shared<const image::Image>(c.frames[k].rgb.Clone())));
+  }
+  return Status::Ok();
 }
 
 inline ImageLoader LoaderOf(const TruthCapture& c) {

@@ -108,12 +108,7 @@ TEST(FeatureWarp, RendersBetweenTheCapturesWithAndWithoutAProxy) {
   ASSERT_TRUE(set.ok());
   const render::FeatureMesh mesh = render::FeatureMesh::From(*set);
   render::MemorySource source(c.camera->Clone());
-  for (std::size_t k = 0; k < c.images.size(); ++k) {
-    ASSERT_TRUE(source
-                    .Add(c.images[k].id, c.images[k].T_world_camera,
-                         std::make_shared<const image::Image>(c.frames[k].rgb.Clone()))
-                    .ok());
-  }
+  ASSERT_TRUE(testing::AddImages(c, &source).ok());
   auto proxy = render::ProxyGeometry::Build(*c.scene.proxy);
   ASSERT_TRUE(proxy.ok());
   auto with_proxy = render::NovelViewRenderer::Create(source, &*proxy, {}, &mesh);
