@@ -44,9 +44,18 @@ TEST(FeatureGlobalization, LabelsAreOneScenePointAndReachFurtherThanOnePath) {
   const testing::LabelScore used = testing::ScoreLabels(c, *set, 2.0, /*triangulated_only=*/true);
   std::printf("precision of the triangulated (what the feature warp uses): %.4f (%zu/%zu)\n",
               used.precision(), used.correct, used.scored);
+  {
+    FeatureSet multi;
+    for (const GlobalFeature& f : set->features) {
+      if (f.tracks >= 2 && f.triangulated()) multi.features.push_back(f);
+    }
+    const testing::LabelScore m = testing::ScoreLabels(c, multi, 2.0, true);
+    std::printf("precision of triangulated labels joined from 2+ tracks: %.4f (%zu/%zu)\n",
+                m.precision(), m.correct, m.scored);
+  }
   EXPECT_GT(st.merges, 0u);
   EXPECT_GT(st.triangulated, st.labels / 2);
-  // Measured 0.92 (all labels) and 0.95 (triangulated); the goal, 0.99, is not met: what is
+  // Measured 0.92 (all labels) and 0.968 (triangulated); the goal, 0.99, is not met: what is
   // left are rigid virtual points (highlights on the bronze, reflections) that fit one 3-D point
   // as well as a surface point does (docs/features.md).
   EXPECT_GE(score.precision(), 0.90);
