@@ -290,8 +290,28 @@ Result<FeatureSet> Globalize(const camera::CameraModel& camera,
   plane.insert(samples);
   // Duplicated positions share a vertex: an image at the same place as another is reached
   // through it (its own neighbours are its owner's).
+  // Images at one place share a vertex (a cart that stood still): each is a neighbour of the
+  // others there and of the vertex's Delaunay neighbours, so the propagation reaches them all.
+  std::unordered_map<std::size_t, std::vector<std::size_t>> at_vertex;  // owner -> its aliases
+  for (const nav::DuplicateMerge& m : plane.duplicates()) {
+    at_vertex[static_cast<std::size_t>(m.vertex)].push_back(static_cast<std::size_t>(m.alias));
+  }
   const auto neighbours = [&](std::size_t i) {
-    return plane.neighbours(plane.vertexOf(static_cast<nav::SampleId>(i)));
+    const auto owner = static_cast<std::size_t>(plane.vertexOf(static_cast<nav::SampleId>(i)));
+    std::vector<std::size_t> out;
+    const auto add_vertex = [&](std::size_t v) {
+      if (v != i) out.push_back(v);
+      auto it = at_vertex.find(v);
+      if (it == at_vertex.end()) return;
+      for (std::size_t a : it->second) {
+        if (a != i) out.push_back(a);
+      }
+    };
+    add_vertex(owner);
+    for (nav::SampleId n : plane.neighbours(static_cast<nav::SampleId>(owner))) {
+      add_vertex(static_cast<std::size_t>(n));
+    }
+    return out;
   };
 
   // The valid region, shrunk by the rim margin: where corners are detected and tracks live.
@@ -355,8 +375,7 @@ Result<FeatureSet> Globalize(const camera::CameraModel& camera,
       order.push_back(u);
       const Node nu = tree[u];
       if (nu.hops >= o.max_hops) continue;
-      for (nav::SampleId vid : neighbours(u)) {
-        const auto v = static_cast<std::size_t>(vid);
+      for (const std::size_t v : neighbours(u)) {
         if (settled[v]) continue;
         if ((images[v].plane_position - images[s].plane_position).norm() > o.radius_m) continue;
         const double dv = d + (images[v].plane_position - images[u].plane_position).norm();

@@ -40,11 +40,17 @@ TEST(FeatureStability, ASingleRowIsACollinearPlaneAndStillCorresponds) {
 TEST(FeatureStability, ImagesAtOnePlaceTexturelessImagesAndTwoImages) {
   const testing::TruthCapture c =
       testing::RenderRows("gallery.yaml", 2, 1, 0.08, 0.0, 128, 1.2, 1.5);
-  // Every image at one place: one vertex on the plane, nothing to propagate along.
+  // Both images at one place (a cart that stood still): one vertex on the plane; the second
+  // image is still reached from the first.
   std::vector<FeatureImage> same = c.images;
   same[1].plane_position = same[0].plane_position;
-  auto a = Globalize(*c.camera, same, testing::LoaderOf(c), {});
+  GlobalizeOptions one_source;
+  one_source.min_images = 2;
+  GlobalizeStats at_one;
+  auto a = Globalize(*c.camera, same, testing::LoaderOf(c), one_source, &at_one);
   ASSERT_TRUE(a.ok()) << a.status().ToString();
+  EXPECT_EQ(at_one.sources, 1u);
+  EXPECT_GT(at_one.steps, 0u);
   // Textureless (black) images: no corners, no features, no error.
   const ImageLoader black = [&](std::size_t) -> Result<image::Image> {
     return image::Image(c.camera->width(), c.camera->height(), image::PixelFormat::kGray8);
