@@ -11,6 +11,7 @@
 #include <unordered_set>
 
 #include "soi/common/dataset/crc32c.hpp"
+#include "soi/host/report/html.hpp"
 
 namespace soi::features {
 namespace {
@@ -197,24 +198,7 @@ Result<FeaturesFile> DecodeFeatures(std::span<const std::uint8_t> bytes) {
 
 Status WriteFeatures(const std::filesystem::path& path, const FeaturesFile& file) {
   const std::vector<std::uint8_t> bytes = EncodeFeatures(file);
-  std::filesystem::path tmp = path;
-  tmp += ".tmp";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return IoError("features: cannot create " + tmp.string());
-    out.write(reinterpret_cast<const char*>(bytes.data()),
-              static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) {
-      std::error_code ec;
-      std::filesystem::remove(tmp, ec);
-      return IoError("features: writing " + tmp.string() + " failed");
-    }
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return IoError("features: renaming " + tmp.string() + ": " + ec.message());
-  return Status::Ok();
+  return report::WriteTextFile(path, std::string(bytes.begin(), bytes.end()));
 }
 
 Result<FeaturesFile> ReadFeatures(const std::filesystem::path& path) {

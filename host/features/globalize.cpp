@@ -99,6 +99,11 @@ struct LabelObs {
   std::int32_t n;
 };
 
+// A grid cell's key in a hash of cells (the sources' spacing, the candidates' epsilon).
+std::uint64_t CellKey(std::int64_t cx, std::int64_t cy) {
+  return (static_cast<std::uint64_t>(cx) << 32) ^ static_cast<std::uint32_t>(cy);
+}
+
 // Greedy subset at least `spacing` apart, in the given order (capture order keeps it local).
 std::vector<std::size_t> PickSources(std::span<const FeatureImage> images, double spacing) {
   std::vector<std::size_t> picked;
@@ -109,9 +114,8 @@ std::vector<std::size_t> PickSources(std::span<const FeatureImage> images, doubl
   }
   std::unordered_map<std::uint64_t, std::vector<std::size_t>> grid;
   const auto cell = [&](const geom::Vec2d& p, int dx, int dy) {
-    const auto cx = static_cast<std::int64_t>(std::floor(p.x() / spacing)) + dx;
-    const auto cy = static_cast<std::int64_t>(std::floor(p.y() / spacing)) + dy;
-    return (static_cast<std::uint64_t>(cx) << 32) ^ static_cast<std::uint32_t>(cy);
+    return CellKey(static_cast<std::int64_t>(std::floor(p.x() / spacing)) + dx,
+                   static_cast<std::int64_t>(std::floor(p.y() / spacing)) + dy);
   };
   for (std::size_t i = 0; i < images.size(); ++i) {
     const geom::Vec2d& p = images[i].plane_position;
@@ -544,15 +548,12 @@ Result<FeatureSet> Globalize(const camera::CameraModel& camera,
       std::size_t b = a;
       while (b < obs.size() && obs[b].image == obs[a].image) ++b;
       grid.clear();
-      const auto key = [&](std::int64_t cx, std::int64_t cy) {
-        return (static_cast<std::uint64_t>(cx) << 32) ^ static_cast<std::uint32_t>(cy);
-      };
       for (std::size_t i = a; i < b; ++i) {
         const auto cx = static_cast<std::int64_t>(std::floor(obs[i].x / eps));
         const auto cy = static_cast<std::int64_t>(std::floor(obs[i].y / eps));
         for (int dy = -1; dy <= 1; ++dy) {
           for (int dx = -1; dx <= 1; ++dx) {
-            auto it = grid.find(key(cx + dx, cy + dy));
+            auto it = grid.find(CellKey(cx + dx, cy + dy));
             if (it == grid.end()) continue;
             for (std::size_t j : it->second) {
               if (obs[j].track == obs[i].track) continue;
@@ -567,7 +568,7 @@ Result<FeatureSet> Globalize(const camera::CameraModel& camera,
             }
           }
         }
-        grid[key(cx, cy)].push_back(i);
+        grid[CellKey(cx, cy)].push_back(i);
       }
       a = b;
     }

@@ -298,7 +298,9 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
     return InvalidArgument(
         "method: proxy needs a scene with a proxy (a scene as the path, or scene)");
   std::optional<render::FeatureMesh> features;
-  if (feature_file) features = render::FeatureMesh::From(feature_file->set);
+  if (feature_file && method == render::Method::kFeature) {
+    features = render::FeatureMesh::From(feature_file->set);
+  }
   render::RendererOptions ro;
   ro.threads = o.threads;
   std::unique_ptr<render::NovelViewRenderer> direct;

@@ -139,11 +139,12 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
   constexpr int kMaxRing = 6;
   double view_median_depth = 1e3;
   if (n_features > 0) {
-    std::vector<float> d(sc->depth.begin(), sc->depth.end());
+    std::vector<float>& d = sc->sorted;
+    d.assign(sc->depth.begin(), sc->depth.end());
     std::nth_element(d.begin(), d.begin() + static_cast<std::ptrdiff_t>(d.size() / 2), d.end());
     view_median_depth = d[d.size() / 2];
   }
-  std::vector<float> near_depths;
+  std::vector<float>& near_depths = sc->sorted;
   for (int j = 0; j <= by; ++j) {
     for (int i = 0; i <= bx; ++i) {
       int x = std::min(i * step, W - 1), y = std::min(j * step, H - 1);
@@ -213,7 +214,8 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
   st.fill_vertices = static_cast<int>(sc->q.size() - n_features);
   if (sc->q.size() < 3) return;
 
-  std::vector<nav::Sample2> samples(sc->q.size());
+  std::vector<nav::Sample2>& samples = sc->samples;
+  samples.resize(sc->q.size());
   for (std::size_t k = 0; k < sc->q.size(); ++k) {
     samples[k] = {static_cast<nav::SampleId>(k), sc->q[k].cast<double>()};
   }
@@ -221,9 +223,10 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
   dt.insert(samples);
   const std::vector<nav::Triangle> tris = dt.triangles();
   st.triangles = static_cast<int>(tris.size());
-  // Each vertex's projected point, for the per-pixel path's correction (the observation minus
-  // where the point projects: the triangulation residual, carried smoothly).
-  std::vector<Eigen::Vector2f> proj(sc->q.size());
+  // Each vertex's projected point, for the correction a split triangle carries (the observation
+  // minus where the point projects: the triangulation residual, carried smoothly).
+  std::vector<Eigen::Vector2f>& proj = sc->projected;
+  proj.resize(sc->q.size());
   for (std::size_t k = 0; k < sc->q.size(); ++k) proj[k] = ProjectInto(source, T_sw, sc->point[k]);
 
   constexpr float kTol = -1e-5f;  // shared edges: a pixel on one is written by both, same value
@@ -307,6 +310,7 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
     }
     return false;
   };
+  constexpr int kSplitDepth = 5;  // a split triangle's pieces: down to 1/32 of its size
   std::function<void(const Corner&, const Corner&, const Corner&, int, std::uint8_t)> fill =
       [&](const Corner& a, const Corner& b, const Corner& c, int depth, std::uint8_t here) {
         if (!a.s.allFinite() || !b.s.allFinite() || !c.s.allFinite()) return;
@@ -314,6 +318,7 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
           raster(a.q, b.q, c.q, a.s, b.s, c.s, here);
           return;
         }
+        if (depth == kSplitDepth) ++st.per_pixel_triangles;
         const Corner ab = mid(a, b), bc = mid(b, c), ca = mid(c, a);
         fill(a, ab, ca, depth - 1, here);
         fill(ab, b, bc, depth - 1, here);
@@ -332,8 +337,7 @@ void ComputeFeatureField(std::span<const FeatureMesh::Vertex> vertices, const Vi
       return Corner{sc->q[k], sc->point[k], sc->src[k], corr};
     };
     const Corner ca = corner(a), cb = corner(b), cc = corner(c);
-    if (bent(ca, cb, cc)) ++st.per_pixel_triangles;
-    fill(ca, cb, cc, 5, here);
+    fill(ca, cb, cc, kSplitDepth, here);
   }
 }
 

@@ -152,7 +152,29 @@ struct NovelViewRenderer::Scratch {
     slot->texture.Build(*img);
     return slot->texture;
   }
+  detail::BlendRow BlendOf(int ns, const std::shared_ptr<const image::Image>* images,
+                           const double* weights);
 };
+
+// The blend of `ns` images: their textures and barycentric weights, as floats (the renormalised
+// blend where some image does not cover a pixel) and in 1/256 summing to 256 exactly (the
+// largest takes the rounding), so a blend of equal texels returns that texel.
+detail::BlendRow NovelViewRenderer::Scratch::BlendOf(
+    int ns, const std::shared_ptr<const image::Image>* images, const double* weights) {
+  detail::BlendRow row;
+  row.sources = ns;
+  std::uint32_t sum = 0;
+  int kmax = 0;
+  for (int k = 0; k < ns; ++k) {
+    row.weights[k] = static_cast<float>(weights[k]);
+    row.textures[k] = &TextureOf(images[k]);
+    row.wfix[k] = static_cast<std::uint32_t>(std::lround(weights[k] * 256.0));
+    sum += row.wfix[k];
+    if (row.wfix[k] > row.wfix[kmax]) kmax = k;
+  }
+  row.wfix[kmax] = row.wfix[kmax] + 256 - sum;
+  return row;
+}
 
 NovelViewRenderer::NovelViewRenderer(ImageSource& source, const ProxyGeometry* proxy,
                                      const RendererOptions& o, const FeatureMesh* features)
@@ -272,9 +294,11 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
 
   if (method == Method::kFeature) {
     const SourceNode* nodes[3] = {nullptr, nullptr, nullptr};
-    for (std::size_t k = 0; k < used.size(); ++k) nodes[k] = used[k].node;
     std::shared_ptr<const image::Image> held[3];
-    for (std::size_t k = 0; k < used.size(); ++k) held[k] = used[k].image;
+    for (std::size_t k = 0; k < used.size(); ++k) {
+      nodes[k] = used[k].node;
+      held[k] = used[k].image;
+    }
     return RenderFeature(view, static_cast<int>(used.size()), nodes, held, out, ri, coverage);
   }
   // Rotation-only methods put every camera at the origin (the scene at infinity).
@@ -329,25 +353,9 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
     }
   }
   const int ns = static_cast<int>(used.size());
-  float weights[3] = {0, 0, 0};
-  const detail::Texture* textures[3] = {nullptr, nullptr, nullptr};
-  // The weights in 1/256 for the common case (every image covers the pixel): they sum to 256
-  // exactly, so a blend of equal texels returns that texel.
-  std::uint32_t wfix[3] = {0, 0, 0};
-  std::uint32_t wfix_sum = 0;
-  for (int k = 0; k < ns; ++k) {
-    weights[k] = static_cast<float>(used[k].weight);
-    textures[k] = &sc.TextureOf(used[k].image);
-    wfix[k] = static_cast<std::uint32_t>(std::lround(used[k].weight * 256.0));
-    wfix_sum += wfix[k];
-  }
-  {
-    int kmax = 0;
-    for (int k = 1; k < ns; ++k) {
-      if (wfix[k] > wfix[kmax]) kmax = k;
-    }
-    wfix[kmax] = wfix[kmax] + 256 - wfix_sum;
-  }
+  std::shared_ptr<const image::Image> held[3];
+  for (int k = 0; k < ns; ++k) held[k] = used[static_cast<std::size_t>(k)].image;
+  const detail::BlendRow proto = sc.BlendOf(ns, held, ri.weights.data());
   pool_->Run(bands, [&](int b, int slot) {
     const int j0 = b * kCellRowsPerBand, j1 = std::min(j0 + kCellRowsPerBand, cells_y);
     detail::ClassifyCellRows(wo, j0, j1, &g);
@@ -368,13 +376,7 @@ Status NovelViewRenderer::Render(const View& view, Method method, image::Image* 
     sc.traced[slot] += detail::FillBand(
         proxy, target, wo, g, sc.sources, j0, j1, row0, std::span<float* const>(mx, ns),
         std::span<float* const>(my, ns), rays, fused ? &lin : nullptr);
-    detail::BlendRow br;
-    br.sources = ns;
-    for (int k = 0; k < ns; ++k) {
-      br.textures[k] = textures[k];
-      br.wfix[k] = wfix[k];
-      br.weights[k] = weights[k];
-    }
+    detail::BlendRow br = proto;
     std::size_t covered = 0;
     for (int y = row0; y < row_end; ++y) {
       const std::size_t off =
@@ -467,18 +469,7 @@ Status NovelViewRenderer::RenderFeature(const View& view, int ns, const SourceNo
       }
     });
   }
-  detail::BlendRow proto;
-  proto.sources = ns;
-  std::uint32_t wsum = 0;
-  int kmax = 0;
-  for (int k = 0; k < ns; ++k) {
-    proto.weights[k] = static_cast<float>(ri.weights[k]);
-    proto.textures[k] = &sc.TextureOf(images[k]);
-    proto.wfix[k] = static_cast<std::uint32_t>(std::lround(ri.weights[k] * 256.0));
-    wsum += proto.wfix[k];
-    if (proto.wfix[k] > proto.wfix[kmax]) kmax = k;
-  }
-  proto.wfix[kmax] = proto.wfix[kmax] + 256 - wsum;
+  const detail::BlendRow proto = sc.BlendOf(ns, images, ri.weights.data());
   constexpr int kRowsPerBand = 16;
   const int bands = (H + kRowsPerBand - 1) / kRowsPerBand;
   sc.covered.assign(static_cast<std::size_t>(pool_->threads()), 0);

@@ -23,6 +23,7 @@
 #include <vector>
 
 #include "soi/common/core/status.hpp"
+#include "soi/common/navspace/delaunay2.hpp"
 #include "soi/host/features/globalize.hpp"
 #include "soi/host/render/proxy_warp.hpp"
 
@@ -72,6 +73,9 @@ struct FeatureScratch {
   std::vector<Eigen::Vector2f> src;        // vertex in the source (NaN: not seen)
   std::vector<float> depth;                // vertex distance from the view's centre
   std::vector<std::uint8_t> contradicted;  // vertex: a feature the proxy contradicts
+  std::vector<Eigen::Vector2f> projected;  // vertex: its point projected into the source
+  std::vector<nav::Sample2> samples;       // the vertices for the view's triangulation
+  std::vector<float> sorted;               // depths being searched or sorted
   std::vector<std::uint8_t> valid;         // pixel: the view has a ray (of valid_for's table)
   const Eigen::Vector3f* valid_for = nullptr;
   std::vector<std::vector<int>> bins;  // feature vertices per fill cell
