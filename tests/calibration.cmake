@@ -11,7 +11,7 @@ target_compile_options(calibration_synthetic PRIVATE -Wno-null-dereference)
 
 soi_gtest(calibration_unit_tests LABEL unit TIMEOUT 600
   SOURCES unit/host/calibration_problem_test.cpp unit/host/calibration_intrinsics_test.cpp
-          unit/host/calibration_bundle_test.cpp
+          unit/host/calibration_bundle_test.cpp unit/host/calibration_image_circle_test.cpp
   LIBS calibration_synthetic soi::calibration)
 target_compile_definitions(calibration_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 target_compile_options(calibration_unit_tests PRIVATE -Wno-null-dereference)
@@ -43,6 +43,6 @@ endif()
 if(TARGET soi::sim_render)
   soi_gtest(calibration_render_tests LABEL unit TIMEOUT 600
     SOURCES unit/host/calibration_render_test.cpp
-    LIBS calibration_synthetic soi::sim_render soi::apriltag)
+    LIBS calibration_synthetic soi::sim_render soi::sim_frames soi::apriltag)
   target_compile_definitions(calibration_render_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 endif()

@@ -25,6 +25,7 @@
 #include "soi/common/core/progress.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/host/calibration/bundle.hpp"
+#include "soi/host/calibration/image_circle.hpp"
 #include "soi/host/calibration/intrinsics.hpp"
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/calibration/report.hpp"
@@ -128,7 +129,57 @@ struct IntrinsicsArgs {
   std::string detections = "live";
   bool fixed_fiducials = false;
   std::string truth_camera;
+  double rim_margin_px = 2.0;
+  bool keep_field = false;
 };
+
+// The mirror's image circle from the first run's frames, and every fit's field held inside it
+// (image_circle.hpp says why); what it did goes into intrinsics.json's "image_circle".
+nlohmann::json LimitFieldsToImageCircle(const char* group, const IntrinsicsArgs& a,
+                                        IntrinsicsResult* r) {
+  ProgressReporter progress("image circle", 40);
+  Result<ImageCircle> c = MeasureImageCircle(a.dirs.front(), 40, {}, [&](int done, int total) {
+    progress.Set(done);
+    if (done == total) progress.Finish();
+  });
+  if (!c.ok()) Fail(group, kExitCannotOpen, "image circle: " + c.status().ToString());
+  nlohmann::json j = {{"found", c->found}, {"frames", c->frames}, {"threshold", c->threshold}};
+  if (!c->found) {
+    j["why_not"] = c->why_not;
+    std::printf("image circle: not measured (%s); the fits' fields are kept\n", c->why_not.c_str());
+    return j;
+  }
+  j.update({{"cx", c->cx},
+            {"cy", c->cy},
+            {"radius_px", c->radius_px},
+            {"rms_px", c->rms_px},
+            {"rim_points", c->rim_points},
+            {"rim_points_total", c->rim_points_total},
+            {"margin_px", a.rim_margin_px}});
+  std::printf(
+      "image circle: centre (%.2f, %.2f), radius %.2f px (%d of %d rim points, %.2f px RMS, %d "
+      "frames)\n",
+      c->cx, c->cy, c->radius_px, c->rim_points, c->rim_points_total, c->rms_px, c->frames);
+  for (ModelFit& f : r->fits) {
+    Result<FieldLimit> l =
+        LimitFieldToImageCircle(&f.spec, *c, f.spec.width, f.spec.height, a.rim_margin_px);
+    if (!l.ok()) {
+      std::printf("%s: field kept (%s)\n", f.model.c_str(), l.status().message().c_str());
+      j["fields"][f.model] = {{"kept", l.status().message()}};
+      continue;
+    }
+    j["fields"][f.model] = {{"max_field_angle_deg", l->max_field_angle_deg},
+                            {"was_deg", l->was_deg},
+                            {"overshoot_px", l->overshoot_px}};
+    if (l->reduced) {
+      std::printf(
+          "%s: field %.2f deg reached %.1f px past the image circle (less %.1f px); limited to "
+          "%.2f deg\n",
+          f.model.c_str(), l->was_deg, l->overshoot_px, a.rim_margin_px, l->max_field_angle_deg);
+    }
+  }
+  return j;
+}
 
 void RunIntrinsics(const IntrinsicsArgs& a) {
   const char* group = "calibrate intrinsics";
@@ -182,8 +233,12 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   progress.Set(progress.total());
   progress.Finish();
   std::printf("%s", r.ComparisonTable().c_str());
+  const nlohmann::json circle = a.keep_field
+                                    ? nlohmann::json{{"found", false}, {"why_not", "--keep-field"}}
+                                    : LimitFieldsToImageCircle(group, a, &r);
   const std::filesystem::path out(a.out);
   nlohmann::json j = IntrinsicsToJson(r);
+  j["image_circle"] = circle;
   for (std::size_t i = 0; i < r.fits.size(); ++i) {
     const ModelFit& f = r.fits[i];
     for (const ModelFit::PriorOutlier& po : f.prior_outliers) {
@@ -561,6 +616,12 @@ void RegisterCalibrationCommands(CLI::App& app) {
                  "free under the survey's robust prior");
   intr->add_option("--truth-camera", ia->truth_camera,
                    "The simulator's true camera spec (soi-sim --camera-truth), to score each fit");
+  intr->add_option("--rim-margin", ia->rim_margin_px,
+                   "Pixels inside the measured image circle that each fit's field keeps clear of")
+      ->check(CLI::NonNegativeNumber);
+  intr->add_flag("--keep-field", ia->keep_field,
+                 "Keep each fit's field limit as fitted (default: held inside the image circle "
+                 "measured from the frames)");
   intr->callback([ia] { RunIntrinsics(*ia); });
 
   auto bt = std::make_shared<BatchArgs>();

@@ -14,6 +14,8 @@
 #include <vector>
 
 #include "calibration_synthetic.hpp"
+#include "soi/host/calibration/image_circle.hpp"
+#include "soi/hw_sim/frames/camera_assembly.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
 namespace soi::calib {
@@ -91,6 +93,71 @@ TEST(CalibrationRender, DetectedCornersMatchTheGeneratorInOrder) {
   std::printf("%d tags matched, corners %.3f px RMS, worst %.3f px from the generator\n", matched,
               corners > 0 ? std::sqrt(sum2 / corners) : 0.0, worst);
   EXPECT_GE(matched, 3);
+}
+
+// The image circle of the simulator's frames through assembled cameras (the demo's 512 px cart):
+// the measured rim is where the true camera's field ends, and a fit whose principal point is off
+// (the non-telecentric fit's trade against its tilt) is limited to pixels the frames show lit.
+TEST(CalibrationRender, ImageCircleOfRenderedFramesBoundsTheFittedField) {
+  auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/office.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  auto renderer = sim::SceneRenderer::Create(*scene);
+  ASSERT_TRUE(renderer.ok()) << renderer.status().ToString();
+  for (std::uint64_t seed : {1u, 2u}) {
+    auto spec = sim::AssembledNominalCamera(512, 512, "typical", seed);
+    ASSERT_TRUE(spec.ok()) << spec.status().ToString();
+    auto cam = camera::CreateCameraModel(*spec);
+    ASSERT_TRUE(cam.ok());
+    ImageCircleFinder finder(512, 512);
+    for (const geom::Vec2d& p : {geom::Vec2d(1.2, 1.2), geom::Vec2d(2.2, 1.8),
+                                 geom::Vec2d(1.6, 2.6), geom::Vec2d(2.6, 2.6)}) {
+      sim::RenderOptions ro;
+      ro.samples_per_pixel = 1;
+      ro.threads = 2;
+      sim::RenderedFrame frame;
+      const SE3d T(SE3d::Quat::Identity(), {p.x(), p.y(), 1.0});
+      ASSERT_TRUE((*renderer)->Render(**cam, T, ro, &frame).ok());
+      ASSERT_TRUE(finder.Add(frame.rgb.view()).ok());
+    }
+    const ImageCircle c = finder.Fit();
+    ASSERT_TRUE(c.found) << c.why_not;
+    // The true field ends at the rim: it reaches less than 1.5 px past the circle,
+    camera::CameraSpec truth = *spec;
+    auto own = LimitFieldToImageCircle(&truth, c, 512, 512, 0.0);
+    ASSERT_TRUE(own.ok()) << own.status().ToString();
+    std::printf(
+        "seed %llu: circle (%.2f, %.2f) r %.2f px, %.2f px RMS over %d points; the true "
+        "field reaches %.2f px past it\n",
+        static_cast<unsigned long long>(seed), c.cx, c.cy, c.radius_px, c.rms_px, c.rim_points,
+        own->overshoot_px);
+    EXPECT_LT(c.rms_px, 0.5);
+    EXPECT_LT(own->overshoot_px, 1.5);
+    // and the rim is no more than 1.5 px outside the true field's edge: the circle is tight.
+    camera::CameraSpec truth_tight = *spec;
+    auto tight = LimitFieldToImageCircle(&truth_tight, c, 512, 512, 1.5);
+    ASSERT_TRUE(tight.ok());
+    EXPECT_TRUE(tight->reduced);
+    // A fit 40 px off in cx reaches past the rim; limited, none of its valid pixels is dark in
+    // every frame.
+    camera::CameraSpec off = *spec;
+    off.parameters["cx"] += 40;
+    auto l = LimitFieldToImageCircle(&off, c, 512, 512, 2.0);
+    ASSERT_TRUE(l.ok()) << l.status().ToString();
+    EXPECT_TRUE(l->reduced);
+    EXPECT_GT(l->overshoot_px, 30);
+    auto limited = camera::CreateCameraModel(off);
+    ASSERT_TRUE(limited.ok());
+    int valid = 0, outside = 0;
+    for (int y = 0; y < 512; ++y) {
+      for (int x = 0; x < 512; ++x) {
+        if (!(*limited)->IsValid({x, y})) continue;
+        ++valid;
+        if (std::hypot(x - c.cx, y - c.cy) > c.radius_px - 1) ++outside;
+      }
+    }
+    EXPECT_GT(valid, 100000);
+    EXPECT_EQ(outside, 0);
+  }
 }
 
 }  // namespace
