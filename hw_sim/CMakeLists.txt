@@ -31,6 +31,15 @@ soi_library(hw_sim_faults
   PUBLIC_LIBS soi::core)
 add_library(soi::sim_faults ALIAS soi_hw_sim_faults)
 
+# objects: what a close-up gets of an object (ar-vdgm-vdtm): its true mesh degraded into the
+# rough model an automatic reconstruction would give.
+soi_library(hw_sim_objects
+  SOURCES objects/rough_mesh.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::scene soi::core
+  PRIVATE_LIBS fmt::fmt)
+add_library(soi::sim_objects ALIAS soi_hw_sim_objects)
+
 # render: the ray-traced camera (Embree 3) and AprilTag drawing from libapriltag's code tables.
 soi_library(hw_sim_render
   SOURCES render/renderer.cpp render/texture.cpp render/tag_pattern.cpp

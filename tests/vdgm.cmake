@@ -12,3 +12,10 @@ target_include_directories(vdgm_stability_tests PRIVATE ${CMAKE_SOURCE_DIR}/test
 soi_benchmark(vdgm_bench
   SOURCES bench/vdgm_bench.cpp
   LIBS soi::vdgm soi::report CLI11::CLI11 nlohmann_json::nlohmann_json)
+
+set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
+soi_gtest(vdgm_close_up_tests LABEL unit TIMEOUT 600
+  SOURCES unit/host/vdgm_close_up_test.cpp
+  LIBS soi::vdgm soi::sim_render soi::sim_objects soi::scene soi::camera soi::image soi::opencv)
+target_include_directories(vdgm_close_up_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
+target_compile_definitions(vdgm_close_up_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")

@@ -1,10 +1,12 @@
-# vdgm: view-dependent geometry modification (ar-vdgm-vdtm, Section 4): the rough model's depth
-# map at the user's camera expanded and smoothed by the discrete Poisson equation, jump edges kept.
+# vdgm: object close-ups for AR (ar-vdgm-vdtm): view-dependent geometry modification (the rough
+# model's depth map at the user's camera expanded and smoothed by the discrete Poisson equation,
+# jump edges kept) and per-pixel view-dependent texture mapping over the cameras' spherical
+# Delaunay triangulation, with the model-based and VDTM baselines.
 soi_library(host_vdgm
-  SOURCES depth_modification.cpp
+  SOURCES depth_modification.cpp close_up.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
-  PUBLIC_LIBS soi::core
-  PRIVATE_LIBS Eigen3::Eigen soi::opencv fmt::fmt)
+  PUBLIC_LIBS soi::camera soi::image soi::scene soi::geometry soi::core
+  PRIVATE_LIBS soi::raytrace soi::navspace Eigen3::Eigen soi::opencv fmt::fmt)
 add_library(soi::vdgm ALIAS soi_host_vdgm)
 # GCC 12 at -O2 reports -Wnull-dereference inside Eigen's inlined sparse-matrix accessors (a false
 # positive on a matrix that is always assembled before use).

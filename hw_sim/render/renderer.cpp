@@ -16,6 +16,7 @@
 #include <thread>
 
 #include "soi/common/raytrace/embree.hpp"
+#include "soi/common/scene/object_mesh.hpp"
 #include "soi/hw_sim/render/tag_pattern.hpp"
 #include "soi/hw_sim/render/texture.hpp"
 
@@ -30,9 +31,6 @@ namespace {
 constexpr double kTagStandoff = 1e-4;
 // Offset of secondary ray origins from a surface, metres.
 constexpr double kRayEpsilon = 1e-4;
-constexpr int kCylinderSegments = 128;
-constexpr int kSphereRings = 48;
-constexpr int kSphereSegments = 96;
 // Printed tag cells and their backs.
 constexpr double kTagWhite = 0.85;
 constexpr double kTagBlack = 0.03;
@@ -879,81 +877,17 @@ struct Builder {
       g.room = RoomAt(o.pose.translation());
       g.material = mat;
       g.T_object_world = o.pose.inverse();
-      std::vector<Vec3d> local;
-      switch (o.shape) {
-        case scene::Shape::kBox: {
-          g.uv = UvMode::kObjectLocal;
-          for (int i = 0; i < 8; ++i) {
-            local.emplace_back((i & 1 ? 0.5 : -0.5) * o.size.x(), (i & 2 ? 0.5 : -0.5) * o.size.y(),
-                               i & 4 ? o.size.z() : 0.0);
-          }
-          static constexpr unsigned kFaces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6},
-                                                     {0, 1, 4}, {1, 5, 4}, {2, 6, 3}, {3, 6, 7},
-                                                     {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
-          for (const auto& f : kFaces) g.tris.push_back({f[0], f[1], f[2]});
-          break;
-        }
-        case scene::Shape::kCylinder: {
-          g.uv = UvMode::kCylinder;
-          g.smooth = true;
-          const int n = kCylinderSegments;
-          for (int i = 0; i < n; ++i) {
-            const double a = 2 * M_PI * i / n;
-            local.emplace_back(o.radius * std::cos(a), o.radius * std::sin(a), 0.0);
-            local.emplace_back(o.radius * std::cos(a), o.radius * std::sin(a), o.height);
-          }
-          const auto bottom = static_cast<unsigned>(local.size());
-          local.emplace_back(0, 0, 0);
-          local.emplace_back(0, 0, o.height);
-          for (int i = 0; i < n; ++i) {
-            const auto b0 = static_cast<unsigned>(2 * i),
-                       b1 = static_cast<unsigned>(2 * ((i + 1) % n));
-            g.tris.push_back({b0, b1, b1 + 1});
-            g.tris.push_back({b0, b1 + 1, b0 + 1});
-            g.tris.push_back({bottom, b1, b0});
-            g.tris.push_back({bottom + 1, b0 + 1, b1 + 1});
-          }
-          break;
-        }
-        case scene::Shape::kSphere: {
-          g.uv = UvMode::kSphere;
-          g.smooth = true;
-          const int rings = kSphereRings, segs = kSphereSegments;
-          for (int i = 0; i <= rings; ++i) {
-            const double lat = -M_PI / 2 + M_PI * i / rings;
-            for (int j = 0; j < segs; ++j) {
-              const double lon = 2 * M_PI * j / segs;
-              local.emplace_back(o.radius * std::cos(lat) * std::cos(lon),
-                                 o.radius * std::cos(lat) * std::sin(lon),
-                                 o.radius * std::sin(lat));
-            }
-          }
-          for (int i = 0; i < rings; ++i) {
-            for (int j = 0; j < segs; ++j) {
-              const auto a = static_cast<unsigned>(i * segs + j);
-              const auto b = static_cast<unsigned>(i * segs + (j + 1) % segs);
-              const auto c = a + static_cast<unsigned>(segs), d = b + static_cast<unsigned>(segs);
-              if (i > 0) g.tris.push_back({a, b, d});
-              if (i + 1 < rings) g.tris.push_back({a, d, c});
-            }
-          }
-          break;
-        }
-        case scene::Shape::kMesh: {
-          g.uv = UvMode::kObjectLocal;
-          local = o.vertices;
-          for (const auto& f : o.faces) {
-            for (int v : f) {
-              if (v < 0 || static_cast<std::size_t>(v) >= o.vertices.size()) {
-                return InvalidArgument("objects[" + std::to_string(k) + "].faces: vertex index " +
-                                       std::to_string(v) + " out of range");
-              }
-            }
-            g.tris.push_back({static_cast<unsigned>(f[0]), static_cast<unsigned>(f[1]),
-                              static_cast<unsigned>(f[2])});
-          }
-          break;
-        }
+      // The one tessellation of the shapes (scene::ObjectMeshLocal); uv and smoothing by shape.
+      Result<scene::TriangleMesh> mesh = scene::ObjectMeshLocal(o);
+      if (!mesh.ok()) return mesh.status().WithContext("objects[" + std::to_string(k) + "]");
+      g.uv = o.shape == scene::Shape::kCylinder ? UvMode::kCylinder
+             : o.shape == scene::Shape::kSphere ? UvMode::kSphere
+                                                : UvMode::kObjectLocal;
+      g.smooth = o.shape == scene::Shape::kCylinder || o.shape == scene::Shape::kSphere;
+      const std::vector<Vec3d>& local = mesh->vertices;
+      for (const auto& t : mesh->faces) {
+        g.tris.push_back({static_cast<unsigned>(t[0]), static_cast<unsigned>(t[1]),
+                          static_cast<unsigned>(t[2])});
       }
       for (const auto& p : local) g.verts.push_back(o.pose * p);
       impl.AddMesh(std::move(g));

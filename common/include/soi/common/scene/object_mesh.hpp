@@ -1,0 +1,36 @@
+// A scene object as a triangle mesh: the one tessellation of the primitive shapes that the
+// simulator's renderer traces and that the close-up pipeline (host/vdgm) starts its rough model
+// from, so the two never disagree about what the true surface is. Pure functions.
+#pragma once
+
+#include <array>
+#include <filesystem>
+#include <vector>
+
+#include "soi/common/core/status.hpp"
+#include "soi/common/scene/scene.hpp"
+
+namespace soi::scene {
+
+struct TriangleMesh {
+  std::vector<Vec3d> vertices;
+  std::vector<std::array<int, 3>> faces;  // counter-clockwise seen from outside
+};
+
+// Tessellation resolution of the round shapes.
+inline constexpr int kCylinderSegments = 128;
+inline constexpr int kSphereRings = 48;
+inline constexpr int kSphereSegments = 96;
+
+// The object's surface in its own frame (Object's conventions: box and cylinder on their base,
+// a sphere about its centre, a mesh as given). kInvalidArgument naming the face for a mesh
+// index out of range.
+Result<TriangleMesh> ObjectMeshLocal(const Object& object);
+// The same in the world frame (object.pose applied).
+Result<TriangleMesh> ObjectMeshWorld(const Object& object);
+
+// Wavefront OBJ: "v x y z" and "f a b c" lines (1-based), written through a temporary and a
+// rename. Reading is the scene loader's (an object with `file:`).
+Status WriteObj(const std::filesystem::path& path, const TriangleMesh& mesh);
+
+}  // namespace soi::scene

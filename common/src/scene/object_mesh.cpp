@@ -1,0 +1,108 @@
+#include "soi/common/scene/object_mesh.hpp"
+
+#include <cmath>
+#include <fstream>
+#include <system_error>
+
+namespace soi::scene {
+
+Result<TriangleMesh> ObjectMeshLocal(const Object& o) {
+  TriangleMesh m;
+  auto& v = m.vertices;
+  auto& f = m.faces;
+  switch (o.shape) {
+    case Shape::kBox: {
+      for (int i = 0; i < 8; ++i) {
+        v.emplace_back((i & 1 ? 0.5 : -0.5) * o.size.x(), (i & 2 ? 0.5 : -0.5) * o.size.y(),
+                       i & 4 ? o.size.z() : 0.0);
+      }
+      static constexpr int kFaces[12][3] = {{0, 2, 1}, {1, 2, 3}, {4, 5, 6}, {5, 7, 6},
+                                            {0, 1, 4}, {1, 5, 4}, {2, 6, 3}, {3, 6, 7},
+                                            {0, 4, 2}, {2, 4, 6}, {1, 3, 5}, {3, 7, 5}};
+      for (const auto& t : kFaces) f.push_back({t[0], t[1], t[2]});
+      break;
+    }
+    case Shape::kCylinder: {
+      const int n = kCylinderSegments;
+      for (int i = 0; i < n; ++i) {
+        const double a = 2 * M_PI * i / n;
+        v.emplace_back(o.radius * std::cos(a), o.radius * std::sin(a), 0.0);
+        v.emplace_back(o.radius * std::cos(a), o.radius * std::sin(a), o.height);
+      }
+      const int bottom = static_cast<int>(v.size());
+      v.emplace_back(0, 0, 0);
+      v.emplace_back(0, 0, o.height);
+      for (int i = 0; i < n; ++i) {
+        const int b0 = 2 * i, b1 = 2 * ((i + 1) % n);
+        f.push_back({b0, b1, b1 + 1});
+        f.push_back({b0, b1 + 1, b0 + 1});
+        f.push_back({bottom, b1, b0});
+        f.push_back({bottom + 1, b0 + 1, b1 + 1});
+      }
+      break;
+    }
+    case Shape::kSphere: {
+      const int rings = kSphereRings, segs = kSphereSegments;
+      for (int i = 0; i <= rings; ++i) {
+        const double lat = -M_PI / 2 + M_PI * i / rings;
+        for (int j = 0; j < segs; ++j) {
+          const double lon = 2 * M_PI * j / segs;
+          v.emplace_back(o.radius * std::cos(lat) * std::cos(lon),
+                         o.radius * std::cos(lat) * std::sin(lon), o.radius * std::sin(lat));
+        }
+      }
+      for (int i = 0; i < rings; ++i) {
+        for (int j = 0; j < segs; ++j) {
+          const int a = i * segs + j, b = i * segs + (j + 1) % segs;
+          const int c = a + segs, d = b + segs;
+          if (i > 0) f.push_back({a, b, d});
+          if (i + 1 < rings) f.push_back({a, d, c});
+        }
+      }
+      break;
+    }
+    case Shape::kMesh: {
+      v = o.vertices;
+      const int nv = static_cast<int>(o.vertices.size());
+      for (std::size_t k = 0; k < o.faces.size(); ++k) {
+        for (int i : o.faces[k]) {
+          if (i < 0 || i >= nv) {
+            return InvalidArgument("faces[" + std::to_string(k) + "]: vertex index " +
+                                   std::to_string(i) + " out of range (" + std::to_string(nv) +
+                                   " vertices)");
+          }
+        }
+      }
+      f = o.faces;
+      break;
+    }
+  }
+  return m;
+}
+
+Result<TriangleMesh> ObjectMeshWorld(const Object& o) {
+  SOI_ASSIGN_OR_RETURN(TriangleMesh m, ObjectMeshLocal(o));
+  for (Vec3d& p : m.vertices) p = o.pose * p;
+  return m;
+}
+
+Status WriteObj(const std::filesystem::path& path, const TriangleMesh& mesh) {
+  const std::filesystem::path tmp = path.string() + ".tmp";
+  {
+    std::ofstream out(tmp);
+    if (!out) return IoError("cannot write " + tmp.string());
+    out.precision(9);
+    for (const Vec3d& p : mesh.vertices)
+      out << "v " << p.x() << ' ' << p.y() << ' ' << p.z() << '\n';
+    for (const auto& t : mesh.faces)
+      out << "f " << t[0] + 1 << ' ' << t[1] + 1 << ' ' << t[2] + 1 << '\n';
+    if (!out.flush()) return IoError("cannot write " + tmp.string());
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec)
+    return IoError("cannot rename " + tmp.string() + " to " + path.string() + ": " + ec.message());
+  return Status::Ok();
+}
+
+}  // namespace soi::scene

@@ -1,0 +1,212 @@
+// An object filmed for close-ups, with the simulator as the world: N pinhole cameras on a
+// hemisphere about a scene object, the simulator's rendered images, masks from its surface ids
+// (the oracle) or GrabCut (what a user has), the object's true mesh degraded into the rough
+// model, and the truth a user camera is scored against (the full scene's image, the image
+// without the object as the AR background, the object's true silhouette). Poses are the truth
+// here: an oracle the figures say they use.
+#pragma once
+
+#include <cmath>
+#include <cstdio>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/imgproc.hpp>
+#include <string>
+#include <vector>
+
+#include "soi/common/camera/camera_model.hpp"
+#include "soi/common/image/metrics.hpp"
+#include "soi/common/scene/object_mesh.hpp"
+#include "soi/common/scene/scene.hpp"
+#include "soi/host/vdgm/close_up.hpp"
+#include "soi/hw_sim/objects/rough_mesh.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
+
+namespace soi::vdgm::testing {
+
+using geom::Vec3d;
+
+inline camera::CameraSpec Pinhole(int w, int h, double f) {
+  return {"pinhole_radtan",
+          1,
+          w,
+          h,
+          {{"fx", f}, {"fy", f}, {"cx", (w - 1) / 2.0}, {"cy", (h - 1) / 2.0}}};
+}
+
+// A pinhole camera at `eye` looking at `target` (OpenCV convention: +z forward, y down), world z
+// up.
+inline geom::SE3d LookAt(const Vec3d& eye, const Vec3d& target) {
+  const Vec3d z = (target - eye).normalized();
+  Vec3d x = z.cross(Vec3d::UnitZ());
+  if (x.norm() < 1e-9) x = Vec3d::UnitX();
+  x.normalize();
+  const Vec3d y = z.cross(x);
+  Eigen::Matrix3d r;
+  r.col(0) = x;
+  r.col(1) = y;
+  r.col(2) = z;
+  return geom::SE3d(geom::SE3d::Quat(r), eye);
+}
+
+inline Vec3d OnSphere(const Vec3d& c, double radius, double azimuth_deg, double elevation_deg) {
+  const double a = azimuth_deg * M_PI / 180, e = elevation_deg * M_PI / 180;
+  return c + radius * Vec3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
+}
+
+struct Truth {
+  image::Image full, background;
+  image::Image ar;  // the ideal AR image: the object's true pixels over the background (the
+                    // full image also has the object's shadow, which no close-up renders)
+  std::vector<std::uint8_t> mask;  // the object's true silhouette
+};
+
+class CloseUpRig {
+ public:
+  // The object `name` of `scene`; cameras of w x h, focal f.
+  static Result<std::unique_ptr<CloseUpRig>> Create(const scene::Scene& scene,
+                                                    const std::string& name, int w, int h,
+                                                    double f) {
+    auto rig = std::unique_ptr<CloseUpRig>(new CloseUpRig);
+    rig->scene_ = scene;
+    for (std::size_t k = 0; k < scene.objects.size(); ++k)
+      if (scene.objects[k].name == name) rig->object_ = static_cast<int>(k);
+    if (rig->object_ < 0) return NotFound("no object " + name);
+    SOI_ASSIGN_OR_RETURN(rig->full_, sim::SceneRenderer::Create(scene));
+    scene::Scene without = scene;
+    without.objects.erase(without.objects.begin() + rig->object_);
+    SOI_ASSIGN_OR_RETURN(rig->background_, sim::SceneRenderer::Create(without));
+    SOI_ASSIGN_OR_RETURN(
+        rig->true_mesh_,
+        scene::ObjectMeshWorld(scene.objects[static_cast<std::size_t>(rig->object_)]));
+    rig->camera_ = Pinhole(w, h, f);
+    SOI_ASSIGN_OR_RETURN(rig->model_, camera::CreateCameraModel(rig->camera_));
+    Vec3d lo = rig->true_mesh_.vertices[0], hi = lo;
+    for (const Vec3d& p : rig->true_mesh_.vertices) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    rig->centre_ = 0.5 * (lo + hi);
+    rig->extent_ = (hi - lo).norm();
+    return rig;
+  }
+
+  const Vec3d& centre() const { return centre_; }
+  double extent() const { return extent_; }
+  const camera::CameraModel& camera() const { return *model_; }
+  const scene::TriangleMesh& true_mesh() const { return true_mesh_; }
+
+  Status Render(const geom::SE3d& T, Truth* t, int spp = 2) const {
+    sim::RenderOptions ro;
+    ro.samples_per_pixel = spp;
+    ro.threads = 2;
+    sim::RenderedFrame f, b;
+    SOI_RETURN_IF_ERROR(full_->Render(*model_, T, ro, &f));
+    SOI_RETURN_IF_ERROR(background_->Render(*model_, T, ro, &b));
+    t->full = std::move(f.rgb);
+    t->background = std::move(b.rgb);
+    t->mask.assign(f.ids.size(), 0);
+    const sim::SurfaceId me{sim::SurfaceKind::kObject, static_cast<std::uint32_t>(object_)};
+    for (std::size_t i = 0; i < f.ids.size(); ++i)
+      t->mask[i] = sim::SurfaceId::Unpack(f.ids[i]) == me;
+    t->ar = t->background;
+    const int w = t->ar.width();
+    for (int y = 0; y < t->ar.height(); ++y)
+      for (int x = 0; x < w; ++x)
+        if (t->mask[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
+                    static_cast<std::size_t>(x)])
+          std::copy_n(t->full.view().row(y) + 3 * x, 3, t->ar.view().row(y) + 3 * x);
+    return Status::Ok();
+  }
+
+  // N = rings x per_ring cameras at `radius` about the object, elevations spread over
+  // [min_elev, max_elev], alternate rings turned by half a step.
+  Result<std::vector<InputView>> Capture(int rings, int per_ring, double radius, double min_elev,
+                                         double max_elev, bool grabcut,
+                                         const scene::TriangleMesh* rough) const {
+    std::vector<InputView> views;
+    for (int r = 0; r < rings; ++r) {
+      const double e = rings == 1 ? min_elev : min_elev + (max_elev - min_elev) * r / (rings - 1);
+      for (int k = 0; k < per_ring; ++k) {
+        const double a = 360.0 * (k + 0.5 * (r % 2)) / per_ring;
+        InputView v;
+        v.camera = camera_;
+        v.T_world_camera = LookAt(OnSphere(centre_, radius, a, e), centre_);
+        Truth t;
+        SOI_RETURN_IF_ERROR(Render(v.T_world_camera, &t));
+        v.rgb = std::move(t.full);
+        if (grabcut) {
+          SOI_ASSIGN_OR_RETURN(DepthMap d, RoughMeshDepth(*rough, *model_, v.T_world_camera));
+          std::vector<std::uint8_t> region(d.depth.size());
+          for (std::size_t i = 0; i < region.size(); ++i) region[i] = d.depth[i] > 0;
+          SOI_ASSIGN_OR_RETURN(v.mask, GrabCutMask(v.rgb, region));
+        } else {
+          v.mask = std::move(t.mask);
+        }
+        views.push_back(std::move(v));
+      }
+    }
+    return views;
+  }
+
+ private:
+  CloseUpRig() = default;
+  scene::Scene scene_;
+  int object_ = -1;
+  std::unique_ptr<sim::SceneRenderer> full_, background_;
+  scene::TriangleMesh true_mesh_;
+  camera::CameraSpec camera_;
+  std::unique_ptr<camera::CameraModel> model_;
+  Vec3d centre_ = Vec3d::Zero();
+  double extent_ = 0;
+};
+
+struct Score {
+  double psnr_db = 0;       // over the object region: the true silhouette dilated by 8 px
+  double ssim = 0;          // the same region
+  int boundary_errors = 0;  // pixels within 8 px of the true silhouette on its wrong side
+  int silhouette_px = 0;    // length of the true silhouette, pixels
+};
+
+// The AR image against the ideal AR image.
+inline Result<Score> ScoreCloseUp(const image::Image& ar, const CloseUpFrame& frame,
+                                  const Truth& t) {
+  const int w = ar.width(), h = ar.height();
+  cv::Mat mask(h, w, CV_8UC1, const_cast<std::uint8_t*>(t.mask.data()));
+  cv::Mat bin = mask > 0, region, inner;
+  const cv::Mat k = cv::getStructuringElement(cv::MORPH_ELLIPSE, {17, 17});
+  cv::dilate(bin, region, k);
+  cv::erode(bin, inner, k);
+  cv::Mat edge;
+  cv::erode(bin, edge, cv::Mat::ones(3, 3, CV_8UC1));
+  edge = bin - edge;
+  Score s;
+  s.silhouette_px = cv::countNonZero(edge);
+  for (int y = 0; y < h; ++y) {
+    for (int x = 0; x < w; ++x) {
+      if (!region.at<std::uint8_t>(y, x) || inner.at<std::uint8_t>(y, x)) continue;
+      const bool fg = frame.alpha[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
+                                  static_cast<std::size_t>(x)] >= 0.5f;
+      s.boundary_errors += fg != (bin.at<std::uint8_t>(y, x) != 0);
+    }
+  }
+  image::Image rmask(w, h, image::PixelFormat::kGray8);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) rmask.view().row(y)[x] = region.at<std::uint8_t>(y, x);
+  image::PsnrOptions po;
+  po.mask = rmask.view();
+  SOI_ASSIGN_OR_RETURN(image::PsnrResult p, image::ComputePsnr(ar.view(), t.ar.view(), po));
+  s.psnr_db = p.psnr;
+  image::SsimOptions so;
+  cv::Mat ring;
+  cv::dilate(region, ring, cv::getStructuringElement(cv::MORPH_ELLIPSE, {11, 11}));
+  image::Image smask(w, h, image::PixelFormat::kGray8);
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) smask.view().row(y)[x] = ring.at<std::uint8_t>(y, x);
+  so.mask = smask.view();
+  SOI_ASSIGN_OR_RETURN(image::SsimResult ss, image::ComputeSsim(ar.view(), t.ar.view(), so));
+  s.ssim = ss.ssim;
+  return s;
+}
+
+}  // namespace soi::vdgm::testing
