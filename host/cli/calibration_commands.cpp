@@ -135,14 +135,18 @@ struct IntrinsicsArgs {
 
 // The mirror's image circle from the first run's frames, and every fit's field held inside it
 // (image_circle.hpp says why); what it did goes into intrinsics.json's "image_circle".
-nlohmann::json LimitFieldsToImageCircle(const char* group, const IntrinsicsArgs& a,
-                                        IntrinsicsResult* r) {
+nlohmann::json LimitFieldsToImageCircle(const IntrinsicsArgs& a, IntrinsicsResult* r) {
   ProgressReporter progress("image circle", 40);
   Result<ImageCircle> c = MeasureImageCircle(a.dirs.front(), 40, {}, [&](int done, int total) {
     progress.Set(done);
     if (done == total) progress.Finish();
   });
-  if (!c.ok()) Fail(group, kExitCannotOpen, "image circle: " + c.status().ToString());
+  if (!c.ok()) {
+    // The fits stand without it (their fields as fitted); the frames could not be read.
+    std::printf("image circle: not measured (%s); the fits' fields are kept\n",
+                c.status().ToString().c_str());
+    return {{"found", false}, {"why_not", c.status().ToString()}};
+  }
   nlohmann::json j = {{"found", c->found}, {"frames", c->frames}, {"threshold", c->threshold}};
   if (!c->found) {
     j["why_not"] = c->why_not;
@@ -235,7 +239,7 @@ void RunIntrinsics(const IntrinsicsArgs& a) {
   std::printf("%s", r.ComparisonTable().c_str());
   const nlohmann::json circle = a.keep_field
                                     ? nlohmann::json{{"found", false}, {"why_not", "--keep-field"}}
-                                    : LimitFieldsToImageCircle(group, a, &r);
+                                    : LimitFieldsToImageCircle(a, &r);
   const std::filesystem::path out(a.out);
   nlohmann::json j = IntrinsicsToJson(r);
   j["image_circle"] = circle;
