@@ -255,6 +255,15 @@ Status DepthModifier::Modify(const DepthMap& in, const ModifyOptions& o, DepthMa
     if (data[p] && data[q] && std::abs(depth_at(p) - depth_at(q)) > o.jump_edge) return false;
     return true;
   };
+  // fn(direction, neighbour pixel) for each 4-neighbour of pixel p inside the image.
+  auto for_each_neighbour = [w, h](std::size_t p, auto&& fn) {
+    const int x = static_cast<int>(p % static_cast<std::size_t>(w)),
+              y = static_cast<int>(p / static_cast<std::size_t>(w));
+    for (int d = 0; d < 4; ++d) {
+      const int xx = x + kDx[d], yy = y + kDy[d];
+      if (xx >= 0 && yy >= 0 && xx < w && yy < h) fn(d, static_cast<std::size_t>(yy * w + xx));
+    }
+  };
   std::vector<std::uint8_t> reached(n_px, 0);
   std::deque<std::size_t> queue;
   for (std::size_t p = 0; p < n_px; ++p) {
@@ -266,17 +275,12 @@ Status DepthModifier::Modify(const DepthMap& in, const ModifyOptions& o, DepthMa
   while (!queue.empty()) {
     const std::size_t p = queue.front();
     queue.pop_front();
-    const int x = static_cast<int>(p % static_cast<std::size_t>(w)),
-              y = static_cast<int>(p / static_cast<std::size_t>(w));
-    for (int d = 0; d < 4; ++d) {
-      const int xx = x + kDx[d], yy = y + kDy[d];
-      if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-      const std::size_t q = static_cast<std::size_t>(yy * w + xx);
+    for_each_neighbour(p, [&](int, std::size_t q) {
       if (!reached[q] && linked(p, q)) {
         reached[q] = 1;
         queue.push_back(q);
       }
-    }
+    });
   }
   Level l0;
   l0.w = w;
@@ -305,22 +309,17 @@ Status DepthModifier::Modify(const DepthMap& in, const ModifyOptions& o, DepthMa
   for (int k = 0; k < n; ++k) {
     const std::size_t p = static_cast<std::size_t>(l0.px[k]);
     if (data[p]) b[k] = depth_at(p);
-    const int x = static_cast<int>(p % static_cast<std::size_t>(w)),
-              y = static_cast<int>(p / static_cast<std::size_t>(w));
-    for (int d = 0; d < 4; ++d) {
-      const int xx = x + kDx[d], yy = y + kDy[d];
-      if (xx < 0 || yy < 0 || xx >= w || yy >= h) continue;
-      const std::size_t q = static_cast<std::size_t>(yy * w + xx);
-      if (!region[q]) continue;
+    for_each_neighbour(p, [&](int d, std::size_t q) {
+      if (!region[q]) return;
       if (!linked(p, q)) {
         if (d == 0 || d == 2) ++stats->jump_pairs_cut;  // each pair once
-        continue;
+        return;
       }
-      if (l0.idx[q] < 0) continue;
+      if (l0.idx[q] < 0) return;
       l0.nb[k][d] = l0.idx[q];
       l0.nw[k][d] = o.smoothness;
       if (d == 0 || d == 2) ++stats->pairs;
-    }
+    });
   }
   l0.FinishDiagonal();
 
