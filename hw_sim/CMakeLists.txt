@@ -31,15 +31,6 @@ soi_library(hw_sim_faults
   PUBLIC_LIBS soi::core)
 add_library(soi::sim_faults ALIAS soi_hw_sim_faults)
 
-# objects: what a close-up gets of an object (ar-vdgm-vdtm): its true mesh degraded into the
-# rough model an automatic reconstruction would give.
-soi_library(hw_sim_objects
-  SOURCES objects/rough_mesh.cpp
-  INCLUDE ${SOI_HW_SIM_INCLUDE}
-  PUBLIC_LIBS soi::scene soi::core
-  PRIVATE_LIBS fmt::fmt)
-add_library(soi::sim_objects ALIAS soi_hw_sim_objects)
-
 # render: the ray-traced camera (Embree 3) and AprilTag drawing from libapriltag's code tables.
 soi_library(hw_sim_render
   SOURCES render/renderer.cpp render/texture.cpp render/tag_pattern.cpp
@@ -47,6 +38,18 @@ soi_library(hw_sim_render
   PUBLIC_LIBS soi::camera soi::scene soi::image
   PRIVATE_LIBS soi::raytrace embree soi::apriltag Threads::Threads)
 add_library(soi::sim_render ALIAS soi_hw_sim_render)
+
+# objects: what a close-up gets of an object (ar-vdgm-vdtm): its true mesh degraded into the
+# rough model an automatic reconstruction would give, and the object filmed (soi-sim
+# object-capture). object_capture.cpp opts out of -Wnull-dereference: GCC 12's false positive
+# inside nlohmann::json.
+soi_library(hw_sim_objects
+  SOURCES objects/rough_mesh.cpp objects/object_capture.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::scene soi::core
+  PRIVATE_LIBS soi::sim_render soi::camera soi::image nlohmann_json::nlohmann_json fmt::fmt)
+add_library(soi::sim_objects ALIAS soi_hw_sim_objects)
+set_source_files_properties(objects/object_capture.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 
 # truth: the true image from any pose, for scoring (host evaluation commands link only this).
 soi_library(hw_sim_truth
@@ -82,7 +85,7 @@ add_library(soi::sim_client ALIAS soi_hw_sim_client)
 
 # soi-sim: the simulator process.
 add_executable(soi-sim tools/soi_sim_main.cpp)
-target_link_libraries(soi-sim PRIVATE soi::sim_control soi::sim_render CLI11::CLI11)
+target_link_libraries(soi-sim PRIVATE soi::sim_control soi::sim_render soi::sim_objects CLI11::CLI11)
 soi_project_target(soi-sim)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string as inlined into CLI11's
 # option parsing (a false positive; host/cli does the same).

@@ -30,3 +30,20 @@ if(TARGET close_up_bench)
   # nlohmann::json accessors trip GCC 12's -Wnull-dereference (a false positive, as elsewhere).
   target_compile_options(close_up_bench PRIVATE -Wno-null-dereference)
 endif()
+
+# `soi-sim object-capture` and `soi close-up` as processes (when both are part of the build).
+if(TARGET soi AND TARGET soi-sim)
+  soi_gtest(vdgm_cli_tests LABEL unit TIMEOUT 600
+    SOURCES unit/host/vdgm_cli_test.cpp
+    LIBS nlohmann_json::nlohmann_json)
+  target_compile_definitions(vdgm_cli_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}"
+                                                     SOI_CLI_PATH="$<TARGET_FILE:soi>"
+                                                     SOI_SIM_PATH="$<TARGET_FILE:soi-sim>")
+  target_compile_options(vdgm_cli_tests PRIVATE -Wno-null-dereference)
+  add_dependencies(vdgm_cli_tests soi soi-sim)
+endif()
+
+soi_fuzzer(object_capture_fuzzer
+  SOURCES fuzz/object_capture_fuzzer.cpp
+  LIBS soi::vdgm
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/object_capture_fuzzer)

@@ -42,6 +42,8 @@ void RegisterExportCommands(CLI::App& app);
 void RegisterErrorModelCommands(CLI::App& app);
 // `soi plan-fiducials` (docs/fiducial-planning.md).
 void RegisterPlanningCommands(CLI::App& app);
+// `soi close-up`: object close-ups for AR (close_up_commands.cpp).
+void RegisterCloseUpCommands(CLI::App& app);
 // `soi track` (offline fiducial detection, docs/tracking-offline.md).
 void RegisterTrackCommands(CLI::App& app);
 // `soi walk` (the walkthrough viewer, docs/viewer.md).

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterPlanningCommands(app);
   soi::cli::RegisterRenderCommands(app);
   soi::cli::RegisterFeaturesCommands(app);
+  soi::cli::RegisterCloseUpCommands(app);
   soi::cli::RegisterCompressCommands(app);
   soi::cli::RegisterTrackCommands(app);
   soi::cli::RegisterWalkCommands(app);

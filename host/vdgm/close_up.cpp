@@ -332,7 +332,6 @@ Status CloseUpRenderer::Render(const camera::CameraModel& user, const geom::SE3d
                 wb * m.vertex_colour[static_cast<std::size_t>(tri[1])] +
                 (1 - wa - wb) * m.vertex_colour[static_cast<std::size_t>(tri[2])],
             1.0);
-        ++stats->object_pixels;
         continue;
       }
       // Eq. 4-5: the most similar view that sees p.

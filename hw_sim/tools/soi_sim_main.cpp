@@ -26,10 +26,12 @@
 #include "soi/common/camera/camera_compare.hpp"
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/core/log.hpp"
+#include "soi/common/core/progress.hpp"
 #include "soi/common/scene/find.hpp"
 #include "soi/hw_sim/control/control_server.hpp"
 #include "soi/hw_sim/frames/camera_assembly.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
+#include "soi/hw_sim/objects/object_capture.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 #include "soi/hw_sim/world/survey.hpp"
 #include "soi/hw_sim/world/world.hpp"
@@ -161,14 +163,56 @@ int RunSurvey(int argc, char** argv) {
   return 0;
 }
 
+// `soi-sim object-capture SCENE --object NAME --out DIR`: an object filmed for close-ups
+// (object_capture.hpp), the directory `soi close-up` reads.
+int RunObjectCapture(int argc, char** argv) {
+  CLI::App app{"soi-sim object-capture: an object filmed for close-ups (docs/vdgm.md)"};
+  std::string scene_arg, out_dir, scenes_dir, size = "320x240";
+  ObjectCaptureOptions o;
+  app.add_option("scene", scene_arg, "built-in scene name or scene file")->required();
+  app.add_option("--object", o.object, "the scene object to film")->required();
+  app.add_option("--out", out_dir, "the capture directory to write")->required();
+  app.add_option("--scenes-dir", scenes_dir, "look up scene names here first");
+  app.add_option("--size", size, "image size WxH");
+  app.add_option("--focal", o.focal_px, "focal length, pixels");
+  app.add_option("--rings", o.rings, "rings of input cameras");
+  app.add_option("--per-ring", o.per_ring, "input cameras per ring");
+  app.add_option("--radius", o.radius_m, "input cameras' distance from the object (m)");
+  app.add_option("--users", o.users, "user cameras (AR views) on a ring");
+  app.add_option("--user-distance", o.user_distance_m, "user cameras' distance (m)");
+  app.add_option("--user-elevation", o.user_elevation_deg, "user cameras' elevation (deg)");
+  app.add_option("--seed", o.rough.seed, "seed of the rough mesh's degradation");
+  CLI11_PARSE(app, argc, argv);
+  if (std::sscanf(size.c_str(), "%dx%d", &o.width, &o.height) != 2)
+    return Fail("--size " + size + ": expected WxH, e.g. 320x240");
+  std::vector<std::filesystem::path> first_dirs;
+  if (!scenes_dir.empty()) first_dirs.emplace_back(scenes_dir);
+  const Result<std::filesystem::path> scene_path = scene::FindScene(scene_arg, first_dirs);
+  if (!scene_path.ok()) return Fail(scene_path.status().message());
+  Result<scene::Scene> sc = scene::LoadScene(*scene_path);
+  if (!sc.ok()) return Fail(sc.status().message());
+  ProgressReporter progress("object capture", o.rings * o.per_ring + o.users);
+  const Status st = CaptureObject(*sc, o, out_dir, [&](int done, int) { progress.Set(done); });
+  progress.Finish();
+  if (!st.ok()) return Fail(st.message());
+  std::printf(
+      "soi-sim object-capture: '%s' of '%s', %d views and %d user cameras -> %s (poses: "
+      "the simulator's, an oracle)\n",
+      o.object.c_str(), sc->name.c_str(), o.rings * o.per_ring, o.users, out_dir.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc > 1 && std::strcmp(argv[1], "survey") == 0) return RunSurvey(argc - 1, argv + 1);
+  if (argc > 1 && std::strcmp(argv[1], "object-capture") == 0)
+    return RunObjectCapture(argc - 1, argv + 1);
   CLI::App app{"soi-sim: the Sea of Images hardware simulator"};
   app.footer(
       "Also: soi-sim survey SCENE -o MAP.yaml, the scene's fiducial map as a survey records it "
-      "(soi-sim survey --help).");
+      "(soi-sim survey --help); soi-sim object-capture SCENE --object NAME --out DIR, an object "
+      "filmed for close-ups (soi-sim object-capture --help).");
   std::string scene_arg, modbus_pty, modbus_tcp, control, start_arg, truth_log;
   std::string scenes_dir;
   std::string log_level = "info";

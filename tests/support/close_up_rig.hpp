@@ -18,6 +18,7 @@
 #include "soi/common/image/metrics.hpp"
 #include "soi/common/scene/object_mesh.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/host/vdgm/capture_file.hpp"
 #include "soi/host/vdgm/close_up.hpp"
 #include "soi/hw_sim/objects/rough_mesh.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
@@ -161,52 +162,12 @@ class CloseUpRig {
   double extent_ = 0;
 };
 
-struct Score {
-  double psnr_db = 0;       // over the object region: the true silhouette dilated by 8 px
-  double ssim = 0;          // the same region
-  int boundary_errors = 0;  // pixels within 8 px of the true silhouette on its wrong side
-  int silhouette_px = 0;    // length of the true silhouette, pixels
-};
+using Score = CloseUpScore;
 
-// The AR image against the ideal AR image.
+// The AR image against the ideal AR image (the library's scoring, vdgm::ScoreCloseUp).
 inline Result<Score> ScoreCloseUp(const image::Image& ar, const CloseUpFrame& frame,
                                   const Truth& t) {
-  const int w = ar.width(), h = ar.height();
-  cv::Mat mask(h, w, CV_8UC1, const_cast<std::uint8_t*>(t.mask.data()));
-  cv::Mat bin = mask > 0, region, inner;
-  const cv::Mat k = cv::getStructuringElement(cv::MORPH_ELLIPSE, {17, 17});
-  cv::dilate(bin, region, k);
-  cv::erode(bin, inner, k);
-  cv::Mat edge;
-  cv::erode(bin, edge, cv::Mat::ones(3, 3, CV_8UC1));
-  edge = bin - edge;
-  Score s;
-  s.silhouette_px = cv::countNonZero(edge);
-  for (int y = 0; y < h; ++y) {
-    for (int x = 0; x < w; ++x) {
-      if (!region.at<std::uint8_t>(y, x) || inner.at<std::uint8_t>(y, x)) continue;
-      const bool fg = frame.alpha[static_cast<std::size_t>(y) * static_cast<std::size_t>(w) +
-                                  static_cast<std::size_t>(x)] >= 0.5f;
-      s.boundary_errors += fg != (bin.at<std::uint8_t>(y, x) != 0);
-    }
-  }
-  image::Image rmask(w, h, image::PixelFormat::kGray8);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) rmask.view().row(y)[x] = region.at<std::uint8_t>(y, x);
-  image::PsnrOptions po;
-  po.mask = rmask.view();
-  SOI_ASSIGN_OR_RETURN(image::PsnrResult p, image::ComputePsnr(ar.view(), t.ar.view(), po));
-  s.psnr_db = p.psnr;
-  image::SsimOptions so;
-  cv::Mat ring;
-  cv::dilate(region, ring, cv::getStructuringElement(cv::MORPH_ELLIPSE, {11, 11}));
-  image::Image smask(w, h, image::PixelFormat::kGray8);
-  for (int y = 0; y < h; ++y)
-    for (int x = 0; x < w; ++x) smask.view().row(y)[x] = ring.at<std::uint8_t>(y, x);
-  so.mask = smask.view();
-  SOI_ASSIGN_OR_RETURN(image::SsimResult ss, image::ComputeSsim(ar.view(), t.ar.view(), so));
-  s.ssim = ss.ssim;
-  return s;
+  return vdgm::ScoreCloseUp(ar, frame.alpha, t.ar, t.mask);
 }
 
 }  // namespace soi::vdgm::testing

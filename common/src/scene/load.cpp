@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "soi/common/scene/fiducial_entry.hpp"
+#include "soi/common/scene/object_mesh.hpp"
 #include "soi/common/scene/scene.hpp"
 
 namespace soi::scene {
@@ -19,8 +20,6 @@ constexpr double kDeg = M_PI / 180.0;
 
 // Bounds on list sizes so that hostile files cannot make the loader allocate without limit.
 constexpr std::size_t kMaxItems = 100000;
-
-Status ReadObj(const std::filesystem::path& path, Object& o);
 
 Vec3d Vec3(const Node& parent, std::string_view key, const NumberSpec& spec) {
   const auto v = parent.Numbers(key, spec, 3);
@@ -174,8 +173,11 @@ Object ReadObject(const Node& n, std::size_t index, const std::filesystem::path*
           const std::filesystem::path p = *base_dir / rel;
           if (p.extension() != ".obj") {
             n["file"].Error("expected a Wavefront .obj file, got '" + rel + "'");
-          } else if (const Status st = ReadObj(p, o); !st.ok()) {
-            n["file"].Error(st.message());
+          } else if (Result<TriangleMesh> m = ReadObj(p); !m.ok()) {
+            n["file"].Error(m.status().message());
+          } else {
+            o.vertices = std::move(m->vertices);
+            o.faces = std::move(m->faces);
           }
         }
         break;
@@ -243,58 +245,6 @@ Lighting ReadLighting(const Node& n) {
     }
   }
   return l;
-}
-
-// Wavefront OBJ subset: "v x y z" and "f i j k ..." (1-based or negative indices, "i/t/n"
-// forms); polygons are fanned. Other records (vn, vt, o, g, usemtl, s) are ignored.
-Status ReadObj(const std::filesystem::path& path, Object& o) {
-  std::error_code ec;
-  if (!std::filesystem::is_regular_file(path, ec))
-    return NotFound(path.string() + ": no such mesh file");
-  if (std::filesystem::file_size(path, ec) > (64u << 20)) {
-    return InvalidArgument(path.string() + ": mesh file larger than 64 MiB");
-  }
-  std::ifstream in(path);
-  std::string line;
-  int line_no = 0;
-  while (std::getline(in, line)) {
-    ++line_no;
-    std::istringstream ls(line);
-    std::string tag;
-    if (!(ls >> tag) || tag[0] == '#') continue;
-    if (tag == "v") {
-      double x = 0, y = 0, z = 0;
-      if (!(ls >> x >> y >> z)) {
-        return ParseError(fmt::format("{}:{}: expected 'v x y z'", path.string(), line_no));
-      }
-      o.vertices.emplace_back(x, y, z);
-    } else if (tag == "f") {
-      std::vector<int> idx;
-      std::string tok;
-      while (ls >> tok) {
-        int i = 0;
-        const auto [ptr, err] = std::from_chars(tok.data(), tok.data() + tok.size(), i);
-        const int n = static_cast<int>(o.vertices.size());
-        const int resolved = i < 0 ? n + i : i - 1;
-        if (err != std::errc() || (ptr != tok.data() + tok.size() && *ptr != '/') || i == 0 ||
-            resolved < 0 || resolved >= n) {
-          return ParseError(
-              fmt::format("{}:{}: face vertex '{}' is not an index of the {} "
-                          "vertices so far",
-                          path.string(), line_no, tok, n));
-        }
-        idx.push_back(resolved);
-      }
-      if (idx.size() < 3) {
-        return ParseError(
-            fmt::format("{}:{}: a face needs at least 3 vertices", path.string(), line_no));
-      }
-      for (std::size_t k = 1; k + 1 < idx.size(); ++k)
-        o.faces.push_back({idx[0], idx[k], idx[k + 1]});
-    }
-  }
-  if (o.faces.empty()) return ParseError(path.string() + ": no faces");
-  return Status::Ok();
 }
 
 void AppendBox(Proxy& p, const Vec3d& lo, const Vec3d& hi) {

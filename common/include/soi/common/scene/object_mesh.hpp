@@ -30,7 +30,11 @@ Result<TriangleMesh> ObjectMeshLocal(const Object& object);
 Result<TriangleMesh> ObjectMeshWorld(const Object& object);
 
 // Wavefront OBJ: "v x y z" and "f a b c" lines (1-based), written through a temporary and a
-// rename. Reading is the scene loader's (an object with `file:`).
+// rename.
 Status WriteObj(const std::filesystem::path& path, const TriangleMesh& mesh);
+// The OBJ subset every mesh file here uses: "v x y z" and "f i j k ..." (1-based or negative
+// indices, "i/t/n" forms; polygons fanned; other records ignored). Errors name the file and line;
+// files over 64 MiB are refused.
+Result<TriangleMesh> ReadObj(const std::filesystem::path& path);
 
 }  // namespace soi::scene
