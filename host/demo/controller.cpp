@@ -449,6 +449,27 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
     }
     html += "</p>\n";
   }
+  if (figures.contains("close_ups")) {
+    html += Section("Object close-ups (VDGM + VDTM)");
+    html += Paragraph(
+        "Each close-up object of the scene filmed by 24 pinhole cameras, its true mesh degraded "
+        "into a rough model, GrabCut masks seeded by it; the AR images of eight user cameras "
+        "against the ideal AR image (PSNR and SSIM over the object's region, boundary errors "
+        "along its true silhouette). The poses are the simulator's: an oracle (docs/vdgm.md).");
+    std::vector<std::vector<std::string>> rows;
+    for (const auto& [name, sm] : figures["close_ups"].items()) {
+      for (const char* method : {"model", "vdtm", "vdgm"}) {
+        const nlohmann::json& m = sm.value(method, nlohmann::json::object());
+        rows.push_back({name, method, Cell(m.value("mean_psnr_db", 0.0)),
+                        Cell(m.value("mean_ssim", 0.0)),
+                        std::to_string(m.value("boundary_errors", 0)),
+                        Cell(m.value("mean_ms", 0.0))});
+      }
+      link("close-ups/" + name + "/render/index.html", name + ": every user camera, side by side");
+    }
+    html += report::HtmlTable(
+        {"object", "method", "mean PSNR (dB)", "mean SSIM", "boundary errors", "ms per frame"}, rows);
+  }
   if (figures.contains("walkthrough")) {
     html += Section("Walkthrough");
     if (fs::exists(out / "walkthrough.webm"))
@@ -566,7 +587,9 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   } remove_run_dir{run_dir};
 
   const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
-  d.stage_count_ = 14;
+  // The close-ups run only for scenes that declare close-up objects (the plan says so).
+  const bool close_ups = plan.Runs(scene::Stage::kObjectCloseUps);
+  d.stage_count_ = close_ups ? 15 : 14;
   char intro[64];
   std::snprintf(intro, sizeof(intro), "%.2f", spacing);
   Say(o.print,
@@ -1067,6 +1090,43 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
           });
       !stage.ok())
     return stage;
+
+  if (close_ups) {
+    if (Status stage = d.Stage(
+            "object close-ups (soi-sim object-capture, soi close-up: model, VDTM, VDGM+VDTM "
+            "against the simulator's truth; the simulator's poses, an oracle)",
+            [&]() -> Result<std::string> {
+              std::string line;
+              for (const scene::Object& obj : scene->objects) {
+                if (!obj.close_up) continue;
+                const fs::path dir = out / "close-ups" / obj.name;
+                const Result<int> rc = RunToEnd(
+                    d.sim_exe_,
+                    {"object-capture", scene_file.string(), "--object", obj.name, "--out",
+                     dir.string()},
+                    out / "logs" / ("object-capture-" + obj.name + ".out"),
+                    out / "logs" / ("object-capture-" + obj.name + ".log"));
+                if (!rc.ok() || *rc != 0) {
+                  return Internal("soi-sim object-capture " + obj.name + " failed; see " +
+                                  (out / "logs" / ("object-capture-" + obj.name + ".log")).string());
+                }
+                SOI_RETURN_IF_ERROR(d.RunSoi("close-up-" + obj.name,
+                                             {"close-up", dir.string(), "--out",
+                                              (dir / "render").string()}));
+                SOI_ASSIGN_OR_RETURN(const nlohmann::json f, ReadJson(dir / "render" / "frames.json"));
+                figures["close_ups"][obj.name] = f["summary"];
+                const nlohmann::json& sm = f["summary"];
+                line += fmt::format("{}{}: model {:.2f} / VDTM {:.2f} / VDGM+VDTM {:.2f} dB",
+                                    line.empty() ? "" : "; ", obj.name,
+                                    sm["model"].value("mean_psnr_db", 0.0),
+                                    sm["vdtm"].value("mean_psnr_db", 0.0),
+                                    sm["vdgm"].value("mean_psnr_db", 0.0));
+              }
+              return line;
+            });
+        !stage.ok())
+      return stage;
+  }
 
   DemoRunSummary sum;
   sum.scene = scene->name;

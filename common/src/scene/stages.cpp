@@ -25,7 +25,6 @@ constexpr std::array<std::string_view, static_cast<std::size_t>(Stage::kCount)> 
 // implemented", never as running.
 constexpr bool Implemented(Stage stage) {
   switch (stage) {
-    case Stage::kObjectCloseUps:
     case Stage::kSpacetimeTetrahedra: return false;
     default: return true;
   }

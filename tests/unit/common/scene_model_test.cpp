@@ -205,16 +205,15 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
   EXPECT_THAT(a.ToString(), HasSubstr("globalized features: runs (static scene)\n"));
   EXPECT_TRUE(a.NotImplemented().empty());
   EXPECT_TRUE(StageImplemented(Stage::kGlobalizedFeatures));
-  // Needed by a scene with close-up objects, but without code: reported so, never as running.
+  // A scene with close-up objects runs the close-ups (host/vdgm, soi close-up).
   Capabilities close_ups = static_proxy;
   close_ups.close_up_objects = true;
   const StagePlan with_close_ups = PlanStages(close_ups);
-  EXPECT_FALSE(with_close_ups.Runs(Stage::kObjectCloseUps));
+  EXPECT_TRUE(with_close_ups.Runs(Stage::kObjectCloseUps));
   EXPECT_THAT(with_close_ups.ToString(),
-              HasSubstr("VDGM/VDTM object close-ups: not implemented (the scene "
-                        "needs it: the scene has close-up objects)\n"));
-  ASSERT_EQ(with_close_ups.NotImplemented().size(), 1u);
-  EXPECT_FALSE(StageImplemented(Stage::kObjectCloseUps));
+              HasSubstr("VDGM/VDTM object close-ups: runs (the scene has close-up objects)\n"));
+  EXPECT_TRUE(with_close_ups.NotImplemented().empty());
+  EXPECT_TRUE(StageImplemented(Stage::kObjectCloseUps));
   EXPECT_TRUE(StageImplemented(Stage::kBundleAdjustment));
   EXPECT_TRUE(a.Runs(Stage::kTracking));
   EXPECT_FALSE(a.Runs(Stage::kObjectCloseUps));
@@ -228,8 +227,8 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
   EXPECT_FALSE(b.Runs(Stage::kProxyRegistration));
   EXPECT_FALSE(b.Runs(Stage::kGlobalizedFeatures));
   EXPECT_FALSE(b.Runs(Stage::kBundleAdjustment));
-  EXPECT_FALSE(b.Runs(Stage::kObjectCloseUps));  // needed, not implemented
-  EXPECT_EQ(b.NotImplemented().size(), 2u);      // spacetime tetrahedra, close-ups
+  EXPECT_TRUE(b.Runs(Stage::kObjectCloseUps));
+  EXPECT_EQ(b.NotImplemented().size(), 1u);  // spacetime tetrahedra
   EXPECT_TRUE(b.Runs(Stage::kCapture));
   std::vector<std::string> skipped;
   for (const auto& d : b.Skipped()) skipped.push_back(d.ToString());
@@ -245,8 +244,8 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
 
   const auto scene = LoadScene(kDir + "l_hall.yaml");
   ASSERT_TRUE(scene.ok());
-  EXPECT_FALSE(scene->Plan().Runs(Stage::kObjectCloseUps));
-  EXPECT_FALSE(
+  EXPECT_TRUE(scene->Plan().Runs(Stage::kObjectCloseUps));  // its vase
+  EXPECT_TRUE(
       scene->Plan().decisions[static_cast<std::size_t>(Stage::kObjectCloseUps)].implemented);
 }
 
