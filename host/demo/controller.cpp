@@ -460,15 +460,15 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
     for (const auto& [name, sm] : figures["close_ups"].items()) {
       for (const char* method : {"model", "vdtm", "vdgm"}) {
         const nlohmann::json& m = sm.value(method, nlohmann::json::object());
-        rows.push_back({name, method, Cell(m.value("mean_psnr_db", 0.0)),
-                        Cell(m.value("mean_ssim", 0.0)),
-                        std::to_string(m.value("boundary_errors", 0)),
-                        Cell(m.value("mean_ms", 0.0))});
+        rows.push_back(
+            {name, method, Cell(m.value("mean_psnr_db", 0.0)), Cell(m.value("mean_ssim", 0.0)),
+             std::to_string(m.value("boundary_errors", 0)), Cell(m.value("mean_ms", 0.0))});
       }
       link("close-ups/" + name + "/render/index.html", name + ": every user camera, side by side");
     }
     html += report::HtmlTable(
-        {"object", "method", "mean PSNR (dB)", "mean SSIM", "boundary errors", "ms per frame"}, rows);
+        {"object", "method", "mean PSNR (dB)", "mean SSIM", "boundary errors", "ms per frame"},
+        rows);
   }
   if (figures.contains("walkthrough")) {
     html += Section("Walkthrough");
@@ -1100,27 +1100,28 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
               for (const scene::Object& obj : scene->objects) {
                 if (!obj.close_up) continue;
                 const fs::path dir = out / "close-ups" / obj.name;
-                const Result<int> rc = RunToEnd(
-                    d.sim_exe_,
-                    {"object-capture", scene_file.string(), "--object", obj.name, "--out",
-                     dir.string()},
-                    out / "logs" / ("object-capture-" + obj.name + ".out"),
-                    out / "logs" / ("object-capture-" + obj.name + ".log"));
+                const Result<int> rc =
+                    RunToEnd(d.sim_exe_,
+                             {"object-capture", scene_file.string(), "--object", obj.name, "--out",
+                              dir.string()},
+                             out / "logs" / ("object-capture-" + obj.name + ".out"),
+                             out / "logs" / ("object-capture-" + obj.name + ".log"));
                 if (!rc.ok() || *rc != 0) {
-                  return Internal("soi-sim object-capture " + obj.name + " failed; see " +
-                                  (out / "logs" / ("object-capture-" + obj.name + ".log")).string());
+                  return Internal(
+                      "soi-sim object-capture " + obj.name + " failed; see " +
+                      (out / "logs" / ("object-capture-" + obj.name + ".log")).string());
                 }
-                SOI_RETURN_IF_ERROR(d.RunSoi("close-up-" + obj.name,
-                                             {"close-up", dir.string(), "--out",
-                                              (dir / "render").string()}));
-                SOI_ASSIGN_OR_RETURN(const nlohmann::json f, ReadJson(dir / "render" / "frames.json"));
+                SOI_RETURN_IF_ERROR(
+                    d.RunSoi("close-up-" + obj.name,
+                             {"close-up", dir.string(), "--out", (dir / "render").string()}));
+                SOI_ASSIGN_OR_RETURN(const nlohmann::json f,
+                                     ReadJson(dir / "render" / "frames.json"));
                 figures["close_ups"][obj.name] = f["summary"];
                 const nlohmann::json& sm = f["summary"];
-                line += fmt::format("{}{}: model {:.2f} / VDTM {:.2f} / VDGM+VDTM {:.2f} dB",
-                                    line.empty() ? "" : "; ", obj.name,
-                                    sm["model"].value("mean_psnr_db", 0.0),
-                                    sm["vdtm"].value("mean_psnr_db", 0.0),
-                                    sm["vdgm"].value("mean_psnr_db", 0.0));
+                line += fmt::format(
+                    "{}{}: model {:.2f} / VDTM {:.2f} / VDGM+VDTM {:.2f} dB",
+                    line.empty() ? "" : "; ", obj.name, sm["model"].value("mean_psnr_db", 0.0),
+                    sm["vdtm"].value("mean_psnr_db", 0.0), sm["vdgm"].value("mean_psnr_db", 0.0));
               }
               return line;
             });
