@@ -66,17 +66,48 @@ struct CloseUpRenderer::Impl {
 namespace {
 
 // The rough mesh's depth (distance along the pixel ray) at a camera, and the face each pixel
-// sees.
-DepthMap CastDepth(const raytrace::ProxyGeometry& mesh, const camera::CameraModel& cam,
-                   const geom::SE3d& T_world_camera, std::vector<std::uint32_t>* faces) {
+// sees. Rays are cast only inside the projection of the mesh's bounding box when every corner is
+// in front of a pinhole camera (the box's image then bounds the mesh's; the margin covers a mild
+// lens distortion), over the whole image otherwise.
+DepthMap CastDepth(const raytrace::ProxyGeometry& mesh, const scene::TriangleMesh& verts,
+                   const camera::CameraModel& cam, const geom::SE3d& T_world_camera,
+                   std::vector<std::uint32_t>* faces) {
   DepthMap d;
   d.width = cam.width();
   d.height = cam.height();
   d.depth.assign(static_cast<std::size_t>(d.width) * static_cast<std::size_t>(d.height), 0.0f);
   if (faces) faces->assign(d.depth.size(), raytrace::ProxyHit::kNoTriangle);
+  int x0 = 0, y0 = 0, x1 = d.width - 1, y1 = d.height - 1;
+  if (std::string(cam.ModelName()) == "pinhole_radtan" && !verts.vertices.empty()) {
+    Vec3d lo = verts.vertices[0], hi = lo;
+    for (const Vec3d& p : verts.vertices) {
+      lo = lo.cwiseMin(p);
+      hi = hi.cwiseMax(p);
+    }
+    const geom::SE3d T_camera_world = T_world_camera.inverse();
+    double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
+    bool all = true;
+    for (int c = 0; c < 8 && all; ++c) {
+      const Vec3d corner(c & 1 ? hi.x() : lo.x(), c & 2 ? hi.y() : lo.y(), c & 4 ? hi.z() : lo.z());
+      Eigen::Vector2d px;
+      all = cam.Project(T_camera_world * corner, &px);
+      if (!all) break;
+      u0 = std::min(u0, px.x());
+      v0 = std::min(v0, px.y());
+      u1 = std::max(u1, px.x());
+      v1 = std::max(v1, px.y());
+    }
+    if (all) {
+      const double margin = 4 + 0.02 * std::max(d.width, d.height);
+      x0 = std::max(0, static_cast<int>(std::floor(u0 - margin)));
+      y0 = std::max(0, static_cast<int>(std::floor(v0 - margin)));
+      x1 = std::min(d.width - 1, static_cast<int>(std::ceil(u1 + margin)));
+      y1 = std::min(d.height - 1, static_cast<int>(std::ceil(v1 + margin)));
+    }
+  }
   camera::Ray ray;
-  for (int y = 0; y < d.height; ++y) {
-    for (int x = 0; x < d.width; ++x) {
+  for (int y = y0; y <= y1; ++y) {
+    for (int x = x0; x <= x1; ++x) {
       if (!cam.Unproject({x, y}, &ray)) continue;
       const Vec3d o = T_world_camera * ray.origin;
       const Vec3d dir = T_world_camera.rotate(ray.direction).normalized();
@@ -192,7 +223,7 @@ Result<std::unique_ptr<CloseUpRenderer>> CloseUpRenderer::Create(const scene::Tr
     v.centre = in.T_world_camera.translation();
     v.rgb = std::move(in.rgb);
     v.mask = std::move(in.mask);
-    v.mesh_depth = CastDepth(impl->mesh, *v.camera, v.T_world_camera, nullptr);
+    v.mesh_depth = CastDepth(impl->mesh, impl->rough, *v.camera, v.T_world_camera, nullptr);
     impl->views.push_back(std::move(v));
   }
   // The cameras' directions from the object on the sphere (navspace's Delaunay, CGAL).
@@ -261,7 +292,7 @@ Status CloseUpRenderer::Render(const camera::CameraModel& user, const geom::SE3d
   for (int y = 0; y < h; ++y) std::fill_n(out->rgb.view().row(y), 3 * w, std::uint8_t{0});
 
   Clock::time_point t0 = Clock::now();
-  m.rough_depth = CastDepth(m.mesh, user, T_world_user, &m.hit_face);
+  m.rough_depth = CastDepth(m.mesh, m.rough, user, T_world_user, &m.hit_face);
   for (float d : m.rough_depth.depth) stats->mesh_pixels += d > 0;
   stats->depth_ms = MsSince(t0);
   const DepthMap* depth = &m.rough_depth;
@@ -461,7 +492,7 @@ Result<DepthMap> RoughMeshDepth(const scene::TriangleMesh& rough, const camera::
   scene::TriangleMesh kept;
   int dropped = 0;
   SOI_ASSIGN_OR_RETURN(raytrace::ProxyGeometry g, BuildMesh(rough, &kept, &dropped));
-  return CastDepth(g, cam, T_world_camera, nullptr);
+  return CastDepth(g, kept, cam, T_world_camera, nullptr);
 }
 
 }  // namespace soi::vdgm
