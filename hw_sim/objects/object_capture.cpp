@@ -17,24 +17,6 @@ namespace {
 
 using scene::Vec3d;
 
-// OpenCV convention: +z forward, y down; world z up.
-geom::SE3d LookAt(const Vec3d& eye, const Vec3d& target) {
-  const Vec3d z = (target - eye).normalized();
-  Vec3d x = z.cross(Vec3d::UnitZ());
-  if (x.norm() < 1e-9) x = Vec3d::UnitX();
-  x.normalize();
-  Eigen::Matrix3d r;
-  r.col(0) = x;
-  r.col(1) = z.cross(x);
-  r.col(2) = z;
-  return geom::SE3d(geom::SE3d::Quat(r), eye);
-}
-
-Vec3d OnSphere(const Vec3d& c, double radius, double azimuth_deg, double elevation_deg) {
-  const double a = azimuth_deg * M_PI / 180, e = elevation_deg * M_PI / 180;
-  return c + radius * Vec3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
-}
-
 nlohmann::json PoseJson(const geom::SE3d& T) {
   const Eigen::Quaterniond q = T.rotation();
   const Vec3d t = T.translation();
@@ -53,6 +35,32 @@ Status WriteMask(const std::filesystem::path& p, const std::vector<std::uint8_t>
 }
 
 }  // namespace
+
+camera::CameraSpec PinholeSpec(int width, int height, double focal_px) {
+  return {
+      "pinhole_radtan",
+      1,
+      width,
+      height,
+      {{"fx", focal_px}, {"fy", focal_px}, {"cx", (width - 1) / 2.0}, {"cy", (height - 1) / 2.0}}};
+}
+
+geom::SE3d LookAt(const Vec3d& eye, const Vec3d& target) {
+  const Vec3d z = (target - eye).normalized();
+  Vec3d x = z.cross(Vec3d::UnitZ());
+  if (x.norm() < 1e-9) x = Vec3d::UnitX();
+  x.normalize();
+  Eigen::Matrix3d r;
+  r.col(0) = x;
+  r.col(1) = z.cross(x);
+  r.col(2) = z;
+  return geom::SE3d(geom::SE3d::Quat(r), eye);
+}
+
+Vec3d OnSphere(const Vec3d& c, double radius, double azimuth_deg, double elevation_deg) {
+  const double a = azimuth_deg * M_PI / 180, e = elevation_deg * M_PI / 180;
+  return c + radius * Vec3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
+}
 
 Status ObjectCaptureOptions::Validate() const {
   if (object.empty()) return InvalidArgument("object capture: --object names the scene object");
@@ -111,14 +119,7 @@ Status CaptureObject(const scene::Scene& scene, const ObjectCaptureOptions& o,
     hi = hi.cwiseMax(p);
   }
   const Vec3d centre = 0.5 * (lo + hi);
-  const camera::CameraSpec spec{"pinhole_radtan",
-                                1,
-                                o.width,
-                                o.height,
-                                {{"fx", o.focal_px},
-                                 {"fy", o.focal_px},
-                                 {"cx", (o.width - 1) / 2.0},
-                                 {"cy", (o.height - 1) / 2.0}}};
+  const camera::CameraSpec spec = PinholeSpec(o.width, o.height, o.focal_px);
   SOI_ASSIGN_OR_RETURN(std::unique_ptr<camera::CameraModel> cam, camera::CreateCameraModel(spec));
   RenderOptions rop;
   rop.samples_per_pixel = o.samples_per_pixel;

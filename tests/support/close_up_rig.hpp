@@ -20,6 +20,7 @@
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/vdgm/capture_file.hpp"
 #include "soi/host/vdgm/close_up.hpp"
+#include "soi/hw_sim/objects/object_capture.hpp"
 #include "soi/hw_sim/objects/rough_mesh.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
 
@@ -27,33 +28,8 @@ namespace soi::vdgm::testing {
 
 using geom::Vec3d;
 
-inline camera::CameraSpec Pinhole(int w, int h, double f) {
-  return {"pinhole_radtan",
-          1,
-          w,
-          h,
-          {{"fx", f}, {"fy", f}, {"cx", (w - 1) / 2.0}, {"cy", (h - 1) / 2.0}}};
-}
-
-// A pinhole camera at `eye` looking at `target` (OpenCV convention: +z forward, y down), world z
-// up.
-inline geom::SE3d LookAt(const Vec3d& eye, const Vec3d& target) {
-  const Vec3d z = (target - eye).normalized();
-  Vec3d x = z.cross(Vec3d::UnitZ());
-  if (x.norm() < 1e-9) x = Vec3d::UnitX();
-  x.normalize();
-  const Vec3d y = z.cross(x);
-  Eigen::Matrix3d r;
-  r.col(0) = x;
-  r.col(1) = y;
-  r.col(2) = z;
-  return geom::SE3d(geom::SE3d::Quat(r), eye);
-}
-
-inline Vec3d OnSphere(const Vec3d& c, double radius, double azimuth_deg, double elevation_deg) {
-  const double a = azimuth_deg * M_PI / 180, e = elevation_deg * M_PI / 180;
-  return c + radius * Vec3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
-}
+using sim::LookAt;
+using sim::OnSphere;
 
 struct Truth {
   image::Image full, background;
@@ -80,7 +56,7 @@ class CloseUpRig {
     SOI_ASSIGN_OR_RETURN(
         rig->true_mesh_,
         scene::ObjectMeshWorld(scene.objects[static_cast<std::size_t>(rig->object_)]));
-    rig->camera_ = Pinhole(w, h, f);
+    rig->camera_ = sim::PinholeSpec(w, h, f);
     SOI_ASSIGN_OR_RETURN(rig->model_, camera::CreateCameraModel(rig->camera_));
     Vec3d lo = rig->true_mesh_.vertices[0], hi = lo;
     for (const Vec3d& p : rig->true_mesh_.vertices) {

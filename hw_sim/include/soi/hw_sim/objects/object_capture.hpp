@@ -19,6 +19,7 @@
 #include <functional>
 #include <string>
 
+#include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/status.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/hw_sim/objects/rough_mesh.hpp"
@@ -38,6 +39,14 @@ struct ObjectCaptureOptions {
   RoughMeshOptions rough;
   Status Validate() const;  // kInvalidArgument naming the field
 };
+
+// The capture's geometry, shared with the tests that render objects in process: a pinhole camera
+// spec (principal point at the centre, no distortion), a camera at `eye` looking at `target`
+// (OpenCV axes: +z forward, y down; world z up) and a point on a sphere about `centre`.
+camera::CameraSpec PinholeSpec(int width, int height, double focal_px);
+geom::SE3d LookAt(const scene::Vec3d& eye, const scene::Vec3d& target);
+scene::Vec3d OnSphere(const scene::Vec3d& centre, double radius, double azimuth_deg,
+                      double elevation_deg);
 
 // Errors name the object (not in the scene: the names that are), the file that could not be
 // written, or the render that failed. `on_image(done, total)` reports progress.
