@@ -71,7 +71,7 @@ struct CloseUpStats {
 };
 
 struct CloseUpFrame {
-  image::Image rgb;          // kRgb8, premultiplied by nothing: the object's colour
+  image::Image rgb;          // kRgb8, the object's colour (not multiplied by alpha)
   std::vector<float> alpha;  // width * height in [0, 1]
 };
 
