@@ -121,6 +121,14 @@ Status WriteText(const std::string& path, const std::string& text) {
   return Status::Ok();
 }
 
+// A built-in scene name or a scene file, looked up in `scenes_dir` first, loaded.
+Result<scene::Scene> FindAndLoadScene(const std::string& scene_arg, const std::string& scenes_dir) {
+  std::vector<std::filesystem::path> first_dirs;
+  if (!scenes_dir.empty()) first_dirs.emplace_back(scenes_dir);
+  SOI_ASSIGN_OR_RETURN(const std::filesystem::path path, scene::FindScene(scene_arg, first_dirs));
+  return scene::LoadScene(path);
+}
+
 int RunSurvey(int argc, char** argv) {
   CLI::App app{"soi-sim survey: a surveyed fiducial map of a scene (docs/fiducial-map.md)"};
   std::string scene_arg, out_path, scenes_dir;
@@ -141,11 +149,7 @@ int RunSurvey(int argc, char** argv) {
   o.blunder_min_m = blunder_range[0];
   o.blunder_max_m = blunder_range[1];
 
-  std::vector<std::filesystem::path> first_dirs;
-  if (!scenes_dir.empty()) first_dirs.emplace_back(scenes_dir);
-  const Result<std::filesystem::path> scene_path = scene::FindScene(scene_arg, first_dirs);
-  if (!scene_path.ok()) return Fail(scene_path.status().message());
-  Result<scene::Scene> sc = scene::LoadScene(*scene_path);
+  Result<scene::Scene> sc = FindAndLoadScene(scene_arg, scenes_dir);
   if (!sc.ok()) return Fail(sc.status().message());
   Result<SimulatedSurvey> survey = SurveyScene(*sc, o);
   if (!survey.ok()) return Fail(survey.status().message());
@@ -185,11 +189,7 @@ int RunObjectCapture(int argc, char** argv) {
   CLI11_PARSE(app, argc, argv);
   if (std::sscanf(size.c_str(), "%dx%d", &o.width, &o.height) != 2)
     return Fail("--size " + size + ": expected WxH, e.g. 320x240");
-  std::vector<std::filesystem::path> first_dirs;
-  if (!scenes_dir.empty()) first_dirs.emplace_back(scenes_dir);
-  const Result<std::filesystem::path> scene_path = scene::FindScene(scene_arg, first_dirs);
-  if (!scene_path.ok()) return Fail(scene_path.status().message());
-  Result<scene::Scene> sc = scene::LoadScene(*scene_path);
+  Result<scene::Scene> sc = FindAndLoadScene(scene_arg, scenes_dir);
   if (!sc.ok()) return Fail(sc.status().message());
   ProgressReporter progress("object capture", o.rings * o.per_ring + o.users);
   const Status st = CaptureObject(*sc, o, out_dir, [&](int done, int) { progress.Set(done); });
