@@ -110,3 +110,61 @@ TEST(VdgmCloseUp, BustMasksTrimTheRoughSilhouetteExpansionCostsBoundary) {
 
 }  // namespace
 }  // namespace soi::vdgm
+
+namespace soi::vdgm {
+namespace {
+
+// The stiff layouts of the issue: every camera on one ring at one height (the sea's own frames
+// around an object: seen from the rough mesh's centroid, a few millimetres off the ring's axis,
+// the directions are nearly co-circular, so CGAL's exact triangulation has a few slivers whose
+// cameras mostly do not all see the point: the Eq. 9 / 10 fallbacks carry most pixels), and a user
+// camera behind the object from cameras all on one side (points no input sees are left out, never
+// coloured).
+TEST(VdgmCloseUp, DegenerateCameraLayoutsFallBackToTheSuitableImage) {
+  auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/gallery.yaml");
+  ASSERT_TRUE(scene.ok()) << scene.status().ToString();
+  auto rig = CloseUpRig::Create(*scene, "urn", 160, 120, 140);
+  ASSERT_TRUE(rig.ok()) << rig.status().ToString();
+  auto rough = sim::DegradeMesh((*rig)->true_mesh(), sim::RoughMeshOptions{});
+  ASSERT_TRUE(rough.ok());
+  // One ring at 20 degrees.
+  auto ring = (*rig)->Capture(1, 8, 0.75, 20, 20, false, nullptr);
+  ASSERT_TRUE(ring.ok());
+  auto r = CloseUpRenderer::Create(*rough, std::move(*ring));
+  ASSERT_TRUE(r.ok()) << r.status().ToString();
+  EXPECT_LE((*r)->triangles(), 6);  // 8 directions: at most 2 * 8 - 4 = 12 on a sphere
+  const geom::SE3d T =
+      testing::LookAt(testing::OnSphere((*rig)->centre(), 0.55, 10, 35), (*rig)->centre());
+  CloseUpFrame f;
+  CloseUpStats st;
+  ASSERT_TRUE((*r)->Render((*rig)->camera(), T, CloseUpOptions{}, &f, &st).ok());
+  std::printf("one ring: %d triangles; blended %d, no triangle %d, occluded %d, unseen %d\n",
+              (*r)->triangles(), st.blended, st.no_triangle, st.occluded, st.unseen);
+  EXPECT_GT(st.object_pixels, 1000);
+  EXPECT_EQ(st.blended + st.no_triangle + st.occluded + st.unseen,
+            st.mesh_pixels + st.vdgm.expanded_pixels);
+  for (float a : f.alpha) ASSERT_TRUE(a >= 0 && a <= 1);
+  // Cameras only on the +x side; the user looks from -x.
+  std::vector<InputView> side;
+  {
+    auto all = (*rig)->Capture(2, 8, 0.75, 10, 50, false, nullptr);
+    ASSERT_TRUE(all.ok());
+    for (InputView& v : *all)
+      if ((v.T_world_camera.translation() - (*rig)->centre()).x() > 0.3)
+        side.push_back(std::move(v));
+  }
+  ASSERT_GE(side.size(), 3u);
+  auto rs = CloseUpRenderer::Create(*rough, std::move(side));
+  ASSERT_TRUE(rs.ok());
+  const geom::SE3d back =
+      testing::LookAt(testing::OnSphere((*rig)->centre(), 0.55, 180, 20), (*rig)->centre());
+  ASSERT_TRUE((*rs)->Render((*rig)->camera(), back, CloseUpOptions{}, &f, &st).ok());
+  EXPECT_GT(st.unseen, 1000);  // the back of the urn: no input sees it
+  EXPECT_LT(st.object_pixels, st.mesh_pixels);
+  // No input at all is refused by name.
+  EXPECT_NE(CloseUpRenderer::Create(*rough, {}).status().message().find("no input views"),
+            std::string::npos);
+}
+
+}  // namespace
+}  // namespace soi::vdgm
