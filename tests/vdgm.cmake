@@ -16,13 +16,13 @@ soi_benchmark(vdgm_bench
 set(SOI_SCENES_DIR ${CMAKE_SOURCE_DIR}/scenes)
 soi_gtest(vdgm_close_up_tests LABEL unit TIMEOUT 600
   SOURCES unit/host/vdgm_close_up_test.cpp
-  LIBS soi::vdgm soi::sim_render soi::sim_objects soi::scene soi::camera soi::image soi::opencv)
+  LIBS soi::vdgm soi::eval soi::sim_render soi::sim_objects soi::scene soi::camera soi::image soi::opencv)
 target_include_directories(vdgm_close_up_tests PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
 target_compile_definitions(vdgm_close_up_tests PRIVATE SOI_SCENES_DIR="${SOI_SCENES_DIR}")
 
 soi_benchmark(close_up_bench
   SOURCES bench/close_up_bench.cpp
-  LIBS soi::vdgm soi::sim_render soi::sim_objects soi::scene soi::camera soi::image soi::report
+  LIBS soi::vdgm soi::eval soi::sim_render soi::sim_objects soi::scene soi::camera soi::image soi::report
        soi::opencv CLI11::CLI11 nlohmann_json::nlohmann_json)
 if(TARGET close_up_bench)
   target_include_directories(close_up_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)

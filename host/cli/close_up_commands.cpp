@@ -13,6 +13,7 @@
 #include "commands.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/image/png.hpp"
+#include "soi/host/eval/close_up_score.hpp"
 #include "soi/host/report/html.hpp"
 #include "soi/host/vdgm/capture_file.hpp"
 #include "soi/host/vdgm/close_up.hpp"
@@ -130,7 +131,7 @@ void Run(const CloseUpArgs& a) {
         Result<std::vector<std::uint8_t>> mask = ReadMask(truth_dir / (u.name + "_mask.png"), w, h);
         if (!truth.ok() || !mask.ok())
           Fail(kCommand, kExitCannotOpen, (truth.ok() ? mask.status() : truth.status()).ToString());
-        Result<vdgm::CloseUpScore> s = vdgm::ScoreCloseUp(ar, f.alpha, *truth, *mask);
+        Result<eval::CloseUpScore> s = eval::ScoreCloseUp(ar, f.alpha, *truth, *mask);
         if (!s.ok()) Fail(kCommand, kExitCorrupt, u.name + ": " + s.status().ToString());
         fj["psnr_db"] = s->psnr_db;
         fj["ssim"] = s->ssim;

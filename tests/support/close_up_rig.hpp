@@ -18,7 +18,7 @@
 #include "soi/common/image/metrics.hpp"
 #include "soi/common/scene/object_mesh.hpp"
 #include "soi/common/scene/scene.hpp"
-#include "soi/host/vdgm/capture_file.hpp"
+#include "soi/host/eval/close_up_score.hpp"
 #include "soi/host/vdgm/close_up.hpp"
 #include "soi/hw_sim/objects/object_capture.hpp"
 #include "soi/hw_sim/objects/rough_mesh.hpp"
@@ -138,12 +138,12 @@ class CloseUpRig {
   double extent_ = 0;
 };
 
-using Score = CloseUpScore;
+using Score = eval::CloseUpScore;
 
-// The AR image against the ideal AR image (the library's scoring, vdgm::ScoreCloseUp).
+// The AR image against the ideal AR image (eval::ScoreCloseUp).
 inline Result<Score> ScoreCloseUp(const image::Image& ar, const CloseUpFrame& frame,
                                   const Truth& t) {
-  return vdgm::ScoreCloseUp(ar, frame.alpha, t.ar, t.mask);
+  return eval::ScoreCloseUp(ar, frame.alpha, t.ar, t.mask);
 }
 
 }  // namespace soi::vdgm::testing

@@ -30,17 +30,4 @@ struct ObjectCapture {
 
 Result<ObjectCapture> LoadObjectCapture(const std::filesystem::path& dir);
 
-struct CloseUpScore {
-  double psnr_db = 0;       // over the true silhouette dilated by 8 px
-  double ssim = 0;          // the same region
-  int boundary_errors = 0;  // pixels within 8 px of the true silhouette on its wrong side
-  int silhouette_px = 0;    // the true silhouette's length in pixels
-};
-
-// An AR image (and the alpha it was composited with) against the ideal AR image and the object's
-// true silhouette (nonzero = object). kInvalidArgument on size mismatches.
-Result<CloseUpScore> ScoreCloseUp(const image::Image& ar, const std::vector<float>& alpha,
-                                  const image::Image& truth_ar,
-                                  const std::vector<std::uint8_t>& truth_mask);
-
 }  // namespace soi::vdgm
