@@ -6,6 +6,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "soi/common/core/stats.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/image/jpeg.hpp"
 
@@ -78,12 +79,6 @@ bool FitCircle(const std::vector<Eigen::Vector2d>& p, Circle* c) {
     if (step.norm() < 1e-6) break;
   }
   return c->r > 0 && std::isfinite(c->cx) && std::isfinite(c->cy);
-}
-
-double Median(std::vector<double> v) {
-  const auto mid = v.begin() + static_cast<std::ptrdiff_t>(v.size() / 2);
-  std::nth_element(v.begin(), mid, v.end());
-  return *mid;
 }
 
 }  // namespace
@@ -220,7 +215,7 @@ ImageCircle ImageCircleFinder::Fit(const ImageCircleOptions& o) const {
     std::vector<double> res;
     for (const Eigen::Vector2d& q : rim)
       res.push_back(std::abs((q - Eigen::Vector2d(c.cx, c.cy)).norm() - c.r));
-    const double sigma = std::max(1.4826 * Median(res), 0.05);
+    const double sigma = std::max(1.4826 * Percentile(res, 0.5), 0.05);
     std::vector<Eigen::Vector2d> next;
     for (std::size_t i = 0; i < rim.size(); ++i)
       if (res[i] <= o.trim_sigmas * sigma) next.push_back(rim[i]);

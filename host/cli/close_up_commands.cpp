@@ -65,24 +65,16 @@ void Run(const CloseUpArgs& a) {
   std::printf("%s: '%s', %zu views, %zu user cameras, rough mesh %zu faces; poses: %s\n",
               a.dir.c_str(), cap->object.c_str(), cap->views.size(), cap->users.size(),
               cap->rough.faces.size(), cap->poses.c_str());
-  // The inputs' foreground masks, as a user gets them.
-  if (a.masks == "grabcut") {
-    ProgressReporter progress("GrabCut masks", static_cast<std::int64_t>(cap->views.size()));
-    for (vdgm::InputView& v : cap->views) {
-      Result<vdgm::DepthMap> d = vdgm::RoughMeshDepth(cap->rough, **cam, v.T_world_camera);
-      if (!d.ok()) Fail(kCommand, kExitCannotOpen, d.status().ToString());
-      std::vector<std::uint8_t> region(d->depth.size());
-      for (std::size_t i = 0; i < region.size(); ++i) region[i] = d->depth[i] > 0;
-      Result<std::vector<std::uint8_t>> m = vdgm::GrabCutMask(v.rgb, region);
-      if (!m.ok()) Fail(kCommand, kExitCannotOpen, m.status().ToString());
-      v.mask = std::move(*m);
-      progress.Add();
-    }
-    progress.Finish();
-  }
   Result<std::unique_ptr<vdgm::CloseUpRenderer>> r =
       vdgm::CloseUpRenderer::Create(cap->rough, std::move(cap->views));
   if (!r.ok()) Fail(kCommand, kExitCannotOpen, r.status().ToString());
+  // The inputs' foreground masks, as a user gets them.
+  if (a.masks == "grabcut") {
+    ProgressReporter progress("GrabCut masks", static_cast<std::int64_t>((*r)->views()));
+    const Status s = (*r)->MaskWithGrabCut(8, 4, [&](int done, int) { progress.Set(done); });
+    progress.Finish();
+    if (!s.ok()) Fail(kCommand, kExitCannotOpen, s.ToString());
+  }
   std::printf("  %d camera triangles on the sphere of directions, %d degenerate faces dropped\n",
               (*r)->triangles(), (*r)->dropped_faces());
   const fs::path truth_dir = fs::path(a.dir) / "truth";

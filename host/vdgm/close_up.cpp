@@ -427,6 +427,19 @@ Status CloseUpRenderer::Render(const camera::CameraModel& user, const geom::SE3d
   return Status::Ok();
 }
 
+Status CloseUpRenderer::MaskWithGrabCut(int margin_px, int iterations,
+                                        const std::function<void(int, int)>& on_view) {
+  const int n = static_cast<int>(impl_->views.size());
+  for (int k = 0; k < n; ++k) {
+    View& v = impl_->views[static_cast<std::size_t>(k)];
+    Result<std::vector<std::uint8_t>> m = GrabCutMask(v.rgb, v.mesh_depth, margin_px, iterations);
+    if (!m.ok()) return m.status().WithContext("view " + std::to_string(k));
+    v.mask = std::move(*m);
+    if (on_view) on_view(k + 1, n);
+  }
+  return Status::Ok();
+}
+
 Status CloseUpRenderer::Composite(const CloseUpFrame& f, const image::Image& bg,
                                   image::Image* out) {
   const int w = f.rgb.width(), h = f.rgb.height();
@@ -451,19 +464,19 @@ Status CloseUpRenderer::Composite(const CloseUpFrame& f, const image::Image& bg,
   return Status::Ok();
 }
 
-Result<std::vector<std::uint8_t>> GrabCutMask(const image::Image& rgb,
-                                              const std::vector<std::uint8_t>& mesh_region,
+Result<std::vector<std::uint8_t>> GrabCutMask(const image::Image& rgb, const DepthMap& mesh_depth,
                                               int margin_px, int iterations) {
   const int w = rgb.width(), h = rgb.height();
   if (rgb.format() != image::PixelFormat::kRgb8)
     return InvalidArgument("GrabCut: expected an rgb8 image");
-  if (mesh_region.size() != static_cast<std::size_t>(w) * static_cast<std::size_t>(h))
-    return InvalidArgument(
-        fmt::format("GrabCut: mesh region of {} values, expected {}", mesh_region.size(), w * h));
+  if (mesh_depth.width != w || mesh_depth.height != h)
+    return InvalidArgument(fmt::format("GrabCut: mesh depth of {}x{}, the image {}x{}",
+                                       mesh_depth.width, mesh_depth.height, w, h));
   if (margin_px < 1 || iterations < 1)
     return InvalidArgument("GrabCut: margin_px and iterations must be >= 1");
-  cv::Mat region(h, w, CV_8UC1, const_cast<std::uint8_t*>(mesh_region.data()));
-  cv::Mat bin = region > 0, inner, outer;
+  cv::Mat bin(h, w, CV_8UC1), inner, outer;
+  for (int y = 0; y < h; ++y)
+    for (int x = 0; x < w; ++x) bin.at<std::uint8_t>(y, x) = mesh_depth.Has(x, y) ? 255 : 0;
   const cv::Mat kernel =
       cv::getStructuringElement(cv::MORPH_ELLIPSE, {2 * margin_px + 1, 2 * margin_px + 1});
   cv::erode(bin, inner, kernel);
@@ -472,12 +485,12 @@ Result<std::vector<std::uint8_t>> GrabCutMask(const image::Image& rgb,
   mask.setTo(cv::GC_PR_BGD, outer);
   mask.setTo(cv::GC_PR_FGD, bin);
   mask.setTo(cv::GC_FGD, inner);
-  if (cv::countNonZero(bin) == 0) return std::vector<std::uint8_t>(mesh_region.size(), 0);
+  if (cv::countNonZero(bin) == 0) return std::vector<std::uint8_t>(mesh_depth.depth.size(), 0);
   cv::Mat bgr;
   cv::cvtColor(rgb.view().AsMat(), bgr, cv::COLOR_RGB2BGR);
   cv::Mat bgd, fgd;
   cv::grabCut(bgr, mask, cv::Rect(), bgd, fgd, iterations, cv::GC_INIT_WITH_MASK);
-  std::vector<std::uint8_t> out(mesh_region.size());
+  std::vector<std::uint8_t> out(mesh_depth.depth.size());
   for (int y = 0; y < h; ++y) {
     const std::uint8_t* r = mask.ptr<std::uint8_t>(y);
     for (int x = 0; x < w; ++x)
@@ -485,14 +498,6 @@ Result<std::vector<std::uint8_t>> GrabCutMask(const image::Image& rgb,
           (r[x] == cv::GC_FGD || r[x] == cv::GC_PR_FGD) ? 1 : 0;
   }
   return out;
-}
-
-Result<DepthMap> RoughMeshDepth(const scene::TriangleMesh& rough, const camera::CameraModel& cam,
-                                const geom::SE3d& T_world_camera) {
-  scene::TriangleMesh kept;
-  int dropped = 0;
-  SOI_ASSIGN_OR_RETURN(raytrace::ProxyGeometry g, BuildMesh(rough, &kept, &dropped));
-  return CastDepth(g, kept, cam, T_world_camera, nullptr);
 }
 
 }  // namespace soi::vdgm

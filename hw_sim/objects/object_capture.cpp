@@ -62,6 +62,21 @@ Vec3d OnSphere(const Vec3d& c, double radius, double azimuth_deg, double elevati
   return c + radius * Vec3d(std::cos(e) * std::cos(a), std::cos(e) * std::sin(a), std::sin(e));
 }
 
+std::vector<geom::SE3d> RingPoses(const Vec3d& centre, int rings, int per_ring, double radius,
+                                  double min_elevation_deg, double max_elevation_deg) {
+  std::vector<geom::SE3d> poses;
+  for (int r = 0; r < rings; ++r) {
+    const double e =
+        rings == 1 ? min_elevation_deg
+                   : min_elevation_deg + (max_elevation_deg - min_elevation_deg) * r / (rings - 1);
+    for (int k = 0; k < per_ring; ++k) {
+      const double a = 360.0 * (k + 0.5 * (r % 2)) / per_ring;
+      poses.push_back(LookAt(OnSphere(centre, radius, a, e), centre));
+    }
+  }
+  return poses;
+}
+
 Status ObjectCaptureOptions::Validate() const {
   if (object.empty()) return InvalidArgument("object capture: --object names the scene object");
   if (width < 16 || height < 16 || width > 8192 || height > 8192)
@@ -140,23 +155,16 @@ Status CaptureObject(const scene::Scene& scene, const ObjectCaptureOptions& o,
     for (std::size_t i = 0; i < m.size(); ++i) m[i] = SurfaceId::Unpack(f.ids[i]) == me;
     return m;
   };
-  for (int r = 0; r < o.rings; ++r) {
-    const double e =
-        o.rings == 1
-            ? o.min_elevation_deg
-            : o.min_elevation_deg + (o.max_elevation_deg - o.min_elevation_deg) * r / (o.rings - 1);
-    for (int k = 0; k < o.per_ring; ++k) {
-      const double a = 360.0 * (k + 0.5 * (r % 2)) / o.per_ring;
-      const geom::SE3d T = LookAt(OnSphere(centre, o.radius_m, a, e), centre);
-      RenderedFrame f;
-      SOI_RETURN_IF_ERROR(full->Render(*cam, T, rop, &f));
-      const std::string name = fmt::format("view_{:03d}", static_cast<int>(j["views"].size()));
-      SOI_RETURN_IF_ERROR(image::WritePng(dir / "views" / (name + ".png"), f.rgb.view()));
-      SOI_RETURN_IF_ERROR(
-          WriteMask(dir / "truth" / (name + "_mask.png"), mask_of(f), o.width, o.height));
-      j["views"].push_back({{"image", "views/" + name + ".png"}, {"T_world_camera", PoseJson(T)}});
-      if (on_image) on_image(++done, total);
-    }
+  for (const geom::SE3d& T : RingPoses(centre, o.rings, o.per_ring, o.radius_m, o.min_elevation_deg,
+                                       o.max_elevation_deg)) {
+    RenderedFrame f;
+    SOI_RETURN_IF_ERROR(full->Render(*cam, T, rop, &f));
+    const std::string name = fmt::format("view_{:03d}", static_cast<int>(j["views"].size()));
+    SOI_RETURN_IF_ERROR(image::WritePng(dir / "views" / (name + ".png"), f.rgb.view()));
+    SOI_RETURN_IF_ERROR(
+        WriteMask(dir / "truth" / (name + "_mask.png"), mask_of(f), o.width, o.height));
+    j["views"].push_back({{"image", "views/" + name + ".png"}, {"T_world_camera", PoseJson(T)}});
+    if (on_image) on_image(++done, total);
   }
   for (int u = 0; u < o.users; ++u) {
     const double a = 360.0 * (u + 0.25) / std::max(o.users, 1);

@@ -99,14 +99,16 @@ int main(int argc, char** argv) {
     std::printf("%s: rough mesh %s; 24 views at 0.75 m, users at 0.55 m (true poses: oracle)\n",
                 name.c_str(), rep.ToString().c_str());
     image::Image pics[4], truth_pic;
+    auto views = (*rig)->Capture(3, 8, 0.75, 10, 60);
+    if (!views.ok()) {
+      std::fprintf(stderr, "%s\n", views.status().ToString().c_str());
+      return 1;
+    }
+    auto r = CloseUpRenderer::Create(*rough, std::move(*views));
+    if (!r.ok()) return 1;
+    // The simulator's masks first, then the same views with GrabCut's.
     for (bool grabcut : {false, true}) {
-      auto views = (*rig)->Capture(3, 8, 0.75, 10, 60, grabcut, &*rough);
-      if (!views.ok()) {
-        std::fprintf(stderr, "%s\n", views.status().ToString().c_str());
-        return 1;
-      }
-      auto r = CloseUpRenderer::Create(*rough, std::move(*views));
-      if (!r.ok()) return 1;
+      if (grabcut && !(*r)->MaskWithGrabCut().ok()) return 1;
       for (CloseUpMethod m :
            {CloseUpMethod::kModelBased, CloseUpMethod::kVdtm, CloseUpMethod::kVdgmVdtm}) {
         if (grabcut && m != CloseUpMethod::kVdgmVdtm) continue;  // only VDGM reads the masks
@@ -143,15 +145,15 @@ int main(int argc, char** argv) {
     // PSNR against the number of inputs (VDTM and VDGM+VDTM, true masks).
     std::printf("  inputs  vdtm PSNR / boundary   vdgm PSNR / boundary\n");
     for (int per_ring : {4, 6, 8, 12}) {
-      auto views = (*rig)->Capture(3, per_ring, 0.75, 10, 60, false, nullptr);
-      if (!views.ok()) return 1;
-      auto r = CloseUpRenderer::Create(*rough, std::move(*views));
-      if (!r.ok()) return 1;
+      auto fewer = (*rig)->Capture(3, per_ring, 0.75, 10, 60);
+      if (!fewer.ok()) return 1;
+      auto rf = CloseUpRenderer::Create(*rough, std::move(*fewer));
+      if (!rf.ok()) return 1;
       Row rows[2];
       for (int k = 0; k < 2; ++k) {
         CloseUpOptions o;
         o.method = k == 0 ? CloseUpMethod::kVdtm : CloseUpMethod::kVdgmVdtm;
-        auto row = Evaluate(**rig, r->get(), o, 0.55, nullptr, nullptr);
+        auto row = Evaluate(**rig, rf->get(), o, 0.55, nullptr, nullptr);
         if (!row.ok()) return 1;
         rows[k] = *row;
       }
@@ -168,7 +170,7 @@ int main(int argc, char** argv) {
   {
     auto rig = CloseUpRig::Create(*scene, "urn", 640, 480, 560);
     auto rough = sim::DegradeMesh((*rig)->true_mesh(), sim::RoughMeshOptions{});
-    auto views = (*rig)->Capture(3, 8, 0.75, 10, 60, false, nullptr);
+    auto views = (*rig)->Capture(3, 8, 0.75, 10, 60);
     auto r = CloseUpRenderer::Create(*rough, std::move(*views));
     if (!r.ok()) return 1;
     std::printf("time per frame against object pixels (urn, 640 x 480, VDGM+VDTM, 2 cores)\n");

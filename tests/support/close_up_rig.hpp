@@ -96,32 +96,21 @@ class CloseUpRig {
     return Status::Ok();
   }
 
-  // N = rings x per_ring cameras at `radius` about the object, elevations spread over
-  // [min_elev, max_elev], alternate rings turned by half a step.
+  // N = rings x per_ring cameras about the object (sim::RingPoses); masks from the simulator's ids
+  // (CloseUpRenderer::MaskWithGrabCut replaces them with a user's).
   Result<std::vector<InputView>> Capture(int rings, int per_ring, double radius, double min_elev,
-                                         double max_elev, bool grabcut,
-                                         const scene::TriangleMesh* rough) const {
+                                         double max_elev) const {
     std::vector<InputView> views;
-    for (int r = 0; r < rings; ++r) {
-      const double e = rings == 1 ? min_elev : min_elev + (max_elev - min_elev) * r / (rings - 1);
-      for (int k = 0; k < per_ring; ++k) {
-        const double a = 360.0 * (k + 0.5 * (r % 2)) / per_ring;
-        InputView v;
-        v.camera = camera_;
-        v.T_world_camera = LookAt(OnSphere(centre_, radius, a, e), centre_);
-        Truth t;
-        SOI_RETURN_IF_ERROR(Render(v.T_world_camera, &t));
-        v.rgb = std::move(t.full);
-        if (grabcut) {
-          SOI_ASSIGN_OR_RETURN(DepthMap d, RoughMeshDepth(*rough, *model_, v.T_world_camera));
-          std::vector<std::uint8_t> region(d.depth.size());
-          for (std::size_t i = 0; i < region.size(); ++i) region[i] = d.depth[i] > 0;
-          SOI_ASSIGN_OR_RETURN(v.mask, GrabCutMask(v.rgb, region));
-        } else {
-          v.mask = std::move(t.mask);
-        }
-        views.push_back(std::move(v));
-      }
+    for (const geom::SE3d& T :
+         sim::RingPoses(centre_, rings, per_ring, radius, min_elev, max_elev)) {
+      InputView v;
+      v.camera = camera_;
+      v.T_world_camera = T;
+      Truth t;
+      SOI_RETURN_IF_ERROR(Render(T, &t));
+      v.rgb = std::move(t.full);
+      v.mask = std::move(t.mask);
+      views.push_back(std::move(v));
     }
     return views;
   }

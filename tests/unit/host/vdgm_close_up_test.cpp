@@ -37,7 +37,7 @@ ObjectResult RunObject(const scene::Scene& scene, const char* object) {
   auto rough = sim::DegradeMesh((*rig)->true_mesh(), sim::RoughMeshOptions{}, &rep);
   EXPECT_TRUE(rough.ok());
   std::printf("%s: rough mesh %s\n", object, rep.ToString().c_str());
-  auto views = (*rig)->Capture(3, 8, 0.75, 10, 60, false, nullptr);
+  auto views = (*rig)->Capture(3, 8, 0.75, 10, 60);
   EXPECT_TRUE(views.ok()) << views.status().ToString();
   auto r = CloseUpRenderer::Create(*rough, std::move(*views));
   EXPECT_TRUE(r.ok()) << r.status().ToString();
@@ -128,7 +128,7 @@ TEST(VdgmCloseUp, DegenerateCameraLayoutsFallBackToTheSuitableImage) {
   auto rough = sim::DegradeMesh((*rig)->true_mesh(), sim::RoughMeshOptions{});
   ASSERT_TRUE(rough.ok());
   // One ring at 20 degrees.
-  auto ring = (*rig)->Capture(1, 8, 0.75, 20, 20, false, nullptr);
+  auto ring = (*rig)->Capture(1, 8, 0.75, 20, 20);
   ASSERT_TRUE(ring.ok());
   auto r = CloseUpRenderer::Create(*rough, std::move(*ring));
   ASSERT_TRUE(r.ok()) << r.status().ToString();
@@ -147,7 +147,7 @@ TEST(VdgmCloseUp, DegenerateCameraLayoutsFallBackToTheSuitableImage) {
   // Cameras only on the +x side; the user looks from -x.
   std::vector<InputView> side;
   {
-    auto all = (*rig)->Capture(2, 8, 0.75, 10, 50, false, nullptr);
+    auto all = (*rig)->Capture(2, 8, 0.75, 10, 50);
     ASSERT_TRUE(all.ok());
     for (InputView& v : *all)
       if ((v.T_world_camera.translation() - (*rig)->centre()).x() > 0.3)

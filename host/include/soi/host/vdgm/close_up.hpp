@@ -28,6 +28,7 @@
 // user camera (thread); Render is not reentrant.
 #pragma once
 
+#include <functional>
 #include <memory>
 #include <string>
 #include <vector>
@@ -87,6 +88,11 @@ class CloseUpRenderer {
   Status Render(const camera::CameraModel& user, const geom::SE3d& T_world_user,
                 const CloseUpOptions& options, CloseUpFrame* out, CloseUpStats* stats);
 
+  // Replaces every view's mask by GrabCutMask's, seeded by the rough mesh's depth at that view
+  // (computed at Create). `on_view(done, total)` reports progress.
+  Status MaskWithGrabCut(int margin_px = 8, int iterations = 4,
+                         const std::function<void(int, int)>& on_view = {});
+
   // out = alpha * frame + (1 - alpha) * background (the AR image).
   static Status Composite(const CloseUpFrame& frame, const image::Image& background,
                           image::Image* out);
@@ -103,16 +109,10 @@ class CloseUpRenderer {
   std::unique_ptr<Impl> impl_;
 };
 
-// The rough mesh's depth at a camera (distance along each pixel's ray; 0 where it misses): its
-// region at an input camera seeds GrabCutMask.
-Result<DepthMap> RoughMeshDepth(const scene::TriangleMesh& rough, const camera::CameraModel& camera,
-                                const geom::SE3d& T_world_camera);
-
 // Omega_n as a user gets it: GrabCut (OpenCV) on the image, seeded by the rough mesh's region
-// in it (`mesh_region`, nonzero = the mesh covers the pixel): eroded by `margin_px` probably
-// foreground, within margin_px of it probably either, beyond that background.
-Result<std::vector<std::uint8_t>> GrabCutMask(const image::Image& rgb,
-                                              const std::vector<std::uint8_t>& mesh_region,
+// in it (where `mesh_depth` has a surface): eroded by `margin_px` probably foreground, within
+// margin_px of it probably either, beyond that background.
+Result<std::vector<std::uint8_t>> GrabCutMask(const image::Image& rgb, const DepthMap& mesh_depth,
                                               int margin_px = 8, int iterations = 4);
 
 }  // namespace soi::vdgm

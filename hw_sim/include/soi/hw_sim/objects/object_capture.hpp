@@ -18,6 +18,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/core/status.hpp"
@@ -47,6 +48,11 @@ camera::CameraSpec PinholeSpec(int width, int height, double focal_px);
 geom::SE3d LookAt(const scene::Vec3d& eye, const scene::Vec3d& target);
 scene::Vec3d OnSphere(const scene::Vec3d& centre, double radius, double azimuth_deg,
                       double elevation_deg);
+// The input cameras of a capture: `rings` x `per_ring` at `radius` about `centre`, looking at
+// it, elevations spread over [min, max] degrees, alternate rings turned by half a step.
+std::vector<geom::SE3d> RingPoses(const scene::Vec3d& centre, int rings, int per_ring,
+                                  double radius, double min_elevation_deg,
+                                  double max_elevation_deg);
 
 // Errors name the object (not in the scene: the names that are), the file that could not be
 // written, or the render that failed. `on_image(done, total)` reports progress.
