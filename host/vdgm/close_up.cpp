@@ -38,6 +38,14 @@ bool SampleRgb(const image::Image& img, double u, double v, Vec3d* c) {
   return true;
 }
 
+// Barycentric coordinates of q, projected onto the plane of triangle (a, b, c).
+Vec3d Barycentric(const Vec3d& a, const Vec3d& b, const Vec3d& c, const Vec3d& q) {
+  const Vec3d n = (b - a).cross(c - a);
+  const double area = n.squaredNorm();
+  const double wa = (c - b).cross(q - b).dot(n) / area, wb = (a - c).cross(q - c).dot(n) / area;
+  return {wa, wb, 1 - wa - wb};
+}
+
 struct View {
   std::unique_ptr<camera::CameraModel> camera;
   geom::SE3d T_world_camera, T_camera_world;
@@ -79,11 +87,7 @@ DepthMap CastDepth(const raytrace::ProxyGeometry& mesh, const scene::TriangleMes
   if (faces) faces->assign(d.depth.size(), raytrace::ProxyHit::kNoTriangle);
   int x0 = 0, y0 = 0, x1 = d.width - 1, y1 = d.height - 1;
   if (std::string(cam.ModelName()) == "pinhole_radtan" && !verts.vertices.empty()) {
-    Vec3d lo = verts.vertices[0], hi = lo;
-    for (const Vec3d& p : verts.vertices) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
+    const auto [lo, hi] = scene::Bounds(verts);
     const geom::SE3d T_camera_world = T_world_camera.inverse();
     double u0 = 1e300, v0 = 1e300, u1 = -1e300, v1 = -1e300;
     bool all = true;
@@ -242,14 +246,7 @@ Result<std::unique_ptr<CloseUpRenderer>> CloseUpRenderer::Create(const scene::Tr
   // Vertex colours for the model-based baseline: the mean over the views that see the vertex,
   // weighted by how squarely they see it (the reconstruction's own texture, Jancosek-Pajdla).
   const std::size_t nv = impl->rough.vertices.size();
-  std::vector<Vec3d> normal(nv, Vec3d::Zero());
-  for (const auto& f : impl->rough.faces) {
-    const Vec3d n = (impl->rough.vertices[static_cast<std::size_t>(f[1])] -
-                     impl->rough.vertices[static_cast<std::size_t>(f[0])])
-                        .cross(impl->rough.vertices[static_cast<std::size_t>(f[2])] -
-                               impl->rough.vertices[static_cast<std::size_t>(f[0])]);
-    for (int i : f) normal[static_cast<std::size_t>(i)] += n;
-  }
+  const std::vector<Vec3d> normal = scene::VertexNormals(impl->rough);
   impl->vertex_colour.assign(nv, Vec3d(128, 128, 128));
   for (std::size_t i = 0; i < nv; ++i) {
     const Vec3d& p = impl->rough.vertices[i];
@@ -257,8 +254,7 @@ Result<std::unique_ptr<CloseUpRenderer>> CloseUpRenderer::Create(const scene::Tr
     double wsum = 0;
     for (const View& v : impl->views) {
       const Vec3d to_cam = v.centre - p;
-      const double cosine =
-          normal[i].norm() > 0 ? normal[i].normalized().dot(to_cam.normalized()) : 1.0;
+      const double cosine = normal[i].norm() > 0 ? normal[i].dot(to_cam.normalized()) : 1.0;
       if (cosine <= 0) continue;
       Eigen::Vector2d px;
       if (!v.camera->Project(v.T_camera_world * p, &px) || !v.camera->InImage(px)) continue;
@@ -354,14 +350,11 @@ Status CloseUpRenderer::Render(const camera::CameraModel& user, const geom::SE3d
         const Vec3d& a = m.rough.vertices[static_cast<std::size_t>(tri[0])];
         const Vec3d& b = m.rough.vertices[static_cast<std::size_t>(tri[1])];
         const Vec3d& c = m.rough.vertices[static_cast<std::size_t>(tri[2])];
-        const Vec3d n = (b - a).cross(c - a);
-        const double area = n.squaredNorm();
-        const double wa = (c - b).cross(p - b).dot(n) / area,
-                     wb = (a - c).cross(p - c).dot(n) / area;
+        const Vec3d wt = Barycentric(a, b, c, p);
         put(x, y,
-            wa * m.vertex_colour[static_cast<std::size_t>(tri[0])] +
-                wb * m.vertex_colour[static_cast<std::size_t>(tri[1])] +
-                (1 - wa - wb) * m.vertex_colour[static_cast<std::size_t>(tri[2])],
+            wt[0] * m.vertex_colour[static_cast<std::size_t>(tri[0])] +
+                wt[1] * m.vertex_colour[static_cast<std::size_t>(tri[1])] +
+                wt[2] * m.vertex_colour[static_cast<std::size_t>(tri[2])],
             1.0);
         continue;
       }
@@ -397,11 +390,8 @@ Status CloseUpRenderer::Render(const camera::CameraModel& user, const geom::SE3d
         const double denom = n.dot(t_u - p);
         if (std::abs(denom) < 1e-12) continue;
         const double s = n.dot(a - p) / denom;
-        const Vec3d q = p + s * (t_u - p);
-        const double area = n.squaredNorm();
-        const double wa = (c - b).cross(q - b).dot(n) / area;
-        const double wb = (a - c).cross(q - c).dot(n) / area;
-        const double wc = 1 - wa - wb;
+        const Vec3d wq = Barycentric(a, b, c, p + s * (t_u - p));
+        const double wa = wq[0], wb = wq[1], wc = wq[2];
         if (wa < -1e-9 || wb < -1e-9 || wc < -1e-9) continue;
         found = true;
         const Seen sa = look(m.views[static_cast<std::size_t>(tri[0])], p);

@@ -128,11 +128,7 @@ Status CaptureObject(const scene::Scene& scene, const ObjectCaptureOptions& o,
     std::ofstream rep(dir / "truth" / "rough.txt");
     rep << report.ToString() << "\n";
   }
-  Vec3d lo = truth_mesh.vertices[0], hi = lo;
-  for (const Vec3d& p : truth_mesh.vertices) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
+  const auto [lo, hi] = scene::Bounds(truth_mesh);
   const Vec3d centre = 0.5 * (lo + hi);
   const camera::CameraSpec spec = PinholeSpec(o.width, o.height, o.focal_px);
   SOI_ASSIGN_OR_RETURN(std::unique_ptr<camera::CameraModel> cam, camera::CreateCameraModel(spec));

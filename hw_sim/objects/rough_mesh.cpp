@@ -39,15 +39,8 @@ Result<scene::TriangleMesh> DegradeMesh(const scene::TriangleMesh& truth, const 
   std::normal_distribution<double> n01(0, 1);
   std::uniform_int_distribution<std::size_t> pick(0, truth.vertices.size() - 1);
   const std::size_t nv = truth.vertices.size();
-  // Area-weighted vertex normals, the centroid and the extent.
-  std::vector<Vec3d> normal(nv, Vec3d::Zero());
-  for (const auto& f : truth.faces) {
-    const Vec3d& a = truth.vertices[static_cast<std::size_t>(f[0])];
-    const Vec3d& b = truth.vertices[static_cast<std::size_t>(f[1])];
-    const Vec3d& c = truth.vertices[static_cast<std::size_t>(f[2])];
-    const Vec3d n = (b - a).cross(c - a);
-    for (int i : f) normal[static_cast<std::size_t>(i)] += n;
-  }
+  // Vertex normals, the centroid and the extent.
+  const std::vector<Vec3d> normal = scene::VertexNormals(truth);
   Vec3d centre = Vec3d::Zero();
   for (const Vec3d& p : truth.vertices) centre += p;
   centre /= static_cast<double>(nv);
@@ -68,8 +61,7 @@ Result<scene::TriangleMesh> DegradeMesh(const scene::TriangleMesh& truth, const 
   RoughMeshReport r;
   double ss = 0;
   for (std::size_t i = 0; i < nv; ++i) {
-    const double len = normal[i].norm();
-    const Vec3d n = len > 0 ? Vec3d(normal[i] / len) : Vec3d::Zero();
+    const Vec3d& n = normal[i];
     double d = o.bias_m + o.noise_m * n01(rng);
     for (const Bump& b : bumps)
       d += b.amplitude * std::exp(-(truth.vertices[i] - b.at).squaredNorm() / (2 * s2));

@@ -58,11 +58,7 @@ class CloseUpRig {
         scene::ObjectMeshWorld(scene.objects[static_cast<std::size_t>(rig->object_)]));
     rig->camera_ = sim::PinholeSpec(w, h, f);
     SOI_ASSIGN_OR_RETURN(rig->model_, camera::CreateCameraModel(rig->camera_));
-    Vec3d lo = rig->true_mesh_.vertices[0], hi = lo;
-    for (const Vec3d& p : rig->true_mesh_.vertices) {
-      lo = lo.cwiseMin(p);
-      hi = hi.cwiseMax(p);
-    }
+    const auto [lo, hi] = scene::Bounds(rig->true_mesh_);
     rig->centre_ = 0.5 * (lo + hi);
     rig->extent_ = (hi - lo).norm();
     return rig;

@@ -84,6 +84,29 @@ Result<TriangleMesh> ObjectMeshLocal(const Object& o) {
   return m;
 }
 
+std::vector<Vec3d> VertexNormals(const TriangleMesh& m) {
+  std::vector<Vec3d> n(m.vertices.size(), Vec3d::Zero());
+  for (const auto& f : m.faces) {
+    const Vec3d& a = m.vertices[static_cast<std::size_t>(f[0])];
+    const Vec3d c = (m.vertices[static_cast<std::size_t>(f[1])] - a)
+                        .cross(m.vertices[static_cast<std::size_t>(f[2])] - a);
+    for (int i : f) n[static_cast<std::size_t>(i)] += c;
+  }
+  for (Vec3d& v : n)
+    if (v.norm() > 0) v.normalize();
+  return n;
+}
+
+std::pair<Vec3d, Vec3d> Bounds(const TriangleMesh& m) {
+  if (m.vertices.empty()) return {Vec3d::Zero(), Vec3d::Zero()};
+  Vec3d lo = m.vertices[0], hi = lo;
+  for (const Vec3d& p : m.vertices) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  return {lo, hi};
+}
+
 Result<TriangleMesh> ObjectMeshWorld(const Object& o) {
   SOI_ASSIGN_OR_RETURN(TriangleMesh m, ObjectMeshLocal(o));
   for (Vec3d& p : m.vertices) p = o.pose * p;

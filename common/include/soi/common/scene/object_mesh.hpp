@@ -5,6 +5,7 @@
 
 #include <array>
 #include <filesystem>
+#include <utility>
 #include <vector>
 
 #include "soi/common/core/status.hpp"
@@ -28,6 +29,12 @@ inline constexpr int kSphereSegments = 96;
 Result<TriangleMesh> ObjectMeshLocal(const Object& object);
 // The same in the world frame (object.pose applied).
 Result<TriangleMesh> ObjectMeshWorld(const Object& object);
+
+// Unit area-weighted vertex normals (the sum of the adjacent faces' cross products, normalised;
+// zero for a vertex no face with area touches). Indices must be in range.
+std::vector<Vec3d> VertexNormals(const TriangleMesh& mesh);
+// The axis-aligned bounds of the vertices (lo, hi); both zero for an empty mesh.
+std::pair<Vec3d, Vec3d> Bounds(const TriangleMesh& mesh);
 
 // Wavefront OBJ: "v x y z" and "f a b c" lines (1-based), written through a temporary and a
 // rename.

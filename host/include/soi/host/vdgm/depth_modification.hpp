@@ -18,8 +18,10 @@
 //    matrix is assembled: per frame that would cost more than the solve), plain or with the
 //    diagonal as preconditioner;
 //  - kIcCg: CG preconditioned with Eigen's incomplete Cholesky of the assembled matrix;
-//  - kMultigridCg: CG preconditioned with one geometric multigrid V-cycle (masked grids coarsened
-//    by 2, Galerkin-free: each level's operator rebuilt from the coarsened mask);
+//  - kMultigridCg: CG preconditioned with one symmetric V(2,2)-cycle: 2 x 2 aggregation, each
+//    coarse operator the Galerkin product P^T A P of piecewise-constant prolongation (again a
+//    data diagonal plus a weighted 4-neighbour Laplacian), damped Jacobi, the coarsest level
+//    solved densely;
 //  - kEigenCg: Eigen::ConjugateGradient on the assembled matrix (the library's own, the peer
 //    baseline).
 // The CG loop is written here (for the hand-rolled operators) because Eigen's solver reports no
