@@ -103,6 +103,30 @@ struct Fiducial {
 
 enum class Shape { kBox, kCylinder, kSphere, kMesh };
 
+// How an object moves in a dynamic scene (scene files: an object's `motion` section,
+// docs/scene-format.md). Its pose at scene time t (seconds) relative to its parent frame (the
+// world, or the moving frame of the object named `parent`) is the keyframes' interpolation
+// (linear on translation, slerp on rotation; held before the first and after the last key, or
+// repeated with `period` when that is > 0), or Object::pose when there are no keys, then turned
+// by spin_rate * t about spin_axis through the object's origin. Evaluated by ObjectPoseAt
+// (motion.hpp).
+struct PoseKey {
+  double t = 0;     // seconds of scene time
+  geom::SE3d pose;  // T_parent_object
+};
+
+struct Motion {
+  std::string parent;         // "" = the world
+  std::vector<PoseKey> keys;  // strictly increasing t
+  double period = 0;          // > 0: the keys repeat every `period` seconds
+  Vec3d spin_axis{0, 0, 1};   // unit, object frame
+  double spin_rate = 0;       // radians per second
+
+  // Whether the object's pose changes with time (keys or spin; a parent's motion aside).
+  bool moves() const { return keys.size() > 1 || spin_rate != 0; }
+  bool declared() const { return !parent.empty() || !keys.empty() || spin_rate != 0; }
+};
+
 // Object frame: box and cylinder stand on their base (origin at the centre of the base, z up);
 // a sphere's origin is its centre; a mesh's vertices are in the object frame.
 struct Object {
@@ -116,7 +140,8 @@ struct Object {
   std::vector<std::array<int, 3>> faces;
   std::string material;
   bool close_up = false;  // an object for VDGM/VDTM close-ups
-  bool obstacle = true;   // blocks the walkable region
+  bool obstacle = true;   // blocks the walkable region (at its pose at t = 0)
+  Motion motion;          // dynamic scenes; Object::pose alone for a still object
 
   // Points whose convex hull bounds the object (box corners, a polygonal ring for round ones).
   std::vector<Vec3d> HullPoints() const;
