@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "soi/common/scene/fiducial_entry.hpp"
+#include "soi/common/scene/motion.hpp"
 #include "soi/common/scene/object_mesh.hpp"
 #include "soi/common/scene/scene.hpp"
 
@@ -42,11 +43,30 @@ Polygon2 ReadPolygon(const Node& n) {
   return poly;
 }
 
-// position + (yaw in degrees | quaternion [w, x, y, z]) for objects.
+// The orientation fields of an object's pose and of a motion key.
+constexpr std::string_view kOrientationKeys[] = {"yaw", "quaternion", "rotation"};
+
+// position + (yaw in degrees | quaternion [w, x, y, z] | rotation [roll, pitch, yaw] in
+// degrees) for objects and motion keys.
 geom::SE3d ReadObjectPose(const Node& n) {
   const Vec3d t = Vec3(n, "position", NumberSpec::Any("metres"));
+  std::vector<std::string_view> given;
+  for (auto k : kOrientationKeys) {
+    if (n.Has(k)) given.push_back(k);
+  }
+  if (given.size() > 1) {
+    n[given[1]].Error(fmt::format(
+        "give one of yaw, quaternion [w, x, y, z] or rotation [roll, pitch, yaw], not {} and "
+        "{} together",
+        given[0], given[1]));
+    return geom::SE3d::Translation(t);
+  }
+  if (n.Has("rotation")) {
+    const auto rpy = n.Numbers("rotation", NumberSpec::Any("degrees"), 3);
+    return geom::SE3d(geom::RotationFromYawPitchRoll(rpy[2] * kDeg, rpy[1] * kDeg, rpy[0] * kDeg),
+                      t);
+  }
   if (n.Has("quaternion")) {
-    if (n.Has("yaw")) n["yaw"].Error("give either yaw or quaternion, not both");
     const auto q = n.Numbers("quaternion", NumberSpec::Any(), 4);
     const Eigen::Quaterniond quat(q[0], q[1], q[2], q[3]);
     if (quat.norm() < 1e-9) {
@@ -130,11 +150,42 @@ Room ReadRoom(const Node& n, std::size_t index) {
   return r;
 }
 
+// An object's `motion` section: parent, keys, period, spin (docs/scene-format.md).
+Motion ReadMotion(const Node& n) {
+  Motion m;
+  if (!n.ExpectMap({"parent", "keys", "period", "spin"})) return m;
+  if (n.Has("parent")) m.parent = n.String("parent");
+  if (n.Has("keys")) {
+    for (const Node& k : n["keys"].Elements(1, kMaxItems)) {
+      if (!k.ExpectMap({"t", "position", "yaw", "quaternion", "rotation"})) continue;
+      PoseKey key;
+      key.t = k.Number("t", NumberSpec::Any("seconds"));
+      key.pose = ReadObjectPose(k);
+      m.keys.push_back(key);
+    }
+  }
+  m.period = n.Number("period", NumberSpec::Positive("seconds"), 0.0);
+  if (n.Has("spin")) {
+    const Node s = n["spin"];
+    if (s.ExpectMap({"axis", "rate"})) {
+      const Vec3d axis = Vec3Or(s, "axis", NumberSpec::Any(), m.spin_axis);
+      if (axis.norm() < 1e-9) {
+        s["axis"].Error("spin axis must not be zero");
+      } else {
+        m.spin_axis = axis.normalized();
+      }
+      m.spin_rate = s.Number("rate", NumberSpec::Any("degrees per second")) * kDeg;
+    }
+  }
+  return m;
+}
+
 Object ReadObject(const Node& n, std::size_t index, const std::filesystem::path* base_dir) {
   Object o;
   o.name = fmt::format("object{}", index);
-  if (!n.ExpectMap({"name", "shape", "position", "yaw", "quaternion", "size", "radius", "height",
-                    "vertices", "faces", "file", "material", "close_up", "obstacle"})) {
+  if (!n.ExpectMap({"name", "shape", "position", "yaw", "quaternion", "rotation", "size", "radius",
+                    "height", "vertices", "faces", "file", "material", "close_up", "obstacle",
+                    "motion"})) {
     return o;
   }
   o.name = n.String("name", o.name);
@@ -142,7 +193,17 @@ Object ReadObject(const Node& n, std::size_t index, const std::filesystem::path*
                                     {"cylinder", Shape::kCylinder},
                                     {"sphere", Shape::kSphere},
                                     {"mesh", Shape::kMesh}});
-  o.pose = ReadObjectPose(n);
+  if (n.Has("motion")) o.motion = ReadMotion(n["motion"]);
+  if (o.motion.keys.empty()) {
+    o.pose = ReadObjectPose(n);
+  } else {
+    // The keys are the pose; a second one on the object would be ignored, so it is an error.
+    if (n.Has("position")) n["position"].Error("'position' is given by the motion's keys here");
+    for (auto k : kOrientationKeys) {
+      if (n.Has(k)) n[k].Error(fmt::format("'{}' is given by the motion's keys here", k));
+    }
+    o.pose = LocalPoseAt(o, 0.0);  // the rest pose at t = 0 (parent frame when it has one)
+  }
   // Each shape has its own size fields; the others are errors, so a typo cannot be ignored.
   auto forbid = [&](std::initializer_list<std::string_view> keys) {
     for (auto k : keys) {

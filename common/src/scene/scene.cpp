@@ -7,6 +7,9 @@
 #include <limits>
 #include <set>
 
+#include "parents.hpp"
+#include "soi/common/scene/motion.hpp"
+
 namespace soi::scene {
 namespace {
 
@@ -16,8 +19,10 @@ constexpr double kWallTolerance = 0.01;
 struct Problems {
   const Scene& scene;
   std::vector<std::string> list;
+  static constexpr std::size_t kMax = 50;
+  bool full() const { return list.size() >= kMax; }
   void Add(const std::string& path, const std::string& message) {
-    if (list.size() < 50) {
+    if (!full()) {
       list.push_back(config::LocatedMessage(scene.file.empty() ? "scene" : scene.file,
                                             scene.locations, path, message));
     }
@@ -38,6 +43,87 @@ void CheckMaterialRef(Problems& pr, const std::string& path, const std::string& 
   pr.Add(path, msg);
 }
 
+// Parents, keys, periods and spins, and what moves against what the scene declares
+// (docs/scene-format.md, "Motion").
+void CheckMotion(Problems& pr) {
+  const Scene& scene = pr.scene;
+  const std::size_t n = scene.objects.size();
+  const detail::ParentTree tree = detail::ParentsOf(scene);
+  std::vector<std::string_view> names;
+  for (const auto& o : scene.objects) names.push_back(o.name);
+  for (std::size_t i = 0; i < n; ++i) {
+    const Motion& m = scene.objects[i].motion;
+    const std::string path = fmt::format("objects[{}].motion", i);
+    // (Suggestions cost a pass over every name: none once the list is full.)
+    if (!m.parent.empty() && tree.named[i] < 0 && !pr.full()) {
+      std::string msg = "unknown parent object '" + m.parent + "'";
+      const std::string near = config::NearestWord(m.parent, names);
+      if (!near.empty()) msg += " (did you mean '" + near + "'?)";
+      pr.Add(path + ".parent", msg);
+    }
+    if (tree.named[i] >= 0 && tree.parent[i] < 0) {
+      // The link that closes a cycle: name every object on it.
+      std::string cycle = scene.objects[i].name;
+      int at = tree.named[i];
+      for (std::size_t step = 0; at >= 0 && static_cast<std::size_t>(at) != i && step < n; ++step) {
+        cycle += " -> " + scene.objects[static_cast<std::size_t>(at)].name;
+        at = tree.named[static_cast<std::size_t>(at)];
+      }
+      pr.Add(path + ".parent", "parents form a cycle: " + cycle + " -> " + scene.objects[i].name);
+    }
+    for (std::size_t k = 0; k < m.keys.size(); ++k) {
+      const double t = m.keys[k].t;
+      const std::string kp = fmt::format("{}.keys[{}].t", path, k);
+      if (!std::isfinite(t)) {
+        pr.Add(kp, "key time must be a finite number of seconds");
+      } else if (k > 0 && !(t > m.keys[k - 1].t)) {
+        pr.Add(kp, fmt::format("key times must increase strictly: {} s after {} s", t,
+                               m.keys[k - 1].t));
+      }
+    }
+    if (!(std::isfinite(m.period) && m.period >= 0)) {
+      pr.Add(path + ".period", "period must be a finite number of seconds > 0");
+    } else if (m.period > 0 && m.keys.size() < 2) {
+      pr.Add(path + ".period", "a period repeats keys: give at least two");
+    } else if (m.period > 0) {
+      const double span = m.keys.back().t - m.keys.front().t;
+      if (m.period < span) {
+        pr.Add(path + ".period",
+               fmt::format("period {} s is shorter than the keys' span ({} s, first to last key)",
+                           m.period, span));
+      }
+    }
+    if (!std::isfinite(m.spin_rate)) {
+      pr.Add(path + ".spin.rate", "spin rate must be finite");
+    } else if (m.spin_rate != 0 && !(std::abs(m.spin_axis.norm() - 1) < 1e-9)) {
+      pr.Add(path + ".spin.axis", "spin axis must be a unit vector");
+    }
+  }
+  // An object moves when its own motion does or it rides on one that moves.
+  std::vector<char> moving(n, 0);
+  for (const std::size_t i : tree.order) {
+    const int p = tree.parent[i];
+    moving[i] = scene.objects[i].motion.moves() || (p >= 0 && moving[static_cast<std::size_t>(p)]);
+    // A close-up is captured from still views of a still object.
+    if (moving[i] && scene.objects[i].close_up) {
+      pr.Add(fmt::format("objects[{}].close_up", i), "a moving object cannot be a close-up object");
+    }
+  }
+  const bool moves = SceneMoves(scene);
+  if (scene.capabilities.dynamic && !moves) {
+    pr.Add("capabilities.dynamic",
+           "declares a dynamic scene, but nothing moves (no object has motion keys or a spin)");
+  }
+  if (!scene.capabilities.dynamic && moves) {
+    for (std::size_t i = 0; i < n; ++i) {
+      if (!scene.objects[i].motion.moves()) continue;
+      pr.Add(fmt::format("objects[{}].motion", i),
+             "the object moves, but the scene does not declare capabilities.dynamic: true");
+      break;
+    }
+  }
+}
+
 }  // namespace
 
 std::string_view TagFamilyName(TagFamily family) {
@@ -55,7 +141,7 @@ const Material* Scene::FindMaterial(const std::string& material_name) const {
   return nullptr;
 }
 
-std::vector<Vec3d> Object::HullPoints() const {
+std::vector<Vec3d> Object::HullPoints(const geom::SE3d& T_world_object) const {
   std::vector<Vec3d> local;
   constexpr int kRing = 16;
   switch (shape) {
@@ -80,7 +166,7 @@ std::vector<Vec3d> Object::HullPoints() const {
     }
     case Shape::kMesh: local = vertices; break;
   }
-  for (auto& p : local) p = pose * p;
+  for (auto& p : local) p = T_world_object * p;
   return local;
 }
 
@@ -136,11 +222,15 @@ FloorPlan::FloorPlan(const Scene& scene) : scene_(&scene) {
       if (len > at + kFloorEps) walls_.push_back({a + u * at, b});
     }
   }
-  for (const auto& o : scene.objects) {
+  // Objects where they stand at t = 0 (a still object at Object::pose exactly; one riding on
+  // a parent at its world pose).
+  const std::vector<geom::SE3d> rest = ObjectPosesAt(scene, 0.0);
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    const Object& o = scene.objects[i];
     std::vector<Vec2d> xy;
     Occluder occ{
         {}, std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
-    for (const auto& p : o.HullPoints()) {
+    for (const auto& p : o.HullPoints(rest[i])) {
       xy.emplace_back(p.x(), p.y());
       occ.bottom_z = std::min(occ.bottom_z, p.z());
       occ.top_z = std::max(occ.top_z, p.z());
@@ -158,8 +248,8 @@ FloorPlan::FloorPlan(const Scene& scene) : scene_(&scene) {
     }
   }
   for (const auto& f : scene.fiducials) bounds_.extend(f.pose.translation());
-  for (const auto& o : scene.objects) {
-    for (const auto& p : o.HullPoints()) bounds_.extend(p);
+  for (std::size_t i = 0; i < scene.objects.size(); ++i) {
+    for (const auto& p : scene.objects[i].HullPoints(rest[i])) bounds_.extend(p);
   }
 }
 
@@ -343,6 +433,7 @@ Status ValidateScene(const Scene& scene) {
       }
     }
   }
+  CheckMotion(pr);
   if (scene.proxy) {
     for (std::size_t k = 0; k < scene.proxy->triangles.size(); ++k) {
       for (int v : scene.proxy->triangles[k]) {

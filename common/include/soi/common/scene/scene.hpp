@@ -132,7 +132,8 @@ struct Motion {
 struct Object {
   std::string name;
   Shape shape = Shape::kBox;
-  geom::SE3d pose;              // T_world_object
+  geom::SE3d pose;              // T_world_object; T_parent_object when motion.parent is set
+                                // (SceneAt's copies: T_world_object)
   Vec3d size{1, 1, 1};          // box: full extents x, y, z
   double radius = 0.5;          // cylinder, sphere
   double height = 1.0;          // cylinder
@@ -143,8 +144,11 @@ struct Object {
   bool obstacle = true;   // blocks the walkable region (at its pose at t = 0)
   Motion motion;          // dynamic scenes; Object::pose alone for a still object
 
-  // Points whose convex hull bounds the object (box corners, a polygonal ring for round ones).
-  std::vector<Vec3d> HullPoints() const;
+  // Points whose convex hull bounds the object at Object::pose (box corners, a polygonal ring
+  // for round ones).
+  std::vector<Vec3d> HullPoints() const { return HullPoints(pose); }
+  // The same with the object at T_world_object (a moving object's pose at some time).
+  std::vector<Vec3d> HullPoints(const geom::SE3d& T_world_object) const;
 };
 
 enum class LightKind { kPoint, kArea };
