@@ -51,6 +51,16 @@ soi_library(hw_sim_objects
 add_library(soi::sim_objects ALIAS soi_hw_sim_objects)
 set_source_files_properties(objects/object_capture.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 
+# dynamic: a dynamic scene filmed by a rig of unsynchronised video cameras with audio
+# (spacetime-tetrahedra; soi-sim multi-video).
+soi_library(hw_sim_dynamic
+  SOURCES dynamic/multi_video.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::scene soi::camera soi::image soi::core
+  PRIVATE_LIBS soi::sim_objects soi::sim_render soi::media nlohmann_json::nlohmann_json fmt::fmt)
+add_library(soi::sim_dynamic ALIAS soi_hw_sim_dynamic)
+set_source_files_properties(dynamic/multi_video.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
+
 # truth: the true image from any pose, for scoring (host evaluation commands link only this).
 soi_library(hw_sim_truth
   SOURCES truth/truth_renderer.cpp
@@ -85,7 +95,7 @@ add_library(soi::sim_client ALIAS soi_hw_sim_client)
 
 # soi-sim: the simulator process.
 add_executable(soi-sim tools/soi_sim_main.cpp)
-target_link_libraries(soi-sim PRIVATE soi::sim_control soi::sim_render soi::sim_objects CLI11::CLI11)
+target_link_libraries(soi-sim PRIVATE soi::sim_control soi::sim_render soi::sim_objects soi::sim_dynamic CLI11::CLI11)
 soi_project_target(soi-sim)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string as inlined into CLI11's
 # option parsing (a false positive; host/cli does the same).

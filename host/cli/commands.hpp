@@ -44,6 +44,8 @@ void RegisterErrorModelCommands(CLI::App& app);
 void RegisterPlanningCommands(CLI::App& app);
 // `soi close-up`: object close-ups for AR (close_up_commands.cpp).
 void RegisterCloseUpCommands(CLI::App& app);
+// `soi spacetime`: free-viewpoint, free-time video (spacetime_commands.cpp).
+void RegisterSpacetimeCommands(CLI::App& app);
 // `soi track` (offline fiducial detection, docs/tracking-offline.md).
 void RegisterTrackCommands(CLI::App& app);
 // `soi walk` (the walkthrough viewer, docs/viewer.md).

@@ -37,6 +37,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterRenderCommands(app);
   soi::cli::RegisterFeaturesCommands(app);
   soi::cli::RegisterCloseUpCommands(app);
+  soi::cli::RegisterSpacetimeCommands(app);
   soi::cli::RegisterCompressCommands(app);
   soi::cli::RegisterTrackCommands(app);
   soi::cli::RegisterWalkCommands(app);

@@ -10,6 +10,7 @@
 
 #include <CLI/CLI.hpp>
 #include <atomic>
+#include <cmath>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
@@ -29,6 +30,7 @@
 #include "soi/common/core/progress.hpp"
 #include "soi/common/scene/find.hpp"
 #include "soi/hw_sim/control/control_server.hpp"
+#include "soi/hw_sim/dynamic/multi_video.hpp"
 #include "soi/hw_sim/frames/camera_assembly.hpp"
 #include "soi/hw_sim/frames/frame_stream.hpp"
 #include "soi/hw_sim/objects/object_capture.hpp"
@@ -202,17 +204,77 @@ int RunObjectCapture(int argc, char** argv) {
   return 0;
 }
 
+// `soi-sim multi-video SCENE --out DIR`: a dynamic scene filmed by unsynchronised video cameras
+// (multi_video.hpp), the directory `soi spacetime` reads.
+int RunMultiVideo(int argc, char** argv) {
+  CLI::App app{
+      "soi-sim multi-video: a dynamic scene filmed by a rig of video cameras with audio "
+      "(docs/spacetime.md)"};
+  std::string scene_arg, out_dir, scenes_dir, size, layout = "arc";
+  MultiVideoOptions o;
+  size = std::to_string(o.width) + "x" + std::to_string(o.height);
+  bool no_audio = false, no_travel = false;
+  app.add_option("scene", scene_arg, "built-in scene name or scene file (dynamic: true)")
+      ->required();
+  app.add_option("--out", out_dir, "the capture directory to write")->required();
+  app.add_option("--scenes-dir", scenes_dir, "look up scene names here first");
+  app.add_option("--layout", layout, "arc, row or grid");
+  app.add_option("--cameras", o.cameras, "cameras of an arc or a row");
+  app.add_option("--rows", o.grid_rows, "rows of a grid");
+  app.add_option("--columns", o.grid_cols, "columns of a grid");
+  app.add_option("--spacing", o.spacing_deg, "degrees between neighbours, seen from the target");
+  app.add_option("--distance", o.distance_m, "cameras' distance from the target (m)");
+  app.add_option("--size", size, "image size WxH");
+  app.add_option("--focal", o.focal_px, "focal length, pixels (0: a 60 degree field)");
+  app.add_option("--fps", o.fps, "frame rate of every camera");
+  app.add_option("--duration", o.duration_s, "seconds of video per camera");
+  app.add_option("--max-start-offset", o.max_start_offset_s,
+                 "cameras start at random times in [0, this] s");
+  app.add_flag("--synchronized", o.synchronized, "every camera starts at 0 (exact time planes)");
+  app.add_option("--gain-sigma", o.gain_sigma, "colour gain spread per channel");
+  app.add_option("--offset-sigma", o.offset_sigma, "colour offset spread (full scale)");
+  app.add_option("--misalign", o.misalign_deg, "aiming error, degrees (1 sigma)");
+  app.add_option("--probes", o.probes, "novel (view, time) truth images");
+  app.add_option("--spp", o.samples_per_pixel, "samples per pixel");
+  app.add_flag("--no-audio", no_audio, "videos without audio tracks");
+  app.add_flag("--no-travel-time", no_travel, "the clap reaches every camera at once");
+  app.add_option("--seed", o.seed, "seed of the rig's errors and noise");
+  CLI11_PARSE(app, argc, argv);
+  if (std::sscanf(size.c_str(), "%dx%d", &o.width, &o.height) != 2)
+    return Fail("--size " + size + ": expected WxH, e.g. 480x288");
+  Result<RigLayout> l = RigLayoutFromName(layout);
+  if (!l.ok()) return Fail("--layout: " + l.status().message());
+  o.layout = *l;
+  o.audio = !no_audio;
+  o.travel_time = !no_travel;
+  if (Status v = o.Validate(); !v.ok()) return Fail(v.message());
+  Result<scene::Scene> sc = FindAndLoadScene(scene_arg, scenes_dir);
+  if (!sc.ok()) return Fail(sc.status().message());
+  const int frames = static_cast<int>(std::floor(o.duration_s * o.fps + 1e-9));
+  ProgressReporter progress("multi-video", o.CameraCount() * frames + o.probes);
+  const Status st = CaptureMultiVideo(*sc, o, out_dir, [&](int done, int) { progress.Set(done); });
+  progress.Finish();
+  if (!st.ok()) return Fail(st.message());
+  std::printf("soi-sim multi-video: '%s', %s of %d cameras, %d frames each at %g Hz -> %s\n",
+              sc->name.c_str(), layout.c_str(), o.CameraCount(), frames, o.fps, out_dir.c_str());
+  return 0;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   if (argc > 1 && std::strcmp(argv[1], "survey") == 0) return RunSurvey(argc - 1, argv + 1);
   if (argc > 1 && std::strcmp(argv[1], "object-capture") == 0)
     return RunObjectCapture(argc - 1, argv + 1);
+  if (argc > 1 && std::strcmp(argv[1], "multi-video") == 0)
+    return RunMultiVideo(argc - 1, argv + 1);
   CLI::App app{"soi-sim: the Sea of Images hardware simulator"};
   app.footer(
       "Also: soi-sim survey SCENE -o MAP.yaml, the scene's fiducial map as a survey records it "
       "(soi-sim survey --help); soi-sim object-capture SCENE --object NAME --out DIR, an object "
-      "filmed for close-ups (soi-sim object-capture --help).");
+      "filmed for close-ups (soi-sim object-capture --help); soi-sim multi-video SCENE --out DIR, "
+      "a "
+      "dynamic scene filmed by unsynchronised video cameras (soi-sim multi-video --help).");
   std::string scene_arg, modbus_pty, modbus_tcp, control, start_arg, truth_log;
   std::string scenes_dir;
   std::string log_level = "info";

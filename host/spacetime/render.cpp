@@ -1,0 +1,224 @@
+#include "soi/host/spacetime/render.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+namespace soi::spacetime {
+namespace {
+
+// One vertex frame warped toward the virtual camera: colours, confidence (0 where nothing
+// landed) per output pixel.
+struct Warped {
+  cv::Mat rgb;   // CV_32FC3
+  cv::Mat conf;  // CV_32F
+};
+
+}  // namespace
+
+const char* MethodName(Method m) {
+  switch (m) {
+    case Method::kSpacetime: return "spacetime tetrahedra";
+    case Method::kNearest: return "nearest frame";
+    case Method::kCrossFade: return "cross-fade";
+  }
+  return "?";
+}
+
+SpacetimeRenderer::SpacetimeRenderer(const NavigationSpace& space, FrameSource frames,
+                                     const CorrespondenceFields* fields,
+                                     const ColourCorrection* colours)
+    : space_(&space), frames_(std::move(frames)), fields_(fields), colours_(colours) {}
+
+cv::Mat SpacetimeRenderer::Corrected(nav::SampleId id, bool correct) const {
+  const cv::Mat& src = frames_(id);
+  cv::Mat f;
+  if (!correct || !colours_) {
+    src.convertTo(f, CV_32FC3);
+    return f;
+  }
+  const ColourModel& m = colours_->cameras.at(static_cast<std::size_t>(space_->frame(id).camera));
+  src.convertTo(f, CV_32FC3);
+  cv::multiply(f, cv::Scalar(m.gain[0], m.gain[1], m.gain[2]), f);
+  cv::add(f, cv::Scalar(m.offset[0], m.offset[1], m.offset[2]), f);
+  return f;
+}
+
+Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
+                                                 const SpacetimeRenderOptions& o) const {
+  SpacetimeFrame out;
+  out.where = space_->Locate(p);
+  if (out.where.size == 0) return FailedPrecondition("spacetime render: the space is empty");
+  const cv::Mat& f0 = frames_(out.where.ids[0]);
+  const int W = f0.cols, H = f0.rows;
+  const int cx = static_cast<int>(std::lround(o.crop * W)),
+            cy = static_cast<int>(std::lround(o.crop * H));
+  out.crop = cv::Rect(cx, cy, W - 2 * cx, H - 2 * cy);
+  cv::Mat acc;
+  if (o.method == Method::kNearest) {
+    acc = Corrected(space_->Nearest(p), o.colour_correction);
+  } else if (o.method == Method::kCrossFade) {
+    acc = cv::Mat::zeros(H, W, CV_32FC3);
+    for (int k = 0; k < out.where.size; ++k)
+      if (out.where.weights[k] > 0)
+        cv::scaleAdd(Corrected(out.where.ids[k], o.colour_correction), out.where.weights[k], acc,
+                     acc);
+  } else {
+    if (!fields_) return FailedPrecondition("spacetime render: no correspondence fields");
+    const int n = out.where.size;
+    std::vector<Warped> warped(static_cast<std::size_t>(n));
+    const int fw = fields_->width(), fh = fields_->height();
+    const double sx = static_cast<double>(W) / fw, sy = static_cast<double>(H) / fh;
+    auto warp = [&](int i) {
+      Warped& q = warped[static_cast<std::size_t>(i)];
+      const nav::SampleId vi = out.where.ids[static_cast<std::size_t>(i)];
+      const double wi = out.where.weights[static_cast<std::size_t>(i)];
+      q.rgb = cv::Mat::zeros(H, W, CV_32FC3);
+      q.conf = cv::Mat::zeros(H, W, CV_32F);
+      if (wi <= 0) return;
+      // Eq. 5.1's field at the flow resolution: D = sum_j w_j m_ij, with the depth key and the
+      // confidence of every pixel of v_i.
+      cv::Mat D = cv::Mat::zeros(fh, fw, CV_32FC2), key = cv::Mat::zeros(fh, fw, CV_32F);
+      cv::Mat conf(fh, fw, CV_32F, cv::Scalar(1));
+      const geom::Vec2d ci = space_->camera_coords(space_->frame(vi).camera);
+      bool any_space = false;
+      for (int j = 0; j < n; ++j) {
+        const double wj = out.where.weights[static_cast<std::size_t>(j)];
+        const nav::SampleId vj = out.where.ids[static_cast<std::size_t>(j)];
+        if (j == i || wj <= 0 || vj == vi) continue;
+        const Field* m = fields_->Get(vi, vj);
+        if (!m) continue;
+        geom::Vec2d d = space_->camera_coords(space_->frame(vj).camera) - ci;
+        const bool space_edge = d.norm() > 1e-9;
+        if (space_edge) d.normalize();
+        any_space |= space_edge;
+        for (int y = 0; y < fh; ++y) {
+          const cv::Vec2s* mv = m->flow.ptr<cv::Vec2s>(y);
+          const std::uint8_t* r = m->reliable.ptr<std::uint8_t>(y);
+          cv::Vec2f* dv = D.ptr<cv::Vec2f>(y);
+          float* kv = key.ptr<float>(y);
+          float* cv_ = conf.ptr<float>(y);
+          for (int x = 0; x < fw; ++x) {
+            const float mx = mv[x][0] / 16.0f, my = mv[x][1] / 16.0f;
+            dv[x][0] += static_cast<float>(wj) * mx;
+            dv[x][1] += static_cast<float>(wj) * my;
+            // Nearer points move against the camera's motion (x) and with it downward (y).
+            if (space_edge && o.collision == CollisionRule::kDisparity)
+              kv[x] += static_cast<float>(wj * (-mx * d.x() + my * d.y()));
+            if (!r[x]) cv_[x] *= 0.05f;
+          }
+        }
+      }
+      if (!any_space || o.collision == CollisionRule::kFastest) {
+        for (int y = 0; y < fh; ++y) {
+          const cv::Vec2f* dv = D.ptr<cv::Vec2f>(y);
+          float* kv = key.ptr<float>(y);
+          for (int x = 0; x < fw; ++x) kv[x] = std::hypot(dv[x][0], dv[x][1]);
+        }
+      }
+      if (o.divergence_weights) {
+        cv::Mat ch[2], gx, gy;
+        cv::split(D, ch);
+        cv::Sobel(ch[0], gx, CV_32F, 1, 0, 3, 1.0 / 8);
+        cv::Sobel(ch[1], gy, CV_32F, 0, 1, 3, 1.0 / 8);
+        cv::Mat div = gx + gy;
+        for (int y = 0; y < fh; ++y) {
+          const float* dv = div.ptr<float>(y);
+          float* cv_ = conf.ptr<float>(y);
+          for (int x = 0; x < fw; ++x) cv_[x] /= 1 + 4 * std::max(0.0f, dv[x]);
+        }
+      }
+      cv::Mat Du, keyu, confu;
+      cv::resize(D, Du, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+      cv::resize(key, keyu, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+      cv::resize(conf, confu, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+      const cv::Mat src = Corrected(vi, o.colour_correction);
+      cv::Mat zbuf(H, W, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
+      for (int y = 0; y < H; ++y) {
+        const cv::Vec2f* dv = Du.ptr<cv::Vec2f>(y);
+        const float* kv = keyu.ptr<float>(y);
+        const float* cf = confu.ptr<float>(y);
+        const cv::Vec3f* s = src.ptr<cv::Vec3f>(y);
+        for (int x = 0; x < W; ++x) {
+          const int tx = static_cast<int>(std::lround(x + dv[x][0] * sx));
+          const int ty = static_cast<int>(std::lround(y + dv[x][1] * sy));
+          if (tx < 0 || ty < 0 || tx >= W || ty >= H) continue;
+          float& z = zbuf.at<float>(ty, tx);
+          if (kv[x] <= z) continue;
+          z = kv[x];
+          q.rgb.at<cv::Vec3f>(ty, tx) = s[x];
+          q.conf.at<float>(ty, tx) = std::max(cf[x], 1e-4f);
+        }
+      }
+      // Cracks of a stretching warp: filled from written neighbours, at half confidence.
+      for (int pass = 0; pass < 2; ++pass) {
+        const cv::Mat c0 = q.conf.clone(), r0 = q.rgb.clone();
+        for (int y = 0; y < H; ++y)
+          for (int x = 0; x < W; ++x) {
+            if (c0.at<float>(y, x) > 0) continue;
+            cv::Vec3f sum(0, 0, 0);
+            float cs = 0;
+            int cnt = 0;
+            for (int dy = -1; dy <= 1; ++dy)
+              for (int dx = -1; dx <= 1; ++dx) {
+                const int xx = x + dx, yy = y + dy;
+                if (xx < 0 || yy < 0 || xx >= W || yy >= H || c0.at<float>(yy, xx) <= 0) continue;
+                sum += r0.at<cv::Vec3f>(yy, xx);
+                cs += c0.at<float>(yy, xx);
+                ++cnt;
+              }
+            if (cnt > 0) {
+              q.rgb.at<cv::Vec3f>(y, x) = sum / static_cast<float>(cnt);
+              q.conf.at<float>(y, x) = 0.5f * cs / static_cast<float>(cnt);
+            }
+          }
+      }
+    };
+    std::vector<std::thread> pool;
+    for (int i = 1; i < n; ++i) pool.emplace_back(warp, i);
+    warp(0);
+    for (std::thread& t : pool) t.join();
+    // Eq. 5.2 with the confidences.
+    acc = cv::Mat::zeros(H, W, CV_32FC3);
+    cv::Mat wsum = cv::Mat::zeros(H, W, CV_32F);
+    for (int i = 0; i < n; ++i) {
+      const float wi = static_cast<float>(out.where.weights[static_cast<std::size_t>(i)]);
+      if (wi <= 0) continue;
+      const Warped& q = warped[static_cast<std::size_t>(i)];
+      for (int y = 0; y < H; ++y) {
+        const cv::Vec3f* r = q.rgb.ptr<cv::Vec3f>(y);
+        const float* c = q.conf.ptr<float>(y);
+        cv::Vec3f* a = acc.ptr<cv::Vec3f>(y);
+        float* ws = wsum.ptr<float>(y);
+        for (int x = 0; x < W; ++x) {
+          const float w = wi * c[x];
+          a[x] += w * r[x];
+          ws[x] += w;
+        }
+      }
+    }
+    long holes = 0;
+    for (int y = 0; y < H; ++y) {
+      cv::Vec3f* a = acc.ptr<cv::Vec3f>(y);
+      const float* ws = wsum.ptr<float>(y);
+      for (int x = 0; x < W; ++x) {
+        if (ws[x] > 0) {
+          a[x] /= ws[x];
+        } else {
+          ++holes;
+        }
+      }
+    }
+    out.hole_fraction = static_cast<double>(holes) / (static_cast<double>(W) * H);
+  }
+  cv::Mat u8;
+  acc(out.crop).convertTo(u8, CV_8UC3);
+  out.rgb = u8;
+  return out;
+}
+
+}  // namespace soi::spacetime
