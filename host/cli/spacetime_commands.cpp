@@ -35,7 +35,7 @@ constexpr const char* kCommand = "spacetime";
 
 struct SpacetimeArgs {
   std::string dir, out, preset = "medium", collision = "disparity", trajectory, offsets;
-  double flow_scale = 0.5, frames_per_unit = 1.0;
+  double flow_scale = 0, frames_per_unit = 1.0;
   int max_frames = 0, dimension = 0;
   bool no_colour = false, no_divergence = false, no_video = false;
 };
@@ -279,7 +279,7 @@ void RegisterSpacetimeCommands(CLI::App& app) {
   cmd->add_option("dir", a->dir, "Multi-video capture directory (rig.json, videos/)")->required();
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->add_option("--preset", a->preset, "DIS optical flow preset: ultrafast, fast, medium");
-  cmd->add_option("--flow-scale", a->flow_scale, "Flow resolution over the frames' (0, 1]");
+  cmd->add_option("--flow-scale", a->flow_scale, "Flow resolution over the frames' (0, 1]; 0: at most 480 px wide");
   cmd->add_option("--frames-per-unit", a->frames_per_unit,
                   "Frame periods in one unit of the time axis (one camera step is one unit)");
   cmd->add_option("--dimension", a->dimension, "Camera manifold dimension 1 or 2 (0: from rig)");

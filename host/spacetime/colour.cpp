@@ -51,19 +51,26 @@ LineFit FitChannel(const std::vector<Match>& m, int ch, const ColourOptions& o,
     const int n = count(al, be);
     if (n > bn) bn = n, ba = al, bb = be;
   }
-  // Least squares on the inliers.
-  double sx = 0, sy = 0, sxx = 0, sxy = 0;
+  // Orthogonal (total least squares) refit on the inliers: both cameras' values are noisy, and
+  // an ordinary fit of one on the other would bias every gain toward 0 (regression dilution),
+  // a bias that chaining the pairs would compound.
+  double mx = 0, my = 0;
   int n = 0;
   for (const Match& x : m)
-    if (std::abs(x.a[ch] - (ba * x.b[ch] + bb)) <= o.inlier_levels) {
-      sx += x.b[ch], sy += x.a[ch], sxx += static_cast<double>(x.b[ch]) * x.b[ch];
-      sxy += static_cast<double>(x.b[ch]) * x.a[ch];
-      ++n;
+    if (std::abs(x.a[ch] - (ba * x.b[ch] + bb)) <= o.inlier_levels)
+      mx += x.b[ch], my += x.a[ch], ++n;
+  if (n >= 2) {
+    mx /= n, my /= n;
+    double sxx = 0, syy = 0, sxy = 0;
+    for (const Match& x : m)
+      if (std::abs(x.a[ch] - (ba * x.b[ch] + bb)) <= o.inlier_levels) {
+        const double dx = x.b[ch] - mx, dy = x.a[ch] - my;
+        sxx += dx * dx, syy += dy * dy, sxy += dx * dy;
+      }
+    if (std::abs(sxy) > 1e-9) {
+      ba = (syy - sxx + std::sqrt((syy - sxx) * (syy - sxx) + 4 * sxy * sxy)) / (2 * sxy);
+      bb = my - ba * mx;
     }
-  const double den = n * sxx - sx * sx;
-  if (n >= 2 && std::abs(den) > 1e-9) {
-    ba = (n * sxy - sx * sy) / den;
-    bb = (sy - ba * sx) / n;
   }
   best.alpha = ba;
   best.beta = bb;
@@ -74,6 +81,20 @@ LineFit FitChannel(const std::vector<Match>& m, int ch, const ColourOptions& o,
       best.after += std::abs(x.a[ch] - (ba * x.b[ch] + bb));
     }
   return best;
+}
+
+bool Flat(const cv::Mat& img, int x, int y) {
+  if (x < 1 || y < 1 || x + 1 >= img.cols || y + 1 >= img.rows) return false;
+  for (int c = 0; c < 3; ++c) {
+    int lo = 255, hi = 0;
+    for (int dy = -1; dy <= 1; ++dy)
+      for (int dx = -1; dx <= 1; ++dx) {
+        const int v = img.at<cv::Vec3b>(y + dy, x + dx)[c];
+        lo = std::min(lo, v), hi = std::max(hi, v);
+      }
+    if (hi - lo >= 16) return false;
+  }
+  return true;
 }
 
 }  // namespace
@@ -119,6 +140,9 @@ Result<ColourCorrection> EstimateColourCorrection(const NavigationSpace& space,
       const int ay = std::clamp(static_cast<int>((y + 0.5) * sy), 0, A.rows - 1);
       const int bx = static_cast<int>(std::lround(xb)), by = static_cast<int>(std::lround(yb));
       if (bx < 0 || by < 0 || bx >= B.cols || by >= B.rows) continue;
+      // Matches on edges are misregistered by a fraction of a pixel into another colour: only
+      // flat neighbourhoods (a 3 x 3 range under 16 levels in both frames) are used.
+      if (!Flat(A, ax, ay) || !Flat(B, bx, by)) continue;
       const cv::Vec3b pa = A.at<cv::Vec3b>(ay, ax), pb = B.at<cv::Vec3b>(by, bx);
       // Clipped values carry no information on gain.
       bool clipped = false;

@@ -72,7 +72,8 @@ Field Pack(const cv::Mat& flow, cv::Mat reliable) {
 Status FlowOptions::Validate() const {
   if (preset != "ultrafast" && preset != "fast" && preset != "medium")
     return InvalidArgument("flow preset '" + preset + "': expected ultrafast, fast or medium");
-  if (!(scale > 0 && scale <= 1)) return InvalidArgument("flow scale must lie in (0, 1]");
+  if (!(scale >= 0 && scale <= 1))
+    return InvalidArgument("flow scale must lie in (0, 1] (0: at most 480 pixels wide)");
   if (!(fb_tolerance > 0)) return InvalidArgument("fb_tolerance must be positive");
   return Status::Ok();
 }
@@ -83,8 +84,9 @@ Result<CorrespondenceFields> CorrespondenceFields::Compute(
   SOI_RETURN_IF_ERROR(o.Validate());
   CorrespondenceFields cf;
   const cv::Mat& first = frames(0);
-  cf.width_ = std::max(8, static_cast<int>(std::lround(first.cols * o.scale)));
-  cf.height_ = std::max(8, static_cast<int>(std::lround(first.rows * o.scale)));
+  const double scale = o.scale > 0 ? o.scale : std::min(1.0, 480.0 / first.cols);
+  cf.width_ = std::max(8, static_cast<int>(std::lround(first.cols * scale)));
+  cf.height_ = std::max(8, static_cast<int>(std::lround(first.rows * scale)));
   std::unordered_map<nav::SampleId, cv::Mat> gray;
   auto gray_of = [&](nav::SampleId id) -> const cv::Mat& {
     auto it = gray.find(id);

@@ -63,6 +63,12 @@ Result<Rig> ParseRig(const std::string& text, const std::filesystem::path& dir) 
     SOI_ASSIGN_OR_RETURN(geom::Vec3d s, ReadVec3(j["sound_source"], file, "sound_source"));
     rig.sound_source = s;
   }
+  if (j.contains("position_sigma_m")) {
+    if (!j["position_sigma_m"].is_number() || !(j["position_sigma_m"].get<double>() >= 0) ||
+        j["position_sigma_m"].get<double>() > 10)
+      return FieldError(file, "position_sigma_m", "expected metres in [0, 10]");
+    rig.position_sigma_m = j["position_sigma_m"].get<double>();
+  }
   if (!j.contains("cameras") || !j["cameras"].is_array())
     return FieldError(file, "cameras", "expected a list of cameras");
   const json& cams = j["cameras"];

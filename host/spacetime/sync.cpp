@@ -188,6 +188,11 @@ Result<SyncResult> EstimateTimeOffsets(const std::vector<media::AudioTrack>& tra
     const double snri = std::max(1e-9, energy_i / noise[i] - static_cast<double>(seg.size()));
     const double snr = 1 / (1 / snr0 + 1 / snri + 1 / (snr0 * snri));
     t.sigma_s = bandwidth > 0 ? 1 / (2 * M_PI * bandwidth * std::sqrt(snr)) : 1.0 / rate;
+    // The travel-time correction is only as good as the measured distances: both cameras'.
+    if (rig.sound_source) {
+      const double s_travel = std::sqrt(2.0) * rig.position_sigma_m / o.speed_of_sound;
+      t.sigma_s = std::hypot(t.sigma_s, s_travel);
+    }
     if (i == 0) {
       t.offset_s = 0;
       t.sigma_s = 0;

@@ -207,17 +207,17 @@ Status CaptureMultiVideo(const scene::Scene& scene, const MultiVideoOptions& o,
   std::normal_distribution<double> n01(0, 1);
   std::uniform_real_distribution<double> u01(0, 1);
 
-  nlohmann::json rig_json = {
-      {"format", "soi-multi-video"},
-      {"version", 1},
-      {"scene", scene.name},
-      {"layout", RigLayoutName(o.layout)},
-      {"rows", o.layout == RigLayout::kGrid ? o.grid_rows : 1},
-      {"columns", o.layout == RigLayout::kGrid ? o.grid_cols : o.cameras},
-      {"target", VecJson(o.target)},
-      {"reference_camera", rig[0].name},
-      {"positions", fmt::format("measured with a tape, sigma {} m", o.survey_sigma_m)},
-      {"cameras", nlohmann::json::array()}};
+  nlohmann::json rig_json = {{"format", "soi-multi-video"},
+                             {"version", 1},
+                             {"scene", scene.name},
+                             {"layout", RigLayoutName(o.layout)},
+                             {"rows", o.layout == RigLayout::kGrid ? o.grid_rows : 1},
+                             {"columns", o.layout == RigLayout::kGrid ? o.grid_cols : o.cameras},
+                             {"target", VecJson(o.target)},
+                             {"reference_camera", rig[0].name},
+                             {"positions", "measured with a tape"},
+                             {"position_sigma_m", o.survey_sigma_m},
+                             {"cameras", nlohmann::json::array()}};
   if (o.audio) rig_json["sound_source"] = VecJson(o.sound_source);
   nlohmann::json truth = {{"camera", camera::CameraSpecToJson(spec)},
                           {"fps", o.fps},

@@ -28,7 +28,9 @@ namespace soi::spacetime {
 struct FlowOptions {
   // DIS preset: ultrafast, fast or medium (cv::DISOpticalFlow's).
   std::string preset = "medium";
-  double scale = 0.5;  // flow resolution over the frames' (0, 1]
+  // Flow resolution over the frames' (0, 1]; 0: the seed's choice, frames reduced to at most
+  // 480 pixels wide.
+  double scale = 0;
   // Forward-backward disagreement (flow pixels) above which a pixel is unreliable.
   double fb_tolerance = 1.0;
   double max_angle_deg = 15;      // the seed's limit between cameras

@@ -28,6 +28,7 @@ struct Rig {
   int rows = 1, columns = 1;
   geom::Vec3d target = geom::Vec3d::Zero();
   std::optional<geom::Vec3d> sound_source;  // where the clap was made, if noted
+  double position_sigma_m = 0;              // the measurements' stated uncertainty (1 sigma)
   std::vector<RigCameraEntry> cameras;      // cameras[0] is the reference (clock, colours)
 };
 

@@ -7,7 +7,8 @@
 // track as its loudest 5 ms, that stretch cross-correlated (normalised) with every other track,
 // the peak refined to a fraction of a sample by a parabola through its three samples. The
 // uncertainty is the Cramer-Rao bound of a delay estimate, 1 / (2 pi B sqrt(SNR)), from the
-// clap's measured rms bandwidth B and the two tracks' measured signal-to-noise ratio. The sound
+// clap's measured rms bandwidth B and the two tracks' measured signal-to-noise ratio, combined
+// with the travel-time correction's own uncertainty (rig.json position_sigma_m). The sound
 // reaches cameras at different times (343 m/s: 3 ms a metre); with the clap's position known
 // (rig.json sound_source) that travel time is taken out, otherwise the result is flagged with
 // the largest error the rig's geometry allows.
@@ -34,7 +35,7 @@ struct SyncOptions {
 struct TimeOffset {
   std::string camera;
   double offset_s = 0;  // dt_c - dt_reference: add to the camera's own time for the global one
-  double sigma_s = 0;   // 1-sigma (Cramer-Rao bound from the measured SNR and bandwidth)
+  double sigma_s = 0;   // 1 sigma: the Cramer-Rao bound and the travel time's uncertainty
   double travel_correction_s = 0;  // the sound's travel-time difference taken out
   double peak_ncc = 0;             // normalised correlation at the peak
   double second_peak_ratio = 0;    // highest other peak (beyond 3 ms) over the peak
