@@ -143,61 +143,32 @@ void Run(const SpacetimeArgs& a) {
       doc["score"]["colour_error_levels"] = cs.error_levels;
       doc["score"]["colour_uncorrected_levels"] = cs.uncorrected_levels;
     }
-    const st::Method methods[] = {st::Method::kSpacetime, st::Method::kNearest,
-                                  st::Method::kCrossFade};
-    std::vector<double> sums(3, 0.0), ms(3, 0.0);
-    int wins = 0, scored = 0;
+    Result<eval::ProbeScores> ps = eval::ScoreSpacetimeProbes(c, *truth, ro, true);
+    if (!ps.ok()) Fail(kCommand, kExitCorrupt, ps.status().message());
     nlohmann::json probes = nlohmann::json::array();
-    for (std::size_t k = 0; k < truth->probes.size(); ++k) {
-      const eval::SpacetimeProbe& p = truth->probes[k];
-      Result<st::NavPoint> np = c.PointBetween(p.cameras, p.weights, p.time_reference_s);
-      if (!np.ok()) Fail(kCommand, kExitCorrupt, np.status().message());
-      Result<image::Image> ti = image::ReadPng(p.image);
-      if (!ti.ok()) Fail(kCommand, kExitCannotOpen, ti.status().ToString());
-      std::vector<cv::Mat> row;
-      std::vector<double> psnr(3);
-      cv::Rect crop;
-      for (int m = 0; m < 3; ++m) {
-        st::SpacetimeRenderOptions o = ro;
-        o.method = methods[m];
-        const auto t0 = std::chrono::steady_clock::now();
-        Result<st::SpacetimeFrame> f = renderer.Render(*np, o);
-        ms[static_cast<std::size_t>(m)] += Ms(t0);
-        if (!f.ok()) Fail(kCommand, kExitCorrupt, f.status().message());
-        Result<double> q = eval::ScoreProbe(f->rgb, f->crop, ti->AsMat());
-        if (!q.ok()) Fail(kCommand, kExitCorrupt, q.status().message());
-        psnr[static_cast<std::size_t>(m)] = *q;
-        sums[static_cast<std::size_t>(m)] += *q;
-        crop = f->crop;
-        row.push_back(f->rgb);
-      }
-      row.insert(row.begin(), ti->AsMat()(crop).clone());
-      cv::Mat side;
-      cv::hconcat(row, side);
+    for (std::size_t k = 0; k < ps->db.size(); ++k) {
       const std::string name = fmt::format("probe_{:03d}.png", k);
-      if (Status w = WriteRgb(fs::path(a.out) / "probes" / name, side); !w.ok())
+      if (Status w = WriteRgb(fs::path(a.out) / "probes" / name, ps->pictures[k]); !w.ok())
         Fail(kCommand, kExitOutputError, w.ToString());
-      html += fmt::format("<p>probe {}: {:.2f} / {:.2f} / {:.2f} dB</p>\n", k, psnr[0], psnr[1],
-                          psnr[2]) +
+      html += fmt::format("<p>probe {}: {:.2f} / {:.2f} / {:.2f} dB</p>\n", k, ps->db[k][0],
+                          ps->db[k][1], ps->db[k][2]) +
               report::ImageTag("probes/" + name, "truth | spacetime | nearest | cross-fade");
-      wins += psnr[0] >= psnr[1] && psnr[0] >= psnr[2];
-      ++scored;
       probes.push_back({{"image", name},
-                        {"spacetime_db", psnr[0]},
-                        {"nearest_db", psnr[1]},
-                        {"cross_fade_db", psnr[2]}});
+                        {"spacetime_db", ps->db[k][0]},
+                        {"nearest_db", ps->db[k][1]},
+                        {"cross_fade_db", ps->db[k][2]}});
     }
-    if (scored > 0) {
+    if (!ps->db.empty()) {
       s += fmt::format(
           "  novel (view, time) probes ({}): spacetime tetrahedra {:.2f} dB, nearest frame {:.2f} "
           "dB, cross-fade {:.2f} dB; spacetime best on {} of {}; {:.1f} / {:.1f} / {:.1f} ms a "
           "frame\n",
-          scored, sums[0] / scored, sums[1] / scored, sums[2] / scored, wins, scored,
-          ms[0] / scored, ms[1] / scored, ms[2] / scored);
+          ps->db.size(), ps->mean_db[0], ps->mean_db[1], ps->mean_db[2], ps->spacetime_best,
+          ps->db.size(), ps->mean_ms[0], ps->mean_ms[1], ps->mean_ms[2]);
       doc["score"]["probes"] = probes;
-      doc["score"]["mean_db"] = {{"spacetime", sums[0] / scored},
-                                 {"nearest", sums[1] / scored},
-                                 {"cross_fade", sums[2] / scored}};
+      doc["score"]["mean_db"] = {{"spacetime", ps->mean_db[0]},
+                                 {"nearest", ps->mean_db[1]},
+                                 {"cross_fade", ps->mean_db[2]}};
     }
     std::printf("%s", s.c_str());
     report += s;
@@ -279,7 +250,8 @@ void RegisterSpacetimeCommands(CLI::App& app) {
   cmd->add_option("dir", a->dir, "Multi-video capture directory (rig.json, videos/)")->required();
   cmd->add_option("--out", a->out, "Output directory")->required();
   cmd->add_option("--preset", a->preset, "DIS optical flow preset: ultrafast, fast, medium");
-  cmd->add_option("--flow-scale", a->flow_scale, "Flow resolution over the frames' (0, 1]; 0: at most 480 px wide");
+  cmd->add_option("--flow-scale", a->flow_scale,
+                  "Flow resolution over the frames' (0, 1]; 0: at most 480 px wide");
   cmd->add_option("--frames-per-unit", a->frames_per_unit,
                   "Frame periods in one unit of the time axis (one camera step is one unit)");
   cmd->add_option("--dimension", a->dimension, "Camera manifold dimension 1 or 2 (0: from rig)");

@@ -2,12 +2,15 @@
 
 #include <fmt/format.h>
 
+#include <chrono>
 #include <cmath>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <opencv2/core.hpp>
 #include <sstream>
 
 #include "soi/common/image/metrics.hpp"
+#include "soi/common/image/png.hpp"
 
 namespace soi::eval {
 
@@ -98,6 +101,52 @@ Result<double> ScoreProbe(const cv::Mat& rendered, const cv::Rect& crop, const c
   SOI_ASSIGN_OR_RETURN(image::ConstImageView b, image::ViewOfMat(t));
   SOI_ASSIGN_OR_RETURN(image::PsnrResult p, image::ComputePsnr(a, b));
   return p.psnr;
+}
+
+Result<ProbeScores> ScoreSpacetimeProbes(const spacetime::SpacetimeCapture& c,
+                                         const SpacetimeTruth& truth,
+                                         const spacetime::SpacetimeRenderOptions& options,
+                                         bool pictures) {
+  namespace st = spacetime;
+  const st::Method methods[] = {st::Method::kSpacetime, st::Method::kNearest,
+                                st::Method::kCrossFade};
+  const st::SpacetimeRenderer renderer = c.renderer();
+  ProbeScores out;
+  for (std::size_t k = 0; k < truth.probes.size(); ++k) {
+    const SpacetimeProbe& p = truth.probes[k];
+    SOI_ASSIGN_OR_RETURN(st::NavPoint np, c.PointBetween(p.cameras, p.weights, p.time_reference_s));
+    SOI_ASSIGN_OR_RETURN(image::Image ti, image::ReadPng(p.image));
+    std::vector<cv::Mat> row;
+    std::array<double, 3> db{};
+    cv::Rect crop;
+    for (std::size_t m = 0; m < 3; ++m) {
+      st::SpacetimeRenderOptions o = options;
+      o.method = methods[m];
+      const auto t0 = std::chrono::steady_clock::now();
+      Result<st::SpacetimeFrame> f = renderer.Render(np, o);
+      out.mean_ms[m] +=
+          std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      if (!f.ok()) return f.status().WithContext(fmt::format("probe {}", k));
+      SOI_ASSIGN_OR_RETURN(db[m], ScoreProbe(f->rgb, f->crop, ti.AsMat()));
+      out.mean_db[m] += db[m];
+      crop = f->crop;
+      row.push_back(f->rgb);
+    }
+    out.spacetime_best += db[0] >= db[1] && db[0] >= db[2];
+    out.db.push_back(db);
+    if (pictures) {
+      row.insert(row.begin(), ti.AsMat()(crop).clone());
+      cv::Mat side;
+      cv::hconcat(row, side);
+      out.pictures.push_back(side);
+    }
+  }
+  const double n = std::max<double>(1, static_cast<double>(out.db.size()));
+  for (std::size_t m = 0; m < 3; ++m) {
+    out.mean_db[m] /= n;
+    out.mean_ms[m] /= n;
+  }
+  return out;
 }
 
 }  // namespace soi::eval

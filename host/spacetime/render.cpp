@@ -3,6 +3,7 @@
 #include <fmt/format.h>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <opencv2/imgproc.hpp>
@@ -132,50 +133,84 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
           for (int x = 0; x < fw; ++x) cv_[x] /= 1 + 4 * std::max(0.0f, dv[x]);
         }
       }
-      cv::Mat Du, keyu, confu;
-      cv::resize(D, Du, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
-      cv::resize(key, keyu, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
-      cv::resize(conf, confu, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
-      const cv::Mat src = Corrected(vi, o.colour_correction);
+      // At the frames' resolution (a copy-free view when the fields are at it already).
+      cv::Mat Du = D, keyu = key, confu = conf;
+      if (fw != W || fh != H) {
+        cv::resize(D, Du, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+        cv::multiply(Du, cv::Scalar(sx, sy), Du);
+        cv::resize(key, keyu, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+        cv::resize(conf, confu, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
+      }
+      // The colour correction is applied to each pixel as it is splatted.
+      const cv::Mat& src = frames_(vi);
+      std::array<float, 3> g{1, 1, 1}, off{0, 0, 0};
+      if (o.colour_correction && colours_) {
+        const ColourModel& cm =
+            colours_->cameras.at(static_cast<std::size_t>(space_->frame(vi).camera));
+        for (int c = 0; c < 3; ++c) {
+          g[static_cast<std::size_t>(c)] = static_cast<float>(cm.gain[static_cast<std::size_t>(c)]);
+          off[static_cast<std::size_t>(c)] =
+              static_cast<float>(cm.offset[static_cast<std::size_t>(c)]);
+        }
+      }
       cv::Mat zbuf(H, W, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
       for (int y = 0; y < H; ++y) {
         const cv::Vec2f* dv = Du.ptr<cv::Vec2f>(y);
         const float* kv = keyu.ptr<float>(y);
         const float* cf = confu.ptr<float>(y);
-        const cv::Vec3f* s = src.ptr<cv::Vec3f>(y);
+        const cv::Vec3b* s = src.ptr<cv::Vec3b>(y);
         for (int x = 0; x < W; ++x) {
-          const int tx = static_cast<int>(std::lround(x + dv[x][0] * sx));
-          const int ty = static_cast<int>(std::lround(y + dv[x][1] * sy));
+          const int tx = static_cast<int>(std::lround(x + dv[x][0]));
+          const int ty = static_cast<int>(std::lround(y + dv[x][1]));
           if (tx < 0 || ty < 0 || tx >= W || ty >= H) continue;
-          float& z = zbuf.at<float>(ty, tx);
+          float& z = zbuf.ptr<float>(ty)[tx];
           if (kv[x] <= z) continue;
           z = kv[x];
-          q.rgb.at<cv::Vec3f>(ty, tx) = s[x];
-          q.conf.at<float>(ty, tx) = std::max(cf[x], 1e-4f);
+          q.rgb.ptr<cv::Vec3f>(ty)[tx] =
+              cv::Vec3f(g[0] * s[x][0] + off[0], g[1] * s[x][1] + off[1], g[2] * s[x][2] + off[2]);
+          q.conf.ptr<float>(ty)[tx] = std::max(cf[x], 1e-4f);
         }
       }
-      // Cracks of a stretching warp: filled from written neighbours, at half confidence.
-      for (int pass = 0; pass < 2; ++pass) {
-        const cv::Mat c0 = q.conf.clone(), r0 = q.rgb.clone();
-        for (int y = 0; y < H; ++y)
-          for (int x = 0; x < W; ++x) {
-            if (c0.at<float>(y, x) > 0) continue;
-            cv::Vec3f sum(0, 0, 0);
-            float cs = 0;
-            int cnt = 0;
-            for (int dy = -1; dy <= 1; ++dy)
-              for (int dx = -1; dx <= 1; ++dx) {
-                const int xx = x + dx, yy = y + dy;
-                if (xx < 0 || yy < 0 || xx >= W || yy >= H || c0.at<float>(yy, xx) <= 0) continue;
-                sum += r0.at<cv::Vec3f>(yy, xx);
-                cs += c0.at<float>(yy, xx);
-                ++cnt;
-              }
-            if (cnt > 0) {
-              q.rgb.at<cv::Vec3f>(y, x) = sum / static_cast<float>(cnt);
-              q.conf.at<float>(y, x) = 0.5f * cs / static_cast<float>(cnt);
-            }
+      // Cracks of a stretching warp: filled from written neighbours at half confidence, two
+      // rings deep; only the holes are visited.
+      std::vector<int> holes;
+      for (int y = 0; y < H; ++y) {
+        const float* c = q.conf.ptr<float>(y);
+        for (int x = 0; x < W; ++x)
+          if (c[x] <= 0) holes.push_back(y * W + x);
+      }
+      struct Fill {
+        int at;
+        cv::Vec3f rgb;
+        float conf;
+      };
+      std::vector<Fill> fills;
+      for (int pass = 0; pass < 2 && !holes.empty(); ++pass) {
+        fills.clear();
+        std::vector<int> left;
+        for (const int at : holes) {
+          const int x = at % W, y = at / W;
+          cv::Vec3f sum(0, 0, 0);
+          float cs = 0;
+          int cnt = 0;
+          for (int yy = std::max(0, y - 1); yy <= std::min(H - 1, y + 1); ++yy) {
+            const float* c = q.conf.ptr<float>(yy);
+            const cv::Vec3f* r = q.rgb.ptr<cv::Vec3f>(yy);
+            for (int xx = std::max(0, x - 1); xx <= std::min(W - 1, x + 1); ++xx)
+              if (c[xx] > 0) sum += r[xx], cs += c[xx], ++cnt;
           }
+          if (cnt > 0) {
+            fills.push_back(
+                {at, sum / static_cast<float>(cnt), 0.5f * cs / static_cast<float>(cnt)});
+          } else {
+            left.push_back(at);
+          }
+        }
+        for (const Fill& f : fills) {
+          q.rgb.ptr<cv::Vec3f>(f.at / W)[f.at % W] = f.rgb;
+          q.conf.ptr<float>(f.at / W)[f.at % W] = f.conf;
+        }
+        holes = std::move(left);
       }
     };
     std::vector<std::thread> pool;

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "soi/common/core/status.hpp"
+#include "soi/host/spacetime/capture.hpp"
 #include "soi/host/spacetime/colour.hpp"
 #include "soi/host/spacetime/sync.hpp"
 
@@ -52,5 +53,19 @@ ColourScore ScoreColours(const spacetime::ColourCorrection& cc, const SpacetimeT
 
 // PSNR (dB) of a rendered crop against the same crop of the truth image.
 Result<double> ScoreProbe(const cv::Mat& rendered, const cv::Rect& crop, const cv::Mat& truth_rgb);
+
+// Every probe of the truth rendered by the three methods (spacetime tetrahedra, nearest frame,
+// cross-fade: the order of spacetime::Method) and scored; with `pictures`, each probe's truth |
+// spacetime | nearest | cross-fade side by side.
+struct ProbeScores {
+  std::vector<std::array<double, 3>> db;  // per probe
+  std::array<double, 3> mean_db{0, 0, 0}, mean_ms{0, 0, 0};
+  int spacetime_best = 0;  // probes where spacetime tetrahedra scored highest
+  std::vector<cv::Mat> pictures;
+};
+Result<ProbeScores> ScoreSpacetimeProbes(const spacetime::SpacetimeCapture& capture,
+                                         const SpacetimeTruth& truth,
+                                         const spacetime::SpacetimeRenderOptions& options,
+                                         bool pictures);
 
 }  // namespace soi::eval
