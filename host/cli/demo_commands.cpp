@@ -39,8 +39,12 @@ void Run(const demo::DemoRunOptions& options) {
   std::printf("\nsoi demo: done in %.0f s. Open the report:\n  xdg-open %s\n", s->total_s,
               s->report_path.c_str());
   std::printf("or serve the folder: python3 -m http.server -d %s 8000\n", s->out.c_str());
-  std::printf("Walk through the result (mouse and keys; --help for the options):\n  soi walk %s\n",
-              s->sea_path.c_str());
+  if (!s->sea_path.empty())
+    std::printf(
+        "Walk through the result (mouse and keys; --help for the options):\n  soi walk %s\n",
+        s->sea_path.c_str());
+  if (!s->video_path.empty())
+    std::printf("The spacetime trajectory:\n  %s\n", s->video_path.c_str());
 }
 
 }  // namespace

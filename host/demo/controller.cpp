@@ -485,6 +485,39 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
       table(figures["walkthrough"]["prefetch"]);
     }
   }
+  if (figures.contains("spacetime")) {
+    const nlohmann::json& sp = figures["spacetime"];
+    html += Section("Spacetime tetrahedra (a dynamic scene)");
+    html += Paragraph(
+        "The scene filmed by a rig of unsynchronised video cameras with audio (soi-sim "
+        "multi-video); the time offsets measured from the clap, the navigation space, the "
+        "correspondence fields and the colour correction (soi spacetime), and novel (view, time) "
+        "points against the simulator's true images, beside the nearest frame and a plain "
+        "cross-fade (docs/spacetime.md).");
+    const nlohmann::json sc = sp.value("score", nlohmann::json::object());
+    const nlohmann::json db = sc.value("mean_db", nlohmann::json::object());
+    html += report::HtmlTable(
+        {"figure", "value"},
+        {{"time offsets, RMS error (ms)", Cell(1e3 * sc.value("offset_rms_s", 0.0))},
+         {"colour correction, error (levels; uncorrected)",
+          Cell(sc.value("colour_error_levels", 0.0)) + " (" +
+              Cell(sc.value("colour_uncorrected_levels", 0.0)) + ")"},
+         {"spacetime tetrahedra, mean PSNR (dB)", Cell(db.value("spacetime", 0.0))},
+         {"nearest frame, mean PSNR (dB)", Cell(db.value("nearest", 0.0))},
+         {"cross-fade, mean PSNR (dB)", Cell(db.value("cross_fade", 0.0))},
+         {"trajectory render (ms a frame)",
+          Cell(sp.value("trajectory", nlohmann::json::object()).value("ms_per_frame", 0.0))}});
+    html += "<p>";
+    for (const auto& probe : sc.value("probes", nlohmann::json::array())) {
+      const std::string file = "spacetime/probes/" + probe.value("image", "");
+      html += "<img src=\"" + report::HtmlEscape(file) +
+              "\" alt=\"truth | spacetime | nearest | "
+              "cross-fade\">";
+    }
+    html +=
+        "</p>\n<p><a href=\"spacetime/index.html\">every figure</a>, <a "
+        "href=\"spacetime/spacetime.mp4\">the trajectory video</a></p>\n";
+  }
   html += Section("Stages the scene does not need");
   html += List(plan.Skipped());
   if (const auto missing = plan.NotImplemented(); !missing.empty()) {
@@ -592,11 +625,79 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   d.stage_count_ = close_ups ? 15 : 14;
   char intro[64];
   std::snprintf(intro, sizeof(intro), "%.2f", spacing);
-  Say(o.print,
-      "soi demo: scene " + scene->name + ", rows every " + intro + " m, output in " + out.string());
+  const bool dynamic = plan.Runs(scene::Stage::kSpacetimeTetrahedra);
+  Say(o.print, "soi demo: scene " + scene->name +
+                   (dynamic ? std::string(", dynamic (a video rig, spacetime tetrahedra)")
+                            : ", rows every " + std::string(intro) + " m") +
+                   ", output in " + out.string());
+  for (const scene::StageDecision& s : plan.Skipped()) Say(o.print, "soi demo: " + s.ToString());
   for (const scene::StageDecision& s : plan.NotImplemented())
     Say(o.print, "soi demo: " + s.ToString());
   nlohmann::json figures;
+  auto finish = [&]() -> Result<DemoRunSummary> {
+    DemoRunSummary sum;
+    sum.scene = scene->name;
+    sum.out = out.string();
+    sum.spacing_m = spacing;
+    sum.stages = d.times_;
+    for (const DemoStage& t : sum.stages) sum.total_s += t.seconds;
+    sum.report_path = (out / "report.html").string();
+    sum.figures_path = (out / "figures.json").string();
+    if (fs::exists(out / "sea.soi")) sum.sea_path = (out / "sea.soi").string();
+    if (fs::exists(out / "spacetime" / "spacetime.mp4"))
+      sum.video_path = (out / "spacetime" / "spacetime.mp4").string();
+    SOI_RETURN_IF_ERROR(
+        WriteReport(sum.stages, out, "Sea of Images demo: " + scene->name, plan, figures));
+    SOI_RETURN_IF_ERROR(report::WriteTextFile(sum.figures_path, figures.dump(2) + "\n"));
+    return sum;
+  };
+
+  // A dynamic scene: filmed by a video rig and rendered by spacetime tetrahedra; the cart's
+  // stages have nothing to do (the plan says so).
+  if (dynamic) {
+    d.stage_count_ = 2;
+    const fs::path mv = out / "multi-video";
+    if (Status stage = d.Stage(
+            "multi-video capture (soi-sim multi-video: an arc of unsynchronised cameras with "
+            "audio)",
+            [&]() -> Result<std::string> {
+              const std::vector<std::string> args = {"multi-video", scene_file.string(),
+                                                     "--out",       mv.string(),
+                                                     "--cameras",   "6",
+                                                     "--duration",  o.quick ? "1.6" : "4",
+                                                     "--size",      o.quick ? "320x192" : "480x288",
+                                                     "--probes",    o.quick ? "6" : "12"};
+              const Result<int> rc = RunToEnd(d.sim_exe_, args, out / "logs" / "multi-video.out",
+                                              out / "logs" / "multi-video.log");
+              if (!rc.ok() || *rc != 0)
+                return Internal("soi-sim multi-video failed; see " +
+                                (out / "logs" / "multi-video.log").string());
+              return std::string("6 cameras, ") +
+                     (o.quick ? "1.6 s at 320 x 192" : "4 s at 480 x 288");
+            });
+        !stage.ok())
+      return stage;
+    if (Status stage = d.Stage(
+            "spacetime tetrahedra (soi spacetime: offsets from audio, navigation space, DIS "
+            "fields, colour correction, probes against the simulator's truth, a trajectory video)",
+            [&]() -> Result<std::string> {
+              SOI_RETURN_IF_ERROR(d.RunSoi(
+                  "spacetime", {"spacetime", mv.string(), "--out", (out / "spacetime").string()}));
+              SOI_ASSIGN_OR_RETURN(figures["spacetime"],
+                                   ReadJson(out / "spacetime" / "spacetime.json"));
+              const nlohmann::json sc =
+                  figures["spacetime"].value("score", nlohmann::json::object());
+              const nlohmann::json db = sc.value("mean_db", nlohmann::json::object());
+              return fmt::format(
+                  "offsets {:.3f} ms RMS; probes: spacetime {:.2f} dB, nearest {:.2f} dB, "
+                  "cross-fade {:.2f} dB",
+                  1e3 * sc.value("offset_rms_s", 0.0), db.value("spacetime", 0.0),
+                  db.value("nearest", 0.0), db.value("cross_fade", 0.0));
+            });
+        !stage.ok())
+      return stage;
+    return finish();
+  }
 
   std::optional<DemoProcess> sim, cartd;
   // The mirror's nominal spec: what the cart assumes until its camera is calibrated. The
@@ -1129,19 +1230,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
       return stage;
   }
 
-  DemoRunSummary sum;
-  sum.scene = scene->name;
-  sum.out = out.string();
-  sum.spacing_m = spacing;
-  sum.stages = d.times_;
-  for (const DemoStage& t : sum.stages) sum.total_s += t.seconds;
-  sum.report_path = (out / "report.html").string();
-  sum.figures_path = (out / "figures.json").string();
-  sum.sea_path = (out / "sea.soi").string();
-  SOI_RETURN_IF_ERROR(
-      WriteReport(sum.stages, out, "Sea of Images demo: " + scene->name, plan, figures));
-  SOI_RETURN_IF_ERROR(report::WriteTextFile(sum.figures_path, figures.dump(2) + "\n"));
-  return sum;
+  return finish();
 }
 
 }  // namespace soi::demo

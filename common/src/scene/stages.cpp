@@ -25,7 +25,6 @@ constexpr std::array<std::string_view, static_cast<std::size_t>(Stage::kCount)> 
 // implemented", never as running.
 constexpr bool Implemented(Stage stage) {
   switch (stage) {
-    case Stage::kSpacetimeTetrahedra: return false;
     default: return true;
   }
 }
@@ -40,24 +39,42 @@ StageDecision DecideNeed(Stage stage, const Capabilities& caps) {
   auto run = [&](std::string why) { return StageDecision{stage, true, true, std::move(why)}; };
   auto skip = [&](std::string why) { return StageDecision{stage, false, true, std::move(why)}; };
   const bool tags = caps.fiducials != FiducialKind::kNone;
+  // A dynamic scene is filmed by a rig of still, uncalibrated video cameras and rendered by
+  // spacetime tetrahedra from their videos: the cart's stages have nothing to work on.
+  const std::string rig = "scene is dynamic: filmed by a rig of still video cameras";
   switch (stage) {
-    case Stage::kCapture: return run("every scene is captured");
-    case Stage::kCalibration: return run("every camera is calibrated");
+    case Stage::kCapture:
+      return caps.dynamic ? run("a dynamic scene is filmed by a rig of video cameras")
+                          : run("every scene is captured");
+    case Stage::kCalibration:
+      return caps.dynamic ? skip("scene is dynamic: spacetime tetrahedra need no calibration")
+                          : run("every camera is calibrated");
     case Stage::kTracking:
+      if (caps.dynamic) return skip(rig);
       return tags ? run("the scene has fiducials to track") : skip("scene has no fiducials");
     case Stage::kBundleAdjustment:
+      if (caps.dynamic) return skip(rig);
       return tags ? run("fiducial observations constrain the poses")
                   : skip("scene has no fiducials to adjust");
     case Stage::kErrorModel:
+      if (caps.dynamic) return skip(rig);
       return tags ? run("error bounds come from fiducial observations")
                   : skip("scene has no fiducials to bound errors with");
     case Stage::kFiducialPlanning:
+      if (caps.dynamic) return skip(rig);
       return tags ? run("the scene uses fiducials") : skip("scene uses no fiducials");
     case Stage::kProxyRegistration:
+      if (caps.dynamic) return skip(rig);
       return caps.has_proxy ? run("the scene has a proxy") : skip("scene has no proxy");
-    case Stage::kCompression: return run("captured images are always compressed");
-    case Stage::kPrefetch: return run("walkthroughs stream from the compressed tree");
-    case Stage::kReconstruction: return run("novel views are always reconstructed");
+    case Stage::kCompression:
+      return caps.dynamic ? skip("scene is dynamic: the cameras' own video files are rendered")
+                          : run("captured images are always compressed");
+    case Stage::kPrefetch:
+      return caps.dynamic ? skip("scene is dynamic: no walkthrough of a sea")
+                          : run("walkthroughs stream from the compressed tree");
+    case Stage::kReconstruction:
+      return caps.dynamic ? skip("scene is dynamic: spacetime tetrahedra render its novel views")
+                          : run("novel views are always reconstructed");
     case Stage::kGlobalizedFeatures:
       return caps.dynamic
                  ? skip("scene is dynamic; spacetime correspondences replace globalized features")

@@ -223,22 +223,32 @@ TEST(ScenePlan, StaticVersusDynamicProxyVersusNone) {
 
   Capabilities dynamic_none{true, false, true, FiducialKind::kNone};
   const StagePlan b = PlanStages(dynamic_none);
-  EXPECT_FALSE(b.Runs(Stage::kSpacetimeTetrahedra));  // needed, not implemented
+  EXPECT_TRUE(b.Runs(Stage::kSpacetimeTetrahedra));  // host/spacetime, soi spacetime
+  EXPECT_TRUE(StageImplemented(Stage::kSpacetimeTetrahedra));
   EXPECT_FALSE(b.Runs(Stage::kProxyRegistration));
   EXPECT_FALSE(b.Runs(Stage::kGlobalizedFeatures));
   EXPECT_FALSE(b.Runs(Stage::kBundleAdjustment));
+  EXPECT_FALSE(b.Runs(Stage::kCalibration));
+  EXPECT_FALSE(b.Runs(Stage::kCompression));
+  EXPECT_FALSE(b.Runs(Stage::kReconstruction));
   EXPECT_TRUE(b.Runs(Stage::kObjectCloseUps));
-  EXPECT_EQ(b.NotImplemented().size(), 1u);  // spacetime tetrahedra
+  EXPECT_TRUE(b.NotImplemented().empty());
   EXPECT_TRUE(b.Runs(Stage::kCapture));
+  EXPECT_THAT(b.ToString(),
+              HasSubstr("capture: runs (a dynamic scene is filmed by a rig of video cameras)\n"));
   std::vector<std::string> skipped;
   for (const auto& d : b.Skipped()) skipped.push_back(d.ToString());
-  EXPECT_THAT(skipped, ::testing::Contains("proxy registration: skipped, scene has no proxy"));
-  EXPECT_THAT(skipped, ::testing::Contains("tracking: skipped, scene has no fiducials"));
+  EXPECT_THAT(skipped, ::testing::Contains("proxy registration: skipped, scene is dynamic: filmed "
+                                           "by a rig of still video cameras"));
+  EXPECT_THAT(skipped, ::testing::Contains("calibration: skipped, scene is dynamic: spacetime "
+                                           "tetrahedra need no calibration"));
 
   const Stage some[] = {Stage::kCompression, Stage::kProxyRegistration};
   const StagePlan c = PlanStages(dynamic_none, some);
   ASSERT_EQ(c.decisions.size(), 2u);
-  EXPECT_EQ(c.Running(), std::vector<Stage>{Stage::kCompression});
+  EXPECT_TRUE(c.Running().empty());  // a dynamic scene has no sea to compress
+  EXPECT_EQ(PlanStages(static_proxy, some).Running(),
+            (std::vector<Stage>{Stage::kCompression, Stage::kProxyRegistration}));
   for (Stage st : AllStages()) EXPECT_EQ(StageFromName(StageName(st)), st);
   EXPECT_FALSE(StageFromName("teleportation").has_value());
 

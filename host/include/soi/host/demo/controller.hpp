@@ -58,7 +58,9 @@ struct DemoRunSummary {
   double spacing_m = 0;
   std::vector<DemoStage> stages;
   double total_s = 0;
-  std::string report_path, figures_path, sea_path;
+  std::string report_path, figures_path;
+  std::string sea_path;    // the compressed sea ("" for a dynamic scene)
+  std::string video_path;  // the spacetime trajectory (dynamic scenes)
 };
 
 Result<DemoRunSummary> RunDemo(const DemoRunOptions& options);
