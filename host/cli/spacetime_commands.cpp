@@ -10,6 +10,7 @@
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <sstream>
@@ -25,6 +26,7 @@
 #include "soi/host/report/html.hpp"
 #include "soi/host/spacetime/capture.hpp"
 #include "soi/host/spacetime/trajectory.hpp"
+#include "soi/host/viewer/spacetime_view.hpp"
 
 namespace soi::cli {
 namespace {
@@ -38,7 +40,41 @@ struct SpacetimeArgs {
   double flow_scale = 0, frames_per_unit = 1.0;
   int max_frames = 0, dimension = 0;
   bool no_colour = false, no_divergence = false, no_video = false;
+  // The interactive viewer instead of the figures and the video.
+  bool view = false, play = false;
+  std::string script, screenshot;
+  std::int64_t frames = 0;
 };
+
+// Exit code when no window can be opened (as `soi walk`).
+constexpr int kExitNoDisplay = 7;
+
+void RunView(const SpacetimeArgs& a, const st::SpacetimeCapture& c) {
+  viewer::SpacetimeViewOptions vo;
+  vo.play = a.play;
+  vo.frames = a.frames;
+  vo.screenshot = a.screenshot;
+  if (!a.screenshot.empty() && a.frames <= 0)
+    Fail(kCommand, kExitUsage, "--screenshot needs --frames N");
+  if (!a.script.empty()) {
+    std::ifstream f(a.script);
+    if (!f) Fail(kCommand, kExitCannotOpen, "--script " + a.script + ": cannot open");
+    std::stringstream ss;
+    ss << f.rdbuf();
+    auto events = viewer::ParseScript(ss.str(), a.script);
+    if (!events.ok()) Fail(kCommand, kExitCannotOpen, events.status().ToString());
+    vo.script = std::move(*events);
+    vo.fixed_dt_s = 1.0 / c.fps();
+  }
+  Result<viewer::SpacetimeViewSummary> s = viewer::RunSpacetimeView(c, vo);
+  if (!s.ok())
+    Fail(kCommand,
+         s.status().code() == StatusCode::kUnavailable ? kExitNoDisplay : kExitOutputError,
+         s.status().ToString());
+  std::printf(
+      "soi spacetime: viewed %lld frames, %.1f ms a render, last point u %.3f v %.3f t %.4f s\n",
+      static_cast<long long>(s->frames), s->mean_render_ms, s->last.u, s->last.v, s->last.time_s);
+}
 
 double Ms(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -95,6 +131,11 @@ void Run(const SpacetimeArgs& a) {
   if (progress) progress->Finish();
   if (!cap.ok()) Fail(kCommand, ExitCodeFor(cap.status()), cap.status().message());
   const st::SpacetimeCapture& c = **cap;
+  if (a.view) {
+    std::printf("%s", c.Summary().c_str());
+    RunView(a, c);
+    return;
+  }
   std::string report = c.Summary();
   std::printf("%s", report.c_str());
   nlohmann::json doc = {{"cameras", nlohmann::json::array()},
@@ -262,6 +303,12 @@ void RegisterSpacetimeCommands(CLI::App& app) {
   cmd->add_flag("--no-colour", a->no_colour, "No colour correction");
   cmd->add_flag("--no-divergence", a->no_divergence, "No divergence-based weights");
   cmd->add_flag("--no-video", a->no_video, "Do not render the trajectory");
+  cmd->add_flag("--view", a->view,
+                "Open the interactive viewer (drag: view, wheel: time, space: play) instead");
+  cmd->add_flag("--play", a->play, "Viewer: start playing (slow motion)");
+  cmd->add_option("--script", a->script, "Viewer: scripted input (drag DX DY, wheel N by frame)");
+  cmd->add_option("--frames", a->frames, "Viewer: quit after N frames");
+  cmd->add_option("--screenshot", a->screenshot, "Viewer: the last frame as PNG (with --frames)");
   cmd->callback([a] { Run(*a); });
 }
 

@@ -7,8 +7,9 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(IMGUI REQUIRED IMPORTED_TARGET imgui)
 soi_library(host_viewer
   SOURCES walk_state.cpp planar_view.cpp capture_source.cpp sea_source.cpp headless.cpp shell.cpp
+    spacetime_view.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
-  PUBLIC_LIBS soi::scene soi::navspace soi::image soi::camera soi::geometry soi::core
+  PUBLIC_LIBS soi::spacetime soi::scene soi::navspace soi::image soi::camera soi::geometry soi::core
   PRIVATE_LIBS soi::media soi::prefetch soi::sea soi::render soi::features soi::dataset yaml-cpp PkgConfig::IMGUI SDL2::SDL2
     OpenGL::GL Threads::Threads)
 add_library(soi::viewer ALIAS soi_host_viewer)

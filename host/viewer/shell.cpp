@@ -1,10 +1,5 @@
 // The interactive shell: SDL2 window, OpenGL texture of the CPU-rendered view, Dear ImGui
 // overlay. Kept thin; the behaviour lives in WalkState and the ViewSource.
-#include <SDL.h>
-#include <SDL_opengl.h>
-#include <backends/imgui_impl_opengl3.h>
-#include <backends/imgui_impl_sdl.h>
-#include <imgui.h>
 
 #include <algorithm>
 #include <chrono>
@@ -16,73 +11,12 @@
 #include <optional>
 #include <unordered_set>
 
+#include "shell_window.hpp"
 #include "soi/common/image/png.hpp"
 #include "soi/host/viewer/walk.hpp"
 
 namespace soi::viewer {
 namespace {
-
-// Owns SDL video, the window, the GL context and ImGui's context and backends.
-class Shell {
- public:
-  ~Shell() {
-    if (texture_) glDeleteTextures(1, &texture_);
-    if (imgui_gl_) ImGui_ImplOpenGL3_Shutdown();
-    if (imgui_sdl_) ImGui_ImplSDL2_Shutdown();
-    if (imgui_) ImGui::DestroyContext();
-    if (gl_) SDL_GL_DeleteContext(gl_);
-    if (window_) SDL_DestroyWindow(window_);
-    if (sdl_) SDL_QuitSubSystem(SDL_INIT_VIDEO);
-  }
-  Status Open(int w, int h) {
-    if (SDL_InitSubSystem(SDL_INIT_VIDEO) != 0)
-      return Unavailable(std::string("soi walk: no display (SDL: ") + SDL_GetError() + ")");
-    sdl_ = true;
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_MAJOR_VERSION, 3);
-    SDL_GL_SetAttribute(SDL_GL_CONTEXT_MINOR_VERSION, 0);
-    SDL_GL_SetAttribute(SDL_GL_DOUBLEBUFFER, 1);
-    window_ = SDL_CreateWindow("soi walk", SDL_WINDOWPOS_CENTERED, SDL_WINDOWPOS_CENTERED, w, h,
-                               SDL_WINDOW_OPENGL);
-    if (!window_)
-      return Unavailable(std::string("soi walk: cannot open a window: ") + SDL_GetError());
-    gl_ = SDL_GL_CreateContext(window_);
-    if (!gl_) return Unavailable(std::string("soi walk: no OpenGL context: ") + SDL_GetError());
-    SDL_GL_SetSwapInterval(0);
-    IMGUI_CHECKVERSION();
-    ImGui::CreateContext();
-    imgui_ = true;
-    ImGui::GetIO().IniFilename = nullptr;  // no imgui.ini beside the user's files
-    ImGui::StyleColorsDark();
-    imgui_sdl_ = ImGui_ImplSDL2_InitForOpenGL(window_, gl_);
-    imgui_gl_ = ImGui_ImplOpenGL3_Init("#version 130");
-    if (!imgui_sdl_ || !imgui_gl_) return Unavailable("soi walk: Dear ImGui backends failed");
-    glGenTextures(1, &texture_);
-    glBindTexture(GL_TEXTURE_2D, texture_);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MIN_FILTER, GL_NEAREST);
-    glTexParameteri(GL_TEXTURE_2D, GL_TEXTURE_MAG_FILTER, GL_NEAREST);
-    return Status::Ok();
-  }
-  SDL_Window* window() const { return window_; }
-  void Upload(const image::Image& rgb) {
-    glBindTexture(GL_TEXTURE_2D, texture_);
-    glPixelStorei(GL_UNPACK_ALIGNMENT, 1);
-    glPixelStorei(GL_UNPACK_ROW_LENGTH, static_cast<GLint>(rgb.view().stride / 3));
-    glTexImage2D(GL_TEXTURE_2D, 0, GL_RGB8, rgb.width(), rgb.height(), 0, GL_RGB, GL_UNSIGNED_BYTE,
-                 rgb.row(0));
-    glPixelStorei(GL_UNPACK_ROW_LENGTH, 0);
-  }
-  // ImGui's OpenGL back end takes the GL texture name as its ImTextureID (a pointer).
-  ImTextureID texture() const {
-    return reinterpret_cast<ImTextureID>(  // NOLINT(performance-no-int-to-ptr)
-        static_cast<std::intptr_t>(texture_));
-  }
-
- private:
-  bool sdl_ = false, imgui_ = false, imgui_sdl_ = false, imgui_gl_ = false;
-  SDL_Window* window_ = nullptr;
-  SDL_GLContext gl_ = nullptr;
-  GLuint texture_ = 0;
-};
 
 bool KeyOf(SDL_Keycode k, WalkKey* key) {
   switch (k) {
@@ -154,6 +88,21 @@ void DrawMap(const ViewSource& source, const std::vector<CacheState>& states,
 }
 
 }  // namespace
+
+Status WriteBackBuffer(const std::filesystem::path& path, int width, int height) {
+  image::Image shot(width, height, image::PixelFormat::kRgb8);
+  std::vector<std::uint8_t> buf(static_cast<std::size_t>(width) * 3 *
+                                static_cast<std::size_t>(height));
+  glReadBuffer(GL_BACK);
+  glPixelStorei(GL_PACK_ALIGNMENT, 1);
+  glReadPixels(0, 0, width, height, GL_RGB, GL_UNSIGNED_BYTE, buf.data());
+  for (int y = 0; y < height; ++y) {  // GL's rows run bottom-up
+    std::copy_n(
+        buf.data() + static_cast<std::size_t>(height - 1 - y) * static_cast<std::size_t>(width) * 3,
+        static_cast<std::size_t>(width) * 3, shot.row(y));
+  }
+  return image::WritePng(path, shot);
+}
 
 Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveOptions& options) {
   SOI_RETURN_IF_ERROR(options.walk.Validate());
@@ -321,20 +270,8 @@ Result<InteractiveSummary> RunInteractive(ViewSource& source, const InteractiveO
     ImGui_ImplOpenGL3_RenderDrawData(ImGui::GetDrawData());
 
     const bool last_frame = options.frames > 0 && frame + 1 >= options.frames;
-    if (last_frame && !options.screenshot.empty()) {
-      image::Image shot(options.width, options.height, image::PixelFormat::kRgb8);
-      std::vector<std::uint8_t> buf(static_cast<std::size_t>(options.width) * 3 *
-                                    static_cast<std::size_t>(options.height));
-      glReadBuffer(GL_BACK);
-      glPixelStorei(GL_PACK_ALIGNMENT, 1);
-      glReadPixels(0, 0, options.width, options.height, GL_RGB, GL_UNSIGNED_BYTE, buf.data());
-      for (int y = 0; y < options.height; ++y) {  // GL's rows run bottom-up
-        std::copy_n(buf.data() + static_cast<std::size_t>(options.height - 1 - y) *
-                                     static_cast<std::size_t>(options.width) * 3,
-                    static_cast<std::size_t>(options.width) * 3, shot.row(y));
-      }
-      SOI_RETURN_IF_ERROR(image::WritePng(options.screenshot, shot));
-    }
+    if (last_frame && !options.screenshot.empty())
+      SOI_RETURN_IF_ERROR(WriteBackBuffer(options.screenshot, options.width, options.height));
     SDL_GL_SwapWindow(shell.window());
     summary.frames = frame + 1;
     if (last_frame) quit = true;
