@@ -1,8 +1,8 @@
 # Built-in scene "stage", the dynamic scene: a 7 x 6 m room, 3 m high, with a dancer at the
 # origin made of articulated parts (torso on keys; head, arms, forearms, hands and legs riding on
 # it through parent chains), a textured box spinning on a pedestal, a mirror ball sliding back
-# and forth on a rod from the ceiling, and a few crates that stand still. Every surface is
-# textured (bricks, wood, checker and noise) so optical flow has something to follow; no point
+# and forth on a rod from the ceiling, a glass ball (refractive) rolling in front of the dancer,
+# and a few crates that stand still. Every surface is textured (bricks, wood, checker and noise) so optical flow has something to follow; no point
 # moves faster than 0.9 m/s (the hands; scene_motion_test holds it under 1.2 m/s). The cameras
 # stand about 3.5 m south of the dancer looking north, at 1.2 m: y in [-4, -2.5] is kept clear.
 # No fiducials; capabilities.fiducials is left to follow the content, so a plan-fiducials copy
@@ -74,6 +74,11 @@ materials:
   chrome:
     diffuse: [0.05, 0.05, 0.05]
     mirror: 0.8
+  glass:
+    diffuse: [0.85, 0.9, 0.88]
+    specular: {exponent: 200, strength: 0.6}
+    transparency: 0.85
+    ior: 1.5
   steel_rod:
     diffuse: [0.5, 0.5, 0.52]
     texture: {type: noise, scale: 0.01, color: [0.35, 0.35, 0.37], weight: 0.5, seed: 84}
@@ -210,6 +215,20 @@ objects:
         - {t: 1.5, position: [-1.3, 0.7, 1.1]}
   - {name: rod, shape: cylinder, radius: 0.012, height: 1.7, material: steel_rod,
      position: [0, 0, 0.2], obstacle: false, motion: {parent: mirror_ball}}
+  # A glass ball rolling slowly to and fro on a bench in front of the dancer (refraction: what
+  # is seen through it moves against everything else).
+  - {name: bench, shape: box, position: [-0.8, -0.7, 0], size: [0.8, 0.3, 0.6],
+     material: pedestal_stone}
+  - name: glass_ball
+    shape: sphere
+    radius: 0.14
+    material: glass
+    obstacle: false
+    motion:
+      period: 4
+      keys:
+        - {t: 0, position: [-1.0, -0.7, 0.741]}
+        - {t: 2, position: [-0.6, -0.7, 0.741], rotation: [0, 160, 0]}
   # Crates that stand still, by the walls (none in y -4 to -2.5, the cameras' strip).
   - {name: crate_west, shape: box, position: [-2.7, 0.8, 0], yaw: 10, size: [0.6, 0.5, 0.5],
      material: crate_wood}

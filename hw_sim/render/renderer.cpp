@@ -320,6 +320,11 @@ struct SceneRenderer::Impl {
   void TraceBatch(RayBatch& batch, const RenderOptions& opt, bool shade) const;
   Vec3d Albedo(const GeometryInfo& info, const SurfaceHit& hit, const Vec3d& dir,
                double footprint) const;
+  // What a glass surface passes on: the ray refracted in, through the object to its far side,
+  // refracted out (or reflected back when the angle is beyond the critical one), and shaded
+  // where it lands (no further bounce).
+  Vec3d Transmitted(const Vec3d& dir, const SurfaceHit& hit, const scene::Material& m,
+                    const RenderOptions& opt, double footprint) const;
   Vec3d Shade(const Vec3d& dir, const SurfaceHit& hit, const GeometryInfo& info, bool allow_mirror,
               const RenderOptions& opt, double footprint) const;
 };
@@ -523,7 +528,45 @@ Vec3d SceneRenderer::Impl::Shade(const Vec3d& dir, const SurfaceHit& hit, const 
     }
     c = (1 - m->mirror) * c + m->mirror * reflected;
   }
+  if (allow_mirror && m != nullptr && m->transparency > 0)
+    c = (1 - m->transparency) * c + m->transparency * Transmitted(dir, hit, *m, opt, footprint);
   return c;
+}
+
+namespace {
+
+// Snell's law for a unit ray d onto a surface whose unit normal n faces it, eta = n1 / n2;
+// false on total internal reflection.
+bool Refract(const Vec3d& d, const Vec3d& n, double eta, Vec3d* t) {
+  const double cosi = -d.dot(n);
+  const double k = 1 - eta * eta * (1 - cosi * cosi);
+  if (k < 0) return false;
+  *t = (eta * d + (eta * cosi - std::sqrt(k)) * n).normalized();
+  return true;
+}
+
+}  // namespace
+
+Vec3d SceneRenderer::Impl::Transmitted(const Vec3d& dir, const SurfaceHit& hit,
+                                       const scene::Material& m, const RenderOptions& opt,
+                                       double footprint) const {
+  Vec3d in;
+  if (!Refract(dir, hit.normal, 1 / m.ior, &in)) return Vec3d::Zero();
+  SurfaceHit far;
+  const GeometryInfo* fi = nullptr;
+  Vec3d p = hit.point - kRayEpsilon * hit.normal, d = in;
+  // The far side of the object (an open mesh has none: the ray goes on as it is).
+  if (Intersect(p, d, 0.0, INFINITY, &far, &fi) && fi->material >= 0 &&
+      &scene.materials[static_cast<std::size_t>(fi->material)] == &m) {
+    Vec3d out;
+    if (!Refract(d, far.normal, m.ior, &out)) out = d - 2 * d.dot(far.normal) * far.normal;
+    p = far.point + kRayEpsilon * (out.dot(far.normal) < 0 ? -far.normal : far.normal);
+    d = out;
+  }
+  SurfaceHit h2;
+  const GeometryInfo* i2 = nullptr;
+  if (!Intersect(p, d, 0.0, INFINITY, &h2, &i2)) return Vec3d::Zero();
+  return Shade(d, h2, *i2, false, opt, footprint * (1 + h2.distance / hit.distance));
 }
 
 namespace {
@@ -675,6 +718,16 @@ void SceneRenderer::Impl::TraceBatch(RayBatch& b, const RenderOptions& opt, bool
           Shade(refl, h2, *i2, false, opt, b.spread[i] * (b.hits[i].distance + h2.distance));
     }
     b.color[i] = (1 - b.mat[i]->mirror) * b.color[i] + b.mat[i]->mirror * reflected;
+  }
+  // Glass.
+  for (int r = 0; r < count; ++r) {
+    const auto i = static_cast<std::size_t>(r);
+    if (b.hit[i] == 0 || !opt.mirror_bounce || b.mat[i] == nullptr || b.mat[i]->transparency <= 0)
+      continue;
+    const double tr = b.mat[i]->transparency;
+    b.color[i] = (1 - tr) * b.color[i] +
+                 tr * Transmitted(b.d[i], b.hits[i], *b.mat[i], opt,
+                                  b.spread[i] * b.hits[i].distance);
   }
 }
 

@@ -103,7 +103,7 @@ TextureLayer ReadLayer(const Node& n) {
 Material ReadMaterial(const std::string& name, const Node& n) {
   Material m;
   m.name = name;
-  if (!n.ExpectMap({"diffuse", "texture", "specular", "mirror"})) return m;
+  if (!n.ExpectMap({"diffuse", "texture", "specular", "mirror", "transparency", "ior"})) return m;
   m.diffuse = Color(n, "diffuse", m.diffuse);
   const Node tex = n["texture"];
   if (tex.IsMap()) {
@@ -118,6 +118,10 @@ Material ReadMaterial(const std::string& name, const Node& n) {
     m.specular.strength = s.Number("strength", NumberSpec::Range(0, 1));
   }
   m.mirror = n.Number("mirror", NumberSpec::Range(0, 1, "reflectance"), 0.0);
+  m.transparency = n.Number("transparency", NumberSpec::Range(0, 1, "transmittance"), 0.0);
+  m.ior = n.Number("ior", NumberSpec::Range(1, 3, "index of refraction"), 1.0);
+  if (m.mirror + m.transparency > 1)
+    n["transparency"].Error("mirror + transparency must not exceed 1 (light is not made here)");
   return m;
 }
 

@@ -56,6 +56,10 @@ struct Material {
   std::vector<TextureLayer> texture;
   Specular specular;
   double mirror = 0;  // reflectance in [0, 1]; 0 = not a mirror
+  // Glass: the fraction of light passing through (0 = opaque), bent by Snell's law with the
+  // index of refraction `ior` (1 = a thin, unbending sheet).
+  double transparency = 0;
+  double ior = 1.0;
 };
 
 // ---------------------------------------------------------------- rooms
