@@ -39,8 +39,10 @@ Result<NavigationSpace> NavigationSpace::Build(const Rig& rig, const std::vector
     double az = std::atan2(d.y(), d.x()) - mean_az;
     az = std::atan2(std::sin(az), std::cos(az));
     const double el = std::atan2(d.z(), std::hypot(d.x(), d.y()));
-    // Azimuth grows to the right as the rig sees the scene (cameras looking at the target).
-    deg[i] = geom::Vec2d(-az, el) * 180 / M_PI;
+    // Seen from above (z up), a camera to the right of another (as they look at the target)
+    // stands at a larger azimuth about the target: u grows to the right, v upwards. The
+    // renderer's depth order relies on it (nearer points move left when the camera moves right).
+    deg[i] = geom::Vec2d(az, el) * 180 / M_PI;
     if (s.dim_ == 1) deg[i].y() = 0;
   }
   // Median distance to the nearest other camera: one unit of the manifold.

@@ -324,7 +324,7 @@ Status CaptureMultiVideo(const scene::Scene& scene, const MultiVideoOptions& o,
     }
     const geom::SE3d T(top.rotation(), RigPosition(o, az, el, lat));
     image::Image img;
-    Status st = RenderDynamic(scene, *cam, T, t, std::max(2, o.samples_per_pixel), &img);
+    Status st = RenderDynamic(scene, *cam, T, t, std::max(4, o.samples_per_pixel), &img);
     if (!st.ok()) return st.WithContext(fmt::format("probe {}", p));
     const std::string name = fmt::format("probe_{:03d}.png", p);
     SOI_RETURN_IF_ERROR(image::WritePng(dir / "truth" / name, img.view()));

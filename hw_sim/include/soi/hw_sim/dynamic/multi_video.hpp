@@ -51,7 +51,9 @@ struct MultiVideoOptions {
   double gain_sigma = 0.06, offset_sigma = 0.02;  // per channel; offset in full scale
   double misalign_deg = 0.5;
   double read_noise = 0.004, shot_noise = 0.002;
-  int samples_per_pixel = 1;
+  // Antialiasing: a real sensor integrates over its pixels (and its lens blurs), so one sample
+  // would alias fine textures into moire no camera records.
+  int samples_per_pixel = 4;
   // Audio.
   bool audio = true;
   int audio_rate = 48000;
