@@ -36,7 +36,7 @@ namespace st = soi::spacetime;
 constexpr const char* kCommand = "spacetime";
 
 struct SpacetimeArgs {
-  std::string dir, out, preset = "medium", collision = "disparity", trajectory, offsets;
+  std::string dir, out, preset = "medium", collision = "disparity", trajectory, offsets, align;
   double flow_scale = 0, frames_per_unit = 1.0;
   int max_frames = 0, dimension = 0;
   bool no_colour = false, no_divergence = false, no_video = false;
@@ -94,6 +94,13 @@ void Run(const SpacetimeArgs& a) {
   co.colour_correction = !a.no_colour;
   co.max_frames = a.max_frames;
   if (Status s = co.flow.Validate(); !s.ok()) Fail(kCommand, kExitUsage, s.message());
+  if (!a.align.empty()) {
+    double x = 0, y = 0;
+    char tail = 0;
+    if (std::sscanf(a.align.c_str(), "%lf,%lf%c", &x, &y, &tail) != 2)
+      Fail(kCommand, kExitUsage, "--align " + a.align + ": expected X,Y (reference image pixels)");
+    co.align_point = geom::Vec2d(x, y);
+  }
   if (!a.offsets.empty()) {
     std::vector<double> v;
     std::stringstream ss(a.offsets);
@@ -160,6 +167,7 @@ void Run(const SpacetimeArgs& a) {
       cj["gain"] = c.colours()->cameras[i].gain;
       cj["colour_offset"] = c.colours()->cameras[i].offset;
     }
+    cj["pan_px"] = {c.pans()[i].x(), c.pans()[i].y()};
     doc["cameras"].push_back(cj);
   }
   const st::SpacetimeRenderer renderer = c.renderer();
@@ -298,6 +306,8 @@ void RegisterSpacetimeCommands(CLI::App& app) {
   cmd->add_option("--dimension", a->dimension, "Camera manifold dimension 1 or 2 (0: from rig)");
   cmd->add_option("--collision", a->collision, "disparity (default) or fastest");
   cmd->add_option("--offsets", a->offsets, "Time offsets a,b,c,... (s) instead of the audio's");
+  cmd->add_option("--align", a->align,
+                  "Pan every camera so that this point X,Y of the reference image coincides");
   cmd->add_option("--trajectory", a->trajectory, "Trajectory file (default: a built-in tour)");
   cmd->add_option("--max-frames", a->max_frames, "Frames per camera to use (0: all)");
   cmd->add_flag("--no-colour", a->no_colour, "No colour correction");

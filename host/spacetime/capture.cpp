@@ -2,7 +2,9 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 #include <opencv2/imgproc.hpp>
 
 #include "soi/common/media/video_file.hpp"
@@ -102,11 +104,61 @@ Result<std::unique_ptr<SpacetimeCapture>> SpacetimeCapture::Load(
     c->colours_.emplace(std::move(cc));
   }
   c->times_.colour_s = Since(t0);
+  c->pans_.assign(n, geom::Vec2d::Zero());
+  if (o.align_point) SOI_RETURN_IF_ERROR(c->Align(*o.align_point));
   return c;
 }
 
+Status SpacetimeCapture::Align(const geom::Vec2d& point) {
+  // The point carried from the reference camera's middle frame to every camera along edges
+  // between frames near the middle time, one correspondence field a hop (breadth first).
+  const NavigationSpace& s = *space_;
+  const double mid = 0.5 * (s.common_begin_s() + s.common_end_s());
+  const double tol = 1.5 / fps_;
+  const std::size_t n = rig_.cameras.size();
+  const cv::Mat& f0 = frames_.at(0);
+  if (!(point.x() >= 0 && point.y() >= 0 && point.x() < f0.cols && point.y() < f0.rows))
+    return InvalidArgument(fmt::format("align point ({}, {}) is outside the {} x {} image",
+                                       point.x(), point.y(), f0.cols, f0.rows));
+  std::vector<std::optional<std::pair<nav::SampleId, geom::Vec2d>>> at(n);
+  nav::SampleId start =
+      s.id_of(0, std::clamp(static_cast<int>(std::lround((mid - sync_.offsets[0].offset_s) * fps_)),
+                            0, static_cast<int>(frames_.size()) - 1));
+  at[0] = std::make_pair(start, point);
+  std::vector<int> queue = {0};
+  const std::vector<nav::Edge> edges = s.edges();
+  const double kx = static_cast<double>(fields_->width()) / f0.cols,
+               ky = static_cast<double>(fields_->height()) / f0.rows;
+  for (std::size_t q = 0; q < queue.size(); ++q) {
+    const int c = queue[q];
+    const auto [from, p] = *at[static_cast<std::size_t>(c)];
+    for (const nav::Edge& e : edges) {
+      if (e.a != from && e.b != from) continue;
+      const nav::SampleId to = e.a == from ? e.b : e.a;
+      const FrameRef& ft = s.frame(to);
+      if (at[static_cast<std::size_t>(ft.camera)] || std::abs(ft.time_s - mid) > tol) continue;
+      const Field* f = fields_->Get(from, to);
+      const int fx = std::clamp(static_cast<int>(p.x() * kx), 0, fields_->width() - 1);
+      const int fy = std::clamp(static_cast<int>(p.y() * ky), 0, fields_->height() - 1);
+      const cv::Vec2s m = f->flow.at<cv::Vec2s>(fy, fx);
+      at[static_cast<std::size_t>(ft.camera)] =
+          std::make_pair(to, p + geom::Vec2d(m[0] / 16.0 / kx, m[1] / 16.0 / ky));
+      queue.push_back(ft.camera);
+    }
+  }
+  for (std::size_t c = 0; c < n; ++c) {
+    if (!at[c])
+      return FailedPrecondition("align: camera " + rig_.cameras[c].name +
+                                " is not linked to the reference near the middle time");
+    pans_[c] = at[c]->second - point;
+  }
+  return Status::Ok();
+}
+
 SpacetimeRenderer SpacetimeCapture::renderer() const {
-  return SpacetimeRenderer(*space_, frames(), &*fields_, colours());
+  SpacetimeRenderer r(*space_, frames(), &*fields_, colours());
+  r.SetPans(pans_);
+  return r;
 }
 
 Result<NavPoint> SpacetimeCapture::PointBetween(const std::vector<std::string>& cameras,

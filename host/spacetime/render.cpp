@@ -19,6 +19,16 @@ struct Warped {
   cv::Mat conf;  // CV_32F
 };
 
+// The image read as if moved by -d pixels: out(x) = in(x + d).
+cv::Mat Shifted(const cv::Mat& in, const geom::Vec2d& d) {
+  if (d.squaredNorm() < 1e-12) return in;
+  const cv::Matx23d m(1, 0, d.x(), 0, 1, d.y());
+  cv::Mat out;
+  cv::warpAffine(in, out, m, in.size(), cv::INTER_LINEAR | cv::WARP_INVERSE_MAP,
+                 cv::BORDER_REPLICATE);
+  return out;
+}
+
 }  // namespace
 
 const char* MethodName(Method m) {
@@ -60,14 +70,25 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
             cy = static_cast<int>(std::lround(o.crop * H));
   out.crop = cv::Rect(cx, cy, W - 2 * cx, H - 2 * cy);
   cv::Mat acc;
+  // A camera's panning offset; the warp's output moves by the weighted mean one.
+  auto pan = [&](nav::SampleId id) {
+    const auto c = static_cast<std::size_t>(space_->frame(id).camera);
+    return c < pans_.size() ? pans_[c] : geom::Vec2d::Zero();
+  };
+  geom::Vec2d mean_pan = geom::Vec2d::Zero();
+  for (int k = 0; k < out.where.size; ++k)
+    mean_pan += out.where.weights[static_cast<std::size_t>(k)] *
+                pan(out.where.ids[static_cast<std::size_t>(k)]);
   if (o.method == Method::kNearest) {
-    acc = Corrected(space_->Nearest(p), o.colour_correction);
+    const nav::SampleId id = space_->Nearest(p);
+    acc = Shifted(Corrected(id, o.colour_correction), pan(id));
   } else if (o.method == Method::kCrossFade) {
     acc = cv::Mat::zeros(H, W, CV_32FC3);
     for (int k = 0; k < out.where.size; ++k)
       if (out.where.weights[k] > 0)
-        cv::scaleAdd(Corrected(out.where.ids[k], o.colour_correction), out.where.weights[k], acc,
-                     acc);
+        cv::scaleAdd(
+            Shifted(Corrected(out.where.ids[k], o.colour_correction), pan(out.where.ids[k])),
+            out.where.weights[k], acc, acc);
   } else {
     if (!fields_) return FailedPrecondition("spacetime render: no correspondence fields");
     const int n = out.where.size;
@@ -250,6 +271,7 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
     }
     out.hole_fraction = static_cast<double>(holes) / (static_cast<double>(W) * H);
   }
+  if (o.method == Method::kSpacetime) acc = Shifted(acc, mean_pan);
   cv::Mat u8;
   acc(out.crop).convertTo(u8, CV_8UC3);
   out.rgb = u8;

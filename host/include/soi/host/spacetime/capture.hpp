@@ -31,6 +31,9 @@ struct CaptureOptions {
   FlowOptions flow;
   bool colour_correction = true;
   ColourOptions colour;
+  // Spatial alignment (Section 4.5): a point of the reference camera's image (pixels, at the
+  // middle of the common time span) that every camera's images are panned to coincide on.
+  std::optional<geom::Vec2d> align_point;
   int max_frames = 0;  // per camera; 0 = all
 };
 
@@ -55,6 +58,8 @@ class SpacetimeCapture {
     return [this](nav::SampleId id) -> const cv::Mat& { return frames_.at(id); };
   }
   SpacetimeRenderer renderer() const;
+  // Per-camera panning offsets (pixels; all zero without an align_point).
+  const std::vector<geom::Vec2d>& pans() const { return pans_; }
   const StageTimes& times() const { return times_; }
   double fps() const { return fps_; }
   std::string Summary() const;
@@ -64,12 +69,14 @@ class SpacetimeCapture {
                                 const std::vector<double>& weights, double time_s) const;
 
  private:
+  Status Align(const geom::Vec2d& point);
   Rig rig_;
   SyncResult sync_;
   std::optional<NavigationSpace> space_;
   std::optional<CorrespondenceFields> fields_;
   std::optional<ColourCorrection> colours_;
   std::vector<cv::Mat> frames_;  // by navigation-space id
+  std::vector<geom::Vec2d> pans_;
   StageTimes times_;
   double fps_ = 0;
 };

@@ -12,6 +12,8 @@
 //   the others; holes no frame covers are filled from their neighbours.
 // - Colours: every frame through its camera's gain and offset (colour.hpp) before warping.
 // - The border (where no correspondence is reliable) is cropped.
+// - Spatial alignment: with pans (SetPans) every camera's images move so that a chosen point
+//   coincides in all of them.
 //
 // The two baselines for the figures: the nearest frame, and a plain cross-fade of the simplex's
 // frames with the same weights and no warp.
@@ -57,6 +59,10 @@ class SpacetimeRenderer {
                     const CorrespondenceFields* fields, const ColourCorrection* colours);
 
   Result<SpacetimeFrame> Render(const NavPoint& p, const SpacetimeRenderOptions& options) const;
+  // Per-camera panning (spatial alignment, Section 4.5): camera c's images are read as if shifted
+  // by -pans[c] pixels. For the warp this is one translation of the output by the weighted mean
+  // pan, since the shifts are constant per camera.
+  void SetPans(std::vector<geom::Vec2d> pans) { pans_ = std::move(pans); }
 
  private:
   cv::Mat Corrected(nav::SampleId id, bool correct) const;
@@ -64,6 +70,7 @@ class SpacetimeRenderer {
   FrameSource frames_;
   const CorrespondenceFields* fields_;
   const ColourCorrection* colours_;
+  std::vector<geom::Vec2d> pans_;
 };
 
 }  // namespace soi::spacetime
