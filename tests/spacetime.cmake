@@ -36,3 +36,15 @@ if(TARGET soi AND TARGET soi-sim)
   target_compile_options(spacetime_cli_tests PRIVATE -Wno-null-dereference)
   add_dependencies(spacetime_cli_tests soi soi-sim)
 endif()
+
+# The figures of docs/spacetime.md: offsets, novel-view PSNR against the fields' run time per
+# rig and DIS preset, the colour correction, render speed at 940 x 560.
+soi_benchmark(spacetime_bench
+  SOURCES bench/spacetime_bench.cpp
+  LIBS soi::spacetime soi::eval soi::sim_dynamic soi::scene soi::media soi::report CLI11::CLI11
+       nlohmann_json::nlohmann_json)
+if(TARGET spacetime_bench)
+  target_include_directories(spacetime_bench PRIVATE ${CMAKE_SOURCE_DIR}/tests/support)
+  target_compile_definitions(spacetime_bench PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+  target_compile_options(spacetime_bench PRIVATE -Wno-null-dereference)
+endif()

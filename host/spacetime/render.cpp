@@ -270,6 +270,15 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
       }
     }
     out.hole_fraction = static_cast<double>(holes) / (static_cast<double>(W) * H);
+    // What no warped frame reached takes the simplex's frames blended where they stand.
+    if (holes > 0) {
+      cv::Mat fade = cv::Mat::zeros(H, W, CV_32FC3);
+      for (int k = 0; k < n; ++k)
+        if (out.where.weights[static_cast<std::size_t>(k)] > 0)
+          cv::scaleAdd(Corrected(out.where.ids[static_cast<std::size_t>(k)], o.colour_correction),
+                       out.where.weights[static_cast<std::size_t>(k)], fade, fade);
+      fade.copyTo(acc, wsum == 0);
+    }
   }
   if (o.method == Method::kSpacetime) acc = Shifted(acc, mean_pan);
   cv::Mat u8;

@@ -30,6 +30,18 @@ Result<geom::Vec3d> ReadVec3(const json& j, const std::string& file, const std::
   return v;
 }
 
+// Whether j[key] is an integer in [lo, hi], read at 64 bits first so that a huge value cannot
+// wrap into the range.
+bool IntegerIn(const json& j, const char* key, int lo, int hi) {
+  if (!j.contains(key) || !j[key].is_number_integer()) return false;
+  if (j[key].is_number_unsigned()) {
+    const auto u = j[key].get<std::uint64_t>();
+    return u <= static_cast<std::uint64_t>(std::max(hi, 0)) && static_cast<std::int64_t>(u) >= lo;
+  }
+  const auto v = j[key].get<std::int64_t>();
+  return v >= lo && v <= hi;
+}
+
 }  // namespace
 
 Result<Rig> ParseRig(const std::string& text, const std::filesystem::path& dir) {
@@ -37,10 +49,10 @@ Result<Rig> ParseRig(const std::string& text, const std::filesystem::path& dir) 
   const json j = json::parse(text, nullptr, false);
   if (j.is_discarded()) return ParseError(file + ": not valid JSON");
   if (!j.is_object()) return ParseError(file + ": expected a JSON object at the top");
-  if (j.value("format", "") != "soi-multi-video")
+  if (!j.contains("format") || !j["format"].is_string() ||
+      j["format"].get<std::string>() != "soi-multi-video")
     return FieldError(file, "format", "expected \"soi-multi-video\"");
-  if (!j.contains("version") || !j["version"].is_number_integer() || j["version"].get<int>() != 1)
-    return FieldError(file, "version", "expected 1");
+  if (!IntegerIn(j, "version", 1, 1)) return FieldError(file, "version", "expected 1");
   Rig rig;
   rig.dir = dir;
   rig.scene = j.contains("scene") && j["scene"].is_string() ? j["scene"].get<std::string>() : "";
@@ -53,8 +65,7 @@ Result<Rig> ParseRig(const std::string& text, const std::filesystem::path& dir) 
   for (const auto& [key, dst] :
        {std::pair{"rows", &rig.rows}, std::pair{"columns", &rig.columns}}) {
     if (!j.contains(key)) continue;
-    if (!j[key].is_number_integer() || j[key].get<int>() < 1 || j[key].get<int>() > 64)
-      return FieldError(file, key, "expected an integer 1..64");
+    if (!IntegerIn(j, key, 1, 64)) return FieldError(file, key, "expected an integer 1..64");
     *dst = j[key].get<int>();
   }
   if (!j.contains("target")) return FieldError(file, "target", "missing (the aimed-at point)");
@@ -91,7 +102,7 @@ Result<Rig> ParseRig(const std::string& text, const std::filesystem::path& dir) 
     e.video = v.is_absolute() ? v : dir / v;
     for (const auto& [key, dst] : {std::pair{"row", &e.row}, std::pair{"column", &e.column}}) {
       if (!c.contains(key)) continue;
-      if (!c[key].is_number_integer() || c[key].get<int>() < 0 || c[key].get<int>() >= 64)
+      if (!IntegerIn(c, key, 0, 63))
         return FieldError(file, f + "." + key, "expected an integer 0..63");
       *dst = c[key].get<int>();
     }

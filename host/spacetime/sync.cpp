@@ -91,7 +91,7 @@ std::string SyncResult::ToString() const {
 
 Result<SyncResult> EstimateTimeOffsets(const std::vector<media::AudioTrack>& tracks, const Rig& rig,
                                        const SyncOptions& o) {
-  if (tracks.size() != rig.cameras.size())
+  if (tracks.empty() || tracks.size() != rig.cameras.size())
     return InvalidArgument(fmt::format("time offsets: {} audio tracks for {} cameras",
                                        tracks.size(), rig.cameras.size()));
   const int rate = tracks[0].rate;
@@ -188,6 +188,9 @@ Result<SyncResult> EstimateTimeOffsets(const std::vector<media::AudioTrack>& tra
     const double snri = std::max(1e-9, energy_i / noise[i] - static_cast<double>(seg.size()));
     const double snr = 1 / (1 / snr0 + 1 / snri + 1 / (snr0 * snri));
     t.sigma_s = bandwidth > 0 ? 1 / (2 * M_PI * bandwidth * std::sqrt(snr)) : 1.0 / rate;
+    // The three-point parabola's own bias: up to about 0.01 of a sample, depending on where
+    // between samples the true peak falls (measured; none at 0 and 1/2).
+    t.sigma_s = std::hypot(t.sigma_s, 0.01 / rate);
     // The travel-time correction is only as good as the measured distances: both cameras'.
     if (rig.sound_source) {
       const double s_travel = std::sqrt(2.0) * rig.position_sigma_m / o.speed_of_sound;

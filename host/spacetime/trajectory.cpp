@@ -12,14 +12,25 @@
 namespace soi::spacetime {
 namespace {
 
+// Camera units and seconds beyond this are no navigation point (and would overflow the
+// spline's arithmetic).
+constexpr double kMaxCoordinate = 1e6;
+
 NavPoint Lerp(const NavPoint& a, const NavPoint& b, double s) {
   return {a.u + s * (b.u - a.u), a.v + s * (b.v - a.v), a.time_s + s * (b.time_s - a.time_s)};
 }
 
-// Catmull-Rom through p1 -> p2 with neighbours p0, p3 (uniform parameter).
-double CatmullRom(double p0, double p1, double p2, double p3, double s) {
-  return 0.5 * (2 * p1 + (-p0 + p2) * s + (2 * p0 - 5 * p1 + 4 * p2 - p3) * s * s +
-                (-p0 + 3 * p1 - 3 * p2 + p3) * s * s * s);
+// Cubic Hermite from p1 (frame f1) to p2 (frame f2) with Catmull-Rom tangents measured per
+// frame, (p2 - p0) / (f2 - f0) at p1 and (p3 - p1) / (f3 - f1) at p2: the path's velocity is
+// continuous across a key even where the segments on either side span different frame counts.
+double Hermite(double p0, double p1, double p2, double p3, double f0, double f1, double f2,
+               double f3, double s) {
+  const double len = f2 - f1;
+  const double m1 = f2 > f0 ? (p2 - p0) / (f2 - f0) * len : 0;
+  const double m2 = f3 > f1 ? (p3 - p1) / (f3 - f1) * len : 0;
+  const double s2 = s * s, s3 = s2 * s;
+  return (2 * s3 - 3 * s2 + 1) * p1 + (s3 - 2 * s2 + s) * m1 + (-2 * s3 + 3 * s2) * p2 +
+         (s3 - s2) * m2;
 }
 
 }  // namespace
@@ -33,6 +44,12 @@ Status Trajectory::Validate() const {
                                          keys[k].frame, keys[k - 1].frame));
   if (keys.back().frame - keys.front().frame > 1000000)
     return InvalidArgument("trajectory: more than a million frames");
+  for (std::size_t k = 0; k < keys.size(); ++k) {
+    const NavPoint& p = keys[k].point;
+    if (!(std::abs(p.u) <= kMaxCoordinate && std::abs(p.v) <= kMaxCoordinate &&
+          std::abs(p.time_s) <= kMaxCoordinate))
+      return InvalidArgument(fmt::format("trajectory: keys[{}] lies beyond +-1e6", k));
+  }
   return Status::Ok();
 }
 
@@ -41,16 +58,20 @@ std::vector<NavPoint> Trajectory::Sample() const {
   for (std::size_t k = 0; k + 1 < keys.size(); ++k) {
     const TrajectoryKey& a = keys[k];
     const TrajectoryKey& b = keys[k + 1];
-    const NavPoint& p0 = keys[k > 0 ? k - 1 : k].point;
-    const NavPoint& p3 = keys[k + 2 < keys.size() ? k + 2 : k + 1].point;
+    const TrajectoryKey& k0 = keys[k > 0 ? k - 1 : k];
+    const TrajectoryKey& k3 = keys[k + 2 < keys.size() ? k + 2 : k + 1];
+    const NavPoint& p0 = k0.point;
+    const NavPoint& p3 = k3.point;
+    const double f0 = k0.frame, f1 = a.frame, f2 = b.frame, f3 = k3.frame;
     for (int f = a.frame; f < b.frame; ++f) {
       const double s = static_cast<double>(f - a.frame) / (b.frame - a.frame);
       if (a.interpolation == KeyInterpolation::kLinear) {
         out.push_back(Lerp(a.point, b.point, s));
       } else {
-        out.push_back({CatmullRom(p0.u, a.point.u, b.point.u, p3.u, s),
-                       CatmullRom(p0.v, a.point.v, b.point.v, p3.v, s),
-                       CatmullRom(p0.time_s, a.point.time_s, b.point.time_s, p3.time_s, s)});
+        out.push_back(
+            {Hermite(p0.u, a.point.u, b.point.u, p3.u, f0, f1, f2, f3, s),
+             Hermite(p0.v, a.point.v, b.point.v, p3.v, f0, f1, f2, f3, s),
+             Hermite(p0.time_s, a.point.time_s, b.point.time_s, p3.time_s, f0, f1, f2, f3, s)});
       }
     }
   }
@@ -61,7 +82,8 @@ std::vector<NavPoint> Trajectory::Sample() const {
 Result<Trajectory> ParseTrajectory(const std::string& text, const std::string& file) {
   const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded() || !j.is_object()) return ParseError(file + ": not a JSON object");
-  if (j.value("format", "") != "soi-spacetime-trajectory")
+  if (!j.contains("format") || !j["format"].is_string() ||
+      j["format"].get<std::string>() != "soi-spacetime-trajectory")
     return ParseError(file + ": field 'format': expected \"soi-spacetime-trajectory\"");
   Trajectory t;
   if (j.contains("fps")) {
@@ -87,11 +109,14 @@ Result<Trajectory> ParseTrajectory(const std::string& text, const std::string& f
         if (std::string(name) == "v") continue;
         return ParseError(f + "." + name + ": missing");
       }
-      if (!e[name].is_number() || !std::isfinite(e[name].get<double>()))
-        return ParseError(f + "." + name + ": expected a finite number");
+      if (!e[name].is_number() || !(std::abs(e[name].get<double>()) <= kMaxCoordinate))
+        return ParseError(f + "." + name + ": expected a number within +-1e6");
       *dst = e[name].get<double>();
     }
-    const std::string in = e.value("interpolation", "spline");
+    if (e.contains("interpolation") && !e["interpolation"].is_string())
+      return ParseError(f + ".interpolation: expected \"linear\" or \"spline\"");
+    const std::string in =
+        e.contains("interpolation") ? e["interpolation"].get<std::string>() : "spline";
     if (in == "linear") {
       key.interpolation = KeyInterpolation::kLinear;
     } else if (in != "spline") {

@@ -725,9 +725,8 @@ void SceneRenderer::Impl::TraceBatch(RayBatch& b, const RenderOptions& opt, bool
     if (b.hit[i] == 0 || !opt.mirror_bounce || b.mat[i] == nullptr || b.mat[i]->transparency <= 0)
       continue;
     const double tr = b.mat[i]->transparency;
-    b.color[i] = (1 - tr) * b.color[i] +
-                 tr * Transmitted(b.d[i], b.hits[i], *b.mat[i], opt,
-                                  b.spread[i] * b.hits[i].distance);
+    b.color[i] = (1 - tr) * b.color[i] + tr * Transmitted(b.d[i], b.hits[i], *b.mat[i], opt,
+                                                          b.spread[i] * b.hits[i].distance);
   }
 }
 

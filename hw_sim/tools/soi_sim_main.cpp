@@ -245,6 +245,9 @@ int RunMultiVideo(int argc, char** argv) {
   Result<RigLayout> l = RigLayoutFromName(layout);
   if (!l.ok()) return Fail("--layout: " + l.status().message());
   o.layout = *l;
+  // The default start spread shrinks for short videos (it must stay under half of them).
+  if (app.count("--max-start-offset") == 0)
+    o.max_start_offset_s = std::min(o.max_start_offset_s, o.duration_s / 4);
   o.audio = !no_audio;
   o.travel_time = !no_travel;
   if (Status v = o.Validate(); !v.ok()) return Fail(v.message());

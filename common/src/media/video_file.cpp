@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cerrno>
 #include <cmath>
 #include <csignal>
@@ -33,7 +34,7 @@ std::string LogTail(const std::filesystem::path& log) {
 }
 
 std::filesystem::path LogPath(const char* what) {
-  static int counter = 0;
+  static std::atomic<int> counter{0};
   return std::filesystem::temp_directory_path() /
          ("soi-" + std::string(what) + "-" + std::to_string(getpid()) + "-" +
           std::to_string(counter++) + ".log");

@@ -158,17 +158,15 @@ TEST(SpacetimeRig, NotJsonOrNotAnObject) {
   }
 }
 
-// Known issue, reported: rig.cpp reads "format" with nlohmann::json::value(key, ""), which
-// throws type_error when "format" is there but not a string. Enable once fixed.
-TEST(SpacetimeRig, DISABLED_ANonStringFormatIsAnError) {
+// A "format" that is there but no string is an error naming the field, not an exception.
+TEST(SpacetimeRig, ANonStringFormatIsAnError) {
   nlohmann::json j = ValidRig();
   j["format"] = 1;
   ExpectRefused(j, "format");
 }
 
-// Known issue, reported: integers beyond int's range pass rig.cpp's range checks after
-// get<int>() wraps them (rows 4294967298 reads as 2). Enable once fixed.
-TEST(SpacetimeRig, DISABLED_HugeIntegersAreRefused) {
+// Integers beyond int's range are refused (read at 64 bits, they cannot wrap into the range).
+TEST(SpacetimeRig, HugeIntegersAreRefused) {
   nlohmann::json j = ValidRig();
   j["rows"] = 4294967298ull;
   ExpectRefused(j, "rows");

@@ -193,12 +193,11 @@ TEST(SpacetimeSync, StatedSigmaCoversTheError) {
   EXPECT_GT(z.rms, 0.25);  // nor a sigma inflated out of meaning
 }
 
-// Known issue, reported: the stated sigma is the Cramer-Rao bound alone, but the parabola
-// through the correlation's three top samples is biased, by up to 0.009 of a sample (0.19 us at
-// 48 kHz) depending on the delay's fraction of a sample (none at 0 and 1/2), whatever the noise.
-// With a clean clap (noise 0.1 % of full scale) the bound is about 0.02 us and the error 5 to 12
-// sigma. Enable once the sigma carries that floor (or the interpolation loses the bias).
-TEST(SpacetimeSync, DISABLED_StatedSigmaHoldsForACleanClap) {
+// The parabola through the correlation's three top samples is biased, by up to 0.009 of a sample
+// (0.19 us at 48 kHz) depending on the delay's fraction of a sample, whatever the noise: with a
+// clean clap (noise 0.1 % of full scale) the Cramer-Rao bound alone is about 0.02 us, so the
+// stated sigma carries that floor too and must still hold.
+TEST(SpacetimeSync, StatedSigmaHoldsForACleanClap) {
   const ZStats z = NormalisedErrors({0.001, 0.002, 0.005, 0.01}, 4);
   EXPECT_LT(z.max_abs, 3.5);
   EXPECT_LT(z.rms, 1.5);

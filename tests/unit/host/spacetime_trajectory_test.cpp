@@ -94,10 +94,8 @@ TEST(SpacetimeTrajectory, EveryErrorNamesTheField) {
   ExpectRefused(WithKeys(k0 + R"(, {"frame": 2000000, "u": 0, "time_s": 0})"), "million");
 }
 
-// Known issue, reported: trajectory.cpp reads "format" and "interpolation" with
-// nlohmann::json::value(key, default), which throws type_error when the field is there but not a
-// string, so ParseTrajectory throws instead of returning an error. Enable once fixed.
-TEST(SpacetimeTrajectory, DISABLED_NonStringFieldsAreErrorsNotExceptions) {
+// "format" or "interpolation" present but no string: an error naming the field, no exception.
+TEST(SpacetimeTrajectory, NonStringFieldsAreErrorsNotExceptions) {
   const std::string k0 = R"({"frame": 0, "u": 0, "time_s": 0})";
   ExpectRefused(R"({"format": 1, "keys": []})", "'format'");
   ExpectRefused(WithKeys(k0 + R"(, {"frame": 1, "u": 0, "time_s": 0, "interpolation": 2})"),
@@ -218,16 +216,17 @@ TEST(SpacetimeTrajectory, SplinesAreSmoothAtTheirKeys) {
   EXPECT_GT(std::abs(LeftSlope(u, 12) - RightSlope(u, 12)), 0.1);
 }
 
-// Known limitation, reported: the Catmull-Rom spline is uniform in the key index, so where two
-// neighbouring segments span different numbers of frames the velocity (per output frame) jumps
-// at their shared key by the ratio of their lengths. Enable once the tangents are scaled by the
-// segments' lengths.
-TEST(SpacetimeTrajectory, DISABLED_SplinesAreSmoothWithUnevenKeySpacing) {
+// Keys unevenly spaced in frames: the spline's velocity per output frame stays continuous at
+// the keys (tangents measured per frame).
+TEST(SpacetimeTrajectory, SplinesAreSmoothWithUnevenKeySpacing) {
+  // Segments of 20, 60 and 20 frames: a spline uniform in the key index would jump in velocity
+  // at keys 1 and 2 by (p2 - p0) / 2 * (1/20 - 1/60), 0.017 a frame in u and 0.033 in v, while
+  // the one-sided estimates err by under 0.001 on segments this long.
   const Trajectory t = Keys({{0, {0, 0, 0.1}, KeyInterpolation::kSpline},
-                             {6, {1.5, 0.5, 0.2}, KeyInterpolation::kSpline},
-                             {40, {0.5, -1, 0.5}, KeyInterpolation::kSpline},
-                             {50, {2, 0, 0.55}, KeyInterpolation::kSpline}});
-  ExpectC1(t, 0.01);
+                             {20, {3, 1, 0.2}, KeyInterpolation::kSpline},
+                             {80, {1, -2, 0.5}, KeyInterpolation::kSpline},
+                             {100, {4, 0, 0.55}, KeyInterpolation::kSpline}});
+  ExpectC1(t, 0.005);
 }
 
 TEST(SpacetimeTrajectory, ValidateRefusesBadTrajectories) {

@@ -9,7 +9,8 @@
 //   (time edges) the fastest pixel wins. kFastest uses speed everywhere.
 // - Disocclusions: where a field stretches (positive divergence) or fails the forward-backward
 //   check, the warped pixels' blending weights drop, so what one frame did not see is taken from
-//   the others; holes no frame covers are filled from their neighbours.
+//   the others; cracks of a stretching warp are filled from their neighbours, and what no
+//   warped frame reaches at all takes the simplex's frames blended unwarped.
 // - Colours: every frame through its camera's gain and offset (colour.hpp) before warping.
 // - The border (where no correspondence is reliable) is cropped.
 // - Spatial alignment: with pans (SetPans) every camera's images move so that a chosen point
@@ -48,7 +49,7 @@ struct SpacetimeFrame {
   cv::Mat rgb;    // CV_8UC3, the cropped image
   cv::Rect crop;  // where it lies in the frames' image
   nav::Location where;
-  double hole_fraction = 0;  // pixels no warped frame covered (filled from neighbours)
+  double hole_fraction = 0;  // pixels no warped frame covered (filled by the cross-fade)
 };
 
 class SpacetimeRenderer {
