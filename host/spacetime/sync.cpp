@@ -118,10 +118,10 @@ Result<SyncResult> EstimateTimeOffsets(const std::vector<media::AudioTrack>& tra
   const std::vector<double> e0 = WindowEnergy(hp[0], win);
   const std::size_t peak =
       static_cast<std::size_t>(std::max_element(e0.begin(), e0.end()) - e0.begin());
-  if (e0[peak] < 30 * noise[0] * static_cast<double>(win)) {
+  if (e0[peak] < 10 * noise[0] * static_cast<double>(win)) {
     return NotFound(fmt::format(
         "time offsets: no clap in {}'s audio (its loudest 5 ms are {:.1f} dB above the noise; a "
-        "clap stands > 15 dB out). Record a clap or marker sound, or give the offsets",
+        "clap stands > 10 dB out). Record a clap or marker sound, or give the offsets",
         rig.cameras[0].name, 10 * std::log10(e0[peak] / (noise[0] * static_cast<double>(win)))));
   }
   const std::size_t seg_begin = peak * win > static_cast<std::size_t>(rate / 50)

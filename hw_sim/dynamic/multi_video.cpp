@@ -57,15 +57,20 @@ struct Clap {
     std::uniform_real_distribution<double> f(500, 7000), d(0.004, 0.03), p(0, 2 * M_PI),
         a(0.3, 1.0);
     for (int k = 0; k < 48; ++k) partials.push_back({a(rng), f(rng), d(rng), p(rng)});
+    // A clap peaks near full scale at the microphone (some 50 dB over a quiet room's noise).
+    double peak = 0;
+    for (double tau = 0; tau < 0.05; tau += 1.0 / 96000) peak = std::max(peak, std::abs(Raw(tau)));
+    scale = peak > 0 ? 0.6 / peak : 1;
   }
-  double operator()(double tau) const {
-    if (tau < 0 || tau > 0.25) return 0;
+  double Raw(double tau) const {
     double s = 0;
     for (const Partial& q : partials)
       s +=
           q.amplitude * std::exp(-tau / q.decay) * std::sin(2 * M_PI * q.frequency * tau + q.phase);
-    return 0.05 * s * (1 - std::exp(-tau / 0.0004));
+    return s * (1 - std::exp(-tau / 0.0004));
   }
+  double operator()(double tau) const { return tau < 0 || tau > 0.25 ? 0 : scale * Raw(tau); }
+  double scale = 1;
 };
 
 void ApplyColour(image::Image* rgb, const Vec3d& gain, const Vec3d& offset) {

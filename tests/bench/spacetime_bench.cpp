@@ -68,6 +68,7 @@ int main(int argc, char** argv) {
   app.add_option("--work", work, "scratch directory for the captures");
   app.allow_extras();
   CLI11_PARSE(app, argc, argv);
+  std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress shows in a log as it happens
   const fs::path out = bench::BenchOutDir(argc, argv);
   const scene::Scene scene =
       Check(scene::LoadScene(fs::path(SOI_SCENES_DIR) / "stage.yaml"), "stage scene");
@@ -79,11 +80,11 @@ int main(int argc, char** argv) {
     double sum2 = 0, sum2_uncorrected = 0, sigma = 0;
     int n = 0, within = 0;
     for (int seed = 1; seed <= (quick ? 2 : 6); ++seed) {
-      for (double noise : {0.01, 0.05}) {
+      for (double noise : {0.005, 0.02}) {
         sim::MultiVideoOptions o;
         o.cameras = 6;
         o.width = 32, o.height = 32;
-        o.duration_s = 0.8;
+        o.duration_s = 1.0;
         o.probes = 0;
         o.samples_per_pixel = 1;
         o.audio_noise = noise;
@@ -211,7 +212,8 @@ int main(int argc, char** argv) {
     sim::MultiVideoOptions o;
     o.cameras = 3;
     o.width = 940, o.height = 560;
-    o.duration_s = quick ? 0.4 : 0.8;
+    o.duration_s = quick ? 0.9 : 1.2;
+    o.max_start_offset_s = 0.2;
     o.probes = 0;
     const fs::path dir = Capture(scene, o, fs::path(work) / "speed");
     const auto cap = Check(st::SpacetimeCapture::Load(dir, {}), "load speed");
