@@ -126,6 +126,26 @@ TEST(SpacetimeRender, MidpointOfAPanIsThePanByHalf) {
   EXPECT_EQ(cap.fields->Get(cap.space->id_of(0, 0), cap.space->id_of(0, 0)), nullptr);
 }
 
+// Flow at the seed's motion limit (correspondences of 10 % of the image): the edges beyond it
+// are flagged, those inside are not, and the midpoint is still the pan by half.
+TEST(SpacetimeRender, PansAtTheMotionLimitAreFlaggedAndStillInterpolated) {
+  for (const int shift : {6, 12}) {
+    const cv::Mat wide = testing::TexturedFrame(kW + 2 * shift + 8, kH, 21);
+    const std::vector<cv::Mat> f0(2, testing::Window(wide, 4, kW, kH)),
+        f1(2, testing::Window(wide, 4 + shift, kW, kH));
+    const Capture cap({f0, f1});
+    bool flagged = false;
+    for (const EdgeReport& r : cap.fields->reports()) {
+      if (cap.space->frame(r.edge.a).camera == cap.space->frame(r.edge.b).camera) continue;
+      flagged |= r.beyond_limits;
+      EXPECT_NEAR(r.motion_frac, static_cast<double>(shift) / kW, 0.03) << shift;
+    }
+    EXPECT_EQ(flagged, shift > 0.1 * kW) << shift;
+    const SpacetimeFrame st = cap.Render(cap.At(0.5, 0.5), Method::kSpacetime);
+    EXPECT_GT(Psnr(st, testing::Window(wide, 4 + shift / 2, kW, kH)), 25.0) << shift;
+  }
+}
+
 TEST(SpacetimeRender, AVertexReproducesItsFrame) {
   const cv::Mat wide = testing::TexturedFrame(kW + 24, kH, 12);
   std::vector<cv::Mat> f0, f1;
