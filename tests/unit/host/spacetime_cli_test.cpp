@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
@@ -98,6 +99,38 @@ TEST_F(SpacetimeCli, FilmsAndRendersAScoredCapture) {
   std::stringstream report;
   report << rep.rdbuf();
   EXPECT_NE(report.str().find("scored against the simulator's truth"), std::string::npos);
+
+  // Spatial alignment: the cameras panned onto a point of the reference image.
+  const Ran al = RunCommand(Soi() + cap.string() + " --out " + (dir_ / "aligned").string() +
+                            " --align 80,40 --no-video");
+  ASSERT_EQ(al.rc, 0) << al.out;
+  std::ifstream ain(dir_ / "aligned" / "spacetime.json");
+  const nlohmann::json aj = nlohmann::json::parse(ain);
+  EXPECT_EQ(aj["cameras"][0]["pan_px"], nlohmann::json::array({0.0, 0.0}));
+  double moved = 0;
+  for (const auto& cam : aj["cameras"])
+    moved += std::abs(cam["pan_px"][0].get<double>()) + std::abs(cam["pan_px"][1].get<double>());
+  EXPECT_GT(moved, 0.1);  // misaligned, unsynchronised cameras do not coincide by themselves
+  EXPECT_NE(RunCommand(Soi() + cap.string() + " --out " + (dir_ / "x").string() +
+                       " --align 9999,40 --no-video")
+                .out.find("outside"),
+            std::string::npos);
+
+  // The interactive viewer, scripted, under a virtual X server.
+  if (RunCommand("command -v xvfb-run").rc != 0) GTEST_SKIP() << "xvfb-run not installed";
+  {
+    std::ofstream script(dir_ / "view.script");
+    script << "1 drag 40 0\n2 wheel 3\n";
+  }
+  const fs::path shot = dir_ / "view.png";
+  const Ran viewed =
+      RunCommand("xvfb-run -a -s '-screen 0 640x480x24' " + Soi() + cap.string() + " --out " +
+                 (dir_ / "view").string() + " --view --frames 4 --script " +
+                 (dir_ / "view.script").string() + " --screenshot " + shot.string());
+  if (viewed.rc == 7) GTEST_SKIP() << "no X server or OpenGL under xvfb-run (exit 7)";
+  ASSERT_EQ(viewed.rc, 0) << viewed.out;
+  EXPECT_NE(viewed.out.find("viewed 4 frames"), std::string::npos) << viewed.out;
+  EXPECT_TRUE(fs::exists(shot));
 }
 
 TEST_F(SpacetimeCli, RefusesADirectoryWithoutRigJson) {
