@@ -57,11 +57,7 @@ void RunView(const SpacetimeArgs& a, const st::SpacetimeCapture& c) {
   if (!a.screenshot.empty() && a.frames <= 0)
     Fail(kCommand, kExitUsage, "--screenshot needs --frames N");
   if (!a.script.empty()) {
-    std::ifstream f(a.script);
-    if (!f) Fail(kCommand, kExitCannotOpen, "--script " + a.script + ": cannot open");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    auto events = viewer::ParseScript(ss.str(), a.script);
+    auto events = viewer::LoadScript(a.script);
     if (!events.ok()) Fail(kCommand, kExitCannotOpen, events.status().ToString());
     vo.script = std::move(*events);
     vo.fixed_dt_s = 1.0 / c.fps();

@@ -99,11 +99,7 @@ void Run(const WalkArgs& a) {
   io.screenshot = a.screenshot;
   io.frames = a.frames;
   if (!a.script.empty()) {
-    std::ifstream f(a.script);
-    if (!f) Fail(kCommand, kExitCannotOpen, "--script " + a.script + ": cannot open");
-    std::stringstream ss;
-    ss << f.rdbuf();
-    auto events = viewer::ParseScript(ss.str(), a.script);
+    auto events = viewer::LoadScript(a.script);
     if (!events.ok()) Fail(kCommand, kExitCannotOpen, events.status().ToString());
     io.script = std::move(*events);
     io.fixed_dt_s = 1.0 / a.fps;

@@ -345,4 +345,12 @@ void ApplyScript(const std::vector<ScriptEvent>& events, std::int64_t frame, Wal
   }
 }
 
+Result<std::vector<ScriptEvent>> LoadScript(const std::filesystem::path& path) {
+  std::ifstream f(path);
+  if (!f) return NotFound("script " + path.string() + ": cannot open");
+  std::stringstream ss;
+  ss << f.rdbuf();
+  return ParseScript(ss.str(), path.string());
+}
+
 }  // namespace soi::viewer

@@ -14,30 +14,15 @@
 #include <sstream>
 #include <string>
 
+#include "run_command.hpp"
 #include "soi/common/media/video_file.hpp"
 
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Ran {
-  int rc = -1;
-  std::string out;
-};
-
-Ran RunCommand(const std::string& cmd) {
-  const fs::path log =
-      fs::temp_directory_path() / ("soi_spacetime_cli_" + std::to_string(::getpid()) + ".log");
-  Ran r;
-  const int status = std::system((cmd + " > " + log.string() + " 2>&1").c_str());
-  r.rc = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-  std::ifstream in(log);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  r.out = ss.str();
-  fs::remove(log);
-  return r;
-}
+using soi::testing::Ran;
+using soi::testing::RunCommand;
 
 std::string Sim() {
   return std::string(SOI_SIM_PATH) + " multi-video ";

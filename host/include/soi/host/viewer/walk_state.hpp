@@ -138,6 +138,8 @@ struct ScriptEvent {
   double a = 0, b = 0;  // drag dx dy; wheel notches; speed steps; record 1/0
 };
 Result<std::vector<ScriptEvent>> ParseScript(std::string_view text, const std::string& source);
+// The same from a file (kNotFound naming it when it cannot be opened).
+Result<std::vector<ScriptEvent>> LoadScript(const std::filesystem::path& path);
 // Applies the events of `frame` to `state`.
 void ApplyScript(const std::vector<ScriptEvent>& events, std::int64_t frame, WalkState& state);
 
