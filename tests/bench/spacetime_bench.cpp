@@ -3,7 +3,8 @@
 //     with and without the clap's position (travel time corrected or not);
 //  2. novel (view, time) PSNR of spacetime tetrahedra, the nearest frame and a plain cross-fade
 //     on the stage filmed by an arc, a row and a grid, for each DIS preset: error against the
-//     correspondence fields' run time (spacetime_presets.svg), and the colour correction;
+//     correspondence fields' run time (spacetime_presets.svg: the gain over the cross-fade), and
+//     the colour correction;
 //  3. render speed at 940 x 560 on this machine's cores, as a ratio to the cross-fade (which
 //     only blends) in the same process;
 //  4. precomputation per edge and per minute of video.
@@ -168,7 +169,7 @@ int main(int argc, char** argv) {
           s.mean_db[0], s.mean_db[1], s.mean_db[2], s.spacetime_best, s.db.size(), cs.error_levels,
           cs.uncorrected_levels, 100 * cap->colours()->inlier_rate);
       ps.x.push_back(1e3 * cap->fields().seconds_per_edge());
-      ps.y.push_back(s.mean_db[0]);
+      ps.y.push_back(std::max(0.0, s.mean_db[0] - s.mean_db[2]));
       // Precomputation per minute of video: edges grow with the frames.
       const double edges_per_minute = static_cast<double>(cap->fields().reports().size()) /
                                       static_cast<double>(cap->space().frame_count()) *
@@ -198,11 +199,13 @@ int main(int argc, char** argv) {
   std::printf("   spacetime best on every probe of every rig (medium preset): %s\n",
               best_everywhere ? "yes" : "NO");
   js["best_everywhere"] = best_everywhere;
-  Check(report::WriteTextFile(out / "spacetime_presets.svg",
-                              report::LinePlotSvg(series,
-                                                  "novel (view, time) PSNR against the "
-                                                  "fields' time (ultrafast, fast, medium)",
-                                                  "ms per edge (both directions)", "PSNR dB")),
+  Check(report::WriteTextFile(
+            out / "spacetime_presets.svg",
+            report::LinePlotSvg(series,
+                                "spacetime tetrahedra's PSNR over the "
+                                "cross-fade's against the fields' time "
+                                "(DIS ultrafast, fast, medium)",
+                                "ms per edge (both directions)", "dB over the cross-fade")),
         "svg");
 
   // 3. Render speed at 940 x 560.
