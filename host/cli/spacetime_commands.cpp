@@ -39,7 +39,7 @@ struct SpacetimeArgs {
   std::string dir, out, preset = "medium", collision = "disparity", trajectory, offsets, align;
   double flow_scale = 0, frames_per_unit = 1.0;
   int max_frames = 0, dimension = 0;
-  bool no_colour = false, no_divergence = false, no_video = false;
+  bool no_colour = false, no_divergence = false, no_video = false, fields_in_memory = false;
   // The interactive viewer instead of the figures and the video.
   bool view = false, play = false;
   std::string script, screenshot;
@@ -85,6 +85,7 @@ void Run(const SpacetimeArgs& a) {
   st::CaptureOptions co;
   co.flow.preset = a.preset;
   co.flow.scale = a.flow_scale;
+  if (!a.fields_in_memory) co.flow.store = fs::path(a.out) / "fields.bin";
   co.navigation.frames_per_unit = a.frames_per_unit;
   co.navigation.manifold_dimension = a.dimension;
   co.colour_correction = !a.no_colour;
@@ -309,6 +310,8 @@ void RegisterSpacetimeCommands(CLI::App& app) {
   cmd->add_flag("--no-colour", a->no_colour, "No colour correction");
   cmd->add_flag("--no-divergence", a->no_divergence, "No divergence-based weights");
   cmd->add_flag("--no-video", a->no_video, "Do not render the trajectory");
+  cmd->add_flag("--fields-in-memory", a->fields_in_memory,
+                "Keep the correspondence fields in memory, not in OUT/fields.bin");
   cmd->add_flag("--view", a->view,
                 "Open the interactive viewer (drag: view, wheel: time, space: play) instead");
   cmd->add_flag("--play", a->play, "Viewer: start playing (slow motion)");

@@ -1,10 +1,15 @@
 #include "soi/host/spacetime/correspondence.hpp"
 
+#include <fcntl.h>
 #include <fmt/format.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <opencv2/imgproc.hpp>
 #include <opencv2/video/tracking.hpp>
 
@@ -94,6 +99,29 @@ Result<CorrespondenceFields> CorrespondenceFields::Compute(
     return it->second;
   };
   cv::Ptr<cv::DISOpticalFlow> dis = cv::DISOpticalFlow::create(PresetOf(o.preset));
+  // With a store, each field goes to the file as it is made (its offset kept) and memory holds
+  // only the current edge's.
+  std::FILE* out = nullptr;
+  std::vector<std::pair<std::uint64_t, std::size_t>> offsets;
+  std::vector<float> max_motion;
+  const std::size_t flow_bytes = static_cast<std::size_t>(cf.width_) * cf.height_ * 4,
+                    field_bytes = flow_bytes + static_cast<std::size_t>(cf.width_) * cf.height_;
+  if (!o.store.empty()) {
+    out = std::fopen(o.store.c_str(), "wb");
+    if (!out) return ErrnoStatus("correspondence fields: cannot create " + o.store.string(), errno);
+  }
+  auto keep = [&](nav::SampleId i, nav::SampleId j, Field f) -> Status {
+    if (!out) {
+      cf.fields_.emplace(Key(i, j), std::move(f));
+      return Status::Ok();
+    }
+    offsets.emplace_back(Key(i, j), offsets.size() * field_bytes);
+    max_motion.push_back(f.max_motion);
+    if (std::fwrite(f.flow.data, 1, flow_bytes, out) != flow_bytes ||
+        std::fwrite(f.reliable.data, 1, field_bytes - flow_bytes, out) != field_bytes - flow_bytes)
+      return ErrnoStatus("correspondence fields: writing " + o.store.string(), errno);
+    return Status::Ok();
+  };
   const std::vector<nav::Edge> edges = space.edges();
   const auto t0 = std::chrono::steady_clock::now();
   int done = 0;
@@ -114,13 +142,50 @@ Result<CorrespondenceFields> CorrespondenceFields::Compute(
     r.angle_deg = (ca - cb).norm() * spacing_deg;
     r.beyond_limits = r.angle_deg > o.max_angle_deg || r.motion_frac > o.max_motion_frac;
     cf.reports_.push_back(r);
-    cf.fields_.emplace(Key(e.a, e.b), std::move(fa));
-    cf.fields_.emplace(Key(e.b, e.a), std::move(fb));
+    Status st = keep(e.a, e.b, std::move(fa));
+    if (st.ok()) st = keep(e.b, e.a, std::move(fb));
+    if (!st.ok()) {
+      std::fclose(out);
+      return st;
+    }
+    // Grey frames are cheap to make again: the cache stays bounded however long the video.
+    if (gray.size() > 1024) gray.clear();
     if (on_edge) on_edge(++done, static_cast<int>(edges.size()));
+  }
+  if (out) {
+    if (std::fclose(out) != 0)
+      return ErrnoStatus("correspondence fields: closing " + o.store.string(), errno);
+    SOI_RETURN_IF_ERROR(cf.Map(o.store, offsets, max_motion, flow_bytes));
   }
   const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   cf.seconds_per_edge_ = edges.empty() ? 0 : secs / static_cast<double>(edges.size());
   return cf;
+}
+
+Status CorrespondenceFields::Map(const std::filesystem::path& file,
+                                 const std::vector<std::pair<std::uint64_t, std::size_t>>& offsets,
+                                 const std::vector<float>& max_motion, std::size_t flow_bytes) {
+  store_ = file;
+  if (offsets.empty()) return Status::Ok();
+  const int fd = ::open(file.c_str(), O_RDONLY | O_CLOEXEC);
+  if (fd < 0) return ErrnoStatus("correspondence fields: opening " + file.string(), errno);
+  const std::size_t field_bytes = flow_bytes + static_cast<std::size_t>(width_) * height_;
+  const std::size_t size = offsets.size() * field_bytes;
+  void* p = ::mmap(nullptr, size, PROT_READ, MAP_SHARED, fd, 0);
+  const int err = errno;
+  ::close(fd);
+  if (p == MAP_FAILED) return ErrnoStatus("correspondence fields: mapping " + file.string(), err);
+  mapping_ = std::shared_ptr<void>(p, [size](void* q) { ::munmap(q, size); });
+  auto* base = static_cast<std::uint8_t*>(p);
+  for (std::size_t k = 0; k < offsets.size(); ++k) {
+    Field f;
+    // Read-only pages: the headers are never written through.
+    f.flow = cv::Mat(height_, width_, CV_16SC2, base + offsets[k].second);
+    f.reliable = cv::Mat(height_, width_, CV_8U, base + offsets[k].second + flow_bytes);
+    f.max_motion = max_motion[k];
+    fields_.emplace(offsets[k].first, std::move(f));
+  }
+  return Status::Ok();
 }
 
 const Field* CorrespondenceFields::Get(nav::SampleId i, nav::SampleId j) const {
@@ -143,9 +208,10 @@ std::string CorrespondenceFields::Summary() const {
   }
   return fmt::format(
       "correspondence fields: {} edges at {} x {} ({:.1f} ms an edge, both directions; {:.0f} "
-      "MB), {:.1f} % of pixels pass the forward-backward check; longest correspondence {:.1f} % "
+      "MB{}), {:.1f} % of pixels pass the forward-backward check; longest correspondence {:.1f} % "
       "of the image, widest edge {:.1f} deg; {} edges beyond the seed's limits (15 deg, 10 %)",
       reports_.size(), width_, height_, 1e3 * seconds_per_edge_, bytes() / 1e6,
+      store_.empty() ? " in memory" : " in " + store_.filename().string(),
       100 * reliable / std::max<std::size_t>(1, reports_.size()), 100 * worst_motion, worst_angle,
       beyond);
 }

@@ -8,13 +8,16 @@
 // correspondences longer than 10 % of the image's linear size, interpolate poorly.
 //
 // Storage: 16-bit fixed point (1/16 pixel at the flow's resolution) and one byte of
-// reliability per pixel: about 5 bytes a pixel per directed field.
+// reliability per pixel: about 5 bytes a pixel per directed field, in memory or in a file that
+// is mapped back (FlowOptions::store; what a minute of video needs).
 //
 // Thread-safety: Compute fills the set; afterwards it is read-only and safe to share.
 #pragma once
 
 #include <cstdint>
+#include <filesystem>
 #include <functional>
+#include <memory>
 #include <opencv2/core.hpp>
 #include <string>
 #include <unordered_map>
@@ -35,6 +38,9 @@ struct FlowOptions {
   double fb_tolerance = 1.0;
   double max_angle_deg = 15;      // the seed's limit between cameras
   double max_motion_frac = 0.10;  // the seed's limit on correspondence length
+  // Where the fields are kept: "" in memory; otherwise this file, written as the fields are
+  // computed and then mapped read-only (memory then holds only what rendering touches).
+  std::filesystem::path store;
   Status Validate() const;
 };
 
@@ -69,11 +75,17 @@ class CorrespondenceFields {
   double seconds_per_edge() const { return seconds_per_edge_; }
   const std::vector<EdgeReport>& reports() const { return reports_; }
   std::size_t bytes() const;
+  const std::filesystem::path& store() const { return store_; }  // "" in memory
   std::string Summary() const;
 
  private:
+  Status Map(const std::filesystem::path& file,
+             const std::vector<std::pair<std::uint64_t, std::size_t>>& offsets,
+             const std::vector<float>& max_motion, std::size_t flow_bytes);
   static std::uint64_t Key(nav::SampleId i, nav::SampleId j) { return i << 32 | j; }
   std::unordered_map<std::uint64_t, Field> fields_;
+  std::shared_ptr<void> mapping_;  // the store's pages, when the fields live in a file
+  std::filesystem::path store_;
   std::vector<EdgeReport> reports_;
   int width_ = 0, height_ = 0;
   double seconds_per_edge_ = 0;
