@@ -1,12 +1,13 @@
 # The demo controller (`soi demo`'s work, host/demo): its options, finding its programs, and a
 # failing stage reported by name (a whole demo is the browser test's, tests/browser.cmake).
-if(TARGET soi::demo)
-  soi_gtest(demo_controller_tests LABEL unit
+if(TARGET soi::demo AND TARGET soi-sim)
+  soi_gtest(demo_controller_tests LABEL unit TIMEOUT 300
     SOURCES unit/host/demo_controller_test.cpp
     LIBS soi::demo)
   target_compile_definitions(demo_controller_tests PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
-                                                           SOI_EXE="$<TARGET_FILE:soi>")
-  add_dependencies(demo_controller_tests soi)
+                                                           SOI_EXE="$<TARGET_FILE:soi>"
+                                                           SOI_SIM_EXE="$<TARGET_FILE:soi-sim>")
+  add_dependencies(demo_controller_tests soi soi-sim)
 endif()
 
 # The whole demo on the hard built-in scenes (tests/hil/hard_scenes_test.cpp): the CI sample

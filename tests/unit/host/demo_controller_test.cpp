@@ -1,11 +1,13 @@
 // The demo controller (`soi demo`'s work): options rejected by name, its programs found or every
 // place named, and a stage that fails (a simulator that exits at once) stopping the demo with a
 // status that names the stage's log, before any report (after the check of the scene's
-// fiducials, which keeps the office's).
+// fiducials, which keeps the office's); a dynamic scene filmed and rendered by spacetime
+// tetrahedra instead of the cart's stages.
 #include <gtest/gtest.h>
 
 #include <filesystem>
 #include <fstream>
+#include <sstream>
 #include <string>
 #include <vector>
 
@@ -94,6 +96,50 @@ TEST(DemoRun, AFailingSimulatorStopsTheDemoAtItsFirstStage) {
   EXPECT_FALSE(fs::exists(root / "out" / "fiducial-plan"));
   EXPECT_TRUE(fs::exists(root / "out" / "logs"));
   EXPECT_FALSE(fs::exists(root / "out" / "report.html"));
+  std::error_code ec;
+  fs::remove_all(root, ec);
+}
+
+// A dynamic scene: the video rig and spacetime tetrahedra instead of the cart's stages, each
+// skipped stage said with its reason, the figures and the report's section written.
+TEST(DemoRun, ADynamicSceneIsFilmedAndRenderedBySpacetimeTetrahedra) {
+  const fs::path root = sim::hil::TempPath("soi_demo_dynamic");
+  DemoRunOptions o = Valid();
+  o.scene = std::string(SOI_SCENES_DIR) + "/stage.yaml";
+  o.quick = true;
+  o.out = (root / "out").string();
+  o.soi_exe = SOI_EXE;
+  o.sim_exe = SOI_SIM_EXE;
+  o.cartd_exe = "/bin/false";  // never started for a dynamic scene
+  o.progress.write = [](std::string_view) {};
+  std::vector<std::string> printed;
+  o.print = [&printed](std::string_view line) { printed.emplace_back(line); };
+  const Result<DemoRunSummary> s = RunDemo(o);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  ASSERT_EQ(s->stages.size(), 2u);
+  EXPECT_EQ(s->stages[0].name.rfind("multi-video capture", 0), 0u) << s->stages[0].name;
+  EXPECT_EQ(s->stages[1].name.rfind("spacetime tetrahedra", 0), 0u) << s->stages[1].name;
+  EXPECT_TRUE(s->sea_path.empty());
+  EXPECT_TRUE(fs::exists(s->video_path)) << s->video_path;
+  auto said = [&](const std::string& line) {
+    for (const std::string& p : printed)
+      if (p == line) return true;
+    return false;
+  };
+  EXPECT_TRUE(
+      said("soi demo: calibration: skipped, scene is dynamic: spacetime tetrahedra need no "
+           "calibration"));
+  EXPECT_TRUE(
+      said("soi demo: compression: skipped, scene is dynamic: the cameras' own video files "
+           "are rendered"));
+  std::ifstream in(s->figures_path);
+  std::stringstream figures;
+  figures << in.rdbuf();
+  EXPECT_NE(figures.str().find("\"offset_rms_s\""), std::string::npos);
+  std::ifstream rep(s->report_path);
+  std::stringstream report;
+  report << rep.rdbuf();
+  EXPECT_NE(report.str().find("Spacetime tetrahedra (a dynamic scene)"), std::string::npos);
   std::error_code ec;
   fs::remove_all(root, ec);
 }
