@@ -15,8 +15,9 @@ namespace {
 // One vertex frame warped toward the virtual camera: colours, confidence (0 where nothing
 // landed) per output pixel.
 struct Warped {
-  cv::Mat rgb;   // CV_32FC3
-  cv::Mat conf;  // CV_32F
+  cv::Mat sampled;  // CV_8UC3: v_i sampled where each output pixel's colour comes from
+  cv::Mat conf;     // CV_32F, 0 where nothing landed
+  std::array<float, 3> gain{1, 1, 1}, offset{0, 0, 0};  // the camera's colour correction
 };
 
 // The image read as if moved by -d pixels: out(x) = in(x + d).
@@ -99,7 +100,6 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
       Warped& q = warped[static_cast<std::size_t>(i)];
       const nav::SampleId vi = out.where.ids[static_cast<std::size_t>(i)];
       const double wi = out.where.weights[static_cast<std::size_t>(i)];
-      q.rgb = cv::Mat::zeros(H, W, CV_32FC3);
       q.conf = cv::Mat::zeros(H, W, CV_32F);
       if (wi <= 0) return;
       // Eq. 5.1's field at the flow resolution: D = sum_j w_j m_ij, with the depth key and the
@@ -155,13 +155,16 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
         }
       }
       // At the frames' resolution (a copy-free view when the fields are at it already).
-      cv::Mat Du = D, keyu = key, confu = conf;
+      // The displacement upsampled smoothly; the depth key and the confidence are read at the
+      // fields' resolution (nearest), which is all they need.
+      cv::Mat Du = D;
       if (fw != W || fh != H) {
         cv::resize(D, Du, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
         cv::multiply(Du, cv::Scalar(sx, sy), Du);
-        cv::resize(key, keyu, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
-        cv::resize(conf, confu, cv::Size(W, H), 0, 0, cv::INTER_LINEAR);
       }
+      std::vector<int> col_of(static_cast<std::size_t>(W));
+      for (int x = 0; x < W; ++x)
+        col_of[static_cast<std::size_t>(x)] = std::min(fw - 1, static_cast<int>(x / sx));
       // The colour correction is applied to each pixel as it is splatted.
       const cv::Mat& src = frames_(vi);
       std::array<float, 3> g{1, 1, 1}, off{0, 0, 0};
@@ -174,26 +177,35 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
               static_cast<float>(cm.offset[static_cast<std::size_t>(c)]);
         }
       }
+      // Forward splat to the nearest pixel with the depth test, keeping for each target pixel
+      // where in v_i its colour comes from: the winner's source position moved by the target's
+      // offset from where the winner landed (the field taken as locally constant). Sampling v_i
+      // there (bilinear, one remap) gives the warp sub-pixel accuracy without the cost of
+      // splatting four ways.
       cv::Mat zbuf(H, W, CV_32F, cv::Scalar(-std::numeric_limits<float>::infinity()));
+      cv::Mat from(H, W, CV_32FC2, cv::Scalar(-1e4f, -1e4f));
       for (int y = 0; y < H; ++y) {
         const cv::Vec2f* dv = Du.ptr<cv::Vec2f>(y);
-        const float* kv = keyu.ptr<float>(y);
-        const float* cf = confu.ptr<float>(y);
-        const cv::Vec3b* s = src.ptr<cv::Vec3b>(y);
+        const int fy = std::min(fh - 1, static_cast<int>(y / sy));
+        const float* kv = key.ptr<float>(fy);
+        const float* cf = conf.ptr<float>(fy);
         for (int x = 0; x < W; ++x) {
-          const int tx = static_cast<int>(std::lround(x + dv[x][0]));
-          const int ty = static_cast<int>(std::lround(y + dv[x][1]));
+          const float px = static_cast<float>(x) + dv[x][0], py = static_cast<float>(y) + dv[x][1];
+          const int tx = cvRound(px), ty = cvRound(py);
           if (tx < 0 || ty < 0 || tx >= W || ty >= H) continue;
+          const int fx = col_of[static_cast<std::size_t>(x)];
           float& z = zbuf.ptr<float>(ty)[tx];
-          if (kv[x] <= z) continue;
-          z = kv[x];
-          q.rgb.ptr<cv::Vec3f>(ty)[tx] =
-              cv::Vec3f(g[0] * s[x][0] + off[0], g[1] * s[x][1] + off[1], g[2] * s[x][2] + off[2]);
-          q.conf.ptr<float>(ty)[tx] = std::max(cf[x], 1e-4f);
+          if (kv[fx] <= z) continue;
+          z = kv[fx];
+          from.ptr<cv::Vec2f>(ty)[tx] =
+              cv::Vec2f(static_cast<float>(x) + (static_cast<float>(tx) - px),
+                        static_cast<float>(y) + (static_cast<float>(ty) - py));
+          q.conf.ptr<float>(ty)[tx] = std::max(cf[fx], 1e-4f);
         }
       }
-      // Cracks of a stretching warp: filled from written neighbours at half confidence, two
-      // rings deep; only the holes are visited.
+      // Cracks of a stretching warp: a hole takes its written neighbours' source positions
+      // (moved by its offset from them) at half their confidence, two rings deep; only the holes
+      // are visited.
       std::vector<int> holes;
       for (int y = 0; y < H; ++y) {
         const float* c = q.conf.ptr<float>(y);
@@ -202,7 +214,7 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
       }
       struct Fill {
         int at;
-        cv::Vec3f rgb;
+        cv::Vec2f from;
         float conf;
       };
       std::vector<Fill> fills;
@@ -211,14 +223,18 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
         std::vector<int> left;
         for (const int at : holes) {
           const int x = at % W, y = at / W;
-          cv::Vec3f sum(0, 0, 0);
+          cv::Vec2f sum(0, 0);
           float cs = 0;
           int cnt = 0;
           for (int yy = std::max(0, y - 1); yy <= std::min(H - 1, y + 1); ++yy) {
             const float* c = q.conf.ptr<float>(yy);
-            const cv::Vec3f* r = q.rgb.ptr<cv::Vec3f>(yy);
+            const cv::Vec2f* f = from.ptr<cv::Vec2f>(yy);
             for (int xx = std::max(0, x - 1); xx <= std::min(W - 1, x + 1); ++xx)
-              if (c[xx] > 0) sum += r[xx], cs += c[xx], ++cnt;
+              if (c[xx] > 0) {
+                sum += f[xx] + cv::Vec2f(static_cast<float>(x - xx), static_cast<float>(y - yy));
+                cs += c[xx];
+                ++cnt;
+              }
           }
           if (cnt > 0) {
             fills.push_back(
@@ -228,11 +244,14 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
           }
         }
         for (const Fill& f : fills) {
-          q.rgb.ptr<cv::Vec3f>(f.at / W)[f.at % W] = f.rgb;
+          from.ptr<cv::Vec2f>(f.at / W)[f.at % W] = f.from;
           q.conf.ptr<float>(f.at / W)[f.at % W] = f.conf;
         }
         holes = std::move(left);
       }
+      cv::remap(src, q.sampled, from, cv::noArray(), cv::INTER_LINEAR, cv::BORDER_REPLICATE);
+      q.gain = g;
+      q.offset = off;
     };
     std::vector<std::thread> pool;
     for (int i = 1; i < n; ++i) pool.emplace_back(warp, i);
@@ -241,18 +260,23 @@ Result<SpacetimeFrame> SpacetimeRenderer::Render(const NavPoint& p,
     // Eq. 5.2 with the confidences.
     acc = cv::Mat::zeros(H, W, CV_32FC3);
     cv::Mat wsum = cv::Mat::zeros(H, W, CV_32F);
-    for (int i = 0; i < n; ++i) {
-      const float wi = static_cast<float>(out.where.weights[static_cast<std::size_t>(i)]);
-      if (wi <= 0) continue;
-      const Warped& q = warped[static_cast<std::size_t>(i)];
-      for (int y = 0; y < H; ++y) {
-        const cv::Vec3f* r = q.rgb.ptr<cv::Vec3f>(y);
+    for (int y = 0; y < H; ++y) {
+      cv::Vec3f* a = acc.ptr<cv::Vec3f>(y);
+      float* ws = wsum.ptr<float>(y);
+      for (int i = 0; i < n; ++i) {
+        const float wi = static_cast<float>(out.where.weights[static_cast<std::size_t>(i)]);
+        if (wi <= 0) continue;
+        const Warped& q = warped[static_cast<std::size_t>(i)];
+        const cv::Vec3b* r = q.sampled.ptr<cv::Vec3b>(y);
         const float* c = q.conf.ptr<float>(y);
-        cv::Vec3f* a = acc.ptr<cv::Vec3f>(y);
-        float* ws = wsum.ptr<float>(y);
+        const float g0 = q.gain[0], g1 = q.gain[1], g2 = q.gain[2];
+        const float o0 = q.offset[0], o1 = q.offset[1], o2 = q.offset[2];
         for (int x = 0; x < W; ++x) {
+          if (c[x] <= 0) continue;
           const float w = wi * c[x];
-          a[x] += w * r[x];
+          a[x][0] += w * (g0 * r[x][0] + o0);
+          a[x][1] += w * (g1 * r[x][1] + o1);
+          a[x][2] += w * (g2 * r[x][2] + o2);
           ws[x] += w;
         }
       }

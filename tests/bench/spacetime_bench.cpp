@@ -67,6 +67,8 @@ int main(int argc, char** argv) {
   std::string work = (fs::temp_directory_path() / "soi-spacetime-bench").string();
   app.add_flag("--quick", quick, "smaller captures (a CI-sized sample)");
   app.add_option("--work", work, "scratch directory for the captures");
+  std::string parts = "offsets,views,speed";
+  app.add_option("--parts", parts, "which figures: offsets, views, speed (comma-separated)");
   app.allow_extras();
   CLI11_PARSE(app, argc, argv);
   std::setvbuf(stdout, nullptr, _IOLBF, 0);  // progress shows in a log as it happens
@@ -75,9 +77,12 @@ int main(int argc, char** argv) {
       Check(scene::LoadScene(fs::path(SOI_SCENES_DIR) / "stage.yaml"), "stage scene");
   nlohmann::json js;
 
+  auto part = [&](const char* name) {
+    return ("," + parts + ",").find(std::string(",") + name + ",") != std::string::npos;
+  };
   // 1. Time offsets.
-  std::printf("1. time offsets from the clap (48 kHz audio, 25 Hz video)\n");
-  {
+  if (part("offsets")) {
+    std::printf("1. time offsets from the clap (48 kHz audio, 25 Hz video)\n");
     double sum2 = 0, sum2_uncorrected = 0, sigma = 0;
     int n = 0, within = 0;
     for (int seed = 1; seed <= (quick ? 2 : 6); ++seed) {
@@ -123,95 +128,98 @@ int main(int argc, char** argv) {
   }
 
   // 2. Novel (view, time) points: three rigs, three presets.
-  std::printf("2. novel (view, time) PSNR against the truth, per rig and DIS preset\n");
-  struct RigCase {
-    const char* name;
-    sim::RigLayout layout;
-    int cameras, rows, cols;
-  };
-  const RigCase rigs[] = {{"arc", sim::RigLayout::kArc, 6, 1, 6},
-                          {"row", sim::RigLayout::kRow, 5, 1, 5},
-                          {"grid", sim::RigLayout::kGrid, 0, 3, 4}};
-  const char* presets[] = {"ultrafast", "fast", "medium"};
-  const char* colours[] = {"#c0392b", "#27ae60", "#2c6fbb"};
-  std::vector<report::PlotSeries> series;
-  bool best_everywhere = true;
-  for (std::size_t ri = 0; ri < std::size(rigs); ++ri) {
-    const RigCase& rc = rigs[ri];
-    sim::MultiVideoOptions o;
-    o.layout = rc.layout;
-    o.cameras = rc.cameras;
-    o.grid_rows = rc.rows;
-    o.grid_cols = rc.cols;
-    o.width = quick ? 320 : 480;
-    o.height = quick ? 192 : 288;
-    o.duration_s = quick ? 1.0 : 2.0;
-    o.probes = quick ? 4 : 10;
-    const fs::path dir = Capture(scene, o, fs::path(work) / rc.name);
-    const eval::SpacetimeTruth truth = Check(eval::LoadSpacetimeTruth(dir), "truth");
-    report::PlotSeries ps;
-    ps.name = rc.name;
-    ps.colour = colours[ri];
-    for (const char* preset : presets) {
-      st::CaptureOptions co;
-      co.flow.preset = preset;
-      const auto cap = Check(st::SpacetimeCapture::Load(dir, co), std::string("load ") + rc.name);
-      const eval::ProbeScores s =
-          Check(eval::ScoreSpacetimeProbes(*cap, truth, {}, false), "probes");
-      const eval::ColourScore cs = eval::ScoreColours(*cap->colours(), truth);
-      const bool best = s.spacetime_best == static_cast<int>(s.db.size());
-      best_everywhere &= best || std::string(preset) != "medium";
-      std::printf(
-          "   %-4s %-9s fields %5.1f ms/edge (%zu edges): spacetime %.2f dB, nearest %.2f dB, "
-          "cross-fade %.2f dB (spacetime best on %d of %zu); colour error %.2f levels (uncorrected "
-          "%.2f), inliers %.1f %%\n",
-          rc.name, preset, 1e3 * cap->fields().seconds_per_edge(), cap->fields().reports().size(),
-          s.mean_db[0], s.mean_db[1], s.mean_db[2], s.spacetime_best, s.db.size(), cs.error_levels,
-          cs.uncorrected_levels, 100 * cap->colours()->inlier_rate);
-      ps.x.push_back(1e3 * cap->fields().seconds_per_edge());
-      ps.y.push_back(std::max(0.0, s.mean_db[0] - s.mean_db[2]));
-      // Precomputation per minute of video: edges grow with the frames.
-      const double edges_per_minute = static_cast<double>(cap->fields().reports().size()) /
-                                      static_cast<double>(cap->space().frame_count()) *
-                                      static_cast<double>(cap->rig().cameras.size()) * cap->fps() *
-                                      60;
-      js["rigs"][rc.name][preset] = {{"ms_per_edge", 1e3 * cap->fields().seconds_per_edge()},
-                                     {"edges", cap->fields().reports().size()},
-                                     {"minutes_of_fields_per_minute_of_video",
-                                      edges_per_minute * cap->fields().seconds_per_edge() / 60},
-                                     {"spacetime_db", s.mean_db[0]},
-                                     {"nearest_db", s.mean_db[1]},
-                                     {"cross_fade_db", s.mean_db[2]},
-                                     {"spacetime_best", s.spacetime_best},
-                                     {"probes", s.db.size()},
-                                     {"colour_error_levels", cs.error_levels},
-                                     {"colour_uncorrected_levels", cs.uncorrected_levels},
-                                     {"colour_inliers", cap->colours()->inlier_rate},
-                                     {"colour_diff_before", cap->colours()->diff_before},
-                                     {"colour_diff_after", cap->colours()->diff_after}};
-      if (std::string(preset) == "medium")
+  if (part("views")) {
+    std::printf("2. novel (view, time) PSNR against the truth, per rig and DIS preset\n");
+    struct RigCase {
+      const char* name;
+      sim::RigLayout layout;
+      int cameras, rows, cols;
+    };
+    const RigCase rigs[] = {{"arc", sim::RigLayout::kArc, 6, 1, 6},
+                            {"row", sim::RigLayout::kRow, 5, 1, 5},
+                            {"grid", sim::RigLayout::kGrid, 0, 3, 4}};
+    const char* presets[] = {"ultrafast", "fast", "medium"};
+    const char* colours[] = {"#c0392b", "#27ae60", "#2c6fbb"};
+    std::vector<report::PlotSeries> series;
+    bool best_everywhere = true;
+    for (std::size_t ri = 0; ri < std::size(rigs); ++ri) {
+      const RigCase& rc = rigs[ri];
+      sim::MultiVideoOptions o;
+      o.layout = rc.layout;
+      o.cameras = rc.cameras;
+      o.grid_rows = rc.rows;
+      o.grid_cols = rc.cols;
+      o.width = quick ? 320 : 480;
+      o.height = quick ? 192 : 288;
+      o.duration_s = quick ? 1.0 : 2.0;
+      o.probes = quick ? 4 : 10;
+      const fs::path dir = Capture(scene, o, fs::path(work) / rc.name);
+      const eval::SpacetimeTruth truth = Check(eval::LoadSpacetimeTruth(dir), "truth");
+      report::PlotSeries ps;
+      ps.name = rc.name;
+      ps.colour = colours[ri];
+      for (const char* preset : presets) {
+        st::CaptureOptions co;
+        co.flow.preset = preset;
+        const auto cap = Check(st::SpacetimeCapture::Load(dir, co), std::string("load ") + rc.name);
+        const eval::ProbeScores s =
+            Check(eval::ScoreSpacetimeProbes(*cap, truth, {}, false), "probes");
+        const eval::ColourScore cs = eval::ScoreColours(*cap->colours(), truth);
+        const bool best = s.spacetime_best == static_cast<int>(s.db.size());
+        best_everywhere &= best || std::string(preset) != "medium";
         std::printf(
-            "        precomputation: %.1f min of correspondence fields per minute of video\n",
-            edges_per_minute * cap->fields().seconds_per_edge() / 60);
+            "   %-4s %-9s fields %5.1f ms/edge (%zu edges): spacetime %.2f dB, nearest %.2f dB, "
+            "cross-fade %.2f dB (spacetime best on %d of %zu); colour error %.2f levels "
+            "(uncorrected "
+            "%.2f), inliers %.1f %%\n",
+            rc.name, preset, 1e3 * cap->fields().seconds_per_edge(), cap->fields().reports().size(),
+            s.mean_db[0], s.mean_db[1], s.mean_db[2], s.spacetime_best, s.db.size(),
+            cs.error_levels, cs.uncorrected_levels, 100 * cap->colours()->inlier_rate);
+        ps.x.push_back(1e3 * cap->fields().seconds_per_edge());
+        ps.y.push_back(std::max(0.0, s.mean_db[0] - s.mean_db[2]));
+        // Precomputation per minute of video: edges grow with the frames.
+        const double edges_per_minute = static_cast<double>(cap->fields().reports().size()) /
+                                        static_cast<double>(cap->space().frame_count()) *
+                                        static_cast<double>(cap->rig().cameras.size()) *
+                                        cap->fps() * 60;
+        js["rigs"][rc.name][preset] = {{"ms_per_edge", 1e3 * cap->fields().seconds_per_edge()},
+                                       {"edges", cap->fields().reports().size()},
+                                       {"minutes_of_fields_per_minute_of_video",
+                                        edges_per_minute * cap->fields().seconds_per_edge() / 60},
+                                       {"spacetime_db", s.mean_db[0]},
+                                       {"nearest_db", s.mean_db[1]},
+                                       {"cross_fade_db", s.mean_db[2]},
+                                       {"spacetime_best", s.spacetime_best},
+                                       {"probes", s.db.size()},
+                                       {"colour_error_levels", cs.error_levels},
+                                       {"colour_uncorrected_levels", cs.uncorrected_levels},
+                                       {"colour_inliers", cap->colours()->inlier_rate},
+                                       {"colour_diff_before", cap->colours()->diff_before},
+                                       {"colour_diff_after", cap->colours()->diff_after}};
+        if (std::string(preset) == "medium")
+          std::printf(
+              "        precomputation: %.1f min of correspondence fields per minute of video\n",
+              edges_per_minute * cap->fields().seconds_per_edge() / 60);
+      }
+      series.push_back(ps);
     }
-    series.push_back(ps);
+    std::printf("   spacetime best on every probe of every rig (medium preset): %s\n",
+                best_everywhere ? "yes" : "NO");
+    js["best_everywhere"] = best_everywhere;
+    Check(report::WriteTextFile(
+              out / "spacetime_presets.svg",
+              report::LinePlotSvg(series,
+                                  "spacetime tetrahedra's PSNR over the "
+                                  "cross-fade's against the fields' time "
+                                  "(DIS ultrafast, fast, medium)",
+                                  "ms per edge (both directions)", "dB over the cross-fade")),
+          "svg");
   }
-  std::printf("   spacetime best on every probe of every rig (medium preset): %s\n",
-              best_everywhere ? "yes" : "NO");
-  js["best_everywhere"] = best_everywhere;
-  Check(report::WriteTextFile(
-            out / "spacetime_presets.svg",
-            report::LinePlotSvg(series,
-                                "spacetime tetrahedra's PSNR over the "
-                                "cross-fade's against the fields' time "
-                                "(DIS ultrafast, fast, medium)",
-                                "ms per edge (both directions)", "dB over the cross-fade")),
-        "svg");
 
   // 3. Render speed at 940 x 560.
-  std::printf("3. render speed at 940 x 560 (%u hardware threads)\n",
-              std::thread::hardware_concurrency());
-  {
+  if (part("speed")) {
+    std::printf("3. render speed at 940 x 560 (%u hardware threads)\n",
+                std::thread::hardware_concurrency());
     sim::MultiVideoOptions o;
     o.cameras = 3;
     o.width = 940, o.height = 560;
