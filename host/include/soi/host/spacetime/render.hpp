@@ -1,7 +1,9 @@
 // Rendering a virtual camera of the navigation space (Chapter 5): the simplex holding the point,
 // its vertex frames each forward-warped by the barycentric-weighted sum of its correspondence
 // fields to the others (Eq. 5.1: q_i = v_i o sum_j w_j m_ij), then blended with the barycentric
-// weights (Eq. 5.2: q = sum_i w_i q_i).
+// weights (Eq. 5.2: q = sum_i w_i q_i). The forward splat goes to the nearest pixel; each pixel
+// then samples v_i (bilinear) where the winning splat's field puts its source, so the warp is
+// sub-pixel accurate.
 //
 // - Collisions (two pixels of v_i landing on one of q_i, Section 5.1): the nearer one wins. The
 //   disparity rule takes the correspondence's component along the cameras' motion (x for
@@ -11,7 +13,7 @@
 //   check, the warped pixels' blending weights drop, so what one frame did not see is taken from
 //   the others; cracks of a stretching warp are filled from their neighbours, and what no
 //   warped frame reaches at all takes the simplex's frames blended unwarped.
-// - Colours: every frame through its camera's gain and offset (colour.hpp) before warping.
+// - Colours: every frame through its camera's gain and offset (colour.hpp) as it is blended.
 // - The border (where no correspondence is reliable) is cropped.
 // - Spatial alignment: with pans (SetPans) every camera's images move so that a chosen point
 //   coincides in all of them.
