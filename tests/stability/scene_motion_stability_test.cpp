@@ -5,6 +5,7 @@
 #include <cmath>
 #include <limits>
 
+#include "scene_motion_util.hpp"
 #include "soi/common/scene/motion.hpp"
 
 namespace soi::scene {
@@ -12,15 +13,7 @@ namespace {
 
 constexpr double kDeg = M_PI / 180.0;
 
-Scene OneObject(const Motion& m, const geom::SE3d& pose = {}) {
-  Scene s;
-  Object o;
-  o.name = "thing";
-  o.pose = pose;
-  o.motion = m;
-  s.objects.push_back(o);
-  return s;
-}
+using testing::OneObject;
 
 bool Finite(const geom::SE3d& p) {
   return p.translation().allFinite() && p.rotation().coeffs().allFinite() &&

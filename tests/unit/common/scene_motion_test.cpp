@@ -7,6 +7,7 @@
 #include <filesystem>
 #include <limits>
 
+#include "scene_motion_util.hpp"
 #include "soi/common/scene/motion.hpp"
 #include "soi/common/scene/scene.hpp"
 
@@ -26,15 +27,7 @@ double AngleBetween(const geom::SE3d& a, const geom::SE3d& b) {
   return a.rotation().angularDistance(b.rotation());
 }
 
-Scene OneObject(const Motion& m, const geom::SE3d& pose = {}) {
-  Scene s;
-  Object o;
-  o.name = "thing";
-  o.pose = pose;
-  o.motion = m;
-  s.objects.push_back(o);
-  return s;
-}
+using testing::OneObject;
 
 // A 6 x 6 m room centred on the origin; objects start on line 11.
 std::string Dynamic(const std::string& objects, bool dynamic = true) {
