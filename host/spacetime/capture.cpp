@@ -33,7 +33,7 @@ Result<std::unique_ptr<SpacetimeCapture>> SpacetimeCapture::Load(
   for (std::size_t i = 0; i < n; ++i) {
     const RigCameraEntry& cam = c->rig_.cameras[i];
     SOI_ASSIGN_OR_RETURN(media::VideoInfo info, media::ProbeVideo(cam.video));
-    Result<std::vector<image::Image>> v = media::ReadVideoFrames(cam.video);
+    Result<std::vector<image::Image>> v = media::ReadVideoFrames(cam.video, info);
     if (!v.ok()) return v.status().WithContext("camera " + cam.name);
     if (v->empty()) return Corrupt(cam.video.string() + ": holds no frames");
     if (o.max_frames > 0 && static_cast<int>(v->size()) > o.max_frames)
@@ -54,7 +54,7 @@ Result<std::unique_ptr<SpacetimeCapture>> SpacetimeCapture::Load(
             cam.video.string() +
             ": has no audio track, so its time offset cannot be measured from a clap (the "
             "trajectory method of [MSMP08] is not implemented); give the offsets instead");
-      Result<media::AudioTrack> a = media::ReadAudio(cam.video);
+      Result<media::AudioTrack> a = media::ReadAudio(cam.video, info);
       if (!a.ok()) return a.status().WithContext("camera " + cam.name);
       tracks[i] = std::move(*a);
     }

@@ -285,6 +285,11 @@ Result<VideoInfo> ProbeVideo(const std::filesystem::path& path) {
 Result<std::vector<image::Image>> ReadVideoFrames(const std::filesystem::path& path, int width,
                                                   int height) {
   SOI_ASSIGN_OR_RETURN(VideoInfo info, ProbeVideo(path));
+  return ReadVideoFrames(path, info, width, height);
+}
+
+Result<std::vector<image::Image>> ReadVideoFrames(const std::filesystem::path& path,
+                                                  const VideoInfo& info, int width, int height) {
   const int w = width > 0 ? width : info.width;
   const int h = height > 0 ? height : info.height;
   std::vector<std::string> args = {"ffmpeg", "-nostdin",    "-loglevel", "error",
@@ -294,26 +299,54 @@ Result<std::vector<image::Image>> ReadVideoFrames(const std::filesystem::path& p
                 {"-vf", "scale=" + std::to_string(w) + ":" + std::to_string(h) + ":flags=area"});
   }
   args.insert(args.end(), {"-f", "rawvideo", "-pix_fmt", "rgb24", "-"});
-  SOI_ASSIGN_OR_RETURN(std::string raw, RunAndRead(args, "decoding " + path.string()));
+  const std::string what = "decoding " + path.string();
+  const std::filesystem::path log = LogPath("media");
+  SOI_ASSIGN_OR_RETURN(Child c, Spawn(args, 1, log));
+  // Frames are read from the pipe straight into their images (no copy of the whole video).
   const std::size_t frame_bytes = static_cast<std::size_t>(w) * static_cast<std::size_t>(h) * 3;
-  if (raw.size() % frame_bytes != 0) {
-    return Corrupt(path.string() + ": decoded " + std::to_string(raw.size()) +
+  std::vector<image::Image> frames;
+  std::size_t partial = 0;
+  Status read_status = Status::Ok();
+  for (;;) {
+    image::Image f(w, h, image::PixelFormat::kRgb8);
+    std::size_t got = 0;
+    for (int y = 0; y < h && read_status.ok(); ++y) {
+      std::size_t row = 0;
+      while (row < static_cast<std::size_t>(w) * 3) {
+        const ssize_t k = ::read(c.fd, f.row(y) + row, static_cast<std::size_t>(w) * 3 - row);
+        if (k < 0 && errno == EINTR) continue;
+        if (k < 0) read_status = IoError(what + ": " + ErrnoText(errno));
+        if (k <= 0) break;
+        row += static_cast<std::size_t>(k);
+      }
+      got += row;
+      if (row < static_cast<std::size_t>(w) * 3) break;
+    }
+    if (got == frame_bytes) {
+      frames.push_back(std::move(f));
+      continue;
+    }
+    partial = got;
+    break;
+  }
+  close(c.fd);
+  SOI_RETURN_IF_ERROR(Wait(c.pid, what, log));
+  SOI_RETURN_IF_ERROR(read_status);
+  if (partial != 0) {
+    return Corrupt(path.string() + ": decoded " +
+                   std::to_string(frames.size() * frame_bytes + partial) +
                    " bytes, not a whole number of " + std::to_string(w) + " x " +
                    std::to_string(h) + " RGB frames");
-  }
-  std::vector<image::Image> frames(raw.size() / frame_bytes);
-  for (std::size_t k = 0; k < frames.size(); ++k) {
-    frames[k] = image::Image(w, h, image::PixelFormat::kRgb8);
-    for (int y = 0; y < h; ++y)
-      std::memcpy(frames[k].row(y),
-                  raw.data() + k * frame_bytes + static_cast<std::size_t>(y) * w * 3,
-                  static_cast<std::size_t>(w) * 3);
   }
   return frames;
 }
 
 Result<AudioTrack> ReadAudio(const std::filesystem::path& path, int rate) {
   SOI_ASSIGN_OR_RETURN(VideoInfo info, ProbeVideo(path));
+  return ReadAudio(path, info, rate);
+}
+
+Result<AudioTrack> ReadAudio(const std::filesystem::path& path, const VideoInfo& info, int rate) {
   if (!info.has_audio) return NotFound(path.string() + ": has no audio stream");
   SOI_ASSIGN_OR_RETURN(
       std::string raw,

@@ -77,8 +77,14 @@ Result<VideoInfo> ProbeVideo(const std::filesystem::path& path);
 // Every frame (kRgb8), optionally scaled to width x height (0 = as stored). Errors name the file.
 Result<std::vector<image::Image>> ReadVideoFrames(const std::filesystem::path& path, int width = 0,
                                                   int height = 0);
+// The same with the file already probed (ProbeVideo reads every packet: once is enough).
+Result<std::vector<image::Image>> ReadVideoFrames(const std::filesystem::path& path,
+                                                  const VideoInfo& info, int width = 0,
+                                                  int height = 0);
 
 // The first audio stream, downmixed to mono at `rate`. kNotFound when the file has no audio.
 Result<AudioTrack> ReadAudio(const std::filesystem::path& path, int rate = 48000);
+Result<AudioTrack> ReadAudio(const std::filesystem::path& path, const VideoInfo& info,
+                             int rate = 48000);
 
 }  // namespace soi::media
