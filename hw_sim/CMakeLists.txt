@@ -56,8 +56,8 @@ set_source_files_properties(objects/object_capture.cpp PROPERTIES COMPILE_OPTION
 soi_library(hw_sim_dynamic
   SOURCES dynamic/multi_video.cpp
   INCLUDE ${SOI_HW_SIM_INCLUDE}
-  PUBLIC_LIBS soi::scene soi::camera soi::image soi::core
-  PRIVATE_LIBS soi::sim_objects soi::sim_render soi::media nlohmann_json::nlohmann_json fmt::fmt)
+  PUBLIC_LIBS soi::sim_render soi::scene soi::camera soi::image soi::core
+  PRIVATE_LIBS soi::sim_objects soi::media nlohmann_json::nlohmann_json fmt::fmt)
 add_library(soi::sim_dynamic ALIAS soi_hw_sim_dynamic)
 set_source_files_properties(dynamic/multi_video.cpp PROPERTIES COMPILE_OPTIONS -Wno-null-dereference)
 

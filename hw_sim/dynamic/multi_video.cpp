@@ -168,16 +168,14 @@ std::vector<RigCamera> MakeRig(const MultiVideoOptions& o) {
 }
 
 Status RenderDynamic(const scene::Scene& scene, const camera::CameraModel& camera,
-                     const geom::SE3d& T_world_camera, double t, int samples_per_pixel,
+                     const geom::SE3d& T_world_camera, double t, const RenderOptions& options,
                      image::Image* rgb) {
   // The scene is compiled anew for every instant: Embree's build of these scenes takes a few
   // milliseconds, small beside the frame's shading.
   SOI_ASSIGN_OR_RETURN(std::unique_ptr<SceneRenderer> r,
                        SceneRenderer::Create(scene::SceneAt(scene, t)));
-  RenderOptions ro;
-  ro.samples_per_pixel = samples_per_pixel;
   RenderedFrame f;
-  SOI_RETURN_IF_ERROR(r->Render(camera, T_world_camera, ro, &f));
+  SOI_RETURN_IF_ERROR(r->Render(camera, T_world_camera, options, &f));
   *rgb = std::move(f.rgb);
   return Status::Ok();
 }
@@ -257,18 +255,16 @@ Status CaptureMultiVideo(const scene::Scene& scene, const MultiVideoOptions& o,
                          media::VideoWriter::Open(video, o.width, o.height, o.fps, vo));
     for (int k = 0; k < frames; ++k) {
       const double t = c.start_s + k / o.fps;
-      SOI_ASSIGN_OR_RETURN(std::unique_ptr<SceneRenderer> r,
-                           SceneRenderer::Create(scene::SceneAt(scene, t)));
       RenderOptions ro;
       ro.samples_per_pixel = o.samples_per_pixel;
       ro.read_noise = o.read_noise;
       ro.shot_noise = o.shot_noise;
       ro.seed = o.seed * 1000003 + ci * 100003 + static_cast<std::uint64_t>(k);
-      RenderedFrame f;
-      Status st = r->Render(*cam, c.T_world_camera, ro, &f);
+      image::Image frame;
+      Status st = RenderDynamic(scene, *cam, c.T_world_camera, t, ro, &frame);
       if (!st.ok()) return st.WithContext(fmt::format("{} frame {}", c.name, k));
-      ApplyColour(&f.rgb, c.gain, c.offset);
-      SOI_RETURN_IF_ERROR(writer.Write(f.rgb));
+      ApplyColour(&frame, c.gain, c.offset);
+      SOI_RETURN_IF_ERROR(writer.Write(frame));
       if (on_frame) on_frame(++done, total);
     }
     SOI_RETURN_IF_ERROR(writer.Finish());
@@ -329,7 +325,9 @@ Status CaptureMultiVideo(const scene::Scene& scene, const MultiVideoOptions& o,
     }
     const geom::SE3d T(top.rotation(), RigPosition(o, az, el, lat));
     image::Image img;
-    Status st = RenderDynamic(scene, *cam, T, t, std::max(4, o.samples_per_pixel), &img);
+    RenderOptions ro;
+    ro.samples_per_pixel = std::max(4, o.samples_per_pixel);
+    Status st = RenderDynamic(scene, *cam, T, t, ro, &img);
     if (!st.ok()) return st.WithContext(fmt::format("probe {}", p));
     const std::string name = fmt::format("probe_{:03d}.png", p);
     SOI_RETURN_IF_ERROR(image::WritePng(dir / "truth" / name, img.view()));

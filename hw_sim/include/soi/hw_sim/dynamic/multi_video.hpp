@@ -27,6 +27,7 @@
 #include "soi/common/geometry/transform.hpp"
 #include "soi/common/image/image.hpp"
 #include "soi/common/scene/scene.hpp"
+#include "soi/hw_sim/render/renderer.hpp"
 
 namespace soi::sim {
 
@@ -86,9 +87,10 @@ struct RigCamera {
 // The rig a capture with these options films (deterministic in the seed).
 std::vector<RigCamera> MakeRig(const MultiVideoOptions& options);
 
-// The camera's image of the dynamic scene at scene time t from a pose: what the truth images are.
+// The camera's image of the dynamic scene at scene time t from a pose: every frame and every
+// truth image.
 Status RenderDynamic(const scene::Scene& scene, const camera::CameraModel& camera,
-                     const geom::SE3d& T_world_camera, double t, int samples_per_pixel,
+                     const geom::SE3d& T_world_camera, double t, const RenderOptions& options,
                      image::Image* rgb);
 
 // Films the scene; errors name the field, the file or the render that failed. `on_frame(done,
