@@ -30,9 +30,12 @@ LineFit FitChannel(const std::vector<Match>& m, int ch, const ColourOptions& o,
   best.total = static_cast<int>(m.size());
   if (m.size() < 2) return best;
   std::uniform_int_distribution<std::size_t> pick(0, m.size() - 1);
+  auto inlier = [&](const Match& x, double al, double be) {
+    return std::abs(x.a[ch] - (al * x.b[ch] + be)) <= o.inlier_levels;
+  };
   auto count = [&](double al, double be) {
     int n = 0;
-    for (const Match& x : m) n += std::abs(x.a[ch] - (al * x.b[ch] + be)) <= o.inlier_levels;
+    for (const Match& x : m) n += inlier(x, al, be);
     return n;
   };
   double ba = 1, bb = 0;
@@ -54,28 +57,28 @@ LineFit FitChannel(const std::vector<Match>& m, int ch, const ColourOptions& o,
   // Orthogonal (total least squares) refit on the inliers: both cameras' values are noisy, and
   // an ordinary fit of one on the other would bias every gain toward 0 (regression dilution),
   // a bias that chaining the pairs would compound.
-  double mx = 0, my = 0;
-  int n = 0;
+  std::vector<const Match*> in;
   for (const Match& x : m)
-    if (std::abs(x.a[ch] - (ba * x.b[ch] + bb)) <= o.inlier_levels)
-      mx += x.b[ch], my += x.a[ch], ++n;
-  if (n >= 2) {
-    mx /= n, my /= n;
+    if (inlier(x, ba, bb)) in.push_back(&x);
+  if (in.size() >= 2) {
+    double mx = 0, my = 0;
+    for (const Match* x : in) mx += x->b[ch], my += x->a[ch];
+    mx /= static_cast<double>(in.size()), my /= static_cast<double>(in.size());
     double sxx = 0, syy = 0, sxy = 0;
-    for (const Match& x : m)
-      if (std::abs(x.a[ch] - (ba * x.b[ch] + bb)) <= o.inlier_levels) {
-        const double dx = x.b[ch] - mx, dy = x.a[ch] - my;
-        sxx += dx * dx, syy += dy * dy, sxy += dx * dy;
-      }
+    for (const Match* x : in) {
+      const double dx = x->b[ch] - mx, dy = x->a[ch] - my;
+      sxx += dx * dx, syy += dy * dy, sxy += dx * dy;
+    }
     if (std::abs(sxy) > 1e-9) {
       ba = (syy - sxx + std::sqrt((syy - sxx) * (syy - sxx) + 4 * sxy * sxy)) / (2 * sxy);
       bb = my - ba * mx;
     }
   }
+  // The refitted line's inliers are what the pair reports.
   best.alpha = ba;
   best.beta = bb;
   for (const Match& x : m)
-    if (std::abs(x.a[ch] - (ba * x.b[ch] + bb)) <= o.inlier_levels) {
+    if (inlier(x, ba, bb)) {
       ++best.inliers;
       best.before += std::abs(x.a[ch] - x.b[ch]);
       best.after += std::abs(x.a[ch] - (ba * x.b[ch] + bb));
