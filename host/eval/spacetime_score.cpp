@@ -96,9 +96,9 @@ Result<double> ScoreProbe(const cv::Mat& rendered, const cv::Rect& crop, const c
   if (truth.cols < crop.x + crop.width || truth.rows < crop.y + crop.height)
     return InvalidArgument(fmt::format("probe: the truth image ({} x {}) does not hold the crop",
                                        truth.cols, truth.rows));
-  const cv::Mat t = truth(crop).clone(), r = rendered.clone();
-  SOI_ASSIGN_OR_RETURN(image::ConstImageView a, image::ViewOfMat(r));
-  SOI_ASSIGN_OR_RETURN(image::ConstImageView b, image::ViewOfMat(t));
+  // Strided views: the crop of the truth is compared where it lies, without a copy.
+  SOI_ASSIGN_OR_RETURN(image::ConstImageView a, image::ViewOfMat(rendered));
+  SOI_ASSIGN_OR_RETURN(image::ConstImageView b, image::ViewOfMat(truth(crop)));
   SOI_ASSIGN_OR_RETURN(image::PsnrResult p, image::ComputePsnr(a, b));
   return p.psnr;
 }
