@@ -31,6 +31,15 @@ soi_library(hw_sim_faults
   PUBLIC_LIBS soi::core)
 add_library(soi::sim_faults ALIAS soi_hw_sim_faults)
 
+# disk: the cart's data disk under the dataset writer (common/dataset FileLayer), failing any one
+# call or losing power before it, for the dataset's power-loss tests.
+soi_library(hw_sim_disk
+  SOURCES disk/power_loss_disk.cpp
+  INCLUDE ${SOI_HW_SIM_INCLUDE}
+  PUBLIC_LIBS soi::dataset soi::core
+  PRIVATE_LIBS fmt::fmt)
+add_library(soi::sim_disk ALIAS soi_hw_sim_disk)
+
 # render: the ray-traced camera (Embree 3) and AprilTag drawing from libapriltag's code tables.
 soi_library(hw_sim_render
   SOURCES render/renderer.cpp render/texture.cpp render/tag_pattern.cpp

@@ -14,3 +14,11 @@ soi_fuzzer(dataset_index_fuzzer
 soi_benchmark(dataset_bench
   SOURCES bench/dataset_bench.cpp
   LIBS soi::dataset)
+# Power loss and failing calls at every operation of the writer, on the simulator's disk.
+if(SOI_PART_SIM)
+  soi_gtest(dataset_power_loss_tests LABEL stability
+    SOURCES stability/dataset_power_loss_test.cpp
+    LIBS soi::dataset soi::sim_disk
+    TIMEOUT 300)
+  target_include_directories(dataset_power_loss_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/unit)
+endif()

@@ -58,11 +58,11 @@ Result<Metadata> MetadataFromJson(const nlohmann::json& j, const std::string& so
   return m;
 }
 
-Status WriteMetadata(const std::filesystem::path& dir, const Metadata& m) {
+Status WriteMetadata(const std::filesystem::path& dir, const Metadata& m, FileLayer& files) {
   if (!m.camera_intrinsics.is_object()) {
     return InvalidArgument("metadata: camera_intrinsics must be a JSON object");
   }
-  return io::WriteFileAtomic(dir / kMetadataFileName, MetadataToJson(m).dump(2) + "\n");
+  return io::WriteFileAtomic(files, dir / kMetadataFileName, MetadataToJson(m).dump(2) + "\n");
 }
 
 Result<Metadata> ReadMetadata(const std::filesystem::path& dir) {

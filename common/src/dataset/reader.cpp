@@ -43,6 +43,8 @@ Result<std::unique_ptr<DatasetReader>> DatasetReader::Open(const std::filesystem
   IndexScan scan = std::move(scan_or).value();
   r->index_size_ = scan.index_size;
   r->torn_tail_offset_ = scan.torn_tail_offset;
+  r->index_version_ = scan.index_version;
+  r->committed_end_ = scan.committed_end;
 
   // Open each referenced segment once and learn its size.
   std::map<uint32_t, SegmentInfo> segs;
@@ -51,7 +53,7 @@ Result<std::unique_ptr<DatasetReader>> DatasetReader::Open(const std::filesystem
     if (segs.count(id) != 0) continue;
     SegmentInfo info;
     info.id = id;
-    auto fd = io::Open(dir / SegmentFileName(id), O_RDONLY);
+    auto fd = io::OpenForReading(dir / SegmentFileName(id));
     if (fd.ok()) {
       auto size = io::FileSize(fd->get(), dir / SegmentFileName(id));
       if (!size.ok()) return size.status();
@@ -74,17 +76,11 @@ Result<std::unique_ptr<DatasetReader>> DatasetReader::Open(const std::filesystem
                       : std::string("segment file is missing"));
   };
 
-  // A run of records at the end whose frame bytes never reached the segment is torn tail too:
-  // records can be durable before the frames they point at only if they were never committed.
+  // Records whose frame bytes never reached the segment are torn tail too when they were never
+  // committed: version 2, from the first such record after the last commit on (everything after
+  // it goes with it); version 1, a run of them at the end.
   std::vector<Issue> tail;
-  size_t keep = scan.entries.size();
-  while (keep > 0 && !bytes_present(scan.entries[keep - 1])) {
-    const IndexEntry& e = scan.entries[keep - 1];
-    bool damage_after = false;
-    for (const Issue& is : scan.issues) {
-      if (is.kind != IssueKind::kTornTail && is.record_offset > e.index_offset) damage_after = true;
-    }
-    if (damage_after) break;
+  auto tail_issue = [&](const IndexEntry& e) {
     Issue is;
     is.kind = IssueKind::kTornTail;
     is.record_number = e.record_number;
@@ -94,9 +90,40 @@ Result<std::unique_ptr<DatasetReader>> DatasetReader::Open(const std::filesystem
     is.field = "frame bytes";
     is.message = "torn tail at byte " + std::to_string(e.index_offset) +
                  " of the index: " + missing_message(e);
-    tail.insert(tail.begin(), std::move(is));
-    r->torn_tail_offset_ = e.index_offset;
-    --keep;
+    return is;
+  };
+  size_t keep = scan.entries.size();
+  if (scan.index_version >= 2) {
+    for (size_t k = 0; k < scan.entries.size(); ++k) {
+      const IndexEntry& e = scan.entries[k];
+      if (e.index_offset < scan.committed_end || bytes_present(e)) continue;
+      Issue is = tail_issue(e);
+      const size_t later = scan.entries.size() - k - 1;
+      if (later > 0) {
+        is.message +=
+            "; " + std::to_string(later) + " records after it were never committed and go with it";
+      }
+      // Parse issues past it (a torn record after it) are part of this tail now.
+      std::erase_if(scan.issues,
+                    [&e](const Issue& x) { return x.record_offset >= e.index_offset; });
+      tail.push_back(std::move(is));
+      r->torn_tail_offset_ = e.index_offset;
+      keep = k;
+      break;
+    }
+  } else {
+    while (keep > 0 && !bytes_present(scan.entries[keep - 1])) {
+      const IndexEntry& e = scan.entries[keep - 1];
+      bool damage_after = false;
+      for (const Issue& is : scan.issues) {
+        if (is.kind != IssueKind::kTornTail && is.record_offset > e.index_offset)
+          damage_after = true;
+      }
+      if (damage_after) break;
+      tail.insert(tail.begin(), tail_issue(e));
+      r->torn_tail_offset_ = e.index_offset;
+      --keep;
+    }
   }
   scan.entries.resize(keep);
 
@@ -188,9 +215,18 @@ Result<CheckReport> CheckDataset(const std::filesystem::path& dir, const Progres
     }
     if (progress && ((k + 1) % 64 == 0 || k + 1 == n)) progress(k + 1, n);
   }
-  // Failing frames at the very end, after every index issue, are frames that never became durable.
+  // Failing frames that were never committed are the torn tail: version 2, from the first one
+  // after the last commit on; version 1, a run at the very end, after every index issue.
   size_t tail = n;
-  while (tail > 0 && bad[tail - 1]) {
+  if (reader->index_version() >= 2) {
+    for (size_t k = 0; k < n; ++k) {
+      if (bad[k] && reader->entries()[k].index_offset >= reader->committed_end()) {
+        tail = k;
+        break;
+      }
+    }
+  }
+  while (reader->index_version() < 2 && tail > 0 && bad[tail - 1]) {
     const uint64_t off = reader->entries()[tail - 1].index_offset;
     const bool damage_after =
         std::any_of(rep.issues.begin(), rep.issues.end(), [off](const Issue& is) {
@@ -222,7 +258,8 @@ Result<CheckReport> CheckDataset(const std::filesystem::path& dir, const Progres
   return rep;
 }
 
-Result<RepairReport> RepairDataset(const std::filesystem::path& dir, const ProgressFn& progress) {
+Result<RepairReport> RepairDataset(const std::filesystem::path& dir, const ProgressFn& progress,
+                                   FileLayer& files) {
   RepairReport rep;
   SOI_ASSIGN_OR_RETURN(rep.before, CheckDataset(dir, progress));
   SOI_ASSIGN_OR_RETURN(auto reader, DatasetReader::Open(dir));
@@ -243,24 +280,24 @@ Result<RepairReport> RepairDataset(const std::filesystem::path& dir, const Progr
   }
 
   const std::filesystem::path index_path = dir / kIndexFileName;
-  SOI_ASSIGN_OR_RETURN(io::UniqueFd index, io::Open(index_path, O_WRONLY));
+  SOI_ASSIGN_OR_RETURN(io::UniqueFd index, io::Open(files, index_path, O_WRONLY));
   // Only what changed is synced: repair of a clean dataset writes nothing.
   if (cut < rep.before.index_size) {
-    SOI_RETURN_IF_ERROR(io::Truncate(index.get(), cut, index_path));
+    SOI_RETURN_IF_ERROR(files.Truncate(index.get(), cut, index_path));
     rep.index_bytes_trimmed = rep.before.index_size - cut;
-    SOI_RETURN_IF_ERROR(io::DataSync(index.get(), index_path));
+    SOI_RETURN_IF_ERROR(files.DataSync(index.get(), index_path));
   }
 
   // The last segment keeps only referenced bytes; later segments hold nothing committed.
   const std::filesystem::path seg_path = dir / SegmentFileName(last_segment);
   if (std::filesystem::exists(seg_path)) {
-    SOI_ASSIGN_OR_RETURN(io::UniqueFd seg, io::Open(seg_path, O_WRONLY));
-    SOI_ASSIGN_OR_RETURN(uint64_t size, io::FileSize(seg.get(), seg_path));
+    SOI_ASSIGN_OR_RETURN(io::UniqueFd seg, io::Open(files, seg_path, O_WRONLY));
+    SOI_ASSIGN_OR_RETURN(uint64_t size, files.FileSize(seg.get(), seg_path));
     const uint64_t keep = seg_end[last_segment];
     if (size > keep) {
-      SOI_RETURN_IF_ERROR(io::Truncate(seg.get(), keep, seg_path));
+      SOI_RETURN_IF_ERROR(files.Truncate(seg.get(), keep, seg_path));
       rep.segment_bytes_trimmed += size - keep;
-      SOI_RETURN_IF_ERROR(io::DataSync(seg.get(), seg_path));
+      SOI_RETURN_IF_ERROR(files.DataSync(seg.get(), seg_path));
     }
   }
   std::error_code ec;
@@ -270,14 +307,13 @@ Result<RepairReport> RepairDataset(const std::filesystem::path& dir, const Progr
     char tail = 0;
     if (std::sscanf(name.c_str(), "segment-%6u.bi%c", &id, &tail) == 2 && tail == 'n' &&
         name == SegmentFileName(id) && id > last_segment) {
-      std::filesystem::remove(entry.path(), ec);
-      if (ec) return IoError("removing " + entry.path().string() + ": " + ec.message());
+      SOI_RETURN_IF_ERROR(files.Remove(entry.path()));
       rep.segments_removed.push_back(id);
     }
   }
   if (ec) return IoError("listing " + dir.string() + ": " + ec.message());
   std::sort(rep.segments_removed.begin(), rep.segments_removed.end());
-  if (!rep.segments_removed.empty()) SOI_RETURN_IF_ERROR(io::SyncDirectory(dir));
+  if (!rep.segments_removed.empty()) SOI_RETURN_IF_ERROR(files.SyncDirectory(dir));
   return rep;
 }
 

@@ -82,8 +82,10 @@ Header ReadHeader(const uint8_t* p) {
 
 // A header that can be trusted: magic, CRC and a length within bounds.
 bool HeaderValid(const Header& h, const uint8_t* p) {
-  return h.magic == kRecordMagic && h.header_crc == Crc32c(p, kHeaderCovered) &&
-         h.payload_length >= kFixedPayloadSize && h.payload_length <= kMaxPayloadSize;
+  const bool frame = h.magic == kRecordMagic && h.payload_length >= kFixedPayloadSize &&
+                     h.payload_length <= kMaxPayloadSize;
+  const bool commit = h.magic == kCommitMagic && h.payload_length == kCommitPayloadSize;
+  return (frame || commit) && h.header_crc == Crc32c(p, kHeaderCovered);
 }
 
 // Offset of the next position at or after `from` where a valid header starts, or npos.
@@ -199,6 +201,53 @@ void TrailingDamageIsTorn(IndexScan& scan) {
   scan.torn_tail_offset = first;
 }
 
+// Version 2: the first damage at or after the last vouching commit record starts the torn tail,
+// and everything after it goes with it, intact records too (they were never committed: a power
+// cut persists pages in any order, so some may survive beyond a torn one).
+void UncommittedDamageIsTorn(IndexScan& scan) {
+  uint64_t first = scan.index_size;
+  for (const Issue& is : scan.issues) {
+    if (is.record_offset >= scan.committed_end) first = std::min(first, is.record_offset);
+  }
+  if (first >= scan.index_size) return;
+  std::string detail;
+  uint64_t number = scan.records_seen;
+  for (const Issue& is : scan.issues) {
+    if (is.record_offset < first) continue;
+    number = std::min(number, is.record_number);
+    detail += " [" + is.message + "]";
+  }
+  std::erase_if(scan.issues, [first](const Issue& is) { return is.record_offset >= first; });
+  const auto intact = static_cast<size_t>(
+      std::count_if(scan.entries.begin(), scan.entries.end(),
+                    [first](const IndexEntry& e) { return e.index_offset >= first; }));
+  scan.entries.resize(scan.entries.size() - intact);
+  Issue is;
+  is.kind = IssueKind::kTornTail;
+  is.record_number = number;
+  is.record_offset = first;
+  is.byte_offset = first;
+  is.byte_length = scan.index_size - first;
+  is.message = "torn tail at byte " + std::to_string(first) + " of the index, record " +
+               std::to_string(number) + ": damage after the last commit (which ends at byte " +
+               std::to_string(scan.committed_end) + ");" + detail;
+  if (intact > 0) {
+    is.message += "; " + std::to_string(intact) +
+                  " intact records after the damage were never committed and go with it";
+  }
+  is.message += "; " + std::to_string(is.byte_length) + " bytes to trim";
+  scan.issues.push_back(std::move(is));
+  scan.torn_tail_offset = first;
+}
+
+void FinishTail(IndexScan& scan) {
+  if (scan.index_version >= 2) {
+    UncommittedDamageIsTorn(scan);
+  } else {
+    TrailingDamageIsTorn(scan);
+  }
+}
+
 }  // namespace
 
 const char* IssueKindName(IssueKind kind) {
@@ -211,15 +260,15 @@ const char* IssueKindName(IssueKind kind) {
   return "unknown";
 }
 
-std::array<uint8_t, kIndexFileHeaderSize> EncodeIndexFileHeader() {
+std::array<uint8_t, kIndexFileHeaderSize> EncodeIndexFileHeader(uint32_t version) {
   std::array<uint8_t, kIndexFileHeaderSize> h{};
   std::memcpy(h.data(), kIndexFileMagic.data(), kIndexFileMagic.size());
-  Put<uint32_t>(h.data() + 8, kIndexFileVersion);
+  Put<uint32_t>(h.data() + 8, version);
   Put<uint32_t>(h.data() + 12, Crc32c(h.data(), 12));
   return h;
 }
 
-Status CheckIndexFileHeader(std::span<const uint8_t> bytes) {
+Result<uint32_t> CheckIndexFileHeader(std::span<const uint8_t> bytes) {
   if (bytes.size() < kIndexFileHeaderSize) {
     return Corrupt("index file header: " + std::to_string(bytes.size()) +
                    " bytes, expected at least " + std::to_string(kIndexFileHeaderSize));
@@ -231,12 +280,29 @@ Status CheckIndexFileHeader(std::span<const uint8_t> bytes) {
     return Corrupt("index file header: header CRC32C at byte 12 does not match bytes 0-11");
   }
   const auto version = Get<uint32_t>(bytes.data() + 8);
-  if (version != kIndexFileVersion) {
+  if (version < kOldestIndexFileVersion || version > kIndexFileVersion) {
     return Unsupported("index file header: format version " + std::to_string(version) +
-                       " at byte 8 is not supported (this build reads version " +
+                       " at byte 8 is not supported (this build reads versions " +
+                       std::to_string(kOldestIndexFileVersion) + " to " +
                        std::to_string(kIndexFileVersion) + ")");
   }
-  return Status::Ok();
+  return version;
+}
+
+void EncodeCommitRecord(uint64_t frames_committed, uint32_t records_in_block,
+                        std::vector<uint8_t>& out) {
+  const size_t start = out.size();
+  out.resize(start + kCommitRecordSize, 0);
+  uint8_t* h = out.data() + start;
+  Put<uint32_t>(h + kHdrMagic, kCommitMagic);
+  Put<uint16_t>(h + kHdrVersion, kCommitVersion);
+  Put<uint16_t>(h + kHdrFlags, 0);
+  Put<uint32_t>(h + kHdrLength, static_cast<uint32_t>(kCommitPayloadSize));
+  Put<uint32_t>(h + kHdrCrc, Crc32c(h, kHeaderCovered));
+  Put<uint64_t>(h + kRecordHeaderSize, frames_committed);
+  Put<uint32_t>(h + kRecordHeaderSize + 8, records_in_block);
+  const size_t covered = kRecordHeaderSize + kCommitPayloadSize;
+  Put<uint32_t>(h + covered, Crc32c(h, covered));
 }
 
 size_t EncodedRecordSize(const FrameRecord& record) {
@@ -362,9 +428,13 @@ std::string FieldAtRecordOffset(size_t offset, size_t record_size) {
 }
 
 Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
-  SOI_RETURN_IF_ERROR(CheckIndexFileHeader(bytes));
   IndexScan scan;
+  SOI_ASSIGN_OR_RETURN(scan.index_version, CheckIndexFileHeader(bytes));
   scan.index_size = bytes.size();
+  if (scan.index_version >= 2) scan.committed_end = kIndexFileHeaderSize;
+  // Since the previous commit record: frame records, and whether anything was damaged.
+  uint64_t block_records = 0;
+  size_t block_issues = 0;
   // An upper bound from the smallest record size, so entries never reallocate.
   scan.entries.reserve((bytes.size() - kIndexFileHeaderSize) /
                        (kRecordHeaderSize + kFixedPayloadSize + kRecordTrailerSize));
@@ -397,7 +467,7 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
     if (left < kRecordHeaderSize) {
       torn(pos, "partial record header (" + std::to_string(left) + " of " +
                     std::to_string(kRecordHeaderSize) + " bytes)");
-      TrailingDamageIsTorn(scan);
+      FinishTail(scan);
       return scan;
     }
     const Header h = ReadHeader(base + pos);
@@ -410,7 +480,7 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
         if (next == std::string_view::npos) {
           torn(pos, "partial record (" + std::to_string(left) + " of " + std::to_string(size) +
                         " bytes)");
-          TrailingDamageIsTorn(scan);
+          FinishTail(scan);
           return scan;
         }
         Issue is;
@@ -438,6 +508,18 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
       is.record_offset = pos;
       is.byte_offset = pos;
       is.byte_length = size;
+      if (h.magic == kCommitMagic && stored == Crc32c(rec.data(), covered) && h.flags == 0 &&
+          h.version == kCommitVersion && scan.index_version >= 2) {
+        // It vouches for its block when nothing in the block was damaged and the count agrees.
+        const auto in_block = Get<uint32_t>(base + pos + kRecordHeaderSize + 8);
+        if (scan.issues.size() == block_issues && in_block == block_records) {
+          scan.committed_end = pos + size;
+        }
+        block_records = 0;
+        block_issues = scan.issues.size();
+        pos += size;
+        continue;
+      }
       if (stored != Crc32c(rec.data(), covered)) {
         uint64_t at = pos;
         is.field = LocateField(rec.first(covered), stored, size, 0, &at);
@@ -476,6 +558,7 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
           e.index_offset = pos;
           e.record_size = static_cast<uint32_t>(size);
           scan.entries.push_back(std::move(e));
+          ++block_records;
         }
       }
       ++record_number;
@@ -490,7 +573,7 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
     if (next == std::string_view::npos) {
       torn(pos, all_zero ? "zero-filled bytes where a record header was expected"
                          : "no valid record header in the remaining bytes");
-      TrailingDamageIsTorn(scan);
+      FinishTail(scan);
       return scan;
     }
     Issue is;
@@ -518,7 +601,7 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
   }
   scan.torn_tail_offset = n;
   scan.records_seen = record_number;
-  TrailingDamageIsTorn(scan);
+  FinishTail(scan);
   return scan;
 }
 

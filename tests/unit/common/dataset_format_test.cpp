@@ -113,12 +113,18 @@ TEST(Record, RejectsTooManyDetections) {
   EXPECT_NE(st.message().find("1025 fiducial detections"), std::string::npos) << st.message();
 }
 
-std::vector<uint8_t> MakeIndex(int records, std::vector<size_t>* offsets) {
-  const auto h = EncodeIndexFileHeader();
+// An index as the writer leaves it: version 2 with a commit record after every
+// `commit_every` frame records (0: none), or version 1 (no commit records). `offsets` gets the
+// frame records' offsets.
+std::vector<uint8_t> MakeIndex(int records, std::vector<size_t>* offsets,
+                               uint32_t version = kIndexFileVersion, int commit_every = 1) {
+  const auto h = EncodeIndexFileHeader(version);
   std::vector<uint8_t> bytes(h.begin(), h.end());
   for (int i = 0; i < records; ++i) {
     if (offsets != nullptr) offsets->push_back(bytes.size());
     EXPECT_TRUE(EncodeRecord(MakeRecord(static_cast<uint64_t>(i)), bytes).ok());
+    if (version >= 2 && commit_every > 0 && (i + 1) % commit_every == 0)
+      EncodeCommitRecord(static_cast<uint64_t>(i + 1), static_cast<uint32_t>(commit_every), bytes);
   }
   return bytes;
 }
@@ -140,54 +146,121 @@ TEST(ParseIndex, BadFileHeaderAndUnknownVersion) {
   EXPECT_EQ(scan.status().code(), StatusCode::kCorrupt);
   EXPECT_NE(scan.status().message().find("magic"), std::string::npos);
 
-  auto v2 = MakeIndex(1, nullptr);
-  v2[8] = 2;
-  const uint32_t crc = Crc32c(v2.data(), 12);
-  std::memcpy(v2.data() + 12, &crc, 4);
-  scan = ParseIndex(v2);
+  auto v3 = MakeIndex(1, nullptr);
+  v3[8] = 3;
+  const uint32_t crc = Crc32c(v3.data(), 12);
+  std::memcpy(v3.data() + 12, &crc, 4);
+  scan = ParseIndex(v3);
   EXPECT_EQ(scan.status().code(), StatusCode::kUnsupported);
-  EXPECT_NE(scan.status().message().find("version 2"), std::string::npos);
+  EXPECT_NE(scan.status().message().find("version 3"), std::string::npos);
+  EXPECT_NE(scan.status().message().find("versions 1 to 2"), std::string::npos);
 }
 
 TEST(ParseIndex, EveryTruncationIsATornTailAndKeepsWholeRecords) {
   std::vector<size_t> offsets;
   const auto bytes = MakeIndex(3, &offsets);
+  const size_t commit = bytes.size() - kCommitRecordSize;  // the last commit record
   for (size_t cut = offsets[2] + 1; cut < bytes.size(); ++cut) {
     auto scan = ParseIndex(std::span<const uint8_t>(bytes.data(), cut));
     ASSERT_TRUE(scan.ok());
-    EXPECT_EQ(scan->entries.size(), 2u) << "cut " << cut;
+    if (cut == commit) {  // ends after whole frame 2: nothing is damaged
+      EXPECT_FALSE(scan->has_torn_tail());
+      EXPECT_EQ(scan->entries.size(), 3u);
+      continue;
+    }
     ASSERT_TRUE(scan->has_torn_tail());
-    EXPECT_EQ(scan->torn_tail_offset, offsets[2]);
     ASSERT_EQ(scan->issues.size(), 1u);
     EXPECT_EQ(scan->issues[0].kind, IssueKind::kTornTail);
-    EXPECT_EQ(scan->issues[0].record_number, 2u);
+    if (cut < commit) {
+      EXPECT_EQ(scan->entries.size(), 2u) << "cut " << cut;
+      EXPECT_EQ(scan->torn_tail_offset, offsets[2]);
+      EXPECT_EQ(scan->issues[0].record_number, 2u);
+    } else {  // frame 2 whole but never committed: it stays readable
+      EXPECT_EQ(scan->entries.size(), 3u) << "cut " << cut;
+      EXPECT_EQ(scan->torn_tail_offset, commit);
+    }
   }
 }
 
-// Every single flipped byte in a middle record is detected, named and skipped.
+// Every single flipped byte in a middle record is detected, named and skipped, in both index
+// versions (version 2: the record is followed by its commit record, which it does not cover).
 TEST(ParseIndex, FlippedByteInAMiddleRecordIsNamedAndTheRestReadable) {
+  for (const uint32_t version : {kOldestIndexFileVersion, kIndexFileVersion}) {
+    std::vector<size_t> offsets;
+    const auto clean = MakeIndex(5, &offsets, version);
+    const size_t begin = offsets[2],
+                 end = offsets[3] - (version >= 2 ? kCommitRecordSize : size_t{0});
+    std::mt19937 rng(3);
+    for (size_t at = begin; at < end; ++at) {
+      auto bytes = clean;
+      bytes[at] ^= static_cast<uint8_t>(1 + rng() % 255);
+      auto scan = ParseIndex(bytes);
+      ASSERT_TRUE(scan.ok());
+      ASSERT_EQ(scan->entries.size(), 4u) << "flip at " << at << ", version " << version;
+      EXPECT_EQ(scan->entries[2].record.frame_number, 3u);
+      EXPECT_EQ(scan->entries[3].record, MakeRecord(4));
+      EXPECT_FALSE(scan->has_torn_tail()) << "flip at " << at;
+      ASSERT_EQ(scan->issues.size(), 1u) << "flip at " << at;
+      const Issue& is = scan->issues[0];
+      EXPECT_EQ(is.kind, IssueKind::kCorruptRecord);
+      EXPECT_EQ(is.record_number, 2u);
+      EXPECT_EQ(is.record_offset, begin);
+      EXPECT_EQ(is.byte_offset, at) << is.message;
+      EXPECT_EQ(is.field, FieldAtRecordOffset(at - begin, end - begin)) << is.message;
+      EXPECT_NE(is.message.find("after frame 1"), std::string::npos) << is.message;
+    }
+  }
+}
+
+// A damaged commit record in the middle costs no frame: the next commit vouches for the rest.
+TEST(ParseIndex, DamagedCommitRecordInTheMiddleLosesNoFrame) {
   std::vector<size_t> offsets;
-  const auto clean = MakeIndex(5, &offsets);
-  const size_t begin = offsets[2], end = offsets[3];
-  std::mt19937 rng(3);
-  for (size_t at = begin; at < end; ++at) {
-    auto bytes = clean;
-    bytes[at] ^= static_cast<uint8_t>(1 + rng() % 255);
+  auto bytes = MakeIndex(5, &offsets);
+  bytes[offsets[3] - kCommitRecordSize + 20] ^= 0x01;  // the commit after frame 2
+  auto scan = ParseIndex(bytes);
+  ASSERT_TRUE(scan.ok());
+  EXPECT_EQ(scan->entries.size(), 5u);
+  EXPECT_FALSE(scan->has_torn_tail());
+  ASSERT_EQ(scan->issues.size(), 1u);
+  EXPECT_EQ(scan->issues[0].kind, IssueKind::kCorruptRecord);
+  EXPECT_EQ(scan->committed_end, bytes.size());
+}
+
+// Version 2: after a power cut the pages of an uncommitted batch persist in any order. Damage
+// after the last commit is the torn tail with everything after it, intact records included;
+// a commit record that survived its own interrupted sync does not vouch for a damaged block.
+TEST(ParseIndex, DamageAfterTheLastCommitIsTornEvenWithIntactRecordsAfterIt) {
+  std::vector<size_t> offsets;
+  auto committed = MakeIndex(3, &offsets, kIndexFileVersion, 3);  // frames 0-2, one commit
+  const size_t commit_end = committed.size();
+  for (const bool with_commit : {false, true}) {
+    auto bytes = committed;
+    std::vector<size_t> more;
+    for (uint64_t f = 3; f < 6; ++f) {
+      more.push_back(bytes.size());
+      ASSERT_TRUE(EncodeRecord(MakeRecord(f), bytes).ok());
+    }
+    if (with_commit) EncodeCommitRecord(6, 3, bytes);  // reached the disk before frame 3 did
+    bytes[more[0] + 200] ^= 0x10;                      // frame 3 torn, frames 4 and 5 intact
     auto scan = ParseIndex(bytes);
     ASSERT_TRUE(scan.ok());
-    ASSERT_EQ(scan->entries.size(), 4u) << "flip at " << at;
-    EXPECT_EQ(scan->entries[2].record.frame_number, 3u);
-    EXPECT_EQ(scan->entries[3].record, MakeRecord(4));
-    EXPECT_FALSE(scan->has_torn_tail()) << "flip at " << at;
-    ASSERT_EQ(scan->issues.size(), 1u) << "flip at " << at;
-    const Issue& is = scan->issues[0];
-    EXPECT_EQ(is.kind, IssueKind::kCorruptRecord);
-    EXPECT_EQ(is.record_number, 2u);
-    EXPECT_EQ(is.record_offset, begin);
-    EXPECT_EQ(is.byte_offset, at) << is.message;
-    EXPECT_EQ(is.field, FieldAtRecordOffset(at - begin, end - begin)) << is.message;
-    EXPECT_NE(is.message.find("after frame 1"), std::string::npos) << is.message;
+    EXPECT_EQ(scan->committed_end, commit_end);
+    EXPECT_EQ(scan->entries.size(), 3u) << "with commit " << with_commit;
+    ASSERT_TRUE(scan->has_torn_tail());
+    EXPECT_EQ(scan->torn_tail_offset, more[0]);
+    ASSERT_EQ(scan->issues.size(), 1u);
+    EXPECT_EQ(scan->issues[0].kind, IssueKind::kTornTail);
+    EXPECT_NE(scan->issues[0].message.find("2 intact records after the damage were never"),
+              std::string::npos)
+        << scan->issues[0].message;
   }
+  // Version 1 cannot tell: the same damage there is a corrupt record in the middle.
+  auto v1 = MakeIndex(6, &offsets, kOldestIndexFileVersion);
+  v1[offsets[3] + 200] ^= 0x10;
+  auto scan = ParseIndex(v1);
+  ASSERT_TRUE(scan.ok());
+  EXPECT_EQ(scan->entries.size(), 5u);
+  EXPECT_FALSE(scan->has_torn_tail());
 }
 
 TEST(ParseIndex, DamagedLastRecordIsTornTail) {

@@ -225,9 +225,13 @@ TEST(Dataset, RecordWhoseFrameBytesAreMissingIsTornTail) {
   const FrameRecord last = (*r0)->record(7);
   const uint64_t last_offset = (*r0)->entries()[7].index_offset;
   r0->reset();
-  // As after a power cut: the record reached the disk, the tail of its frame did not.
+  // As after a power cut during the last commit: the record reached the disk, its commit record
+  // and the tail of its frame did not.
   std::filesystem::resize_file(tmp.path() / SegmentFileName(last.segment_id),
                                last.segment_offset + last.frame_length / 2);
+  std::filesystem::resize_file(
+      tmp.path() / kIndexFileName,
+      std::filesystem::file_size(tmp.path() / kIndexFileName) - kCommitRecordSize);
   auto r = DatasetReader::Open(tmp.path());
   ASSERT_TRUE(r.ok());
   EXPECT_EQ((*r)->frame_count(), 7u);

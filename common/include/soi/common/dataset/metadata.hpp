@@ -9,6 +9,7 @@
 #include <string>
 
 #include "soi/common/core/status.hpp"
+#include "soi/common/dataset/file_layer.hpp"
 
 namespace soi::dataset {
 
@@ -37,7 +38,8 @@ nlohmann::json MetadataToJson(const Metadata& m);
 Result<Metadata> MetadataFromJson(const nlohmann::json& j, const std::string& source);
 
 // Writes DIR/metadata.json atomically (temp file, fsync, rename, directory fsync).
-Status WriteMetadata(const std::filesystem::path& dir, const Metadata& m);
+Status WriteMetadata(const std::filesystem::path& dir, const Metadata& m,
+                     FileLayer& files = PosixFileLayer());
 Result<Metadata> ReadMetadata(const std::filesystem::path& dir);
 
 }  // namespace soi::dataset

@@ -53,6 +53,10 @@ class DatasetReader {
   uint64_t torn_tail_offset() const { return torn_tail_offset_; }
   uint64_t index_size() const { return index_size_; }
   const std::vector<SegmentInfo>& segments() const { return segments_; }
+  // The index format version, and (version 2) where the last vouching commit record ends: good
+  // records from there on were appended but never committed (IndexScan::committed_end).
+  uint32_t index_version() const { return index_version_; }
+  uint64_t committed_end() const { return committed_end_; }
 
  private:
   struct Segments;
@@ -64,6 +68,8 @@ class DatasetReader {
   std::vector<Issue> issues_;
   uint64_t index_size_ = 0;
   uint64_t torn_tail_offset_ = 0;
+  uint32_t index_version_ = 0;
+  uint64_t committed_end_ = 0;
   std::vector<SegmentInfo> segments_;
   std::unique_ptr<Segments> fds_;
 };
@@ -97,7 +103,9 @@ struct RepairReport {
 // Trims the torn tail: truncates the index after the last whole record, truncates the last
 // referenced segment after its last referenced frame, removes later segments, and makes all of
 // it durable. Corruption elsewhere is left as is (it is reported, never silently dropped).
+// Its changes go through `files` (the real file system by default).
 Result<RepairReport> RepairDataset(const std::filesystem::path& dir,
-                                   const ProgressFn& progress = {});
+                                   const ProgressFn& progress = {},
+                                   FileLayer& files = PosixFileLayer());
 
 }  // namespace soi::dataset

@@ -62,7 +62,9 @@ struct FrameRecord {
 
 // Layout constants (docs/dataset-format.md).
 inline constexpr std::array<uint8_t, 8> kIndexFileMagic = {'S', 'O', 'I', 'I', 'N', 'D', 'E', 'X'};
-inline constexpr uint32_t kIndexFileVersion = 1;
+// Version 2 adds commit records; version 1 files are still read (and appended to as version 1).
+inline constexpr uint32_t kIndexFileVersion = 2;
+inline constexpr uint32_t kOldestIndexFileVersion = 1;
 inline constexpr size_t kIndexFileHeaderSize = 16;
 inline constexpr uint32_t kRecordMagic = 0x52494F53;  // bytes 'S' 'O' 'I' 'R'
 inline constexpr uint16_t kRecordVersion = 1;
@@ -72,11 +74,26 @@ inline constexpr size_t kFixedPayloadSize = 440;
 inline constexpr size_t kDetectionSize = 52;
 inline constexpr size_t kMaxDetections = 1024;
 inline constexpr size_t kMaxPayloadSize = kFixedPayloadSize + kMaxDetections * kDetectionSize;
+// A commit record (index version 2) follows the frame records of each commit: it says the
+// frames before it were made durable, so that damage after the last one is known to be the
+// uncommitted tail of a power cut, whatever survived beyond it.
+inline constexpr uint32_t kCommitMagic = 0x43494F53;  // bytes 'S' 'O' 'I' 'C'
+inline constexpr uint16_t kCommitVersion = 1;
+inline constexpr size_t kCommitPayloadSize = 16;
+inline constexpr size_t kCommitRecordSize =
+    kRecordHeaderSize + kCommitPayloadSize + kRecordTrailerSize;
 
 // Bytes of the index file header.
-std::array<uint8_t, kIndexFileHeaderSize> EncodeIndexFileHeader();
-// Checks an index file header; names the byte and what was expected.
-Status CheckIndexFileHeader(std::span<const uint8_t> bytes);
+std::array<uint8_t, kIndexFileHeaderSize> EncodeIndexFileHeader(
+    uint32_t version = kIndexFileVersion);
+// Checks an index file header and returns its format version; names the byte and what was
+// expected.
+Result<uint32_t> CheckIndexFileHeader(std::span<const uint8_t> bytes);
+
+// Appends a commit record: `frames_committed` frame records in the index up to it, of which
+// `records_in_block` since the previous commit record (or the file header).
+void EncodeCommitRecord(uint64_t frames_committed, uint32_t records_in_block,
+                        std::vector<uint8_t>& out);
 
 // Appends the framed record (header, payload, CRC) to `out`. InvalidArgument if it has more than
 // kMaxDetections detections.
@@ -126,6 +143,11 @@ struct IndexScan {
   // leaves only whole records.
   uint64_t torn_tail_offset = 0;
   uint64_t records_seen = 0;  // good plus damaged records
+  uint32_t index_version = 0;
+  // Version 2: where the last commit record that vouches for its block ends (intact, no damage
+  // since the previous commit record, its record count right); the file header's end when
+  // there is none. Damage at or after it is the uncommitted tail. 0 for version 1.
+  uint64_t committed_end = 0;
   bool has_torn_tail() const { return torn_tail_offset < index_size; }
 };
 

@@ -2,11 +2,12 @@
 //
 // Write order per frame: the JPEG bytes to the current segment, then the index record. A frame
 // is *committed* once its index record is durable: a commit fdatasyncs the segment, fsyncs the
-// directory when a segment was created, then fdatasyncs the index, so a durable record never
-// points at bytes that are not. Nothing is ever rewritten in place, so a crash, a power cut or a
-// full disk cannot damage committed frames; a failed append is rolled back (ftruncate) so the
-// writer stays usable, and a failed fdatasync makes the writer refuse further work (the kernel
-// may have dropped the dirty pages, so retrying would lie).
+// directory when a segment was created, appends a commit record to the index (version 2), then
+// fdatasyncs the index, so a durable record never points at bytes that are not, and a reader
+// knows that damage after the last commit record is an uncommitted tail. Nothing is ever rewritten
+// in place, so a crash, a power cut or a full disk cannot damage committed frames; a failed append
+// is rolled back (ftruncate) so the writer stays usable, and a failed fdatasync makes the writer
+// refuse further work (the kernel may have dropped the dirty pages, so retrying would lie).
 //
 // Bound to one thread (not thread-safe). The time policy is checked on each Append; a writer that
 // stops appending keeps its uncommitted frames until Commit() or Close().
@@ -21,6 +22,7 @@
 #include <vector>
 
 #include "soi/common/core/status.hpp"
+#include "soi/common/dataset/file_layer.hpp"
 #include "soi/common/dataset/metadata.hpp"
 #include "soi/common/dataset/record.hpp"
 
@@ -36,6 +38,9 @@ struct WriterOptions {
   DurabilityPolicy durability;
   // Monotonic clock for the time policy; steady_clock when empty (tests inject their own).
   std::function<std::chrono::nanoseconds()> clock;
+  // Where the files go; the real file system when null (tests put a failing disk here). Not
+  // owned; it must outlive the writer.
+  FileLayer* files = nullptr;
 
   // Empty when valid, else what is wrong.
   Status Validate() const;
@@ -43,7 +48,9 @@ struct WriterOptions {
 
 class DatasetWriter {
  public:
-  // Creates a dataset in `dir` (made if missing); fails if it already holds a dataset.
+  // Creates a dataset in `dir` (made if missing); fails if it already holds a dataset. What an
+  // interrupted Create left (an index without records and empty segments, but no metadata.json:
+  // nothing was ever committed there) is replaced.
   static Result<std::unique_ptr<DatasetWriter>> Create(const std::filesystem::path& dir,
                                                        const Metadata& metadata,
                                                        const WriterOptions& options = {});
@@ -58,7 +65,8 @@ class DatasetWriter {
   ~DatasetWriter();
 
   // Appends one frame. The record's segment_id, segment_offset, frame_length and frame_crc32c
-  // are filled in here (whatever the caller put there is replaced). Commits when the policy says.
+  // are filled in here (whatever the caller put there is replaced). Commits when the policy says;
+  // when that commit fails the frame stays appended (appended_frames() counts it), uncommitted.
   Status Append(const FrameRecord& record, std::span<const uint8_t> jpeg);
   // Makes every appended frame durable.
   Status Commit();
@@ -78,6 +86,7 @@ class DatasetWriter {
   std::chrono::nanoseconds Now() const;
   Status OpenSegment(uint32_t id, bool truncate);
   Status Fail(Status st);
+  FileLayer& files() const { return *options_.files; }
 
   std::filesystem::path dir_;
   WriterOptions options_;
@@ -88,6 +97,8 @@ class DatasetWriter {
   uint64_t index_size_ = 0;
   uint64_t appended_ = 0;
   uint64_t committed_ = 0;
+  uint32_t index_version_ = kIndexFileVersion;
+  uint32_t records_since_commit_ = 0;  // frame records after the last commit record
   bool dir_dirty_ = false;
   bool closed_ = false;
   std::chrono::nanoseconds last_commit_{0};
