@@ -37,11 +37,6 @@ elseif(NOT SOI_DEBUG_INFO STREQUAL "full")
   message(FATAL_ERROR "SOI_DEBUG_INFO: '${SOI_DEBUG_INFO}'; expected full, lines or none")
 endif()
 
-# Optimisation of the test programs' own sources (gtest cases: glue over the libraries, which
-# keep the build type's level). Empty: the build type's. CI uses -O1: about a third less compile
-# time for those sources, which are half of the build. Benchmarks always keep the build type's.
-set(SOI_TEST_OPTIMIZATION "" CACHE STRING "Extra optimisation flag for test sources, e.g. -O1")
-
 find_program(SOI_CCACHE ccache)
 if(SOI_CCACHE AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
   set(CMAKE_C_COMPILER_LAUNCHER ${SOI_CCACHE})

@@ -151,7 +151,7 @@ TEST(MotionRun, OfficePerfectPoseCoversAllRows) {
   sim::CartPhysics cart({}, o.obstacles, {1.0, 1.5, 0.0});
   PathFollower follower(o.plan, Opts());
   RunProgress progress(o.plan);
-  ASSERT_TRUE(follower.Start({cart.pose(), {}}, &progress).ok());
+  ASSERT_TRUE(follower.Start(PoseEstimate(cart.pose()), &progress).ok());
   const Eigen::AlignedBox3d b3 = scene::FloorPlan(o.scene).Bounds();
   auto map = CoverageMap::Create(Eigen::AlignedBox2d(b3.min().head<2>(), b3.max().head<2>()),
                                  coverage::WalkableRegion(o.plan.region));
@@ -195,7 +195,7 @@ TEST(MotionRun, OfficeNoisyPoseWithFixJumps) {
   sim::CartPhysics cart({}, o.obstacles, {1.0, 1.5, 0.0});
   PathFollower follower(o.plan, Opts());
   RunProgress progress(o.plan);
-  ASSERT_TRUE(follower.Start({cart.pose(), {}}, &progress).ok());
+  ASSERT_TRUE(follower.Start(PoseEstimate(cart.pose()), &progress).ok());
   EstimateModel em;
   em.noise_xy = 0.003;
   em.noise_theta = 0.003;
@@ -218,11 +218,11 @@ TEST(MotionRun, BigJumpKeepsCommandsBounded) {
   const Office o = MakeOffice(0.05);
   sim::CartPhysics cart({}, o.obstacles, {1.0, 1.5, 0.0});
   PathFollower follower(o.plan, Opts());
-  ASSERT_TRUE(follower.Start({cart.pose(), {}}).ok());
+  ASSERT_TRUE(follower.Start(PoseEstimate(cart.pose())).ok());
   const FollowerOptions f = Opts();
   double max_w = 0, max_v = 0;
   for (int k = 0; k < 20000; ++k) {
-    PoseEstimate est{cart.pose(), {}};
+    PoseEstimate est(cart.pose());
     if (k >= 3000 && k < 3400)
       est.pose = {cart.pose().x + 0.4, cart.pose().y - 0.3, cart.pose().theta + 2.5};
     const FollowerCommand cmd = follower.Update(est, kDt);
@@ -233,7 +233,7 @@ TEST(MotionRun, BigJumpKeepsCommandsBounded) {
   EXPECT_LE(max_w, f.max_yaw_rate + 1e-9);
   EXPECT_LE(max_v, o.plan.options.speed + 1e-9);
   // NaN pose: hold still.
-  PoseEstimate nan_pose{{NAN, 0, 0}, {}};
+  PoseEstimate nan_pose(geom::SE2d{NAN, 0, 0});
   FollowerCommand cmd;
   for (int k = 0; k < 200; ++k) cmd = follower.Update(nan_pose, kDt);
   EXPECT_EQ(cmd.phase, FollowPhase::kHolding);
@@ -251,7 +251,7 @@ TEST(MotionRun, ResumeAfterStopContinuesFromTheRightRow) {
   const int half = static_cast<int>(o.plan.rows.size()) / 2;
   {
     PathFollower follower(o.plan, Opts());
-    ASSERT_TRUE(follower.Start({cart.pose(), {}}, &progress).ok());
+    ASSERT_TRUE(follower.Start(PoseEstimate(cart.pose()), &progress).ok());
     const RunResult r = Drive(o, cart, follower, progress, nullptr, {}, 400000, half);
     ASSERT_FALSE(r.done);
     ASSERT_EQ(static_cast<int>(r.completed.size()), half);
@@ -266,13 +266,13 @@ TEST(MotionRun, ResumeAfterStopContinuesFromTheRightRow) {
   EXPECT_EQ(loaded->current_row(), half);
   EXPECT_GT(loaded->along(), 0.9);
   PathFollower follower(o.plan, Opts());
-  ASSERT_TRUE(follower.Start({cart.pose(), {}}, &*loaded).ok());
-  FollowerCommand cmd = follower.Update({cart.pose(), {}}, kDt);
+  ASSERT_TRUE(follower.Start(PoseEstimate(cart.pose()), &*loaded).ok());
+  FollowerCommand cmd = follower.Update(PoseEstimate(cart.pose()), kDt);
   EXPECT_EQ(cmd.next_row, half);
   // The approach ends on the stopped row, near where it stopped, not at the row start.
   for (int k = 0; k < 20000 && cmd.row < 0; ++k) {
     cart.Step(kDt, cmd.wheels.left, cmd.wheels.right);
-    cmd = follower.Update({cart.pose(), {}}, kDt);
+    cmd = follower.Update(PoseEstimate(cart.pose()), kDt);
   }
   EXPECT_EQ(cmd.row, half);
   EXPECT_GT(cmd.along_m, loaded->along() - Opts().resume_overlap_m - 0.01);
@@ -301,7 +301,7 @@ TEST(MotionRun, ProgressOfAnotherPlanIsRefused) {
       << loaded.status().message();
   EXPECT_NE(loaded.status().message().find(PlanHashHex(a.plan)), std::string::npos);
   PathFollower follower(b.plan, Opts());
-  EXPECT_FALSE(follower.Start({{1, 1.5, 0}, {}}, &progress).ok());
+  EXPECT_FALSE(follower.Start(PoseEstimate(geom::SE2d{1, 1.5, 0}), &progress).ok());
   EXPECT_FALSE(progress.MarkCovered(100000).ok());
   auto junk = RunProgress::FromJson("{\"format_version\": 1, \"kind\": \"soi.run_progress\"}",
                                     "p.json", a.plan);

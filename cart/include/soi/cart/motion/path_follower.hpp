@@ -14,6 +14,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <initializer_list>
 #include <vector>
 
 #include "soi/cart/motion/run_progress.hpp"
@@ -50,7 +51,16 @@ struct FollowerOptions {
   Status Validate() const;
 };
 
+// Never aggregate-initialised: in `{pose, {}}` the `{}` default-constructs the covariance, and
+// Eigen's default constructor leaves it uninitialised (a test once held its cart still at -O1
+// only, on whatever the stack held). A pose alone has zero covariance; `{pose, {}}` does not
+// compile (the deleted constructor wins for an empty braced list).
 struct PoseEstimate {
+  PoseEstimate() = default;
+  PoseEstimate(const geom::SE2d& p) : pose(p) {}  // NOLINT(google-explicit-constructor)
+  PoseEstimate(const geom::SE2d& p, const Eigen::Matrix3d& cov) : pose(p), covariance(cov) {}
+  PoseEstimate(const geom::SE2d& p, std::initializer_list<double> cov) = delete;
+
   geom::SE2d pose;
   Eigen::Matrix3d covariance = Eigen::Matrix3d::Zero();  // x, y, theta
 };
