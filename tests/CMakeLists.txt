@@ -83,7 +83,7 @@ endfunction()
 
 # SOI_TEST_AREAS narrows the build to some areas (e.g. "camera;navspace") while working on them;
 # empty (the default) declares every area, so a cached value never goes stale as areas are added.
-set(SOI_ALL_TEST_AREAS lint install core geometry image media config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults sim_render sim_world sim_frames cart_drive cart_gpio cart_camera cart_gamepad sim_cart_devices sim_v4l2_shim tracking motion safety capture cart_console cartd browser calibration track export errormodel planning spacetime features vdgm render sea prefetch novel_view demo viewer)
+set(SOI_ALL_TEST_AREAS lint install core geometry image media config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults sim_render sim_world sim_frames cart_drive cart_gpio cart_camera cart_gamepad sim_cart_devices sim_v4l2_shim tracking motion safety capture cart_console cartd campaign browser calibration track export errormodel planning spacetime features vdgm render sea prefetch novel_view demo viewer)
 set(SOI_TEST_AREAS "" CACHE STRING "Test areas to declare (tests/<area>.cmake); empty = all")
 set(soi_areas ${SOI_TEST_AREAS})
 if(NOT soi_areas)
@@ -101,3 +101,22 @@ endif()
 foreach(area IN LISTS soi_areas)
   include(${CMAKE_CURRENT_SOURCE_DIR}/${area}.cmake OPTIONAL)
 endforeach()
+
+# The programs that also run under ASan + UBSan in the fuzz build (scripts/test's `sanitize`
+# stage, label sanitize): the threads of the capture pipeline, the safety supervisor, the console
+# server, the daemon's control loop and API dispatcher, and the dataset writer under power loss.
+# Whole programs, not their discovered cases: one sanitizer report fails the program.
+set(SOI_SANITIZE_TESTS safety_unit_tests capture_unit_tests cart_console_unit_tests
+    cartd_unit_tests cartd_inprocess_tests dataset_unit_tests dataset_power_loss_tests)
+add_custom_target(sanitize_tests)
+if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer" OR SOI_SANITIZE)
+  foreach(t IN LISTS SOI_SANITIZE_TESTS)
+    if(TARGET ${t})
+      add_dependencies(sanitize_tests ${t})
+      add_test(NAME sanitize_${t}
+        COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
+                UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 $<TARGET_FILE:${t}>)
+      set_tests_properties(sanitize_${t} PROPERTIES LABELS sanitize TIMEOUT 900)
+    endif()
+  endforeach()
+endif()

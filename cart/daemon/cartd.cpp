@@ -736,8 +736,12 @@ void Cartd::StopCapture(const std::string& why) {
   }
   if (config_.capture.live && !shutting_down_) {
     StartLive();  // the camera stays active: the live pose and the preview go on
-  } else if (camera_->active()) {
-    (void)camera_->Deactivate();
+  } else {
+    // A paused run's live pipeline may hold the camera: a device is used by one thread at a
+    // time, so it stops first (a Deactivate under its Dequeue took the reply the capture thread
+    // was polling for, and shutdown hung in the join; found by the fault campaign).
+    StopLive();
+    if (camera_->active()) (void)camera_->Deactivate();
   }
   (void)gpio_->WriteOutput(hal::OutputLine::kFiducialLights, false);
 }
@@ -972,7 +976,14 @@ Status Cartd::OnStartRun(RequestContext& r) {
 
 Status Cartd::OnPauseRun(RequestContext&) {
   return OnControl([this] {
-    run_->Pause();
+    if (run_->snapshot().state != RunState::kRunning)
+      return FailedPrecondition("no run is running");
+    // As a safety stop pauses: the supervised run ends (wheels at zero), the capture stops and
+    // the progress stays, so ResumeRun starts a supervised run again. (Pausing only the run's
+    // state left the supervisor's run active: ResumeRun was refused and the run then ended on
+    // its command timeout; found by the fault campaign.)
+    supervisor_->EndRun();
+    PauseRun("paused by the operator");
     return Status::Ok();
   });
 }
