@@ -209,9 +209,10 @@ Status PowerLossDisk::Pwrite(int fd, const void* data, size_t size, uint64_t off
   return begin;
 }
 
-Status PowerLossDisk::DataSync(int fd, const fs::path& path) {
-  SOI_RETURN_IF_ERROR(Begin(DiskOp::kDataSync, Normal(path)));
-  // The real fdatasync is not needed: durability here is the model's.
+// fdatasync and fsync alike: the file's contents become durable (not its directory entry).
+Status PowerLossDisk::Sync(DiskOp op, int fd, const fs::path& path) {
+  SOI_RETURN_IF_ERROR(Begin(op, Normal(path)));
+  // The real sync is not needed: durability here is the model's.
   if (const auto inode = InodeOf(fd, path)) {
     inode->durable = inode->current;
     inode->pending.clear();
@@ -219,13 +220,12 @@ Status PowerLossDisk::DataSync(int fd, const fs::path& path) {
   return Status::Ok();
 }
 
+Status PowerLossDisk::DataSync(int fd, const fs::path& path) {
+  return Sync(DiskOp::kDataSync, fd, path);
+}
+
 Status PowerLossDisk::FileSync(int fd, const fs::path& path) {
-  SOI_RETURN_IF_ERROR(Begin(DiskOp::kFileSync, Normal(path)));
-  if (const auto inode = InodeOf(fd, path)) {
-    inode->durable = inode->current;
-    inode->pending.clear();
-  }
-  return Status::Ok();
+  return Sync(DiskOp::kFileSync, fd, path);
 }
 
 Status PowerLossDisk::Truncate(int fd, uint64_t size, const fs::path& path) {

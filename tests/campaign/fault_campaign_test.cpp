@@ -11,6 +11,7 @@
 #include <signal.h>
 #include <sys/wait.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdlib>
@@ -300,7 +301,13 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
         WaitMoving();
       }
     }
+    // Frames on disk before the fault: the pipeline's count covers only its own start (a paused
+    // run has none running), so the dataset is read too.
     written_before = GetStatus().capture().written();
+    if (fs::exists(fs::path(run_dir) / "metadata.json")) {
+      if (auto r = dataset::DatasetReader::Open(run_dir); r.ok())
+        written_before = std::max<std::uint64_t>(written_before, (*r)->frame_count());
+    }
     log_from = FileSize(Path("cartd.log"));
     if (cell.phase == Phase::kStop) Send([](pb::Request* r) { r->mutable_stop_run(); });
     if (cell.phase == Phase::kShutdown) {

@@ -165,6 +165,21 @@ std::string LocateField(std::span<const uint8_t> covered, uint32_t stored, size_
   return FieldAtRecordOffset(rec_off, record_size);
 }
 
+// Ends the scan's good part at `first`: one torn-tail issue (record `number`, `why`) to the end.
+void PushTornTail(IndexScan& scan, uint64_t first, uint64_t number, const std::string& why) {
+  Issue is;
+  is.kind = IssueKind::kTornTail;
+  is.record_number = number;
+  is.record_offset = first;
+  is.byte_offset = first;
+  is.byte_length = scan.index_size - first;
+  is.message = "torn tail at byte " + std::to_string(first) + " of the index, record " +
+               std::to_string(number) + ": " + why + "; " + std::to_string(is.byte_length) +
+               " bytes to trim";
+  scan.issues.push_back(std::move(is));
+  scan.torn_tail_offset = first;
+}
+
 // A power cut can persist part of the last records (a valid header, garbage after it), so
 // damaged records that no good record follows are part of the torn tail: nothing committed can
 // be among them, since a commit makes every record before it durable.
@@ -188,17 +203,7 @@ void TrailingDamageIsTorn(IndexScan& scan) {
   }
   const uint64_t number = scan.issues[keep].record_number;
   scan.issues.resize(keep);
-  Issue is;
-  is.kind = IssueKind::kTornTail;
-  is.record_number = number;
-  is.record_offset = first;
-  is.byte_offset = first;
-  is.byte_length = scan.index_size - first;
-  is.message = "torn tail at byte " + std::to_string(first) + " of the index, record " +
-               std::to_string(number) + ": damaged records with no good record after them;" +
-               detail + "; " + std::to_string(is.byte_length) + " bytes to trim";
-  scan.issues.push_back(std::move(is));
-  scan.torn_tail_offset = first;
+  PushTornTail(scan, first, number, "damaged records with no good record after them;" + detail);
 }
 
 // Version 2: the first damage at or after the last vouching commit record starts the torn tail,
@@ -222,22 +227,13 @@ void UncommittedDamageIsTorn(IndexScan& scan) {
       std::count_if(scan.entries.begin(), scan.entries.end(),
                     [first](const IndexEntry& e) { return e.index_offset >= first; }));
   scan.entries.resize(scan.entries.size() - intact);
-  Issue is;
-  is.kind = IssueKind::kTornTail;
-  is.record_number = number;
-  is.record_offset = first;
-  is.byte_offset = first;
-  is.byte_length = scan.index_size - first;
-  is.message = "torn tail at byte " + std::to_string(first) + " of the index, record " +
-               std::to_string(number) + ": damage after the last commit (which ends at byte " +
-               std::to_string(scan.committed_end) + ");" + detail;
+  std::string why = "damage after the last commit (which ends at byte " +
+                    std::to_string(scan.committed_end) + ");" + detail;
   if (intact > 0) {
-    is.message += "; " + std::to_string(intact) +
-                  " intact records after the damage were never committed and go with it";
+    why += "; " + std::to_string(intact) +
+           " intact records after the damage were never committed and go with it";
   }
-  is.message += "; " + std::to_string(is.byte_length) + " bytes to trim";
-  scan.issues.push_back(std::move(is));
-  scan.torn_tail_offset = first;
+  PushTornTail(scan, first, number, why);
 }
 
 void FinishTail(IndexScan& scan) {

@@ -177,5 +177,25 @@ TEST(CliDataset, BadPathsAndOptionsFailClearly) {
   EXPECT_NE(r.output.find("\"x\" is not a number"), std::string::npos) << r.output;
 }
 
+// An unknown command is an error with or without --help (CLI11 answers --help first), with a
+// suggestion when one is near; known commands still answer --help.
+TEST(CliCommands, UnknownCommandsAreRefusedEvenWithHelp) {
+  auto r = Soi("nonexistent --help");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("unknown command 'nonexistent'"), std::string::npos) << r.output;
+  r = Soi("datset info x");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("did you mean 'dataset'"), std::string::npos) << r.output;
+  r = Soi("dataset frobnicate --help");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("soi dataset: unknown command 'frobnicate'"), std::string::npos)
+      << r.output;
+  r = Soi("dataset --help");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.output.find("check"), std::string::npos) << r.output;
+  r = Soi("--help");
+  EXPECT_EQ(r.exit_code, 0) << r.output;
+}
+
 }  // namespace
 }  // namespace soi::dataset

@@ -116,6 +116,7 @@ class PowerLossDisk final : public dataset::FileLayer {
   // the plan fails it here.
   Status Begin(DiskOp op, const std::filesystem::path& path, uint64_t offset = 0,
                uint64_t size = 0);
+  Status Sync(DiskOp op, int fd, const std::filesystem::path& path);
   Directory& DirectoryOf(const std::filesystem::path& dir);
   Result<std::shared_ptr<Inode>> InodeAt(const std::filesystem::path& path);
   std::shared_ptr<Inode> InodeOf(int fd, const std::filesystem::path& path) const;
