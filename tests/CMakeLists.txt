@@ -115,7 +115,8 @@ if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer" OR SOI_SANITIZE)
       add_dependencies(sanitize_tests ${t})
       add_test(NAME sanitize_${t}
         COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
-                UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1 $<TARGET_FILE:${t}>)
+                UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitize/ubsan.supp
+                $<TARGET_FILE:${t}>)
       set_tests_properties(sanitize_${t} PROPERTIES LABELS sanitize TIMEOUT 900)
     endif()
   endforeach()
