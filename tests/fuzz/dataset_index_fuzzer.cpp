@@ -1,6 +1,7 @@
 // libFuzzer harness: arbitrary bytes as an index file image. ParseIndex must never crash, hang
 // or allocate in proportion to a length field; whatever it accepts must re-encode to the bytes
-// it was read from.
+// it was read from; in a version 2 index the committed end lies within the good part, and no
+// good record or issue other than the torn tail lies past the tail's start.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -25,5 +26,13 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     last_end = e.index_offset + e.record_size;
   }
   if (scan->torn_tail_offset > size || scan->torn_tail_offset < last_end) std::abort();
+  if (scan->index_version >= 2 && (scan->committed_end < soi::dataset::kIndexFileHeaderSize ||
+                                   scan->committed_end > scan->torn_tail_offset)) {
+    std::abort();
+  }
+  for (const auto& is : scan->issues) {
+    if (is.kind != soi::dataset::IssueKind::kTornTail && is.record_offset >= scan->torn_tail_offset)
+      std::abort();
+  }
   return 0;
 }
