@@ -18,6 +18,7 @@ option(SOI_BUILD_TESTS "Build unit, stability, hil and fuzz tests" ON)
 option(SOI_BUILD_BENCHMARKS "Build Google Benchmark programs in tests/bench" ON)
 option(SOI_WERROR "Treat warnings on the project's own code as errors" ON)
 option(SOI_SANITIZE "Build with AddressSanitizer and UBSan" OFF)
+option(SOI_SANITIZE_THREAD "Build with ThreadSanitizer (not with SOI_SANITIZE or libFuzzer)" OFF)
 # libFuzzer needs clang; with another compiler the harnesses build as plain replay programs.
 set(SOI_FUZZ_ENGINE "auto" CACHE STRING "auto | libfuzzer | replay")
 # Debug information where the build type asks for it: full (-g), lines (line tables only: every
@@ -60,6 +61,10 @@ if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer")
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+if(SOI_SANITIZE_THREAD)
+  add_compile_options(-fsanitize=thread -fno-omit-frame-pointer)
+  add_link_options(-fsanitize=thread)
+endif()
 if(SOI_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer)
   add_link_options(-fsanitize=address,undefined)

@@ -109,12 +109,12 @@ endforeach()
 set(SOI_SANITIZE_TESTS safety_unit_tests capture_unit_tests cart_console_unit_tests
     cartd_unit_tests cartd_inprocess_tests dataset_unit_tests dataset_power_loss_tests)
 add_custom_target(sanitize_tests)
-if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer" OR SOI_SANITIZE)
+if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer" OR SOI_SANITIZE OR SOI_SANITIZE_THREAD)
   foreach(t IN LISTS SOI_SANITIZE_TESTS)
     if(TARGET ${t})
       add_dependencies(sanitize_tests ${t})
       add_test(NAME sanitize_${t}
-        COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1
+        COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1 TSAN_OPTIONS=halt_on_error=1
                 UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitize/ubsan.supp
                 $<TARGET_FILE:${t}>)
       set_tests_properties(sanitize_${t} PROPERTIES LABELS sanitize TIMEOUT 900)
