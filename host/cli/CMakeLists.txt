@@ -15,7 +15,7 @@ target_sources(soi PRIVATE render_commands.cpp features_commands.cpp close_up_co
   spacetime_commands.cpp)
 target_link_libraries(soi PRIVATE soi::features soi::vdgm soi::spacetime soi::media)
 target_link_libraries(soi PRIVATE soi::novel_view soi::sim_truth)
-target_link_libraries(soi PRIVATE soi::run soi::dataset soi::core soi::cart_api soi::calibration soi::report soi::export soi::errormodel soi::planning soi::scene yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_link_libraries(soi PRIVATE soi::run soi::dataset soi::core soi::cart_api soi::calibration soi::report soi::export soi::errormodel soi::planning soi::scene soi::config yaml-cpp CLI11::CLI11 nlohmann_json::nlohmann_json)
 soi_project_target(soi)
 # GCC 12 at -O2 reports -Wnull-dereference inside libstdc++'s std::string when CLI11's option
 # parsing is inlined here (a known false positive); keep every other warning an error.

@@ -1,12 +1,13 @@
 // soi: the host suite's command line. Command groups register themselves here; each runs from
 // its CLI11 callback and reports failure with an exit code (commands.hpp).
 #include <CLI/CLI.hpp>
-#include <algorithm>
 #include <cstdio>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "commands.hpp"
+#include "soi/common/config/yaml.hpp"
 
 namespace soi::cli {
 
@@ -28,22 +29,6 @@ int ExitCodeFor(const Status& status) {
 
 namespace {
 
-// Edit distance, for "did you mean".
-size_t Distance(const std::string& a, const std::string& b) {
-  std::vector<size_t> row(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) row[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    size_t diag = row[0];
-    row[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j) {
-      const size_t up = row[j];
-      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
-      diag = up;
-    }
-  }
-  return row[b.size()];
-}
-
 // CLI11 answers --help before it looks at the words, so `soi nonexistent --help` printed the
 // top-level help and exited 0. Each command word is checked first: at a level that has
 // subcommands and no positional arguments, the next word that is not an option must name one.
@@ -59,25 +44,19 @@ int CheckCommandWords(CLI::App& app, int argc, char** argv) {
         !level->get_options([](const CLI::Option* o) { return o->get_positional(); }).empty();
     if (subs.empty() || has_positionals) return 0;
     CLI::App* next = nullptr;
-    std::string nearest;
-    size_t best = SIZE_MAX;
+    std::vector<std::string> names;
     for (CLI::App* sub : subs) {
       if (sub->check_name(word)) next = sub;
-      const size_t d = Distance(word, sub->get_name());
-      if (d < best) {
-        best = d;
-        nearest = sub->get_name();
-      }
+      names.push_back(sub->get_name());
     }
     if (next == nullptr) {
-      std::string names;
-      for (CLI::App* sub : subs) names += (names.empty() ? "" : ", ") + sub->get_name();
-      std::fprintf(stderr, "%s: unknown command '%s'%s\n  commands: %s\n", path.c_str(),
-                   word.c_str(),
-                   best <= std::max<size_t>(2, word.size() / 3)
-                       ? (" (did you mean '" + nearest + "'?)").c_str()
-                       : "",
-                   names.c_str());
+      const std::vector<std::string_view> candidates(names.begin(), names.end());
+      const std::string nearest = soi::config::NearestWord(word, candidates);
+      std::string list;
+      for (const std::string& n : names) list += (list.empty() ? "" : ", ") + n;
+      std::fprintf(
+          stderr, "%s: unknown command '%s'%s\n  commands: %s\n", path.c_str(), word.c_str(),
+          nearest.empty() ? "" : (" (did you mean '" + nearest + "'?)").c_str(), list.c_str());
       return soi::cli::kExitUsage;
     }
     level = next;

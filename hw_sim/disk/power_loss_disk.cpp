@@ -106,6 +106,12 @@ struct PowerLossDisk::Directory {
   std::map<std::string, std::shared_ptr<Inode>> durable, current;
   std::vector<Change> pending;
 
+  // A change made now: applied to the entries, kept for the power loss to replay.
+  void Journal(Change c) {
+    Replay(current, c);
+    pending.push_back(std::move(c));
+  }
+
   static void Replay(std::map<std::string, std::shared_ptr<Inode>>& m, const Change& c) {
     if (c.remove) {
       m.erase(c.name);
@@ -154,9 +160,11 @@ Result<std::shared_ptr<PowerLossDisk::Inode>> PowerLossDisk::InodeAt(const fs::p
   return inode;
 }
 
-std::shared_ptr<PowerLossDisk::Inode> PowerLossDisk::InodeOf(int fd, const fs::path&) const {
+Result<std::shared_ptr<PowerLossDisk::Inode>> PowerLossDisk::InodeOf(int fd,
+                                                                     const fs::path& path) const {
   auto it = fds_.find(fd);
-  return it == fds_.end() ? nullptr : it->second;
+  if (it == fds_.end()) return InvalidArgument(path.string() + ": not opened through this disk");
+  return it->second;
 }
 
 Result<int> PowerLossDisk::Open(const fs::path& path_in, int flags, unsigned mode) {
@@ -177,9 +185,8 @@ Result<int> PowerLossDisk::Open(const fs::path& path_in, int flags, unsigned mod
       inode->Apply({.truncate = true, .offset = 0, .bytes = {}});
   } else {
     inode = std::make_shared<Inode>();
-    Directory& d = DirectoryOf(path.parent_path());
-    d.current[path.filename().string()] = inode;
-    d.pending.push_back({.name = path.filename().string(), .to = {}, .inode = inode});
+    DirectoryOf(path.parent_path())
+        .Journal({.name = path.filename().string(), .to = {}, .inode = inode});
   }
   fds_[fd] = inode;
   return fd;
@@ -199,8 +206,7 @@ Status PowerLossDisk::Pwrite(int fd, const void* data, size_t size, uint64_t off
     // An injected failure: a prefix arrives first, as with a short write before ENOSPC.
     written = static_cast<size_t>(std::mt19937_64(plan_.seed + log_.size())() % size);
   }
-  const std::shared_ptr<Inode> inode = InodeOf(fd, path);
-  if (!inode) return InvalidArgument(path.string() + ": not opened through this disk");
+  SOI_ASSIGN_OR_RETURN(const std::shared_ptr<Inode> inode, InodeOf(fd, path));
   if (written > 0) {
     SOI_RETURN_IF_ERROR(dataset::PosixFileLayer().Pwrite(fd, data, written, offset, path));
     const auto* p = static_cast<const uint8_t*>(data);
@@ -213,10 +219,9 @@ Status PowerLossDisk::Pwrite(int fd, const void* data, size_t size, uint64_t off
 Status PowerLossDisk::Sync(DiskOp op, int fd, const fs::path& path) {
   SOI_RETURN_IF_ERROR(Begin(op, Normal(path)));
   // The real sync is not needed: durability here is the model's.
-  if (const auto inode = InodeOf(fd, path)) {
-    inode->durable = inode->current;
-    inode->pending.clear();
-  }
+  SOI_ASSIGN_OR_RETURN(const std::shared_ptr<Inode> inode, InodeOf(fd, path));
+  inode->durable = inode->current;
+  inode->pending.clear();
   return Status::Ok();
 }
 
@@ -230,8 +235,7 @@ Status PowerLossDisk::FileSync(int fd, const fs::path& path) {
 
 Status PowerLossDisk::Truncate(int fd, uint64_t size, const fs::path& path) {
   SOI_RETURN_IF_ERROR(Begin(DiskOp::kTruncate, Normal(path), 0, size));
-  const std::shared_ptr<Inode> inode = InodeOf(fd, path);
-  if (!inode) return InvalidArgument(path.string() + ": not opened through this disk");
+  SOI_ASSIGN_OR_RETURN(const std::shared_ptr<Inode> inode, InodeOf(fd, path));
   SOI_RETURN_IF_ERROR(dataset::PosixFileLayer().Truncate(fd, size, path));
   inode->Apply({.truncate = true, .offset = size, .bytes = {}});
   return Status::Ok();
@@ -261,11 +265,8 @@ Status PowerLossDisk::Rename(const fs::path& from_in, const fs::path& to_in) {
   SOI_ASSIGN_OR_RETURN(std::shared_ptr<Inode> inode, InodeAt(from));
   if (fs::exists(to)) SOI_RETURN_IF_ERROR(InodeAt(to).status());  // its old contents may return
   SOI_RETURN_IF_ERROR(dataset::PosixFileLayer().Rename(from, to));
-  Directory& d = DirectoryOf(from.parent_path());
-  const Directory::Change c{
-      .name = from.filename().string(), .to = to.filename().string(), .inode = inode};
-  Directory::Replay(d.current, c);
-  d.pending.push_back(c);
+  DirectoryOf(from.parent_path())
+      .Journal({.name = from.filename().string(), .to = to.filename().string(), .inode = inode});
   return Status::Ok();
 }
 
@@ -274,11 +275,8 @@ Status PowerLossDisk::Remove(const fs::path& path_in) {
   SOI_RETURN_IF_ERROR(Begin(DiskOp::kRemove, path));
   SOI_ASSIGN_OR_RETURN(std::shared_ptr<Inode> inode, InodeAt(path));
   SOI_RETURN_IF_ERROR(dataset::PosixFileLayer().Remove(path));
-  Directory& d = DirectoryOf(path.parent_path());
-  const Directory::Change c{
-      .name = path.filename().string(), .to = {}, .inode = inode, .remove = true};
-  Directory::Replay(d.current, c);
-  d.pending.push_back(c);
+  DirectoryOf(path.parent_path())
+      .Journal({.name = path.filename().string(), .to = {}, .inode = inode, .remove = true});
   return Status::Ok();
 }
 
@@ -308,24 +306,27 @@ Result<PowerLossReport> PowerLossDisk::ApplyPowerLoss() {
         continue;
       }
       const uint64_t end = c.offset + c.bytes.size();
-      if (fate < 35) {  // kept
-        if (bytes.size() < end) bytes.resize(end);
-        std::copy(c.bytes.begin(), c.bytes.end(), bytes.begin() + static_cast<long>(c.offset));
-        ++rep.writes_kept;
-      } else if (fate < 60) {  // dropped
+      // The write's bytes [a, b) (file offsets) reach the disk.
+      auto arrive = [&](uint64_t a, uint64_t b) {
+        std::copy(c.bytes.begin() + static_cast<long>(a - c.offset),
+                  c.bytes.begin() + static_cast<long>(b - c.offset),
+                  bytes.begin() + static_cast<long>(a));
+      };
+      if (fate >= 35 && fate < 60) {  // dropped
         ++rep.writes_dropped;
+        continue;
+      }
+      // Kept, torn or zeroed: the size grew to cover the write.
+      if (bytes.size() < end) bytes.resize(end);
+      if (fate < 35) {  // kept
+        arrive(c.offset, end);
+        ++rep.writes_kept;
       } else if (fate < 85) {  // torn: each sector on its own
-        if (bytes.size() < end) bytes.resize(end);
         for (uint64_t s = c.offset / kSector * kSector; s < end; s += kSector) {
-          if (rng() % 2 == 0) continue;
-          const uint64_t a = std::max(s, c.offset), b = std::min(s + kSector, end);
-          std::copy(c.bytes.begin() + static_cast<long>(a - c.offset),
-                    c.bytes.begin() + static_cast<long>(b - c.offset),
-                    bytes.begin() + static_cast<long>(a));
+          if (rng() % 2 != 0) arrive(std::max(s, c.offset), std::min(s + kSector, end));
         }
         ++rep.writes_torn;
-      } else {  // zeroed: the size grew, the data did not arrive
-        if (bytes.size() < end) bytes.resize(end);
+      } else {  // zeroed: the data did not arrive
         ++rep.writes_zeroed;
       }
     }

@@ -263,19 +263,13 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
   if (cell.phase == Phase::kBringUp) {
     ASSERT_NO_FATAL_FAILURE(StartSim());
     WriteConfig(", free_space: sim");
-    cartd_ = std::make_unique<ChildProcess>(
-        SOI_CARTD_EXE, std::vector<std::string>{"--config", Path("cart.yaml")}, Path("cartd.log"));
+    SpawnCartd();
     if (cell.fault.kind == Kind::kPowerLoss) {
       (void)simc_->InjectFault(command);
     } else {
       ASSERT_NO_FATAL_FAILURE(Inject(command));
     }
-    daemon_up = cartd_->WaitForLine("soi-cartd: ready", {}, 30s);
-    if (daemon_up) {
-      auto c = api::ApiClient::Connect(Path("cartd.sock"), "campaign");
-      daemon_up = c.ok();
-      if (c.ok()) api_ = std::move(*c);
-    }
+    daemon_up = CartdReady().empty();  // a daemon that refuses to start is a reaction too
     out["started"] = daemon_up;
     if (cell.fault.kind != Kind::kPowerLoss) {
       auto t = simc_->TruthNow();
@@ -385,15 +379,13 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
   out["readable_after"] = readable;
   out["frames_lost"] = lost;
 
-  // The promise.
-  bool ok = lost == 0;
+  // The promise (a cell passed when none of its checks, here or above, failed).
   EXPECT_EQ(lost, 0u) << "committed frames lost";
   if (promise.stop_within_s && cell.phase != Phase::kBringUp) {
     EXPECT_GE(safe_s, 0.0) << "the wheels did not stop within " << *promise.stop_within_s + 2.0
                            << " s";
     EXPECT_LE(safe_s, *promise.stop_within_s)
         << "the promise: at rest within " << *promise.stop_within_s << " s";
-    ok = ok && safe_s >= 0 && safe_s <= *promise.stop_within_s;
   }
   if (cell.phase == Phase::kShutdown && cell.fault.kind != Kind::kPowerLoss) {
     EXPECT_EQ(out["exit"].get<int>(), promise.exit) << "soi-cartd's exit status on SIGTERM";
@@ -401,7 +393,7 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
   if (*cell.fault.word != '\0' && Moving(cell.phase) && promise.stop_within_s) {
     EXPECT_FALSE(named.empty()) << "no log line names the " << cell.fault.word;
   }
-  out["passed"] = ok && !HasFailure();
+  out["passed"] = !HasFailure();
 
   const fs::path dir = OutDir();
   fs::create_directories(dir);

@@ -93,14 +93,24 @@ class CartdHarness {
       << "zigzag: {row_spacing_m: 0.5, speed_m_s: 0.3}\n";
   }
 
-  void StartCartd() {
+  // Starts soi-cartd on cart.yaml (its stderr to cartd.log) without waiting for it.
+  void SpawnCartd() {
     cartd_ = std::make_unique<ChildProcess>(
         SOI_CARTD_EXE, std::vector<std::string>{"--config", Path("cart.yaml")}, Path("cartd.log"));
-    ASSERT_TRUE(cartd_->WaitForLine("soi-cartd: ready", {}, 30s))
-        << "soi-cartd did not start; see " << Path("cartd.log");
+  }
+  // Waits up to 30 s for "soi-cartd: ready" and connects to its API; what went wrong, or empty.
+  std::string CartdReady() {
+    if (!cartd_->WaitForLine("soi-cartd: ready", {}, 30s))
+      return "soi-cartd did not start; see " + Path("cartd.log");
     auto c = api::ApiClient::Connect(Path("cartd.sock"), "hil");
-    ASSERT_TRUE(c.ok()) << c.status().ToString();
+    if (!c.ok()) return c.status().ToString();
     api_ = std::move(*c);
+    return "";
+  }
+  void StartCartd() {
+    SpawnCartd();
+    const std::string not_ready = CartdReady();
+    ASSERT_TRUE(not_ready.empty()) << not_ready;
   }
 
   void Start(const std::vector<std::string>& faults = {}, const std::string& extra_capture = "") {

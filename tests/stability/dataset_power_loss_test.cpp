@@ -50,7 +50,6 @@ WriterOptions Options(FileLayer* files) {
 struct Told {
   bool opened = false;     // Create or OpenForAppend returned a writer
   uint64_t committed = 0;  // frames the writer reported durable (those before it opened too)
-  uint64_t appended = 0;   // appends that returned OK
 };
 
 // One capture: Create (or OpenForAppend) and `frames` appends from frame `first`, then Close.
@@ -69,7 +68,6 @@ Told WriteRun(const fs::path& dir, FileLayer& files, uint64_t first, uint64_t fr
     // An append whose own commit failed did append the frame (appended_frames() says so).
     const uint64_t before = (*w)->appended_frames();
     if (!once().ok() && (*w)->appended_frames() == before && !(retry && once().ok())) break;
-    ++t.appended;
     t.committed = (*w)->committed_frames();
   }
   if ((*w)->Close().ok()) t.committed = (*w)->appended_frames();
@@ -80,7 +78,6 @@ struct Tally {
   int runs = 0;
   uint64_t committed_checked = 0, lost = 0, uncommitted_recovered = 0;
   int reported_damage = 0;
-  std::string first_failure;
 };
 
 // After the cut: what a restarted cart does (repair, append). Returns what went wrong, empty when
@@ -234,7 +231,7 @@ TEST(DatasetPowerLoss, DuringTheRepairLosesNothingCommitted) {
   };
   SweepPowerLoss("repair", torn, [](const fs::path& dir, FileLayer& disk) {
     (void)RepairDataset(dir, {}, disk);
-    return Told{.opened = false, .committed = 0, .appended = 0};
+    return Told{.opened = false, .committed = 0};
   });
 }
 
@@ -271,11 +268,12 @@ TEST(DatasetPowerLoss, ACreateInterruptedBeforeItsMetadataIsTakenOver) {
   {
     PowerLossDisk disk(DiskFaultPlan::CutBefore(4, 1));
     EXPECT_FALSE(DatasetWriter::Create(tmp.path(), MakeMetadata(), Options(&disk)).ok());
-    // Durable entries were never synced: keep them all, as a journal that committed could.
+    // The cut keeps some prefix of the unsynced directory changes.
     ASSERT_TRUE(disk.ApplyPowerLoss().ok());
   }
   {
-    std::ofstream(tmp.path() / kIndexFileName, std::ios::app);  // whatever the cut left
+    // Whatever the cut kept, the index is there: the takeover is what this test is about.
+    std::ofstream(tmp.path() / kIndexFileName, std::ios::app);
   }
   auto w = DatasetWriter::Create(tmp.path(), MakeMetadata());
   ASSERT_TRUE(w.ok()) << w.status().ToString();

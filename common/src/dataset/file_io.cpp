@@ -164,10 +164,15 @@ Result<std::vector<uint8_t>> ReadWholeFile(const std::filesystem::path& path) {
   return bytes;
 }
 
-Status WriteFileAtomic(FileLayer& layer, const std::filesystem::path& path,
-                       const std::string& bytes) {
+std::filesystem::path TemporaryPathFor(const std::filesystem::path& path) {
   std::filesystem::path tmp = path;
   tmp += ".tmp";
+  return tmp;
+}
+
+Status WriteFileAtomic(FileLayer& layer, const std::filesystem::path& path,
+                       const std::string& bytes) {
+  const std::filesystem::path tmp = TemporaryPathFor(path);
   {
     SOI_ASSIGN_OR_RETURN(UniqueFd fd, Open(layer, tmp, O_WRONLY | O_CREAT | O_TRUNC));
     Status st = layer.Pwrite(fd.get(), bytes.data(), bytes.size(), 0, tmp);

@@ -43,6 +43,8 @@ Status PreadAll(int fd, void* data, size_t size, uint64_t offset,
                 const std::filesystem::path& path);
 Result<uint64_t> FileSize(int fd, const std::filesystem::path& path);
 Result<std::vector<uint8_t>> ReadWholeFile(const std::filesystem::path& path);
+// The temporary file WriteFileAtomic writes `path` through (same directory, ".tmp" added).
+std::filesystem::path TemporaryPathFor(const std::filesystem::path& path);
 // Writes `bytes` to `path` atomically: temp file in the same directory, fsync, rename, directory
 // fsync. A crash leaves either the old file or the new one.
 Status WriteFileAtomic(FileLayer& layer, const std::filesystem::path& path,

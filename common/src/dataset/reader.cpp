@@ -219,21 +219,19 @@ Result<CheckReport> CheckDataset(const std::filesystem::path& dir, const Progres
   // after the last commit on; version 1, a run at the very end, after every index issue.
   size_t tail = n;
   if (reader->index_version() >= 2) {
-    for (size_t k = 0; k < n; ++k) {
-      if (bad[k] && reader->entries()[k].index_offset >= reader->committed_end()) {
-        tail = k;
-        break;
-      }
+    for (size_t k = 0; k < n && tail == n; ++k) {
+      if (bad[k] && reader->entries()[k].index_offset >= reader->committed_end()) tail = k;
     }
-  }
-  while (reader->index_version() < 2 && tail > 0 && bad[tail - 1]) {
-    const uint64_t off = reader->entries()[tail - 1].index_offset;
-    const bool damage_after =
-        std::any_of(rep.issues.begin(), rep.issues.end(), [off](const Issue& is) {
-          return is.kind != IssueKind::kTornTail && is.record_offset > off;
-        });
-    if (damage_after) break;
-    --tail;
+  } else {
+    while (tail > 0 && bad[tail - 1]) {
+      const uint64_t off = reader->entries()[tail - 1].index_offset;
+      const bool damage_after =
+          std::any_of(rep.issues.begin(), rep.issues.end(), [off](const Issue& is) {
+            return is.kind != IssueKind::kTornTail && is.record_offset > off;
+          });
+      if (damage_after) break;
+      --tail;
+    }
   }
   for (Issue& is : frame_issues) {
     if (tail < n && is.record_offset >= reader->entries()[tail].index_offset) {

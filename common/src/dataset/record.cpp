@@ -80,6 +80,15 @@ Header ReadHeader(const uint8_t* p) {
           Get<uint16_t>(p + kHdrFlags), Get<uint32_t>(p + kHdrLength), Get<uint32_t>(p + kHdrCrc)};
 }
 
+// Writes a record header (frame or commit) at `h`, its CRC included.
+void PutHeader(uint8_t* h, uint32_t magic, uint16_t version, size_t payload_length) {
+  Put<uint32_t>(h + kHdrMagic, magic);
+  Put<uint16_t>(h + kHdrVersion, version);
+  Put<uint16_t>(h + kHdrFlags, 0);
+  Put<uint32_t>(h + kHdrLength, static_cast<uint32_t>(payload_length));
+  Put<uint32_t>(h + kHdrCrc, Crc32c(h, kHeaderCovered));
+}
+
 // A header that can be trusted: magic, CRC and a length within bounds.
 bool HeaderValid(const Header& h, const uint8_t* p) {
   const bool frame = h.magic == kRecordMagic && h.payload_length >= kFixedPayloadSize &&
@@ -290,11 +299,7 @@ void EncodeCommitRecord(uint64_t frames_committed, uint32_t records_in_block,
   const size_t start = out.size();
   out.resize(start + kCommitRecordSize, 0);
   uint8_t* h = out.data() + start;
-  Put<uint32_t>(h + kHdrMagic, kCommitMagic);
-  Put<uint16_t>(h + kHdrVersion, kCommitVersion);
-  Put<uint16_t>(h + kHdrFlags, 0);
-  Put<uint32_t>(h + kHdrLength, static_cast<uint32_t>(kCommitPayloadSize));
-  Put<uint32_t>(h + kHdrCrc, Crc32c(h, kHeaderCovered));
+  PutHeader(h, kCommitMagic, kCommitVersion, kCommitPayloadSize);
   Put<uint64_t>(h + kRecordHeaderSize, frames_committed);
   Put<uint32_t>(h + kRecordHeaderSize + 8, records_in_block);
   const size_t covered = kRecordHeaderSize + kCommitPayloadSize;
@@ -316,11 +321,7 @@ Status EncodeRecord(const FrameRecord& r, std::vector<uint8_t>& out) {
   const size_t payload_len = kFixedPayloadSize + r.detections.size() * kDetectionSize;
   out.resize(start + kRecordHeaderSize + payload_len + kRecordTrailerSize, 0);
   uint8_t* h = out.data() + start;
-  Put<uint32_t>(h + kHdrMagic, kRecordMagic);
-  Put<uint16_t>(h + kHdrVersion, kRecordVersion);
-  Put<uint16_t>(h + kHdrFlags, 0);
-  Put<uint32_t>(h + kHdrLength, static_cast<uint32_t>(payload_len));
-  Put<uint32_t>(h + kHdrCrc, Crc32c(h, kHeaderCovered));
+  PutHeader(h, kRecordMagic, kRecordVersion, payload_len);
 
   uint8_t* p = h + kRecordHeaderSize;
   Put(p + kOffFrameNumber, r.frame_number);
@@ -504,8 +505,9 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
       is.record_offset = pos;
       is.byte_offset = pos;
       is.byte_length = size;
-      if (h.magic == kCommitMagic && stored == Crc32c(rec.data(), covered) && h.flags == 0 &&
-          h.version == kCommitVersion && scan.index_version >= 2) {
+      const bool crc_ok = stored == Crc32c(rec.data(), covered);
+      if (h.magic == kCommitMagic && crc_ok && h.flags == 0 && h.version == kCommitVersion &&
+          scan.index_version >= 2) {
         // It vouches for its block when nothing in the block was damaged and the count agrees.
         const auto in_block = Get<uint32_t>(base + pos + kRecordHeaderSize + 8);
         if (scan.issues.size() == block_issues && in_block == block_records) {
@@ -516,7 +518,7 @@ Result<IndexScan> ParseIndex(std::span<const uint8_t> bytes) {
         pos += size;
         continue;
       }
-      if (stored != Crc32c(rec.data(), covered)) {
+      if (!crc_ok) {
         uint64_t at = pos;
         is.field = LocateField(rec.first(covered), stored, size, 0, &at);
         is.message = "record " + std::to_string(record_number) + " at byte " + std::to_string(pos) +

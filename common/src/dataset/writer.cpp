@@ -71,9 +71,9 @@ bool IsInterruptedCreate(const std::filesystem::path& dir) {
     const uint64_t size = entry.is_regular_file(ec) ? entry.file_size(ec) : UINT64_MAX;
     if (name == kIndexFileName) {
       if (size > kIndexFileHeaderSize) return false;
-    } else if (name.starts_with("segment-") || name == std::string(kMetadataFileName) + ".tmp") {
-      if (size > 0 && name.starts_with("segment-")) return false;
-    } else {
+    } else if (name.starts_with("segment-")) {
+      if (size > 0) return false;
+    } else if (name != io::TemporaryPathFor(kMetadataFileName).string()) {
       return false;
     }
   }

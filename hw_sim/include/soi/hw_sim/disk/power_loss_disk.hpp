@@ -119,7 +119,8 @@ class PowerLossDisk final : public dataset::FileLayer {
   Status Sync(DiskOp op, int fd, const std::filesystem::path& path);
   Directory& DirectoryOf(const std::filesystem::path& dir);
   Result<std::shared_ptr<Inode>> InodeAt(const std::filesystem::path& path);
-  std::shared_ptr<Inode> InodeOf(int fd, const std::filesystem::path& path) const;
+  // The inode an open fd refers to; `path` names it in the error for an fd opened elsewhere.
+  Result<std::shared_ptr<Inode>> InodeOf(int fd, const std::filesystem::path& path) const;
 
   DiskFaultPlan plan_;
   bool cut_ = false;
