@@ -57,7 +57,9 @@ else()
   set(SOI_FUZZ_ENGINE_RESOLVED ${SOI_FUZZ_ENGINE})
 endif()
 if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer")
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined)
+  # -O1, ASan's and libFuzzer's suggested level, after the build type's -O2 (the last wins): the
+  # instrumented build compiles about a sixth faster, and its programs only run tests.
+  add_compile_options(-O1 -fsanitize=fuzzer-no-link,address,undefined)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

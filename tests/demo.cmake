@@ -11,11 +11,13 @@ if(TARGET soi::demo AND TARGET soi-sim)
 endif()
 
 # The whole demo on the hard built-in scenes (tests/hil/hard_scenes_test.cpp): the CI sample
-# (hil) runs the smallest, `scripts/hard-scenes` all five (label hard-scenes, about 50 minutes).
+# (hil) runs the quickest (facing_own_tags, which must stop with a clear word in about 12 s; a
+# scene that captures takes minutes of real time, and browser_demo_report already runs a whole
+# demo), `scripts/hard-scenes` all of them (label hard-scenes, about 50 minutes).
 if(TARGET soi::demo AND TARGET soi AND TARGET soi-sim AND TARGET soi-cartd)
   foreach(kind sample all)
     if(kind STREQUAL "sample")
-      set(scenes "facing_own_tags,facing")
+      set(scenes "facing_own_tags")
       set(label hil)
       set(timeout 900)
     else()

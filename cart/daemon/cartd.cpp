@@ -402,7 +402,11 @@ Status Cartd::Shutdown() {
   StopLive();
   if (preview_) preview_->Stop();  // the pointer stays: the sink setters may still look
   if (camera_ && camera_->active()) keep(camera_->Deactivate());
-  if (gpio_ && gpio_->active()) keep(gpio_->Deactivate());
+  // The GPIO outputs (status LED, beeper, fiducial lights) carry no safety: a lost GPIO backend
+  // that cannot switch them off is logged, not a failed shutdown.
+  if (gpio_ && gpio_->active()) {
+    if (Status s = gpio_->Deactivate(); !s.ok()) log->warn("shutdown: {}", s.ToString());
+  }
   if (gamepad_ && gamepad_->active()) keep(gamepad_->Deactivate());
   for (hal::Device* d : std::initializer_list<hal::Device*>{drive_.get(), camera_.get(),
                                                             gpio_.get(), gamepad_.get()})
@@ -486,7 +490,7 @@ Cartd::CycleInputs Cartd::ReadInputs() {
   std::vector<hal::GpioEvent>& events = in.events;
   // GPIO before and after the drive read: an e-stop seen first skips the read (its round trip
   // would only delay the stop), one arriving during it still makes this cycle (Decide).
-  if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
+  PollGpio(&events);
   in.estop_edge = std::any_of(events.begin(), events.end(), [](const hal::GpioEvent& e) {
     return e.line == hal::InputLine::kEstop && e.active;
   });
@@ -517,6 +521,40 @@ Cartd::CycleInputs Cartd::ReadInputs() {
     }
   }
   return in;
+}
+
+// The GPIO lines' events. A backend that fails (a lost line, an unplugged expander) leaves the
+// e-stop unknown: the supervisor latches the cart (OnGpioHealth) and ReopenGpio tries a fresh
+// backend once a second until one reads again.
+void Cartd::PollGpio(std::vector<hal::GpioEvent>* events) {
+  Status s = gpio_->active() ? gpio_->WaitEvents(0, events)
+                             : Unavailable(gpio_->name() + " is not open (" +
+                                           std::string(hal::DeviceStateName(gpio_->state())) + ")");
+  supervisor_->OnGpioHealth(s);
+}
+
+void Cartd::ReopenGpio(std::int64_t now) {
+  if (!supervisor_->snapshot().gpio_lost || now < gpio_retry_ns_) return;
+  gpio_retry_ns_ = now + kNanosPerSecond;
+  auto log = GetLogger("cartd");
+  const auto* backend = backends_->gpio.Find(config_.gpio.type);
+  if (backend == nullptr) return;  // MakeDevices found it; a registry does not change
+  auto fresh = backend->make(config_, *clock_);
+  if (!fresh.ok()) {
+    log->info("gpio: still lost: {}", fresh.status().ToString());
+    return;
+  }
+  // The old backend goes first: a real one holds the lines, and a second request would be
+  // refused as busy. A fresh one that fails stays (not active) until the next attempt.
+  if (gpio_->active()) (void)gpio_->Deactivate();
+  gpio_ = std::move(fresh).value();
+  Status s = gpio_->Configure();
+  if (s.ok()) s = gpio_->Activate();
+  if (!s.ok()) {
+    log->info("gpio: still lost: {}", s.ToString());
+    return;
+  }
+  log->warn("gpio: {} open again; re-arm to move", gpio_->name());
 }
 
 // The run's wheel command, a last look at GPIO, and the supervisor's decision.
@@ -553,9 +591,7 @@ safety::CycleOutput Cartd::Decide(std::int64_t now, double dt, CycleInputs* in) 
     }
   }
 
-  if (!in->estop_edge) {
-    if (Status s = gpio_->WaitEvents(0, &events); !s.ok()) log->warn("gpio: {}", s.ToString());
-  }
+  if (!in->estop_edge) PollGpio(&events);
   for (const hal::GpioEvent& e : events) supervisor_->OnGpioEvent(e);
 
   return supervisor_->Cycle();
@@ -628,6 +664,7 @@ void Cartd::WriteOutputs(std::int64_t now, const safety::CycleOutput& out, const
   if (live_ && (live_stopped_ || !live_->running())) StopLive();
   if (!live_ && !pipeline_ && config_.capture.live && now >= live_retry_ns_) StartLive();
   (void)gpio_->WriteOutput(hal::OutputLine::kStatusLed, out.drive_enabled);
+  ReopenGpio(now);
   systemd_.Ping(SteadyClock::Instance().NowNs());
   UpdateStatus(now);
 }

@@ -31,6 +31,7 @@ std::string_view StopReasonName(StopReason r) {
     case StopReason::kBumperFront: return "bumper_front";
     case StopReason::kBumperRear: return "bumper_rear";
     case StopReason::kEstopGpio: return "estop_gpio";
+    case StopReason::kGpioLost: return "gpio_lost";
     case StopReason::kEstopConsole: return "estop_console";
     case StopReason::kDriveWriteFailed: return "drive_write_failed";
     case StopReason::kDriveFault: return "drive_fault";
@@ -57,6 +58,8 @@ std::string_view EventKindName(EventKind k) {
     case EventKind::kCommandRefused: return "command_refused";
     case EventKind::kBumperPressed: return "bumper_pressed";
     case EventKind::kBumperReleased: return "bumper_released";
+    case EventKind::kGpioLost: return "gpio_lost";
+    case EventKind::kGpioRestored: return "gpio_restored";
     case EventKind::kDriveWriteFailed: return "drive_write_failed";
     case EventKind::kDriveFault: return "drive_fault";
     case EventKind::kDriveFaultCleared: return "drive_fault_cleared";
@@ -218,6 +221,7 @@ void SafetySupervisor::PublishSnapshot() {
   snapshot_.estop_line_active = estop_line_;
   snapshot_.bumper_front = bumper_front_;
   snapshot_.bumper_rear = bumper_rear_;
+  snapshot_.gpio_lost = gpio_lost_;
   snapshot_.run_active = run_active_;
   snapshot_.authority = authority_;
   snapshot_.battery_low = battery_low_;
@@ -302,6 +306,7 @@ Status SafetySupervisor::Enable(int drive_watchdog_ms) {
                   std::string(StopReasonName(reason_)) + "); re-arm first");
   }
   if (estop_line_) return refuse("the e-stop button is pressed");
+  if (gpio_lost_) return refuse("the GPIO lines (e-stop, bumpers) cannot be read");
   if (drive_fault_) return refuse("the drive reports a fault");
   if (drive_watchdog_ms <= 0 || drive_watchdog_ms > config_.max_drive_watchdog_ms) {
     return refuse("drive watchdog " + std::to_string(drive_watchdog_ms) + " ms: expected 1 .. " +
@@ -336,6 +341,7 @@ Status SafetySupervisor::Rearm() {
   if (state_ != SafetyState::kEstopLatched && state_ != SafetyState::kFault)
     return refuse("nothing is latched (the cart is " + std::string(SafetyStateName(state_)) + ")");
   if (estop_line_) return refuse("the e-stop button is still pressed");
+  if (gpio_lost_) return refuse("the GPIO lines (e-stop, bumpers) still cannot be read");
   if (drive_fault_) return refuse("the drive still reports a fault; clear it first");
   state_ = SafetyState::kDisarmed;
   const StopReason was = reason_;
@@ -446,6 +452,23 @@ void SafetySupervisor::OnGpioEvent(const hal::GpioEvent& event) {
       }
       break;
     }
+  }
+  PublishSnapshot();
+}
+
+void SafetySupervisor::OnGpioHealth(const Status& status) {
+  if (status.ok() == !gpio_lost_) return;
+  gpio_lost_ = !status.ok();
+  if (gpio_lost_) {
+    Count([](SafetyCounters& c) { ++c.gpio_losses; });
+    Latch(SafetyState::kEstopLatched, StopReason::kGpioLost);
+    Raise(EventKind::kGpioLost, EventSource::kGpio, StopReason::kGpioLost,
+          "GPIO lost (" + status.message() +
+              "): the e-stop and bumpers cannot be read; stopped and latched until GPIO is back "
+              "and the cart is re-armed");
+  } else {
+    Raise(EventKind::kGpioRestored, EventSource::kGpio, StopReason::kNone,
+          "GPIO back; re-arm and enable to move");
   }
   PublishSnapshot();
 }

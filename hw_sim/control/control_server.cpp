@@ -51,8 +51,8 @@ pb::ErrorCode ToProto(StatusCode c) {
     case StatusCode::kParseError: return pb::ERROR_CODE_INVALID_ARGUMENT;
     case StatusCode::kNotFound: return pb::ERROR_CODE_NOT_FOUND;
     case StatusCode::kFailedPrecondition: return pb::ERROR_CODE_FAILED_PRECONDITION;
-    case StatusCode::kUnsupported:
-    case StatusCode::kUnavailable: return pb::ERROR_CODE_UNSUPPORTED;
+    case StatusCode::kUnsupported: return pb::ERROR_CODE_UNSUPPORTED;
+    case StatusCode::kUnavailable: return pb::ERROR_CODE_UNAVAILABLE;
     default: return pb::ERROR_CODE_INTERNAL;
   }
 }
@@ -117,6 +117,12 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
     return ErrorReply(id, ToProto(s.code()), s.message());
   };
   UniqueFd attached;
+  const bool gpio_request = req.request_case() == pb::ClientMessage::kGetGpio ||
+                            req.request_case() == pb::ClientMessage::kSetGpioOutput ||
+                            req.request_case() == pb::ClientMessage::kSubscribeGpio;
+  if (gpio_request && world_.gpio()->lost()) {
+    return fail(pb::ERROR_CODE_UNAVAILABLE, "gpio: the GPIO lines are gone (failure gpio lost)");
+  }
 
   switch (req.request_case()) {
     case pb::ClientMessage::kHello: {
@@ -420,6 +426,10 @@ Status ControlServer::Start(const std::string& path) {
   return Status::Ok();
 }
 
+bool ControlDispatcher::GpioGone(const Connection& conn) const {
+  return conn.gpio_subscriber >= 0 && !world_.gpio()->alive(conn.gpio_subscriber);
+}
+
 void ControlDispatcher::Release(Connection& conn) {
   if (conn.gpio_subscriber >= 0) world_.gpio()->Unsubscribe(conn.gpio_subscriber);
   conn.gpio_subscriber = -1;
@@ -481,6 +491,9 @@ void ControlServer::Loop() {
           if (!send_events(c)) drop[i] = true;
           break;
       }
+      // A GPIO client whose lines were lost loses its connection, as a process holding an
+      // unplugged GPIO chip's lines sees its reads fail.
+      if (dispatcher_.GpioGone(c.conn)) drop[i] = true;
     }
     for (std::size_t i = clients.size(); i-- > 0;) {
       if (!drop[i]) continue;

@@ -52,8 +52,30 @@ void SimGpioBank::SetOutput(OutputLine line, bool on) {
   outputs_[Index(line)] = on;
 }
 
+void SimGpioBank::SetLost(bool lost) {
+  {
+    std::lock_guard lock(mu_);
+    lost_ = lost;
+    if (lost)
+      for (auto& q : queues_) q.reset();
+  }
+  cv_.notify_all();
+}
+
+bool SimGpioBank::lost() const {
+  std::lock_guard lock(mu_);
+  return lost_;
+}
+
+bool SimGpioBank::alive(int subscriber) const {
+  std::lock_guard lock(mu_);
+  return subscriber >= 0 && static_cast<size_t>(subscriber) < queues_.size() &&
+         queues_[static_cast<size_t>(subscriber)].has_value();
+}
+
 int SimGpioBank::Subscribe() {
   std::lock_guard lock(mu_);
+  if (lost_) return -1;
   queues_.emplace_back(std::deque<GpioEvent>());
   return static_cast<int>(queues_.size()) - 1;
 }
@@ -67,26 +89,34 @@ void SimGpioBank::Unsubscribe(int subscriber) {
 
 std::vector<GpioEvent> SimGpioBank::TakeEvents(int subscriber, std::int64_t timeout_ns) {
   std::unique_lock lock(mu_);
-  if (subscriber < 0 || static_cast<size_t>(subscriber) >= queues_.size() ||
-      !queues_[static_cast<size_t>(subscriber)]) {
-    return {};
+  if (subscriber < 0 || static_cast<size_t>(subscriber) >= queues_.size()) return {};
+  // Looked up anew after the wait, not held by reference: another client's Subscribe can move
+  // the queues, a loss of the lines frees this one.
+  const auto i = static_cast<size_t>(subscriber);
+  if (queues_[i] && queues_[i]->empty() && timeout_ns > 0) {
+    cv_.wait_for(lock, std::chrono::nanoseconds(timeout_ns),
+                 [&] { return !queues_[i] || !queues_[i]->empty(); });
   }
-  auto& q = *queues_[static_cast<size_t>(subscriber)];
-  if (q.empty() && timeout_ns > 0) {
-    cv_.wait_for(lock, std::chrono::nanoseconds(timeout_ns), [&] { return !q.empty(); });
-  }
-  std::vector<GpioEvent> out(q.begin(), q.end());
-  q.clear();
+  if (!queues_[i]) return {};
+  std::vector<GpioEvent> out(queues_[i]->begin(), queues_[i]->end());
+  queues_[i]->clear();
   return out;
 }
+
+namespace {
+Status Gone() {
+  return Unavailable("sim:gpio: the GPIO lines are gone (the simulator's `failure gpio lost`)");
+}
+}  // namespace
 
 Status SimGpioLines::OnConfigure() {
   if (!bank_) return Unavailable("sim:gpio: no simulator GPIO bank attached");
   subscriber_ = bank_->Subscribe();
-  return Status::Ok();
+  return subscriber_ < 0 ? Gone() : Status::Ok();
 }
 
 Status SimGpioLines::OnDeactivate() {
+  if (!bank_->alive(subscriber_)) return Gone();
   // Safe state: every output off.
   for (OutputLine l : {OutputLine::kStatusLed, OutputLine::kBeeper, OutputLine::kFiducialLights}) {
     bank_->SetOutput(l, false);
@@ -96,17 +126,20 @@ Status SimGpioLines::OnDeactivate() {
 
 Result<bool> SimGpioLines::ReadInput(InputLine line) {
   SOI_RETURN_IF_ERROR(RequireActive("ReadInput"));
+  if (!bank_->alive(subscriber_)) return Gone();
   return bank_->input(line);
 }
 
 Status SimGpioLines::WriteOutput(OutputLine line, bool on) {
   SOI_RETURN_IF_ERROR(RequireActive("WriteOutput"));
+  if (!bank_->alive(subscriber_)) return Gone();
   bank_->SetOutput(line, on);
   return Status::Ok();
 }
 
 Status SimGpioLines::WaitEvents(std::int64_t timeout_ns, std::vector<GpioEvent>* events) {
   SOI_RETURN_IF_ERROR(RequireActive("WaitEvents"));
+  if (!bank_->alive(subscriber_)) return Gone();
   auto got = bank_->TakeEvents(subscriber_, timeout_ns);
   events->insert(events->end(), got.begin(), got.end());
   return Status::Ok();

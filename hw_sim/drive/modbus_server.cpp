@@ -94,6 +94,30 @@ void WriteAll(int fd, const uint8_t* data, size_t n) {
   }
 }
 
+// Modbus RTU's CRC-16 (reflected polynomial 0xA001, start 0xFFFF; low byte first on the wire).
+// libmodbus computes it inside and does not export it.
+uint16_t Crc16(const uint8_t* p, size_t n) {
+  uint16_t crc = 0xFFFF;
+  for (size_t i = 0; i < n; ++i) {
+    crc ^= p[i];
+    for (int b = 0; b < 8; ++b)
+      crc = (crc & 1) ? static_cast<uint16_t>((crc >> 1) ^ 0xA001) : crc >> 1;
+  }
+  return crc;
+}
+
+bool CrcGood(const std::vector<uint8_t>& f) {
+  if (f.size() < 4) return false;
+  const uint16_t crc = Crc16(f.data(), f.size() - 2);
+  return f[f.size() - 2] == (crc & 0xFF) && f[f.size() - 1] == (crc >> 8);
+}
+
+void PutCrc(std::vector<uint8_t>& f) {
+  const uint16_t crc = Crc16(f.data(), f.size() - 2);
+  f[f.size() - 2] = static_cast<uint8_t>(crc & 0xFF);
+  f[f.size() - 1] = static_cast<uint8_t>(crc >> 8);
+}
+
 }  // namespace
 
 struct ModbusDriveServer::RtuDrive {
@@ -135,23 +159,61 @@ void ModbusDriveServer::SetExtraLatencyMs(int ms) {
 }
 
 ModbusDriveServer::Counters ModbusDriveServer::counters() const {
-  return {n_requests_.load(), n_exceptions_.load(), n_dropped_.load(), n_corrupted_.load()};
+  return {n_requests_.load(), n_exceptions_.load(), n_dropped_.load(), n_corrupted_.load(),
+          n_wrong_.load()};
 }
 
-bool ModbusDriveServer::MaybeCorrupt(std::vector<uint8_t>& frame) {
-  const double p = crc_error_rate_.load();
-  if (p <= 0.0 || frame.size() < 2) return false;
-  // xorshift64: deterministic for a seed, cheap, good enough to pick frames and bits.
+void ModbusDriveServer::SetWrongReplyRate(double probability, uint64_t seed) {
+  rng_state_ = seed ? seed : 1;
+  wrong_reply_rate_ = std::clamp(probability, 0.0, 1.0);
+}
+
+// xorshift64: deterministic for a seed, cheap, good enough to pick frames and bits.
+uint64_t ModbusDriveServer::NextRandom() {
   uint64_t x = rng_state_.load();
   x ^= x << 13;
   x ^= x >> 7;
   x ^= x << 17;
   rng_state_ = x;
+  return x;
+}
+
+bool ModbusDriveServer::MaybeCorrupt(std::vector<uint8_t>& frame) {
+  const double p = crc_error_rate_.load();
+  if (p <= 0.0 || frame.size() < 2) return false;
+  const uint64_t x = NextRandom();
   if (static_cast<double>(x >> 11) * 0x1.0p-53 >= p) return false;
   // Never the address byte, so the damaged frame still reaches its drive and fails its CRC.
   const size_t i = 1 + (x >> 20) % (frame.size() - 1);
   frame[i] ^= static_cast<uint8_t>(1u << ((x >> 8) & 7));
   ++n_corrupted_;
+  return true;
+}
+
+bool ModbusDriveServer::MaybeWrong(std::vector<uint8_t>& frame) {
+  const double p = wrong_reply_rate_.load();
+  // Only a whole, intact reply is rewritten (a read may split a frame; those pass unchanged).
+  if (p <= 0.0 || frame.size() < 5 || !CrcGood(frame)) return false;
+  const uint64_t x = NextRandom();
+  if (static_cast<double>(x >> 11) * 0x1.0p-53 >= p) return false;
+  const uint8_t fc = frame[1];
+  switch ((x >> 20) % 3) {
+    case 0: frame[0] = static_cast<uint8_t>(frame[0] % 247 + 1); break;  // another slave
+    case 1: frame[1] = static_cast<uint8_t>(fc ^ 0x01); break;           // another function
+    default:
+      if (fc == 0x03 && frame.size() >= 9 && frame[2] >= 4) {
+        // One register fewer than asked, consistently framed.
+        frame[2] = static_cast<uint8_t>(frame[2] - 2);
+        frame.erase(frame.end() - 4, frame.end() - 2);
+      } else if ((fc == 0x06 || fc == 0x10) && frame.size() == 8) {
+        frame[3] = static_cast<uint8_t>(frame[3] + 1);  // another register address echoed
+      } else {
+        frame[0] = static_cast<uint8_t>(frame[0] % 247 + 1);
+      }
+      break;
+  }
+  PutCrc(frame);
+  ++n_wrong_;
   return true;
 }
 
@@ -321,6 +383,7 @@ void ModbusDriveServer::RelayLoop() {
       if (const int ms = extra_latency_ms_.load(); ms > 0) {
         std::this_thread::sleep_for(std::chrono::milliseconds(ms));
       }
+      MaybeWrong(answer);
       MaybeCorrupt(answer);
       Pace(answer.size());
       WriteAll(client_master_, answer.data(), answer.size());

@@ -79,6 +79,7 @@ std::string_view FaultKindName(FaultKind k) {
     case FaultKind::kDriveOff: return "drive off";
     case FaultKind::kDriveOn: return "drive on";
     case FaultKind::kDriveCrc: return "drive crc";
+    case FaultKind::kDriveWrong: return "drive wrong";
     case FaultKind::kDriveLatency: return "drive latency";
     case FaultKind::kDriveFaultBits: return "drive fault";
     case FaultKind::kWheelSlip: return "wheels slip";
@@ -90,6 +91,8 @@ std::string_view FaultKindName(FaultKind k) {
     case FaultKind::kEstopRelease: return "estop release";
     case FaultKind::kBumperHit: return "bumper hit";
     case FaultKind::kBumperRelease: return "bumper release";
+    case FaultKind::kGpioLost: return "gpio lost";
+    case FaultKind::kGpioOk: return "gpio ok";
     case FaultKind::kBatteryLow: return "battery low";
     case FaultKind::kDiskFull: return "disk full";
     case FaultKind::kPowerLoss: return "power loss";
@@ -129,8 +132,8 @@ Result<FaultCommand> ParseFaultCommand(std::string_view line) {
     if (type == "off" || type == "on" || type == "dead") {
       c.kind = type == "on" ? FaultKind::kDriveOn : FaultKind::kDriveOff;
       SOI_RETURN_IF_ERROR(drive_id());
-    } else if (type == "crc") {
-      c.kind = FaultKind::kDriveCrc;
+    } else if (type == "crc" || type == "wrong") {
+      c.kind = type == "crc" ? FaultKind::kDriveCrc : FaultKind::kDriveWrong;
       SOI_ASSIGN_OR_RETURN(c.value, number(0, 1, "a rate in [0, 1]"));
     } else if (type == "latency") {
       c.kind = FaultKind::kDriveLatency;
@@ -155,7 +158,7 @@ Result<FaultCommand> ParseFaultCommand(std::string_view line) {
       }
       SOI_RETURN_IF_ERROR(drive_id());
     } else {
-      return w.Expected(2, "off, on, dead, crc, latency or fault");
+      return w.Expected(2, "off, on, dead, crc, wrong, latency or fault");
     }
   } else if (comp == "wheels") {
     if (type != "slip") return w.Expected(2, "slip");
@@ -194,6 +197,14 @@ Result<FaultCommand> ParseFaultCommand(std::string_view line) {
       return w.Expected(next, "hit or release");
     }
     ++next;
+  } else if (comp == "gpio") {
+    if (type == "lost") {
+      c.kind = FaultKind::kGpioLost;
+    } else if (type == "ok") {
+      c.kind = FaultKind::kGpioOk;
+    } else {
+      return w.Expected(2, "lost or ok");
+    }
   } else if (comp == "battery") {
     if (type != "low") return w.Expected(2, "low");
     c.kind = FaultKind::kBatteryLow;
@@ -208,7 +219,8 @@ Result<FaultCommand> ParseFaultCommand(std::string_view line) {
     if (type != "loss") return w.Expected(2, "loss");
     c.kind = FaultKind::kPowerLoss;
   } else {
-    return w.Expected(1, "a component: drive, wheels, camera, estop, bumper, battery, disk, power");
+    return w.Expected(
+        1, "a component: drive, wheels, camera, estop, bumper, gpio, battery, disk, power");
   }
   if (next < end) return w.Expected(next, "the end of the command (or 'at T')");
   return c;
@@ -224,6 +236,7 @@ std::string FaultCommand::ToString() const {
       if (drive_id) s << " id " << *drive_id;
       break;
     case FaultKind::kDriveCrc: s << "drive crc " << Num(value); break;
+    case FaultKind::kDriveWrong: s << "drive wrong " << Num(value); break;
     case FaultKind::kDriveLatency: s << "drive latency " << Num(value); break;
     case FaultKind::kDriveFaultBits:
       s << "drive fault "

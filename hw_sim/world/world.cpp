@@ -281,6 +281,7 @@ void World::ApplyLocked(const FaultCommand& f) {
       }
       break;
     case FaultKind::kDriveCrc: modbus_->SetCrcErrorRate(f.value, options_.seed + 17); break;
+    case FaultKind::kDriveWrong: modbus_->SetWrongReplyRate(f.value, options_.seed + 19); break;
     case FaultKind::kDriveLatency:
       modbus_->SetExtraLatencyMs(static_cast<int>(std::lround(f.value)));
       break;
@@ -312,6 +313,8 @@ void World::ApplyLocked(const FaultCommand& f) {
       }
       break;
     }
+    case FaultKind::kGpioLost:
+    case FaultKind::kGpioOk: gpio_->SetLost(f.kind == FaultKind::kGpioLost); break;
     case FaultKind::kBatteryLow: drive_.SetBatteryStateOfCharge(f.value); break;
     case FaultKind::kDiskFull: disk_.full = true; break;
     case FaultKind::kPowerLoss:

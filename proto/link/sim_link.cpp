@@ -19,6 +19,7 @@ Status FromError(const pb::Error& e, const char* what) {
     case pb::ERROR_CODE_FAILED_PRECONDITION: return FailedPrecondition(m);
     case pb::ERROR_CODE_NOT_FOUND: return NotFound(m);
     case pb::ERROR_CODE_UNSUPPORTED: return Unsupported(m);
+    case pb::ERROR_CODE_UNAVAILABLE: return Unavailable(m);
     default: return Internal(m);
   }
 }

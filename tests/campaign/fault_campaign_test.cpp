@@ -65,6 +65,7 @@ constexpr Fault kFaults[] = {
     {"drive_off", "drive off", Kind::kDriveFault, "drive"},
     {"drive_late", "drive latency 400", Kind::kDriveFault, "drive"},
     {"drive_crc", "drive crc 0.5", Kind::kDriveFault, "drive"},
+    {"drive_wrong", "drive wrong 0.5", Kind::kDriveFault, "drive"},
     {"drive_alarm", "drive fault left over_current", Kind::kDriveFault, "drive"},
     {"wheel_slip", "wheels slip 0.4 1.5", Kind::kRunGoesOn, ""},
     {"camera_stall", "camera stall 2", Kind::kRunGoesOn, ""},
@@ -72,6 +73,7 @@ constexpr Fault kFaults[] = {
     {"camera_black", "camera black 0.5", Kind::kRunGoesOn, ""},
     {"estop", "estop press", Kind::kStop, "estop"},
     {"bumper", "bumper front hit", Kind::kStop, "bumper"},
+    {"gpio_lost", "gpio lost", Kind::kStop, "gpio"},
     {"battery_low", "battery low 0.3", Kind::kEndsRun, "battery"},
     {"disk_full", "disk full", Kind::kEndsRun, "disk"},
     {"power_loss", "power loss", Kind::kPowerLoss, ""},
@@ -83,7 +85,7 @@ struct Promise {
   std::optional<pb::RunState> run;        // the run's state afterwards
   std::optional<pb::SafetyState> safety;  // the safety state afterwards
   bool answering = true;                  // the daemon answers its API afterwards
-  int exit = 0;                           // soi-cartd's exit status after its SIGTERM
+  std::vector<int> exits{0};              // soi-cartd's exit status after its SIGTERM, one of
   std::string reaction;                   // in words, for the table
 };
 
@@ -100,9 +102,13 @@ Promise PromiseFor(const Fault& f, Phase p) {
     pr.reaction = "the daemon still stops the wheels and exits; the dataset is whole";
     if (f.kind == Kind::kDriveFault && std::string(f.slug) != "drive_alarm") {
       // A drive that does not take the stop: the watchdog stops the wheels, and the exit status
-      // says the shutdown failed (4), naming the drive.
-      pr.exit = 4;
-      pr.reaction = "the drive's watchdog stops the wheels; exit 4 names the drive";
+      // says the shutdown failed (4), naming the drive. Wrong replies at a rate leave some
+      // transactions whole: the shutdown's may all get through (0) or not (4).
+      pr.exits =
+          std::string(f.slug) == "drive_wrong" ? std::vector<int>{0, 4} : std::vector<int>{4};
+      pr.reaction = pr.exits.size() > 1
+                        ? "the wheels stop; exit 4 names the drive when its writes failed"
+                        : "the drive's watchdog stops the wheels; exit 4 names the drive";
     }
     return pr;
   }
@@ -110,15 +116,17 @@ Promise PromiseFor(const Fault& f, Phase p) {
   switch (f.kind) {
     case Kind::kStop:
       pr.stop_within_s = moving ? 0.5 : 1.0;
-      // A bumper holds an enabled cart (stopped); a disarmed one stays disarmed.
-      if (std::string(f.slug) == "estop") {
+      // A bumper holds an enabled cart (stopped); a disarmed one stays disarmed. Lost GPIO lines
+      // leave the e-stop unknown, which latches as a press does.
+      if (std::string(f.slug) == "estop" || std::string(f.slug) == "gpio_lost") {
         pr.safety = pb::SAFETY_STATE_ESTOP_LATCHED;
       } else if (p != Phase::kBringUp) {
         pr.safety = pb::SAFETY_STATE_STOPPED;
       }
       if (RunGoesOn(p) || p == Phase::kPause) pr.run = pb::RUN_STATE_PAUSED;
-      pr.reaction = std::string(f.slug) == "estop" ? "wheels stop, e-stop latched"
-                                                   : "wheels stop, only backing away allowed";
+      pr.reaction = std::string(f.slug) == "estop"       ? "wheels stop, e-stop latched"
+                    : std::string(f.slug) == "gpio_lost" ? "wheels stop, latched as an e-stop"
+                                                         : "wheels stop, only backing away allowed";
       if (RunGoesOn(p)) pr.reaction += ", run paused";
       break;
     case Kind::kDriveFault:
@@ -388,7 +396,9 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
         << "the promise: at rest within " << *promise.stop_within_s << " s";
   }
   if (cell.phase == Phase::kShutdown && cell.fault.kind != Kind::kPowerLoss) {
-    EXPECT_EQ(out["exit"].get<int>(), promise.exit) << "soi-cartd's exit status on SIGTERM";
+    EXPECT_NE(std::find(promise.exits.begin(), promise.exits.end(), out["exit"].get<int>()),
+              promise.exits.end())
+        << "soi-cartd's exit status on SIGTERM: " << out["exit"].get<int>();
   }
   if (*cell.fault.word != '\0' && Moving(cell.phase) && promise.stop_within_s) {
     EXPECT_FALSE(named.empty()) << "no log line names the " << cell.fault.word;

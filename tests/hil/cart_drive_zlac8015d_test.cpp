@@ -474,6 +474,35 @@ TEST_P(DriveRtuTest, CrcErrorsAtARateLatchEveryTimeAndClearFaultsRecovers) {
   EXPECT_EQ(SignedReg(zlac::kTargetSpeedRight), -19);
 }
 
+// Replies with a good CRC that answer another question (another slave, another function, fewer
+// registers, another address echoed): the backend must take none of them, and latch.
+TEST_P(DriveRtuTest, WrongRepliesWithAGoodCrcAreNeverTaken) {
+  StartServer();
+  Up(Options());
+  server_->SetWrongReplyRate(1.0, 11);
+  for (int i = 0; i < 15; ++i) {
+    clock_.AdvanceBy(20 * kMs);
+    if (!drive_->latched_fault().ok()) {
+      const Status c = drive_->ClearFaults();
+      EXPECT_FALSE(c.ok()) << "ClearFaults took a wrong reply";
+      continue;
+    }
+    hal::DriveFeedback fb;
+    const Status w = drive_->Write({2.0, 2.0});
+    EXPECT_FALSE(w.ok()) << "a write took a wrong reply";
+    // libmodbus names a reply it can check (slave, function) and waits past one whose length
+    // does not fit the question: corrupt or timed out, never taken.
+    EXPECT_TRUE(w.code() == StatusCode::kCorrupt || w.code() == StatusCode::kTimeout)
+        << w.ToString();
+    EXPECT_FALSE(drive_->latched_fault().ok());
+  }
+  EXPECT_GT(server_->counters().wrong_replies, 15u);
+  server_->SetWrongReplyRate(0.0, 1);
+  ASSERT_TRUE(drive_->ClearFaults().ok());
+  for (int i = 0; i < 5; ++i) Cycle({2.0, 2.0}, 20 * kMs);
+  EXPECT_EQ(SignedReg(zlac::kTargetSpeedLeft), 19);
+}
+
 INSTANTIATE_TEST_SUITE_P(Pty, DriveRtuTest, ::testing::Values("rtu"));
 
 }  // namespace

@@ -227,6 +227,37 @@ TEST_F(CartdHil, EstopStopsPausesTheRunAndNeedsRearm) {
   (void)s;
 }
 
+// GPIO line loss (the expander unplugged): the e-stop can no longer be read, so the cart latches
+// as for a press and pauses the run; once the lines are back the daemon reopens them by itself
+// and the operator re-arms.
+TEST_F(CartdHil, LostGpioLatchesAndPausesTheRunUntilTheLinesAreBack) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("gpio");
+  WaitMoving();
+  Inject("failure gpio lost");
+  const pb::Status s = WaitFor(
+      [](const pb::Status& x) {
+        return x.safety() == pb::SAFETY_STATE_ESTOP_LATCHED && x.run() == pb::RUN_STATE_PAUSED;
+      },
+      5s, "the latch and the pause");
+  EXPECT_NE(s.stop_reason().find("gpio"), std::string::npos) << s.stop_reason();
+  EXPECT_GE(SecondsUntilWheelsStop(2.0), 0.0);
+  pb::Request rearm;
+  rearm.mutable_rearm();
+  EXPECT_FALSE(CallStatus(rearm).ok()) << "re-arm must be refused while GPIO is lost";
+  Inject("failure gpio ok");
+  Status r;
+  for (int i = 0; i < 30 && !(r = CallStatus(rearm)).ok(); ++i) std::this_thread::sleep_for(100ms);
+  ASSERT_TRUE(r.ok()) << "no re-arm within 3 s of the lines' return: " << r.ToString();
+  pb::Request en;
+  en.mutable_enable();
+  EXPECT_TRUE(CallStatus(en).ok());
+  pb::Request resume;
+  resume.mutable_resume_run();
+  EXPECT_TRUE(CallStatus(resume).ok());
+  WaitMoving();
+}
+
 TEST_F(CartdHil, BumperHitStopsAndPausesTheRun) {
   ASSERT_NO_FATAL_FAILURE(Start());
   StartRun("bumper");

@@ -209,6 +209,36 @@ TEST_F(Supervisor, GpioEstopLatchesAndStopsInTheSameCycle) {
   EXPECT_TRUE(HasEvent(EventKind::kEstopReleased));
 }
 
+// Unreadable GPIO lines leave the e-stop unknown: the cart latches as for a press, in the same
+// cycle, and stays latched (re-arm and enable refused) until the lines read again.
+TEST_F(Supervisor, LostGpioLatchesLikeAnEstopUntilTheLinesReadAgain) {
+  Ready();
+  ASSERT_TRUE(Drive(1, 1));
+  EXPECT_TRUE(sup_.Cycle().motion_allowed);
+  sup_.OnGpioHealth(Status::Ok());
+  EXPECT_TRUE(sup_.Cycle().motion_allowed);
+  sup_.OnGpioHealth(Unavailable("sim:gpio: gone"));
+  const CycleOutput out = sup_.Cycle();
+  EXPECT_FALSE(out.motion_allowed);
+  EXPECT_TRUE(out.emergency_stop);
+  EXPECT_EQ(out.command.left, 0);
+  EXPECT_EQ(out.state, SafetyState::kEstopLatched);
+  EXPECT_EQ(out.reason, StopReason::kGpioLost);
+  EXPECT_TRUE(HasEvent(EventKind::kGpioLost));
+  EXPECT_TRUE(sup_.snapshot().gpio_lost);
+  sup_.OnGpioHealth(Unavailable("sim:gpio: gone"));  // still lost: one event, one count
+  EXPECT_EQ(sup_.counters().gpio_losses, 1u);
+  const Status r = sup_.Rearm();
+  EXPECT_EQ(r.code(), StatusCode::kFailedPrecondition);
+  EXPECT_NE(r.message().find("GPIO"), std::string::npos) << r.message();
+  EXPECT_EQ(sup_.Enable(500).code(), StatusCode::kFailedPrecondition);
+  sup_.OnGpioHealth(Status::Ok());
+  EXPECT_TRUE(HasEvent(EventKind::kGpioRestored));
+  EXPECT_EQ(sup_.Cycle().state, SafetyState::kEstopLatched);  // back, still latched
+  ASSERT_TRUE(sup_.Rearm().ok());
+  ASSERT_TRUE(sup_.Enable(500).ok());
+}
+
 TEST_F(Supervisor, ConsoleEstopLatches) {
   Ready();
   ASSERT_TRUE(Drive(1, 1));

@@ -23,6 +23,9 @@ TEST(FaultCommand, EveryKindParses) {
   EXPECT_EQ(Parse("failure drive off id 2").drive_id, 2);
   EXPECT_EQ(Parse("failure drive on").kind, FaultKind::kDriveOn);
   EXPECT_DOUBLE_EQ(Parse("failure drive crc 0.1").value, 0.1);
+  EXPECT_EQ(Parse("failure drive wrong 0.5").kind, FaultKind::kDriveWrong);
+  EXPECT_EQ(Parse("failure gpio lost").kind, FaultKind::kGpioLost);
+  EXPECT_EQ(Parse("failure gpio ok").kind, FaultKind::kGpioOk);
   EXPECT_DOUBLE_EQ(Parse("failure drive latency 250").value, 250);
   const FaultCommand f = Parse("failure drive fault right over_current");
   EXPECT_EQ(f.fault_bits, zlac::kFaultOverCurrent);
@@ -92,8 +95,8 @@ TEST(FaultCommand, ToStringRoundTrips) {
   for (const char* s :
        {"failure drive off id 3", "failure drive crc 0.25 at 3", "failure drive fault left 4",
         "failure wheels slip 0.5 2", "failure camera black 0.1", "failure bumper rear hit",
-        "failure battery low 0.05", "failure power loss at 60",
-        "failure drive fault both 16 id 2"}) {
+        "failure battery low 0.05", "failure power loss at 60", "failure drive fault both 16 id 2",
+        "failure drive wrong 0.5", "failure gpio lost at 2", "failure gpio ok"}) {
     const FaultCommand c = Parse(s);
     const FaultCommand back = Parse(c.ToString());
     EXPECT_EQ(back.ToString(), c.ToString()) << s;

@@ -33,6 +33,7 @@ enum class FaultKind {
   kDriveOff,
   kDriveOn,
   kDriveCrc,
+  kDriveWrong,  // replies with a good CRC but the wrong slave, function, length or address
   kDriveLatency,
   kDriveFaultBits,
   kWheelSlip,
@@ -44,6 +45,8 @@ enum class FaultKind {
   kEstopRelease,
   kBumperHit,
   kBumperRelease,
+  kGpioLost,
+  kGpioOk,
   kBatteryLow,
   kDiskFull,
   kPowerLoss,

@@ -55,13 +55,18 @@ class ModbusDriveServer {
   // --- fault injection ---
   void SetAnswering(int slave_id, bool answering);  // false: the drive is dead / not answering
   void SetCrcErrorRate(double probability, uint64_t seed);  // per frame, both directions
-  void SetExtraLatencyMs(int ms);                           // delay before each answer
+  // Per reply (RTU): a well-formed frame with a good CRC that answers the wrong question: another
+  // slave's address, another function code, fewer registers than asked, or another address
+  // echoed. A master that checks only the CRC takes it.
+  void SetWrongReplyRate(double probability, uint64_t seed);
+  void SetExtraLatencyMs(int ms);  // delay before each answer
 
   struct Counters {
     uint64_t requests = 0;
     uint64_t exceptions = 0;
     uint64_t dropped_not_answering = 0;
     uint64_t corrupted_frames = 0;
+    uint64_t wrong_replies = 0;
   };
   Counters counters() const;
 
@@ -72,7 +77,9 @@ class ModbusDriveServer {
   void RelayLoop();
   void RtuServeLoop(RtuDrive* d);
   void TcpLoop();
+  uint64_t NextRandom();
   bool MaybeCorrupt(std::vector<uint8_t>& frame);
+  bool MaybeWrong(std::vector<uint8_t>& frame);
   void Pace(size_t bytes) const;
 
   const Clock& clock_;
@@ -80,6 +87,7 @@ class ModbusDriveServer {
   std::map<int, std::atomic<bool>> answering_;
   std::atomic<bool> stop_{false};
   std::atomic<double> crc_error_rate_{0.0};
+  std::atomic<double> wrong_reply_rate_{0.0};
   std::atomic<uint64_t> rng_state_{0x9E3779B97F4A7C15ull};
   std::atomic<int> extra_latency_ms_{0};
 
@@ -96,7 +104,8 @@ class ModbusDriveServer {
   int tcp_port_ = 0;
   std::thread tcp_thread_;
 
-  mutable std::atomic<uint64_t> n_requests_{0}, n_exceptions_{0}, n_dropped_{0}, n_corrupted_{0};
+  mutable std::atomic<uint64_t> n_requests_{0}, n_exceptions_{0}, n_dropped_{0}, n_corrupted_{0},
+      n_wrong_{0};
 };
 
 }  // namespace soi::sim

@@ -33,6 +33,10 @@ class SimGpioBank {
   bool output(hal::OutputLine line) const;
   // How many times an output was switched on since the start (e.g. beeps).
   int output_rises(hal::OutputLine line) const;
+  // GPIO line loss (`failure gpio lost`): the lines go away as an unplugged GPIO expander's do.
+  // Every subscriber's handle dies and no new one opens until SetLost(false).
+  void SetLost(bool lost);
+  bool lost() const;
 
   // Cart side (SimGpioLines).
   bool input(hal::InputLine line) const;
@@ -43,6 +47,8 @@ class SimGpioBank {
   // Stops queueing for `subscriber` and frees its queue (a control client went away).
   void Unsubscribe(int subscriber);
   std::vector<hal::GpioEvent> TakeEvents(int subscriber, std::int64_t timeout_ns);
+  // Whether `subscriber`'s handle still works (false once the lines were lost).
+  bool alive(int subscriber) const;
 
  private:
   const Clock& clock_;
@@ -51,6 +57,7 @@ class SimGpioBank {
   std::array<bool, 3> inputs_{};
   std::array<bool, 3> outputs_{};
   std::array<int, 3> rises_{};
+  bool lost_ = false;
   // Queues by subscriber id; a released id keeps no queue (nullopt) and is not reused.
   std::vector<std::optional<std::deque<hal::GpioEvent>>> queues_;
 };

@@ -105,6 +105,8 @@ class Cartd final : public api::ApiHandler {
   void Cycle(std::int64_t now_ns, double dt_s);
   void RunPostedTasks();
   CycleInputs ReadInputs();
+  void PollGpio(std::vector<hal::GpioEvent>* events);
+  void ReopenGpio(std::int64_t now_ns);
   safety::CycleOutput Decide(std::int64_t now_ns, double dt_s, CycleInputs* in);
   void WriteOutputs(std::int64_t now_ns, const safety::CycleOutput& out, const CycleInputs& in);
   // Queues `task` for the control thread's next cycle, without waiting.
@@ -182,6 +184,7 @@ class Cartd final : public api::ApiHandler {
   std::unique_ptr<capture::CapturePipeline> pipeline_;
   std::unique_ptr<capture::CapturePipeline> live_;  // control thread (main before Start ends)
   std::int64_t live_retry_ns_ = 0;
+  std::int64_t gpio_retry_ns_ = 0;         // the next attempt to reopen a lost GPIO backend
   std::atomic<bool> live_stopped_{false};  // set by the live pipeline's on_stop
   std::atomic<bool> shutting_down_{false};
   // Created in Start; the pointer is then fixed until Shutdown's end.

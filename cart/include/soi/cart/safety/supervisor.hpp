@@ -77,6 +77,7 @@ enum class StopReason {
   kBumperFront,        // front bumper pressed
   kBumperRear,         // rear bumper pressed
   kEstopGpio,          // the e-stop button
+  kGpioLost,           // the GPIO lines (e-stop, bumpers) cannot be read
   kEstopConsole,       // the console's e-stop
   kDriveWriteFailed,   // a Modbus write to the wheels failed
   kDriveFault,         // the drive reports fault bits or a latched fault
@@ -101,6 +102,8 @@ enum class EventKind {
   kCommandRefused,  // stale sequence, no authority, during a run, not finite, not enabled
   kBumperPressed,
   kBumperReleased,
+  kGpioLost,      // the e-stop and bumper lines cannot be read: latched as an e-stop
+  kGpioRestored,  // they can be read again
   kDriveWriteFailed,
   kDriveFault,
   kDriveFaultCleared,
@@ -175,6 +178,7 @@ struct SafetyCounters {
   std::uint64_t estops = 0;
   std::uint64_t deadman_expiries = 0;
   std::uint64_t bumper_hits = 0;
+  std::uint64_t gpio_losses = 0;
   std::uint64_t drive_write_failures = 0;
   std::uint64_t drive_faults = 0;
   std::uint64_t stop_requests = 0;
@@ -190,6 +194,7 @@ struct SafetySnapshot {
   bool estop_line_active = false;
   bool bumper_front = false;
   bool bumper_rear = false;
+  bool gpio_lost = false;
   bool run_active = false;
   bool authority = false;
   bool battery_low = false;
@@ -238,6 +243,10 @@ class SafetySupervisor {
 
   // --- devices
   void OnGpioEvent(const hal::GpioEvent& event);
+  // The GPIO backend's health, each cycle: a failed read or wait means the e-stop and bumpers
+  // are unknown, which latches the cart as an e-stop does (fail safe). Re-arm is refused until
+  // a read succeeds again; the lines' levels then come as events.
+  void OnGpioHealth(const Status& status);
   void OnDriveFeedback(const hal::DriveFeedback& feedback);
   // The result of the wheel write the loop just did (ok or the backend's error).
   void OnDriveWriteResult(const Status& status);
@@ -305,6 +314,7 @@ class SafetySupervisor {
   StopReason pending_end_reason_ = StopReason::kNone;
   // Devices
   bool estop_line_ = false;
+  bool gpio_lost_ = false;
   bool pending_estop_ = false;
   bool bumper_front_ = false, bumper_rear_ = false;
   bool drive_fault_ = false;  // the drive still reports a fault

@@ -53,6 +53,8 @@ class ControlDispatcher {
                       std::size_t full_size);
   // Serialized Event messages for input changes queued for `conn` since the last call.
   std::vector<std::string> PendingEvents(Connection& conn);
+  // Whether `conn` subscribed to GPIO lines that have since been lost.
+  bool GpioGone(const Connection& conn) const;
   // Releases what `conn` holds in the world (its GPIO event queue) when its client goes away.
   void Release(Connection& conn);
 
