@@ -269,12 +269,25 @@ struct CapturePipeline::Impl {
   std::uint64_t frame_base = 0;
   bool have_first_seq = false;
   std::uint64_t first_seq = 0;
+  hal::FrameFormat negotiated;  // what the camera agreed to deliver
+  std::int64_t last_bad_log_ns = -kNanosPerSecond;
+
+  // A frame the camera garbled, dropped whole; the log says why, at most once a second.
+  void BadFrame(const std::string& why) {
+    Drop(DropReason::kBadFrame);
+    const std::int64_t now = clock->NowNs();
+    if (now - last_bad_log_ns < kNanosPerSecond) return;
+    last_bad_log_ns = now;
+    GetLogger("cart.capture")->warn("camera frame dropped: {}", why);
+  }
 };
 
 void CapturePipeline::Impl::CaptureLoop() {
   hal::CameraSource& camera = *deps.camera;
   bool have_last = false;
   std::uint64_t last_seq = 0;
+  bool have_stamp = false;
+  std::int64_t last_stamp = 0;
   std::uint64_t next_index = 0;
   int consecutive_errors = 0;
   while (accepting.load(std::memory_order_relaxed)) {
@@ -307,9 +320,28 @@ void CapturePipeline::Impl::CaptureLoop() {
     const std::size_t expected = ExpectedBytes(f.format);
     if ((expected != 0 && f.data.size() != expected) || f.data.empty()) {
       requeue();
-      Drop(DropReason::kBadFrame);
+      BadFrame("frame " + std::to_string(f.sequence) + " has " + std::to_string(f.data.size()) +
+               " bytes, expected " + std::to_string(expected));
       continue;
     }
+    // Another size than negotiated, or a stamp before its predecessor's (a sensor clock glitch:
+    // the pose would be looked up at the wrong time and the dataset's order broken).
+    if (f.format.width != negotiated.width || f.format.height != negotiated.height) {
+      requeue();
+      BadFrame("frame " + std::to_string(f.sequence) + " is " + std::to_string(f.format.width) +
+               "x" + std::to_string(f.format.height) + ", negotiated " +
+               std::to_string(negotiated.width) + "x" + std::to_string(negotiated.height));
+      continue;
+    }
+    if (have_stamp && f.stamp_ns < last_stamp) {
+      requeue();
+      BadFrame("frame " + std::to_string(f.sequence) + " is stamped " +
+               std::to_string((last_stamp - f.stamp_ns) / kNanosPerMilli) +
+               " ms before its predecessor");
+      continue;
+    }
+    have_stamp = true;
+    last_stamp = f.stamp_ns;
     int s = -1;
     if (!free_q.TryPop(&s)) {
       requeue();
@@ -655,6 +687,7 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Launch(std::unique_ptr
                                                                  const hal::FrameFormat& format) {
   const CaptureOptions& options = impl->options;
   const std::size_t n_slots = impl->slots_wanted;
+  impl->negotiated = format;
   SOI_ASSIGN_OR_RETURN(image::JpegDecoder dec, image::JpegDecoder::Create());
   impl->decoder.emplace(std::move(dec));
   const int n_encoders = impl->recording ? options.encoder_threads : 0;

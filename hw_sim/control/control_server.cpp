@@ -359,6 +359,7 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
         c->set_dropped_ring_full(st.dropped_ring_full);
         c->set_dropped_fault(st.dropped_fault);
         c->set_black(st.black);
+        c->set_garbage(st.garbage);
         c->set_stalled(st.stalled);
         c->set_late(st.late);
         c->set_released(st.released);

@@ -86,6 +86,7 @@ std::string_view FaultKindName(FaultKind k) {
     case FaultKind::kCameraStall: return "camera stall";
     case FaultKind::kCameraDrop: return "camera drop";
     case FaultKind::kCameraBlack: return "camera black";
+    case FaultKind::kCameraGarbage: return "camera garbage";
     case FaultKind::kCameraOk: return "camera ok";
     case FaultKind::kEstopPress: return "estop press";
     case FaultKind::kEstopRelease: return "estop release";
@@ -169,13 +170,15 @@ Result<FaultCommand> ParseFaultCommand(std::string_view line) {
     if (type == "stall") {
       c.kind = FaultKind::kCameraStall;
       SOI_ASSIGN_OR_RETURN(c.value, number(0, 1e6, "a duration in seconds"));
-    } else if (type == "drop" || type == "black") {
-      c.kind = type == "drop" ? FaultKind::kCameraDrop : FaultKind::kCameraBlack;
+    } else if (type == "drop" || type == "black" || type == "garbage") {
+      c.kind = type == "drop"    ? FaultKind::kCameraDrop
+               : type == "black" ? FaultKind::kCameraBlack
+                                 : FaultKind::kCameraGarbage;
       SOI_ASSIGN_OR_RETURN(c.value, number(0, 1, "a rate in [0, 1]"));
     } else if (type == "ok") {
       c.kind = FaultKind::kCameraOk;
     } else {
-      return w.Expected(2, "stall, drop, black or ok");
+      return w.Expected(2, "stall, drop, black, garbage or ok");
     }
   } else if (comp == "estop") {
     if (type == "press") {
@@ -250,6 +253,7 @@ std::string FaultCommand::ToString() const {
     case FaultKind::kCameraStall: s << "camera stall " << Num(value); break;
     case FaultKind::kCameraDrop: s << "camera drop " << Num(value); break;
     case FaultKind::kCameraBlack: s << "camera black " << Num(value); break;
+    case FaultKind::kCameraGarbage: s << "camera garbage " << Num(value); break;
     case FaultKind::kBumperHit: s << "bumper " << (front ? "front" : "rear") << " hit"; break;
     case FaultKind::kBumperRelease:
       s << "bumper " << (front ? "front" : "rear") << " release";

@@ -331,6 +331,19 @@ void FrameStream::Capture(std::int64_t k) {
   h.bytes = bytes;
   h.exposure_us = f.exposure_us;
   h.gain = f.gain;
+  const bool garbage = fate == FrameFate::kGarbage;
+  if (garbage) {
+    // What broken drivers and sensors deliver, in turn: half a frame, the bytes of the frame
+    // under another geometry, and a stamp from a clock that jumped back 2 s.
+    switch (sequence % 3) {
+      case 0: h.bytes = bytes / 2; break;
+      case 1:
+        h.width = f.width / 2;
+        h.height = f.height * 2;
+        break;
+      default: h.stamp_ns = t - 2 * kNanosPerSecond; break;
+    }
+  }
 
   lock.lock();
   if (!ok || gen != generation_ || !streaming_) {
@@ -342,6 +355,7 @@ void FrameStream::Capture(std::int64_t k) {
   ++stats_.delivered;
   if (cache_hit) ++cache_hits_;
   if (f.black) ++stats_.black;
+  if (garbage) ++stats_.garbage;
   notices_.push_back(f);
 }
 

@@ -71,6 +71,7 @@ const char* FrameFateName(FrameFate f) {
     case FrameFate::kDeliver: return "deliver";
     case FrameFate::kDrop: return "drop";
     case FrameFate::kBlack: return "black";
+    case FrameFate::kGarbage: return "garbage";
     case FrameFate::kStalled: return "stalled";
   }
   return "?";
@@ -91,7 +92,8 @@ World::World(scene::Scene scene, WorldOptions options)
     : scene_(std::move(scene)),
       options_(std::move(options)),
       drive_(options_.drive),
-      rng_(options_.seed ^ 0xC0FFEEull) {
+      rng_(options_.seed ^ 0xC0FFEEull),
+      garbage_rng_(options_.seed ^ 0x6A7BA6Eull) {
   if (options_.lockstep) {
     manual_ = std::make_unique<ManualClock>(0);
     clock_ = manual_.get();
@@ -297,6 +299,7 @@ void World::ApplyLocked(const FaultCommand& f) {
       break;
     case FaultKind::kCameraDrop: camera_.drop_rate = f.value; break;
     case FaultKind::kCameraBlack: camera_.black_rate = f.value; break;
+    case FaultKind::kCameraGarbage: camera_.garbage_rate = f.value; break;
     case FaultKind::kCameraOk: camera_ = CameraFaults{}; break;
     case FaultKind::kEstopPress:
     case FaultKind::kEstopRelease:
@@ -369,6 +372,8 @@ FrameFate World::NextFrameFate(std::int64_t t_ns) {
   const double d = u(rng_), b = u(rng_);
   if (d < camera_.drop_rate) return FrameFate::kDrop;
   if (b < camera_.black_rate) return FrameFate::kBlack;
+  if (camera_.garbage_rate > 0 && u(garbage_rng_) < camera_.garbage_rate)
+    return FrameFate::kGarbage;
   return FrameFate::kDeliver;
 }
 

@@ -71,6 +71,7 @@ constexpr Fault kFaults[] = {
     {"camera_stall", "camera stall 2", Kind::kRunGoesOn, ""},
     {"camera_drop", "camera drop 0.3", Kind::kRunGoesOn, ""},
     {"camera_black", "camera black 0.5", Kind::kRunGoesOn, ""},
+    {"camera_garbage", "camera garbage 0.3", Kind::kRunGoesOn, ""},
     {"estop", "estop press", Kind::kStop, "estop"},
     {"bumper", "bumper front hit", Kind::kStop, "bumper"},
     {"gpio_lost", "gpio lost", Kind::kStop, "gpio"},

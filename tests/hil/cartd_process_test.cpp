@@ -378,6 +378,25 @@ TEST_F(CartdHil, DroppedFramesAreCounted) {
   EXPECT_GE(s.capture().dropped().at("camera_gap"), 3u);
 }
 
+// Garbled frames (half a frame, another geometry, a stamp 2 s back) are dropped as bad frames,
+// named in the log, and the run goes on writing the good ones.
+TEST_F(CartdHil, GarbledFramesAreDroppedAndTheRunGoesOn) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  StartRun("garbage");
+  WaitMoving();
+  const std::uint64_t before = GetStatus().capture().written();
+  Inject("failure camera garbage 0.3");
+  const pb::Status s = WaitFor(
+      [before](const pb::Status& x) {
+        auto it = x.capture().dropped().find("bad_frame");
+        return it != x.capture().dropped().end() && it->second >= 6 &&
+               x.capture().written() >= before + 10;
+      },
+      20s, "bad frames dropped while good ones are written");
+  EXPECT_EQ(s.run(), pb::RUN_STATE_RUNNING);
+  Inject("failure camera ok");
+}
+
 TEST_F(CartdHil, WheelSlipIsCorrectedByFiducials) {
   ASSERT_NO_FATAL_FAILURE(Start());
   StartRun("slip");

@@ -287,6 +287,26 @@ TEST(CapturePipeline, WrongSizedFramesAreDroppedAsBad) {
   ExpectAccounted(c);
 }
 
+// What a broken driver or sensor delivers with the right byte count: the bytes under another
+// geometry, and a stamp from a clock that jumped back. Both are dropped whole, the rest kept.
+TEST(CapturePipeline, FramesOfAnotherGeometryOrStampedBackwardsAreDroppedAsBad) {
+  TempDir dir;
+  std::vector<ScriptedFrame> frames = FlatFrames(8, hal::PixelFormat::kGray8);
+  frames[2].format.width = 32;
+  frames[2].format.height = 96;  // the same 3072 bytes as 64 x 48
+  frames[5].stamp_ns = frames[4].stamp_ns - 2 * kNanosPerSecond;
+  ScriptedCamera cam(frames);
+  const CaptureCounters c =
+      CaptureAll(cam, 8, dir, {64, 48, hal::PixelFormat::kGray8, 30}, Roomy(), {});
+  EXPECT_EQ(c.drops(DropReason::kBadFrame), 2u);
+  EXPECT_EQ(c.written, 6u);
+  ExpectAccounted(c);
+  auto reader = dataset::DatasetReader::Open(dir.path());
+  ASSERT_TRUE(reader.ok());
+  for (std::size_t k = 1; k < (*reader)->frame_count(); ++k)
+    EXPECT_GT((*reader)->record(k).capture_time_ns, (*reader)->record(k - 1).capture_time_ns);
+}
+
 // An analyzer that does not return until released: a stuck tracker.
 class StuckAnalyzer : public FrameAnalyzer {
  public:

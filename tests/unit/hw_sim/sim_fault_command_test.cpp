@@ -39,6 +39,7 @@ TEST(FaultCommand, EveryKindParses) {
   EXPECT_EQ(Parse("failure camera drop 0.2").kind, FaultKind::kCameraDrop);
   EXPECT_EQ(Parse("failure camera black 1").kind, FaultKind::kCameraBlack);
   EXPECT_EQ(Parse("failure camera ok").kind, FaultKind::kCameraOk);
+  EXPECT_EQ(Parse("failure camera garbage 0.2").kind, FaultKind::kCameraGarbage);
   EXPECT_EQ(Parse("failure estop press").kind, FaultKind::kEstopPress);
   EXPECT_EQ(Parse("failure estop release").kind, FaultKind::kEstopRelease);
   EXPECT_TRUE(Parse("failure bumper front hit").front);

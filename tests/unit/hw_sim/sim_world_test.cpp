@@ -256,6 +256,12 @@ TEST(SimWorld, CameraFaultsDecideFrameFates) {
   EXPECT_GT(black, 400);
   EXPECT_LT(black, 600);
   ASSERT_TRUE(w->Inject("failure camera ok").ok());
+  ASSERT_TRUE(w->Inject("failure camera garbage 0.3").ok());
+  int garbage = 0;
+  for (int i = 0; i < 1000; ++i) garbage += w->NextFrameFate(600 * kMs) == FrameFate::kGarbage;
+  EXPECT_GT(garbage, 230);
+  EXPECT_LT(garbage, 370);
+  ASSERT_TRUE(w->Inject("failure camera ok").ok());
   EXPECT_EQ(w->NextFrameFate(600 * kMs), FrameFate::kDeliver);
 }
 

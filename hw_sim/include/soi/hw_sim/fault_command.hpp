@@ -40,6 +40,7 @@ enum class FaultKind {
   kCameraStall,
   kCameraDrop,
   kCameraBlack,
+  kCameraGarbage,  // frames with another size, geometry or a stamp before their predecessor's
   kCameraOk,
   kEstopPress,
   kEstopRelease,

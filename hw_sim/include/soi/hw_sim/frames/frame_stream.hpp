@@ -67,7 +67,7 @@ struct FrameNotice {
 
 struct FrameStats {
   std::uint64_t captured = 0, delivered = 0, dropped_ring_full = 0, dropped_fault = 0, black = 0,
-                stalled = 0, late = 0, released = 0;
+                stalled = 0, late = 0, released = 0, garbage = 0;
 };
 
 class FrameStream {

@@ -81,13 +81,14 @@ struct TruthSample {
 };
 
 // What the camera fault state says about a frame captured now.
-enum class FrameFate { kDeliver, kDrop, kBlack, kStalled };
+enum class FrameFate { kDeliver, kDrop, kBlack, kGarbage, kStalled };
 const char* FrameFateName(FrameFate f);
 
 struct CameraFaults {
   std::int64_t stall_until_ns = 0;  // no frames before this time
   double drop_rate = 0;             // fraction of frames lost
   double black_rate = 0;            // fraction of frames delivered black
+  double garbage_rate = 0;          // fraction delivered garbled (size, geometry or stamp)
 };
 
 struct DiskState {
@@ -199,6 +200,7 @@ class World {
   CameraFaults camera_;
   DiskState disk_;
   std::mt19937_64 rng_;
+  std::mt19937_64 garbage_rng_;  // its own, so the drop and black dice keep their sequences
 
   std::deque<TruthSample> history_;
   std::int64_t last_record_ns_ = -1;
