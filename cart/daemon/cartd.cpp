@@ -623,11 +623,14 @@ void Cartd::WriteOutputs(std::int64_t now, const safety::CycleOutput& out, const
     // A safety stop pauses (the operator clears the cause, re-arms, enables and resumes); judge
     // by the state as well as the reason, since a stalled drive can first show as the run's
     // command timeout.
+    // A lost operator link (or a released gamepad deadman) pauses too: the operator reconnects
+    // and resumes where the run was.
     const bool safety_stop = out.state == safety::SafetyState::kEstopLatched ||
                              out.state == safety::SafetyState::kFault ||
                              !drive_->latched_fault().ok() ||
                              out.end_run_reason == safety::StopReason::kBumperFront ||
-                             out.end_run_reason == safety::StopReason::kBumperRear;
+                             out.end_run_reason == safety::StopReason::kBumperRear ||
+                             out.end_run_reason == safety::StopReason::kRunUnsupervised;
     if (safety_stop) {
       PauseRun(why);
     } else {

@@ -54,12 +54,14 @@ bool RunGoesOn(Phase p) {
 }
 
 // The faults, as `failure ...` commands take them, and how the docs class them.
-enum class Kind { kStop, kDriveFault, kEndsRun, kRunGoesOn, kPowerLoss };
+// kLinkLoss is not a simulator fault: the operator's client (the one holding control) goes
+// silent with its connection open, as a console on a dropped Wi-Fi link does.
+enum class Kind { kStop, kDriveFault, kEndsRun, kRunGoesOn, kPowerLoss, kLinkLoss };
 struct Fault {
   const char* slug;
   const char* command;  // after "failure "
   Kind kind;
-  const char* word;  // what the status or log must name (empty: nothing to name)
+  const char* word;  // what the status or log must name, alternatives split by '|' (empty: none)
 };
 constexpr Fault kFaults[] = {
     {"drive_off", "drive off", Kind::kDriveFault, "drive"},
@@ -78,6 +80,7 @@ constexpr Fault kFaults[] = {
     {"battery_low", "battery low 0.3", Kind::kEndsRun, "battery"},
     {"disk_full", "disk full", Kind::kEndsRun, "disk"},
     {"power_loss", "power loss", Kind::kPowerLoss, ""},
+    {"console_link", "(the operator's link goes silent)", Kind::kLinkLoss, "deadman|console link"},
 };
 
 // What the docs promise for a cell (docs/cartd.md "Faults and reactions", docs/safety.md).
@@ -153,6 +156,22 @@ Promise PromiseFor(const Fault& f, Phase p) {
       if (RunGoesOn(p)) pr.run = pb::RUN_STATE_RUNNING;
       if (!moving) pr.stop_within_s = 1.0;
       pr.reaction = RunGoesOn(p) ? "run goes on (odometry, then fiducials)" : "work goes on";
+      break;
+    case Kind::kLinkLoss:
+      if (p == Phase::kTeleop) {
+        pr.stop_within_s = 1.0;  // the deadman (0.5 s), then the ramp
+        pr.safety = pb::SAFETY_STATE_STOPPED;
+        pr.reaction = "deadman: wheels stop (stopped, not latched)";
+      } else if (RunGoesOn(p)) {
+        pr.stop_within_s = 2.0;  // the link timeout (1 s), then the ramp
+        pr.run = pb::RUN_STATE_PAUSED;
+        pr.reaction = "wheels stop, run paused (unsupervised) until the operator resumes";
+      } else {
+        pr.stop_within_s = 1.0;
+        if (p == Phase::kPause) pr.run = pb::RUN_STATE_PAUSED;
+        pr.reaction = p == Phase::kBringUp ? "no link yet; the daemon comes up"
+                                           : "nothing moves; the state holds";
+      }
       break;
     case Kind::kPowerLoss: break;
   }
@@ -237,9 +256,13 @@ class FaultCampaign : public ::testing::TestWithParam<Cell>, protected CartdHarn
     }
     ADD_FAILURE() << "teleop did not turn the wheels within 10 s";
   }
-  void StopTeleop() {
+  // Teleop's client stops sending and keeps its connection.
+  void SilenceTeleop() {
     stop_teleop_ = true;
     if (teleop_.joinable()) teleop_.join();
+  }
+  void StopTeleop() {
+    SilenceTeleop();
     teleop_client_.reset();
   }
 
@@ -275,7 +298,7 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
     SpawnCartd();
     if (cell.fault.kind == Kind::kPowerLoss) {
       (void)simc_->InjectFault(command);
-    } else {
+    } else if (cell.fault.kind != Kind::kLinkLoss) {
       ASSERT_NO_FATAL_FAILURE(Inject(command));
     }
     daemon_up = CartdReady().empty();  // a daemon that refuses to start is a reaction too
@@ -285,7 +308,9 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
       safe_s = t.ok() && t->left_rpm == 0 && t->right_rpm == 0 ? 0.0 : -1.0;
     }
   } else {
-    ASSERT_NO_FATAL_FAILURE(Start({}, ", free_space: sim"));
+    // A link-loss cell keeps the daemon's default, a run supervised by its operator's link (the
+    // harness's polls keep it alive until the fault).
+    ASSERT_NO_FATAL_FAILURE(Start({}, ", free_space: sim", cell.fault.kind == Kind::kLinkLoss));
     if (cell.phase == Phase::kTeleop) {
       ASSERT_NO_FATAL_FAILURE(StartTeleop());
     } else {
@@ -321,6 +346,11 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
     if (cell.fault.kind == Kind::kPowerLoss) {
       api_.reset();
       (void)simc_->InjectFault(command);  // the reply may never come
+    } else if (cell.fault.kind == Kind::kLinkLoss) {
+      // The holder goes silent, its connection open: teleop's client, else the harness's own
+      // (which from here watches the simulator's truth only, until the settle below is over).
+      SilenceTeleop();
+      safe_s = SecondsUntilWheelsStop(*promise.stop_within_s + 2.0);
     } else {
       ASSERT_NO_FATAL_FAILURE(Inject(command));
       safe_s = SecondsUntilWheelsStop(promise.stop_within_s ? *promise.stop_within_s + 2.0 : 3.0);
@@ -331,8 +361,11 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
 
   // Let the reaction settle (a battery filter, a camera stall's end), then look.
   if (cell.fault.kind != Kind::kPowerLoss && cell.phase != Phase::kShutdown && daemon_up) {
-    std::this_thread::sleep_for(
-        cell.fault.kind == Kind::kRunGoesOn || cell.fault.kind == Kind::kDriveFault ? 3s : 1s);
+    std::this_thread::sleep_for(cell.fault.kind == Kind::kRunGoesOn ||
+                                        cell.fault.kind == Kind::kDriveFault ||
+                                        cell.fault.kind == Kind::kLinkLoss
+                                    ? 3s
+                                    : 1s);
     auto s = api_->GetStatus();
     out["answering"] = s.ok();
     if (s.ok()) {
@@ -367,12 +400,13 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
   const std::string log = ReadFrom(Path("cartd.log"), log_from);
   std::string named;
   if (*cell.fault.word != '\0') {
+    std::vector<std::string> words;
+    std::istringstream alternatives(cell.fault.word);
+    for (std::string w; std::getline(alternatives, w, '|');) words.push_back(w);
     std::istringstream lines(log);
-    for (std::string line; std::getline(lines, line);) {
-      if (line.find(cell.fault.word) != std::string::npos) {
-        named = line.substr(0, 200);
-        break;
-      }
+    for (std::string line; named.empty() && std::getline(lines, line);) {
+      for (const std::string& w : words)
+        if (line.find(w) != std::string::npos) named = line.substr(0, 200);
     }
   }
   out["log_line"] = named;

@@ -69,7 +69,9 @@ class CartdHarness {
     simc_ = std::move(*c);
   }
 
-  void WriteConfig(const std::string& extra_capture = "") {
+  // `console_link`: a run needs its operator's link (the daemon's default); the harness's tests
+  // turn it off so that they need not keep polling, the campaign's link-loss cells keep it.
+  void WriteConfig(const std::string& extra_capture = "", bool console_link = false) {
     std::ofstream f(Path("cart.yaml"));
     f << "format_version: 1\n"
       << "name: hil-cart\n"
@@ -89,7 +91,7 @@ class CartdHarness {
       << "api: {socket: " << Path("cartd.sock") << "}\n"
       << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 16" << extra_capture
       << "}\n"
-      << "safety: {run_requires_console_link: false}\n"
+      << "safety: {run_requires_console_link: " << (console_link ? "true" : "false") << "}\n"
       << "zigzag: {row_spacing_m: 0.5, speed_m_s: 0.3}\n";
   }
 
@@ -113,9 +115,10 @@ class CartdHarness {
     ASSERT_TRUE(not_ready.empty()) << not_ready;
   }
 
-  void Start(const std::vector<std::string>& faults = {}, const std::string& extra_capture = "") {
+  void Start(const std::vector<std::string>& faults = {}, const std::string& extra_capture = "",
+             bool console_link = false) {
     StartSim(faults);
-    WriteConfig(extra_capture);
+    WriteConfig(extra_capture, console_link);
     StartCartd();
   }
 

@@ -258,6 +258,28 @@ TEST_F(CartdHil, LostGpioLatchesAndPausesTheRunUntilTheLinesAreBack) {
   WaitMoving();
 }
 
+// The operator's link goes silent (a console on a dropped Wi-Fi link) during a run that needs it:
+// the wheels stop and the run pauses; once the operator is back, resume continues it.
+TEST_F(CartdHil, LostOperatorLinkPausesTheRunAndResumeContinuesIt) {
+  ASSERT_NO_FATAL_FAILURE(Start({}, "", /*console_link=*/true));
+  StartRun("link");
+  WaitMoving();
+  const double stopped_s = SecondsUntilWheelsStop(4.0);  // no API call: the link is silent
+  EXPECT_GE(stopped_s, 0.5) << "stopped before the link's 1 s timeout could have run out";
+  EXPECT_LE(stopped_s, 2.0);
+  // The status may trail the stop by the capture's flush: wait for the pause it reports.
+  const pb::Status s =
+      WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_PAUSED; }, 3s, "the pause");
+  EXPECT_NE(s.stop_reason().find("unsupervised"), std::string::npos) << s.stop_reason();
+  pb::Request en;
+  en.mutable_enable();
+  EXPECT_TRUE(CallStatus(en).ok());
+  pb::Request resume;
+  resume.mutable_resume_run();
+  EXPECT_TRUE(CallStatus(resume).ok());
+  WaitMoving();
+}
+
 TEST_F(CartdHil, BumperHitStopsAndPausesTheRun) {
   ASSERT_NO_FATAL_FAILURE(Start());
   StartRun("bumper");
