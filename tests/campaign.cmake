@@ -7,7 +7,12 @@ if(SOI_PART_SIM)
     SOURCES campaign/fault_campaign_test.cpp
     LIBS soi::cart_api soi::sim_client soi::dataset nlohmann_json::nlohmann_json)
   target_include_directories(fault_campaign_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/hil)
+  # libfaketime (Debian's faketime) steps soi-cartd's wall clock in the clock_jump cells; without
+  # it those cells are skipped and say so.
+  find_file(SOI_LIBFAKETIME libfaketimeMT.so.1
+    PATHS /usr/lib/${CMAKE_LIBRARY_ARCHITECTURE}/faketime /usr/lib/faketime NO_DEFAULT_PATH)
   target_compile_definitions(fault_campaign_tests PRIVATE
+    SOI_LIBFAKETIME="$<$<BOOL:${SOI_LIBFAKETIME}>:${SOI_LIBFAKETIME}>"
     SOI_SIM_EXE="$<TARGET_FILE:soi-sim>" SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
     SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes"
     SOI_CAMPAIGN_DEFAULT_OUT="${CMAKE_BINARY_DIR}/artifacts/campaign")

@@ -656,6 +656,7 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
   dataset::WriterOptions wopt;
   wopt.segment_max_bytes = options.segment_max_bytes;
   wopt.durability = options.durability;
+  wopt.files = impl->deps.files;
   if (impl->deps.clock != nullptr) {
     const Clock* c = impl->deps.clock;
     wopt.clock = [c] { return std::chrono::nanoseconds(c->NowNs()); };
@@ -663,7 +664,10 @@ Result<std::unique_ptr<CapturePipeline>> CapturePipeline::Start(const std::files
 
   if (options.append && std::filesystem::exists(dir / "metadata.json", ec)) {
     // A killed capture leaves a torn tail; trim it (committed frames are kept) and go on.
-    SOI_ASSIGN_OR_RETURN(const dataset::RepairReport repair, dataset::RepairDataset(dir));
+    SOI_ASSIGN_OR_RETURN(const dataset::RepairReport repair,
+                         impl->deps.files != nullptr
+                             ? dataset::RepairDataset(dir, {}, *impl->deps.files)
+                             : dataset::RepairDataset(dir));
     if (repair.records_trimmed > 0 || repair.index_bytes_trimmed > 0) {
       GetLogger("cart.capture")
           ->info("{}: trimmed a torn tail of {} index bytes ({} uncommitted records)", dir.string(),

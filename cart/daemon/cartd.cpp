@@ -3,6 +3,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <map>
 #include <numbers>
@@ -557,6 +558,29 @@ void Cartd::ReopenGpio(std::int64_t now) {
   log->warn("gpio: {} open again; re-arm to move", gpio_->name());
 }
 
+// Once a second: a step of the wall clock against the monotonic one (NTP's first sync on a cart
+// that booted offline, an operator's `date -s`) is logged, since the log's times jump with it.
+// Nothing else here reads the wall clock but default run names: control, timeouts, watchdog
+// pings and frame stamps are on the daemon's clock.
+void Cartd::WatchWallClock() {
+  const std::int64_t steady = SteadyClock::Instance().NowNs();
+  if (wall_check_steady_ns_ != 0 && steady - wall_check_steady_ns_ < kNanosPerSecond) return;
+  const std::int64_t wall = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                std::chrono::system_clock::now().time_since_epoch())
+                                .count();
+  if (wall_check_steady_ns_ != 0) {
+    const std::int64_t step = (wall - wall_check_wall_ns_) - (steady - wall_check_steady_ns_);
+    if (std::abs(step) > kNanosPerSecond / 2) {
+      GetLogger("cartd")->warn(
+          "wall clock stepped by {:+.1f} s; the log's times jump with it, the daemon's timing "
+          "(its {} clock) does not",
+          static_cast<double>(step) * 1e-9, config_.clock == ClockSource::kSim ? "sim" : "steady");
+    }
+  }
+  wall_check_steady_ns_ = steady;
+  wall_check_wall_ns_ = wall;
+}
+
 // The run's wheel command, a last look at GPIO, and the supervisor's decision.
 safety::CycleOutput Cartd::Decide(std::int64_t now, double dt, CycleInputs* in) {
   auto log = GetLogger("cartd");
@@ -668,6 +692,7 @@ void Cartd::WriteOutputs(std::int64_t now, const safety::CycleOutput& out, const
   if (!live_ && !pipeline_ && config_.capture.live && now >= live_retry_ns_) StartLive();
   (void)gpio_->WriteOutput(hal::OutputLine::kStatusLed, out.drive_enabled);
   ReopenGpio(now);
+  WatchWallClock();
   systemd_.Ping(SteadyClock::Instance().NowNs());
   UpdateStatus(now);
 }

@@ -54,9 +54,10 @@ bool RunGoesOn(Phase p) {
 }
 
 // The faults, as `failure ...` commands take them, and how the docs class them.
-// kLinkLoss is not a simulator fault: the operator's client (the one holding control) goes
-// silent with its connection open, as a console on a dropped Wi-Fi link does.
-enum class Kind { kStop, kDriveFault, kEndsRun, kRunGoesOn, kPowerLoss, kLinkLoss };
+// kLinkLoss and kClockJump are not simulator faults: the operator's client (the one holding
+// control) goes silent with its connection open, as a console on a dropped Wi-Fi link does; the
+// cart computer's wall clock steps (libfaketime under soi-cartd), as NTP's first sync does.
+enum class Kind { kStop, kDriveFault, kEndsRun, kRunGoesOn, kPowerLoss, kLinkLoss, kClockJump };
 struct Fault {
   const char* slug;
   const char* command;  // after "failure "
@@ -81,6 +82,8 @@ constexpr Fault kFaults[] = {
     {"disk_full", "disk full", Kind::kEndsRun, "disk"},
     {"power_loss", "power loss", Kind::kPowerLoss, ""},
     {"console_link", "(the operator's link goes silent)", Kind::kLinkLoss, "deadman|console link"},
+    {"clock_jump", "(the wall clock steps +1 h, then back 2 h)", Kind::kClockJump,
+     "wall clock stepped"},
 };
 
 // What the docs promise for a cell (docs/cartd.md "Faults and reactions", docs/safety.md).
@@ -172,6 +175,12 @@ Promise PromiseFor(const Fault& f, Phase p) {
         pr.reaction = p == Phase::kBringUp ? "no link yet; the daemon comes up"
                                            : "nothing moves; the state holds";
       }
+      break;
+    case Kind::kClockJump:
+      if (RunGoesOn(p)) pr.run = pb::RUN_STATE_RUNNING;
+      if (!moving) pr.stop_within_s = 1.0;
+      if (p == Phase::kPause) pr.run = pb::RUN_STATE_PAUSED;
+      pr.reaction = "logged; nothing else changes (the daemon's timing is not the wall clock)";
       break;
     case Kind::kPowerLoss: break;
   }
@@ -273,6 +282,26 @@ class FaultCampaign : public ::testing::TestWithParam<Cell>, protected CartdHarn
     EXPECT_TRUE(s.ok()) << r.ShortDebugString() << ": " << s.ToString();
   }
 
+  // soi-cartd under libfaketime: its wall clock is the real one plus the offset in `faketime`
+  // (re-read once a second), its monotonic clock untouched.
+  void FakeWallClock() {
+    SetWallClockOffset("+0");
+    cartd_env_ = {std::string("LD_PRELOAD=") + SOI_LIBFAKETIME,
+                  "FAKETIME_TIMESTAMP_FILE=" + Path("faketime"), "FAKETIME_DONT_FAKE_MONOTONIC=1",
+                  "FAKETIME_CACHE_DURATION=1"};
+  }
+  void SetWallClockOffset(const std::string& offset) {
+    std::ofstream(Path("faketime.new")) << offset << "\n";
+    fs::rename(Path("faketime.new"), Path("faketime"));  // whole, never half written
+  }
+  // +1 h, then 2 h back; each held long enough for the daemon's once-a-second look.
+  void StepWallClock() {
+    SetWallClockOffset("+3600");
+    std::this_thread::sleep_for(2500ms);
+    SetWallClockOffset("-3600");
+    std::this_thread::sleep_for(2500ms);
+  }
+
   std::unique_ptr<api::ApiClient> teleop_client_;
   std::thread teleop_;
   std::atomic<bool> stop_teleop_{false};
@@ -285,6 +314,11 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
   nlohmann::json out = {{"fault", cell.fault.command},    {"slug", cell.fault.slug},
                         {"phase", PhaseName(cell.phase)}, {"row", cell.fault_index},
                         {"column", cell.phase_index},     {"promise", promise.reaction}};
+  if (cell.fault.kind == Kind::kClockJump) {
+    if (std::string(SOI_LIBFAKETIME).empty())
+      GTEST_SKIP() << "libfaketime is not installed (scripts/setup installs Debian's faketime)";
+    FakeWallClock();
+  }
   const std::string run_dir = Path("runs/campaign/dataset");
   bool daemon_up = true;
   std::uint64_t written_before = 0;
@@ -298,6 +332,8 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
     SpawnCartd();
     if (cell.fault.kind == Kind::kPowerLoss) {
       (void)simc_->InjectFault(command);
+    } else if (cell.fault.kind == Kind::kClockJump) {
+      StepWallClock();
     } else if (cell.fault.kind != Kind::kLinkLoss) {
       ASSERT_NO_FATAL_FAILURE(Inject(command));
     }
@@ -351,6 +387,9 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
       // (which from here watches the simulator's truth only, until the settle below is over).
       SilenceTeleop();
       safe_s = SecondsUntilWheelsStop(*promise.stop_within_s + 2.0);
+    } else if (cell.fault.kind == Kind::kClockJump) {
+      StepWallClock();
+      safe_s = SecondsUntilWheelsStop(promise.stop_within_s ? *promise.stop_within_s + 2.0 : 1.0);
     } else {
       ASSERT_NO_FATAL_FAILURE(Inject(command));
       safe_s = SecondsUntilWheelsStop(promise.stop_within_s ? *promise.stop_within_s + 2.0 : 3.0);
@@ -434,6 +473,9 @@ TEST_P(FaultCampaign, ReactionIsThePromisedOne) {
     EXPECT_NE(std::find(promise.exits.begin(), promise.exits.end(), out["exit"].get<int>()),
               promise.exits.end())
         << "soi-cartd's exit status on SIGTERM: " << out["exit"].get<int>();
+  }
+  if (cell.fault.kind == Kind::kClockJump && cell.phase != Phase::kShutdown) {
+    EXPECT_FALSE(named.empty()) << "no log line says the wall clock stepped";
   }
   if (*cell.fault.word != '\0' && Moving(cell.phase) && promise.stop_within_s) {
     EXPECT_FALSE(named.empty()) << "no log line names the " << cell.fault.word;

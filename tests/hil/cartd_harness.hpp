@@ -97,8 +97,9 @@ class CartdHarness {
 
   // Starts soi-cartd on cart.yaml (its stderr to cartd.log) without waiting for it.
   void SpawnCartd() {
-    cartd_ = std::make_unique<ChildProcess>(
-        SOI_CARTD_EXE, std::vector<std::string>{"--config", Path("cart.yaml")}, Path("cartd.log"));
+    cartd_ = std::make_unique<ChildProcess>(SOI_CARTD_EXE,
+                                            std::vector<std::string>{"--config", Path("cart.yaml")},
+                                            Path("cartd.log"), cartd_env_);
   }
   // Waits up to 30 s for "soi-cartd: ready" and connects to its API; what went wrong, or empty.
   std::string CartdReady() {
@@ -209,6 +210,7 @@ class CartdHarness {
   std::unique_ptr<SimProcess> sim_;
   std::unique_ptr<sim::SimClient> simc_;
   std::unique_ptr<ChildProcess> cartd_;
+  std::vector<std::string> cartd_env_;  // added to soi-cartd's environment (SpawnCartd)
   std::unique_ptr<api::ApiClient> api_;
 };
 

@@ -16,9 +16,10 @@ namespace soi::sim::hil {
 
 class ChildProcess {
  public:
-  // `stderr_path`: where the child's stderr goes (empty: inherited).
-  ChildProcess(std::string exe, std::vector<std::string> args,
-               const std::string& stderr_path = "") {
+  // `stderr_path`: where the child's stderr goes (empty: inherited); `env`: NAME=VALUE entries
+  // added to the environment it inherits.
+  ChildProcess(std::string exe, std::vector<std::string> args, const std::string& stderr_path = "",
+               std::vector<std::string> env = {}) {
     int out[2];
     if (pipe(out) != 0) return;
     pid_ = fork();
@@ -29,6 +30,7 @@ class ChildProcess {
       if (!stderr_path.empty()) {
         if (FILE* f = std::fopen(stderr_path.c_str(), "a")) dup2(fileno(f), STDERR_FILENO);
       }
+      for (std::string& e : env) putenv(e.data());  // the child's copy lives until execv
       std::vector<char*> argv{exe.data()};
       for (std::string& a : args) argv.push_back(a.data());
       argv.push_back(nullptr);

@@ -307,6 +307,83 @@ TEST(CapturePipeline, FramesOfAnotherGeometryOrStampedBackwardsAreDroppedAsBad) 
     EXPECT_GT((*reader)->record(k).capture_time_ns, (*reader)->record(k - 1).capture_time_ns);
 }
 
+// A disk slower than the camera (a worn SD card, a USB stick): every write takes 20 ms, every
+// data sync 30 ms, about 120 ms a frame.
+class SlowDisk final : public dataset::FileLayer {
+ public:
+  Result<int> Open(const std::filesystem::path& path, int flags, unsigned mode) override {
+    return real_.Open(path, flags, mode);
+  }
+  void Close(int fd) override { real_.Close(fd); }
+  Status Pwrite(int fd, const void* data, size_t size, uint64_t offset,
+                const std::filesystem::path& path) override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    return real_.Pwrite(fd, data, size, offset, path);
+  }
+  Status DataSync(int fd, const std::filesystem::path& path) override {
+    std::this_thread::sleep_for(std::chrono::milliseconds(30));
+    return real_.DataSync(fd, path);
+  }
+  Status FileSync(int fd, const std::filesystem::path& path) override {
+    return real_.FileSync(fd, path);
+  }
+  Status Truncate(int fd, uint64_t size, const std::filesystem::path& path) override {
+    return real_.Truncate(fd, size, path);
+  }
+  Result<uint64_t> FileSize(int fd, const std::filesystem::path& path) override {
+    return real_.FileSize(fd, path);
+  }
+  Status SyncDirectory(const std::filesystem::path& dir) override {
+    return real_.SyncDirectory(dir);
+  }
+  Status Rename(const std::filesystem::path& from, const std::filesystem::path& to) override {
+    return real_.Rename(from, to);
+  }
+  Status Remove(const std::filesystem::path& path) override { return real_.Remove(path); }
+
+ private:
+  dataset::FileLayer& real_ = dataset::PosixFileLayer();
+};
+
+// The writer falls behind a 30 fps camera: frames are dropped where the queues fill, counted by
+// reason, the camera gets every buffer back (it is never refused one), and what was written is
+// committed and reads back clean.
+TEST(CapturePipeline, ASlowDiskDropsBehindTheWriterAndNeverHoldsTheCamera) {
+  TempDir dir;
+  constexpr int kFrames = 45;
+  ScriptedCamera cam(FlatFrames(kFrames, hal::PixelFormat::kGray8));
+  const auto t0 = std::chrono::steady_clock::now();
+  cam.set_gate([t0](std::size_t k) {
+    return std::chrono::steady_clock::now() >= t0 + k * std::chrono::milliseconds(33);
+  });
+  SlowDisk disk;
+  PipelineDeps deps;
+  deps.files = &disk;
+  CaptureOptions o;
+  o.queue_capacity = 4;
+  o.disk_reserve_bytes = 0;
+  const CaptureCounters c =
+      CaptureAll(cam, kFrames, dir, {64, 48, hal::PixelFormat::kGray8, 30}, o, deps);
+  EXPECT_EQ(c.captured, static_cast<std::uint64_t>(kFrames));
+  EXPECT_EQ(cam.refused_all_lent(), 0u);
+  std::printf(
+      "slow disk: %llu of %d frames written, %llu dropped (no free buffer %llu, encoder "
+      "behind %llu)\n",
+      static_cast<unsigned long long>(c.written), kFrames,
+      static_cast<unsigned long long>(c.dropped_total()),
+      static_cast<unsigned long long>(c.drops(DropReason::kNoFreeBuffer)),
+      static_cast<unsigned long long>(c.drops(DropReason::kEncoderBehind)));
+  EXPECT_GT(c.dropped_total(), 0u) << "120 ms of disk a frame cannot keep up with 33 ms frames";
+  EXPECT_GT(c.written, 0u);
+  ExpectAccounted(c);
+  auto reader = dataset::DatasetReader::Open(dir.path());
+  ASSERT_TRUE(reader.ok()) << reader.status().ToString();
+  EXPECT_EQ((*reader)->frame_count(), c.written);
+  auto check = dataset::CheckDataset(dir.path());
+  ASSERT_TRUE(check.ok());
+  EXPECT_EQ(check->frames_ok, c.written);
+}
+
 // An analyzer that does not return until released: a stuck tracker.
 class StuckAnalyzer : public FrameAnalyzer {
  public:
@@ -567,7 +644,7 @@ TEST(CaptureOptionsTest, ParseReadsEveryFieldAndNamesBadOnes) {
   EXPECT_EQ(o.disk_check_interval_ns, 500'000'000);
   EXPECT_EQ(o.segment_max_bytes, std::uint64_t{8} << 20);
   EXPECT_EQ(o.durability.every_frames, 30u);
-  EXPECT_EQ(o.durability.every_interval, std::chrono::milliseconds(200));
+  EXPECT_EQ(o.durability.every_interval, std::chrono::milliseconds(30));
   EXPECT_TRUE(o.Validate().ok());
 
   auto bad = config::Document::LoadString("jpeg_quality: 101\nqueue_capcity: 4\n", "capture.yaml");

@@ -55,6 +55,7 @@
 #include "soi/cart/capture/preview.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/status.hpp"
+#include "soi/common/dataset/file_layer.hpp"
 #include "soi/common/dataset/metadata.hpp"
 #include "soi/common/hal/camera_source.hpp"
 
@@ -136,7 +137,8 @@ struct PipelineDeps {
   const Clock* clock = nullptr;         // for the disk-check interval; SteadyClock if null
   FreeSpaceFn free_space;               // StatvfsFreeSpace if empty
   std::function<void(const StopInfo&)> on_stop;  // see the file comment
-  PreviewEncoder* preview = nullptr;  // optional; borrowed; offered frames by the analyzer
+  PreviewEncoder* preview = nullptr;    // optional; borrowed; offered frames by the analyzer
+  dataset::FileLayer* files = nullptr;  // the dataset's file system; the real one if null
 };
 
 class CapturePipeline {

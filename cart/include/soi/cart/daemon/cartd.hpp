@@ -107,6 +107,7 @@ class Cartd final : public api::ApiHandler {
   CycleInputs ReadInputs();
   void PollGpio(std::vector<hal::GpioEvent>* events);
   void ReopenGpio(std::int64_t now_ns);
+  void WatchWallClock();
   safety::CycleOutput Decide(std::int64_t now_ns, double dt_s, CycleInputs* in);
   void WriteOutputs(std::int64_t now_ns, const safety::CycleOutput& out, const CycleInputs& in);
   // Queues `task` for the control thread's next cycle, without waiting.
@@ -184,7 +185,8 @@ class Cartd final : public api::ApiHandler {
   std::unique_ptr<capture::CapturePipeline> pipeline_;
   std::unique_ptr<capture::CapturePipeline> live_;  // control thread (main before Start ends)
   std::int64_t live_retry_ns_ = 0;
-  std::int64_t gpio_retry_ns_ = 0;         // the next attempt to reopen a lost GPIO backend
+  std::int64_t gpio_retry_ns_ = 0;  // the next attempt to reopen a lost GPIO backend
+  std::int64_t wall_check_steady_ns_ = 0, wall_check_wall_ns_ = 0;  // WatchWallClock's last look
   std::atomic<bool> live_stopped_{false};  // set by the live pipeline's on_stop
   std::atomic<bool> shutting_down_{false};
   // Created in Start; the pointer is then fixed until Shutdown's end.
