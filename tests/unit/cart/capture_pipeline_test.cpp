@@ -644,7 +644,7 @@ TEST(CaptureOptionsTest, ParseReadsEveryFieldAndNamesBadOnes) {
   EXPECT_EQ(o.disk_check_interval_ns, 500'000'000);
   EXPECT_EQ(o.segment_max_bytes, std::uint64_t{8} << 20);
   EXPECT_EQ(o.durability.every_frames, 30u);
-  EXPECT_EQ(o.durability.every_interval, std::chrono::milliseconds(30));
+  EXPECT_EQ(o.durability.every_interval, std::chrono::milliseconds(200));
   EXPECT_TRUE(o.Validate().ok());
 
   auto bad = config::Document::LoadString("jpeg_quality: 101\nqueue_capcity: 4\n", "capture.yaml");
