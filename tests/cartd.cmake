@@ -23,6 +23,18 @@ if(SOI_PART_SIM)
                                                          SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
                                                          SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
   add_dependencies(cartd_process_tests soi-sim soi-cartd)
+  # The console under attack (loopback), the e-stop timed to the drive during each attack.
+  soi_gtest(console_attack_tests LABEL hil TIMEOUT 300 SERIAL
+    SOURCES hil/console_attack_test.cpp
+    LIBS soi::cart_api soi::sim_client Boost::headers nlohmann_json::nlohmann_json)
+  target_compile_definitions(console_attack_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>"
+                                                          SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
+                                                          SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
+  # Boost's own code trips GCC 12's -Wnull-dereference and -Wmaybe-uninitialized once inlined
+  # here (as in cart_console.cmake).
+  set_source_files_properties(hil/console_attack_test.cpp PROPERTIES COMPILE_OPTIONS
+                              "-Wno-null-dereference;-Wno-maybe-uninitialized")
+  add_dependencies(console_attack_tests soi-sim soi-cartd)
 endif()
 soi_fuzzer(cart_api_request_fuzzer
   SOURCES fuzz/cart_api_request_fuzzer.cpp

@@ -92,7 +92,8 @@ class CartdHarness {
       << "capture: {jpeg_quality: 90, encoder_threads: 1, disk_reserve_mb: 16" << extra_capture
       << "}\n"
       << "safety: {run_requires_console_link: " << (console_link ? "true" : "false") << "}\n"
-      << "zigzag: {row_spacing_m: 0.5, speed_m_s: 0.3}\n";
+      << "zigzag: {row_spacing_m: 0.5, speed_m_s: 0.3}\n"
+      << extra_config_;
   }
 
   // Starts soi-cartd on cart.yaml (its stderr to cartd.log) without waiting for it.
@@ -211,6 +212,7 @@ class CartdHarness {
   std::unique_ptr<sim::SimClient> simc_;
   std::unique_ptr<ChildProcess> cartd_;
   std::vector<std::string> cartd_env_;  // added to soi-cartd's environment (SpawnCartd)
+  std::string extra_config_;            // more top-level sections of cart.yaml (WriteConfig)
   std::unique_ptr<api::ApiClient> api_;
 };
 
