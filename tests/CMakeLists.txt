@@ -43,6 +43,14 @@ function(soi_gtest name)
   endif()
 endfunction()
 
+# soi_bench_out(<target>): a benchmark program's default output folder, under the build tree
+# (artifacts/bench/<target>), never the working directory (tests/support/bench_out_dir.hpp).
+function(soi_bench_out target)
+  target_compile_definitions(${target} PRIVATE
+    SOI_BENCH_DEFAULT_OUT="${CMAKE_BINARY_DIR}/artifacts/bench/${target}")
+  set_property(GLOBAL APPEND PROPERTY SOI_BENCH_TARGETS ${target})
+endfunction()
+
 # soi_benchmark(<name> SOURCES ... LIBS ...): a Google Benchmark program; scripts/bench runs them.
 function(soi_benchmark name)
   if(NOT SOI_BUILD_BENCHMARKS)
@@ -52,6 +60,7 @@ function(soi_benchmark name)
   add_executable(${name} ${ARG_SOURCES})
   target_link_libraries(${name} PRIVATE ${ARG_LIBS} benchmark::benchmark)
   soi_project_target(${name})
+  soi_bench_out(${name})
   add_dependencies(benchmarks ${name})
 endfunction()
 
@@ -120,4 +129,17 @@ if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer" OR SOI_SANITIZE OR SOI_SANITIZE
       set_tests_properties(sanitize_${t} PROPERTIES LABELS sanitize TIMEOUT 900)
     endif()
   endforeach()
+endif()
+
+# Every benchmark program answers --help with its options, exits 0 and writes nothing into the
+# folder it was started in (bench/help_test.sh).
+get_property(soi_bench_targets GLOBAL PROPERTY SOI_BENCH_TARGETS)
+if(soi_bench_targets)
+  set(soi_bench_files)
+  foreach(t IN LISTS soi_bench_targets)
+    list(APPEND soi_bench_files $<TARGET_FILE:${t}>)
+  endforeach()
+  add_test(NAME bench_help COMMAND sh ${CMAKE_CURRENT_SOURCE_DIR}/bench/help_test.sh
+                                   ${soi_bench_files})
+  set_tests_properties(bench_help PROPERTIES LABELS unit TIMEOUT 120)
 endif()

@@ -14,7 +14,7 @@ if(SOI_PART_SIM)
   soi_benchmark(capture_bench
     SOURCES bench/capture_bench.cpp
     LIBS soi::cart_capture soi::cart_daemon soi::cart_tracking soi::fiducial soi::sim_render soi::sim_physics soi::sim_world soi::scene soi::camera
-         soi::image soi::opencv)
+         soi::image soi::opencv CLI11::CLI11)
   if(TARGET capture_bench)
     target_compile_definitions(capture_bench PRIVATE SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
   endif()

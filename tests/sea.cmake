@@ -19,6 +19,7 @@ if(SOI_BUILD_BENCHMARKS)
   target_link_libraries(sea_compression_bench PRIVATE soi::sea soi::dataset soi::run
     soi::image soi::scene CLI11::CLI11 nlohmann_json::nlohmann_json)
   soi_project_target(sea_compression_bench)
+  soi_bench_out(sea_compression_bench)
   target_compile_options(sea_compression_bench PRIVATE -Wno-null-dereference)
   add_dependencies(benchmarks sea_compression_bench)
 endif()

@@ -33,6 +33,7 @@
 #include <time.h>
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -81,41 +82,28 @@ struct Args {
 
 Args ParseArgs(int argc, char** argv) {
   Args a;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    const char* v = i + 1 < argc ? argv[i + 1] : nullptr;
-    auto need = [&] {
-      if (!v) {
-        std::fprintf(stderr, "capture_bench: %s needs a value\n", k.c_str());
-        std::exit(2);
-      }
-      ++i;
-      return std::string(v);
-    };
-    if (k == "--seconds") {
-      a.seconds = std::atof(need().c_str());
-    } else if (k == "--frames") {
-      a.frames = std::atoi(need().c_str());
-    } else if (k == "--size") {
-      a.size = std::atoi(need().c_str());
-    } else if (k == "--quality") {
-      a.quality = std::atoi(need().c_str());
-    } else if (k == "--encoders") {
-      a.encoders = std::atoi(need().c_str());
-    } else if (k == "--analyzer") {
-      a.analyzer = need();
-    } else if (k == "--speed") {
-      a.speed = std::atof(need().c_str());
-    } else if (k == "--analyzer-repeat") {
-      a.analyzer_repeat = std::atoi(need().c_str());
-    } else if (k == "--dir") {
-      a.dir = need();
-    } else if (k == "--preview-hz") {
-      a.preview_hz = std::atof(need().c_str());
-    } else {
-      std::fprintf(stderr, "capture_bench: unknown argument '%s'\n", k.c_str());
-      std::exit(2);
-    }
+  CLI::App app{
+      "the capture pipeline at the cart's frame rate: frames rendered from the office, "
+      "encoded and written by the daemon's pipeline beside an analyzer; drops, fps and "
+      "each stage's time and CPU against a lone TurboJPEG encoder"};
+  app.add_option("--seconds", a.seconds, "length of the sustained run (s)")->capture_default_str();
+  app.add_option("--frames", a.frames, "rendered frames in the set")->capture_default_str();
+  app.add_option("--size", a.size, "frame size (px)")->capture_default_str();
+  app.add_option("--quality", a.quality, "JPEG quality")->capture_default_str();
+  app.add_option("--encoders", a.encoders, "encoder threads")->capture_default_str();
+  app.add_option("--analyzer", a.analyzer, "tracker, placeholder or none")->capture_default_str();
+  app.add_option("--speed", a.speed, "m/s along the walk path between frames (0: spread)")
+      ->capture_default_str();
+  app.add_option("--analyzer-repeat", a.analyzer_repeat, "the placeholder's workload")
+      ->capture_default_str();
+  app.add_option("--dir", a.dir, "the dataset's folder (default: a temporary one, removed)");
+  app.add_option("--preview-hz", a.preview_hz,
+                 "> 0: a second run with the live preview at this rate")
+      ->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    std::exit(app.exit(e));
   }
   if (a.seconds <= 0 || a.frames < 1 || a.size < 64 || a.encoders < 1 || a.speed < 0 ||
       a.preview_hz < 0 || a.preview_hz > 60) {

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "features_pairs.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/image/metrics.hpp"
@@ -52,7 +53,7 @@ int main(int argc, char** argv) {
   double spacing = 0.1;
   int size = 384;
   int centroids = 16;
-  std::filesystem::path out_dir = "feature_warp";
+  std::filesystem::path out_dir = soi::bench::DefaultOutDir();
   CLI::App app{"feature warp against proxy warp and blending"};
   app.add_option("--spacing", spacing, "capture spacing (m)");
   app.add_option("--size", size, "image size (px)");

@@ -23,9 +23,10 @@
 //                              [--predictor proxy-warp|differencing] [--decode-scale X]
 //        --decode-scale multiplies the measured decode times (0: decoding free, the old model)
 // Writes DIR/prefetch_table3.json and DIR/prefetch_table3.svg (table and the metric along the
-// walk).
+// walk); DIR defaults to artifacts/bench/prefetch_table3_bench in the build tree.
 #include <unistd.h>
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -39,6 +40,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "prefetch_table3_common.hpp"
 #include "prefetch_tree_util.hpp"
 #include "soi/common/camera/camera_model.hpp"
@@ -61,7 +63,7 @@ using prefetch::Cut;
 namespace {
 
 struct Args {
-  fs::path out = ".";
+  fs::path out = bench::DefaultOutDir();
   double budget_mb = 256;
   double spacing = 0.1;
   double rate_mbps = 40;
@@ -234,25 +236,23 @@ int main(int argc, char** argv) {
   // Lines appear as runs finish, also in a pipe (if the mode cannot be set, they appear later).
   static_cast<void>(std::setvbuf(stdout, nullptr, _IOLBF, 0));
   Args args;
-  for (int i = 1; i + 1 < argc; i += 2) {
-    const std::string k = argv[i];
-    if (k == "--out") {
-      args.out = argv[i + 1];
-    } else if (k == "--budget-mb") {
-      args.budget_mb = std::stod(argv[i + 1]);
-    } else if (k == "--spacing") {
-      args.spacing = std::stod(argv[i + 1]);
-    } else if (k == "--rate") {
-      args.rate_mbps = std::stod(argv[i + 1]);
-    } else if (k == "--predictor") {
-      args.predictor = argv[i + 1];
-    } else if (k == "--decode-scale") {
-      args.decode_scale = std::stod(argv[i + 1]);
-    } else {
-      std::fprintf(stderr, "unknown option %s\n", k.c_str());
-      return 2;
-    }
-  }
+  CLI::App app{
+      "Table 3 of the sea-of-images paper (the prefetcher's cut against walking speed) on "
+      "the simulator's gallery, the blob sizes and decode times measured on its images"};
+  std::string out = args.out.string();
+  app.add_option("--out", out, "output folder (JSON, SVG)")->capture_default_str();
+  app.add_option("--budget-mb", args.budget_mb, "the prefetcher's memory budget (MB)")
+      ->capture_default_str();
+  app.add_option("--spacing", args.spacing, "capture spacing (m)")->capture_default_str();
+  app.add_option("--rate", args.rate_mbps, "the reader's rate (MB/s)")->capture_default_str();
+  app.add_option("--predictor", args.predictor,
+                 "the residuals' predictor: proxy-warp or differencing")
+      ->capture_default_str();
+  app.add_option("--decode-scale", args.decode_scale,
+                 "multiplies the measured decode times (0: decoding free, the old model)")
+      ->capture_default_str();
+  CLI11_PARSE(app, argc, argv);
+  args.out = out;
   auto scene = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/gallery.yaml");
   if (!scene.ok() || !scene->walk_path) {
     std::fprintf(stderr, "gallery: %s\n", scene.status().ToString().c_str());

@@ -16,8 +16,10 @@
 //          [--walk "x,y x,y ..."] [--budget-mb MB] [--rate MBps] [--no-model] [--speeds a,b,c]
 //          [--fetch-threads N]   (the real prefetcher's read-and-decode threads; default 2)
 //   SIZE is the row of the table (256, 512 or 1024); the walk defaults to a loop around the
-//   middle half of the capture's bounding box. Writes DIR/prefetch_table3_real.json and .svg.
+//   middle half of the capture's bounding box. Writes DIR/prefetch_table3_real.json and .svg;
+//   DIR defaults to artifacts/bench/prefetch_table3_real_bench in the build tree.
 // scripts/bench-table3 makes the containers (a zigzag over the gallery's cabinet) and runs this.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -33,6 +35,7 @@
 #include <thread>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "prefetch_table3_common.hpp"
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/progress.hpp"
@@ -48,7 +51,7 @@ using namespace soi;
 namespace {
 
 struct Args {
-  fs::path out = ".";
+  fs::path out = bench::DefaultOutDir();
   std::map<int, fs::path> seas;
   std::vector<geom::Vec2d> walk;
   double budget_mb = 256;
@@ -210,48 +213,59 @@ std::vector<geom::Vec2d> DefaultWalk(const std::vector<geom::Vec2d>& vp) {
 int main(int argc, char** argv) {
   static_cast<void>(std::setvbuf(stdout, nullptr, _IOLBF, 0));
   Args args;
-  for (int i = 1; i < argc; ++i) {
-    const std::string k = argv[i];
-    auto value = [&]() -> std::string {
-      if (i + 1 >= argc) {
-        std::fprintf(stderr, "%s: expected a value\n", k.c_str());
-        std::exit(2);
-      }
-      return argv[++i];
-    };
-    if (k == "--out") {
-      args.out = value();
-    } else if (k == "--sea") {
-      const std::string v = value();
-      const auto eq = v.find('=');
-      if (eq == std::string::npos) {
-        std::fprintf(stderr, "--sea %s: expected SIZE=FILE\n", v.c_str());
-        return 2;
-      }
-      args.seas[std::stoi(v.substr(0, eq))] = v.substr(eq + 1);
-    } else if (k == "--walk") {
-      auto w = ParseWalk(value());
-      if (!w.ok()) {
-        std::fprintf(stderr, "%s\n", w.status().message().c_str());
-        return 2;
-      }
-      args.walk = *w;
-    } else if (k == "--budget-mb") {
-      args.budget_mb = std::stod(value());
-    } else if (k == "--rate") {
-      args.rate_mbps = std::stod(value());
-    } else if (k == "--fetch-threads") {
-      args.fetch_threads = std::stoi(value());
-    } else if (k == "--no-model") {
-      args.model = false;
-    } else if (k == "--speeds") {
-      args.speeds.clear();
-      std::istringstream in(value());
-      std::string t;
-      while (std::getline(in, t, ',')) args.speeds.push_back(std::stod(t));
-    } else {
-      std::fprintf(stderr, "unknown option %s\n", k.c_str());
+  CLI::App app{
+      "Table 3 of the sea-of-images paper on containers of `soi compress` at the paper's "
+      "density (scripts/bench-table3 makes them): the prefetcher's cut on walks at "
+      "each speed"};
+  std::string out = args.out.string(), walk_text, speeds_text;
+  std::vector<std::string> seas;
+  app.add_option("--out", out, "output folder (JSON, SVG)")->capture_default_str();
+  app.add_option("--sea", seas, "SIZE=FILE: a container whose images are SIZE px (repeatable)");
+  app.add_option("--walk", walk_text,
+                 "the walk: \"x,y x,y ...\" (default: a loop around the middle half of the "
+                 "capture's bounding box)");
+  app.add_option("--budget-mb", args.budget_mb, "the prefetcher's memory budget (MB)")
+      ->capture_default_str();
+  app.add_option("--rate", args.rate_mbps, "the link's rate (MB/s)")->capture_default_str();
+  app.add_option("--fetch-threads", args.fetch_threads, "the prefetcher's read-and-decode threads")
+      ->capture_default_str();
+  bool no_model = false;
+  app.add_flag("--no-model", no_model, "leave out the model run beside the real one");
+  app.add_option("--speeds", speeds_text, "walking speeds, comma separated (m/s)");
+  CLI11_PARSE(app, argc, argv);
+  args.out = out;
+  args.model = !no_model;
+  for (const std::string& v : seas) {
+    const auto eq = v.find('=');
+    int size = 0;
+    try {
+      size = eq == std::string::npos ? 0 : std::stoi(v.substr(0, eq));
+    } catch (const std::exception&) {
+    }
+    if (size <= 0) {
+      std::fprintf(stderr, "--sea %s: expected SIZE=FILE, SIZE in px\n", v.c_str());
       return 2;
+    }
+    args.seas[size] = v.substr(eq + 1);
+  }
+  if (!walk_text.empty()) {
+    auto w = ParseWalk(walk_text);
+    if (!w.ok()) {
+      std::fprintf(stderr, "%s\n", w.status().message().c_str());
+      return 2;
+    }
+    args.walk = *w;
+  }
+  if (!speeds_text.empty()) {
+    args.speeds.clear();
+    std::istringstream in(speeds_text);
+    for (std::string t; std::getline(in, t, ',');) {
+      try {
+        args.speeds.push_back(std::stod(t));
+      } catch (const std::exception&) {
+        std::fprintf(stderr, "--speeds %s: '%s' is not a number\n", speeds_text.c_str(), t.c_str());
+        return 2;
+      }
     }
   }
   if (args.seas.empty()) {

@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "soi/common/core/progress.hpp"
 #include "soi/common/image/metrics.hpp"
 #include "soi/common/image/png.hpp"
@@ -61,7 +62,7 @@ int main(int argc, char** argv) {
   double spacing = 0.2;
   int size = 256;
   int centroids = 40;
-  std::filesystem::path out_dir = "render_quality";
+  std::filesystem::path out_dir = soi::bench::DefaultOutDir();
   CLI::App app{"render quality against the truth"};
   app.add_option("--spacing", spacing, "capture spacing (m)");
   app.add_option("--size", size, "image size (px)");

@@ -23,6 +23,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/hw_sim/render/renderer.hpp"
@@ -53,7 +54,7 @@ struct Timing {
 int main(int argc, char** argv) {
   int frames = 60;
   int rounds = 5;
-  std::filesystem::path out_dir = "render_speed";
+  std::filesystem::path out_dir = soi::bench::DefaultOutDir();
   CLI::App app{"render speed against three cv::remap calls"};
   app.add_option("--frames", frames, "frames timed per round");
   app.add_option("--rounds", rounds, "rounds (medians reported)");

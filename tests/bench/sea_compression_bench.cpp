@@ -31,6 +31,7 @@
 #include <string>
 #include <vector>
 
+#include "bench_out_dir.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/image/jpeg.hpp"
 #include "soi/common/image/metrics.hpp"
@@ -260,7 +261,7 @@ std::string Fmt(const char* f, double v) {
 
 int main(int argc, char** argv) {
   CLI::App app{"sea-of-images compression figures"};
-  std::string run, out = "sea-bench", preset = "fast", scene_file, poses;
+  std::string run, out = soi::bench::DefaultOutDir().string(), preset = "fast", scene_file, poses;
   std::size_t images = 2000, optimize_images = 100, codec_images = 0, x265_images = 0;
   double target = 36.0;
   std::vector<int> qualities{60, 70, 80, 90}, gops{8, 32, 250}, crfs{20, 24, 28};
