@@ -137,6 +137,17 @@ class CartdHarness {
     return s.ok() ? *s : pb::Status{};
   }
 
+  // After a pause: enable, resume the run, and wait until the wheels turn again.
+  void EnableAndResume() {
+    pb::Request en;
+    en.mutable_enable();
+    EXPECT_TRUE(CallStatus(en).ok());
+    pb::Request resume;
+    resume.mutable_resume_run();
+    EXPECT_TRUE(CallStatus(resume).ok());
+    WaitMoving();
+  }
+
   void AcquireAndEnable() {
     pb::Request a;
     a.mutable_acquire_control();

@@ -217,13 +217,7 @@ TEST_F(CartdHil, EstopStopsPausesTheRunAndNeedsRearm) {
   Inject("failure estop release");
   std::this_thread::sleep_for(300ms);
   EXPECT_TRUE(CallStatus(rearm).ok());
-  pb::Request en;
-  en.mutable_enable();
-  EXPECT_TRUE(CallStatus(en).ok());
-  pb::Request resume;
-  resume.mutable_resume_run();
-  EXPECT_TRUE(CallStatus(resume).ok());
-  WaitMoving();
+  EnableAndResume();
   (void)s;
 }
 
@@ -249,13 +243,7 @@ TEST_F(CartdHil, LostGpioLatchesAndPausesTheRunUntilTheLinesAreBack) {
   Status r;
   for (int i = 0; i < 30 && !(r = CallStatus(rearm)).ok(); ++i) std::this_thread::sleep_for(100ms);
   ASSERT_TRUE(r.ok()) << "no re-arm within 3 s of the lines' return: " << r.ToString();
-  pb::Request en;
-  en.mutable_enable();
-  EXPECT_TRUE(CallStatus(en).ok());
-  pb::Request resume;
-  resume.mutable_resume_run();
-  EXPECT_TRUE(CallStatus(resume).ok());
-  WaitMoving();
+  EnableAndResume();
 }
 
 // The operator's link goes silent (a console on a dropped Wi-Fi link) during a run that needs it:
@@ -271,13 +259,7 @@ TEST_F(CartdHil, LostOperatorLinkPausesTheRunAndResumeContinuesIt) {
   const pb::Status s =
       WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_PAUSED; }, 3s, "the pause");
   EXPECT_NE(s.stop_reason().find("unsupervised"), std::string::npos) << s.stop_reason();
-  pb::Request en;
-  en.mutable_enable();
-  EXPECT_TRUE(CallStatus(en).ok());
-  pb::Request resume;
-  resume.mutable_resume_run();
-  EXPECT_TRUE(CallStatus(resume).ok());
-  WaitMoving();
+  EnableAndResume();
 }
 
 TEST_F(CartdHil, BumperHitStopsAndPausesTheRun) {
