@@ -44,5 +44,6 @@ if(SOI_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+include(SoiManPages)      # man pages (help2man) and bash completion of the programs
 include(SoiPackaging)     # install components cart and host, the Debian packages (cpack)
 include(SoiSummary)

@@ -19,12 +19,20 @@ case $prefix in "$build"/* | "$src"/*) fail "the prefix $prefix lies inside the 
 
 for f in bin/soi bin/soi-sim bin/soi-sim-capture bin/soi-cartd lib/systemd/system/soi-cartd.service \
   share/soi/scenes/office.yaml share/soi/scenes/gallery.yaml share/soi/examples/sim-office.yaml \
-  share/soi/examples/cart-zlac8015d-v4l2.yaml share/soi/console/index.html; do
+  share/soi/examples/cart-zlac8015d-v4l2.yaml share/soi/console/index.html \
+  share/bash-completion/completions/soi share/bash-completion/completions/soi-cartd; do
   [ -f "$prefix/$f" ] || fail "not installed: $f"
 done
 grep -qx "ExecStart=$prefix/bin/soi-cartd --config /etc/soi/cart.yaml" \
   "$prefix/lib/systemd/system/soi-cartd.service" || fail "the unit does not start $prefix/bin/soi-cartd"
 
+# Man pages when the build made them (help2man; cmake/SoiManPages.cmake).
+if [ -f "$build/man/soi.1" ]; then
+  for p in soi soi-sim soi-sim-capture soi-cartd; do
+    [ -s "$prefix/share/man/man1/$p.1" ] || fail "share/man/man1/$p.1 is not installed"
+  done
+  grep -q 'SUBCOMMANDS\|Subcommands' "$prefix/share/man/man1/soi.1" || fail "soi.1 lists no subcommands"
+fi
 for exe in "$prefix"/bin/*; do
   name=${exe##*/}
   # Nothing from the trees the program was built in: no path in its bytes, no run path into them.
