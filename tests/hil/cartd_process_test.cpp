@@ -203,9 +203,10 @@ TEST_F(CartdHil, EstopStopsPausesTheRunAndNeedsRearm) {
   // loop on a ManualClock); here the simulator runs in real time on a loaded machine, so this
   // checks the stop came well within a deadman period, and that the cart's own figure tells the
   // truth: it ends when the write's reply is back, so after the drive had it (less the clock
-  // offset's error), and not long after.
+  // offset's error: half the quickest of 16 round trips at start, which a loaded machine has
+  // stretched past 5 ms once), and not long after.
   EXPECT_LE(at_drive_ms, 500.0);
-  EXPECT_GE(after.last_estop_latency_ms(), at_drive_ms - 5.0);
+  EXPECT_GE(after.last_estop_latency_ms(), at_drive_ms - 20.0);
   EXPECT_LE(after.last_estop_latency_ms(), at_drive_ms + 100.0);
   EXPECT_EQ(
       WaitFor([](const pb::Status& x) { return x.run() == pb::RUN_STATE_PAUSED; }, 5s, "the pause")
