@@ -543,11 +543,11 @@ async function main() {
         const t = lastTruth(truthFile);
         check(t && Math.abs(t.rpm[0]) < 1 && Math.abs(t.rpm[1]) < 1, `the simulator's motors still turn: rpm ${t && t.rpm}`);
       }
-      // The estop button stays on screen wherever the page is scrolled.
-      await pageA.evaluate(() => window.scrollTo(0, document.body.scrollHeight));
+      // The estop button stays on screen wherever the page is scrolled (the page scrolls in #page).
+      await pageA.evaluate(() => document.getElementById('page').scrollTo(0, 1e9));
       const box = await pageA.locator('#estop').boundingBox();
       check(box && box.y >= 0 && box.y + box.height <= viewport.height, 'the E-STOP button is off screen when scrolled');
-      await pageA.evaluate(() => window.scrollTo(0, 0));
+      await pageA.evaluate(() => document.getElementById('page').scrollTo(0, 0));
     });
 
     await scenario('rearm-enable-resume', async () => {
@@ -601,6 +601,72 @@ async function main() {
       check(evil.status >= 400 && evil.status < 500, `a foreign Origin: expected a 4xx refusal, got ${evil.status}`);
       const good = await rawRequest(baseUrl + '/ws', { headers: wsUpgradeHeaders({ Origin: origin, Cookie: cookie }) });
       check(good.status === 101, `the page's own Origin: expected 101, got ${good.status}`);
+    });
+
+    // Phone, tablet and desktop sizes, portrait and landscape: no control overlaps another or sits
+    // under the E-STOP, with the page scrolled to its top and to its bottom; and Tab reaches every
+    // control that is shown and enabled.
+    await scenario('layout-no-overlap', async () => {
+      const sizes = [[390, 844], [844, 390], [820, 1180], [1180, 820], [1280, 900], [1280, 2031], [1920, 1080]];
+      const problems = [];
+      for (const [w, h] of sizes) {
+        await pageA.setViewportSize({ width: w, height: h });
+        await sleep(300);
+        for (const where of ['top', 'bottom']) {
+          const overlaps = await pageA.evaluate((end) => {
+            const page = document.getElementById('page');
+            page.scrollTop = end === 'top' ? 0 : page.scrollHeight;
+            const view = page.getBoundingClientRect();
+            const screen = { left: 0, top: 0, right: innerWidth, bottom: innerHeight };
+            // The part of a control one sees: the page clips its own, the E-STOP is the screen's.
+            const shown = (el) => {
+              const cs = getComputedStyle(el);
+              if (cs.visibility === 'hidden' || cs.display === 'none' || el.closest('[hidden]')) return null;
+              const r = el.getBoundingClientRect();
+              const c = page.contains(el) ? view : screen;
+              const box = { l: Math.max(r.left, c.left), t: Math.max(r.top, c.top), r: Math.min(r.right, c.right), b: Math.min(r.bottom, c.bottom) };
+              return box.r - box.l > 0.5 && box.b - box.t > 0.5 ? box : null;
+            };
+            const sel = 'button, input, select, textarea, a[href], [tabindex]:not([tabindex="-1"])';
+            const boxes = [...document.querySelectorAll(sel)].map((el) => [el, shown(el)]).filter(([, b]) => b);
+            const name = (el) => el.id || el.getAttribute('aria-label') || el.tagName.toLowerCase();
+            const out = [];
+            for (let i = 0; i < boxes.length; i++) {
+              for (let j = i + 1; j < boxes.length; j++) {
+                const [a, ra] = boxes[i];
+                const [b, rb] = boxes[j];
+                if (a.contains(b) || b.contains(a)) continue;
+                const ix = Math.min(ra.r, rb.r) - Math.max(ra.l, rb.l);
+                const iy = Math.min(ra.b, rb.b) - Math.max(ra.t, rb.t);
+                if (ix > 1 && iy > 1) out.push(`${name(a)} over ${name(b)}`);
+              }
+            }
+            return out;
+          }, where);
+          for (const o of overlaps) problems.push(`${w}x${h} (${where}): ${o}`);
+        }
+      }
+      await pageA.setViewportSize(viewport);
+      await sleep(300);
+      // Tab from the top of the document through every shown, enabled control.
+      const wanted = await pageA.evaluate(() => {
+        const sel = 'button, input, select, textarea, a[href]';
+        return [...document.querySelectorAll(sel)]
+          .filter((el) => !el.disabled && !el.closest('[hidden]') && el.getClientRects().length > 0 &&
+                          getComputedStyle(el).visibility !== 'hidden')
+          .map((el, i) => { if (!el.id) el.id = `soi-tab-${i}`; return el.id; });
+      });
+      await pageA.evaluate(() => document.activeElement && document.activeElement.blur());
+      const reached = new Set();
+      for (let i = 0; i < wanted.length + 10; i++) {
+        await pageA.keyboard.press('Tab');
+        const id = await pageA.evaluate(() => document.activeElement && document.activeElement.id);
+        if (id) reached.add(id);
+      }
+      const missed = wanted.filter((id) => !reached.has(id));
+      if (missed.length) problems.push(`Tab never reaches: ${missed.join(', ')}`);
+      console.log(`  layout: ${sizes.length} sizes x top and bottom of the page, ${wanted.length} controls by Tab; ${problems.length} problems`);
+      check(problems.length === 0, problems.slice(0, 8).join('; '));
     });
 
     await scenario('logout', async () => {
