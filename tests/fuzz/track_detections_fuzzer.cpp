@@ -4,7 +4,7 @@
 #include <cstdint>
 #include <string>
 
-#include "soi/host/track/offline_tracker.hpp"
+#include "soi/host/track/detections_file.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);

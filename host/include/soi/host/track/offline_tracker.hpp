@@ -26,6 +26,7 @@
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/dataset/record.hpp"
 #include "soi/common/fiducial/fiducial_tracker.hpp"
+#include "soi/host/track/detections_file.hpp"
 
 namespace soi::track {
 
@@ -122,18 +123,6 @@ CornerAgreement MeasureAgreement(const std::vector<FrameDetections>& frames);
 nlohmann::json TrackRunToJson(const TrackRun& run);
 // The default place of the file in a dataset directory.
 std::filesystem::path DefaultDetectionsPath(const std::filesystem::path& dataset_dir);
-
-// The merged detections by frame number, as the calibration loader takes them.
-struct DetectionsFile {
-  std::uint64_t frame_count = 0;
-  std::vector<std::string> families;
-  std::map<std::uint64_t, std::vector<dataset::FiducialDetection>> by_frame;
-  std::int64_t live = 0, offline = 0;  // merged detections by source
-};
-// Parses the file's JSON text; errors name `source` and the field ("frames[3].detections[0]
-// .corners: expected 8 finite numbers").
-Result<DetectionsFile> ParseDetectionsFile(const std::string& text, const std::string& source);
-Result<DetectionsFile> ReadDetectionsFile(const std::filesystem::path& path);
 
 // A self-contained HTML report: the counts, the corner agreement histogram, detections per frame
 // along the run by source.
