@@ -117,31 +117,16 @@ endforeach()
 # Whole programs, not their discovered cases: one sanitizer report fails the program.
 set(SOI_SANITIZE_TESTS safety_unit_tests capture_unit_tests cart_console_unit_tests
     cartd_unit_tests cartd_inprocess_tests dataset_unit_tests dataset_power_loss_tests)
-# The console's tests wait out real timeouts and take about 80 s instrumented: two gtest shards,
-# so the stage's two cores share them.
-set(SOI_SANITIZE_SHARDS_cart_console_unit_tests 2)
 add_custom_target(sanitize_tests)
 if(SOI_FUZZ_ENGINE_RESOLVED STREQUAL "libfuzzer" OR SOI_SANITIZE OR SOI_SANITIZE_THREAD)
   foreach(t IN LISTS SOI_SANITIZE_TESTS)
     if(TARGET ${t})
       add_dependencies(sanitize_tests ${t})
-      set(shards 1)
-      if(DEFINED SOI_SANITIZE_SHARDS_${t})
-        set(shards ${SOI_SANITIZE_SHARDS_${t}})
-      endif()
-      math(EXPR last "${shards} - 1")
-      foreach(i RANGE ${last})
-        set(test_name sanitize_${t})
-        if(shards GREATER 1)
-          set(test_name sanitize_${t}_${i})
-        endif()
-        add_test(NAME ${test_name}
-          COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1 TSAN_OPTIONS=halt_on_error=1
-                  UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitize/ubsan.supp
-                  GTEST_TOTAL_SHARDS=${shards} GTEST_SHARD_INDEX=${i}
-                  $<TARGET_FILE:${t}>)
-        set_tests_properties(${test_name} PROPERTIES LABELS sanitize TIMEOUT 900)
-      endforeach()
+      add_test(NAME sanitize_${t}
+        COMMAND ${CMAKE_COMMAND} -E env ASAN_OPTIONS=detect_leaks=1 TSAN_OPTIONS=halt_on_error=1
+                UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1:suppressions=${CMAKE_CURRENT_SOURCE_DIR}/sanitize/ubsan.supp
+                $<TARGET_FILE:${t}>)
+      set_tests_properties(sanitize_${t} PROPERTIES LABELS sanitize TIMEOUT 900)
     endif()
   endforeach()
 endif()

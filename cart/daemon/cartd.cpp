@@ -535,7 +535,7 @@ void Cartd::PollGpio(std::vector<hal::GpioEvent>* events) {
 }
 
 void Cartd::ReopenGpio(std::int64_t now) {
-  if (!supervisor_->snapshot().gpio_lost || now < gpio_retry_ns_) return;
+  if (!supervisor_->gpio_lost() || now < gpio_retry_ns_) return;
   gpio_retry_ns_ = now + kNanosPerSecond;
   auto log = GetLogger("cartd");
   const auto* backend = backends_->gpio.Find(config_.gpio.type);

@@ -169,20 +169,22 @@ void ModbusDriveServer::SetWrongReplyRate(double probability, uint64_t seed) {
 }
 
 // xorshift64: deterministic for a seed, cheap, good enough to pick frames and bits.
-uint64_t ModbusDriveServer::NextRandom() {
+std::optional<uint64_t> ModbusDriveServer::Roll(double probability) {
   uint64_t x = rng_state_.load();
   x ^= x << 13;
   x ^= x >> 7;
   x ^= x << 17;
   rng_state_ = x;
+  if (static_cast<double>(x >> 11) * 0x1.0p-53 >= probability) return std::nullopt;
   return x;
 }
 
 bool ModbusDriveServer::MaybeCorrupt(std::vector<uint8_t>& frame) {
   const double p = crc_error_rate_.load();
   if (p <= 0.0 || frame.size() < 2) return false;
-  const uint64_t x = NextRandom();
-  if (static_cast<double>(x >> 11) * 0x1.0p-53 >= p) return false;
+  const std::optional<uint64_t> hit = Roll(p);
+  if (!hit) return false;
+  const uint64_t x = *hit;
   // Never the address byte, so the damaged frame still reaches its drive and fails its CRC.
   const size_t i = 1 + (x >> 20) % (frame.size() - 1);
   frame[i] ^= static_cast<uint8_t>(1u << ((x >> 8) & 7));
@@ -194,8 +196,9 @@ bool ModbusDriveServer::MaybeWrong(std::vector<uint8_t>& frame) {
   const double p = wrong_reply_rate_.load();
   // Only a whole, intact reply is rewritten (a read may split a frame; those pass unchanged).
   if (p <= 0.0 || frame.size() < 5 || !CrcGood(frame)) return false;
-  const uint64_t x = NextRandom();
-  if (static_cast<double>(x >> 11) * 0x1.0p-53 >= p) return false;
+  const std::optional<uint64_t> hit = Roll(p);
+  if (!hit) return false;
+  const uint64_t x = *hit;
   const uint8_t fc = frame[1];
   switch ((x >> 20) % 3) {
     case 0: frame[0] = static_cast<uint8_t>(frame[0] % 247 + 1); break;  // another slave

@@ -58,26 +58,35 @@ bool RunGoesOn(Phase p) {
 // control) goes silent with its connection open, as a console on a dropped Wi-Fi link does; the
 // cart computer's wall clock steps (libfaketime under soi-cartd), as NTP's first sync does.
 enum class Kind { kStop, kDriveFault, kEndsRun, kRunGoesOn, kPowerLoss, kLinkLoss, kClockJump };
+// soi-cartd's exit status after a SIGTERM with the fault in place: 0, 4 (a device did not take
+// its stop), or either (wrong replies at a rate leave some transactions whole).
+enum class ShutdownExit { kClean, kFailed, kEither };
 struct Fault {
   const char* slug;
   const char* command;  // after "failure "
   Kind kind;
   const char* word;  // what the status or log must name, alternatives split by '|' (empty: none)
+  ShutdownExit at_shutdown = ShutdownExit::kClean;
+  bool latches = false;        // kStop: latched as an e-stop (else the bumper's hold)
+  const char* stop = nullptr;  // kStop: the reaction in words
 };
 constexpr Fault kFaults[] = {
-    {"drive_off", "drive off", Kind::kDriveFault, "drive"},
-    {"drive_late", "drive latency 400", Kind::kDriveFault, "drive"},
-    {"drive_crc", "drive crc 0.5", Kind::kDriveFault, "drive"},
-    {"drive_wrong", "drive wrong 0.5", Kind::kDriveFault, "drive"},
+    {"drive_off", "drive off", Kind::kDriveFault, "drive", ShutdownExit::kFailed},
+    {"drive_late", "drive latency 400", Kind::kDriveFault, "drive", ShutdownExit::kFailed},
+    {"drive_crc", "drive crc 0.5", Kind::kDriveFault, "drive", ShutdownExit::kFailed},
+    {"drive_wrong", "drive wrong 0.5", Kind::kDriveFault, "drive", ShutdownExit::kEither},
     {"drive_alarm", "drive fault left over_current", Kind::kDriveFault, "drive"},
     {"wheel_slip", "wheels slip 0.4 1.5", Kind::kRunGoesOn, ""},
     {"camera_stall", "camera stall 2", Kind::kRunGoesOn, ""},
     {"camera_drop", "camera drop 0.3", Kind::kRunGoesOn, ""},
     {"camera_black", "camera black 0.5", Kind::kRunGoesOn, ""},
     {"camera_garbage", "camera garbage 0.3", Kind::kRunGoesOn, ""},
-    {"estop", "estop press", Kind::kStop, "estop"},
-    {"bumper", "bumper front hit", Kind::kStop, "bumper"},
-    {"gpio_lost", "gpio lost", Kind::kStop, "gpio"},
+    {"estop", "estop press", Kind::kStop, "estop", ShutdownExit::kClean, true,
+     "wheels stop, e-stop latched"},
+    {"bumper", "bumper front hit", Kind::kStop, "bumper", ShutdownExit::kClean, false,
+     "wheels stop, only backing away allowed"},
+    {"gpio_lost", "gpio lost", Kind::kStop, "gpio", ShutdownExit::kClean, true,
+     "wheels stop, latched as an e-stop"},
     {"battery_low", "battery low 0.3", Kind::kEndsRun, "battery"},
     {"disk_full", "disk full", Kind::kEndsRun, "disk"},
     {"power_loss", "power loss", Kind::kPowerLoss, ""},
@@ -107,15 +116,14 @@ Promise PromiseFor(const Fault& f, Phase p) {
     pr.answering = false;
     pr.stop_within_s = 1.0;
     pr.reaction = "the daemon still stops the wheels and exits; the dataset is whole";
-    if (f.kind == Kind::kDriveFault && std::string(f.slug) != "drive_alarm") {
-      // A drive that does not take the stop: the watchdog stops the wheels, and the exit status
-      // says the shutdown failed (4), naming the drive. Wrong replies at a rate leave some
-      // transactions whole: the shutdown's may all get through (0) or not (4).
-      pr.exits =
-          std::string(f.slug) == "drive_wrong" ? std::vector<int>{0, 4} : std::vector<int>{4};
-      pr.reaction = pr.exits.size() > 1
-                        ? "the wheels stop; exit 4 names the drive when its writes failed"
-                        : "the drive's watchdog stops the wheels; exit 4 names the drive";
+    // A drive that does not take the stop: the watchdog stops the wheels, and the exit status
+    // says the shutdown failed (4), naming the drive.
+    if (f.at_shutdown == ShutdownExit::kFailed) {
+      pr.exits = {4};
+      pr.reaction = "the drive's watchdog stops the wheels; exit 4 names the drive";
+    } else if (f.at_shutdown == ShutdownExit::kEither) {
+      pr.exits = {0, 4};
+      pr.reaction = "the wheels stop; exit 4 names the drive when its writes failed";
     }
     return pr;
   }
@@ -125,15 +133,13 @@ Promise PromiseFor(const Fault& f, Phase p) {
       pr.stop_within_s = moving ? 0.5 : 1.0;
       // A bumper holds an enabled cart (stopped); a disarmed one stays disarmed. Lost GPIO lines
       // leave the e-stop unknown, which latches as a press does.
-      if (std::string(f.slug) == "estop" || std::string(f.slug) == "gpio_lost") {
+      if (f.latches) {
         pr.safety = pb::SAFETY_STATE_ESTOP_LATCHED;
       } else if (p != Phase::kBringUp) {
         pr.safety = pb::SAFETY_STATE_STOPPED;
       }
       if (RunGoesOn(p) || p == Phase::kPause) pr.run = pb::RUN_STATE_PAUSED;
-      pr.reaction = std::string(f.slug) == "estop"       ? "wheels stop, e-stop latched"
-                    : std::string(f.slug) == "gpio_lost" ? "wheels stop, latched as an e-stop"
-                                                         : "wheels stop, only backing away allowed";
+      pr.reaction = f.stop;
       if (RunGoesOn(p)) pr.reaction += ", run paused";
       break;
     case Kind::kDriveFault:
@@ -249,21 +255,11 @@ class FaultCampaign : public ::testing::TestWithParam<Cell>, protected CartdHarn
     teleop_ = std::thread([this] {
       std::uint64_t seq = 0;
       while (!stop_teleop_) {
-        pb::Request d;
-        d.mutable_drive()->set_sequence(++seq);
-        d.mutable_drive()->set_deadman(true);
-        d.mutable_drive()->set_linear_m_s(0.1);
-        (void)teleop_client_->Call(d);
+        (void)teleop_client_->Call(CreepForward(++seq));
         std::this_thread::sleep_for(100ms);
       }
     });
-    const auto deadline = std::chrono::steady_clock::now() + 10s;
-    while (std::chrono::steady_clock::now() < deadline) {
-      auto t = simc_->TruthNow();
-      if (t.ok() && (t->left_rpm != 0 || t->right_rpm != 0)) return;
-      std::this_thread::sleep_for(20ms);
-    }
-    ADD_FAILURE() << "teleop did not turn the wheels within 10 s";
+    if (!WaitWheelsTurning(10s)) ADD_FAILURE() << "teleop did not turn the wheels within 10 s";
   }
   // Teleop's client stops sending and keeps its connection.
   void SilenceTeleop() {

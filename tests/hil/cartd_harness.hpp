@@ -137,6 +137,26 @@ class CartdHarness {
     return s.ok() ? *s : pb::Status{};
   }
 
+  // A teleop command as the console sends it at 10 Hz: forward at 0.1 m/s, the deadman held.
+  static pb::Request CreepForward(std::uint64_t sequence) {
+    pb::Request d;
+    d.mutable_drive()->set_sequence(sequence);
+    d.mutable_drive()->set_deadman(true);
+    d.mutable_drive()->set_linear_m_s(0.1);
+    return d;
+  }
+
+  // Whether a wheel turns (the simulator's truth) within `timeout`.
+  bool WaitWheelsTurning(std::chrono::seconds timeout) {
+    const auto deadline = std::chrono::steady_clock::now() + timeout;
+    while (std::chrono::steady_clock::now() < deadline) {
+      auto t = simc_->TruthNow();
+      if (t.ok() && (t->left_rpm != 0 || t->right_rpm != 0)) return true;
+      std::this_thread::sleep_for(20ms);
+    }
+    return false;
+  }
+
   // After a pause: enable, resume the run, and wait until the wheels turn again.
   void EnableAndResume() {
     pb::Request en;

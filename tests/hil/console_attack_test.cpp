@@ -23,6 +23,7 @@
 #include <boost/beast/websocket.hpp>
 #include <cstdio>
 #include <fstream>
+#include <iomanip>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <random>
@@ -156,13 +157,9 @@ class ConsoleAttack : public ::testing::Test, protected CartdHarness {
     stop_teleop_ = false;
     teleop_ = std::thread([this] {
       while (!stop_teleop_) {
-        pb::Request d;
-        d.mutable_drive()->set_sequence(++sequence_);
-        d.mutable_drive()->set_deadman(true);
-        d.mutable_drive()->set_linear_m_s(0.1);
         {
           std::lock_guard lock(api_mu_);
-          (void)api_->Call(d);
+          (void)api_->Call(CreepForward(++sequence_));
         }
         std::this_thread::sleep_for(100ms);
       }
@@ -186,14 +183,7 @@ class ConsoleAttack : public ::testing::Test, protected CartdHarness {
       EXPECT_TRUE(api_->Call(en).ok());
     }
     StartTeleop();
-    const auto deadline = std::chrono::steady_clock::now() + 10s;
-    bool moving = false;
-    while (!moving && std::chrono::steady_clock::now() < deadline) {
-      auto t = simc_->TruthNow();
-      moving = t.ok() && (t->left_rpm != 0 || t->right_rpm != 0);
-      if (!moving) std::this_thread::sleep_for(20ms);
-    }
-    EXPECT_TRUE(moving) << "teleop did not turn the wheels";
+    EXPECT_TRUE(WaitWheelsTurning(10s)) << "teleop did not turn the wheels";
     const auto pressed = simc_->Now();
     EXPECT_TRUE(pressed.ok());
     pb::Request estop;
@@ -228,15 +218,11 @@ class ConsoleAttack : public ::testing::Test, protected CartdHarness {
     operator_.reset();
     const double worst = *std::max_element(ms.begin(), ms.end());
     const bool all = std::none_of(ms.begin(), ms.end(), [](double v) { return v < 0; });
-    std::printf(
-        "%-22s e-stop to drive: %s ms (worst %.1f; goal 50 ms %s)\n", name.c_str(),
-        [&] {
-          std::string s;
-          for (double v : ms) s += (s.empty() ? "" : ", ") + std::to_string(v).substr(0, 5);
-          return s;
-        }()
-            .c_str(),
-        worst, all && worst <= 50 ? "met" : "missed");
+    std::ostringstream each;
+    for (std::size_t i = 0; i < ms.size(); ++i)
+      each << (i ? ", " : "") << std::setprecision(3) << ms[i];
+    std::printf("%-22s e-stop to drive: %s ms (worst %.1f; goal 50 ms %s)\n", name.c_str(),
+                each.str().c_str(), worst, all && worst <= 50 ? "met" : "missed");
     EXPECT_TRUE(all) << name << ": an e-stop did not reach the drive within 2 s";
     EXPECT_LE(worst, 500.0) << name;
     figures_[name]["estop_ms"] = ms;

@@ -16,6 +16,7 @@
 #include <cstdint>
 #include <map>
 #include <memory>
+#include <optional>
 #include <string>
 #include <thread>
 #include <vector>
@@ -77,7 +78,8 @@ class ModbusDriveServer {
   void RelayLoop();
   void RtuServeLoop(RtuDrive* d);
   void TcpLoop();
-  uint64_t NextRandom();
+  // A draw of the generator when it falls below `probability` (the frame is hit), else none.
+  std::optional<uint64_t> Roll(double probability);
   bool MaybeCorrupt(std::vector<uint8_t>& frame);
   bool MaybeWrong(std::vector<uint8_t>& frame);
   void Pace(size_t bytes) const;

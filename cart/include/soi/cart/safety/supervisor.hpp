@@ -261,6 +261,7 @@ class SafetySupervisor {
   SafetyState state() const { return state_; }
   StopReason reason() const { return reason_; }
   bool run_active() const { return run_active_; }
+  bool gpio_lost() const { return gpio_lost_; }
 
   // --- any thread
   std::vector<SafetyEvent> events() const;
