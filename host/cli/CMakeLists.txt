@@ -3,8 +3,8 @@
 add_executable(soi main.cpp dataset_commands.cpp cart_commands.cpp calibration_commands.cpp eval_commands.cpp
   export_commands.cpp errormodel_commands.cpp truth_log.cpp
   planning_commands.cpp)
-target_sources(soi PRIVATE compress_commands.cpp)
-target_link_libraries(soi PRIVATE soi::sea soi::image soi_opencv)
+target_sources(soi PRIVATE compress_commands.cpp serve_commands.cpp)
+target_link_libraries(soi PRIVATE soi::sea soi::serve soi::image soi_opencv)
 target_sources(soi PRIVATE track_commands.cpp)
 target_link_libraries(soi PRIVATE soi::track)
 target_sources(soi PRIVATE walk_commands.cpp)

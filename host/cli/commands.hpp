@@ -55,6 +55,8 @@ void RegisterDemoCommands(CLI::App& app);
 
 // `soi compress` and `soi sea info|check` (docs/compression.md).
 void RegisterCompressCommands(CLI::App& app);
+// `soi sea publish|serve` (docs/serving.md); after RegisterCompressCommands (the `sea` group).
+void RegisterServeCommands(CLI::App& app);
 
 // `soi render` (novel views along a path, docs/reconstruction.md).
 void RegisterRenderCommands(CLI::App& app);

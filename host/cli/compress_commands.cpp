@@ -19,6 +19,7 @@
 #include "soi/host/calibration/problem.hpp"
 #include "soi/host/export/export.hpp"
 #include "soi/host/sea/sea.hpp"
+#include "soi/host/serve/publish.hpp"
 #include "truth_log.hpp"
 
 namespace soi::cli {
@@ -205,13 +206,21 @@ void RunCompress(const CompressArgs& a) {
   }
 }
 
-void RunInfo(const std::string& path) {
-  auto file = sea::SeaFile::Open(path);
+// A container file, a published directory or a URL of either (host/serve).
+std::unique_ptr<sea::SeaFile> OpenContainer(const char* cmd, const std::string& location) {
+  auto where = serve::OpenSeaLocation(location);
+  auto file = where.ok() ? sea::SeaFile::Open(where->source)
+                         : Result<std::unique_ptr<sea::SeaFile>>(where.status());
   if (!file.ok()) {
-    Fail("sea info", file.status().code() == StatusCode::kCorrupt ? kExitCorrupt : kExitCannotOpen,
+    Fail(cmd, file.status().code() == StatusCode::kCorrupt ? kExitCorrupt : kExitCannotOpen,
          file.status().ToString());
   }
-  const sea::SeaDirectory& d = (*file)->directory();
+  return std::move(*file);
+}
+
+void RunInfo(const std::string& path) {
+  const auto file = OpenContainer("sea info", path);
+  const sea::SeaDirectory& d = file->directory();
   const sea::SeaHeader& h = d.header();
   std::size_t kinds[3] = {0, 0, 0};
   std::uint64_t bytes[3] = {0, 0, 0};
@@ -237,12 +246,8 @@ void RunInfo(const std::string& path) {
 
 void RunCheck(const std::string& path, const std::string& against) {
   const char* cmd = "sea check";
-  auto file = sea::SeaFile::Open(path);
-  if (!file.ok()) {
-    Fail(cmd, file.status().code() == StatusCode::kCorrupt ? kExitCorrupt : kExitCannotOpen,
-         file.status().ToString());
-  }
-  const sea::SeaFile& f = **file;
+  const auto file = OpenContainer(cmd, path);
+  const sea::SeaFile& f = *file;
   const sea::SeaDirectory& d = f.directory();
   auto dec = sea::SeaDecoder::Create(d);
   if (!dec.ok()) Fail(cmd, kExitCorrupt, dec.status().ToString());
@@ -326,15 +331,15 @@ void RegisterCompressCommands(CLI::App& app) {
   c->add_option("--json", a->json, "write the summary as JSON");
   c->callback([a] { RunCompress(*a); });
 
-  CLI::App* s = app.add_subcommand("sea", "Inspect a sea-of-images container");
+  CLI::App* s = app.add_subcommand("sea", "Inspect, publish and serve sea-of-images containers");
   s->require_subcommand(1);
   auto path = std::make_shared<std::string>();
   auto against = std::make_shared<std::string>();
   CLI::App* info = s->add_subcommand("info", "Print a container's header and tree");
-  info->add_option("container", *path, "container (.soi)")->required();
+  info->add_option("container", *path, "container (.soi), published sea or its URL")->required();
   info->callback([path] { RunInfo(*path); });
   CLI::App* check = s->add_subcommand("check", "Verify every record and blob; decode every image");
-  check->add_option("container", *path, "container (.soi)")->required();
+  check->add_option("container", *path, "container (.soi), published sea or its URL")->required();
   check->add_option("--against", *against, "compare with the captured frames of this run (PSNR)");
   check->callback([path, against] { RunCheck(*path, *against); });
 }

@@ -83,6 +83,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterCloseUpCommands(app);
   soi::cli::RegisterSpacetimeCommands(app);
   soi::cli::RegisterCompressCommands(app);
+  soi::cli::RegisterServeCommands(app);
   soi::cli::RegisterTrackCommands(app);
   soi::cli::RegisterWalkCommands(app);
   soi::cli::RegisterDemoCommands(app);

@@ -3,8 +3,8 @@
 // omni|cylindrical|planar] [--size WxH] [--fov DEG] [--poses bundle.json | --truth-log
 // truth.csv] [--scene SCENE] [--step M] [--truth]`: novel views along a path
 // (docs/reconstruction.md), as numbered PNGs, frames.json and an HTML page showing them.
-// SEA.soi (from `soi compress`) is read through the prefetcher's cut over a bandwidth-limited
-// reader, each frame waiting for the cut to catch up (docs/prefetching.md); RUN is a capture
+// SEA.soi (from `soi compress`; or a published sea, its directory or URL: docs/serving.md) is
+// read through the prefetcher's cut over a bandwidth-limited reader (HTTP ranges for a URL), each frame waiting for the cut to catch up (docs/prefetching.md); RUN is a capture
 // dataset read directly. --truth also renders the simulator's true image of every frame and
 // scores the reconstruction against it. The work is host/novel_view's controller; this parses
 // the flags, hands it the truth (the log's poses, the simulator's truth renderer) and prints.
@@ -103,7 +103,9 @@ void RegisterRenderCommands(CLI::App& app) {
   novel_view::RenderRunOptions& o = a->o;
   CLI::App* cmd =
       app.add_subcommand("render", "Render novel views along a path (docs/reconstruction.md)");
-  cmd->add_option("run", o.input, "A container (.soi, from soi compress) or a capture dataset")
+  cmd->add_option("run", o.input,
+                  "A container (.soi, from soi compress), a published sea (its directory or "
+                  "http(s) URL, soi sea publish) or a capture dataset")
       ->required();
   cmd->add_option("--path", o.path, "Scene name/file (its walk_path) or a path file (.csv, .yaml)")
       ->required();

@@ -127,8 +127,8 @@ void RegisterWalkCommands(CLI::App& app) {
   CLI::App* c =
       app.add_subcommand("walk", "walk through a sea or a captured run (window or headless)");
   c->add_option("SEA_OR_RUN", a->input,
-                "compressed sea (.soi, from soi compress), run directory (RUN/dataset) or capture "
-                "dataset")
+                "compressed sea (.soi, from soi compress), published sea (its directory or http(s) "
+                "URL, soi sea publish), run directory (RUN/dataset) or capture dataset")
       ->required();
   c->add_option("--pitch", a->pitch,
                 "start pitch, and a path's without one (degrees, up positive; the mirror sees "

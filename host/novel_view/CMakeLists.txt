@@ -5,6 +5,6 @@ soi_library(host_novel_view
   SOURCES controller.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::scene soi::camera soi::image soi::geometry soi::core
-  PRIVATE_LIBS soi::prefetch soi::render soi::features soi::navspace soi::report yaml-cpp
+  PRIVATE_LIBS soi::prefetch soi::serve soi::render soi::features soi::navspace soi::report yaml-cpp
                nlohmann_json::nlohmann_json)
 add_library(soi::novel_view ALIAS soi_host_novel_view)

@@ -26,6 +26,7 @@
 #include "soi/common/scene/find.hpp"
 #include "soi/host/features/features_file.hpp"
 #include "soi/host/prefetch/prefetch_source.hpp"
+#include "soi/host/serve/publish.hpp"
 #include "soi/host/render/path_file.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/host/render/views.hpp"
@@ -250,7 +251,7 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
     if (!path.scene) return NotFound(o.scene + ": no such scene");
   }
   // The images: a container through the prefetcher's cut, or a capture dataset directly.
-  const bool sea_input = fs::is_regular_file(o.input);
+  const bool sea_input = serve::IsSeaLocation(o.input);
   // A features file (soi features) of the dataset: the feature warp's features, and the images
   // every method renders from (those the features were found in).
   std::optional<features::FeaturesFile> feature_file;
@@ -276,8 +277,11 @@ Result<RenderRunSummary> RunRender(const RenderRunOptions& o) {
                              " carries its own poses");
     prefetch::PrefetchedSeaOptions po;
     po.prefetcher.cut.budget_mb = o.budget_mb;
-    po.bytes_per_second = o.reader_mb_s * 1e6;
-    auto opened = prefetch::PrefetchedSea::Open(o.input, po);
+    auto where = serve::OpenSeaLocation(o.input);
+    if (!where.ok()) return IoError(where.status().ToString());
+    // Over HTTP the network paces the reads; a disk is modelled at the option's bandwidth.
+    po.bytes_per_second = where->remote ? 0 : o.reader_mb_s * 1e6;
+    auto opened = prefetch::PrefetchedSea::Open(where->source, po);
     if (!opened.ok()) return IoError(opened.status().ToString());
     sea = std::move(*opened);
   } else {

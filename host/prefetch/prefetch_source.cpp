@@ -36,11 +36,18 @@ DecodeFn SeaImageDecoder(const sea::SeaDirectory& directory, const sea::SeaDecod
 Result<std::unique_ptr<PrefetchedSea>> PrefetchedSea::Open(const std::filesystem::path& path,
                                                            const PrefetchedSeaOptions& options,
                                                            Clock& clock) {
+  SOI_ASSIGN_OR_RETURN(std::unique_ptr<sea::ByteSource> source, sea::OpenFileSource(path));
+  return Open(std::shared_ptr<sea::ByteSource>(std::move(source)), options, clock);
+}
+
+Result<std::unique_ptr<PrefetchedSea>> PrefetchedSea::Open(std::shared_ptr<sea::ByteSource> source,
+                                                           const PrefetchedSeaOptions& options,
+                                                           Clock& clock) {
   if (std::isnan(options.bytes_per_second)) {
     return InvalidArgument("prefetched sea: bytes_per_second is not a number");
   }
   std::unique_ptr<PrefetchedSea> s(new PrefetchedSea());
-  SOI_ASSIGN_OR_RETURN(s->file_, sea::SeaFile::Open(path));
+  SOI_ASSIGN_OR_RETURN(s->file_, sea::SeaFile::Open(source));
   const sea::SeaDirectory& dir = s->file_->directory();
   SOI_ASSIGN_OR_RETURN(s->decoder_, sea::SeaDecoder::Create(dir));
   for (const sea::SeaNode& n : dir.nodes()) {
@@ -54,7 +61,7 @@ Result<std::unique_ptr<PrefetchedSea>> PrefetchedSea::Open(const std::filesystem
   }
   BandwidthReader::Options ro;
   ro.bytes_per_second = options.bytes_per_second;
-  SOI_ASSIGN_OR_RETURN(auto reader, BandwidthReader::Open(path, ro, clock));
+  SOI_ASSIGN_OR_RETURN(auto reader, BandwidthReader::Create(std::move(source), ro, clock));
   SOI_ASSIGN_OR_RETURN(s->prefetcher_,
                        Prefetcher::Create(FromSeaDirectory(dir), std::move(reader),
                                           SeaBlobDecoder(dir, SeaImageDecoder(dir, *s->decoder_)),

@@ -1,9 +1,5 @@
 #include "soi/host/prefetch/prefetcher.hpp"
 
-#include <fcntl.h>
-#include <sys/stat.h>
-#include <unistd.h>
-
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
@@ -175,64 +171,57 @@ double NodeProbability(const std::array<double, 4>& bounds, const ViewerState& v
 
 Result<std::unique_ptr<BandwidthReader>> BandwidthReader::Open(const std::filesystem::path& path,
                                                                Options options, Clock& clock) {
+  SOI_ASSIGN_OR_RETURN(std::unique_ptr<sea::ByteSource> source, sea::OpenFileSource(path));
+  return Create(std::shared_ptr<sea::ByteSource>(std::move(source)), options, clock);
+}
+
+Result<std::unique_ptr<BandwidthReader>> BandwidthReader::Create(
+    std::shared_ptr<sea::ByteSource> source, Options options, Clock& clock) {
+  if (!source) return InvalidArgument("BandwidthReader: no byte source");
   if (options.advance_clock && dynamic_cast<ManualClock*>(&clock) == nullptr) {
     return InvalidArgument("BandwidthReader: advance_clock needs a ManualClock");
   }
-  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC);
-  if (fd < 0) return ErrnoStatus("opening " + path.string(), errno);
-  struct stat st {};
-  if (::fstat(fd, &st) != 0) {
-    const int err = errno;
-    ::close(fd);
-    return ErrnoStatus("stat of " + path.string(), err);
-  }
-  return std::unique_ptr<BandwidthReader>(
-      new BandwidthReader(path, fd, static_cast<std::uint64_t>(st.st_size), options, clock));
+  return std::unique_ptr<BandwidthReader>(new BandwidthReader(std::move(source), options, clock));
 }
 
-BandwidthReader::BandwidthReader(std::filesystem::path path, int fd, std::uint64_t file_size,
-                                 Options options, Clock& clock)
-    : path_(std::move(path)), fd_(fd), file_size_(file_size), options_(options), clock_(clock) {}
-
-BandwidthReader::~BandwidthReader() {
-  if (fd_ >= 0) ::close(fd_);
+// The token bucket: the bytes that came are paid for in order, one transfer after another, as
+// over one disk head or one link. The fetch threads read at once; each waits its turn here.
+void BandwidthReader::Pace(std::uint64_t bytes) {
+  std::int64_t until = 0;
+  {
+    std::lock_guard lock(mutex_);
+    bytes_read_ += bytes;
+    if (!(options_.bytes_per_second > 0) || bytes == 0) return;
+    const std::int64_t start = std::max(clock_.NowNs(), busy_until_ns_);
+    const auto span_ns = static_cast<std::int64_t>(
+        std::llround(static_cast<double>(bytes) / options_.bytes_per_second * 1e9));
+    busy_until_ns_ = start + span_ns;
+    busy_seconds_ += static_cast<double>(span_ns) * 1e-9;
+    until = busy_until_ns_;
+    if (options_.advance_clock) {
+      static_cast<ManualClock&>(clock_).AdvanceTo(until);
+      return;
+    }
+  }
+  clock_.SleepUntil(until);
 }
 
 Result<std::vector<std::uint8_t>> BandwidthReader::Read(std::uint64_t offset, std::uint64_t size) {
-  std::lock_guard lock(mutex_);
-  std::vector<std::uint8_t> bytes(size);
-  std::uint64_t got = 0;
-  while (got < size) {
-    const ssize_t r =
-        ::pread(fd_, bytes.data() + got, size - got, static_cast<off_t>(offset + got));
-    if (r < 0) {
-      if (errno == EINTR) continue;
-      return ErrnoStatus("reading " + path_.string() + " at byte " + std::to_string(offset + got),
-                         errno);
-    }
-    if (r == 0) break;
-    got += static_cast<std::uint64_t>(r);
-  }
-  bytes_read_ += got;
-  // The bytes that came off the disk are paid for even when the read is short.
-  if (options_.bytes_per_second > 0 && got > 0) {
-    const std::int64_t start = std::max(clock_.NowNs(), busy_until_ns_);
-    const auto span_ns = static_cast<std::int64_t>(
-        std::llround(static_cast<double>(got) / options_.bytes_per_second * 1e9));
-    busy_until_ns_ = start + span_ns;
-    busy_seconds_ += static_cast<double>(span_ns) * 1e-9;
-    if (options_.advance_clock) {
-      static_cast<ManualClock&>(clock_).AdvanceTo(busy_until_ns_);
-    } else {
-      clock_.SleepUntil(busy_until_ns_);
-    }
-  }
-  if (got < size) {
-    return Corrupt(path_.string() + ": short read at byte " + std::to_string(offset) +
-                   ": expected " + std::to_string(size) + " bytes, the file gave " +
-                   std::to_string(got) + " (file size " + std::to_string(file_size_) + ")");
-  }
+  Result<std::vector<std::uint8_t>> bytes = source_->Read(offset, size);
+  // A failed read's bytes are not counted: a source gives all of a range or none.
+  if (bytes.ok()) Pace(bytes->size());
   return bytes;
+}
+
+Result<std::vector<std::vector<std::uint8_t>>> BandwidthReader::ReadMany(
+    std::span<const sea::ByteRange> ranges) {
+  auto out = source_->ReadRanges(ranges);
+  if (out.ok()) {
+    std::uint64_t total = 0;
+    for (const auto& b : *out) total += b.size();
+    Pace(total);
+  }
+  return out;
 }
 
 std::uint64_t BandwidthReader::bytes_read() const {
@@ -280,7 +269,7 @@ Result<std::unique_ptr<Cut>> Cut::Create(PrefetchTree tree, BandwidthReader& rea
   SOI_RETURN_IF_ERROR(options.Validate().WithContext("cut options"));
   if (!decode) return InvalidArgument("cut: no decode function");
   if (std::string e = CheckPrefetchTree(tree, reader.file_size()); !e.empty()) {
-    return InvalidArgument("prefetch tree over " + reader.path().string() + ": " + e);
+    return InvalidArgument("prefetch tree over " + reader.name() + ": " + e);
   }
   const auto budget = static_cast<std::uint64_t>(options.budget_mb * 1e6);
   const PrefetchNode& root = tree.nodes[static_cast<std::size_t>(tree.root)];
@@ -458,20 +447,20 @@ std::optional<Cut::StepPlan> Cut::Plan(const InFlight* in_flight) const {
   return std::nullopt;
 }
 
-Result<DecodedImage> Cut::Fetch(const StepPlan& plan) const {
+Status Cut::CheckFetchable(const StepPlan& plan) const {
   const PrefetchNode& node = tree_.nodes[Index(plan.node)];
-  if (!node.stores_image()) return DecodedImage{};  // a placeholder: its ancestor's image
   // The reference is an ancestor of a node whose parent is cached, so Plan found it resident;
   // the plan holds its image, which outlives an eviction while this fetch runs.
-  const DecodedImage& reference = plan.reference;
-  if (node.reference != kNoNode && !reference) {
+  if (node.reference != kNoNode && !plan.reference) {
     return FailedPrecondition("node " + std::to_string(plan.node) + ": its reference node " +
                               std::to_string(node.reference) + " is not resident");
   }
-  auto bytes = reader_.Read(node.blob.offset, node.blob.size);
-  if (!bytes.ok()) return bytes.status().WithContext("node " + std::to_string(plan.node));
+  return Status::Ok();
+}
+
+Result<DecodedImage> Cut::Decode(const StepPlan& plan, std::span<const std::uint8_t> bytes) const {
   try {
-    auto image = decode_(plan.node, *bytes, reference);
+    auto image = decode_(plan.node, bytes, plan.reference);
     if (!image.ok()) {
       return image.status().WithContext("decoding node " + std::to_string(plan.node));
     }
@@ -479,6 +468,40 @@ Result<DecodedImage> Cut::Fetch(const StepPlan& plan) const {
   } catch (const std::exception& e) {
     return Internal("decoding node " + std::to_string(plan.node) + " threw: " + e.what());
   }
+}
+
+Result<DecodedImage> Cut::Fetch(const StepPlan& plan) const {
+  const PrefetchNode& node = tree_.nodes[Index(plan.node)];
+  if (!node.stores_image()) return DecodedImage{};  // a placeholder: its ancestor's image
+  SOI_RETURN_IF_ERROR(CheckFetchable(plan));
+  auto bytes = reader_.Read(node.blob.offset, node.blob.size);
+  if (!bytes.ok()) return bytes.status().WithContext("node " + std::to_string(plan.node));
+  return Decode(plan, *bytes);
+}
+
+std::vector<Result<DecodedImage>> Cut::FetchMany(std::span<const StepPlan> plans) const {
+  std::vector<Result<DecodedImage>> out(plans.size(), Result<DecodedImage>(DecodedImage{}));
+  std::vector<sea::ByteRange> ranges;
+  std::vector<std::size_t> which;  // the plan of each range
+  for (std::size_t k = 0; k < plans.size(); ++k) {
+    const PrefetchNode& node = tree_.nodes[Index(plans[k].node)];
+    if (!node.stores_image()) continue;
+    if (Status s = CheckFetchable(plans[k]); !s.ok()) {
+      out[k] = s;
+      continue;
+    }
+    ranges.push_back({node.blob.offset, node.blob.size});
+    which.push_back(k);
+  }
+  if (ranges.empty()) return out;
+  auto bytes = reader_.ReadMany(ranges);
+  for (std::size_t r = 0; r < which.size(); ++r) {
+    const StepPlan& plan = plans[which[r]];
+    out[which[r]] = bytes.ok() ? Decode(plan, (*bytes)[r])
+                               : Result<DecodedImage>(bytes.status().WithContext(
+                                     "node " + std::to_string(plan.node)));
+  }
+  return out;
 }
 
 bool Cut::Commit(const StepPlan& plan, Result<DecodedImage> image) {
@@ -669,6 +692,8 @@ Status PrefetcherOptions::Validate() const {
   if (fetch_threads < 1 || fetch_threads > 64)
     return InvalidArgument("fetch_threads must be in [1, 64], got " +
                            std::to_string(fetch_threads));
+  if (batch_nodes < 1 || batch_nodes > 64)
+    return InvalidArgument("batch_nodes must be in [1, 64], got " + std::to_string(batch_nodes));
   return Status::Ok();
 }
 
@@ -707,6 +732,9 @@ void Prefetcher::SetViewer(const ViewerState& viewer) {
 
 void Prefetcher::Run(int worker) {
   const auto period = static_cast<std::int64_t>(1e9 / options_.update_hz);
+  // A source whose requests cost more than their bytes (HTTP) gets the likeliest few nodes in
+  // one gathered read; a file gets one node a read, so the likeliest lands first.
+  const int batch = reader_->source().prefers_batches() ? options_.batch_nodes : 1;
   while (!stop_) {
     const std::int64_t start = clock_.NowNs();
     if (worker == 0) {  // one thread keeps the probabilities; the others swap by them
@@ -725,25 +753,36 @@ void Prefetcher::Run(int worker) {
     // thread that finds no swap before they follow a new viewer has not caught up with it.
     bool nothing_to_do = false;
     std::uint64_t serial = 0;
+    std::vector<Cut::StepPlan> plans;
     while (!stop_ && clock_.NowNs() < start + period) {
-      std::optional<Cut::StepPlan> plan;
+      plans.clear();
       {
-        // Exclusive: the plan and its entry among the fetches in flight go together.
+        // Exclusive: the plans and their entries among the fetches in flight go together.
         std::unique_lock lock(cut_mutex_);
-        plan = cut_->Plan(&in_flight_);
-        if (plan) {
+        while (static_cast<int>(plans.size()) < batch) {
+          std::optional<Cut::StepPlan> plan = cut_->Plan(&in_flight_);
+          if (!plan) break;
           in_flight_.Add(*plan);
-        } else {
+          plans.push_back(std::move(*plan));
+        }
+        if (plans.empty()) {
           nothing_to_do = in_flight_.nodes.empty();
           serial = updated_serial_;
         }
       }
-      if (!plan) break;
+      if (plans.empty()) break;
       // The read and the decode run without the lock: frames keep rendering meanwhile.
-      Result<DecodedImage> image = cut_->Fetch(*plan);
+      std::vector<Result<DecodedImage>> images;
+      if (plans.size() == 1) {
+        images.push_back(cut_->Fetch(plans[0]));
+      } else {
+        images = cut_->FetchMany(plans);
+      }
       std::unique_lock lock(cut_mutex_);
-      in_flight_.Remove(*plan);
-      if (cut_->Commit(*plan, std::move(image))) ++version_;
+      for (std::size_t k = 0; k < plans.size(); ++k) {
+        in_flight_.Remove(plans[k]);
+        if (cut_->Commit(plans[k], std::move(images[k]))) ++version_;
+      }
     }
     if (nothing_to_do) {
       std::lock_guard lock(viewer_mutex_);

@@ -3,7 +3,7 @@
 # (host/render), the container file and its decoder.
 pkg_check_modules(LIBJXL REQUIRED IMPORTED_TARGET libjxl)
 soi_library(host_sea
-  SOURCES tree.cpp codec.cpp predictor.cpp predictors.cpp container.cpp sea.cpp
+  SOURCES byte_source.cpp tree.cpp codec.cpp predictor.cpp predictors.cpp container.cpp sea.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::camera soi::image soi::scene soi::geometry soi::core nlohmann_json::nlohmann_json
   PRIVATE_LIBS soi::render soi::navspace soi::dataset PkgConfig::LIBJXL Threads::Threads)

@@ -464,21 +464,6 @@ Result<SeaDirectory> SeaDirectory::ParseFile(std::span<const std::uint8_t> file,
 // ---------------------------------------------------------------- SeaFile
 
 namespace {
-Status PreadAll(int fd, std::uint8_t* p, std::size_t n, std::uint64_t off,
-                const std::string& what) {
-  while (n > 0) {
-    const ssize_t r = ::pread(fd, p, n, static_cast<off_t>(off));
-    if (r < 0) {
-      if (errno == EINTR) continue;
-      return ErrnoStatus("reading " + what, errno);
-    }
-    if (r == 0) return Corrupt(what + ": truncated at byte " + std::to_string(off));
-    p += r;
-    n -= static_cast<std::size_t>(r);
-    off += static_cast<std::uint64_t>(r);
-  }
-  return Status::Ok();
-}
 Status WriteAll(int fd, const std::uint8_t* p, std::size_t n, const std::string& what) {
   while (n > 0) {
     const ssize_t r = ::write(fd, p, n);
@@ -493,20 +478,19 @@ Status WriteAll(int fd, const std::uint8_t* p, std::size_t n, const std::string&
 }
 }  // namespace
 
-SeaFile::~SeaFile() {
-  if (fd_ >= 0) ::close(fd_);
+Result<std::unique_ptr<SeaFile>> SeaFile::Open(const std::filesystem::path& path) {
+  SOI_ASSIGN_OR_RETURN(std::unique_ptr<ByteSource> source, OpenFileSource(path));
+  return Open(std::shared_ptr<ByteSource>(std::move(source)));
 }
 
-Result<std::unique_ptr<SeaFile>> SeaFile::Open(const std::filesystem::path& path) {
-  const std::string src = path.string();
+Result<std::unique_ptr<SeaFile>> SeaFile::Open(std::shared_ptr<ByteSource> source) {
+  if (!source) return InvalidArgument("sea file: no byte source");
+  const std::string src = source->name();
   std::unique_ptr<SeaFile> f(new SeaFile());
-  f->fd_ = ::open(src.c_str(), O_RDONLY | O_CLOEXEC);
-  if (f->fd_ < 0) return ErrnoStatus("opening " + src, errno);
-  struct stat st {};
-  if (::fstat(f->fd_, &st) != 0) return ErrnoStatus("stat " + src, errno);
-  const auto size = static_cast<std::uint64_t>(st.st_size);
-  std::vector<std::uint8_t> head(std::min<std::uint64_t>(size, kSeaHeaderSize));
-  SOI_RETURN_IF_ERROR(PreadAll(f->fd_, head.data(), head.size(), 0, src));
+  f->source_ = std::move(source);
+  const std::uint64_t size = f->source_->size();
+  SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> head,
+                       f->source_->Read(0, std::min<std::uint64_t>(size, kSeaHeaderSize)));
   SOI_ASSIGN_OR_RETURN(SeaHeader h, ParseHeader(head, src));
   if (size != h.file_size()) {
     if (size < h.file_size()) {
@@ -520,8 +504,9 @@ Result<std::unique_ptr<SeaFile>> SeaFile::Open(const std::filesystem::path& path
     return Corrupt(src + ": " + std::to_string(size - h.file_size()) +
                    " bytes after the end the header gives (" + std::to_string(h.file_size()) + ")");
   }
-  std::vector<std::uint8_t> dir(h.file_size() - h.table_offset);
-  SOI_RETURN_IF_ERROR(PreadAll(f->fd_, dir.data(), dir.size(), h.table_offset, src));
+  // The directory is one contiguous tail: one read (one request over HTTP).
+  SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> dir,
+                       f->source_->Read(h.table_offset, h.file_size() - h.table_offset));
   const std::span<const std::uint8_t> all(dir);
   const std::size_t t = h.index_offset - h.table_offset, i = h.metadata_offset - h.index_offset;
   SOI_ASSIGN_OR_RETURN(f->dir_, SeaDirectory::Parse(h, all.subspan(0, t), all.subspan(t, i),
@@ -533,8 +518,7 @@ Result<std::vector<std::uint8_t>> SeaFile::ReadBlob(std::int32_t blob) const {
   if (blob < 0 || static_cast<std::size_t>(blob) >= dir_.blobs().size())
     return InvalidArgument(dir_.source() + ": no blob " + std::to_string(blob));
   const BlobRef& r = dir_.blobs()[static_cast<std::size_t>(blob)];
-  std::vector<std::uint8_t> out(r.size);
-  SOI_RETURN_IF_ERROR(PreadAll(fd_, out.data(), out.size(), r.offset, dir_.source()));
+  SOI_ASSIGN_OR_RETURN(std::vector<std::uint8_t> out, source_->Read(r.offset, r.size));
   SOI_RETURN_IF_ERROR(dir_.CheckBlob(blob, out));
   return out;
 }

@@ -10,7 +10,7 @@ soi_library(host_viewer
     spacetime_view.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::spacetime soi::scene soi::navspace soi::image soi::camera soi::geometry soi::core
-  PRIVATE_LIBS soi::media soi::prefetch soi::sea soi::render soi::features soi::dataset yaml-cpp PkgConfig::IMGUI SDL2::SDL2
+  PRIVATE_LIBS soi::media soi::prefetch soi::serve soi::sea soi::render soi::features soi::dataset yaml-cpp PkgConfig::IMGUI SDL2::SDL2
     OpenGL::GL Threads::Threads)
 add_library(soi::viewer ALIAS soi_host_viewer)
 # ImGui's headers are third-party: keep their warnings out of the build's errors.

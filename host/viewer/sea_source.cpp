@@ -17,12 +17,14 @@
 #include "soi/host/render/proxy_warp.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/host/render/views.hpp"
+#include "soi/host/serve/publish.hpp"
 #include "soi/host/viewer/view_source.hpp"
 
 namespace soi::viewer {
 
 struct SeaViewSource::Impl {
-  std::filesystem::path path;
+  std::string path;  // the container's path or URL
+  bool remote = false;
   SeaSourceOptions options;
   // Declared before what uses them: destroyed after.
   std::unique_ptr<prefetch::PrefetchedSea> sea;
@@ -56,7 +58,7 @@ Result<std::filesystem::path> SeaSceneFile(const sea::SeaDirectory& dir,
   return named;
 }
 
-Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem::path& path,
+Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::string& location,
                                                            const SeaSourceOptions& options) {
   if (!(options.budget_mb > 0) || !std::isfinite(options.budget_mb))
     return InvalidArgument("sea source: budget_mb must be a finite number > 0");
@@ -65,15 +67,23 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem
   if (!(options.wait_idle_s >= 0) || !std::isfinite(options.wait_idle_s))
     return InvalidArgument("sea source: wait_idle_s must be a finite number >= 0");
   auto impl = std::make_unique<Impl>();
-  impl->path = path;
   impl->options = options;
+  SOI_ASSIGN_OR_RETURN(serve::SeaLocation where, serve::OpenSeaLocation(location));
+  impl->path = where.container;
+  impl->remote = where.remote;
   prefetch::PrefetchedSeaOptions po;
   po.prefetcher.cut.budget_mb = options.budget_mb;
-  po.bytes_per_second = options.reader_mb_s > 0 ? options.reader_mb_s * 1e6 : 0;
-  SOI_ASSIGN_OR_RETURN(impl->sea, prefetch::PrefetchedSea::Open(path, po));
+  // Over HTTP the network paces the reads; a disk is modelled at the option's bandwidth.
+  po.bytes_per_second = options.reader_mb_s > 0 && !where.remote ? options.reader_mb_s * 1e6 : 0;
+  SOI_ASSIGN_OR_RETURN(impl->sea, prefetch::PrefetchedSea::Open(where.source, po));
   const sea::SeaDirectory& dir = impl->sea->directory();
+  const std::string& path = impl->path;
 
   std::filesystem::path scene_path = options.scene;
+  if (scene_path.empty()) scene_path = where.scene;
+  if (scene_path.empty() && where.remote) {
+    return NotFound(location + ": the publication has no scene.yaml; name the scene with --scene");
+  }
   if (scene_path.empty()) {
     SOI_ASSIGN_OR_RETURN(scene_path, SeaSceneFile(dir, path));
   }
@@ -81,7 +91,7 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem
 
   const std::vector<render::SourceNode>& nodes = impl->sea->all_nodes();
   if (nodes.size() < 3) {
-    return FailedPrecondition(path.string() + ": " + std::to_string(nodes.size()) +
+    return FailedPrecondition(path + ": " + std::to_string(nodes.size()) +
                               " images; the viewer needs at least 3");
   }
   impl->map.capture_points.assign(dir.image_count(), geom::Vec2d(NAN, NAN));
@@ -98,7 +108,7 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::filesystem
   impl->map.walls = impl->world.plan->walls();
   impl->hull.insert(samples);
   if (impl->hull.degenerate())
-    return FailedPrecondition(path.string() + ": the capture points are collinear; no triangle");
+    return FailedPrecondition(path + ": the capture points are collinear; no triangle");
   impl->depth = prefetch::TreeDepth(dir);
 
   prefetch::CutRendererOptions co;
@@ -217,11 +227,13 @@ ViewerPose SeaViewSource::StartPose() const {
 std::string SeaViewSource::Describe() const {
   const sea::SeaDirectory& dir = impl_->sea->directory();
   std::ostringstream s;
-  s << impl_->path.string() << ": " << impl_->sea->all_nodes().size() << " images of "
+  s << impl_->path << ": " << impl_->sea->all_nodes().size() << " images of "
     << impl_->world.scene.name << " in a tree of " << dir.nodes().size() << " nodes, depth "
     << impl_->depth << ", eye height " << impl_->eye_height << " m; the prefetcher's cut in "
     << impl_->options.budget_mb << " MB, reading at ";
-  if (impl_->options.reader_mb_s > 0) {
+  if (impl_->remote) {
+    s << "the network's speed (HTTP ranges)";
+  } else if (impl_->options.reader_mb_s > 0) {
     s << impl_->options.reader_mb_s << " MB/s";
   } else {
     s << "the disk's speed";
@@ -240,9 +252,9 @@ bool SeaViewSource::WaitIdle(double timeout_s) {
 
 Result<std::unique_ptr<ViewSource>> OpenViewSource(const std::filesystem::path& input,
                                                    const SourceOptions& options) {
-  std::error_code ec;
-  if (std::filesystem::is_regular_file(input, ec)) {
-    SOI_ASSIGN_OR_RETURN(std::unique_ptr<SeaViewSource> s, SeaViewSource::Open(input, options.sea));
+  if (serve::IsSeaLocation(input.string())) {
+    SOI_ASSIGN_OR_RETURN(std::unique_ptr<SeaViewSource> s,
+                         SeaViewSource::Open(input.string(), options.sea));
     return std::unique_ptr<ViewSource>(std::move(s));
   }
   SOI_ASSIGN_OR_RETURN(std::unique_ptr<CaptureViewSource> c,

@@ -148,7 +148,11 @@ TEST(BandwidthReader, ShortReadNamesTheFileAndByte) {
   EXPECT_NE(r.status().message().find("short read at byte " + std::to_string(size - 10)),
             std::string::npos)
       << r.status().ToString();
-  EXPECT_EQ((*reader)->bytes_read(), 10u);  // what came off the disk is counted
+  // The source counts what came off the disk and the failure; the reader paces only what it
+  // delivered (a range comes whole or not at all).
+  EXPECT_EQ((*reader)->source().stats().bytes, 10u);
+  EXPECT_EQ((*reader)->source().stats().failures, 1u);
+  EXPECT_EQ((*reader)->bytes_read(), 0u);
 }
 
 TEST(Cut, InvariantsHoldAlongAWalkAndTheBudgetIsNeverExceeded) {

@@ -46,7 +46,13 @@ class PrefetchedSea {
   static Result<std::unique_ptr<PrefetchedSea>> Open(const std::filesystem::path& path,
                                                      const PrefetchedSeaOptions& options = {},
                                                      Clock& clock = SteadyClock::Instance());
+  // The same over any byte source (a published sea over HTTP: host/serve OpenSeaSource); the
+  // container's directory and the prefetcher's blobs are read through it.
+  static Result<std::unique_ptr<PrefetchedSea>> Open(std::shared_ptr<sea::ByteSource> source,
+                                                     const PrefetchedSeaOptions& options = {},
+                                                     Clock& clock = SteadyClock::Instance());
   ~PrefetchedSea();
+  const sea::SeaFile& file() const { return *file_; }
 
   Prefetcher& prefetcher() { return *prefetcher_; }
   const Prefetcher& prefetcher() const { return *prefetcher_; }

@@ -10,7 +10,8 @@
 // the likeliest fetch node is more likely than the least likely evict node and cache space can be
 // made, evict nodes are flushed and the fetch node is loaded through a bandwidth-limited reader.
 //
-// Three layers: BandwidthReader (pread on the real file, paced by a token bucket), Cut (the two
+// Three layers: BandwidthReader (a byte source: pread on the real file or HTTP ranges, paced by a
+// token bucket), Cut (the two
 // lists, the cache and the Delaunay triangulation of the cached viewpoints; one thread), and
 // Prefetcher (Cut on its own thread, recomputing 10 to 30 times a second, with a thread-safe API
 // for the renderer).
@@ -36,6 +37,7 @@
 #include "soi/common/core/status.hpp"
 #include "soi/common/geometry/transform.hpp"
 #include "soi/common/navspace/delaunay2.hpp"
+#include "soi/host/sea/byte_source.hpp"
 
 namespace soi::prefetch {
 
@@ -124,29 +126,34 @@ double NodeProbability(const std::array<double, 4>& bounds, const ViewerState& v
 class BandwidthReader {
  public:
   struct Options {
-    double bytes_per_second = 40e6;  // <= 0: unlimited
+    double bytes_per_second = 40e6;  // <= 0: unlimited (a network source paces itself)
     bool advance_clock = false;      // requires a ManualClock
   };
+  // A local file (pread).
   static Result<std::unique_ptr<BandwidthReader>> Open(const std::filesystem::path& path,
                                                        Options options, Clock& clock);
-  ~BandwidthReader();
+  // Any byte source (host/serve's HTTP source for a published sea), shared with its SeaFile.
+  static Result<std::unique_ptr<BandwidthReader>> Create(std::shared_ptr<sea::ByteSource> source,
+                                                         Options options, Clock& clock);
   BandwidthReader(const BandwidthReader&) = delete;
   BandwidthReader& operator=(const BandwidthReader&) = delete;
 
-  // Reads exactly size bytes at offset; a short read is kCorrupt naming the file, offset and
+  // Reads exactly size bytes at offset; a short read is kCorrupt naming the source, offset and
   // what was expected.
   Result<std::vector<std::uint8_t>> Read(std::uint64_t offset, std::uint64_t size);
+  // Several ranges in one go (merged into fewer requests where the source prefers batches).
+  Result<std::vector<std::vector<std::uint8_t>>> ReadMany(std::span<const sea::ByteRange> ranges);
   std::uint64_t bytes_read() const;
-  std::uint64_t file_size() const { return file_size_; }
-  const std::filesystem::path& path() const { return path_; }
+  std::uint64_t file_size() const { return source_->size(); }
+  const std::string& name() const { return source_->name(); }
+  sea::ByteSource& source() { return *source_; }
   double busy_seconds() const;  // time the reads were paced to take
 
  private:
-  BandwidthReader(std::filesystem::path path, int fd, std::uint64_t file_size, Options options,
-                  Clock& clock);
-  std::filesystem::path path_;
-  int fd_ = -1;
-  std::uint64_t file_size_ = 0;
+  BandwidthReader(std::shared_ptr<sea::ByteSource> source, Options options, Clock& clock)
+      : source_(std::move(source)), options_(options), clock_(clock) {}
+  void Pace(std::uint64_t bytes);
+  std::shared_ptr<sea::ByteSource> source_;
   Options options_;
   Clock& clock_;
   mutable std::mutex mutex_;
@@ -234,6 +241,9 @@ class Cut {
   };
   std::optional<StepPlan> Plan(const InFlight* in_flight = nullptr) const;
   Result<DecodedImage> Fetch(const StepPlan& plan) const;
+  // Several plans' fetches with one gathered read (ByteSource::ReadRanges: adjacent blobs in one
+  // request), each decoded; one result a plan, in order.
+  std::vector<Result<DecodedImage>> FetchMany(std::span<const StepPlan> plans) const;
   bool Commit(const StepPlan& plan, Result<DecodedImage> image);
   // Plan, Fetch and Commit in one go; false when there was nothing to do or the swap failed.
   bool Step();
@@ -273,6 +283,8 @@ class Cut {
   Cut(PrefetchTree tree, BandwidthReader& reader, DecodeFn decode, CutOptions options,
       Clock& clock);
   std::size_t Index(std::int32_t node) const;
+  Status CheckFetchable(const StepPlan& plan) const;
+  Result<DecodedImage> Decode(const StepPlan& plan, std::span<const std::uint8_t> bytes) const;
   void Cache(std::int32_t node, DecodedImage image);
   void Evict(std::int32_t node);
   void Relist(std::int32_t node);
@@ -305,6 +317,9 @@ struct PrefetcherOptions {
   // probabilities): decoding, not the disk, bounds how fast the cut follows a viewer, and a
   // residual's decode (the proxy warp) is single-threaded.
   int fetch_threads = 2;
+  // Nodes one fetch thread plans and reads together when its source prefers batches (HTTP:
+  // one request for adjacent blobs, fewer round trips); 1 for a file whatever this says.
+  int batch_nodes = 4;
   Status Validate() const;
 };
 

@@ -28,6 +28,7 @@
 
 #include "soi/common/core/status.hpp"
 #include "soi/common/geometry/transform.hpp"
+#include "soi/host/sea/byte_source.hpp"
 #include "soi/host/sea/codec.hpp"
 #include "soi/host/sea/predictor.hpp"
 #include "soi/host/sea/tree.hpp"
@@ -112,20 +113,25 @@ class SeaDirectory {
   std::string source_;
 };
 
-// Reads blobs of one container file (pread). Open validates header and directory.
+// Reads blobs of one container through a byte source (a file's pread, or HTTP ranges through
+// host/serve). Open validates header and directory, reading the header and then the directory
+// (table, index, metadata: the file's contiguous tail) in one read each.
 class SeaFile {
  public:
   static Result<std::unique_ptr<SeaFile>> Open(const std::filesystem::path& path);
-  ~SeaFile();
+  static Result<std::unique_ptr<SeaFile>> Open(std::shared_ptr<ByteSource> source);
+  ~SeaFile() = default;
   SeaFile(const SeaFile&) = delete;
   SeaFile& operator=(const SeaFile&) = delete;
   const SeaDirectory& directory() const { return dir_; }
+  // The source it reads (shared: a prefetcher reads the blobs through the same one).
+  const std::shared_ptr<ByteSource>& source() const { return source_; }
   // Blob `blob`'s bytes, checked against its CRC32C.
   Result<std::vector<std::uint8_t>> ReadBlob(std::int32_t blob) const;
 
  private:
   SeaFile() = default;
-  int fd_ = -1;
+  std::shared_ptr<ByteSource> source_;
   SeaDirectory dir_;
 };
 

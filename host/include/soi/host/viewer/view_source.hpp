@@ -164,7 +164,9 @@ class SeaViewSource final : public ViewSource {
   // Errors name the file and field: a broken container (header, directory, metadata), no scene
   // (metadata source.scene_file missing: --scene), a scene without walkable region, fewer than 3
   // images, an invalid option.
-  static Result<std::unique_ptr<SeaViewSource>> Open(const std::filesystem::path& sea,
+  // `sea`: a container, a published directory, or a URL of either (host/serve
+  // OpenSeaLocation); a publication's scene.yaml is the scene unless options.scene names one.
+  static Result<std::unique_ptr<SeaViewSource>> Open(const std::string& sea,
                                                      const SeaSourceOptions& options = {});
   ~SeaViewSource() override;
 
@@ -197,8 +199,8 @@ class SeaViewSource final : public ViewSource {
 Result<std::filesystem::path> SeaSceneFile(const sea::SeaDirectory& directory,
                                            const std::filesystem::path& sea_path);
 
-// The source for `soi walk INPUT`: a regular file is a sea container, anything else a run or a
-// capture dataset.
+// The source for `soi walk INPUT`: a sea (a container file, a published directory with sea.json,
+// an http(s) URL), else a run or a capture dataset.
 struct SourceOptions {
   CaptureSourceOptions capture;
   SeaSourceOptions sea;
