@@ -103,9 +103,11 @@ Reply Perform(CURL* curl, const std::string& url, const HttpOptions& o, const st
   return reply;
 }
 
+// Worth another try: a busy or failing server (its error page may be cut short by the range's
+// size limit), or a connection that broke without a reply that explains it.
 bool Transient(const Reply& r) {
-  if (r.curl != CURLE_OK) return !r.overflow;
-  return r.status == 408 || r.status == 429 || (r.status >= 500 && r.status <= 599);
+  if (r.status == 408 || r.status == 429 || (r.status >= 500 && r.status <= 599)) return true;
+  return r.curl != CURLE_OK && !r.overflow && r.status != 404 && r.status != 412;
 }
 
 std::string Describe(const Reply& r) {
@@ -277,17 +279,17 @@ Result<std::vector<std::uint8_t>> HttpSource::Fetch(std::uint64_t offset, std::u
   if (r.curl == CURLE_OK && r.status == 206 && defect.empty()) {
     pool_->bytes += size;
     return std::vector<std::uint8_t>(r.body.begin(), r.body.end());
+  } else if (r.status == 404) {  // (an error page longer than the range stops early: overflow)
+    failed = NotFound(where + ": not found (HTTP 404): the sea is gone from the server");
+  } else if (r.status == 412) {
+    failed = FailedPrecondition(where + ": the sea changed on the server (ETag is no longer " +
+                                etag_ + "); open it again");
+  } else if (r.status == 200) {
+    failed = Corrupt(where + ": the server answered the range with the whole file (HTTP 200)");
   } else if (r.overflow) {
     failed = Corrupt(where + ": the server sent more bytes than the range holds");
   } else if (r.curl == CURLE_OK && r.status == 206) {
     failed = Corrupt(where + ": " + defect + tries);
-  } else if (r.curl == CURLE_OK && r.status == 404) {
-    failed = NotFound(where + ": not found (HTTP 404): the sea is gone from the server");
-  } else if (r.curl == CURLE_OK && r.status == 412) {
-    failed = FailedPrecondition(where + ": the sea changed on the server (ETag is no longer " +
-                                etag_ + "); open it again");
-  } else if (r.curl == CURLE_OK && r.status == 200) {
-    failed = Corrupt(where + ": the server answered the range with the whole file (HTTP 200)");
   } else if (r.curl == CURLE_OK && !Transient(r)) {
     failed = Corrupt(where + ": HTTP " + std::to_string(r.status) + ", expected 206");
   } else {

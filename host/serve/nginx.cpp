@@ -272,9 +272,16 @@ int NginxServer::Wait(const volatile bool* stop) {
 }
 
 Result<AccessLogSummary> ReadAccessLog(const fs::path& path, std::uint64_t from_byte) {
-  std::ifstream in(path);
+  std::ifstream in(path, std::ios::binary);
   if (!in) return NotFound("access log " + path.string() + ": cannot be read");
   in.seekg(static_cast<std::streamoff>(from_byte));
+  std::ostringstream text;
+  text << in.rdbuf();
+  return ParseAccessLog(text.str());
+}
+
+AccessLogSummary ParseAccessLog(std::string_view text) {
+  std::istringstream in{std::string(text)};
   AccessLogSummary s;
   std::set<std::uint64_t> connections;
   bool first = true;

@@ -74,6 +74,14 @@ Result<bool> PlaceContainer(const fs::path& from, const fs::path& to, bool copy)
     fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
     if (ec) return IoError("copying " + from.string() + " to " + tmp.string() + ": " + ec.message());
   }
+  // A web server's ETag is typically the mtime in seconds and the size (nginx's is): a new
+  // container of the old one's size published within the same second would look unchanged to
+  // a walker holding the old ETag, so its mtime moves past the old one's.
+  if (fs::exists(to, ec) && fs::file_size(to, ec) == fs::file_size(tmp, ec)) {
+    const auto old_time = fs::last_write_time(to, ec);
+    if (!ec && fs::last_write_time(tmp, ec) < old_time + std::chrono::seconds(1))
+      fs::last_write_time(tmp, old_time + std::chrono::seconds(1), ec);
+  }
   fs::rename(tmp, to, ec);
   if (ec) return IoError("renaming " + tmp.string() + " to " + to.string() + ": " + ec.message());
   return linked;
@@ -128,6 +136,7 @@ std::string Trim(std::string url) {
 
 }  // namespace
 
+namespace {
 Status CheckManifest(const nlohmann::json& m, const std::string& source) {
   if (!m.is_object()) return Corrupt(source + ": expected a JSON object");
   if (!m.contains("format") || m["format"] != kManifestFormat)
@@ -147,6 +156,14 @@ Status CheckManifest(const nlohmann::json& m, const std::string& source) {
       return Corrupt(source + ": scene: expected a plain file name or null");
   }
   return Status::Ok();
+}
+}  // namespace
+
+Result<nlohmann::json> ParseManifest(std::string_view text, const std::string& source) {
+  nlohmann::json m = nlohmann::json::parse(text, nullptr, /*allow_exceptions=*/false);
+  if (m.is_discarded()) return Corrupt(source + ": not JSON");
+  SOI_RETURN_IF_ERROR(CheckManifest(m, source));
+  return m;
 }
 
 Result<PublishSummary> Publish(const fs::path& container, const fs::path& dir,
@@ -259,12 +276,7 @@ Result<SeaLocation> OpenSeaLocation(const std::string& location, const HttpOptio
                     text.status().message() +
                         "; expected a published sea there (soi sea publish) or a .soi container");
     }
-    try {
-      out.manifest = nlohmann::json::parse(*text);
-    } catch (const nlohmann::json::exception& e) {
-      return Corrupt(manifest_source + ": not JSON: " + e.what());
-    }
-    SOI_RETURN_IF_ERROR(CheckManifest(out.manifest, manifest_source));
+    SOI_ASSIGN_OR_RETURN(out.manifest, ParseManifest(*text, manifest_source));
     out.container = base + "/" + out.manifest["container"].get<std::string>();
     if (out.manifest.contains("scene") && out.manifest["scene"].is_string()) {
       const std::string scene_name = out.manifest["scene"].get<std::string>();

@@ -10,6 +10,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <string_view>
 
 #include "soi/common/core/status.hpp"
 
@@ -80,5 +81,7 @@ struct AccessLogSummary {
 // Lines before `from_byte` are skipped (a log that several runs appended to).
 Result<AccessLogSummary> ReadAccessLog(const std::filesystem::path& path,
                                        std::uint64_t from_byte = 0);
+// The same over the log's text; a line not in the format counts as malformed, never fails.
+AccessLogSummary ParseAccessLog(std::string_view text);
 
 }  // namespace soi::serve

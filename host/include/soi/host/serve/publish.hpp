@@ -20,6 +20,7 @@
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 
 #include "soi/common/core/status.hpp"
 #include "soi/host/sea/byte_source.hpp"
@@ -53,9 +54,9 @@ struct PublishSummary {
 Result<PublishSummary> Publish(const std::filesystem::path& container,
                                const std::filesystem::path& dir, const PublishOptions& options = {});
 
-// Checks a manifest's fields (format, version, container name without a path, size); names the
-// field that is wrong.
-Status CheckManifest(const nlohmann::json& manifest, const std::string& source);
+// Parses a manifest (sea.json) and checks its fields (format, version, container name without a
+// path, size, scene); errors name `source` and the field that is wrong.
+Result<nlohmann::json> ParseManifest(std::string_view text, const std::string& source);
 
 struct SeaLocation {
   std::shared_ptr<sea::ByteSource> source;
