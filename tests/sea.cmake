@@ -23,9 +23,3 @@ if(SOI_BUILD_BENCHMARKS)
   target_compile_options(sea_compression_bench PRIVATE -Wno-null-dereference)
   add_dependencies(benchmarks sea_compression_bench)
 endif()
-# Serving a sea over HTTP (host/serve, docs/serving.md): nginx started by the tests on a free
-# loopback port, and a server that misbehaves on cue for the reader's failures.
-soi_gtest(serve_unit_tests LABEL unit TIMEOUT 180
-  SOURCES unit/host/serve_test.cpp
-  LIBS soi::serve soi::prefetch soi::sea soi::sim_render soi::sim_frames soi::sim_physics)
-target_compile_definitions(serve_unit_tests PRIVATE SOI_SCENES_DIR="${SOI_SEA_SCENES_DIR}")

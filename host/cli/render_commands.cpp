@@ -4,10 +4,11 @@
 // truth.csv] [--scene SCENE] [--step M] [--truth]`: novel views along a path
 // (docs/reconstruction.md), as numbered PNGs, frames.json and an HTML page showing them.
 // SEA.soi (from `soi compress`; or a published sea, its directory or URL: docs/serving.md) is
-// read through the prefetcher's cut over a bandwidth-limited reader (HTTP ranges for a URL), each frame waiting for the cut to catch up (docs/prefetching.md); RUN is a capture
-// dataset read directly. --truth also renders the simulator's true image of every frame and
-// scores the reconstruction against it. The work is host/novel_view's controller; this parses
-// the flags, hands it the truth (the log's poses, the simulator's truth renderer) and prints.
+// read through the prefetcher's cut over a bandwidth-limited reader (HTTP ranges for a URL), each
+// frame waiting for the cut to catch up (docs/prefetching.md); RUN is a capture dataset read
+// directly. --truth also renders the simulator's true image of every frame and scores the
+// reconstruction against it. The work is host/novel_view's controller; this parses the flags, hands
+// it the truth (the log's poses, the simulator's truth renderer) and prints.
 #include <cmath>
 #include <cstdio>
 #include <memory>

@@ -34,8 +34,8 @@ void RunPublish(const PublishArgs& a) {
   o.verify_blobs = !a.no_verify;
   auto s = serve::Publish(a.sea, a.dir, o);
   if (!s.ok()) Fail("sea publish", ExitCodeFor(s.status()), s.status().ToString());
-  std::printf("published %s in %s: %zu images, %zu nodes, %.2f MB (%s), sha256 %s\n",
-              a.sea.c_str(), a.dir.c_str(), s->images, s->nodes, static_cast<double>(s->bytes) / 1e6,
+  std::printf("published %s in %s: %zu images, %zu nodes, %.2f MB (%s), sha256 %s\n", a.sea.c_str(),
+              a.dir.c_str(), s->images, s->nodes, static_cast<double>(s->bytes) / 1e6,
               s->linked ? "hard link" : "copy", s->sha256.substr(0, 16).c_str());
   std::printf("  manifest %s; scene %s\n", s->manifest.c_str(),
               s->scene.empty() ? "none (walkers name one with --scene)" : s->scene.c_str());
@@ -76,7 +76,8 @@ void RunServe(const ServeArgs& a) {
   ::signal(SIGTERM, OnSignal);
   std::printf("nginx (pid %d, %d workers) serves %s; logs in %s\n", (*server)->pid(), a.workers,
               a.root.c_str(), (o.prefix / "logs").c_str());
-  for (const std::string& s : seas) std::printf("  soi walk %s/%s\n", (*server)->url().c_str(), s.c_str());
+  for (const std::string& s : seas)
+    std::printf("  soi walk %s/%s\n", (*server)->url().c_str(), s.c_str());
   std::printf("Ctrl-C stops it.\n");
   std::fflush(stdout);
   const int status = (*server)->Wait(&g_stop);
@@ -105,7 +106,8 @@ void RegisterServeCommands(CLI::App& app) {
   srv->add_option("--port", s->port, "TCP port (0: a free one)")->check(CLI::Range(0, 65535));
   srv->add_option("--listen", s->listen, "IPv4 address to listen on");
   srv->add_option("--workers", s->workers, "nginx worker processes")->check(CLI::Range(1, 64));
-  srv->add_option("--work", s->work, "nginx's working directory (config, logs; default: a temp dir)");
+  srv->add_option("--work", s->work,
+                  "nginx's working directory (config, logs; default: a temp dir)");
   srv->callback([s] { RunServe(*s); });
 }
 

@@ -26,11 +26,11 @@
 #include "soi/common/scene/find.hpp"
 #include "soi/host/features/features_file.hpp"
 #include "soi/host/prefetch/prefetch_source.hpp"
-#include "soi/host/serve/publish.hpp"
 #include "soi/host/render/path_file.hpp"
 #include "soi/host/render/renderer.hpp"
 #include "soi/host/render/views.hpp"
 #include "soi/host/report/html.hpp"
+#include "soi/host/serve/publish.hpp"
 
 namespace soi::novel_view {
 namespace {

@@ -497,9 +497,10 @@ std::vector<Result<DecodedImage>> Cut::FetchMany(std::span<const StepPlan> plans
   auto bytes = reader_.ReadMany(ranges);
   for (std::size_t r = 0; r < which.size(); ++r) {
     const StepPlan& plan = plans[which[r]];
-    out[which[r]] = bytes.ok() ? Decode(plan, (*bytes)[r])
-                               : Result<DecodedImage>(bytes.status().WithContext(
-                                     "node " + std::to_string(plan.node)));
+    out[which[r]] =
+        bytes.ok()
+            ? Decode(plan, (*bytes)[r])
+            : Result<DecodedImage>(bytes.status().WithContext("node " + std::to_string(plan.node)));
   }
   return out;
 }

@@ -26,7 +26,7 @@ struct Reply {
   std::string curl_error;
   long status = 0;
   std::string body;
-  bool overflow = false;  // the body went past what was asked for
+  bool overflow = false;                       // the body went past what was asked for
   std::map<std::string, std::string> headers;  // lower-case names
   curl_off_t content_length = -1;
 };
@@ -175,7 +175,6 @@ struct HttpSource::Pool {
     cv.notify_one();
   }
 };
-
 
 Result<std::string> HttpGet(const std::string& url, const HttpOptions& options,
                             std::uint64_t max_bytes) {
@@ -342,8 +341,8 @@ Result<std::vector<std::vector<std::uint8_t>>> HttpSource::ReadRanges(
 }
 
 sea::ByteSourceStats HttpSource::stats() const {
-  return {pool_->bytes.load(), pool_->requests.load(), pool_->ranges.load(),
-          pool_->retries.load(), pool_->failures.load()};
+  return {pool_->bytes.load(), pool_->requests.load(), pool_->ranges.load(), pool_->retries.load(),
+          pool_->failures.load()};
 }
 
 }  // namespace soi::serve

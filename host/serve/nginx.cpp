@@ -175,8 +175,8 @@ Result<std::unique_ptr<NginxServer>> NginxServer::Start(const NginxOptions& opti
       if (!out) return IoError("writing " + conf.string());
     }
     const std::string out_log = (prefix / "logs" / "stderr.log").string();
-    std::vector<std::string> args{exe.string(), "-p",          prefix.string(), "-c",
-                                  conf.string(), "-e",         s->error_log_.string()};
+    std::vector<std::string> args{exe.string(),  "-p", prefix.string(),       "-c",
+                                  conf.string(), "-e", s->error_log_.string()};
     std::vector<char*> argv;
     for (std::string& a : args) argv.push_back(a.data());
     argv.push_back(nullptr);

@@ -29,7 +29,8 @@ Result<std::string> Sha256OfFile(const fs::path& path) {
   std::vector<char> buf(1 << 20);
   while (in) {
     in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    if (in.gcount() > 0) EVP_DigestUpdate(ctx.get(), buf.data(), static_cast<std::size_t>(in.gcount()));
+    if (in.gcount() > 0)
+      EVP_DigestUpdate(ctx.get(), buf.data(), static_cast<std::size_t>(in.gcount()));
   }
   if (in.bad()) return IoError("reading " + path.string() + " failed");
   std::array<unsigned char, EVP_MAX_MD_SIZE> md{};
@@ -72,7 +73,8 @@ Result<bool> PlaceContainer(const fs::path& from, const fs::path& to, bool copy)
   }
   if (!linked) {
     fs::copy_file(from, tmp, fs::copy_options::overwrite_existing, ec);
-    if (ec) return IoError("copying " + from.string() + " to " + tmp.string() + ": " + ec.message());
+    if (ec)
+      return IoError("copying " + from.string() + " to " + tmp.string() + ": " + ec.message());
   }
   // A web server's ETag is typically the mtime in seconds and the size (nginx's is): a new
   // container of the old one's size published within the same second would look unchanged to
@@ -204,10 +206,9 @@ Result<PublishSummary> Publish(const fs::path& container, const fs::path& dir,
   }
 
   const sea::SeaHeader& h = d.header();
-  double bounds[4] = {std::numeric_limits<double>::infinity(),
-                      std::numeric_limits<double>::infinity(),
-                      -std::numeric_limits<double>::infinity(),
-                      -std::numeric_limits<double>::infinity()};
+  double bounds[4] = {
+      std::numeric_limits<double>::infinity(), std::numeric_limits<double>::infinity(),
+      -std::numeric_limits<double>::infinity(), -std::numeric_limits<double>::infinity()};
   for (const sea::SeaNode& n : d.nodes()) {
     bounds[0] = std::min(bounds[0], n.tree.position.x());
     bounds[1] = std::min(bounds[1], n.tree.position.y());

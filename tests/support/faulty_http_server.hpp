@@ -34,8 +34,8 @@ class FaultyHttpServer {
   enum class Kind { kGood, kStatus, kWholeFile, kTruncate, kStall, kWrongRange, kNoRanges };
   struct Reply {
     Kind kind = Kind::kGood;
-    int status = 503;           // kStatus
-    double stall_s = 30;        // kStall: headers sent, then nothing for this long
+    int status = 503;     // kStatus
+    double stall_s = 30;  // kStall: headers sent, then nothing for this long
   };
   using Script = std::function<Reply(const Request&)>;
 
@@ -139,8 +139,8 @@ class FaultyHttpServer {
       const std::string size = std::to_string(content_.size());
       const std::string etag = "\"test-etag\"";
       const bool ranges = reply.kind != Kind::kNoRanges;
-      std::string common = "ETag: " + etag + "\r\n" +
-                           (ranges ? "Accept-Ranges: bytes\r\n" : "") + "Connection: keep-alive\r\n";
+      std::string common = "ETag: " + etag + "\r\n" + (ranges ? "Accept-Ranges: bytes\r\n" : "") +
+                           "Connection: keep-alive\r\n";
       if (reply.kind == Kind::kStatus) {
         Send(fd, "HTTP/1.1 " + std::to_string(reply.status) + " Test\r\n" + common +
                      "Content-Length: 0\r\n\r\n");
@@ -151,8 +151,8 @@ class FaultyHttpServer {
         continue;
       }
       if (!r.has_range || reply.kind == Kind::kWholeFile || reply.kind == Kind::kNoRanges) {
-        Send(fd, "HTTP/1.1 200 OK\r\n" + common + "Content-Length: " + size + "\r\n\r\n" +
-                     content_);
+        Send(fd,
+             "HTTP/1.1 200 OK\r\n" + common + "Content-Length: " + size + "\r\n\r\n" + content_);
         continue;
       }
       const std::uint64_t last = std::min<std::uint64_t>(r.last, content_.size() - 1);
@@ -169,8 +169,8 @@ class FaultyHttpServer {
       }
       if (reply.kind == Kind::kStall) {
         Send(fd, h);
-        const auto until = std::chrono::steady_clock::now() +
-                           std::chrono::duration<double>(reply.stall_s);
+        const auto until =
+            std::chrono::steady_clock::now() + std::chrono::duration<double>(reply.stall_s);
         while (!stop_ && std::chrono::steady_clock::now() < until)
           std::this_thread::sleep_for(std::chrono::milliseconds(20));
         break;

@@ -206,8 +206,10 @@ TEST_F(Served, TheCutOverHttpIsTheCutOverTheFile) {
   // nodes of equal probability at the budget's edge; the viewer's triangle may not.
   auto rl = (*remote)->prefetcher().NewLocator();
   auto ll = (*local)->prefetcher().NewLocator();
-  const prefetch::Surrounding rs = (*remote)->prefetcher().Acquire(v.position, rl.get()).surrounding();
-  const prefetch::Surrounding ls = (*local)->prefetcher().Acquire(v.position, ll.get()).surrounding();
+  const prefetch::Surrounding rs =
+      (*remote)->prefetcher().Acquire(v.position, rl.get()).surrounding();
+  const prefetch::Surrounding ls =
+      (*local)->prefetcher().Acquire(v.position, ll.get()).surrounding();
   ASSERT_TRUE(rs.inside && ls.inside);
   EXPECT_EQ(std::set<std::uint32_t>(rs.images.begin(), rs.images.end()),
             std::set<std::uint32_t>(ls.images.begin(), ls.images.end()));
@@ -222,7 +224,9 @@ TEST_F(Served, TheCutOverHttpIsTheCutOverTheFile) {
     const auto* ib = static_cast<const image::Image*>(b.get());
     ASSERT_EQ(ia->stride() * static_cast<std::size_t>(ia->height()),
               ib->stride() * static_cast<std::size_t>(ib->height()));
-    EXPECT_EQ(std::memcmp(ia->data(), ib->data(), ia->stride() * static_cast<std::size_t>(ia->height())), 0)
+    EXPECT_EQ(
+        std::memcmp(ia->data(), ib->data(), ia->stride() * static_cast<std::size_t>(ia->height())),
+        0)
         << "node " << n;
   }
 }
@@ -443,8 +447,7 @@ TEST(Manifest, EachBrokenFieldIsNamed) {
   const std::vector<std::pair<std::string, std::string>> cases = {
       {"{", "not JSON"},
       {R"({"format":"x","version":1,"container":"sea.soi","size":1})", "format"},
-      {R"({"format":"soi-sea-publication","version":2,"container":"sea.soi","size":1})",
-       "version"},
+      {R"({"format":"soi-sea-publication","version":2,"container":"sea.soi","size":1})", "version"},
       {R"({"format":"soi-sea-publication","version":1,"container":"../x.soi","size":1})",
        "container"},
       {R"({"format":"soi-sea-publication","version":1,"container":"sea.soi","size":-1})", "size"},

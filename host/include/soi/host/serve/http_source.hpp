@@ -34,10 +34,10 @@ struct HttpOptions {
   // retried): a stalled server, not a slow one, is the failure.
   double low_speed_s = 5;
   long low_speed_bytes_per_s = 1024;
-  double timeout_s = 30;  // the whole of one request, at most
-  int retries = 3;        // after the first try
-  double backoff_s = 0.05;  // before the first retry; doubled each time
-  int max_in_flight = 4;    // concurrent requests (and pooled connections)
+  double timeout_s = 30;                  // the whole of one request, at most
+  int retries = 3;                        // after the first try
+  double backoff_s = 0.05;                // before the first retry; doubled each time
+  int max_in_flight = 4;                  // concurrent requests (and pooled connections)
   std::uint64_t merge_gap_bytes = 16384;  // ranges this close share one request
   std::uint64_t max_merged_bytes = 8u << 20;
   Status Validate() const;

@@ -23,8 +23,8 @@ struct NginxOptions {
   std::filesystem::path root;    // the directory with the published seas
   std::filesystem::path prefix;  // nginx's working directory: config, pid, logs, temp files
   std::string listen_address = "127.0.0.1";
-  int port = 0;     // 0: a free port on listen_address
-  int workers = 1;  // worker processes (the load test's server: 2 cores, so 2)
+  int port = 0;                 // 0: a free port on listen_address
+  int workers = 1;              // worker processes (the load test's server: 2 cores, so 2)
   std::filesystem::path nginx;  // empty: `nginx` on PATH, then /usr/sbin/nginx
   Status Validate() const;
 };
@@ -69,8 +69,8 @@ class NginxServer {
 // The soi_sea access log summed up (the server's side of a load test).
 struct AccessLogSummary {
   std::uint64_t requests = 0;
-  std::uint64_t ranged = 0;       // requests with a Range header
-  std::uint64_t bytes_sent = 0;   // headers included
+  std::uint64_t ranged = 0;      // requests with a Range header
+  std::uint64_t bytes_sent = 0;  // headers included
   std::uint64_t body_bytes = 0;
   std::map<int, std::uint64_t> by_status;
   double first_s = 0, last_s = 0;  // $msec of the first and last request

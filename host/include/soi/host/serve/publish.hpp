@@ -38,8 +38,8 @@ struct PublishOptions {
   // The scene to publish beside the container; empty: the container's metadata source.scene_file
   // when that file exists (absolute, as written, or beside the container), else none.
   std::filesystem::path scene;
-  bool copy = false;           // always copy the container (never a hard link)
-  bool verify_blobs = true;    // check every blob's CRC32C before publishing
+  bool copy = false;         // always copy the container (never a hard link)
+  bool verify_blobs = true;  // check every blob's CRC32C before publishing
 };
 
 struct PublishSummary {
@@ -52,7 +52,8 @@ struct PublishSummary {
 
 // Errors name the container (its validation), the scene, or the file that could not be written.
 Result<PublishSummary> Publish(const std::filesystem::path& container,
-                               const std::filesystem::path& dir, const PublishOptions& options = {});
+                               const std::filesystem::path& dir,
+                               const PublishOptions& options = {});
 
 // Parses a manifest (sea.json) and checks its fields (format, version, container name without a
 // path, size, scene); errors name `source` and the field that is wrong.
