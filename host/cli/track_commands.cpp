@@ -16,7 +16,8 @@ namespace soi::cli {
 namespace {
 
 struct TrackArgs {
-  std::string dir, out, merge = "per-tag";
+  std::string dir, out, merge = "per-tag", records, part;
+  std::vector<std::string> from_parts;
   int threads = 2;
   double decimation = 1.0;
   float min_margin = 25.0f;
@@ -38,12 +39,50 @@ void RunTrack(const TrackArgs& a) {
     Fail(kCommand, kExitCannotOpen, "cannot open " + a.dir + ": " + reader.status().ToString());
   const std::filesystem::path out =
       a.out.empty() ? track::DefaultDetectionsPath(a.dir) : std::filesystem::path(a.out);
-  ProgressReporter progress("track", static_cast<std::int64_t>((*reader)->frame_count()));
-  o.progress = [&](std::uint64_t done, std::uint64_t) {
-    progress.Set(static_cast<std::int64_t>(done));
-  };
-  auto run = track::TrackDataset(**reader, o);
-  progress.Finish();
+  const std::size_t n = (*reader)->frame_count();
+  if (!a.part.empty()) {  // one work unit: records [begin, end) to a part file
+    std::size_t begin = 0, end = n;
+    const auto colon = a.records.find(':');
+    try {
+      if (colon == std::string::npos) throw std::invalid_argument(a.records);
+      begin = std::stoul(a.records.substr(0, colon));
+      end = colon + 1 < a.records.size() ? std::stoul(a.records.substr(colon + 1)) : n;
+    } catch (const std::exception&) {
+      Fail(kCommand, kExitUsage,
+           "--records '" + a.records + "': expected BEGIN:END (record indices)");
+    }
+    ProgressReporter progress("track records",
+                              static_cast<std::int64_t>(end > begin ? end - begin : 0));
+    o.progress = [&](std::uint64_t done, std::uint64_t) {
+      progress.Set(static_cast<std::int64_t>(done));
+    };
+    auto frames = track::DetectRecords(**reader, o, begin, end);
+    progress.Finish();
+    if (!frames.ok()) Fail(kCommand, ExitCodeFor(frames.status()), frames.status().ToString());
+    // The families as the full run's file names them: the part is read back against them.
+    auto families = track::ReadTrackFamilies(**reader);
+    if (!families.ok()) Fail(kCommand, kExitCannotOpen, families.status().ToString());
+    const std::string text =
+        track::TrackPartToJson(**reader, *frames, begin, end, *families).dump(1) + "\n";
+    if (const Status w = report::WriteTextFile(a.part, text); !w.ok())
+      Fail(kCommand, kExitOutputError, w.ToString());
+    std::printf("records %zu:%zu of %zu -> %s\n", begin, end, n, a.part.c_str());
+    return;
+  }
+  Result<track::TrackRun> run = Internal("track: no run");
+  if (!a.from_parts.empty()) {  // the work units' parts assembled into the run's file
+    std::vector<std::filesystem::path> parts(a.from_parts.begin(), a.from_parts.end());
+    auto frames = track::ReadTrackParts(**reader, parts);
+    if (!frames.ok()) Fail(kCommand, ExitCodeFor(frames.status()), frames.status().ToString());
+    run = track::AssembleTrackRun(**reader, std::move(*frames), o.merge);
+  } else {
+    ProgressReporter progress("track", static_cast<std::int64_t>(n));
+    o.progress = [&](std::uint64_t done, std::uint64_t) {
+      progress.Set(static_cast<std::int64_t>(done));
+    };
+    run = track::TrackDataset(**reader, o);
+    progress.Finish();
+  }
   if (!run.ok()) Fail(kCommand, kExitCannotOpen, run.status().ToString());
   const track::TrackSummary& s = run->summary;
   const track::CornerAgreement& ag = s.agreement;
@@ -91,6 +130,12 @@ void RegisterTrackCommands(CLI::App& app) {
   t->add_option("--min-margin", a->min_margin, "Least decision margin accepted")
       ->check(CLI::NonNegativeNumber);
   t->add_option("--merge", a->merge, "per-tag (default) or per-frame");
+  t->add_option("--records", a->records,
+                "BEGIN:END: only these record indices (with --part: one work unit of soi batch)");
+  t->add_option("--part", a->part, "write the offline results of --records to this part file");
+  t->add_option("--from-parts", a->from_parts,
+                "assemble the detections file from these part files instead of detecting")
+      ->excludes("--part");
   t->callback([a] { RunTrack(*a); });
 }
 

@@ -5,8 +5,8 @@
 soi_library(host_track_file
   SOURCES detections_file.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
-  PUBLIC_LIBS soi::dataset soi::core
-  PRIVATE_LIBS nlohmann_json::nlohmann_json fmt::fmt)
+  PUBLIC_LIBS soi::dataset soi::core nlohmann_json::nlohmann_json
+  PRIVATE_LIBS fmt::fmt)
 add_library(soi::track_file ALIAS soi_host_track_file)
 soi_library(host_track
   SOURCES offline_tracker.cpp

@@ -9,6 +9,53 @@
 
 namespace soi::track {
 
+Result<dataset::FiducialDetection> ParseDetection(const nlohmann::json& d, std::size_t families,
+                                                  const std::string& dw) {
+  if (!d.is_object()) return ParseError(dw + ": expected an object");
+  dataset::FiducialDetection det;
+  if (!d.contains("family_id") || !d["family_id"].is_number_unsigned() ||
+      d["family_id"].get<std::uint64_t>() >= families) {
+    return ParseError(fmt::format("{}.family_id: expected an index below {}", dw, families));
+  }
+  det.family_id = static_cast<std::uint16_t>(d["family_id"].get<std::uint64_t>());
+  if (!d.contains("id") || !d["id"].is_number_unsigned() ||
+      d["id"].get<std::uint64_t>() > 0xffffffffu) {
+    return ParseError(dw + ".id: expected a tag id");
+  }
+  det.tag_id = static_cast<std::uint32_t>(d["id"].get<std::uint64_t>());
+  const auto floats = [&](const char* name, std::size_t count, float* dst) -> Status {
+    if (!d.contains(name) || !d[name].is_array() || d[name].size() != count) {
+      return ParseError(fmt::format("{}.{}: expected {} finite numbers", dw, name, count));
+    }
+    for (std::size_t c = 0; c < count; ++c) {
+      const nlohmann::json& v = d[name][c];
+      if (!v.is_number() || !std::isfinite(v.get<double>()) || std::abs(v.get<double>()) > 1e9) {
+        return ParseError(fmt::format("{}.{}[{}]: expected a finite number", dw, name, c));
+      }
+      dst[c] = static_cast<float>(v.get<double>());
+    }
+    return Status::Ok();
+  };
+  SOI_RETURN_IF_ERROR(floats("corners", 8, det.corners.data()));
+  SOI_RETURN_IF_ERROR(floats("centre", 2, det.centre.data()));
+  if (d.contains("decision_margin")) {
+    const nlohmann::json& m = d["decision_margin"];
+    if (!m.is_number() || !std::isfinite(m.get<double>())) {
+      return ParseError(dw + ".decision_margin: expected a finite number");
+    }
+    det.decision_margin = static_cast<float>(m.get<double>());
+  }
+  return det;
+}
+
+nlohmann::json DetectionToJson(const dataset::FiducialDetection& d) {
+  return {{"family_id", d.family_id},
+          {"id", d.tag_id},
+          {"corners", d.corners},
+          {"centre", d.centre},
+          {"decision_margin", d.decision_margin}};
+}
+
 Result<DetectionsFile> ParseDetectionsFile(const std::string& text, const std::string& source) {
   nlohmann::json j;
   try {
@@ -65,42 +112,8 @@ Result<DetectionsFile> ParseDetectionsFile(const std::string& text, const std::s
     for (std::size_t k = 0; k < f["detections"].size(); ++k) {
       const std::string dw = fmt::format("{}.detections[{}]", where, k);
       const nlohmann::json& d = f["detections"][k];
-      if (!d.is_object()) return ParseError(dw + ": expected an object");
-      dataset::FiducialDetection det;
-      if (!d.contains("family_id") || !d["family_id"].is_number_unsigned() ||
-          d["family_id"].get<std::uint64_t>() >= out.families.size()) {
-        return ParseError(
-            fmt::format("{}.family_id: expected an index below {}", dw, out.families.size()));
-      }
-      det.family_id = static_cast<std::uint16_t>(d["family_id"].get<std::uint64_t>());
-      if (!d.contains("id") || !d["id"].is_number_unsigned() ||
-          d["id"].get<std::uint64_t>() > 0xffffffffu) {
-        return ParseError(dw + ".id: expected a tag id");
-      }
-      det.tag_id = static_cast<std::uint32_t>(d["id"].get<std::uint64_t>());
-      const auto floats = [&](const char* name, std::size_t count, float* dst) -> Status {
-        if (!d.contains(name) || !d[name].is_array() || d[name].size() != count) {
-          return ParseError(fmt::format("{}.{}: expected {} finite numbers", dw, name, count));
-        }
-        for (std::size_t c = 0; c < count; ++c) {
-          const nlohmann::json& v = d[name][c];
-          if (!v.is_number() || !std::isfinite(v.get<double>()) ||
-              std::abs(v.get<double>()) > 1e9) {
-            return ParseError(fmt::format("{}.{}[{}]: expected a finite number", dw, name, c));
-          }
-          dst[c] = static_cast<float>(v.get<double>());
-        }
-        return Status::Ok();
-      };
-      SOI_RETURN_IF_ERROR(floats("corners", 8, det.corners.data()));
-      SOI_RETURN_IF_ERROR(floats("centre", 2, det.centre.data()));
-      if (d.contains("decision_margin")) {
-        const nlohmann::json& m = d["decision_margin"];
-        if (!m.is_number() || !std::isfinite(m.get<double>())) {
-          return ParseError(dw + ".decision_margin: expected a finite number");
-        }
-        det.decision_margin = static_cast<float>(m.get<double>());
-      }
+      SOI_ASSIGN_OR_RETURN(dataset::FiducialDetection det,
+                           ParseDetection(d, out.families.size(), dw));
       if (d.contains("source")) {
         const nlohmann::json& src = d["source"];
         if (!src.is_string() ||

@@ -119,10 +119,15 @@ CornerAgreement MeasureAgreement(const std::vector<FrameDetections>& frames) {
   return a;
 }
 
-Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
-                              const OfflineTrackOptions& options) {
-  SOI_RETURN_IF_ERROR(options.Validate());
-  const auto t0 = std::chrono::steady_clock::now();
+namespace {
+// The metadata's camera and fiducial map, as every worker's tracker needs them.
+struct TrackSetup {
+  std::unique_ptr<camera::CameraModel> camera;
+  std::unique_ptr<fiducial::FiducialMap> map;
+  std::vector<std::string> families;
+};
+
+Result<TrackSetup> SetUp(const dataset::DatasetReader& reader) {
   const std::string source = (reader.dir() / dataset::kMetadataFileName).string();
   SOI_ASSIGN_OR_RETURN(const camera::CameraSpec spec,
                        camera::CameraSpecFromJson(reader.metadata().camera_intrinsics,
@@ -151,25 +156,39 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
   }
   auto map = fiducial::FiducialMap::FromFiducials(fiducials);
   if (!map.ok()) return map.status().WithContext(source + ": fiducials");
+  TrackSetup out;
+  out.camera = std::move(*camera);
+  out.map = std::make_unique<fiducial::FiducialMap>(std::move(*map));
+  out.families = calib::FiducialFamilies(priors);
+  return out;
+}
+}  // namespace
 
-  TrackRun run;
-  run.dataset = reader.dir();
-  run.families = calib::FiducialFamilies(priors);
-  run.merge = options.merge;
-  const std::size_t n = reader.frame_count();
-  run.frames.resize(n);
-  for (std::size_t k = 0; k < n; ++k) {
-    run.frames[k].record = k;
-    run.frames[k].frame_number = reader.record(k).frame_number;
-    run.frames[k].live = reader.record(k).detections;
+Result<std::vector<FrameDetections>> DetectRecords(const dataset::DatasetReader& reader,
+                                                   const OfflineTrackOptions& options,
+                                                   std::size_t begin, std::size_t end,
+                                                   int* threads_used) {
+  SOI_RETURN_IF_ERROR(options.Validate());
+  const std::size_t count = reader.frame_count();
+  if (begin > end || end > count) {
+    return InvalidArgument(fmt::format("records {}:{}: expected a range within 0:{} ({})", begin,
+                                       end, count, reader.dir().string()));
   }
-
+  SOI_ASSIGN_OR_RETURN(TrackSetup setup, SetUp(reader));
+  const std::size_t n = end - begin;
+  std::vector<FrameDetections> frames(n);
+  for (std::size_t k = 0; k < n; ++k) {
+    frames[k].record = begin + k;
+    frames[k].frame_number = reader.record(begin + k).frame_number;
+    frames[k].live = reader.record(begin + k).detections;
+  }
   const fiducial::TrackerOptions to = options.Tracker();
   const int threads = static_cast<int>(std::min<std::size_t>(
       static_cast<std::size_t>(options.threads), std::max<std::size_t>(1, n)));
+  if (threads_used != nullptr) *threads_used = threads;
   std::vector<Worker> workers;
   for (int t = 0; t < threads; ++t) {
-    auto tracker = fiducial::FiducialTracker::Create(*map, {}, **camera, to);
+    auto tracker = fiducial::FiducialTracker::Create(*setup.map, {}, *setup.camera, to);
     if (!tracker.ok()) return tracker.status();
     auto decoder = image::JpegDecoder::Create();
     if (!decoder.ok()) return decoder.status();
@@ -181,15 +200,16 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
     Worker& w = workers[static_cast<std::size_t>(worker)];
     image::JpegDecodeOptions dopt;
     dopt.output = image::JpegDecodeOptions::Output::kGray8;
-    FrameDetections& f = run.frames[k];
-    auto bytes = reader.ReadFrame(k);
+    FrameDetections& f = frames[k];
+    auto bytes = reader.ReadFrame(f.record);
     Status s = bytes.ok() ? w.decoder.Decode(*bytes, &w.gray, dopt) : bytes.status();
     if (s.ok()) s = w.tracker->DetectFullFrame(w.gray, options.decimation, &w.result);
     if (s.ok()) {
       f.offline_ran = true;
       f.offline = w.result.detections;
     } else {
-      f.offline_error = fmt::format("record {} (frame {}): {}", k, f.frame_number, s.ToString());
+      f.offline_error =
+          fmt::format("record {} (frame {}): {}", f.record, f.frame_number, s.ToString());
     }
     const std::uint64_t d = ++done;
     if (options.progress) {
@@ -198,12 +218,35 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
     }
     return Status::Ok();
   });
+  return frames;
+}
 
+Result<TrackRun> AssembleTrackRun(const dataset::DatasetReader& reader,
+                                  std::vector<FrameDetections> frames, MergeRule merge) {
+  const std::size_t n = reader.frame_count();
+  if (frames.size() != n) {
+    return InvalidArgument(fmt::format("{}: {} records have offline results, the dataset has {}",
+                                       reader.dir().string(), frames.size(), n));
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (frames[k].record != k || frames[k].frame_number != reader.record(k).frame_number) {
+      return InvalidArgument(fmt::format(
+          "{}: the offline results' entry {} is record {} (frame {}); the dataset's record {} is "
+          "frame {}",
+          reader.dir().string(), k, frames[k].record, frames[k].frame_number, k,
+          reader.record(k).frame_number));
+    }
+  }
+  TrackRun run;
+  run.dataset = reader.dir();
+  SOI_ASSIGN_OR_RETURN(run.families, ReadTrackFamilies(reader));
+  run.merge = merge;
+  run.frames = std::move(frames);
   TrackSummary& s = run.summary;
-  s.threads = threads;
+  s.threads = 0;  // unknown here: the caller that ran the detection says
   s.frames = static_cast<std::int64_t>(n);
   for (FrameDetections& f : run.frames) {
-    f.merged = MergeDetections(f.live, f.offline, f.offline_ran, options.merge);
+    f.merged = MergeDetections(f.live, f.offline, f.offline_ran, merge);
     s.live_detections += static_cast<std::int64_t>(f.live.size());
     s.offline_detections += static_cast<std::int64_t>(f.offline.size());
     s.frames_with_live += f.live.empty() ? 0 : 1;
@@ -230,8 +273,120 @@ Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
     }
   }
   s.agreement = MeasureAgreement(run.frames);
-  s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return run;
+}
+
+Result<TrackRun> TrackDataset(const dataset::DatasetReader& reader,
+                              const OfflineTrackOptions& options) {
+  const auto t0 = std::chrono::steady_clock::now();
+  int threads = 1;
+  SOI_ASSIGN_OR_RETURN(std::vector<FrameDetections> frames,
+                       DetectRecords(reader, options, 0, reader.frame_count(), &threads));
+  SOI_ASSIGN_OR_RETURN(TrackRun run, AssembleTrackRun(reader, std::move(frames), options.merge));
+  run.summary.threads = threads;
+  run.summary.seconds =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  return run;
+}
+
+Result<std::vector<std::string>> ReadTrackFamilies(const dataset::DatasetReader& reader) {
+  const std::string source = (reader.dir() / dataset::kMetadataFileName).string();
+  SOI_ASSIGN_OR_RETURN(const std::vector<calib::FiducialPrior> priors,
+                       calib::FiducialsFromJson(reader.metadata().fiducials, source));
+  return calib::FiducialFamilies(priors);
+}
+
+nlohmann::json TrackPartToJson(const dataset::DatasetReader& reader,
+                               const std::vector<FrameDetections>& frames, std::size_t begin,
+                               std::size_t end, const std::vector<std::string>& families) {
+  nlohmann::json records = nlohmann::json::array();
+  for (const FrameDetections& f : frames) {
+    nlohmann::json offline = nlohmann::json::array();
+    for (const auto& d : f.offline) offline.push_back(DetectionToJson(d));
+    nlohmann::json r = {{"record", f.record},
+                        {"frame", f.frame_number},
+                        {"offline_ran", f.offline_ran},
+                        {"offline", offline}};
+    if (!f.offline_error.empty()) r["error"] = f.offline_error;
+    records.push_back(r);
+  }
+  return {{"format", kPartFormat},
+          {"version", kDetectionsVersion},
+          {"frame_count", reader.frame_count()},
+          {"begin", begin},
+          {"end", end},
+          {"families", families},
+          {"records", records}};
+}
+
+Result<std::vector<FrameDetections>> ReadTrackParts(
+    const dataset::DatasetReader& reader, const std::vector<std::filesystem::path>& parts) {
+  SOI_ASSIGN_OR_RETURN(TrackSetup setup, SetUp(reader));
+  const std::size_t n = reader.frame_count();
+  std::vector<FrameDetections> frames(n);
+  std::vector<std::string> owner(n);  // the part that gave each record
+  for (const std::filesystem::path& path : parts) {
+    std::ifstream in(path, std::ios::binary);
+    if (!in) return NotFound("cannot read detections part " + path.string());
+    std::stringstream text;
+    text << in.rdbuf();
+    const std::string src = path.string();
+    nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
+    if (j.is_discarded() || !j.is_object()) return ParseError(src + ": not a JSON object");
+    if (j.value("format", "") != kPartFormat)
+      return ParseError(fmt::format("{}: format: expected \"{}\"", src, kPartFormat));
+    if (!j.contains("version") || j["version"] != kDetectionsVersion)
+      return ParseError(fmt::format("{}: version: expected {}", src, kDetectionsVersion));
+    if (!j.contains("frame_count") || j["frame_count"] != n) {
+      return ParseError(fmt::format("{}: frame_count: expected {} (the dataset's {})", src, n,
+                                    reader.dir().string()));
+    }
+    if (!j.contains("families") || j["families"] != setup.families)
+      return ParseError(src + ": families: not the dataset's fiducial families");
+    if (!j.contains("records") || !j["records"].is_array())
+      return ParseError(src + ": records: expected a list");
+    for (std::size_t i = 0; i < j["records"].size(); ++i) {
+      const nlohmann::json& r = j["records"][i];
+      const std::string where = fmt::format("{}: records[{}]", src, i);
+      if (!r.is_object() || !r.contains("record") || !r["record"].is_number_unsigned() ||
+          r["record"].get<std::uint64_t>() >= n)
+        return ParseError(where + ".record: expected a record index below " + std::to_string(n));
+      const auto k = r["record"].get<std::size_t>();
+      if (!owner[k].empty()) {
+        return ParseError(fmt::format("{}.record: record {} is in {} too", where, k, owner[k]));
+      }
+      owner[k] = src;
+      FrameDetections& f = frames[k];
+      f.record = k;
+      f.frame_number = reader.record(k).frame_number;
+      f.live = reader.record(k).detections;
+      if (!r.contains("frame") || r["frame"] != f.frame_number)
+        return ParseError(fmt::format("{}.frame: expected {} (the dataset's record {})", where,
+                                      f.frame_number, k));
+      if (!r.contains("offline_ran") || !r["offline_ran"].is_boolean())
+        return ParseError(where + ".offline_ran: expected true or false");
+      f.offline_ran = r["offline_ran"].get<bool>();
+      if (r.contains("error") && r["error"].is_string()) f.offline_error = r["error"];
+      if (!r.contains("offline") || !r["offline"].is_array() ||
+          r["offline"].size() > dataset::kMaxDetections)
+        return ParseError(where + ".offline: expected a list of detections");
+      for (std::size_t d = 0; d < r["offline"].size(); ++d) {
+        SOI_ASSIGN_OR_RETURN(dataset::FiducialDetection det,
+                             ParseDetection(r["offline"][d], setup.families.size(),
+                                            fmt::format("{}.offline[{}]", where, d)));
+        f.offline.push_back(det);
+      }
+    }
+  }
+  for (std::size_t k = 0; k < n; ++k) {
+    if (owner[k].empty()) {
+      std::size_t e = k;
+      while (e < n && owner[e].empty()) ++e;
+      return NotFound(fmt::format("{}: records {}:{} are in none of the {} parts",
+                                  reader.dir().string(), k, e, parts.size()));
+    }
+  }
+  return frames;
 }
 
 std::filesystem::path DefaultDetectionsPath(const std::filesystem::path& dataset_dir) {
@@ -245,13 +400,9 @@ nlohmann::json TrackRunToJson(const TrackRun& run) {
   for (const FrameDetections& f : run.frames) {
     nlohmann::json dets = nlohmann::json::array();
     for (const SourcedDetection& m : f.merged) {
-      const dataset::FiducialDetection& d = m.detection;
-      dets.push_back({{"family_id", d.family_id},
-                      {"id", d.tag_id},
-                      {"source", DetectionSourceName(m.source)},
-                      {"corners", d.corners},
-                      {"centre", d.centre},
-                      {"decision_margin", d.decision_margin}});
+      nlohmann::json d = DetectionToJson(m.detection);
+      d["source"] = DetectionSourceName(m.source);
+      dets.push_back(std::move(d));
     }
     nlohmann::json jf = {{"frame", f.frame_number},      {"record", f.record},
                          {"offline_ran", f.offline_ran}, {"live", f.live.size()},
@@ -283,9 +434,7 @@ nlohmann::json TrackRunToJson(const TrackRun& run) {
               {"rms_px", a.rms_px},
               {"median_px", a.median_px},
               {"p95_px", a.p95_px},
-              {"max_px", a.max_px}}},
-            {"seconds", s.seconds},
-            {"threads", s.threads}}},
+              {"max_px", a.max_px}}}}},
           {"frames", frames}};
 }
 
@@ -293,7 +442,7 @@ std::string TrackReportHtml(const TrackRun& run) {
   const TrackSummary& s = run.summary;
   const CornerAgreement& a = s.agreement;
   std::string body = fmt::format(
-      "<p>{} frames ({} tracked offline, {} unreadable: live kept), {} threads, {:.1f} s; merge "
+      "<p>{} frames ({} tracked offline, {} unreadable: live kept), {}; merge "
       "rule {}.</p>\n<table><tr><th></th><th>live</th><th>offline</th></tr>\n"
       "<tr><td>detections</td><td>{}</td><td>{}</td></tr>\n"
       "<tr><td>frames with a detection</td><td>{}</td><td>{}</td></tr>\n"
@@ -301,7 +450,9 @@ std::string TrackReportHtml(const TrackRun& run) {
       "<tr><td>in the merged file</td><td>{}</td><td>{}</td></tr>\n</table>\n"
       "<p>Found by both: {} tags; corner distance live to offline over {} corners: RMS {:.3f} px, "
       "median {:.3f} px, p95 {:.3f} px, max {:.3f} px.</p>\n",
-      s.frames, s.frames_tracked, s.frames_failed, s.threads, s.seconds,
+      s.frames, s.frames_tracked, s.frames_failed,
+      s.threads > 0 ? fmt::format("{} threads, {:.1f} s", s.threads, s.seconds)
+                    : std::string("assembled from work units (soi batch)"),
       run.merge == MergeRule::kPerTag ? "per tag" : "per frame", s.live_detections,
       s.offline_detections, s.frames_with_live, s.frames_with_offline, s.live_only, s.offline_only,
       s.merged_live, s.merged_offline, a.tags, a.distances_px.size(), a.rms_px, a.median_px,

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <filesystem>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <string>
 #include <vector>
 
@@ -29,5 +30,11 @@ struct DetectionsFile {
 // .corners: expected 8 finite numbers").
 Result<DetectionsFile> ParseDetectionsFile(const std::string& text, const std::string& source);
 Result<DetectionsFile> ReadDetectionsFile(const std::filesystem::path& path);
+
+// One detection as the file holds it (family_id, id, corners, centre, decision_margin), and
+// back; `where` names it in errors, `families` bounds family_id. Floats round-trip exactly.
+nlohmann::json DetectionToJson(const dataset::FiducialDetection& d);
+Result<dataset::FiducialDetection> ParseDetection(const nlohmann::json& d, std::size_t families,
+                                                  const std::string& where);
 
 }  // namespace soi::track

@@ -104,6 +104,33 @@ struct TrackRun {
   MergeRule merge = MergeRule::kPerTag;
 };
 
+// The offline pass alone over records [begin, end) (one work unit of `soi batch track`); errors
+// as TrackDataset's, and kInvalidArgument for a range outside the dataset. `threads_used`, when
+// given, receives the worker count.
+Result<std::vector<FrameDetections>> DetectRecords(const dataset::DatasetReader& reader,
+                                                   const OfflineTrackOptions& options,
+                                                   std::size_t begin, std::size_t end,
+                                                   int* threads_used = nullptr);
+// A run from the offline results of every record in order (record k at index k): the merge and
+// the summary. The result does not depend on how the records were split into work units.
+Result<TrackRun> AssembleTrackRun(const dataset::DatasetReader& reader,
+                                  std::vector<FrameDetections> frames, MergeRule merge);
+
+// A work unit's file (`soi track DIR --records A:B --part FILE`): format "soi-detections-part"
+// version 1, the dataset's frame count, the range, the families, and per record its frame
+// number, whether offline ran (and why not) and the offline detections.
+inline constexpr const char* kPartFormat = "soi-detections-part";
+nlohmann::json TrackPartToJson(const dataset::DatasetReader& reader,
+                               const std::vector<FrameDetections>& frames, std::size_t begin,
+                               std::size_t end, const std::vector<std::string>& families);
+// The fiducial families of the dataset's map, as the files name them (family_id indexes them).
+Result<std::vector<std::string>> ReadTrackFamilies(const dataset::DatasetReader& reader);
+// Every record's offline results from parts of one dataset, in record order, with the records'
+// live detections. Errors name the part and field, a record two parts give, and the records no
+// part gives.
+Result<std::vector<FrameDetections>> ReadTrackParts(
+    const dataset::DatasetReader& reader, const std::vector<std::filesystem::path>& parts);
+
 // Re-detects every frame of the dataset. The fiducial map and camera come from the metadata
 // (errors name metadata.json and the field); a frame that cannot be read or decoded keeps its
 // live detections and is counted.
@@ -119,7 +146,9 @@ CornerAgreement MeasureAgreement(const std::vector<FrameDetections>& frames);
 
 // The detections file (docs/tracking-offline.md): format "soi-detections" version 1, the
 // dataset's frame count, the families, per frame its number, whether offline ran and the merged
-// detections with their source, and the summary.
+// detections with their source, and the summary. It holds results only (no run time, no thread
+// count: those are in the report), so the same inputs give the same bytes however the work was
+// split.
 nlohmann::json TrackRunToJson(const TrackRun& run);
 // The default place of the file in a dataset directory.
 std::filesystem::path DefaultDetectionsPath(const std::filesystem::path& dataset_dir);
