@@ -6,7 +6,7 @@ set(SOI_COMMON_INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/include)
 # Component order is dependency order: each may use only those before it. raytrace (Embree) is
 # for the simulator's camera and the host's proxy warp only: a cart build (SOI_PARTS=cart) has
 # none.
-set(SOI_COMMON_COMPONENTS core geometry image media config camera hal navspace dataset run scene fiducial coverage)
+set(SOI_COMMON_COMPONENTS core digest geometry image media config camera hal navspace dataset run scene fiducial coverage)
 if(SOI_PART_SIM OR SOI_PART_HOST)
   list(APPEND SOI_COMMON_COMPONENTS raytrace)
 endif()

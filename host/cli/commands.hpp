@@ -46,6 +46,8 @@ void RegisterPlanningCommands(CLI::App& app);
 void RegisterCloseUpCommands(CLI::App& app);
 // `soi spacetime`: free-viewpoint, free-time video (spacetime_commands.cpp).
 void RegisterSpacetimeCommands(CLI::App& app);
+// `soi batch track|resume|status|run-task` (host jobs as work units, docs/batch.md).
+void RegisterBatchCommands(CLI::App& app);
 // `soi track` (offline fiducial detection, docs/tracking-offline.md).
 void RegisterTrackCommands(CLI::App& app);
 // `soi walk` (the walkthrough viewer, docs/viewer.md).

@@ -85,6 +85,7 @@ int main(int argc, char** argv) {
   soi::cli::RegisterCompressCommands(app);
   soi::cli::RegisterServeCommands(app);
   soi::cli::RegisterTrackCommands(app);
+  soi::cli::RegisterBatchCommands(app);
   soi::cli::RegisterWalkCommands(app);
   soi::cli::RegisterDemoCommands(app);
   if (const int rc = CheckCommandWords(app, argc, argv); rc != 0) return rc;

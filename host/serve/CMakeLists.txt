@@ -21,6 +21,6 @@ soi_library(host_serve
   SOURCES http_source.cpp publish.cpp nginx.cpp ${CMAKE_CURRENT_BINARY_DIR}/nginx_block.cpp
   INCLUDE ${CMAKE_CURRENT_SOURCE_DIR}/../include
   PUBLIC_LIBS soi::sea soi::core nlohmann_json::nlohmann_json
-  PRIVATE_LIBS CURL::libcurl OpenSSL::Crypto Threads::Threads)
+  PRIVATE_LIBS soi::digest CURL::libcurl Threads::Threads)
 add_library(soi::serve ALIAS soi_host_serve)
 install(FILES nginx/soi-sea.conf DESTINATION share/soi/nginx COMPONENT host)

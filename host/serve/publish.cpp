@@ -1,6 +1,5 @@
 #include "soi/host/serve/publish.hpp"
 
-#include <openssl/evp.h>
 #include <unistd.h>
 
 #include <array>
@@ -12,6 +11,7 @@
 #include <limits>
 #include <sstream>
 
+#include "soi/common/digest/sha256.hpp"
 #include "soi/host/sea/container.hpp"
 
 namespace soi::serve {
@@ -19,31 +19,6 @@ namespace soi::serve {
 namespace fs = std::filesystem;
 
 namespace {
-
-Result<std::string> Sha256OfFile(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return IoError("cannot read " + path.string());
-  std::unique_ptr<EVP_MD_CTX, decltype(&EVP_MD_CTX_free)> ctx(EVP_MD_CTX_new(), EVP_MD_CTX_free);
-  if (!ctx || EVP_DigestInit_ex(ctx.get(), EVP_sha256(), nullptr) != 1)
-    return Internal("sha256: OpenSSL digest init failed");
-  std::vector<char> buf(1 << 20);
-  while (in) {
-    in.read(buf.data(), static_cast<std::streamsize>(buf.size()));
-    if (in.gcount() > 0)
-      EVP_DigestUpdate(ctx.get(), buf.data(), static_cast<std::size_t>(in.gcount()));
-  }
-  if (in.bad()) return IoError("reading " + path.string() + " failed");
-  std::array<unsigned char, EVP_MAX_MD_SIZE> md{};
-  unsigned int len = 0;
-  EVP_DigestFinal_ex(ctx.get(), md.data(), &len);
-  std::string hex;
-  for (unsigned int k = 0; k < len; ++k) {
-    static constexpr char kDigits[] = "0123456789abcdef";
-    hex += kDigits[md[k] >> 4];
-    hex += kDigits[md[k] & 15];
-  }
-  return hex;
-}
 
 // Writes `bytes` to path through a temporary beside it and a rename.
 Status WriteFileAtomically(const fs::path& path, const std::string& bytes) {
@@ -196,7 +171,7 @@ Result<PublishSummary> Publish(const fs::path& container, const fs::path& dir,
   fs::remove(sum.manifest, ec);
   SOI_ASSIGN_OR_RETURN(sum.linked, PlaceContainer(container, sum.container, options.copy));
   sum.bytes = fs::file_size(sum.container, ec);
-  SOI_ASSIGN_OR_RETURN(sum.sha256, Sha256OfFile(sum.container));
+  SOI_ASSIGN_OR_RETURN(sum.sha256, Sha256File(sum.container));
   if (!scene.empty()) {
     SOI_ASSIGN_OR_RETURN(const std::string text, ReadSmallFile(scene.string()));
     sum.scene = dir / kSceneName;
