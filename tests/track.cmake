@@ -14,3 +14,4 @@ soi_fuzzer(track_detections_fuzzer
   SOURCES fuzz/track_detections_fuzzer.cpp
   LIBS soi::track_file
   CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/track_detections_fuzzer)
+

@@ -429,8 +429,10 @@ int main(int argc, char** argv) {
   }
   (*server)->Stop();
 
-  // The server's cost a walker-second, from the largest cell of each sea and speed, and what it
-  // gives on paper: walkers one 2-core server carries by CPU, and the bandwidth of 1,000.
+  // On paper: a walker's demand (bytes/s, requests/s) from the cell with the fewest walkers (no
+  // walker starved by the others' client CPU), nginx's CPU a request from the cell with the
+  // most (the cost amortised best); walkers one 2-core server carries by CPU, and what 1,000
+  // walkers need of the network and of nginx.
   std::ostringstream j;
   j << "{\"bench\": \"sea_load\", \"seconds\": " << args.seconds
     << ", \"budget_mb\": " << args.budget_mb << ", \"nginx_workers\": " << args.workers
@@ -441,7 +443,7 @@ int main(int argc, char** argv) {
   std::vector<report::PlotSeries> plot_ratio, plot_bw;
   const char* colours[] = {"#4a7bd0", "#d0504a", "#4aa05a", "#a05ad0"};
   int colour = 0;
-  std::printf("\nextrapolation (server CPU a walker-second from the largest cell):\n");
+  std::printf("\nextrapolation on paper:\n");
   for (const SeaInfo& s : infos) {
     for (double speed : args.speeds) {
       const Cell* big = nullptr;
@@ -459,23 +461,36 @@ int main(int argc, char** argv) {
       }
       plot_ratio.push_back(r);
       plot_bw.push_back(b);
-      if (big == nullptr || big->walkers == 0) continue;
-      const double cpu_per_walker_s = big->server_cpu_s / (big->walkers * big->wall_s);
-      const double walkers_2_cores = cpu_per_walker_s > 0 ? 2.0 / cpu_per_walker_s : 0;
-      const double bw_1000 = 1000 * big->per_walker_bytes_s;
+      const Cell* small = nullptr;
+      for (const Cell& c : cells) {
+        if (c.size != s.size || c.speed != speed) continue;
+        if (small == nullptr || c.walkers < small->walkers) small = &c;
+      }
+      if (big == nullptr || small == nullptr || big->log.requests == 0 || small->walkers == 0)
+        continue;
+      const double cpu_per_request = big->server_cpu_s / static_cast<double>(big->log.requests);
+      const double walker_bytes_s = small->bytes_s() / small->walkers;
+      const double walker_requests_s = small->requests_s() / small->walkers;
+      const double walkers_2_cores =
+          cpu_per_request > 0 ? 2.0 / (cpu_per_request * walker_requests_s) : 0;
       std::printf(
-          "  %d px %.2f m/s: %.2e nginx CPU-s a walker-second (at %d walkers) -> about %.0f "
-          "walkers on 2 cores by CPU; 1,000 walkers need %.0f MB/s (%.1f Gbit/s) and %.0f "
-          "requests/s\n",
-          s.size, speed, cpu_per_walker_s, big->walkers, walkers_2_cores, bw_1000 / 1e6,
-          bw_1000 * 8 / 1e9, 1000 * big->requests_s() / big->walkers);
+          "  %d px %.2f m/s: a walker asks %.2f MB/s in %.0f requests/s (at %d walkers); nginx "
+          "spends %.1f us a request (at %d) -> about %.0f walkers on 2 cores by CPU; 1,000 "
+          "walkers need %.0f MB/s (%.1f Gbit/s), %.0f requests/s, %.1f cores of nginx\n",
+          s.size, speed, walker_bytes_s / 1e6, walker_requests_s, small->walkers,
+          cpu_per_request * 1e6, big->walkers, walkers_2_cores, 1000 * walker_bytes_s / 1e6,
+          1000 * walker_bytes_s * 8 / 1e9, 1000 * walker_requests_s,
+          1000 * walker_requests_s * cpu_per_request);
       j << (first ? "" : ", ") << "{\"size_px\": " << s.size << ", \"speed_m_per_s\": " << speed
-        << ", \"from_walkers\": " << big->walkers
-        << ", \"server_cpu_s_per_walker_s\": " << cpu_per_walker_s
+        << ", \"demand_from_walkers\": " << small->walkers
+        << ", \"cost_from_walkers\": " << big->walkers
+        << ", \"walker_bytes_per_s\": " << walker_bytes_s
+        << ", \"walker_requests_per_s\": " << walker_requests_s
+        << ", \"nginx_cpu_s_per_request\": " << cpu_per_request
         << ", \"walkers_on_2_cores_by_cpu\": " << walkers_2_cores
-        << ", \"per_walker_bytes_per_s\": " << big->per_walker_bytes_s
-        << ", \"bytes_per_s_for_1000\": " << bw_1000
-        << ", \"requests_per_s_for_1000\": " << 1000 * big->requests_s() / big->walkers << "}";
+        << ", \"bytes_per_s_for_1000\": " << 1000 * walker_bytes_s
+        << ", \"requests_per_s_for_1000\": " << 1000 * walker_requests_s
+        << ", \"nginx_cores_for_1000\": " << 1000 * walker_requests_s * cpu_per_request << "}";
       first = false;
     }
   }
