@@ -9,6 +9,7 @@
 
 #include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
@@ -19,10 +20,12 @@
 #include <set>
 #include <sstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "soi/common/core/clock.hpp"
 #include "soi/common/core/progress.hpp"
+#include "soi/common/core/status.hpp"
 #include "soi/common/geometry/transform.hpp"
 #include "soi/common/navspace/delaunay2.hpp"
 #include "soi/host/prefetch/prefetcher.hpp"
@@ -104,6 +107,56 @@ inline double DistanceToPolygon(const std::vector<geom::Vec2d>& poly, const geom
     best = std::min(best, (a + t * ab - q).norm());
   }
   return best;
+}
+
+// The walk of `--walk "x,y x,y ..."`; errors name the point.
+inline Result<std::vector<geom::Vec2d>> ParseWalk(const std::string& text) {
+  std::vector<geom::Vec2d> out;
+  std::istringstream in(text);
+  std::string pt;
+  while (in >> pt) {
+    double x = 0, y = 0;
+    char comma = 0;
+    std::istringstream p(pt);
+    if (!(p >> x >> comma >> y) || comma != ',' || !std::isfinite(x) || !std::isfinite(y))
+      return InvalidArgument("--walk: '" + pt + "': expected x,y in metres");
+    out.emplace_back(x, y);
+  }
+  if (out.size() < 2) return InvalidArgument("--walk: expected at least two points");
+  return out;
+}
+
+// A loop around the middle half of the viewpoints' bounding box.
+inline std::vector<geom::Vec2d> DefaultWalk(const std::vector<geom::Vec2d>& vp) {
+  geom::Vec2d lo = vp.front(), hi = vp.front();
+  for (const geom::Vec2d& p : vp) {
+    lo = lo.cwiseMin(p);
+    hi = hi.cwiseMax(p);
+  }
+  const geom::Vec2d a = lo + 0.25 * (hi - lo), b = lo + 0.75 * (hi - lo);
+  return {a, {b.x(), a.y()}, b, {a.x(), b.y()}, a};
+}
+
+// Start-up of a walk on the wall clock: the viewer stands at `v0` until the cut's triangle
+// there is that of all images (`all`), at most 10 s; returns the seconds it took.
+inline double WaitForStart(prefetch::Prefetcher& pf, const prefetch::ViewerState& v0,
+                           const nav::Delaunay2& all, nav::Locator2& locator) {
+  pf.SetViewer(v0);
+  const nav::Location start = all.locate(v0.position);
+  const std::set<std::uint64_t> start_ids(start.ids.begin(), start.ids.begin() + start.size);
+  const auto t0 = std::chrono::steady_clock::now();
+  auto elapsed = [&] {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
+  while (elapsed() < 10) {
+    const prefetch::Prefetcher::Frame f = pf.Acquire(v0.position, &locator);
+    const prefetch::Surrounding& got = f.surrounding();
+    if (got.inside &&
+        std::set<std::uint64_t>(got.images.begin(), got.images.begin() + got.size) == start_ids)
+      break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return elapsed();
 }
 
 // One walk's figures. `vp[i]` is captured image i's viewpoint.

@@ -134,22 +134,8 @@ Result<bench::RunResult> RunRealWalk(const Sea& s, const bench::Walk& walk, doub
                                             TimedDecode(s, r, nullptr), po, clock));
   auto locator = pf->NewLocator();
   nav::Locator2 all_locator(s.all);
-  // Start-up: the viewer stands at the start until its cached triangle is that of all images,
-  // at most 10 s.
   const prefetch::ViewerState v0 = walk.ViewerAt(0, 0);
-  pf->SetViewer(v0);
-  const nav::Location start = s.all.locate(v0.position);
-  const std::set<std::uint64_t> start_ids(start.ids.begin(), start.ids.begin() + start.size);
-  const double t_start = clock.NowSeconds();
-  while (clock.NowSeconds() - t_start < 10) {
-    const prefetch::Prefetcher::Frame f = pf->Acquire(v0.position, locator.get());
-    const prefetch::Surrounding& got = f.surrounding();
-    if (got.inside &&
-        std::set<std::uint64_t>(got.images.begin(), got.images.begin() + got.size) == start_ids)
-      break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(2));
-  }
-  r.startup_s = clock.NowSeconds() - t_start;
+  r.startup_s = bench::WaitForStart(*pf, v0, s.all, *locator);
   const double frame_s = 1.0 / 30;
   const auto frames = static_cast<std::uint64_t>(walk.length() / speed / frame_s) + 1;
   ProgressReporter progress(
@@ -179,33 +165,6 @@ Result<bench::RunResult> RunRealWalk(const Sea& s, const bench::Walk& walk, doub
   if (!broken.empty()) return Internal("cut invariant: " + broken);
   if (st.load_errors > 0) std::printf("    load errors: %s\n", st.last_error.c_str());
   return r;
-}
-
-Result<std::vector<geom::Vec2d>> ParseWalk(const std::string& text) {
-  std::vector<geom::Vec2d> out;
-  std::istringstream in(text);
-  std::string pt;
-  while (in >> pt) {
-    double x = 0, y = 0;
-    char comma = 0;
-    std::istringstream p(pt);
-    if (!(p >> x >> comma >> y) || comma != ',' || !std::isfinite(x) || !std::isfinite(y))
-      return InvalidArgument("--walk: '" + pt + "': expected x,y in metres");
-    out.emplace_back(x, y);
-  }
-  if (out.size() < 2) return InvalidArgument("--walk: expected at least two points");
-  return out;
-}
-
-// A loop around the middle half of the viewpoints' bounding box.
-std::vector<geom::Vec2d> DefaultWalk(const std::vector<geom::Vec2d>& vp) {
-  geom::Vec2d lo = vp.front(), hi = vp.front();
-  for (const geom::Vec2d& p : vp) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const geom::Vec2d a = lo + 0.25 * (hi - lo), b = lo + 0.75 * (hi - lo);
-  return {a, {b.x(), a.y()}, b, {a.x(), b.y()}, a};
 }
 
 }  // namespace
@@ -249,7 +208,7 @@ int main(int argc, char** argv) {
     args.seas[size] = v.substr(eq + 1);
   }
   if (!walk_text.empty()) {
-    auto w = ParseWalk(walk_text);
+    auto w = bench::ParseWalk(walk_text);
     if (!w.ok()) {
       std::fprintf(stderr, "%s\n", w.status().message().c_str());
       return 2;
@@ -289,7 +248,7 @@ int main(int argc, char** argv) {
                    path.c_str(), s->width);
       return 2;
     }
-    if (args.walk.empty()) args.walk = DefaultWalk(s->vp);
+    if (args.walk.empty()) args.walk = bench::DefaultWalk(s->vp);
     const bench::Walk walk(args.walk);
     const sea::SeaDirectory& dir = s->file->directory();
     std::size_t refs = 0, residuals = 0;

@@ -126,17 +126,6 @@ Result<SeaInfo> ReadSeaInfo(const fs::path& path, int size) {
   return s;
 }
 
-// A loop around the middle half of the viewpoints' bounding box.
-std::vector<geom::Vec2d> DefaultWalk(const std::vector<geom::Vec2d>& vp) {
-  geom::Vec2d lo = vp.front(), hi = vp.front();
-  for (const geom::Vec2d& p : vp) {
-    lo = lo.cwiseMin(p);
-    hi = hi.cwiseMax(p);
-  }
-  const geom::Vec2d a = lo + 0.25 * (hi - lo), b = lo + 0.75 * (hi - lo);
-  return {a, {b.x(), a.y()}, b, {a.x(), b.y()}, a};
-}
-
 // One walker: open the sea by URL, wait at its start for the triangle of all images (at most
 // 10 s), then walk the loop from `phase` (0..1 of its length) for `seconds` in real time.
 WalkerResult Walk(const SeaInfo& s, double speed, double phase, const Args& args) {
@@ -177,19 +166,7 @@ WalkerResult Walk(const SeaInfo& s, double speed, double phase, const Args& args
   auto locator = (*pf)->NewLocator();
   nav::Locator2 all_locator(s.all);
   const prefetch::ViewerState v0 = viewer_at(0);
-  (*pf)->SetViewer(v0);
-  const nav::Location start = s.all.locate(v0.position);
-  const std::set<std::uint64_t> start_ids(start.ids.begin(), start.ids.begin() + start.size);
-  const double t_start = clock.NowSeconds();
-  while (clock.NowSeconds() - t_start < 10) {
-    const prefetch::Prefetcher::Frame f = (*pf)->Acquire(v0.position, locator.get());
-    const prefetch::Surrounding& got = f.surrounding();
-    if (got.inside &&
-        std::set<std::uint64_t>(got.images.begin(), got.images.begin() + got.size) == start_ids)
-      break;
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
-  }
-  r.startup_s = clock.NowSeconds() - t_start;
+  r.startup_s = bench::WaitForStart(**pf, v0, s.all, *locator);
   const double frame_s = 1.0 / 30;
   const auto frames = static_cast<std::uint64_t>(args.seconds / frame_s);
   const auto t0 = std::chrono::steady_clock::now();
@@ -352,17 +329,12 @@ int main(int argc, char** argv) {
     }
   }
   if (!walk_text.empty()) {
-    std::istringstream in(walk_text);
-    for (std::string pt; in >> pt;) {
-      double x = 0, y = 0;
-      char comma = 0;
-      std::istringstream p(pt);
-      if (!(p >> x >> comma >> y) || comma != ',') {
-        std::fprintf(stderr, "--walk: '%s': expected x,y in metres\n", pt.c_str());
-        return 2;
-      }
-      args.walk.emplace_back(x, y);
+    auto w = bench::ParseWalk(walk_text);
+    if (!w.ok()) {
+      std::fprintf(stderr, "%s\n", w.status().message().c_str());
+      return 2;
     }
+    args.walk = *w;
   }
   std::error_code ec;
   const fs::path www = args.out / "www";
@@ -381,7 +353,7 @@ int main(int argc, char** argv) {
       std::fprintf(stderr, "%s\n", pub.status().ToString().c_str());
       return 1;
     }
-    info->walk = args.walk.size() >= 2 ? args.walk : DefaultWalk(info->vp);
+    info->walk = args.walk.size() >= 2 ? args.walk : bench::DefaultWalk(info->vp);
     infos.push_back(std::move(*info));
   }
   serve::NginxOptions no;
