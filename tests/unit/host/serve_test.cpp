@@ -65,15 +65,26 @@ class Served : public ::testing::Test {
     no.root = *root_ / "seas";
     no.prefix = *root_ / "nginx";
     no.workers = 1;
+    fs::remove(no.prefix / "logs" / "access.log");  // each test counts its own requests
     auto s = NginxServer::Start(no);
     ASSERT_TRUE(s.ok()) << s.status().ToString();
     server_ = std::move(*s);
     url_ = server_->url() + "/grid";
   }
-  AccessLogSummary Log() {
-    auto s = ReadAccessLog(server_->access_log());
-    EXPECT_TRUE(s.ok()) << s.status().ToString();
-    return s.ok() ? *s : AccessLogSummary{};
+  // nginx logs a request after its reply has gone: the client may look before the line is
+  // written, so this waits (2 s at most) until the log holds `requests` lines.
+  AccessLogSummary Log(std::uint64_t requests) {
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    for (;;) {
+      auto s = ReadAccessLog(server_->access_log());
+      if (s.ok() && (s->requests >= requests || std::chrono::steady_clock::now() > deadline))
+        return *s;
+      if (!s.ok() && std::chrono::steady_clock::now() > deadline) {
+        ADD_FAILURE() << s.status().ToString();
+        return {};
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
   }
 
   static fs::path* root_;
@@ -120,8 +131,10 @@ TEST_F(Served, EveryBlobOverHttpIsTheFilesOwnBytes) {
     EXPECT_EQ(*r, *l) << "blob " << b;
   }
   // The server's side: the HEAD, the header, the directory in one range, one range a blob.
-  const AccessLogSummary log = Log();
-  EXPECT_EQ(log.by_status.at(206), 2 + rd.blobs().size());
+  // The manifest, the scene, the HEAD, the header, the directory, one range a blob.
+  AccessLogSummary log = Log(5 + rd.blobs().size());
+  EXPECT_EQ(log.requests, 5 + rd.blobs().size());
+  EXPECT_EQ(log.by_status[206], 2 + rd.blobs().size());
   EXPECT_EQ(log.ranged, 2 + rd.blobs().size());
   EXPECT_EQ(log.malformed, 0u);
   EXPECT_LE(log.connections, 3u) << "keep-alive: one connection a pooled handle";
@@ -173,7 +186,8 @@ TEST_F(Served, ASeaReplacedOnTheServerIsRefusedNotMixed) {
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(r.status().message().find("changed on the server"), std::string::npos)
       << r.status().ToString();
-  EXPECT_EQ(Log().by_status.at(412), 1u);
+  // The HEAD, the first read, the refused one.
+  EXPECT_EQ(Log(3).by_status[412], 1u);
 }
 
 TEST_F(Served, AMissingSeaSaysWhatWasExpectedThere) {
