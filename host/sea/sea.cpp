@@ -142,7 +142,7 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
     if (t.kind == NodeKind::kPlaceholder) ++sum.placeholders;
   }
   // Top of the tree first, so the file starts with what a prefetcher reads first.
-  std::sort(refs.begin(), refs.end(), [&](std::int32_t a, std::int32_t b) {
+  std::stable_sort(refs.begin(), refs.end(), [&](std::int32_t a, std::int32_t b) {
     return nodes[static_cast<std::size_t>(a)].tree.level <
            nodes[static_cast<std::size_t>(b)].tree.level;
   });
@@ -152,9 +152,26 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
   image::PsnrOptions po;
   po.mask = mask;
   sum.psnr.assign(n, 0);
-  std::mutex mu;  // writer, nodes[].blob / offset, sums
+  std::mutex mu;  // writer, nodes[].blob / offset, sums, the groups' blobs
   double energy_before = 0, energy_after = 0;
   std::size_t optimised = 0;
+  // The blobs go into the file group by group in the order of `refs` (a reference, then its
+  // residuals), whichever worker finishes first: the container's bytes do not depend on the
+  // thread count or the timing. A group that finishes early waits in memory for the ones before.
+  using GroupBlobs = std::vector<std::pair<std::int32_t, std::vector<std::uint8_t>>>;
+  std::vector<GroupBlobs> finished(refs.size());
+  std::vector<bool> is_finished(refs.size(), false);
+  std::size_t next_write = 0;
+  auto write_finished = [&]() -> Status {  // under mu
+    for (; next_write < refs.size() && is_finished[next_write]; ++next_write) {
+      for (auto& [node, bytes] : finished[next_write]) {
+        SOI_ASSIGN_OR_RETURN(nodes[static_cast<std::size_t>(node)].blob,
+                             writer->AddBlob(node, bytes));
+      }
+      GroupBlobs().swap(finished[next_write]);
+    }
+    return Status::Ok();
+  };
 
   const Status failed = ParallelFor(refs.size(), opt.threads, [&](int, std::size_t g) -> Status {
     const std::int32_t r = refs[g];
@@ -169,13 +186,14 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
     SOI_ASSIGN_OR_RETURN(image::Image ref_dec,
                          DecodeImage(ref_bytes, opt.codec.codec, cam->width(), cam->height()));
     SOI_ASSIGN_OR_RETURN(image::PsnrResult rp, image::ComputePsnr(ref_dec, ref_img, po));
+    GroupBlobs group;
     {
       std::lock_guard lock(mu);
-      SOI_ASSIGN_OR_RETURN(rn.blob, writer->AddBlob(r, ref_bytes));
       sum.reference_bytes += ref_bytes.size();
       sum.psnr[rn.tree.image] = rp.psnr;
       ++sum.references;
     }
+    group.emplace_back(r, std::move(ref_bytes));
     if (progress) progress->Add();
     const View src_view{cam.get(), rn.T_world_camera};
     image::Image pred;
@@ -197,9 +215,9 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
       SOI_ASSIGN_OR_RETURN(image::Image dec, AddResidual(pred, res_dec));
       SOI_ASSIGN_OR_RETURN(image::PsnrResult p, image::ComputePsnr(dec, target, po));
       std::lock_guard lock(mu);
-      SOI_ASSIGN_OR_RETURN(sn.blob, writer->AddBlob(s, bytes));
       sn.offset = off;
       sum.residual_bytes += bytes.size();
+      group.emplace_back(s, std::move(bytes));
       sum.psnr[sn.tree.image] = p.psnr;
       ++sum.residuals;
       if (opt.optimize) {
@@ -209,9 +227,13 @@ Result<CompressSummary> Compress(const CompressInput& in, const CompressOptions&
       }
       if (progress) progress->Add();
     }
-    return Status::Ok();
+    std::lock_guard lock(mu);
+    finished[g] = std::move(group);
+    is_finished[g] = true;
+    return write_finished();
   });
   SOI_RETURN_IF_ERROR(failed.WithContext("compress"));
+  if (next_write != refs.size()) return Internal("compress: not every reference group was written");
 
   SeaHeader h;
   h.codec = opt.codec.codec;

@@ -80,6 +80,26 @@ TEST_F(SeaRoundTrip, EveryImageDecodesCloseToTheCapture) {
   }
 }
 
+// The container's bytes are the same at any thread count: blobs go into the file group by group
+// in the references' order, not in the order the workers finish (what a batch of work units
+// must reproduce, and what makes two runs comparable by checksum).
+TEST_F(SeaRoundTrip, TheContainersBytesDoNotDependOnTheThreadCount) {
+  std::vector<std::vector<std::uint8_t>> files;
+  for (int threads : {1, 2, 3}) {
+    const std::string path = testing::TempPath("threads-" + std::to_string(threads) + ".soi");
+    CompressOptions o;
+    o.predictor = PredictorKind::kProxyWarp;
+    o.tree.levels_per_reference = 3;
+    o.threads = threads;
+    ASSERT_TRUE(Compress(capture_->Input(), o, path).ok());
+    files.push_back(ReadAll(path));
+    std::filesystem::remove(path);
+  }
+  ASSERT_FALSE(files[0].empty());
+  EXPECT_EQ(files[0], files[1]);
+  EXPECT_EQ(files[0], files[2]);
+}
+
 TEST_F(SeaRoundTrip, ProxyWarpPredictsBetterThanDifferencing) {
   auto cam = camera::CreateCameraModel(capture_->spec);
   ASSERT_TRUE(cam.ok());
