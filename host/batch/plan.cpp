@@ -276,4 +276,37 @@ Result<Plan> TrackPlan(const fs::path& dir, const std::vector<fs::path>& dataset
   return p;
 }
 
+Result<Plan> CompressPlan(const fs::path& dir, const fs::path& run,
+                          const std::vector<std::string>& args, std::size_t groups,
+                          std::size_t groups_per_task, const std::string& soi) {
+  if (groups_per_task == 0) return InvalidArgument("groups per task: expected at least 1");
+  if (groups == 0) return InvalidArgument("compress: the tree has no reference group");
+  Plan p;
+  p.kind = "compress";
+  const fs::path base = fs::absolute(dir);
+  const std::string out = (base / "out" / "sea.soi").string();
+  std::vector<std::string> head{soi, "compress", fs::absolute(run).string()};
+  head.insert(head.end(), args.begin(), args.end());
+  Stage encode{"encode", {}}, assemble{"assemble", {}};
+  std::vector<std::string> parts;
+  for (std::size_t begin = 0; begin < groups; begin += groups_per_task) {
+    const std::size_t end = std::min(groups, begin + groups_per_task);
+    const std::string part =
+        (base / "work" / "compress" / (std::to_string(begin) + ".part")).string();
+    std::vector<std::string> argv = head;
+    argv.insert(argv.end(), {"--groups", std::to_string(begin) + ":" + std::to_string(end),
+                             "--part", part, "-o", out});
+    encode.tasks.push_back({argv, {part}});
+    parts.push_back(part);
+  }
+  std::vector<std::string> argv = head;
+  argv.push_back("--from-parts");
+  argv.insert(argv.end(), parts.begin(), parts.end());
+  argv.insert(argv.end(), {"-o", out});
+  assemble.tasks.push_back({argv, {out}});
+  p.stages = {encode, assemble};
+  p.results = {out};
+  return p;
+}
+
 }  // namespace soi::batch

@@ -41,6 +41,17 @@ std::string Self() {
   return ec ? "" : p.string();
 }
 
+// A batch directory holds one plan: an existing one must be the same (then this resumes).
+void WritePlanOnce(const char* cmd, const std::string& dir, const batch::Plan& plan) {
+  auto existing = batch::ReadPlan(dir);
+  if (existing.ok()) {
+    if (batch::PlanToJson(*existing) != batch::PlanToJson(plan))
+      Fail(cmd, kExitUsage, dir + " holds another batch's plan; choose another --out or remove it");
+  } else if (const Status w = batch::WritePlan(dir, plan); !w.ok()) {
+    Fail(cmd, kExitOutputError, w.ToString());
+  }
+}
+
 void Run(const char* cmd, const fs::path& dir, const batch::Plan& plan, EngineArgs e) {
   e.o.self = Self();
   auto report = batch::RunPlan(dir, plan, e.o, [](const std::string& line) {
@@ -99,16 +110,51 @@ void RegisterBatchCommands(CLI::App& app) {
     const std::string self = Self();
     auto plan = batch::TrackPlan(t->out, ds, t->records, self, t->threads);
     if (!plan.ok()) Fail(cmd, ExitCodeFor(plan.status()), plan.status().ToString());
-    // A batch directory holds one plan: an existing one must be the same (then this resumes).
-    auto existing = batch::ReadPlan(t->out);
-    if (existing.ok()) {
-      if (batch::PlanToJson(*existing) != batch::PlanToJson(*plan))
-        Fail(cmd, kExitUsage,
-             t->out + " holds another batch's plan; choose another --out or remove it");
-    } else if (const Status w = batch::WritePlan(t->out, *plan); !w.ok()) {
-      Fail(cmd, kExitOutputError, w.ToString());
-    }
+    WritePlanOnce(cmd, t->out, *plan);
     Run(cmd, t->out, *plan, t->engine);
+  });
+
+  struct CompressArgs {
+    std::string run, out;
+    std::size_t groups = 8;
+    EngineArgs engine;
+  };
+  auto c = std::make_shared<CompressArgs>();
+  CLI::App* co = b->add_subcommand(
+      "compress",
+      "soi compress of a run split into work units of reference groups, then assembled; the "
+      "options after -- are soi compress's own");
+  co->add_option("run", c->run, "the run (or its dataset) to compress")->required();
+  co->add_option("--out", c->out, "the batch's directory (the result: out/sea.soi)")->required();
+  co->add_option("--groups-per-task", c->groups, "reference groups an encoding task")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  c->engine.Add(co);
+  co->prefix_command();
+  co->callback([c, co] {
+    const char* cmd = "batch compress";
+    const std::vector<std::string> extra = co->remaining();
+    const std::string self = Self();
+    // The tree's group count, from soi compress itself (it plans the tree the same way).
+    std::string count_cmd = "'" + self + "' compress '" + c->run + "'";
+    for (const std::string& e : extra) count_cmd += " '" + e + "'";
+    count_cmd += " -o /dev/null --count-groups 2>&1";
+    std::string text;
+    if (FILE* f = ::popen(count_cmd.c_str(), "r")) {
+      char buf[512];
+      while (std::fgets(buf, sizeof(buf), f) != nullptr) text += buf;
+      if (::pclose(f) != 0) Fail(cmd, kExitCannotOpen, "soi compress --count-groups: " + text);
+    }
+    std::size_t groups = 0;
+    try {
+      groups = std::stoul(text);
+    } catch (const std::exception&) {
+      Fail(cmd, kExitCannotOpen, "soi compress --count-groups answered '" + text + "'");
+    }
+    auto plan = batch::CompressPlan(c->out, c->run, extra, groups, c->groups, self);
+    if (!plan.ok()) Fail(cmd, ExitCodeFor(plan.status()), plan.status().ToString());
+    WritePlanOnce(cmd, c->out, *plan);
+    Run(cmd, c->out, *plan, c->engine);
   });
 
   struct ResumeArgs {

@@ -40,6 +40,11 @@ struct CompressArgs {
                                              predictor = "auto", json;
   int levels = 5, quality = 85, threads = 2, limit = 0, width = 0;
   bool optimize = false;
+  // Work units (soi batch compress): count the groups, encode a range of them to a part, or
+  // assemble the container from parts.
+  bool count_groups = false;
+  std::string groups, part;
+  std::vector<std::string> from_parts;
 };
 
 void RunCompress(const CompressArgs& a) {
@@ -139,6 +144,24 @@ void RunCompress(const CompressArgs& a) {
     o.predictor = sea::ProxyWarpAvailable() && in.proxy ? sea::PredictorKind::kProxyWarp
                                                         : sea::PredictorKind::kDifferencing;
   }
+  if (a.count_groups) {
+    auto groups = sea::CountReferenceGroups(in, o);
+    if (!groups.ok()) Fail(cmd, kExitCannotOpen, groups.status().ToString());
+    std::printf("%zu\n", *groups);
+    return;
+  }
+  if (!a.part.empty()) {
+    o.part_out = a.part;
+    const auto colon = a.groups.find(':');
+    try {
+      if (colon == std::string::npos) throw std::invalid_argument(a.groups);
+      o.group_begin = std::stoul(a.groups.substr(0, colon));
+      o.group_end = colon + 1 < a.groups.size() ? std::stoul(a.groups.substr(colon + 1)) : 0;
+    } catch (const std::exception&) {
+      Fail(cmd, kExitUsage, "--groups '" + a.groups + "': expected BEGIN:END (reference groups)");
+    }
+  }
+  o.from_parts.assign(a.from_parts.begin(), a.from_parts.end());
   ProgressOptions po;
   po.unit = "images";
   ProgressReporter progress("compress", static_cast<std::int64_t>(poses.size()),
@@ -148,6 +171,11 @@ void RunCompress(const CompressArgs& a) {
   if (!sum.ok()) {
     Fail(cmd, sum.status().code() == StatusCode::kIoError ? kExitOutputError : kExitCannotOpen,
          sum.status().ToString());
+  }
+  if (!a.part.empty()) {
+    std::printf("%s: groups %s (%zu references, %zu residuals) -> %s\n", a.run.c_str(),
+                a.groups.c_str(), sum->references, sum->residuals, a.part.c_str());
+    return;
   }
   std::uint64_t jpeg_bytes = 0;
   for (const run::FramePose& fp : poses) jpeg_bytes += r.record(fp.index).frame_length;
@@ -329,6 +357,14 @@ void RegisterCompressCommands(CLI::App& app) {
   c->add_option("--threads", a->threads, "worker threads")->check(CLI::Range(1, 256));
   c->add_option("--limit", a->limit, "only the first N frames")->check(CLI::NonNegativeNumber);
   c->add_option("--json", a->json, "write the summary as JSON");
+  c->add_flag("--count-groups", a->count_groups,
+              "print the tree's number of reference groups and stop (soi batch compress)");
+  c->add_option("--groups", a->groups,
+                "BEGIN:END: with --part, encode only these reference groups (one work unit)");
+  c->add_option("--part", a->part, "write --groups to this part file instead of the container");
+  c->add_option("--from-parts", a->from_parts,
+                "assemble the container from these part files instead of encoding")
+      ->excludes("--part");
   c->callback([a] { RunCompress(*a); });
 
   CLI::App* s = app.add_subcommand("sea", "Inspect, publish and serve sea-of-images containers");

@@ -3,7 +3,8 @@
 # here with a generated slurm.conf): GIVEN a small capture, WHEN `soi batch track` runs it in
 # work units on the local engine and on Slurm, THEN both results are byte-identical to one
 # `soi track` process; a task that fails once is retried and the result is the same; a task that
-# keeps failing is reported by id and the batch resumes after it to the same result. Prints each
+# keeps failing is reported by id and the batch resumes after it to the same result; `soi batch
+# compress` on Slurm writes one `soi compress` process's container byte for byte. Prints each
 # engine's wall time and the overhead a task of Slurm against the local engine.
 #   slurm_batch_test.sh SOI SOI_SIM_CAPTURE WORKDIR
 # Exit 77 (ctest: skipped) where slurm or munge are missing or not root.
@@ -55,6 +56,14 @@ print(f"identical: one process, local engine and Slurm give the same detections 
 print(f"wall: local engine {t1 - t0:.2f} s, Slurm {t2 - t1:.2f} s for {n} tasks: "
       f"overhead {((t2 - t1) - (t1 - t0)) / n:.2f} s a task")
 PY
+
+# Compression by reference groups: byte-identical to one soi compress process.
+"$soi" compress "$work/cap" --width 256 -o "$work/single.soi" > "$work/compress.log" 2>&1
+"$soi" batch compress "$work/cap" --out "$work/compress" --groups-per-task 4 --engine slurm \
+  --width 256 > "$work/compress-batch.log" 2>&1 || { cat "$work/compress-batch.log"; fail "compress"; }
+[ "$(sum "$work/compress/out/sea.soi")" = "$(sum "$work/single.soi")" ] ||
+  fail "soi batch compress on Slurm differs from one soi compress"
+echo "identical: soi batch compress on Slurm gives one soi compress's container"
 
 # A task that fails once: retried, same result.
 SOI_BATCH_FAULT=detect:1:1 "$soi" batch track "$work/cap" --out "$work/retry" "${tasks_args[@]}" \

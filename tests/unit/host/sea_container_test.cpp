@@ -3,6 +3,7 @@
 // or truncation is an error naming where it is.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 
 #include "sea_test_capture.hpp"
@@ -98,6 +99,63 @@ TEST_F(SeaRoundTrip, TheContainersBytesDoNotDependOnTheThreadCount) {
   ASSERT_FALSE(files[0].empty());
   EXPECT_EQ(files[0], files[1]);
   EXPECT_EQ(files[0], files[2]);
+}
+
+// Work units: the reference groups encoded in parts (any split, any order of the parts) and
+// assembled give the container of one run byte for byte; parts that leave a group out, give one
+// twice or come from another tree are refused, naming what is wrong.
+TEST_F(SeaRoundTrip, PartsOfTheGroupsAssembleIntoTheSameContainer) {
+  CompressOptions o;
+  o.predictor = PredictorKind::kProxyWarp;
+  o.tree.levels_per_reference = 3;
+  const std::string whole = testing::TempPath("whole.soi");
+  auto one = Compress(capture_->Input(), o, whole);
+  ASSERT_TRUE(one.ok()) << one.status().ToString();
+  auto groups = CountReferenceGroups(capture_->Input(), o);
+  ASSERT_TRUE(groups.ok()) << groups.status().ToString();
+  ASSERT_GE(*groups, 3u);
+  std::vector<std::filesystem::path> parts;
+  for (std::size_t begin = 0; begin < *groups; begin += 2) {
+    CompressOptions u = o;
+    u.part_out = testing::TempPath("part-" + std::to_string(begin));
+    u.group_begin = begin;
+    u.group_end = std::min(*groups, begin + 2);
+    auto s = Compress(capture_->Input(), u, "unused.soi");
+    ASSERT_TRUE(s.ok()) << s.status().ToString();
+    parts.push_back(u.part_out);
+  }
+  EXPECT_FALSE(std::filesystem::exists("unused.soi"));
+  std::reverse(parts.begin(), parts.end());
+  CompressOptions a = o;
+  a.from_parts = parts;
+  const std::string assembled = testing::TempPath("assembled.soi");
+  auto s = Compress(capture_->Input(), a, assembled);
+  ASSERT_TRUE(s.ok()) << s.status().ToString();
+  EXPECT_EQ(ReadAll(assembled), ReadAll(whole));
+  // The summary from the parts is the one run's.
+  EXPECT_EQ(s->references, one->references);
+  EXPECT_EQ(s->residuals, one->residuals);
+  EXPECT_EQ(s->file_bytes, one->file_bytes);
+  EXPECT_EQ(s->psnr, one->psnr);
+
+  a.from_parts.pop_back();  // the first groups' part
+  auto missing = Compress(capture_->Input(), a, assembled);
+  ASSERT_FALSE(missing.ok());
+  EXPECT_NE(missing.status().message().find("groups 0..2 are in none of the"), std::string::npos)
+      << missing.status().ToString();
+  a.from_parts = {parts.back(), parts.back()};
+  auto twice = Compress(capture_->Input(), a, assembled);
+  ASSERT_FALSE(twice.ok());
+  EXPECT_NE(twice.status().message().find("group 0 is in"), std::string::npos)
+      << twice.status().ToString();
+  CompressOptions other = o;
+  other.tree.levels_per_reference = 2;  // another tree: other groups
+  other.from_parts = parts;
+  auto foreign = Compress(capture_->Input(), other, assembled);
+  EXPECT_FALSE(foreign.ok());
+  for (const auto& p : parts) std::filesystem::remove(p);
+  std::filesystem::remove(whole);
+  std::filesystem::remove(assembled);
 }
 
 TEST_F(SeaRoundTrip, ProxyWarpPredictsBetterThanDifferencing) {

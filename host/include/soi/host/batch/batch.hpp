@@ -121,4 +121,12 @@ Result<Plan> TrackPlan(const std::filesystem::path& dir,
                        const std::vector<std::filesystem::path>& datasets,
                        std::size_t records_per_task, const std::string& soi, int threads);
 
+// The plan of `soi batch compress`: `groups` reference groups of the run's tree (`soi compress
+// RUN ARGS --count-groups` says how many), `groups_per_task` a task (`soi compress RUN ARGS
+// --groups A:B --part`), then one task assembling out/sea.soi from the parts (`--from-parts`),
+// the batch's result. `args` are soi compress's own options, the same in every task.
+Result<Plan> CompressPlan(const std::filesystem::path& dir, const std::filesystem::path& run,
+                          const std::vector<std::string>& args, std::size_t groups,
+                          std::size_t groups_per_task, const std::string& soi);
+
 }  // namespace soi::batch

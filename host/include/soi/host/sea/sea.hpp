@@ -54,9 +54,22 @@ struct CompressOptions {
   OffsetSearchOptions search;
   int energy_size = 128;  // thumbnail side for the residual-energy collapse priority
   int threads = 2;
+  // Work units (`soi batch compress`, docs/batch.md). The tree is planned the same way in every
+  // unit and the blobs go into the file group by group (a reference, then its residuals) in a
+  // fixed order, so a container assembled from parts is byte-identical to one run's.
+  //   part_out set: encode only groups [group_begin, group_end) (end 0: to the last) into that
+  //                 part file instead of a container (Compress's `out` is not written);
+  //   from_parts:   encode nothing; the container from parts that cover every group once.
+  std::filesystem::path part_out;
+  std::size_t group_begin = 0, group_end = 0;
+  std::vector<std::filesystem::path> from_parts;
   // Empty when valid, else what is wrong.
   Status Validate() const;
 };
+
+// The number of reference groups the tree of `input` has (a work unit encodes a range of them).
+Result<std::size_t> CountReferenceGroups(const CompressInput& input,
+                                         const CompressOptions& options);
 
 struct CompressSummary {
   std::size_t images = 0, nodes = 0, references = 0, residuals = 0, placeholders = 0;
