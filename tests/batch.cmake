@@ -12,3 +12,7 @@ if(TARGET soi AND TARGET soi-sim-capture)
   set_tests_properties(cluster_slurm_batch PROPERTIES LABELS cluster TIMEOUT 300
     SKIP_RETURN_CODE 77 RUN_SERIAL TRUE)
 endif()
+soi_fuzzer(batch_plan_fuzzer
+  SOURCES fuzz/batch_plan_fuzzer.cpp
+  LIBS soi::batch
+  CORPUS ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/corpus/batch_plan_fuzzer)

@@ -91,14 +91,25 @@ Status WritePlan(const fs::path& dir, const Plan& plan) {
 }
 
 Result<Plan> ReadPlan(const fs::path& dir) {
-  const std::string src = (dir / "plan.json").string();
-  SOI_ASSIGN_OR_RETURN(nlohmann::json j, ReadJson(dir / "plan.json"));
-  if (!j.is_object() || j.value("format", "") != kPlanFormat)
+  std::ifstream in(dir / "plan.json", std::ios::binary);
+  if (!in) return NotFound((dir / "plan.json").string() + ": cannot be read");
+  std::stringstream text;
+  text << in.rdbuf();
+  return ParsePlan(text.str(), (dir / "plan.json").string());
+}
+
+Result<Plan> ParsePlan(std::string_view text, const std::string& src) {
+  const nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
+  if (j.is_discarded()) return Corrupt(src + ": not JSON");
+  if (!j.is_object() || !j.contains("format") || j["format"] != kPlanFormat)
     return Corrupt(src + ": format: expected \"" + std::string(kPlanFormat) + "\"");
   if (!j.contains("version") || j["version"] != kPlanVersion)
     return Unsupported(src + ": version: expected " + std::to_string(kPlanVersion));
   Plan p;
-  p.kind = j.value("kind", "");
+  if (j.contains("kind")) {
+    if (!j["kind"].is_string()) return Corrupt(src + ": kind: expected a word");
+    p.kind = j["kind"].get<std::string>();
+  }
   auto strings = [&](const nlohmann::json& v, const std::string& where,
                      std::vector<std::string>* out) -> Status {
     if (!v.is_array()) return Corrupt(src + ": " + where + ": expected a list of strings");
@@ -156,11 +167,15 @@ Result<TaskRecord> ReadRecord(const fs::path& dir, const Plan& plan, std::size_t
   if (!j.is_object() || !j.contains("exit_code") || !j["exit_code"].is_number_integer() ||
       !j.contains("outputs") || !j["outputs"].is_object())
     return Corrupt(path.string() + ": expected exit_code and outputs");
-  r.attempt = j.value("attempt", 0);
-  r.exit_code = j["exit_code"].get<int>();
-  r.seconds = j.value("seconds", 0.0);
-  r.host = j.value("host", "");
-  r.error = j.value("error", "");
+  try {  // a record written by another version, or damaged: named, never thrown
+    r.attempt = j.value("attempt", 0);
+    r.exit_code = j["exit_code"].get<int>();
+    r.seconds = j.value("seconds", 0.0);
+    r.host = j.value("host", "");
+    r.error = j.value("error", "");
+  } catch (const nlohmann::json::exception& e) {
+    return Corrupt(path.string() + ": " + e.what());
+  }
   for (const auto& [k, v] : j["outputs"].items()) {
     if (!v.is_string()) return Corrupt(path.string() + ": outputs." + k + ": expected a checksum");
     r.outputs[k] = v.get<std::string>();

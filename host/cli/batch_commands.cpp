@@ -123,7 +123,7 @@ void RegisterBatchCommands(CLI::App& app) {
   CLI::App* co = b->add_subcommand(
       "compress",
       "soi compress of a run split into work units of reference groups, then assembled; the "
-      "options after -- are soi compress's own");
+      "options from the first it does not know on are soi compress's own (--width 512 ...)");
   co->add_option("run", c->run, "the run (or its dataset) to compress")->required();
   co->add_option("--out", c->out, "the batch's directory (the result: out/sea.soi)")->required();
   co->add_option("--groups-per-task", c->groups, "reference groups an encoding task")

@@ -126,6 +126,22 @@ inline Result<std::vector<geom::Vec2d>> ParseWalk(const std::string& text) {
   return out;
 }
 
+// `--sea SIZE=FILE` arguments (the row of the table and its container); errors name the argument.
+inline Status ParseSeaArgs(const std::vector<std::string>& args,
+                           std::map<int, std::filesystem::path>* seas) {
+  for (const std::string& v : args) {
+    const auto eq = v.find('=');
+    int size = 0;
+    try {
+      size = eq == std::string::npos ? 0 : std::stoi(v.substr(0, eq));
+    } catch (const std::exception&) {
+    }
+    if (size <= 0) return InvalidArgument("--sea " + v + ": expected SIZE=FILE, SIZE in px");
+    (*seas)[size] = v.substr(eq + 1);
+  }
+  return Status::Ok();
+}
+
 // A loop around the middle half of the viewpoints' bounding box.
 inline std::vector<geom::Vec2d> DefaultWalk(const std::vector<geom::Vec2d>& vp) {
   geom::Vec2d lo = vp.front(), hi = vp.front();

@@ -309,18 +309,9 @@ int main(int argc, char** argv) {
                "exit 1 when any walker had a frame without a surrounding triple");
   CLI11_PARSE(app, argc, argv);
   args.out = out;
-  for (const std::string& v : seas) {
-    const auto eq = v.find('=');
-    int size = 0;
-    try {
-      size = eq == std::string::npos ? 0 : std::stoi(v.substr(0, eq));
-    } catch (const std::exception&) {
-    }
-    if (size <= 0) {
-      std::fprintf(stderr, "--sea %s: expected SIZE=FILE, SIZE in px\n", v.c_str());
-      return 2;
-    }
-    args.seas[size] = v.substr(eq + 1);
+  if (const Status st = bench::ParseSeaArgs(seas, &args.seas); !st.ok()) {
+    std::fprintf(stderr, "%s\n", st.message().c_str());
+    return 2;
   }
   for (int n : args.walkers) {
     if (n < 1 || n > 1000) {

@@ -20,6 +20,7 @@
 #include <map>
 #include <nlohmann/json.hpp>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "soi/common/core/status.hpp"
@@ -50,6 +51,8 @@ nlohmann::json PlanToJson(const Plan& plan);
 Status WritePlan(const std::filesystem::path& dir, const Plan& plan);
 // Errors name plan.json and the field.
 Result<Plan> ReadPlan(const std::filesystem::path& dir);
+// The same over the file's text; `source` names it in errors.
+Result<Plan> ParsePlan(std::string_view text, const std::string& source);
 
 struct TaskRecord {
   int attempt = 0;
