@@ -29,6 +29,7 @@
 #include "soi/common/geometry/transform.hpp"
 #include "soi/common/navspace/delaunay2.hpp"
 #include "soi/host/prefetch/prefetcher.hpp"
+#include "soi/host/sea/container.hpp"
 
 namespace soi::bench {
 
@@ -140,6 +141,22 @@ inline Status ParseSeaArgs(const std::vector<std::string>& args,
     (*seas)[size] = v.substr(eq + 1);
   }
   return Status::Ok();
+}
+
+// Every captured image's viewpoint (indexed by image) and the triangulation of all of them (the
+// metric's denominator), from a container's directory.
+inline void CaptureViewpoints(const sea::SeaDirectory& dir, std::vector<geom::Vec2d>* vp,
+                              nav::Delaunay2* all) {
+  std::uint32_t images = 0;
+  for (const sea::SeaNode& n : dir.nodes()) images = std::max(images, n.tree.image + 1);
+  vp->assign(images, geom::Vec2d::Zero());
+  std::vector<nav::Sample2> samples;
+  for (const sea::SeaNode& n : dir.nodes()) {
+    if (n.blob == sea::kNoNode) continue;
+    (*vp)[n.tree.image] = n.tree.position;
+    samples.push_back({n.tree.image, n.tree.position});
+  }
+  all->insert(samples);
 }
 
 // A loop around the middle half of the viewpoints' bounding box.

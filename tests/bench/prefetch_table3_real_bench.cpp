@@ -78,16 +78,7 @@ Result<Sea> OpenSea(const fs::path& path) {
   const sea::SeaDirectory& dir = s.file->directory();
   SOI_ASSIGN_OR_RETURN(s.decoder, sea::SeaDecoder::Create(dir));
   s.width = static_cast<int>(dir.header().width);
-  std::uint32_t images = 0;
-  for (const sea::SeaNode& n : dir.nodes()) images = std::max(images, n.tree.image + 1);
-  s.vp.assign(images, geom::Vec2d::Zero());
-  std::vector<nav::Sample2> samples;
-  for (const sea::SeaNode& n : dir.nodes()) {
-    if (n.blob == sea::kNoNode) continue;
-    s.vp[n.tree.image] = n.tree.position;
-    samples.push_back({n.tree.image, n.tree.position});
-  }
-  s.all.insert(samples);
+  bench::CaptureViewpoints(dir, &s.vp, &s.all);
   return s;
 }
 

@@ -112,16 +112,7 @@ Result<SeaInfo> ReadSeaInfo(const fs::path& path, int size) {
   }
   SeaInfo s;
   s.size = size;
-  std::uint32_t images = 0;
-  for (const sea::SeaNode& n : dir.nodes()) images = std::max(images, n.tree.image + 1);
-  s.vp.assign(images, geom::Vec2d::Zero());
-  std::vector<nav::Sample2> samples;
-  for (const sea::SeaNode& n : dir.nodes()) {
-    if (n.blob == sea::kNoNode) continue;
-    s.vp[n.tree.image] = n.tree.position;
-    samples.push_back({n.tree.image, n.tree.position});
-  }
-  s.all.insert(samples);
+  bench::CaptureViewpoints(dir, &s.vp, &s.all);
   s.hull = bench::Hull(s.vp);
   return s;
 }
