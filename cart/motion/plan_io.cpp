@@ -6,8 +6,8 @@
 #include <bit>
 #include <cstring>
 
-#include "atomic_file.hpp"
 #include "json_fields.hpp"
+#include "soi/common/core/atomic_file.hpp"
 #include "soi/common/coverage/zigzag_planner.hpp"
 
 namespace soi::cart::motion {

@@ -4,9 +4,9 @@
 
 #include <algorithm>
 
-#include "atomic_file.hpp"
 #include "json_fields.hpp"
 #include "soi/cart/motion/plan_io.hpp"
+#include "soi/common/core/atomic_file.hpp"
 
 namespace soi::cart::motion {
 

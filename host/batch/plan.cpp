@@ -7,6 +7,7 @@
 #include <sstream>
 
 #include "process.hpp"
+#include "soi/common/core/atomic_file.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/digest/sha256.hpp"
 #include "soi/host/batch/batch.hpp"
@@ -20,23 +21,12 @@ namespace {
 Status WriteJson(const fs::path& path, const nlohmann::json& j) {
   std::error_code ec;
   fs::create_directories(path.parent_path(), ec);
-  const fs::path tmp = path.string() + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::trunc);
-    out << j.dump(1) << "\n";
-    if (!out) return IoError("writing " + tmp.string() + " failed");
-  }
-  fs::rename(tmp, path, ec);
-  if (ec) return IoError("renaming " + tmp.string() + ": " + ec.message());
-  return Status::Ok();
+  return WriteFileAtomically(path, j.dump(1) + "\n");
 }
 
 Result<nlohmann::json> ReadJson(const fs::path& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFound(path.string() + ": cannot be read");
-  std::stringstream text;
-  text << in.rdbuf();
-  nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
+  SOI_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(path));
+  nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
   if (j.is_discarded()) return Corrupt(path.string() + ": not JSON");
   return j;
 }
@@ -91,11 +81,8 @@ Status WritePlan(const fs::path& dir, const Plan& plan) {
 }
 
 Result<Plan> ReadPlan(const fs::path& dir) {
-  std::ifstream in(dir / "plan.json", std::ios::binary);
-  if (!in) return NotFound((dir / "plan.json").string() + ": cannot be read");
-  std::stringstream text;
-  text << in.rdbuf();
-  return ParsePlan(text.str(), (dir / "plan.json").string());
+  SOI_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(dir / "plan.json"));
+  return ParsePlan(text, (dir / "plan.json").string());
 }
 
 Result<Plan> ParsePlan(std::string_view text, const std::string& src) {

@@ -10,6 +10,7 @@
 #include <thread>
 
 #include "soi/common/camera/camera_spec_json.hpp"
+#include "soi/common/core/atomic_file.hpp"
 #include "soi/common/core/parallel.hpp"
 #include "soi/common/dataset/crc32c.hpp"
 #include "soi/common/image/metrics.hpp"
@@ -110,19 +111,9 @@ Status WritePart(const std::filesystem::path& path, const Part& p) {
                                {"optimised", p.optimised},
                                {"energy_before", p.energy_before},
                                {"energy_after", p.energy_after}};
-  const std::filesystem::path tmp = path.string() + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    out << head.dump() << "\n";
-    for (const PartBlob& b : p.blobs)
-      out.write(reinterpret_cast<const char*>(b.bytes.data()),
-                static_cast<std::streamsize>(b.bytes.size()));
-    if (!out) return IoError("writing " + tmp.string() + " failed");
-  }
-  std::error_code ec;
-  std::filesystem::rename(tmp, path, ec);
-  if (ec) return IoError("renaming " + tmp.string() + ": " + ec.message());
-  return Status::Ok();
+  std::string bytes = head.dump() + "\n";
+  for (const PartBlob& b : p.blobs) bytes.append(b.bytes.begin(), b.bytes.end());
+  return WriteFileAtomically(path, bytes);
 }
 
 Result<Part> ReadPart(const std::filesystem::path& path) {

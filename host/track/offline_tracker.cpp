@@ -13,6 +13,7 @@
 
 #include "soi/common/camera/camera_model.hpp"
 #include "soi/common/camera/camera_spec_json.hpp"
+#include "soi/common/core/atomic_file.hpp"
 #include "soi/common/core/parallel.hpp"
 #include "soi/common/core/stats.hpp"
 #include "soi/common/fiducial/fiducial_map.hpp"
@@ -321,17 +322,14 @@ nlohmann::json TrackPartToJson(const dataset::DatasetReader& reader,
 
 Result<std::vector<FrameDetections>> ReadTrackParts(
     const dataset::DatasetReader& reader, const std::vector<std::filesystem::path>& parts) {
-  SOI_ASSIGN_OR_RETURN(TrackSetup setup, SetUp(reader));
+  SOI_ASSIGN_OR_RETURN(const std::vector<std::string> families, ReadTrackFamilies(reader));
   const std::size_t n = reader.frame_count();
   std::vector<FrameDetections> frames(n);
   std::vector<std::string> owner(n);  // the part that gave each record
   for (const std::filesystem::path& path : parts) {
-    std::ifstream in(path, std::ios::binary);
-    if (!in) return NotFound("cannot read detections part " + path.string());
-    std::stringstream text;
-    text << in.rdbuf();
+    SOI_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(path));
     const std::string src = path.string();
-    nlohmann::json j = nlohmann::json::parse(text.str(), nullptr, false);
+    nlohmann::json j = nlohmann::json::parse(text, nullptr, false);
     if (j.is_discarded() || !j.is_object()) return ParseError(src + ": not a JSON object");
     if (j.value("format", "") != kPartFormat)
       return ParseError(fmt::format("{}: format: expected \"{}\"", src, kPartFormat));
@@ -341,7 +339,7 @@ Result<std::vector<FrameDetections>> ReadTrackParts(
       return ParseError(fmt::format("{}: frame_count: expected {} (the dataset's {})", src, n,
                                     reader.dir().string()));
     }
-    if (!j.contains("families") || j["families"] != setup.families)
+    if (!j.contains("families") || j["families"] != families)
       return ParseError(src + ": families: not the dataset's fiducial families");
     if (!j.contains("records") || !j["records"].is_array())
       return ParseError(src + ": records: expected a list");
@@ -372,7 +370,7 @@ Result<std::vector<FrameDetections>> ReadTrackParts(
         return ParseError(where + ".offline: expected a list of detections");
       for (std::size_t d = 0; d < r["offline"].size(); ++d) {
         SOI_ASSIGN_OR_RETURN(dataset::FiducialDetection det,
-                             ParseDetection(r["offline"][d], setup.families.size(),
+                             ParseDetection(r["offline"][d], families.size(),
                                             fmt::format("{}.offline[{}]", where, d)));
         f.offline.push_back(det);
       }

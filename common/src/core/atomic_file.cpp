@@ -1,4 +1,4 @@
-#include "atomic_file.hpp"
+#include "soi/common/core/atomic_file.hpp"
 
 #include <fcntl.h>
 #include <unistd.h>
@@ -7,7 +7,7 @@
 #include <fstream>
 #include <sstream>
 
-namespace soi::cart::motion {
+namespace soi {
 namespace {
 
 // Owns a file descriptor (RAII for the C handle).
@@ -76,4 +76,4 @@ Result<std::string> ReadWholeFile(const std::filesystem::path& path) {
   return ss.str();
 }
 
-}  // namespace soi::cart::motion
+}  // namespace soi

@@ -1,6 +1,7 @@
-// Crash-safe small-file writes for plans and run progress: the file is either the old or the
-// new content after a power loss, never a torn mix. Free functions, thread-safe for distinct
-// paths.
+// Crash-safe whole-file writes (the cart's plans and run progress, a published sea's manifest, a
+// batch's plan and task records, a compression's parts): the file is either the old or the new
+// content after a power loss, never a torn mix, and never seen half written. Free functions,
+// thread-safe for distinct paths.
 #pragma once
 
 #include <filesystem>
@@ -9,11 +10,12 @@
 
 #include "soi/common/core/status.hpp"
 
-namespace soi::cart::motion {
+namespace soi {
 
 // Writes `content` to a temporary file next to `path`, fsyncs it, renames it over `path`, and
 // fsyncs the directory so the rename itself is durable.
 Status WriteFileAtomically(const std::filesystem::path& path, std::string_view content);
+// The file's bytes; errors name it (kNotFound when it is missing).
 Result<std::string> ReadWholeFile(const std::filesystem::path& path);
 
-}  // namespace soi::cart::motion
+}  // namespace soi
