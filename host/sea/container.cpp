@@ -461,6 +461,24 @@ Result<SeaDirectory> SeaDirectory::ParseFile(std::span<const std::uint8_t> file,
                file.subspan(h.metadata_offset, h.metadata_size + 4), source);
 }
 
+Result<std::filesystem::path> SceneFile(const SeaDirectory& dir,
+                                        const std::filesystem::path& sea_path) {
+  const nlohmann::json& m = dir.metadata();
+  const nlohmann::json* src = m.is_object() && m.contains("source") ? &m["source"] : nullptr;
+  if (src == nullptr || !src->is_object() || !src->contains("scene_file") ||
+      !(*src)["scene_file"].is_string() || (*src)["scene_file"].get<std::string>().empty()) {
+    return NotFound(dir.source() +
+                    ": metadata source.scene_file: none (a container compressed without a "
+                    "scene); name the scene with --scene");
+  }
+  const std::filesystem::path named = (*src)["scene_file"].get<std::string>();
+  std::error_code ec;
+  if (std::filesystem::exists(named, ec) || named.is_absolute()) return named;
+  const std::filesystem::path beside = sea_path.parent_path() / named;
+  if (std::filesystem::exists(beside, ec)) return beside;
+  return named;
+}
+
 // ---------------------------------------------------------------- SeaFile
 
 namespace {

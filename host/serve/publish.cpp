@@ -11,6 +11,7 @@
 #include <limits>
 #include <sstream>
 
+#include "soi/common/core/atomic_file.hpp"
 #include "soi/common/digest/sha256.hpp"
 #include "soi/host/sea/container.hpp"
 
@@ -19,22 +20,6 @@ namespace soi::serve {
 namespace fs = std::filesystem;
 
 namespace {
-
-// Writes `bytes` to path through a temporary beside it and a rename.
-Status WriteFileAtomically(const fs::path& path, const std::string& bytes) {
-  const fs::path tmp = path.string() + ".partial";
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) return IoError("cannot create " + tmp.string());
-    out.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
-    out.flush();
-    if (!out) return IoError("writing " + tmp.string() + " failed (disk full?)");
-  }
-  std::error_code ec;
-  fs::rename(tmp, path, ec);
-  if (ec) return IoError("renaming " + tmp.string() + " to " + path.string() + ": " + ec.message());
-  return Status::Ok();
-}
 
 // The container into DIR: a hard link when allowed and possible, else a copy; both aside first.
 Result<bool> PlaceContainer(const fs::path& from, const fs::path& to, bool copy) {
@@ -64,20 +49,6 @@ Result<bool> PlaceContainer(const fs::path& from, const fs::path& to, bool copy)
   return linked;
 }
 
-fs::path SceneOf(const sea::SeaDirectory& dir, const fs::path& container) {
-  const nlohmann::json& m = dir.metadata();
-  if (!m.is_object() || !m.contains("source") || !m["source"].is_object()) return {};
-  const nlohmann::json& src = m["source"];
-  if (!src.contains("scene_file") || !src["scene_file"].is_string()) return {};
-  const fs::path named = src["scene_file"].get<std::string>();
-  std::error_code ec;
-  if (named.empty()) return {};
-  if (fs::is_regular_file(named, ec)) return named;
-  if (fs::is_regular_file(container.parent_path() / named, ec))
-    return container.parent_path() / named;
-  return {};
-}
-
 std::string NowUtc() {
   const std::time_t t = std::time(nullptr);
   std::tm tm{};
@@ -95,15 +66,6 @@ fs::path CacheDir() {
   if (const char* h = std::getenv("HOME"); h != nullptr && *h != 0)
     return fs::path(h) / ".cache" / "soi" / "seas";
   return fs::temp_directory_path() / "soi-seas";
-}
-
-Result<std::string> ReadSmallFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) return NotFound(path + ": no such file");
-  std::ostringstream buf;
-  buf << in.rdbuf();
-  if (in.bad()) return IoError("reading " + path + " failed");
-  return buf.str();
 }
 
 std::string Trim(std::string url) {
@@ -157,7 +119,12 @@ Result<PublishSummary> Publish(const fs::path& container, const fs::path& dir,
   fs::create_directories(dir, ec);
   if (ec) return IoError("creating " + dir.string() + ": " + ec.message());
 
-  fs::path scene = options.scene.empty() ? SceneOf(d, container) : options.scene;
+  // The container's own scene when the metadata names one that exists here.
+  fs::path scene = options.scene;
+  if (scene.empty()) {
+    auto named = sea::SceneFile(d, container);
+    if (named.ok() && fs::is_regular_file(*named, ec)) scene = *named;
+  }
   if (!options.scene.empty() && !fs::is_regular_file(options.scene, ec))
     return NotFound("scene " + options.scene.string() + ": no such file");
 
@@ -173,7 +140,7 @@ Result<PublishSummary> Publish(const fs::path& container, const fs::path& dir,
   sum.bytes = fs::file_size(sum.container, ec);
   SOI_ASSIGN_OR_RETURN(sum.sha256, Sha256File(sum.container));
   if (!scene.empty()) {
-    SOI_ASSIGN_OR_RETURN(const std::string text, ReadSmallFile(scene.string()));
+    SOI_ASSIGN_OR_RETURN(const std::string text, ReadWholeFile(scene));
     sum.scene = dir / kSceneName;
     SOI_RETURN_IF_ERROR(WriteFileAtomically(sum.scene, text));
   } else {
@@ -239,7 +206,7 @@ Result<SeaLocation> OpenSeaLocation(const std::string& location, const HttpOptio
     std::error_code ec;
     if (fs::is_directory(location, ec)) {
       base = Trim(location);
-      fetch = ReadSmallFile;
+      fetch = [](const std::string& p) { return ReadWholeFile(p); };
     } else {
       out.container = location;
     }

@@ -40,24 +40,6 @@ struct SeaViewSource::Impl {
 SeaViewSource::SeaViewSource(std::unique_ptr<Impl> impl) : impl_(std::move(impl)) {}
 SeaViewSource::~SeaViewSource() = default;
 
-Result<std::filesystem::path> SeaSceneFile(const sea::SeaDirectory& dir,
-                                           const std::filesystem::path& sea_path) {
-  const nlohmann::json& m = dir.metadata();
-  const nlohmann::json* src = m.is_object() && m.contains("source") ? &m["source"] : nullptr;
-  if (src == nullptr || !src->is_object() || !src->contains("scene_file") ||
-      !(*src)["scene_file"].is_string() || (*src)["scene_file"].get<std::string>().empty()) {
-    return NotFound(dir.source() +
-                    ": metadata source.scene_file: none (a container compressed without a "
-                    "scene); name the scene with --scene");
-  }
-  const std::filesystem::path named = (*src)["scene_file"].get<std::string>();
-  std::error_code ec;
-  if (std::filesystem::exists(named, ec) || named.is_absolute()) return named;
-  const std::filesystem::path beside = sea_path.parent_path() / named;
-  if (std::filesystem::exists(beside, ec)) return beside;
-  return named;
-}
-
 Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::string& location,
                                                            const SeaSourceOptions& options) {
   if (!(options.budget_mb > 0) || !std::isfinite(options.budget_mb))
@@ -85,7 +67,7 @@ Result<std::unique_ptr<SeaViewSource>> SeaViewSource::Open(const std::string& lo
     return NotFound(location + ": the publication has no scene.yaml; name the scene with --scene");
   }
   if (scene_path.empty()) {
-    SOI_ASSIGN_OR_RETURN(scene_path, SeaSceneFile(dir, path));
+    SOI_ASSIGN_OR_RETURN(scene_path, sea::SceneFile(dir, path));
   }
   SOI_RETURN_IF_ERROR(detail::LoadViewScene(scene_path, &impl->world));
 

@@ -22,7 +22,7 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   using namespace soi;
   auto dir = sea::SeaDirectory::ParseFile(std::span<const uint8_t>(data, size), "fuzz.soi");
   if (!dir.ok()) return 0;
-  auto scene = viewer::SeaSceneFile(*dir, "fuzz.soi");
+  auto scene = sea::SceneFile(*dir, "fuzz.soi");
   if (!scene.ok() && scene.status().message().find("scene_file") == std::string::npos) {
     std::fprintf(stderr, "scene error names no field: %s\n", scene.status().ToString().c_str());
     std::abort();

@@ -113,6 +113,13 @@ class SeaDirectory {
   std::string source_;
 };
 
+// The scene a container was compressed with: its metadata's source.scene_file as `soi compress`
+// wrote it (absolute, or relative to where it ran: tried as is, then beside `sea_path`; the name
+// as written when neither exists). NotFound naming the file and field when the metadata has
+// none (or not a string).
+Result<std::filesystem::path> SceneFile(const SeaDirectory& directory,
+                                        const std::filesystem::path& sea_path);
+
 // Reads blobs of one container through a byte source (a file's pread, or HTTP ranges through
 // host/serve). Open validates header and directory, reading the header and then the directory
 // (table, index, metadata: the file's contiguous tail) in one read each.

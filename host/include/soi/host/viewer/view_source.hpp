@@ -193,12 +193,6 @@ class SeaViewSource final : public ViewSource {
   std::unique_ptr<Impl> impl_;
 };
 
-// The scene a container was compressed with: its metadata's source.scene_file as `soi compress`
-// wrote it (absolute, or relative to where it ran: tried as is, then beside `sea_path`).
-// NotFound naming the file and field when the metadata has none (or not a string).
-Result<std::filesystem::path> SeaSceneFile(const sea::SeaDirectory& directory,
-                                           const std::filesystem::path& sea_path);
-
 // The source for `soi walk INPUT`: a sea (a container file, a published directory with sea.json,
 // an http(s) URL), else a run or a capture dataset.
 struct SourceOptions {
