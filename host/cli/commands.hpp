@@ -5,6 +5,7 @@
 #include <CLI/CLI.hpp>
 #include <string>
 #include <string_view>
+#include <utility>
 
 #include "soi/common/core/status.hpp"
 
@@ -27,6 +28,11 @@ enum ExitCode : int {
 // error, missing input to work on (no frame with a pose) a corrupt input, anything else an input
 // that could not be opened.
 int ExitCodeFor(const Status& status);
+// "A:B" (either side may be empty; empty: all) as a half-open range of indices within [0, n):
+// --frames, --records, --groups. A bad range fails the command naming `flag`.
+std::pair<std::size_t, std::size_t> ParseIndexRange(std::string_view command,
+                                                    const std::string& flag,
+                                                    const std::string& spec, std::size_t n);
 
 // `soi dataset info|check|extract`.
 void RegisterDatasetCommands(CLI::App& app);

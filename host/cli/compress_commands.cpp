@@ -4,6 +4,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <limits>
 #include <memory>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
@@ -152,14 +153,12 @@ void RunCompress(const CompressArgs& a) {
   }
   if (!a.part.empty()) {
     o.part_out = a.part;
-    const auto colon = a.groups.find(':');
-    try {
-      if (colon == std::string::npos) throw std::invalid_argument(a.groups);
-      o.group_begin = std::stoul(a.groups.substr(0, colon));
-      o.group_end = colon + 1 < a.groups.size() ? std::stoul(a.groups.substr(colon + 1)) : 0;
-    } catch (const std::exception&) {
-      Fail(cmd, kExitUsage, "--groups '" + a.groups + "': expected BEGIN:END (reference groups)");
-    }
+    if (a.groups.empty()) Fail(cmd, kExitUsage, "--part needs --groups BEGIN:END");
+    // The group count is the tree's, known only once it is planned: an open end is "to the last".
+    const std::size_t open_end = std::numeric_limits<std::size_t>::max();
+    const auto [begin, end] = ParseIndexRange(cmd, "--groups", a.groups, open_end);
+    o.group_begin = begin;
+    o.group_end = end == open_end ? 0 : end;
   }
   o.from_parts.assign(a.from_parts.begin(), a.from_parts.end());
   ProgressOptions po;

@@ -186,35 +186,9 @@ nlohmann::json RecordJson(const FrameRecord& r) {
   return j;
 }
 
-// "A:B" (either side may be empty) as a half-open range of frame indices within [0, n).
-std::pair<size_t, size_t> ParseRange(const std::string& spec, size_t n) {
-  if (spec.empty()) return {0, n};
-  const size_t colon = spec.find(':');
-  if (colon == std::string::npos) {
-    Fail(kCommand, kExitUsage, "--frames " + spec + ": expected A:B (frame indices, B exclusive)");
-  }
-  auto number = [&spec](const std::string& s, size_t fallback) -> size_t {
-    if (s.empty()) return fallback;
-    size_t used = 0;
-    unsigned long long v = 0;
-    try {
-      v = std::stoull(s, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != s.size())
-      Fail(kCommand, kExitUsage, "--frames " + spec + ": \"" + s + "\" is not a number");
-    return static_cast<size_t>(v);
-  };
-  const size_t a = number(spec.substr(0, colon), 0);
-  const size_t b = std::min(number(spec.substr(colon + 1), n), n);
-  if (a > b) Fail(kCommand, kExitUsage, "--frames " + spec + ": start is after end");
-  return {a, b};
-}
-
 void RunExtract(const std::string& dir, const std::string& out, const std::string& frames) {
   auto r = OpenOrFail(dir);
-  const auto [a, b] = ParseRange(frames, r->frame_count());
+  const auto [a, b] = ParseIndexRange(kCommand, "--frames", frames, r->frame_count());
   std::error_code ec;
   std::filesystem::create_directories(out, ec);
   if (ec) Fail(kCommand, kExitOutputError, "cannot create " + out + ": " + ec.message());

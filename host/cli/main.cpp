@@ -25,6 +25,33 @@ int ExitCodeFor(const Status& status) {
   }
 }
 
+std::pair<std::size_t, std::size_t> ParseIndexRange(std::string_view command,
+                                                    const std::string& flag,
+                                                    const std::string& spec, std::size_t n) {
+  if (spec.empty()) return {0, n};
+  const std::size_t colon = spec.find(':');
+  if (colon == std::string::npos) {
+    Fail(command, kExitUsage, flag + " " + spec + ": expected A:B (indices, B exclusive)");
+  }
+  auto number = [&](const std::string& s, std::size_t fallback) -> std::size_t {
+    if (s.empty()) return fallback;
+    std::size_t used = 0;
+    unsigned long long v = 0;
+    try {
+      v = std::stoull(s, &used);
+    } catch (const std::exception&) {
+      used = 0;
+    }
+    if (used != s.size())
+      Fail(command, kExitUsage, flag + " " + spec + ": \"" + s + "\" is not a number");
+    return static_cast<std::size_t>(v);
+  };
+  const std::size_t a = number(spec.substr(0, colon), 0);
+  const std::size_t b = std::min(number(spec.substr(colon + 1), n), n);
+  if (a > b) Fail(command, kExitUsage, flag + " " + spec + ": start is after end");
+  return {a, b};
+}
+
 }  // namespace soi::cli
 
 namespace {

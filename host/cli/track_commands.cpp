@@ -41,16 +41,8 @@ void RunTrack(const TrackArgs& a) {
       a.out.empty() ? track::DefaultDetectionsPath(a.dir) : std::filesystem::path(a.out);
   const std::size_t n = (*reader)->frame_count();
   if (!a.part.empty()) {  // one work unit: records [begin, end) to a part file
-    std::size_t begin = 0, end = n;
-    const auto colon = a.records.find(':');
-    try {
-      if (colon == std::string::npos) throw std::invalid_argument(a.records);
-      begin = std::stoul(a.records.substr(0, colon));
-      end = colon + 1 < a.records.size() ? std::stoul(a.records.substr(colon + 1)) : n;
-    } catch (const std::exception&) {
-      Fail(kCommand, kExitUsage,
-           "--records '" + a.records + "': expected BEGIN:END (record indices)");
-    }
+    if (a.records.empty()) Fail(kCommand, kExitUsage, "--part needs --records BEGIN:END");
+    const auto [begin, end] = ParseIndexRange(kCommand, "--records", a.records, n);
     ProgressReporter progress("track records",
                               static_cast<std::int64_t>(end > begin ? end - begin : 0));
     o.progress = [&](std::uint64_t done, std::uint64_t) {
