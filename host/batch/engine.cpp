@@ -47,8 +47,11 @@ std::string Failure(const fs::path& dir, const Plan& plan, std::size_t stage, st
   return s.str();
 }
 
-void Finish(const fs::path& dir, const Plan& plan, std::size_t stage, StageReport* rep) {
-  rep->failed = Pending(dir, plan, stage);
+// The stage's report once it ended: `failed` its tasks still not done (each Pending() hashes
+// every output again, so the caller passes the list it has).
+void Finish(const fs::path& dir, const Plan& plan, std::size_t stage,
+            std::vector<std::size_t> failed, StageReport* rep) {
+  rep->failed = std::move(failed);
   for (std::size_t t : rep->failed) rep->failures.push_back(Failure(dir, plan, stage, t));
   rep->task_s = 0;
   for (std::size_t t = 0; t < plan.stages[stage].tasks.size(); ++t) {
@@ -59,8 +62,10 @@ void Finish(const fs::path& dir, const Plan& plan, std::size_t stage, StageRepor
 
 // ------------------------------------------------------------------------------------ local
 
-void RunLocalStage(const fs::path& dir, const Plan& plan, std::size_t stage, const EngineOptions& o,
-                   const Progress& progress, StageReport* rep) {
+// Returns the tasks that failed every attempt.
+std::vector<std::size_t> RunLocalStage(const fs::path& dir, const Plan& plan, std::size_t stage,
+                                       const EngineOptions& o, const Progress& progress,
+                                       StageReport* rep) {
   std::vector<std::size_t> todo = Pending(dir, plan, stage);
   rep->done_before = plan.stages[stage].tasks.size() - todo.size();
   for (int attempt = 0; attempt <= o.retries && !todo.empty(); ++attempt) {
@@ -86,21 +91,10 @@ void RunLocalStage(const fs::path& dir, const Plan& plan, std::size_t stage, con
     if (attempt == 0) rep->ran = todo.size();
     todo = Pending(dir, plan, stage);
   }
+  return todo;
 }
 
 // ------------------------------------------------------------------------------------ slurm
-
-Result<std::string> Command(const std::vector<std::string>& argv) {
-  std::string out;
-  SOI_ASSIGN_OR_RETURN(int code, detail::RunProcess(argv, {}, &out));
-  if (code != 0) {
-    std::string cmd;
-    for (const std::string& a : argv) cmd += (cmd.empty() ? "" : " ") + a;
-    while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
-    return Unavailable(cmd + ": exit " + std::to_string(code) + ": " + out);
-  }
-  return out;
-}
 
 std::string Ids(const std::vector<std::size_t>& ids) {
   std::string s;
@@ -128,7 +122,7 @@ Result<std::string> Submit(const fs::path& dir, const Plan& plan, std::size_t st
   argv.push_back("--wrap=exec " + detail::ShellQuote(o.self) + " batch run-task " +
                  detail::ShellQuote(dir.string()) + " " + std::to_string(stage) +
                  " $SLURM_ARRAY_TASK_ID");
-  SOI_ASSIGN_OR_RETURN(std::string out, Command(argv));
+  SOI_ASSIGN_OR_RETURN(std::string out, CaptureOutput(argv));
   // --parsable: "jobid" or "jobid;cluster".
   std::string id = out.substr(0, out.find_first_of(";\n"));
   if (id.empty() || id.find_first_not_of("0123456789") != std::string::npos)
@@ -138,7 +132,8 @@ Result<std::string> Submit(const fs::path& dir, const Plan& plan, std::size_t st
 
 // The job's array elements still in the queue, by state (PENDING, RUNNING, ...).
 Result<std::map<std::string, int>> QueueStates(const std::string& job) {
-  SOI_ASSIGN_OR_RETURN(std::string out, Command({"squeue", "-h", "-r", "-j", job, "-o", "%T"}));
+  SOI_ASSIGN_OR_RETURN(std::string out,
+                       CaptureOutput({"squeue", "-h", "-r", "-j", job, "-o", "%T"}));
   std::map<std::string, int> states;
   std::istringstream in(out);
   for (std::string line; std::getline(in, line);)
@@ -179,13 +174,18 @@ Status RunSlurm(const fs::path& dir, const Plan& plan, const EngineOptions& o,
   // is retried alone and the later stages submitted again after it.
   const auto t0 = Clock::now();
   std::vector<std::string> jobs(plan.stages.size());
+  // The tasks not done yet of each stage (a resume skips the rest), as this run found them.
+  std::vector<std::vector<std::size_t>> pending(plan.stages.size());
+  for (std::size_t s = 0; s < plan.stages.size(); ++s) {
+    pending[s] = Pending(dir, plan, s);
+    report->stages[s].done_before = plan.stages[s].tasks.size() - pending[s].size();
+  }
   auto submit_from = [&](std::size_t first) -> Status {
     std::string after = first > 0 ? jobs[first - 1] : "";
     for (std::size_t s = first; s < plan.stages.size(); ++s) {
       StageReport& rep = report->stages[s];
-      // The tasks not done yet (a resume skips the rest); a later stage's run once the stage
-      // before has ended well (afterok).
-      const std::vector<std::size_t> ids = Pending(dir, plan, s);
+      // A later stage runs once the stage before has ended well (afterok).
+      const std::vector<std::size_t>& ids = pending[s];
       if (ids.empty()) {
         jobs[s].clear();
         continue;
@@ -199,10 +199,6 @@ Status RunSlurm(const fs::path& dir, const Plan& plan, const EngineOptions& o,
     }
     return Status::Ok();
   };
-  for (std::size_t s = 0; s < plan.stages.size(); ++s) {
-    StageReport& rep = report->stages[s];
-    rep.done_before = plan.stages[s].tasks.size() - Pending(dir, plan, s).size();
-  }
   SOI_RETURN_IF_ERROR(submit_from(0));
   // A stage's wall time runs from the end of the one before (when Slurm may start it) to its
   // own end, so the stages' times add up to the batch's.
@@ -217,7 +213,7 @@ Status RunSlurm(const fs::path& dir, const Plan& plan, const EngineOptions& o,
     for (int attempt = 1; attempt <= o.retries && !failed.empty(); ++attempt) {
       // The later stages' jobs wait on one that failed: cancel them (if Slurm has not yet).
       for (std::size_t l = s + 1; l < jobs.size(); ++l)
-        if (!jobs[l].empty()) (void)Command({"scancel", jobs[l]});
+        if (!jobs[l].empty()) (void)CaptureOutput({"scancel", jobs[l]});
       rep.retried += failed.size();
       if (progress)
         progress(plan.stages[s].name + ": " + std::to_string(failed.size()) +
@@ -230,10 +226,10 @@ Status RunSlurm(const fs::path& dir, const Plan& plan, const EngineOptions& o,
     }
     rep.wall_s = Since(stage_start);
     stage_start = Clock::now();
-    Finish(dir, plan, s, &rep);
+    Finish(dir, plan, s, std::move(failed), &rep);
     if (!rep.failed.empty()) {
       for (std::size_t l = s + 1; l < jobs.size(); ++l)
-        if (!jobs[l].empty()) (void)Command({"scancel", jobs[l]});
+        if (!jobs[l].empty()) (void)CaptureOutput({"scancel", jobs[l]});
       break;  // the later stages need this one's outputs
     }
   }
@@ -242,6 +238,18 @@ Status RunSlurm(const fs::path& dir, const Plan& plan, const EngineOptions& o,
 }
 
 }  // namespace
+
+Result<std::string> CaptureOutput(const std::vector<std::string>& argv) {
+  std::string out;
+  SOI_ASSIGN_OR_RETURN(int code, detail::RunProcess(argv, {}, &out));
+  if (code != 0) {
+    std::string cmd;
+    for (const std::string& a : argv) cmd += (cmd.empty() ? "" : " ") + a;
+    while (!out.empty() && (out.back() == '\n' || out.back() == ' ')) out.pop_back();
+    return Unavailable(cmd + ": exit " + std::to_string(code) + ": " + out);
+  }
+  return out;
+}
 
 Status EngineOptions::Validate() const {
   if (engine != "local" && engine != "slurm")
@@ -297,9 +305,9 @@ Result<BatchReport> RunPlan(const fs::path& dir, const Plan& plan, const EngineO
   for (std::size_t s = 0; s < plan.stages.size(); ++s) {
     StageReport& rep = report.stages[s];
     const auto ts = Clock::now();
-    RunLocalStage(abs, plan, s, options, progress, &rep);
+    std::vector<std::size_t> failed = RunLocalStage(abs, plan, s, options, progress, &rep);
     rep.wall_s = Since(ts);
-    Finish(abs, plan, s, &rep);
+    Finish(abs, plan, s, std::move(failed), &rep);
     if (!rep.failed.empty()) break;
   }
   report.wall_s = Since(t0);

@@ -136,15 +136,12 @@ void RegisterBatchCommands(CLI::App& app) {
     const std::vector<std::string> extra = co->remaining();
     const std::string self = Self();
     // The tree's group count, from soi compress itself (it plans the tree the same way).
-    std::string count_cmd = "'" + self + "' compress '" + c->run + "'";
-    for (const std::string& e : extra) count_cmd += " '" + e + "'";
-    count_cmd += " -o /dev/null --count-groups 2>&1";
-    std::string text;
-    if (FILE* f = ::popen(count_cmd.c_str(), "r")) {
-      char buf[512];
-      while (std::fgets(buf, sizeof(buf), f) != nullptr) text += buf;
-      if (::pclose(f) != 0) Fail(cmd, kExitCannotOpen, "soi compress --count-groups: " + text);
-    }
+    std::vector<std::string> count{self, "compress", c->run};
+    count.insert(count.end(), extra.begin(), extra.end());
+    count.insert(count.end(), {"-o", "/dev/null", "--count-groups"});
+    auto answer = batch::CaptureOutput(count);
+    if (!answer.ok()) Fail(cmd, kExitCannotOpen, answer.status().ToString());
+    const std::string& text = *answer;
     std::size_t groups = 0;
     try {
       groups = std::stoul(text);

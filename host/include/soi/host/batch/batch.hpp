@@ -117,6 +117,11 @@ Result<BatchReport> RunPlan(const std::filesystem::path& dir, const Plan& plan,
                             const EngineOptions& options,
                             const std::function<void(const std::string&)>& progress = nullptr);
 
+// Runs argv (no shell) and returns what it printed (stdout and stderr); kUnavailable with the
+// command, its exit status and its output when it fails. The engines' sbatch, squeue and
+// scancel, and a plan's questions to soi (`soi compress --count-groups`).
+Result<std::string> CaptureOutput(const std::vector<std::string>& argv);
+
 // The plan of `soi batch track`: per dataset, `records_per_task` records a task (`soi track
 // DIR --records A:B --part`), then one merge task a dataset (`soi track DIR --from-parts`)
 // writing out/<k>-<name>/detections-offline.json, the batch's results.
