@@ -180,14 +180,20 @@ TEST_F(Served, ASeaReplacedOnTheServerIsRefusedNotMixed) {
   PublishOptions po;
   po.copy = true;
   ASSERT_TRUE(Publish(*container_, published_.manifest.parent_path(), po).ok());
-  std::this_thread::sleep_for(std::chrono::milliseconds(1200));
+  // Read until nginx has looked at the file again (within a second; 5 s at most).
   auto r = (*src)->Read(0, 96);
+  int reads = 1;
+  for (const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+       r.ok() && std::chrono::steady_clock::now() < until; ++reads) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(50));
+    r = (*src)->Read(0, 96);
+  }
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kFailedPrecondition);
   EXPECT_NE(r.status().message().find("changed on the server"), std::string::npos)
       << r.status().ToString();
-  // The HEAD, the first read, the refused one.
-  EXPECT_EQ(Log(3).by_status[412], 1u);
+  // The HEAD, the first read, the reads before nginx saw the change, the refused one.
+  EXPECT_EQ(Log(2 + static_cast<std::uint64_t>(reads)).by_status[412], 1u);
 }
 
 TEST_F(Served, AMissingSeaSaysWhatWasExpectedThere) {
@@ -396,13 +402,13 @@ TEST(HttpFaults, AStalledServerIsAbandonedWithinTheLowSpeedLimit) {
   o.retries = 1;
   auto src = HttpSource::Open(server.url(), o);
   ASSERT_TRUE(src.ok());
-  const auto t0 = std::chrono::steady_clock::now();
   auto r = (*src)->Read(0, 1000);
-  const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   ASSERT_FALSE(r.ok());
   EXPECT_EQ(r.status().code(), StatusCode::kUnavailable) << r.status().ToString();
-  // Two attempts of about low_speed_s each, never the 30 s the server would stall.
-  EXPECT_LT(s, 6.0);
+  // Each attempt was abandoned by the low-speed limit (curl says so), not by the 5 s timeout nor
+  // by the server's 30 s stall ending.
+  EXPECT_NE(r.status().message().find("too slow"), std::string::npos) << r.status().ToString();
+  EXPECT_NE(r.status().message().find("2 attempts"), std::string::npos) << r.status().ToString();
 }
 
 TEST(HttpFaults, AWrongContentRangeIsRefused) {
