@@ -120,6 +120,31 @@ void Backoff(const HttpOptions& o, int k) {
   std::this_thread::sleep_for(std::chrono::duration<double>(o.backoff_s * std::ldexp(1.0, k)));
 }
 
+// A GET (or HEAD) of the whole resource, retried while the failure is transient; `retries`
+// counts the retries when given.
+Reply WholeFile(CURL* curl, const std::string& url, const HttpOptions& o, bool head,
+                std::uint64_t max_bytes, std::atomic<std::uint64_t>* retries) {
+  Reply r;
+  for (int attempt = 0;; ++attempt) {
+    r = Perform(curl, url, o, "", "", head, max_bytes);
+    if (!Transient(r) || attempt >= o.retries) return r;
+    if (retries != nullptr) ++*retries;
+    Backoff(o, attempt);
+  }
+}
+
+// A whole-resource reply's verdict: 404 is kNotFound, anything but 200 kUnavailable naming the
+// URL, what came and the attempts.
+Status Expect200(const Reply& r, const std::string& url, const HttpOptions& o,
+                 const std::string& what) {
+  if (r.curl == CURLE_OK && r.status == 404) return NotFound(url + ": not found (HTTP 404)");
+  if (r.curl != CURLE_OK || r.status != 200) {
+    return Unavailable(url + ": " + Describe(r) + " after " + std::to_string(o.retries + 1) +
+                       " attempts; expected HTTP 200" + what);
+  }
+  return Status::Ok();
+}
+
 }  // namespace
 
 Status HttpOptions::Validate() const {
@@ -182,22 +207,13 @@ Result<std::string> HttpGet(const std::string& url, const HttpOptions& options,
   GlobalInit();
   CURL* curl = curl_easy_init();
   if (curl == nullptr) return Internal("http: curl_easy_init failed");
-  Reply r;
-  for (int attempt = 0;; ++attempt) {
-    r = Perform(curl, url, options, "", "", false, max_bytes);
-    if (!Transient(r) || attempt >= options.retries) break;
-    Backoff(options, attempt);
-  }
+  const Reply r = WholeFile(curl, url, options, false, max_bytes, nullptr);
   curl_easy_cleanup(curl);
   if (r.overflow) {
     return InvalidArgument(url + ": larger than " + std::to_string(max_bytes) +
                            " bytes; expected a small file");
   }
-  if (r.curl == CURLE_OK && r.status == 404) return NotFound(url + ": not found (HTTP 404)");
-  if (r.curl != CURLE_OK || r.status != 200) {
-    return Unavailable(url + ": " + Describe(r) + " after " + std::to_string(options.retries + 1) +
-                       " attempts; expected HTTP 200");
-  }
+  SOI_RETURN_IF_ERROR(Expect200(r, url, options, ""));
   return r.body;
 }
 
@@ -215,19 +231,9 @@ Result<std::unique_ptr<HttpSource>> HttpSource::Open(const std::string& url,
   GlobalInit();
   std::unique_ptr<HttpSource> s(new HttpSource(url, options));
   SOI_ASSIGN_OR_RETURN(CURL * curl, s->pool_->Acquire());
-  Reply r;
-  for (int attempt = 0;; ++attempt) {
-    r = Perform(curl, url, options, "", "", true, 0);
-    if (!Transient(r) || attempt >= options.retries) break;
-    ++s->pool_->retries;
-    Backoff(options, attempt);
-  }
+  const Reply r = WholeFile(curl, url, options, true, 0, &s->pool_->retries);
   s->pool_->Release(curl);
-  if (r.curl == CURLE_OK && r.status == 404) return NotFound(url + ": not found (HTTP 404)");
-  if (r.curl != CURLE_OK || r.status != 200) {
-    return Unavailable(url + ": " + Describe(r) + " after " + std::to_string(options.retries + 1) +
-                       " attempts; expected HTTP 200 to HEAD");
-  }
+  SOI_RETURN_IF_ERROR(Expect200(r, url, options, " to HEAD"));
   if (r.content_length < 0) return Corrupt(url + ": the server sent no Content-Length");
   const auto ranges = r.headers.find("accept-ranges");
   if (ranges == r.headers.end() || ranges->second.find("bytes") == std::string::npos) {
