@@ -23,6 +23,12 @@ if(SOI_PART_SIM)
                                                          SOI_CARTD_EXE="$<TARGET_FILE:soi-cartd>"
                                                          SOI_SCENES_DIR="${CMAKE_SOURCE_DIR}/scenes")
   add_dependencies(cartd_process_tests soi-sim soi-cartd)
+  # The daemon's lockstep clock against soi-sim --lockstep.
+  soi_gtest(cartd_lockstep_clock_tests LABEL hil TIMEOUT 120
+    SOURCES hil/cartd_lockstep_clock_test.cpp
+    LIBS soi::cart_daemon)
+  target_compile_definitions(cartd_lockstep_clock_tests PRIVATE SOI_SIM_EXE="$<TARGET_FILE:soi-sim>")
+  add_dependencies(cartd_lockstep_clock_tests soi-sim)
   # The console under attack (loopback), the e-stop timed to the drive during each attack.
   soi_gtest(console_attack_tests LABEL hil TIMEOUT 300 SERIAL
     SOURCES hil/console_attack_test.cpp

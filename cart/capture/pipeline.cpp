@@ -216,6 +216,7 @@ struct CapturePipeline::Impl {
       camera_errors{0}, buffer_growths{0}, bytes_written{0}, disk_checks{0}, last_free{0};
   std::array<std::atomic<std::uint64_t>, kDropReasonCount> dropped{};
   std::atomic<std::size_t> reorder_depth{0};
+  std::atomic<std::uint64_t> taken_end{0};  // one past the newest frame placed or dropped
   std::atomic<std::int64_t> cpu_capture{0}, cpu_analyze{0}, cpu_write{0};
   std::unique_ptr<std::atomic<std::int64_t>[]> cpu_encode;
   Histogram encode_hist;
@@ -308,6 +309,12 @@ void CapturePipeline::Impl::CaptureLoop() {
       continue;
     }
     consecutive_errors = 0;
+    // Published when this iteration has placed the frame or dropped it (WaitTaken).
+    struct Taken {
+      std::atomic<std::uint64_t>& end;
+      std::uint64_t sequence;
+      ~Taken() { end.store(sequence + 1, std::memory_order_release); }
+    } taken{taken_end, f.sequence};
     captured.fetch_add(1, std::memory_order_relaxed);
     if (have_last && f.sequence > last_seq + 1)
       Drop(DropReason::kCameraGap, f.sequence - last_seq - 1);
@@ -824,6 +831,22 @@ CaptureCounters CapturePipeline::counters() const {
   c.encode_ms_p50 = m.encode_hist.QuantileMs(0.50);
   c.encode_ms_p99 = m.encode_hist.QuantileMs(0.99);
   return c;
+}
+
+// Polls: a frame's trip ends on the writer thread (or is cut short on the capture thread), and
+// a wait every few tens of microseconds costs less than a hook on each that only lockstep needs.
+bool CapturePipeline::WaitTaken(std::uint64_t sequence_end,
+                                std::chrono::nanoseconds timeout) const {
+  const Impl& m = *impl_;
+  const auto deadline = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    if (sequence_end == 0 || !m.accepting.load(std::memory_order_relaxed)) return true;
+    if (m.taken_end.load(std::memory_order_acquire) >= sequence_end &&
+        m.free_q.size() == m.slots.size())
+      return true;
+    if (std::chrono::steady_clock::now() >= deadline) return false;
+    std::this_thread::sleep_for(std::chrono::microseconds(50));
+  }
 }
 
 }  // namespace soi::cart::capture

@@ -2,6 +2,7 @@
 # config (the `sim` ones from cart/backends/sim), tracking and the live pose, the safety supervisor, zigzag runs, the capture pipeline and the control API.
 soi_library(cart_daemon
   SOURCES backends.cpp config.cpp control_authority.cpp systemd.cpp odometry_history.cpp api_fanout.cpp
+          lockstep_clock.cpp
   INCLUDE ${SOI_CART_INCLUDE}
   PUBLIC_LIBS soi::cart_api soi::cart_console soi::cart_drive soi::cart_gpio soi::cart_camera soi::cart_gamepad
               soi::cart_tracking soi::cart_motion soi::cart_safety

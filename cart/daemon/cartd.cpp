@@ -194,10 +194,21 @@ Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config, const BackendRe
                          sim::SimLink::Connect(c.sim.socket, "soi-cartd-clock",
                                                std::chrono::milliseconds(c.sim.reply_timeout_ms)));
     if (client->hello().lockstep)
-      return Unsupported("soi-sim runs in lockstep; soi-cartd follows a real-time simulator only");
+      return Unsupported("clock: sim: soi-sim at " + c.sim.socket +
+                         " runs in lockstep; use clock: lockstep, or start it without --lockstep");
     SOI_ASSIGN_OR_RETURN(const sim::SimTimeMap map,
                          sim::SimTimeMap::Measure(*client, SteadyClock::Instance()));
     d->owned_clock_ = std::make_unique<SimTimeClock>(map.offset_ns());
+    d->clock_ = d->owned_clock_.get();
+  } else if (c.clock == ClockSource::kLockstep) {
+    // A step renders the frames due on the way: far longer than a request's usual reply.
+    SOI_ASSIGN_OR_RETURN(
+        auto lockstep,
+        LockstepClock::Connect(c.sim.socket, std::max(std::chrono::milliseconds(60000),
+                                                      std::chrono::milliseconds(
+                                                          c.sim.reply_timeout_ms))));
+    d->lockstep_ = lockstep.get();
+    d->owned_clock_ = std::move(lockstep);
     d->clock_ = d->owned_clock_.get();
   } else {
     d->clock_ = &SteadyClock::Instance();
@@ -358,6 +369,14 @@ Status Cartd::Start() {
   }
   StartLive();
 
+  if (lockstep_ != nullptr) {
+    // Before each step every frame announced is through the pipeline (the recording one, or the
+    // live one between runs): the next cycle sees its pose, and no frame is dropped for speed.
+    lockstep_->SetDrain([this](std::uint64_t sequence_end) {
+      const capture::CapturePipeline* p = pipeline_ ? pipeline_.get() : live_.get();
+      return p == nullptr || p->WaitTaken(sequence_end, std::chrono::seconds(2));
+    });
+  }
   started_ = true;
   control_thread_ = std::thread([this] { ControlLoop(); });
   log->info("soi-cartd {} ready: scene '{}', drive {}, camera {} {}x{}, API {}", kVersion,
@@ -435,6 +454,7 @@ Status Cartd::OnControl(std::function<Status()> task) {
 void Cartd::ControlLoop() {
   auto log = GetLogger("cartd");
   const auto period = static_cast<std::int64_t>(1e9 / config_.control_hz);
+  if (lockstep_ != nullptr) lockstep_->BecomeConductor();
   std::int64_t next = clock_->NowNs();
   std::int64_t last = next;
   while (!stop_) {
@@ -448,6 +468,15 @@ void Cartd::ControlLoop() {
   }
   // Leave the wheels at zero whatever happened.
   if (drive_->active() && drive_->latched_fault().ok()) (void)drive_->Write({});
+  if (lockstep_ != nullptr) {
+    lockstep_->LeaveConductor();
+    const LockstepStats s = lockstep_->stats();
+    log->info("lockstep: {:.1f} s of simulator time in {:.1f} s ({:.2f} x real time), {} steps, "
+              "{:.1f} s waiting for the pipeline ({} drains gave up), {:.1f} s for the simulator",
+              static_cast<double>(s.sim_ns) * 1e-9, static_cast<double>(s.wall_ns) * 1e-9,
+              s.speed(), s.steps, static_cast<double>(s.drain_wall_ns) * 1e-9, s.drain_timeouts,
+              static_cast<double>(s.step_wall_ns) * 1e-9);
+  }
 }
 
 hal::WheelSpeeds Cartd::TeleopWheels(double v, double w) const {
@@ -574,7 +603,7 @@ void Cartd::WatchWallClock() {
       GetLogger("cartd")->warn(
           "wall clock stepped by {:+.1f} s; the log's times jump with it, the daemon's timing "
           "(its {} clock) does not",
-          static_cast<double>(step) * 1e-9, config_.clock == ClockSource::kSim ? "sim" : "steady");
+          static_cast<double>(step) * 1e-9, config_.clock == ClockSource::kSteady ? "steady" : "simulator's");
     }
   }
   wall_check_steady_ns_ = steady;

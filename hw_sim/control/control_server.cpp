@@ -110,6 +110,7 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
   const std::uint64_t id = req.id();
   pb::ServerMessage out;
   pb::Response* resp = out.mutable_response();
+  bool events_for_all = false;  // set by a step (see ControlReply)
   resp->set_id(id);
   resp->mutable_error()->set_code(pb::ERROR_CODE_NONE);
   auto fail = [&](pb::ErrorCode code, const std::string& msg) { return ErrorReply(id, code, msg); };
@@ -140,7 +141,11 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       for (int sid : world_.drive_slave_ids()) h->add_drive_slave_ids(sid);
       break;
     }
-    case pb::ClientMessage::kGetTime: resp->mutable_time()->set_now_ns(world_.now_ns()); break;
+    case pb::ClientMessage::kGetTime:
+      resp->mutable_time()->set_now_ns(world_.now_ns());
+      if (frames_ != nullptr)
+        resp->mutable_time()->set_frame_sequence_end(frames_->notice_sequence_end());
+      break;
     case pb::ClientMessage::kStepTo:
     case pb::ClientMessage::kStepBy: {
       if (!world_.lockstep()) {
@@ -162,6 +167,9 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
       const std::int64_t reached =
           frames_ != nullptr ? frames_->AdvanceWorldTo(target) : world_.AdvanceTo(target);
       resp->mutable_time()->set_now_ns(reached);
+      if (frames_ != nullptr)
+        resp->mutable_time()->set_frame_sequence_end(frames_->notice_sequence_end());
+      events_for_all = true;
       break;
     }
     case pb::ClientMessage::kGetTruthPose: {
@@ -373,6 +381,7 @@ ControlReply ControlDispatcher::Handle(Connection& conn, std::span<const std::ui
   }
   ControlReply reply = Serialize(out);
   reply.fd = std::move(attached);
+  reply.events_for_all = events_for_all;
   return reply;
 }
 
@@ -484,6 +493,10 @@ void ControlServer::Loop() {
       switch (ReadClient(c.fd.get(), polled->client_events[i], kMaxRequestBytes, &p)) {
         case ClientReady::kPacket: {
           ControlReply r = dispatcher_.Handle(c.conn, p.bytes, p.full_size);
+          if (r.events_for_all) {
+            for (std::size_t j = 0; j < client_fds.size(); ++j)
+              if (j != i && !send_events(clients[j])) drop[j] = true;
+          }
           if (!send_events(c) || !SendPacket(c.fd.get(), r.bytes, r.fd.get()).ok()) drop[i] = true;
           break;
         }

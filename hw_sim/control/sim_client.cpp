@@ -34,11 +34,8 @@ Result<std::unique_ptr<SimClient>> SimClient::Connect(const std::string& path,
 }
 
 Result<std::int64_t> SimClient::StepTo(std::int64_t t_ns) {
-  pb::ClientMessage m;
-  m.mutable_step_to()->set_t_ns(t_ns);
-  SOI_ASSIGN_OR_RETURN(pb::Response r, Call(m));
-  SOI_RETURN_IF_ERROR(FromError(r.error(), "step_to"));
-  return r.time().now_ns();
+  SOI_ASSIGN_OR_RETURN(const pb::Time t, AdvanceTo(t_ns));
+  return t.now_ns();
 }
 
 Result<std::int64_t> SimClient::StepBy(std::int64_t dt_ns) {

@@ -357,6 +357,7 @@ void FrameStream::Capture(std::int64_t k) {
   if (f.black) ++stats_.black;
   if (garbage) ++stats_.garbage;
   notices_.push_back(f);
+  notice_sequence_end_ = f.sequence + 1;
 }
 
 void FrameStream::RenderLoop() {
@@ -397,6 +398,11 @@ void FrameStream::RenderLoop() {
 std::vector<FrameNotice> FrameStream::TakeNotices() {
   std::lock_guard lock(mu_);
   return std::exchange(notices_, {});
+}
+
+std::uint64_t FrameStream::notice_sequence_end() const {
+  std::lock_guard lock(mu_);
+  return notice_sequence_end_;
 }
 
 FrameStats FrameStream::stats() const {

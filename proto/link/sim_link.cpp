@@ -106,6 +106,14 @@ Result<std::int64_t> SimLink::Now() {
   return r.time().now_ns();
 }
 
+Result<pb::Time> SimLink::AdvanceTo(std::int64_t t_ns) {
+  pb::ClientMessage m;
+  m.mutable_step_to()->set_t_ns(t_ns);
+  SOI_ASSIGN_OR_RETURN(pb::Response r, Call(m));
+  SOI_RETURN_IF_ERROR(FromError(r.error(), "step_to"));
+  return r.time();
+}
+
 Result<pb::GpioState> SimLink::GetGpio() {
   pb::ClientMessage m;
   m.mutable_get_gpio();

@@ -2,7 +2,8 @@
 // and the fault campaign: start both, drive the daemon through its API, inject faults, and watch
 // the simulator's truth (wheels at rest, the drive's stop command).
 //
-// The daemon's clock is the simulator's (clock: sim), so its stamps compare with the truth.
+// The daemon's clock is the simulator's (clock: sim), so its stamps compare with the truth; with
+// lockstep_ set, the simulator runs in lockstep and the daemon moves its time (clock: lockstep).
 #pragma once
 
 #include <gtest/gtest.h>
@@ -58,6 +59,7 @@ class CartdHarness {
         // ZigzagRunOfOfficeMatchesTruth's 90 % (the demo measures the assembled, calibrated
         // cart).
         "--camera-assembly", "ideal", "--seed", "7", "--log-level", "warn"};
+    if (lockstep_) args.push_back("--lockstep");
     for (const std::string& f : faults) {
       args.push_back("--fault");
       args.push_back(f);
@@ -78,7 +80,7 @@ class CartdHarness {
       << "scene: " << SOI_SCENES_DIR << "/office.yaml\n"
       << "fiducials: {map: " << SOI_SCENES_DIR << "/office-survey.yaml}\n"
       << "data_dir: " << Path("runs") << "\n"
-      << "clock: sim\n"
+      << "clock: " << (lockstep_ ? "lockstep" : "sim") << "\n"
       << "sim: {socket: " << Path("sim.sock") << "}\n"
       << "drive: {type: zlac8015d, transport: rtu, device: " << Path("drive")
       << ", baud: 115200, slave_id: 1, watchdog_ms: 500, response_timeout_ms: 250}\n"
@@ -244,6 +246,7 @@ class CartdHarness {
   std::unique_ptr<ChildProcess> cartd_;
   std::vector<std::string> cartd_env_;  // added to soi-cartd's environment (SpawnCartd)
   std::string extra_config_;            // more top-level sections of cart.yaml (WriteConfig)
+  bool lockstep_ = false;               // soi-sim --lockstep, clock: lockstep (StartSim, WriteConfig)
   std::unique_ptr<api::ApiClient> api_;
 };
 

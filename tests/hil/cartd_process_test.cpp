@@ -76,37 +76,45 @@ PoseErrors CompareWithTruth(const dataset::DatasetReader& reader, sim::SimClient
   return e;
 }
 
-TEST_F(CartdHil, ZigzagRunOfOfficeMatchesTruth) {
-  ASSERT_NO_FATAL_FAILURE(Start());
-  StartRun("office");
-  const pb::Status done = WaitFor(
+// A whole zigzag run of the office, checked against the truth: every row covered, no frame
+// lost, the live pose within its goals, tags in nine frames in ten. Returns the run's status.
+pb::Status ZigzagRunOfOffice(hil::CartdHarness& h, sim::SimClient& simc, const char* what) {
+  const auto t0 = std::chrono::steady_clock::now();
+  h.StartRun("office");
+  const pb::Status done = h.WaitFor(
       [](const pb::Status& s) {
         return s.run() == pb::RUN_STATE_DONE || s.run() == pb::RUN_STATE_STOPPED;
       },
       400s, "the run to end");
-  ASSERT_EQ(done.run(), pb::RUN_STATE_DONE) << done.run_end_reason();
+  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  EXPECT_EQ(done.run(), pb::RUN_STATE_DONE) << done.run_end_reason();
   EXPECT_EQ(done.rows_done(), done.rows_total());
   EXPECT_GE(done.rows_total(), 4u);
 
-  const fs::path run = Path("runs/office");
+  const fs::path run = h.Path("runs/office");
   EXPECT_TRUE(fs::exists(run / "plan.json"));
   EXPECT_TRUE(fs::exists(run / "progress.json"));
   EXPECT_TRUE(fs::exists(run / "coverage.png"));
   auto check = dataset::CheckDataset(run / "dataset");
-  ASSERT_TRUE(check.ok()) << check.status().ToString();
+  EXPECT_TRUE(check.ok()) << check.status().ToString();
+  if (!check.ok()) return done;
   EXPECT_TRUE(check->issues.empty());
   EXPECT_FALSE(check->has_torn_tail());
   auto reader = dataset::DatasetReader::Open(run / "dataset");
-  ASSERT_TRUE(reader.ok());
+  EXPECT_TRUE(reader.ok());
+  if (!reader.ok()) return done;
   // Every frame the camera produced reached the dataset: the sequence has no gaps.
   const auto& first = (*reader)->record(0);
   const auto& last = (*reader)->record((*reader)->frame_count() - 1);
   EXPECT_EQ(last.frame_number - first.frame_number + 1, (*reader)->frame_count());
   EXPECT_GE((*reader)->frame_count(), 300u);
-  const PoseErrors e = CompareWithTruth(**reader, *simc_);
-  std::printf("office run: %zu frames, %u rows; live pose RMS %.2f mm, %.3f deg\n",
-              (*reader)->frame_count(), done.rows_total(), e.rms_position_m * 1e3,
-              e.rms_heading_deg);
+  const PoseErrors e = CompareWithTruth(**reader, simc);
+  const double sim_s = static_cast<double>(last.capture_time_ns - first.capture_time_ns) * 1e-9;
+  std::printf(
+      "office run (%s): %zu frames, %u rows; live pose RMS %.2f mm, %.3f deg; %.1f s of "
+      "simulator time in %.1f s (%.2f x real time)\n",
+      what, (*reader)->frame_count(), done.rows_total(), e.rms_position_m * 1e3,
+      e.rms_heading_deg, sim_s, wall_s, sim_s / wall_s);
   EXPECT_GE(e.frames, (*reader)->frame_count() * 9 / 10);
   EXPECT_LE(e.rms_position_m, 0.03);
   EXPECT_LE(e.rms_heading_deg, 0.5);
@@ -115,6 +123,21 @@ TEST_F(CartdHil, ZigzagRunOfOfficeMatchesTruth) {
   for (std::size_t k = 0; k < (*reader)->frame_count(); ++k)
     with_tags += (*reader)->record(k).detections.size() >= 2;
   EXPECT_GE(with_tags, (*reader)->frame_count() * 9 / 10);
+  return done;
+}
+
+TEST_F(CartdHil, ZigzagRunOfOfficeMatchesTruth) {
+  ASSERT_NO_FATAL_FAILURE(Start());
+  ZigzagRunOfOffice(*this, *simc_, "real time");
+}
+
+// The same run with the simulator in lockstep and the daemon moving its time (clock: lockstep):
+// as fast as the machine allows, and not one frame dropped on the way (a frame the camera's
+// ring or the pipeline dropped would leave a gap in the frame numbers).
+TEST_F(CartdHil, ZigzagRunOfOfficeInLockstepMatchesTruth) {
+  lockstep_ = true;
+  ASSERT_NO_FATAL_FAILURE(Start());
+  ZigzagRunOfOffice(*this, *simc_, "lockstep");
 }
 
 TEST_F(CartdHil, SigkillMidRunWatchdogStopsWheelsAndRestartResumes) {

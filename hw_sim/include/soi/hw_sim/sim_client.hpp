@@ -1,7 +1,7 @@
 // soi-sim's whole control socket for the simulator's own tools and the tests: the device side
 // (SimLink, soi/proto/sim_link.hpp) plus what only a simulator has: its true state (TruthAt),
-// images rendered from any pose (RenderAt), fault injection, the simulated gamepad's inputs and
-// lockstep stepping. Truth is for scoring; nothing on the estimation path links this class
+// images rendered from any pose (RenderAt), fault injection and the simulated gamepad's inputs.
+// Truth is for scoring; nothing on the estimation path links this class
 // (docs/architecture.md, Truth).
 //
 // Not thread-safe: one thread uses a client (open another for another thread).

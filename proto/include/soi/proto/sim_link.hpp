@@ -1,9 +1,10 @@
 // The device side of soi-sim's control socket (proto/soi/v1/sim.proto): what the cart's `sim`
 // backends (cart/backends/sim), the V4L2 shim and every other client link. It carries only what
 // a real device would tell a real cart: the clock, GPIO lines, the gamepad, the camera frame
-// stream, the disk state. The simulator's truth, its renderer from any pose, fault injection and
-// lockstep stepping are on hw_sim's SimClient (soi/hw_sim/sim_client.hpp), which derives from
-// this class and which nothing on the cart links (docs/architecture.md, Truth).
+// stream, the disk state, and in lockstep the clock's advance (a lockstep cart conducts the
+// simulator's time as a real cart lives in real time). The simulator's truth, its renderer from
+// any pose and fault injection are on hw_sim's SimClient (soi/hw_sim/sim_client.hpp), which
+// derives from this class and which nothing on the cart links (docs/architecture.md, Truth).
 //
 // Each call sends one request and waits for its reply; events that arrive meanwhile are queued
 // for TakeEvents. Not thread-safe: one thread uses a link (open another for another thread).
@@ -46,6 +47,9 @@ class SimLink {
   const SimHello& hello() const { return hello_; }
 
   Result<std::int64_t> Now();
+  // Lockstep only (hello().lockstep): moves the simulator's time to `t_ns` (no-op when not
+  // later); the reply comes once the world is there and every event up to then was sent.
+  Result<v1::sim::Time> AdvanceTo(std::int64_t t_ns);
   Result<v1::sim::GpioState> GetGpio();
   Status SetGpioOutput(v1::sim::OutputLine line, bool on);
   Status SubscribeGpio();

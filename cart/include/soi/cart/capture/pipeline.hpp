@@ -42,6 +42,7 @@
 #pragma once
 
 #include <atomic>
+#include <chrono>
 #include <cstdint>
 #include <filesystem>
 #include <functional>
@@ -170,6 +171,12 @@ class CapturePipeline {
   CaptureCounters counters() const;
   // Why the pipeline stopped (kNone while running).
   StopInfo stop_info() const;
+  // Lockstep (cart/include/soi/cart/daemon/lockstep_clock.hpp): waits in real time, up to
+  // `timeout`, until the camera has handed over a frame of sequence sequence_end - 1 or later
+  // and no frame is in the pipeline (every slot free: written, analyzed in the live mode, or
+  // dropped). True at once when sequence_end is 0 or the pipeline takes no more frames; false
+  // on the timeout.
+  bool WaitTaken(std::uint64_t sequence_end, std::chrono::nanoseconds timeout) const;
   const std::filesystem::path& dir() const;  // empty in the live mode
 
   struct Impl;

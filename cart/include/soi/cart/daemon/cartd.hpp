@@ -41,6 +41,7 @@
 #include "soi/cart/daemon/config.hpp"
 #include "soi/cart/daemon/control_authority.hpp"
 #include "soi/cart/daemon/localizer.hpp"
+#include "soi/cart/daemon/lockstep_clock.hpp"
 #include "soi/cart/daemon/odometry_history.hpp"
 #include "soi/cart/daemon/run_controller.hpp"
 #include "soi/cart/daemon/systemd.hpp"
@@ -167,6 +168,7 @@ class Cartd final : public api::ApiHandler {
   const BackendRegistry* backends_;
   std::unique_ptr<Clock> owned_clock_;
   Clock* clock_ = nullptr;
+  LockstepClock* lockstep_ = nullptr;  // clock: lockstep (owned_clock_), else null
   scene::Scene scene_;
   fiducial::FiducialSurvey fiducial_map_;  // what the cart tracks against (config `fiducials:`)
   std::unique_ptr<camera::CameraModel> camera_model_;

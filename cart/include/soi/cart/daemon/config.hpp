@@ -35,8 +35,9 @@ namespace soi::cart::daemon {
 inline constexpr int kCartdConfigFormatVersion = 1;
 
 // Where the cart's clock comes from. kSim: the simulator's time, as a real cart's clock would be
-// its own; the simulator's logs, which only score, are stamped in the same time.
-enum class ClockSource { kSteady, kSim };
+// its own; the simulator's logs, which only score, are stamped in the same time. kLockstep: a
+// lockstep simulator's time, which the daemon moves itself (LockstepClock, lockstep_clock.hpp).
+enum class ClockSource { kSteady, kSim, kLockstep };
 
 struct SimSection {
   std::string socket;  // soi-sim's --control socket (clock: sim, and every `type: sim` device)

@@ -33,6 +33,8 @@ inline constexpr std::int64_t kMaxStepNs = 3600 * kNanosPerSecond;
 struct ControlReply {
   std::string bytes;  // a serialized soi.v1.sim.ServerMessage
   UniqueFd fd;        // attached shared memory, if any
+  // A step: the events it made go out on every connection before this reply (sim.proto StepTo).
+  bool events_for_all = false;
 };
 
 class ControlDispatcher {

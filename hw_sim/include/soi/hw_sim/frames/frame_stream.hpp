@@ -96,6 +96,8 @@ class FrameStream {
   std::int64_t AdvanceWorldTo(std::int64_t t_ns);
   std::vector<FrameNotice> TakeNotices();
   FrameStats stats() const;
+  // One past the sequence of the newest frame announced (queued for TakeNotices); 0 before any.
+  std::uint64_t notice_sequence_end() const;
 
   const FrameStreamOptions& options() const { return options_; }
   const camera::CameraSpec& spec() const { return options_.spec; }
@@ -150,6 +152,7 @@ class FrameStream {
   RingPixelFormat format_ = RingPixelFormat::kRgb24;
   double exposure_us_ = 10000, gain_ = 1;
   std::vector<FrameNotice> notices_;
+  std::uint64_t notice_sequence_end_ = 0;
   FrameStats stats_;
   std::uint64_t cache_hits_ = 0;
   std::thread thread_;
