@@ -833,6 +833,10 @@ CaptureCounters CapturePipeline::counters() const {
   return c;
 }
 
+std::uint64_t CapturePipeline::taken_end() const {
+  return impl_->taken_end.load(std::memory_order_acquire);
+}
+
 // Polls: a frame's trip ends on the writer thread (or is cut short on the capture thread), and
 // a wait every few tens of microseconds costs less than a hook on each that only lockstep needs.
 bool CapturePipeline::WaitTaken(std::uint64_t sequence_end,

@@ -372,9 +372,12 @@ Status Cartd::Start() {
   if (lockstep_ != nullptr) {
     // Before each step every frame announced is through the pipeline (the recording one, or the
     // live one between runs): the next cycle sees its pose, and no frame is dropped for speed.
+    // Frames before the floor went to a pipeline since stopped (it took them; the camera never
+    // hands them to the next one).
     lockstep_->SetDrain([this](std::uint64_t sequence_end) {
       const capture::CapturePipeline* p = pipeline_ ? pipeline_.get() : live_.get();
-      return p == nullptr || p->WaitTaken(sequence_end, std::chrono::seconds(2));
+      return p == nullptr || sequence_end <= lockstep_floor_ ||
+             p->WaitTaken(sequence_end, std::chrono::seconds(2));
     });
   }
   started_ = true;
@@ -763,6 +766,7 @@ void Cartd::StartLive() {
 void Cartd::StopLive() {
   if (!live_) return;
   if (Status s = live_->Stop(); !s.ok()) GetLogger("cartd")->warn("live camera: {}", s.ToString());
+  lockstep_floor_ = std::max(lockstep_floor_, live_->taken_end());
   live_.reset();
 }
 
@@ -826,6 +830,7 @@ void Cartd::StopCapture(const std::string& why) {
     const capture::CaptureCounters cc = pipeline_->counters();
     log->info("capture stopped ({}): {} captured, {} written, {} dropped", why, cc.captured,
               cc.written, cc.dropped_total());
+    lockstep_floor_ = std::max(lockstep_floor_, pipeline_->taken_end());
     pipeline_.reset();
   }
   if (config_.capture.live && !shutting_down_) {

@@ -86,7 +86,12 @@ void LockstepClock::StepTo(std::int64_t t_ns) {
   std::lock_guard lock(mu_);
   stats_.drain_wall_ns += t1 - t0;
   stats_.step_wall_ns += t2 - t1;
-  if (!drained) ++stats_.drain_timeouts;
+  if (!drained && stats_.drain_timeouts++ % 100 == 0) {
+    GetLogger("cartd.lockstep")
+        ->warn("lockstep: the capture pipeline had not taken the frames before {} when its "
+               "drain gave up; stepping on ({} times so far)",
+               sequence_end_, stats_.drain_timeouts);
+  }
   if (!reached.ok()) {
     GetLogger("cartd.lockstep")
         ->error("soi-sim did not step to {} ns: {}; the clock follows the steady clock from here",

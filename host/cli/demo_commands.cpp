@@ -68,6 +68,9 @@ void RegisterDemoCommands(CLI::App& app) {
   demo->add_option("--console-port", o->console_port, "operator console port (0: any free)");
   demo->add_option("--camera-size", o->camera_size, "camera image width and height (px)")
       ->check(CLI::Range(64, 2048));
+  demo->add_flag("--real-time", o->real_time,
+                 "run the simulator and the cart in real time, as a real cart runs (default: in "
+                 "lockstep, as fast as the machine allows)");
   const std::map<std::string, demo::DemoRunOptions::Fiducials> fiducials = {
       {"auto", demo::DemoRunOptions::Fiducials::kAuto},
       {"scene", demo::DemoRunOptions::Fiducials::kScene},

@@ -194,7 +194,7 @@ std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, cons
     << "scene: " << scene_file.string() << "\n"
     << "fiducials: {map: " << (out / "fiducial-survey.yaml").string() << "}\n"
     << "data_dir: " << (out / "runs").string() << "\n"
-    << "clock: sim\n"
+    << "clock: " << (o.real_time ? "sim" : "lockstep") << "\n"
     << "sim: {socket: " << (run_dir / "sim.sock").string() << "}\n"
     << "drive: {type: zlac8015d, transport: rtu, device: " << (run_dir / "drive").string()
     << ", baud: 115200, slave_id: 1, watchdog_ms: 500, response_timeout_ms: 250}\n"
@@ -214,6 +214,25 @@ std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, cons
     << "console: {port: " << o.console_port << ", token_file: " << (out / "console-token").string()
     << "}\n";
   return y.str();
+}
+
+// How long a run took on the simulator's clock against the wall's, into `figure`, and a phrase
+// for the stage's line: lockstep runs as fast as the machine allows, a real cart in real time.
+std::string RunPace(const dataset::DatasetReader& run, double wall_s, bool real_time,
+                    nlohmann::json* figure) {
+  if (run.frame_count() < 2 || wall_s <= 0) return "no frames to time";
+  const double sim_s =
+      static_cast<double>(run.record(run.frame_count() - 1).capture_time_ns -
+                          run.record(0).capture_time_ns) *
+      1e-9;
+  (*figure)["simulated_s"] = sim_s;
+  (*figure)["wall_s"] = wall_s;
+  (*figure)["times_real_time"] = sim_s / wall_s;
+  char line[200];
+  std::snprintf(line, sizeof(line), "%.0f s of capture in %.0f s (%.2f x real time, %s)", sim_s,
+                wall_s, sim_s / wall_s,
+                real_time ? "in real time" : "in lockstep; a real cart captures in real time");
+  return line;
 }
 
 // A `soi render --truth` summary's mean PSNR in the world's frame: the map-frame figure's
@@ -771,20 +790,25 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
             if (!surveyed.ok() || *surveyed != 0)
               return Internal("soi-sim survey failed; see " +
                               (out / "logs" / "soi-sim-survey.log").string());
-            Result<DemoProcess> p = DemoProcess::Start(
-                d.sim_exe_,
-                {"--scene", scene_file.string(), "--modbus-pty", (run_dir / "drive").string(),
-                 "--control", (run_dir / "sim.sock").string(), "--camera-size",
-                 std::to_string(o.camera_size) + "x" + std::to_string(o.camera_size),
-                 "--camera-rate", "10", "--truth-log", (out / "truth.csv").string(),
-                 "--camera-truth", (out / "truth-camera.yaml").string(), "--log-level", "warn"},
-                out / "logs" / "soi-sim.out", out / "logs" / "soi-sim.log");
+            std::vector<std::string> args = {
+                "--scene", scene_file.string(), "--modbus-pty", (run_dir / "drive").string(),
+                "--control", (run_dir / "sim.sock").string(), "--camera-size",
+                std::to_string(o.camera_size) + "x" + std::to_string(o.camera_size),
+                "--camera-rate", "10", "--truth-log", (out / "truth.csv").string(),
+                "--camera-truth", (out / "truth-camera.yaml").string(), "--log-level", "warn"};
+            // The cart moves a lockstep simulator's time itself (clock: lockstep).
+            if (!o.real_time) args.push_back("--lockstep");
+            Result<DemoProcess> p = DemoProcess::Start(d.sim_exe_, args, out / "logs" / "soi-sim.out",
+                                                       out / "logs" / "soi-sim.log");
             if (!p.ok()) return p.status();
             sim = std::move(*p);
             const Status ready = sim->WaitForLine("soi-sim: ready", std::chrono::seconds(60));
             if (!ready.ok()) return Status(ready.code(), "soi-sim: " + ready.message());
+            figures["clock"] = o.real_time ? "real time" : "lockstep";
             return std::string("ready, ") + std::to_string(o.camera_size) +
-                   " px colour camera at 10 Hz; fiducials surveyed into fiducial-survey.yaml";
+                   " px colour camera at 10 Hz, " +
+                   (o.real_time ? "in real time" : "in lockstep with the cart") +
+                   "; fiducials surveyed into fiducial-survey.yaml";
           });
       !stage.ok())
     return stage;
@@ -826,6 +850,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
               std::to_string(static_cast<int>(std::lround(calibration_spacing * 100))) +
               " cm) and soi calibrate intrinsics",
           [&]() -> Result<std::string> {
+            double cal_wall_s = 0;
             SOI_ASSIGN_OR_RETURN(
                 DemoProcess cal_cartd,
                 start_cartd("cart-calibration",
@@ -837,11 +862,16 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                 return Status(c.status().code(), "cart daemon: " + c.status().ToString());
               // Rows kept 0.3 m further from the walls: on the nominal spec the live pose is
               // centimetres off, more where the tags are seen low (the gallery's).
+              const auto t0 = Clock::now();
               SOI_RETURN_IF_ERROR(
                   CaptureRun(**c, "calibration", calibration_spacing, 0.3, o).status());
+              cal_wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
             }
             cal_cartd.Stop();
             const fs::path cal_dataset = out / "runs" / "calibration" / "dataset";
+            std::string pace;
+            if (auto r = dataset::DatasetReader::Open(cal_dataset); r.ok())
+              pace = RunPace(**r, cal_wall_s, o.real_time, &figures["calibration_run"]);
             SOI_RETURN_IF_ERROR(d.RunSoi(
                 "calibrate-intrinsics",
                 {"calibrate", "intrinsics", cal_dataset.string(), "--out", intrinsics.string(),
@@ -869,7 +899,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                           chosen.c_str(), fig.value("rms_px", 0.0),
                           fig["against_truth"].value("rms_px", 0.0),
                           fig["against_truth"].value("start_rms_px", 0.0));
-            return std::string(line);
+            return std::string(line) + (pace.empty() ? "" : "; the run: " + pace);
           });
       !stage.ok())
     return stage;
@@ -893,7 +923,9 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
           [&]() -> Result<std::string> {
             auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
             if (!c.ok()) return Status(c.status().code(), "cart daemon: " + c.status().ToString());
+            const auto t0 = Clock::now();
             SOI_ASSIGN_OR_RETURN(const pb::Status st, CaptureRun(**c, "capture", spacing, 0, o));
+            const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
             c->reset();
             cartd->Stop();  // flushes and closes the dataset
             cartd.reset();
@@ -906,7 +938,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                                   {"spacing_m", spacing},
                                   {"end", st.run_end_reason()}};
             return std::to_string(frames) + " frames over " + std::to_string(st.rows_total()) +
-                   " rows";
+                   " rows; " + RunPace(**reader, wall_s, o.real_time, &figures["capture"]);
           });
       !stage.ok())
     return stage;

@@ -150,6 +150,7 @@ bool FrameStream::Claim() {
   std::lock_guard lock(mu_);
   if (claimed_) return false;
   claimed_ = true;
+  notice_sequence_end_ = 0;  // the new owner has been announced nothing yet
   return true;
 }
 

@@ -177,6 +177,8 @@ class CapturePipeline {
   // dropped). True at once when sequence_end is 0 or the pipeline takes no more frames; false
   // on the timeout.
   bool WaitTaken(std::uint64_t sequence_end, std::chrono::nanoseconds timeout) const;
+  // One past the sequence of the newest frame the camera handed over (0 before any).
+  std::uint64_t taken_end() const;
   const std::filesystem::path& dir() const;  // empty in the live mode
 
   struct Impl;

@@ -169,6 +169,7 @@ class Cartd final : public api::ApiHandler {
   std::unique_ptr<Clock> owned_clock_;
   Clock* clock_ = nullptr;
   LockstepClock* lockstep_ = nullptr;  // clock: lockstep (owned_clock_), else null
+  std::uint64_t lockstep_floor_ = 0;   // taken_end of the pipelines stopped so far (control thread)
   scene::Scene scene_;
   fiducial::FiducialSurvey fiducial_map_;  // what the cart tracks against (config `fiducials:`)
   std::unique_ptr<camera::CameraModel> camera_model_;

@@ -32,6 +32,9 @@ struct DemoRunOptions {
   std::string sim_exe, cartd_exe;
   int console_port = 0;   // the operator console's port; 0: any free port
   int camera_size = 512;  // camera image width and height (px)
+  // The cart's runs in real time (soi-cartd clock: sim on a real-time soi-sim) instead of in
+  // lockstep (clock: lockstep: as fast as the machine allows; docs/cartd.md "Lockstep").
+  bool real_time = false;
   // The scene's fiducials against the cart's camera (soi plan-fiducials --check): kAuto plans
   // new ones when they are not enough for a capture, kScene keeps them whatever the check says,
   // kPlan always plans. The report says which and why.

@@ -96,7 +96,8 @@ class FrameStream {
   std::int64_t AdvanceWorldTo(std::int64_t t_ns);
   std::vector<FrameNotice> TakeNotices();
   FrameStats stats() const;
-  // One past the sequence of the newest frame announced (queued for TakeNotices); 0 before any.
+  // One past the sequence of the newest frame announced to the current owner (queued for
+  // TakeNotices); 0 before any since it claimed the camera.
   std::uint64_t notice_sequence_end() const;
 
   const FrameStreamOptions& options() const { return options_; }
