@@ -76,6 +76,7 @@ void LockstepClock::DetachLocked(std::int64_t steady_now) {
   cv_.notify_all();
 }
 
+// Logs after mu_ is released: a log sink stamps its lines with this clock.
 void LockstepClock::StepTo(std::int64_t t_ns) {
   const std::int64_t t0 = SteadyNs();
   bool drained = true;
@@ -83,50 +84,52 @@ void LockstepClock::StepTo(std::int64_t t_ns) {
   const std::int64_t t1 = SteadyNs();
   Result<v1::sim::Time> reached = link_->AdvanceTo(t_ns);
   const std::int64_t t2 = SteadyNs();
-  std::lock_guard lock(mu_);
+  auto log = GetLogger("cartd.lockstep");
+  std::unique_lock lock(mu_);
   stats_.drain_wall_ns += t1 - t0;
   stats_.step_wall_ns += t2 - t1;
   if (!drained && stats_.drain_timeouts++ % 100 == 0) {
-    GetLogger("cartd.lockstep")
-        ->warn("lockstep: the capture pipeline had not taken the frames before {} when its "
-               "drain gave up; stepping on ({} times so far)",
-               sequence_end_, stats_.drain_timeouts);
+    const std::uint64_t times = stats_.drain_timeouts;
+    lock.unlock();
+    log->warn("lockstep: the capture pipeline had not taken the frames before {} when its drain "
+              "gave up; stepping on ({} times so far)",
+              sequence_end_, times);
+    lock.lock();
   }
-  if (!reached.ok()) {
-    GetLogger("cartd.lockstep")
-        ->error("soi-sim did not step to {} ns: {}; the clock follows the steady clock from here",
-                t_ns, reached.status().ToString());
+  if (!reached.ok() || reached->now_ns() <= now_ns_) {
+    const std::int64_t stayed = now_ns_;
     DetachLocked(t2);
-    return;
-  }
-  if (reached->now_ns() <= now_ns_) {
-    // It answered without moving (it cannot go further): as if it had gone.
-    GetLogger("cartd.lockstep")
-        ->error("soi-sim stayed at {} ns when asked for {} ns; the clock follows the steady "
-                "clock from here",
-                reached->now_ns(), t_ns);
-    DetachLocked(t2);
+    lock.unlock();
+    if (!reached.ok()) {
+      log->error("soi-sim did not step to {} ns: {}; the clock follows the steady clock from here",
+                 t_ns, reached.status().ToString());
+    } else {
+      // It answered without moving (it cannot go further): as if it had gone.
+      log->error("soi-sim stayed at {} ns when asked for {} ns; the clock follows the steady "
+                 "clock from here",
+                 stayed, t_ns);
+    }
     return;
   }
   const std::int64_t now = reached->now_ns();
   stats_.sim_ns += now - now_ns_;
   ++stats_.steps;
   now_ns_ = now;
-  sequence_end_ = std::max(sequence_end_, reached->frame_sequence_end());
+  // As the simulator says: it counts from the camera's latest claim (a reopened camera).
+  sequence_end_ = reached->frame_sequence_end();
   cv_.notify_all();
-  if (t2 - last_report_steady_ns_ >= kReportEveryNs) {
-    const LockstepStats s = Snapshot(t2);
-    const double since = static_cast<double>(t2 - last_report_steady_ns_) * 1e-9;
-    const double sim = static_cast<double>(s.sim_ns - last_report_sim_ns_) * 1e-9;
-    GetLogger("cartd.lockstep")
-        ->info("lockstep: {:.1f} s of simulator time in {:.1f} s ({:.2f} x real time); since the "
-               "start {:.2f} x, {:.0f} % waiting for the pipeline, {:.0f} % for the simulator",
-               sim, since, sim / since, s.speed(),
-               100.0 * static_cast<double>(s.drain_wall_ns) / static_cast<double>(s.wall_ns),
-               100.0 * static_cast<double>(s.step_wall_ns) / static_cast<double>(s.wall_ns));
-    last_report_steady_ns_ = t2;
-    last_report_sim_ns_ = s.sim_ns;
-  }
+  if (t2 - last_report_steady_ns_ < kReportEveryNs) return;
+  const LockstepStats s = Snapshot(t2);
+  const double since = static_cast<double>(t2 - last_report_steady_ns_) * 1e-9;
+  const double sim = static_cast<double>(s.sim_ns - last_report_sim_ns_) * 1e-9;
+  last_report_steady_ns_ = t2;
+  last_report_sim_ns_ = s.sim_ns;
+  lock.unlock();
+  log->info("lockstep: {:.1f} s of simulator time in {:.1f} s ({:.2f} x real time); since the "
+            "start {:.2f} x, {:.0f} % waiting for the pipeline, {:.0f} % for the simulator",
+            sim, since, sim / since, s.speed(),
+            100.0 * static_cast<double>(s.drain_wall_ns) / static_cast<double>(s.wall_ns),
+            100.0 * static_cast<double>(s.step_wall_ns) / static_cast<double>(s.wall_ns));
 }
 
 void LockstepClock::SetDrain(Drain drain) {

@@ -16,7 +16,9 @@
 #include <vector>
 
 #include "sim_process.hpp"
+#include "soi/cart/daemon/api_fanout.hpp"
 #include "soi/cart/daemon/lockstep_clock.hpp"
+#include "soi/common/core/log.hpp"
 #include "soi/proto/sim_link.hpp"
 
 namespace soi::cart::daemon {
@@ -121,6 +123,12 @@ TEST_F(LockstepClockTest, TheDrainIsAskedForEveryFrameAnnouncedAndTheyAreAlready
 }
 
 TEST_F(LockstepClockTest, ASimulatorThatGoesAwayLeavesTheSteadyClock) {
+  // The daemon's log sink stamps each line with this clock: the clock's own error line must not
+  // deadlock on it.
+  std::atomic<int> lines{0};
+  auto sink = std::make_shared<LogLineSink>([this] { return clock->NowNs(); },
+                                            [&](const v1::cart::LogLine&) { ++lines; });
+  AddLogSink(sink);
   clock->BecomeConductor();
   const std::int64_t t0 = clock->NowNs();
   ASSERT_TRUE(clock->SleepUntil(t0 + 10 * kMs));
@@ -138,6 +146,8 @@ TEST_F(LockstepClockTest, ASimulatorThatGoesAwayLeavesTheSteadyClock) {
   const std::int64_t a = clock->NowNs();
   std::this_thread::sleep_for(20ms);
   EXPECT_GE(clock->NowNs() - a, 15 * kMs);
+  RemoveLogSink(sink);
+  EXPECT_GE(lines.load(), 1) << "the detach was not logged";
 }
 
 TEST(LockstepClockRealTime, ARealTimeSimulatorIsRefusedWithWhatToDo) {
