@@ -915,6 +915,17 @@ Status Cartd::StartRun(const pb::StartRun& r) {
   if (p.row_spacing_m() > 0) z.row_spacing = p.row_spacing_m();
   if (p.speed_m_s() > 0) z.speed = p.speed_m_s();
   if (p.margin_m() > 0) z.wall_margin = p.margin_m();
+  for (const pb::DenseArea& a : p.dense_areas()) {
+    if (a.xy_size() % 2 != 0) {
+      return InvalidArgument("zigzag.dense_areas '" + a.name() + "': xy has " +
+                             std::to_string(a.xy_size()) + " numbers, expected x, y pairs");
+    }
+    coverage::DenseArea d;
+    d.name = a.name();
+    d.row_spacing = a.row_spacing_m();
+    for (int i = 0; i + 1 < a.xy_size(); i += 2) d.area.emplace_back(a.xy(i), a.xy(i + 1));
+    z.dense_areas.push_back(std::move(d));
+  }
   if (p.auto_angle()) {
     z.row_angle.reset();
   } else if (p.row_angle_rad() != 0) {

@@ -181,14 +181,29 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
     }
   }
   if (initialised && !fresh_init) {
+    const std::size_t distrusted_before = filter_->distrusted_tags().size();
     stats = filter_->Update(bearings);
+    for (std::size_t k = distrusted_before; k < filter_->distrusted_tags().size(); ++k) {
+      const fiducial::MappedFiducial& f =
+          map_[static_cast<std::size_t>(filter_->distrusted_tags()[k])];
+      GetLogger("cart.pose")
+          ->warn("fiducial {} contradicted by the tags seen with it: not used for the live pose "
+                 "any more (its surveyed position may be a blunder; the bundle adjustment "
+                 "re-estimates it)",
+                 f.id);
+    }
     // Every bearing of a frame gated away while no frame has given a fix for a while: the
     // filter is sure of a wrong pose (wheel slip beyond its odometry model). Start again from
-    // the bearings alone.
+    // the bearings alone, less those of tags the filter no longer trusts.
     frames_without_fix_ = stats.tags >= tags_for_fix ? 0 : frames_without_fix_ + 1;
-    gated_frames_ = (stats.accepted == 0 && stats.gated >= 2) ? gated_frames_ + 1 : 0;
+    gated_frames_ =
+        (stats.accepted == 0 && stats.gated - stats.distrusted >= 2) ? gated_frames_ + 1 : 0;
     if (gated_frames_ >= 1 && frames_without_fix_ >= kGatedFramesToReset) {
-      Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(bearings);
+      std::vector<fiducial::Bearing> trusted;
+      const std::vector<int>& gone = filter_->distrusted_tags();
+      for (const fiducial::Bearing& b : bearings)
+        if (std::find(gone.begin(), gone.end(), b.map_index) == gone.end()) trusted.push_back(b);
+      Result<fiducial::PlanarPoseEstimate> est = initializer_->Estimate(trusted);
       if (est.ok()) {
         Eigen::Matrix3d cov = est->covariance;
         cov.diagonal() += Eigen::Vector3d(1e-4, 1e-4, 1e-4);

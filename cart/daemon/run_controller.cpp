@@ -103,8 +103,9 @@ Status RunController::Begin(const motion::PoseEstimate& pose) {
   SOI_RETURN_IF_ERROR(follower_->Start(pose, &*progress_));
   snap_.state = RunState::kRunning;
   GetLogger("cart.run")
-      ->info("run '{}': {} rows, {} covered, {:.1f} m of path", snap_.name, snap_.rows_total,
-             snap_.rows_done, snap_.path_length_m);
+      ->info("run '{}': {} rows ({} of them in {} dense areas), {} covered, {:.1f} m of path",
+             snap_.name, snap_.rows_total, plan_->stats.dense_rows,
+             plan_->options.dense_areas.size(), snap_.rows_done, snap_.path_length_m);
   return Status::Ok();
 }
 

@@ -66,11 +66,17 @@ std::uint64_t PlanHash(const coverage::ZigzagPlan& plan) {
       for (const Vec2d& p : h) f.Point(p);
     }
   }
+  for (const coverage::DenseArea& a : plan.options.dense_areas) {
+    f.Double(a.row_spacing);
+    f.Int(static_cast<std::int64_t>(a.area.size()));
+    for (const Vec2d& p : a.area) f.Point(p);
+  }
   f.Int(static_cast<std::int64_t>(plan.rows.size()));
   for (const coverage::ZigzagRow& r : plan.rows) {
     f.Point(r.start);
     f.Point(r.end);
     f.Int(r.cell);
+    f.Int(r.dense_area);
   }
   for (const auto& t : plan.transitions) {
     f.Int(static_cast<std::int64_t>(t.size()));
@@ -99,6 +105,12 @@ std::string PlanToJson(const coverage::ZigzagPlan& plan) {
               {"turn_accel", o.turn_accel},
               {"coverage_radius", o.coverage_radius}};
   if (o.row_angle) opt["row_angle"] = *o.row_angle;
+  if (!o.dense_areas.empty()) {
+    Json dense = Json::array();
+    for (const coverage::DenseArea& a : o.dense_areas)
+      dense.push_back({{"name", a.name}, {"area", Ring(a.area)}, {"row_spacing", a.row_spacing}});
+    opt["dense_areas"] = dense;
+  }
   j["options"] = opt;
   j["row_angle"] = plan.row_angle;
   Json region = Json::array();
@@ -115,7 +127,9 @@ std::string PlanToJson(const coverage::ZigzagPlan& plan) {
   j["cells"] = cells;
   Json rows = Json::array();
   for (const coverage::ZigzagRow& r : plan.rows) {
-    rows.push_back({{"start", PointJson(r.start)}, {"end", PointJson(r.end)}, {"cell", r.cell}});
+    Json row = {{"start", PointJson(r.start)}, {"end", PointJson(r.end)}, {"cell", r.cell}};
+    if (r.dense_area >= 0) row["dense_area"] = r.dense_area;
+    rows.push_back(std::move(row));
   }
   j["rows"] = rows;
   Json transitions = Json::array();
@@ -137,7 +151,8 @@ std::string PlanToJson(const coverage::ZigzagPlan& plan) {
                 {"turn_angle", s.turn_angle},
                 {"duration_s", s.duration_s},
                 {"rows", s.rows},
-                {"cells", s.cells}};
+                {"cells", s.cells},
+                {"dense_rows", s.dense_rows}};
   return j.dump(1);
 }
 
@@ -176,6 +191,17 @@ Result<coverage::ZigzagPlan> PlanFromJson(std::string_view text, const std::stri
     opt.turn_accel = Number(o, "options", "turn_accel");
     opt.coverage_radius = Number(o, "options", "coverage_radius");
     if (o.contains("row_angle")) opt.row_angle = Number(o, "options", "row_angle");
+    if (o.contains("dense_areas")) {
+      const Json& dense = Array(o, "options", "dense_areas");
+      for (std::size_t i = 0; i < dense.size(); ++i) {
+        const std::string path = fmt::format("options.dense_areas[{}]", i);
+        coverage::DenseArea a;
+        a.name = String(dense[i], path, "name");
+        a.area = ReadRing(Get(dense[i], path, "area"), path + ".area");
+        a.row_spacing = Number(dense[i], path, "row_spacing");
+        opt.dense_areas.push_back(std::move(a));
+      }
+    }
     if (Status st = opt.Validate(); !st.ok()) throw FieldError("options: " + st.message());
     plan.row_angle = Number(j, "", "row_angle");
     const Json& region = Array(j, "", "region");
@@ -208,6 +234,11 @@ Result<coverage::ZigzagPlan> PlanFromJson(std::string_view text, const std::stri
       r.cell = static_cast<int>(
           Integer(rows[i], path, "cell", 0,
                   std::max<long long>(0, static_cast<long long>(cells.size()) - 1)));
+      if (rows[i].contains("dense_area")) {
+        r.dense_area = static_cast<int>(
+            Integer(rows[i], path, "dense_area", 0,
+                    static_cast<long long>(opt.dense_areas.size()) - 1));
+      }
       plan.rows.push_back(r);
     }
     const Json& transitions = Array(j, "", "transitions");
@@ -241,6 +272,8 @@ Result<coverage::ZigzagPlan> PlanFromJson(std::string_view text, const std::stri
     st.rows = static_cast<int>(Integer(s, "stats", "rows", 0, nrows));
     st.cells =
         static_cast<int>(Integer(s, "stats", "cells", 0, static_cast<long long>(cells.size())));
+    if (s.contains("dense_rows"))
+      st.dense_rows = static_cast<int>(Integer(s, "stats", "dense_rows", 0, nrows));
     const std::string hash = String(j, "", "hash");
     if (hash != PlanHashHex(plan)) {
       return Corrupt(

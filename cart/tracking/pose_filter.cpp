@@ -59,6 +59,7 @@ Status PoseFilterOptions::Validate() const {
     return bad("odometry.travel_scale_sigma", "in [0, 0.5)");
   }
   if (!(odometry.travel_scale_walk >= 0)) return bad("odometry.travel_scale_walk", ">= 0");
+  if (distrust_after < 0) return bad("distrust_after", ">= 0 (0: never)");
   if (!(gate_chi2 > 0)) return bad("gate_chi2", "> 0");
   if (min_fiducials < 1) return bad("min_fiducials", ">= 1");
   if (iterations < 1 || iterations > 20) return bad("iterations", "in 1..20");
@@ -153,6 +154,25 @@ Status PoseFilter::PredictWheels(double left_rad, double right_rad) {
   return Status::Ok();
 }
 
+void PoseFilter::Judge(int tag, bool contradicted) {
+  const auto i = static_cast<std::size_t>(tag);
+  if (judged_.size() <= i) {
+    judged_.resize(map_->size(), 0);
+    contradicted_.resize(map_->size(), 0);
+  }
+  const bool before = Distrusted(tag);
+  ++judged_[i];
+  if (contradicted) ++contradicted_[i];
+  if (!before && Distrusted(tag)) distrusted_tags_.push_back(tag);
+}
+
+bool PoseFilter::Distrusted(int tag) const {
+  const auto i = static_cast<std::size_t>(tag);
+  if (options_.distrust_after <= 0 || i >= contradicted_.size()) return false;
+  return contradicted_[i] >= static_cast<std::uint32_t>(options_.distrust_after) &&
+         2 * contradicted_[i] >= judged_[i];
+}
+
 FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings) {
   FilterUpdateStats st;
   const geom::Vec2d origin(pose_.x, pose_.y);
@@ -166,6 +186,8 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
   constexpr int kMaxGroup = 8;
   int accepted[kMaxBearings];
   int n = 0;
+  int gated_tags[kMaxBearings];  // tags refused at the prediction
+  int n_gated_tags = 0;
   for (std::size_t i = 0; i < bearings.size();) {
     const int tag = bearings[i].map_index;
     int group[kMaxGroup];
@@ -175,6 +197,9 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
       const fiducial::Bearing& b = bearings[j];
       if (tag < 0 || static_cast<std::size_t>(tag) >= map_->size()) {
         ++st.unknown;
+      } else if (Distrusted(tag)) {
+        ++st.gated;
+        ++st.distrusted;
       } else if (!UsableBearing(b) || b.corner < -1 || b.corner >= fiducial::kCornersPerTag) {
         ++st.non_finite;
       } else if (m < kMaxGroup) {
@@ -205,6 +230,7 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
     const double d2 = r.head(dof).dot(S.ldlt().solve(r.head(dof)));
     if (!(d2 <= GateChi2(options_.gate_chi2, dof)) || n + m > kMaxBearings) {
       st.gated += m;
+      if (n_gated_tags < kMaxBearings) gated_tags[n_gated_tags++] = tag;
       continue;
     }
     for (int k = 0; k < m; ++k) accepted[n++] = group[k];
@@ -246,8 +272,10 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
     for (int round = 0; round < 2; ++round) {
       int worst_tag = -1, tags = 0;
       double worst = 0;
+      int judged[kMaxBearings];  // the tags of this round's fit
       for (int k = 0; k < n;) {
         const int tag = bearings[static_cast<std::size_t>(accepted[k])].map_index;
+        judged[tags] = tag;
         double d2 = 0;
         int m = 0;
         for (; k < n && bearings[static_cast<std::size_t>(accepted[k])].map_index == tag;
@@ -266,6 +294,12 @@ FilterUpdateStats PoseFilter::Update(std::span<const fiducial::Bearing> bearings
           worst_tag = tag;
         }
       }
+      // Three tags or more can tell which one is wrong: each is judged once a frame, and so
+      // is a tag the gate refused while two or more others made the fit.
+      if (round == 0 && tags >= 3)
+        for (int t = 0; t < tags; ++t) Judge(judged[t], judged[t] == worst_tag);
+      if (round == 0 && tags >= 2)
+        for (int t = 0; t < n_gated_tags; ++t) Judge(gated_tags[t], true);
       if (worst_tag < 0 || tags < 3) break;
       int kept = 0;
       for (int k = 0; k < n; ++k) {

@@ -8,6 +8,7 @@
 #include <memory>
 #include <string>
 #include <thread>
+#include <vector>
 
 #include "commands.hpp"
 #include "soi/cart/api/api_client.hpp"
@@ -183,6 +184,8 @@ void RegisterCartCommands(CLI::App& app) {
     std::string name;
     double spacing = 0, speed = 0;
     bool resume = false, wait = false;
+    std::vector<std::vector<double>> dense_boxes;
+    double dense_spacing = 0.05;
   };
   auto r = std::make_shared<RunArgs>();
   CLI::App* run = cart->add_subcommand("run", "automated zigzag capture runs");
@@ -193,6 +196,15 @@ void RegisterCartCommands(CLI::App& app) {
   start->add_option("--speed", r->speed, "m/s (default: the config's)");
   start->add_flag("--resume", r->resume, "continue the named run from its last covered row");
   start->add_flag("--wait", r->wait, "wait until the run ends, printing progress");
+  start
+      ->add_option("--dense-box", r->dense_boxes,
+                   "X0,Y0,X1,Y1: a box covered again at --dense-spacing after the whole region "
+                   "(repeatable)")
+      ->delimiter(',')
+      ->expected(4)
+      ->multi_option_policy(CLI::MultiOptionPolicy::TakeAll);
+  start->add_option("--dense-spacing", r->dense_spacing, "row spacing in the dense boxes, metres")
+      ->check(CLI::Range(0.005, 5.0));
   start->callback([o, r] {
     auto c = ConnectOrFail(*o);
     AcquireOrFail(*c, false);
@@ -205,6 +217,13 @@ void RegisterCartCommands(CLI::App& app) {
     s->set_resume(r->resume);
     s->mutable_zigzag()->set_row_spacing_m(r->spacing);
     s->mutable_zigzag()->set_speed_m_s(r->speed);
+    for (std::size_t i = 0; i < r->dense_boxes.size(); ++i) {
+      const std::vector<double>& b = r->dense_boxes[i];
+      pb::DenseArea* a = s->mutable_zigzag()->add_dense_areas();
+      a->set_name("box " + std::to_string(i));
+      a->set_row_spacing_m(r->dense_spacing);
+      for (double v : {b[0], b[1], b[2], b[1], b[2], b[3], b[0], b[3]}) a->add_xy(v);
+    }
     CallOrFail(*c, req);
     if (r->wait) WaitForRun(*c);
   });

@@ -6,6 +6,7 @@
 #include <fstream>
 #include <limits>
 #include <memory>
+#include <set>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
 #include <string>
@@ -245,7 +246,39 @@ std::unique_ptr<sea::SeaFile> OpenContainer(const char* cmd, const std::string& 
   return std::move(*file);
 }
 
-void RunInfo(const std::string& path) {
+// The blobs' bytes split by where their viewpoints stand: in each of the scene's dense_capture
+// areas and elsewhere, with the compression ratio of each part against raw RGB of its images.
+nlohmann::json BytesByArea(const sea::SeaDirectory& d, const scene::Scene& sc) {
+  const double raw_per_image = 3.0 * d.header().width * d.header().height;
+  struct Part {
+    std::set<std::uint32_t> images;
+    std::uint64_t bytes = 0;
+  };
+  std::vector<Part> parts(sc.dense_capture.size() + 1);  // the last: elsewhere
+  for (const sea::SeaNode& n : d.nodes()) {
+    const geom::Vec2d at = n.T_world_camera.translation().head<2>();
+    std::size_t k = 0;
+    while (k < sc.dense_capture.size() &&
+           scene::Locate(sc.dense_capture[k].area, at) == scene::Where::kOutside)
+      ++k;
+    parts[k].images.insert(n.tree.image);
+    if (n.blob >= 0) parts[k].bytes += d.blobs()[static_cast<std::size_t>(n.blob)].size;
+  }
+  auto to_json = [&](const std::string& name, const Part& p) {
+    const double raw = raw_per_image * static_cast<double>(p.images.size());
+    return nlohmann::json{{"name", name},
+                          {"images", p.images.size()},
+                          {"bytes", p.bytes},
+                          {"ratio", p.bytes > 0 ? raw / static_cast<double>(p.bytes) : 0.0}};
+  };
+  nlohmann::json j = {{"scene", sc.name}, {"areas", nlohmann::json::array()}};
+  for (std::size_t k = 0; k < sc.dense_capture.size(); ++k)
+    j["areas"].push_back(to_json(sc.dense_capture[k].name, parts[k]));
+  j["elsewhere"] = to_json("elsewhere", parts.back());
+  return j;
+}
+
+void RunInfo(const std::string& path, const std::string& areas, const std::string& json) {
   const auto file = OpenContainer("sea info", path);
   const sea::SeaDirectory& d = file->directory();
   const sea::SeaHeader& h = d.header();
@@ -269,6 +302,22 @@ void RunInfo(const std::string& path) {
   std::printf("  priority %s, optimize %s, source %s\n", m.value("priority", "?").c_str(),
               m.value("optimize", false) ? "yes" : "no",
               m.contains("source") ? m["source"].value("dataset", "?").c_str() : "?");
+  if (areas.empty()) return;
+  Result<scene::Scene> sc = scene::LoadScene(areas);
+  if (!sc.ok()) Fail("sea info", kExitCannotOpen, "--areas: " + sc.status().ToString());
+  const nlohmann::json by_area = BytesByArea(d, *sc);
+  if (!json.empty()) {
+    std::ofstream f(json);
+    f << by_area.dump(2) << "\n";
+    if (!f) Fail("sea info", kExitCannotOpen, "--json: cannot write " + json);
+  }
+  std::vector<nlohmann::json> rows(by_area["areas"].begin(), by_area["areas"].end());
+  rows.push_back(by_area["elsewhere"]);
+  for (const nlohmann::json& r : rows) {
+    std::printf("  %s: %zu images, %.2f MB of blobs, %.1f:1 against raw RGB\n",
+                r["name"].get<std::string>().c_str(), r["images"].get<std::size_t>(),
+                r["bytes"].get<double>() / 1e6, r["ratio"].get<double>());
+  }
 }
 
 void RunCheck(const std::string& path, const std::string& against) {
@@ -372,7 +421,14 @@ void RegisterCompressCommands(CLI::App& app) {
   auto against = std::make_shared<std::string>();
   CLI::App* info = s->add_subcommand("info", "Print a container's header and tree");
   info->add_option("container", *path, "container (.soi), published sea or its URL")->required();
-  info->callback([path] { RunInfo(*path); });
+  auto areas = std::make_shared<std::string>();
+  auto info_json = std::make_shared<std::string>();
+  info->add_option("--areas", *areas,
+                   "a scene file: the blobs' bytes and compression ratio in each of its "
+                   "dense_capture areas and elsewhere");
+  info->add_option("--json", *info_json, "with --areas: write the split as JSON to this file")
+      ->needs("--areas");
+  info->callback([path, areas, info_json] { RunInfo(*path, *areas, *info_json); });
   CLI::App* check = s->add_subcommand("check", "Verify every record and blob; decode every image");
   check->add_option("container", *path, "container (.soi), published sea or its URL")->required();
   check->add_option("--against", *against, "compare with the captured frames of this run (PSNR)");

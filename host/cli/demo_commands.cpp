@@ -71,6 +71,8 @@ void RegisterDemoCommands(CLI::App& app) {
   demo->add_flag("--real-time", o->real_time,
                  "run the simulator and the cart in real time, as a real cart runs (default: in "
                  "lockstep, as fast as the machine allows)");
+  demo->add_flag("--dense,!--no-dense", o->dense,
+                 "cover the scene's dense_capture areas again at their spacing (default: yes)");
   const std::map<std::string, demo::DemoRunOptions::Fiducials> fiducials = {
       {"auto", demo::DemoRunOptions::Fiducials::kAuto},
       {"scene", demo::DemoRunOptions::Fiducials::kScene},

@@ -114,7 +114,8 @@ Result<pb::Reply> Call(cart::api::ApiClient& c, pb::Request req, const char* wha
 // from its last covered row, as long as that makes progress. Returns the final status.
 // `margin_m`: extra wall clearance of the rows (0: the cart's default).
 Result<pb::Status> CaptureRun(cart::api::ApiClient& c, const std::string& run_name, double spacing,
-                              double margin_m, const DemoRunOptions& o) {
+                              double margin_m, const DemoRunOptions& o,
+                              const std::vector<scene::DenseCaptureArea>& dense = {}) {
   pb::Request acquire;
   acquire.mutable_acquire_control()->set_force(false);
   SOI_RETURN_IF_ERROR(Call(c, acquire, "acquire control").status());
@@ -125,6 +126,15 @@ Result<pb::Status> CaptureRun(cart::api::ApiClient& c, const std::string& run_na
   start.mutable_start_run()->set_run_name(run_name);
   start.mutable_start_run()->mutable_zigzag()->set_row_spacing_m(spacing);
   start.mutable_start_run()->mutable_zigzag()->set_margin_m(margin_m);
+  for (const scene::DenseCaptureArea& d : dense) {
+    pb::DenseArea* a = start.mutable_start_run()->mutable_zigzag()->add_dense_areas();
+    a->set_name(d.name);
+    a->set_row_spacing_m(d.row_spacing);
+    for (const geom::Vec2d& p : d.area) {
+      a->add_xy(p.x());
+      a->add_xy(p.y());
+    }
+  }
   SOI_RETURN_IF_ERROR(Call(c, start, "start run").status());
   int recoveries = 0;
   std::uint32_t rows_at_recovery = 0;
@@ -599,6 +609,9 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   // Rows 1 m apart and an image every 5 cm along them: the density that fits the full demo in
   // about 15 minutes on 2 cores; a spacing of 0.5 m doubles the rows (and the capture time).
   const double spacing = o.spacing_m > 0 ? o.spacing_m : (o.quick ? 0.5 : 1.0);
+  // The scene's dense areas (where walkthroughs go) at the paper's density, after the rest.
+  const std::vector<scene::DenseCaptureArea> dense =
+      o.dense ? scene->dense_capture : std::vector<scene::DenseCaptureArea>{};
 
   fs::path sim_exe = o.sim_exe, cartd_exe = o.cartd_exe;
   if (sim_exe.empty()) {
@@ -652,6 +665,21 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   for (const scene::StageDecision& s : plan.Skipped()) Say(o.print, "soi demo: " + s.ToString());
   for (const scene::StageDecision& s : plan.NotImplemented())
     Say(o.print, "soi demo: " + s.ToString());
+  if (!dynamic) {
+    if (!o.dense) {
+      Say(o.print, "soi demo: dense capture: skipped, --no-dense");
+    } else if (dense.empty()) {
+      Say(o.print, "soi demo: dense capture: skipped, scene declares no dense_capture areas");
+    } else {
+      for (const scene::DenseCaptureArea& a : dense) {
+        char line[160];
+        std::snprintf(line, sizeof(line),
+                      "soi demo: dense capture: '%s' again after the rest, rows every %.0f mm",
+                      a.name.c_str(), a.row_spacing * 1e3);
+        Say(o.print, line);
+      }
+    }
+  }
   nlohmann::json figures;
   auto finish = [&]() -> Result<DemoRunSummary> {
     DemoRunSummary sum;
@@ -924,7 +952,8 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
             auto c = cart::api::ApiClient::Connect((run_dir / "cartd.sock").string(), "soi-demo");
             if (!c.ok()) return Status(c.status().code(), "cart daemon: " + c.status().ToString());
             const auto t0 = Clock::now();
-            SOI_ASSIGN_OR_RETURN(const pb::Status st, CaptureRun(**c, "capture", spacing, 0, o));
+            SOI_ASSIGN_OR_RETURN(const pb::Status st,
+                                 CaptureRun(**c, "capture", spacing, 0, o, dense));
             const double wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
             c->reset();
             cartd->Stop();  // flushes and closes the dataset

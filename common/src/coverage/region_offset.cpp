@@ -103,15 +103,10 @@ std::vector<scene::Segment> EdgesOf(const Polygon2& poly) {
   return out;
 }
 
-}  // namespace
 
-Result<WalkableRegion> ShrinkRegion(const WalkableRegion& region, double margin) {
-  if (!(margin >= 0) || !std::isfinite(margin)) {
-    return InvalidArgument("shrink margin must be a finite number >= 0 metres, got " +
-                           std::to_string(margin));
-  }
+// The region as a CGAL polygon set; `edges` (if given) gets every boundary edge.
+Result<PolygonSet> ToSet(const WalkableRegion& region, std::vector<scene::Segment>* edges) {
   PolygonSet set;
-  std::vector<scene::Segment> edges;
   for (std::size_t i = 0; i < region.polygons().size(); ++i) {
     const RegionPolygon& rp = region.polygons()[i];
     const std::string name = "region polygon " + std::to_string(i);
@@ -121,17 +116,39 @@ Result<WalkableRegion> ShrinkRegion(const WalkableRegion& region, double margin)
       SOI_ASSIGN_OR_RETURN(CgalPolygon hole,
                            ToCgal(rp.holes[h], name + " hole " + std::to_string(h)));
       piece.difference(hole);
-      for (const auto& e : EdgesOf(rp.holes[h])) edges.push_back(e);
+      if (edges != nullptr)
+        for (const auto& e : EdgesOf(rp.holes[h])) edges->push_back(e);
     }
-    for (const auto& e : EdgesOf(rp.outer)) edges.push_back(e);
+    if (edges != nullptr)
+      for (const auto& e : EdgesOf(rp.outer)) edges->push_back(e);
     set.join(piece);
   }
+  return set;
+}
+
+}  // namespace
+
+Result<WalkableRegion> ShrinkRegion(const WalkableRegion& region, double margin) {
+  if (!(margin >= 0) || !std::isfinite(margin)) {
+    return InvalidArgument("shrink margin must be a finite number >= 0 metres, got " +
+                           std::to_string(margin));
+  }
+  std::vector<scene::Segment> edges;
+  SOI_ASSIGN_OR_RETURN(PolygonSet set, ToSet(region, &edges));
   if (margin > 0) {
     PolygonSet cut;
     const auto caps = Capsules(edges, margin);
     cut.join(caps.begin(), caps.end());
     set.difference(cut);
   }
+  return FromSet(set);
+}
+
+Result<WalkableRegion> IntersectRegion(const WalkableRegion& region, const Polygon2& area,
+                                       const std::string& what) {
+  SOI_ASSIGN_OR_RETURN(PolygonSet set, ToSet(region, nullptr));
+  SOI_ASSIGN_OR_RETURN(CgalPolygon clip, ToCgal(area, what));
+  set.intersection(clip);
   return FromSet(set);
 }
 

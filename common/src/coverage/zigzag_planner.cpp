@@ -207,6 +207,8 @@ void FillStats(ZigzagPlan& plan, double input_area, double planned_area, double 
   s.unreachable_area = unreachable;
   s.rows = static_cast<int>(plan.rows.size());
   s.cells = static_cast<int>(plan.cells.size());
+  s.dense_rows = static_cast<int>(std::count_if(plan.rows.begin(), plan.rows.end(),
+                                                [](const ZigzagRow& r) { return r.dense_area >= 0; }));
   const double radius = o.coverage_radius > 0 ? o.coverage_radius : 0.5 * o.row_spacing;
   s.covered_fraction = CoveredFraction(piece, plan.rows, radius);
   s.covered_fraction_of_input = CoveredFraction(input, plan.rows, radius);
@@ -241,6 +243,61 @@ void FillStats(ZigzagPlan& plan, double input_area, double planned_area, double 
   s.path_length = s.row_length + s.transition_length;
 }
 
+// Greedy tour over the cells of `dec`, rows `spacing` apart, appended to `plan`: enter each
+// cell at the corner nearest to where the cart is (`at`, when `have_at`; a plain pair: GCC 12
+// misreads an optional<Vec2d> here), or without one at the lowest cell's bottom-left corner.
+void AppendCells(const Decomposition& dec, const Frame& frame, double spacing, int dense_area,
+                 bool& have_at, Vec2d& at, ZigzagPlan* out) {
+  ZigzagPlan& plan = *out;
+  std::vector<std::vector<LocalRow>> cell_rows;
+  for (const auto& cell : dec.cells) cell_rows.push_back(CellRows(dec, cell, spacing));
+  std::vector<bool> done(dec.cells.size(), false);
+  for (std::size_t visited = 0; visited < dec.cells.size(); ++visited) {
+    int best_cell = -1;
+    bool best_top = false, best_left = true;
+    double best_d = std::numeric_limits<double>::infinity();
+    for (std::size_t c = 0; c < dec.cells.size(); ++c) {
+      if (done[c]) continue;
+      const auto& rows = cell_rows[c];
+      for (int top = 0; top < 2; ++top) {
+        const LocalRow& r = top ? rows.back() : rows.front();
+        for (int left = 0; left < 2; ++left) {
+          const Vec2d entry = frame.ToWorld({left ? r.x0 : r.x1, r.y});
+          // Without a start, begin at the lowest cell's bottom-left corner.
+          if (!have_at && (top || !left)) continue;
+          const double dd = have_at ? (entry - at).norm() : r.y * 1e3 + r.x0;
+          if (dd < best_d) {
+            best_d = dd;
+            best_cell = static_cast<int>(c);
+            best_top = top;
+            best_left = left;
+          }
+        }
+      }
+    }
+    done[best_cell] = true;
+    auto rows = cell_rows[best_cell];
+    if (best_top) std::reverse(rows.begin(), rows.end());
+    ZigzagCell cell;
+    cell.first_row = static_cast<int>(plan.rows.size());
+    cell.row_count = static_cast<int>(rows.size());
+    cell.area = CellArea(dec, dec.cells[best_cell]);
+    bool left_to_right = best_left;
+    for (const LocalRow& r : rows) {
+      ZigzagRow row;
+      row.start = frame.ToWorld({left_to_right ? r.x0 : r.x1, r.y});
+      row.end = frame.ToWorld({left_to_right ? r.x1 : r.x0, r.y});
+      row.cell = static_cast<int>(plan.cells.size());
+      row.dense_area = dense_area;
+      plan.rows.push_back(row);
+      left_to_right = !left_to_right;
+    }
+    plan.cells.push_back(cell);
+    at = plan.rows.back().end;
+    have_at = true;
+  }
+}
+
 }  // namespace
 
 Status ZigzagOptions::Validate() const {
@@ -267,6 +324,20 @@ Status ZigzagOptions::Validate() const {
     return bad("turn_accel", turn_accel, "in (0, 50] rad/s^2");
   if (!(coverage_radius >= 0 && coverage_radius <= 10)) {
     return bad("coverage_radius", coverage_radius, "in [0, 10] metres (0: half the spacing)");
+  }
+  for (std::size_t i = 0; i < dense_areas.size(); ++i) {
+    const DenseArea& a = dense_areas[i];
+    const std::string field = fmt::format("dense_areas[{}] ('{}')", i, a.name);
+    if (!(a.row_spacing > 0.001 && a.row_spacing <= 5))
+      return bad((field + ".row_spacing").c_str(), a.row_spacing, "in (0.001, 5] metres");
+    if (a.area.size() < 3) {
+      return InvalidArgument(fmt::format("zigzag options: {}.area has {} points, at least 3 expected",
+                                         field, a.area.size()));
+    }
+    for (const Vec2d& p : a.area) {
+      if (!std::isfinite(p.x()) || !std::isfinite(p.y()))
+        return InvalidArgument("zigzag options: " + field + ".area has a point that is not finite");
+    }
   }
   return Status::Ok();
 }
@@ -335,61 +406,29 @@ Result<ZigzagPlan> ZigzagPlanner::Plan(const WalkableRegion& region,
   const Decomposition dec = Decompose(LocalRings(piece, frame));
   if (dec.cells.empty()) return Internal("zigzag plan: the region decomposed into no cells");
 
-  std::vector<std::vector<LocalRow>> cell_rows;
-  for (const auto& cell : dec.cells) cell_rows.push_back(CellRows(dec, cell, options_.row_spacing));
-
   ZigzagPlan plan;
   plan.options = options_;
   plan.row_angle = geom::WrapAngle(best_angle);
   plan.region = piece.polygons();
 
-  // Greedy tour over cells: enter each at the corner nearest to where the cart is.
-  std::vector<bool> done(dec.cells.size(), false);
-  // Where the cart is between cells (a plain pair: GCC 12 misreads an optional<Vec2d> here).
   bool have_at = start.has_value();
   Vec2d at = start.value_or(Vec2d(0, 0));
-  for (std::size_t visited = 0; visited < dec.cells.size(); ++visited) {
-    int best_cell = -1;
-    bool best_top = false, best_left = true;
-    double best_d = std::numeric_limits<double>::infinity();
-    for (std::size_t c = 0; c < dec.cells.size(); ++c) {
-      if (done[c]) continue;
-      const auto& rows = cell_rows[c];
-      for (int top = 0; top < 2; ++top) {
-        const LocalRow& r = top ? rows.back() : rows.front();
-        for (int left = 0; left < 2; ++left) {
-          const Vec2d entry = frame.ToWorld({left ? r.x0 : r.x1, r.y});
-          // Without a start, begin at the lowest cell's bottom-left corner.
-          if (!have_at && (top || !left)) continue;
-          const double dd = have_at ? (entry - at).norm() : r.y * 1e3 + r.x0;
-          if (dd < best_d) {
-            best_d = dd;
-            best_cell = static_cast<int>(c);
-            best_top = top;
-            best_left = left;
-          }
-        }
-      }
+  AppendCells(dec, frame, options_.row_spacing, -1, have_at, at, &plan);
+  // The dense areas after the whole region, each in the same direction at its own spacing.
+  for (std::size_t a = 0; a < options_.dense_areas.size(); ++a) {
+    const DenseArea& area = options_.dense_areas[a];
+    const std::string what = fmt::format("dense area {} ('{}')", a, area.name);
+    SOI_ASSIGN_OR_RETURN(const WalkableRegion sub, IntersectRegion(piece, area.area, what));
+    if (sub.empty()) {
+      return InvalidArgument(fmt::format(
+          "zigzag plan: {} does not meet the region the cart may drive (the walkable region "
+          "less the wall margin, {:.2f} m^2 around ({:.2f}, {:.2f}))",
+          what, piece.Area(), piece.Bounds().center().x(), piece.Bounds().center().y()));
     }
-    done[best_cell] = true;
-    auto rows = cell_rows[best_cell];
-    if (best_top) std::reverse(rows.begin(), rows.end());
-    ZigzagCell cell;
-    cell.first_row = static_cast<int>(plan.rows.size());
-    cell.row_count = static_cast<int>(rows.size());
-    cell.area = CellArea(dec, dec.cells[best_cell]);
-    bool left_to_right = best_left;
-    for (const LocalRow& r : rows) {
-      ZigzagRow row;
-      row.start = frame.ToWorld({left_to_right ? r.x0 : r.x1, r.y});
-      row.end = frame.ToWorld({left_to_right ? r.x1 : r.x0, r.y});
-      row.cell = static_cast<int>(plan.cells.size());
-      plan.rows.push_back(row);
-      left_to_right = !left_to_right;
+    for (const RegionPolygon& rp : sub.polygons()) {
+      const Decomposition d = Decompose(LocalRings(WalkableRegion({rp}), frame));
+      AppendCells(d, frame, area.row_spacing, static_cast<int>(a), have_at, at, &plan);
     }
-    plan.cells.push_back(cell);
-    at = plan.rows.back().end;
-    have_at = true;
   }
   for (std::size_t i = 0; i + 1 < plan.rows.size(); ++i) {
     auto path = piece.ShortestPath(plan.rows[i].end, plan.rows[i + 1].start);

@@ -388,7 +388,7 @@ Result<Scene> ParseScene(std::string_view text, const std::string& name,
   s.file = name;
   const Node root = doc.root();
   root.ExpectMap({"format_version", "name", "capabilities", "materials", "rooms", "fiducials",
-                  "objects", "lights", "proxy", "walkable", "walk_path"});
+                  "objects", "lights", "proxy", "walkable", "walk_path", "dense_capture"});
   s.name = root.String("name", std::filesystem::path(name).stem().string());
   for (const auto& [key, m] : root.Required("materials", "a map of named materials").Entries()) {
     s.materials.push_back(ReadMaterial(key, m));
@@ -466,6 +466,16 @@ Result<Scene> ParseScene(std::string_view text, const std::string& name,
       }
       path.speed = w.Number("speed", NumberSpec::Positive("m/s"), path.speed);
       s.walk_path = std::move(path);
+    }
+  }
+  if (root.Has("dense_capture")) {
+    for (const Node& d : root["dense_capture"].Elements(1, kMaxItems)) {
+      if (!d.ExpectMap({"name", "area", "row_spacing"})) continue;
+      DenseCaptureArea a;
+      a.name = d.String("name", "");
+      a.area = ReadPolygon(d.Required("area", "a polygon [[x, y], ...]"));
+      a.row_spacing = d.Number("row_spacing", NumberSpec::Range(0.005, 5, "metres"), a.row_spacing);
+      s.dense_capture.push_back(std::move(a));
     }
   }
   // Capabilities: defaults follow the content; declared values are checked against it later.

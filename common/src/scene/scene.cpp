@@ -461,6 +461,24 @@ Status ValidateScene(const Scene& scene) {
       }
     }
   }
+  for (std::size_t k = 0; k < scene.dense_capture.size(); ++k) {
+    const DenseCaptureArea& a = scene.dense_capture[k];
+    std::string why;
+    if (!IsSimplePolygon(a.area, &why)) {
+      pr.Add(fmt::format("dense_capture[{}].area", k), "not a simple polygon: " + why);
+    } else if (pr.list.empty()) {
+      Vec2d mean = Vec2d::Zero();
+      bool walkable = false;
+      for (const Vec2d& q : a.area) {
+        mean += q / static_cast<double>(a.area.size());
+        walkable = walkable || plan.IsWalkable(q);
+      }
+      if (!walkable && !plan.IsWalkable(mean)) {
+        pr.Add(fmt::format("dense_capture[{}].area", k),
+               "'" + a.name + "' has no corner and no centre in the walkable region");
+      }
+    }
+  }
   // Declared capabilities against the content.
   const Capabilities& c = scene.capabilities;
   if (c.has_proxy && !scene.proxy)

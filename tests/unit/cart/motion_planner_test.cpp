@@ -8,6 +8,7 @@
 #include "soi/cart/motion/plan_io.hpp"
 #include "soi/cart/motion/run_progress.hpp"
 #include "soi/common/coverage/zigzag_planner.hpp"
+#include "soi/common/scene/floor.hpp"
 #include "soi/common/scene/scene.hpp"
 
 namespace soi::cart::motion {
@@ -57,7 +58,11 @@ void ExpectAlternating(const coverage::ZigzagPlan& plan) {
       const Vec2d u = d0.normalized();
       const double gap = std::abs(u.x() * (plan.rows[k + 1].start - plan.rows[k].start).y() -
                                   u.y() * (plan.rows[k + 1].start - plan.rows[k].start).x());
-      EXPECT_NEAR(gap, plan.options.row_spacing, 1e-6);
+      const int area = plan.rows[k].dense_area;
+      EXPECT_NEAR(gap,
+                  area >= 0 ? plan.options.dense_areas[static_cast<std::size_t>(area)].row_spacing
+                            : plan.options.row_spacing,
+                  1e-6);
     }
   }
 }
@@ -113,6 +118,66 @@ TEST(MotionPlanner, GalleryConcaveRoomsAndObstacles) {
   EXPECT_NEAR(plan->stats.unreachable_area, 0, 1e-9);
   ExpectInside(*plan, sc);
   ExpectAlternating(*plan);
+}
+
+// The demo's plan: the gallery at rows 1 m apart, and its cabinet again at 5 cm after the rest.
+TEST(MotionPlanner, ADenseAreaIsCoveredAgainAtItsOwnSpacingAfterTheRest) {
+  const scene::Scene sc = Load("gallery.yaml");
+  ASSERT_EQ(sc.dense_capture.size(), 1u) << "the gallery declares its dense area";
+  auto region = coverage::WalkableRegionFromScene(sc, 0.0);
+  ASSERT_TRUE(region.ok());
+  coverage::ZigzagOptions o;
+  o.row_spacing = 1.0;
+  o.dense_areas.push_back({sc.dense_capture[0].name, sc.dense_capture[0].area,
+                           sc.dense_capture[0].row_spacing});
+  auto plan = coverage::ZigzagPlanner(o).Plan(*region);
+  ASSERT_TRUE(plan.ok()) << plan.status().ToString();
+  ExpectInside(*plan, sc);
+  ExpectAlternating(*plan);
+  const int dense = plan->stats.dense_rows;
+  EXPECT_GT(dense, 20);
+  // The dense rows come last, all inside the area.
+  for (std::size_t i = 0; i < plan->rows.size(); ++i) {
+    const coverage::ZigzagRow& r = plan->rows[i];
+    EXPECT_EQ(r.dense_area >= 0, i >= plan->rows.size() - static_cast<std::size_t>(dense)) << i;
+    if (r.dense_area < 0) continue;
+    for (const Vec2d& p : {r.start, r.end})
+      EXPECT_NE(scene::Locate(sc.dense_capture[0].area, p, 1e-6), scene::Where::kOutside)
+          << "dense row " << i << " leaves its area at " << p.transpose();
+  }
+  // The area where the cart may drive is covered at its spacing.
+  auto part = coverage::IntersectRegion(coverage::WalkableRegion(plan->region),
+                                        sc.dense_capture[0].area, "the cabinet");
+  ASSERT_TRUE(part.ok() && !part->empty());
+  std::vector<coverage::ZigzagRow> rows;
+  for (const coverage::ZigzagRow& r : plan->rows)
+    if (r.dense_area == 0) rows.push_back(r);
+  const double covered = coverage::CoveredFraction(*part, rows, 0.5 * 0.05 + 1e-6, 0.005);
+  std::printf("dense area: %d rows, %.1f %% of %.2f m^2 within 2.5 cm of one\n", dense,
+              100 * covered, part->Area());
+  EXPECT_GE(covered, 0.99);
+
+  // Kept by the plan file.
+  auto back = PlanFromJson(PlanToJson(*plan), "dense.json");
+  ASSERT_TRUE(back.ok()) << back.status().ToString();
+  EXPECT_EQ(PlanHash(*back), PlanHash(*plan));
+  ASSERT_EQ(back->options.dense_areas.size(), 1u);
+  EXPECT_EQ(back->options.dense_areas[0].name, sc.dense_capture[0].name);
+  EXPECT_EQ(back->stats.dense_rows, dense);
+  EXPECT_EQ(back->rows.back().dense_area, 0);
+
+  // An area off the floor says which and where the cart may drive.
+  coverage::ZigzagOptions off = o;
+  off.dense_areas[0] = {"car park", {{20, 20}, {21, 20}, {21, 21}, {20, 21}}, 0.05};
+  auto refused = coverage::ZigzagPlanner(off).Plan(*region);
+  ASSERT_FALSE(refused.ok());
+  EXPECT_NE(refused.status().message().find("dense area 0 ('car park') does not meet"),
+            std::string::npos)
+      << refused.status().message();
+  off.dense_areas[0].row_spacing = 0;
+  EXPECT_NE(coverage::ZigzagPlanner(off).Plan(*region).status().message().find(
+                "dense_areas[0] ('car park').row_spacing"),
+            std::string::npos);
 }
 
 TEST(MotionPlanner, GivenAngleIsUsed) {

@@ -266,5 +266,60 @@ TEST(TrackingPoseFilter, ATagTheOthersContradictIsLeftOut) {
   EXPECT_LT(error, 0.005);
 }
 
+// The same blunder, contradicted in three frames, is given up: seen alone later with a prior
+// vague enough to let it through the gate, it no longer pulls the pose (it pulled it by most of
+// its 15 cm before); a good tag judged as often stays.
+TEST(TrackingPoseFilter, ATagContradictedAgainAndAgainIsNotUsedAnyMore) {
+  auto s = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/office.yaml");
+  ASSERT_TRUE(s.ok());
+  std::vector<scene::Fiducial> surveyed = s->fiducials;
+  surveyed[2].pose = geom::SE3d(surveyed[2].pose.rotation(),
+                                surveyed[2].pose.translation() + geom::Vec3d(0, 0.15, 0));
+  auto truth_map = fiducial::FiducialMap::FromScene(*s);
+  auto survey = fiducial::FiducialMap::FromFiducials(surveyed);
+  ASSERT_TRUE(truth_map.ok() && survey.ok());
+  const geom::SE2d truth{2.0, 1.5, 0.3};
+  const geom::SE3d T_wc = geom::LiftToSE3(truth, 0.0) * kMount;
+  auto seen = [&](std::initializer_list<int> tags) {
+    std::vector<fiducial::Bearing> b;
+    for (int i : tags) {
+      const fiducial::MappedFiducial& f = (*truth_map)[static_cast<std::size_t>(i)];
+      for (int k = 0; k < fiducial::kCornersPerTag; ++k)
+        b.push_back({i, k, (T_wc.inverse() * f.Point(k)).normalized(), 2e-3});
+    }
+    return b;
+  };
+  const geom::SE2d off{truth.x + 0.1, truth.y - 0.05, truth.theta + 0.05};
+  const Eigen::Matrix3d vague = Eigen::Vector3d(0.04, 0.04, 0.01).asDiagonal();
+  PoseFilterOptions o;
+  o.T_cart_camera = kMount;
+  // Alone, with nothing to contradict it, the blunder pulls the pose.
+  PoseFilter naive(*survey, o);
+  ASSERT_TRUE(naive.Reset(truth, vague).ok());
+  naive.Update(seen({2}));
+  const double pulled = PoseError(naive.pose(), truth).head<2>().norm();
+
+  PoseFilter filter(*survey, o);
+  for (int frame = 0; frame < 3; ++frame) {
+    ASSERT_TRUE(filter.Reset(off, vague).ok());
+    filter.Update(seen({1, 2, 3, 5}));
+  }
+  ASSERT_EQ(filter.distrusted_tags(), std::vector<int>{2});
+  ASSERT_TRUE(filter.Reset(truth, vague).ok());
+  const FilterUpdateStats alone = filter.Update(seen({2}));
+  const double error = PoseError(filter.pose(), truth).head<2>().norm();
+  std::printf("blunder alone: pulled %.1f mm when trusted, %.1f mm once given up (%d bearings "
+              "distrusted)\n",
+              pulled * 1e3, error * 1e3, alone.distrusted);
+  EXPECT_GT(pulled, 0.02);
+  EXPECT_EQ(alone.distrusted, 4);
+  EXPECT_EQ(alone.accepted, 0);
+  EXPECT_LT(error, 1e-9);
+  // The good tags stay in use.
+  const FilterUpdateStats good = filter.Update(seen({1, 3}));
+  EXPECT_EQ(good.tags, 2);
+  EXPECT_EQ(good.distrusted, 0);
+}
+
 }  // namespace
 }  // namespace soi::cart::tracking

@@ -15,6 +15,7 @@
 #include <Eigen/Core>
 #include <cstdint>
 #include <span>
+#include <vector>
 
 #include "soi/common/dataset/record.hpp"
 #include "soi/common/fiducial/fiducial_map.hpp"
@@ -45,6 +46,10 @@ struct PoseFilterOptions {
   double gate_chi2 = 13.8;  // 2 dof, 99.9 %
   int min_fiducials = 2;
   int iterations = 3;  // iterated EKF steps per update
+  // A tag the others contradict (the fit's worst, with three or more tags in view) this many
+  // times, and in at least half of the frames that could judge it, is not used any more: a
+  // survey's blunder seen alone later would pull the pose as far as its error. 0: never.
+  int distrust_after = 3;
   // Variances the planar model does not estimate, for the 6x6 camera covariance.
   double height_sigma_m = 0.005;
   double tilt_sigma_rad = 0.0035;
@@ -55,6 +60,7 @@ struct FilterUpdateStats {
   int accepted = 0;         // bearings
   int tags = 0;             // distinct tags among the accepted bearings
   int contradicted = 0;     // of the gated: bearings of a tag the other tags' fit contradicted
+  int distrusted = 0;       // of the gated: bearings of a tag contradicted before (distrusted)
   int gated = 0;            // finite bearings rejected by the gate
   int non_finite = 0;       // NaN / inf / zero bearings, rejected
   int unknown = 0;          // bearings whose map index is out of range
@@ -89,8 +95,14 @@ class PoseFilter {
   void FillRecord(const FilterUpdateStats& stats, dataset::FrameRecord* record) const;
 
   const PoseFilterOptions& options() const { return options_; }
+  // Map indices of the tags no longer used (PoseFilterOptions::distrust_after), in the order
+  // they were given up; Reset keeps them (a blunder stays one).
+  const std::vector<int>& distrusted_tags() const { return distrusted_tags_; }
 
  private:
+  // Counts, per map index, the frames that could judge a tag and those that contradicted it.
+  void Judge(int tag, bool contradicted);
+  bool Distrusted(int tag) const;
   const fiducial::FiducialMap* map_;
   PoseFilterOptions options_;
   void SetCovariance(const Eigen::Matrix4d& P);
@@ -100,6 +112,8 @@ class PoseFilter {
   Eigen::Matrix4d cov4_ = Eigen::Matrix4d::Identity();  // (x, y, theta, scale)
   Eigen::Matrix3d cov_ = Eigen::Matrix3d::Identity();   // cov4_'s pose block
   geom::SE2d odom_;
+  std::vector<std::uint32_t> judged_, contradicted_;  // by map index
+  std::vector<int> distrusted_tags_;
 };
 
 }  // namespace soi::cart::tracking

@@ -6,6 +6,7 @@
 #pragma once
 
 #include <Eigen/Geometry>
+#include <string>
 #include <vector>
 
 #include "soi/common/core/status.hpp"
@@ -60,6 +61,11 @@ class WalkableRegion {
 // round corners approximated by circumscribed polygons so the result never exceeds the exact
 // offset). Pieces that vanish are dropped; a piece may split in several.
 Result<WalkableRegion> ShrinkRegion(const WalkableRegion& region, double margin);
+
+// The part of `region` inside `area` (a simple polygon, either orientation; `what` names it in
+// the error when it is not one). May be empty or in several pieces.
+Result<WalkableRegion> IntersectRegion(const WalkableRegion& region, const Polygon2& area,
+                                       const std::string& what);
 
 // The scene's walkable region as polygons: the explicit outer/holes, or the derived one (the
 // union of the rooms minus every wall piece and obstacle footprint grown by the scene's

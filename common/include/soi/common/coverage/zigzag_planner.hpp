@@ -24,6 +24,15 @@
 
 namespace soi::coverage {
 
+// A part of the region captured denser than the rest (the paper's density where walkthroughs
+// go): its own rows, `row_spacing` apart, planned after the whole region's and in the same
+// direction, inside the same wall margin.
+struct DenseArea {
+  std::string name;
+  Polygon2 area;  // a simple polygon, metres, in the scene's frame
+  double row_spacing = 0.05;
+};
+
 struct ZigzagOptions {
   double row_spacing = 0.03;  // metres between rows (2-5 cm for a sea of images)
   double wall_margin = 0.05;  // extra clearance beyond the region's own margin, metres
@@ -38,6 +47,7 @@ struct ZigzagOptions {
   double turn_accel = 1.5;      // rad/s^2
   // Radius around a row that counts as covered (a camera-footprint radius); 0 = spacing / 2.
   double coverage_radius = 0;
+  std::vector<DenseArea> dense_areas;
 
   // Ok, or kInvalidArgument naming the first bad field and its allowed range.
   Status Validate() const;
@@ -46,6 +56,7 @@ struct ZigzagOptions {
 struct ZigzagRow {
   Vec2d start, end;  // driven from start to end
   int cell = 0;      // index into ZigzagPlan::cells
+  int dense_area = -1;  // index into options.dense_areas, or -1: a row of the whole region
 };
 
 struct ZigzagCell {
@@ -64,6 +75,7 @@ struct ZigzagStats {
   double turn_angle = 0;  // total in-place rotation, radians
   double duration_s = 0;  // estimate: trapezoidal speed profiles and turns
   int rows = 0, cells = 0;
+  int dense_rows = 0;  // rows of the dense areas (included in `rows`)
 };
 
 struct ZigzagPlan {

@@ -194,6 +194,14 @@ struct WalkPath {
   double speed = 0.3;  // m/s
 };
 
+// A part of the floor a capture covers at the paper's density (rows a few centimetres apart)
+// while the rest gets the run's own spacing: where walkthroughs go (coverage::DenseArea).
+struct DenseCaptureArea {
+  std::string name;
+  std::vector<Vec2d> area;  // a simple polygon
+  double row_spacing = 0.05;  // metres
+};
+
 // ---------------------------------------------------------------- the scene
 
 struct Scene {
@@ -207,6 +215,7 @@ struct Scene {
   std::optional<Proxy> proxy;
   Walkable walkable;
   std::optional<WalkPath> walk_path;
+  std::vector<DenseCaptureArea> dense_capture;
   Capabilities capabilities;
   // Location in the file of every field read, by path ("rooms[2].walls.height"), so later
   // checks can name the line.

@@ -35,6 +35,8 @@ struct DemoRunOptions {
   // The cart's runs in real time (soi-cartd clock: sim on a real-time soi-sim) instead of in
   // lockstep (clock: lockstep: as fast as the machine allows; docs/cartd.md "Lockstep").
   bool real_time = false;
+  // The capture covers the scene's dense_capture areas again at their spacing (false: --no-dense).
+  bool dense = true;
   // The scene's fiducials against the cart's camera (soi plan-fiducials --check): kAuto plans
   // new ones when they are not enough for a capture, kScene keeps them whatever the check says,
   // kPlan always plans. The report says which and why.
