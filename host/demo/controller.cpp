@@ -24,6 +24,7 @@
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/scene/find.hpp"
+#include "soi/common/scene/floor.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/common/scene/stages.hpp"
 #include "soi/host/demo/process.hpp"
@@ -243,6 +244,53 @@ std::string RunPace(const dataset::DatasetReader& run, double wall_s, bool real_
                 wall_s, sim_s / wall_s,
                 real_time ? "in real time" : "in lockstep; a real cart captures in real time");
   return line;
+}
+
+// The dense areas and the rest side by side (issue of density: the paper's seas are dense):
+// each part's images and compression ratio (soi sea info --areas), its novel views' mean PSNR in
+// the map's frame and its walkthrough frames' Table 3 measure (the mean distance to the images
+// a frame was made from over the same for the nearest images). Frames count where they stand.
+nlohmann::json ByDensity(const std::vector<scene::DenseCaptureArea>& dense, double spacing,
+                         const nlohmann::json& bytes, const nlohmann::json& views,
+                         const nlohmann::json& walk) {
+  const std::size_t parts = dense.size() + 1;  // the last: elsewhere
+  auto part_of = [&](const nlohmann::json& f) {
+    const geom::Vec2d at(f.value("x", 0.0), f.value("y", 0.0));
+    std::size_t k = 0;
+    while (k < dense.size() && scene::Locate(dense[k].area, at) == scene::Where::kOutside) ++k;
+    return k;
+  };
+  std::vector<double> psnr(parts, 0), trio(parts, 0), trio_all(parts, 0);
+  std::vector<int> n_views(parts, 0), n_walk(parts, 0);
+  for (const nlohmann::json& f : views) {
+    if (!f.value("rendered", false) || f.value("outside_hull", false) || !f.contains("psnr_db"))
+      continue;
+    const std::size_t k = part_of(f);
+    psnr[k] += f["psnr_db"].get<double>();
+    ++n_views[k];
+  }
+  for (const nlohmann::json& f : walk) {
+    if (!f.contains("trio_distance_m") || !f.contains("trio_distance_all_m")) continue;
+    const std::size_t k = part_of(f);
+    trio[k] += f["trio_distance_m"].get<double>();
+    trio_all[k] += f["trio_distance_all_m"].get<double>();
+    ++n_walk[k];
+  }
+  nlohmann::json out = nlohmann::json::array();
+  for (std::size_t k = 0; k < parts; ++k) {
+    const nlohmann::json& b = k < dense.size() ? bytes["areas"][k] : bytes["elsewhere"];
+    nlohmann::json p = {
+        {"name", k < dense.size() ? dense[k].name : "elsewhere"},
+        {"row_spacing_m", k < dense.size() ? dense[k].row_spacing : spacing},
+        {"images", b.value("images", 0)},
+        {"compression_ratio", b.value("ratio", 0.0)},
+        {"novel_views", n_views[k]},
+        {"walkthrough_frames", n_walk[k]}};
+    if (n_views[k] > 0) p["novel_view_psnr_db"] = psnr[k] / n_views[k];
+    if (trio_all[k] > 0) p["trio_distance_ratio"] = trio[k] / trio_all[k];
+    out.push_back(std::move(p));
+  }
+  return out;
 }
 
 // A `soi render --truth` summary's mean PSNR in the world's frame: the map-frame figure's
@@ -514,6 +562,33 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
       table(figures["walkthrough"]["prefetch"]);
     }
   }
+  if (figures.contains("by_density")) {
+    html += Section("The paper's density against the sparse part");
+    html += Paragraph(
+        "The dense areas were captured again after the rest, rows a few centimetres apart (the "
+        "paper's seas are dense: 1.5 inches between images on average); the rest of the building "
+        "at the run's own spacing. Each part's images and compression ratio against raw RGB (the "
+        "blobs of the viewpoints standing in it), the mean PSNR of the novel views in it (the "
+        "map's frame) and the Table 3 measure of the walkthrough frames in it.");
+    std::vector<std::vector<std::string>> rows;
+    for (const nlohmann::json& part : figures["by_density"]) {
+      auto num = [&](const char* key, int digits, const char* unit) {
+        if (!part.contains(key)) return std::string("-");
+        char b[32];
+        std::snprintf(b, sizeof(b), "%.*f%s", digits, part[key].get<double>(), unit);
+        return std::string(b);
+      };
+      rows.push_back({part.value("name", ""), num("row_spacing_m", 2, " m"),
+                      std::to_string(part.value("images", 0)), num("compression_ratio", 1, ":1"),
+                      num("novel_view_psnr_db", 2, " dB") + " (" +
+                          std::to_string(part.value("novel_views", 0)) + " views)",
+                      num("trio_distance_ratio", 2, "") + " (" +
+                          std::to_string(part.value("walkthrough_frames", 0)) + " frames)"});
+    }
+    html += report::HtmlTable({"part", "rows", "images", "compression", "novel views",
+                               "Table 3 measure"},
+                              rows);
+  }
   if (figures.contains("spacetime")) {
     const nlohmann::json& sp = figures["spacetime"];
     html += Section("Spacetime tetrahedra (a dynamic scene)");
@@ -654,7 +729,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
   const scene::StagePlan plan = scene::PlanStages(scene->capabilities);
   // The close-ups run only for scenes that declare close-up objects (the plan says so).
   const bool close_ups = plan.Runs(scene::Stage::kObjectCloseUps);
-  d.stage_count_ = close_ups ? 15 : 14;
+  d.stage_count_ = (close_ups ? 15 : 14) + (dense.empty() ? 0 : 1);
   char intro[64];
   std::snprintf(intro, sizeof(intro), "%.2f", spacing);
   const bool dynamic = plan.Runs(scene::Stage::kSpacetimeTetrahedra);
@@ -1101,7 +1176,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                     std::vector<std::string> args = {
                         "render", (out / "sea.soi").string(),     "--path", scene_file.string(),
                         "--out",  (out / "novel-views").string(), "--size", "512x512",
-                        "--step", o.quick ? "0.5" : "2.0",        "--truth"};
+                        "--step", o.quick ? "0.5" : "1.0",        "--truth"};
                     AddTruthFrame(figures, &args);
                     SOI_RETURN_IF_ERROR(d.RunSoi("render-truth", args));
                     SOI_ASSIGN_OR_RETURN(figures["novel_views"],
@@ -1171,7 +1246,7 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
                 d.RunSoi("render-truth-oracle",
                          {"render", (out / "sea-oracle.soi").string(), "--path",
                           scene_file.string(), "--out", (out / "novel-views-oracle").string(),
-                          "--size", "512x512", "--step", o.quick ? "0.5" : "2.0", "--truth"}));
+                          "--size", "512x512", "--step", o.quick ? "0.5" : "1.0", "--truth"}));
             SOI_ASSIGN_OR_RETURN(const nlohmann::json c, ReadJson(out / "compress-oracle.json"));
             SOI_ASSIGN_OR_RETURN(const nlohmann::json v,
                                  ReadJson(out / "novel-views-oracle" / "frames.json"));
@@ -1252,6 +1327,41 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
           });
       !stage.ok())
     return stage;
+
+  if (!dense.empty()) {
+    if (Status stage = d.Stage(
+            "the paper's density against the sparse part (the dense areas' images, novel views "
+            "and walkthrough frames beside the rest's)",
+            [&]() -> Result<std::string> {
+              SOI_RETURN_IF_ERROR(d.RunSoi("sea-info-areas",
+                                           {"sea", "info", (out / "sea.soi").string(), "--areas",
+                                            scene_file.string(), "--json",
+                                            (out / "sea-areas.json").string()}));
+              SOI_ASSIGN_OR_RETURN(const nlohmann::json bytes, ReadJson(out / "sea-areas.json"));
+              SOI_ASSIGN_OR_RETURN(const nlohmann::json walk,
+                                   ReadJson(out / "walkthrough" / "frames.json"));
+              figures["by_density"] =
+                  ByDensity(dense, spacing, bytes, figures["novel_views"]["frames"],
+                            walk.value("frames", nlohmann::json::array()));
+              std::string line;
+              for (const nlohmann::json& part : figures["by_density"]) {
+                char b[240];
+                std::snprintf(b, sizeof(b),
+                              "%s%s (rows %.0f mm): %d images, %.1f:1, novel views %.2f dB (%d), "
+                              "Table 3 %.2f (%d frames)",
+                              line.empty() ? "" : "; ", part.value("name", "").c_str(),
+                              part.value("row_spacing_m", 0.0) * 1e3, part.value("images", 0),
+                              part.value("compression_ratio", 0.0),
+                              part.value("novel_view_psnr_db", 0.0), part.value("novel_views", 0),
+                              part.value("trio_distance_ratio", 0.0),
+                              part.value("walkthrough_frames", 0));
+                line += b;
+              }
+              return line;
+            });
+        !stage.ok())
+      return stage;
+  }
 
   if (close_ups) {
     if (Status stage = d.Stage(
