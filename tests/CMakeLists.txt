@@ -92,7 +92,7 @@ endfunction()
 
 # SOI_TEST_AREAS narrows the build to some areas (e.g. "camera;navspace") while working on them;
 # empty (the default) declares every area, so a cached value never goes stale as areas are added.
-set(SOI_ALL_TEST_AREAS lint install core geometry image media config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults sim_render sim_world sim_frames cart_drive cart_gpio cart_camera cart_gamepad sim_cart_devices sim_v4l2_shim tracking motion safety capture cart_console cartd campaign browser calibration track batch export errormodel planning spacetime features vdgm render sea serve prefetch novel_view demo viewer)
+set(SOI_ALL_TEST_AREAS lint install core geometry image media config camera navspace dataset scene cli hal sim_drive sim_physics sim_devices sim_faults sim_render sim_world sim_frames cart_drive cart_gpio cart_camera cart_gamepad sim_cart_devices sim_v4l2_shim tracking motion safety capture cart_console cartd campaign soak browser calibration track batch export errormodel planning spacetime features vdgm render sea serve prefetch novel_view demo viewer)
 set(SOI_TEST_AREAS "" CACHE STRING "Test areas to declare (tests/<area>.cmake); empty = all")
 set(soi_areas ${SOI_TEST_AREAS})
 if(NOT soi_areas)

@@ -204,9 +204,9 @@ Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config, const BackendRe
     // A step renders the frames due on the way: far longer than a request's usual reply.
     SOI_ASSIGN_OR_RETURN(
         auto lockstep,
-        LockstepClock::Connect(c.sim.socket, std::max(std::chrono::milliseconds(60000),
-                                                      std::chrono::milliseconds(
-                                                          c.sim.reply_timeout_ms))));
+        LockstepClock::Connect(c.sim.socket,
+                               std::max(std::chrono::milliseconds(60000),
+                                        std::chrono::milliseconds(c.sim.reply_timeout_ms))));
     d->lockstep_ = lockstep.get();
     d->owned_clock_ = std::move(lockstep);
     d->clock_ = d->owned_clock_.get();
@@ -474,11 +474,12 @@ void Cartd::ControlLoop() {
   if (lockstep_ != nullptr) {
     lockstep_->LeaveConductor();
     const LockstepStats s = lockstep_->stats();
-    log->info("lockstep: {:.1f} s of simulator time in {:.1f} s ({:.2f} x real time), {} steps, "
-              "{:.1f} s waiting for the pipeline ({} drains gave up), {:.1f} s for the simulator",
-              static_cast<double>(s.sim_ns) * 1e-9, static_cast<double>(s.wall_ns) * 1e-9,
-              s.speed(), s.steps, static_cast<double>(s.drain_wall_ns) * 1e-9, s.drain_timeouts,
-              static_cast<double>(s.step_wall_ns) * 1e-9);
+    log->info(
+        "lockstep: {:.1f} s of simulator time in {:.1f} s ({:.2f} x real time), {} steps, "
+        "{:.1f} s waiting for the pipeline ({} drains gave up), {:.1f} s for the simulator",
+        static_cast<double>(s.sim_ns) * 1e-9, static_cast<double>(s.wall_ns) * 1e-9, s.speed(),
+        s.steps, static_cast<double>(s.drain_wall_ns) * 1e-9, s.drain_timeouts,
+        static_cast<double>(s.step_wall_ns) * 1e-9);
   }
 }
 
@@ -606,7 +607,8 @@ void Cartd::WatchWallClock() {
       GetLogger("cartd")->warn(
           "wall clock stepped by {:+.1f} s; the log's times jump with it, the daemon's timing "
           "(its {} clock) does not",
-          static_cast<double>(step) * 1e-9, config_.clock == ClockSource::kSteady ? "steady" : "simulator's");
+          static_cast<double>(step) * 1e-9,
+          config_.clock == ClockSource::kSteady ? "steady" : "simulator's");
     }
   }
   wall_check_steady_ns_ = steady;

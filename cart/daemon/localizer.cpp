@@ -187,10 +187,11 @@ Status Localizer::Analyze(const capture::FrameView& frame, capture::FrameAnnotat
       const fiducial::MappedFiducial& f =
           map_[static_cast<std::size_t>(filter_->distrusted_tags()[k])];
       GetLogger("cart.pose")
-          ->warn("fiducial {} contradicted by the tags seen with it: not used for the live pose "
-                 "any more (its surveyed position may be a blunder; the bundle adjustment "
-                 "re-estimates it)",
-                 f.id);
+          ->warn(
+              "fiducial {} contradicted by the tags seen with it: not used for the live pose "
+              "any more (its surveyed position may be a blunder; the bundle adjustment "
+              "re-estimates it)",
+              f.id);
     }
     // Every bearing of a frame gated away while no frame has given a fix for a while: the
     // filter is sure of a wrong pose (wheel slip beyond its odometry model). Start again from

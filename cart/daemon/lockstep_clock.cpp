@@ -52,9 +52,7 @@ bool LockstepClock::SleepUntil(std::int64_t deadline_ns) {
   std::unique_lock lock(mu_);
   while (!stats_.detached && now_ns_ < deadline_ns) {
     if (has_conductor_ && conductor_ != std::this_thread::get_id()) {
-      cv_.wait(lock, [&] {
-        return now_ns_ >= deadline_ns || stats_.detached || !has_conductor_;
-      });
+      cv_.wait(lock, [&] { return now_ns_ >= deadline_ns || stats_.detached || !has_conductor_; });
       continue;
     }
     lock.unlock();
@@ -91,9 +89,10 @@ void LockstepClock::StepTo(std::int64_t t_ns) {
   if (!drained && stats_.drain_timeouts++ % 100 == 0) {
     const std::uint64_t times = stats_.drain_timeouts;
     lock.unlock();
-    log->warn("lockstep: the capture pipeline had not taken the frames before {} when its drain "
-              "gave up; stepping on ({} times so far)",
-              sequence_end_, times);
+    log->warn(
+        "lockstep: the capture pipeline had not taken the frames before {} when its drain "
+        "gave up; stepping on ({} times so far)",
+        sequence_end_, times);
     lock.lock();
   }
   if (!reached.ok() || reached->now_ns() <= now_ns_) {
@@ -105,9 +104,10 @@ void LockstepClock::StepTo(std::int64_t t_ns) {
                  t_ns, reached.status().ToString());
     } else {
       // It answered without moving (it cannot go further): as if it had gone.
-      log->error("soi-sim stayed at {} ns when asked for {} ns; the clock follows the steady "
-                 "clock from here",
-                 stayed, t_ns);
+      log->error(
+          "soi-sim stayed at {} ns when asked for {} ns; the clock follows the steady "
+          "clock from here",
+          stayed, t_ns);
     }
     return;
   }
@@ -125,11 +125,12 @@ void LockstepClock::StepTo(std::int64_t t_ns) {
   last_report_steady_ns_ = t2;
   last_report_sim_ns_ = s.sim_ns;
   lock.unlock();
-  log->info("lockstep: {:.1f} s of simulator time in {:.1f} s ({:.2f} x real time); since the "
-            "start {:.2f} x, {:.0f} % waiting for the pipeline, {:.0f} % for the simulator",
-            sim, since, sim / since, s.speed(),
-            100.0 * static_cast<double>(s.drain_wall_ns) / static_cast<double>(s.wall_ns),
-            100.0 * static_cast<double>(s.step_wall_ns) / static_cast<double>(s.wall_ns));
+  log->info(
+      "lockstep: {:.1f} s of simulator time in {:.1f} s ({:.2f} x real time); since the "
+      "start {:.2f} x, {:.0f} % waiting for the pipeline, {:.0f} % for the simulator",
+      sim, since, sim / since, s.speed(),
+      100.0 * static_cast<double>(s.drain_wall_ns) / static_cast<double>(s.wall_ns),
+      100.0 * static_cast<double>(s.step_wall_ns) / static_cast<double>(s.wall_ns));
 }
 
 void LockstepClock::SetDrain(Drain drain) {

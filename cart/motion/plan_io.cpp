@@ -235,9 +235,8 @@ Result<coverage::ZigzagPlan> PlanFromJson(std::string_view text, const std::stri
           Integer(rows[i], path, "cell", 0,
                   std::max<long long>(0, static_cast<long long>(cells.size()) - 1)));
       if (rows[i].contains("dense_area")) {
-        r.dense_area = static_cast<int>(
-            Integer(rows[i], path, "dense_area", 0,
-                    static_cast<long long>(opt.dense_areas.size()) - 1));
+        r.dense_area = static_cast<int>(Integer(
+            rows[i], path, "dense_area", 0, static_cast<long long>(opt.dense_areas.size()) - 1));
       }
       plan.rows.push_back(r);
     }

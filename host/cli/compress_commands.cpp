@@ -6,9 +6,9 @@
 #include <fstream>
 #include <limits>
 #include <memory>
-#include <set>
 #include <nlohmann/json.hpp>
 #include <opencv2/imgproc.hpp>
+#include <set>
 #include <string>
 
 #include "commands.hpp"

@@ -232,10 +232,9 @@ std::string CartConfig(const DemoRunOptions& o, const fs::path& scene_file, cons
 std::string RunPace(const dataset::DatasetReader& run, double wall_s, bool real_time,
                     nlohmann::json* figure) {
   if (run.frame_count() < 2 || wall_s <= 0) return "no frames to time";
-  const double sim_s =
-      static_cast<double>(run.record(run.frame_count() - 1).capture_time_ns -
-                          run.record(0).capture_time_ns) *
-      1e-9;
+  const double sim_s = static_cast<double>(run.record(run.frame_count() - 1).capture_time_ns -
+                                           run.record(0).capture_time_ns) *
+                       1e-9;
   (*figure)["simulated_s"] = sim_s;
   (*figure)["wall_s"] = wall_s;
   (*figure)["times_real_time"] = sim_s / wall_s;
@@ -279,13 +278,12 @@ nlohmann::json ByDensity(const std::vector<scene::DenseCaptureArea>& dense, doub
   nlohmann::json out = nlohmann::json::array();
   for (std::size_t k = 0; k < parts; ++k) {
     const nlohmann::json& b = k < dense.size() ? bytes["areas"][k] : bytes["elsewhere"];
-    nlohmann::json p = {
-        {"name", k < dense.size() ? dense[k].name : "elsewhere"},
-        {"row_spacing_m", k < dense.size() ? dense[k].row_spacing : spacing},
-        {"images", b.value("images", 0)},
-        {"compression_ratio", b.value("ratio", 0.0)},
-        {"novel_views", n_views[k]},
-        {"walkthrough_frames", n_walk[k]}};
+    nlohmann::json p = {{"name", k < dense.size() ? dense[k].name : "elsewhere"},
+                        {"row_spacing_m", k < dense.size() ? dense[k].row_spacing : spacing},
+                        {"images", b.value("images", 0)},
+                        {"compression_ratio", b.value("ratio", 0.0)},
+                        {"novel_views", n_views[k]},
+                        {"walkthrough_frames", n_walk[k]}};
     if (n_views[k] > 0) p["novel_view_psnr_db"] = psnr[k] / n_views[k];
     if (trio_all[k] > 0) p["trio_distance_ratio"] = trio[k] / trio_all[k];
     out.push_back(std::move(p));
@@ -585,9 +583,8 @@ Status WriteReport(const std::vector<DemoStage>& times, const fs::path& out,
                       num("trio_distance_ratio", 2, "") + " (" +
                           std::to_string(part.value("walkthrough_frames", 0)) + " frames)"});
     }
-    html += report::HtmlTable({"part", "rows", "images", "compression", "novel views",
-                               "Table 3 measure"},
-                              rows);
+    html += report::HtmlTable(
+        {"part", "rows", "images", "compression", "novel views", "Table 3 measure"}, rows);
   }
   if (figures.contains("spacetime")) {
     const nlohmann::json& sp = figures["spacetime"];
@@ -894,15 +891,26 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
               return Internal("soi-sim survey failed; see " +
                               (out / "logs" / "soi-sim-survey.log").string());
             std::vector<std::string> args = {
-                "--scene", scene_file.string(), "--modbus-pty", (run_dir / "drive").string(),
-                "--control", (run_dir / "sim.sock").string(), "--camera-size",
+                "--scene",
+                scene_file.string(),
+                "--modbus-pty",
+                (run_dir / "drive").string(),
+                "--control",
+                (run_dir / "sim.sock").string(),
+                "--camera-size",
                 std::to_string(o.camera_size) + "x" + std::to_string(o.camera_size),
-                "--camera-rate", "10", "--truth-log", (out / "truth.csv").string(),
-                "--camera-truth", (out / "truth-camera.yaml").string(), "--log-level", "warn"};
+                "--camera-rate",
+                "10",
+                "--truth-log",
+                (out / "truth.csv").string(),
+                "--camera-truth",
+                (out / "truth-camera.yaml").string(),
+                "--log-level",
+                "warn"};
             // The cart moves a lockstep simulator's time itself (clock: lockstep).
             if (!o.real_time) args.push_back("--lockstep");
-            Result<DemoProcess> p = DemoProcess::Start(d.sim_exe_, args, out / "logs" / "soi-sim.out",
-                                                       out / "logs" / "soi-sim.log");
+            Result<DemoProcess> p = DemoProcess::Start(
+                d.sim_exe_, args, out / "logs" / "soi-sim.out", out / "logs" / "soi-sim.log");
             if (!p.ok()) return p.status();
             sim = std::move(*p);
             const Status ready = sim->WaitForLine("soi-sim: ready", std::chrono::seconds(60));
@@ -1333,10 +1341,10 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
             "the paper's density against the sparse part (the dense areas' images, novel views "
             "and walkthrough frames beside the rest's)",
             [&]() -> Result<std::string> {
-              SOI_RETURN_IF_ERROR(d.RunSoi("sea-info-areas",
-                                           {"sea", "info", (out / "sea.soi").string(), "--areas",
-                                            scene_file.string(), "--json",
-                                            (out / "sea-areas.json").string()}));
+              SOI_RETURN_IF_ERROR(
+                  d.RunSoi("sea-info-areas",
+                           {"sea", "info", (out / "sea.soi").string(), "--areas",
+                            scene_file.string(), "--json", (out / "sea-areas.json").string()}));
               SOI_ASSIGN_OR_RETURN(const nlohmann::json bytes, ReadJson(out / "sea-areas.json"));
               SOI_ASSIGN_OR_RETURN(const nlohmann::json walk,
                                    ReadJson(out / "walkthrough" / "frames.json"));

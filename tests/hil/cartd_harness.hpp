@@ -246,7 +246,7 @@ class CartdHarness {
   std::unique_ptr<ChildProcess> cartd_;
   std::vector<std::string> cartd_env_;  // added to soi-cartd's environment (SpawnCartd)
   std::string extra_config_;            // more top-level sections of cart.yaml (WriteConfig)
-  bool lockstep_ = false;               // soi-sim --lockstep, clock: lockstep (StartSim, WriteConfig)
+  bool lockstep_ = false;  // soi-sim --lockstep, clock: lockstep (StartSim, WriteConfig)
   std::unique_ptr<api::ApiClient> api_;
 };
 

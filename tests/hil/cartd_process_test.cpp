@@ -86,7 +86,8 @@ pb::Status ZigzagRunOfOffice(hil::CartdHarness& h, sim::SimClient& simc, const c
         return s.run() == pb::RUN_STATE_DONE || s.run() == pb::RUN_STATE_STOPPED;
       },
       400s, "the run to end");
-  const double wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double wall_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_EQ(done.run(), pb::RUN_STATE_DONE) << done.run_end_reason();
   EXPECT_EQ(done.rows_done(), done.rows_total());
   EXPECT_GE(done.rows_total(), 4u);
@@ -113,8 +114,8 @@ pb::Status ZigzagRunOfOffice(hil::CartdHarness& h, sim::SimClient& simc, const c
   std::printf(
       "office run (%s): %zu frames, %u rows; live pose RMS %.2f mm, %.3f deg; %.1f s of "
       "simulator time in %.1f s (%.2f x real time)\n",
-      what, (*reader)->frame_count(), done.rows_total(), e.rms_position_m * 1e3,
-      e.rms_heading_deg, sim_s, wall_s, sim_s / wall_s);
+      what, (*reader)->frame_count(), done.rows_total(), e.rms_position_m * 1e3, e.rms_heading_deg,
+      sim_s, wall_s, sim_s / wall_s);
   EXPECT_GE(e.frames, (*reader)->frame_count() * 9 / 10);
   EXPECT_LE(e.rms_position_m, 0.03);
   EXPECT_LE(e.rms_heading_deg, 0.5);

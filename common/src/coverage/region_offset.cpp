@@ -103,7 +103,6 @@ std::vector<scene::Segment> EdgesOf(const Polygon2& poly) {
   return out;
 }
 
-
 // The region as a CGAL polygon set; `edges` (if given) gets every boundary edge.
 Result<PolygonSet> ToSet(const WalkableRegion& region, std::vector<scene::Segment>* edges) {
   PolygonSet set;

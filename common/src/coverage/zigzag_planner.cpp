@@ -207,8 +207,8 @@ void FillStats(ZigzagPlan& plan, double input_area, double planned_area, double 
   s.unreachable_area = unreachable;
   s.rows = static_cast<int>(plan.rows.size());
   s.cells = static_cast<int>(plan.cells.size());
-  s.dense_rows = static_cast<int>(std::count_if(plan.rows.begin(), plan.rows.end(),
-                                                [](const ZigzagRow& r) { return r.dense_area >= 0; }));
+  s.dense_rows = static_cast<int>(std::count_if(
+      plan.rows.begin(), plan.rows.end(), [](const ZigzagRow& r) { return r.dense_area >= 0; }));
   const double radius = o.coverage_radius > 0 ? o.coverage_radius : 0.5 * o.row_spacing;
   s.covered_fraction = CoveredFraction(piece, plan.rows, radius);
   s.covered_fraction_of_input = CoveredFraction(input, plan.rows, radius);
@@ -331,8 +331,8 @@ Status ZigzagOptions::Validate() const {
     if (!(a.row_spacing > 0.001 && a.row_spacing <= 5))
       return bad((field + ".row_spacing").c_str(), a.row_spacing, "in (0.001, 5] metres");
     if (a.area.size() < 3) {
-      return InvalidArgument(fmt::format("zigzag options: {}.area has {} points, at least 3 expected",
-                                         field, a.area.size()));
+      return InvalidArgument(fmt::format(
+          "zigzag options: {}.area has {} points, at least 3 expected", field, a.area.size()));
     }
     for (const Vec2d& p : a.area) {
       if (!std::isfinite(p.x()) || !std::isfinite(p.y()))

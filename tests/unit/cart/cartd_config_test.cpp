@@ -142,27 +142,30 @@ TEST(CartdConfig, LockstepNeedsTheSimulatorsSocketAndItsCamera) {
       "fiducials: {map: survey.yaml}\n"
       "drive: {type: zlac8015d, transport: tcp, host: 127.0.0.1, port: 1502}\n"
       "gpio: {type: gpiod, chip: gpiochip0, estop: {line: 17, active_low: true}}\n";
-  auto no_socket = ParseCartdConfig("format_version: 1\nscene: s.yaml\ndata_dir: d\n"
-                                    "clock: lockstep\n" +
-                                        devices + "camera: {type: sim}\n",
-                                    "cart.yaml", "/x");
+  auto no_socket = ParseCartdConfig(
+      "format_version: 1\nscene: s.yaml\ndata_dir: d\n"
+      "clock: lockstep\n" +
+          devices + "camera: {type: sim}\n",
+      "cart.yaml", "/x");
   ASSERT_FALSE(no_socket.ok());
   EXPECT_NE(no_socket.status().message().find("clock: lockstep needs the simulator's socket"),
             std::string::npos)
       << no_socket.status().message();
   // The V4L2 shim's frames carry the driver's sequence, not the simulator's: refused.
-  auto v4l2 = ParseCartdConfig("format_version: 1\nscene: s.yaml\ndata_dir: d\n"
-                               "clock: lockstep\nsim: {socket: /run/sim.sock}\n" +
-                                   devices + "camera: {type: v4l2, device: /dev/video0}\n",
-                               "cart.yaml", "/x");
+  auto v4l2 = ParseCartdConfig(
+      "format_version: 1\nscene: s.yaml\ndata_dir: d\n"
+      "clock: lockstep\nsim: {socket: /run/sim.sock}\n" +
+          devices + "camera: {type: v4l2, device: /dev/video0}\n",
+      "cart.yaml", "/x");
   ASSERT_FALSE(v4l2.ok());
   EXPECT_NE(v4l2.status().message().find("clock: lockstep needs camera.type sim"),
             std::string::npos)
       << v4l2.status().message();
-  auto ok = ParseCartdConfig("format_version: 1\nscene: s.yaml\ndata_dir: d\n"
-                             "clock: lockstep\nsim: {socket: /run/sim.sock}\n" +
-                                 devices + "camera: {type: sim}\n",
-                             "cart.yaml", "/x");
+  auto ok = ParseCartdConfig(
+      "format_version: 1\nscene: s.yaml\ndata_dir: d\n"
+      "clock: lockstep\nsim: {socket: /run/sim.sock}\n" +
+          devices + "camera: {type: sim}\n",
+      "cart.yaml", "/x");
   ASSERT_TRUE(ok.ok()) << ok.status().ToString();
   EXPECT_EQ(ok->clock, ClockSource::kLockstep);
 }

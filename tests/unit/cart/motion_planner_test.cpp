@@ -128,8 +128,8 @@ TEST(MotionPlanner, ADenseAreaIsCoveredAgainAtItsOwnSpacingAfterTheRest) {
   ASSERT_TRUE(region.ok());
   coverage::ZigzagOptions o;
   o.row_spacing = 1.0;
-  o.dense_areas.push_back({sc.dense_capture[0].name, sc.dense_capture[0].area,
-                           sc.dense_capture[0].row_spacing});
+  o.dense_areas.push_back(
+      {sc.dense_capture[0].name, sc.dense_capture[0].area, sc.dense_capture[0].row_spacing});
   auto plan = coverage::ZigzagPlanner(o).Plan(*region);
   ASSERT_TRUE(plan.ok()) << plan.status().ToString();
   ExpectInside(*plan, sc);

@@ -308,9 +308,10 @@ TEST(TrackingPoseFilter, ATagContradictedAgainAndAgainIsNotUsedAnyMore) {
   ASSERT_TRUE(filter.Reset(truth, vague).ok());
   const FilterUpdateStats alone = filter.Update(seen({2}));
   const double error = PoseError(filter.pose(), truth).head<2>().norm();
-  std::printf("blunder alone: pulled %.1f mm when trusted, %.1f mm once given up (%d bearings "
-              "distrusted)\n",
-              pulled * 1e3, error * 1e3, alone.distrusted);
+  std::printf(
+      "blunder alone: pulled %.1f mm when trusted, %.1f mm once given up (%d bearings "
+      "distrusted)\n",
+      pulled * 1e3, error * 1e3, alone.distrusted);
   EXPECT_GT(pulled, 0.02);
   EXPECT_EQ(alone.distrusted, 4);
   EXPECT_EQ(alone.accepted, 0);

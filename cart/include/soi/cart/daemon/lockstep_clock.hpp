@@ -39,12 +39,12 @@ namespace soi::cart::daemon {
 
 struct LockstepStats {
   std::uint64_t steps = 0;
-  std::int64_t sim_ns = 0;          // simulator time advanced by steps
-  std::int64_t wall_ns = 0;         // steady time since the clock was made
-  std::int64_t step_wall_ns = 0;    // waiting for the simulator's replies
-  std::int64_t drain_wall_ns = 0;   // waiting for the pipeline to take announced frames
+  std::int64_t sim_ns = 0;           // simulator time advanced by steps
+  std::int64_t wall_ns = 0;          // steady time since the clock was made
+  std::int64_t step_wall_ns = 0;     // waiting for the simulator's replies
+  std::int64_t drain_wall_ns = 0;    // waiting for the pipeline to take announced frames
   std::uint64_t drain_timeouts = 0;  // drains that gave up (see Drain)
-  bool detached = false;            // the simulator stopped answering: steady time since
+  bool detached = false;             // the simulator stopped answering: steady time since
 
   // Simulator seconds per wall second since the clock was made.
   double speed() const;

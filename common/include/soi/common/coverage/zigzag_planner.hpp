@@ -54,8 +54,8 @@ struct ZigzagOptions {
 };
 
 struct ZigzagRow {
-  Vec2d start, end;  // driven from start to end
-  int cell = 0;      // index into ZigzagPlan::cells
+  Vec2d start, end;     // driven from start to end
+  int cell = 0;         // index into ZigzagPlan::cells
   int dense_area = -1;  // index into options.dense_areas, or -1: a row of the whole region
 };
 

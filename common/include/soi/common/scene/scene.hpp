@@ -198,7 +198,7 @@ struct WalkPath {
 // while the rest gets the run's own spacing: where walkthroughs go (coverage::DenseArea).
 struct DenseCaptureArea {
   std::string name;
-  std::vector<Vec2d> area;  // a simple polygon
+  std::vector<Vec2d> area;    // a simple polygon
   double row_spacing = 0.05;  // metres
 };
 
