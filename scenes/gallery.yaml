@@ -155,7 +155,7 @@ walkable:
 # The cabinet, where the walk path turns, captured again at the paper's density (rows 5 cm apart)
 # after the building's own rows: the demo's dense part.
 dense_capture:
-  - {name: cabinet, area: [[7.7, 2.0], [10.0, 2.0], [10.0, 3.6], [7.7, 3.6]], row_spacing: 0.05}
+  - {name: cabinet, area: [[7.8, 2.0], [10.0, 2.0], [10.0, 3.3], [7.8, 3.3]], row_spacing: 0.05}
 walk_path:
   speed: 0.3
   points: [[1.2, 1.2], [3.0, 0.6], [5.8, 1.0], [5.8, 2.1], [8.0, 2.1], [9.8, 2.4], [9.8, 3.8],

@@ -114,9 +114,11 @@ Result<pb::Reply> Call(cart::api::ApiClient& c, pb::Request req, const char* wha
 // lost on a busy machine, say) is cleared, the drive re-armed and enabled, and the run resumed
 // from its last covered row, as long as that makes progress. Returns the final status.
 // `margin_m`: extra wall clearance of the rows (0: the cart's default).
+// `speed_m_s`: along the rows (0: the cart's configured speed).
 Result<pb::Status> CaptureRun(cart::api::ApiClient& c, const std::string& run_name, double spacing,
                               double margin_m, const DemoRunOptions& o,
-                              const std::vector<scene::DenseCaptureArea>& dense = {}) {
+                              const std::vector<scene::DenseCaptureArea>& dense = {},
+                              double speed_m_s = 0) {
   pb::Request acquire;
   acquire.mutable_acquire_control()->set_force(false);
   SOI_RETURN_IF_ERROR(Call(c, acquire, "acquire control").status());
@@ -127,6 +129,7 @@ Result<pb::Status> CaptureRun(cart::api::ApiClient& c, const std::string& run_na
   start.mutable_start_run()->set_run_name(run_name);
   start.mutable_start_run()->mutable_zigzag()->set_row_spacing_m(spacing);
   start.mutable_start_run()->mutable_zigzag()->set_margin_m(margin_m);
+  start.mutable_start_run()->mutable_zigzag()->set_speed_m_s(speed_m_s);
   for (const scene::DenseCaptureArea& d : dense) {
     pb::DenseArea* a = start.mutable_start_run()->mutable_zigzag()->add_dense_areas();
     a->set_name(d.name);
@@ -974,8 +977,9 @@ Result<DemoRunSummary> RunDemo(const DemoRunOptions& o) {
               // Rows kept 0.3 m further from the walls: on the nominal spec the live pose is
               // centimetres off, more where the tags are seen low (the gallery's).
               const auto t0 = Clock::now();
+              // At 0.8 m/s: an image every 8 cm is plenty for the fit, and the run is shorter.
               SOI_RETURN_IF_ERROR(
-                  CaptureRun(**c, "calibration", calibration_spacing, 0.3, o).status());
+                  CaptureRun(**c, "calibration", calibration_spacing, 0.3, o, {}, 0.8).status());
               cal_wall_s = std::chrono::duration<double>(Clock::now() - t0).count();
             }
             cal_cartd.Stop();

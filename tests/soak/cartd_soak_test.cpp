@@ -128,7 +128,8 @@ class CartdSoak : public ::testing::Test, protected hil::CartdHarness {
 TEST_F(CartdSoak, RunAfterRunWithEveryKindOfStopStaysFlat) {
   const double target_s = EnvSeconds("SOI_SOAK_SIM_S", 240);
   const char* out_env = std::getenv("SOI_SOAK_OUT");
-  const fs::path out = out_env != nullptr && *out_env != '\0' ? fs::path(out_env) : Path("out");
+  const fs::path out =
+      out_env != nullptr && *out_env != '\0' ? fs::path(out_env) : fs::path(Path("out"));
   fs::create_directories(out);
   ASSERT_NO_FATAL_FAILURE(Start());
   const auto t0 = std::chrono::steady_clock::now();
