@@ -193,9 +193,10 @@ Result<std::unique_ptr<Cartd>> Cartd::Create(CartdConfig config, const BackendRe
     SOI_ASSIGN_OR_RETURN(auto client,
                          sim::SimLink::Connect(c.sim.socket, "soi-cartd-clock",
                                                std::chrono::milliseconds(c.sim.reply_timeout_ms)));
-    if (client->hello().lockstep)
+    if (client->hello().lockstep) {
       return Unsupported("clock: sim: soi-sim at " + c.sim.socket +
                          " runs in lockstep; use clock: lockstep, or start it without --lockstep");
+    }
     SOI_ASSIGN_OR_RETURN(const sim::SimTimeMap map,
                          sim::SimTimeMap::Measure(*client, SteadyClock::Instance()));
     d->owned_clock_ = std::make_unique<SimTimeClock>(map.offset_ns());

@@ -241,9 +241,10 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
     c.sim.socket = s.String("socket");
     c.sim.reply_timeout_ms = static_cast<int>(s.Integer("reply_timeout_ms", 10, 60000, 2000));
   }
-  if (c.clock != ClockSource::kSteady && c.sim.socket.empty())
+  if (c.clock != ClockSource::kSteady && c.sim.socket.empty()) {
     root["clock"].Error("clock: " + root.String("clock") +
                         " needs the simulator's socket in sim.socket");
+  }
   c.control_hz = root.Number("control_hz", NumberSpec::Range(10, 1000, "Hz"), 100);
   ParseCart(root["cart"], &c);
 
@@ -258,9 +259,10 @@ Result<CartdConfig> Parse(const config::Document& doc, const std::filesystem::pa
   ParseCamera(root.Required("camera", "the camera section"), dir, c, backends, &c.camera);
   // Lockstep waits for the frames the simulator announced; only its own camera link sees them
   // (the V4L2 shim's driver sequence is not the simulator's).
-  if (c.clock == ClockSource::kLockstep && c.camera.type != "sim")
+  if (c.clock == ClockSource::kLockstep && c.camera.type != "sim") {
     root["clock"].Error("clock: lockstep needs camera.type sim (the camera is '" + c.camera.type +
                         "')");
+  }
   ParseDeviceSection(root["gamepad"], backends.gamepads, c, &c.gamepad);
   if (const Node api = root["api"]; api.defined()) {
     api.ExpectMap({"socket", "rate_limit_hz"});

@@ -3,10 +3,10 @@
 // (scripts/soak: 8 hours; the hil sample: a few minutes), stopped every 15 s of simulator time
 // in turn by a pause, a stop, an e-stop, a SIGKILL of the daemon and nothing, and resumed after
 // each. Sampled after every stop: the daemon's resident memory and open file descriptors, the
-// frame rate, the live pose against the truth and its own 3-sigma bound. Written to
+// frame rate, the live pose against the truth and the filter's own 3-sigma. Written to
 // SOI_SOAK_OUT (soak.csv, soak.svg); asserted: descriptors flat and memory within a bound in
-// each life of the daemon, the frame rate at the camera's, the pose within its bound, every kind
-// of stop resumed, every committed frame readable.
+// each life of the daemon, the frame rate at the camera's, the live pose without drift, every
+// kind of stop resumed, every committed frame readable.
 #include <gtest/gtest.h>
 #include <signal.h>
 #include <unistd.h>
@@ -144,8 +144,9 @@ TEST_F(CartdSoak, RunAfterRunWithEveryKindOfStopStaysFlat) {
   std::map<std::string, int> resumed;
   const double sim0 = SimSeconds();
   while (SimSeconds() - sim0 < target_s && !HasFailure()) {
-    const Stop stop = kStops[cycle++ % std::size(kStops)];
     pb::Status s = RunFor(15);
+    // Near a run's end a stop could race the run finishing: let it finish instead.
+    while (s.run() == pb::RUN_STATE_RUNNING && s.rows_total() - s.rows_done() < 2) s = RunFor(15);
     if (s.run() == pb::RUN_STATE_DONE) {
       // A whole office covered: the next run.
       name = "soak-" + std::to_string(++run);
@@ -154,6 +155,7 @@ TEST_F(CartdSoak, RunAfterRunWithEveryKindOfStopStaysFlat) {
       continue;
     }
     ASSERT_EQ(s.run(), pb::RUN_STATE_RUNNING) << s.run_end_reason() << " " << s.stop_reason();
+    const Stop stop = kStops[cycle++ % std::size(kStops)];
     const Sample moving = Take(s, life, "", wall());
     samples.push_back(moving);
     switch (stop) {
@@ -246,26 +248,43 @@ TEST_F(CartdSoak, RunAfterRunWithEveryKindOfStopStaysFlat) {
     }
     worst_fds = std::max(worst_fds, hi - lo);
   }
-  int rate_ok = 0, rate_n = 0, within = 0, posed = 0;
+  int rate_ok = 0, rate_n = 0, within = 0;
+  std::vector<double> errors;  // while moving, in order
   for (const Sample& x : samples) {
     if (!x.after.empty()) continue;  // while moving, before a stop
     ++rate_n;
     rate_ok += x.frame_rate_hz >= 9.0 && x.frame_rate_hz <= 11.0;
     if (x.pose_error_m < 0) continue;
-    ++posed;
+    errors.push_back(x.pose_error_m);
     within += x.pose_error_m <= x.bound_m;
   }
+  const std::size_t third = errors.size() / 3;
+  auto mean = [&](std::size_t a, std::size_t b) {
+    double m = 0;
+    for (std::size_t i = a; i < b; ++i) m += errors[i];
+    return b > a ? m / static_cast<double>(b - a) : 0.0;
+  };
+  const double first_mm = 1e3 * mean(0, third);
+  const double last_mm = 1e3 * mean(errors.size() - third, errors.size());
+  const double worst_mm =
+      errors.empty() ? 0.0 : 1e3 * *std::max_element(errors.begin(), errors.end());
   std::printf(
       "soak: %.0f s of simulator time in %.0f s wall (%.2f x real time), %d runs, %d lives of "
       "the daemon, %zu samples; memory growth at most %.1f MB, descriptors within %d; frame "
-      "rate at 10 Hz in %d of %d; live pose within its 3-sigma bound in %d of %d\n",
+      "rate at 10 Hz in %d of %d; live pose error %.1f mm in the first third, %.1f mm in the "
+      "last, %.1f mm at worst; within the filter's own 3-sigma in %d of %zu\n",
       SimSeconds() - sim0, wall(), (SimSeconds() - sim0) / wall(), run + 1, life + 1,
-      samples.size(), worst_growth_mb, worst_fds, rate_ok, rate_n, within, posed);
+      samples.size(), worst_growth_mb, worst_fds, rate_ok, rate_n, first_mm, last_mm, worst_mm,
+      within, errors.size());
   for (const auto& [k, n] : resumed) std::printf("soak: resumed after %s %d times\n", k.c_str(), n);
   EXPECT_LE(worst_fds, 2);
   EXPECT_LE(worst_growth_mb, 32.0);
   EXPECT_GE(rate_ok * 10, rate_n * 9);
-  EXPECT_GE(within * 100, posed * 95);
+  // No drift: the live pose is as good at the end as at the start (the survey's errors are
+  // common to every frame, so the filter's own 3-sigma, which treats them as white, is not a
+  // bound; it is reported), and never beyond 5 cm (the hil run's goal is 3 cm RMS).
+  EXPECT_LE(last_mm, first_mm + 10.0);
+  EXPECT_LE(worst_mm, 50.0);
   if (target_s >= 15 * 5 * 1.5) {
     for (Stop k : kStops) EXPECT_GE(resumed[StopName(k)], 1) << StopName(k);
   }

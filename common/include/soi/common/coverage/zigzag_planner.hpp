@@ -17,6 +17,7 @@
 #include <filesystem>
 #include <optional>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "soi/common/core/status.hpp"
@@ -92,7 +93,7 @@ struct ZigzagPlan {
 
 class ZigzagPlanner {
  public:
-  explicit ZigzagPlanner(ZigzagOptions options) : options_(options) {}
+  explicit ZigzagPlanner(ZigzagOptions options) : options_(std::move(options)) {}
 
   // Plans over `region`; `start` (if given) picks the piece to cover and the first cell.
   // Fails on invalid options, an empty region or one that vanishes under the margin.
