@@ -228,37 +228,46 @@ TEST(TrackingPoseFilter, OdometryOnlyGrowsTheCovarianceAndFlagsTheFrames) {
 namespace soi::cart::tracking {
 namespace {
 
+// The office's tags as a survey with one blunder (tag 2, on the east wall, misread by 15 cm
+// along its wall), and the bearings from a true pose to the tags' true corners.
+struct OfficeBlunder {
+  OfficeBlunder() {
+    auto s = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/office.yaml");
+    EXPECT_TRUE(s.ok());
+    std::vector<scene::Fiducial> surveyed = s->fiducials;
+    surveyed[2].pose = geom::SE3d(surveyed[2].pose.rotation(),
+                                  surveyed[2].pose.translation() + geom::Vec3d(0, 0.15, 0));
+    truth_map = std::move(fiducial::FiducialMap::FromScene(*s)).value();
+    survey = std::move(fiducial::FiducialMap::FromFiducials(surveyed)).value();
+  }
+  std::vector<fiducial::Bearing> Seen(std::initializer_list<int> tags) const {
+    const geom::SE3d T_wc = geom::LiftToSE3(truth, 0.0) * kMount;
+    std::vector<fiducial::Bearing> b;
+    for (int i : tags) {
+      const fiducial::MappedFiducial& f = truth_map[static_cast<std::size_t>(i)];
+      for (int k = 0; k < fiducial::kCornersPerTag; ++k)
+        b.push_back({i, k, (T_wc.inverse() * f.Point(k)).normalized(), 2e-3});
+    }
+    return b;
+  }
+  fiducial::FiducialMap truth_map, survey;
+  const geom::SE2d truth{2.0, 1.5, 0.3};
+  // 10 cm and 3 degrees off, uncertain enough for the blunder to pass the gate.
+  const geom::SE2d off{truth.x + 0.1, truth.y - 0.05, truth.theta + 0.05};
+  const Eigen::Matrix3d vague = Eigen::Vector3d(0.04, 0.04, 0.01).asDiagonal();
+};
+
 // A mis-surveyed tag among four, its four corners each a little off the same way, seen with a
 // prior vague enough that every tag passes the gate: the other three contradict it after the
 // fit, it is left out, and the pose stays near the truth.
 TEST(TrackingPoseFilter, ATagTheOthersContradictIsLeftOut) {
-  auto s = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/office.yaml");
-  ASSERT_TRUE(s.ok());
-  std::vector<scene::Fiducial> surveyed = s->fiducials;
-  // Tag 2 (on the east wall) misread by 15 cm along its wall.
-  surveyed[2].pose = geom::SE3d(surveyed[2].pose.rotation(),
-                                surveyed[2].pose.translation() + geom::Vec3d(0, 0.15, 0));
-  auto truth_map = fiducial::FiducialMap::FromScene(*s);
-  auto survey = fiducial::FiducialMap::FromFiducials(surveyed);
-  ASSERT_TRUE(truth_map.ok() && survey.ok());
-  const geom::SE2d truth{2.0, 1.5, 0.3};
-  const geom::SE3d T_wc = geom::LiftToSE3(truth, 0.0) * kMount;
-  std::vector<fiducial::Bearing> bearings;
-  for (int i : {1, 2, 3, 5}) {
-    const fiducial::MappedFiducial& f = (*truth_map)[static_cast<std::size_t>(i)];
-    for (int k = 0; k < fiducial::kCornersPerTag; ++k)
-      bearings.push_back({i, k, (T_wc.inverse() * f.Point(k)).normalized(), 2e-3});
-  }
+  const OfficeBlunder w;
   PoseFilterOptions o;
   o.T_cart_camera = kMount;
-  PoseFilter filter(*survey, o);
-  // 10 cm and 3 degrees off, uncertain enough for the blunder to pass the gate.
-  ASSERT_TRUE(filter
-                  .Reset({truth.x + 0.1, truth.y - 0.05, truth.theta + 0.05},
-                         Eigen::Vector3d(0.04, 0.04, 0.01).asDiagonal())
-                  .ok());
-  const FilterUpdateStats st = filter.Update(bearings);
-  const double error = PoseError(filter.pose(), truth).head<2>().norm();
+  PoseFilter filter(w.survey, o);
+  ASSERT_TRUE(filter.Reset(w.off, w.vague).ok());
+  const FilterUpdateStats st = filter.Update(w.Seen({1, 2, 3, 5}));
+  const double error = PoseError(filter.pose(), w.truth).head<2>().norm();
   std::printf("blunder: %d accepted, %d gated (%d contradicted), %d tags; error %.1f mm\n",
               st.accepted, st.gated, st.contradicted, st.tags, error * 1e3);
   EXPECT_EQ(st.contradicted, 4);
@@ -270,44 +279,24 @@ TEST(TrackingPoseFilter, ATagTheOthersContradictIsLeftOut) {
 // vague enough to let it through the gate, it no longer pulls the pose (it pulled it by most of
 // its 15 cm before); a good tag judged as often stays.
 TEST(TrackingPoseFilter, ATagContradictedAgainAndAgainIsNotUsedAnyMore) {
-  auto s = scene::LoadScene(std::string(SOI_SCENES_DIR) + "/office.yaml");
-  ASSERT_TRUE(s.ok());
-  std::vector<scene::Fiducial> surveyed = s->fiducials;
-  surveyed[2].pose = geom::SE3d(surveyed[2].pose.rotation(),
-                                surveyed[2].pose.translation() + geom::Vec3d(0, 0.15, 0));
-  auto truth_map = fiducial::FiducialMap::FromScene(*s);
-  auto survey = fiducial::FiducialMap::FromFiducials(surveyed);
-  ASSERT_TRUE(truth_map.ok() && survey.ok());
-  const geom::SE2d truth{2.0, 1.5, 0.3};
-  const geom::SE3d T_wc = geom::LiftToSE3(truth, 0.0) * kMount;
-  auto seen = [&](std::initializer_list<int> tags) {
-    std::vector<fiducial::Bearing> b;
-    for (int i : tags) {
-      const fiducial::MappedFiducial& f = (*truth_map)[static_cast<std::size_t>(i)];
-      for (int k = 0; k < fiducial::kCornersPerTag; ++k)
-        b.push_back({i, k, (T_wc.inverse() * f.Point(k)).normalized(), 2e-3});
-    }
-    return b;
-  };
-  const geom::SE2d off{truth.x + 0.1, truth.y - 0.05, truth.theta + 0.05};
-  const Eigen::Matrix3d vague = Eigen::Vector3d(0.04, 0.04, 0.01).asDiagonal();
+  const OfficeBlunder w;
   PoseFilterOptions o;
   o.T_cart_camera = kMount;
   // Alone, with nothing to contradict it, the blunder pulls the pose.
-  PoseFilter naive(*survey, o);
-  ASSERT_TRUE(naive.Reset(truth, vague).ok());
-  naive.Update(seen({2}));
-  const double pulled = PoseError(naive.pose(), truth).head<2>().norm();
+  PoseFilter naive(w.survey, o);
+  ASSERT_TRUE(naive.Reset(w.truth, w.vague).ok());
+  naive.Update(w.Seen({2}));
+  const double pulled = PoseError(naive.pose(), w.truth).head<2>().norm();
 
-  PoseFilter filter(*survey, o);
+  PoseFilter filter(w.survey, o);
   for (int frame = 0; frame < 3; ++frame) {
-    ASSERT_TRUE(filter.Reset(off, vague).ok());
-    filter.Update(seen({1, 2, 3, 5}));
+    ASSERT_TRUE(filter.Reset(w.off, w.vague).ok());
+    filter.Update(w.Seen({1, 2, 3, 5}));
   }
   ASSERT_EQ(filter.distrusted_tags(), std::vector<int>{2});
-  ASSERT_TRUE(filter.Reset(truth, vague).ok());
-  const FilterUpdateStats alone = filter.Update(seen({2}));
-  const double error = PoseError(filter.pose(), truth).head<2>().norm();
+  ASSERT_TRUE(filter.Reset(w.truth, w.vague).ok());
+  const FilterUpdateStats alone = filter.Update(w.Seen({2}));
+  const double error = PoseError(filter.pose(), w.truth).head<2>().norm();
   std::printf(
       "blunder alone: pulled %.1f mm when trusted, %.1f mm once given up (%d bearings "
       "distrusted)\n",
@@ -317,7 +306,7 @@ TEST(TrackingPoseFilter, ATagContradictedAgainAndAgainIsNotUsedAnyMore) {
   EXPECT_EQ(alone.accepted, 0);
   EXPECT_LT(error, 1e-9);
   // The good tags stay in use.
-  const FilterUpdateStats good = filter.Update(seen({1, 3}));
+  const FilterUpdateStats good = filter.Update(w.Seen({1, 3}));
   EXPECT_EQ(good.tags, 2);
   EXPECT_EQ(good.distrusted, 0);
 }
