@@ -209,9 +209,7 @@ TEST_F(CartdSoak, RunAfterRunWithEveryKindOfStopStaysFlat) {
       std::fflush(stdout);
     }
   }
-  ASSERT_FALSE(HasFailure());
-
-  // The curve, as numbers and as a picture.
+  // The curve, as numbers and as a picture (also when the soak stopped short: what it saw).
   std::ofstream csv(out / "soak.csv");
   csv << "wall_s,sim_s,life,rss_mb,fds,frame_rate_hz,pose_error_m,bound_m,after\n";
   report::PlotSeries rss{"resident memory (MB)", "#4a7bd0", {}, {}};
@@ -230,6 +228,8 @@ TEST_F(CartdSoak, RunAfterRunWithEveryKindOfStopStaysFlat) {
                             report::LinePlotSvg({rss, fds}, "soi-cartd over a lockstep soak",
                                                 "simulator time (h)", "MB / count"))
           .ok());
+  ASSERT_FALSE(HasFailure()) << "the soak stopped after " << SimSeconds() - sim0
+                             << " s of simulator time; its samples so far are in " << out;
 
   // Flat within each life of the daemon: descriptors to within two (a client's socket), memory
   // within 32 MB of its value after the first stop (the slots and codecs are allocated by then).
