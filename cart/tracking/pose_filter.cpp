@@ -68,7 +68,10 @@ Status PoseFilterOptions::Validate() const {
 }
 
 PoseFilter::PoseFilter(const fiducial::FiducialMap& map, PoseFilterOptions options)
-    : map_(&map), options_(std::move(options)) {}
+    : map_(&map),
+      options_(std::move(options)),
+      judged_(map.size(), 0),
+      contradicted_(map.size(), 0) {}
 
 Status PoseFilter::Reset(const geom::SE2d& pose, const Eigen::Matrix3d& covariance) {
   SOI_RETURN_IF_ERROR(options_.Validate());
@@ -156,10 +159,6 @@ Status PoseFilter::PredictWheels(double left_rad, double right_rad) {
 
 void PoseFilter::Judge(int tag, bool contradicted) {
   const auto i = static_cast<std::size_t>(tag);
-  if (judged_.size() <= i) {
-    judged_.resize(map_->size(), 0);
-    contradicted_.resize(map_->size(), 0);
-  }
   const bool before = Distrusted(tag);
   ++judged_[i];
   if (contradicted) ++contradicted_[i];
@@ -168,7 +167,7 @@ void PoseFilter::Judge(int tag, bool contradicted) {
 
 bool PoseFilter::Distrusted(int tag) const {
   const auto i = static_cast<std::size_t>(tag);
-  if (options_.distrust_after <= 0 || i >= contradicted_.size()) return false;
+  if (options_.distrust_after <= 0) return false;
   return contradicted_[i] >= static_cast<std::uint32_t>(options_.distrust_after) &&
          2 * contradicted_[i] >= judged_[i];
 }

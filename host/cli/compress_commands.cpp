@@ -256,11 +256,8 @@ nlohmann::json BytesByArea(const sea::SeaDirectory& d, const scene::Scene& sc) {
   };
   std::vector<Part> parts(sc.dense_capture.size() + 1);  // the last: elsewhere
   for (const sea::SeaNode& n : d.nodes()) {
-    const geom::Vec2d at = n.T_world_camera.translation().head<2>();
-    std::size_t k = 0;
-    while (k < sc.dense_capture.size() &&
-           scene::Locate(sc.dense_capture[k].area, at) == scene::Where::kOutside)
-      ++k;
+    const std::size_t k =
+        scene::DenseCaptureAreaAt(sc.dense_capture, n.T_world_camera.translation().head<2>());
     parts[k].images.insert(n.tree.image);
     if (n.blob >= 0) parts[k].bytes += d.blobs()[static_cast<std::size_t>(n.blob)].size;
   }

@@ -24,7 +24,6 @@
 #include "soi/common/camera/camera_spec_yaml.hpp"
 #include "soi/common/dataset/reader.hpp"
 #include "soi/common/scene/find.hpp"
-#include "soi/common/scene/floor.hpp"
 #include "soi/common/scene/scene.hpp"
 #include "soi/common/scene/stages.hpp"
 #include "soi/host/demo/process.hpp"
@@ -257,10 +256,7 @@ nlohmann::json ByDensity(const std::vector<scene::DenseCaptureArea>& dense, doub
                          const nlohmann::json& walk) {
   const std::size_t parts = dense.size() + 1;  // the last: elsewhere
   auto part_of = [&](const nlohmann::json& f) {
-    const geom::Vec2d at(f.value("x", 0.0), f.value("y", 0.0));
-    std::size_t k = 0;
-    while (k < dense.size() && scene::Locate(dense[k].area, at) == scene::Where::kOutside) ++k;
-    return k;
+    return scene::DenseCaptureAreaAt(dense, {f.value("x", 0.0), f.value("y", 0.0)});
   };
   std::vector<double> psnr(parts, 0), trio(parts, 0), trio_all(parts, 0);
   std::vector<int> n_views(parts, 0), n_walk(parts, 0);

@@ -156,8 +156,7 @@ TEST_F(CartdSoak, RunAfterRunWithEveryKindOfStopStaysFlat) {
     }
     ASSERT_EQ(s.run(), pb::RUN_STATE_RUNNING) << s.run_end_reason() << " " << s.stop_reason();
     const Stop stop = kStops[cycle++ % std::size(kStops)];
-    const Sample moving = Take(s, life, "", wall());
-    samples.push_back(moving);
+    samples.push_back(Take(s, life, "", wall()));
     switch (stop) {
       case Stop::kPause: {
         pb::Request p;

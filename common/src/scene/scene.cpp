@@ -507,4 +507,10 @@ Status ValidateScene(const Scene& scene) {
   return InvalidArgument(msg);
 }
 
+std::size_t DenseCaptureAreaAt(const std::vector<DenseCaptureArea>& areas, const Vec2d& p) {
+  std::size_t k = 0;
+  while (k < areas.size() && Locate(areas[k].area, p) == Where::kOutside) ++k;
+  return k;
+}
+
 }  // namespace soi::scene

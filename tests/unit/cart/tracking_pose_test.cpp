@@ -255,6 +255,11 @@ struct OfficeBlunder {
   // 10 cm and 3 degrees off, uncertain enough for the blunder to pass the gate.
   const geom::SE2d off{truth.x + 0.1, truth.y - 0.05, truth.theta + 0.05};
   const Eigen::Matrix3d vague = Eigen::Vector3d(0.04, 0.04, 0.01).asDiagonal();
+  PoseFilterOptions Options() const {
+    PoseFilterOptions o;
+    o.T_cart_camera = kMount;
+    return o;
+  }
 };
 
 // A mis-surveyed tag among four, its four corners each a little off the same way, seen with a
@@ -262,8 +267,7 @@ struct OfficeBlunder {
 // fit, it is left out, and the pose stays near the truth.
 TEST(TrackingPoseFilter, ATagTheOthersContradictIsLeftOut) {
   const OfficeBlunder w;
-  PoseFilterOptions o;
-  o.T_cart_camera = kMount;
+  const PoseFilterOptions o = w.Options();
   PoseFilter filter(w.survey, o);
   ASSERT_TRUE(filter.Reset(w.off, w.vague).ok());
   const FilterUpdateStats st = filter.Update(w.Seen({1, 2, 3, 5}));
@@ -280,8 +284,7 @@ TEST(TrackingPoseFilter, ATagTheOthersContradictIsLeftOut) {
 // its 15 cm before); a good tag judged as often stays.
 TEST(TrackingPoseFilter, ATagContradictedAgainAndAgainIsNotUsedAnyMore) {
   const OfficeBlunder w;
-  PoseFilterOptions o;
-  o.T_cart_camera = kMount;
+  const PoseFilterOptions o = w.Options();
   // Alone, with nothing to contradict it, the blunder pulls the pose.
   PoseFilter naive(w.survey, o);
   ASSERT_TRUE(naive.Reset(w.truth, w.vague).ok());

@@ -202,6 +202,10 @@ struct DenseCaptureArea {
   double row_spacing = 0.05;  // metres
 };
 
+// Index of the first area holding `p` (boundary included), or areas.size() when none does:
+// where a viewpoint counts when a capture is split into its dense parts and the rest.
+std::size_t DenseCaptureAreaAt(const std::vector<DenseCaptureArea>& areas, const Vec2d& p);
+
 // ---------------------------------------------------------------- the scene
 
 struct Scene {
